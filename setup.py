@@ -1,0 +1,72 @@
+"""Build script (ament_python): installs the package, its config, sample bags and executables."""
+
+from glob import glob
+import os
+
+from setuptools import find_packages, setup
+
+package_name = 'vibtx_ros'
+
+
+def _tree(src, dst):
+    """List (install_dir, [files]) pairs for every folder below ``src``."""
+    pairs = []
+    for root, _dirs, files in os.walk(src):
+        paths = [os.path.join(root, f) for f in files if not f.startswith('.')]
+        if paths:
+            pairs.append((os.path.join(dst, os.path.relpath(root, src)), paths))
+    return pairs
+
+
+setup(
+    name=package_name,
+    version='0.1.0',
+    packages=find_packages(exclude=['test', 'test.*']),
+    package_data={package_name: ['py.typed']},
+    data_files=[
+        ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
+        ('share/' + package_name, ['package.xml']),
+        ('share/' + package_name + '/config', glob('config/*.yaml')),
+    ] + _tree('bags', 'share/' + package_name + '/bags'),
+    python_requires='>=3.10',
+    install_requires=[
+        'numpy>=1.24',
+        'scipy>=1.10',
+        'pyyaml>=6',
+        'rosbags>=0.11',
+        'matplotlib>=3.6',
+        'pyuff>=2.4',
+    ],
+    extras_require={
+        'ros': [
+            'ros-jazzy-rclpy[fastrtps]',
+            'ros-jazzy-common-interfaces',
+        ],
+        'test': [
+            'pytest>=7',
+            'pytest-timeout',
+            'hypothesis',
+            'ruff',
+            'colcon-core',
+            'colcon-ros',
+            'colcon-python-setup-py',
+            'dask[distributed]',
+        ],
+        'bench': [
+            'sdynpy',
+        ],
+    },
+    zip_safe=True,
+    maintainer='vibtx_ros developers',
+    maintainer_email='vibtx@example.com',
+    description='Tractor-implement vibration transmission models, seat predictor and analyzer',
+    license='Apache-2.0',
+    tests_require=['pytest'],
+    entry_points={
+        'console_scripts': [
+            'seat_predictor = vibtx_ros.nodes.seat_predictor:main',
+            'transmissibility_analyzer = vibtx_ros.nodes.transmissibility_analyzer:main',
+            'vibtx = vibtx_ros.cli:main',
+        ],
+    },
+)
