@@ -1,0 +1,1 @@
+"""ROS-free signal processing: alignment, FIR, convolution, estimation, ISO 2631-1, profiles."""

@@ -1,0 +1,1 @@
+"""Substructure models built from config: tractor, three-point linkages, trailed machine."""
