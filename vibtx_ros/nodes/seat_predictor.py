@@ -1,0 +1,261 @@
+"""
+seat_predictor: predicted seat acceleration from measured wheel and hitch inputs.
+
+Thin rclpy wiring around :class:`vibtx_ros.predictor.SeatPredictor`: one
+subscription per input the model config declares (sensor-data QoS), samples
+placed by ``header.stamp``, the predicted vertical seat acceleration published
+on ``seat/accel_predicted`` (``sensor_msgs/Imu``, reliable QoS), ISO 2631-1
+exposure on ``seat/exposure`` and everything health-related on ``/diagnostics``.
+
+The node's notion of "now" for the latency window is stamp time, not wall
+time: the newest input stamp plus the wall time since it arrived. That keeps
+bag replay (old stamps) and live use (current stamps) the same.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import SetParametersResult
+from rclpy.node import Node
+from sensor_msgs.msg import Imu
+from std_msgs.msg import Float64MultiArray, MultiArrayDimension
+
+from vibtx_ros.errors import VibtxError
+from vibtx_ros.nodes.common import (RELIABLE_QOS, SENSOR_QOS, describe, field_getter,
+                                    message_class, s_to_stamp, spin_node, stamp_to_s)
+from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
+
+__all__ = ['SeatPredictorNode', 'main']
+
+ON_SILENT = ('stop', 'hold', 'zero')
+EXPOSURE_FIELDS = ('a_w_running', 'a_w', 'mtvv', 'crest_factor', 'vdv', 'a8', 'vdv8')
+LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+          'ERROR': DiagnosticStatus.ERROR}
+# Parameters that shape the impulse responses: changing them means a restart.
+STRUCTURAL = ('model_config', 'frf_file', 'sample_rate', 'ir_tolerance', 'block_size')
+
+
+class SeatPredictorNode(Node):
+    """Host the coupled model and publish the predicted seat acceleration."""
+
+    def __init__(self):
+        super().__init__('seat_predictor')
+        p = self._declare()
+        self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
+                                       self._params(p))
+        info = self.predictor.ir_info
+        self.get_logger().info(
+            f'model {self.predictor.model_name!r}: {len(self.predictor.channels)} input '
+            f'channels, impulse responses {info["n_taps"]} taps ({info["length_s"]:.2f} s) at '
+            f'{p["sample_rate"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
+            f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block_size"]} samples')
+        self.add_on_set_parameters_callback(self._on_set)
+        self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
+        self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',
+                                                  RELIABLE_QOS)
+        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
+        self.frame_id = p['frame_id']
+        self._latest_stamp = None
+        self._latest_wall = 0.0
+        self._wrong_types: dict[str, str] = {}
+        self.subs = []
+        for inp in self.predictor.inputs:
+            cls = message_class(inp.msg_type)
+            ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
+            getters = [field_getter(inp.msg_type, ch.field) for ch in inp.channels]
+            self.subs.append(self.create_subscription(
+                cls, inp.topic, self._make_callback(ks, getters), SENSOR_QOS))
+        self.create_timer(0.05, self._tick)
+        self.create_timer(p['diagnostics_period'], self._diagnostics)
+
+    # -- parameters ---------------------------------------------------------------------
+    def _declare(self) -> dict:
+        decl = {
+            'model_config': ('rear_mounted.yaml', describe(
+                'Coupled model config: a file in the package config/ or a path.',
+                read_only=False)),
+            'frf_file': ('', describe(
+                'Measured FRFs (UFF 58) from each input to the seat, used instead of '
+                'model_config when set.')),
+            'sample_rate': (500.0, describe('Uniform processing grid, Hz.', lo=20.0,
+                                            hi=10000.0)),
+            'ir_tolerance': (1e-4, describe(
+                'Impulse-response truncation tolerance: bound on the relative tail energy.',
+                lo=1e-12, hi=0.1)),
+            'block_size': (32, describe(
+                'Convolution block, samples: latency versus CPU.', lo=1, hi=8192,
+                integer=True)),
+            'max_latency': (0.25, describe(
+                'Longest wait for all inputs before an input counts as silent, s.',
+                lo=0.001, hi=60.0)),
+            'max_gap': (0.05, describe(
+                'Longest input gap bridged by interpolation, s; longer gaps reset.',
+                lo=0.0, hi=10.0)),
+            'on_silent': ('stop', describe(
+                "What a silent input does: 'stop' (no prediction, ERROR diagnostic), "
+                "'hold' (hold its last value) or 'zero' (treat as zero).")),
+            'exposure_time': (8.0 * 3600.0, describe(
+                'Daily exposure duration for A(8) and VDV(8) projections, s.', lo=1.0,
+                hi=86400.0)),
+            'diagnostics_period': (1.0, describe('Diagnostics period, s.', lo=0.05,
+                                                 hi=60.0)),
+            'frame_id': ('seat', describe('frame_id of the published messages.')),
+        }
+        for name, (default, desc) in decl.items():
+            self.declare_parameter(name, default, desc)
+        p = {name: self.get_parameter(name).value for name in decl}
+        problem = self._check(p)
+        if problem:
+            raise VibtxError(problem)
+        return p
+
+    @staticmethod
+    def _check(p: dict) -> str | None:
+        if p['on_silent'] not in ON_SILENT:
+            return f"parameter on_silent={p['on_silent']!r}: must be one of {ON_SILENT}"
+        if p['max_gap'] > p['max_latency']:
+            return (f"parameter max_gap={p['max_gap']} s exceeds max_latency="
+                    f"{p['max_latency']} s: a gap cannot be bridged before it is known")
+        if not p['model_config'] and not p['frf_file']:
+            return 'parameters model_config and frf_file are both empty: set one'
+        return None
+
+    @staticmethod
+    def _params(p: dict) -> PredictorParams:
+        return PredictorParams(
+            sample_rate=p['sample_rate'], ir_tolerance=p['ir_tolerance'],
+            block=int(p['block_size']), max_latency_s=p['max_latency'],
+            max_gap_s=p['max_gap'], on_silent=p['on_silent'],
+            exposure_s=p['exposure_time'])
+
+    def _on_set(self, params) -> SetParametersResult:
+        new = {name: self.get_parameter(name).value for name in (
+            'model_config', 'frf_file', 'sample_rate', 'ir_tolerance', 'block_size',
+            'max_latency', 'max_gap', 'on_silent', 'exposure_time', 'diagnostics_period',
+            'frame_id')}
+        for prm in params:
+            if prm.name in STRUCTURAL and prm.value != new[prm.name]:
+                return SetParametersResult(successful=False, reason=(
+                    f'parameter {prm.name} shapes the impulse responses; restart the node '
+                    f'to change it (value {prm.value!r} not applied)'))
+            new[prm.name] = prm.value
+        problem = self._check(new)
+        if problem:
+            return SetParametersResult(successful=False, reason=problem)
+        self.predictor.configure(max_latency_s=new['max_latency'], max_gap_s=new['max_gap'],
+                                 on_silent=new['on_silent'], exposure_s=new['exposure_time'])
+        self.frame_id = new['frame_id']
+        return SetParametersResult(successful=True)
+
+    # -- data path ----------------------------------------------------------------------
+    def _make_callback(self, ks, getters):
+        predictor = self.predictor
+
+        def callback(msg):
+            t = stamp_to_s(msg.header.stamp)
+            for k, get in zip(ks, getters, strict=True):
+                predictor.push(k, t, get(msg))
+            if self._latest_stamp is None or t > self._latest_stamp:
+                self._latest_stamp = t
+                self._latest_wall = time.monotonic()
+            self._publish(predictor.poll(self._now()))
+        return callback
+
+    def _now(self) -> float:
+        if self._latest_stamp is None:
+            return -np.inf
+        return self._latest_stamp + (time.monotonic() - self._latest_wall)
+
+    def _tick(self):
+        self._publish(self.predictor.poll(self._now()))
+        for event in self.predictor.events():
+            self.get_logger().warning(event)
+
+    def _publish(self, ready):
+        t, y = ready
+        if len(t) == 0:
+            return
+        msg = Imu()
+        msg.header.frame_id = self.frame_id
+        msg.orientation_covariance[0] = -1.0  # REP 145: orientation unknown
+        msg.angular_velocity_covariance[0] = -1.0
+        msg.linear_acceleration_covariance[0] = -1.0  # no covariance estimate
+        for ti, yi in zip(t.tolist(), y.tolist(), strict=True):
+            s_to_stamp(ti, msg.header.stamp)
+            msg.linear_acceleration.z = yi
+            self.pub.publish(msg)
+
+    # -- diagnostics --------------------------------------------------------------------
+    def _diagnostics(self):
+        self._check_types()
+        arr = DiagnosticArray()
+        arr.header.stamp = self.get_clock().now().to_msg()
+        ex = self.predictor.exposure()
+        st = DiagnosticStatus(name='seat_predictor: ISO 2631-1 exposure (predicted seat)',
+                              hardware_id=self.predictor.model_name)
+        st.level = LEVELS[ex['level']]
+        st.message = (f"A(8)={ex['a8']:.3f} m/s^2, VDV(8)={ex['vdv8']:.2f} m/s^1.75 "
+                      f"({ex['level']})")
+        st.values = [KeyValue(key=k, value=f'{v:.6g}') for k, v in ex.items()
+                     if isinstance(v, float)]
+        arr.status.append(st)
+        health = self.predictor.health(self._now())
+        for inp in self.predictor.inputs:
+            h = health[inp.name]
+            s = DiagnosticStatus(name=f'seat_predictor: input {inp.name}',
+                                 hardware_id=inp.topic)
+            wrong = self._wrong_types.get(inp.topic)
+            if h['silent'] or wrong:
+                s.level = DiagnosticStatus.ERROR
+                s.message = (f'input {inp.name} on topic {inp.topic!r} is silent'
+                             if h['silent'] else '')
+                if wrong:
+                    s.message += (f'; topic {inp.topic!r} carries {wrong}, expected '
+                                  f'{inp.msg_type}')
+            elif h['dropped'] or h['gaps']:
+                s.level = DiagnosticStatus.WARN
+                s.message = f"{h['dropped']} dropped, {h['gaps']} gaps bridged"
+            else:
+                s.level = DiagnosticStatus.OK
+                s.message = 'ok'
+            s.values = [KeyValue(key=k, value=str(v)) for k, v in h.items()]
+            arr.status.append(s)
+        core = DiagnosticStatus(name='seat_predictor: stream',
+                                hardware_id=self.predictor.model_name)
+        stats = self.predictor.stream_stats()
+        core.level = DiagnosticStatus.OK if stats['publishing'] else DiagnosticStatus.WARN
+        core.message = (f"{stats['published']} predictions, {stats['resets']} resets"
+                        + (f"; last reset: {stats['last_reset']}" if stats['last_reset']
+                           else ''))
+        core.values = [KeyValue(key=k, value=str(v)) for k, v in stats.items()]
+        arr.status.append(core)
+        self.pub_diag.publish(arr)
+        out = Float64MultiArray()
+        out.layout.dim = [MultiArrayDimension(label=','.join(EXPOSURE_FIELDS),
+                                              size=len(EXPOSURE_FIELDS),
+                                              stride=len(EXPOSURE_FIELDS))]
+        out.data = [float(ex[k]) for k in EXPOSURE_FIELDS]
+        self.pub_exposure.publish(out)
+
+    def _check_types(self):
+        """Name topics where a publisher offers another type (DDS will not match them)."""
+        for inp in self.predictor.inputs:
+            for info in self.get_publishers_info_by_topic(self.resolve_topic_name(inp.topic)):
+                if info.topic_type != inp.msg_type and self._wrong_types.get(
+                        inp.topic) != info.topic_type:
+                    self._wrong_types[inp.topic] = info.topic_type
+                    self.get_logger().error(
+                        f'topic {inp.topic!r} has a publisher of {info.topic_type}; '
+                        f'{inp.name} expects {inp.msg_type}: ignoring it')
+
+
+def main(args=None) -> None:
+    """Run the seat_predictor node (``ros2 run vibtx_ros seat_predictor``)."""
+    raise SystemExit(spin_node(SeatPredictorNode, args))
+
+
+if __name__ == '__main__':
+    main()
