@@ -1,0 +1,368 @@
+"""Streaming and offline alignment of stamped channels on a uniform grid."""
+
+import math
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose, assert_array_equal
+
+from vibtx_ros.errors import SignalError
+from vibtx_ros.signal.alignment import StreamAligner, align
+
+FS = 200.0  # Hz, grid
+RATES = (100.0, 333.0, 50.0)  # Hz, channel rates
+FREQS = (0.7, 1.1, 0.3)  # Hz, test sinusoids
+T_END = 6.0  # s
+
+
+def _jittered(rate, freq, rng, t_end=T_END, jitter=0.15, offset=0.003):
+    """Stamps at ``rate`` with +-``jitter`` interval jitter, values of a sinusoid."""
+    n = int(t_end * rate)
+    t = np.arange(n) / rate + rng.uniform(-jitter, jitter, n) / rate + offset
+    return t, np.sin(2 * np.pi * freq * t)
+
+
+def _channels(seed=0):
+    rng = np.random.default_rng(seed)
+    return [_jittered(r, f, rng) for r, f in zip(RATES, FREQS, strict=True)]
+
+
+def _stream(chs, aligner, chunk_s, *, scalar=False, rng=None):
+    """Feed ``chs`` in time chunks (random durations up to ``chunk_s``); collect rows."""
+    ts, xs = [], []
+    # a sample arrives with the newest finite stamp so far (late ones arrive late)
+    arrival = [np.fmax.accumulate(np.where(np.isfinite(t), t, np.nan)) for t, _ in chs]
+    t_hi_all = max(np.nanmax(a) for a in arrival) + 1.0
+    lo = -1.0
+    while lo < t_hi_all:
+        hi = lo + (chunk_s if rng is None else rng.uniform(0.002, chunk_s))
+        for k, (t, x) in enumerate(chs):
+            m = (arrival[k] >= lo) & (arrival[k] < hi)
+            if scalar:
+                for ti, xi in zip(t[m], x[m], strict=True):
+                    aligner.push(k, ti, xi)
+            else:
+                aligner.push_many(k, t[m], x[m])
+        tt, xx = aligner.pop_ready(hi)
+        ts.append(tt)
+        xs.append(xx)
+        lo = hi
+    return np.concatenate(ts), np.concatenate(xs)
+
+
+def _aligner(**kw):
+    kw.setdefault('max_latency_s', 0.2)
+    kw.setdefault('max_gap_s', 0.1)
+    n = kw.pop('n', 3)
+    return StreamAligner(n, FS, **kw)
+
+
+# -- reconstruction and equivalence --------------------------------------------------------
+def test_jittered_channels_reconstruct_known_signal():
+    """Linear interpolation error stays within the bound h^2/8 * max|x''|."""
+    chs = _channels()
+    off = align([t for t, _ in chs], [x for _, x in chs], FS, max_gap_s=0.1)
+    t_s, x_s = _stream(chs, _aligner(), 0.05)
+    assert off.valid_mask.all()
+    assert_allclose(np.diff(off.t), 1 / FS, rtol=1e-9)
+    assert_allclose(off.t * FS, np.round(off.t * FS), atol=1e-6)  # on the k/fs lattice
+    for k, (t, _) in enumerate(chs):
+        truth = np.sin(2 * np.pi * FREQS[k] * off.t)
+        bound = np.diff(t).max() ** 2 / 8 * (2 * np.pi * FREQS[k]) ** 2
+        assert np.abs(off.X[:, k] - truth).max() <= bound * (1 + 1e-9)
+        truth_s = np.sin(2 * np.pi * FREQS[k] * t_s)
+        assert np.abs(x_s[:, k] - truth_s).max() <= bound * (1 + 1e-9)
+    # the grid spans exactly the common support
+    assert off.t[0] >= max(t[0] for t, _ in chs) and off.t[0] - 1 / FS < max(
+        t[0] for t, _ in chs)
+    assert off.t[-1] <= min(t[-1] for t, _ in chs)
+
+
+@pytest.mark.parametrize('seed', [1, 2, 3])
+def test_streaming_over_chunkings_equals_offline(seed):
+    chs = _channels(seed)
+    off = align([t for t, _ in chs], [x for _, x in chs], FS, max_gap_s=0.1)
+    rng = np.random.default_rng(seed)
+    t_s, x_s = _stream(chs, _aligner(), 0.15, rng=rng)
+    # streaming stops at the end of the shortest channel, as offline does
+    assert_array_equal(t_s, off.t)
+    assert_allclose(x_s, off.X, rtol=1e-12, atol=1e-15)
+
+
+def test_scalar_push_equals_vectorised_push():
+    chs = _channels(4)
+    a1, a2 = _aligner(), _aligner()
+    t1, x1 = _stream(chs, a1, 0.03)
+    t2, x2 = _stream(chs, a2, 0.03, scalar=True)
+    assert_array_equal(t1, t2)
+    assert_array_equal(x1, x2)
+    assert a1.stats.as_dict() == a2.stats.as_dict()
+
+
+# -- bad input ---------------------------------------------------------------------------
+def test_nonfinite_samples_dropped_and_counted():
+    chs = _channels(5)
+    t0, x0 = chs[0]
+    t_bad, x_bad = t0.copy(), x0.copy()
+    x_bad[[50, 51, 300]] = [np.nan, np.inf, -np.inf]
+    t_bad[[120, 400]] = [np.nan, np.inf]
+    bad = [(t_bad, x_bad)] + chs[1:]
+    keep = np.isfinite(t_bad) & np.isfinite(x_bad)
+    clean = [(t0[keep], x0[keep])] + chs[1:]
+    truth = align([t for t, _ in clean], [x for _, x in clean], FS, max_gap_s=0.1)
+    off = align([t for t, _ in bad], [x for _, x in bad], FS, max_gap_s=0.1)
+    a = _aligner()
+    t_s, x_s = _stream(bad, a, 0.05)
+    for t, x, st in ((off.t, off.X, off.stats), (t_s, x_s, a.stats)):
+        assert np.isfinite(x).all()
+        assert_array_equal(t, truth.t)
+        assert_allclose(x, truth.X, rtol=1e-12)
+        assert st.channels[0].nonfinite == 5
+        assert st.channels[0].dropped == 5
+        assert st.channels[1].nonfinite == 0
+
+
+def test_out_of_order_within_latency_reordered():
+    chs = _channels(6)
+    t0, x0 = chs[1]
+    order = np.arange(t0.size)
+    swaps = np.arange(100, 1500, 37)
+    order[swaps], order[swaps + 1] = swaps + 1, swaps  # adjacent pairs arrive swapped
+    shuffled = [chs[0], (t0[order], x0[order]), chs[2]]
+    truth = align([t for t, _ in chs], [x for _, x in chs], FS, max_gap_s=0.1)
+    a = _aligner()
+    t_s, x_s = _stream(shuffled, a, 0.05)
+    assert_array_equal(t_s, truth.t)
+    assert_allclose(x_s, truth.X, rtol=1e-12)
+    st = a.stats.channels[1]
+    assert st.reordered == swaps.size
+    assert st.late == 0
+    off = align([t for t, _ in shuffled], [x for _, x in shuffled], FS, max_gap_s=0.1)
+    assert off.stats.channels[1].reordered == swaps.size
+    assert_allclose(off.X, truth.X, rtol=1e-12)
+
+
+def test_sample_older_than_emitted_rows_dropped():
+    a = StreamAligner(2, 100.0, max_latency_s=0.5, max_gap_s=0.1)
+    t = np.arange(0, 1, 0.01)
+    a.push_many(0, t, t)
+    a.push_many(1, t, 2 * t)
+    t_out, x_out = a.pop_ready(1.0)
+    assert t_out[-1] == pytest.approx(0.99)
+    a.push(1, 0.955, 123.0)  # within the latency window but already emitted
+    a.push(0, 1.0, 1.0)
+    a.push(1, 1.0, 2.0)
+    t2, x2 = a.pop_ready(1.0)
+    assert_allclose(t2, [1.0])
+    assert_allclose(x2, [[1.0, 2.0]])
+    st = a.stats.channels[1]
+    assert st.late == 1 and st.dropped == 1
+    assert a.stats.resets == 0
+
+
+def test_duplicated_stamps_collapsed():
+    t = np.arange(0, 1, 0.01)
+    td = np.insert(t, [11, 21, 21], [t[10], t[20], t[20]])  # 3 repeats, arriving second
+    xd = np.insert(t, [11, 21, 21], [9.0, 9.0, 9.0])  # repeats carry other values
+    off = align([td, t], [xd, t], 100.0, max_gap_s=0.1)
+    assert off.stats.channels[0].duplicates == 3
+    assert_allclose(off.X[:, 0], off.t, atol=1e-12)  # first sample kept
+    a = StreamAligner(2, 100.0, max_latency_s=0.3, max_gap_s=0.1)
+    for ti, xi in zip(td, xd, strict=True):
+        a.push(0, ti, xi)
+    a.push_many(1, t, t)
+    t_s, x_s = a.pop_ready(1.0)
+    assert a.stats.channels[0].duplicates == 3
+    assert_allclose(x_s[:, 0], t_s, atol=1e-12)
+
+
+def test_short_gap_bridged_and_counted():
+    """A 50 ms gap (4 lost samples at 100 Hz) under max_gap is interpolated, exactly for a ramp."""
+    t = np.arange(0, 3, 0.01) + 0.001
+    lost = np.arange(150, 154)
+    tg = np.delete(t, lost)
+    chs = [(tg, 3.0 * tg - 1.0), (t, -t)]
+    off = align([c[0] for c in chs], [c[1] for c in chs], FS, max_gap_s=0.08)
+    a = _aligner(n=2, max_gap_s=0.08)
+    t_s, x_s = _stream(chs, a, 0.04)
+    for tt, xx, st in ((off.t, off.X, off.stats), (t_s, x_s, a.stats)):
+        assert st.channels[0].gaps == 1 and st.channels[0].long_gaps == 0
+        assert st.channels[1].gaps == 0
+        assert_allclose(xx[:, 0], 3.0 * tt - 1.0, rtol=1e-12, atol=1e-12)
+        inside = (tt > tg[149]) & (tt < tg[150])
+        assert inside.sum() == 10
+    assert off.valid_mask.all()
+    assert a.stats.resets == 0
+
+
+def test_long_gap_resets_stream_and_is_not_bridged_offline():
+    t = np.arange(0, 4, 0.01) + 0.001
+    gap = (t > 1.5) & (t < 1.8)  # 0.3 s gap > max_gap 0.1 s
+    tg = t[~gap]
+    chs = [(tg, np.sin(tg)), (t, np.cos(t))]
+    off = align([c[0] for c in chs], [c[1] for c in chs], FS, max_gap_s=0.1)
+    inside = (off.t > tg[tg < 1.5][-1]) & (off.t < tg[tg > 1.8][0])
+    assert_array_equal(off.valid_mask, ~inside)
+    assert np.isnan(off.X[inside, 0]).all() and np.isfinite(off.X[inside, 1]).all()
+    assert off.stats.channels[0].long_gaps == 1 and off.stats.rows == (~inside).sum()
+
+    a = _aligner(n=2, max_latency_s=0.5)
+    t_s, x_s = _stream(chs, a, 0.02)
+    assert a.stats.resets == 1 and a.stats.channels[0].long_gaps == 1
+    ev = a.events()
+    resets = [e for e in ev if e.kind == 'reset']
+    assert len(resets) == 1 and 'gap of' in resets[0].reason and resets[0].channel == 0
+    assert [e.kind for e in ev].count('start') == 2
+    # never a row inside the gap, rows before and after on the same lattice and correct
+    in_gap = (t_s > tg[tg < 1.5][-1]) & (t_s < tg[tg > 1.8][0])
+    assert not in_gap.any()
+    assert_allclose(t_s * FS, np.round(t_s * FS), atol=1e-6)
+    assert_allclose(x_s[:, 0], np.sin(t_s), atol=1e-4)
+    assert_allclose(x_s[:, 1], np.cos(t_s), atol=1e-4)
+    assert t_s[-1] > 3.9
+
+
+def test_backwards_jump_resets_bag_loop():
+    t = np.arange(0, 2, 0.01)
+    loop = np.concatenate([t, t])  # a bag played twice: stamps jump back by 2 s
+    chs = [(loop, np.sin(loop)), (loop, np.cos(loop))]
+    a = _aligner(n=2)
+    rows = []
+    for i in range(loop.size):
+        a.push(0, loop[i], chs[0][1][i])
+        a.push(1, loop[i], chs[1][1][i])
+        rows.append(a.pop_ready(loop[i]))
+    t_s = np.concatenate([r[0] for r in rows])
+    x_s = np.concatenate([r[1] for r in rows])
+    assert a.stats.resets == 1
+    assert a.stats.channels[0].backwards == 1
+    reset = [e for e in a.events() if e.kind == 'reset'][0]
+    assert 'went back' in reset.reason and reset.channel == 0
+    grid = np.arange(0, 399) / FS  # 0 .. 1.99 s on each pass
+    assert_allclose(t_s, np.concatenate([grid, grid]), atol=1e-12)
+    assert_allclose(x_s[:, 0], np.sin(t_s), atol=2e-5)
+    off = align([c[0] for c in chs], [c[1] for c in chs], FS, max_gap_s=0.1)
+    assert off.stats.channels[0].backwards == 1
+
+
+# -- silent channels -----------------------------------------------------------------------
+def _silent_case(a, t_stop, t_resume, t_end=3.0):
+    """Channel 0 at 100 Hz throughout; channel 1 silent in (t_stop, t_resume)."""
+    rows = []
+    for ti in np.arange(0, t_end, 0.01) + 0.001:
+        a.push(0, ti, ti)
+        if not t_stop < ti < t_resume:
+            a.push(1, ti, 2 * ti)
+        rows.append(a.pop_ready(ti))
+    return np.concatenate([r[0] for r in rows]), np.concatenate([r[1] for r in rows])
+
+
+def test_silent_channel_stops_the_stream():
+    a = _aligner(n=2, max_latency_s=0.05, max_gap_s=0.5)
+    t_s, x_s = _silent_case(a, 1.0, 1.2)
+    ev = a.events()
+    silent = [e for e in ev if e.kind == 'silent']
+    assert silent and all(e.channel == 1 for e in silent)
+    assert a.stats.breaks == 1 and a.stats.resets == 1
+    assert 'sends again' in [e for e in ev if e.kind == 'reset'][0].reason
+    # no row between the last sample before the silence and the restart
+    assert not ((t_s > 0.991 + 1e-9) & (t_s < 1.201)).any()
+    assert_allclose(x_s, np.column_stack([t_s, 2 * t_s]), rtol=1e-12, atol=1e-12)
+    assert a.stats.channels[1].silent_rows == 0
+    assert a.stats.channels[0].discarded > 0
+    assert not a.broken and t_s[-1] > 2.9
+
+
+@pytest.mark.parametrize('policy', ['hold', 'zero'])
+def test_silent_channel_hold_or_zero(policy):
+    a = _aligner(n=2, max_latency_s=0.05, max_gap_s=0.5, on_silent=policy)
+    t_s, x_s = _silent_case(a, 1.0, 1.2)
+    assert a.stats.resets == 0 and a.stats.breaks == 0
+    assert_allclose(np.diff(t_s), 1 / FS, rtol=1e-6)  # no hole in the grid
+    assert_allclose(x_s[:, 0], t_s, rtol=1e-12, atol=1e-12)
+    filled = a.stats.channels[1].silent_rows
+    held = ~np.isclose(x_s[:, 1], 2 * t_s, rtol=1e-12, atol=1e-12)
+    assert held.sum() == filled > 0
+    expect = 2 * 0.991 if policy == 'hold' else 0.0
+    assert_allclose(x_s[held, 1], expect, rtol=1e-12)
+    assert (t_s[held] > 0.991).all() and (t_s[held] < 1.201).all()
+    kinds = [(e.kind, e.channel) for e in a.events()]
+    assert ('silent', 1) in kinds and ('recovered', 1) in kinds
+
+
+def test_channel_that_never_sends():
+    a = _aligner(n=2, max_latency_s=0.1)
+    for ti in np.arange(0, 20, 0.001):
+        a.push(0, ti, 1.0)
+        if int(ti * 1000) % 50 == 0:
+            t_s, _ = a.pop_ready(ti)
+            assert t_s.size == 0
+    ev = a.events()
+    assert [e.kind for e in ev] == ['waiting'] and ev[0].channel == 1
+    assert a.buffer_lengths()[0] <= 0.1 * 1000 + 2 and not a.started
+    assert a.silent_channels(20.0) == [1]
+    z = _aligner(n=2, max_latency_s=0.1, on_silent='zero')
+    rows = []
+    for ti in np.arange(0, 1, 0.01):
+        z.push(0, ti, 1.0)
+        rows.append(z.pop_ready(ti))
+    t_z = np.concatenate([r[0] for r in rows])
+    x_z = np.concatenate([r[1] for r in rows])
+    # starts once the latency has expired, then follows now - max_latency
+    assert t_z[0] == pytest.approx(0.0) and t_z[-1] == pytest.approx(0.89)
+    assert_allclose(np.diff(t_z), 1 / FS)
+    assert_allclose(x_z, np.column_stack([np.ones(t_z.size), np.zeros(t_z.size)]))
+    assert z.stats.channels[1].silent_rows == t_z.size
+
+
+# -- memory ----------------------------------------------------------------------------
+def test_buffers_bounded_by_latency_times_rate():
+    cap_expected = math.ceil(2 * 0.1 * 500.0) + 8
+    a = StreamAligner(2, FS, max_latency_s=0.1, max_gap_s=0.05, max_input_rate_hz=500.0)
+    assert a.buffer_cap == cap_expected
+    t = np.arange(0, 4, 0.002)
+    a.push_many(0, t, np.sin(t))  # nobody pops: hard cap
+    a.push_many(1, t, np.cos(t))
+    # before the start (channel 1 missing) channel 0 keeps only the latency window
+    assert a.buffer_lengths()[0] <= 0.1 * 500 + 2
+    assert a.buffer_lengths()[1] == a.buffer_cap
+    assert a.stats.channels[1].overflow == t.size - a.buffer_cap
+    b = StreamAligner(2, FS, max_latency_s=0.1, max_gap_s=0.05, max_input_rate_hz=500.0)
+    longest = 0
+    for i in range(0, t.size, 7):
+        b.push_many(0, t[i:i + 7], np.sin(t[i:i + 7]))
+        b.push_many(1, t[i:i + 7], np.cos(t[i:i + 7]))
+        b.pop_ready(t[min(i + 6, t.size - 1)])
+        longest = max(longest, *b.buffer_lengths())
+    assert longest <= 7 + 2  # one chunk plus the bracketing samples
+    assert b.stats.channels[0].overflow == 0
+    assert b.stats.rows == pytest.approx(4 * FS, abs=2)
+
+
+def test_event_list_is_bounded():
+    a = StreamAligner(1, 100.0, max_latency_s=0.1, max_gap_s=0.05, max_events=5)
+    for k in range(20):
+        a.reset(f'manual {k}')
+    ev = a.events()
+    assert len(ev) == 5 and ev[-1].reason == 'manual 19'
+    assert a.stats.events_dropped == 15 and a.stats.resets == 20
+    assert a.events() == []
+
+
+# -- arguments ---------------------------------------------------------------------------
+def test_invalid_arguments():
+    with pytest.raises(SignalError, match='on_silent'):
+        StreamAligner(2, 100.0, max_latency_s=0.1, max_gap_s=0.05, on_silent='ignore')
+    with pytest.raises(SignalError, match='fs'):
+        StreamAligner(2, 0.0, max_latency_s=0.1, max_gap_s=0.05)
+    with pytest.raises(SignalError, match='max_latency_s'):
+        StreamAligner(2, 100.0, max_latency_s=-1.0, max_gap_s=0.05)
+    a = StreamAligner(2, 100.0, max_latency_s=0.1, max_gap_s=0.05)
+    with pytest.raises(SignalError, match='out of range'):
+        a.push(2, 0.0, 1.0)
+    with pytest.raises(SignalError, match='stamps but'):
+        a.push_many(0, [0.0, 1.0], [1.0])
+    with pytest.raises(SignalError, match='do not overlap'):
+        align([[0.0, 1.0], [2.0, 3.0]], [[0, 1], [0, 1]], 10.0, max_gap_s=2.0)
+    with pytest.raises(SignalError, match='no finite'):
+        align([[np.nan]], [[1.0]], 10.0, max_gap_s=1.0)

@@ -1,0 +1,826 @@
+r"""
+Stamped samples of several channels placed on one uniform time grid.
+
+Inputs arrive as ``(stamp_s, value)`` samples, one stream per channel, at their
+own (jittered) rates. Both the streaming :class:`StreamAligner` (predictor node)
+and the offline :func:`align` (bag analyzer) resample them on the grid
+
+.. math:: t_k = t_0 + k / f_s, \qquad t_0 = \lceil t_{start} f_s \rceil / f_s,
+
+i.e. on the lattice of multiples of ``1/fs`` (s), starting at the first lattice
+point where every channel has data. A channel's value at ``t_k`` is the linear
+interpolation between its samples ``s_i <= t_k <= s_{i+1}``:
+
+.. math:: x(t_k) = v_i + (v_{i+1} - v_i) \frac{t_k - s_i}{s_{i+1} - s_i}.
+
+Bad input is counted per channel (:class:`ChannelStats`) and never enters the
+output: non-finite samples are dropped, duplicated stamps collapsed (first kept),
+out-of-order stamps sorted in. An inter-sample interval longer than
+``gap_factor`` times the channel's nominal (median) interval is a *gap*; gaps up
+to ``max_gap_s`` are bridged by the interpolation and counted, longer ones are
+never bridged (streaming: clean reset; offline: rows marked invalid).
+
+Times are in s, rates in Hz. Nothing here reads a clock: the caller passes
+``now_stamp_s``.
+"""
+
+from __future__ import annotations
+
+import copy
+import math
+from bisect import bisect_left, bisect_right
+from collections import deque
+from collections.abc import Sequence
+from dataclasses import asdict, dataclass, field
+
+import numpy as np
+from numpy.lib.stride_tricks import sliding_window_view
+
+from vibtx_ros.errors import SignalError
+
+__all__ = ['AlignEvent', 'AlignStats', 'Aligned', 'ChannelStats', 'ON_SILENT', 'StreamAligner',
+           'align']
+
+ON_SILENT = ('stop', 'hold', 'zero')
+GRID_TOL = 1e-6      # fraction of a grid period within which a stamp is "on" a grid point
+N_INTERVALS = 16     # intervals in the running median of the nominal sample interval
+MIN_INTERVALS = 4    # intervals needed before gaps are classified against the median
+
+
+def _median(x) -> float:
+    """Median of a short sequence (mean of the middle two for an even count)."""
+    v = sorted(x)
+    m = len(v) // 2
+    return float(v[m]) if len(v) % 2 else (v[m - 1] + v[m]) / 2
+
+
+def _ceil_index(t: float, fs: float) -> int:
+    """First grid index ``n`` with ``n / fs >= t`` (up to :data:`GRID_TOL`)."""
+    return int(math.ceil(t * fs - GRID_TOL))
+
+
+def _floor_index(t: float, fs: float) -> int:
+    """Last grid index ``n`` with ``n / fs <= t`` (up to :data:`GRID_TOL`)."""
+    return int(math.floor(t * fs + GRID_TOL))
+
+
+@dataclass
+class ChannelStats:
+    """
+    Counters of one input channel.
+
+    Attributes
+    ----------
+    received : int
+        Samples offered.
+    accepted : int
+        Samples kept for interpolation.
+    nonfinite : int
+        Dropped: NaN or infinite stamp or value.
+    late : int
+        Streaming: dropped, stamp at or before the last emitted grid row.
+    reordered : int
+        Stamps older than the previous one, sorted into place.
+    duplicates : int
+        Dropped: a sample with the same stamp was already kept.
+    overflow : int
+        Streaming: dropped because the buffer was at its hard cap.
+    discarded : int
+        Streaming: dropped while the stream was stopped by a silent channel.
+    gaps : int
+        Intervals longer than ``gap_factor`` nominal intervals but at most
+        ``max_gap_s``: bridged by interpolation.
+    long_gaps : int
+        Intervals longer than ``max_gap_s`` (streaming: reset; offline: rows invalid).
+    backwards : int
+        Stamps going back by more than ``max_latency_s`` (streaming: reset) or by
+        more than ``max_gap_s`` (offline: counted only).
+    silent_rows : int
+        Grid rows emitted with this channel filled by the ``on_silent`` policy.
+    nominal_interval_s : float
+        Median sample interval, s (``nan`` until known).
+    """
+
+    received: int = 0
+    accepted: int = 0
+    nonfinite: int = 0
+    late: int = 0
+    reordered: int = 0
+    duplicates: int = 0
+    overflow: int = 0
+    discarded: int = 0
+    gaps: int = 0
+    long_gaps: int = 0
+    backwards: int = 0
+    silent_rows: int = 0
+    nominal_interval_s: float = math.nan
+
+    @property
+    def dropped(self) -> int:
+        """Samples that did not enter the output, for any reason."""
+        return (self.nonfinite + self.late + self.duplicates + self.overflow
+                + self.discarded)
+
+
+@dataclass
+class AlignStats:
+    """
+    Counters of an alignment: per channel and for the stream.
+
+    Attributes
+    ----------
+    channels : list of ChannelStats
+        One entry per channel, in channel order.
+    rows : int
+        Grid rows emitted (offline: valid rows).
+    resets : int
+        Clean resets (buffers cleared, grid restarted).
+    breaks : int
+        Times a silent channel stopped the stream (``on_silent='stop'``).
+    events_dropped : int
+        Events discarded because the event list was full.
+    """
+
+    channels: list[ChannelStats] = field(default_factory=list)
+    rows: int = 0
+    resets: int = 0
+    breaks: int = 0
+    events_dropped: int = 0
+
+    def as_dict(self) -> dict:
+        """Return the counters as plain nested dicts and lists."""
+        return asdict(self)
+
+
+@dataclass(frozen=True)
+class AlignEvent:
+    """
+    Something the caller should know about the stream.
+
+    Attributes
+    ----------
+    kind : str
+        ``'start'`` (grid (re)started at ``stamp_s`` = t0), ``'reset'``,
+        ``'silent'`` (a channel lacked data when its latency expired),
+        ``'recovered'`` (a silent channel covers the grid again) or ``'waiting'``
+        (a channel never sent data; the stream cannot start).
+    stamp_s : float
+        Stamp the event refers to, s.
+    channel : int or None
+        Channel concerned, if one.
+    reason : str
+        Human-readable explanation.
+    """
+
+    kind: str
+    stamp_s: float
+    channel: int | None
+    reason: str
+
+    def __str__(self) -> str:
+        return f'{self.kind} at t={self.stamp_s:.6f} s: {self.reason}'
+
+
+@dataclass
+class Aligned:
+    """
+    Result of :func:`align`.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        Grid stamps, s, ``(k,)``.
+    X : numpy.ndarray
+        Channel values, ``(k, n_channels)``; ``nan`` where not valid.
+    valid_mask : numpy.ndarray of bool
+        ``(k,)``: every channel was interpolated without crossing a long gap.
+    channel_valid : numpy.ndarray of bool
+        ``(k, n_channels)``: the same per channel.
+    stats : AlignStats
+        Counters per channel.
+    fs : float
+        Grid rate, Hz.
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    valid_mask: np.ndarray
+    channel_valid: np.ndarray
+    stats: AlignStats
+    fs: float
+
+
+def _check_rate(fs: float) -> float:
+    fs = float(fs)
+    if not (math.isfinite(fs) and fs > 0):
+        raise SignalError(f'grid rate fs={fs!r} Hz must be positive and finite')
+    return fs
+
+
+def _check_positive(name: str, value: float, *, allow_zero: bool = False) -> float:
+    value = float(value)
+    ok = value >= 0 if allow_zero else value > 0
+    if not (math.isfinite(value) and ok):
+        bound = '>= 0' if allow_zero else '> 0'
+        raise SignalError(f'{name}={value!r} s must be finite and {bound}')
+    return value
+
+
+class StreamAligner:
+    """
+    Streaming alignment of stamped samples on a uniform grid.
+
+    Samples are pushed per channel as they arrive; :meth:`pop_ready` returns the
+    grid rows whose inputs are known. Row ``t_k`` is emitted once every channel
+    has a sample at or after ``t_k`` (then it is interpolated), or once
+    ``now_stamp_s - t_k >= max_latency_s`` while at least one channel has data past
+    it: the others are then *silent* and ``on_silent`` decides:
+
+    * ``'stop'`` (default): the row is not emitted and the stream is stopped
+      (:attr:`broken`) until the silent channel sends again, which resets it.
+      A row that silently ignores an input is never published.
+    * ``'hold'``: the silent channel holds its last value (0 if it never had one).
+    * ``'zero'``: the silent channel contributes 0.
+
+    Parameters
+    ----------
+    n_channels : int
+        Number of channels, indexed ``0 .. n_channels - 1``.
+    fs : float
+        Grid rate, Hz.
+    max_latency_s : float
+        Longest wait for a channel before it counts as silent, s. Also the
+        tolerated backwards step of a channel's stamps (larger steps reset).
+        Must exceed the slowest channel's sample interval plus transport delay.
+    max_gap_s : float
+        Longest gap bridged by interpolation, s; longer gaps reset the stream.
+    on_silent : {'stop', 'hold', 'zero'}
+        Policy for silent channels.
+    gap_factor : float
+        An interval longer than ``gap_factor`` times the running median interval
+        of the channel (last 16) is a gap. While the median is not known (fewer
+        than 4 intervals since a reset) only intervals longer than
+        ``max(max_gap_s, max_latency_s)`` count, as long gaps.
+    max_input_rate_hz : float
+        Highest expected rate of any channel, Hz; sets the buffer cap.
+    buffer_cap : int, optional
+        Hard cap on samples buffered per channel. Default
+        ``ceil(2 * max_latency_s * max_input_rate_hz) + 8``.
+    names : sequence of str, optional
+        Channel names used in event messages.
+    max_events : int
+        Events kept until :meth:`events` is called (older ones are dropped and
+        counted in ``stats.events_dropped``).
+
+    Notes
+    -----
+    Memory is bounded: each channel keeps only the samples from the one just
+    before the next grid row onwards (before the stream starts: the last
+    ``max_latency_s``), and never more than :attr:`buffer_cap`; samples beyond
+    the cap are dropped and counted (``overflow``).
+
+    A *clean reset* (on a long gap, a backwards jump larger than
+    ``max_latency_s`` or the return of a channel that stopped the stream) clears
+    every buffer and restarts the grid once all channels have data again; it is
+    counted in ``stats.resets`` and reported as an event with its reason. The
+    sample that caused it is kept as the first of the new stream.
+    """
+
+    def __init__(self, n_channels: int, fs: float, *, max_latency_s: float,
+                 max_gap_s: float, on_silent: str = 'stop', gap_factor: float = 1.5,
+                 max_input_rate_hz: float = 1000.0, buffer_cap: int | None = None,
+                 names: Sequence[str] | None = None, max_events: int = 256):
+        n = int(n_channels)
+        if n < 1:
+            raise SignalError(f'n_channels={n_channels!r} must be >= 1')
+        if on_silent not in ON_SILENT:
+            raise SignalError(f'on_silent={on_silent!r} must be one of {ON_SILENT}')
+        self.n_channels = n
+        self.fs = _check_rate(fs)
+        self.max_latency_s = _check_positive('max_latency_s', max_latency_s)
+        self.max_gap_s = _check_positive('max_gap_s', max_gap_s, allow_zero=True)
+        self.on_silent = on_silent
+        self.gap_factor = float(gap_factor)
+        if not self.gap_factor > 1.0:
+            raise SignalError(f'gap_factor={gap_factor!r} must be > 1')
+        rate = float(max_input_rate_hz)
+        if not (math.isfinite(rate) and rate > 0):
+            raise SignalError(f'max_input_rate_hz={max_input_rate_hz!r} must be positive')
+        if buffer_cap is None:
+            buffer_cap = math.ceil(2.0 * self.max_latency_s * rate) + 8
+        self.buffer_cap = int(buffer_cap)
+        if self.buffer_cap < 2:
+            raise SignalError(f'buffer_cap={buffer_cap!r} must be >= 2')
+        if names is None:
+            names = [f'channel {c}' for c in range(n)]
+        self.names = tuple(str(x) for x in names)
+        if len(self.names) != n:
+            raise SignalError(f'{len(self.names)} names given for {n} channels')
+        self._tol_s = GRID_TOL / self.fs
+        self._stats = AlignStats(channels=[ChannelStats() for _ in range(n)])
+        self._events: deque[AlignEvent] = deque(maxlen=int(max_events))
+        self._clear()
+
+    # -- state ------------------------------------------------------------------------
+    def _clear(self):
+        n = self.n_channels
+        self._s: list[list[float]] = [[] for _ in range(n)]
+        self._v: list[list[float]] = [[] for _ in range(n)]
+        self._seen: list[float | None] = [None] * n
+        self._intervals = [deque(maxlen=N_INTERVALS) for _ in range(n)]
+        self._nom: list[float | None] = [None] * n
+        self._n_next: int | None = None
+        self._n_last: int | None = None
+        self._broken = False
+        self._broken_by: set[int] = set()
+        self._silent = [False] * n
+        self._waiting_reported = False
+
+    def _event(self, kind: str, stamp: float, channel: int | None, reason: str):
+        if len(self._events) == self._events.maxlen:
+            self._stats.events_dropped += 1
+        self._events.append(AlignEvent(kind, float(stamp), channel, reason))
+
+    def reset(self, reason: str = 'reset requested', stamp_s: float = math.nan,
+              channel: int | None = None):
+        """
+        Clear every buffer and restart the grid (counted, reported as an event).
+
+        Parameters
+        ----------
+        reason : str
+            Why; stored in the ``'reset'`` event.
+        stamp_s : float
+            Stamp the reset refers to, s.
+        channel : int, optional
+            Channel that caused it.
+        """
+        self._clear()
+        self._stats.resets += 1
+        self._event('reset', stamp_s, channel, reason)
+
+    @property
+    def started(self) -> bool:
+        """Whether the grid has started (t0 chosen) since the last reset."""
+        return self._n_next is not None
+
+    @property
+    def broken(self) -> bool:
+        """Whether a silent channel has stopped the stream (``on_silent='stop'``)."""
+        return self._broken
+
+    @property
+    def next_stamp_s(self) -> float | None:
+        """Stamp of the next grid row to be emitted, s (None before the start)."""
+        return None if self._n_next is None else self._n_next / self.fs
+
+    @property
+    def stats(self) -> AlignStats:
+        """A snapshot of the counters."""
+        out = copy.deepcopy(self._stats)
+        for c, st in enumerate(out.channels):
+            nom = self._nominal(c)
+            st.nominal_interval_s = math.nan if nom is None else nom
+        return out
+
+    def events(self, clear: bool = True) -> list[AlignEvent]:
+        """
+        Return the events since the last call (oldest first).
+
+        Parameters
+        ----------
+        clear : bool
+            Empty the list after reading it.
+        """
+        out = list(self._events)
+        if clear:
+            self._events.clear()
+        return out
+
+    def buffer_lengths(self) -> list[int]:
+        """Return the number of samples buffered per channel."""
+        return [len(s) for s in self._s]
+
+    def silent_channels(self, now_stamp_s: float) -> list[int]:
+        """
+        Channels with no sample newer than ``now_stamp_s - max_latency_s``.
+
+        Parameters
+        ----------
+        now_stamp_s : float
+            Current time on the stamps' clock, s.
+        """
+        limit = float(now_stamp_s) - self.max_latency_s
+        return [c for c, s in enumerate(self._seen) if s is None or s < limit]
+
+    def _nominal(self, c: int) -> float | None:
+        return self._nom[c]
+
+    def _add_intervals(self, c: int, d) -> None:
+        iv = self._intervals[c]
+        iv.extend(d)
+        self._nom[c] = _median(iv) if len(iv) >= MIN_INTERVALS else None
+
+    def _channel(self, channel) -> int:
+        c = int(channel)
+        if not 0 <= c < self.n_channels:
+            raise SignalError(f'channel {channel!r} out of range 0..{self.n_channels - 1}')
+        return c
+
+    # -- input ------------------------------------------------------------------------
+    def _classify_interval(self, c: int, d: float) -> str:
+        """Return ``'ok'``, ``'gap'`` or ``'long'`` for an in-order interval ``d`` (s)."""
+        nom = self._nominal(c)
+        if nom is None:
+            return 'long' if d > max(self.max_gap_s, self.max_latency_s) else 'ok'
+        if d > self.gap_factor * nom:
+            return 'long' if d > self.max_gap_s else 'gap'
+        return 'ok'
+
+    def push(self, channel: int, stamp_s: float, value: float) -> None:
+        """
+        Add one sample.
+
+        Parameters
+        ----------
+        channel : int
+            Channel index.
+        stamp_s : float
+            Sample stamp, s.
+        value : float
+            Sample value (channel units).
+        """
+        c = self._channel(channel)
+        self._push(c, float(stamp_s), float(value))
+
+    def _push(self, c: int, t: float, v: float) -> None:
+        st = self._stats.channels[c]
+        st.received += 1
+        if not (math.isfinite(t) and math.isfinite(v)):
+            st.nonfinite += 1
+            return
+        name = self.names[c]
+        seen = self._seen[c]
+        if seen is not None and t < seen - self.max_latency_s:
+            st.backwards += 1
+            self.reset(f'{name}: stamp went back {seen - t:.6g} s (from {seen:.6f} to '
+                       f'{t:.6f} s), more than max_latency_s={self.max_latency_s:g}', t, c)
+            seen = None
+        elif seen is not None and t > seen and self._classify_interval(c, t - seen) == 'long':
+            st.long_gaps += 1
+            self.reset(f'{name}: gap of {t - seen:.6g} s (from {seen:.6f} to {t:.6f} s) '
+                       f'exceeds max_gap_s={self.max_gap_s:g}', t, c)
+            seen = None
+        elif self._broken and c in self._broken_by:
+            self.reset(f'{name}: sends again after going silent; stream restarted', t, c)
+            seen = None
+        if seen is None or t > seen:
+            if seen is not None:
+                if self._classify_interval(c, t - seen) == 'gap':
+                    st.gaps += 1
+                self._add_intervals(c, (t - seen,))
+            self._seen[c] = t
+        if self._n_last is not None and t <= self._n_last / self.fs + self._tol_s:
+            st.late += 1
+            return
+        if self._broken:
+            st.discarded += 1
+            return
+        s, vals = self._s[c], self._v[c]
+        if s and t <= s[-1]:
+            i = bisect_left(s, t)
+            if s[i] == t:
+                st.duplicates += 1
+                return
+        else:
+            i = len(s)
+        if len(s) >= self.buffer_cap:
+            self._prune(c)
+            i = bisect_left(s, t)
+            if len(s) >= self.buffer_cap:
+                st.overflow += 1
+                return
+        if i < len(s):
+            st.reordered += 1
+        s.insert(i, t)
+        vals.insert(i, v)
+        st.accepted += 1
+        if self._n_next is None and not all(self._s):
+            self._prune(c)
+
+    def push_many(self, channel: int, stamps_s, values) -> None:
+        """
+        Add many samples of one channel (same rules as :meth:`push`).
+
+        A chunk that is finite, strictly increasing, newer than everything seen
+        and free of long gaps is added in one vectorised step; anything else is
+        handled sample by sample.
+
+        Parameters
+        ----------
+        channel : int
+            Channel index.
+        stamps_s : array_like
+            Stamps, s, ``(m,)``.
+        values : array_like
+            Values, ``(m,)``.
+        """
+        c = self._channel(channel)
+        t = np.asarray(stamps_s, dtype=float).ravel()
+        v = np.asarray(values, dtype=float).ravel()
+        if t.shape != v.shape:
+            raise SignalError(f'push_many: {t.size} stamps but {v.size} values '
+                              f'for {self.names[c]}')
+        if t.size == 0:
+            return
+        if not self._push_fast(c, t, v):
+            for ti, vi in zip(t.tolist(), v.tolist(), strict=True):
+                self._push(c, ti, vi)
+
+    def _push_fast(self, c: int, t: np.ndarray, v: np.ndarray) -> bool:
+        """Vectorised push of a clean, in-order chunk; False if it is not one."""
+        if self._broken or (self._n_next is None and not all(
+                len(s) or k == c for k, s in enumerate(self._s))):
+            return False
+        if not (np.isfinite(t).all() and np.isfinite(v).all()):
+            return False
+        seen = self._seen[c]
+        d = np.diff(t) if seen is None else np.diff(t, prepend=seen)
+        if d.size and not (d > 0).all():
+            return False
+        if self._n_last is not None and t[0] <= self._n_last / self.fs + self._tol_s:
+            return False
+        # Classify every interval against the running median that push() would use.
+        iv = list(self._intervals[c])
+        allv = np.concatenate([iv, d])
+        kinds = np.zeros(d.size, dtype=int)   # 0 ok, 1 gap, 2 long
+        head = max(0, min(d.size, N_INTERVALS - len(iv)))
+        for j in range(head):
+            window = allv[:len(iv) + j][-N_INTERVALS:]
+            kinds[j] = self._kind(window, d[j])
+        if d.size > head:
+            win = sliding_window_view(allv, N_INTERVALS)[len(iv) + head - N_INTERVALS:-1]
+            nom = np.median(win, axis=1)
+            dd = d[head:]
+            over = dd > self.gap_factor * nom
+            kinds[head:] = np.where(over, np.where(dd > self.max_gap_s, 2, 1), 0)
+        if (kinds == 2).any():
+            return False
+        st = self._stats.channels[c]
+        st.received += t.size
+        st.gaps += int((kinds == 1).sum())
+        self._add_intervals(c, d.tolist())
+        self._seen[c] = float(t[-1])
+        s = self._s[c]
+        if len(s) + t.size > self.buffer_cap:
+            self._prune(c)
+        room = max(0, min(t.size, self.buffer_cap - len(s)))
+        st.overflow += t.size - room
+        st.accepted += room
+        s.extend(t[:room].tolist())
+        self._v[c].extend(v[:room].tolist())
+        return True
+
+    def _kind(self, window: np.ndarray, d: float) -> int:
+        if len(window) < MIN_INTERVALS:
+            return 2 if d > max(self.max_gap_s, self.max_latency_s) else 0
+        if d > self.gap_factor * _median(window):
+            return 2 if d > self.max_gap_s else 1
+        return 0
+
+    def _prune(self, c: int) -> None:
+        """Drop samples no future grid row needs."""
+        s = self._s[c]
+        if not s:
+            return
+        if self._n_next is None:
+            horizon = s[-1] - self.max_latency_s
+        else:
+            horizon = self._n_next / self.fs
+        k = bisect_right(s, horizon) - 1
+        if k > 0:
+            del s[:k]
+            del self._v[c][:k]
+
+    # -- output -----------------------------------------------------------------------
+    def _try_start(self, now: float) -> bool:
+        present = [c for c in range(self.n_channels) if self._s[c]]
+        if not present:
+            return False
+        t_start = max(self._s[c][0] for c in present)
+        if len(present) < self.n_channels:
+            if now - t_start < self.max_latency_s:
+                return False
+            missing = [c for c in range(self.n_channels) if not self._s[c]]
+            if self.on_silent == 'stop':
+                if not self._waiting_reported:
+                    for c in missing:
+                        self._event('waiting', t_start, c, f'{self.names[c]} has sent no data '
+                                    f'within max_latency_s={self.max_latency_s:g}; waiting '
+                                    "(on_silent='stop')")
+                    self._waiting_reported = True
+                return False
+        self._n_next = _ceil_index(t_start, self.fs)
+        self._event('start', self._n_next / self.fs, None,
+                    f'grid started at t0={self._n_next / self.fs:.6f} s, fs={self.fs:g} Hz')
+        for c in range(self.n_channels):
+            self._prune(c)
+        return True
+
+    def _fill(self, c: int) -> float:
+        if self.on_silent == 'hold' and self._v[c]:
+            return self._v[c][-1]
+        return 0.0
+
+    def pop_ready(self, now_stamp_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Return the grid rows that can be emitted now.
+
+        Parameters
+        ----------
+        now_stamp_s : float
+            Current time on the stamps' clock, s (decides when latency expires).
+
+        Returns
+        -------
+        t_grid : numpy.ndarray
+            Row stamps, s, ``(k,)``, increasing, continuing the previous call.
+        X : numpy.ndarray
+            Values, ``(k, n_channels)``, all finite.
+        """
+        now = float(now_stamp_s)
+        empty = (np.zeros(0), np.zeros((0, self.n_channels)))
+        if math.isnan(now):
+            raise SignalError('pop_ready: now_stamp_s is NaN')
+        if self._broken or (self._n_next is None and not self._try_start(now)):
+            return empty
+        fs = self.fs
+        n0 = self._n_next
+        n_cov = [_floor_index(s[-1], fs) if s else None for s in self._s]
+        known = [n for n in n_cov if n is not None]
+        n_all = min(n_cov) if len(known) == self.n_channels else n0 - 1
+        n_end = max(n0 - 1, n_all)
+        if math.isfinite(now):
+            n_lat = _floor_index(now - self.max_latency_s, fs)
+        else:
+            n_lat = n0 - 1 if now < 0 else max(known, default=n0 - 1)
+        n_force = min(n_lat, max(known)) if known else n0 - 1
+        if n_force > n_end:
+            silent = [c for c in range(self.n_channels)
+                      if n_cov[c] is None or n_cov[c] <= n_end]
+            if self.on_silent == 'stop':
+                t_row = (n_end + 1) / fs
+                self._broken = True
+                self._broken_by = set(silent)
+                self._stats.breaks += 1
+                for c in silent:
+                    self._event('silent', t_row, c, f'{self.names[c]} has no data for grid '
+                                f'row t={t_row:.6f} s after max_latency_s='
+                                f'{self.max_latency_s:g}; stream stopped '
+                                "(on_silent='stop')")
+            else:
+                n_end = n_force
+        if n_end < n0:
+            return empty
+        idx = np.arange(n0, n_end + 1)
+        t = idx / fs
+        X = np.empty((t.size, self.n_channels))
+        for c in range(self.n_channels):
+            s = np.asarray(self._s[c])
+            col = np.interp(t, s, self._v[c]) if s.size else np.zeros(t.size)
+            fill = idx > n_cov[c] if n_cov[c] is not None else np.ones(t.size, bool)
+            if s.size:
+                fill |= t < s[0] - self._tol_s   # channel joined after the start
+            if fill.any():
+                col[fill] = self._fill(c)
+                self._stats.channels[c].silent_rows += int(fill.sum())
+                if not self._silent[c]:
+                    self._silent[c] = True
+                    t_row = float(t[np.argmax(fill)])
+                    self._event('silent', t_row, c, f'{self.names[c]} has no data for grid '
+                                f'row t={t_row:.6f} s after max_latency_s='
+                                f'{self.max_latency_s:g}; filled '
+                                f'(on_silent={self.on_silent!r})')
+            if self._silent[c] and not fill[-1]:
+                self._silent[c] = False
+                self._event('recovered', float(t[-1]), c, f'{self.names[c]} covers the grid '
+                            'again')
+            X[:, c] = col
+        self._n_last = n_end
+        self._n_next = n_end + 1
+        self._stats.rows += t.size
+        for c in range(self.n_channels):
+            self._prune(c)
+        return t, X
+
+
+# -- offline ----------------------------------------------------------------------------
+def _clean_channel(stamps, values, max_gap_s: float, gap_factor: float, c: int):
+    """Finite, sorted, de-duplicated samples of one channel, with their counters."""
+    t = np.asarray(stamps, dtype=float).ravel()
+    v = np.asarray(values, dtype=float).ravel()
+    if t.shape != v.shape:
+        raise SignalError(f'align: channel {c} has {t.size} stamps but {v.size} values')
+    st = ChannelStats(received=t.size)
+    ok = np.isfinite(t) & np.isfinite(v)
+    st.nonfinite = int((~ok).sum())
+    t, v = t[ok], v[ok]
+    step = np.diff(t)
+    st.reordered = int(((step < 0) & (step >= -max_gap_s)).sum())
+    st.backwards = int((step < -max_gap_s).sum())
+    order = np.argsort(t, kind='stable')
+    t, v = t[order], v[order]
+    keep = np.ones(t.size, bool)
+    keep[1:] = np.diff(t) > 0
+    st.duplicates = int((~keep).sum())
+    t, v = t[keep], v[keep]
+    st.accepted = t.size
+    if t.size == 0:
+        raise SignalError(f'align: channel {c} has no finite samples')
+    d = np.diff(t)
+    if d.size:
+        nom = float(np.median(d))
+        st.nominal_interval_s = nom
+        over = d > gap_factor * nom
+        st.gaps = int((over & (d <= max_gap_s)).sum())
+        st.long_gaps = int((over & (d > max_gap_s)).sum())
+    return t, v, st
+
+
+def _interp_valid(t: np.ndarray, s: np.ndarray, v: np.ndarray, max_gap_s: float,
+                  gap_factor: float, nominal: float, tol_s: float):
+    """Interpolate at ``t``; valid where no long gap is crossed."""
+    x = np.interp(t, s, v)
+    if s.size == 1:
+        return x, np.abs(t - s[0]) <= tol_s
+    i = np.clip(np.searchsorted(s, t, side='right') - 1, 0, s.size - 2)
+    d = s[i + 1] - s[i]
+    on = (np.abs(t - s[i]) <= tol_s) | (np.abs(t - s[i + 1]) <= tol_s)
+    long_gap = (d > max_gap_s) & (d > gap_factor * nominal)
+    inside = (t >= s[0] - tol_s) & (t <= s[-1] + tol_s)
+    return x, inside & (on | ~long_gap)
+
+
+def align(stamps_list: Sequence, values_list: Sequence, fs: float, *, max_gap_s: float,
+          gap_factor: float = 1.5) -> Aligned:
+    """
+    Align recorded channels on one uniform grid (offline).
+
+    Uses the rules of :class:`StreamAligner` on a whole recording: non-finite
+    samples dropped, stamps sorted (steps back counted as ``reordered``, or as
+    ``backwards`` beyond ``max_gap_s``: split recordings with clock resets first),
+    duplicated stamps collapsed (first kept), linear interpolation on
+    ``t_k = n_k / fs`` from the first lattice point where all channels have data
+    to the last one where all still have. Gaps longer than ``gap_factor`` times
+    the channel's median interval and longer than ``max_gap_s`` are not bridged:
+    rows inside them are invalid (``nan``). For clean input the rows equal those
+    the streaming aligner emits.
+
+    Parameters
+    ----------
+    stamps_list : sequence of array_like
+        Per channel, sample stamps, s.
+    values_list : sequence of array_like
+        Per channel, sample values.
+    fs : float
+        Grid rate, Hz.
+    max_gap_s : float
+        Longest gap bridged by interpolation, s.
+    gap_factor : float
+        Gap threshold in median sample intervals.
+
+    Returns
+    -------
+    Aligned
+        Grid, values, validity and counters.
+
+    Raises
+    ------
+    SignalError
+        On mismatched lengths, an empty channel or channels that never overlap.
+    """
+    fs = _check_rate(fs)
+    max_gap_s = _check_positive('max_gap_s', max_gap_s, allow_zero=True)
+    if len(stamps_list) != len(values_list) or len(stamps_list) == 0:
+        raise SignalError(f'align: {len(stamps_list)} stamp arrays and {len(values_list)} '
+                          'value arrays; need the same, non-zero number')
+    chans = [_clean_channel(s, v, max_gap_s, gap_factor, c)
+             for c, (s, v) in enumerate(zip(stamps_list, values_list, strict=True))]
+    n0 = max(_ceil_index(s[0], fs) for s, _, _ in chans)
+    n1 = min(_floor_index(s[-1], fs) for s, _, _ in chans)
+    stats = AlignStats(channels=[st for _, _, st in chans])
+    if n1 < n0:
+        spans = ', '.join(f'{c}: {s[0]:.6f}..{s[-1]:.6f} s' for c, (s, _, _) in
+                          enumerate(chans))
+        raise SignalError(f'align: channels do not overlap in time ({spans})')
+    t = np.arange(n0, n1 + 1) / fs
+    X = np.empty((t.size, len(chans)))
+    ok = np.empty((t.size, len(chans)), bool)
+    for c, (s, v, st) in enumerate(chans):
+        nominal = st.nominal_interval_s if s.size > 1 else math.inf
+        X[:, c], ok[:, c] = _interp_valid(t, s, v, max_gap_s, gap_factor, nominal,
+                                          GRID_TOL / fs)
+    X[~ok] = np.nan
+    valid = ok.all(axis=1)
+    stats.rows = int(valid.sum())
+    return Aligned(t=t, X=X, valid_mask=valid, channel_valid=ok, stats=stats, fs=fs)
