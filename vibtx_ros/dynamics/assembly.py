@@ -216,19 +216,17 @@ class FEModel:
         for k in range(1, int(n_elem)):
             names.append(self.add_node(f'{prefix}{k}', x1 + (x2 - x1) * k / n_elem))
         names.append(n2)
-        for a, b in zip(names[:-1], names[1:], strict=True):
-            self._add_element(a, b, section, ref)
-        return names
-
-    def _add_element(self, a: str, b: str, section: dict, ref) -> None:
-        xa, xb = self._nodes[a], self._nodes[b]
+        # equal, parallel elements: one element matrix serves them all
+        xa, xb = x1, x1 + (x2 - x1) / n_elem
         if self.planar:
             K, M = planar_beam_matrices(xa, xb, section)
         else:
             K, M = beam_matrices(xa, xb, section, ref)
-        idx = np.concatenate([self.node_dofs(a), self.node_dofs(b)])
+        ends = np.array([self.node_dofs(nd) for nd in names])
+        idx = np.hstack([ends[:-1], ends[1:]])
         self._blocks['K'].append((idx, K))
         self._blocks['M'].append((idx, M))
+        return names
 
     def add_rigid_body(self, node: str, mass: float, inertia,
                        offset: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
@@ -417,7 +415,10 @@ class FEModel:
         mats = {key: self._assemble(key, n_all) for key in ('M', 'C', 'K')}
         mats['C'] = mats['C'] + self.alpha * mats['M'] + self.beta * mats['K']
         T, kept = self._transformation(n_all)
-        red = {key: (T.T @ a @ T).tocsr() for key, a in mats.items()}
+        if T.shape[0] == T.shape[1]:
+            red = mats
+        else:
+            red = {key: (T.T @ a @ T).tocsr() for key, a in mats.items()}
         if prune:
             used = np.flatnonzero(np.asarray(abs(red['M']).sum(1) + abs(red['C']).sum(1)
                                              + abs(red['K']).sum(1)).ravel() > 0)
@@ -434,13 +435,18 @@ class FEModel:
                             red['M'], red['C'], red['K'], meta)
 
     def _assemble(self, key: str, n: int) -> sp.csr_matrix:
-        blocks = self._blocks[key]
-        if not blocks:
+        """Sum the element blocks: each entry is (indices (k, d), matrix (d, d) or (k, d, d))."""
+        rows, cols, vals = [], [], []
+        for idx, blk in self._blocks[key]:
+            idx = np.atleast_2d(idx)
+            d = idx.shape[1]
+            rows.append(np.repeat(idx, d, axis=1).ravel())
+            cols.append(np.tile(idx, (1, d)).ravel())
+            vals.append(np.broadcast_to(np.reshape(blk, (-1, d * d)), (len(idx), d * d)).ravel())
+        if not rows:
             return sp.csr_matrix((n, n))
-        rows = np.concatenate([np.repeat(i, len(i)) for i, _ in blocks])
-        cols = np.concatenate([np.tile(i, len(i)) for i, _ in blocks])
-        vals = np.concatenate([b.ravel() for _, b in blocks])
-        return sp.coo_matrix((vals, (rows, cols)), shape=(n, n)).tocsr()
+        return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                             shape=(n, n)).tocsr()
 
     def _transformation(self, n_all: int) -> tuple[sp.csr_matrix, np.ndarray]:
         """Return ``T`` (n_all x n_kept) with ``u_all = T u_kept`` and the kept indices."""
@@ -448,18 +454,22 @@ class FEModel:
         if bad:
             raise ModelError(f'constrained (slave) DoFs {[self._dof_label(i) for i in bad]} '
                              f'cannot be grounded; ground their master DoFs')
-        kept = np.array([i for i in range(n_all)
-                         if i not in self._dependent and i not in self._fixed], dtype=int)
-        col = {int(i): c for c, i in enumerate(kept)}
-        rows, cols, vals = list(kept), list(range(len(kept))), [1.0] * len(kept)
+        free = np.ones(n_all, dtype=bool)
+        free[list(self._dependent)] = False
+        free[list(self._fixed)] = False
+        kept = np.flatnonzero(free)
+        if len(kept) == n_all:
+            return sp.identity(n_all, format='csr'), kept
+        col = dict(zip(kept.tolist(), range(len(kept)), strict=True))
+        rows, cols, vals = [kept], [np.arange(len(kept))], [np.ones(len(kept))]
         memo: dict[int, dict[int, float]] = {}
         for s in self._dependent:
-            for m, coef in self._resolve(s, memo, ()).items():
-                if m in col:
-                    rows.append(s)
-                    cols.append(col[m])
-                    vals.append(coef)
-        T = sp.coo_matrix((vals, (rows, cols)), shape=(n_all, len(kept))).tocsr()
+            terms = [(col[m], c) for m, c in self._resolve(s, memo, ()).items() if m in col]
+            rows.append(np.full(len(terms), s))
+            cols.append(np.array([t[0] for t in terms], dtype=int))
+            vals.append(np.array([t[1] for t in terms], dtype=float))
+        T = sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),
+                          shape=(n_all, len(kept))).tocsr()
         return T, kept
 
     def _resolve(self, i: int, memo: dict, stack: tuple) -> dict[int, float]:
