@@ -36,8 +36,8 @@ def share_dirs() -> list[Path]:
             PackageNotFoundError, get_package_share_directory)
         try:
             dirs.append(Path(get_package_share_directory(PACKAGE)))
-        except PackageNotFoundError:
-            pass
+        except (PackageNotFoundError, OSError, ValueError):
+            pass  # not in the ament index, or no AMENT_PREFIX_PATH (plain pip install)
     except ImportError:
         pass
     dirs.append(Path(sys.prefix) / 'share' / PACKAGE)
