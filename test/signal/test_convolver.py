@@ -1,0 +1,149 @@
+"""StreamingConvolver (UPOLS) against numpy.convolve of the whole signal, in any chunking."""
+
+import numpy as np
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from vibtx_ros.errors import SignalError
+from vibtx_ros.signal import convolver as convolver_mod
+from vibtx_ros.signal.convolver import StreamingConvolver
+
+RTOL = 1e-9
+
+
+def reference(x, h):
+    """Sum over channels of numpy.convolve, first len(x) samples."""
+    x = np.asarray(x, dtype=float).reshape(len(x), -1)
+    h = np.asarray(h, dtype=float).reshape(len(h), -1)
+    return sum(np.convolve(x[:, c], h[:, c])[:len(x)] for c in range(x.shape[1]))
+
+
+def run_chunks(conv, x, sizes):
+    out, i = [], 0
+    for s in sizes:
+        out.append(conv.process(x[i:i + s]))
+        i += s
+    if i < len(x):
+        out.append(conv.process(x[i:]))
+    return np.concatenate(out)
+
+
+def assert_matches(y, ref):
+    assert y.ndim == 1
+    scale = np.abs(ref).max()
+    np.testing.assert_allclose(y, ref[:y.size], rtol=0, atol=RTOL * scale)
+
+
+@pytest.mark.parametrize('n_taps, block, n_ch', [
+    (1, 1, 1), (7, 1, 2), (100, 16, 1), (256, 256, 1), (257, 256, 2), (1000, 64, 3),
+    (3000, 256, 2), (4096, 16, 2), (9000, 128, 1),   # 4096/16 single call: FFT-over-blocks
+])
+@pytest.mark.parametrize('chunking', ['block', 'single_call', 'random', 'samples'])
+def test_equals_numpy_convolve(n_taps, block, n_ch, chunking):
+    rng = np.random.default_rng(n_taps * 31 + block)
+    # Long enough to fill the FDL; shorter where numpy.convolve or per-sample calls are slow.
+    n = 1500 if chunking == 'samples' or block < 8 else min(12_000, 6_000_000 // n_taps + 2000)
+    x = rng.standard_normal((n, n_ch))
+    h = rng.standard_normal((n_taps, n_ch)) * np.exp(-np.arange(n_taps) / (n_taps / 4))[:, None]
+    conv = StreamingConvolver(h, block)
+    if chunking == 'block':
+        sizes = [block] * (n // block)
+    elif chunking == 'single_call':
+        sizes = [n]
+    elif chunking == 'random':
+        sizes = rng.integers(0, 3 * block + 40, size=n).tolist()
+    else:
+        sizes = [1] * n
+    y = run_chunks(conv, x, sizes)
+    assert y.size == (n // block) * block == conv.n_out
+    assert conv.n_in == n and conv.pending == n % block
+    assert_matches(y, reference(x, h))
+
+
+@settings(max_examples=60, deadline=None)
+@given(n_taps=st.integers(1, 700), block=st.sampled_from([1, 3, 16, 64, 100]),
+       n_ch=st.integers(1, 3),
+       sizes=st.lists(st.integers(0, 400), min_size=1, max_size=25), seed=st.integers(0, 99))
+def test_any_chunking_equals_numpy_convolve(n_taps, block, n_ch, sizes, seed):
+    rng = np.random.default_rng(seed)
+    n = sum(sizes)
+    x = rng.standard_normal((n, n_ch))
+    h = rng.standard_normal((n_taps, n_ch))
+    conv = StreamingConvolver(h, block)
+    y = np.concatenate([np.zeros(0)] + [conv.process(x[i - s:i])
+                                        for i, s in zip(np.cumsum(sizes), sizes, strict=True)])
+    assert y.size == (n // block) * block
+    if n:
+        assert_matches(y, reference(x, h))
+
+
+def test_batched_steps_capped_in_memory(monkeypatch):
+    monkeypatch.setattr(convolver_mod, '_MAX_BATCH_VALUES', 200)   # a few blocks per step
+    rng = np.random.default_rng(5)
+    x = rng.standard_normal((5000, 2))
+    h = rng.standard_normal((900, 2))
+    y = StreamingConvolver(h, 16).process(x)
+    assert_matches(y, reference(x, h))
+
+
+def test_one_dimensional_h_and_x():
+    rng = np.random.default_rng(1)
+    h = rng.standard_normal(50)
+    x = rng.standard_normal(1000)
+    conv = StreamingConvolver(h, 8)
+    assert conv.n_channels == 1 and conv.n_taps == 50 and conv.n_partitions == 7
+    y = run_chunks(conv, x, [5] * 200)
+    assert_matches(y, np.convolve(x, h)[:1000])
+    y2 = StreamingConvolver(h[:, None], 8).process(x[:, None])
+    np.testing.assert_array_equal(y2, y)
+
+
+def test_latency_and_output_count():
+    conv = StreamingConvolver(np.ones(10), block=32)
+    assert conv.latency == 31 and conv.block == 32
+    assert conv.process(np.ones(31)).size == 0          # y[0..31] waits for x[31]
+    assert conv.pending == 31
+    y = conv.process(np.ones(1))
+    assert y.size == 32
+    np.testing.assert_allclose(y, np.minimum(np.arange(1, 33), 10))
+
+
+def test_reset_restarts_from_rest():
+    rng = np.random.default_rng(2)
+    h = rng.standard_normal((300, 2))
+    x = rng.standard_normal((2000, 2))
+    conv = StreamingConvolver(h, 64)
+    first = conv.process(x)
+    conv.process(rng.standard_normal((77, 2)))
+    conv.reset()
+    assert conv.n_in == conv.n_out == conv.pending == 0
+    np.testing.assert_array_equal(conv.process(x), first)
+
+
+def test_bad_input_leaves_state_unchanged():
+    rng = np.random.default_rng(3)
+    h = rng.standard_normal((100, 2))
+    x = rng.standard_normal((1000, 2))
+    conv = StreamingConvolver(h, 16)
+    part = [conv.process(x[:500])]
+    bad = x[500:520].copy()
+    bad[3, 1] = np.nan
+    with pytest.raises(SignalError, match='non-finite'):
+        conv.process(bad)
+    with pytest.raises(SignalError, match=r'expected \(n, 2\)'):
+        conv.process(x[500:520, :1])
+    part.append(conv.process(x[500:]))
+    assert_matches(np.concatenate(part), reference(x, h))
+
+
+@pytest.mark.parametrize('h, block, match', [
+    (np.ones((0, 2)), 16, 'n_taps'),
+    (np.ones((4, 2, 2)), 16, 'shape'),
+    (np.array([1.0, np.inf]), 16, 'non-finite'),
+    (np.ones(4), 0, 'block=0'),
+    (np.ones(4), 2.5, 'block=2.5'),
+])
+def test_bad_construction(h, block, match):
+    with pytest.raises(SignalError, match=match):
+        StreamingConvolver(h, block)
