@@ -13,6 +13,7 @@ from collections.abc import Callable
 
 import rclpy
 from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
+from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
@@ -190,7 +191,7 @@ def spin_node(factory: Callable[[], Node], args=None, *, events_executor: bool =
         code = int(getattr(node, 'exit_code', None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass
-    except (VibtxError, ValueError) as exc:
+    except (VibtxError, ValueError, ParameterException) as exc:
         # Bad config or parameters: one clear line, no traceback, non-zero exit.
         name = getattr(factory, '__name__', 'node')
         print(f'[{name}] error: {exc}', file=sys.stderr, flush=True)

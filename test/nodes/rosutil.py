@@ -1,0 +1,120 @@
+"""
+Test-side ROS helpers: a probe node in the test process that talks to real node processes.
+
+No mocks: the node under test is a separate process started from its installed
+executable; this probe publishes inputs and listens over Fast DDS on loopback.
+"""
+
+import time
+
+import numpy as np
+import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
+from geometry_msgs.msg import WrenchStamped
+from rclpy.qos import qos_profile_sensor_data
+from sensor_msgs.msg import Imu
+
+from conftest import executable, wait_for
+from vibtx_ros.nodes.common import RELIABLE_QOS, s_to_stamp
+
+
+class Probe:
+    """A node in the test process with publishers for the inputs and output listeners."""
+
+    def __init__(self, name='probe'):
+        self.context = rclpy.context.Context()
+        rclpy.init(context=self.context)
+        self.node = rclpy.create_node(name, context=self.context)
+        self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
+        self.executor.add_node(self.node)
+        self.pubs = {}
+        self.seat = []        # (stamp_s, value)
+        self.diagnostics = []  # DiagnosticArray messages
+        self.node.create_subscription(Imu, 'seat/accel_predicted', self._on_seat, RELIABLE_QOS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics',
+                                      self.diagnostics.append, RELIABLE_QOS)
+
+    def _on_seat(self, msg):
+        st = msg.header.stamp
+        self.seat.append((st.sec + 1e-9 * st.nanosec, msg.linear_acceleration.z))
+
+    def publisher(self, topic, cls=Imu):
+        key = (topic, cls)
+        if key not in self.pubs:
+            self.pubs[key] = self.node.create_publisher(cls, topic, qos_profile_sensor_data)
+        return self.pubs[key]
+
+    def spin(self, seconds=0.0):
+        end = time.monotonic() + seconds
+        while True:
+            self.executor.spin_once(timeout_sec=0.0)
+            if time.monotonic() >= end:
+                break
+            time.sleep(0.001)
+
+    def spin_until(self, pred, timeout):
+        end = time.monotonic() + timeout
+        while time.monotonic() < end:
+            self.executor.spin_once(timeout_sec=0.02)
+            if pred():
+                return True
+        return bool(pred())
+
+    def wait_matched(self, topics, timeout=30.0):
+        """Wait until every input publisher and the seat listener see the node."""
+        pubs = [self.publisher(t, c) for t, c in topics]
+
+        def ready():
+            return (all(p.get_subscription_count() > 0 for p in pubs)
+                    and self.node.count_publishers('seat/accel_predicted') > 0)
+        return self.spin_until(ready, timeout)
+
+    def send(self, topic, stamp_s, value, cls=Imu):
+        """Publish one input sample (Imu: linear_acceleration.z; Wrench: force.z)."""
+        msg = cls()
+        s_to_stamp(stamp_s, msg.header.stamp)
+        if cls is Imu:
+            msg.linear_acceleration.z = float(value)
+        else:
+            fz, fx, my = (value if np.ndim(value) else (value, 0.0, 0.0))
+            msg.wrench.force.z, msg.wrench.force.x, msg.wrench.torque.y = fz, fx, my
+        self.publisher(topic, cls).publish(msg)
+
+    def stream(self, series, rate_msgs_per_s=4000.0):
+        """
+        Publish several topics interleaved in stamp order, paced, spinning between.
+
+        ``series`` maps topic -> (cls, stamps, values).
+        """
+        events = []
+        for topic, (cls, stamps, values) in series.items():
+            for i, t in enumerate(stamps):
+                events.append((t, topic, cls, values[i]))
+        events.sort(key=lambda e: e[0])
+        t0 = time.monotonic()
+        for i, (t, topic, cls, v) in enumerate(events):
+            self.send(topic, t, v, cls)
+            if i % 50 == 49:
+                lag = t0 + (i + 1) / rate_msgs_per_s - time.monotonic()
+                self.spin(max(lag, 0.0))
+
+    def diag_status(self, name_part):
+        """Return the latest diagnostic status whose name contains ``name_part``."""
+        for arr in reversed(self.diagnostics):
+            for st in arr.status:
+                if name_part in st.name:
+                    return st
+        return None
+
+    def close(self):
+        self.node.destroy_node()
+        self.executor.shutdown()
+        rclpy.try_shutdown(context=self.context)
+
+
+def start_predictor(procs, *ros_args):
+    """Start the installed seat_predictor executable with ``--ros-args`` ``ros_args``."""
+    return procs.start([executable('seat_predictor'), '--ros-args', *ros_args])
+
+
+__all__ = ['Probe', 'WrenchStamped', 'Imu', 'start_predictor', 'wait_for']

@@ -1,0 +1,195 @@
+"""
+seat_predictor as a real process: parameters, bad input, bounded memory.
+
+Each test starts the installed executable (what ``ros2 run vibtx_ros
+seat_predictor`` runs) and talks to it over DDS from a probe node.
+"""
+
+import math
+import time
+
+import numpy as np
+import pytest
+from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
+from rcl_interfaces.srv import GetParameters, SetParameters
+from std_msgs.msg import String
+
+from conftest import REPO
+from rosutil import Imu, Probe, start_predictor
+
+pytestmark = pytest.mark.ros
+
+TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', 'sample_rate:=200.0']
+TOPICS = [('front_wheel/accel', Imu), ('rear_wheel/accel', Imu)]
+
+
+@pytest.fixture
+def probe():
+    p = Probe()
+    try:
+        yield p
+    finally:
+        p.close()
+
+
+def _call(probe, srv, name, request, timeout=20.0):
+    cli = probe.node.create_client(srv, f'/seat_predictor/{name}')
+    assert cli.wait_for_service(timeout_sec=timeout), f'/seat_predictor/{name} not up'
+    fut = cli.call_async(request)
+    probe.spin_until(fut.done, timeout)
+    return fut.result()
+
+
+def _get(probe, *names):
+    res = _call(probe, GetParameters, 'get_parameters', GetParameters.Request(names=names))
+    return [v for v in res.values]
+
+
+def _set(probe, name, value):
+    if isinstance(value, float):
+        pv = ParameterValue(type=ParameterType.PARAMETER_DOUBLE, double_value=value)
+    elif isinstance(value, int):
+        pv = ParameterValue(type=ParameterType.PARAMETER_INTEGER, integer_value=value)
+    else:
+        pv = ParameterValue(type=ParameterType.PARAMETER_STRING, string_value=value)
+    res = _call(probe, SetParameters, 'set_parameters',
+                SetParameters.Request(parameters=[Parameter(name=name, value=pv)]))
+    return res.results[0]
+
+
+def test_params_file_and_ros_args(procs, probe):
+    """--params-file values apply; -p given after it overrides."""
+    p = start_predictor(procs, '--params-file', REPO / 'config' / 'seat_predictor.yaml',
+                        '-p', 'model_config:=tractor.yaml', '-p', 'block_size:=16')
+    model, block, latency = _get(probe, 'model_config', 'block_size', 'max_latency')
+    assert model.string_value == 'tractor.yaml'
+    assert block.integer_value == 16
+    assert latency.double_value == 0.25  # from the file
+    assert p.poll() is None, procs.stop(p)
+
+
+@pytest.mark.parametrize('arg, name', [('on_silent:=banana', 'on_silent'),
+                                       ('sample_rate:=5.0', 'sample_rate'),
+                                       ('model_config:=no_such_model.yaml', 'no_such_model')])
+def test_invalid_start_parameter_is_named(procs, arg, name):
+    p = start_predictor(procs, '-p', arg)
+    out = p.communicate(timeout=60)[0]
+    assert p.returncode != 0
+    assert name in out, out
+    assert 'Traceback' not in out, out
+
+
+def test_runtime_changes_validated(procs, probe):
+    start_predictor(procs, *TRACTOR)
+    bad = _set(probe, 'max_gap', 5.0)  # larger than max_latency
+    assert not bad.successful and 'max_gap' in bad.reason
+    structural = _set(probe, 'block_size', 64)
+    assert not structural.successful and 'block_size' in structural.reason
+    rng = _set(probe, 'max_latency', -1.0)
+    assert not rng.successful
+    ok = _set(probe, 'max_latency', 0.5)
+    assert ok.successful, ok.reason
+    assert _get(probe, 'max_latency')[0].double_value == 0.5
+
+
+def _sine_inputs(t):
+    return {'front_wheel/accel': (Imu, t, np.sin(2 * np.pi * 1.5 * t)),
+            'rear_wheel/accel': (Imu, t, np.sin(2 * np.pi * 1.5 * (t - 0.5)))}
+
+
+def test_bad_inputs_counted_and_never_published(procs, probe):
+    """NaN dropped and counted, reordering within the window, backwards jump resets."""
+    p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
+    assert probe.wait_matched(TOPICS), procs.stop(p)
+    fs = 200.0
+    t = 100.0 + np.arange(int(6 * fs)) / fs
+    series = _sine_inputs(t)
+    _, tf, vf = series['front_wheel/accel']
+    vf = vf.copy()
+    vf[300:305] = np.nan  # five NaN samples on the front wheel
+    order = np.arange(len(t))
+    order[400], order[401] = order[401], order[400]  # one swapped pair (within latency)
+    series['front_wheel/accel'] = (Imu, tf[order], vf[order])
+    probe.stream(series, rate_msgs_per_s=3000)
+    assert probe.spin_until(lambda: len(probe.seat) > 0.8 * len(t), 30), procs.stop(p)
+    values = np.array([v for _, v in probe.seat])
+    assert np.all(np.isfinite(values))
+    # a backwards jump (bag loop): stamps restart 50 s earlier
+    t2 = 50.0 + np.arange(int(3 * fs)) / fs
+    probe.stream(_sine_inputs(t2), rate_msgs_per_s=3000)
+    probe.spin(1.0)
+
+    def front_counts():
+        st = probe.diag_status('input front_wheel')
+        return {kv.key: kv.value for kv in st.values} if st else {}
+
+    assert probe.spin_until(lambda: front_counts().get('nonfinite') == '5', 10), front_counts()
+    stream = probe.diag_status('seat_predictor: stream')
+    kv = {k.key: k.value for k in stream.values}
+    assert int(kv['resets']) >= 1, kv
+    stamps = np.array([s for s, _ in probe.seat])
+    assert np.any(stamps < 60.0), 'no predictions after the reset'
+    assert p.poll() is None, procs.stop(p)
+
+
+def test_silent_input_and_wrong_type_are_diagnosed(procs, probe):
+    p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
+    assert probe.wait_matched(TOPICS), procs.stop(p)
+    wrong = probe.node.create_publisher(String, 'rear_wheel/accel', 10)  # wrong type
+    fs = 200.0
+    t = 10.0 + np.arange(int(2 * fs)) / fs
+    front = {'front_wheel/accel': (Imu, t, np.sin(t))}
+    probe.stream(front, rate_msgs_per_s=fs)  # real time, rear wheel silent
+    wrong.publish(String(data='not an Imu'))
+
+    def rear_error():
+        st = probe.diag_status('input rear_wheel')
+        return st is not None and st.level == 2 and 'rear_wheel/accel' in st.message
+    assert probe.spin_until(rear_error, 10), probe.diag_status('input rear_wheel')
+    st = probe.diag_status('input rear_wheel')
+    assert 'std_msgs/msg/String' in st.message
+    assert len(probe.seat) == 0, 'a prediction ignored the silent rear wheel'
+    assert p.poll() is None, procs.stop(p)
+    out = procs.stop(p)
+    assert 'rear_wheel/accel' in out and 'String' in out, out
+
+
+def _rss_mb(pid):
+    with open(f'/proc/{pid}/status') as f:
+        for line in f:
+            if line.startswith('VmRSS:'):
+                return int(line.split()[1]) / 1024.0
+    return math.nan
+
+
+@pytest.mark.slow
+def test_memory_bounded_at_ten_times_rate(procs, probe):
+    """Inputs at 10x the nominal 200 Hz for 30 s: the node runs on, RSS grows < 20 MB."""
+    p = start_predictor(procs, *TRACTOR)
+    assert probe.wait_matched(TOPICS), procs.stop(p)
+    fs_in = 2000.0
+    dt = 1.0 / fs_in
+    t0 = 1000.0
+    sent = 0
+    rss0 = None
+    start = time.monotonic()
+    msg = {topic: Imu() for topic, _ in TOPICS}
+    pubs = {topic: probe.publisher(topic) for topic, _ in TOPICS}
+    while time.monotonic() - start < 30.0:
+        target = int((time.monotonic() - start) * fs_in)
+        while sent < target:
+            ts = t0 + sent * dt
+            for topic in pubs:
+                m = msg[topic]
+                m.header.stamp.sec, m.header.stamp.nanosec = divmod(int(ts * 1e9), 10 ** 9)
+                m.linear_acceleration.z = math.sin(ts)
+                pubs[topic].publish(m)
+            sent += 1
+        probe.spin(0.002)
+        if rss0 is None and time.monotonic() - start > 5.0:
+            rss0 = _rss_mb(p.pid)  # after start-up allocations
+    rss1 = _rss_mb(p.pid)
+    assert p.poll() is None, procs.stop(p)
+    assert sent > 0.8 * 30 * fs_in, f'probe sent only {sent} samples per input'
+    assert rss1 - rss0 < 20.0, f'RSS grew {rss1 - rss0:.1f} MB ({rss0:.1f} -> {rss1:.1f})'
+    assert len(probe.seat) > 0
