@@ -1,0 +1,278 @@
+"""Welch spectra, H1/H2/MIMO FRF estimates, coherences, bands and half-power damping."""
+
+import numpy as np
+import pytest
+import scipy.signal as ss
+from numpy.testing import assert_allclose
+
+from vibtx_ros.errors import SignalError
+from vibtx_ros.signal.estimation import (
+    band_statistics,
+    cross_spectral_matrix,
+    equivalent_averages,
+    frac,
+    mimo_h1,
+    peak_and_damping,
+    random_error_magnitude,
+    siso,
+    third_octave_bands,
+)
+
+FS = 100.0  # Hz
+
+
+def _resonator(fn, zeta, fs=FS):
+    """Digital SDOF base-excitation-like low-pass (bilinear transform), (b, a)."""
+    wn = 2 * np.pi * fn
+    return ss.bilinear([wn ** 2], [1.0, 2 * zeta * wn, wn ** 2], fs)
+
+
+def _freqz(ba, f):
+    return ss.freqz(*ba, worN=f, fs=FS)[1]
+
+
+# -- Welch against scipy -------------------------------------------------------------------
+@pytest.mark.parametrize('overlap, detrend, nperseg', [(0.5, 'linear', 256),
+                                                       (0.67, 'constant', 300),
+                                                       (0.5, 'constant', 255)])
+def test_matches_scipy_csd_and_welch(overlap, detrend, nperseg):
+    rng = np.random.default_rng(0)
+    X = rng.standard_normal((5000, 3)) + np.linspace(0, 3, 5000)[:, None]
+    X[:, 1] += 0.5 * X[:, 0]
+    f, G, n_avg = cross_spectral_matrix(X, FS, nperseg=nperseg, overlap=overlap,
+                                        detrend=detrend)
+    noverlap = int(round(overlap * nperseg))
+    assert n_avg == (5000 - noverlap) // (nperseg - noverlap)
+    for i in range(3):
+        fw, p = ss.welch(X[:, i], FS, nperseg=nperseg, noverlap=noverlap, detrend=detrend)
+        assert_allclose(f, fw)
+        assert_allclose(G[:, i, i].real, p, rtol=1e-10)
+        assert_allclose(G[:, i, i].imag, 0, atol=1e-14)
+        for j in range(3):
+            _, pij = ss.csd(X[:, i], X[:, j], FS, nperseg=nperseg, noverlap=noverlap,
+                            detrend=detrend)
+            assert_allclose(G[:, i, j], pij, rtol=1e-10, atol=1e-14 * np.abs(pij).max())
+
+
+def test_invalid_samples_skip_whole_segments():
+    """Skipped segments: the result is the segment-weighted mean of the clean runs."""
+    rng = np.random.default_rng(1)
+    nper, step = 128, 64
+    X = rng.standard_normal((4000, 2))
+    valid = np.ones(4000, bool)
+    valid[1000:1100] = False
+    X[1000:1100] = np.nan
+    f, G, n_avg = cross_spectral_matrix(X, FS, nperseg=nper, valid=valid)
+    # runs [0, 1000) and [1152, 4000): segment starts at multiples of the step
+    run1, run2 = X[:1000], X[1152:]
+    n1 = (1000 - nper) // step + 1
+    n2 = (run2.shape[0] - nper) // step + 1
+    assert n_avg == n1 + n2
+    for i in range(2):
+        for j in range(2):
+            p1 = ss.csd(run1[:, i], run1[:, j], FS, nperseg=nper, detrend='linear')[1]
+            p2 = ss.csd(run2[:, i], run2[:, j], FS, nperseg=nper, detrend='linear')[1]
+            assert_allclose(G[:, i, j], (n1 * p1 + n2 * p2) / (n1 + n2), rtol=1e-10,
+                            atol=1e-14)
+    with pytest.raises(SignalError, match='NaN'):
+        cross_spectral_matrix(X, FS, nperseg=nper)
+    with pytest.raises(SignalError, match='no complete valid segment'):
+        cross_spectral_matrix(X, FS, nperseg=nper, valid=np.zeros(4000, bool))
+
+
+def test_equivalent_averages_welch_values():
+    """Hann windows: rho(50 %) = 1/6 exactly (periodic window), so n_eq -> n / (1 + 1/18)."""
+    n = 10_000
+    assert equivalent_averages(n, 1024, 0.5) == pytest.approx(n / (1 + 2 / 36), rel=1e-3)
+    assert equivalent_averages(n, 1024, 0.0) == n
+    # more overlap, more segments from the same record, each worth less
+    assert equivalent_averages(n, 1024, 0.67) < equivalent_averages(n, 1024, 0.5)
+
+
+# -- SISO ----------------------------------------------------------------------------------
+def test_h1_of_filtered_white_noise_within_random_error():
+    """H1 of a known IIR filter with output noise: normalized errors are N(0, 1)."""
+    rng = np.random.default_rng(2)
+    n, nper, noise = 1024 * 60, 1024, 0.3
+    ba = _resonator(8.0, 0.1)
+    x = rng.standard_normal(n)
+    y = ss.lfilter(*ba, x) + noise * rng.standard_normal(n)
+    f, G, n_avg = cross_spectral_matrix(np.column_stack([x, y])[200:], FS, nperseg=nper)
+    H1, H2, coh = siso(G[:, 0, 0], G[:, 1, 1], G[:, 0, 1])
+    H = _freqz(ba, f)
+    coh_true = np.abs(H) ** 2 / (np.abs(H) ** 2 + noise ** 2)
+    use = (coh_true > 0.9) & (f > 0)
+    assert use.sum() > 80
+    eps = random_error_magnitude(coh, equivalent_averages(n_avg, nper))
+    z_mag = (np.abs(H1) / np.abs(H) - 1) / eps
+    z_phase = np.angle(H1 / H) / eps
+    for z in (z_mag[use], z_phase[use]):
+        assert 0.8 < z.std() < 1.3
+        assert abs(z.mean()) < 0.3
+        assert np.abs(z).max() < 5.0
+    assert_allclose(coh[use], coh_true[use], atol=0.05)
+    # algebraic identity H1 / H2 = coherence, and H2 >= H1 in magnitude
+    assert_allclose(H1 / H2, coh, rtol=1e-10)
+    assert (np.abs(H2) >= np.abs(H1) * (1 - 1e-12)).all()
+
+
+def test_h2_unbiased_with_input_noise_h1_biased_by_coherence():
+    rng = np.random.default_rng(3)
+    n, nper = 1024 * 40, 1024
+    ba = _resonator(6.0, 0.15)
+    u = rng.standard_normal(n)
+    x = u + 0.5 * rng.standard_normal(n)  # measured input with noise (PSD ratio 0.25)
+    y = ss.lfilter(*ba, u)
+    f, G, _ = cross_spectral_matrix(np.column_stack([x, y])[200:], FS, nperseg=nper)
+    H1, H2, _ = siso(G[:, 0, 0], G[:, 1, 1], G[:, 0, 1])
+    H = _freqz(ba, f)
+    band = (f > 0.5) & (f < 15)
+    assert np.median(np.abs(H2[band]) / np.abs(H[band])) == pytest.approx(1.0, abs=0.01)
+    # H1 -> H * Guu / (Guu + Gnn) = H / 1.25
+    assert np.median(np.abs(H1[band]) / np.abs(H[band])) == pytest.approx(0.8, abs=0.01)
+
+
+def test_coherence_of_independent_noise_is_small():
+    """E[coh] = 1 / n_eq for independent signals; no bin above 0.1."""
+    rng = np.random.default_rng(4)
+    X = rng.standard_normal((1024 * 50, 2))
+    f, G, n_avg = cross_spectral_matrix(X, FS, nperseg=1024)
+    _, _, coh = siso(G[:, 0, 0], G[:, 1, 1], G[:, 0, 1])
+    n_eq = equivalent_averages(n_avg, 1024)
+    assert coh[1:-1].mean() == pytest.approx(1 / n_eq, rel=0.15)
+    assert coh.max() < 0.1
+
+
+# -- MIMO ----------------------------------------------------------------------------------
+def test_mimo_recovers_two_frfs_from_correlated_inputs():
+    rng = np.random.default_rng(5)
+    n, nper, noise, rho = 2048 * 40, 2048, 0.3, 0.6
+    w1, w2 = rng.standard_normal((2, n))
+    x1, x2 = w1, rho * w1 + np.sqrt(1 - rho ** 2) * w2  # unit variance, corr 0.6
+    ba1, ba2 = _resonator(5.0, 0.15), _resonator(12.0, 0.1)
+    y = ss.lfilter(*ba1, x1) + ss.lfilter(*ba2, x2) + noise * rng.standard_normal(n)
+    f, G, n_avg = cross_spectral_matrix(np.column_stack([x1, x2, y])[200:], FS,
+                                        nperseg=nper, overlap=0.67)
+    n_eq = equivalent_averages(n_avg, nper, 0.67)
+    r = mimo_h1(G, [0, 1], 2, n_d=n_eq)
+    H = np.column_stack([_freqz(ba1, f), _freqz(ba2, f)])
+    # analytic truths (white inputs: spectra proportional to their covariances)
+    Cxx = np.array([[1.0, rho], [rho, 1.0]])
+    cond_x = np.linalg.inv(Cxx).diagonal()  # 1 / conditioned input variances
+    eps_true = np.sqrt(noise ** 2 * cond_x / (2 * (n_eq - 1))) / np.abs(H)
+    Gyy = np.abs(H[:, 0] + rho * H[:, 1]) ** 2 + (1 - rho ** 2) * np.abs(H[:, 1]) ** 2 \
+        + noise ** 2
+    powers = np.abs(H) ** 2 / cond_x
+    partial_true = powers / (powers + noise ** 2)
+    mult_true = 1 - noise ** 2 / Gyy
+    band = (f > 0.2) & (f < 25)
+    for i in range(2):
+        use = band & (eps_true[:, i] < 0.15)
+        assert use.sum() > 150
+        z = (np.abs(r.H[use, i]) / np.abs(H[use, i]) - 1) / r.random_error[use, i]
+        assert 0.8 < z.std() < 1.3 and np.abs(z).max() < 5.0
+        assert np.abs(r.H[use, i] / H[use, i] - 1).max() < 0.5
+    # the ordinary coherence of y with x2 alone is not the partial one:
+    # |G_2y|^2 / (G_22 G_yy) with G_2y = rho H_1 + H_2
+    _, _, coh_2y = siso(G[:, 1, 1], G[:, 2, 2], G[:, 1, 2])
+    ord_true = np.abs(rho * H[:, 0] + H[:, 1]) ** 2 / Gyy
+    low = (f > 0.5) & (f < 8)
+    assert (np.abs(ord_true[low] - partial_true[low, 1]) > 0.05).all()
+    # coherence estimates against their Bendat & Piersol random error sqrt(2) g (1 - g^2)/sqrt(n)
+    for est, true in ((r.partial_coherence[:, 0], partial_true[:, 0]),
+                      (r.partial_coherence[:, 1], partial_true[:, 1]),
+                      (r.multiple_coherence, mult_true), (coh_2y, ord_true)):
+        use = band & (true > 0.3)
+        sig = np.sqrt(2 * true[use]) * (1 - true[use]) / np.sqrt(n_eq)
+        z = (est[use] - true[use]) / sig
+        assert abs(z.mean()) < 0.4 and 0.7 < z.std() < 1.3 and np.abs(z).max() < 5.0
+    # input matrix: cond = (1 + rho) / (1 - rho) = 4, coherence rho^2
+    assert np.median(r.cond[band]) == pytest.approx(4.0, rel=0.05)
+    assert np.median(r.input_coherence[band, 0, 1]) == pytest.approx(rho ** 2, abs=0.02)
+    assert_allclose(r.input_coherence[:, 0, 0], 1.0)
+
+
+def test_mimo_single_input_equals_siso():
+    rng = np.random.default_rng(6)
+    X = rng.standard_normal((8192, 2))
+    X[:, 1] += ss.lfilter(*_resonator(10.0, 0.2), X[:, 0])
+    f, G, n_avg = cross_spectral_matrix(X, FS, nperseg=512)
+    H1, _, coh = siso(G[:, 0, 0], G[:, 1, 1], G[:, 0, 1])
+    r = mimo_h1(G, [0], 1, n_d=40.0)
+    assert_allclose(r.H[:, 0], H1, rtol=1e-10)
+    assert_allclose(r.multiple_coherence, coh, rtol=1e-9)
+    assert_allclose(r.partial_coherence[:, 0], coh, rtol=1e-8)
+    assert_allclose(r.random_error[:, 0], random_error_magnitude(coh, 40.0), rtol=1e-8)
+    with pytest.raises(SignalError, match='distinct'):
+        mimo_h1(G, [0, 1], 1)
+
+
+# -- bands ---------------------------------------------------------------------------------
+def test_third_octave_bands_match_iso266_nominal():
+    c, lo, hi = third_octave_bands(0.5, 20.0)
+    nominal = [0.5, 0.63, 0.8, 1, 1.25, 1.6, 2, 2.5, 3.15, 4, 5, 6.3, 8, 10, 12.5, 16, 20]
+    assert_allclose(c, nominal, rtol=0.02)
+    assert_allclose(hi[:-1], lo[1:], rtol=1e-14)
+    assert_allclose(hi / lo, 10 ** 0.1, rtol=1e-14)
+    assert_allclose(np.sqrt(lo * hi), c, rtol=1e-14)
+    assert_allclose(c[3], 1.0, rtol=1e-15)
+    assert_allclose(c[13], 10.0, rtol=1e-15)
+
+
+def test_band_statistics_known_gain_phase_and_frac():
+    f = np.linspace(0, 25, 2001)
+    Hp = 1.0 / (1.0 - (f / 5.0) ** 2 + 0.2j * f / 5.0)
+    gain, phase = 10 ** (1.5 / 20), 0.3  # +1.5 dB, +0.3 rad everywhere
+    c, lo, hi = third_octave_bands(0.5, 20.0)
+    st = band_statistics(f, gain * np.exp(1j * phase) * Hp, Hp, lo, hi)
+    assert (st.n_bins > 0).all()
+    assert_allclose(st.magnitude_error_db, 1.5, rtol=1e-12)
+    assert_allclose(st.phase_error_rad, phase, rtol=1e-12)
+    assert_allclose(st.frac, 1.0, rtol=1e-12)
+    assert frac(gain * np.exp(1j * phase) * Hp, Hp) == pytest.approx(1.0, rel=1e-12)
+    # a measured FRF with the resonance moved: FRAC of the full FRF drops clearly
+    Hm = 1.0 / (1.0 - (f / 6.0) ** 2 + 0.2j * f / 6.0)
+    assert frac(Hm, Hp) < 0.7
+    # masked bins are left out; an empty band gives nan
+    mask = f < 10
+    st2 = band_statistics(f, Hm, Hp, lo, hi, mask=mask)
+    assert (st2.n_bins[c > 11] == 0).all() and np.isnan(st2.frac[c > 11]).all()
+    sel = (f >= lo[5]) & (f < hi[5])
+    assert st2.n_bins[5] == sel.sum()
+    e = 10 * np.log10(np.sum(np.abs(Hm[sel]) ** 2) / np.sum(np.abs(Hp[sel]) ** 2))
+    assert st2.magnitude_error_db[5] == pytest.approx(e, rel=1e-12)
+    # trailing axes (several FRFs at once)
+    both = band_statistics(f, np.column_stack([Hm, Hp]), np.column_stack([Hp, Hp]), lo, hi)
+    assert both.frac.shape == (c.size, 2)
+    assert_allclose(both.frac[:, 1], 1.0, rtol=1e-12)
+
+
+# -- half-power damping ------------------------------------------------------------------
+@pytest.mark.parametrize('zeta', [0.01, 0.05, 0.2])
+def test_half_power_damping_of_sdof_mobility_is_exact(zeta):
+    m, fn = 2.0, 3.0  # kg, Hz
+    wn = 2 * np.pi * fn
+    k, c = m * wn ** 2, 2 * zeta * m * wn
+    f = np.linspace(0.1, 4 * fn, 20001)  # ~ 240 bins per half-power bandwidth at 0.01
+    w = 2 * np.pi * f
+    mobility = 1j * w / (k - m * w ** 2 + 1j * c * w)  # m/s per N
+    fp, z = peak_and_damping(f, mobility)
+    assert fp == pytest.approx(fn, rel=1e-5)
+    assert z == pytest.approx(zeta, rel=1e-3)
+    # receptance: peak at fn sqrt(1 - 2 zeta^2), half-power estimate off by O(zeta^2)
+    fp_r, z_r = peak_and_damping(f, mobility / (1j * w))
+    assert fp_r == pytest.approx(fn * np.sqrt(1 - 2 * zeta ** 2), rel=1e-5)
+    assert z_r == pytest.approx(zeta, rel=0.5 * zeta + 1e-3)
+
+
+def test_peak_and_damping_band_and_errors():
+    f = np.linspace(0.5, 20, 3901)
+    w = 2 * np.pi * f
+    H = sum(1j * w / (wn ** 2 - w ** 2 + 2j * z * wn * w)
+            for wn, z in ((2 * np.pi * 2, 0.04), (2 * np.pi * 9, 0.03)))
+    fp, z = peak_and_damping(f, H, band=(6, 12))
+    assert fp == pytest.approx(9.0, rel=2e-3) and z == pytest.approx(0.03, rel=0.03)
+    with pytest.raises(SignalError, match='edge'):
+        peak_and_damping(f, 1 / f)
+    with pytest.raises(SignalError, match='half-power'):
+        peak_and_damping(f[250:310], H[250:310])  # 1.75 .. 2.045 Hz: f2 beyond the end
