@@ -1,0 +1,323 @@
+"""
+Building blocks shared by the linkage and trailed-machine models.
+
+Cross-section properties from a shape description, the pinned/rigid joint
+helper, structural damping from a config block, dependent-DoF bookkeeping
+(``meta['constraint']``) and lumped elements added to a (reduced) model.
+SI units: m, m^2, m^4, kg, N/m, N s/m, Pa.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping, Sequence
+
+import numpy as np
+import scipy.sparse as sp
+
+from vibtx_ros.dynamics.assembly import FEModel
+from vibtx_ros.dynamics.models.schema import Choice, Number, Struct
+from vibtx_ros.dynamics.system import Substructure, as_dense
+from vibtx_ros.errors import ConfigError, ModelError
+
+__all__ = [
+    'DAMPING_SCHEMA',
+    'SECTION_SCHEMA',
+    'add_lumped',
+    'add_member',
+    'material',
+    'attach',
+    'constraint_rows',
+    'material_section',
+    'section_properties',
+    'structural_damping',
+]
+
+#: Config block of a cross-section: ``shape`` and its dimensions, m.
+SECTION_SCHEMA = Struct({
+    'shape': Choice(('rectangle', 'solid', 'tube', 'rhs')),
+    'b': Number('m', gt=0.0, default=None),
+    'h': Number('m', gt=0.0, default=None),
+    'd': Number('m', gt=0.0, default=None),
+    't': Number('m', gt=0.0, default=None),
+})
+
+#: Structural damping: ratio ``zeta`` at ``f_ref_hz``, stiffness-proportional.
+DAMPING_SCHEMA = Struct({
+    'zeta': Number('', ge=0.0, le=1.0),
+    'f_ref_hz': Number('Hz', gt=0.0),
+})
+
+_NEEDS = {'rectangle': ('b', 'h'), 'solid': ('d',), 'tube': ('d', 't'), 'rhs': ('b', 'h', 't')}
+
+
+def section_properties(sec: Mapping, where: str = 'section') -> dict[str, float]:
+    r"""
+    Area, second moments and torsion constant of a cross-section.
+
+    Shapes (local ``e3`` is "up" for a member with the default reference
+    vector, so ``h`` is the vertical size and ``Iy`` the vertical-bending
+    moment):
+
+    * ``rectangle`` ``b x h``: :math:`A = bh`, :math:`I_y = bh^3/12`,
+      :math:`I_z = hb^3/12`, :math:`J = a c^3 (1/3 - 0.21 (c/a)(1 - c^4/(12 a^4)))`
+      with :math:`a = \max(b,h)`, :math:`c = \min(b,h)` (Roark);
+    * ``solid`` diameter ``d``: :math:`A = \pi d^2/4`, :math:`I = \pi d^4/64`,
+      :math:`J = 2I`;
+    * ``tube`` ``d x t``: the annulus, :math:`J = 2I`;
+    * ``rhs`` ``b x h x t`` (rectangular hollow): gross minus hole, and Bredt's
+      :math:`J = 4 A_m^2 t / p_m` on the wall mid-line.
+
+    Parameters
+    ----------
+    sec : mapping
+        ``shape`` and the dimensions it needs (m).
+    where : str
+        Key path for error messages.
+
+    Returns
+    -------
+    dict
+        ``A`` (m^2), ``Iy``, ``Iz``, ``J`` (m^4).
+
+    Raises
+    ------
+    ConfigError
+        If a needed dimension is missing or a wall is too thick.
+    """
+    shape = sec['shape']
+    missing = [k for k in _NEEDS[shape] if sec.get(k) is None]
+    if missing:
+        raise ConfigError(f'{where}: a {shape!r} section needs {list(_NEEDS[shape])}; '
+                          f'missing {missing}')
+    if shape == 'rectangle':
+        b, h = sec['b'], sec['h']
+        a, c = max(b, h), min(b, h)
+        J = a * c ** 3 * (1 / 3 - 0.21 * (c / a) * (1 - c ** 4 / (12 * a ** 4)))
+        return {'A': b * h, 'Iy': b * h ** 3 / 12, 'Iz': h * b ** 3 / 12, 'J': J}
+    if shape == 'solid':
+        d = sec['d']
+        i2 = np.pi * d ** 4 / 64
+        return {'A': np.pi * d ** 2 / 4, 'Iy': i2, 'Iz': i2, 'J': 2 * i2}
+    if shape == 'tube':
+        d, t = sec['d'], sec['t']
+        if not 2 * t < d:
+            raise ConfigError(f'{where}.t: wall {t!r} m is too thick for d = {d!r} m')
+        di = d - 2 * t
+        i2 = np.pi * (d ** 4 - di ** 4) / 64
+        return {'A': np.pi * (d ** 2 - di ** 2) / 4, 'Iy': i2, 'Iz': i2, 'J': 2 * i2}
+    b, h, t = sec['b'], sec['h'], sec['t']
+    if not (2 * t < b and 2 * t < h):
+        raise ConfigError(f'{where}.t: wall {t!r} m is too thick for {b!r} x {h!r} m')
+    bi, hi = b - 2 * t, h - 2 * t
+    Am, pm = (b - t) * (h - t), 2 * ((b - t) + (h - t))
+    return {'A': b * h - bi * hi, 'Iy': (b * h ** 3 - bi * hi ** 3) / 12,
+            'Iz': (h * b ** 3 - hi * bi ** 3) / 12, 'J': 4 * Am ** 2 * t / pm}
+
+
+def material(p: Mapping, ctx: Mapping, where: str) -> dict:
+    """
+    Return the material block named by ``p['material']``.
+
+    Raises
+    ------
+    ConfigError
+        If the config's ``materials`` has no such entry.
+    """
+    mats = ctx['materials']
+    if p['material'] not in mats:
+        raise ConfigError(f'{where}.material: {p["material"]!r} is not one of {sorted(mats)} '
+                          f'(materials)')
+    return mats[p['material']]
+
+
+def material_section(sec: Mapping, material: Mapping, where: str = 'section') -> dict:
+    """
+    Combine a cross-section with a material into a beam section dict.
+
+    Parameters
+    ----------
+    sec : mapping
+        Validated :data:`SECTION_SCHEMA` block.
+    material : mapping
+        ``E``, ``G`` (Pa) and ``rho`` (kg/m^3).
+    where : str
+        Key path for error messages.
+
+    Returns
+    -------
+    dict
+        ``E, G, rho, A, Iy, Iz, J`` as :meth:`FEModel.add_beam` expects.
+    """
+    out = section_properties(sec, where)
+    out.update(E=material['E'], G=material['G'], rho=material['rho'])
+    return out
+
+
+def structural_damping(fe: FEModel, damping: Mapping) -> None:
+    r"""
+    Set stiffness-proportional damping giving ``zeta`` at ``f_ref_hz``.
+
+    .. math:: C = \beta K,\qquad \beta = \frac{2\zeta}{2\pi f_{ref}},
+              \qquad \zeta(f) = \zeta\, f / f_{ref}
+
+    Only deformation is damped: the rigid-body motion of an implement that
+    rides on the tractor gets no (unphysical) damping to the ground, which a
+    mass-proportional term would add.
+    """
+    fe.set_damping(0.0, 2.0 * damping['zeta'] / (2 * np.pi * damping['f_ref_hz']))
+
+
+def _spin_axis(d: np.ndarray) -> str:
+    """Return the global rotation component closest to the member axis ``d``."""
+    return ('rx', 'ry', 'rz')[int(np.argmax(np.abs(d)))]
+
+
+def attach(fe: FEModel, node: str, member_dir: Sequence[float], joint: str,
+           end: str) -> str:
+    """
+    Return the node a member end should use to join ``node`` through ``joint``.
+
+    Parameters
+    ----------
+    fe : FEModel
+        Model being built.
+    node : str
+        Node of the body the member joins (tractor pivot, implement pin,
+        node on another member).
+    member_dir : array_like, shape (3,)
+        Member axis, for the torsion-keeping end.
+    joint : str
+        ``'rigid'``: share all DoFs (return ``node``); ``'ball'``: a spherical
+        joint, all rotations released; ``'pin'``: the two rotations across the
+        member released, the rotation about the member axis kept, so that a
+        member with a ball at its other end cannot spin freely about its axis
+        (a zero-stiffness mechanism); ``'pin_y'``: a pin about the global y
+        axis only (a lower link on a cross-shaft, laterally stiff).
+    end : str
+        Label for the new hinge node (``f'{node}_{end}'``).
+
+    Returns
+    -------
+    str
+        ``node`` or the name of the new hinge node.
+    """
+    if joint == 'rigid':
+        return node
+    if joint == 'ball':
+        release = ('rx', 'ry', 'rz')
+    elif joint == 'pin_y':
+        release = ('ry',)
+    elif joint == 'pin':
+        keep = _spin_axis(np.asarray(member_dir, dtype=float))
+        release = tuple(c for c in ('rx', 'ry', 'rz') if c != keep)
+    else:
+        raise ModelError(f'joint {joint!r} is not one of rigid, ball, pin, pin_y')
+    return fe.add_hinge(node, release=release, name=f'{node}_{end}')
+
+
+def add_member(fe: FEModel, a: str, b: str, section: dict, max_len: float,
+               joints: tuple[str, str], label: str) -> list[str]:
+    """
+    Add a straight member from node ``a`` to node ``b`` with end joints.
+
+    Parameters
+    ----------
+    fe : FEModel
+        Model being built.
+    a, b : str
+        Existing end nodes.
+    section : dict
+        Beam section (:func:`material_section`).
+    max_len : float
+        Longest element, m; the member gets ``ceil(length / max_len)`` elements.
+    joints : (str, str)
+        Joint at ``a`` and at ``b`` (see :func:`attach`).
+    label : str
+        Member label: prefix of its interior and hinge nodes.
+
+    Returns
+    -------
+    list of str
+        Node names along the member.
+    """
+    xa, xb = np.asarray(fe.nodes[a]), np.asarray(fe.nodes[b])
+    d = xb - xa
+    na = attach(fe, a, d, joints[0], f'{label}a')
+    nb = attach(fe, b, d, joints[1], f'{label}b')
+    n = max(1, int(np.ceil(np.linalg.norm(d) / max_len - 1e-9)))
+    return fe.add_beam(na, nb, section, n_elem=n, prefix=f'{label}_')
+
+
+def constraint_rows(sub: Substructure) -> tuple[tuple[str, ...], sp.csr_matrix]:
+    """
+    Return ``(names, T)`` with ``u_named = T @ u`` for every named DoF.
+
+    ``names`` are the substructure's own DoFs plus the dependent ones stored
+    in ``meta['constraint']`` (rigid-link slaves, hinge nodes, the tractor's
+    coupling points); for a Craig-Bampton reduction of such a model the rows
+    are composed with ``Gamma``. A substructure without constraint meta gives
+    the identity.
+    """
+    meta = sub.meta
+    if 'Gamma' in meta and meta.get('constraint_full') is not None:
+        names, T_full = meta['constraint_full']
+        T = sp.csr_matrix(T_full @ meta['Gamma'])
+        return names, T
+    con = meta.get('constraint')
+    if con is None:
+        return sub.dofs, sp.identity(sub.n, format='csr')
+    return tuple(con['dofs']), sp.csr_matrix(con['T'])
+
+
+def add_lumped(sub: Substructure, new_dofs: Sequence[str], springs: Sequence[tuple],
+               masses: Mapping[str, float] | None = None) -> Substructure:
+    """
+    Append DoFs and discrete springs/dampers to a (possibly reduced) substructure.
+
+    Parameters
+    ----------
+    sub : Substructure
+        Model to extend (dense or sparse).
+    new_dofs : sequence of str
+        Names of DoFs to append (zero mass unless given in ``masses``).
+    springs : sequence of (dof_a, dof_b, k, c)
+        Spring ``k`` (N/m) parallel to damper ``c`` (N s/m) on ``u_a - u_b``;
+        ``dof_b`` may be None (to ground).
+    masses : mapping, optional
+        Lumped mass (kg) per DoF name.
+
+    Returns
+    -------
+    Substructure
+        Dense matrices; meta copied, ``meta['constraint']`` extended with
+        identity rows for the new DoFs.
+    """
+    n0 = sub.n
+    dofs = tuple(sub.dofs) + tuple(new_dofs)
+    n = len(dofs)
+    mats = {}
+    for key in ('M', 'C', 'K'):
+        a = np.zeros((n, n))
+        a[:n0, :n0] = as_dense(getattr(sub, key))
+        mats[key] = a
+    pos = {d: i for i, d in enumerate(dofs)}
+    for dof_a, dof_b, k, c in springs:
+        v = np.zeros(n)
+        for d, s in ((dof_a, 1.0), (dof_b, -1.0)):
+            if d is None:
+                continue
+            if d not in pos:
+                raise ModelError(f'{sub.name!r}: lumped element on unknown DoF {d!r}')
+            v[pos[d]] = s
+        mats['K'] += k * np.outer(v, v)
+        mats['C'] += c * np.outer(v, v)
+    for d, m in (masses or {}).items():
+        mats['M'][pos[d], pos[d]] += m
+    meta = dict(sub.meta)
+    meta.pop('_lookup', None)
+    names, T = constraint_rows(sub)
+    k_new = len(new_dofs)
+    T2 = sp.bmat([[sp.csr_matrix(T), None], [None, sp.identity(k_new)]], format='csr')
+    meta['constraint'] = {'T': T2, 'dofs': tuple(names) + tuple(new_dofs)}
+    meta.pop('constraint_full', None)
+    return Substructure(sub.name, dofs, mats['M'], mats['C'], mats['K'], meta)
