@@ -1,0 +1,234 @@
+"""
+Rear three-point linkage with a rigid mounted implement (paper §3.2, Fig. 2).
+
+Members (3D Euler-Bernoulli beams, :class:`~vibtx_ros.dynamics.assembly.FEModel`):
+two lower links (paper component 1), the top link (2), two lift rods (3) and
+two stabilisers/struts (5); the implement (4) is a rigid body at its CoG
+``O``. The linkage meets the tractor frame at seven points, numbered so that
+the paper's Fig. 6 selection ``P1, P2, P4, P6`` is one of each kind (the
+others are the mirror images):
+
+====  ==============================================  ======================
+node  point                                           joint of the member
+====  ==============================================  ======================
+P1    top-link pin on the tractor                     pin (axial spin kept)
+P2/3  left/right lower-link pivots                    pin (spin kept)
+P4/5  left/right lift-arm ends (top of lift rods)     pin (spin kept)
+P6/7  left/right stabiliser anchors                   pin (spin kept)
+====  ==============================================  ======================
+
+The far ends are ball joints: lower links on the implement's lower hitch
+pins ``HL, HR``, the top link on the upper pin ``HU``, lift rods and
+stabilisers on nodes of the lower links. With ``joints: pinned`` the linkage
+is the mechanism it is in reality, locked by the lift rods (lower links in
+the vertical plane), the top link (implement pitch) and the stabilisers
+(sway); keeping the axial rotation at one end of each member removes the
+free spin a ball at both ends would leave. ``joints: rigid`` welds every
+joint instead (stiffer; for comparison).
+
+Local frame: x forward, y left, z up, origin on the ground directly below
+the coupling node ``P``, which sits at the tractor frame's CoG height so that
+holding ``P.x`` is exactly the no-surge assumption of the planar tractor
+model. ``P1..P7`` are rigid slaves of ``P`` (the frame is rigid): pitching
+the frame by ``ry`` moves a pivot at height ``h`` above ``P`` by
+``dx = h ry`` and one at ``x`` by ``dz = -x ry``. The tractor model is
+planar (no surge, sway, roll or yaw), so ``P.x, P.y, P.rx, P.rz`` are held
+(grounded, config ``hold``) and ``P.z, P.ry`` couple to ``tractor.P.z,
+tractor.P.ry``. ``E`` (centre of the lower hitch pin line, the implement's
+connection point) and the hitch points are rigid slaves of ``O``: their DoFs
+are exact functions of ``O``'s and are kept as dependent DoFs
+(``meta['constraint']``) rather than as separate, linearly dependent,
+boundary DoFs. Boundary (Craig-Bampton) DoFs: ``P.z, P.ry`` and the six of
+``O``.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.models.common import (
+    DAMPING_SCHEMA,
+    SECTION_SCHEMA,
+    add_member,
+    material,
+    material_section,
+    structural_damping,
+)
+from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text, Vector
+from vibtx_ros.dynamics.system import Substructure
+from vibtx_ros.errors import ConfigError
+
+__all__ = ['PIVOTS', 'SCHEMA', 'build_rear_linkage', 'rear_geometry']
+
+_LEN = Number('m', gt=0.0)
+_FRAC = Number('', gt=0.0, le=0.95)
+_HELD = Choice(('x', 'y', 'z', 'rx', 'ry', 'rz'))
+
+#: Config keys of a ``type: rear_linkage`` substructure and their checks.
+SCHEMA = {
+    'category': Text(),
+    'material': Text(),
+    'joints': Choice(('pinned', 'rigid')),
+    'max_element_length': _LEN,
+    'damping': DAMPING_SCHEMA,
+    'lower_link': {'pivot': Vector(3, 'm'), 'length': _LEN, 'hitch_height': _LEN,
+                   'section': SECTION_SCHEMA},
+    'top_link': {'pivot_height': _LEN, 'length': _LEN, 'section': SECTION_SCHEMA},
+    'lift_rod': {'at': _FRAC, 'length': _LEN, 'section': SECTION_SCHEMA},
+    'stabiliser': {'at': _FRAC, 'anchor': Vector(3, 'm'), 'section': SECTION_SCHEMA},
+    'implement': {'name': Text(), 'mass': Number('kg', gt=0.0),
+                  'cog_behind_hitch': Number('m'), 'cog_height': Number('m'),
+                  'inertia': Vector(3, 'kg m^2', ge=0.0)},
+    'hold': ListOf(_HELD, default=['x', 'y', 'rx', 'rz']),
+}
+
+#: Tractor-side points and what they are.
+PIVOTS = {
+    'P1': 'top-link pin', 'P2': 'left lower-link pivot', 'P3': 'right lower-link pivot',
+    'P4': 'left lift-arm end', 'P5': 'right lift-arm end',
+    'P6': 'left stabiliser anchor', 'P7': 'right stabiliser anchor',
+}
+
+
+def _mirror(p) -> np.ndarray:
+    return np.array([p[0], -p[1], p[2]])
+
+
+def rear_geometry(p: dict, ctx: dict, where: str = 'rear_linkage') -> dict[str, np.ndarray]:
+    """
+    Node coordinates of the rear linkage, m, local frame (see module docstring).
+
+    Parameters
+    ----------
+    p : dict
+        Validated :data:`SCHEMA` values.
+    ctx : dict
+        ``hitch_categories`` (``ball_centres``, ``mast_height``, m) and
+        ``tractor_geometry`` (``cog_height``, m).
+    where : str
+        Key path for error messages.
+
+    Returns
+    -------
+    dict
+        Point name -> ``(x, y, z)``: ``P, P1..P7, HL, HR, HU, E, O`` and the
+        lower-link attachment points ``LRl, LRr`` (lift rods), ``LSl, LSr``
+        (stabilisers).
+
+    Raises
+    ------
+    ConfigError
+        If a link is too short for the points it must join.
+    """
+    cats = ctx['hitch_categories']
+    if p['category'] not in cats:
+        raise ConfigError(f'{where}.category: {p["category"]!r} is not one of '
+                          f'{sorted(cats)} (hitch_categories)')
+    cat = cats[p['category']]
+    ll, tl = p['lower_link'], p['top_link']
+    piv = np.asarray(ll['pivot'], dtype=float)
+    ball = np.array([np.nan, cat['ball_centres'] / 2, ll['hitch_height']])
+    dyz2 = (ball[1] - piv[1]) ** 2 + (ball[2] - piv[2]) ** 2
+    if not ll['length'] ** 2 > dyz2:
+        raise ConfigError(f'{where}.lower_link.length: {ll["length"]!r} m cannot reach the '
+                          f'hitch ball {np.sqrt(dyz2):.3f} m aside/below the pivot')
+    ball[0] = piv[0] - np.sqrt(ll['length'] ** 2 - dyz2)  # hitch behind the pivot
+    hu = np.array([ball[0], 0.0, ball[2] + cat['mast_height']])
+    dz = tl['pivot_height'] - hu[2]
+    if not tl['length'] > abs(dz):
+        raise ConfigError(f'{where}.top_link.length: {tl["length"]!r} m is shorter than the '
+                          f'height difference {abs(dz):.3f} m between its pins')
+    p1 = np.array([hu[0] + np.sqrt(tl['length'] ** 2 - dz ** 2), 0.0, tl['pivot_height']])
+    if abs(p['lift_rod']['at'] - p['stabiliser']['at']) < 1e-3:
+        raise ConfigError(f'{where}.stabiliser.at: {p["stabiliser"]["at"]!r} must differ from '
+                          f'lift_rod.at (two members on one lower-link node)')
+    lr = piv + p['lift_rod']['at'] * (ball - piv)
+    p4 = lr + np.array([0.0, 0.0, p['lift_rod']['length']])
+    ls = piv + p['stabiliser']['at'] * (ball - piv)
+    p6 = np.asarray(p['stabiliser']['anchor'], dtype=float)
+    imp = p['implement']
+    g = {
+        'P': np.array([0.0, 0.0, ctx['tractor_geometry']['cog_height']]),
+        'P1': p1, 'P2': piv, 'P3': _mirror(piv), 'P4': p4, 'P5': _mirror(p4),
+        'P6': p6, 'P7': _mirror(p6),
+        'HL': ball, 'HR': _mirror(ball), 'HU': hu,
+        'E': np.array([ball[0], 0.0, ball[2]]),
+        'O': np.array([ball[0] - imp['cog_behind_hitch'], 0.0, imp['cog_height']]),
+        'LRl': lr, 'LRr': _mirror(lr), 'LSl': ls, 'LSr': _mirror(ls),
+    }
+    return g
+
+
+def build_rear_linkage(p: dict, ctx: dict, *, name: str = 'rear_machine',
+                       variant: str = 'coupled', where: str = 'rear_linkage') -> Substructure:
+    """
+    Build the full (unreduced) FE model of the rear linkage and implement.
+
+    Parameters
+    ----------
+    p : dict
+        Validated :data:`SCHEMA` values (``config/rear_mounted.yaml``).
+    ctx : dict
+        ``materials``, ``hitch_categories``, ``tractor_geometry`` blocks.
+    name : str
+        Substructure name (DoF prefix).
+    variant : str
+        ``'coupled'``: ``P1..P7`` are rigid slaves of ``P`` and ``hold`` is
+        applied (the model to couple); ``'unheld'``: the same without
+        ``hold`` (all six DoFs of ``P``); ``'pivots'``: no ``P``, the pivots
+        are independent nodes (block them to get the reactions of Fig. 6).
+    where : str
+        Key path for error messages.
+
+    Returns
+    -------
+    Substructure
+        Sparse M, C, K; ``meta['constraint']`` names every node DoF including
+        dependent ones (``E``, hitch points, pivots), ``meta['boundary']``
+        the Craig-Bampton boundary DoFs, ``meta['points']`` the geometry.
+    """
+    if variant not in ('coupled', 'unheld', 'pivots'):
+        raise ValueError(f'variant {variant!r}')
+    mat = material(p, ctx, where)
+    g = rear_geometry(p, ctx, where)
+    fe = FEModel()
+    for k, xyz in g.items():
+        if not (k == 'P' and variant == 'pivots'):
+            fe.add_node(k, xyz)
+    imp = p['implement']
+    fe.add_rigid_body('O', imp['mass'], imp['inertia'])
+    for k in ('E', 'HL', 'HR', 'HU'):
+        fe.add_rigid_link('O', k)
+    if variant != 'pivots':
+        for k in PIVOTS:
+            fe.add_rigid_link('P', k)
+    pinned = p['joints'] == 'pinned'
+    j_trac = 'pin' if pinned else 'rigid'
+    j_far = 'ball' if pinned else 'rigid'
+    h = p['max_element_length']
+    sec = {k: material_section(p[k]['section'], mat, f'{where}.{k}.section')
+           for k in ('lower_link', 'top_link', 'lift_rod', 'stabiliser')}
+    for side, piv, hitch, lr, ls, arm, anchor in (('l', 'P2', 'HL', 'LRl', 'LSl', 'P4', 'P6'),
+                                                  ('r', 'P3', 'HR', 'LRr', 'LSr', 'P5', 'P7')):
+        # lower link: pivot -> lift-rod node -> stabiliser node -> hitch ball
+        pts = sorted([(0.0, piv), (p['lift_rod']['at'], lr), (p['stabiliser']['at'], ls),
+                      (1.0, hitch)])
+        for (_, a), (_, b) in zip(pts[:-1], pts[1:], strict=True):
+            ja = j_trac if a == piv else 'rigid'
+            jb = j_far if b == hitch else 'rigid'
+            add_member(fe, a, b, sec['lower_link'], h, (ja, jb), f'LL{side}_{a}')
+        add_member(fe, arm, lr, sec['lift_rod'], h, (j_trac, j_far), f'LR{side}')
+        add_member(fe, anchor, ls, sec['stabiliser'], h, (j_trac, j_far), f'ST{side}')
+    add_member(fe, 'P1', 'HU', sec['top_link'], h, (j_trac, j_far), 'TL')
+    structural_damping(fe, p['damping'])
+    held = p['hold'] if variant == 'coupled' else []
+    if held:
+        fe.ground([f'P.{c}' for c in held])
+    sub = fe.build(name)
+    kept = [] if variant == 'pivots' else [c for c in COMPONENTS if c not in held]
+    boundary = [f'{name}.P.{c}' for c in kept] + [f'{name}.O.{c}' for c in COMPONENTS]
+    sub.meta.update({'boundary': tuple(boundary), 'points': {k: tuple(v) for k, v in g.items()},
+                     'kind': 'rear_linkage', 'pivots': dict(PIVOTS), 'coupling_node': 'P',
+                     'cog_node': 'O', 'connection_node': 'E'})
+    return sub
