@@ -1,0 +1,767 @@
+"""
+Model configuration: YAML -> substructures -> reduction -> coupled model.
+
+A model config (``config/rear_mounted.yaml`` ...) has these top-level keys:
+
+``name``, ``description``
+    Model name (the :class:`CoupledModel` name) and a sentence.
+``include``
+    Files merged underneath this one, in order (``tractor.yaml``,
+    ``common.yaml``), so that each number lives in one place. Paths are
+    relative to the including file, else looked up in the package
+    ``config/``. Mappings merge key by key (the including file wins), lists
+    of mappings with ``name`` merge by name, anything else is replaced.
+``tractor_geometry``, ``materials``, ``hitch_categories``
+    Shared data the linkage models read (frame CoG height; E, G, rho; ISO 730
+    hitch-point dimensions).
+``substructures``
+    Name -> block with a ``type`` (``tractor``, ``rear_linkage``,
+    ``front_linkage``, ``trailed``, ``matrix`` for explicit M, C, K, or
+    ``frf`` for measured FRFs in a UFF 58 file) and the keys that type
+    declares (its ``SCHEMA``).
+``couplings``
+    List of ``[dof_a, dof_b]`` pairs made equal by primal assembly
+    (paper eqs 6-10). Either side may be a dependent DoF (the tractor's
+    ``tractor.P.z``); ``dof_a`` is eliminated when it is an independent DoF.
+``reduction``
+    ``{method: craig_bampton | none, n_modes: 10}`` (paper §4.3: ten
+    fixed-interface modes).
+``inputs``, ``output``
+    The signals the nodes exchange (see :mod:`vibtx_ros.dynamics.model`).
+
+Every problem raises :class:`~vibtx_ros.errors.ConfigError` naming the file,
+line, key path and value: malformed YAML, duplicate, missing or unknown keys
+(with a suggestion), non-numeric or out-of-range values, DoF names that do
+not exist, non-symmetric or indefinite matrices, and couplings that leave a
+rigid-body (zero-frequency) mode, named by the DoFs that move in it.
+"""
+
+from __future__ import annotations
+
+import re
+from collections.abc import Mapping, Sequence
+from pathlib import Path
+from typing import Any
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+import yaml
+
+from vibtx_ros.dynamics.craig_bampton import craig_bampton
+from vibtx_ros.dynamics.model import QUANTITIES, Channel, CoupledModel, InputSpec, OutputSpec
+from vibtx_ros.dynamics.models import front_linkage, rear_linkage, trailed
+from vibtx_ros.dynamics.models.common import add_lumped, constraint_rows
+from vibtx_ros.dynamics.models.schema import (
+    Choice,
+    ListOf,
+    MapOf,
+    Number,
+    Struct,
+    Text,
+    location,
+    validate,
+)
+from vibtx_ros.dynamics.models.tractor import SCHEMA as TRACTOR_SCHEMA
+from vibtx_ros.dynamics.models.tractor import TractorParams, build_tractor
+from vibtx_ros.dynamics.system import Substructure, as_dense
+from vibtx_ros.errors import ConfigError, ModelError, VibtxError
+from vibtx_ros.resources import config_path
+
+__all__ = ['MODEL_TYPES', 'couple', 'load_config', 'load_model', 'load_substructures',
+           'rigid_body_modes']
+
+# --------------------------------------------------------------------------- YAML
+
+
+class _Map(dict):
+    """A mapping that remembers where its keys were written (file, line)."""
+
+    marks: dict
+    mark: tuple
+
+
+class _Seq(list):
+    """A list that remembers where its items were written (file, line)."""
+
+    marks: dict
+    mark: tuple
+
+
+class _Loader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
+    """Safe loader (libyaml when present): line marks, duplicate keys, ``2e5`` as a float."""
+
+    filename = '<string>'
+
+
+_FLOAT = re.compile(r'^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$')
+_Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789'))
+
+
+def _construct_map(loader: _Loader, node: yaml.MappingNode) -> _Map:
+    loader.flatten_mapping(node)
+    out = _Map()
+    out.mark = (loader.filename, node.start_mark.line + 1)
+    out.marks = {}
+    for knode, vnode in node.value:
+        key = loader.construct_object(knode, deep=True)
+        line = knode.start_mark.line + 1
+        if key in out:
+            raise ConfigError(f'{loader.filename}:{line}: duplicate key {key!r} (first at line '
+                              f'{out.marks[key][1]})')
+        out[key] = loader.construct_object(vnode, deep=True)
+        out.marks[key] = (loader.filename, line)
+    return out
+
+
+def _construct_seq(loader: _Loader, node: yaml.SequenceNode) -> _Seq:
+    out = _Seq(loader.construct_object(v, deep=True) for v in node.value)
+    out.mark = (loader.filename, node.start_mark.line + 1)
+    out.marks = {i: (loader.filename, v.start_mark.line + 1) for i, v in enumerate(node.value)}
+    return out
+
+
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_MAPPING_TAG, _construct_map)
+_Loader.add_constructor(yaml.resolver.BaseResolver.DEFAULT_SEQUENCE_TAG, _construct_seq)
+
+
+def _read_yaml(path: Path) -> _Map:
+    """Parse one YAML file into marked mappings; ConfigError with file:line on bad YAML."""
+    try:
+        text = path.read_text()
+    except OSError as exc:
+        raise ConfigError(f'cannot read config {str(path)!r}: {exc.strerror}') from None
+    loader = _Loader(text)
+    loader.filename = path.name
+    try:
+        data = loader.get_single_data()
+    except yaml.MarkedYAMLError as exc:
+        mark = exc.problem_mark or exc.context_mark
+        line = f':{mark.line + 1}' if mark is not None else ''
+        raise ConfigError(f'{path.name}{line}: malformed YAML: {exc.problem or exc}') from None
+    except yaml.YAMLError as exc:
+        raise ConfigError(f'{path.name}: malformed YAML: {exc}') from None
+    finally:
+        loader.dispose()
+    if data is None:
+        data = _Map()
+        data.mark, data.marks = (path.name, 1), {}
+    if not isinstance(data, Mapping):
+        raise ConfigError(f'{path.name}:1: the config must be a mapping of keys, got '
+                          f'{type(data).__name__}')
+    return data
+
+
+def _named_list(s: Any) -> bool:
+    return isinstance(s, list) and bool(s) and all(isinstance(x, Mapping) and 'name' in x
+                                                   for x in s)
+
+
+def _merge(base: Any, top: Any) -> Any:
+    """Merge ``top`` over ``base`` (see module docstring)."""
+    if isinstance(base, Mapping) and isinstance(top, Mapping):
+        out = _Map(base)
+        out.marks = dict(getattr(base, 'marks', {}))
+        out.mark = getattr(top, 'mark', getattr(base, 'mark', None))
+        for k, v in top.items():
+            out[k] = _merge(base[k], v) if k in base else v
+            if k in getattr(top, 'marks', {}):
+                out.marks[k] = top.marks[k]
+        return out
+    if _named_list(base) and _named_list(top):
+        out = _Seq(base)
+        out.marks = dict(getattr(base, 'marks', {}))
+        out.mark = getattr(top, 'mark', None)
+        names = [x['name'] for x in out]
+        for i, x in enumerate(top):
+            if x['name'] in names:
+                j = names.index(x['name'])
+                out[j] = _merge(out[j], x)
+            else:
+                j = len(out)
+                out.append(x)
+                names.append(x['name'])
+            if i in getattr(top, 'marks', {}):
+                out.marks[j] = top.marks[i]
+        return out
+    return top
+
+
+def _resolve(path: Path, stack: tuple[Path, ...] = ()) -> _Map:
+    path = path.resolve()
+    if path in stack:
+        chain = ' -> '.join(p.name for p in stack + (path,))
+        raise ConfigError(f'{path.name}: include cycle {chain}')
+    data = _read_yaml(path)
+    inc = data.pop('include', None)
+    if inc is None:
+        return data
+    if isinstance(inc, str):
+        inc = [inc]
+    if not isinstance(inc, list) or not all(isinstance(i, str) for i in inc):
+        raise ConfigError(f'{location(data, "include")}: include: {inc!r} must be a file name '
+                          f'or a list of file names')
+    base: Any = _Map()
+    base.mark, base.marks = data.mark, {}
+    for i, name in enumerate(inc):
+        cand = path.parent / name
+        if not cand.exists():
+            try:
+                cand = _config_file(name)
+            except ConfigError:
+                raise ConfigError(f'{location(inc, i) or path.name}: include[{i}]: file '
+                                  f'{name!r} not found next to {path.name} or in the package '
+                                  f'config/') from None
+        base = _merge(base, _resolve(cand, stack + (path,)))
+    return _merge(base, data)
+
+
+def _config_file(name: str) -> Path:
+    """
+    Resolve a config name with :func:`vibtx_ros.resources.config_path`.
+
+    ``config_path`` lets the ``OSError`` of ament_index_python through when
+    ament is importable but ``AMENT_PREFIX_PATH`` is unset (a plain venv);
+    then the source checkout and ``<prefix>/share`` are searched directly.
+    """
+    try:
+        return Path(config_path(name))
+    except OSError:
+        import sys  # noqa: PLC0415
+
+        fname = name if name.endswith(('.yaml', '.yml')) else name + '.yaml'
+        repo = Path(__file__).resolve().parents[2]
+        for d in (repo / 'config', Path(sys.prefix) / 'share' / 'vibtx_ros' / 'config'):
+            if (d / fname).is_file():
+                return d / fname
+        raise ConfigError(f'config file {name!r} not found in {repo / "config"} or '
+                          f'{Path(sys.prefix) / "share" / "vibtx_ros" / "config"}') from None
+
+
+# --------------------------------------------------------------------------- schema
+
+_MATERIAL = Struct({'E': Number('Pa', gt=0.0), 'G': Number('Pa', gt=0.0),
+                    'rho': Number('kg/m^3', gt=0.0)})
+_CATEGORY = Struct({'ball_centres': Number('m', gt=0.0), 'mast_height': Number('m', gt=0.0)})
+_CHANNEL = Struct({'field': Text(), 'dof': Text()})
+_INPUT = Struct({'name': Text(), 'topic': Text(), 'msg_type': Text(),
+                 'quantity': Choice(QUANTITIES), 'channels': ListOf(_CHANNEL)})
+_OUTPUT = Struct({'name': Text(), 'dof': Text(), 'topic': Text(), 'measured_topic': Text(),
+                  'msg_type': Text(default='sensor_msgs/msg/Imu'),
+                  'field': Text(default='linear_acceleration.z')})
+_REDUCTION = Struct({'method': Choice(('craig_bampton', 'none'), default='craig_bampton'),
+                     'n_modes': Number('', ge=0, integer=True, default=10)},
+                    default={'method': 'craig_bampton', 'n_modes': 10})
+_MATRIX = {
+    'dofs': ListOf(Text()),
+    'M': ListOf(ListOf(Number())), 'C': ListOf(ListOf(Number())), 'K': ListOf(ListOf(Number())),
+    'prescribed': ListOf(Text(), default=[]),
+}
+_FRF = {
+    'file': Text(),
+    'dofs': MapOf(Text()),
+    'kind': Choice(('receptance', 'mobility', 'accelerance'), default='receptance'),
+}
+
+#: Substructure type -> its schema (validated key by key).
+MODEL_TYPES: dict[str, dict] = {
+    'tractor': TRACTOR_SCHEMA,
+    'rear_linkage': rear_linkage.SCHEMA,
+    'front_linkage': front_linkage.SCHEMA,
+    'trailed': trailed.SCHEMA,
+    'matrix': _MATRIX,
+    'frf': _FRF,
+}
+
+_TOP = {
+    'name': Text(),
+    'description': Text(default=''),
+    'tractor_geometry': Struct({'cog_height': Number('m', gt=0.0)}, default=None),
+    'materials': MapOf(_MATERIAL),
+    'hitch_categories': MapOf(_CATEGORY),
+    'substructures': None,  # validated per type below
+    'couplings': ListOf(ListOf(Text()), default=[]),
+    'reduction': _REDUCTION,
+    'inputs': ListOf(_INPUT),
+    'output': _OUTPUT,
+}
+
+
+def _validate_substructures(raw: Any, container: Any) -> dict[str, dict]:
+    if not isinstance(raw, Mapping) or not raw:
+        raise ConfigError(f'{location(container, "substructures")}: substructures: {raw!r} '
+                          f'must be a non-empty mapping of name -> block')
+    out = {}
+    for name, block in raw.items():
+        path = f'substructures.{name}'
+        if not isinstance(name, str) or not re.fullmatch(r'[A-Za-z_][A-Za-z0-9_]*', name):
+            raise ConfigError(f'{location(raw, name)}: {path}: substructure names must be '
+                              f'identifiers (they prefix DoF names)')
+        if not isinstance(block, Mapping) or 'type' not in block:
+            raise ConfigError(f'{location(raw, name)}: {path}.type: missing (one of '
+                              f'{sorted(MODEL_TYPES)})')
+        kind = block['type']
+        if kind not in MODEL_TYPES:
+            raise ConfigError(f'{location(block, "type")}: {path}.type: {kind!r} is not one of '
+                              f'{sorted(MODEL_TYPES)}')
+        body = _Map({k: v for k, v in block.items() if k != 'type'})
+        body.marks, body.mark = getattr(block, 'marks', {}), getattr(block, 'mark', None)
+        params = validate(body, MODEL_TYPES[kind], path, raw, name)
+        out[name] = {'type': kind, 'params': params, 'where': location(raw, name)}
+    return out
+
+
+def load_config(name_or_path: str | Path) -> dict:
+    """
+    Read, merge (``include``) and validate a model config.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        A config name (``'rear_mounted'``, ``'rear_mounted.yaml'``) in the
+        package ``config/`` or a path.
+
+    Returns
+    -------
+    dict
+        Validated values: the top-level keys of the module docstring, with
+        ``substructures`` mapping name -> ``{'type', 'params', 'where'}`` and
+        ``'path'`` the file read.
+
+    Raises
+    ------
+    ConfigError
+        Naming file, line, key path and value.
+    """
+    path = _config_file(str(name_or_path))
+    raw = _resolve(path)
+    top = {k: v for k, v in _TOP.items() if k != 'substructures'}
+    body = _Map({k: v for k, v in raw.items() if k != 'substructures'})
+    body.marks, body.mark = getattr(raw, 'marks', {}), getattr(raw, 'mark', (path.name, 1))
+    for k in ('materials', 'hitch_categories'):
+        body.setdefault(k, {})
+    cfg = validate(body, Struct(top), Path(path).name)
+    if 'substructures' not in raw:
+        raise ConfigError(f'{Path(path).name}: substructures: missing required key')
+    cfg['substructures'] = _validate_substructures(raw['substructures'], raw)
+    cfg['path'] = str(path)
+    cfg['_raw'] = raw
+    for i, pair in enumerate(cfg['couplings']):
+        if len(pair) != 2:
+            raise ConfigError(f'{location(raw.get("couplings"), i)}: couplings[{i}]: {pair!r} '
+                              f'must be a pair [dof_a, dof_b]')
+    return cfg
+
+
+# --------------------------------------------------------------------------- building
+
+
+def _context(cfg: dict) -> dict:
+    return {'materials': cfg['materials'], 'hitch_categories': cfg['hitch_categories'],
+            'tractor_geometry': cfg['tractor_geometry']}
+
+
+def _needs_geometry(cfg: dict, name: str) -> None:
+    if cfg['tractor_geometry'] is None:
+        raise ConfigError(f'{cfg["substructures"][name]["where"]}: tractor_geometry: missing '
+                          f'(needed by substructure {name!r}: the coupling node sits at the '
+                          f'frame CoG height)')
+
+
+def _check_matrix(a: np.ndarray, key: str, where: str, psd: bool = True) -> None:
+    """Raise ConfigError if ``a`` is not symmetric (and positive semi-definite)."""
+    scale = max(float(np.abs(a).max()), 1e-300)
+    asym = float(np.abs(a - a.T).max())
+    if asym > 1e-9 * scale:
+        i, j = np.unravel_index(int(np.abs(a - a.T).argmax()), a.shape)
+        raise ConfigError(f'{where}: {key} is not symmetric: {key}[{i}][{j}] = {a[i, j]!r} but '
+                          f'{key}[{j}][{i}] = {a[j, i]!r}')
+    if psd:
+        ev = np.linalg.eigvalsh(0.5 * (a + a.T))
+        if ev.min() < -1e-9 * scale:
+            raise ConfigError(f'{where}: {key} is indefinite (eigenvalue {ev.min():.6g}); mass, '
+                              f'damping and stiffness matrices must be positive semi-definite')
+
+
+def _build_matrix(name: str, p: dict, where: str) -> Substructure:
+    n = len(p['dofs'])
+    mats = {}
+    for key in ('M', 'C', 'K'):
+        a = np.asarray(p[key], dtype=float) if p[key] else np.zeros((0, 0))
+        if a.shape != (n, n):
+            raise ConfigError(f'{where}: substructures.{name}.{key}: shape {list(a.shape)} does '
+                              f'not match the {n} dofs {p["dofs"]}')
+        _check_matrix(a, f'substructures.{name}.{key}', where)
+        mats[key] = a
+    dofs = tuple(d if d.startswith(f'{name}.') else f'{name}.{d}' for d in p['dofs'])
+    pres = tuple(d if d.startswith(f'{name}.') else f'{name}.{d}' for d in p['prescribed'])
+    bad = [d for d in pres if d not in dofs]
+    if bad:
+        raise ConfigError(f'{where}: substructures.{name}.prescribed: {bad} are not among its '
+                          f'dofs {list(dofs)}')
+    try:
+        return Substructure(name, dofs, mats['M'], mats['C'], mats['K'],
+                            {'prescribed': pres, 'kind': 'matrix'})
+    except ModelError as exc:
+        raise ConfigError(f'{where}: substructures.{name}: {exc}') from None
+
+
+def _build_full(cfg: dict, name: str) -> Substructure:
+    """Build one substructure unreduced (FE models: the full mesh)."""
+    s = cfg['substructures'][name]
+    kind, p, where = s['type'], s['params'], f'substructures.{name}'
+    try:
+        if kind == 'tractor':
+            return build_tractor(TractorParams.from_mapping(p, where), name)
+        if kind == 'matrix':
+            return _build_matrix(name, p, s['where'])
+        if kind == 'frf':
+            raise ConfigError(f'{s["where"]}: {where}: an frf substructure has no matrices; '
+                              f'it is coupled by LM-FBS in the frequency domain')
+        _needs_geometry(cfg, name)
+        builder = {'rear_linkage': rear_linkage.build_rear_linkage,
+                   'front_linkage': front_linkage.build_front_linkage,
+                   'trailed': trailed.build_trailed}[kind]
+        return builder(p, _context(cfg), name=name, where=where)
+    except ConfigError as exc:
+        if s['where'] and not str(exc).startswith(s['where'].split(':')[0]):
+            raise ConfigError(f'{s["where"]}: {exc}') from None
+        raise
+
+
+def _referenced(cfg: dict, name: str) -> list[str]:
+    """DoFs of substructure ``name`` named by couplings, inputs or the output."""
+    refs = [d for pair in cfg['couplings'] for d in pair]
+    refs += [ch['dof'] for inp in cfg['inputs'] for ch in inp['channels']]
+    refs.append(cfg['output']['dof'])
+    return [d for d in refs if d.startswith(f'{name}.')]
+
+
+def _prepare(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
+    """Build, reduce (FE models) and finish (lumped additions) one substructure."""
+    full = _build_full(cfg, name)
+    boundary = full.meta.get('boundary')
+    sub = full
+    if reduce and boundary is not None:
+        names, T = constraint_rows(full)
+        own = set(full.dofs)
+        extra = [d for d in _referenced(cfg, name) if d in own and d not in boundary]
+        try:
+            sub = craig_bampton(full, list(boundary) + extra, n_modes)
+        except ModelError as exc:
+            raise ConfigError(f'{cfg["substructures"][name]["where"]}: substructures.{name}: '
+                              f'Craig-Bampton reduction failed: {exc}') from None
+        sub.meta['constraint_full'] = (names, T)
+        for k in ('points', 'kind', 'prescribed', 'pivots', 'lumped'):
+            if k in full.meta:
+                sub.meta[k] = full.meta[k]
+    lumped = full.meta.get('lumped')
+    if lumped:
+        sub = add_lumped(sub, lumped['dofs'], lumped['springs'], lumped.get('masses'))
+    return sub
+
+
+def load_substructures(name_or_path: str | Path | dict, *, reduce: bool = True,
+                       n_modes: int | None = None) -> dict[str, Substructure]:
+    """
+    Build every substructure of a config, ready for coupling.
+
+    Parameters
+    ----------
+    name_or_path : str, pathlib.Path or dict
+        Config name or path, or the result of :func:`load_config`.
+    reduce : bool
+        Apply the config's reduction (Craig-Bampton) to the FE substructures.
+    n_modes : int, optional
+        Fixed-interface modes per FE substructure; default the config's
+        ``reduction.n_modes``.
+
+    Returns
+    -------
+    dict
+        Substructure name -> :class:`Substructure` (config order).
+    """
+    cfg = name_or_path if isinstance(name_or_path, dict) else load_config(name_or_path)
+    red = cfg['reduction']
+    do_reduce = reduce and red['method'] == 'craig_bampton'
+    m = red['n_modes'] if n_modes is None else int(n_modes)
+    if m < 0:
+        raise ConfigError(f'n_modes: {n_modes!r} must be >= 0')
+    return {name: _prepare(cfg, name, do_reduce, m) for name in cfg['substructures']
+            if cfg['substructures'][name]['type'] != 'frf'}
+
+
+# --------------------------------------------------------------------------- coupling
+
+
+def couple(subs: Sequence[Substructure], pairs: Sequence[tuple[str, str]],
+           name: str = 'coupled', keep: Sequence[str] = ()) -> Substructure:
+    r"""
+    Primal assembly of substructures by DoF name, dependent DoFs allowed.
+
+    With the uncoupled DoFs :math:`u` (all substructures, block diagonal
+    :math:`M, C, K`) and every named DoF expressed as :math:`u_a = t_a u`
+    (``meta['constraint']``), each pair adds the compatibility row
+    :math:`(t_a - t_b) u = 0` of :math:`B`. The rows are eliminated one at a
+    time, each on one independent DoF (``dof_a`` when it is one), which
+    builds :math:`L` with :math:`u = L q`, :math:`B L = 0` (paper eqs 6-8),
+    and
+
+    .. math:: \tilde M = L^T M L,\quad \tilde C = L^T C L,\quad \tilde K = L^T K L.
+
+    For Boolean pairs this is exactly the paper's :math:`L = \mathrm{null}(B)`
+    with the unique DoF set kept by name; for a dependent side
+    (``tractor.P.z = z2 - x_P th2``) :math:`L` carries the rigid-body
+    coefficients.
+
+    Parameters
+    ----------
+    subs : sequence of Substructure
+        Components with distinct DoF names.
+    pairs : sequence of (str, str)
+        DoFs to make equal.
+    name : str
+        Name of the assembled substructure.
+    keep : sequence of str
+        DoFs never eliminated (prescribed ground DoFs).
+
+    Returns
+    -------
+    Substructure
+        Dense matrices; DoFs the retained ones; ``meta['constraint']`` maps
+        every named DoF of every component (dependent ones included) to the
+        coupled DoFs, ``meta['L']`` the assembly matrix.
+
+    Raises
+    ------
+    ModelError
+        For an unknown DoF or a redundant pair.
+    """
+    offsets = np.cumsum([0] + [s.n for s in subs])
+    n = int(offsets[-1])
+    dofs = [d for s in subs for d in s.dofs]
+    if len(set(dofs)) != n:
+        raise ModelError(f'couple({name!r}): substructures share DoF names')
+    rows: dict[str, tuple[int, Any, int]] = {}
+    named_all, T_blocks = [], []
+    for k, s in enumerate(subs):
+        names, T = constraint_rows(s)
+        T = sp.csr_matrix(T)
+        for r, nm in enumerate(names):
+            rows[nm] = (k, T, r)
+        named_all.extend(names)
+        T_blocks.append(T)
+
+    def row(dof: str) -> np.ndarray:
+        if dof not in rows:
+            raise ModelError(f'couple({name!r}): no DoF {dof!r} in substructures '
+                             f'{[s.name for s in subs]}')
+        k, T, r = rows[dof]
+        v = np.zeros(n)
+        v[offsets[k]:offsets[k + 1]] = T[r].toarray().ravel()
+        return v
+
+    index = {d: i for i, d in enumerate(dofs)}
+    keep_idx = {index[d] for d in keep if d in index}
+    L = sp.identity(n, format='csc')
+    cols = list(range(n))  # original coordinate index of each column of L
+    for a, b in pairs:
+        r = np.asarray(L.T @ (row(a) - row(b))).ravel()
+        scale = np.abs(r).max()
+        if scale < 1e-12:
+            raise ModelError(f'couple({name!r}): pair [{a!r}, {b!r}] is redundant (already '
+                             f'implied by the other pairs)')
+        j = None
+        for d in (a, b):
+            c = index.get(d)
+            if c is not None and c not in keep_idx and c in cols:
+                jj = cols.index(c)
+                if abs(r[jj]) > 1e-9 * scale:
+                    j = jj
+                    break
+        if j is None:
+            free = [i for i in range(len(cols)) if cols[i] not in keep_idx]
+            j = max(free, key=lambda i: abs(r[i]))
+        # u_j = -sum_k r_k u_k / r_j: L <- L S with S = I - e_j r^T / r_j, column j dropped
+        S = sp.identity(len(cols), format='lil')
+        S[j, :] = S[j, :] - r[None, :] / r[j]
+        S = sp.csc_matrix(S)
+        keep_cols = [k for k in range(len(cols)) if k != j]
+        L = (L @ S)[:, keep_cols].tocsc()
+        L.eliminate_zeros()
+        del cols[j]
+    L = sp.csr_matrix(L)
+    mats = {}
+    for key in ('M', 'C', 'K'):
+        blk = sp.block_diag([sp.csr_matrix(getattr(s, key)) for s in subs], format='csr')
+        a = as_dense(L.T @ blk @ L)
+        mats[key] = 0.5 * (a + a.T)
+    T_all = sp.block_diag(T_blocks, format='csr') @ L
+    meta = {'L': L, 'constraint': {'T': sp.csr_matrix(T_all), 'dofs': tuple(named_all)},
+            'components': tuple(s.name for s in subs)}
+    return Substructure(name, tuple(dofs[c] for c in cols), mats['M'], mats['C'], mats['K'],
+                        meta)
+
+
+def rigid_body_modes(K: np.ndarray, dofs: Sequence[str], rtol: float = 1e-9
+                     ) -> list[list[str]]:
+    """
+    Zero-stiffness motions of a stiffness matrix, named by the DoFs that move.
+
+    The null space of :math:`D^{-1/2} K D^{-1/2}` (``D = diag K``, so that
+    soft tyres and stiff steel compare) below ``rtol`` of its largest
+    eigenvalue; a DoF with no stiffness at all is a null vector by itself.
+
+    Parameters
+    ----------
+    K : ndarray
+        Stiffness matrix of the unconstrained (free) DoFs.
+    dofs : sequence of str
+        Their names.
+    rtol : float
+        Relative eigenvalue threshold.
+
+    Returns
+    -------
+    list of list of str
+        One list per null vector: the DoFs with at least 30 % of its largest
+        component, largest first.
+    """
+    K = 0.5 * (K + K.T)
+    d = np.diag(K).copy()
+    out = [[dofs[i]] for i in np.flatnonzero(d <= 0.0)]
+    ok = np.flatnonzero(d > 0.0)
+    if ok.size:
+        s = 1.0 / np.sqrt(d[ok])
+        Ks = K[np.ix_(ok, ok)] * s[:, None] * s[None, :]
+        if not out and len(ok) > 40:
+            # fast path: a singular PSD matrix has a zero Cholesky pivot (in floating
+            # point a round-off-sized one, or the factorization fails); only then is
+            # the eigendecomposition needed to name the DoFs
+            try:
+                R = sla.cholesky(Ks, check_finite=False)
+                if (np.diag(R) ** 2).min() > 1e3 * rtol:
+                    return out
+            except np.linalg.LinAlgError:
+                pass
+        ev, V = np.linalg.eigh(Ks)
+        for k in np.flatnonzero(ev < rtol * max(ev.max(), 1e-300)):
+            v = np.abs(V[:, k] * s)
+            order = np.argsort(-v)
+            out.append([dofs[ok[i]] for i in order if v[i] >= 0.3 * v[order[0]]][:8])
+    return out
+
+
+# --------------------------------------------------------------------------- model
+
+
+def _io(cfg: dict, system: Substructure, prescribed: tuple[str, ...]):
+    raw = cfg['_raw']
+    have = set(system.dofs)
+    inputs = []
+    for i, inp in enumerate(cfg['inputs']):
+        chans = []
+        single = len(inp['channels']) == 1
+        for j, ch in enumerate(inp['channels']):
+            key = f'inputs[{i}].channels[{j}].dof'
+            where = location(raw['inputs'][i]['channels'][j], 'dof')
+            if ch['dof'] not in have:
+                raise ConfigError(f'{where}: {key}: {ch["dof"]!r} is not a DoF of the coupled '
+                                  f'model (input DoFs must be independent; e.g. '
+                                  f'{sorted(have)[:6]})')
+            grounded = ch['dof'] in prescribed
+            if (inp['quantity'] == 'ground_acceleration') != grounded:
+                need = 'a prescribed ground' if not grounded else 'a free'
+                raise ConfigError(f'{where}: {key}: {inp["quantity"]} input on {ch["dof"]!r} '
+                                  f'needs {need} DoF')
+            cname = inp['name'] if single else f'{inp["name"]}:{ch["field"]}'
+            chans.append(Channel(cname, inp['name'], ch['field'], ch['dof'], inp['quantity']))
+        inputs.append(InputSpec(inp['name'], inp['topic'], inp['msg_type'], inp['quantity'],
+                                tuple(chans)))
+    o = cfg['output']
+    if o['dof'] not in have or o['dof'] in prescribed:
+        raise ConfigError(f'{location(raw["output"], "dof")}: output.dof: {o["dof"]!r} is not a '
+                          f'free DoF of the coupled model')
+    output = OutputSpec(o['name'], o['dof'], o['topic'], o['measured_topic'], o['msg_type'],
+                        o['field'])
+    return tuple(inputs), output
+
+
+def load_model(name_or_path: str | Path, *, reduce: bool = True,
+               n_modes: int | None = None) -> CoupledModel:
+    """
+    Load a coupled model: build, reduce and couple the substructures of a config.
+
+    Parameters
+    ----------
+    name_or_path : str or pathlib.Path
+        Config name (``'rear_mounted'``) or path.
+    reduce : bool
+        Craig-Bampton reduction of the FE substructures (config
+        ``reduction``); ``False`` keeps the full FE meshes (time-domain truth).
+    n_modes : int, optional
+        Fixed-interface modes per FE substructure (default: config, 10).
+
+    Returns
+    -------
+    CoupledModel
+        ``system`` the assembled substructure (grounded wheel DoFs included),
+        ``grounded`` the prescribed DoFs, inputs and output from the config,
+        ``meta`` with ``'config'`` (validated values), ``'substructures'``,
+        ``'reduced'`` and ``'n_modes'``.
+
+    Raises
+    ------
+    ConfigError
+        See the module docstring.
+    """
+    cfg = load_config(name_or_path)
+    if any(s['type'] == 'frf' for s in cfg['substructures'].values()):
+        from vibtx_ros.dynamics.frf_model import load_frf_model  # noqa: PLC0415
+        return load_frf_model(cfg, reduce=reduce, n_modes=n_modes)
+    subs = load_substructures(cfg, reduce=reduce, n_modes=n_modes)
+    return _assemble_model(cfg, subs, reduce, n_modes)
+
+
+def _assemble_model(cfg: dict, subs: dict[str, Substructure], reduce: bool,
+                    n_modes: int | None) -> CoupledModel:
+    raw = cfg['_raw']
+    prescribed = tuple(d for s in subs.values() for d in s.meta.get('prescribed', ()))
+    named = {}
+    for s in subs.values():
+        for d in constraint_rows(s)[0]:
+            named[d] = s.name
+    for i, (a, b) in enumerate(cfg['couplings']):
+        for side, d in enumerate((a, b)):
+            if d not in named:
+                sub = d.split('.')[0]
+                hint = (f'substructure {sub!r} has e.g. '
+                        f'{[x for x in named if x.startswith(sub + ".")][:8]}'
+                        if sub in subs else f'substructures are {list(subs)}')
+                raise ConfigError(f'{location(raw["couplings"], i)}: couplings[{i}][{side}]: '
+                                  f'{d!r} is not a DoF; {hint}')
+        if named[a] == named[b]:
+            raise ConfigError(f'{location(raw["couplings"], i)}: couplings[{i}]: {a!r} and '
+                              f'{b!r} belong to the same substructure')
+    try:
+        system = couple(list(subs.values()), [tuple(p) for p in cfg['couplings']],
+                        name=cfg['name'], keep=prescribed)
+    except ModelError as exc:
+        raise ConfigError(f'{cfg["path"]}: couplings: {exc}') from None
+    free = [i for i, d in enumerate(system.dofs) if d not in set(prescribed)]
+    K = np.asarray(system.K)[np.ix_(free, free)]
+    null = rigid_body_modes(K, [system.dofs[i] for i in free])
+    if null:
+        raise ConfigError(
+            f'{Path(cfg["path"]).name}: couplings: the coupled model has {len(null)} '
+            f'rigid-body (zero-frequency) mode(s); unconstrained DoFs: '
+            + '; '.join(', '.join(v) for v in null)
+            + ' - add couplings or hold these DoFs')
+    inputs, output = _io(cfg, system, prescribed)
+    meta = {'config': cfg, 'substructures': subs, 'reduced': bool(reduce),
+            'n_modes': cfg['reduction']['n_modes'] if n_modes is None else int(n_modes),
+            'path': cfg['path']}
+    try:
+        return CoupledModel(system, prescribed, inputs, output, cfg['name'], meta)
+    except VibtxError as exc:
+        raise ConfigError(f'{Path(cfg["path"]).name}: {exc}') from None
