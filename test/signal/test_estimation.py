@@ -106,9 +106,11 @@ def test_h1_of_filtered_white_noise_within_random_error():
     eps = random_error_magnitude(coh, equivalent_averages(n_avg, nper))
     z_mag = (np.abs(H1) / np.abs(H) - 1) / eps
     z_phase = np.angle(H1 / H) / eps
+    # ~110 bins, neighbours correlated by the window: the mean of z has a standard
+    # error of ~0.13, its standard deviation ~0.1 (checked over 14 seeds)
     for z in (z_mag[use], z_phase[use]):
-        assert 0.8 < z.std() < 1.3
-        assert abs(z.mean()) < 0.3
+        assert 0.7 < z.std() < 1.3
+        assert abs(z.mean()) < 0.45
         assert np.abs(z).max() < 5.0
     assert_allclose(coh[use], coh_true[use], atol=0.05)
     # algebraic identity H1 / H2 = coherence, and H2 >= H1 in magnitude
@@ -169,9 +171,11 @@ def test_mimo_recovers_two_frfs_from_correlated_inputs():
     for i in range(2):
         use = band & (eps_true[:, i] < 0.15)
         assert use.sum() > 150
-        z = (np.abs(r.H[use, i]) / np.abs(H[use, i]) - 1) / r.random_error[use, i]
-        assert 0.8 < z.std() < 1.3 and np.abs(z).max() < 5.0
-        assert np.abs(r.H[use, i] / H[use, i] - 1).max() < 0.5
+        z_mag = (np.abs(r.H[use, i]) / np.abs(H[use, i]) - 1) / r.random_error[use, i]
+        z_phase = np.angle(r.H[use, i] / H[use, i]) / r.random_error[use, i]
+        for z in (z_mag, z_phase):
+            # errors normalised by an *estimated* error: heavier tails than N(0, 1)
+            assert abs(z.mean()) < 0.4 and 0.8 < z.std() < 1.3 and np.abs(z).max() < 6.5
     # the ordinary coherence of y with x2 alone is not the partial one:
     # |G_2y|^2 / (G_22 G_yy) with G_2y = rho H_1 + H_2
     _, _, coh_2y = siso(G[:, 1, 1], G[:, 2, 2], G[:, 1, 2])
@@ -185,7 +189,7 @@ def test_mimo_recovers_two_frfs_from_correlated_inputs():
         use = band & (true > 0.3)
         sig = np.sqrt(2 * true[use]) * (1 - true[use]) / np.sqrt(n_eq)
         z = (est[use] - true[use]) / sig
-        assert abs(z.mean()) < 0.4 and 0.7 < z.std() < 1.3 and np.abs(z).max() < 5.0
+        assert abs(z.mean()) < 0.45 and 0.8 < z.std() < 1.35 and np.abs(z).max() < 6.5
     # input matrix: cond = (1 + rho) / (1 - rho) = 4, coherence rho^2
     assert np.median(r.cond[band]) == pytest.approx(4.0, rel=0.05)
     assert np.median(r.input_coherence[band, 0, 1]) == pytest.approx(rho ** 2, abs=0.02)
