@@ -1,0 +1,564 @@
+r"""
+ISO 2631-1:1997 whole-body vibration: frequency weightings and exposure metrics.
+
+Weightings
+----------
+Annex A of ISO 2631-1 defines each weighting as a product of analog
+sections in :math:`p = j 2\pi f` (:math:`\omega_i = 2\pi f_i`):
+
+.. math::
+
+    H_h = \frac{1}{1 + \sqrt2\,\omega_1/p + (\omega_1/p)^2},\quad
+    H_l = \frac{1}{1 + \sqrt2\,p/\omega_2 + (p/\omega_2)^2},
+
+    H_t = \frac{1 + p/\omega_3}{1 + p/(Q_4\omega_4) + (p/\omega_4)^2},\quad
+    H_s = \frac{1 + p/(Q_5\omega_5) + (p/\omega_5)^2}
+               {1 + p/(Q_6\omega_6) + (p/\omega_6)^2}
+          \left(\frac{\omega_5}{\omega_6}\right)^2,
+
+band limiting (high-pass :math:`f_1 = 0.4` Hz, low-pass :math:`f_2 = 100` Hz,
+:math:`Q = 1/\sqrt2`), acceleration-velocity transition :math:`H_t` and upward
+step :math:`H_s`. ``'Wk'`` (vertical, z): :math:`f_3 = f_4 = 12.5` Hz,
+:math:`Q_4 = 0.63`, :math:`f_5 = 2.37` Hz, :math:`Q_5 = 0.91`,
+:math:`f_6 = 3.35` Hz, :math:`Q_6 = 0.91`. ``'Wd'`` (horizontal, x and y):
+:math:`f_3 = f_4 = 2.0` Hz, :math:`Q_4 = 0.63`, no :math:`H_s`.
+:func:`analog_weighting` evaluates the product.
+
+Digital filters
+---------------
+:func:`weighting_sos` gives one causal biquad per analog section. The plain
+bilinear transform fails at low rates (at ``fs = 200`` Hz the band-limiting
+low-pass sits at Nyquist and the 12.5 Hz sections warp by several % at
+40 Hz), so each section is designed as follows:
+
+* poles by the matched z-transform, :math:`z = e^{s T}` (the analog decay and
+  frequency exactly);
+* the high-pass keeps its exact double zero at ``z = 1`` (DC rejected);
+* every other numerator is fitted in magnitude: with the poles written in the
+  bilinear variable, :math:`w_i = (2/T)\tanh(s_i T/2)`, a digital biquad is an
+  analog biquad in :math:`\Omega = (2/T)\tan(\pi f / f_s)`, so
+  :math:`|N(j\Omega)|^2 = q_0 + q_1\Omega^2 + q_2\Omega^4` is fitted to
+  :math:`|H_{analog}(f)|^2 |D(j\Omega)|^2` by relative least squares over
+  0.1 Hz .. min(100 Hz, 0.3 fs) (log spaced), and factored into a
+  minimum-phase :math:`N(w) = n_0 + n_1 w + n_2 w^2`, :math:`n_i \ge 0`.
+
+Magnitude error against :func:`analog_weighting` (tested): below 0.35 % over
+0.5-40 Hz for every ``fs >= 200`` Hz (below 1e-4 from 1 kHz); over 40-80 Hz
+below 0.35 % for ``fs >= 300`` Hz, 1.5 % at 256 Hz, about 10 % at 200 Hz
+(80 Hz is then 0.8 of Nyquist). The phase equals the analog phase plus a
+constant lead of about one sample and a residual below 0.02 rad; the
+metrics below do not depend on a constant delay.
+
+Exposure metrics
+----------------
+:class:`ExposureMeter` filters acceleration samples (m/s^2) with the chosen
+weighting and keeps, in O(1) memory (the filter state and one integration
+window):
+
+* running r.m.s. (ISO 2631-1 §6.3.1, eq. 2, *linear* integration over
+  :math:`\tau = 1` s): :math:`a_w(t_0) = [\frac{1}{\tau}\int_{t_0-\tau}^{t_0}
+  a_w^2(t)\,dt]^{1/2}`, the window zero before the first sample;
+* MTVV, the maximum of the running r.m.s.;
+* :math:`a_w`, the overall r.m.s. since the start (§6.1);
+* crest factor, peak :math:`|a_w(t)|` over :math:`a_w` (§6.2);
+* VDV :math:`= [\int a_w^4\,dt]^{1/4}`, m/s^1.75 (§6.3.2);
+* the daily projections of Directive 2002/44/EC: :math:`A(8) = k\,a_w
+  \sqrt{T_{exp}/8\,h}` and :math:`VDV(8) = k\,VDV\,(T_{exp}/T_{meas})^{1/4}`
+  (``k = 1.4`` for x and y, 1.0 for z), and their level against the action
+  values (0.5 m/s^2, 9.1 m/s^1.75) and limit values (1.15 m/s^2, 21
+  m/s^1.75).
+
+:func:`exposure_metrics` is the same computation on a whole record.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+import scipy.signal
+
+from vibtx_ros.errors import SignalError
+
+__all__ = [
+    'EAV_A8',
+    'EAV_VDV8',
+    'ELV_A8',
+    'ELV_VDV8',
+    'ExposureMeter',
+    'WeightingParams',
+    'analog_sections',
+    'analog_weighting',
+    'exposure_level',
+    'exposure_metrics',
+    'weight_signal',
+    'weighting_sos',
+]
+
+EAV_A8 = 0.5          #: exposure action value, A(8), m/s^2 (2002/44/EC art. 3)
+ELV_A8 = 1.15         #: exposure limit value, A(8), m/s^2
+EAV_VDV8 = 9.1        #: exposure action value, VDV(8), m/s^1.75
+ELV_VDV8 = 21.0       #: exposure limit value, VDV(8), m/s^1.75
+EIGHT_HOURS_S = 8 * 3600.0
+MIN_FS_HZ = 200.0     # below this the 100 Hz band-limiting low-pass has no digital twin
+_PIECE = 1 << 16      # samples per running-r.m.s. step inside one update
+
+
+@dataclass(frozen=True)
+class WeightingParams:
+    """
+    Parameters of an ISO 2631-1 Annex A weighting (Hz and dimensionless Q).
+
+    Parameters
+    ----------
+    f1, f2 : float
+        Band-limiting high-pass and low-pass corner frequencies, Hz.
+    f3, f4, q4 : float
+        Acceleration-velocity transition (zero at f3, poles at f4, Q4).
+    f5, q5, f6, q6 : float or None
+        Upward step (zeros at f5, Q5; poles at f6, Q6); None when absent.
+    """
+
+    f1: float = 0.4
+    f2: float = 100.0
+    f3: float = 12.5
+    f4: float = 12.5
+    q4: float = 0.63
+    f5: float | None = None
+    q5: float | None = None
+    f6: float | None = None
+    q6: float | None = None
+
+
+WEIGHTINGS = {
+    'Wk': WeightingParams(f3=12.5, f4=12.5, q4=0.63, f5=2.37, q5=0.91, f6=3.35, q6=0.91),
+    'Wd': WeightingParams(f3=2.0, f4=2.0, q4=0.63),
+}
+
+
+def _params(kind: str) -> WeightingParams:
+    try:
+        return WEIGHTINGS[kind]
+    except KeyError:
+        raise SignalError(f'weighting kind={kind!r} is not one of {sorted(WEIGHTINGS)} '
+                          '(Wk vertical, Wd horizontal)') from None
+
+
+def analog_sections(kind: str = 'Wk') -> list[tuple[str, np.ndarray, np.ndarray]]:
+    """
+    Return the Annex A sections as polynomials in ``s`` (rad/s), highest power first.
+
+    Parameters
+    ----------
+    kind : str
+        ``'Wk'`` or ``'Wd'``.
+
+    Returns
+    -------
+    list of (str, numpy.ndarray, numpy.ndarray)
+        ``(name, b, a)`` for ``'highpass'``, ``'lowpass'``, ``'transition'``
+        and (Wk) ``'step'``; the weighting is the product of ``b(s)/a(s)``.
+    """
+    p = _params(kind)
+    w = {name: 2 * math.pi * getattr(p, name) for name in ('f1', 'f2', 'f3', 'f4')}
+    q = 1 / math.sqrt(2)
+    secs = [
+        ('highpass', np.array([1.0, 0.0, 0.0]), np.array([1.0, w['f1'] / q, w['f1'] ** 2])),
+        ('lowpass', np.array([w['f2'] ** 2]), np.array([1.0, w['f2'] / q, w['f2'] ** 2])),
+        ('transition', np.array([w['f4'] ** 2 / w['f3'], w['f4'] ** 2]),
+         np.array([1.0, w['f4'] / p.q4, w['f4'] ** 2])),
+    ]
+    if p.f5 is not None:
+        w5, w6 = 2 * math.pi * p.f5, 2 * math.pi * p.f6
+        secs.append(('step', np.array([1.0, w5 / p.q5, w5 ** 2]),
+                     np.array([1.0, w6 / p.q6, w6 ** 2])))
+    return secs
+
+
+def analog_weighting(f_hz, kind: str = 'Wk') -> np.ndarray:
+    r"""
+    Complex ISO 2631-1 Annex A weighting at frequencies ``f_hz``.
+
+    Parameters
+    ----------
+    f_hz : array_like
+        Frequencies, Hz.
+    kind : str
+        ``'Wk'`` (vertical) or ``'Wd'`` (horizontal).
+
+    Returns
+    -------
+    numpy.ndarray of complex
+        :math:`W(j 2\pi f)`, dimensionless, same shape as ``f_hz``.
+    """
+    s = 2j * np.pi * np.asarray(f_hz, dtype=float)
+    out = np.ones_like(s)
+    for _, b, a in analog_sections(kind):
+        out = out * np.polyval(b, s) / np.polyval(a, s)
+    return out
+
+
+def _check_fs(fs) -> float:
+    fs = float(fs)
+    if not math.isfinite(fs) or fs < MIN_FS_HZ:
+        raise SignalError(f'sample rate fs={fs!r} Hz: ISO 2631-1 weighting needs fs >= '
+                          f'{MIN_FS_HZ:g} Hz (band limit f2 = 100 Hz); resample the signal')
+    return fs
+
+
+def weighting_sos(kind: str, fs: float) -> np.ndarray:
+    """
+    Causal digital ISO 2631-1 weighting as second-order sections.
+
+    Parameters
+    ----------
+    kind : str
+        ``'Wk'`` or ``'Wd'``.
+    fs : float
+        Sample rate, Hz, ``>= 200``.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n_sections, 6)`` for :func:`scipy.signal.sosfilt`, one row per
+        Annex A section (see the module notes for the design and accuracy).
+
+    Raises
+    ------
+    SignalError
+        If ``fs < 200`` Hz or ``kind`` is unknown.
+    """
+    fs = _check_fs(fs)
+    t = 1.0 / fs
+    f_fit = np.geomspace(0.1, min(100.0, 0.3 * fs), 600)
+    omega = (2 / t) * np.tan(np.pi * f_fit / fs)
+    rows = []
+    for name, b, a in analog_sections(kind):
+        poles = np.roots(a)
+        den = np.real(np.poly((2 / t) * np.tanh(poles * t / 2)))     # matched poles, in w
+        if name == 'highpass':
+            num = np.array([1.0, 0.0, 0.0])
+        else:
+            s = 2j * np.pi * f_fit
+            target = (np.abs(np.polyval(b, s) / np.polyval(a, s)) ** 2
+                      * np.abs(np.polyval(den, 1j * omega)) ** 2)
+            basis = np.stack([np.ones_like(omega), omega ** 2, omega ** 4], axis=1)
+            basis = basis / target[:, None]
+            scale = np.abs(basis).max(axis=0)
+            q = np.linalg.lstsq(basis / scale, np.ones_like(omega), rcond=None)[0] / scale
+            n0, n2 = math.sqrt(max(q[0], 0.0)), math.sqrt(max(q[2], 0.0))
+            n1 = math.sqrt(max(q[1] + 2 * n0 * n2, 0.0))
+            num = np.array([n2, n1, n0])
+        bd, ad = scipy.signal.bilinear(num, den, fs)
+        rows.append(np.concatenate([np.pad(bd, (3 - bd.size, 0)), ad]))
+    return np.array(rows)
+
+
+def exposure_level(a8: float, vdv8: float) -> str:
+    """
+    Level of a daily exposure against Directive 2002/44/EC.
+
+    Parameters
+    ----------
+    a8 : float
+        A(8), m/s^2.
+    vdv8 : float
+        VDV(8), m/s^1.75.
+
+    Returns
+    -------
+    str
+        ``'ERROR'`` if ``a8 >= 1.15`` or ``vdv8 >= 21`` (limit value),
+        ``'WARN'`` if ``a8 >= 0.5`` or ``vdv8 >= 9.1`` (action value), else
+        ``'OK'``.
+    """
+    if a8 >= ELV_A8 or vdv8 >= ELV_VDV8:
+        return 'ERROR'
+    if a8 >= EAV_A8 or vdv8 >= EAV_VDV8:
+        return 'WARN'
+    return 'OK'
+
+
+def _positive(name: str, value) -> float:
+    value = float(value)
+    if not math.isfinite(value) or value <= 0:
+        raise SignalError(f'{name}={value!r} must be finite and > 0')
+    return value
+
+
+class ExposureMeter:
+    """
+    Streaming ISO 2631-1 meter for one axis: feed samples, read the metrics.
+
+    Parameters
+    ----------
+    fs : float
+        Sample rate, Hz, ``>= 200``.
+    kind : str, optional
+        ``'Wk'`` (z, vertical) or ``'Wd'`` (x, y).
+    k : float, optional
+        Axis multiplying factor for A(8), VDV(8): 1.4 for x and y, 1.0 for z.
+    exposure_s : float, optional
+        Daily exposure duration :math:`T_{exp}`, s.
+    tau_s : float, optional
+        Running r.m.s. integration time, s (ISO recommends 1 s).
+    initial : {'steady', 'zero'}, optional
+        Filter initial state: ``'steady'`` (default) as if the first sample
+        had been applied forever, so a constant offset such as gravity causes
+        no start transient; ``'zero'`` starts from rest.
+
+    Notes
+    -----
+    Memory is constant: the filter state and ``round(tau_s * fs)`` squared
+    samples. Metrics do not depend on how the samples are split into calls
+    (to rounding).
+    """
+
+    def __init__(self, fs: float, kind: str = 'Wk', k: float = 1.0,
+                 exposure_s: float = EIGHT_HOURS_S, *, tau_s: float = 1.0,
+                 initial: str = 'steady'):
+        self.fs = _check_fs(fs)
+        self.kind = kind
+        self.sos = weighting_sos(kind, self.fs)
+        self.k = k
+        self.exposure_s = exposure_s
+        self.tau_s = _positive('tau_s', tau_s)
+        if initial not in ('steady', 'zero'):
+            raise SignalError(f"initial={initial!r} must be 'steady' or 'zero'")
+        self.initial = initial
+        self._n_tau = max(1, round(self.tau_s * self.fs))
+        self.reset()
+
+    @property
+    def k(self) -> float:
+        """Axis multiplying factor for A(8) and VDV(8)."""
+        return self._k
+
+    @k.setter
+    def k(self, value: float) -> None:
+        self._k = _positive('k', value)
+
+    @property
+    def exposure_s(self) -> float:
+        """Daily exposure duration for the projections, s."""
+        return self._exposure_s
+
+    @exposure_s.setter
+    def exposure_s(self, value: float) -> None:
+        self._exposure_s = _positive('exposure_s', value)
+
+    def reset(self, *, keep_filter: bool = False) -> None:
+        """
+        Start a new measurement.
+
+        Parameters
+        ----------
+        keep_filter : bool, optional
+            Keep the weighting filter state and the running r.m.s. window (a
+            new period of a continuing signal, without a start transient);
+            by default everything restarts from the initial state.
+        """
+        if not keep_filter:
+            self._zi = None
+            self._window = np.zeros(self._n_tau)    # last n_tau squared weighted samples
+            self._running = 0.0
+        self._n = 0
+        self._sum2 = 0.0
+        self._sum4 = 0.0
+        self._peak = 0.0
+        self._mtvv = 0.0
+
+    def update(self, a) -> np.ndarray:
+        """
+        Add new acceleration samples.
+
+        Parameters
+        ----------
+        a : array_like
+            ``(n,)`` unweighted acceleration, m/s^2 (a scalar is one sample).
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)`` the weighted acceleration :math:`a_w(t)` of these samples.
+
+        Raises
+        ------
+        SignalError
+            If ``a`` is not 1-D or has non-finite samples (state unchanged).
+        """
+        a = np.atleast_1d(np.asarray(a, dtype=float))
+        if a.ndim != 1:
+            raise SignalError(f'a has shape {a.shape}; expected (n,) samples of one axis')
+        if not np.all(np.isfinite(a)):
+            raise SignalError(f'a contains non-finite samples (first at index '
+                              f'{int(np.argmin(np.isfinite(a)))})')
+        if a.size == 0:
+            return a
+        if self._zi is None:
+            zi = scipy.signal.sosfilt_zi(self.sos)
+            self._zi = zi * a[0] if self.initial == 'steady' else np.zeros_like(zi)
+        aw, self._zi = scipy.signal.sosfilt(self.sos, a, zi=self._zi)
+        sq = aw * aw
+        n_tau = self._n_tau
+        for i in range(0, sq.size, _PIECE):        # bounded temporaries and cumsum drift
+            piece = sq[i:i + _PIECE]
+            ext = np.concatenate([self._window, piece])
+            csum = np.cumsum(ext)
+            # Window sum ending at new sample j: ext[j+1 .. j+n_tau] = csum[j+n_tau] - csum[j].
+            running = np.sqrt(np.maximum(csum[n_tau:] - csum[:piece.size], 0.0) / n_tau)
+            self._window = ext[-n_tau:].copy()
+            self._mtvv = max(self._mtvv, float(np.max(running)))
+            self._running = float(running[-1])
+        self._n += a.size
+        self._sum2 += float(np.sum(sq))
+        self._sum4 += float(np.sum(sq * sq))
+        self._peak = max(self._peak, float(np.max(np.abs(aw))))
+        return aw
+
+    # ------------------------------------------------------------------ metrics
+    @property
+    def n_samples(self) -> int:
+        """Samples measured."""
+        return self._n
+
+    @property
+    def duration_s(self) -> float:
+        """Measurement duration :math:`T_{meas}`, s."""
+        return self._n / self.fs
+
+    @property
+    def running_rms(self) -> float:
+        """Latest running r.m.s. (linear, ``tau_s`` window), m/s^2."""
+        return self._running
+
+    @property
+    def a_w(self) -> float:
+        """Overall weighted r.m.s. since the start, m/s^2 (0 before any sample)."""
+        return math.sqrt(self._sum2 / self._n) if self._n else 0.0
+
+    @property
+    def mtvv(self) -> float:
+        """Maximum transient vibration value, the largest running r.m.s., m/s^2."""
+        return self._mtvv
+
+    @property
+    def peak(self) -> float:
+        """Largest ``|a_w(t)|``, m/s^2."""
+        return self._peak
+
+    @property
+    def crest_factor(self) -> float:
+        """Peak over ``a_w`` (NaN while ``a_w`` is 0)."""
+        a_w = self.a_w
+        return self._peak / a_w if a_w > 0 else math.nan
+
+    @property
+    def vdv(self) -> float:
+        """Vibration dose value, m/s^1.75."""
+        return (self._sum4 / self.fs) ** 0.25
+
+    @property
+    def a8(self) -> float:
+        """Daily exposure A(8) = k a_w sqrt(T_exp / 8 h), m/s^2."""
+        return self._k * self.a_w * math.sqrt(self._exposure_s / EIGHT_HOURS_S)
+
+    @property
+    def vdv8(self) -> float:
+        """Daily VDV(8) = k VDV (T_exp / T_meas)^(1/4), m/s^1.75 (0 before any sample)."""
+        if not self._n:
+            return 0.0
+        return self._k * self.vdv * (self._exposure_s / self.duration_s) ** 0.25
+
+    def level(self) -> str:
+        """Return ``'OK'``, ``'WARN'`` or ``'ERROR'`` for A(8) and VDV(8) (see exposure_level)."""
+        return exposure_level(self.a8, self.vdv8)
+
+    def metrics(self) -> dict:
+        """
+        All metrics so far.
+
+        Returns
+        -------
+        dict
+            ``a_w_running``, ``a_w``, ``mtvv``, ``peak`` (m/s^2),
+            ``crest_factor``, ``mtvv_ratio`` (MTVV / a_w) and ``vdv_ratio``
+            (VDV / (a_w T^(1/4)); ISO 2631-1 §6.3.3 asks for the additional
+            methods above 1.5 and 1.75), ``vdv`` (m/s^1.75), ``a8`` (m/s^2),
+            ``vdv8`` (m/s^1.75), ``duration_s`` (s), ``n_samples`` (int) and
+            ``level`` (str).
+        """
+        a_w = self.a_w
+        t = self.duration_s
+        return {
+            'a_w_running': self.running_rms,
+            'a_w': a_w,
+            'mtvv': self.mtvv,
+            'peak': self.peak,
+            'crest_factor': self.crest_factor,
+            'mtvv_ratio': self.mtvv / a_w if a_w > 0 else math.nan,
+            'vdv': self.vdv,
+            'vdv_ratio': self.vdv / (a_w * t ** 0.25) if a_w > 0 else math.nan,
+            'a8': self.a8,
+            'vdv8': self.vdv8,
+            'duration_s': t,
+            'n_samples': self._n,
+            'level': self.level(),
+        }
+
+
+def weight_signal(a, fs: float, kind: str = 'Wk', *, initial: str = 'steady') -> np.ndarray:
+    """
+    Frequency-weighted acceleration of a whole record.
+
+    Parameters
+    ----------
+    a : array_like
+        ``(n,)`` acceleration, m/s^2.
+    fs : float
+        Sample rate, Hz, ``>= 200``.
+    kind : str, optional
+        ``'Wk'`` or ``'Wd'``.
+    initial : {'steady', 'zero'}, optional
+        Filter initial state, as in :class:`ExposureMeter`.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` weighted acceleration, m/s^2.
+    """
+    return ExposureMeter(fs, kind, initial=initial).update(a)
+
+
+def exposure_metrics(a, fs: float, kind: str = 'Wk', k: float = 1.0,
+                     exposure_s: float = EIGHT_HOURS_S, *, tau_s: float = 1.0,
+                     initial: str = 'steady') -> dict:
+    """
+    ISO 2631-1 metrics of a whole record (what :class:`ExposureMeter` reports).
+
+    Parameters
+    ----------
+    a : array_like
+        ``(n,)`` unweighted acceleration of one axis, m/s^2.
+    fs : float
+        Sample rate, Hz, ``>= 200``.
+    kind : str, optional
+        ``'Wk'`` (z) or ``'Wd'`` (x, y).
+    k : float, optional
+        Axis multiplying factor (1.4 for x, y; 1.0 for z).
+    exposure_s : float, optional
+        Daily exposure duration, s.
+    tau_s : float, optional
+        Running r.m.s. integration time, s.
+    initial : {'steady', 'zero'}, optional
+        Filter initial state.
+
+    Returns
+    -------
+    dict
+        As :meth:`ExposureMeter.metrics`.
+    """
+    meter = ExposureMeter(fs, kind, k, exposure_s, tau_s=tau_s, initial=initial)
+    meter.update(a)
+    return meter.metrics()
