@@ -1,0 +1,157 @@
+"""Primal assembly and LM-FBS against monolithic and analytic models."""
+
+import numpy as np
+import pytest
+from numpy.testing import assert_allclose
+
+from vibtx_ros.dynamics.assembly import FEModel
+from vibtx_ros.dynamics.coupling import (
+    block_diag_frf,
+    lmfbs,
+    localization,
+    primal_assembly,
+    signed_boolean,
+)
+from vibtx_ros.dynamics.craig_bampton import craig_bampton
+from vibtx_ros.dynamics.frf import receptance
+from vibtx_ros.dynamics.system import Substructure
+from vibtx_ros.errors import ModelError
+
+F = np.linspace(0.5, 80.0, 300)
+STEEL = {'E': 210e9, 'G': 81e9, 'rho': 7850.0, 'A': 5e-3,
+         'Iy': 4.1667e-6, 'Iz': 1.0417e-6, 'J': 2.86e-7}
+
+
+def _kc(k, c):
+    e = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    return k * e, c * e
+
+
+def test_localization_is_exact_null_space():
+    dofs = ['a.1', 'a.2', 'b.1', 'b.2', 'c.1']
+    pairs = [('a.2', 'b.1'), ('c.1', 'b.1'), ('a.1', None)]
+    B = signed_boolean(dofs, pairs)
+    assert_allclose(B.toarray(), [[0, 1, -1, 0, 0], [0, 0, -1, 0, 1], [1, 0, 0, 0, 0]])
+    L = localization(B)
+    assert abs(B @ L).max() == 0.0
+    # kept: a.2 (stands for a.2 = b.1 = c.1) and b.2; a.1 is grounded
+    assert_allclose(L.toarray(), [[0, 0], [1, 0], [1, 0], [0, 1], [1, 0]])
+    # a non-Boolean constraint falls back to an orthonormal null space
+    Bw = np.array([[1.0, -2.0, 0.0]])
+    Lw = localization(Bw).toarray()
+    assert Lw.shape == (3, 2) and np.abs(Bw @ Lw).max() < 1e-14
+
+
+def test_two_spring_mass_chains_vs_analytic():
+    # A: ground -k1,c1- mA ; B: mB -k2,c2- mC (free-free). Couple mA to mB.
+    mA, mB, mC, k1, k2, c1, c2 = 30.0, 20.0, 15.0, 4e5, 1e5, 300.0, 80.0
+    A = Substructure('A', ['A.m'], np.array([[mA]]), np.array([[c1]]), np.array([[k1]]))
+    K2, C2 = _kc(k2, c2)
+    Bs = Substructure('B', ['B.m', 'B.c'], np.diag([mB, mC]), C2, K2)
+    cpl = primal_assembly([A, Bs], [('A.m', 'B.m')])
+    assert cpl.dofs == ('A.m', 'B.c')
+    w = 2 * np.pi * F
+    d11 = k1 + k2 + 1j * w * (c1 + c2) - w ** 2 * (mA + mB)
+    d22 = k2 + 1j * w * c2 - w ** 2 * mC
+    d12 = -(k2 + 1j * w * c2)
+    det = d11 * d22 - d12 ** 2
+    H = receptance(cpl, F).data
+    assert_allclose(H[:, 0, 0], d22 / det, rtol=1e-10)
+    assert_allclose(H[:, 0, 1], -d12 / det, rtol=1e-10)
+    assert_allclose(H[:, 1, 1], d11 / det, rtol=1e-10)
+    Y = block_diag_frf([receptance(A, F), receptance(Bs, F)])
+    Yc = lmfbs(Y, pairs=[('A.m', 'B.m')])
+    assert_allclose(Yc.get('B.c', 'B.c'), d11 / det, rtol=1e-10)
+    assert_allclose(Yc.get('B.m', 'A.m'), d22 / det, rtol=1e-10)
+
+
+def _frame_parts():
+    """Return the monolithic planar frame and its two halves (split at node B)."""
+    def part(fe):
+        fe.set_damping(0.8, 3e-5)
+        return fe
+
+    mono = FEModel(planar=True)
+    for nd, xyz in (('A', (0, 0, 0)), ('B', (1.2, 0, 0.4)), ('C', (2.6, 0, 0.1))):
+        mono.add_node(nd, xyz)
+    mono.add_beam('A', 'B', STEEL, n_elem=6, prefix='ab')
+    mono.add_beam('B', 'C', STEEL, n_elem=6, prefix='bc')
+    mono.add_rigid_body('C', 80.0, 6.0, offset=(0.2, -0.1))
+    mono.add_spring('A.z', None, k=3e5)
+    mono.add_damper('A.z', None, c=500.0)
+    mono.ground(['A.x', 'A.ry'])
+    left = FEModel(planar=True)
+    left.add_node('A', (0, 0, 0))
+    left.add_node('B', (1.2, 0, 0.4))
+    left.add_beam('A', 'B', STEEL, n_elem=6, prefix='ab')
+    left.add_spring('A.z', None, k=3e5)
+    left.add_damper('A.z', None, c=500.0)
+    left.ground(['A.x', 'A.ry'])
+    right = FEModel(planar=True)
+    right.add_node('B', (1.2, 0, 0.4))
+    right.add_node('C', (2.6, 0, 0.1))
+    right.add_beam('B', 'C', STEEL, n_elem=6, prefix='bc')
+    right.add_rigid_body('C', 80.0, 6.0, offset=(0.2, -0.1))
+    return part(mono).build('m'), part(left).build('l'), part(right).build('r')
+
+
+def test_primal_lmfbs_and_monolithic_agree():
+    mono, left, right = _frame_parts()
+    pairs = [(f'l.B.{c}', f'r.B.{c}') for c in ('x', 'z', 'ry')]
+    cpl = primal_assembly([left, right], pairs)
+    assert abs(signed_boolean(cpl.meta['uncoupled_dofs'], pairs) @ cpl.meta['L']).max() == 0
+    assert cpl.n == mono.n
+    pts = {'m.C.z': 'r.C.z', 'm.B.ry': 'l.B.ry', 'm.A.z': 'l.A.z', 'm.ab3.x': 'l.ab3.x'}
+    H_mono = receptance(mono, F, list(pts), list(pts), method='direct').data
+    H_prim = receptance(cpl, F, list(pts.values()), list(pts.values()), method='direct').data
+    scale = np.abs(H_mono).max(axis=(1, 2), keepdims=True)
+    assert_allclose(H_prim / scale, H_mono / scale, rtol=1e-8, atol=1e-8)
+    Y = block_diag_frf([receptance(left, F), receptance(right, F)])
+    H_fbs = lmfbs(Y, pairs=pairs, outputs=list(pts.values()), inputs=list(pts.values())).data
+    assert_allclose(H_fbs / scale, H_mono / scale, rtol=1e-8, atol=1e-8)
+    # the ndarray interface and both DoFs of a pair give the same coupled response
+    raw = lmfbs(Y.data, Y.outputs, pairs, outputs=['l.B.z', 'r.B.z'], inputs=['r.C.z'])
+    assert_allclose(raw[:, 0], raw[:, 1], rtol=1e-10)
+
+
+def test_craig_bampton_components_couple_like_full_ones():
+    _, left, right = _frame_parts()
+    bl = ['l.A.z', 'l.B.x', 'l.B.z', 'l.B.ry']
+    br = ['r.B.x', 'r.B.z', 'r.B.ry', 'r.C.z']
+    pairs = [(f'l.B.{c}', f'r.B.{c}') for c in ('x', 'z', 'ry')]
+    full = primal_assembly([left, right], pairs)
+    red = primal_assembly([craig_bampton(left, bl, 15), craig_bampton(right, br, 15)], pairs)
+    out = ['l.A.z', 'r.C.z']
+    Hf = receptance(full, F, out, out).data
+    Hr = receptance(red, F, out, out).data
+    assert np.abs(Hr - Hf).max() / np.abs(Hf).max() < 1e-4
+
+
+def test_massless_dofs_and_grounding_pairs():
+    K2, C2 = _kc(2e5, 100.0)
+    s = Substructure('s', ['s.m', 's.c'], np.diag([10.0, 5.0]), C2, K2)
+    ground = _kc(5e4, 50.0)
+    t = Substructure('t', ['t.top', 't.wheel'], np.diag([0.0, 0.0]), ground[1], ground[0])
+    # wheel point as a massless coupled DoF that is later grounded
+    cpl = primal_assembly([s, t, 'road.z'], [('s.c', 't.top'), ('t.wheel', 'road.z')])
+    assert 'road.z' not in cpl.dofs and 't.wheel' in cpl.dofs
+    assert cpl.meta['massless'] == ('road.z',)
+    H1 = receptance(cpl, F, ['s.m'], ['s.m'], grounded=['t.wheel']).data
+    clamped = primal_assembly([s, t], [('s.c', 't.top'), ('t.wheel', None)])
+    H2 = receptance(clamped, F, ['s.m'], ['s.m']).data
+    assert_allclose(H1, H2, rtol=1e-12)
+
+
+def test_errors_name_the_dofs():
+    s = Substructure('s', ['s.a', 's.b'], np.eye(2), np.zeros((2, 2)), np.eye(2))
+    with pytest.raises(ModelError, match='s.nope'):
+        primal_assembly([s], [('s.a', 's.nope')])
+    with pytest.raises(ModelError, match='repeated'):
+        primal_assembly([s, s], [])
+    with pytest.raises(ModelError, match='lonely'):
+        primal_assembly([s, 'lonely.z'], [])
+    Y = receptance(s, F)
+    with pytest.raises(ModelError, match='singular'):
+        lmfbs(Y, pairs=[('s.a', 's.b'), ('s.b', 's.a')])
+    with pytest.raises(ModelError, match='s.zz'):
+        lmfbs(Y, pairs=[('s.a', 's.zz')])

@@ -1,0 +1,395 @@
+r"""
+Dynamic substructuring: primal assembly and LM-FBS (paper eqs 3-11).
+
+The uncoupled DoFs :math:`u` of all components are related by the
+compatibility :math:`B u = 0`, one row per pair of matching DoFs
+(:math:`+1` at the first, :math:`-1` at the second; a pair whose second
+DoF is ``None`` grounds the first). Primal assembly keeps a unique set
+:math:`q`, :math:`u = L q` with :math:`L = \mathrm{null}(B)`, and
+
+.. math:: \tilde M = L^T M L,\quad \tilde C = L^T C L,\quad \tilde K = L^T K L.
+
+For a signed Boolean :math:`B` the columns of :math:`L` are built exactly by
+eliminating DoFs (each group of matched DoFs keeps one representative),
+not by an SVD. The frequency-based dual (Lagrange-multiplier FBS,
+de Klerk, Rixen & Voormeeren 2008) couples receptances directly:
+
+.. math:: Y^{c} = Y - Y B^T (B Y B^T)^{-1} B Y,
+
+with :math:`Y` the block-diagonal uncoupled receptance; here :math:`B` is
+applied by indexing, never as a dense matrix product.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Sequence
+
+import numpy as np
+import scipy.linalg as sla
+import scipy.sparse as sp
+
+from vibtx_ros.dynamics.frf import FRF
+from vibtx_ros.dynamics.system import Substructure
+from vibtx_ros.errors import ModelError
+
+__all__ = ['block_diag_frf', 'lmfbs', 'localization', 'primal_assembly', 'signed_boolean']
+
+Pair = tuple[str, str | None]
+
+
+def signed_boolean(dofs: Sequence[str], pairs: Sequence[Pair]) -> sp.csr_matrix:
+    """
+    Signed Boolean compatibility matrix ``B`` (eq. 3).
+
+    Parameters
+    ----------
+    dofs : sequence of str
+        Uncoupled DoF names (columns).
+    pairs : sequence of (str, str or None)
+        Matching DoFs ``(a, b)``: row ``+1`` at ``a``, ``-1`` at ``b``;
+        ``(a, None)`` grounds ``a``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        ``(n_pairs, n_dofs)``.
+
+    Raises
+    ------
+    ModelError
+        For unknown DoF names or a DoF paired with itself.
+    """
+    ia, ib = _pair_index(dofs, pairs)
+    rows = np.concatenate([np.arange(len(ia)), np.flatnonzero(ib >= 0)])
+    cols = np.concatenate([ia, ib[ib >= 0]])
+    vals = np.concatenate([np.ones(len(ia)), -np.ones(int((ib >= 0).sum()))])
+    return sp.csr_matrix((vals, (rows, cols)), shape=(len(ia), len(dofs)))
+
+
+def localization(B) -> sp.csr_matrix:
+    """
+    Localization matrix ``L = null(B)`` (eq. 8), so that ``u = L q``.
+
+    For a signed Boolean ``B`` (rows ``+1, -1`` or a single ``+1``), DoFs
+    linked by rows form groups; each group keeps one column (the ``+1`` DoF
+    of its first row), a grounded group keeps none. Other ``B`` fall back
+    to an orthonormal null-space basis from the SVD.
+
+    Parameters
+    ----------
+    B : array_like or scipy.sparse matrix
+        ``(n_constraints, n_dofs)``.
+
+    Returns
+    -------
+    scipy.sparse.csr_matrix
+        ``(n_dofs, n_q)``, with ``B @ L == 0`` checked.
+
+    Raises
+    ------
+    ModelError
+        If the computed ``L`` does not satisfy ``B L = 0``.
+    """
+    B = sp.csr_matrix(B)
+    L = _boolean_localization(B)
+    if L is None:
+        L = sp.csr_matrix(sla.null_space(B.toarray()))
+    BL = B @ L
+    resid = abs(BL).max() if BL.nnz else 0.0
+    if resid > 1e-12 * max(abs(B).max() if B.nnz else 0.0, 1.0):
+        raise ModelError(f'localization: B L != 0 (max |B L| = {resid:.3g})')
+    return L
+
+
+def primal_assembly(subs: Sequence[Substructure | str], pairs: Sequence[Pair],
+                    name: str = 'coupled') -> Substructure:
+    """
+    Couple substructures by primal assembly (eqs 9-11).
+
+    Parameters
+    ----------
+    subs : sequence of Substructure or str
+        Components; a string is a massless DoF of that name (for example a
+        wheel contact point to be grounded or driven later).
+    pairs : sequence of (str, str or None)
+        Matching DoFs across components. The kept DoF of each matched group
+        takes the name of the first pair's ``dof_a``; ``(a, None)`` clamps
+        ``a`` (removes it).
+    name : str
+        Name of the coupled substructure.
+
+    Returns
+    -------
+    Substructure
+        CSR matrices over the kept DoFs (in component order);
+        ``meta['L']``, ``meta['uncoupled_dofs']``, ``meta['components']``
+        (component name -> its DoFs), ``meta['massless']``, ``meta['pairs']``.
+
+    Raises
+    ------
+    ModelError
+        For repeated or unknown DoF names, or kept DoFs with no mass,
+        damping or stiffness at all (a singular coupled system).
+    """
+    parts = [_as_sub(s) for s in subs]
+    dofs = [d for p in parts for d in p.dofs]
+    if len(set(dofs)) != len(dofs):
+        seen, dup = set(), []
+        for d in dofs:
+            if d in seen:
+                dup.append(d)
+            seen.add(d)
+        raise ModelError(f'primal_assembly: DoF names repeated across components: {dup[:8]}')
+    B = signed_boolean(dofs, pairs)
+    L = localization(B)
+    kept = [dofs[k] for k in _column_owner(L)]
+    mats = {}
+    for key in ('M', 'C', 'K'):
+        blk = sp.block_diag([sp.csr_matrix(getattr(p, key)) for p in parts], format='csr')
+        mats[key] = (L.T @ blk @ L).tocsr()
+    _check_not_empty(mats, kept, name)
+    meta = {'L': L, 'uncoupled_dofs': tuple(dofs), 'pairs': tuple(pairs),
+            'components': {p.name: p.dofs for p in parts},
+            'massless': tuple(s for s in subs if isinstance(s, str))}
+    return Substructure(name, kept, mats['M'], mats['C'], mats['K'], meta)
+
+
+def lmfbs(Y, dofs: Sequence[str] | None = None, pairs: Sequence[Pair] = (),
+          outputs: Sequence[str] | None = None, inputs: Sequence[str] | None = None):
+    """
+    Couple receptances by LM-FBS: ``Y - Y B^T (B Y B^T)^-1 B Y``.
+
+    Parameters
+    ----------
+    Y : numpy.ndarray or FRF
+        Block-diagonal uncoupled receptance ``(n_freq, n, n)`` (m/N), or a
+        square receptance :class:`~vibtx_ros.dynamics.frf.FRF` (see
+        :func:`block_diag_frf`).
+    dofs : sequence of str
+        Names along both axes of an ndarray ``Y``.
+    pairs : sequence of (str, str or None)
+        Matching DoFs; ``(a, None)`` grounds ``a``.
+    outputs, inputs : sequence of str, optional
+        Only this block of the coupled receptance is computed (default all).
+
+    Returns
+    -------
+    numpy.ndarray or FRF
+        Coupled receptance ``(n_freq, n_out, n_in)``; an FRF if ``Y`` was
+        one. Both DoFs of a pair carry the same (coupled) response.
+
+    Raises
+    ------
+    ModelError
+        For unknown names or a singular interface matrix ``B Y B^T``.
+    """
+    frf = Y if isinstance(Y, FRF) else None
+    if frf is not None:
+        if frf.outputs != frf.inputs or frf.kind != 'receptance':
+            raise ModelError('lmfbs needs a square receptance FRF (outputs == inputs)')
+        dofs, Y = frf.outputs, frf.data
+    if dofs is None:
+        raise ModelError('lmfbs: pass the DoF names of Y')
+    Y = np.asarray(Y)
+    dofs = tuple(dofs)
+    if Y.ndim != 3 or Y.shape[1:] != (len(dofs), len(dofs)):
+        raise ModelError(f'lmfbs: Y has shape {Y.shape}, expected (n_freq, {len(dofs)}, '
+                         f'{len(dofs)})')
+    ia, ib = _pair_index(dofs, pairs)
+    o = _index(dofs, outputs, 'output')
+    i = _index(dofs, inputs, 'input')
+    g = ib >= 0
+    ibg = ib[g]
+
+    def rows(idx_cols):  # B Y restricted to columns idx_cols: (n_freq, n_pairs, n_c)
+        out = Y[:, ia][:, :, idx_cols]
+        out[:, g] -= Y[:, ibg][:, :, idx_cols]
+        return out
+
+    def cols(idx_rows):  # Y B^T restricted to rows idx_rows: (n_freq, n_r, n_pairs)
+        out = Y[:, idx_rows][:, :, ia]
+        out[:, :, g] -= Y[:, idx_rows][:, :, ibg]
+        return out
+
+    YBt_a = cols(ia)
+    BYB = YBt_a.copy()
+    BYB[:, g] -= cols(ibg)
+    lam = _solve_interface(BYB, rows(i), pairs, frf)
+    Yc = Y[:, o][:, :, i] - cols(o) @ lam
+    if frf is None:
+        return Yc
+    return FRF(frf.f_hz, Yc, [dofs[k] for k in o], [dofs[k] for k in i], 'receptance',
+               {'method': 'lmfbs', 'pairs': tuple(pairs)})
+
+
+def block_diag_frf(frfs: Sequence[FRF]) -> FRF:
+    """
+    Stack square receptances of uncoupled components into one block-diagonal FRF.
+
+    Parameters
+    ----------
+    frfs : sequence of FRF
+        Square receptances (``outputs == inputs``) on the same frequencies,
+        e.g. measured or from :func:`~vibtx_ros.dynamics.frf.receptance`.
+
+    Returns
+    -------
+    FRF
+        ``(n_freq, N, N)`` with zero cross-component blocks.
+
+    Raises
+    ------
+    ModelError
+        For non-square FRFs, different frequency lines or repeated names.
+    """
+    if not frfs:
+        raise ModelError('block_diag_frf: no FRFs given')
+    f = frfs[0].f_hz
+    names: list[str] = []
+    for k, fr in enumerate(frfs):
+        if fr.outputs != fr.inputs or fr.kind != 'receptance':
+            raise ModelError(f'block_diag_frf: FRF #{k} is not a square receptance')
+        if fr.f_hz.shape != f.shape or not np.allclose(fr.f_hz, f, rtol=1e-12, atol=0):
+            raise ModelError(f'block_diag_frf: FRF #{k} has different frequency lines')
+        names.extend(fr.outputs)
+    if len(set(names)) != len(names):
+        raise ModelError('block_diag_frf: DoF names repeated across FRFs')
+    data = np.zeros((len(f), len(names), len(names)), dtype=complex)
+    s = 0
+    for fr in frfs:
+        n = len(fr.outputs)
+        data[:, s:s + n, s:s + n] = fr.data
+        s += n
+    return FRF(f, data, names, names, 'receptance', {'blocks': [fr.outputs for fr in frfs]})
+
+
+# ---------------------------------------------------------------------- internals
+def _as_sub(s) -> Substructure:
+    if isinstance(s, Substructure):
+        return s
+    if isinstance(s, str):
+        z = sp.csr_matrix((1, 1))
+        return Substructure(s, (s,), z, z, z)
+    raise ModelError(f'primal_assembly: component {s!r} is neither a Substructure nor a '
+                     f'DoF name')
+
+
+def _pair_index(dofs: Sequence[str], pairs: Sequence[Pair]) -> tuple[np.ndarray, np.ndarray]:
+    """Return the indices of (a, b) per pair; b = -1 for a grounding pair."""
+    pos = {d: k for k, d in enumerate(dofs)}
+    ia, ib, unknown = [], [], []
+    for pr in pairs:
+        if len(pr) != 2:
+            raise ModelError(f'coupling pair {pr!r} must be (dof_a, dof_b or None)')
+        a, b = pr
+        for d in (a, b):
+            if d is not None and d not in pos:
+                unknown.append(d)
+        if a == b:
+            raise ModelError(f'coupling pair {pr!r} pairs a DoF with itself')
+        ia.append(pos.get(a, -1))
+        ib.append(-1 if b is None else pos.get(b, -1))
+    if unknown:
+        raise ModelError(f'coupling pairs name unknown DoFs {unknown[:8]}; known DoFs are '
+                         f'e.g. {list(dofs)[:6]}')
+    return np.array(ia, dtype=int), np.array(ib, dtype=int)
+
+
+def _index(dofs: tuple[str, ...], names, what: str) -> np.ndarray:
+    if names is None:
+        return np.arange(len(dofs))
+    pos = {d: k for k, d in enumerate(dofs)}
+    bad = [d for d in names if d not in pos]
+    if bad:
+        raise ModelError(f'lmfbs: unknown {what} DoFs {bad[:8]}')
+    return np.array([pos[d] for d in names], dtype=int)
+
+
+class _Groups:
+    """Union-find over DoF indices."""
+
+    def __init__(self, n: int):
+        self.parent = np.arange(n)
+
+    def find(self, i: int) -> int:
+        p = self.parent
+        root = i
+        while p[root] != root:
+            root = p[root]
+        while p[i] != root:
+            p[i], i = root, p[i]
+        return int(root)
+
+    def union(self, a: int, b: int) -> None:
+        ra, rb = self.find(a), self.find(b)
+        if ra != rb:
+            self.parent[rb] = ra
+
+
+def _boolean_localization(B: sp.csr_matrix) -> sp.csr_matrix | None:
+    """Exact ``L`` for a signed Boolean ``B``, or None if ``B`` is not one."""
+    n = B.shape[1]
+    B = B.copy()
+    B.eliminate_zeros()
+    groups = _Groups(n)
+    rep, fixed = {}, set()
+    firsts = []
+    for r in range(B.shape[0]):
+        cols = B.indices[B.indptr[r]:B.indptr[r + 1]]
+        vals = B.data[B.indptr[r]:B.indptr[r + 1]]
+        if len(cols) == 1 and vals[0] == 1.0:
+            firsts.append((int(cols[0]), None))
+        elif len(cols) == 2 and sorted(vals) == [-1.0, 1.0]:
+            a, b = (int(cols[0]), int(cols[1])) if vals[0] > 0 else (int(cols[1]), int(cols[0]))
+            firsts.append((a, b))
+            groups.union(a, b)
+        else:
+            return None
+    for a, b in firsts:  # representative: '+1' DoF of the group's first row
+        root = groups.find(a)
+        rep.setdefault(root, a)
+        if b is None:
+            fixed.add(root)
+    roots = np.array([groups.find(i) for i in range(n)], dtype=int)
+    keep_cols = []
+    for i in range(n):
+        r = roots[i]
+        if r not in fixed and rep.get(r, i) == i:
+            keep_cols.append(i)
+    col_of = {int(roots[i]): c for c, i in enumerate(keep_cols)}
+    rows = [i for i in range(n) if int(roots[i]) in col_of]
+    cols = [col_of[int(roots[i])] for i in rows]
+    return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, len(keep_cols)))
+
+
+def _column_owner(L: sp.csr_matrix) -> list[int]:
+    """For a Boolean L, the uncoupled DoF that names each column (its representative)."""
+    Lc = L.tocsc()
+    owners = []
+    for c in range(L.shape[1]):
+        rows = Lc.indices[Lc.indptr[c]:Lc.indptr[c + 1]]
+        owners.append(int(rows[0]) if len(rows) else -1)
+    return owners
+
+
+def _check_not_empty(mats: dict, dofs: list[str], name: str) -> None:
+    tot = sum(np.asarray(abs(a).sum(axis=1)).ravel() for a in mats.values())
+    empty = [dofs[k] for k in np.flatnonzero(tot == 0)]
+    if empty:
+        raise ModelError(f'coupled system {name!r} is singular: DoFs {empty[:8]} have no '
+                         f'mass, damping or stiffness (couple or ground them)')
+
+
+def _solve_interface(BYB: np.ndarray, BY: np.ndarray, pairs: Sequence[Pair], frf) -> np.ndarray:
+    """Solve ``(B Y B^T) lam = B Y`` per frequency; name the pairs if it is singular."""
+    sv = np.linalg.svd(BYB, compute_uv=False)
+    bad = np.flatnonzero(sv[:, -1] <= 1e-13 * sv[:, 0])
+    if bad.size:
+        k = int(bad[0])
+        _, _, vh = np.linalg.svd(BYB[k])
+        null = np.abs(vh[-1])
+        culprits = [pairs[r] for r in np.flatnonzero(null > 0.1 * null.max())]
+        where = f'{frf.f_hz[k]:.6g} Hz' if frf is not None else f'frequency line {k}'
+        raise ModelError(f'LM-FBS interface matrix B Y B^T is singular at {where}: pairs '
+                         f'{culprits[:6]} are redundant or not restrained')
+    return np.linalg.solve(BYB, BY)
