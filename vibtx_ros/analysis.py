@@ -1,0 +1,1226 @@
+r"""
+Measured versus predicted seat vibration, from recorded bags.
+
+``bag -> aligned channels -> spectral estimates -> measured vs predicted``:
+:func:`analyze_bag` reads the input topics a :class:`~vibtx_ros.dynamics.model.CoupledModel`
+declares (wheel ground accelerations, m/s^2; implement forces and moments, N and N m)
+and the measured seat acceleration (``seat/accel``, ``linear_acceleration.z``, m/s^2),
+places them on one uniform grid by ``header.stamp`` and compares what was measured with
+what the model predicts:
+
+* **frequency domain**: Welch cross-spectral matrix (Hann window, 50-67 % overlap,
+  detrended segments, 16 s by default); per input channel the SISO estimates
+  :math:`H_1 = G_{xy}/G_{xx}`, :math:`H_2 = G_{yy}/G_{yx}` and the ordinary coherence; with
+  several inputs the MIMO :math:`H_1 = G_{yx} G_{xx}^{-1}` with multiple and partial
+  coherences, :math:`\mathrm{cond}(G_{xx})` and input-input coherences, and a warning
+  wherever the MIMO problem is ill-posed (front and rear wheels see the same ground
+  profile, delayed by the wheelbase); Bendat & Piersol random-error bounds on :math:`|H|`;
+  per 1/3-octave band (0.5-20 Hz) the magnitude error (dB), phase error (deg) and FRAC of
+  the measured FRF against the model FRF (:meth:`CoupledModel.frf_to_output`), peak
+  frequency and half-power damping of both; bands where the magnitude error exceeds a
+  threshold while the coherence is high are *flagged*;
+* **time domain**: the predicted seat acceleration (recorded ``seat/accel_predicted``
+  when the bag has it, else computed offline with the predictor engine) against the
+  measured one: r.m.s. error, correlation, and the ISO 2631-1 exposure values
+  (:math:`a_w`, MTVV, VDV, A(8), VDV(8)) of both.
+
+Bad samples are counted per topic and never used: undecodable messages, non-finite
+stamps or values, duplicated stamps, backwards stamp jumps (every message until the
+stamps pass the newest one seen again) and messages outside the common time span.
+Gaps longer than ``max_gap_s`` are never bridged: grid rows inside them are invalid and
+every Welch segment touching an invalid row is skipped.
+
+Frequencies are in Hz, accelerations in m/s^2, forces in N, times in s.
+"""
+
+from __future__ import annotations
+
+import math
+import os
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import asdict, dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vibtx_ros import bagio
+from vibtx_ros.dynamics.model import CoupledModel
+from vibtx_ros.errors import BagError, SignalError, VibtxError
+from vibtx_ros.signal import estimation as est
+from vibtx_ros.signal.alignment import align
+from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
+
+__all__ = ['AnalysisParams', 'AnalysisResult', 'ChannelResult', 'PartialAnalysisError',
+           'analyze_bag', 'analyze_bags', 'analyze_streams', 'default_predictor', 'find_bags']
+
+Predictor = Callable[[CoupledModel, np.ndarray, np.ndarray, float], np.ndarray]
+
+EXPOSURE_KEYS = ('a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8')
+
+
+@dataclass(frozen=True)
+class AnalysisParams:
+    """
+    Settings of the measured-versus-predicted analysis.
+
+    Parameters
+    ----------
+    segment_s : float
+        Welch segment length, s (frequency resolution ``1 / segment_s`` Hz).
+    overlap : float
+        Segment overlap fraction, 0.5-0.67 for a Hann window.
+    window : str
+        Window name (``'hann'``).
+    detrend : str
+        Per-segment detrending, ``'linear'`` or ``'constant'``.
+    fs : float or None
+        Analysis grid rate, Hz; by default the nominal rate of the measured seat
+        topic.
+    max_gap_s : float
+        Longest stamp gap bridged by interpolation, s; longer gaps invalidate the
+        grid rows inside them.
+    band_lo_hz, band_hi_hz : float
+        Range of the 1/3-octave comparison, Hz.
+    error_db : float
+        A band is flagged when ``|magnitude error| > error_db`` dB ...
+    coherence_min : float
+        ... and its mean coherence exceeds ``coherence_min``.
+    cond_max : float
+        MIMO: ``cond(Gxx)`` above which a band is untrustworthy.
+    input_coherence_max : float
+        MIMO: input-input ordinary coherence above which a band is untrustworthy.
+    confidence : float
+        Two-sided confidence of the random-error bounds (normal approximation).
+    prediction : str
+        ``'auto'`` (the recorded prediction topic when present, else offline),
+        ``'recorded'`` or ``'offline'``.
+    settle_s : float or None
+        Rows within this time after the start of the prediction or after an invalid
+        row are not compared (the convolution starts from rest), s; by default the
+        time the slowest model mode takes to decay to 1 % (1-30 s).
+    exposure_s : float
+        Daily exposure duration for A(8) and VDV(8), s.
+    excerpt_s : float
+        Length of the time-series excerpt kept for the report, s.
+    f_keep_hz : float
+        Highest frequency kept in the result arrays, Hz.
+    """
+
+    segment_s: float = 16.0
+    overlap: float = 0.5
+    window: str = 'hann'
+    detrend: str = 'linear'
+    fs: float | None = None
+    max_gap_s: float = 0.05
+    band_lo_hz: float = 0.5
+    band_hi_hz: float = 20.0
+    error_db: float = 1.5
+    coherence_min: float = 0.9
+    cond_max: float = 100.0
+    input_coherence_max: float = 0.95
+    confidence: float = 0.95
+    prediction: str = 'auto'
+    settle_s: float | None = None
+    exposure_s: float = 8 * 3600.0
+    excerpt_s: float = 10.0
+    f_keep_hz: float = 40.0
+
+    def __post_init__(self):
+        checks = [
+            ('segment_s', self.segment_s > 0), ('overlap', 0 <= self.overlap < 1),
+            ('max_gap_s', self.max_gap_s >= 0),
+            ('band_lo_hz', 0 < self.band_lo_hz < self.band_hi_hz),
+            ('error_db', self.error_db > 0), ('coherence_min', 0 <= self.coherence_min < 1),
+            ('cond_max', self.cond_max > 1), ('confidence', 0 < self.confidence < 1),
+            ('input_coherence_max', 0 < self.input_coherence_max <= 1),
+            ('settle_s', self.settle_s is None or self.settle_s >= 0),
+            ('exposure_s', self.exposure_s > 0),
+            ('excerpt_s', self.excerpt_s > 0), ('f_keep_hz', self.f_keep_hz > 0),
+            ('prediction', self.prediction in ('auto', 'recorded', 'offline')),
+            ('detrend', self.detrend in ('linear', 'constant')),
+        ]
+        if self.fs is not None:
+            checks.append(('fs', self.fs > 0))
+        for name, ok in checks:
+            if not ok:
+                raise SignalError(f'analysis parameter {name}={getattr(self, name)!r} is '
+                                  'out of range')
+
+    def as_dict(self) -> dict:
+        """Return the parameters as a plain dict."""
+        return asdict(self)
+
+
+@dataclass
+class ChannelResult:
+    """
+    Estimated and model FRF of one input channel to the seat acceleration.
+
+    Parameters
+    ----------
+    name, input, quantity : str
+        Channel name, its input and quantity (``'ground_acceleration'``, ``'force'``).
+    unit : str
+        FRF unit: ``'1'`` (transmissibility) or ``'(m/s^2)/N'`` (inertance).
+    estimator : str
+        What :attr:`H` is: ``'siso_h1'`` or ``'mimo_h1'``.
+    H : numpy.ndarray
+        The estimate compared with the model, complex ``(n_freq,)``.
+    H1, H2 : numpy.ndarray
+        SISO estimates, complex ``(n_freq,)``.
+    coherence : numpy.ndarray
+        Ordinary coherence input -> measured seat.
+    coherence_used : numpy.ndarray
+        Coherence that governs :attr:`H`: ordinary (SISO) or partial (MIMO).
+    rel_error : numpy.ndarray
+        Normalized random error of ``|H|`` (Bendat & Piersol), 1 sigma.
+    H_model : numpy.ndarray
+        Model FRF.
+    H_pred : numpy.ndarray
+        Same estimator applied to the predicted seat signal.
+    bands : list of dict
+        Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence, mag_error_db,
+        phase_error_deg, frac, bound_db, trusted, flagged``.
+    peak : dict
+        ``{'measured': {...}, 'model': {...}}`` with ``f_hz, zeta, magnitude`` of the
+        highest peak in the comparison range, and ``'comparison'``: ``basis``
+        (``'model'``: the estimate against the model FRF; ``'predicted'``: SISO H1 of
+        the measured against that of the predicted seat, when MIMO is untrustworthy),
+        ``height_error_db`` (measured over model peak height), ``f_error_hz``,
+        ``zeta_ratio``.
+    frac : float
+        FRAC over the comparison range (bins with high coherence).
+    """
+
+    name: str
+    input: str
+    quantity: str
+    unit: str
+    estimator: str
+    H: np.ndarray
+    H1: np.ndarray
+    H2: np.ndarray
+    coherence: np.ndarray
+    coherence_used: np.ndarray
+    rel_error: np.ndarray
+    H_model: np.ndarray
+    H_pred: np.ndarray
+    bands: list[dict] = field(default_factory=list)
+    peak: dict = field(default_factory=dict)
+    frac: float = math.nan
+
+    @property
+    def flagged(self) -> list[dict]:
+        """The flagged bands."""
+        return [b for b in self.bands if b['flagged']]
+
+    def summary(self) -> dict:
+        """Return the JSON-ready numbers (no spectra)."""
+        return {'name': self.name, 'input': self.input, 'quantity': self.quantity,
+                'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
+                'peak': self.peak, 'bands': self.bands,
+                'flagged_bands_hz': [b['fc'] for b in self.flagged]}
+
+
+@dataclass
+class AnalysisResult:
+    """
+    Everything :func:`analyze_bag` found in one bag.
+
+    Parameters
+    ----------
+    bag : str
+        Bag path.
+    model : str
+        Model name.
+    status : str
+        ``'ok'``, ``'partial'`` (bag read in part) or ``'error'``.
+    error : str
+        What went wrong (``''`` when ``status == 'ok'``).
+    params : AnalysisParams
+        Settings used.
+    topics : dict
+        Per topic: ``msg_type, role, read, used, dropped {reason: n}, reordered, gaps,
+        long_gaps, gap_s, longest_gap_s, t_start, t_end, duration_s, rate_hz``.
+    grid : dict
+        ``fs, t_start, t_end, duration_s, n_rows, n_valid, valid_s`` of the grid.
+    prediction : dict
+        ``source`` (``'recorded'``/``'offline'``), ``engine``, ``n_compared``.
+    spectral : dict
+        ``nperseg, noverlap, n_avg, df, window, detrend``.
+    f : numpy.ndarray
+        Frequencies, Hz ``(n_freq,)``.
+    channels : list of ChannelResult
+        One per model input channel.
+    mimo : dict or None
+        Several inputs: ``multiple_coherence, cond, input_coherence`` spectra (arrays)
+        and ``bands`` (per 1/3-octave band ``cond, input_coherence, trusted``).
+    seat : dict
+        Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
+        ``H_pm, coherence_pm`` (predicted -> measured), ``bands``.
+    time : dict
+        ``rms_measured, rms_predicted, rms_error, rel_rms_error, correlation, n, s``.
+    exposure : dict
+        ``{'measured': {...}, 'predicted': {...}}`` ISO 2631-1 values (m/s^2, m/s^1.75).
+    excerpt : dict
+        ``t, measured, predicted`` arrays of a short stretch.
+    warnings : list of str
+        Conditions the reader must know about.
+    """
+
+    bag: str
+    model: str
+    status: str = 'ok'
+    error: str = ''
+    params: AnalysisParams = field(default_factory=AnalysisParams)
+    topics: dict = field(default_factory=dict)
+    grid: dict = field(default_factory=dict)
+    prediction: dict = field(default_factory=dict)
+    spectral: dict = field(default_factory=dict)
+    f: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    channels: list[ChannelResult] = field(default_factory=list)
+    mimo: dict | None = None
+    seat: dict = field(default_factory=dict)
+    time: dict = field(default_factory=dict)
+    exposure: dict = field(default_factory=dict)
+    excerpt: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def flagged(self) -> list[dict]:
+        """Flagged bands of every channel, each with its ``channel`` name."""
+        return [dict(b, channel=ch.name) for ch in self.channels for b in ch.flagged]
+
+    def channel(self, name: str) -> ChannelResult:
+        """
+        Return the result of channel (or single-channel input) ``name``.
+
+        Raises
+        ------
+        KeyError
+            If there is no such channel.
+        """
+        for ch in self.channels:
+            if name in (ch.name, ch.input):
+                return ch
+        raise KeyError(f'no channel {name!r}; channels: {[c.name for c in self.channels]}')
+
+    def to_dict(self) -> dict:
+        """
+        Return every number of the result as JSON-ready data (no spectra).
+
+        Returns
+        -------
+        dict
+            ``report.json`` content.
+        """
+        mimo = None
+        if self.mimo is not None:
+            mimo = {'bands': self.mimo['bands'], 'trusted': self.mimo['trusted']}
+        seat = {k: v for k, v in self.seat.items() if not isinstance(v, np.ndarray)}
+        return _jsonable({
+            'bag': self.bag, 'model': self.model, 'status': self.status, 'error': self.error,
+            'params': self.params.as_dict(), 'topics': self.topics, 'grid': self.grid,
+            'prediction': self.prediction, 'spectral': self.spectral,
+            'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
+            'seat': seat, 'time': self.time, 'exposure': self.exposure,
+            'flagged': self.flagged, 'warnings': self.warnings,
+        })
+
+
+class PartialAnalysisError(BagError):
+    """
+    A bag could be read only in part; :attr:`result` holds what was analysed.
+
+    Parameters
+    ----------
+    message : str
+        What failed, naming the file and how much was read.
+    result : AnalysisResult
+        ``status='partial'`` result: message counts and, when enough was read,
+        the analysis of the part read.
+    """
+
+    def __init__(self, message: str, result: AnalysisResult):
+        super().__init__(message)
+        self.result = result
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.result))
+
+
+def _jsonable(obj):
+    """Convert numpy scalars and arrays, tuples and non-finite floats for JSON."""
+    if isinstance(obj, dict):
+        return {str(k): _jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return _jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, complex):
+        return [_jsonable(obj.real), _jsonable(obj.imag)]
+    return obj
+
+
+# --------------------------------------------------------------------------- prediction
+
+
+def default_predictor(model: CoupledModel, t: np.ndarray, X: np.ndarray,
+                      fs: float) -> np.ndarray:
+    """
+    Predict the seat acceleration offline with the seat predictor engine.
+
+    Parameters
+    ----------
+    model : CoupledModel
+        The model.
+    t : numpy.ndarray
+        Uniform grid stamps, s, ``(n,)``.
+    X : numpy.ndarray
+        Input channels on the grid, ``(n, n_channels)`` in ``model.channels`` order,
+        finite.
+    fs : float
+        Grid rate, Hz.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` predicted seat acceleration, m/s^2: what the seat_predictor node
+        publishes for these rows (:func:`vibtx_ros.predictor.predict_series`).
+    """
+    from vibtx_ros.predictor import PredictorParams, predict_series  # noqa: PLC0415
+
+    return predict_series(model, t, X, PredictorParams(sample_rate=float(fs)))
+
+
+# --------------------------------------------------------------------------- reading
+
+
+@dataclass
+class _Stream:
+    """One topic's cleaned samples and its message accounting."""
+
+    topic: str
+    role: str                  # 'input', 'measured', 'recorded_prediction'
+    msg_type: str
+    fields: tuple[str, ...]
+    stamps: np.ndarray         # finite, not part of a backwards jump (log order)
+    values: np.ndarray         # (n, n_fields)
+    counts: dict
+
+
+def _requests(model: CoupledModel, prediction: str):
+    """Topic -> fields, topic -> type and topic -> role the model needs."""
+    req: dict[str, list[str]] = {}
+    types: dict[str, str] = {}
+    roles: dict[str, str] = {}
+    for inp in model.inputs:
+        if inp.topic in req:
+            raise BagError(f'model {model.name!r}: topic {inp.topic!r} is declared by two '
+                           'inputs')
+        req[inp.topic] = [ch.field for ch in inp.channels]
+        types[inp.topic] = inp.msg_type
+        roles[inp.topic] = 'input'
+    out = model.output
+    req[out.measured_topic] = [out.field]
+    types[out.measured_topic] = out.msg_type
+    roles[out.measured_topic] = 'measured'
+    if prediction != 'offline' and out.topic and out.topic not in req:
+        req[out.topic] = [out.field]
+        types[out.topic] = out.msg_type
+        roles[out.topic] = 'recorded_prediction'
+    return req, types, roles
+
+
+def _backwards_runs(s: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, int]:
+    """
+    Mark messages belonging to a backwards stamp jump.
+
+    A jump starts where a stamp falls more than ``max_gap_s`` below the newest stamp
+    seen; it lasts while the stamps are not newer than that newest stamp. Smaller
+    steps back are reordering (sorted in by the aligner).
+
+    Returns
+    -------
+    excluded : numpy.ndarray of bool
+        Messages to drop.
+    n_jumps : int
+        Backwards jumps.
+    """
+    n = s.size
+    excluded = np.zeros(n, bool)
+    if n < 2:
+        return excluded, 0
+    prev_max = np.concatenate([[-np.inf], np.maximum.accumulate(s)[:-1]])
+    not_newer = s <= prev_max
+    if not not_newer.any():
+        return excluded, 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], not_newer.astype(np.int8), [0]])))
+    jumps = 0
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if prev_max[a] - s[a] > max_gap_s:
+            excluded[a:b] = True
+            jumps += 1
+    return excluded, jumps
+
+
+def _gap_stats(s: np.ndarray, gap_factor: float = 1.5) -> dict:
+    """Nominal interval, total and longest gap of sorted unique stamps, s."""
+    d = np.diff(s)
+    if d.size == 0:
+        return {'nominal_interval_s': math.nan, 'gap_s': 0.0, 'longest_gap_s': 0.0}
+    nom = float(np.median(d))
+    over = d[d > gap_factor * nom]
+    return {'nominal_interval_s': nom, 'gap_s': float(np.sum(over - nom)),
+            'longest_gap_s': float(over.max()) if over.size else 0.0}
+
+
+def _clean(topic: str, msg_type: str, fields, stamps, values, role: str, max_gap_s: float,
+           n_read: int | None = None, n_bad: int = 0) -> _Stream:
+    """Drop non-finite messages and backwards jumps of one topic; count them."""
+    s = np.asarray(stamps, float).reshape(-1)
+    V = np.asarray(values, float).reshape(s.size, -1)
+    finite = np.isfinite(s) & np.isfinite(V).all(axis=1)
+    idx = np.flatnonzero(finite)
+    back, jumps = _backwards_runs(s[idx], max_gap_s)
+    keep = idx[~back]
+    counts = {
+        'msg_type': msg_type, 'role': role,
+        'read': int(s.size + n_bad if n_read is None else n_read),
+        'dropped': {'undecodable': int(n_bad), 'nonfinite': int((~finite).sum()),
+                    'backwards': int(back.sum())},
+        'backwards_jumps': int(jumps),
+    }
+    return _Stream(topic.lstrip('/'), role, msg_type, tuple(fields), s[keep], V[keep], counts)
+
+
+def _span(stream: _Stream) -> tuple[float, float]:
+    return float(stream.stamps.min()), float(stream.stamps.max())
+
+
+def _fmt_span(a: float, b: float) -> str:
+    return f'{a:.3f}..{b:.3f} s'
+
+
+def _read(path: Path, model: CoupledModel, params: AnalysisParams):
+    """
+    Read and clean the topics the model needs.
+
+    Returns
+    -------
+    streams : dict of str to _Stream
+        Per topic read (the recorded prediction only when usable).
+    partial : bagio.PartialBagError or None
+        The read failure of a truncated or corrupt bag.
+    missing : list of str
+        Required topics not found (only when ``partial``; otherwise raised).
+    warnings : list of str
+        Things the report must say.
+    """
+    req, types, roles = _requests(model, params.prediction)
+    partial = None
+    try:
+        data = bagio.read_fields(path, req, types=types)
+    except bagio.PartialBagError as exc:
+        data, partial = exc.partial, exc
+    missing = [t for t in req if t in data.missing and roles[t] != 'recorded_prediction']
+    if params.prediction == 'recorded' and model.output.topic in data.missing:
+        missing.append(model.output.topic)
+    if missing and partial is None:
+        try:
+            have = sorted(bagio.bag_summary(path).topics)
+        except BagError:
+            have = sorted(d.topic for d in data.topics.values())
+        what = ', '.join(f'{t!r} ({roles[t]}, {types[t]})' for t in missing)
+        raise BagError(f'{path}: missing topic(s) {what} that model {model.name!r} needs; '
+                       f'the bag has {have}')
+    warnings = []
+    streams = {}
+    for topic in req:
+        if topic in data.missing:
+            continue
+        td = data[topic]
+        st = _clean(td.topic, td.msg_type, td.fields, td.stamps, td.values, roles[topic],
+                    params.max_gap_s, td.n_read, td.n_bad)
+        if st.stamps.size < 2 and st.role == 'recorded_prediction':
+            if params.prediction == 'auto':
+                warnings.append(f'recorded prediction {topic!r} has {st.stamps.size} usable '
+                                'messages; predicting offline instead')
+                continue
+        streams[topic] = st
+    if partial is None:
+        for topic, st in streams.items():
+            if st.stamps.size < 2:
+                raise BagError(f'{path}: topic {topic!r} has {st.stamps.size} usable '
+                               f'messages (read {st.counts["read"]}, dropped '
+                               f'{st.counts["dropped"]})')
+    return streams, partial, missing, warnings
+
+
+# --------------------------------------------------------------------------- grid
+
+
+def _nominal_rate(st: _Stream) -> float:
+    """Nominal sample rate of a topic, Hz, rounded to 1 Hz when within 0.1 %."""
+    d = np.diff(np.unique(st.stamps))
+    fs = 1.0 / float(np.median(d))
+    return float(round(fs)) if abs(fs - round(fs)) <= 1e-3 * fs else fs
+
+
+def _settled(bad: np.ndarray, n_settle: int) -> np.ndarray:
+    """Mark the rows preceded by at least ``n_settle`` good rows (and good themselves)."""
+    n = bad.size
+    idx = np.arange(n)
+    last_bad = np.maximum.accumulate(np.where(bad, idx, -1))
+    last_bad = np.where(last_bad < 0, -1, last_bad)
+    since = idx - last_bad                 # rows since the last bad row (or since -1)
+    ok = since > n_settle
+    ok[bad] = False
+    return ok
+
+
+def _runs(mask: np.ndarray) -> list[tuple[int, int]]:
+    """Start/stop index pairs of the runs of True in ``mask``."""
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], mask.astype(np.int8), [0]])))
+    return list(zip(edges[::2].tolist(), edges[1::2].tolist(), strict=True))
+
+
+def _settle_rows(model: CoupledModel, params: AnalysisParams, fs: float) -> int:
+    """Rows after a (re)start of the convolution that are not compared."""
+    if params.settle_s is not None:
+        return int(round(params.settle_s * fs))
+    from vibtx_ros.signal.impulse import modal_decay_rates  # noqa: PLC0415
+
+    p = model.partition()
+    rates = modal_decay_rates(p['Mff'], p['Cff'], p['Kff'])
+    rates = rates[rates > 0]
+    t = math.log(100.0) / float(rates.min()) if rates.size else 1.0
+    return int(round(min(max(t, 1.0), 30.0) * fs))
+
+
+def _topic_counts(streams: dict, cols: dict, al, fs: float) -> dict:
+    """Return the per-topic accounting, ``read = used + sum(dropped)``."""
+    out = {}
+    t0, t1 = (float(al.t[0]), float(al.t[-1])) if al is not None else (math.nan, math.nan)
+    for topic, st in streams.items():
+        c = dict(st.counts)
+        dropped = dict(c['dropped'])
+        s = np.unique(st.stamps)
+        gaps = _gap_stats(s)
+        c.update({'fields': list(st.fields), 't_start': float(s[0]) if s.size else math.nan,
+                  't_end': float(s[-1]) if s.size else math.nan})
+        c['duration_s'] = c['t_end'] - c['t_start'] if s.size else 0.0
+        nom = gaps['nominal_interval_s']
+        c['rate_hz'] = 1.0 / nom if nom and math.isfinite(nom) else math.nan
+        c['gap_s'], c['longest_gap_s'] = gaps['gap_s'], gaps['longest_gap_s']
+        if topic in cols and al is not None:
+            cs = al.stats.channels[cols[topic][0]]
+            dropped['duplicates'] = int(cs.duplicates)
+            c['reordered'] = int(cs.reordered)
+            c['gaps'] = int(cs.gaps)
+            c['long_gaps'] = int(cs.long_gaps)
+            tol = (nom if math.isfinite(nom) else 0.0) + 0.5 / fs
+            inside = (s >= t0 - tol) & (s <= t1 + tol)
+            dropped['outside_overlap'] = int((~inside).sum())
+            c['used'] = int(inside.sum())
+        else:
+            c['used'] = 0
+            dropped['not_analysed'] = int(s.size)
+            dropped['duplicates'] = int(st.stamps.size - s.size)
+        c['dropped'] = dropped
+        c['dropped_total'] = int(sum(dropped.values()))
+        out[topic] = c
+    return out
+
+
+def _check_overlap(bag: str, inputs: list, seat, rec):
+    """Raise when the inputs and the seat never overlap in time; return the span."""
+    spans = [(st.topic, *_span(st)) for st in inputs]
+    a, b = max(s[1] for s in spans), min(s[2] for s in spans)
+    if a >= b:
+        raise BagError(f'{bag}: the input topics do not overlap in time (' + ', '.join(
+            f'{t!r} {_fmt_span(x, y)}' for t, x, y in spans) + ')')
+    sa, sb = _span(seat)
+    if max(a, sa) >= min(b, sb):
+        raise BagError(f'{bag}: no time overlap between the inputs ({_fmt_span(a, b)}, '
+                       f'{[s[0] for s in spans]}) and the measured seat {seat.topic!r} '
+                       f'({_fmt_span(sa, sb)}): nothing to compare')
+    if rec is not None:
+        ra, rb = _span(rec)
+        if max(a, sa, ra) >= min(b, sb, rb):
+            return max(a, sa), min(b, sb), (f'recorded prediction {rec.topic!r} '
+                                             f'({_fmt_span(ra, rb)}) does not overlap the '
+                                             f'inputs and the seat')
+    return max(a, sa), min(b, sb), ''
+
+
+# --------------------------------------------------------------------------- analysis
+
+
+def _analyze(res: AnalysisResult, streams: dict, model: CoupledModel,
+             params: AnalysisParams, predict: Predictor) -> None:
+    """Fill ``res`` from the cleaned streams (raises VibtxError when impossible)."""
+    bag = res.bag
+    out = model.output
+    inputs = [streams[inp.topic] for inp in model.inputs]
+    seat = streams[out.measured_topic]
+    rec = streams.get(out.topic) if params.prediction != 'offline' else None
+    t_a, t_b, why = _check_overlap(bag, inputs, seat, rec)
+    if why:
+        if params.prediction == 'recorded':
+            raise BagError(f'{bag}: {why}')
+        res.warnings.append(why + '; predicting offline instead')
+        rec = None
+    fs = float(params.fs) if params.fs else _nominal_rate(seat)
+    q = len(model.channels)
+    stamps, values, cols = [], [], {}
+    for st in inputs + [seat] + ([rec] if rec is not None else []):
+        cols[st.topic] = list(range(len(stamps), len(stamps) + len(st.fields)))
+        for j in range(len(st.fields)):
+            stamps.append(st.stamps)
+            values.append(st.values[:, j])
+    try:
+        al = align(stamps, values, fs, max_gap_s=params.max_gap_s)
+    except SignalError as exc:
+        raise BagError(f'{bag}: {exc}') from exc
+    res.topics = _topic_counts(streams, cols, al, fs)
+    t, X, valid = al.t, al.X, al.valid_mask
+    n = t.size
+    settle = _settle_rows(model, params, fs)
+    if rec is not None:
+        y_pred = X[:, q + 1]
+        ok = valid & _settled(~al.channel_valid[:, q + 1], settle)
+        engine = 'recorded'
+    else:
+        in_ok = al.channel_valid[:, :q].all(axis=1)
+        Xin = np.where(in_ok[:, None], X[:, :q], 0.0)
+        y_pred = np.asarray(predict(model, t, Xin, fs), dtype=float).reshape(-1)
+        if y_pred.shape != (n,):
+            raise SignalError(f'predictor returned shape {y_pred.shape}, expected ({n},)')
+        ok = valid & _settled(~in_ok, settle)
+        engine = getattr(predict, '__qualname__', type(predict).__name__)
+    y_meas = X[:, q]
+    res.prediction = {'source': 'recorded' if rec is not None else 'offline',
+                      'engine': engine, 'topic': out.topic if rec is not None else '',
+                      'settle_s': settle / fs, 'n_compared': int(ok.sum())}
+    res.grid = {'fs': fs, 't_start': float(t[0]), 't_end': float(t[-1]),
+                'duration_s': float(t[-1] - t[0]), 'n_rows': int(n),
+                'n_valid': int(valid.sum()), 'valid_s': float(valid.sum() / fs),
+                'n_compared': int(ok.sum()), 'compared_s': float(ok.sum() / fs),
+                'overlap': [t_a, t_b]}
+    if valid.sum() < n:
+        res.warnings.append(f'{n - int(valid.sum())} grid rows ({(n - valid.sum()) / fs:.2f} s) '
+                            f'are invalid (gaps longer than max_gap_s={params.max_gap_s:g} s)')
+    nperseg = int(round(params.segment_s * fs))
+    if ok.sum() < nperseg:
+        raise BagError(f'{bag}: only {ok.sum() / fs:.1f} s of valid, settled data where all '
+                       f'topics overlap; a Welch segment needs segment_s={params.segment_s:g} s')
+    S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),
+                         np.where(ok, y_meas, 0.0), np.where(ok, y_pred, 0.0)])
+    _frequency_domain(res, S, ok, fs, nperseg, model, params)
+    _time_domain(res, t, y_meas, y_pred, ok, fs, params)
+
+
+# --------------------------------------------------------------------------- spectra
+
+
+def _unit(quantity: str) -> str:
+    return '1' if quantity == 'ground_acceleration' else '(m/s^2)/N'
+
+
+def _peak(f: np.ndarray, H: np.ndarray, band: tuple[float, float]) -> dict:
+    """Peak frequency, half-power damping and peak magnitude of ``|H|`` in ``band``."""
+    a = np.abs(H)
+    try:
+        fp, zeta = est.peak_and_damping(f, H, band=band)
+    except SignalError as exc:
+        return {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan, 'note': str(exc)}
+    sel = (f >= band[0]) & (f <= band[1])
+    i = int(np.flatnonzero(sel)[np.argmax(a[sel])])
+    c2, c1, c0 = np.polyfit(f[i - 1:i + 2] - f[i], a[i - 1:i + 2], 2)
+    d = -c1 / (2 * c2) if c2 < 0 else 0.0
+    return {'f_hz': fp, 'zeta': zeta, 'magnitude': float(max(a[i], c0 + c1 * d + c2 * d * d))}
+
+
+def _band_table(f, lo, hi, H, R, coh, rel_err, z: float) -> list[dict]:
+    """Per band: bins, mean coherence, magnitude/phase error of H against R, FRAC, bound."""
+    bs = est.band_statistics(f, H, R, lo, hi)
+    rows = []
+    for b in range(lo.size):
+        inb = (f >= lo[b]) & (f < hi[b])
+        eps = float(np.median(rel_err[inb])) if inb.any() else math.nan
+        rows.append({
+            'fc': float(np.sqrt(lo[b] * hi[b])), 'lo': float(lo[b]), 'hi': float(hi[b]),
+            'n_bins': int(bs.n_bins[b]),
+            'coherence': float(np.mean(coh[inb])) if inb.any() else math.nan,
+            'mag_error_db': float(bs.magnitude_error_db[b]),
+            'phase_error_deg': float(np.degrees(bs.phase_error_rad[b])),
+            'frac': float(bs.frac[b]),
+            'bound_db': float(20 * np.log10(1 + z * eps)) if z * eps < 1 else math.inf,
+        })
+    return rows
+
+
+def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: float,
+                      nperseg: int, model: CoupledModel, params: AnalysisParams) -> None:
+    """Cross spectra, SISO/MIMO FRFs, errors, bands, peaks; seat PSD comparison."""
+    from scipy.stats import norm  # noqa: PLC0415
+
+    q = len(model.channels)
+    im, ip = q, q + 1
+    f_all, G_all, n_avg = est.cross_spectral_matrix(
+        S, fs, nperseg=nperseg, overlap=params.overlap, window=params.window,
+        detrend=params.detrend, valid=ok)
+    keep = (f_all > 0) & (f_all <= params.f_keep_hz)
+    f, G = f_all[keep], G_all[keep]
+    n_d = est.equivalent_averages(n_avg, nperseg, params.overlap, params.window)
+    res.f = f
+    res.spectral = {'nperseg': nperseg, 'noverlap': int(round(params.overlap * nperseg)),
+                    'n_avg': int(n_avg), 'n_d': float(n_d), 'df': float(fs / nperseg),
+                    'window': params.window, 'detrend': params.detrend,
+                    'f_max_hz': float(f[-1]) if f.size else math.nan}
+    z = float(norm.ppf(0.5 + params.confidence / 2))
+    centres, lo, hi = est.third_octave_bands(params.band_lo_hz, params.band_hi_hz)
+    in_range = (f >= lo[0]) & (f < hi[-1])
+    band = (float(lo[0]), float(hi[-1]))
+    H_model = model.frf_to_output(f)
+    gyy = G[:, im, im].real
+    mimo = None
+    if q > 1:
+        mm = est.mimo_h1(G, list(range(q)), im, n_d=n_d)
+        mp = est.mimo_h1(G, list(range(q)), ip)
+        coh_in = mm.input_coherence
+        iu = np.triu_indices(q, 1)
+        pair_max = coh_in[:, iu[0], iu[1]].max(axis=1)
+        mb = []
+        for b in range(lo.size):
+            inb = (f >= lo[b]) & (f < hi[b])
+            cond = float(np.median(mm.cond[inb])) if inb.any() else math.nan
+            cmax = float(np.mean(pair_max[inb])) if inb.any() else math.nan
+            pairs = {f'{model.channels[i].name}~{model.channels[j].name}':
+                     float(np.mean(coh_in[inb, i, j])) if inb.any() else math.nan
+                     for i, j in zip(*iu, strict=True)}
+            trusted = bool(inb.any() and cond <= params.cond_max
+                           and cmax <= params.input_coherence_max)
+            mb.append({'fc': float(centres[b]), 'cond': cond, 'input_coherence_max': cmax,
+                       'input_coherence': pairs,
+                       'multiple_coherence': float(np.mean(mm.multiple_coherence[inb]))
+                       if inb.any() else math.nan, 'trusted': trusted})
+        bad = [r['fc'] for r in mb if not r['trusted']]
+        if bad:
+            res.warnings.append(
+                f'MIMO H1 untrustworthy in {len(bad)} of {len(mb)} bands '
+                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): cond(Gxx) > {params.cond_max:g} '
+                f'or input-input coherence > {params.input_coherence_max:g} (inputs such as '
+                'front and rear wheels see the same profile delayed by the wheelbase); there '
+                'the measured SISO H1 is compared with the SISO H1 of the predicted seat')
+        mimo = {'multiple_coherence': mm.multiple_coherence, 'cond': mm.cond,
+                'input_coherence': coh_in, 'bands': mb, 'trusted': not bad}
+    res.mimo = mimo
+    res.channels = []
+    for i, ch in enumerate(model.channels):
+        H1, H2, coh = est.siso(G[:, i, i], gyy, G[:, i, im])
+        H1p, _, _ = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
+        if mimo is None:
+            H, coh_used, estimator, Hp = H1, coh, 'siso_h1', H1p
+            rel = est.random_error_magnitude(coh, n_d)
+        else:
+            H, coh_used, estimator, Hp = mm.H[:, i], mm.partial_coherence[:, i], 'mimo_h1', \
+                mp.H[:, i]
+            rel = mm.random_error[:, i]
+        cr = ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
+                           unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
+                           coherence=coh, coherence_used=coh_used, rel_error=rel,
+                           H_model=H_model[:, i], H_pred=Hp)
+        vs_model = _band_table(f, lo, hi, H, H_model[:, i], coh_used, rel, z)
+        rel_siso = est.random_error_magnitude(coh, n_d)
+        vs_pred = _band_table(f, lo, hi, H1, H1p, coh, rel_siso, z)
+        trusted_bands = 0
+        for b, (row, alt) in enumerate(zip(vs_model, vs_pred, strict=True)):
+            trusted = True if mimo is None else mimo['bands'][b]['trusted']
+            trusted_bands += trusted
+            use = row if trusted else alt
+            row = dict(use, basis='model' if trusted else 'predicted', trusted=trusted,
+                       siso_vs_predicted={k: alt[k] for k in ('mag_error_db',
+                                                              'phase_error_deg', 'frac',
+                                                              'coherence')})
+            row['flagged'] = bool(row['n_bins'] > 0 and row['coherence'] > params.coherence_min
+                                  and abs(row['mag_error_db']) > params.error_db)
+            cr.bands.append(row)
+        basis_model = trusted_bands * 2 >= len(cr.bands)
+        Hm, Hr, cu = (H, H_model[:, i], coh_used) if basis_model else (H1, H1p, coh)
+        sel = in_range & (cu > params.coherence_min)
+        cr.frac = float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan
+        pm, pr = _peak(f, Hm, band), _peak(f, Hr, band)
+        cr.peak = {'measured': pm, 'model': pr, 'comparison': {
+            'basis': 'model' if basis_model else 'predicted',
+            'height_error_db': float(20 * np.log10(pm['magnitude'] / pr['magnitude'])),
+            'f_error_hz': float(pm['f_hz'] - pr['f_hz']),
+            'zeta_ratio': float(pm['zeta'] / pr['zeta'])}}
+        res.channels.append(cr)
+    # Seat level: predicted -> measured, and the two PSDs.
+    Hpm, _, coh_pm = est.siso(G[:, ip, ip], gyy, G[:, ip, im])
+    psd_m, psd_p = gyy, G[:, ip, ip].real
+    rows = []
+    df = fs / nperseg
+    for b in range(lo.size):
+        inb = (f >= lo[b]) & (f < hi[b])
+        em, ep = float(np.sum(psd_m[inb]) * df), float(np.sum(psd_p[inb]) * df)
+        cross = np.sum(Hpm[inb] * np.sqrt(psd_p[inb])) if inb.any() else np.nan
+        rows.append({
+            'fc': float(centres[b]), 'lo': float(lo[b]), 'hi': float(hi[b]),
+            'n_bins': int(inb.sum()),
+            'rms_measured': math.sqrt(em), 'rms_predicted': math.sqrt(ep),
+            'level_error_db': float(10 * np.log10(em / ep)) if ep > 0 else math.nan,
+            'coherence': float(np.mean(coh_pm[inb])) if inb.any() else math.nan,
+            'phase_error_deg': float(np.degrees(np.angle(cross))) if inb.any() else math.nan,
+        })
+        rows[-1]['flagged'] = bool(rows[-1]['coherence'] > params.coherence_min
+                                   and abs(rows[-1]['level_error_db']) > params.error_db)
+    res.seat = {'psd_measured': psd_m, 'psd_predicted': psd_p, 'H_pm': Hpm,
+                'coherence_pm': coh_pm, 'bands': rows,
+                'flagged_bands_hz': [r['fc'] for r in rows if r['flagged']]}
+
+
+# --------------------------------------------------------------------------- time domain
+
+
+def _exposure(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
+              params: AnalysisParams) -> dict:
+    """
+    ISO 2631-1 values (Wk, k = 1) of ``a`` over the given runs, combined.
+
+    Each run is evaluated on its own (mean removed); the runs combine as one
+    exposure: energy-weighted :math:`a_w`, fourth-power sum for VDV, maximum MTVV.
+    """
+    up = 1 if fs >= 200 else math.ceil(200 / fs)     # the weighting filters need >= 200 Hz
+    parts = []
+    for i0, i1 in runs:
+        x = a[i0:i1] - np.mean(a[i0:i1])
+        if up > 1:
+            from scipy.signal import resample_poly  # noqa: PLC0415
+
+            x = resample_poly(x, up, 1)
+        m = exposure_metrics(x, fs * up, kind='Wk', k=1.0, exposure_s=params.exposure_s)
+        parts.append((i1 - i0, {k: float(m[k]) for k in EXPOSURE_KEYS}))
+    if not parts:
+        return {k: math.nan for k in EXPOSURE_KEYS} | {'duration_s': 0.0, 'runs': 0,
+                                                       'level': ''}
+    if len(parts) == 1:
+        n, m = parts[0]
+        return m | {'duration_s': n / fs, 'runs': 1, 'level': exposure_level(m['a8'],
+                                                                             m['vdv8'])}
+    n_tot = sum(n for n, _ in parts)
+    a_w = math.sqrt(sum(n * m['a_w'] ** 2 for n, m in parts) / n_tot)
+    vdv = sum(m['vdv'] ** 4 for _, m in parts) ** 0.25
+    t_meas = n_tot / fs
+    a8 = a_w * math.sqrt(params.exposure_s / 28800.0)
+    vdv8 = vdv * (params.exposure_s / t_meas) ** 0.25
+    return {'a_w': a_w, 'mtvv': max(m['mtvv'] for _, m in parts), 'vdv': vdv,
+            'crest_factor': max(m['crest_factor'] * m['a_w'] for _, m in parts) / a_w,
+            'a8': a8, 'vdv8': vdv8, 'duration_s': t_meas, 'runs': len(parts),
+            'level': exposure_level(a8, vdv8)}
+
+
+def _excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
+             length_s: float) -> dict:
+    """Pick the fully valid stretch of ``length_s`` with the most measured vibration."""
+    L = max(2, min(int(round(length_s * fs)), int(ok.sum())))
+    bad = np.concatenate([[0], np.cumsum(~ok)])
+    e = np.where(ok, ym - np.mean(ym[ok]), 0.0) ** 2
+    ce = np.concatenate([[0.0], np.cumsum(e)])
+    starts = np.arange(0, t.size - L + 1, max(1, int(fs / 2)))
+    full = starts[bad[starts + L] == bad[starts]]
+    if full.size == 0:
+        return {'t': np.zeros(0), 'measured': np.zeros(0), 'predicted': np.zeros(0)}
+    i0 = int(full[np.argmax(ce[full + L] - ce[full])])
+    sl = slice(i0, i0 + L)
+    return {'t': t[sl] - t[0], 'measured': ym[sl].copy(), 'predicted': yp[sl].copy(),
+            't0_abs': float(t[0])}
+
+
+def _time_domain(res: AnalysisResult, t: np.ndarray, ym: np.ndarray, yp: np.ndarray,
+                 ok: np.ndarray, fs: float, params: AnalysisParams) -> None:
+    """R.m.s. error, correlation and ISO 2631-1 exposure of measured vs predicted."""
+    runs = [r for r in _runs(ok) if r[1] - r[0] >= int(fs)]
+    m = np.concatenate([ym[a:b] - np.mean(ym[a:b]) for a, b in runs])
+    p = np.concatenate([yp[a:b] - np.mean(yp[a:b]) for a, b in runs])
+    e = p - m
+    rms_m, rms_p, rms_e = (float(np.sqrt(np.mean(x ** 2))) for x in (m, p, e))
+    corr = float(np.corrcoef(m, p)[0, 1]) if rms_m > 0 and rms_p > 0 else math.nan
+    res.time = {'rms_measured': rms_m, 'rms_predicted': rms_p, 'rms_error': rms_e,
+                'rel_rms_error': rms_e / rms_m if rms_m > 0 else math.nan,
+                'rms_ratio_db': float(20 * np.log10(rms_m / rms_p)) if rms_p > 0 else math.nan,
+                'correlation': corr, 'n': int(m.size), 's': m.size / fs, 'runs': len(runs),
+                'note': 'means removed per valid run (gravity, offsets)'}
+    ex_m = _exposure(ym, runs, fs, params)
+    ex_p = _exposure(yp, runs, fs, params)
+    res.exposure = {'measured': ex_m, 'predicted': ex_p,
+                    'error_db': {k: float(20 * np.log10(ex_p[k] / ex_m[k]))
+                                 if ex_m[k] > 0 and ex_p[k] > 0 else math.nan
+                                 for k in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8')},
+                    'weighting': 'Wk', 'k': 1.0, 'exposure_s': params.exposure_s}
+    res.excerpt = _excerpt(t, ym, yp, ok, fs, params.excerpt_s)
+
+
+# --------------------------------------------------------------------------- entry points
+
+
+def analyze_bag(path: str | Path, model: CoupledModel, *, params: AnalysisParams | None = None,
+                predict: Predictor | None = None) -> AnalysisResult:
+    """
+    Compare the measured seat acceleration of one bag with the model's prediction.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        rosbag2 bag (directory, or one ``.mcap``/``.db3`` file), sqlite3 or mcap.
+    model : CoupledModel
+        Declares the input topics and fields, the measured and predicted seat topics,
+        and gives the model FRFs.
+    params : AnalysisParams, optional
+        Settings; defaults as documented there.
+    predict : callable, optional
+        ``predict(model, t, X, fs) -> y``: seat acceleration (m/s^2, ``(n,)``) for the
+        input channels ``X`` (``(n, n_channels)``, ``model.channels`` order) on the
+        uniform grid ``t`` (s) at ``fs`` Hz, used when the bag has no recorded
+        prediction; :func:`default_predictor` (the seat predictor engine) by default.
+
+    Returns
+    -------
+    AnalysisResult
+        Counts, spectra, band comparison, time-domain and exposure values.
+
+    Raises
+    ------
+    PartialAnalysisError
+        The bag is truncated or corrupt; the error names the file and how much was
+        read, its ``result`` holds the counts and, when possible, the analysis of
+        the part read (``status='partial'``).
+    BagError
+        The bag does not exist, lacks a topic the model needs (named), the topics
+        do not overlap in time, or too little valid data remains.
+    SignalError
+        Bad parameters for the data (e.g. no complete Welch segment).
+    """
+    params = params or AnalysisParams()
+    predict = predict or default_predictor
+    path = Path(path)
+    res = AnalysisResult(bag=str(path), model=model.name, params=params)
+    streams, partial, missing, warnings = _read(path, model, params)
+    res.warnings += warnings
+    res.topics = _topic_counts(streams, {}, None, 1.0)
+    if partial is None:
+        _analyze(res, streams, model, params, predict)
+        return res
+    res.status = 'partial'
+    for topic in missing:
+        res.topics[topic] = {'read': 0, 'used': 0, 'missing': True, 'dropped': {},
+                             'dropped_total': 0}
+    read = ', '.join(f'{t!r}: {c["read"]} messages'
+                     + (f' over {c["duration_s"]:.2f} s' if c.get('duration_s') else '')
+                     for t, c in res.topics.items())
+    try:
+        if missing:
+            raise BagError(f'topics {missing} were not reached before the failure')
+        _analyze(res, streams, model, params, predict)
+        done = (f'the {res.grid["duration_s"]:.2f} s read '
+                f'({res.grid["compared_s"]:.2f} s compared) were analysed')
+    except VibtxError as exc:
+        done = f'the part read could not be analysed ({exc})'
+    res.error = f'{partial}. Read {read}; {done}'
+    raise PartialAnalysisError(res.error, res)
+
+
+def analyze_streams(streams: Mapping[str, tuple], model: CoupledModel, *,
+                    params: AnalysisParams | None = None, predict: Predictor | None = None,
+                    name: str = 'streams') -> AnalysisResult:
+    """
+    Run the analysis of :func:`analyze_bag` on samples already in memory (live topics).
+
+    Parameters
+    ----------
+    streams : mapping of str to tuple
+        ``topic -> (msg_type, stamps_s (n,), values (n, n_fields), fields)``, with
+        the topics and fields the model declares (leading ``/`` optional).
+    model : CoupledModel
+        The model.
+    params : AnalysisParams, optional
+        Settings.
+    predict : callable, optional
+        Offline predictor, as for :func:`analyze_bag`.
+    name : str
+        Name used in messages and as :attr:`AnalysisResult.bag`.
+
+    Returns
+    -------
+    AnalysisResult
+        As :func:`analyze_bag`; ``read`` counts are the samples given.
+
+    Raises
+    ------
+    BagError
+        A required topic or field is missing or has fewer than 2 usable samples, or
+        the topics do not overlap.
+    """
+    params = params or AnalysisParams()
+    req, types, roles = _requests(model, params.prediction)
+    got = {}
+    for topic, fields in req.items():
+        item = next((streams[k] for k in (topic, '/' + topic, topic.lstrip('/'))
+                     if k in streams), None)
+        if item is None:
+            if roles[topic] == 'recorded_prediction' and params.prediction == 'auto':
+                continue
+            raise BagError(f'{name}: no samples of topic {topic!r} ({roles[topic]}, '
+                           f'{types[topic]}); have {sorted(streams)}')
+        msg_type, stamps, values, have = item
+        have = list(have)
+        lost = [f for f in fields if f not in have]
+        if lost:
+            raise BagError(f'{name}: topic {topic!r} lacks fields {lost}; has {have}')
+        V = np.asarray(values, float).reshape(len(stamps), -1)[:, [have.index(f)
+                                                                   for f in fields]]
+        st = _clean(topic, msg_type, fields, stamps, V, roles[topic], params.max_gap_s)
+        if st.stamps.size < 2:
+            if st.role == 'recorded_prediction' and params.prediction == 'auto':
+                continue
+            raise BagError(f'{name}: topic {topic!r} has {st.stamps.size} usable samples '
+                           f'(given {st.counts["read"]}, dropped {st.counts["dropped"]})')
+        got[topic] = st
+    res = AnalysisResult(bag=name, model=model.name, params=params)
+    res.topics = _topic_counts(got, {}, None, 1.0)
+    _analyze(res, got, model, params, predict or default_predictor)
+    return res
+
+
+def _safe(path, model, params, predict) -> AnalysisResult:
+    """Analyse one bag; failures become ``status='error'``/``'partial'`` results."""
+    try:
+        return analyze_bag(path, model, params=params, predict=predict)
+    except PartialAnalysisError as exc:
+        return exc.result
+    except VibtxError as exc:
+        return AnalysisResult(bag=str(path), model=model.name, status='error',
+                              error=f'{type(exc).__name__}: {exc}', params=params)
+
+
+def find_bags(paths: Sequence[str | Path]) -> list[Path]:
+    """
+    Expand bag arguments: bags as given, folders of bags to the bags inside.
+
+    A bag is a directory holding ``metadata.yaml`` or ``.mcap``/``.db3`` files, or
+    one such file. Other directories are searched recursively.
+
+    Parameters
+    ----------
+    paths : sequence of str or pathlib.Path
+        Bags or folders of bags.
+
+    Returns
+    -------
+    list of pathlib.Path
+        Bags, in argument order, each folder's bags sorted by name.
+
+    Raises
+    ------
+    BagError
+        If a path does not exist or a folder holds no bag.
+    """
+    def is_bag(p: Path) -> bool:
+        if p.is_file():
+            return p.suffix in ('.mcap', '.db3')
+        return (p / 'metadata.yaml').is_file() or any(
+            c.suffix in ('.mcap', '.db3') for c in p.iterdir() if c.is_file())
+
+    out: list[Path] = []
+    for arg in paths:
+        p = Path(arg)
+        if not p.exists():
+            raise BagError(f'bag {str(p)!r} does not exist')
+        if is_bag(p):
+            out.append(p)
+            continue
+        found = []
+        for root, dirs, _files in os.walk(p):
+            dirs.sort()
+            r = Path(root)
+            if r != p and is_bag(r):
+                found.append(r)
+                dirs[:] = []
+        if not found:
+            raise BagError(f'{p} is neither a bag nor a folder holding bags')
+        out += found
+    return out
+
+
+def analyze_bags(paths: Sequence[str | Path], model: CoupledModel, *,
+                 params: AnalysisParams | None = None, predict: Predictor | None = None,
+                 scheduler=None, workers: int | None = None) -> list[AnalysisResult]:
+    """
+    Analyse many bags, one task per bag, on local processes or a dask cluster.
+
+    Parameters
+    ----------
+    paths : sequence of str or pathlib.Path
+        Bags (see :func:`find_bags` to expand folders).
+    model : CoupledModel
+        Model shared by every bag (pickled to the workers).
+    params : AnalysisParams, optional
+        Settings.
+    predict : callable, optional
+        Offline predictor (see :func:`analyze_bag`); must be picklable.
+    scheduler : str or distributed.Client, optional
+        Address of a dask.distributed scheduler (``'tcp://host:8786'``) or a client;
+        the bags must be readable at the same paths on the workers. Requires the
+        optional ``dask[distributed]`` dependency.
+    workers : int, optional
+        Local worker processes (without ``scheduler``); ``os.cpu_count()`` by default,
+        1 runs in this process.
+
+    Returns
+    -------
+    list of AnalysisResult
+        In the order of ``paths``; a bag that failed has ``status='error'`` (or
+        ``'partial'``) and its ``error`` message instead of raising.
+    """
+    params = params or AnalysisParams()
+    paths = [Path(p) for p in paths]
+    if scheduler is not None:
+        return _analyze_dask(paths, model, params, predict, scheduler)
+    n = min(len(paths), workers or os.cpu_count() or 1)
+    if n <= 1:
+        return [_safe(p, model, params, predict) for p in paths]
+    import multiprocessing  # noqa: PLC0415
+    from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
+
+    ctx = multiprocessing.get_context('spawn')
+    with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
+        futures = [pool.submit(_safe, p, model, params, predict) for p in paths]
+        return [f.result() for f in futures]
+
+
+def _analyze_dask(paths, model, params, predict, scheduler) -> list[AnalysisResult]:
+    try:
+        from dask.distributed import Client  # noqa: PLC0415
+    except ImportError as exc:
+        raise VibtxError('--scheduler needs the optional dependency dask[distributed]: '
+                         'pip install "dask[distributed]"') from exc
+    own = not isinstance(scheduler, Client)
+    client = Client(scheduler) if own else scheduler
+    try:
+        [m] = client.scatter([model], broadcast=True)
+        futures = [client.submit(_safe, str(p), m, params, predict, pure=False,
+                                 key=f'vibtx-analyze-{i}-{p.name}')
+                   for i, p in enumerate(paths)]
+        return client.gather(futures)
+    finally:
+        if own:
+            client.close()
