@@ -109,9 +109,9 @@ def _long_beam(n_elem):
     return fe.build('lb')
 
 
-def test_block_lanczos_matches_dense_eigensolver(monkeypatch):
+def test_sparse_eigensolver_matches_dense(monkeypatch):
     sub = _long_beam(40)  # 246 DoFs, 234 interior
-    monkeypatch.setattr(cbm, 'DENSE_LIMIT', 50)  # force the sparse (block Lanczos) path
+    monkeypatch.setattr(cbm, 'DENSE_LIMIT', 50)  # force the sparse (shift-invert Lanczos) path
     bnd = [f'lb.{n}.{c}' for n in ('a', 'b') for c in ('x', 'y', 'z', 'rx', 'ry', 'rz')]
     red = craig_bampton(sub, bnd, 20)
     b = sub.index(bnd)

@@ -93,6 +93,7 @@ class FEModel:
             'M': [], 'C': [], 'K': []}
         self._dependent: dict[int, list[tuple[int, float]]] = {}
         self._fixed: set[int] = set()
+        self._elements: dict = {}
         self.alpha = 0.0
         self.beta = 0.0
 
@@ -216,17 +217,26 @@ class FEModel:
         for k in range(1, int(n_elem)):
             names.append(self.add_node(f'{prefix}{k}', x1 + (x2 - x1) * k / n_elem))
         names.append(n2)
-        # equal, parallel elements: one element matrix serves them all
-        xa, xb = x1, x1 + (x2 - x1) / n_elem
-        if self.planar:
-            K, M = planar_beam_matrices(xa, xb, section)
-        else:
-            K, M = beam_matrices(xa, xb, section, ref)
+        K, M = self._element(x1, (x2 - x1) / n_elem, section, ref)
         ends = np.array([self.node_dofs(nd) for nd in names])
         idx = np.hstack([ends[:-1], ends[1:]])
         self._blocks['K'].append((idx, K))
         self._blocks['M'].append((idx, M))
         return names
+
+    def _element(self, x1: np.ndarray, d: np.ndarray, section: dict, ref
+                 ) -> tuple[np.ndarray, np.ndarray]:
+        """Element matrices, cached: equal, parallel elements share them (grids, subdivisions)."""
+        key = (tuple(np.round(d, 12)), tuple(sorted((k, float(v)) for k, v in section.items())),
+               None if ref is None else tuple(np.asarray(ref, dtype=float)))
+        hit = self._elements.get(key)
+        if hit is None:
+            if self.planar:
+                hit = planar_beam_matrices(x1, x1 + d, section)
+            else:
+                hit = beam_matrices(x1, x1 + d, section, ref)
+            self._elements[key] = hit
+        return hit
 
     def add_rigid_body(self, node: str, mass: float, inertia,
                        offset: Sequence[float] = (0.0, 0.0, 0.0)) -> None:
@@ -435,14 +445,17 @@ class FEModel:
                             red['M'], red['C'], red['K'], meta)
 
     def _assemble(self, key: str, n: int) -> sp.csr_matrix:
-        """Sum the element blocks: each entry is (indices (k, d), matrix (d, d) or (k, d, d))."""
-        rows, cols, vals = [], [], []
+        """Sum the element blocks: entries (indices (k, d), matrix (d, d)), grouped by matrix."""
+        groups: dict[int, tuple[np.ndarray, list[np.ndarray]]] = {}
         for idx, blk in self._blocks[key]:
-            idx = np.atleast_2d(idx)
+            groups.setdefault(id(blk), (blk, []))[1].append(np.atleast_2d(idx))
+        rows, cols, vals = [], [], []
+        for blk, idx_list in groups.values():
+            idx = np.concatenate(idx_list, axis=0)
             d = idx.shape[1]
             rows.append(np.repeat(idx, d, axis=1).ravel())
             cols.append(np.tile(idx, (1, d)).ravel())
-            vals.append(np.broadcast_to(np.reshape(blk, (-1, d * d)), (len(idx), d * d)).ravel())
+            vals.append(np.tile(np.reshape(blk, -1), len(idx)))
         if not rows:
             return sp.csr_matrix((n, n))
         return sp.coo_matrix((np.concatenate(vals), (np.concatenate(rows), np.concatenate(cols))),

@@ -17,8 +17,9 @@ fixed-interface modes,
     \hat K = \Gamma^T K \Gamma.
 
 ``n_modes = 0`` is Guyan (static) condensation. One sparse LU factorization
-of :math:`K_{ii}` serves both the constraint modes and the shift-invert
-Lanczos iteration (shift 0) for the fixed-interface modes.
+of :math:`K_{ii}` (symmetric minimum-degree ordering, no pivoting) serves both
+the constraint modes and the shift-invert Lanczos iteration (ARPACK, shift
+0) for the fixed-interface modes; small interiors use a dense solver.
 """
 
 from __future__ import annotations
@@ -156,11 +157,22 @@ def _partition(sub: Substructure, boundary: Sequence[str]) -> tuple[np.ndarray, 
 
 
 def _factor(Kii: sp.csc_matrix, sub: Substructure, i: np.ndarray, permc_spec: str):
-    """Sparse LU of K_ii; a (near-)zero pivot means an unrestrained interior."""
+    """
+    Sparse LU of ``K_ii``; a (near-)zero pivot means an unrestrained interior.
+
+    ``K_ii`` of a restrained structure is SPD, so the symmetric ordering is
+    kept by factorizing without pivoting (SuperLU symmetric mode), which
+    for FE matrices needs about half the fill of the default COLAMD with
+    partial pivoting. If that factorization is inaccurate (an indefinite
+    matrix), it is redone with pivoting.
+    """
     if Kii.shape[0] == 0:
         return _EmptyLU()
     try:
-        lu = spla.splu(Kii, permc_spec=permc_spec)
+        lu = spla.splu(Kii, permc_spec=permc_spec, diag_pivot_thresh=0.0,
+                       options={'SymmetricMode': True})
+        if not _accurate(lu, Kii):
+            lu = spla.splu(Kii, permc_spec='COLAMD')
     except RuntimeError as exc:
         raise ModelError(f'craig_bampton({sub.name!r}): K_ii is singular ({exc}); the '
                          f'boundary does not restrain the interior (add boundary DoFs)') from None
@@ -171,6 +183,15 @@ def _factor(Kii: sp.csc_matrix, sub: Substructure, i: np.ndarray, permc_spec: st
                          f'{sub.dofs[i[j]]!r}: the boundary does not restrain a mechanism '
                          f'or rigid-body motion of the interior')
     return lu
+
+
+def _accurate(lu, A: sp.csc_matrix) -> bool:
+    """Check a factorization by the residual of one solve with a random right-hand side."""
+    x = np.random.default_rng(0).standard_normal(A.shape[0])
+    b = A @ x
+    with np.errstate(all='ignore'):
+        r = A @ lu.solve(b) - b
+    return bool(np.all(np.isfinite(r)) and np.abs(r).max() <= 1e-8 * np.abs(b).max())
 
 
 class _EmptyLU:
@@ -188,7 +209,8 @@ def _fixed_interface_modes(Kii, Mii, lu, m: int) -> tuple[np.ndarray, np.ndarray
     if n <= DENSE_LIMIT or m >= n - 1:
         w2, Phi = _dense_modes(Kii.toarray(), Mii.toarray(), m)
     else:
-        w2, Phi = _block_lanczos(Kii, Mii, lu, m)
+        op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
+        w2, Phi = spla.eigsh(Kii, k=m, M=Mii, sigma=0.0, which='LM', OPinv=op)
     order = np.argsort(w2)
     w2, Phi = w2[order], Phi[:, order]
     mass = np.einsum('ik,ik->k', Phi, Mii @ Phi)
@@ -196,68 +218,6 @@ def _fixed_interface_modes(Kii, Mii, lu, m: int) -> tuple[np.ndarray, np.ndarray
         raise ModelError('fixed-interface mode with zero modal mass: M_ii is singular on the '
                          'requested modes; keep fewer modes')
     return w2, Phi / np.sqrt(mass)
-
-
-def _block_lanczos(K, M, lu, m: int, tol: float = 1e-8, seed: int = 0
-                   ) -> tuple[np.ndarray, np.ndarray]:
-    r"""
-    Lowest ``m`` eigenpairs of ``(K, M)`` by block shift-invert Lanczos.
-
-    With :math:`A = K^{-1}M` (self-adjoint in the M inner product) the basis
-    :math:`V` of :math:`\{AX, A^2X, \dots\}` is kept M-orthonormal (block
-    Gram-Schmidt, twice) and :math:`T = V^T M A V` grows with it; the Ritz
-    values of :math:`T` are :math:`\theta = 1/\omega^2`. It stops when every
-    wanted pair has the Lanczos residual
-    :math:`\lVert A\phi - \theta\phi\rVert_M \le tol\,\theta`.
-    Level-3 BLAS throughout (ARPACK's implicit restarts are level-2);
-    falls back to :func:`scipy.sparse.linalg.eigsh` if the basis cap is hit.
-    """
-    n = K.shape[0]
-    s = int(min(max(8, m // 3), 32))
-    cap = int(min(n - 1, max(4 * m, m + 10 * s)))
-    V, MV, T = np.empty((n, cap)), np.empty((n, cap)), np.zeros((cap, cap))
-    X = np.random.default_rng(seed).standard_normal((n, s))
-    Q, _ = _m_orthonormalize(lu.solve(M @ X), M)
-    j, check = 0, max(2 * m, m + s)
-    while Q.shape[1] and j + Q.shape[1] <= cap:
-        k = Q.shape[1]
-        V[:, j:j + k], MV[:, j:j + k] = Q, M @ Q
-        j += k
-        W = lu.solve(MV[:, j - k:j])
-        T[:j, j - k:j] = MV[:, :j].T @ W
-        T[j - k:j, :j - k] = T[:j - k, j - k:j].T
-        W -= V[:, :j] @ T[:j, j - k:j]
-        W -= V[:, :j] @ (MV[:, :j].T @ W)
-        Q, R = _m_orthonormalize(W, M, scale=np.abs(T[:j, :j]).max())
-        if j >= check and j >= m:
-            theta, Y = np.linalg.eigh(0.5 * (T[:j, :j] + T[:j, :j].T))
-            theta, Y = theta[::-1][:m], Y[:, ::-1][:, :m]
-            res = np.linalg.norm(R @ Y[j - k:j], axis=0) / theta
-            if theta.min() > 0 and res.max() <= tol:
-                return 1.0 / theta, V[:, :j] @ Y
-            check = j + s
-    op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-    return spla.eigsh(K, k=m, M=M, sigma=0.0, which='LM', OPinv=op)
-
-
-def _m_orthonormalize(W: np.ndarray, M, scale: float | None = None
-                      ) -> tuple[np.ndarray, np.ndarray]:
-    """
-    Return ``Q, R`` with ``Q^T M Q = I`` and ``W ~= Q R`` (rank-revealing, two passes).
-
-    Directions whose M-norm is below ``1e-12 * scale`` are dropped.
-    """
-    R = np.eye(W.shape[1])
-    Q = W
-    for p in range(2):
-        G = Q.T @ (M @ Q)
-        S, U = np.linalg.eigh(0.5 * (G + G.T))
-        ref = (S.max() if scale is None or p else scale ** 2) if S.size else 0.0
-        keep = S > (1e-24 if p == 0 else 1e-20) * max(ref, 1e-300)
-        S, U = S[keep], U[:, keep]
-        Q = Q @ (U / np.sqrt(S))
-        R = (np.sqrt(S)[:, None] * U.T) @ R
-    return Q, R
 
 
 def _dense_modes(K: np.ndarray, M: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
