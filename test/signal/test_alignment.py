@@ -366,3 +366,31 @@ def test_invalid_arguments():
         align([[0.0, 1.0], [2.0, 3.0]], [[0, 1], [0, 1]], 10.0, max_gap_s=2.0)
     with pytest.raises(SignalError, match='no finite'):
         align([[np.nan]], [[1.0]], 10.0, max_gap_s=1.0)
+
+
+def test_reset_reports_complete_rows_not_popped():
+    a = StreamAligner(2, 100.0, max_latency_s=0.2, max_gap_s=0.1)
+    t = np.arange(0, 1, 0.01)
+    a.push_many(0, t, t)
+    a.push_many(1, t, t)
+    a.pop_ready(0.5)  # emits every covered row: 0 .. 0.99 s
+    a.push_many(0, t + 1.0, t + 1.0)
+    a.push_many(1, t + 1.0, t + 1.0)  # rows 1.00 .. 1.99 s complete, not popped
+    a.push(0, 0.0, 0.0)  # clock reset
+    reset = [e for e in a.events() if e.kind == 'reset'][0]
+    assert a.stats.rows_discarded == 100 and '100 complete rows' in reset.reason
+
+
+def test_settings_can_change_while_streaming():
+    a = StreamAligner(1, 100.0, max_latency_s=0.1, max_gap_s=0.05, max_input_rate_hz=100.0)
+    assert a.buffer_cap == math.ceil(2 * 0.1 * 100) + 8
+    a.max_latency_s = 0.5
+    assert a.buffer_cap == math.ceil(2 * 0.5 * 100) + 8
+    a.on_silent = 'zero'
+    with pytest.raises(SignalError, match='on_silent'):
+        a.on_silent = 'skip'
+    with pytest.raises(SignalError, match='max_gap_s'):
+        a.max_gap_s = float('nan')
+    fixed = StreamAligner(1, 100.0, max_latency_s=0.1, max_gap_s=0.05, buffer_cap=16)
+    fixed.max_latency_s = 1.0
+    assert fixed.buffer_cap == 16

@@ -135,6 +135,9 @@ class AlignStats:
         Grid rows emitted (offline: valid rows).
     resets : int
         Clean resets (buffers cleared, grid restarted).
+    rows_discarded : int
+        Complete grid rows not yet popped when a reset cleared them (pop before
+        pushing a sample that resets the stream to get them).
     breaks : int
         Times a silent channel stopped the stream (``on_silent='stop'``).
     events_dropped : int
@@ -144,6 +147,7 @@ class AlignStats:
     channels: list[ChannelStats] = field(default_factory=list)
     rows: int = 0
     resets: int = 0
+    rows_discarded: int = 0
     breaks: int = 0
     events_dropped: int = 0
 
@@ -293,24 +297,21 @@ class StreamAligner:
         n = int(n_channels)
         if n < 1:
             raise SignalError(f'n_channels={n_channels!r} must be >= 1')
-        if on_silent not in ON_SILENT:
-            raise SignalError(f'on_silent={on_silent!r} must be one of {ON_SILENT}')
         self.n_channels = n
         self.fs = _check_rate(fs)
-        self.max_latency_s = _check_positive('max_latency_s', max_latency_s)
-        self.max_gap_s = _check_positive('max_gap_s', max_gap_s, allow_zero=True)
+        rate = float(max_input_rate_hz)
+        if not (math.isfinite(rate) and rate > 0):
+            raise SignalError(f'max_input_rate_hz={max_input_rate_hz!r} must be positive')
+        self.max_input_rate_hz = rate
+        self._cap_given = None if buffer_cap is None else int(buffer_cap)
+        if self._cap_given is not None and self._cap_given < 2:
+            raise SignalError(f'buffer_cap={buffer_cap!r} must be >= 2')
+        self.max_latency_s = max_latency_s
+        self.max_gap_s = max_gap_s
         self.on_silent = on_silent
         self.gap_factor = float(gap_factor)
         if not self.gap_factor > 1.0:
             raise SignalError(f'gap_factor={gap_factor!r} must be > 1')
-        rate = float(max_input_rate_hz)
-        if not (math.isfinite(rate) and rate > 0):
-            raise SignalError(f'max_input_rate_hz={max_input_rate_hz!r} must be positive')
-        if buffer_cap is None:
-            buffer_cap = math.ceil(2.0 * self.max_latency_s * rate) + 8
-        self.buffer_cap = int(buffer_cap)
-        if self.buffer_cap < 2:
-            raise SignalError(f'buffer_cap={buffer_cap!r} must be >= 2')
         if names is None:
             names = [f'channel {c}' for c in range(n)]
         self.names = tuple(str(x) for x in names)
@@ -320,6 +321,43 @@ class StreamAligner:
         self._stats = AlignStats(channels=[ChannelStats() for _ in range(n)])
         self._events: deque[AlignEvent] = deque(maxlen=int(max_events))
         self._clear()
+
+    # -- settings (may be changed while streaming) -------------------------------------
+    @property
+    def max_latency_s(self) -> float:
+        """Longest wait for a channel before it counts as silent, s."""
+        return self._max_latency_s
+
+    @max_latency_s.setter
+    def max_latency_s(self, value: float):
+        self._max_latency_s = _check_positive('max_latency_s', value)
+
+    @property
+    def max_gap_s(self) -> float:
+        """Longest gap bridged by interpolation, s."""
+        return self._max_gap_s
+
+    @max_gap_s.setter
+    def max_gap_s(self, value: float):
+        self._max_gap_s = _check_positive('max_gap_s', value, allow_zero=True)
+
+    @property
+    def on_silent(self) -> str:
+        """Policy for silent channels: ``'stop'``, ``'hold'`` or ``'zero'``."""
+        return self._on_silent
+
+    @on_silent.setter
+    def on_silent(self, value: str):
+        if value not in ON_SILENT:
+            raise SignalError(f'on_silent={value!r} must be one of {ON_SILENT}')
+        self._on_silent = value
+
+    @property
+    def buffer_cap(self) -> int:
+        """Hard cap on samples buffered per channel (follows ``max_latency_s``)."""
+        if self._cap_given is not None:
+            return self._cap_given
+        return math.ceil(2.0 * self._max_latency_s * self.max_input_rate_hz) + 8
 
     # -- state ------------------------------------------------------------------------
     def _clear(self):
@@ -355,9 +393,20 @@ class StreamAligner:
         channel : int, optional
             Channel that caused it.
         """
+        lost = self._complete_rows()
+        if lost:
+            self._stats.rows_discarded += lost
+            reason = f'{reason} ({lost} complete rows not popped, discarded)'
         self._clear()
         self._stats.resets += 1
         self._event('reset', stamp_s, channel, reason)
+
+    def _complete_rows(self) -> int:
+        """Rows every channel covers that have not been popped yet."""
+        if self._n_next is None or self._broken or not all(self._s):
+            return 0
+        n_all = min(_floor_index(s[-1], self.fs) for s in self._s)
+        return max(0, n_all - self._n_next + 1)
 
     @property
     def started(self) -> bool:
