@@ -1,0 +1,148 @@
+"""
+Benchmark: Craig-Bampton reduction of 3,000- and 30,000-DoF beam-grid models.
+
+The model is a flat square grid of 3D Euler-Bernoulli beams (steel tube,
+5 cm pitch; 22 x 23 nodes = 3,036 DoFs, 71 x 71 nodes = 30,246 DoFs),
+clamped for the fixed-interface problem at the 12 DoFs of two corner nodes
+of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
+
+* ours: :func:`vibtx_ros.dynamics.craig_bampton.craig_bampton` (one SuperLU
+  factorization of ``K_ii`` with a symmetric minimum-degree ordering and no
+  pivoting, reused for the constraint modes and as ARPACK's shift-invert
+  operator);
+* peer: the naive scipy recipe: ``splu(K_ii)`` with default options for the
+  constraint modes and ``eigsh(K_ii, k=m, M=M_ii, sigma=0)`` (which factorizes
+  ``K_ii`` again, with default options), then the same projection;
+* limit: one ``splu`` of ``K_ii`` (ours) plus the constraint-mode solve: the
+  part every Craig-Bampton reduction must pay, modes aside.
+
+The check compares the fixed-interface natural frequencies of ours and the
+peer (rtol 1e-7). Goal: 30k DoFs, 50 modes in < 5 s (``params['goal_s']``).
+``quick=True`` runs the 3,000-DoF case only.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.sparse.linalg as spla
+
+from vibtx_ros.dynamics import craig_bampton as cbm
+from vibtx_ros.dynamics.assembly import FEModel
+from vibtx_ros.dynamics.system import Substructure
+
+__all__ = ['grid_model', 'run']
+
+TUBE = {'E': 210e9, 'G': 81e9, 'rho': 7850.0, 'A': 1.0e-3, 'Iy': 2.0e-7, 'Iz': 2.0e-7,
+        'J': 3.0e-7}  # ~ 40 x 3 mm steel tube
+RTOL = 1e-7
+SIZES = {3000: (22, 23), 30000: (71, 71)}
+
+
+def grid_model(nx: int, ny: int, pitch: float = 0.05) -> tuple[Substructure, list[str]]:
+    """
+    Build a flat grid of beams in the x-y plane and its 12 boundary DoFs.
+
+    Parameters
+    ----------
+    nx, ny : int
+        Nodes along x and y.
+    pitch : float
+        Node spacing, m.
+
+    Returns
+    -------
+    sub : Substructure
+        ``6 nx ny`` DoFs named ``'grid.g<i>_<j>.<comp>'``.
+    boundary : list of str
+        The DoFs of the corner nodes ``g0_0`` and ``g0_<ny-1>``.
+    """
+    fe = FEModel()
+    for i in range(nx):
+        for j in range(ny):
+            fe.add_node(f'g{i}_{j}', (i * pitch, j * pitch, 0.0))
+    for i in range(nx):
+        for j in range(ny):
+            if i + 1 < nx:
+                fe.add_beam(f'g{i}_{j}', f'g{i + 1}_{j}', TUBE)
+            if j + 1 < ny:
+                fe.add_beam(f'g{i}_{j}', f'g{i}_{j + 1}', TUBE)
+    fe.set_damping(0.0, 2e-5)
+    boundary = [f'grid.{nd}.{c}' for nd in ('g0_0', f'g0_{ny - 1}')
+                for c in ('x', 'y', 'z', 'rx', 'ry', 'rz')]
+    return fe.build('grid'), boundary
+
+
+def _naive(sub: Substructure, boundary: list[str], m: int) -> np.ndarray:
+    """Textbook scipy Craig-Bampton; returns the fixed-interface frequencies, Hz."""
+    b, i = cbm._partition(sub, boundary)
+    K, M = sub.K.tocsr(), sub.M.tocsr()
+    Kii, Mii = K[i][:, i].tocsc(), M[i][:, i].tocsc()
+    Phi_c = -spla.splu(Kii).solve(K[i][:, b].toarray())
+    w2, Phi = spla.eigsh(Kii, k=m, M=Mii, sigma=0.0)
+    Gamma = np.zeros((sub.n, len(b) + m))
+    Gamma[b, np.arange(len(b))] = 1.0
+    Gamma[i, :len(b)] = Phi_c
+    Gamma[i, len(b):] = Phi
+    for a in (sub.M, sub.C, sub.K):
+        cbm._project(a, Gamma)
+    return np.sqrt(np.sort(w2)) / (2 * np.pi)
+
+
+def _limit(sub: Substructure, boundary: list[str]) -> None:
+    b, i = cbm._partition(sub, boundary)
+    K = sub.K.tocsr()
+    lu = cbm._factor(K[i][:, i].tocsc(), sub, i, 'MMD_AT_PLUS_A')
+    lu.solve(K[i][:, b].toarray())
+
+
+def _best(fn, repeat: int):
+    best, cpu, out = float('inf'), float('inf'), None
+    for _ in range(repeat):
+        t, c = time.perf_counter(), time.process_time()
+        out = fn()
+        best = min(best, time.perf_counter() - t)
+        cpu = min(cpu, time.process_time() - c)
+    return best, cpu, out
+
+
+def run(quick: bool = False) -> list[dict]:
+    """
+    Time Craig-Bampton reductions against the naive scipy recipe.
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Only the 3,000-DoF model.
+
+    Returns
+    -------
+    list of dict
+        One record per (model size, number of modes).
+    """
+    records = []
+    for size in ((3000,) if quick else (3000, 30000)):
+        t = time.perf_counter()
+        sub, bnd = grid_model(*SIZES[size])
+        build_s = time.perf_counter() - t
+        repeat = 3 if size <= 3000 else 1
+        limit_s, _, _ = _best(lambda sub=sub, bnd=bnd: _limit(sub, bnd), repeat)
+        for m in (10, 50):
+            ours_s, ours_cpu, red = _best(
+                lambda sub=sub, bnd=bnd, m=m: cbm.craig_bampton(sub, bnd, m), repeat)
+            peer_s, peer_cpu, f_peer = _best(
+                lambda sub=sub, bnd=bnd, m=m: _naive(sub, bnd, m), repeat)
+            err = float(np.max(np.abs(red.meta['f_fixed_hz'] / f_peer - 1)))
+            check = (f'ok (fixed-interface f agree to {err:.1e})' if err <= RTOL
+                     else f'FAIL: fixed-interface f differ by {err:.1e}')
+            records.append({
+                'name': f'reduction.cb_{sub.n}dof_{m}modes', 'ours_s': ours_s,
+                'peer': 'scipy naive (splu default + eigsh sigma=0)', 'peer_s': peer_s,
+                'ratio': peer_s / ours_s, 'limit': 'splu(K_ii) + constraint modes',
+                'limit_s': limit_s, 'n': repeat,
+                'params': {'n_dof': sub.n, 'n_modes': m, 'n_boundary': len(bnd),
+                           'ours_cpu_s': ours_cpu, 'peer_cpu_s': peer_cpu,
+                           'build_s': build_s, 'goal_s': 5.0 if size == 30000 else None,
+                           'f_max_hz': float(red.meta['f_fixed_hz'][-1]), 'check': check}})
+    return records
