@@ -11,6 +11,7 @@ from vibtx_ros.dynamics.frf import (
     natural_modes,
     receptance,
 )
+from vibtx_ros.dynamics.model import Channel, CoupledModel, InputSpec, OutputSpec
 from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import ModelError
 
@@ -156,3 +157,18 @@ def test_errors():
         FRF(F, np.zeros((3, 1, 1)), ['a'], ['b'])
     with pytest.raises(ModelError, match='convert'):
         displacement_transmissibility(sub, F, 's.m', 's.b').to_inertance()
+
+
+def test_consistent_with_coupled_model_channels():
+    sub = _chain()
+    road = InputSpec('road', 'road/accel', 'sensor_msgs/msg/Imu', 'ground_acceleration',
+                     (Channel('road', 'road', 'linear_acceleration.z', 'ch.b',
+                              'ground_acceleration'),))
+    push = InputSpec('push', 'push/wrench', 'geometry_msgs/msg/WrenchStamped', 'force',
+                     (Channel('push', 'push', 'wrench.force.z', 'ch.m2', 'force'),))
+    model = CoupledModel(sub, ('ch.b',), (road, push), OutputSpec('seat', 'ch.m3', 's', 'm'))
+    got = model.frf_to_output(F)
+    T = displacement_transmissibility(sub, F, 'ch.m3', 'ch.b').data[:, 0, 0]
+    A = receptance(sub, F, ['ch.m3'], ['ch.m2'], grounded=['ch.b']).to_inertance()
+    assert_allclose(got[:, 0], T, rtol=1e-10)
+    assert_allclose(got[1:, 1], A.data[1:, 0, 0], rtol=1e-10)

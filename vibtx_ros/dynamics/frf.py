@@ -328,8 +328,8 @@ def natural_modes(sub: Substructure, grounded: Sequence[str] = ()
     sysm = _Partitioned(sub, grounded)
     n = sysm.n
     Z, eye = np.zeros((n, n)), np.eye(n)
-    A = np.block([[Z, eye], [-sysm.Kff, -sysm.Cff]])
-    E = np.block([[eye, Z], [Z, sysm.Mff]])
+    A = np.block([[Z, eye], [-as_dense(sysm.Kff), -as_dense(sysm.Cff)]])
+    E = np.block([[eye, Z], [Z, as_dense(sysm.Mff)]])
     lam = sla.eig(A, E, right=False)
     lam = lam[np.isfinite(lam)]
     mag = np.abs(lam)
