@@ -151,6 +151,10 @@ def test_errors():
         receptance(sub, F, ['s.b'], ['s.m'], grounded=['s.b'])
     with pytest.raises(ModelError, match='singular'):
         receptance(sub, [0.0, 1.0], ['s.m'], ['s.m'])  # free-floating at 0 Hz
+    free = Substructure('f', ['f.a', 'f.b'], np.eye(2), np.zeros((2, 2)),
+                        1e4 * np.array([[1.0, -1.0], [-1.0, 1.0]]))
+    with pytest.raises(ModelError, match='singular'):
+        receptance(free, [0.0, 1.0, 2.0])  # rigid-body pole on the 0 Hz line, modal path
     with pytest.raises(ModelError, match='s.zz'):
         receptance(sub, F, ['s.zz'], ['s.m'])
     with pytest.raises(ModelError, match='shape'):

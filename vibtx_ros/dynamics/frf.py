@@ -402,7 +402,10 @@ def _response(sysm: _Partitioned, f: np.ndarray, out: np.ndarray, P: tuple, meth
     if method != 'direct' and not sysm.sparse and (method == 'modal' or sysm.n <= MODAL_LIMIT):
         modal = _Modal.build(sysm)
         if modal is not None and len(f):
-            X = modal.response(f, out, P)
+            with np.errstate(divide='ignore', invalid='ignore'):
+                X = modal.response(f, out, P)
+            if not np.all(np.isfinite(X)):  # a pole on a frequency line (0 Hz rigid body)
+                return _direct(sysm, f, out, P), 'direct'
             k = len(f) // 2
             ref = _direct(sysm, f[k:k + 1], out, P)
             scale = np.abs(ref).max()
