@@ -11,7 +11,8 @@ substructures:
     type: trailed
     material: steel
     max_element_length: 0.40  # m: 2-4 elements per member (frame modes converged)
-    damping: {zeta: 0.02, f_ref_hz: 15.0}   # stiffness-proportional [M own, as the linkages]
+    damping: {model: modal, zeta: 0.02}   # ratio of every mode on a rigid support [M own:
+                              # bolted/pinned steel structures 0.01-0.05]; see models.common
     hitch:
       height: 0.45            # m, hitch point under P, at lower-hitch working height [own]
       joint: ball             # piton-fix / K80 ball (ISO 24347) [S/M]: forces, no moments
@@ -35,6 +36,11 @@ substructures:
     c5: 2347.0                # N s/m [P §4]; zeta ~ 0.055 with the ~2.3 t on the axle [D]
     hold: [x, y, rx, rz]      # P DoFs held: the tractor model is planar
     hold_axle: [y, rx, rz]    # sway/roll/yaw of the machine held at D: planar wheel model [P]
+
+reduction:
+  method: craig_bampton
+  n_modes: 15                 # the paper's 10 (§4.3) is for the linkages; the trailer frame needs
+                              # 15 for the coupled modes to match the full model to 0.1 % < 50 Hz
 
 couplings:
   - [trailed.P.z, tractor.P.z]

@@ -68,8 +68,8 @@ from vibtx_ros.dynamics.system import Substructure, as_dense
 from vibtx_ros.errors import ConfigError, ModelError, VibtxError
 from vibtx_ros.resources import config_path
 
-__all__ = ['MODEL_TYPES', 'couple', 'load_config', 'load_model', 'load_substructures',
-           'rigid_body_modes']
+__all__ = ['MODEL_TYPES', 'couple', 'load_component', 'load_config', 'load_model',
+           'load_substructures', 'rigid_body_modes']
 
 # --------------------------------------------------------------------------- YAML
 
@@ -217,25 +217,8 @@ def _resolve(path: Path, stack: tuple[Path, ...] = ()) -> _Map:
 
 
 def _config_file(name: str) -> Path:
-    """
-    Resolve a config name with :func:`vibtx_ros.resources.config_path`.
-
-    ``config_path`` lets the ``OSError`` of ament_index_python through when
-    ament is importable but ``AMENT_PREFIX_PATH`` is unset (a plain venv);
-    then the source checkout and ``<prefix>/share`` are searched directly.
-    """
-    try:
-        return Path(config_path(name))
-    except OSError:
-        import sys  # noqa: PLC0415
-
-        fname = name if name.endswith(('.yaml', '.yml')) else name + '.yaml'
-        repo = Path(__file__).resolve().parents[2]
-        for d in (repo / 'config', Path(sys.prefix) / 'share' / 'vibtx_ros' / 'config'):
-            if (d / fname).is_file():
-                return d / fname
-        raise ConfigError(f'config file {name!r} not found in {repo / "config"} or '
-                          f'{Path(sys.prefix) / "share" / "vibtx_ros" / "config"}') from None
+    """Resolve a config name or path (:func:`vibtx_ros.resources.config_path`)."""
+    return Path(config_path(name))
 
 
 # --------------------------------------------------------------------------- schema
@@ -406,8 +389,11 @@ def _build_matrix(name: str, p: dict, where: str) -> Substructure:
         raise ConfigError(f'{where}: substructures.{name}: {exc}') from None
 
 
-def _build_full(cfg: dict, name: str) -> Substructure:
+def _build_full(cfg: dict, name: str, variant: str = 'coupled') -> Substructure:
     """Build one substructure unreduced (FE models: the full mesh)."""
+    if name not in cfg['substructures']:
+        raise ConfigError(f'{Path(cfg["path"]).name}: no substructure {name!r}; it has '
+                          f'{list(cfg["substructures"])}')
     s = cfg['substructures'][name]
     kind, p, where = s['type'], s['params'], f'substructures.{name}'
     try:
@@ -422,7 +408,7 @@ def _build_full(cfg: dict, name: str) -> Substructure:
         builder = {'rear_linkage': rear_linkage.build_rear_linkage,
                    'front_linkage': front_linkage.build_front_linkage,
                    'trailed': trailed.build_trailed}[kind]
-        return builder(p, _context(cfg), name=name, where=where)
+        return builder(p, _context(cfg), name=name, where=where, variant=variant)
     except ConfigError as exc:
         if s['where'] and not str(exc).startswith(s['where'].split(':')[0]):
             raise ConfigError(f'{s["where"]}: {exc}') from None
@@ -456,6 +442,39 @@ def _prepare(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
             if k in full.meta:
                 sub.meta[k] = full.meta[k]
     lumped = full.meta.get('lumped')
+    if lumped:
+        sub = add_lumped(sub, lumped['dofs'], lumped['springs'], lumped.get('masses'))
+    return sub
+
+
+def load_component(name_or_path: str | Path | dict, substructure: str, *,
+                   variant: str = 'coupled') -> Substructure:
+    """
+    Build one substructure of a config, unreduced, in a chosen variant.
+
+    Parameters
+    ----------
+    name_or_path : str, pathlib.Path or dict
+        Config name or path, or the result of :func:`load_config`.
+    substructure : str
+        Its name in ``substructures``.
+    variant : str
+        ``'coupled'`` (as coupled: ``hold`` applied), ``'unheld'`` (all six
+        DoFs of the coupling node kept, to block them for force
+        transmissibilities) or, for a rear linkage, ``'pivots'`` (tractor-side
+        pivots as independent nodes). Ignored by lumped and matrix types.
+
+    Returns
+    -------
+    Substructure
+        Full model, lumped additions (trailer wheel) included.
+    """
+    cfg = name_or_path if isinstance(name_or_path, dict) else load_config(name_or_path)
+    if variant != 'coupled' and cfg['substructures'].get(substructure, {}).get('type') in (
+            'tractor', 'matrix', 'frf'):
+        variant = 'coupled'
+    sub = _build_full(cfg, substructure, variant)
+    lumped = sub.meta.get('lumped')
     if lumped:
         sub = add_lumped(sub, lumped['dofs'], lumped['springs'], lumped.get('masses'))
     return sub

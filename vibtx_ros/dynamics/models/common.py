@@ -12,6 +12,7 @@ from __future__ import annotations
 from collections.abc import Mapping, Sequence
 
 import numpy as np
+import scipy.linalg as sla
 import scipy.sparse as sp
 
 from vibtx_ros.dynamics.assembly import FEModel
@@ -41,10 +42,12 @@ SECTION_SCHEMA = Struct({
     't': Number('m', gt=0.0, default=None),
 })
 
-#: Structural damping: ratio ``zeta`` at ``f_ref_hz``, stiffness-proportional.
+#: Structural damping: ``model: modal`` (ratio ``zeta`` on every fixed-interface mode) or
+#: ``model: stiffness`` (``C = beta K`` with ratio ``zeta`` at ``f_ref_hz``).
 DAMPING_SCHEMA = Struct({
+    'model': Choice(('modal', 'stiffness'), default='modal'),
     'zeta': Number('', ge=0.0, le=1.0),
-    'f_ref_hz': Number('Hz', gt=0.0),
+    'f_ref_hz': Number('Hz', gt=0.0, default=None),
 })
 
 _NEEDS = {'rectangle': ('b', 'h'), 'solid': ('d',), 'tube': ('d', 't'), 'rhs': ('b', 'h', 't')}
@@ -153,18 +156,94 @@ def material_section(sec: Mapping, material: Mapping, where: str = 'section') ->
     return out
 
 
-def structural_damping(fe: FEModel, damping: Mapping) -> None:
+def structural_damping(fe: FEModel, damping: Mapping, where: str = 'damping') -> None:
     r"""
-    Set stiffness-proportional damping giving ``zeta`` at ``f_ref_hz``.
+    Set stiffness-proportional damping if the config asks for ``model: stiffness``.
 
     .. math:: C = \beta K,\qquad \beta = \frac{2\zeta}{2\pi f_{ref}},
               \qquad \zeta(f) = \zeta\, f / f_{ref}
 
-    Only deformation is damped: the rigid-body motion of an implement that
-    rides on the tractor gets no (unphysical) damping to the ground, which a
-    mass-proportional term would add.
+    Only deformation is damped (no mass-proportional term, which would damp
+    the implement's ride on the tractor against the ground), but the ratio
+    grows with frequency: ten times ``zeta`` a decade above ``f_ref``. The
+    default ``model: modal`` is applied after assembly by :func:`apply_damping`.
     """
-    fe.set_damping(0.0, 2.0 * damping['zeta'] / (2 * np.pi * damping['f_ref_hz']))
+    if damping['model'] == 'stiffness':
+        if damping['f_ref_hz'] is None:
+            raise ConfigError(f'{where}.f_ref_hz: missing (needed by model: stiffness)')
+        fe.set_damping(0.0, 2.0 * damping['zeta'] / (2 * np.pi * damping['f_ref_hz']))
+
+
+def modal_damping(sub: Substructure, interface: Sequence[str], zeta: float) -> Substructure:
+    r"""
+    Replace ``C`` by constant-ratio damping of the fixed-interface modes.
+
+    With the ``interface`` DoFs ``g`` (where the structure is attached) held,
+    the fixed-interface modes :math:`(K_{ff} - \omega_r^2 M_{ff})\phi_r = 0`,
+    :math:`\Phi^T M_{ff} \Phi = I`, give
+
+    .. math::
+
+        C_{ff} = M_{ff}\Phi\,\mathrm{diag}(2\zeta\omega_r)\,\Phi^T M_{ff},\qquad
+        C = B^T C_{ff} B,\quad B = [\,I_f \;\; K_{ff}^{-1} K_{fg}\,]
+
+    so every mode of the structure on a rigid support has the ratio
+    ``zeta`` at its own frequency (steel structures damp about equally at
+    all frequencies), and the damping acts on :math:`u_f - \Phi^c u_g`,
+    the motion relative to the static shape the interface imposes
+    (Craig-Bampton constraint modes): a rigid-body motion of the support
+    is not damped. Because ``C`` is built from the same fixed-interface
+    modes whichever way the interface is later coupled or blocked, the
+    coupled model and the blocked-support transmissibilities share one
+    damping.
+
+    Parameters
+    ----------
+    sub : Substructure
+        Assembled model.
+    interface : sequence of str
+        Attachment DoFs (present in ``sub``).
+    zeta : float
+        Damping ratio, dimensionless.
+
+    Returns
+    -------
+    Substructure
+        Same M, K and meta, ``C`` dense.
+
+    Raises
+    ------
+    ModelError
+        If the structure is not restrained by the interface or has massless DoFs.
+    """
+    K, M = as_dense(sub.K), as_dense(sub.M)
+    g = sub.index(list(interface)) if interface else np.zeros(0, dtype=int)
+    mask = np.ones(sub.n, dtype=bool)
+    mask[g] = False
+    f = np.flatnonzero(mask)
+    Kff, Mff = K[np.ix_(f, f)], M[np.ix_(f, f)]
+    try:
+        w2, Phi = sla.eigh(Kff, Mff, check_finite=False)
+        Kfg = sla.solve(Kff, K[np.ix_(f, g)], assume_a='pos', check_finite=False)
+    except (np.linalg.LinAlgError, ValueError) as exc:
+        raise ModelError(f'modal damping of {sub.name!r}: the structure with its interface '
+                         f'{list(interface)[:6]} held is singular or has massless DoFs '
+                         f'({exc})') from None
+    MP = Mff @ Phi
+    Cff = (MP * (2.0 * zeta * np.sqrt(np.maximum(w2, 0.0)))) @ MP.T
+    B = np.zeros((len(f), sub.n))
+    B[:, f] = np.eye(len(f))
+    B[:, g] = Kfg
+    C = B.T @ Cff @ B
+    return Substructure(sub.name, sub.dofs, sub.M, 0.5 * (C + C.T), sub.K, sub.meta)
+
+
+def apply_damping(sub: Substructure, damping: Mapping, interface: Sequence[str]
+                  ) -> Substructure:
+    """Apply ``model: modal`` damping (:func:`modal_damping`); ``stiffness`` is set earlier."""
+    if damping['model'] == 'modal':
+        return modal_damping(sub, interface, damping['zeta'])
+    return sub
 
 
 def _spin_axis(d: np.ndarray) -> str:

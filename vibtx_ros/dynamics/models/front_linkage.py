@@ -43,6 +43,7 @@ from vibtx_ros.dynamics.models.common import (
     material,
     material_section,
     structural_damping,
+    apply_damping,
 )
 from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text, Vector
 from vibtx_ros.dynamics.system import Substructure
@@ -179,7 +180,7 @@ def build_front_linkage(p: dict, ctx: dict, *, name: str = 'front_machine',
         add_member(fe, lc, hitch, sec['lower_link'], h, ('rigid', j_far), f'LL{side}2')
         add_member(fe, anchor, lc, sec['lift_cylinder'], h, (j_trac, j_far), f'CY{side}')
     add_member(fe, 'A1', 'HU', sec['top_link'], h, (j_trac, j_far), 'TL')
-    structural_damping(fe, p['damping'])
+    structural_damping(fe, p['damping'], f'{where}.damping')
     held = p['hold'] if variant == 'coupled' else []
     if held:
         fe.ground([f'A.{c}' for c in held])
@@ -189,4 +190,4 @@ def build_front_linkage(p: dict, ctx: dict, *, name: str = 'front_machine',
     sub.meta.update({'boundary': tuple(boundary), 'points': {k: tuple(v) for k, v in g.items()},
                      'kind': 'front_linkage', 'pivots': dict(PIVOTS), 'coupling_node': 'A',
                      'cog_node': 'Q', 'connection_node': 'C'})
-    return sub
+    return apply_damping(sub, p['damping'], [f'{name}.A.{c}' for c in kept])

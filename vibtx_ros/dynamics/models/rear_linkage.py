@@ -54,6 +54,7 @@ from vibtx_ros.dynamics.models.common import (
     material,
     material_section,
     structural_damping,
+    apply_damping,
 )
 from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text, Vector
 from vibtx_ros.dynamics.system import Substructure
@@ -221,7 +222,7 @@ def build_rear_linkage(p: dict, ctx: dict, *, name: str = 'rear_machine',
         add_member(fe, arm, lr, sec['lift_rod'], h, (j_trac, j_far), f'LR{side}')
         add_member(fe, anchor, ls, sec['stabiliser'], h, (j_trac, j_far), f'ST{side}')
     add_member(fe, 'P1', 'HU', sec['top_link'], h, (j_trac, j_far), 'TL')
-    structural_damping(fe, p['damping'])
+    structural_damping(fe, p['damping'], f'{where}.damping')
     held = p['hold'] if variant == 'coupled' else []
     if held:
         fe.ground([f'P.{c}' for c in held])
@@ -231,4 +232,8 @@ def build_rear_linkage(p: dict, ctx: dict, *, name: str = 'rear_machine',
     sub.meta.update({'boundary': tuple(boundary), 'points': {k: tuple(v) for k, v in g.items()},
                      'kind': 'rear_linkage', 'pivots': dict(PIVOTS), 'coupling_node': 'P',
                      'cog_node': 'O', 'connection_node': 'E'})
-    return sub
+    if variant == 'pivots':
+        interface = [f'{name}.{k}.{c}' for k in PIVOTS for c in COMPONENTS]
+    else:
+        interface = [f'{name}.P.{c}' for c in kept]
+    return apply_damping(sub, p['damping'], interface)

@@ -37,6 +37,7 @@ from vibtx_ros.dynamics.models.common import (
     material,
     material_section,
     structural_damping,
+    apply_damping,
 )
 from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text
 from vibtx_ros.dynamics.system import Substructure
@@ -155,7 +156,7 @@ def build_trailed(p: dict, ctx: dict, *, name: str = 'trailed', variant: str = '
     for nd in rails:
         for c in ('x', 'y', 'z'):
             fe.add_mass(f'{nd}.{c}', share)
-    structural_damping(fe, p['damping'])
+    structural_damping(fe, p['damping'], f'{where}.damping')
     held = p['hold'] if variant == 'coupled' else []
     if held:
         fe.ground([f'P.{c}' for c in held])
@@ -169,4 +170,4 @@ def build_trailed(p: dict, ctx: dict, *, name: str = 'trailed', variant: str = '
         'kind': 'trailed', 'coupling_node': 'P', 'prescribed': (zT,),
         'lumped': {'dofs': [zT], 'springs': [(f'{name}.D.z', zT, p['k5'], p['c5'])]},
     })
-    return sub
+    return apply_damping(sub, p['damping'], boundary)
