@@ -147,3 +147,22 @@ def test_bad_input_leaves_state_unchanged():
 def test_bad_construction(h, block, match):
     with pytest.raises(SignalError, match=match):
         StreamingConvolver(h, block)
+
+
+@pytest.mark.parametrize('vecdot', [True, False])
+def test_both_fdl_layouts(monkeypatch, vecdot):
+    """Frequency-major FDL with numpy.vecdot (numpy >= 2) and the fallback for numpy 1.x."""
+    if not vecdot:
+        monkeypatch.setattr(convolver_mod, '_VECDOT', None)
+    elif convolver_mod._VECDOT is None:
+        pytest.skip('numpy.vecdot needs numpy >= 2.0')
+    rng = np.random.default_rng(11)
+    h = rng.standard_normal((2000, 2))
+    x = rng.standard_normal((6000, 2))
+    conv = StreamingConvolver(h, 32)
+    assert conv._kmajor is vecdot
+    y = run_chunks(conv, x, rng.integers(0, 200, size=100).tolist())
+    ref = reference(x, h)
+    assert_matches(y, ref)
+    conv.reset()
+    assert_matches(conv.process(x), ref)        # one call: the FFT over blocks

@@ -33,7 +33,10 @@ Cost per output sample: ``n_channels`` rffts and one irfft of ``2B`` points
 per ``B`` samples, i.e. ``O(n_channels log B)``, independent of ``L``, plus
 the FDL multiply-accumulate of ``n_channels * P * (B + 1)`` complex products
 per block, i.e. about ``n_channels * L / B`` per sample: that part grows with
-the FIR length and shrinks with the block size. When one :meth:`process`
+the FIR length and shrinks with the block size (it dominates from about
+``L / B = 32``; see :mod:`vibtx_ros.bench.convolver` for measured rates). The
+accumulation runs as one :func:`numpy.vecdot` over a frequency-major FDL
+(numpy >= 2, long FDLs) or as a multiply-and-sum. When one :meth:`process`
 call brings many blocks, their transforms are batched and, for long FDLs,
 the accumulation is done as a fast convolution along the block axis (an
 FFT over blocks), which makes bulk processing ``O(log L)`` per sample.
@@ -62,6 +65,8 @@ __all__ = ['StreamingConvolver']
 
 # Upper bound on complex values held per batched step (memory cap for huge calls).
 _MAX_BATCH_VALUES = 1 << 22
+# numpy >= 2.0 (a conjugating dot product along the last axis); None on older numpy.
+_VECDOT = getattr(np, 'vecdot', None)
 
 
 class StreamingConvolver:
@@ -105,7 +110,15 @@ class StreamingConvolver:
         # (P, C, K): partition p of channel c, spectrum of its 2B zero-padded taps.
         spec = scipy.fft.rfft(hp.reshape(p, b, n_ch), n=2 * b, axis=1).transpose(0, 2, 1)
         self._h3 = np.ascontiguousarray(spec)
-        self._h2 = self._h3.reshape(p * n_ch, b + 1)
+        # FDL layout: frequency-major (K, 2P, C) with a conjugated (K, P*C) H for
+        # numpy.vecdot when the accumulation is long enough to profit (about 2x at
+        # P*C >= 24), else partition-major (2P, C, K) with a multiply-and-sum.
+        self._kmajor = _VECDOT is not None and p * n_ch >= 24
+        if self._kmajor:
+            self._h2 = np.ascontiguousarray(np.conj(spec).transpose(2, 0, 1)).reshape(
+                b + 1, p * n_ch)
+        else:
+            self._h2 = self._h3.reshape(p * n_ch, b + 1)
         self._n_taps, self._n_ch, self._b, self._p = n_taps, n_ch, b, p
         self._hf_cache: dict[int, np.ndarray] = {}
         self.reset()
@@ -114,7 +127,8 @@ class StreamingConvolver:
     def reset(self) -> None:
         """Forget all past input (zero initial conditions) and buffered samples."""
         b, p, c = self._b, self._p, self._n_ch
-        self._fdl = np.zeros((2 * p, c, b + 1), dtype=complex)
+        shape = (b + 1, 2 * p, c) if self._kmajor else (2 * p, c, b + 1)
+        self._fdl = np.zeros(shape, dtype=complex)
         self._pos = 0
         self._xbuf = np.zeros((c, 2 * b))      # [previous block | block being filled]
         self._fill = 0
@@ -193,6 +207,12 @@ class StreamingConvolver:
                               f'{int(np.argmin(np.all(np.isfinite(x), axis=1)))})')
         n = x.shape[0]
         b = self._b
+        if n == b and not self._fill:                   # the real-time case: one block
+            self._xbuf[:, b:] = x.T
+            y = self._one_block()
+            self._n_in += n
+            self._n_out += b
+            return y
         out = []
         i = 0
         if self._fill:
@@ -222,17 +242,34 @@ class StreamingConvolver:
         return y
 
     def _push(self, spec: np.ndarray) -> np.ndarray:
-        """Push one (C, K) spectrum on the FDL; return the newest-first (P*C, K) view."""
+        """Push one (C, K) spectrum on the FDL; return the newest-first window view."""
         p = self._p
-        self._pos = (self._pos - 1) % p
-        self._fdl[self._pos] = spec
-        self._fdl[self._pos + p] = spec
-        return self._fdl[self._pos:self._pos + p].reshape(p * self._n_ch, -1)
+        q = self._pos = (self._pos - 1) % p
+        if self._kmajor:
+            self._fdl[:, q, :] = spec.T
+            self._fdl[:, q + p, :] = spec.T
+            return self._fdl[:, q:q + p, :].reshape(self._b + 1, p * self._n_ch)
+        self._fdl[q] = spec
+        self._fdl[q + p] = spec
+        return self._fdl[q:q + p].reshape(p * self._n_ch, -1)
+
+    def _accumulate(self, window: np.ndarray) -> np.ndarray:
+        """Sum over partitions and channels of H times the FDL window: (K,) spectrum."""
+        if self._kmajor:
+            return _VECDOT(self._h2, window)
+        return (self._h2 * window).sum(axis=0)
+
+    def _history(self, n: int) -> np.ndarray:
+        """Return the newest ``n`` FDL spectra, newest first, as (n, C, K)."""
+        q = self._pos
+        if self._kmajor:
+            return self._fdl[:, q:q + n, :].transpose(1, 2, 0)
+        return self._fdl[q:q + n]
 
     def _one_block(self) -> np.ndarray:
         b = self._b
         v = self._push(scipy.fft.rfft(self._xbuf, axis=1))
-        y = scipy.fft.irfft((self._h2 * v).sum(axis=0), n=2 * b)[b:]
+        y = scipy.fft.irfft(self._accumulate(v), n=2 * b)[b:]
         self._xbuf[:, :b] = self._xbuf[:, b:]
         return y
 
@@ -246,12 +283,13 @@ class StreamingConvolver:
         frames = sliding_window_view(seg, 2 * b, axis=1)[:, ::b]     # (C, m, 2B)
         spec = scipy.fft.rfft(frames, axis=-1).transpose(1, 0, 2)     # (m, C, K)
         n_fft = scipy.fft.next_fast_len(m + 2 * p - 2)
-        if p >= 16 and m >= 8 and 6 * n_fft * math.log2(n_fft) < m * p:
+        # Measured break-even: the FFT over blocks wins once m P > ~2 n_fft log2(n_fft).
+        if p >= 4 and m >= 4 and 2 * n_fft * math.log2(n_fft) < m * p:
             ys = self._fdl_fast(spec, n_fft)
         else:
             ys = np.empty((m, b + 1), dtype=complex)
             for j in range(m):
-                ys[j] = (self._h2 * self._push(spec[j])).sum(axis=0)
+                ys[j] = self._accumulate(self._push(spec[j]))
         self._xbuf[:, :b] = seg[:, -b:]
         return scipy.fft.irfft(ys, n=2 * b, axis=-1)[:, b:].ravel()
 
@@ -259,7 +297,7 @@ class StreamingConvolver:
         """FDL accumulation for m blocks as a convolution over the block index."""
         p = self._p
         m = spec.shape[0]
-        hist = self._fdl[self._pos:self._pos + p - 1][::-1]          # oldest .. newest
+        hist = self._history(p - 1)[::-1]                              # oldest .. newest
         seq = np.concatenate([hist, spec], axis=0)                     # (P - 1 + m, C, K)
         hf = self._hf_cache.get(n_fft)
         if hf is None:
@@ -269,7 +307,12 @@ class StreamingConvolver:
         z = (scipy.fft.fft(seq, n=n_fft, axis=0) * hf).sum(axis=1)    # (n_fft, K)
         ys = scipy.fft.ifft(z, axis=0)[p - 1:p - 1 + m]
         newest = seq[-p:][::-1]
-        self._fdl[:p] = newest
-        self._fdl[p:] = newest
+        if self._kmajor:
+            newest = newest.transpose(2, 0, 1)
+            self._fdl[:, :p, :] = newest
+            self._fdl[:, p:, :] = newest
+        else:
+            self._fdl[:p] = newest
+            self._fdl[p:] = newest
         self._pos = 0
         return ys
