@@ -24,6 +24,7 @@ from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import SignalError
 from vibtx_ros.signal.impulse import (
     ImpulseResponse,
+    band_edge_taper,
     fir_from_frf,
     frequency_sampled_impulse,
     impulse_response,
@@ -94,7 +95,7 @@ def band_limited_sample(n):
 
 
 def test_fir_equals_band_limited_impulse_response_by_quadrature():
-    h = fir_from_frf(transmissibility, FS, 3000)
+    h = fir_from_frf(transmissibility, FS, 3000, taper=0.0)       # brick-wall band edge
     assert h.shape == (3000, 1)
     idx = [0, 1, 2, 5, 17, 50, 200, 1000, 2999]
     truth = np.array([band_limited_sample(n) for n in idx])
@@ -105,7 +106,7 @@ def test_fir_equals_band_limited_impulse_response_by_quadrature():
 
 def test_fir_is_the_analytic_impulse_response_plus_gibbs_of_the_jump():
     n_taps = 3000
-    h = fir_from_frf(transmissibility, FS, n_taps)[:, 0] * FS
+    h = fir_from_frf(transmissibility, FS, n_taps, taper=0.0)[:, 0] * FS
     n = np.arange(n_taps)
     g = g_analytic(n / FS)
     peak = np.abs(g).max()
@@ -121,7 +122,7 @@ def test_fir_is_the_analytic_impulse_response_plus_gibbs_of_the_jump():
 
 
 def test_force_channel_is_delta_minus_transmissibility_over_mass(sdof):
-    h = fir_from_frf(sdof.frf_to_output, FS, 2000)
+    h = fir_from_frf(sdof.frf_to_output, FS, 2000, taper=0.0)
     delta = np.zeros(2000)
     delta[0] = 1.0
     assert_allclose(h[:, 1], (delta - h[:, 0]) / M_KG, rtol=0, atol=1e-12 / M_KG)
@@ -133,7 +134,9 @@ def test_error_bound_is_the_relative_l2_frf_error_off_grid(sdof):
     n_dense = 1 << 18                     # 35x finer than the design grid
     f = np.arange(n_dense // 2 + 1) * FS / n_dense
     fir = np.fft.rfft(h, n_dense)
-    g = transmissibility(f)
+    # Target: the FRF with the default raised-cosine edge over the top 10 % of the band.
+    edge = np.clip((f - 0.9 * FS / 2) / (0.1 * FS / 2), 0, 1)
+    g = transmissibility(f) * 0.5 * (1 + np.cos(np.pi * edge))
     rel_l2 = np.linalg.norm(fir - g) / np.linalg.norm(g)
     # Parseval over the band: the FIR's FRF error is its dropped norm.
     assert_allclose(rel_l2, ir.error_bound[0], rtol=0.02)
@@ -145,7 +148,7 @@ def test_error_bound_is_the_relative_l2_frf_error_off_grid(sdof):
 
 
 def test_acausal_residual_is_the_gibbs_tail_of_the_jump(sdof):
-    ir = impulse_response(sdof, FS, tol=1e-3, channels=['ground'])
+    ir = impulse_response(sdof, FS, tol=1e-3, channels=['ground'], taper=0.0)
     n = np.arange(1, 200_001)
     ring = np.sum((0.5 - sici(np.pi * n)[0] / np.pi) ** 2)        # sum of squared n < 0 samples
     band = sum(si.quad(lambda f: abs(transmissibility(f)) ** 2, a, b, limit=200)[0]
@@ -238,3 +241,39 @@ def test_bad_input_raises_signal_error(call, match):
 def test_too_long_for_max_taps(sdof):
     with pytest.raises(SignalError, match='max_taps=100'):
         impulse_response(sdof, FS, tol=1e-3, max_taps=100)
+
+
+def test_heavily_damped_oscillator_meets_tol():
+    """At zeta = 0.9 the jump c/m is large; the band-edge taper keeps its ringing short."""
+    zeta, tol = 0.9, 1e-4
+    c = 2 * zeta * M_KG * WN
+    sub = Substructure('d', ('d.z', 'd.zg'), np.diag([M_KG, 0.0]),
+                       c * np.array([[1.0, -1.0], [-1.0, 1.0]]),
+                       K_N_M * np.array([[1.0, -1.0], [-1.0, 1.0]]))
+    ch = Channel('ground', 'ground', 'linear_acceleration.z', 'd.zg', 'ground_acceleration')
+    model = CoupledModel(sub, ('d.zg',), (InputSpec('ground', 'g', 'sensor_msgs/msg/Imu',
+                                                    'ground_acceleration', (ch,)),),
+                         OutputSpec('seat', 'd.z', 'p', 'm'))
+    ir = impulse_response(model, FS, tol=tol)
+    sigma, wd = zeta * WN, WN * math.sqrt(1 - zeta ** 2)
+
+    def g(t):
+        return np.exp(-sigma * t) * (2 * sigma * np.cos(wd * t)
+                                     + (WN ** 2 - 2 * sigma ** 2) / wd * np.sin(wd * t))
+
+    t0 = ir.n_taps / FS
+    tail = si.quad(lambda t: g(t) ** 2, t0, t0 + 40 / sigma, limit=200)[0]
+    total = si.quad(lambda t: g(t) ** 2, 0, 40 / sigma, limit=200)[0]
+    assert math.sqrt(tail / total) <= 1.05 * tol
+    assert ir.tail_error[0] <= tol
+    assert ir.n_taps <= 1.5 * taps_for_tolerance([sigma], FS, tol)
+    # A brick-wall edge leaves 1/n Gibbs ringing in the causal tail: far longer FIRs.
+    assert impulse_response(model, FS, tol=tol, taper=0.0).n_taps > 10 * ir.n_taps
+
+
+def test_band_edge_taper():
+    f = np.array([0.0, 200.0, 225.0, 237.5, 250.0])
+    assert_allclose(band_edge_taper(f, FS), [1.0, 1.0, 1.0, 0.5, 0.0], atol=1e-15)
+    assert_allclose(band_edge_taper(f, FS, 0.0), np.ones(5))
+    with pytest.raises(SignalError, match='taper=1.0'):
+        band_edge_taper(f, FS, 1.0)

@@ -33,18 +33,30 @@ the *band-limited* system (``g`` convolved with an ideal low-pass at
 * the non-causal part :math:`n < 0` of :math:`g_{bl}`, which lands at the end
   of :math:`h_N` and is dropped. It is non-zero when ``g`` jumps at ``t = 0``
   (e.g. a base-excited oscillator with a damper: :math:`g(0^+) = c/m`), whose
-  band-limited version rings on both sides (Gibbs):
+  band-limited version rings on both sides (Gibbs; for a brick-wall band edge
   :math:`h_{bl}[-n] \approx J T (1/2 - \mathrm{Si}(\pi n)/\pi)`, of order
-  :math:`J T / (\pi^2 n)`, for a jump :math:`J`. Its spectrum is broadband,
+  :math:`J T / (\pi^2 n)`, for a jump :math:`J`). Its spectrum is broadband,
   about :math:`(J T / \pi^2) |\ln(2\cos(\pi f / f_s))|` in FRF units
   (:math:`0.07 J T` at low frequency, growing towards :math:`f_s/2`), so it
   matters, relatively, where :math:`|G|` is small (far above resonance). It
   shrinks as :math:`f_s` grows; only a delay (look-ahead) would remove it.
 
+Band edge: by default the sampled FRF is multiplied by a raised-cosine taper
+from :math:`(1 - \mathrm{taper}) f_s/2` to :math:`f_s/2` (``taper = 0.1``:
+the top 10 % of the band), i.e. the band-limiting low-pass has a smooth edge
+instead of a brick wall. Below the taper ``G`` is untouched; the Gibbs
+ringing of a jump then decays like :math:`1/n^3` instead of :math:`1/n` on
+the causal side, so the FIR length is set by the modes' decay rather than by
+the ringing (a base-excited oscillator with zeta = 0.9 at tol = 1e-4 needs
+400 taps instead of 15000 at 500 Hz). The
+non-causal residual is dominated by its first few samples and barely changes.
+All errors below are relative to this tapered, band-limited FRF.
+
 ``h`` is *not* the impulse-invariant :math:`T g(nT)`: that sequence's DTFT is
 the aliased sum :math:`\sum_m G(f - m f_s)`, whereas ``h`` matches ``G`` itself
-in the band. The Nyquist bin keeps only :math:`\mathrm{Re}\,G(f_s/2)` (the
-DTFT of a real sequence is real there).
+in the band. With ``taper = 0`` the Nyquist bin keeps only
+:math:`\mathrm{Re}\,G(f_s/2)` (the DTFT of a real sequence is real there);
+with a taper it is 0.
 
 Error measure
 -------------
@@ -76,6 +88,7 @@ from vibtx_ros.errors import SignalError
 
 __all__ = [
     'ImpulseResponse',
+    'band_edge_taper',
     'fir_from_frf',
     'frequency_sampled_impulse',
     'impulse_response',
@@ -148,7 +161,37 @@ def _fft_length(n_taps: int, oversample: float) -> int:
     return n
 
 
-def frequency_sampled_impulse(frf_fn: FrfFunction, fs: float, n_fft: int) -> np.ndarray:
+def band_edge_taper(f_hz, fs: float, taper: float = 0.1) -> np.ndarray:
+    """
+    Raised-cosine band edge: 1 below ``(1 - taper) fs/2``, 0 at ``fs/2``.
+
+    Parameters
+    ----------
+    f_hz : array_like
+        Frequencies, Hz.
+    fs : float
+        Sample rate, Hz.
+    taper : float, optional
+        Fraction of the band ``[0, fs/2]`` that rolls off, ``0 <= taper < 1``
+        (0: brick wall).
+
+    Returns
+    -------
+    numpy.ndarray
+        The weights, same shape as ``f_hz``.
+    """
+    if not 0 <= taper < 1:
+        raise SignalError(f'taper={taper!r} must be in [0, 1)')
+    f = np.asarray(f_hz, dtype=float)
+    if taper == 0:
+        return np.ones_like(f)
+    f0 = (1 - taper) * fs / 2
+    x = np.clip((f - f0) / (fs / 2 - f0), 0.0, 1.0)
+    return 0.5 * (1 + np.cos(np.pi * x))
+
+
+def frequency_sampled_impulse(frf_fn: FrfFunction, fs: float, n_fft: int, *,
+                              taper: float = 0.1) -> np.ndarray:
     """
     Sample an FRF on ``n_fft // 2 + 1`` frequencies and inverse-FFT it.
 
@@ -161,6 +204,8 @@ def frequency_sampled_impulse(frf_fn: FrfFunction, fs: float, n_fft: int) -> np.
         Sample rate, Hz.
     n_fft : int
         Even grid length ``N``; the grid is ``k fs / N``, ``k = 0 .. N/2``.
+    taper : float, optional
+        Band-edge roll-off fraction (:func:`band_edge_taper`).
 
     Returns
     -------
@@ -189,11 +234,11 @@ def frequency_sampled_impulse(frf_fn: FrfFunction, fs: float, n_fft: int) -> np.
         bad = f[~np.all(np.isfinite(g), axis=1)]
         raise SignalError(f'frf_fn returned non-finite values at {bad[:5]} Hz '
                           '(a singular dynamic stiffness, e.g. an unrestrained rigid-body mode?)')
-    return scipy.fft.irfft(g, n=n_fft, axis=0)
+    return scipy.fft.irfft(g * band_edge_taper(f, fs, taper)[:, None], n=n_fft, axis=0)
 
 
 def fir_from_frf(frf_fn: FrfFunction, fs: float, n_taps: int, *,
-                 oversample: float = 4) -> np.ndarray:
+                 oversample: float = 4, taper: float = 0.1) -> np.ndarray:
     """
     Causal FIR of length ``n_taps`` whose response samples a continuous FRF.
 
@@ -209,6 +254,8 @@ def fir_from_frf(frf_fn: FrfFunction, fs: float, n_taps: int, *,
     oversample : float, optional
         Frequency-grid length over ``n_taps`` (>= 2); the grid spacing is
         ``fs / (oversample * n_taps)`` rounded to an FFT-friendly length.
+    taper : float, optional
+        Band-edge roll-off fraction (:func:`band_edge_taper`; 0: brick wall).
 
     Returns
     -------
@@ -217,7 +264,8 @@ def fir_from_frf(frf_fn: FrfFunction, fs: float, n_taps: int, *,
         what the approximation is).
     """
     n_taps = _check_taps(n_taps)
-    return frequency_sampled_impulse(frf_fn, fs, _fft_length(n_taps, oversample))[:n_taps]
+    n_fft = _fft_length(n_taps, oversample)
+    return frequency_sampled_impulse(frf_fn, fs, n_fft, taper=taper)[:n_taps]
 
 
 def _check_taps(n_taps) -> int:
@@ -351,7 +399,7 @@ def _errors(h_full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None = None,
                      channels: Sequence[str] | None = None, oversample: float = 4,
-                     max_taps: int = 1 << 18) -> ImpulseResponse:
+                     taper: float = 0.1, max_taps: int = 1 << 18) -> ImpulseResponse:
     """
     FIR impulse responses from a model's input channels to its output.
 
@@ -380,6 +428,8 @@ def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None 
         Channel names (default: all, in model order).
     oversample : float, optional
         Frequency-grid length over the estimated FIR length (>= 2).
+    taper : float, optional
+        Band-edge roll-off fraction (:func:`band_edge_taper`; 0: brick wall).
     max_taps : int, optional
         Upper limit on the chosen length.
 
@@ -408,7 +458,8 @@ def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None 
 
     if n_taps is not None:
         n_taps = _check_taps(n_taps)
-        return result(frequency_sampled_impulse(frf, fs, _fft_length(n_taps, oversample)), n_taps)
+        n_fft = _fft_length(n_taps, oversample)
+        return result(frequency_sampled_impulse(frf, fs, n_fft, taper=taper), n_taps)
     p = model.partition()
     n_est = taps_for_tolerance(modal_decay_rates(p['Mff'], p['Cff'], p['Kff']), fs, tol)
     while True:
@@ -417,13 +468,15 @@ def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None 
                 f'model {getattr(model, "name", "?")!r}: tol={tol:g} at fs={fs:g} Hz needs '
                 f'more than max_taps={max_taps} taps (slowest mode decays too slowly); '
                 'raise tol or max_taps, or lower fs')
-        h_full = frequency_sampled_impulse(frf, fs, _fft_length(n_est, oversample))
+        n_fft = _fft_length(n_est, oversample)
+        h_full = frequency_sampled_impulse(frf, fs, n_fft, taper=taper)
         worst = _errors(h_full)[0].max(axis=1)
-        ok = np.flatnonzero(worst <= tol)
-        if ok.size:
-            n_taps = int(ok[0]) + 1
-            if n_taps > max_taps:
-                n_est = n_taps
-                continue
+        n_taps = int(np.flatnonzero(worst <= tol)[0]) + 1     # worst[-1] == 0
+        if n_taps > max_taps:
+            n_est = n_taps
+            continue
+        if 3 * n_taps <= n_fft:
             return result(h_full, n_taps)
-        n_est *= 2          # the decay estimate was short (e.g. near-critical damping)
+        # The decay estimate was short (e.g. near-critical damping): the tail may have
+        # wrapped onto the end of the grid. Retry on a grid twice as long.
+        n_est *= 2
