@@ -1,0 +1,120 @@
+"""
+Benchmark: the streaming convolver against direct FIR filtering and offline FFT convolution.
+
+For FIRs of 1k, 4k, 16k and 32k taps and two input channels (the tractor's
+two wheels), :class:`vibtx_ros.signal.convolver.StreamingConvolver` is fed
+the signal in chunks of one block (real-time use: every call completes one
+block) for blocks of 16 .. 1024 samples, and once as a single call (bulk
+use). It is timed against
+
+* the peer, :func:`scipy.signal.lfilter` as a direct FIR per channel (what a
+  streaming implementation without FFTs costs; for ``a = 1`` scipy computes
+  it with :func:`numpy.convolve`). Its cost is ``n L`` per channel, so it is
+  timed on the first ``params['peer_n'] >= min(n, 2 L)`` samples and scaled
+  linearly to ``n``;
+* the limit, :func:`scipy.signal.oaconvolve` over the whole signal (offline:
+  it sees all samples at once and picks its own block).
+
+Every answer is checked equal to the limit's, to 1e-9 of the output's maximum.
+Records: ``ratio = peer_s / ours_s``; ``params['vs_limit'] = limit_s /
+ours_s`` (1 means as fast as offline); samples per second are ``n / ours_s``.
+Times are the best of a few runs in CPU seconds of this process
+(:func:`time.process_time`), all single-threaded.
+"""
+
+from __future__ import annotations
+
+import time
+
+import numpy as np
+import scipy.signal
+
+from vibtx_ros.signal.convolver import StreamingConvolver
+
+__all__ = ['run']
+
+RTOL = 1e-9
+N_CHANNELS = 2
+
+
+def _best(fn, repeat: int) -> tuple[float, object]:
+    # CPU time of this process: on a shared machine wall time measures the neighbours.
+    # Everything timed here is single-threaded, so on an idle machine both agree.
+    best, out = float('inf'), None
+    for _ in range(repeat):
+        t = time.process_time()
+        out = fn()
+        best = min(best, time.process_time() - t)
+    return best, out
+
+
+def _check(y: np.ndarray, ref: np.ndarray) -> str:
+    err = float(np.max(np.abs(y - ref)) / np.max(np.abs(ref)))
+    return f'ok (max err {err:.1e} of max)' if err <= RTOL else f'FAIL: max err {err:.1e}'
+
+
+def _stream(h: np.ndarray, x: np.ndarray, block: int, chunk: int) -> np.ndarray:
+    conv = StreamingConvolver(h, block)
+    out = [conv.process(x[i:i + chunk]) for i in range(0, x.shape[0], chunk)]
+    return np.concatenate(out)
+
+
+def run(quick: bool = False) -> list[dict]:
+    """
+    Time the streaming convolver against lfilter (peer) and oaconvolve (limit).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Small sizes (two FIR lengths, two blocks, 2^15 samples; a few seconds).
+
+    Returns
+    -------
+    list of dict
+        One record per (FIR length, block, mode).
+    """
+    taps = (1024, 16384) if quick else (1024, 4096, 16384, 32768)
+    blocks = (64, 256) if quick else (16, 32, 64, 128, 256, 512, 1024)
+    n = 1 << 15 if quick else 1 << 17
+    repeat = 1 if quick else 3
+    rng = np.random.default_rng(2631)
+    x = rng.standard_normal((n, N_CHANNELS))
+    records = []
+    for n_taps in taps:
+        decay = np.exp(-np.arange(n_taps) * (6.9 / n_taps))[:, None]      # 1e-3 at the end
+        h = rng.standard_normal((n_taps, N_CHANNELS)) * decay
+        limit_s, ref = _best(
+            lambda h=h: scipy.signal.oaconvolve(x, h, axes=0)[:n].sum(axis=1), repeat)
+        # The peer costs n * L per channel: time it on a prefix of >= 2 L samples (same
+        # cache regime as the whole signal) and scale linearly to n.
+        n_peer = min(n, max(2 * n_taps, 1 << 15))
+        peer_s, y_peer = _best(lambda h=h, m=n_peer: sum(
+            scipy.signal.lfilter(h[:, c], 1.0, x[:m, c]) for c in range(N_CHANNELS)), 1)
+        peer_s *= n / n_peer
+        peer_check = _check(y_peer, ref[:n_peer])
+        runs = [('stream', b, b) for b in blocks] + [('bulk', 256, n)]
+        for mode, block, chunk in runs:
+            # Slow combinations (long FIR, short block) are timed once.
+            rep = 1 if n_taps // block >= 256 else repeat
+            ours_s, y = _best(lambda h=h, b=block, c=chunk: _stream(h, x, b, c), rep)
+            check = _check(y, ref[:y.size])
+            if not peer_check.startswith('ok'):
+                check += f'; peer {peer_check}'
+            records.append({
+                'name': f'convolver {mode} L={n_taps} B={block}',
+                'ours_s': ours_s,
+                'peer': 'scipy.signal.lfilter (direct FIR)',
+                'peer_s': peer_s,
+                'ratio': peer_s / ours_s,
+                'limit': 'scipy.signal.oaconvolve (offline)',
+                'limit_s': limit_s,
+                'n': n,
+                'params': {
+                    'taps': n_taps, 'block': block, 'chunk': chunk, 'mode': mode,
+                    'channels': N_CHANNELS, 'repeat': rep, 'clock': 'process_time',
+                    'peer_n': n_peer,
+                    'ours_samples_per_s': n / ours_s, 'vs_limit': limit_s / ours_s,
+                    'check': check,
+                },
+            })
+    return records
