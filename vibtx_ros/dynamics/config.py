@@ -357,8 +357,8 @@ def _check_matrix(a: np.ndarray, key: str, where: str, psd: bool = True) -> None
     asym = float(np.abs(a - a.T).max())
     if asym > 1e-9 * scale:
         i, j = np.unravel_index(int(np.abs(a - a.T).argmax()), a.shape)
-        raise ConfigError(f'{where}: {key} is not symmetric: {key}[{i}][{j}] = {a[i, j]!r} but '
-                          f'{key}[{j}][{i}] = {a[j, i]!r}')
+        raise ConfigError(f'{where}: {key} is not symmetric: {key}[{i}][{j}] = '
+                          f'{float(a[i, j])!r} but {key}[{j}][{i}] = {float(a[j, i])!r}')
     if psd:
         ev = np.linalg.eigvalsh(0.5 * (a + a.T))
         if ev.min() < -1e-9 * scale:
