@@ -1,0 +1,1024 @@
+r"""
+Time-domain truth: exact discretization of a coupled model, and test scenarios.
+
+:func:`simulate` integrates the equations of motion of the free DoFs of a
+:class:`~vibtx_ros.dynamics.model.CoupledModel` (use the *unreduced* model,
+``load_model(name, reduce=False)``, for the truth) with the grounded DoFs'
+motion and the force channels as inputs:
+
+.. math::
+
+    M_{ff}\,\ddot u + C_{ff}\,\dot u + K_{ff}\,u
+        = -K_{fg}\,u_g - C_{fg}\,\dot u_g - M_{fg}\,\ddot u_g + S_f\,F
+
+as the state-space model :math:`\dot x = A x + B w` with
+:math:`x = [u;\ \dot u]` and :math:`w = [u_g;\ \dot u_g;\ \ddot u_g;\ F]`.
+Each input is taken piecewise linear between internal steps of length
+:math:`h` (first-order hold), for which the discretization is exact:
+
+.. math::
+
+    x_{k+1} = e^{Ah} x_k + \Gamma_0 w_k + \Gamma_1 w_{k+1},\qquad
+    \Gamma_1 = \tfrac1h\int_0^h e^{A(h-\tau)}\tau\,d\tau\,B,\quad
+    \Gamma_0 + \Gamma_1 = \int_0^h e^{A\tau}d\tau\,B.
+
+No FRF or FIR is involved. The only error is the hold of the inputs,
+:math:`O(h^2)`; :func:`simulate` takes ``substeps`` internal steps per output
+sample and evaluates callable inputs exactly at every internal step (arrays
+are interpolated by cubic Hermite splines using their derivatives). Small
+models use the dense matrices (one block matrix exponential); large ones are
+diagonalized, :math:`A = V\Lambda V^{-1}`, and each mode is advanced with the
+scalar formulas :math:`e^{\lambda h}`, :math:`h\varphi_1(\lambda h)`,
+:math:`h\varphi_2(\lambda h)` (:math:`\varphi_1(z) = (e^z-1)/z`,
+:math:`\varphi_2(z) = (e^z-1-z)/z^2`), so a 400-state FE model costs a few
+microseconds per step. Stiff FE modes are exact in both forms (no stability
+limit). Accelerations are evaluated from the equation of motion at each
+sample (:math:`\ddot u = M_{ff}^{-1}(\dots)`), never by differencing.
+
+:func:`simulate_scenario` drives a model over an ISO 8608 road profile
+(:mod:`vibtx_ros.signal.profile`) at a travel speed, every wheel seeing the
+same track delayed by its distance behind the front axle, plus random hitch
+forces, and returns what the sensors of a test would record.
+
+Units: SI throughout (m, m/s, m/s^2, N, N m, s).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Callable, Mapping, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+import scipy.linalg as sla
+from scipy.interpolate import CubicHermiteSpline
+from scipy.signal import lfilter
+
+from vibtx_ros.dynamics.model import CoupledModel
+from vibtx_ros.errors import ModelError, SignalError
+
+__all__ = [
+    'PERTURB_ALIASES',
+    'InputSignal',
+    'StateSpace',
+    'band_limited_noise',
+    'perturbed_model',
+    'simulate',
+    'simulate_scenario',
+    'state_space',
+    'wheel_offsets',
+]
+
+#: Above this many states, :func:`simulate` diagonalizes A (``method='auto'``).
+DENSE_MAX_STATES = 48
+#: Largest eigenvector condition number accepted by the modal method.
+MAX_MODAL_COND = 1e10
+
+
+# --------------------------------------------------------------------------- inputs
+
+
+@dataclass(frozen=True)
+class InputSignal:
+    """
+    One input channel of a simulation, as exact functions of time or as samples.
+
+    Build it with :meth:`ground` or :meth:`ground_motion` for a
+    ground-acceleration channel (the grounded DoF's displacement, velocity
+    and acceleration are all needed: m, m/s, m/s^2) and with :meth:`force`
+    for a force channel (N or N m).
+
+    Parameters
+    ----------
+    kind : str
+        ``'ground'`` or ``'force'``.
+    sample : callable
+        ``sample(tau, t) -> ndarray`` of shape ``(3, len(tau))`` (ground:
+        z, dz, d2z) or ``(1, len(tau))`` (force) at the internal times
+        ``tau``; ``t`` are the simulation's output times (the default sample
+        times of array inputs).
+    """
+
+    kind: str
+    sample: Callable[[np.ndarray, np.ndarray], np.ndarray]
+
+    @classmethod
+    def ground(cls, z, dz, d2z, t: Sequence[float] | np.ndarray | None = None) -> InputSignal:
+        """
+        Build a prescribed ground motion from three functions or three sample arrays.
+
+        Parameters
+        ----------
+        z, dz, d2z : callable or array_like
+            Displacement (m), velocity (m/s) and acceleration (m/s^2):
+            functions of time (evaluated exactly at every internal step) or
+            samples at times ``t`` (``z`` and ``dz`` are interpolated by cubic
+            Hermite splines with their derivatives, ``d2z`` linearly).
+        t : array_like, optional
+            Sample times of array inputs, s (default: the simulation times).
+
+        Returns
+        -------
+        InputSignal
+            The channel input.
+        """
+        if all(callable(f) for f in (z, dz, d2z)):
+            return cls('ground', lambda tau, _t: np.stack([np.broadcast_to(
+                np.asarray(f(tau), dtype=float), tau.shape) for f in (z, dz, d2z)]))
+        if any(callable(f) for f in (z, dz, d2z)):
+            raise SignalError('InputSignal.ground: give z, dz, d2z all as functions or all '
+                              'as arrays')
+        ys = [np.asarray(a, dtype=float) for a in (z, dz, d2z)]
+        ts = None if t is None else np.asarray(t, dtype=float)
+
+        def sample(tau, t_out):
+            times = t_out if ts is None else ts
+            for y, name in zip(ys, ('z', 'dz', 'd2z'), strict=True):
+                _check_len(times, y, name)
+            return np.stack([CubicHermiteSpline(times, ys[0], ys[1])(tau),
+                             CubicHermiteSpline(times, ys[1], ys[2])(tau),
+                             np.interp(tau, times, ys[2])])
+        return cls('ground', sample)
+
+    @classmethod
+    def ground_motion(cls, motion: Callable[[np.ndarray], Sequence[np.ndarray]]
+                      ) -> InputSignal:
+        """
+        Build a prescribed ground motion from one function returning all three.
+
+        Parameters
+        ----------
+        motion : callable
+            ``motion(t) -> (z, dz, d2z)``, m, m/s, m/s^2 (e.g. a profile seen
+            by a wheel; one evaluation gives all three).
+
+        Returns
+        -------
+        InputSignal
+            The channel input.
+        """
+        return cls('ground', lambda tau, _t: np.stack([np.asarray(a, dtype=float)
+                                                       for a in motion(tau)]))
+
+    @classmethod
+    def force(cls, f, t: Sequence[float] | np.ndarray | None = None) -> InputSignal:
+        """
+        Build a force (or moment) input on a free DoF.
+
+        Parameters
+        ----------
+        f : callable or array_like
+            Force, N (moment, N m): a function of time or samples at ``t``
+            (linearly interpolated: a sampled force is taken piecewise linear).
+        t : array_like, optional
+            Sample times of an array input, s (default: the simulation times).
+
+        Returns
+        -------
+        InputSignal
+            The channel input.
+        """
+        if callable(f):
+            return cls('force', lambda tau, _t: np.broadcast_to(
+                np.asarray(f(tau), dtype=float), tau.shape)[None])
+        y = np.asarray(f, dtype=float)
+        ts = None if t is None else np.asarray(t, dtype=float)
+
+        def sample(tau, t_out):
+            times = t_out if ts is None else ts
+            _check_len(times, y, 'force')
+            return np.interp(tau, times, y)[None]
+        return cls('force', sample)
+
+
+def _check_len(t, y, name) -> None:
+    if y.ndim != 1 or t.ndim != 1 or y.size != t.size:
+        raise SignalError(f'input {name}: {y.shape} samples for {t.shape} times')
+    if t.size < 2 or np.any(np.diff(t) <= 0):
+        raise SignalError(f'input {name}: sample times must increase (got {t.size} samples)')
+
+
+# --------------------------------------------------------------------------- state space
+
+
+@dataclass(frozen=True)
+class StateSpace:
+    """
+    The first-order form of a coupled model with its inputs.
+
+    ``x' = A x + B w``, ``x = [u; u']`` over the free DoFs; ``w`` stacks the
+    grounded displacements, velocities and accelerations of the channels'
+    grounded DoFs and then the force channels. ``accel_state x + accel_input w`` is the
+    acceleration of the free DoFs (the lower rows of ``A`` and ``B``:
+    :attr:`accel_state`, :attr:`accel_input`).
+
+    Parameters
+    ----------
+    A, B : numpy.ndarray
+        ``(2n, 2n)`` and ``(2n, m)``.
+    free : tuple of str
+        Free DoFs, the order of ``u``.
+    ground_dofs : tuple of str
+        Grounded DoFs driven by channels (the others are held still).
+    force_channels : tuple of str
+        Force channel names, the last columns of ``B``.
+    ground_channels : tuple of str
+        Ground channel names, one per ``ground_dofs`` entry.
+    """
+
+    A: np.ndarray
+    B: np.ndarray
+    free: tuple[str, ...]
+    ground_dofs: tuple[str, ...]
+    ground_channels: tuple[str, ...]
+    force_channels: tuple[str, ...]
+
+    @property
+    def n(self) -> int:
+        """Number of free DoFs."""
+        return len(self.free)
+
+    @property
+    def accel_state(self) -> np.ndarray:
+        """Acceleration of the free DoFs from the state, ``(n, 2n)``."""
+        return self.A[self.n:]
+
+    @property
+    def accel_input(self) -> np.ndarray:
+        """Acceleration of the free DoFs from the inputs, ``(n, m)``."""
+        return self.B[self.n:]
+
+
+def state_space(model: CoupledModel) -> StateSpace:
+    """
+    Build the state-space form of a coupled model.
+
+    Parameters
+    ----------
+    model : CoupledModel
+        The model (typically unreduced).
+
+    Returns
+    -------
+    StateSpace
+        ``A``, ``B`` and the input and state orderings.
+
+    Raises
+    ------
+    ModelError
+        If the free mass matrix is singular (massless free DoFs) or a
+        grounded DoF is driven by two channels.
+    """
+    p = model.partition()
+    M, C, K = p['Mff'], p['Cff'], p['Kff']
+    n = M.shape[0]
+    free = model.free
+    fi = {d: i for i, d in enumerate(free)}
+    gi = {d: i for i, d in enumerate(model.grounded)}
+    try:
+        Lc = sla.cho_factor(M)
+    except np.linalg.LinAlgError:
+        diag = np.diag(M)
+        light = [free[i] for i in np.flatnonzero(diag <= 1e-12 * max(diag.max(), 1.0))]
+        raise ModelError(f'model {model.name!r}: the free mass matrix is not positive definite'
+                         f' (massless free DoFs, e.g. {light[:6]}); simulate needs mass on '
+                         f'every free DoF') from None
+    ground, gch, forces = [], [], []
+    for ch in model.channels:
+        if ch.quantity == 'force':
+            forces.append(ch)
+        else:
+            if ch.dof in ground:
+                raise ModelError(f'model {model.name!r}: grounded DoF {ch.dof!r} is driven by '
+                                 f'two channels')
+            ground.append(ch.dof)
+            gch.append(ch.name)
+    g = [gi[d] for d in ground]
+    Sf = np.zeros((n, len(forces)))
+    for k, ch in enumerate(forces):
+        Sf[fi[ch.dof], k] = 1.0
+    rhs_x = np.hstack([K, C])
+    rhs_w = np.hstack([p['Kfg'][:, g], p['Cfg'][:, g], p['Mfg'][:, g], -Sf])
+    Ax = -sla.cho_solve(Lc, rhs_x)
+    Bw = -sla.cho_solve(Lc, rhs_w)
+    m = Bw.shape[1]
+    A = np.zeros((2 * n, 2 * n))
+    A[:n, n:] = np.eye(n)
+    A[n:] = Ax
+    B = np.zeros((2 * n, m))
+    B[n:] = Bw
+    return StateSpace(A, B, free, tuple(ground), tuple(gch), tuple(ch.name for ch in forces))
+
+
+# --------------------------------------------------------------------------- discretization
+
+
+def _phi12(z: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Return phi1(z) = (e^z - 1)/z and phi2(z) = (e^z - 1 - z)/z^2, accurate for all z."""
+    z = np.asarray(z, dtype=complex)
+    small = np.abs(z) < 0.5
+    zs = np.where(small, z, 0.0)
+    p1s = np.zeros_like(z)
+    p2s = np.zeros_like(z)
+    power = np.ones_like(z)
+    for j in range(20):  # Taylor: sum z^j/(j+1)!, z^j/(j+2)!; 0.5^20/21! ~ 2e-26
+        p1s += power / math.factorial(j + 1)
+        p2s += power / math.factorial(j + 2)
+        power = power * zs
+    zb = np.where(small, 1.0, z)
+    em1 = np.expm1(zb)
+    return np.where(small, p1s, em1 / zb), np.where(small, p2s, (em1 - zb) / (zb * zb))
+
+
+def _dense_foh(A: np.ndarray, B: np.ndarray, h: float):
+    """Phi, Gamma0, Gamma1 of the first-order-hold discretization, one expm."""
+    ns, m = B.shape
+    F = np.zeros((ns + 2 * m, ns + 2 * m))
+    F[:ns, :ns] = A * h
+    F[:ns, ns:ns + m] = B * h
+    F[ns:ns + m, ns + m:] = np.eye(m)
+    E = sla.expm(F)
+    Phi = E[:ns, :ns]
+    G = E[:ns, ns:ns + m]          # int_0^h e^{A s} ds B
+    G2 = E[:ns, ns + m:]           # (1/h) int_0^h e^{A (h - s)} s ds B
+    return Phi, G - G2, G2
+
+
+class _Modal:
+    r"""
+    Diagonal form of A in energy coordinates, with the FOH scalars per mode.
+
+    With :math:`K = L_K L_K^T`, :math:`M = L_M L_M^T` and the state
+    :math:`\tilde x = T x`, :math:`T = \mathrm{diag}(L_K^T, L_M^T)`, the state
+    matrix :math:`T A T^{-1}` is a skew block plus a symmetric damping block,
+    nearly normal: its eigenvectors are well conditioned (~1e2 for the FE
+    models, against ~1e8 in plain coordinates).
+    """
+
+    def __init__(self, A: np.ndarray, B: np.ndarray, h: float, M: np.ndarray, K: np.ndarray):
+        n = M.shape[0]
+        try:
+            LK = np.linalg.cholesky(K)
+        except np.linalg.LinAlgError:
+            LK = None  # K not positive definite: stay in plain coordinates
+        if LK is not None:
+            LM = np.linalg.cholesky(M)
+            T = sla.block_diag(LK.T, LM.T)
+            Tinv = sla.block_diag(sla.solve_triangular(LK.T, np.eye(n)),
+                                  sla.solve_triangular(LM.T, np.eye(n)))
+            A, B = T @ A @ Tinv, T @ B
+        else:
+            T = Tinv = np.eye(2 * n)
+        lam, V = np.linalg.eig(A)
+        V = V / np.linalg.norm(V, axis=0)
+        Vinv = np.linalg.inv(V)
+        self.cond = float(np.linalg.norm(V, 1) * np.linalg.norm(Vinv, 1))
+        if not np.isfinite(self.cond) or self.cond > MAX_MODAL_COND:
+            raise np.linalg.LinAlgError(f'eigenvector condition number {self.cond:.3g}')
+        # A real matrix has conjugate pairs: march one of each (weight 2) and the real ones.
+        keep = lam.imag >= 0
+        if np.count_nonzero(lam.imag > 0) != np.count_nonzero(lam.imag < 0):
+            keep[:] = True  # no clean pairing: march every mode
+            weight = np.ones(lam.size)
+        else:
+            weight = np.where(lam.imag > 0, 2.0, 1.0)[keep]
+        lam, Vk, Vinv = lam[keep], V[:, keep], Vinv[keep]
+        self.lam = lam
+        self.V = (Tinv @ Vk) * weight  # plain state = Re(V z)
+        self.Vinv = Vinv @ T           # modal coordinates from the plain state
+        VB = Vinv @ B
+        p1, p2 = _phi12(lam * h)
+        E = np.exp(lam * h)
+        # Stiff modes forget their state within a step; exact zeros also keep the march
+        # out of subnormal numbers (which are ~100x slower).
+        E[np.abs(E) < 1e-20] = 0.0
+        self.E = E
+        self.P0 = (h * (p1 - p2))[:, None] * VB
+        self.P1 = (h * p2)[:, None] * VB
+
+
+def _march_dense(Phi, G0, G1, W, x0, every: int, C_out) -> np.ndarray:
+    """Return C_out x at every ``every``-th step of x_{k+1} = Phi x_k + G0 w_k + G1 w_{k+1}."""
+    n_steps = W.shape[1] - 1
+    Q = G0 @ W[:, :-1] + G1 @ W[:, 1:]
+    out = np.empty((C_out.shape[0], n_steps // every + 1))
+    x = np.array(x0, dtype=float)
+    out[:, 0] = C_out @ x
+    for k in range(n_steps):
+        x = Phi @ x + Q[:, k]
+        if (k + 1) % every == 0:
+            out[:, (k + 1) // every] = C_out @ x
+    return out
+
+
+def _march_modal(md: _Modal, W, x0, every: int, C_out, chunk: int = 2048) -> np.ndarray:
+    """
+    Return the same outputs, marching in modal coordinates (one recursion per mode).
+
+    ``z_{k+1} = E z_k + q_k`` is run by :func:`scipy.signal.lfilter` per mode
+    over chunks of steps (bounded memory), carrying each mode's state.
+    """
+    n_steps = W.shape[1] - 1
+    Ct = C_out @ md.V
+    z = md.Vinv @ np.asarray(x0, dtype=complex)
+    out = np.empty((C_out.shape[0], n_steps // every + 1))
+    out[:, 0] = (Ct @ z).real
+    E = md.E
+    chunk = max(every, chunk - chunk % every)
+    den = np.zeros((E.size, 2), dtype=complex)
+    den[:, 0] = 1.0
+    den[:, 1] = -E
+    one = np.ones(1)
+    for a in range(0, n_steps, chunk):
+        b = min(a + chunk, n_steps)
+        Q = md.P0 @ W[:, a:b] + md.P1 @ W[:, a + 1:b + 1]
+        Z = np.empty_like(Q)
+        for i in range(E.size):
+            if E[i] == 0:
+                Z[i] = Q[i]
+            else:
+                Z[i], _ = lfilter(one, den[i], Q[i], zi=E[i:i + 1] * z[i])
+        z = Z[:, -1].copy()
+        cols = np.arange(a + 1, b + 1)
+        keep = cols % every == 0
+        if keep.any():
+            idx = cols[keep] // every
+            out[:, idx] = (Ct @ Z[:, keep]).real
+    return out
+
+
+# --------------------------------------------------------------------------- simulate
+
+
+def simulate(model: CoupledModel, inputs: Mapping[str, InputSignal],
+             t: Sequence[float] | np.ndarray, *, dofs: Sequence[str] = (),
+             substeps: int = 1, x0: np.ndarray | str | None = None,
+             method: str = 'auto') -> dict:
+    """
+    Simulate a coupled model in the time domain (exact discretization).
+
+    Parameters
+    ----------
+    model : CoupledModel
+        The model; the unreduced one (``reduce=False``) is the truth.
+    inputs : mapping of str to InputSignal
+        Channel name -> input. Ground channels need :meth:`InputSignal.ground`,
+        force channels :meth:`InputSignal.force`. Channels not given are zero;
+        grounded DoFs without a channel are held still.
+    t : array_like
+        Output times, uniformly spaced, s.
+    dofs : sequence of str
+        Extra DoFs (free or grounded) whose displacement, velocity and
+        acceleration to return.
+    substeps : int
+        Internal steps per output interval (the hold error falls as
+        ``substeps**-2``).
+    x0 : array_like or {'static'}, optional
+        Initial state ``[u; u']`` over ``model.free``; ``None`` starts at rest
+        (zero displacements and velocities); ``'static'`` starts in the static
+        equilibrium of the inputs at ``t[0]`` (velocities: its derivative).
+    method : {'auto', 'dense', 'modal'}
+        Dense matrix exponential, or diagonalized (large models). ``'auto'``
+        uses ``'dense'`` up to :data:`DENSE_MAX_STATES` states and falls back
+        to it if the eigenvectors are ill-conditioned.
+
+    Returns
+    -------
+    dict
+        ``'t'`` the times; ``'output'`` the output DoF's acceleration, m/s^2;
+        ``'disp'``, ``'vel'``, ``'accel'``: DoF name -> array (m or rad and
+        their rates) for the output DoF and every DoF in ``dofs``;
+        ``'method'`` the method used.
+
+    Raises
+    ------
+    SignalError
+        Bad times, an unknown channel, or an input of the wrong kind.
+    ModelError
+        A model :func:`state_space` cannot handle, or an unknown DoF.
+    """
+    t = np.asarray(t, dtype=float)
+    if t.ndim != 1 or t.size < 2:
+        raise SignalError(f'simulate: t must be 1-D with >= 2 times, got shape {t.shape}')
+    dt = np.diff(t)
+    if np.any(dt <= 0) or np.ptp(dt) > 1e-9 * max(1.0, abs(t).max()) + 1e-6 * dt.mean():
+        raise SignalError('simulate: t must be uniformly spaced and increasing')
+    if int(substeps) != substeps or substeps < 1:
+        raise SignalError(f'simulate: substeps={substeps!r} must be a positive integer')
+    substeps = int(substeps)
+    if method not in ('auto', 'dense', 'modal'):
+        raise SignalError(f"simulate: method={method!r} is not 'auto', 'dense' or 'modal'")
+    ss = state_space(model)
+    names = {ch.name: ch for ch in model.channels}
+    for key, sig in inputs.items():
+        if key not in names:
+            ch = model.channel(key)  # accepts an input name with one channel; raises otherwise
+            names[key] = ch
+        ch = names[key]
+        want = 'force' if ch.quantity == 'force' else 'ground'
+        if sig.kind != want:
+            raise SignalError(f'simulate: channel {ch.name!r} is a {ch.quantity} channel; '
+                              f'give InputSignal.{want}(...), not {sig.kind}')
+    by_channel = {names[k].name: v for k, v in inputs.items()}
+    h = float(dt.mean()) / substeps
+    n_int = (t.size - 1) * substeps + 1
+    tau = t[0] + h * np.arange(n_int)
+    tau[-1] = t[-1]
+    W = _input_matrix(ss, by_channel, tau, t)
+    n = ss.n
+    fi = {d: i for i, d in enumerate(ss.free)}
+    want = [model.output.dof] + [d for d in dofs if d != model.output.dof]
+    grounded = set(model.grounded)
+    for d in want:
+        if d not in fi and d not in grounded:
+            model.system.index(d)  # raises ModelError naming the DoF
+    free_want = [d for d in want if d in fi]
+    rows = []
+    for d in free_want:
+        e = np.zeros(2 * n)
+        e[fi[d]] = 1.0
+        rows.append(e)
+        e = np.zeros(2 * n)
+        e[n + fi[d]] = 1.0
+        rows.append(e)
+        rows.append(ss.accel_state[fi[d]])
+    C_out = np.array(rows).reshape(-1, 2 * n)
+    D_out = np.zeros((C_out.shape[0], W.shape[0]))
+    for k, d in enumerate(free_want):
+        D_out[3 * k + 2] = ss.accel_input[fi[d]]
+    xinit = _initial_state(model, ss, W[:, 0], x0)
+    used = method
+    if method == 'auto':
+        used = 'dense' if 2 * n <= DENSE_MAX_STATES else 'modal'
+    if used == 'modal':
+        try:
+            p = model.partition()
+            md = _Modal(ss.A, ss.B, h, p['Mff'], p['Kff'])
+            Y = _march_modal(md, W, xinit, substeps, C_out)
+        except np.linalg.LinAlgError as exc:
+            if method == 'modal':
+                raise ModelError(f'model {model.name!r}: cannot diagonalize the state matrix '
+                                 f'({exc}); use method="dense"') from None
+            used = 'dense'
+    if used == 'dense':
+        Phi, G0, G1 = _dense_foh(ss.A, ss.B, h)
+        Y = _march_dense(Phi, G0, G1, W, xinit, substeps, C_out)
+    Y = Y + D_out @ W[:, ::substeps]
+    out = {'t': t, 'disp': {}, 'vel': {}, 'accel': {}, 'method': used}
+    for k, d in enumerate(free_want):
+        out['disp'][d], out['vel'][d], out['accel'][d] = Y[3 * k], Y[3 * k + 1], Y[3 * k + 2]
+    gidx = {d: i for i, d in enumerate(ss.ground_dofs)}
+    ng = len(ss.ground_dofs)
+    for d in want:
+        if d in grounded:
+            if d in gidx:
+                i = gidx[d]
+                vals = [W[i, ::substeps], W[ng + i, ::substeps], W[2 * ng + i, ::substeps]]
+            else:
+                vals = [np.zeros(t.size)] * 3
+            out['disp'][d], out['vel'][d], out['accel'][d] = (np.array(v) for v in vals)
+    out['output'] = out['accel'][model.output.dof]
+    return out
+
+
+def _input_matrix(ss: StateSpace, inputs: Mapping[str, InputSignal], tau: np.ndarray,
+                  t: np.ndarray) -> np.ndarray:
+    ng, nf = len(ss.ground_dofs), len(ss.force_channels)
+    W = np.zeros((3 * ng + nf, tau.size))
+    for i, name in enumerate(ss.ground_channels):
+        if name in inputs:
+            W[[i, ng + i, 2 * ng + i]] = _evaluate(inputs[name], tau, t, name, 3)
+    for k, name in enumerate(ss.force_channels):
+        if name in inputs:
+            W[3 * ng + k] = _evaluate(inputs[name], tau, t, name, 1)[0]
+    return W
+
+
+def _evaluate(sig: InputSignal, tau: np.ndarray, t: np.ndarray, name: str, q: int
+              ) -> np.ndarray:
+    y = np.asarray(sig.sample(tau, t), dtype=float)
+    if y.shape != (q, tau.size) or not np.all(np.isfinite(y)):
+        raise SignalError(f'simulate: input {name!r} gave values of shape {y.shape} (finite: '
+                          f'{bool(np.all(np.isfinite(y)))}), expected ({q}, {tau.size})')
+    return y
+
+
+def _initial_state(model, ss: StateSpace, w0: np.ndarray, x0) -> np.ndarray:
+    n = ss.n
+    if x0 is None:
+        return np.zeros(2 * n)
+    if isinstance(x0, str):
+        if x0 != 'static':
+            raise SignalError(f"simulate: x0={x0!r} is not None, 'static' or an array")
+        p = model.partition()
+        ng = len(ss.ground_dofs)
+        # Static: K u = -Kfg ug + Sf F (the acceleration/velocity terms of B vanish).
+        rhs = ss.B[n:].copy()
+        rhs[:, ng:3 * ng] = 0.0  # drop velocity and acceleration inputs
+        Ku = p['Mff'] @ (rhs @ w0)
+        u0 = np.linalg.solve(p['Kff'], Ku)
+        rate = ss.B[n:, :ng] @ w0[ng:2 * ng]  # d/dt of the ground part
+        v0 = np.linalg.solve(p['Kff'], p['Mff'] @ rate)
+        return np.concatenate([u0, v0])
+    x0 = np.asarray(x0, dtype=float).reshape(-1)
+    if x0.size != 2 * n:
+        raise SignalError(f'simulate: x0 has {x0.size} values, expected 2 * {n} = {2 * n} '
+                          f'([u; du] over model.free)')
+    return x0
+
+
+# --------------------------------------------------------------------------- scenario
+
+
+def band_limited_noise(t: np.ndarray, rms: float, band: tuple[float, float], *,
+                       seed: int | np.random.Generator = 0, order: int = 4) -> np.ndarray:
+    """
+    Gaussian noise band-limited by a zero-phase Butterworth band-pass.
+
+    The white noise is drawn over ``4 / band[0]`` s more on each side and
+    trimmed after filtering, so the record carries no filter edge transients
+    (stationary from its first sample).
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Uniform sample times, s.
+    rms : float
+        RMS of the result (exact over the samples), in the caller's unit.
+    band : tuple of float
+        Pass band edges, Hz (below the Nyquist frequency).
+    seed : int or numpy.random.Generator
+        Random seed or generator.
+    order : int
+        Butterworth order (applied forwards and backwards).
+
+    Returns
+    -------
+    numpy.ndarray
+        The noise at ``t``.
+    """
+    from scipy.signal import butter, sosfiltfilt  # noqa: PLC0415
+
+    rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
+    fs = 1.0 / float(np.mean(np.diff(t)))
+    lo, hi = band
+    if not 0 < lo < hi < fs / 2:
+        raise SignalError(f'band {band} Hz must satisfy 0 < low < high < fs/2 = {fs / 2} Hz')
+    pad = int(math.ceil(4.0 / lo * fs))
+    white = rng.standard_normal(t.size + 2 * pad)
+    if rms == 0:
+        return np.zeros(t.size)
+    sos = butter(order, [lo, hi], btype='bandpass', fs=fs, output='sos')
+    y = sosfiltfilt(sos, white)[pad:pad + t.size]
+    return y * (rms / math.sqrt(np.mean(y ** 2)))
+
+
+#: Perturbation aliases: name -> (substructure type, config key path).
+PERTURB_ALIASES = {
+    'seat_mass': ('tractor', 'm1'), 'frame_mass': ('tractor', 'm2'),
+    'frame_inertia': ('tractor', 'I2'), 'front_axle_mass': ('tractor', 'm3'),
+    'seat_stiffness': ('tractor', 'k1'), 'seat_damping': ('tractor', 'c1'),
+    'rear_tyre_stiffness': ('tractor', 'k2'), 'rear_tyre_damping': ('tractor', 'c2'),
+    'front_suspension_stiffness': ('tractor', 'k3'),
+    'front_suspension_damping': ('tractor', 'c3'),
+    'front_tyre_stiffness': ('tractor', 'k4'), 'front_tyre_damping': ('tractor', 'c4'),
+    'trailer_tyre_stiffness': ('trailed', 'k5'), 'trailer_tyre_damping': ('trailed', 'c5'),
+    'implement_mass': ('rear_linkage', 'implement.mass'),
+}
+
+
+def _plain(obj):
+    """Plain dicts/lists (YAML-dumpable) from the loader's marked containers."""
+    if isinstance(obj, Mapping):
+        return {str(k): _plain(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [_plain(v) for v in obj]
+    if isinstance(obj, np.generic):
+        return obj.item()
+    return obj
+
+
+def _perturb_target(raw: dict, cfg: dict, key: str) -> tuple[str, list[str]]:
+    """Resolve a perturbation key to (substructure, key path in its raw block)."""
+    subs = cfg['substructures']
+    if key in PERTURB_ALIASES:
+        kind, path = PERTURB_ALIASES[key]
+        names = [n for n, s in subs.items() if s['type'] == kind]
+        if kind == 'rear_linkage' and not names:
+            names = [n for n, s in subs.items() if s['type'] == 'front_linkage']
+        if len(names) != 1:
+            raise ModelError(f'perturb {key!r}: the model has {len(names)} substructures of '
+                             f'type {kind!r} ({list(subs)})')
+        return names[0], path.split('.')
+    head, _, rest = key.partition('.')
+    if head in subs and rest:
+        return head, rest.split('.')
+    hits = [n for n in subs if key.split('.')[0] in raw['substructures'][n]]
+    if len(hits) == 1:
+        return hits[0], key.split('.')
+    raise ModelError(f'perturb {key!r}: not an alias ({sorted(PERTURB_ALIASES)}), not '
+                     f'"<substructure>.<key>" (substructures {list(subs)}) and not a key of '
+                     f'exactly one substructure (found in {hits})')
+
+
+def perturbed_model(model: CoupledModel, perturb: Mapping[str, float]) -> CoupledModel:
+    """
+    Rebuild a model from its config with some parameters multiplied by factors.
+
+    The merged config the model was loaded from (``model.meta['config']``) is
+    copied, the named values multiplied, and the model rebuilt by
+    :func:`vibtx_ros.dynamics.config.load_model` (same reduction and number
+    of modes), so a perturbation changes the model exactly as editing the
+    YAML would.
+
+    Parameters
+    ----------
+    model : CoupledModel
+        A model from :func:`~vibtx_ros.dynamics.config.load_model`.
+    perturb : mapping of str to float
+        Key -> factor. Keys are aliases (:data:`PERTURB_ALIASES`, e.g.
+        ``'seat_damping'`` scales the tractor's ``c1``),
+        ``'<substructure>.<key>[.<key>]'`` (``'rear_machine.implement.mass'``)
+        or a key of exactly one substructure (``'c1'``).
+
+    Returns
+    -------
+    CoupledModel
+        The rebuilt model; ``meta['perturb']`` records the factors.
+
+    Raises
+    ------
+    ModelError
+        Unknown key, non-numeric value, non-positive factor, or a model
+        without its config.
+    """
+    import tempfile  # noqa: PLC0415
+
+    import yaml  # noqa: PLC0415
+
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+
+    cfg = (model.meta or {}).get('config')
+    if not cfg or '_raw' not in cfg:
+        raise ModelError(f'model {model.name!r} has no config to rebuild from; perturb needs a '
+                         f'model from load_model')
+    raw = _plain(cfg['_raw'])
+    for key, factor in perturb.items():
+        factor = float(factor)
+        if not np.isfinite(factor) or factor <= 0:
+            raise ModelError(f'perturb {key!r}: factor {factor!r} must be finite and > 0')
+        sub, path = _perturb_target(raw, cfg, key)
+        node = raw['substructures'][sub]
+        for part in path[:-1]:
+            if not isinstance(node.get(part), dict):
+                raise ModelError(f'perturb {key!r}: {sub}.{".".join(path)} is not in the '
+                                 f'config')
+            node = node[part]
+        value = node.get(path[-1])
+        if isinstance(value, bool) or not isinstance(value, (int, float)):
+            raise ModelError(f'perturb {key!r}: {sub}.{".".join(path)} = {value!r} is not a '
+                             f'number')
+        node[path[-1]] = float(value) * factor
+    meta = model.meta or {}
+    with tempfile.TemporaryDirectory(prefix='vibtx_perturb_') as tmp:
+        file = Path(tmp) / Path(cfg['path']).name
+        file.write_text(yaml.safe_dump(raw, sort_keys=False))
+        out = load_model(file, reduce=bool(meta.get('reduced', True)),
+                         n_modes=meta.get('n_modes'))
+    out.meta['perturb'] = dict(perturb)
+    out.meta['path'] = cfg['path']
+    return out
+
+
+def wheel_offsets(model: CoupledModel) -> dict[str, float]:
+    """
+    Distance of each ground channel's contact point behind the front axle, m.
+
+    From the config: the tractor's ``zF`` is at 0 and ``zR`` at the wheelbase
+    ``x_front_axle - x_rear_axle``; a trailed machine's ``zT`` is
+    ``axle.behind_hitch`` behind the rear coupling point ``x_P``.
+
+    Parameters
+    ----------
+    model : CoupledModel
+        A model from :func:`~vibtx_ros.dynamics.config.load_model`.
+
+    Returns
+    -------
+    dict of str to float
+        Ground channel name -> offset, m.
+
+    Raises
+    ------
+    ModelError
+        A ground channel whose position the config does not give.
+    """
+    cfg = (model.meta or {}).get('config') or {}
+    subs = cfg.get('substructures', {})
+    tractor = next(((n, s['params']) for n, s in subs.items() if s['type'] == 'tractor'), None)
+    pos: dict[str, float] = {}
+    if tractor is not None:
+        name, tp = tractor
+        front = float(tp['x_front_axle'])
+        pos[f'{name}.zF'] = 0.0
+        pos[f'{name}.zR'] = front - float(tp['x_rear_axle'])
+        for n, s in subs.items():
+            if s['type'] == 'trailed':
+                pos[f'{n}.zT'] = front - float(tp['x_P']) + float(
+                    s['params']['axle']['behind_hitch'])
+    out = {}
+    for ch in model.channels:
+        if ch.quantity != 'ground_acceleration':
+            continue
+        if ch.dof not in pos:
+            raise ModelError(f'model {model.name!r}: no wheel position for ground channel '
+                             f'{ch.name!r} (DoF {ch.dof!r}); pass offsets={{...}}')
+        out[ch.name] = pos[ch.dof]
+    return out
+
+
+def _slowest_decay_s(ss: StateSpace, fmax_hz: float) -> float:
+    lam = np.linalg.eigvals(ss.A)
+    lam = lam[np.abs(lam) < 2 * np.pi * fmax_hz]
+    if lam.size == 0:
+        return 0.0
+    return float(1.0 / np.min(-lam.real))
+
+
+def simulate_scenario(model_full: CoupledModel, *, profile_class: str = 'C',
+                      speed: float = 2.0, duration: float = 60.0, rate: float = 500.0,
+                      hitch_force_rms: float = 0.0, hitch_torque_rms: float = 0.0,
+                      hitch_band: tuple[float, float] = (0.5, 30.0), seed: int = 0,
+                      noise_rms: float = 0.0, input_noise_rms: float = 0.0,
+                      perturb: Mapping[str, float] | None = None,
+                      wheelbase: float | None = None,
+                      offsets: Mapping[str, float] | None = None,
+                      start_time: float = 0.0, warmup: float | None = None,
+                      substeps: int = 4, gravity: float = 0.0,
+                      frame_ids: Mapping[str, str] | None = None) -> dict:
+    """
+    Simulate a field test: a tractor (and machine) driving over an ISO 8608 track.
+
+    Every wheel rolls over the same :class:`~vibtx_ros.signal.profile.SineProfile`
+    realisation (1000 cosines, 0.01-10 cycles/m), delayed by its distance
+    behind the front axle over ``speed`` (exact z, dz, d2z from
+    :func:`~vibtx_ros.signal.profile.point_inputs`); force channels get
+    independent band-limited Gaussian noise. The model is run from rest
+    (static start) over a warm-up, which is discarded, then over ``duration``.
+
+    Parameters
+    ----------
+    model_full : CoupledModel
+        The model to simulate, normally ``load_model(name, reduce=False)``.
+    profile_class : str
+        ISO 8608 class ``'A'`` .. ``'H'``.
+    speed : float
+        Travel speed, m/s (> 0).
+    duration : float
+        Recorded time, s.
+    rate : float
+        Sample rate of every topic, Hz.
+    hitch_force_rms : float
+        RMS of each force channel (``wrench.force.*``), N.
+    hitch_torque_rms : float
+        RMS of each moment channel (``wrench.torque.*``), N m.
+    hitch_band : tuple of float
+        Band of the hitch forces, Hz.
+    seed : int
+        Seeds the profile phases, forces and noises (independent streams).
+    noise_rms : float
+        White sensor noise added to the measured seat acceleration, m/s^2.
+    input_noise_rms : float
+        White sensor noise added to the measured ground accelerations, m/s^2.
+    perturb : mapping of str to float, optional
+        Parameter factors applied by :func:`perturbed_model` (e.g.
+        ``{'seat_damping': 1.5}``) before simulating: the "real" tractor
+        differs from the nominal model.
+    wheelbase : float, optional
+        Front-to-rear axle distance, m; default from the tractor config.
+    offsets : mapping of str to float, optional
+        Contact point distance behind the front axle per ground channel, m
+        (default :func:`wheel_offsets`, with ``wheelbase`` for the rear).
+    start_time : float
+        First header stamp, s.
+    warmup : float, optional
+        Simulated time discarded before ``start_time``, s; default eight times
+        the slowest decay time below the Nyquist frequency (transients fall to
+        3e-4), between 2 and 60 s.
+    substeps : int
+        Internal steps per sample (:func:`simulate`).
+    gravity : float
+        Added to every reported vertical acceleration, m/s^2 (``9.80665`` for
+        raw accelerometers; 0 reports the dynamic part only).
+    frame_ids : mapping of str to str, optional
+        ``header.frame_id`` per input/output name (default ``<name>_link``).
+
+    Returns
+    -------
+    dict
+        ``'t'`` header stamps (s); ``'inputs'`` channel -> measured values
+        (ground accelerations m/s^2, forces N, moments N m); ``'ground'``
+        channel -> ``{'z', 'dz', 'd2z'}``; ``'seat'`` the measured and
+        ``'seat_true'`` the noise-free output acceleration, m/s^2;
+        ``'topics'`` topic -> ``(msg_type, stamps, values, fields, frame_id)``
+        for :func:`vibtx_ros.bagio.write_topics`; ``'model'`` the model
+        simulated; ``'profile'`` the track; ``'params'`` the scenario settings
+        (``'track_origin_time'``: when the front axle was at x = 0 m).
+
+    Raises
+    ------
+    SignalError
+        Bad speed, duration, rate or band.
+    ModelError
+        A model or perturbation that cannot be simulated.
+    """
+    from vibtx_ros.signal.profile import SineProfile, point_inputs  # noqa: PLC0415
+
+    if not speed > 0 or not np.isfinite(speed):
+        raise SignalError(f'speed={speed!r} m/s must be > 0')
+    if not duration > 0 or not rate > 0:
+        raise SignalError(f'duration={duration!r} s and rate={rate!r} Hz must be > 0')
+    model = perturbed_model(model_full, perturb) if perturb else model_full
+    offs = dict(wheel_offsets(model) if offsets is None else offsets)
+    if wheelbase is not None and offsets is None:
+        for ch in model.channels:
+            if ch.dof.endswith('.zR') and ch.name in offs:
+                offs[ch.name] = float(wheelbase)
+    ss = state_space(model)
+    n = int(round(duration * rate))
+    if warmup is None:
+        warmup = min(60.0, max(2.0, 8.0 * _slowest_decay_s(ss, rate / 2)))
+    n_warm = int(math.ceil(warmup * rate))
+    t_all = start_time + (np.arange(-n_warm, n) / rate)
+    streams = np.random.SeedSequence(seed).spawn(4)
+    profile = SineProfile.iso8608(profile_class, seed=np.random.default_rng(streams[0]))
+
+    def motion(offset):
+        def f(tau):  # the front axle is at x = 0 m at the first warm-up sample
+            d = point_inputs(profile, speed, tau - t_all[0], {'p': offset})['p']
+            return d['z'], d['zdot'], d['zddot']
+        return f
+
+    inputs: dict[str, InputSignal] = {}
+    for ch in model.channels:
+        if ch.quantity == 'ground_acceleration':
+            if ch.name not in offs:
+                raise ModelError(f'no offset for ground channel {ch.name!r}; offsets: '
+                                 f'{sorted(offs)}')
+            inputs[ch.name] = InputSignal.ground_motion(motion(offs[ch.name]))
+    force_rng = np.random.default_rng(streams[1])
+    h_int = 1.0 / (rate * substeps)
+    tau_all = t_all[0] + h_int * np.arange((t_all.size - 1) * substeps + 1)
+    forces = {}
+    for ch in model.channels:
+        if ch.quantity != 'force':
+            continue
+        rms = hitch_torque_rms if 'torque' in ch.field else hitch_force_rms
+        f = band_limited_noise(tau_all, 1.0, hitch_band, seed=force_rng)
+        recorded = f[n_warm * substeps::substeps]
+        f = f * (rms / math.sqrt(np.mean(recorded ** 2)))  # exact RMS over the record
+        forces[ch.name] = f
+        inputs[ch.name] = InputSignal.force(f, t=tau_all)
+    res = simulate(model, inputs, t_all, substeps=substeps, x0='static',
+                   dofs=[ch.dof for ch in model.channels if ch.quantity != 'force'])
+    keep = slice(n_warm, None)
+    t = t_all[keep]
+    noise_rng = np.random.default_rng(streams[2])
+    in_noise_rng = np.random.default_rng(streams[3])
+    measured, ground = {}, {}
+    for ch in model.channels:
+        if ch.quantity == 'force':
+            measured[ch.name] = forces[ch.name][::substeps][keep].copy()
+        else:
+            ground[ch.name] = {'z': res['disp'][ch.dof][keep], 'dz': res['vel'][ch.dof][keep],
+                               'd2z': res['accel'][ch.dof][keep]}
+            a = ground[ch.name]['d2z'] + gravity
+            if input_noise_rms:
+                a = a + input_noise_rms * in_noise_rng.standard_normal(a.size)
+            measured[ch.name] = a
+    seat_true = res['output'][keep]
+    seat = seat_true + gravity
+    if noise_rms:
+        seat = seat + noise_rms * noise_rng.standard_normal(seat.size)
+    frames = dict(frame_ids or {})
+    topics = {}
+    for inp in model.inputs:
+        fields = [ch.field for ch in inp.channels]
+        values = np.column_stack([measured[ch.name] for ch in inp.channels])
+        topics[inp.topic] = (inp.msg_type, t, values, fields,
+                             frames.get(inp.name, f'{inp.name}_link'))
+    out = model.output
+    topics[out.measured_topic] = (out.msg_type, t, seat[:, None], [out.field],
+                                  frames.get(out.name, f'{out.name}_link'))
+    params = {'model': model.name, 'profile_class': profile_class, 'speed': speed,
+              'duration': duration, 'rate': rate, 'hitch_force_rms': hitch_force_rms,
+              'hitch_torque_rms': hitch_torque_rms, 'hitch_band': list(hitch_band),
+              'seed': seed, 'noise_rms': noise_rms, 'input_noise_rms': input_noise_rms,
+              'perturb': dict(perturb or {}), 'offsets': offs, 'start_time': start_time,
+              'warmup': warmup, 'substeps': substeps, 'gravity': gravity,
+              'reduced': bool((model.meta or {}).get('reduced', False)),
+              'method': res['method'], 'track_origin_time': float(t_all[0])}
+    return {'t': t, 'inputs': measured, 'ground': ground, 'seat': seat,
+            'seat_true': seat_true, 'topics': topics, 'model': model, 'profile': profile,
+            'params': params}
