@@ -44,7 +44,7 @@ low-pass sits at Nyquist and the 12.5 Hz sections warp by several % at
 
 Magnitude error against :func:`analog_weighting` (tested): below 0.35 % over
 0.5-40 Hz for every ``fs >= 200`` Hz (below 1e-4 from 1 kHz); over 40-80 Hz
-below 0.35 % for ``fs >= 300`` Hz, 1.5 % at 256 Hz, about 10 % at 200 Hz
+below 0.35 % for ``fs >= 300`` Hz, 1.6 % at 256 Hz, about 10 % at 200 Hz
 (80 Hz is then 0.8 of Nyquist). The phase equals the analog phase plus a
 constant lead of about one sample and a residual below 0.02 rad; the
 metrics below do not depend on a constant delay.
