@@ -272,6 +272,8 @@ class BagSummary:
         Last receive time, s.
     topics : dict of str to tuple
         ``topic -> (msg_type, message count)``.
+    custom : dict of str to str
+        ``custom_data`` of ``metadata.yaml``.
     """
 
     path: Path
@@ -282,6 +284,7 @@ class BagSummary:
     start: float
     end: float
     topics: dict[str, tuple[str, int]]
+    custom: dict[str, str] = field(default_factory=dict)
 
     @property
     def duration(self) -> float:
@@ -1143,7 +1146,8 @@ def _split_stamps(topic: str, stamps: np.ndarray):
 
 def write_topics(path: str | Path, series: Mapping[str, TopicSeries | tuple], *,
                  storage: str = 'mcap', compression: str | None = None, version: int = 9,
-                 typestore=None, frame_id: str = '') -> Path:
+                 typestore=None, frame_id: str = '',
+                 custom_data: Mapping[str, str] | None = None) -> Path:
     """
     Write arrays as a rosbag2 bag of real ROS messages.
 
@@ -1169,6 +1173,9 @@ def write_topics(path: str | Path, series: Mapping[str, TopicSeries | tuple], *,
         Message definitions; ``get_typestore(Stores.ROS2_JAZZY)`` by default.
     frame_id : str
         Default ``header.frame_id`` for series that give none.
+    custom_data : mapping of str to str, optional
+        Stored in ``metadata.yaml`` (``custom_data``, rosbag2 >= v6), e.g.
+        how the bag was made.
 
     Returns
     -------
@@ -1225,6 +1232,10 @@ def write_topics(path: str | Path, series: Mapping[str, TopicSeries | tuple], *,
                          ) if topics else np.zeros(0, int)
     order = np.lexsort((row, which, times))
     writer = Writer(path, version=version, storage_plugin=plugins[storage])
+    for key, value in (custom_data or {}).items():
+        if not isinstance(value, str):
+            raise BagError(f'custom_data[{key!r}] must be a str, got {type(value).__name__}')
+        writer.set_custom_data(str(key), value)
     if compression == 'zstd':
         mode = CompressionMode.STORAGE if storage == 'mcap' else CompressionMode.MESSAGE
         writer.set_compression(mode, CompressionFormat.ZSTD)
@@ -1296,8 +1307,9 @@ def bag_summary(path: str | Path, *, typestore=None) -> BagSummary:
             end = (reader.end_time - 1) * 1e-9 if n else 0.0
     except Exception as exc:  # noqa: BLE001 - any failure to open is a bag error
         raise BagError(f'{path}: cannot open bag: {type(exc).__name__}: {exc}') from exc
-    return BagSummary(path, storage, _metadata(path).get('version'),
-                      f'{mode}:{fmt}' if mode else '', n, start, end, topics)
+    meta = _metadata(path)
+    return BagSummary(path, storage, meta.get('version'), f'{mode}:{fmt}' if mode else '', n,
+                      start, end, topics, dict(meta.get('custom_data') or {}))
 
 
 def _metadata(path: Path) -> dict:

@@ -1,0 +1,129 @@
+"""
+``vibtx simulate CONFIG --out BAGDIR``: record a simulated field test as a rosbag2 bag.
+
+The unreduced model of CONFIG (``--reduced`` for the Craig-Bampton one) drives
+over an ISO 8608 track at constant speed (:func:`vibtx_ros.simulate.simulate_scenario`),
+optionally with random hitch forces, perturbed parameters and sensor noise. The
+bag holds every input topic the config declares (``sensor_msgs/msg/Imu``
+``linear_acceleration.z`` of the ground under each wheel, m/s^2;
+``geometry_msgs/msg/WrenchStamped`` of the hitch, N and N m) and the measured
+seat acceleration (``seat/accel``), all stamped on one uniform clock. The
+scenario settings are stored in the bag's ``custom_data`` (``vibtx.simulate``).
+"""
+
+from __future__ import annotations
+
+import json
+import shlex
+import sys
+
+__all__ = ['parse_perturb', 'register', 'run']
+
+
+def register(sub) -> None:
+    """Add the ``simulate`` parser."""
+    p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
+                       description=__doc__.split('\n\n')[1])
+    p.add_argument('config', help="model config name or path ('rear_mounted')")
+    p.add_argument('--out', required=True, help='new bag directory')
+    p.add_argument('--profile', default='C', help='ISO 8608 class A..H (default C)')
+    p.add_argument('--speed', type=float, default=2.0, help='travel speed, m/s')
+    p.add_argument('--duration', type=float, default=60.0, help='recorded time, s')
+    p.add_argument('--rate', type=float, default=500.0, help='sample rate of every topic, Hz')
+    p.add_argument('--hitch-force', type=float, default=0.0, metavar='RMS',
+                   help='RMS of each hitch force channel, N (0.5-30 Hz noise)')
+    p.add_argument('--hitch-torque', type=float, default=0.0, metavar='RMS',
+                   help='RMS of each hitch moment channel, N m')
+    p.add_argument('--perturb', default='', metavar='KEY=FACTOR[,...]',
+                   help='multiply config values, e.g. seat_damping=1.5,tractor.k2=0.9')
+    p.add_argument('--noise', type=float, default=0.0, metavar='RMS',
+                   help='white noise on the measured seat acceleration, m/s^2')
+    p.add_argument('--input-noise', type=float, default=0.0, metavar='RMS',
+                   help='white noise on the measured ground accelerations, m/s^2')
+    p.add_argument('--gravity', type=float, default=0.0,
+                   help='added to reported vertical accelerations, m/s^2 (9.80665 = raw '
+                        'accelerometers)')
+    p.add_argument('--seed', type=int, default=0, help='random seed (track, forces, noise)')
+    p.add_argument('--start-time', type=float, default=0.0, help='first header stamp, s')
+    p.add_argument('--substeps', type=int, default=4, help='integration steps per sample')
+    p.add_argument('--reduced', action='store_true',
+                   help='simulate the reduced (Craig-Bampton) model instead of the full one')
+    p.add_argument('--storage', choices=('mcap', 'sqlite3'), default='mcap',
+                   help='rosbag2 storage plugin')
+    p.add_argument('--compression', choices=('zstd', 'none'), default=None,
+                   help='zstd (default for mcap: chunks; sqlite3: per message) or none')
+    p.set_defaults(func=run)
+
+
+def parse_perturb(text: str) -> dict[str, float]:
+    """
+    Parse ``'seat_damping=1.5,tractor.k2=0.9'`` into ``{key: factor}``.
+
+    Parameters
+    ----------
+    text : str
+        Comma-separated ``KEY=FACTOR`` items (may be empty).
+
+    Returns
+    -------
+    dict of str to float
+        The factors.
+
+    Raises
+    ------
+    ConfigError
+        An item that is not ``KEY=FACTOR`` with a numeric factor.
+    """
+    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
+
+    out: dict[str, float] = {}
+    for item in filter(None, (x.strip() for x in text.split(','))):
+        key, sep, val = item.partition('=')
+        try:
+            if not sep or not key.strip():
+                raise ValueError
+            out[key.strip()] = float(val)
+        except ValueError:
+            raise ConfigError(f'--perturb: {item!r} is not KEY=FACTOR (e.g. '
+                              f'seat_damping=1.5)') from None
+    return out
+
+
+def run(args) -> int:
+    """Simulate, write the bag, print its summary; return the exit code."""
+    from pathlib import Path  # noqa: PLC0415
+
+    import numpy as np  # noqa: PLC0415
+
+    from vibtx_ros import bagio  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.errors import BagError  # noqa: PLC0415
+    from vibtx_ros.simulate import simulate_scenario  # noqa: PLC0415
+
+    out = Path(args.out)
+    if out.exists():
+        raise BagError(f'--out {out}: exists; rosbag2 bags are written to a new directory')
+    perturb = parse_perturb(args.perturb)
+    compression = args.compression or ('zstd' if args.storage == 'mcap' else 'none')
+    model = load_model(args.config, reduce=args.reduced)
+    res = simulate_scenario(
+        model, profile_class=args.profile, speed=args.speed, duration=args.duration,
+        rate=args.rate, hitch_force_rms=args.hitch_force, hitch_torque_rms=args.hitch_torque,
+        seed=args.seed, noise_rms=args.noise, input_noise_rms=args.input_noise,
+        perturb=perturb or None, start_time=args.start_time, substeps=args.substeps,
+        gravity=args.gravity)
+    params = dict(res['params'], config=str(args.config))
+    command = 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]) \
+        if len(sys.argv) > 2 and sys.argv[1] == 'simulate' else ''
+    custom = {'vibtx.simulate': json.dumps(params, sort_keys=True)}
+    if command:
+        custom['vibtx.command'] = command
+    bagio.write_topics(out, res['topics'], storage=args.storage,
+                       compression=None if compression == 'none' else compression,
+                       custom_data=custom)
+    print(bagio.bag_summary(out).format())
+    seat = res['seat_true']
+    print(f'model {res["model"].name} ({"reduced" if params["reduced"] else "full"}, '
+          f'{params["method"]}), warm-up {params["warmup"]:.1f} s, seat r.m.s. '
+          f'{np.sqrt(np.mean(seat ** 2)):.3f} m/s^2')
+    return 0
