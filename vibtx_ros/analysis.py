@@ -88,7 +88,8 @@ class AnalysisParams:
     cond_max : float
         MIMO: ``cond(Gxx)`` above which a band is untrustworthy.
     input_coherence_max : float
-        MIMO: input-input ordinary coherence above which a band is untrustworthy.
+        MIMO: input-input ordinary coherence above which a band is untrustworthy (it
+        inflates the variance of each FRF by ``1 / (1 - coherence)``).
     confidence : float
         Two-sided confidence of the random-error bounds (normal approximation).
     prediction : str
@@ -117,7 +118,7 @@ class AnalysisParams:
     error_db: float = 1.5
     coherence_min: float = 0.9
     cond_max: float = 100.0
-    input_coherence_max: float = 0.95
+    input_coherence_max: float = 0.8
     confidence: float = 0.95
     prediction: str = 'auto'
     settle_s: float | None = None
@@ -626,10 +627,13 @@ def _topic_counts(streams: dict, cols: dict, al, fs: float) -> dict:
             c['reordered'] = int(cs.reordered)
             c['gaps'] = int(cs.gaps)
             c['long_gaps'] = int(cs.long_gaps)
-            tol = (nom if math.isfinite(nom) else 0.0) + 0.5 / fs
-            inside = (s >= t0 - tol) & (s <= t1 + tol)
-            dropped['outside_overlap'] = int((~inside).sum())
-            c['used'] = int(inside.sum())
+            # Used: the samples the interpolation of the grid rows t0..t1 rests on,
+            # from the last one at or before t0 to the first one at or after t1.
+            tol = 1e-3 / fs
+            i0 = max(0, int(np.searchsorted(s, t0 + tol, side='right')) - 1)
+            i1 = min(s.size - 1, int(np.searchsorted(s, t1 - tol, side='left')))
+            c['used'] = max(0, i1 - i0 + 1)
+            dropped['outside_overlap'] = int(s.size - c['used'])
         else:
             c['used'] = 0
             dropped['not_analysed'] = int(s.size)
@@ -799,28 +803,45 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
         coh_in = mm.input_coherence
         iu = np.triu_indices(q, 1)
         pair_max = coh_in[:, iu[0], iu[1]].max(axis=1)
+        # The MIMO estimate is trusted in a band when G_xx is well conditioned and the
+        # inputs are not strongly coherent: input coherence c inflates the variance of
+        # each H_i by 1 / (1 - c) (5x at 0.8) and, near 1, the Bendat & Piersol bound
+        # itself stops holding. Noise alone (low multiple coherence) is not a reason:
+        # the coherence test of the flags handles it.
         mb = []
         for b in range(lo.size):
             inb = (f >= lo[b]) & (f < hi[b])
-            cond = float(np.median(mm.cond[inb])) if inb.any() else math.nan
-            cmax = float(np.mean(pair_max[inb])) if inb.any() else math.nan
+            if not inb.any():
+                mb.append({'fc': float(centres[b]), 'cond': math.nan,
+                           'input_coherence_max': math.nan, 'input_coherence': {},
+                           'multiple_coherence': math.nan, 'rel_error': math.nan,
+                           'reasons': ['no bins'], 'trusted': False})
+                continue
+            cond = float(np.median(mm.cond[inb]))
+            cmax = float(np.mean(pair_max[inb]))
+            eps = float(np.max(np.median(mm.random_error[inb], axis=0)))
             pairs = {f'{model.channels[i].name}~{model.channels[j].name}':
-                     float(np.mean(coh_in[inb, i, j])) if inb.any() else math.nan
-                     for i, j in zip(*iu, strict=True)}
-            trusted = bool(inb.any() and cond <= params.cond_max
-                           and cmax <= params.input_coherence_max)
+                     float(np.mean(coh_in[inb, i, j])) for i, j in zip(*iu, strict=True)}
+            reasons = []
+            if not cond <= params.cond_max:
+                reasons.append(f'cond(Gxx) {cond:.3g} > {params.cond_max:g}')
+            if not cmax <= params.input_coherence_max:
+                reasons.append(f'input coherence {cmax:.3f} > {params.input_coherence_max:g}')
             mb.append({'fc': float(centres[b]), 'cond': cond, 'input_coherence_max': cmax,
                        'input_coherence': pairs,
-                       'multiple_coherence': float(np.mean(mm.multiple_coherence[inb]))
-                       if inb.any() else math.nan, 'trusted': trusted})
+                       'multiple_coherence': float(np.mean(mm.multiple_coherence[inb])),
+                       'rel_error': eps, 'reasons': reasons, 'trusted': not reasons})
         bad = [r['fc'] for r in mb if not r['trusted']]
         if bad:
+            why = sorted({r.rsplit(' ', 3)[0] for row in mb for r in row['reasons']})
             res.warnings.append(
                 f'MIMO H1 untrustworthy in {len(bad)} of {len(mb)} bands '
-                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): cond(Gxx) > {params.cond_max:g} '
-                f'or input-input coherence > {params.input_coherence_max:g} (inputs such as '
-                'front and rear wheels see the same profile delayed by the wheelbase); there '
-                'the measured SISO H1 is compared with the SISO H1 of the predicted seat')
+                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): {" and ".join(why)} above '
+                f'the limits (cond {params.cond_max:g}, input coherence '
+                f'{params.input_coherence_max:g}); front and rear wheels see the same '
+                'profile delayed by the wheelbase, so their inputs are strongly coherent. '
+                'There the measured SISO H1 is compared with the SISO H1 of the predicted '
+                'seat instead')
         mimo = {'multiple_coherence': mm.multiple_coherence, 'cond': mm.cond,
                 'input_coherence': coh_in, 'bands': mb, 'trusted': not bad}
     res.mimo = mimo
@@ -1101,15 +1122,21 @@ def analyze_streams(streams: Mapping[str, tuple], model: CoupledModel, *,
     return res
 
 
-def _safe(path, model, params, predict) -> AnalysisResult:
-    """Analyse one bag; failures become ``status='error'``/``'partial'`` results."""
+def _safe(path, model, params, predict, report_dir=None, plots: bool = True
+          ) -> AnalysisResult:
+    """Analyse one bag (and write its report); failures become error/partial results."""
     try:
-        return analyze_bag(path, model, params=params, predict=predict)
+        res = analyze_bag(path, model, params=params, predict=predict)
     except PartialAnalysisError as exc:
-        return exc.result
+        res = exc.result
     except VibtxError as exc:
-        return AnalysisResult(bag=str(path), model=model.name, status='error',
-                              error=f'{type(exc).__name__}: {exc}', params=params)
+        res = AnalysisResult(bag=str(path), model=model.name, status='error',
+                             error=f'{type(exc).__name__}: {exc}', params=params)
+    if report_dir is not None:
+        from vibtx_ros.report import write_report  # noqa: PLC0415 - report imports us
+
+        write_report(res, report_dir, plots=plots)
+    return res
 
 
 def find_bags(paths: Sequence[str | Path]) -> list[Path]:
@@ -1163,7 +1190,9 @@ def find_bags(paths: Sequence[str | Path]) -> list[Path]:
 
 def analyze_bags(paths: Sequence[str | Path], model: CoupledModel, *,
                  params: AnalysisParams | None = None, predict: Predictor | None = None,
-                 scheduler=None, workers: int | None = None) -> list[AnalysisResult]:
+                 scheduler=None, workers: int | None = None,
+                 report_dirs: Sequence[str | Path] | None = None,
+                 plots: bool = True) -> list[AnalysisResult]:
     """
     Analyse many bags, one task per bag, on local processes or a dask cluster.
 
@@ -1184,6 +1213,12 @@ def analyze_bags(paths: Sequence[str | Path], model: CoupledModel, *,
     workers : int, optional
         Local worker processes (without ``scheduler``); ``os.cpu_count()`` by default,
         1 runs in this process.
+    report_dirs : sequence of path-like, optional
+        One folder per bag: each task writes that bag's report folder
+        (:func:`vibtx_ros.report.write_report`) where it runs (with a scheduler, on
+        the workers' file system).
+    plots : bool
+        With ``report_dirs``: also write the PNGs.
 
     Returns
     -------
@@ -1193,21 +1228,25 @@ def analyze_bags(paths: Sequence[str | Path], model: CoupledModel, *,
     """
     params = params or AnalysisParams()
     paths = [Path(p) for p in paths]
+    dirs = [None] * len(paths) if report_dirs is None else [Path(d) for d in report_dirs]
+    if len(dirs) != len(paths):
+        raise VibtxError(f'{len(dirs)} report folders for {len(paths)} bags')
+    tasks = [(p, model, params, predict, d, plots) for p, d in zip(paths, dirs, strict=True)]
     if scheduler is not None:
-        return _analyze_dask(paths, model, params, predict, scheduler)
+        return _analyze_dask(tasks, scheduler)
     n = min(len(paths), workers or os.cpu_count() or 1)
     if n <= 1:
-        return [_safe(p, model, params, predict) for p in paths]
+        return [_safe(*task) for task in tasks]
     import multiprocessing  # noqa: PLC0415
     from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
 
     ctx = multiprocessing.get_context('spawn')
     with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
-        futures = [pool.submit(_safe, p, model, params, predict) for p in paths]
+        futures = [pool.submit(_safe, *task) for task in tasks]
         return [f.result() for f in futures]
 
 
-def _analyze_dask(paths, model, params, predict, scheduler) -> list[AnalysisResult]:
+def _analyze_dask(tasks, scheduler) -> list[AnalysisResult]:
     try:
         from dask.distributed import Client  # noqa: PLC0415
     except ImportError as exc:
@@ -1216,10 +1255,10 @@ def _analyze_dask(paths, model, params, predict, scheduler) -> list[AnalysisResu
     own = not isinstance(scheduler, Client)
     client = Client(scheduler) if own else scheduler
     try:
-        [m] = client.scatter([model], broadcast=True)
-        futures = [client.submit(_safe, str(p), m, params, predict, pure=False,
+        [m] = client.scatter([tasks[0][1]], broadcast=True)
+        futures = [client.submit(_safe, str(p), m, params, predict, d, plots, pure=False,
                                  key=f'vibtx-analyze-{i}-{p.name}')
-                   for i, p in enumerate(paths)]
+                   for i, (p, _m, params, predict, d, plots) in enumerate(tasks)]
         return client.gather(futures)
     finally:
         if own:

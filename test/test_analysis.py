@@ -1,0 +1,207 @@
+"""
+Measured vs predicted analysis on bags with a known truth.
+
+The seat signals come from :func:`scipy.signal.lsim` of analytic transfer functions
+(``analysis_support``), never from the model code under test; the truths are the
+analytic transmissibility ``(cs + k)/(ms^2 + cs + k)``, the analytic SDOF peak height,
+the injected noise and the counts written.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from analysis_support import (SEAT_K, SEAT_M, imu, lsim, sdof_model, sdof_peak, sdof_tf,
+                              simulate, two_input_model, two_input_tf)
+from scipy import signal
+from scipy.stats import norm
+
+from vibtx_ros import bagio
+from vibtx_ros.analysis import (AnalysisParams, analyze_bag,
+                                analyze_streams)
+
+FS = 200.0
+NOISE = 0.05          # m/s^2 r.m.s. white noise on the measured seat
+Z95 = float(norm.ppf(0.975))
+
+
+def _tf(tf, f):
+    return signal.freqresp(tf, 2 * np.pi * np.asarray(f))[1]
+
+
+@pytest.fixture(scope='module')
+def nominal(tmp_path_factory):
+    """120 s, 200 Hz: rear-wheel input, seat with zeta = 0.3; mcap and sqlite3 copies."""
+    root = tmp_path_factory.mktemp('nominal')
+    t, X, y0, y = simulate([sdof_tf(0.3)], 120.0, FS, seed=1, noise=NOISE)
+    series = {'rear_wheel/accel': imu(t, X[:, 0]), 'seat/accel': imu(t, y)}
+    paths = {s: bagio.write_topics(root / s, series, storage=s) for s in ('mcap', 'sqlite3')}
+    res = analyze_bag(paths['mcap'], sdof_model(0.3))
+    return {'t': t, 'X': X, 'y0': y0, 'y': y, 'paths': paths, 'result': res}
+
+
+def test_h1_equals_transmissibility_within_random_error(nominal):
+    res = nominal['result']
+    ch = res.channel('rear_wheel')
+    assert ch.estimator == 'siso_h1' and res.mimo is None
+    T = _tf(sdof_tf(0.3), res.f)
+    # The model FRF is the analytic transmissibility (the model is exact here).
+    np.testing.assert_allclose(ch.H_model, T, rtol=1e-9)
+    sel = ch.coherence > 0.9
+    assert sel.sum() > 200 and res.f[sel].max() > 15.0
+    dev_mag = np.abs(np.abs(ch.H[sel]) / np.abs(T[sel]) - 1) / ch.rel_error[sel]
+    dev_phase = np.abs(np.angle(ch.H[sel] / T[sel])) / ch.rel_error[sel]
+    # 95 % bounds: over 20 seeds 87-95 % of the (correlated) bins fall inside, none
+    # beyond 5.4 eps (the Bendat & Piersol eps is approximate at n_d ~ 12).
+    assert np.mean(dev_mag <= Z95) > 0.8
+    assert np.mean(dev_phase <= Z95) > 0.8
+    assert dev_mag.max() < 6.5 and dev_phase.max() < 6.5
+    # H1 <= H2 for noise on the output; coherence = H1/H2.
+    np.testing.assert_allclose(ch.coherence, np.abs(ch.H1 / ch.H2), rtol=1e-9)
+    for b in ch.bands:
+        assert not b['flagged']
+        if b['coherence'] > 0.9:
+            assert abs(b['mag_error_db']) < 0.5, b
+            assert abs(b['phase_error_deg']) < 5.0, b
+            assert b['frac'] > 0.99
+    assert ch.frac > 0.995
+    # Peak of the estimate at the analytic peak, r = 0.95 for zeta = 0.3.
+    r, _ = sdof_peak(0.3)
+    fn = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)
+    assert ch.peak['measured']['f_hz'] == pytest.approx(r * fn, abs=0.1)
+    assert ch.peak['model']['f_hz'] == pytest.approx(r * fn, abs=0.02)
+
+
+def test_time_domain_and_exposure_against_the_injected_noise(nominal):
+    res = nominal['result']
+    y0 = nominal['y0']
+    assert res.prediction['source'] == 'offline'
+    # Predicted = noise-free seat: the r.m.s. error is the injected noise.
+    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.05)
+    s0 = float(np.std(y0))
+    assert res.time['correlation'] == pytest.approx(s0 / math.hypot(s0, NOISE), abs=2e-3)
+    assert res.time['rms_predicted'] == pytest.approx(s0, rel=0.02)
+    assert res.time['s'] > 100.0
+    ex = res.exposure
+    for key in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8'):
+        assert ex['measured'][key] > 0 and ex['predicted'][key] > 0
+        # White noise of 0.05 m/s^2 adds little weighted energy to a 0.3 m/s^2 a_w.
+        assert abs(ex['error_db'][key]) < 0.3, (key, ex['error_db'][key])
+    # A(8) = a_w sqrt(T/8 h) with T = 8 h.
+    assert ex['measured']['a8'] == pytest.approx(ex['measured']['a_w'], rel=1e-12)
+    assert res.flagged == []
+    assert not res.seat['flagged_bands_hz']
+
+
+def test_seat_damping_plus_50_percent_is_flagged_with_the_sdof_peak_ratio(tmp_path):
+    t, X, _, y = simulate([sdof_tf(0.45)], 90.0, FS, seed=2, noise=NOISE)
+    bag = bagio.write_topics(tmp_path / 'damped',
+                             {'rear_wheel/accel': imu(t, X[:, 0]), 'seat/accel': imu(t, y)})
+    res = analyze_bag(bag, sdof_model(0.3))
+    ch = res.channel('rear_wheel')
+    fn = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)
+    seat_band = next(b for b in ch.bands if b['lo'] <= fn < b['hi'])
+    assert seat_band['flagged'] and seat_band['mag_error_db'] < -1.5
+    assert seat_band['coherence'] > 0.99
+    assert seat_band['fc'] in [b['fc'] for b in res.flagged]
+    # Lower measured peak, by the analytic SDOF ratio |T|max(0.45) / |T|max(0.3).
+    expected = 20 * math.log10(sdof_peak(0.45)[1] / sdof_peak(0.3)[1])   # -2.20 dB
+    c = ch.peak['comparison']
+    assert c['height_error_db'] < 0
+    assert c['height_error_db'] == pytest.approx(expected, abs=0.3)
+    assert ch.peak['measured']['zeta'] > ch.peak['model']['zeta']
+    # More damping transmits more above sqrt(2) fn: those bands are flagged positive.
+    hi = [b for b in ch.bands if b['fc'] > 5.0 and b['flagged']]
+    assert hi and all(b['mag_error_db'] > 1.5 for b in hi)
+    assert res.seat['flagged_bands_hz']
+
+
+def test_both_storages_give_the_same_report(nominal):
+    a = nominal['result'].to_dict()
+    b = analyze_bag(nominal['paths']['sqlite3'], sdof_model(0.3)).to_dict()
+    a.pop('bag')
+    b.pop('bag')
+    assert a == b
+
+
+def test_analyze_streams_equals_analyze_bag(nominal):
+    t, X, y = nominal['t'], nominal['X'], nominal['y']
+    streams = {'/rear_wheel/accel': ('sensor_msgs/msg/Imu', t + 1.7e9, X[:, :1],
+                                     ('linear_acceleration.z',)),
+               'seat/accel': ('sensor_msgs/msg/Imu', t + 1.7e9, y[:, None],
+                              ('linear_acceleration.z',))}
+    res = analyze_streams(streams, sdof_model(0.3), name='live')
+    ref = nominal['result']
+    ch, ref_ch = res.channel('rear_wheel'), ref.channel('rear_wheel')
+    np.testing.assert_allclose(ch.H, ref_ch.H, rtol=1e-6)
+    assert res.topics['rear_wheel/accel']['read'] == t.size
+
+
+def test_recorded_prediction_is_used_when_present(tmp_path, nominal):
+    t, X, y0, y = (nominal[k] for k in ('t', 'X', 'y0', 'y'))
+    series = {'rear_wheel/accel': imu(t, X[:, 0]), 'seat/accel': imu(t, y),
+              'seat/accel_predicted': imu(t[100:], y0[100:])}
+    bag = bagio.write_topics(tmp_path / 'recorded', series)
+    res = analyze_bag(bag, sdof_model(0.3), params=AnalysisParams(settle_s=0.0))
+    assert res.prediction['source'] == 'recorded'
+    assert res.topics['seat/accel_predicted']['role'] == 'recorded_prediction'
+    assert res.grid['t_start'] == pytest.approx(float(bagio.read_fields(
+        bag, {'seat/accel_predicted': ['linear_acceleration.z']})['seat/accel_predicted']
+        .stamps[0]), abs=1e-6)
+    # The recorded prediction is the exact noise-free seat: the error is the noise alone.
+    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.05)
+
+
+def test_mimo_h1_with_independent_inputs(tmp_path):
+    tf_f, tf_r = two_input_tf()
+    t, X, _, y = simulate([tf_f, tf_r], 90.0, FS, seed=8, noise=NOISE, over=4)
+    bag = bagio.write_topics(tmp_path / 'two', {'front_wheel/accel': imu(t, X[:, 0]),
+                                                'rear_wheel/accel': imu(t, X[:, 1]),
+                                                'seat/accel': imu(t, y)})
+    res = analyze_bag(bag, two_input_model())
+    assert res.mimo is not None and res.mimo['trusted']
+    assert not any('MIMO' in w for w in res.warnings)
+    assert max(b['cond'] for b in res.mimo['bands']) < 10
+    for ch, tf in zip(res.channels, (tf_f, tf_r), strict=True):
+        assert ch.estimator == 'mimo_h1'
+        T = _tf(tf, res.f)
+        np.testing.assert_allclose(ch.H_model, T, rtol=1e-9)
+        sel = ch.coherence_used > 0.9
+        assert sel.sum() > 100
+        dev = np.abs(np.abs(ch.H[sel] / T[sel]) - 1) / ch.rel_error[sel]
+        assert np.mean(dev <= Z95) > 0.8 and dev.max() < 6.5
+        assert not ch.flagged
+        # The SISO H1 of one input is biased by the other only through noise here.
+        assert ch.frac > 0.99
+
+
+def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
+    tf_f, tf_r = two_input_tf()
+    over, dur = 4, 90.0
+    delay = 2.84 / 2.0            # wheelbase / speed, s
+    n_d = int(round(delay * FS * over))
+    rng = np.random.default_rng(9)
+    n = int(dur * FS) * over
+    sos = signal.butter(4, 40.0, fs=FS * over, output='sos')
+    base = signal.sosfilt(sos, rng.standard_normal(n + n_d + 2000))[2000:]
+    xf, xr = base[n_d:], base[:n]           # the rear wheel meets the profile later
+    t_hi = np.arange(n) / (FS * over)
+    y_hi = lsim(tf_f, t_hi, xf) + lsim(tf_r, t_hi, xr)
+    t, xf, xr, y0 = t_hi[::over], xf[::over], xr[::over], y_hi[::over]
+    y = y0 + NOISE * rng.standard_normal(t.size)
+    bag = bagio.write_topics(tmp_path / 'delayed', {'front_wheel/accel': imu(t, xf),
+                                                    'rear_wheel/accel': imu(t, xr),
+                                                    'seat/accel': imu(t, y)})
+    res = analyze_bag(bag, two_input_model())
+    assert not res.mimo['trusted']
+    assert any('MIMO H1 untrustworthy' in w for w in res.warnings)
+    bands = res.mimo['bands']
+    assert sum(not b['trusted'] for b in bands) >= len(bands) - 1
+    assert min(b['input_coherence_max'] for b in bands if not b['trusted']) > 0.8
+    # The model is right: the fallback comparison (SISO H1 of measured vs predicted
+    # seat) flags nothing, and the seat spectra agree.
+    for ch in res.channels:
+        assert all(b['basis'] == 'predicted' for b in ch.bands if not b['trusted'])
+        assert not ch.flagged
+    assert not res.seat['flagged_bands_hz']
+    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.1)
