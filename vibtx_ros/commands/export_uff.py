@@ -1,0 +1,89 @@
+"""
+``vibtx export-uff CONFIG --substructure NAME --out FILE.uff``: a substructure's receptance.
+
+Writes the receptance matrix (m/N, rad/N m ...) of one substructure of
+CONFIG, uncoupled, at its interface DoFs: the Craig-Bampton boundary of an
+FE substructure (coupling node and implement CoG) plus every DoF of it that
+the config's couplings, inputs or output name (prescribed ground DoFs held
+at zero), as binary UFF 58. Such a file can replace the substructure in a
+config (``type: frf``), coupled by LM-FBS.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ['export', 'interface_dofs', 'register', 'run']
+
+
+def register(sub) -> None:
+    """Add the ``export-uff`` parser."""
+    p = sub.add_parser('export-uff', help="write a substructure's receptance as UFF 58",
+                       description=__doc__.split('\n\n')[1])
+    p.add_argument('config', help='model config name or path')
+    p.add_argument('--substructure', required=True, help='substructure name')
+    p.add_argument('--out', required=True, help='output .uff file')
+    p.add_argument('--fmin', type=float, default=0.1, help='lowest frequency, Hz')
+    p.add_argument('--fmax', type=float, default=250.0, help='highest frequency, Hz')
+    p.add_argument('--n', type=int, default=2000, help='frequency lines (log-spaced)')
+    p.add_argument('--full', action='store_true', help='unreduced FE model')
+    p.set_defaults(func=run)
+
+
+def interface_dofs(cfg: dict, sub) -> list[str]:
+    """Boundary DoFs of ``sub`` plus its DoFs named by couplings, inputs and output."""
+    refs = [d for pair in cfg['couplings'] for d in pair]
+    refs += [ch['dof'] for inp in cfg['inputs'] for ch in inp['channels']]
+    refs.append(cfg['output']['dof'])
+    own = set(sub.dofs)
+    out = list(sub.meta.get('boundary', ()))
+    out += [d for d in refs if d in own and d not in out]
+    pres = set(sub.meta.get('prescribed', ()))
+    return [d for d in out if d not in pres]
+
+
+def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: float = 250.0,
+           n: int = 2000, full: bool = False):
+    """
+    Compute and write the receptance of one substructure.
+
+    Returns
+    -------
+    FRF
+        The data written.
+
+    Raises
+    ------
+    ConfigError
+        For an unknown substructure or bad frequency range.
+    """
+    from vibtx_ros.dynamics.config import load_config, load_substructures  # noqa: PLC0415
+    from vibtx_ros.dynamics.frf import receptance  # noqa: PLC0415
+    from vibtx_ros.dynamics.uff import write_uff58  # noqa: PLC0415
+    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
+
+    if not (0 < fmin < fmax and np.isfinite(fmax)) or n < 2:
+        raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r} / --n {n!r}: need '
+                          f'0 < fmin < fmax (Hz) and n >= 2')
+    cfg = load_config(config)
+    subs = load_substructures(cfg, reduce=not full)
+    if substructure not in subs:
+        raise ConfigError(f'--substructure: {substructure!r} is not one of {list(subs)} '
+                          f'({cfg["path"]})')
+    sub = subs[substructure]
+    dofs = interface_dofs(cfg, sub)
+    if not dofs:
+        raise ConfigError(f'--substructure {substructure!r}: no interface DoFs to export')
+    f = np.logspace(np.log10(fmin), np.log10(fmax), int(n))
+    H = receptance(sub, f, dofs, dofs, grounded=sub.meta.get('prescribed', ()))
+    write_uff58(out, H)
+    return H
+
+
+def run(args) -> int:
+    """Run ``vibtx export-uff``."""
+    H = export(args.config, args.substructure, args.out, args.fmin, args.fmax, args.n,
+               args.full)
+    print(f'{args.out}: receptance {len(H.outputs)} x {len(H.inputs)} DoFs, {len(H.f_hz)} '
+          f'lines {H.f_hz[0]:g}-{H.f_hz[-1]:g} Hz')
+    return 0

@@ -1,0 +1,124 @@
+"""
+``vibtx frf CONFIG --input NAME --output NAME [--kind KIND] ...``: one FRF of a coupled model.
+
+``--input`` and ``--output`` are channel names (``front_wheel``,
+``hitch:wrench.force.z``), the output name (``seat``) or DoF names (see
+``vibtx dofs --all``). The kind defaults to ``transmissibility`` for a ground
+(wheel) input and ``inertance`` for a force input; ``force-transmissibility``
+blocks the output DoF. Frequencies are log-spaced from ``--fmin`` to ``--fmax``
+(Hz). ``--csv`` writes columns ``f_hz,re,im,mag,phase_deg``; ``--plot`` a PNG
+of magnitude and phase. Without either, a summary is printed.
+"""
+
+from __future__ import annotations
+
+import csv
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ['compute', 'register', 'run', 'write_csv']
+
+
+def register(sub) -> None:
+    """Add the ``frf`` parser."""
+    from vibtx_ros.dynamics.frf import KINDS  # noqa: PLC0415
+
+    p = sub.add_parser('frf', help='one FRF of a model (CSV and/or PNG)',
+                       description=__doc__.split('\n\n')[1])
+    p.add_argument('config', help='model config name or path')
+    p.add_argument('--input', required=True, help='input channel or DoF name')
+    p.add_argument('--output', required=True, help='output name or DoF name')
+    p.add_argument('--kind', choices=KINDS, default=None,
+                   help='default: transmissibility (ground input) or inertance (force input)')
+    p.add_argument('--fmin', type=float, default=0.1, help='lowest frequency, Hz')
+    p.add_argument('--fmax', type=float, default=50.0, help='highest frequency, Hz')
+    p.add_argument('--n', type=int, default=2000, help='number of frequencies')
+    p.add_argument('--full', action='store_true', help='unreduced FE substructures')
+    p.add_argument('--csv', default=None, help='write f_hz,re,im,mag,phase_deg to this file')
+    p.add_argument('--plot', default=None, help='write a PNG (magnitude and phase)')
+    p.set_defaults(func=run)
+
+
+def compute(config: str, output: str, input: str, kind: str | None = None,  # noqa: A002
+            fmin: float = 0.1, fmax: float = 50.0, n: int = 2000, full: bool = False):
+    """
+    Compute one FRF of a config's coupled model.
+
+    Returns
+    -------
+    f_hz : numpy.ndarray
+        Log-spaced frequencies, Hz.
+    values : numpy.ndarray of complex
+        FRF values.
+    unit : str
+        Their unit.
+    kind : str
+        The kind used.
+
+    Raises
+    ------
+    ConfigError
+        For a bad frequency range or count.
+    """
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.dynamics.responses import default_kind, model_frf, resolve  # noqa: PLC0415
+    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
+
+    if not (0 < fmin < fmax and np.isfinite(fmax)):
+        raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r}: need 0 < fmin < fmax (Hz)')
+    if not n >= 2:
+        raise ConfigError(f'--n: {n!r} must be >= 2')
+    model = load_model(config, reduce=not full)
+    f = np.logspace(np.log10(fmin), np.log10(fmax), int(n))
+    kind = default_kind(model, resolve(model, input)) if kind is None else kind
+    values, unit = model_frf(model, output, input, kind, f)
+    return f, values, unit, kind
+
+
+def write_csv(path: str | Path, f: np.ndarray, values: np.ndarray) -> None:
+    """Write ``f_hz,re,im,mag,phase_deg`` rows."""
+    with open(path, 'w', newline='') as fh:
+        w = csv.writer(fh)
+        w.writerow(['f_hz', 're', 'im', 'mag', 'phase_deg'])
+        for fk, v in zip(f, values, strict=True):
+            w.writerow([f'{fk:.9g}', f'{v.real:.12g}', f'{v.imag:.12g}', f'{abs(v):.12g}',
+                        f'{np.degrees(np.angle(v)):.9g}'])
+
+
+def _plot(path: str, f, values, title: str, ylabel: str) -> None:
+    import matplotlib  # noqa: PLC0415
+
+    matplotlib.use('Agg')
+    import matplotlib.pyplot as plt  # noqa: PLC0415
+
+    fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
+    a1.loglog(f, np.maximum(np.abs(values), 1e-300))
+    a1.set_ylabel(ylabel)
+    a1.set_title(title, fontsize=9)
+    a1.grid(True, which='both', alpha=0.3)
+    a2.semilogx(f, np.degrees(np.angle(values)))
+    a2.set_ylabel('phase (deg)')
+    a2.set_xlabel('frequency (Hz)')
+    a2.grid(True, which='both', alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=110)
+    plt.close(fig)
+
+
+def run(args) -> int:
+    """Run ``vibtx frf``."""
+    f, values, unit, kind = compute(args.config, args.output, args.input, args.kind,
+                                    args.fmin, args.fmax, args.n, args.full)
+    if args.csv:
+        write_csv(args.csv, f, values)
+    if args.plot:
+        _plot(args.plot, f, values, f'{args.config}: {args.input} -> {args.output} ({kind})',
+              f'|H| ({unit})')
+    if not (args.csv or args.plot):
+        k = int(np.argmax(np.abs(values)))
+        print(f'{kind} {args.input} -> {args.output} ({unit}), {len(f)} points '
+              f'{f[0]:g}-{f[-1]:g} Hz: max |H| = {abs(values[k]):.6g} at {f[k]:.4g} Hz')
+    else:
+        print(' '.join(x for x in (args.csv, args.plot) if x))
+    return 0

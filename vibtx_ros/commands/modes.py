@@ -1,0 +1,69 @@
+"""
+``vibtx modes CONFIG [--fmax HZ] [--json]``: natural frequencies and damping of a model.
+
+The coupled model of CONFIG (a config name such as ``rear_mounted`` or a path),
+Craig-Bampton reduced as the config says (``--full``: unreduced FE), with its
+wheel contact points held. Frequencies are the undamped natural frequencies
+``|lambda| / 2 pi`` (Hz) of the damped state-space roots and ``zeta`` the
+damping ratios; ``--json`` prints ``{"modes": [{"f_hz": .., "zeta": ..}, ...]}``
+in ascending frequency.
+"""
+
+from __future__ import annotations
+
+import json
+
+__all__ = ['modes', 'register', 'run']
+
+
+def register(sub) -> None:
+    """Add the ``modes`` parser."""
+    p = sub.add_parser('modes', help='natural frequencies and damping ratios of a model',
+                       description=__doc__.split('\n\n')[1])
+    p.add_argument('config', help='model config name or path')
+    p.add_argument('--fmax', type=float, default=None, help='highest frequency listed, Hz')
+    p.add_argument('--full', action='store_true', help='unreduced FE substructures')
+    p.add_argument('--json', action='store_true', help='print JSON')
+    p.set_defaults(func=run)
+
+
+def modes(config: str, fmax: float | None = None, full: bool = False) -> list[dict]:
+    """
+    Natural frequencies (Hz) and damping ratios of a config's coupled model.
+
+    Parameters
+    ----------
+    config : str
+        Config name or path.
+    fmax : float, optional
+        Keep modes up to this frequency, Hz.
+    full : bool
+        Unreduced FE substructures.
+
+    Returns
+    -------
+    list of dict
+        ``{'f_hz', 'zeta'}`` in ascending frequency.
+    """
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.dynamics.frf import natural_modes  # noqa: PLC0415
+
+    model = load_model(config, reduce=not full)
+    f, zeta = natural_modes(model.system, grounded=model.grounded)
+    return [{'f_hz': float(fk), 'zeta': float(zk)} for fk, zk in zip(f, zeta, strict=True)
+            if fmax is None or fk <= fmax]
+
+
+def run(args) -> int:
+    """Run ``vibtx modes``."""
+    if args.fmax is not None and not args.fmax > 0:
+        from vibtx_ros.errors import ConfigError  # noqa: PLC0415
+        raise ConfigError(f'--fmax: {args.fmax!r} must be > 0 Hz')
+    res = modes(args.config, args.fmax, args.full)
+    if args.json:
+        print(json.dumps({'modes': res}))
+        return 0
+    print(f'{"mode":>4}  {"f (Hz)":>10}  {"zeta":>7}')
+    for k, m in enumerate(res, 1):
+        print(f'{k:>4}  {m["f_hz"]:>10.4f}  {m["zeta"]:>7.4f}')
+    return 0
