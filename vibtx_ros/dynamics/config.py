@@ -674,9 +674,9 @@ def rigid_body_modes(K: np.ndarray, dofs: Sequence[str], rtol: float = 1e-9
 # --------------------------------------------------------------------------- model
 
 
-def _io(cfg: dict, system: Substructure, prescribed: tuple[str, ...]):
+def _io(cfg: dict, system: Substructure, prescribed: tuple[str, ...], extra: Sequence[str] = ()):
     raw = cfg['_raw']
-    have = set(system.dofs)
+    have = set(system.dofs) | set(extra)
     inputs = []
     for i, inp in enumerate(cfg['inputs']):
         chans = []
@@ -737,7 +737,7 @@ def load_model(name_or_path: str | Path, *, reduce: bool = True,
     cfg = load_config(name_or_path)
     if any(s['type'] == 'frf' for s in cfg['substructures'].values()):
         from vibtx_ros.dynamics.frf_model import load_frf_model  # noqa: PLC0415
-        return load_frf_model(cfg, reduce=reduce, n_modes=n_modes)
+        return load_frf_model(cfg, reduce=reduce, n_modes=n_modes)  # LM-FBS
     subs = load_substructures(cfg, reduce=reduce, n_modes=n_modes)
     return _assemble_model(cfg, subs, reduce, n_modes)
 
