@@ -791,6 +791,18 @@ def perturbed_model(model: CoupledModel, perturb: Mapping[str, float]) -> Couple
     return out
 
 
+def _config_hash(model: CoupledModel) -> str:
+    """Return the SHA-256 of the merged config the model was built from ('' if none)."""
+    import hashlib  # noqa: PLC0415
+    import json  # noqa: PLC0415
+
+    cfg = (model.meta or {}).get('config') or {}
+    if '_raw' not in cfg:
+        return ''
+    text = json.dumps(_plain(cfg['_raw']), sort_keys=True, default=str)
+    return hashlib.sha256(text.encode()).hexdigest()
+
+
 def wheel_offsets(model: CoupledModel) -> dict[str, float]:
     """
     Distance of each ground channel's contact point behind the front axle, m.
@@ -924,7 +936,8 @@ def simulate_scenario(model_full: CoupledModel, *, profile_class: str = 'C',
         ``'topics'`` topic -> ``(msg_type, stamps, values, fields, frame_id)``
         for :func:`vibtx_ros.bagio.write_topics`; ``'model'`` the model
         simulated; ``'profile'`` the track; ``'params'`` the scenario settings
-        (``'track_origin_time'``: when the front axle was at x = 0 m).
+        (``'track_origin_time'``: when the front axle was at x = 0 m;
+        ``'config_sha256'``: hash of the merged config simulated).
 
     Raises
     ------
@@ -1018,7 +1031,8 @@ def simulate_scenario(model_full: CoupledModel, *, profile_class: str = 'C',
               'perturb': dict(perturb or {}), 'offsets': offs, 'start_time': start_time,
               'warmup': warmup, 'substeps': substeps, 'gravity': gravity,
               'reduced': bool((model.meta or {}).get('reduced', False)),
-              'method': res['method'], 'track_origin_time': float(t_all[0])}
+              'method': res['method'], 'track_origin_time': float(t_all[0]),
+              'config_sha256': _config_hash(model)}
     return {'t': t, 'inputs': measured, 'ground': ground, 'seat': seat,
             'seat_true': seat_true, 'topics': topics, 'model': model, 'profile': profile,
             'params': params}
