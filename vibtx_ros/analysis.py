@@ -739,18 +739,34 @@ def _unit(quantity: str) -> str:
     return '1' if quantity == 'ground_acceleration' else '(m/s^2)/N'
 
 
-def _peak(f: np.ndarray, H: np.ndarray, band: tuple[float, float]) -> dict:
-    """Peak frequency, half-power damping and peak magnitude of ``|H|`` in ``band``."""
+def _peak(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
+          usable: np.ndarray | None = None) -> dict:
+    """
+    Peak frequency, half-power damping and peak magnitude of ``|H|`` in ``band``.
+
+    Only ``usable`` bins (e.g. coherence above the threshold) can hold the peak; the
+    half-power points are read from all bins around it.
+    """
     a = np.abs(H)
-    try:
-        fp, zeta = est.peak_and_damping(f, H, band=band)
-    except SignalError as exc:
-        return {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan, 'note': str(exc)}
-    sel = (f >= band[0]) & (f <= band[1])
+    sel = (f >= band[0]) & (f <= band[1]) & np.isfinite(a)
+    if usable is not None:
+        sel &= usable
+    nan = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
+    if not sel.any():
+        return nan | {'note': f'no usable bin in {band[0]:g}..{band[1]:g} Hz'}
     i = int(np.flatnonzero(sel)[np.argmax(a[sel])])
-    c2, c1, c0 = np.polyfit(f[i - 1:i + 2] - f[i], a[i - 1:i + 2], 2)
-    d = -c1 / (2 * c2) if c2 < 0 else 0.0
-    return {'f_hz': fp, 'zeta': zeta, 'magnitude': float(max(a[i], c0 + c1 * d + c2 * d * d))}
+    try:
+        fp, zeta = est.peak_and_damping(f, H, band=(f[max(i - 1, 0)], f[min(i + 1,
+                                                                           f.size - 1)]))
+    except SignalError as exc:
+        return nan | {'note': str(exc)}
+    if 0 < i < f.size - 1:
+        c2, c1, c0 = np.polyfit(f[i - 1:i + 2] - f[i], a[i - 1:i + 2], 2)
+        d = -c1 / (2 * c2) if c2 < 0 else 0.0
+        mag = float(max(a[i], c0 + c1 * d + c2 * d * d))
+    else:
+        mag = float(a[i])
+    return {'f_hz': fp, 'zeta': zeta, 'magnitude': mag}
 
 
 def _band_table(f, lo, hi, H, R, coh, rel_err, z: float) -> list[dict]:
@@ -876,10 +892,15 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
                                   and abs(row['mag_error_db']) > params.error_db)
             cr.bands.append(row)
         basis_model = trusted_bands * 2 >= len(cr.bands)
-        Hm, Hr, cu = (H, H_model[:, i], coh_used) if basis_model else (H1, H1p, coh)
+        if basis_model:
+            Hm, Hr, cu, cr_ok = H, H_model[:, i], coh_used, None
+        else:
+            _, _, coh_p = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
+            Hm, Hr, cu, cr_ok = H1, H1p, coh, coh_p > params.coherence_min
         sel = in_range & (cu > params.coherence_min)
         cr.frac = float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan
-        pm, pr = _peak(f, Hm, band), _peak(f, Hr, band)
+        pm = _peak(f, Hm, band, cu > params.coherence_min)
+        pr = _peak(f, Hr, band, cr_ok)
         cr.peak = {'measured': pm, 'model': pr, 'comparison': {
             'basis': 'model' if basis_model else 'predicted',
             'height_error_db': float(20 * np.log10(pm['magnitude'] / pr['magnitude'])),

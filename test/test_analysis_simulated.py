@@ -1,0 +1,68 @@
+"""
+The analysis on simulated field tests of the paper's tractor (``vibtx_ros.simulate``).
+
+The simulator integrates the unreduced model exactly in time over an ISO 8608 track
+(every wheel sees the same profile, delayed by the wheelbase); the analysis predicts
+offline with the reduced model through the FIR engine. Truths: the injected sensor
+noise and the analytic SDOF seat-damping peak ratio.
+"""
+
+import math
+
+import pytest
+from analysis_support import SEAT_K, SEAT_M, sdof_peak
+
+from vibtx_ros import bagio
+from vibtx_ros.analysis import analyze_bag
+from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.simulate import simulate_scenario
+
+NOISE = 0.02          # m/s^2 on the measured seat
+F_SEAT = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)   # 2.15 Hz, k1 and m1 of the paper
+
+
+@pytest.fixture(scope='module')
+def tractor():
+    return load_model('tractor'), load_model('tractor', reduce=False)
+
+
+def _run(tmp_path, tractor, perturb):
+    model, full = tractor
+    sim = simulate_scenario(full, duration=120.0, rate=200.0, seed=3, noise_rms=NOISE,
+                            perturb=perturb)
+    bag = bagio.write_topics(tmp_path / 'bag', sim['topics'])
+    return analyze_bag(bag, model)
+
+
+def test_nominal_tractor_matches_and_warns_about_delayed_wheels(tmp_path, tractor):
+    res = _run(tmp_path, tractor, None)
+    assert res.mimo is not None and not res.mimo['trusted']
+    assert any('MIMO H1 untrustworthy' in w and 'input coherence' in w for w in res.warnings)
+    assert res.flagged == [] and res.seat['flagged_bands_hz'] == []
+    # Reduced model + FIR against the exact full-model simulation: the error is the noise.
+    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.15)
+    assert res.time['correlation'] > 0.999
+    for ch in res.channels:
+        c = ch.peak['comparison']
+        assert abs(c['height_error_db']) < 0.2 and abs(c['f_error_hz']) < 0.05
+    n = res.grid['n_rows']
+    for topic, c in res.topics.items():
+        assert c['read'] == 24000 and c['dropped_total'] == c['read'] - c['used'], topic
+    assert n > 23000
+
+
+def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
+    res = _run(tmp_path, tractor, {'seat_damping': 1.5})
+    sdof = 20 * math.log10(sdof_peak(0.45)[1] / sdof_peak(0.3)[1])    # -2.20 dB
+    seat_band = next(b for b in res.seat['bands'] if b['lo'] <= F_SEAT < b['hi'])
+    assert seat_band['flagged'] and seat_band['coherence'] > 0.99
+    assert seat_band['level_error_db'] == pytest.approx(sdof, abs=0.5)
+    rear = res.channel('rear_wheel')
+    band = next(b for b in rear.bands if b['lo'] <= F_SEAT < b['hi'])
+    assert band['flagged'] and band['mag_error_db'] < -1.5
+    c = rear.peak['comparison']
+    assert c['height_error_db'] < 0
+    assert c['height_error_db'] == pytest.approx(sdof, abs=0.5)
+    assert abs(rear.peak['measured']['f_hz'] - F_SEAT) < 0.3
+    assert res.time['rms_measured'] < res.time['rms_predicted']
+    assert res.exposure['error_db']['a_w'] > 0.5      # the model overpredicts exposure
