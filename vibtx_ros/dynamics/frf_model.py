@@ -25,7 +25,8 @@ acts on the model part through :math:`-D_{fg}` (its springs and dampers to
 the ground), giving the displacement transmissibility. Below the file's
 lowest line its lowest line is used; above its highest line is an error.
 ``partition()`` (used for impulse-response length estimates) describes the
-model-based part only.
+model-based part only, and the rigid-body check of ``load_model`` is not
+applied (an FRF matrix has no stiffness matrix to inspect).
 """
 
 from __future__ import annotations
