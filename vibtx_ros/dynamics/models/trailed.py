@@ -22,7 +22,10 @@ are held (``hold``) and ``P.z, P.ry`` couple; the trailer's own out-of-plane
 motions (sway, roll, yaw), which real tyres restrain with their lateral and
 twin-wheel roll stiffness, are held at ``D`` (``hold_axle``: ``y, rx,
 rz``): the paper's single spring at ``D`` is a planar model.
-Boundary DoFs: ``P.z, P.ry`` and ``D.x, D.z, D.ry``.
+Boundary DoFs: ``P.z, P.ry`` and ``D.x, D.z, D.ry``. Structural damping
+(:func:`~vibtx_ros.dynamics.models.common.modal_damping`) uses the modes with
+the hitch and ``D.z`` held, the statically determinate support: the machine's
+rigid pitch and bounce on its wheels are damped by ``c5`` alone.
 """
 
 from __future__ import annotations
@@ -170,4 +173,7 @@ def build_trailed(p: dict, ctx: dict, *, name: str = 'trailed', variant: str = '
         'kind': 'trailed', 'coupling_node': 'P', 'prescribed': (zT,),
         'lumped': {'dofs': [zT], 'springs': [(f'{name}.D.z', zT, p['k5'], p['c5'])]},
     })
-    return apply_damping(sub, p['damping'], boundary)
+    # structural damping on the modes with the machine statically determinately supported
+    # (hitch and the axle's vertical): its rigid pitch on the wheels is left to c5
+    interface = [f'{name}.P.{c}' for c in COMPONENTS if c not in held] + [f'{name}.D.z']
+    return apply_damping(sub, p['damping'], interface)
