@@ -343,3 +343,10 @@ def test_write_errors(tmp_path, ts):
     with pytest.raises(BagError, match='finite'):
         bagio.write_topics(tmp_path / 'f', {'x': (IMU, [0.0, np.nan], np.zeros(2),
                                                   ['linear_acceleration.z'])})
+
+
+def test_same_topic_requested_twice(tmp_path, ts):
+    bag = bagio.write_topics(tmp_path / 'bag', _series(n=4), typestore=ts)
+    with pytest.raises(BagError, match="'/seat/accel' is requested twice"):
+        bagio.read_fields(bag, {'seat/accel': ['linear_acceleration.z'],
+                                '/seat/accel': ['angular_velocity.y']}, typestore=ts)

@@ -580,6 +580,9 @@ def _match_topics(requests: Mapping[str, Sequence[str]], available: Iterable[str
     for key in requests:
         for cand in (key, _other_form(key)):
             if cand in avail:
+                if cand in found.values():
+                    raise BagError(f'topic {cand!r} is requested twice (as {key!r} and '
+                                   f'{next(k for k, v in found.items() if v == cand)!r})')
                 found[key] = cand
                 break
         else:
