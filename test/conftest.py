@@ -30,6 +30,7 @@ os.environ['ROS_DOMAIN_ID'] = str(_domain_id())
 os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 os.environ.setdefault('MPLBACKEND', 'Agg')
+os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')  # tiny matrices; 2 cores
 
 
 def executable(name: str) -> str:

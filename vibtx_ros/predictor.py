@@ -14,6 +14,7 @@ most ``block / sample_rate`` on top of the alignment wait.
 
 from __future__ import annotations
 
+import math
 from collections import deque
 from dataclasses import dataclass, replace
 
@@ -25,9 +26,11 @@ from vibtx_ros.signal.convolver import StreamingConvolver
 from vibtx_ros.signal.impulse import impulse_response
 from vibtx_ros.signal.iso2631 import ExposureMeter
 
-__all__ = ['PredictorParams', 'SeatPredictor', 'load_predictor_model', 'predict_series']
+__all__ = ['PredictorParams', 'SeatPredictor', 'load_predictor_model', 'predict_series',
+           'replay']
 
-CHUNK_BLOCKS = 4
+_EMPTY = (np.zeros(0), np.zeros(0))
+
 
 
 @dataclass(frozen=True)
@@ -121,8 +124,12 @@ class SeatPredictor:
         self.convolver = StreamingConvolver(self.ir.h, p.block)
         self.meter = ExposureMeter(p.sample_rate, kind='Wk', k=1.0, exposure_s=p.exposure_s)
         self._pending: deque[float] = deque()
-        self._resets_seen = 0
-        self._events: list[str] = []
+        self._latest = -math.inf  # newest input stamp, s
+        self._due = -np.inf      # stamp at which the next poll is worth making, s
+        self.resets = 0
+        self._jump_back = self.params.max_latency_s
+        self._jump_ahead = self.params.max_gap_s
+        self._events: deque[str] = deque(maxlen=256)  # bounded: read by events()
         self.published = 0
         self.last_reset = ''
 
@@ -148,6 +155,11 @@ class SeatPredictor:
         return {'n_taps': int(self.ir.n_taps), 'length_s': float(self.ir.duration_s),
                 'error_bound': float(np.max(self.ir.error_bound))}
 
+    @property
+    def latest_stamp(self) -> float:
+        """Newest input stamp seen, s (``-inf`` before the first)."""
+        return self._latest
+
     def channel_index(self, name: str) -> int:
         """Column of channel ``name``."""
         return self._index[name]
@@ -162,6 +174,8 @@ class SeatPredictor:
             Any of ``max_latency_s``, ``max_gap_s``, ``on_silent``, ``exposure_s``.
         """
         self.params = replace(self.params, **changes)
+        self._jump_back = self.params.max_latency_s
+        self._jump_ahead = self.params.max_gap_s
         a = self.aligner
         a.max_latency_s = self.params.max_latency_s
         a.max_gap_s = self.params.max_gap_s
@@ -170,12 +184,59 @@ class SeatPredictor:
 
     # -- data path ---------------------------------------------------------------------
     def push(self, k: int, stamp_s: float, value: float) -> None:
-        """Add one sample of channel ``k`` stamped ``stamp_s`` (s)."""
+        """Add one sample of channel ``k`` stamped ``stamp_s`` (s); see also :meth:`feed`."""
         self.aligner.push(k, stamp_s, value)
+        if stamp_s > self._latest:
+            self._latest = stamp_s
+
+    def feed(self, k: int, stamp_s: float, value: float) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Add one sample and return the predictions it completes.
+
+        Polls the aligner only when the newest stamp reaches the grid row that
+        completes the next convolution block, so the work per sample stays small
+        and the schedule depends on the data alone: the node (per message) and
+        :func:`replay` (per recorded message) make the same calls and publish
+        the same values bit for bit.
+
+        Parameters
+        ----------
+        k : int
+            Channel index.
+        stamp_s : float
+            Sample stamp, s.
+        value : float
+            Sample value (channel unit).
+
+        Returns
+        -------
+        t, y : numpy.ndarray
+            Prediction stamps (s) and values (m/s^2), often empty.
+        """
+        latest = self._latest
+        if latest != -math.inf and (stamp_s < latest - self._jump_back
+                                    or stamp_s > latest + self._jump_ahead):
+            # This sample will reset the stream (jump back, long gap): predict what
+            # the old stream already holds first, so none of it is lost.
+            t0, y0 = self.poll(latest)
+            self.aligner.push(k, stamp_s, value)
+            self._latest = stamp_s  # the new stream's clock (a jump back restarts it)
+            t1, y1 = self.poll(stamp_s)
+            return np.concatenate([t0, t1]), np.concatenate([y0, y1])
+        self.aligner.push(k, stamp_s, value)
+        if stamp_s > latest:
+            self._latest = latest = stamp_s
+        if latest >= self._due:
+            return self.poll(latest)
+        return _EMPTY
 
     def push_many(self, k: int, stamps_s, values) -> None:
         """Add samples of channel ``k`` (arrays of stamps, s, and values)."""
         self.aligner.push_many(k, stamps_s, values)
+        st = np.asarray(stamps_s, dtype=float)
+        st = st[np.isfinite(st)]
+        if st.size and st.max() > self._latest:
+            self._latest = float(st.max())
 
     def poll(self, now_s: float) -> tuple[np.ndarray, np.ndarray]:
         """
@@ -194,40 +255,56 @@ class SeatPredictor:
             Predicted seat acceleration, m/s^2.
         """
         t, X = self.aligner.pop_ready(now_s)
-        resets = self.aligner.stats.resets
-        if resets != self._resets_seen:
-            # The history before a reset belongs to another stream: start from rest.
-            self._resets_seen = resets
-            self.convolver.reset()
-            self._pending.clear()
         for ev in self.aligner.events():
             self._events.append(str(ev))
             if ev.kind == 'reset':
+                # The history before a reset belongs to another stream: start from rest.
                 self.last_reset = ev.reason
+                self.resets += 1
+                self.convolver.reset()
+                self._pending.clear()
         if len(t) == 0:
-            return t, np.zeros(0)
+            self._schedule()
+            return _EMPTY
         self._pending.extend(t.tolist())
         y = self._convolve(X)
+        self._schedule()
         n = len(y)
+        if n == 0:
+            return _EMPTY
         stamps = np.array([self._pending.popleft() for _ in range(n)])
-        if n:
-            self.meter.update(y)
-            self.published += n
+        self.meter.update(y)
+        self.published += n
         return stamps, y
 
+    def _schedule(self) -> None:
+        # Next poll when the newest stamp reaches the row that completes the block.
+        nxt = self.aligner.next_stamp_s
+        if nxt is None:
+            self._due = -np.inf  # not started: poll on every sample until it is
+        else:
+            rows = self.convolver.block - self.convolver.pending - 1
+            self._due = nxt + rows / self.params.sample_rate
+
     def _convolve(self, X: np.ndarray) -> np.ndarray:
-        # At most CHUNK_BLOCKS blocks per call keeps every block on the convolver's
-        # per-block path, so the output does not depend on how rows arrive: the node
-        # and the offline replay agree bit for bit.
-        step = CHUNK_BLOCKS * self.convolver.block
-        if len(X) <= step:
-            return self.convolver.process(X)
-        return np.concatenate([self.convolver.process(X[i:i + step])
-                               for i in range(0, len(X), step)])
+        # Feed at most one block per call: every block then takes the convolver's
+        # single-block path, so the output does not depend on how rows arrive and
+        # the node and the offline replay agree bit for bit (batched transforms
+        # round differently, by ~1e-12).
+        conv = self.convolver
+        b = conv.block
+        first = b - conv.pending
+        if len(X) <= first:
+            return conv.process(X)
+        cuts = range(first, len(X), b)
+        pieces = [conv.process(X[:first])]
+        pieces += [conv.process(X[i:i + b]) for i in cuts]
+        return np.concatenate(pieces)
 
     def events(self) -> list[str]:
         """Return and clear the stream events (resets, silent inputs ...)."""
-        out, self._events = self._events, []
+        out = list(self._events)
+        self._events.clear()
         return out
 
     # -- health ------------------------------------------------------------------------
@@ -295,10 +372,15 @@ def predict_series(model: CoupledModel, t: np.ndarray, X: np.ndarray,
     return np.concatenate([y, tail])[:n]
 
 
-def replay(model: CoupledModel, streams: dict, params: PredictorParams | None = None,
-           window_s: float = 1.0) -> tuple[np.ndarray, np.ndarray, SeatPredictor]:
+def replay(model: CoupledModel, streams: dict, params: PredictorParams | None = None
+           ) -> tuple[np.ndarray, np.ndarray, SeatPredictor]:
     """
-    Replay recorded inputs through a :class:`SeatPredictor`, as the node would see them.
+    Replay recorded inputs through a :class:`SeatPredictor` exactly as the node sees them.
+
+    Every message is fed in receive order (ties: topic order, then message
+    order), each of its channels with :meth:`SeatPredictor.feed`, which is what
+    the node's subscription callbacks do, so the result is bit for bit what the
+    node publishes for the same message sequence.
 
     Parameters
     ----------
@@ -309,51 +391,44 @@ def replay(model: CoupledModel, streams: dict, params: PredictorParams | None = 
         every input topic of the model (e.g. from :func:`vibtx_ros.bagio.read_fields`).
     params : PredictorParams, optional
         Settings.
-    window_s : float
-        Messages are pushed in windows of this much receive time, in receive
-        order between topics (the order a subscriber hears them).
 
     Returns
     -------
     t : numpy.ndarray
         Stamps of the predictions, s.
     y : numpy.ndarray
-        Predicted seat acceleration, m/s^2 (exactly what the node publishes for
-        the same messages: rows are emitted when every input has passed them).
+        Predicted seat acceleration, m/s^2.
     predictor : SeatPredictor
         The predictor, for its counters.
     """
+    from vibtx_ros.errors import BagError
+
     pred = SeatPredictor(model, params)
-    cols = []
-    for inp in model.inputs:
+    per_topic = []
+    for j, inp in enumerate(model.inputs):
         if inp.topic not in streams:
-            from vibtx_ros.errors import BagError
             raise BagError(f'input {inp.name!r}: topic {inp.topic!r} is not in the bag '
                            f'(topics: {sorted(streams)})')
         stamps, values, fields, recv = streams[inp.topic]
-        for ch in inp.channels:
-            cols.append((pred.channel_index(ch.name), np.asarray(stamps, float),
-                         np.asarray(values, float)[:, list(fields).index(ch.field)],
-                         np.asarray(recv, float)))
-    starts = [c[3][0] for c in cols if len(c[3])]
-    ends = [c[3][-1] for c in cols if len(c[3])]
+        values = np.asarray(values, dtype=float)
+        cols = [list(fields).index(ch.field) for ch in inp.channels]
+        ks = [pred.channel_index(ch.name) for ch in inp.channels]
+        per_topic.append((np.asarray(recv, float), np.asarray(stamps, float),
+                          values[:, cols], ks, j))
+    recv = np.concatenate([p[0] for p in per_topic])
+    topic = np.concatenate([np.full(len(p[0]), p[4]) for p in per_topic])
+    row = np.concatenate([np.arange(len(p[0])) for p in per_topic])
+    order = np.lexsort((row, topic, recv))
     ts, ys = [], []
-    if starts:
-        edges = np.arange(min(starts), max(ends) + window_s, window_s)
-        pos = [0] * len(cols)
-        latest = -np.inf
-        for edge in edges[1:]:
-            for j, (k, s, v, r) in enumerate(cols):
-                stop = int(np.searchsorted(r, edge, side='left'))
-                if stop > pos[j]:
-                    pred.push_many(k, s[pos[j]:stop], v[pos[j]:stop])
-                    finite = s[pos[j]:stop][np.isfinite(s[pos[j]:stop])]
-                    if finite.size:
-                        latest = max(latest, float(finite.max()))
-                    pos[j] = stop
-            t, y = pred.poll(latest)
-            ts.append(t)
-            ys.append(y)
+    feed = pred.feed
+    for j, i in zip(topic[order].tolist(), row[order].tolist(), strict=True):
+        _, stamps, vals, ks, _ = per_topic[j]
+        st = float(stamps[i])
+        for c, k in enumerate(ks):
+            t, y = feed(k, st, float(vals[i, c]))
+            if len(t):
+                ts.append(t)
+                ys.append(y)
     t = np.concatenate(ts) if ts else np.zeros(0)
     y = np.concatenate(ys) if ys else np.zeros(0)
     return t, y, pred

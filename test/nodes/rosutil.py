@@ -45,12 +45,12 @@ class Probe:
         return self.pubs[key]
 
     def spin(self, seconds=0.0):
+        """Handle callbacks for ``seconds`` (at least one pass), as fast as they come."""
         end = time.monotonic() + seconds
         while True:
-            self.executor.spin_once(timeout_sec=0.0)
+            self.executor.spin_once(timeout_sec=0.0005)
             if time.monotonic() >= end:
                 break
-            time.sleep(0.001)
 
     def spin_until(self, pred, timeout):
         end = time.monotonic() + timeout

@@ -10,6 +10,7 @@ import time
 
 import numpy as np
 import pytest
+from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
 from std_msgs.msg import String
@@ -110,13 +111,13 @@ def test_bad_inputs_counted_and_never_published(procs, probe):
     order = np.arange(len(t))
     order[400], order[401] = order[401], order[400]  # one swapped pair (within latency)
     series['front_wheel/accel'] = (Imu, tf[order], vf[order])
-    probe.stream(series, rate_msgs_per_s=3000)
+    probe.stream(series, rate_msgs_per_s=1000)
     assert probe.spin_until(lambda: len(probe.seat) > 0.8 * len(t), 30), procs.stop(p)
     values = np.array([v for _, v in probe.seat])
     assert np.all(np.isfinite(values))
     # a backwards jump (bag loop): stamps restart 50 s earlier
     t2 = 50.0 + np.arange(int(3 * fs)) / fs
-    probe.stream(_sine_inputs(t2), rate_msgs_per_s=3000)
+    probe.stream(_sine_inputs(t2), rate_msgs_per_s=1000)
     probe.spin(1.0)
 
     def front_counts():
@@ -134,7 +135,7 @@ def test_bad_inputs_counted_and_never_published(procs, probe):
 
 def test_silent_input_and_wrong_type_are_diagnosed(procs, probe):
     p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
-    assert probe.wait_matched(TOPICS), procs.stop(p)
+    assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
     wrong = probe.node.create_publisher(String, 'rear_wheel/accel', 10)  # wrong type
     fs = 200.0
     t = 10.0 + np.arange(int(2 * fs)) / fs
@@ -144,7 +145,8 @@ def test_silent_input_and_wrong_type_are_diagnosed(procs, probe):
 
     def rear_error():
         st = probe.diag_status('input rear_wheel')
-        return st is not None and st.level == 2 and 'rear_wheel/accel' in st.message
+        return (st is not None and st.level == DiagnosticStatus.ERROR
+                and 'rear_wheel/accel' in st.message)
     assert probe.spin_until(rear_error, 10), probe.diag_status('input rear_wheel')
     st = probe.diag_status('input rear_wheel')
     assert 'std_msgs/msg/String' in st.message

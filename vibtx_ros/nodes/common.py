@@ -26,8 +26,11 @@ __all__ = [
     'message_class', 'spin_node', 'stamp_to_s', 's_to_stamp',
 ]
 
-SENSOR_QOS = qos_profile_sensor_data
-"""Inputs: best effort, keep last 5 (REP 2003 sensor data)."""
+SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
+                        reliability=qos_profile_sensor_data.reliability,
+                        durability=qos_profile_sensor_data.durability)
+"""Inputs: sensor-data QoS (best effort, volatile), but a 256-deep queue so a burst or a
+slow callback does not drop samples (memory stays bounded: 256 messages per input)."""
 
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
                           reliability=ReliabilityPolicy.RELIABLE)
@@ -182,10 +185,10 @@ def spin_node(factory: Callable[[], Node], args=None, *, events_executor: bool =
         executor.add_node(node)
         done = getattr(node, 'done', None)  # an rclpy Future the node completes to exit
         try:
-            if done is None:
-                executor.spin()
-            else:
-                executor.spin_until_future_complete(done)
+            # spin_once in a loop rather than spin(): the EventsExecutor's spin() does not
+            # return on SIGINT/SIGTERM here, while the context does shut down.
+            while node.context.ok() and not (done is not None and done.done()):
+                executor.spin_once(timeout_sec=0.1)
         finally:
             executor.shutdown()
         code = int(getattr(node, 'exit_code', None) or 0)

@@ -25,7 +25,7 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.errors import VibtxError
 from vibtx_ros.nodes.common import (RELIABLE_QOS, SENSOR_QOS, describe, field_getter,
-                                    message_class, s_to_stamp, spin_node, stamp_to_s)
+                                    message_class, s_to_stamp, spin_node)
 from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
 
 __all__ = ['SeatPredictorNode', 'main']
@@ -58,8 +58,7 @@ class SeatPredictorNode(Node):
                                                   RELIABLE_QOS)
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.frame_id = p['frame_id']
-        self._latest_stamp = None
-        self._latest_wall = 0.0
+        self._last_wall = time.monotonic()
         self._wrong_types: dict[str, str] = {}
         self.subs = []
         for inp in self.predictor.inputs:
@@ -152,25 +151,26 @@ class SeatPredictorNode(Node):
 
     # -- data path ----------------------------------------------------------------------
     def _make_callback(self, ks, getters):
-        predictor = self.predictor
+        feed = self.predictor.feed
+        publish = self._publish
 
         def callback(msg):
-            t = stamp_to_s(msg.header.stamp)
+            st = msg.header.stamp
+            t = st.sec + 1e-9 * st.nanosec
             for k, get in zip(ks, getters, strict=True):
-                predictor.push(k, t, get(msg))
-            if self._latest_stamp is None or t > self._latest_stamp:
-                self._latest_stamp = t
-                self._latest_wall = time.monotonic()
-            self._publish(predictor.poll(self._now()))
+                publish(feed(k, t, get(msg)))
+            self._last_wall = time.monotonic()
         return callback
 
     def _now(self) -> float:
-        if self._latest_stamp is None:
-            return -np.inf
-        return self._latest_stamp + (time.monotonic() - self._latest_wall)
+        """Stamp-clock time: the newest input stamp plus the wall time since it arrived."""
+        latest = self.predictor.latest_stamp
+        return latest + (time.monotonic() - self._last_wall) if latest > -np.inf else -np.inf
 
     def _tick(self):
-        self._publish(self.predictor.poll(self._now()))
+        # While messages flow, feed() polls; this only catches inputs that all went quiet.
+        if time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s:
+            self._publish(self.predictor.poll(self._now()))
         for event in self.predictor.events():
             self.get_logger().warning(event)
 
