@@ -70,6 +70,10 @@ def test_rear_wheel_sees_the_front_track_delayed(tractor):
     np.testing.assert_array_equal(values[:, 0], rear)
     np.testing.assert_allclose(np.diff(stamps), 1 / rate, rtol=1e-9)
     assert frame == 'rear_wheel_link' and 'seat/accel' in res['topics']
+    # the front axle is at x = 0 at the first stamp, whatever the warm-up
+    longer = simulate_scenario(tractor, speed=speed, duration=4.0, rate=rate, warmup=3.0)
+    np.testing.assert_allclose(longer['inputs']['front_wheel'], front, rtol=0,
+                               atol=1e-9 * np.abs(front).max())
 
 
 def test_seed_noise_and_gravity(tractor):

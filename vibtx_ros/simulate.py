@@ -803,6 +803,18 @@ def _config_hash(model: CoupledModel) -> str:
     return hashlib.sha256(text.encode()).hexdigest()
 
 
+def _model_hash(model: CoupledModel) -> str:
+    """Return the SHA-256 of the model's DoF names and M, C, K (changes with the code too)."""
+    import hashlib  # noqa: PLC0415
+
+    from vibtx_ros.dynamics.system import as_dense  # noqa: PLC0415
+
+    h = hashlib.sha256('\n'.join(model.system.dofs).encode())
+    for key in ('M', 'C', 'K'):
+        h.update(np.ascontiguousarray(as_dense(getattr(model.system, key))).tobytes())
+    return h.hexdigest()
+
+
 def wheel_offsets(model: CoupledModel) -> dict[str, float]:
     """
     Distance of each ground channel's contact point behind the front axle, m.
@@ -936,8 +948,10 @@ def simulate_scenario(model_full: CoupledModel, *, profile_class: str = 'C',
         ``'topics'`` topic -> ``(msg_type, stamps, values, fields, frame_id)``
         for :func:`vibtx_ros.bagio.write_topics`; ``'model'`` the model
         simulated; ``'profile'`` the track; ``'params'`` the scenario settings
-        (``'track_origin_time'``: when the front axle was at x = 0 m;
-        ``'config_sha256'``: hash of the merged config simulated).
+        (``'track_origin_time'``: when the front axle was at x = 0 m, the first
+        stamp, so the recorded track does not depend on the warm-up;
+        ``'config_sha256'``: hash of the merged config simulated;
+        ``'model_sha256'``: hash of its DoFs and matrices).
 
     Raises
     ------
@@ -968,8 +982,8 @@ def simulate_scenario(model_full: CoupledModel, *, profile_class: str = 'C',
     profile = SineProfile.iso8608(profile_class, seed=np.random.default_rng(streams[0]))
 
     def motion(offset):
-        def f(tau):  # the front axle is at x = 0 m at the first warm-up sample
-            d = point_inputs(profile, speed, tau - t_all[0], {'p': offset})['p']
+        def f(tau):  # the front axle is at x = 0 m at the first recorded stamp
+            d = point_inputs(profile, speed, tau - start_time, {'p': offset})['p']
             return d['z'], d['zdot'], d['zddot']
         return f
 
@@ -1031,8 +1045,8 @@ def simulate_scenario(model_full: CoupledModel, *, profile_class: str = 'C',
               'perturb': dict(perturb or {}), 'offsets': offs, 'start_time': start_time,
               'warmup': warmup, 'substeps': substeps, 'gravity': gravity,
               'reduced': bool((model.meta or {}).get('reduced', False)),
-              'method': res['method'], 'track_origin_time': float(t_all[0]),
-              'config_sha256': _config_hash(model)}
+              'method': res['method'], 'track_origin_time': float(start_time),
+              'config_sha256': _config_hash(model), 'model_sha256': _model_hash(model)}
     return {'t': t, 'inputs': measured, 'ground': ground, 'seat': seat,
             'seat_true': seat_true, 'topics': topics, 'model': model, 'profile': profile,
             'params': params}
