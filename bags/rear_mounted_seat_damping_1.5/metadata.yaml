@@ -8,10 +8,11 @@ rosbag2_bagfile_information:
     vibtx.simulate: '{"config": "rear_mounted", "config_sha256": "4d19af21969bf7b1a3eb057f9bebaad268d5774e0ec9c505da61975c6904d52a",
       "duration": 20.0, "gravity": 0.0, "hitch_band": [0.5, 30.0], "hitch_force_rms":
       500.0, "hitch_torque_rms": 0.0, "input_noise_rms": 0.0, "method": "modal", "model":
-      "rear_mounted", "noise_rms": 0.02, "offsets": {"front_wheel": 0.0, "rear_wheel":
-      2.84}, "perturb": {"seat_damping": 1.5}, "profile_class": "C", "rate": 500.0,
-      "reduced": false, "seed": 2, "speed": 2.0, "start_time": 0.0, "substeps": 4,
-      "track_origin_time": -16.03, "warmup": 16.02862464453284}'
+      "rear_mounted", "model_sha256": "1ce817b6ef6dbe7ba1169c38746b42a6bcfff55facffe90ff0da418d8234cc9c",
+      "noise_rms": 0.02, "offsets": {"front_wheel": 0.0, "rear_wheel": 2.84}, "perturb":
+      {"seat_damping": 1.5}, "profile_class": "C", "rate": 500.0, "reduced": false,
+      "seed": 2, "speed": 2.0, "start_time": 0.0, "substeps": 4, "track_origin_time":
+      0.0, "warmup": 16.02862464453284}'
   duration:
     nanoseconds: 19998000000
   files:

@@ -7,10 +7,10 @@ rosbag2_bagfile_information:
     vibtx.simulate: '{"config": "tractor", "config_sha256": "01ea4939563b209cead53ff820674b28bc0bcf4ca37762bf071da8f78d75d8e8",
       "duration": 20.0, "gravity": 0.0, "hitch_band": [0.5, 30.0], "hitch_force_rms":
       0.0, "hitch_torque_rms": 0.0, "input_noise_rms": 0.0, "method": "dense", "model":
-      "tractor", "noise_rms": 0.02, "offsets": {"front_wheel": 0.0, "rear_wheel":
-      2.84}, "perturb": {}, "profile_class": "C", "rate": 500.0, "reduced": false,
-      "seed": 1, "speed": 2.0, "start_time": 0.0, "substeps": 4, "track_origin_time":
-      -8.558, "warmup": 8.556039454213051}'
+      "tractor", "model_sha256": "4ba76dd1825a138dc0de9ec83d8b52c18bc9e459e92f7cb595c87d56e5a4d569",
+      "noise_rms": 0.02, "offsets": {"front_wheel": 0.0, "rear_wheel": 2.84}, "perturb":
+      {}, "profile_class": "C", "rate": 500.0, "reduced": false, "seed": 1, "speed":
+      2.0, "start_time": 0.0, "substeps": 4, "track_origin_time": 0.0, "warmup": 8.556039454213051}'
   duration:
     nanoseconds: 19998000000
   files:

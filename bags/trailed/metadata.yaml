@@ -7,10 +7,11 @@ rosbag2_bagfile_information:
     vibtx.simulate: '{"config": "trailed", "config_sha256": "bb03eec634d7781505aa809563263cc81759d461b195ec7fefda06df47083b42",
       "duration": 20.0, "gravity": 0.0, "hitch_band": [0.5, 30.0], "hitch_force_rms":
       0.0, "hitch_torque_rms": 0.0, "input_noise_rms": 0.0, "method": "modal", "model":
-      "trailed", "noise_rms": 0.02, "offsets": {"front_wheel": 0.0, "rear_wheel":
-      2.84, "trailer_wheel": 7.29}, "perturb": {}, "profile_class": "C", "rate": 500.0,
-      "reduced": false, "seed": 3, "speed": 2.0, "start_time": 0.0, "substeps": 4,
-      "track_origin_time": -42.952, "warmup": 42.951526231055006}'
+      "trailed", "model_sha256": "b5db47ef88b439a590a0e73086c558824e887df0cd135fca18f4aacca92ac399",
+      "noise_rms": 0.02, "offsets": {"front_wheel": 0.0, "rear_wheel": 2.84, "trailer_wheel":
+      7.29}, "perturb": {}, "profile_class": "C", "rate": 500.0, "reduced": false,
+      "seed": 3, "speed": 2.0, "start_time": 0.0, "substeps": 4, "track_origin_time":
+      0.0, "warmup": 16.11024119758019}'
   duration:
     nanoseconds: 19998000000
   files:
