@@ -39,9 +39,10 @@ data read before the failure (``partial``, ``n_messages``). Truncated MCAP
 files and SQLite databases are scanned record by record to recover every
 complete message before the break.
 
-Times are float64 seconds: header stamps as ``sec + nanosec * 1e-9``,
-receive (bag log) times as ``ns * 1e-9``. Topic names may be given with or
-without the leading ``/``; bags always store absolute names.
+Times are float64 seconds ``sec + nanosec * 1e-9``, for the header stamps and
+for the receive (bag log) times alike, so equal instants compare equal. Topic
+names may be given with or without the leading ``/``; bags always store
+absolute names.
 """
 
 from __future__ import annotations
@@ -473,6 +474,12 @@ def _decode_fast(raws: list, cols: np.ndarray, n_doubles: int):
     return ok, stamps, values.astype(np.float64, copy=False)
 
 
+def _ns_to_s(ns: np.ndarray) -> np.ndarray:
+    """Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps."""
+    sec, nsec = np.divmod(ns, 1_000_000_000)
+    return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
+
+
 def _getter(name: str):
     parts = _parse_field(name)
 
@@ -527,7 +534,7 @@ class _Topic:
         if not self.fast:
             ok, stamps, values = self._decode_slow(raws)
         self.n_bad += int(len(raws) - ok.sum())
-        self.chunks.append((stamps, times[ok] * 1e-9, values))
+        self.chunks.append((stamps, _ns_to_s(times[ok]), values))
 
     def _decode_slow(self, raws):
         ok = np.zeros(len(raws), dtype=bool)
