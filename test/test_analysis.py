@@ -161,7 +161,8 @@ def test_mimo_h1_with_independent_inputs(tmp_path):
     res = analyze_bag(bag, two_input_model())
     assert res.mimo is not None and res.mimo['trusted']
     assert not any('MIMO' in w for w in res.warnings)
-    assert max(b['cond'] for b in res.mimo['bands']) < 10
+    assert max(b['cond_normalized'] for b in res.mimo['bands']) < 3
+    assert max(b['input_coherence']['front_wheel~rear_wheel'] for b in res.mimo['bands']) < 0.3
     for ch, tf in zip(res.channels, (tf_f, tf_r), strict=True):
         assert ch.estimator == 'mimo_h1'
         T = _tf(tf, res.f)
@@ -194,10 +195,14 @@ def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
                                                     'seat/accel': imu(t, y)})
     res = analyze_bag(bag, two_input_model())
     assert not res.mimo['trusted']
-    assert any('MIMO H1 untrustworthy' in w for w in res.warnings)
+    assert any('MIMO H1 of front_wheel untrustworthy' in w for w in res.warnings)
+    assert any('MIMO H1 of rear_wheel untrustworthy' in w for w in res.warnings)
     bands = res.mimo['bands']
     assert sum(not b['trusted'] for b in bands) >= len(bands) - 1
-    assert min(b['input_coherence_max'] for b in bands if not b['trusted']) > 0.8
+    for b in bands:
+        if not b['trusted']:
+            assert min(c['input_coherence'] for c in b['channels'].values()) > 0.8
+            assert b['input_coherence']['front_wheel~rear_wheel'] > 0.8
     # The model is right: the fallback comparison (SISO H1 of measured vs predicted
     # seat) flags nothing, and the seat spectra agree.
     for ch in res.channels:

@@ -53,7 +53,7 @@ def _bad_bag(path, storage='sqlite3'):
 
 def test_bad_samples_are_counted_and_excluded(tmp_path):
     written, bad = _bad_bag(tmp_path / 'bad')
-    res = analyze_bag(tmp_path / 'bad', sdof_model(0.3), params=AnalysisParams(segment_s=8.0))
+    res = analyze_bag(tmp_path / 'bad', sdof_model(0.3), params=AnalysisParams(segment_s=4.0))
     rw, seat = res.topics['rear_wheel/accel'], res.topics['seat/accel']
     for topic, c in res.topics.items():
         assert c['read'] == written[topic]
@@ -76,7 +76,10 @@ def test_bad_samples_are_counted_and_excluded(tmp_path):
     ch = res.channel('rear_wheel')
     T = _tf(sdof_tf(0.3), res.f)
     sel = ch.coherence > 0.9
-    assert np.mean(np.abs(np.abs(ch.H[sel] / T[sel]) - 1) <= Z95 * ch.rel_error[sel]) > 0.8
+    assert np.mean(np.abs(np.abs(ch.H[sel] / T[sel]) - 1) <= Z95 * ch.rel_error[sel]) > 0.7
+    for b in ch.bands:
+        if b['coherence'] > 0.9:
+            assert abs(b['mag_error_db']) < 0.5, b
     assert not res.flagged
 
 

@@ -51,7 +51,8 @@ from vibtx_ros.signal.alignment import align
 from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
 
 __all__ = ['AnalysisParams', 'AnalysisResult', 'ChannelResult', 'PartialAnalysisError',
-           'analyze_bag', 'analyze_bags', 'analyze_streams', 'default_predictor', 'find_bags']
+           'analyze_bag', 'analyze_bags', 'analyze_streams', 'default_predictor', 'find_bags',
+           'model_modes']
 
 Predictor = Callable[[CoupledModel, np.ndarray, np.ndarray, float], np.ndarray]
 
@@ -67,6 +68,11 @@ class AnalysisParams:
     ----------
     segment_s : float
         Welch segment length, s (frequency resolution ``1 / segment_s`` Hz).
+    min_averages : int
+        Fewest Welch averages accepted: a record too short for them at ``segment_s``
+        gets the segment halved (with a warning) down to ``min_segment_s``.
+    min_segment_s : float
+        Shortest segment the halving may reach, s.
     overlap : float
         Segment overlap fraction, 0.5-0.67 for a Hann window.
     window : str
@@ -86,10 +92,12 @@ class AnalysisParams:
     coherence_min : float
         ... and its mean coherence exceeds ``coherence_min``.
     cond_max : float
-        MIMO: ``cond(Gxx)`` above which a band is untrustworthy.
+        MIMO: condition number of the coherence-normalized ``Gxx`` above which a band
+        is reported ill-conditioned.
     input_coherence_max : float
-        MIMO: input-input ordinary coherence above which a band is untrustworthy (it
-        inflates the variance of each FRF by ``1 / (1 - coherence)``).
+        MIMO: multiple coherence of an input with the other inputs above which its
+        estimate is untrustworthy in a band (it inflates the variance of that FRF by
+        ``1 / (1 - coherence)``); for two inputs, their ordinary coherence.
     confidence : float
         Two-sided confidence of the random-error bounds (normal approximation).
     prediction : str
@@ -108,6 +116,8 @@ class AnalysisParams:
     """
 
     segment_s: float = 16.0
+    min_averages: int = 8
+    min_segment_s: float = 2.0
     overlap: float = 0.5
     window: str = 'hann'
     detrend: str = 'linear'
@@ -129,6 +139,8 @@ class AnalysisParams:
     def __post_init__(self):
         checks = [
             ('segment_s', self.segment_s > 0), ('overlap', 0 <= self.overlap < 1),
+            ('min_averages', self.min_averages >= 1),
+            ('min_segment_s', 0 < self.min_segment_s),
             ('max_gap_s', self.max_gap_s >= 0),
             ('band_lo_hz', 0 < self.band_lo_hz < self.band_hi_hz),
             ('error_db', self.error_db > 0), ('coherence_min', 0 <= self.coherence_min < 1),
@@ -180,11 +192,16 @@ class ChannelResult:
     H_pred : numpy.ndarray
         Same estimator applied to the predicted seat signal.
     bands : list of dict
-        Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence, mag_error_db,
-        phase_error_deg, frac, bound_db, trusted, flagged``.
+        Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence`` (mean), ``mag_error_db``
+        (energy ratio), ``phase_error_deg``, ``frac``, ``bound_db`` (95 % random-error
+        bound of a bin), ``basis`` (``'model'``, or ``'predicted'`` where MIMO is not
+        trusted), ``trusted``, ``resolution_limited`` and ``flagged``: coherence above
+        ``coherence_min``, ``|mag_error_db|`` above both ``error_db`` and ``bound_db``,
+        and not resolution limited.
     peak : dict
-        ``{'measured': {...}, 'model': {...}}`` with ``f_hz, zeta, magnitude`` of the
-        highest peak in the comparison range, and ``'comparison'``: ``basis``
+        ``{'measured': {...}, 'model': {...}}`` with ``f_hz, zeta, magnitude``: the
+        highest model peak in the comparison range and the highest measured peak
+        within half an octave of it (coherent bins only), and ``'comparison'``: ``basis``
         (``'model'``: the estimate against the model FRF; ``'predicted'``: SISO H1 of
         the measured against that of the predicted seat, when MIMO is untrustworthy),
         ``height_error_db`` (measured over model peak height), ``f_error_hz``,
@@ -254,8 +271,11 @@ class AnalysisResult:
     channels : list of ChannelResult
         One per model input channel.
     mimo : dict or None
-        Several inputs: ``multiple_coherence, cond, input_coherence`` spectra (arrays)
-        and ``bands`` (per 1/3-octave band ``cond, input_coherence, trusted``).
+        Several live inputs: spectra ``multiple_coherence, cond, cond_normalized,
+        input_coherence`` (pairs) and ``input_coherence_rest`` (each input with all the
+        others), ``channels`` (their names), ``bands`` (per 1/3-octave band: ``cond``,
+        ``cond_normalized``, ``multiple_coherence``, pairwise ``input_coherence``, per
+        channel ``input_coherence``/``rel_error``/``trusted``), ``trusted`` (all).
     seat : dict
         Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
         ``H_pm, coherence_pm`` (predicted -> measured), ``bands``.
@@ -668,6 +688,45 @@ def _check_overlap(bag: str, inputs: list, seat, rec):
 # --------------------------------------------------------------------------- analysis
 
 
+def _n_segments(ok: np.ndarray, nperseg: int, overlap: float) -> int:
+    """Welch segments of ``nperseg`` rows lying entirely in valid rows."""
+    step = max(1, nperseg - int(math.floor(overlap * nperseg + 0.5)))
+    starts = np.arange(0, ok.size - nperseg + 1, step)
+    bad = np.concatenate([[0], np.cumsum(~ok)])
+    return int((bad[starts + nperseg] == bad[starts]).sum())
+
+
+def _segment_length(res: AnalysisResult, ok: np.ndarray, fs: float,
+                    params: AnalysisParams) -> int:
+    """
+    Return ``segment_s`` in rows, shortened (with a warning) to get ``min_averages``.
+
+    Halves the length down to ``min_segment_s`` while fewer than ``min_averages``
+    complete valid segments fit; raises when not even two fit.
+    """
+    n = int(round(params.segment_s * fs))
+    n_min = max(8, int(round(params.min_segment_s * fs)))
+    k = _n_segments(ok, n, params.overlap) if ok.size >= n else 0
+    n0, k0 = n, k
+    while k < params.min_averages and n // 2 >= n_min:
+        n //= 2
+        k = _n_segments(ok, n, params.overlap)
+    if k < 2:
+        raise BagError(f'{res.bag}: only {ok.sum() / fs:.1f} s of valid, settled data where '
+                       f'all topics overlap: fewer than 2 Welch segments of '
+                       f'{n / fs:g} s (segment_s={params.segment_s:g} s, min_segment_s='
+                       f'{params.min_segment_s:g} s)')
+    if n != n0:
+        res.warnings.append(f'Welch segment shortened from {n0 / fs:g} s ({k0} averages) to '
+                            f'{n / fs:g} s ({k} averages, resolution {fs / n:.3g} Hz) to get '
+                            f'min_averages={params.min_averages} from '
+                            f'{ok.sum() / fs:.1f} s of valid data')
+    elif k < params.min_averages:
+        res.warnings.append(f'only {k} Welch averages of {n / fs:g} s: coherence and random '
+                            'errors are coarse')
+    return n
+
+
 def _analyze(res: AnalysisResult, streams: dict, model: CoupledModel,
              params: AnalysisParams, predict: Predictor) -> None:
     """Fill ``res`` from the cleaned streams (raises VibtxError when impossible)."""
@@ -722,10 +781,7 @@ def _analyze(res: AnalysisResult, streams: dict, model: CoupledModel,
     if valid.sum() < n:
         res.warnings.append(f'{n - int(valid.sum())} grid rows ({(n - valid.sum()) / fs:.2f} s) '
                             f'are invalid (gaps longer than max_gap_s={params.max_gap_s:g} s)')
-    nperseg = int(round(params.segment_s * fs))
-    if ok.sum() < nperseg:
-        raise BagError(f'{bag}: only {ok.sum() / fs:.1f} s of valid, settled data where all '
-                       f'topics overlap; a Welch segment needs segment_s={params.segment_s:g} s')
+    nperseg = _segment_length(res, ok, fs, params)
     S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),
                          np.where(ok, y_meas, 0.0), np.where(ok, y_pred, 0.0)])
     _frequency_domain(res, S, ok, fs, nperseg, model, params)
@@ -788,6 +844,134 @@ def _band_table(f, lo, hi, H, R, coh, rel_err, z: float) -> list[dict]:
     return rows
 
 
+def model_modes(model: CoupledModel) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Natural frequencies and damping ratios of the model's free system.
+
+    Parameters
+    ----------
+    model : CoupledModel
+        The model (grounded DoFs held fixed).
+
+    Returns
+    -------
+    f_hz, zeta : numpy.ndarray
+        Sorted by frequency; underdamped modes only.
+    """
+    import scipy.linalg as sla  # noqa: PLC0415
+
+    p = model.partition()
+    M, C, K = p['Mff'], p['Cff'], p['Kff']
+    n = M.shape[0]
+    A = np.block([[np.zeros((n, n)), np.eye(n)], [-K, -C]])
+    B = np.block([[np.eye(n), np.zeros((n, n))], [np.zeros((n, n)), M]])
+    lam = sla.eigvals(A, B)
+    lam = lam[np.isfinite(lam) & (lam.imag > 0)]
+    fn = np.abs(lam) / (2 * np.pi)
+    order = np.argsort(fn)
+    return fn[order], (-lam.real / np.abs(lam))[order]
+
+
+def _resolution_limited(res: AnalysisResult, model: CoupledModel, df: float, lo, hi
+                        ) -> np.ndarray:
+    r"""
+    Mark the bands holding a model mode narrower than the Welch resolution can follow.
+
+    Bendat & Piersol: the resolution bias of ``|H|`` at a peak is about
+    :math:`-(B_e / B_r)^2 / 6` with :math:`B_e = 1.5\,df` (Hann) and the half-power
+    bandwidth :math:`B_r = 2 \zeta f_n`; above 10 % (``B_e / B_r > 0.77``) a band is
+    resolution limited: reported, never flagged.
+    """
+    try:
+        fn, zeta = model_modes(model)
+    except (np.linalg.LinAlgError, ValueError):
+        return np.zeros(len(lo), bool)
+    ratio = 1.5 * df / (2 * zeta * fn)
+    bad = (ratio > 0.77) & (fn >= lo[0]) & (fn < hi[-1])
+    out = np.array([bool(np.any(bad & (fn >= a) & (fn < b))) for a, b in zip(lo, hi,
+                                                                               strict=True)])
+    if bad.any():
+        modes = ', '.join(f'{a:.3g} Hz (zeta {z:.3f})' for a, z in zip(fn[bad], zeta[bad],
+                                                                       strict=True))
+        res.warnings.append(f'resolution {df:.3g} Hz is too coarse for the model modes at '
+                            f'{modes}: bias of |H| over 10 % at their peaks; those bands are '
+                            'not flagged (use longer segments)')
+    return out
+
+
+def _mimo(res: AnalysisResult, f, G, live: list[int], im: int, ip: int, n_d: float, lo, hi,
+          centres, chans, params: AnalysisParams) -> dict:
+    r"""
+    MIMO H1 of the live input channels, with its per-band, per-channel trust.
+
+    An input's estimate is trusted in a band when its multiple coherence with the other
+    inputs, :math:`\gamma^2_{i:rest} = 1 - 1/[C^{-1}]_{ii}` of the coherence-normalized
+    input matrix :math:`C = D^{-1/2} G_{xx} D^{-1/2}`, stays below
+    ``input_coherence_max``: it inflates the variance of :math:`H_i` by
+    :math:`1/(1 - \gamma^2_{i:rest})` (5x at 0.8) and, near 1, the Bendat & Piersol
+    bound stops holding. For two inputs it is their ordinary coherence. Noise alone
+    (low multiple coherence with the output) is not a reason: the coherence test of the
+    flags handles it. ``cond(Gxx)`` is reported as is (it mixes units: N and m/s^2) and
+    normalized (``cond(C)``, scale-free), the latter checked against ``cond_max``.
+    """
+    mm = est.mimo_h1(G, live, im, n_d=n_d)
+    mp = est.mimo_h1(G, live, ip)
+    Gxx = G[:, live][:, :, live]
+    d = np.sqrt(np.real(np.diagonal(Gxx, axis1=1, axis2=2)))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        C = Gxx / (d[:, :, None] * d[:, None, :])
+        vif = np.real(np.diagonal(np.linalg.pinv(C, hermitian=True), axis1=1, axis2=2))
+        coh_rest = np.clip(1.0 - 1.0 / vif, 0.0, 1.0)
+    cond_n = np.linalg.cond(C)
+    names = [chans[i].name for i in live]
+    q = len(live)
+    iu = np.triu_indices(q, 1)
+    bands = []
+    for b in range(lo.size):
+        inb = (f >= lo[b]) & (f < hi[b])
+        row = {'fc': float(centres[b]), 'n_bins': int(inb.sum())}
+        if not inb.any():
+            row.update(cond=math.nan, cond_normalized=math.nan, multiple_coherence=math.nan,
+                       input_coherence={}, channels={n: {'input_coherence': math.nan,
+                                                         'rel_error': math.nan,
+                                                         'trusted': True} for n in names},
+                       trusted=True, ill_conditioned=False)
+            bands.append(row)
+            continue
+        chs = {}
+        for k, n in enumerate(names):
+            c = float(np.mean(coh_rest[inb, k]))
+            chs[n] = {'input_coherence': c, 'rel_error': float(np.median(mm.random_error[inb,
+                                                                                          k])),
+                      'trusted': bool(c <= params.input_coherence_max)}
+        cn = float(np.median(cond_n[inb]))
+        row.update(
+            cond=float(np.median(mm.cond[inb])), cond_normalized=cn,
+            multiple_coherence=float(np.mean(mm.multiple_coherence[inb])),
+            input_coherence={f'{names[i]}~{names[j]}': float(np.mean(
+                mm.input_coherence[inb, i, j])) for i, j in zip(*iu, strict=True)},
+            channels=chs, ill_conditioned=bool(cn > params.cond_max),
+            trusted=all(v['trusted'] for v in chs.values()))
+        bands.append(row)
+    for n in names:
+        bad = [r['fc'] for r in bands if not r['channels'][n]['trusted']]
+        if bad:
+            res.warnings.append(
+                f'MIMO H1 of {n} untrustworthy in {len(bad)} of {len(bands)} bands '
+                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): its coherence with the other '
+                f'inputs exceeds {params.input_coherence_max:g} (front and rear wheels see '
+                'the same profile delayed by the wheelbase); there the measured SISO H1 is '
+                'compared with the SISO H1 of the predicted seat instead')
+    ill = [r['fc'] for r in bands if r['ill_conditioned']]
+    if ill:
+        res.warnings.append(f'G_xx ill-conditioned (normalized cond > {params.cond_max:g}) in '
+                            f'{len(ill)} bands ({", ".join(f"{x:.3g}" for x in ill)} Hz)')
+    return {'multiple_coherence': mm.multiple_coherence, 'cond': mm.cond,
+            'cond_normalized': cond_n, 'input_coherence': mm.input_coherence,
+            'input_coherence_rest': coh_rest, 'channels': names, 'bands': bands,
+            'trusted': all(r['trusted'] for r in bands), '_m': mm, '_p': mp}
+
+
 def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: float,
                       nperseg: int, model: CoupledModel, params: AnalysisParams) -> None:
     """Cross spectra, SISO/MIMO FRFs, errors, bands, peaks; seat PSD comparison."""
@@ -812,101 +996,88 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
     band = (float(lo[0]), float(hi[-1]))
     H_model = model.frf_to_output(f)
     gyy = G[:, im, im].real
-    mimo = None
-    if q > 1:
-        mm = est.mimo_h1(G, list(range(q)), im, n_d=n_d)
-        mp = est.mimo_h1(G, list(range(q)), ip)
-        coh_in = mm.input_coherence
-        iu = np.triu_indices(q, 1)
-        pair_max = coh_in[:, iu[0], iu[1]].max(axis=1)
-        # The MIMO estimate is trusted in a band when G_xx is well conditioned and the
-        # inputs are not strongly coherent: input coherence c inflates the variance of
-        # each H_i by 1 / (1 - c) (5x at 0.8) and, near 1, the Bendat & Piersol bound
-        # itself stops holding. Noise alone (low multiple coherence) is not a reason:
-        # the coherence test of the flags handles it.
-        mb = []
-        for b in range(lo.size):
-            inb = (f >= lo[b]) & (f < hi[b])
-            if not inb.any():
-                mb.append({'fc': float(centres[b]), 'cond': math.nan,
-                           'input_coherence_max': math.nan, 'input_coherence': {},
-                           'multiple_coherence': math.nan, 'rel_error': math.nan,
-                           'reasons': ['no bins'], 'trusted': False})
-                continue
-            cond = float(np.median(mm.cond[inb]))
-            cmax = float(np.mean(pair_max[inb]))
-            eps = float(np.max(np.median(mm.random_error[inb], axis=0)))
-            pairs = {f'{model.channels[i].name}~{model.channels[j].name}':
-                     float(np.mean(coh_in[inb, i, j])) for i, j in zip(*iu, strict=True)}
-            reasons = []
-            if not cond <= params.cond_max:
-                reasons.append(f'cond(Gxx) {cond:.3g} > {params.cond_max:g}')
-            if not cmax <= params.input_coherence_max:
-                reasons.append(f'input coherence {cmax:.3f} > {params.input_coherence_max:g}')
-            mb.append({'fc': float(centres[b]), 'cond': cond, 'input_coherence_max': cmax,
-                       'input_coherence': pairs,
-                       'multiple_coherence': float(np.mean(mm.multiple_coherence[inb])),
-                       'rel_error': eps, 'reasons': reasons, 'trusted': not reasons})
-        bad = [r['fc'] for r in mb if not r['trusted']]
-        if bad:
-            why = sorted({r.rsplit(' ', 3)[0] for row in mb for r in row['reasons']})
-            res.warnings.append(
-                f'MIMO H1 untrustworthy in {len(bad)} of {len(mb)} bands '
-                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): {" and ".join(why)} above '
-                f'the limits (cond {params.cond_max:g}, input coherence '
-                f'{params.input_coherence_max:g}); front and rear wheels see the same '
-                'profile delayed by the wheelbase, so their inputs are strongly coherent. '
-                'There the measured SISO H1 is compared with the SISO H1 of the predicted '
-                'seat instead')
-        mimo = {'multiple_coherence': mm.multiple_coherence, 'cond': mm.cond,
-                'input_coherence': coh_in, 'bands': mb, 'trusted': not bad}
+    chans = model.channels
+    limited = _resolution_limited(res, model, fs / nperseg, lo, hi)
+    # Channels without signal (constant over the compared rows) cannot be estimated and
+    # would make G_xx singular: they are left out of every estimate.
+    live = [i for i in range(q) if np.std(S[ok, i]) > 1e-12 * (1 + abs(np.mean(S[ok, i])))]
+    dead = [chans[i].name for i in range(q) if i not in live]
+    if dead:
+        res.warnings.append(f'input channel(s) {dead} carry no signal (constant) in the '
+                            'compared rows; left out of the FRF estimates')
+    mimo = _mimo(res, f, G, live, im, ip, n_d, lo, hi, centres, chans, params) \
+        if len(live) > 1 else None
     res.mimo = mimo
     res.channels = []
-    for i, ch in enumerate(model.channels):
+    nan = np.full(f.size, np.nan)
+    for i, ch in enumerate(chans):
+        if i not in live:
+            empty = [dict(fc=float(np.sqrt(lo[b] * hi[b])), lo=float(lo[b]), hi=float(hi[b]),
+                          n_bins=0, coherence=math.nan, mag_error_db=math.nan,
+                          phase_error_deg=math.nan, frac=math.nan, bound_db=math.nan,
+                          basis='none', trusted=False, flagged=False)
+                     for b in range(lo.size)]
+            none = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
+            res.channels.append(ChannelResult(
+                name=ch.name, input=ch.input, quantity=ch.quantity, unit=_unit(ch.quantity),
+                estimator='none', H=nan + 0j, H1=nan + 0j, H2=nan + 0j, coherence=nan,
+                coherence_used=nan, rel_error=nan, H_model=H_model[:, i], H_pred=nan + 0j,
+                bands=empty, peak={'measured': none, 'model': none, 'comparison': {
+                    'basis': 'none', 'height_error_db': math.nan, 'f_error_hz': math.nan,
+                    'zeta_ratio': math.nan}}))
+            continue
         H1, H2, coh = est.siso(G[:, i, i], gyy, G[:, i, im])
-        H1p, _, _ = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
+        H1p, _, coh_p = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
         if mimo is None:
             H, coh_used, estimator, Hp = H1, coh, 'siso_h1', H1p
             rel = est.random_error_magnitude(coh, n_d)
         else:
-            H, coh_used, estimator, Hp = mm.H[:, i], mm.partial_coherence[:, i], 'mimo_h1', \
-                mp.H[:, i]
-            rel = mm.random_error[:, i]
+            k = live.index(i)
+            H, coh_used, estimator, Hp = (mimo['_m'].H[:, k], mimo['_m'].partial_coherence[:, k],
+                                          'mimo_h1', mimo['_p'].H[:, k])
+            rel = mimo['_m'].random_error[:, k]
         cr = ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
                            unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
                            coherence=coh, coherence_used=coh_used, rel_error=rel,
                            H_model=H_model[:, i], H_pred=Hp)
         vs_model = _band_table(f, lo, hi, H, H_model[:, i], coh_used, rel, z)
-        rel_siso = est.random_error_magnitude(coh, n_d)
-        vs_pred = _band_table(f, lo, hi, H1, H1p, coh, rel_siso, z)
+        vs_pred = _band_table(f, lo, hi, H1, H1p, coh, est.random_error_magnitude(coh, n_d), z)
         trusted_bands = 0
         for b, (row, alt) in enumerate(zip(vs_model, vs_pred, strict=True)):
-            trusted = True if mimo is None else mimo['bands'][b]['trusted']
+            trusted = True if mimo is None else mimo['bands'][b]['channels'][ch.name]['trusted']
             trusted_bands += trusted
             use = row if trusted else alt
             row = dict(use, basis='model' if trusted else 'predicted', trusted=trusted,
                        siso_vs_predicted={k: alt[k] for k in ('mag_error_db',
                                                               'phase_error_deg', 'frac',
                                                               'coherence')})
+            row['resolution_limited'] = bool(limited[b])
             row['flagged'] = bool(row['n_bins'] > 0 and row['coherence'] > params.coherence_min
-                                  and abs(row['mag_error_db']) > params.error_db)
+                                  and abs(row['mag_error_db']) > params.error_db
+                                  and abs(row['mag_error_db']) > row['bound_db']
+                                  and not limited[b])
             cr.bands.append(row)
         basis_model = trusted_bands * 2 >= len(cr.bands)
         if basis_model:
             Hm, Hr, cu, cr_ok = H, H_model[:, i], coh_used, None
         else:
-            _, _, coh_p = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
             Hm, Hr, cu, cr_ok = H1, H1p, coh, coh_p > params.coherence_min
         sel = in_range & (cu > params.coherence_min)
         cr.frac = float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan
-        pm = _peak(f, Hm, band, cu > params.coherence_min)
+        # The dominant model (or predicted) peak, and the measured one within half an
+        # octave of it, among the coherent bins.
         pr = _peak(f, Hr, band, cr_ok)
+        near = band if not math.isfinite(pr['f_hz']) else (
+            max(band[0], pr['f_hz'] / math.sqrt(2)), min(band[1], pr['f_hz'] * math.sqrt(2)))
+        pm = _peak(f, Hm, near, cu > params.coherence_min)
         cr.peak = {'measured': pm, 'model': pr, 'comparison': {
             'basis': 'model' if basis_model else 'predicted',
             'height_error_db': float(20 * np.log10(pm['magnitude'] / pr['magnitude'])),
             'f_error_hz': float(pm['f_hz'] - pr['f_hz']),
             'zeta_ratio': float(pm['zeta'] / pr['zeta'])}}
         res.channels.append(cr)
+    if mimo is not None:
+        del mimo['_m'], mimo['_p']
     # Seat level: predicted -> measured, and the two PSDs.
     Hpm, _, coh_pm = est.siso(G[:, ip, ip], gyy, G[:, ip, im])
     psd_m, psd_p = gyy, G[:, ip, ip].real
@@ -924,8 +1095,10 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
             'coherence': float(np.mean(coh_pm[inb])) if inb.any() else math.nan,
             'phase_error_deg': float(np.degrees(np.angle(cross))) if inb.any() else math.nan,
         })
+        rows[-1]['resolution_limited'] = bool(limited[b])
         rows[-1]['flagged'] = bool(rows[-1]['coherence'] > params.coherence_min
-                                   and abs(rows[-1]['level_error_db']) > params.error_db)
+                                   and abs(rows[-1]['level_error_db']) > params.error_db
+                                   and not limited[b])
     res.seat = {'psd_measured': psd_m, 'psd_predicted': psd_p, 'H_pm': Hpm,
                 'coherence_pm': coh_pm, 'bands': rows,
                 'flagged_bands_hz': [r['fc'] for r in rows if r['flagged']]}

@@ -70,10 +70,20 @@ def _z(confidence: float) -> float:
 # --------------------------------------------------------------------------- CSV
 
 
+def _bounds(mag: np.ndarray, eps: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Random-error band of ``|H|``: ``|H| / (1 + z eps)`` to ``|H| (1 + z eps)``.
+
+    Log-symmetric, so it stays positive; to first order in ``eps`` it is the
+    Bendat & Piersol interval ``|H| (1 +- z eps)``.
+    """
+    g = 1 + z * np.nan_to_num(eps, nan=np.inf, posinf=np.inf)
+    return mag / g, mag * g
+
+
 def _write_frf_csv(path: Path, f: np.ndarray, ch: ChannelResult, z: float) -> None:
     mag = np.abs(ch.H)
-    lo = mag * np.clip(1 - z * ch.rel_error, 0, None)
-    hi = mag * (1 + z * ch.rel_error)
+    lo, hi = _bounds(mag, ch.rel_error, z)
     cols = {
         'f_hz': f,
         'H_re': ch.H.real, 'H_im': ch.H.imag, 'H_mag': mag,
@@ -87,7 +97,8 @@ def _write_frf_csv(path: Path, f: np.ndarray, ch: ChannelResult, z: float) -> No
     }
     with path.open('w', newline='') as fh:
         fh.write(f'# channel {ch.name} ({ch.quantity}) -> seat acceleration; FRF unit '
-                 f'{ch.unit}; estimator {ch.estimator}; bounds at z={z:.3f}\n')
+                 f'{ch.unit}; estimator {ch.estimator}; bounds |H| (1 + z eps)^(+-1), '
+                 f'z={z:.3f}\n')
         w = csv.writer(fh)
         w.writerow(cols)
         for row in zip(*cols.values(), strict=True):
@@ -149,6 +160,44 @@ def _freq_axis(ax, res: AnalysisResult) -> None:
     ax.grid(True, which='both', alpha=0.3)
 
 
+def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None) -> None:
+    """
+    Band errors as bars: red when flagged, pale when the coherence is too low to judge.
+
+    The axis is limited to the errors that can be judged (at least twice the flag
+    threshold); bars beyond it are clipped and marked with a triangle.
+    """
+    fc = np.array([b['fc'] for b in bands])
+    err = np.array([np.nan if b.get(key) is None else b[key] for b in bands], dtype=float)
+    coh = np.array([np.nan if b.get('coherence') is None else b['coherence'] for b in bands],
+                   dtype=float)
+    judged = np.isfinite(err) & (coh > p.coherence_min)
+    lim = max(2 * p.error_db, 1.25 * float(np.max(np.abs(err[judged]))) if judged.any()
+              else 0.0)
+    shown = np.clip(np.nan_to_num(err), -lim, lim)
+    colors = [COLORS['flag'] if b.get('flagged') else
+              (COLORS['untrusted'] if b.get('trusted') is False else COLORS['measured'])
+              for b in bands]
+    alpha = np.where(judged, 0.85, 0.25)
+    widths = np.array([b['hi'] - b['lo'] for b in bands]) * 0.8
+    for x, y, w, c, a in zip(fc, shown, widths, colors, alpha, strict=True):
+        ax.bar(x, y, width=w, color=c, alpha=a)
+    if bound_key:
+        bound = np.array([np.nan if b.get(bound_key) is None else b[bound_key]
+                          for b in bands], dtype=float)
+        ok = judged & np.isfinite(bound)
+        ax.errorbar(fc[ok], shown[ok], yerr=bound[ok], fmt='none', ecolor='k', lw=0.7,
+                    capsize=2)
+    out = np.abs(np.nan_to_num(err)) > lim
+    if out.any():
+        ax.plot(fc[out], np.sign(err[out]) * lim * 0.93, marker='^', ls='none', ms=4,
+                color='k', alpha=0.5)
+    for sgn in (-1, 1):
+        ax.axhline(sgn * p.error_db, color=COLORS['flag'], lw=0.8, ls=':')
+    ax.axhline(0, color='k', lw=0.6)
+    ax.set_ylim(-lim, lim)
+
+
 def _plot_frf(path: Path, res: AnalysisResult, ch: ChannelResult, z: float) -> None:
     f = res.f
     p = res.params
@@ -158,16 +207,21 @@ def _plot_frf(path: Path, res: AnalysisResult, ch: ChannelResult, z: float) -> N
     what = 'transmissibility' if ch.quantity == 'ground_acceleration' else 'inertance'
     unit = '-' if ch.unit == '1' else ch.unit
     mag = np.abs(ch.H)
-    lo = mag * np.clip(1 - z * ch.rel_error, 1e-12, None)
-    hi = mag * (1 + z * ch.rel_error)
+    lo, hi = _bounds(mag, ch.rel_error, z)
     good = ch.coherence_used > p.coherence_min
-    axm.fill_between(f, lo, hi, color=COLORS['band'], alpha=0.2, lw=0,
+    axm.fill_between(f, np.where(good, lo, np.nan), np.where(good, hi, np.nan),
+                     color=COLORS['band'], alpha=0.2, lw=0,
                      label=f'random error, {100 * p.confidence:.0f} %')
     axm.plot(f, np.where(good, mag, np.nan), color=COLORS['measured'], lw=1.6,
              label=f'measured {ch.estimator.replace("_", " ").upper()}')
-    axm.plot(f, np.where(good, np.nan, mag), color=COLORS['measured'], lw=0.8, alpha=0.35,
+    axm.plot(f, mag, color=COLORS['measured'], lw=0.8, alpha=0.35,
              label=f'measured, coherence < {p.coherence_min:g}')
     axm.plot(f, np.abs(ch.H_model), color=COLORS['model'], lw=1.6, ls='--', label='model')
+    # Scale to the model and the coherent part of the estimate (not to the noise).
+    shown = np.concatenate([np.abs(ch.H_model), mag[good]])
+    shown = shown[np.isfinite(shown) & (shown > 0)]
+    if shown.size:
+        axm.set_ylim(shown.min() / 3, shown.max() * 3)
     for key, style in (('measured', 'o'), ('model', 's')):
         pk = ch.peak.get(key, {})
         if pk and math.isfinite(pk.get('f_hz', math.nan)):
@@ -181,7 +235,10 @@ def _plot_frf(path: Path, res: AnalysisResult, ch: ChannelResult, z: float) -> N
                   f'{res.model}, {res.spectral["n_avg"]} averages, '
                   f'df = {res.spectral["df"]:.3g} Hz', fontsize=10)
     axm.legend(fontsize=7, loc='best', ncols=2)
-    axp.plot(f, np.degrees(np.angle(ch.H)), color=COLORS['measured'], lw=1.2, label='measured')
+    ph = np.degrees(np.angle(ch.H))
+    axp.plot(f, ph, color=COLORS['measured'], lw=0.6, alpha=0.35)
+    axp.plot(f, np.where(good, ph, np.nan), color=COLORS['measured'], lw=1.2,
+             label='measured')
     axp.plot(f, np.degrees(np.angle(ch.H_model)), color=COLORS['model'], lw=1.2, ls='--',
              label='model')
     _shade_bands(axp, ch.bands, label=False)
@@ -199,19 +256,7 @@ def _plot_frf(path: Path, res: AnalysisResult, ch: ChannelResult, z: float) -> N
     axc.set_ylim(0, 1.05)
     axc.set_ylabel('coherence (-)')
     axc.legend(fontsize=7, loc='lower left', ncols=4)
-    fc = np.array([b['fc'] for b in ch.bands])
-    err = np.array([b['mag_error_db'] for b in ch.bands], dtype=float)
-    bound = np.array([b['bound_db'] for b in ch.bands], dtype=float)
-    colors = [COLORS['flag'] if b['flagged'] else
-              (COLORS['untrusted'] if not b.get('trusted', True) else COLORS['measured'])
-              for b in ch.bands]
-    widths = np.array([b['hi'] - b['lo'] for b in ch.bands]) * 0.8
-    axe.bar(fc, np.nan_to_num(err), width=widths, color=colors, alpha=0.8)
-    axe.errorbar(fc, np.nan_to_num(err), yerr=np.nan_to_num(bound, posinf=0.0), fmt='none',
-                 ecolor='k', lw=0.7, capsize=2)
-    for s in (-1, 1):
-        axe.axhline(s * p.error_db, color=COLORS['flag'], lw=0.8, ls=':')
-    axe.axhline(0, color='k', lw=0.6)
+    _error_bars(axe, ch.bands, p, 'mag_error_db', bound_key='bound_db')
     axe.set_ylabel('band error (dB)')
     axe.set_xlabel('frequency (Hz)')
     for ax in (axm, axp, axc, axe):
@@ -236,14 +281,7 @@ def _plot_psd(path: Path, res: AnalysisResult) -> None:
                  f'{t.get("rms_predicted", math.nan):.3g} m/s², correlation '
                  f'{t.get("correlation", math.nan):.3f}', fontsize=10)
     ax.legend(fontsize=8)
-    fc = np.array([b['fc'] for b in s['bands']])
-    err = np.array([b['level_error_db'] for b in s['bands']], dtype=float)
-    colors = [COLORS['flag'] if b['flagged'] else COLORS['measured'] for b in s['bands']]
-    widths = np.array([b['hi'] - b['lo'] for b in s['bands']]) * 0.8
-    axe.bar(fc, np.nan_to_num(err), width=widths, color=colors, alpha=0.8)
-    for sgn in (-1, 1):
-        axe.axhline(sgn * p.error_db, color=COLORS['flag'], lw=0.8, ls=':')
-    axe.axhline(0, color='k', lw=0.6)
+    _error_bars(axe, s['bands'], p, 'level_error_db')
     axe.set_ylabel('measured / predicted\n1/3-octave level (dB)')
     axe.set_xlabel('frequency (Hz)')
     for a in (ax, axe):
