@@ -1434,7 +1434,14 @@ def analyze_bags(paths: Sequence[str | Path], model: CoupledModel, *,
     import multiprocessing  # noqa: PLC0415
     from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
 
-    ctx = multiprocessing.get_context('spawn')
+    # forkserver with the analysis preloaded: workers start without re-importing numpy,
+    # scipy, rosbags and matplotlib, and without forking this (maybe threaded) process.
+    if 'forkserver' in multiprocessing.get_all_start_methods():
+        ctx = multiprocessing.get_context('forkserver')
+        ctx.set_forkserver_preload(['vibtx_ros.analysis', 'vibtx_ros.report',
+                                    'vibtx_ros.predictor', 'matplotlib.figure'])
+    else:  # pragma: no cover - Windows
+        ctx = multiprocessing.get_context('spawn')
     with ProcessPoolExecutor(max_workers=n, mp_context=ctx) as pool:
         futures = [pool.submit(_safe, *task) for task in tasks]
         return [f.result() for f in futures]

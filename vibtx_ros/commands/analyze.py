@@ -1,0 +1,164 @@
+"""
+``vibtx analyze BAG [BAG...] --config CONFIG --report DIR``: measured vs predicted seat vibration.
+
+One bag: its report folder is ``DIR`` (``report.json``, ``frf_<channel>.csv``,
+``seat_psd.csv`` and PNGs, see :mod:`vibtx_ros.report`). Several bags (or a folder
+of bags): one folder per bag under ``DIR`` plus the fleet summary ``fleet.json`` and
+``fleet.csv``; the bags are analysed in parallel on local processes (``--workers``)
+or, with ``--scheduler ADDRESS``, as one task per bag on a dask.distributed cluster
+(optional dependency ``dask[distributed]``; the workers must read the bags at the
+same paths). Exit code 0 when every bag was analysed completely, 2 otherwise.
+"""
+
+from __future__ import annotations
+
+import json
+import math
+import sys
+from pathlib import Path
+
+__all__ = ['register', 'run']
+
+
+def register(sub) -> None:
+    """Add the ``analyze`` parser."""
+    p = sub.add_parser('analyze', help='measured vs predicted seat vibration of bags',
+                       description=__doc__.split('\n\n')[1])
+    p.add_argument('bag', nargs='+', help='bags (folders or .mcap/.db3 files) or folders '
+                   'of bags')
+    p.add_argument('--config', default='rear_mounted.yaml', help='model config')
+    p.add_argument('--report', required=True, help='report folder')
+    p.add_argument('--json', action='store_true',
+                   help='print the report (one bag) or fleet summary as JSON')
+    p.add_argument('--workers', type=int, default=None,
+                   help='local worker processes (default: all cores)')
+    p.add_argument('--scheduler', default=None,
+                   help='dask.distributed scheduler address, e.g. tcp://host:8786')
+    p.add_argument('--segment', type=float, default=16.0, help='Welch segment length, s')
+    p.add_argument('--overlap', type=float, default=0.5, help='Welch overlap fraction')
+    p.add_argument('--fs', type=float, default=None,
+                   help='analysis grid, Hz (default: the seat topic rate)')
+    p.add_argument('--max-gap', type=float, default=0.05,
+                   help='longest gap bridged by interpolation, s')
+    p.add_argument('--error-db', type=float, default=1.5,
+                   help='band magnitude error that flags a band, dB')
+    p.add_argument('--coherence-min', type=float, default=0.9,
+                   help='coherence above which a band can be flagged')
+    p.add_argument('--prediction', choices=('auto', 'recorded', 'offline'), default='auto',
+                   help='recorded seat/accel_predicted (auto: when present) or offline')
+    p.add_argument('--exposure-time', type=float, default=8 * 3600.0,
+                   help='daily exposure for A(8) and VDV(8), s')
+    p.add_argument('--no-plots', action='store_true', help='skip the PNGs')
+    p.set_defaults(func=run)
+
+
+def _params(args):
+    from vibtx_ros.analysis import AnalysisParams  # noqa: PLC0415
+
+    return AnalysisParams(segment_s=args.segment, overlap=args.overlap, fs=args.fs,
+                          max_gap_s=args.max_gap, error_db=args.error_db,
+                          coherence_min=args.coherence_min, prediction=args.prediction,
+                          exposure_s=args.exposure_time)
+
+
+def _fmt(x, spec: str = '.3g') -> str:
+    return '-' if x is None or (isinstance(x, float) and not math.isfinite(x)) else \
+        format(x, spec)
+
+
+def _print_one(result, out: Path) -> None:
+    print(f'bag {result.bag}: {result.status}' + (f' ({result.error})' if result.error
+                                                  else ''))
+    for topic, c in result.topics.items():
+        dropped = {k: v for k, v in c.get('dropped', {}).items() if v}
+        print(f'  {topic:<24} read {c.get("read", 0):>7}  used {c.get("used", 0):>7}  '
+              f'dropped {dropped or 0}  gaps {c.get("gaps", 0)}/{c.get("long_gaps", 0)} long')
+    if result.time:
+        t = result.time
+        print(f'  prediction {result.prediction.get("source")}: seat r.m.s. measured '
+              f'{_fmt(t["rms_measured"])} predicted {_fmt(t["rms_predicted"])} m/s^2, error '
+              f'{_fmt(100 * t["rel_rms_error"], ".1f")} %, correlation '
+              f'{_fmt(t["correlation"], ".3f")}')
+        for who in ('measured', 'predicted'):
+            e = result.exposure.get(who, {})
+            print(f'  {who:<9} a_w {_fmt(e.get("a_w"))} m/s^2  MTVV {_fmt(e.get("mtvv"))}  '
+                  f'VDV {_fmt(e.get("vdv"))} m/s^1.75  A(8) {_fmt(e.get("a8"))}  '
+                  f'VDV(8) {_fmt(e.get("vdv8"))}')
+    for ch in result.channels:
+        c = ch.peak.get('comparison', {})
+        print(f'  {ch.name}: {ch.estimator}, FRAC {_fmt(ch.frac, ".3f")}, peak '
+              f'{_fmt(ch.peak["measured"]["f_hz"])} vs {_fmt(ch.peak["model"]["f_hz"])} Hz, '
+              f'height {_fmt(c.get("height_error_db"), "+.2f")} dB; flagged bands '
+              f'{[round(b["fc"], 2) for b in ch.flagged] or "none"} Hz')
+    for w in result.warnings:
+        print(f'  WARN: {w}')
+    print(f'report: {out}')
+
+
+def _print_fleet(rows, out: Path) -> None:
+    head = (f'{"bag":<28} {"status":<8} {"dur s":>7} {"rms meas":>9} {"rms pred":>9} '
+            f'{"err %":>6} {"corr":>6} {"a_w meas":>9} {"a_w pred":>9} {"flags":>5}')
+    print(head)
+    print('-' * len(head))
+    for r in rows:
+        rel = r['rel_rms_error']
+        print(f'{Path(r["bag"]).name[:28]:<28} {r["status"]:<8} {_fmt(r["duration_s"], ".1f"):>7} '
+              f'{_fmt(r["rms_measured"]):>9} {_fmt(r["rms_predicted"]):>9} '
+              f'{_fmt(None if rel is None else 100 * rel, ".1f"):>6} '
+              f'{_fmt(r["correlation"], ".3f"):>6} {_fmt(r["a_w_measured"]):>9} '
+              f'{_fmt(r["a_w_predicted"]):>9} {r["n_flagged"]:>5}')
+        if r['error']:
+            print(f'    {r["error"]}')
+    print(f'fleet summary: {out / "fleet.csv"}')
+
+
+def _folders(bags: list[Path], out: Path) -> list[Path]:
+    """One report folder per bag, named after it (made unique)."""
+    seen: dict[str, int] = {}
+    dirs = []
+    for b in bags:
+        name = b.stem if b.is_file() else b.name
+        k = seen.get(name, 0)
+        seen[name] = k + 1
+        dirs.append(out / (name if k == 0 else f'{name}-{k}'))
+    return dirs
+
+
+def run(args) -> int:
+    """Analyse the bags and write the report(s)."""
+    from vibtx_ros.analysis import (PartialAnalysisError, analyze_bag,  # noqa: PLC0415
+                                    analyze_bags, find_bags)
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.report import fleet_rows, write_fleet, write_report  # noqa: PLC0415
+
+    bags = find_bags(args.bag)
+    params = _params(args)
+    model = load_model(args.config)
+    out = Path(args.report)
+    plots = not args.no_plots
+    if len(bags) == 1 and args.scheduler is None:
+        try:
+            result = analyze_bag(bags[0], model, params=params)
+        except PartialAnalysisError as exc:
+            result = exc.result
+            print(f'vibtx analyze: error: {exc}', file=sys.stderr)
+        write_report(result, out, plots=plots)
+        if args.json:
+            print(json.dumps(json.loads((out / 'report.json').read_text()), indent=1))
+        else:
+            _print_one(result, out)
+        return 0 if result.status == 'ok' else 2
+    dirs = _folders(bags, out)
+    if args.scheduler is None:
+        results = analyze_bags(bags, model, params=params, workers=args.workers,
+                               report_dirs=dirs, plots=plots)
+    else:
+        results = analyze_bags(bags, model, params=params, scheduler=args.scheduler)
+        for r, d in zip(results, dirs, strict=True):
+            write_report(r, d, plots=plots)
+    write_fleet(results, out)
+    if args.json:
+        print((out / 'fleet.json').read_text())
+    else:
+        _print_fleet(fleet_rows(results), out)
+    return 0 if all(r.status == 'ok' for r in results) else 2
