@@ -1165,6 +1165,10 @@ def _time_domain(res: AnalysisResult, t: np.ndarray, ym: np.ndarray, yp: np.ndar
                  ok: np.ndarray, fs: float, params: AnalysisParams) -> None:
     """R.m.s. error, correlation and ISO 2631-1 exposure of measured vs predicted."""
     runs = [r for r in _runs(ok) if r[1] - r[0] >= int(fs)]
+    if not runs:
+        res.warnings.append('no valid stretch of 1 s or more: no time-domain comparison')
+        res.time = {'n': 0, 's': 0.0}
+        return
     m = np.concatenate([ym[a:b] - np.mean(ym[a:b]) for a, b in runs])
     p = np.concatenate([yp[a:b] - np.mean(yp[a:b]) for a, b in runs])
     e = p - m

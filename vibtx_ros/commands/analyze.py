@@ -2,12 +2,13 @@
 ``vibtx analyze BAG [BAG...] --config CONFIG --report DIR``: measured vs predicted seat vibration.
 
 One bag: its report folder is ``DIR`` (``report.json``, ``frf_<channel>.csv``,
-``seat_psd.csv`` and PNGs, see :mod:`vibtx_ros.report`). Several bags (or a folder
-of bags): one folder per bag under ``DIR`` plus the fleet summary ``fleet.json`` and
-``fleet.csv``; the bags are analysed in parallel on local processes (``--workers``)
-or, with ``--scheduler ADDRESS``, as one task per bag on a dask.distributed cluster
-(optional dependency ``dask[distributed]``; the workers must read the bags at the
-same paths). Exit code 0 when every bag was analysed completely, 2 otherwise.
+``seat_psd.csv`` and PNGs, see :mod:`vibtx_ros.report`). Several bags, or folders of
+bags: one folder per bag under ``DIR`` (named after the bag) plus the fleet summary
+``fleet.json`` and ``fleet.csv``; the bags are analysed in parallel on local
+processes (``--workers``) or, with ``--scheduler ADDRESS``, as one task per bag on a
+dask.distributed cluster (optional dependency ``dask[distributed]``; the workers must
+read the bags at the same paths). Exit code 0 when every bag was analysed completely,
+2 otherwise.
 """
 
 from __future__ import annotations
@@ -136,7 +137,8 @@ def run(args) -> int:
     model = load_model(args.config)
     out = Path(args.report)
     plots = not args.no_plots
-    if len(bags) == 1 and args.scheduler is None:
+    folders = any(find_bags([a]) != [Path(a)] for a in args.bag)
+    if len(bags) == 1 and args.scheduler is None and not folders:
         try:
             result = analyze_bag(bags[0], model, params=params)
         except PartialAnalysisError as exc:
