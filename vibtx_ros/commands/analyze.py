@@ -74,7 +74,7 @@ def _print_one(result, out: Path) -> None:
         dropped = {k: v for k, v in c.get('dropped', {}).items() if v}
         print(f'  {topic:<24} read {c.get("read", 0):>7}  used {c.get("used", 0):>7}  '
               f'dropped {dropped or 0}  gaps {c.get("gaps", 0)}/{c.get("long_gaps", 0)} long')
-    if result.time:
+    if 'rms_measured' in result.time:
         t = result.time
         print(f'  prediction {result.prediction.get("source")}: seat r.m.s. measured '
               f'{_fmt(t["rms_measured"])} predicted {_fmt(t["rms_predicted"])} m/s^2, error '
