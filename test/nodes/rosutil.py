@@ -11,7 +11,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
-from rclpy.qos import qos_profile_sensor_data
+from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 from conftest import executable, wait_for
@@ -21,16 +21,20 @@ from vibtx_ros.nodes.common import RELIABLE_QOS, s_to_stamp
 class Probe:
     """A node in the test process with publishers for the inputs and output listeners."""
 
-    def __init__(self, name='probe'):
+    def __init__(self, name='probe', reliable=False):
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
         self.node = rclpy.create_node(name, context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.pubs = {}
+        self.input_qos = (QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+                          if reliable else qos_profile_sensor_data)
         self.seat = []        # (stamp_s, value)
         self.diagnostics = []  # DiagnosticArray messages
-        self.node.create_subscription(Imu, 'seat/accel_predicted', self._on_seat, RELIABLE_QOS)
+        # A deep reader history: DDS keeps every prediction until Python takes it.
+        deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
+        self.node.create_subscription(Imu, 'seat/accel_predicted', self._on_seat, deep)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       self.diagnostics.append, RELIABLE_QOS)
 
@@ -41,7 +45,7 @@ class Probe:
     def publisher(self, topic, cls=Imu):
         key = (topic, cls)
         if key not in self.pubs:
-            self.pubs[key] = self.node.create_publisher(cls, topic, qos_profile_sensor_data)
+            self.pubs[key] = self.node.create_publisher(cls, topic, self.input_qos)
         return self.pubs[key]
 
     def spin(self, seconds=0.0):
@@ -96,7 +100,7 @@ class Probe:
             self.send(topic, t, v, cls)
             if i % 50 == 49:
                 lag = t0 + (i + 1) / rate_msgs_per_s - time.monotonic()
-                self.spin(max(lag, 0.0))
+                self.spin(max(lag, 0.003))  # always drain what the node sent back
 
     def diag_status(self, name_part):
         """Return the latest diagnostic status whose name contains ``name_part``."""

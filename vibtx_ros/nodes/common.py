@@ -22,7 +22,7 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from vibtx_ros.errors import VibtxError
 
 __all__ = [
-    'RELIABLE_QOS', 'SENSOR_QOS', 'LATCHED_QOS', 'describe', 'field_getter',
+    'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'LATCHED_QOS', 'describe', 'field_getter',
     'message_class', 'spin_node', 'stamp_to_s', 's_to_stamp',
 ]
 
@@ -32,9 +32,14 @@ SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
 """Inputs: sensor-data QoS (best effort, volatile), but a 256-deep queue so a burst or a
 slow callback does not drop samples (memory stays bounded: 256 messages per input)."""
 
-RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+RELIABLE_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
+                                reliability=ReliabilityPolicy.RELIABLE)
+"""Inputs when lossless delivery matters more than latency (``ros2 bag play``, tests)."""
+
+RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE)
-"""Results others record or test: reliable, so every subscriber hears them."""
+"""Results others record or test: reliable, with 2 s of history at 500 Hz so a briefly
+slow subscriber still hears every prediction."""
 
 LATCHED_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                          reliability=ReliabilityPolicy.RELIABLE,

@@ -24,8 +24,8 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.errors import VibtxError
-from vibtx_ros.nodes.common import (RELIABLE_QOS, SENSOR_QOS, describe, field_getter,
-                                    message_class, s_to_stamp, spin_node)
+from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS, describe,
+                                    field_getter, message_class, s_to_stamp, spin_node)
 from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
 
 __all__ = ['SeatPredictorNode', 'main']
@@ -61,12 +61,13 @@ class SeatPredictorNode(Node):
         self._last_wall = time.monotonic()
         self._wrong_types: dict[str, str] = {}
         self.subs = []
+        qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
         for inp in self.predictor.inputs:
             cls = message_class(inp.msg_type)
             ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
             getters = [field_getter(inp.msg_type, ch.field) for ch in inp.channels]
             self.subs.append(self.create_subscription(
-                cls, inp.topic, self._make_callback(ks, getters), SENSOR_QOS))
+                cls, inp.topic, self._make_callback(ks, getters), qos))
         self.create_timer(0.05, self._tick)
         self.create_timer(p['diagnostics_period'], self._diagnostics)
 
@@ -102,6 +103,10 @@ class SeatPredictorNode(Node):
             'diagnostics_period': (1.0, describe('Diagnostics period, s.', lo=0.05,
                                                  hi=60.0)),
             'frame_id': ('seat', describe('frame_id of the published messages.')),
+            'input_qos': ('sensor_data', describe(
+                "Input subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable' "
+                "(lossless from reliable publishers such as ros2 bag play).",
+                read_only=True)),
         }
         for name, (default, desc) in decl.items():
             self.declare_parameter(name, default, desc)
@@ -115,6 +120,9 @@ class SeatPredictorNode(Node):
     def _check(p: dict) -> str | None:
         if p['on_silent'] not in ON_SILENT:
             return f"parameter on_silent={p['on_silent']!r}: must be one of {ON_SILENT}"
+        if p.get('input_qos', 'sensor_data') not in ('sensor_data', 'reliable'):
+            return (f"parameter input_qos={p['input_qos']!r}: must be 'sensor_data' or "
+                    "'reliable'")
         if p['max_gap'] > p['max_latency']:
             return (f"parameter max_gap={p['max_gap']} s exceeds max_latency="
                     f"{p['max_latency']} s: a gap cannot be bridged before it is known")
