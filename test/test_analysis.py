@@ -106,10 +106,13 @@ def test_seat_damping_plus_50_percent_is_flagged_with_the_sdof_peak_ratio(tmp_pa
     assert seat_band['fc'] in [b['fc'] for b in res.flagged]
     # Lower measured peak, by the analytic SDOF ratio |T|max(0.45) / |T|max(0.3).
     expected = 20 * math.log10(sdof_peak(0.45)[1] / sdof_peak(0.3)[1])   # -2.20 dB
-    c = ch.peak['comparison']
-    assert c['height_error_db'] < 0
-    assert c['height_error_db'] == pytest.approx(expected, abs=0.3)
+    for c in (ch.peak['comparison'], ch.peak['vs_model']):
+        assert c['height_error_db'] < 0
+        assert c['height_error_db'] == pytest.approx(expected, abs=0.3)
     assert ch.peak['measured']['zeta'] > ch.peak['model']['zeta']
+    # With 16 s segments the estimator bias is negligible: both comparisons agree.
+    assert seat_band['vs_model']['mag_error_db'] == pytest.approx(seat_band['mag_error_db'],
+                                                                  abs=0.2)
     # More damping transmits more above sqrt(2) fn: those bands are flagged positive.
     hi = [b for b in ch.bands if b['fc'] > 5.0 and b['flagged']]
     assert hi and all(b['mag_error_db'] > 1.5 for b in hi)
@@ -206,7 +209,7 @@ def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
     # The model is right: the fallback comparison (SISO H1 of measured vs predicted
     # seat) flags nothing, and the seat spectra agree.
     for ch in res.channels:
-        assert all(b['basis'] == 'predicted' for b in ch.bands if not b['trusted'])
+        assert all(b['basis'] == 'predicted_siso' for b in ch.bands if not b['trusted'])
         assert not ch.flagged
     assert not res.seat['flagged_bands_hz']
     assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.1)

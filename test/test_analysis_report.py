@@ -56,7 +56,7 @@ def test_report_json_holds_every_number(damped):
     assert ch['name'] == 'rear_wheel' and len(ch['bands']) == 17
     assert {'mag_error_db', 'phase_error_deg', 'frac', 'coherence', 'bound_db',
             'flagged'} <= set(ch['bands'][0])
-    assert {'measured', 'model', 'comparison'} == set(ch['peak'])
+    assert {'measured', 'predicted', 'model', 'comparison', 'vs_model'} == set(ch['peak'])
     assert doc['flagged'] and all(b['channel'] == 'rear_wheel' for b in doc['flagged'])
     for who in ('measured', 'predicted'):
         assert {'a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8'} <= set(doc['exposure'][who])

@@ -193,21 +193,26 @@ class ChannelResult:
         Same estimator applied to the predicted seat signal.
     bands : list of dict
         Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence`` (mean), ``mag_error_db``
-        (energy ratio), ``phase_error_deg``, ``frac``, ``bound_db`` (95 % random-error
-        bound of a bin), ``basis`` (``'model'``, or ``'predicted'`` where MIMO is not
-        trusted), ``trusted``, ``resolution_limited`` and ``flagged``: coherence above
-        ``coherence_min``, ``|mag_error_db|`` above both ``error_db`` and ``bound_db``,
-        and not resolution limited.
+        (energy ratio), ``phase_error_deg`` and ``frac`` of the estimate from the
+        measured seat against the same estimator on the predicted seat (``basis``
+        ``'predicted'``; ``'predicted_siso'``: SISO H1 where the MIMO estimate is not
+        trusted), ``bound_db`` (95 % random-error bound of a bin), ``vs_model`` (the
+        estimate against the model FRF: ``mag_error_db, phase_error_deg, frac``),
+        ``trusted``, ``resolution_limited`` (a model mode narrower than the resolution:
+        ``vs_model`` is biased there) and ``flagged``: coherence above
+        ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
+        ``bound_db``.
     peak : dict
-        ``{'measured': {...}, 'model': {...}}`` with ``f_hz, zeta, magnitude``: the
-        highest model peak in the comparison range and the highest measured peak
-        within half an octave of it (coherent bins only), and ``'comparison'``: ``basis``
-        (``'model'``: the estimate against the model FRF; ``'predicted'``: SISO H1 of
-        the measured against that of the predicted seat, when MIMO is untrustworthy),
-        ``height_error_db`` (measured over model peak height), ``f_error_hz``,
-        ``zeta_ratio``.
+        ``'model'``: the highest peak of the model FRF in the comparison range;
+        ``'measured'`` and ``'predicted'``: the highest peak of the estimate from the
+        measured and from the predicted seat within half an octave of it (coherent bins
+        only); each with ``f_hz``, ``zeta`` (half-power) and ``magnitude``.
+        ``'comparison'``: measured against predicted (``height_error_db``,
+        ``f_error_hz``, ``zeta_ratio``, ``basis``); ``'vs_model'``: measured against the
+        model peak.
     frac : float
-        FRAC over the comparison range (bins with high coherence).
+        FRAC of the measured against the predicted estimate over the comparison range
+        (bins with coherence above ``coherence_min``).
     """
 
     name: str
@@ -880,7 +885,8 @@ def _resolution_limited(res: AnalysisResult, model: CoupledModel, df: float, lo,
     Bendat & Piersol: the resolution bias of ``|H|`` at a peak is about
     :math:`-(B_e / B_r)^2 / 6` with :math:`B_e = 1.5\,df` (Hann) and the half-power
     bandwidth :math:`B_r = 2 \zeta f_n`; above 10 % (``B_e / B_r > 0.77``) a band is
-    resolution limited: reported, never flagged.
+    resolution limited: the comparison with the model FRF is biased there (the flags,
+    estimate against estimate, are not).
     """
     try:
         fn, zeta = model_modes(model)
@@ -894,8 +900,9 @@ def _resolution_limited(res: AnalysisResult, model: CoupledModel, df: float, lo,
         modes = ', '.join(f'{a:.3g} Hz (zeta {z:.3f})' for a, z in zip(fn[bad], zeta[bad],
                                                                        strict=True))
         res.warnings.append(f'resolution {df:.3g} Hz is too coarse for the model modes at '
-                            f'{modes}: bias of |H| over 10 % at their peaks; those bands are '
-                            'not flagged (use longer segments)')
+                            f'{modes}: the estimates are biased by over 10 % at their peaks, '
+                            'so the comparison with the model FRF (vs_model) is too; the flags '
+                            'compare like with like (use longer segments for vs_model)')
     return out
 
 
@@ -1040,41 +1047,52 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
                            unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
                            coherence=coh, coherence_used=coh_used, rel_error=rel,
                            H_model=H_model[:, i], H_pred=Hp)
+        # Flags compare like with like: the estimate from the measured seat against the
+        # same estimator applied to the predicted seat (same inputs, rows, segments and
+        # window), so estimator bias (resolution, leakage, input correlation) cancels and
+        # what remains is model error and noise. The estimate against the model FRF
+        # itself is reported next to it (``vs_model``).
+        rel_siso = est.random_error_magnitude(coh, n_d)
         vs_model = _band_table(f, lo, hi, H, H_model[:, i], coh_used, rel, z)
-        vs_pred = _band_table(f, lo, hi, H1, H1p, coh, est.random_error_magnitude(coh, n_d), z)
+        vs_pred = _band_table(f, lo, hi, H, Hp, coh_used, rel, z)
+        vs_pred_siso = _band_table(f, lo, hi, H1, H1p, coh, rel_siso, z)
+        keys = ('mag_error_db', 'phase_error_deg', 'frac')
         trusted_bands = 0
-        for b, (row, alt) in enumerate(zip(vs_model, vs_pred, strict=True)):
+        for b in range(lo.size):
             trusted = True if mimo is None else mimo['bands'][b]['channels'][ch.name]['trusted']
             trusted_bands += trusted
-            use = row if trusted else alt
-            row = dict(use, basis='model' if trusted else 'predicted', trusted=trusted,
-                       siso_vs_predicted={k: alt[k] for k in ('mag_error_db',
-                                                              'phase_error_deg', 'frac',
-                                                              'coherence')})
-            row['resolution_limited'] = bool(limited[b])
+            row = dict(vs_pred[b] if trusted else vs_pred_siso[b],
+                       basis='predicted' if trusted else 'predicted_siso', trusted=trusted,
+                       resolution_limited=bool(limited[b]),
+                       vs_model={k: vs_model[b][k] if trusted else math.nan for k in keys})
             row['flagged'] = bool(row['n_bins'] > 0 and row['coherence'] > params.coherence_min
                                   and abs(row['mag_error_db']) > params.error_db
-                                  and abs(row['mag_error_db']) > row['bound_db']
-                                  and not limited[b])
+                                  and abs(row['mag_error_db']) > row['bound_db'])
             cr.bands.append(row)
-        basis_model = trusted_bands * 2 >= len(cr.bands)
-        if basis_model:
-            Hm, Hr, cu, cr_ok = H, H_model[:, i], coh_used, None
+        matched = trusted_bands * 2 >= len(cr.bands)
+        if matched:
+            Hm, Hr, cu, cr_ok = H, Hp, coh_used, coh_used > params.coherence_min
         else:
             Hm, Hr, cu, cr_ok = H1, H1p, coh, coh_p > params.coherence_min
         sel = in_range & (cu > params.coherence_min)
         cr.frac = float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan
-        # The dominant model (or predicted) peak, and the measured one within half an
-        # octave of it, among the coherent bins.
-        pr = _peak(f, Hr, band, cr_ok)
-        near = band if not math.isfinite(pr['f_hz']) else (
-            max(band[0], pr['f_hz'] / math.sqrt(2)), min(band[1], pr['f_hz'] * math.sqrt(2)))
+        # The dominant model peak; the measured and predicted-estimate peaks within half
+        # an octave of it, among the coherent bins.
+        pmod = _peak(f, H_model[:, i], band)
+        near = band if not math.isfinite(pmod['f_hz']) else (
+            max(band[0], pmod['f_hz'] / math.sqrt(2)), min(band[1], pmod['f_hz'] * math.sqrt(2)))
         pm = _peak(f, Hm, near, cu > params.coherence_min)
-        cr.peak = {'measured': pm, 'model': pr, 'comparison': {
-            'basis': 'model' if basis_model else 'predicted',
-            'height_error_db': float(20 * np.log10(pm['magnitude'] / pr['magnitude'])),
-            'f_error_hz': float(pm['f_hz'] - pr['f_hz']),
-            'zeta_ratio': float(pm['zeta'] / pr['zeta'])}}
+        pp = _peak(f, Hr, near, cr_ok)
+
+        def compare(a, r):
+            return {'height_error_db': float(20 * np.log10(a['magnitude'] / r['magnitude'])),
+                    'f_error_hz': float(a['f_hz'] - r['f_hz']),
+                    'zeta_ratio': float(a['zeta'] / r['zeta'])}
+
+        cr.peak = {'measured': pm, 'predicted': pp, 'model': pmod,
+                   'comparison': dict(compare(pm, pp),
+                                      basis='predicted' if matched else 'predicted_siso'),
+                   'vs_model': compare(pm, pmod)}
         res.channels.append(cr)
     if mimo is not None:
         del mimo['_m'], mimo['_p']

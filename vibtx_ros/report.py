@@ -217,6 +217,8 @@ def _plot_frf(path: Path, res: AnalysisResult, ch: ChannelResult, z: float) -> N
     axm.plot(f, mag, color=COLORS['measured'], lw=0.8, alpha=0.35,
              label=f'measured, coherence < {p.coherence_min:g}')
     axm.plot(f, np.abs(ch.H_model), color=COLORS['model'], lw=1.6, ls='--', label='model')
+    axm.plot(f, np.where(good, np.abs(ch.H_pred), np.nan), color=COLORS['predicted'], lw=1.0,
+             label='same estimate, predicted seat')
     # Scale to the model and the coherent part of the estimate (not to the noise).
     shown = np.concatenate([np.abs(ch.H_model), mag[good]])
     shown = shown[np.isfinite(shown) & (shown > 0)]
@@ -257,7 +259,7 @@ def _plot_frf(path: Path, res: AnalysisResult, ch: ChannelResult, z: float) -> N
     axc.set_ylabel('coherence (-)')
     axc.legend(fontsize=7, loc='lower left', ncols=4)
     _error_bars(axe, ch.bands, p, 'mag_error_db', bound_key='bound_db')
-    axe.set_ylabel('band error (dB)')
+    axe.set_ylabel('measured / predicted\nband error (dB)')
     axe.set_xlabel('frequency (Hz)')
     for ax in (axm, axp, axc, axe):
         _freq_axis(ax, res)
