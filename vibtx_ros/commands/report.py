@@ -32,6 +32,8 @@ def register(sub) -> None:
     p.add_argument('--bag', default='rear_mounted',
                    help='bag path, or the name of a sample bag in bags/')
     p.add_argument('--out', default='report', help='report folder (replaced)')
+    p.add_argument('--segment', type=float, default=4.0,
+                   help='Welch segment length, s (the shipped bags are 20 s long)')
     p.set_defaults(func=run)
 
 
@@ -40,15 +42,20 @@ def _find_bag(name: str, config: str, tmp: Path) -> tuple[Path, str]:
     try:
         return bag_path(name), 'sample'
     except ConfigError:
-        from vibtx_ros.commands.simulate import simulate_to_bag
+        from vibtx_ros import bagio
+        from vibtx_ros.dynamics.config import load_model
+        from vibtx_ros.simulate import simulate_scenario
         out = tmp / 'simulated'
-        simulate_to_bag(config, out, duration=120.0, seed=1)
-        return out, 'simulated now (no sample bag found)'
+        sc = simulate_scenario(load_model(config, reduce=False), profile_class='C', speed=2.0,
+                               duration=60.0, rate=500.0, hitch_force_rms=500.0, seed=2,
+                               noise_rms=0.02)
+        bagio.write_topics(out, sc['topics'], storage='mcap')
+        return out, 'simulated now: no sample bag of that name'
 
 
 def run(args) -> int:
     """Run the main job."""
-    from vibtx_ros.analysis import analyze_bag
+    from vibtx_ros.analysis import AnalysisParams, analyze_bag
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
     from vibtx_ros.report import write_report
@@ -67,7 +74,7 @@ def run(args) -> int:
         predicted = out / 'predicted'
         res = predict_bag(bag, args.config, predicted)
         print(f"predictor: {res['predictions']} seat predictions -> {predicted}")
-        result = analyze_bag(predicted, model)
+        result = analyze_bag(predicted, model, params=AnalysisParams(segment_s=args.segment))
     write_report(result, out)
     summary = {
         'model': model.name, 'bag': str(bag), 'bag_origin': origin,
