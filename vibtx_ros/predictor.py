@@ -23,11 +23,13 @@ import numpy as np
 from vibtx_ros.dynamics.model import CoupledModel
 from vibtx_ros.signal.alignment import StreamAligner
 from vibtx_ros.signal.convolver import StreamingConvolver
-from vibtx_ros.signal.impulse import impulse_response
+from vibtx_ros.errors import ConfigError
+from vibtx_ros.signal.impulse import (ImpulseResponse, fir_from_frf, impulse_response,
+                                      truncation_error)
 from vibtx_ros.signal.iso2631 import ExposureMeter
 
-__all__ = ['PredictorParams', 'SeatPredictor', 'load_predictor_model', 'predict_series',
-           'replay']
+__all__ = ['PredictorParams', 'SeatPredictor', 'load_predictor_model',
+           'measured_impulse_response', 'predict_series', 'replay']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
 
@@ -97,6 +99,102 @@ def load_predictor_model(model_config: str, frf_file: str = '') -> CoupledModel:
     return model
 
 
+def measured_frf_function(model: CoupledModel, frf):
+    """
+    Return ``frf_fn(f_hz) -> (n_freq, n_channels)`` interpolating measured FRFs to the seat.
+
+    Parameters
+    ----------
+    model : CoupledModel
+        Declares the channels (their DoFs) and the output DoF.
+    frf : vibtx_ros.dynamics.frf.FRF
+        Measured seat acceleration per unit input quantity, per input DoF: displacement
+        transmissibility (dimensionless) for ground-acceleration channels, inertance
+        ((m/s^2)/N) for force channels. Receptance or mobility data are converted to
+        inertance for force channels.
+
+    Returns
+    -------
+    callable
+        Linear interpolation of real and imaginary parts; below the lowest measured
+        line the lowest line is held, above the highest the FRF is zero (the FIR
+        designer's band-edge taper smooths that step).
+
+    Raises
+    ------
+    ConfigError
+        If the file lacks the output DoF or a channel's DoF, or gives a receptance for
+        a ground-acceleration channel.
+    """
+    kind = frf.kind
+    if kind in ('receptance', 'mobility'):
+        frf = frf.to_inertance()
+    if model.output.dof not in frf.outputs:
+        raise ConfigError(f'frf_file: no FRF to the output DoF {model.output.dof!r}; it has '
+                          f'outputs {list(frf.outputs)}')
+    o = frf.outputs.index(model.output.dof)
+    cols = []
+    for ch in model.channels:
+        if ch.dof not in frf.inputs:
+            raise ConfigError(f'frf_file: no FRF from {ch.dof!r} (channel {ch.name!r}); it has '
+                              f'inputs {list(frf.inputs)}')
+        if ch.quantity == 'ground_acceleration' and kind in ('receptance', 'mobility'):
+            raise ConfigError(f'frf_file: channel {ch.name!r} needs a transmissibility, the '
+                              f'file holds a {kind}')
+        cols.append(frf.inputs.index(ch.dof))
+    f0 = np.asarray(frf.f_hz, dtype=float)
+    data = np.asarray(frf.data)[:, o, cols]
+
+    def fn(f):
+        f = np.asarray(f, dtype=float)
+        out = np.empty((f.size, len(cols)), dtype=complex)
+        for j in range(len(cols)):
+            out[:, j] = (np.interp(f, f0, data[:, j].real, right=0.0)
+                         + 1j * np.interp(f, f0, data[:, j].imag, right=0.0))
+        return out
+    return fn
+
+
+def measured_impulse_response(model: CoupledModel, frf, fs: float, *, tol: float,
+                              max_s: float = 120.0) -> ImpulseResponse:
+    """
+    Causal FIRs from measured FRFs, as short as the measured tail allows.
+
+    No modal decay is known for measured data, so a long FIR (``max_s``) is designed
+    first and cut where the relative L2 energy of the rest is below ``tol`` (never
+    below 1 s).
+
+    Parameters
+    ----------
+    model : CoupledModel
+        Declares the channels and the output.
+    frf : vibtx_ros.dynamics.frf.FRF
+        See :func:`measured_frf_function`.
+    fs : float
+        Sample rate, Hz.
+    tol : float
+        Relative L2 tail tolerance.
+    max_s : float
+        Longest FIR considered, s.
+
+    Returns
+    -------
+    ImpulseResponse
+        The FIRs and their measured truncation error.
+    """
+    fn = measured_frf_function(model, frf)
+    n_long = int(max_s * fs)
+    h_long = fir_from_frf(fn, fs, n_long)
+    energy = np.cumsum((h_long ** 2)[::-1], axis=0)[::-1]  # tail energy from n on
+    total = np.maximum(energy[0], np.finfo(float).tiny)
+    rel = np.sqrt(energy / total).max(axis=1)
+    ok = np.nonzero(rel <= tol)[0]
+    n = int(max(ok[0] if ok.size else n_long, fs))
+    return ImpulseResponse(h=h_long[:n], fs=fs, n_taps=n,
+                           error_bound=np.atleast_1d(truncation_error(h_long, n)),
+                           channels=tuple(c.name for c in model.channels))
+
+
 class SeatPredictor:
     """
     Streaming seat-acceleration predictor.
@@ -113,8 +211,13 @@ class SeatPredictor:
         self.params = params or PredictorParams()
         self.model = model
         p = self.params
-        self.ir = impulse_response(model, p.sample_rate, tol=p.ir_tolerance,
-                                   max_taps=int(p.max_ir_s * p.sample_rate))
+        measured = model.meta.get('frf_override')
+        if measured is None:
+            self.ir = impulse_response(model, p.sample_rate, tol=p.ir_tolerance,
+                                       max_taps=int(p.max_ir_s * p.sample_rate))
+        else:
+            self.ir = measured_impulse_response(model, measured, p.sample_rate,
+                                                tol=p.ir_tolerance, max_s=p.max_ir_s)
         self.channels = model.channels
         self._index = {ch.name: k for k, ch in enumerate(self.channels)}
         self.aligner = StreamAligner(

@@ -1,0 +1,103 @@
+"""The ROS-free predictor engine: truth, determinism, measured FRFs, bad input."""
+
+import numpy as np
+import pytest
+
+from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.dynamics.frf import FRF
+from vibtx_ros.dynamics.uff import read_uff58, write_uff58
+from vibtx_ros.predictor import PredictorParams, SeatPredictor, replay
+from vibtx_ros.simulate import simulate_scenario
+
+FS = 250.0
+
+
+@pytest.fixture(scope='module')
+def tractor():
+    return load_model('tractor')
+
+
+@pytest.fixture(scope='module')
+def scenario():
+    return simulate_scenario(load_model('tractor', reduce=False), profile_class='C', speed=2.0,
+                             duration=30.0, rate=FS, seed=3, start_time=50.0)
+
+
+def _streams(sc, jitter=0.0, seed=0):
+    rng = np.random.default_rng(seed)
+    out = {}
+    for topic, (msg_type, stamps, values, fields, _f) in sc['topics'].items():
+        if topic.lstrip('/') == 'seat/accel':
+            continue
+        stamps = np.asarray(stamps, float)
+        recv = stamps + 0.002 + jitter * rng.random(stamps.size)
+        out[topic.lstrip('/')] = (stamps, np.asarray(values, float), tuple(fields), recv)
+    return out
+
+
+def test_replay_matches_full_model_simulation(tractor, scenario):
+    """FIR path vs exact time integration of the unreduced model: < 1 % r.m.s."""
+    t, y, pred = replay(tractor, _streams(scenario), PredictorParams(sample_rate=FS))
+    truth = dict(zip(np.round(np.asarray(scenario['t']) * FS).astype(int),
+                     scenario['seat_true'], strict=True))
+    keep = np.arange(len(t)) > pred.ir.n_taps
+    ref = np.array([truth[int(round(s * FS))] for s in t[keep]])
+    rel = np.sqrt(np.mean((y[keep] - ref) ** 2) / np.mean(ref ** 2))
+    assert keep.sum() > 10 * FS
+    assert rel < 0.01, rel
+
+
+def test_node_schedule_is_bit_for_bit_replay(tractor, scenario):
+    """feed() per message in receive order == replay(): identical floats."""
+    streams = _streams(scenario, jitter=0.004, seed=1)
+    t_r, y_r, _ = replay(tractor, streams, PredictorParams(sample_rate=FS))
+    pred = SeatPredictor(tractor, PredictorParams(sample_rate=FS))
+    events = []
+    for inp in tractor.inputs:
+        stamps, values, fields, recv = streams[inp.topic]
+        k = pred.channel_index(inp.channels[0].name)
+        events += [(recv[i], stamps[i], k, values[i, 0]) for i in range(len(stamps))]
+    events.sort(key=lambda e: e[0])
+    ts, ys = [], []
+    for _, st, k, v in events:
+        a, b = pred.feed(k, float(st), float(v))
+        ts.append(a)
+        ys.append(b)
+    assert np.array_equal(np.concatenate(ts), t_r)
+    assert np.array_equal(np.concatenate(ys), y_r)
+
+
+def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):
+    """frf_file path: the model's own FRFs, as UFF 58 at 6 mHz lines, reproduce the model path.
+
+    The difference is the linear interpolation between lines (0.46 % at 31 mHz lines).
+    """
+    f = np.linspace(0.0, FS / 2, 20001)
+    H = tractor.frf_to_output(f)
+    frf = FRF(f, H[:, None, :], (tractor.output.dof,), tuple(c.dof for c in tractor.channels),
+              kind='transmissibility')
+    path = tmp_path / 'seat.uff'
+    write_uff58(path, frf)
+    measured = load_model('tractor')
+    measured.meta['frf_override'] = read_uff58(path)
+    p = PredictorParams(sample_rate=FS)
+    _, y_model, _ = replay(tractor, _streams(scenario), p)
+    _, y_meas, pm = replay(measured, _streams(scenario), p)
+    n = min(len(y_model), len(y_meas))
+    rel = np.sqrt(np.mean((y_model[:n] - y_meas[:n]) ** 2) / np.mean(y_model[:n] ** 2))
+    assert rel < 2e-3, rel
+    assert pm.ir.error_bound.max() <= 1e-4 * 1.01
+
+
+def test_nan_never_reaches_the_output(tractor):
+    pred = SeatPredictor(tractor, PredictorParams(sample_rate=FS))
+    t = 10 + np.arange(2000) / FS
+    x = np.sin(2 * np.pi * 2 * t)
+    x[500:503] = np.nan
+    ys = []
+    for i in range(len(t)):
+        for k in range(2):
+            ys.append(pred.feed(k, t[i], x[i] if k == 0 else np.cos(t[i]))[1])
+    y = np.concatenate(ys)
+    assert len(y) > 1800 and np.all(np.isfinite(y))
+    assert pred.health(t[-1])['front_wheel']['nonfinite'] == 3
