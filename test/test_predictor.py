@@ -26,7 +26,7 @@ def scenario():
 def _streams(sc, jitter=0.0, seed=0):
     rng = np.random.default_rng(seed)
     out = {}
-    for topic, (msg_type, stamps, values, fields, _f) in sc['topics'].items():
+    for topic, (_type, stamps, values, fields, _f) in sc['topics'].items():
         if topic.lstrip('/') == 'seat/accel':
             continue
         stamps = np.asarray(stamps, float)
@@ -68,7 +68,8 @@ def test_node_schedule_is_bit_for_bit_replay(tractor, scenario):
 
 
 def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):
-    """frf_file path: the model's own FRFs, as UFF 58 at 6 mHz lines, reproduce the model path.
+    """
+    Frf_file path: the model's own FRFs as UFF 58 (6 mHz lines) reproduce the model path.
 
     The difference is the linear interpolation between lines (0.46 % at 31 mHz lines).
     """
