@@ -209,7 +209,8 @@ class ChannelResult:
         only); each with ``f_hz``, ``zeta`` (half-power) and ``magnitude``.
         ``'comparison'``: measured against predicted (``height_error_db``,
         ``f_error_hz``, ``zeta_ratio``, ``basis``); ``'vs_model'``: measured against the
-        model peak.
+        model peak (``nan`` when the SISO fallback is the basis: a SISO estimate of
+        correlated inputs is not the model FRF).
     frac : float
         FRAC of the measured against the predicted estimate over the comparison range
         (bins with coherence above ``coherence_min``).
@@ -1092,7 +1093,9 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
         cr.peak = {'measured': pm, 'predicted': pp, 'model': pmod,
                    'comparison': dict(compare(pm, pp),
                                       basis='predicted' if matched else 'predicted_siso'),
-                   'vs_model': compare(pm, pmod)}
+                   'vs_model': compare(pm, pmod) if matched else {
+                       'height_error_db': math.nan, 'f_error_hz': math.nan,
+                       'zeta_ratio': math.nan}}
         res.channels.append(cr)
     if mimo is not None:
         del mimo['_m'], mimo['_p']
