@@ -1,30 +1,65 @@
 # ROS 2 parameters file for the transmissibility_analyzer node:
 #   ros2 run vibtx_ros transmissibility_analyzer --ros-args \
 #       --params-file config/transmissibility_analyzer.yaml -p bag_path:=/data/run1
+# Every parameter is read at start-up (read-only afterwards); an unknown choice or an
+# out-of-range value stops the node with exit code 2 and a message naming the parameter.
+# The analysis settings mean the same as the `vibtx analyze` options named after them:
+# with equal values the node's report.json equals the CLI's.
+#
+# Published (transient local, reliable, depth 1: late subscribers get the last one):
+#   transmissibility/summary    diagnostic_msgs/DiagnosticArray: status
+#       'transmissibility_analyzer: summary' (counts, time-domain errors, exposure) and
+#       one status 'transmissibility_analyzer: <channel>' per input channel (FRAC,
+#       peaks, per 1/3-octave band mag_error_db / coherence / flagged).
+#   transmissibility/<channel>  std_msgs/Float64MultiArray, row-major (5, n_freq):
+#       rows f_hz, |H| measured, |H| predicted (same estimator on the predicted seat),
+#       |H| model, coherence; dim[0].label names the rows, dim[1] is 'frequency'.
+#       <channel> = channel name with non-alphanumerics as '_' (front_wheel,
+#       hitch_wrench_force_z, ...).
 transmissibility_analyzer:
   ros__parameters:
-    # Coupled model whose input declarations name the topics and fields to read.
+    # Coupled model (file in the package config/ or a path); its inputs/output blocks
+    # name the topics and fields to read.
     model_config: rear_mounted.yaml
-    # Bag (folder or .mcap/.db3 file). '' = live mode: subscribe to the topics
-    # (e.g. beside `ros2 bag play`) and republish the estimate every update_period.
+    # Bag mode: bag to analyse (folder or .mcap/.db3 file). The node writes the report,
+    # publishes the summary, lingers, and exits 0 (2 when the bag is bad or truncated:
+    # a truncated bag still gets a partial report). '' = live mode (below).
     bag_path: ''
-    # Bag mode: report folder (report.json, frf_*.csv, *.png).
+    # Bag mode: report folder (report.json, frf_<channel>.csv, seat_psd.csv, PNGs).
     output_dir: vibtx_report
-    # Welch segment length, s: frequency resolution 1/segment_length Hz (16 s -> 0.0625 Hz).
+    # Bag mode: also write the PNGs (`vibtx analyze --no-plots` = false).
+    plots: true
+    # Welch segment length, s (0.5-600): resolution 1/segment_length Hz (16 s -> 0.0625 Hz).
+    # Shortened automatically (with a warning) when the record is too short for 8 averages.
+    # `vibtx analyze --segment`.
     segment_length: 16.0
-    # Segment overlap (Hann window: 0.5-0.67).
+    # Segment overlap fraction (0-0.9; Hann window: 0.5-0.67). `--overlap`.
     overlap: 0.5
-    # Longest stamp gap bridged by interpolation, s; longer gaps are never bridged.
+    # Analysis grid rate, Hz; 0.0 = the nominal rate of the measured seat topic. `--fs`.
+    sample_rate: 0.0
+    # Longest stamp gap bridged by interpolation, s (0-10); longer gaps are never bridged.
+    # `--max-gap`.
     max_gap: 0.05
-    # A 1/3-octave band is flagged when |magnitude error| > error_db dB and coherence > coherence_min.
+    # A 1/3-octave band is flagged when |magnitude error| > error_db dB (0.01-40) and its
+    # coherence > coherence_min (0-0.999). `--error-db`, `--coherence-min`.
     error_db: 1.5
     coherence_min: 0.9
-    # 'auto': use a recorded seat/accel_predicted when the bag has it, else predict offline.
+    # 'auto': the recorded seat/accel_predicted when present, else predict offline;
+    # 'recorded' or 'offline'. `--prediction`.
     prediction: auto
-    # Daily exposure duration for A(8) and VDV(8), s.
+    # Daily exposure duration for A(8) and VDV(8), s (1-86400). `--exposure-time`.
     exposure_time: 28800.0
-    # Bag mode: stay up this long after publishing the (transient-local) summary, s.
+    # Bag mode: stay up this long after publishing the summary, s (0-3600).
     linger: 2.0
-    # Live mode: estimate period and analysed history, s.
+    # Live mode: estimate period, s (0.1-3600); without new samples the last estimate is
+    # republished.
     update_period: 5.0
+    # Live mode: analysed history, s of stamp time (1-7200).
     window: 300.0
+    # Live mode: highest input rate kept over the whole window, Hz (1-100000): each topic
+    # has a ring buffer of window * max_rate rows (bounded memory; the oldest rows are
+    # overwritten beyond it and counted as '<topic>.overwritten' in the summary).
+    max_rate: 1000.0
+    # Live mode subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable'
+    # (lossless from reliable publishers such as `ros2 bag play`; 5000-deep queue).
+    input_qos: sensor_data

@@ -4,44 +4,258 @@ transmissibility_analyzer: measured versus predicted transmissibility, from bags
 Thin rclpy wiring around :mod:`vibtx_ros.analysis` (the same core as ``vibtx
 analyze``):
 
-* with ``bag_path`` set, it analyses that bag, writes the report to
-  ``output_dir``, publishes the summary on latched (transient-local) topics,
-  lingers ``linger`` s for late subscribers and exits 0 (2 with the reason on
-  a bad bag or config);
-* without it (live, or beside ``ros2 bag play``), it subscribes to the model's
-  input topics and ``seat/accel``, keeps the last ``window`` s in bounded
-  buffers and republishes the estimate every ``update_period`` s.
+* **bag mode** (``bag_path`` set): :func:`~vibtx_ros.analysis.analyze_bag` with the
+  parameters below, the report folder written to ``output_dir`` by
+  :func:`~vibtx_ros.report.write_report` (``report.json`` equal to what ``vibtx
+  analyze BAG --config MODEL --report DIR`` writes with the same settings), the
+  summary published once on latched (transient-local) topics, ``linger`` s for late
+  subscribers, then exit 0. A bad, truncated or incomplete bag exits 2 with the
+  reason (naming the file) on the log; a truncated bag still gets its partial report
+  (``status: partial``, ``error`` saying how many messages over how many seconds
+  were read and whether they could be analysed) and summary.
+* **live mode** (``bag_path: ''``; live, or beside ``ros2 bag play``): subscribes to
+  the model's input topics, the measured seat topic and (unless ``prediction:
+  offline``) the seat_predictor's output, keeps the samples of the last ``window`` s
+  (stamp time) in bounded ring buffers of ``window * max_rate`` rows per topic, and
+  every ``update_period`` s runs :func:`~vibtx_ros.analysis.analyze_streams` on a
+  copy in a worker thread (the subscriptions keep draining meanwhile) and publishes
+  the estimate; without new samples it republishes the last one.
 
-Summary topics: ``transmissibility/summary`` (``diagnostic_msgs/DiagnosticArray``:
-per input band errors, peaks, coherence; exposure measured vs predicted;
-counts) and ``transmissibility/<channel>`` (``std_msgs/Float64MultiArray``,
-rows ``f_hz, |T| measured, |T| model, coherence``; see ``layout``).
+Topics (both modes, transient local, reliable, depth 1):
+
+* ``transmissibility/summary`` (``diagnostic_msgs/DiagnosticArray``): status
+  ``transmissibility_analyzer: summary`` (``hardware_id`` = bag path or ``'live'``;
+  level OK / WARN when bands are flagged / ERROR when partial or failed; values:
+  status, error, grid and spectral settings, time-domain errors, seat
+  measured-vs-predicted coherence, ISO 2631-1 exposure measured and predicted,
+  per-topic message counts), then one status ``transmissibility_analyzer: <channel>``
+  per model input channel (``hardware_id`` = input name; FRAC, estimator, peaks,
+  per 1/3-octave band magnitude error and coherence). Values are ``str(float)``, so
+  they parse back to the exact numbers of ``report.json``.
+* ``transmissibility/<channel>`` (``std_msgs/Float64MultiArray``, channel name with
+  every character other than a letter or digit replaced by ``_``): a row-major
+  ``(5, n_freq)`` array. ``layout.dim[0]``: label ``'f_hz,abs_H_measured,
+  abs_H_predicted,abs_H_model,coherence'``, size 5, stride ``5 * n_freq``;
+  ``layout.dim[1]``: label ``'frequency'``, size and stride ``n_freq``;
+  ``data_offset`` 0. Rows: frequency (Hz), magnitude of the estimate from the
+  measured seat, of the same estimator applied to the predicted seat, of the model
+  FRF (transmissibility, 1, for ground-acceleration inputs; inertance, (m/s^2)/N, for
+  forces), and the coherence governing the estimate (ordinary for SISO, partial for
+  MIMO). These are the ``f_hz, H_mag, |H_pred|, model_mag, coherence_used`` columns
+  of the report's ``frf_<channel>.csv``.
+
+Parameters: see ``config/transmissibility_analyzer.yaml``; all are read at start-up
+(read-only afterwards); out-of-range or unknown values stop the node (exit 2) with
+a message naming the parameter.
 """
 
 from __future__ import annotations
 
 import math
+import threading
 import time
-from collections import deque
 from pathlib import Path
 
 import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
+from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
-from vibtx_ros.errors import VibtxError
+from vibtx_ros.errors import ConfigError, SignalError, VibtxError
 from vibtx_ros.nodes.common import (LATCHED_QOS, SENSOR_QOS, describe, field_getter,
                                     message_class, spin_node, stamp_to_s)
 
-__all__ = ['TransmissibilityAnalyzerNode', 'main']
+__all__ = ['ROWS', 'TransmissibilityAnalyzerNode', 'frf_array', 'main', 'summary_array',
+           'topic_slug']
 
-ROWS = ('f_hz', 'abs_T_measured', 'abs_T_model', 'coherence')
+ROWS = ('f_hz', 'abs_H_measured', 'abs_H_predicted', 'abs_H_model', 'coherence')
+"""Rows of the per-channel ``Float64MultiArray``, in order."""
+
+PREDICTIONS = ('auto', 'recorded', 'offline')
+INPUT_QOS = ('sensor_data', 'reliable')
+SUMMARY_TOPIC = 'transmissibility/summary'
+
+RELIABLE_DEEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
+                               reliability=ReliabilityPolicy.RELIABLE)
+"""Live inputs with ``input_qos: reliable``: 10 s at 500 Hz of reader history, so a
+publisher faster than real time (``ros2 bag play --rate 5``, tests) loses nothing while
+the callbacks share the interpreter with an estimate in progress."""
+
+# AnalysisParams field -> ROS parameter, to name the parameter in errors.
+_PARAM_NAMES = {'segment_s': 'segment_length', 'overlap': 'overlap', 'fs': 'sample_rate',
+                'max_gap_s': 'max_gap', 'error_db': 'error_db',
+                'coherence_min': 'coherence_min', 'prediction': 'prediction',
+                'exposure_s': 'exposure_time'}
 
 
-def _slug(name: str) -> str:
-    return ''.join(c if c.isalnum() else '_' for c in name).strip('_')
+def topic_slug(name: str) -> str:
+    """
+    Topic-name form of a channel name (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
+
+    Parameters
+    ----------
+    name : str
+        Channel name.
+
+    Returns
+    -------
+    str
+        Letters, digits and ``_`` only (a valid ROS name token).
+    """
+    return ''.join(c if c.isascii() and c.isalnum() else '_' for c in name).strip('_')
+
+
+def _kv(values: dict) -> list[KeyValue]:
+    return [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
+
+
+def _seat_coherence(result) -> float:
+    """Mean measured-vs-predicted seat coherence over the comparison range (bins)."""
+    coh = result.seat.get('coherence_pm') if result.seat else None
+    f = result.f
+    if coh is None or f.size == 0:
+        return math.nan
+    sel = (f >= result.params.band_lo_hz) & (f <= result.params.band_hi_hz) & np.isfinite(coh)
+    return float(np.mean(coh[sel])) if sel.any() else math.nan
+
+
+def summary_array(result, stamp, extra: dict | None = None) -> DiagnosticArray:
+    """
+    Build the ``transmissibility/summary`` message of an analysis result.
+
+    Parameters
+    ----------
+    result : vibtx_ros.analysis.AnalysisResult
+        Complete, partial or failed result.
+    stamp : builtin_interfaces.msg.Time
+        Header stamp.
+    extra : dict, optional
+        More key/values for the summary status (live-mode buffer accounting).
+
+    Returns
+    -------
+    diagnostic_msgs.msg.DiagnosticArray
+        The summary status and one status per channel.
+    """
+    arr = DiagnosticArray()
+    arr.header.stamp = stamp
+    top = DiagnosticStatus(name='transmissibility_analyzer: summary',
+                           hardware_id=str(result.bag))
+    flagged = result.flagged
+    top.level = (DiagnosticStatus.ERROR if result.status != 'ok'
+                 else DiagnosticStatus.WARN if flagged else DiagnosticStatus.OK)
+    t = result.time or {}
+    rel = t.get('rel_rms_error')
+    if result.status == 'error':
+        top.message = f'error: {result.error}'
+    else:
+        err = f'{100 * rel:.1f} %' if rel is not None and math.isfinite(rel) else 'n/a'
+        top.message = (f'{result.status}: {len(flagged)} flagged bands, seat r.m.s. error '
+                       f'{err}' + (f'; {result.error}' if result.error else ''))
+    g, sp = result.grid or {}, result.spectral or {}
+    kv = {'status': result.status, 'error': result.error, 'model': result.model,
+          'prediction': (result.prediction or {}).get('source', ''),
+          'duration_s': g.get('duration_s'), 'compared_s': g.get('compared_s'),
+          'fs_hz': g.get('fs'), 'df_hz': sp.get('df'), 'n_averages': sp.get('n_avg'),
+          'segment_s': (sp['nperseg'] / g['fs'] if sp.get('nperseg') and g.get('fs')
+                        else None)}
+    for k in ('rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error', 'correlation'):
+        kv[k] = t.get(k)
+    kv['seat_coherence_mean'] = _seat_coherence(result)
+    for who in ('measured', 'predicted'):
+        for k, v in ((result.exposure or {}).get(who) or {}).items():
+            kv[f'exposure.{who}.{k}'] = v
+    for topic, c in result.topics.items():
+        for k in ('read', 'used', 'dropped_total', 'gaps'):
+            kv[f'{topic}.{k}'] = c.get(k)
+    kv['flagged'] = [f"{b['channel']}@{b['fc']:.3g}Hz" for b in flagged]
+    kv['n_warnings'] = len(result.warnings)
+    kv.update(extra or {})
+    top.values = _kv(kv)
+    arr.status.append(top)
+    for ch in result.channels:
+        st = DiagnosticStatus(name=f'transmissibility_analyzer: {ch.name}',
+                              hardware_id=ch.input)
+        st.level = DiagnosticStatus.WARN if ch.flagged else DiagnosticStatus.OK
+        st.message = (f'FRAC {ch.frac:.4f}; flagged bands (Hz): '
+                      f"{[round(b['fc'], 2) for b in ch.flagged]}")
+        vals = {'frac': ch.frac, 'estimator': ch.estimator, 'unit': ch.unit,
+                'topic': f'transmissibility/{topic_slug(ch.name)}'}
+        for who, pk in (ch.peak or {}).items():
+            for k, v in (pk or {}).items():
+                vals[f'peak.{who}.{k}'] = v
+        for b in ch.bands:
+            vals[f"band_{b['fc']:.3g}Hz.mag_error_db"] = b['mag_error_db']
+            vals[f"band_{b['fc']:.3g}Hz.coherence"] = b['coherence']
+            vals[f"band_{b['fc']:.3g}Hz.flagged"] = b['flagged']
+        st.values = _kv(vals)
+        arr.status.append(st)
+    return arr
+
+
+def frf_array(f: np.ndarray, ch) -> Float64MultiArray:
+    """
+    Build the ``transmissibility/<channel>`` message (layout in the module docstring).
+
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Frequencies, Hz ``(n_freq,)``.
+    ch : vibtx_ros.analysis.ChannelResult
+        The channel.
+
+    Returns
+    -------
+    std_msgs.msg.Float64MultiArray
+        Row-major ``(len(ROWS), n_freq)``.
+    """
+    data = np.vstack([f, np.abs(ch.H), np.abs(ch.H_pred), np.abs(ch.H_model),
+                      ch.coherence_used]).astype(float)
+    msg = Float64MultiArray()
+    msg.layout.dim = [
+        MultiArrayDimension(label=','.join(ROWS), size=len(ROWS), stride=data.size),
+        MultiArrayDimension(label='frequency', size=len(f), stride=len(f))]
+    msg.layout.data_offset = 0
+    msg.data = data.ravel().tolist()
+    return msg
+
+
+class _Ring:
+    """Bounded ring buffer of ``(stamp, values)`` rows (oldest overwritten)."""
+
+    def __init__(self, capacity: int, n_fields: int):
+        self.stamps = np.zeros(capacity)
+        self.values = np.zeros((capacity, n_fields))
+        self.n = 0            # rows ever appended
+        self.capacity = capacity
+
+    def append(self, stamp: float, values) -> None:
+        i = self.n % self.capacity
+        self.stamps[i] = stamp
+        self.values[i] = values
+        self.n += 1
+
+    @property
+    def overwritten(self) -> int:
+        """Rows lost to the capacity (oldest first)."""
+        return max(0, self.n - self.capacity)
+
+    def snapshot(self, window: float) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Copy the rows within ``window`` s of the newest finite stamp, in arrival order.
+
+        Non-finite stamps are kept: the analysis counts them.
+        """
+        k = min(self.n, self.capacity)
+        idx = (np.arange(self.n - k, self.n)) % self.capacity
+        s, v = self.stamps[idx], self.values[idx]
+        fin = np.isfinite(s)
+        if fin.any():
+            keep = ~fin | (s >= s[fin].max() - window)
+            s, v = s[keep], v[keep]
+        return s, v
 
 
 class TransmissibilityAnalyzerNode(Node):
@@ -49,184 +263,242 @@ class TransmissibilityAnalyzerNode(Node):
 
     def __init__(self):
         super().__init__('transmissibility_analyzer')
-        from vibtx_ros.analysis import AnalysisParams
-        from vibtx_ros.dynamics.config import load_model
-
         p = self._declare()
-        self.params = AnalysisParams(
-            segment_s=p['segment_length'], overlap=p['overlap'], max_gap_s=p['max_gap'],
-            error_db=p['error_db'], coherence_min=p['coherence_min'],
-            prediction=p['prediction'], exposure_s=p['exposure_time'])
-        self.model = load_model(p['model_config'])
-        self.output_dir = Path(p['output_dir'])
-        self.pub_summary = self.create_publisher(DiagnosticArray, 'transmissibility/summary',
-                                                 LATCHED_QOS)
+        from vibtx_ros.analysis import AnalysisParams  # noqa: PLC0415 - after the checks
+        from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+
+        try:
+            self.params = AnalysisParams(
+                segment_s=p['segment_length'], overlap=p['overlap'],
+                fs=p['sample_rate'] or None, max_gap_s=p['max_gap'], error_db=p['error_db'],
+                coherence_min=p['coherence_min'], prediction=p['prediction'],
+                exposure_s=p['exposure_time'])
+        except SignalError as exc:
+            names = [ros for field, ros in _PARAM_NAMES.items() if f' {field}=' in str(exc)]
+            raise ConfigError(f'parameter {names[0] if names else "?"}: {exc}') from None
+        try:
+            self.model = load_model(p['model_config'])
+        except VibtxError as exc:
+            raise ConfigError(f"parameter model_config={p['model_config']!r}: {exc}") from None
+        self.p = p
+        self.pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, LATCHED_QOS)
         self.pub_frf = {ch.name: self.create_publisher(
-            Float64MultiArray, f'transmissibility/{_slug(ch.name)}', LATCHED_QOS)
+            Float64MultiArray, f'transmissibility/{topic_slug(ch.name)}', LATCHED_QOS)
             for ch in self.model.channels}
         self.exit_code = None
         self.done = rclpy.task.Future()
         if p['bag_path']:
-            self._bag_mode(p['bag_path'], p['linger'])
+            self._bag_mode(p['bag_path'])
         else:
-            self._live_mode(p['window'], p['update_period'])
+            self._live_mode()
 
+    # -- parameters ----------------------------------------------------------------------
     def _declare(self) -> dict:
+        def d(text, **kw):
+            return describe(text, read_only=True, **kw)
+
         decl = {
-            'model_config': ('rear_mounted.yaml', describe('Coupled model config.')),
-            'bag_path': ('', describe('Bag to analyse (folder or file, sqlite3 or mcap); '
-                                      "'' = live mode on the topics.")),
-            'output_dir': ('vibtx_report', describe('Report folder (bag mode).')),
-            'segment_length': (16.0, describe('Welch segment length, s.', lo=0.5, hi=600.0)),
-            'overlap': (0.5, describe('Welch overlap fraction.', lo=0.0, hi=0.9)),
-            'max_gap': (0.05, describe('Longest gap bridged by interpolation, s.', lo=0.0,
-                                       hi=10.0)),
-            'error_db': (1.5, describe('Band magnitude error that flags a band, dB.',
-                                       lo=0.01, hi=40.0)),
-            'coherence_min': (0.9, describe('Coherence above which a band can be flagged.',
-                                            lo=0.0, hi=0.999)),
-            'prediction': ('auto', describe(
+            'model_config': ('rear_mounted.yaml', d(
+                'Coupled model config (a file in the package config/ or a path); its '
+                'inputs/output blocks name the topics and fields.')),
+            'bag_path': ('', d("Bag to analyse (folder or .mcap/.db3 file); '' = live mode "
+                               'on the topics.')),
+            'output_dir': ('vibtx_report', d('Bag mode: report folder.')),
+            'plots': (True, d('Bag mode: also write the PNGs.')),
+            'segment_length': (16.0, d('Welch segment length, s.', lo=0.5, hi=600.0)),
+            'overlap': (0.5, d('Welch overlap fraction.', lo=0.0, hi=0.9)),
+            'sample_rate': (0.0, d('Analysis grid rate, Hz; 0 = the rate of the measured '
+                                   'seat topic.', lo=0.0, hi=100000.0)),
+            'max_gap': (0.05, d('Longest stamp gap bridged by interpolation, s.', lo=0.0,
+                                hi=10.0)),
+            'error_db': (1.5, d('Band magnitude error that flags a band, dB.', lo=0.01,
+                                hi=40.0)),
+            'coherence_min': (0.9, d('Coherence above which a band can be flagged.',
+                                     lo=0.0, hi=0.999)),
+            'prediction': ('auto', d(
                 "'auto' (recorded seat/accel_predicted if present, else offline), "
                 "'recorded' or 'offline'.")),
-            'exposure_time': (8 * 3600.0, describe('Daily exposure for A(8), s.', lo=1.0,
-                                                   hi=86400.0)),
-            'linger': (2.0, describe('Bag mode: time to stay up after publishing, s.',
-                                     lo=0.0, hi=3600.0)),
-            'update_period': (5.0, describe('Live mode: estimate period, s.', lo=0.1,
-                                            hi=3600.0)),
-            'window': (300.0, describe('Live mode: analysed history, s (bounded memory).',
-                                       lo=10.0, hi=7200.0)),
+            'exposure_time': (8 * 3600.0, d('Daily exposure for A(8) and VDV(8), s.',
+                                            lo=1.0, hi=86400.0)),
+            'linger': (2.0, d('Bag mode: time to stay up after publishing, s.', lo=0.0,
+                              hi=3600.0)),
+            'update_period': (5.0, d('Live mode: estimate period, s.', lo=0.1, hi=3600.0)),
+            'window': (300.0, d('Live mode: analysed history (stamp time), s.', lo=1.0,
+                                hi=7200.0)),
+            'max_rate': (1000.0, d('Live mode: highest input rate buffered over the whole '
+                                   'window, Hz (ring buffers of window * max_rate rows '
+                                   'per topic).', lo=1.0, hi=100000.0)),
+            'input_qos': ('sensor_data', d(
+                "Live mode subscriptions: 'sensor_data' (best effort, REP 2003) or "
+                "'reliable' (lossless from reliable publishers such as ros2 bag play).")),
         }
         for name, (default, desc) in decl.items():
             self.declare_parameter(name, default, desc)
         p = {name: self.get_parameter(name).value for name in decl}
-        if p['prediction'] not in ('auto', 'recorded', 'offline'):
-            raise VibtxError(f"parameter prediction={p['prediction']!r}: must be 'auto', "
-                             "'recorded' or 'offline'")
+        for name, allowed in (('prediction', PREDICTIONS), ('input_qos', INPUT_QOS)):
+            if p[name] not in allowed:
+                raise ConfigError(f'parameter {name}={p[name]!r}: must be one of {allowed}')
+        for name in ('model_config', 'output_dir'):
+            if not str(p[name]).strip():
+                raise ConfigError(f'parameter {name} is empty')
+        if not p['bag_path'] and p['window'] * p['max_rate'] > 5e7:
+            raise ConfigError(f"parameters window={p['window']} s and max_rate="
+                              f"{p['max_rate']} Hz ask for more than 5e7 buffered rows per "
+                              'topic')
         return p
 
     # -- bag mode ------------------------------------------------------------------------
-    def _bag_mode(self, bag: str, linger: float) -> None:
-        from vibtx_ros.analysis import analyze_bag
-        from vibtx_ros.report import write_report
+    def _bag_mode(self, bag: str) -> None:
+        from vibtx_ros.analysis import (AnalysisResult, PartialAnalysisError,  # noqa: PLC0415
+                                        analyze_bag)
+        from vibtx_ros.report import write_report  # noqa: PLC0415
 
         log = self.get_logger()
+        self.exit_code = 0
         try:
             result = analyze_bag(bag, self.model, params=self.params)
+        except PartialAnalysisError as exc:
+            log.error(f'bag {bag!r} read only in part: {exc}')
+            result = exc.result
         except VibtxError as exc:
-            log.error(f'analysis of {bag!r} failed: {exc}')
-            result = getattr(exc, 'result', None)
+            log.error(f'analysis of bag {bag!r} failed: {type(exc).__name__}: {exc}')
+            result = AnalysisResult(bag=str(Path(bag)), model=self.model.name, status='error',
+                                    error=f'{type(exc).__name__}: {exc}', params=self.params)
+        if result.status != 'ok':
             self.exit_code = 2
-            if result is None:
-                self.done.set_result(2)
-                return
-        folder = write_report(result, self.output_dir)
-        log.info(f'report written to {folder} ({result.status}); '
-                 f'{len(result.flagged)} flagged bands')
         for w in result.warnings:
             log.warning(w)
-        self._publish(result)
-        if self.exit_code is None:
-            self.exit_code = 0 if result.status == 'ok' else 2
+        try:
+            folder = write_report(result, Path(self.p['output_dir']), plots=self.p['plots'])
+            log.info(f'report written to {folder} ({result.status}); '
+                     f'{len(result.flagged)} flagged bands')
+        except OSError as exc:
+            log.error(f"cannot write the report to output_dir={self.p['output_dir']!r}: {exc}")
+            self.exit_code = 2
+        n = self._publish(result)
+        linger = float(self.p['linger'])
+        log.info(f'published summary on {SUMMARY_TOPIC} and {n} channel arrays '
+                 f'(transient local); exiting {self.exit_code} in {linger:g} s')
         end = time.monotonic() + linger
 
         def finish():
             if time.monotonic() >= end and not self.done.done():
                 self.done.set_result(self.exit_code)
-        self.create_timer(0.05, finish)
+        self.create_timer(min(0.05, max(linger, 0.001)), finish)
 
     # -- live mode -----------------------------------------------------------------------
-    def _live_mode(self, window: float, period: float) -> None:
-        self.buffers = {}
-        cap = int(window * 1000.0)  # samples per topic, for inputs up to 1 kHz
+    def _live_mode(self) -> None:
+        p = self.p
+        self.window = float(p['window'])
+        cap = int(math.ceil(self.window * p['max_rate'])) + 1
+        qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_DEEP_QOS
+        out = self.model.output
         topics = [(i.topic, i.msg_type, [c.field for c in i.channels])
                   for i in self.model.inputs]
-        out = self.model.output
         topics.append((out.measured_topic, out.msg_type, [out.field]))
+        if p['prediction'] != 'offline' and out.topic and out.topic not in (
+                t for t, _, _ in topics):
+            topics.append((out.topic, out.msg_type, [out.field]))
+        self.lock = threading.Lock()
+        self.buffers = {}   # topic -> (msg_type, fields, ring)
         for topic, msg_type, fields in topics:
-            buf = deque(maxlen=cap)  # (stamp, receive, values) rows; bounded
-            self.buffers[topic] = (msg_type, fields, buf)
+            ring = _Ring(cap, len(fields))
+            self.buffers[topic] = (msg_type, tuple(fields), ring)
             getters = [field_getter(msg_type, f) for f in fields]
             self.create_subscription(message_class(msg_type), topic,
-                                     self._make_callback(buf, getters), SENSOR_QOS)
-        self.create_timer(period, self._update)
-        self.get_logger().info(f'live mode: {len(topics)} topics, estimate every {period} s '
-                               f'over the last {window} s')
+                                     self._make_callback(ring, getters), qos)
+        self.worker = None
+        self.n_analysed = -1      # total samples at the last estimate
+        self.last = None          # (summary, {channel: array}) of the last estimate
+        self.skipped = 0
+        self.n_estimates = 0
+        self.create_timer(float(p['update_period']), self._update)
+        self.get_logger().info(
+            f"live mode: {len(topics)} topics ({p['input_qos']} QoS), estimate every "
+            f"{p['update_period']:g} s over the last {self.window:g} s, {cap} rows per topic")
 
-    def _make_callback(self, buf, getters):
+    def _make_callback(self, ring: _Ring, getters):
+        lock = self.lock
+
         def callback(msg):
-            buf.append((stamp_to_s(msg.header.stamp), time.monotonic(),
-                        [g(msg) for g in getters]))
+            row = [g(msg) for g in getters]
+            with lock:
+                ring.append(stamp_to_s(msg.header.stamp), row)
         return callback
 
     def _update(self) -> None:
-        from vibtx_ros.analysis import analyze_streams
+        if self.worker is not None and self.worker.is_alive():
+            self.skipped += 1
+            return
+        with self.lock:
+            total = sum(ring.n for _, _, ring in self.buffers.values())
+            if total == self.n_analysed:
+                if self.last is not None:
+                    self._send(*self.last)
+                return
+            streams = {}
+            for topic, (msg_type, fields, ring) in self.buffers.items():
+                if ring.n:
+                    s, v = ring.snapshot(self.window)
+                    streams[topic] = (msg_type, s, v, fields)
+            extra = {'window_s': self.window, 'skipped_updates': self.skipped}
+            for topic, (_, _, ring) in self.buffers.items():
+                extra[f'{topic}.received'] = ring.n
+                extra[f'{topic}.overwritten'] = ring.overwritten
+        self.n_analysed = total
+        self.worker = threading.Thread(target=self._estimate, args=(streams, extra),
+                                       name='transmissibility_estimate', daemon=True)
+        self.worker.start()
 
-        streams = {}
-        for topic, (msg_type, fields, buf) in self.buffers.items():
-            rows = list(buf)
-            if not rows:
-                continue
-            streams[topic] = (msg_type, np.array([r[0] for r in rows]),
-                              np.array([r[2] for r in rows]), tuple(fields))
+    def _estimate(self, streams: dict, extra: dict) -> None:
+        from vibtx_ros.analysis import analyze_streams  # noqa: PLC0415
+
+        log = self.get_logger()
+        t0 = time.monotonic()
         try:
             result = analyze_streams(streams, self.model, params=self.params, name='live')
         except VibtxError as exc:
-            self.get_logger().warning(f'no estimate yet: {exc}', throttle_duration_sec=30.0)
+            log.warning(f'no estimate yet: {exc}', throttle_duration_sec=30.0)
             return
-        self._publish(result)
+        except Exception as exc:  # noqa: BLE001 - keep the node alive, say why
+            log.error(f'estimate failed: {type(exc).__name__}: {exc}',
+                      throttle_duration_sec=30.0)
+            return
+        extra['analysis_s'] = time.monotonic() - t0
+        summary = summary_array(result, self.get_clock().now().to_msg(), extra)
+        arrays = {ch.name: frf_array(result.f, ch) for ch in result.channels
+                  if result.f.size}
+        self.last = (summary, arrays)
+        self.n_estimates += 1
+        try:
+            self._send(summary, arrays)
+        except Exception:  # noqa: BLE001 - shutting down
+            return
+        log.info(f'estimate {self.n_estimates}: {result.grid.get("duration_s", 0):.1f} s, '
+                 f'{len(result.flagged)} flagged bands, FRAC '
+                 + ', '.join(f'{c.name} {c.frac:.3f}' for c in result.channels)
+                 + f' ({extra["analysis_s"]:.2f} s)', throttle_duration_sec=30.0)
 
     # -- output --------------------------------------------------------------------------
-    def _publish(self, result) -> None:
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        top = DiagnosticStatus(name='transmissibility_analyzer: summary',
-                               hardware_id=str(result.bag))
-        top.level = (DiagnosticStatus.OK if result.status == 'ok' and not result.flagged
-                     else DiagnosticStatus.WARN if result.status == 'ok'
-                     else DiagnosticStatus.ERROR)
-        t = result.time or {}
-        top.message = (f"{result.status}: {len(result.flagged)} flagged bands, seat r.m.s. "
-                       f"error {100 * t.get('rel_rms_error', math.nan):.1f} %")
-        kv = {'status': result.status, 'error': result.error,
-              'rel_rms_error': t.get('rel_rms_error'), 'correlation': t.get('correlation')}
-        for who in ('measured', 'predicted'):
-            for k, v in (result.exposure.get(who) or {}).items():
-                kv[f'{who}.{k}'] = v
-        for topic, c in result.topics.items():
-            for k in ('read', 'used', 'gaps'):
-                kv[f'{topic}.{k}'] = c.get(k)
-        top.values = [KeyValue(key=k, value=str(v)) for k, v in kv.items()]
-        arr.status.append(top)
-        for ch in result.channels:
-            st = DiagnosticStatus(name=f'transmissibility_analyzer: {ch.name}',
-                                  hardware_id=ch.input)
-            st.level = DiagnosticStatus.WARN if ch.flagged else DiagnosticStatus.OK
-            st.message = (f'FRAC {ch.frac:.3f}; flagged bands (Hz): '
-                          f"{[round(b['fc'], 2) for b in ch.flagged]}")
-            vals = {'frac': ch.frac, 'estimator': ch.estimator}
-            for who, pk in (ch.peak or {}).items():
-                for k, v in (pk or {}).items():
-                    vals[f'peak.{who}.{k}'] = v
-            for b in ch.bands:
-                vals[f"band_{b['fc']:.2f}Hz.mag_error_db"] = b['mag_error_db']
-                vals[f"band_{b['fc']:.2f}Hz.coherence"] = b['coherence']
-            st.values = [KeyValue(key=k, value=str(v)) for k, v in vals.items()]
-            arr.status.append(st)
-            self._publish_frf(result.f, ch)
-        self.pub_summary.publish(arr)
+    def _send(self, summary: DiagnosticArray, arrays: dict) -> None:
+        for name, msg in arrays.items():
+            pub = self.pub_frf.get(name)
+            if pub is not None:
+                pub.publish(msg)
+        self.pub_summary.publish(summary)
 
-    def _publish_frf(self, f, ch) -> None:
-        pub = self.pub_frf.get(ch.name)
-        if pub is None or len(f) == 0:
-            return
-        data = np.vstack([f, np.abs(ch.H), np.abs(ch.H_model), ch.coherence_used])
-        msg = Float64MultiArray()
-        msg.layout.dim = [
-            MultiArrayDimension(label=','.join(ROWS), size=len(ROWS), stride=data.size),
-            MultiArrayDimension(label='frequency', size=len(f), stride=len(f))]
-        msg.data = data.ravel().astype(float).tolist()
-        pub.publish(msg)
+    def _publish(self, result) -> int:
+        arrays = {ch.name: frf_array(result.f, ch) for ch in result.channels
+                  if result.f.size}
+        self._send(summary_array(result, self.get_clock().now().to_msg()), arrays)
+        return len(arrays)
+
+    def destroy_node(self):
+        """Wait (briefly) for a running estimate, then destroy the node."""
+        worker = getattr(self, 'worker', None)
+        if worker is not None:
+            worker.join(timeout=5.0)
+        return super().destroy_node()
 
 
 def main(args=None) -> None:
