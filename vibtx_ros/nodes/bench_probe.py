@@ -4,30 +4,36 @@ bench_probe: load generator and meter for the node benchmark (one JSON line out)
 Publishes stamped input messages on N topics (sensor-data QoS) at ``--rate``
 Hz per topic, the messages of all topics sharing each stamp (synchronous
 sensors), stamped on the lattice ``k / rate`` of the current wall clock
-(epoch seconds) and sent when the wall clock reaches their stamp. It listens
-to the node's output topics (reliable QoS) and prints one JSON line with what
-it measured in the *window*: the stamps ``[warmup, warmup + duration)`` s
-after the first one. Messages before the window let the node start its
-stream, messages after it let the window's outputs leave.
+(epoch seconds, integer ns) and sent when the wall clock reaches their stamp.
+It listens to the node's output topics (reliable QoS) and prints one JSON
+line ``{'inputs', 'outputs', 'steps': [...]}`` (or with ``'error'``), one
+step per rate of ``--rate r1,r2,...``, each measured in its *window*: the
+stamps ``[warmup, warmup + duration)`` s after the step's first one.
+Messages before the window let the node start its stream, messages after it
+let the window's outputs leave.
 
-Measured:
+Measured per step:
 
-* ``outputs``: per output topic, the distinct lattice indices ``round(stamp *
-  rate)`` inside the window that arrived; ``expected`` is the window's
-  lattice size, so ``fraction = outputs / expected`` is 1.0 for a lossless node
-  whose outputs are one per stamp (the echo node, and the seat_predictor with
-  ``sample_rate = rate``);
+* ``outputs``: per output topic, the distinct output stamps inside the
+  window; ``expected`` is the window's lattice size, so ``fraction =
+  min(outputs) / expected`` is 1.0 for a lossless node whose outputs are one
+  per stamp (the echo node, and the seat_predictor with ``sample_rate =
+  rate``); ``duplicates`` counts repeated stamps;
 * ``latency_*``: receive wall time minus output stamp, s (median, p99, max),
   over the window's outputs;
 * ``cpu_s``: user + system CPU of ``--cpu-pid`` (all its threads, from
-  ``/proc/<pid>/stat``) while the window's inputs were sent;
-* ``received``: the seat_predictor's own per-input ``received`` counters from
-  ``/diagnostics`` after the run (``--diag``), against ``sent``;
-* ``send_lag_*``: how late the probe published against the stamps, s (a
-  probe that cannot keep up invalidates the run: ``probe_ok`` false);
-* ``samples``: up to ``--samples`` (stamp, ``linear_acceleration.z``) pairs of
-  the first output topic's window outputs, evenly spaced, and ``first_stamp``,
-  the first output stamp the probe heard, so a caller can check values.
+  ``/proc/<pid>/stat``) while the window's inputs were sent, and
+  ``cpu_fraction`` = ``cpu_s`` / wall time (how much of a core it got);
+* ``received``: the seat_predictor's own per-input ``received`` counters
+  from ``/diagnostics`` for this step (``--diag``), against
+  ``sent_per_input`` (its output count alone cannot show input loss: short
+  gaps are interpolated);
+* ``send_lag_*``: how late the probe published against the stamps, s;
+  ``probe_ok`` is false when the probe itself fell behind (an invalid step);
+* ``samples``: up to ``--samples`` (stamp ns, ``--sample-field``) pairs of
+  the first output topic's window outputs, evenly spaced, and
+  ``first_stamp_ns``, the first output stamp of the step, so a caller can
+  check the values.
 
 The probe itself is cheap on purpose: inputs are published as pre-serialized
 CDR bytes with the stamp patched in, outputs are taken as raw bytes and only
@@ -48,6 +54,7 @@ import struct
 import sys
 import threading
 import time
+from fractions import Fraction
 
 import numpy as np
 import rclpy
@@ -151,7 +158,6 @@ class _Listener:
         self.recv = {t: [] for t, _ in outputs}
         self.values: list[float] = []
         self.subs = []
-        self.first_ns: int | None = None
         for k, (topic, msg_type) in enumerate(outputs):
             off = _f64_leaf(msg_type, sample_field) if k == 0 else None
             self.subs.append(node.create_subscription(
@@ -224,7 +230,7 @@ def run_probe(args) -> dict:
     Returns
     -------
     dict
-        The measurements.
+        ``{'inputs', 'outputs', 'steps': [one dict per rate]}`` or with ``'error'``.
     """
     inputs = [parse_topic(s) for s in args.input]
     outputs = [parse_topic(s) for s in args.output]
@@ -232,7 +238,7 @@ def run_probe(args) -> dict:
     for spec in args.set:
         field, _, v = spec.partition('=')
         values[field] = float(v)
-    rate = float(args.rate)
+    rates = [float(r) for r in str(args.rate).split(',') if r]
     rclpy.init(args=['--ros-args', '--disable-external-lib-logs'])
     node = rclpy.create_node(f'bench_probe_{os.getpid()}')
     executor = EventsExecutor()
@@ -245,8 +251,8 @@ def run_probe(args) -> dict:
     stop = Future()
     spinner = threading.Thread(target=_spin, args=(executor, stop), daemon=True)
     spinner.start()
-    result: dict = {'rate_hz': rate, 'n_inputs': len(inputs),
-                    'inputs': [t for t, _ in inputs], 'outputs_topics': [t for t, _ in outputs]}
+    result: dict = {'inputs': [t for t, _ in inputs], 'outputs': [t for t, _ in outputs],
+                    'steps': []}
     try:
         if not _wait_matched(pubs, listener, args.match_timeout):
             result['error'] = (f'no match within {args.match_timeout} s: inputs '
@@ -255,7 +261,18 @@ def run_probe(args) -> dict:
                                'publishers')
             return result
         time.sleep(args.settle)
-        result.update(_publish(pubs, bufs, listener, diag, rate, args))
+        before = dict(diag.received) if diag else {}
+        for i, rate in enumerate(rates):
+            if i:
+                time.sleep(args.gap)
+            step = _step(pubs, bufs, listener, diag, rate, args)
+            if diag is not None:
+                after = dict(diag.received)
+                step['received'] = {k: v - before.get(k, 0) for k, v in after.items()}
+                before = after
+            result['steps'].append(step)
+            if step['fraction'] < args.stop_below:
+                break
     finally:
         stop.set_result(True)
         spinner.join(timeout=2.0)
@@ -265,43 +282,48 @@ def run_probe(args) -> dict:
     return result
 
 
-def _publish(pubs, bufs, listener, diag, rate, args) -> dict:
-    n_warm = int(round(args.warmup * rate))
-    n_win = int(round(args.duration * rate))
-    n_tail = int(round(args.tail * rate))
+def _stamp_ns(k: int, rate: Fraction) -> int:
+    """Stamp of lattice index ``k`` at ``rate`` Hz, integer ns (rounded)."""
+    num, den = rate.numerator, rate.denominator
+    return (2 * k * 1_000_000_000 * den + num) // (2 * num)
+
+
+def _step(pubs, bufs, listener, diag, rate_hz: float, args) -> dict:
+    """Send one rate's inputs and measure its window."""
+    rate = Fraction(rate_hz).limit_denominator(1000)
+    n_warm = int(round(args.warmup * rate_hz))
+    n_win = int(round(args.duration * rate_hz))
+    n_tail = int(round(args.tail * rate_hz))
     n_total = n_warm + n_win + n_tail
-    k0 = math.ceil((time.time() + 0.05) * rate)  # first lattice index, just ahead of now
+    k0 = math.ceil((time.time() + 0.02) * rate_hz)  # first lattice index, just ahead of now
     ka, kb = k0 + n_warm, k0 + n_warm + n_win
+    half = _stamp_ns(1, rate) // 2
+    lo_ns, hi_ns = _stamp_ns(ka, rate) - half, _stamp_ns(kb, rate) - half
+    marks = {t: len(st) for t, st in listener.stamps.items()}
     pack = _STAMP.pack_into
     pairs = list(zip(pubs, bufs, strict=True))
     lags = np.zeros(n_total)
-    cpu_a = cpu_b = math.nan
-    wall_a = wall_b = math.nan
+    cpu_a = cpu_b = wall_a = wall_b = math.nan
     sleep, now = time.sleep, time.time
     for i in range(n_total):
-        k = k0 + i
-        stamp = k / rate
+        ns = _stamp_ns(k0 + i, rate)
         if i == n_warm:
             cpu_a, wall_a = proc_cpu_s(args.cpu_pid) if args.cpu_pid else math.nan, now()
         elif i == n_warm + n_win:
             cpu_b, wall_b = proc_cpu_s(args.cpu_pid) if args.cpu_pid else math.nan, now()
-        wait = stamp - now()
+        wait = ns * 1e-9 - now()
         if wait > 0:
             sleep(wait)
-        ns = int(round(k * 1e9 / rate)) if rate != int(rate) else k * 1_000_000_000 // int(rate)
         sec, nsec = divmod(ns, 1_000_000_000)
         for pub, buf in pairs:
             pack(buf, 4, sec, nsec)
             pub.publish(bytes(buf))
-        lags[i] = now() - stamp
+        lags[i] = now() - ns * 1e-9
     t_end = now()
-    # Let the window's outputs (and a final diagnostics message) arrive.
-    expected_last = kb - 1
+    # Let the window's outputs (and one more diagnostics message) arrive.
     deadline = t_end + args.drain
     while now() < deadline:
-        done = all(st and int(round(st[-1] * 1e-9 * rate)) >= expected_last
-                   for st in listener.stamps.values())
-        if done and diag is None:
+        if all(st and st[-1] >= hi_ns - 2 * half for st in listener.stamps.values()):
             break
         sleep(0.02)
     if diag is not None:
@@ -309,21 +331,30 @@ def _publish(pubs, bufs, listener, diag, rate, args) -> dict:
         end = now() + args.drain
         while diag.n_msgs < seen + 1 and now() < end:
             sleep(0.02)
-    out: dict = {'expected': n_win, 'sent_per_input': n_total, 'window_stamps': [
-        ka / rate, kb / rate], 'warmup_s': args.warmup, 'duration_s': args.duration}
-    counts, lat_all = {}, []
+    out: dict = {'rate_hz': rate_hz, 'expected': n_win, 'sent_per_input': n_total,
+                 'window_stamps_s': [lo_ns * 1e-9, hi_ns * 1e-9], 'warmup_s': args.warmup,
+                 'duration_s': args.duration}
+    counts, dups, lat_all = {}, {}, []
+    first_topic = next(iter(listener.stamps), None)
     for topic, stamps in listener.stamps.items():
-        st = np.asarray(list(stamps), dtype=np.int64)
-        rc = np.asarray(list(listener.recv[topic]), dtype=float)
-        idx = np.rint(st * 1e-9 * rate).astype(np.int64)
-        inwin = (idx >= ka) & (idx < kb)
-        counts[topic] = int(np.unique(idx[inwin]).size)
-        out.setdefault('duplicates', {})[topic] = int(inwin.sum() - counts[topic])
+        st = np.asarray(stamps[marks[topic]:], dtype=np.int64)
+        rc = np.asarray(listener.recv[topic][marks[topic]:len(st) + marks[topic]], dtype=float)
+        inwin = (st >= lo_ns) & (st < hi_ns)
+        counts[topic] = int(np.unique(st[inwin]).size)
+        dups[topic] = int(inwin.sum() - counts[topic])
         lat_all.append(rc[inwin] - st[inwin] * 1e-9)
-        if listener.first_ns is None and st.size:
-            listener.first_ns = int(st[0])
+        if topic == first_topic:
+            out['first_stamp_ns'] = int(st[0]) if st.size else None
+            if args.samples and listener.values:
+                vals = np.asarray(listener.values[marks[topic]:marks[topic] + st.size])
+                sel = np.flatnonzero(inwin[:vals.size])
+                if sel.size:
+                    pick = sel[np.unique(np.linspace(0, sel.size - 1, args.samples)
+                                         .astype(int))]
+                    out['samples'] = [[int(st[j]), float(vals[j])] for j in pick]
     lat = np.concatenate(lat_all) if lat_all else np.zeros(0)
     out['outputs'] = counts
+    out['duplicates'] = dups
     out['fraction'] = min(counts.values()) / n_win if counts and n_win else 0.0
     if lat.size:
         out.update(latency_median_s=float(np.median(lat)),
@@ -335,20 +366,8 @@ def _publish(pubs, bufs, listener, diag, rate, args) -> dict:
     out['send_lag_p99_s'] = float(np.quantile(lags, 0.99))
     out['send_lag_max_s'] = float(lags.max())
     # A probe that falls behind by more than 5 % of the window sends bursts, not a rate.
-    out['probe_ok'] = bool(out['send_lag_p99_s'] < max(0.05 * args.duration, 10.0 / rate))
+    out['probe_ok'] = bool(out['send_lag_p99_s'] < max(0.05 * args.duration, 10.0 / rate_hz))
     out['probe_cpu_s'] = float(sum(os.times()[:2]))
-    if diag is not None:
-        out['received'] = dict(diag.received)
-    first = listener.stamps[next(iter(listener.stamps))] if listener.stamps else []
-    out['first_stamp'] = first[0] * 1e-9 if first else None
-    if args.samples and listener.values:
-        st0 = np.asarray(list(first), dtype=np.int64)
-        vals = np.asarray(list(listener.values), dtype=float)[:st0.size]
-        idx = np.rint(st0 * 1e-9 * rate).astype(np.int64)
-        sel = np.flatnonzero((idx >= ka) & (idx < kb))
-        if sel.size:
-            pick = sel[np.unique(np.linspace(0, sel.size - 1, args.samples).astype(int))]
-            out['samples'] = [[float(st0[j] * 1e-9), float(vals[j])] for j in pick]
     return out
 
 
@@ -360,13 +379,17 @@ def build_parser() -> argparse.ArgumentParser:
                    help='input topic to publish (repeat); type sensor_msgs/msg/Imu by default')
     p.add_argument('--output', action='append', default=[], metavar='TOPIC[=TYPE]',
                    help='output topic to count (repeat)')
-    p.add_argument('--rate', type=float, required=True, help='per-input rate, Hz')
+    p.add_argument('--rate', required=True,
+                   help='per-input rate, Hz; a comma-separated list runs one step per rate')
     p.add_argument('--duration', type=float, default=2.0, help='measurement window, s')
     p.add_argument('--warmup', type=float, default=1.0, help='inputs before the window, s')
     p.add_argument('--tail', type=float, default=0.5, help='inputs after the window, s')
     p.add_argument('--drain', type=float, default=2.0,
                    help='longest wait for outputs/diagnostics after the inputs, s')
     p.add_argument('--settle', type=float, default=0.3, help='pause after matching, s')
+    p.add_argument('--gap', type=float, default=0.5, help='pause between steps, s')
+    p.add_argument('--stop-below', type=float, default=0.0,
+                   help='skip the remaining steps after one with a lower output fraction')
     p.add_argument('--match-timeout', type=float, default=60.0,
                    help='longest wait for the node to appear, s')
     p.add_argument('--cpu-pid', type=int, default=0, help='process whose CPU to measure')

@@ -5,15 +5,19 @@ Executor choice for the benchmark entry points, from ``VIBTX_EXECUTOR``.
 executor that spins the node):
 
 * ``events`` (default): :func:`vibtx_ros.nodes.common.spin_node` as the
-  nodes run it, ``rclpy.experimental.EventsExecutor.spin()``;
+  nodes run it (``EventsExecutor``, one ``spin_once(timeout_sec=0.1)`` per
+  event);
 * ``single``: the same helper with ``SingleThreadedExecutor``;
 * ``events-bounded``: :func:`spin_node_bounded`, the ``EventsExecutor``
-  spun in bounded slices (``spin_until_future_complete(done, timeout_sec)``).
+  spun in bounded multi-event slices (``spin_until_future_complete(done,
+  timeout_sec)``).
 
 Why the third: in this rclpy (Jazzy 7.1.x) ``EventsExecutor.spin()`` and
-``spin_until_future_complete`` without a timeout busy-wait (a core at 100 %
-while idle, measured by ``vibtx bench --only node``), and bounded spins do
-not; :func:`spin_node_bounded` is the drop-in fix for ``spin_node``.
+``spin_until_future_complete`` *without* a timeout busy-wait whenever the
+process has another Python thread (a core at 100 % while idle) and do not
+return on SIGINT; ``spin_once(timeout_sec)`` returns after one event, so
+``spin_node`` pays one Python loop turn per message. Bounded slices neither
+busy-wait nor return per event.
 """
 
 from __future__ import annotations
