@@ -28,7 +28,9 @@ class Probe:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.pubs = {}
-        self.input_qos = (QoSProfile(depth=1000, reliability=ReliabilityPolicy.RELIABLE)
+        # reliable: a KEEP_LAST writer overwrites unacknowledged samples past its depth,
+        # so a deep one, as ros2 bag play has, keeps every sample for a slow reader
+        self.input_qos = (QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
                           if reliable else qos_profile_sensor_data)
         self.seat = []        # (stamp_s, value)
         self.diagnostics = []  # DiagnosticArray messages

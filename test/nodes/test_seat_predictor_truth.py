@@ -10,6 +10,9 @@ seat acceleration within 1 % (tractor) / 2 % (tractor + rear machine) r.m.s.
 of the truth once its impulse responses have settled, with a_w within 1 %.
 """
 
+import tempfile
+from pathlib import Path
+
 import numpy as np
 import pytest
 
@@ -41,11 +44,11 @@ def _series(sc):
     return out
 
 
-@pytest.mark.parametrize('config, duration, hitch, rtol', [
-    ('tractor', 24.0, 0.0, 0.01),
-    ('rear_mounted', 34.0, 500.0, 0.02),
+@pytest.mark.parametrize('config, duration, hitch, rtol, rate', [
+    ('tractor', 24.0, 0.0, 0.01, 2000),
+    ('rear_mounted', 34.0, 500.0, 0.02, 1200),  # 3 topics, 5 channels: a slower replay
 ])
-def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol):
+def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol, rate):
     full = load_model(config, reduce=False)
     sc = simulate_scenario(full, profile_class='C', speed=2.0, duration=duration, rate=FS,
                            hitch_force_rms=hitch, hitch_torque_rms=hitch * 0.2, seed=7,
@@ -61,7 +64,7 @@ def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol):
                             'input_qos:=reliable')
         topics = [(t, c) for t, (c, _, _) in series.items()]
         assert probe.wait_matched(topics, timeout=60), procs.stop(p)
-        probe.stream(series, rate_msgs_per_s=2000)
+        probe.stream(series, rate_msgs_per_s=rate)
         # Wait until the predictions stop coming. The test's own Python receiver may miss
         # some under load (the node's count is in its diagnostics); every received value
         # carries its stamp, so the comparison below is exact for those it has.
@@ -75,8 +78,11 @@ def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol):
         published = probe.diag_status('seat_predictor: stream')
         assert published is not None
         kv = {k.key: k.value for k in published.values}
-        assert int(kv['published']) >= n_grid - 64, (kv, procs.stop(p)[-3000:])
-        assert int(kv['resets']) == 0, (kv, procs.stop(p)[-3000:])
+        if int(kv['published']) < n_grid - 64 or int(kv['resets']):
+            (Path(tempfile.gettempdir()) / f'seat_predictor_{config}.log').write_text(
+                procs.stop(p))
+        assert int(kv['published']) >= n_grid - 64, kv
+        assert int(kv['resets']) == 0, kv
         log = procs.stop(p)
     finally:
         probe.close()

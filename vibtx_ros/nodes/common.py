@@ -32,9 +32,11 @@ SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
 """Inputs: sensor-data QoS (best effort, volatile), but a 256-deep queue so a burst or a
 slow callback does not drop samples (memory stays bounded: 256 messages per input)."""
 
-RELIABLE_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
+RELIABLE_INPUT_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=4096,
                                 reliability=ReliabilityPolicy.RELIABLE)
-"""Inputs when lossless delivery matters more than latency (``ros2 bag play``, tests)."""
+"""Inputs when lossless delivery matters more than latency (``ros2 bag play``, tests): a
+reliable reader still overwrites untaken samples beyond its depth, so 4096 (8 s at 500 Hz)
+lets a briefly slow node catch up without a gap; bounded (about 1.5 MB per input)."""
 
 RELIABLE_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1000,
                           reliability=ReliabilityPolicy.RELIABLE)
