@@ -61,5 +61,5 @@ transmissibility_analyzer:
     # overwritten beyond it and counted as '<topic>.overwritten' in the summary).
     max_rate: 1000.0
     # Live mode subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable'
-    # (lossless from reliable publishers such as `ros2 bag play`; 5000-deep queue).
+    # (lossless from reliable publishers such as `ros2 bag play`; 4096-deep queue).
     input_qos: sensor_data

@@ -129,8 +129,8 @@ def json_diff(a, b, path=''):
     return [] if a == b else [f'{path}: {a!r} != {b!r}']
 
 
-def start_analyzer(procs, *ros_args):
-    return procs.start([executable('transmissibility_analyzer'), '--ros-args', *ros_args])
+def start_analyzer(procs, *ros_args, **kw):
+    return procs.start([executable('transmissibility_analyzer'), '--ros-args', *ros_args], **kw)
 
 
 def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
@@ -138,7 +138,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     node_dir, cli_dir = tmp_path / 'node', tmp_path / 'cli'
     p = start_analyzer(procs, '-p', f'bag_path:={BAG}', '-p', f'output_dir:={node_dir}',
                        '-p', 'segment_length:=4.0', '-p', 'model_config:=tractor.yaml',
-                       '-p', 'plots:=false', '-p', 'linger:=5.0')
+                       '-p', 'plots:=false', '-p', 'linger:=3.0')
     out = Output(p)
     listener = Listener()   # a participant of its own, no subscriptions yet
     # `vibtx analyze` (the console script's entry point, run in this process to spare a
@@ -201,7 +201,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
 
 
 LIVE_ARGS = ('-p', 'model_config:=tractor.yaml', '-p', 'input_qos:=reliable',
-             '-p', 'update_period:=2.0', '-p', 'segment_length:=4.0', '-p', 'window:=60.0')
+             '-p', 'update_period:=3.0', '-p', 'segment_length:=4.0', '-p', 'window:=60.0')
 
 
 @pytest.fixture(scope='module', autouse=True)
@@ -250,6 +250,21 @@ def test_truncated_bag_exits_nonzero_with_partial_report(background):
         assert c['t_start'] == 0.0
 
 
+def test_bad_parameters_are_named(procs, tmp_path):
+    """Each run exits 2 with one line naming the culprit; all started at once (fast)."""
+    cases = {
+        'prediction': ('--params-file', REPO / 'config' / 'transmissibility_analyzer.yaml',
+                       '-p', 'prediction:=banana'),
+        'segment_length': ('-p', 'segment_length:=0.1'),
+        'no_such_model.yaml': ('-p', 'model_config:=no_such_model.yaml'),
+    }
+    runs = {name: start_analyzer(procs, *args, cwd=tmp_path) for name, args in cases.items()}
+    for name, p in runs.items():
+        text = p.communicate(timeout=120)[0]
+        assert p.returncode == 2, (name, text)
+        assert name in text and 'Traceback' not in text, (name, text)
+
+
 def _stamps_via_header(t: np.ndarray) -> np.ndarray:
     """Stamps as the node sees them: written to a header (ns) and read back."""
     msg = Time()
@@ -269,7 +284,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
 
     out = background['live']
     p = out.proc
-    fs, duration = 200.0, 26.0   # 4 s segments: >= 8 averages after settling
+    fs, duration = 200.0, 24.0   # 4 s segments: 8 averages after settling (~5 s)
     sim = simulate_scenario(load_model('tractor', reduce=False), duration=duration, rate=fs,
                             seed=11, noise_rms=0.02, start_time=100.0)
     n = int(round(duration * fs))

@@ -26,8 +26,9 @@ Topics (both modes, transient local, reliable, depth 1):
 * ``transmissibility/summary`` (``diagnostic_msgs/DiagnosticArray``): status
   ``transmissibility_analyzer: summary`` (``hardware_id`` = bag path or ``'live'``;
   level OK / WARN when bands are flagged / ERROR when partial or failed; values:
-  status, error, grid and spectral settings, time-domain errors, seat
-  measured-vs-predicted coherence, ISO 2631-1 exposure measured and predicted,
+  status, error, grid and spectral settings, time-domain errors,
+  ``seat_coherent_fraction`` (power-weighted coherence of predicted and measured seat
+  over the comparison range), ISO 2631-1 exposure measured and predicted,
   per-topic message counts), then one status ``transmissibility_analyzer: <channel>``
   per model input channel (``hardware_id`` = input name; FRAC, estimator, peaks,
   per 1/3-octave band magnitude error and coherence). Values are ``str(float)``, so
@@ -60,12 +61,11 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rclpy.node import Node
-from rclpy.qos import HistoryPolicy, QoSProfile, ReliabilityPolicy
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.errors import ConfigError, SignalError, VibtxError
-from vibtx_ros.nodes.common import (LATCHED_QOS, SENSOR_QOS, describe, field_getter,
-                                    message_class, spin_node, stamp_to_s)
+from vibtx_ros.nodes.common import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS, describe,
+                                    field_getter, message_class, spin_node, stamp_to_s)
 
 __all__ = ['ROWS', 'TransmissibilityAnalyzerNode', 'frf_array', 'main', 'summary_array',
            'topic_slug']
@@ -76,12 +76,6 @@ ROWS = ('f_hz', 'abs_H_measured', 'abs_H_predicted', 'abs_H_model', 'coherence')
 PREDICTIONS = ('auto', 'recorded', 'offline')
 INPUT_QOS = ('sensor_data', 'reliable')
 SUMMARY_TOPIC = 'transmissibility/summary'
-
-RELIABLE_DEEP_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=5000,
-                               reliability=ReliabilityPolicy.RELIABLE)
-"""Live inputs with ``input_qos: reliable``: 10 s at 500 Hz of reader history, so a
-publisher faster than real time (``ros2 bag play --rate 5``, tests) loses nothing while
-the callbacks share the interpreter with an estimate in progress."""
 
 # AnalysisParams field -> ROS parameter, to name the parameter in errors.
 _PARAM_NAMES = {'segment_s': 'segment_length', 'overlap': 'overlap', 'fs': 'sample_rate',
@@ -111,14 +105,23 @@ def _kv(values: dict) -> list[KeyValue]:
     return [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
 
 
-def _seat_coherence(result) -> float:
-    """Mean measured-vs-predicted seat coherence over the comparison range (bins)."""
-    coh = result.seat.get('coherence_pm') if result.seat else None
-    f = result.f
-    if coh is None or f.size == 0:
+def _seat_coherent_fraction(result) -> float:
+    r"""
+    Fraction of the measured seat power the prediction explains, over the comparison range.
+
+    :math:`\sum \gamma^2_{pm} G_{mm} / \sum G_{mm}` over the bins from ``band_lo_hz``
+    to ``band_hi_hz`` (measured PSD :math:`G_{mm}`, coherence :math:`\gamma^2_{pm}` of
+    predicted and measured seat): the power-weighted coherence, 1 for a perfect model
+    and noise-free sensor.
+    """
+    seat = result.seat or {}
+    coh, psd, f = seat.get('coherence_pm'), seat.get('psd_measured'), result.f
+    if coh is None or psd is None or f.size == 0:
         return math.nan
-    sel = (f >= result.params.band_lo_hz) & (f <= result.params.band_hi_hz) & np.isfinite(coh)
-    return float(np.mean(coh[sel])) if sel.any() else math.nan
+    sel = ((f >= result.params.band_lo_hz) & (f <= result.params.band_hi_hz)
+           & np.isfinite(coh) & np.isfinite(psd))
+    total = float(np.sum(psd[sel]))
+    return float(np.sum(coh[sel] * psd[sel]) / total) if total > 0 else math.nan
 
 
 def summary_array(result, stamp, extra: dict | None = None) -> DiagnosticArray:
@@ -163,7 +166,7 @@ def summary_array(result, stamp, extra: dict | None = None) -> DiagnosticArray:
                         else None)}
     for k in ('rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error', 'correlation'):
         kv[k] = t.get(k)
-    kv['seat_coherence_mean'] = _seat_coherence(result)
+    kv['seat_coherent_fraction'] = _seat_coherent_fraction(result)
     for who in ('measured', 'predicted'):
         for k, v in ((result.exposure or {}).get(who) or {}).items():
             kv[f'exposure.{who}.{k}'] = v
@@ -264,8 +267,15 @@ class TransmissibilityAnalyzerNode(Node):
     def __init__(self):
         super().__init__('transmissibility_analyzer')
         p = self._declare()
-        from vibtx_ros.analysis import AnalysisParams  # noqa: PLC0415 - after the checks
+        # Imports after the checks, the model before the analysis (scipy.signal takes
+        # seconds to import): bad parameters fail fast.
         from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+
+        try:
+            self.model = load_model(p['model_config'])
+        except VibtxError as exc:
+            raise ConfigError(f"parameter model_config={p['model_config']!r}: {exc}") from None
+        from vibtx_ros.analysis import AnalysisParams  # noqa: PLC0415
 
         try:
             self.params = AnalysisParams(
@@ -276,10 +286,6 @@ class TransmissibilityAnalyzerNode(Node):
         except SignalError as exc:
             names = [ros for field, ros in _PARAM_NAMES.items() if f' {field}=' in str(exc)]
             raise ConfigError(f'parameter {names[0] if names else "?"}: {exc}') from None
-        try:
-            self.model = load_model(p['model_config'])
-        except VibtxError as exc:
-            raise ConfigError(f"parameter model_config={p['model_config']!r}: {exc}") from None
         self.p = p
         self.pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, LATCHED_QOS)
         self.pub_frf = {ch.name: self.create_publisher(
@@ -330,7 +336,8 @@ class TransmissibilityAnalyzerNode(Node):
                                    'per topic).', lo=1.0, hi=100000.0)),
             'input_qos': ('sensor_data', d(
                 "Live mode subscriptions: 'sensor_data' (best effort, REP 2003) or "
-                "'reliable' (lossless from reliable publishers such as ros2 bag play).")),
+                "'reliable' (lossless from reliable publishers such as ros2 bag play; a "
+                '4096-deep reader queue).')),
         }
         for name, (default, desc) in decl.items():
             self.declare_parameter(name, default, desc)
@@ -391,7 +398,7 @@ class TransmissibilityAnalyzerNode(Node):
         p = self.p
         self.window = float(p['window'])
         cap = int(math.ceil(self.window * p['max_rate'])) + 1
-        qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_DEEP_QOS
+        qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
         out = self.model.output
         topics = [(i.topic, i.msg_type, [c.field for c in i.channels])
                   for i in self.model.inputs]
