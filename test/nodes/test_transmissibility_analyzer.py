@@ -237,6 +237,7 @@ def test_truncated_bag_exits_nonzero_with_partial_report(background):
     text = p.communicate(timeout=120)[0]
     assert p.returncode == 2, text
     assert 'tractor.mcap' in text and 'read only in part' in text, text
+    assert 'published summary' in text, text   # the partial result is published too
     assert 'Traceback' not in text, text
     doc = json.loads((out_dir / 'report.json').read_text())
     assert doc['status'] == 'partial'
