@@ -56,11 +56,11 @@ def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol, ra
     series = _series(sc)
     probe = Probe(reliable=True)
     try:
-        # Reliable inputs (as from ros2 bag play) and max_latency 1 s: the test machine
+        # Reliable inputs (as from ros2 bag play) and max_latency 5 s: the test machine
         # (2 cores, test and node in Python) may fall behind the faster-than-real-time
         # replay for a moment; that must neither drop samples nor reset the stream.
         p = start_predictor(procs, '-p', f'model_config:={config}.yaml', '-p',
-                            f'sample_rate:={FS}', '-p', 'max_latency:=1.0', '-p',
+                            f'sample_rate:={FS}', '-p', 'max_latency:=5.0', '-p',
                             'input_qos:=reliable')
         topics = [(t, c) for t, (c, _, _) in series.items()]
         assert probe.wait_matched(topics, timeout=60), procs.stop(p)
