@@ -29,7 +29,12 @@ Measured per step:
   ``sent_per_input`` (its output count alone cannot show input loss: short
   gaps are interpolated);
 * ``send_lag_*``: how late the probe published against the stamps, s;
-  ``probe_ok`` is false when the probe itself fell behind (an invalid step);
+  ``probe_ok`` is false when the probe itself fell behind, i.e. sent the
+  window's last message more than ``max(5 % of the window, 10 periods)``
+  late (it offered less than the rate: an invalid step, not a node loss);
+* ``ok``: :func:`lossless`; ``--repeat N`` tries each rate up to N times
+  until one is ok (best of N), ``--stop-on-fail`` ends the ladder at the first
+  rate with no ok try; ``match_s`` (top level) is the wait for the node;
 * ``samples``: up to ``--samples`` (stamp ns, ``--sample-field``) pairs of
   the first output topic's window outputs, evenly spaced, and
   ``first_stamp_ns``, the first output stamp of the step, so a caller can
@@ -64,7 +69,7 @@ from rclpy.task import Future
 
 from vibtx_ros.nodes.common import RELIABLE_QOS, SENSOR_QOS, message_class
 
-__all__ = ['main', 'parse_topic', 'proc_cpu_s', 'run_probe']
+__all__ = ['lossless', 'main', 'parse_topic', 'proc_cpu_s', 'run_probe']
 
 IMU = 'sensor_msgs/msg/Imu'
 CLK_TCK = os.sysconf('SC_CLK_TCK')
@@ -232,6 +237,7 @@ def run_probe(args) -> dict:
     dict
         ``{'inputs', 'outputs', 'steps': [one dict per rate]}`` or with ``'error'``.
     """
+    t_start = time.monotonic()
     inputs = [parse_topic(s) for s in args.input]
     outputs = [parse_topic(s) for s in args.output]
     values = {}
@@ -261,17 +267,22 @@ def run_probe(args) -> dict:
                                'publishers')
             return result
         time.sleep(args.settle)
+        result['match_s'] = time.monotonic() - t_start
         before = dict(diag.received) if diag else {}
-        for i, rate in enumerate(rates):
-            if i:
-                time.sleep(args.gap)
-            step = _step(pubs, bufs, listener, diag, rate, args)
-            if diag is not None:
-                after = dict(diag.received)
-                step['received'] = {k: v - before.get(k, 0) for k, v in after.items()}
-                before = after
-            result['steps'].append(step)
-            if step['fraction'] < args.stop_below:
+        for rate in rates:
+            for _ in range(max(1, args.repeat)):
+                if result['steps']:
+                    time.sleep(args.gap)
+                step = _step(pubs, bufs, listener, diag, rate, args)
+                if diag is not None:
+                    after = dict(diag.received)
+                    step['received'] = {k: v - before.get(k, 0) for k, v in after.items()}
+                    before = after
+                step['ok'] = lossless(step, args.lossless, len(pubs) if diag else 0)
+                result['steps'].append(step)
+                if step['ok']:
+                    break
+            if args.stop_on_fail and not result['steps'][-1]['ok']:
                 break
     finally:
         stop.set_result(True)
@@ -280,6 +291,34 @@ def run_probe(args) -> dict:
         node.destroy_node()
         rclpy.try_shutdown()
     return result
+
+
+def lossless(step: dict, threshold: float, n_received: int = 0) -> bool:
+    """
+    Whether a step was lossless: the probe kept up and every stamp came through.
+
+    Parameters
+    ----------
+    step : dict
+        One step of the result.
+    threshold : float
+        Least fraction of the expected outputs (and of the inputs the node
+        counted as received, when it reports them).
+    n_received : int
+        Number of inputs whose ``received`` counters must be present (0: none).
+
+    Returns
+    -------
+    bool
+        ``probe_ok`` and ``fraction >= threshold`` and, for each reported
+        input, ``received >= threshold * sent_per_input``.
+    """
+    if not step.get('probe_ok') or step.get('fraction', 0.0) < threshold:
+        return False
+    rec = step.get('received') or {}
+    if len(rec) < n_received:
+        return False
+    return all(v >= threshold * step['sent_per_input'] for v in rec.values())
 
 
 def _stamp_ns(k: int, rate: Fraction) -> int:
@@ -365,8 +404,11 @@ def _step(pubs, bufs, listener, diag, rate_hz: float, args) -> dict:
     out['send_lag_median_s'] = float(np.median(lags))
     out['send_lag_p99_s'] = float(np.quantile(lags, 0.99))
     out['send_lag_max_s'] = float(lags.max())
-    # A probe that falls behind by more than 5 % of the window sends bursts, not a rate.
-    out['probe_ok'] = bool(out['send_lag_p99_s'] < max(0.05 * args.duration, 10.0 / rate_hz))
+    # The probe delivered the rate if it had sent the whole window (nearly) on time: a
+    # probe starved of CPU that ends the window late has offered less than the rate.
+    out['send_lag_window_end_s'] = float(lags[n_warm + n_win - 1]) if n_win else 0.0
+    out['probe_ok'] = bool(out['send_lag_window_end_s']
+                           <= max(0.05 * args.duration, 10.0 / rate_hz))
     out['probe_cpu_s'] = float(sum(os.times()[:2]))
     return out
 
@@ -388,8 +430,12 @@ def build_parser() -> argparse.ArgumentParser:
                    help='longest wait for outputs/diagnostics after the inputs, s')
     p.add_argument('--settle', type=float, default=0.3, help='pause after matching, s')
     p.add_argument('--gap', type=float, default=0.5, help='pause between steps, s')
-    p.add_argument('--stop-below', type=float, default=0.0,
-                   help='skip the remaining steps after one with a lower output fraction')
+    p.add_argument('--lossless', type=float, default=0.995,
+                   help='least output (and received) fraction of a lossless step')
+    p.add_argument('--repeat', type=int, default=1,
+                   help='tries per rate, until one is lossless (best of N)')
+    p.add_argument('--stop-on-fail', action='store_true',
+                   help='skip the higher rates after a rate failed all its tries')
     p.add_argument('--match-timeout', type=float, default=60.0,
                    help='longest wait for the node to appear, s')
     p.add_argument('--cpu-pid', type=int, default=0, help='process whose CPU to measure')

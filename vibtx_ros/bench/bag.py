@@ -1,0 +1,467 @@
+"""
+Benchmark: reading and analysing a long bag against rosbags loops.
+
+A rosbag2 (MCAP) bag of the rear_mounted model's three inputs
+(``front_wheel/accel``, ``rear_wheel/accel``: ``sensor_msgs/Imu``;
+``hitch/wrench``: ``geometry_msgs/WrenchStamped``) and the measured seat
+(``seat/accel``) at 500 Hz each: 1 hour (7.2 M messages) in full mode, 5
+minutes in quick mode. It is written once with
+:func:`vibtx_ros.bagio.write_topics` and cached outside the repository
+(``$VIBTX_BENCH_CACHE``, else ``$XDG_CACHE_HOME/vibtx_ros/bench`` or
+``~/.cache/vibtx_ros/bench``). The signals are cheap synthetic ones
+(low-passed noise, the rear wheel seeing the front profile 0.4 s later, and
+the seat equal to the model's own offline prediction), since the benchmark
+is about reading; that seat makes the analysis checkable.
+
+Timed, each in a fresh subprocess (so they share no memory and each peak RSS
+is its own: ``VmHWM`` of ``/proc/self/status``, since Linux carries
+``getrusage``'s ``ru_maxrss`` across ``execve`` from the forking parent; that
+value is given beside):
+
+* **ours**: :func:`vibtx_ros.analysis.analyze_bag` with the rear_mounted
+  model (read, align, Welch/H1/MIMO, offline prediction, exposure), and
+  beside it :func:`vibtx_ros.bagio.read_fields` alone (its reading part);
+* **peer**: what a user would write: ``AnyReader`` + ``deserialize_cdr`` per
+  message, the fields appended to lists, then numpy arrays;
+* **limit**: ``AnyReader`` iterating the raw messages without decoding them
+  (the floor for anything built on rosbags).
+
+Times are CPU seconds of the measuring process (``time.process_time``; on a
+shared machine wall time measures the neighbours, given beside), best of N,
+the model loaded before the clock starts. Checks: ``read_fields`` and the
+peer give bit-identical stamps and values (SHA-256 of the arrays), every
+reader sees every message, and the analysis reads every message, finds the
+seat equal to its prediction (relative r.m.s. error below 1e-6) and flags no
+band. Goal: analysis <= 1.3x the raw read.
+"""
+
+from __future__ import annotations
+
+import argparse
+import hashlib
+import json
+import os
+import resource
+import shutil
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import numpy as np
+
+__all__ = ['CONFIG', 'FS_HZ', 'bag_for', 'cache_dir', 'main', 'measure', 'run', 'run_bag',
+           'write_bag']
+
+CONFIG = 'rear_mounted.yaml'
+FS_HZ = 500.0
+T0_S = 1_700_000_000.0  # first stamp, s (on the 1/FS lattice)
+VERSION = 1             # bump when the generated bag changes
+GOAL = 1.3
+WHICH = ('raw', 'peer', 'read_fields', 'analysis')
+
+
+def cache_dir() -> Path:
+    """Return the bag cache folder (outside the repository)."""
+    env = os.environ.get('VIBTX_BENCH_CACHE')
+    if env:
+        return Path(env)
+    base = os.environ.get('XDG_CACHE_HOME') or str(Path.home() / '.cache')
+    return Path(base) / 'vibtx_ros' / 'bench'
+
+
+def _requests(model) -> dict[str, list[str]]:
+    req: dict[str, list[str]] = {}
+    for inp in model.inputs:
+        req[inp.topic] = [ch.field for ch in inp.channels]
+    req[model.output.measured_topic] = [model.output.field]
+    return req
+
+
+def _lowpass_noise(rng, n: int, fc_hz: float, rms: float) -> np.ndarray:
+    import scipy.signal
+    sos = scipy.signal.butter(2, fc_hz, fs=FS_HZ, output='sos')
+    x = scipy.signal.sosfilt(sos, rng.standard_normal(n + 2000))[2000:]
+    return x * (rms / np.std(x))
+
+
+def write_bag(path: Path, duration_s: float, config: str = CONFIG) -> Path:
+    """
+    Write the benchmark bag (see the module docstring).
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        New bag directory.
+    duration_s : float
+        Length, s (``duration_s * 500`` messages per topic).
+    config : str
+        Model config whose inputs (and measured seat) the bag holds.
+
+    Returns
+    -------
+    pathlib.Path
+        The bag.
+    """
+    from vibtx_ros import bagio
+    from vibtx_ros.predictor import PredictorParams, load_predictor_model, predict_series
+    model = load_predictor_model(config)
+    n = int(round(duration_s * FS_HZ))
+    t = (T0_S * FS_HZ + np.arange(n)) / FS_HZ
+    rng = np.random.default_rng(2631)
+    delay = int(round(0.4 * FS_HZ))  # wheelbase 2.84 m at ~7 m/s
+    profile = _lowpass_noise(rng, n + delay, 8.0, 1.0)
+    inputs = {
+        'front_wheel': profile[delay:, None],
+        'rear_wheel': (profile[:n] + 0.3 * _lowpass_noise(rng, n, 8.0, 1.0))[:, None],
+    }
+    series = {}
+    columns = {}
+    for inp in model.inputs:
+        fields = [ch.field for ch in inp.channels]
+        if inp.name not in inputs:  # forces and moments: N, N m
+            inputs[inp.name] = np.column_stack([_lowpass_noise(rng, n, 5.0, 500.0)
+                                                for _ in fields])
+        series[inp.topic] = (inp.msg_type, t, inputs[inp.name], fields)
+        for j, ch in enumerate(inp.channels):
+            columns[ch.name] = inputs[inp.name][:, j]
+    X = np.column_stack([columns[ch.name] for ch in model.channels])
+    seat = predict_series(model, t, X, PredictorParams(sample_rate=FS_HZ))
+    out = model.output
+    series[out.measured_topic] = (out.msg_type, t, seat, [out.field])
+    return bagio.write_topics(path, series)
+
+
+def bag_for(duration_s: float, folder: Path | None = None, config: str = CONFIG) -> Path:
+    """
+    Return the cached benchmark bag of ``duration_s`` seconds, writing it if needed.
+
+    Parameters
+    ----------
+    duration_s : float
+        Length, s.
+    folder : pathlib.Path, optional
+        Cache folder; :func:`cache_dir` by default.
+    config : str
+        Model config (its inputs are the bag's topics).
+
+    Returns
+    -------
+    pathlib.Path
+        The bag directory.
+    """
+    folder = Path(folder) if folder is not None else cache_dir()
+    path = folder / f'bag_{Path(config).stem}_{duration_s:g}s_{FS_HZ:g}Hz_v{VERSION}'
+    if (path / 'metadata.yaml').exists():
+        return path
+    folder.mkdir(parents=True, exist_ok=True)
+    tmp = folder / f'.tmp_{path.name}_{os.getpid()}'
+    shutil.rmtree(tmp, ignore_errors=True)
+    try:
+        write_bag(tmp, duration_s, config)
+        shutil.rmtree(path, ignore_errors=True)
+        tmp.rename(path)  # complete bags only: an interrupted write leaves just a .tmp_
+    finally:
+        shutil.rmtree(tmp, ignore_errors=True)
+    return path
+
+
+# -- the measurements (run in a child process each) ---------------------------------------
+def _digest(stamps: np.ndarray, values: np.ndarray) -> str:
+    h = hashlib.sha256(np.ascontiguousarray(stamps, dtype=np.float64).tobytes())
+    h.update(np.ascontiguousarray(values, dtype=np.float64).tobytes())
+    return h.hexdigest()[:16]
+
+
+def _rss_kb() -> int:
+    """Peak resident set size of this process so far, kB."""
+    # VmHWM belongs to this process image. getrusage's ru_maxrss would do on a fresh
+    # interpreter, but Linux carries it across execve, so a child inherits the peak of
+    # the (large) parent that forked it; it is reported beside as rusage_maxrss_kb.
+    try:
+        with open('/proc/self/status') as f:
+            for line in f:
+                if line.startswith('VmHWM:'):
+                    return int(line.split()[1])
+    except OSError:
+        pass
+    return int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+
+
+def _raw(path: Path, req) -> dict:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
+    n, nbytes = 0, 0
+    with AnyReader([path], default_typestore=store) as reader:
+        for _conn, _t, raw in reader.messages():
+            n += 1
+            nbytes += len(raw)
+    return {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
+            'rss_start_kb': rss0, 'n_messages': n, 'bytes': nbytes}
+
+
+def _peer(path: Path, req) -> dict:
+    from rosbags.highlevel import AnyReader
+    from rosbags.typesys import Stores, get_typestore
+    store = get_typestore(Stores.ROS2_JAZZY)
+    rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
+    getters = {t: [f.split('.') for f in fields] for t, fields in req.items()}
+    cols: dict[str, tuple[list, list]] = {'/' + t.lstrip('/'): ([], []) for t in req}
+    n = 0
+    with AnyReader([path], default_typestore=store) as reader:
+        conns = [c for c in reader.connections if c.topic in cols]
+        paths = {c.id: getters[c.topic.lstrip('/')] for c in conns}
+        for conn, _t, raw in reader.messages(connections=conns):
+            msg = reader.typestore.deserialize_cdr(raw, conn.msgtype)
+            stamps, rows = cols[conn.topic]
+            st = msg.header.stamp
+            stamps.append(st.sec + st.nanosec * 1e-9)
+            row = []
+            for parts in paths[conn.id]:
+                v = msg
+                for p in parts:
+                    v = getattr(v, p)
+                row.append(float(v))
+            rows.append(row)
+            n += 1
+    arrays = {t: (np.array(s, dtype=np.float64), np.array(r, dtype=np.float64))
+              for t, (s, r) in cols.items()}
+    out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
+           'rss_start_kb': rss0, 'n_messages': n}
+    out['digests'] = {t.lstrip('/'): _digest(s, v) for t, (s, v) in arrays.items()}
+    return out
+
+
+def _read_fields(path: Path, req) -> dict:
+    from vibtx_ros import bagio
+    rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
+    data = bagio.read_fields(path, req, strict=True)
+    out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
+           'rss_start_kb': rss0, 'n_messages': int(data.n_messages)}
+    out['digests'] = {t: _digest(data[t].stamps, data[t].values) for t in req}
+    out['fast_path'] = {t: bool(data[t].fast) for t in req}
+    return out
+
+
+def _analysis(path: Path, req, model) -> dict:
+    from vibtx_ros.analysis import analyze_bag
+    rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
+    res = analyze_bag(path, model)
+    out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
+           'rss_start_kb': rss0, 'status': res.status, 'message': res.error}
+    out['read'] = {t.lstrip('/'): int(c.get('read', 0)) for t, c in res.topics.items()}
+    out['n_messages'] = sum(out['read'].values())
+    out['rel_rms_error'] = float(res.time.get('rel_rms_error', np.nan))
+    out['n_flagged'] = len(res.flagged)
+    out['prediction'] = res.prediction.get('source')
+    out['grid_s'] = float(res.grid.get('duration_s', np.nan))
+    return out
+
+
+def measure(which: str, path: str | Path, req: dict[str, list[str]],
+            config: str = CONFIG) -> dict:
+    """
+    Run one measurement in this process (meant for a fresh child process).
+
+    Parameters
+    ----------
+    which : str
+        ``'raw'``, ``'peer'``, ``'read_fields'`` or ``'analysis'``.
+    path : str or pathlib.Path
+        The bag.
+    req : dict
+        ``topic -> [field, ...]`` to read (the model's inputs and measured seat).
+    config : str
+        Model config of the analysis.
+
+    Returns
+    -------
+    dict
+        ``cpu_s``, ``wall_s`` (s), ``rss_start_kb`` (after imports, before the
+        work), ``rss_peak_kb``, ``n_messages`` and what the check needs. Only
+        the analysis loads the model (before its clock starts).
+    """
+    path = Path(path)
+    if which == 'raw':
+        out = _raw(path, req)
+    elif which == 'peer':
+        out = _peer(path, req)
+    elif which == 'read_fields':
+        out = _read_fields(path, req)
+    elif which == 'analysis':
+        from vibtx_ros.predictor import load_predictor_model
+        out = _analysis(path, req, load_predictor_model(config))
+    else:
+        raise ValueError(f'measurement {which!r} is not one of {WHICH}')
+    out['rss_peak_kb'] = _rss_kb()
+    out['rusage_maxrss_kb'] = int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
+    return out
+
+
+def _child(which: str, path: Path, req: dict, config: str) -> dict:
+    root = str(Path(__file__).resolve().parents[2])
+    env = dict(os.environ)
+    env['PYTHONPATH'] = root + (os.pathsep + env['PYTHONPATH'] if env.get('PYTHONPATH')
+                                else '')
+    p = subprocess.run([sys.executable, '-m', 'vibtx_ros.bench.bag', which, str(path),
+                        json.dumps(req), config], capture_output=True, text=True, env=env,
+                       timeout=3600)
+    lines = [ln for ln in p.stdout.splitlines() if ln.startswith('{')]
+    if p.returncode or not lines:
+        return {'error': f'{which} exited {p.returncode}: {p.stderr[-600:]}'}
+    return json.loads(lines[-1])
+
+
+def _best(which: str, path: Path, req: dict, repeat: int, config: str) -> dict:
+    runs = [_child(which, path, req, config) for _ in range(repeat)]
+    good = [r for r in runs if 'error' not in r]
+    if not good:
+        return runs[0]
+    best = dict(min(good, key=lambda r: r['cpu_s']))
+    best['cpu_all'] = [r['cpu_s'] for r in good]
+    best['wall_all'] = [r['wall_s'] for r in good]
+    best['n'] = len(good)
+    return best
+
+
+def _check(res: dict, n_topic: int, topics) -> str:
+    problems = []
+    for r in res.values():
+        if 'error' in r:
+            problems.append(r['error'])
+    if problems:
+        return 'FAIL: ' + '; '.join(problems)
+    total = n_topic * len(topics)
+    for k in WHICH:
+        if res[k]['n_messages'] != total:
+            problems.append(f'{k} saw {res[k]["n_messages"]} of {total} messages')
+    if res['read_fields']['digests'] != res['peer']['digests']:
+        problems.append('read_fields and the deserialize_cdr loop disagree: '
+                        f'{res["read_fields"]["digests"]} vs {res["peer"]["digests"]}')
+    a = res['analysis']
+    if a['status'] != 'ok':
+        problems.append(f'analysis status {a["status"]}: {a["message"]}')
+    if any(a['read'].get(t, 0) != n_topic for t in topics):
+        problems.append(f'analysis read {a["read"]}, expected {n_topic} per topic')
+    if not a['rel_rms_error'] < 1e-6:
+        problems.append(f'analysis: seat vs its own prediction rel. r.m.s. error '
+                        f'{a["rel_rms_error"]:.2e} (expected < 1e-6)')
+    if a['n_flagged']:
+        problems.append(f'analysis flagged {a["n_flagged"]} bands of a seat equal to its '
+                        'prediction')
+    if problems:
+        return 'FAIL: ' + '; '.join(problems)
+    return (f'ok: {total} messages in every reader, read_fields == deserialize_cdr loop '
+            f'(SHA-256 of stamps+values), analysis rel. r.m.s. error '
+            f'{a["rel_rms_error"]:.1e}, 0 flagged bands')
+
+
+def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
+            peer_repeat: int | None = None, config: str = CONFIG) -> list[dict]:
+    """
+    Time the readers on a bag of ``duration_s`` seconds (see the module docstring).
+
+    Parameters
+    ----------
+    duration_s : float
+        Bag length, s.
+    repeat : int
+        Runs of each measurement (best of N by CPU time).
+    folder : pathlib.Path, optional
+        Bag cache folder.
+    peer_repeat : int, optional
+        Runs of the (slow) peer; ``repeat`` by default.
+    config : str
+        Model config (rear_mounted: 3 inputs + seat; another config for small tests).
+
+    Returns
+    -------
+    list of dict
+        Records for the analysis and for ``read_fields``.
+    """
+    t_gen = time.perf_counter()
+    path = bag_for(duration_s, folder, config)
+    t_gen = time.perf_counter() - t_gen
+    from vibtx_ros.predictor import load_predictor_model
+    req = _requests(load_predictor_model(config))
+    n_topic = int(round(duration_s * FS_HZ))
+    res = {w: _best(w, path, req, peer_repeat if (w == 'peer' and peer_repeat) else repeat,
+                    config) for w in WHICH}
+    check = _check(res, n_topic, list(req))
+    size = sum(f.stat().st_size for f in path.iterdir() if f.is_file())
+    total = n_topic * len(req)
+
+    def s(k):
+        return res[k].get('cpu_s')
+
+    def mem(k):
+        r = res[k]
+        return {'peak_rss_mb': r.get('rss_peak_kb', 0) / 1024,
+                'rss_before_work_mb': r.get('rss_start_kb', 0) / 1024,
+                'rusage_maxrss_mb': r.get('rusage_maxrss_kb', 0) / 1024}
+
+    common = {
+        'bag': str(path), 'bag_mb': size / 1e6, 'duration_s': duration_s, 'rate_hz': FS_HZ,
+        'config': config,
+        'topics': list(req), 'messages': total, 'storage': 'mcap',
+        'clock': 'process_time of the child (CPU s); wall_s beside',
+        'generated_s': round(t_gen, 1),
+        'memory': {k: mem(k) for k in WHICH},
+        'wall_s': {k: res[k].get('wall_s') for k in WHICH},
+        'cpu_all': {k: res[k].get('cpu_all') for k in WHICH},
+        'n_runs': {k: res[k].get('n') for k in WHICH},
+        'msgs_per_s': {k: (total / s(k) if s(k) else None) for k in WHICH},
+        'loadavg': os.getloadavg(), 'check': check}
+    recs = []
+    for k, name in (('analysis', 'analyze_bag (read + align + spectra + prediction)'),
+                    ('read_fields', 'bagio.read_fields')):
+        o, pr, li = s(k), s('peer'), s('raw')
+        params = dict(common)
+        vs = None if not (o and li) else o / li
+        params.update({'ours': k, 'x_raw_read': vs, 'vs_limit': None if not vs else 1 / vs,
+                       'goal': f'<= {GOAL}x the raw read', 'goal_met': None if vs is None
+                       else bool(vs <= GOAL)})
+        recs.append({
+            'name': f'bag {duration_s / 60:g} min x {len(req)} topics, {name}',
+            'ours_s': o, 'peer': 'AnyReader + deserialize_cdr loop (lists -> numpy)',
+            'peer_s': pr, 'ratio': None if not (o and pr) else pr / o,
+            'limit': 'AnyReader raw message iteration (no decoding)', 'limit_s': li,
+            'n': res[k].get('n'), 'params': params})
+    return recs
+
+
+def run(quick: bool = False) -> list[dict]:
+    """
+    Time bag analysis and reading against rosbags loops (1 h bag; quick: 5 min).
+
+    Parameters
+    ----------
+    quick : bool, optional
+        The 5 min bag (600 k messages), best of 2.
+
+    Returns
+    -------
+    list of dict
+        Records for ``analyze_bag`` and ``read_fields``.
+    """
+    if quick:
+        return run_bag(300.0, repeat=2, peer_repeat=1)
+    return run_bag(3600.0, repeat=2, peer_repeat=1)
+
+
+def main(argv=None) -> None:
+    """Child entry: ``python -m vibtx_ros.bench.bag WHICH BAG REQUESTS_JSON``; one JSON line."""
+    p = argparse.ArgumentParser(prog='python -m vibtx_ros.bench.bag')
+    p.add_argument('which', choices=WHICH)
+    p.add_argument('bag')
+    p.add_argument('requests', help='JSON {topic: [field, ...]}')
+    p.add_argument('config', nargs='?', default=CONFIG)
+    args = p.parse_args(argv)
+    print(json.dumps(measure(args.which, args.bag, json.loads(args.requests), args.config)),
+          flush=True)
+
+
+if __name__ == '__main__':
+    main()
