@@ -29,8 +29,9 @@ because short gaps are interpolated. The max lossless rate is found on a
 ladder (x1.5 for the echo node, one process; x2 for the predictor, one
 process per rate since ``sample_rate`` cannot change at run time), then
 bisected (full mode); each rate is tried up to ``repeat`` times (best of N).
-Predictor processes are started in parallel and measured one at a time (the
-others idle), since start-up (~3-5 CPU s of imports and model) dominates.
+Predictor processes are started in parallel, one batch per variant, and
+measured one at a time (the rest of the batch idles at ~1-2 % of a core),
+since start-up (~3-5 CPU s of imports and model) dominates.
 
 Checks: at 500 Hz the predicted values are compared with the analytic step
 response of the node's own FIR to the constant inputs, ``y[j] = sum_c v_c
@@ -134,7 +135,7 @@ def settings(quick: bool) -> Settings:
         return Settings(configs=('tractor.yaml',), warmup_s=0.4, duration_s=1.5, tail_s=0.2,
                         repeat=2, trials=1,
                         echo_ladder=tuple(500.0 * 2 ** i for i in range(5)),   # .. 8000
-                        pred_ladder=(500.0, 1000.0), bisect=0, variants=(),
+                        pred_ladder=(500.0, 2000.0), bisect=0, variants=(),
                         base_only=('single',), ready_timeout_s=60.0)
     return Settings(configs=('tractor.yaml', 'rear_mounted.yaml'), warmup_s=1.0,
                     duration_s=3.0, tail_s=0.5, repeat=2, trials=3,
@@ -280,6 +281,7 @@ class _Bench:
         self.inputs = inputs          # [(topic, msg_type)]
         self.output_topic = output_topic
         self.steps: list[dict] = []   # every step, tagged with kind/variant
+        self.nodes: list[_Node] = []   # every node started
 
     def start(self, kind: str, variant: str, rate: float | None = None) -> _Node:
         domain = _domain()
@@ -295,7 +297,9 @@ class _Bench:
             extra = {'VIBTX_EXECUTOR': 'events' if variant == 'fast' else variant,
                      'VIBTX_CALLBACK': 'fast' if variant == 'fast' else 'node'}
         p = self.procs.start(argv, _env(domain, extra))
-        return _Node(kind, variant, self.config, rate, domain, p, time.monotonic())
+        node = _Node(kind, variant, self.config, rate, domain, p, time.monotonic())
+        self.nodes.append(node)
+        return node
 
     def wait_ready(self, nodes: list[_Node]) -> None:
         """Wait until every node logged its start line (or died, or timed out)."""
@@ -560,7 +564,8 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
         'variants': {v: found[v] for v in found if v not in ('events', 'single', 'echo')
                      and not found[v].get('base_only')},
         'upper_bound_found': ours.get('hi') is not None,
-        'vs_limit': vs, 'goal': '>= 0.8x the echo node',
+        'vs_limit': vs, 'vs_limit_is': _bound(ours.get('hi'), echo.get('hi')),
+        'goal': '>= 0.8x the echo node (max lossless input rate)',
         'goal_met': None if vs is None else vs >= 0.8,
         'steps [kind, variant, Hz, lossless, out frac, recv frac, probe_ok, cpu frac]':
             _compact(b.steps),
@@ -618,6 +623,17 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
     return recs
 
 
+def _bound(ours_hi, limit_hi) -> str:
+    """Say what ``vs_limit`` is when a search did not reach a failing rate."""
+    if ours_hi is None and limit_hi is None:
+        return 'indeterminate (neither search found a failing rate)'
+    if ours_hi is None:
+        return 'a lower bound (every rate tried passed for ours)'
+    if limit_hi is None:
+        return 'an upper bound (every rate tried passed for the echo node)'
+    return 'bracketed (both searches found a failing rate)'
+
+
 def _median(x):
     return None if not x else float(np.median(x))
 
@@ -627,35 +643,41 @@ def _spread(x):
 
 
 def _config_run(s: Settings, procs: _Procs, config: str, quick: bool) -> list[dict]:
-    # Start every ladder process at once (start-up dominates), then load the model here
-    # (the echo node needs its topics) while they start.
+    """Measure one config: echo and ``events`` first, then one batch per other variant."""
+    # Start the first batch at once (start-up dominates), then load the model here while
+    # they start (the echo node needs its topics, the check its FIR).
     b = _Bench(s, procs, config, [], '')
-    variants = ('events',) + s.variants
-    ladders = {v: {r: b.start('predictor', v, r) for r in s.pred_ladder if r <= PRED_MAX_HZ}
-               for v in variants}
-    for v in s.base_only:
-        ladders[v] = {s.base_hz: b.start('predictor', v, s.base_hz)}
+    batches = [('events',) + tuple(s.base_only)] + [(v,) for v in s.variants]
+
+    def ladder(v):
+        rates = (s.base_hz,) if v in s.base_only else s.pred_ladder
+        return {r: b.start('predictor', v, r) for r in rates if r <= PRED_MAX_HZ}
+
+    ladders = {v: ladder(v) for v in batches[0]}
     from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
     model = load_predictor_model(config)
     b.inputs = [(inp.topic, inp.msg_type) for inp in model.inputs]
     b.output_topic = model.output.topic
     echo = b.start('echo', 'events')
-    # The truth for the value check, computed while the nodes start.
     pred = SeatPredictor(model, PredictorParams(sample_rate=s.base_hz))
     chan_values = np.array([VALUES[ch.field] for ch in pred.channels])
     S = expected_step_response(pred.ir.h, chan_values)
-    all_nodes = [n for lad in ladders.values() for n in lad.values()] + [echo]
-    b.wait_ready(all_nodes)
+    b.wait_ready([n for lad in ladders.values() for n in lad.values()] + [echo])
     found: dict = {'echo': _search_echo(b, echo)}
     procs.interrupt(echo.proc)
-    for v, lad in ladders.items():
-        found[v] = _search_pred(b, lad, v)
-        if v in s.base_only:
-            found[v]['base_only'] = True
-    errors = sorted({f'{n.kind}/{n.variant}@{n.rate}: {n.error}' for n in all_nodes
+    for i, batch in enumerate(batches):
+        if i:
+            ladders = {v: ladder(v) for v in batch}
+            b.wait_ready([n for lad in ladders.values() for n in lad.values()])
+        for v in batch:
+            found[v] = _search_pred(b, ladders[v], v)
+            if v in s.base_only:
+                found[v]['base_only'] = True
+    errors = sorted({f'{n.kind}/{n.variant}@{n.rate}: {n.error}' for n in b.nodes
                      if n.error})
     checks = []
-    for kind, v in [('echo', 'events')] + [('predictor', v) for v in ladders]:
+    for kind, v in [('echo', 'events')] + [('predictor', v) for batch in batches
+                                           for v in batch]:
         steps = [x for x in b.steps if x['kind'] == kind and x['variant'] == v]
         ok, msg = _check_values(steps, S, kind, s.base_hz)
         if ok is None and (kind, v) == ('predictor', 'events'):
