@@ -154,13 +154,15 @@ def bag_for(duration_s: float, folder: Path | None = None, config: str = CONFIG)
     path = folder / f'bag_{Path(config).stem}_{duration_s:g}s_{FS_HZ:g}Hz_v{VERSION}'
     if (path / 'metadata.yaml').exists():
         return path
-    folder.mkdir(parents=True, exist_ok=True)
-    tmp = folder / f'.tmp_{path.name}_{os.getpid()}'
+    # Written under a temporary folder with its final name (rosbags names the .mcap after
+    # the directory), then moved: an interrupted write leaves only a .tmp_ folder.
+    tmp = folder / f'.tmp_{os.getpid()}'
     shutil.rmtree(tmp, ignore_errors=True)
+    tmp.mkdir(parents=True)
     try:
-        write_bag(tmp, duration_s, config)
+        write_bag(tmp / path.name, duration_s, config)
         shutil.rmtree(path, ignore_errors=True)
-        tmp.rename(path)  # complete bags only: an interrupted write leaves just a .tmp_
+        (tmp / path.name).rename(path)
     finally:
         shutil.rmtree(tmp, ignore_errors=True)
     return path

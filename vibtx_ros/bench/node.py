@@ -663,6 +663,13 @@ def _config_run(s: Settings, procs: _Procs, config: str, quick: bool) -> list[di
     chan_values = np.array([VALUES[ch.field] for ch in pred.channels])
     S = expected_step_response(pred.ir.h, chan_values)
     b.wait_ready([n for lad in ladders.values() for n in lad.values()] + [echo])
+    slow = [n for n in ladders['events'].values() if n.error.startswith('not ready')]
+    if slow and len(slow) == len(ladders['events']):
+        return [{'name': f'node max lossless input rate ({config}, {len(b.inputs)} inputs)',
+                 'ours_s': None, 'peer': None, 'peer_s': None, 'ratio': None, 'limit': None,
+                 'limit_s': None, 'n': 0, 'params': {
+                     'check': f'not available: {config} did not start within '
+                              f'{s.ready_timeout_s:g} s', 'loadavg': os.getloadavg()}}]
     found: dict = {'echo': _search_echo(b, echo)}
     procs.interrupt(echo.proc)
     for i, batch in enumerate(batches):
