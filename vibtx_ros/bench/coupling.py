@@ -27,14 +27,39 @@ at 8 outputs x 4 inputs (internal and interface DoFs), 0.5-100 Hz.
 Every peer's answer is checked against ours per frequency line,
 ``max|H - H_ours| <= 1e-10 max|H_ours|``; a record whose check fails says
 ``FAIL``. Timings are the best of ``n`` runs (``time.perf_counter``).
+
+The product model (:func:`run_product`): ``load_model('rear_mounted')``
+(tractor + rear linkage and implement, Craig-Bampton with 10 modes, 22 DoFs
+of which 2 are grounded wheel DoFs), every input channel (2 wheel ground
+accelerations, 3 hitch force/moment components) to the seat acceleration,
+2,000 lines 0.1-50 Hz, in ``CoupledModel.frf_to_output`` units:
+
+* ours: one state-space modal decomposition of the coupled free block and a
+  residue sum per channel, the right-hand sides written as polynomials in
+  ``j w`` (:func:`_product_modal`);
+* peers: ``CoupledModel.frf_to_output`` (monolithic batched direct solve),
+  LM-FBS (vibtx :func:`lmfbs`, and the pyFBS dense-``B`` recipe) on the
+  components' FRFs at the seat, the coupling point P on both sides and the
+  hitch DoFs, with the wheel transmissibilities as extra columns
+  (:func:`_component_frfs`); their ``peer_s`` includes computing those
+  component FRFs (``params['uncoupled_frf_s']``, by direct solves), the
+  coupling alone is ``params['coupling_only_s']``;
+* check: per line ``max|H - H_ours| <= 1e-8 max|H_ours|`` (``PRODUCT_RTOL``).
+
+The product records run with the numpy/scipy OpenBLAS limited to one
+thread (:func:`vibtx_ros.bench.peers.blas_threads`, ``params['blas_threads']``)
+for ours and every peer alike: on a shared 2-core machine, threaded BLAS
+calls on 20 x 20 matrices cost milliseconds of thread hand-off each.
 """
 
 from __future__ import annotations
 
+import functools
 import time
 
 import numpy as np
 
+from vibtx_ros.bench.peers import blas_threads
 from vibtx_ros.dynamics import frf as frf_mod
 from vibtx_ros.dynamics.coupling import lmfbs, primal_assembly
 from vibtx_ros.dynamics.frf import receptance
@@ -137,18 +162,22 @@ def _check(H: np.ndarray, ref: np.ndarray) -> str:
 
 def run(quick: bool = False) -> list[dict]:
     """
-    Time coupled-FRF methods on the synthetic 40 + 60 DoF pair.
+    Time coupled-FRF methods: the synthetic 40 + 60 DoF pair and the product model.
 
     Parameters
     ----------
     quick : bool, optional
-        Best of 2 instead of best of 5.
+        Fewer repeats (best of 2 / 3 instead of 5 / 7).
 
     Returns
     -------
     list of dict
-        One record per peer.
+        One record per peer (synthetic pair, then :func:`run_product`).
     """
+    return _synthetic(quick) + run_product(quick)
+
+
+def _synthetic(quick: bool) -> list[dict]:
     A, B, pairs, outputs, inputs, f = _problem()
     repeat = 2 if quick else 5
 
@@ -193,4 +222,175 @@ def run(quick: bool = False) -> list[dict]:
                        'coupling_only_s': t if fbs else None,
                        'uncoupled_frf_s': y_s if fbs else None,
                        'check': _check(Hp, H)}})
+    return records
+
+
+# ---------------------------------------------------------------- product model
+PRODUCT_LINES = 2000
+PRODUCT_BAND = (0.1, 50.0)  # Hz
+PRODUCT_RTOL = 1e-8
+
+
+def _product_modal(model, f: np.ndarray) -> np.ndarray:
+    r"""
+    Channel FRFs of a :class:`CoupledModel` by state-space modal superposition.
+
+    With the free/grounded partition, the seat response is
+    :math:`x_f = D_{ff}^{-1}\left(F - D_{fg} x_g\right)`; both kinds of
+    channel are a polynomial in :math:`j\omega` on the right-hand side,
+    :math:`-(K_{fg} + j\omega C_{fg} + (j\omega)^2 M_{fg}) e_g` for a ground
+    displacement (transmissibility, = acceleration ratio) and
+    :math:`(j\omega)^2 e_j` for a force (inertance), so one residue sum gives
+    every channel. Same columns and units as ``model.frf_to_output``.
+    """
+    part = frf_mod._Partitioned(model.system, model.grounded)
+    modal = frf_mod._Modal.build(part)
+    chans = model.channels
+    gpos = {d: k for k, d in enumerate(part.fixed_names)}
+    P = [np.zeros((part.n, len(chans))) for _ in range(3)]
+    for c, ch in enumerate(chans):
+        if ch.quantity == 'force':
+            P[2][part.free_index([ch.dof])[0], c] = 1.0
+        else:
+            g = gpos[ch.dof]
+            P[0][:, c] = -frf_mod.as_dense(part.Kfg)[:, g]
+            P[1][:, c] = -frf_mod.as_dense(part.Cfg)[:, g]
+            P[2][:, c] = -frf_mod.as_dense(part.Mfg)[:, g]
+    o = part.free_index([model.output.dof])
+    return modal.response(f, o, tuple(P))[:, 0, :]
+
+
+def _component_frfs(model, f: np.ndarray):
+    """
+    Uncoupled FRFs of each component on the DoFs LM-FBS needs, as if measured.
+
+    Returns ``(Y, dofs)``: a block-diagonal square array over the named DoFs
+    (seat, interface points on both sides, hitch-force DoFs) plus one column
+    per wheel (ground) DoF holding the component's displacement
+    transmissibility from that wheel; the wheel rows are the identity (they
+    are never outputs or interface DoFs). Each component is solved directly
+    per line with its own grounded DoFs held.
+    """
+    from vibtx_ros.dynamics.models.common import constraint_rows  # noqa: PLC0415
+    subs = model.meta['substructures']
+    pairs = [tuple(p) for p in model.meta['config']['couplings']]
+    iface = {d for p in pairs for d in p}
+    forces = {ch.dof for ch in model.channels if ch.quantity == 'force'}
+    grounds = [ch.dof for ch in model.channels if ch.quantity != 'force']
+    w = 2 * np.pi * f
+    blocks, names = [], []
+    for s in subs.values():
+        rows, T = constraint_rows(s)
+        T = T.toarray()
+        want = [d for d in rows if d in iface or d in forces or d == model.output.dof]
+        Tw = T[[rows.index(d) for d in want]]
+        pres = list(s.meta.get('prescribed') or ())
+        gnd = [d for d in pres if d in grounds]
+        g = list(s.index(gnd)) if gnd else []
+        held = set(s.index(pres)) if pres else set()
+        fr = [k for k in range(s.n) if k not in held]
+        mck = tuple(frf_mod.as_dense(a) for a in (s.M, s.C, s.K))
+        D = functools.partial(_dyn_stiffness, mck, w)
+        Tf = Tw[:, fr]
+        rhs = np.concatenate([np.broadcast_to(Tf.T, (len(f),) + Tf.T.shape),
+                              -D(fr, g)], axis=2)
+        X = np.linalg.solve(D(fr, fr), rhs)
+        Yb = Tf[None] @ X  # (n_freq, n_want, n_want + n_g)
+        Yb[:, :, len(want):] += Tw[:, g][None]
+        n = len(want) + len(g)
+        full = np.zeros((len(f), n, n), dtype=complex)
+        full[:, :len(want)] = Yb
+        full[:, len(want):, len(want):] = np.eye(len(g))
+        blocks.append(full)
+        names.extend(want + list(gnd))
+    N = len(names)
+    Y = np.zeros((len(f), N, N), dtype=complex)
+    s0 = 0
+    for b in blocks:
+        Y[:, s0:s0 + b.shape[1], s0:s0 + b.shape[1]] = b
+        s0 += b.shape[1]
+    return Y, names, pairs
+
+
+def _dyn_stiffness(mck: tuple, w: np.ndarray, a: list, b: list) -> np.ndarray:
+    """``K + j w C - w^2 M`` on rows ``a``, columns ``b``: ``(n_freq, len(a), len(b))``."""
+    M, C, K = (x[np.ix_(a, b)][None] for x in mck)
+    return K + 1j * w[:, None, None] * C - (w ** 2)[:, None, None] * M
+
+
+def _fbs_to_channels(model, Hc: np.ndarray, f: np.ndarray) -> np.ndarray:
+    """Coupled receptance / transmissibility columns -> frf_to_output units."""
+    out = Hc[:, 0, :].copy()
+    for c, ch in enumerate(model.channels):
+        if ch.quantity == 'force':
+            out[:, c] *= -(2 * np.pi * f) ** 2
+    return out
+
+
+def _check2(H: np.ndarray, ref: np.ndarray, rtol: float) -> str:
+    err = float((np.abs(H - ref).max(axis=1) / np.abs(ref).max(axis=1)).max())
+    return (f'ok (max err {err:.1e} of max per line, rtol {rtol:g})' if err <= rtol
+            else f'FAIL: max err {err:.1e} of max per line > rtol {rtol:g}')
+
+
+def run_product(quick: bool = False) -> list[dict]:
+    """
+    Time the product model's channel FRFs: tractor + rear-mounted machine.
+
+    ``load_model('rear_mounted')`` (Craig-Bampton, 10 fixed-interface modes),
+    every input channel to the seat acceleration, 2,000 lines 0.1-50 Hz.
+    Ours: :func:`_product_modal`; peers: ``CoupledModel.frf_to_output``
+    (monolithic batched direct solve) and LM-FBS on the components' FRFs
+    (vibtx :func:`lmfbs` and the pyFBS dense-``B`` recipe). Every answer is
+    checked against the direct solve per line with ``PRODUCT_RTOL``.
+
+    Parameters
+    ----------
+    quick : bool, optional
+        Best of 3 instead of best of 7.
+
+    Returns
+    -------
+    list of dict
+        One record per peer.
+    """
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    model = load_model('rear_mounted')
+    f = np.linspace(*PRODUCT_BAND, PRODUCT_LINES)
+    repeat = 3 if quick else 7
+    with blas_threads(1) as was:
+        return _product_records(model, f, repeat, was)
+
+
+def _product_records(model, f: np.ndarray, repeat: int, was: int | None) -> list[dict]:
+    ours_s, H = _best(lambda: _product_modal(model, f), repeat)
+    ref_s, ref = _best(lambda: model.frf_to_output(f), repeat)
+    y_s, (Y, dofs, pairs) = _best(lambda: _component_frfs(model, f), repeat)
+    outs = [model.output.dof]
+    ins = [ch.dof for ch in model.channels]
+    name = 'coupling.product_rear_mounted_2000_lines'
+    params = {'n_freq': PRODUCT_LINES, 'band_hz': PRODUCT_BAND,
+              'n_dof': model.system.n, 'n_free': len(model.free),
+              'n_channels': len(ins), 'components': {k: s.n for k, s in
+                                                     model.meta['substructures'].items()},
+              'n_modes': model.meta.get('n_modes'),
+              'blas_threads': 1 if was is not None else 'default'}
+    peers = {
+        'CoupledModel.frf_to_output (monolithic batched direct solve)':
+            (ref_s, ref, None),
+        'LM-FBS, B by indexing (vibtx lmfbs) on component FRFs':
+            _best(lambda: _fbs_to_channels(
+                model, lmfbs(Y, dofs, pairs, outputs=outs, inputs=ins), f), repeat) + (y_s,),
+        'pyFBS LM-FBS recipe (numpy, dense B, pinv) on component FRFs':
+            _best(lambda: _fbs_to_channels(
+                model, _pyfbs_recipe(Y, dofs, pairs, outs, ins), f), repeat) + (y_s,),
+    }
+    records = []
+    for peer, (t, Hp, ys) in peers.items():
+        peer_s = t + (ys or 0.0)
+        records.append({
+            'name': name, 'ours_s': ours_s, 'peer': peer, 'peer_s': peer_s,
+            'ratio': peer_s / ours_s, 'limit': None, 'limit_s': None, 'n': repeat,
+            'params': dict(params, coupling_only_s=t if ys else None, uncoupled_frf_s=ys,
+                           check=_check2(H, Hp, PRODUCT_RTOL))})
     return records
