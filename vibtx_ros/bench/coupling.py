@@ -20,6 +20,12 @@ at 8 outputs x 4 inputs (internal and interface DoFs), 0.5-100 Hz.
     (:func:`~vibtx_ros.dynamics.coupling.lmfbs`) on the same uncoupled
     receptances;
   - primal assembly and a batched direct solve of the coupled system;
+  - SDynPy (if installed): ``System.concatenate`` +
+    ``System.substructure_by_coordinate`` + ``frequency_response``, and
+    ``TransferFunctionArray.substructure_by_coordinate`` (its LM-FBS) on the
+    same uncoupled receptances (:func:`_sdynpy_peers`); best of 1 (quick) or
+    2 for the System peer, which inverts the full dynamic stiffness per line;
+    without SDynPy the records say ``peer not installed``;
 
 * limit: the residue sum alone (the ``O(n_freq n_modes n_out n_in)`` part
   of ours, eigen-decomposition excluded).
@@ -59,7 +65,7 @@ import time
 
 import numpy as np
 
-from vibtx_ros.bench.peers import blas_threads
+from vibtx_ros.bench.peers import blas_threads, import_sdynpy
 from vibtx_ros.dynamics import frf as frf_mod
 from vibtx_ros.dynamics.coupling import lmfbs, primal_assembly
 from vibtx_ros.dynamics.frf import receptance
@@ -207,22 +213,82 @@ def _synthetic(quick: bool) -> list[dict]:
             lambda: receptance(primal_assembly([A, B], pairs), f, outputs, inputs,
                                method='direct').data,
     }
+    sd_reps = {SD_SYSTEM: 1 if quick else 2, SD_FBS: repeat}
+    peers.update(_sdynpy_peers(A, B, pairs, outputs, inputs, f, keep, Y))
     records = []
     for peer, fn in peers.items():
-        t, Hp = _best(fn, repeat)
+        rep = sd_reps.get(peer, repeat)
         fbs = 'LM-FBS' in peer
+        base = {'name': 'coupling.frf_2000_lines_40+60dof', 'ours_s': ours_s, 'peer': peer,
+                'limit': 'residue sum only (modal, eigen excluded)', 'limit_s': limit_s,
+                'n': rep}
+        params = {'n_freq': N_LINES, 'n_dof': (A.n, B.n), 'n_interface': N_INTERFACE,
+                  'n_out': len(outputs), 'n_in': len(inputs)}
+        if isinstance(fn, str):  # the peer could not be run: say why
+            records.append(dict(base, peer_s=None, ratio=None, n=0,
+                                params=dict(params, check=fn)))
+            continue
+        try:
+            t, Hp = _best(fn, rep)
+        except Exception as exc:  # noqa: BLE001 - a peer's failure is reported, not raised
+            records.append(dict(base, peer_s=None, ratio=None, n=0, params=dict(
+                params, check=f'peer not run: {type(exc).__name__}: {exc}'[:200])))
+            continue
         peer_s = t + y_s if fbs else t
-        records.append({
-            'name': 'coupling.frf_2000_lines_40+60dof', 'ours_s': ours_s, 'peer': peer,
-            'peer_s': peer_s, 'ratio': peer_s / ours_s,
-            'limit': 'residue sum only (modal, eigen excluded)', 'limit_s': limit_s,
-            'n': repeat,
-            'params': {'n_freq': N_LINES, 'n_dof': (A.n, B.n), 'n_interface': N_INTERFACE,
-                       'n_out': len(outputs), 'n_in': len(inputs),
-                       'coupling_only_s': t if fbs else None,
-                       'uncoupled_frf_s': y_s if fbs else None,
-                       'check': _check(Hp, H)}})
+        records.append(dict(base, peer_s=peer_s, ratio=peer_s / ours_s, params=dict(
+            params, coupling_only_s=t if fbs else None, uncoupled_frf_s=y_s if fbs else None,
+            check=_check(Hp, H))))
     return records
+
+
+SD_SYSTEM = ('SDynPy System: concatenate + substructure_by_coordinate (primal) + '
+             'frequency_response')
+SD_FBS = 'SDynPy TransferFunctionArray.substructure_by_coordinate (LM-FBS)'
+
+
+def _sdynpy_peers(A, B, pairs, outputs, inputs, f, keep, Y) -> dict:
+    """
+    SDynPy peers for the synthetic pair: callables, or the reason they cannot run.
+
+    DoF ``'A.q<k>'`` is SDynPy coordinate ``<k+1>X+``, ``'B.q<k>'`` is
+    ``<1001+k>X+``. The System peer builds the components from our M, C, K
+    (construction timed with it), couples them by primal assembly
+    (``substructure_by_coordinate``: null space of ``B`` by SVD) and evaluates
+    ``frequency_response`` at the outputs and inputs. The FRF peer wraps the
+    same uncoupled receptances the LM-FBS peers get in a
+    ``TransferFunctionArray`` and couples them with its
+    ``substructure_by_coordinate`` (``pinv`` of ``B Y B^T``), then picks the
+    outputs and inputs by coordinate.
+    """
+    sdpy, why = import_sdynpy()
+    if sdpy is None:
+        return {SD_SYSTEM: why, SD_FBS: why}
+    from sdynpy.core.sdynpy_coordinate import outer_product  # noqa: PLC0415
+    from sdynpy.core.sdynpy_data import FunctionTypes  # noqa: PLC0415
+
+    def coord(names):
+        nodes = [(1 if d.startswith('A.') else 1001) + int(d.split('.q')[1]) for d in names]
+        return sdpy.coordinate_array(node=np.array(nodes), direction=1)
+
+    def system(s):
+        return sdpy.System(coord(s.dofs), np.asarray(s.M), np.asarray(s.K), np.asarray(s.C))
+
+    def sd_system():
+        full = sdpy.System.concatenate([system(A), system(B)])
+        cpl = full.substructure_by_coordinate([(coord([a]), coord([b])) for a, b in pairs])
+        fr = cpl.frequency_response(f, responses=coord(outputs), references=coord(inputs))
+        return np.moveaxis(fr.ordinate, -1, 0)
+
+    def sd_fbs():
+        tfa = sdpy.data_array(FunctionTypes.FREQUENCY_RESPONSE_FUNCTION, f,
+                              np.moveaxis(Y, 0, -1), outer_product(coord(keep), coord(keep)))
+        c = tfa.substructure_by_coordinate([(coord([a])[0], coord([b])[0]) for a, b in pairs])
+        rc, fc = list(abs(c.response_coordinate[:, 0])), list(abs(c.reference_coordinate[0]))
+        ro = [rc.index(x) for x in coord(outputs)]
+        ri = [fc.index(x) for x in coord(inputs)]
+        return np.moveaxis(c.ordinate, -1, 0)[:, ro][:, :, ri]
+
+    return {SD_SYSTEM: sd_system, SD_FBS: sd_fbs}
 
 
 # ---------------------------------------------------------------- product model
