@@ -16,6 +16,16 @@ of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
 * limit: one ``splu`` of ``K_ii`` (ours) plus the constraint-mode solve: the
   part every Craig-Bampton reduction must pay, modes aside.
 
+* peer (second record per case): SDynPy ``System.reduce_craig_bampton``
+  (dense: ``scipy.linalg.eigh`` subset of ``K_ii, M_ii`` and a dense solve
+  for the constraint modes) on the same matrices converted to dense (the
+  conversion and ``System`` construction are not timed,
+  ``params['peer_build_s']``); its fixed-interface frequencies are
+  ``sqrt(diag(K_red))`` of the mass-normalized modal block. Best of 1. It
+  takes about 110 s per reduction at 3,036 DoFs on the shared 2-core test
+  machine, so ``quick=True`` reports it as not run; at 30,246 DoFs its dense
+  matrices would need 7.3 GB each, so it is never run there.
+
 The check compares the fixed-interface natural frequencies of ours and the
 peer (rtol 1e-7). Goal: 30k DoFs, 50 modes in < 5 s (``params['goal_s']``).
 ``quick=True`` runs the 3,000-DoF case only.
@@ -145,4 +155,47 @@ def run(quick: bool = False) -> list[dict]:
                            'ours_cpu_s': ours_cpu, 'peer_cpu_s': peer_cpu,
                            'build_s': build_s, 'goal_s': 5.0 if size == 30000 else None,
                            'f_max_hz': float(red.meta['f_fixed_hz'][-1]), 'check': check}})
+            records.append(_sdynpy_record(sub, bnd, m, red, ours_s, quick))
     return records
+
+
+SD_PEER = 'SDynPy System.reduce_craig_bampton (dense)'
+
+
+def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
+                   ours_s: float, quick: bool) -> dict:
+    """One record: SDynPy's Craig-Bampton reduction, or why it was not run."""
+    rec = {'name': f'reduction.cb_{sub.n}dof_{m}modes', 'ours_s': ours_s, 'peer': SD_PEER,
+           'peer_s': None, 'ratio': None, 'limit': None, 'limit_s': None, 'n': 0,
+           'params': {'n_dof': sub.n, 'n_modes': m, 'n_boundary': len(bnd)}}
+    from vibtx_ros.bench.peers import import_sdynpy  # noqa: PLC0415
+    sdpy, why = import_sdynpy()
+    if sdpy is None:
+        rec['params']['check'] = why
+        return rec
+    if sub.n > 5000:
+        gb = sub.n ** 2 * 8 / 1e9
+        rec['params']['check'] = (f'peer not run: SDynPy System needs dense M, C, K '
+                                  f'({gb:.1f} GB each at {sub.n} DoFs)')
+        return rec
+    if quick:
+        rec['params']['check'] = ('peer not run: quick mode (dense reduce_craig_bampton takes '
+                                  '~110 s per case at 3,036 DoFs on 2 shared cores)')
+        return rec
+    try:
+        t = time.perf_counter()
+        b, _ = cbm._partition(sub, bnd)
+        system = sdpy.System(sdpy.coordinate_array(node=np.arange(1, sub.n + 1), direction=1),
+                             sub.M.toarray(), sub.K.toarray(), sub.C.toarray())
+        build_s = time.perf_counter() - t
+        peer_s, peer_cpu, R = _best(lambda: system.reduce_craig_bampton(np.asarray(b), m), 1)
+        f_peer = np.sort(np.sqrt(np.maximum(np.diag(R.K)[:m], 0.0))) / (2 * np.pi)
+    except Exception as exc:  # noqa: BLE001 - a peer's failure is reported, not raised
+        rec['params']['check'] = f'peer not run: {type(exc).__name__}: {exc}'[:200]
+        return rec
+    err = float(np.max(np.abs(red.meta['f_fixed_hz'] / f_peer - 1)))
+    rec.update(peer_s=peer_s, ratio=peer_s / ours_s, n=1)
+    rec['params'].update(peer_cpu_s=peer_cpu, peer_build_s=build_s, check=(
+        f'ok (fixed-interface f agree to {err:.1e})' if err <= RTOL
+        else f'FAIL: fixed-interface f differ by {err:.1e}'))
+    return rec
