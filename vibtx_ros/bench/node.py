@@ -1,9 +1,11 @@
 """
 Benchmark: the seat_predictor node's lossless input rate, CPU and latency, against an echo node.
 
-Real processes over Fast DDS on loopback, each group in its own
-``ROS_DOMAIN_ID`` (201..232, outside the 1..200 the test suite draws from)
-with ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``:
+Real processes over Fast DDS on loopback, each node (and the probe talking
+to it) in a ``ROS_DOMAIN_ID`` no other live node holds (201..232, outside the
+1..200 the test suite draws from; leased with a lock file, so concurrent
+benchmark runs do not meet either) with
+``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``:
 
 * **ours**: the seat_predictor node exactly as shipped (``python -m
   vibtx_ros.nodes.bench_predictor``, ``VIBTX_EXECUTOR=events``: the node's
@@ -79,7 +81,8 @@ PRED_MAX_HZ = 10000.0
 RTOL = 1e-9
 PROBE = 'vibtx_ros.nodes.bench_probe'
 IMU = 'sensor_msgs/msg/Imu'
-_domains = iter(range(10**9))
+DOMAINS = range(201, 233)
+"""ROS_DOMAIN_IDs for the benchmark (Fast DDS allows <= 232; the tests use 1..200)."""
 
 
 @dataclass(frozen=True)
@@ -202,32 +205,79 @@ def _env(domain: int, extra: dict | None = None) -> dict:
     return env
 
 
-def _domain() -> int:
-    return 201 + (os.getpid() + next(_domains)) % 32
+class _DomainLease:
+    """
+    Exclusive use of one ROS_DOMAIN_ID while a node lives (a lock file per domain).
+
+    Two live nodes in one domain would both hear the probe and both answer it (mixed
+    counters, duplicated output stamps), so every node gets a domain no live node of
+    this or another benchmark process holds; the least recently used free one.
+    """
+
+    _last_used: dict[int, float] = {}
+
+    def __init__(self, timeout_s: float = 60.0, reap=None):
+        import fcntl
+        end = time.monotonic() + timeout_s
+        folder = Path(tempfile.gettempdir())
+        while True:
+            order = sorted(DOMAINS, key=lambda d: (self._last_used.get(d, 0.0),
+                                                   (d + os.getpid()) % len(DOMAINS)))
+            for d in order:
+                f = open(folder / f'vibtx_bench_domain_{d}.lock', 'a')
+                try:
+                    fcntl.flock(f, fcntl.LOCK_EX | fcntl.LOCK_NB)
+                except OSError:
+                    f.close()
+                    continue
+                self.domain, self._file = d, f
+                _DomainLease._last_used[d] = time.monotonic()
+                return
+            if time.monotonic() > end:
+                raise RuntimeError(f'no free ROS_DOMAIN_ID in {DOMAINS} within {timeout_s} s')
+            if reap is not None:
+                reap()
+            time.sleep(0.2)
+
+    def release(self) -> None:
+        if self._file is not None:
+            self._file.close()  # drops the lock
+            self._file = None
 
 
 class _Procs:
-    """Child processes (own session, log file each) that are always stopped."""
+    """Child processes (own session, log file, domain lease each) that are always stopped."""
 
     def __init__(self):
-        self.items: list[tuple[subprocess.Popen, str]] = []
+        self.items: list[tuple[subprocess.Popen, str, _DomainLease | None]] = []
 
-    def start(self, argv: list[str], env: dict) -> subprocess.Popen:
+    def lease(self) -> _DomainLease:
+        """Lease a free domain (reaping exited children to free theirs)."""
+        return _DomainLease(reap=self.reap)
+
+    def start(self, argv: list[str], env: dict, lease: _DomainLease | None = None
+              ) -> subprocess.Popen:
         fd, path = tempfile.mkstemp(prefix='vibtx_bench_', suffix='.log')
         with os.fdopen(fd, 'ab', buffering=0) as log:
             p = subprocess.Popen(argv, env=env, stdout=log, stderr=subprocess.STDOUT,
                                  stdin=subprocess.DEVNULL, start_new_session=True)
-        self.items.append((p, path))
+        self.items.append((p, path, lease))
         return p
 
     def log(self, p: subprocess.Popen) -> str:
-        for q, path in self.items:
+        for q, path, _ in self.items:
             if q is p:
                 try:
                     return Path(path).read_text(errors='replace')
                 except OSError:
                     return ''
         return ''
+
+    def reap(self) -> None:
+        """Release the domains of children that have exited."""
+        for p, _, lease in self.items:
+            if lease is not None and p.poll() is not None:
+                lease.release()
 
     @staticmethod
     def interrupt(p: subprocess.Popen) -> None:
@@ -238,10 +288,10 @@ class _Procs:
                 pass
 
     def close(self, timeout: float = 10.0) -> None:
-        for p, _ in self.items:
+        for p, _, _ in self.items:
             self.interrupt(p)
         end = time.monotonic() + timeout
-        for p, _ in self.items:
+        for p, _, _ in self.items:
             try:
                 p.wait(timeout=max(0.1, end - time.monotonic()))
             except subprocess.TimeoutExpired:
@@ -250,8 +300,10 @@ class _Procs:
                 except ProcessLookupError:
                     pass
                 p.wait()
-        for _, path in self.items:
+        for _, path, lease in self.items:
             Path(path).unlink(missing_ok=True)
+            if lease is not None:
+                lease.release()
         self.items.clear()
 
 
@@ -284,7 +336,8 @@ class _Bench:
         self.nodes: list[_Node] = []   # every node started
 
     def start(self, kind: str, variant: str, rate: float | None = None) -> _Node:
-        domain = _domain()
+        lease = self.procs.lease()
+        domain = lease.domain
         if kind == 'echo':
             argv = [sys.executable, '-m', 'vibtx_ros.nodes.echo', '--ros-args',
                     '-p', 'input_topics:=[' + ', '.join(t for t, _ in self.inputs) + ']',
@@ -296,7 +349,7 @@ class _Bench:
                     '-p', 'diagnostics_period:=0.5']
             extra = {'VIBTX_EXECUTOR': 'events' if variant == 'fast' else variant,
                      'VIBTX_CALLBACK': 'fast' if variant == 'fast' else 'node'}
-        p = self.procs.start(argv, _env(domain, extra))
+        p = self.procs.start(argv, _env(domain, extra), lease)
         node = _Node(kind, variant, self.config, rate, domain, p, time.monotonic())
         self.nodes.append(node)
         return node
