@@ -6,6 +6,8 @@ seat_predictor`` runs) and talks to it over DDS from a probe node.
 """
 
 import math
+import os
+import signal
 import time
 
 import numpy as np
@@ -67,6 +69,19 @@ def test_params_file_and_ros_args(procs, probe):
     assert block.integer_value == 16
     assert latency.double_value == 0.25  # from the file
     assert p.poll() is None, procs.stop(p)
+
+
+@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
+def test_signal_stops_the_node_cleanly(procs, probe, sig):
+    """Ctrl-C or SIGTERM ends the spin within its 0.5 s slice: exit 0, no traceback."""
+    p = start_predictor(procs, *TRACTOR)
+    _get(probe, 'model_config')  # up and spinning
+    t0 = time.monotonic()
+    os.killpg(p.pid, sig)
+    out = p.communicate(timeout=10)[0]
+    assert p.returncode == 0, out
+    assert time.monotonic() - t0 < 5.0
+    assert 'Traceback' not in out, out
 
 
 @pytest.mark.parametrize('arg, name', [('on_silent:=banana', 'on_silent'),

@@ -9,17 +9,18 @@ benchmark runs do not meet either) with
 
 * **ours**: the seat_predictor node exactly as shipped (``python -m
   vibtx_ros.nodes.bench_predictor``, ``VIBTX_EXECUTOR=events``: the node's
-  own :func:`~vibtx_ros.nodes.common.spin_node` with the ``EventsExecutor``),
-  ``sample_rate`` equal to the per-input rate, so it publishes one prediction
-  per input stamp;
-* **peer**: the same node under ``SingleThreadedExecutor``
-  (``VIBTX_EXECUTOR=single``);
+  own :func:`~vibtx_ros.nodes.common.spin_node` with the ``EventsExecutor``;
+  raw CDR in, pre-serialized out), ``sample_rate`` equal to the per-input
+  rate, so it publishes one prediction per input stamp;
+* **peer**: the same node with rclpy message objects in and out
+  (``VIBTX_CALLBACK=messages``,
+  :class:`~vibtx_ros.nodes.bench_predictor.MessagePathSeatPredictorNode`), as
+  a straightforward rclpy node is written;
 * **limit**: :mod:`vibtx_ros.nodes.echo` on the same input topics and types,
-  republishing every message (deserialize + serialize, nothing else): what
-  any rclpy node can sustain here;
-* reported beside (``params``): the proposed cheaper input path
-  :mod:`vibtx_ros.nodes.fast_input` (``VIBTX_CALLBACK=fast``) and, in full
-  mode, ``VIBTX_EXECUTOR=events-bounded`` (:mod:`vibtx_ros.nodes.bench_spin`).
+  republishing every message (deserialize + serialize, nothing else): what a
+  trivial rclpy node sustains here;
+* reported beside (``params``, full mode): the shipped node under
+  ``SingleThreadedExecutor`` (``VIBTX_EXECUTOR=single``).
 
 The load comes from :mod:`vibtx_ros.nodes.bench_probe` (a separate process:
 only ``vibtx_ros.nodes`` imports rclpy): every input topic at the same rate,
@@ -81,6 +82,7 @@ PRED_MAX_HZ = 10000.0
 RTOL = 1e-9
 PROBE = 'vibtx_ros.nodes.bench_probe'
 IMU = 'sensor_msgs/msg/Imu'
+PEER = 'seat_predictor with rclpy message objects in and out'
 DOMAINS = range(201, 233)
 """ROS_DOMAIN_IDs for the benchmark (Fast DDS allows <= 232; the tests use 1..200)."""
 
@@ -139,12 +141,12 @@ def settings(quick: bool) -> Settings:
                         repeat=2, trials=1,
                         echo_ladder=tuple(500.0 * 2 ** i for i in range(5)),   # .. 8000
                         pred_ladder=(500.0, 2000.0), bisect=0, variants=(),
-                        base_only=('single',), ready_timeout_s=60.0)
+                        base_only=('messages',), ready_timeout_s=60.0)
     return Settings(configs=('tractor.yaml', 'rear_mounted.yaml'), warmup_s=1.0,
                     duration_s=3.0, tail_s=0.5, repeat=2, trials=3,
                     echo_ladder=tuple(float(round(500 * 1.5 ** i)) for i in range(9)),
                     pred_ladder=(500.0, 1000.0, 2000.0, 4000.0, 8000.0), bisect=2,
-                    variants=('single', 'fast', 'events-bounded'), base_only=())
+                    variants=('messages', 'single'), base_only=())
 
 
 def lossless(step: dict, n_inputs_reported: int = 0) -> bool:
@@ -312,7 +314,7 @@ class _Node:
     """One node process under test."""
 
     kind: str                 # 'echo' | 'predictor'
-    variant: str              # 'events' | 'single' | 'fast' | 'events-bounded'
+    variant: str              # 'events' | 'messages' | 'single'
     config: str
     rate: float | None
     domain: int
@@ -347,8 +349,8 @@ class _Bench:
             argv = [sys.executable, '-m', 'vibtx_ros.nodes.bench_predictor', '--ros-args',
                     '-p', f'model_config:={self.config}', '-p', f'sample_rate:={float(rate)!r}',
                     '-p', 'diagnostics_period:=0.5']
-            extra = {'VIBTX_EXECUTOR': 'events' if variant == 'fast' else variant,
-                     'VIBTX_CALLBACK': 'fast' if variant == 'fast' else 'node'}
+            extra = {'VIBTX_EXECUTOR': 'single' if variant == 'single' else 'events',
+                     'VIBTX_CALLBACK': 'messages' if variant == 'messages' else 'node'}
         p = self.procs.start(argv, _env(domain, extra), lease)
         node = _Node(kind, variant, self.config, rate, domain, p, time.monotonic())
         self.nodes.append(node)
@@ -592,7 +594,7 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
     n_in = len(b.inputs)
     tag = f'{b.config}, {n_in} inputs'
     ours = found.get('events', {})
-    peer = found.get('single', {})
+    peer = found.get('messages', {})
     if peer.get('base_only'):
         peer = {}
     echo = found.get('echo', {})
@@ -614,7 +616,7 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
         'ours_per_input_hz': ours.get('lo'), 'ours_first_fail_hz': ours.get('hi'),
         'peer_per_input_hz': peer.get('lo'), 'peer_first_fail_hz': peer.get('hi'),
         'echo_per_input_hz': echo.get('lo'), 'echo_first_fail_hz': echo.get('hi'),
-        'variants': {v: found[v] for v in found if v not in ('events', 'single', 'echo')
+        'variants': {v: found[v] for v in found if v not in ('events', 'messages', 'echo')
                      and not found[v].get('base_only')},
         'upper_bound_found': ours.get('hi') is not None,
         'vs_limit': vs, 'vs_limit_is': _bound(ours.get('hi'), echo.get('hi')),
@@ -625,31 +627,31 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
         'start_s': sorted({round(x['start_s'], 1) for x in b.steps if x.get('start_s')}),
         'check': check})
     if peer.get('lo') is None:
-        rate_params['peer_note'] = ('SingleThreadedExecutor measured at 500 Hz only in quick '
-                                    'mode' if quick else 'no lossless rate found')
+        rate_params['peer_note'] = ('the message-object path is measured at 500 Hz only in '
+                                    'quick mode' if quick else 'no lossless rate found')
     recs = [{'name': f'node max lossless input rate ({tag})', 'ours_s': ours_s,
-             'peer': 'seat_predictor, SingleThreadedExecutor', 'peer_s': peer_s,
+             'peer': PEER, 'peer_s': peer_s,
              'ratio': _ratio(peer_s, ours_s), 'limit': 'echo node (rclpy, EventsExecutor)',
              'limit_s': limit_s, 'n': b.s.repeat, 'params': rate_params}]
     base = b.s.base_hz
     st = {v: _base_stats(b.steps, 'predictor', v, base)
-          for v in ('events', 'single', 'fast', 'events-bounded')}
+          for v in ('events', 'messages', 'single')}
     st['echo'] = _base_stats(b.steps, 'echo', 'events', base)
     n_msgs = int(round(base * b.s.duration_s)) * n_in
     for key, name, unit in (('cpu_per_1000', 'CPU s per 1000 input messages', 'CPU s'),
                             ('lat_median', 'median stamp-to-output latency', 's'),
                             ('lat_p99', 'p99 stamp-to-output latency', 's')):
-        o, pr, li = (st['events'].get(key), st['single'].get(key), st['echo'].get(key))
+        o, pr, li = (st['events'].get(key), st['messages'].get(key), st['echo'].get(key))
         params = dict(common)
         params.update({
             'unit': unit, 'per_input_hz': base, 'best_of': b.s.trials,
             'window_messages': n_msgs,
             'ours_all': st['events'].get(key + '_all'),
-            'peer_all': st['single'].get(key + '_all'),
+            'peer_all': st['messages'].get(key + '_all'),
             'limit_all': st['echo'].get(key + '_all'),
             'ours_median': _median(st['events'].get(key + '_all')),
             'ours_spread': _spread(st['events'].get(key + '_all')),
-            'fast_input': st['fast'].get(key), 'events_bounded': st['events-bounded'].get(key),
+            'single_executor': st['single'].get(key),
             'vs_limit': _ratio(li, o),
             'cpu_fraction': {k: v.get('cpu_fraction') for k, v in st.items() if v},
             'check': check})
@@ -658,21 +660,9 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
             params['note'] = ('the predictor emits in blocks of block_size=32 rows (64 ms at '
                               '500 Hz): rows wait up to 31/500 s for their block')
         recs.append({'name': f'node {name} at {base:g} Hz x {n_in} ({b.config})', 'ours_s': o,
-                     'peer': 'seat_predictor, SingleThreadedExecutor', 'peer_s': pr,
+                     'peer': PEER, 'peer_s': pr,
                      'ratio': _ratio(pr, o), 'limit': 'echo node (rclpy, EventsExecutor)',
                      'limit_s': li, 'n': b.s.trials, 'params': params})
-    if 'fast' in found and not found['fast'].get('base_only'):
-        fast_s = _per_msg(found['fast'].get('lo'), n_in)
-        p = dict(common)
-        p.update({'times': rate_params['times'], 'per_input_hz': found['fast'].get('lo'),
-                  'first_fail_hz': found['fast'].get('hi'), 'vs_limit': _ratio(limit_s, fast_s),
-                  'module': 'vibtx_ros.nodes.fast_input (not wired into the node)',
-                  'check': check})
-        recs.append({'name': f'node max lossless input rate, fast input path ({tag})',
-                     'ours_s': fast_s, 'peer': 'seat_predictor as shipped (events)',
-                     'peer_s': ours_s, 'ratio': _ratio(ours_s, fast_s),
-                     'limit': 'echo node (rclpy, EventsExecutor)', 'limit_s': limit_s,
-                     'n': b.s.repeat, 'params': p})
     return recs
 
 
@@ -777,13 +767,13 @@ def run(quick: bool = False) -> list[dict]:
     Parameters
     ----------
     quick : bool, optional
-        tractor.yaml only, short windows, one try per rate, the single-threaded
-        executor and the fast input path at 500 Hz only (< 60 s).
+        tractor.yaml only, short windows, the message-object peer at 500 Hz
+        only (< 60 s).
 
     Returns
     -------
     list of dict
         Per config: max lossless input rate, CPU per 1000 input messages, median
-        and p99 latency (and, in full mode, the fast input path's rate).
+        and p99 latency.
     """
     return run_settings(settings(quick))

@@ -1,28 +1,66 @@
 """
-bench_predictor: the seat_predictor node under a chosen executor and input path.
+bench_predictor: the seat_predictor node under a chosen executor and message path.
 
 The node benchmark's entry point (``python -m vibtx_ros.nodes.bench_predictor
---ros-args -p model_config:=tractor.yaml ...``): exactly the seat_predictor
-node, spun by the executor ``VIBTX_EXECUTOR`` names (``events``, the
-default, as ``ros2 run vibtx_ros seat_predictor`` runs it; ``single``;
-``events-bounded``, see :mod:`vibtx_ros.nodes.bench_spin`), with the input
-path ``VIBTX_CALLBACK`` names:
+--ros-args -p model_config:=tractor.yaml ...``): the seat_predictor node,
+spun by the executor ``VIBTX_EXECUTOR`` names (``events``, the default, as
+``ros2 run vibtx_ros seat_predictor`` runs it, or ``single``; see
+:mod:`vibtx_ros.nodes.bench_spin`), with the message path
+``VIBTX_CALLBACK`` names:
 
-* ``node`` (default): the node's own callbacks, unchanged;
-* ``fast``: :class:`vibtx_ros.nodes.fast_input.FastSeatPredictorNode`, the
-  cheaper input path proposed for the node (same predictions).
+* ``node`` (default): the node exactly as shipped (raw CDR in,
+  pre-serialized out, :mod:`vibtx_ros.nodes.cdr`);
+* ``messages``: :class:`MessagePathSeatPredictorNode`, the same node with
+  rclpy message objects in and out, as a straightforward rclpy node would be
+  written (the peer: same predictions, more CPU per message).
 """
 
 from __future__ import annotations
 
 import os
 import sys
+import time
+
+from sensor_msgs.msg import Imu
 
 from vibtx_ros.nodes.bench_spin import spin_from_env
+from vibtx_ros.nodes.common import field_getter, message_class, s_to_stamp
+from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
 
-__all__ = ['CALLBACKS', 'main', 'node_factory']
+__all__ = ['CALLBACKS', 'MessagePathSeatPredictorNode', 'main', 'node_factory']
 
-CALLBACKS = ('node', 'fast')
+CALLBACKS = ('node', 'messages')
+
+
+class MessagePathSeatPredictorNode(SeatPredictorNode):
+    """The seat_predictor with deserialized rclpy messages in and Python ``Imu`` out."""
+
+    def _subscribe(self, inp, qos):
+        ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
+        getters = [field_getter(inp.msg_type, ch.field) for ch in inp.channels]
+        feed, publish = self.predictor.feed, self._publish
+
+        def callback(msg):
+            st = msg.header.stamp
+            t = st.sec + 1e-9 * st.nanosec
+            for k, get in zip(ks, getters, strict=True):
+                publish(feed(k, t, get(msg)))
+            self._last_wall = time.monotonic()
+        return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos)
+
+    def _publish(self, ready):
+        t, y = ready
+        if len(t) == 0:
+            return
+        msg = Imu()
+        msg.header.frame_id = self.frame_id
+        msg.orientation_covariance[0] = -1.0
+        msg.angular_velocity_covariance[0] = -1.0
+        msg.linear_acceleration_covariance[0] = -1.0
+        for ti, yi in zip(t.tolist(), y.tolist(), strict=True):
+            s_to_stamp(ti, msg.header.stamp)
+            msg.linear_acceleration.z = yi
+            self.pub.publish(msg)
 
 
 def node_factory():
@@ -35,17 +73,13 @@ def node_factory():
         If the variable holds anything but one of :data:`CALLBACKS`.
     """
     name = os.environ.get('VIBTX_CALLBACK', 'node') or 'node'
-    if name == 'node':
-        from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
-        return SeatPredictorNode
-    if name == 'fast':
-        from vibtx_ros.nodes.fast_input import FastSeatPredictorNode
-        return FastSeatPredictorNode
-    raise ValueError(f'VIBTX_CALLBACK={name!r}: must be one of {CALLBACKS}')
+    if name not in CALLBACKS:
+        raise ValueError(f'VIBTX_CALLBACK={name!r}: must be one of {CALLBACKS}')
+    return SeatPredictorNode if name == 'node' else MessagePathSeatPredictorNode
 
 
 def main(args=None) -> None:
-    """Run the seat_predictor node with the executor and input path from the environment."""
+    """Run the seat_predictor node with the executor and message path from the environment."""
     try:
         factory = node_factory()
     except ValueError as exc:

@@ -16,13 +16,15 @@ from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescri
 from rclpy.exceptions import ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
+from rclpy.task import Future
 from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy,
                        qos_profile_sensor_data)
 
 from vibtx_ros.errors import VibtxError
 
 __all__ = [
-    'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'LATCHED_QOS', 'describe', 'field_getter',
+    'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S', 'LATCHED_QOS',
+    'describe', 'field_getter',
     'message_class', 'spin_node', 'stamp_to_s', 's_to_stamp',
 ]
 
@@ -151,7 +153,11 @@ def describe(text: str, *, lo: float | None = None, hi: float | None = None,
     return d
 
 
-def spin_node(factory: Callable[[], Node], args=None, *, events_executor: bool = True) -> int:
+SPIN_SLICE_S = 0.5
+"""Longest single executor spin, s: also the longest wait for Ctrl-C to be noticed."""
+
+
+def spin_node(factory: Callable[[], Node], args=None, *, executor: str = 'events') -> int:
     """
     Run a node to completion the Jazzy way and return an exit code.
 
@@ -161,43 +167,52 @@ def spin_node(factory: Callable[[], Node], args=None, *, events_executor: bool =
         Builds the node (after ``rclpy.init``).
     args : list of str, optional
         Command-line arguments (``--ros-args`` ...).
-    events_executor : bool
-        Use ``rclpy.experimental.EventsExecutor`` when available: it sustains
-        about 2.5x the input rate of the single-threaded executor here.
+    executor : {'events', 'single'}
+        ``'events'``: ``rclpy.experimental.EventsExecutor`` when available (it
+        sustains about 2.5x the input rate of the single-threaded executor
+        here); ``'single'``: ``SingleThreadedExecutor``.
 
     Returns
     -------
     int
-        0 on a clean stop, the node's ``exit_code`` attribute if it set one.
+        0 on a clean stop, the node's ``exit_code`` attribute if it set one, 2
+        on a configuration error.
 
     Notes
     -----
     A node that wants to end by itself (bag mode of the analyzer) has a
     ``done`` :class:`rclpy.task.Future`; spinning stops when it completes.
+    The executor spins in bounded slices (``spin_until_future_complete(done,
+    SPIN_SLICE_S)``) while the context is ok: in this rclpy (Jazzy 7.1)
+    ``EventsExecutor.spin()`` does not return on SIGINT/SIGTERM (the context
+    does shut down), ``spin_once`` pays a Python loop turn per message (about
+    13 % more CPU in the node benchmark), and an unbounded
+    ``spin_until_future_complete`` busy-waits when the process has another
+    thread.
     """
+    if executor not in ('events', 'single'):
+        raise ValueError(f"executor={executor!r}: must be 'events' or 'single'")
     rclpy.init(args=args)
     node = None
     code = 0
     try:
         node = factory()
-        executor = None
-        if events_executor:
+        ex = None
+        if executor == 'events':
             try:
                 from rclpy.experimental import EventsExecutor
-                executor = EventsExecutor()
+                ex = EventsExecutor()
             except ImportError:
-                executor = None
-        if executor is None:
-            executor = rclpy.executors.SingleThreadedExecutor()
-        executor.add_node(node)
-        done = getattr(node, 'done', None)  # an rclpy Future the node completes to exit
+                ex = None
+        if ex is None:
+            ex = rclpy.executors.SingleThreadedExecutor()
+        ex.add_node(node)
+        done = getattr(node, 'done', None) or Future()
         try:
-            # spin_once in a loop rather than spin(): the EventsExecutor's spin() does not
-            # return on SIGINT/SIGTERM here, while the context does shut down.
-            while node.context.ok() and not (done is not None and done.done()):
-                executor.spin_once(timeout_sec=0.1)
+            while node.context.ok() and not done.done():
+                ex.spin_until_future_complete(done, timeout_sec=SPIN_SLICE_S)
         finally:
-            executor.shutdown()
+            ex.shutdown()
         code = int(getattr(node, 'exit_code', None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         pass

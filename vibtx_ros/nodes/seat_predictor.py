@@ -6,6 +6,8 @@ subscription per input the model config declares (sensor-data QoS), samples
 placed by ``header.stamp``, the predicted vertical seat acceleration published
 on ``seat/accel_predicted`` (``sensor_msgs/Imu``, reliable QoS), ISO 2631-1
 exposure on ``seat/exposure`` and everything health-related on ``/diagnostics``.
+Inputs are taken as raw CDR and predictions published pre-serialized
+(:mod:`vibtx_ros.nodes.cdr`): same values, about half the CPU per message.
 
 The node's notion of "now" for the latency window is stamp time, not wall
 time: the newest input stamp plus the wall time since it arrived. That keeps
@@ -24,8 +26,9 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.errors import VibtxError
+from vibtx_ros.nodes.cdr import ImuWriter, raw_decoder
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS, describe,
-                                    field_getter, message_class, s_to_stamp, spin_node)
+                                    message_class, spin_node)
 from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
 
 __all__ = ['SeatPredictorNode', 'main']
@@ -60,14 +63,9 @@ class SeatPredictorNode(Node):
         self.frame_id = p['frame_id']
         self._last_wall = time.monotonic()
         self._wrong_types: dict[str, str] = {}
-        self.subs = []
+        self._writer: ImuWriter | None = None
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
-        for inp in self.predictor.inputs:
-            cls = message_class(inp.msg_type)
-            ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
-            getters = [field_getter(inp.msg_type, ch.field) for ch in inp.channels]
-            self.subs.append(self.create_subscription(
-                cls, inp.topic, self._make_callback(ks, getters), qos))
+        self.subs = [self._subscribe(inp, qos) for inp in self.predictor.inputs]
         self.create_timer(0.05, self._tick)
         self.create_timer(p['diagnostics_period'], self._diagnostics)
 
@@ -158,17 +156,19 @@ class SeatPredictorNode(Node):
         return SetParametersResult(successful=True)
 
     # -- data path ----------------------------------------------------------------------
-    def _make_callback(self, ks, getters):
-        feed = self.predictor.feed
-        publish = self._publish
+    def _subscribe(self, inp, qos):
+        """Subscribe to one input as raw CDR; the decoder reads stamp and fields."""
+        ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
+        decode = raw_decoder(inp.msg_type, [ch.field for ch in inp.channels])
+        feed, publish, monotonic = self.predictor.feed, self._publish, time.monotonic
 
-        def callback(msg):
-            st = msg.header.stamp
-            t = st.sec + 1e-9 * st.nanosec
-            for k, get in zip(ks, getters, strict=True):
-                publish(feed(k, t, get(msg)))
-            self._last_wall = time.monotonic()
-        return callback
+        def callback(raw: bytes):
+            t, values = decode(raw)
+            for k, v in zip(ks, values, strict=True):
+                publish(feed(k, t, v))
+            self._last_wall = monotonic()
+        return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos,
+                                        raw=True)
 
     def _now(self) -> float:
         """Stamp-clock time: the newest input stamp plus the wall time since it arrived."""
@@ -186,15 +186,11 @@ class SeatPredictorNode(Node):
         t, y = ready
         if len(t) == 0:
             return
-        msg = Imu()
-        msg.header.frame_id = self.frame_id
-        msg.orientation_covariance[0] = -1.0  # REP 145: orientation unknown
-        msg.angular_velocity_covariance[0] = -1.0
-        msg.linear_acceleration_covariance[0] = -1.0  # no covariance estimate
-        for ti, yi in zip(t.tolist(), y.tolist(), strict=True):
-            s_to_stamp(ti, msg.header.stamp)
-            msg.linear_acceleration.z = yi
-            self.pub.publish(msg)
+        if self._writer is None or self._writer.frame_id != self.frame_id:
+            self._writer = ImuWriter(self.frame_id)
+        publish = self.pub.publish
+        for raw in self._writer.messages(t.tolist(), y.tolist()):
+            publish(raw)
 
     # -- diagnostics --------------------------------------------------------------------
     def _diagnostics(self):

@@ -1,13 +1,12 @@
 r"""
-A cheaper message path for the seat_predictor: raw CDR in, pre-serialized CDR out.
+The seat_predictor's message path: raw CDR in, pre-serialized CDR out.
 
-Proposed for :class:`vibtx_ros.nodes.seat_predictor.SeatPredictorNode` (not
-wired there; the node benchmark runs it through
-``VIBTX_CALLBACK=fast python -m vibtx_ros.nodes.bench_predictor``). Per input
-message the stock node lets rclpy build a Python message (an ``Imu`` is a
-header, a quaternion, three vectors and three 9-element covariance arrays)
-only to read one to three ``float64`` fields, and per prediction it converts a
-Python ``Imu`` back to C before serializing it. Here:
+Used by :class:`vibtx_ros.nodes.seat_predictor.SeatPredictorNode`. Letting
+rclpy build a Python message per input (an ``Imu`` is a header, a
+quaternion, three vectors and three 9-element covariance arrays) only to read
+one to three ``float64`` fields, and converting a Python ``Imu`` back to C per
+prediction, cost most of the node's CPU (the node benchmark's ``messages``
+variant keeps that path as the peer). Here:
 
 * inputs are taken as raw CDR bytes (``create_subscription(..., raw=True)``)
   and the stamp and fields are unpacked with :mod:`struct` at their offsets.
@@ -26,24 +25,22 @@ Python ``Imu`` back to C before serializing it. Here:
   frame_id, covariances and stamp rounding) with the stamp and
   ``linear_acceleration.z`` patched in.
 
-The stamp is formed as ``sec + 1e-9 * nanosec`` exactly as the node does and
-the values are the same ``float64`` bytes, so the predictions are bit for bit
-the stock node's (checked by the node benchmark against the analytic step
-response, and by ``test/nodes/test_bench_smoke.py``).
+The stamp is formed as ``sec + 1e-9 * nanosec`` exactly as
+:func:`vibtx_ros.nodes.common.stamp_to_s` does and the values are the same
+``float64`` bytes, so the predictions are bit for bit those of the message
+path (and of ``vibtx predict``; tested in ``test/nodes/test_cdr.py``).
 """
 
 from __future__ import annotations
 
 import struct
-import time
 
 from rclpy.serialization import deserialize_message, serialize_message
 from sensor_msgs.msg import Imu
 
-from vibtx_ros.nodes.common import RELIABLE_INPUT_QOS, SENSOR_QOS, field_getter, message_class
-from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
+from vibtx_ros.nodes.common import field_getter, message_class
 
-__all__ = ['FastSeatPredictorNode', 'cdr_base', 'float64_leaves', 'raw_decoder']
+__all__ = ['ImuWriter', 'cdr_base', 'float64_leaves', 'raw_decoder']
 
 _STAMP = struct.Struct('<iI')
 _U32 = struct.Struct('<I')
@@ -164,59 +161,53 @@ def raw_decoder(msg_type: str, fields):
     return decode
 
 
-class FastSeatPredictorNode(SeatPredictorNode):
-    """The seat_predictor with raw-CDR input callbacks and pre-serialized output."""
+class ImuWriter:
+    """
+    Serialized ``sensor_msgs/Imu`` predictions: one template, stamp and value patched in.
 
-    def __init__(self):
-        super().__init__()
-        qos = (SENSOR_QOS if self.get_parameter('input_qos').value == 'sensor_data'
-               else RELIABLE_INPUT_QOS)
-        for sub in self.subs:
-            self.destroy_subscription(sub)
-        self.subs = []
-        for inp in self.predictor.inputs:
-            ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
-            decode = raw_decoder(inp.msg_type, [ch.field for ch in inp.channels])
-            self.subs.append(self.create_subscription(
-                message_class(inp.msg_type), inp.topic, self._raw_callback(ks, decode), qos,
-                raw=True))
-        self._out_frame = None
-        self._out = bytearray()
-        self._out_z = 0
+    Parameters
+    ----------
+    frame_id : str
+        ``header.frame_id`` of every message.
 
-    def _raw_callback(self, ks, decode):
-        feed = self.predictor.feed
-        publish = self._publish
-        monotonic = time.monotonic
+    Notes
+    -----
+    Orientation and angular velocity are unknown (REP 145: ``covariance[0] =
+    -1``), and so is the covariance of the predicted acceleration.
+    """
 
-        def callback(raw):
-            t, values = decode(raw)
-            for k, v in zip(ks, values, strict=True):
-                publish(feed(k, t, v))
-            self._last_wall = monotonic()
-        return callback
-
-    def _template(self) -> None:
+    def __init__(self, frame_id: str):
         msg = Imu()
-        msg.header.frame_id = self.frame_id
-        msg.orientation_covariance[0] = -1.0  # as SeatPredictorNode._publish
+        msg.header.frame_id = frame_id
+        msg.orientation_covariance[0] = -1.0  # REP 145: orientation unknown
         msg.angular_velocity_covariance[0] = -1.0
-        msg.linear_acceleration_covariance[0] = -1.0
-        self._out = bytearray(serialize_message(msg))
-        self._out_z = cdr_base(self._out) + 8 * float64_leaves(
+        msg.linear_acceleration_covariance[0] = -1.0  # no covariance estimate
+        self.frame_id = frame_id
+        self._buf = bytearray(serialize_message(msg))
+        self._z = cdr_base(self._buf) + 8 * float64_leaves(
             'sensor_msgs/msg/Imu', ['linear_acceleration.z'])[0]
-        self._out_frame = self.frame_id
 
-    def _publish(self, ready):
-        t, y = ready
-        if len(t) == 0:
-            return
-        if self._out_frame != self.frame_id:
-            self._template()
-        buf, z, pub = self._out, self._out_z, self.pub.publish
+    def messages(self, t, z):
+        """
+        Yield one serialized message per sample.
+
+        Parameters
+        ----------
+        t : sequence of float
+            Stamps, s (rounded to the nanosecond as
+            :func:`vibtx_ros.nodes.common.s_to_stamp`).
+        z : sequence of float
+            ``linear_acceleration.z`` values, m/s^2.
+
+        Yields
+        ------
+        bytes
+            The CDR bytes, for ``Publisher.publish``.
+        """
+        buf, off = self._buf, self._z
         pack_stamp, pack_f64 = _STAMP.pack_into, _F64.pack_into
-        for ti, yi in zip(t.tolist(), y.tolist(), strict=True):
-            sec, nsec = divmod(int(round(ti * 1e9)), 1_000_000_000)  # as common.s_to_stamp
+        for ti, zi in zip(t, z, strict=True):
+            sec, nsec = divmod(int(round(ti * 1e9)), 1_000_000_000)
             pack_stamp(buf, 4, sec, nsec)
-            pack_f64(buf, z, yi)
-            pub(bytes(buf))
+            pack_f64(buf, off, zi)
+            yield bytes(buf)

@@ -1,0 +1,103 @@
+"""
+The seat_predictor's raw message path against rclpy's own (de)serializer.
+
+Truth: ``rclpy.serialization`` (the rmw's CDR implementation) and the
+message-object path of :mod:`vibtx_ros.nodes.common` (``stamp_to_s``,
+``s_to_stamp``, ``field_getter``): the raw path must give the same float64
+values bit for bit.
+"""
+
+import math
+import struct
+
+import numpy as np
+import pytest
+from geometry_msgs.msg import WrenchStamped
+from rclpy.serialization import deserialize_message, serialize_message
+from sensor_msgs.msg import Imu, NavSatFix
+
+from vibtx_ros.nodes.cdr import ImuWriter, cdr_base, float64_leaves, raw_decoder
+from vibtx_ros.nodes.common import field_getter, s_to_stamp, stamp_to_s
+
+pytestmark = pytest.mark.ros
+
+SPECIAL = [0.0, -0.0, 5e-324, -1.7976931348623157e308, math.inf, -math.inf, 1.0 / 3.0]
+
+
+def _bits(x: float) -> bytes:
+    return struct.pack('<d', x)
+
+
+@pytest.mark.parametrize(('msg_type', 'cls', 'fields'), [
+    ('sensor_msgs/msg/Imu', Imu, ['linear_acceleration.z']),
+    ('sensor_msgs/msg/Imu', Imu, ['orientation.w', 'linear_acceleration.x',
+                                  'angular_velocity.y']),
+    ('geometry_msgs/msg/WrenchStamped', WrenchStamped,
+     ['wrench.force.z', 'wrench.force.x', 'wrench.torque.y']),
+])
+def test_raw_decoder_equals_rclpy_for_every_frame_id_length(msg_type, cls, fields):
+    """Frame ids of 0..17 characters (every alignment), random and special values."""
+    rng = np.random.default_rng(7)
+    decode = raw_decoder(msg_type, fields)
+    getters = [field_getter(msg_type, f) for f in fields]
+    assert float64_leaves(msg_type, fields) is not None  # the fast path, not the fallback
+    n = 0
+    for length in range(18):
+        for value in [*SPECIAL, *rng.standard_normal(3) * 10.0 ** rng.integers(-300, 300, 3)]:
+            msg = cls()
+            msg.header.frame_id = 'x' * length
+            msg.header.stamp.sec = int(rng.integers(0, 2**31 - 1))
+            msg.header.stamp.nanosec = int(rng.integers(0, 10**9))
+            for i, f in enumerate(fields):
+                obj = msg
+                parts = f.split('.')
+                for p in parts[:-1]:
+                    obj = getattr(obj, p)
+                setattr(obj, parts[-1], float(value) * (i + 1))
+            raw = serialize_message(msg)
+            t, values = decode(raw)
+            back = deserialize_message(raw, cls)
+            assert _bits(t) == _bits(stamp_to_s(back.header.stamp))
+            assert [_bits(v) for v in values] == [_bits(g(back)) for g in getters]
+            n += 1
+    assert n == 18 * 10
+
+
+def test_raw_decoder_nan_passes_through():
+    msg = Imu()
+    msg.linear_acceleration.z = math.nan
+    _, (z,) = raw_decoder('sensor_msgs/msg/Imu', ['linear_acceleration.z'])(
+        serialize_message(msg))
+    assert math.isnan(z)
+
+
+def test_types_without_a_float64_payload_use_rclpy():
+    """NavSatFix has a status and an int8 field: no raw layout, decoded by rclpy instead."""
+    fields = ['latitude', 'altitude']
+    assert float64_leaves('sensor_msgs/msg/NavSatFix', fields) is None
+    msg = NavSatFix()
+    msg.header.frame_id = 'gps'
+    msg.header.stamp.sec, msg.header.stamp.nanosec = 12, 345
+    msg.latitude, msg.altitude = 48.1, 512.25
+    t, values = raw_decoder('sensor_msgs/msg/NavSatFix', fields)(serialize_message(msg))
+    assert t == 12 + 1e-9 * 345 and values == [48.1, 512.25]
+
+
+def test_imu_writer_equals_the_message_path():
+    """Each serialized prediction equals serializing the Imu the message path builds."""
+    writer = ImuWriter('seat')
+    rng = np.random.default_rng(3)
+    t = 1.7e9 + np.cumsum(rng.uniform(0.001, 0.01, 50))
+    z = rng.standard_normal(50)
+    msgs = list(writer.messages(t.tolist(), z.tolist()))
+    assert len(msgs) == 50
+    for ti, zi, raw in zip(t, z, msgs, strict=True):
+        ref = Imu()
+        ref.header.frame_id = 'seat'
+        ref.orientation_covariance[0] = -1.0
+        ref.angular_velocity_covariance[0] = -1.0
+        ref.linear_acceleration_covariance[0] = -1.0
+        s_to_stamp(float(ti), ref.header.stamp)
+        ref.linear_acceleration.z = float(zi)
+        assert raw == serialize_message(ref)
+    assert cdr_base(msgs[0]) == 4 + ((12 + len('seat') + 1 + 7) & ~7)
