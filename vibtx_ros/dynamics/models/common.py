@@ -1,8 +1,10 @@
 """
 Building blocks shared by the linkage and trailed-machine models.
 
-Cross-section properties from a shape description, the pinned/rigid joint
-helper, structural damping from a config block, dependent-DoF bookkeeping
+Cross-section properties from a shape description, the config keys and the
+hitch geometry every three-point linkage shares, the pinned/rigid joint
+helper, the start and finish of an FE model built from config points,
+structural damping from a config block, dependent-DoF bookkeeping
 (``meta['constraint']``) and lumped elements added to a (reduced) model.
 SI units: m, m^2, m^4, kg, N/m, N s/m, Pa.
 """
@@ -15,23 +17,46 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 
-from vibtx_ros.dynamics.assembly import FEModel
-from vibtx_ros.dynamics.models.schema import Choice, Number, Struct
+from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Struct, Text, Vector
 from vibtx_ros.dynamics.system import Substructure, as_dense
 from vibtx_ros.errors import ConfigError, ModelError
 
 __all__ = [
+    'COMPONENT',
     'DAMPING_SCHEMA',
+    'FRACTION',
+    'HOLD',
+    'LENGTH',
     'SECTION_SCHEMA',
+    'add_implement',
     'add_lumped',
     'add_member',
-    'material',
+    'apply_damping',
     'attach',
     'constraint_rows',
+    'finish_model',
+    'hitch_points',
+    'linkage_schema',
+    'material',
     'material_section',
+    'member_sections',
+    'mirror',
+    'modal_damping',
     'section_properties',
+    'start_model',
     'structural_damping',
 ]
+
+#: A length that must be positive, m.
+LENGTH = Number('m', gt=0.0)
+#: A position along a member as a fraction of its length (a node on a lower link).
+FRACTION = Number('', gt=0.0, le=0.95)
+#: One DoF component of a node.
+COMPONENT = Choice(COMPONENTS)
+#: DoFs of the coupling node held (grounded): the planar tractor has no surge, sway,
+#: roll or yaw.
+HOLD = ListOf(COMPONENT, default=['x', 'y', 'rx', 'rz'])
 
 #: Config block of a cross-section: ``shape`` and its dimensions, m.
 SECTION_SCHEMA = Struct({
@@ -49,6 +74,42 @@ DAMPING_SCHEMA = Struct({
     'zeta': Number('', ge=0.0, le=1.0),
     'f_ref_hz': Number('Hz', gt=0.0, default=None),
 })
+
+
+
+def linkage_schema(members: Mapping, cog: str) -> dict:
+    """
+    Config keys of a three-point linkage with a rigid implement.
+
+    Parameters
+    ----------
+    members : mapping
+        Keys of the members particular to the linkage (lift rods, stabilisers,
+        lift cylinders), placed after ``top_link``.
+    cog : str
+        Key of the implement CoG's horizontal distance from the hitch, m
+        (``cog_behind_hitch`` at the rear, ``cog_ahead_of_hitch`` at the front).
+
+    Returns
+    -------
+    dict
+        Key -> check, for :func:`~vibtx_ros.dynamics.models.schema.validate`.
+    """
+    return {
+        'category': Text(),
+        'material': Text(),
+        'joints': Choice(('pinned', 'rigid')),
+        'max_element_length': LENGTH,
+        'damping': DAMPING_SCHEMA,
+        'lower_link': {'pivot': Vector(3, 'm'), 'length': LENGTH, 'hitch_height': LENGTH,
+                       'section': SECTION_SCHEMA},
+        'top_link': {'pivot_height': LENGTH, 'length': LENGTH, 'section': SECTION_SCHEMA},
+        **members,
+        'implement': {'name': Text(), 'mass': Number('kg', gt=0.0), cog: Number('m'),
+                      'cog_height': Number('m'), 'inertia': Vector(3, 'kg m^2', ge=0.0)},
+        'hold': HOLD,
+    }
+
 
 _NEEDS = {'rectangle': ('b', 'h'), 'solid': ('d',), 'tube': ('d', 't'), 'rhs': ('b', 'h', 't')}
 
@@ -154,6 +215,31 @@ def material_section(sec: Mapping, material: Mapping, where: str = 'section') ->
     out = section_properties(sec, where)
     out.update(E=material['E'], G=material['G'], rho=material['rho'])
     return out
+
+
+def member_sections(p: Mapping, material: Mapping, members: Sequence[str],
+                    where: str) -> dict[str, dict]:
+    """
+    Return the beam section of each member block, ``p[k]['section']`` with ``material``.
+
+    Parameters
+    ----------
+    p : mapping
+        Validated model values.
+    material : mapping
+        ``E``, ``G`` (Pa) and ``rho`` (kg/m^3), see :func:`material`.
+    members : sequence of str
+        Keys of ``p`` whose blocks have a ``section``.
+    where : str
+        Key path of ``p`` for error messages.
+
+    Returns
+    -------
+    dict
+        Member key -> :func:`material_section` dict.
+    """
+    return {k: material_section(p[k]['section'], material, f'{where}.{k}.section')
+            for k in members}
 
 
 def structural_damping(fe: FEModel, damping: Mapping, where: str = 'damping') -> None:
@@ -325,6 +411,169 @@ def add_member(fe: FEModel, a: str, b: str, section: dict, max_len: float,
     nb = attach(fe, b, d, joints[1], f'{label}b')
     n = max(1, int(np.ceil(np.linalg.norm(d) / max_len - 1e-9)))
     return fe.add_beam(na, nb, section, n_elem=n, prefix=f'{label}_')
+
+
+def mirror(xyz: Sequence[float]) -> np.ndarray:
+    """Return the mirror image of a point in the vertical x-z plane (``y -> -y``)."""
+    return np.array([xyz[0], -xyz[1], xyz[2]])
+
+
+def hitch_points(p: Mapping, ctx: Mapping, where: str, *, ahead: bool
+                 ) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """
+    Left lower-link pivot and hitch ball, upper hitch pin and top-link pin of a linkage.
+
+    The lower link reaches from its pivot (``lower_link.pivot``) to the
+    implement's left lower hitch pin, ``ball_centres / 2`` to the left at
+    ``hitch_height``; the upper pin is ``mast_height`` above the lower pin
+    line, and the top link reaches from it to its tractor pin at
+    ``top_link.pivot_height`` on the centre line.
+
+    Parameters
+    ----------
+    p : mapping
+        Validated :func:`linkage_schema` values.
+    ctx : mapping
+        ``hitch_categories`` (``ball_centres``, ``mast_height``, m).
+    where : str
+        Key path for error messages.
+    ahead : bool
+        The hitch is ahead of the pivots (a front linkage), else behind them.
+
+    Returns
+    -------
+    pivot, ball, upper, top_pin : numpy.ndarray, shape (3,)
+        Points in the linkage's local frame, m.
+
+    Raises
+    ------
+    ConfigError
+        If the category is unknown or a link is too short for the points it must join.
+    """
+    cats = ctx['hitch_categories']
+    if p['category'] not in cats:
+        raise ConfigError(f'{where}.category: {p["category"]!r} is not one of '
+                          f'{sorted(cats)} (hitch_categories)')
+    cat = cats[p['category']]
+    ll, tl = p['lower_link'], p['top_link']
+    sign = 1.0 if ahead else -1.0
+    piv = np.asarray(ll['pivot'], dtype=float)
+    ball = np.array([np.nan, cat['ball_centres'] / 2, ll['hitch_height']])
+    dyz2 = (ball[1] - piv[1]) ** 2 + (ball[2] - piv[2]) ** 2
+    if not ll['length'] ** 2 > dyz2:
+        raise ConfigError(f'{where}.lower_link.length: {ll["length"]!r} m cannot reach the '
+                          f'hitch ball {np.sqrt(dyz2):.3f} m aside/below the pivot')
+    ball[0] = piv[0] + sign * np.sqrt(ll['length'] ** 2 - dyz2)
+    upper = np.array([ball[0], 0.0, ball[2] + cat['mast_height']])
+    dz = tl['pivot_height'] - upper[2]
+    if not tl['length'] > abs(dz):
+        raise ConfigError(f'{where}.top_link.length: {tl["length"]!r} m is shorter than the '
+                          f'height difference {abs(dz):.3f} m between its pins')
+    top_pin = np.array([upper[0] - sign * np.sqrt(tl['length'] ** 2 - dz ** 2), 0.0,
+                        tl['pivot_height']])
+    return piv, ball, upper, top_pin
+
+
+def start_model(points: Mapping[str, np.ndarray], variant: str,
+                variants: Sequence[str] = ('coupled', 'unheld'), skip: Sequence[str] = ()
+                ) -> FEModel:
+    """
+    Check the variant and start an FE model with a node at each point.
+
+    Parameters
+    ----------
+    points : mapping
+        Node name -> ``(x, y, z)``, m.
+    variant : str
+        The variant asked for.
+    variants : sequence of str
+        The variants the model has.
+    skip : sequence of str
+        Points that get no node.
+
+    Returns
+    -------
+    FEModel
+        The model with its nodes.
+
+    Raises
+    ------
+    ValueError
+        If ``variant`` is not one of ``variants``.
+    """
+    if variant not in variants:
+        raise ValueError(f'variant {variant!r}')
+    fe = FEModel()
+    for k, xyz in points.items():
+        if k not in skip:
+            fe.add_node(k, xyz)
+    return fe
+
+
+def add_implement(fe: FEModel, implement: Mapping, node: str, points: Sequence[str]) -> None:
+    """
+    Add the implement as a rigid body at its CoG node, carrying its hitch points.
+
+    Parameters
+    ----------
+    fe : FEModel
+        Model being built.
+    implement : mapping
+        ``mass`` (kg) and ``inertia`` (principal, about the CoG, kg m^2).
+    node : str
+        CoG node.
+    points : sequence of str
+        Nodes made rigid slaves of ``node`` (connection point, hitch pins).
+    """
+    fe.add_rigid_body(node, implement['mass'], implement['inertia'])
+    for k in points:
+        fe.add_rigid_link(node, k)
+
+
+def finish_model(fe: FEModel, p: Mapping, points: Mapping[str, np.ndarray], *, name: str,
+                 variant: str, node: str, kind: str, where: str, held_too: Sequence[str] = ()
+                 ) -> tuple[Substructure, list[str]]:
+    """
+    Set the structural damping, hold the coupling node and build the substructure.
+
+    Parameters
+    ----------
+    fe : FEModel
+        Model with all its members.
+    p : mapping
+        Validated model values (``damping``, ``hold``).
+    points : mapping
+        The geometry, stored as ``meta['points']``.
+    name : str
+        Substructure name (DoF prefix).
+    variant : str
+        ``'coupled'`` applies ``hold`` at ``node``; any other keeps its six DoFs.
+    node : str
+        Coupling node, stored as ``meta['coupling_node']``.
+    kind : str
+        Model type, stored as ``meta['kind']``.
+    where : str
+        Key path for error messages.
+    held_too : sequence of str
+        Further DoFs to ground (``'node.comp'``).
+
+    Returns
+    -------
+    sub : Substructure
+        The built model (damping ``model: modal`` still to apply, :func:`apply_damping`).
+    kept : list of str
+        Components of ``node`` not held.
+    """
+    structural_damping(fe, p['damping'], f'{where}.damping')
+    held = p['hold'] if variant == 'coupled' else []
+    if held:
+        fe.ground([f'{node}.{c}' for c in held])
+    if held_too:
+        fe.ground(list(held_too))
+    sub = fe.build(name)
+    sub.meta.update({'points': {k: tuple(v) for k, v in points.items()}, 'kind': kind,
+                     'coupling_node': node})
+    return sub, [c for c in COMPONENTS if c not in held]
 
 
 def constraint_rows(sub: Substructure) -> tuple[tuple[str, ...], sp.csr_matrix]:

@@ -35,52 +35,36 @@ from __future__ import annotations
 
 import numpy as np
 
-from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.assembly import COMPONENTS
 from vibtx_ros.dynamics.models.common import (
-    DAMPING_SCHEMA,
+    FRACTION,
     SECTION_SCHEMA,
+    add_implement,
     add_member,
-    material,
-    material_section,
-    structural_damping,
     apply_damping,
+    finish_model,
+    hitch_points,
+    linkage_schema,
+    material,
+    member_sections,
+    mirror,
+    start_model,
 )
-from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text, Vector
+from vibtx_ros.dynamics.models.schema import Vector
 from vibtx_ros.dynamics.system import Substructure
-from vibtx_ros.errors import ConfigError
 
 __all__ = ['PIVOTS', 'SCHEMA', 'build_front_linkage', 'front_geometry']
 
-_LEN = Number('m', gt=0.0)
-_HELD = Choice(('x', 'y', 'z', 'rx', 'ry', 'rz'))
-
 #: Config keys of a ``type: front_linkage`` substructure and their checks.
-SCHEMA = {
-    'category': Text(),
-    'material': Text(),
-    'joints': Choice(('pinned', 'rigid')),
-    'max_element_length': _LEN,
-    'damping': DAMPING_SCHEMA,
-    'lower_link': {'pivot': Vector(3, 'm'), 'length': _LEN, 'hitch_height': _LEN,
-                   'section': SECTION_SCHEMA},
-    'top_link': {'pivot_height': _LEN, 'length': _LEN, 'section': SECTION_SCHEMA},
-    'lift_cylinder': {'at': Number('', gt=0.0, le=0.95), 'anchor': Vector(3, 'm'),
-                      'section': SECTION_SCHEMA},
-    'implement': {'name': Text(), 'mass': Number('kg', gt=0.0),
-                  'cog_ahead_of_hitch': Number('m'), 'cog_height': Number('m'),
-                  'inertia': Vector(3, 'kg m^2', ge=0.0)},
-    'hold': ListOf(_HELD, default=['x', 'y', 'rx', 'rz']),
-}
+SCHEMA = linkage_schema({
+    'lift_cylinder': {'at': FRACTION, 'anchor': Vector(3, 'm'), 'section': SECTION_SCHEMA},
+}, cog='cog_ahead_of_hitch')
 
 #: Tractor-side points and what they are.
 PIVOTS = {
     'A1': 'top-link pin', 'A2': 'left lower-link pivot', 'A3': 'right lower-link pivot',
     'A4': 'left lift-cylinder anchor', 'A5': 'right lift-cylinder anchor',
 }
-
-
-def _mirror(p) -> np.ndarray:
-    return np.array([p[0], -p[1], p[2]])
 
 
 def front_geometry(p: dict, ctx: dict, where: str = 'front_linkage') -> dict[str, np.ndarray]:
@@ -99,35 +83,17 @@ def front_geometry(p: dict, ctx: dict, where: str = 'front_linkage') -> dict[str
         If a link is too short for the points it must join, or the category
         is unknown.
     """
-    cats = ctx['hitch_categories']
-    if p['category'] not in cats:
-        raise ConfigError(f'{where}.category: {p["category"]!r} is not one of '
-                          f'{sorted(cats)} (hitch_categories)')
-    cat = cats[p['category']]
-    ll, tl = p['lower_link'], p['top_link']
-    piv = np.asarray(ll['pivot'], dtype=float)
-    ball = np.array([np.nan, cat['ball_centres'] / 2, ll['hitch_height']])
-    dyz2 = (ball[1] - piv[1]) ** 2 + (ball[2] - piv[2]) ** 2
-    if not ll['length'] ** 2 > dyz2:
-        raise ConfigError(f'{where}.lower_link.length: {ll["length"]!r} m cannot reach the '
-                          f'hitch ball {np.sqrt(dyz2):.3f} m aside/below the pivot')
-    ball[0] = piv[0] + np.sqrt(ll['length'] ** 2 - dyz2)  # hitch ahead of the pivot
-    hu = np.array([ball[0], 0.0, ball[2] + cat['mast_height']])
-    dz = tl['pivot_height'] - hu[2]
-    if not tl['length'] > abs(dz):
-        raise ConfigError(f'{where}.top_link.length: {tl["length"]!r} m is shorter than the '
-                          f'height difference {abs(dz):.3f} m between its pins')
-    a1 = np.array([hu[0] - np.sqrt(tl['length'] ** 2 - dz ** 2), 0.0, tl['pivot_height']])
+    piv, ball, hu, a1 = hitch_points(p, ctx, where, ahead=True)
     lc = piv + p['lift_cylinder']['at'] * (ball - piv)
     a4 = np.asarray(p['lift_cylinder']['anchor'], dtype=float)
     imp = p['implement']
     return {
         'A': np.array([0.0, 0.0, ctx['tractor_geometry']['cog_height']]),
-        'A1': a1, 'A2': piv, 'A3': _mirror(piv), 'A4': a4, 'A5': _mirror(a4),
-        'HL': ball, 'HR': _mirror(ball), 'HU': hu,
+        'A1': a1, 'A2': piv, 'A3': mirror(piv), 'A4': a4, 'A5': mirror(a4),
+        'HL': ball, 'HR': mirror(ball), 'HU': hu,
         'C': np.array([ball[0], 0.0, ball[2]]),
         'Q': np.array([ball[0] + imp['cog_ahead_of_hitch'], 0.0, imp['cog_height']]),
-        'LCl': lc, 'LCr': _mirror(lc),
+        'LCl': lc, 'LCr': mirror(lc),
     }
 
 
@@ -156,38 +122,25 @@ def build_front_linkage(p: dict, ctx: dict, *, name: str = 'front_machine',
         Sparse M, C, K with ``meta['constraint']``, ``meta['boundary']``,
         ``meta['points']``.
     """
-    if variant not in ('coupled', 'unheld'):
-        raise ValueError(f'variant {variant!r}')
     mat = material(p, ctx, where)
     g = front_geometry(p, ctx, where)
-    fe = FEModel()
-    for k, xyz in g.items():
-        fe.add_node(k, xyz)
-    imp = p['implement']
-    fe.add_rigid_body('Q', imp['mass'], imp['inertia'])
-    for k in ('C', 'HL', 'HR', 'HU'):
-        fe.add_rigid_link('Q', k)
+    fe = start_model(g, variant)
+    add_implement(fe, p['implement'], 'Q', ('C', 'HL', 'HR', 'HU'))
     for k in PIVOTS:
         fe.add_rigid_link('A', k)
     pinned = p['joints'] == 'pinned'
     j_trac, j_far, j_piv = ('pin', 'ball', 'pin_y') if pinned else ('rigid',) * 3
     h = p['max_element_length']
-    sec = {k: material_section(p[k]['section'], mat, f'{where}.{k}.section')
-           for k in ('lower_link', 'top_link', 'lift_cylinder')}
+    sec = member_sections(p, mat, ('lower_link', 'top_link', 'lift_cylinder'), where)
     for side, piv, hitch, lc, anchor in (('l', 'A2', 'HL', 'LCl', 'A4'),
                                          ('r', 'A3', 'HR', 'LCr', 'A5')):
         add_member(fe, piv, lc, sec['lower_link'], h, (j_piv, 'rigid'), f'LL{side}1')
         add_member(fe, lc, hitch, sec['lower_link'], h, ('rigid', j_far), f'LL{side}2')
         add_member(fe, anchor, lc, sec['lift_cylinder'], h, (j_trac, j_far), f'CY{side}')
     add_member(fe, 'A1', 'HU', sec['top_link'], h, (j_trac, j_far), 'TL')
-    structural_damping(fe, p['damping'], f'{where}.damping')
-    held = p['hold'] if variant == 'coupled' else []
-    if held:
-        fe.ground([f'A.{c}' for c in held])
-    sub = fe.build(name)
-    kept = [c for c in COMPONENTS if c not in held]
+    sub, kept = finish_model(fe, p, g, name=name, variant=variant, node='A',
+                             kind='front_linkage', where=where)
     boundary = [f'{name}.A.{c}' for c in kept] + [f'{name}.Q.{c}' for c in COMPONENTS]
-    sub.meta.update({'boundary': tuple(boundary), 'points': {k: tuple(v) for k, v in g.items()},
-                     'kind': 'front_linkage', 'pivots': dict(PIVOTS), 'coupling_node': 'A',
-                     'cog_node': 'Q', 'connection_node': 'C'})
+    sub.meta.update({'boundary': tuple(boundary), 'pivots': dict(PIVOTS), 'cog_node': 'Q',
+                     'connection_node': 'C'})
     return apply_damping(sub, p['damping'], [f'{name}.A.{c}' for c in kept])

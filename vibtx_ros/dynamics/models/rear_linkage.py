@@ -46,43 +46,33 @@ from __future__ import annotations
 
 import numpy as np
 
-from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.assembly import COMPONENTS
 from vibtx_ros.dynamics.models.common import (
-    DAMPING_SCHEMA,
+    FRACTION,
+    LENGTH,
     SECTION_SCHEMA,
+    add_implement,
     add_member,
-    material,
-    material_section,
-    structural_damping,
     apply_damping,
+    finish_model,
+    hitch_points,
+    linkage_schema,
+    material,
+    member_sections,
+    mirror,
+    start_model,
 )
-from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text, Vector
+from vibtx_ros.dynamics.models.schema import Vector
 from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import ConfigError
 
 __all__ = ['PIVOTS', 'SCHEMA', 'build_rear_linkage', 'rear_geometry']
 
-_LEN = Number('m', gt=0.0)
-_FRAC = Number('', gt=0.0, le=0.95)
-_HELD = Choice(('x', 'y', 'z', 'rx', 'ry', 'rz'))
-
 #: Config keys of a ``type: rear_linkage`` substructure and their checks.
-SCHEMA = {
-    'category': Text(),
-    'material': Text(),
-    'joints': Choice(('pinned', 'rigid')),
-    'max_element_length': _LEN,
-    'damping': DAMPING_SCHEMA,
-    'lower_link': {'pivot': Vector(3, 'm'), 'length': _LEN, 'hitch_height': _LEN,
-                   'section': SECTION_SCHEMA},
-    'top_link': {'pivot_height': _LEN, 'length': _LEN, 'section': SECTION_SCHEMA},
-    'lift_rod': {'at': _FRAC, 'length': _LEN, 'section': SECTION_SCHEMA},
-    'stabiliser': {'at': _FRAC, 'anchor': Vector(3, 'm'), 'section': SECTION_SCHEMA},
-    'implement': {'name': Text(), 'mass': Number('kg', gt=0.0),
-                  'cog_behind_hitch': Number('m'), 'cog_height': Number('m'),
-                  'inertia': Vector(3, 'kg m^2', ge=0.0)},
-    'hold': ListOf(_HELD, default=['x', 'y', 'rx', 'rz']),
-}
+SCHEMA = linkage_schema({
+    'lift_rod': {'at': FRACTION, 'length': LENGTH, 'section': SECTION_SCHEMA},
+    'stabiliser': {'at': FRACTION, 'anchor': Vector(3, 'm'), 'section': SECTION_SCHEMA},
+}, cog='cog_behind_hitch')
 
 #: Tractor-side points and what they are.
 PIVOTS = {
@@ -90,10 +80,6 @@ PIVOTS = {
     'P4': 'left lift-arm end', 'P5': 'right lift-arm end',
     'P6': 'left stabiliser anchor', 'P7': 'right stabiliser anchor',
 }
-
-
-def _mirror(p) -> np.ndarray:
-    return np.array([p[0], -p[1], p[2]])
 
 
 def rear_geometry(p: dict, ctx: dict, where: str = 'rear_linkage') -> dict[str, np.ndarray]:
@@ -122,25 +108,7 @@ def rear_geometry(p: dict, ctx: dict, where: str = 'rear_linkage') -> dict[str, 
     ConfigError
         If a link is too short for the points it must join.
     """
-    cats = ctx['hitch_categories']
-    if p['category'] not in cats:
-        raise ConfigError(f'{where}.category: {p["category"]!r} is not one of '
-                          f'{sorted(cats)} (hitch_categories)')
-    cat = cats[p['category']]
-    ll, tl = p['lower_link'], p['top_link']
-    piv = np.asarray(ll['pivot'], dtype=float)
-    ball = np.array([np.nan, cat['ball_centres'] / 2, ll['hitch_height']])
-    dyz2 = (ball[1] - piv[1]) ** 2 + (ball[2] - piv[2]) ** 2
-    if not ll['length'] ** 2 > dyz2:
-        raise ConfigError(f'{where}.lower_link.length: {ll["length"]!r} m cannot reach the '
-                          f'hitch ball {np.sqrt(dyz2):.3f} m aside/below the pivot')
-    ball[0] = piv[0] - np.sqrt(ll['length'] ** 2 - dyz2)  # hitch behind the pivot
-    hu = np.array([ball[0], 0.0, ball[2] + cat['mast_height']])
-    dz = tl['pivot_height'] - hu[2]
-    if not tl['length'] > abs(dz):
-        raise ConfigError(f'{where}.top_link.length: {tl["length"]!r} m is shorter than the '
-                          f'height difference {abs(dz):.3f} m between its pins')
-    p1 = np.array([hu[0] + np.sqrt(tl['length'] ** 2 - dz ** 2), 0.0, tl['pivot_height']])
+    piv, ball, hu, p1 = hitch_points(p, ctx, where, ahead=False)
     if abs(p['lift_rod']['at'] - p['stabiliser']['at']) < 1e-3:
         raise ConfigError(f'{where}.stabiliser.at: {p["stabiliser"]["at"]!r} must differ from '
                           f'lift_rod.at (two members on one lower-link node)')
@@ -151,12 +119,12 @@ def rear_geometry(p: dict, ctx: dict, where: str = 'rear_linkage') -> dict[str, 
     imp = p['implement']
     g = {
         'P': np.array([0.0, 0.0, ctx['tractor_geometry']['cog_height']]),
-        'P1': p1, 'P2': piv, 'P3': _mirror(piv), 'P4': p4, 'P5': _mirror(p4),
-        'P6': p6, 'P7': _mirror(p6),
-        'HL': ball, 'HR': _mirror(ball), 'HU': hu,
+        'P1': p1, 'P2': piv, 'P3': mirror(piv), 'P4': p4, 'P5': mirror(p4),
+        'P6': p6, 'P7': mirror(p6),
+        'HL': ball, 'HR': mirror(ball), 'HU': hu,
         'E': np.array([ball[0], 0.0, ball[2]]),
         'O': np.array([ball[0] - imp['cog_behind_hitch'], 0.0, imp['cog_height']]),
-        'LRl': lr, 'LRr': _mirror(lr), 'LSl': ls, 'LSr': _mirror(ls),
+        'LRl': lr, 'LRr': mirror(lr), 'LSl': ls, 'LSr': mirror(ls),
     }
     return g
 
@@ -189,18 +157,11 @@ def build_rear_linkage(p: dict, ctx: dict, *, name: str = 'rear_machine',
         dependent ones (``E``, hitch points, pivots), ``meta['boundary']``
         the Craig-Bampton boundary DoFs, ``meta['points']`` the geometry.
     """
-    if variant not in ('coupled', 'unheld', 'pivots'):
-        raise ValueError(f'variant {variant!r}')
     mat = material(p, ctx, where)
     g = rear_geometry(p, ctx, where)
-    fe = FEModel()
-    for k, xyz in g.items():
-        if not (k == 'P' and variant == 'pivots'):
-            fe.add_node(k, xyz)
-    imp = p['implement']
-    fe.add_rigid_body('O', imp['mass'], imp['inertia'])
-    for k in ('E', 'HL', 'HR', 'HU'):
-        fe.add_rigid_link('O', k)
+    fe = start_model(g, variant, ('coupled', 'unheld', 'pivots'),
+                     skip=('P',) if variant == 'pivots' else ())
+    add_implement(fe, p['implement'], 'O', ('E', 'HL', 'HR', 'HU'))
     if variant != 'pivots':
         for k in PIVOTS:
             fe.add_rigid_link('P', k)
@@ -208,8 +169,7 @@ def build_rear_linkage(p: dict, ctx: dict, *, name: str = 'rear_machine',
     j_trac = 'pin' if pinned else 'rigid'
     j_far = 'ball' if pinned else 'rigid'
     h = p['max_element_length']
-    sec = {k: material_section(p[k]['section'], mat, f'{where}.{k}.section')
-           for k in ('lower_link', 'top_link', 'lift_rod', 'stabiliser')}
+    sec = member_sections(p, mat, ('lower_link', 'top_link', 'lift_rod', 'stabiliser'), where)
     for side, piv, hitch, lr, ls, arm, anchor in (('l', 'P2', 'HL', 'LRl', 'LSl', 'P4', 'P6'),
                                                   ('r', 'P3', 'HR', 'LRr', 'LSr', 'P5', 'P7')):
         # lower link: pivot -> lift-rod node -> stabiliser node -> hitch ball
@@ -222,16 +182,13 @@ def build_rear_linkage(p: dict, ctx: dict, *, name: str = 'rear_machine',
         add_member(fe, arm, lr, sec['lift_rod'], h, (j_trac, j_far), f'LR{side}')
         add_member(fe, anchor, ls, sec['stabiliser'], h, (j_trac, j_far), f'ST{side}')
     add_member(fe, 'P1', 'HU', sec['top_link'], h, (j_trac, j_far), 'TL')
-    structural_damping(fe, p['damping'], f'{where}.damping')
-    held = p['hold'] if variant == 'coupled' else []
-    if held:
-        fe.ground([f'P.{c}' for c in held])
-    sub = fe.build(name)
-    kept = [] if variant == 'pivots' else [c for c in COMPONENTS if c not in held]
+    sub, kept = finish_model(fe, p, g, name=name, variant=variant, node='P',
+                             kind='rear_linkage', where=where)
+    if variant == 'pivots':
+        kept = []
     boundary = [f'{name}.P.{c}' for c in kept] + [f'{name}.O.{c}' for c in COMPONENTS]
-    sub.meta.update({'boundary': tuple(boundary), 'points': {k: tuple(v) for k, v in g.items()},
-                     'kind': 'rear_linkage', 'pivots': dict(PIVOTS), 'coupling_node': 'P',
-                     'cog_node': 'O', 'connection_node': 'E'})
+    sub.meta.update({'boundary': tuple(boundary), 'pivots': dict(PIVOTS), 'cog_node': 'O',
+                     'connection_node': 'E'})
     if variant == 'pivots':
         interface = [f'{name}.{k}.{c}' for k in PIVOTS for c in COMPONENTS]
     else:

@@ -32,15 +32,19 @@ from __future__ import annotations
 
 import numpy as np
 
-from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.assembly import COMPONENTS
 from vibtx_ros.dynamics.models.common import (
+    COMPONENT,
     DAMPING_SCHEMA,
+    HOLD,
+    LENGTH,
     SECTION_SCHEMA,
     add_member,
-    material,
-    material_section,
-    structural_damping,
     apply_damping,
+    finish_model,
+    material,
+    member_sections,
+    start_model,
 )
 from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Text
 from vibtx_ros.dynamics.system import Substructure
@@ -48,23 +52,20 @@ from vibtx_ros.errors import ConfigError
 
 __all__ = ['SCHEMA', 'build_trailed', 'trailed_geometry']
 
-_LEN = Number('m', gt=0.0)
-_HELD = Choice(('x', 'y', 'z', 'rx', 'ry', 'rz'))
-
 #: Config keys of a ``type: trailed`` substructure and their checks.
 SCHEMA = {
     'material': Text(),
-    'max_element_length': _LEN,
+    'max_element_length': LENGTH,
     'damping': DAMPING_SCHEMA,
-    'hitch': {'height': _LEN, 'joint': Choice(('ball', 'pin_y', 'rigid'))},
-    'drawbar': {'length': _LEN, 'rise': Number('m'), 'section': SECTION_SCHEMA},
-    'frame': {'length': _LEN, 'half_width': _LEN, 'section': SECTION_SCHEMA},
-    'axle': {'behind_hitch': _LEN, 'section': SECTION_SCHEMA},
+    'hitch': {'height': LENGTH, 'joint': Choice(('ball', 'pin_y', 'rigid'))},
+    'drawbar': {'length': LENGTH, 'rise': Number('m'), 'section': SECTION_SCHEMA},
+    'frame': {'length': LENGTH, 'half_width': LENGTH, 'section': SECTION_SCHEMA},
+    'axle': {'behind_hitch': LENGTH, 'section': SECTION_SCHEMA},
     'body_mass': Number('kg', ge=0.0),
     'k5': Number('N/m', gt=0.0),
     'c5': Number('N s/m', ge=0.0),
-    'hold': ListOf(_HELD, default=['x', 'y', 'rx', 'rz']),
-    'hold_axle': ListOf(_HELD, default=['y', 'rx', 'rz']),
+    'hold': HOLD,
+    'hold_axle': ListOf(COMPONENT, default=['y', 'rx', 'rz']),
 }
 
 
@@ -128,22 +129,17 @@ def build_trailed(p: dict, ctx: dict, *, name: str = 'trailed', variant: str = '
     ConfigError
         If the axle is not on the frame.
     """
-    if variant not in ('coupled', 'unheld'):
-        raise ValueError(f'variant {variant!r}')
     mat = material(p, ctx, where)
     g = trailed_geometry(p, ctx)
     if not g['RL'][0] < g['D'][0] < g['FL'][0]:
         raise ConfigError(f'{where}.axle.behind_hitch: {p["axle"]["behind_hitch"]!r} m puts the '
                           f'axle off the frame (frame from {-g["FL"][0]:.2f} to '
                           f'{-g["RL"][0]:.2f} m behind the hitch)')
-    fe = FEModel()
-    for k, xyz in g.items():
-        fe.add_node(k, xyz)
+    fe = start_model(g, variant)
     fe.add_rigid_link('P', 'H')
     h = p['max_element_length']
-    s_bar = material_section(p['drawbar']['section'], mat, f'{where}.drawbar.section')
-    s_fr = material_section(p['frame']['section'], mat, f'{where}.frame.section')
-    s_ax = material_section(p['axle']['section'], mat, f'{where}.axle.section')
+    sec = member_sections(p, mat, ('drawbar', 'frame', 'axle'), where)
+    s_bar, s_fr, s_ax = sec['drawbar'], sec['frame'], sec['axle']
     add_member(fe, 'H', 'F0', s_bar, h, (p['hitch']['joint'], 'rigid'), 'DB')
     add_member(fe, 'FL', 'F0', s_fr, h, ('rigid', 'rigid'), 'XFl')
     add_member(fe, 'F0', 'FR', s_fr, h, ('rigid', 'rigid'), 'XFr')
@@ -159,21 +155,16 @@ def build_trailed(p: dict, ctx: dict, *, name: str = 'trailed', variant: str = '
     for nd in rails:
         for c in ('x', 'y', 'z'):
             fe.add_mass(f'{nd}.{c}', share)
-    structural_damping(fe, p['damping'], f'{where}.damping')
-    held = p['hold'] if variant == 'coupled' else []
-    if held:
-        fe.ground([f'P.{c}' for c in held])
-    fe.ground([f'D.{c}' for c in p['hold_axle']])
-    sub = fe.build(name)
-    boundary = ([f'{name}.P.{c}' for c in COMPONENTS if c not in held]
+    sub, kept = finish_model(fe, p, g, name=name, variant=variant, node='P', kind='trailed',
+                             where=where, held_too=[f'D.{c}' for c in p['hold_axle']])
+    boundary = ([f'{name}.P.{c}' for c in kept]
                 + [f'{name}.D.{c}' for c in COMPONENTS if c not in p['hold_axle']])
     zT = f'{name}.zT'
     sub.meta.update({
-        'boundary': tuple(boundary), 'points': {k: tuple(v) for k, v in g.items()},
-        'kind': 'trailed', 'coupling_node': 'P', 'prescribed': (zT,),
+        'boundary': tuple(boundary), 'prescribed': (zT,),
         'lumped': {'dofs': [zT], 'springs': [(f'{name}.D.z', zT, p['k5'], p['c5'])]},
     })
     # structural damping on the modes with the machine statically determinately supported
     # (hitch and the axle's vertical): its rigid pitch on the wheels is left to c5
-    interface = [f'{name}.P.{c}' for c in COMPONENTS if c not in held] + [f'{name}.D.z']
+    interface = [f'{name}.P.{c}' for c in kept] + [f'{name}.D.z']
     return apply_damping(sub, p['damping'], interface)
