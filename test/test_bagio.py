@@ -259,6 +259,27 @@ def big_bags(tmp_path_factory, ts):
     return bags, series
 
 
+def test_mcap_chunk_reader_equals_anyreader_path(big_bags, ts, monkeypatch):
+    """MCAP (plain and zstd chunks, read chunk by chunk) == sqlite3 (AnyReader.messages)."""
+    bags, series = big_bags
+    calls = []
+    chunk_reader = bagio._read_mcap_chunks
+    monkeypatch.setattr(bagio, '_read_mcap_chunks',
+                        lambda *a: calls.append(a[0]) or chunk_reader(*a))
+    req = {topic: list(s[3]) for topic, s in series.items()}
+    ref = bagio.read_fields(bags['sqlite3'], req, typestore=ts)
+    assert not calls
+    for name in ('mcap', 'zstd'):
+        got = bagio.read_fields(bags[name], req, typestore=ts)
+        assert len(calls) == 1 and calls.pop().suffix == '.mcap'
+        for topic in series:
+            a, b = got[topic], ref[topic]
+            assert a.counts == b.counts == {'read': 6000, 'decoded': 6000, 'bad': 0}
+            for x, y in ((a.values, b.values), (a.stamps, b.stamps),
+                         (a.receive_times, b.receive_times)):
+                np.testing.assert_array_equal(x, y)
+
+
 @pytest.mark.parametrize('storage', ['mcap', 'sqlite3'])
 @pytest.mark.parametrize('frac', [0.35, 0.8])
 def test_truncated_file_gives_bag_error_with_partial_data(tmp_path, big_bags, ts, storage,

@@ -87,6 +87,7 @@ HEADER_TYPE = 'std_msgs/msg/Header'
 NUMERIC = {'bool', 'byte', 'char', 'int8', 'int16', 'int32', 'int64', 'uint8', 'uint16',
            'uint32', 'uint64', 'float32', 'float64'}
 BATCH = 16384  # messages per topic decoded at once (a few MB of raw bytes)
+_PAD = 32  # zero bytes after the last message of a decoded buffer
 _PART = re.compile(r'([A-Za-z_][A-Za-z0-9_]*)(?:\[(\d+)\])?')
 _MCAP_MAGIC = b'\x89MCAP0\r\n'
 
@@ -438,19 +439,16 @@ def _gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     return buf[offsets[:, None] + np.arange(width)]
 
 
-def _decode_fast(raws: list, cols: np.ndarray, n_doubles: int):
+def _decode_fast(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.ndarray,
+                 n_doubles: int):
     """
-    Decode header stamps and float64 columns from raw CDR messages.
+    Decode header stamps and float64 columns from raw CDR messages in one buffer.
 
-    Returns ``(ok, stamps, values)``: ``ok`` marks the valid messages, and
-    ``stamps``/``values`` hold the rows of the valid ones only.
+    ``buf`` (uint8, at least 32 bytes of padding after the last message) holds
+    message ``i`` at ``buf[starts[i]:starts[i] + lens[i]]``. Returns ``(ok,
+    stamps, values)``: ``ok`` marks the valid messages, and ``stamps``/``values``
+    hold the rows of the valid ones only.
     """
-    n = len(raws)
-    lens = np.fromiter(map(len, raws), dtype=np.int64, count=n)
-    blob = b''.join([*raws, bytes(16)])  # padding keeps header reads in range
-    buf = np.frombuffer(blob, dtype=np.uint8)
-    starts = np.zeros(n, dtype=np.int64)
-    np.cumsum(lens[:-1], out=starts[1:])
     ok = lens >= 16
     ok &= (buf[starts] == 0) & (buf[starts + 1] <= 1)
     le = buf[starts + 1] == 1
@@ -515,25 +513,49 @@ class _Topic:
         self.checked = False
 
     def flush(self) -> None:
+        """Decode the raw messages collected by ``raws``/``times`` appends."""
         if not self.raws:
             return
         raws, times = self.raws[:], np.array(self.times, dtype=np.int64)
         self.raws.clear()  # in place: the read loop holds bound appends
         self.times.clear()
-        self.n_read += len(raws)
+        lens = np.fromiter(map(len, raws), dtype=np.int64, count=len(raws))
+        starts = np.zeros(len(raws), dtype=np.int64)
+        np.cumsum(lens[:-1], out=starts[1:])
+        blob = b''.join([*raws, bytes(_PAD)])  # padding keeps header reads in range
+        self.add_block(np.frombuffer(blob, dtype=np.uint8), starts, lens, times)
+
+    def add_block(self, buf: np.ndarray, starts: np.ndarray, lens: np.ndarray,
+                  times: np.ndarray) -> None:
+        """
+        Decode messages that lie in one buffer.
+
+        Parameters
+        ----------
+        buf : numpy.ndarray
+            uint8 bytes, with at least ``_PAD`` bytes after the last message.
+        starts, lens : numpy.ndarray
+            int64 start and length of each message's CDR bytes in ``buf``.
+        times : numpy.ndarray
+            int64 receive (log) time of each message, ns.
+        """
+        self.n_read += len(starts)
         if self.fast:
-            ok, stamps, values = _decode_fast(raws, self.cols, self.n_doubles)
+            ok, stamps, values = _decode_fast(buf, starts, lens, self.cols, self.n_doubles)
             if not self.checked and ok.any():
                 # Once per topic: the offsets must agree with the deserializer.
                 self.checked = True
                 first = int(np.flatnonzero(ok)[0])
-                ref_ok, ref_stamps, ref_values = self._decode_slow([raws[first]])
+                raw = buf[starts[first]:starts[first] + lens[first]].tobytes()
+                ref_ok, ref_stamps, ref_values = self._decode_slow([raw])
                 if not (ref_ok[0] and np.array_equal(ref_stamps, stamps[:1])
                         and np.array_equal(ref_values, values[:1], equal_nan=True)):
                     self.fast = False
         if not self.fast:
-            ok, stamps, values = self._decode_slow(raws)
-        self.n_bad += int(len(raws) - ok.sum())
+            ok, stamps, values = self._decode_slow(
+                [buf[a:a + max(n, 0)].tobytes() for a, n in zip(starts.tolist(), lens.tolist(),
+                                                                 strict=True)])
+        self.n_bad += int(len(starts) - ok.sum())
         self.chunks.append((stamps, _ns_to_s(times[ok]), values))
 
     def _decode_slow(self, raws):
@@ -688,25 +710,18 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
                     accs[conn.id] = acc
                     conns.append(conn)
         data = BagData(path, {}, missing)
-        n = 0
-        # The hot loop: two bound appends per message; decode every BATCH messages.
-        slots = {cid: (a.raws.append, a.times.append) for cid, a in accs.items()}
         topics = _unique(accs.values())
-        next_flush = BATCH
+        files = _storage_files(path)
         try:
-            if conns:
-                for conn, stamp, raw in _guard(reader.messages(connections=conns)):
-                    add_raw, add_time = slots[conn.id]
-                    add_raw(raw)
-                    add_time(stamp)
-                    n += 1
-                    if n >= next_flush:
-                        next_flush += BATCH
-                        for a in topics:
-                            a.flush()
+            if conns and _mcap_fast_ok(path, files):
+                targets = {(c.topic, c.msgtype): accs[c.id] for c in conns}
+                for file in files:
+                    _read_mcap_chunks(file, targets)
+            elif conns:
+                _read_messages(reader, conns, accs, topics)
         except _ReadFailureError as exc:
-            data.topics = {a.key: a.result() for a in _unique(accs.values())}
-            files = _storage_files(path)
+            data.topics = {a.key: a.result() for a in topics}
+            n = sum(a.n_read for a in topics)
             how = f'{n} messages were read before the error'
             scanned, n_scan, status = _scan_bag(path, files, requests, typestore, types)
             if n_scan > n:  # the record scan skips a bad chunk and goes on
@@ -723,12 +738,144 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
         reader.close()
 
 
+def _read_messages(reader, conns, accs: Mapping[int, _Topic], topics: list[_Topic]) -> None:
+    """Read through ``AnyReader.messages`` (sqlite3, per-message compression)."""
+    # The hot loop: two bound appends per message; decode every BATCH messages.
+    slots = {cid: (a.raws.append, a.times.append) for cid, a in accs.items()}
+    n, next_flush = 0, BATCH
+    for conn, stamp, raw in _guard(reader.messages(connections=conns)):
+        add_raw, add_time = slots[conn.id]
+        add_raw(raw)
+        add_time(stamp)
+        n += 1
+        if n >= next_flush:
+            next_flush += BATCH
+            for a in topics:
+                a.flush()
+
+
 def _unique(accs: Iterable[_Topic]) -> list[_Topic]:
     out: list[_Topic] = []
     for a in accs:
         if all(a is not b for b in out):
             out.append(a)
     return out
+
+
+# --------------------------------------------------------------------------- MCAP chunks
+
+
+def _mcap_fast_ok(path: Path, files: list[Path]) -> bool:
+    """Whether :func:`_read_mcap_chunks` can read the bag (MCAP, no per-message compression)."""
+    return bool(files) and all(f.suffix == '.mcap' for f in files) and (
+        _compression_mode(path) != 'message')
+
+
+def _read_mcap_chunks(file: Path, targets: Mapping[tuple[str, str], _Topic]) -> None:
+    """
+    Read the wanted messages of one MCAP file, a chunk at a time, into their topics.
+
+    The records are walked in file order (``rosbags.highlevel.AnyReader``
+    merges them by log time through its per-message generator, 4-5 us a
+    message here; this walk costs about 1 us and the decoding is numpy per
+    chunk). Message order within a topic is restored by
+    :meth:`_Topic.result` if chunks overlap in time.
+
+    Parameters
+    ----------
+    file : pathlib.Path
+        A complete MCAP file (its summary was read by ``AnyReader``).
+    targets : mapping
+        ``(topic, msgtype) -> _Topic`` for the connections to read.
+
+    Raises
+    ------
+    _ReadFailureError
+        A record or chunk is truncated or corrupt.
+    """
+    schemas: dict[int, str] = {}
+    chans: dict[int, _Topic | None] = {}
+    with file.open('rb') as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
+        if data[:8] != _MCAP_MAGIC:
+            raise _ReadFailureError('not an MCAP file (bad magic)')
+        pos, end = 8, len(data)
+        while pos + 9 <= end:
+            op = data[pos]
+            (size,) = struct.unpack_from('<Q', data, pos + 1)
+            body_end = pos + 9 + size
+            if body_end > end:
+                raise _ReadFailureError(f'file ends inside a record at byte {pos} of {end}')
+            if op in (0x02, 0x0F):  # data end / footer: the rest is the summary
+                return
+            if op == 0x06:
+                _mcap_chunk(data[pos + 9:body_end], pos, schemas, chans, targets)
+            elif op in (0x03, 0x04):
+                _mcap_definition(data[pos + 9:body_end], op, schemas, chans, targets)
+            pos = body_end
+    raise _ReadFailureError(f'file ends at byte {end} without an MCAP footer')
+
+
+def _mcap_definition(body: bytes, op: int, schemas: dict, chans: dict, targets) -> None:
+    """Note a schema (name by id) or a channel (its target topic, or None) record."""
+    try:
+        if op == 0x03:
+            (sid,) = struct.unpack_from('<H', body, 0)
+            schemas[sid] = _mcap_str(body, 2)[0]
+        else:
+            cid, sid = struct.unpack_from('<HH', body, 0)
+            chans[cid] = targets.get((_mcap_str(body, 4)[0], schemas.get(sid, '')))
+    except (struct.error, UnicodeDecodeError) as exc:
+        raise _ReadFailureError(f'corrupt schema or channel record ({exc})') from exc
+
+
+def _mcap_chunk(body: bytes, at: int, schemas: dict, chans: dict, targets) -> None:
+    """Decompress one chunk, find its message records, decode them per channel."""
+    try:
+        (usize,) = struct.unpack_from('<Q', body, 16)
+        (clen,) = struct.unpack_from('<I', body, 28)
+        comp = body[32:32 + clen].decode()
+        (rlen,) = struct.unpack_from('<Q', body, 32 + clen)
+        payload = body[40 + clen:40 + clen + rlen]
+        if comp == 'zstd':
+            inner = zstd.decompress(payload)
+        elif comp == 'lz4':
+            import lz4.frame  # a rosbags dependency
+            inner = lz4.frame.decompress(payload)
+        elif comp == '':
+            inner = payload
+        else:
+            raise _ReadFailureError(f'chunk at byte {at}: unsupported compression {comp!r}')
+    except (struct.error, UnicodeDecodeError, zstd.ZstdError, RuntimeError) as exc:
+        raise _ReadFailureError(f'corrupt chunk at byte {at} ({exc})') from exc
+    if len(inner) != usize:
+        raise _ReadFailureError(f'chunk at byte {at}: {len(inner)} bytes, expected {usize}')
+    offs: list[int] = []
+    add = offs.append
+    unpack, q, m = struct.unpack_from, 0, len(inner)
+    while q + 9 <= m:  # the one Python loop per message
+        op = inner[q]
+        if op == 0x05:
+            add(q)
+        elif op in (0x03, 0x04):
+            _mcap_definition(inner[q + 9:q + 9 + unpack('<Q', inner, q + 1)[0]], op,
+                             schemas, chans, targets)
+        q += 9 + unpack('<Q', inner, q + 1)[0]
+    if q != m:
+        raise _ReadFailureError(f'chunk at byte {at}: records overrun its end')
+    if not offs:
+        return
+    buf = np.frombuffer(inner + bytes(_PAD), dtype=np.uint8)
+    o = np.array(offs, dtype=np.int64)
+    # Message record: op, u64 length, u16 channel, u32 sequence, u64 log, u64 publish, data.
+    cids = _gather(buf, o + 9, 2).view('<u2')[:, 0]
+    times = _gather(buf, o + 15, 8).view('<u8')[:, 0].astype(np.int64)
+    lens = _gather(buf, o + 1, 8).view('<u8')[:, 0].astype(np.int64) - 22
+    starts = o + 31
+    for cid in np.unique(cids).tolist():
+        acc = chans.get(cid)
+        if acc is not None:
+            sel = cids == cid
+            acc.add_block(buf, starts[sel], lens[sel], times[sel])
 
 
 # --------------------------------------------------------------------------- recovery
