@@ -44,21 +44,31 @@ COLORS = {'measured': '#1f4e9c', 'model': '#d1495b', 'predicted': '#edae49',
           'band': '#1f4e9c', 'flag': '#d1495b', 'untrusted': '#999999'}
 
 
-def channel_slug(name: str) -> str:
+def channel_slug(name: str, keep: str = '-', *, squeeze: bool = True) -> str:
     """
-    File-name form of a channel name (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
+    File or topic name of a channel (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
+
+    Characters other than ASCII letters, digits, ``_`` and those in ``keep``
+    become ``_`` (a run of them one ``_`` with ``squeeze``); leading and
+    trailing ``_`` are dropped.
 
     Parameters
     ----------
     name : str
         Channel name.
+    keep : str
+        Further characters kept as they are: ``'-'`` for file names; ``''`` for a
+        ROS name token (letters, digits and ``_`` only).
+    squeeze : bool
+        Replace a run of other characters by a single ``_``, else each one.
 
     Returns
     -------
     str
-        Name made of letters, digits, ``_`` and ``-`` only.
+        The slug.
     """
-    return re.sub(r'[^A-Za-z0-9_-]+', '_', name).strip('_')
+    run = '+' if squeeze else ''
+    return re.sub(f'[^A-Za-z0-9_{re.escape(keep)}]{run}', '_', name).strip('_')
 
 
 def _z(confidence: float) -> float:

@@ -88,17 +88,12 @@ def topic_slug(name: str) -> str:
     """
     Topic-name form of a channel name (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
 
-    Parameters
-    ----------
-    name : str
-        Channel name.
-
-    Returns
-    -------
-    str
-        Letters, digits and ``_`` only (a valid ROS name token).
+    :func:`vibtx_ros.report.channel_slug` keeping no ``-``, one ``_`` per other
+    character: letters, digits and ``_`` only (a valid ROS name token).
     """
-    return ''.join(c if c.isascii() and c.isalnum() else '_' for c in name).strip('_')
+    from vibtx_ros.report import channel_slug  # noqa: PLC0415 - imports the analysis stack
+
+    return channel_slug(name, keep='', squeeze=False)
 
 
 def _kv(values: dict) -> list[KeyValue]:
