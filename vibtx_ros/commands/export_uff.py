@@ -11,7 +11,7 @@ config (``type: frf``), coupled by LM-FBS.
 
 from __future__ import annotations
 
-import numpy as np
+from vibtx_ros.commands.frf import add_frequency_options, frequency_lines
 
 __all__ = ['export', 'interface_dofs', 'register', 'run']
 
@@ -23,10 +23,7 @@ def register(sub) -> None:
     p.add_argument('config', help='model config name or path')
     p.add_argument('--substructure', required=True, help='substructure name')
     p.add_argument('--out', required=True, help='output .uff file')
-    p.add_argument('--fmin', type=float, default=0.1, help='lowest frequency, Hz')
-    p.add_argument('--fmax', type=float, default=250.0, help='highest frequency, Hz')
-    p.add_argument('--n', type=int, default=2000, help='frequency lines (log-spaced)')
-    p.add_argument('--full', action='store_true', help='unreduced FE model')
+    add_frequency_options(p, fmax=250.0)
     p.set_defaults(func=run)
 
 
@@ -62,9 +59,7 @@ def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: fl
     from vibtx_ros.dynamics.uff import write_uff58  # noqa: PLC0415
     from vibtx_ros.errors import ConfigError  # noqa: PLC0415
 
-    if not (0 < fmin < fmax and np.isfinite(fmax)) or n < 2:
-        raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r} / --n {n!r}: need '
-                          f'0 < fmin < fmax (Hz) and n >= 2')
+    f = frequency_lines(fmin, fmax, n)
     cfg = load_config(config)
     subs = load_substructures(cfg, reduce=not full)
     if substructure not in subs:
@@ -74,7 +69,6 @@ def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: fl
     dofs = interface_dofs(cfg, sub)
     if not dofs:
         raise ConfigError(f'--substructure {substructure!r}: no interface DoFs to export')
-    f = np.logspace(np.log10(fmin), np.log10(fmax), int(n))
     H = receptance(sub, f, dofs, dofs, grounded=sub.meta.get('prescribed', ()))
     write_uff58(out, H)
     return H

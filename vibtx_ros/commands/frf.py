@@ -17,7 +17,7 @@ from pathlib import Path
 
 import numpy as np
 
-__all__ = ['compute', 'register', 'run', 'write_csv']
+__all__ = ['add_frequency_options', 'compute', 'frequency_lines', 'register', 'run', 'write_csv']
 
 
 def register(sub) -> None:
@@ -31,13 +31,36 @@ def register(sub) -> None:
     p.add_argument('--output', required=True, help='output name or DoF name')
     p.add_argument('--kind', choices=KINDS, default=None,
                    help='default: transmissibility (ground input) or inertance (force input)')
-    p.add_argument('--fmin', type=float, default=0.1, help='lowest frequency, Hz')
-    p.add_argument('--fmax', type=float, default=50.0, help='highest frequency, Hz')
-    p.add_argument('--n', type=int, default=2000, help='number of frequencies')
-    p.add_argument('--full', action='store_true', help='unreduced FE substructures')
+    add_frequency_options(p, fmax=50.0)
     p.add_argument('--csv', default=None, help='write f_hz,re,im,mag,phase_deg to this file')
     p.add_argument('--plot', default=None, help='write a PNG (magnitude and phase)')
     p.set_defaults(func=run)
+
+
+def add_frequency_options(p, fmax: float) -> None:
+    """Add ``--fmin``, ``--fmax`` (Hz), ``--n`` and ``--full`` (see :func:`frequency_lines`)."""
+    p.add_argument('--fmin', type=float, default=0.1, help='lowest frequency, Hz')
+    p.add_argument('--fmax', type=float, default=fmax, help='highest frequency, Hz')
+    p.add_argument('--n', type=int, default=2000, help='number of frequencies (log-spaced)')
+    p.add_argument('--full', action='store_true', help='unreduced FE substructures')
+
+
+def frequency_lines(fmin: float, fmax: float, n: int) -> np.ndarray:
+    """
+    Return ``n`` log-spaced frequencies from ``fmin`` to ``fmax``, Hz.
+
+    Raises
+    ------
+    ConfigError
+        Naming the option, for a bad range or count.
+    """
+    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
+
+    if not (0 < fmin < fmax and np.isfinite(fmax)):
+        raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r}: need 0 < fmin < fmax (Hz)')
+    if not n >= 2:
+        raise ConfigError(f'--n: {n!r} must be >= 2')
+    return np.logspace(np.log10(fmin), np.log10(fmax), int(n))
 
 
 def compute(config: str, output: str, input: str, kind: str | None = None,  # noqa: A002
@@ -63,14 +86,9 @@ def compute(config: str, output: str, input: str, kind: str | None = None,  # no
     """
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
     from vibtx_ros.dynamics.responses import default_kind, model_frf, resolve  # noqa: PLC0415
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
 
-    if not (0 < fmin < fmax and np.isfinite(fmax)):
-        raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r}: need 0 < fmin < fmax (Hz)')
-    if not n >= 2:
-        raise ConfigError(f'--n: {n!r} must be >= 2')
+    f = frequency_lines(fmin, fmax, n)
     model = load_model(config, reduce=not full)
-    f = np.logspace(np.log10(fmin), np.log10(fmax), int(n))
     kind = default_kind(model, resolve(model, input)) if kind is None else kind
     values, unit = model_frf(model, output, input, kind, f)
     return f, values, unit, kind
