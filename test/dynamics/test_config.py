@@ -154,142 +154,6 @@ def test_error_names_file_and_line(tmp_path):
     assert f'tractor_bad.yaml:{line}' in str(exc.value)
 
 
-def test_malformed_yaml_names_file_and_line(tmp_path):
-    p = _write(tmp_path, """
-        name: broken
-        substructures:
-          tractor:
-            type: tractor
-           m1: 88.0
-    """)
-    with pytest.raises(ConfigError, match=r'bad\.yaml:\d+: malformed YAML'):
-        load_model(p)
-
-
-def test_duplicate_key(tmp_path):
-    p = _write(tmp_path, """
-        include: tractor.yaml
-        name: dup
-        name: dup2
-    """)
-    with pytest.raises(ConfigError, match=r"bad\.yaml:4: duplicate key 'name'"):
-        load_model(p)
-
-
-def test_unknown_top_level_key(tmp_path):
-    p = _write(tmp_path, """
-        include: tractor.yaml
-        name: typo
-        couplngs: []
-    """)
-    with pytest.raises(ConfigError, match=r"unknown key 'couplngs'; did you mean 'couplings'"):
-        load_model(p)
-
-
-def test_unknown_nested_linkage_key(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        substructures:
-          rear_machine:
-            lower_link: {lenght: 1.0}
-    """)
-    with pytest.raises(ConfigError, match=r"lower_link\.lenght: unknown key 'lenght'; did "
-                                          r"you mean 'length'"):
-        load_model(p)
-
-
-def test_negative_implement_mass(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        substructures:
-          rear_machine:
-            implement: {mass: -1600.0}
-    """)
-    with pytest.raises(ConfigError, match=r'bad\.yaml:5: .*implement\.mass: -1600\.0 must be'):
-        load_model(p)
-
-
-def test_unknown_substructure_type(tmp_path):
-    p = _write(tmp_path, """
-        include: tractor.yaml
-        substructures:
-          plough: {type: plow}
-    """)
-    with pytest.raises(ConfigError, match=r"substructures\.plough\.type: 'plow' is not one of"):
-        load_model(p)
-
-
-def test_missing_include(tmp_path):
-    p = _write(tmp_path, 'include: nosuch.yaml\nname: x\n')
-    with pytest.raises(ConfigError, match=r"include\[0\]: file 'nosuch.yaml' not found"):
-        load_model(p)
-
-
-def test_coupling_to_unknown_dof(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        couplings:
-          - [rear_machine.P.z, tractor.Q.z]
-          - [rear_machine.P.ry, tractor.P.ry]
-    """)
-    with pytest.raises(ConfigError, match=r"couplings\[0\]\[1\]: 'tractor\.Q\.z' is not a DoF"):
-        load_model(p)
-
-
-def test_input_on_unknown_dof(tmp_path):
-    p = _write(tmp_path, """
-        include: tractor.yaml
-        inputs:
-          - name: rear_wheel
-            channels: [{field: linear_acceleration.z, dof: tractor.zX}]
-    """)
-    with pytest.raises(ConfigError, match=r"inputs\[1\]\.channels\[0\]\.dof: 'tractor\.zX'"):
-        load_model(p)
-
-
-def test_ground_acceleration_on_a_free_dof(tmp_path):
-    p = _write(tmp_path, """
-        include: tractor.yaml
-        inputs:
-          - name: rear_wheel
-            channels: [{field: linear_acceleration.z, dof: tractor.z3}]
-    """)
-    with pytest.raises(ConfigError, match=r'channels\[0\]\.dof: ground_acceleration input on '
-                                          r"'tractor\.z3' needs a prescribed ground DoF"):
-        load_model(p)
-
-
-def test_output_on_unknown_dof(tmp_path):
-    p = _write(tmp_path, """
-        include: tractor.yaml
-        output: {dof: tractor.seat}
-    """)
-    with pytest.raises(ConfigError, match=r"output\.dof: 'tractor\.seat'"):
-        load_model(p)
-
-
-def test_missing_coupling_leaves_rigid_body_mode_named(tmp_path):
-    """Without the pitch coupling the linkage + implement rotate freely about P."""
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        couplings:
-          - [rear_machine.P.z, tractor.P.z]
-    """)
-    with pytest.raises(ConfigError, match=r'1 rigid-body \(zero-frequency\) mode.*'
-                                          r'rear_machine\.P\.ry'):
-        load_model(p)
-
-
-def test_unheld_lateral_dof_leaves_rigid_body_mode(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        substructures:
-          rear_machine: {hold: [x, rx, rz]}
-    """)
-    with pytest.raises(ConfigError, match=r'rigid-body .*rear_machine\.P\.y'):
-        load_model(p)
-
-
 MATRIX = """
     include: tractor.yaml
     substructures:
@@ -303,6 +167,114 @@ MATRIX = """
       - [extra.a, tractor.z3]
 """
 
+# Each config is written to bad.yaml (dedented) and must fail naming what is wrong.
+BAD_CONFIGS = [
+    pytest.param("""
+        name: broken
+        substructures:
+          tractor:
+            type: tractor
+           m1: 88.0
+    """, r'bad\.yaml:\d+: malformed YAML', id='malformed_yaml_names_file_and_line'),
+    pytest.param("""
+        include: tractor.yaml
+        name: dup
+        name: dup2
+    """, r"bad\.yaml:4: duplicate key 'name'", id='duplicate_key'),
+    pytest.param("""
+        include: tractor.yaml
+        name: typo
+        couplngs: []
+    """, r"unknown key 'couplngs'; did you mean 'couplings'", id='unknown_top_level_key'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        substructures:
+          rear_machine:
+            lower_link: {lenght: 1.0}
+    """, r"lower_link\.lenght: unknown key 'lenght'; did you mean 'length'",
+        id='unknown_nested_linkage_key'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        substructures:
+          rear_machine:
+            implement: {mass: -1600.0}
+    """, r'bad\.yaml:5: .*implement\.mass: -1600\.0 must be', id='negative_implement_mass'),
+    pytest.param("""
+        include: tractor.yaml
+        substructures:
+          plough: {type: plow}
+    """, r"substructures\.plough\.type: 'plow' is not one of", id='unknown_substructure_type'),
+    pytest.param('include: nosuch.yaml\nname: x\n',
+                 r"include\[0\]: file 'nosuch.yaml' not found", id='missing_include'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        couplings:
+          - [rear_machine.P.z, tractor.Q.z]
+          - [rear_machine.P.ry, tractor.P.ry]
+    """, r"couplings\[0\]\[1\]: 'tractor\.Q\.z' is not a DoF", id='coupling_to_unknown_dof'),
+    pytest.param("""
+        include: tractor.yaml
+        inputs:
+          - name: rear_wheel
+            channels: [{field: linear_acceleration.z, dof: tractor.zX}]
+    """, r"inputs\[1\]\.channels\[0\]\.dof: 'tractor\.zX'", id='input_on_unknown_dof'),
+    pytest.param("""
+        include: tractor.yaml
+        inputs:
+          - name: rear_wheel
+            channels: [{field: linear_acceleration.z, dof: tractor.z3}]
+    """, r"channels\[0\]\.dof: ground_acceleration input on 'tractor\.z3' needs a prescribed "
+         r'ground DoF', id='ground_acceleration_on_a_free_dof'),
+    pytest.param("""
+        include: tractor.yaml
+        output: {dof: tractor.seat}
+    """, r"output\.dof: 'tractor\.seat'", id='output_on_unknown_dof'),
+    # without the pitch coupling the linkage + implement rotate freely about P
+    pytest.param("""
+        include: rear_mounted.yaml
+        couplings:
+          - [rear_machine.P.z, tractor.P.z]
+    """, r'1 rigid-body \(zero-frequency\) mode.*rear_machine\.P\.ry',
+        id='missing_coupling_leaves_rigid_body_mode_named'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        substructures:
+          rear_machine: {hold: [x, rx, rz]}
+    """, r'rigid-body .*rear_machine\.P\.y', id='unheld_lateral_dof_leaves_rigid_body_mode'),
+    pytest.param(MATRIX.replace('{K}', '[[1.0e+4, -1.0e+4], [-2.0e+4, 1.0e+4]]'),
+                 r'substructures\.extra\.K is not symmetric: .*K\[0\]\[1\] = -10000\.0 but '
+                 r'.*K\[1\]\[0\] = -20000\.0', id='non_symmetric_matrix'),
+    pytest.param(MATRIX.replace('{K}', '[[1.0e+4, 2.0e+4], [2.0e+4, 1.0e+4]]'),
+                 r'substructures\.extra\.K is indefinite', id='indefinite_matrix'),
+    pytest.param(MATRIX.replace('{K}', '[[1.0e+4]]'),
+                 r'substructures\.extra\.K: shape \[1, 1\]', id='matrix_shape_mismatch'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        substructures:
+          rear_machine:
+            top_link: {length: 0.05}
+    """, r'top_link\.length: 0\.05 m is shorter', id='geometry_that_cannot_close'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        substructures:
+          rear_machine: {category: cat9}
+    """, r"category: 'cat9' is not one of \['cat2', 'cat3'\]",
+        id='unknown_material_and_category'),
+    pytest.param("""
+        include: rear_mounted.yaml
+        reduction: {n_modes: 2.5}
+    """, r'reduction\.n_modes: 2\.5 must be an integer', id='n_modes_must_be_an_integer'),
+    pytest.param('- just\n- a list\n', r'bad\.yaml:1: the config must be a mapping',
+                 id='not_a_mapping'),
+]
+
+
+@pytest.mark.parametrize('text, match', BAD_CONFIGS)
+def test_bad_config(tmp_path, text, match):
+    p = _write(tmp_path, text)
+    with pytest.raises(ConfigError, match=match):
+        load_model(p)
+
 
 def test_matrix_substructure_couples(tmp_path):
     p = _write(tmp_path, MATRIX.replace('{K}', '[[1.0e+4, -1.0e+4], [-1.0e+4, 1.0e+4]]'))
@@ -311,62 +283,6 @@ def test_matrix_substructure_couples(tmp_path):
     K = np.asarray(m.system.K)
     i, j = m.system.dofs.index('tractor.z3'), m.system.dofs.index('extra.b')
     assert K[i, j] == pytest.approx(-1e4)
-
-
-def test_non_symmetric_matrix(tmp_path):
-    p = _write(tmp_path, MATRIX.replace('{K}', '[[1.0e+4, -1.0e+4], [-2.0e+4, 1.0e+4]]'))
-    with pytest.raises(ConfigError, match=r'substructures\.extra\.K is not symmetric: '
-                                          r'.*K\[0\]\[1\] = -10000\.0 but .*K\[1\]\[0\] = '
-                                          r'-20000\.0'):
-        load_model(p)
-
-
-def test_indefinite_matrix(tmp_path):
-    p = _write(tmp_path, MATRIX.replace('{K}', '[[1.0e+4, 2.0e+4], [2.0e+4, 1.0e+4]]'))
-    with pytest.raises(ConfigError, match=r'substructures\.extra\.K is indefinite'):
-        load_model(p)
-
-
-def test_matrix_shape_mismatch(tmp_path):
-    p = _write(tmp_path, MATRIX.replace('{K}', '[[1.0e+4]]'))
-    with pytest.raises(ConfigError, match=r'substructures\.extra\.K: shape \[1, 1\]'):
-        load_model(p)
-
-
-def test_geometry_that_cannot_close(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        substructures:
-          rear_machine:
-            top_link: {length: 0.05}
-    """)
-    with pytest.raises(ConfigError, match=r'top_link\.length: 0\.05 m is shorter'):
-        load_model(p)
-
-
-def test_unknown_material_and_category(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        substructures:
-          rear_machine: {category: cat9}
-    """)
-    with pytest.raises(ConfigError, match=r"category: 'cat9' is not one of \['cat2', 'cat3'\]"):
-        load_model(p)
-
-
-def test_n_modes_must_be_an_integer(tmp_path):
-    p = _write(tmp_path, """
-        include: rear_mounted.yaml
-        reduction: {n_modes: 2.5}
-    """)
-    with pytest.raises(ConfigError, match=r'reduction\.n_modes: 2\.5 must be an integer'):
-        load_model(p)
-
-
-def test_not_a_mapping(tmp_path):
-    p = _write(tmp_path, '- just\n- a list\n')
-    with pytest.raises(ConfigError, match=r'bad\.yaml:1: the config must be a mapping'):
-        load_model(p)
 
 
 def test_missing_file():

@@ -65,34 +65,34 @@ def test_two_spring_mass_chains_vs_analytic():
     assert_allclose(Yc.get('B.m', 'A.m'), d22 / det, rtol=1e-10)
 
 
+FRAME = {'A': (0, 0, 0), 'B': (1.2, 0, 0.4), 'C': (2.6, 0, 0.1)}
+
+
+def _frame(nodes: str, name: str) -> Substructure:
+    """
+    Planar frame on the nodes ``nodes`` of A-B-C, damped; A on a spring, a body at C.
+
+    Beams of 6 elements join consecutive nodes; A (if there) sits on a spring and
+    damper to ground with ``x, ry`` held, C (if there) carries a rigid body.
+    """
+    fe = FEModel(planar=True)
+    for nd in nodes:
+        fe.add_node(nd, FRAME[nd])
+    for a, b in zip(nodes[:-1], nodes[1:], strict=True):
+        fe.add_beam(a, b, STEEL, n_elem=6, prefix=(a + b).lower())
+    if 'C' in nodes:
+        fe.add_rigid_body('C', 80.0, 6.0, offset=(0.2, -0.1))
+    if 'A' in nodes:
+        fe.add_spring('A.z', None, k=3e5)
+        fe.add_damper('A.z', None, c=500.0)
+        fe.ground(['A.x', 'A.ry'])
+    fe.set_damping(0.8, 3e-5)
+    return fe.build(name)
+
+
 def _frame_parts():
     """Return the monolithic planar frame and its two halves (split at node B)."""
-    def part(fe):
-        fe.set_damping(0.8, 3e-5)
-        return fe
-
-    mono = FEModel(planar=True)
-    for nd, xyz in (('A', (0, 0, 0)), ('B', (1.2, 0, 0.4)), ('C', (2.6, 0, 0.1))):
-        mono.add_node(nd, xyz)
-    mono.add_beam('A', 'B', STEEL, n_elem=6, prefix='ab')
-    mono.add_beam('B', 'C', STEEL, n_elem=6, prefix='bc')
-    mono.add_rigid_body('C', 80.0, 6.0, offset=(0.2, -0.1))
-    mono.add_spring('A.z', None, k=3e5)
-    mono.add_damper('A.z', None, c=500.0)
-    mono.ground(['A.x', 'A.ry'])
-    left = FEModel(planar=True)
-    left.add_node('A', (0, 0, 0))
-    left.add_node('B', (1.2, 0, 0.4))
-    left.add_beam('A', 'B', STEEL, n_elem=6, prefix='ab')
-    left.add_spring('A.z', None, k=3e5)
-    left.add_damper('A.z', None, c=500.0)
-    left.ground(['A.x', 'A.ry'])
-    right = FEModel(planar=True)
-    right.add_node('B', (1.2, 0, 0.4))
-    right.add_node('C', (2.6, 0, 0.1))
-    right.add_beam('B', 'C', STEEL, n_elem=6, prefix='bc')
-    right.add_rigid_body('C', 80.0, 6.0, offset=(0.2, -0.1))
-    return part(mono).build('m'), part(left).build('l'), part(right).build('r')
+    return _frame('ABC', 'm'), _frame('AB', 'l'), _frame('BC', 'r')
 
 
 def test_primal_lmfbs_and_monolithic_agree():
