@@ -2,6 +2,7 @@
 
 import numpy as np
 import pytest
+import scipy.sparse as sp
 from numpy.testing import assert_allclose
 
 from vibtx_ros.dynamics.assembly import FEModel
@@ -66,6 +67,46 @@ def test_two_spring_mass_chains_vs_analytic():
 
 
 FRAME = {'A': (0, 0, 0), 'B': (1.2, 0, 0.4), 'C': (2.6, 0, 0.1)}
+
+
+def test_kept_dof_is_named_by_dof_a():
+    A = Substructure('A', ['A.m'], np.eye(1), np.zeros((1, 1)), np.eye(1))
+    B = Substructure('B', ['B.m', 'B.c'], np.eye(2), np.zeros((2, 2)), np.eye(2))
+    assert primal_assembly([A, B], [('B.m', 'A.m')]).dofs == ('B.m', 'B.c')
+    assert primal_assembly([A, B], [('A.m', 'B.m')]).dofs == ('A.m', 'B.c')
+
+
+def test_dependent_dof_pair_against_hand_derived_lagrangian():
+    """A mass rigidly on point P of a bar (bounce z, pitch th): u_P = z - x th."""
+    mb, Ib, m, kb, kt, km, x = 400.0, 90.0, 60.0, 2e5, 3e4, 5e4, 0.7
+    T = sp.csr_matrix(np.array([[1.0, 0.0], [0.0, 1.0], [1.0, -x]]))
+    bar = Substructure('bar', ['bar.z', 'bar.th'], np.diag([mb, Ib]), np.zeros((2, 2)),
+                       np.diag([kb, kt]),
+                       {'constraint': {'T': T, 'dofs': ('bar.z', 'bar.th', 'bar.P.z')}})
+    mass = Substructure('m', ['m.z', 'm.g'], np.diag([m, 0.0]), np.zeros((2, 2)),
+                        km * np.array([[1.0, -1.0], [-1.0, 1.0]]))
+    # m.z is the independent side: eliminated; m.g (a ground DoF) stays
+    cpl = primal_assembly([bar, mass], [('bar.P.z', 'm.z')], keep=['m.g'])
+    assert cpl.dofs == ('bar.z', 'bar.th', 'm.g')
+    t = np.array([1.0, -x])
+    M = np.zeros((3, 3))
+    M[:2, :2] = np.diag([mb, Ib]) + m * np.outer(t, t)
+    K = np.zeros((3, 3))
+    K[:2, :2] = np.diag([kb, kt]) + km * np.outer(t, t)
+    K[:2, 2] = K[2, :2] = -km * t
+    K[2, 2] = km
+    assert_allclose(cpl.M.toarray(), M, rtol=1e-12, atol=0)
+    assert_allclose(cpl.K.toarray(), K, rtol=1e-12, atol=0)
+    con = cpl.meta['constraint']
+    rows = dict(zip(con['dofs'], con['T'].toarray(), strict=True))
+    assert_allclose(rows['m.z'], [1.0, -x, 0.0], rtol=1e-15)
+    assert_allclose(rows['bar.P.z'], rows['m.z'], rtol=1e-15)
+    # a kept DoF is never eliminated, whichever side of the pair it is on
+    grounded = primal_assembly([bar, mass], [('bar.P.z', 'm.z'), ('m.g', 'bar.z')],
+                               keep=['m.g'])
+    assert grounded.dofs == ('bar.th', 'm.g')
+    with pytest.raises(ModelError, match='redundant'):
+        primal_assembly([bar, mass], [('bar.P.z', 'm.z'), ('m.z', 'bar.P.z')])
 
 
 def _frame(nodes: str, name: str) -> Substructure:

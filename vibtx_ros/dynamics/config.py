@@ -45,9 +45,9 @@ from typing import Any
 
 import numpy as np
 import scipy.linalg as sla
-import scipy.sparse as sp
 import yaml
 
+from vibtx_ros.dynamics.coupling import primal_assembly
 from vibtx_ros.dynamics.craig_bampton import craig_bampton
 from vibtx_ros.dynamics.model import QUANTITIES, Channel, CoupledModel, InputSpec, OutputSpec
 from vibtx_ros.dynamics.models import front_linkage, rear_linkage, trailed
@@ -516,22 +516,17 @@ def load_substructures(name_or_path: str | Path | dict, *, reduce: bool = True,
 def couple(subs: Sequence[Substructure], pairs: Sequence[tuple[str, str]],
            name: str = 'coupled', keep: Sequence[str] = ()) -> Substructure:
     r"""
-    Primal assembly of substructures by DoF name, dependent DoFs allowed.
+    Primal assembly of substructures by DoF name, dependent DoFs allowed, dense.
 
-    With the uncoupled DoFs :math:`u` (all substructures, block diagonal
-    :math:`M, C, K`) and every named DoF expressed as :math:`u_a = t_a u`
-    (``meta['constraint']``), each pair adds the compatibility row
-    :math:`(t_a - t_b) u = 0` of :math:`B`. The rows are eliminated one at a
-    time, each on one independent DoF (``dof_a`` when it is one), which
-    builds :math:`L` with :math:`u = L q`, :math:`B L = 0` (paper eqs 6-8),
-    and
+    :func:`~vibtx_ros.dynamics.coupling.primal_assembly` with each pair
+    reversed, so that ``dof_a`` is the DoF eliminated when it is an
+    independent one (the ``couplings`` convention of the module docstring).
+    For Boolean pairs :math:`L` is exactly the paper's :math:`L =
+    \mathrm{null}(B)` (eqs 6-10) with the unique DoF set kept by name; for a
+    dependent side (``tractor.P.z = z2 - x_P th2``) :math:`L` carries the
+    rigid-body coefficients, and
 
     .. math:: \tilde M = L^T M L,\quad \tilde C = L^T C L,\quad \tilde K = L^T K L.
-
-    For Boolean pairs this is exactly the paper's :math:`L = \mathrm{null}(B)`
-    with the unique DoF set kept by name; for a dependent side
-    (``tractor.P.z = z2 - x_P th2``) :math:`L` carries the rigid-body
-    coefficients.
 
     Parameters
     ----------
@@ -547,79 +542,20 @@ def couple(subs: Sequence[Substructure], pairs: Sequence[tuple[str, str]],
     Returns
     -------
     Substructure
-        Dense matrices; DoFs the retained ones; ``meta['constraint']`` maps
-        every named DoF of every component (dependent ones included) to the
-        coupled DoFs, ``meta['L']`` the assembly matrix.
+        Dense matrices; DoFs the retained ones; ``meta`` as
+        :func:`~vibtx_ros.dynamics.coupling.primal_assembly` gives it:
+        ``meta['constraint']`` maps every named DoF of every component
+        (dependent ones included) to the coupled DoFs, ``meta['L']`` is the
+        assembly matrix.
 
     Raises
     ------
     ModelError
         For an unknown DoF or a redundant pair.
     """
-    offsets = np.cumsum([0] + [s.n for s in subs])
-    n = int(offsets[-1])
-    dofs = [d for s in subs for d in s.dofs]
-    if len(set(dofs)) != n:
-        raise ModelError(f'couple({name!r}): substructures share DoF names')
-    rows: dict[str, tuple[int, Any, int]] = {}
-    named_all, T_blocks = [], []
-    for k, s in enumerate(subs):
-        names, T = constraint_rows(s)
-        T = sp.csr_matrix(T)
-        for r, nm in enumerate(names):
-            rows[nm] = (k, T, r)
-        named_all.extend(names)
-        T_blocks.append(T)
-
-    def row(dof: str) -> np.ndarray:
-        if dof not in rows:
-            raise ModelError(f'couple({name!r}): no DoF {dof!r} in substructures '
-                             f'{[s.name for s in subs]}')
-        k, T, r = rows[dof]
-        v = np.zeros(n)
-        v[offsets[k]:offsets[k + 1]] = T[r].toarray().ravel()
-        return v
-
-    index = {d: i for i, d in enumerate(dofs)}
-    keep_idx = {index[d] for d in keep if d in index}
-    L = sp.identity(n, format='csc')
-    cols = list(range(n))  # original coordinate index of each column of L
-    for a, b in pairs:
-        r = np.asarray(L.T @ (row(a) - row(b))).ravel()
-        scale = np.abs(r).max()
-        if scale < 1e-12:
-            raise ModelError(f'couple({name!r}): pair [{a!r}, {b!r}] is redundant (already '
-                             f'implied by the other pairs)')
-        j = None
-        for d in (a, b):
-            c = index.get(d)
-            if c is not None and c not in keep_idx and c in cols:
-                jj = cols.index(c)
-                if abs(r[jj]) > 1e-9 * scale:
-                    j = jj
-                    break
-        if j is None:
-            free = [i for i in range(len(cols)) if cols[i] not in keep_idx]
-            j = max(free, key=lambda i: abs(r[i]))
-        # u_j = -sum_k r_k u_k / r_j: L <- L S with S = I - e_j r^T / r_j, column j dropped
-        S = sp.identity(len(cols), format='lil')
-        S[j, :] = S[j, :] - r[None, :] / r[j]
-        S = sp.csc_matrix(S)
-        keep_cols = [k for k in range(len(cols)) if k != j]
-        L = (L @ S)[:, keep_cols].tocsc()
-        L.eliminate_zeros()
-        del cols[j]
-    L = sp.csr_matrix(L)
-    mats = {}
-    for key in ('M', 'C', 'K'):
-        blk = sp.block_diag([sp.csr_matrix(getattr(s, key)) for s in subs], format='csr')
-        a = as_dense(L.T @ blk @ L)
-        mats[key] = 0.5 * (a + a.T)
-    T_all = sp.block_diag(T_blocks, format='csr') @ L
-    meta = {'L': L, 'constraint': {'T': sp.csr_matrix(T_all), 'dofs': tuple(named_all)},
-            'components': tuple(s.name for s in subs)}
-    return Substructure(name, tuple(dofs[c] for c in cols), mats['M'], mats['C'], mats['K'],
-                        meta)
+    sys = primal_assembly(subs, [(b, a) for a, b in pairs], name, keep=keep)
+    return Substructure(name, sys.dofs, as_dense(sys.M), as_dense(sys.C), as_dense(sys.K),
+                        sys.meta)
 
 
 def rigid_body_modes(K: np.ndarray, dofs: Sequence[str], rtol: float = 1e-9

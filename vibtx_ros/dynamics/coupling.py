@@ -11,7 +11,11 @@ DoF is ``None`` grounds the first). Primal assembly keeps a unique set
 
 For a signed Boolean :math:`B` the columns of :math:`L` are built exactly by
 eliminating DoFs (each group of matched DoFs keeps one representative),
-not by an SVD. The frequency-based dual (Lagrange-multiplier FBS,
+not by an SVD. A pair may also name a dependent DoF of a component, one that
+moves rigidly with its DoFs (``meta['constraint']``, :math:`u_a = t_a u`,
+such as the tractor's ``tractor.P.z = z2 - x_P th2``): its row
+:math:`(t_a - t_b) u = 0` is eliminated on one independent DoF, and
+:math:`L` carries the rigid-body coefficients. The frequency-based dual (Lagrange-multiplier FBS,
 de Klerk, Rixen & Voormeeren 2008) couples receptances directly:
 
 .. math:: Y^{c} = Y - Y B^T (B Y B^T)^{-1} B Y,
@@ -22,6 +26,7 @@ applied by indexing, never as a dense matrix product.
 
 from __future__ import annotations
 
+from collections import Counter
 from collections.abc import Sequence
 
 import numpy as np
@@ -32,7 +37,8 @@ from vibtx_ros.dynamics.frf import FRF
 from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import ModelError
 
-__all__ = ['block_diag_frf', 'lmfbs', 'localization', 'primal_assembly', 'signed_boolean']
+__all__ = ['block_diag_frf', 'constraint_rows', 'lmfbs', 'localization', 'primal_assembly',
+           'signed_boolean']
 
 Pair = tuple[str, str | None]
 
@@ -91,9 +97,8 @@ def localization(B) -> sp.csr_matrix:
         If the computed ``L`` does not satisfy ``B L = 0``.
     """
     B = sp.csr_matrix(B)
-    L = _boolean_localization(B)
-    if L is None:
-        L = sp.csr_matrix(sla.null_space(B.toarray()))
+    exact = _boolean_localization(B)
+    L = sp.csr_matrix(sla.null_space(B.toarray())) if exact is None else exact[0]
     BL = B @ L
     resid = abs(BL).max() if BL.nnz else 0.0
     if resid > 1e-12 * max(abs(B).max() if B.nnz else 0.0, 1.0):
@@ -101,10 +106,42 @@ def localization(B) -> sp.csr_matrix:
     return L
 
 
-def primal_assembly(subs: Sequence[Substructure | str], pairs: Sequence[Pair],
-                    name: str = 'coupled') -> Substructure:
+def constraint_rows(sub: Substructure) -> tuple[tuple[str, ...], sp.csr_matrix]:
     """
+    Return ``(names, T)`` with ``u_named = T @ u`` for every named DoF.
+
+    ``names`` are the substructure's own DoFs plus the dependent ones stored
+    in ``meta['constraint']`` (rigid-link slaves, hinge nodes, the tractor's
+    coupling points); for a Craig-Bampton reduction of such a model the rows
+    are composed with ``Gamma``. A substructure without constraint meta gives
+    the identity.
+    """
+    meta = sub.meta
+    if 'Gamma' in meta and meta.get('constraint_full') is not None:
+        names, T_full = meta['constraint_full']
+        T = sp.csr_matrix(T_full @ meta['Gamma'])
+        return names, T
+    con = meta.get('constraint')
+    if con is None:
+        return sub.dofs, sp.identity(sub.n, format='csr')
+    return tuple(con['dofs']), sp.csr_matrix(con['T'])
+
+
+def primal_assembly(subs: Sequence[Substructure | str], pairs: Sequence[Pair],
+                    name: str = 'coupled', *, keep: Sequence[str] = ()) -> Substructure:
+    r"""
     Couple substructures by primal assembly (eqs 9-11).
+
+    Pairs of two independent DoFs (and grounding pairs) form a signed Boolean
+    :math:`B` and :math:`L = \mathrm{null}(B)` exactly (:func:`localization`).
+    The other pairs name a dependent DoF (:func:`constraint_rows`) or a DoF of
+    ``keep``: with :math:`u_a = t_a u` each adds the row :math:`r = (t_a - t_b) L`
+    of the compatibility on the coordinates so far, eliminated on one
+    independent DoF :math:`j` (``dof_b`` if it can be, else ``dof_a``, never
+    one of ``keep``; else the largest coefficient) by
+    :math:`L \leftarrow L (I - e_j r / r_j)` without column :math:`j`. For a
+    dependent side (``tractor.P.z = z2 - x_P th2``) :math:`L` carries the
+    rigid-body coefficients.
 
     Parameters
     ----------
@@ -117,40 +154,67 @@ def primal_assembly(subs: Sequence[Substructure | str], pairs: Sequence[Pair],
         ``a`` (removes it).
     name : str
         Name of the coupled substructure.
+    keep : sequence of str
+        DoFs never eliminated (prescribed ground DoFs).
 
     Returns
     -------
     Substructure
-        CSR matrices over the kept DoFs (in component order);
+        Symmetric CSR matrices over the kept DoFs (in component order);
         ``meta['L']``, ``meta['uncoupled_dofs']``, ``meta['components']``
-        (component name -> its DoFs), ``meta['massless']``, ``meta['pairs']``.
+        (component name -> its DoFs), ``meta['massless']``, ``meta['pairs']``
+        and ``meta['constraint']``, which maps every named DoF of every
+        component (dependent ones included) to the coupled DoFs.
 
     Raises
     ------
     ModelError
-        For repeated or unknown DoF names, or kept DoFs with no mass,
-        damping or stiffness at all (a singular coupled system).
+        For repeated or unknown DoF names, a pair that is redundant with the
+        others (dependent pairs), or kept DoFs with no mass, damping or
+        stiffness at all (a singular coupled system).
     """
     parts = [_as_sub(s) for s in subs]
     dofs = [d for p in parts for d in p.dofs]
-    if len(set(dofs)) != len(dofs):
-        seen, dup = set(), []
-        for d in dofs:
-            if d in seen:
-                dup.append(d)
-            seen.add(d)
+    dup = [d for d, k in Counter(dofs).items() if k > 1]
+    if dup:
         raise ModelError(f'primal_assembly: DoF names repeated across components: {dup[:8]}')
-    B = signed_boolean(dofs, pairs)
-    L = localization(B)
-    kept = [dofs[k] for k in _column_owner(L)]
+    offsets = np.cumsum([0] + [p.n for p in parts])
+    rows: dict[str, tuple[int, sp.csr_matrix, int]] = {}
+    named, T_blocks = [], []
+    for k, part in enumerate(parts):
+        names, T = constraint_rows(part)
+        for r, nm in enumerate(names):
+            rows[nm] = (k, T, r)
+        named.extend(names)
+        T_blocks.append(T)
+    index = {d: i for i, d in enumerate(dofs)}
+    held = {index[d] for d in keep if d in index}
+    for pr in pairs:
+        if len(pr) != 2:
+            raise ModelError(f'coupling pair {pr!r} must be (dof_a, dof_b or None)')
+    is_boolean = [all(d is None or (d in index and index[d] not in held) for d in pr)
+                  for pr in pairs]
+    boolean = [pr for pr, yes in zip(pairs, is_boolean, strict=True) if yes]
+    if boolean:
+        L, cols = _boolean_localization(signed_boolean(dofs, boolean))
+    else:
+        L, cols = sp.identity(len(dofs), format='csc'), list(range(len(dofs)))
+    for (a, b), yes in zip(pairs, is_boolean, strict=True):
+        if not yes:
+            L, cols = _eliminate(L, cols, (a, b), _row(rows, offsets, a, b), index, held, name)
+    L = sp.csr_matrix(L)
+    kept = [dofs[c] for c in cols]
     mats = {}
     for key in ('M', 'C', 'K'):
         blk = sp.block_diag([sp.csr_matrix(getattr(p, key)) for p in parts], format='csr')
-        mats[key] = (L.T @ blk @ L).tocsr()
+        a = L.T @ blk @ L
+        mats[key] = (0.5 * (a + a.T)).tocsr()
     _check_not_empty(mats, kept, name)
+    T_all = sp.csr_matrix(sp.block_diag(T_blocks, format='csr') @ L)
     meta = {'L': L, 'uncoupled_dofs': tuple(dofs), 'pairs': tuple(pairs),
             'components': {p.name: p.dofs for p in parts},
-            'massless': tuple(s for s in subs if isinstance(s, str))}
+            'massless': tuple(s for s in subs if isinstance(s, str)),
+            'constraint': {'T': T_all, 'dofs': tuple(named)}}
     return Substructure(name, kept, mats['M'], mats['C'], mats['K'], meta)
 
 
@@ -274,6 +338,58 @@ def _as_sub(s) -> Substructure:
                      f'DoF name')
 
 
+def _row(rows: dict, offsets: np.ndarray, a: str, b: str | None) -> np.ndarray:
+    """Return ``t_a - t_b`` over the uncoupled DoFs (``t_b = 0`` for ``b = None``)."""
+    v = np.zeros(int(offsets[-1]))
+    for dof, sign in ((a, 1.0), (b, -1.0)):
+        if dof is None:
+            continue
+        if dof not in rows:
+            raise ModelError(f'coupling pair {(a, b)!r} names the unknown DoF {dof!r}; known '
+                         f'DoFs are e.g. {list(rows)[:6]}')
+        k, T, r = rows[dof]
+        v[offsets[k]:offsets[k + 1]] += sign * T[r].toarray().ravel()
+    return v
+
+
+def _eliminate(L, cols: list[int], pair: Pair, t: np.ndarray, index: dict, held: set[int],
+               name: str) -> tuple[sp.csc_matrix, list[int]]:
+    """
+    Eliminate the compatibility ``t u = 0`` of ``pair`` from ``u = L q``.
+
+    ``cols`` names the uncoupled DoF of each column of ``L``; the new ``L``
+    and ``cols`` are returned.
+    """
+    a, b = pair
+    r = np.asarray(L.T @ t).ravel()
+    scale = np.abs(r).max() if r.size else 0.0
+    if scale < 1e-12:
+        raise ModelError(f'primal_assembly({name!r}): pair [{a!r}, {b!r}] is redundant '
+                         f'(already implied by the other pairs)')
+    j = None
+    for d in (b, a):
+        c = index.get(d)
+        if c is not None and c not in held and c in cols:
+            jj = cols.index(c)
+            if abs(r[jj]) > 1e-9 * scale:
+                j = jj
+                break
+    if j is None:
+        free = [i for i in range(len(cols)) if cols[i] not in held]
+        j = max(free, key=lambda i: abs(r[i]), default=None)
+        if j is None or not abs(r[j]) > 1e-9 * scale:
+            raise ModelError(f'primal_assembly({name!r}): pair [{a!r}, {b!r}] constrains only '
+                             f'DoFs that keep holds')
+    # u_j = -sum_k r_k u_k / r_j: L <- L S with S = I - e_j r^T / r_j, column j dropped
+    S = sp.identity(len(cols), format='lil')
+    S[j, :] = S[j, :] - r[None, :] / r[j]
+    S = sp.csc_matrix(S)
+    keep_cols = [k for k in range(len(cols)) if k != j]
+    L = (L @ S)[:, keep_cols].tocsc()
+    L.eliminate_zeros()
+    return L, cols[:j] + cols[j + 1:]
+
+
 def _pair_index(dofs: Sequence[str], pairs: Sequence[Pair]) -> tuple[np.ndarray, np.ndarray]:
     """Return the indices of (a, b) per pair; b = -1 for a grounding pair."""
     pos = {d: k for k, d in enumerate(dofs)}
@@ -326,8 +442,8 @@ class _Groups:
             self.parent[rb] = ra
 
 
-def _boolean_localization(B: sp.csr_matrix) -> sp.csr_matrix | None:
-    """Exact ``L`` for a signed Boolean ``B``, or None if ``B`` is not one."""
+def _boolean_localization(B: sp.csr_matrix) -> tuple[sp.csr_matrix, list[int]] | None:
+    """Exact ``L`` for a signed Boolean ``B`` and the DoF naming each column, or None."""
     n = B.shape[1]
     B = B.copy()
     B.eliminate_zeros()
@@ -359,17 +475,8 @@ def _boolean_localization(B: sp.csr_matrix) -> sp.csr_matrix | None:
     col_of = {int(roots[i]): c for c, i in enumerate(keep_cols)}
     rows = [i for i in range(n) if int(roots[i]) in col_of]
     cols = [col_of[int(roots[i])] for i in rows]
-    return sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, len(keep_cols)))
-
-
-def _column_owner(L: sp.csr_matrix) -> list[int]:
-    """For a Boolean L, the uncoupled DoF that names each column (its representative)."""
-    Lc = L.tocsc()
-    owners = []
-    for c in range(L.shape[1]):
-        rows = Lc.indices[Lc.indptr[c]:Lc.indptr[c + 1]]
-        owners.append(int(rows[0]) if len(rows) else -1)
-    return owners
+    L = sp.csr_matrix((np.ones(len(rows)), (rows, cols)), shape=(n, len(keep_cols)))
+    return L, keep_cols
 
 
 def _check_not_empty(mats: dict, dofs: list[str], name: str) -> None:

@@ -5,7 +5,8 @@ Cross-section properties from a shape description, the config keys and the
 hitch geometry every three-point linkage shares, the pinned/rigid joint
 helper, the start and finish of an FE model built from config points,
 structural damping from a config block, dependent-DoF bookkeeping
-(``meta['constraint']``) and lumped elements added to a (reduced) model.
+(``meta['constraint']``, :func:`~vibtx_ros.dynamics.coupling.constraint_rows`
+re-exported) and lumped elements added to a (reduced) model.
 SI units: m, m^2, m^4, kg, N/m, N s/m, Pa.
 """
 
@@ -18,6 +19,7 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.coupling import constraint_rows
 from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Struct, Text, Vector
 from vibtx_ros.dynamics.system import Substructure, as_dense
 from vibtx_ros.errors import ConfigError, ModelError
@@ -574,27 +576,6 @@ def finish_model(fe: FEModel, p: Mapping, points: Mapping[str, np.ndarray], *, n
     sub.meta.update({'points': {k: tuple(v) for k, v in points.items()}, 'kind': kind,
                      'coupling_node': node})
     return sub, [c for c in COMPONENTS if c not in held]
-
-
-def constraint_rows(sub: Substructure) -> tuple[tuple[str, ...], sp.csr_matrix]:
-    """
-    Return ``(names, T)`` with ``u_named = T @ u`` for every named DoF.
-
-    ``names`` are the substructure's own DoFs plus the dependent ones stored
-    in ``meta['constraint']`` (rigid-link slaves, hinge nodes, the tractor's
-    coupling points); for a Craig-Bampton reduction of such a model the rows
-    are composed with ``Gamma``. A substructure without constraint meta gives
-    the identity.
-    """
-    meta = sub.meta
-    if 'Gamma' in meta and meta.get('constraint_full') is not None:
-        names, T_full = meta['constraint_full']
-        T = sp.csr_matrix(T_full @ meta['Gamma'])
-        return names, T
-    con = meta.get('constraint')
-    if con is None:
-        return sub.dofs, sp.identity(sub.n, format='csr')
-    return tuple(con['dofs']), sp.csr_matrix(con['T'])
 
 
 def add_lumped(sub: Substructure, new_dofs: Sequence[str], springs: Sequence[tuple],
