@@ -4,8 +4,8 @@ Benchmark: reading and analysing a long bag against rosbags loops.
 A rosbag2 (MCAP) bag of the rear_mounted model's three inputs
 (``front_wheel/accel``, ``rear_wheel/accel``: ``sensor_msgs/Imu``;
 ``hitch/wrench``: ``geometry_msgs/WrenchStamped``) and the measured seat
-(``seat/accel``) at 500 Hz each: 1 hour (7.2 M messages) in full mode, 5
-minutes in quick mode. It is written once with
+(``seat/accel``) at 500 Hz each: 1 hour (7.2 M messages) in full mode, 1
+minute (120 k messages) in quick mode. It is written once with
 :func:`vibtx_ros.bagio.write_topics` and cached outside the repository
 (``$VIBTX_BENCH_CACHE``, else ``$XDG_CACHE_HOME/vibtx_ros/bench`` or
 ``~/.cache/vibtx_ros/bench``). The signals are cheap synthetic ones
@@ -436,12 +436,12 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
 
 def run(quick: bool = False) -> list[dict]:
     """
-    Time bag analysis and reading against rosbags loops (1 h bag; quick: 5 min).
+    Time bag analysis and reading against rosbags loops (1 h bag; quick: 1 min).
 
     Parameters
     ----------
     quick : bool, optional
-        The 5 min bag (600 k messages), best of 2.
+        The 1 min bag (120 k messages), best of 2.
 
     Returns
     -------
@@ -449,7 +449,7 @@ def run(quick: bool = False) -> list[dict]:
         Records for ``analyze_bag`` and ``read_fields``.
     """
     if quick:
-        return run_bag(300.0, repeat=2, peer_repeat=1)
+        return run_bag(60.0, repeat=2, peer_repeat=1)
     return run_bag(3600.0, repeat=2, peer_repeat=1)
 
 
