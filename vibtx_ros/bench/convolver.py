@@ -19,33 +19,23 @@ Every answer is checked equal to the limit's, to 1e-9 of the output's maximum.
 Records: ``ratio = peer_s / ours_s``; ``params['vs_limit'] = limit_s /
 ours_s`` (1 means as fast as offline); samples per second are ``n / ours_s``.
 Times are the best of a few runs in CPU seconds of this process
-(:func:`time.process_time`), all single-threaded.
+(:func:`time.process_time`, via :func:`vibtx_ros.bench.best_of`): on a
+shared machine wall time measures the neighbours; everything timed here is
+single-threaded, so on an idle machine both clocks agree.
 """
 
 from __future__ import annotations
 
-import time
-
 import numpy as np
 import scipy.signal
 
+from vibtx_ros.bench import best_of
 from vibtx_ros.signal.convolver import StreamingConvolver
 
 __all__ = ['run']
 
 RTOL = 1e-9
 N_CHANNELS = 2
-
-
-def _best(fn, repeat: int) -> tuple[float, object]:
-    # CPU time of this process: on a shared machine wall time measures the neighbours.
-    # Everything timed here is single-threaded, so on an idle machine both agree.
-    best, out = float('inf'), None
-    for _ in range(repeat):
-        t = time.process_time()
-        out = fn()
-        best = min(best, time.process_time() - t)
-    return best, out
 
 
 def _check(y: np.ndarray, ref: np.ndarray) -> str:
@@ -83,12 +73,12 @@ def run(quick: bool = False) -> list[dict]:
     for n_taps in taps:
         decay = np.exp(-np.arange(n_taps) * (6.9 / n_taps))[:, None]      # 1e-3 at the end
         h = rng.standard_normal((n_taps, N_CHANNELS)) * decay
-        limit_s, ref = _best(
+        _, limit_s, ref = best_of(
             lambda h=h: scipy.signal.oaconvolve(x, h, axes=0)[:n].sum(axis=1), repeat)
         # The peer costs n * L per channel: time it on a prefix of >= 2 L samples (same
         # cache regime as the whole signal) and scale linearly to n.
         n_peer = min(n, max(2 * n_taps, 1 << 15))
-        peer_s, y_peer = _best(lambda h=h, m=n_peer: sum(
+        _, peer_s, y_peer = best_of(lambda h=h, m=n_peer: sum(
             scipy.signal.lfilter(h[:, c], 1.0, x[:m, c]) for c in range(N_CHANNELS)), 1)
         peer_s *= n / n_peer
         peer_check = _check(y_peer, ref[:n_peer])
@@ -96,7 +86,7 @@ def run(quick: bool = False) -> list[dict]:
         for mode, block, chunk in runs:
             # Slow combinations (long FIR, short block) are timed once.
             rep = 1 if n_taps // block >= 256 else repeat
-            ours_s, y = _best(lambda h=h, b=block, c=chunk: _stream(h, x, b, c), rep)
+            _, ours_s, y = best_of(lambda h=h, b=block, c=chunk: _stream(h, x, b, c), rep)
             check = _check(y, ref[:y.size])
             if not peer_check.startswith('ok'):
                 check += f'; peer {peer_check}'
