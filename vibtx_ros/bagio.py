@@ -795,23 +795,28 @@ def _read_mcap_chunks(file: Path, targets: Mapping[tuple[str, str], _Topic]) -> 
     """
     schemas: dict[int, str] = {}
     chans: dict[int, _Topic | None] = {}
-    with file.open('rb') as fh, mmap.mmap(fh.fileno(), 0, access=mmap.ACCESS_READ) as data:
-        if data[:8] != _MCAP_MAGIC:
+    end = file.stat().st_size
+    # Plain reads, not mmap: a mapped file's touched pages count as the process's
+    # memory (2.3 GB peak RSS for a 2.1 GB bag); this way it stays one chunk.
+    with file.open('rb') as fh:
+        if fh.read(8) != _MCAP_MAGIC:
             raise _ReadFailureError('not an MCAP file (bad magic)')
-        pos, end = 8, len(data)
+        pos = 8
         while pos + 9 <= end:
-            op = data[pos]
-            (size,) = struct.unpack_from('<Q', data, pos + 1)
-            body_end = pos + 9 + size
-            if body_end > end:
+            head = fh.read(9)
+            op = head[0]
+            (size,) = struct.unpack_from('<Q', head, 1)
+            if pos + 9 + size > end:
                 raise _ReadFailureError(f'file ends inside a record at byte {pos} of {end}')
             if op in (0x02, 0x0F):  # data end / footer: the rest is the summary
                 return
             if op == 0x06:
-                _mcap_chunk(data[pos + 9:body_end], pos, schemas, chans, targets)
+                _mcap_chunk(fh.read(size), pos, schemas, chans, targets)
             elif op in (0x03, 0x04):
-                _mcap_definition(data[pos + 9:body_end], op, schemas, chans, targets)
-            pos = body_end
+                _mcap_definition(fh.read(size), op, schemas, chans, targets)
+            else:
+                fh.seek(size, 1)
+            pos += 9 + size
     raise _ReadFailureError(f'file ends at byte {end} without an MCAP footer')
 
 
