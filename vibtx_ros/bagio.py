@@ -5,8 +5,13 @@ ROS-free: built on the :mod:`rosbags` library (never rclpy). The message
 types come from a *typestore* passed in by the caller
 (``rosbags.typesys.get_typestore(Stores.ROS2_JAZZY)`` by default, built per
 call; there is no module state). Both storages rosbags writes (``mcap`` and
-``sqlite3``) and both rosbag2 metadata generations (versions 8 and 9) are read
-through :class:`rosbags.highlevel.AnyReader`.
+``sqlite3``) and both rosbag2 metadata generations (versions 8 and 9) are opened
+with :class:`rosbags.highlevel.AnyReader` (metadata, connections, message
+definitions). The messages of an MCAP bag are then read chunk by chunk
+(:func:`_read_mcap_chunks`: plain, zstd or lz4 chunks, records walked in
+file order, decoded with numpy per chunk), about 4x faster than iterating
+``AnyReader.messages()``; sqlite3 bags and MCAP bags compressed per message go
+through ``AnyReader.messages()``.
 
 Reading streams over the bag and keeps only numpy chunks (never message
 objects), so memory grows with the number of values requested, not with the
