@@ -8,6 +8,7 @@ from numpy.testing import assert_allclose
 from vibtx_ros.dynamics import craig_bampton as cbm
 from vibtx_ros.dynamics.assembly import FEModel
 from vibtx_ros.dynamics.craig_bampton import craig_bampton, expand
+from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import ModelError
 
 STEEL = {'E': 210e9, 'G': 81e9, 'rho': 7850.0, 'A': 5e-3,
@@ -109,11 +110,15 @@ def _long_beam(n_elem):
     return fe.build('lb')
 
 
-def test_sparse_eigensolver_matches_dense(monkeypatch):
+@pytest.mark.parametrize('band_limit', [cbm.BAND_LIMIT, -1])  # banded Cholesky / SuperLU
+def test_sparse_eigensolver_matches_dense(monkeypatch, band_limit):
     sub = _long_beam(40)  # 246 DoFs, 234 interior
     monkeypatch.setattr(cbm, 'DENSE_LIMIT', 50)  # force the sparse (shift-invert Lanczos) path
+    monkeypatch.setattr(cbm, 'BAND_LIMIT', band_limit)
     bnd = [f'lb.{n}.{c}' for n in ('a', 'b') for c in ('x', 'y', 'z', 'rx', 'ry', 'rz')]
     red = craig_bampton(sub, bnd, 20)
+    kind = 'banded Cholesky' if band_limit >= 0 else 'SuperLU'
+    assert red.meta['factorization'].startswith(kind)
     b = sub.index(bnd)
     i = np.setdiff1d(np.arange(sub.n), b)
     K, M = sub.K.toarray()[np.ix_(i, i)], sub.M.toarray()[np.ix_(i, i)]
@@ -126,6 +131,46 @@ def test_sparse_eigensolver_matches_dense(monkeypatch):
     f = np.linspace(1.0, 300.0, 40)
     H, H_dense = _receptance(red, f, bnd[:6]), _receptance(red_dense, f, bnd[:6])
     assert_allclose(H, H_dense, rtol=1e-8, atol=1e-10 * np.abs(H_dense).max())
+
+
+def _constraint_modes(sub, bnd):
+    """Dense -K_ii^{-1} K_ib, independent of the factorizations under test."""
+    K = sub.K.toarray() if hasattr(sub.K, 'toarray') else np.asarray(sub.K)
+    b = sub.index(bnd)
+    i = np.setdiff1d(np.arange(sub.n), b)
+    return -np.linalg.solve(K[np.ix_(i, i)], K[np.ix_(i, b)]), i
+
+
+def test_factorization_rule(monkeypatch):
+    sub = _long_beam(60)  # a chain of beams: RCM half-bandwidth ~ 10
+    bnd = [f'lb.{n}.{c}' for n in ('a', 'b') for c in ('x', 'y', 'z', 'rx', 'ry', 'rz')]
+    Phi_c, i = _constraint_modes(sub, bnd)
+    red = craig_bampton(sub, bnd, 8)
+    assert red.meta['factorization'].startswith('banded Cholesky (RCM, half-bandwidth')
+    assert int(red.meta['factorization'].rstrip(')').split()[-1]) <= cbm.BAND_LIMIT
+    assert_allclose(red.meta['Gamma'][i, :12], Phi_c, rtol=1e-9,
+                    atol=1e-10 * np.abs(Phi_c).max())
+    monkeypatch.setattr(cbm, 'BAND_LIMIT', 3)  # too wide for the band: sparse LU
+    red_lu = craig_bampton(sub, bnd, 8)
+    assert red_lu.meta['factorization'].startswith('SuperLU')
+    assert_allclose(red_lu.meta['Gamma'][i, :12], Phi_c, rtol=1e-9,
+                    atol=1e-10 * np.abs(Phi_c).max())
+    assert_allclose(red_lu.meta['f_fixed_hz'], red.meta['f_fixed_hz'], rtol=1e-10)
+    assert_allclose(red_lu.K, red.K, rtol=1e-8, atol=1e-10 * np.abs(red.K).max())
+
+
+def test_nonsymmetric_stiffness_uses_sparse_lu():
+    base = _long_beam(10)
+    bnd = [f'lb.{n}.{c}' for n in ('a', 'b') for c in ('x', 'y', 'z', 'rx', 'ry', 'rz')]
+    K = base.K.toarray()
+    i = np.setdiff1d(np.arange(base.n), base.index(bnd))
+    j, k = next((j, k) for j in i for k in i if j < k and K[j, k] != 0.0)
+    K[j, k] *= 1.001  # an asymmetric interior coupling (as from a follower force)
+    sub = Substructure('lb', base.dofs, base.M, base.C, K)
+    red = craig_bampton(sub, bnd, 0)
+    assert red.meta['factorization'].startswith('SuperLU')
+    Phi_c, i = _constraint_modes(sub, bnd)
+    assert_allclose(red.meta['Gamma'][i], Phi_c, rtol=1e-9, atol=1e-10 * np.abs(Phi_c).max())
 
 
 def test_errors():

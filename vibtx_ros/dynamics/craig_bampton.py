@@ -16,10 +16,24 @@ fixed-interface modes,
     \qquad \hat M = \Gamma^T M \Gamma,\ \hat C = \Gamma^T C \Gamma,\
     \hat K = \Gamma^T K \Gamma.
 
-``n_modes = 0`` is Guyan (static) condensation. One sparse LU factorization
-of :math:`K_{ii}` (symmetric minimum-degree ordering, no pivoting) serves both
-the constraint modes and the shift-invert Lanczos iteration (ARPACK, shift
-0) for the fixed-interface modes; small interiors use a dense solver.
+``n_modes = 0`` is Guyan (static) condensation. One factorization of
+:math:`K_{ii}` serves both the constraint modes (all right-hand sides in one
+solve) and the shift-invert Lanczos iteration (ARPACK, shift 0) for the
+fixed-interface modes; small interiors (``DENSE_LIMIT``) use a dense
+eigensolver.
+
+The factorization is chosen by a bandwidth rule. With a reverse Cuthill-McKee
+ordering :math:`P`, if the half-bandwidth of :math:`P K_{ii} P^T` is at most
+``BAND_LIMIT`` (and the band fits in ``BAND_MAX_ENTRIES``), :math:`K_{ii}` is
+factorized by LAPACK's banded Cholesky (``dpbtrf``, solves ``dpbtrs``); chains
+and strips of beams have half-bandwidths of 10-60. Otherwise, or if
+:math:`K_{ii}` is not symmetric positive definite, a sparse LU (SuperLU,
+symmetric minimum-degree ordering, no pivoting) is used. The limit is the
+measured crossover for beam grids on one core: at a half-bandwidth of 120-150
+a banded solve costs as much as a SuperLU solve with its fill (a banded
+solve reads the whole band, SuperLU its factors; SuperLU also pays a per-
+supernode overhead that dominates for thin models, where banded solves are
+2-5 times faster).
 """
 
 from __future__ import annotations
@@ -30,6 +44,7 @@ import numpy as np
 import scipy.linalg as sla
 import scipy.sparse as sp
 import scipy.sparse.linalg as spla
+from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import ModelError
@@ -37,6 +52,9 @@ from vibtx_ros.errors import ModelError
 __all__ = ['craig_bampton', 'expand']
 
 DENSE_LIMIT = 600  # interior DoFs up to which the dense eigensolver is used
+BAND_LIMIT = 128  # RCM half-bandwidth of K_ii up to which the banded Cholesky is used
+BAND_MAX_ENTRIES = 1 << 25  # band storage limit (256 MB of float64)
+ARPACK_TOL = 1e-12  # relative Ritz residual; eigenvalue errors are ~ its square
 
 
 def craig_bampton(sub: Substructure, boundary: Sequence[str], n_modes: int, *,
@@ -58,15 +76,17 @@ def craig_bampton(sub: Substructure, boundary: Sequence[str], n_modes: int, *,
         ``'<name>.eta1' .. '<name>.eta<m>'``; default ``sub.name``.
     permc_spec : str
         Column ordering of :func:`scipy.sparse.linalg.splu` (fill reduction);
-        ``'MMD_AT_PLUS_A'`` suits symmetric FE matrices.
+        ``'MMD_AT_PLUS_A'`` suits symmetric FE matrices. Used when the banded
+        Cholesky is not (see the module notes).
 
     Returns
     -------
     Substructure
         Dense reduced matrices; ``meta['Gamma']`` (``(n_full, n_red)``),
         ``meta['full_dofs']``, ``meta['boundary']``, ``meta['f_fixed_hz']``
-        (fixed-interface natural frequencies, Hz) and ``meta['nodes']`` if
-        ``sub`` had them.
+        (fixed-interface natural frequencies, Hz), ``meta['factorization']``
+        (how :math:`K_{ii}` was factorized) and ``meta['nodes']`` if ``sub``
+        had them.
 
     Raises
     ------
@@ -91,7 +111,8 @@ def craig_bampton(sub: Substructure, boundary: Sequence[str], n_modes: int, *,
     red = {key: _project(getattr(sub, key), Gamma) for key in ('M', 'C', 'K')}
     dofs = tuple(boundary) + tuple(f'{name}.eta{k + 1}' for k in range(int(n_modes)))
     meta = {'Gamma': Gamma, 'full_dofs': sub.dofs, 'boundary': tuple(boundary),
-            'f_fixed_hz': np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi), 'source': sub.name}
+            'f_fixed_hz': np.sqrt(np.maximum(w2, 0.0)) / (2 * np.pi), 'source': sub.name,
+            'factorization': lu.kind}
     if 'nodes' in sub.meta:
         meta['nodes'] = sub.meta['nodes']
     return Substructure(name, dofs, red['M'], red['C'], red['K'], meta)
@@ -158,21 +179,28 @@ def _partition(sub: Substructure, boundary: Sequence[str]) -> tuple[np.ndarray, 
 
 def _factor(Kii: sp.csc_matrix, sub: Substructure, i: np.ndarray, permc_spec: str):
     """
-    Sparse LU of ``K_ii``; a (near-)zero pivot means an unrestrained interior.
+    Factorize ``K_ii``; a (near-)zero pivot means an unrestrained interior.
 
-    ``K_ii`` of a restrained structure is SPD, so the symmetric ordering is
-    kept by factorizing without pivoting (SuperLU symmetric mode), which
+    A banded Cholesky (:class:`_BandedCholesky`) if ``K_ii`` is symmetric
+    positive definite with a small enough RCM bandwidth; otherwise a sparse
+    LU. ``K_ii`` of a restrained structure is SPD, so the symmetric ordering
+    is kept by factorizing without pivoting (SuperLU symmetric mode), which
     for FE matrices needs about half the fill of the default COLAMD with
     partial pivoting. If that factorization is inaccurate (an indefinite
     matrix), it is redone with pivoting.
     """
     if Kii.shape[0] == 0:
         return _EmptyLU()
+    band = _BandedCholesky.build(Kii)
+    if band is not None:
+        return band
     try:
         lu = spla.splu(Kii, permc_spec=permc_spec, diag_pivot_thresh=0.0,
                        options={'SymmetricMode': True})
+        kind = f'SuperLU ({permc_spec}, symmetric mode)'
         if not _accurate(lu, Kii):
             lu = spla.splu(Kii, permc_spec='COLAMD')
+            kind = 'SuperLU (COLAMD, partial pivoting)'
     except RuntimeError as exc:
         raise ModelError(f'craig_bampton({sub.name!r}): K_ii is singular ({exc}); the '
                          f'boundary does not restrain the interior (add boundary DoFs)') from None
@@ -182,7 +210,64 @@ def _factor(Kii: sp.csc_matrix, sub: Substructure, i: np.ndarray, permc_spec: st
         raise ModelError(f'craig_bampton({sub.name!r}): K_ii is singular near interior DoF '
                          f'{sub.dofs[i[j]]!r}: the boundary does not restrain a mechanism '
                          f'or rigid-body motion of the interior')
-    return lu
+    return _SuperLU(lu, kind)
+
+
+class _SuperLU:
+    """A SuperLU factorization and how it was made."""
+
+    def __init__(self, lu, kind: str):
+        self.lu, self.kind = lu, kind
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        return self.lu.solve(rhs)
+
+
+class _BandedCholesky:
+    r"""
+    Banded Cholesky factor of an SPD matrix in reverse Cuthill-McKee order.
+
+    :math:`P A P^T = U^T U` with ``U`` stored in LAPACK upper band form;
+    :math:`A^{-1} b = P^T U^{-1} U^{-T} P b`.
+    """
+
+    def __init__(self, cb: np.ndarray, perm: np.ndarray):
+        self.cb, self.perm = cb, perm
+        self.kind = f'banded Cholesky (RCM, half-bandwidth {cb.shape[0] - 1})'
+
+    @classmethod
+    def build(cls, A: sp.spmatrix) -> _BandedCholesky | None:
+        """Return the factor, or None if ``A`` is too wide, not symmetric or not SPD."""
+        A = sp.csr_matrix(A)
+        A.sum_duplicates()
+        n = A.shape[0]
+        perm = reverse_cuthill_mckee(A, symmetric_mode=True)
+        Ap = A[perm][:, perm].tocoo()
+        up = Ap.row <= Ap.col
+        r, c = Ap.row[up], Ap.col[up]
+        bw = int((c - r).max(initial=0))
+        if bw > BAND_LIMIT or (bw + 1) * n > BAND_MAX_ENTRIES:
+            return None
+        scale = abs(A).max()
+        if not scale > 0 or abs(A - A.T).max() > 1e-13 * scale:
+            return None  # the band holds the upper triangle only
+        ab = np.zeros((bw + 1, n))
+        ab[bw + r - c, c] = Ap.data[up]
+        try:
+            cb = sla.cholesky_banded(ab, overwrite_ab=True, lower=False, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None  # not positive definite: the sparse LU reports or handles it
+        d = cb[bw] ** 2  # pivots
+        if not np.all(np.isfinite(d)) or d.min() <= 1e-13 * d.max():
+            return None
+        return cls(cb, perm)
+
+    def solve(self, rhs: np.ndarray) -> np.ndarray:
+        rhs = np.asarray(rhs)
+        x = np.empty(rhs.shape, dtype=np.result_type(rhs, float))
+        x[self.perm] = sla.cho_solve_banded((self.cb, False), rhs[self.perm],
+                                            check_finite=False)
+        return x
 
 
 def _accurate(lu, A: sp.csc_matrix) -> bool:
@@ -197,6 +282,8 @@ def _accurate(lu, A: sp.csc_matrix) -> bool:
 class _EmptyLU:
     """Stand-in factorization of a 0 x 0 matrix."""
 
+    kind = 'none (no interior DoFs)'
+
     def solve(self, rhs):
         return np.zeros((0,) + np.shape(rhs)[1:])
 
@@ -210,7 +297,8 @@ def _fixed_interface_modes(Kii, Mii, lu, m: int) -> tuple[np.ndarray, np.ndarray
         w2, Phi = _dense_modes(Kii.toarray(), Mii.toarray(), m)
     else:
         op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
-        w2, Phi = spla.eigsh(Kii, k=m, M=Mii, sigma=0.0, which='LM', OPinv=op)
+        w2, Phi = spla.eigsh(Kii, k=m, M=Mii, sigma=0.0, which='LM', OPinv=op,
+                             ncv=_ncv(m, n), tol=ARPACK_TOL)
     order = np.argsort(w2)
     w2, Phi = w2[order], Phi[:, order]
     mass = np.einsum('ik,ik->k', Phi, Mii @ Phi)
@@ -218,6 +306,17 @@ def _fixed_interface_modes(Kii, Mii, lu, m: int) -> tuple[np.ndarray, np.ndarray
         raise ModelError('fixed-interface mode with zero modal mass: M_ii is singular on the '
                          'requested modes; keep fewer modes')
     return w2, Phi / np.sqrt(mass)
+
+
+def _ncv(m: int, n: int) -> int:
+    """
+    Lanczos basis size for ``m`` modes: ``m + max(10, 0.7 m)``, at least 20.
+
+    ARPACK's default ``2 m + 1`` costs more orthogonalization per restart than
+    it saves in restarts for ``m`` >= 20 (30,246 DoFs, 50 modes: 105 instead
+    of 128 solves, 0.3 s less).
+    """
+    return int(min(n, max(20, m + max(10, (7 * m) // 10))))
 
 
 def _dense_modes(K: np.ndarray, M: np.ndarray, m: int) -> tuple[np.ndarray, np.ndarray]:
