@@ -18,11 +18,12 @@ from __future__ import annotations
 
 import contextlib
 import ctypes
+import importlib.util
 import os
 import time
 from collections.abc import Iterator
 
-__all__ = ['blas_threads', 'import_sdynpy', 'sdynpy_import_s']
+__all__ = ['blas_threads', 'import_sdynpy', 'sdynpy_import_s', 'sdynpy_installed']
 
 _SDYNPY: list = []  # [module or None, reason, import seconds], filled once
 _SETTERS = (('scipy_openblas_set_num_threads64_', 'scipy_openblas_get_num_threads64_'),
@@ -53,6 +54,21 @@ def import_sdynpy():
         except Exception as exc:  # noqa: BLE001 - any import failure makes the peer unusable
             _SDYNPY.extend([None, f'peer not run: import sdynpy failed: {exc!r}'[:200], 0.0])
     return _SDYNPY[0], _SDYNPY[1]
+
+
+def sdynpy_installed() -> str:
+    """
+    Whether SDynPy can be used, without importing it (a ~5 s import) if not done yet.
+
+    Returns
+    -------
+    str
+        ``''`` if SDynPy is installed (or was imported), else the reason, as
+        :func:`import_sdynpy` gives it.
+    """
+    if _SDYNPY:
+        return _SDYNPY[1]
+    return '' if importlib.util.find_spec('sdynpy') is not None else 'peer not installed'
 
 
 def sdynpy_import_s() -> float | None:

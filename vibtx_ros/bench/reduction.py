@@ -6,15 +6,17 @@ The model is a flat square grid of 3D Euler-Bernoulli beams (steel tube,
 clamped for the fixed-interface problem at the 12 DoFs of two corner nodes
 of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
 
-* ours: :func:`vibtx_ros.dynamics.craig_bampton.craig_bampton` (one SuperLU
-  factorization of ``K_ii`` with a symmetric minimum-degree ordering and no
-  pivoting, reused for the constraint modes and as ARPACK's shift-invert
-  operator);
+* ours: :func:`vibtx_ros.dynamics.craig_bampton.craig_bampton` (one
+  factorization of ``K_ii``, reused for the constraint modes and as ARPACK's
+  shift-invert operator: a banded Cholesky in reverse Cuthill-McKee order
+  when the half-bandwidth is at most ``craig_bampton.BAND_LIMIT`` (the
+  3,036-DoF grid: 70), else SuperLU with a symmetric minimum-degree ordering
+  and no pivoting (the 30,246-DoF grid: 216); ``params['factorization']``);
 * peer: the naive scipy recipe: ``splu(K_ii)`` with default options for the
   constraint modes and ``eigsh(K_ii, k=m, M=M_ii, sigma=0)`` (which factorizes
   ``K_ii`` again, with default options), then the same projection;
-* limit: one ``splu`` of ``K_ii`` (ours) plus the constraint-mode solve: the
-  part every Craig-Bampton reduction must pay, modes aside.
+* limit: ours' factorization of ``K_ii`` plus the constraint-mode solve:
+  the part every Craig-Bampton reduction must pay, modes aside.
 
 * peer (second record per case): SDynPy ``System.reduce_craig_bampton``
   (dense: ``scipy.linalg.eigh`` subset of ``K_ii, M_ii`` and a dense solve
@@ -24,7 +26,16 @@ of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
   ``sqrt(diag(K_red))`` of the mass-normalized modal block. Best of 1. It
   takes about 110 s per reduction at 3,036 DoFs on the shared 2-core test
   machine, so ``quick=True`` reports it as not run; at 30,246 DoFs its dense
-  matrices would need 7.3 GB each, so it is never run there.
+  matrices would need 7.3 GB each, so it is never run there. It runs with
+  the default BLAS threads (dense LAPACK is what threads help).
+
+Timing: ours, the limit and the naive peer (sparse, single-threaded) run
+with OpenBLAS limited to one thread (:func:`vibtx_ros.bench.peers.blas_threads`:
+ARPACK's orthogonalization is BLAS-2 on 30,000 x 85 blocks, where a second
+thread on a shared machine costs more in hand-offs than it gains). Times are
+the best wall time of ``n`` runs (:func:`vibtx_ros.bench.best_of`; 3 for
+ours and the limit, 3 / 1 for the naive peer at 3,036 / 30,246 DoFs), with
+the best CPU times in ``params['ours_cpu_s']`` and ``params['peer_cpu_s']``.
 
 The check compares the fixed-interface natural frequencies of ours and the
 peer (rtol 1e-7). Goal: 30k DoFs, 50 modes in < 5 s (``params['goal_s']``).
@@ -38,6 +49,8 @@ import time
 import numpy as np
 import scipy.sparse.linalg as spla
 
+from vibtx_ros.bench import best_of
+from vibtx_ros.bench.peers import blas_threads, import_sdynpy, sdynpy_installed
 from vibtx_ros.dynamics import craig_bampton as cbm
 from vibtx_ros.dynamics.assembly import FEModel
 from vibtx_ros.dynamics.system import Substructure
@@ -107,16 +120,6 @@ def _limit(sub: Substructure, boundary: list[str]) -> None:
     lu.solve(K[i][:, b].toarray())
 
 
-def _best(fn, repeat: int):
-    best, cpu, out = float('inf'), float('inf'), None
-    for _ in range(repeat):
-        t, c = time.perf_counter(), time.process_time()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-        cpu = min(cpu, time.process_time() - c)
-    return best, cpu, out
-
-
 def run(quick: bool = False) -> list[dict]:
     """
     Time Craig-Bampton reductions against the naive scipy recipe.
@@ -136,23 +139,27 @@ def run(quick: bool = False) -> list[dict]:
         t = time.perf_counter()
         sub, bnd = grid_model(*SIZES[size])
         build_s = time.perf_counter() - t
-        repeat = 3 if size <= 3000 else 1
-        limit_s, _, _ = _best(lambda sub=sub, bnd=bnd: _limit(sub, bnd), repeat)
-        for m in (10, 50):
-            ours_s, ours_cpu, red = _best(
-                lambda sub=sub, bnd=bnd, m=m: cbm.craig_bampton(sub, bnd, m), repeat)
-            peer_s, peer_cpu, f_peer = _best(
-                lambda sub=sub, bnd=bnd, m=m: _naive(sub, bnd, m), repeat)
+        n_peer = 3 if size <= 3000 else 1
+        with blas_threads(1) as was:
+            limit_s, _, _ = best_of(lambda sub=sub, bnd=bnd: _limit(sub, bnd), 3)
+            cases = []
+            for m in (10, 50):
+                ours = best_of(lambda sub=sub, bnd=bnd, m=m: cbm.craig_bampton(sub, bnd, m), 3)
+                peer = best_of(lambda sub=sub, bnd=bnd, m=m: _naive(sub, bnd, m), n_peer)
+                cases.append((m, ours, peer))
+        for m, (ours_s, ours_cpu, red), (peer_s, peer_cpu, f_peer) in cases:
             err = float(np.max(np.abs(red.meta['f_fixed_hz'] / f_peer - 1)))
             check = (f'ok (fixed-interface f agree to {err:.1e})' if err <= RTOL
                      else f'FAIL: fixed-interface f differ by {err:.1e}')
             records.append({
                 'name': f'reduction.cb_{sub.n}dof_{m}modes', 'ours_s': ours_s,
                 'peer': 'scipy naive (splu default + eigsh sigma=0)', 'peer_s': peer_s,
-                'ratio': peer_s / ours_s, 'limit': 'splu(K_ii) + constraint modes',
-                'limit_s': limit_s, 'n': repeat,
+                'ratio': peer_s / ours_s, 'limit': 'factor K_ii + constraint modes (ours)',
+                'limit_s': limit_s, 'n': n_peer,
                 'params': {'n_dof': sub.n, 'n_modes': m, 'n_boundary': len(bnd),
-                           'ours_cpu_s': ours_cpu, 'peer_cpu_s': peer_cpu,
+                           'ours_n': 3, 'ours_cpu_s': ours_cpu, 'peer_cpu_s': peer_cpu,
+                           'factorization': red.meta['factorization'],
+                           'blas_threads': 1 if was is not None else 'default',
                            'build_s': build_s, 'goal_s': 5.0 if size == 30000 else None,
                            'f_max_hz': float(red.meta['f_fixed_hz'][-1]), 'check': check}})
             records.append(_sdynpy_record(sub, bnd, m, red, ours_s, quick))
@@ -160,6 +167,7 @@ def run(quick: bool = False) -> list[dict]:
 
 
 SD_PEER = 'SDynPy System.reduce_craig_bampton (dense)'
+SD_FULL_S = '~110'  # measured full-mode peer time at 3,036 DoFs, quoted in quick mode
 
 
 def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
@@ -168,19 +176,19 @@ def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
     rec = {'name': f'reduction.cb_{sub.n}dof_{m}modes', 'ours_s': ours_s, 'peer': SD_PEER,
            'peer_s': None, 'ratio': None, 'limit': None, 'limit_s': None, 'n': 0,
            'params': {'n_dof': sub.n, 'n_modes': m, 'n_boundary': len(bnd)}}
-    from vibtx_ros.bench.peers import import_sdynpy  # noqa: PLC0415
-    sdpy, why = import_sdynpy()
+    why = sdynpy_installed()
+    if not why and sub.n > 5000:
+        gb = sub.n ** 2 * 8 / 1e9
+        why = f'peer not run: SDynPy System needs dense M, C, K ({gb:.1f} GB each at {sub.n} DoFs)'
+    if not why and quick:
+        why = ('peer not run: quick mode (dense reduce_craig_bampton takes '
+               f'{SD_FULL_S} s per case at 3,036 DoFs, best of 1, in full mode on the '
+               'shared 2-core test machine)')
+    sdpy = None
+    if not why:
+        sdpy, why = import_sdynpy()
     if sdpy is None:
         rec['params']['check'] = why
-        return rec
-    if sub.n > 5000:
-        gb = sub.n ** 2 * 8 / 1e9
-        rec['params']['check'] = (f'peer not run: SDynPy System needs dense M, C, K '
-                                  f'({gb:.1f} GB each at {sub.n} DoFs)')
-        return rec
-    if quick:
-        rec['params']['check'] = ('peer not run: quick mode (dense reduce_craig_bampton takes '
-                                  '~110 s per case at 3,036 DoFs on 2 shared cores)')
         return rec
     try:
         t = time.perf_counter()
@@ -188,14 +196,15 @@ def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
         system = sdpy.System(sdpy.coordinate_array(node=np.arange(1, sub.n + 1), direction=1),
                              sub.M.toarray(), sub.K.toarray(), sub.C.toarray())
         build_s = time.perf_counter() - t
-        peer_s, peer_cpu, R = _best(lambda: system.reduce_craig_bampton(np.asarray(b), m), 1)
+        peer_s, peer_cpu, R = best_of(lambda: system.reduce_craig_bampton(np.asarray(b), m), 1)
         f_peer = np.sort(np.sqrt(np.maximum(np.diag(R.K)[:m], 0.0))) / (2 * np.pi)
     except Exception as exc:  # noqa: BLE001 - a peer's failure is reported, not raised
         rec['params']['check'] = f'peer not run: {type(exc).__name__}: {exc}'[:200]
         return rec
     err = float(np.max(np.abs(red.meta['f_fixed_hz'] / f_peer - 1)))
     rec.update(peer_s=peer_s, ratio=peer_s / ours_s, n=1)
-    rec['params'].update(peer_cpu_s=peer_cpu, peer_build_s=build_s, check=(
-        f'ok (fixed-interface f agree to {err:.1e})' if err <= RTOL
-        else f'FAIL: fixed-interface f differ by {err:.1e}'))
+    check = (f'ok (fixed-interface f agree to {err:.1e})' if err <= RTOL
+             else f'FAIL: fixed-interface f differ by {err:.1e}')
+    rec['params'].update(peer_cpu_s=peer_cpu, peer_build_s=build_s, blas_threads='default',
+                         check=check)
     return rec
