@@ -23,16 +23,31 @@ at 8 outputs x 4 inputs (internal and interface DoFs), 0.5-100 Hz.
   - SDynPy (if installed): ``System.concatenate`` +
     ``System.substructure_by_coordinate`` + ``frequency_response``, and
     ``TransferFunctionArray.substructure_by_coordinate`` (its LM-FBS) on the
-    same uncoupled receptances (:func:`_sdynpy_peers`); best of 1 (quick) or
-    2 for the System peer, which inverts the full dynamic stiffness per line;
-    without SDynPy the records say ``peer not installed``;
+    same uncoupled receptances (:func:`_sdynpy_peers`); the System peer,
+    which solves the full dynamic stiffness per line, runs in full mode only
+    (best of 2; quick mode reports it as not run, with its full-mode time);
+    without SDynPy the records say ``peer not installed``; the SDynPy import
+    time is ``params['sdynpy_import_s']`` (not part of any timing);
 
 * limit: the residue sum alone (the ``O(n_freq n_modes n_out n_in)`` part
   of ours, eigen-decomposition excluded).
 
 Every peer's answer is checked against ours per frequency line,
 ``max|H - H_ours| <= 1e-10 max|H_ours|``; a record whose check fails says
-``FAIL``. Timings are the best of ``n`` runs (``time.perf_counter``).
+``FAIL``. Each FBS peer's ``peer_s`` includes computing the uncoupled
+receptances (``params['uncoupled_frf_s']``); the coupling alone is
+``params['coupling_only_s']``.
+
+Timing: every record runs with the numpy/scipy OpenBLAS limited to one
+thread (:func:`vibtx_ros.bench.peers.blas_threads`, ``params['blas_threads']``)
+for ours and every peer alike: on a shared 2-core machine, threaded BLAS
+calls on 20 x 20 .. 200 x 200 matrices cost milliseconds of thread hand-off
+each. Times are CPU seconds of this process, the best of ``n`` runs
+(:func:`vibtx_ros.bench.best_of`; ``params['clock']``): single-threaded, they
+equal wall time on an idle machine and do not count the neighbours' time on
+a shared one (best wall times are in ``params['ours_wall_s']`` and
+``params['peer_wall_s']``). Ours and the limit, which take milliseconds, are
+the best of ``params['ours_n']`` runs (:data:`REPEATS`).
 
 The product model (:func:`run_product`): ``load_model('rear_mounted')``
 (tractor + rear linkage and implement, Craig-Bampton with 10 modes, 22 DoFs
@@ -51,21 +66,16 @@ accelerations, 3 hitch force/moment components) to the seat acceleration,
   component FRFs (``params['uncoupled_frf_s']``, by direct solves), the
   coupling alone is ``params['coupling_only_s']``;
 * check: per line ``max|H - H_ours| <= 1e-8 max|H_ours|`` (``PRODUCT_RTOL``).
-
-The product records run with the numpy/scipy OpenBLAS limited to one
-thread (:func:`vibtx_ros.bench.peers.blas_threads`, ``params['blas_threads']``)
-for ours and every peer alike: on a shared 2-core machine, threaded BLAS
-calls on 20 x 20 matrices cost milliseconds of thread hand-off each.
 """
 
 from __future__ import annotations
 
 import functools
-import time
 
 import numpy as np
 
-from vibtx_ros.bench.peers import blas_threads, import_sdynpy
+from vibtx_ros.bench import best_of
+from vibtx_ros.bench.peers import blas_threads, import_sdynpy, sdynpy_import_s
 from vibtx_ros.dynamics import frf as frf_mod
 from vibtx_ros.dynamics.coupling import lmfbs, primal_assembly
 from vibtx_ros.dynamics.frf import receptance
@@ -151,19 +161,12 @@ def _pyfbs_recipe(Y, dofs, pairs, outputs, inputs):
     return Yc[:, o][:, :, i]
 
 
-def _best(fn, repeat: int):
-    best, out = float('inf'), None
-    for _ in range(repeat):
-        t = time.perf_counter()
-        out = fn()
-        best = min(best, time.perf_counter() - t)
-    return best, out
-
-
-def _check(H: np.ndarray, ref: np.ndarray) -> str:
-    err = float((np.abs(H - ref).max(axis=(1, 2)) / np.abs(ref).max(axis=(1, 2))).max())
-    return (f'ok (max err {err:.1e} of max per line)' if err <= RTOL
-            else f'FAIL: max err {err:.1e} of max per line')
+def _check(H: np.ndarray, ref: np.ndarray, rtol: float = RTOL) -> str:
+    """Per frequency line (axis 0): ``max|H - ref| <= rtol max|ref|``."""
+    axes = tuple(range(1, H.ndim))
+    err = float((np.abs(H - ref).max(axis=axes) / np.abs(ref).max(axis=axes)).max())
+    return (f'ok (max err {err:.1e} of max per line, rtol {rtol:g})' if err <= rtol
+            else f'FAIL: max err {err:.1e} of max per line > rtol {rtol:g}')
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -173,36 +176,50 @@ def run(quick: bool = False) -> list[dict]:
     Parameters
     ----------
     quick : bool, optional
-        Fewer repeats (best of 2 / 3 instead of 5 / 7).
+        Fewer repeats, and the SDynPy ``System`` peer reported as not run
+        (see :data:`REPEATS`).
 
     Returns
     -------
     list of dict
         One record per peer (synthetic pair, then :func:`run_product`).
     """
-    return _synthetic(quick) + run_product(quick)
+    with blas_threads(1) as was:
+        return _synthetic(quick, was) + run_product(quick)
 
 
-def _synthetic(quick: bool) -> list[dict]:
+SD_SYSTEM = ('SDynPy System: concatenate + substructure_by_coordinate (primal) + '
+             'frequency_response')
+SD_FBS = 'SDynPy TransferFunctionArray.substructure_by_coordinate (LM-FBS)'
+#: best-of-N (quick, full): ours and the limit are cheap, so many runs; 0 = not run
+REPEATS = {'ours': (7, 15), 'peer': (2, 5), SD_SYSTEM: (0, 2)}
+#: why the System peer is not run in quick mode (measured in full mode)
+SD_SYSTEM_QUICK = ('peer not run: quick mode (SDynPy System solves the 100 x 100 dynamic '
+                   'stiffness at every line: {} s per run, best of 2, in full mode on the '
+                   'shared 2-core test machine)')
+SD_SYSTEM_FULL_S = '3.5'
+
+
+def _synthetic(quick: bool, was: int | None) -> list[dict]:
     A, B, pairs, outputs, inputs, f = _problem()
-    repeat = 2 if quick else 5
+    n_ours, repeat = (REPEATS[k][0 if quick else 1] for k in ('ours', 'peer'))
 
     def ours():
         cpl = primal_assembly([A, B], pairs)
         return receptance(cpl, f, outputs, inputs, method='modal').data
 
-    ours_s, H = _best(ours, repeat)
+    ours_wall, ours_s, H = best_of(ours, n_ours)
     cpl = primal_assembly([A, B], pairs)
     part = frf_mod._Partitioned(cpl, ())
     modal = frf_mod._Modal.build(part)
     o, i = part.free_index(outputs), part.free_index(inputs)
     P0 = np.zeros((part.n, len(i)))
     P0[i, np.arange(len(i))] = 1.0
-    limit_s, _ = _best(lambda: modal.response(f, o, (P0,)), repeat)
+    _, limit_s, _ = best_of(lambda: modal.response(f, o, (P0,)), n_ours)
     # the FBS peers get the uncoupled receptances on the DoFs they need (as measured
     # FRFs would be): outputs, inputs and both sides of the interface
     keep = list(dict.fromkeys(outputs + inputs + [d for pr in pairs for d in pr]))
-    y_s, Y = _best(lambda: _uncoupled([A, B], f, keep), repeat)
+    _, y_s, Y = best_of(lambda: _uncoupled([A, B], f, keep), repeat)
     dofs = keep
     peers = {
         'pyFBS LM-FBS recipe (numpy, dense B, pinv)':
@@ -213,37 +230,38 @@ def _synthetic(quick: bool) -> list[dict]:
             lambda: receptance(primal_assembly([A, B], pairs), f, outputs, inputs,
                                method='direct').data,
     }
-    sd_reps = {SD_SYSTEM: 1 if quick else 2, SD_FBS: repeat}
     peers.update(_sdynpy_peers(A, B, pairs, outputs, inputs, f, keep, Y))
+    n_sys = REPEATS[SD_SYSTEM][0 if quick else 1]
+    if n_sys == 0 and callable(peers[SD_SYSTEM]):
+        peers[SD_SYSTEM] = SD_SYSTEM_QUICK.format(SD_SYSTEM_FULL_S)
     records = []
     for peer, fn in peers.items():
-        rep = sd_reps.get(peer, repeat)
+        rep = n_sys if peer == SD_SYSTEM else repeat
         fbs = 'LM-FBS' in peer
         base = {'name': 'coupling.frf_2000_lines_40+60dof', 'ours_s': ours_s, 'peer': peer,
                 'limit': 'residue sum only (modal, eigen excluded)', 'limit_s': limit_s,
                 'n': rep}
         params = {'n_freq': N_LINES, 'n_dof': (A.n, B.n), 'n_interface': N_INTERFACE,
-                  'n_out': len(outputs), 'n_in': len(inputs)}
+                  'n_out': len(outputs), 'n_in': len(inputs), 'clock': 'process_time',
+                  'ours_n': n_ours, 'ours_wall_s': ours_wall,
+                  'blas_threads': 1 if was is not None else 'default'}
+        if peer.startswith('SDynPy'):
+            params['sdynpy_import_s'] = sdynpy_import_s()
         if isinstance(fn, str):  # the peer could not be run: say why
             records.append(dict(base, peer_s=None, ratio=None, n=0,
                                 params=dict(params, check=fn)))
             continue
         try:
-            t, Hp = _best(fn, rep)
+            wall, t, Hp = best_of(fn, rep)
         except Exception as exc:  # noqa: BLE001 - a peer's failure is reported, not raised
             records.append(dict(base, peer_s=None, ratio=None, n=0, params=dict(
                 params, check=f'peer not run: {type(exc).__name__}: {exc}'[:200])))
             continue
         peer_s = t + y_s if fbs else t
         records.append(dict(base, peer_s=peer_s, ratio=peer_s / ours_s, params=dict(
-            params, coupling_only_s=t if fbs else None, uncoupled_frf_s=y_s if fbs else None,
-            check=_check(Hp, H))))
+            params, peer_wall_s=wall, coupling_only_s=t if fbs else None,
+            uncoupled_frf_s=y_s if fbs else None, check=_check(Hp, H))))
     return records
-
-
-SD_SYSTEM = ('SDynPy System: concatenate + substructure_by_coordinate (primal) + '
-             'frequency_response')
-SD_FBS = 'SDynPy TransferFunctionArray.substructure_by_coordinate (LM-FBS)'
 
 
 def _sdynpy_peers(A, B, pairs, outputs, inputs, f, keep, Y) -> dict:
@@ -393,12 +411,6 @@ def _fbs_to_channels(model, Hc: np.ndarray, f: np.ndarray) -> np.ndarray:
     return out
 
 
-def _check2(H: np.ndarray, ref: np.ndarray, rtol: float) -> str:
-    err = float((np.abs(H - ref).max(axis=1) / np.abs(ref).max(axis=1)).max())
-    return (f'ok (max err {err:.1e} of max per line, rtol {rtol:g})' if err <= rtol
-            else f'FAIL: max err {err:.1e} of max per line > rtol {rtol:g}')
-
-
 def run_product(quick: bool = False) -> list[dict]:
     """
     Time the product model's channel FRFs: tractor + rear-mounted machine.
@@ -418,7 +430,7 @@ def run_product(quick: bool = False) -> list[dict]:
     Returns
     -------
     list of dict
-        One record per peer.
+        One record per peer; times are CPU seconds (``params['clock']``).
     """
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
     model = load_model('rear_mounted')
@@ -428,10 +440,15 @@ def run_product(quick: bool = False) -> list[dict]:
         return _product_records(model, f, repeat, was)
 
 
+def _cpu(fn, repeat: int) -> tuple[float, object]:
+    _, cpu, out = best_of(fn, repeat)
+    return cpu, out
+
+
 def _product_records(model, f: np.ndarray, repeat: int, was: int | None) -> list[dict]:
-    ours_s, H = _best(lambda: _product_modal(model, f), repeat)
-    ref_s, ref = _best(lambda: model.frf_to_output(f), repeat)
-    y_s, (Y, dofs, pairs) = _best(lambda: _component_frfs(model, f), repeat)
+    ours_s, H = _cpu(lambda: _product_modal(model, f), repeat)
+    ref_s, ref = _cpu(lambda: model.frf_to_output(f), repeat)
+    y_s, (Y, dofs, pairs) = _cpu(lambda: _component_frfs(model, f), repeat)
     outs = [model.output.dof]
     ins = [ch.dof for ch in model.channels]
     name = 'coupling.product_rear_mounted_2000_lines'
@@ -440,15 +457,15 @@ def _product_records(model, f: np.ndarray, repeat: int, was: int | None) -> list
               'n_channels': len(ins), 'components': {k: s.n for k, s in
                                                      model.meta['substructures'].items()},
               'n_modes': model.meta.get('n_modes'),
-              'blas_threads': 1 if was is not None else 'default'}
+              'blas_threads': 1 if was is not None else 'default', 'clock': 'process_time'}
     peers = {
         'CoupledModel.frf_to_output (monolithic batched direct solve)':
             (ref_s, ref, None),
         'LM-FBS, B by indexing (vibtx lmfbs) on component FRFs':
-            _best(lambda: _fbs_to_channels(
+            _cpu(lambda: _fbs_to_channels(
                 model, lmfbs(Y, dofs, pairs, outputs=outs, inputs=ins), f), repeat) + (y_s,),
         'pyFBS LM-FBS recipe (numpy, dense B, pinv) on component FRFs':
-            _best(lambda: _fbs_to_channels(
+            _cpu(lambda: _fbs_to_channels(
                 model, _pyfbs_recipe(Y, dofs, pairs, outs, ins), f), repeat) + (y_s,),
     }
     records = []
@@ -458,5 +475,5 @@ def _product_records(model, f: np.ndarray, repeat: int, was: int | None) -> list
             'name': name, 'ours_s': ours_s, 'peer': peer, 'peer_s': peer_s,
             'ratio': peer_s / ours_s, 'limit': None, 'limit_s': None, 'n': repeat,
             'params': dict(params, coupling_only_s=t if ys else None, uncoupled_frf_s=ys,
-                           check=_check2(H, Hp, PRODUCT_RTOL))})
+                           check=_check(H, Hp, PRODUCT_RTOL))})
     return records
