@@ -195,9 +195,9 @@ SD_FBS = 'SDynPy TransferFunctionArray.substructure_by_coordinate (LM-FBS)'
 REPEATS = {'ours': (7, 15), 'peer': (2, 5), SD_SYSTEM: (0, 2)}
 #: why the System peer is not run in quick mode (measured in full mode)
 SD_SYSTEM_QUICK = ('peer not run: quick mode (SDynPy System solves the 100 x 100 dynamic '
-                   'stiffness at every line: {} s per run, best of 2, in full mode on the '
-                   'shared 2-core test machine)')
-SD_SYSTEM_FULL_S = '3.5'
+                   'stiffness at every line: {} s CPU per run, best of 2, in full mode on '
+                   'the shared 2-core test machine)')
+SD_SYSTEM_FULL_S = '2.3'
 
 
 def _synthetic(quick: bool, was: int | None) -> list[dict]:

@@ -23,7 +23,8 @@ import os
 import time
 from collections.abc import Iterator
 
-__all__ = ['blas_threads', 'import_sdynpy', 'sdynpy_import_s', 'sdynpy_installed']
+__all__ = ['blas_thread_count', 'blas_threads', 'import_sdynpy', 'sdynpy_import_s',
+           'sdynpy_installed']
 
 _SDYNPY: list = []  # [module or None, reason, import seconds], filled once
 _SETTERS = (('scipy_openblas_set_num_threads64_', 'scipy_openblas_get_num_threads64_'),
@@ -93,6 +94,12 @@ def _openblas_libs() -> list:
                 libs.append((getattr(lib, set_name), getattr(lib, get_name)))
                 break
     return libs
+
+
+def blas_thread_count() -> int | None:
+    """Threads of the first loaded OpenBLAS library now (None if none can be queried)."""
+    libs = _openblas_libs()
+    return int(libs[0][1]()) if libs else None
 
 
 @contextlib.contextmanager

@@ -24,17 +24,19 @@ of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
   conversion and ``System`` construction are not timed,
   ``params['peer_build_s']``); its fixed-interface frequencies are
   ``sqrt(diag(K_red))`` of the mass-normalized modal block. Best of 1. It
-  takes about 110 s per reduction at 3,036 DoFs on the shared 2-core test
-  machine, so ``quick=True`` reports it as not run; at 30,246 DoFs its dense
-  matrices would need 7.3 GB each, so it is never run there. It runs with
-  the default BLAS threads (dense LAPACK is what threads help).
+  takes 12-13 s per reduction at 3,036 DoFs on the shared 2-core test
+  machine (one BLAS thread, as ``OPENBLAS_NUM_THREADS=1`` sets), so
+  ``quick=True`` reports it as not run; at 30,246 DoFs its dense matrices
+  would need 7.3 GB each, so it is never run there. It runs with the
+  process's BLAS threads (not limited here: dense LAPACK is what threads
+  help; ``params['blas_threads']``).
 
 Timing: ours, the limit and the naive peer (sparse, single-threaded) run
 with OpenBLAS limited to one thread (:func:`vibtx_ros.bench.peers.blas_threads`:
 ARPACK's orthogonalization is BLAS-2 on 30,000 x 85 blocks, where a second
 thread on a shared machine costs more in hand-offs than it gains). Times are
 the best wall time of ``n`` runs (:func:`vibtx_ros.bench.best_of`; 3 for
-ours and the limit, 3 / 1 for the naive peer at 3,036 / 30,246 DoFs), with
+ours and the limit, 3 / 2 for the naive peer at 3,036 / 30,246 DoFs), with
 the best CPU times in ``params['ours_cpu_s']`` and ``params['peer_cpu_s']``.
 
 The check compares the fixed-interface natural frequencies of ours and the
@@ -50,7 +52,8 @@ import numpy as np
 import scipy.sparse.linalg as spla
 
 from vibtx_ros.bench import best_of
-from vibtx_ros.bench.peers import blas_threads, import_sdynpy, sdynpy_installed
+from vibtx_ros.bench.peers import (blas_thread_count, blas_threads, import_sdynpy,
+                                   sdynpy_installed)
 from vibtx_ros.dynamics import craig_bampton as cbm
 from vibtx_ros.dynamics.assembly import FEModel
 from vibtx_ros.dynamics.system import Substructure
@@ -139,7 +142,7 @@ def run(quick: bool = False) -> list[dict]:
         t = time.perf_counter()
         sub, bnd = grid_model(*SIZES[size])
         build_s = time.perf_counter() - t
-        n_peer = 3 if size <= 3000 else 1
+        n_peer = 3 if size <= 3000 else 2
         with blas_threads(1) as was:
             limit_s, _, _ = best_of(lambda sub=sub, bnd=bnd: _limit(sub, bnd), 3)
             cases = []
@@ -167,7 +170,7 @@ def run(quick: bool = False) -> list[dict]:
 
 
 SD_PEER = 'SDynPy System.reduce_craig_bampton (dense)'
-SD_FULL_S = '~110'  # measured full-mode peer time at 3,036 DoFs, quoted in quick mode
+SD_FULL_S = '12-13'  # measured full-mode peer time at 3,036 DoFs, quoted in quick mode
 
 
 def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
@@ -205,6 +208,6 @@ def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
     rec.update(peer_s=peer_s, ratio=peer_s / ours_s, n=1)
     check = (f'ok (fixed-interface f agree to {err:.1e})' if err <= RTOL
              else f'FAIL: fixed-interface f differ by {err:.1e}')
-    rec['params'].update(peer_cpu_s=peer_cpu, peer_build_s=build_s, blas_threads='default',
-                         check=check)
+    rec['params'].update(peer_cpu_s=peer_cpu, peer_build_s=build_s,
+                         blas_threads=blas_thread_count() or 'default', check=check)
     return rec
