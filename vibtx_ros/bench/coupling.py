@@ -197,7 +197,7 @@ REPEATS = {'ours': (7, 15), 'peer': (2, 5), SD_SYSTEM: (0, 2)}
 SD_SYSTEM_QUICK = ('peer not run: quick mode (SDynPy System solves the 100 x 100 dynamic '
                    'stiffness at every line: {} s CPU per run, best of 2, in full mode on '
                    'the shared 2-core test machine)')
-SD_SYSTEM_FULL_S = '2.3'
+SD_SYSTEM_FULL_S = '2.1-2.3'
 
 
 def _synthetic(quick: bool, was: int | None) -> list[dict]:

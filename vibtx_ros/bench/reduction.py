@@ -24,7 +24,7 @@ of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
   conversion and ``System`` construction are not timed,
   ``params['peer_build_s']``); its fixed-interface frequencies are
   ``sqrt(diag(K_red))`` of the mass-normalized modal block. Best of 1. It
-  takes 12-13 s per reduction at 3,036 DoFs on the shared 2-core test
+  takes 6-13 s per reduction at 3,036 DoFs on the shared 2-core test
   machine (one BLAS thread, as ``OPENBLAS_NUM_THREADS=1`` sets), so
   ``quick=True`` reports it as not run; at 30,246 DoFs its dense matrices
   would need 7.3 GB each, so it is never run there. It runs with the
@@ -170,7 +170,7 @@ def run(quick: bool = False) -> list[dict]:
 
 
 SD_PEER = 'SDynPy System.reduce_craig_bampton (dense)'
-SD_FULL_S = '12-13'  # measured full-mode peer time at 3,036 DoFs, quoted in quick mode
+SD_FULL_S = '6-13'  # measured full-mode peer time at 3,036 DoFs, quoted in quick mode
 
 
 def _sdynpy_record(sub: Substructure, bnd: list[str], m: int, red: Substructure,
