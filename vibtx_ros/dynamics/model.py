@@ -22,6 +22,7 @@ from dataclasses import dataclass
 
 import numpy as np
 
+from vibtx_ros.dynamics import frf as frf_mod
 from vibtx_ros.dynamics.system import Substructure, as_dense
 from vibtx_ros.errors import ModelError
 
@@ -158,6 +159,7 @@ class CoupledModel:
                     f'{"grounded" if ch.quantity == "ground_acceleration" else "free"} '
                     f'DoF, and {ch.dof!r} is not')
         self.meta = {} if self.meta is None else self.meta
+        self._modal = None  # (partition, modal decomposition), built on first use
 
     @property
     def channels(self) -> tuple[Channel, ...]:
@@ -191,8 +193,9 @@ class CoupledModel:
         return out
 
     def frf_to_output(self, f_hz: Sequence[float] | np.ndarray,
-                      channels: Sequence[str] | None = None) -> np.ndarray:
-        """
+                      channels: Sequence[str] | None = None, *,
+                      method: str = 'auto') -> np.ndarray:
+        r"""
         FRFs from each input channel to the output acceleration.
 
         Parameters
@@ -201,6 +204,14 @@ class CoupledModel:
             Frequencies, Hz, shape ``(n_freq,)``.
         channels : sequence of str, optional
             Channel names; all channels by default.
+        method : {'auto', 'modal', 'direct'}
+            ``'direct'``: one complex solve of the dynamic stiffness per line
+            (:math:`O(n^3)` per line). ``'modal'``: state-space modal
+            superposition (one real eigen-decomposition, then a residue sum:
+            O(n) per line and channel; exact for any viscous damping).
+            ``'auto'`` (default): modal, checked against the direct solve at
+            three of the lines (difference below 1e-9 of each channel's peak), else
+            direct.
 
         Returns
         -------
@@ -208,13 +219,65 @@ class CoupledModel:
             ``(n_freq, n_channels)``: dimensionless for ground-acceleration
             channels (displacement transmissibility), m/s^2 per N (per N m)
             for force channels (inertance).
+
+        Notes
+        -----
+        With the free/grounded partition the output row of
+        :math:`x_f = D_{ff}^{-1}(F - D_{fg} x_g)` is wanted; both kinds of
+        channel are a polynomial in :math:`j\omega` on the right-hand side,
+        :math:`-(K_{fg} + j\omega C_{fg} + (j\omega)^2 M_{fg}) e_g` for a ground
+        displacement (its transmissibility equals the acceleration ratio) and
+        :math:`(j\omega)^2 e_j` for a force (inertance), so one residue sum gives
+        every channel.
         """
+        if method not in ('auto', 'modal', 'direct'):
+            raise ModelError(f"method={method!r}: must be 'auto', 'modal' or 'direct'")
         chans = self.channels if channels is None else [self.channel(c) for c in channels]
+        f = np.asarray(f_hz, dtype=float).ravel()
+        if method == 'direct':
+            return self._frf_direct(f, chans)
+        out = self._frf_modal(f, chans)
+        if method == 'modal':
+            if out is None:
+                raise ModelError(f'model {self.name!r}: no modal decomposition (singular '
+                                 "mass matrix or defective modes); use method='direct'")
+            return out
+        if out is None or f.size == 0:
+            return self._frf_direct(f, chans)
+        pick = np.unique([0, f.size // 2, f.size - 1])
+        ref = self._frf_direct(f[pick], chans)
+        scale = np.abs(out).max(axis=0)  # relative to each channel's peak over all lines
+        scale[scale == 0] = 1.0
+        if np.max(np.abs(out[pick] - ref) / scale) > 1e-9:
+            return self._frf_direct(f, chans)
+        return out
+
+    def _frf_modal(self, f: np.ndarray, chans) -> np.ndarray | None:
+        if self._modal is None:
+            part = frf_mod._Partitioned(self.system, self.grounded)
+            self._modal = (part, frf_mod._Modal.build(part) if part.n else None)
+        part, modal = self._modal
+        if modal is None:
+            return None
+        gpos = {d: k for k, d in enumerate(part.fixed_names)}
+        P = [np.zeros((part.n, len(chans))) for _ in range(3)]
+        for c, ch in enumerate(chans):
+            if ch.quantity == 'force':
+                P[2][part.free_index([ch.dof])[0], c] = 1.0
+            else:
+                g = gpos[ch.dof]
+                P[0][:, c] = -as_dense(part.Kfg)[:, g]
+                P[1][:, c] = -as_dense(part.Cfg)[:, g]
+                P[2][:, c] = -as_dense(part.Mfg)[:, g]
+        o = part.free_index([self.output.dof])
+        return np.asarray(modal.response(f, o, tuple(P)))[:, 0, :]
+
+    def _frf_direct(self, f: np.ndarray, chans) -> np.ndarray:
         p = self.partition()
         free = self.free
         fi = {d: i for i, d in enumerate(free)}
         gi = {d: i for i, d in enumerate(self.grounded)}
-        w = 2 * np.pi * np.asarray(f_hz, dtype=float)
+        w = 2 * np.pi * f
         jw = 1j * w[:, None, None]
         D = -(w[:, None, None] ** 2) * p['Mff'] + jw * p['Cff'] + p['Kff']
         # Dynamic stiffness is symmetric: solve once for the output row.
