@@ -17,13 +17,12 @@ spun by the executor ``VIBTX_EXECUTOR`` names (``events``, the default, as
 
 from __future__ import annotations
 
-import os
 import sys
 import time
 
 from sensor_msgs.msg import Imu
 
-from vibtx_ros.nodes.bench_spin import spin_from_env
+from vibtx_ros.nodes.bench_spin import env_choice, spin_from_env
 from vibtx_ros.nodes.common import field_getter, message_class, s_to_stamp
 from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
 
@@ -72,9 +71,7 @@ def node_factory():
     ValueError
         If the variable holds anything but one of :data:`CALLBACKS`.
     """
-    name = os.environ.get('VIBTX_CALLBACK', 'node') or 'node'
-    if name not in CALLBACKS:
-        raise ValueError(f'VIBTX_CALLBACK={name!r}: must be one of {CALLBACKS}')
+    name = env_choice('VIBTX_CALLBACK', CALLBACKS)
     return SeatPredictorNode if name == 'node' else MessagePathSeatPredictorNode
 
 

@@ -17,24 +17,29 @@ from rclpy.node import Node
 
 from vibtx_ros.nodes.common import spin_node
 
-__all__ = ['EXECUTORS', 'executor_name', 'spin_from_env']
+__all__ = ['EXECUTORS', 'env_choice', 'executor_name', 'spin_from_env']
 
 EXECUTORS = ('events', 'single')
 
 
-def executor_name() -> str:
+def env_choice(var: str, choices: tuple[str, ...]) -> str:
     """
-    Return the executor ``VIBTX_EXECUTOR`` selects.
+    Return the value of environment variable ``var``, the first choice when unset or empty.
 
     Raises
     ------
     ValueError
-        If the variable holds anything but one of :data:`EXECUTORS`.
+        If the variable holds anything but one of ``choices``.
     """
-    name = os.environ.get('VIBTX_EXECUTOR', 'events') or 'events'
-    if name not in EXECUTORS:
-        raise ValueError(f'VIBTX_EXECUTOR={name!r}: must be one of {EXECUTORS}')
+    name = os.environ.get(var, '') or choices[0]
+    if name not in choices:
+        raise ValueError(f'{var}={name!r}: must be one of {choices}')
     return name
+
+
+def executor_name() -> str:
+    """Return the executor ``VIBTX_EXECUTOR`` selects (see :func:`env_choice`)."""
+    return env_choice('VIBTX_EXECUTOR', EXECUTORS)
 
 
 def spin_from_env(factory: Callable[[], Node], args=None) -> int:
