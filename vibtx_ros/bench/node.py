@@ -445,6 +445,18 @@ def _mid(lo: float, hi: float) -> float:
     return float(round(math.sqrt(lo * hi) / 10.0) * 10.0)
 
 
+def _climb(rates, ok_at, lo: float | None = None) -> tuple[float | None, float | None]:
+    """Walk up ``rates`` while ``ok_at(rate)`` is true; ``(last passed, first failed)``."""
+    for r in rates:
+        ok = ok_at(r)
+        if ok is None:  # not measured: stop without a verdict
+            return lo, None
+        if not ok:
+            return lo, r
+        lo = r
+    return lo, None
+
+
 def _search_echo(b: _Bench, node: _Node) -> dict:
     """Trials at the base rate, then the ladder (one probe run), then bisection."""
     s = b.s
@@ -457,17 +469,9 @@ def _search_echo(b: _Bench, node: _Node) -> dict:
         steps = b.probe(node, [base] * s.trials, repeat=s.repeat, samples=20)
     if not _passes(steps, base):
         return {'lo': None, 'hi': base if steps else None}
-    lo, hi = base, None
     if s.trials != 1:
         steps = b.probe(node, rest, repeat=s.repeat, stop_on_fail=True)
-    for r in rest:
-        ok = _passes(steps, r)
-        if ok is None:
-            break
-        if not ok:
-            hi = r
-            break
-        lo = r
+    lo, hi = _climb(rest, lambda r: _passes(steps, r), base)
     for _ in range(s.bisect):
         if hi is None or _mid(lo, hi) in (lo, hi):
             break
@@ -493,15 +497,7 @@ def _measure_pred(b: _Bench, node: _Node) -> bool | None:
 def _search_pred(b: _Bench, nodes: dict[float, _Node], variant: str) -> dict:
     """Ladder over the pre-started nodes, then bisection (next candidates pre-started)."""
     s = b.s
-    lo = hi = None
-    for r in sorted(nodes):
-        ok = _measure_pred(b, nodes[r])
-        if ok is None:
-            break
-        if not ok:
-            hi = r
-            break
-        lo = r
+    lo, hi = _climb(sorted(nodes), lambda r: _measure_pred(b, nodes[r]))
     for n in nodes.values():
         b.procs.interrupt(n.proc)
     pool: dict[float, _Node] = {}
