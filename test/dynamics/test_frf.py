@@ -176,3 +176,65 @@ def test_consistent_with_coupled_model_channels():
     A = receptance(sub, F, ['ch.m3'], ['ch.m2'], grounded=['ch.b']).to_inertance()
     assert_allclose(got[:, 0], T, rtol=1e-10)
     assert_allclose(got[1:, 1], A.data[1:, 0, 0], rtol=1e-10)
+
+
+
+def _twin():
+    """Two identical uncoupled copies of one system: every pole is repeated."""
+    one = _random_system(8, seed=11)
+    return Substructure('t', [f't.{h}{k}' for h in 'ab' for k in range(8)],
+                        *(np.kron(np.eye(2), a) for a in (one.M, one.C, one.K)))
+
+
+def _rigid():
+    """Two masses on a spring, dashpots to ground: a rigid-body stiffness mode (pole 0)."""
+    link = np.array([[1.0, -1.0], [-1.0, 1.0]])
+    return Substructure('g', ['g.a', 'g.b'], np.diag([2.0, 3.0]), np.diag([40.0, 70.0]),
+                        1e4 * link)
+
+
+def _overdamped():
+    """Heavy non-proportional damping: real poles besides complex pairs."""
+    sub = _random_system(10, seed=5)
+    return Substructure('o', sub.dofs, sub.M, 30.0 * sub.C, sub.K)
+
+
+@pytest.mark.parametrize(('make', 'left'), [(lambda: _random_system(12), [True]),
+                                            (_twin, [False]), (_rigid, []),
+                                            (_overdamped, [True])],
+                         ids=['distinct', 'repeated', 'rigid', 'overdamped'])
+def test_modal_paths_match_direct_solve(make, left, monkeypatch):
+    """
+    Left eigenvectors from the state matrix's symmetry, or from an LU of V.
+
+    Distinct poles use the symmetry; repeated poles fail its S-orthogonality
+    check and a rigid mode skips it, both factorizing V; real (overdamped)
+    poles are summed apart from the conjugate pairs. All equal the direct
+    solve.
+    """
+    from vibtx_ros.dynamics import frf as frf_mod  # noqa: PLC0415
+    used = []
+    real_fn = frf_mod._left_by_symmetry
+
+    def spy(*args, **kwargs):
+        got = real_fn(*args, **kwargs)
+        used.append(got is not None)
+        return got
+
+    monkeypatch.setattr(frf_mod, '_left_by_symmetry', spy)
+    sub = make()
+    f = np.linspace(0.5, 60.0, 301)
+    H = receptance(sub, f, method='modal').data
+    D = receptance(sub, f, method='direct').data
+    err = np.abs(H - D).max(axis=(1, 2)) / np.abs(D).max(axis=(1, 2))
+    assert err.max() < 1e-10
+    assert used == left
+    if make is _overdamped:
+        modal = frf_mod._Modal.build(frf_mod._Partitioned(sub, ()))
+        assert modal.n_pairs < len(modal.lam)  # some real poles
+    # a right-hand side polynomial in jw (prescribed base motion) on the same paths
+    base = sub.dofs[0]
+    out = list(sub.dofs[1:4])
+    Tm = displacement_transmissibility(sub, f, out, base, method='modal').data
+    Td = displacement_transmissibility(sub, f, out, base, method='direct').data
+    assert np.abs(Tm - Td).max() <= 1e-10 * np.abs(Td).max()

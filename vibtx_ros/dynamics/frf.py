@@ -60,6 +60,7 @@ _ORDER = {'receptance': 0, 'mobility': 1, 'inertance': 2}
 SPARSE_LIMIT = 3000  # free DoFs above which the direct solve factorizes sparse matrices
 MODAL_LIMIT = 1500  # free DoFs above which 'auto' does not try modal superposition
 CHUNK_BYTES = 2 ** 26  # memory per batch of dense dynamic-stiffness matrices
+MODAL_CHUNK = 256  # frequency lines per block of the modal residue sum (cache-sized buffers)
 
 
 @dataclass(frozen=True)
@@ -477,13 +478,34 @@ class _Modal:
     With the undamped modes :math:`\Phi^T M \Phi = I`, :math:`\Phi^T K \Phi = \Omega^2`
     and :math:`C' = \Phi^T C \Phi`, the state :math:`z = [\Omega q;\ \dot q]`
     obeys :math:`\dot z = A z + [0;\ \Phi^T f]` with
-    :math:`A = egin{bmatrix}0 & \Omega\ -\Omega & -C'\end{bmatrix}`, nearly
+    :math:`A = \begin{bmatrix}0 & \Omega\\ -\Omega & -C'\end{bmatrix}`, nearly
     skew-symmetric for light damping, so its eigenvectors are well conditioned.
+
+    ``A`` is real: its poles are real or conjugate pairs with conjugate
+    eigenvectors and residues, so only the poles with :math:`\mathrm{Im}\,\lambda
+    \ge 0` are kept (``lam``: the ``n_pairs`` upper ones first, then the real
+    ones) and each pair is summed as one real-coefficient term,
+
+    .. math::
+
+        \frac{\rho}{j\omega - \lambda} + \frac{\bar\rho}{j\omega - \bar\lambda}
+        = \frac{2\,\mathrm{Re}\,\rho\; j\omega - 2\,\mathrm{Re}(\rho\bar\lambda)}
+               {\lvert\lambda\rvert^2 - \omega^2 - 2j\omega\,\mathrm{Re}\,\lambda}.
+
+    The rows of :math:`V^{-1}` needed for the residues (``left``, kept rows,
+    the columns acting on :math:`\Phi^T f`) come without inverting :math:`V`
+    when no mode is rigid: then :math:`S A` is symmetric for
+    :math:`S = \mathrm{diag}(\Omega^2 / s^2, -I)` (:math:`s = \Omega`), so
+    :math:`S v_r` is a left eigenvector and, for distinct poles,
+    :math:`(V^{-1})_{r\cdot} = v_r^T S / (v_r^T S v_r)`. That
+    :math:`S`-orthogonality is checked on a random probe vector; if it does
+    not hold (repeated poles) or a mode is rigid, :math:`V` is LU-factorized.
     """
 
     lam: np.ndarray
-    V: np.ndarray
-    lu: tuple
+    n_pairs: int
+    top: np.ndarray
+    left: np.ndarray
     Phi: np.ndarray
     s: np.ndarray
 
@@ -496,27 +518,123 @@ class _Modal:
         n = sysm.n
         om = np.sqrt(np.maximum(w2, 0.0))
         s = np.where(om > 1e-8 * max(om.max(), 1e-300), om, 1.0)
-        A = np.zeros((2 * n, 2 * n))
+        A = np.zeros((2 * n, 2 * n), order='F')
         A[:n, n:] = np.diag(s)
         A[n:, :n] = -np.diag(w2 / s)
         A[n:, n:] = -(Phi.T @ sysm.Cff @ Phi)
-        lam, V = sla.eig(A)
-        lu = sla.lu_factor(V)
-        if not np.all(np.isfinite(lu[0])) or np.abs(np.diag(lu[0])).min() == 0.0:
+        lwork = int(sla.lapack.dgeev_lwork(2 * n, compute_vl=0, compute_vr=1)[0].real)
+        wr, wi, _, vr, info = sla.lapack.dgeev(A, compute_vl=0, compute_vr=1, lwork=lwork,
+                                               overwrite_a=1)
+        up, real = np.flatnonzero(wi > 0), np.flatnonzero(wi == 0)
+        if (info != 0 or 2 * len(up) + len(real) != 2 * n
+                or np.any(up + 1 >= 2 * n) or np.any(wi[np.minimum(up + 1, 2 * n - 1)] >= 0)):
             return None
-        return cls(lam, V, lu, Phi, s)
+        lam = np.concatenate([wr[up] + 1j * wi[up], wr[real]])
+        Vk = np.concatenate([vr[:, up] + 1j * vr[:, up + 1], vr[:, real]], axis=1)
+        left = None
+        if np.all(s == om):  # no rigid mode: left eigenvectors S v (class docstring)
+            left = _left_by_symmetry(Vk, len(up), (w2 / s) / s)
+        if left is None:
+            V = np.empty((2 * n, 2 * n), dtype=complex)
+            V[:, up], V[:, real] = Vk[:, :len(up)], vr[:, real]
+            V[:, up + 1] = Vk[:, :len(up)].conj()
+            lu = sla.lu_factor(V, check_finite=False)
+            if not np.all(np.isfinite(lu[0])) or np.abs(np.diag(lu[0])).min() == 0.0:
+                return None
+            E = np.zeros((2 * n, n))
+            E[n:] = np.eye(n)
+            left = sla.lu_solve(lu, E, check_finite=False)[np.concatenate([up, real])]
+        return cls(lam, len(up), Vk[:n], left, Phi, s)
 
     def response(self, f: np.ndarray, out: np.ndarray, P: tuple) -> np.ndarray:
-        n = self.Phi.shape[0]
-        L = (self.Phi[out] / self.s) @ self.V[:n]  # (n_out, 2n)
-        G = 1.0 / (1j * 2 * np.pi * f[:, None] - self.lam[None, :])  # (n_freq, 2n)
-        jw = 1j * 2 * np.pi * f
-        X = 0
+        r"""
+        Return ``sum_p (jw)^p H(w) P[p]`` at rows ``out``: ``(n_freq, n_out, n_in)``.
+
+        Residues :math:`\rho_r = L_{\cdot r} R_{r\cdot}` of the kept poles, with
+        :math:`L = \Phi_{out} s^{-1} V_{top}` and :math:`R = V^{-1}[0;\ \Phi^T P_p]`;
+        the pole factors of every line and every power of :math:`j\omega`
+        go through one real matrix product, then a Horner sum in :math:`j\omega`.
+        """
+        m, lam = self.n_pairs, self.lam
+        n_modes, n_f, n_p = len(lam), len(f), len(P)
+        L = (self.Phi[out] / self.s) @ self.top  # (n_out, n_modes)
+        n_in = P[0].shape[1]
+        k = len(out) * n_in
+        # coefficient of (jw)^c in the numerators: column block c of Mc
+        Mc = np.zeros((n_modes, (n_p + 1) * k))
         for p, Pp in enumerate(P):
-            B = np.zeros((2 * n, Pp.shape[1]))
-            B[n:] = self.Phi.T @ Pp
-            R = sla.lu_solve(self.lu, B)  # (2n, n_in)
-            Res = L[:, None, :] * R.T[None, :, :]  # (n_out, n_in, 2n)
-            Xp = (G @ Res.reshape(-1, 2 * n).T).reshape(len(f), len(out), -1)
-            X = X + (jw ** p)[:, None, None] * Xp
-        return X
+            R = self.left @ (self.Phi.T @ Pp)  # (n_modes, n_in)
+            res = (L.T[:, :, None] * R[:, None, :]).reshape(n_modes, k)
+            Mc[:m, (p + 1) * k:(p + 2) * k] += 2.0 * res[:m].real
+            Mc[:m, p * k:(p + 1) * k] -= 2.0 * (res[:m] * lam[:m].conj()[:, None]).real
+            Mc[m:, p * k:(p + 1) * k] += res[m:].real
+        w = 2 * np.pi * f
+        X = np.empty((n_f, k), dtype=complex)
+        step = max(1, min(n_f, MODAL_CHUNK))  # lines per block: small, reused buffers
+        G = np.empty((2, step, n_modes))
+        den = np.empty((step, n_modes))
+        Y = np.empty((2 * step, (n_p + 1) * k))
+        mag2 = lam[:m].real ** 2 + lam[:m].imag ** 2
+        two_re = 2.0 * lam[:m].real
+        for a in range(0, n_f, step):
+            wc = w[a:a + step]
+            nc = len(wc)
+            _pole_factors(wc, mag2, two_re, lam[m:].real, G[:, :nc], den[:nc])
+            Yc = np.matmul(G[:, :nc].reshape(2 * nc, n_modes), Mc, out=Y[:2 * nc])
+            Yc = Yc.reshape(2, nc, n_p + 1, k)
+            jw = (1j * wc)[:, None]
+            Xc = Yc[0, :, n_p] + 1j * Yc[1, :, n_p]
+            for c in range(n_p - 1, -1, -1):
+                Xc *= jw
+                Xc += Yc[0, :, c]
+                Xc += 1j * Yc[1, :, c]
+            X[a:a + nc] = Xc
+        return X.reshape(n_f, len(out), n_in)
+
+
+def _pole_factors(w: np.ndarray, mag2: np.ndarray, two_re: np.ndarray, mu: np.ndarray,
+                  G: np.ndarray, den: np.ndarray) -> None:
+    r"""
+    Fill ``G[0] + j G[1]`` with the pole factors at ``w`` (rad/s), ``(len(w), n_modes)``.
+
+    Pairs: :math:`1/(\lvert\lambda\rvert^2 - \omega^2 - 2j\omega\,\mathrm{Re}\,\lambda)`
+    (``mag2``, ``two_re``); real poles :math:`\mu`:
+    :math:`1/(j\omega - \mu) = (-\mu - j\omega)/(\mu^2 + \omega^2)`. ``den`` is scratch.
+    """
+    m = len(mag2)
+    np.subtract(mag2[None], (w ** 2)[:, None], out=G[0, :, :m])
+    np.multiply(w[:, None], two_re[None], out=G[1, :, :m])
+    np.negative(mu[None], out=G[0, :, m:])
+    np.negative(np.broadcast_to(w[:, None], (len(w), len(mu))), out=G[1, :, m:])
+    np.multiply(G[0], G[0], out=den)
+    den += G[1] * G[1]
+    np.reciprocal(den, out=den)
+    G *= den[None]
+
+
+def _left_by_symmetry(Vk: np.ndarray, m: int, x: np.ndarray, tol: float = 1e-11
+                      ) -> np.ndarray | None:
+    r"""
+    Kept rows of :math:`V^{-1}[:, n:]` from :math:`S`-orthogonality, or None.
+
+    ``Vk`` are the kept eigenvectors (``m`` upper-half-plane ones first, then
+    the real ones), :math:`S = \mathrm{diag}(x, -I)`. All eigenvectors
+    :math:`W = [V_k,\ \bar V_{k,:m}]` must satisfy :math:`W^T S W = D`
+    diagonal; checked as :math:`\lVert W^T S W z - D z\rVert_\infty \le
+    \mathrm{tol}\,\min\lvert D\rvert` on a random unit-modulus ``z``.
+    """
+    n = len(x)
+    top, bot = Vk[:n], Vk[n:]
+    d = np.einsum('ir,i,ir->r', top, x, top) - np.einsum('ir,ir->r', bot, bot)
+    dmin = np.abs(d).min() if d.size else 0.0
+    if not dmin > 0.0:
+        return None
+    W = np.concatenate([Vk, Vk[:, :m].conj()], axis=1)
+    D = np.concatenate([d, d[:m].conj()])
+    z = np.exp(2j * np.pi * np.random.default_rng(0).random(W.shape[1]))
+    y = W @ z
+    y[:n] *= x
+    y[n:] *= -1.0
+    if np.abs(W.T @ y - D * z).max() > tol * dmin:
+        return None
+    return -(bot.T / d[:, None])
