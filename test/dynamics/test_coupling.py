@@ -196,3 +196,38 @@ def test_errors_name_the_dofs():
         lmfbs(Y, pairs=[('s.a', 's.b'), ('s.b', 's.a')])
     with pytest.raises(ModelError, match='s.zz'):
         lmfbs(Y, pairs=[('s.a', 's.zz')])
+
+
+def _random_part(name, n, seed):
+    rng = np.random.default_rng(seed)
+    mats = []
+    for scale in (1.0, 20.0, 1e4):
+        a = rng.standard_normal((n, n))
+        mats.append(scale * (a @ a.T / n + np.eye(n)))
+    return Substructure(name, [f'{name}.q{k}' for k in range(n)], *mats)
+
+
+def test_dense_and_sparse_projection_agree(monkeypatch):
+    """The dense path for small Boolean couplings equals the sparse products (and L^T A L)."""
+    import vibtx_ros.dynamics.coupling as cmod  # noqa: PLC0415
+    a, b = _random_part('a', 7, 1), _random_part('b', 9, 2)
+    c = Substructure('c', ['c.x', 'c.y'], sp.csr_matrix(np.diag([2.0, 3.0])),
+                     sp.csr_matrix(np.eye(2)), sp.csr_matrix(4e3 * np.eye(2)))
+    subs = [a, b, c, 'road.z']
+    # two interface groups, a group with two DoFs of one component, a clamp, a massless DoF
+    pairs = [('a.q5', 'b.q0'), ('a.q6', 'b.q1'), ('b.q1', 'c.x'), ('b.q3', 'b.q7'),
+             ('a.q0', None), ('c.y', 'road.z')]
+    dense = primal_assembly(subs, pairs)
+    monkeypatch.setattr(cmod, 'DENSE_LIMIT', 0)
+    sparse = primal_assembly(subs, pairs)
+    assert dense.dofs == sparse.dofs
+    L = sparse.meta['L'].toarray()
+    for key in 'MCK':
+        got, ref = getattr(dense, key), getattr(sparse, key)
+        assert sp.issparse(got) and got.format == 'csr'
+        blk = sp.block_diag([sp.csr_matrix(getattr(s, key)) for s in subs[:3]]
+                            + [sp.csr_matrix((1, 1))]).toarray()
+        assert_allclose(got.toarray(), ref.toarray(), rtol=1e-14, atol=0)
+        assert_allclose(got.toarray(), L.T @ blk @ L, rtol=1e-13, atol=1e-13 * abs(blk).max())
+        assert abs(got - got.T).max() == 0
+    assert abs(dense.meta['constraint']['T'] - sparse.meta['constraint']['T']).max() == 0

@@ -34,13 +34,15 @@ import scipy.linalg as sla
 import scipy.sparse as sp
 
 from vibtx_ros.dynamics.frf import FRF
-from vibtx_ros.dynamics.system import Substructure
+from vibtx_ros.dynamics.system import Substructure, as_dense
 from vibtx_ros.errors import ModelError
 
 __all__ = ['block_diag_frf', 'constraint_rows', 'lmfbs', 'localization', 'primal_assembly',
            'signed_boolean']
 
 Pair = tuple[str, str | None]
+#: uncoupled DoFs up to which primal assembly projects dense component matrices
+DENSE_LIMIT = 500
 
 
 def signed_boolean(dofs: Sequence[str], pairs: Sequence[Pair]) -> sp.csr_matrix:
@@ -204,13 +206,13 @@ def primal_assembly(subs: Sequence[Substructure | str], pairs: Sequence[Pair],
             L, cols = _eliminate(L, cols, (a, b), _row(rows, offsets, a, b), index, held, name)
     L = sp.csr_matrix(L)
     kept = [dofs[c] for c in cols]
-    mats = {}
-    for key in ('M', 'C', 'K'):
-        blk = sp.block_diag([sp.csr_matrix(getattr(p, key)) for p in parts], format='csr')
-        a = L.T @ blk @ L
-        mats[key] = (0.5 * (a + a.T)).tocsr()
+    mats = _project(parts, offsets, L, dense=all(is_boolean))
     _check_not_empty(mats, kept, name)
-    T_all = sp.csr_matrix(sp.block_diag(T_blocks, format='csr') @ L)
+    mats = {key: _csr(a) for key, a in mats.items()}
+    if all(_is_identity(T) for T in T_blocks):
+        T_all = L.copy()
+    else:
+        T_all = sp.csr_matrix(sp.block_diag(T_blocks, format='csr') @ L)
     meta = {'L': L, 'uncoupled_dofs': tuple(dofs), 'pairs': tuple(pairs),
             'components': {p.name: p.dofs for p in parts},
             'massless': tuple(s for s in subs if isinstance(s, str)),
@@ -336,6 +338,55 @@ def _as_sub(s) -> Substructure:
         return Substructure(s, (s,), z, z, z)
     raise ModelError(f'primal_assembly: component {s!r} is neither a Substructure nor a '
                      f'DoF name')
+
+
+def _project(parts: list[Substructure], offsets: np.ndarray, L: sp.csr_matrix, dense: bool
+             ) -> dict:
+    r"""
+    Coupled ``{'M', 'C', 'K'}``: the symmetric part of :math:`L^T \mathrm{blkdiag}(A_k) L`.
+
+    With ``dense`` (a signed Boolean ``L``: one 1 or none per row) and up to
+    :data:`DENSE_LIMIT` uncoupled DoFs, :math:`\sum_k L_k^T A_k L_k` over the
+    components' rows :math:`L_k` of ``L`` is formed from dense matrices
+    (products with 0/1 entries, no sparse bookkeeping) and the result is a
+    dense ndarray; otherwise sparse products give CSR matrices.
+    """
+    mats = {}
+    if not dense or offsets[-1] > DENSE_LIMIT:
+        for key in ('M', 'C', 'K'):
+            blk = sp.block_diag([sp.csr_matrix(getattr(p, key)) for p in parts], format='csr')
+            a = L.T @ blk @ L
+            mats[key] = (0.5 * (a + a.T)).tocsr()
+        return mats
+    Ld = L.toarray()
+    rows = [(p, Ld[offsets[k]:offsets[k + 1]]) for k, p in enumerate(parts)]
+    rows = [(p, Lk) for p, Lk in rows if Lk.any()]
+    for key in ('M', 'C', 'K'):
+        a = np.zeros((L.shape[1], L.shape[1]))
+        for p, Lk in rows:
+            a += Lk.T @ (as_dense(getattr(p, key)) @ Lk)
+        a += a.T
+        a *= 0.5
+        mats[key] = a
+    return mats
+
+
+def _csr(a) -> sp.csr_matrix:
+    """Return a CSR copy of a dense ndarray (nonzeros only) or of a sparse matrix."""
+    if sp.issparse(a):
+        return sp.csr_matrix(a)
+    nz = a != 0
+    indptr = np.zeros(a.shape[0] + 1, dtype=np.int32)
+    np.cumsum(nz.sum(axis=1), out=indptr[1:])
+    return sp.csr_matrix((a[nz], np.nonzero(nz)[1].astype(np.int32), indptr), shape=a.shape)
+
+
+def _is_identity(T) -> bool:
+    """Return whether ``T`` is a square CSR identity matrix."""
+    n = T.shape[0]
+    return (T.shape == (n, n) and sp.issparse(T) and T.format == 'csr' and T.nnz == n
+            and np.array_equal(T.indptr, np.arange(n + 1))
+            and np.array_equal(T.indices, np.arange(n)) and bool(np.all(T.data == 1.0)))
 
 
 def _row(rows: dict, offsets: np.ndarray, a: str, b: str | None) -> np.ndarray:
