@@ -36,7 +36,9 @@ Every peer's answer is checked against ours per frequency line,
 ``max|H - H_ours| <= 1e-10 max|H_ours|``; a record whose check fails says
 ``FAIL``. Each FBS peer's ``peer_s`` includes computing the uncoupled
 receptances (``params['uncoupled_frf_s']``); the coupling alone is
-``params['coupling_only_s']``.
+``params['coupling_only_s']``. Those per-line solves are most of an FBS
+peer's time: the LM-FBS step alone takes about as long as ours, which
+``params['note']`` states with the measured numbers (:func:`_fbs_note`).
 
 Timing: every record runs with the numpy/scipy OpenBLAS limited to one
 thread (:func:`vibtx_ros.bench.peers.blas_threads`, ``params['blas_threads']``)
@@ -58,7 +60,7 @@ accelerations, 3 hitch force/moment components) to the seat acceleration,
 * ours: one state-space modal decomposition of the coupled free block and a
   residue sum per channel, the right-hand sides written as polynomials in
   ``j w`` (:func:`_product_modal`);
-* peers: ``CoupledModel.frf_to_output`` (monolithic batched direct solve),
+* peers: ``CoupledModel.frf_to_output(method='direct')`` (monolithic batched solve),
   LM-FBS (vibtx :func:`lmfbs`, and the pyFBS dense-``B`` recipe) on the
   components' FRFs at the seat, the coupling point P on both sides and the
   hitch DoFs, with the wheel transmissibilities as extra columns
@@ -258,10 +260,19 @@ def _synthetic(quick: bool, was: int | None) -> list[dict]:
                 params, check=f'peer not run: {type(exc).__name__}: {exc}'[:200])))
             continue
         peer_s = t + y_s if fbs else t
+        extra = {'note': _fbs_note(y_s, peer_s, t, ours_s)} if fbs else {}
         records.append(dict(base, peer_s=peer_s, ratio=peer_s / ours_s, params=dict(
             params, peer_wall_s=wall, coupling_only_s=t if fbs else None,
-            uncoupled_frf_s=y_s if fbs else None, check=_check(Hp, H))))
+            uncoupled_frf_s=y_s if fbs else None, check=_check(Hp, H), **extra)))
     return records
+
+
+def _fbs_note(y_s: float, peer_s: float, t: float, ours_s: float) -> str:
+    """Say what an LM-FBS peer's time is made of: the ratio is mostly its uncoupled FRFs."""
+    return (f'{y_s / peer_s:.0%} of peer_s is the uncoupled receptances by per-line direct '
+            f'solves (uncoupled_frf_s); the LM-FBS step alone (coupling_only_s) is '
+            f'{t / ours_s:.2g}x ours, so the ratio is mostly per-line solves vs one modal '
+            f'decomposition, not the coupling formula')
 
 
 def _sdynpy_peers(A, B, pairs, outputs, inputs, f, keep, Y) -> dict:
@@ -447,7 +458,7 @@ def _cpu(fn, repeat: int) -> tuple[float, object]:
 
 def _product_records(model, f: np.ndarray, repeat: int, was: int | None) -> list[dict]:
     ours_s, H = _cpu(lambda: _product_modal(model, f), repeat)
-    ref_s, ref = _cpu(lambda: model.frf_to_output(f), repeat)
+    ref_s, ref = _cpu(lambda: model.frf_to_output(f, method='direct'), repeat)
     y_s, (Y, dofs, pairs) = _cpu(lambda: _component_frfs(model, f), repeat)
     outs = [model.output.dof]
     ins = [ch.dof for ch in model.channels]
