@@ -57,9 +57,11 @@ of which 2 are grounded wheel DoFs), every input channel (2 wheel ground
 accelerations, 3 hitch force/moment components) to the seat acceleration,
 2,000 lines 0.1-50 Hz, in ``CoupledModel.frf_to_output`` units:
 
-* ours: one state-space modal decomposition of the coupled free block and a
+* ours: ``CoupledModel.frf_to_output(method='modal')`` as the product calls
+  it (one state-space modal decomposition of the coupled free block and a
   residue sum per channel, the right-hand sides written as polynomials in
-  ``j w`` (:func:`_product_modal`);
+  ``j w``), the decomposition included in every timed run
+  (:func:`_product_modal`);
 * peers: ``CoupledModel.frf_to_output(method='direct')`` (monolithic batched solve),
   LM-FBS (vibtx :func:`lmfbs`, and the pyFBS dense-``B`` recipe) on the
   components' FRFs at the seat, the coupling point P on both sides and the
@@ -72,6 +74,7 @@ accelerations, 3 hitch force/moment components) to the seat acceleration,
 
 from __future__ import annotations
 
+import dataclasses
 import functools
 
 import numpy as np
@@ -327,32 +330,12 @@ PRODUCT_RTOL = 1e-8
 
 
 def _product_modal(model, f: np.ndarray) -> np.ndarray:
-    r"""
-    Channel FRFs of a :class:`CoupledModel` by state-space modal superposition.
-
-    With the free/grounded partition, the seat response is
-    :math:`x_f = D_{ff}^{-1}\left(F - D_{fg} x_g\right)`; both kinds of
-    channel are a polynomial in :math:`j\omega` on the right-hand side,
-    :math:`-(K_{fg} + j\omega C_{fg} + (j\omega)^2 M_{fg}) e_g` for a ground
-    displacement (transmissibility, = acceleration ratio) and
-    :math:`(j\omega)^2 e_j` for a force (inertance), so one residue sum gives
-    every channel. Same columns and units as ``model.frf_to_output``.
     """
-    part = frf_mod._Partitioned(model.system, model.grounded)
-    modal = frf_mod._Modal.build(part)
-    chans = model.channels
-    gpos = {d: k for k, d in enumerate(part.fixed_names)}
-    P = [np.zeros((part.n, len(chans))) for _ in range(3)]
-    for c, ch in enumerate(chans):
-        if ch.quantity == 'force':
-            P[2][part.free_index([ch.dof])[0], c] = 1.0
-        else:
-            g = gpos[ch.dof]
-            P[0][:, c] = -frf_mod.as_dense(part.Kfg)[:, g]
-            P[1][:, c] = -frf_mod.as_dense(part.Cfg)[:, g]
-            P[2][:, c] = -frf_mod.as_dense(part.Mfg)[:, g]
-    o = part.free_index([model.output.dof])
-    return modal.response(f, o, tuple(P))[:, 0, :]
+    Ours: ``CoupledModel.frf_to_output(method='modal')`` on a fresh copy of ``model``.
+
+    The copy has no cached modal decomposition, so every timed run pays for it.
+    """
+    return dataclasses.replace(model).frf_to_output(f, method='modal')
 
 
 def _component_frfs(model, f: np.ndarray):
