@@ -166,3 +166,33 @@ def test_both_fdl_layouts(monkeypatch, vecdot):
     assert_matches(y, ref)
     conv.reset()
     assert_matches(conv.process(x), ref)        # one call: the FFT over blocks
+
+
+@pytest.mark.parametrize('n_taps, block, n_ch, stages', [
+    (16384, 256, 2, ((256, 2048), (2048, 14336))),
+    (40000, 16, 3, ((16, 128), (128, 1024), (1024, 8192), (8192, 30656))),
+    (8192 + 1, 256, 2, ((256, 2048), (2048, 6145))),
+])
+def test_two_stage_split_equals_numpy_convolve(n_taps, block, n_ch, stages):
+    """Long FIRs run as stages of growing blocks; outputs, latency and counts as one stage."""
+    rng = np.random.default_rng(n_taps)
+    h = rng.standard_normal((n_taps, n_ch)) * np.exp(-np.arange(n_taps) / n_taps)[:, None]
+    n = 3 * n_taps + 5 * block + 3
+    x = rng.standard_normal((n, n_ch))
+    conv = StreamingConvolver(h, block)
+    assert conv.stages == stages and conv.n_taps == n_taps and conv.latency == block - 1
+    ref = reference(x, h)
+    # One block per call (the node), random chunks, one call (bulk), after a reset.
+    y = run_chunks(conv, x, [block] * (n // block))
+    assert y.size == conv.n_out == n - n % block
+    assert_matches(y, ref)
+    conv.reset()
+    assert_matches(run_chunks(conv, x, rng.integers(0, 3 * block, size=n // block).tolist()),
+                   ref)
+    conv.reset()
+    assert_matches(conv.process(x), ref)
+
+
+def test_short_firs_stay_one_stage():
+    assert StreamingConvolver(np.ones((2000, 2)), 32).stages == ((32, 2000),)
+    assert StreamingConvolver(np.ones((1024, 2)), 16).stages == ((16, 1024),)
