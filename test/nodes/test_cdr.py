@@ -101,3 +101,14 @@ def test_imu_writer_equals_the_message_path():
         ref.linear_acceleration.z = float(zi)
         assert raw == serialize_message(ref)
     assert cdr_base(msgs[0]) == 4 + ((12 + len('seat') + 1 + 7) & ~7)
+
+
+def test_truncated_message_raises_not_misreads():
+    """A message cut short raises (the node counts and drops it) instead of reading garbage."""
+    msg = Imu()
+    msg.header.frame_id = 'front_axle'
+    raw = serialize_message(msg)
+    decode = raw_decoder('sensor_msgs/msg/Imu', ['linear_acceleration.z'])
+    for cut in (0, 3, 10, 20, len(raw) // 2):
+        with pytest.raises(Exception):  # noqa: B017, PT011 - struct or rclpy error
+            decode(raw[:cut])

@@ -15,6 +15,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
 from conftest import REPO
@@ -169,6 +170,30 @@ def test_silent_input_and_wrong_type_are_diagnosed(procs, probe):
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
     assert 'rear_wheel/accel' in out and 'String' in out, out
+
+
+def test_undecodable_message_is_counted_and_the_node_runs_on(procs, probe):
+    """Truncated CDR bytes on an input topic: dropped, counted, WARN; good data still flows."""
+    p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
+    assert probe.wait_matched(TOPICS), procs.stop(p)
+    raw_pub = probe.publisher('front_wheel/accel')
+    good = Imu()
+    good.header.frame_id = 'front_axle'
+    for _ in range(3):
+        raw_pub.publish(serialize_message(good)[:18])   # cut inside the frame_id
+    fs = 200.0
+    t = 50.0 + np.arange(int(2 * fs)) / fs
+    probe.stream({topic: (cls, t, np.sin(t)) for topic, cls in TOPICS}, rate_msgs_per_s=fs)
+
+    def counted():
+        st = probe.diag_status('input front_wheel')
+        return st is not None and any(kv.key == 'undecodable' and int(kv.value) >= 1
+                                      for kv in st.values)
+    assert probe.spin_until(counted, 10), probe.diag_status('input front_wheel')
+    assert probe.spin_until(lambda: len(probe.seat) > 0, 10), 'no prediction after bad bytes'
+    assert p.poll() is None, procs.stop(p)
+    out = procs.stop(p)
+    assert 'undecodable' in out and 'Traceback' not in out, out
 
 
 def _rss_mb(pid):

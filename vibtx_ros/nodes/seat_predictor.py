@@ -64,6 +64,7 @@ class SeatPredictorNode(Node):
         self._last_wall = time.monotonic()
         self._wrong_types: dict[str, str] = {}
         self._writer: ImuWriter | None = None
+        self._undecodable: dict[str, int] = {}  # input name -> messages that failed to decode
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
         self.subs = [self._subscribe(inp, qos) for inp in self.predictor.inputs]
         self.create_timer(0.05, self._tick)
@@ -163,7 +164,15 @@ class SeatPredictorNode(Node):
         feed, publish, monotonic = self.predictor.feed, self._publish, time.monotonic
 
         def callback(raw: bytes):
-            t, values = decode(raw)
+            try:
+                t, values = decode(raw)
+            except Exception as exc:  # noqa: BLE001 - a malformed message must not stop us
+                self._undecodable[inp.name] = self._undecodable.get(inp.name, 0) + 1
+                if self._undecodable[inp.name] == 1:
+                    self.get_logger().error(f'input {inp.name} on {inp.topic!r}: undecodable '
+                                            f'message ({type(exc).__name__}: {exc}); dropped '
+                                            'and counted in /diagnostics')
+                return
             for k, v in zip(ks, values, strict=True):
                 publish(feed(k, t, v))
             self._last_wall = monotonic()
@@ -225,7 +234,12 @@ class SeatPredictorNode(Node):
             else:
                 s.level = DiagnosticStatus.OK
                 s.message = 'ok'
+            bad = self._undecodable.get(inp.name, 0)
+            if bad and s.level == DiagnosticStatus.OK:
+                s.level = DiagnosticStatus.WARN
+                s.message = f'{bad} undecodable messages dropped'
             s.values = [KeyValue(key=k, value=str(v)) for k, v in h.items()]
+            s.values.append(KeyValue(key='undecodable', value=str(bad)))
             arr.status.append(s)
         core = DiagnosticStatus(name='seat_predictor: stream',
                                 hardware_id=self.predictor.model_name)
