@@ -109,6 +109,23 @@ def test_dependent_dof_pair_against_hand_derived_lagrangian():
         primal_assembly([bar, mass], [('bar.P.z', 'm.z'), ('m.z', 'bar.P.z')])
 
 
+@pytest.mark.parametrize('pairs', [
+    [('a.x', 'b.x'), ('b.x', 'a.x')],                       # the same pair twice
+    [('a.x', 'b.x'), ('b.x', 'c.x'), ('c.x', 'a.x')],       # a cycle
+    [('a.x', None), ('a.x', None)],                          # grounded twice
+    [('a.x', None), ('b.x', None), ('a.x', 'b.x')],          # both sides already grounded
+    [('a.x', 'b.x'), ('b.x', None), ('a.x', None)],          # grounded through the group
+])
+def test_redundant_boolean_pairs_are_named(pairs):
+    subs = [Substructure(k, (f'{k}.x', f'{k}.y'), np.eye(2), np.zeros((2, 2)), np.eye(2))
+            for k in 'abc']
+    with pytest.raises(ModelError, match=r'redundant') as info:
+        primal_assembly(subs, pairs)
+    assert repr(pairs[-1][0]) in str(info.value)
+    # Without the last pair the same coupling is accepted.
+    assert primal_assembly(subs, pairs[:-1]).n == 6 - len(pairs[:-1])
+
+
 def _frame(nodes: str, name: str) -> Substructure:
     """
     Planar frame on the nodes ``nodes`` of A-B-C, damped; A on a spring, a body at C.

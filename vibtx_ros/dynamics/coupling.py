@@ -197,6 +197,7 @@ def primal_assembly(subs: Sequence[Substructure | str], pairs: Sequence[Pair],
     is_boolean = [all(d is None or (d in index and index[d] not in held) for d in pr)
                   for pr in pairs]
     boolean = [pr for pr, yes in zip(pairs, is_boolean, strict=True) if yes]
+    _check_not_redundant(boolean, name)
     if boolean:
         L, cols = _boolean_localization(signed_boolean(dofs, boolean))
     else:
@@ -439,6 +440,30 @@ def _eliminate(L, cols: list[int], pair: Pair, t: np.ndarray, index: dict, held:
     L = (L @ S)[:, keep_cols].tocsc()
     L.eliminate_zeros()
     return L, cols[:j] + cols[j + 1:]
+
+
+def _check_not_redundant(pairs: Sequence[Pair], name: str) -> None:
+    """Raise on a pair of independent DoFs that the earlier pairs already imply."""
+    parent: dict[str, str] = {}
+    grounded: set[str] = set()
+
+    def root(d: str) -> str:
+        while parent.get(d, d) != d:
+            d = parent[d]
+        return d
+    for a, b in pairs:
+        ra = root(a)
+        rb = root(b) if b is not None else None
+        if (rb is None and ra in grounded) or ra == rb or (
+                rb is not None and ra in grounded and rb in grounded):
+            raise ModelError(f'primal_assembly({name!r}): pair [{a!r}, {b!r}] is redundant '
+                             f'(already implied by the other pairs)')
+        if rb is None:
+            grounded.add(ra)
+        else:
+            parent[rb] = ra
+            if rb in grounded:
+                grounded.add(ra)
 
 
 def _pair_index(dofs: Sequence[str], pairs: Sequence[Pair]) -> tuple[np.ndarray, np.ndarray]:
