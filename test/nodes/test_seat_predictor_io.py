@@ -179,13 +179,13 @@ def test_undecodable_message_is_counted_and_the_node_runs_on(procs, probe):
     raw_pub = probe.publisher('front_wheel/accel')
     good = Imu()
     good.header.frame_id = 'front_axle'
-    for _ in range(3):
-        raw_pub.publish(serialize_message(good)[:18])   # cut inside the frame_id
+    bad = serialize_message(good)[:18]   # cut inside the frame_id
     fs = 200.0
     t = 50.0 + np.arange(int(2 * fs)) / fs
     probe.stream({topic: (cls, t, np.sin(t)) for topic, cls in TOPICS}, rate_msgs_per_s=fs)
 
     def counted():
+        raw_pub.publish(bad)  # best effort: keep sending until one is counted
         st = probe.diag_status('input front_wheel')
         return st is not None and any(kv.key == 'undecodable' and int(kv.value) >= 1
                                       for kv in st.values)
