@@ -149,9 +149,9 @@ def settings(quick: bool) -> Settings:
                     variants=('messages', 'single'), base_only=())
 
 
-def lossless(step: dict, n_inputs_reported: int = 0) -> bool:
+def lossless(step: dict, n_inputs_reported: int = 0, threshold: float = LOSSLESS) -> bool:
     """
-    Whether a probe step was lossless (same rule as the probe's ``ok``).
+    Whether a probe step was lossless (the probe's ``ok`` uses the same rule).
 
     Parameters
     ----------
@@ -159,19 +159,21 @@ def lossless(step: dict, n_inputs_reported: int = 0) -> bool:
         One step of the probe's result.
     n_inputs_reported : int
         Inputs whose node-side ``received`` counters must be present (0 for the echo).
+    threshold : float
+        Least fraction of the expected outputs and of the inputs received.
 
     Returns
     -------
     bool
-        The probe kept up, ``fraction >= LOSSLESS`` and every reported input
-        was received to at least ``LOSSLESS``.
+        The probe kept up, ``fraction >= threshold`` and every reported input
+        was received to at least ``threshold``.
     """
-    if not step.get('probe_ok') or step.get('fraction', 0.0) < LOSSLESS:
+    if not step.get('probe_ok') or step.get('fraction', 0.0) < threshold:
         return False
     rec = step.get('received') or {}
     if len(rec) < n_inputs_reported:
         return False
-    return all(v >= LOSSLESS * step['sent_per_input'] for v in rec.values())
+    return all(v >= threshold * step['sent_per_input'] for v in rec.values())
 
 
 def expected_step_response(h: np.ndarray, values: np.ndarray) -> np.ndarray:

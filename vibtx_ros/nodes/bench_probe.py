@@ -32,7 +32,7 @@ Measured per step:
   ``probe_ok`` is false when the probe itself fell behind, i.e. sent the
   window's last message more than ``max(5 % of the window, 10 periods)``
   late (it offered less than the rate: an invalid step, not a node loss);
-* ``ok``: :func:`lossless`; ``--repeat N`` tries each rate up to N times
+* ``ok``: :func:`vibtx_ros.bench.node.lossless`; ``--repeat N`` tries each rate up to N times
   until one is ok (best of N), ``--stop-on-fail`` ends the ladder at the first
   rate with no ok try; ``match_s`` (top level) is the wait for the node;
 * ``samples``: up to ``--samples`` (stamp ns, ``--sample-field``) pairs of
@@ -67,9 +67,10 @@ from rclpy.experimental import EventsExecutor
 from rclpy.serialization import serialize_message
 from rclpy.task import Future
 
+from vibtx_ros.bench.node import lossless
 from vibtx_ros.nodes.common import RELIABLE_QOS, SENSOR_QOS, message_class
 
-__all__ = ['lossless', 'main', 'parse_topic', 'proc_cpu_s', 'run_probe']
+__all__ = ['main', 'parse_topic', 'proc_cpu_s', 'run_probe']
 
 IMU = 'sensor_msgs/msg/Imu'
 CLK_TCK = os.sysconf('SC_CLK_TCK')
@@ -278,7 +279,7 @@ def run_probe(args) -> dict:
                     after = dict(diag.received)
                     step['received'] = {k: v - before.get(k, 0) for k, v in after.items()}
                     before = after
-                step['ok'] = lossless(step, args.lossless, len(pubs) if diag else 0)
+                step['ok'] = lossless(step, len(pubs) if diag else 0, args.lossless)
                 result['steps'].append(step)
                 if step['ok']:
                     break
@@ -291,34 +292,6 @@ def run_probe(args) -> dict:
         node.destroy_node()
         rclpy.try_shutdown()
     return result
-
-
-def lossless(step: dict, threshold: float, n_received: int = 0) -> bool:
-    """
-    Whether a step was lossless: the probe kept up and every stamp came through.
-
-    Parameters
-    ----------
-    step : dict
-        One step of the result.
-    threshold : float
-        Least fraction of the expected outputs (and of the inputs the node
-        counted as received, when it reports them).
-    n_received : int
-        Number of inputs whose ``received`` counters must be present (0: none).
-
-    Returns
-    -------
-    bool
-        ``probe_ok`` and ``fraction >= threshold`` and, for each reported
-        input, ``received >= threshold * sent_per_input``.
-    """
-    if not step.get('probe_ok') or step.get('fraction', 0.0) < threshold:
-        return False
-    rec = step.get('received') or {}
-    if len(rec) < n_received:
-        return False
-    return all(v >= threshold * step['sent_per_input'] for v in rec.values())
 
 
 def _stamp_ns(k: int, rate: Fraction) -> int:
