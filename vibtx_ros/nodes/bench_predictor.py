@@ -20,9 +20,8 @@ from __future__ import annotations
 import sys
 import time
 
-from sensor_msgs.msg import Imu
-
 from vibtx_ros.nodes.bench_spin import env_choice, spin_from_env
+from vibtx_ros.nodes.cdr import prediction_imu
 from vibtx_ros.nodes.common import field_getter, message_class, s_to_stamp
 from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
 
@@ -51,11 +50,7 @@ class MessagePathSeatPredictorNode(SeatPredictorNode):
         t, y = ready
         if len(t) == 0:
             return
-        msg = Imu()
-        msg.header.frame_id = self.frame_id
-        msg.orientation_covariance[0] = -1.0
-        msg.angular_velocity_covariance[0] = -1.0
-        msg.linear_acceleration_covariance[0] = -1.0
+        msg = prediction_imu(self.frame_id)
         for ti, yi in zip(t.tolist(), y.tolist(), strict=True):
             s_to_stamp(ti, msg.header.stamp)
             msg.linear_acceleration.z = yi

@@ -40,7 +40,7 @@ from sensor_msgs.msg import Imu
 
 from vibtx_ros.nodes.common import field_getter, message_class
 
-__all__ = ['ImuWriter', 'cdr_base', 'float64_leaves', 'raw_decoder']
+__all__ = ['ImuWriter', 'cdr_base', 'float64_leaves', 'prediction_imu', 'raw_decoder']
 
 _STAMP = struct.Struct('<iI')
 _U32 = struct.Struct('<I')
@@ -161,6 +161,21 @@ def raw_decoder(msg_type: str, fields):
     return decode
 
 
+def prediction_imu(frame_id: str) -> Imu:
+    """
+    Return the ``Imu`` a prediction is published as, before its stamp and value.
+
+    Orientation and angular velocity are unknown (REP 145: ``covariance[0] =
+    -1``), and so is the covariance of the predicted acceleration.
+    """
+    msg = Imu()
+    msg.header.frame_id = frame_id
+    msg.orientation_covariance[0] = -1.0
+    msg.angular_velocity_covariance[0] = -1.0
+    msg.linear_acceleration_covariance[0] = -1.0
+    return msg
+
+
 class ImuWriter:
     """
     Serialized ``sensor_msgs/Imu`` predictions: one template, stamp and value patched in.
@@ -172,18 +187,12 @@ class ImuWriter:
 
     Notes
     -----
-    Orientation and angular velocity are unknown (REP 145: ``covariance[0] =
-    -1``), and so is the covariance of the predicted acceleration.
+    The template is :func:`prediction_imu`.
     """
 
     def __init__(self, frame_id: str):
-        msg = Imu()
-        msg.header.frame_id = frame_id
-        msg.orientation_covariance[0] = -1.0  # REP 145: orientation unknown
-        msg.angular_velocity_covariance[0] = -1.0
-        msg.linear_acceleration_covariance[0] = -1.0  # no covariance estimate
         self.frame_id = frame_id
-        self._buf = bytearray(serialize_message(msg))
+        self._buf = bytearray(serialize_message(prediction_imu(frame_id)))
         self._z = cdr_base(self._buf) + 8 * float64_leaves(
             'sensor_msgs/msg/Imu', ['linear_acceleration.z'])[0]
 
