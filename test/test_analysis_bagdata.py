@@ -14,7 +14,8 @@ from scipy.stats import norm
 
 from vibtx_ros import bagio
 from vibtx_ros.analysis import AnalysisParams, PartialAnalysisError, analyze_bag
-from vibtx_ros.errors import BagError, SignalError
+from vibtx_ros.errors import BagError
+from vibtx_ros.settings import SettingError
 
 FS = 200.0
 NOISE = 0.05
@@ -144,9 +145,9 @@ def test_no_overlap_between_inputs_and_seat_says_so(tmp_path):
 
 
 def test_bad_parameters_are_named():
-    with pytest.raises(SignalError, match='overlap'):
+    with pytest.raises(SettingError, match=r'overlap=1.2: is outside 0\.\.0\.9'):
         AnalysisParams(overlap=1.2)
-    with pytest.raises(SignalError, match='prediction'):
+    with pytest.raises(SettingError, match="prediction='maybe': must be one of 'auto'"):
         AnalysisParams(prediction='maybe')
 
 

@@ -29,7 +29,7 @@ def fleet(tmp_path_factory):
     for i, (name, perturb) in enumerate([('a_nominal', None),
                                          ('b_damped', {'seat_damping': 1.5}),
                                          ('c_cut', None)]):
-        sim = simulate_scenario(full, duration=DURATION, rate=RATE, seed=20 + i,
+        sim = simulate_scenario(full, duration=DURATION, fs=RATE, seed=20 + i,
                                 noise_rms=0.02, perturb=perturb)
         bagio.write_topics(bags / name, sim['topics'],
                            storage='sqlite3' if name == 'a_nominal' else 'mcap')

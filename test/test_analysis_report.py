@@ -15,7 +15,8 @@ from matplotlib.image import imread
 
 from vibtx_ros import bagio
 from vibtx_ros.analysis import PartialAnalysisError, analyze_bag
-from vibtx_ros.report import FLEET_COLUMNS, channel_slug, write_fleet, write_report
+from vibtx_ros.naming import channel_slug
+from vibtx_ros.report import FLEET_COLUMNS, write_fleet, write_report
 
 FS = 200.0
 

@@ -28,7 +28,7 @@ def tractor():
 
 def _run(tmp_path, tractor, perturb):
     model, full = tractor
-    sim = simulate_scenario(full, duration=120.0, rate=200.0, seed=3, noise_rms=NOISE,
+    sim = simulate_scenario(full, duration=120.0, fs=200.0, seed=3, noise_rms=NOISE,
                             perturb=perturb)
     bag = bagio.write_topics(tmp_path / 'bag', sim['topics'])
     return analyze_bag(bag, model)

@@ -19,7 +19,7 @@ def test_tractor_bag_matches_scenario(tmp_path, capsys):
                '--perturb', 'seat_damping=1.5', '--noise', '0.01', '--out', str(bag)])
     assert rc == 0
     assert '/seat/accel' in capsys.readouterr().out
-    want = simulate_scenario(load_model('tractor', reduce=False), duration=2.0, rate=200.0,
+    want = simulate_scenario(load_model('tractor', reduce=False), duration=2.0, fs=200.0,
                              seed=3, perturb={'seat_damping': 1.5}, noise_rms=0.01)
     data = bagio.read_fields(bag, {'front_wheel/accel': ['linear_acceleration.z'],
                                    'rear_wheel/accel': ['linear_acceleration.z'],

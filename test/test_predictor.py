@@ -23,7 +23,7 @@ def tractor():
 @pytest.fixture(scope='module')
 def scenario():
     return simulate_scenario(load_model('tractor', reduce=False), profile_class='C', speed=2.0,
-                             duration=40.0, rate=FS, seed=3, start_time=50.0)
+                             duration=40.0, fs=FS, seed=3, start_time=50.0)
 
 
 def _streams(sc, jitter=0.0, seed=0):
@@ -39,7 +39,7 @@ def _streams(sc, jitter=0.0, seed=0):
 
 def test_replay_matches_full_model_simulation(tractor, scenario):
     """FIR path (DC blocker on) vs exact time integration of the full model: < 1 % r.m.s."""
-    t, y, pred = replay(tractor, _streams(scenario), PredictorParams(sample_rate=FS))
+    t, y, pred = replay(tractor, _streams(scenario), PredictorParams(fs=FS))
     truth = dict(zip(np.round(np.asarray(scenario['t']) * FS).astype(int),
                      scenario['seat_true'], strict=True))
     keep = t >= t[0] + pred.settling_times()['start_s']  # the settling the exposure skips
@@ -52,8 +52,8 @@ def test_replay_matches_full_model_simulation(tractor, scenario):
 def test_node_schedule_is_bit_for_bit_replay(tractor, scenario):
     """feed() per message in receive order == replay(): identical floats."""
     streams = _streams(scenario, jitter=0.004, seed=1)
-    t_r, y_r, _ = replay(tractor, streams, PredictorParams(sample_rate=FS))
-    pred = SeatPredictor(tractor, PredictorParams(sample_rate=FS))
+    t_r, y_r, _ = replay(tractor, streams, PredictorParams(fs=FS))
+    pred = SeatPredictor(tractor, PredictorParams(fs=FS))
     events = []
     for inp in tractor.inputs:
         s = streams[inp.topic]
@@ -84,7 +84,7 @@ def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_pat
     write_uff58(path, frf)
     measured = load_predictor_model('tractor', str(path))
     assert isinstance(measured, FRFModel) and measured.state_space is None
-    p = PredictorParams(sample_rate=FS)
+    p = PredictorParams(fs=FS)
     _, y_model, _ = replay(tractor, _streams(scenario), p)
     _, y_meas, pm = replay(measured, _streams(scenario), p)
     n = min(len(y_model), len(y_meas))
@@ -94,7 +94,7 @@ def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_pat
 
 
 def test_nan_never_reaches_the_output(tractor):
-    pred = SeatPredictor(tractor, PredictorParams(sample_rate=FS))
+    pred = SeatPredictor(tractor, PredictorParams(fs=FS))
     t = 10 + np.arange(2000) / FS
     x = np.sin(2 * np.pi * 2 * t)
     x[500:503] = np.nan

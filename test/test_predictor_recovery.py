@@ -29,7 +29,7 @@ KINDS = ('ahead', 'back', 'gap', 'nan', 'reorder', 'stale', 'inf', 'all_gap')
 
 @pytest.fixture(scope='module')
 def template():
-    return SeatPredictor(load_model('tractor'), PredictorParams(sample_rate=FS))
+    return SeatPredictor(load_model('tractor'), PredictorParams(fs=FS))
 
 
 disturbance = st.tuples(
@@ -92,7 +92,7 @@ def _clean_fraction(template, disturbances, clean_s, seed=0) -> float:
     # at the end of the record are not asked for.
     got = np.concatenate(stamps)
     p = pred.params
-    lag = p.max_latency_s + p.block / p.sample_rate + 2 / FS
+    lag = p.max_latency_s + p.block / p.fs + 2 / FS
     rows = np.arange(math.ceil(a * FS - 1e-6), math.floor((b - lag) * FS + 1e-6) + 1)
     done = np.isin(rows, np.round(got * FS).astype(np.int64))
     return float(done.mean())

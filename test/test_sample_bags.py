@@ -26,7 +26,8 @@ def test_sample_bag_contents(name):
     assert summary.version == 9
     assert sorted(summary.topics) == sorted('/' + t for t in BAGS[name])
     params = json.loads(summary.custom['vibtx.simulate'])
-    assert params['rate'] == 500.0 and params['duration'] == 20.0
+    # bags recorded before issue 12 name the sample rate 'rate'
+    assert params.get('fs', params.get('rate')) == 500.0 and params['duration'] == 20.0
     assert params['reduced'] is False and params['profile_class'] == 'C'
     assert summary.custom['vibtx.command'].startswith(f'vibtx simulate {params["config"]} ')
     req = {t: (['wrench.force.z', 'wrench.force.x', 'wrench.torque.y'] if 'wrench' in t

@@ -62,7 +62,7 @@ def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count():
     x = 0.5 * np.sin(2 * np.pi * 3.0 * t)
     runs = {}
     for name, offset in (('without', 0.0), ('with', G + 0.05)):
-        pred = SeatPredictor(model, PredictorParams(sample_rate=fs))
+        pred = SeatPredictor(model, PredictorParams(fs=fs))
         ts, ys = _feed(pred, t, np.column_stack([x + offset, x + offset]))
         runs[name] = (pred.exposure(), pred, ys)
     ex0, pred0, y0 = runs['without']
@@ -83,14 +83,14 @@ def test_exposure_continues_across_a_reset():
     t = np.arange(int(60 * fs)) / fs
     t = np.concatenate([t[t < 30.0], t[t >= 31.0]])  # a 1 s gap: the stream resets
     x = 0.5 * np.sin(2 * np.pi * 3.0 * t) + G
-    pred = SeatPredictor(model, PredictorParams(sample_rate=fs))
+    pred = SeatPredictor(model, PredictorParams(fs=fs))
     _feed(pred, t, np.column_stack([x, x]))
     ex, st = pred.exposure(), pred.stream_stats()
     times = pred.settling_times()
     assert st['resets'] == 1 and not st['settling']
     assert ex['excluded_s'] == pytest.approx(times['start_s'] + times['reset_s'], abs=0.05)
     assert ex['duration_s'] + ex['excluded_s'] == pytest.approx(59.0, abs=0.1)
-    ref = SeatPredictor(model, PredictorParams(sample_rate=fs))
+    ref = SeatPredictor(model, PredictorParams(fs=fs))
     t2 = np.arange(int(60 * fs)) / fs
     x2 = 0.5 * np.sin(2 * np.pi * 3.0 * t2)
     _feed(ref, t2, np.column_stack([x2, x2]))
@@ -105,8 +105,8 @@ def road_run():
               start_time=100.0)
     out = {}
     for rate in (200.0, 500.0):
-        out[rate] = (simulate_scenario(full, rate=rate, **kw),
-                     simulate_scenario(full, rate=rate, gravity=G, accel_bias=0.05, **kw))
+        out[rate] = (simulate_scenario(full, fs=rate, **kw),
+                     simulate_scenario(full, fs=rate, gravity=G, accel_bias=0.05, **kw))
     return out
 
 
@@ -123,7 +123,7 @@ def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, roa
     pt = got['seat/accel_predicted'].stamps
     py = got['seat/accel_predicted'].values[:, 0]
     pred = SeatPredictor(load_model('rear_mounted_axle_frame'),
-                         PredictorParams(sample_rate=rate))
+                         PredictorParams(fs=rate))
     settled = pt >= raw['t'][0] + pred.settling_times()['start_s']
     idx = np.round((pt[settled] - raw['t'][0]) * rate).astype(int)
     truth = raw['seat_true'][idx]
@@ -138,7 +138,7 @@ def test_sensor_exposure_with_and_without_gravity(road_run):
     model = load_model('rear_mounted_axle_frame')
     ex = []
     for run in (clean, raw):
-        pred = SeatPredictor(model, PredictorParams(sample_rate=200.0))
+        pred = SeatPredictor(model, PredictorParams(fs=200.0))
         X = np.column_stack([run['inputs'][c.name] for c in model.channels])
         _feed(pred, run['t'], X)
         ex.append(pred.exposure())
@@ -159,7 +159,8 @@ def test_realistic_sample_bag_reports_nothing_for_the_model_machine(tmp_path, ca
     bag = bag_path('rear_mounted_sensors')
     summary = bagio.bag_summary(bag)
     params = json.loads(summary.custom['vibtx.simulate'])
-    assert params['rate'] == 200.0 and params['duration'] == 120.0
+    # bags recorded before issue 12 name the sample rate 'rate'
+    assert params.get('fs', params.get('rate')) == 200.0 and params['duration'] == 120.0
     assert params['gravity'] == G and params['accel_bias'] == 0.05
     out = tmp_path / 'report'
     assert main(['report', '--bag', str(bag), '--config', 'rear_mounted_sensors.yaml',

@@ -11,7 +11,8 @@ import numpy as np
 import pytest
 
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.errors import ConfigError, ModelError, SignalError
+from vibtx_ros.errors import ConfigError, ModelError
+from vibtx_ros.settings import SettingError
 from vibtx_ros.simulate import perturbed_model, simulate_scenario, wheel_offsets
 
 
@@ -41,7 +42,7 @@ def _frf_truth(res, model):
 
 
 def test_seat_equals_frequency_domain_synthesis(tractor):
-    res = simulate_scenario(tractor, profile_class='C', speed=2.0, duration=6.0, rate=200.0,
+    res = simulate_scenario(tractor, profile_class='C', speed=2.0, duration=6.0, fs=200.0,
                             warmup=25.0, seed=4)
     want = _frf_truth(res, tractor)
     rms = np.sqrt(np.mean(want ** 2))
@@ -52,7 +53,7 @@ def test_seat_equals_frequency_domain_synthesis(tractor):
 
 def test_rear_wheel_sees_the_front_track_delayed(tractor):
     rate, speed = 500.0, 2.0
-    res = simulate_scenario(tractor, speed=speed, duration=4.0, rate=rate, warmup=2.0)
+    res = simulate_scenario(tractor, speed=speed, duration=4.0, fs=rate, warmup=2.0)
     wheelbase = res['params']['offsets']['rear_wheel']
     assert wheelbase == pytest.approx(1.68 + 1.16, abs=1e-12)  # x_front_axle - x_rear_axle
     lag = int(round(wheelbase / speed * rate))  # 1.42 s = 710 samples
@@ -71,13 +72,13 @@ def test_rear_wheel_sees_the_front_track_delayed(tractor):
     np.testing.assert_allclose(np.diff(s.stamps), 1 / rate, rtol=1e-9)
     assert s.frame_id == 'rear_wheel_link' and 'seat/accel' in res['topics']
     # the front axle is at x = 0 at the first stamp, whatever the warm-up
-    longer = simulate_scenario(tractor, speed=speed, duration=4.0, rate=rate, warmup=3.0)
+    longer = simulate_scenario(tractor, speed=speed, duration=4.0, fs=rate, warmup=3.0)
     np.testing.assert_allclose(longer['inputs']['front_wheel'], front, rtol=0,
                                atol=1e-9 * np.abs(front).max())
 
 
 def test_seed_noise_and_gravity(tractor):
-    kw = {'duration': 8.0, 'rate': 250.0, 'warmup': 2.0}
+    kw = {'duration': 8.0, 'fs': 250.0, 'warmup': 2.0}
     a = simulate_scenario(tractor, seed=1, noise_rms=0.05, gravity=9.80665, **kw)
     b = simulate_scenario(tractor, seed=1, noise_rms=0.05, gravity=9.80665, **kw)
     c = simulate_scenario(tractor, seed=2, **kw)
@@ -102,7 +103,7 @@ def test_perturbation_rebuilds_the_model(tractor):
     assert dC[i, i] == pytest.approx(0.5 * c1, rel=1e-12)  # c1 acts on z1 - z2 + x th2
     assert m.meta['perturb'] == {'seat_damping': 1.5, 'tractor.k2': 0.9}
     assert not m.reduced
-    res = simulate_scenario(tractor, perturb={'seat_damping': 1.5}, duration=6.0, rate=200.0,
+    res = simulate_scenario(tractor, perturb={'seat_damping': 1.5}, duration=6.0, fs=200.0,
                             warmup=25.0)
     want = _frf_truth(res, perturbed_model(tractor, {'seat_damping': 1.5}))
     assert np.sqrt(np.mean((res['seat_true'] - want) ** 2)) < 3e-4 * np.std(want)
@@ -110,13 +111,13 @@ def test_perturbation_rebuilds_the_model(tractor):
         perturbed_model(tractor, {'seat_colour': 2.0})
     with pytest.raises(ModelError, match='must be finite and > 0'):
         perturbed_model(tractor, {'c1': -1.0})
-    with pytest.raises(SignalError, match='speed'):
+    with pytest.raises(SettingError, match=r'speed=0.0: is outside 0.01\.\.100 m/s'):
         simulate_scenario(tractor, speed=0.0)
 
 
 def test_hitch_forces_and_trailer_offset():
     rear = load_model('rear_mounted', reduce=True)
-    res = simulate_scenario(rear, duration=4.0, rate=200.0, warmup=2.0, hitch_force_rms=800.0,
+    res = simulate_scenario(rear, duration=4.0, fs=200.0, warmup=2.0, hitch_force_rms=800.0,
                             hitch_torque_rms=50.0, seed=5)
     f = res['inputs']
     assert np.sqrt(np.mean(f['hitch:wrench.force.z'] ** 2)) == pytest.approx(800.0, rel=1e-9)

@@ -27,7 +27,7 @@ def record(res: dict, name: str = 'sim') -> AlignedRecord:
     X = np.column_stack([res['inputs'][ch.name] for ch in model.channels])
     n = X.shape[0]
     return AlignedRecord(bag=name, t=res['t'], X=X, y=res['seat'], valid=np.ones(n, bool),
-                         inputs_valid=np.ones(n, bool), fs=float(res['params']['rate']),
+                         inputs_valid=np.ones(n, bool), fs=float(res['params']['fs']),
                          topics={}, warnings=[])
 
 

@@ -49,13 +49,14 @@ from vibtx_ros.budget import check_memory
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, ModelError, SignalError, VibtxError
 from vibtx_ros.signal import estimation as est
-from vibtx_ros.signal.alignment import MAX_VALUE, align
-from vibtx_ros.signal.highpass import WINDOW_S, highpass
-from vibtx_ros.signal.iso2631 import MIN_FS_HZ, exposure_level, exposure_metrics
+from vibtx_ros.settings import Setting, Table
+from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_VALUE, align
+from vibtx_ros.signal.highpass import DC_WINDOW_S, highpass
+from vibtx_ros.signal.iso2631 import EXPOSURE_S, MIN_FS_HZ, exposure_level, exposure_metrics
 
-__all__ = ['AlignedRecord', 'AnalysisParams', 'AnalysisResult', 'ChannelResult',
-           'PartialAnalysisError', 'aligned_streams', 'analyze_bag', 'analyze_bags',
-           'analyze_streams',
+__all__ = ['OPTIONS', 'SETTINGS', 'AlignedRecord', 'AnalysisParams', 'AnalysisResult',
+           'ChannelResult', 'PartialAnalysisError', 'aligned_streams', 'analyze_bag',
+           'analyze_bags', 'analyze_streams',
            'default_predictor', 'exposure_over', 'find_bags', 'read_aligned', 'row_runs',
            'settled_rows']
 
@@ -64,109 +65,89 @@ Predictor = Callable[[Model, np.ndarray, np.ndarray, float], np.ndarray]
 EXPOSURE_KEYS = ('a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8')
 
 
-@dataclass(frozen=True)
+def _band_in_order(v) -> tuple[str, str] | None:
+    if v.get('band_lo_hz', 0.0) >= v.get('band_hi_hz', math.inf):
+        return 'band_lo_hz', f"must be below band_hi_hz={v['band_hi_hz']:g} Hz"
+    return None
+
+
+SETTINGS = Table('analysis', [
+    Setting('segment_s', 16.0, 'Welch segment length: resolution 1 / segment_s Hz; '
+            'shortened (with a warning) when the record is too short for min_averages',
+            's', 0.5, 600.0, aliases=('segment', 'segment_length')),
+    Setting('min_averages', 8, 'Fewest Welch averages accepted: a record too short for them '
+            'gets the segment halved down to min_segment_s', '', 1, 100000),
+    Setting('min_segment_s', 2.0, 'Shortest segment the halving may reach', 's', 0.01, 600.0),
+    Setting('overlap', 0.5, 'Welch segment overlap fraction (Hann window: 0.5-0.67)', '',
+            0.0, 0.9),
+    Setting('window', 'hann', 'Welch window (a scipy.signal.get_window name)'),
+    Setting('detrend', 'linear', 'Per-segment detrending', choices=('linear', 'constant')),
+    DC_WINDOW_S,
+    Setting('fs', None, 'Analysis grid rate', 'Hz', 1.0, 100000.0, kind=float,
+            none='the nominal rate of the measured seat topic', aliases=('sample_rate',)),
+    MAX_GAP_S,
+    Setting('band_lo_hz', 0.5, 'Lowest frequency of the 1/3-octave comparison', 'Hz',
+            0.01, 1000.0),
+    Setting('band_hi_hz', 20.0, 'Highest frequency of the 1/3-octave comparison', 'Hz',
+            0.01, 1000.0),
+    Setting('error_db', 1.5, 'A 1/3-octave band is flagged when its |magnitude error| '
+            'exceeds error_db while its mean coherence exceeds coherence_min', 'dB',
+            0.01, 40.0),
+    Setting('coherence_min', 0.9, 'Coherence above which a band can be flagged', '',
+            0.0, 0.999),
+    Setting('cond_max', 100.0, 'MIMO: condition number of the coherence-normalized Gxx above '
+            'which a band is reported ill-conditioned', '', 1.0, 1e12),
+    Setting('input_coherence_max', 0.8, 'MIMO: multiple coherence of an input with the other '
+            'inputs above which its estimate is untrustworthy in a band (it inflates the '
+            'variance of that FRF by 1 / (1 - coherence))', '', 0.01, 1.0),
+    Setting('confidence', 0.95, 'Two-sided confidence of the random-error bounds (normal '
+            'approximation)', '', 0.5, 0.9999),
+    Setting('prediction', 'auto', "Predicted seat: 'auto' (the recorded prediction topic "
+            "when present, else offline), 'recorded' or 'offline'",
+            choices=('auto', 'recorded', 'offline')),
+    Setting('settle_s', None, 'Rows within this time after the start of the prediction or '
+            'after an invalid row are not compared (the convolution starts from rest)', 's',
+            0.0, 3600.0, kind=float,
+            none='the time the slowest model mode takes to decay to 1 % (1-30 s)'),
+    EXPOSURE_S,
+    Setting('excerpt_s', 10.0, 'Length of the time-series excerpt kept for the report', 's',
+            0.1, 3600.0),
+    Setting('f_keep_hz', 40.0, 'Highest frequency kept in the result arrays', 'Hz',
+            0.1, 100000.0),
+], rules=[_band_in_order])
+"""The analysis settings: :class:`AnalysisParams`; ``vibtx analyze`` and the
+transmissibility_analyzer node expose :data:`OPTIONS` under the same names."""
+
+OPTIONS = SETTINGS.only('segment_s', 'overlap', 'fs', 'max_gap_s', 'error_db', 'coherence_min',
+                        'prediction', 'exposure_s')
+"""The analysis settings a user sets (``vibtx analyze`` options, analyzer node parameters)."""
+
+
+@SETTINGS.dataclass
 class AnalysisParams:
-    """
-    Settings of the measured-versus-predicted analysis.
+    """Settings of the measured-versus-predicted analysis (:data:`SETTINGS`)."""
 
-    Parameters
-    ----------
-    segment_s : float
-        Welch segment length, s (frequency resolution ``1 / segment_s`` Hz).
-    min_averages : int
-        Fewest Welch averages accepted: a record too short for them at ``segment_s``
-        gets the segment halved (with a warning) down to ``min_segment_s``.
-    min_segment_s : float
-        Shortest segment the halving may reach, s.
-    overlap : float
-        Segment overlap fraction, 0.5-0.67 for a Hann window.
-    window : str
-        Window name (``'hann'``).
-    detrend : str
-        Per-segment detrending, ``'linear'`` or ``'constant'``.
-    dc_window_s : float
-        The predictor's DC blocker (:mod:`vibtx_ros.signal.highpass`), applied
-        to the inputs and the measured seat, s (0: off).
-    fs : float or None
-        Analysis grid rate, Hz; by default the nominal rate of the measured seat
-        topic.
-    max_gap_s : float
-        Longest stamp gap bridged by interpolation, s; longer gaps invalidate the
-        grid rows inside them.
-    band_lo_hz, band_hi_hz : float
-        Range of the 1/3-octave comparison, Hz.
-    error_db : float
-        A band is flagged when ``|magnitude error| > error_db`` dB ...
-    coherence_min : float
-        ... and its mean coherence exceeds ``coherence_min``.
-    cond_max : float
-        MIMO: condition number of the coherence-normalized ``Gxx`` above which a band
-        is reported ill-conditioned.
-    input_coherence_max : float
-        MIMO: multiple coherence of an input with the other inputs above which its
-        estimate is untrustworthy in a band (it inflates the variance of that FRF by
-        ``1 / (1 - coherence)``); for two inputs, their ordinary coherence.
-    confidence : float
-        Two-sided confidence of the random-error bounds (normal approximation).
-    prediction : str
-        ``'auto'`` (the recorded prediction topic when present, else offline),
-        ``'recorded'`` or ``'offline'``.
-    settle_s : float or None
-        Rows within this time after the start of the prediction or after an invalid
-        row are not compared (the convolution starts from rest), s; by default the
-        time the slowest model mode takes to decay to 1 % (1-30 s).
-    exposure_s : float
-        Daily exposure duration for A(8) and VDV(8), s.
-    excerpt_s : float
-        Length of the time-series excerpt kept for the report, s.
-    f_keep_hz : float
-        Highest frequency kept in the result arrays, Hz.
-    """
-
-    segment_s: float = 16.0
-    min_averages: int = 8
-    min_segment_s: float = 2.0
-    overlap: float = 0.5
-    window: str = 'hann'
-    detrend: str = 'linear'
-    dc_window_s: float = WINDOW_S
-    fs: float | None = None
-    max_gap_s: float = 0.05
-    band_lo_hz: float = 0.5
-    band_hi_hz: float = 20.0
-    error_db: float = 1.5
-    coherence_min: float = 0.9
-    cond_max: float = 100.0
-    input_coherence_max: float = 0.8
-    confidence: float = 0.95
-    prediction: str = 'auto'
-    settle_s: float | None = None
-    exposure_s: float = 8 * 3600.0
-    excerpt_s: float = 10.0
-    f_keep_hz: float = 40.0
-
-    def __post_init__(self):
-        checks = [
-            ('segment_s', self.segment_s > 0), ('overlap', 0 <= self.overlap < 1),
-            ('min_averages', self.min_averages >= 1),
-            ('min_segment_s', 0 < self.min_segment_s),
-            ('max_gap_s', self.max_gap_s >= 0),
-            ('band_lo_hz', 0 < self.band_lo_hz < self.band_hi_hz),
-            ('error_db', self.error_db > 0), ('coherence_min', 0 <= self.coherence_min < 1),
-            ('cond_max', self.cond_max > 1), ('confidence', 0 < self.confidence < 1),
-            ('input_coherence_max', 0 < self.input_coherence_max <= 1),
-            ('settle_s', self.settle_s is None or self.settle_s >= 0),
-            ('exposure_s', self.exposure_s > 0),
-            ('excerpt_s', self.excerpt_s > 0), ('f_keep_hz', self.f_keep_hz > 0),
-            ('prediction', self.prediction in ('auto', 'recorded', 'offline')),
-            ('detrend', self.detrend in ('linear', 'constant')),
-        ]
-        if self.fs is not None:
-            checks.append(('fs', self.fs > 0))
-        for name, ok in checks:
-            if not ok:
-                raise SignalError(f'analysis parameter {name}={getattr(self, name)!r} is '
-                                  'out of range')
+    segment_s: float
+    min_averages: int
+    min_segment_s: float
+    overlap: float
+    window: str
+    detrend: str
+    dc_window_s: float
+    fs: float | None
+    max_gap_s: float
+    band_lo_hz: float
+    band_hi_hz: float
+    error_db: float
+    coherence_min: float
+    cond_max: float
+    input_coherence_max: float
+    confidence: float
+    prediction: str
+    settle_s: float | None
+    exposure_s: float
+    excerpt_s: float
+    f_keep_hz: float
 
     def as_dict(self) -> dict:
         """Return the parameters as a plain dict."""
@@ -433,7 +414,7 @@ def default_predictor(model: Model, t: np.ndarray, X: np.ndarray,
     """
     from vibtx_ros.predictor import PredictorParams, predict_series  # noqa: PLC0415
 
-    return predict_series(model, t, X, PredictorParams(sample_rate=float(fs)))
+    return predict_series(model, t, X, PredictorParams(fs=float(fs)))
 
 
 # --------------------------------------------------------------------------- reading
@@ -801,12 +782,15 @@ def _analyze(res: AnalysisResult, streams: dict, counts: dict, model: Model,
         res.warnings.append(why + '; predicting offline instead')
         rec = None
     fs = float(params.fs) if params.fs else _nominal_rate(seat)
-    if rec is None and fs < MIN_FS_HZ:
-        src = (f'--fs / sample_rate={fs:g} Hz' if params.fs else
+    from vibtx_ros.predictor import SETTINGS as PREDICTOR  # noqa: PLC0415
+
+    why = PREDICTOR['fs'].problem(fs)
+    if rec is None and why:
+        src = (f'fs={fs:g} Hz' if params.fs else
                f'{fs:g} Hz, the rate of the measured seat topic {seat.topic!r}')
-        raise SignalError(f'{bag}: the analysis grid ({src}) is below the {MIN_FS_HZ:g} Hz '
-                          'the offline prediction and the ISO 2631-1 weighting need; give '
-                          f'--fs {MIN_FS_HZ:g} (the node: sample_rate) or more')
+        raise SignalError(f'{bag}: the analysis grid ({src}) {why}, the range of the offline '
+                          f'prediction (the ISO 2631-1 weighting needs {MIN_FS_HZ:g} Hz); give '
+                          '--fs within it')
     q = len(model.channels)
     al, cols = _grid(bag, inputs + [seat] + ([rec] if rec is not None else []), fs, params)
     res.topics = _topic_counts(streams, counts, cols, al, fs)
@@ -881,7 +865,7 @@ def _check_grid_memory(bag: str, fs: float, duration_s: float, n_cols: int,
     check_memory(8.0 * (16 * rows * n_cols + 8 * nfft * n_cols ** 2),
                  f'{bag}: the analysis grid at fs={fs:g} Hz over {duration_s:.1f} s '
                  f'({n_cols} columns, Welch segments of {params.segment_s:g} s)',
-                 'lower --fs (the node: sample_rate) or --segment', SignalError)
+                 'lower --fs or --segment-s', SignalError)
 
 
 def _grid(bag: str, streams: list, fs: float, params: AnalysisParams):

@@ -28,8 +28,8 @@ from dataclasses import dataclass
 
 from vibtx_ros.errors import did_you_mean
 
-__all__ = ['LEVELS', 'StallWatch', 'Status', 'WindowCounter', 'input_status',
-           'stream_status', 'unknown_names']
+__all__ = ['LEVELS', 'Diagnostic', 'StallWatch', 'Status', 'WindowCounter', 'exposure_status',
+           'input_status', 'stream_status', 'unknown_names']
 
 LEVELS = ('OK', 'WARN', 'ERROR')
 
@@ -40,6 +40,22 @@ class Status:
 
     level: str
     message: str
+
+
+@dataclass(frozen=True)
+class Diagnostic:
+    """
+    One diagnostic status as plain values: what it is about, its level, its key/values.
+
+    The nodes publish it as a ``diagnostic_msgs/DiagnosticStatus`` (each value as
+    ``str(value)``); the analysis summaries are built as lists of these, without ROS.
+    """
+
+    name: str
+    hardware_id: str
+    level: str
+    message: str
+    values: Mapping[str, object]
 
 
 def _join(parts: Iterable[str]) -> str:
@@ -248,6 +264,32 @@ def stream_status(*, published: int, received: int, stalled_s: float, limit_s: f
                                      f'last reset: {last_reset}' if last_reset else '',
                                      settling, excluded]))
     return Status('OK', _join([msg, settling, excluded]))
+
+
+def exposure_status(exposure: Mapping[str, float], *, settling: bool = False) -> Status:
+    """
+    Health of the predicted seat's ISO 2631-1 exposure: its own level (EAV/ELV), in words.
+
+    Parameters
+    ----------
+    exposure : mapping
+        :meth:`vibtx_ros.predictor.SeatPredictor.exposure` (``n_samples``, ``level``,
+        ``a8``, ``vdv8``, ``duration_s``, ``excluded_s``).
+    settling : bool
+        Whether the newest prediction lies in a settling window.
+
+    Returns
+    -------
+    Status
+        OK with 'no prediction yet' before the first, else the exposure's level.
+    """
+    ex = exposure
+    if ex['n_samples'] == 0:
+        return Status('OK', 'no prediction yet')
+    return Status(ex['level'], f"A(8)={ex['a8']:.3f} m/s^2, VDV(8)={ex['vdv8']:.2f} m/s^1.75 "
+                  f"({ex['level']}) over {ex['duration_s']:.1f} s; {ex['excluded_s']:.1f} s of "
+                  'settling after start/resets excluded' + (' (settling now)' if settling
+                                                             else ''))
 
 
 def unknown_names(given: Iterable[str], known: Iterable[str]) -> list[str]:

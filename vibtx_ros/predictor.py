@@ -6,10 +6,10 @@ The seat predictor engine: stamped inputs in, predicted seat acceleration out.
 seat_predictor node and ``vibtx predict`` both drive this class, so a bag
 replayed offline gives bit for bit what the node publishes.
 
-Each grid row ``t_k`` (uniform at ``sample_rate``) gets one prediction,
+Each grid row ``t_k`` (uniform at ``fs``) gets one prediction,
 stamped ``t_k``: the seat acceleration that the inputs up to ``t_k`` cause.
 Predictions leave in blocks of ``block`` samples, so the extra latency is at
-most ``block / sample_rate`` on top of the alignment wait.
+most ``block / fs`` on top of the alignment wait.
 
 Every input channel first goes through the DC blocker
 (:mod:`vibtx_ros.signal.highpass`, 10 s averages): gravity, bias, tilt and a
@@ -27,105 +27,96 @@ from __future__ import annotations
 
 import math
 from collections import deque
-from dataclasses import dataclass, replace
+from dataclasses import replace
 
 import numpy as np
 
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.signal.alignment import StreamAligner
+from vibtx_ros.settings import Setting, Table
+from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_LATENCY_S, SILENT_POLICY, StreamAligner
 from vibtx_ros.signal.convolver import StreamingConvolver
-from vibtx_ros.signal.highpass import WINDOW_S, DCBlocker
+from vibtx_ros.signal.highpass import DC_WINDOW_S, DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
-from vibtx_ros.signal.iso2631 import MIN_FS_HZ, ExposureMeter
+from vibtx_ros.signal.iso2631 import EXPOSURE_S, MIN_FS_HZ, ExposureMeter
 
-__all__ = ['RANGES', 'PredictorParams', 'SeatPredictor', 'check_params',
-           'load_predictor_model', 'model_settling_s', 'predict_series', 'prediction_template',
-           'replay']
+__all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'PredictorParams',
+           'SeatPredictor', 'load_predictor_model', 'model_settling_s', 'predict_series',
+           'prediction_template', 'replay']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
 
 
+def _gap_within_latency(v) -> tuple[str, str] | None:
+    if v.get('max_gap_s', 0.0) > v.get('max_latency_s', math.inf):
+        return ('max_gap_s', f"exceeds max_latency_s={v['max_latency_s']:g} s: a gap cannot "
+                'be bridged before it is known')
+    return None
 
-@dataclass(frozen=True)
+
+def _some_model(v) -> tuple[str, str] | None:
+    if not v.get('model_config', 'x') and not v.get('frf_file', 'x'):
+        return 'model_config', 'is empty and so is frf_file: set one'
+    return None
+
+
+SETTINGS = Table('predictor', [
+    Setting('fs', 500.0, 'Uniform processing grid (the ISO 2631-1 weighting needs at least '
+            f'{MIN_FS_HZ:g} Hz)', 'Hz', MIN_FS_HZ, 10000.0, aliases=('sample_rate',)),
+    Setting('ir_tolerance', 1e-4, 'Impulse-response truncation tolerance: bound on the '
+            'relative L2 tail energy of each impulse response', '', 1e-12, 0.1),
+    Setting('block', 32, 'Convolution block: adds up to block / fs of latency; larger costs '
+            'less CPU', 'samples', 1, 8192, aliases=('block_size',)),
+    MAX_LATENCY_S,
+    MAX_GAP_S,
+    SILENT_POLICY,
+    EXPOSURE_S,
+    Setting('max_input_rate_hz', 5000.0, 'Highest expected input rate (sizes the bounded '
+            'input buffers)', 'Hz', 1.0, 1e6),
+    Setting('max_ir_s', 120.0, 'Longest impulse response allowed', 's', 0.01, 3600.0),
+    DC_WINDOW_S,
+], rules=[_gap_within_latency])
+"""The predictor's settings: :class:`PredictorParams`, the seat_predictor node's parameters
+of the same names and ``vibtx predict``'s options."""
+
+
+@SETTINGS.dataclass
 class PredictorParams:
-    """
-    Settings of the predictor (the node's parameters of the same meaning).
+    """Settings of the predictor (:data:`SETTINGS`)."""
 
-    Parameters
-    ----------
-    sample_rate : float
-        Processing grid, Hz.
-    ir_tolerance : float
-        Relative L2 truncation error allowed for each impulse response.
-    block : int
-        Convolution block, samples.
-    max_latency_s : float
-        Longest wait for all inputs, s.
-    max_gap_s : float
-        Longest gap bridged by interpolation, s.
-    on_silent : str
-        ``'stop'``, ``'hold'`` or ``'zero'`` (see :class:`StreamAligner`).
-    exposure_s : float
-        Daily exposure time for A(8)/VDV(8), s.
-    max_input_rate_hz : float
-        Highest expected input rate, Hz (sizes the bounded buffers).
-    max_ir_s : float
-        Longest impulse response allowed, s.
-    dc_window_s : float
-        Averaging length of the DC blocker on every input channel, s
-        (:mod:`vibtx_ros.signal.highpass`; 0: off, for inputs known to carry no
-        gravity, bias or static load).
-    """
-
-    sample_rate: float = 500.0
-    ir_tolerance: float = 1e-4
-    block: int = 32
-    max_latency_s: float = 0.25
-    max_gap_s: float = 0.05
-    on_silent: str = 'stop'
-    exposure_s: float = 8 * 3600.0
-    max_input_rate_hz: float = 5000.0
-    max_ir_s: float = 120.0
-    dc_window_s: float = WINDOW_S
+    fs: float
+    ir_tolerance: float
+    block: int
+    max_latency_s: float
+    max_gap_s: float
+    on_silent: str
+    exposure_s: float
+    max_input_rate_hz: float
+    max_ir_s: float
+    dc_window_s: float
 
 
-RANGES: dict[str, tuple[float, float, str]] = {
-    'sample_rate': (MIN_FS_HZ, 10000.0, 'Hz'),   # the ISO 2631-1 weighting needs 200 Hz
-    'ir_tolerance': (1e-12, 0.1, ''),
-    'block': (1, 8192, 'samples'),
-    'max_latency_s': (0.001, 60.0, 's'),
-    'max_gap_s': (0.0, 10.0, 's'),
-    'exposure_s': (1.0, 86400.0, 's'),
-    'dc_window_s': (0.0, 600.0, 's'),   # 0: DC blocker off
-}
-"""Allowed range of each :class:`PredictorParams` field: ``(low, high, unit)``, inclusive.
-The seat_predictor node declares its parameters with these ranges and ``vibtx predict``
-checks its options against them (:func:`check_params`), so both accept the same values."""
+MODEL_CONFIG = Setting('model_config', 'rear_mounted.yaml',
+                       'Coupled model config: a file in the package config/ or a path; its '
+                       'inputs/output blocks name the topics and fields')
+INPUT_QOS = Setting('input_qos', 'sensor_data',
+                    "Input subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable' "
+                    '(lossless from reliable publishers such as ros2 bag play; a 4096-deep '
+                    'reader queue)', choices=('sensor_data', 'reliable'))
+FRAME_ID = Setting('frame_id', 'seat', 'header.frame_id of the published predictions',
+                   runtime=True)
 
-
-def check_params(params: PredictorParams, names: dict[str, str] | None = None) -> None:
-    """
-    Raise ConfigError if a setting is outside :data:`RANGES`.
-
-    Parameters
-    ----------
-    params : PredictorParams
-        Settings to check.
-    names : dict, optional
-        Field -> the name the user knows (``{'sample_rate': '--sample-rate'}``).
-    """
-    names = names or {}
-    for field, (lo, hi, unit) in RANGES.items():
-        v = getattr(params, field)
-        if not (isinstance(v, (int, float)) and lo <= v <= hi):
-            raise ConfigError(f'{names.get(field, field)}={v!r}{" " + unit if unit else ""} '
-                              f'is outside {lo:g}..{hi:g}{" " + unit if unit else ""}')
-    if params.max_gap_s > params.max_latency_s:
-        raise ConfigError(f"{names.get('max_gap_s', 'max_gap_s')}={params.max_gap_s:g} s "
-                          f"exceeds {names.get('max_latency_s', 'max_latency_s')}="
-                          f'{params.max_latency_s:g} s: a gap cannot be bridged before it is '
-                          'known')
+NODE_SETTINGS = Table('seat_predictor', [
+    MODEL_CONFIG,
+    Setting('frf_file', '', 'Measured FRFs (UFF 58) from each input DoF to the seat, used '
+            "instead of the model's FRFs when set (model_config still declares the inputs)"),
+    *SETTINGS,
+    Setting('diagnostics_period', 1.0, 'Period of /diagnostics and seat/exposure', 's',
+            0.05, 60.0, runtime=True),
+    FRAME_ID,
+    INPUT_QOS,
+], rules=[*SETTINGS.rules, _some_model])
+"""The seat_predictor node's parameters: :data:`SETTINGS` and the node's own."""
 
 
 def load_predictor_model(model_config: str, frf_file: str = '') -> Model:
@@ -199,18 +190,18 @@ class SeatPredictor:
         if not model.channels:
             raise ConfigError(f'model {model.name!r} declares no inputs (inputs: []): there is '
                               'nothing to predict the seat from; declare its input topics')
-        self.ir = impulse_response(model, p.sample_rate, tol=p.ir_tolerance,
-                                   max_taps=int(p.max_ir_s * p.sample_rate))
+        self.ir = impulse_response(model, p.fs, tol=p.ir_tolerance,
+                                   max_taps=int(p.max_ir_s * p.fs))
         self.channels = model.channels
         self._index = {ch.name: k for k, ch in enumerate(self.channels)}
         self.aligner = StreamAligner(
-            len(self.channels), p.sample_rate, max_latency_s=p.max_latency_s,
+            len(self.channels), p.fs, max_latency_s=p.max_latency_s,
             max_gap_s=p.max_gap_s, on_silent=p.on_silent,
             max_input_rate_hz=p.max_input_rate_hz, names=[c.name for c in self.channels])
         self.convolver = StreamingConvolver(self.ir.h, p.block)
-        self.highpass = DCBlocker(p.sample_rate, len(self.channels), p.dc_window_s)
+        self.highpass = DCBlocker(p.fs, len(self.channels), p.dc_window_s)
         self._model_settle: float | None = None
-        self.meter = ExposureMeter(p.sample_rate, kind='Wk', k=1.0, exposure_s=p.exposure_s)
+        self.meter = ExposureMeter(p.fs, kind='Wk', k=1.0, exposure_s=p.exposure_s)
         self._settle_for = self.settling_times()['start_s']  # next stream's settling, s
         self._settle_until = math.nan  # stamp from which predictions count, s
         self._settling = False         # the last prediction was in a settling window
@@ -254,7 +245,7 @@ class SeatPredictor:
         blocker's history (:attr:`~vibtx_ros.signal.highpass.DCBlocker.settling_s`).
         """
         if self._model_settle is None:
-            self._model_settle = model_settling_s(self.model, self.params.sample_rate)
+            self._model_settle = model_settling_s(self.model, self.params.fs)
         return {'start_s': self.highpass.settling_s + self._model_settle,
                 'reset_s': self._model_settle}
 
@@ -274,13 +265,25 @@ class SeatPredictor:
 
     def configure(self, **changes) -> None:
         """
-        Change the alignment/exposure settings without rebuilding the FIRs.
+        Change the settings that may change at run time, without rebuilding the FIRs.
 
         Parameters
         ----------
         **changes
-            Any of ``max_latency_s``, ``max_gap_s``, ``on_silent``, ``exposure_s``.
+            Settings whose :data:`SETTINGS` entry is ``runtime`` (``max_latency_s``,
+            ``max_gap_s``, ``on_silent``, ``exposure_s``).
+
+        Raises
+        ------
+        ConfigError
+            A setting that shapes the impulse responses or buffers (restart to change it),
+            or a value outside its range (:class:`~vibtx_ros.settings.SettingError`).
         """
+        fixed = [n for n in changes if n not in SETTINGS or not SETTINGS[n].runtime]
+        if fixed:
+            raise ConfigError(f'{", ".join(fixed)}: not a setting that can change while the '
+                              f'predictor runs (those are '
+                              f'{", ".join(s.name for s in SETTINGS if s.runtime)})')
         self.params = replace(self.params, **changes)
         a = self.aligner
         a.max_latency_s = self.params.max_latency_s
@@ -289,12 +292,6 @@ class SeatPredictor:
         self.meter.exposure_s = self.params.exposure_s
 
     # -- data path ---------------------------------------------------------------------
-    def push(self, k: int, stamp_s: float, value: float) -> None:
-        """Add one sample of channel ``k`` stamped ``stamp_s`` (s); see also :meth:`feed`."""
-        self.aligner.push(k, stamp_s, value)
-        if self._latest < stamp_s < math.inf:
-            self._latest = stamp_s
-
     def feed(self, k: int, stamp_s: float, value: float) -> tuple[np.ndarray, np.ndarray]:
         """
         Add one sample and return the predictions it completes.
@@ -340,14 +337,6 @@ class SeatPredictor:
             return self.poll(latest)
         return _EMPTY
 
-    def push_many(self, k: int, stamps_s, values) -> None:
-        """Add samples of channel ``k`` (arrays of stamps, s, and values)."""
-        self.aligner.push_many(k, stamps_s, values)
-        st = np.asarray(stamps_s, dtype=float)
-        st = st[np.isfinite(st)]
-        if st.size and st.max() > self._latest:
-            self._latest = float(st.max())
-
     def poll(self, now_s: float) -> tuple[np.ndarray, np.ndarray]:
         """
         Return the predictions that are ready.
@@ -387,7 +376,7 @@ class SeatPredictor:
         if n == 0:
             return _EMPTY
         stamps = np.array([self._pending.popleft() for _ in range(n)])
-        counted = stamps >= self._settle_until - 1e-9 / self.params.sample_rate
+        counted = stamps >= self._settle_until - 1e-9 / self.params.fs
         self._settling = not bool(counted[-1])
         self.meter.update(y, counted)
         self.published += n
@@ -400,7 +389,7 @@ class SeatPredictor:
             self._due = -np.inf  # not started: poll on every sample until it is
         else:
             rows = self.convolver.block - self.convolver.pending - 1
-            self._due = nxt + rows / self.params.sample_rate
+            self._due = nxt + rows / self.params.fs
 
     def _convolve(self, X: np.ndarray) -> np.ndarray:
         # Feed at most one block per call: every block then takes the convolver's
@@ -503,11 +492,11 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     model : Model or SeatPredictor
         The model, or a fresh predictor of it (its FIRs already designed).
     t : numpy.ndarray
-        Grid stamps, s, ``(n,)`` (uniform at ``params.sample_rate``).
+        Grid stamps, s, ``(n,)`` (uniform at ``params.fs``).
     X : numpy.ndarray
         Channel values, ``(n, n_channels)`` in ``model.channels`` order.
     params : PredictorParams, optional
-        Settings (only ``sample_rate``, ``ir_tolerance``, ``block`` matter).
+        Settings (only ``fs``, ``ir_tolerance``, ``block`` matter).
 
     Returns
     -------

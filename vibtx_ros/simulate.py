@@ -64,8 +64,10 @@ from vibtx_ros.dynamics.model import Model
 from vibtx_ros.dynamics.state_space import ModalFOH, StateSpace
 from vibtx_ros.dynamics.system import dof_row
 from vibtx_ros.errors import ConfigError, ModelError, SignalError
+from vibtx_ros.settings import Setting, Table
 
 __all__ = [
+    'SCENARIO',
     'InputSignal',
     'band_limited_noise',
     'perturbed_model',
@@ -645,8 +647,39 @@ def _state_space(model: Model, what: str) -> StateSpace:
     return ss
 
 
+SCENARIO = Table('scenario', [
+    Setting('profile_class', 'C', 'ISO 8608 road class', choices=tuple('ABCDEFGH'),
+            aliases=('profile',)),
+    Setting('speed', 2.0, 'Travel speed', 'm/s', 0.01, 100.0),
+    Setting('duration', 60.0, 'Recorded time (the memory budget limits it)', 's', 0.001, 1e9),
+    Setting('fs', 500.0, 'Sample rate of every topic', 'Hz', 1.0, 1e6, aliases=('rate',)),
+    Setting('hitch_force_rms', 0.0, 'RMS of each hitch force channel (wrench.force.*), '
+            'band-limited Gaussian noise', 'N', 0.0, 1e8, aliases=('hitch_force',)),
+    Setting('hitch_torque_rms', 0.0, 'RMS of each hitch moment channel (wrench.torque.*)',
+            'N m', 0.0, 1e8, aliases=('hitch_torque',)),
+    Setting('seed', 0, 'Seeds the profile phases, forces and noises (independent streams)',
+            '', 0, 2 ** 32 - 1),
+    Setting('noise_rms', 0.0, 'White sensor noise added to the measured seat acceleration',
+            'm/s^2', 0.0, 1e4, aliases=('noise',)),
+    Setting('input_noise_rms', 0.0, 'White sensor noise added to the input accelerometers',
+            'm/s^2', 0.0, 1e4, aliases=('input_noise',)),
+    Setting('force_noise_rms', 0.0, 'White noise on each hitch load pin channel', 'N',
+            0.0, 1e8, aliases=('force_noise',)),
+    Setting('start_time', 0.0, 'First header stamp', 's', 0.0, 1e10),
+    Setting('substeps', 4, 'Internal integration steps per sample (simulate)', '', 1, 1000),
+    Setting('gravity', 0.0, 'Added to every reported vertical acceleration (9.80665: raw '
+            'accelerometers, REP 145; 0: the dynamic part only); hitch load pins then carry '
+            "the implement's weight too", 'm/s^2', -100.0, 100.0),
+    Setting('accel_bias', 0.0, 'Constant offset of every accelerometer (inputs and seat)',
+            'm/s^2', -100.0, 100.0, aliases=('bias',)),
+])
+"""The scalar settings of a simulated field test: :func:`simulate_scenario`'s keywords of
+the same names and the ``vibtx simulate`` options."""
+
+
+@SCENARIO.keywords
 def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
-                      speed: float = 2.0, duration: float = 60.0, rate: float = 500.0,
+                      speed: float = 2.0, duration: float = 60.0, fs: float = 500.0,
                       hitch_force_rms: float = 0.0, hitch_torque_rms: float = 0.0,
                       hitch_band: tuple[float, float] = (0.5, 30.0), seed: int = 0,
                       noise_rms: float = 0.0, input_noise_rms: float = 0.0,
@@ -678,26 +711,8 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     ----------
     model_full : Model
         The model to simulate, normally ``load_model(name, reduce=False)``.
-    profile_class : str
-        ISO 8608 class ``'A'`` .. ``'H'``.
-    speed : float
-        Travel speed, m/s (> 0).
-    duration : float
-        Recorded time, s.
-    rate : float
-        Sample rate of every topic, Hz.
-    hitch_force_rms : float
-        RMS of each force channel (``wrench.force.*``), N.
-    hitch_torque_rms : float
-        RMS of each moment channel (``wrench.torque.*``), N m.
     hitch_band : tuple of float
         Band of the hitch forces, Hz.
-    seed : int
-        Seeds the profile phases, forces and noises (independent streams).
-    noise_rms : float
-        White sensor noise added to the measured seat acceleration, m/s^2.
-    input_noise_rms : float
-        White sensor noise added to the measured ground accelerations, m/s^2.
     perturb : mapping of str to float, optional
         Parameter factors applied by :func:`perturbed_model` (e.g.
         ``{'seat_damping': 1.5}``) before simulating: the "real" tractor
@@ -707,22 +722,10 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     offsets : mapping of str to float, optional
         Contact point distance behind the front axle per ground channel, m
         (default :func:`wheel_offsets`, with ``wheelbase`` for the rear).
-    start_time : float
-        First header stamp, s.
     warmup : float, optional
         Simulated time discarded before ``start_time``, s; default eight times
         the slowest decay time below the Nyquist frequency (transients fall to
         3e-4), between 2 and 60 s.
-    substeps : int
-        Internal steps per sample (:func:`simulate`).
-    gravity : float
-        Added to every reported vertical acceleration, m/s^2 (``9.80665`` for
-        raw accelerometers; 0 reports the dynamic part only); hitch load pins
-        then carry the implement's weight too.
-    accel_bias : float
-        Constant offset of every accelerometer (inputs and seat), m/s^2.
-    force_noise_rms : float
-        White noise on each hitch load pin channel, N.
     frame_ids : mapping of str to str, optional
         ``header.frame_id`` per input/output name (default ``<name>_link``).
 
@@ -744,18 +747,15 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
 
     Raises
     ------
-    SignalError
-        Bad speed, duration, rate or band.
+    SettingError
+        A setting outside :data:`SCENARIO` (naming it).
     ModelError
         A model or perturbation that cannot be simulated.
     """
     from vibtx_ros.signal.profile import SineProfile, point_inputs  # noqa: PLC0415
 
-    if not speed > 0 or not np.isfinite(speed):
-        raise SignalError(f'speed={speed!r} m/s must be > 0')
-    if not (0 < duration < math.inf and 0 < rate < math.inf):
-        raise SignalError(f'duration={duration!r} s and rate={rate!r} Hz must be finite and '
-                          '> 0')
+    args = locals()
+    SCENARIO.check({name: args[name] for name in SCENARIO.names})
     model = perturbed_model(model_full, perturb) if perturb else model_full
     # a sensor layout (IMUs on the machine, hitch pins) is measured on the machine itself,
     # driven by the road and by forces on its implement: simulate that, record the sensors
@@ -769,20 +769,20 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     fir = None
     if ss is None:  # an FRF model: through its impulse responses
         from vibtx_ros.predictor import PredictorParams, SeatPredictor  # noqa: PLC0415
-        fir = SeatPredictor(machine, PredictorParams(sample_rate=rate))
-    n = int(round(duration * rate))
+        fir = SeatPredictor(machine, PredictorParams(fs=fs))
+    n = int(round(duration * fs))
     if warmup is None:
-        decay = ss.slowest_decay_s(rate / 2) if ss is not None else fir.ir.duration_s / 8.0
+        decay = ss.slowest_decay_s(fs / 2) if ss is not None else fir.ir.duration_s / 8.0
         warmup = min(60.0, max(2.0, 8.0 * decay))
-    n_warm = int(math.ceil(warmup * rate))
+    n_warm = int(math.ceil(warmup * fs))
     # Per recorded sample: the integration's input and force samples (substeps each) and
     # the state, displacement, velocity and acceleration histories.
     n_dof = len(model.dof_names()[0])
     check_memory(8.0 * (n + n_warm) * (substeps * (4 + len(model.channels)) + 6 * n_dof + 40),
-                 f'simulating {duration:g} s at {rate:g} Hz ({substeps} substeps, '
+                 f'simulating {duration:g} s at {fs:g} Hz ({substeps} substeps, '
                  f'{n_dof} DoFs, {warmup:.3g} s warm-up)',
-                 'shorten --duration or lower --rate', SignalError)
-    t_all = start_time + (np.arange(-n_warm, n) / rate)
+                 'shorten --duration or lower --fs', SignalError)
+    t_all = start_time + (np.arange(-n_warm, n) / fs)
     streams = np.random.SeedSequence(seed).spawn(5)
     profile = SineProfile.iso8608(profile_class, seed=np.random.default_rng(streams[0]))
 
@@ -800,7 +800,7 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                                  f'{sorted(offs)}')
             inputs[ch.name] = InputSignal.ground_motion(motion(offs[ch.name]))
     force_rng = np.random.default_rng(streams[1])
-    h_int = 1.0 / (rate * substeps)
+    h_int = 1.0 / (fs * substeps)
     tau_all = t_all[0] + h_int * np.arange((t_all.size - 1) * substeps + 1)
     forces = {}
     for ch in machine.channels:
@@ -859,7 +859,7 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                                                t, seat, frame_id=frames.get(
                                                    out.name, f'{out.name}_link'))
     params = {'model': model.name, 'profile_class': profile_class, 'speed': speed,
-              'duration': duration, 'rate': rate, 'hitch_force_rms': hitch_force_rms,
+              'duration': duration, 'fs': fs, 'hitch_force_rms': hitch_force_rms,
               'hitch_torque_rms': hitch_torque_rms, 'hitch_band': list(hitch_band),
               'seed': seed, 'noise_rms': noise_rms, 'input_noise_rms': input_noise_rms,
               'accel_bias': accel_bias, 'force_noise_rms': force_noise_rms,

@@ -163,7 +163,7 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
     model = load_model('rear_mounted')
     req = {i.topic: [ch.field for ch in i.channels] for i in model.inputs}
     data = bagio.read_fields(src, req)
-    t, y, _ = replay(model, {k: data[k] for k in req}, PredictorParams(sample_rate=500.0))
+    t, y, _ = replay(model, {k: data[k] for k in req}, PredictorParams(fs=500.0))
     want = list(prediction_template(model, get_typestore(Stores.ROS2_JAZZY),
                                     'seat').messages(t.tolist(), y.tolist()))
     assert [m[2] for m in msgs_out if m[0] == '/seat/accel_predicted'] == want

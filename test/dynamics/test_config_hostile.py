@@ -158,17 +158,28 @@ def test_memory_budget_is_settable(tmp_path, capsys, monkeypatch):
     _one_line(err, 'VIBTX_MEMORY_BUDGET', 'not a size')
 
 
-def test_sampling_settings_beyond_the_budget_or_the_node_ranges(tmp_path, capsys):
+def test_sampling_settings_beyond_the_budget_or_the_node_ranges(tmp_path, capsys, monkeypatch):
     """Was: ``analyze --fs 1e6`` (111 GiB), ``predict --sample-rate 1e9`` (277 GiB) accepted."""
     bag = REPO / 'bags' / 'tractor'
     code, _, err, _ = _run(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
                            tmp_path / 'rep', '--fs', '1e6', timeout=30)
     assert code == 2
-    _one_line(err, 'fs=1e+06 Hz', 'memory', 'lower --fs')
-    code, _, err, _ = _run(capsys, 'predict', bag, '--config', 'tractor.yaml', '--out',
-                           tmp_path / 'pred', '--sample-rate', '1e9')
+    _one_line(err, '--fs=1000000.0: is outside 1..100000 Hz')
+    code, _, err, _ = _run(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
+                           tmp_path / 'rep', '--fs', '9e4', timeout=30)
+    assert code == 2  # within the analysis range, beyond the offline prediction's
+    _one_line(err, 'fs=90000 Hz) is outside 200..10000 Hz, the range of the offline prediction')
+    monkeypatch.setenv('VIBTX_MEMORY_BUDGET', '20M')
+    code, _, err, _ = _run(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
+                           tmp_path / 'rep', '--fs', '5000', timeout=30)
     assert code == 2
-    _one_line(err, '--sample-rate=1000000000.0 Hz is outside 200..10000 Hz')
+    _one_line(err, 'fs=5000 Hz', 'memory', 'lower --fs')
+    monkeypatch.delenv('VIBTX_MEMORY_BUDGET')
+    for opt in ('--fs', '--sample-rate'):  # the earlier spelling: a hidden alias
+        code, _, err, _ = _run(capsys, 'predict', bag, '--config', 'tractor.yaml', '--out',
+                               tmp_path / 'pred', opt, '1e9')
+        assert code == 2
+        _one_line(err, '--fs=1000000000.0: is outside 200..10000 Hz')
     code, _, err, _ = _run(capsys, 'simulate', 'tractor', '--duration', '1e7', '--out',
                            tmp_path / 'sim')
     assert code == 2

@@ -24,7 +24,7 @@ CONFIG = 'tractor_axle_frame'
 @pytest.mark.parametrize('fs', [200.0, 500.0])
 def test_node_from_raw_axle_and_frame_imus_matches_the_machine(procs, fs):
     sc = simulate_scenario(load_model(CONFIG, reduce=False), profile_class='C', speed=2.0,
-                           duration=30.0, rate=fs, seed=5, start_time=500.0,
+                           duration=30.0, fs=fs, seed=5, start_time=500.0,
                            gravity=9.80665, accel_bias=0.05)
     series = {t.lstrip('/'): (Imu, s.stamps, s.values[:, 0]) for t, s in sc['topics'].items()
               if t.lstrip('/') != 'seat/accel'}
@@ -48,7 +48,7 @@ def test_node_from_raw_axle_and_frame_imus_matches_the_machine(procs, fs):
     kv = {k.key: k.value for k in stream.values}
     assert int(kv['resets']) == 0 and kv['settling'] == 'False', kv
     assert int(kv['published']) >= len(sc['t']) - 64, kv  # the test's receiver may miss some
-    start = SeatPredictor(load_model(CONFIG), PredictorParams(sample_rate=fs)).settling_times()
+    start = SeatPredictor(load_model(CONFIG), PredictorParams(fs=fs)).settling_times()
     assert float(kv['excluded_s']) == pytest.approx(start['start_s'], abs=0.05)
     assert 'excluded' in exposure.message
     t0 = float(sc['t'][0])

@@ -48,7 +48,7 @@ def _series(sc):
 ])
 def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol, rate):
     full = load_model(config, reduce=False)
-    sc = simulate_scenario(full, profile_class='C', speed=2.0, duration=duration, rate=FS,
+    sc = simulate_scenario(full, profile_class='C', speed=2.0, duration=duration, fs=FS,
                            hitch_force_rms=hitch, hitch_torque_rms=hitch * 0.2, seed=7,
                            start_time=1000.0)
     series = _series(sc)

@@ -288,7 +288,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
     out = background['live']
     p = out.proc
     fs, duration = 200.0, 24.0   # 4 s segments: 8 averages after settling (~5 s)
-    sim = simulate_scenario(load_model('tractor', reduce=False), duration=duration, rate=fs,
+    sim = simulate_scenario(load_model('tractor', reduce=False), duration=duration, fs=fs,
                             seed=11, noise_rms=0.02, start_time=100.0)
     n = int(round(duration * fs))
     series = {topic: (Imu, s.stamps, s.values[:, 0]) for topic, s in sim['topics'].items()}

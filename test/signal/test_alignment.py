@@ -27,7 +27,13 @@ def _channels(seed=0):
     return [_jittered(r, f, rng) for r, f in zip(RATES, FREQS, strict=True)]
 
 
-def _stream(chs, aligner, chunk_s, *, scalar=False, rng=None):
+def _push(aligner, k, stamps, values):
+    for ti, xi in zip(np.asarray(stamps, float).tolist(), np.asarray(values, float).tolist(),
+                      strict=True):
+        aligner.push(k, ti, xi)
+
+
+def _stream(chs, aligner, chunk_s, *, rng=None):
     """Feed ``chs`` in time chunks (random durations up to ``chunk_s``); collect rows."""
     ts, xs = [], []
     # a sample arrives with the newest finite stamp so far (late ones arrive late)
@@ -38,11 +44,7 @@ def _stream(chs, aligner, chunk_s, *, scalar=False, rng=None):
         hi = lo + (chunk_s if rng is None else rng.uniform(0.002, chunk_s))
         for k, (t, x) in enumerate(chs):
             m = (arrival[k] >= lo) & (arrival[k] < hi)
-            if scalar:
-                for ti, xi in zip(t[m], x[m], strict=True):
-                    aligner.push(k, ti, xi)
-            else:
-                aligner.push_many(k, t[m], x[m])
+            _push(aligner, k, t[m], x[m])
         tt, xx = aligner.pop_ready(hi)
         ts.append(tt)
         xs.append(xx)
@@ -87,16 +89,6 @@ def test_streaming_over_chunkings_equals_offline(seed):
     # streaming stops at the end of the shortest channel, as offline does
     assert_array_equal(t_s, off.t)
     assert_allclose(x_s, off.X, rtol=1e-12, atol=1e-15)
-
-
-def test_scalar_push_equals_vectorised_push():
-    chs = _channels(4)
-    a1, a2 = _aligner(), _aligner()
-    t1, x1 = _stream(chs, a1, 0.03)
-    t2, x2 = _stream(chs, a2, 0.03, scalar=True)
-    assert_array_equal(t1, t2)
-    assert_array_equal(x1, x2)
-    assert a1.stats.as_dict() == a2.stats.as_dict()
 
 
 # -- bad input ---------------------------------------------------------------------------
@@ -145,8 +137,8 @@ def test_out_of_order_within_latency_reordered():
 def test_sample_older_than_emitted_rows_dropped():
     a = StreamAligner(2, 100.0, max_latency_s=0.5, max_gap_s=0.1)
     t = np.arange(0, 1, 0.01)
-    a.push_many(0, t, t)
-    a.push_many(1, t, 2 * t)
+    _push(a, 0, t, t)
+    _push(a, 1, t, 2 * t)
     t_out, x_out = a.pop_ready(1.0)
     assert t_out[-1] == pytest.approx(0.99)
     a.push(1, 0.955, 123.0)  # within the latency window but already emitted
@@ -170,7 +162,7 @@ def test_duplicated_stamps_collapsed():
     a = StreamAligner(2, 100.0, max_latency_s=0.3, max_gap_s=0.1)
     for ti, xi in zip(td, xd, strict=True):
         a.push(0, ti, xi)
-    a.push_many(1, t, t)
+    _push(a, 1, t, t)
     t_s, x_s = a.pop_ready(1.0)
     assert a.stats.channels[0].duplicates == 3
     assert_allclose(x_s[:, 0], t_s, atol=1e-12)
@@ -321,17 +313,19 @@ def test_buffers_bounded_by_latency_times_rate():
     a = StreamAligner(2, FS, max_latency_s=0.1, max_gap_s=0.05, max_input_rate_hz=500.0)
     assert a.buffer_cap == cap_expected
     t = np.arange(0, 4, 0.002)
-    a.push_many(0, t, np.sin(t))  # nobody pops: hard cap
-    a.push_many(1, t, np.cos(t))
+    _push(a, 0, t, np.sin(t))  # nobody pops: hard cap
+    _push(a, 1, t, np.cos(t))
     # before the start (channel 1 missing) channel 0 keeps only the latency window
     assert a.buffer_lengths()[0] <= 0.1 * 500 + 2
-    assert a.buffer_lengths()[1] == a.buffer_cap
-    assert a.stats.channels[1].overflow == t.size - a.buffer_cap
+    # channel 1 alone is pruned to its latency window whenever it reaches the hard cap
+    assert 0.1 * 500 <= a.buffer_lengths()[1] <= a.buffer_cap
+    st = a.stats.channels[1]
+    assert st.received == st.accepted + st.overflow == t.size
     b = StreamAligner(2, FS, max_latency_s=0.1, max_gap_s=0.05, max_input_rate_hz=500.0)
     longest = 0
     for i in range(0, t.size, 7):
-        b.push_many(0, t[i:i + 7], np.sin(t[i:i + 7]))
-        b.push_many(1, t[i:i + 7], np.cos(t[i:i + 7]))
+        _push(b, 0, t[i:i + 7], np.sin(t[i:i + 7]))
+        _push(b, 1, t[i:i + 7], np.cos(t[i:i + 7]))
         b.pop_ready(t[min(i + 6, t.size - 1)])
         longest = max(longest, *b.buffer_lengths())
     assert longest <= 7 + 2  # one chunk plus the bracketing samples
@@ -360,8 +354,6 @@ def test_invalid_arguments():
     a = StreamAligner(2, 100.0, max_latency_s=0.1, max_gap_s=0.05)
     with pytest.raises(SignalError, match='out of range'):
         a.push(2, 0.0, 1.0)
-    with pytest.raises(SignalError, match='stamps but'):
-        a.push_many(0, [0.0, 1.0], [1.0])
     with pytest.raises(SignalError, match='do not overlap'):
         align([[0.0, 1.0], [2.0, 3.0]], [[0, 1], [0, 1]], 10.0, max_gap_s=2.0)
     with pytest.raises(SignalError, match='no finite'):
@@ -371,11 +363,11 @@ def test_invalid_arguments():
 def test_reset_reports_complete_rows_not_popped():
     a = StreamAligner(2, 100.0, max_latency_s=0.2, max_gap_s=0.1)
     t = np.arange(0, 1, 0.01)
-    a.push_many(0, t, t)
-    a.push_many(1, t, t)
+    _push(a, 0, t, t)
+    _push(a, 1, t, t)
     a.pop_ready(0.5)  # emits every covered row: 0 .. 0.99 s
-    a.push_many(0, t + 1.0, t + 1.0)
-    a.push_many(1, t + 1.0, t + 1.0)  # rows 1.00 .. 1.99 s complete, not popped
+    _push(a, 0, t + 1.0, t + 1.0)
+    _push(a, 1, t + 1.0, t + 1.0)  # rows 1.00 .. 1.99 s complete, not popped
     a.push(0, 0.0, 0.0)  # clock reset
     reset = [e for e in a.events() if e.kind == 'reset'][0]
     assert a.stats.rows_discarded == 100 and '100 complete rows' in reset.reason

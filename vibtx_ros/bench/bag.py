@@ -129,7 +129,7 @@ def write_bag(path: Path, duration_s: float, config: str = CONFIG) -> Path:
         for j, ch in enumerate(inp.channels):
             columns[ch.name] = inputs[inp.name][:, j]
     X = np.column_stack([columns[ch.name] for ch in model.channels])
-    seat = predict_series(model, t, X, PredictorParams(sample_rate=FS_HZ))
+    seat = predict_series(model, t, X, PredictorParams(fs=FS_HZ))
     out = model.output
     series[out.measured_topic] = bagio.StampedSeries(out.measured_topic, out.msg_type,
                                                      [out.field], t, seat)

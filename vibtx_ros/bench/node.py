@@ -701,7 +701,7 @@ def _config_run(s: Settings, procs: _Procs, config: str, quick: bool) -> list[di
     b.inputs = [(inp.topic, inp.msg_type) for inp in model.inputs]
     b.output_topic = model.output.topic
     echo = b.start('echo', 'events')
-    pred = SeatPredictor(model, PredictorParams(sample_rate=s.base_hz))
+    pred = SeatPredictor(model, PredictorParams(fs=s.base_hz))
     chan_values = np.array([VALUES[ch.field] for ch in pred.channels])
     S = expected_step_response(pred.ir.h, chan_values)
     b.wait_ready([n for lad in ladders.values() for n in lad.values()] + [echo])

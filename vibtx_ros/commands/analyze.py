@@ -35,20 +35,9 @@ def register(sub) -> None:
                    help='local worker processes (default: all cores)')
     p.add_argument('--scheduler', default=None,
                    help='dask.distributed scheduler address, e.g. tcp://host:8786')
-    p.add_argument('--segment', type=float, default=16.0, help='Welch segment length, s')
-    p.add_argument('--overlap', type=float, default=0.5, help='Welch overlap fraction')
-    p.add_argument('--fs', type=float, default=None,
-                   help='analysis grid, Hz (default: the seat topic rate)')
-    p.add_argument('--max-gap', type=float, default=0.05,
-                   help='longest gap bridged by interpolation, s')
-    p.add_argument('--error-db', type=float, default=1.5,
-                   help='band magnitude error that flags a band, dB')
-    p.add_argument('--coherence-min', type=float, default=0.9,
-                   help='coherence above which a band can be flagged')
-    p.add_argument('--prediction', choices=('auto', 'recorded', 'offline'), default='auto',
-                   help='recorded seat/accel_predicted (auto: when present) or offline')
-    p.add_argument('--exposure-time', type=float, default=8 * 3600.0,
-                   help='daily exposure for A(8) and VDV(8), s')
+    from vibtx_ros.analysis import OPTIONS  # noqa: PLC0415
+
+    OPTIONS.add_options(p)
     p.add_argument('--no-plots', action='store_true', help='skip the PNGs')
     p.add_argument('--no-causes', action='store_true',
                    help='one bag with flagged bands: skip the "likely causes" (vibtx update)')
@@ -56,12 +45,9 @@ def register(sub) -> None:
 
 
 def _params(args):
-    from vibtx_ros.analysis import AnalysisParams  # noqa: PLC0415
+    from vibtx_ros.analysis import OPTIONS, AnalysisParams  # noqa: PLC0415
 
-    return AnalysisParams(segment_s=args.segment, overlap=args.overlap, fs=args.fs,
-                          max_gap_s=args.max_gap, error_db=args.error_db,
-                          coherence_min=args.coherence_min, prediction=args.prediction,
-                          exposure_s=args.exposure_time)
+    return AnalysisParams(**OPTIONS.from_args(args))
 
 
 def _fmt(x, spec: str = '.3g') -> str:

@@ -16,9 +16,8 @@ import json
 from pathlib import Path
 
 from vibtx_ros.errors import BagError
-from vibtx_ros.signal.highpass import WINDOW_S
 
-__all__ = ['PREDICTION_QOS', 'predict_bag', 'register', 'run']
+__all__ = ['PREDICTION_QOS', 'options', 'predict_bag', 'register', 'run']
 
 _INFINITE = {'sec': 9223372036, 'nsec': 854775807}
 PREDICTION_QOS = [{'history': 'keep_last', 'depth': 1000, 'reliability': 'reliable',
@@ -39,19 +38,25 @@ def register(sub) -> None:
     p.add_argument('--out', required=True,
                    help='output bag folder (must not exist; written aside, renamed when '
                         'complete)')
-    p.add_argument('--sample-rate', type=float, default=500.0, help='grid, Hz')
-    p.add_argument('--block', type=int, default=32, help='convolution block, samples')
-    p.add_argument('--ir-tolerance', type=float, default=1e-4)
-    p.add_argument('--dc-window', type=float, default=WINDOW_S, metavar='S',
-                   help='DC blocker on every input (gravity, bias, static loads): averaging '
-                        'length, s; 0: off (the node parameter dc_window)')
+    options().add_options(p)
     p.add_argument('--storage', choices=STORAGES, default='mcap')
     p.add_argument('--compression', choices=COMPRESSIONS, default=None,
                    help='MCAP chunk compression (default zstd), or per message for sqlite3 '
                         '(default none)')
-    p.add_argument('--frame-id', default='seat', help='header.frame_id of the predictions '
-                   "(the seat_predictor's frame_id parameter)")
     p.set_defaults(func=run)
+
+
+def options():
+    """
+    Return the settings ``vibtx predict`` takes: the seat_predictor's, under the same names.
+
+    Every engine setting (:data:`vibtx_ros.predictor.SETTINGS`) but the exposure time (a
+    bag of predictions has no exposure), and ``frame_id``.
+    """
+    from vibtx_ros.predictor import FRAME_ID, SETTINGS
+    from vibtx_ros.settings import Table
+
+    return Table('vibtx predict', [*SETTINGS.without('exposure_s'), FRAME_ID], SETTINGS.rules)
 
 
 def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
@@ -111,7 +116,7 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
     t, y, pred = replay(model, {topic: data[topic] for topic in requests}, params)
     if len(y) == 0:
         raise BagError(f'bag {str(src)!r} gives 0 predictions (the inputs never overlap for '
-                       f'{pred.ir.n_taps} samples at {pred.params.sample_rate:g} Hz); '
+                       f'{pred.ir.n_taps} samples at {pred.params.fs:g} Hz); '
                        'nothing written')
     meta = bagio.bag_summary(src)
     custom = dict(meta.custom)
@@ -168,19 +173,17 @@ def _copy_with(src: Path, dst: Path, model, t, y, storage: str, compression,
 
 def run(args) -> int:
     """Run ``vibtx predict``."""
-    from vibtx_ros.predictor import PredictorParams, check_params
-    params = PredictorParams(sample_rate=args.sample_rate, block=args.block,
-                             ir_tolerance=args.ir_tolerance, dc_window_s=args.dc_window)
-    check_params(params, {'sample_rate': '--sample-rate', 'block': '--block',
-                          'ir_tolerance': '--ir-tolerance',
-                          'dc_window_s': '--dc-window'})
+    from vibtx_ros.predictor import PredictorParams
+    values = options().from_args(args)
+    frame_id = values.pop('frame_id')
+    params = PredictorParams(**values)
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.resources import config_path
 
     inputs = [args.bag, config_path(args.config).resolve()]
     with SafeOutput(args.out, kind='bag', inputs=inputs, command='vibtx predict') as output:
         res = predict_bag(args.bag, args.config, output.path, params, args.storage,
-                          args.compression, args.frame_id)
+                          args.compression, frame_id)
         output.commit()
     extra = f", {res['replaced']} earlier predictions replaced" if res['replaced'] else ''
     print(f"wrote {args.out}: {res['copied']} messages copied, {res['predictions']} "

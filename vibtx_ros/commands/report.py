@@ -38,8 +38,10 @@ def register(sub) -> None:
     p.add_argument('--out', default='report',
                    help='report folder: new, empty or an earlier vibtx report (replaced '
                         'only when the run succeeds)')
-    p.add_argument('--segment', type=float, default=4.0,
-                   help='Welch segment length, s (the shipped bags are 20 s long)')
+    from vibtx_ros.analysis import OPTIONS  # noqa: PLC0415
+
+    # The shipped bags are 20 s long: 4 s segments give 8 averages.
+    OPTIONS.only('segment_s').add_options(p, defaults={'segment_s': 4.0})
     p.set_defaults(func=run)
 
 
@@ -75,7 +77,7 @@ def _simulate(config: str, out: Path) -> Path:
     from vibtx_ros.simulate import simulate_scenario
 
     sc = simulate_scenario(load_model(config, reduce=False), profile_class='C', speed=2.0,
-                           duration=60.0, rate=500.0, hitch_force_rms=500.0, seed=2,
+                           duration=60.0, fs=500.0, hitch_force_rms=500.0, seed=2,
                            noise_rms=0.02)
     bagio.write_topics(out, sc['topics'], storage='mcap')
     return out
@@ -97,7 +99,7 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
 
 def run(args) -> int:
     """Run the main job."""
-    from vibtx_ros.analysis import AnalysisParams, analyze_bag
+    from vibtx_ros.analysis import OPTIONS, AnalysisParams, analyze_bag
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
     from vibtx_ros.commands.analyze import format_causes
@@ -121,7 +123,7 @@ def run(args) -> int:
         res = predict_bag(bag, args.config, work / 'predicted')
         print(f"predictor: {res['predictions']} seat predictions -> {predicted}")
         result = analyze_bag(work / 'predicted', model,
-                             params=AnalysisParams(segment_s=args.segment))
+                             params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)))
         result.bag = str(predicted)
         write_report(result, work)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)

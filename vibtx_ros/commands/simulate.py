@@ -20,46 +20,27 @@ import json
 import shlex
 import sys
 
-__all__ = ['SENSORS', 'parse_perturb', 'register', 'run', 'sensor_settings']
+__all__ = ['REALISTIC', 'parse_perturb', 'register', 'run', 'scenario_settings', 'sensor_preset']
 
 
 def register(sub) -> None:
     """Add the ``simulate`` parser."""
     from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES  # noqa: PLC0415
+    from vibtx_ros.settings import option  # noqa: PLC0415
+    from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
 
     p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
                        description=__doc__.split('\n\n')[1])
     p.add_argument('config', help="model config name or path ('rear_mounted')")
     p.add_argument('--out', required=True, help='new bag directory')
-    p.add_argument('--profile', default='C', help='ISO 8608 class A..H (default C)')
-    p.add_argument('--speed', type=float, default=2.0, help='travel speed, m/s')
-    p.add_argument('--duration', type=float, default=60.0, help='recorded time, s')
-    p.add_argument('--rate', type=float, default=None,
-                   help='sample rate of every topic, Hz (500; realistic sensors: 200)')
-    p.add_argument('--hitch-force', type=float, default=0.0, metavar='RMS',
-                   help='RMS of each hitch force channel, N (0.5-30 Hz noise)')
-    p.add_argument('--hitch-torque', type=float, default=0.0, metavar='RMS',
-                   help='RMS of each hitch moment channel, N m')
     p.add_argument('--perturb', default='', metavar='KEY=FACTOR[,...]',
                    help='multiply config values, e.g. seat_damping=1.5,tractor.k2=0.9')
-    p.add_argument('--sensors', choices=tuple(SENSORS), default='ideal',
+    p.add_argument('--sensors', choices=('ideal', 'realistic'), default='ideal',
                    help='ideal: the dynamic quantities exactly; realistic: what real sensors '
-                        'record (gravity, bias, noise; 200 Hz): the defaults of the five '
-                        'options below')
-    p.add_argument('--noise', type=float, default=None, metavar='RMS',
-                   help='white noise on the measured seat acceleration, m/s^2')
-    p.add_argument('--input-noise', type=float, default=None, metavar='RMS',
-                   help='white noise on the input accelerometers, m/s^2')
-    p.add_argument('--force-noise', type=float, default=None, metavar='RMS',
-                   help='white noise on the hitch load pins, N')
-    p.add_argument('--gravity', type=float, default=None,
-                   help='added to reported vertical accelerations, m/s^2 (9.80665 = raw '
-                        'accelerometers, REP 145); load pins then carry the weight too')
-    p.add_argument('--bias', type=float, default=None,
-                   help='constant offset of every accelerometer, m/s^2')
-    p.add_argument('--seed', type=int, default=0, help='random seed (track, forces, noise)')
-    p.add_argument('--start-time', type=float, default=0.0, help='first header stamp, s')
-    p.add_argument('--substeps', type=int, default=4, help='integration steps per sample')
+                        'record (gravity, bias, noise; 200 Hz): the defaults of '
+                        + ', '.join(option(k) for k in REALISTIC))
+    # The --sensors preset supplies what these options leave unset.
+    SCENARIO.add_options(p, defaults={k: None for k in REALISTIC})
     p.add_argument('--reduced', action='store_true',
                    help='simulate the reduced (Craig-Bampton) model instead of the full one')
     p.add_argument('--storage', choices=STORAGES, default='mcap', help='rosbag2 storage plugin')
@@ -69,25 +50,36 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-#: Sensor presets: option -> value, for what the options do not set.
-SENSORS = {
-    'ideal': {'rate': 500.0, 'noise': 0.0, 'input_noise': 0.0, 'force_noise': 0.0,
-              'gravity': 0.0, 'bias': 0.0},
-    # MEMS IMUs at 200 Hz (REP 145: gravity included), 0.05 m/s^2 bias, 0.02 m/s^2 noise;
-    # load pins with 20 N noise (0.1 % of a 20 kN range)
-    'realistic': {'rate': 200.0, 'noise': 0.02, 'input_noise': 0.02, 'force_noise': 20.0,
-                  'gravity': 9.80665, 'bias': 0.05},
-}
+#: ``--sensors realistic``: setting -> value, for what the options do not set. MEMS IMUs
+#: at 200 Hz (REP 145: gravity included), 0.05 m/s^2 bias, 0.02 m/s^2 noise; load pins
+#: with 20 N noise (0.1 % of a 20 kN range).
+REALISTIC = {'fs': 200.0, 'noise_rms': 0.02, 'input_noise_rms': 0.02, 'force_noise_rms': 20.0,
+             'gravity': 9.80665, 'accel_bias': 0.05}
 
 
-def sensor_settings(args) -> dict[str, float]:
-    """Return the ``--sensors`` preset with the options given on the command line over it."""
-    out = dict(SENSORS[args.sensors])
-    for key in out:
-        value = getattr(args, key)
-        if value is not None:
-            out[key] = float(value)
-    return out
+def sensor_preset(name: str) -> dict:
+    """Return a ``--sensors`` preset: ``'ideal'`` is the scenario defaults of those keys."""
+    from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
+
+    return dict(REALISTIC) if name == 'realistic' else {k: SCENARIO[k].default
+                                                         for k in REALISTIC}
+
+
+def scenario_settings(args) -> dict:
+    """
+    Return the scenario settings: the options given, the ``--sensors`` preset for the rest.
+
+    Checked against :data:`~vibtx_ros.simulate.SCENARIO` (errors name the option).
+    """
+    from vibtx_ros.settings import option  # noqa: PLC0415
+    from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
+
+    values = {name: getattr(args, name) for name in SCENARIO.names}
+    for key, value in sensor_preset(args.sensors).items():
+        if values[key] is None:
+            values[key] = value
+    SCENARIO.check(values, label=option)
+    return values
 
 
 def parse_perturb(text: str) -> dict[str, float]:
@@ -145,14 +137,7 @@ def _run(args, perturb, output) -> int:
 
     out = output.target
     model = load_model(args.config, reduce=args.reduced)
-    sens = sensor_settings(args)
-    res = simulate_scenario(
-        model, profile_class=args.profile, speed=args.speed, duration=args.duration,
-        rate=sens['rate'], hitch_force_rms=args.hitch_force,
-        hitch_torque_rms=args.hitch_torque, seed=args.seed, noise_rms=sens['noise'],
-        input_noise_rms=sens['input_noise'], force_noise_rms=sens['force_noise'],
-        accel_bias=sens['bias'], perturb=perturb or None, start_time=args.start_time,
-        substeps=args.substeps, gravity=sens['gravity'])
+    res = simulate_scenario(model, perturb=perturb or None, **scenario_settings(args))
     params = dict(res['params'], config=str(args.config), sensors=args.sensors)
     command = 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 2 and sys.argv[1] == 'simulate' else ''

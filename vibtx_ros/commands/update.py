@@ -34,10 +34,11 @@ def register(sub) -> None:
     p.add_argument('--out', metavar='UPDATED.yaml',
                    help="write the updated config (the explanation's values)")
     p.add_argument('--json', action='store_true', help='print one JSON object')
-    p.add_argument('--segment', type=float, default=8.0, metavar='S',
-                   help='Welch segment length, s (shortened for short bags)')
+    from vibtx_ros.updating.spectra import SETTINGS  # noqa: PLC0415
+
+    SETTINGS.only('segment_s').add_options(p)
     p.add_argument('--band', default='0.5,20', metavar='LO,HI',
-                   help='1/3-octave band centres fitted, Hz')
+                   help='1/3-octave band centres fitted, Hz (band_lo_hz, band_hi_hz)')
     p.set_defaults(func=run)
 
 
@@ -123,8 +124,13 @@ def run(args) -> int:
     from vibtx_ros.updating.identify import identify_bags  # noqa: PLC0415
     from vibtx_ros.updating.spectra import FitSettings  # noqa: PLC0415
 
+    from vibtx_ros.settings import option  # noqa: PLC0415
+    from vibtx_ros.updating.spectra import SETTINGS  # noqa: PLC0415
+
     lo, hi = _band(args.band)
-    settings = FitSettings(band_lo_hz=lo, band_hi_hz=hi, segment_s=args.segment)
+    values = {'band_lo_hz': lo, 'band_hi_hz': hi, 'segment_s': args.segment_s}
+    SETTINGS.check(values, label=lambda n: '--band' if n.startswith('band_') else option(n))
+    settings = FitSettings(**values)
     cfg = load_config(args.config)
     names = [n.strip() for n in args.params.split(',') if n.strip()]
     bags = find_bags(args.bags)

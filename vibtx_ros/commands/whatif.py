@@ -32,9 +32,15 @@ def register(sub) -> None:
                    help='one configuration: CONFIG with these values (repeatable)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--plot', metavar='FILE.png', help='seat PSD and exposure per configuration')
-    p.add_argument('--exposure-time', type=float, default=8 * 3600.0,
-                   help='daily exposure for A(8) and VDV(8), s')
+    _options().add_options(p)
     p.set_defaults(func=run)
+
+
+def _options():
+    from vibtx_ros.settings import Table  # noqa: PLC0415
+    from vibtx_ros.signal.iso2631 import EXPOSURE_S  # noqa: PLC0415
+
+    return Table('vibtx whatif', [EXPOSURE_S])
 
 
 def _label(config: dict, values: dict) -> str:
@@ -114,7 +120,7 @@ def run(args) -> int:
     for c in confs:  # refuse what the bag cannot drive before reading it
         channel_map(base, c.model, c.label)
     record = read_aligned(args.bag, base)
-    res = replay(record, base, confs, exposure_s=args.exposure_time)
+    res = replay(record, base, confs, **_options().from_args(args))
     if args.plot:
         from vibtx_ros.report import write_whatif_plot  # noqa: PLC0415
 

@@ -390,10 +390,6 @@ class FEModel:
                                     [(self.dof_index((node, comp)), 1.0)], name)
         return name
 
-    def tie(self, master, slave) -> None:
-        """Constrain DoF ``slave`` to equal DoF ``master`` (both ``'node.comp'``)."""
-        self._set_dependent(self.dof_index(slave), [(self.dof_index(master), 1.0)], slave)
-
     def _set_dependent(self, idx: int, terms: list[tuple[int, float]], what: str) -> None:
         if idx in self._dependent:
             raise ModelError(f'{what!r}: DoF {self._dof_label(idx)!r} is already constrained')

@@ -12,8 +12,10 @@ import sys
 from collections.abc import Callable
 
 import rclpy
-from rcl_interfaces.msg import FloatingPointRange, IntegerRange, ParameterDescriptor
-from rclpy.exceptions import ParameterException
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
+                                SetParametersResult)
+from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
 from rclpy.task import Future
@@ -24,13 +26,20 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
 from vibtx_ros import interrupt
 from vibtx_ros.bagio.codec import split_stamp
 from vibtx_ros.bagio.fields import getter
-from vibtx_ros.errors import VibtxError
+from vibtx_ros.errors import VibtxError, excerpt
+from vibtx_ros.health import Diagnostic, unknown_names
+from vibtx_ros.settings import Setting, SettingError, Table
 
 __all__ = [
-    'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S', 'LATCHED_QOS',
-    'describe', 'field_getter',
-    'message_class', 'spin_node', 'stamp_to_s', 's_to_stamp',
+    'LATCHED_QOS', 'LEVELS', 'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S',
+    'declare_settings', 'describe', 'descriptor', 'diagnostic_array', 'diagnostic_status',
+    'field_getter', 'message_class', 'on_set_settings', 's_to_stamp', 'spin_node', 'stamp_to_s',
+    'unknown_parameters',
 ]
+
+LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
+          'ERROR': DiagnosticStatus.ERROR}
+"""Health level names (:mod:`vibtx_ros.health`) -> ``DiagnosticStatus`` levels."""
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
                         reliability=qos_profile_sensor_data.reliability,
@@ -149,6 +158,141 @@ def describe(text: str, *, lo: float | None = None, hi: float | None = None,
             d.floating_point_range = [FloatingPointRange(from_value=float(lo),
                                                          to_value=float(hi), step=0.0)]
     return d
+
+
+def descriptor(setting: Setting) -> ParameterDescriptor:
+    """
+    Return a setting's ROS parameter descriptor: description, range, read-only.
+
+    Parameters
+    ----------
+    setting : vibtx_ros.settings.Setting
+        The table entry.
+
+    Returns
+    -------
+    rcl_interfaces.msg.ParameterDescriptor
+        Its ``description`` is :attr:`Setting.help`; choices go to
+        ``additional_constraints``; an optional number's range starts at 0 (its unset value).
+    """
+    lo = 0 if setting.optional and setting.lo is not None else setting.lo
+    number = setting.kind in (int, float) and lo is not None and setting.hi is not None
+    d = describe(setting.help, lo=lo if number else None, hi=setting.hi if number else None,
+                 integer=setting.kind is int, read_only=not setting.runtime)
+    if setting.choices:
+        d.additional_constraints = 'one of ' + ', '.join(setting.choices)
+    return d
+
+
+def declare_settings(node: Node, table: Table) -> dict:
+    """
+    Declare one parameter per setting of ``table`` and return the checked values.
+
+    An earlier name of a setting (:attr:`Setting.aliases`) given as ``-p`` or in a
+    params file is taken for it, with a warning naming the new name.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    table : vibtx_ros.settings.Table
+        Its settings.
+
+    Returns
+    -------
+    dict
+        Setting name -> value (``None`` for an optional setting left at 0 / ``''``).
+
+    Raises
+    ------
+    SettingError
+        A value outside the table, naming the parameter.
+    """
+    given = getattr(node, '_parameter_overrides', {})  # rclpy: the overrides for this node
+    values = {}
+    for s in table:
+        default = s.ros_default
+        old = [a for a in s.aliases if a in given]
+        if old and s.name not in given:
+            default = given[old[0]].value
+            node.get_logger().warning(f'parameter {old[0]} is now called {s.name}; taking '
+                                      f'{old[0]}={excerpt(default)} as {s.name}')
+        try:
+            node.declare_parameter(s.name, default, descriptor(s))
+        except InvalidParameterValueException:
+            value = given[s.name].value if s.name in given else default
+            raise SettingError(f'parameter {s.name}', s.name, value,
+                               s.problem(value) or 'is not allowed') from None
+        values[s.name] = s.normalize(node.get_parameter(s.name).value)
+    table.check(values, label=lambda n: f'parameter {n}')
+    return values
+
+
+def unknown_parameters(node: Node, table: Table) -> list[str]:
+    """
+    Name the ``-p`` / params-file entries the node does not have (they do nothing).
+
+    Returns
+    -------
+    list of str
+        ``"'max_gapp' (did you mean 'max_gap_s'?)"`` phrases; earlier names of settings
+        are not unknown.
+    """
+    given = getattr(node, '_parameter_overrides', {})
+    aliases = {a for s in table for a in s.aliases}
+    return unknown_names(set(given) - aliases, node.list_parameters([], 0).names)
+
+
+def on_set_settings(node: Node, table: Table,
+                    apply: Callable[[dict], None]) -> Callable[[list], SetParametersResult]:
+    """
+    Build the ``add_on_set_parameters_callback`` callback that checks changes against a table.
+
+    Read-only parameters (settings that are not ``runtime``) are refused by rclpy
+    before the callback runs; the callback checks the new values with the other
+    current ones (:meth:`Table.problem`, so the rules between settings hold too) and
+    hands the accepted changes to ``apply``.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node.
+    table : vibtx_ros.settings.Table
+        Its settings.
+    apply : callable
+        ``apply(changes)`` with ``{name: value}``; a :class:`VibtxError` it raises
+        refuses the change.
+    """
+    def callback(params) -> SetParametersResult:
+        changes = {p.name: table[p.name].normalize(p.value) for p in params if p.name in table}
+        values = {s.name: s.normalize(node.get_parameter(s.name).value) for s in table}
+        bad = table.problem({**values, **changes})
+        if bad:
+            name, why = bad
+            value = changes.get(name, values.get(name))
+            return SetParametersResult(successful=False,
+                                       reason=f'parameter {name}={excerpt(value)}: {why}')
+        try:
+            apply(changes)
+        except VibtxError as exc:
+            return SetParametersResult(successful=False, reason=str(exc))
+        return SetParametersResult(successful=True)
+    return callback
+
+
+def diagnostic_status(d: Diagnostic) -> DiagnosticStatus:
+    """Pack a :class:`~vibtx_ros.health.Diagnostic` (values as ``str(value)``)."""
+    return DiagnosticStatus(name=d.name, hardware_id=d.hardware_id, level=LEVELS[d.level],
+                            message=d.message,
+                            values=[KeyValue(key=str(k), value=str(v))
+                                    for k, v in d.values.items()])
+
+
+def diagnostic_array(entries, stamp) -> DiagnosticArray:
+    """Pack diagnostics into a ``DiagnosticArray`` stamped ``stamp``."""
+    arr = DiagnosticArray(status=[diagnostic_status(d) for d in entries])
+    arr.header.stamp = stamp
+    return arr
 
 
 SPIN_SLICE_S = 0.5

@@ -20,30 +20,24 @@ from __future__ import annotations
 import time
 
 import numpy as np
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
-from rcl_interfaces.msg import SetParametersResult
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.bagio.codec import Template
-from vibtx_ros.errors import VibtxError
-from vibtx_ros.health import StallWatch, WindowCounter, input_status, stream_status, unknown_names
+from vibtx_ros.health import (Diagnostic, StallWatch, WindowCounter, exposure_status,
+                              input_status, stream_status)
 from vibtx_ros.nodes.cdr import raw_decoder, typestore
-from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS, describe,
-                                    message_class, spin_node)
-from vibtx_ros.predictor import (RANGES, PredictorParams, SeatPredictor, check_params,
+from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
+                                    declare_settings, diagnostic_array, message_class,
+                                    on_set_settings, spin_node, unknown_parameters)
+from vibtx_ros.predictor import (NODE_SETTINGS, SETTINGS, PredictorParams, SeatPredictor,
                                  load_predictor_model, prediction_template)
 
 __all__ = ['SeatPredictorNode', 'main']
 
-ON_SILENT = ('stop', 'hold', 'zero')
 EXPOSURE_FIELDS = ('a_w_running', 'a_w', 'mtvv', 'crest_factor', 'vdv', 'a8', 'vdv8')
-LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
-          'ERROR': DiagnosticStatus.ERROR}
-# Parameters that shape the impulse responses: changing them means a restart.
-STRUCTURAL = ('model_config', 'frf_file', 'sample_rate', 'ir_tolerance', 'block_size',
-              'dc_window')
 
 
 class SeatPredictorNode(Node):
@@ -53,14 +47,14 @@ class SeatPredictorNode(Node):
         super().__init__('seat_predictor')
         p = self._declare()
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
-                                       self._params(p))
+                                       PredictorParams(**{n: p[n] for n in SETTINGS.names}))
         info = self.predictor.ir_info
         self.get_logger().info(
             f'model {self.predictor.model_name!r}: {len(self.predictor.channels)} input '
             f'channels, impulse responses {info["n_taps"]} taps ({info["length_s"]:.2f} s) at '
-            f'{p["sample_rate"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
-            f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block_size"]} samples')
-        self.add_on_set_parameters_callback(self._on_set)
+            f'{p["fs"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
+            f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block"]} samples')
+        self.add_on_set_parameters_callback(on_set_settings(self, NODE_SETTINGS, self._apply))
         self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
         self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',
                                                   RELIABLE_QOS)
@@ -81,119 +75,34 @@ class SeatPredictorNode(Node):
         self.create_timer(0.05, self._tick)
         self.diagnostics_period = p['diagnostics_period']
         self._diag_timer = self.create_timer(self.diagnostics_period, self._diagnostics)
-        self._warn_unknown_parameters()
 
     # -- parameters ---------------------------------------------------------------------
     def _declare(self) -> dict:
-        decl = {
-            'model_config': ('rear_mounted.yaml', describe(
-                'Coupled model config: a file in the package config/ or a path.',
-                read_only=False)),
-            'frf_file': ('', describe(
-                'Measured FRFs (UFF 58) from each input to the seat, used instead of '
-                'model_config when set.')),
-            'sample_rate': (500.0, describe('Uniform processing grid, Hz.',
-                                            **_range('sample_rate'))),
-            'ir_tolerance': (1e-4, describe(
-                'Impulse-response truncation tolerance: bound on the relative tail energy.',
-                **_range('ir_tolerance'))),
-            'block_size': (32, describe(
-                'Convolution block, samples: latency versus CPU.', integer=True,
-                **_range('block'))),
-            'max_latency': (0.25, describe(
-                'Longest wait for all inputs before an input counts as silent, s.',
-                **_range('max_latency_s'))),
-            'max_gap': (0.05, describe(
-                'Longest input gap bridged by interpolation, s; longer gaps reset.',
-                **_range('max_gap_s'))),
-            'on_silent': ('stop', describe(
-                "What a silent input does: 'stop' (no prediction, ERROR diagnostic), "
-                "'hold' (hold its last value) or 'zero' (treat as zero).")),
-            'exposure_time': (8.0 * 3600.0, describe(
-                'Daily exposure duration for A(8) and VDV(8) projections, s.',
-                **_range('exposure_s'))),
-            'diagnostics_period': (1.0, describe('Diagnostics period, s.', lo=0.05,
-                                                 hi=60.0)),
-            'dc_window': (PredictorParams.dc_window_s, describe(
-                'Averaging length of the DC blocker on every input channel, s: removes '
-                'gravity, bias and static loads (0: off).', **_range('dc_window_s'))),
-            'frame_id': ('seat', describe('frame_id of the published messages.')),
-            'input_qos': ('sensor_data', describe(
-                "Input subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable' "
-                "(lossless from reliable publishers such as ros2 bag play).",
-                read_only=True)),
-        }
-        for name, (default, desc) in decl.items():
-            self.declare_parameter(name, default, desc)
-        p = {name: self.get_parameter(name).value for name in decl}
-        problem = self._check(p)
-        if problem:
-            raise VibtxError(problem)
+        """Declare :data:`~vibtx_ros.predictor.NODE_SETTINGS` and return the values."""
+        p = declare_settings(self, NODE_SETTINGS)
+        self.unknown_parameters = unknown_parameters(self, NODE_SETTINGS)
+        if self.unknown_parameters:
+            self.get_logger().warning(
+                'unknown parameters ignored: ' + ', '.join(self.unknown_parameters))
         return p
 
-    def _warn_unknown_parameters(self) -> None:
-        """Name ``-p`` / params-file entries this node does not have (they do nothing)."""
-        given = getattr(self, '_parameter_overrides', {})  # rclpy: overrides for this node
-        unknown = unknown_names(given, self.list_parameters([], 0).names)
-        if unknown:
-            self.unknown_parameters = unknown
-            self.get_logger().warning(
-                'unknown parameters ignored: ' + ', '.join(unknown))
-        else:
-            self.unknown_parameters = []
-
-    @classmethod
-    def _check(cls, p: dict) -> str | None:
-        if p['on_silent'] not in ON_SILENT:
-            return f"parameter on_silent={p['on_silent']!r}: must be one of {ON_SILENT}"
-        if p.get('input_qos', 'sensor_data') not in ('sensor_data', 'reliable'):
-            return (f"parameter input_qos={p['input_qos']!r}: must be 'sensor_data' or "
-                    "'reliable'")
-        if not p['model_config'] and not p['frf_file']:
-            return 'parameters model_config and frf_file are both empty: set one'
-        try:
-            check_params(cls._params(p), PARAMETER_OF)
-        except VibtxError as exc:
-            return f'parameter {exc}'
-        return None
-
-    @staticmethod
-    def _params(p: dict) -> PredictorParams:
-        return PredictorParams(
-            sample_rate=p['sample_rate'], ir_tolerance=p['ir_tolerance'],
-            block=int(p['block_size']), max_latency_s=p['max_latency'],
-            max_gap_s=p['max_gap'], on_silent=p['on_silent'],
-            exposure_s=p['exposure_time'], dc_window_s=p['dc_window'])
-
-    def _on_set(self, params) -> SetParametersResult:
-        new = {name: self.get_parameter(name).value for name in (
-            'model_config', 'frf_file', 'sample_rate', 'ir_tolerance', 'block_size',
-            'dc_window',
-            'max_latency', 'max_gap', 'on_silent', 'exposure_time', 'diagnostics_period',
-            'frame_id')}
-        for prm in params:
-            if prm.name in STRUCTURAL and prm.value != new[prm.name]:
-                return SetParametersResult(successful=False, reason=(
-                    f'parameter {prm.name} shapes the impulse responses; restart the node '
-                    f'to change it (value {prm.value!r} not applied)'))
-            new[prm.name] = prm.value
-        problem = self._check(new)
-        if problem:
-            return SetParametersResult(successful=False, reason=problem)
-        self.predictor.configure(max_latency_s=new['max_latency'], max_gap_s=new['max_gap'],
-                                 on_silent=new['on_silent'], exposure_s=new['exposure_time'])
-        self._stall.limit_s = self._stall_limit()
-        self.frame_id = new['frame_id']
-        if new['diagnostics_period'] != self.diagnostics_period:
-            self.diagnostics_period = new['diagnostics_period']
+    def _apply(self, changes: dict) -> None:
+        """Apply accepted run-time changes (the settings marked ``runtime``)."""
+        engine = {k: v for k, v in changes.items() if k in SETTINGS}
+        if engine:
+            self.predictor.configure(**engine)
+            self._stall.limit_s = self._stall_limit()
+        self.frame_id = changes.get('frame_id', self.frame_id)
+        period = changes.get('diagnostics_period', self.diagnostics_period)
+        if period != self.diagnostics_period:
+            self.diagnostics_period = period
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(self.diagnostics_period, self._diagnostics)
-        return SetParametersResult(successful=True)
 
     def _stall_limit(self) -> float:
         """Longest wait for a prediction while inputs arrive: max_latency + one block, s."""
         p = self.predictor.params
-        return p.max_latency_s + p.block / p.sample_rate
+        return p.max_latency_s + p.block / p.fs
 
     # -- data path ----------------------------------------------------------------------
     def _subscribe(self, inp, qos):
@@ -247,11 +156,13 @@ class SeatPredictorNode(Node):
     def _diagnostics(self):
         """Publish /diagnostics and seat/exposure; levels from the last window only."""
         self._check_types()
-        now = time.monotonic()
         window = self.diagnostics_period
-        arr = DiagnosticArray()
-        arr.header.stamp = self.get_clock().now().to_msg()
-        arr.status.append(self._exposure_status())
+        ex = self.predictor.exposure()
+        st = exposure_status(ex, settling=self.predictor.settling)
+        entries = [Diagnostic('seat_predictor: ISO 2631-1 exposure (predicted seat)',
+                              self.predictor.model_name, st.level, st.message,
+                              {k: f'{v:.6g}' for k, v in ex.items()
+                               if isinstance(v, float) and np.isfinite(v)})]
         health = self.predictor.health(self._now())
         ahead = max(health, key=lambda n: health[n]['newest_stamp'], default='')
         received = 0
@@ -266,14 +177,10 @@ class SeatPredictorNode(Node):
                               n_channels=len(inp.channels),
                               wrong_types=self._wrong_types.get(inp.topic, ()),
                               msg_type=inp.msg_type)
-            s = DiagnosticStatus(name=f'seat_predictor: input {inp.name}',
-                                 hardware_id=inp.topic, level=LEVELS[st.level],
-                                 message=st.message)
-            s.values = [KeyValue(key=k, value=str(v)) for k, v in h.items()]
-            arr.status.append(s)
-        arr.status.append(self._stream_status(now, received, window))
-        self.pub_diag.publish(arr)
-        ex = self.predictor.exposure()
+            entries.append(Diagnostic(f'seat_predictor: input {inp.name}', inp.topic,
+                                      st.level, st.message, h))
+        entries.append(self._stream_status(time.monotonic(), received, window))
+        self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
         if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
             out = Float64MultiArray()
             out.layout.dim = [MultiArrayDimension(label=','.join(EXPOSURE_FIELDS),
@@ -282,23 +189,7 @@ class SeatPredictorNode(Node):
             out.data = [float(ex[k]) for k in EXPOSURE_FIELDS]
             self.pub_exposure.publish(out)
 
-    def _exposure_status(self) -> DiagnosticStatus:
-        ex = self.predictor.exposure()
-        st = DiagnosticStatus(name='seat_predictor: ISO 2631-1 exposure (predicted seat)',
-                              hardware_id=self.predictor.model_name)
-        if ex['n_samples'] == 0:
-            st.level, st.message = DiagnosticStatus.OK, 'no prediction yet'
-            return st
-        st.level = LEVELS[ex['level']]
-        st.message = (f"A(8)={ex['a8']:.3f} m/s^2, VDV(8)={ex['vdv8']:.2f} m/s^1.75 "
-                      f"({ex['level']}) over {ex['duration_s']:.1f} s; {ex['excluded_s']:.1f} s "
-                      f"of settling after start/resets excluded"
-                      + (' (settling now)' if self.predictor.settling else ''))
-        st.values = [KeyValue(key=k, value=f'{v:.6g}') for k, v in ex.items()
-                     if isinstance(v, float) and np.isfinite(v)]
-        return st
-
-    def _stream_status(self, now: float, received: int, window: float) -> DiagnosticStatus:
+    def _stream_status(self, now: float, received: int, window: float) -> Diagnostic:
         stats = self.predictor.stream_stats()
         w = self._window.delta('stream', {k: v for k, v in stats.items()
                                           if k in ('published', 'resets')})
@@ -311,16 +202,13 @@ class SeatPredictorNode(Node):
                            window_s=window,
                            settle_until=stats['settle_until'] if stats['settling'] else None,
                            excluded_s=stats['excluded_s'])
-        core = DiagnosticStatus(name='seat_predictor: stream',
-                                hardware_id=self.predictor.model_name,
-                                level=LEVELS[st.level], message=st.message)
         p = self.predictor.params
-        values = dict(stats, stalled_s=round(stalled, 3), max_latency=p.max_latency_s,
-                      max_gap=p.max_gap_s, on_silent=p.on_silent, exposure_time=p.exposure_s,
+        values = dict(stats, stalled_s=round(stalled, 3),
+                      **{s.name: getattr(p, s.name) for s in SETTINGS if s.runtime},
                       diagnostics_period=self.diagnostics_period, frame_id=self.frame_id,
                       unknown_parameters=', '.join(self.unknown_parameters))
-        core.values = [KeyValue(key=k, value=str(v)) for k, v in values.items()]
-        return core
+        return Diagnostic('seat_predictor: stream', self.predictor.model_name, st.level,
+                          st.message, values)
 
     def _check_types(self):
         """Note topics where a publisher offers another type now (DDS will not match them)."""
@@ -331,17 +219,6 @@ class SeatPredictorNode(Node):
                 self.get_logger().error(f'topic {inp.topic!r} has a publisher of {t}; '
                                         f'{inp.name} expects {inp.msg_type}: ignoring it')
             self._wrong_types[inp.topic] = now
-
-
-def _range(field: str) -> dict:
-    lo, hi, _unit = RANGES[field]
-    return {'lo': lo, 'hi': hi}
-
-
-#: PredictorParams field -> the node parameter that sets it (named in messages).
-PARAMETER_OF = {'sample_rate': 'sample_rate', 'ir_tolerance': 'ir_tolerance',
-                'block': 'block_size', 'max_latency_s': 'max_latency', 'max_gap_s': 'max_gap',
-                'exposure_s': 'exposure_time', 'dc_window_s': 'dc_window'}
 
 
 def main(args=None) -> None:

@@ -2,7 +2,8 @@
 transmissibility_analyzer: measured versus predicted transmissibility, from bags or live topics.
 
 Thin rclpy wiring around :mod:`vibtx_ros.analysis` (the same core as ``vibtx
-analyze``):
+analyze``) and :mod:`vibtx_ros.analyzer` (its parameters, live ring buffers, and the
+content of what it publishes):
 
 * **bag mode** (``bag_path`` set): :func:`~vibtx_ros.analysis.analyze_bag` with the
   parameters below, the report folder written to ``output_dir`` by
@@ -15,20 +16,23 @@ analyze``):
   were read and whether they could be analysed) and summary.
 * **live mode** (``bag_path: ''``; live, or beside ``ros2 bag play``): subscribes to
   the model's input topics, the measured seat topic and (unless ``prediction:
-  offline``) the seat_predictor's output, keeps the samples of the last ``window`` s
-  (stamp time) in bounded ring buffers of ``window * max_rate`` rows per topic, and
+  offline``) the seat_predictor's output, keeps the samples of the last ``window_s`` s
+  (stamp time) in bounded ring buffers of ``window_s * max_input_rate_hz`` rows per
+  topic, and
   every ``update_period`` s runs :func:`~vibtx_ros.analysis.analyze_streams` on a
   copy in a worker thread (the subscriptions keep draining meanwhile) and publishes
   the estimate; without new samples it republishes the last one. At most every
   ``parameters_period`` s it also re-estimates the model's physical parameters over
   the window (:func:`vibtx_ros.updating.identify.identify`, as ``vibtx update``) and
-  publishes them on ``transmissibility/parameters`` (:func:`parameters_array`: WARN
+  publishes them on ``transmissibility/parameters``
+  (:func:`~vibtx_ros.analyzer.parameter_diagnostics`: WARN
   when one departs by more than ``parameter_warn`` with its interval excluding the
   model value).
 
 Topics (both modes, transient local, reliable, depth 1):
 
-* ``transmissibility/summary`` (``diagnostic_msgs/DiagnosticArray``): status
+* ``transmissibility/summary`` (``diagnostic_msgs/DiagnosticArray``,
+  :func:`~vibtx_ros.analyzer.summary`): status
   ``transmissibility_analyzer: summary`` (``hardware_id`` = bag path or ``'live'``;
   level OK / WARN when bands are flagged / ERROR when partial or failed; values:
   status, error, grid and spectral settings, time-domain errors,
@@ -50,9 +54,9 @@ Topics (both modes, transient local, reliable, depth 1):
   MIMO). These are the ``f_hz, H_mag, |H_pred|, model_mag, coherence_used`` columns
   of the report's ``frf_<channel>.csv``.
 
-Parameters: see ``config/transmissibility_analyzer.yaml``; all are read at start-up
-(read-only afterwards); out-of-range or unknown values stop the node (exit 2) with
-a message naming the parameter.
+Parameters: :data:`vibtx_ros.analyzer.NODE_SETTINGS` (``config/transmissibility_analyzer.yaml``);
+all are read at start-up (read-only afterwards); out-of-range values stop the node
+(exit 2) with a message naming the parameter.
 """
 
 from __future__ import annotations
@@ -62,201 +66,26 @@ import threading
 import time
 from pathlib import Path
 
-import numpy as np
 import rclpy
-from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros import interrupt
+from vibtx_ros.analyzer import (NODE_SETTINGS, PARAMETERS_TOPIC, ROWS, SUMMARY_TOPIC, RingBuffer,
+                                frf_rows, frf_topic, parameter_diagnostics, summary)
 from vibtx_ros.bagio.series import StampedSeries
-from vibtx_ros.errors import ConfigError, SignalError, VibtxError
-from vibtx_ros.nodes.common import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS, describe,
-                                    field_getter, message_class, spin_node, stamp_to_s)
+from vibtx_ros.errors import ConfigError, VibtxError
+from vibtx_ros.nodes.common import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS,
+                                    declare_settings, diagnostic_array, field_getter,
+                                    message_class, spin_node, stamp_to_s)
 
-__all__ = ['ROWS', 'TransmissibilityAnalyzerNode', 'frf_array', 'main', 'parameters_array',
-           'summary_array', 'topic_slug']
-
-ROWS = ('f_hz', 'abs_H_measured', 'abs_H_predicted', 'abs_H_model', 'coherence')
-"""Rows of the per-channel ``Float64MultiArray``, in order."""
-
-PREDICTIONS = ('auto', 'recorded', 'offline')
-INPUT_QOS = ('sensor_data', 'reliable')
-SUMMARY_TOPIC = 'transmissibility/summary'
-PARAMETERS_TOPIC = 'transmissibility/parameters'
-
-# AnalysisParams field -> ROS parameter, to name the parameter in errors.
-_PARAM_NAMES = {'segment_s': 'segment_length', 'overlap': 'overlap', 'fs': 'sample_rate',
-                'max_gap_s': 'max_gap', 'error_db': 'error_db',
-                'coherence_min': 'coherence_min', 'prediction': 'prediction',
-                'exposure_s': 'exposure_time'}
+__all__ = ['TransmissibilityAnalyzerNode', 'frf_array', 'main']
 
 
-def topic_slug(name: str) -> str:
-    """
-    Topic-name form of a channel name (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
-
-    :func:`vibtx_ros.report.channel_slug` keeping no ``-``, one ``_`` per other
-    character: letters, digits and ``_`` only (a valid ROS name token).
-    """
-    from vibtx_ros.report import channel_slug  # noqa: PLC0415 - imports the analysis stack
-
-    return channel_slug(name, keep='', squeeze=False)
-
-
-def _kv(values: dict) -> list[KeyValue]:
-    return [KeyValue(key=str(k), value=str(v)) for k, v in values.items()]
-
-
-def _seat_coherent_fraction(result) -> float:
-    r"""
-    Fraction of the measured seat power the prediction explains, over the comparison range.
-
-    :math:`\sum \gamma^2_{pm} G_{mm} / \sum G_{mm}` over the bins from ``band_lo_hz``
-    to ``band_hi_hz`` (measured PSD :math:`G_{mm}`, coherence :math:`\gamma^2_{pm}` of
-    predicted and measured seat): the power-weighted coherence, 1 for a perfect model
-    and noise-free sensor.
-    """
-    seat = result.seat or {}
-    coh, psd, f = seat.get('coherence_pm'), seat.get('psd_measured'), result.f
-    if coh is None or psd is None or f.size == 0:
-        return math.nan
-    sel = ((f >= result.params.band_lo_hz) & (f <= result.params.band_hi_hz)
-           & np.isfinite(coh) & np.isfinite(psd))
-    total = float(np.sum(psd[sel]))
-    return float(np.sum(coh[sel] * psd[sel]) / total) if total > 0 else math.nan
-
-
-def summary_array(result, stamp, extra: dict | None = None) -> DiagnosticArray:
-    """
-    Build the ``transmissibility/summary`` message of an analysis result.
-
-    Parameters
-    ----------
-    result : vibtx_ros.analysis.AnalysisResult
-        Complete, partial or failed result.
-    stamp : builtin_interfaces.msg.Time
-        Header stamp.
-    extra : dict, optional
-        More key/values for the summary status (live-mode buffer accounting).
-
-    Returns
-    -------
-    diagnostic_msgs.msg.DiagnosticArray
-        The summary status and one status per channel.
-    """
-    arr = DiagnosticArray()
-    arr.header.stamp = stamp
-    top = DiagnosticStatus(name='transmissibility_analyzer: summary',
-                           hardware_id=str(result.bag))
-    flagged = result.flagged
-    top.level = (DiagnosticStatus.ERROR if result.status != 'ok'
-                 else DiagnosticStatus.WARN if flagged else DiagnosticStatus.OK)
-    t = result.time or {}
-    rel = t.get('rel_rms_error')
-    if result.status == 'error':
-        top.message = f'error: {result.error}'
-    else:
-        err = f'{100 * rel:.1f} %' if rel is not None and math.isfinite(rel) else 'n/a'
-        top.message = (f'{result.status}: {len(flagged)} flagged bands, seat r.m.s. error '
-                       f'{err}' + (f'; {result.error}' if result.error else ''))
-    g, sp = result.grid or {}, result.spectral or {}
-    kv = {'status': result.status, 'error': result.error, 'model': result.model,
-          'prediction': (result.prediction or {}).get('source', ''),
-          'duration_s': g.get('duration_s'), 'compared_s': g.get('compared_s'),
-          'fs_hz': g.get('fs'), 'df_hz': sp.get('df'), 'n_averages': sp.get('n_avg'),
-          'segment_s': (sp['nperseg'] / g['fs'] if sp.get('nperseg') and g.get('fs')
-                        else None)}
-    for k in ('rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error', 'correlation'):
-        kv[k] = t.get(k)
-    kv['seat_coherent_fraction'] = _seat_coherent_fraction(result)
-    for who in ('measured', 'predicted'):
-        for k, v in ((result.exposure or {}).get(who) or {}).items():
-            kv[f'exposure.{who}.{k}'] = v
-    for topic, c in result.topics.items():
-        for k in ('read', 'used', 'dropped_total', 'gaps'):
-            kv[f'{topic}.{k}'] = c.get(k)
-    kv['flagged'] = [f"{b['channel']}@{b['fc']:.3g}Hz" for b in flagged]
-    kv['n_warnings'] = len(result.warnings)
-    kv.update(extra or {})
-    top.values = _kv(kv)
-    arr.status.append(top)
-    for ch in result.channels:
-        st = DiagnosticStatus(name=f'transmissibility_analyzer: {ch.name}',
-                              hardware_id=ch.input)
-        st.level = DiagnosticStatus.WARN if ch.flagged else DiagnosticStatus.OK
-        st.message = (f'FRAC {ch.frac:.4f}; flagged bands (Hz): '
-                      f"{[round(b['fc'], 2) for b in ch.flagged]}")
-        vals = {'frac': ch.frac, 'estimator': ch.estimator, 'unit': ch.unit,
-                'topic': f'transmissibility/{topic_slug(ch.name)}'}
-        for who, pk in (ch.peak or {}).items():
-            for k, v in (pk or {}).items():
-                vals[f'peak.{who}.{k}'] = v
-        for b in ch.bands:
-            vals[f"band_{b['fc']:.3g}Hz.mag_error_db"] = b['mag_error_db']
-            vals[f"band_{b['fc']:.3g}Hz.coherence"] = b['coherence']
-            vals[f"band_{b['fc']:.3g}Hz.flagged"] = b['flagged']
-        st.values = _kv(vals)
-        arr.status.append(st)
-    return arr
-
-
-def parameters_array(result, stamp, warn_fraction: float,
-                     extra: dict | None = None) -> DiagnosticArray:
-    """
-    Build the parameter estimates' ``DiagnosticArray`` (``transmissibility/parameters``).
-
-    One status ``transmissibility_analyzer: parameters`` (WARN when a parameter departs:
-    :meth:`~vibtx_ros.updating.identify.Estimate.departs`; values: explanation, changed,
-    ``extra``), then one ``transmissibility_analyzer: parameter <name>`` per candidate
-    (WARN when it departs; values: model, estimate, ratio, ci95_low, ci95_high, unit,
-    identifiable, reason, changed).
-    """
-    msg = DiagnosticArray()
-    msg.header.stamp = stamp
-    departing = [p.name for p in result.parameters if p.departs(warn_fraction)]
-    top = DiagnosticStatus(name='transmissibility_analyzer: parameters', hardware_id='live')
-    top.level = DiagnosticStatus.WARN if departing else DiagnosticStatus.OK
-    top.message = (f'departs from the model: {", ".join(departing)}' if departing else
-                   'no parameter departs from the model')
-    top.values = _kv({'explanation': ','.join(result.explanation),
-                      'changed': ','.join(result.changed), 'departing': ','.join(departing),
-                      'warn_fraction': warn_fraction, **(extra or {})})
-    msg.status.append(top)
-    for p in result.parameters:
-        st = DiagnosticStatus(name=f'transmissibility_analyzer: parameter {p.name}',
-                              hardware_id=p.name)
-        st.level = DiagnosticStatus.WARN if p.name in departing else DiagnosticStatus.OK
-        lo, hi = p.ci95 if p.ci95 is not None else (math.nan, math.nan)
-        st.message = (f'x{p.ratio:.3f} ({lo / p.model:.3f}..{hi / p.model:.3f}, 95 %)'
-                      if p.identifiable else f'not identifiable: {p.reason}')
-        st.values = _kv({'model': p.model, 'estimate': p.estimate if p.identifiable
-                         else math.nan, 'ratio': p.ratio if p.identifiable else math.nan,
-                         'ci95_low': lo, 'ci95_high': hi, 'unit': p.unit,
-                         'identifiable': p.identifiable, 'reason': p.reason,
-                         'changed': p.changed})
-        msg.status.append(st)
-    return msg
-
-
-def frf_array(f: np.ndarray, ch) -> Float64MultiArray:
-    """
-    Build the ``transmissibility/<channel>`` message (layout in the module docstring).
-
-    Parameters
-    ----------
-    f : numpy.ndarray
-        Frequencies, Hz ``(n_freq,)``.
-    ch : vibtx_ros.analysis.ChannelResult
-        The channel.
-
-    Returns
-    -------
-    std_msgs.msg.Float64MultiArray
-        Row-major ``(len(ROWS), n_freq)``.
-    """
-    data = np.vstack([f, np.abs(ch.H), np.abs(ch.H_pred), np.abs(ch.H_model),
-                      ch.coherence_used]).astype(float)
+def frf_array(f, ch) -> Float64MultiArray:
+    """Pack a channel's :func:`~vibtx_ros.analyzer.frf_rows` (layout in the module docstring)."""
+    data = frf_rows(f, ch)
     msg = Float64MultiArray()
     msg.layout.dim = [
         MultiArrayDimension(label=','.join(ROWS), size=len(ROWS), stride=data.size),
@@ -266,48 +95,12 @@ def frf_array(f: np.ndarray, ch) -> Float64MultiArray:
     return msg
 
 
-class _Ring:
-    """Bounded ring buffer of ``(stamp, values)`` rows (oldest overwritten)."""
-
-    def __init__(self, capacity: int, n_fields: int):
-        self.stamps = np.zeros(capacity)
-        self.values = np.zeros((capacity, n_fields))
-        self.n = 0            # rows ever appended
-        self.capacity = capacity
-
-    def append(self, stamp: float, values) -> None:
-        i = self.n % self.capacity
-        self.stamps[i] = stamp
-        self.values[i] = values
-        self.n += 1
-
-    @property
-    def overwritten(self) -> int:
-        """Rows lost to the capacity (oldest first)."""
-        return max(0, self.n - self.capacity)
-
-    def snapshot(self, window: float) -> tuple[np.ndarray, np.ndarray]:
-        """
-        Copy the rows within ``window`` s of the newest finite stamp, in arrival order.
-
-        Non-finite stamps are kept: the analysis counts them.
-        """
-        k = min(self.n, self.capacity)
-        idx = (np.arange(self.n - k, self.n)) % self.capacity
-        s, v = self.stamps[idx], self.values[idx]
-        fin = np.isfinite(s)
-        if fin.any():
-            keep = ~fin | (s >= s[fin].max() - window)
-            s, v = s[keep], v[keep]
-        return s, v
-
-
 class TransmissibilityAnalyzerNode(Node):
     """Analyse a bag (or live topics) and publish measured vs predicted transmissibility."""
 
     def __init__(self):
         super().__init__('transmissibility_analyzer')
-        p = self._declare()
+        p = declare_settings(self, NODE_SETTINGS)
         # Imports after the checks, the model before the analysis (scipy.signal takes
         # seconds to import): bad parameters fail fast.
         from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
@@ -316,21 +109,13 @@ class TransmissibilityAnalyzerNode(Node):
             self.model = load_model(p['model_config'])
         except VibtxError as exc:
             raise ConfigError(f"parameter model_config={p['model_config']!r}: {exc}") from None
-        from vibtx_ros.analysis import AnalysisParams  # noqa: PLC0415
+        from vibtx_ros.analysis import OPTIONS, AnalysisParams  # noqa: PLC0415
 
-        try:
-            self.params = AnalysisParams(
-                segment_s=p['segment_length'], overlap=p['overlap'],
-                fs=p['sample_rate'] or None, max_gap_s=p['max_gap'], error_db=p['error_db'],
-                coherence_min=p['coherence_min'], prediction=p['prediction'],
-                exposure_s=p['exposure_time'])
-        except SignalError as exc:
-            names = [ros for field, ros in _PARAM_NAMES.items() if f' {field}=' in str(exc)]
-            raise ConfigError(f'parameter {names[0] if names else "?"}: {exc}') from None
+        self.params = AnalysisParams(**{n: p[n] for n in OPTIONS.names})  # checked: declare
         self.p = p
         self.pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, LATCHED_QOS)
         self.pub_frf = {ch.name: self.create_publisher(
-            Float64MultiArray, f'transmissibility/{topic_slug(ch.name)}', LATCHED_QOS)
+            Float64MultiArray, frf_topic(ch.name), LATCHED_QOS)
             for ch in self.model.channels}
         self.exit_code = None
         self.done = rclpy.task.Future()
@@ -338,69 +123,6 @@ class TransmissibilityAnalyzerNode(Node):
             self._bag_mode(p['bag_path'])
         else:
             self._live_mode()
-
-    # -- parameters ----------------------------------------------------------------------
-    def _declare(self) -> dict:
-        def d(text, **kw):
-            return describe(text, read_only=True, **kw)
-
-        decl = {
-            'model_config': ('rear_mounted.yaml', d(
-                'Coupled model config (a file in the package config/ or a path); its '
-                'inputs/output blocks name the topics and fields.')),
-            'bag_path': ('', d("Bag to analyse (folder or .mcap/.db3 file); '' = live mode "
-                               'on the topics.')),
-            'output_dir': ('vibtx_report', d('Bag mode: report folder.')),
-            'plots': (True, d('Bag mode: also write the PNGs.')),
-            'segment_length': (16.0, d('Welch segment length, s.', lo=0.5, hi=600.0)),
-            'overlap': (0.5, d('Welch overlap fraction.', lo=0.0, hi=0.9)),
-            'sample_rate': (0.0, d('Analysis grid rate, Hz; 0 = the rate of the measured '
-                                   'seat topic.', lo=0.0, hi=100000.0)),
-            'max_gap': (0.05, d('Longest stamp gap bridged by interpolation, s.', lo=0.0,
-                                hi=10.0)),
-            'error_db': (1.5, d('Band magnitude error that flags a band, dB.', lo=0.01,
-                                hi=40.0)),
-            'coherence_min': (0.9, d('Coherence above which a band can be flagged.',
-                                     lo=0.0, hi=0.999)),
-            'prediction': ('auto', d(
-                "'auto' (recorded seat/accel_predicted if present, else offline), "
-                "'recorded' or 'offline'.")),
-            'exposure_time': (8 * 3600.0, d('Daily exposure for A(8) and VDV(8), s.',
-                                            lo=1.0, hi=86400.0)),
-            'linger': (2.0, d('Bag mode: time to stay up after publishing, s.', lo=0.0,
-                              hi=3600.0)),
-            'update_period': (5.0, d('Live mode: estimate period, s.', lo=0.1, hi=3600.0)),
-            'window': (300.0, d('Live mode: analysed history (stamp time), s.', lo=1.0,
-                                hi=7200.0)),
-            'max_rate': (1000.0, d('Live mode: highest input rate buffered over the whole '
-                                   'window, Hz (ring buffers of window * max_rate rows '
-                                   'per topic).', lo=1.0, hi=100000.0)),
-            'parameters_period': (60.0, d(
-                'Live mode: re-estimate the physical parameters (vibtx update) over the '
-                'window at most this often, s; 0 = never.', lo=0.0, hi=86400.0)),
-            'parameter_warn': (0.1, d(
-                'Live mode: WARN on transmissibility/parameters when a parameter departs '
-                'from the model by more than this fraction with its 95 % interval '
-                'excluding the model value.', lo=0.0, hi=10.0)),
-            'input_qos': ('sensor_data', d(
-                "Live mode subscriptions: 'sensor_data' (best effort, REP 2003) or "
-                "'reliable' (lossless from reliable publishers such as ros2 bag play; a "
-                '4096-deep reader queue).')),
-        }
-        for name, (default, desc) in decl.items():
-            self.declare_parameter(name, default, desc)
-        p = {name: self.get_parameter(name).value for name in decl}
-        for name, allowed in (('prediction', PREDICTIONS), ('input_qos', INPUT_QOS)):
-            if p[name] not in allowed:
-                raise ConfigError(f'parameter {name}={p[name]!r}: must be one of {allowed}')
-        for name in ('model_config', 'output_dir'):
-            if not str(p[name]).strip():
-                raise ConfigError(f'parameter {name} is empty')
-        if not p['bag_path'] and p['window'] * p['max_rate'] > 5e7:
-            raise ConfigError(f"parameters window={p['window']} s and max_rate="
-                              f"{p['max_rate']} Hz ask for more than 5e7 buffered rows per "
-                              'topic')
-        return p
 
     # -- bag mode ------------------------------------------------------------------------
     def _bag_mode(self, bag: str) -> None:
@@ -462,8 +184,8 @@ class TransmissibilityAnalyzerNode(Node):
     # -- live mode -----------------------------------------------------------------------
     def _live_mode(self) -> None:
         p = self.p
-        self.window = float(p['window'])
-        cap = int(math.ceil(self.window * p['max_rate'])) + 1
+        self.window = float(p['window_s'])
+        cap = int(math.ceil(self.window * p['max_input_rate_hz'])) + 1
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
         out = self.model.output
         topics = [(i.topic, i.msg_type, [c.field for c in i.channels])
@@ -475,7 +197,7 @@ class TransmissibilityAnalyzerNode(Node):
         self.lock = threading.Lock()
         self.buffers = {}   # topic -> (msg_type, fields, ring)
         for topic, msg_type, fields in topics:
-            ring = _Ring(cap, len(fields))
+            ring = RingBuffer(cap, len(fields))
             self.buffers[topic] = (msg_type, tuple(fields), ring)
             getters = [field_getter(msg_type, f) for f in fields]
             self.create_subscription(message_class(msg_type), topic,
@@ -493,7 +215,7 @@ class TransmissibilityAnalyzerNode(Node):
             f"live mode: {len(topics)} topics ({p['input_qos']} QoS), estimate every "
             f"{p['update_period']:g} s over the last {self.window:g} s, {cap} rows per topic")
 
-    def _make_callback(self, ring: _Ring, getters):
+    def _make_callback(self, ring: RingBuffer, getters):
         lock = self.lock
 
         def callback(msg):
@@ -536,13 +258,13 @@ class TransmissibilityAnalyzerNode(Node):
         if result is None:
             return
         extra['analysis_s'] = time.monotonic() - t0
-        summary = summary_array(result, self.get_clock().now().to_msg(), extra)
+        summary_msg = diagnostic_array(summary(result, extra), self.get_clock().now().to_msg())
         arrays = {ch.name: frf_array(result.f, ch) for ch in result.channels
                   if result.f.size}
-        self.last = (summary, arrays)
+        self.last = (summary_msg, arrays)
         self.n_estimates += 1
         try:
-            self._send(summary, arrays)
+            self._send(summary_msg, arrays)
         except Exception:  # noqa: BLE001 - shutting down
             return
         period = float(self.p['parameters_period'])
@@ -581,8 +303,8 @@ class TransmissibilityAnalyzerNode(Node):
         info = {'window_s': self.window, 'rows': int(record.t.size),
                 'estimate_s': self.t_parameters - t0}
         info.update({k: v for k, v in extra.items() if k.endswith('.received')})
-        msg = parameters_array(res, self.get_clock().now().to_msg(),
-                               float(self.p['parameter_warn']), info)
+        msg = diagnostic_array(parameter_diagnostics(res, float(self.p['parameter_warn']), info),
+                               self.get_clock().now().to_msg())
         try:
             self.pub_parameters.publish(msg)
         except Exception:  # noqa: BLE001 - shutting down
@@ -601,7 +323,7 @@ class TransmissibilityAnalyzerNode(Node):
     def _publish(self, result) -> int:
         arrays = {ch.name: frf_array(result.f, ch) for ch in result.channels
                   if result.f.size}
-        self._send(summary_array(result, self.get_clock().now().to_msg()), arrays)
+        self._send(diagnostic_array(summary(result), self.get_clock().now().to_msg()), arrays)
         return len(arrays)
 
     def destroy_node(self):

@@ -34,14 +34,29 @@ from collections.abc import Sequence
 from dataclasses import asdict, dataclass, field
 
 import numpy as np
-from numpy.lib.stride_tricks import sliding_window_view
 
 from vibtx_ros.errors import SignalError
+from vibtx_ros.settings import Setting
 
-__all__ = ['AlignEvent', 'AlignStats', 'Aligned', 'ChannelStats', 'ON_SILENT', 'StreamAligner',
-           'align']
+__all__ = ['MAX_GAP_S', 'MAX_LATENCY_S', 'ON_SILENT', 'SILENT_POLICY', 'AlignEvent', 'AlignStats',
+           'Aligned', 'ChannelStats', 'StreamAligner', 'align']
 
 ON_SILENT = ('stop', 'hold', 'zero')
+"""What a silent channel does (:class:`StreamAligner`'s ``on_silent``)."""
+
+# The alignment settings the predictor and the analysis expose (vibtx_ros.settings).
+MAX_GAP_S = Setting('max_gap_s', 0.05,
+                    'Longest stamp gap bridged by linear interpolation; longer gaps are never '
+                    'bridged (streaming: the stream restarts; offline: the rows inside are '
+                    'invalid)', 's', 0.0, 10.0, runtime=True, aliases=('max_gap',))
+MAX_LATENCY_S = Setting('max_latency_s', 0.25,
+                        'Longest wait for all inputs before an input counts as silent (also '
+                        'the tolerated backwards step of its stamps)', 's', 0.001, 60.0,
+                        runtime=True, aliases=('max_latency',))
+SILENT_POLICY = Setting('on_silent', 'stop',
+                        "What a silent input does: 'stop' (no prediction, ERROR diagnostic "
+                        "naming it), 'hold' (its last value) or 'zero' (treated as zero)",
+                        choices=ON_SILENT, runtime=True)
 MAX_VALUE = 1e100
 """Largest magnitude of a sample value kept (SI units): beyond it, as for NaN and inf, the
 sample is dropped and counted as ``nonfinite`` (a convolution of it would overflow)."""
@@ -597,86 +612,6 @@ class StreamAligner:
         st.accepted += 1
         if self._n_next is None and not all(self._s):
             self._prune(c)
-
-    def push_many(self, channel: int, stamps_s, values) -> None:
-        """
-        Add many samples of one channel (same rules as :meth:`push`).
-
-        A chunk that is finite, strictly increasing, newer than everything seen
-        and free of long gaps is added in one vectorised step; anything else is
-        handled sample by sample.
-
-        Parameters
-        ----------
-        channel : int
-            Channel index.
-        stamps_s : array_like
-            Stamps, s, ``(m,)``.
-        values : array_like
-            Values, ``(m,)``.
-        """
-        c = self._channel(channel)
-        t = np.asarray(stamps_s, dtype=float).ravel()
-        v = np.asarray(values, dtype=float).ravel()
-        if t.shape != v.shape:
-            raise SignalError(f'push_many: {t.size} stamps but {v.size} values '
-                              f'for {self.names[c]}')
-        if t.size == 0:
-            return
-        if not self._push_fast(c, t, v):
-            for ti, vi in zip(t.tolist(), v.tolist(), strict=True):
-                self._push(c, ti, vi)
-
-    def _push_fast(self, c: int, t: np.ndarray, v: np.ndarray) -> bool:
-        """Vectorised push of a clean, in-order chunk; False if it is not one."""
-        if self._broken or (self._n_next is None and not all(
-                len(s) or k == c for k, s in enumerate(self._s))):
-            return False
-        if not (np.isfinite(t).all() and (np.abs(v) <= MAX_VALUE).all()):
-            return False
-        seen = self._seen[c]
-        d = np.diff(t) if seen is None else np.diff(t, prepend=seen)
-        if d.size and not (d > 0).all():
-            return False
-        if self._n_last is not None and t[0] <= self._n_last / self.fs + self._tol_s:
-            return False
-        # Classify every interval against the running median that push() would use.
-        iv = list(self._intervals[c])
-        allv = np.concatenate([iv, d])
-        kinds = np.zeros(d.size, dtype=int)   # 0 ok, 1 gap, 2 long
-        head = max(0, min(d.size, N_INTERVALS - len(iv)))
-        for j in range(head):
-            window = allv[:len(iv) + j][-N_INTERVALS:]
-            kinds[j] = self._kind(window, d[j])
-        if d.size > head:
-            win = sliding_window_view(allv, N_INTERVALS)[len(iv) + head - N_INTERVALS:-1]
-            nom = np.median(win, axis=1)
-            dd = d[head:]
-            over = dd > self.gap_factor * nom
-            kinds[head:] = np.where(over, np.where(dd > self.max_gap_s, 2, 1), 0)
-        if (kinds == 2).any():
-            return False
-        st = self._stats.channels[c]
-        st.received += t.size
-        st.gaps += int((kinds == 1).sum())
-        self._add_intervals(c, d.tolist())
-        self._seen[c] = float(t[-1])
-        s = self._s[c]
-        if len(s) + t.size > self.buffer_cap:
-            self._prune(c)
-        room = max(0, min(t.size, self.buffer_cap - len(s)))
-        st.overflow += t.size - room
-        st.accepted += room
-        s.extend(t[:room].tolist())
-        self._v[c].extend(v[:room].tolist())
-        return True
-
-    def _kind(self, window: np.ndarray, d: float) -> int:
-        if len(window) < MIN_INTERVALS:
-            return 2 if d > max(self.max_gap_s, self.max_latency_s) else 0
-        if d > self.gap_factor * _median(window):
-            return 2 if d > self.max_gap_s else 1
-        return 0
 
     def _prune(self, c: int) -> None:
         """Drop samples no future grid row needs."""

@@ -51,18 +51,25 @@ import math
 import numpy as np
 
 from vibtx_ros.errors import SignalError
+from vibtx_ros.settings import Setting
 
-__all__ = ['WINDOW_S', 'DCBlocker', 'highpass', 'response']
+__all__ = ['DC_WINDOW_S', 'WINDOW_S', 'DCBlocker', 'highpass', 'response']
 
 #: Default averaging length T, s.
 WINDOW_S = 10.0
+DC_WINDOW_S = Setting('dc_window_s', WINDOW_S,
+                      'Averaging length of the DC blocker on every input channel (and, in '
+                      'the analysis, the measured seat): removes gravity, bias and static '
+                      'loads; 0: off', 's', 0.0, 600.0, aliases=('dc_window',))
+"""The DC blocker setting, shared by the predictor and the analysis."""
 
 
 def _length(fs: float, window_s: float) -> int:
     if not (math.isfinite(fs) and fs > 0):
         raise SignalError(f'DC blocker: sample rate {fs!r} Hz must be finite and > 0')
-    if not (math.isfinite(window_s) and 0 <= window_s <= 600):
-        raise SignalError(f'DC blocker window {window_s!r} s must be in 0..600 s (0: off)')
+    why = DC_WINDOW_S.problem(window_s)
+    if why:
+        raise SignalError(f'DC blocker window {window_s!r} s {why} (0: off)')
     return int(round(window_s * fs))
 
 

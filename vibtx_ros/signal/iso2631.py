@@ -80,8 +80,10 @@ import numpy as np
 import scipy.signal
 
 from vibtx_ros.errors import SignalError
+from vibtx_ros.settings import Setting
 
 __all__ = [
+    'EXPOSURE_S',
     'EAV_A8',
     'EAV_VDV8',
     'ELV_A8',
@@ -102,6 +104,10 @@ EAV_VDV8 = 9.1        #: exposure action value, VDV(8), m/s^1.75
 ELV_VDV8 = 21.0       #: exposure limit value, VDV(8), m/s^1.75
 EIGHT_HOURS_S = 8 * 3600.0
 MIN_FS_HZ = 200.0     # below this the 100 Hz band-limiting low-pass has no digital twin
+EXPOSURE_S = Setting('exposure_s', EIGHT_HOURS_S,
+                     'Daily exposure duration of the A(8) and VDV(8) projections', 's',
+                     1.0, 86400.0, runtime=True, aliases=('exposure_time',))
+"""The exposure duration setting, shared by the predictor, the analysis and ``vibtx whatif``."""
 _PIECE = 1 << 16      # samples per running-r.m.s. step inside one update
 
 

@@ -48,54 +48,51 @@ import numpy as np
 import scipy.fft as sfft
 
 from vibtx_ros.errors import SignalError
+from vibtx_ros.settings import Setting, Table
 from vibtx_ros.signal import estimation as est
 
-__all__ = ['FitSettings', 'FitSpectra', 'fit_spectra', 'input_settle_time', 'settle_time']
+__all__ = ['SETTINGS', 'FitSettings', 'FitSpectra', 'fit_spectra', 'input_settle_time',
+           'settle_time']
 
 #: Eigenvalues of the coherence-normalized input matrix below this share of the largest are
 #: directions the record does not excite (dropped from the weights).
 EIG_FLOOR = 1e-8
 
 
-@dataclass(frozen=True)
+def _band_in_order(v) -> tuple[str, str] | None:
+    if v.get('band_lo_hz', 0.0) > v.get('band_hi_hz', math.inf):
+        return 'band_lo_hz', f"must not exceed band_hi_hz={v['band_hi_hz']:g} Hz"
+    return None
+
+
+SETTINGS = Table('fit', [
+    Setting('band_lo_hz', 0.5, 'Lowest 1/3-octave band centre fitted', 'Hz', 0.01, 1000.0),
+    Setting('band_hi_hz', 20.0, 'Highest 1/3-octave band centre fitted', 'Hz', 0.01, 1000.0),
+    Setting('segment_s', 8.0, 'Welch segment length; halved (down to 1 / band_lo_hz, so the '
+            'lowest band still has a line) until min_averages segments fit', 's', 0.5, 600.0,
+            aliases=('segment',)),
+    Setting('min_averages', 8, 'Fewest Welch segments a record must give', '', 2, 100000),
+    Setting('overlap', 0.5, 'Segment overlap (Hann window)', '', 0.0, 0.9),
+    Setting('settle_energy', 1e-7, 'Rows are compared once the part of the seat impulse '
+            'response not yet seen holds less than this share of its energy (settle_time)',
+            '', 1e-15, 0.5),
+    Setting('smooth_lines', 5, 'Lines of the running mean that smooths the noise PSD', '',
+            1, 1000),
+], rules=[_band_in_order])
+"""The fit settings of ``vibtx update`` (:class:`FitSettings`)."""
+
+
+@SETTINGS.dataclass
 class FitSettings:
-    """
-    How records become fit spectra.
+    """How records become fit spectra (:data:`SETTINGS`)."""
 
-    Parameters
-    ----------
-    band_lo_hz, band_hi_hz : float
-        Lowest and highest 1/3-octave band centres fitted, Hz.
-    segment_s : float
-        Welch segment length, s; halved (down to ``1 / band_lo_hz``, so the lowest
-        band still has a line) until ``min_averages`` segments fit.
-    min_averages : int
-        Fewest Welch segments a record must give.
-    overlap : float
-        Segment overlap (Hann window).
-    settle_energy : float
-        Rows are compared once the part of the seat impulse response not yet seen
-        holds less than this share of its energy (:func:`settle_time`).
-    smooth_lines : int
-        Lines of the running mean that smooths the noise PSD.
-    """
-
-    band_lo_hz: float = 0.5
-    band_hi_hz: float = 20.0
-    segment_s: float = 8.0
-    min_averages: int = 8
-    overlap: float = 0.5
-    settle_energy: float = 1e-7
-    smooth_lines: int = 5
-
-    def __post_init__(self):
-        if not 0 < self.band_lo_hz <= self.band_hi_hz:
-            raise SignalError(f'fit band {self.band_lo_hz}..{self.band_hi_hz} Hz: need '
-                              f'0 < low <= high')
-        if self.min_averages < 2 or not 0 <= self.overlap < 1:
-            raise SignalError('min_averages must be >= 2 and overlap in [0, 1)')
-        if not 0 < self.settle_energy < 1:
-            raise SignalError(f'settle_energy={self.settle_energy!r} must be in (0, 1)')
+    band_lo_hz: float
+    band_hi_hz: float
+    segment_s: float
+    min_averages: int
+    overlap: float
+    settle_energy: float
+    smooth_lines: int
 
 
 def settle_time(frf: Callable[[np.ndarray], np.ndarray], fs: float, *,
