@@ -3,8 +3,12 @@
 #       --params-file config/transmissibility_analyzer.yaml -p bag_path:=/data/run1
 # Every parameter is read at start-up (read-only afterwards); an unknown choice or an
 # out-of-range value stops the node with exit code 2 and a message naming the parameter.
-# The analysis settings mean the same as the `vibtx analyze` options named after them:
-# with equal values the node's report.json equals the CLI's.
+# The analysis settings are the `vibtx analyze` options of the same names (segment_s is
+# --segment-s ...): with equal values the node's report.json equals the CLI's. Every
+# parameter is generated from vibtx_ros.analyzer.NODE_SETTINGS; the names used before
+# issue 12 are still taken for one release, with a warning:
+# aliases (before issue 12): segment_length, sample_rate, max_gap, exposure_time, window,
+# max_rate.
 #
 # Published (transient local, reliable, depth 1: late subscribers get the last one):
 #   transmissibility/summary    diagnostic_msgs/DiagnosticArray: status
@@ -33,39 +37,37 @@ transmissibility_analyzer:
     bag_path: ''
     # Bag mode: report folder (report.json, frf_<channel>.csv, seat_psd.csv, PNGs).
     output_dir: vibtx_report
-    # Bag mode: also write the PNGs (`vibtx analyze --no-plots` = false).
+    # Bag mode: also write the PNGs (`vibtx analyze --no-plots`: false).
     plots: true
-    # Welch segment length, s (0.5-600): resolution 1/segment_length Hz (16 s -> 0.0625 Hz).
+    # Welch segment length, s (0.5-600): resolution 1/segment_s Hz (16 s -> 0.0625 Hz).
     # Shortened automatically (with a warning) when the record is too short for 8 averages.
-    # `vibtx analyze --segment`.
-    segment_length: 16.0
-    # Segment overlap fraction (0-0.9; Hann window: 0.5-0.67). `--overlap`.
+    segment_s: 16.0
+    # Segment overlap fraction (0-0.9; Hann window: 0.5-0.67).
     overlap: 0.5
-    # Analysis grid rate, Hz; 0.0 = the nominal rate of the measured seat topic. `--fs`.
-    sample_rate: 0.0
+    # Analysis grid rate, Hz; 0.0 = the nominal rate of the measured seat topic.
+    fs: 0.0
     # Longest stamp gap bridged by interpolation, s (0-10); longer gaps are never bridged.
-    # `--max-gap`.
-    max_gap: 0.05
+    max_gap_s: 0.05
     # A 1/3-octave band is flagged when |magnitude error| > error_db dB (0.01-40) and its
-    # coherence > coherence_min (0-0.999). `--error-db`, `--coherence-min`.
+    # coherence > coherence_min (0-0.999).
     error_db: 1.5
     coherence_min: 0.9
     # 'auto': the recorded seat/accel_predicted when present, else predict offline;
-    # 'recorded' or 'offline'. `--prediction`.
+    # 'recorded' or 'offline'.
     prediction: auto
-    # Daily exposure duration for A(8) and VDV(8), s (1-86400). `--exposure-time`.
-    exposure_time: 28800.0
+    # Daily exposure duration for A(8) and VDV(8), s (1-86400).
+    exposure_s: 28800.0
     # Bag mode: stay up this long after publishing the summary, s (0-3600).
     linger: 2.0
     # Live mode: estimate period, s (0.1-3600); without new samples the last estimate is
     # republished.
     update_period: 5.0
     # Live mode: analysed history, s of stamp time (1-7200).
-    window: 300.0
+    window_s: 300.0
     # Live mode: highest input rate kept over the whole window, Hz (1-100000): each topic
-    # has a ring buffer of window * max_rate rows (bounded memory; the oldest rows are
-    # overwritten beyond it and counted as '<topic>.overwritten' in the summary).
-    max_rate: 1000.0
+    # has a ring buffer of window_s * max_input_rate_hz rows (bounded memory; the oldest
+    # rows are overwritten beyond it and counted as '<topic>.overwritten' in the summary).
+    max_input_rate_hz: 1000.0
     # Live mode: re-estimate the physical parameters over the window at most every
     # parameters_period s (0 = never; a fit takes seconds) and publish them.
     parameters_period: 60.0

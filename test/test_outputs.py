@@ -187,3 +187,32 @@ def test_stale_temporary_folders_of_a_killed_run_are_cleaned(tmp_path):
 def test_check_output_returns_an_absolute_path(tmp_path, monkeypatch):
     monkeypatch.chdir(tmp_path)
     assert check_output('rep') == tmp_path.resolve() / 'rep'
+
+
+def test_a_file_replaces_only_a_file_of_ours_and_appears_whole(tmp_path):
+    """kind='file' (vibtx update --out): written aside, renamed in; a foreign file is kept."""
+    marker = '# written by us'
+    target = tmp_path / 'updated.yaml'
+    with SafeOutput(target, kind='file', first_line=marker, command='vibtx update') as out:
+        out.path.write_text(marker + '\none\n')
+        assert not target.exists() and out.path.parent == tmp_path
+        assert out.commit()
+    assert target.read_text() == marker + '\none\n'
+    with SafeOutput(target, kind='file', first_line=marker) as out:  # ours: replaced
+        out.path.write_text(marker + '\ntwo\n')
+        out.commit()
+    assert target.read_text().endswith('two\n')
+    with SafeOutput(target, kind='file', first_line=marker) as out:  # a failed run
+        out.path.write_text(marker + '\nhalf')
+    assert target.read_text().endswith('two\n')
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['updated.yaml']  # no leftovers
+    mine = tmp_path / 'mine.yaml'
+    mine.write_text('# my notes\n')
+    with pytest.raises(OutputError, match=r'mine\.yaml: exists and was not written by '
+                                          r'vibtx update; refusing'):
+        SafeOutput(mine, kind='file', first_line=marker, command='vibtx update')
+    with pytest.raises(OutputError, match='is a directory; give a file name'):
+        SafeOutput(tmp_path, kind='file', first_line=marker)
+    with pytest.raises(OutputError, match='is the input'):
+        SafeOutput(mine, kind='file', first_line='# my notes', inputs=[mine])
+    assert mine.read_text() == '# my notes\n'

@@ -736,7 +736,7 @@ def _n_segments(ok: np.ndarray, nperseg: int, overlap: float) -> int:
     return int((bad[starts + nperseg] == bad[starts]).sum())
 
 
-def _segment_length(res: AnalysisResult, ok: np.ndarray, fs: float,
+def _segment_rows(res: AnalysisResult, ok: np.ndarray, fs: float,
                     params: AnalysisParams) -> int:
     """
     Return ``segment_s`` in rows, shortened (with a warning) to get ``min_averages``.
@@ -838,7 +838,7 @@ def _analyze(res: AnalysisResult, streams: dict, counts: dict, model: Model,
     if valid.sum() < n:
         res.warnings.append(f'{n - int(valid.sum())} grid rows ({(n - valid.sum()) / fs:.2f} s) '
                             f'are invalid (gaps longer than max_gap_s={params.max_gap_s:g} s)')
-    nperseg = _segment_length(res, ok, fs, params)
+    nperseg = _segment_rows(res, ok, fs, params)
     S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),
                          np.where(ok, y_meas, 0.0), np.where(ok, y_pred, 0.0)])
     names = [f'input {inp.name} ({inp.topic}: {ch.field})' for inp in model.inputs

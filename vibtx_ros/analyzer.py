@@ -18,7 +18,7 @@ import numpy as np
 
 from vibtx_ros.analysis import OPTIONS
 from vibtx_ros.health import Diagnostic
-from vibtx_ros.naming import topic_slug
+from vibtx_ros.slug import topic_slug
 from vibtx_ros.predictor import INPUT_QOS, MODEL_CONFIG
 from vibtx_ros.settings import Setting, Table
 

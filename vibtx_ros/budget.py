@@ -1,8 +1,8 @@
 """
 The memory budget: settings that would need more memory are refused before any work.
 
-A mesh (``max_element_length``), an analysis grid (``--fs``, ``sample_rate``) or a
-simulation (``--rate`` x ``--duration``) implies arrays whose size is known before they
+A mesh (``max_element_length``), an analysis grid (``fs``, ``--fs``) or a
+simulation (``--fs`` x ``--duration``) implies arrays whose size is known before they
 are allocated; :func:`check_memory` compares a conservative estimate with the budget and
 raises the caller's error type with the reason and the fix, instead of an allocation
 failure minutes later (or the machine swapping).

@@ -1,22 +1,25 @@
 """
 Output folders and bags that never destroy what the user had: check, lock, write aside, rename.
 
-Every ``vibtx`` command and node that writes a folder (``report --out``, ``analyze
---report``, ``figures --out``, ``simulate --out``, ``predict --out``, the
-transmissibility_analyzer's ``output_dir``) goes through :class:`SafeOutput`:
+Every ``vibtx`` command and node that writes a folder, bag or file (``report --out``,
+``analyze --report``, ``figures --out``, ``simulate --out``, ``predict --out``, ``update
+--out``, the transmissibility_analyzer's ``output_dir``) goes through :class:`SafeOutput`:
 
 1. **check before any work** (:func:`check_output`): the target must not be a file, a
    symbolic link (dangling or not), the current directory or one of its parents, an
    input (a bag or a config file), inside one or holding one; its parent must be a
    writable folder. A folder target may exist only if it is empty or is an earlier
    output of ours (it holds the :data:`MARKER` file, and nothing that the marker does
-   not list: files a user added are never deleted). A bag target must not exist.
+   not list: files a user added are never deleted). A bag target must not exist. A file
+   target may exist only if its first line is the ``first_line`` the command writes (a
+   file of ours, e.g. :data:`vibtx_ros.updating.export.MARKER`).
 2. **lock**: an exclusive ``fcntl.flock`` on ``.<name>.vibtx-lock`` beside the target,
    held until the run ends; a concurrent run into the same target is refused in one line.
 3. **write aside**: the caller writes into :attr:`SafeOutput.path`, a hidden sibling
    ``.<name>.vibtx-tmp-<random>``.
 4. **rename into place** (:meth:`SafeOutput.commit`) only when complete: an earlier
-   output of ours is renamed aside, the new one renamed in, then the old one removed.
+   output of ours is renamed aside, the new one renamed in, then the old one removed (a
+   file replaces an earlier file of ours in one atomic rename).
    A run that fails or is interrupted removes its own temporary folder and leaves the
    target exactly as it was.
 
@@ -47,7 +50,7 @@ __all__ = ['KINDS', 'MARKER', 'SafeOutput', 'check_output', 'is_our_output']
 MARKER = '.vibtx-output.json'
 """File inside every output folder we write: who wrote it and which files it holds."""
 
-KINDS = ('folder', 'bag')
+KINDS = ('folder', 'bag', 'file')
 _TMP = '.vibtx-tmp-'
 _OLD = '.vibtx-old-'
 _LOCK = '.vibtx-lock'
@@ -126,22 +129,37 @@ def _short(path: Path | str) -> str:
     return s if len(s) <= 120 else '...' + s[-117:]
 
 
+def _first_line(path: Path) -> str:
+    try:
+        with open(path, errors='replace') as fh:
+            return fh.readline().rstrip('\n')
+    except OSError:
+        return ''
+
+
 def check_output(target: str | Path, *, kind: str = 'folder',
-                 inputs: Iterable[str | Path] = (), option: str = '--out') -> Path:
+                 inputs: Iterable[str | Path] = (), option: str = '--out',
+                 first_line: str = '', command: str = 'vibtx') -> Path:
     """
     Check an output target before any work; return its absolute path.
 
     Parameters
     ----------
     target : str or pathlib.Path
-        Folder (``kind='folder'``) or bag folder (``kind='bag'``) to write.
-    kind : {'folder', 'bag'}
-        A folder may replace an earlier output of ours; a bag must be new.
+        Folder (``kind='folder'``), bag folder (``kind='bag'``) or file (``kind='file'``)
+        to write.
+    kind : {'folder', 'bag', 'file'}
+        A folder may replace an earlier output of ours; a bag must be new; a file may
+        replace a file whose first line is ``first_line``.
     inputs : iterable of path-like
         Bags and config files the run reads: the target may not be, contain or lie
         inside one of them.
     option : str
         Name of the option or parameter in messages (``--report``, ``output_dir``).
+    first_line : str
+        ``kind='file'``: the first line of every file the command writes.
+    command : str
+        Named when a file is refused (``'vibtx update'``).
 
     Returns
     -------
@@ -174,9 +192,15 @@ def check_output(target: str | Path, *, kind: str = 'folder',
             rel = 'is' if p == path else ('is inside' if _inside(path, p) else 'holds')
             raise OutputError(f'{where}: {rel} the input {_short(p)}; write the output '
                               'elsewhere')
-    if path.exists() and not path.is_dir():
+    if kind == 'file':
+        if path.is_dir():
+            raise OutputError(f'{where}: is a directory; give a file name')
+        if path.exists() and (not first_line or _first_line(path) != first_line):
+            raise OutputError(f'{where}: exists and was not written by {command}; refusing '
+                              'to replace it (choose another name)')
+    elif path.exists() and not path.is_dir():
         raise OutputError(f'{where}: is a file; name a folder')
-    if path.exists():
+    if path.exists() and kind != 'file':
         if kind == 'bag':
             raise OutputError(f'{where}: exists; a bag is written to a new folder')
         if any(path.iterdir()) and not is_our_output(path):
@@ -205,8 +229,8 @@ class SafeOutput:
     Parameters
     ----------
     target : str or pathlib.Path
-        Folder or bag to produce.
-    kind : {'folder', 'bag'}
+        Folder, bag or file to produce.
+    kind : {'folder', 'bag', 'file'}
         See :func:`check_output`.
     inputs : iterable of path-like
         Bags and config files read by the run.
@@ -214,6 +238,8 @@ class SafeOutput:
         Option name for messages.
     command : str
         Recorded in the marker (``'vibtx report'``).
+    first_line : str
+        ``kind='file'``: the first line of what the command writes (see :func:`check_output`).
 
     Notes
     -----
@@ -231,12 +257,14 @@ class SafeOutput:
 
     def __init__(self, target: str | Path, *, kind: str = 'folder',
                  inputs: Iterable[str | Path] = (), option: str = '--out',
-                 command: str = 'vibtx'):
+                 command: str = 'vibtx', first_line: str = ''):
         self.kind = kind
         self.option = option
         self.command = command
         self._inputs = [Path(p) for p in inputs]
-        self.target = check_output(target, kind=kind, inputs=self._inputs, option=option)
+        self._check = {'kind': kind, 'inputs': self._inputs, 'option': option,
+                       'first_line': first_line, 'command': command}
+        self.target = check_output(target, **self._check)
         self.committed = False
         self._lock_fd: int | None = None
         self._tmp: Path | None = None
@@ -249,15 +277,20 @@ class SafeOutput:
                               f'({exc.strerror or exc})') from None
         try:
             # Checked again under the lock: another run may have finished in between.
-            check_output(self.target, kind=kind, inputs=self._inputs, option=option)
+            check_output(self.target, **self._check)
             self._clean_stale()
             # A bag is written inside the temporary folder under its final name:
-            # rosbag2 storage files are named after their folder.
+            # rosbag2 storage files are named after their folder. A file is written
+            # beside its target, so that the rename into place is atomic.
             self._dir = self.target.parent / (
                 f'.{self.target.name}{_TMP}{secrets.token_hex(4)}')
-            self._dir.mkdir()
-            self._write_marker(self._dir, complete=False)
-            self._tmp = self._dir if kind == 'folder' else self._dir / self.target.name
+            if kind == 'file':
+                self._dir.touch(exist_ok=False)
+                self._tmp = self._dir
+            else:
+                self._dir.mkdir()
+                self._write_marker(self._dir, complete=False)
+                self._tmp = self._dir if kind == 'folder' else self._dir / self.target.name
         except OSError as exc:
             self.close()
             raise OutputError(f'{option} {_short(self.target)}: cannot write there '
@@ -295,6 +328,15 @@ class SafeOutput:
 
     def _commit(self, replace: bool) -> bool:
         tmp, target = self.path, self.target
+        if self.kind == 'file':
+            if target.exists() and not replace:
+                self._close()
+                return False
+            check_output(target, **self._check)  # still a file of ours, or none
+            os.replace(tmp, target)
+            self._tmp, self._dir, self.committed = None, None, True
+            self._close()
+            return True
         if self.kind == 'bag':
             if not tmp.exists():
                 raise OutputError(f'{self.option} {_short(target)}: nothing was written')
@@ -335,7 +377,9 @@ class SafeOutput:
 
     def _close(self) -> None:
         tmp, self._tmp, self._dir = self._dir, None, None
-        if tmp is not None and (tmp.exists() or tmp.is_symlink()):
+        if tmp is not None and tmp.is_file() and not tmp.is_symlink():
+            tmp.unlink(missing_ok=True)
+        elif tmp is not None and (tmp.exists() or tmp.is_symlink()):
             shutil.rmtree(tmp, ignore_errors=True)
         self._unlock()
 
@@ -395,3 +439,6 @@ class SafeOutput:
             for p in parent.glob(f'.{name}{tag}*'):
                 if p.is_dir() and not p.is_symlink() and _marker(p) is not None:
                     shutil.rmtree(p, ignore_errors=True)
+                elif (self.kind == 'file' and p.is_file() and not p.is_symlink()
+                      and _first_line(p) in ('', self._check['first_line'])):
+                    p.unlink(missing_ok=True)  # a file of ours a killed run left

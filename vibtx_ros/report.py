@@ -30,7 +30,7 @@ import numpy as np
 
 from vibtx_ros import interrupt
 from vibtx_ros.analysis import AnalysisResult, ChannelResult, _jsonable
-from vibtx_ros.naming import channel_slug
+from vibtx_ros.slug import channel_slug
 
 __all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'fleet_rows', 'write_fleet',
            'write_likely_causes', 'write_report', 'write_whatif_plot']

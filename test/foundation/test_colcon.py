@@ -65,14 +65,14 @@ def test_installed_node_takes_ros_args(workspace, procs):
 
     env = _installed_env(workspace)
     exe = workspace / 'install' / 'vibtx_ros' / 'lib' / 'vibtx_ros' / 'seat_predictor'
-    p = procs.start([exe, '--ros-args', '-p', 'sample_rate:=250.0', '-p',
+    p = procs.start([exe, '--ros-args', '-p', 'fs:=250.0', '-p',
                      'model_config:=tractor.yaml'], env=env, cwd=workspace)
     rclpy.init()
     try:
         node = rclpy.create_node('colcon_probe')
         cli = node.create_client(GetParameters, '/seat_predictor/get_parameters')
         assert cli.wait_for_service(timeout_sec=30.0), procs.stop(p)
-        fut = cli.call_async(GetParameters.Request(names=['sample_rate', 'model_config']))
+        fut = cli.call_async(GetParameters.Request(names=['fs', 'model_config']))
         rclpy.spin_until_future_complete(node, fut, timeout_sec=10.0)
         values = fut.result().values
         assert values[0].double_value == 250.0

@@ -8,6 +8,7 @@ found as the strongly connected components of the graph.
 """
 
 import ast
+import functools
 
 from conftest import REPO
 
@@ -22,6 +23,7 @@ def _module(path) -> str:
     return '.'.join(parts)
 
 
+@functools.cache
 def _graph(top_level_only: bool) -> dict[str, set[str]]:
     mods = {_module(p): p for p in PKG.rglob('*.py')}
     graph = {m: set() for m in mods}
@@ -89,3 +91,73 @@ def test_no_import_cycle_in_the_dynamics_core():
 
 def test_no_import_cycle_at_module_level_anywhere():
     assert _cycles(_graph(top_level_only=True)) == []
+
+
+# Known exception, to go when issue 12's analysis split (vibtx_ros/analysis/ package, whose
+# fleet step takes the report writer as an argument) lands: analysis imports the report
+# to write each bag's folder. Every other edge of the graph must be acyclic.
+KNOWN_CYCLE_EDGES = {('vibtx_ros.analysis', 'vibtx_ros.report')}
+
+
+def _without_known(graph):
+    return {m: {n for n in e if (m, n) not in KNOWN_CYCLE_EDGES} for m, e in graph.items()}
+
+
+def test_no_import_cycle_anywhere_deferred_imports_included():
+    g = _graph(top_level_only=False)
+    for a, b in KNOWN_CYCLE_EDGES:
+        assert b in g.get(a, ()), f'{a} -> {b} is gone: remove it from KNOWN_CYCLE_EDGES'
+    assert _cycles(_without_known(g)) == []
+
+
+def _in(mod: str, pkg: str) -> bool:
+    return mod == pkg or mod.startswith(pkg + '.')
+
+
+def test_only_the_benchmark_imports_the_nodes():
+    """``vibtx_ros.nodes`` holds the product nodes; only they and the benchmark use them."""
+    g = _graph(top_level_only=False)
+    users = sorted(m for m, e in g.items()
+                   if not (_in(m, 'vibtx_ros.nodes') or _in(m, 'vibtx_ros.bench'))
+                   and any(_in(n, 'vibtx_ros.nodes') for n in e))
+    assert users == []
+
+
+def test_the_product_never_imports_the_benchmark():
+    """Only the benchmark (and ``vibtx bench``, by module name) reaches ``vibtx_ros.bench``."""
+    g = _graph(top_level_only=False)
+    users = sorted(m for m, e in g.items() if not _in(m, 'vibtx_ros.bench')
+                   and any(_in(n, 'vibtx_ros.bench') for n in e))
+    assert users == []
+    text = (PKG / 'commands' / 'bench.py').read_text()
+    assert "import_module(f'vibtx_ros.bench.{name}')" in text
+
+
+def test_nodes_holds_only_the_product_nodes_and_their_wiring():
+    names = sorted(p.stem for p in (PKG / 'nodes').glob('*.py'))
+    assert names == ['__init__', 'cdr', 'common', 'seat_predictor', 'transmissibility_analyzer']
+    scripts = (REPO / 'setup.py').read_text()
+    assert 'vibtx_ros.bench' not in scripts  # benchmark processes run as python -m, not scripts
+
+
+def test_the_benchmark_uses_public_names_only():
+    """No ``from vibtx_ros.x import _private`` and no ``module._private`` of the product."""
+    bad = []
+    for path in (PKG / 'bench').rglob('*.py'):
+        tree = ast.parse(path.read_text())
+        aliases = set()
+        for node in ast.walk(tree):
+            if isinstance(node, ast.ImportFrom) and (node.module or '').startswith('vibtx_ros'):
+                for a in node.names:
+                    if a.name.startswith('_'):
+                        bad.append(f'{path.name}: from {node.module} import {a.name}')
+                    aliases.add(a.asname or a.name)
+            elif isinstance(node, ast.Import):
+                aliases.update(a.asname or a.name for a in node.names
+                               if a.name.startswith('vibtx_ros'))
+        for node in ast.walk(tree):
+            if (isinstance(node, ast.Attribute) and node.attr.startswith('_')
+                    and not node.attr.startswith('__') and isinstance(node.value, ast.Name)
+                    and node.value.id in aliases):
+                bad.append(f'{path.name}: {node.value.id}.{node.attr}')
+    assert bad == []

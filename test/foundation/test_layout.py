@@ -37,7 +37,7 @@ class Block(importlib.abc.MetaPathFinder):
             raise ImportError(f'{name} blocked: the core must not need ROS')
 sys.meta_path.insert(0, Block())
 import pkgutil, vibtx_ros
-skip = ('vibtx_ros.nodes',)
+skip = ('vibtx_ros.nodes', 'vibtx_ros.bench.ros')  # the only rclpy code
 names = [m.name for m in pkgutil.walk_packages(vibtx_ros.__path__, 'vibtx_ros.')
          if not m.name.startswith(skip)]
 for n in names:
@@ -49,7 +49,7 @@ print(len(names))
 
 
 def test_core_imports_without_rclpy():
-    """Every module outside vibtx_ros.nodes imports with ROS made unimportable."""
+    """Every module outside vibtx_ros.nodes and vibtx_ros.bench.ros imports without ROS."""
     out = subprocess.run([sys.executable, '-c', CORE_IMPORT], capture_output=True, text=True,
                          cwd=REPO, timeout=120)
     assert out.returncode == 0, out.stderr

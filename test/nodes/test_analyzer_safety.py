@@ -35,7 +35,7 @@ def _earlier_report(target):
 
 def _start(procs, tmp_path, *args):
     return procs.start([executable('transmissibility_analyzer'), '--ros-args',
-                        '-p', f'bag_path:={BAG}', '-p', 'segment_length:=4.0', *args],
+                        '-p', f'bag_path:={BAG}', '-p', 'segment_s:=4.0', *args],
                        cwd=tmp_path)
 
 

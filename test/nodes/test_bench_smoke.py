@@ -54,7 +54,7 @@ def test_node_bench_one_rate():
     assert cpu > 0 and 0 < med <= p99
     # Every process the benchmark started is gone.
     mine = [p for p in os.popen('ps -eo ppid,args').read().splitlines()
-            if 'vibtx_ros.nodes.' in p and p.split()[0] == str(os.getpid())]
+            if 'vibtx_ros.bench.ros.' in p and p.split()[0] == str(os.getpid())]
     assert not mine, mine
 
 

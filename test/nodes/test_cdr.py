@@ -19,7 +19,8 @@ from sensor_msgs.msg import Imu, NavSatFix
 
 from vibtx_ros.bagio.codec import float64_layout
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.nodes.cdr import prediction_message, raw_decoder, typestore
+from vibtx_ros.bench.ros.predictor import prediction_message
+from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import field_getter, s_to_stamp, stamp_to_s
 from vibtx_ros.predictor import prediction_template
 

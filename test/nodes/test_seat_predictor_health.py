@@ -24,7 +24,7 @@ from rosutil import Imu, Probe, start_predictor
 pytestmark = pytest.mark.ros
 
 FS = 200.0
-TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', f'sample_rate:={FS}',
+TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', f'fs:={FS}',
            '-p', 'diagnostics_period:=0.25']
 TOPICS = [('front_wheel/accel', Imu), ('rear_wheel/accel', Imu)]
 ERROR, WARN, OK = DiagnosticStatus.ERROR, DiagnosticStatus.WARN, DiagnosticStatus.OK
@@ -167,7 +167,7 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
     stream = _wait_status(probe, 'stream', lambda s: True)
     values = {kv.key: kv.value for kv in stream.values}
-    assert "'max_gapp' (did you mean 'max_gap'?)" in values['unknown_parameters'], values
+    assert "'max_gapp' (did you mean 'max_gap_s'?)" in values['unknown_parameters'], values
     # no data yet: no exposure numbers (was a NaN crest factor)
     probe.spin(1.0)
     assert exposure == [] or all(np.isfinite(m.data).all() for m in exposure)
@@ -186,16 +186,16 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     probe.spin(3.0)
     assert 2 <= len(probe.diagnostics) - n0 <= 4, len(probe.diagnostics) - n0
 
-    for name, value in (('max_latency', 0.5), ('max_gap', 0.1), ('exposure_time', 3600.0)):
+    for name, value in (('max_latency_s', 0.5), ('max_gap_s', 0.1), ('exposure_s', 3600.0)):
         assert _set(probe, name, value).successful
     stream = _wait_status(probe, 'stream', lambda s: True, timeout=3.0)
     values = {kv.key: kv.value for kv in stream.values}
-    assert (values['max_latency'], values['max_gap'], values['exposure_time'],
+    assert (values['max_latency_s'], values['max_gap_s'], values['exposure_s'],
             values['on_silent'], values['diagnostics_period']) == (
         '0.5', '0.1', '3600.0', 'hold', '1.0'), values
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
-    assert "unknown parameters ignored: 'max_gapp' (did you mean 'max_gap'?)" in out, out
+    assert "unknown parameters ignored: 'max_gapp' (did you mean 'max_gap_s'?)" in out, out
 
 
 @pytest.mark.parametrize('sig', [signal.SIGINT])

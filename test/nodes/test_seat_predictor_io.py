@@ -23,7 +23,7 @@ from rosutil import Imu, Probe, start_predictor
 
 pytestmark = pytest.mark.ros
 
-TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', 'sample_rate:=200.0']
+TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', 'fs:=200.0']
 TOPICS = [('front_wheel/accel', Imu), ('rear_wheel/accel', Imu)]
 
 
@@ -64,8 +64,8 @@ def _set(probe, name, value):
 def test_params_file_and_ros_args(procs, probe):
     """--params-file values apply; -p given after it overrides."""
     p = start_predictor(procs, '--params-file', REPO / 'config' / 'seat_predictor.yaml',
-                        '-p', 'model_config:=tractor.yaml', '-p', 'block_size:=16')
-    model, block, latency = _get(probe, 'model_config', 'block_size', 'max_latency')
+                        '-p', 'model_config:=tractor.yaml', '-p', 'block:=16')
+    model, block, latency = _get(probe, 'model_config', 'block', 'max_latency_s')
     assert model.string_value == 'tractor.yaml'
     assert block.integer_value == 16
     assert latency.double_value == 0.25  # from the file
@@ -86,7 +86,8 @@ def test_signal_stops_the_node_cleanly(procs, probe, sig):
 
 
 @pytest.mark.parametrize('arg, name', [('on_silent:=banana', 'on_silent'),
-                                       ('sample_rate:=5.0', 'sample_rate'),
+                                       ('fs:=5.0', 'parameter fs=5.0: is outside 200..10000'),
+                                       ('sample_rate:=5.0', 'parameter fs=5.0'),  # alias
                                        ('model_config:=no_such_model.yaml', 'no_such_model')])
 def test_invalid_start_parameter_is_named(procs, arg, name):
     p = start_predictor(procs, '-p', arg)
@@ -98,15 +99,15 @@ def test_invalid_start_parameter_is_named(procs, arg, name):
 
 def test_runtime_changes_validated(procs, probe):
     start_predictor(procs, *TRACTOR)
-    bad = _set(probe, 'max_gap', 5.0)  # larger than max_latency
-    assert not bad.successful and 'max_gap' in bad.reason
-    structural = _set(probe, 'block_size', 64)
-    assert not structural.successful and 'block_size' in structural.reason
-    rng = _set(probe, 'max_latency', -1.0)
+    bad = _set(probe, 'max_gap_s', 5.0)  # larger than max_latency_s
+    assert not bad.successful and 'parameter max_gap_s=5.0: exceeds max_latency_s' in bad.reason
+    structural = _set(probe, 'block', 64)  # shapes the FIRs: read-only
+    assert not structural.successful and 'read-only parameter: block' in structural.reason
+    rng = _set(probe, 'max_latency_s', -1.0)
     assert not rng.successful
-    ok = _set(probe, 'max_latency', 0.5)
+    ok = _set(probe, 'max_latency_s', 0.5)
     assert ok.successful, ok.reason
-    assert _get(probe, 'max_latency')[0].double_value == 0.5
+    assert _get(probe, 'max_latency_s')[0].double_value == 0.5
 
 
 def _sine_inputs(t):

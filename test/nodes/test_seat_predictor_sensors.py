@@ -31,7 +31,7 @@ def test_node_from_raw_axle_and_frame_imus_matches_the_machine(procs, fs):
     probe = Probe(reliable=True)
     try:
         p = start_predictor(procs, '-p', f'model_config:={CONFIG}.yaml', '-p',
-                            f'sample_rate:={fs}', '-p', 'max_latency:=5.0', '-p',
+                            f'fs:={fs}', '-p', 'max_latency_s:=5.0', '-p',
                             'input_qos:=reliable', '-p', 'diagnostics_period:=0.2')
         assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=2000)

@@ -57,11 +57,11 @@ def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol, ra
         # Reliable inputs (as from ros2 bag play) and max_latency 5 s: the test machine
         # (2 cores, test and node in Python) may fall behind the faster-than-real-time
         # replay for a moment; that must neither drop samples nor reset the stream.
-        # dc_window 0: the truth's ground accelerations carry no DC, and the FIR path is
+        # dc_window_s 0: the truth's ground accelerations carry no DC, and the FIR path is
         # what this compares (the DC blocker's own truth: test_seat_predictor_sensors.py)
         p = start_predictor(procs, '-p', f'model_config:={config}.yaml', '-p',
-                            f'sample_rate:={FS}', '-p', 'max_latency:=5.0', '-p',
-                            'input_qos:=reliable', '-p', 'dc_window:=0.0')
+                            f'fs:={FS}', '-p', 'max_latency_s:=5.0', '-p',
+                            'input_qos:=reliable', '-p', 'dc_window_s:=0.0')
         topics = [(t, c) for t, (c, _, _) in series.items()]
         assert probe.wait_matched(topics, timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=rate)

@@ -27,7 +27,7 @@ from conftest import REPO, ProcessGroup, executable
 from rosutil import Imu, Probe
 from vibtx_ros.bagio import StampedSeries
 from vibtx_ros.nodes.common import LATCHED_QOS, s_to_stamp, stamp_to_s
-from vibtx_ros.nodes.transmissibility_analyzer import ROWS
+from vibtx_ros.analyzer import ROWS
 
 pytestmark = pytest.mark.ros
 
@@ -138,7 +138,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     t0 = time.monotonic()
     node_dir, cli_dir = tmp_path / 'node', tmp_path / 'cli'
     p = start_analyzer(procs, '-p', f'bag_path:={BAG}', '-p', f'output_dir:={node_dir}',
-                       '-p', 'segment_length:=4.0', '-p', 'model_config:=tractor.yaml',
+                       '-p', 'segment_s:=4.0', '-p', 'model_config:=tractor.yaml',
                        '-p', 'plots:=false', '-p', 'linger:=3.0')
     out = Output(p)
     listener = Listener()   # a participant of its own, no subscriptions yet
@@ -202,7 +202,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
 
 
 LIVE_ARGS = ('-p', 'model_config:=tractor.yaml', '-p', 'input_qos:=reliable',
-             '-p', 'update_period:=3.0', '-p', 'segment_length:=4.0', '-p', 'window:=60.0',
+             '-p', 'update_period:=3.0', '-p', 'segment_s:=4.0', '-p', 'window_s:=60.0',
              '-p', 'parameters_period:=0.5')
 
 
@@ -226,7 +226,7 @@ def background(tmp_path_factory):
     try:
         trunc = group.start([executable('transmissibility_analyzer'), '--ros-args',
                              '-p', f'bag_path:={bag}', '-p', f'output_dir:={out_dir}',
-                             '-p', 'segment_length:=4.0', '-p', 'model_config:=tractor.yaml',
+                             '-p', 'segment_s:=4.0', '-p', 'model_config:=tractor.yaml',
                              '-p', 'plots:=false', '-p', 'linger:=0.0'], env=env)
         live = group.start([executable('transmissibility_analyzer'), '--ros-args', *LIVE_ARGS])
         yield {'truncated': (trunc, out_dir), 'live': Output(live)}
@@ -258,7 +258,9 @@ def test_bad_parameters_are_named(procs, tmp_path):
     cases = {
         'prediction': ('--params-file', REPO / 'config' / 'transmissibility_analyzer.yaml',
                        '-p', 'prediction:=banana'),
-        'segment_length': ('-p', 'segment_length:=0.1'),
+        'parameter segment_s=0.1: is outside 0.5..600 s': ('-p', 'segment_s:=0.1'),
+        # the name before issue 12: taken, said, and checked as segment_s
+        'parameter segment_length is now called segment_s': ('-p', 'segment_length:=0.2'),
         'no_such_model.yaml': ('-p', 'model_config:=no_such_model.yaml'),
     }
     runs = {name: start_analyzer(procs, *args, cwd=tmp_path) for name, args in cases.items()}

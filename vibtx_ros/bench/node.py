@@ -8,21 +8,21 @@ benchmark runs do not meet either) with
 ``ROS_AUTOMATIC_DISCOVERY_RANGE=LOCALHOST``:
 
 * **ours**: the seat_predictor node exactly as shipped (``python -m
-  vibtx_ros.nodes.bench_predictor``, ``VIBTX_EXECUTOR=events``: the node's
+  vibtx_ros.bench.ros.predictor``, ``VIBTX_EXECUTOR=events``: the node's
   own :func:`~vibtx_ros.nodes.common.spin_node` with the ``EventsExecutor``;
-  raw CDR in, pre-serialized out), ``sample_rate`` equal to the per-input
+  raw CDR in, pre-serialized out), ``fs`` equal to the per-input
   rate, so it publishes one prediction per input stamp;
 * **peer**: the same node with rclpy message objects in and out
   (``VIBTX_CALLBACK=messages``,
-  :class:`~vibtx_ros.nodes.bench_predictor.MessagePathSeatPredictorNode`), as
+  :class:`~vibtx_ros.bench.ros.predictor.MessagePathSeatPredictorNode`), as
   a straightforward rclpy node is written;
-* **limit**: :mod:`vibtx_ros.nodes.echo` on the same input topics and types,
+* **limit**: :mod:`vibtx_ros.bench.ros.echo` on the same input topics and types,
   republishing every message (deserialize + serialize, nothing else): what a
   trivial rclpy node sustains here;
 * reported beside (``params``, full mode): the shipped node under
   ``SingleThreadedExecutor`` (``VIBTX_EXECUTOR=single``).
 
-The load comes from :mod:`vibtx_ros.nodes.bench_probe` (a separate process:
+The load comes from :mod:`vibtx_ros.bench.ros.probe` (a separate process:
 only ``vibtx_ros.nodes`` imports rclpy): every input topic at the same rate,
 current stamps, constant field values (:data:`VALUES`). A step is
 *lossless* when the probe kept up, at least :data:`LOSSLESS` of the window's
@@ -30,13 +30,13 @@ stamps came out, and (predictor) the node's own ``received`` counters show at
 least :data:`LOSSLESS` of the inputs: its output count alone hides input loss,
 because short gaps are interpolated. The max lossless rate is found on a
 ladder (x1.5 for the echo node, one process; x2 for the predictor, one
-process per rate since ``sample_rate`` cannot change at run time), then
+process per rate since ``fs`` cannot change at run time), then
 bisected (full mode); each rate is tried up to ``repeat`` times (best of N).
 Predictor processes are started in parallel, one batch per variant, and
-measured one at a time (the rest of the batch idles at ~1-2 % of a core),
-since start-up (~3-5 CPU s of imports and model) dominates.
+measured one at a time (the rest of the batch idles), since start-up (imports
+and model, CPU seconds) dominates.
 
-Checks: at 500 Hz (DC blocker off, ``dc_window:=0``: the inputs are constants,
+Checks: at 500 Hz (DC blocker off, ``dc_window_s:=0``: the inputs are constants,
 which it would remove) the predicted values are compared with the analytic step
 response of the node's own FIR to the constant inputs, ``y[j] = sum_c v_c
 sum_{i<=j} h[i, c]`` (``j`` rows since the stream start; every trial starts
@@ -78,10 +78,10 @@ BASE_HZ = 500.0
 """Per-input rate of the CPU, latency and value measurements, Hz."""
 
 PRED_MAX_HZ = 10000.0
-"""Highest sample_rate the node accepts, Hz."""
+"""Highest fs the node accepts, Hz."""
 
 RTOL = 1e-9
-PROBE = 'vibtx_ros.nodes.bench_probe'
+PROBE = 'vibtx_ros.bench.ros.probe'
 IMU = 'sensor_msgs/msg/Imu'
 PEER = 'seat_predictor with rclpy message objects in and out'
 DOMAINS = range(201, 233)
@@ -344,14 +344,14 @@ class _Bench:
         lease = self.procs.lease()
         domain = lease.domain
         if kind == 'echo':
-            argv = [sys.executable, '-m', 'vibtx_ros.nodes.echo', '--ros-args',
+            argv = [sys.executable, '-m', 'vibtx_ros.bench.ros.echo', '--ros-args',
                     '-p', 'input_topics:=[' + ', '.join(t for t, _ in self.inputs) + ']',
                     '-p', 'input_types:=[' + ', '.join(m for _, m in self.inputs) + ']']
             extra = {'VIBTX_EXECUTOR': 'events'}
         else:
-            argv = [sys.executable, '-m', 'vibtx_ros.nodes.bench_predictor', '--ros-args',
-                    '-p', f'model_config:={self.config}', '-p', f'sample_rate:={float(rate)!r}',
-                    '-p', 'diagnostics_period:=0.5', '-p', 'dc_window:=0.0']
+            argv = [sys.executable, '-m', 'vibtx_ros.bench.ros.predictor', '--ros-args',
+                    '-p', f'model_config:={self.config}', '-p', f'fs:={float(rate)!r}',
+                    '-p', 'diagnostics_period:=0.5', '-p', 'dc_window_s:=0.0']
             extra = {'VIBTX_EXECUTOR': 'single' if variant == 'single' else 'events',
                      'VIBTX_CALLBACK': 'messages' if variant == 'messages' else 'node'}
         p = self.procs.start(argv, _env(domain, extra), lease)
@@ -656,7 +656,7 @@ def _config_records(b: _Bench, found: dict, errors: list[str], checks: list[str]
             'check': check})
         if key.startswith('lat'):
             params['latency_max_s'] = {k: v.get('lat_max') for k, v in st.items() if v}
-            params['note'] = ('the predictor emits in blocks of block_size=32 rows (64 ms at '
+            params['note'] = ('the predictor emits in blocks of block=32 rows (64 ms at '
                               '500 Hz): rows wait up to 31/500 s for their block')
         recs.append({'name': f'node {name} at {base:g} Hz x {n_in} ({b.config})', 'ours_s': o,
                      'peer': PEER, 'peer_s': pr,

@@ -15,17 +15,17 @@ of one edge (the boundary), and reduced to 10 and 50 fixed-interface modes.
 * peer: the naive scipy recipe: ``splu(K_ii)`` with default options for the
   constraint modes and ``eigsh(K_ii, k=m, M=M_ii, sigma=0)`` (which factorizes
   ``K_ii`` again, with default options), then the same projection;
-* limit: ours' factorization of ``K_ii`` plus the constraint-mode solve:
-  the part every Craig-Bampton reduction must pay, modes aside.
+* limit: ours with no fixed-interface modes (Guyan: the factorization of
+  ``K_ii``, the constraint-mode solve and the projection): the part every
+  Craig-Bampton reduction must pay, modes aside.
 
 * peer (second record per case): SDynPy ``System.reduce_craig_bampton``
   (dense: ``scipy.linalg.eigh`` subset of ``K_ii, M_ii`` and a dense solve
   for the constraint modes) on the same matrices converted to dense (the
   conversion and ``System`` construction are not timed,
   ``params['peer_build_s']``); its fixed-interface frequencies are
-  ``sqrt(diag(K_red))`` of the mass-normalized modal block. Best of 1. It
-  takes 6-13 s per reduction at 3,036 DoFs on the shared 2-core test
-  machine (one BLAS thread, as ``OPENBLAS_NUM_THREADS=1`` sets), so
+  ``sqrt(diag(K_red))`` of the mass-normalized modal block. Best of 1. A
+  dense reduction takes seconds even at 3,036 DoFs (README "Benchmarks"), so
   ``quick=True`` reports it as not run; at 30,246 DoFs its dense matrices
   would need 7.3 GB each, so it is never run there. It runs with the
   process's BLAS threads (not limited here: dense LAPACK is what threads
@@ -54,7 +54,7 @@ import scipy.sparse.linalg as spla
 from vibtx_ros.bench import best_of
 from vibtx_ros.bench.peers import (blas_thread_count, blas_threads, import_sdynpy,
                                    sdynpy_installed)
-from vibtx_ros.dynamics import craig_bampton as cbm
+from vibtx_ros.dynamics.craig_bampton import craig_bampton
 from vibtx_ros.dynamics.assembly import FEModel
 from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.system import Substructure
@@ -119,15 +119,12 @@ def _naive(sub: Substructure, boundary: list[str], m: int) -> np.ndarray:
     Gamma[i, :len(b)] = Phi_c
     Gamma[i, len(b):] = Phi
     for a in (sub.M, sub.C, sub.K):
-        cbm._project(a, Gamma)
+        Gamma.T @ (a @ Gamma)
     return np.sqrt(np.sort(w2)) / (2 * np.pi)
 
 
 def _limit(sub: Substructure, boundary: list[str]) -> None:
-    b, i = _split(sub, boundary)
-    K = sub.K.tocsr()
-    lu = cbm._factor(K[i][:, i].tocsc(), sub, i, 'MMD_AT_PLUS_A')
-    lu.solve(K[i][:, b].toarray())
+    craig_bampton(sub, boundary, 0)  # Guyan: factorization, constraint modes, projection
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -154,7 +151,7 @@ def run(quick: bool = False) -> list[dict]:
             limit_s, _, _ = best_of(lambda sub=sub, bnd=bnd: _limit(sub, bnd), 3)
             cases = []
             for m in (10, 50):
-                ours = best_of(lambda sub=sub, bnd=bnd, m=m: cbm.craig_bampton(sub, bnd, m), 3)
+                ours = best_of(lambda sub=sub, bnd=bnd, m=m: craig_bampton(sub, bnd, m), 3)
                 peer = best_of(lambda sub=sub, bnd=bnd, m=m: _naive(sub, bnd, m), n_peer)
                 cases.append((m, ours, peer))
         for m, (ours_s, ours_cpu, red), (peer_s, peer_cpu, f_peer) in cases:
@@ -164,7 +161,7 @@ def run(quick: bool = False) -> list[dict]:
             records.append({
                 'name': f'reduction.cb_{sub.n}dof_{m}modes', 'ours_s': ours_s,
                 'peer': 'scipy naive (splu default + eigsh sigma=0)', 'peer_s': peer_s,
-                'ratio': peer_s / ours_s, 'limit': 'factor K_ii + constraint modes (ours)',
+                'ratio': peer_s / ours_s, 'limit': 'Guyan (ours: factor K_ii + constraint modes)',
                 'limit_s': limit_s, 'n': n_peer,
                 'params': {'n_dof': sub.n, 'n_modes': m, 'n_boundary': len(bnd),
                            'ours_n': 3, 'ours_cpu_s': ours_cpu, 'peer_cpu_s': peer_cpu,

@@ -118,14 +118,15 @@ def format_result(res, config_name: str) -> str:
 
 def run(args) -> int:
     """Read the bags, fit, print (or write JSON), write ``--out``; return the exit code."""
+    from contextlib import nullcontext  # noqa: PLC0415
+
     from vibtx_ros.analysis import find_bags  # noqa: PLC0415
     from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
-    from vibtx_ros.updating.export import check_target, write_updated_config  # noqa: PLC0415
-    from vibtx_ros.updating.identify import identify_bags  # noqa: PLC0415
-    from vibtx_ros.updating.spectra import FitSettings  # noqa: PLC0415
-
+    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
     from vibtx_ros.settings import option  # noqa: PLC0415
-    from vibtx_ros.updating.spectra import SETTINGS  # noqa: PLC0415
+    from vibtx_ros.updating.export import MARKER, write_updated_config  # noqa: PLC0415
+    from vibtx_ros.updating.identify import identify_bags  # noqa: PLC0415
+    from vibtx_ros.updating.spectra import SETTINGS, FitSettings  # noqa: PLC0415
 
     lo, hi = _band(args.band)
     values = {'band_lo_hz': lo, 'band_hi_hz': hi, 'segment_s': args.segment_s}
@@ -134,21 +135,26 @@ def run(args) -> int:
     cfg = load_config(args.config)
     names = [n.strip() for n in args.params.split(',') if n.strip()]
     bags = find_bags(args.bags)
-    if args.out:
-        check_target(args.out, cfg)  # refuse before the fit, not after
-    res = identify_bags(bags, cfg, names or None, settings=settings)
-    written = None
-    if args.out:
-        notes = ['estimates (model -> estimate, 95 % interval):']
-        for p in res.parameters:
-            notes.append(f'  {p.name}: ' + (
-                f'{p.model:.6g} -> {p.estimate:.6g} {p.unit} (x{p.ratio:.3f}, '
-                f'x{p.ci95[0] / p.model:.3f}..x{p.ci95[1] / p.model:.3f})'
-                + (' changed' if p.changed else '') if p.identifiable else
-                f'not identifiable ({p.reason})'))
-        notes.append('explanation: ' + (', '.join(res.explanation) or 'none (no change)'))
-        written = write_updated_config(args.out, cfg, res.explanation_values,
-                                       bags=[str(b) for b in bags], notes=notes)
+    # checked (and locked) before the fit, not after
+    output = (SafeOutput(args.out, kind='file', inputs=[cfg['path'], *bags],
+                         command='vibtx update', first_line=MARKER)
+              if args.out else nullcontext())
+    with output:
+        res = identify_bags(bags, cfg, names or None, settings=settings)
+        written = None
+        if args.out:
+            notes = ['estimates (model -> estimate, 95 % interval):']
+            for p in res.parameters:
+                notes.append(f'  {p.name}: ' + (
+                    f'{p.model:.6g} -> {p.estimate:.6g} {p.unit} (x{p.ratio:.3f}, '
+                    f'x{p.ci95[0] / p.model:.3f}..x{p.ci95[1] / p.model:.3f})'
+                    + (' changed' if p.changed else '') if p.identifiable else
+                    f'not identifiable ({p.reason})'))
+            notes.append('explanation: ' + (', '.join(res.explanation) or 'none (no change)'))
+            write_updated_config(output.path, cfg, res.explanation_values,
+                                 bags=[str(b) for b in bags], notes=notes)
+            output.commit()
+            written = output.target
     if args.json:
         d = res.to_dict()
         d['config'] = cfg['path']

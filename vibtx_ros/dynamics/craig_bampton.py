@@ -26,14 +26,17 @@ The factorization is chosen by a bandwidth rule. With a reverse Cuthill-McKee
 ordering :math:`P`, if the half-bandwidth of :math:`P K_{ii} P^T` is at most
 ``BAND_LIMIT`` (and the band fits in ``BAND_MAX_ENTRIES``), :math:`K_{ii}` is
 factorized by LAPACK's banded Cholesky (``dpbtrf``, solves ``dpbtrs``); chains
-and strips of beams have half-bandwidths of 10-60. Otherwise, or if
-:math:`K_{ii}` is not symmetric positive definite, a sparse LU (SuperLU,
-symmetric minimum-degree ordering, no pivoting) is used. The limit is the
-measured crossover for beam grids on one core: at a half-bandwidth of 120-150
-a banded solve costs as much as a SuperLU solve with its fill (a banded
-solve reads the whole band, SuperLU its factors; SuperLU also pays a per-
-supernode overhead that dominates for thin models, where banded solves are
-2-5 times faster).
+and strips of beams, as every shipped linkage and trailed frame, have narrow
+bands. Otherwise, or if :math:`K_{ii}` is not symmetric positive definite, a
+sparse LU (SuperLU, symmetric minimum-degree ordering, no pivoting) is used.
+``BAND_LIMIT`` is the crossover the reduction benchmark (:mod:`vibtx_ros.bench.reduction`,
+README "Benchmarks") finds for beam grids: a banded solve reads the whole band,
+SuperLU its factors plus a per-supernode overhead.
+
+Which path serves what: the shipped models (a few hundred DoFs) take the banded
+Cholesky and the dense eigensolver; SuperLU (wide bands, or a :math:`K_{ii}` that
+is not SPD) and ARPACK (interiors above ``DENSE_LIMIT``) serve FE models at the
+README's documented scale goal (30,000 DoFs, 50 modes).
 """
 
 from __future__ import annotations

@@ -2,12 +2,13 @@
 The seat_predictor's message path: raw CDR in, pre-serialized CDR out.
 
 Used by :class:`vibtx_ros.nodes.seat_predictor.SeatPredictorNode`. Letting
-rclpy build a Python message per input (an ``Imu`` is a header, a
-quaternion, three vectors and three 9-element covariance arrays) only to read
-one to three ``float64`` fields, and converting a Python ``Imu`` back to C per
-prediction, cost most of the node's CPU (the node benchmark's ``messages``
-variant keeps that path as the peer). So inputs are subscribed as raw bytes
-(``create_subscription(..., raw=True)``) and decoded, and predictions are
+rclpy build a Python message per input (an ``Imu`` is a header, a quaternion,
+three vectors and three 9-element covariance arrays) only to read one to three
+``float64`` fields, and converting a Python ``Imu`` back to C per prediction,
+is the costly part of a Python node (the node benchmark's ``messages`` variant
+keeps that path as the peer; the README's benchmark table has the numbers). So
+inputs are subscribed as raw bytes (``create_subscription(..., raw=True)``) and
+decoded, and predictions are
 published as bytes, by the ROS-free codec :mod:`vibtx_ros.bagio.codec` (the
 one ``vibtx predict`` and the bag reader use): same stamps, same float64
 values. This module only wires it to rclpy: the typestore, and rclpy's
@@ -21,9 +22,9 @@ from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros.bagio.codec import Decoder
 from vibtx_ros.nodes.common import field_getter, message_class
-from vibtx_ros.predictor import prediction_template
 
-__all__ = ['prediction_message', 'raw_decoder', 'typestore']
+__all__ = ['raw_decoder', 'typestore']
+
 
 def typestore():
     """Return the message definitions of the node's ROS distribution (Jazzy)."""
@@ -60,9 +61,3 @@ def raw_decoder(msg_type: str, fields, store):
         st = msg.header.stamp
         return st.sec + 1e-9 * st.nanosec, [g(msg) for g in getters]
     return decode
-
-
-def prediction_message(model, frame_id: str, store):
-    """Return the published prediction as an rclpy message (the message-object peer)."""
-    template = prediction_template(model, store, frame_id)
-    return deserialize_message(template.bytes, message_class(template.msgtype))

@@ -311,8 +311,8 @@ def spin_node(factory: Callable[[], Node], args=None, *, executor: str = 'events
         Command-line arguments (``--ros-args`` ...).
     executor : {'events', 'single'}
         ``'events'``: ``rclpy.experimental.EventsExecutor`` when available (it
-        sustains about 2.5x the input rate of the single-threaded executor
-        here); ``'single'``: ``SingleThreadedExecutor``.
+        sustains a higher input rate than the single-threaded executor: the node
+        benchmark, README "Benchmarks"); ``'single'``: ``SingleThreadedExecutor``.
 
     Returns
     -------
@@ -327,8 +327,8 @@ def spin_node(factory: Callable[[], Node], args=None, *, executor: str = 'events
     The executor spins in bounded slices (``spin_until_future_complete(done,
     SPIN_SLICE_S)``) while the context is ok: in this rclpy (Jazzy 7.1)
     ``EventsExecutor.spin()`` does not return on SIGINT/SIGTERM (the context
-    does shut down), ``spin_once`` pays a Python loop turn per message (about
-    13 % more CPU in the node benchmark), and an unbounded
+    does shut down), ``spin_once`` pays a Python loop turn per message (more
+    CPU in the node benchmark), and an unbounded
     ``spin_until_future_complete`` busy-waits when the process has another
     thread.
     """

@@ -8,7 +8,7 @@ on ``seat/accel_predicted`` (``sensor_msgs/Imu``, reliable QoS), ISO 2631-1
 exposure on ``seat/exposure`` and everything health-related on ``/diagnostics``.
 Inputs are taken as raw CDR and predictions published pre-serialized
 (:mod:`vibtx_ros.nodes.cdr` wiring :mod:`vibtx_ros.bagio.codec`): same values,
-about half the CPU per message.
+less CPU per message (the node benchmark, README "Benchmarks").
 
 The node's notion of "now" for the latency window is stamp time, not wall
 time: the newest input stamp plus the wall time since it arrived. That keeps

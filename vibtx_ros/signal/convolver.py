@@ -50,9 +50,11 @@ blocks of ``D`` (which may split again: non-uniform partitioning in stages
 of 8 partitions). The second stage's output for ``y[n]`` is
 ``(h[D:] * x)[n - D]``; it is computed when input ``n - D`` completes one of
 its blocks, i.e. no later than input ``n`` arrives, so the sum is exact with
-the first stage's latency. Measured at 2^17 samples, 2 channels, one block
-per call: 1.14x faster at 16k taps / B = 256, 1.6x at 32k / 256, 1.4x at
-32k / 1024 (:mod:`vibtx_ros.bench.convolver` times the result).
+the first stage's latency. The product needs it: the seat_predictor's impulse
+responses run to thousands of taps at its default block of 32 (``rear_mounted``
+takes this path)
+(:mod:`vibtx_ros.bench.convolver` times it; the numbers are in the README's
+benchmark table).
 
 Latency
 -------
@@ -139,8 +141,8 @@ class StreamingConvolver:
         spec = scipy.fft.rfft(hp.reshape(p, b, n_ch), n=2 * b, axis=1).transpose(0, 2, 1)
         self._h3 = np.ascontiguousarray(spec)
         # FDL layout: frequency-major (K, 2P, C) with a conjugated (K, P*C) H for
-        # numpy.vecdot when the accumulation is long enough to profit (about 2x at
-        # P*C >= 24), else partition-major (2P, C, K) with a multiply-and-sum.
+        # numpy.vecdot when the accumulation is long enough to profit (P*C >= 24),
+        # else partition-major (2P, C, K) with a multiply-and-sum.
         self._kmajor = _VECDOT is not None and p * n_ch >= 24
         if self._kmajor:
             self._h2 = np.ascontiguousarray(np.conj(spec).transpose(2, 0, 1)).reshape(

@@ -5,24 +5,21 @@ The file :func:`write_updated_config` writes is an ordinary model config
 (``include:`` of the original, so every other value and comment stays where it
 was, plus the new values under ``substructures``), loaded and validated before it
 is put in place, so ``seat_predictor`` and ``vibtx analyze`` read it unchanged.
-Its first line is :data:`MARKER`: an existing file is replaced only when it
-starts with that line (one this function wrote); anything else is refused. The
-text is written to a temporary file in the same folder and renamed over the
-target, so a reader never sees half a file.
+Its first line is :data:`MARKER`: ``vibtx update --out`` writes it through
+:class:`vibtx_ros.outputs.SafeOutput` (``kind='file'``), which replaces an existing
+file only when it starts with that line and renames the new one into place when
+complete, so a reader never sees half a file.
 """
 
 from __future__ import annotations
 
-import os
-import tempfile
 import time
 from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from vibtx_ros.dynamics import parameters
-from vibtx_ros.errors import ConfigError
 
-__all__ = ['MARKER', 'check_target', 'updated_config_text', 'write_updated_config']
+__all__ = ['MARKER', 'updated_config_text', 'write_updated_config']
 
 #: First line of every config this module writes.
 MARKER = '# vibtx update: model config updated from measured bags'
@@ -89,56 +86,20 @@ def updated_config_text(config: dict, values: Mapping[str, float], *, bags: Sequ
     return '\n'.join(lines) + '\n'
 
 
-def check_target(path: str | Path, config: dict) -> Path:
-    """
-    Refuse a target :func:`write_updated_config` must not replace (before any work).
-
-    Parameters
-    ----------
-    path : str or pathlib.Path
-        The ``--out`` file.
-    config : dict
-        The validated original config.
-
-    Returns
-    -------
-    pathlib.Path
-        The target.
-
-    Raises
-    ------
-    ConfigError
-        It is a directory, exists and was not written by us, is the original config,
-        or its folder does not exist.
-    """
-    path = Path(path)
-    if path.is_dir():
-        raise ConfigError(f'--out {path}: is a directory; give a file name (UPDATED.yaml)')
-    if path.exists():
-        try:
-            first = path.read_text(errors='replace').split('\n', 1)[0]
-        except OSError as exc:
-            raise ConfigError(f'--out {path}: exists and cannot be read ({exc.strerror})'
-                              ) from None
-        if first.strip() != MARKER:
-            raise ConfigError(f'--out {path}: exists and was not written by vibtx update; '
-                              f'refusing to replace it (choose another name)')
-    if not path.parent.is_dir():
-        raise ConfigError(f'--out {path}: folder {path.parent} does not exist')
-    if path.resolve() == Path(config['path']).resolve():
-        raise ConfigError(f'--out {path}: is the original config; choose another name')
-    return path
-
-
 def write_updated_config(path: str | Path, config: dict, values: Mapping[str, float], *,
                          bags: Sequence[str], notes: Sequence[str] = ()) -> Path:
     """
-    Write an updated config without destroying anything it did not write.
+    Write an updated config to ``path`` and check that it loads.
+
+    ``path`` is where the caller writes: ``vibtx update --out`` passes the temporary
+    file of a :class:`vibtx_ros.outputs.SafeOutput` (``kind='file'``,
+    ``first_line=MARKER``), which refuses a target it must not replace and renames the
+    file into place only when this returns.
 
     Parameters
     ----------
     path : str or pathlib.Path
-        Target file; an existing file is replaced only if it starts with :data:`MARKER`.
+        File to write (in the folder of the target: ``include:`` paths are absolute).
     config : dict
         The validated original config.
     values : mapping of str to float
@@ -156,20 +117,11 @@ def write_updated_config(path: str | Path, config: dict, values: Mapping[str, fl
     Raises
     ------
     ConfigError
-        The target exists and was not written by us, is a directory, its folder
-        does not exist, or the new config does not load.
+        The new config does not load.
     """
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
 
-    path = check_target(path, config)
-    text = updated_config_text(config, values, bags=bags, notes=notes)
-    fd, tmp = tempfile.mkstemp(prefix=f'.{path.name}.', suffix='.tmp', dir=path.parent)
-    try:
-        with os.fdopen(fd, 'w') as fh:
-            fh.write(text)
-        load_model(tmp)  # validate before it replaces anything
-        os.replace(tmp, path)
-    except BaseException:
-        Path(tmp).unlink(missing_ok=True)
-        raise
+    path = Path(path)
+    path.write_text(updated_config_text(config, values, bags=bags, notes=notes))
+    load_model(path)  # validate before it replaces anything
     return path

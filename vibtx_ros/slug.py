@@ -1,8 +1,8 @@
 """
 File and topic names made from channel names (``'hitch:wrench.force.z'``).
 
-Plain string functions: the report (file names) and the transmissibility_analyzer (topic
-names) share them without importing each other.
+The report names its files with :func:`channel_slug`, the analyzer node its topics with
+:func:`topic_slug`.
 """
 
 from __future__ import annotations
@@ -41,8 +41,9 @@ def channel_slug(name: str, keep: str = '-', *, squeeze: bool = True) -> str:
 
 def topic_slug(name: str) -> str:
     """
-    Topic-name form of a channel name: letters, digits and ``_`` only (a valid ROS token).
+    Topic-name form of a channel name (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
 
-    :func:`channel_slug` keeping no ``-``, one ``_`` per other character.
+    :func:`channel_slug` keeping no ``-``, one ``_`` per other character: letters,
+    digits and ``_`` only (a valid ROS name token).
     """
     return channel_slug(name, keep='', squeeze=False)

@@ -1,11 +1,11 @@
 """
-bench_predictor: the seat_predictor node under a chosen executor and message path.
+predictor: the seat_predictor node under a chosen executor and message path.
 
-The node benchmark's entry point (``python -m vibtx_ros.nodes.bench_predictor
+The node benchmark's entry point (``python -m vibtx_ros.bench.ros.predictor
 --ros-args -p model_config:=tractor.yaml ...``): the seat_predictor node,
 spun by the executor ``VIBTX_EXECUTOR`` names (``events``, the default, as
 ``ros2 run vibtx_ros seat_predictor`` runs it, or ``single``; see
-:mod:`vibtx_ros.nodes.bench_spin`), with the message path
+:mod:`vibtx_ros.bench.ros.spin`), with the message path
 ``VIBTX_CALLBACK`` names:
 
 * ``node`` (default): the node exactly as shipped (raw CDR in,
@@ -20,14 +20,23 @@ from __future__ import annotations
 import sys
 import time
 
-from vibtx_ros.nodes.bench_spin import env_choice, spin_from_env
-from vibtx_ros.nodes.cdr import prediction_message
+from rclpy.serialization import deserialize_message
+
+from vibtx_ros.bench.ros.spin import env_choice, spin_from_env
 from vibtx_ros.nodes.common import field_getter, message_class, s_to_stamp
 from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
+from vibtx_ros.predictor import prediction_template
 
-__all__ = ['CALLBACKS', 'MessagePathSeatPredictorNode', 'main', 'node_factory']
+__all__ = ['CALLBACKS', 'MessagePathSeatPredictorNode', 'main', 'node_factory',
+           'prediction_message']
 
 CALLBACKS = ('node', 'messages')
+
+
+def prediction_message(model, frame_id: str, store):
+    """Return the published prediction as an rclpy message (the message-object peer)."""
+    template = prediction_template(model, store, frame_id)
+    return deserialize_message(template.bytes, message_class(template.msgtype))
 
 
 class MessagePathSeatPredictorNode(SeatPredictorNode):

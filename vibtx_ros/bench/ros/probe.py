@@ -1,5 +1,5 @@
 """
-bench_probe: load generator and meter for the node benchmark (one JSON line out).
+probe: load generator and meter for the node benchmark (one JSON line out).
 
 Publishes stamped input messages on N topics (sensor-data QoS) at ``--rate``
 Hz per topic, the messages of all topics sharing each stamp (synchronous
@@ -17,8 +17,8 @@ Measured per step:
 * ``outputs``: per output topic, the distinct output stamps inside the
   window; ``expected`` is the window's lattice size, so ``fraction =
   min(outputs) / expected`` is 1.0 for a lossless node whose outputs are one
-  per stamp (the echo node, and the seat_predictor with ``sample_rate =
-  rate``); ``duplicates`` counts repeated stamps;
+  per stamp (the echo node, and the seat_predictor with ``fs = rate``);
+  ``duplicates`` counts repeated stamps;
 * ``latency_*``: receive wall time minus output stamp, s (median, p99, max),
   over the window's outputs;
 * ``cpu_s``: user + system CPU of ``--cpu-pid`` (all its threads, from
@@ -47,7 +47,7 @@ uint32 nanosec) and, for the samples, one field
 (:class:`vibtx_ros.bagio.codec.Decoder`) are decoded; its listener runs an
 ``EventsExecutor`` in a thread.
 
-Run as ``python -m vibtx_ros.nodes.bench_probe --input front_wheel/accel
+Run as ``python -m vibtx_ros.bench.ros.probe --input front_wheel/accel
 --output echo/front_wheel/accel --rate 500 --duration 2``.
 """
 
@@ -350,7 +350,7 @@ def _step(pubs, bufs, listener, diag, rate_hz: float, args) -> dict:
 
 def build_parser() -> argparse.ArgumentParser:
     """Return the command-line parser."""
-    p = argparse.ArgumentParser(prog='python -m vibtx_ros.nodes.bench_probe',
+    p = argparse.ArgumentParser(prog='python -m vibtx_ros.bench.ros.probe',
                                 description=__doc__.split('\n\n')[0])
     p.add_argument('--input', action='append', default=[], metavar='TOPIC[=TYPE]',
                    help='input topic to publish (repeat); type sensor_msgs/msg/Imu by default')

@@ -5,12 +5,12 @@ Each input topic (sensor-data QoS, like the seat_predictor's inputs) is
 republished message by message on ``echo/<topic>`` with reliable QoS (like
 the seat_predictor's output), through the same spin helper
 (:func:`vibtx_ros.nodes.common.spin_node`, ``EventsExecutor``; see
-:mod:`vibtx_ros.nodes.bench_spin` for ``VIBTX_EXECUTOR``). The messages
+:mod:`vibtx_ros.bench.ros.spin` for ``VIBTX_EXECUTOR``). The messages
 are deserialized into Python objects and serialized again, as any Python
 node that reads a field must, so this is the throughput limit of an rclpy
 node on this machine: whatever the seat_predictor does on top costs rate.
 
-Run as ``python -m vibtx_ros.nodes.echo --ros-args -p
+Run as ``python -m vibtx_ros.bench.ros.echo --ros-args -p
 "input_topics:=[front_wheel/accel, hitch/wrench]" -p
 "input_types:=[sensor_msgs/msg/Imu, geometry_msgs/msg/WrenchStamped]"``;
 ``input_types`` may be empty (every input is ``sensor_msgs/msg/Imu``).
@@ -23,7 +23,7 @@ import os
 from rclpy.node import Node
 
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.nodes.bench_spin import spin_from_env
+from vibtx_ros.bench.ros.spin import spin_from_env
 from vibtx_ros.nodes.common import RELIABLE_QOS, SENSOR_QOS, describe, message_class
 
 __all__ = ['EchoNode', 'echo_topic', 'main']
