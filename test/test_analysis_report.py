@@ -15,7 +15,8 @@ from matplotlib.image import imread
 
 from vibtx_ros import bagio
 from vibtx_ros.analysis import PartialAnalysisError, analyze_bag
-from vibtx_ros.report import FLEET_COLUMNS, channel_slug, write_fleet, write_report
+from vibtx_ros.report import FLEET_COLUMNS, write_fleet, write_report
+from vibtx_ros.slug import channel_slug
 
 FS = 200.0
 
@@ -121,15 +122,3 @@ def test_fleet_summary(tmp_path, damped):
     assert float(rows[0]['rms_measured']) == pytest.approx(res.time['rms_measured'], rel=1e-5)
     assert int(rows[0]['n_flagged']) == len(res.flagged)
     assert int(rows[0]['messages_read']) == sum(c['read'] for c in res.topics.values())
-
-
-@pytest.mark.parametrize('name, file_slug, topic_slug', [
-    ('hitch:wrench.force.z', 'hitch_wrench_force_z', 'hitch_wrench_force_z'),
-    ('front-wheel', 'front-wheel', 'front_wheel'),
-    ('_seat:accel_', 'seat_accel', 'seat_accel'),
-    ('a::b', 'a_b', 'a__b'),
-    ('sitz:é.z', 'sitz_z', 'sitz___z'),
-])
-def test_channel_slug_for_files_and_topics(name, file_slug, topic_slug):
-    assert channel_slug(name) == file_slug
-    assert channel_slug(name, keep='', squeeze=False) == topic_slug

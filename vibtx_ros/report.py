@@ -23,16 +23,17 @@ from __future__ import annotations
 import csv
 import json
 import math
-import re
 from collections.abc import Sequence
 from pathlib import Path
 
 import numpy as np
 
 from vibtx_ros import interrupt
-from vibtx_ros.analysis import AnalysisResult, ChannelResult, _jsonable
+from vibtx_ros.analysis import AnalysisResult, ChannelResult
+from vibtx_ros.analysis.result import jsonable as _jsonable
+from vibtx_ros.slug import channel_slug
 
-__all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'channel_slug', 'fleet_rows', 'write_fleet',
+__all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'fleet_rows', 'write_fleet',
            'write_likely_causes', 'write_report', 'write_whatif_plot']
 
 FLEET_COLUMNS = (
@@ -44,33 +45,6 @@ FLEET_COLUMNS = (
 )
 COLORS = {'measured': '#1f4e9c', 'model': '#d1495b', 'predicted': '#edae49',
           'band': '#1f4e9c', 'flag': '#d1495b', 'untrusted': '#999999'}
-
-
-def channel_slug(name: str, keep: str = '-', *, squeeze: bool = True) -> str:
-    """
-    File or topic name of a channel (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
-
-    Characters other than ASCII letters, digits, ``_`` and those in ``keep``
-    become ``_`` (a run of them one ``_`` with ``squeeze``); leading and
-    trailing ``_`` are dropped.
-
-    Parameters
-    ----------
-    name : str
-        Channel name.
-    keep : str
-        Further characters kept as they are: ``'-'`` for file names; ``''`` for a
-        ROS name token (letters, digits and ``_`` only).
-    squeeze : bool
-        Replace a run of other characters by a single ``_``, else each one.
-
-    Returns
-    -------
-    str
-        The slug.
-    """
-    run = '+' if squeeze else ''
-    return re.sub(f'[^A-Za-z0-9_{re.escape(keep)}]{run}', '_', name).strip('_')
 
 
 def _z(confidence: float) -> float:

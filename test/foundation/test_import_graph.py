@@ -89,3 +89,31 @@ def test_no_import_cycle_in_the_dynamics_core():
 
 def test_no_import_cycle_at_module_level_anywhere():
     assert _cycles(_graph(top_level_only=True)) == []
+
+
+def _reaches(graph: dict[str, set[str]], start: str) -> set[str]:
+    """Modules reachable from ``start`` (deferred imports included)."""
+    seen, todo = set(), [start]
+    while todo:
+        for n in graph[todo.pop()] - seen:
+            seen.add(n)
+            todo.append(n)
+    return seen
+
+
+def test_the_report_builds_on_the_analysis_never_the_reverse():
+    """The report imports the analysis; no analysis module reaches the report."""
+    g = _graph(top_level_only=False)
+    analysis = [m for m in g if m == 'vibtx_ros.analysis' or m.startswith('vibtx_ros.analysis.')]
+    assert len(analysis) > 5                       # a package of small modules
+    assert 'vibtx_ros.analysis' in g['vibtx_ros.report']
+    for m in analysis:
+        back = {n for n in _reaches(g, m) if n == 'vibtx_ros.report'
+                or n.startswith('vibtx_ros.report.')}
+        assert not back, f'{m} reaches {back}'
+    assert not [c for c in _cycles(g) if any('analysis' in m or 'report' in m for m in c)]
+
+
+def test_no_import_cycle_anywhere_with_deferred_imports():
+    """A deferred import ties two modules as a top-level one does."""
+    assert _cycles(_graph(top_level_only=False)) == []

@@ -260,11 +260,12 @@ def test_half_power_damping_of_sdof_mobility_is_exact(zeta):
     f = np.linspace(0.1, 4 * fn, 20001)  # ~ 240 bins per half-power bandwidth at 0.01
     w = 2 * np.pi * f
     mobility = 1j * w / (k - m * w ** 2 + 1j * c * w)  # m/s per N
-    fp, z = peak_and_damping(f, mobility)
+    fp, z, mag = peak_and_damping(f, mobility)
     assert fp == pytest.approx(fn, rel=1e-5)
     assert z == pytest.approx(zeta, rel=1e-3)
+    assert mag == pytest.approx(1 / c, rel=1e-6)     # |mobility| at resonance: 1 / c
     # receptance: peak at fn sqrt(1 - 2 zeta^2), half-power estimate off by O(zeta^2)
-    fp_r, z_r = peak_and_damping(f, mobility / (1j * w))
+    fp_r, z_r, _ = peak_and_damping(f, mobility / (1j * w))
     assert fp_r == pytest.approx(fn * np.sqrt(1 - 2 * zeta ** 2), rel=1e-5)
     assert z_r == pytest.approx(zeta, rel=0.5 * zeta + 1e-3)
 
@@ -274,8 +275,17 @@ def test_peak_and_damping_band_and_errors():
     w = 2 * np.pi * f
     H = sum(1j * w / (wn ** 2 - w ** 2 + 2j * z * wn * w)
             for wn, z in ((2 * np.pi * 2, 0.04), (2 * np.pi * 9, 0.03)))
-    fp, z = peak_and_damping(f, H, band=(6, 12))
+    fp, z, _ = peak_and_damping(f, H, band=(6, 12))
     assert fp == pytest.approx(9.0, rel=2e-3) and z == pytest.approx(0.03, rel=0.03)
+    # only usable, finite bins may hold the peak: without the 2 Hz mode's bins (and with
+    # NaN in them) the 9 Hz mode is found over the whole range
+    usable = (f < 1.5) | (f > 2.5)
+    bad = np.where(usable, H, np.nan)
+    p = peak_and_damping(f, bad, usable=usable)
+    assert p.f_hz == pytest.approx(9.0, rel=2e-3) and p.zeta == pytest.approx(0.03, rel=0.03)
+    assert p.magnitude == pytest.approx(np.abs(H[(f > 6) & (f < 12)]).max(), rel=1e-3)
+    with pytest.raises(SignalError, match='no usable bin in 6..12 Hz'):
+        peak_and_damping(f, H, band=(6, 12), usable=f < 6)
     with pytest.raises(SignalError, match='edge'):
         peak_and_damping(f, 1 / f)
     with pytest.raises(SignalError, match='half-power'):

@@ -16,6 +16,7 @@ from __future__ import annotations
 import json
 import math
 import sys
+from functools import partial
 from pathlib import Path
 
 __all__ = ['register', 'run']
@@ -197,7 +198,7 @@ def run(args) -> int:
         dirs = _folders(bags, work)
         if args.scheduler is None:
             results = analyze_bags(bags, model, params=params, workers=args.workers,
-                                   report_dirs=dirs, plots=plots)
+                                   report_dirs=dirs, write=partial(write_report, plots=plots))
         else:
             results = analyze_bags(bags, model, params=params, scheduler=args.scheduler)
             for r, d in zip(results, dirs, strict=True):

@@ -73,9 +73,10 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.errors import ConfigError, SignalError, VibtxError
 from vibtx_ros.nodes.common import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS, describe,
                                     field_getter, message_class, spin_node, stamp_to_s)
+from vibtx_ros.slug import topic_slug
 
 __all__ = ['ROWS', 'TransmissibilityAnalyzerNode', 'frf_array', 'main', 'parameters_array',
-           'summary_array', 'topic_slug']
+           'summary_array']
 
 ROWS = ('f_hz', 'abs_H_measured', 'abs_H_predicted', 'abs_H_model', 'coherence')
 """Rows of the per-channel ``Float64MultiArray``, in order."""
@@ -90,18 +91,6 @@ _PARAM_NAMES = {'segment_s': 'segment_length', 'overlap': 'overlap', 'fs': 'samp
                 'max_gap_s': 'max_gap', 'error_db': 'error_db',
                 'coherence_min': 'coherence_min', 'prediction': 'prediction',
                 'exposure_s': 'exposure_time'}
-
-
-def topic_slug(name: str) -> str:
-    """
-    Topic-name form of a channel name (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
-
-    :func:`vibtx_ros.report.channel_slug` keeping no ``-``, one ``_`` per other
-    character: letters, digits and ``_`` only (a valid ROS name token).
-    """
-    from vibtx_ros.report import channel_slug  # noqa: PLC0415 - imports the analysis stack
-
-    return channel_slug(name, keep='', squeeze=False)
 
 
 def _kv(values: dict) -> list[KeyValue]:

@@ -20,6 +20,12 @@ out-of-order stamps sorted in. An inter-sample interval longer than
 to ``max_gap_s`` are bridged by the interpolation and counted, longer ones are
 never bridged (streaming: clean reset; offline: rows marked invalid).
 
+Offline, :func:`clean_samples` is the one place these rules are applied to a
+recording (the analysis of bags and of live buffers, and :func:`align`): it
+returns the kept samples with the same :class:`ChannelStats` counters the
+streaming aligner keeps, so an analysis report and the predictor's diagnostics
+count bad input under the same names.
+
 Times are in s, rates in Hz. Nothing here reads a clock: the caller passes
 ``now_stamp_s``.
 """
@@ -38,8 +44,9 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from vibtx_ros.errors import SignalError
 
-__all__ = ['AlignEvent', 'AlignStats', 'Aligned', 'ChannelStats', 'ON_SILENT', 'StreamAligner',
-           'align']
+__all__ = ['MAX_BACK_STEPS', 'MAX_VALUE', 'ON_SILENT', 'AlignEvent', 'AlignStats', 'Aligned',
+           'ChannelStats', 'CleanSeries', 'StreamAligner', 'align', 'backwards_runs',
+           'clean_samples', 'grid']
 
 ON_SILENT = ('stop', 'hold', 'zero')
 MAX_VALUE = 1e100
@@ -97,8 +104,11 @@ class ChannelStats:
     long_gaps : int
         Intervals longer than ``max_gap_s`` (streaming: reset; offline: rows invalid).
     backwards : int
-        Stamps going back by more than ``max_latency_s`` (streaming: reset) or by
-        more than ``max_gap_s`` (offline: counted only).
+        Stamps going back by more than ``max_latency_s`` (streaming: reset) or
+        backwards jumps of more than ``max_gap_s`` (offline, :func:`clean_samples`).
+    backwards_dropped : int
+        Offline: dropped, the samples of a backwards jump (until the stamps pass the
+        newest one seen before it).
     silent_rows : int
         Grid rows emitted with this channel filled by the ``on_silent`` policy.
     nominal_interval_s : float
@@ -116,6 +126,7 @@ class ChannelStats:
     gaps: int = 0
     long_gaps: int = 0
     backwards: int = 0
+    backwards_dropped: int = 0
     silent_rows: int = 0
     nominal_interval_s: float = math.nan
 
@@ -123,7 +134,7 @@ class ChannelStats:
     def dropped(self) -> int:
         """Samples that did not enter the output, for any reason."""
         return (self.nonfinite + self.late + self.duplicates + self.overflow
-                + self.discarded)
+                + self.discarded + self.backwards_dropped)
 
 
 @dataclass
@@ -805,28 +816,151 @@ class StreamAligner:
 
 
 # -- offline ----------------------------------------------------------------------------
-def _clean_channel(stamps, values, max_gap_s: float, gap_factor: float, c: int):
-    """Finite, sorted, de-duplicated samples of one channel, with their counters."""
+MAX_BACK_STEPS = 0.1
+"""Largest fraction of a stream's stamps that may step backwards in recording order (jitter
+and reordering); beyond it the stamps run in reverse and the stream is refused."""
+
+
+@dataclass
+class CleanSeries:
+    """
+    One stream's samples after the offline rules for bad samples (:func:`clean_samples`).
+
+    Attributes
+    ----------
+    stamps : numpy.ndarray
+        ``(n,)`` finite, strictly increasing stamps, s.
+    values : numpy.ndarray
+        ``(n, k)`` values of the kept samples (the ``k`` fields of one message).
+    stats : ChannelStats
+        What was dropped and why, reordering and gaps.
+    gap_s : float
+        Time by which the gaps exceed the nominal interval, in total, s.
+    longest_gap_s : float
+        Longest gap, s (0 when there is none).
+    """
+
+    stamps: np.ndarray
+    values: np.ndarray
+    stats: ChannelStats
+    gap_s: float = 0.0
+    longest_gap_s: float = 0.0
+
+    def __len__(self) -> int:
+        return int(self.stamps.size)
+
+
+def backwards_runs(s: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, int]:
+    """
+    Mark the samples belonging to a backwards stamp jump.
+
+    A jump starts where a stamp falls more than ``max_gap_s`` below the newest stamp
+    seen; it lasts while the stamps are not newer than that newest stamp. Smaller
+    steps back are reordering (sorted in).
+
+    Parameters
+    ----------
+    s : numpy.ndarray
+        ``(n,)`` finite stamps in recording order, s.
+    max_gap_s : float
+        Largest step back that is reordering, s.
+
+    Returns
+    -------
+    excluded : numpy.ndarray of bool
+        ``(n,)`` samples to drop.
+    n_jumps : int
+        Backwards jumps.
+    """
+    n = s.size
+    excluded = np.zeros(n, bool)
+    if n < 2:
+        return excluded, 0
+    prev_max = np.concatenate([[-np.inf], np.maximum.accumulate(s)[:-1]])
+    not_newer = s <= prev_max
+    if not not_newer.any():
+        return excluded, 0
+    edges = np.flatnonzero(np.diff(np.concatenate([[0], not_newer.astype(np.int8), [0]])))
+    jumps = 0
+    for a, b in zip(edges[::2], edges[1::2], strict=True):
+        if prev_max[a] - s[a] > max_gap_s:
+            excluded[a:b] = True
+            jumps += 1
+    return excluded, jumps
+
+
+def clean_samples(stamps, values, *, max_gap_s: float, gap_factor: float = 1.5,
+                  name: str = 'channel 0') -> CleanSeries:
+    """
+    Apply the offline rules for bad samples to one stream, once, and count them.
+
+    In this order: a sample (one stamp and its ``k`` values) with a non-finite stamp
+    or a value that is not finite or beyond +-:data:`MAX_VALUE` is dropped
+    (``nonfinite``); a stream whose stamps step backwards in recording order more
+    often than :data:`MAX_BACK_STEPS` is refused (sorting would reverse it in time);
+    a backwards jump (a stamp more than ``max_gap_s`` below the newest one seen, and
+    the samples after it until the stamps pass that newest one) is dropped
+    (``backwards`` jumps, ``backwards_dropped`` samples); smaller steps back are
+    sorted in (``reordered``); a repeated stamp keeps its first sample
+    (``duplicates``). Intervals longer than ``gap_factor`` times the median interval
+    are ``gaps`` up to ``max_gap_s`` and ``long_gaps`` beyond it.
+
+    Parameters
+    ----------
+    stamps : array_like
+        ``(n,)`` stamps in recording order, s.
+    values : array_like
+        ``(n,)`` or ``(n, k)`` values.
+    max_gap_s : float
+        Longest gap bridged by interpolation, s; also the largest step back that is
+        reordering.
+    gap_factor : float
+        Gap threshold in median sample intervals.
+    name : str
+        The stream in messages (``"topic 'seat/accel'"``).
+
+    Returns
+    -------
+    CleanSeries
+        The kept samples, sorted, and their counters.
+
+    Raises
+    ------
+    SignalError
+        On mismatched lengths, or stamps that run in reverse.
+    """
     t = np.asarray(stamps, dtype=float).ravel()
-    v = np.asarray(values, dtype=float).ravel()
-    if t.shape != v.shape:
-        raise SignalError(f'align: channel {c} has {t.size} stamps but {v.size} values')
+    V = np.asarray(values, dtype=float)
+    V = V.reshape(t.size, -1) if V.ndim < 2 and V.size == t.size else V
+    if V.ndim != 2 or V.shape[0] != t.size:
+        raise SignalError(f'{name}: {t.size} stamps but values of shape {V.shape}')
     st = ChannelStats(received=t.size)
-    ok = np.isfinite(t) & (np.abs(v) <= MAX_VALUE)
-    st.nonfinite = int((~ok).sum())
-    t, v = t[ok], v[ok]
+    finite = np.isfinite(t) & (np.abs(V) <= MAX_VALUE).all(axis=1)  # NaN, inf, absurd
+    st.nonfinite = int((~finite).sum())
+    idx = np.flatnonzero(finite)
+    steps = np.diff(t[idx])
+    n_back = int((steps < 0).sum())
+    if steps.size >= 10 and n_back > MAX_BACK_STEPS * steps.size:
+        # Sorting such stamps would reverse the signal in time: any comparison of it
+        # with a model (or with the other streams) would be meaningless.
+        raise SignalError(f'{name}: {n_back} of {steps.size} header stamps step backwards '
+                          f'in recording order ({100 * n_back / steps.size:.0f} %): the '
+                          'stamps run in reverse or its clock is broken; it cannot be '
+                          'aligned')
+    back, st.backwards = backwards_runs(t[idx], max_gap_s)
+    st.backwards_dropped = int(back.sum())
+    keep = idx[~back]
+    t, V = t[keep], V[keep]
     step = np.diff(t)
     st.reordered = int(((step < 0) & (step >= -max_gap_s)).sum())
-    st.backwards = int((step < -max_gap_s).sum())
     order = np.argsort(t, kind='stable')
-    t, v = t[order], v[order]
-    keep = np.ones(t.size, bool)
-    keep[1:] = np.diff(t) > 0
-    st.duplicates = int((~keep).sum())
-    t, v = t[keep], v[keep]
+    t, V = t[order], V[order]
+    first = np.ones(t.size, bool)
+    first[1:] = np.diff(t) > 0
+    st.duplicates = int((~first).sum())
+    t, V = t[first], V[first]
     st.accepted = t.size
-    if t.size == 0:
-        raise SignalError(f'align: channel {c} has no finite samples')
+    out = CleanSeries(t, V, st)
     d = np.diff(t)
     if d.size:
         nom = float(np.median(d))
@@ -834,21 +968,87 @@ def _clean_channel(stamps, values, max_gap_s: float, gap_factor: float, c: int):
         over = d > gap_factor * nom
         st.gaps = int((over & (d <= max_gap_s)).sum())
         st.long_gaps = int((over & (d > max_gap_s)).sum())
-    return t, v, st
+        out.gap_s = float(np.sum(d[over] - nom))
+        out.longest_gap_s = float(d[over].max()) if over.any() else 0.0
+    return out
 
 
-def _interp_valid(t: np.ndarray, s: np.ndarray, v: np.ndarray, max_gap_s: float,
+def _interp_valid(t: np.ndarray, s: np.ndarray, V: np.ndarray, max_gap_s: float,
                   gap_factor: float, nominal: float, tol_s: float):
-    """Interpolate at ``t``; valid where no long gap is crossed."""
-    x = np.interp(t, s, v)
+    """Interpolate the columns of ``V`` at ``t``; valid where no long gap is crossed."""
+    X = np.column_stack([np.interp(t, s, V[:, j]) for j in range(V.shape[1])])
     if s.size == 1:
-        return x, np.abs(t - s[0]) <= tol_s
+        return X, np.abs(t - s[0]) <= tol_s
     i = np.clip(np.searchsorted(s, t, side='right') - 1, 0, s.size - 2)
     d = s[i + 1] - s[i]
     on = (np.abs(t - s[i]) <= tol_s) | (np.abs(t - s[i + 1]) <= tol_s)
     long_gap = (d > max_gap_s) & (d > gap_factor * nominal)
     inside = (t >= s[0] - tol_s) & (t <= s[-1] + tol_s)
-    return x, inside & (on | ~long_gap)
+    return X, inside & (on | ~long_gap)
+
+
+def grid(series: Sequence[CleanSeries], fs: float, *, max_gap_s: float,
+         gap_factor: float = 1.5) -> Aligned:
+    """
+    Place cleaned streams (:func:`clean_samples`) on one uniform grid (offline).
+
+    Linear interpolation on ``t_k = n_k / fs`` from the first lattice point where all
+    streams have data to the last one where all still have; gaps longer than
+    ``gap_factor`` times the stream's median interval and longer than ``max_gap_s``
+    are not bridged: rows inside them are invalid (``nan``).
+
+    Parameters
+    ----------
+    series : sequence of CleanSeries
+        The streams; their value columns become the grid's columns, in order.
+    fs : float
+        Grid rate, Hz.
+    max_gap_s : float
+        Longest gap bridged by interpolation, s.
+    gap_factor : float
+        Gap threshold in median sample intervals.
+
+    Returns
+    -------
+    Aligned
+        Grid, values, validity and, per column, its stream's counters.
+
+    Raises
+    ------
+    SignalError
+        On an empty stream or streams that never overlap.
+    """
+    fs = _check_rate(fs)
+    max_gap_s = _check_positive('max_gap_s', max_gap_s, allow_zero=True)
+    for c, cs in enumerate(series):
+        if len(cs) == 0:
+            raise SignalError(f'align: channel {c} has no finite samples')
+    if not series:
+        raise SignalError('align: no channels')
+    n0 = max(_ceil_index(cs.stamps[0], fs) for cs in series)
+    n1 = min(_floor_index(cs.stamps[-1], fs) for cs in series)
+    stats = AlignStats(channels=[copy.copy(cs.stats) for cs in series
+                                 for _ in range(cs.values.shape[1])])
+    if n1 < n0:
+        spans = ', '.join(f'{c}: {cs.stamps[0]:.6f}..{cs.stamps[-1]:.6f} s'
+                          for c, cs in enumerate(series))
+        raise SignalError(f'align: channels do not overlap in time ({spans})')
+    t = np.arange(n0, n1 + 1) / fs
+    cols = [cs.values.shape[1] for cs in series]
+    X = np.empty((t.size, sum(cols)))
+    ok = np.empty((t.size, sum(cols)), bool)
+    j = 0
+    for cs, k in zip(series, cols, strict=True):
+        s = cs.stamps
+        nominal = cs.stats.nominal_interval_s if s.size > 1 else math.inf
+        X[:, j:j + k], valid = _interp_valid(t, s, cs.values, max_gap_s, gap_factor,
+                                             nominal, GRID_TOL / fs)
+        ok[:, j:j + k] = valid[:, None]
+        j += k
+    X[~ok] = np.nan
+    valid = ok.all(axis=1)
+    stats.rows = int(valid.sum())
+    return Aligned(t=t, X=X, valid_mask=valid, channel_valid=ok, stats=stats, fs=fs)
 
 
 def align(stamps_list: Sequence, values_list: Sequence, fs: float, *, max_gap_s: float,
@@ -856,15 +1056,14 @@ def align(stamps_list: Sequence, values_list: Sequence, fs: float, *, max_gap_s:
     """
     Align recorded channels on one uniform grid (offline).
 
-    Uses the rules of :class:`StreamAligner` on a whole recording: non-finite
-    samples dropped, stamps sorted (steps back counted as ``reordered``, or as
-    ``backwards`` beyond ``max_gap_s``: split recordings with clock resets first),
-    duplicated stamps collapsed (first kept), linear interpolation on
-    ``t_k = n_k / fs`` from the first lattice point where all channels have data
-    to the last one where all still have. Gaps longer than ``gap_factor`` times
-    the channel's median interval and longer than ``max_gap_s`` are not bridged:
-    rows inside them are invalid (``nan``). For clean input the rows equal those
-    the streaming aligner emits.
+    Each channel is cleaned by :func:`clean_samples` (non-finite samples dropped,
+    reversed stamps refused, backwards jumps dropped, small steps back sorted in,
+    duplicated stamps collapsed, first kept), then :func:`grid` interpolates them
+    linearly on ``t_k = n_k / fs`` from the first lattice point where all channels
+    have data to the last one where all still have. Gaps longer than ``gap_factor``
+    times the channel's median interval and longer than ``max_gap_s`` are not
+    bridged: rows inside them are invalid (``nan``). For clean input the rows equal
+    those the streaming aligner emits.
 
     Parameters
     ----------
@@ -894,23 +1093,7 @@ def align(stamps_list: Sequence, values_list: Sequence, fs: float, *, max_gap_s:
     if len(stamps_list) != len(values_list) or len(stamps_list) == 0:
         raise SignalError(f'align: {len(stamps_list)} stamp arrays and {len(values_list)} '
                           'value arrays; need the same, non-zero number')
-    chans = [_clean_channel(s, v, max_gap_s, gap_factor, c)
-             for c, (s, v) in enumerate(zip(stamps_list, values_list, strict=True))]
-    n0 = max(_ceil_index(s[0], fs) for s, _, _ in chans)
-    n1 = min(_floor_index(s[-1], fs) for s, _, _ in chans)
-    stats = AlignStats(channels=[st for _, _, st in chans])
-    if n1 < n0:
-        spans = ', '.join(f'{c}: {s[0]:.6f}..{s[-1]:.6f} s' for c, (s, _, _) in
-                          enumerate(chans))
-        raise SignalError(f'align: channels do not overlap in time ({spans})')
-    t = np.arange(n0, n1 + 1) / fs
-    X = np.empty((t.size, len(chans)))
-    ok = np.empty((t.size, len(chans)), bool)
-    for c, (s, v, st) in enumerate(chans):
-        nominal = st.nominal_interval_s if s.size > 1 else math.inf
-        X[:, c], ok[:, c] = _interp_valid(t, s, v, max_gap_s, gap_factor, nominal,
-                                          GRID_TOL / fs)
-    X[~ok] = np.nan
-    valid = ok.all(axis=1)
-    stats.rows = int(valid.sum())
-    return Aligned(t=t, X=X, valid_mask=valid, channel_valid=ok, stats=stats, fs=fs)
+    series = [clean_samples(s, v, max_gap_s=max_gap_s, gap_factor=gap_factor,
+                            name=f'align: channel {c}')
+              for c, (s, v) in enumerate(zip(stamps_list, values_list, strict=True))]
+    return grid(series, fs, max_gap_s=max_gap_s, gap_factor=gap_factor)

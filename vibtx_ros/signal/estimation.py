@@ -4,7 +4,7 @@ Spectral estimation of measured transmissibilities and inertances.
 Welch cross-spectral matrix of aligned channels, SISO H1/H2 and coherence,
 MIMO H1 with multiple and partial coherences, the Bendat & Piersol random error
 of ``|H|``, base-10 third-octave bands and band statistics comparing measured
-and predicted FRFs, and half-power damping.
+and predicted FRFs, and resonance peaks with half-power damping.
 
 Conventions
 -----------
@@ -24,13 +24,14 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import scipy.signal as ss
 
 from vibtx_ros.errors import SignalError
 
-__all__ = ['BandStats', 'MimoH1', 'WelchPlan', 'band_statistics', 'cross_spectral_matrix',
+__all__ = ['BandStats', 'MimoH1', 'Peak', 'WelchPlan', 'band_statistics', 'cross_spectral_matrix',
            'equivalent_averages', 'frac', 'mimo_h1', 'peak_and_damping',
            'random_error_magnitude', 'siso', 'third_octave_bands', 'welch_plan']
 
@@ -617,14 +618,26 @@ def band_statistics(f_hz, H_meas, H_pred, lower, upper, *, mask=None) -> BandSta
 
 
 # -- modal ---------------------------------------------------------------------------------
-def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
-                     ) -> tuple[float, float]:
-    r"""
-    Resonance frequency and half-power damping ratio of an FRF peak.
+class Peak(NamedTuple):
+    """A resonance peak of an FRF (:func:`peak_and_damping`)."""
 
-    The peak of ``|H|`` is refined by a parabola through the three bins around
-    the maximum; the half-power frequencies ``f_1 < f_p < f_2`` where
-    ``|H| = |H|_{peak} / \sqrt 2`` are interpolated linearly between bins, and
+    f_hz: float
+    """Peak frequency, Hz."""
+    zeta: float
+    """Half-power damping ratio (dimensionless)."""
+    magnitude: float
+    """Peak magnitude ``|H|`` (the FRF's unit)."""
+
+
+def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None,
+                     usable=None) -> Peak:
+    r"""
+    Resonance frequency, half-power damping ratio and magnitude of an FRF peak.
+
+    The peak is the largest finite ``|H|`` among the bins searched, refined by a
+    parabola through it and its two neighbours; the half-power frequencies
+    ``f_1 < f_p < f_2`` where ``|H| = |H|_{peak} / \sqrt 2`` are interpolated
+    linearly between bins (of all bins), and
 
     .. math:: \zeta = \frac{f_2 - f_1}{2 f_p}.
 
@@ -641,30 +654,36 @@ def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
     band : (float, float), optional
         Search the peak in ``band[0] <= f <= band[1]`` Hz only; the half-power
         points may lie outside it.
+    usable : array_like of bool, optional
+        Bins that may hold the peak (e.g. coherence above a threshold).
 
     Returns
     -------
-    f_peak : float
-        Peak frequency, Hz.
-    zeta : float
-        Damping ratio (dimensionless).
+    Peak
+        ``f_hz`` (Hz), ``zeta`` and ``magnitude``.
 
     Raises
     ------
     SignalError
-        If the peak is at the edge or a half-power point is out of range.
+        If no bin may hold the peak, the peak is at the edge or a half-power point
+        is out of range.
     """
     f = np.asarray(f_hz, dtype=float)
     a = np.abs(np.asarray(H))
     if f.shape != a.shape or f.ndim != 1 or f.size < 3:
         raise SignalError(f'peak_and_damping: f {f.shape} and H {a.shape} must be equal 1-D '
                           'with >= 3 points')
-    sel = np.ones(f.size, bool) if band is None else (f >= band[0]) & (f <= band[1])
+    sel = np.isfinite(a)
+    if band is not None:
+        sel &= (f >= band[0]) & (f <= band[1])
+    if usable is not None:
+        sel &= np.asarray(usable, dtype=bool)
     if not sel.any():
-        raise SignalError(f'peak_and_damping: no frequency in band {band}')
+        where = '' if band is None else f' in {band[0]:g}..{band[1]:g} Hz'
+        raise SignalError(f'no usable bin{where}')
     i = int(np.flatnonzero(sel)[np.argmax(a[sel])])
     if i == 0 or i == f.size - 1:
-        raise SignalError(f'peak_and_damping: maximum at the edge f={f[i]:g} Hz')
+        raise SignalError(f'maximum at the edge f={f[i]:g} Hz')
     c2, c1, c0 = np.polyfit(f[i - 1:i + 2] - f[i], a[i - 1:i + 2], 2)
     df = -c1 / (2 * c2) if c2 < 0 else 0.0
     f_peak = f[i] + df
@@ -673,10 +692,10 @@ def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
     below_l = np.flatnonzero(a[:i] <= half)
     below_r = np.flatnonzero(a[i:] <= half)
     if below_l.size == 0 or below_r.size == 0:
-        raise SignalError(f'peak_and_damping: a half-power point of the peak at '
+        raise SignalError(f'a half-power point of the peak at '
                           f'{f_peak:g} Hz lies outside {f[0]:g}..{f[-1]:g} Hz')
     j = below_l[-1]
     f1 = f[j] + (half - a[j]) * (f[j + 1] - f[j]) / (a[j + 1] - a[j])
     k = i + below_r[0]
     f2 = f[k - 1] + (half - a[k - 1]) * (f[k] - f[k - 1]) / (a[k] - a[k - 1])
-    return float(f_peak), float((f2 - f1) / (2.0 * f_peak))
+    return Peak(float(f_peak), float((f2 - f1) / (2.0 * f_peak)), float(a_peak))

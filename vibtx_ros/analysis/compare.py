@@ -1,0 +1,369 @@
+r"""
+Measured against predicted, per input channel and at the seat: bands, FRAC and peaks.
+
+Per input channel the estimate from the measured seat (SISO H1, or MIMO H1 with several
+live inputs) is compared with the same estimator applied to the predicted seat (same
+inputs, rows, segments and window), so estimator bias (resolution, leakage, input
+correlation) cancels and what remains is model error and noise; the estimate against the
+model FRF itself (:meth:`Model.frf_to_output`) is reported next to it (``vs_model``). Per
+1/3-octave band: magnitude error (dB, energy ratio), phase error (deg), FRAC and the
+random-error bound; a band is *flagged* where the magnitude error exceeds ``error_db`` and
+the bound while the coherence exceeds ``coherence_min``. At the seat, the PSD levels of
+the measured and predicted accelerations per band.
+
+Frequencies are in Hz; FRFs in ``1`` (transmissibility) or ``(m/s^2)/N`` (inertance).
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vibtx_ros.analysis.mimo import Mimo, mimo
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.result import ChannelResult
+from vibtx_ros.analysis.spectra import Bands, Spectra, comparison_bands
+from vibtx_ros.dynamics.model import Model
+from vibtx_ros.errors import ModelError, SignalError
+from vibtx_ros.signal import estimation as est
+
+__all__ = ['Comparison', 'band_table', 'channel_peaks', 'compare', 'live_channels',
+           'mode_band', 'model_frf', 'peak_summary', 'resolution_limited', 'seat_bands']
+
+NAN_PEAK = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
+PEAK_KEYS = ('height_error_db', 'f_error_hz', 'zeta_ratio')
+BAND_KEYS = ('mag_error_db', 'phase_error_deg', 'frac')
+
+
+@dataclass(frozen=True)
+class Comparison:
+    """
+    The frequency-domain comparison of one record.
+
+    Parameters
+    ----------
+    channels : list of ChannelResult
+        One per model input channel.
+    mimo : dict or None
+        :attr:`AnalysisResult.mimo <vibtx_ros.analysis.AnalysisResult>` (several live
+        inputs).
+    seat : dict
+        :attr:`AnalysisResult.seat <vibtx_ros.analysis.AnalysisResult>`.
+    warnings : list of str
+        Resolution, dead channels, MIMO trust.
+    """
+
+    channels: list[ChannelResult]
+    mimo: dict | None
+    seat: dict
+    warnings: list[str] = field(default_factory=list)
+
+
+def _unit(quantity: str) -> str:
+    return '(m/s^2)/N' if quantity == 'force' else '1'
+
+
+def model_frf(model: Model, f: np.ndarray) -> np.ndarray:
+    """Model FRFs of every channel to the seat, ``(n_freq, n_channels)``; NaN beyond the data."""
+    H = np.full((f.size, len(model.channels)), np.nan + 0j)
+    inside = f <= model.band_hz[1] if model.band_hz is not None else np.ones(f.size, bool)
+    H[inside] = model.frf_to_output(f[inside])
+    return H
+
+
+def live_channels(S: np.ndarray, ok: np.ndarray, q: int) -> list[int]:
+    """
+    Return the input columns that carry signal over the compared rows.
+
+    Channels without signal (constant) cannot be estimated and would make ``G_xx``
+    singular: they are left out of every estimate.
+    """
+    return [i for i in range(q) if np.std(S[ok, i]) > 1e-12 * (1 + abs(np.mean(S[ok, i])))]
+
+
+def resolution_limited(model: Model, df: float, bands: Bands
+                       ) -> tuple[np.ndarray, list[str]]:
+    r"""
+    Mark the bands holding a model mode narrower than the Welch resolution can follow.
+
+    Bendat & Piersol: the resolution bias of ``|H|`` at a peak is about
+    :math:`-(B_e / B_r)^2 / 6` with :math:`B_e = 1.5\,df` (Hann) and the half-power
+    bandwidth :math:`B_r = 2 \zeta f_n`; above 10 % (``B_e / B_r > 0.77``) a band is
+    resolution limited: the comparison with the model FRF is biased there (the flags,
+    estimate against estimate, are not).
+
+    Returns
+    -------
+    limited : numpy.ndarray of bool
+        Per band.
+    warnings : list of str
+        The modes concerned.
+    """
+    lo, hi = bands.lo, bands.hi
+    try:
+        fn, zeta = model.modes()
+    except (np.linalg.LinAlgError, ValueError, ModelError):  # an FRF model has no poles
+        return np.zeros(len(lo), bool), []
+    ratio = 1.5 * df / (2 * zeta * fn)
+    bad = (ratio > 0.77) & (fn >= lo[0]) & (fn < hi[-1])
+    out = np.array([bool(np.any(bad & (fn >= a) & (fn < b))) for a, b in zip(lo, hi,
+                                                                               strict=True)])
+    if not bad.any():
+        return out, []
+    modes = ', '.join(f'{a:.3g} Hz (zeta {z:.3f})' for a, z in zip(fn[bad], zeta[bad],
+                                                                   strict=True))
+    return out, [f'resolution {df:.3g} Hz is too coarse for the model modes at '
+                 f'{modes}: the estimates are biased by over 10 % at their peaks, '
+                 'so the comparison with the model FRF (vs_model) is too; the flags '
+                 'compare like with like (use longer segments for vs_model)']
+
+
+def band_table(f: np.ndarray, bands: Bands, H: np.ndarray, R: np.ndarray, coh: np.ndarray,
+               rel_err: np.ndarray, z: float) -> list[dict]:
+    """Per band: bins, mean coherence, magnitude/phase error of H against R, FRAC, bound."""
+    lo, hi = bands.lo, bands.hi
+    bs = est.band_statistics(f, H, R, lo, hi)
+    rows = []
+    for b in range(lo.size):
+        inb = bands.inside(f, b)
+        eps = float(np.median(rel_err[inb])) if inb.any() else math.nan
+        rows.append({
+            'fc': float(np.sqrt(lo[b] * hi[b])), 'lo': float(lo[b]), 'hi': float(hi[b]),
+            'n_bins': int(bs.n_bins[b]),
+            'coherence': float(np.mean(coh[inb])) if inb.any() else math.nan,
+            'mag_error_db': float(bs.magnitude_error_db[b]),
+            'phase_error_deg': float(np.degrees(bs.phase_error_rad[b])),
+            'frac': float(bs.frac[b]),
+            'bound_db': float(20 * np.log10(1 + z * eps)) if z * eps < 1 else math.inf,
+        })
+    return rows
+
+
+def peak_summary(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
+                 usable: np.ndarray | None = None) -> dict:
+    """
+    ``f_hz, zeta, magnitude`` of the highest peak of ``|H|`` in ``band`` among ``usable`` bins.
+
+    :func:`vibtx_ros.signal.estimation.peak_and_damping`; where it finds no peak, NaN
+    values and its reason as ``note``.
+    """
+    try:
+        p = est.peak_and_damping(f, H, band=band, usable=usable)
+    except SignalError as exc:
+        return NAN_PEAK | {'note': str(exc)}
+    return {'f_hz': p.f_hz, 'zeta': p.zeta, 'magnitude': p.magnitude}
+
+
+def mode_band(f_hz: float, span: tuple[float, float]) -> tuple[float, float]:
+    """
+    Return the band where an estimate's peak is sought: half an octave around a mode.
+
+    Parameters
+    ----------
+    f_hz : float
+        The model mode (or peak) frequency, Hz; NaN: the whole ``span``.
+    span : (float, float)
+        The comparison range, Hz.
+    """
+    if not math.isfinite(f_hz):
+        return span
+    return max(span[0], f_hz / math.sqrt(2)), min(span[1], f_hz * math.sqrt(2))
+
+
+def _peak_errors(a: dict, r: dict) -> dict:
+    return {'height_error_db': float(20 * np.log10(a['magnitude'] / r['magnitude'])),
+            'f_error_hz': float(a['f_hz'] - r['f_hz']),
+            'zeta_ratio': float(a['zeta'] / r['zeta'])}
+
+
+def channel_peaks(f: np.ndarray, measured: np.ndarray, predicted: np.ndarray,
+                  measured_ok: np.ndarray, predicted_ok: np.ndarray, model: dict,
+                  near: tuple[float, float], *, matched: bool) -> dict:
+    """
+    Find the measured and predicted-estimate peaks near a model mode; compare them.
+
+    Parameters
+    ----------
+    f : numpy.ndarray
+        Frequencies, Hz.
+    measured, predicted : numpy.ndarray
+        The estimates from the measured and from the predicted seat.
+    measured_ok, predicted_ok : numpy.ndarray of bool
+        Their coherent bins (only those may hold a peak).
+    model : dict
+        The model peak (:func:`peak_summary` of the model FRF).
+    near : (float, float)
+        The band searched, Hz (:func:`mode_band` of the model's mode).
+    matched : bool
+        The estimates are the trusted ones (else SISO H1 of correlated inputs: not
+        comparable with the model FRF).
+
+    Returns
+    -------
+    dict
+        :attr:`ChannelResult.peak <vibtx_ros.analysis.ChannelResult>`.
+    """
+    pm = peak_summary(f, measured, near, measured_ok)
+    pp = peak_summary(f, predicted, near, predicted_ok)
+    return {'measured': pm, 'predicted': pp, 'model': model,
+            'comparison': dict(_peak_errors(pm, pp),
+                               basis='predicted' if matched else 'predicted_siso'),
+            'vs_model': _peak_errors(pm, model) if matched else dict.fromkeys(PEAK_KEYS,
+                                                                              math.nan)}
+
+
+def _dead_channel(ch, H_model: np.ndarray, bands: Bands) -> ChannelResult:
+    """Return the result of a channel without signal: no estimate."""
+    lo, hi = bands.lo, bands.hi
+    nan = np.full(H_model.size, np.nan)
+    empty = [dict(fc=float(np.sqrt(lo[b] * hi[b])), lo=float(lo[b]), hi=float(hi[b]),
+                  n_bins=0, coherence=math.nan, mag_error_db=math.nan,
+                  phase_error_deg=math.nan, frac=math.nan, bound_db=math.nan,
+                  basis='none', trusted=False, flagged=False)
+             for b in range(lo.size)]
+    return ChannelResult(
+        name=ch.name, input=ch.input, quantity=ch.quantity, unit=_unit(ch.quantity),
+        estimator='none', H=nan + 0j, H1=nan + 0j, H2=nan + 0j, coherence=nan,
+        coherence_used=nan, rel_error=nan, H_model=H_model, H_pred=nan + 0j,
+        bands=empty, peak={'measured': dict(NAN_PEAK), 'model': dict(NAN_PEAK),
+                           'comparison': {'basis': 'none'} | dict.fromkeys(PEAK_KEYS,
+                                                                           math.nan)})
+
+
+def _channel(i: int, ch, spectra: Spectra, H_model: np.ndarray, live: Sequence[int],
+             mm: Mimo | None, bands: Bands, limited: np.ndarray, z: float,
+             params: AnalysisParams) -> ChannelResult:
+    """Estimates, band table, FRAC and peaks of one live input channel."""
+    f, G, n_d = spectra.f, spectra.G, spectra.n_d
+    q = G.shape[1] - 2
+    im, ip = q, q + 1
+    H1, H2, coh = est.siso(G[:, i, i], G[:, im, im].real, G[:, i, im])
+    H1p, _, coh_p = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
+    if mm is None:
+        H, coh_used, estimator, Hp = H1, coh, 'siso_h1', H1p
+        rel = est.random_error_magnitude(coh, n_d)
+    else:
+        k = live.index(i)
+        H, coh_used, estimator, Hp = (mm.measured.H[:, k], mm.measured.partial_coherence[:, k],
+                                      'mimo_h1', mm.predicted.H[:, k])
+        rel = mm.measured.random_error[:, k]
+    rel_siso = est.random_error_magnitude(coh, n_d)
+    vs_model = band_table(f, bands, H, H_model, coh_used, rel, z)
+    vs_pred = band_table(f, bands, H, Hp, coh_used, rel, z)
+    vs_pred_siso = band_table(f, bands, H1, H1p, coh, rel_siso, z)
+    rows = []
+    for b in range(bands.lo.size):
+        trusted = True if mm is None else mm.trusted(b, ch.name)
+        row = dict(vs_pred[b] if trusted else vs_pred_siso[b],
+                   basis='predicted' if trusted else 'predicted_siso', trusted=trusted,
+                   resolution_limited=bool(limited[b]),
+                   vs_model={k: vs_model[b][k] if trusted else math.nan for k in BAND_KEYS})
+        row['flagged'] = bool(row['n_bins'] > 0 and row['coherence'] > params.coherence_min
+                              and abs(row['mag_error_db']) > params.error_db
+                              and abs(row['mag_error_db']) > row['bound_db'])
+        rows.append(row)
+    matched = sum(r['trusted'] for r in rows) * 2 >= len(rows)
+    if matched:
+        Hm, Hr, cu, cr_ok = H, Hp, coh_used, coh_used > params.coherence_min
+    else:
+        Hm, Hr, cu, cr_ok = H1, H1p, coh, coh_p > params.coherence_min
+    in_range = (f >= bands.lo[0]) & (f < bands.hi[-1])
+    sel = in_range & (cu > params.coherence_min)
+    # The dominant model peak; the measured and predicted-estimate peaks within half an
+    # octave of it, among the coherent bins.
+    pmod = peak_summary(f, H_model, bands.span)
+    peak = channel_peaks(f, Hm, Hr, cu > params.coherence_min, cr_ok, pmod,
+                         mode_band(pmod['f_hz'], bands.span), matched=matched)
+    return ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
+                         unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
+                         coherence=coh, coherence_used=coh_used, rel_error=rel,
+                         H_model=H_model, H_pred=Hp, bands=rows, peak=peak,
+                         frac=float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan)
+
+
+def seat_bands(spectra: Spectra, bands: Bands, limited: np.ndarray,
+               params: AnalysisParams) -> dict:
+    """
+    Measured against predicted seat: PSDs, predicted -> measured FRF and per-band levels.
+
+    Returns
+    -------
+    dict
+        :attr:`AnalysisResult.seat <vibtx_ros.analysis.AnalysisResult>`.
+    """
+    f, G, df = spectra.f, spectra.G, spectra.df
+    q = G.shape[1] - 2
+    im, ip = q, q + 1
+    psd_m, psd_p = G[:, im, im].real, G[:, ip, ip].real
+    Hpm, _, coh_pm = est.siso(G[:, ip, ip], psd_m, G[:, ip, im])
+    rows = []
+    for b in range(bands.lo.size):
+        inb = bands.inside(f, b)
+        em, ep = float(np.sum(psd_m[inb]) * df), float(np.sum(psd_p[inb]) * df)
+        cross = np.sum(Hpm[inb] * np.sqrt(psd_p[inb])) if inb.any() else np.nan
+        row = {
+            'fc': float(bands.centres[b]), 'lo': float(bands.lo[b]), 'hi': float(bands.hi[b]),
+            'n_bins': int(inb.sum()),
+            'rms_measured': math.sqrt(em), 'rms_predicted': math.sqrt(ep),
+            'level_error_db': float(10 * np.log10(em / ep)) if ep > 0 else math.nan,
+            'coherence': float(np.mean(coh_pm[inb])) if inb.any() else math.nan,
+            'phase_error_deg': float(np.degrees(np.angle(cross))) if inb.any() else math.nan,
+            'resolution_limited': bool(limited[b]),
+        }
+        row['flagged'] = bool(row['coherence'] > params.coherence_min
+                              and abs(row['level_error_db']) > params.error_db
+                              and not limited[b])
+        rows.append(row)
+    return {'psd_measured': psd_m, 'psd_predicted': psd_p, 'H_pm': Hpm,
+            'coherence_pm': coh_pm, 'bands': rows,
+            'flagged_bands_hz': [r['fc'] for r in rows if r['flagged']]}
+
+
+def compare(spectra: Spectra, S: np.ndarray, ok: np.ndarray, model: Model,
+            params: AnalysisParams) -> Comparison:
+    """
+    Compare every input channel's estimates with the predicted seat's and the model's.
+
+    Parameters
+    ----------
+    spectra : Spectra
+        Cross spectra of ``S``: the model's input channels, measured and predicted seat.
+    S : numpy.ndarray
+        ``(n, n_channels + 2)`` the compared signals.
+    ok : numpy.ndarray of bool
+        ``(n,)`` compared rows.
+    model : Model
+        Gives the channels, the model FRFs and modes.
+    params : AnalysisParams
+        Bands, thresholds and confidence.
+
+    Returns
+    -------
+    Comparison
+        Channels, MIMO trust, seat levels and warnings.
+    """
+    from scipy.stats import norm  # noqa: PLC0415
+
+    q = len(model.channels)
+    chans = model.channels
+    z = float(norm.ppf(0.5 + params.confidence / 2))
+    bands = comparison_bands(params)
+    H_model = model_frf(model, spectra.f)
+    limited, warnings = resolution_limited(model, spectra.df, bands)
+    live = live_channels(S, ok, q)
+    dead = [chans[i].name for i in range(q) if i not in live]
+    if dead:
+        warnings.append(f'input channel(s) {dead} carry no signal (constant) in the '
+                        'compared rows; left out of the FRF estimates')
+    mm = None
+    if len(live) > 1:
+        mm = mimo(spectra, live, [chans[i].name for i in live], q, q + 1, bands, params)
+        warnings += mm.warnings
+    channels = [_channel(i, ch, spectra, H_model[:, i], live, mm, bands, limited, z, params)
+                if i in live else _dead_channel(ch, H_model[:, i], bands)
+                for i, ch in enumerate(chans)]
+    return Comparison(channels=channels, mimo=None if mm is None else mm.summary,
+                      seat=seat_bands(spectra, bands, limited, params), warnings=warnings)

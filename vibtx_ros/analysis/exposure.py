@@ -1,0 +1,167 @@
+"""
+Time-domain comparison of measured and predicted seat acceleration, and ISO 2631-1 exposure.
+
+Over the compared rows (valid, settled runs of 1 s or more, each with its mean removed:
+gravity and offsets): r.m.s. of both and of their difference, correlation, and the
+ISO 2631-1 values (Wk, k = 1: a_w, MTVV, VDV, A(8), VDV(8)) of both; plus the short
+excerpt of the record with the most measured vibration, for the report's plot.
+
+Accelerations are in m/s^2 (VDV in m/s^1.75), times in s, rates in Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.rows import row_runs
+from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
+
+__all__ = ['EXPOSURE_KEYS', 'TimeDomain', 'excerpt', 'exposure_over', 'time_domain']
+
+EXPOSURE_KEYS = ('a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8')
+
+
+def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
+                  exposure_s: float = 8 * 3600.0) -> dict:
+    """
+    ISO 2631-1 values (Wk, k = 1) of a vertical acceleration over runs of rows, combined.
+
+    Each run is evaluated on its own (mean removed); the runs combine as one
+    exposure: energy-weighted :math:`a_w`, fourth-power sum for VDV, maximum MTVV.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        ``(n,)`` acceleration, m/s^2.
+    runs : list of (int, int)
+        ``[start, stop)`` rows of each valid run (:func:`row_runs`).
+    fs : float
+        Sample rate, Hz (resampled to 200 Hz or more for the weighting).
+    exposure_s : float
+        Daily exposure duration for A(8) and VDV(8), s.
+
+    Returns
+    -------
+    dict
+        ``a_w, mtvv, vdv, crest_factor, a8, vdv8`` (m/s^2, m/s^1.75),
+        ``duration_s``, ``runs`` and the exposure ``level``.
+    """
+    up = 1 if fs >= 200 else math.ceil(200 / fs)     # the weighting filters need >= 200 Hz
+    parts = []
+    for i0, i1 in runs:
+        x = a[i0:i1] - np.mean(a[i0:i1])
+        if up > 1:
+            from scipy.signal import resample_poly  # noqa: PLC0415
+
+            x = resample_poly(x, up, 1)
+        m = exposure_metrics(x, fs * up, kind='Wk', k=1.0, exposure_s=exposure_s)
+        parts.append((i1 - i0, {k: float(m[k]) for k in EXPOSURE_KEYS}))
+    if not parts:
+        return {k: math.nan for k in EXPOSURE_KEYS} | {'duration_s': 0.0, 'runs': 0,
+                                                       'level': ''}
+    if len(parts) == 1:
+        n, m = parts[0]
+        return m | {'duration_s': n / fs, 'runs': 1, 'level': exposure_level(m['a8'],
+                                                                             m['vdv8'])}
+    n_tot = sum(n for n, _ in parts)
+    a_w = math.sqrt(sum(n * m['a_w'] ** 2 for n, m in parts) / n_tot)
+    vdv = sum(m['vdv'] ** 4 for _, m in parts) ** 0.25
+    t_meas = n_tot / fs
+    a8 = a_w * math.sqrt(exposure_s / 28800.0)
+    vdv8 = vdv * (exposure_s / t_meas) ** 0.25
+    return {'a_w': a_w, 'mtvv': max(m['mtvv'] for _, m in parts), 'vdv': vdv,
+            'crest_factor': max(m['crest_factor'] * m['a_w'] for _, m in parts) / a_w,
+            'a8': a8, 'vdv8': vdv8, 'duration_s': t_meas, 'runs': len(parts),
+            'level': exposure_level(a8, vdv8)}
+
+
+def excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
+             length_s: float) -> dict:
+    """Pick the fully valid stretch of ``length_s`` with the most measured vibration."""
+    L = max(2, min(int(round(length_s * fs)), int(ok.sum())))
+    bad = np.concatenate([[0], np.cumsum(~ok)])
+    e = np.where(ok, ym - np.mean(ym[ok]), 0.0) ** 2
+    ce = np.concatenate([[0.0], np.cumsum(e)])
+    starts = np.arange(0, t.size - L + 1, max(1, int(fs / 2)))
+    full = starts[bad[starts + L] == bad[starts]]
+    if full.size == 0:
+        return {'t': np.zeros(0), 'measured': np.zeros(0), 'predicted': np.zeros(0)}
+    i0 = int(full[np.argmax(ce[full + L] - ce[full])])
+    sl = slice(i0, i0 + L)
+    return {'t': t[sl] - t[0], 'measured': ym[sl].copy(), 'predicted': yp[sl].copy(),
+            't0_abs': float(t[0])}
+
+
+@dataclass(frozen=True)
+class TimeDomain:
+    """
+    The time-domain comparison of one record.
+
+    Parameters
+    ----------
+    time : dict
+        :attr:`AnalysisResult.time <vibtx_ros.analysis.AnalysisResult>`.
+    exposure : dict
+        :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
+    excerpt : dict
+        :attr:`AnalysisResult.excerpt <vibtx_ros.analysis.AnalysisResult>`.
+    warnings : list of str
+        No stretch long enough to compare.
+    """
+
+    time: dict
+    exposure: dict = field(default_factory=dict)
+    excerpt: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+
+def time_domain(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
+                params: AnalysisParams) -> TimeDomain:
+    """
+    R.m.s. error, correlation and ISO 2631-1 exposure of measured vs predicted.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        ``(n,)`` grid stamps, s.
+    ym, yp : numpy.ndarray
+        ``(n,)`` measured and predicted seat acceleration, m/s^2.
+    ok : numpy.ndarray of bool
+        ``(n,)`` compared rows.
+    fs : float
+        Grid rate, Hz.
+    params : AnalysisParams
+        ``exposure_s``, ``excerpt_s``.
+
+    Returns
+    -------
+    TimeDomain
+        The values, or only ``time = {'n': 0, 's': 0.0}`` and a warning when no valid
+        stretch of 1 s or more exists.
+    """
+    runs = [r for r in row_runs(ok) if r[1] - r[0] >= int(fs)]
+    if not runs:
+        return TimeDomain({'n': 0, 's': 0.0}, warnings=[
+            'no valid stretch of 1 s or more: no time-domain comparison'])
+    m = np.concatenate([ym[a:b] - np.mean(ym[a:b]) for a, b in runs])
+    p = np.concatenate([yp[a:b] - np.mean(yp[a:b]) for a, b in runs])
+    e = p - m
+    rms_m, rms_p, rms_e = (float(np.sqrt(np.mean(x ** 2))) for x in (m, p, e))
+    corr = float(np.corrcoef(m, p)[0, 1]) if rms_m > 0 and rms_p > 0 else math.nan
+    time = {'rms_measured': rms_m, 'rms_predicted': rms_p, 'rms_error': rms_e,
+            'rel_rms_error': rms_e / rms_m if rms_m > 0 else math.nan,
+            'rms_ratio_db': float(20 * np.log10(rms_m / rms_p)) if rms_p > 0 else math.nan,
+            'correlation': corr, 'n': int(m.size), 's': m.size / fs, 'runs': len(runs),
+            'note': 'means removed per valid run (gravity, offsets)'}
+    ex_m = exposure_over(ym, runs, fs, params.exposure_s)
+    ex_p = exposure_over(yp, runs, fs, params.exposure_s)
+    exposure = {'measured': ex_m, 'predicted': ex_p,
+                'error_db': {k: float(20 * np.log10(ex_p[k] / ex_m[k]))
+                             if ex_m[k] > 0 and ex_p[k] > 0 else math.nan
+                             for k in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8')},
+                'weighting': 'Wk', 'k': 1.0, 'exposure_s': params.exposure_s}
+    return TimeDomain(time, exposure, excerpt(t, ym, yp, ok, fs, params.excerpt_s))

@@ -1,0 +1,395 @@
+"""
+Cleaned topics on one uniform grid, and the per-topic message accounting.
+
+The grid runs at ``fs`` (by default the nominal rate of the measured seat topic) over the
+time all the gridded topics overlap (:func:`vibtx_ros.signal.alignment.grid`); gaps longer
+than ``max_gap_s`` are never bridged: the rows inside them are invalid.
+:func:`read_aligned` and :func:`aligned_streams` give the gridded inputs and measured seat
+of one record (:class:`AlignedRecord`) to the model updating and what-if replay.
+
+Stamps and durations are in s, rates in Hz.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Mapping, Sequence
+from dataclasses import dataclass, replace
+from pathlib import Path
+
+import numpy as np
+
+from vibtx_ros.analysis.inputs import Stream, from_memory, read_bag
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.rows import row_runs
+from vibtx_ros.bagio.series import StampedSeries
+from vibtx_ros.budget import check_memory
+from vibtx_ros.dynamics.model import Model
+from vibtx_ros.errors import BagError, SignalError
+from vibtx_ros.signal import alignment
+from vibtx_ros.signal.highpass import highpass
+from vibtx_ros.signal.iso2631 import MIN_FS_HZ
+
+__all__ = ['AlignedRecord', 'Grid', 'Overlap', 'aligned_streams', 'check_overlap',
+           'dc_blocked', 'grid_rate', 'grid_summary', 'make_grid', 'nominal_rate', 'read_aligned',
+           'topic_accounting']
+
+
+@dataclass(frozen=True)
+class Overlap:
+    """
+    The time span the inputs and the measured seat share.
+
+    Parameters
+    ----------
+    t_start, t_end : float
+        The span, s.
+    recorded_apart : str
+        Why the recorded prediction cannot be compared (it does not overlap them);
+        ``''`` when it can or there is none.
+    """
+
+    t_start: float
+    t_end: float
+    recorded_apart: str = ''
+
+
+@dataclass(frozen=True)
+class Grid:
+    """
+    Gridded topics.
+
+    Parameters
+    ----------
+    t : numpy.ndarray
+        Grid stamps, s, ``(n,)``.
+    X : numpy.ndarray
+        ``(n, n_columns)`` values, the topics' fields in the order given; ``nan`` where
+        invalid.
+    valid : numpy.ndarray of bool
+        ``(n,)`` rows where every column is valid.
+    column_valid : numpy.ndarray of bool
+        ``(n, n_columns)``.
+    fs : float
+        Grid rate, Hz.
+    columns : dict of str to list of int
+        Column numbers of each topic.
+    """
+
+    t: np.ndarray
+    X: np.ndarray
+    valid: np.ndarray
+    column_valid: np.ndarray
+    fs: float
+    columns: dict[str, list[int]]
+
+    @property
+    def n(self) -> int:
+        """Number of rows."""
+        return int(self.t.size)
+
+
+def _fmt_span(a: float, b: float) -> str:
+    return f'{a:.3f}..{b:.3f} s'
+
+
+def check_overlap(name: str, inputs: Sequence[Stream], seat: Stream,
+                  recorded: Stream | None) -> Overlap:
+    """
+    Return the span the inputs and the seat share.
+
+    Raises
+    ------
+    BagError
+        The inputs, or the inputs and the seat, never overlap in time.
+    """
+    spans = [(st.topic, *st.span()) for st in inputs]
+    a, b = max(s[1] for s in spans), min(s[2] for s in spans)
+    if a >= b:
+        raise BagError(f'{name}: the input topics do not overlap in time (' + ', '.join(
+            f'{t!r} {_fmt_span(x, y)}' for t, x, y in spans) + ')')
+    sa, sb = seat.span()
+    if max(a, sa) >= min(b, sb):
+        raise BagError(f'{name}: no time overlap between the inputs ({_fmt_span(a, b)}, '
+                       f'{[s[0] for s in spans]}) and the measured seat {seat.topic!r} '
+                       f'({_fmt_span(sa, sb)}): nothing to compare')
+    if recorded is not None:
+        ra, rb = recorded.span()
+        if max(a, sa, ra) >= min(b, sb, rb):
+            return Overlap(max(a, sa), min(b, sb), f'recorded prediction {recorded.topic!r} '
+                           f'({_fmt_span(ra, rb)}) does not overlap the inputs and the seat')
+    return Overlap(max(a, sa), min(b, sb))
+
+
+def nominal_rate(st: Stream) -> float:
+    """Nominal sample rate of a topic, Hz, rounded to 1 Hz when within 0.1 %."""
+    fs = 1.0 / st.stats.nominal_interval_s
+    return float(round(fs)) if abs(fs - round(fs)) <= 1e-3 * fs else fs
+
+
+def grid_rate(name: str, params: AnalysisParams, seat: Stream, *, offline: bool) -> float:
+    """
+    Return the grid rate: ``params.fs``, else the rate of the measured seat topic, Hz.
+
+    Raises
+    ------
+    SignalError
+        ``offline``: the rate is below what the offline prediction and the ISO 2631-1
+        weighting need.
+    """
+    fs = float(params.fs) if params.fs else nominal_rate(seat)
+    if offline and fs < MIN_FS_HZ:
+        src = (f'--fs / sample_rate={fs:g} Hz' if params.fs else
+               f'{fs:g} Hz, the rate of the measured seat topic {seat.topic!r}')
+        raise SignalError(f'{name}: the analysis grid ({src}) is below the {MIN_FS_HZ:g} Hz '
+                          'the offline prediction and the ISO 2631-1 weighting need; give '
+                          f'--fs {MIN_FS_HZ:g} (the node: sample_rate) or more')
+    return fs
+
+
+def _check_grid_memory(name: str, fs: float, duration_s: float, n_cols: int,
+                       params: AnalysisParams) -> None:
+    """
+    Refuse an analysis grid that would not fit in the memory budget, before aligning.
+
+    About 16 doubles per grid row and column (alignment, validity, spectra inputs) plus
+    the Welch segments of every column pair (measured: 0.4 GB at 50 kHz over 20 s with
+    4 columns; this estimate gives 0.7 GB).
+    """
+    rows = max(duration_s, 0.0) * fs
+    nfft = min(rows, params.segment_s * fs)
+    check_memory(8.0 * (16 * rows * n_cols + 8 * nfft * n_cols ** 2),
+                 f'{name}: the analysis grid at fs={fs:g} Hz over {duration_s:.1f} s '
+                 f'({n_cols} columns, Welch segments of {params.segment_s:g} s)',
+                 'lower --fs (the node: sample_rate) or --segment', SignalError)
+
+
+def make_grid(name: str, streams: Sequence[Stream], fs: float,
+              params: AnalysisParams) -> Grid:
+    """
+    Place the streams' fields on one uniform grid at ``fs`` Hz.
+
+    Raises
+    ------
+    SignalError
+        The grid would exceed the memory budget.
+    BagError
+        The streams cannot be aligned.
+    """
+    columns, k = {}, 0
+    for st in streams:
+        columns[st.topic] = list(range(k, k + len(st.fields)))
+        k += len(st.fields)
+    span = (min(float(st.stamps[-1]) for st in streams)
+            - max(float(st.stamps[0]) for st in streams)) if streams else 0.0
+    _check_grid_memory(name, fs, span, k + 1, params)   # + an offline prediction
+    try:
+        al = alignment.grid([st.clean for st in streams], fs, max_gap_s=params.max_gap_s)
+    except SignalError as exc:
+        raise BagError(f'{name}: {exc}') from exc
+    return Grid(t=al.t, X=al.X, valid=al.valid_mask, column_valid=al.channel_valid, fs=al.fs,
+                columns=columns)
+
+
+def topic_accounting(streams: Mapping[str, Stream], grid: Grid | None = None) -> dict:
+    """
+    Return the per-topic message accounting, ``read = used + sum(dropped)``.
+
+    Parameters
+    ----------
+    streams : mapping of str to Stream
+        The cleaned topics.
+    grid : Grid, optional
+        The grid they were placed on (``None``: not gridded, nothing used).
+
+    Returns
+    -------
+    dict
+        Per topic: ``msg_type, role, read, dropped {reason: n}, backwards_jumps,
+        fields, t_start, t_end, duration_s, rate_hz, gap_s, longest_gap_s``, and for
+        a gridded topic ``reordered, gaps, long_gaps``; ``used, dropped_total``.
+        The counter names are those of
+        :class:`~vibtx_ros.signal.alignment.ChannelStats` (the predictor's too).
+    """
+    out = {}
+    for topic, st in streams.items():
+        s, cs = st.stamps, st.stats
+        dropped = {'undecodable': st.undecodable, 'nonfinite': cs.nonfinite,
+                   'backwards': cs.backwards_dropped}
+        c = {'msg_type': st.msg_type, 'role': st.role, 'read': st.read, 'dropped': dropped,
+             'backwards_jumps': cs.backwards, 'fields': list(st.fields),
+             't_start': float(s[0]) if s.size else math.nan,
+             't_end': float(s[-1]) if s.size else math.nan}
+        c['duration_s'] = c['t_end'] - c['t_start'] if s.size else 0.0
+        nom = cs.nominal_interval_s
+        c['rate_hz'] = 1.0 / nom if nom and math.isfinite(nom) else math.nan
+        c['gap_s'], c['longest_gap_s'] = st.clean.gap_s, st.clean.longest_gap_s
+        if grid is not None and st.topic in grid.columns:
+            dropped['duplicates'] = cs.duplicates
+            c['reordered'], c['gaps'], c['long_gaps'] = cs.reordered, cs.gaps, cs.long_gaps
+            # Used: the samples the interpolation of the grid rows t0..t1 rests on,
+            # from the last one at or before t0 to the first one at or after t1.
+            t0, t1 = float(grid.t[0]), float(grid.t[-1])
+            tol = 1e-3 / grid.fs
+            i0 = max(0, int(np.searchsorted(s, t0 + tol, side='right')) - 1)
+            i1 = min(s.size - 1, int(np.searchsorted(s, t1 - tol, side='left')))
+            c['used'] = max(0, i1 - i0 + 1)
+            dropped['outside_overlap'] = int(s.size - c['used'])
+        else:
+            c['used'] = 0
+            dropped['not_analysed'] = int(s.size)
+            dropped['duplicates'] = cs.duplicates
+        c['dropped_total'] = int(sum(dropped.values()))
+        out[topic] = c
+    return out
+
+
+def dc_blocked(grid: Grid, n_cols: int, window_s: float) -> np.ndarray:
+    """
+    Return the grid values with the predictor's DC blocker on the first ``n_cols`` columns.
+
+    The blocker (:func:`vibtx_ros.signal.highpass.highpass`: gravity, bias, static
+    loads) runs over each valid run of rows, started from the run's mean (offline:
+    no start step); ``window_s = 0`` leaves the values as they are.
+    """
+    X = grid.X.copy()
+    for a, b in row_runs(grid.valid):
+        X[a:b, :n_cols] = highpass(X[a:b, :n_cols], grid.fs, window_s, start='mean')
+    return X
+
+
+def grid_summary(grid: Grid, compared: np.ndarray, overlap: Overlap,
+                 params: AnalysisParams) -> tuple[dict, list[str]]:
+    """
+    Return the grid's summary and a warning when rows are invalid.
+
+    The summary is :attr:`AnalysisResult.grid <vibtx_ros.analysis.AnalysisResult>`.
+    """
+    t, valid, fs, n = grid.t, grid.valid, grid.fs, grid.n
+    summary = {'fs': fs, 't_start': float(t[0]), 't_end': float(t[-1]),
+               'duration_s': float(t[-1] - t[0]), 'n_rows': int(n),
+               'n_valid': int(valid.sum()), 'valid_s': float(valid.sum() / fs),
+               'n_compared': int(compared.sum()), 'compared_s': float(compared.sum() / fs),
+               'overlap': [overlap.t_start, overlap.t_end]}
+    if valid.sum() == n:
+        return summary, []
+    return summary, [f'{n - int(valid.sum())} grid rows ({(n - valid.sum()) / fs:.2f} s) are '
+                     f'invalid (gaps longer than max_gap_s={params.max_gap_s:g} s)']
+
+
+@dataclass
+class AlignedRecord:
+    """
+    The cleaned input channels and measured seat of one bag on one uniform grid.
+
+    Parameters
+    ----------
+    bag : str
+        Bag path.
+    t : numpy.ndarray
+        Grid stamps, s, ``(n,)``.
+    X : numpy.ndarray
+        Input channels, ``(n, n_channels)`` in ``model.channels`` order (SI:
+        m/s^2, N, N m); ``0`` on rows where an input is invalid.
+    y : numpy.ndarray
+        Measured seat acceleration, m/s^2, ``(n,)``.
+    valid : numpy.ndarray of bool
+        Rows where every input and the seat are valid (gaps longer than
+        ``max_gap_s`` are not).
+    inputs_valid : numpy.ndarray of bool
+        Rows where every input is valid.
+    fs : float
+        Grid rate, Hz.
+    topics : dict
+        Per-topic accounting, as :attr:`AnalysisResult.topics`.
+    warnings : list of str
+        Conditions the reader must know about.
+    """
+
+    bag: str
+    t: np.ndarray
+    X: np.ndarray
+    y: np.ndarray
+    valid: np.ndarray
+    inputs_valid: np.ndarray
+    fs: float
+    topics: dict
+    warnings: list[str]
+
+
+def read_aligned(path: str | Path, model: Model, *,
+                 params: AnalysisParams | None = None) -> AlignedRecord:
+    """
+    Read, clean and grid the input topics and the measured seat of one bag.
+
+    The same reading, cleaning and alignment as :func:`~vibtx_ros.analysis.analyze_bag`
+    (bad samples dropped and counted, stamps on one uniform grid, long gaps never
+    bridged); a recorded prediction is not read.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        rosbag2 bag (directory or file).
+    model : Model
+        Declares the input topics and fields and the measured seat topic.
+    params : AnalysisParams, optional
+        ``fs``, ``max_gap_s`` matter.
+
+    Returns
+    -------
+    AlignedRecord
+        The gridded channels.
+
+    Raises
+    ------
+    BagError
+        The bag cannot be read whole, lacks a topic the model needs (named), or
+        its topics do not overlap in time.
+    """
+    params = replace(params or AnalysisParams(), prediction='offline')
+    path = Path(path)
+    inputs = read_bag(path, model, params)
+    if inputs.partial is not None:
+        raise BagError(str(inputs.partial))
+    return _aligned(str(path), inputs.streams, model, params, inputs.warnings)
+
+
+def aligned_streams(streams: Mapping[str, StampedSeries], model: Model, *,
+                    params: AnalysisParams | None = None, name: str = 'streams'
+                    ) -> AlignedRecord:
+    """
+    Clean and grid samples already in memory (live topics), as :func:`read_aligned`.
+
+    Parameters
+    ----------
+    streams : mapping of str to StampedSeries
+        ``topic -> series``, as :func:`~vibtx_ros.analysis.analyze_streams` takes.
+    model : Model
+        Declares the topics and fields.
+    params : AnalysisParams, optional
+        ``fs``, ``max_gap_s`` matter.
+    name : str
+        Name used in messages and as :attr:`AlignedRecord.bag`.
+
+    Returns
+    -------
+    AlignedRecord
+        The gridded channels.
+    """
+    params = replace(params or AnalysisParams(), prediction='offline')
+    return _aligned(name, from_memory(streams, model, params, name).streams, model, params,
+                    [])
+
+
+def _aligned(name: str, streams: Mapping[str, Stream], model: Model, params: AnalysisParams,
+             warnings: list[str]) -> AlignedRecord:
+    inputs = [streams[inp.topic] for inp in model.inputs]
+    seat = streams[model.output.measured_topic]
+    check_overlap(name, inputs, seat, None)
+    fs = grid_rate(name, params, seat, offline=False)
+    q = len(model.channels)
+    g = make_grid(name, inputs + [seat], fs, params)
+    in_ok = g.column_valid[:, :q].all(axis=1)
+    return AlignedRecord(bag=name, t=g.t, X=np.where(in_ok[:, None], g.X[:, :q], 0.0),
+                         y=g.X[:, q], valid=g.valid, inputs_valid=in_ok, fs=fs,
+                         topics=topic_accounting(streams, g), warnings=warnings)

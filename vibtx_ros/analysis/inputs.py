@@ -1,0 +1,295 @@
+"""
+The topics an analysis reads, from a bag or from memory, cleaned once.
+
+A model declares its input topics and fields, the measured seat topic and (optionally)
+the recorded prediction; :func:`read_bag` and :func:`from_memory` collect those topics
+and pass each through :func:`vibtx_ros.signal.alignment.clean_samples`, the one place
+the rules for bad samples live (non-finite or absurd values, reversed stamps,
+backwards jumps, reordering, duplicates). Each topic becomes a :class:`Stream`: its
+kept samples and their :class:`~vibtx_ros.signal.alignment.ChannelStats` counters.
+
+Stamps are in s; values in the fields' SI units.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import NamedTuple
+
+import numpy as np
+
+from vibtx_ros import bagio
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.bagio.series import StampedSeries
+from vibtx_ros.dynamics.model import Model
+from vibtx_ros.errors import BagError, ConfigError, SignalError
+from vibtx_ros.signal.alignment import ChannelStats, CleanSeries, clean_samples
+
+__all__ = ['Inputs', 'Requests', 'Stream', 'from_memory', 'read_bag', 'requests']
+
+
+class Requests(NamedTuple):
+    """What a model reads: per topic its fields, message type and role."""
+
+    fields: dict[str, list[str]]
+    types: dict[str, str]
+    roles: dict[str, str]          # 'input', 'measured' or 'recorded_prediction'
+
+
+@dataclass(frozen=True)
+class Stream:
+    """
+    One topic the model reads, cleaned (:func:`~vibtx_ros.signal.alignment.clean_samples`).
+
+    Parameters
+    ----------
+    topic : str
+        Topic name without its leading ``/``.
+    role : str
+        ``'input'``, ``'measured'`` or ``'recorded_prediction'``.
+    msg_type : str
+        Message type read.
+    fields : tuple of str
+        The fields, the columns of :attr:`values`.
+    clean : CleanSeries
+        The kept samples (sorted, unique stamps) and their counters.
+    read : int
+        Messages read on the topic, undecodable ones included.
+    undecodable : int
+        Messages that could not be decoded.
+    """
+
+    topic: str
+    role: str
+    msg_type: str
+    fields: tuple[str, ...]
+    clean: CleanSeries
+    read: int
+    undecodable: int = 0
+
+    @property
+    def stamps(self) -> np.ndarray:
+        """``(n,)`` finite, increasing stamps of the kept samples, s."""
+        return self.clean.stamps
+
+    @property
+    def values(self) -> np.ndarray:
+        """``(n, len(fields))`` values of the kept samples."""
+        return self.clean.values
+
+    @property
+    def stats(self) -> ChannelStats:
+        """The cleaning counters."""
+        return self.clean.stats
+
+    def __len__(self) -> int:
+        return len(self.clean)
+
+    def span(self) -> tuple[float, float]:
+        """First and last stamp, s."""
+        return float(self.stamps[0]), float(self.stamps[-1])
+
+
+@dataclass
+class Inputs:
+    """
+    The cleaned topics of one bag (or of buffers in memory).
+
+    Parameters
+    ----------
+    streams : dict of str to Stream
+        Per topic read (the model's topic name), its cleaned samples; the recorded
+        prediction only when usable.
+    partial : bagio.PartialBagError or None
+        The read failure of a truncated or corrupt bag.
+    missing : list of str
+        Required topics not found (only with ``partial``; otherwise raised).
+    warnings : list of str
+        Things the report must say.
+    """
+
+    streams: dict[str, Stream]
+    partial: bagio.PartialBagError | None = None
+    missing: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)
+
+
+def requests(model: Model, prediction: str) -> Requests:
+    """
+    Return the topics, fields, types and roles ``model`` needs.
+
+    Parameters
+    ----------
+    model : Model
+        Declares the input topics, the measured seat and the recorded prediction.
+    prediction : str
+        ``AnalysisParams.prediction``: the recorded prediction is read unless
+        ``'offline'``.
+
+    Raises
+    ------
+    ConfigError
+        The model declares no inputs.
+    BagError
+        Two inputs declare the same topic.
+    """
+    req: dict[str, list[str]] = {}
+    types: dict[str, str] = {}
+    roles: dict[str, str] = {}
+    if not model.inputs:
+        raise ConfigError(f'model {model.name!r} declares no inputs (inputs: []): there is '
+                          'no transmissibility to measure; declare its input topics')
+    for inp in model.inputs:
+        if inp.topic in req:
+            raise BagError(f'model {model.name!r}: topic {inp.topic!r} is declared by two '
+                           'inputs')
+        req[inp.topic] = [ch.field for ch in inp.channels]
+        types[inp.topic] = inp.msg_type
+        roles[inp.topic] = 'input'
+    out = model.output
+    req[out.measured_topic] = [out.field]
+    types[out.measured_topic] = out.msg_type
+    roles[out.measured_topic] = 'measured'
+    if prediction != 'offline' and out.topic and out.topic not in req:
+        req[out.topic] = [out.field]
+        types[out.topic] = out.msg_type
+        roles[out.topic] = 'recorded_prediction'
+    return Requests(req, types, roles)
+
+
+def clean_stream(series: StampedSeries, role: str, max_gap_s: float) -> Stream:
+    """
+    Clean one topic's samples once (a message with any bad field is dropped whole).
+
+    Raises
+    ------
+    BagError
+        The topic's stamps run in reverse.
+    """
+    topic = series.topic.lstrip('/')
+    try:
+        clean = clean_samples(series.stamps, series.values, max_gap_s=max_gap_s,
+                              name=f'topic {topic!r}')
+    except SignalError as exc:
+        raise BagError(str(exc)) from exc
+    return Stream(topic=topic, role=role, msg_type=series.msg_type, fields=series.fields,
+                  clean=clean, read=series.n_read, undecodable=series.n_bad)
+
+
+def _other_types(data: bagio.BagData, req: Requests) -> list[str]:
+    """Warnings naming messages of another type on a topic the model reads (not used)."""
+    out = []
+    for key in req.fields:
+        if key in data.missing:
+            continue
+        series = data[key]
+        typ, n = data.available.get(series.topic, ('', 0))
+        others = [x for x in typ.split(', ') if x and x != req.types[key]]
+        if others:
+            out.append(f'topic {key.lstrip("/")!r} also carries {n - series.n_read} messages '
+                       f'of type {", ".join(others)}; only {req.types[key]} is read, those are '
+                       'ignored')
+    return out
+
+
+def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
+    """
+    Read and clean the topics ``model`` needs from one bag.
+
+    Parameters
+    ----------
+    path : pathlib.Path
+        rosbag2 bag (directory or file).
+    model : Model
+        Declares the topics.
+    params : AnalysisParams
+        ``prediction`` and ``max_gap_s`` matter.
+
+    Returns
+    -------
+    Inputs
+        The cleaned topics; ``partial`` set when the bag could be read only in part.
+
+    Raises
+    ------
+    BagError
+        A required topic is missing or has fewer than 2 usable messages (the bag
+        read whole), or a topic's stamps run in reverse.
+    """
+    req = requests(model, params.prediction)
+    roles, types = req.roles, req.types
+    partial = None
+    try:
+        data = bagio.read_fields(path, req.fields, types=types)
+    except bagio.PartialBagError as exc:
+        data, partial = exc.partial, exc
+    missing = [t for t in req.fields
+               if t in data.missing and roles[t] != 'recorded_prediction']
+    if params.prediction == 'recorded' and model.output.topic in data.missing:
+        missing.append(model.output.topic)
+    if missing and partial is None:
+        what = ', '.join(f'{t!r} ({roles[t]}, {types[t]})' for t in missing)
+        raise BagError(f'{path}: missing topic(s) {what} that model {model.name!r} needs; '
+                       f'the bag has {data.describe()}')
+    warnings = _other_types(data, req)
+    streams = {}
+    for topic in req.fields:
+        if topic in data.missing:
+            continue
+        st = clean_stream(data[topic], roles[topic], params.max_gap_s)
+        if len(st) < 2 and roles[topic] == 'recorded_prediction':
+            if params.prediction == 'auto':
+                warnings.append(f'recorded prediction {topic!r} has {len(st)} usable '
+                                'messages; predicting offline instead')
+                continue
+        streams[topic] = st
+    if partial is None:
+        for topic, st in streams.items():
+            if len(st) < 2:
+                raise BagError(f'{path}: topic {topic!r} ({roles[topic]}, {types[topic]}) has '
+                               f'{len(st)} usable messages (read {st.read}, dropped '
+                               f'{_dropped(st)}); the bag has {data.describe()}')
+    return Inputs(streams, partial, missing, warnings)
+
+
+def _dropped(st: Stream) -> dict:
+    """Return the messages dropped while cleaning, by reason."""
+    return {'undecodable': st.undecodable, 'nonfinite': st.stats.nonfinite,
+            'backwards': st.stats.backwards_dropped}
+
+
+def from_memory(streams: Mapping[str, StampedSeries], model: Model, params: AnalysisParams,
+                name: str) -> Inputs:
+    """
+    Clean in-memory samples (``topic -> StampedSeries``, leading ``/`` optional).
+
+    Raises
+    ------
+    BagError
+        A required topic or field is missing or has fewer than 2 usable samples.
+    """
+    req = requests(model, params.prediction)
+    roles, types = req.roles, req.types
+    got = {}
+    for topic, fields in req.fields.items():
+        item = next((streams[k] for k in (topic, '/' + topic, topic.lstrip('/'))
+                     if k in streams), None)
+        if item is None:
+            if roles[topic] == 'recorded_prediction' and params.prediction == 'auto':
+                continue
+            raise BagError(f'{name}: no samples of topic {topic!r} ({roles[topic]}, '
+                           f'{types[topic]}); have {sorted(streams)}')
+        lost = [f for f in fields if f not in item.fields]
+        if lost:
+            raise BagError(f'{name}: topic {topic!r} lacks fields {lost}; has '
+                           f'{list(item.fields)}')
+        st = clean_stream(item.select(fields), roles[topic], params.max_gap_s)
+        if len(st) < 2:
+            if roles[topic] == 'recorded_prediction' and params.prediction == 'auto':
+                continue
+            raise BagError(f'{name}: topic {topic!r} has {len(st)} usable samples '
+                           f'(given {st.read}, dropped {_dropped(st)})')
+        got[topic] = st
+    return Inputs(got)

@@ -1,0 +1,139 @@
+r"""
+MIMO H1 of several live inputs, with its per-band, per-channel trust.
+
+An input's estimate is trusted in a band when its multiple coherence with the other
+inputs, :math:`\gamma^2_{i:rest} = 1 - 1/[C^{-1}]_{ii}` of the coherence-normalized input
+matrix :math:`C = D^{-1/2} G_{xx} D^{-1/2}`, stays below ``input_coherence_max``: it
+inflates the variance of :math:`H_i` by :math:`1/(1 - \gamma^2_{i:rest})` (5x at 0.8)
+and, near 1, the Bendat & Piersol bound stops holding. For two inputs it is their
+ordinary coherence. Noise alone (low multiple coherence with the output) is not a reason:
+the coherence test of the flags handles it. ``cond(Gxx)`` is reported as is (it mixes
+units: N and m/s^2) and normalized (``cond(C)``, scale-free), the latter checked against
+``cond_max``.
+"""
+
+from __future__ import annotations
+
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.spectra import Bands, Spectra
+from vibtx_ros.signal import estimation as est
+
+__all__ = ['Mimo', 'mimo']
+
+
+@dataclass(frozen=True)
+class Mimo:
+    """
+    MIMO estimates from the measured and from the predicted seat, and their trust.
+
+    Parameters
+    ----------
+    measured, predicted : vibtx_ros.signal.estimation.MimoH1
+        MIMO H1 of the live inputs to the measured and to the predicted seat.
+    summary : dict
+        :attr:`AnalysisResult.mimo <vibtx_ros.analysis.AnalysisResult>`: spectra
+        ``multiple_coherence, cond, cond_normalized, input_coherence,
+        input_coherence_rest``, ``channels``, ``bands``, ``trusted``.
+    warnings : list of str
+        Untrustworthy channels and ill-conditioned bands.
+    """
+
+    measured: est.MimoH1
+    predicted: est.MimoH1
+    summary: dict
+    warnings: list[str] = field(default_factory=list)
+
+    def trusted(self, band: int, channel: str) -> bool:
+        """Whether ``channel``'s MIMO estimate is trusted in ``band``."""
+        return self.summary['bands'][band]['channels'][channel]['trusted']
+
+
+def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: int,
+         predicted: int, bands: Bands, params: AnalysisParams) -> Mimo:
+    """
+    MIMO H1 of the ``live`` input columns to the measured and to the predicted seat.
+
+    Parameters
+    ----------
+    spectra : Spectra
+        Cross spectra of the inputs, the measured and the predicted seat.
+    live : sequence of int
+        The input columns with signal.
+    names : sequence of str
+        Their channel names.
+    measured, predicted : int
+        Columns of the measured and of the predicted seat.
+    bands : Bands
+        Comparison bands.
+    params : AnalysisParams
+        ``input_coherence_max``, ``cond_max``.
+
+    Returns
+    -------
+    Mimo
+        Estimates, per-band trust and warnings.
+    """
+    f, G, n_d = spectra.f, spectra.G, spectra.n_d
+    live = list(live)
+    mm = est.mimo_h1(G, live, measured, n_d=n_d)
+    mp = est.mimo_h1(G, live, predicted)
+    Gxx = G[:, live][:, :, live]
+    d = np.sqrt(np.real(np.diagonal(Gxx, axis1=1, axis2=2)))
+    with np.errstate(divide='ignore', invalid='ignore'):
+        C = Gxx / (d[:, :, None] * d[:, None, :])
+        vif = np.real(np.diagonal(np.linalg.pinv(C, hermitian=True), axis1=1, axis2=2))
+        coh_rest = np.clip(1.0 - 1.0 / vif, 0.0, 1.0)
+    cond_n = np.linalg.cond(C)
+    iu = np.triu_indices(len(live), 1)
+    rows = []
+    for b in range(bands.lo.size):
+        inb = bands.inside(f, b)
+        row = {'fc': float(bands.centres[b]), 'n_bins': int(inb.sum())}
+        if not inb.any():
+            row.update(cond=math.nan, cond_normalized=math.nan, multiple_coherence=math.nan,
+                       input_coherence={}, channels={n: {'input_coherence': math.nan,
+                                                         'rel_error': math.nan,
+                                                         'trusted': True} for n in names},
+                       trusted=True, ill_conditioned=False)
+            rows.append(row)
+            continue
+        chs = {}
+        for k, n in enumerate(names):
+            c = float(np.mean(coh_rest[inb, k]))
+            chs[n] = {'input_coherence': c,
+                      'rel_error': float(np.median(mm.random_error[inb, k])),
+                      'trusted': bool(c <= params.input_coherence_max)}
+        cn = float(np.median(cond_n[inb]))
+        row.update(
+            cond=float(np.median(mm.cond[inb])), cond_normalized=cn,
+            multiple_coherence=float(np.mean(mm.multiple_coherence[inb])),
+            input_coherence={f'{names[i]}~{names[j]}': float(np.mean(
+                mm.input_coherence[inb, i, j])) for i, j in zip(*iu, strict=True)},
+            channels=chs, ill_conditioned=bool(cn > params.cond_max),
+            trusted=all(v['trusted'] for v in chs.values()))
+        rows.append(row)
+    warnings = []
+    for n in names:
+        bad = [r['fc'] for r in rows if not r['channels'][n]['trusted']]
+        if bad:
+            warnings.append(
+                f'MIMO H1 of {n} untrustworthy in {len(bad)} of {len(rows)} bands '
+                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): its coherence with the other '
+                f'inputs exceeds {params.input_coherence_max:g} (front and rear wheels see '
+                'the same profile delayed by the wheelbase); there the measured SISO H1 is '
+                'compared with the SISO H1 of the predicted seat instead')
+    ill = [r['fc'] for r in rows if r['ill_conditioned']]
+    if ill:
+        warnings.append(f'G_xx ill-conditioned (normalized cond > {params.cond_max:g}) in '
+                        f'{len(ill)} bands ({", ".join(f"{x:.3g}" for x in ill)} Hz)')
+    summary = {'multiple_coherence': mm.multiple_coherence, 'cond': mm.cond,
+               'cond_normalized': cond_n, 'input_coherence': mm.input_coherence,
+               'input_coherence_rest': coh_rest, 'channels': list(names), 'bands': rows,
+               'trusted': all(r['trusted'] for r in rows)}
+    return Mimo(mm, mp, summary, warnings)

@@ -1,0 +1,300 @@
+"""
+One record from topics to :class:`AnalysisResult`: the steps of the analysis, composed.
+
+``inputs (cleaned once) -> grid (DC blocker) -> prediction -> spectra -> comparison with the
+predicted seat and the model -> time domain and exposure``; each step is a function of
+its own module returning its own result object, and :func:`analysis_of` assembles them.
+:func:`analyze_bag` and :func:`analyze_streams` are the entry points for a bag and for
+samples in memory.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Mapping
+from dataclasses import dataclass, field
+from pathlib import Path
+
+import numpy as np
+
+from vibtx_ros.analysis.compare import Comparison, compare
+from vibtx_ros.analysis.exposure import TimeDomain, time_domain
+from vibtx_ros.analysis.grid import (
+    Grid,
+    Overlap,
+    check_overlap,
+    dc_blocked,
+    grid_rate,
+    grid_summary,
+    make_grid,
+    topic_accounting,
+)
+from vibtx_ros.analysis.inputs import Inputs, Stream, from_memory, read_bag
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.prediction import Prediction, Predictor, default_predictor, seat_prediction
+from vibtx_ros.analysis.result import AnalysisResult, PartialAnalysisError
+from vibtx_ros.analysis.spectra import Spectra, check_magnitudes, cross_spectra, segment_rows
+from vibtx_ros.bagio.series import StampedSeries
+from vibtx_ros.dynamics.model import Model
+from vibtx_ros.errors import BagError, VibtxError
+
+__all__ = ['Selection', 'analysis_of', 'analyze_bag', 'analyze_streams', 'select']
+
+
+@dataclass(frozen=True)
+class Selection:
+    """
+    What is gridded, over which span and at which rate.
+
+    Parameters
+    ----------
+    inputs : list of Stream
+        The model's input topics, in ``model.inputs`` order.
+    seat : Stream
+        The measured seat.
+    recorded : Stream or None
+        The recorded prediction, when it is to be compared.
+    overlap : Overlap
+        The span the inputs and the seat share.
+    fs : float
+        Grid rate, Hz.
+    warnings : list of str
+        Why a recorded prediction is not used.
+    """
+
+    inputs: list[Stream]
+    seat: Stream
+    recorded: Stream | None
+    overlap: Overlap
+    fs: float
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def streams(self) -> list[Stream]:
+        """The streams to grid: inputs, seat, then the recorded prediction."""
+        return self.inputs + [self.seat] + ([self.recorded] if self.recorded else [])
+
+
+def select(name: str, streams: Mapping[str, Stream], model: Model,
+           params: AnalysisParams) -> Selection:
+    """
+    Choose the streams to grid and the grid rate.
+
+    Raises
+    ------
+    BagError
+        The topics do not overlap in time, or a recorded prediction that must be
+        compared (``prediction='recorded'``) does not overlap them.
+    SignalError
+        The grid rate is too low for the offline prediction.
+    """
+    out = model.output
+    inputs = [streams[inp.topic] for inp in model.inputs]
+    seat = streams[out.measured_topic]
+    rec = streams.get(out.topic) if params.prediction != 'offline' else None
+    overlap = check_overlap(name, inputs, seat, rec)
+    warnings = []
+    if overlap.recorded_apart:
+        if params.prediction == 'recorded':
+            raise BagError(f'{name}: {overlap.recorded_apart}')
+        warnings.append(overlap.recorded_apart + '; predicting offline instead')
+        rec = None
+    fs = grid_rate(name, params, seat, offline=rec is None)
+    return Selection(inputs, seat, rec, overlap, fs, warnings)
+
+
+def _names(model: Model, recorded: bool) -> list[str]:
+    """Name the compared columns in the user's words (inputs, measured seat, prediction)."""
+    out = model.output
+    names = [f'input {inp.name} ({inp.topic}: {ch.field})' for inp in model.inputs
+             for ch in inp.channels]
+    return names + [f'the measured seat acceleration ({out.measured_topic})',
+                    f'the recorded prediction ({out.topic})' if recorded
+                    else 'the offline prediction']
+
+
+def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *,
+              selection: Selection | None = None, grid: Grid | None = None,
+              prediction: Prediction | None = None,
+              grid_info: tuple[dict, list[str]] | None = None,
+              segment_warnings: list[str] | None = None, spectra: Spectra | None = None,
+              comparison: Comparison | None = None, time: TimeDomain | None = None
+              ) -> AnalysisResult:
+    """Assemble the result of the steps done (``None``: not reached)."""
+    res = AnalysisResult(bag=name, model=model.name, params=params,
+                         topics=topic_accounting(inputs.streams, grid),
+                         warnings=list(inputs.warnings))
+    if selection is not None:
+        res.warnings += selection.warnings
+    if prediction is not None:
+        res.warnings += prediction.warnings
+        res.prediction = prediction.summary(grid.fs)
+    if grid_info is not None:
+        res.grid = grid_info[0]
+        res.warnings += grid_info[1]
+    res.warnings += segment_warnings or []
+    if spectra is not None:
+        res.f, res.spectral = spectra.f, spectra.summary
+    if comparison is not None:
+        res.channels, res.mimo, res.seat = comparison.channels, comparison.mimo, comparison.seat
+        res.warnings += comparison.warnings
+    if time is not None:
+        res.time, res.exposure, res.excerpt = time.time, time.exposure, time.excerpt
+        res.warnings += time.warnings
+    return res
+
+
+def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
+                predict: Predictor) -> tuple[AnalysisResult, VibtxError | None]:
+    """
+    Run every step on the cleaned topics and assemble the result.
+
+    Parameters
+    ----------
+    name : str
+        The record in messages and as :attr:`AnalysisResult.bag`.
+    inputs : Inputs
+        The cleaned topics (every one the model needs).
+    model : Model
+        The model.
+    params : AnalysisParams
+        Settings.
+    predict : Predictor
+        The offline predictor.
+
+    Returns
+    -------
+    result : AnalysisResult
+        What the steps found; when one failed, what those before it found.
+    error : VibtxError or None
+        The failure of a step.
+    """
+    done: dict = {}
+    try:
+        sel = done['selection'] = select(name, inputs.streams, model, params)
+        q = len(model.channels)
+        g = done['grid'] = make_grid(name, sel.streams, sel.fs, params)
+        # the predictor's DC blocker on the inputs and the measured seat alike
+        X = dc_blocked(g, q + 1, params.dc_window_s)
+        pred = done['prediction'] = seat_prediction(
+            model, g, X, recorded=model.output.topic if sel.recorded else '', params=params,
+            predict=predict)
+        ok = pred.compared
+        done['grid_info'] = grid_summary(g, ok, sel.overlap, params)
+        nperseg, done['segment_warnings'] = segment_rows(name, ok, g.fs, params)
+        S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),
+                             np.where(ok, X[:, q], 0.0), np.where(ok, pred.y, 0.0)])
+        check_magnitudes(S[ok], _names(model, pred.source == 'recorded'), g.t[ok])
+        spectra = done['spectra'] = cross_spectra(S, ok, g.fs, nperseg, params)
+        done['comparison'] = compare(spectra, S, ok, model, params)
+        done['time'] = time_domain(g.t, X[:, q], pred.y, ok, g.fs, params)
+    except VibtxError as exc:
+        return _assemble(name, model, params, inputs, **done), exc
+    return _assemble(name, model, params, inputs, **done), None
+
+
+def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None = None,
+                predict: Predictor | None = None) -> AnalysisResult:
+    """
+    Compare the measured seat acceleration of one bag with the model's prediction.
+
+    Parameters
+    ----------
+    path : str or pathlib.Path
+        rosbag2 bag (directory, or one ``.mcap``/``.db3`` file), sqlite3 or mcap.
+    model : Model
+        Declares the input topics and fields, the measured and predicted seat topics,
+        and gives the model FRFs.
+    params : AnalysisParams, optional
+        Settings; defaults as documented there.
+    predict : callable, optional
+        ``predict(model, t, X, fs) -> y``: seat acceleration (m/s^2, ``(n,)``) for the
+        input channels ``X`` (``(n, n_channels)``, ``model.channels`` order) on the
+        uniform grid ``t`` (s) at ``fs`` Hz, used when the bag has no recorded
+        prediction; :func:`default_predictor` (the seat predictor engine) by default.
+
+    Returns
+    -------
+    AnalysisResult
+        Counts, spectra, band comparison, time-domain and exposure values.
+
+    Raises
+    ------
+    PartialAnalysisError
+        The bag is truncated or corrupt; the error names the file and how much was
+        read, its ``result`` holds the counts and, when possible, the analysis of
+        the part read (``status='partial'``).
+    BagError
+        The bag does not exist, lacks a topic the model needs (named), the topics
+        do not overlap in time, or too little valid data remains.
+    SignalError
+        Bad parameters for the data (e.g. no complete Welch segment).
+    """
+    params = params or AnalysisParams()
+    predict = predict or default_predictor
+    path = Path(path)
+    inputs = read_bag(path, model, params)
+    if inputs.partial is None:
+        res, err = analysis_of(str(path), inputs, model, params, predict)
+        if err is not None:
+            raise err
+        return res
+    read_counts = topic_accounting(inputs.streams)
+    for topic in inputs.missing:
+        read_counts[topic] = {'read': 0, 'used': 0, 'missing': True, 'dropped': {},
+                              'dropped_total': 0}
+    read = ', '.join(f'{t!r}: {c["read"]} messages'
+                     + (f' over {c["duration_s"]:.2f} s' if c.get('duration_s') else '')
+                     for t, c in read_counts.items())
+    if inputs.missing:
+        res = _assemble(str(path), model, params, inputs)
+        res.topics = read_counts
+        err = BagError(f'topics {inputs.missing} were not reached before the failure')
+    else:
+        res, err = analysis_of(str(path), inputs, model, params, predict)
+    if err is None:
+        done = (f'the {res.grid["duration_s"]:.2f} s read '
+                f'({res.grid["compared_s"]:.2f} s compared) were analysed')
+    else:
+        done = f'the part read could not be analysed ({err})'
+    res.status = 'partial'
+    res.error = f'{inputs.partial}. Read {read}; {done}'
+    raise PartialAnalysisError(res.error, res)
+
+
+def analyze_streams(streams: Mapping[str, StampedSeries], model: Model, *,
+                    params: AnalysisParams | None = None, predict: Predictor | None = None,
+                    name: str = 'streams') -> AnalysisResult:
+    """
+    Run the analysis of :func:`analyze_bag` on samples already in memory (live topics).
+
+    Parameters
+    ----------
+    streams : mapping of str to StampedSeries
+        ``topic -> series`` with the topics and fields the model declares
+        (leading ``/`` optional; other fields are ignored).
+    model : Model
+        The model.
+    params : AnalysisParams, optional
+        Settings.
+    predict : callable, optional
+        Offline predictor, as for :func:`analyze_bag`.
+    name : str
+        Name used in messages and as :attr:`AnalysisResult.bag`.
+
+    Returns
+    -------
+    AnalysisResult
+        As :func:`analyze_bag`; ``read`` counts are the samples given.
+
+    Raises
+    ------
+    BagError
+        A required topic or field is missing or has fewer than 2 usable samples, or
+        the topics do not overlap.
+    """
+    params = params or AnalysisParams()
+    inputs = from_memory(streams, model, params, name)
+    res, err = analysis_of(name, inputs, model, params, predict or default_predictor)
+    if err is not None:
+        raise err
+    return res

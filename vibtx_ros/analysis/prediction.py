@@ -1,0 +1,161 @@
+"""
+The predicted seat acceleration an analysis compares with the measured one.
+
+Either the prediction the seat_predictor node recorded in the bag (``seat/accel_predicted``),
+compared once it has settled, or one computed offline from the gridded inputs by a
+:data:`Predictor` (by default :func:`default_predictor`, the predictor engine itself).
+
+Accelerations are in m/s^2, times in s, rates in Hz.
+"""
+
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vibtx_ros.analysis.grid import Grid
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.rows import settled_rows
+from vibtx_ros.dynamics.model import Model
+from vibtx_ros.errors import SignalError
+
+__all__ = ['Prediction', 'Predictor', 'default_predictor', 'seat_prediction', 'settle_rows']
+
+Predictor = Callable[[Model, np.ndarray, np.ndarray, float], np.ndarray]
+"""``predict(model, t, X, fs) -> y``: seat acceleration (m/s^2, ``(n,)``) for the input
+channels ``X`` (``(n, n_channels)``, ``model.channels`` order) on the uniform grid ``t``
+(s) at ``fs`` Hz."""
+
+
+def default_predictor(model: Model, t: np.ndarray, X: np.ndarray,
+                      fs: float) -> np.ndarray:
+    """
+    Predict the seat acceleration offline with the seat predictor engine.
+
+    Parameters
+    ----------
+    model : Model
+        The model.
+    t : numpy.ndarray
+        Uniform grid stamps, s, ``(n,)``.
+    X : numpy.ndarray
+        Input channels on the grid, ``(n, n_channels)`` in ``model.channels`` order,
+        finite.
+    fs : float
+        Grid rate, Hz.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` predicted seat acceleration, m/s^2: what the seat_predictor node
+        publishes for these rows (:func:`vibtx_ros.predictor.predict_series`).
+    """
+    from vibtx_ros.predictor import PredictorParams, predict_series  # noqa: PLC0415
+
+    return predict_series(model, t, X, PredictorParams(sample_rate=float(fs)))
+
+
+def settle_rows(model: Model, params: AnalysisParams, fs: float) -> int:
+    """Rows after a (re)start of the convolution that are not compared."""
+    if params.settle_s is not None:
+        return int(round(params.settle_s * fs))
+    from vibtx_ros.predictor import model_settling_s  # noqa: PLC0415
+
+    return int(round(model_settling_s(model, fs) * fs))
+
+
+@dataclass(frozen=True)
+class Prediction:
+    """
+    The predicted seat acceleration on the grid and the rows compared.
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        ``(n,)`` predicted seat acceleration, m/s^2.
+    compared : numpy.ndarray of bool
+        ``(n,)`` valid rows past the prediction's settling.
+    source : str
+        ``'recorded'`` or ``'offline'``.
+    engine : str
+        ``'recorded'`` or the offline predictor's name.
+    topic : str
+        The recorded prediction's topic (``''`` offline).
+    settle_rows : int
+        Rows after a (re)start that are not compared.
+    warnings : list of str
+        Why a recorded prediction was not used.
+    """
+
+    y: np.ndarray
+    compared: np.ndarray
+    source: str
+    engine: str
+    topic: str
+    settle_rows: int
+    warnings: list[str] = field(default_factory=list)
+
+    def summary(self, fs: float) -> dict:
+        """Return ``source, engine, topic, settle_s, n_compared``."""
+        return {'source': self.source, 'engine': self.engine, 'topic': self.topic,
+                'settle_s': self.settle_rows / fs, 'n_compared': int(self.compared.sum())}
+
+
+def seat_prediction(model: Model, grid: Grid, X: np.ndarray, *, recorded: str,
+                    params: AnalysisParams, predict: Predictor) -> Prediction:
+    """
+    Return the prediction to compare: the recorded one when usable, else offline.
+
+    Parameters
+    ----------
+    model : Model
+        The model (its channels are the first columns of ``X``, then the measured
+        seat, then the recorded prediction if gridded).
+    grid : Grid
+        The grid (validity of every column).
+    X : numpy.ndarray
+        ``(n, n_columns)`` grid values after the DC blocker.
+    recorded : str
+        Topic of the gridded recorded prediction (``''``: none gridded).
+    params : AnalysisParams
+        ``prediction``, ``settle_s``, ``dc_window_s``, ``min_segment_s`` matter.
+    predict : Predictor
+        The offline predictor.
+
+    Returns
+    -------
+    Prediction
+        ``y`` and the compared rows.
+
+    Raises
+    ------
+    SignalError
+        The predictor returned the wrong shape.
+    """
+    q = len(model.channels)
+    fs, valid = grid.fs, grid.valid
+    settle = settle_rows(model, params, fs)
+    warnings = []
+    if recorded:
+        # a node's prediction also carries its DC blocker's start (from its first samples,
+        # 2 T of history): compare after that too
+        rec_settle = settle + (int(round(2 * params.dc_window_s * fs))
+                               if params.settle_s is None else 0)
+        ok = valid & settled_rows(~grid.column_valid[:, q + 1], rec_settle)
+        n_min = 2 * max(8, int(round(params.min_segment_s * fs)))
+        if ok.sum() >= n_min or params.prediction != 'auto':
+            return Prediction(X[:, q + 1], ok, 'recorded', 'recorded', recorded, rec_settle)
+        warnings.append(f'the recorded prediction has {ok.sum() / fs:.1f} s after its '
+                        f'settling ({rec_settle / fs:.1f} s: the model and the DC '
+                        f'blocker) where {n_min / fs:.1f} s are needed; predicting '
+                        f'offline instead')
+    in_ok = grid.column_valid[:, :q].all(axis=1)
+    Xin = np.where(in_ok[:, None], X[:, :q], 0.0)
+    y = np.asarray(predict(model, grid.t, Xin, fs), dtype=float).reshape(-1)
+    if y.shape != (grid.n,):
+        raise SignalError(f'predictor returned shape {y.shape}, expected ({grid.n},)')
+    ok = valid & settled_rows(~in_ok, settle)
+    engine = getattr(predict, '__qualname__', type(predict).__name__)
+    return Prediction(y, ok, 'offline', engine, '', settle, warnings)

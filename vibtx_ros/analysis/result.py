@@ -1,0 +1,252 @@
+"""
+What an analysis found: one bag, one input channel, or a bag read in part.
+
+:class:`AnalysisResult` (one bag), :class:`ChannelResult` (one input channel) and
+:class:`PartialAnalysisError` (a bag read in part).
+
+Frequencies are in Hz, accelerations in m/s^2, forces in N, times in s.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass, field
+
+import numpy as np
+
+from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.errors import BagError
+
+__all__ = ['AnalysisResult', 'ChannelResult', 'PartialAnalysisError', 'jsonable']
+
+
+@dataclass
+class ChannelResult:
+    """
+    Estimated and model FRF of one input channel to the seat acceleration.
+
+    Parameters
+    ----------
+    name, input, quantity : str
+        Channel name, its input and quantity (``'ground_acceleration'``, ``'force'``).
+    unit : str
+        FRF unit: ``'1'`` (transmissibility) or ``'(m/s^2)/N'`` (inertance).
+    estimator : str
+        What :attr:`H` is: ``'siso_h1'`` or ``'mimo_h1'``.
+    H : numpy.ndarray
+        The estimate compared with the model, complex ``(n_freq,)``.
+    H1, H2 : numpy.ndarray
+        SISO estimates, complex ``(n_freq,)``.
+    coherence : numpy.ndarray
+        Ordinary coherence input -> measured seat.
+    coherence_used : numpy.ndarray
+        Coherence that governs :attr:`H`: ordinary (SISO) or partial (MIMO).
+    rel_error : numpy.ndarray
+        Normalized random error of ``|H|`` (Bendat & Piersol), 1 sigma.
+    H_model : numpy.ndarray
+        Model FRF.
+    H_pred : numpy.ndarray
+        Same estimator applied to the predicted seat signal.
+    bands : list of dict
+        Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence`` (mean), ``mag_error_db``
+        (energy ratio), ``phase_error_deg`` and ``frac`` of the estimate from the
+        measured seat against the same estimator on the predicted seat (``basis``
+        ``'predicted'``; ``'predicted_siso'``: SISO H1 where the MIMO estimate is not
+        trusted), ``bound_db`` (95 % random-error bound of a bin), ``vs_model`` (the
+        estimate against the model FRF: ``mag_error_db, phase_error_deg, frac``),
+        ``trusted``, ``resolution_limited`` (a model mode narrower than the resolution:
+        ``vs_model`` is biased there) and ``flagged``: coherence above
+        ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
+        ``bound_db``.
+    peak : dict
+        ``'model'``: the highest peak of the model FRF in the comparison range;
+        ``'measured'`` and ``'predicted'``: the highest peak of the estimate from the
+        measured and from the predicted seat within half an octave of it (coherent bins
+        only); each with ``f_hz``, ``zeta`` (half-power) and ``magnitude``.
+        ``'comparison'``: measured against predicted (``height_error_db``,
+        ``f_error_hz``, ``zeta_ratio``, ``basis``); ``'vs_model'``: measured against the
+        model peak (``nan`` when the SISO fallback is the basis: a SISO estimate of
+        correlated inputs is not the model FRF).
+    frac : float
+        FRAC of the measured against the predicted estimate over the comparison range
+        (bins with coherence above ``coherence_min``).
+    """
+
+    name: str
+    input: str
+    quantity: str
+    unit: str
+    estimator: str
+    H: np.ndarray
+    H1: np.ndarray
+    H2: np.ndarray
+    coherence: np.ndarray
+    coherence_used: np.ndarray
+    rel_error: np.ndarray
+    H_model: np.ndarray
+    H_pred: np.ndarray
+    bands: list[dict] = field(default_factory=list)
+    peak: dict = field(default_factory=dict)
+    frac: float = math.nan
+
+    @property
+    def flagged(self) -> list[dict]:
+        """The flagged bands."""
+        return [b for b in self.bands if b['flagged']]
+
+    def summary(self) -> dict:
+        """Return the JSON-ready numbers (no spectra)."""
+        return {'name': self.name, 'input': self.input, 'quantity': self.quantity,
+                'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
+                'peak': self.peak, 'bands': self.bands,
+                'flagged_bands_hz': [b['fc'] for b in self.flagged]}
+
+
+@dataclass
+class AnalysisResult:
+    """
+    Everything :func:`analyze_bag` found in one bag.
+
+    Parameters
+    ----------
+    bag : str
+        Bag path.
+    model : str
+        Model name.
+    status : str
+        ``'ok'``, ``'partial'`` (bag read in part) or ``'error'``.
+    error : str
+        What went wrong (``''`` when ``status == 'ok'``).
+    params : AnalysisParams
+        Settings used.
+    topics : dict
+        Per topic: ``msg_type, role, read, used, dropped {reason: n}, reordered, gaps,
+        long_gaps, gap_s, longest_gap_s, t_start, t_end, duration_s, rate_hz``.
+    grid : dict
+        ``fs, t_start, t_end, duration_s, n_rows, n_valid, valid_s`` of the grid.
+    prediction : dict
+        ``source`` (``'recorded'``/``'offline'``), ``engine``, ``n_compared``.
+    spectral : dict
+        ``nperseg, noverlap, n_avg, df, window, detrend``.
+    f : numpy.ndarray
+        Frequencies, Hz ``(n_freq,)``.
+    channels : list of ChannelResult
+        One per model input channel.
+    mimo : dict or None
+        Several live inputs: spectra ``multiple_coherence, cond, cond_normalized,
+        input_coherence`` (pairs) and ``input_coherence_rest`` (each input with all the
+        others), ``channels`` (their names), ``bands`` (per 1/3-octave band: ``cond``,
+        ``cond_normalized``, ``multiple_coherence``, pairwise ``input_coherence``, per
+        channel ``input_coherence``/``rel_error``/``trusted``), ``trusted`` (all).
+    seat : dict
+        Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
+        ``H_pm, coherence_pm`` (predicted -> measured), ``bands``.
+    time : dict
+        ``rms_measured, rms_predicted, rms_error, rel_rms_error, correlation, n, s``.
+    exposure : dict
+        ``{'measured': {...}, 'predicted': {...}}`` ISO 2631-1 values (m/s^2, m/s^1.75).
+    excerpt : dict
+        ``t, measured, predicted`` arrays of a short stretch.
+    warnings : list of str
+        Conditions the reader must know about.
+    """
+
+    bag: str
+    model: str
+    status: str = 'ok'
+    error: str = ''
+    params: AnalysisParams = field(default_factory=AnalysisParams)
+    topics: dict = field(default_factory=dict)
+    grid: dict = field(default_factory=dict)
+    prediction: dict = field(default_factory=dict)
+    spectral: dict = field(default_factory=dict)
+    f: np.ndarray = field(default_factory=lambda: np.zeros(0))
+    channels: list[ChannelResult] = field(default_factory=list)
+    mimo: dict | None = None
+    seat: dict = field(default_factory=dict)
+    time: dict = field(default_factory=dict)
+    exposure: dict = field(default_factory=dict)
+    excerpt: dict = field(default_factory=dict)
+    warnings: list[str] = field(default_factory=list)
+
+    @property
+    def flagged(self) -> list[dict]:
+        """Flagged bands of every channel, each with its ``channel`` name."""
+        return [dict(b, channel=ch.name) for ch in self.channels for b in ch.flagged]
+
+    def channel(self, name: str) -> ChannelResult:
+        """
+        Return the result of channel (or single-channel input) ``name``.
+
+        Raises
+        ------
+        KeyError
+            If there is no such channel.
+        """
+        for ch in self.channels:
+            if name in (ch.name, ch.input):
+                return ch
+        raise KeyError(f'no channel {name!r}; channels: {[c.name for c in self.channels]}')
+
+    def to_dict(self) -> dict:
+        """
+        Return every number of the result as JSON-ready data (no spectra).
+
+        Returns
+        -------
+        dict
+            ``report.json`` content.
+        """
+        mimo = None
+        if self.mimo is not None:
+            mimo = {'bands': self.mimo['bands'], 'trusted': self.mimo['trusted']}
+        seat = {k: v for k, v in self.seat.items() if not isinstance(v, np.ndarray)}
+        return jsonable({
+            'bag': self.bag, 'model': self.model, 'status': self.status, 'error': self.error,
+            'params': self.params.as_dict(), 'topics': self.topics, 'grid': self.grid,
+            'prediction': self.prediction, 'spectral': self.spectral,
+            'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
+            'seat': seat, 'time': self.time, 'exposure': self.exposure,
+            'flagged': self.flagged, 'warnings': self.warnings,
+        })
+
+
+class PartialAnalysisError(BagError):
+    """
+    A bag could be read only in part; :attr:`result` holds what was analysed.
+
+    Parameters
+    ----------
+    message : str
+        What failed, naming the file and how much was read.
+    result : AnalysisResult
+        ``status='partial'`` result: message counts and, when enough was read,
+        the analysis of the part read.
+    """
+
+    def __init__(self, message: str, result: AnalysisResult):
+        super().__init__(message)
+        self.result = result
+
+    def __reduce__(self):
+        return (type(self), (str(self), self.result))
+
+
+def jsonable(obj):
+    """Convert numpy scalars and arrays, tuples and non-finite floats (``None``) for JSON."""
+    if isinstance(obj, dict):
+        return {str(k): jsonable(v) for k, v in obj.items()}
+    if isinstance(obj, (list, tuple)):
+        return [jsonable(v) for v in obj]
+    if isinstance(obj, np.ndarray):
+        return jsonable(obj.tolist())
+    if isinstance(obj, (np.bool_, bool)):
+        return bool(obj)
+    if isinstance(obj, (np.integer, int)):
+        return int(obj)
+    if isinstance(obj, (np.floating, float)):
+        x = float(obj)
+        return x if math.isfinite(x) else None
+    if isinstance(obj, complex):
+        return [jsonable(obj.real), jsonable(obj.imag)]
+    return obj
