@@ -7,7 +7,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.signal.alignment import StreamAligner, align
+from vibtx_ros.signal.alignment import StreamAligner, align, clean_samples, grid
 
 FS = 200.0  # Hz, grid
 RATES = (100.0, 333.0, 50.0)  # Hz, channel rates
@@ -241,8 +241,39 @@ def test_backwards_jump_resets_bag_loop():
     grid = np.arange(0, 399) / FS  # 0 .. 1.99 s on each pass
     assert_allclose(t_s, np.concatenate([grid, grid]), atol=1e-12)
     assert_allclose(x_s[:, 0], np.sin(t_s), atol=2e-5)
+    # offline, the second pass (a backwards jump: its stamps never pass 1.99 s again) is
+    # dropped and counted, not sorted into the first
     off = align([c[0] for c in chs], [c[1] for c in chs], FS, max_gap_s=0.1)
-    assert off.stats.channels[0].backwards == 1
+    st = off.stats.channels[0]
+    assert st.backwards == 1 and st.backwards_dropped == t.size and st.duplicates == 0
+    assert st.dropped == t.size and st.accepted == t.size
+    assert_allclose(off.t, grid, atol=1e-12)
+    assert_allclose(off.X[:, 0], np.sin(grid), atol=2e-5)
+
+
+def test_clean_samples_drops_a_message_with_any_bad_field():
+    """A message's fields are one sample: NaN or an absurd value in one drops them all."""
+    t = np.arange(0, 1, 0.01)
+    V = np.column_stack([t, 2 * t, 3 * t])
+    V[10, 1], V[20, 2], V[30, 0] = np.nan, 1e300, np.inf
+    t[40] = np.nan
+    cs = clean_samples(t, V, max_gap_s=0.1, name="topic 'hitch/wrench'")
+    assert cs.stats.nonfinite == 4 and cs.stats.accepted == t.size - 4
+    assert cs.values.shape == (t.size - 4, 3)
+    assert_allclose(cs.values, cs.stamps[:, None] * [1, 2, 3])
+    assert cs.stats.gaps == 4 and cs.longest_gap_s == pytest.approx(0.02)
+    assert cs.gap_s == pytest.approx(4 * 0.01)       # each hole is one interval too long
+    g = grid([cs], 100.0, max_gap_s=0.1)
+    assert g.X.shape[1] == 3 and len(g.stats.channels) == 3 and g.valid_mask.all()
+
+
+def test_reversed_stamps_are_refused_not_sorted():
+    t = np.arange(0, 1, 0.01)[::-1]
+    with pytest.raises(SignalError, match=r"topic 'x': 99 of 99 header stamps step backwards"
+                                          r'.*run in reverse'):
+        clean_samples(t, np.sin(t), max_gap_s=0.1, name="topic 'x'")
+    with pytest.raises(SignalError, match='run in reverse'):
+        align([t], [t], 100.0, max_gap_s=0.1)
 
 
 # -- silent channels -----------------------------------------------------------------------

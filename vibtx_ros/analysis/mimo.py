@@ -90,34 +90,8 @@ def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: 
         vif = np.real(np.diagonal(np.linalg.pinv(C, hermitian=True), axis1=1, axis2=2))
         coh_rest = np.clip(1.0 - 1.0 / vif, 0.0, 1.0)
     cond_n = np.linalg.cond(C)
-    iu = np.triu_indices(len(live), 1)
-    rows = []
-    for b in range(bands.lo.size):
-        inb = bands.inside(f, b)
-        row = {'fc': float(bands.centres[b]), 'n_bins': int(inb.sum())}
-        if not inb.any():
-            row.update(cond=math.nan, cond_normalized=math.nan, multiple_coherence=math.nan,
-                       input_coherence={}, channels={n: {'input_coherence': math.nan,
-                                                         'rel_error': math.nan,
-                                                         'trusted': True} for n in names},
-                       trusted=True, ill_conditioned=False)
-            rows.append(row)
-            continue
-        chs = {}
-        for k, n in enumerate(names):
-            c = float(np.mean(coh_rest[inb, k]))
-            chs[n] = {'input_coherence': c,
-                      'rel_error': float(np.median(mm.random_error[inb, k])),
-                      'trusted': bool(c <= params.input_coherence_max)}
-        cn = float(np.median(cond_n[inb]))
-        row.update(
-            cond=float(np.median(mm.cond[inb])), cond_normalized=cn,
-            multiple_coherence=float(np.mean(mm.multiple_coherence[inb])),
-            input_coherence={f'{names[i]}~{names[j]}': float(np.mean(
-                mm.input_coherence[inb, i, j])) for i, j in zip(*iu, strict=True)},
-            channels=chs, ill_conditioned=bool(cn > params.cond_max),
-            trusted=all(v['trusted'] for v in chs.values()))
-        rows.append(row)
+    rows = [_band_row(float(bands.centres[b]), bands.inside(f, b), mm, coh_rest, cond_n,
+                      names, params) for b in range(bands.lo.size)]
     warnings = []
     for n in names:
         bad = [r['fc'] for r in rows if not r['channels'][n]['trusted']]
@@ -137,3 +111,29 @@ def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: 
                'input_coherence_rest': coh_rest, 'channels': list(names), 'bands': rows,
                'trusted': all(r['trusted'] for r in rows)}
     return Mimo(mm, mp, summary, warnings)
+
+
+def _band_row(fc: float, inb: np.ndarray, mm: est.MimoH1, coh_rest: np.ndarray,
+              cond_n: np.ndarray, names: Sequence[str], params: AnalysisParams) -> dict:
+    """Return one band's conditioning, coherences and per-channel trust."""
+    row = {'fc': fc, 'n_bins': int(inb.sum())}
+    if not inb.any():
+        return row | dict(cond=math.nan, cond_normalized=math.nan, multiple_coherence=math.nan,
+                          input_coherence={}, channels={n: {'input_coherence': math.nan,
+                                                            'rel_error': math.nan,
+                                                            'trusted': True} for n in names},
+                          trusted=True, ill_conditioned=False)
+    chs = {}
+    for k, n in enumerate(names):
+        c = float(np.mean(coh_rest[inb, k]))
+        chs[n] = {'input_coherence': c, 'rel_error': float(np.median(mm.random_error[inb, k])),
+                  'trusted': bool(c <= params.input_coherence_max)}
+    cn = float(np.median(cond_n[inb]))
+    iu = np.triu_indices(len(names), 1)
+    return row | dict(
+        cond=float(np.median(mm.cond[inb])), cond_normalized=cn,
+        multiple_coherence=float(np.mean(mm.multiple_coherence[inb])),
+        input_coherence={f'{names[i]}~{names[j]}': float(np.mean(mm.input_coherence[inb, i, j]))
+                         for i, j in zip(*iu, strict=True)},
+        channels=chs, ill_conditioned=bool(cn > params.cond_max),
+        trusted=all(v['trusted'] for v in chs.values()))

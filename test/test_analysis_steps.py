@@ -1,0 +1,67 @@
+"""
+The analysis steps on their own: composition after a failure, peaks near a given mode.
+
+Truths: the steps a record passes before it is too short for the spectra; the analytic
+resonance frequency and damping of a two-mode mobility.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from analysis_support import imu, sdof_model, sdof_tf, simulate
+
+from vibtx_ros.analysis import AnalysisParams, default_predictor
+from vibtx_ros.analysis.compare import channel_peaks, mode_band, peak_summary
+from vibtx_ros.analysis.inputs import from_memory
+from vibtx_ros.analysis.pipeline import analysis_of
+from vibtx_ros.errors import BagError
+
+FS = 200.0
+
+
+def test_a_failing_step_keeps_what_the_steps_before_it_found():
+    """6 s of data: gridded and predicted, but too short for two 2 s Welch segments."""
+    t, X, _, y = simulate([sdof_tf(0.3)], 6.0, FS, seed=11)
+    streams = {'rear_wheel/accel': imu(t, X[:, 0]), 'seat/accel': imu(t, y)}
+    model = sdof_model(0.3)
+    params = AnalysisParams(settle_s=4.5)
+    res, err = analysis_of('short', from_memory(streams, model, params, 'short'), model,
+                           params, default_predictor)
+    assert isinstance(err, BagError) and 'fewer than 2 Welch segments' in str(err)
+    assert res.grid['n_rows'] == t.size and res.grid['compared_s'] == pytest.approx(1.5,
+                                                                                   abs=0.01)
+    assert res.prediction['source'] == 'offline'
+    assert res.topics['seat/accel']['used'] == t.size       # gridded accounting
+    assert res.f.size == 0 and res.channels == [] and res.time == {}
+
+
+def _two_modes(f):
+    """Mobility of two SDOF modes, 2 Hz (zeta 0.04) and 9 Hz (zeta 0.03), the first higher."""
+    w = 2 * np.pi * f
+    return sum(1j * w / (wn ** 2 - w ** 2 + 2j * z * wn * w)
+               for wn, z in ((2 * np.pi * 2, 0.04), (2 * np.pi * 9, 0.03)))
+
+
+def test_peaks_are_sought_in_the_band_the_caller_gives():
+    """The seam for a model-guided search: the caller names the mode; the estimates follow."""
+    f = np.linspace(0.5, 20, 3901)
+    H = _two_modes(f)
+    usable = np.ones(f.size, bool)
+    assert mode_band(9.0, (0.5, 20.0)) == pytest.approx((9 / math.sqrt(2), 9 * math.sqrt(2)))
+    assert mode_band(math.nan, (0.5, 20.0)) == (0.5, 20.0)
+    model = peak_summary(f, H, (0.5, 20.0))
+    assert model['f_hz'] == pytest.approx(2.0, rel=2e-3)          # the higher mode
+    near = mode_band(9.0, (0.5, 20.0))
+    noisy = H * (1 + 0.02 * np.random.default_rng(0).standard_normal(f.size))
+    p = channel_peaks(f, H, noisy, usable, usable, model, near, matched=True)
+    assert p['measured']['f_hz'] == pytest.approx(9.0, rel=2e-3)
+    assert p['measured']['zeta'] == pytest.approx(0.03, rel=0.05)
+    assert p['predicted']['f_hz'] == pytest.approx(9.0, rel=5e-3)
+    assert p['vs_model']['f_error_hz'] == pytest.approx(7.0, rel=5e-3)
+    # only usable bins hold a peak; with none in the band the reason is said
+    none = channel_peaks(f, H, H, f > 15, f > 15, model, near, matched=False)
+    assert math.isnan(none['measured']['f_hz'])
+    assert none['measured']['note'] == 'no usable bin in 6.36396..12.7279 Hz'
+    assert math.isnan(none['vs_model']['f_error_hz'])
+    assert none['comparison']['basis'] == 'predicted_siso'
