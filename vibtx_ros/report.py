@@ -29,7 +29,8 @@ from pathlib import Path
 import numpy as np
 
 from vibtx_ros import interrupt
-from vibtx_ros.analysis import AnalysisResult, ChannelResult, _jsonable
+from vibtx_ros.analysis import AnalysisResult, ChannelResult
+from vibtx_ros.analysis.result import jsonable as _jsonable
 from vibtx_ros.slug import channel_slug
 
 __all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'fleet_rows', 'write_fleet',
