@@ -1,6 +1,7 @@
 """
-The transmissibility_analyzer's core without ROS: summary levels and values, parameter
-diagnostics, the coherent fraction, the live ring buffer.
+Test the transmissibility_analyzer's core without ROS.
+
+Summary levels and values, parameter diagnostics, the coherent fraction, the live ring buffer.
 """
 
 import math
@@ -21,7 +22,7 @@ from vibtx_ros.updating.identify import Estimate
 
 @pytest.fixture(scope='module')
 def tractor():
-    """The tractor sample bag analysed as the node and vibtx analyze do (4 s segments)."""
+    """Analyse the tractor sample bag as the node and vibtx analyze do (4 s segments)."""
     return analyze_bag(REPO / 'bags' / 'tractor', load_model('tractor.yaml'),
                        params=AnalysisParams(segment_s=4.0))
 
