@@ -146,7 +146,7 @@ def grid_rate(name: str, params: AnalysisParams, seat: Stream, *, offline: bool)
                f'{fs:g} Hz, the rate of the measured seat topic {seat.topic!r}')
         raise SignalError(f'{name}: the analysis grid ({src}) {why}, the range of the offline '
                           f'prediction (the ISO 2631-1 weighting needs {MIN_FS_HZ:g} Hz); give '
-                          '--fs within it')
+                          f'--fs {PREDICTOR["fs"].lo:g} (the node: fs) or more')
     return fs
 
 
