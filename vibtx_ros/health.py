@@ -112,8 +112,10 @@ def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s
         Input name and topic, named in the message.
     window : mapping
         Counts in the window: ``received`` (messages), ``nonfinite``, ``dropped``,
-        ``late``, ``gaps`` (samples, summed over the input's channels) and
-        ``undecodable`` (messages).
+        ``late``, ``gaps`` (samples, summed over the input's channels),
+        ``undecodable`` and ``bad_orientation`` (messages refused by ``gravity:
+        orientation``, :mod:`vibtx_ros.signal.mounting`; ``orientation_problem``
+        says why, for the newest).
     window_s : float
         Window length, s.
     stamp_lag_s : float
@@ -136,14 +138,21 @@ def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s
     """
     received = int(window.get('received', 0))
     bad = int(window.get('undecodable', 0))
+    refused = int(window.get('bad_orientation', 0))
     errors = [f'topic {topic!r} has a publisher of {t}, expected {msg_type}: its messages '
               'are ignored' for t in sorted(set(wrong_types))]
-    if received == 0 and bad == 0:
+    if refused:
+        errors.append(f'input {name}: {refused} messages on {topic!r} in the last '
+                      f'{window_s:g} s refused for their orientation '
+                      f'({window.get("orientation_problem", "")}): gravity: orientation needs '
+                      'the driver\'s orientation estimate; no sample was taken from them')
+    if received == 0 and bad == 0 and refused == 0:
         errors.append(f'input {name} is silent: no messages on {topic!r} in the last '
                       f'{window_s:g} s')
     elif received == 0:
-        errors.append(f'input {name}: none of the {bad} messages on {topic!r} in the last '
-                      f'{window_s:g} s could be decoded')
+        if bad:  # (refused ones are named above)
+            errors.append(f'input {name}: none of the {bad} messages on {topic!r} in the '
+                          f'last {window_s:g} s could be decoded')
     elif window.get('nonfinite', 0) >= received * max(1, n_channels):
         errors.append(f'input {name} sends only NaN/inf values ({received} messages on '
                       f'{topic!r} in the last {window_s:g} s)')

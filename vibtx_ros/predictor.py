@@ -524,8 +524,9 @@ def prediction_template(model: Model, typestore, frame_id: str):
 
     One definition for the seat_predictor node and ``vibtx predict``: a
     ``sensor_msgs/msg/Imu`` (``model.output.msg_type``) carrying the predicted
-    *dynamic* seat acceleration (no gravity, no DC) in ``linear_acceleration.z``
-    (``model.output.field``); x and y are not predicted (0); orientation and
+    *dynamic* seat acceleration (no gravity, no DC) of the upright seat in
+    ``linear_acceleration.z`` (``model.output.prediction_field``: the measured seat's
+    mounting does not apply); x and y are not predicted (0); orientation and
     angular velocity have no estimate (REP 145: ``covariance[0] = -1``), the
     acceleration is estimated with an unknown covariance (all zero).
 
@@ -546,7 +547,7 @@ def prediction_template(model: Model, typestore, frame_id: str):
     from vibtx_ros.bagio.codec import Template  # noqa: PLC0415
 
     out = model.output
-    return Template(typestore, out.msg_type, [out.field], frame_id)
+    return Template(typestore, out.msg_type, [out.prediction_field], frame_id)
 
 
 def replay(model: Model, streams: dict, params: PredictorParams | None = None
@@ -566,7 +567,9 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None
     streams : mapping of str to StampedSeries
         ``topic -> series`` (:class:`vibtx_ros.bagio.StampedSeries`: stamps,
         values, fields, receive times) for every input topic of the model, e.g.
-        :func:`vibtx_ros.bagio.read_fields`' topics.
+        :func:`vibtx_ros.bagio.read_fields`' topics, holding the fields of each
+        input's :attr:`~vibtx_ros.dynamics.model.InputSpec.reading` (its mounting is
+        applied here).
     params : PredictorParams, optional
         Settings.
 
@@ -578,6 +581,12 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None
         Predicted seat acceleration, m/s^2.
     predictor : SeatPredictor
         The predictor, for its counters.
+
+    Raises
+    ------
+    BagError
+        An input topic is missing, or a message's orientation is refused
+        (``gravity: orientation``; named with its first stamp).
     """
     from vibtx_ros.errors import BagError
 
@@ -587,7 +596,7 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None
         if inp.topic not in streams:
             raise BagError(f'input {inp.name!r}: topic {inp.topic!r} is not in the bag '
                            f'(topics: {sorted(streams)})')
-        series = streams[inp.topic].select([ch.field for ch in inp.channels])
+        series = inp.reading.series(streams[inp.topic])  # the channels, mounting applied
         ks = [pred.channel_index(ch.name) for ch in inp.channels]
         per_topic.append((series.receive_times, series.stamps, series.values, ks, j))
     recv = np.concatenate([p[0] for p in per_topic])

@@ -689,7 +689,8 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                       start_time: float = 0.0, warmup: float | None = None,
                       substeps: int = 4, gravity: float = 0.0, accel_bias: float = 0.0,
                       force_noise_rms: float = 0.0,
-                      frame_ids: Mapping[str, str] | None = None) -> dict:
+                      frame_ids: Mapping[str, str] | None = None,
+                      orientations: Mapping[str, Sequence[float]] | None = None) -> dict:
     """
     Simulate a field test: a tractor (and machine) driving over an ISO 8608 track.
 
@@ -728,6 +729,17 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
         3e-4), between 2 and 60 s.
     frame_ids : mapping of str to str, optional
         ``header.frame_id`` per input/output name (default ``<name>_link``).
+    orientations : mapping of str to sequence of float, optional
+        Per accelerometer input or output name, the IMU's orientation: the quaternion
+        ``(x, y, z, w)`` of its frame in the world frame (REP 145). That IMU records
+        its three axes, the world specific force (vertical acceleration and
+        ``gravity``, horizontal noise) rotated into its frame, plus ``accel_bias``
+        on each axis, and the quaternion in ``orientation``. An accelerometer whose
+        config mounting is not its field as it is (``scale``, ``direction``,
+        ``gravity: orientation``) is recorded the same way, oriented so that what
+        the mounting reads is vertical; other mounted channels (load pins) are
+        written so that their mounting reads the value back
+        (:func:`_mounted_fields`).
 
     Returns
     -------
@@ -783,7 +795,7 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                  f'{n_dof} DoFs, {warmup:.3g} s warm-up)',
                  'shorten --duration or lower --fs', SignalError)
     t_all = start_time + (np.arange(-n_warm, n) / fs)
-    streams = np.random.SeedSequence(seed).spawn(5)
+    streams = np.random.SeedSequence(seed).spawn(6)  # the first five as before
     profile = SineProfile.iso8608(profile_class, seed=np.random.default_rng(streams[0]))
 
     def motion(offset):
@@ -848,16 +860,34 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     if noise_rms:
         seat = seat + noise_rms * noise_rng.standard_normal(seat.size)
     frames = dict(frame_ids or {})
+    turns = {k: _unit_quaternion(q, k) for k, q in (orientations or {}).items()}
+    unknown = sorted(set(turns) - {i.name for i in model.inputs} - {model.output.name})
+    if unknown:
+        raise ModelError(f'orientations: {unknown} are not inputs or the output of '
+                         f'{model.name} ({[i.name for i in model.inputs]}, '
+                         f'{model.output.name!r})')
+    flat = np.random.default_rng(streams[5])  # horizontal noise of oriented IMUs
+
+    def record(name, topic, msg_type, reading, values, noise, motion):
+        frame = frames.get(name, f'{name}_link')
+        if name in turns or (motion and not reading.identity):
+            fields, raw = _imu_fields(name, reading, values - accel_bias, accel_bias,
+                                      noise, turns.get(name), flat)
+        elif reading.identity:
+            fields, raw = reading.fields, values
+        else:
+            fields, raw = _mounted_fields(name, reading, values)
+        return StampedSeries(topic, msg_type, fields, t, raw, frame_id=frame)
+
     topics = {}
     for inp in model.inputs:
         values = np.column_stack([measured[ch.name] for ch in inp.channels])
-        topics[inp.topic] = StampedSeries(inp.topic, inp.msg_type,
-                                          [ch.field for ch in inp.channels], t, values,
-                                          frame_id=frames.get(inp.name, f'{inp.name}_link'))
+        motion = all(ch.motion for ch in inp.channels)
+        topics[inp.topic] = record(inp.name, inp.topic, inp.msg_type, inp.reading, values,
+                                   input_noise_rms, motion)
     out = model.output
-    topics[out.measured_topic] = StampedSeries(out.measured_topic, out.msg_type, [out.field],
-                                               t, seat, frame_id=frames.get(
-                                                   out.name, f'{out.name}_link'))
+    topics[out.measured_topic] = record(out.name, out.measured_topic, out.msg_type,
+                                        out.reading, seat[:, None], noise_rms, True)
     params = {'model': model.name, 'profile_class': profile_class, 'speed': speed,
               'duration': duration, 'fs': fs, 'hitch_force_rms': hitch_force_rms,
               'hitch_torque_rms': hitch_torque_rms, 'hitch_band': list(hitch_band),
@@ -865,6 +895,7 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
               'accel_bias': accel_bias, 'force_noise_rms': force_noise_rms,
               'perturb': dict(perturb or {}), 'offsets': offs, 'start_time': start_time,
               'warmup': warmup, 'substeps': substeps, 'gravity': gravity,
+              'orientations': {k: list(q) for k, q in turns.items()},
               'reduced': bool(model.reduced), 'simulated': machine.name,
               'method': res['method'], 'track_origin_time': float(start_time),
               'config_sha256': _config_hash(model), 'model_sha256': _model_hash(model)}
@@ -903,3 +934,79 @@ def _pin_sensors(model, machine, res: dict, forces: dict, substeps: int, keep: s
         for key, v in pin_forces(geo, W).items():
             out[f'{comp}.{key}'] = v
     return out
+
+
+def _unit_quaternion(q, name: str) -> np.ndarray:
+    """Return ``q`` (x, y, z, w) normalised, or raise ModelError naming ``name``."""
+    q = np.asarray(q, dtype=float).reshape(-1)
+    n = float(np.linalg.norm(q)) if q.size == 4 and np.isfinite(q).all() else 0.0
+    if n < 1e-9:
+        raise ModelError(f'orientations[{name!r}]: {q.tolist()} is not a quaternion '
+                         '(x, y, z, w) of non-zero finite norm')
+    return q / n
+
+
+def _upright(axis: np.ndarray) -> np.ndarray:
+    """The quaternion (x, y, z, w) of the smallest rotation taking ``axis`` to world z."""
+    v = np.cross(axis, [0.0, 0.0, 1.0])
+    w = 1.0 + float(axis[2])
+    q = np.array([1.0, 0.0, 0.0, 0.0]) if w < 1e-12 else np.append(v, w)
+    return q / np.linalg.norm(q)
+
+
+def _imu_fields(name: str, reading, specific: np.ndarray, bias: float, noise_rms: float,
+                q: np.ndarray | None, rng) -> tuple[list[str], np.ndarray]:
+    """
+    Record an IMU at orientation ``q``: its three axes and its orientation quaternion.
+
+    ``specific`` is the world-vertical specific force (acceleration, gravity, vertical
+    noise), m/s^2; the horizontal axes get noise of the same r.m.s. (isotropic noise,
+    drawn in the world frame so the vertical share equals an upright sensor's); the
+    bias adds to every sensor axis. Without ``q`` the IMU is turned so that its
+    mounting's axis (sign of the scale included) is vertical; a scale's magnitude
+    divides what it records.
+    """
+    from scipy.spatial.transform import Rotation  # noqa: PLC0415
+
+    mounts = reading.mounts
+    if len(mounts) != 1 or mounts[0].vector_field != 'linear_acceleration':
+        raise ModelError(f'{name}: only an accelerometer read from linear_acceleration (one '
+                         f'channel) can be oriented; it reads {list(reading.labels)}')
+    m = mounts[0]
+    if q is None:
+        q = _upright(np.sign(m.scale) * np.asarray(m.axis))
+    n = specific.shape[0]
+    world = np.column_stack([noise_rms * rng.standard_normal(n),
+                             noise_rms * rng.standard_normal(n), specific[:, 0]])
+    sensor = Rotation.from_quat(q).inv().apply(world) / abs(m.scale) + bias
+    fields = ['linear_acceleration.x', 'linear_acceleration.y', 'linear_acceleration.z',
+              'orientation.x', 'orientation.y', 'orientation.z', 'orientation.w']
+    return fields, np.column_stack([sensor, np.broadcast_to(q, (n, 4))])
+
+
+def _mounted_fields(name: str, reading, values: np.ndarray) -> tuple[list[str], np.ndarray]:
+    """
+    Return message fields whose mounting (:attr:`InputSpec.reading`) reads ``values`` back.
+
+    A scalar field gets value / scale; the channels on one 3-vector field get the
+    smallest vector whose projections they read (the pseudo-inverse of their scaled
+    axes: exact for up to three independent axes).
+    """
+    fields: list[str] = []
+    cols: list[np.ndarray] = []
+    groups: dict[str, list[int]] = {}
+    for k, m in enumerate(reading.mounts):
+        if m.gravity != 'none':
+            raise ModelError(f'{name}: gravity: orientation on {m.field!r} needs an oriented '
+                             'accelerometer of one channel to simulate')
+        if m.vector_field is None:
+            fields.append(m.field)
+            cols.append(values[:, k] / m.scale)
+        else:
+            groups.setdefault(m.vector_field, []).append(k)
+    for vec, ks in groups.items():
+        A = np.array([reading.mounts[k].scale * np.asarray(reading.mounts[k].axis) for k in ks])
+        raw = values[:, ks] @ np.linalg.pinv(A).T
+        fields += [f'{vec}.{a}' for a in 'xyz']
+        cols += list(raw.T)
+    return fields, np.column_stack(cols)

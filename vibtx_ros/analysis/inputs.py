@@ -26,16 +26,18 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, SignalError
 from vibtx_ros.signal.alignment import ChannelStats, CleanSeries, clean_samples
+from vibtx_ros.signal.mounting import Mount, Reading
 
 __all__ = ['Inputs', 'Requests', 'Stream', 'from_memory', 'read_bag', 'requests']
 
 
 class Requests(NamedTuple):
-    """What a model reads: per topic its fields, message type and role."""
+    """What a model reads: per topic its fields, message type, role and reading."""
 
     fields: dict[str, list[str]]
     types: dict[str, str]
     roles: dict[str, str]          # 'input', 'measured' or 'recorded_prediction'
+    readings: dict[str, Reading]   # message fields -> the topic's channel columns
 
 
 @dataclass(frozen=True)
@@ -138,36 +140,45 @@ def requests(model: Model, prediction: str) -> Requests:
     req: dict[str, list[str]] = {}
     types: dict[str, str] = {}
     roles: dict[str, str] = {}
+    readings: dict[str, Reading] = {}
     if not model.inputs:
         raise ConfigError(f'model {model.name!r} declares no inputs (inputs: []): there is '
                           'no transmissibility to measure; declare its input topics')
     for inp in model.inputs:
-        if inp.topic in req:
+        if inp.topic in readings:
             raise BagError(f'model {model.name!r}: topic {inp.topic!r} is declared by two '
                            'inputs')
-        req[inp.topic] = [ch.field for ch in inp.channels]
+        readings[inp.topic] = inp.reading
         types[inp.topic] = inp.msg_type
         roles[inp.topic] = 'input'
     out = model.output
-    req[out.measured_topic] = [out.field]
+    readings[out.measured_topic] = out.reading
     types[out.measured_topic] = out.msg_type
     roles[out.measured_topic] = 'measured'
-    if prediction != 'offline' and out.topic and out.topic not in req:
-        req[out.topic] = [out.field]
+    if prediction != 'offline' and out.topic and out.topic not in readings:
+        readings[out.topic] = Reading([Mount(out.prediction_field)])  # as it is published
         types[out.topic] = out.msg_type
         roles[out.topic] = 'recorded_prediction'
-    return Requests(req, types, roles)
+    for topic, reading in readings.items():
+        req[topic] = list(reading.fields)
+    return Requests(req, types, roles, readings)
 
 
-def clean_stream(series: StampedSeries, role: str, max_gap_s: float) -> Stream:
+def clean_stream(series: StampedSeries, role: str, max_gap_s: float,
+                 reading: Reading | None = None) -> Stream:
     """
     Clean one topic's samples once (a message with any bad field is dropped whole).
+
+    ``reading`` (the topic's :class:`~vibtx_ros.signal.mounting.Reading`) turns the
+    message fields into channel columns first (mounting, gravity).
 
     Raises
     ------
     BagError
-        The topic's stamps run in reverse.
+        The topic's stamps run in reverse, or a message's orientation is refused.
     """
+    if reading is not None:
+        series = reading.series(series)
     topic = series.topic.lstrip('/')
     try:
         clean = clean_samples(series.stamps, series.values, max_gap_s=max_gap_s,
@@ -238,7 +249,7 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
     for topic in req.fields:
         if topic in data.missing:
             continue
-        st = clean_stream(data[topic], roles[topic], params.max_gap_s)
+        st = clean_stream(data[topic], roles[topic], params.max_gap_s, req.readings[topic])
         if len(st) < 2 and roles[topic] == 'recorded_prediction':
             if params.prediction == 'auto':
                 warnings.append(f'recorded prediction {topic!r} has {len(st)} usable '
@@ -285,7 +296,7 @@ def from_memory(streams: Mapping[str, StampedSeries], model: Model, params: Anal
         if lost:
             raise BagError(f'{name}: topic {topic!r} lacks fields {lost}; has '
                            f'{list(item.fields)}')
-        st = clean_stream(item.select(fields), roles[topic], params.max_gap_s)
+        st = clean_stream(item, roles[topic], params.max_gap_s, req.readings[topic])
         if len(st) < 2:
             if roles[topic] == 'recorded_prediction' and params.prediction == 'auto':
                 continue

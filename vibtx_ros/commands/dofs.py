@@ -46,8 +46,10 @@ def describe(config: str, dependent: bool = False) -> dict:
         'model': m.name,
         'dofs': [{'name': d, 'grounded': d in g} for d in ind],
         'inputs': [{'name': c.name, 'input': c.input, 'quantity': c.quantity, 'dof': c.dof,
-                    'topic': topics[c.input], 'field': c.field} for c in m.channels],
-        'output': {'name': m.output.name, 'dof': m.output.dof, 'topic': m.output.topic},
+                    'topic': topics[c.input], 'field': c.field, 'reads': c.mount.describe()}
+                   for c in m.channels],
+        'output': {'name': m.output.name, 'dof': m.output.dof, 'topic': m.output.topic,
+                   'measured_reads': m.output.mount.describe()},
     }
     if dependent:
         out['dependent'] = list(dep)
@@ -66,6 +68,8 @@ def run(args) -> int:
     print('inputs:')
     for c in res['inputs']:
         print(f'  {c["name"]:<24} {c["quantity"]:<20} {c["dof"]:<22} {c["topic"]}')
+        if c['reads'] != c['field']:  # a mounting: say what is read (direction normalised)
+            print(f'    reads {c["reads"]}')
     o = res['output']
     print(f'output:\n  {o["name"]:<24} {o["dof"]:<22} {o["topic"]}')
     if args.all:

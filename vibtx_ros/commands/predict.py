@@ -103,7 +103,7 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
     model = load_model(config)
     requests: dict[str, list[str]] = {}
     for inp in model.inputs:
-        requests.setdefault(inp.topic, []).extend(ch.field for ch in inp.channels)
+        requests.setdefault(inp.topic, []).extend(inp.reading.fields)
     data = bagio.read_fields(src, requests, types={i.topic: i.msg_type for i in model.inputs})
     missing = [t for t in requests if t not in data]
     if missing:

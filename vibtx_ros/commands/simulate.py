@@ -20,7 +20,8 @@ import json
 import shlex
 import sys
 
-__all__ = ['REALISTIC', 'parse_perturb', 'register', 'run', 'scenario_settings', 'sensor_preset']
+__all__ = ['REALISTIC', 'parse_orientations', 'parse_perturb', 'register', 'run',
+           'scenario_settings', 'sensor_preset']
 
 
 def register(sub) -> None:
@@ -35,6 +36,10 @@ def register(sub) -> None:
     p.add_argument('--out', required=True, help='new bag directory')
     p.add_argument('--perturb', default='', metavar='KEY=FACTOR[,...]',
                    help='multiply config values, e.g. seat_damping=1.5,tractor.k2=0.9')
+    p.add_argument('--orientation', action='append', default=[], metavar='NAME=X,Y,Z,W',
+                   help='record the IMU of input (or seat) NAME at this orientation '
+                        '(quaternion of its frame in the world frame): its three axes and '
+                        'the quaternion; repeatable')
     p.add_argument('--sensors', choices=('ideal', 'realistic'), default='ideal',
                    help='ideal: the dynamic quantities exactly; realistic: what real sensors '
                         'record (gravity, bias, noise; 200 Hz): the defaults of '
@@ -116,12 +121,38 @@ def parse_perturb(text: str) -> dict[str, float]:
     return out
 
 
+def parse_orientations(items) -> dict[str, list[float]]:
+    """
+    Parse ``['front_axle=0,0,0.7071,0.7071', ...]`` into ``{name: [x, y, z, w]}``.
+
+    Raises
+    ------
+    ConfigError
+        An item that is not ``NAME=X,Y,Z,W`` with four numbers.
+    """
+    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
+
+    out: dict[str, list[float]] = {}
+    for item in items:
+        name, sep, text = item.partition('=')
+        try:
+            q = [float(v) for v in text.split(',')]
+            if not sep or not name.strip() or len(q) != 4:
+                raise ValueError
+        except ValueError:
+            raise ConfigError(f'--orientation: {item!r} is not NAME=X,Y,Z,W (e.g. '
+                              'front_axle=0.7071,0,0,0.7071: on its side)') from None
+        out[name.strip()] = q
+    return out
+
+
 def run(args) -> int:
     """Simulate, write the bag, print its summary; return the exit code."""
     from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
     from vibtx_ros.resources import config_path  # noqa: PLC0415
 
     perturb = parse_perturb(args.perturb)
+    args.orientations = parse_orientations(args.orientation)
     output = SafeOutput(args.out, kind='bag', command='vibtx simulate',
                         inputs=[config_path(args.config).resolve()])
     with output:
@@ -137,7 +168,8 @@ def _run(args, perturb, output) -> int:
 
     out = output.target
     model = load_model(args.config, reduce=args.reduced)
-    res = simulate_scenario(model, perturb=perturb or None, **scenario_settings(args))
+    res = simulate_scenario(model, perturb=perturb or None, orientations=args.orientations,
+                            **scenario_settings(args))
     params = dict(res['params'], config=str(args.config), sensors=args.sensors)
     command = 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 2 and sys.argv[1] == 'simulate' else ''

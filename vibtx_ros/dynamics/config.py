@@ -55,6 +55,7 @@ from __future__ import annotations
 import re
 import stat
 from collections.abc import Mapping, Sequence
+from dataclasses import replace
 from pathlib import Path
 from typing import Any
 
@@ -77,6 +78,7 @@ from vibtx_ros.dynamics.models.schema import (
     Number,
     Struct,
     Text,
+    Vector,
     location,
     validate,
 )
@@ -86,6 +88,7 @@ from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.system import Substructure, promote
 from vibtx_ros.errors import ConfigError, ModelError, VibtxError, excerpt
 from vibtx_ros.resources import CONFIG_PATH_ENV, config_dirs, config_path
+from vibtx_ros.signal.mounting import GRAVITY_MODES, Mount
 
 __all__ = ['MODEL_TYPES', 'load_component', 'load_config', 'load_model', 'load_substructures',
            'rigid_body_modes']
@@ -345,12 +348,17 @@ def _config_file(name: str) -> Path:
 _MATERIAL = Struct({'E': Number('Pa', gt=0.0), 'G': Number('Pa', gt=0.0),
                     'rho': Number('kg/m^3', gt=0.0)})
 _CATEGORY = Struct({'ball_centres': Number('m', gt=0.0), 'mast_height': Number('m', gt=0.0)})
-_CHANNEL = Struct({'field': Text(), 'dof': Text()})
+# Mounting (vibtx_ros.signal.mounting): scale and direction per channel, gravity per input.
+_MOUNT = {'scale': Number(default=1.0), 'direction': Vector(3, default=None)}
+_GRAVITY = Choice(GRAVITY_MODES, default='none')
+_CHANNEL = Struct({'field': Text(), 'dof': Text(), **_MOUNT})
 _INPUT = Struct({'name': Text(), 'topic': Text(), 'msg_type': Text(),
-                 'quantity': Choice(QUANTITIES), 'channels': ListOf(_CHANNEL)})
+                 'quantity': Choice(QUANTITIES), 'channels': ListOf(_CHANNEL),
+                 'gravity': _GRAVITY})
 _OUTPUT = Struct({'name': Text(), 'dof': Text(), 'topic': Text(), 'measured_topic': Text(),
                   'msg_type': Text(default='sensor_msgs/msg/Imu'),
-                  'field': Text(default='linear_acceleration.z')})
+                  'field': Text(default='linear_acceleration.z'), **_MOUNT,
+                  'gravity': _GRAVITY})
 _REDUCTION = Struct({'method': Choice(('craig_bampton', 'none'), default='craig_bampton'),
                      'n_modes': Number('', ge=0, integer=True, default=10)},
                     default={'method': 'craig_bampton', 'n_modes': 10})
@@ -709,8 +717,17 @@ def _io(cfg: dict, system: Substructure | None, prescribed: tuple[str, ...],
                                       f'{moving[dof]} already: two inputs cannot prescribe '
                                       f'one DoF')
                 moving[dof] = f'inputs[{i}] ({inp["name"]})'
-            cname = inp['name'] if single else f'{inp["name"]}:{ch["field"]}'
-            chans.append(Channel(cname, inp['name'], ch['field'], dof, quantity))
+            mount = _mount(ch, inp['gravity'], inp['msg_type'], raw['inputs'][i]['channels'][j],
+                           raw['inputs'][i], f'inputs[{i}].channels[{j}]')
+            chans.append(Channel(inp['name'], inp['name'], ch['field'], dof, quantity, mount))
+        if not single:  # '<input>:<field>', or with the mounting where fields repeat
+            part = ('field' if len({c.field for c in chans}) == len(chans) else 'label')
+            chans = [replace(c, name=f'{inp["name"]}:'
+                             f'{c.field if part == "field" else c.mount.label}') for c in chans]
+            if len({c.name for c in chans}) < len(chans):
+                raise ConfigError(f'{location(raw["inputs"][i], "channels")}: inputs[{i}].'
+                                  f'channels: two channels of {inp["name"]} read the same '
+                                  'value (same field and mounting)')
         inputs.append(InputSpec(inp['name'], inp['topic'], inp['msg_type'], inp['quantity'],
                                 tuple(chans)))
     o = cfg['output']
@@ -718,8 +735,51 @@ def _io(cfg: dict, system: Substructure | None, prescribed: tuple[str, ...],
         raise ConfigError(f'{location(raw["output"], "dof")}: output.dof: {o["dof"]!r} is not a '
                           f'free DoF of the coupled model')
     output = OutputSpec(o['name'], o['dof'], o['topic'], o['measured_topic'], o['msg_type'],
-                        o['field'])
+                        o['field'], _mount(o, o['gravity'], o['msg_type'], raw['output'],
+                                           raw['output'], 'output'))
     return tuple(inputs), output
+
+
+def _mount(block: dict, gravity: str, msg_type: str, raw: Any, raw_gravity: Any,
+           key: str) -> Mount:
+    """
+    Build a channel's :class:`~vibtx_ros.signal.mounting.Mount` from its config block.
+
+    A mounting other than the field as it is is checked against the message type when
+    the Jazzy typestore defines it (every field it reads must be a numeric scalar).
+    Errors name the channel's line, or the line of the ``gravity:`` they come from.
+    """
+    try:
+        mount = Mount(block['field'], block['scale'], block['direction'])
+        if not mount.identity:
+            _check_fields(msg_type, mount.sources)
+    except ConfigError as exc:
+        raise ConfigError(f'{location(raw, "field")}: {key}: {exc}') from None
+    if gravity == 'none':
+        return mount
+    try:
+        if msg_type != 'sensor_msgs/msg/Imu':
+            raise ConfigError(f'gravity: orientation needs sensor_msgs/msg/Imu (its '
+                              f'orientation quaternion), not {msg_type}')
+        return replace(mount, gravity=gravity)
+    except ConfigError as exc:
+        raise ConfigError(f'{location(raw_gravity, "gravity")}: {key}: {exc}') from None
+
+
+def _check_fields(msg_type: str, fields: Sequence[str]) -> None:
+    """Raise ConfigError unless each field is a numeric scalar of ``msg_type`` (if known)."""
+    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
+
+    from vibtx_ros.bagio.fields import resolve  # noqa: PLC0415
+
+    store = get_typestore(Stores.ROS2_JAZZY)
+    if msg_type not in store.fielddefs:
+        return
+    for f in fields:
+        try:
+            resolve(store, msg_type, f)
+        except VibtxError as exc:
+            raise ConfigError(str(exc)) from None
 
 
 def _check_prescribed(system: Substructure | None, dof: str, ground: tuple[str, ...],

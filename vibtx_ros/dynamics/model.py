@@ -50,6 +50,7 @@ from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.state_space import StateSpace
 from vibtx_ros.dynamics.system import Substructure, as_dense, constraint_rows, dof_row, promote
 from vibtx_ros.errors import ModelError
+from vibtx_ros.signal.mounting import Mount, Reading
 
 __all__ = ['KINDS', 'MOTION', 'QUANTITIES', 'UNITS', 'Channel', 'InputSpec', 'MatrixModel',
            'Model', 'OutputSpec']
@@ -83,6 +84,9 @@ class Channel:
         ``'ground_acceleration'`` (m/s^2 of a ground DoF), ``'prescribed_acceleration'``
         (m/s^2 of a DoF of the machine, prescribed by the measurement) or
         ``'force'`` (N or N m on a free DoF).
+    mount : Mount, optional
+        How the value is read from the message (scale, direction, gravity:
+        :mod:`vibtx_ros.signal.mounting`); default ``field`` as it is.
     """
 
     name: str
@@ -90,6 +94,11 @@ class Channel:
     field: str
     dof: str
     quantity: str
+    mount: Mount | None = None
+
+    def __post_init__(self):
+        if self.mount is None:
+            object.__setattr__(self, 'mount', Mount(self.field))
 
     @property
     def motion(self) -> bool:
@@ -122,6 +131,11 @@ class InputSpec:
     quantity: str
     channels: tuple[Channel, ...]
 
+    @cached_property
+    def reading(self) -> Reading:
+        """The message fields to decode and how they give the channel values."""
+        return Reading([ch.mount for ch in self.channels])
+
 
 @dataclass(frozen=True)
 class OutputSpec:
@@ -142,6 +156,10 @@ class OutputSpec:
         ``'sensor_msgs/msg/Imu'``.
     field : str
         ``'linear_acceleration.z'``.
+    mount : Mount, optional
+        How the measured seat is read from its message (:mod:`vibtx_ros.signal.mounting`);
+        default ``field`` as it is. The prediction is always the upright seat's
+        acceleration, on :attr:`prediction_field`.
     """
 
     name: str
@@ -150,6 +168,29 @@ class OutputSpec:
     measured_topic: str
     msg_type: str = 'sensor_msgs/msg/Imu'
     field: str = 'linear_acceleration.z'
+    mount: Mount | None = None
+
+    def __post_init__(self):
+        if self.mount is None:
+            object.__setattr__(self, 'mount', Mount(self.field))
+
+    @property
+    def reading(self) -> Reading:
+        """How the measured seat's value is read from its message."""
+        return Reading([self.mount])
+
+    @property
+    def prediction_field(self) -> str:
+        """
+        The field the prediction is published on: :attr:`field`, or the z of its vector.
+
+        The prediction is the upright seat's vertical acceleration, unscaled: with a
+        mounting the measured seat's ``linear_acceleration.y, scale: -1`` or its
+        ``linear_acceleration`` projected onto a direction, it goes to
+        ``linear_acceleration.z``.
+        """
+        vec = self.mount.vector_field
+        return self.field if self.mount.identity or vec is None else f'{vec}.z'
 
 
 class Model(ABC):

@@ -67,6 +67,8 @@ class SeatPredictorNode(Node):
         self._store = typestore()  # message layouts for the raw path
         self._writer: Template | None = None
         self._undecodable: dict[str, int] = {}  # input name -> messages that failed to decode
+        self._bad_orientation: dict[str, int] = {}  # input name -> messages refused for it
+        self._orientation_problem: dict[str, str] = {}  # input name -> the newest reason
         self._window = WindowCounter()
         self._stall = StallWatch(self._stall_limit())
         self._stalled_s = 0.0
@@ -108,7 +110,9 @@ class SeatPredictorNode(Node):
     def _subscribe(self, inp, qos):
         """Subscribe to one input as raw CDR; the decoder reads stamp and fields."""
         ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
-        decode = raw_decoder(inp.msg_type, [ch.field for ch in inp.channels], self._store)
+        reading = inp.reading  # the fields to decode and their mounting
+        decode = raw_decoder(inp.msg_type, reading.fields, self._store)
+        mounted = not reading.identity
         feed, publish, monotonic = self.predictor.feed, self._publish, time.monotonic
 
         def callback(raw: bytes):
@@ -121,11 +125,27 @@ class SeatPredictorNode(Node):
                                             f'message ({type(exc).__name__}: {exc}); dropped '
                                             'and counted in /diagnostics')
                 return
+            if mounted:
+                why = reading.problem(values)
+                if why:
+                    self._refuse(inp, t, why)
+                    return
+                values = reading.one(values)
             for k, v in zip(ks, values, strict=True):
                 publish(feed(k, t, v))
             self._last_wall = self._last_input = monotonic()
         return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos,
                                         raw=True)
+
+    def _refuse(self, inp, stamp_s: float, why: str) -> None:
+        """Count a message whose orientation gravity: orientation cannot use (no sample)."""
+        n = self._bad_orientation.get(inp.name, 0) + 1
+        self._bad_orientation[inp.name] = n
+        self._orientation_problem[inp.name] = f'{why}, stamp {stamp_s:.9f} s'
+        if n == 1:
+            self.get_logger().error(f'input {inp.name} on {inp.topic!r}: {why} at stamp '
+                                    f'{stamp_s:.9f} s; gravity: orientation cannot use the '
+                                    'message: dropped, counted in /diagnostics (ERROR)')
 
     def _now(self) -> float:
         """Stamp-clock time: the newest input stamp plus the wall time since it arrived."""
@@ -168,6 +188,9 @@ class SeatPredictorNode(Node):
         received = 0
         for inp in self.predictor.inputs:
             h = dict(health[inp.name], undecodable=self._undecodable.get(inp.name, 0))
+            if inp.name in self._bad_orientation:
+                h['bad_orientation'] = self._bad_orientation[inp.name]
+                h['orientation_problem'] = self._orientation_problem[inp.name]
             w = self._window.delta(inp.name, h)
             received += w['received']
             st = input_status(inp.name, inp.topic, w, window_s=window,

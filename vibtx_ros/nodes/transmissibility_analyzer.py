@@ -183,17 +183,14 @@ class TransmissibilityAnalyzerNode(Node):
 
     # -- live mode -----------------------------------------------------------------------
     def _live_mode(self) -> None:
+        from vibtx_ros.analysis.inputs import requests  # noqa: PLC0415
+
         p = self.p
         self.window = float(p['window_s'])
         cap = int(math.ceil(self.window * p['max_input_rate_hz'])) + 1
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
-        out = self.model.output
-        topics = [(i.topic, i.msg_type, [c.field for c in i.channels])
-                  for i in self.model.inputs]
-        topics.append((out.measured_topic, out.msg_type, [out.field]))
-        if p['prediction'] != 'offline' and out.topic and out.topic not in (
-                t for t, _, _ in topics):
-            topics.append((out.topic, out.msg_type, [out.field]))
+        req = requests(self.model, p['prediction'])  # the analysis' own topics and fields
+        topics = [(t, req.types[t], fields) for t, fields in req.fields.items()]
         self.lock = threading.Lock()
         self.buffers = {}   # topic -> (msg_type, fields, ring)
         for topic, msg_type, fields in topics:

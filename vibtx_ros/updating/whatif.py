@@ -177,12 +177,13 @@ def channel_map(base, other, name: str = 'configuration') -> tuple[list[int | No
     ConfigError
         A ground input of ``other`` that the bag does not hold.
     """
-    where = {(inp.topic.lstrip('/'), ch.field): k for k, (inp, ch) in enumerate(
+    # a column is one topic read one way (field and mounting)
+    where = {(inp.topic.lstrip('/'), ch.mount): k for k, (inp, ch) in enumerate(
         (inp, ch) for inp in base.inputs for ch in inp.channels)}
     cols, notes, missing = [], [], []
     for inp in other.inputs:
         for ch in inp.channels:
-            k = where.get((inp.topic.lstrip('/'), ch.field))
+            k = where.get((inp.topic.lstrip('/'), ch.mount))
             if k is None and ch.quantity != 'force':
                 missing.append(f'{ch.name!r} ({inp.topic}, {ch.field})')
             cols.append(k)
