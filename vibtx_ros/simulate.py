@@ -980,8 +980,9 @@ def _imu_fields(name: str, reading, specific: np.ndarray, bias: float, noise_rms
                              noise_rms * rng.standard_normal(n), specific[:, 0]])
     sensor = Rotation.from_quat(q).inv().apply(world) / abs(m.scale) + bias
     fields = ['linear_acceleration.x', 'linear_acceleration.y', 'linear_acceleration.z',
-              'orientation.x', 'orientation.y', 'orientation.z', 'orientation.w']
-    return fields, np.column_stack([sensor, np.broadcast_to(q, (n, 4))])
+              'orientation.x', 'orientation.y', 'orientation.z', 'orientation.w',
+              'orientation_covariance[0]']  # 0: an estimate of unknown covariance
+    return fields, np.column_stack([sensor, np.broadcast_to(q, (n, 4)), np.zeros(n)])
 
 
 def _mounted_fields(name: str, reading, values: np.ndarray) -> tuple[list[str], np.ndarray]:

@@ -76,10 +76,26 @@ class Probe:
         return self.spin_until(ready, timeout)
 
     def send(self, topic, stamp_s, value, cls=Imu):
-        """Publish one input sample (Imu: linear_acceleration.z; Wrench: force.z)."""
+        """
+        Publish one input sample (Imu: linear_acceleration.z; Wrench: force.z).
+
+        A mapping ``{field path: value}`` sets those fields (``'orientation.w'``,
+        ``'orientation_covariance[0]'``); the others keep the message defaults.
+        """
         msg = cls()
         s_to_stamp(stamp_s, msg.header.stamp)
-        if cls is Imu:
+        if isinstance(value, dict):
+            for path, v in value.items():
+                *parents, leaf = path.split('.')
+                obj = msg
+                for part in parents:
+                    obj = getattr(obj, part)
+                name, _, idx = leaf.partition('[')
+                if idx:
+                    getattr(obj, name)[int(idx.rstrip(']'))] = float(v)
+                else:
+                    setattr(obj, name, float(v))
+        elif cls is Imu:
             msg.linear_acceleration.z = float(value)
         else:
             fz, fx, my = (value if np.ndim(value) else (value, 0.0, 0.0))

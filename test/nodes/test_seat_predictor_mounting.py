@@ -1,0 +1,151 @@
+"""
+The seat_predictor process with turned IMUs, bad orientations and bad prescribed configs.
+
+Truth: the full tractor_axle_frame model simulated from the road, recorded by IMUs
+turned by known rotations (scipy), gravity and the quaternion included. Over DDS, with
+a direction mounting and ``gravity: orientation``, the node must publish what ``vibtx
+predict``'s engine gives for the same messages (bit for bit) and the upright sensors'
+prediction within 1 % r.m.s. after settling; a message whose orientation is unusable is
+an ERROR naming the input, feeds nothing, and the node keeps running. A config that
+prescribes a DoF that does not exist, a ground DoF, or one DoF twice ends the node with
+one line, exit 2, as any bad config does.
+"""
+
+import numpy as np
+import pytest
+import yaml
+from scipy.spatial.transform import Rotation
+
+from rosutil import Imu, Probe, start_predictor
+from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.predictor import PredictorParams, SeatPredictor, replay
+from vibtx_ros.simulate import simulate_scenario
+
+pytestmark = [pytest.mark.ros]
+CONFIG = 'tractor_axle_frame'
+FS = 200.0
+TURNS = {'front_axle': Rotation.from_euler('zyx', [35.0, -20.0, 110.0], degrees=True),
+         'rear_frame': Rotation.from_euler('xyz', [30.0, 15.0, 0.0], degrees=True)}
+DOFS = {'front_axle': 'tractor.z3', 'rear_frame': 'tractor.R.z'}
+FIELDS = ['linear_acceleration.x', 'linear_acceleration.y', 'linear_acceleration.z',
+          'orientation.x', 'orientation.y', 'orientation.z', 'orientation.w']
+
+
+def _layout(path, name, inputs) -> str:
+    doc = {'include': f'{CONFIG}.yaml', 'name': name, 'inputs': inputs}
+    text = yaml.safe_dump(doc, sort_keys=False).replace('inputs:', 'inputs: !replace', 1)
+    file = path / f'{name}.yaml'
+    file.write_text(text)
+    return str(file)
+
+
+def _imu(name, dof, **channel):
+    return {'name': name, 'topic': f'{name}/imu', 'msg_type': 'sensor_msgs/msg/Imu',
+            'quantity': 'prescribed_acceleration', **channel.pop('input', {}),
+            'channels': [dict(channel, dof=dof)]}
+
+
+@pytest.mark.slow
+def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path):
+    full = load_model(CONFIG, reduce=False)
+    kw = dict(profile_class='C', speed=2.0, duration=30.0, fs=FS, seed=5, start_time=500.0,
+              gravity=9.80665, accel_bias=0.05, input_noise_rms=0.02)
+    turned = simulate_scenario(full, orientations={k: r.as_quat() for k, r in TURNS.items()},
+                               **kw)
+    upright = simulate_scenario(full, **kw)
+    cfg = _layout(tmp_path, 'turned', [
+        _imu(k, DOFS[k], field='linear_acceleration',
+             direction=TURNS[k].inv().apply([0.0, 0.0, 1.0]).tolist(),
+             input={'gravity': 'orientation'}) for k in TURNS])
+    topics = {f'{k}/imu': turned['topics'][f'{k}/imu'] for k in TURNS}
+    series = {t: (Imu, s.stamps, [dict(zip(FIELDS, row, strict=True))
+                                  for row in s.select(FIELDS).values.tolist()])
+              for t, s in topics.items()}
+    # the engine's answers: the same messages through vibtx predict's replay, and the
+    # upright IMUs (REP 145 z up, gravity on z) through today's config
+    model = load_model(cfg)
+    t_eng, y_eng, _ = replay(model, topics, PredictorParams(fs=FS))
+    t_up, y_up, _ = replay(load_model(CONFIG), upright['topics'], PredictorParams(fs=FS))
+    np.testing.assert_array_equal(t_eng, t_up)
+    probe = Probe(reliable=True)
+    try:
+        p = start_predictor(procs, '-p', f'model_config:={cfg}', '-p', f'fs:={FS}', '-p',
+                            'max_latency_s:=5.0', '-p', 'input_qos:=reliable', '-p',
+                            'diagnostics_period:=0.2')
+        assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
+        probe.stream(series, rate_msgs_per_s=2000)
+        last = -1
+        while len(probe.seat) != last:
+            last = len(probe.seat)
+            probe.spin(2.0)
+        heard = dict(probe.seat)
+        before = probe.diag_status('seat_predictor: input front_axle')
+        # the driver loses its orientation: 40 messages with a zero quaternion (rclpy's
+        # default is the identity: w set to 0) while the rear IMU keeps going; nothing of
+        # them is fed, the node says so and keeps running
+        t_end = float(turned['t'][-1])
+        bad = {'front_axle/imu': (Imu, t_end + (1 + np.arange(40)) / FS,
+                                  [{'linear_acceleration.z': 9.8, 'orientation.w': 0.0}] * 40),
+               'rear_frame/imu': series['rear_frame/imu'][:1] + (
+                   t_end + (1 + np.arange(40)) / FS, series['rear_frame/imu'][2][-40:])}
+        probe.diagnostics.clear()
+        probe.stream(bad, rate_msgs_per_s=400)
+        def refused():
+            st = probe.diag_status('seat_predictor: input front_axle')
+            return st is not None and 'refused' in st.message and st
+        assert probe.spin_until(refused, timeout=10)
+        error = refused()
+        alive = p.poll() is None
+        out = procs.stop(p)
+    finally:
+        probe.close()
+    assert alive, out
+    assert error.level == b'\x02'  # ERROR
+    assert 'orientation quaternion has zero norm' in error.message, error.message
+    assert 'refused for their orientation' in error.message
+    kv = {k.key: k.value for k in error.values}
+    kb = {k.key: k.value for k in before.values}
+    assert kv['received'] == kb['received'] == str(len(series['front_axle/imu'][1])), (kv, kb)
+    assert int(kv['bad_orientation']) == 40
+    assert 'front_axle' in out and 'zero norm at stamp' in out
+    start = SeatPredictor(model, PredictorParams(fs=FS)).settling_times()['start_s']
+    keys = [s for s in t_eng.tolist() if s in heard]
+    assert len(keys) > 0.95 * len(t_eng), (len(keys), len(t_eng))
+    np.testing.assert_array_equal([heard[s] for s in keys], y_eng[np.isin(t_eng, keys)])
+    ok = t_up >= t_up[0] + start
+    rel_up = np.sqrt(np.mean((y_eng[ok] - y_up[ok]) ** 2) / np.mean(y_up[ok] ** 2))
+    idx = np.round((t_up[ok] - turned['t'][0]) * FS).astype(int)
+    truth = turned['seat_true'][idx]
+    rel_truth = np.sqrt(np.mean((y_eng[ok] - truth) ** 2) / np.mean(truth ** 2))
+    print(f'node over DDS, turned IMUs, gravity: orientation: r.m.s. difference '
+          f'{100 * rel_up:.2e} % of the upright prediction, {100 * rel_truth:.3f} % of the '
+          f'full model\'s seat over {ok.sum() / FS:.1f} s')
+    assert rel_up < 0.01 and rel_truth < 0.01
+
+
+BAD = {
+    'missing': ({'field': 'linear_acceleration.z', 'dof': 'tractor.Q.z'},
+                "inputs[0].channels[0].dof: 'tractor.Q.z' is not a DoF of the coupled model"),
+    'ground': ({'field': 'linear_acceleration.z', 'dof': 'tractor.zF'},
+               "inputs[0].channels[0].dof: 'tractor.zF' is a ground DoF"),
+    'twice': ({'field': 'linear_acceleration.z', 'dof': 'tractor.R.z'},
+              "inputs[1].channels[0].dof: 'tractor.R.z' is prescribed by inputs[0] (s0) "
+              'already'),
+}
+
+
+def test_bad_prescribed_configs_end_the_node_with_one_line(procs, tmp_path):
+    runs = {}
+    for case, (channel, _) in BAD.items():
+        dof = channel['dof']
+        inputs = [_imu('s0', dof, field=channel['field']),
+                  _imu('s1', 'tractor.R.z', field='linear_acceleration.z')]
+        runs[case] = start_predictor(procs, '-p',
+                                     f'model_config:={_layout(tmp_path, case, inputs)}')
+    for case, p in runs.items():
+        out = p.communicate(timeout=120)[0]
+        lines = [x for x in out.strip().splitlines() if x.strip()]
+        assert p.returncode == 2, (case, out)
+        assert len(lines) == 1, (case, lines)
+        assert lines[0].startswith('[SeatPredictorNode] error: ') and f'{case}.yaml:' in lines[0]
+        assert BAD[case][1] in lines[0], (case, lines[0])
