@@ -46,17 +46,19 @@ CHANNELS = {'front_axle': ('front_axle/imu', 'tractor.z3'),
 
 
 def _up(rot: Rotation) -> list[float]:
-    """The world vertical in the sensor frame (what the IMU's mounting projects onto)."""
+    """Return the world vertical in the sensor frame (what the mounting projects onto)."""
     return rot.inv().apply([0.0, 0.0, 1.0]).tolist()
 
 
-def _config(path, name: str, channels: dict, gravity: str = 'none', seat: str = '') -> str:
-    """Write a sensor layout of tractor_axle_frame with the given channel blocks."""
+def _config(path, name: str, channels: dict, gravity: str | dict = 'none',
+            seat: str = '') -> str:
+    """Write a sensor layout of tractor_axle_frame: channel blocks, gravity (per input)."""
     inputs = []
     for inp, ch in channels.items():
         topic, dof = CHANNELS[inp]
+        g = gravity.get(inp, 'none') if isinstance(gravity, dict) else gravity
         inputs.append({'name': inp, 'topic': topic, 'msg_type': 'sensor_msgs/msg/Imu',
-                       'quantity': 'prescribed_acceleration', 'gravity': gravity,
+                       'quantity': 'prescribed_acceleration', 'gravity': g,
                        'channels': [dict(ch, dof=dof)]})
     doc = {'include': f'{CONFIG}.yaml', 'name': name, 'inputs': inputs}
     text = yaml.safe_dump(doc, sort_keys=False).replace('inputs:', 'inputs: !replace', 1)
@@ -137,19 +139,54 @@ def test_vibtx_predict_from_turned_imus_equals_the_upright_prediction(tmp_path, 
     errors['sign, gravity: orientation'] = (_rel(y[ok], y0[ok]), _rel(y[ok], truth))
     for case, (vs_upright, vs_truth) in errors.items():
         print(f'vibtx predict, turned IMUs ({case}): r.m.s. difference {100 * vs_upright:.2e} '
-              f'% of the upright prediction, {100 * vs_truth:.3f} % of the full model\'s '
+              f"% of the upright prediction, {100 * vs_truth:.3f} % of the full model's "
               f'seat over {ok.sum() / FS:.1f} s')
         assert vs_upright < 0.01 and vs_truth < 0.01, (case, vs_upright, vs_truth)
+
+
+def test_gravity_from_the_orientation_follows_a_tilting_imu(tmp_path, runs):
+    # The rear-frame IMU's mount tilts slowly (+-8 deg at 0.25 Hz about x, as on a flexing
+    # bracket): the share of gravity along its axis changes by g (1 - cos 8 deg) = 0.095
+    # m/s^2 at 0.5 Hz, inside the band the DC blocker passes. The quaternion's vertical
+    # takes gravity out at every sample; what is left is the vertical acceleration times
+    # the tilt's cosine.
+    up_sc, up_bag = runs['upright']
+    t0, y0 = _predict(tmp_path, up_bag, f'{CONFIG}.yaml', 'upright')
+    tilt = np.radians(8.0) * np.sin(2 * np.pi * 0.25 * up_sc['t'])
+    rot = Rotation.from_rotvec(np.column_stack([tilt, 0 * tilt, 0 * tilt]))
+    rear = up_sc['topics']['rear_frame/imu']
+    world = np.column_stack([0 * tilt, 0 * tilt, rear.column('linear_acceleration.z')])
+    fields = [*(f'linear_acceleration.{a}' for a in 'xyz'),
+              *(f'orientation.{a}' for a in 'xyzw'), 'orientation_covariance[0]']
+    values = np.column_stack([rot.inv().apply(world), rot.as_quat(), 0 * tilt])
+    topics = dict(up_sc['topics'])
+    topics['rear_frame/imu'] = bagio.StampedSeries('rear_frame/imu', rear.msg_type, fields,
+                                                   rear.stamps, values)
+    bag = bagio.write_topics(tmp_path / 'tilting', topics)
+    settle = SeatPredictor(load_model(CONFIG), PredictorParams(fs=FS)).settling_times()
+    ok = t0 >= t0[0] + settle['start_s']
+    errors = {}
+    for gravity in ('none', 'orientation'):
+        chans = {'front_axle': {'field': 'linear_acceleration.z'},
+                 'rear_frame': {'field': 'linear_acceleration', 'direction': [0, 0, 1]}}
+        # the upright front IMU fills no orientation: gravity from the rear one's only
+        cfg = _config(tmp_path, f'tilting_{gravity}', chans, {'rear_frame': gravity})
+        _, y = _predict(tmp_path, bag, cfg, f'tilt_{gravity}')
+        errors[gravity] = _rel(y[ok], y0[ok])
+    print(f'rear IMU tilting +-8 deg at 0.25 Hz: r.m.s. difference to the upright prediction '
+          f'{100 * errors["none"]:.2f} % with the DC blocker alone, '
+          f'{100 * errors["orientation"]:.3f} % with gravity: orientation')
+    assert errors['orientation'] < 0.01 and errors['none'] > 3 * errors['orientation']
 
 
 def test_the_analysis_of_a_turned_seat_imu_is_the_upright_ones(tmp_path, runs):
     # Inputs and measured seat through the same mounting: the same FRF estimates and
     # exposure as the upright record, to rounding (the DC blocker takes the bias).
-    seat = textwrap.dedent(f'''
+    seat = textwrap.dedent(f"""
         output: {{name: seat, dof: tractor.z1, topic: seat/accel_predicted,
                  measured_topic: seat/accel, field: linear_acceleration,
                  direction: {_up(TURNS['seat'])}, gravity: orientation}}
-        ''')
+        """)
     chans = {k: {'field': 'linear_acceleration', 'direction': _up(TURNS[k])} for k in CHANNELS}
     cfg = _config(tmp_path, 'turned_seat', chans, 'orientation', seat)
     model = load_model(cfg)
@@ -166,37 +203,62 @@ def test_the_analysis_of_a_turned_seat_imu_is_the_upright_ones(tmp_path, runs):
     assert got.time['rel_rms_error'] == pytest.approx(ref.time['rel_rms_error'], rel=1e-5)
 
 
-def test_vibtx_simulate_records_the_mounting_it_is_given(tmp_path, capsys):
-    # The CLI: a mounted config is recorded by IMUs turned so that what they read is
-    # vertical, and --orientation turns one explicitly; predict reads both back.
-    chans = {'front_axle': {'field': 'linear_acceleration.z', 'scale': -1.0},
-             'rear_frame': {'field': 'linear_acceleration', 'direction': [0.0, 1.0, 1.0]}}
-    cfg = _config(tmp_path, 'mounted', chans, 'orientation')
+def _readme_example(path) -> str:
+    """Write the README's mounting example config to ``path``; return its path."""
+    from conftest import REPO
+
+    text = (REPO / 'README.md').read_text()
+    block = text[text.index('*Mounting*'):].split('```yaml\n', 1)[1].split('```', 1)[0]
+    file = path / 'tractor_axle_frame_mounted.yaml'
+    file.write_text(block)
+    return str(file)
+
+
+def test_vibtx_simulate_records_the_readme_mounting_and_predict_reads_it(tmp_path, capsys):
+    # The README's example through the CLI: the mounted config is recorded by IMUs turned so
+    # that what they read is vertical (upside down; rolled 45 deg, with its quaternion), and
+    # --orientation turns the seat IMU explicitly; predict reads the inputs back: the seat
+    # of the full model within 1 % after settling.
+    cfg = _readme_example(tmp_path)
     bag = tmp_path / 'sim'
     q = TURNS['seat'].as_quat()
     assert main(['simulate', cfg, '--out', str(bag), '--sensors', 'realistic', '--duration',
-                 '30', '--orientation', 'seat=' + ','.join(f'{v:.17g}' for v in q)]) == 0
-    data = bagio.read_fields(bag, {'front_axle/imu': ['linear_acceleration.z',
-                                                      'orientation.x', 'orientation.w'],
+                 '40', '--start-time', '10', '--orientation',
+                 'seat=' + ','.join(f'{v:.17g}' for v in q)]) == 0
+    data = bagio.read_fields(bag, {'front_axle/imu': ['linear_acceleration.z'],
                                    'rear_frame/imu': ['linear_acceleration.y',
-                                                      'linear_acceleration.z'],
+                                                      'linear_acceleration.z',
+                                                      'orientation.x', 'orientation.w'],
                                    'seat/accel': ['orientation.x', 'orientation.w']})
-    front = data['front_axle/imu']
-    assert np.mean(front.column('linear_acceleration.z')) < -9.0       # upside down
-    np.testing.assert_allclose(front.column('orientation.x'), 1.0)     # 180 deg about x
+    assert np.mean(data['front_axle/imu'].column('linear_acceleration.z')) < -9.0  # upside down
     rear = data['rear_frame/imu']
     np.testing.assert_allclose(np.mean(rear.column('linear_acceleration.y')),
                                np.mean(rear.column('linear_acceleration.z')), atol=0.01)
+    turned = Rotation.from_quat(np.column_stack([rear.column('orientation.x'),
+                                                 np.zeros((len(rear), 2)),
+                                                 rear.column('orientation.w')]))
+    np.testing.assert_allclose(turned.as_rotvec()[:, 0], np.radians(45.0), rtol=1e-12)
     np.testing.assert_allclose(data['seat/accel'].column('orientation.w'), q[3])
     out = tmp_path / 'pred'
-    assert main(['predict', str(bag), '--config', cfg, '--out', str(out)]) == 0
+    assert main(['predict', str(bag), '--config', cfg, '--out', str(out), '--fs', '200']) == 0
+    pred = bagio.read_fields(out, {'seat/accel_predicted': ['linear_acceleration.z']})
+    t, y = pred['seat/accel_predicted'].stamps, pred['seat/accel_predicted'].values[:, 0]
+    start = SeatPredictor(load_model(cfg), PredictorParams(fs=200.0)).settling_times()
+    ok = t >= t[0] + start['start_s']
+    sim = load_model(cfg, reduce=False)
+    truth = simulate_scenario(sim, fs=200.0, duration=40.0, start_time=10.0, gravity=G,
+                              accel_bias=0.05, input_noise_rms=0.02)['seat_true']
+    rel = _rel(y[ok], truth[np.round((t[ok] - 10.0) * 200.0).astype(int)])
+    assert ok.sum() > 2000 and rel < 0.01, rel
     capsys.readouterr()
     assert main(['dofs', cfg]) == 0
     text = capsys.readouterr().out
+    with capsys.disabled():
+        print(f"README mounting example: r.m.s. error {100 * rel:.3f} % of the full model's "
+              'seat')
     assert 'reads linear_acceleration, projected onto the unit direction (0.0000, 0.7071, ' \
            '0.7071) of the sensor frame, minus g = 9.80665 m/s^2' in text
-    assert 'reads linear_acceleration.z, minus g = 9.80665 m/s^2 along the orientation\'s ' \
-           'vertical, times -1' in text
+    assert 'reads linear_acceleration.z, times -1' in text
 
 
 def _one_line(capsys, *args) -> str:
@@ -227,7 +289,7 @@ def test_gravity_orientation_without_an_orientation_is_one_line_exit_2(tmp_path,
 
 
 def _imu(t_ns: int, z: float, quat, cov0: float = 0.0) -> dict:
-    """An Imu message as Foxglove's encoder takes it."""
+    """Return an Imu message as Foxglove's encoder takes it."""
     x, y, qz, w = quat
     return {'header': {'stamp': {'sec': t_ns // 10**9, 'nanosec': t_ns % 10**9},
                        'frame_id': 'imu'},
@@ -275,20 +337,20 @@ def test_a_bad_quaternion_in_a_foxglove_bag_is_named_with_its_stamp(tmp_path, ca
 
 
 @pytest.mark.parametrize('text, message', [
-    ("{field: linear_acceleration, direction: [0, 0, 0], dof: tractor.z3}",
+    ('{field: linear_acceleration, direction: [0, 0, 0], dof: tractor.z3}',
      r'needs_q\.yaml:\d+: inputs\[0\]\.channels\[0\]: direction \[0\.0, 0\.0, 0\.0\] .* '
      r'must be a finite non-zero 3-vector'),
-    ("{field: linear_acceleration, direction: [0, .nan, 1], dof: tractor.z3}",
+    ('{field: linear_acceleration, direction: [0, .nan, 1], dof: tractor.z3}',
      r'direction\[1\]: nan is not a finite number'),
-    ("{field: linear_accel, direction: [0, 0, 1], dof: tractor.z3}",
+    ('{field: linear_accel, direction: [0, 0, 1], dof: tractor.z3}',
      r"Imu has no field 'linear_accel\.x'"),
-    ("{field: linear_acceleration.z, scale: 0, dof: tractor.z3}", r'scale 0\.0 .* non-zero'),
-    ("{field: angular_velocity.z, dof: tractor.z3}",
+    ('{field: linear_acceleration.z, scale: 0, dof: tractor.z3}', r'scale 0\.0 .* non-zero'),
+    ('{field: angular_velocity.z, dof: tractor.z3}',
      r"'angular_velocity\.z' is not an accelerometer field"),
 ])
 def test_bad_mountings_are_refused_with_their_line(tmp_path, text, message, capsys):
     path = tmp_path / 'needs_q.yaml'
-    path.write_text(textwrap.dedent(f'''\
+    path.write_text(textwrap.dedent(f"""\
         include: {CONFIG}.yaml
         name: needs_q
         inputs: !replace
@@ -301,7 +363,7 @@ def test_bad_mountings_are_refused_with_their_line(tmp_path, text, message, caps
           - {{name: rear_frame, topic: rear_frame/imu, msg_type: sensor_msgs/msg/Imu,
               quantity: prescribed_acceleration,
               channels: [{{field: linear_acceleration.z, dof: tractor.R.z}}]}}
-        '''))
+        """))
     with pytest.raises(ConfigError, match=message):
         load_model(path)
     assert re.search(message, _one_line(capsys, 'dofs', str(path)))
@@ -309,12 +371,12 @@ def test_bad_mountings_are_refused_with_their_line(tmp_path, text, message, caps
 
 def test_gravity_orientation_needs_an_imu(tmp_path):
     path = tmp_path / 'pins.yaml'
-    path.write_text(textwrap.dedent('''\
+    path.write_text(textwrap.dedent("""\
         include: rear_mounted_sensors.yaml
         name: pins
         inputs:
           - {name: pin_left, gravity: orientation}
-        '''))
+        """))
     with pytest.raises(ConfigError, match=r'pins\.yaml:\d+: inputs\[2\]\.channels\[0\]: '
                                           r'gravity: orientation needs sensor_msgs/msg/Imu '
                                           r'\(its orientation quaternion\), not '

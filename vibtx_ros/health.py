@@ -145,7 +145,7 @@ def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s
         errors.append(f'input {name}: {refused} messages on {topic!r} in the last '
                       f'{window_s:g} s refused for their orientation '
                       f'({window.get("orientation_problem", "")}): gravity: orientation needs '
-                      'the driver\'s orientation estimate; no sample was taken from them')
+                      "the driver's orientation estimate; no sample was taken from them")
     if received == 0 and bad == 0 and refused == 0:
         errors.append(f'input {name} is silent: no messages on {topic!r} in the last '
                       f'{window_s:g} s')

@@ -947,7 +947,7 @@ def _unit_quaternion(q, name: str) -> np.ndarray:
 
 
 def _upright(axis: np.ndarray) -> np.ndarray:
-    """The quaternion (x, y, z, w) of the smallest rotation taking ``axis`` to world z."""
+    """Return the quaternion (x, y, z, w) of the smallest rotation taking ``axis`` to z."""
     v = np.cross(axis, [0.0, 0.0, 1.0])
     w = 1.0 + float(axis[2])
     q = np.array([1.0, 0.0, 0.0, 0.0]) if w < 1e-12 else np.append(v, w)

@@ -119,7 +119,7 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
     rel_truth = np.sqrt(np.mean((y_eng[ok] - truth) ** 2) / np.mean(truth ** 2))
     print(f'node over DDS, turned IMUs, gravity: orientation: r.m.s. difference '
           f'{100 * rel_up:.2e} % of the upright prediction, {100 * rel_truth:.3f} % of the '
-          f'full model\'s seat over {ok.sum() / FS:.1f} s')
+          f"full model's seat over {ok.sum() / FS:.1f} s")
     assert rel_up < 0.01 and rel_truth < 0.01
 
 

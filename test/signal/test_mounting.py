@@ -7,6 +7,7 @@ must read the world vertical back.
 """
 
 import math
+import re
 
 import numpy as np
 import pytest
@@ -23,7 +24,7 @@ QUAT = ['orientation.x', 'orientation.y', 'orientation.z', 'orientation.w',
 
 
 def _sensor(rot: Rotation, world: np.ndarray) -> np.ndarray:
-    """What an IMU at ``rot`` records of the world acceleration ``world``: specific force."""
+    """Return what an IMU at ``rot`` records of the world acceleration: specific force."""
     return rot.inv().apply(world + [0.0, 0.0, GRAVITY])
 
 
@@ -97,7 +98,7 @@ def test_scale_calibrates_and_a_field_as_it_is_is_untouched():
     plain = Reading([Mount('wrench.force.x'), Mount('wrench.force.z')])
     assert plain.identity and plain.fields == ('wrench.force.x', 'wrench.force.z')
     raw = RNG.normal(size=(10, 2))
-    assert plain.values(raw) is not None and np.array_equal(plain.values(raw), raw)
+    np.testing.assert_array_equal(plain.values(raw), raw)
     pins = Reading([Mount('wrench.force.x', -1.0), Mount('wrench.force.z', 2.5)])
     assert not pins.identity
     np.testing.assert_array_equal(pins.values(raw), raw * [-1.0, 2.5])
@@ -133,7 +134,6 @@ def test_orientations_that_give_no_vertical_are_refused(quat, cov0, why):
     assert reading.problems(raw).tolist() == [False, False, True, False, True]
     assert reading.problem(good) == ''
     assert pytest.approx(reading.one(good)[0]) == 9.9 - GRAVITY
-    import re
     assert re.search(why, reading.problem(bad))
     series = StampedSeries('/front_axle/imu', 'sensor_msgs/msg/Imu', reading.fields,
                            10.0 + np.arange(5) / 100, raw)
@@ -151,7 +151,7 @@ def test_orientations_that_give_no_vertical_are_refused(quat, cov0, why):
     ({'field': 'linear_acceleration', 'direction': (0.0, math.nan, 1.0)}, 'finite non-zero'),
     ({'field': 'linear_acceleration', 'direction': (1e-300, 0.0, 0.0)}, 'non-zero'),
     ({'field': 'linear_acceleration.z', 'direction': (0.0, 0.0, 1.0)},
-     "one component; give field: linear_acceleration"),
+     'one component; give field: linear_acceleration'),
     ({'field': 'linear_acceleration.z', 'scale': 0.0}, 'non-zero finite'),
     ({'field': 'linear_acceleration.z', 'scale': math.inf}, 'non-zero finite'),
     ({'field': 'wrench.force.z', 'gravity': 'orientation'}, 'not an accelerometer field'),

@@ -7,7 +7,9 @@ profiles, message definitions, ``custom_data``) plus ``seat/accel_predicted``
 same engine and in the same way the seat_predictor node does
 (:func:`vibtx_ros.predictor.replay`) and serialized by the same codec, so the
 messages equal the node's. It is written with zstd-compressed MCAP chunks by
-default. A bag that gives no prediction is refused (exit 2).
+default. A bag that gives no prediction, or whose orientation a ``gravity:
+orientation`` input cannot use (zero or NaN quaternion, ``orientation_covariance[0]``
+-1), is refused (exit 2, naming the topic and its first such stamp).
 """
 
 from __future__ import annotations
@@ -90,7 +92,8 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
     ------
     BagError
         The output path is the input or exists; the bag lacks an input topic,
-        has one of another type or without messages; no prediction results.
+        has one of another type or without messages; an orientation is refused
+        (:meth:`~vibtx_ros.signal.mounting.Reading.series`); no prediction results.
     """
     from vibtx_ros import bagio
     from vibtx_ros.dynamics.config import load_model

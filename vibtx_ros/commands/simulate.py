@@ -10,7 +10,9 @@ axle or frame, m/s^2; ``geometry_msgs/msg/WrenchStamped`` of the hitch wrench or
 of a hitch load pin, N and N m) and the measured seat acceleration
 (``seat/accel``), all stamped on one uniform clock. ``--sensors realistic``
 records what real sensors give: gravity on every accelerometer (REP 145), a
-bias, noise, 200 Hz, the implement's weight on the load pins. The scenario
+bias, noise, 200 Hz, the implement's weight on the load pins. ``--orientation
+NAME=X,Y,Z,W`` records an IMU turned so (its three axes and the quaternion), and a
+config's mounting is recorded by IMUs turned so that what it reads is vertical. The scenario
 settings are stored in the bag's ``custom_data`` (``vibtx.simulate``).
 """
 

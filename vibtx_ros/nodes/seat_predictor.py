@@ -6,6 +6,10 @@ subscription per input the model config declares (sensor-data QoS), samples
 placed by ``header.stamp``, the predicted vertical seat acceleration published
 on ``seat/accel_predicted`` (``sensor_msgs/Imu``, reliable QoS), ISO 2631-1
 exposure on ``seat/exposure`` and everything health-related on ``/diagnostics``.
+Each input's fields are read through its mounting (sign, scale, direction,
+``gravity: orientation``: :mod:`vibtx_ros.signal.mounting`, as ``vibtx predict``
+reads them); a message whose orientation that cannot use feeds nothing and makes
+the input's ``/diagnostics`` entry an ERROR naming why.
 Inputs are taken as raw CDR and predictions published pre-serialized
 (:mod:`vibtx_ros.nodes.cdr` wiring :mod:`vibtx_ros.bagio.codec`): same values,
 less CPU per message (the node benchmark, README "Benchmarks").

@@ -202,7 +202,7 @@ class Mount:
                          + ', '.join(f'{v:.4f}' for v in self.direction) + ') of the sensor '
                          'frame')
         if self.gravity == 'orientation':
-            parts.append(f'minus g = {GRAVITY} m/s^2 along the orientation\'s vertical')
+            parts.append(f"minus g = {GRAVITY} m/s^2 along the orientation's vertical")
         if self.scale != 1.0:
             parts.append(f'times {self.scale:g}')
         return ', '.join(parts)
