@@ -120,6 +120,18 @@ class Probe:
                 lag = t0 + (i + 1) / rate_msgs_per_s - time.monotonic()
                 self.spin(max(lag, 0.003))  # always drain what the node sent back
 
+    def drain(self, quiet_s=2.0):
+        """
+        Spin until no prediction has arrived for ``quiet_s``: the node has sent them all.
+
+        The test's own Python receiver may miss some under load (the node's count is in
+        its diagnostics); every value heard carries its stamp.
+        """
+        last = -1
+        while len(self.seat) != last:
+            last = len(self.seat)
+            self.spin(quiet_s)
+
     def diag_status(self, name_part):
         """Return the latest diagnostic status whose name contains ``name_part``."""
         for arr in reversed(self.diagnostics):

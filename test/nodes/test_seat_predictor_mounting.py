@@ -74,10 +74,7 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
                             'diagnostics_period:=0.2')
         assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=2000)
-        last = -1
-        while len(probe.seat) != last:
-            last = len(probe.seat)
-            probe.spin(2.0)
+        probe.drain()
         heard = dict(probe.seat)
         before = probe.diag_status('seat_predictor: input front_axle')
         # the driver loses its orientation: 40 messages with a zero quaternion (rclpy's

@@ -35,10 +35,7 @@ def test_node_from_raw_axle_and_frame_imus_matches_the_machine(procs, fs):
                             'input_qos:=reliable', '-p', 'diagnostics_period:=0.2')
         assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=2000)
-        last = -1
-        while len(probe.seat) != last:
-            last = len(probe.seat)
-            probe.spin(2.0)
+        probe.drain()
         stream = probe.diag_status('seat_predictor: stream')
         exposure = probe.diag_status('ISO 2631-1 exposure')
         procs.stop(p)

@@ -65,13 +65,7 @@ def test_node_matches_time_domain_truth(procs, config, duration, hitch, rtol, ra
         topics = [(t, c) for t, (c, _, _) in series.items()]
         assert probe.wait_matched(topics, timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=rate)
-        # Wait until the predictions stop coming. The test's own Python receiver may miss
-        # some under load (the node's count is in its diagnostics); every received value
-        # carries its stamp, so the comparison below is exact for those it has.
-        last = -1
-        while len(probe.seat) != last:
-            last = len(probe.seat)
-            probe.spin(2.0)
+        probe.drain()  # every value heard carries its stamp: compared exactly
         n_grid = len(sc['t'])
         assert len(probe.seat) > 0.5 * n_grid, (
             f'{len(probe.seat)} of {n_grid} predictions heard', procs.stop(p)[-3000:])
