@@ -212,14 +212,20 @@ class ChannelResult:
         ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
         ``bound_db``.
     peak : dict
-        ``'model'``: the highest peak of the model FRF in the comparison range;
-        ``'measured'`` and ``'predicted'``: the highest peak of the estimate from the
-        measured and from the predicted seat within half an octave of it (coherent bins
-        only); each with ``f_hz``, ``zeta`` (half-power) and ``magnitude``.
+        ``'model'``: the peak of the model's counterpart of the estimate nearest to the
+        channel's mode ``mode_hz`` (the highest peak of its model FRF): the model FRF
+        itself (``basis`` ``'frf'``) when the MIMO estimate is the basis, else the model
+        as a SISO H1 sees it with the measured inputs (``'siso'``,
+        :func:`_model_as_siso`: correlated inputs such as the wheels of one track mix
+        their paths, so one mode may show as two humps beside a notch);
+        ``'measured'`` and ``'predicted'``: the peak of the estimate from the measured
+        and from the predicted seat nearest to it within half an octave, where the
+        estimate's random error is below the rise of a peak
+        (:func:`vibtx_ros.signal.estimation.peak_and_damping`); each with ``f_hz``,
+        ``zeta`` (half-power) and ``magnitude`` (and a ``note`` when there is none).
         ``'comparison'``: measured against predicted (``height_error_db``,
         ``f_error_hz``, ``zeta_ratio``, ``basis``); ``'vs_model'``: measured against the
-        model peak (``nan`` when the SISO fallback is the basis: a SISO estimate of
-        correlated inputs is not the model FRF).
+        model peak.
     frac : float
         FRAC of the measured against the predicted estimate over the comparison range
         (bins with coherence above ``coherence_min``).
@@ -1027,33 +1033,28 @@ def _unit(quantity: str) -> str:
 
 
 def _peak(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
-          usable: np.ndarray | None = None) -> dict:
-    """
-    Peak frequency, half-power damping and peak magnitude of ``|H|`` in ``band``.
-
-    Only ``usable`` bins (e.g. coherence above the threshold) can hold the peak; the
-    half-power points are read from all bins around it.
-    """
-    a = np.abs(H)
-    sel = (f >= band[0]) & (f <= band[1]) & np.isfinite(a)
-    if usable is not None:
-        sel &= usable
-    nan = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
-    if not sel.any():
-        return nan | {'note': f'no usable bin in {band[0]:g}..{band[1]:g} Hz'}
-    i = int(np.flatnonzero(sel)[np.argmax(a[sel])])
+          usable: np.ndarray | None = None, near: float | None = None) -> dict:
+    """:func:`estimation.peak_and_damping` as a dict (``nan`` and a ``note`` when none)."""
     try:
-        fp, zeta = est.peak_and_damping(f, H, band=(f[max(i - 1, 0)], f[min(i + 1,
-                                                                           f.size - 1)]))
+        p = est.peak_and_damping(f, H, band=band, usable=usable,
+                                 near=near if near is not None and math.isfinite(near)
+                                 else None)
     except SignalError as exc:
-        return nan | {'note': str(exc)}
-    if 0 < i < f.size - 1:
-        c2, c1, c0 = np.polyfit(f[i - 1:i + 2] - f[i], a[i - 1:i + 2], 2)
-        d = -c1 / (2 * c2) if c2 < 0 else 0.0
-        mag = float(max(a[i], c0 + c1 * d + c2 * d * d))
-    else:
-        mag = float(a[i])
-    return {'f_hz': fp, 'zeta': zeta, 'magnitude': mag}
+        return {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan, 'note': str(exc)}
+    return {'f_hz': p.f_hz, 'zeta': p.zeta, 'magnitude': p.magnitude}
+
+
+def _model_as_siso(G: np.ndarray, H_model: np.ndarray, i: int, live: list[int]) -> np.ndarray:
+    r"""
+    The model FRF of input ``i`` as a SISO H1 estimate sees it, given the measured inputs.
+
+    With the seat :math:`Y = \sum_j H_j X_j`, :math:`G_{iy} = \sum_j H_j G_{ij}`, so
+    :math:`H_1 = G_{iy} / G_{ii} = \sum_j H_j G_{ij} / G_{ii}` over the live inputs:
+    correlated inputs (the wheels of one track) mix their paths into one H1, whose
+    peaks are not the channel's own. The SISO estimates are compared with this.
+    """
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return sum(H_model[:, j] * G[:, i, j] for j in live) / G[:, i, i].real
 
 
 def _band_table(f, lo, hi, H, R, coh, rel_err, z: float) -> list[dict]:
@@ -1276,13 +1277,23 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
             Hm, Hr, cu, cr_ok = H1, H1p, coh, coh_p > params.coherence_min
         sel = in_range & (cu > params.coherence_min)
         cr.frac = float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan
-        # The dominant model peak; the measured and predicted-estimate peaks within half
-        # an octave of it, among the coherent bins.
-        pmod = _peak(f, H_model[:, i], band)
+        # Peaks follow the model's mode (the highest peak of the channel's model FRF):
+        # the peak nearest to it of the model's counterpart of the estimate (its FRF for
+        # the MIMO estimate, the model through H1 for the SISO fallback, where the
+        # wheels of one track show one mode as two humps beside a notch), then the
+        # measured and predicted-estimate peaks nearest to that, within half an octave
+        # and among the coherent bins (a side bump or random ripple is not followed).
+        mode = _peak(f, H_model[:, i], band)['f_hz']
+        ref = H_model[:, i] if matched else _model_as_siso(G, H_model, i, live)
+        pmod = _peak(f, ref, band, near=mode) | {'basis': 'frf' if matched else 'siso',
+                                                 'mode_hz': mode}
         near = band if not math.isfinite(pmod['f_hz']) else (
             max(band[0], pmod['f_hz'] / math.sqrt(2)), min(band[1], pmod['f_hz'] * math.sqrt(2)))
-        pm = _peak(f, Hm, near, cu > params.coherence_min)
-        pp = _peak(f, Hr, near, cr_ok)
+        # a peak is read where the estimate's random error (1 sigma) is below the rise
+        # that makes a peak
+        usable = (rel if matched else rel_siso) < est.PEAK_RISE
+        pm = _peak(f, Hm, near, usable, pmod['f_hz'])
+        pp = _peak(f, Hr, near, usable, pmod['f_hz'])
 
         def compare(a, r):
             return {'height_error_db': float(20 * np.log10(a['magnitude'] / r['magnitude'])),
@@ -1292,9 +1303,7 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
         cr.peak = {'measured': pm, 'predicted': pp, 'model': pmod,
                    'comparison': dict(compare(pm, pp),
                                       basis='predicted' if matched else 'predicted_siso'),
-                   'vs_model': compare(pm, pmod) if matched else {
-                       'height_error_db': math.nan, 'f_error_hz': math.nan,
-                       'zeta_ratio': math.nan}}
+                   'vs_model': compare(pm, pmod)}
         res.channels.append(cr)
     if mimo is not None:
         del mimo['_m'], mimo['_p']

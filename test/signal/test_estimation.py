@@ -260,23 +260,52 @@ def test_half_power_damping_of_sdof_mobility_is_exact(zeta):
     f = np.linspace(0.1, 4 * fn, 20001)  # ~ 240 bins per half-power bandwidth at 0.01
     w = 2 * np.pi * f
     mobility = 1j * w / (k - m * w ** 2 + 1j * c * w)  # m/s per N
-    fp, z = peak_and_damping(f, mobility)
+    fp, z = peak_and_damping(f, mobility)[:2]
     assert fp == pytest.approx(fn, rel=1e-5)
     assert z == pytest.approx(zeta, rel=1e-3)
     # receptance: peak at fn sqrt(1 - 2 zeta^2), half-power estimate off by O(zeta^2)
-    fp_r, z_r = peak_and_damping(f, mobility / (1j * w))
+    fp_r, z_r = peak_and_damping(f, mobility / (1j * w))[:2]
     assert fp_r == pytest.approx(fn * np.sqrt(1 - 2 * zeta ** 2), rel=1e-5)
     assert z_r == pytest.approx(zeta, rel=0.5 * zeta + 1e-3)
 
 
+def _two_modes(f, modes=((2.0, 0.04), (9.0, 0.03))):
+    w = 2 * np.pi * f
+    return sum(1j * w / ((2 * np.pi * fn) ** 2 - w ** 2 + 2j * z * 2 * np.pi * fn * w)
+               for fn, z in modes)
+
+
 def test_peak_and_damping_band_and_errors():
     f = np.linspace(0.5, 20, 3901)
-    w = 2 * np.pi * f
-    H = sum(1j * w / (wn ** 2 - w ** 2 + 2j * z * wn * w)
-            for wn, z in ((2 * np.pi * 2, 0.04), (2 * np.pi * 9, 0.03)))
-    fp, z = peak_and_damping(f, H, band=(6, 12))
-    assert fp == pytest.approx(9.0, rel=2e-3) and z == pytest.approx(0.03, rel=0.03)
-    with pytest.raises(SignalError, match='edge'):
-        peak_and_damping(f, 1 / f)
+    H = _two_modes(f)
+    p = peak_and_damping(f, H, band=(6, 12))
+    assert p.f_hz == pytest.approx(9.0, rel=2e-3) and p.zeta == pytest.approx(0.03, rel=0.03)
+    assert p.f1_hz < p.f_hz < p.f2_hz
+    assert p.zeta == pytest.approx((p.f2_hz - p.f1_hz) / (2 * p.f_hz))
+    assert p.magnitude == pytest.approx(np.abs(H[(f > 6) & (f < 12)]).max(), rel=1e-4)
+    with pytest.raises(SignalError, match='no maximum'):
+        peak_and_damping(f, 1 / f)          # no peak: falls from the first bin
     with pytest.raises(SignalError, match='half-power'):
-        peak_and_damping(f[250:310], H[250:310])  # 1.75 .. 2.045 Hz: f2 beyond the end
+        peak_and_damping(f[250:315], H[250:315])  # 1.75 .. 2.07 Hz: f2 ~2.08 beyond the end
+
+
+def test_peak_follows_the_mode_near_it_not_the_highest_or_a_ripple():
+    # Two humps (a mode split by a notch, as a SISO estimate of one track's two wheels
+    # shows it): the higher at 2.6 Hz, the model's mode nearer to 2.0 Hz at 1.8 Hz; a
+    # ripple of +-5 % (period 0.1 Hz) puts maxima on the flanks, some nearer to 2.0 Hz
+    # than the 1.8 Hz top, and moves the tops by up to two 1/64 Hz lines.
+    f = np.arange(1, 321) / 64.0
+    H = np.abs(_two_modes(f, ((1.8, 0.05),)) + 2 * _two_modes(f, ((2.6, 0.04),))) * (
+        1 + 0.05 * np.sin(2 * np.pi * f / 0.1))
+    tol = 2 / 64
+    assert peak_and_damping(f, H).f_hz == pytest.approx(2.6, abs=tol)
+    p = peak_and_damping(f, H, near=2.0)
+    assert p.f_hz == pytest.approx(1.8, abs=tol)
+    i = np.flatnonzero((H[1:-1] > H[:-2]) & (H[1:-1] > H[2:])) + 1
+    assert (np.abs(f[i] - 2.0) < abs(p.f_hz - 2.0)).any()   # nearer maxima passed over
+    # the peak followed must be at a usable bin: not replaced by a usable side bump
+    with pytest.raises(SignalError, match='not at a usable bin'):
+        peak_and_damping(f, H, near=2.0, usable=np.abs(f - 1.8) > 0.1)
+    # without near: the highest peak at a usable bin
+    assert peak_and_damping(f, H, usable=np.abs(f - 2.6) > 0.1).f_hz == pytest.approx(
+        1.8, abs=tol)

@@ -24,17 +24,19 @@ from __future__ import annotations
 from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import cached_property
+from typing import NamedTuple
 
 import numpy as np
 import scipy.signal as ss
 
 from vibtx_ros.errors import SignalError
 
-__all__ = ['BandStats', 'MimoH1', 'WelchPlan', 'band_statistics', 'cross_spectral_matrix',
+__all__ = ['PEAK_RISE', 'BandStats', 'MimoH1', 'Peak', 'WelchPlan', 'band_statistics', 'cross_spectral_matrix',
            'equivalent_averages', 'frac', 'mimo_h1', 'peak_and_damping',
            'random_error_magnitude', 'siso', 'third_octave_bands', 'welch_plan']
 
 DETRENDS = ('linear', 'constant')
+PEAK_RISE = 0.2   #: least rise of a peak above its valleys, fraction of its height
 
 
 def _window(window, nperseg: int) -> np.ndarray:
@@ -617,13 +619,51 @@ def band_statistics(f_hz, H_meas, H_pred, lower, upper, *, mask=None) -> BandSta
 
 
 # -- modal ---------------------------------------------------------------------------------
-def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
-                     ) -> tuple[float, float]:
-    r"""
-    Resonance frequency and half-power damping ratio of an FRF peak.
+class Peak(NamedTuple):
+    """
+    A resonance peak of ``|H|`` (:func:`peak_and_damping`).
 
-    The peak of ``|H|`` is refined by a parabola through the three bins around
-    the maximum; the half-power frequencies ``f_1 < f_p < f_2`` where
+    Attributes
+    ----------
+    f_hz : float
+        Peak frequency, Hz (parabola through the three bins around the maximum).
+    zeta : float
+        Half-power damping ratio ``(f2 - f1) / (2 f_hz)``.
+    magnitude : float
+        ``|H|`` at the peak (the parabola's vertex), units of ``H``.
+    f1_hz, f2_hz : float
+        Half-power frequencies below and above the peak, Hz.
+    """
+
+    f_hz: float
+    zeta: float
+    magnitude: float
+    f1_hz: float
+    f2_hz: float
+
+
+def _local_maxima(a: np.ndarray, sel: np.ndarray, min_rise: float) -> np.ndarray:
+    """
+    Indices of the bins ``sel`` that are maxima of ``a`` standing out of their flanks.
+
+    A maximum counts when, on each side, ``a`` falls by ``min_rise`` of its height
+    before it rises above it again (or the data end): the topographic prominence of
+    :func:`scipy.signal.find_peaks`, relative to the height, over all bins (so the
+    end of a selected run is a peak only when ``a`` falls beyond it).
+    """
+    x = np.where(np.isfinite(a), a, 0.0)
+    idx, props = ss.find_peaks(x, prominence=0.0)
+    keep = (props['prominences'] >= min_rise * x[idx]) & sel[idx]
+    return idx[keep]
+
+
+def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None, usable=None,
+                     near: float | None = None, min_rise: float = PEAK_RISE) -> Peak:
+    r"""
+    Resonance frequency, half-power damping and height of an FRF peak.
+
+    The peak of ``|H|`` is refined by a parabola through the three bins around the
+    maximum; the half-power frequencies ``f_1 < f_p < f_2`` where
     ``|H| = |H|_{peak} / \sqrt 2`` are interpolated linearly between bins, and
 
     .. math:: \zeta = \frac{f_2 - f_1}{2 f_p}.
@@ -631,6 +671,15 @@ def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
     Exact for a mobility (velocity / force) SDOF FRF; for receptance,
     accelerance or transmissibility the error is O(zeta^2) (about 1 % at
     zeta = 0.05).
+
+    Which maximum: only maxima that rise at least ``min_rise`` of their height above
+    the valleys to either side count (the random ripple of an estimate, a few % at 8
+    averages and coherence 0.9, does not); of these, the highest in ``band`` at a
+    ``usable`` bin or, with ``near`` (the frequency of the model's mode, Hz), the one
+    nearest to it in log frequency, which must then be usable. A measured estimate of
+    one mode may show as two humps beside a notch (inputs that are correlated, such as
+    the wheels of one track): the model's mode tells which hump is its peak, and a
+    side bump is never taken for it.
 
     Parameters
     ----------
@@ -641,30 +690,44 @@ def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
     band : (float, float), optional
         Search the peak in ``band[0] <= f <= band[1]`` Hz only; the half-power
         points may lie outside it.
+    usable : array_like of bool, optional
+        Bins where a peak may be read (e.g. a small random error); the half-power
+        points are read from all bins.
+    near : float, optional
+        Follow the maximum nearest to this frequency, Hz (see above).
+    min_rise : float
+        The least rise of a maximum above its valleys, as a fraction of its height.
 
     Returns
     -------
-    f_peak : float
-        Peak frequency, Hz.
-    zeta : float
-        Damping ratio (dimensionless).
+    Peak
+        Frequency (Hz), damping ratio, height and half-power frequencies (Hz).
 
     Raises
     ------
     SignalError
-        If the peak is at the edge or a half-power point is out of range.
+        If no bin is usable, the peak is at the edge or a half-power point is out of
+        range.
     """
     f = np.asarray(f_hz, dtype=float)
     a = np.abs(np.asarray(H))
     if f.shape != a.shape or f.ndim != 1 or f.size < 3:
         raise SignalError(f'peak_and_damping: f {f.shape} and H {a.shape} must be equal 1-D '
                           'with >= 3 points')
-    sel = np.ones(f.size, bool) if band is None else (f >= band[0]) & (f <= band[1])
-    if not sel.any():
-        raise SignalError(f'peak_and_damping: no frequency in band {band}')
-    i = int(np.flatnonzero(sel)[np.argmax(a[sel])])
-    if i == 0 or i == f.size - 1:
-        raise SignalError(f'peak_and_damping: maximum at the edge f={f[i]:g} Hz')
+    sel = np.isfinite(a) if band is None else (f >= band[0]) & (f <= band[1]) & np.isfinite(a)
+    ok = np.ones(f.size, bool) if usable is None else np.asarray(usable, bool)
+    where = '' if band is None else f' in {band[0]:g}..{band[1]:g} Hz'
+    cand = _local_maxima(a, sel if near is not None else sel & ok, min_rise)
+    if cand.size == 0:
+        raise SignalError(f'peak_and_damping: no maximum of |H|{where} rises {100 * min_rise:g} '
+                          '% above its flanks' + ('' if usable is None else ' at a usable bin'))
+    if near is None:
+        i = int(cand[np.argmax(a[cand])])
+    else:
+        i = int(cand[np.argmin(np.abs(np.log(f[cand] / near)))])
+        if not ok[i]:
+            raise SignalError(f'peak_and_damping: the peak nearest to {near:g} Hz, at '
+                              f'{f[i]:g} Hz, is not at a usable bin')
     c2, c1, c0 = np.polyfit(f[i - 1:i + 2] - f[i], a[i - 1:i + 2], 2)
     df = -c1 / (2 * c2) if c2 < 0 else 0.0
     f_peak = f[i] + df
@@ -679,4 +742,5 @@ def peak_and_damping(f_hz, H, *, band: tuple[float, float] | None = None
     f1 = f[j] + (half - a[j]) * (f[j + 1] - f[j]) / (a[j + 1] - a[j])
     k = i + below_r[0]
     f2 = f[k - 1] + (half - a[k - 1]) * (f[k] - f[k - 1]) / (a[k] - a[k - 1])
-    return float(f_peak), float((f2 - f1) / (2.0 * f_peak))
+    return Peak(float(f_peak), float((f2 - f1) / (2.0 * f_peak)), float(a_peak), float(f1),
+                float(f2))
