@@ -71,7 +71,7 @@ def test_truncated_bag_message_names_no_python_attribute(tmp_path, capsys):
     code, _, err = _err(capsys, 'predict', cut, '--config', 'tractor.yaml', '--out',
                         tmp_path / 'out')
     assert code == 2
-    assert 'tractor.mcap' in err and '.partial' not in err, err
+    assert f.name in err and '.partial' not in err, err
 
 
 @pytest.mark.parametrize('text, want, never', [

@@ -1,21 +1,36 @@
 """The sample bags in bags/ hold what bags/README.md says they hold."""
 
 import json
+import shlex
 
 import numpy as np
 import pytest
+from conftest import REPO
 
 from vibtx_ros import bagio
-from vibtx_ros.resources import bag_path
+from vibtx_ros.resources import bag_path, sample_bags
 
 IMU, WRENCH = 'sensor_msgs/msg/Imu', 'geometry_msgs/msg/WrenchStamped'
+RATE, DURATION = 250.0, 120.0
+REAR_MOUNTED = ['front_wheel/accel', 'rear_wheel/accel', 'hitch/wrench', 'seat/accel']
 BAGS = {
     'tractor': ['front_wheel/accel', 'rear_wheel/accel', 'seat/accel'],
-    'rear_mounted': ['front_wheel/accel', 'rear_wheel/accel', 'hitch/wrench', 'seat/accel'],
+    'rear_mounted': REAR_MOUNTED,
+    'rear_mounted_worn': REAR_MOUNTED,
     'trailed': ['front_wheel/accel', 'rear_wheel/accel', 'trailer_wheel/accel', 'seat/accel'],
-    'rear_mounted_seat_damping_1.5': ['front_wheel/accel', 'rear_wheel/accel',
-                                      'hitch/wrench', 'seat/accel'],
 }
+#: the departure of the demo bag (bags/README.md)
+WORN = {'seat_damping': 0.6, 'rear_tyre_stiffness': 0.8}
+MB = 1e6
+
+
+def _regenerate_commands() -> dict[str, str]:
+    """``name -> vibtx simulate arguments`` of bags/regenerate.sh."""
+    text = (REPO / 'bags' / 'regenerate.sh').read_text()
+    block = text[text.index('BAGS=(') + 6:text.index('\n)\n')]
+    rows = [shlex.split(line)[0] for line in block.splitlines() if line.strip()
+            and not line.strip().startswith('#')]
+    return dict(row.split('|', 1) for row in rows)
 
 
 @pytest.mark.parametrize('name', sorted(BAGS))
@@ -26,17 +41,21 @@ def test_sample_bag_contents(name):
     assert summary.version == 9
     assert sorted(summary.topics) == sorted('/' + t for t in BAGS[name])
     params = json.loads(summary.custom['vibtx.simulate'])
-    assert params['rate'] == 500.0 and params['duration'] == 20.0
+    assert params['rate'] == RATE and params['duration'] == DURATION
     assert params['reduced'] is False and params['profile_class'] == 'C'
-    assert summary.custom['vibtx.command'].startswith(f'vibtx simulate {params["config"]} ')
+    assert params['perturb'] == (WORN if name == 'rear_mounted_worn' else {})
+    # the command recorded in the bag is the one bags/regenerate.sh runs
+    command = summary.custom['vibtx.command']
+    assert command == f'vibtx simulate {_regenerate_commands()[name]} --out bags/{name}'
     req = {t: (['wrench.force.z', 'wrench.force.x', 'wrench.torque.y'] if 'wrench' in t
                else ['linear_acceleration.z']) for t in BAGS[name]}
     data = bagio.read_fields(bag, req, types={t: WRENCH if 'wrench' in t else IMU
                                               for t in BAGS[name]})
+    n = int(RATE * DURATION)
     for topic in BAGS[name]:
         got = data[topic]
-        assert got.counts == {'read': 10000, 'decoded': 10000, 'bad': 0}
-        np.testing.assert_allclose(got.stamps, np.arange(10000) / 500.0, rtol=0, atol=1e-9)
+        assert got.counts == {'read': n, 'decoded': n, 'bad': 0}
+        np.testing.assert_allclose(got.stamps, np.arange(n) / RATE, rtol=0, atol=1e-9)
         np.testing.assert_array_equal(got.receive_times, got.stamps)
         assert np.isfinite(got.values).all()
     if 'hitch/wrench' in BAGS[name]:
@@ -45,7 +64,33 @@ def test_sample_bag_contents(name):
         assert not v[:, 2].any()
     front = data['front_wheel/accel'].values[:, 0]
     rear = data['rear_wheel/accel'].values[:, 0]
-    lag = 710  # wheelbase 2.84 m at 2 m/s, 500 Hz
+    lag = 355  # wheelbase 2.84 m at 2 m/s, 250 Hz
     np.testing.assert_allclose(rear[lag:], front[:-lag], rtol=0, atol=1e-9 * np.abs(front).max())
     seat = data['seat/accel'].values[:, 0]
     assert 0.3 < np.sqrt(np.mean(seat ** 2)) < 3.0  # m/s^2, a tractor seat on a class C track
+
+
+def test_the_demo_drives_the_self_consistent_track_on_the_worn_tractor():
+    """Same track as bags/rear_mounted (same seed); the hitch forces are drawn anew."""
+    fields = {'front_wheel/accel': ['linear_acceleration.z'],
+              'hitch/wrench': ['wrench.force.z'], 'seat/accel': ['linear_acceleration.z']}
+    a = bagio.read_fields(bag_path('rear_mounted'), fields)
+    b = bagio.read_fields(bag_path('rear_mounted_worn'), fields)
+    v = a['front_wheel/accel'].values    # to the rounding of the track's phases
+    np.testing.assert_allclose(b['front_wheel/accel'].values, v, rtol=0,
+                               atol=1e-9 * np.abs(v).max())
+    # the longer warm-up of the worn tractor (its slower seat mode) shifts the force draw
+    assert abs(np.corrcoef(a['hitch/wrench'].values[:, 0], b['hitch/wrench'].values[:, 0])
+               [0, 1]) < 0.1
+
+
+def test_sizes_and_the_regeneration_recipe():
+    """Each bag under 6 MB, bags/ under 25 MB; regenerate.sh makes every sample bag."""
+    sizes = {p.parent.name: p.stat().st_size for p in (REPO / 'bags').glob('*/*.mcap')}
+    assert set(sizes) == set(sample_bags()) == set(_regenerate_commands())
+    assert max(sizes.values()) < 6 * MB, sizes
+    total = sum(p.stat().st_size for p in (REPO / 'bags').rglob('*') if p.is_file())
+    assert total < 25 * MB, total
+    for name in sizes:
+        command = bagio.bag_summary(bag_path(name)).custom['vibtx.command']
+        assert command == f'vibtx simulate {_regenerate_commands()[name]} --out bags/{name}'

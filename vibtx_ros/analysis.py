@@ -1033,12 +1033,13 @@ def _unit(quantity: str) -> str:
 
 
 def _peak(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
-          usable: np.ndarray | None = None, near: float | None = None) -> dict:
+          usable: np.ndarray | None = None, near: float | None = None,
+          rise: float = est.PEAK_RISE) -> dict:
     """:func:`estimation.peak_and_damping` as a dict (``nan`` and a ``note`` when none)."""
     try:
         p = est.peak_and_damping(f, H, band=band, usable=usable,
                                  near=near if near is not None and math.isfinite(near)
-                                 else None)
+                                 else None, min_rise=rise)
     except SignalError as exc:
         return {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan, 'note': str(exc)}
     return {'f_hz': p.f_hz, 'zeta': p.zeta, 'magnitude': p.magnitude}
@@ -1289,11 +1290,12 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
                                                  'mode_hz': mode}
         near = band if not math.isfinite(pmod['f_hz']) else (
             max(band[0], pmod['f_hz'] / math.sqrt(2)), min(band[1], pmod['f_hz'] * math.sqrt(2)))
-        # a peak is read where the estimate's random error (1 sigma) is below the rise
-        # that makes a peak
+        # The estimates' peaks are read where their random error (1 sigma) is below the
+        # rise that makes a model peak; they need only half that rise (a peak of the
+        # model may lose some of its rise to the estimate's random error).
         usable = (rel if matched else rel_siso) < est.PEAK_RISE
-        pm = _peak(f, Hm, near, usable, pmod['f_hz'])
-        pp = _peak(f, Hr, near, usable, pmod['f_hz'])
+        pm = _peak(f, Hm, near, usable, pmod['f_hz'], est.PEAK_RISE / 2)
+        pp = _peak(f, Hr, near, usable, pmod['f_hz'], est.PEAK_RISE / 2)
 
         def compare(a, r):
             return {'height_error_db': float(20 * np.log10(a['magnitude'] / r['magnitude'])),

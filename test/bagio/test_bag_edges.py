@@ -367,5 +367,5 @@ def test_sample_bag_rewritten_unchunked_and_lz4_without_metadata_analyses_the_sa
         docs[name] = doc
     assert docs['unchunked'] == docs['original']  # every number
     assert docs['lz4'] == docs['original']
-    assert sum(c['read'] for c in docs['lz4']['topics'].values()) == 40000
+    assert sum(c['read'] for c in docs['lz4']['topics'].values()) == 120000
     shutil.rmtree(tmp_path / 'r_original')

@@ -141,7 +141,9 @@ def _reader_conns(bag):
 def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_path, capsys):
     src = bag_path('rear_mounted')
     out = tmp_path / 'pred'
-    assert main(['predict', str(src), '--config', 'rear_mounted', '--out', str(out)]) == 0
+    # predictions on the bag's own 250 Hz grid: one more topic of four, so about x1.25
+    assert main(['predict', str(src), '--config', 'rear_mounted', '--out', str(out),
+                 '--sample-rate', '250']) == 0
     size_in = sum(f.stat().st_size for f in src.iterdir())
     size_out = sum(f.stat().st_size for f in out.iterdir())
     assert size_out <= 1.5 * size_in, (size_out, size_in)
@@ -163,7 +165,7 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
     model = load_model('rear_mounted')
     req = {i.topic: [ch.field for ch in i.channels] for i in model.inputs}
     data = bagio.read_fields(src, req)
-    t, y, _ = replay(model, {k: data[k] for k in req}, PredictorParams(sample_rate=500.0))
+    t, y, _ = replay(model, {k: data[k] for k in req}, PredictorParams(sample_rate=250.0))
     want = list(prediction_template(model, get_typestore(Stores.ROS2_JAZZY),
                                     'seat').messages(t.tolist(), y.tolist()))
     assert [m[2] for m in msgs_out if m[0] == '/seat/accel_predicted'] == want

@@ -175,7 +175,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     assert top['status'] == 'ok'
     assert float(top['rel_rms_error']) == node_doc['time']['rel_rms_error']
     for topic, counts in node_doc['topics'].items():
-        assert int(top[f'{topic}.read']) == counts['read'] == 10000   # 20 s at 500 Hz
+        assert int(top[f'{topic}.read']) == counts['read'] == 30000   # 120 s at 250 Hz
     for ch in node_doc['channels']:
         assert float(values(arr, f"transmissibility_analyzer: {ch['name']}")['frac']) == \
             ch['frac']
@@ -218,7 +218,7 @@ def background(tmp_path_factory):
     tmp = tmp_path_factory.mktemp('truncated')
     bag = tmp / 'tractor'
     shutil.copytree(BAG, bag)
-    mcap = bag / 'tractor.mcap'
+    [mcap] = bag.glob('*.mcap')
     os.truncate(mcap, mcap.stat().st_size * 6 // 10)
     out_dir = tmp / 'report'
     env = dict(os.environ, ROS_DOMAIN_ID=str(1 + (int(os.environ['ROS_DOMAIN_ID']) + 100) % 200))
@@ -238,18 +238,18 @@ def test_truncated_bag_exits_nonzero_with_partial_report(background):
     p, out_dir = background['truncated']
     text = p.communicate(timeout=120)[0]
     assert p.returncode == 2, text
-    assert 'tractor.mcap' in text and 'read only in part' in text, text
+    assert 'tractor_0.mcap' in text and 'read only in part' in text, text
     assert 'published summary' in text, text   # the partial result is published too
     assert 'Traceback' not in text, text
     doc = json.loads((out_dir / 'report.json').read_text())
     assert doc['status'] == 'partial'
-    assert 'tractor.mcap' in doc['error']
+    assert 'tractor_0.mcap' in doc['error']
     for topic in ('front_wheel/accel', 'rear_wheel/accel', 'seat/accel'):
         c = doc['topics'][topic]
-        assert 1000 < c['read'] < 10000, c          # some, not all of the 10000
+        assert 1000 < c['read'] < 30000, c          # some, not all of the 30000
         assert f"{topic!r}: {c['read']} messages" in doc['error']
-        # bags/README.md: stamps k / 500 s from 0, so the read prefix spans (read - 1) / 500
-        assert c['duration_s'] == pytest.approx((c['read'] - 1) / 500.0, rel=1e-9)
+        # bags/README.md: stamps k / 250 s from 0, so the read prefix spans (read - 1) / 250
+        assert c['duration_s'] == pytest.approx((c['read'] - 1) / 250.0, rel=1e-9)
         assert c['t_start'] == 0.0
 
 

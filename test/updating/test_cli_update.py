@@ -1,8 +1,8 @@
 """
 ``vibtx update`` on the shipped demo bag, its updated config, and its bad inputs.
 
-``bags/rear_mounted_seat_damping_1.5`` is the ``rear_mounted`` drive on a tractor whose
-seat damper is 1.5 times the config's (bags/README.md).
+``bags/rear_mounted_worn`` is the ``rear_mounted`` drive on a tractor whose seat damper
+``c1`` is 0.6 times and rear tyre stiffness ``k2`` 0.8 times the config's (bags/README.md).
 """
 
 import json
@@ -18,7 +18,7 @@ from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.updating.export import MARKER
 
-DEMO = REPO / 'bags' / 'rear_mounted_seat_damping_1.5'
+DEMO = REPO / 'bags' / 'rear_mounted_worn'
 
 
 @pytest.fixture(scope='module')
@@ -31,11 +31,11 @@ def updated(tmp_path_factory):
     return json.loads(run.stdout), out
 
 
-def test_demo_bag_names_the_seat_damper(updated):
+def test_demo_bag_names_the_worn_seat_damper_and_the_soft_tyre(updated):
     d, _ = updated
     assert d['status'] == 'ok'
     names = [p['name'] for p in d['parameters']]
-    assert 'tractor.c1' in names and len(names) == len(set(names))
+    assert {'tractor.c1', 'tractor.k2'} <= set(names) and len(names) == len(set(names))
     for p in d['parameters']:
         assert set(p) >= {'name', 'model', 'estimate', 'ratio', 'ci95', 'identifiable'}
         if p['identifiable']:
@@ -43,10 +43,13 @@ def test_demo_bag_names_the_seat_damper(updated):
             assert p['ratio'] == pytest.approx(p['estimate'] / p['model'])
         else:
             assert p['estimate'] is None and p['ci95'] is None and p['reason']
-    c1 = next(p for p in d['parameters'] if p['name'] == 'tractor.c1')
-    assert c1['ratio'] == pytest.approx(1.5, rel=0.05) and c1['ci95'][0] <= 1.5 * 712.0 <= \
-        c1['ci95'][1]
-    assert d['explanation'] == ['tractor.c1'] and d['changed'] == ['tractor.c1']
+    model = load_model('rear_mounted').config['substructures']['tractor']['params']
+    for name, factor in (('tractor.c1', 0.6), ('tractor.k2', 0.8)):
+        p = next(p for p in d['parameters'] if p['name'] == name)
+        truth = factor * model[name.split('.')[1]]
+        assert p['ratio'] == pytest.approx(factor, rel=0.02), name
+        assert p['ci95'][0] <= truth <= p['ci95'][1], name
+    assert sorted(d['explanation']) == sorted(d['changed']) == ['tractor.c1', 'tractor.k2']
     corr = d['correlation']
     assert corr['names'] == names and len(corr['matrix']) == len(names)
     before, after = np.array(d['residual_db_before'], float), np.array(d['residual_db_after'],
@@ -61,14 +64,15 @@ def test_updated_config_is_a_config_the_tools_accept(updated, tmp_path):
     text = out.read_text()
     assert text.startswith(MARKER + '\n') and str(DEMO) in text
     model = load_model(out)
-    assert model.config['substructures']['tractor']['params']['c1'] == pytest.approx(
-        d['explanation_values']['tractor.c1'])
+    for key in ('c1', 'k2'):
+        assert model.config['substructures']['tractor']['params'][key] == pytest.approx(
+            d['explanation_values'][f'tractor.{key}'])
     from vibtx_ros.predictor import SeatPredictor
 
     SeatPredictor(model)  # what seat_predictor builds from model_config
     run = subprocess.run([sys.executable, '-m', 'vibtx_ros.cli', 'analyze', str(DEMO),
                           '--config', str(out), '--report', str(tmp_path / 'r'), '--json',
-                          '--segment', '4', '--no-plots'],
+                          '--no-plots'],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert run.returncode == 0, run.stderr
     rep = json.loads(run.stdout)

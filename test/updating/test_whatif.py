@@ -115,18 +115,21 @@ def test_settings_are_names_with_values_factors_or_percentages():
 
 def test_cli_whatif(tmp_path):
     exe = [sys.executable, '-m', 'vibtx_ros.cli', 'whatif', str(REPO / 'bags' /
-                                                                'rear_mounted_seat_damping_1.5'),
+                                                                'rear_mounted_worn'),
            '--config', 'rear_mounted']
-    out = subprocess.run(exe + ['--set', 'tractor.c1=x1.5', '--compare', 'tractor', '--json',
+    out = subprocess.run(exe + ['--set', 'tractor.c1=x0.6,tractor.k2=x0.8', '--compare',
+                                'tractor', '--json',
                                 '--plot', str(tmp_path / 'w.png')],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert out.returncode == 0, out.stderr
     d = json.loads(out.stdout)
     rows = {r['label']: r for r in d['configurations']}
-    assert set(rows) == {'rear_mounted', 'tractor.c1 x1.50', 'tractor'}
-    # the bag's tractor has c1 x 1.5: that configuration reproduces its seat
-    assert rows['tractor.c1 x1.50']['a8'] == pytest.approx(d['measured']['a8'], rel=0.01)
-    assert rows['rear_mounted']['a8'] > 1.1 * d['measured']['a8']
+    worn = 'tractor.c1 x0.60, tractor.k2 x0.80'
+    assert set(rows) == {'rear_mounted', worn, 'tractor'}, set(rows)
+    # the bag's tractor has c1 x 0.6 and k2 x 0.8: that configuration reproduces its seat
+    for key in ('a8', 'vdv8', 'mtvv'):
+        assert rows[worn][key] == pytest.approx(d['measured'][key], rel=0.01), key
+    assert abs(rows['rear_mounted']['vdv8'] / d['measured']['vdv8'] - 1) > 0.03
     assert (tmp_path / 'w.png').stat().st_size > 10_000
     bad = subprocess.run(exe + ['--compare', 'trailed'], capture_output=True, text=True,
                          cwd=REPO, timeout=120)

@@ -34,16 +34,23 @@ def register(sub) -> None:
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
     p.add_argument('--bag', default=None,
                    help='bag path, or the name of a sample bag in bags/ (default: the sample '
-                        'bag rear_mounted, simulated on the spot when it is not installed)')
+                        f'bag {DEMO_BAG}, a drive on a machine that departs from the model '
+                        '(bags/README.md), simulated on the spot when it is not installed)')
     p.add_argument('--out', default='report',
                    help='report folder: new, empty or an earlier vibtx report (replaced '
                         'only when the run succeeds)')
-    p.add_argument('--segment', type=float, default=4.0,
-                   help='Welch segment length, s (the shipped bags are 20 s long)')
+    p.add_argument('--segment', type=float, default=None,
+                   help='Welch segment length, s (default 16: 1/16 Hz lines; the sample '
+                        'bags are 120 s long)')
     p.set_defaults(func=run)
 
 
-DEFAULT_BAG = 'rear_mounted'
+#: The default bag: the ``rear_mounted`` drive on a tractor with a worn seat damper and
+#: a soft rear tyre (bags/README.md); its simulation when the bag is not installed.
+DEMO_BAG = 'rear_mounted_worn'
+DEMO_DRIVE = {'profile_class': 'C', 'speed': 2.0, 'duration': 120.0, 'rate': 250.0,
+              'hitch_force_rms': 500.0, 'seed': 2, 'noise_rms': 0.02,
+              'perturb': {'seat_damping': 0.6, 'rear_tyre_stiffness': 0.8}}
 
 
 def _find_bag(name: str | None) -> tuple[Path | None, str]:
@@ -58,7 +65,7 @@ def _find_bag(name: str | None) -> tuple[Path | None, str]:
     if name is not None and Path(name).exists():
         return Path(name).absolute(), 'given'
     try:
-        found = bag_path(name or DEFAULT_BAG)
+        found = bag_path(name or DEMO_BAG)
     except ConfigError:
         found = None
     if found is not None and found.exists():
@@ -74,9 +81,7 @@ def _simulate(config: str, out: Path) -> Path:
     from vibtx_ros.dynamics.config import load_model
     from vibtx_ros.simulate import simulate_scenario
 
-    sc = simulate_scenario(load_model(config, reduce=False), profile_class='C', speed=2.0,
-                           duration=60.0, rate=500.0, hitch_force_rms=500.0, seed=2,
-                           noise_rms=0.02)
+    sc = simulate_scenario(load_model(config, reduce=False), **DEMO_DRIVE)
     bagio.write_topics(out, sc['topics'], storage='mcap')
     return out
 
@@ -120,8 +125,9 @@ def run(args) -> int:
         predicted = out / 'predicted'
         res = predict_bag(bag, args.config, work / 'predicted')
         print(f"predictor: {res['predictions']} seat predictions -> {predicted}")
-        result = analyze_bag(work / 'predicted', model,
-                             params=AnalysisParams(segment_s=args.segment))
+        params = AnalysisParams() if args.segment is None else \
+            AnalysisParams(segment_s=args.segment)
+        result = analyze_bag(work / 'predicted', model, params=params)
         result.bag = str(predicted)
         write_report(result, work)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)
@@ -149,9 +155,14 @@ def run(args) -> int:
         print(f"  {who:9s} a_w {e.get('a_w', float('nan')):.3f} m/s^2, "
               f"A(8) {e.get('a8', float('nan')):.3f} m/s^2, VDV {e.get('vdv', float('nan')):.2f}"
               ' m/s^1.75')
+    levels = [f"{who} {(ex.get(who) or {}).get('level') or 'n/a'}"
+              for who in ('measured', 'predicted')]
+    print(f"  exposure level (2002/44/EC): {', '.join(levels)}")
     for ch in result.channels:
         bands = [round(b['fc'], 2) for b in ch.flagged]
-        print(f'  {ch.name}: FRAC {ch.frac:.3f}, flagged bands {bands or "none"} Hz')
+        pk = ch.peak
+        print(f'  {ch.name}: FRAC {ch.frac:.3f}, peak {pk["measured"]["f_hz"]:.2f} vs model '
+              f'{pk["model"]["f_hz"]:.2f} Hz, flagged bands {bands or "none"} Hz')
     if causes is not None:
         print(format_causes(causes))
     if written:
