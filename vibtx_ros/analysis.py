@@ -51,7 +51,7 @@ from vibtx_ros.errors import BagError, ConfigError, ModelError, SignalError, Vib
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.alignment import MAX_VALUE, align
 from vibtx_ros.signal.highpass import WINDOW_S, highpass
-from vibtx_ros.signal.iso2631 import MIN_FS_HZ, exposure_level, exposure_metrics
+from vibtx_ros.signal.iso2631 import MIN_FS_HZ, band_limit, exposure_level, exposure_metrics
 
 __all__ = ['AlignedRecord', 'AnalysisParams', 'AnalysisResult', 'ChannelResult',
            'PartialAnalysisError', 'aligned_streams', 'analyze_bag', 'analyze_bags',
@@ -807,12 +807,12 @@ def _analyze(res: AnalysisResult, streams: dict, counts: dict, model: Model,
         res.warnings.append(why + '; predicting offline instead')
         rec = None
     fs = float(params.fs) if params.fs else _nominal_rate(seat)
-    if rec is None and fs < MIN_FS_HZ:
+    if fs < MIN_FS_HZ:
         src = (f'--fs / sample_rate={fs:g} Hz' if params.fs else
                f'{fs:g} Hz, the rate of the measured seat topic {seat.topic!r}')
         raise SignalError(f'{bag}: the analysis grid ({src}) is below the {MIN_FS_HZ:g} Hz '
-                          'the offline prediction and the ISO 2631-1 weighting need; give '
-                          f'--fs {MIN_FS_HZ:g} (the node: sample_rate) or more')
+                          'the ISO 2631-1 weighting needs (its band would end at fs / 2); '
+                          f'give --fs {MIN_FS_HZ:g} (the node: sample_rate) or more')
     q = len(model.channels)
     al, cols = _grid(bag, inputs + [seat] + ([rec] if rec is not None else []), fs, params)
     res.topics = _topic_counts(streams, counts, cols, al, fs)
@@ -1191,12 +1191,18 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
         detrend=params.detrend, valid=ok)
     keep = (f_all > 0) & (f_all <= params.f_keep_hz)
     f, G = f_all[keep], G_all[keep]
+    # below 200 Hz the ISO 2631-1 weighting ends at fs / 2: say what that leaves out of
+    # the measured seat's a_w, from its spectrum's trend
+    bl = band_limit(fs, 'Wk', f_all, G_all[:, im, im].real)
+    if bl is not None:
+        res.warnings.append(bl.message())
     n_d = est.equivalent_averages(n_avg, nperseg, params.overlap, params.window)
     res.f = f
     res.spectral = {'nperseg': nperseg, 'noverlap': int(round(params.overlap * nperseg)),
                     'n_avg': int(n_avg), 'n_d': float(n_d), 'df': float(fs / nperseg),
                     'window': params.window, 'detrend': params.detrend,
-                    'f_max_hz': float(f[-1]) if f.size else math.nan}
+                    'f_max_hz': float(f[-1]) if f.size else math.nan,
+                    'weighting_band_limit': asdict(bl) if bl is not None else None}
     z = float(norm.ppf(0.5 + params.confidence / 2))
     centres, lo, hi = est.third_octave_bands(params.band_lo_hz, params.band_hi_hz)
     in_range = (f >= lo[0]) & (f < hi[-1])
@@ -1353,7 +1359,8 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
     runs : list of (int, int)
         ``[start, stop)`` rows of each valid run (:func:`row_runs`).
     fs : float
-        Sample rate, Hz (resampled to 200 Hz or more for the weighting).
+        Sample rate, Hz, >= 100 (below 200 the weighting's band ends at ``fs / 2``:
+        :func:`vibtx_ros.signal.iso2631.band_limit`).
     exposure_s : float
         Daily exposure duration for A(8) and VDV(8), s.
 
@@ -1363,15 +1370,10 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
         ``a_w, mtvv, vdv, crest_factor, a8, vdv8`` (m/s^2, m/s^1.75),
         ``duration_s``, ``runs`` and the exposure ``level``.
     """
-    up = 1 if fs >= 200 else math.ceil(200 / fs)     # the weighting filters need >= 200 Hz
     parts = []
     for i0, i1 in runs:
         x = a[i0:i1] - np.mean(a[i0:i1])
-        if up > 1:
-            from scipy.signal import resample_poly  # noqa: PLC0415
-
-            x = resample_poly(x, up, 1)
-        m = exposure_metrics(x, fs * up, kind='Wk', k=1.0, exposure_s=exposure_s)
+        m = exposure_metrics(x, fs, kind='Wk', k=1.0, exposure_s=exposure_s)
         parts.append((i1 - i0, {k: float(m[k]) for k in EXPOSURE_KEYS}))
     if not parts:
         return {k: math.nan for k in EXPOSURE_KEYS} | {'duration_s': 0.0, 'runs': 0,

@@ -37,7 +37,7 @@ from vibtx_ros.signal.alignment import StreamAligner
 from vibtx_ros.signal.convolver import StreamingConvolver
 from vibtx_ros.signal.highpass import WINDOW_S, DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
-from vibtx_ros.signal.iso2631 import MIN_FS_HZ, ExposureMeter
+from vibtx_ros.signal.iso2631 import MIN_FS_HZ, ExposureMeter, band_limit
 
 __all__ = ['RANGES', 'PredictorParams', 'SeatPredictor', 'check_params',
            'load_predictor_model', 'model_settling_s', 'predict_series', 'prediction_template',
@@ -91,7 +91,7 @@ class PredictorParams:
 
 
 RANGES: dict[str, tuple[float, float, str]] = {
-    'sample_rate': (MIN_FS_HZ, 10000.0, 'Hz'),   # the ISO 2631-1 weighting needs 200 Hz
+    'sample_rate': (MIN_FS_HZ, 10000.0, 'Hz'),   # ISO 2631-1 weighting; band to fs/2 < 200
     'ir_tolerance': (1e-12, 0.1, ''),
     'block': (1, 8192, 'samples'),
     'max_latency_s': (0.001, 60.0, 's'),
@@ -238,6 +238,16 @@ class SeatPredictor:
     def output_topic(self) -> str:
         """Topic of the prediction."""
         return self.model.output.topic
+
+    @property
+    def weighting_note(self) -> str:
+        """
+        The warning of a grid below 200 Hz: the exposure's band ends at ``sample_rate / 2``.
+
+        ``''`` from 200 Hz up (:func:`vibtx_ros.signal.iso2631.band_limit`).
+        """
+        bl = band_limit(self.params.sample_rate)
+        return '' if bl is None else bl.message()
 
     @property
     def ir_info(self) -> dict:

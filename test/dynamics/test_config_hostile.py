@@ -168,7 +168,7 @@ def test_sampling_settings_beyond_the_budget_or_the_node_ranges(tmp_path, capsys
     code, _, err, _ = _run(capsys, 'predict', bag, '--config', 'tractor.yaml', '--out',
                            tmp_path / 'pred', '--sample-rate', '1e9')
     assert code == 2
-    _one_line(err, '--sample-rate=1000000000.0 Hz is outside 200..10000 Hz')
+    _one_line(err, '--sample-rate=1000000000.0 Hz is outside 100..10000 Hz')
     code, _, err, _ = _run(capsys, 'simulate', 'tractor', '--duration', '1e7', '--out',
                            tmp_path / 'sim')
     assert code == 2

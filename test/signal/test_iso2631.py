@@ -20,6 +20,7 @@ from vibtx_ros.signal.iso2631 import (
     ExposureMeter,
     analog_sections,
     analog_weighting,
+    band_limit,
     exposure_level,
     exposure_metrics,
     weight_signal,
@@ -257,8 +258,8 @@ def test_level_from_a_sine_exposure():
 
 
 def test_bad_inputs():
-    with pytest.raises(SignalError, match='fs=100.0'):
-        weighting_sos('Wk', 100.0)
+    with pytest.raises(SignalError, match='fs=99.0'):
+        weighting_sos('Wk', 99.0)
     with pytest.raises(SignalError, match="kind='Wz'"):
         analog_weighting(1.0, 'Wz')
     with pytest.raises(SignalError, match='k=0.0'):
@@ -272,3 +273,51 @@ def test_bad_inputs():
     with pytest.raises(SignalError, match='shape'):
         meter.update(np.ones((3, 2)))
     assert meter.n_samples == 10
+
+
+LOW_FS = [100.0, 128.0, 150.0, 199.0]
+
+
+@pytest.mark.parametrize('kind', ['Wk', 'Wd'])
+@pytest.mark.parametrize('fs', LOW_FS)
+def test_below_200_hz_the_weighting_runs_to_fs_over_2(kind, fs):
+    """The 100 Hz low-pass has no digital twin: folded into the transition's fit."""
+    sos = weighting_sos(kind, fs)
+    assert sos.shape[0] == len(analog_sections(kind)) - 1
+    for row in sos:
+        assert np.all(np.abs(np.roots(row[3:])) < 1)
+    f = np.geomspace(0.5, min(40.0, 0.4 * fs), 2000)
+    assert digital_error(kind, fs, f).max() < (0.025 if kind == 'Wk' else 0.035)
+    b = band_limit(fs, kind)
+    assert b.f_limit_hz == fs / 2 and b.weight == pytest.approx(
+        abs(analog_weighting(fs / 2, kind)))
+    assert str(fs / 2)[:4].rstrip('.0') in b.message() and 'fs / 2' in b.message()
+    with pytest.raises(SignalError, match='needs fs >= 100'):
+        weighting_sos(kind, 99.0)
+    assert band_limit(200.0, kind) is None
+
+
+def _band_noise_500(rng, seconds, slope):
+    """Gaussian acceleration at 500 Hz, PSD ~ f^slope over 0.5-200 Hz (exact, by FFT)."""
+    n = int(500 * seconds)
+    f = np.fft.rfftfreq(n, 1 / 500)
+    amp = np.where((f > 0.5) & (f < 200), np.maximum(f, 0.5) ** (slope / 2), 0.0)
+    x = np.fft.irfft(amp * (rng.standard_normal(f.size) + 1j * rng.standard_normal(f.size)), n)
+    return x / x.std()
+
+
+@pytest.mark.parametrize('slope', [0.0, -1.0, -4.0])
+def test_band_limit_estimate_matches_the_same_signal_at_500_hz(slope):
+    """a_w at 100 Hz vs the same record at 500 Hz: the loss the trend estimate states."""
+    rng = np.random.default_rng(7)
+    x500 = _band_noise_500(rng, 300.0, slope)
+    x100 = ss.decimate(x500, 5, ftype='fir', zero_phase=True)
+    full = exposure_metrics(x500, 500.0)['a_w']
+    low = exposure_metrics(x100, 100.0)['a_w']
+    f, g = ss.welch(x100, 100.0, nperseg=1600)
+    b = band_limit(100.0, 'Wk', f, g)
+    assert b.slope == pytest.approx(slope, abs=0.3)
+    # the loss, against the estimate (the decimation filter also takes ~0.5 % off at 45-50 Hz)
+    assert full / low - 1 == pytest.approx(b.estimate, abs=0.004 + 0.15 * b.estimate)
+    if slope == 0.0:
+        assert b.estimate == pytest.approx(b.white, rel=0.15)

@@ -13,6 +13,7 @@ default. A bag that gives no prediction is refused (exit 2).
 from __future__ import annotations
 
 import json
+import sys
 from pathlib import Path
 
 from vibtx_ros.errors import BagError
@@ -121,7 +122,8 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
     copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
                                   custom, frame_id)
     return {'copied': copied, 'predictions': int(len(y)), 'replaced': replaced,
-            'resets': int(pred.aligner.stats.resets), 'model': model.name}
+            'resets': int(pred.aligner.stats.resets), 'model': model.name,
+            'warnings': [pred.weighting_note] if pred.weighting_note else []}
 
 
 def _copy_with(src: Path, dst: Path, model, t, y, storage: str, compression,
@@ -186,4 +188,6 @@ def run(args) -> int:
     print(f"wrote {args.out}: {res['copied']} messages copied, {res['predictions']} "
           f"predictions on seat/accel_predicted ({res['resets']} resets, model "
           f"{res['model']}{extra})")
+    for w in res['warnings']:
+        print(f'warning: {w}', file=sys.stderr)
     return 0

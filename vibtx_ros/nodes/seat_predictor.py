@@ -60,6 +60,8 @@ class SeatPredictorNode(Node):
             f'channels, impulse responses {info["n_taps"]} taps ({info["length_s"]:.2f} s) at '
             f'{p["sample_rate"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
             f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block_size"]} samples')
+        if self.predictor.weighting_note:   # sample_rate below 200 Hz
+            self.get_logger().warning(self.predictor.weighting_note)
         self.add_on_set_parameters_callback(self._on_set)
         self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
         self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',

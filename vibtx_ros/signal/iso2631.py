@@ -49,6 +49,15 @@ below 0.35 % for ``fs >= 300`` Hz, 1.6 % at 256 Hz, about 10 % at 200 Hz
 constant lead of about one sample and a residual below 0.02 rad; the
 metrics below do not depend on a constant delay.
 
+Below 200 Hz (down to :data:`MIN_FS_HZ` = 100 Hz, a common IMU rate on tractors) the
+band-limiting low-pass (100 Hz) lies above Nyquist and has no digital twin: its magnitude
+is folded into the fit of the transition section's numerator, fitted up to 0.45 fs, and the
+weighting ends at the upper band limit ``fs / 2``. Magnitude error over 0.5 Hz .. min(40 Hz,
+0.4 fs) below 2.5 % for Wk and 3.5 % for Wd (where Wd is down to 0.05; tested at 100-199
+Hz). What the band
+above ``fs / 2`` would have added to :math:`a_w` is not in the record;
+:func:`band_limit` states the weighting there and estimates it from a measured spectrum.
+
 Exposure metrics
 ----------------
 :class:`ExposureMeter` filters acceleration samples (m/s^2) with the chosen
@@ -82,14 +91,18 @@ import scipy.signal
 from vibtx_ros.errors import SignalError
 
 __all__ = [
+    'BandLimit',
     'EAV_A8',
     'EAV_VDV8',
     'ELV_A8',
     'ELV_VDV8',
     'ExposureMeter',
+    'FULL_BAND_FS_HZ',
+    'MIN_FS_HZ',
     'WeightingParams',
     'analog_sections',
     'analog_weighting',
+    'band_limit',
     'exposure_level',
     'exposure_metrics',
     'weight_signal',
@@ -101,7 +114,8 @@ ELV_A8 = 1.15         #: exposure limit value, A(8), m/s^2
 EAV_VDV8 = 9.1        #: exposure action value, VDV(8), m/s^1.75
 ELV_VDV8 = 21.0       #: exposure limit value, VDV(8), m/s^1.75
 EIGHT_HOURS_S = 8 * 3600.0
-MIN_FS_HZ = 200.0     # below this the 100 Hz band-limiting low-pass has no digital twin
+MIN_FS_HZ = 100.0     #: lowest sample rate of the weighting, Hz (upper band limit fs / 2)
+FULL_BAND_FS_HZ = 200.0  #: from this rate the 100 Hz band-limiting low-pass is a digital section
 _PIECE = 1 << 16      # samples per running-r.m.s. step inside one update
 
 
@@ -202,8 +216,9 @@ def analog_weighting(f_hz, kind: str = 'Wk') -> np.ndarray:
 def _check_fs(fs) -> float:
     fs = float(fs)
     if not math.isfinite(fs) or fs < MIN_FS_HZ:
-        raise SignalError(f'sample rate fs={fs!r} Hz: ISO 2631-1 weighting needs fs >= '
-                          f'{MIN_FS_HZ:g} Hz (band limit f2 = 100 Hz); resample the signal')
+        raise SignalError(f'sample rate fs={fs!r} Hz: the ISO 2631-1 weighting needs fs >= '
+                          f'{MIN_FS_HZ:g} Hz (its band would end at fs / 2 below 50 Hz, where '
+                          'Wk still passes a quarter); record the seat faster')
     return fs
 
 
@@ -216,32 +231,42 @@ def weighting_sos(kind: str, fs: float) -> np.ndarray:
     kind : str
         ``'Wk'`` or ``'Wd'``.
     fs : float
-        Sample rate, Hz, ``>= 200``.
+        Sample rate, Hz, ``>= 100`` (below 200 the band ends at ``fs / 2``).
 
     Returns
     -------
     numpy.ndarray
         ``(n_sections, 6)`` for :func:`scipy.signal.sosfilt`, one row per
-        Annex A section (see the module notes for the design and accuracy).
+        Annex A section; below 200 Hz without the band-limiting low-pass, whose
+        magnitude the transition section takes over (see the module notes for the
+        design and accuracy).
 
     Raises
     ------
     SignalError
-        If ``fs < 200`` Hz or ``kind`` is unknown.
+        If ``fs < 100`` Hz or ``kind`` is unknown.
     """
     fs = _check_fs(fs)
     t = 1.0 / fs
-    f_fit = np.geomspace(0.1, min(100.0, 0.3 * fs), 600)
+    low = fs < FULL_BAND_FS_HZ
+    f_fit = np.geomspace(0.1, min(100.0, (0.45 if low else 0.3) * fs), 600)
     omega = (2 / t) * np.tan(np.pi * f_fit / fs)
+    s = 2j * np.pi * f_fit
+    sections = analog_sections(kind)
+    folded = np.ones(f_fit.size)
+    if low:   # the 100 Hz pole pair is above Nyquist: fold its magnitude into the fit
+        _, b, a = next(x for x in sections if x[0] == 'lowpass')
+        folded = np.abs(np.polyval(b, s) / np.polyval(a, s)) ** 2
+        sections = [x for x in sections if x[0] != 'lowpass']
     rows = []
-    for name, b, a in analog_sections(kind):
+    for name, b, a in sections:
         poles = np.roots(a)
         den = np.real(np.poly((2 / t) * np.tanh(poles * t / 2)))     # matched poles, in w
         if name == 'highpass':
             num = np.array([1.0, 0.0, 0.0])
         else:
-            s = 2j * np.pi * f_fit
             target = (np.abs(np.polyval(b, s) / np.polyval(a, s)) ** 2
+                      * (folded if name == 'transition' else 1.0)
                       * np.abs(np.polyval(den, 1j * omega)) ** 2)
             basis = np.stack([np.ones_like(omega), omega ** 2, omega ** 4], axis=1)
             basis = basis / target[:, None]
@@ -253,6 +278,112 @@ def weighting_sos(kind: str, fs: float) -> np.ndarray:
         bd, ad = scipy.signal.bilinear(num, den, fs)
         rows.append(np.concatenate([np.pad(bd, (3 - bd.size, 0)), ad]))
     return np.array(rows)
+
+
+@dataclass(frozen=True)
+class BandLimit:
+    """
+    What the weighting of a record sampled below 200 Hz leaves out (:func:`band_limit`).
+
+    Attributes
+    ----------
+    fs : float
+        Sample rate, Hz.
+    kind : str
+        Weighting.
+    f_limit_hz : float
+        Upper band limit used, ``fs / 2``, Hz (the standard's band-limiting low-pass
+        is at 100 Hz).
+    weight : float
+        ``|W(fs / 2)|``: the weighting's gain at the limit (dimensionless).
+    white : float
+        Relative increase of :math:`a_w` the band above ``fs / 2`` would bring for a
+        white acceleration spectrum.
+    slope : float or None
+        Log-log slope of the measured spectrum over ``fs / 4 .. 0.45 fs``
+        (``None`` without a spectrum).
+    estimate : float or None
+        Relative increase of :math:`a_w` the band above ``fs / 2`` would bring if the
+        measured spectrum continued with that slope.
+    """
+
+    fs: float
+    kind: str
+    f_limit_hz: float
+    weight: float
+    white: float
+    slope: float | None = None
+    estimate: float | None = None
+
+    def message(self, what: str = 'the measured seat') -> str:
+        """Return the one-paragraph warning."""
+        text = (f'ISO 2631-1 {self.kind} weighting at fs = {self.fs:g} Hz: its band ends at '
+                f'fs / 2 = {self.f_limit_hz:g} Hz, below the 100 Hz band limit (|{self.kind}| '
+                f'is {self.weight:.3g} there), so a_w, VDV and A(8) leave out what lies above')
+        if self.estimate is None:
+            return text + (f'; for a white spectrum that would be {100 * self.white:.2g} % '
+                           'of a_w')
+        return text + (f'; {what} spectrum, continued beyond with the slope of its top '
+                       f'octave ({self.slope:+.1f}), would add {100 * self.estimate:.2g} % to '
+                       f'a_w (a white one {100 * self.white:.2g} %)')
+
+
+def _weighted_power(f_lo: float, kind: str, slope: float) -> float:
+    """``int_{f_lo}^{inf} |W(f)|^2 (f / f_lo)^slope df`` (the integrand falls as f^(slope-6))."""
+    f = np.geomspace(f_lo, 64 * max(f_lo, 100.0), 4000)
+    return float(np.trapezoid(np.abs(analog_weighting(f, kind)) ** 2 * (f / f_lo) ** slope, f))
+
+
+def band_limit(fs: float, kind: str = 'Wk', f_hz=None, psd=None) -> BandLimit | None:
+    r"""
+    State what a weighting below 200 Hz leaves out, for a measured spectrum if given.
+
+    The record holds nothing above ``fs / 2``, so the weighted power there is not
+    known; with the one-sided PSD :math:`G(f)` of the signal, :math:`G` is continued
+    beyond ``fs / 2`` as the power law fitted over ``fs / 4 .. 0.45 fs`` (below the
+    anti-alias roll-off), and
+
+    .. math:: \frac{\Delta a_w}{a_w} = \sqrt{1 + \frac{\int_{f_s/2}^\infty |W|^2
+              G\,df}{\int_0^{f_s/2} |W|^2 G\,df}} - 1.
+
+    Parameters
+    ----------
+    fs : float
+        Sample rate, Hz.
+    kind : str
+        ``'Wk'`` or ``'Wd'``.
+    f_hz, psd : array_like, optional
+        Frequencies (Hz, up to ``fs / 2``) and one-sided PSD ((m/s^2)^2/Hz) of the
+        signal.
+
+    Returns
+    -------
+    BandLimit or None
+        None from 200 Hz up (the full band is weighted).
+    """
+    fs = _check_fs(fs)
+    if fs >= FULL_BAND_FS_HZ:
+        return None
+    fl = fs / 2
+    f_in = np.linspace(0.0, fl, 2001)
+    w_in = np.abs(analog_weighting(f_in, kind)) ** 2
+    white = math.sqrt(1 + _weighted_power(fl, kind, 0.0) / np.trapezoid(w_in, f_in)) - 1
+    out = BandLimit(fs, kind, fl, float(abs(analog_weighting(fl, kind))), white)
+    if f_hz is None or psd is None:
+        return out
+    f = np.asarray(f_hz, dtype=float)
+    g = np.asarray(psd, dtype=float)
+    top = (f >= fs / 4) & (f <= 0.45 * fs) & (g > 0) & np.isfinite(g)
+    inside = (f > 0) & (f <= fl) & np.isfinite(g)
+    if top.sum() < 3 or not inside.any():
+        return out
+    slope, icpt = np.polyfit(np.log(f[top]), np.log(g[top]), 1)
+    p_in = np.trapezoid(np.abs(analog_weighting(f[inside], kind)) ** 2 * g[inside], f[inside])
+    if not p_in > 0:
+        return out
+    tail = math.exp(icpt) * fl ** slope * _weighted_power(fl, kind, slope)
+    return BandLimit(fs, kind, fl, out.weight, white, float(slope),
+                     float(math.sqrt(1 + tail / p_in) - 1))
 
 
 def exposure_level(a8: float, vdv8: float) -> str:
@@ -294,7 +425,7 @@ class ExposureMeter:
     Parameters
     ----------
     fs : float
-        Sample rate, Hz, ``>= 200``.
+        Sample rate, Hz, ``>= 100`` (below 200 the band ends at ``fs / 2``).
     kind : str, optional
         ``'Wk'`` (z, vertical) or ``'Wd'`` (x, y).
     k : float, optional
@@ -544,7 +675,7 @@ def weight_signal(a, fs: float, kind: str = 'Wk', *, initial: str = 'steady') ->
     a : array_like
         ``(n,)`` acceleration, m/s^2.
     fs : float
-        Sample rate, Hz, ``>= 200``.
+        Sample rate, Hz, ``>= 100`` (below 200 the band ends at ``fs / 2``).
     kind : str, optional
         ``'Wk'`` or ``'Wd'``.
     initial : {'steady', 'zero'}, optional
@@ -569,7 +700,7 @@ def exposure_metrics(a, fs: float, kind: str = 'Wk', k: float = 1.0,
     a : array_like
         ``(n,)`` unweighted acceleration of one axis, m/s^2.
     fs : float
-        Sample rate, Hz, ``>= 200``.
+        Sample rate, Hz, ``>= 100`` (below 200 the band ends at ``fs / 2``).
     kind : str, optional
         ``'Wk'`` (z) or ``'Wd'`` (x, y).
     k : float, optional
