@@ -59,9 +59,12 @@ def test_peaks_are_sought_in_the_band_the_caller_gives():
     assert p['measured']['zeta'] == pytest.approx(0.03, rel=0.05)
     assert p['predicted']['f_hz'] == pytest.approx(9.0, rel=5e-3)
     assert p['vs_model']['f_error_hz'] == pytest.approx(7.0, rel=5e-3)
-    # only usable bins hold a peak; with none in the band the reason is said
+    # the SISO fallback is compared with the model as H1 sees it: vs_model as well
+    siso = channel_peaks(f, H, noisy, usable, usable, model, near, matched=False)
+    assert siso['vs_model'] == p['vs_model'] and siso['comparison']['basis'] == 'predicted_siso'
+    # only usable bins hold a peak: the one followed is not, and the reason is said
     none = channel_peaks(f, H, H, f > 15, f > 15, model, near, matched=False)
     assert math.isnan(none['measured']['f_hz'])
-    assert none['measured']['note'] == 'no usable bin in 6.36396..12.7279 Hz'
+    assert none['measured']['note'].startswith(f"the peak nearest to {model['f_hz']:g} Hz, at 9.0")
+    assert none['measured']['note'].endswith('Hz, is not at a usable bin')
     assert math.isnan(none['vs_model']['f_error_hz'])
-    assert none['comparison']['basis'] == 'predicted_siso'

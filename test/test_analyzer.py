@@ -1,6 +1,8 @@
 """
-The transmissibility_analyzer's core without ROS: summary levels and values, parameter
-diagnostics, the coherent fraction, the live ring buffer.
+The transmissibility_analyzer's core without ROS.
+
+Summary levels and values, parameter diagnostics, the coherent fraction, the live ring
+buffer.
 """
 
 import math
@@ -21,7 +23,7 @@ from vibtx_ros.updating.identify import Estimate
 
 @pytest.fixture(scope='module')
 def tractor():
-    """The tractor sample bag analysed as the node and vibtx analyze do (4 s segments)."""
+    """Analyse the tractor sample bag with 4 s segments (quicker than the default 16 s)."""
     return analyze_bag(REPO / 'bags' / 'tractor', load_model('tractor.yaml'),
                        params=AnalysisParams(segment_s=4.0))
 

@@ -43,7 +43,7 @@ def _options(parser: argparse.ArgumentParser) -> dict[str, list[argparse.Action]
 COMMANDS = {
     'predict': (predictor.SETTINGS.without('exposure_s') + Table('', [predictor.FRAME_ID]), {}),
     'analyze': (analysis.OPTIONS, {}),
-    'report': (analysis.OPTIONS.only('segment_s'), {'segment_s': 4.0}),  # 20 s sample bags
+    'report': (analysis.OPTIONS.only('segment_s'), {}),  # the table's 16 s: 120 s sample bags
     'update': (spectra.SETTINGS.only('segment_s'), {}),
     'whatif': (Table('', [analysis.SETTINGS['exposure_s']]), {}),
     # --sensors supplies what these leave unset
@@ -128,7 +128,7 @@ def test_option_errors_name_the_option(capsys):
     from vibtx_ros.cli import main
 
     assert main(['predict', 'nothere', '--out', 'x', '--fs', '5']) == 2
-    assert '--fs=5.0: is outside 200..10000 Hz' in capsys.readouterr().err
+    assert '--fs=5.0: is outside 100..10000 Hz' in capsys.readouterr().err
     assert main(['predict', 'nothere', '--out', 'x', '--max-gap-s', '1']) == 2
     assert '--max-gap-s=1.0: exceeds max_latency_s=0.25 s' in capsys.readouterr().err
     assert main(['simulate', 'tractor', '--out', 'x', '--speed', '0']) == 2

@@ -38,7 +38,13 @@ from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_LATENCY_S, SILENT_POLICY, 
 from vibtx_ros.signal.convolver import StreamingConvolver
 from vibtx_ros.signal.highpass import DC_WINDOW_S, DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
-from vibtx_ros.signal.iso2631 import EXPOSURE_S, MIN_FS_HZ, ExposureMeter
+from vibtx_ros.signal.iso2631 import (
+    EXPOSURE_S,
+    FULL_BAND_FS_HZ,
+    MIN_FS_HZ,
+    ExposureMeter,
+    band_limit,
+)
 
 __all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'PredictorParams',
            'SeatPredictor', 'load_predictor_model', 'model_settling_s', 'predict_series',
@@ -62,7 +68,8 @@ def _some_model(v) -> tuple[str, str] | None:
 
 SETTINGS = Table('predictor', [
     Setting('fs', 500.0, 'Uniform processing grid (the ISO 2631-1 weighting needs at least '
-            f'{MIN_FS_HZ:g} Hz)', 'Hz', MIN_FS_HZ, 10000.0, aliases=('sample_rate',)),
+            f'{MIN_FS_HZ:g} Hz; below {FULL_BAND_FS_HZ:g} Hz its band ends at fs / 2, with a '
+            'warning)', 'Hz', MIN_FS_HZ, 10000.0, aliases=('sample_rate',)),
     Setting('ir_tolerance', 1e-4, 'Impulse-response truncation tolerance: bound on the '
             'relative L2 tail energy of each impulse response', '', 1e-12, 0.1),
     Setting('block', 32, 'Convolution block: adds up to block / fs of latency; larger costs '
@@ -229,6 +236,16 @@ class SeatPredictor:
     def output_topic(self) -> str:
         """Topic of the prediction."""
         return self.model.output.topic
+
+    @property
+    def weighting_note(self) -> str:
+        """
+        The warning of a grid below 200 Hz: the exposure's band ends at ``fs / 2``.
+
+        ``''`` from 200 Hz up (:func:`vibtx_ros.signal.iso2631.band_limit`).
+        """
+        bl = band_limit(self.params.fs)
+        return '' if bl is None else bl.message()
 
     @property
     def ir_info(self) -> dict:

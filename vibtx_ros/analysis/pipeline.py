@@ -134,6 +134,7 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
     res.warnings += segment_warnings or []
     if spectra is not None:
         res.f, res.spectral = spectra.f, spectra.summary
+        res.warnings += spectra.warnings
     if comparison is not None:
         res.channels, res.mimo, res.seat = comparison.channels, comparison.mimo, comparison.seat
         res.warnings += comparison.warnings

@@ -14,7 +14,7 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass, field
 from typing import NamedTuple
 
 import numpy as np
@@ -23,6 +23,7 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError, SignalError
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.alignment import MAX_VALUE
+from vibtx_ros.signal.iso2631 import band_limit
 
 __all__ = ['Bands', 'Spectra', 'check_magnitudes', 'comparison_bands', 'cross_spectra',
            'n_segments', 'segment_rows']
@@ -118,7 +119,11 @@ class Spectra:
     n_d : float
         Equivalent number of independent averages (overlap and window).
     summary : dict
-        ``nperseg, noverlap, n_avg, n_d, df, window, detrend, f_max_hz``.
+        ``nperseg, noverlap, n_avg, n_d, df, window, detrend, f_max_hz`` and
+        ``weighting_band_limit`` (:class:`~vibtx_ros.signal.iso2631.BandLimit` as a dict
+        below 200 Hz, else None).
+    warnings : list of str
+        What the ISO 2631-1 weighting leaves out of the measured seat below 200 Hz.
     """
 
     f: np.ndarray
@@ -128,6 +133,7 @@ class Spectra:
     n_avg: int
     n_d: float
     summary: dict
+    warnings: list[str] = field(default_factory=list)
 
     @property
     def df(self) -> float:
@@ -143,7 +149,8 @@ def cross_spectra(S: np.ndarray, ok: np.ndarray, fs: float, nperseg: int,
     Parameters
     ----------
     S : numpy.ndarray
-        ``(n, n_columns)`` signals (0 outside ``ok``).
+        ``(n, n_columns)`` signals (0 outside ``ok``): the inputs, the measured seat,
+        the predicted seat.
     ok : numpy.ndarray of bool
         ``(n,)`` compared rows.
     fs : float
@@ -156,7 +163,10 @@ def cross_spectra(S: np.ndarray, ok: np.ndarray, fs: float, nperseg: int,
     Returns
     -------
     Spectra
-        The spectra from just above 0 Hz to ``f_keep_hz``.
+        The spectra from just above 0 Hz to ``f_keep_hz``; below 200 Hz, with what the
+        ISO 2631-1 weighting's band (ending at ``fs / 2``) leaves out of the measured
+        seat's a_w, estimated from its spectrum's trend
+        (:func:`vibtx_ros.signal.iso2631.band_limit`).
     """
     f_all, G_all, n_avg = est.cross_spectral_matrix(
         S, fs, nperseg=nperseg, overlap=params.overlap, window=params.window,
@@ -164,12 +174,14 @@ def cross_spectra(S: np.ndarray, ok: np.ndarray, fs: float, nperseg: int,
     keep = (f_all > 0) & (f_all <= params.f_keep_hz)
     f, G = f_all[keep], G_all[keep]
     n_d = est.equivalent_averages(n_avg, nperseg, params.overlap, params.window)
+    bl = band_limit(fs, 'Wk', f_all, G_all[:, -2, -2].real)   # the measured seat
     summary = {'nperseg': nperseg, 'noverlap': int(round(params.overlap * nperseg)),
                'n_avg': int(n_avg), 'n_d': float(n_d), 'df': float(fs / nperseg),
                'window': params.window, 'detrend': params.detrend,
-               'f_max_hz': float(f[-1]) if f.size else math.nan}
+               'f_max_hz': float(f[-1]) if f.size else math.nan,
+               'weighting_band_limit': asdict(bl) if bl is not None else None}
     return Spectra(f=f, G=G, fs=fs, nperseg=nperseg, n_avg=int(n_avg), n_d=float(n_d),
-                   summary=summary)
+                   summary=summary, warnings=[bl.message()] if bl is not None else [])
 
 
 class Bands(NamedTuple):

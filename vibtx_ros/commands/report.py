@@ -34,18 +34,24 @@ def register(sub) -> None:
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
     p.add_argument('--bag', default=None,
                    help='bag path, or the name of a sample bag in bags/ (default: the sample '
-                        'bag rear_mounted, simulated on the spot when it is not installed)')
+                        f'bag {DEMO_BAG}, a drive on a machine that departs from the model '
+                        '(bags/README.md), simulated on the spot when it is not installed)')
     p.add_argument('--out', default='report',
                    help='report folder: new, empty or an earlier vibtx report (replaced '
                         'only when the run succeeds)')
     from vibtx_ros.analysis import OPTIONS  # noqa: PLC0415
 
-    # The shipped bags are 20 s long: 4 s segments give 8 averages.
-    OPTIONS.only('segment_s').add_options(p, defaults={'segment_s': 4.0})
+    # The table's default, 16 s (1/16 Hz lines): the sample bags are 120 s long.
+    OPTIONS.only('segment_s').add_options(p)
     p.set_defaults(func=run)
 
 
-DEFAULT_BAG = 'rear_mounted'
+#: The default bag: the ``rear_mounted`` drive on a tractor with a worn seat damper and
+#: a soft rear tyre (bags/README.md); its simulation when the bag is not installed.
+DEMO_BAG = 'rear_mounted_worn'
+DEMO_DRIVE = {'profile_class': 'C', 'speed': 2.0, 'duration': 120.0, 'fs': 250.0,
+              'hitch_force_rms': 500.0, 'seed': 2, 'noise_rms': 0.02,
+              'perturb': {'seat_damping': 0.6, 'rear_tyre_stiffness': 0.8}}
 
 
 def _find_bag(name: str | None) -> tuple[Path | None, str]:
@@ -60,7 +66,7 @@ def _find_bag(name: str | None) -> tuple[Path | None, str]:
     if name is not None and Path(name).exists():
         return Path(name).absolute(), 'given'
     try:
-        found = bag_path(name or DEFAULT_BAG)
+        found = bag_path(name or DEMO_BAG)
     except ConfigError:
         found = None
     if found is not None and found.exists():
@@ -76,9 +82,7 @@ def _simulate(config: str, out: Path) -> Path:
     from vibtx_ros.dynamics.config import load_model
     from vibtx_ros.simulate import simulate_scenario
 
-    sc = simulate_scenario(load_model(config, reduce=False), profile_class='C', speed=2.0,
-                           duration=60.0, fs=500.0, hitch_force_rms=500.0, seed=2,
-                           noise_rms=0.02)
+    sc = simulate_scenario(load_model(config, reduce=False), **DEMO_DRIVE)
     bagio.write_topics(out, sc['topics'], storage='mcap')
     return out
 
@@ -151,9 +155,14 @@ def run(args) -> int:
         print(f"  {who:9s} a_w {e.get('a_w', float('nan')):.3f} m/s^2, "
               f"A(8) {e.get('a8', float('nan')):.3f} m/s^2, VDV {e.get('vdv', float('nan')):.2f}"
               ' m/s^1.75')
+    levels = [f"{who} {(ex.get(who) or {}).get('level') or 'n/a'}"
+              for who in ('measured', 'predicted')]
+    print(f"  exposure level (2002/44/EC): {', '.join(levels)}")
     for ch in result.channels:
         bands = [round(b['fc'], 2) for b in ch.flagged]
-        print(f'  {ch.name}: FRAC {ch.frac:.3f}, flagged bands {bands or "none"} Hz')
+        pk = ch.peak
+        print(f'  {ch.name}: FRAC {ch.frac:.3f}, peak {pk["measured"]["f_hz"]:.2f} vs model '
+              f'{pk["model"]["f_hz"]:.2f} Hz, flagged bands {bands or "none"} Hz')
     if causes is not None:
         print(format_causes(causes))
     if written:

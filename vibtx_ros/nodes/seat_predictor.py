@@ -54,6 +54,8 @@ class SeatPredictorNode(Node):
             f'channels, impulse responses {info["n_taps"]} taps ({info["length_s"]:.2f} s) at '
             f'{p["fs"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
             f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block"]} samples')
+        if self.predictor.weighting_note:   # fs below 200 Hz
+            self.get_logger().warning(self.predictor.weighting_note)
         self.add_on_set_parameters_callback(on_set_settings(self, NODE_SETTINGS, self._apply))
         self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
         self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',
