@@ -52,7 +52,7 @@ def test_analysis_and_predictor_count_bad_input_under_the_same_names(kind):
                                            seat_t, np.zeros(seat_t.size))}
     offline = aligned_streams(streams, model).topics['rear_wheel/accel']
 
-    pred = SeatPredictor(model, PredictorParams(sample_rate=FS))
+    pred = SeatPredictor(model, PredictorParams(fs=FS))
     for ti, xi in zip(t, x, strict=True):
         pred.feed(0, ti, xi)
     health = pred.health(float(np.nanmax(t)))['rear_wheel']
