@@ -227,6 +227,25 @@ def test_interrupt_over_an_earlier_report_leaves_it_whole(tmp_path, sig):
         assert sorted(x.name for x in tmp_path.iterdir()) == ['rep']
 
 
+def test_a_signal_that_comes_back_as_another_error_is_an_interruption(monkeypatch, capsys):
+    """SIGTERM while matplotlib draws surfaced as 'ValueError: Invalid bounding box'."""
+    from vibtx_ros.commands import dofs
+
+    def run(args):
+        try:
+            signal.raise_signal(signal.SIGTERM)
+        except KeyboardInterrupt:
+            pass        # swallowed, as a C extension calling back into Python may
+        raise ValueError('Invalid bounding box')
+
+    monkeypatch.setattr(dofs, 'run', run)
+    assert main(['dofs', 'tractor']) == 130
+    _one_line_error(capsys.readouterr().err, 'vibtx dofs: interrupted')
+    monkeypatch.setattr(dofs, 'run', lambda args: int('x'))    # no request: a plain bug
+    with pytest.raises(ValueError, match='invalid literal'):
+        main(['dofs', 'tractor'])
+
+
 # --------------------------------------------------------------------------- group 8
 
 

@@ -98,6 +98,13 @@ def main(argv: list[str] | None = None) -> int:
                       f'{f" ({code_name})" if code_name else ""}; no output was left half '
                       'written', file=sys.stderr)
                 code = EXIT_ERROR
+            except Exception:
+                # A C extension that calls back into Python may turn the KeyboardInterrupt
+                # of a signal into an error of its own (matplotlib's Agg renderer: 'Invalid
+                # bounding box'); after a stop request, that error is the interruption.
+                if interrupt.requested():
+                    raise KeyboardInterrupt from None
+                raise
             sys.stdout.flush()
             return code
         except KeyboardInterrupt:
