@@ -36,13 +36,14 @@ def _bag_like_tractor(dst, edit):
     bagio.write_topics(dst, series)
 
 
-def test_seat_topic_at_100_hz_is_named_with_the_fix(tmp_path, capsys):
-    bag = tmp_path / 'seat100'
+def test_seat_topic_at_50_hz_is_named_with_the_fix(tmp_path, capsys):
+    bag = tmp_path / 'seat50'     # every 5th sample of the 250 Hz sample bag's seat
     _bag_like_tractor(bag, lambda t, s, v: (s[::5], v[::5]) if t == 'seat/accel' else (s, v))
     code, _, err = _err(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
                         tmp_path / 'rep', '--segment', '4', '--no-plots')
     assert code == 2
-    assert "the rate of the measured seat topic 'seat/accel'" in err and '--fs 200' in err
+    assert "(50 Hz, the rate of the measured seat topic 'seat/accel')" in err
+    assert 'is outside 100..10000 Hz' in err and 'give --fs within it' in err
     code, out, _ = _err(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
                         tmp_path / 'rep', '--segment', '4', '--no-plots', '--fs', '200')
     assert code == 0, out
