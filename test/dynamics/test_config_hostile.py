@@ -168,7 +168,7 @@ def test_sampling_settings_beyond_the_budget_or_the_node_ranges(tmp_path, capsys
     code, _, err, _ = _run(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
                            tmp_path / 'rep', '--fs', '9e4', timeout=30)
     assert code == 2  # within the analysis range, beyond the offline prediction's
-    _one_line(err, 'fs=90000 Hz) is outside 200..10000 Hz, the range of the offline prediction')
+    _one_line(err, 'fs=90000 Hz) is outside 100..10000 Hz, the range of the offline prediction')
     monkeypatch.setenv('VIBTX_MEMORY_BUDGET', '20M')
     code, _, err, _ = _run(capsys, 'analyze', bag, '--config', 'tractor.yaml', '--report',
                            tmp_path / 'rep', '--fs', '5000', timeout=30)
@@ -179,7 +179,7 @@ def test_sampling_settings_beyond_the_budget_or_the_node_ranges(tmp_path, capsys
         code, _, err, _ = _run(capsys, 'predict', bag, '--config', 'tractor.yaml', '--out',
                                tmp_path / 'pred', opt, '1e9')
         assert code == 2
-        _one_line(err, '--fs=1000000000.0: is outside 200..10000 Hz')
+        _one_line(err, '--fs=1000000000.0: is outside 100..10000 Hz')
     code, _, err, _ = _run(capsys, 'simulate', 'tractor', '--duration', '1e7', '--out',
                            tmp_path / 'sim')
     assert code == 2

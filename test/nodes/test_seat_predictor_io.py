@@ -86,7 +86,7 @@ def test_signal_stops_the_node_cleanly(procs, probe, sig):
 
 
 @pytest.mark.parametrize('arg, name', [('on_silent:=banana', 'on_silent'),
-                                       ('fs:=5.0', 'parameter fs=5.0: is outside 200..10000'),
+                                       ('fs:=5.0', 'parameter fs=5.0: is outside 100..10000'),
                                        ('sample_rate:=5.0', 'parameter fs=5.0'),  # alias
                                        ('model_config:=no_such_model.yaml', 'no_such_model')])
 def test_invalid_start_parameter_is_named(procs, arg, name):

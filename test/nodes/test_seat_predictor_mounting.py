@@ -89,7 +89,10 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
         probe.stream(bad, rate_msgs_per_s=400)
         def refused():
             st = probe.diag_status('seat_predictor: input front_axle')
-            return st is not None and 'refused' in st.message and st
+            # wait for all 40: the status turns ERROR at the first, the rest may follow
+            done = st is not None and 'refused' in st.message and any(
+                k.key == 'bad_orientation' and k.value == '40' for k in st.values)
+            return done and st
         assert probe.spin_until(refused, timeout=10)
         error = refused()
         alive = p.poll() is None

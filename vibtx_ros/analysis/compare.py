@@ -31,7 +31,8 @@ from vibtx_ros.errors import ModelError, SignalError
 from vibtx_ros.signal import estimation as est
 
 __all__ = ['Comparison', 'band_table', 'channel_peaks', 'compare', 'live_channels',
-           'mode_band', 'model_frf', 'peak_summary', 'resolution_limited', 'seat_bands']
+           'mode_band', 'model_as_siso', 'model_frf', 'peak_summary', 'resolution_limited',
+           'seat_bands']
 
 NAN_PEAK = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
 PEAK_KEYS = ('height_error_db', 'f_error_hz', 'zeta_ratio')
@@ -72,6 +73,31 @@ def model_frf(model: Model, f: np.ndarray) -> np.ndarray:
     inside = f <= model.band_hz[1] if model.band_hz is not None else np.ones(f.size, bool)
     H[inside] = model.frf_to_output(f[inside])
     return H
+
+
+def model_as_siso(G: np.ndarray, H_model: np.ndarray, i: int,
+                  live: Sequence[int]) -> np.ndarray:
+    r"""
+    Return the model FRF of input ``i`` as a SISO H1 estimate sees it, given the measured inputs.
+
+    With the seat :math:`Y = \sum_j H_j X_j`, :math:`G_{iy} = \sum_j H_j G_{ij}`, so
+    :math:`H_1 = G_{iy} / G_{ii} = \sum_j H_j G_{ij} / G_{ii}` over the live inputs:
+    correlated inputs (the wheels of one track) mix their paths into one H1, whose
+    peaks are not the channel's own. The SISO estimates are compared with this.
+
+    Parameters
+    ----------
+    G : numpy.ndarray
+        ``(n_freq, n_columns, n_columns)`` cross spectra, the inputs first.
+    H_model : numpy.ndarray
+        ``(n_freq, n_channels)`` model FRFs (:func:`model_frf`).
+    i : int
+        The input channel.
+    live : sequence of int
+        The input channels with signal (:func:`live_channels`).
+    """
+    with np.errstate(divide='ignore', invalid='ignore'):
+        return sum(H_model[:, j] * G[:, i, j] for j in live) / G[:, i, i].real
 
 
 def live_channels(S: np.ndarray, ok: np.ndarray, q: int) -> list[int]:
@@ -143,15 +169,19 @@ def band_table(f: np.ndarray, bands: Bands, H: np.ndarray, R: np.ndarray, coh: n
 
 
 def peak_summary(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
-                 usable: np.ndarray | None = None) -> dict:
+                 usable: np.ndarray | None = None, *, near: float | None = None,
+                 min_rise: float = est.PEAK_RISE) -> dict:
     """
-    ``f_hz, zeta, magnitude`` of the highest peak of ``|H|`` in ``band`` among ``usable`` bins.
+    ``f_hz, zeta, magnitude`` of a peak of ``|H|`` in ``band`` at ``usable`` bins.
 
-    :func:`vibtx_ros.signal.estimation.peak_and_damping`; where it finds no peak, NaN
-    values and its reason as ``note``.
+    :func:`vibtx_ros.signal.estimation.peak_and_damping`: the highest peak, or the one
+    nearest to ``near`` (Hz; NaN or None: the highest); where it finds none, NaN values
+    and its reason as ``note``.
     """
     try:
-        p = est.peak_and_damping(f, H, band=band, usable=usable)
+        p = est.peak_and_damping(f, H, band=band, usable=usable,
+                                 near=near if near is not None and math.isfinite(near)
+                                 else None, min_rise=min_rise)
     except SignalError as exc:
         return NAN_PEAK | {'note': str(exc)}
     return {'f_hz': p.f_hz, 'zeta': p.zeta, 'magnitude': p.magnitude}
@@ -181,9 +211,13 @@ def _peak_errors(a: dict, r: dict) -> dict:
 
 def channel_peaks(f: np.ndarray, measured: np.ndarray, predicted: np.ndarray,
                   measured_ok: np.ndarray, predicted_ok: np.ndarray, model: dict,
-                  near: tuple[float, float], *, matched: bool) -> dict:
+                  band: tuple[float, float], *, matched: bool) -> dict:
     """
-    Find the measured and predicted-estimate peaks near a model mode; compare them.
+    Find the measured and predicted-estimate peaks nearest to the model's; compare them.
+
+    A peak of an estimate needs only half the rise of a model peak
+    (:data:`~vibtx_ros.signal.estimation.PEAK_RISE`): a peak of the model may lose some
+    of its rise to the estimate's random error.
 
     Parameters
     ----------
@@ -192,27 +226,28 @@ def channel_peaks(f: np.ndarray, measured: np.ndarray, predicted: np.ndarray,
     measured, predicted : numpy.ndarray
         The estimates from the measured and from the predicted seat.
     measured_ok, predicted_ok : numpy.ndarray of bool
-        Their coherent bins (only those may hold a peak).
+        Their usable bins (only those may hold a peak).
     model : dict
-        The model peak (:func:`peak_summary` of the model FRF).
-    near : (float, float)
-        The band searched, Hz (:func:`mode_band` of the model's mode).
+        The model peak (:func:`peak_summary` of the model's counterpart of the
+        estimates); the estimates' peaks nearest to its ``f_hz`` are followed.
+    band : (float, float)
+        The band searched, Hz (:func:`mode_band` of the model peak).
     matched : bool
-        The estimates are the trusted ones (else SISO H1 of correlated inputs: not
-        comparable with the model FRF).
+        The estimates are the trusted ones (else SISO H1 of correlated inputs, compared
+        with the model as H1 sees it: :func:`model_as_siso`).
 
     Returns
     -------
     dict
         :attr:`ChannelResult.peak <vibtx_ros.analysis.ChannelResult>`.
     """
-    pm = peak_summary(f, measured, near, measured_ok)
-    pp = peak_summary(f, predicted, near, predicted_ok)
+    rise = est.PEAK_RISE / 2
+    pm = peak_summary(f, measured, band, measured_ok, near=model['f_hz'], min_rise=rise)
+    pp = peak_summary(f, predicted, band, predicted_ok, near=model['f_hz'], min_rise=rise)
     return {'measured': pm, 'predicted': pp, 'model': model,
             'comparison': dict(_peak_errors(pm, pp),
                                basis='predicted' if matched else 'predicted_siso'),
-            'vs_model': _peak_errors(pm, model) if matched else dict.fromkeys(PEAK_KEYS,
-                                                                              math.nan)}
+            'vs_model': _peak_errors(pm, model)}
 
 
 def _dead_channel(ch, H_model: np.ndarray, bands: Bands) -> ChannelResult:
@@ -233,15 +268,16 @@ def _dead_channel(ch, H_model: np.ndarray, bands: Bands) -> ChannelResult:
                                                                            math.nan)})
 
 
-def _channel(i: int, ch, spectra: Spectra, H_model: np.ndarray, live: Sequence[int],
+def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[int],
              mm: Mimo | None, bands: Bands, limited: np.ndarray, z: float,
              params: AnalysisParams) -> ChannelResult:
     """Estimates, band table, FRAC and peaks of one live input channel."""
     f, G, n_d = spectra.f, spectra.G, spectra.n_d
+    H_model = H_models[:, i]
     q = G.shape[1] - 2
     im, ip = q, q + 1
     H1, H2, coh = est.siso(G[:, i, i], G[:, im, im].real, G[:, i, im])
-    H1p, _, coh_p = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])
+    H1p = est.siso(G[:, i, i], G[:, ip, ip].real, G[:, i, ip])[0]
     if mm is None:
         H, coh_used, estimator, Hp = H1, coh, 'siso_h1', H1p
         rel = est.random_error_magnitude(coh, n_d)
@@ -266,16 +302,21 @@ def _channel(i: int, ch, spectra: Spectra, H_model: np.ndarray, live: Sequence[i
                               and abs(row['mag_error_db']) > row['bound_db'])
         rows.append(row)
     matched = sum(r['trusted'] for r in rows) * 2 >= len(rows)
-    if matched:
-        Hm, Hr, cu, cr_ok = H, Hp, coh_used, coh_used > params.coherence_min
-    else:
-        Hm, Hr, cu, cr_ok = H1, H1p, coh, coh_p > params.coherence_min
+    Hm, Hr, cu = (H, Hp, coh_used) if matched else (H1, H1p, coh)
     in_range = (f >= bands.lo[0]) & (f < bands.hi[-1])
     sel = in_range & (cu > params.coherence_min)
-    # The dominant model peak; the measured and predicted-estimate peaks within half an
-    # octave of it, among the coherent bins.
-    pmod = peak_summary(f, H_model, bands.span)
-    peak = channel_peaks(f, Hm, Hr, cu > params.coherence_min, cr_ok, pmod,
+    # Peaks follow the model's mode (the highest peak of the channel's model FRF): the
+    # peak nearest to it of the model's counterpart of the estimate (its FRF for the MIMO
+    # estimate, the model through H1 for the SISO fallback, where the wheels of one track
+    # show one mode as two humps beside a notch), then the estimates' peaks nearest to
+    # that within half an octave, read where their random error (1 sigma) is below the
+    # rise that makes a model peak (a side bump or random ripple is not followed).
+    mode = peak_summary(f, H_model, bands.span)['f_hz']
+    ref = H_model if matched else model_as_siso(G, H_models, i, live)
+    pmod = peak_summary(f, ref, bands.span, near=mode) | {'basis': 'frf' if matched else 'siso',
+                                                          'mode_hz': mode}
+    usable = (rel if matched else rel_siso) < est.PEAK_RISE
+    peak = channel_peaks(f, Hm, Hr, usable, usable, pmod,
                          mode_band(pmod['f_hz'], bands.span), matched=matched)
     return ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
                          unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
@@ -362,7 +403,7 @@ def compare(spectra: Spectra, S: np.ndarray, ok: np.ndarray, model: Model,
     if len(live) > 1:
         mm = mimo(spectra, live, [chans[i].name for i in live], q, q + 1, bands, params)
         warnings += mm.warnings
-    channels = [_channel(i, ch, spectra, H_model[:, i], live, mm, bands, limited, z, params)
+    channels = [_channel(i, ch, spectra, H_model, live, mm, bands, limited, z, params)
                 if i in live else _dead_channel(ch, H_model[:, i], bands)
                 for i, ch in enumerate(chans)]
     return Comparison(channels=channels, mimo=None if mm is None else mm.summary,

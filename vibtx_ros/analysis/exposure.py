@@ -40,7 +40,8 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
     runs : list of (int, int)
         ``[start, stop)`` rows of each valid run (:func:`row_runs`).
     fs : float
-        Sample rate, Hz (resampled to 200 Hz or more for the weighting).
+        Sample rate, Hz, >= 100 (below 200 the weighting's band ends at ``fs / 2``:
+        :func:`vibtx_ros.signal.iso2631.band_limit`).
     exposure_s : float
         Daily exposure duration for A(8) and VDV(8), s.
 
@@ -50,15 +51,10 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
         ``a_w, mtvv, vdv, crest_factor, a8, vdv8`` (m/s^2, m/s^1.75),
         ``duration_s``, ``runs`` and the exposure ``level``.
     """
-    up = 1 if fs >= 200 else math.ceil(200 / fs)     # the weighting filters need >= 200 Hz
     parts = []
     for i0, i1 in runs:
         x = a[i0:i1] - np.mean(a[i0:i1])
-        if up > 1:
-            from scipy.signal import resample_poly  # noqa: PLC0415
-
-            x = resample_poly(x, up, 1)
-        m = exposure_metrics(x, fs * up, kind='Wk', k=1.0, exposure_s=exposure_s)
+        m = exposure_metrics(x, fs, kind='Wk', k=1.0, exposure_s=exposure_s)
         parts.append((i1 - i0, {k: float(m[k]) for k in EXPOSURE_KEYS}))
     if not parts:
         return {k: math.nan for k in EXPOSURE_KEYS} | {'duration_s': 0.0, 'runs': 0,

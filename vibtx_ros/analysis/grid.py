@@ -134,19 +134,24 @@ def grid_rate(name: str, params: AnalysisParams, seat: Stream, *, offline: bool)
     Raises
     ------
     SignalError
-        ``offline``: the rate is below what the offline prediction and the ISO 2631-1
-        weighting need.
+        The rate is below what the ISO 2631-1 weighting needs (below 200 Hz its band
+        ends at ``fs / 2``: :func:`~vibtx_ros.analysis.spectra.cross_spectra` says what
+        that leaves out), or ``offline`` and outside the offline prediction's range.
     """
     fs = float(params.fs) if params.fs else nominal_rate(seat)
     from vibtx_ros.predictor import SETTINGS as PREDICTOR  # noqa: PLC0415
 
     why = PREDICTOR['fs'].problem(fs)
+    src = (f'fs={fs:g} Hz' if params.fs else
+           f'{fs:g} Hz, the rate of the measured seat topic {seat.topic!r}')
     if offline and why:
-        src = (f'fs={fs:g} Hz' if params.fs else
-               f'{fs:g} Hz, the rate of the measured seat topic {seat.topic!r}')
         raise SignalError(f'{name}: the analysis grid ({src}) {why}, the range of the offline '
                           f'prediction (the ISO 2631-1 weighting needs {MIN_FS_HZ:g} Hz); give '
                           f'--fs {PREDICTOR["fs"].lo:g} (the node: fs) or more')
+    if fs < MIN_FS_HZ:
+        raise SignalError(f'{name}: the analysis grid ({src}) is below the {MIN_FS_HZ:g} Hz '
+                          'the ISO 2631-1 weighting needs (its band would end at fs / 2); '
+                          f'give --fs {MIN_FS_HZ:g} or more')
     return fs
 
 

@@ -59,14 +59,20 @@ class ChannelResult:
         ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
         ``bound_db``.
     peak : dict
-        ``'model'``: the highest peak of the model FRF in the comparison range;
-        ``'measured'`` and ``'predicted'``: the highest peak of the estimate from the
-        measured and from the predicted seat within half an octave of it (coherent bins
-        only); each with ``f_hz``, ``zeta`` (half-power) and ``magnitude``.
+        ``'model'``: the peak of the model's counterpart of the estimate nearest to the
+        channel's mode ``mode_hz`` (the highest peak of its model FRF): the model FRF
+        itself (``basis`` ``'frf'``) when the MIMO estimate is the basis, else the model
+        as a SISO H1 sees it with the measured inputs (``'siso'``,
+        :func:`~vibtx_ros.analysis.compare.model_as_siso`: correlated inputs such as the
+        wheels of one track mix their paths, so one mode may show as two humps beside a
+        notch); ``'measured'`` and ``'predicted'``: the peak of the estimate from the
+        measured and from the predicted seat nearest to it within half an octave, where
+        the estimate's random error is below the rise of a peak
+        (:func:`vibtx_ros.signal.estimation.peak_and_damping`); each with ``f_hz``,
+        ``zeta`` (half-power) and ``magnitude`` (and a ``note`` when there is none).
         ``'comparison'``: measured against predicted (``height_error_db``,
         ``f_error_hz``, ``zeta_ratio``, ``basis``); ``'vs_model'``: measured against the
-        model peak (``nan`` when the SISO fallback is the basis: a SISO estimate of
-        correlated inputs is not the model FRF).
+        model peak.
     frac : float
         FRAC of the measured against the predicted estimate over the comparison range
         (bins with coherence above ``coherence_min``).
