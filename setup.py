@@ -53,6 +53,9 @@ setup(
             'colcon-core',
             'colcon-ros',
             'colcon-python-setup-py',
+            'colcon-package-selection',
+            'colcon-bash',
+            'ros-jazzy-ament-index-python',
             'dask[distributed]',
             'mcap-ros2-support',  # independent MCAP writer (CDR encoder) for bagio tests
         ],
