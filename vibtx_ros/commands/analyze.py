@@ -18,22 +18,24 @@ import math
 import sys
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``analyze`` parser."""
     p = sub.add_parser('analyze', help='measured vs predicted seat vibration of bags',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('bag', nargs='+', help='bags (folders or .mcap/.db3 files) or folders '
-                   'of bags')
+                       description=help_text(__doc__, 1))
+    p.add_argument('bag', nargs='+', metavar='BAG',
+                   help='bags (folders or .mcap/.db3 files) or folders of bags')
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
-    p.add_argument('--report', required=True, help='report folder')
+    p.add_argument('--report', required=True, metavar='DIR', help='report folder')
     p.add_argument('--json', action='store_true',
                    help='print the report (one bag) or fleet summary as JSON')
     p.add_argument('--workers', type=int, default=None,
                    help='local worker processes (default: all cores)')
-    p.add_argument('--scheduler', default=None,
+    p.add_argument('--scheduler', default=None, metavar='ADDRESS',
                    help='dask.distributed scheduler address, e.g. tcp://host:8786')
     p.add_argument('--segment', type=float, default=16.0, help='Welch segment length, s')
     p.add_argument('--overlap', type=float, default=0.5, help='Welch overlap fraction')
@@ -152,8 +154,7 @@ def _folders(bags: list[Path], out: Path) -> list[Path]:
 
 def run(args) -> int:
     """Analyse the bags and write the report(s)."""
-    from vibtx_ros.analysis import (PartialAnalysisError, analyze_bag,  # noqa: PLC0415
-                                    analyze_bags, find_bags)
+    from vibtx_ros.analysis import PartialAnalysisError, analyze_bag, analyze_bags, find_bags  # noqa: PLC0415
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
     from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
     from vibtx_ros.report import (  # noqa: PLC0415

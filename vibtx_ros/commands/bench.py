@@ -18,6 +18,8 @@ import platform
 import time
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
 BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update')
@@ -26,7 +28,7 @@ BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update')
 def register(sub) -> None:
     """Add the ``bench`` parser."""
     p = sub.add_parser('bench', help='run the benchmarks (ours vs peers and limits)',
-                       description=__doc__.split('\n\n')[0])
+                       description=help_text(__doc__, 0))
     p.add_argument('--quick', action='store_true', help='small sizes (< 3 min on 2 cores)')
     p.add_argument('--only', nargs='+', choices=BENCHMARKS, metavar='NAME',
                    help=f'run only these: {", ".join(BENCHMARKS)}')

@@ -12,14 +12,16 @@ from __future__ import annotations
 
 import json
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['describe', 'register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``dofs`` parser."""
     p = sub.add_parser('dofs', help='list the DoFs and input channels of a model',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help='model config name or path')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help='model config name or path')
     p.add_argument('--all', action='store_true', help='also list dependent DoFs')
     p.add_argument('--json', action='store_true', help='print JSON')
     p.set_defaults(func=run)

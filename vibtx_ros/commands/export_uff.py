@@ -13,6 +13,7 @@ DoFs), coupled by LM-FBS.
 
 from __future__ import annotations
 
+from vibtx_ros.commands import help_text
 from vibtx_ros.commands.frf import add_frequency_options, frequency_lines
 
 __all__ = ['export', 'interface_dofs', 'register', 'run']
@@ -21,10 +22,10 @@ __all__ = ['export', 'interface_dofs', 'register', 'run']
 def register(sub) -> None:
     """Add the ``export-uff`` parser."""
     p = sub.add_parser('export-uff', help="write a substructure's receptance as UFF 58",
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help='model config name or path')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help='model config name or path')
     p.add_argument('--substructure', required=True, help='substructure name')
-    p.add_argument('--out', required=True, help='output .uff file')
+    p.add_argument('--out', required=True, metavar='FILE.uff', help='output .uff file')
     add_frequency_options(p, fmax=250.0)
     p.set_defaults(func=run)
 

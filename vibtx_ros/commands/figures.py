@@ -7,14 +7,16 @@ every curve) into DIR; see :mod:`vibtx_ros.figures`.
 
 from __future__ import annotations
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``figures`` parser."""
     p = sub.add_parser('figures', help="recompute the paper's Figures 5-10 (PNG + JSON)",
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('--out', required=True,
+                       description=help_text(__doc__, 1))
+    p.add_argument('--out', required=True, metavar='DIR',
                    help='output folder: new, empty or an earlier vibtx figures folder')
     p.add_argument('--n', type=int, default=1200, help='points per curve')
     p.set_defaults(func=run)

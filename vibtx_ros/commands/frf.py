@@ -18,6 +18,8 @@ from pathlib import Path
 
 import numpy as np
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['add_frequency_options', 'compute', 'frequency_lines', 'register', 'run', 'write_csv']
 
 
@@ -26,15 +28,17 @@ def register(sub) -> None:
     from vibtx_ros.dynamics.model import KINDS  # noqa: PLC0415
 
     p = sub.add_parser('frf', help='one FRF of a model (CSV and/or PNG)',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help='model config name or path')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help='model config name or path')
     p.add_argument('--input', required=True, help='input channel or DoF name')
     p.add_argument('--output', required=True, help='output name or DoF name')
     p.add_argument('--kind', choices=KINDS, default=None,
                    help='default: transmissibility (ground input) or inertance (force input)')
     add_frequency_options(p, fmax=50.0)
-    p.add_argument('--csv', default=None, help='write f_hz,re,im,mag,phase_deg to this file')
-    p.add_argument('--plot', default=None, help='write a PNG (magnitude and phase)')
+    p.add_argument('--csv', default=None, metavar='FILE.csv',
+                   help='write f_hz,re,im,mag,phase_deg to this file')
+    p.add_argument('--plot', default=None, metavar='FILE.png',
+                   help='write a PNG (magnitude and phase)')
     p.set_defaults(func=run)
 
 

@@ -14,14 +14,16 @@ from __future__ import annotations
 
 import json
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['modes', 'register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``modes`` parser."""
     p = sub.add_parser('modes', help='natural frequencies and damping ratios of a model',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help='model config name or path')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help='model config name or path')
     p.add_argument('--fmax', type=float, default=None, help='highest frequency listed, Hz')
     p.add_argument('--full', action='store_true', help='unreduced FE substructures')
     p.add_argument('--json', action='store_true', help='print JSON')

@@ -15,6 +15,7 @@ from __future__ import annotations
 import json
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
 from vibtx_ros.errors import BagError
 from vibtx_ros.signal.highpass import WINDOW_S
 
@@ -33,15 +34,17 @@ def register(sub) -> None:
     from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES
 
     p = sub.add_parser('predict', help='add seat/accel_predicted to a copy of a bag',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('bag', help='input bag (folder or .mcap/.db3 file)')
+                       description=help_text(__doc__, 1))
+    p.add_argument('bag', metavar='BAG', help='input bag (folder or .mcap/.db3 file)')
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
-    p.add_argument('--out', required=True,
+    p.add_argument('--out', required=True, metavar='BAG2',
                    help='output bag folder (must not exist; written aside, renamed when '
                         'complete)')
     p.add_argument('--sample-rate', type=float, default=500.0, help='grid, Hz')
     p.add_argument('--block', type=int, default=32, help='convolution block, samples')
-    p.add_argument('--ir-tolerance', type=float, default=1e-4)
+    p.add_argument('--ir-tolerance', type=float, default=1e-4,
+                   help='relative L2 truncation error of each impulse response (the node '
+                        'parameter ir_tolerance)')
     p.add_argument('--dc-window', type=float, default=WINDOW_S, metavar='S',
                    help='DC blocker on every input (gravity, bias, static loads): averaging '
                         'length, s; 0: off (the node parameter dc_window)')

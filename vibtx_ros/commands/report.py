@@ -22,6 +22,7 @@ import tempfile
 import time
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
 from vibtx_ros.errors import BagError, ConfigError
 
 __all__ = ['register', 'run']
@@ -30,12 +31,12 @@ __all__ = ['register', 'run']
 def register(sub) -> None:
     """Add the ``report`` parser."""
     p = sub.add_parser('report', help='main job: model + sample bag -> predictor -> report',
-                       description=__doc__.split('\n\n')[0])
+                       description=help_text(__doc__, 0))
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
     p.add_argument('--bag', default=None,
                    help='bag path, or the name of a sample bag in bags/ (default: the sample '
                         'bag rear_mounted, simulated on the spot when it is not installed)')
-    p.add_argument('--out', default='report',
+    p.add_argument('--out', default='report', metavar='DIR',
                    help='report folder: new, empty or an earlier vibtx report (replaced '
                         'only when the run succeeds)')
     p.add_argument('--segment', type=float, default=4.0,
@@ -98,9 +99,9 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
 def run(args) -> int:
     """Run the main job."""
     from vibtx_ros.analysis import AnalysisParams, analyze_bag
+    from vibtx_ros.commands.analyze import format_causes
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.commands.analyze import format_causes
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.report import add_likely_causes, write_report
     from vibtx_ros.resources import config_path

@@ -20,6 +20,8 @@ import json
 import shlex
 import sys
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['SENSORS', 'parse_perturb', 'register', 'run', 'sensor_settings']
 
 
@@ -28,9 +30,9 @@ def register(sub) -> None:
     from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES  # noqa: PLC0415
 
     p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help="model config name or path ('rear_mounted')")
-    p.add_argument('--out', required=True, help='new bag directory')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help="model config name or path ('rear_mounted')")
+    p.add_argument('--out', required=True, metavar='BAGDIR', help='new bag directory')
     p.add_argument('--profile', default='C', help='ISO 8608 class A..H (default C)')
     p.add_argument('--speed', type=float, default=2.0, help='travel speed, m/s')
     p.add_argument('--duration', type=float, default=60.0, help='recorded time, s')

@@ -19,13 +19,15 @@ from __future__ import annotations
 import json
 import math
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``update`` parser."""
     p = sub.add_parser('update', help='estimate which physical parameters changed, from bags',
-                       description=__doc__.split('\n\n')[1])
+                       description=help_text(__doc__, 1))
     p.add_argument('bags', nargs='+', metavar='BAG', help='rosbag2 bags (folders or files)')
     p.add_argument('--config', required=True, help="the model config ('rear_mounted')")
     p.add_argument('--params', default='', metavar='NAME,...',

@@ -17,14 +17,16 @@ import json
 import math
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
+
 __all__ = ['register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``whatif`` parser."""
     p = sub.add_parser('whatif', help='replay a drive through other machine configurations',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('bag', help='rosbag2 bag (folder or file)')
+                       description=help_text(__doc__, 1))
+    p.add_argument('bag', metavar='BAG', help='rosbag2 bag (folder or file)')
     p.add_argument('--config', required=True, help="the bag's model config ('rear_mounted')")
     p.add_argument('--compare', nargs='+', default=[], metavar='OTHER.yaml',
                    help='other model configs to replay the drive through')
