@@ -48,6 +48,7 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.budget import check_memory
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, ModelError, SignalError, VibtxError
+from vibtx_ros.jsonio import jsonable
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.alignment import MAX_VALUE, align
 from vibtx_ros.signal.highpass import WINDOW_S, highpass
@@ -354,7 +355,7 @@ class AnalysisResult:
         if self.mimo is not None:
             mimo = {'bands': self.mimo['bands'], 'trusted': self.mimo['trusted']}
         seat = {k: v for k, v in self.seat.items() if not isinstance(v, np.ndarray)}
-        return _jsonable({
+        return jsonable({
             'bag': self.bag, 'model': self.model, 'status': self.status, 'error': self.error,
             'params': self.params.as_dict(), 'topics': self.topics, 'grid': self.grid,
             'prediction': self.prediction, 'spectral': self.spectral,
@@ -383,26 +384,6 @@ class PartialAnalysisError(BagError):
 
     def __reduce__(self):
         return (type(self), (str(self), self.result))
-
-
-def _jsonable(obj):
-    """Convert numpy scalars and arrays, tuples and non-finite floats for JSON."""
-    if isinstance(obj, dict):
-        return {str(k): _jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [_jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return _jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, complex):
-        return [_jsonable(obj.real), _jsonable(obj.imag)]
-    return obj
 
 
 # --------------------------------------------------------------------------- prediction

@@ -25,7 +25,6 @@ constraint row). :func:`make_figures` writes ``fig5.png`` .. ``fig10.png``
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +39,7 @@ from vibtx_ros.dynamics.frf import (
 )
 from vibtx_ros.dynamics.system import constraint_rows
 from vibtx_ros.dynamics.system import Substructure
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['Curve', 'Figure', 'compute_figures', 'make_figures', 'peak_frequencies']
 
@@ -304,6 +304,6 @@ def make_figures(out_dir: str | Path, n_freq: int = 1200) -> dict:
             })
         summary[name] = {'title': fig.title, 'config': f'{fig.config}.yaml', 'file': png.name,
                          'curves': curves}
-    (out / 'figures.json').write_text(json.dumps(summary, indent=2) + '\n')
+    write_json(out / 'figures.json', summary, indent=2)
     return summary
 

@@ -41,6 +41,7 @@ from pathlib import Path
 
 from vibtx_ros import __version__, interrupt
 from vibtx_ros.errors import OutputError
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['KINDS', 'MARKER', 'SafeOutput', 'check_output', 'is_our_output']
 
@@ -349,7 +350,7 @@ class SafeOutput:
     def _write_marker(self, folder: Path, *, complete: bool, files=()) -> None:
         doc = {'tool': 'vibtx', 'version': __version__, 'command': self.command,
                'complete': complete, 'files': list(files)}
-        (folder / MARKER).write_text(json.dumps(doc, indent=1) + '\n')
+        write_json(folder / MARKER, doc)
 
     def _lock_path(self) -> Path:
         return self.target.parent / f'.{self.target.name}{_LOCK}'

@@ -30,7 +30,8 @@ from pathlib import Path
 import numpy as np
 
 from vibtx_ros import interrupt
-from vibtx_ros.analysis import AnalysisResult, ChannelResult, _jsonable
+from vibtx_ros.analysis import AnalysisResult, ChannelResult
+from vibtx_ros.jsonio import jsonable, write_json
 
 __all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'channel_slug', 'fleet_rows', 'write_fleet',
            'write_likely_causes', 'write_report', 'write_whatif_plot']
@@ -456,7 +457,7 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
             files.append('exposure.png')
     doc = result.to_dict()
     doc['files'] = files
-    (out / 'report.json').write_text(json.dumps(doc, indent=1, allow_nan=False) + '\n')
+    write_json(out / 'report.json', doc)
     return out
 
 
@@ -494,7 +495,7 @@ def add_likely_causes(result: AnalysisResult, bag: str | Path, config, directory
         rep = Path(directory) / 'report.json'
         doc = json.loads(rep.read_text())
         doc['likely_causes'] = {'error': f'{type(exc).__name__}: {exc}'}
-        rep.write_text(json.dumps(doc, indent=1, allow_nan=False) + '\n')
+        write_json(rep, doc)
         return None
     if causes is not None:
         write_likely_causes(causes, directory, plots=plots)
@@ -526,7 +527,7 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) ->
     """
     out = Path(directory)
     d = causes.to_dict()
-    (out / 'likely_causes.json').write_text(json.dumps(d, indent=1, allow_nan=False) + '\n')
+    write_json(out / 'likely_causes.json', d)
     rep = out / 'report.json'
     doc = json.loads(rep.read_text()) if rep.exists() else {'files': []}
     doc['likely_causes'] = {k: d[k] for k in ('parameters', 'changed', 'explanation',
@@ -539,7 +540,7 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) ->
     if plots and causes.sensitivity.get('dlnP'):
         _plot_causes(out / 'likely_causes.png', causes)
         files.append('likely_causes.png')
-    rep.write_text(json.dumps(doc, indent=1, allow_nan=False) + '\n')
+    write_json(rep, doc)
     return out
 
 
@@ -602,7 +603,7 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
                         worst = (b['mag_error_db'], f'{ch.name}@{b["fc"]:.3g}Hz')
         meas = ex.get('measured', {})
         pred = ex.get('predicted', {})
-        rows.append(_jsonable({
+        rows.append(jsonable({
             'bag': r.bag, 'status': r.status, 'duration_s': r.grid.get('duration_s'),
             'compared_s': r.grid.get('compared_s'),
             'messages_read': sum(c.get('read', 0) for c in r.topics.values()),
@@ -649,7 +650,7 @@ def write_fleet(results: Sequence[AnalysisResult], directory: str | Path) -> Pat
                           for s in ('ok', 'partial', 'error')},
                'n_flagged_bags': sum(1 for r in rows if r['n_flagged']),
                'bags': rows}
-    (out / 'fleet.json').write_text(json.dumps(summary, indent=1, allow_nan=False) + '\n')
+    write_json(out / 'fleet.json', summary)
     with (out / 'fleet.csv').open('w', newline='') as fh:
         w = csv.DictWriter(fh, fieldnames=FLEET_COLUMNS)
         w.writeheader()

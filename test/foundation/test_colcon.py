@@ -46,7 +46,7 @@ else:
 
 
 def readme_ros_commands() -> dict[str, str]:
-    """The README's ROS block: the build line and the two ``ros2 run`` commands."""
+    """Return the README's ROS block: the build line and the two ``ros2 run`` commands."""
     text = (REPO / 'README.md').read_text()
     section = text[text.index('## On a ROS 2 machine'):]
     block = re.search(r'```bash\n(.*?)```', section, re.S).group(1)

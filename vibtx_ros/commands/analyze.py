@@ -19,6 +19,7 @@ import sys
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
 
@@ -188,7 +189,7 @@ def run(args) -> int:
             doc = json.loads((work / 'report.json').read_text())
             written = output.commit(replace=ok)
             if args.json and written:
-                print(json.dumps(doc, indent=1))
+                print(dumps(doc))
             elif not args.json:
                 _print_one(result, out)
                 if causes is not None:

@@ -12,13 +12,13 @@ peer that is not installed is reported as such, never silently skipped.
 from __future__ import annotations
 
 import importlib
-import json
 import math
 import platform
 import time
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
@@ -101,7 +101,7 @@ def run(args) -> int:
     print(table)
     print(f'machine: {_machine()}; total {time.perf_counter() - t0:.1f} s')
     if args.json:
-        Path(args.json).write_text(json.dumps(records, indent=1, default=float) + '\n')
+        write_json(args.json, records)
     if args.readme:
         _update_readme(Path(args.readme), table, args.quick)
     return 1 if failed else 0

@@ -10,9 +10,9 @@ such as ``tractor.P.z``, implement connection points, FE nodes) that
 
 from __future__ import annotations
 
-import json
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['describe', 'register', 'run']
 
@@ -60,7 +60,7 @@ def run(args) -> int:
     """Run ``vibtx dofs``."""
     res = describe(args.config, args.all)
     if args.json:
-        print(json.dumps(res, indent=1))
+        print(dumps(res))
         return 0
     print(f'model {res["model"]}: {len(res["dofs"])} DoFs')
     for d in res['dofs']:

@@ -12,9 +12,9 @@ matrices to take them from: that is refused in one line (exit 2).
 
 from __future__ import annotations
 
-import json
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['modes', 'register', 'run']
 
@@ -62,7 +62,7 @@ def run(args) -> int:
         raise ConfigError(f'--fmax: {args.fmax!r} must be > 0 Hz')
     res = modes(args.config, args.fmax, args.full)
     if args.json:
-        print(json.dumps({'modes': res}))
+        print(dumps({'modes': res}, indent=None))
         return 0
     print(f'{"mode":>4}  {"f (Hz)":>10}  {"zeta":>7}')
     for k, m in enumerate(res, 1):

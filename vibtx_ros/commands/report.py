@@ -17,13 +17,13 @@ previous report as it was.
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
 from vibtx_ros.errors import BagError, ConfigError
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['register', 'run']
 
@@ -138,7 +138,7 @@ def run(args) -> int:
             'likely_causes': causes.explanation if causes is not None else [],
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
-        (work / 'summary.json').write_text(json.dumps(summary, indent=1, default=float) + '\n')
+        write_json(work / 'summary.json', summary)
         _name_the_final_folder(work, out)
         written = output.commit(replace=result.status == 'ok')
     t = result.time

@@ -16,10 +16,10 @@ bags cannot inform, a bag too short for the fit's frequency resolution.
 
 from __future__ import annotations
 
-import json
 import math
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
 
@@ -149,7 +149,7 @@ def run(args) -> int:
         d = res.to_dict()
         d['config'] = cfg['path']
         d['out'] = str(written) if written else None
-        print(json.dumps(d, allow_nan=False))
+        print(dumps(d, indent=None))
     else:
         print(format_result(res, cfg['name']))
         if written:

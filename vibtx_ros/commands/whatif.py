@@ -13,11 +13,11 @@ configuration whose ground inputs the bag does not hold is refused (exit 2).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
 
@@ -122,7 +122,7 @@ def run(args) -> int:
 
         write_whatif_plot(res, args.plot)
     if args.json:
-        print(json.dumps(res.to_dict(), allow_nan=False))
+        print(dumps(res.to_dict(), indent=None))
     else:
         print(format_replay(res))
         if args.plot:

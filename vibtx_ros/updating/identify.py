@@ -51,6 +51,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from vibtx_ros.errors import ConfigError, SignalError
+from vibtx_ros.jsonio import number
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.updating.parametric import ParametricModel, default_candidates
 from vibtx_ros.updating.spectra import FitSettings, FitSpectra, fit_spectra, input_settle_time
@@ -164,12 +165,8 @@ class Estimate:
                 'estimate': self.estimate, 'ratio': self.ratio,
                 'ci95': list(self.ci95) if self.ci95 is not None else None,
                 'identifiable': self.identifiable, 'reason': self.reason,
-                'sigma_log': _num(self.sigma_log), 'z': _num(self.z),
+                'sigma_log': number(self.sigma_log), 'z': number(self.z),
                 'significant': self.significant, 'changed': self.changed}
-
-
-def _num(x):
-    return None if x is None or not math.isfinite(x) else float(x)
 
 
 @dataclass
@@ -243,15 +240,15 @@ class UpdateResult:
             ``flagged_bands_hz_before/after``, ``changed``, ``explanation``,
             ``explanation_values``, ``records``, ``fit``, ``warnings``.
         """
-        corr = [[_num(v) for v in row] for row in np.asarray(self.correlation)]
+        corr = [[number(v) for v in row] for row in np.asarray(self.correlation)]
         return {
             'status': self.status,
             'parameters': [p.to_dict() for p in self.parameters],
             'correlation': {'names': [p.name for p in self.parameters], 'matrix': corr},
             'bands_hz': [b['fc'] for b in self.bands],
-            'residual_db_before': [_num(b['before']) for b in self.bands],
-            'residual_db_after': [_num(b['after']) for b in self.bands],
-            'residual_db_full': [_num(b['full']) for b in self.bands],
+            'residual_db_before': [number(b['before']) for b in self.bands],
+            'residual_db_after': [number(b['after']) for b in self.bands],
+            'residual_db_full': [number(b['full']) for b in self.bands],
             'flagged_bands_hz_before': [b['fc'] for b in self.bands if b['flagged_before']],
             'flagged_bands_hz_after': [b['fc'] for b in self.bands if b['flagged_after']],
             'changed': list(self.changed),
@@ -259,9 +256,9 @@ class UpdateResult:
             'explanation_values': dict(self.explanation_values),
             'records': list(self.records),
             'sensitivity': {'f_hz': [float(x) for x in self.sensitivity.get('f_hz', [])],
-                            'dlnP': {k: [_num(float(x)) for x in v] for k, v in
+                            'dlnP': {k: [number(float(x)) for x in v] for k, v in
                                      self.sensitivity.get('dlnP', {}).items()}},
-            'fit': {k: (_num(v) if isinstance(v, float) else v) for k, v in self.fit.items()},
+            'fit': {k: (number(v) if isinstance(v, float) else v) for k, v in self.fit.items()},
             'warnings': list(self.warnings),
         }
 

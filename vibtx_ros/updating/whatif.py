@@ -27,6 +27,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vibtx_ros.errors import ConfigError
+from vibtx_ros.jsonio import jsonable
 from vibtx_ros.signal import estimation as est
 
 __all__ = ['Configuration', 'ReplayResult', 'channel_map', 'parse_setting', 'replay']
@@ -90,14 +91,10 @@ class ReplayResult:
 
     def to_dict(self) -> dict:
         """Return the JSON form (``vibtx whatif --json``)."""
-        def clean(d):
-            return {k: (None if isinstance(v, float) and not math.isfinite(v) else v)
-                    for k, v in d.items()}
-        return {'status': 'ok', 'bag': self.bag, 'compared_s': self.compared_s,
-                'measured': clean(self.measured), 'configurations': [clean(r) for r in self.rows],
-                'psd': {'f_hz': self.f_hz.tolist(),
-                        **{k: v.tolist() for k, v in self.psd.items()}},
-                'warnings': list(self.warnings)}
+        return jsonable({'status': 'ok', 'bag': self.bag, 'compared_s': self.compared_s,
+                         'measured': self.measured, 'configurations': self.rows,
+                         'psd': {'f_hz': self.f_hz, **self.psd},
+                         'warnings': list(self.warnings)})
 
 
 def parse_setting(config: dict, text: str) -> dict[str, float]:
