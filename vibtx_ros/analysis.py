@@ -224,6 +224,8 @@ class ChannelResult:
     frac : float
         FRAC of the measured against the predicted estimate over the comparison range
         (bins with coherence above ``coherence_min``).
+    topic, message_field : str
+        The input's topic and message field (for titles).
     """
 
     name: str
@@ -242,6 +244,8 @@ class ChannelResult:
     bands: list[dict] = field(default_factory=list)
     peak: dict = field(default_factory=dict)
     frac: float = math.nan
+    topic: str = ''
+    message_field: str = ''
 
     @property
     def flagged(self) -> list[dict]:
@@ -252,6 +256,7 @@ class ChannelResult:
         """Return the JSON-ready numbers (no spectra)."""
         return {'name': self.name, 'input': self.input, 'quantity': self.quantity,
                 'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
+                'topic': self.topic, 'message_field': self.message_field,
                 'peak': self.peak, 'bands': self.bands,
                 'flagged_bands_hz': [b['fc'] for b in self.flagged]}
 
@@ -294,7 +299,8 @@ class AnalysisResult:
         channel ``input_coherence``/``rel_error``/``trusted``), ``trusted`` (all).
     seat : dict
         Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
-        ``H_pm, coherence_pm`` (predicted -> measured), ``bands``.
+        ``H_pm, coherence_pm`` (predicted -> measured), ``bands``, ``topic`` and
+        ``message_field`` of the measured seat.
     time : dict
         ``rms_measured, rms_predicted, rms_error, rel_rms_error, correlation, n, s``.
     exposure : dict
@@ -1185,6 +1191,7 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
     H_model[inside] = model.frf_to_output(f[inside])
     gyy = G[:, im, im].real
     chans = model.channels
+    topics = {inp.name: inp.topic for inp in model.inputs}
     limited = _resolution_limited(res, model, fs / nperseg, lo, hi)
     # Channels without signal (constant over the compared rows) cannot be estimated and
     # would make G_xx singular: they are left out of every estimate.
@@ -1208,7 +1215,8 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
             none = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
             res.channels.append(ChannelResult(
                 name=ch.name, input=ch.input, quantity=ch.quantity, unit=_unit(ch.quantity),
-                estimator='none', H=nan + 0j, H1=nan + 0j, H2=nan + 0j, coherence=nan,
+                topic=topics.get(ch.input, ''), message_field=ch.field, estimator='none',
+                H=nan + 0j, H1=nan + 0j, H2=nan + 0j, coherence=nan,
                 coherence_used=nan, rel_error=nan, H_model=H_model[:, i], H_pred=nan + 0j,
                 bands=empty, peak={'measured': none, 'model': none, 'comparison': {
                     'basis': 'none', 'height_error_db': math.nan, 'f_error_hz': math.nan,
@@ -1225,7 +1233,8 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
                                           'mimo_h1', mimo['_p'].H[:, k])
             rel = mimo['_m'].random_error[:, k]
         cr = ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
-                           unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
+                           unit=_unit(ch.quantity), topic=topics.get(ch.input, ''),
+                           message_field=ch.field, estimator=estimator, H=H, H1=H1, H2=H2,
                            coherence=coh, coherence_used=coh_used, rel_error=rel,
                            H_model=H_model[:, i], H_pred=Hp)
         # Flags compare like with like: the estimate from the measured seat against the
@@ -1301,7 +1310,8 @@ def _frequency_domain(res: AnalysisResult, S: np.ndarray, ok: np.ndarray, fs: fl
                                    and abs(rows[-1]['level_error_db']) > params.error_db
                                    and not limited[b])
     res.seat = {'psd_measured': psd_m, 'psd_predicted': psd_p, 'H_pm': Hpm,
-                'coherence_pm': coh_pm, 'bands': rows,
+                'coherence_pm': coh_pm, 'bands': rows, 'topic': model.output.measured_topic,
+                'message_field': model.output.field,
                 'flagged_bands_hz': [r['fc'] for r in rows if r['flagged']]}
 
 
@@ -1365,11 +1375,17 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
 def _excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
              length_s: float) -> dict:
     """Pick the fully valid stretch of ``length_s`` with the most measured vibration."""
-    L = max(2, min(int(round(length_s * fs)), int(ok.sum())))
+    runs = row_runs(ok)
+    longest = max((b - a for a, b in runs), default=0)
+    L = max(2, min(int(round(length_s * fs)), longest))
     bad = np.concatenate([[0], np.cumsum(~ok)])
-    e = np.where(ok, ym - np.mean(ym[ok]), 0.0) ** 2
+    e = np.where(ok, ym - np.mean(ym[ok]), 0.0) ** 2 if ok.any() else np.zeros(ok.size)
     ce = np.concatenate([[0.0], np.cumsum(e)])
-    starts = np.arange(0, t.size - L + 1, max(1, int(fs / 2)))
+    # every half second, and the start and end of each valid run (a run shorter than
+    # the grid of starts, or ending off it, still gives its excerpt)
+    ends = [x for a, b in runs if b - a >= L for x in (a, b - L)]
+    starts = np.unique(np.concatenate([np.arange(0, t.size - L + 1, max(1, int(fs / 2))),
+                                       np.asarray(ends, dtype=int)])).astype(int)
     full = starts[bad[starts + L] == bad[starts]]
     if full.size == 0:
         return {'t': np.zeros(0), 'measured': np.zeros(0), 'predicted': np.zeros(0)}

@@ -261,10 +261,12 @@ def _plot(fig: Figure, path: Path) -> None:
         ax.set_xlabel('frequency (Hz)')
         ax.set_ylabel(ylabel)
         ax.grid(True, which='both', alpha=0.3)
-        ax.legend(fontsize=7)
+        # below the axes: eight curves crossing over two decades leave no free corner
+        ax.legend(fontsize=7, loc='upper center', bbox_to_anchor=(0.5, -0.2),
+                  ncols=min(4, len(curves)), frameon=False)
     pf.suptitle(f'{fig.title} ({fig.config}.yaml)', fontsize=11)
     pf.tight_layout()
-    pf.savefig(path, dpi=110)
+    pf.savefig(path, dpi=110, bbox_inches='tight')
     plt.close(pf)
 
 

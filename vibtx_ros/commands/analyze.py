@@ -14,7 +14,6 @@ read the bags at the same paths). Exit code 0 when every bag was analysed comple
 from __future__ import annotations
 
 import json
-import math
 import sys
 from pathlib import Path
 
@@ -67,12 +66,9 @@ def _params(args):
                           exposure_s=args.exposure_time)
 
 
-def _fmt(x, spec: str = '.3g') -> str:
-    return '-' if x is None or (isinstance(x, float) and not math.isfinite(x)) else \
-        format(x, spec)
-
-
 def _print_one(result, out: Path) -> None:
+    from vibtx_ros.report.text import channel_line, exposure_lines, fmt  # noqa: PLC0415
+
     print(f'bag {result.bag}: {result.status}' + (f' ({result.error})' if result.error
                                                   else ''))
     for topic, c in result.topics.items():
@@ -82,23 +78,26 @@ def _print_one(result, out: Path) -> None:
     if 'rms_measured' in result.time:
         t = result.time
         print(f'  prediction {result.prediction.get("source")}: seat r.m.s. measured '
-              f'{_fmt(t["rms_measured"])} predicted {_fmt(t["rms_predicted"])} m/s^2, error '
-              f'{_fmt(100 * t["rel_rms_error"], ".1f")} %, correlation '
-              f'{_fmt(t["correlation"], ".3f")}')
-        for who in ('measured', 'predicted'):
-            e = result.exposure.get(who, {})
-            print(f'  {who:<9} a_w {_fmt(e.get("a_w"))} m/s^2  MTVV {_fmt(e.get("mtvv"))}  '
-                  f'VDV {_fmt(e.get("vdv"))} m/s^1.75  A(8) {_fmt(e.get("a8"))}  '
-                  f'VDV(8) {_fmt(e.get("vdv8"))}')
+              f'{fmt(t["rms_measured"])} predicted {fmt(t["rms_predicted"])} m/s^2, error '
+              f'{fmt(100 * t["rel_rms_error"])} %, correlation '
+              f'{fmt(t["correlation"], "unit")}, {fmt(t["s"])} s compared')
+    if result.exposure:
+        for line in exposure_lines(result):
+            print(line if line.startswith('  ') else f'  {line}')
     for ch in result.channels:
+        if ch.estimator == 'none':
+            continue
         c = ch.peak.get('comparison', {})
-        print(f'  {ch.name}: {ch.estimator}, FRAC {_fmt(ch.frac, ".3f")}, peak '
-              f'{_fmt(ch.peak["measured"]["f_hz"])} vs {_fmt(ch.peak["model"]["f_hz"])} Hz, '
-              f'height {_fmt(c.get("height_error_db"), "+.2f")} dB; flagged bands '
-              f'{[round(b["fc"], 2) for b in ch.flagged] or "none"} Hz')
+        print(f'  {channel_line(result, ch)}; {ch.estimator}, peak height measured / '
+              f'predicted {fmt(c.get("height_error_db"), "db")} dB')
+    dead = [ch.name for ch in result.channels if ch.estimator == 'none']
+    if dead:
+        print(f'  not excited by this bag (input constant; no estimate, no plot): '
+              f'{", ".join(dead)}')
     for w in result.warnings:
         print(f'  WARN: {w}')
-    print(f'report: {out}')
+    print(f'report: {out / "index.html"}' if (out / 'index.html').exists() else
+          f'report: {out}')
 
 
 def format_causes(causes) -> str:
@@ -125,17 +124,19 @@ def format_causes(causes) -> str:
 
 
 def _print_fleet(rows, out: Path) -> None:
+    from vibtx_ros.report.text import fmt  # noqa: PLC0415
+
     head = (f'{"bag":<28} {"status":<8} {"dur s":>7} {"rms meas":>9} {"rms pred":>9} '
             f'{"err %":>6} {"corr":>6} {"a_w meas":>9} {"a_w pred":>9} {"flags":>5}')
     print(head)
     print('-' * len(head))
     for r in rows:
         rel = r['rel_rms_error']
-        print(f'{Path(r["bag"]).name[:28]:<28} {r["status"]:<8} {_fmt(r["duration_s"], ".1f"):>7} '
-              f'{_fmt(r["rms_measured"]):>9} {_fmt(r["rms_predicted"]):>9} '
-              f'{_fmt(None if rel is None else 100 * rel, ".1f"):>6} '
-              f'{_fmt(r["correlation"], ".3f"):>6} {_fmt(r["a_w_measured"]):>9} '
-              f'{_fmt(r["a_w_predicted"]):>9} {r["n_flagged"]:>5}')
+        print(f'{Path(r["bag"]).name[:28]:<28} {r["status"]:<8} {fmt(r["duration_s"]):>7} '
+              f'{fmt(r["rms_measured"]):>9} {fmt(r["rms_predicted"]):>9} '
+              f'{fmt(None if rel is None else 100 * rel):>6} '
+              f'{fmt(r["correlation"], "unit"):>6} {fmt(r["a_w_measured"]):>9} '
+              f'{fmt(r["a_w_predicted"]):>9} {r["n_flagged"]:>5}')
         if r['error']:
             print(f'    {r["error"]}')
     print(f'fleet summary: {out / "fleet.csv"}')

@@ -104,6 +104,14 @@ def run(args) -> int:
     from vibtx_ros.dynamics.config import load_model
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.report import add_likely_causes, write_report
+    from vibtx_ros.report.text import (
+        channel_line,
+        channel_notes,
+        exposure_lines,
+        exposure_verdict,
+        fmt,
+        not_excited,
+    )
     from vibtx_ros.resources import config_path
 
     t0 = time.perf_counter()
@@ -124,39 +132,50 @@ def run(args) -> int:
         result = analyze_bag(work / 'predicted', model,
                              params=AnalysisParams(segment_s=args.segment))
         result.bag = str(predicted)
-        write_report(result, work)
+        write_report(result, work, source_bag=bag)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)
         summary = {
             'model': model.name, 'bag': str(bag), 'bag_origin': origin,
             'status': result.status, 'warnings': result.warnings,
             'seat_rms_error_rel': result.time.get('rel_rms_error'),
             'seat_correlation': result.time.get('correlation'),
+            'compared_s': result.grid.get('compared_s'),
             'exposure': result.exposure,
+            'exposure_verdict': {w: exposure_verdict(result.exposure.get(w, {}))
+                                 for w in ('measured', 'predicted')},
             'channels': {ch.name: {'frac': ch.frac, 'peak': ch.peak,
-                                   'flagged_bands_hz': [b['fc'] for b in ch.flagged]}
+                                   'flagged_bands_hz': [b['fc'] for b in ch.flagged],
+                                   'notes': channel_notes(result, ch)}
                          for ch in result.channels},
+            'not_excited': not_excited(result),
             'likely_causes': causes.explanation if causes is not None else [],
+            'index': str(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
         write_json(work / 'summary.json', summary)
         _name_the_final_folder(work, out)
         written = output.commit(replace=result.status == 'ok')
     t = result.time
-    ex = result.exposure
-    print(f"seat: r.m.s. error {100 * t.get('rel_rms_error', float('nan')):.2f} % of the "
-          f"measured r.m.s., correlation {t.get('correlation', float('nan')):.4f}")
-    for who in ('measured', 'predicted'):
-        e = ex.get(who) or {}
-        print(f"  {who:9s} a_w {e.get('a_w', float('nan')):.3f} m/s^2, "
-              f"A(8) {e.get('a8', float('nan')):.3f} m/s^2, VDV {e.get('vdv', float('nan')):.2f}"
-              ' m/s^1.75')
+    print(f"seat: r.m.s. error {fmt(100 * t['rel_rms_error'] if 'rel_rms_error' in t else None)}"
+          f" % of the measured r.m.s., correlation {fmt(t.get('correlation'), 'unit')}, "
+          f"{fmt(result.grid.get('compared_s'))} s compared")
+    for line in exposure_lines(result):
+        print(line)
+    sp = result.spectral
+    print(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} Hz):")
     for ch in result.channels:
-        bands = [round(b['fc'], 2) for b in ch.flagged]
-        print(f'  {ch.name}: FRAC {ch.frac:.3f}, flagged bands {bands or "none"} Hz')
+        if ch.estimator != 'none':
+            print('  ' + channel_line(result, ch))
+    dead = not_excited(result)
+    if dead:
+        print(f'  not excited by this bag (input constant; no estimate, no plot): '
+              f'{", ".join(dead)}')
     if causes is not None:
         print(format_causes(causes))
+    for w in result.warnings:
+        print(f'note: {w}')
     if written:
-        print(f'report: {out}  ({summary["elapsed_s"]} s)')
+        print(f'report: {out / "index.html"}  (folder {out}, {summary["elapsed_s"]} s)')
     else:
         print(f'report: not written; the earlier report in {out} is kept ({result.status}: '
               f'{result.error})')

@@ -1,0 +1,331 @@
+"""
+Words and numbers of a report: one rounding rule, the exposure verdict, why a value is missing.
+
+The console (``vibtx report``, ``vibtx analyze``), the plots and ``index.html`` all
+format through :func:`fmt`, so a number reads the same everywhere:
+
+* physical values (m/s^2, Hz, N, s ...): 3 significant figures (``0.387``, ``6.28``,
+  ``1.89``, ``12.6``, ``2.63e-05``);
+* measures bounded by 1 whose distance from 1 is the point (correlation, FRAC,
+  coherence): 4 decimals (``0.9996``);
+* decibels: signed, 2 decimals (``+0.41``); percentages: 3 significant figures.
+
+A value that does not exist (NaN in the analysis, ``null`` in the JSON) prints as
+``n/a`` followed by the reason in one short phrase (:func:`channel_notes`): *not
+excited* (the input is constant), *low coherence* (the seat's response to that input
+is buried in noise or other inputs), *too short* (the record allows no finer
+resolution than the mode needs), *no model data* (an FRF model above its lines).
+"""
+
+from __future__ import annotations
+
+import math
+import re
+from pathlib import Path
+
+from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
+
+__all__ = ['NA', 'channel_line', 'channel_notes', 'channel_slug', 'exposure_lines',
+           'exposure_verdict', 'fmt', 'not_excited', 'signal_name', 'source_name', 'with_note']
+
+NA = 'n/a'
+
+_KINDS = ('value', 'unit', 'db', 'percent', 'hz')
+
+
+def fmt(x, kind: str = 'value') -> str:
+    """
+    Format one number by the report's rounding rule.
+
+    Parameters
+    ----------
+    x : float or None
+        The number (None or NaN: :data:`NA`).
+    kind : str
+        ``'value'`` or ``'hz'`` (3 significant figures), ``'unit'`` (a measure in
+        [0, 1]: 4 decimals), ``'db'`` (signed, 2 decimals), ``'percent'`` (3
+        significant figures, the number already in %).
+
+    Returns
+    -------
+    str
+        The text.
+    """
+    if kind not in _KINDS:
+        raise ValueError(f'kind {kind!r}: one of {_KINDS}')
+    if x is None or not math.isfinite(float(x)):
+        return NA
+    x = float(x)
+    if kind == 'unit':
+        return f'{x:.4f}'
+    if kind == 'db':
+        return f'{x:+.2f}'
+    if x == 0:
+        return '0'
+    if not 1e-3 <= abs(x) < 1e4:
+        return f'{x:.3g}'
+    text = f'{x:#.3g}'
+    return text.rstrip('.') if '.' in text and text.endswith('.') else text
+
+
+def exposure_verdict(e: dict) -> str:
+    """
+    Say where a daily exposure stands against Directive 2002/44/EC.
+
+    Parameters
+    ----------
+    e : dict
+        ``a8`` (m/s^2), ``vdv8`` (m/s^1.75) and ``level`` of one exposure.
+
+    Returns
+    -------
+    str
+        ``'OK: below the action values'``, ``'WARN: A(8) above the action value 0.5
+        m/s^2'``, ``'ERROR: VDV(8) above the limit value 21 m/s^1.75'``, or the
+        reason there is none.
+    """
+    a8, vdv8 = e.get('a8'), e.get('vdv8')
+    if a8 is None or vdv8 is None or not (math.isfinite(a8) and math.isfinite(vdv8)):
+        return 'no exposure: no valid stretch of 1 s or more was compared'
+    over = []
+    level = e.get('level') or ''
+    if level == 'ERROR':
+        over = [f'A(8) above the limit value {ELV_A8:g} m/s^2'] * (a8 >= ELV_A8) + \
+            [f'VDV(8) above the limit value {ELV_VDV8:g} m/s^1.75'] * (vdv8 >= ELV_VDV8)
+    elif level == 'WARN':
+        over = [f'A(8) above the action value {EAV_A8:g} m/s^2'] * (a8 >= EAV_A8) + \
+            [f'VDV(8) above the action value {EAV_VDV8:g} m/s^1.75'] * (vdv8 >= EAV_VDV8)
+    if not over:
+        return (f'{level or "OK"}: below the action values ({EAV_A8:g} m/s^2, '
+                f'{EAV_VDV8:g} m/s^1.75)')
+    return f'{level}: ' + ', '.join(over)
+
+
+def not_excited(result) -> list[str]:
+    """
+    Return the channels the bag does not excite (constant in the compared rows).
+
+    Parameters
+    ----------
+    result : AnalysisResult
+        The analysis.
+
+    Returns
+    -------
+    list of str
+        Channel names; they have no estimate and no plot.
+    """
+    return [ch.name for ch in result.channels if ch.estimator == 'none']
+
+
+def _in_range(result, values):
+    p = result.params
+    f = result.f
+    sel = (f >= p.band_lo_hz / 2 ** (1 / 6)) & (f < p.band_hi_hz * 2 ** (1 / 6))
+    return [v for v in (values[sel] if len(values) == f.size else []) if math.isfinite(v)]
+
+
+def _segment_shortened(result) -> bool:
+    p, sp = result.params, result.spectral
+    fs = result.grid.get('fs')
+    return bool(fs and sp.get('nperseg') and sp['nperseg'] < round(p.segment_s * fs))
+
+
+def _resolution_note(result, f_hz: float) -> str | None:
+    """Why the resolution cannot follow a mode at ``f_hz``: the record is too short."""
+    for b in (result.channels[0].bands if result.channels else []):
+        if b['lo'] <= f_hz < b['hi'] and b.get('resolution_limited'):
+            df = fmt(result.spectral.get('df'))
+            if _segment_shortened(result):
+                return f'too short: df {df} Hz is too coarse for the mode'
+            return f'coarse resolution: df {df} Hz (use longer segments)'
+    return None
+
+
+def channel_notes(result, ch) -> dict[str, str]:
+    """
+    Say in one short phrase why each missing value of a channel is missing.
+
+    Parameters
+    ----------
+    result : AnalysisResult
+        The analysis.
+    ch : ChannelResult
+        One of its channels.
+
+    Returns
+    -------
+    dict
+        ``'frac'``, ``'peak_measured'``, ``'peak_predicted'``, ``'peak_model'`` ->
+        the reason, for the values that are NaN only.
+    """
+    notes = {}
+    p = result.params
+    if ch.estimator == 'none':
+        why = 'not excited: the input is constant'
+        return {k: why for k in ('frac', 'peak_measured', 'peak_predicted', 'peak_model')}
+    matched = ch.peak.get('comparison', {}).get('basis', 'predicted') == 'predicted'
+    coh = _in_range(result, ch.coherence_used if matched else ch.coherence)
+    low = (f'low coherence: at most {fmt(max(coh), "unit")} < {p.coherence_min:g}' if coh
+           else 'too short: no frequency line in the comparison range')
+    if not math.isfinite(ch.frac):
+        notes['frac'] = low
+    model = ch.peak.get('model', {})
+    fm = model.get('f_hz', math.nan)
+    if not math.isfinite(fm):
+        notes['peak_model'] = 'no model data in the band'
+    for key in ('measured', 'predicted'):
+        pk = ch.peak.get(key, {})
+        if math.isfinite(pk.get('f_hz', math.nan)):
+            continue
+        if not coh or max(coh) <= p.coherence_min:
+            notes[f'peak_{key}'] = low
+            continue
+        res_note = _resolution_note(result, fm) if math.isfinite(fm) else None
+        near = f' near the {fmt(fm)} Hz model peak' if math.isfinite(fm) else ''
+        notes[f'peak_{key}'] = res_note or f'low coherence{near}'
+    return notes
+
+
+def source_name(result, bag: str | Path | None = None) -> str:
+    """
+    Name the recording a report is about, for titles.
+
+    Parameters
+    ----------
+    result : AnalysisResult
+        The analysis.
+    bag : str or pathlib.Path, optional
+        The bag the user gave when the analysed one is a copy (``vibtx report``
+        analyses ``<out>/predicted``, the input bag plus the predictions).
+
+    Returns
+    -------
+    str
+        The bag's name (``'rear_mounted'``), ``'+ predictions'`` when it is a copy.
+    """
+    if bag is not None:
+        return f'bag {Path(bag).name} + predictions'
+    return f'bag {Path(result.bag).name}'
+
+
+def signal_name(ch) -> str:
+    """
+    Name a channel's measured signal, for titles.
+
+    Parameters
+    ----------
+    ch : ChannelResult
+        A channel.
+
+    Returns
+    -------
+    str
+        ``'front_wheel/accel linear_acceleration.z (ground acceleration)'``.
+    """
+    what = {'ground_acceleration': 'ground acceleration', 'force': 'force',
+            'prescribed_acceleration': 'acceleration'}.get(ch.quantity, ch.quantity)
+    topic = ch.topic or ch.input
+    return f'{topic} {ch.message_field} ({what})'.replace('  ', ' ')
+
+
+def channel_slug(name: str, keep: str = '-', *, squeeze: bool = True) -> str:
+    """
+    File or topic name of a channel (``'hitch:wrench.force.z'`` -> ``'hitch_wrench_force_z'``).
+
+    Characters other than ASCII letters, digits, ``_`` and those in ``keep``
+    become ``_`` (a run of them one ``_`` with ``squeeze``); leading and
+    trailing ``_`` are dropped.
+
+    Parameters
+    ----------
+    name : str
+        Channel name.
+    keep : str
+        Further characters kept as they are: ``'-'`` for file names; ``''`` for a
+        ROS name token (letters, digits and ``_`` only).
+    squeeze : bool
+        Replace a run of other characters by a single ``_``, else each one.
+
+    Returns
+    -------
+    str
+        The slug.
+    """
+    run = '+' if squeeze else ''
+    return re.sub(f'[^A-Za-z0-9_{re.escape(keep)}]{run}', '_', name).strip('_')
+
+
+def with_note(value: str, note: str | None) -> str:
+    """
+    Return ``value``, followed by the reason in brackets when it is :data:`NA`.
+
+    Parameters
+    ----------
+    value : str
+        A formatted value.
+    note : str or None
+        Why it is missing.
+
+    Returns
+    -------
+    str
+        ``'0.9988'`` or ``'n/a (low coherence: at most 0.6809 < 0.9)'``.
+    """
+    return f'{value} ({note or "no value"})' if value == NA else value
+
+
+def channel_line(result, ch) -> str:
+    """
+    Return one console line for a channel: FRAC, peaks, flagged bands, reasons.
+
+    Parameters
+    ----------
+    result : AnalysisResult
+        The analysis.
+    ch : ChannelResult
+        One of its channels.
+
+    Returns
+    -------
+    str
+        ``'front_wheel: FRAC 0.9988, peak 1.81 vs model 1.80 Hz, flagged bands none'``.
+    """
+    n = channel_notes(result, ch)
+    pm = ch.peak.get('measured', {}).get('f_hz')
+    pmod = ch.peak.get('model', {}).get('f_hz')
+    bands = ', '.join(fmt(b['fc']) for b in ch.flagged) or 'none'
+    return (f'{ch.name}: FRAC {with_note(fmt(ch.frac, "unit"), n.get("frac"))}, peak '
+            f'{with_note(fmt(pm), n.get("peak_measured"))} vs model '
+            f'{with_note(fmt(pmod), n.get("peak_model"))} Hz, flagged bands {bands}'
+            + (' Hz' if ch.flagged else ''))
+
+
+def exposure_lines(result) -> list[str]:
+    """
+    Return the console lines of the exposure: the values and the verdict.
+
+    Parameters
+    ----------
+    result : AnalysisResult
+        The analysis.
+
+    Returns
+    -------
+    list of str
+        One line per measured and predicted, then the 2002/44/EC verdict of each.
+    """
+    ex = result.exposure
+    if not ex:
+        return ['exposure: none (no valid stretch of 1 s or more was compared)']
+    hours = result.params.exposure_s / 3600
+    lines = []
+    for who in ('measured', 'predicted'):
+        e = ex.get(who) or {}
+        lines.append(f'  {who:<9} a_w {fmt(e.get("a_w"))} m/s^2, MTVV {fmt(e.get("mtvv"))} '
+                     f'm/s^2, VDV {fmt(e.get("vdv"))} m/s^1.75; A(8) {fmt(e.get("a8"))} m/s^2,'
+                     f' VDV(8) {fmt(e.get("vdv8"))} m/s^1.75')
+    lines.append(f'exposure ({hours:g} h day, Directive 2002/44/EC): measured '
+                 f'{exposure_verdict(ex.get("measured", {}))}; predicted '
+                 f'{exposure_verdict(ex.get("predicted", {}))}')
+    return lines
