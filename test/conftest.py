@@ -97,3 +97,14 @@ def wait_for(pred, timeout: float, interval: float = 0.05) -> bool:
             return True
         time.sleep(interval)
     return bool(pred())
+
+
+def _no_constant(name: str):
+    raise ValueError(f'{name} is not JSON (RFC 8259): write null')
+
+
+def loads_strict(text: str):
+    """Parse JSON as a strict parser does: ``NaN``, ``Infinity`` and ``-Infinity`` are errors."""
+    import json  # noqa: PLC0415
+
+    return json.loads(text, parse_constant=_no_constant)

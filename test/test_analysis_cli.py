@@ -15,6 +15,7 @@ from vibtx_ros.analysis import AnalysisParams, analyze_bags, find_bags
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.simulate import simulate_scenario
+from conftest import loads_strict
 
 DURATION, RATE = 40.0, 200.0
 PARAMS = AnalysisParams(segment_s=4.0)
@@ -43,7 +44,7 @@ def test_one_bag_report_and_json(fleet, tmp_path, capsys):
     rc = main(['analyze', str(fleet / 'a_nominal'), '--config', 'tractor', '--report',
                str(out), '--segment', '4', '--json', '--no-plots'])
     assert rc == 0
-    doc = json.loads(capsys.readouterr().out)
+    doc = loads_strict(capsys.readouterr().out)
     assert doc['status'] == 'ok' and doc['bag'].endswith('a_nominal')
     n = int(DURATION * RATE)
     assert {t: c['read'] for t, c in doc['topics'].items()} == {
@@ -63,7 +64,7 @@ def test_truncated_bag_exits_2_with_partial_report(fleet, tmp_path, capsys):
                '--no-plots'])
     err = capsys.readouterr().err
     assert rc == 2 and 'c_cut' in err and 'messages' in err
-    assert json.loads((out / 'report.json').read_text())['status'] == 'partial'
+    assert loads_strict((out / 'report.json').read_text())['status'] == 'partial'
 
 
 def test_missing_bag_exits_2(tmp_path, capsys):
@@ -88,7 +89,7 @@ def test_folder_in_parallel_processes_gives_fleet_summary(fleet, tmp_path, capsy
     # More seat damping: the measured seat is calmer than the nominal model predicts.
     assert float(rows['b_damped']['a_w_error_db']) > 0.5
     assert abs(float(rows['a_nominal']['a_w_error_db'])) < 0.2
-    doc = json.loads((out / 'fleet.json').read_text())
+    doc = loads_strict((out / 'fleet.json').read_text())
     assert doc['status'] == {'ok': 2, 'partial': 1, 'error': 0}
 
 
@@ -105,6 +106,6 @@ def test_dask_local_cluster_gives_the_serial_results(fleet, tmp_path):
     assert rc == 2 and (out / 'fleet.csv').is_file()
     assert [r.status for r in serial] == ['ok', 'ok', 'partial']
     for r in serial:
-        doc = json.loads((out / r.bag.rsplit('/', 1)[-1] / 'report.json').read_text())
+        doc = loads_strict((out / r.bag.rsplit('/', 1)[-1] / 'report.json').read_text())
         doc.pop('files')
         assert doc == json.loads(json.dumps(r.to_dict()))

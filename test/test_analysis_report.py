@@ -16,6 +16,7 @@ from matplotlib.image import imread
 from vibtx_ros import bagio
 from vibtx_ros.analysis import PartialAnalysisError, analyze_bag
 from vibtx_ros.report import FLEET_COLUMNS, channel_slug, write_fleet, write_report
+from conftest import loads_strict
 
 FS = 200.0
 
@@ -41,10 +42,14 @@ def _csv(path):
 
 def test_report_json_holds_every_number(damped):
     res, out, n = damped
-    doc = json.loads((out / 'report.json').read_text())
+    doc = loads_strict((out / 'report.json').read_text())
     expected = json.loads(json.dumps(res.to_dict()))
     expected['files'] = doc['files']
-    assert doc == expected
+    # every number of the result, plus what the report says about them
+    assert {k: v for k, v in doc.items() if k in expected} == expected
+    assert set(doc) - set(expected) == {'source_bag', 'not_excited', 'notes',
+                                        'exposure_verdict'}
+    assert doc['exposure_verdict']['measured'].startswith(doc['exposure']['measured']['level'])
     for topic in ('rear_wheel/accel', 'seat/accel'):
         c = doc['topics'][topic]
         assert c['read'] == n and c['used'] + c['dropped_total'] == c['read']
@@ -86,7 +91,7 @@ def test_frf_and_psd_csv_carry_the_spectra(damped):
 
 def test_pngs_are_written(damped):
     res, out, _ = damped
-    doc = json.loads((out / 'report.json').read_text())
+    doc = loads_strict((out / 'report.json').read_text())
     pngs = [f'frf_{channel_slug(res.channels[0].name)}.png', 'seat_psd.png',
             'timeseries.png', 'exposure.png']
     for name in pngs:
@@ -104,7 +109,7 @@ def test_partial_result_gets_a_report_json(tmp_path):
     with pytest.raises(PartialAnalysisError) as info:
         analyze_bag(bag, sdof_model(0.3))
     out = write_report(info.value.result, tmp_path / 'out')
-    doc = json.loads((out / 'report.json').read_text())
+    doc = loads_strict((out / 'report.json').read_text())
     assert doc['status'] == 'partial' and f.name in doc['error']
     assert 0 < sum(c['read'] for c in doc['topics'].values()) < 2 * t.size
 
@@ -112,7 +117,7 @@ def test_partial_result_gets_a_report_json(tmp_path):
 def test_fleet_summary(tmp_path, damped):
     res, _, _ = damped
     out = write_fleet([res, res], tmp_path / 'fleet')
-    doc = json.loads((out / 'fleet.json').read_text())
+    doc = loads_strict((out / 'fleet.json').read_text())
     assert doc['n_bags'] == 2 and doc['status'] == {'ok': 2, 'partial': 0, 'error': 0}
     assert doc['n_flagged_bags'] == 2
     with (out / 'fleet.csv').open() as fh:

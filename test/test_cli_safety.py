@@ -8,7 +8,6 @@ are files or dangling links, ``| head``. Commands run as real processes where si
 concurrency matter, in-process (``vibtx_ros.cli.main``) where a refusal is immediate.
 """
 
-import json
 import os
 import shutil
 import signal
@@ -19,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, executable
+from conftest import REPO, executable, loads_strict
 from vibtx_ros.cli import main
 from vibtx_ros.outputs import MARKER, SafeOutput
 
@@ -60,7 +59,7 @@ def _png_ok(path: Path) -> bool:
 
 def _consistent(folder: Path) -> None:
     """Assert a whole report: report.json lists exactly the files there, PNGs complete."""
-    doc = json.loads((folder / 'report.json').read_text())
+    doc = loads_strict((folder / 'report.json').read_text())
     have = {p.name for p in folder.iterdir()} - {MARKER}
     assert have == set(doc['files']), (have, doc['files'])
     assert all(_png_ok(p) for p in folder.glob('*.png'))
@@ -316,7 +315,7 @@ def test_a_second_message_type_on_an_input_topic_is_named(tmp_path, capsys):
     want = ("topic 'front_wheel/accel' also carries 7 messages of type std_msgs/msg/String; "
             'only sensor_msgs/msg/Imu is read, those are ignored')
     assert want in out
-    assert want in json.loads((rep / 'report.json').read_text())['warnings']
+    assert want in loads_strict((rep / 'report.json').read_text())['warnings']
 
 
 def test_write_error_is_one_line_and_leaves_no_half_written_bag(tmp_path):

@@ -1,6 +1,5 @@
 """``vibtx simulate``: the bag it writes holds what simulate_scenario computed."""
 
-import json
 
 import numpy as np
 import pytest
@@ -11,6 +10,7 @@ from vibtx_ros.commands.simulate import parse_perturb
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.simulate import simulate_scenario
+from conftest import loads_strict
 
 
 def test_tractor_bag_matches_scenario(tmp_path, capsys):
@@ -31,7 +31,7 @@ def test_tractor_bag_matches_scenario(tmp_path, capsys):
     np.testing.assert_allclose(data['seat/accel'].stamps, want['t'], rtol=0, atol=1e-9)
     summary = bagio.bag_summary(bag)
     assert summary.storage == 'mcap' and summary.compression == 'storage:zstd'
-    params = json.loads(summary.custom['vibtx.simulate'])
+    params = loads_strict(summary.custom['vibtx.simulate'])
     assert params['perturb'] == {'seat_damping': 1.5} and params['seed'] == 3
     assert params['reduced'] is False
 

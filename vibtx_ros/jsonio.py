@@ -73,7 +73,7 @@ def jsonable(obj):
     return obj
 
 
-def dumps(obj, *, indent: int | None = 1) -> str:
+def dumps(obj, *, indent: int | None = 1, sort_keys: bool = False) -> str:
     """
     Serialize ``obj`` as strict JSON (:func:`jsonable` first; no NaN, no Infinity).
 
@@ -83,6 +83,8 @@ def dumps(obj, *, indent: int | None = 1) -> str:
         The data.
     indent : int or None
         Indentation (None: one line).
+    sort_keys : bool
+        Sort the keys of every object.
 
     Returns
     -------
@@ -94,7 +96,7 @@ def dumps(obj, *, indent: int | None = 1) -> str:
     TypeError
         If something in ``obj`` has no JSON form.
     """
-    return json.dumps(jsonable(obj), indent=indent, allow_nan=False)
+    return json.dumps(jsonable(obj), indent=indent, allow_nan=False, sort_keys=sort_keys)
 
 
 def write_json(path: str | Path, obj, *, indent: int | None = 1) -> Path:

@@ -7,7 +7,6 @@ eigenvalues of the coupled matrices (modes), ``MatrixModel.frf_to_output``
 """
 
 import csv
-import json
 
 import numpy as np
 import pytest
@@ -17,6 +16,7 @@ from numpy.testing import assert_allclose
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.dynamics.uff import read_uff58
+from conftest import loads_strict
 
 
 def _run(capsys, *argv):
@@ -28,7 +28,7 @@ def _run(capsys, *argv):
 def test_modes_json_ascending_and_matches_eigenvalues(capsys):
     code, out, _ = _run(capsys, 'modes', 'rear_mounted', '--fmax', '15', '--json')
     assert code == 0
-    modes = json.loads(out)['modes']
+    modes = loads_strict(out)['modes']
     f = [m['f_hz'] for m in modes]
     p = load_model('rear_mounted').state_space.part
     w2 = sla.eigh(p.Kff, p.Mff, eigvals_only=True)
@@ -109,7 +109,7 @@ def test_dofs_lists_dofs_and_inputs(capsys):
     assert 'tractor.zF  (grounded)' in out and 'trailed.zT  (grounded)' in out
     assert 'trailer_wheel' in out and 'trailed.eta15' in out
     code, out, _ = _run(capsys, 'dofs', 'rear_mounted', '--all', '--json')
-    d = json.loads(out)
+    d = loads_strict(out)
     assert [c['name'] for c in d['inputs']][-1] == 'hitch:wrench.torque.y'
     assert 'tractor.P.z' in d['dependent'] and 'rear_machine.E.z' in d['dependent']
 
@@ -130,7 +130,7 @@ def test_export_uff_roundtrip_and_reciprocity(tmp_path, capsys):
 def test_figures_command(tmp_path, capsys):
     code, out, _ = _run(capsys, 'figures', '--out', str(tmp_path), '--n', '60')
     assert code == 0
-    summary = json.loads((tmp_path / 'figures.json').read_text())
+    summary = loads_strict((tmp_path / 'figures.json').read_text())
     assert sorted(summary) == sorted(f'fig{k}' for k in range(5, 11))
     for fig in summary.values():
         assert (tmp_path / fig['file']).stat().st_size > 1000

@@ -7,7 +7,6 @@ script's entry point; probes in this
 process listen (and publish) over Fast DDS on loopback with their own rclpy Context.
 """
 
-import json
 import math
 import os
 import shutil
@@ -23,7 +22,7 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray
 
-from conftest import REPO, ProcessGroup, executable
+from conftest import ProcessGroup, REPO, executable, loads_strict
 from rosutil import Imu, Probe
 from vibtx_ros.bagio import StampedSeries
 from vibtx_ros.nodes.common import LATCHED_QOS, s_to_stamp, stamp_to_s
@@ -163,8 +162,8 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     # report.json: the same document, number for number. Nothing is ignored: the report
     # holds no wall times, and both were given the same bag path (the only field that
     # could differ) and no plots (so the same 'files' list).
-    node_doc = json.loads((node_dir / 'report.json').read_text())
-    cli_doc = json.loads((cli_dir / 'report.json').read_text())
+    node_doc = loads_strict((node_dir / 'report.json').read_text())
+    cli_doc = loads_strict((cli_dir / 'report.json').read_text())
     assert node_doc['status'] == 'ok' and node_doc['bag'] == str(BAG)
     assert node_doc == cli_doc, json_diff(node_doc, cli_doc)[:20]
     assert sorted(p.name for p in node_dir.iterdir()) == sorted(p.name for p in cli_dir.iterdir())
@@ -241,7 +240,7 @@ def test_truncated_bag_exits_nonzero_with_partial_report(background):
     assert 'tractor.mcap' in text and 'read only in part' in text, text
     assert 'published summary' in text, text   # the partial result is published too
     assert 'Traceback' not in text, text
-    doc = json.loads((out_dir / 'report.json').read_text())
+    doc = loads_strict((out_dir / 'report.json').read_text())
     assert doc['status'] == 'partial'
     assert 'tractor.mcap' in doc['error']
     for topic in ('front_wheel/accel', 'rear_wheel/accel', 'seat/accel'):

@@ -5,14 +5,13 @@
 seat damper is 1.5 times the config's (bags/README.md).
 """
 
-import json
 import subprocess
 import sys
 
 import numpy as np
 import pytest
 from analysis_support import write_bag
-from conftest import REPO
+from conftest import REPO, loads_strict
 from updating_support import drive
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
@@ -28,7 +27,7 @@ def updated(tmp_path_factory):
                           '--config', 'rear_mounted', '--json', '--out', str(out)],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert run.returncode == 0, run.stderr
-    return json.loads(run.stdout), out
+    return loads_strict(run.stdout), out
 
 
 def test_demo_bag_names_the_seat_damper(updated):
@@ -71,7 +70,7 @@ def test_updated_config_is_a_config_the_tools_accept(updated, tmp_path):
                           '--segment', '4', '--no-plots'],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert run.returncode == 0, run.stderr
-    rep = json.loads(run.stdout)
+    rep = loads_strict(run.stdout)
     assert rep['flagged'] == [] and rep['time']['rel_rms_error'] < 0.05
 
 

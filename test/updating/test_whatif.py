@@ -6,7 +6,6 @@ closed-form steady-state seat response; the exposure truth is the analytic Wk we
 of a sine (ISO 2631-1 Annex A) and the VDV of a sine, ``B (3 T / 8)^(1/4)``.
 """
 
-import json
 import math
 import subprocess
 import sys
@@ -14,7 +13,7 @@ import sys
 import numpy as np
 import pytest
 from analysis_support import write_bag
-from conftest import REPO
+from conftest import REPO, loads_strict
 from vibtx_ros.analysis import read_aligned
 from vibtx_ros.dynamics.config import load_config, load_model
 from vibtx_ros.errors import ConfigError
@@ -121,7 +120,7 @@ def test_cli_whatif(tmp_path):
                                 '--plot', str(tmp_path / 'w.png')],
                          capture_output=True, text=True, cwd=REPO, timeout=300)
     assert out.returncode == 0, out.stderr
-    d = json.loads(out.stdout)
+    d = loads_strict(out.stdout)
     rows = {r['label']: r for r in d['configurations']}
     assert set(rows) == {'rear_mounted', 'tractor.c1 x1.50', 'tractor'}
     # the bag's tractor has c1 x 1.5: that configuration reproduces its seat

@@ -16,11 +16,11 @@ settings are stored in the bag's ``custom_data`` (``vibtx.simulate``).
 
 from __future__ import annotations
 
-import json
 import shlex
 import sys
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['SENSORS', 'parse_perturb', 'register', 'run', 'sensor_settings']
 
@@ -158,7 +158,7 @@ def _run(args, perturb, output) -> int:
     params = dict(res['params'], config=str(args.config), sensors=args.sensors)
     command = 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 2 and sys.argv[1] == 'simulate' else ''
-    custom = {'vibtx.simulate': json.dumps(params, sort_keys=True)}
+    custom = {'vibtx.simulate': dumps(params, indent=None, sort_keys=True)}
     if command:
         custom['vibtx.command'] = command
     bagio.write_topics(output.path, res['topics'], storage=args.storage,

@@ -111,10 +111,12 @@ def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None
     """
     Band errors as bars, with a legend for every kind of mark.
 
-    Blue: judged (coherence above the threshold) and within it; red: flagged; grey:
+    Blue: judged (coherence above the threshold) and not flagged; red: flagged; grey:
     MIMO untrusted (the SISO estimates are compared); pale: coherence too low to
-    judge. The axis is limited to the errors that can be judged (at least twice the
-    flag threshold); bars beyond it are clipped and marked with a triangle.
+    judge; dotted hatching: a model mode narrower than the resolution lies in the band
+    (the seat level is not flagged there). The axis is limited to the errors that can
+    be judged (at least twice the flag threshold); bars beyond it are clipped and
+    marked with a triangle.
     """
     from matplotlib.lines import Line2D  # noqa: PLC0415
     from matplotlib.patches import Patch  # noqa: PLC0415
@@ -130,10 +132,13 @@ def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None
     kinds = ['flag' if b.get('flagged') else
              ('untrusted' if b.get('trusted') is False else 'measured') for b in bands]
     widths = np.array([b['hi'] - b['lo'] for b in bands]) * 0.8
-    for x, y, w, k, j in zip(fc, shown, widths, kinds, judged, strict=True):
-        ax.bar(x, y, width=w, color=COLORS[k], alpha=0.85 if j else 0.25)
+    limited = np.array([bool(b.get('resolution_limited')) and key == 'level_error_db'
+                        for b in bands])
+    for x, y, w, k, j, h in zip(fc, shown, widths, kinds, judged, limited, strict=True):
+        ax.bar(x, y, width=w, color=COLORS[k], alpha=0.85 if j else 0.25,
+               hatch='...' if h else None, edgecolor='white' if h else None, lw=0)
     handles = []
-    names = {'measured': f'within ±{p.error_db:g} dB', 'flag': 'flagged',
+    names = {'measured': 'not flagged', 'flag': 'flagged',
              'untrusted': 'MIMO untrusted (SISO compared)'}
     for k in ('measured', 'flag', 'untrusted'):
         if any(kk == k and j for kk, j in zip(kinds, judged, strict=True)):
@@ -141,6 +146,10 @@ def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None
     if (~judged & np.isfinite(err)).any():
         handles.append(Patch(color=COLORS['measured'], alpha=0.25,
                              label=f'coherence ≤ {p.coherence_min:g}: not judged'))
+    if (limited & np.isfinite(err)).any():
+        handles.append(Patch(facecolor=COLORS['measured'], alpha=0.85, hatch='...',
+                             edgecolor='white', label='a mode narrower than the resolution:'
+                             ' not flagged'))
     if bound_key:
         bound = np.array([np.nan if b.get(bound_key) is None else b[bound_key]
                           for b in bands], dtype=float)
