@@ -17,19 +17,24 @@ settings) and publishes what comes out; nothing here reads a clock or imports rc
   for ``max_latency`` + one block (:class:`StallWatch`), with the engine's reason;
   WARN when nothing arrives at all, or the stream was reset in the window; else OK.
 
+* Log (:class:`HealthLog`): the same statuses as log lines, once per change, not every
+  window: a line when an input (or the stream) leaves OK, one when it returns, a
+  reminder while a problem lasts; :func:`event_severity` ranks the stream events.
+
 Messages are joined with ``'; '`` and never start with it.
 """
 
 from __future__ import annotations
 
 import math
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 
 from vibtx_ros.errors import did_you_mean
 
-__all__ = ['LEVELS', 'StallWatch', 'Status', 'WindowCounter', 'input_status',
-           'stream_status', 'unknown_names']
+__all__ = ['LEVELS', 'HealthLog', 'StallWatch', 'Status', 'WindowCounter', 'event_severity',
+           'input_status', 'stream_status', 'unknown_names']
 
 LEVELS = ('OK', 'WARN', 'ERROR')
 
@@ -272,3 +277,175 @@ def unknown_names(given: Iterable[str], known: Iterable[str]) -> list[str]:
         hint = did_you_mean(name, known)
         out.append(f'{name!r}' + (f' ({hint})' if hint else ''))
     return out
+
+
+#: Log severity of the stream events of :class:`vibtx_ros.signal.alignment.AlignEvent`:
+#: a start or a recovery is news, a reset or a silent channel a problem.
+EVENT_SEVERITY = {'start': 'info', 'recovered': 'info', 'reset': 'warning',
+                  'silent': 'warning', 'waiting': 'warning'}
+
+
+def event_severity(kind: str) -> str:
+    """
+    Return the log severity (``'info'``, ``'warning'``) of a stream event kind.
+
+    Parameters
+    ----------
+    kind : str
+        ``AlignEvent.kind``.
+
+    Returns
+    -------
+    str
+        The severity; ``'warning'`` for a kind not listed.
+    """
+    return EVENT_SEVERITY.get(kind, 'warning')
+
+
+def _kind(message: str) -> str:
+    """Return the sort of problem a message names, without its changing numbers."""
+    return re.sub(r'[-+]?\d[\d.e+-]*', '#', message)
+
+
+class HealthLog:
+    """
+    Decide what a node logs about health: each change once, not every window.
+
+    Feed it every status the diagnostics compute (:meth:`update`); it returns the lines
+    to log. A key (an input name, ``'stream'``) that leaves OK is logged once with the
+    status message (ERROR as an error, WARN as a warning); while the problem lasts it
+    is logged again only when its level or kind changes, or as a reminder every
+    ``remind_s``; a WARN that comes back within ``remind_s`` of its last line (drops
+    that come and go) is not logged again. The return to OK of a logged problem is
+    logged once, with how long it lasted.
+
+    Stream events (:meth:`event`: starts, resets, silent channels) are logged as they
+    come, but one that repeats within ``burst_s`` of the last of its kind (a stream
+    restarting every window on stale stamps) is counted instead, and the count said
+    once the burst is over (:meth:`flush`).
+
+    Parameters
+    ----------
+    remind_s : float
+        Least time between two lines about the same problem, s.
+    burst_s : float
+        Events of one kind closer together than this are one burst, s.
+    """
+
+    def __init__(self, remind_s: float = 60.0, burst_s: float = 2.0):
+        self.remind_s = float(remind_s)
+        self.burst_s = float(burst_s)
+        self._bursts: dict[str, list] = {}    # event kind -> [last time, suppressed, line]
+        # key -> [level, kind, start (s), last line (s), logged]
+        self._state: dict[str, list] = {}
+        self._last_warn: dict[str, tuple[str, float]] = {}   # key -> (kind, time)
+
+    def update(self, key: str, status: Status, now: float, *, subject: str = ''
+               ) -> list[tuple[str, str]]:
+        """
+        Return the ``(severity, line)`` pairs to log for this status of ``key``.
+
+        Parameters
+        ----------
+        key : str
+            What the status is about (an input name, ``'stream'``).
+        status : Status
+            Its status now.
+        now : float
+            Current time (any monotonic clock), s.
+        subject : str
+            Prefix of the recovery line (``'input front_wheel'``); ``key`` by default.
+
+        Returns
+        -------
+        list of (str, str)
+            Severity (``'info'``, ``'warning'``, ``'error'``) and text; often empty.
+        """
+        who = subject or key
+        st = self._state.get(key)
+        if status.level == 'OK':
+            if st is None:
+                return []
+            del self._state[key]
+            if not st[4]:
+                return []
+            was = st[5].split('; ')[0]
+            return [('info', f'{who} recovered after {now - st[2]:.3g} s (was: {was})')]
+        severity = 'error' if status.level == 'ERROR' else 'warning'
+        kind = _kind(status.message)
+        text = status.message if who in status.message else f'{who}: {status.message}'
+        if st is None or st[0] != status.level or st[1] != kind:
+            start = now if st is None else st[2]
+            warned = self._last_warn.get(key)
+            quiet = (status.level == 'WARN' and warned is not None and warned[0] == kind
+                     and now - warned[1] < self.remind_s)
+            logged = not quiet or (st is not None and st[4])   # the episode was logged
+            # the recovery names the worst the episode was
+            worst = text if st is None or LEVELS.index(status.level) >= LEVELS.index(
+                st[0]) else st[5]
+            self._state[key] = [status.level, kind, start, now, logged, worst]
+            if quiet:
+                return []
+            if status.level == 'WARN':
+                self._last_warn[key] = (kind, now)
+            return [(severity, text)]
+        if now - st[3] >= self.remind_s:
+            st[3] = now
+            st[4] = True
+            return [(severity, f'{text} (for {now - st[2]:.3g} s)')]
+        return []
+
+    def event(self, kind: str, text: str, now: float) -> list[tuple[str, str]]:
+        """
+        Return the lines to log for one stream event.
+
+        Parameters
+        ----------
+        kind : str
+            ``AlignEvent.kind`` (``'start'``, ``'reset'``, ``'silent'`` ...).
+        text : str
+            ``str(event)``.
+        now : float
+            Current time (any monotonic clock), s.
+
+        Returns
+        -------
+        list of (str, str)
+            Severity (:func:`event_severity`) and text; empty inside a burst.
+        """
+        key = f'{kind}: {_kind(text)}'
+        b = self._bursts.get(key)
+        if b is not None and now - b[0] < self.burst_s:
+            b[0], b[1], b[2] = now, b[1] + 1, text
+            return []
+        out = self._said(key, b, now)
+        self._bursts[key] = [now, 0, text]
+        return out + [(event_severity(kind), text)]
+
+    def flush(self, now: float) -> list[tuple[str, str]]:
+        """
+        Return the counts of the event bursts that are over (call it regularly).
+
+        Parameters
+        ----------
+        now : float
+            Current time (the clock of :meth:`event`), s.
+
+        Returns
+        -------
+        list of (str, str)
+            One line per finished burst: how many more events of its kind came.
+        """
+        out = []
+        for key, b in list(self._bursts.items()):
+            if now - b[0] >= self.burst_s:
+                out += self._said(key, b, now)
+                del self._bursts[key]
+        return out
+
+    @staticmethod
+    def _said(key: str, b: list | None, now: float) -> list[tuple[str, str]]:
+        if b is None or b[1] == 0:
+            return []
+        kind = key.split(':', 1)[0]
+        return [(event_severity(kind), f'{b[1]} more like this, the last: {b[2]}')]

@@ -219,7 +219,7 @@ class SeatPredictor:
         self._due = -np.inf      # stamp at which the next poll is worth making, s
         self.resets = 0
         self._last_in = [-math.inf] * len(self.channels)  # stamp of each channel's last sample
-        self._events: deque[str] = deque(maxlen=256)  # bounded: read by events()
+        self._events: deque = deque(maxlen=256)  # AlignEvents; bounded: read by events()
         self.published = 0
         self.last_reset = ''
 
@@ -244,6 +244,39 @@ class SeatPredictor:
         """Impulse-response length (taps, s) and its truncation error bound."""
         return {'n_taps': int(self.ir.n_taps), 'length_s': float(self.ir.duration_s),
                 'error_bound': float(np.max(self.ir.error_bound))}
+
+    def ir_summary(self) -> str:
+        """
+        Say in one sentence how long the impulse responses are and what limits them.
+
+        The length makes the causal tail of every channel's response smaller than
+        ``ir_tolerance`` (relative L2). A channel whose FRF does not roll off (a force
+        input whose inertance stays flat: hitch ``force.x``, ``torque.y``) also has a
+        response before t = 0 that a causal FIR cannot hold; that residual is named
+        with its channel: more taps do not reduce it, a higher ``sample_rate`` does.
+
+        Returns
+        -------
+        str
+            The sentence the node logs at start.
+        """
+        ir, p = self.ir, self.params
+        tol = p.ir_tolerance
+        tail = ir.tail_error
+        acausal = (np.zeros(len(ir.channels)) if ir.acausal_error is None
+                   else np.asarray(ir.acausal_error))
+        head = (f'impulse responses {ir.n_taps} taps ({ir.duration_s:.2f} s) at '
+                f'{p.sample_rate:g} Hz, block {p.block} samples')
+        over = [f'{c} {e:.1e}' for c, e in zip(ir.channels, tail, strict=True) if e > tol]
+        tail_words = (f'causal tail below ir_tolerance={tol:.1e} on every channel'
+                      if not over else f'causal tail above ir_tolerance={tol:.1e} on '
+                      f'{", ".join(over)} (the FIR length limit)')
+        flat = [f'{c} {e:.1e}' for c, e in zip(ir.channels, acausal, strict=True) if e > tol]
+        if not flat:
+            return f'{head}: {tail_words}'
+        return (f'{head}: {tail_words}; the channels whose response does not roll off keep '
+                f'a non-causal residual ({", ".join(flat)}, relative L2) that more taps do '
+                'not reduce (a higher sample_rate does)')
 
     def settling_times(self) -> dict:
         """
@@ -366,7 +399,7 @@ class SeatPredictor:
         """
         t, X = self.aligner.pop_ready(now_s)
         for ev in self.aligner.events():
-            self._events.append(str(ev))
+            self._events.append(ev)
             if ev.kind == 'reset':
                 # The history before a reset belongs to another stream: start from rest.
                 self.last_reset = ev.reason
@@ -417,8 +450,16 @@ class SeatPredictor:
         pieces += [conv.process(X[i:i + b]) for i in cuts]
         return np.concatenate(pieces)
 
-    def events(self) -> list[str]:
-        """Return and clear the stream events (resets, silent inputs ...)."""
+    def events(self) -> list:
+        """
+        Return and clear the stream events (starts, resets, silent inputs ...).
+
+        Returns
+        -------
+        list of AlignEvent
+            ``kind``, ``stamp_s``, ``channel``, ``reason``; ``str(event)`` is the line
+            to log (:func:`vibtx_ros.health.event_severity` says at which level).
+        """
         out = list(self._events)
         self._events.clear()
         return out

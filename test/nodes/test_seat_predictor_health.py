@@ -83,6 +83,13 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     t = _play(probe, 100.0, 2.0)
     assert probe.spin_until(lambda: len(probe.seat) > 100, 5), 'no predictions at all'
 
+    # rear wheel silent for 1.5 s, then back
+    since = len(probe.diagnostics)
+    t = _play(probe, t, 1.5, rear=lambda s, v: (s[:0], v[:0]))
+    seen = _during(probe, since, 'input rear_wheel')[1:]
+    assert any(lvl == ERROR and 'is silent' in m for lvl, m in seen), seen
+    t = _play(probe, t, 1.5)
+
     # rear wheel sends only NaN: was reported "silent" (statuses taken while it sends)
     since = len(probe.diagnostics)
     t = _play(probe, t, 1.5, rear=lambda s, v: (s, np.full_like(v, np.nan)))
@@ -119,6 +126,29 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
     assert 'Traceback' not in out, out
+    # The log says each problem once, not every 0.25 s window, then its recovery; the
+    # stream events of the stale-stamp phase (a restart every window) come as one burst.
+    log = out.splitlines()
+    rear = [ln for ln in log if 'input rear_wheel' in ln and 'recovered' not in ln] + \
+        [ln for ln in log if 'input rear_wheel recovered' in ln]
+    rear.sort(key=log.index)
+    for words in ("input rear_wheel is silent: no messages on 'rear_wheel/accel'",
+                  'input rear_wheel sends only NaN/inf values',
+                  'input rear_wheel has stale stamps'):
+        k = next(i for i, ln in enumerate(rear) if words in ln and 'recovered' not in ln)
+        assert '[ERROR]' in rear[k], rear[k]
+        nxt = rear[k + 1]   # a recovery or the next problem, never the same line again
+        assert words not in nxt or 'recovered' in nxt, (words, rear[k:k + 4])
+        if 'silent' in words:     # 1.5 s silent (six windows), then sending again
+            assert 'input rear_wheel recovered after' in nxt, rear[k:k + 4]
+    assert any('input rear_wheel recovered after' in ln for ln in rear[1:]), rear
+    restarts = [ln for ln in log if 'stream restarted' in ln]
+    assert 1 <= len(restarts) <= 3, restarts
+    assert any('more like this' in ln for ln in log), log
+    # the impulse-response line says what bounds the length, no bare tolerance comparison
+    ir_line = next(ln for ln in log if 'impulse responses' in ln)
+    assert 'causal tail below ir_tolerance=1.0e-04 on every channel' in ir_line, ir_line
+    assert 'truncation error bound' not in out
 
 
 def test_wrong_type_error_clears_when_its_publisher_leaves(procs, probe):

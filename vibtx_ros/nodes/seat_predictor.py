@@ -28,7 +28,8 @@ from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.bagio.codec import Template
 from vibtx_ros.errors import VibtxError
-from vibtx_ros.health import StallWatch, WindowCounter, input_status, stream_status, unknown_names
+from vibtx_ros.health import (HealthLog, StallWatch, WindowCounter, input_status,
+                              stream_status, unknown_names)
 from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS, describe,
                                     message_class, spin_node)
@@ -54,12 +55,9 @@ class SeatPredictorNode(Node):
         p = self._declare()
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
                                        self._params(p))
-        info = self.predictor.ir_info
-        self.get_logger().info(
-            f'model {self.predictor.model_name!r}: {len(self.predictor.channels)} input '
-            f'channels, impulse responses {info["n_taps"]} taps ({info["length_s"]:.2f} s) at '
-            f'{p["sample_rate"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
-            f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block_size"]} samples')
+        self.get_logger().info(f'model {self.predictor.model_name!r}: '
+                               f'{len(self.predictor.channels)} input channels, '
+                               f'{self.predictor.ir_summary()}')
         self.add_on_set_parameters_callback(self._on_set)
         self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
         self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',
@@ -74,6 +72,8 @@ class SeatPredictorNode(Node):
         self._writer: Template | None = None
         self._undecodable: dict[str, int] = {}  # input name -> messages that failed to decode
         self._window = WindowCounter()
+        self._health_log = HealthLog()
+        self._trouble_at = -np.inf    # wall time of the last window with an input not OK
         self._stall = StallWatch(self._stall_limit())
         self._stalled_s = 0.0
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
@@ -190,6 +190,16 @@ class SeatPredictorNode(Node):
             self._diag_timer = self.create_timer(self.diagnostics_period, self._diagnostics)
         return SetParametersResult(successful=True)
 
+    def _log(self, severity: str, line: str) -> None:
+        # one call per severity: rclpy refuses two severities from one call site
+        log = self.get_logger()
+        if severity == 'error':
+            log.error(line)
+        elif severity == 'warning':
+            log.warning(line)
+        else:
+            log.info(line)
+
     def _stall_limit(self) -> float:
         """Longest wait for a prediction while inputs arrive: max_latency + one block, s."""
         p = self.predictor.params
@@ -227,8 +237,12 @@ class SeatPredictorNode(Node):
         # While messages flow, feed() polls; this only catches inputs that all went quiet.
         if time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s:
             self._publish(self.predictor.poll(self._now()))
+        now = time.monotonic()
         for event in self.predictor.events():
-            self.get_logger().warning(event)
+            for severity, line in self._health_log.event(event.kind, str(event), now):
+                self._log(severity, line)
+        for severity, line in self._health_log.flush(now):
+            self._log(severity, line)
         self._stalled_s = max(self._stalled_s, self._stall.update(
             time.monotonic(), self._last_input, self._last_publish))
 
@@ -266,6 +280,11 @@ class SeatPredictorNode(Node):
                               n_channels=len(inp.channels),
                               wrong_types=self._wrong_types.get(inp.topic, ()),
                               msg_type=inp.msg_type)
+            if st.level != 'OK':
+                self._trouble_at = now
+            for severity, line in self._health_log.update(inp.name, st, now,
+                                                          subject=f'input {inp.name}'):
+                self._log(severity, line)
             s = DiagnosticStatus(name=f'seat_predictor: input {inp.name}',
                                  hardware_id=inp.topic, level=LEVELS[st.level],
                                  message=st.message)
@@ -311,6 +330,14 @@ class SeatPredictorNode(Node):
                            window_s=window,
                            settle_until=stats['settle_until'] if stats['settling'] else None,
                            excluded_s=stats['excluded_s'])
+        # A stall is logged when it starts and when predictions flow again, unless it
+        # began while an input was in trouble (its own line says why: silent, NaN only
+        # ...); its WARNs (resets, no input at all) are the stream events and the inputs'.
+        explained = now - stalled <= self._trouble_at + window
+        if st.level == 'OK' or (st.level == 'ERROR' and not explained):
+            for severity, line in self._health_log.update('stream', st, now,
+                                                          subject='prediction stream'):
+                self._log(severity, line)
         core = DiagnosticStatus(name='seat_predictor: stream',
                                 hardware_id=self.predictor.model_name,
                                 level=LEVELS[st.level], message=st.message)
