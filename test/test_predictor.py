@@ -70,6 +70,42 @@ def test_node_schedule_is_bit_for_bit_replay(tractor, scenario):
     assert np.array_equal(np.concatenate(ys), y_r)
 
 
+def test_any_interleaving_of_the_inputs_gives_the_same_bits(tractor, scenario):
+    """
+    Any interleaving of the inputs' messages gives the same predictions to the bit.
+
+    DDS keeps the order within a topic, not across topics: the rear wheel's messages
+    one message or 0.4 s late (within max_latency) change nothing. Grid rows take a
+    sample's value exactly where its stamp is on the row (whether or not the next sample
+    has arrived), and the DC blocker and the convolver see whole blocks.
+    """
+    streams = _streams(scenario)
+    params = PredictorParams(sample_rate=FS, max_latency_s=1.0)
+    chans = []
+    for inp in tractor.inputs:
+        stamps, values, _f, _r = streams[inp.topic]
+        chans.append((inp.channels[0].name, stamps, values[:, 0]))
+
+    def run(lag):
+        pred = SeatPredictor(tractor, params)
+        ks = [pred.channel_index(name) for name, _, _ in chans]
+        n = len(chans[0][1])
+        ts, ys = [], []
+        for i in range(n + lag):
+            for j, (k, (_, st, v)) in enumerate(zip(ks, chans, strict=True)):
+                m = i - lag * j
+                if 0 <= m < n:
+                    a, b = pred.feed(k, float(st[m]), float(v[m]))
+                    ts.append(a)
+                    ys.append(b)
+        return np.concatenate(ts), np.concatenate(ys)
+
+    t0, y0 = run(0)
+    for lag in (1, int(0.4 * FS)):
+        t1, y1 = run(lag)
+        assert np.array_equal(t1, t0) and np.array_equal(y1, y0), lag
+
+
 def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):
     """
     Frf_file path: the model's own FRFs as UFF 58 (6 mHz lines) reproduce the model path.

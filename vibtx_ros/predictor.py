@@ -215,6 +215,10 @@ class SeatPredictor:
         self._settle_until = math.nan  # stamp from which predictions count, s
         self._settling = False         # the last prediction was in a settling window
         self._pending: deque[float] = deque()
+        # rows waiting for the rest of their convolution block, before the DC blocker:
+        # both stages then see whole blocks, whatever the chunks the aligner gives
+        self._rows: list[np.ndarray] = []
+        self._n_rows = 0
         self._latest = -math.inf  # newest input stamp, s
         self._due = -np.inf      # stamp at which the next poll is worth making, s
         self.resets = 0
@@ -406,6 +410,7 @@ class SeatPredictor:
                 self.resets += 1
                 self.convolver.reset()
                 self._pending.clear()
+                self._rows, self._n_rows = [], 0
                 self._settle_for = self.settling_times()['reset_s']
                 self._settle_until = math.nan
         if len(t) == 0:
@@ -414,7 +419,7 @@ class SeatPredictor:
         if not math.isfinite(self._settle_until):  # first rows of a stream
             self._settle_until = float(t[0]) + self._settle_for
         self._pending.extend(t.tolist())
-        y = self._convolve(self.highpass.process(X))
+        y = self._convolve(X)
         self._schedule()
         n = len(y)
         if n == 0:
@@ -432,23 +437,27 @@ class SeatPredictor:
         if nxt is None:
             self._due = -np.inf  # not started: poll on every sample until it is
         else:
-            rows = self.convolver.block - self.convolver.pending - 1
+            rows = self.convolver.block - self._n_rows - 1
             self._due = nxt + rows / self.params.sample_rate
 
-    def _convolve(self, X: np.ndarray) -> np.ndarray:
-        # Feed at most one block per call: every block then takes the convolver's
-        # single-block path, so the output does not depend on how rows arrive and
-        # the node and the offline replay agree bit for bit (batched transforms
-        # round differently, by ~1e-12).
-        conv = self.convolver
-        b = conv.block
-        first = b - conv.pending
-        if len(X) <= first:
-            return conv.process(X)
-        cuts = range(first, len(X), b)
-        pieces = [conv.process(X[:first])]
-        pieces += [conv.process(X[i:i + b]) for i in cuts]
-        return np.concatenate(pieces)
+    def _convolve(self, X: np.ndarray, dc_block: bool = True) -> np.ndarray:
+        # Whole blocks only, through the DC blocker and the convolver one block per call:
+        # every block then takes the same path whatever chunks the rows came in (the
+        # node hears its inputs in any interleaving, the offline replay in receive
+        # order), so both give the same values bit for bit. Batched transforms or
+        # running sums over other chunks round differently, by ~1e-15.
+        self._rows.append(X)
+        self._n_rows += len(X)
+        b = self.convolver.block
+        if self._n_rows < b:
+            return _EMPTY[1]
+        rows = np.concatenate(self._rows)
+        n_full = (len(rows) // b) * b
+        rest = rows[n_full:]
+        self._rows, self._n_rows = ([rest] if len(rest) else []), len(rest)
+        conv = self.convolver.process
+        hp = self.highpass.process if dc_block else (lambda x: x)
+        return np.concatenate([conv(hp(rows[i:i + b])) for i in range(0, n_full, b)])
 
     def events(self) -> list:
         """
@@ -565,8 +574,8 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     pred = model if isinstance(model, SeatPredictor) else SeatPredictor(model, params)
     X = np.asarray(X, dtype=float)
     n = X.shape[0]
-    y = pred._convolve(X)
-    tail = pred._convolve(np.zeros((pred.params.block, X.shape[1])))
+    y = pred._convolve(X, dc_block=False)
+    tail = pred._convolve(np.zeros((pred.params.block, X.shape[1])), dc_block=False)
     return np.concatenate([y, tail])[:n]
 
 

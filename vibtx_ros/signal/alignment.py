@@ -777,7 +777,8 @@ class StreamAligner:
         X = np.empty((t.size, self.n_channels))
         for c in range(self.n_channels):
             s = np.asarray(self._s[c])
-            col = np.interp(t, s, self._v[c]) if s.size else np.zeros(t.size)
+            col = _on_grid_interp(t, s, self._v[c], self._tol_s) if s.size else \
+                np.zeros(t.size)
             fill = idx > n_cov[c] if n_cov[c] is not None else np.ones(t.size, bool)
             if s.size:
                 fill |= t < s[0] - self._tol_s   # channel joined after the start
@@ -835,6 +836,25 @@ def _clean_channel(stamps, values, max_gap_s: float, gap_factor: float, c: int):
         st.gaps = int((over & (d <= max_gap_s)).sum())
         st.long_gaps = int((over & (d > max_gap_s)).sum())
     return t, v, st
+
+
+def _on_grid_interp(t: np.ndarray, s: np.ndarray, v, tol_s: float) -> np.ndarray:
+    """
+    Linear interpolation that takes a sample's value exactly where its stamp is on a row.
+
+    A stamp within ``tol_s`` of a grid row (``k / fs`` and a stamp in ns differ by an ulp
+    or so) gives that row its value, not ``v_i + slope * ulp``: the row then does not
+    depend on whether the next sample has arrived yet, so the streaming result is the
+    same for every interleaving of the channels' messages (the node over DDS, the
+    offline replay in receive order).
+    """
+    col = np.interp(t, s, v)
+    if s.size > 1:
+        v = np.asarray(v, dtype=float)
+        j = np.clip(np.searchsorted(s, t), 1, s.size - 1)
+        col = np.where(np.abs(t - s[j]) <= tol_s, v[j],
+                       np.where(np.abs(t - s[j - 1]) <= tol_s, v[j - 1], col))
+    return col
 
 
 def _interp_valid(t: np.ndarray, s: np.ndarray, v: np.ndarray, max_gap_s: float,

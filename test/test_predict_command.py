@@ -1,0 +1,104 @@
+"""
+``vibtx predict BAG --config C --out BAG2`` end to end: a whole copy plus the right prediction.
+
+Truths: the input bag itself, read with rosbags' reader (every message copied unchanged);
+the README's published convention (REP 145 covariances, ``frame_id`` ``seat``, one
+prediction per grid row); and the bag's measured seat, which is the unreduced model
+integrated in time (exact first-order hold) plus white sensor noise of a stated r.m.s.:
+after the model has settled, the prediction (FIR convolution of the recorded inputs)
+differs from it by that noise and no more.
+"""
+
+import contextlib
+import io
+import json
+
+import numpy as np
+import pytest
+import yaml
+from conftest import REPO
+from rosbags.highlevel import AnyReader
+from rosbags.rosbag2 import Reader
+from rosbags.typesys import Stores, get_typestore
+
+from vibtx_ros.cli import main
+from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
+
+BAG = REPO / 'bags' / 'tractor'
+STORE = get_typestore(Stores.ROS2_JAZZY)
+
+
+def _messages(bag):
+    """Topic -> [(log time ns, raw CDR bytes)] in bag order."""
+    out = {}
+    with AnyReader([bag], default_typestore=STORE) as reader:
+        for conn, ns, raw in reader.messages():
+            out.setdefault(conn.topic.lstrip('/'), []).append((ns, bytes(raw)))
+    return out
+
+
+@pytest.fixture(scope='module')
+def predicted(tmp_path_factory):
+    """``vibtx predict`` of the tractor sample bag with the DC blocker off (``--dc-window 0``)."""
+    out = tmp_path_factory.mktemp('predict') / 'tractor_predicted'
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(['predict', str(BAG), '--config', 'tractor.yaml', '--out', str(out),
+                     '--dc-window', '0'])
+    return code, buf.getvalue(), out
+
+
+def test_every_input_message_is_copied_unchanged(predicted):
+    code, text, out = predicted
+    assert code == 0, text
+    src, dst = _messages(BAG), _messages(out)
+    assert set(dst) == set(src) | {'seat/accel_predicted'}
+    for topic, msgs in src.items():
+        assert dst[topic] == msgs, topic
+    n_pred = len(dst['seat/accel_predicted'])
+    assert text.startswith(f'wrote {out}: {sum(map(len, src.values()))} messages copied, '
+                           f'{n_pred} predictions')
+    with Reader(out) as r:
+        assert {c.topic.lstrip('/'): c.msgtype for c in r.connections}[
+            'seat/accel_predicted'] == 'sensor_msgs/msg/Imu'
+
+
+def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
+    _, _, out = predicted
+    seat, pred = {}, []
+    with AnyReader([out], default_typestore=STORE) as reader:
+        for conn, ns, raw in reader.messages():
+            topic = conn.topic.lstrip('/')
+            if topic not in ('seat/accel', 'seat/accel_predicted'):
+                continue
+            msg = reader.deserialize(raw, conn.msgtype)
+            st = msg.header.stamp.sec * 10 ** 9 + msg.header.stamp.nanosec
+            if topic == 'seat/accel':
+                seat[st] = msg.linear_acceleration.z
+                continue
+            assert ns == st                                  # logged at its stamp
+            assert msg.header.frame_id == 'seat'
+            assert msg.orientation_covariance[0] == -1 and msg.angular_velocity_covariance[0] == -1
+            assert not np.any(msg.linear_acceleration_covariance)
+            assert msg.linear_acceleration.x == 0 and msg.linear_acceleration.y == 0
+            pred.append((st, msg.linear_acceleration.z))
+    t_ns = np.array([s for s, _ in pred])
+    fs = 500.0
+    # one prediction per grid row of the 500 Hz inputs, from the first one on
+    np.testing.assert_array_equal(np.diff(t_ns), np.full(len(t_ns) - 1, 2_000_000))
+    assert t_ns[0] == min(seat) and len(t_ns) >= len(seat) - 32
+    y = np.array([v for _, v in pred])
+    measured = np.array([seat[s] for s in t_ns])
+    # after the model's 1 % settling from rest, the residual is the sensor noise
+    settle = SeatPredictor(load_predictor_model('tractor.yaml', ''),
+                           PredictorParams(sample_rate=fs, dc_window_s=0.0)
+                           ).settling_times()['reset_s']
+    meta = yaml.safe_load((BAG / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    noise = json.loads(meta['custom_data']['vibtx.simulate'])['noise_rms']
+    keep = (t_ns - t_ns[0]) / 1e9 >= settle
+    resid = float(np.sqrt(np.mean((y[keep] - measured[keep]) ** 2)))
+    rms = float(np.std(measured[keep]))
+    print(f'vibtx predict, tractor bag: residual {resid:.4f} m/s^2 r.m.s. after {settle:.1f} s '
+          f'(sensor noise {noise}, seat {rms:.3f} m/s^2)')
+    assert 0.9 * noise < resid < 1.15 * noise
+    assert abs(np.mean(y[keep] - measured[keep])) < 0.1 * noise
