@@ -83,8 +83,8 @@ def test_any_interleaving_of_the_inputs_gives_the_same_bits(tractor, scenario):
     params = PredictorParams(sample_rate=FS, max_latency_s=1.0)
     chans = []
     for inp in tractor.inputs:
-        stamps, values, _f, _r = streams[inp.topic]
-        chans.append((inp.channels[0].name, stamps, values[:, 0]))
+        s = streams[inp.topic]
+        chans.append((inp.channels[0].name, s.stamps, s.values[:, 0]))
 
     def run(lag):
         pred = SeatPredictor(tractor, params)

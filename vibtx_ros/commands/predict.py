@@ -12,11 +12,11 @@ default. A bag that gives no prediction is refused (exit 2).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
 from vibtx_ros.errors import BagError
+from vibtx_ros.jsonio import dumps
 from vibtx_ros.signal.highpass import WINDOW_S
 
 __all__ = ['PREDICTION_QOS', 'predict_bag', 'register', 'run']
@@ -118,9 +118,9 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
                        'nothing written')
     meta = bagio.bag_summary(src)
     custom = dict(meta.custom)
-    custom['vibtx.predict'] = json.dumps({'input': str(src), 'config': str(config),
-                                          'model': model.name, 'frame_id': frame_id,
-                                          'predictions': int(len(y))})
+    custom['vibtx.predict'] = dumps({'input': str(src), 'config': str(config),
+                                     'model': model.name, 'frame_id': frame_id,
+                                     'predictions': int(len(y))}, indent=None)
     copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
                                   custom, frame_id)
     return {'copied': copied, 'predictions': int(len(y)), 'replaced': replaced,
