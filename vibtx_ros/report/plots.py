@@ -143,9 +143,10 @@ def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None
     for k in ('measured', 'flag', 'untrusted'):
         if any(kk == k and j for kk, j in zip(kinds, judged, strict=True)):
             handles.append(Patch(color=COLORS[k], alpha=0.85, label=names[k]))
-    if (~judged & np.isfinite(err)).any():
-        handles.append(Patch(color=COLORS['measured'], alpha=0.25,
-                             label=f'coherence ≤ {p.coherence_min:g}: not judged'))
+    pale = [k for k, j, e in zip(kinds, judged, err, strict=True) if not j and np.isfinite(e)]
+    if pale:
+        handles.append(Patch(color=COLORS[max(set(pale), key=pale.count)], alpha=0.25,
+                             label=f'pale: coherence ≤ {p.coherence_min:g}, not judged'))
     if (limited & np.isfinite(err)).any():
         handles.append(Patch(facecolor=COLORS['measured'], alpha=0.85, hatch='...',
                              edgecolor='white', label='a mode narrower than the resolution:'
