@@ -106,12 +106,13 @@ def _reaches(graph: dict[str, set[str]], start: str) -> set[str]:
 def test_the_report_builds_on_the_analysis_never_the_reverse():
     """The report imports the analysis; no analysis module reaches the report."""
     g = _graph(top_level_only=False)
-    analysis = [m for m in g if m == 'vibtx_ros.analysis' or m.startswith('vibtx_ros.analysis.')]
-    assert len(analysis) > 5                       # a package of small modules
-    assert 'vibtx_ros.analysis' in g['vibtx_ros.report']
+    analysis = [m for m in g if _in(m, 'vibtx_ros.analysis')]
+    report = [m for m in g if _in(m, 'vibtx_ros.report')]
+    assert len(analysis) > 5 and len(report) > 3   # packages of small modules
+    assert 'vibtx_ros.analysis' in g['vibtx_ros.report.folder']
+    assert 'vibtx_ros.report.folder' in _reaches(g, 'vibtx_ros.report')
     for m in analysis:
-        back = {n for n in _reaches(g, m) if n == 'vibtx_ros.report'
-                or n.startswith('vibtx_ros.report.')}
+        back = {n for n in _reaches(g, m) if _in(n, 'vibtx_ros.report')}
         assert not back, f'{m} reaches {back}'
     assert not [c for c in _cycles(g) if any('analysis' in m or 'report' in m for m in c)]
 

@@ -82,11 +82,17 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
 def excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
              length_s: float) -> dict:
     """Pick the fully valid stretch of ``length_s`` with the most measured vibration."""
-    L = max(2, min(int(round(length_s * fs)), int(ok.sum())))
+    runs = row_runs(ok)
+    longest = max((b - a for a, b in runs), default=0)
+    L = max(2, min(int(round(length_s * fs)), longest))
     bad = np.concatenate([[0], np.cumsum(~ok)])
-    e = np.where(ok, ym - np.mean(ym[ok]), 0.0) ** 2
+    e = np.where(ok, ym - np.mean(ym[ok]), 0.0) ** 2 if ok.any() else np.zeros(ok.size)
     ce = np.concatenate([[0.0], np.cumsum(e)])
-    starts = np.arange(0, t.size - L + 1, max(1, int(fs / 2)))
+    # every half second, and the start and end of each valid run (a run shorter than
+    # the grid of starts, or ending off it, still gives its excerpt)
+    ends = [x for a, b in runs if b - a >= L for x in (a, b - L)]
+    starts = np.unique(np.concatenate([np.arange(0, t.size - L + 1, max(1, int(fs / 2))),
+                                       np.asarray(ends, dtype=int)])).astype(int)
     full = starts[bad[starts + L] == bad[starts]]
     if full.size == 0:
         return {'t': np.zeros(0), 'measured': np.zeros(0), 'predicted': np.zeros(0)}

@@ -16,8 +16,9 @@ import numpy as np
 
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
+from vibtx_ros.jsonio import jsonable
 
-__all__ = ['AnalysisResult', 'ChannelResult', 'PartialAnalysisError', 'jsonable']
+__all__ = ['AnalysisResult', 'ChannelResult', 'PartialAnalysisError']
 
 
 @dataclass
@@ -70,6 +71,8 @@ class ChannelResult:
     frac : float
         FRAC of the measured against the predicted estimate over the comparison range
         (bins with coherence above ``coherence_min``).
+    topic, message_field : str
+        The input's topic and message field (for titles).
     """
 
     name: str
@@ -88,6 +91,8 @@ class ChannelResult:
     bands: list[dict] = field(default_factory=list)
     peak: dict = field(default_factory=dict)
     frac: float = math.nan
+    topic: str = ''
+    message_field: str = ''
 
     @property
     def flagged(self) -> list[dict]:
@@ -98,6 +103,7 @@ class ChannelResult:
         """Return the JSON-ready numbers (no spectra)."""
         return {'name': self.name, 'input': self.input, 'quantity': self.quantity,
                 'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
+                'topic': self.topic, 'message_field': self.message_field,
                 'peak': self.peak, 'bands': self.bands,
                 'flagged_bands_hz': [b['fc'] for b in self.flagged]}
 
@@ -140,7 +146,8 @@ class AnalysisResult:
         channel ``input_coherence``/``rel_error``/``trusted``), ``trusted`` (all).
     seat : dict
         Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
-        ``H_pm, coherence_pm`` (predicted -> measured), ``bands``.
+        ``H_pm, coherence_pm`` (predicted -> measured), ``bands``, ``topic`` and
+        ``message_field`` of the measured seat.
     time : dict
         ``rms_measured, rms_predicted, rms_error, rel_rms_error, correlation, n, s``.
     exposure : dict
@@ -230,23 +237,3 @@ class PartialAnalysisError(BagError):
 
     def __reduce__(self):
         return (type(self), (str(self), self.result))
-
-
-def jsonable(obj):
-    """Convert numpy scalars and arrays, tuples and non-finite floats (``None``) for JSON."""
-    if isinstance(obj, dict):
-        return {str(k): jsonable(v) for k, v in obj.items()}
-    if isinstance(obj, (list, tuple)):
-        return [jsonable(v) for v in obj]
-    if isinstance(obj, np.ndarray):
-        return jsonable(obj.tolist())
-    if isinstance(obj, (np.bool_, bool)):
-        return bool(obj)
-    if isinstance(obj, (np.integer, int)):
-        return int(obj)
-    if isinstance(obj, (np.floating, float)):
-        x = float(obj)
-        return x if math.isfinite(x) else None
-    if isinstance(obj, complex):
-        return [jsonable(obj.real), jsonable(obj.imag)]
-    return obj

@@ -12,7 +12,9 @@ matrices to take them from: that is refused in one line (exit 2).
 
 from __future__ import annotations
 
-import json
+
+from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['modes', 'register', 'run']
 
@@ -20,8 +22,8 @@ __all__ = ['modes', 'register', 'run']
 def register(sub) -> None:
     """Add the ``modes`` parser."""
     p = sub.add_parser('modes', help='natural frequencies and damping ratios of a model',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help='model config name or path')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help='model config name or path')
     p.add_argument('--fmax', type=float, default=None, help='highest frequency listed, Hz')
     p.add_argument('--full', action='store_true', help='unreduced FE substructures')
     p.add_argument('--json', action='store_true', help='print JSON')
@@ -60,7 +62,7 @@ def run(args) -> int:
         raise ConfigError(f'--fmax: {args.fmax!r} must be > 0 Hz')
     res = modes(args.config, args.fmax, args.full)
     if args.json:
-        print(json.dumps({'modes': res}))
+        print(dumps({'modes': res}, indent=None))
         return 0
     print(f'{"mode":>4}  {"f (Hz)":>10}  {"zeta":>7}')
     for k, m in enumerate(res, 1):

@@ -12,10 +12,11 @@ default. A bag that gives no prediction is refused (exit 2).
 
 from __future__ import annotations
 
-import json
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
 from vibtx_ros.errors import BagError
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['PREDICTION_QOS', 'options', 'predict_bag', 'register', 'run']
 
@@ -32,10 +33,10 @@ def register(sub) -> None:
     from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES
 
     p = sub.add_parser('predict', help='add seat/accel_predicted to a copy of a bag',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('bag', help='input bag (folder or .mcap/.db3 file)')
+                       description=help_text(__doc__, 1))
+    p.add_argument('bag', metavar='BAG', help='input bag (folder or .mcap/.db3 file)')
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
-    p.add_argument('--out', required=True,
+    p.add_argument('--out', required=True, metavar='BAG2',
                    help='output bag folder (must not exist; written aside, renamed when '
                         'complete)')
     options().add_options(p)
@@ -120,9 +121,9 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
                        'nothing written')
     meta = bagio.bag_summary(src)
     custom = dict(meta.custom)
-    custom['vibtx.predict'] = json.dumps({'input': str(src), 'config': str(config),
-                                          'model': model.name, 'frame_id': frame_id,
-                                          'predictions': int(len(y))})
+    custom['vibtx.predict'] = dumps({'input': str(src), 'config': str(config),
+                                     'model': model.name, 'frame_id': frame_id,
+                                     'predictions': int(len(y))}, indent=None)
     copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
                                   custom, frame_id)
     return {'copied': copied, 'predictions': int(len(y)), 'replaced': replaced,

@@ -16,8 +16,10 @@ bags cannot inform, a bag too short for the fit's frequency resolution.
 
 from __future__ import annotations
 
-import json
 import math
+
+from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
 
@@ -25,7 +27,7 @@ __all__ = ['register', 'run']
 def register(sub) -> None:
     """Add the ``update`` parser."""
     p = sub.add_parser('update', help='estimate which physical parameters changed, from bags',
-                       description=__doc__.split('\n\n')[1])
+                       description=help_text(__doc__, 1))
     p.add_argument('bags', nargs='+', metavar='BAG', help='rosbag2 bags (folders or files)')
     p.add_argument('--config', required=True, help="the model config ('rear_mounted')")
     p.add_argument('--params', default='', metavar='NAME,...',
@@ -159,7 +161,7 @@ def run(args) -> int:
         d = res.to_dict()
         d['config'] = cfg['path']
         d['out'] = str(written) if written else None
-        print(json.dumps(d, allow_nan=False))
+        print(dumps(d, indent=None))
     else:
         print(format_result(res, cfg['name']))
         if written:

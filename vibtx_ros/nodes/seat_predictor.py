@@ -26,8 +26,8 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.bagio.codec import Template
-from vibtx_ros.health import (Diagnostic, StallWatch, WindowCounter, exposure_status,
-                              input_status, stream_status)
+from vibtx_ros.health import (Diagnostic, HealthLog, StallWatch, WindowCounter,
+                              exposure_status, input_status, stream_status)
 from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, message_class,
@@ -48,12 +48,9 @@ class SeatPredictorNode(Node):
         p = self._declare()
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
                                        PredictorParams(**{n: p[n] for n in SETTINGS.names}))
-        info = self.predictor.ir_info
-        self.get_logger().info(
-            f'model {self.predictor.model_name!r}: {len(self.predictor.channels)} input '
-            f'channels, impulse responses {info["n_taps"]} taps ({info["length_s"]:.2f} s) at '
-            f'{p["fs"]:g} Hz, truncation error bound {info["error_bound"]:.2e} '
-            f'(tolerance {p["ir_tolerance"]:.1e}), block {p["block"]} samples')
+        self.get_logger().info(f'model {self.predictor.model_name!r}: '
+                               f'{len(self.predictor.channels)} input channels, '
+                               f'{self.predictor.ir_summary()}')
         self.add_on_set_parameters_callback(on_set_settings(self, NODE_SETTINGS, self._apply))
         self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
         self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',
@@ -68,6 +65,7 @@ class SeatPredictorNode(Node):
         self._writer: Template | None = None
         self._undecodable: dict[str, int] = {}  # input name -> messages that failed to decode
         self._window = WindowCounter()
+        self._health_log = HealthLog()
         self._stall = StallWatch(self._stall_limit())
         self._stalled_s = 0.0
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
@@ -98,6 +96,16 @@ class SeatPredictorNode(Node):
             self.diagnostics_period = period
             self.destroy_timer(self._diag_timer)
             self._diag_timer = self.create_timer(self.diagnostics_period, self._diagnostics)
+
+    def _log(self, severity: str, line: str) -> None:
+        # one call per severity: rclpy refuses two severities from one call site
+        log = self.get_logger()
+        if severity == 'error':
+            log.error(line)
+        elif severity == 'warning':
+            log.warning(line)
+        else:
+            log.info(line)
 
     def _stall_limit(self) -> float:
         """Longest wait for a prediction while inputs arrive: max_latency + one block, s."""
@@ -136,8 +144,12 @@ class SeatPredictorNode(Node):
         # While messages flow, feed() polls; this only catches inputs that all went quiet.
         if time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s:
             self._publish(self.predictor.poll(self._now()))
+        now = time.monotonic()
         for event in self.predictor.events():
-            self.get_logger().warning(event)
+            for severity, line in self._health_log.event(event.kind, str(event), now):
+                self._log(severity, line)
+        for severity, line in self._health_log.flush(now):
+            self._log(severity, line)
         self._stalled_s = max(self._stalled_s, self._stall.update(
             time.monotonic(), self._last_input, self._last_publish))
 
@@ -156,6 +168,7 @@ class SeatPredictorNode(Node):
     def _diagnostics(self):
         """Publish /diagnostics and seat/exposure; levels from the last window only."""
         self._check_types()
+        now = time.monotonic()
         window = self.diagnostics_period
         ex = self.predictor.exposure()
         st = exposure_status(ex, settling=self.predictor.settling)
@@ -177,9 +190,12 @@ class SeatPredictorNode(Node):
                               n_channels=len(inp.channels),
                               wrong_types=self._wrong_types.get(inp.topic, ()),
                               msg_type=inp.msg_type)
+            for severity, line in self._health_log.update(inp.name, st, now,
+                                                          subject=f'input {inp.name}'):
+                self._log(severity, line)
             entries.append(Diagnostic(f'seat_predictor: input {inp.name}', inp.topic,
                                       st.level, st.message, h))
-        entries.append(self._stream_status(time.monotonic(), received, window))
+        entries.append(self._stream_status(now, received, window))
         self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
         if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
             out = Float64MultiArray()
@@ -202,6 +218,9 @@ class SeatPredictorNode(Node):
                            window_s=window,
                            settle_until=stats['settle_until'] if stats['settling'] else None,
                            excluded_s=stats['excluded_s'])
+        for severity, line in self._health_log.stream(st, now, stalled_s=stalled,
+                                                      window_s=window):
+            self._log(severity, line)
         p = self.predictor.params
         values = dict(stats, stalled_s=round(stalled, 3),
                       **{s.name: getattr(p, s.name) for s in SETTINGS if s.runtime},
