@@ -14,6 +14,7 @@ from vibtx_ros import bagio
 from vibtx_ros.analysis import AnalysisParams, analyze_bags, find_bags
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.report import write_report
 from vibtx_ros.simulate import simulate_scenario
 from conftest import loads_strict
 
@@ -106,6 +107,10 @@ def test_dask_local_cluster_gives_the_serial_results(fleet, tmp_path):
     assert rc == 2 and (out / 'fleet.csv').is_file()
     assert [r.status for r in serial] == ['ok', 'ok', 'partial']
     for r in serial:
-        doc = loads_strict((out / r.bag.rsplit('/', 1)[-1] / 'report.json').read_text())
-        doc.pop('files')
-        assert doc == json.loads(json.dumps(r.to_dict()))
+        name = r.bag.rsplit('/', 1)[-1]
+        doc = loads_strict((out / name / 'report.json').read_text())
+        write_report(r, tmp_path / 'serial' / name, plots=False)
+        alone = loads_strict((tmp_path / 'serial' / name / 'report.json').read_text())
+        assert doc == alone
+        assert {k: v for k, v in doc.items() if k in r.to_dict()} == \
+            json.loads(json.dumps(r.to_dict()))
