@@ -66,10 +66,12 @@ def test_node_publishes_what_vibtx_predict_writes_bit_for_bit(procs, tmp_path):
             probe.send(topic, ns * 1e-9, z)
             if i % 50 == 49:
                 probe.spin(max(0.003, t0 + (i + 1) / 4000.0 - time.monotonic()))
-        # wait until every prediction arrived, or nothing more comes
+        # wait until every prediction arrived, or nothing more comes: the last rows come
+        # out once the inputs are silent for max_latency_s (2 s), so "nothing more" is a
+        # longer wait than that, with room for a loaded machine
         last, end = -1, time.monotonic() + 60
         while len(probe.seat) < len(want) and time.monotonic() < end:
-            probe.spin_until(lambda: len(probe.seat) >= len(want), 2.0)
+            probe.spin_until(lambda: len(probe.seat) >= len(want), 5.0)
             if len(probe.seat) == last:
                 break
             last = len(probe.seat)
