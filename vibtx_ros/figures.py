@@ -25,7 +25,6 @@ constraint row). :func:`make_figures` writes ``fig5.png`` .. ``fig10.png``
 
 from __future__ import annotations
 
-import json
 from dataclasses import dataclass, field
 from pathlib import Path
 
@@ -40,6 +39,7 @@ from vibtx_ros.dynamics.frf import (
 )
 from vibtx_ros.dynamics.system import constraint_rows
 from vibtx_ros.dynamics.system import Substructure
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['Curve', 'Figure', 'compute_figures', 'make_figures', 'peak_frequencies']
 
@@ -261,10 +261,12 @@ def _plot(fig: Figure, path: Path) -> None:
         ax.set_xlabel('frequency (Hz)')
         ax.set_ylabel(ylabel)
         ax.grid(True, which='both', alpha=0.3)
-        ax.legend(fontsize=7)
+        # below the axes: eight curves crossing over two decades leave no free corner
+        ax.legend(fontsize=7, loc='upper center', bbox_to_anchor=(0.5, -0.2),
+                  ncols=min(4, len(curves)), frameon=False)
     pf.suptitle(f'{fig.title} ({fig.config}.yaml)', fontsize=11)
     pf.tight_layout()
-    pf.savefig(path, dpi=110)
+    pf.savefig(path, dpi=110, bbox_inches='tight')
     plt.close(pf)
 
 
@@ -304,6 +306,6 @@ def make_figures(out_dir: str | Path, n_freq: int = 1200) -> dict:
             })
         summary[name] = {'title': fig.title, 'config': f'{fig.config}.yaml', 'file': png.name,
                          'curves': curves}
-    (out / 'figures.json').write_text(json.dumps(summary, indent=2) + '\n')
+    write_json(out / 'figures.json', summary, indent=2)
     return summary
 

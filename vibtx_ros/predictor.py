@@ -213,11 +213,15 @@ class SeatPredictor:
         self._settle_until = math.nan  # stamp from which predictions count, s
         self._settling = False         # the last prediction was in a settling window
         self._pending: deque[float] = deque()
+        # rows waiting for the rest of their convolution block, before the DC blocker:
+        # both stages then see whole blocks, whatever the chunks the aligner gives
+        self._rows: list[np.ndarray] = []
+        self._n_rows = 0
         self._latest = -math.inf  # newest input stamp, s
         self._due = -np.inf      # stamp at which the next poll is worth making, s
         self.resets = 0
         self._last_in = [-math.inf] * len(self.channels)  # stamp of each channel's last sample
-        self._events: deque[str] = deque(maxlen=256)  # bounded: read by events()
+        self._events: deque = deque(maxlen=256)  # AlignEvents; bounded: read by events()
         self.published = 0
         self.last_reset = ''
 
@@ -252,6 +256,39 @@ class SeatPredictor:
         """Impulse-response length (taps, s) and its truncation error bound."""
         return {'n_taps': int(self.ir.n_taps), 'length_s': float(self.ir.duration_s),
                 'error_bound': float(np.max(self.ir.error_bound))}
+
+    def ir_summary(self) -> str:
+        """
+        Say in one sentence how long the impulse responses are and what limits them.
+
+        The length makes the causal tail of every channel's response smaller than
+        ``ir_tolerance`` (relative L2). A channel whose FRF does not roll off (a force
+        input whose inertance stays flat: hitch ``force.x``, ``torque.y``) also has a
+        response before t = 0 that a causal FIR cannot hold; that residual is named
+        with its channel: more taps do not reduce it, a higher ``fs`` does.
+
+        Returns
+        -------
+        str
+            The sentence the node logs at start.
+        """
+        ir, p = self.ir, self.params
+        tol = p.ir_tolerance
+        tail = ir.tail_error
+        acausal = (np.zeros(len(ir.channels)) if ir.acausal_error is None
+                   else np.asarray(ir.acausal_error))
+        head = (f'impulse responses {ir.n_taps} taps ({ir.duration_s:.2f} s) at '
+                f'{p.fs:g} Hz, block {p.block} samples')
+        over = [f'{c} {e:.1e}' for c, e in zip(ir.channels, tail, strict=True) if e > tol]
+        tail_words = (f'causal tail below ir_tolerance={tol:.1e} on every channel'
+                      if not over else f'causal tail above ir_tolerance={tol:.1e} on '
+                      f'{", ".join(over)} (the FIR length limit)')
+        flat = [f'{c} {e:.1e}' for c, e in zip(ir.channels, acausal, strict=True) if e > tol]
+        if not flat:
+            return f'{head}: {tail_words}'
+        return (f'{head}: {tail_words}; the channels whose response does not roll off keep '
+                f'a non-causal residual ({", ".join(flat)}, relative L2) that more taps do '
+                'not reduce (a higher fs does)')
 
     def settling_times(self) -> dict:
         """
@@ -372,13 +409,14 @@ class SeatPredictor:
         """
         t, X = self.aligner.pop_ready(now_s)
         for ev in self.aligner.events():
-            self._events.append(str(ev))
+            self._events.append(ev)
             if ev.kind == 'reset':
                 # The history before a reset belongs to another stream: start from rest.
                 self.last_reset = ev.reason
                 self.resets += 1
                 self.convolver.reset()
                 self._pending.clear()
+                self._rows, self._n_rows = [], 0
                 self._settle_for = self.settling_times()['reset_s']
                 self._settle_until = math.nan
         if len(t) == 0:
@@ -387,7 +425,7 @@ class SeatPredictor:
         if not math.isfinite(self._settle_until):  # first rows of a stream
             self._settle_until = float(t[0]) + self._settle_for
         self._pending.extend(t.tolist())
-        y = self._convolve(self.highpass.process(X))
+        y = self._convolve(X)
         self._schedule()
         n = len(y)
         if n == 0:
@@ -405,26 +443,38 @@ class SeatPredictor:
         if nxt is None:
             self._due = -np.inf  # not started: poll on every sample until it is
         else:
-            rows = self.convolver.block - self.convolver.pending - 1
+            rows = self.convolver.block - self._n_rows - 1
             self._due = nxt + rows / self.params.fs
 
-    def _convolve(self, X: np.ndarray) -> np.ndarray:
-        # Feed at most one block per call: every block then takes the convolver's
-        # single-block path, so the output does not depend on how rows arrive and
-        # the node and the offline replay agree bit for bit (batched transforms
-        # round differently, by ~1e-12).
-        conv = self.convolver
-        b = conv.block
-        first = b - conv.pending
-        if len(X) <= first:
-            return conv.process(X)
-        cuts = range(first, len(X), b)
-        pieces = [conv.process(X[:first])]
-        pieces += [conv.process(X[i:i + b]) for i in cuts]
-        return np.concatenate(pieces)
+    def _convolve(self, X: np.ndarray, dc_block: bool = True) -> np.ndarray:
+        # Whole blocks only, through the DC blocker and the convolver one block per call:
+        # every block then takes the same path whatever chunks the rows came in (the
+        # node hears its inputs in any interleaving, the offline replay in receive
+        # order), so both give the same values bit for bit. Batched transforms or
+        # running sums over other chunks round differently, by ~1e-15.
+        self._rows.append(X)
+        self._n_rows += len(X)
+        b = self.convolver.block
+        if self._n_rows < b:
+            return _EMPTY[1]
+        rows = np.concatenate(self._rows)
+        n_full = (len(rows) // b) * b
+        rest = rows[n_full:]
+        self._rows, self._n_rows = ([rest] if len(rest) else []), len(rest)
+        conv = self.convolver.process
+        hp = self.highpass.process if dc_block else (lambda x: x)
+        return np.concatenate([conv(hp(rows[i:i + b])) for i in range(0, n_full, b)])
 
-    def events(self) -> list[str]:
-        """Return and clear the stream events (resets, silent inputs ...)."""
+    def events(self) -> list:
+        """
+        Return and clear the stream events (starts, resets, silent inputs ...).
+
+        Returns
+        -------
+        list of AlignEvent
+            ``kind``, ``stamp_s``, ``channel``, ``reason``; ``str(event)`` is the line
+            to log (:func:`vibtx_ros.health.event_severity` says at which level).
+        """
         out = list(self._events)
         self._events.clear()
         return out
@@ -530,8 +580,8 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     pred = model if isinstance(model, SeatPredictor) else SeatPredictor(model, params)
     X = np.asarray(X, dtype=float)
     n = X.shape[0]
-    y = pred._convolve(X)
-    tail = pred._convolve(np.zeros((pred.params.block, X.shape[1])))
+    y = pred._convolve(X, dc_block=False)
+    tail = pred._convolve(np.zeros((pred.params.block, X.shape[1])), dc_block=False)
     return np.concatenate([y, tail])[:n]
 
 

@@ -406,5 +406,11 @@ def compare(spectra: Spectra, S: np.ndarray, ok: np.ndarray, model: Model,
     channels = [_channel(i, ch, spectra, H_model, live, mm, bands, limited, z, params)
                 if i in live else _dead_channel(ch, H_model[:, i], bands)
                 for i, ch in enumerate(chans)]
+    # where each signal came from, for the report's titles
+    topics = {inp.name: inp.topic for inp in model.inputs}
+    for cr, ch in zip(channels, chans, strict=True):
+        cr.topic, cr.message_field = topics.get(ch.input, ''), ch.field
+    seat = dict(seat_bands(spectra, bands, limited, params),
+                topic=model.output.measured_topic, message_field=model.output.field)
     return Comparison(channels=channels, mimo=None if mm is None else mm.summary,
-                      seat=seat_bands(spectra, bands, limited, params), warnings=warnings)
+                      seat=seat, warnings=warnings)

@@ -12,11 +12,13 @@ peer that is not installed is reported as such, never silently skipped.
 from __future__ import annotations
 
 import importlib
-import json
 import math
 import platform
 import time
 from pathlib import Path
+
+from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
@@ -26,7 +28,7 @@ BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update')
 def register(sub) -> None:
     """Add the ``bench`` parser."""
     p = sub.add_parser('bench', help='run the benchmarks (ours vs peers and limits)',
-                       description=__doc__.split('\n\n')[0])
+                       description=help_text(__doc__, 0))
     p.add_argument('--quick', action='store_true', help='small sizes (< 3 min on 2 cores)')
     p.add_argument('--only', nargs='+', choices=BENCHMARKS, metavar='NAME',
                    help=f'run only these: {", ".join(BENCHMARKS)}')
@@ -99,7 +101,7 @@ def run(args) -> int:
     print(table)
     print(f'machine: {_machine()}; total {time.perf_counter() - t0:.1f} s')
     if args.json:
-        Path(args.json).write_text(json.dumps(records, indent=1, default=float) + '\n')
+        write_json(args.json, records)
     if args.readme:
         _update_readme(Path(args.readme), table, args.quick)
     return 1 if failed else 0

@@ -10,7 +10,9 @@ such as ``tractor.P.z``, implement connection points, FE nodes) that
 
 from __future__ import annotations
 
-import json
+
+from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['describe', 'register', 'run']
 
@@ -18,8 +20,8 @@ __all__ = ['describe', 'register', 'run']
 def register(sub) -> None:
     """Add the ``dofs`` parser."""
     p = sub.add_parser('dofs', help='list the DoFs and input channels of a model',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help='model config name or path')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help='model config name or path')
     p.add_argument('--all', action='store_true', help='also list dependent DoFs')
     p.add_argument('--json', action='store_true', help='print JSON')
     p.set_defaults(func=run)
@@ -60,7 +62,7 @@ def run(args) -> int:
     """Run ``vibtx dofs``."""
     res = describe(args.config, args.all)
     if args.json:
-        print(json.dumps(res, indent=1))
+        print(dumps(res))
         return 0
     print(f'model {res["model"]}: {len(res["dofs"])} DoFs')
     for d in res['dofs']:

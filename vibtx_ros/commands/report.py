@@ -17,12 +17,13 @@ previous report as it was.
 
 from __future__ import annotations
 
-import json
 import tempfile
 import time
 from pathlib import Path
 
+from vibtx_ros.commands import help_text
 from vibtx_ros.errors import BagError, ConfigError
+from vibtx_ros.jsonio import write_json
 
 __all__ = ['register', 'run']
 
@@ -30,13 +31,13 @@ __all__ = ['register', 'run']
 def register(sub) -> None:
     """Add the ``report`` parser."""
     p = sub.add_parser('report', help='main job: model + sample bag -> predictor -> report',
-                       description=__doc__.split('\n\n')[0])
+                       description=help_text(__doc__, 0))
     p.add_argument('--config', default='rear_mounted.yaml', help='model config')
     p.add_argument('--bag', default=None,
                    help='bag path, or the name of a sample bag in bags/ (default: the sample '
                         f'bag {DEMO_BAG}, a drive on a machine that departs from the model '
                         '(bags/README.md), simulated on the spot when it is not installed)')
-    p.add_argument('--out', default='report',
+    p.add_argument('--out', default='report', metavar='DIR',
                    help='report folder: new, empty or an earlier vibtx report (replaced '
                         'only when the run succeeds)')
     from vibtx_ros.analysis import OPTIONS  # noqa: PLC0415
@@ -104,11 +105,19 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
 def run(args) -> int:
     """Run the main job."""
     from vibtx_ros.analysis import OPTIONS, AnalysisParams, analyze_bag
+    from vibtx_ros.commands.analyze import format_causes
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.commands.analyze import format_causes
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.report import add_likely_causes, write_report
+    from vibtx_ros.report.text import (
+        channel_line,
+        channel_notes,
+        exposure_lines,
+        exposure_verdict,
+        fmt,
+        not_excited,
+    )
     from vibtx_ros.resources import config_path
 
     t0 = time.perf_counter()
@@ -129,44 +138,50 @@ def run(args) -> int:
         result = analyze_bag(work / 'predicted', model,
                              params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)))
         result.bag = str(predicted)
-        write_report(result, work)
+        write_report(result, work, source_bag=bag)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)
         summary = {
             'model': model.name, 'bag': str(bag), 'bag_origin': origin,
             'status': result.status, 'warnings': result.warnings,
             'seat_rms_error_rel': result.time.get('rel_rms_error'),
             'seat_correlation': result.time.get('correlation'),
+            'compared_s': result.grid.get('compared_s'),
             'exposure': result.exposure,
+            'exposure_verdict': {w: exposure_verdict(result.exposure.get(w, {}))
+                                 for w in ('measured', 'predicted')},
             'channels': {ch.name: {'frac': ch.frac, 'peak': ch.peak,
-                                   'flagged_bands_hz': [b['fc'] for b in ch.flagged]}
+                                   'flagged_bands_hz': [b['fc'] for b in ch.flagged],
+                                   'notes': channel_notes(result, ch)}
                          for ch in result.channels},
+            'not_excited': not_excited(result),
             'likely_causes': causes.explanation if causes is not None else [],
+            'index': str(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
-        (work / 'summary.json').write_text(json.dumps(summary, indent=1, default=float) + '\n')
+        write_json(work / 'summary.json', summary)
         _name_the_final_folder(work, out)
         written = output.commit(replace=result.status == 'ok')
     t = result.time
-    ex = result.exposure
-    print(f"seat: r.m.s. error {100 * t.get('rel_rms_error', float('nan')):.2f} % of the "
-          f"measured r.m.s., correlation {t.get('correlation', float('nan')):.4f}")
-    for who in ('measured', 'predicted'):
-        e = ex.get(who) or {}
-        print(f"  {who:9s} a_w {e.get('a_w', float('nan')):.3f} m/s^2, "
-              f"A(8) {e.get('a8', float('nan')):.3f} m/s^2, VDV {e.get('vdv', float('nan')):.2f}"
-              ' m/s^1.75')
-    levels = [f"{who} {(ex.get(who) or {}).get('level') or 'n/a'}"
-              for who in ('measured', 'predicted')]
-    print(f"  exposure level (2002/44/EC): {', '.join(levels)}")
+    print(f"seat: r.m.s. error {fmt(100 * t['rel_rms_error'] if 'rel_rms_error' in t else None)}"
+          f" % of the measured r.m.s., correlation {fmt(t.get('correlation'), 'unit')}, "
+          f"{fmt(result.grid.get('compared_s'))} s compared")
+    for line in exposure_lines(result):
+        print(line)
+    sp = result.spectral
+    print(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} Hz):")
     for ch in result.channels:
-        bands = [round(b['fc'], 2) for b in ch.flagged]
-        pk = ch.peak
-        print(f'  {ch.name}: FRAC {ch.frac:.3f}, peak {pk["measured"]["f_hz"]:.2f} vs model '
-              f'{pk["model"]["f_hz"]:.2f} Hz, flagged bands {bands or "none"} Hz')
+        if ch.estimator != 'none':
+            print('  ' + channel_line(result, ch))
+    dead = not_excited(result)
+    if dead:
+        print(f'  not excited by this bag (input constant; no estimate, no plot): '
+              f'{", ".join(dead)}')
     if causes is not None:
         print(format_causes(causes))
+    for w in result.warnings:
+        print(f'note: {w}')
     if written:
-        print(f'report: {out}  ({summary["elapsed_s"]} s)')
+        print(f'report: {out / "index.html"}  (folder {out}, {summary["elapsed_s"]} s)')
     else:
         print(f'report: not written; the earlier report in {out} is kept ({result.status}: '
               f'{result.error})')

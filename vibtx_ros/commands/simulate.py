@@ -18,9 +18,11 @@ settings are stored in the bag's ``custom_data`` (``vibtx.simulate``).
 
 from __future__ import annotations
 
-import json
 import shlex
 import sys
+
+from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['REALISTIC', 'parse_orientations', 'parse_perturb', 'register', 'run',
            'scenario_settings', 'sensor_preset']
@@ -33,9 +35,9 @@ def register(sub) -> None:
     from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
 
     p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('config', help="model config name or path ('rear_mounted')")
-    p.add_argument('--out', required=True, help='new bag directory')
+                       description=help_text(__doc__, 1))
+    p.add_argument('config', metavar='CONFIG', help="model config name or path ('rear_mounted')")
+    p.add_argument('--out', required=True, metavar='BAGDIR', help='new bag directory')
     p.add_argument('--perturb', default='', metavar='KEY=FACTOR[,...]',
                    help='multiply config values, e.g. seat_damping=1.5,tractor.k2=0.9')
     p.add_argument('--orientation', action='append', default=[], metavar='NAME=X,Y,Z,W',
@@ -175,7 +177,7 @@ def _run(args, perturb, output) -> int:
     params = dict(res['params'], config=str(args.config), sensors=args.sensors)
     command = 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]) \
         if len(sys.argv) > 2 and sys.argv[1] == 'simulate' else ''
-    custom = {'vibtx.simulate': json.dumps(params, sort_keys=True)}
+    custom = {'vibtx.simulate': dumps(params, indent=None, sort_keys=True)}
     if command:
         custom['vibtx.command'] = command
     bagio.write_topics(output.path, res['topics'], storage=args.storage,

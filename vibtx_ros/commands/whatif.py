@@ -13,9 +13,11 @@ configuration whose ground inputs the bag does not hold is refused (exit 2).
 
 from __future__ import annotations
 
-import json
 import math
 from pathlib import Path
+
+from vibtx_ros.commands import help_text
+from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
 
@@ -23,8 +25,8 @@ __all__ = ['register', 'run']
 def register(sub) -> None:
     """Add the ``whatif`` parser."""
     p = sub.add_parser('whatif', help='replay a drive through other machine configurations',
-                       description=__doc__.split('\n\n')[1])
-    p.add_argument('bag', help='rosbag2 bag (folder or file)')
+                       description=help_text(__doc__, 1))
+    p.add_argument('bag', metavar='BAG', help='rosbag2 bag (folder or file)')
     p.add_argument('--config', required=True, help="the bag's model config ('rear_mounted')")
     p.add_argument('--compare', nargs='+', default=[], metavar='OTHER.yaml',
                    help='other model configs to replay the drive through')
@@ -126,7 +128,7 @@ def run(args) -> int:
 
         write_whatif_plot(res, args.plot)
     if args.json:
-        print(json.dumps(res.to_dict(), allow_nan=False))
+        print(dumps(res.to_dict(), indent=None))
     else:
         print(format_replay(res))
         if args.plot:
