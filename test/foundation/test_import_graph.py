@@ -125,13 +125,23 @@ def _in(mod: str, pkg: str) -> bool:
     return mod == pkg or mod.startswith(pkg + '.')
 
 
-def test_only_the_benchmark_imports_the_nodes():
-    """``vibtx_ros.nodes`` holds the product nodes; only they and the benchmark use them."""
+def test_only_the_benchmark_and_vibtx_play_import_the_nodes():
+    """
+    Only the nodes, the benchmark and ``vibtx play`` use ``vibtx_ros.nodes``.
+
+    ``vibtx_ros.nodes`` holds the product nodes. ``vibtx play`` hosts the bag player node (its rclpy wiring lives with the other nodes),
+    importing it only when it runs, so the ``vibtx`` command line imports without rclpy.
+    """
     g = _graph(top_level_only=False)
     users = sorted(m for m, e in g.items()
                    if not (_in(m, 'vibtx_ros.nodes') or _in(m, 'vibtx_ros.bench'))
                    and any(_in(n, 'vibtx_ros.nodes') for n in e))
-    assert users == []
+    assert users == ['vibtx_ros.commands.play']
+    assert g['vibtx_ros.commands.play'] & set(g) >= {'vibtx_ros.nodes.bag_player',
+                                                     'vibtx_ros.playback'}
+    top = _graph(top_level_only=True)
+    assert not [n for n in top['vibtx_ros.commands.play'] if _in(n, 'vibtx_ros.nodes')]
+    assert not [n for n in _reaches(g, 'vibtx_ros.playback') if _in(n, 'vibtx_ros.nodes')]
 
 
 def test_the_product_never_imports_the_benchmark():
@@ -146,7 +156,8 @@ def test_the_product_never_imports_the_benchmark():
 
 def test_nodes_holds_only_the_product_nodes_and_their_wiring():
     names = sorted(p.stem for p in (PKG / 'nodes').glob('*.py'))
-    assert names == ['__init__', 'cdr', 'common', 'seat_predictor', 'transmissibility_analyzer']
+    assert names == ['__init__', 'bag_player', 'cdr', 'common', 'seat_predictor',
+                     'transmissibility_analyzer']
     scripts = (REPO / 'setup.py').read_text()
     assert 'vibtx_ros.bench' not in scripts  # benchmark processes run as python -m, not scripts
 

@@ -651,18 +651,34 @@ def connections(path: str | Path) -> list[Connection]:
     Parameters
     ----------
     path : str or pathlib.Path
-        A bag (read through: MCAP declares channels anywhere in its data).
+        A bag (read through, since MCAP declares channels anywhere in its data; the
+        messages are not copied out).
 
     Returns
     -------
     list of Connection
         The connections.
+
+    Raises
+    ------
+    PartialBagError
+        The bag is truncated, corrupt or was not closed (``partial`` holds nothing).
     """
+    bag = Bag(path)
     out: dict[tuple[str, str], Connection] = {}
-    for r in records(path):
-        if isinstance(r, Connection):
-            out.setdefault((r.topic, r.msgtype), r)
+    try:
+        for ev in bag.events():
+            if ev[0] == 'connection':
+                out.setdefault((ev[2].topic, ev[2].msgtype), ev[2])
+    except _BrokenError as exc:
+        bag.problems.append(f'{exc} (SQL failed)')
+    if bag.problems:
+        raise PartialBagError(f'{bag.path}: bag is truncated, corrupt or not closed '
+                              f'({"; ".join(bag.problems)})', path=bag.path,
+                              partial=BagData(bag.path), n_messages=0)
     return list(out.values())
+
+
 # --------------------------------------------------------------------------- summary
 
 

@@ -10,5 +10,5 @@ __all__ = ['COMMANDS']
 # Module names under vibtx_ros.commands, in the order `vibtx --help` lists them.
 COMMANDS = (
     'modes', 'frf', 'dofs', 'figures', 'export_uff',
-    'simulate', 'predict', 'analyze', 'update', 'whatif', 'bench', 'report',
+    'simulate', 'predict', 'analyze', 'update', 'whatif', 'bench', 'report', 'play',
 )

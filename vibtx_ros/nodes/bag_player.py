@@ -1,0 +1,156 @@
+"""
+The bag player of ``vibtx play``: one publisher per topic, raw CDR out, ``/clock``.
+
+Thin rclpy wiring around :mod:`vibtx_ros.playback`, which decides what goes out when
+and with which QoS. Messages are published as the bag's serialized bytes
+(``Publisher.publish(bytes)``, rmw's serialized publish), so every type whose Python
+message package is installed plays unchanged; a topic whose type is not installed is
+skipped with a warning (an error when ``--topics`` names it). The node is not spun: it
+has nothing to receive, and publishing needs no executor.
+"""
+
+from __future__ import annotations
+
+import time
+from collections.abc import Sequence
+
+import rclpy
+from rclpy.duration import Duration
+from rclpy.node import Node
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+from rosgraph_msgs.msg import Clock
+
+from vibtx_ros import interrupt
+from vibtx_ros.nodes.common import message_class
+from vibtx_ros.playback import Due, Playback, PlayTopic, Timing, pace
+
+__all__ = ['ACK_WAIT_S', 'CLOCK_QOS', 'BagPlayer', 'installed', 'play', 'qos_profile']
+
+CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
+                       reliability=ReliabilityPolicy.BEST_EFFORT)
+"""``/clock``: the newest value only, best effort (rclcpp's ``ClockQoS``; rclpy's time
+source subscribes so)."""
+
+ACK_WAIT_S = 5.0
+"""Longest wait, after the last message, for reliable subscribers to acknowledge it."""
+
+
+def qos_profile(qos: dict) -> QoSProfile:
+    """Return the rclpy profile of an offer from :func:`vibtx_ros.playback.offered_qos`."""
+    keep_all = qos['history'] == 'keep_all'
+    return QoSProfile(
+        history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,
+        depth=int(qos['depth']),
+        reliability=(ReliabilityPolicy.BEST_EFFORT if qos['reliability'] == 'best_effort'
+                     else ReliabilityPolicy.RELIABLE),
+        durability=(DurabilityPolicy.TRANSIENT_LOCAL if qos['durability'] == 'transient_local'
+                    else DurabilityPolicy.VOLATILE))
+
+
+def installed(topics: Sequence[PlayTopic]) -> tuple[list[PlayTopic], dict[str, str]]:
+    """
+    Split topics into those whose message type is installed here and the others.
+
+    Returns
+    -------
+    usable : list of PlayTopic
+        Topics a publisher can be created for.
+    skipped : dict of str to str
+        Topic -> why not (``message type 'acme_msgs/msg/Thing' not found: ...``).
+    """
+    usable, skipped = [], {}
+    for t in topics:
+        try:
+            message_class(t.msgtype)
+        except ValueError as exc:
+            skipped[t.topic] = str(exc)
+        else:
+            usable.append(t)
+    return usable, skipped
+
+
+class BagPlayer(Node):
+    """
+    Publishers for the topics of a bag (and ``/clock``); :meth:`send` publishes one item.
+
+    Parameters
+    ----------
+    topics : sequence of PlayTopic
+        What to play, every type installed (:func:`installed`).
+    clock : bool
+        Create the ``/clock`` publisher.
+    """
+
+    def __init__(self, topics: Sequence[PlayTopic], clock: bool):
+        super().__init__('vibtx_play')
+        self.pubs = {t.topic: self.create_publisher(message_class(t.msgtype), t.topic,
+                                                    qos_profile(t.qos)) for t in topics}
+        self.reliable = [t.topic for t in topics if t.qos['reliability'] == 'reliable']
+        self.clock_pub = self.create_publisher(Clock, '/clock', CLOCK_QOS) if clock else None
+        self._tick = Clock()
+
+    def send(self, item: Due) -> None:
+        """Publish a message's bytes on its topic, or a tick on ``/clock``."""
+        if item.topic is None:
+            self._tick.clock.sec, self._tick.clock.nanosec = divmod(item.bag_ns, 1_000_000_000)
+            self.clock_pub.publish(self._tick)
+        else:
+            self.pubs[item.topic].publish(item.data)
+
+    def subscribers(self) -> dict[str, int]:
+        """Return the matched subscriptions per topic now."""
+        return {topic: pub.get_subscription_count() for topic, pub in self.pubs.items()}
+
+    def unacknowledged(self, timeout_s: float) -> list[str]:
+        """Wait up to ``timeout_s`` for reliable subscribers; return the topics still waiting."""
+        end = time.monotonic() + timeout_s
+        left = []
+        for topic in self.reliable:
+            # in slices: a signal is acted on only when the C call returns
+            while not self.pubs[topic].wait_for_all_acked(Duration(nanoseconds=100_000_000)):
+                if time.monotonic() > end:
+                    left.append(topic)
+                    break
+        return left
+
+
+def play(topics: Sequence[PlayTopic], playback: Playback, *, delay_s: float,
+         timing: Timing, say) -> None:
+    """
+    Create the publishers, wait ``delay_s``, play the schedule, wait for acknowledgements.
+
+    Parameters
+    ----------
+    topics : sequence of PlayTopic
+        The topics to play, every type installed (:func:`installed`).
+    playback : Playback
+        The schedule of those topics (its ``clock`` decides ``/clock``).
+    delay_s : float
+        Wait before the first message, s (discovery).
+    timing : Timing
+        Filled in place with what was sent and when (also when interrupted).
+    say : callable
+        ``say(line)`` for progress and warnings.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        SIGINT/SIGTERM, after the publishers are destroyed.
+    """
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # our handlers
+    node = None
+    try:
+        node = BagPlayer(topics, playback.clock is not None)
+        time.sleep(delay_s)
+        say('subscribers: ' + ', '.join(f'{t} {n}' for t, n in node.subscribers().items()))
+        pace(playback, node.send, timing=timing)
+        left = node.unacknowledged(ACK_WAIT_S)
+        if left:
+            say(f'warning: reliable subscribers of {", ".join(left)} had not acknowledged '
+                f'every message {ACK_WAIT_S:g} s after the last')
+    finally:
+        interrupt.set_raise(False)  # a second signal must not interrupt the clean-up
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
