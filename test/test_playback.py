@@ -147,8 +147,8 @@ def test_play_topics_names_what_is_missing():
 def test_settings_refuse_what_cannot_play():
     assert SETTINGS.problem({'rate': 0.0})[0] == 'rate'
     assert SETTINGS.problem({'clock': -1.0})[0] == 'clock'
-    assert SETTINGS.problem({'delay_s': -0.1})[0] == 'delay_s'
-    assert SETTINGS.problem({'rate': 2.0, 'loop': True, 'clock': None, 'delay_s': 0.0}) is None
+    assert SETTINGS.problem({'wait_s': -0.1})[0] == 'wait_s'
+    assert SETTINGS.problem({'rate': 2.0, 'loop': True, 'clock': None, 'wait_s': 0.0}) is None
     with pytest.raises(ValueError, match='rate'):
         Playback(_bag(), rate=0.0)
 

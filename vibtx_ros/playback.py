@@ -56,13 +56,13 @@ SETTINGS = Table('vibtx play', [
             1000.0),
     Setting('loop', False, 'Start again from the first message after the last, until '
             'stopped'),
-    Setting('delay_s', 1.0, 'Wait after creating the publishers, before the first message '
-            '(discovery: a message sent before a subscriber has matched is lost to it)', 's',
-            0.0, 3600.0),
+    Setting('wait_s', 5.0, 'Before the first message, wait until every topic to play has a '
+            'subscriber, at most this long (a message sent before a subscriber has matched '
+            'is lost to it; discovery takes 0.1 to 3 s)', 's', 0.0, 3600.0),
     Setting('clock', None, 'Publish rosgraph_msgs/Clock with the bag time on /clock at this '
             'wall-clock rate', 'Hz', 0.01, 10000.0, kind=float, none='no /clock'),
 ])
-"""The settings of ``vibtx play`` (its options ``--rate``, ``--loop``, ``--delay-s``,
+"""The settings of ``vibtx play`` (its options ``--rate``, ``--loop``, ``--wait-s``,
 ``--clock``)."""
 
 DEFAULT_QOS = {'reliability': 'reliable', 'durability': 'volatile', 'history': 'keep_last',
@@ -207,12 +207,15 @@ class Due(NamedTuple):
         The raw CDR message (``b''`` for a tick).
     bag_ns : int
         The message's log time, or the bag time the tick carries, ns.
+    lap : int
+        The lap it belongs to (0 for the first pass through the bag).
     """
 
     at_s: float
     topic: str | None
     data: bytes
     bag_ns: int
+    lap: int = 0
 
 
 class Playback:
@@ -240,7 +243,7 @@ class Playback:
     lap_s : float or None
         Playback time of one lap, s (known after the first lap).
     laps : int
-        Laps completed.
+        Laps read through (a reader may be ahead of what was sent: :attr:`Timing.laps`).
     out_of_order : int
         Messages logged before the message ahead of them (sent at once after it).
     """
@@ -284,12 +287,12 @@ class Playback:
                     at = prev
                     self.out_of_order += lap == 0
                 while hz is not None and tick / hz <= at:
-                    yield Due(tick / hz, None, b'', self.bag_ns(tick / hz))
+                    yield Due(tick / hz, None, b'', self.bag_ns(tick / hz), lap)
                     tick += 1
                 prev = at
                 n += 1
                 last = ns if last is None else max(last, ns)
-                yield Due(at, topic, data, ns)
+                yield Due(at, topic, data, ns, lap)
             if n == 0:
                 return
             self.laps += 1
@@ -321,6 +324,8 @@ class Timing:
         Items sent more than 1 ms late.
     wall_s : float
         Playback time from the start to the last item, s.
+    laps : int
+        Laps begun (the lap of the last item sent, plus one).
     """
 
     sent: dict = field(default_factory=dict)
@@ -330,9 +335,11 @@ class Timing:
     total_late_s: float = 0.0
     over_1ms: int = 0
     wall_s: float = 0.0
+    laps: int = 0
 
     def add(self, item: Due, late_s: float) -> None:
         """Count ``item``, sent ``late_s`` seconds after its due time."""
+        self.laps = item.lap + 1
         if item.topic is None:
             self.ticks += 1
         else:
@@ -347,6 +354,9 @@ class Timing:
         """Mean lateness, s."""
         return self.total_late_s / self.n if self.n else 0.0
 
+
+SLEEP_SLICE_S = 0.1
+"""Longest single sleep of :func:`pace`, s: also the longest wait for a stop to be noticed."""
 
 SWITCH_INTERVAL_S = 2e-4
 """The interpreter's thread switch interval while playing, s (Python's default: 5 ms)."""
@@ -433,8 +443,8 @@ def pace(items: Iterable[Due], send: Callable[[Due], None], *, timing: Timing | 
     send : callable
         Publishes one item.
     timing : Timing, optional
-        Filled in place (so the caller still has it when SIGINT/SIGTERM stop the
-        playback between items, :mod:`vibtx_ros.interrupt`); a new one by default.
+        Filled in place, so the caller still has it when a stop request ends the
+        playback; a new one by default.
     read_ahead : tuple of int
         At most this many items and bytes are read ahead, in a thread (ros2 bag play's
         read-ahead queue holds 1000 messages).
@@ -445,6 +455,13 @@ def pace(items: Iterable[Due], send: Callable[[Due], None], *, timing: Timing | 
     -------
     Timing
         Lateness of every item, measured when ``send`` is called.
+
+    Raises
+    ------
+    KeyboardInterrupt
+        SIGINT/SIGTERM asked to stop (:func:`vibtx_ros.interrupt.check`, between items and
+        sleep slices: with ``interrupt.set_raise(False)`` an item is sent and counted
+        whole, or not at all).
     """
     timing = Timing() if timing is None else timing
     switch = sys.getswitchinterval()
@@ -458,9 +475,9 @@ def pace(items: Iterable[Due], send: Callable[[Due], None], *, timing: Timing | 
         start = now()
         for item in itertools.chain((first,), ahead):
             due = start + item.at_s
-            wait = due - now()
-            if wait > 0:
-                sleep(wait)
+            while (wait := due - now()) > 0:
+                sleep(min(wait, SLEEP_SLICE_S))
+                interrupt.check()
             interrupt.check()
             t = now()
             send(item)

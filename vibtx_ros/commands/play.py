@@ -7,8 +7,8 @@ Python message package is installed), each topic with the QoS its publishers off
 when recorded (reliable, volatile, depth 1000 when the bag has none), timing scaled
 by --rate on a monotonic clock that does not drift, --loop to repeat until stopped,
 --topics to play only some, --clock to publish the bag time on /clock (40 Hz, or the
-rate given). Publishing starts --delay-s after the publishers are created, so running
-nodes have matched them. Ctrl-C or SIGTERM stops it (exit 130). Needs ROS 2 (rclpy).
+rate given). Publishing starts when every topic has a subscriber (at most --wait-s
+after the publishers are created): running nodes then hear the first message. Ctrl-C or SIGTERM stops it (exit 130). Needs ROS 2 (rclpy).
 
 Schedule, QoS choice and clock are :mod:`vibtx_ros.playback` (ROS-free); the
 publishers are :mod:`vibtx_ros.nodes.bag_player`.
@@ -43,7 +43,7 @@ def _say(line: str) -> None:
 
 
 def _summary(playback, timing, rate: float) -> str:
-    laps = f', {playback.laps} laps' if playback.loop else ''
+    laps = f', {timing.laps} laps' if playback.loop else ''
     odd = f', {playback.out_of_order} out of order in the bag' if playback.out_of_order else ''
     ticks = f', {timing.ticks} /clock ticks' if timing.ticks else ''
     return (f'played {sum(timing.sent.values())} messages on {len(timing.sent)} topics'
@@ -86,7 +86,7 @@ def run(args) -> int:
          + (f', /clock at {values["clock"]:g} Hz' if values['clock'] else ''))
     timing = Timing()
     try:
-        play(topics, playback, delay_s=values['delay_s'], timing=timing, say=_say)
+        play(topics, playback, wait_s=values['wait_s'], timing=timing, say=_say)
     except KeyboardInterrupt:  # say what was sent; the CLI says it was interrupted
         print(_summary(playback, timing, values['rate']), flush=True)
         raise

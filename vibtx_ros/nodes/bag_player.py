@@ -25,12 +25,15 @@ from vibtx_ros import interrupt
 from vibtx_ros.nodes.common import message_class
 from vibtx_ros.playback import Due, Playback, PlayTopic, Timing, pace
 
-__all__ = ['ACK_WAIT_S', 'CLOCK_QOS', 'BagPlayer', 'installed', 'play', 'qos_profile']
+__all__ = ['ACK_WAIT_S', 'CLOCK_QOS', 'SETTLE_S', 'BagPlayer', 'installed', 'play', 'qos_profile']
 
 CLOCK_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=1,
                        reliability=ReliabilityPolicy.BEST_EFFORT)
 """``/clock``: the newest value only, best effort (rclcpp's ``ClockQoS``; rclpy's time
 source subscribes so)."""
+
+SETTLE_S = 0.25
+"""Wait after every topic has matched a subscriber, before the first message, s."""
 
 ACK_WAIT_S = 5.0
 """Longest wait, after the last message, for reliable subscribers to acknowledge it."""
@@ -98,6 +101,26 @@ class BagPlayer(Node):
         else:
             self.pubs[item.topic].publish(item.data)
 
+    def wait_for_subscribers(self, timeout_s: float) -> float:
+        """
+        Wait until every topic has a matched subscriber, at most ``timeout_s``.
+
+        Returns
+        -------
+        float
+            The time waited, s. When all matched, :data:`SETTLE_S` more: the count is the
+            publishers' side of each match; a best-effort subscriber drops what arrives
+            before its own side has matched.
+        """
+        start = time.monotonic()
+        while time.monotonic() - start < timeout_s:
+            if all(self.subscribers().values()):
+                time.sleep(SETTLE_S)
+                break
+            time.sleep(0.02)
+            interrupt.check()
+        return time.monotonic() - start
+
     def subscribers(self) -> dict[str, int]:
         """Return the matched subscriptions per topic now."""
         return {topic: pub.get_subscription_count() for topic, pub in self.pubs.items()}
@@ -109,16 +132,17 @@ class BagPlayer(Node):
         for topic in self.reliable:
             # in slices: a signal is acted on only when the C call returns
             while not self.pubs[topic].wait_for_all_acked(Duration(nanoseconds=100_000_000)):
+                interrupt.check()
                 if time.monotonic() > end:
                     left.append(topic)
                     break
         return left
 
 
-def play(topics: Sequence[PlayTopic], playback: Playback, *, delay_s: float,
+def play(topics: Sequence[PlayTopic], playback: Playback, *, wait_s: float,
          timing: Timing, say) -> None:
     """
-    Create the publishers, wait ``delay_s``, play the schedule, wait for acknowledgements.
+    Create the publishers, wait for subscribers, play the schedule, wait for acknowledgements.
 
     Parameters
     ----------
@@ -126,8 +150,8 @@ def play(topics: Sequence[PlayTopic], playback: Playback, *, delay_s: float,
         The topics to play, every type installed (:func:`installed`).
     playback : Playback
         The schedule of those topics (its ``clock`` decides ``/clock``).
-    delay_s : float
-        Wait before the first message, s (discovery).
+    wait_s : float
+        Longest wait for a subscriber on every topic before the first message, s.
     timing : Timing
         Filled in place with what was sent and when (also when interrupted).
     say : callable
@@ -136,21 +160,25 @@ def play(topics: Sequence[PlayTopic], playback: Playback, *, delay_s: float,
     Raises
     ------
     KeyboardInterrupt
-        SIGINT/SIGTERM, after the publishers are destroyed.
+        SIGINT/SIGTERM (between two sends), after the publishers are destroyed.
     """
     rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # our handlers
     node = None
     try:
         node = BagPlayer(topics, playback.clock is not None)
-        time.sleep(delay_s)
-        say('subscribers: ' + ', '.join(f'{t} {n}' for t, n in node.subscribers().items()))
+        # from here a signal is only recorded and acted on between two sends, so a message
+        # is sent and counted whole or not at all (interrupt.check in the loops)
+        interrupt.set_raise(False)
+        waited = node.wait_for_subscribers(wait_s)
+        say('subscribers: ' + ', '.join(f'{t} {n}' for t, n in node.subscribers().items())
+            + f' (after {waited:.2f} s)')
         pace(playback, node.send, timing=timing)
         left = node.unacknowledged(ACK_WAIT_S)
         if left:
             say(f'warning: reliable subscribers of {", ".join(left)} had not acknowledged '
                 f'every message {ACK_WAIT_S:g} s after the last')
     finally:
-        interrupt.set_raise(False)  # a second signal must not interrupt the clean-up
+        interrupt.set_raise(False)  # a signal during start-up: none must cut the clean-up
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
