@@ -17,7 +17,7 @@ import pytest
 import yaml
 
 from conftest import REPO
-from vibtx_ros import analysis, analyzer, predictor, simulate
+from vibtx_ros import analysis, analyzer, playback, predictor, simulate
 from vibtx_ros.cli import build_parser
 from vibtx_ros.settings import Setting, SettingError, Table, option
 from vibtx_ros.updating import spectra
@@ -46,6 +46,7 @@ COMMANDS = {
     'report': (analysis.OPTIONS.only('segment_s'), {'segment_s': 4.0}),  # 20 s sample bags
     'update': (spectra.SETTINGS.only('segment_s'), {}),
     'whatif': (Table('', [analysis.SETTINGS['exposure_s']]), {}),
+    'play': (playback.SETTINGS, {}),   # --clock by hand: a bare --clock is 40 Hz
     # --sensors supplies what these leave unset
     'simulate': (simulate.SCENARIO, {k: None for k in ('fs', 'noise_rms', 'input_noise_rms',
                                                        'force_noise_rms', 'gravity',
