@@ -129,8 +129,9 @@ def test_only_the_benchmark_and_vibtx_play_import_the_nodes():
     """
     Only the nodes, the benchmark and ``vibtx play`` use ``vibtx_ros.nodes``.
 
-    ``vibtx_ros.nodes`` holds the product nodes. ``vibtx play`` hosts the bag player node (its rclpy wiring lives with the other nodes),
-    importing it only when it runs, so the ``vibtx`` command line imports without rclpy.
+    ``vibtx_ros.nodes`` holds the product nodes. ``vibtx play`` hosts the bag player node
+    (its rclpy wiring lives with the other nodes), importing it only when it runs, so the
+    ``vibtx`` command line imports without rclpy.
     """
     g = _graph(top_level_only=False)
     users = sorted(m for m, e in g.items()

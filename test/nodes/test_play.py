@@ -1,13 +1,14 @@
 """
-``vibtx play`` over DDS: real processes (the installed ``vibtx`` and ``seat_predictor``), a
-listener in this process, no mocks.
+``vibtx play`` over DDS: real processes, a listener in this process, no mocks.
+
+The installed ``vibtx`` and ``seat_predictor`` executables run as processes.
 
 * A sample bag played into a running seat_predictor gives the predictions ``vibtx
   predict`` writes for the same bag, bit for bit (tolerance 0): the node's output
   depends only on the messages it hears (not on their interleaving or the wall
   clock) as long as none is lost and none is later than ``max_latency_s``, and the
-  player waits until the node has matched its publishers before the first message. A lost message would show as fewer predictions (the test
-  names the count) or a reset.
+  player waits until the node has matched its publishers before the first message. A
+  lost message would show as fewer predictions (the test names the count) or a reset.
 * Any type plays: a bag written by Foxglove's writer (``mcap`` + ``mcap-ros2-support``, not
   ours) with a ``std_msgs/String`` topic arrives byte for byte at a raw subscriber (Fast
   DDS pads a payload to a multiple of 4 bytes with zeros; ros2 bag play's too), with the
@@ -17,6 +18,7 @@ listener in this process, no mocks.
 """
 
 import shutil
+import signal
 import subprocess
 import sys
 import time
@@ -114,7 +116,7 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
 
 
 def _foxglove_bag(path: Path) -> tuple[Path, list[bytes]]:
-    """A bare .mcap by Foxglove's writer: /chatter (String, recorded QoS) and an unknown type."""
+    """Write a bare .mcap by Foxglove's writer: /chatter (String, recorded QoS), /thing."""
     path.mkdir()
     file = path / 'chatter.mcap'
     raws = []
@@ -238,7 +240,6 @@ def test_clock_publishes_the_bag_time(procs, tmp_path):
 
 
 def test_loop_until_sigint_or_sigterm(procs, tmp_path):
-    import signal
     file, _ = _foxglove_bag(tmp_path / 'chatter')
     for sig in (signal.SIGINT, signal.SIGTERM):
         listener = _Listener()
@@ -247,7 +248,8 @@ def test_loop_until_sigint_or_sigterm(procs, tmp_path):
                 depth=1000, reliability=ReliabilityPolicy.RELIABLE))
             p = _play(procs, file, '--topics', 'chatter', '--loop', '--rate', 4,
                       '--wait-s', 10)
-            listener.spin_while(lambda: len(listener.got) < 120, 60)  # more than two laps
+            got = listener.got
+            listener.spin_while(lambda got=got: len(got) < 120, 60)  # over two laps
             p.send_signal(sig)
             t = time.monotonic()
             code, out, err = _finish(p, timeout=20)

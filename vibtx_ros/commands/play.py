@@ -8,7 +8,8 @@ when recorded (reliable, volatile, depth 1000 when the bag has none), timing sca
 by --rate on a monotonic clock that does not drift, --loop to repeat until stopped,
 --topics to play only some, --clock to publish the bag time on /clock (40 Hz, or the
 rate given). Publishing starts when every topic has a subscriber (at most --wait-s
-after the publishers are created): running nodes then hear the first message. Ctrl-C or SIGTERM stops it (exit 130). Needs ROS 2 (rclpy).
+after the publishers are created): running nodes then hear the first message. Ctrl-C
+or SIGTERM stops it (exit 130). Needs ROS 2 (rclpy).
 
 Schedule, QoS choice and clock are :mod:`vibtx_ros.playback` (ROS-free); the
 publishers are :mod:`vibtx_ros.nodes.bag_player`.
