@@ -74,6 +74,8 @@ def test_loop_repeats_with_the_span_plus_the_mean_interval():
     assert all(np.diff([d.at_s for d in out]) >= 0)
     one = Playback(_bag(('/a', 7, b'x')), loop=True)
     assert [d.at_s for d in itertools.islice(one, 3)] == [0.0, 1.0, 2.0]   # once a second
+    same = Playback(_bag(('/a', 7, b'x'), ('/b', 7, b'y')), loop=True, rate=2.0)
+    assert [d.at_s for d in itertools.islice(same, 4)] == [0.0, 0.0, 0.5, 0.5]
     assert list(Playback(_bag(), loop=True)) == []                       # empty: no spin
 
 

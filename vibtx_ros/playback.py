@@ -13,8 +13,8 @@ says. As ``ros2 bag play`` does:
   one ahead of it in the file (a clock jump, unsorted files) is due at once after it
   (counted in :attr:`Playback.out_of_order`).
 * **Loop.** With ``loop`` the bag starts again after its last message. One lap lasts the
-  bag's span plus its mean message interval (a 500 Hz bag loops as a 500 Hz stream; a
-  one-message bag repeats every second), divided by ``rate``. Messages are raw CDR, so
+  bag's span plus its mean message interval (a 500 Hz bag loops as a 500 Hz stream; a bag
+  of one instant repeats every second), divided by ``rate``. Messages are raw CDR, so
   their header stamps are not rewritten: a receiver sees them jump back at each lap, as
   with ros2 bag play.
 * **Clock.** With ``clock`` (Hz), a tick every ``1 / clock`` s of wall time carries the
@@ -298,7 +298,7 @@ class Playback:
             self.laps += 1
             if lap == 0:
                 span = last - self.first_ns
-                step = span / (n - 1) if n > 1 else 1e9
+                step = span / (n - 1) if span > 0 else 1e9   # one instant: 1 s a lap
                 self.lap_s = (span + step) / 1e9 / rate
             if not self.loop:
                 return
