@@ -12,7 +12,7 @@ __all__ = ['COMMANDS', 'help_text', 'plain_text']
 # Module names under vibtx_ros.commands, in the order `vibtx --help` lists them.
 COMMANDS = (
     'modes', 'frf', 'dofs', 'figures', 'export_uff',
-    'simulate', 'predict', 'analyze', 'update', 'whatif', 'bench', 'report',
+    'simulate', 'predict', 'analyze', 'update', 'whatif', 'bench', 'report', 'play',
 )
 
 
