@@ -1,16 +1,16 @@
 """
 ``vibtx report``, the README's main job, end to end: console, summary.json, the folder, index.html.
 
-One run on the sample bag with a stated departure (``rear_mounted_seat_damping_1.5``:
-the drive of ``rear_mounted`` on a tractor whose seat damper ``c1`` is 1.5 times the
-config's, bags/README.md). Truths independent of the analysis code:
+One run on the default demo bag, a stated departure (``rear_mounted_worn``: the drive of
+``rear_mounted`` on a tractor whose seat damper ``c1`` is 0.6 times the config's and whose
+rear tyre stiffness ``k2`` is 0.8 times, bags/README.md). Truths independent of the analysis code:
 
 * the seat r.m.s. error and correlation recomputed from the output bag read with
   rosbags' own reader (the recorded node-engine prediction against the measured seat
   over the compared rows);
 * the measured a_w from the ISO 2631-1 Annex A weighting written out here and applied
   in the frequency domain (the analysis filters in the time domain);
-* the likely cause: the bag's own perturbation, read from its metadata;
+* the likely causes: the bag's own perturbations, read from its metadata;
 * the page: parsed by :mod:`html.parser`, every image decoded, every link resolved;
   rendered by headless Chromium where it is installed.
 """
@@ -36,7 +36,9 @@ from scipy.signal import freqs
 from vibtx_ros.cli import main
 from vibtx_ros.outputs import MARKER
 
-BAG = 'rear_mounted_seat_damping_1.5'
+BAG = 'rear_mounted_worn'
+# the bag's --perturb keys and the model parameters they scale
+PERTURBED = {'seat_damping': 'tractor.c1', 'rear_tyre_stiffness': 'tractor.k2'}
 
 
 @pytest.fixture(scope='module')
@@ -49,11 +51,11 @@ def main_job(tmp_path_factory):
     return code, buf.getvalue(), out
 
 
-def _seat(bag: Path) -> tuple[np.ndarray, np.ndarray]:
-    """Stamps and ``linear_acceleration.z`` of ``seat/accel``, read with rosbags' reader."""
+def _seat(bag: Path, topic: str = 'seat/accel') -> tuple[np.ndarray, np.ndarray]:
+    """Stamps and ``linear_acceleration.z`` of an Imu topic, read with rosbags' reader."""
     t, v = [], []
     with AnyReader([bag], default_typestore=get_typestore(Stores.ROS2_JAZZY)) as reader:
-        conns = [c for c in reader.connections if c.topic.lstrip('/') == 'seat/accel']
+        conns = [c for c in reader.connections if c.topic.lstrip('/') == topic]
         assert len(conns) == 1, [c.topic for c in reader.connections]
         for conn, _t, raw in reader.messages(connections=conns):
             msg = reader.deserialize(raw, conn.msgtype)
@@ -109,18 +111,19 @@ def test_summary_numbers_against_an_independent_computation(main_job):
     s = loads_strict((out / 'summary.json').read_text())
     rep = loads_strict((out / 'report.json').read_text())
     fs = rep['grid']['fs']
-    # The nominal model's seat on this drive: bags/rear_mounted is the same drive (same
-    # seed: track, hitch forces, sensor noise) on the machine of the config, integrated
-    # in time with the unreduced model; the departure bag is its measured seat.
-    tm, ym = _seat(REPO / 'bags' / BAG)
-    tn, yn = _seat(REPO / 'bags' / 'rear_mounted')
-    np.testing.assert_array_equal(tm, tn)
-    n = int(round(s['compared_s'] * fs))      # the compared rows: the settled end
+    # The recorded prediction (the node engine's, in report/predicted at the predictor's
+    # rate) against the measured seat, over the compared rows (the settled end), read with
+    # rosbags' reader: the r.m.s. error and correlation recomputed.
+    tm, ym = _seat(out / 'predicted')
+    tp, yp = _seat(out / 'predicted', 'seat/accel_predicted')
+    n = int(round(s['compared_s'] * fs))
     t_end = rep['grid']['t_end']
     keep = (tm > t_end - n / fs + 0.5 / fs) & (tm <= t_end + 0.5 / fs)
     assert keep.sum() == n
+    at = {round(t * 1e9): y for t, y in zip(tp, yp, strict=True)}
     m = ym[keep] - ym[keep].mean()
-    p = yn[keep] - yn[keep].mean()
+    p = np.array([at[round(t * 1e9)] for t in tm[keep]])
+    p -= p.mean()
     rel = np.sqrt(np.mean((p - m) ** 2) / np.mean(m ** 2))
     corr = np.corrcoef(m, p)[0, 1]
     print(f'main job: r.m.s. error {100 * rel:.2f} % (summary '
@@ -130,7 +133,7 @@ def test_summary_numbers_against_an_independent_computation(main_job):
           f'({rep["time"]["rms_predicted"]:.4f}) m/s^2')
     assert rep['time']['rms_measured'] == pytest.approx(np.std(m), rel=0.005)
     assert rep['time']['rms_predicted'] == pytest.approx(np.std(p), rel=0.01)
-    assert s['seat_rms_error_rel'] == pytest.approx(rel, rel=0.05)
+    assert s['seat_rms_error_rel'] == pytest.approx(rel, rel=0.02)
     assert s['seat_correlation'] == pytest.approx(corr, abs=3e-3)
     # a_w: the Annex A weighting applied to the spectrum of the compared rows
     X = np.fft.rfft(m)
@@ -147,15 +150,18 @@ def test_summary_numbers_against_an_independent_computation(main_job):
                                        rel=1e-9)
     assert ex['level'] == ('OK' if a_w < 0.5 * 0.98 and ex['vdv8'] < 9.1 else ex['level'])
     assert s['exposure_verdict']['measured'].startswith(ex['level'])
-    # the departure: the bag's own perturbation is the likely cause, at its value
+    # the departure: the bag's own perturbations are the likely causes, at their values
     meta = (REPO / 'bags' / BAG / 'metadata.yaml').read_text()
-    factor = float(re.search(r'seat_damping=([0-9.]+)', meta).group(1))
-    assert s['likely_causes'] == ['tractor.c1']
+    factors = {PERTURBED[k]: float(v) for k, v in
+               re.findall(r'(seat_damping|rear_tyre_stiffness)=([0-9.]+)', meta)}
+    assert sorted(factors) == sorted(PERTURBED.values()), meta
+    assert sorted(s['likely_causes']) == sorted(factors)
     causes = loads_strict((out / 'likely_causes.json').read_text())
-    c1 = next(q for q in causes['parameters'] if q['name'] == 'tractor.c1')
-    assert c1['ci95'][0] / c1['model'] < factor * 1.01 and \
-        c1['ci95'][1] / c1['model'] > factor * 0.99
-    assert c1['ratio'] == pytest.approx(factor, rel=0.02)
+    for name, factor in factors.items():
+        q = next(q for q in causes['parameters'] if q['name'] == name)
+        assert q['ci95'][0] / q['model'] < factor * 1.01 and \
+            q['ci95'][1] / q['model'] > factor * 0.99, (name, q)
+        assert q['ratio'] == pytest.approx(factor, rel=0.02), (name, q)
     # the summary says what report.json says, and why each missing value is missing
     for ch in rep['channels']:
         sc = s['channels'][ch['name']]
