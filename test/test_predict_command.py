@@ -26,6 +26,9 @@ from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_m
 
 BAG = REPO / 'bags' / 'tractor'
 STORE = get_typestore(Stores.ROS2_JAZZY)
+SIMULATED = json.loads(yaml.safe_load((BAG / 'metadata.yaml').read_text())[
+    'rosbag2_bagfile_information']['custom_data']['vibtx.simulate'])
+FS = float(SIMULATED['rate'])     # Hz, the bag's input rate: predicted at that rate
 
 
 def _messages(bag):
@@ -39,12 +42,12 @@ def _messages(bag):
 
 @pytest.fixture(scope='module')
 def predicted(tmp_path_factory):
-    """``vibtx predict`` of the tractor sample bag with the DC blocker off (``--dc-window 0``)."""
+    """``vibtx predict`` of the tractor sample bag at its rate, DC blocker off (``--dc-window-s 0``)."""
     out = tmp_path_factory.mktemp('predict') / 'tractor_predicted'
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
         code = main(['predict', str(BAG), '--config', 'tractor.yaml', '--out', str(out),
-                     '--dc-window', '0'])
+                     '--dc-window-s', '0', '--fs', f'{FS:g}'])
     return code, buf.getvalue(), out
 
 
@@ -83,9 +86,9 @@ def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
             assert msg.linear_acceleration.x == 0 and msg.linear_acceleration.y == 0
             pred.append((st, msg.linear_acceleration.z))
     t_ns = np.array([s for s, _ in pred])
-    fs = 500.0
-    # one prediction per grid row of the 500 Hz inputs, from the first one on
-    np.testing.assert_array_equal(np.diff(t_ns), np.full(len(t_ns) - 1, 2_000_000))
+    fs = FS
+    # one prediction per grid row of the inputs, from the first one on
+    np.testing.assert_array_equal(np.diff(t_ns), np.full(len(t_ns) - 1, round(1e9 / fs)))
     assert t_ns[0] == min(seat) and len(t_ns) >= len(seat) - 32
     y = np.array([v for _, v in pred])
     measured = np.array([seat[s] for s in t_ns])
@@ -93,8 +96,7 @@ def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
     settle = SeatPredictor(load_predictor_model('tractor.yaml', ''),
                            PredictorParams(fs=fs, dc_window_s=0.0)
                            ).settling_times()['reset_s']
-    meta = yaml.safe_load((BAG / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
-    noise = json.loads(meta['custom_data']['vibtx.simulate'])['noise_rms']
+    noise = SIMULATED['noise_rms']
     keep = (t_ns - t_ns[0]) / 1e9 >= settle
     resid = float(np.sqrt(np.mean((y[keep] - measured[keep]) ** 2)))
     rms = float(np.std(measured[keep]))

@@ -35,7 +35,9 @@ def _call(probe, node, srv, name, request, timeout=60.0):
     cli = probe.node.create_client(srv, f'/{node}/{name}')
     assert cli.wait_for_service(timeout_sec=timeout), f'/{node}/{name} not up'
     fut = cli.call_async(request)
-    assert probe.spin_until(fut.done, 20.0)
+    # the service is discovered when the node is built, but answered only once it spins
+    # (after its start-up work: the model, the IRs), which takes long on a loaded machine
+    assert probe.spin_until(fut.done, timeout), f'/{node}/{name}: no answer in {timeout} s'
     return fut.result()
 
 
