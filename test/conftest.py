@@ -99,6 +99,52 @@ def wait_for(pred, timeout: float, interval: float = 0.05) -> bool:
     return bool(pred())
 
 
+def bag_excerpt(src: Path, dst: Path, seconds: float) -> Path:
+    """
+    Write the first ``seconds`` of bag ``src`` (by receive time) as the new bag ``dst``.
+
+    The messages are copied as stored (raw CDR, in file order) by the project's writer
+    (:class:`vibtx_ros.bagio.BagWriter`, same storage, its default compression), each
+    connection with its type, definition, type hash and offered QoS, and the bag's
+    ``custom_data`` plus a ``vibtx.test_excerpt`` entry saying what was cut. A sample bag
+    is long (120 s, for the analyses' 8 Welch averages); tests that stream a bag through
+    DDS in real time need only its first seconds.
+
+    Parameters
+    ----------
+    src : pathlib.Path
+        A complete bag (folder or file).
+    dst : pathlib.Path
+        New bag folder (must not exist).
+    seconds : float
+        Keep the messages received before the first receive time plus this, s.
+
+    Returns
+    -------
+    pathlib.Path
+        ``dst``.
+    """
+    from vibtx_ros import bagio  # noqa: PLC0415
+
+    meta = bagio.bag_summary(src)
+    custom = {**meta.custom, 'vibtx.test_excerpt': f'first {seconds:g} s of {src.name}'}
+    ids: dict = {}
+    end = None
+    with bagio.BagWriter(dst, storage=meta.storage, custom_data=custom) as w:
+        for rec in bagio.records(src):
+            if isinstance(rec, bagio.Connection):
+                if rec not in ids:
+                    ids[rec] = w.add_connection(rec.topic, rec.msgtype, qos=rec.qos,
+                                                definition=(rec.encoding, rec.definition),
+                                                type_hash=rec.type_hash)
+                continue
+            conn, log_ns, raw = rec
+            end = log_ns + round(seconds * 1e9) if end is None else end
+            if log_ns < end:
+                w.write(ids[conn], log_ns, raw)
+    return dst
+
+
 def _no_constant(name: str):
     raise ValueError(f'{name} is not JSON (RFC 8259): write null')
 

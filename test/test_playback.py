@@ -8,6 +8,7 @@ reliability and durability).
 """
 
 import itertools
+import json
 import time
 
 import numpy as np
@@ -107,13 +108,15 @@ def test_clock_ticks_carry_the_bag_time_and_wrap_with_the_lap():
 
 
 def test_sample_bag_schedule():
-    """bags/tractor: three 500 Hz topics; the filtered schedule is one topic's stamps."""
+    """bags/tractor: three topics at one rate; the filtered schedule is one topic's stamps."""
     bag = REPO / 'bags' / 'tractor'
+    n = sum(c.topic == '/front_wheel/accel' for c, _, _ in bagio.messages(bag))
+    fs = json.loads(bagio.bag_summary(bag).custom['vibtx.simulate'])['rate']  # stamps k / fs
     pb = Playback(lambda: ((c.topic, ns, raw) for c, ns, raw in bagio.messages(bag)),
                   rate=4.0, topics=['front_wheel/accel'])
     at = np.array([d.at_s for d in pb])
-    assert len(at) == 10_000 and pb.out_of_order == 0
-    np.testing.assert_allclose(at, np.arange(10_000) / 500 / 4.0, atol=1e-9)
+    assert len(at) == n > 0 and pb.out_of_order == 0
+    np.testing.assert_allclose(at, np.arange(n) / fs / 4.0, atol=1e-9)
 
 
 def test_offered_qos_follows_rosbag2():

@@ -3,10 +3,10 @@
 
 The installed ``vibtx`` and ``seat_predictor`` executables run as processes.
 
-* A sample bag played into a running seat_predictor gives the predictions ``vibtx
-  predict`` writes for the same bag, bit for bit (tolerance 0): the node's output
-  depends only on the messages it hears (not on their interleaving or the wall
-  clock) as long as none is lost and none is later than ``max_latency_s``, and the
+* A sample bag (its first 20 s) played into a running seat_predictor gives the
+  predictions ``vibtx predict`` writes for the same bag, bit for bit (tolerance 0): the
+  node's output depends only on the messages it hears (not on their interleaving or the
+  wall clock) as long as none is lost and none is later than ``max_latency_s``, and the
   player waits until the node has matched its publishers before the first message. A
   lost message would show as fewer predictions (the test names the count) or a reset.
 * Any type plays: a bag written by Foxglove's writer (``mcap`` + ``mcap-ros2-support``, not
@@ -35,7 +35,7 @@ from rclpy.serialization import deserialize_message
 from rosgraph_msgs.msg import Clock
 from std_msgs.msg import String
 
-from conftest import REPO, executable
+from conftest import REPO, bag_excerpt, executable
 from rosutil import Probe, start_predictor
 from vibtx_ros import bagio
 
@@ -43,6 +43,7 @@ pytestmark = pytest.mark.ros
 
 BAG = REPO / 'bags' / 'rear_mounted'
 INPUTS = ['front_wheel/accel', 'rear_wheel/accel', 'hitch/wrench']
+EXCERPT_S = 20.0   # of the 120 s sample bag: played in real time, the whole would take minutes
 QOS_YAML = """- history: keep_last
   depth: 7
   reliability: reliable
@@ -71,7 +72,9 @@ def _lateness_ms(out: str) -> float:
 
 def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     from vibtx_ros.cli import main
-    assert main(['predict', str(BAG), '--config', 'rear_mounted.yaml', '--out',
+    bag = bag_excerpt(BAG, tmp_path / 'rear_mounted', EXCERPT_S)
+    n_inputs = sum(c.topic.lstrip('/') in INPUTS for c, _, _ in bagio.messages(bag))
+    assert main(['predict', str(bag), '--config', 'rear_mounted.yaml', '--out',
                  str(tmp_path / 'pred')]) == 0
     ref = bagio.read_fields(tmp_path / 'pred', {'seat/accel_predicted':
                                                 ['linear_acceleration.z']})
@@ -84,9 +87,9 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
             lambda: probe.node.count_publishers('seat/accel_predicted') > 0, 60), \
             procs.stop(node)
         t0 = time.monotonic()
-        # rate 2: 10 s; the node, this listener and the player share two cores (at rate 4
-        # the player falls behind: 6000 messages/s)
-        p = _play(procs, BAG, '--topics', *INPUTS, '--rate', 2, '--wait-s', 10)
+        # rate 4: 5 s, 3000 messages/s (3 topics at 250 Hz); the node, this listener and the
+        # player share two cores (at 6000 messages/s the player falls behind)
+        p = _play(procs, bag, '--topics', *INPUTS, '--rate', 4, '--wait-s', 10)
         while p.poll() is None:
             probe.spin(0.2)
         code, out, err = _finish(p)
@@ -102,7 +105,7 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     finally:
         probe.close()
     print(f'play: {out.strip()}; {len(probe.seat)} predictions heard, {wall:.1f} s')
-    assert 'played 30000 messages on 3 topics' in out, out
+    assert f'played {n_inputs} messages on 3 topics' in out, out
     # no stall: on the shared 2-core test machine the node and this listener compete with
     # the player (max 17 ms, mean 0.16 ms without them); timing truth: test_playback.py
     assert _lateness_ms(out) < 500.0, out
@@ -110,7 +113,7 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     assert kv.get('resets') == '0', (kv, log[-2000:])
     stamps = np.array([s for s, _ in probe.seat])
     values = np.array([v for _, v in probe.seat])
-    assert len(stamps) == len(ref.stamps) == 9984, (len(stamps), len(ref.stamps), kv)
+    assert len(stamps) == len(ref.stamps) > 0, (len(stamps), len(ref.stamps), kv)
     np.testing.assert_array_equal(stamps, ref.stamps)
     np.testing.assert_array_equal(values, ref.values[:, 0])   # bit for bit
 
@@ -270,7 +273,7 @@ def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
     from vibtx_ros.cli import main
     bag = tmp_path / 'cut'
     shutil.copytree(BAG, bag)
-    mcap = bag / 'rear_mounted.mcap'
+    (mcap,) = bag.glob('*.mcap')
     mcap.write_bytes(mcap.read_bytes()[:400_000])
     file, _ = _foxglove_bag(tmp_path / 'chatter')
     cases = [([str(tmp_path / 'nope')], 'does not exist'),

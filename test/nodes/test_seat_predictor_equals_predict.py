@@ -1,7 +1,8 @@
 """
 The README's claim "node vs ``vibtx predict``: bit for bit", through DDS with real processes.
 
-``vibtx predict`` writes the prediction of a sample bag into a copy of it; the installed
+``vibtx predict`` writes the prediction of a sample bag (its first 20 s: the whole 120 s,
+streamed at four times real time, would take half a minute) into a copy of it; the installed
 seat_predictor process, with the same (default) settings, hears the bag's input messages
 published over Fast DDS on loopback in the bag's receive order, reliably (as ``ros2 bag
 play`` publishes). Every prediction the node publishes must equal the one at the same
@@ -21,7 +22,7 @@ import struct
 import time
 
 import pytest
-from conftest import REPO
+from conftest import REPO, bag_excerpt
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 
@@ -32,6 +33,8 @@ pytestmark = pytest.mark.ros
 
 BAG = REPO / 'bags' / 'tractor'
 TOPICS = ('front_wheel/accel', 'rear_wheel/accel')
+EXCERPT_S = 20.0
+SPEEDUP = 4.0   # times real time
 
 
 def _bits(x: float) -> bytes:
@@ -52,11 +55,14 @@ def _read(bag, topics):
 
 
 def test_node_publishes_what_vibtx_predict_writes_bit_for_bit(procs, tmp_path):
+    bag = bag_excerpt(BAG, tmp_path / 'tractor', EXCERPT_S)
     out = tmp_path / 'predicted'
     with contextlib.redirect_stdout(io.StringIO()):
-        assert main(['predict', str(BAG), '--config', 'tractor.yaml', '--out', str(out)]) == 0
+        assert main(['predict', str(bag), '--config', 'tractor.yaml', '--out', str(out)]) == 0
     want = {ns: z for _, ns, z in _read(out, ('seat/accel_predicted',))}
-    inputs = _read(BAG, TOPICS)
+    inputs = _read(bag, TOPICS)
+    assert want and inputs
+    msgs_per_s = SPEEDUP * len(inputs) / EXCERPT_S
     with Probe(reliable=True) as probe:
         p = start_predictor(procs, '-p', 'model_config:=tractor.yaml',
                             '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0')
@@ -65,7 +71,7 @@ def test_node_publishes_what_vibtx_predict_writes_bit_for_bit(procs, tmp_path):
         for i, (topic, ns, z) in enumerate(inputs):
             probe.send(topic, ns * 1e-9, z)
             if i % 50 == 49:
-                probe.spin(max(0.003, t0 + (i + 1) / 4000.0 - time.monotonic()))
+                probe.spin(max(0.003, t0 + (i + 1) / msgs_per_s - time.monotonic()))
         # wait until every prediction arrived, or nothing more comes: the last rows come
         # out once the inputs are silent for max_latency_s (2 s), so "nothing more" is a
         # longer wait than that, with room for a loaded machine

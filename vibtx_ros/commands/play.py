@@ -28,7 +28,7 @@ def register(sub) -> None:
 
     p = sub.add_parser('play', help='publish a bag over DDS with its recorded timing',
                        description=__doc__.split('\n\n')[1])
-    p.add_argument('bag', help='bag folder or .mcap/.db3 file')
+    p.add_argument('bag', metavar='BAG', help='bag folder or .mcap/.db3 file')
     p.add_argument('--topics', nargs='+', default=None, metavar='TOPIC',
                    help='play only these topics (with or without the leading /)')
     SETTINGS.without('clock').add_options(p)
