@@ -42,7 +42,7 @@ def _messages(bag):
 
 @pytest.fixture(scope='module')
 def predicted(tmp_path_factory):
-    """``vibtx predict`` of the tractor sample bag at its rate, DC blocker off (``--dc-window-s 0``)."""
+    """``vibtx predict`` of the tractor sample bag at its rate, the DC blocker off."""
     out = tmp_path_factory.mktemp('predict') / 'tractor_predicted'
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
