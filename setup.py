@@ -71,8 +71,8 @@ setup(
     tests_require=['pytest'],
     entry_points={
         'console_scripts': [
-            'seat_predictor = vibtx_ros.nodes.seat_predictor:main',
-            'transmissibility_analyzer = vibtx_ros.nodes.transmissibility_analyzer:main',
+            'seat_predictor = vibtx_ros.nodes.entry:seat_predictor',
+            'transmissibility_analyzer = vibtx_ros.nodes.entry:transmissibility_analyzer',
             'vibtx = vibtx_ros.cli:main',
         ],
     },
