@@ -60,13 +60,14 @@ def run(args) -> int:
     from vibtx_ros.playback import SETTINGS, Playback, Timing, play_topics
 
     values = SETTINGS.from_args(args)
-    try:
-        import rclpy  # noqa: F401
+    try:    # the ROS side lives in nodes/; without ROS 2 it cannot be imported
+        from vibtx_ros.nodes.bag_player import installed, play
     except ImportError as exc:
+        if (exc.name or '').startswith('vibtx_ros'):
+            raise
         raise VibtxError(f'needs ROS 2 (rclpy), which is not installed here ({exc}): '
                          "pip install 'vibtx_ros[ros]', or source a ROS 2 Jazzy install"
                          ) from None
-    from vibtx_ros.nodes.bag_player import installed, play
 
     # the bag is read through first: a truncated one is refused before anything is sent
     topics, skipped = installed(play_topics(bagio.connections(args.bag), args.topics))
