@@ -185,3 +185,19 @@ def test_the_benchmark_uses_public_names_only():
                     and node.value.id in aliases):
                 bad.append(f'{path.name}: {node.value.id}.{node.attr}')
     assert bad == []
+
+
+def test_only_the_nodes_and_the_benchmark_processes_import_ros():
+    """ROS (rclpy, message packages) stays in ``nodes/`` and ``bench/ros/`` (never imported)."""
+    ros = ('rclpy', 'rosidl_runtime_py', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs',
+           'geometry_msgs', 'diagnostic_msgs', 'rcl_interfaces')
+    users = []
+    for path in sorted(PKG.rglob('*.py')):
+        rel = path.relative_to(PKG).as_posix()
+        if rel.startswith(('nodes/', 'bench/ros/')):
+            continue
+        for n in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in n.names] if isinstance(n, ast.Import) else
+                     [n.module or ''] if isinstance(n, ast.ImportFrom) and not n.level else [])
+            users += [f'{rel}: {m}' for m in names if m.split('.')[0] in ros]
+    assert users == []
