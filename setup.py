@@ -48,6 +48,8 @@ setup(
         'test': [
             'pytest>=7',
             'pytest-timeout',
+            'pytest-xdist',  # the suite runs on 2 workers (.ci/test)
+            'pytest-cov',
             'hypothesis',
             'ruff',
             'colcon-core',
@@ -73,7 +75,7 @@ setup(
         'console_scripts': [
             'seat_predictor = vibtx_ros.nodes.entry:seat_predictor',
             'transmissibility_analyzer = vibtx_ros.nodes.entry:transmissibility_analyzer',
-            'vibtx = vibtx_ros.cli:main',
+            'vibtx = vibtx_ros.cli:run',
         ],
     },
 )

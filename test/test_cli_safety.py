@@ -18,7 +18,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, executable, loads_strict
+from conftest import REPO, executable, loads_strict, wait_for
 from vibtx_ros.cli import main
 from vibtx_ros.outputs import MARKER, SafeOutput
 
@@ -43,6 +43,22 @@ def _earlier_report(target: Path, files=('report.json', 'frf_hitch_wrench_force_
 def _vibtx(*args, **kw):
     return subprocess.Popen([executable('vibtx'), *map(str, args)], stdout=subprocess.PIPE,
                             stderr=subprocess.PIPE, text=True, start_new_session=True, **kw)
+
+
+def _writing(folder: Path, name: str, p: subprocess.Popen, timeout: float = 60.0) -> bool:
+    """
+    Wait until run ``p`` writes its output ``folder/name`` aside (its temporary folder).
+
+    From then until the rename into place the run analyses and draws for seconds: a signal
+    sent now arrives in the middle of the run, whatever the machine's load.
+    """
+    return wait_for(lambda: p.poll() is not None or any(folder.glob(f'.{name}.vibtx-tmp-*')),
+                    timeout, interval=0.005) and p.poll() is None
+
+
+def _running(p: subprocess.Popen) -> bool:
+    """Whether ``p`` has not exited yet (without reaping it: its exit code stays)."""
+    return os.waitid(os.P_PID, p.pid, os.WEXITED | os.WNOHANG | os.WNOWAIT) is None
 
 
 def _one_line_error(err: str, *words: str) -> None:
@@ -181,11 +197,11 @@ def test_out_naming_a_file_or_a_dangling_link_is_one_line(tmp_path, capsys, comm
 def test_two_concurrent_runs_into_one_folder_give_one_whole_report(tmp_path):
     """Attack: two ``vibtx analyze`` into one ``--report`` (was: mixed files, both exit 0)."""
     overlapped = 0
-    for trial, delay in enumerate((1.0,)):
+    for trial in range(1):
         rep = tmp_path / f'rep{trial}'
         # different file sets (PNGs or not), so a mixed folder cannot look whole
         first = _vibtx(*ANALYZE, '--report', rep)
-        time.sleep(delay)
+        assert _writing(tmp_path, rep.name, first), first.communicate()  # holds the lock
         second = _vibtx(*ANALYZE, '--report', rep, '--no-plots')
         out2, err2 = second.communicate(timeout=120)
         running = first.poll() is None     # the second ended while the first was running
@@ -209,21 +225,69 @@ def test_interrupt_over_an_earlier_report_leaves_it_whole(tmp_path, sig):
     """Attack: Ctrl-C / SIGTERM during ``vibtx analyze`` over a report (was: mixed, traceback)."""
     rep = tmp_path / 'rep'
     before = _earlier_report(rep)
-    for delay in (2.5,):
-        p = _vibtx(*ANALYZE, '--report', rep)
-        time.sleep(delay)
-        t0 = time.monotonic()
-        os.killpg(p.pid, sig)
+    p = _vibtx(*ANALYZE, '--report', rep)
+    assert _writing(tmp_path, 'rep', p), ('the run ended before it wrote', p.communicate())
+    t0 = time.monotonic()
+    os.killpg(p.pid, sig)
+    out, err = p.communicate(timeout=30)
+    assert time.monotonic() - t0 < 2.0
+    assert p.returncode == 130, (p.returncode, out, err)
+    _one_line_error(err, 'interrupted')
+    assert _tree(rep) == before
+    assert sorted(x.name for x in tmp_path.iterdir()) == ['rep']
+
+
+def test_signal_after_the_report_is_written_does_not_kill_the_run(tmp_path):
+    """
+    SIGTERM once the new report is in place: exit 0 or 130, never killed (was: -15, 1 in 10).
+
+    The run's handlers were given back to the default action when ``main`` returned, and
+    the interpreter's exit (a fraction of a second with numpy, scipy and matplotlib
+    loaded) met the signal: killed by SIGTERM after a whole report.
+    """
+    tested = 0
+    for trial in range(3):
+        rep = tmp_path / f'rep{trial}'
+        before = _earlier_report(rep)
+        p = _vibtx(*ANALYZE, '--report', rep, '--no-plots')
+
+        def replaced():
+            try:
+                return (rep / 'report.json').read_bytes() != before['report.json']
+            except OSError:
+                return False      # between the renames of the commit
+        assert wait_for(lambda: replaced() or p.poll() is not None, 60, interval=0.001)
+        alive = _running(p)
+        os.killpg(p.pid, signal.SIGTERM)
         out, err = p.communicate(timeout=30)
-        assert time.monotonic() - t0 < 2.0
-        if p.returncode == 0:   # finished before the signal: then the new report is whole
-            _consistent(rep)
-            before = _tree(rep)
-            continue
-        assert p.returncode == 130, (out, err)
-        _one_line_error(err, 'interrupted')
-        assert _tree(rep) == before
-        assert sorted(x.name for x in tmp_path.iterdir()) == ['rep']
+        assert p.returncode in (0, 130), (p.returncode, out, err)
+        if p.returncode == 130:
+            _one_line_error(err, 'interrupted')
+        _consistent(rep)           # the new report, whole
+        assert (rep / 'report.json').read_bytes() != before['report.json']
+        tested += alive
+        if tested:
+            break
+    assert tested, 'every run had ended before the signal: nothing was tested'
+
+
+SIGNAL_AT_EXIT = """
+import os, signal, sys
+from vibtx_ros import cli
+sys.argv = ['vibtx', 'dofs', 'tractor']
+code = cli.run()
+os.kill(os.getpid(), signal.SIGTERM)    # the exit code is decided: the interpreter exits
+print('after the signal', flush=True)
+sys.exit(code)
+"""
+
+
+def test_signal_when_the_exit_code_is_decided_is_ignored():
+    """The console script's ``run``: a SIGTERM after ``main`` returned changes nothing."""
+    r = subprocess.run([sys.executable, '-c', SIGNAL_AT_EXIT], capture_output=True,
+                       text=True, timeout=60)
+    assert r.returncode == 0, (r.returncode, r.stderr)
+    assert 'tractor.z1' in r.stdout and 'after the signal' in r.stdout, r.stdout
 
 
 def test_a_signal_that_comes_back_as_another_error_is_an_interruption(monkeypatch, capsys):
@@ -264,12 +328,10 @@ def test_python_m_cli_interrupt_exit_code(tmp_path):
     p = subprocess.Popen([sys.executable, '-m', 'vibtx_ros.cli', 'figures', '--out',
                           str(tmp_path / 'figs')], stdout=subprocess.PIPE,
                          stderr=subprocess.PIPE, text=True, start_new_session=True)
-    time.sleep(2.0)
+    assert _writing(tmp_path, 'figs', p), ('the run ended before it wrote', p.communicate())
     os.killpg(p.pid, signal.SIGINT)
     out, err = p.communicate(timeout=30)
-    if p.returncode == 0:
-        return  # finished first
-    assert p.returncode == 130, err
+    assert p.returncode == 130, (p.returncode, err)
     _one_line_error(err, 'interrupted')
     assert list(tmp_path.iterdir()) == []
 

@@ -61,7 +61,7 @@ def _silence_stdout() -> None:
         pass
 
 
-def main(argv: list[str] | None = None) -> int:
+def main(argv: list[str] | None = None, *, program: bool = False) -> int:
     """
     Run the ``vibtx`` command.
 
@@ -69,6 +69,10 @@ def main(argv: list[str] | None = None) -> int:
     ----------
     argv : list of str, optional
         Arguments without the program name; ``sys.argv[1:]`` by default.
+    program : bool
+        Run as the process (:func:`run`): SIGINT and SIGTERM are ignored once the exit
+        code is decided, not given back to their default action (in-process callers
+        get their handlers back).
 
     Returns
     -------
@@ -76,7 +80,7 @@ def main(argv: list[str] | None = None) -> int:
         Process exit code (see the module docstring).
     """
     name = 'vibtx'
-    with interrupt.handle_signals():
+    with interrupt.handle_signals(ignore_after=program):
         try:
             parser = build_parser()
             args = parser.parse_args(argv)
@@ -115,5 +119,27 @@ def main(argv: list[str] | None = None) -> int:
             return EXIT_PIPE
 
 
+def run() -> int:
+    """
+    Run ``vibtx`` as a program: the console script (and ``python -m vibtx_ros.cli``).
+
+    A signal after the run has decided its exit code (an output renamed into place
+    whole, or none) must not end the process as killed by the signal while the
+    interpreter exits: :func:`main` with ``program=True`` leaves SIGINT and SIGTERM
+    ignored, and a signal in the last steps of :func:`main`, after its own handler,
+    is an interruption as any other.
+
+    Returns
+    -------
+    int
+        Process exit code (see the module docstring).
+    """
+    try:
+        return main(program=True)
+    except KeyboardInterrupt:
+        print('vibtx: interrupted; no output was left half written', file=sys.stderr)
+        return EXIT_INTERRUPTED
+
+
 if __name__ == '__main__':
-    sys.exit(main())
+    sys.exit(run())

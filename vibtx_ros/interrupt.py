@@ -43,7 +43,7 @@ def _on_signal(signum, frame) -> None:
 
 
 @contextmanager
-def handle_signals(*, raise_now: bool = True) -> Iterator[None]:
+def handle_signals(*, raise_now: bool = True, ignore_after: bool = False) -> Iterator[None]:
     """
     Install the SIGINT/SIGTERM handlers for the duration of the block.
 
@@ -51,6 +51,12 @@ def handle_signals(*, raise_now: bool = True) -> Iterator[None]:
     ----------
     raise_now : bool
         Raise :class:`KeyboardInterrupt` on a signal (else only record it).
+    ignore_after : bool
+        At the end, ignore SIGINT/SIGTERM instead of restoring the earlier handlers: for
+        a program whose exit code is decided when the block ends. The interpreter's exit
+        after it (a second or more with numpy, scipy and matplotlib loaded) would
+        otherwise meet a signal with the default action: killed by SIGTERM (exit -15)
+        after a run that completed its output.
     """
     if threading.current_thread() is not threading.main_thread():
         yield   # embedded in a thread: the host owns the signals
@@ -68,9 +74,10 @@ def handle_signals(*, raise_now: bool = True) -> Iterator[None]:
     try:
         yield
     finally:
+        _State.raise_now = False    # from here on a signal is only recorded
         sys.unraisablehook = hook
         for s, h in old.items():
-            signal.signal(s, h)
+            signal.signal(s, signal.SIG_IGN if ignore_after else h)
         _State.requested, _State.raise_now = False, True
 
 
