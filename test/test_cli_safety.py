@@ -251,12 +251,13 @@ def test_signal_after_the_report_is_written_does_not_kill_the_run(tmp_path):
         before = _earlier_report(rep)
         p = _vibtx(*ANALYZE, '--report', rep, '--no-plots')
 
-        def replaced():
+        def replaced(rep=rep, before=before, p=p):
             try:
-                return (rep / 'report.json').read_bytes() != before['report.json']
+                changed = (rep / 'report.json').read_bytes() != before['report.json']
             except OSError:
-                return False      # between the renames of the commit
-        assert wait_for(lambda: replaced() or p.poll() is not None, 60, interval=0.001)
+                changed = False     # between the renames of the commit
+            return changed or p.poll() is not None
+        assert wait_for(replaced, 60, interval=0.001)
         alive = _running(p)
         os.killpg(p.pid, signal.SIGTERM)
         out, err = p.communicate(timeout=30)
