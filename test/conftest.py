@@ -13,17 +13,24 @@ import signal
 import subprocess
 import sys
 import time
+import zlib
 from pathlib import Path
 
 import pytest
 
 REPO = Path(__file__).resolve().parent.parent
 
+pytest_plugins = ['budget_plugin']   # the time budget CI enforces (off unless asked)
+
 
 def _domain_id() -> int:
-    worker = os.environ.get('PYTEST_XDIST_WORKER', 'gw0')
+    worker = os.environ.get('PYTEST_XDIST_WORKER')
+    if worker is None:
+        return 1 + (os.getpid() * 7) % 200  # 1..200, valid for Fast DDS (<= 232)
+    # xdist: one run's workers take consecutive domains, so never each other's
     n = int(''.join(c for c in worker if c.isdigit()) or 0)
-    return 1 + (os.getpid() * 7 + n * 31) % 200  # 1..200, valid for Fast DDS (<= 232)
+    run = zlib.crc32(os.environ.get('PYTEST_XDIST_TESTRUNUID', str(os.getppid())).encode())
+    return 1 + (run + n) % 200
 
 
 os.environ['ROS_DOMAIN_ID'] = str(_domain_id())

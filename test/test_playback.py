@@ -185,6 +185,7 @@ def test_pace_does_not_drift():
     # a relative sleep (sleep(interval) per message) would have drifted 10 000 x 0.4 ms = 4 s
 
 
+@pytest.mark.xdist_group('realtime')   # a wall-clock bound: not beside another such test
 def test_pace_in_real_time():
     """One second at 1 kHz on this machine's clock: every send close to its deadline."""
     items = [Due(k * 0.001, '/a', b'x' * 100, 0) for k in range(1000)]

@@ -117,6 +117,7 @@ def test_load_substructures_reduced_sizes():
     assert full['rear_machine'].n > 100
 
 
+@pytest.mark.xdist_group('realtime')   # a wall-clock bound
 def test_default_model_loads_well_under_a_second():
     """Warm load + couple of rear_mounted in a fresh process (single-threaded BLAS)."""
     code = ('import time; from vibtx_ros.dynamics.config import load_model; '

@@ -30,6 +30,7 @@ def _well_formed(rec):
 
 
 @pytest.mark.ros
+@pytest.mark.xdist_group('realtime')   # lossless at a wall-clock rate: one such test at a time
 @pytest.mark.timeout(240)
 def test_node_bench_one_rate():
     """One 200 Hz rung for the echo node and the predictor: records well formed, checks ok."""

@@ -39,7 +39,8 @@ from conftest import REPO, bag_excerpt, executable
 from rosutil import Probe, start_predictor
 from vibtx_ros import bagio
 
-pytestmark = pytest.mark.ros
+# arrival jitter and clock-rate bounds on the wall clock: one such test at a time
+pytestmark = [pytest.mark.ros, pytest.mark.xdist_group('realtime')]
 
 BAG = REPO / 'bags' / 'rear_mounted'
 INPUTS = ['front_wheel/accel', 'rear_wheel/accel', 'hitch/wrench']
