@@ -2,6 +2,8 @@
 
 import multiprocessing
 import os
+import shutil
+import subprocess
 from pathlib import Path
 
 import pytest
@@ -108,19 +110,31 @@ def test_refusals_name_the_target_and_change_nothing(tmp_path, monkeypatch):
     assert _tree(tmp_path) == before
 
 
+def _chattr(flag: str, folder: Path) -> bool:
+    r = subprocess.run(['chattr', flag, str(folder)], capture_output=True, text=True)
+    return r.returncode == 0
+
+
 def test_unwritable_parent_is_refused_up_front(tmp_path):
     with pytest.raises(OutputError, match='cannot write there'):
         SafeOutput('/proc/vibtx_report')  # even root cannot create files in /proc
-    if os.geteuid() == 0:
-        return  # root writes in any mode-0500 folder
     ro = tmp_path / 'ro'
     ro.mkdir()
-    ro.chmod(0o500)
+    if os.geteuid() != 0:
+        ro.chmod(0o500)
+        undo = [ro.chmod, 0o700]
+    elif shutil.which('chattr') and _chattr('+i', ro):
+        # root writes in any mode-0500 folder (how CI runs), not in an immutable one
+        undo = [_chattr, '-i', ro]
+    else:
+        pytest.skip('as root only an immutable folder (chattr +i) is unwritable, and chattr '
+                    f'failed on {tmp_path} (no CAP_LINUX_IMMUTABLE, or not ext2/3/4)')
     try:
         with pytest.raises(OutputError, match='permission denied'):
             SafeOutput(ro / 'rep')
+        assert list(ro.iterdir()) == []
     finally:
-        ro.chmod(0o700)
+        undo[0](*undo[1:])
 
 
 def test_an_earlier_output_with_files_a_user_added_is_not_replaced(tmp_path):
