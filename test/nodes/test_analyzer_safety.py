@@ -13,7 +13,7 @@ import time
 
 import pytest
 
-from conftest import REPO, executable
+from conftest import REPO, executable, wait_for
 from vibtx_ros.outputs import SafeOutput
 
 pytestmark = pytest.mark.ros
@@ -39,13 +39,32 @@ def _start(procs, tmp_path, *args):
                        cwd=tmp_path)
 
 
-@pytest.mark.parametrize('sig, delay', [(signal.SIGTERM, 3.0), (signal.SIGINT, 6.0)])
+def _phase(tmp_path, p, phase):
+    """
+    Wait until the analyzer ``p`` is in ``phase`` of its bag run, over the folder ``rep``.
+
+    ``analysis``: its report is written aside (the temporary folder exists: the analysis
+    runs for seconds before the first file); ``writing``: the first report file is there
+    (the plots and the likely causes take seconds more before the rename into place).
+    """
+    def there():
+        if p.poll() is not None:
+            return True
+        for tmp in tmp_path.glob('.rep.vibtx-tmp-*'):
+            if phase == 'analysis' or any(f.suffix == '.png' for f in tmp.iterdir()):
+                return True
+        return False
+    return wait_for(there, 120, interval=0.005) and p.poll() is None
+
+
+@pytest.mark.parametrize('sig, phase', [(signal.SIGTERM, 'analysis'),
+                                        (signal.SIGINT, 'writing')])
 def test_signal_during_the_bag_analysis_stops_at_once_and_leaves_the_old_report(
-        procs, tmp_path, sig, delay):
+        procs, tmp_path, sig, phase):
     out_dir = tmp_path / 'rep'
     before = _earlier_report(out_dir)
     p = _start(procs, tmp_path, '-p', f'output_dir:={out_dir}', '-p', 'linger:=30.0')
-    time.sleep(delay)
+    assert _phase(tmp_path, p, phase), procs.stop(p)
     t0 = time.monotonic()
     os.killpg(p.pid, sig)
     text = p.communicate(timeout=30)[0]
@@ -53,10 +72,8 @@ def test_signal_during_the_bag_analysis_stops_at_once_and_leaves_the_old_report(
     assert p.returncode == 0, text
     for bad in ('Traceback', 'RCLError', 'context is invalid'):
         assert bad not in text, text
-    if 'report written' in text:      # finished before the signal: then it is whole
-        assert (out_dir / 'report.json').read_text() != '{"status": "ok"}'
-    else:
-        assert _tree(out_dir) == before
+    assert 'report written' not in text, text
+    assert _tree(out_dir) == before
     assert sorted(x.name for x in tmp_path.iterdir()) == ['rep']
 
 
