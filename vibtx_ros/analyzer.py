@@ -55,6 +55,8 @@ NODE_SETTINGS = Table('transmissibility_analyzer', [
             'the topics'),
     Setting('output_dir', 'vibtx_report', 'Bag mode: report folder'),
     Setting('plots', True, 'Bag mode: also write the PNGs'),
+    Setting('accept_mismatch', False, 'Bag mode: analyse a bag that names another config or '
+            'carries sensor topics model_config does not use (a warning, not a refusal)'),
     *OPTIONS,
     Setting('linger', 2.0, 'Bag mode: time to stay up after publishing the summary', 's',
             0.0, 3600.0),

@@ -11,34 +11,44 @@ Every ``vibtx`` command and node that writes a folder, bag or file (``report --o
    writable folder. A folder target may exist only if it is empty or is an earlier
    output of ours (it holds the :data:`MARKER` file, and nothing that the marker does
    not list: files a user added are never deleted). A bag target must not exist. A file
-   target may exist only if its first line is the ``first_line`` the command writes (a
-   file of ours, e.g. :data:`vibtx_ros.updating.export.MARKER`).
+   target may exist only if it is a file of ours: its first line is the ``first_line``
+   the command writes (:data:`vibtx_ros.updating.export.MARKER`, a CSV header) or it
+   carries the command's ``signature`` (bytes near its start: the ``Software`` text of
+   our PNGs, the ID line of our UFF files).
 2. **lock**: an exclusive ``fcntl.flock`` on ``.<name>.vibtx-lock`` beside the target,
    held until the run ends; a concurrent run into the same target is refused in one line.
 3. **write aside**: the caller writes into :attr:`SafeOutput.path`, a hidden sibling
    ``.<name>.vibtx-tmp-<random>``.
 4. **rename into place** (:meth:`SafeOutput.commit`) only when complete: an earlier
    output of ours is renamed aside, the new one renamed in, then the old one removed (a
-   file replaces an earlier file of ours in one atomic rename).
+   file replaces an earlier file of ours in one atomic rename). The marker records the
+   SHA-256 of every file written: a file changed since (a user's edit in an earlier
+   report) or whose hash does not match (a marker copied beside files we never wrote)
+   is not removed but moved to ``<target>.kept-<time>/`` beside the target and named on
+   stderr (:attr:`SafeOutput.kept`).
    A run that fails or is interrupted removes its own temporary folder and leaves the
    target exactly as it was.
 
-Only paths this module created are ever removed: the temporary folder, and an earlier
-output whose marker lists every file in it. Stale temporary folders of a killed run
-(they hold an incomplete marker) are removed by the next run under the lock.
+Only paths this module created are ever removed: the temporary folder, and the files of
+an earlier output whose content still has the hash its marker records. Stale temporary
+folders of a killed run (they hold an incomplete marker) are removed by the next run under
+the lock.
 """
 
 from __future__ import annotations
 
 import errno
 import fcntl
+import hashlib
 import json
 import os
 import secrets
 import shutil
 import signal
+import sys
 import threading
-from collections.abc import Iterable, Iterator
+import time
+from collections.abc import Callable, Iterable, Iterator
 from contextlib import contextmanager
 from pathlib import Path
 
@@ -46,7 +56,8 @@ from vibtx_ros import __version__, interrupt
 from vibtx_ros.errors import OutputError
 from vibtx_ros.jsonio import write_json
 
-__all__ = ['KINDS', 'MARKER', 'SafeOutput', 'check_output', 'is_our_output']
+__all__ = ['KINDS', 'MARKER', 'PNG_SIGNATURE', 'SafeOutput', 'check_output', 'is_our_output',
+           'png_metadata']
 
 MARKER = '.vibtx-output.json'
 """File inside every output folder we write: who wrote it and which files it holds."""
@@ -55,6 +66,24 @@ KINDS = ('folder', 'bag', 'file')
 _TMP = '.vibtx-tmp-'
 _OLD = '.vibtx-old-'
 _LOCK = '.vibtx-lock'
+_KEPT = '.kept-'
+_HEAD = 4096
+
+PNG_SIGNATURE = b'Software\x00vibtx_ros'
+"""The ``tEXt`` chunk every PNG we write carries (:func:`png_metadata`): a PNG of ours."""
+
+
+def png_metadata() -> dict:
+    """Return the ``metadata`` to pass to matplotlib's ``savefig`` (see :data:`PNG_SIGNATURE`)."""
+    return {'Software': f'vibtx_ros {__version__}'}
+
+
+def _sha256(path: Path) -> str:
+    h = hashlib.sha256()
+    with open(path, 'rb') as fh:
+        for block in iter(lambda: fh.read(1 << 20), b''):
+            h.update(block)
+    return h.hexdigest()
 
 
 @contextmanager
@@ -89,6 +118,30 @@ def _marker(folder: Path) -> dict | None:
     return doc if isinstance(doc, dict) and doc.get('tool') == 'vibtx' else None
 
 
+def _listed(doc: dict) -> dict[str, str | None]:
+    """Files a marker lists: name -> SHA-256 (None in a marker of an older version)."""
+    files = doc.get('files') or ()
+    if isinstance(files, dict):
+        return {str(k): (v if isinstance(v, str) else None) for k, v in files.items()}
+    return {str(k): None for k in files if isinstance(k, str)}
+
+
+def _changed(folder: Path) -> list[str]:
+    """Files of an earlier output whose content is not what its marker records."""
+    listed = _listed(_marker(folder) or {})
+    out = []
+    for name in sorted(_files(folder) - {MARKER}):
+        p = folder / name
+        want = listed.get(name)
+        try:
+            same = want is not None and not p.is_symlink() and _sha256(p) == want
+        except OSError:
+            same = False
+        if not same:
+            out.append(name)
+    return out
+
+
 def is_our_output(folder: str | Path, *, complete: bool = True) -> bool:
     """
     Whether ``folder`` is an output folder written by vibtx and holds nothing else.
@@ -109,14 +162,13 @@ def is_our_output(folder: str | Path, *, complete: bool = True) -> bool:
     doc = _marker(folder) if folder.is_dir() and not folder.is_symlink() else None
     if doc is None or (complete and not doc.get('complete')):
         return False
-    listed = set(doc.get('files') or ()) | {MARKER}
+    listed = set(_listed(doc)) | {MARKER}
     return _files(folder) <= listed
 
 
 def _foreign(folder: Path) -> list[str]:
     """Files in an output folder that its marker does not list (a user put them there)."""
-    doc = _marker(folder) or {}
-    listed = set(doc.get('files') or ()) | {MARKER}
+    listed = set(_listed(_marker(folder) or {})) | {MARKER}
     return sorted(_files(folder) - listed)
 
 
@@ -133,14 +185,36 @@ def _short(path: Path | str) -> str:
 def _first_line(path: Path) -> str:
     try:
         with open(path, errors='replace') as fh:
-            return fh.readline().rstrip('\n')
+            return fh.readline(_HEAD).rstrip('\r\n')
     except OSError:
         return ''
 
 
+def _head(path: Path) -> bytes:
+    try:
+        with open(path, 'rb') as fh:
+            return fh.read(_HEAD)
+    except OSError:
+        return b''
+
+
+def _ours(path: Path, first_line: str, signature: bytes,
+          ours: Callable[[Path], bool] | None) -> bool:
+    """Whether the existing file ``path`` is one the command wrote (see :func:`check_output`)."""
+    if not path.is_file() or path.is_symlink():
+        return False
+    if first_line and _first_line(path) == first_line:
+        return True
+    if signature and signature in _head(path):
+        return True
+    return bool(ours is not None and ours(path))
+
+
 def check_output(target: str | Path, *, kind: str = 'folder',
                  inputs: Iterable[str | Path] = (), option: str = '--out',
-                 first_line: str = '', command: str = 'vibtx') -> Path:
+                 first_line: str = '', command: str = 'vibtx', signature: bytes = b'',
+                 ours: Callable[[Path], bool] | None = None,
+                 suffixes: Iterable[str] = ()) -> Path:
     """
     Check an output target before any work; return its absolute path.
 
@@ -161,6 +235,14 @@ def check_output(target: str | Path, *, kind: str = 'folder',
         ``kind='file'``: the first line of every file the command writes.
     command : str
         Named when a file is refused (``'vibtx update'``).
+    signature : bytes
+        ``kind='file'``: bytes within the first 4 KiB of every file the command writes
+        (:data:`PNG_SIGNATURE`).
+    ours : callable, optional
+        ``kind='file'``: ``ours(path)`` is True for an existing file the command may
+        replace (``vibtx bench --readme``: a file with the table markers).
+    suffixes : iterable of str
+        ``kind='file'``: the name must end in one of these (``('.png',)``).
 
     Returns
     -------
@@ -182,7 +264,8 @@ def check_output(target: str | Path, *, kind: str = 'folder',
     path = parent / raw.name
     if path.is_symlink():
         state = 'a dangling symbolic link' if not path.exists() else 'a symbolic link'
-        raise OutputError(f'{where}: is {state}; give a real folder path')
+        raise OutputError(f'{where}: is {state}; give a real '
+                          f'{"file" if kind == "file" else "folder"} path')
     cwd = Path.cwd().resolve()
     if _inside(cwd, path):
         raise OutputError(f'{where}: is the current directory or one of its parents; '
@@ -194,9 +277,12 @@ def check_output(target: str | Path, *, kind: str = 'folder',
             raise OutputError(f'{where}: {rel} the input {_short(p)}; write the output '
                               'elsewhere')
     if kind == 'file':
+        suffixes = tuple(suffixes)
+        if suffixes and not raw.name.lower().endswith(suffixes):
+            raise OutputError(f'{where}: the file name must end in {" or ".join(suffixes)}')
         if path.is_dir():
             raise OutputError(f'{where}: is a directory; give a file name')
-        if path.exists() and (not first_line or _first_line(path) != first_line):
+        if path.exists() and not _ours(path, first_line, signature, ours):
             raise OutputError(f'{where}: exists and was not written by {command}; refusing '
                               'to replace it (choose another name)')
     elif path.exists() and not path.is_dir():
@@ -241,6 +327,14 @@ class SafeOutput:
         Recorded in the marker (``'vibtx report'``).
     first_line : str
         ``kind='file'``: the first line of what the command writes (see :func:`check_output`).
+    signature, ours, suffixes
+        ``kind='file'``: see :func:`check_output`.
+
+    Attributes
+    ----------
+    kept : list of pathlib.Path
+        Files of the earlier output that were changed since we wrote them, moved aside
+        by :meth:`commit` instead of being removed.
 
     Notes
     -----
@@ -258,13 +352,16 @@ class SafeOutput:
 
     def __init__(self, target: str | Path, *, kind: str = 'folder',
                  inputs: Iterable[str | Path] = (), option: str = '--out',
-                 command: str = 'vibtx', first_line: str = ''):
+                 command: str = 'vibtx', first_line: str = '', signature: bytes = b'',
+                 ours: Callable[[Path], bool] | None = None, suffixes: Iterable[str] = ()):
         self.kind = kind
         self.option = option
         self.command = command
+        self.kept: list[Path] = []
         self._inputs = [Path(p) for p in inputs]
         self._check = {'kind': kind, 'inputs': self._inputs, 'option': option,
-                       'first_line': first_line, 'command': command}
+                       'first_line': first_line, 'command': command, 'signature': signature,
+                       'ours': ours, 'suffixes': tuple(suffixes)}
         self.target = check_output(target, **self._check)
         self.committed = False
         self._lock_fd: int | None = None
@@ -283,8 +380,10 @@ class SafeOutput:
             # A bag is written inside the temporary folder under its final name:
             # rosbag2 storage files are named after their folder. A file is written
             # beside its target, so that the rename into place is atomic.
+            # A file keeps its suffix (writers that go by it: matplotlib, pyuff).
+            suffix = self.target.suffix if kind == 'file' else ''
             self._dir = self.target.parent / (
-                f'.{self.target.name}{_TMP}{secrets.token_hex(4)}')
+                f'.{self.target.name}{_TMP}{secrets.token_hex(4)}{suffix}')
             if kind == 'file':
                 self._dir.touch(exist_ok=False)
                 self._tmp = self._dir
@@ -348,7 +447,9 @@ class SafeOutput:
             self._tmp, self.committed = None, True
             self._close()
             return True
-        self._write_marker(tmp, complete=True, files=sorted(_files(tmp) - {MARKER}))
+        self._write_marker(tmp, complete=True, files={
+            n: _sha256(tmp / n) for n in sorted(_files(tmp) - {MARKER})
+            if not (tmp / n).is_symlink()})
         earlier = target.exists() and any(target.iterdir())
         if earlier and not replace:
             self._close()
@@ -368,8 +469,29 @@ class SafeOutput:
             raise
         self._tmp, self._dir, self.committed = None, None, True
         if old is not None:
-            shutil.rmtree(old, ignore_errors=True)
+            self._remove_old(old)
         return True
+
+    def _remove_old(self, old: Path) -> None:
+        """Remove a set-aside earlier output: what we wrote; what was changed is kept."""
+        changed = _changed(old)
+        if changed:
+            stamp = time.strftime('%Y%m%dT%H%M%S')
+            kept = self.target.parent / f'{self.target.name}{_KEPT}{stamp}'
+            k = 1
+            while kept.exists() or kept.is_symlink():
+                k += 1
+                kept = self.target.parent / f'{self.target.name}{_KEPT}{stamp}-{k}'
+            for name in changed:
+                dst = kept / name
+                dst.parent.mkdir(parents=True, exist_ok=True)
+                os.rename(old / name, dst)
+                self.kept.append(dst)
+            print(f'{self.option} {_short(self.target)}: {len(changed)} file(s) changed since '
+                  f'vibtx wrote them were kept, moved to {_short(kept)}: '
+                  f'{", ".join(changed[:5])}{" ..." if len(changed) > 5 else ""}',
+                  file=sys.stderr)
+        shutil.rmtree(old, ignore_errors=True)
 
     def close(self) -> None:
         """Remove the uncommitted temporary output and release the lock."""
@@ -391,9 +513,9 @@ class SafeOutput:
         self.close()
 
     # -- internals ----------------------------------------------------------------------
-    def _write_marker(self, folder: Path, *, complete: bool, files=()) -> None:
+    def _write_marker(self, folder: Path, *, complete: bool, files=None) -> None:
         doc = {'tool': 'vibtx', 'version': __version__, 'command': self.command,
-               'complete': complete, 'files': list(files)}
+               'complete': complete, 'files': dict(files or {})}
         write_json(folder / MARKER, doc)
 
     def _lock_path(self) -> Path:
@@ -439,7 +561,13 @@ class SafeOutput:
         for tag in (_TMP, _OLD):
             for p in parent.glob(f'.{name}{tag}*'):
                 if p.is_dir() and not p.is_symlink() and _marker(p) is not None:
-                    shutil.rmtree(p, ignore_errors=True)
-                elif (self.kind == 'file' and p.is_file() and not p.is_symlink()
-                      and _first_line(p) in ('', self._check['first_line'])):
+                    if tag == _OLD:
+                        self._remove_old(p)  # an earlier output: its changed files kept
+                    else:
+                        shutil.rmtree(p, ignore_errors=True)
+                elif (self.kind == 'file' and tag == _TMP and p.is_file()
+                      and not p.is_symlink()
+                      and (p.stat().st_size == 0
+                           or _ours(p, self._check['first_line'], self._check['signature'],
+                                    self._check['ours']))):
                     p.unlink(missing_ok=True)  # a file of ours a killed run left

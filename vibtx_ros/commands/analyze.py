@@ -30,7 +30,9 @@ def register(sub) -> None:
                        description=help_text(__doc__, 1))
     p.add_argument('bag', nargs='+', metavar='BAG',
                    help='bags (folders or .mcap/.db3 files) or folders of bags')
-    p.add_argument('--config', default='rear_mounted.yaml', help='model config')
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.add_options(p)
     p.add_argument('--report', required=True, metavar='DIR', help='report folder')
     p.add_argument('--json', action='store_true',
                    help='print the report (one bag) or fleet summary as JSON')
@@ -155,8 +157,11 @@ def run(args) -> int:
     )
     from vibtx_ros.resources import config_path  # noqa: PLC0415
 
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
     bags = find_bags(args.bag)
     params = _params(args)
+    bag_config.resolve(args, bags)
     inputs = [Path(b) for b in args.bag] + [config_path(args.config).resolve()]
     plots = not args.no_plots
     folders = any(find_bags([a]) != [Path(a)] for a in args.bag)

@@ -7,12 +7,18 @@ returning records ``{"name", "ours_s", "peer", "peer_s", "ratio", "limit",
 faster), peers and limits timed in the same process run (best of ``n``), and
 every record checked that ours and the peer agree (``params['check']``). A
 peer that is not installed is reported as such, never silently skipped.
+
+``--json`` and ``--readme`` are checked before the first benchmark and written aside,
+then renamed into place (:class:`vibtx_ros.outputs.SafeOutput`): ``--json`` replaces
+only a records file of ours, ``--readme`` only a file that holds the table markers; a
+symbolic link is refused.
 """
 
 from __future__ import annotations
 
 import importlib
 import math
+import os
 import platform
 import time
 from pathlib import Path
@@ -71,13 +77,62 @@ def format_table(records: list[dict]) -> str:
 
 
 def _machine() -> str:
-    import os
     return (f'{platform.machine()}, {os.cpu_count()} cores, Python '
             f'{platform.python_version()}, {platform.platform(terse=True)}')
 
 
+_START, _END = '<!-- bench:start -->', '<!-- bench:end -->'
+
+
+def _has_markers(path: Path) -> bool:
+    try:
+        text = path.read_text(errors='replace')
+    except OSError:
+        return False
+    return _START in text and _END in text
+
+
+def _our_records(path: Path) -> bool:
+    """Whether ``path`` holds a list of benchmark records (what ``--json`` writes)."""
+    import json  # noqa: PLC0415
+
+    try:
+        if path.stat().st_size > 16 << 20:
+            return False
+        doc = json.loads(path.read_text())
+    except (OSError, ValueError):
+        return False
+    return (isinstance(doc, list)
+            and all(isinstance(r, dict) and {'name', 'ours_s', 'peer'} <= set(r) for r in doc))
+
+
 def run(args) -> int:
     """Run the selected benchmarks and print the table."""
+    from contextlib import ExitStack  # noqa: PLC0415
+
+    from vibtx_ros.errors import OutputError  # noqa: PLC0415
+    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
+
+    with ExitStack() as stack:
+        outs = {}
+        if args.json:
+            outs['json'] = stack.enter_context(SafeOutput(
+                args.json, kind='file', option='--json', command='vibtx bench',
+                ours=_our_records, suffixes=('.json',)))
+        if args.readme:
+            readme = Path(args.readme)
+            if not readme.is_symlink() and readme.is_file() and not _has_markers(readme):
+                raise OutputError(f'--readme {args.readme}: markers {_START} / {_END} not '
+                                  'found; nothing was run')
+            if not readme.exists() and not readme.is_symlink():
+                raise OutputError(f'--readme {args.readme}: no such file')
+            outs['readme'] = stack.enter_context(SafeOutput(
+                readme, kind='file', option='--readme', command='vibtx bench',
+                ours=_has_markers, inputs=[o.target for o in outs.values()]))
+        return _run(args, outs)
+
+
+def _run(args, outs: dict) -> int:
     names = args.only or BENCHMARKS
     records: list[dict] = []
     failed = False
@@ -100,20 +155,21 @@ def run(args) -> int:
     table = format_table(records)
     print(table)
     print(f'machine: {_machine()}; total {time.perf_counter() - t0:.1f} s')
-    if args.json:
-        write_json(args.json, records)
-    if args.readme:
-        _update_readme(Path(args.readme), table, args.quick)
+    if 'json' in outs:
+        write_json(outs['json'].path, records)
+        outs['json'].commit()
+    if 'readme' in outs:
+        _update_readme(outs['readme'].target, outs['readme'].path, table, args.quick)
+        outs['readme'].commit()
     return 1 if failed else 0
 
 
-def _update_readme(path: Path, table: str, quick: bool) -> None:
-    start, end = '<!-- bench:start -->', '<!-- bench:end -->'
+def _update_readme(path: Path, tmp: Path, table: str, quick: bool) -> None:
+    start, end = _START, _END
     text = path.read_text()
-    if start not in text or end not in text:
-        raise SystemExit(f'{path}: markers {start} / {end} not found')
     stamp = time.strftime('%Y-%m-%d')
     body = (f'{start}\n_`vibtx bench{" --quick" if quick else ""}` on {stamp}, '
             f'{_machine()}:_\n\n{table}\n{end}')
     head, rest = text.split(start, 1)
-    path.write_text(head + body + rest.split(end, 1)[1])
+    tmp.write_text(head + body + rest.split(end, 1)[1])
+    os.chmod(tmp, path.stat().st_mode & 0o7777)

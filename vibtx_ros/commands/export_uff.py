@@ -9,6 +9,11 @@ prescribed ground DoFs (a trailer's wheel contact ``zT``) are exported free,
 so that the file can be driven there. Such a file can replace the
 substructure in a config (``type: frf``, with ``prescribed`` naming those
 DoFs), coupled by LM-FBS.
+
+``--out`` is written aside and renamed into place when complete
+(:class:`vibtx_ros.outputs.SafeOutput`): the config, a symbolic link or a file that
+``vibtx export-uff`` did not write is refused before any work, and an earlier export
+is replaced only by a whole new one.
 """
 
 from __future__ import annotations
@@ -16,7 +21,7 @@ from __future__ import annotations
 from vibtx_ros.commands import help_text
 from vibtx_ros.commands.frf import add_frequency_options, frequency_lines
 
-__all__ = ['export', 'interface_dofs', 'register', 'run']
+__all__ = ['SIGNATURE', 'export', 'interface_dofs', 'register', 'run']
 
 
 def register(sub) -> None:
@@ -40,10 +45,17 @@ def interface_dofs(cfg: dict, sub) -> list[str]:
     return list(dict.fromkeys(list(sub.boundary) + [d for d in refs if d in own]))
 
 
+#: Bytes near the start of every file we write (the ID line of its first dataset).
+SIGNATURE = b'vibtx_ros FRF kind='
+
+
 def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: float = 250.0,
            n: int = 2000, full: bool = False):
     """
     Compute and write the receptance of one substructure.
+
+    ``out`` is written as it is: :func:`run` passes the temporary file of a
+    :class:`vibtx_ros.outputs.SafeOutput`.
 
     Returns
     -------
@@ -77,8 +89,15 @@ def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: fl
 
 def run(args) -> int:
     """Run ``vibtx export-uff``."""
-    H = export(args.config, args.substructure, args.out, args.fmin, args.fmax, args.n,
-               args.full)
+    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
+    from vibtx_ros.resources import config_path  # noqa: PLC0415
+
+    with SafeOutput(args.out, kind='file', inputs=[config_path(args.config).resolve()],
+                    command='vibtx export-uff', signature=SIGNATURE,
+                    suffixes=('.uff', '.unv')) as output:
+        H = export(args.config, args.substructure, output.path, args.fmin, args.fmax, args.n,
+                   args.full)
+        output.commit()
     print(f'{args.out}: receptance {len(H.outputs)} x {len(H.inputs)} DoFs, {len(H.f_hz)} '
           f'lines {H.f_hz[0]:g}-{H.f_hz[-1]:g} Hz')
     return 0

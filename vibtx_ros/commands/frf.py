@@ -9,18 +9,24 @@ blocks the output DoF. Frequencies are log-spaced from ``--fmin`` to ``--fmax``
 (Hz). ``--csv`` writes columns ``f_hz,re,im,mag,phase_deg``; ``--plot`` a PNG
 of magnitude and phase. Without either, a summary is printed. A model with
 FRF parts answers on and between the lines of its files, not above them.
+
+Both files are written aside and renamed into place
+(:class:`vibtx_ros.outputs.SafeOutput`): the config, a symbolic link or a file
+that this command did not write is refused before any work.
 """
 
 from __future__ import annotations
 
 import csv
+from contextlib import ExitStack
 from pathlib import Path
 
 import numpy as np
 
 from vibtx_ros.commands import help_text
 
-__all__ = ['add_frequency_options', 'compute', 'frequency_lines', 'register', 'run', 'write_csv']
+__all__ = ['CSV_HEADER', 'add_frequency_options', 'compute', 'frequency_lines', 'open_outputs',
+           'register', 'run', 'write_csv']
 
 
 def register(sub) -> None:
@@ -98,11 +104,15 @@ def compute(config: str, output: str, input: str, kind: str | None = None,  # no
     return f, values, unit, kind
 
 
+CSV_HEADER = 'f_hz,re,im,mag,phase_deg'
+"""First line of every ``--csv`` file: a file of ours, that a later run may replace."""
+
+
 def write_csv(path: str | Path, f: np.ndarray, values: np.ndarray) -> None:
     """Write ``f_hz,re,im,mag,phase_deg`` rows."""
     with open(path, 'w', newline='') as fh:
         w = csv.writer(fh)
-        w.writerow(['f_hz', 're', 'im', 'mag', 'phase_deg'])
+        w.writerow(CSV_HEADER.split(','))
         for fk, v in zip(f, values, strict=True):
             w.writerow([f'{fk:.9g}', f'{v.real:.12g}', f'{v.imag:.12g}', f'{abs(v):.12g}',
                         f'{np.degrees(np.angle(v)):.9g}'])
@@ -114,6 +124,8 @@ def _plot(path: str, f, values, title: str, ylabel: str) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
+    from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
+
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     a1.loglog(f, np.maximum(np.abs(values), 1e-300))
     a1.set_ylabel(ylabel)
@@ -124,19 +136,61 @@ def _plot(path: str, f, values, title: str, ylabel: str) -> None:
     a2.set_xlabel('frequency (Hz)')
     a2.grid(True, which='both', alpha=0.3)
     fig.tight_layout()
-    fig.savefig(path, dpi=110)
+    fig.savefig(path, dpi=110, format='png', metadata=png_metadata())
     plt.close(fig)
+
+
+def open_outputs(args, command: str, stack: ExitStack, inputs) -> dict:
+    """
+    Check and lock ``--csv`` and ``--plot`` before any work: ``{option: SafeOutput}``.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``csv`` and/or ``plot`` (None when not asked).
+    command : str
+        ``'vibtx frf'``.
+    stack : contextlib.ExitStack
+        Holds the outputs until the run ends.
+    inputs : iterable of path-like
+        Files the run reads.
+
+    Returns
+    -------
+    dict
+        ``'csv'`` / ``'plot'`` -> :class:`vibtx_ros.outputs.SafeOutput`.
+    """
+    from vibtx_ros.outputs import PNG_SIGNATURE, SafeOutput  # noqa: PLC0415
+
+    inputs = list(inputs)
+    kinds = {'csv': {'first_line': CSV_HEADER, 'suffixes': ('.csv',)},
+             'plot': {'signature': PNG_SIGNATURE, 'suffixes': ('.png',)}}
+    outs = {}
+    for name, extra in kinds.items():
+        target = getattr(args, name, None)
+        if target:
+            others = [o.target for o in outs.values()]
+            outs[name] = stack.enter_context(SafeOutput(
+                target, kind='file', inputs=inputs + others, option=f'--{name}',
+                command=command, **extra))
+    return outs
 
 
 def run(args) -> int:
     """Run ``vibtx frf``."""
-    f, values, unit, kind = compute(args.config, args.output, args.input, args.kind,
-                                    args.fmin, args.fmax, args.n, args.full)
-    if args.csv:
-        write_csv(args.csv, f, values)
-    if args.plot:
-        _plot(args.plot, f, values, f'{args.config}: {args.input} -> {args.output} ({kind})',
-              f'|H| ({unit})')
+    from vibtx_ros.resources import config_path  # noqa: PLC0415
+
+    with ExitStack() as stack:
+        outs = open_outputs(args, 'vibtx frf', stack, [config_path(args.config).resolve()])
+        f, values, unit, kind = compute(args.config, args.output, args.input, args.kind,
+                                        args.fmin, args.fmax, args.n, args.full)
+        if 'csv' in outs:
+            write_csv(outs['csv'].path, f, values)
+        if 'plot' in outs:
+            _plot(outs['plot'].path, f, values,
+                  f'{args.config}: {args.input} -> {args.output} ({kind})', f'|H| ({unit})')
+        for o in outs.values():
+            o.commit()
     if not (args.csv or args.plot):
         k = int(np.argmax(np.abs(values)))
         print(f'{kind} {args.input} -> {args.output} ({unit}), {len(f)} points '

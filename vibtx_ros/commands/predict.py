@@ -38,7 +38,9 @@ def register(sub) -> None:
     p = sub.add_parser('predict', help='add seat/accel_predicted to a copy of a bag',
                        description=help_text(__doc__, 1))
     p.add_argument('bag', metavar='BAG', help='input bag (folder or .mcap/.db3 file)')
-    p.add_argument('--config', default='rear_mounted.yaml', help='model config')
+    from vibtx_ros.commands import bag_config
+
+    bag_config.add_options(p)
     p.add_argument('--out', required=True, metavar='BAG2',
                    help='output bag folder (must not exist; written aside, renamed when '
                         'complete)')
@@ -183,9 +185,11 @@ def run(args) -> int:
     values = options().from_args(args)
     frame_id = values.pop('frame_id')
     params = PredictorParams(**values)
+    from vibtx_ros.commands import bag_config
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.resources import config_path
 
+    bag_config.resolve(args, [args.bag])
     inputs = [args.bag, config_path(args.config).resolve()]
     with SafeOutput(args.out, kind='bag', inputs=inputs, command='vibtx predict') as output:
         res = predict_bag(args.bag, args.config, output.path, params, args.storage,

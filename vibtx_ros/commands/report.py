@@ -32,7 +32,9 @@ def register(sub) -> None:
     """Add the ``report`` parser."""
     p = sub.add_parser('report', help='main job: model + sample bag -> predictor -> report',
                        description=help_text(__doc__, 0))
-    p.add_argument('--config', default='rear_mounted.yaml', help='model config')
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.add_options(p)
     p.add_argument('--bag', default=None,
                    help='bag path, or the name of a sample bag in bags/ (default: the sample '
                         f'bag {DEMO_BAG}, a drive on a machine that departs from the model '
@@ -120,8 +122,11 @@ def run(args) -> int:
     )
     from vibtx_ros.resources import config_path
 
+    from vibtx_ros.commands import bag_config
+
     t0 = time.perf_counter()
     bag, origin = _find_bag(args.bag)
+    bag_config.resolve(args, [bag] if bag is not None else [])
     inputs = [config_path(args.config).resolve()] + ([bag] if bag is not None else [])
     with SafeOutput(args.out, inputs=inputs, command='vibtx report') as output, \
             tempfile.TemporaryDirectory() as tmp:

@@ -29,7 +29,9 @@ def register(sub) -> None:
     p = sub.add_parser('update', help='estimate which physical parameters changed, from bags',
                        description=help_text(__doc__, 1))
     p.add_argument('bags', nargs='+', metavar='BAG', help='rosbag2 bags (folders or files)')
-    p.add_argument('--config', required=True, help="the model config ('rear_mounted')")
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.add_options(p, what="the model config ('rear_mounted')")
     p.add_argument('--params', default='', metavar='NAME,...',
                    help='parameters to estimate (<substructure>.<key>, e.g. tractor.c1); '
                         'default: the candidate set of the config')
@@ -134,9 +136,12 @@ def run(args) -> int:
     values = {'band_lo_hz': lo, 'band_hi_hz': hi, 'segment_s': args.segment_s}
     SETTINGS.check(values, label=lambda n: '--band' if n.startswith('band_') else option(n))
     settings = FitSettings(**values)
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bags = find_bags(args.bags)
+    bag_config.resolve(args, bags)
     cfg = load_config(args.config)
     names = [n.strip() for n in args.params.split(',') if n.strip()]
-    bags = find_bags(args.bags)
     # checked (and locked) before the fit, not after
     output = (SafeOutput(args.out, kind='file', inputs=[cfg['path'], *bags],
                          command='vibtx update', first_line=MARKER)

@@ -14,6 +14,7 @@ configuration whose ground inputs the bag does not hold is refused (exit 2).
 from __future__ import annotations
 
 import math
+from contextlib import ExitStack
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
@@ -27,7 +28,9 @@ def register(sub) -> None:
     p = sub.add_parser('whatif', help='replay a drive through other machine configurations',
                        description=help_text(__doc__, 1))
     p.add_argument('bag', metavar='BAG', help='rosbag2 bag (folder or file)')
-    p.add_argument('--config', required=True, help="the bag's model config ('rear_mounted')")
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.add_options(p, what="the bag's model config ('rear_mounted')")
     p.add_argument('--compare', nargs='+', default=[], metavar='OTHER.yaml',
                    help='other model configs to replay the drive through')
     p.add_argument('--set', action='append', default=[], metavar='NAME=VALUE[,...]',
@@ -97,6 +100,21 @@ def format_replay(res) -> str:
 
 def run(args) -> int:
     """Replay, print (or JSON), plot; return the exit code."""
+    from vibtx_ros.commands.frf import open_outputs  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+    from vibtx_ros.resources import config_path  # noqa: PLC0415
+
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.resolve(args, [args.bag])
+    cfg = load_config(args.config)
+    inputs = [cfg['path'], args.bag, *(config_path(c) for c in args.compare)]
+    with ExitStack() as stack:  # --plot checked and locked before any work
+        outs = open_outputs(args, 'vibtx whatif', stack, inputs)
+        return _run(args, cfg, outs)
+
+
+def _run(args, cfg, outs) -> int:
     from vibtx_ros.analysis import read_aligned  # noqa: PLC0415
     from vibtx_ros.dynamics.config import load_config, load_model  # noqa: PLC0415
     from vibtx_ros.dynamics.parameters import load_with  # noqa: PLC0415
@@ -107,7 +125,6 @@ def run(args) -> int:
         replay,
     )
 
-    cfg = load_config(args.config)
     base = load_model(cfg['path'])
     confs = [Configuration(cfg['name'], base, cfg['path'])]
     for other in args.compare:
@@ -126,7 +143,8 @@ def run(args) -> int:
     if args.plot:
         from vibtx_ros.report import write_whatif_plot  # noqa: PLC0415
 
-        write_whatif_plot(res, args.plot)
+        write_whatif_plot(res, outs['plot'].path)
+        outs['plot'].commit()
     if args.json:
         print(dumps(res.to_dict(), indent=None))
     else:

@@ -21,6 +21,7 @@ from __future__ import annotations
 
 import os
 import re
+import secrets
 
 import numpy as np
 import pyuff
@@ -77,9 +78,18 @@ def write_uff58(path: str | os.PathLike, frf: FRF) -> None:
                 abscissa_spec_data_type=18, ordinate_spec_data_type=num,
                 orddenom_spec_data_type=den, data=np.ascontiguousarray(frf.data[:, o, i]),
                 x=np.ascontiguousarray(frf.f_hz)))
-    if os.path.exists(path):
-        os.remove(path)
-    pyuff.UFF(os.fspath(path)).write_sets(sets, mode='add')
+    # Written beside ``path`` and renamed over it when complete: an existing file is
+    # never removed or truncated first (vibtx export-uff passes the temporary file of a
+    # vibtx_ros.outputs.SafeOutput, itself renamed into place).
+    final = os.fspath(path)
+    tmp = os.path.join(os.path.dirname(final) or '.',
+                       f'.{os.path.basename(final)}.{secrets.token_hex(4)}.part')
+    try:
+        pyuff.UFF(tmp).write_sets(sets, mode='add')
+        os.replace(tmp, final)
+    finally:
+        if os.path.lexists(tmp):
+            os.unlink(tmp)
 
 
 def read_uff58(path: str | os.PathLike) -> FRF:

@@ -128,6 +128,7 @@ class TransmissibilityAnalyzerNode(Node):
     def _bag_mode(self, bag: str) -> None:
         from vibtx_ros.analysis import (AnalysisResult, PartialAnalysisError,  # noqa: PLC0415
                                         analyze_bag)
+        from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
         from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
         from vibtx_ros.report import add_likely_causes, write_report  # noqa: PLC0415
         from vibtx_ros.resources import config_path  # noqa: PLC0415
@@ -141,6 +142,10 @@ class TransmissibilityAnalyzerNode(Node):
                             command='transmissibility_analyzer')
         with output:
             try:
+                for w in check_bag_config(bag, self.p['model_config'], option='model_config:=',
+                                          accept='accept_mismatch:=true',
+                                          accept_mismatch=self.p['accept_mismatch']):
+                    log.warning(w)
                 result = analyze_bag(bag, self.model, params=self.params)
             except PartialAnalysisError as exc:
                 log.error(f'bag {bag!r} read only in part: {exc}')

@@ -70,7 +70,10 @@ def _figure(w: float, h: float):
 
 def _save(fig, path: Path) -> None:
     # tight: the legends outside the axes are part of the picture
-    fig.savefig(path, bbox_inches='tight', pad_inches=0.15)
+    from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
+
+    fig.savefig(path, bbox_inches='tight', pad_inches=0.15, format='png',
+                metadata=png_metadata())
 
 
 def _shade_bands(ax, bands: list[dict], *, label: bool = True) -> None:

@@ -1,0 +1,313 @@
+"""
+The bag checked against the config: its recorded provenance and its sensor topics.
+
+A bag written by ``vibtx simulate`` (or copied by ``vibtx predict``) records the config
+it came from in its ``metadata.yaml`` ``custom_data`` (``vibtx.simulate`` and
+``vibtx.predict``: ``config``, ``model``, ``config_sha256``). Every command that reads
+a bag with a config (``report``, ``analyze``, ``update``, ``predict``, ``whatif``) and
+the transmissibility_analyzer node call :func:`check_bag_config` before any work:
+
+* a bag that **names another config** (neither its name, its model name nor its file
+  hash is the given config's) is refused;
+* a bag that **carries a sensor topic the config does not use** (a topic of a sensor
+  message type, ``trailer_wheel/accel`` or ``hitch/wrench``, that is neither one of the
+  config's inputs nor its measured or predicted output) is refused: the model would
+  explain the seat without an excitation that drove it;
+* a bag that **lacks an input topic** the config needs is refused.
+
+Each refusal is one line naming the config to use (the one the bag records, else the
+shipped config whose topics the bag holds exactly) and the option that overrides it
+(``--accept-mismatch``; then the mismatch is a warning). Without ``--config``,
+:func:`choose_config` takes the bag's own config when it names one that exists, else
+the default with a note.
+"""
+
+from __future__ import annotations
+
+import hashlib
+import json
+from collections.abc import Iterable, Mapping
+from dataclasses import dataclass
+from pathlib import Path
+
+from vibtx_ros.errors import BagError, excerpt
+
+__all__ = ['DEFAULT_CONFIG', 'SENSOR_TYPES', 'BagConfigError', 'Provenance', 'check_bag_config',
+           'choose_config', 'provenance']
+
+DEFAULT_CONFIG = 'rear_mounted.yaml'
+"""The config used when neither ``--config`` nor the bag names one."""
+
+#: Message types of sensors: a bag topic of one of these is a measurement the config
+#: must either use or be told to ignore (``--accept-mismatch``).
+SENSOR_TYPES = frozenset({
+    'sensor_msgs/msg/Imu', 'geometry_msgs/msg/AccelStamped',
+    'geometry_msgs/msg/AccelWithCovarianceStamped', 'geometry_msgs/msg/WrenchStamped',
+    'geometry_msgs/msg/Vector3Stamped', 'geometry_msgs/msg/TwistStamped',
+    'geometry_msgs/msg/PointStamped',
+})
+
+_KEYS = ('vibtx.predict', 'vibtx.simulate')
+
+
+class BagConfigError(BagError):
+    """
+    A bag does not belong to the config it is read with.
+
+    Attributes
+    ----------
+    suggested : str or None
+        The config to use instead, when one is known.
+    """
+
+    def __init__(self, message: str, suggested: str | None = None):
+        self.suggested = suggested
+        super().__init__(message)
+
+
+@dataclass(frozen=True)
+class Provenance:
+    """
+    What a bag records about the config it came from.
+
+    Parameters
+    ----------
+    config : str
+        The config as it was given (``'trailed'``, ``'config/trailed.yaml'``).
+    model : str
+        The model name of that config.
+    config_sha256 : str
+        SHA-256 of the config file, ``''`` if not recorded.
+    source : str
+        ``'vibtx.simulate'`` or ``'vibtx.predict'`` (the prediction's config wins).
+    """
+
+    config: str
+    model: str = ''
+    config_sha256: str = ''
+    source: str = ''
+
+    @property
+    def name(self) -> str:
+        """The config's name (file stem): ``'trailed'``."""
+        return _stem(self.config)
+
+
+def _stem(config: str | Path) -> str:
+    name = Path(str(config)).name
+    for suf in ('.yaml', '.yml'):
+        if name.endswith(suf):
+            return name[:-len(suf)]
+    return name
+
+
+def _topic(name: str) -> str:
+    return '/' + str(name).lstrip('/')
+
+
+def provenance(custom: Mapping[str, str]) -> Provenance | None:
+    """
+    Return the config a bag's ``custom_data`` records (None when it records none).
+
+    Parameters
+    ----------
+    custom : mapping of str to str
+        ``custom_data`` of the bag's ``metadata.yaml``.
+
+    Returns
+    -------
+    Provenance or None
+        From ``vibtx.predict`` (the config its predictions came from) when present,
+        else from ``vibtx.simulate``.
+    """
+    for key in _KEYS:
+        text = custom.get(key)
+        if not text:
+            continue
+        try:
+            doc = json.loads(text)
+        except (ValueError, TypeError, RecursionError):
+            continue
+        if not isinstance(doc, dict) or not isinstance(doc.get('config'), str):
+            continue
+        conf = doc['config'].strip()
+        if not conf or len(conf) > 4096:
+            continue
+        return Provenance(conf, str(doc.get('model') or ''),
+                          str(doc.get('config_sha256') or ''), key)
+    return None
+
+
+def _summary(bag):
+    from vibtx_ros.bagio import bag_summary  # noqa: PLC0415
+
+    return bag_summary(bag)
+
+
+def _recorded(prov: Provenance) -> str | None:
+    """
+    Return the installed config of the recorded name (None when there is none).
+
+    Only the config folders are searched (:func:`vibtx_ros.resources.config_dirs`): a
+    bag never makes a command read a file elsewhere.
+    """
+    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
+
+    name = prov.name
+    if not name or name.startswith('.') or '/' in name or '\\' in name:
+        return None
+    for d in config_dirs():
+        for suf in ('.yaml', '.yml'):
+            if (d / f'{name}{suf}').is_file():
+                return str(d / f'{name}{suf}')
+    return None
+
+
+def choose_config(bag, config: str | None, *, default: str = DEFAULT_CONFIG) -> tuple[str, str]:
+    """
+    Return the config to read ``bag`` with, and a note saying where it came from.
+
+    Parameters
+    ----------
+    bag : path-like
+        The bag.
+    config : str or None
+        ``--config`` as given (None: not given).
+    default : str
+        Used when the bag names no config that exists here.
+
+    Returns
+    -------
+    config : str
+        ``config`` when given; else the bag's own config; else ``default``.
+    note : str
+        ``''`` when given; else one line for the console.
+    """
+    if config is not None:
+        return config, ''
+    try:
+        prov = provenance(_summary(bag).custom)
+    except BagError:
+        return default, ''  # the reader will say what is wrong with the bag
+    if prov is not None:
+        name = _recorded(prov)
+        if name is not None:
+            return name, f'config {prov.name}: the one the bag records ({prov.source})'
+        return default, (f'note: the bag records config {excerpt(prov.config)}, not found '
+                         f'here; using the default {_stem(default)}')
+    return default, (f'note: the bag records no config; using the default {_stem(default)} '
+                     '(give --config to choose)')
+
+
+def _sha256(path: Path) -> str:
+    try:
+        return hashlib.sha256(path.read_bytes()).hexdigest()
+    except OSError:
+        return ''
+
+
+def _config_topics(cfg: Mapping) -> tuple[set[str], set[str]]:
+    """Input topics and output topics (measured, predicted) of a validated config."""
+    ins = {_topic(i['topic']) for i in cfg.get('inputs') or () if i.get('topic')}
+    o = cfg.get('output') or {}
+    outs = {_topic(o[k]) for k in ('measured_topic', 'topic') if o.get(k)}
+    return ins, outs
+
+
+def _match(topics: Mapping[str, str], exclude: Iterable[str] = ()) -> str | None:
+    """Return the one shipped config whose topics are the bag's sensor topics (or None)."""
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
+
+    skip = {_stem(x) for x in exclude}
+    sensors = {t for t, typ in topics.items() if typ in SENSOR_TYPES}
+    found = []
+    for d in config_dirs():
+        for f in sorted(d.glob('*.yaml')):
+            if f.stem in skip or f.stem in found:
+                continue
+            try:
+                cfg = load_config(f)
+            except Exception:  # noqa: BLE001 - not a model config (node parameters, common)
+                continue
+            ins, outs = _config_topics(cfg)
+            if ins and ins <= set(topics) and sensors <= ins | outs:
+                found.append(f.stem)
+    return found[0] if len(found) == 1 else None
+
+
+def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool = False,
+                     option: str = '--config', accept: str = '--accept-mismatch',
+                     summary=None) -> list[str]:
+    """
+    Check that ``bag`` belongs to ``config``; refuse it in one line when it does not.
+
+    Parameters
+    ----------
+    bag : path-like
+        The bag (folder or file).
+    config : str, pathlib.Path or mapping
+        The config given (name or path), or a validated config (:func:`load_config`).
+    accept_mismatch : bool
+        Turn a recorded-config or unused-topic mismatch into a warning.
+    option, accept : str
+        The option (parameter) names to put in messages.
+    summary : BagSummary, optional
+        The bag's summary when the caller has it.
+
+    Returns
+    -------
+    list of str
+        Warnings (an accepted mismatch); empty when the bag matches.
+
+    Raises
+    ------
+    BagConfigError
+        Naming what does not match and the config to use.
+    BagError
+        The bag cannot be read.
+    ConfigError
+        The config does not load.
+    """
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+
+    cfg = config if isinstance(config, Mapping) else load_config(config)
+    path = Path(cfg['path'])
+    given = _stem(path)
+    names = {given, str(cfg.get('name') or given)}
+    summary = summary if summary is not None else _summary(bag)
+    topics = {_topic(t): typ for t, (typ, _n) in summary.topics.items()}
+    prov = provenance(summary.custom)
+    ins, outs = _config_topics(cfg)
+    shown = excerpt(str(bag), 120)
+
+    def use(name: str | None) -> str:
+        sep = '' if option.endswith('=') else ' '
+        return f'; use {option}{sep}{name}' if name else ''
+
+    missing = sorted(ins - set(topics))
+    if missing:
+        other = prov.name if prov is not None and prov.name not in names else _match(
+            topics, exclude=[given])
+        raise BagConfigError(f'bag {shown} lacks input topics {missing} that {given} needs'
+                             f'{use(other)} (the bag has {sorted(topics)})', other)
+    problems, suggested = [], None
+    if prov is not None:
+        same = (prov.name in names or (prov.model and prov.model in names)
+                or (prov.config_sha256 and prov.config_sha256 == _sha256(path)))
+        if not same:
+            problems.append(f'was recorded with config {excerpt(prov.name)}, not {given}')
+            suggested = prov.name
+    unused = sorted(t for t, typ in topics.items()
+                    if typ in SENSOR_TYPES and t not in ins | outs)
+    if unused:
+        problems.append(f'carries sensor topics {unused} that {given} does not use')
+        if suggested is None:
+            suggested = _match(topics, exclude=[given])
+    if not problems:
+        return []
+    text = f'bag {shown} ' + ', and '.join(problems)
+    if accept_mismatch:
+        return [f'{text} (accepted with {accept}: the model may not explain this seat)']
+    raise BagConfigError(f'{text}{use(suggested)} (or {accept} to analyse it anyway)',
+                         suggested)

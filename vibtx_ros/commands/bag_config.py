@@ -1,0 +1,68 @@
+"""
+``--config`` and ``--accept-mismatch`` of the commands that read a bag with a config.
+
+``report``, ``analyze``, ``predict``, ``update`` and ``whatif`` declare them with
+:func:`add_options` and call :func:`resolve` before any work: without ``--config`` the
+bag's own config (its recorded provenance) is used, else the default with a note; a bag
+that does not belong to the config is refused in one line naming the config to use
+(:func:`vibtx_ros.analysis.provenance.check_bag_config`).
+"""
+
+from __future__ import annotations
+
+import sys
+from collections.abc import Sequence
+
+__all__ = ['add_options', 'resolve']
+
+
+def add_options(p, *, what: str = 'model config') -> None:
+    """Add ``--config`` (default: the bag's own) and ``--accept-mismatch`` to parser ``p``."""
+    p.add_argument('--config', default=None,
+                   help=f'{what} (default: the one the bag records, else rear_mounted)')
+    p.add_argument('--accept-mismatch', action='store_true',
+                   help='read a bag that names another config or carries sensor topics the '
+                        'config does not use (a warning instead of a refusal)')
+
+
+def resolve(args, bags: Sequence) -> list[str]:
+    """
+    Set ``args.config`` to the config to use and check every bag against it.
+
+    Parameters
+    ----------
+    args : argparse.Namespace
+        With ``config`` (None: not given) and ``accept_mismatch``.
+    bags : sequence of path-like
+        The bags the command reads (the first one chooses the config).
+
+    Returns
+    -------
+    list of str
+        Warnings of an accepted mismatch (also printed to stderr).
+
+    Raises
+    ------
+    BagConfigError
+        A bag does not belong to the config (see
+        :func:`~vibtx_ros.analysis.provenance.check_bag_config`).
+    """
+    from vibtx_ros.analysis.provenance import (  # noqa: PLC0415
+        DEFAULT_CONFIG,
+        check_bag_config,
+        choose_config,
+    )
+
+    if not bags:
+        args.config = args.config or DEFAULT_CONFIG
+        return []
+    args.config, note = choose_config(bags[0], args.config)
+    if note:
+        print(note, file=sys.stderr)
+    warnings = []
+    for bag in bags:
+        warnings += check_bag_config(bag, args.config,
+                                     accept_mismatch=getattr(args, 'accept_mismatch', False))
+    for w in warnings:
+        print(f'warning: {w}', file=sys.stderr)
+    return warnings
