@@ -1,0 +1,124 @@
+"""
+The bag checked against the config (issue 22 "The wrong config, a confident answer"; issue 24
+"The bag's own config by default").
+
+The truth is the bag's own ``metadata.yaml``, read here with PyYAML (not our reader): the
+config its ``custom_data`` records and the topics it lists.
+"""
+
+import dataclasses
+import json
+
+import pytest
+import yaml
+
+from conftest import REPO, bag_excerpt, executable
+from vibtx_ros import bagio
+from vibtx_ros.analysis.provenance import (
+    BagConfigError,
+    check_bag_config,
+    choose_config,
+    provenance,
+)
+from vibtx_ros.cli import main
+
+BAGS = REPO / 'bags'
+SHIPPED = sorted(p.name for p in BAGS.iterdir() if (p / 'metadata.yaml').is_file())
+
+
+def _recorded(bag):
+    info = yaml.safe_load((bag / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
+    return json.loads(info['custom_data']['vibtx.simulate'])['config']
+
+
+def _one_line(err: str) -> str:
+    lines = [x for x in err.splitlines() if x.strip()]
+    assert len(lines) == 1 and 'Traceback' not in err, err
+    return lines[0]
+
+
+@pytest.mark.parametrize('name', SHIPPED)
+def test_every_shipped_bag_chooses_its_own_config_and_matches_it(name):
+    config, note = choose_config(BAGS / name, None)
+    assert config.endswith(f'/{_recorded(BAGS / name)}.yaml'), config
+    assert 'the one the bag records' in note
+    assert check_bag_config(BAGS / name, config) == []
+
+
+def test_report_trailed_with_tractor_is_refused_naming_trailed(capsys, tmp_path):
+    assert main(['report', '--bag', str(BAGS / 'trailed'), '--config', 'tractor',
+                 '--out', str(tmp_path / 'r')]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert '--config trailed' in line and '--accept-mismatch' in line
+    assert "'/trailer_wheel/accel'" in line
+    assert not (tmp_path / 'r').exists()
+
+
+@pytest.mark.parametrize('command', ['update', 'whatif', 'analyze', 'predict'])
+def test_every_command_refuses_rear_mounted_with_tractor(capsys, tmp_path, command):
+    extra = {'analyze': ['--report', str(tmp_path / 'r')],
+             'predict': ['--out', str(tmp_path / 'p')]}.get(command, [])
+    assert main([command, str(BAGS / 'rear_mounted'), '--config', 'tractor', *extra]) == 2
+    line = _one_line(capsys.readouterr().err)
+    assert '--config rear_mounted' in line and "'/hitch/wrench'" in line
+    assert list(tmp_path.iterdir()) == []
+
+
+def test_accept_mismatch_is_a_warning_naming_the_mismatch():
+    warnings = check_bag_config(BAGS / 'trailed', 'tractor', accept_mismatch=True)
+    assert len(warnings) == 1 and 'trailed' in warnings[0] and 'accepted' in warnings[0]
+
+
+def test_a_bag_without_provenance_is_judged_by_its_topics():
+    summary = dataclasses.replace(bagio.bag_summary(BAGS / 'trailed'), custom={})
+    assert provenance(summary.custom) is None
+    with pytest.raises(BagConfigError, match=r"sensor topics \['/trailer_wheel/accel'\]") as e:
+        check_bag_config(BAGS / 'trailed', 'tractor', summary=summary)
+    assert e.value.suggested == 'trailed'  # the one shipped config with exactly these topics
+    assert check_bag_config(BAGS / 'trailed', 'trailed', summary=summary) == []
+
+
+def test_a_missing_input_names_the_config_the_bag_needs():
+    with pytest.raises(BagConfigError, match='lacks input topics .*use --config tractor'):
+        check_bag_config(BAGS / 'tractor', 'rear_mounted')
+
+
+def test_without_provenance_the_default_is_used_with_a_note(monkeypatch):
+    import vibtx_ros.analysis.provenance as prov
+
+    bare = dataclasses.replace(bagio.bag_summary(BAGS / 'tractor'), custom={})
+    monkeypatch.setattr(prov, '_summary', lambda bag: bare)
+    config, note = choose_config(BAGS / 'tractor', None)
+    assert config == 'rear_mounted.yaml' and 'records no config' in note
+    assert choose_config(BAGS / 'tractor', 'trailed') == ('trailed', '')  # given: as given
+
+
+def test_a_recorded_path_outside_the_config_folders_is_never_read(tmp_path, monkeypatch):
+    import vibtx_ros.analysis.provenance as prov
+
+    src = bag_excerpt(BAGS / 'tractor', tmp_path / 'src', 1.0)
+    custom = {'vibtx.simulate': json.dumps({'config': str(tmp_path / 'evil.yaml')})}
+    monkeypatch.setattr(prov, '_summary', lambda bag: dataclasses.replace(
+        bagio.bag_summary(src), custom=custom))
+    (tmp_path / 'evil.yaml').write_text('name: evil\n')
+    config, note = choose_config(src, None)
+    assert config == 'rear_mounted.yaml' and 'not found here' in note
+
+
+def test_predict_without_config_uses_the_bags_own(tmp_path, capsys):
+    src = bag_excerpt(BAGS / 'tractor', tmp_path / 'src', 3.0)
+    assert main(['predict', str(src), '--out', str(tmp_path / 'p')]) == 0
+    assert 'config tractor: the one the bag records' in capsys.readouterr().err
+    custom = bagio.bag_summary(tmp_path / 'p').custom
+    assert json.loads(custom['vibtx.predict'])['model'] == 'tractor'
+
+
+@pytest.mark.ros
+def test_the_analyzer_node_refuses_the_wrong_config(procs, tmp_path):
+    p = procs.start([executable('transmissibility_analyzer'), '--ros-args',
+                     '-p', f'bag_path:={BAGS / "trailed"}', '-p', 'model_config:=tractor.yaml',
+                     '-p', f'output_dir:={tmp_path / "rep"}', '-p', 'linger:=0.0'],
+                    cwd=tmp_path)
+    text = p.communicate(timeout=120)[0]
+    assert p.returncode == 2, text
+    assert 'model_config:=trailed' in text and 'Traceback' not in text, text
