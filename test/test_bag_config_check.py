@@ -1,6 +1,5 @@
 """
-The bag checked against the config (issue 22 "The wrong config, a confident answer"; issue 24
-"The bag's own config by default").
+The bag checked against the config (issues 22 and 24: wrong config, the bag's own config).
 
 The truth is the bag's own ``metadata.yaml``, read here with PyYAML (not our reader): the
 config its ``custom_data`` records and the topics it lists.
