@@ -35,7 +35,7 @@ from vibtx_ros.analysis.result import AnalysisResult, PartialAnalysisError
 from vibtx_ros.analysis.spectra import Spectra, check_magnitudes, cross_spectra, segment_rows
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
-from vibtx_ros.errors import BagError, VibtxError
+from vibtx_ros.errors import BagError, SignalError, VibtxError
 
 __all__ = ['Selection', 'analysis_of', 'analyze_bag', 'analyze_streams', 'select']
 
@@ -116,7 +116,8 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
               selection: Selection | None = None, grid: Grid | None = None,
               prediction: Prediction | None = None,
               grid_info: tuple[dict, list[str]] | None = None,
-              segment_warnings: list[str] | None = None, spectra: Spectra | None = None,
+              segment_warnings: list[str] | None = None, liveness: list[str] | None = None,
+              spectra: Spectra | None = None,
               comparison: Comparison | None = None, time: TimeDomain | None = None
               ) -> AnalysisResult:
     """Assemble the result of the steps done (``None``: not reached)."""
@@ -132,6 +133,7 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
         res.grid = grid_info[0]
         res.warnings += grid_info[1]
     res.warnings += segment_warnings or []
+    res.warnings += liveness or []
     if spectra is not None:
         res.f, res.spectral = spectra.f, spectra.summary
         res.warnings += spectra.warnings
@@ -142,6 +144,40 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
         res.time, res.exposure, res.excerpt = time.time, time.exposure, time.excerpt
         res.warnings += time.warnings
     return res
+
+
+def _liveness(model: Model, g, y_pred: np.ndarray, ok: np.ndarray) -> tuple[list[str], str]:
+    """
+    Check every measured signal for life (:func:`vibtx_ros.analysis.liveness.signal_state`).
+
+    Returns
+    -------
+    warnings : list of str
+        A clipped input or seat.
+    dead_seat : str
+        Why the measured seat is no measurement (dead, constant, not excited); ``''``.
+    """
+    from vibtx_ros.analysis.liveness import signal_state  # noqa: PLC0415
+
+    q = len(model.channels)
+    out = model.output
+    warnings, dead = [], ''
+    if not ok.any():
+        return warnings, dead
+    for j, ch in enumerate(model.channels):
+        state = signal_state(g.X[ok, j])
+        if state is not None and state[0] == 'clipped':
+            warnings.append(f'input channel {ch.name} is clipped: {state[1]}; its estimates '
+                            'are distorted')
+    ref = float(np.sqrt(np.mean((y_pred[ok] - np.mean(y_pred[ok])) ** 2)))
+    state = signal_state(g.X[ok, q], reference_rms=ref)
+    seat = f'the measured seat acceleration ({out.measured_topic} {out.field})'
+    if state is not None and state[0] == 'clipped':
+        warnings.append(f'{seat} is clipped: {state[1]}; the comparison and its exposure '
+                        'are distorted')
+    elif state is not None:
+        dead = f'{seat} is {state[0]}: {state[1]}'
+    return warnings, dead
 
 
 def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
@@ -182,6 +218,13 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         ok = pred.compared
         done['grid_info'] = grid_summary(g, ok, sel.overlap, params)
         nperseg, done['segment_warnings'] = segment_rows(name, ok, g.fs, params)
+        done['liveness'], dead_seat = _liveness(model, g, pred.y, ok)
+        if dead_seat:
+            td = time_domain(g.t, X[:, q], pred.y, ok, g.fs, params)
+            td.exposure['measured'] = {'level': 'no measurement', 'no_measurement': dead_seat}
+            done['time'] = TimeDomain({}, td.exposure, {}, [])
+            raise SignalError(f'{name}: {dead_seat}: no comparison with the model; exposure: '
+                              'no measurement')
         S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),
                              np.where(ok, X[:, q], 0.0), np.where(ok, pred.y, 0.0)])
         check_magnitudes(S[ok], _names(model, pred.source == 'recorded'), g.t[ok])

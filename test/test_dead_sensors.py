@@ -1,0 +1,72 @@
+"""
+Every measured signal checked for life (issue 22 "A dead seat reads as healthy").
+
+Bags are written with rosbags (:func:`analysis_support.write_bag`), the seat response by
+:func:`scipy.signal.lsim` of the analytic SDOF; the dead, stuck, clipped and tiny seats
+are made from it here with numpy, and the expected shares counted with numpy.
+"""
+
+import numpy as np
+import pytest
+
+from analysis_support import sdof_model, sdof_tf, simulate, write_bag
+from vibtx_ros.analysis import AnalysisParams, analyze_bag
+from vibtx_ros.analysis.liveness import signal_state
+from vibtx_ros.errors import SignalError
+
+PARAMS = AnalysisParams(segment_s=2.0)
+
+
+@pytest.fixture(scope='module')
+def drive():
+    t, X, _, y = simulate([sdof_tf()], 20.0, 100.0, seed=3)
+    return t, X[:, 0], y
+
+
+def _bag(tmp_path, t, x, seat):
+    path = tmp_path / 'bag'
+    write_bag(path, {'rear_wheel/accel': ('sensor_msgs/msg/Imu', t, {'linear_acceleration.z': x}),
+                     'seat/accel': ('sensor_msgs/msg/Imu', t, {'linear_acceleration.z': seat})})
+    return path
+
+
+@pytest.mark.parametrize('how, state', [('zero', 'dead'), ('stuck', 'constant'),
+                                        ('tiny', 'not excited')])
+def test_a_dead_seat_is_an_error_and_no_measurement(tmp_path, drive, how, state):
+    t, x, y = drive
+    seat = {'zero': np.zeros_like(y), 'stuck': np.full_like(y, 9.81), 'tiny': 1e-6 * y}[how]
+    with pytest.raises(SignalError) as e:
+        analyze_bag(_bag(tmp_path, t, x, seat), sdof_model(), params=PARAMS)
+    text = str(e.value)
+    assert f'measured seat acceleration (seat/accel linear_acceleration.z) is {state}' in text
+    assert 'exposure: no measurement' in text and 'OK' not in text
+
+
+def test_a_clipped_seat_is_said_with_its_share(tmp_path, drive):
+    t, x, y = drive
+    cut = 0.4 * np.abs(y).max()
+    seat = np.clip(y, -cut, cut)
+    res = analyze_bag(_bag(tmp_path, t, x, seat), sdof_model(), params=PARAMS)
+    share = 100 * np.mean(np.abs(seat) >= cut)  # of the whole drive; compared rows: close
+    w = [x for x in res.warnings if 'is clipped' in x]
+    assert len(w) == 1 and 'measured seat' in w[0], res.warnings
+    said = float(w[0].split('is clipped: ')[1].split(' %')[0])
+    assert said == pytest.approx(share, abs=2.0)
+
+
+def test_a_clipped_input_is_a_warning(tmp_path, drive):
+    t, x, y = drive
+    cut = 0.5 * np.abs(x).max()
+    res = analyze_bag(_bag(tmp_path, t, np.clip(x, -cut, cut), y), sdof_model(), params=PARAMS)
+    assert any('input channel rear_wheel is clipped' in w for w in res.warnings), res.warnings
+
+
+def test_live_signals_are_not_flagged():
+    rng = np.random.default_rng(0)
+    for x in (rng.standard_normal(50_000), 9.81 + 0.05 * rng.standard_normal(50_000),
+              np.round(rng.standard_normal(50_000), 2)):  # 0.01 quantized: tails still rare
+        assert signal_state(x, reference_rms=1.0) is None
+    assert signal_state(0.009 * rng.standard_normal(1000), reference_rms=1.0)[0] == 'not excited'
+    assert signal_state(np.zeros(10))[0] == 'dead'
+    assert signal_state(np.full(10, -3.0))[0] == 'constant'
+    assert signal_state(np.r_[np.ones(100), -np.ones(100), np.zeros(800)])[0] == 'clipped'
