@@ -17,6 +17,7 @@ from pathlib import Path
 import numpy as np
 
 from vibtx_ros.analysis.compare import Comparison, compare
+from vibtx_ros.analysis.drops import PARTIAL_SHARE, dropped_data
 from vibtx_ros.analysis.exposure import TimeDomain, time_domain
 from vibtx_ros.analysis.grid import (
     Grid,
@@ -124,6 +125,8 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
     res = AnalysisResult(bag=name, model=model.name, params=params,
                          topics=topic_accounting(inputs.streams, grid),
                          warnings=list(inputs.warnings))
+    res.dropped = dropped_data(res.topics)
+    res.warnings += res.dropped['lines']
     if selection is not None:
         res.warnings += selection.warnings
     if prediction is not None:
@@ -233,7 +236,14 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         done['time'] = time_domain(g.t, X[:, q], pred.y, ok, g.fs, params)
     except VibtxError as exc:
         return _assemble(name, model, params, inputs, **done), exc
-    return _assemble(name, model, params, inputs, **done), None
+    res = _assemble(name, model, params, inputs, **done)
+    d = res.dropped
+    if d['partial']:
+        res.status = 'partial'
+        res.error = (f'{100 * d["share"]:.0f} % of the drive ({d["seconds"]:.1f} s) was dropped '
+                     f'from a topic (at least {100 * PARTIAL_SHARE:g} %: partial); see the '
+                     'warnings')
+    return res, None
 
 
 def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None = None,
@@ -301,6 +311,7 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
     else:
         done = f'the part read could not be analysed ({err})'
     res.status = 'partial'
+    res.dropped = dict(res.dropped, truncated=True)
     res.error = f'{inputs.partial}. Read {read}; {done}'
     raise PartialAnalysisError(res.error, res)
 

@@ -162,6 +162,9 @@ class AnalysisResult:
         ``t, measured, predicted`` arrays of a short stretch.
     warnings : list of str
         Conditions the reader must know about.
+    dropped : dict
+        What was lost from the inputs and the measured seat
+        (:func:`vibtx_ros.analysis.drops.dropped_data`).
     """
 
     bag: str
@@ -181,6 +184,7 @@ class AnalysisResult:
     exposure: dict = field(default_factory=dict)
     excerpt: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
+    dropped: dict = field(default_factory=dict)
 
     @property
     def flagged(self) -> list[dict]:
@@ -220,7 +224,7 @@ class AnalysisResult:
             'prediction': self.prediction, 'spectral': self.spectral,
             'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
             'seat': seat, 'time': self.time, 'exposure': self.exposure,
-            'flagged': self.flagged, 'warnings': self.warnings,
+            'flagged': self.flagged, 'warnings': self.warnings, 'dropped': self.dropped,
         })
 
 

@@ -157,6 +157,7 @@ def run(args) -> int:
     )
     from vibtx_ros.resources import config_path  # noqa: PLC0415
 
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code  # noqa: PLC0415
     from vibtx_ros.commands import bag_config  # noqa: PLC0415
 
     bags = find_bags(args.bag)
@@ -179,9 +180,9 @@ def run(args) -> int:
             causes = None if args.no_causes else add_likely_causes(result, bags[0],
                                                                    args.config, work,
                                                                    plots=plots)
-            ok = result.status == 'ok'
+            code = exit_code(result)
             doc = json.loads((work / 'report.json').read_text())
-            written = output.commit(replace=ok)
+            written = output.commit(replace=code in (0, EXIT_PARTIAL))
             if args.json and written:
                 print(dumps(doc))
             elif not args.json:
@@ -189,7 +190,7 @@ def run(args) -> int:
                 if causes is not None:
                     print(format_causes(causes))
             _kept(written, out)
-            return 0 if ok else 2
+            return code
         dirs = _folders(bags, work)
         if args.scheduler is None:
             results = analyze_bags(bags, model, params=params, workers=args.workers,
@@ -199,15 +200,15 @@ def run(args) -> int:
             for r, d in zip(results, dirs, strict=True):
                 write_report(r, d, plots=plots)
         write_fleet(results, work)
-        ok = all(r.status == 'ok' for r in results)
+        code = exit_code(results)
         fleet = (work / 'fleet.json').read_text()
-        written = output.commit(replace=ok)
+        written = output.commit(replace=code in (0, EXIT_PARTIAL))
     if args.json:
         print(fleet)
     else:
         _print_fleet(fleet_rows(results), out)
     _kept(written, out)
-    return 0 if ok else 2
+    return code
 
 
 def _kept(written: bool, out: Path) -> None:

@@ -107,6 +107,7 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
 def run(args) -> int:
     """Run the main job."""
     from vibtx_ros.analysis import OPTIONS, AnalysisParams, analyze_bag
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
     from vibtx_ros.commands.analyze import format_causes
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
@@ -159,13 +160,15 @@ def run(args) -> int:
                                    'notes': channel_notes(result, ch)}
                          for ch in result.channels},
             'not_excited': not_excited(result),
+            'dropped': result.dropped,
             'likely_causes': causes.explanation if causes is not None else [],
             'index': str(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
         write_json(work / 'summary.json', summary)
         _name_the_final_folder(work, out)
-        written = output.commit(replace=result.status == 'ok')
+        code = exit_code(result)
+        written = output.commit(replace=code in (0, EXIT_PARTIAL))
     t = result.time
     print(f"seat: r.m.s. error {fmt(100 * t['rel_rms_error'] if 'rel_rms_error' in t else None)}"
           f" % of the measured r.m.s., correlation {fmt(t.get('correlation'), 'unit')}, "
@@ -185,9 +188,11 @@ def run(args) -> int:
         print(format_causes(causes))
     for w in result.warnings:
         print(f'note: {w}')
+    if result.status == 'partial':
+        print(f'status partial (exit {code}): {result.error}')
     if written:
         print(f'report: {out / "index.html"}  (folder {out}, {summary["elapsed_s"]} s)')
     else:
         print(f'report: not written; the earlier report in {out} is kept ({result.status}: '
               f'{result.error})')
-    return 0 if result.status == 'ok' else 2
+    return code
