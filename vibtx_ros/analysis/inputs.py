@@ -244,7 +244,7 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
         what = ', '.join(f'{t!r} ({roles[t]}, {types[t]})' for t in missing)
         raise BagError(f'{path}: missing topic(s) {what} that model {model.name!r} needs; '
                        f'the bag has {data.describe()}')
-    warnings = _other_types(data, req)
+    warnings = _other_types(data, req) + _skew(data, req)
     streams = {}
     for topic in req.fields:
         if topic in data.missing:
@@ -263,6 +263,19 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
                                f'{len(st)} usable messages (read {st.read}, dropped '
                                f'{_dropped(st)}); the bag has {data.describe()}')
     return Inputs(streams, partial, missing, warnings)
+
+
+def _skew(data, req: Requests) -> list[str]:
+    """Correct a constant stamp offset of an input or the seat in place (signal/skew.py)."""
+    from vibtx_ros.signal.alignment import MAX_LATENCY_S  # noqa: PLC0415
+    from vibtx_ros.signal.skew import correct_skew  # noqa: PLC0415
+
+    sensors = [t for t in req.fields if req.roles[t] in ('input', 'measured')
+               and t in data.topics]
+    fixed, warnings = correct_skew({t: data.topics[t] for t in sensors}, sensors,
+                                   0.5 * MAX_LATENCY_S.default)
+    data.topics.update(fixed)
+    return warnings
 
 
 def _dropped(st: Stream) -> dict:

@@ -111,7 +111,11 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
     requests: dict[str, list[str]] = {}
     for inp in model.inputs:
         requests.setdefault(inp.topic, []).extend(inp.reading.fields)
-    data = bagio.read_fields(src, requests, types={i.topic: i.msg_type for i in model.inputs})
+    types = {i.topic: i.msg_type for i in model.inputs}
+    seat = model.output.measured_topic  # read for the stamp clocks only (signal/skew.py)
+    extra = {seat: list(model.output.reading.fields)} if seat and seat not in requests else {}
+    data = bagio.read_fields(src, {**requests, **extra},
+                             types={**types, **({seat: model.output.msg_type} if extra else {})})
     missing = [t for t in requests if t not in data]
     if missing:
         raise BagError(f'bag {str(src)!r} lacks input topics {missing} that {config} needs; '
@@ -120,11 +124,20 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
     if empty:
         raise BagError(f'bag {str(src)!r}: input topics {empty} have no decodable messages; '
                        f'the bag has {data.describe()}')
-    t, y, pred = replay(model, {topic: data[topic] for topic in requests}, params)
+    from vibtx_ros.predictor import PredictorParams
+    from vibtx_ros.signal.skew import correct_skew
+
+    params = params or PredictorParams()
+    sensors = [t for t in [*requests, *extra] if t in data]
+    streams, skew = correct_skew({t: data[t] for t in sensors}, sensors,
+                                 0.5 * params.max_latency_s)
+    too_long = _block_too_long({t: streams[t] for t in requests}, params)
+    if too_long:
+        raise BagError(f'bag {str(src)!r}: {too_long}; nothing written')
+    t, y, pred = replay(model, {topic: streams[topic] for topic in requests}, params)
     if len(y) == 0:
-        raise BagError(f'bag {str(src)!r} gives 0 predictions (the inputs never overlap for '
-                       f'{pred.ir.n_taps} samples at {pred.params.fs:g} Hz); '
-                       'nothing written')
+        raise BagError(f'bag {str(src)!r} gives 0 predictions: '
+                       f'{_no_prediction(streams, list(requests), pred)}; nothing written')
     meta = bagio.bag_summary(src)
     custom = dict(meta.custom)
     custom['vibtx.predict'] = dumps({'input': str(src), 'config': str(config),
@@ -134,7 +147,57 @@ def predict_bag(bag, config: str, out, params=None, storage: str = 'mcap',
                                   custom, frame_id)
     return {'copied': copied, 'predictions': int(len(y)), 'replaced': replaced,
             'resets': int(pred.aligner.stats.resets), 'model': model.name,
-            'warnings': [pred.weighting_note] if pred.weighting_note else []}
+            'warnings': skew + ([pred.weighting_note] if pred.weighting_note else [])}
+
+
+def _block_too_long(streams: dict, p) -> str:
+    """Say why ``p.block`` cannot fill from these inputs ('' when it can)."""
+    import math
+
+    import numpy as np
+
+    rates = []
+    for s in streams.values():
+        st = np.asarray(s.stamps, dtype=float)
+        st = st[np.isfinite(st)]
+        if st.size > 1 and st.max() > st.min():
+            rates.append((st.size - 1) / (st.max() - st.min()))
+    if not rates:
+        return ''
+    cap = math.ceil(2.0 * p.max_latency_s * p.max_input_rate_hz) + 8
+    rate = max(rates)
+    held = (cap - 8) / rate  # a little under what the aligner buffers per input
+    if p.block / p.fs <= held:
+        return ''
+    return (f'--block {p.block} ({p.block / p.fs:.3g} s at {p.fs:g} Hz) cannot fill: the '
+            f'aligner holds {cap} samples per input (2 x max_latency_s x max_input_rate_hz + 8),'
+            f' {held:.3g} s at the {rate:.4g} Hz of the fastest input; use --block '
+            f'{max(1, int(held * p.fs))} or less')
+
+
+def _no_prediction(streams: dict, topics: list[str], pred) -> str:
+    """Say why a replay gave no prediction: no overlap, too short, or a block too long."""
+    import numpy as np
+
+    p = pred.params
+    spans = {t: (float(np.nanmin(streams[t].stamps)), float(np.nanmax(streams[t].stamps)))
+             for t in topics if len(streams[t].stamps)}
+    lo = max(a for a, _ in spans.values()) if spans else 0.0
+    hi = min(b for _, b in spans.values()) if spans else 0.0
+    if not spans or hi <= lo:
+        return 'the input stamps never overlap (' + ', '.join(
+            f'{t} {a:.3f}..{b:.3f} s' for t, (a, b) in spans.items()) + ')'
+    too_long = _block_too_long({t: streams[t] for t in topics}, p)
+    if too_long:
+        return too_long
+    need = (pred.ir.n_taps + p.block) / p.fs
+    if hi - lo < need:
+        return (f'the inputs overlap for {hi - lo:.3f} s, less than the impulse response '
+                f'({pred.ir.n_taps} samples) plus one block ({p.block}) at {p.fs:g} Hz '
+                f'({need:.3f} s)')
+    st = pred.aligner.stats
+    return (f'the inputs overlap for {hi - lo:.3f} s but no grid row was completed '
+            f'({st.resets} resets; last: {pred.last_reset or "none"})')
 
 
 def _copy_with(src: Path, dst: Path, model, t, y, storage: str, compression,
