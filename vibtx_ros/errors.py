@@ -7,7 +7,7 @@ name the offending field or file, its value and, where possible, the fix.
 """
 
 __all__ = ['BagError', 'ConfigError', 'ModelError', 'OutputError', 'SignalError', 'VibtxError',
-           'did_you_mean', 'excerpt']
+           'did_you_mean', 'excerpt', 'printable']
 
 
 class VibtxError(Exception):
@@ -32,6 +32,32 @@ class BagError(VibtxError):
 
 class OutputError(VibtxError):
     """An output folder or bag cannot be written safely (exists, is an input, locked ...)."""
+
+
+def printable(text) -> str:
+    """
+    Return text that can be shown and written as UTF-8 (a path of undecodable bytes).
+
+    A file name that is not UTF-8 (a latin-1 e-acute) reaches Python as a string with
+    surrogate escapes, which UTF-8 files, JSON and matplotlib refuse: each such byte is
+    shown as U+FFFD. The path itself is kept for opening files; this is for display.
+
+    Parameters
+    ----------
+    text : object
+        A path or string.
+
+    Returns
+    -------
+    str
+        ``str(text)`` with every undecodable byte replaced.
+    """
+    s = str(text)
+    try:
+        s.encode('utf-8')
+    except UnicodeEncodeError:
+        return s.encode('utf-8', 'surrogateescape').decode('utf-8', 'replace')
+    return s
 
 
 def excerpt(value, limit: int = 60) -> str:

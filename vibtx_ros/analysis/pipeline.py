@@ -36,7 +36,7 @@ from vibtx_ros.analysis.result import AnalysisResult, PartialAnalysisError
 from vibtx_ros.analysis.spectra import Spectra, check_magnitudes, cross_spectra, segment_rows
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
-from vibtx_ros.errors import BagError, SignalError, VibtxError
+from vibtx_ros.errors import BagError, SignalError, VibtxError, printable
 
 __all__ = ['Selection', 'analysis_of', 'analyze_bag', 'analyze_streams', 'select']
 
@@ -122,7 +122,7 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
               comparison: Comparison | None = None, time: TimeDomain | None = None
               ) -> AnalysisResult:
     """Assemble the result of the steps done (``None``: not reached)."""
-    res = AnalysisResult(bag=name, model=model.name, params=params,
+    res = AnalysisResult(bag=printable(name), model=model.name, params=params,
                          topics=topic_accounting(inputs.streams, grid),
                          warnings=list(inputs.warnings))
     res.dropped = dropped_data(res.topics)

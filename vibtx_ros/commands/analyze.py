@@ -19,6 +19,7 @@ from functools import partial
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.errors import printable
 from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
@@ -85,8 +86,8 @@ def _print_one(result, out: Path) -> None:
               f'{", ".join(dead)}')
     for w in result.warnings:
         print(f'  WARN: {w}')
-    print(f'report: {out / "index.html"}' if (out / 'index.html').exists() else
-          f'report: {out}')
+    print(f'report: {printable(out / "index.html")}' if (out / 'index.html').exists() else
+          f'report: {printable(out)}')
 
 
 def format_causes(causes) -> str:
@@ -128,7 +129,7 @@ def _print_fleet(rows, out: Path) -> None:
               f'{fmt(r["a_w_predicted"]):>9} {r["n_flagged"]:>5}')
         if r['error']:
             print(f'    {r["error"]}')
-    print(f'fleet summary: {out / "fleet.csv"}')
+    print(f'fleet summary: {printable(out / "fleet.csv")}')
 
 
 def _folders(bags: list[Path], out: Path) -> list[Path]:
@@ -213,5 +214,5 @@ def run(args) -> int:
 
 def _kept(written: bool, out: Path) -> None:
     if not written:
-        print(f'vibtx analyze: the earlier report in {out} is kept: this run did not '
+        print(f'vibtx analyze: the earlier report in {printable(out)} is kept: this run did not '
               'complete, its report was not written', file=sys.stderr)

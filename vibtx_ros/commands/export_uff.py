@@ -82,6 +82,14 @@ def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: fl
     dofs = interface_dofs(cfg, sub)
     if not dofs:
         raise ConfigError(f'--substructure {substructure!r}: no interface DoFs to export')
+    from vibtx_ros.budget import check_memory  # noqa: PLC0415
+
+    # the receptance (complex, n x dofs x dofs), its UFF datasets (about as much again,
+    # as text and doubles) and one batched solve of the substructure per line
+    n_sub = len(sub.dofs)
+    check_memory(len(f) * (16.0 * 4 * len(dofs) ** 2 + 16.0 * n_sub * (n_sub + len(dofs))),
+                 f'--n {len(f)} lines for {len(dofs)} x {len(dofs)} DoFs of {substructure}',
+                 'ask for fewer frequency lines (--n)')
     H = receptance(sub, f, dofs, dofs)
     write_uff58(out, H)
     return H

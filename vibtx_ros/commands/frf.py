@@ -71,6 +71,11 @@ def frequency_lines(fmin: float, fmax: float, n: int) -> np.ndarray:
         raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r}: need 0 < fmin < fmax (Hz)')
     if not n >= 2:
         raise ConfigError(f'--n: {n!r} must be >= 2')
+    from vibtx_ros.budget import check_memory  # noqa: PLC0415
+
+    # the lines, the complex values and the solver's per-line work: 128 bytes a line at
+    # the least (a few KiB for a coupled model); refused before any allocation
+    check_memory(128.0 * n, f'--n {n}', 'ask for fewer frequency lines')
     return np.logspace(np.log10(fmin), np.log10(fmax), int(n))
 
 

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
-from vibtx_ros.errors import BagError, ConfigError
+from vibtx_ros.errors import BagError, ConfigError, printable
 from vibtx_ros.jsonio import write_json
 
 __all__ = ['register', 'run']
@@ -100,8 +100,10 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
     """
     for doc in work.glob('*.json'):
         text = doc.read_text()
-        if str(work) in text:
-            doc.write_text(text.replace(str(work), str(out)))
+        for was in {str(work), printable(work)}:  # a name that is not UTF-8: as shown
+            if was in text:
+                text = text.replace(was, printable(out))
+        doc.write_text(text)
 
 
 def run(args) -> int:
@@ -137,17 +139,17 @@ def run(args) -> int:
               f'{[c.name for c in model.channels]}')
         if bag is None:
             bag = _simulate(args.config, Path(tmp) / 'simulated')
-        print(f'bag {bag} ({origin})')
+        print(f'bag {printable(bag)} ({origin})')
         predicted = out / 'predicted'
         res = predict_bag(bag, args.config, work / 'predicted')
-        print(f"predictor: {res['predictions']} seat predictions -> {predicted}")
+        print(f"predictor: {res['predictions']} seat predictions -> {printable(predicted)}")
         result = analyze_bag(work / 'predicted', model,
                              params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)))
         result.bag = str(predicted)
         write_report(result, work, source_bag=bag)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)
         summary = {
-            'model': model.name, 'bag': str(bag), 'bag_origin': origin,
+            'model': model.name, 'bag': printable(bag), 'bag_origin': origin,
             'status': result.status, 'warnings': result.warnings,
             'seat_rms_error_rel': result.time.get('rel_rms_error'),
             'seat_correlation': result.time.get('correlation'),
@@ -162,7 +164,7 @@ def run(args) -> int:
             'not_excited': not_excited(result),
             'dropped': result.dropped,
             'likely_causes': causes.explanation if causes is not None else [],
-            'index': str(out / 'index.html'),
+            'index': printable(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
         write_json(work / 'summary.json', summary)
@@ -191,8 +193,10 @@ def run(args) -> int:
     if result.status == 'partial':
         print(f'status partial (exit {code}): {result.error}')
     if written:
-        print(f'report: {out / "index.html"}  (folder {out}, {summary["elapsed_s"]} s)')
+        print(f'report: {printable(out / "index.html")}  (folder {printable(out)}, '
+              f'{summary["elapsed_s"]} s)')
     else:
-        print(f'report: not written; the earlier report in {out} is kept ({result.status}: '
+        print(f'report: not written; the earlier report in {printable(out)} is kept '
+              f'({result.status}: '
               f'{result.error})')
     return code

@@ -19,6 +19,7 @@ from __future__ import annotations
 import math
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.errors import printable
 from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
@@ -159,7 +160,7 @@ def run(args) -> int:
                     f'not identifiable ({p.reason})'))
             notes.append('explanation: ' + (', '.join(res.explanation) or 'none (no change)'))
             write_updated_config(output.path, cfg, res.explanation_values,
-                                 bags=[str(b) for b in bags], notes=notes)
+                                 bags=[printable(b) for b in bags], notes=notes)
             output.commit()
             written = output.target
     if args.json:
@@ -170,5 +171,5 @@ def run(args) -> int:
     else:
         print(format_result(res, cfg['name']))
         if written:
-            print(f'updated config: {written}')
+            print(f'updated config: {printable(written)}')
     return 0

@@ -120,6 +120,33 @@ class _Loader(getattr(yaml, 'CSafeLoader', yaml.SafeLoader)):
 _FLOAT = re.compile(r'^[-+]?[0-9][0-9_]*(?:\.[0-9_]*)?[eE][-+]?[0-9]+$')
 _Loader.add_implicit_resolver('tag:yaml.org,2002:float', _FLOAT, list('-+0123456789'))
 
+MAX_INT_DIGITS = 30
+"""Most digits of an integer in a config (numbers are limited to +-1e15 anyway)."""
+
+
+def _construct_int(loader: _Loader, node: yaml.ScalarNode) -> int:
+    digits = sum(ch.isdigit() for ch in str(node.value))
+    if digits > MAX_INT_DIGITS:
+        raise ConfigError(f'{loader.filename}:{node.start_mark.line + 1}: an integer of '
+                          f'{digits} digits; numbers are limited to +-1e15')
+    return yaml.constructor.SafeConstructor.construct_yaml_int(loader, node)
+
+
+def _construct_float(loader: _Loader, node: yaml.ScalarNode) -> float:
+    text = str(node.value)
+    if len(text) > 400:
+        raise ConfigError(f'{loader.filename}:{node.start_mark.line + 1}: a number written '
+                          f'with {len(text)} characters; numbers are limited to +-1e15')
+    value = yaml.constructor.SafeConstructor.construct_yaml_float(loader, node)
+    if value in (float('inf'), float('-inf')) and 'inf' not in text.lower():
+        raise ConfigError(f'{loader.filename}:{node.start_mark.line + 1}: a number beyond the '
+                          'largest float (1.8e308); numbers are limited to +-1e15')
+    return value
+
+
+_Loader.add_constructor('tag:yaml.org,2002:int', _construct_int)
+_Loader.add_constructor('tag:yaml.org,2002:float', _construct_float)
+
 
 def _construct_map(loader: _Loader, node: yaml.MappingNode) -> _Map:
     loader.flatten_mapping(node)
@@ -294,6 +321,11 @@ def _resolve(path: Path, stack: tuple[Path, ...] = ()) -> _Map:
         chain = ' -> '.join(p.name for p in stack + (path,))
         raise ConfigError(f'{path.name}: include cycle {chain}')
     data = _read_yaml(path)
+    if data and not (set(data) & (set(_TOP) | {'include'})):
+        # not a config at all (/etc/shadow): name the file, never its content
+        raise ConfigError(f'{path.name}: not a vibtx model config (none of its {len(data)} '
+                          f'top-level keys is one of {sorted(_TOP)}); its content is not '
+                          'shown')
     inc = data.pop('include', None)
     if inc is None:
         return data

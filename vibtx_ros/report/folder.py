@@ -37,6 +37,7 @@ import numpy as np
 from vibtx_ros import interrupt
 from vibtx_ros.analysis import AnalysisResult, ChannelResult
 from vibtx_ros.jsonio import jsonable, write_json
+from vibtx_ros.errors import printable
 from vibtx_ros.report import plots as _plots
 from vibtx_ros.report.html import write_index
 from vibtx_ros.report.text import channel_notes, exposure_verdict, not_excited, source_name
@@ -139,6 +140,7 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
             files.append(name)
         _write_psd_csv(out / 'seat_psd.csv', result)
         files.append('seat_psd.csv')
+    source_bag = None if source_bag is None else printable(source_bag)  # shown, not opened
     source = source_name(result, source_bag)
     dead = not_excited(result)
     if plots and have_spectra:
