@@ -42,7 +42,6 @@ from functools import cached_property
 import numpy as np
 import scipy.linalg as sla
 import scipy.sparse.linalg as spla
-from scipy.signal import cont2discrete
 
 from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.system import Substructure, dof_row
@@ -422,9 +421,11 @@ class StateSpace:
         Sample the system with a first-order hold of the inputs, step ``h`` (s).
 
         :math:`x_{k+1} = \Phi x_k + \Gamma_0 w_k + \Gamma_1 w_{k+1}`, exact for
-        inputs linear over each step; from :func:`scipy.signal.cont2discrete`
-        (``method='foh'``, one block matrix exponential), whose state is
-        :math:`\xi = x - \Gamma_1 w`: :math:`\Gamma_1 = D_d` with ``C = I``,
+        inputs linear over each step: the block matrix exponential of
+        :func:`scipy.signal.cont2discrete` (``method='foh'``), computed as it does
+        (one :func:`scipy.linalg.expm`, the same operations: the same bits) without
+        importing :mod:`scipy.signal`, whose import costs 0.5 s of every start. Its
+        state is :math:`\xi = x - \Gamma_1 w`: :math:`\Gamma_1 = D_d` with ``C = I``,
         :math:`\Gamma_0 = B_d - \Phi\Gamma_1`.
 
         Returns
@@ -433,8 +434,13 @@ class StateSpace:
             ``(2n, 2n)``, ``(2n, m)``, ``(2n, m)``.
         """
         A, B = self.A, self.B
-        Ad, Bd, _, Dd, _ = cont2discrete((A, B, np.eye(A.shape[0]), np.zeros(B.shape)),
-                                         h, method='foh')
+        n, m = B.shape
+        em = np.zeros((n + 2 * m, n + 2 * m))
+        em[:n, :n + m] = np.block([A, B]) * h
+        em[n:n + m, n + m:] = np.eye(m)
+        ms = sla.expm(em)
+        Ad, ms12, Dd = ms[:n, :n], ms[:n, n:n + m], ms[:n, n + m:]
+        Bd = ms12 - Dd + Ad @ Dd
         return Ad, Bd - Ad @ Dd, Dd
 
     def modal_foh(self, h: float) -> ModalFOH:

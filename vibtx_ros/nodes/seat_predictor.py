@@ -55,6 +55,9 @@ class SeatPredictorNode(Node):
         self.get_logger().info(f'model {self.predictor.model_name!r}: '
                                f'{len(self.predictor.channels)} input channels, '
                                f'{self.predictor.ir_summary()}')
+        # the exposure weighting is designed (scipy.signal imported) after the first log line
+        # and before the first input: the first prediction does not wait for it
+        _ = self.predictor.meter.sos
         if self.predictor.weighting_note:   # fs below 200 Hz
             self.get_logger().warning(self.predictor.weighting_note)
         self.add_on_set_parameters_callback(on_set_settings(self, NODE_SETTINGS, self._apply))

@@ -86,7 +86,6 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
-import scipy.signal
 
 from vibtx_ros.errors import SignalError
 from vibtx_ros.settings import Setting
@@ -228,6 +227,13 @@ def _check_fs(fs) -> float:
     return fs
 
 
+def _signal():
+    """Return :mod:`scipy.signal`, imported on first use (0.5 s: not at every start)."""
+    import scipy.signal  # noqa: PLC0415
+
+    return scipy.signal
+
+
 def weighting_sos(kind: str, fs: float) -> np.ndarray:
     """
     Causal digital ISO 2631-1 weighting as second-order sections.
@@ -281,7 +287,7 @@ def weighting_sos(kind: str, fs: float) -> np.ndarray:
             n0, n2 = math.sqrt(max(q[0], 0.0)), math.sqrt(max(q[2], 0.0))
             n1 = math.sqrt(max(q[1] + 2 * n0 * n2, 0.0))
             num = np.array([n2, n1, n0])
-        bd, ad = scipy.signal.bilinear(num, den, fs)
+        bd, ad = _signal().bilinear(num, den, fs)
         rows.append(np.concatenate([np.pad(bd, (3 - bd.size, 0)), ad]))
     return np.array(rows)
 
@@ -457,7 +463,8 @@ class ExposureMeter:
                  initial: str = 'steady'):
         self.fs = _check_fs(fs)
         self.kind = kind
-        self.sos = weighting_sos(kind, self.fs)
+        _params(kind)  # an unknown kind fails here; the filter is designed on first use
+        self._sos: np.ndarray | None = None
         self.k = k
         self.exposure_s = exposure_s
         self.tau_s = _positive('tau_s', tau_s)
@@ -466,6 +473,13 @@ class ExposureMeter:
         self.initial = initial
         self._n_tau = max(1, round(self.tau_s * self.fs))
         self.reset()
+
+    @property
+    def sos(self) -> np.ndarray:
+        """The weighting filter (:func:`weighting_sos`), designed on first use."""
+        if self._sos is None:
+            self._sos = weighting_sos(self.kind, self.fs)
+        return self._sos
 
     @property
     def k(self) -> float:
@@ -543,9 +557,9 @@ class ExposureMeter:
         if a.size == 0:
             return a
         if self._zi is None:
-            zi = scipy.signal.sosfilt_zi(self.sos)
+            zi = _signal().sosfilt_zi(self.sos)
             self._zi = zi * a[0] if self.initial == 'steady' else np.zeros_like(zi)
-        aw, self._zi = scipy.signal.sosfilt(self.sos, a, zi=self._zi)
+        aw, self._zi = _signal().sosfilt(self.sos, a, zi=self._zi)
         use = np.broadcast_to(np.asarray(counted, dtype=bool), a.shape)
         sq = aw * aw
         n_tau = self._n_tau
