@@ -48,7 +48,7 @@ from vibtx_ros.bagio.fields import field_defs, getter, resolve
 from vibtx_ros.errors import BagError
 
 __all__ = ['PAD', 'Decoder', 'Template', 'add_definition', 'decode_block', 'float64_layout',
-           'gather', 'join', 'ns_to_s', 'split_stamp', 'split_stamps']
+           'gather', 'join', 'ns_to_s', 'sliding', 'split_stamp', 'split_stamps']
 
 HEADER_TYPE = 'std_msgs/msg/Header'
 PAD = 32  # zero bytes a decode buffer needs after its last message
@@ -235,6 +235,41 @@ def gather(buf: np.ndarray, offsets: np.ndarray, width: int) -> np.ndarray:
     return buf[offsets[:, None] + np.arange(width)]
 
 
+def sliding(buf: np.ndarray, dtype) -> np.ndarray:
+    """
+    View ``buf`` as one ``dtype`` value starting at every byte (zero-copy, overlapping).
+
+    Element ``i`` is the value in ``buf[i:i + itemsize]``, so ``sliding(buf, '<u8')[offsets]``
+    reads one unaligned integer per offset (no ``(n, 8)`` byte gather), and a slice
+    ``[a::step]`` is a strided view of the same field in records ``step`` bytes apart.
+
+    Parameters
+    ----------
+    buf : numpy.ndarray
+        Contiguous uint8 bytes.
+    dtype : numpy.dtype or str
+        The value type, with its byte order (``'<f8'``, ``'>u4'``).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(buf) - itemsize + 1,)`` read-only view.
+    """
+    if _VIEWS[0] is not buf:  # the views of the newest buffer are kept (chunks are decoded
+        _VIEWS[:] = [buf, {}]  # a channel at a time: the same buffer several times)
+    views = _VIEWS[1]
+    view = views.get(dtype)
+    if view is None:
+        dt = np.dtype(dtype)
+        base = buf if buf.flags.c_contiguous else np.ascontiguousarray(buf)
+        view = views[dtype] = np.ndarray((max(base.size - dt.itemsize + 1, 0),), dtype=dt,
+                                      buffer=base, offset=0, strides=(1,))
+    return view
+
+
+_VIEWS: list = [None, {}]  # sliding(): the newest buffer and its views by dtype
+
+
 def decode_block(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.ndarray,
                  n_doubles: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """
@@ -261,27 +296,116 @@ def decode_block(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np
     values : numpy.ndarray
         ``(n_valid, len(cols))`` float64 values.
     """
-    ok = lens >= 16
-    ok &= (buf[starts] == 0) & (buf[starts + 1] <= 1)
-    le = buf[starts + 1] == 1
-    b4 = gather(buf, starts + 12, 4)
-    L = np.where(le, b4.view('<u4')[:, 0], b4.view('>u4')[:, 0]).astype(np.int64)
+    n = starts.size
+    if n == 0:
+        return np.zeros(0, dtype=bool), np.zeros(0), np.zeros((0, cols.size))
+    uniform = _uniform(buf, starts, lens, cols, n_doubles)
+    if uniform is not None:
+        return uniform
+    # Strided views when the messages lie at one stride (a channel's messages in a
+    # recorder's chunk), else one fancy index per field; one byte order for the block
+    # unless it mixes them (then both, chosen per message).
+    s0 = int(starts[0])
+    step = int(starts[1] - s0) if n > 1 else 1
+    regular = step > 0 and (n == 1 or bool(np.all(np.diff(starts) == step)))
+
+    def at(off, dtype):
+        """Field of type ``dtype`` at byte ``starts + off`` of each message."""
+        view = sliding(buf, dtype)
+        if regular and isinstance(off, int):
+            a = s0 + off
+            return view[a:a + step * (n - 1) + 1:step]
+        return view[starts + off]
+
+    enc = at(1, 'u1')
+    ok = (lens >= 16) & (at(0, 'u1') == 0) & (enc <= 1)
+    n_le = int(np.count_nonzero(enc == 1))
+    order = '<' if n_le == n else '>' if n_le == 0 else ''
+
+    def num(off, kind):
+        """Return a number in each message's own byte order."""
+        if order:
+            return at(off, order + kind)
+        le = enc == 1
+        return np.where(le, at(off, '<' + kind), at(off, '>' + kind))
+
+    L = num(12, 'u4').astype(np.int64)
     str_end = 16 + L  # bytes from the message start, encapsulation included
     ok &= (L >= 1) & (str_end <= lens)
-    term = np.where(ok, starts + str_end - 1, 0)
-    ok &= buf[term] == 0
+    one_l = bool(np.all(L == L[0])) and bool(ok.all())
+    ok &= (at(int(str_end[0]) - 1, 'u1') if one_l
+           else buf[np.where(ok, starts + str_end - 1, 0)]) == 0
     base = 4 + ((12 + L + 7) & ~7)
     end = base + 8 * n_doubles
     ok &= (end <= lens) & (lens <= end + 3)
-    s, le, base = starts[ok], le[ok], base[ok]
-    b8 = gather(buf, s + 4, 8)
-    sec = np.where(le, b8[:, :4].copy().view('<i4')[:, 0], b8[:, :4].copy().view('>i4')[:, 0])
-    nsec = np.where(le, b8[:, 4:].copy().view('<u4')[:, 0], b8[:, 4:].copy().view('>u4')[:, 0])
+    if one_l and bool(ok.all()):   # every message valid, one layout: views, no gathers
+        b0 = int(base[0])
+        sec, nsec = num(4, 'i4'), num(8, 'u4')
+        values = np.empty((n, cols.size))
+        for j, c in enumerate(cols.tolist()):
+            values[:, j] = num(b0 + 8 * c, 'f8')
+    else:
+        s, base = starts[ok], base[ok]
+        le = enc[ok] == 1
+        views = {k: (sliding(buf, '<' + k), sliding(buf, '>' + k)) for k in ('i4', 'u4', 'f8')}
+
+        def pick(offs, kind):
+            lo, hi = views[kind]
+            if order:
+                return (lo if order == '<' else hi)[offs]
+            return np.where(le, lo[offs], hi[offs])
+
+        sec, nsec = pick(s + 4, 'i4'), pick(s + 8, 'u4')
+        values = np.empty((s.size, cols.size))
+        for j, c in enumerate(cols.tolist()):
+            values[:, j] = pick(s + base + 8 * c, 'f8')
     stamps = sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
-    off = (s + base)[:, None, None] + 8 * cols[None, :, None] + np.arange(8)[None, None, :]
-    raw8 = buf[off]
-    values = np.where(le[:, None], raw8.view('<f8')[..., 0], raw8.view('>f8')[..., 0])
-    return ok, stamps, values.astype(np.float64, copy=False)
+    return ok, stamps, values
+
+
+def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.ndarray,
+             n_doubles: int):
+    """
+    Decode messages of one layout at one stride with views only, or return None.
+
+    The recorder's usual chunk: a channel's messages every ``step`` bytes, all of one
+    length, with the same encapsulation, ``frame_id`` length and terminator. Then the
+    checks of :func:`decode_block` on the first message hold for every one, and each
+    column is a strided view.
+    """
+    n = starts.size
+    s0, m = int(starts[0]), int(lens[0])
+    step = int(starts[1] - s0) if n > 1 else m
+    if m < 16 or step < m or s0 + step * (n - 1) + m > buf.size:
+        return None
+    if n > 1 and not (bool(np.all(np.diff(starts) == step)) and bool(np.all(lens == m))):
+        return None
+    if buf[s0] != 0 or buf[s0 + 1] > 1:
+        return None
+    order = '<' if buf[s0 + 1] == 1 else '>'
+    L = int.from_bytes(buf[s0 + 12:s0 + 16].tobytes(), 'little' if order == '<' else 'big')
+    base = 4 + ((12 + L + 7) & ~7)
+    end = base + 8 * n_doubles
+    if not (L >= 1 and 16 + L <= m and end <= m <= end + 3):
+        return None
+
+    def col(off: int, kind: str) -> np.ndarray:
+        a = s0 + off
+        return sliding(buf, order + kind)[a:a + step * (n - 1) + 1:step]
+
+    if n > 1:  # encapsulation and frame_id length (4 bytes each) as the first message's
+        for off in (0, 12):
+            word = col(off, 'u4')
+            if not bool(np.all(word == word[0])):
+                return None
+    if bool(np.any(buf[s0 + 15 + L:s0 + 15 + L + step * (n - 1) + 1:step])):
+        return None  # a frame_id without its terminator
+
+    values = np.empty((n, cols.size))
+    for j, c in enumerate(cols.tolist()):
+        values[:, j] = col(base + 8 * c, 'f8')
+    stamps = col(4, 'i4').astype(np.float64) + col(8, 'u4').astype(np.float64) * 1e-9
+    return np.ones(n, dtype=bool), stamps, values
 
 
 def join(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -37,7 +37,7 @@ import lz4.frame
 import numpy as np
 import zstandard
 
-from vibtx_ros.bagio.codec import PAD, gather, join
+from vibtx_ros.bagio.codec import PAD, join, sliding
 
 __all__ = ['MAGIC', 'Batch', 'Channel', 'Message', 'Schema', 'Walker', 'iter_messages']
 
@@ -45,6 +45,7 @@ MAGIC = b'\x89MCAP0\r\n'
 OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
 OP_MESSAGE_INDEX, OP_METADATA, OP_DATA_END = 0x07, 0x0C, 0x0F
 BATCH = 16384  # top-level message records gathered into one Batch
+GROUP_BYTES = 1 << 23  # whole indexed chunks decompressed into one buffer, one Batch (8 MiB)
 _U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
 _CHUNK_HEAD = struct.Struct('<QQQI')  # start, end, uncompressed size, uncompressed crc
 
@@ -89,15 +90,19 @@ class Batch:
         the last record.
     offsets : numpy.ndarray
         int64 start (opcode byte) of each Message record in ``buf``.
+    data_lens : numpy.ndarray, optional
+        Each record's payload length when the caller has read it already.
     """
 
-    def __init__(self, buf: np.ndarray, offsets: np.ndarray):
+    def __init__(self, buf: np.ndarray, offsets: np.ndarray, data_lens=None):
         self.buf, self.offsets = buf, offsets
-        length = gather(buf, offsets + 1, 8).view('<u8')[:, 0].astype(np.int64)
-        self.data_lens = length - 22  # u16 channel, u32 sequence, u64 log, u64 publish
+        u8 = sliding(buf, '<u8')
+        if data_lens is None:  # record length - u16 channel, u32 sequence, u64 log, publish
+            data_lens = u8[offsets + 1].astype(np.int64) - 22
+        self.data_lens = data_lens
         self.data_starts = offsets + 31
-        self.channel_ids = gather(buf, offsets + 9, 2).view('<u2')[:, 0].astype(np.int64)
-        self.log_times = gather(buf, offsets + 15, 8).view('<u8')[:, 0].astype(np.int64)
+        self.channel_ids = sliding(buf, '<u2')[offsets + 9].astype(np.int64)
+        self.log_times = u8[offsets + 15].astype(np.int64)
 
     def __len__(self) -> int:
         return int(self.offsets.size)
@@ -105,12 +110,12 @@ class Batch:
     @property
     def sequences(self) -> np.ndarray:
         """Sequence number of each message (uint32 values, as int64)."""
-        return gather(self.buf, self.offsets + 11, 4).view('<u4')[:, 0].astype(np.int64)
+        return sliding(self.buf, '<u4')[self.offsets + 11].astype(np.int64)
 
     @property
     def publish_times(self) -> np.ndarray:
         """Publish time of each message, ns."""
-        return gather(self.buf, self.offsets + 23, 8).view('<u8')[:, 0].astype(np.int64)
+        return sliding(self.buf, '<u8')[self.offsets + 23].astype(np.int64)
 
     def data(self, i: int) -> bytes:
         """Return the payload of message ``i``."""
@@ -163,10 +168,56 @@ def _lz4(payload: bytes, size: int, partial: bool) -> bytes:
     return lz4.frame.decompress(payload)
 
 
+class _Zstd:
+    """zstd chunks through one reused decompression context (``zstandard`` allows it)."""
+
+    def __init__(self):
+        self._dctx = zstandard.ZstdDecompressor()
+
+    def __call__(self, payload: bytes, size: int, partial: bool) -> bytes:
+        if partial:
+            return self._dctx.decompressobj().decompress(payload)
+        return self._dctx.decompress(payload, max_output_size=size)
+
+    def fill(self, payload: bytes, out: np.ndarray) -> bool:
+        """Decompress a whole chunk into ``out``; False when its size is not ``out.size``."""
+        size = out.size
+        view, got = memoryview(out), 0
+        with self._dctx.stream_reader(payload) as reader:
+            while got < size:
+                k = reader.readinto(view[got:])
+                if not k:
+                    break
+                got += k
+            return got == size and not reader.read(1)
+
+    def into(self, payload: bytes, size: int) -> np.ndarray:
+        """Decompress a whole chunk into ``size`` bytes and :data:`PAD` zeros after them."""
+        out = np.empty(size + PAD, dtype=np.uint8)
+        out[size:] = 0
+        view, got = memoryview(out)[:size], 0
+        with self._dctx.stream_reader(payload) as reader:
+            while got < size:
+                k = reader.readinto(view[got:])
+                if not k:
+                    break
+                got += k
+            more = bool(reader.read(1)) if got == size else False
+        if got == size and not more:
+            return out
+        return _padded(self(payload, size, False))  # the size is wrong: say by how much
+
+
+def _padded(inner) -> np.ndarray:
+    """Copy bytes into a uint8 buffer with :data:`PAD` zero bytes after them."""
+    out = np.empty(len(inner) + PAD, dtype=np.uint8)
+    out[:len(inner)] = np.frombuffer(inner, dtype=np.uint8)
+    out[len(inner):] = 0
+    return out
+
+
 def _zstd(payload: bytes, size: int, partial: bool) -> bytes:
-    if partial:
-        return zstandard.ZstdDecompressor().decompressobj().decompress(payload)
-    return zstandard.ZstdDecompressor().decompress(payload, max_output_size=size)
+    return _Zstd()(payload, size, partial)
 
 
 DECOMPRESSORS = {
@@ -185,6 +236,16 @@ class Walker:
     ----------
     path : str or pathlib.Path
         The MCAP file.
+    verify_crc : bool
+        Check each chunk's CRC-32 of its uncompressed records (a chunk that fails is
+        skipped and named in :attr:`skipped`). On by default: a bag copied from a
+        tractor's SD card or downloaded may hold a flipped bit that nothing else sees
+        (uncompressed chunks have no other check; zstd and lz4 frames as rosbag2 writes
+        them carry no checksum), and a flipped float is a silently wrong value. It costs
+        about as much as the zstd decompression; ``False`` is for a bag the caller
+        trusts, e.g. one this machine just recorded to its own disk. The record
+        structure (lengths, the message indexes tiling the chunk, each message's CDR
+        layout) is checked either way.
 
     Notes
     -----
@@ -194,8 +255,14 @@ class Walker:
     what was found.
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, *, verify_crc: bool = True):
         self.path = Path(path)
+        self.verify_crc = bool(verify_crc)
+        self._decompress = {**DECOMPRESSORS, 'zstd': _Zstd()}  # one context per walk
+        self._gbuf: np.ndarray | None = None  # the group of chunks being filled
+        self._gfill = 0
+        self._goffs: list[np.ndarray] = []
+        self._glens: list[np.ndarray] = []
         self.complete = False
         self.error = ''
         self.skipped: list[str] = []
@@ -219,16 +286,20 @@ class Walker:
                 op = head[0]
                 (size,) = _U64.unpack_from(head, 1)
                 if op == OP_MESSAGE and pos + 9 + size <= end:
+                    yield from self._flush_group()
                     pending.append(head + fh.read(size))
                     pos += 9 + size
                     if len(pending) >= BATCH:
                         yield from self._flush(pending)
                     continue
                 yield from self._flush(pending)
+                if op != OP_CHUNK:
+                    yield from self._flush_group()
                 if op in (OP_DATA_END, OP_FOOTER):
                     self.complete = not self.skipped
                     return
                 if pos + 9 + size > end:
+                    yield from self._flush_group()
                     if op == OP_CHUNK:  # what the cut chunk still holds
                         yield from self._chunk(fh.read(end - pos - 9), pos, partial=True)
                     self.error = f'file ends inside a record at byte {pos} of {end}'
@@ -236,13 +307,16 @@ class Walker:
                 if op == OP_CHUNK:
                     body, at = fh.read(size), pos
                     index, pos = self._message_indexes(fh, pos + 9 + size, end)
-                    yield from self._chunk(body, at, partial=False, index=index)
+                    if not (yield from self._grouped(body, at, index)):
+                        yield from self._flush_group()
+                        yield from self._chunk(body, at, partial=False, index=index)
                     continue
                 if op in (OP_SCHEMA, OP_CHANNEL, OP_METADATA):
                     yield from self._definition(op, fh.read(size), pos)
                 else:
                     fh.seek(size, 1)
                 pos += 9 + size
+            yield from self._flush_group()
             yield from self._flush(pending)
 
     @staticmethod
@@ -264,6 +338,63 @@ class Walker:
             except (struct.error, ValueError):
                 offsets.append(None)  # unusable: walk the chunk instead
         return offsets, pos
+
+    def _grouped(self, body: bytes, at: int, index: list):
+        """
+        Decompress a whole indexed chunk into the current group buffer (a generator).
+
+        Consecutive chunks whose message indexes tile them (the recorder's chunks) are
+        decoded as one :class:`Batch`: a channel's messages then lie at one stride
+        across the chunks, and decoding costs a few numpy calls per group, not per
+        chunk. Returns False, with nothing added, for a chunk that needs the careful
+        walk of :meth:`_chunk` (no or bad index, definitions, a bad size, CRC or
+        record), which then also says what is wrong.
+        """
+        if not index or any(o is None for o in index):
+            return False
+        try:
+            _, _, usize, crc = _CHUNK_HEAD.unpack_from(body, 0)
+            comp, pos = _string(body, 28)
+            (rlen,) = _U64.unpack_from(body, pos)
+        except (struct.error, ValueError, UnicodeDecodeError):
+            return False
+        payload = memoryview(body)[pos + 8:pos + 8 + rlen]
+        if comp not in self._decompress or len(payload) < rlen:
+            return False
+        if self._gbuf is None or self._gfill + usize + PAD > self._gbuf.size:
+            yield from self._flush_group()
+            self._gbuf, self._gfill = np.empty(max(GROUP_BYTES, usize + PAD), np.uint8), 0
+        a = self._gfill
+        dst = self._gbuf[a:a + usize]
+        try:
+            if comp == 'zstd':
+                if not self._decompress['zstd'].fill(payload, dst):
+                    return False
+            else:
+                inner = self._decompress[comp](payload, usize, False)
+                if len(inner) != usize:
+                    return False
+                dst[:] = np.frombuffer(inner, dtype=np.uint8)
+        except Exception:  # noqa: BLE001 - lz4/zstd raise their own types: _chunk says it
+            return False
+        if crc and self.verify_crc and zlib.crc32(dst) != crc:
+            return False
+        checked = _index_check(self._gbuf[a:], usize, index)
+        if checked is None or checked[0][0] != 0 or np.any(checked[1] < 22):
+            return False
+        self._goffs.append(checked[0] + a)
+        self._glens.append(checked[1])
+        self._gfill = a + usize
+        return True
+
+    def _flush_group(self) -> Iterator[Batch]:
+        if not self._goffs:
+            return
+        buf, fill = self._gbuf, self._gfill
+        buf[fill:fill + PAD] = 0
+        offsets, lens = np.concatenate(self._goffs), np.concatenate(self._glens)
+        self._gbuf, self._gfill, self._goffs, self._glens = None, 0, [], []  # the Batch's now
+        yield Batch(buf, offsets, lens)
 
     def _flush(self, pending: list[bytes]) -> Iterator[Batch]:
         if not pending:
@@ -301,35 +432,38 @@ class Walker:
             _, _, usize, crc = _CHUNK_HEAD.unpack_from(body, 0)
             comp, pos = _string(body, 28)
             (rlen,) = _U64.unpack_from(body, pos)
-            payload = body[pos + 8:pos + 8 + rlen]
+            payload = memoryview(body)[pos + 8:pos + 8 + rlen]
         except (struct.error, ValueError, UnicodeDecodeError) as exc:
             self.skipped.append(f'chunk at byte {at}: truncated header ({exc})')
             return
-        decompress = DECOMPRESSORS.get(comp)
+        decompress = self._decompress.get(comp)
         if decompress is None:
             self.skipped.append(f'chunk at byte {at}: unsupported compression {comp!r}')
             return
         partial = partial or len(payload) < rlen
         try:
-            inner = decompress(payload, usize, partial)
+            if comp == 'zstd' and not partial:  # straight into a padded buffer: no copy
+                buf = self._decompress['zstd'].into(payload, usize)
+            else:
+                buf = _padded(decompress(payload, usize, partial))
         except Exception as exc:  # noqa: BLE001 - lz4/zstd raise their own types
             self.skipped.append(f'chunk at byte {at}: cannot decompress {comp} ({exc})')
             return
+        m = buf.size - PAD  # the chunk's records are buf[:m]
         if not partial:
-            if len(inner) != usize:
-                self.skipped.append(f'chunk at byte {at}: {len(inner)} bytes, expected {usize}')
+            if m != usize:
+                self.skipped.append(f'chunk at byte {at}: {m} bytes, expected {usize}')
                 return
-            if crc and zlib.crc32(inner) != crc:
+            if crc and self.verify_crc and zlib.crc32(buf[:m]) != crc:
                 self.skipped.append(f'chunk at byte {at}: CRC mismatch (corrupt)')
                 return
-        buf = np.frombuffer(inner + bytes(PAD), dtype=np.uint8)
-        offs = _indexed(buf, len(inner), index) if index else None
+        offs = _indexed(buf, m, index) if index else None
         if offs is None:
-            yield from self._records(inner, at, partial)
+            yield from self._records(buf[:m].tobytes(), at, partial)
             return
         if offs[0]:  # definitions (or unindexed records) before the first indexed message
-            yield from self._records(inner[:int(offs[0])], at, partial)
-        batch = self._valid(Batch(buf, offs), f'chunk {at}', len(inner))
+            yield from self._records(buf[:int(offs[0])].tobytes(), at, partial)
+        batch = self._valid(Batch(buf, offs), f'chunk {at}', m)
         if len(batch):
             yield batch
 
@@ -373,17 +507,24 @@ def _indexed(buf: np.ndarray, m: int, index: list) -> np.ndarray | None:
     none is invented; the bytes before the first one are walked record by record.
     Otherwise (no or partial indexes, definitions between messages) None.
     """
+    checked = _index_check(buf, m, index)
+    return None if checked is None else checked[0]
+
+
+def _index_check(buf: np.ndarray, m: int, index: list) -> tuple | None:
+    """:func:`_indexed`'s check; return the offsets and the record lengths, or None."""
     if any(o is None for o in index):
         return None
-    offs = np.sort(np.concatenate(index).astype(np.int64))
+    # each channel's index is in file order: a stable sort merges those runs (timsort)
+    offs = np.sort(np.concatenate(index).astype(np.int64), kind='stable')
     if offs.size == 0 or offs[0] < 0 or offs[-1] + 9 > m:
         return None
-    lens = gather(buf, offs + 1, 8).view('<u8')[:, 0].astype(np.int64)
+    lens = sliding(buf, '<u8')[offs + 1].astype(np.int64)
     ends = offs + 9 + lens
     if (np.any(buf[offs] != OP_MESSAGE) or ends[-1] != m
             or not np.array_equal(ends[:-1], offs[1:])):
         return None
-    return offs
+    return offs, lens - 22  # data lengths: u16 channel, u32 sequence, u64 log, u64 publish
 
 
 def iter_messages(path: str | Path) -> Iterator[Message]:

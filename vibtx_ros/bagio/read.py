@@ -192,6 +192,8 @@ class Bag:
     ----------
     path : str or pathlib.Path
         Bag folder, or one ``.mcap`` / ``.db3`` file.
+    verify_crc : bool
+        Check MCAP chunk CRCs (:class:`vibtx_ros.bagio.mcap.Walker`: on by default).
 
     Raises
     ------
@@ -204,8 +206,9 @@ class Bag:
     complete (empty when it is).
     """
 
-    def __init__(self, path: str | Path):
+    def __init__(self, path: str | Path, *, verify_crc: bool = True):
         self.path = path = Path(path)
+        self.verify_crc = verify_crc
         if not path.exists():
             raise BagError(f'bag {str(path)!r} does not exist')
         self.problems: list[str] = []
@@ -292,7 +295,7 @@ class Bag:
                           type_hash or (info.type_hash if info else ''))
 
     def _mcap(self, fi: int, file: Path) -> Iterator[tuple]:
-        walker = mcap.Walker(file)
+        walker = mcap.Walker(file, verify_crc=self.verify_crc)
         schemas: dict[int, mcap.Schema] = {}
         seen: set[int] = set()
         for item in walker:
@@ -460,7 +463,7 @@ def _match(requests: Mapping[str, Sequence[str]]) -> dict[str, str]:
 
 def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
                 typestore=None, types: Mapping[str, str] | None = None,
-                strict: bool = False) -> BagData:
+                strict: bool = False, verify_crc: bool = True) -> BagData:
     """
     Read message fields of some topics of a rosbag2 bag into arrays.
 
@@ -480,6 +483,10 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
     strict : bool
         Raise if a requested topic is missing (otherwise it is listed in
         :attr:`BagData.missing`).
+    verify_crc : bool
+        Check each MCAP chunk's CRC (on by default: a copied or downloaded bag may hold
+        a flipped bit nothing else sees; it costs about as much as the zstd
+        decompression). ``False`` for a bag this machine recorded to its own disk.
 
     Returns
     -------
@@ -497,7 +504,7 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
         The bag does not exist, a topic is missing (``strict``), has only other
         types than ``types`` says, cannot be decoded, or lacks a requested field.
     """
-    bag = Bag(path)
+    bag = Bag(path, verify_crc=verify_crc)
     if typestore is None:
         typestore = get_typestore(Stores.ROS2_JAZZY)
     names = _match(requests)
@@ -562,13 +569,21 @@ def _collect(bag: Bag, requests, names, types, typestore, recover: bool):
             continue
         _, fi, block = ev
         cids = block.channel_ids
-        uniq, n = np.unique(cids, return_counts=True)
-        for cid, k in zip(uniq.tolist(), n.tolist(), strict=True):
+        first = int(cids[0]) if cids.size else 0
+        if cids.size and bool(np.all(cids == first)):  # a block of one channel
+            groups = [(first, None)]
+        else:
+            groups = [(cid, np.flatnonzero(cids == cid))
+                      for cid in np.flatnonzero(np.bincount(cids)).tolist()]
+        for cid, sel in groups:
             ckey = (fi, cid)
-            counts[ckey] = counts.get(ckey, 0) + k
+            counts[ckey] = counts.get(ckey, 0) + (cids.size if sel is None else sel.size)
             acc = chans.get(ckey)
-            if acc is not None:
-                sel = cids == cid
+            if acc is None:
+                continue
+            if sel is None:
+                acc.add(block.buf, block.starts, block.lens, block.log_times)
+            else:
                 acc.add(block.buf, block.starts[sel], block.lens[sel], block.log_times[sel])
     available: dict[str, tuple[str, int]] = {}
     for ckey, conn in conns.items():

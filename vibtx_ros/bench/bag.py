@@ -5,7 +5,7 @@ A rosbag2 (MCAP) bag of the rear_mounted model's three inputs
 (``front_wheel/accel``, ``rear_wheel/accel``: ``sensor_msgs/Imu``;
 ``hitch/wrench``: ``geometry_msgs/WrenchStamped``) and the measured seat
 (``seat/accel``) at 500 Hz each: 1 hour (7.2 M messages) in full mode, 1
-minute (120 k messages) in quick mode. It is written once with
+minute (120 k messages) in quick mode, in zstd-compressed MCAP chunks. It is written once with
 :func:`vibtx_ros.bagio.write_topics` and cached outside the repository
 (``$VIBTX_BENCH_CACHE``, else ``$XDG_CACHE_HOME/vibtx_ros/bench`` or
 ``~/.cache/vibtx_ros/bench``). The signals are cheap synthetic ones
@@ -23,6 +23,9 @@ value is given beside):
   beside it :func:`vibtx_ros.bagio.read_fields` alone (its reading part);
 * **peer**: what a user would write: ``AnyReader`` + ``deserialize_cdr`` per
   message, the fields appended to lists, then numpy arrays;
+* **decoding limit**: reading the file and zstd-decompressing every chunk, nothing
+  else, interleaved with ``read_fields`` with and without chunk CRCs (the ratio is
+  printed; goal <= 3x);
 * **limit**: ``AnyReader`` iterating the raw messages without decoding them
   (the floor for anything built on rosbags), and beside it Foxglove's
   ``mcap`` reader doing the same (the floor for a decoder built on it: why
@@ -58,9 +61,11 @@ __all__ = ['CONFIG', 'FS_HZ', 'bag_for', 'cache_dir', 'main', 'measure', 'run', 
 CONFIG = 'rear_mounted.yaml'
 FS_HZ = 500.0
 T0_S = 1_700_000_000.0  # first stamp, s (on the 1/FS lattice)
-VERSION = 2             # bump when the generated bag changes (2: written by BagWriter)
+VERSION = 3             # bump when the generated bag changes (3: zstd chunks)
 GOAL = 1.3
 WHICH = ('raw', 'mcap', 'peer', 'read_fields', 'analysis')
+EXTRA = ('unzip', 'read_fields_nocrc')  # the decoding limit, and read_fields without CRCs
+LIMIT_GOAL = 3.0  # read_fields <= 3x reading the file and zstd-decompressing every chunk
 
 
 def cache_dir() -> Path:
@@ -133,7 +138,7 @@ def write_bag(path: Path, duration_s: float, config: str = CONFIG) -> Path:
     out = model.output
     series[out.measured_topic] = bagio.StampedSeries(out.measured_topic, out.msg_type,
                                                      [out.field], t, seat)
-    return bagio.write_topics(path, series, compression='none')  # as rosbag2 records
+    return bagio.write_topics(path, series, compression='zstd')  # as rosbag2 records
 
 
 def bag_for(duration_s: float, folder: Path | None = None, config: str = CONFIG) -> Path:
@@ -253,10 +258,33 @@ def _peer(path: Path, req) -> dict:
     return out
 
 
-def _read_fields(path: Path, req) -> dict:
+def _unzip(path: Path, req) -> dict:
+    """Time the floor of any MCAP decoder: read the file, zstd-decompress every chunk."""
+    import zstandard
+    rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
+    dctx, nbytes = zstandard.ZstdDecompressor(), 0
+    for file in sorted(path.glob('*.mcap')):
+        raw = memoryview(file.read_bytes())
+        pos = 8
+        while pos + 9 <= len(raw):
+            op, size = raw[pos], int.from_bytes(raw[pos + 1:pos + 9], 'little')
+            if op == 0x06:  # Chunk: start, end, size, crc, compression, records
+                body = raw[pos + 9:pos + 9 + size]
+                usize = int.from_bytes(body[16:24], 'little')
+                at = 32 + int.from_bytes(body[28:32], 'little')
+                n = int.from_bytes(body[at:at + 8], 'little')
+                nbytes += len(dctx.decompress(body[at + 8:at + 8 + n], max_output_size=usize))
+            elif op in (0x0F, 0x02):
+                break
+            pos += 9 + size
+    return {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
+            'rss_start_kb': rss0, 'n_messages': 0, 'bytes': nbytes}
+
+
+def _read_fields(path: Path, req, verify_crc: bool = True) -> dict:
     from vibtx_ros import bagio
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
-    data = bagio.read_fields(path, req, strict=True)
+    data = bagio.read_fields(path, req, strict=True, verify_crc=verify_crc)
     out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
            'rss_start_kb': rss0, 'n_messages': int(data.n_messages)}
     out['digests'] = {t: _digest(data[t].stamps, data[t].values) for t in req}
@@ -313,11 +341,15 @@ def measure(which: str, path: str | Path, req: dict[str, list[str]],
         out = _peer(path, req)
     elif which == 'read_fields':
         out = _read_fields(path, req)
+    elif which == 'read_fields_nocrc':
+        out = _read_fields(path, req, verify_crc=False)
+    elif which == 'unzip':
+        out = _unzip(path, req)
     elif which == 'analysis':
         from vibtx_ros.predictor import load_predictor_model
         out = _analysis(path, req, load_predictor_model(config))
     else:
-        raise ValueError(f'measurement {which!r} is not one of {WHICH}')
+        raise ValueError(f'measurement {which!r} is not one of {WHICH + EXTRA}')
     out['rss_peak_kb'] = _rss_kb()
     out['rusage_maxrss_kb'] = int(resource.getrusage(resource.RUSAGE_SELF).ru_maxrss)
     return out
@@ -413,6 +445,11 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
     n_topic = int(round(duration_s * FS_HZ))
     res = {w: _best(w, path, req, peer_repeat if (w == 'peer' and peer_repeat) else repeat,
                     config) for w in WHICH}
+    # the decoding limit, side by side with read_fields (interleaved: one machine state)
+    limit_runs: dict[str, list] = {k: [] for k in ('unzip', 'read_fields', 'read_fields_nocrc')}
+    for _ in range(max(repeat, 3)):
+        for k in limit_runs:
+            limit_runs[k].append(_child(k, path, req, config).get('cpu_s'))
     check = _check(res, n_topic, list(req))
     size = sum(f.stat().st_size for f in path.iterdir() if f.is_file())
     total = n_topic * len(req)
@@ -453,6 +490,26 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
             'peer_s': pr, 'ratio': None if not (o and pr) else pr / o,
             'limit': 'AnyReader raw message iteration (no decoding)', 'limit_s': li,
             'n': res[k].get('n'), 'params': params})
+    cpu = {k: [v for v in runs if v] for k, runs in limit_runs.items()}
+    if all(cpu.values()):
+        lim = min(cpu['unzip'])
+        pairs = [a / b for a, b in zip(limit_runs['read_fields'], limit_runs['unzip'],
+                                       strict=True) if a and b]
+        params = dict(common)
+        params.update({'ours': 'read_fields (CRC checked, the default)',
+                       'x_limit': min(cpu['read_fields']) / lim,
+                       'x_limit_no_crc': min(cpu['read_fields_nocrc']) / lim,
+                       'x_limit_pairs': pairs, 'cpu_runs': limit_runs,
+                       'goal': f'<= {LIMIT_GOAL}x read + zstd-decompress',
+                       'goal_met': bool(min(cpu['read_fields_nocrc']) / lim <= LIMIT_GOAL)})
+        recs.append({
+            'name': f'bag {duration_s / 60:g} min x {len(req)} topics, bagio.read_fields vs '
+                    'read + zstd-decompress',
+            'ours_s': min(cpu['read_fields']), 'peer': 'read_fields(verify_crc=False)',
+            'peer_s': min(cpu['read_fields_nocrc']),
+            'ratio': min(cpu['read_fields']) / lim,
+            'limit': 'read the file + zstd-decompress every chunk', 'limit_s': lim,
+            'n': len(cpu['unzip']), 'params': params})
     # Why bagio walks MCAP itself: Foxglove's reader only iterating the raw messages
     # (one Python object per message) already takes longer than read_fields' whole read.
     o, mc = s('read_fields'), s('mcap')
@@ -490,7 +547,7 @@ def run(quick: bool = False) -> list[dict]:
 def main(argv=None) -> None:
     """Child entry: ``python -m vibtx_ros.bench.bag WHICH BAG REQUESTS_JSON``; one JSON line."""
     p = argparse.ArgumentParser(prog='python -m vibtx_ros.bench.bag')
-    p.add_argument('which', choices=WHICH)
+    p.add_argument('which', choices=WHICH + EXTRA)
     p.add_argument('bag')
     p.add_argument('requests', help='JSON {topic: [field, ...]}')
     p.add_argument('config', nargs='?', default=CONFIG)
