@@ -19,6 +19,7 @@ from functools import partial
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.errors import printable
 from vibtx_ros.jsonio import dumps
 
 __all__ = ['register', 'run']
@@ -30,7 +31,9 @@ def register(sub) -> None:
                        description=help_text(__doc__, 1))
     p.add_argument('bag', nargs='+', metavar='BAG',
                    help='bags (folders or .mcap/.db3 files) or folders of bags')
-    p.add_argument('--config', default='rear_mounted.yaml', help='model config')
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.add_options(p)
     p.add_argument('--report', required=True, metavar='DIR', help='report folder')
     p.add_argument('--json', action='store_true',
                    help='print the report (one bag) or fleet summary as JSON')
@@ -83,8 +86,8 @@ def _print_one(result, out: Path) -> None:
               f'{", ".join(dead)}')
     for w in result.warnings:
         print(f'  WARN: {w}')
-    print(f'report: {out / "index.html"}' if (out / 'index.html').exists() else
-          f'report: {out}')
+    print(f'report: {printable(out / "index.html")}' if (out / 'index.html').exists() else
+          f'report: {printable(out)}')
 
 
 def format_causes(causes) -> str:
@@ -126,7 +129,7 @@ def _print_fleet(rows, out: Path) -> None:
               f'{fmt(r["a_w_predicted"]):>9} {r["n_flagged"]:>5}')
         if r['error']:
             print(f'    {r["error"]}')
-    print(f'fleet summary: {out / "fleet.csv"}')
+    print(f'fleet summary: {printable(out / "fleet.csv")}')
 
 
 def _folders(bags: list[Path], out: Path) -> list[Path]:
@@ -155,8 +158,12 @@ def run(args) -> int:
     )
     from vibtx_ros.resources import config_path  # noqa: PLC0415
 
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code  # noqa: PLC0415
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
     bags = find_bags(args.bag)
     params = _params(args)
+    bag_config.resolve(args, bags)
     inputs = [Path(b) for b in args.bag] + [config_path(args.config).resolve()]
     plots = not args.no_plots
     folders = any(find_bags([a]) != [Path(a)] for a in args.bag)
@@ -174,9 +181,9 @@ def run(args) -> int:
             causes = None if args.no_causes else add_likely_causes(result, bags[0],
                                                                    args.config, work,
                                                                    plots=plots)
-            ok = result.status == 'ok'
+            code = exit_code(result)
             doc = json.loads((work / 'report.json').read_text())
-            written = output.commit(replace=ok)
+            written = output.commit(replace=code in (0, EXIT_PARTIAL))
             if args.json and written:
                 print(dumps(doc))
             elif not args.json:
@@ -184,7 +191,7 @@ def run(args) -> int:
                 if causes is not None:
                     print(format_causes(causes))
             _kept(written, out)
-            return 0 if ok else 2
+            return code
         dirs = _folders(bags, work)
         if args.scheduler is None:
             results = analyze_bags(bags, model, params=params, workers=args.workers,
@@ -194,18 +201,18 @@ def run(args) -> int:
             for r, d in zip(results, dirs, strict=True):
                 write_report(r, d, plots=plots)
         write_fleet(results, work)
-        ok = all(r.status == 'ok' for r in results)
+        code = exit_code(results)
         fleet = (work / 'fleet.json').read_text()
-        written = output.commit(replace=ok)
+        written = output.commit(replace=code in (0, EXIT_PARTIAL))
     if args.json:
         print(fleet)
     else:
         _print_fleet(fleet_rows(results), out)
     _kept(written, out)
-    return 0 if ok else 2
+    return code
 
 
 def _kept(written: bool, out: Path) -> None:
     if not written:
-        print(f'vibtx analyze: the earlier report in {out} is kept: this run did not '
+        print(f'vibtx analyze: the earlier report in {printable(out)} is kept: this run did not '
               'complete, its report was not written', file=sys.stderr)

@@ -22,7 +22,7 @@ import time
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
-from vibtx_ros.errors import BagError, ConfigError
+from vibtx_ros.errors import BagError, ConfigError, printable
 from vibtx_ros.jsonio import write_json
 
 __all__ = ['register', 'run']
@@ -32,7 +32,9 @@ def register(sub) -> None:
     """Add the ``report`` parser."""
     p = sub.add_parser('report', help='main job: model + sample bag -> predictor -> report',
                        description=help_text(__doc__, 0))
-    p.add_argument('--config', default='rear_mounted.yaml', help='model config')
+    from vibtx_ros.commands import bag_config  # noqa: PLC0415
+
+    bag_config.add_options(p)
     p.add_argument('--bag', default=None,
                    help='bag path, or the name of a sample bag in bags/ (default: the sample '
                         f'bag {DEMO_BAG}, a drive on a machine that departs from the model '
@@ -98,13 +100,16 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
     """
     for doc in work.glob('*.json'):
         text = doc.read_text()
-        if str(work) in text:
-            doc.write_text(text.replace(str(work), str(out)))
+        for was in {str(work), printable(work)}:  # a name that is not UTF-8: as shown
+            if was in text:
+                text = text.replace(was, printable(out))
+        doc.write_text(text)
 
 
 def run(args) -> int:
     """Run the main job."""
     from vibtx_ros.analysis import OPTIONS, AnalysisParams, analyze_bag
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
     from vibtx_ros.commands.analyze import format_causes
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
@@ -120,8 +125,11 @@ def run(args) -> int:
     )
     from vibtx_ros.resources import config_path
 
+    from vibtx_ros.commands import bag_config
+
     t0 = time.perf_counter()
     bag, origin = _find_bag(args.bag)
+    bag_config.resolve(args, [bag] if bag is not None else [])
     inputs = [config_path(args.config).resolve()] + ([bag] if bag is not None else [])
     with SafeOutput(args.out, inputs=inputs, command='vibtx report') as output, \
             tempfile.TemporaryDirectory() as tmp:
@@ -131,17 +139,17 @@ def run(args) -> int:
               f'{[c.name for c in model.channels]}')
         if bag is None:
             bag = _simulate(args.config, Path(tmp) / 'simulated')
-        print(f'bag {bag} ({origin})')
+        print(f'bag {printable(bag)} ({origin})')
         predicted = out / 'predicted'
         res = predict_bag(bag, args.config, work / 'predicted')
-        print(f"predictor: {res['predictions']} seat predictions -> {predicted}")
+        print(f"predictor: {res['predictions']} seat predictions -> {printable(predicted)}")
         result = analyze_bag(work / 'predicted', model,
                              params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)))
         result.bag = str(predicted)
         write_report(result, work, source_bag=bag)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)
         summary = {
-            'model': model.name, 'bag': str(bag), 'bag_origin': origin,
+            'model': model.name, 'bag': printable(bag), 'bag_origin': origin,
             'status': result.status, 'warnings': result.warnings,
             'seat_rms_error_rel': result.time.get('rel_rms_error'),
             'seat_correlation': result.time.get('correlation'),
@@ -154,13 +162,15 @@ def run(args) -> int:
                                    'notes': channel_notes(result, ch)}
                          for ch in result.channels},
             'not_excited': not_excited(result),
+            'dropped': result.dropped,
             'likely_causes': causes.explanation if causes is not None else [],
-            'index': str(out / 'index.html'),
+            'index': printable(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
         write_json(work / 'summary.json', summary)
         _name_the_final_folder(work, out)
-        written = output.commit(replace=result.status == 'ok')
+        code = exit_code(result)
+        written = output.commit(replace=code in (0, EXIT_PARTIAL))
     t = result.time
     print(f"seat: r.m.s. error {fmt(100 * t['rel_rms_error'] if 'rel_rms_error' in t else None)}"
           f" % of the measured r.m.s., correlation {fmt(t.get('correlation'), 'unit')}, "
@@ -180,9 +190,13 @@ def run(args) -> int:
         print(format_causes(causes))
     for w in result.warnings:
         print(f'note: {w}')
+    if result.status == 'partial':
+        print(f'status partial (exit {code}): {result.error}')
     if written:
-        print(f'report: {out / "index.html"}  (folder {out}, {summary["elapsed_s"]} s)')
+        print(f'report: {printable(out / "index.html")}  (folder {printable(out)}, '
+              f'{summary["elapsed_s"]} s)')
     else:
-        print(f'report: not written; the earlier report in {out} is kept ({result.status}: '
+        print(f'report: not written; the earlier report in {printable(out)} is kept '
+              f'({result.status}: '
               f'{result.error})')
-    return 0 if result.status == 'ok' else 2
+    return code
