@@ -5,9 +5,13 @@
 # vibtx_ros.predictor.NODE_SETTINGS; `vibtx predict` takes the same names as options
 # (--fs, --block, --max-gap-s ...). Only max_latency_s, max_gap_s, on_silent, exposure_s,
 # diagnostics_period and frame_id can change while the node runs; the others are read-only.
+# A run-time change of on_silent or exposure_s is a WARN on the log and is stated in every
+# /diagnostics message from then on (it changes what the node promises).
+# Keyed `/**/seat_predictor`: the file applies to the node in any namespace (/veh1 ...);
+# a key for another node name in the file is named in a WARN at start.
 # The names used before issue 12 are still taken for one release, with a warning (aliases,
 # before issue 12: sample_rate, block_size, max_latency, max_gap, exposure_time, dc_window).
-seat_predictor:
+/**/seat_predictor:
   ros__parameters:
     # Coupled model: a file in the installed share/vibtx_ros/config or a path. Its `inputs`
     # block declares the input topics (front_wheel/accel, rear_wheel/accel, hitch/wrench ...).
@@ -37,3 +41,9 @@ seat_predictor:
     # Period of /diagnostics and seat/exposure, s.
     diagnostics_period: 1.0
     frame_id: seat
+    # An input never heard is STALE ("waiting for the first message"); it becomes an ERROR
+    # once this start-up grace has passed while another input arrives, s.
+    startup_grace_s: 5.0
+    # An input without messages for this long is an ERROR even when every input is quiet,
+    # s; 0 = never (an input never heard, or all inputs stopped together, stays STALE).
+    input_timeout_s: 0.0

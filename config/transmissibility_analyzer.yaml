@@ -9,6 +9,7 @@
 # issue 12 are still taken for one release, with a warning:
 # aliases (before issue 12): segment_length, sample_rate, max_gap, exposure_time, window,
 # max_rate.
+# Keyed `/**/transmissibility_analyzer`: the file applies in any namespace.
 #
 # Published (transient local, reliable, depth 1: late subscribers get the last one):
 #   transmissibility/summary    diagnostic_msgs/DiagnosticArray: status
@@ -25,7 +26,7 @@
 #       'transmissibility_analyzer: parameters' (explanation, changed, departing) and one
 #       'transmissibility_analyzer: parameter <name>' per candidate (model, estimate, ratio,
 #       ci95_low, ci95_high, identifiable, reason); WARN when one departs (parameter_warn).
-transmissibility_analyzer:
+/**/transmissibility_analyzer:
   ros__parameters:
     # Coupled model (file in the package config/ or a path); its inputs/output blocks
     # name the topics and fields to read. rear_mounted.yaml: the hydraulic lift the README

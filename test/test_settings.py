@@ -141,7 +141,7 @@ def test_option_errors_name_the_option(capsys):
                                           analyzer.NODE_SETTINGS)])
 def test_params_files_use_the_table_names_and_values(node, table):
     doc = yaml.safe_load((REPO / 'config' / f'{node}.yaml').read_text())
-    given = doc[node]['ros__parameters']
+    given = doc[f'/**/{node}']['ros__parameters']   # any namespace (issue 28)
     assert set(given) <= set(table.names), set(given) - set(table.names)
     assert table.problem({n: table[n].normalize(v) for n, v in given.items()}) is None
     for name, value in given.items():

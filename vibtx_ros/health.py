@@ -9,17 +9,25 @@ settings) and publishes what comes out; nothing here reads a clock or imports rc
   an input that recovers returns to OK one window later (:class:`WindowCounter`).
 * Per input (:func:`input_status`), in this order of precedence, ERROR when
   a publisher of another type is on the topic now (it clears when that publisher
-  leaves), **silent** (no messages in the window), **NaN only** (messages, but every
+  leaves), **silent** (no messages in the window while other inputs arrive, after the
+  start-up grace for an input never heard, or beyond ``input_timeout_s``), **NaN only**
+  (messages, but every
   value non-finite), **stale stamps** (messages whose newest stamp is more than
   ``max_latency`` behind the newest input, so none can be used); WARN when messages were
-  dropped, gaps bridged or messages undecodable in the window; else OK.
+  dropped, gaps bridged or messages undecodable in the window; STALE (no data, nothing
+  wrong known) while an input was never heard and no other input arrives ("waiting for
+  the first message on ..."), and when every input stopped together ("inputs stopped":
+  the end of a bag); else OK.
 * Stream (:func:`stream_status`): ERROR when inputs arrive and nothing has been published
   for ``max_latency`` + one block (:class:`StallWatch`), with the engine's reason;
-  WARN when nothing arrives at all, or the stream was reset in the window; else OK.
+  STALE when nothing arrives at all; WARN when the stream was reset in the window; else OK.
 
 * Log (:class:`HealthLog`): the same statuses as log lines, once per change, not every
   window: a line when an input (or the stream) leaves OK, one when it returns, a
-  reminder while a problem lasts; :func:`event_severity` ranks the stream events.
+  reminder while a problem lasts; STALE is said once, as INFO, and never reminded;
+  :func:`event_severity` ranks the stream events.
+* Values (:func:`value_text`): numbers as numbers; a number that does not exist (yet) is
+  ``'n/a (why)'``, never ``'nan'`` or ``'-inf'``.
 
 Messages are joined with ``'; '`` and never start with it.
 """
@@ -35,9 +43,11 @@ from vibtx_ros.errors import did_you_mean
 
 __all__ = ['LEVELS', 'Diagnostic', 'HealthLog', 'StallWatch', 'Status', 'WindowCounter',
            'event_severity', 'exposure_status', 'input_status', 'stream_status',
-           'unknown_names']
+           'unknown_names', 'value_text', 'values_text']
 
-LEVELS = ('OK', 'WARN', 'ERROR')
+LEVELS = ('OK', 'WARN', 'ERROR', 'STALE')
+"""The levels of ``diagnostic_msgs/DiagnosticStatus``: STALE is "no data (yet)", not worse."""
+_RANK = {'OK': 0, 'STALE': 1, 'WARN': 2, 'ERROR': 3}
 
 
 @dataclass(frozen=True)
@@ -108,7 +118,10 @@ class WindowCounter:
 def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s: float,
                  stamp_lag_s: float = 0.0, max_latency_s: float = math.inf,
                  newest_input: str = '', n_channels: int = 1,
-                 wrong_types: Iterable[str] = (), msg_type: str = '') -> Status:
+                 wrong_types: Iterable[str] = (), msg_type: str = '',
+                 ever_received: int | None = None, since_start_s: float = math.inf,
+                 quiet_s: float = math.inf, others_arrive: bool = True,
+                 grace_s: float = 0.0, timeout_s: float | None = None) -> Status:
     """
     Health of one input over the last window.
 
@@ -136,6 +149,19 @@ def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s
         Types offered on the topic now by publishers of another type.
     msg_type : str
         Expected type.
+    ever_received : int, optional
+        Messages received since the start (any, decodable or not); 0: never heard.
+        ``None``: not known (then a window without messages is silence, ERROR).
+    since_start_s : float
+        Time since the node started, s.
+    quiet_s : float
+        Time since this input's last message, s.
+    others_arrive : bool
+        Whether another input sent messages in the window.
+    grace_s : float
+        Start-up grace: an input never heard is not an ERROR before this, s.
+    timeout_s : float, optional
+        An input without messages for this long is an ERROR whatever the others do, s.
 
     Returns
     -------
@@ -153,8 +179,12 @@ def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s
                       f'({window.get("orientation_problem", "")}): gravity: orientation needs '
                       "the driver's orientation estimate; no sample was taken from them")
     if received == 0 and bad == 0 and refused == 0:
-        errors.append(f'input {name} is silent: no messages on {topic!r} in the last '
-                      f'{window_s:g} s')
+        quiet = _silence(name, topic, window_s=window_s, ever=ever_received,
+                         since_start_s=since_start_s, quiet_s=quiet_s,
+                         others_arrive=others_arrive, grace_s=grace_s, timeout_s=timeout_s)
+        if quiet.level == 'STALE' and not errors:
+            return quiet
+        errors.append(quiet.message)
     elif received == 0:
         if bad:  # (refused ones are named above)
             errors.append(f'input {name}: none of the {bad} messages on {topic!r} in the '
@@ -181,6 +211,31 @@ def input_status(name: str, topic: str, window: Mapping[str, float], *, window_s
     if warns:
         return Status('WARN', _join(warns) + f' in the last {window_s:g} s')
     return Status('OK', 'ok')
+
+
+def _silence(name: str, topic: str, *, window_s: float, ever: int | None,
+             since_start_s: float, quiet_s: float, others_arrive: bool, grace_s: float,
+             timeout_s: float | None) -> Status:
+    """Return the level of an input without messages in the window: STALE, or ERROR."""
+    timeout = timeout_s is not None and timeout_s > 0
+    if ever == 0:
+        if timeout and since_start_s > timeout_s:
+            return Status('ERROR', f'input {name} is silent: no message on {topic!r} in the '
+                          f'{since_start_s:.3g} s since the start (input_timeout_s='
+                          f'{timeout_s:g} s)')
+        if others_arrive and since_start_s > grace_s:
+            return Status('ERROR', f'input {name} is silent: no message on {topic!r} since '
+                          f'the start ({since_start_s:.3g} s) while other inputs arrive')
+        return Status('STALE', f'waiting for the first message on {topic!r} '
+                      f'({since_start_s:.3g} s since the start)')
+    if ever is None or others_arrive:
+        return Status('ERROR', f'input {name} is silent: no messages on {topic!r} in the last '
+                      f'{window_s:g} s' + (' while other inputs arrive' if ever else ''))
+    if timeout and quiet_s > timeout_s:
+        return Status('ERROR', f'input {name} is silent: no messages on {topic!r} for '
+                      f'{quiet_s:.3g} s (input_timeout_s={timeout_s:g} s)')
+    return Status('STALE', f'inputs stopped: no message on {topic!r} for {quiet_s:.3g} s, '
+                  'nor on any other input (the end of a bag, or the drivers stopped)')
 
 
 class StallWatch:
@@ -223,13 +278,17 @@ class StallWatch:
         if now - last_input > self.limit_s:
             return 0.0                      # inputs stopped: the inputs' own status says so
         start = max(self._since, last_publish) if last_publish is not None else self._since
-        waited = now - start
+        # inputs arrived from ``start`` to ``last_input`` with nothing published: after
+        # the last input, nothing arrives, so that time is no wait "while inputs arrive"
+        waited = last_input - start
         return waited if waited > self.limit_s else 0.0
 
 
 def stream_status(*, published: int, received: int, stalled_s: float, limit_s: float,
                   why: str, resets: int, last_reset: str, window_s: float,
-                  settle_until: float | None = None, excluded_s: float = 0.0) -> Status:
+                  settle_until: float | None = None, excluded_s: float = 0.0,
+                  started: bool = True, never_heard: Iterable[str] = (),
+                  grace_over: bool = True) -> Status:
     """
     Health of the prediction stream over the last window.
 
@@ -257,6 +316,13 @@ def stream_status(*, published: int, received: int, stalled_s: float, limit_s: f
         kept out of the exposure); ``None`` when settled.
     excluded_s : float
         Prediction time kept out of the exposure so far, s.
+    started : bool
+        Whether any input message was ever received.
+    never_heard : iterable of str
+        Topics of the inputs not heard yet (nothing can be predicted before each has sent).
+    grace_over : bool
+        Whether the start-up grace has passed (then waiting for one while others arrive
+        is an ERROR; before, STALE).
 
     Returns
     -------
@@ -267,12 +333,21 @@ def stream_status(*, published: int, received: int, stalled_s: float, limit_s: f
                 f'settling until t={settle_until:.3f} s (published, not counted in the '
                 'exposure)')
     excluded = f'{excluded_s:.1f} s excluded from the exposure' if excluded_s > 0 else ''
+    never_heard = sorted(never_heard)
+    if never_heard and published == 0 and started:
+        level = 'ERROR' if grace_over and received else 'STALE'
+        return Status(level, 'no prediction yet: waiting for the first message on '
+                      + ', '.join(never_heard) + (' (the start-up grace is over)'
+                                                  if level == 'ERROR' else ''))
     if stalled_s > 0:
         return Status('ERROR', _join([
             f'no prediction published for {stalled_s:.2f} s while inputs arrive (allowed '
             f'{limit_s:.3g} s: max_latency + one block)', why]))
     if received == 0 and published == 0:
-        return Status('WARN', f'no input in the last {window_s:g} s: nothing to predict')
+        if not started:
+            return Status('STALE', 'waiting for the first input message: nothing to predict')
+        return Status('STALE', f'inputs stopped: no input in the last {window_s:g} s, '
+                      'nothing to predict')
     msg = f'{published} predictions in the last {window_s:g} s'
     if resets:
         return Status('WARN', _join([f'{msg}, {resets} resets',
@@ -418,9 +493,20 @@ class HealthLog:
             Severity (``'info'``, ``'warning'``, ``'error'``) and text; often empty.
         """
         who = subject or key
-        if status.level != 'OK' and key != self.STREAM:
+        if status.level not in ('OK', 'STALE') and key != self.STREAM:
             self._trouble_at = now
         st = self._state.get(key)
+        if status.level == 'STALE':
+            # no data, nothing known wrong: said once (INFO), never reminded, no recovery
+            kind = _kind(status.message)
+            if st is not None and st[0] == 'STALE' and st[1] == kind:
+                return []
+            self._state[key] = ['STALE', kind, now, now, False, status.message]
+            text = status.message if who in status.message else f'{who}: {status.message}'
+            return [('info', text)]
+        if st is not None and st[0] == 'STALE':
+            del self._state[key]        # data again: the STALE episode ends silently
+            st = None
         if status.level == 'OK':
             if st is None:
                 return []
@@ -439,8 +525,7 @@ class HealthLog:
                      and now - warned[1] < self.remind_s)
             logged = not quiet or (st is not None and st[4])   # the episode was logged
             # the recovery names the worst the episode was
-            worst = text if st is None or LEVELS.index(status.level) >= LEVELS.index(
-                st[0]) else st[5]
+            worst = text if st is None or _RANK[status.level] >= _RANK[st[0]] else st[5]
             self._state[key] = [status.level, kind, start, now, logged, worst]
             if quiet:
                 return []
@@ -540,3 +625,46 @@ class HealthLog:
             return []
         kind = key.split(':', 1)[0]
         return [(event_severity(kind), f'{b[1]} more like this, the last: {b[2]}')]
+
+
+def value_text(value, why: str = 'not defined yet') -> str:
+    """
+    Write one diagnostic value: numbers as numbers, a missing number as ``'n/a (why)'``.
+
+    Parameters
+    ----------
+    value : object
+        The value.
+    why : str
+        Why a non-finite number has no value (``'no message yet'``).
+
+    Returns
+    -------
+    str
+        ``str(value)`` for finite numbers and other values (``repr`` precision, so a
+        float parses back to the same number), ``'n/a (why)'`` for NaN and infinities.
+    """
+    if isinstance(value, float) and not math.isfinite(value):
+        return f'n/a ({why})'
+    return str(value)
+
+
+def values_text(values: Mapping[str, object], why: Mapping[str, str] | None = None
+                ) -> dict[str, str]:
+    """
+    Write every value of a diagnostic with :func:`value_text`.
+
+    Parameters
+    ----------
+    values : mapping
+        Key -> value.
+    why : mapping, optional
+        Key -> why that value can be missing; ``'not defined yet'`` by default.
+
+    Returns
+    -------
+    dict of str to str
+        The texts.
+    """
+    why = why or {}
+    return {k: value_text(v, why.get(k, 'not defined yet')) for k, v in values.items()}

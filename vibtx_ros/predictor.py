@@ -111,7 +111,14 @@ INPUT_QOS = Setting('input_qos', 'sensor_data',
                     '(lossless from reliable publishers such as ros2 bag play; a 4096-deep '
                     'reader queue)', choices=('sensor_data', 'reliable'))
 FRAME_ID = Setting('frame_id', 'seat', 'header.frame_id of the published predictions',
-                   runtime=True)
+                   runtime=True, max_len=256)
+STARTUP_GRACE_S = Setting('startup_grace_s', 5.0, 'Start-up grace: an input never heard is '
+                          'STALE (waiting for its first message), an ERROR only once this has '
+                          'passed while another input arrives', 's', 0.0, 3600.0)
+INPUT_TIMEOUT_S = Setting('input_timeout_s', None, 'An input without messages for this long '
+                          'is an ERROR even when every input is quiet', 's', 0.001, 86400.0,
+                          none='never: an input never heard, or all inputs stopped together '
+                          '(the end of a bag), stays STALE', kind=float)
 
 NODE_SETTINGS = Table('seat_predictor', [
     MODEL_CONFIG,
@@ -122,6 +129,8 @@ NODE_SETTINGS = Table('seat_predictor', [
             0.05, 60.0, runtime=True),
     FRAME_ID,
     INPUT_QOS,
+    STARTUP_GRACE_S,
+    INPUT_TIMEOUT_S,
 ], rules=[*SETTINGS.rules, _some_model])
 """The seat_predictor node's parameters: :data:`SETTINGS` and the node's own."""
 

@@ -93,6 +93,9 @@ class Setting:
         Earlier names, still accepted (hidden) for one release.
     kind : type, optional
         The type when ``default`` is ``None``.
+    max_len : int
+        Longest string value, characters (every string setting has a bound: a value set
+        over the network must not cost memory and bandwidth without limit).
     """
 
     name: str
@@ -106,6 +109,7 @@ class Setting:
     none: str = ''
     aliases: tuple[str, ...] = ()
     kind: type | None = None
+    max_len: int = 4096
 
     def __post_init__(self):
         if self.kind is None:
@@ -167,6 +171,8 @@ class Setting:
                 return 'must be a string'
             if self.choices and value not in self.choices:
                 return f'must be one of {", ".join(repr(c) for c in self.choices)}'
+            if len(value) > self.max_len:
+                return f'is {len(value)} characters long, more than {self.max_len}'
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f'must be a number{unit and " in" + unit}'

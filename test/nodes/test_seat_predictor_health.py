@@ -132,7 +132,7 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     rear = [ln for ln in log if 'input rear_wheel' in ln and 'recovered' not in ln] + \
         [ln for ln in log if 'input rear_wheel recovered' in ln]
     rear.sort(key=log.index)
-    for words in ("input rear_wheel is silent: no messages on 'rear_wheel/accel'",
+    for words in ("input rear_wheel is silent: no messages on '/rear_wheel/accel'",
                   'input rear_wheel sends only NaN/inf values',
                   'input rear_wheel has stale stamps'):
         k = next(i for i, ln in enumerate(rear) if words in ln and 'recovered' not in ln)
@@ -157,7 +157,7 @@ def test_wrong_type_error_clears_when_its_publisher_leaves(procs, probe):
     other = Probe('wrong_type')   # its own participant: one may not hold both types
     wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)
     t, end = 10.0, time.monotonic() + 15.0
-    named = "topic 'rear_wheel/accel' has a publisher of std_msgs/msg/String"
+    named = "topic '/rear_wheel/accel' has a publisher of std_msgs/msg/String"
     while time.monotonic() < end:   # until discovery has told the node about it
         since = len(probe.diagnostics)
         t = _play(probe, t, 0.6)

@@ -27,18 +27,18 @@ from vibtx_ros import interrupt
 from vibtx_ros.bagio.codec import split_stamp
 from vibtx_ros.bagio.fields import getter
 from vibtx_ros.errors import VibtxError, excerpt
-from vibtx_ros.health import Diagnostic, unknown_names
+from vibtx_ros.health import Diagnostic, unknown_names, value_text
 from vibtx_ros.settings import Setting, SettingError, Table
 
 __all__ = [
     'LATCHED_QOS', 'LEVELS', 'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S',
     'declare_settings', 'describe', 'descriptor', 'diagnostic_array', 'diagnostic_status',
-    'field_getter', 'message_class', 'on_set_settings', 's_to_stamp', 'spin_node', 'stamp_to_s',
-    'unknown_parameters',
+    'field_getter', 'incompatible', 'message_class', 'on_set_settings', 'other_publishers',
+    'qos_events', 's_to_stamp', 'spin_node', 'stamp_to_s', 'steady_timer', 'unknown_parameters',
 ]
 
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
-          'ERROR': DiagnosticStatus.ERROR}
+          'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
 """Health level names (:mod:`vibtx_ros.health`) -> ``DiagnosticStatus`` levels."""
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
@@ -281,10 +281,16 @@ def on_set_settings(node: Node, table: Table,
 
 
 def diagnostic_status(d: Diagnostic) -> DiagnosticStatus:
-    """Pack a :class:`~vibtx_ros.health.Diagnostic` (values as ``str(value)``)."""
+    """
+    Pack a :class:`~vibtx_ros.health.Diagnostic`.
+
+    Values as :func:`~vibtx_ros.health.value_text`: ``str(value)``, and ``'n/a (not
+    defined yet)'`` for a NaN or infinite number (never ``'nan'``, ``'-inf'``); a value
+    already a string is kept.
+    """
     return DiagnosticStatus(name=d.name, hardware_id=d.hardware_id, level=LEVELS[d.level],
                             message=d.message,
-                            values=[KeyValue(key=str(k), value=str(v))
+                            values=[KeyValue(key=str(k), value=value_text(v))
                                     for k, v in d.values.items()])
 
 
@@ -380,3 +386,134 @@ def _spin(factory, args, executor: str) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+# -- a good citizen on a shared graph ---------------------------------------------------------
+def steady_timer(node: Node, period_s: float, callback):
+    """
+    Create a timer on the steady clock: ``use_sim_time`` cannot stop it.
+
+    A timer on the node's clock waits for ``/clock`` once ``use_sim_time`` is true (set
+    by anyone on the domain at run time): /diagnostics would fall silent while the
+    predictions flow. Health and exposure run on wall time whatever the ROS time is.
+    """
+    from rclpy.clock import Clock, ClockType  # noqa: PLC0415
+
+    clock = getattr(node, '_vibtx_steady', None)
+    if clock is None:
+        clock = node._vibtx_steady = Clock(clock_type=ClockType.STEADY_TIME)
+    return node.create_timer(period_s, callback, clock=clock)
+
+
+def _policy(value) -> str:
+    return getattr(value, 'name', str(value))
+
+
+def incompatible(ours, theirs, *, we_publish: bool) -> str:
+    """
+    Say why two QoS profiles cannot match (``''`` when they can).
+
+    Parameters
+    ----------
+    ours, theirs : rclpy.qos.QoSProfile
+        Our endpoint's profile and the other endpoint's (from the graph).
+    we_publish : bool
+        Whether we are the writer (then ``theirs`` is a reader's request).
+
+    Returns
+    -------
+    str
+        ``'offers BEST_EFFORT; we request RELIABLE'`` style words, or ``''``.
+    """
+    writer, reader = (ours, theirs) if we_publish else (theirs, ours)
+    why = []
+    if (reader.reliability == ReliabilityPolicy.RELIABLE
+            and writer.reliability == ReliabilityPolicy.BEST_EFFORT):
+        why.append('reliability: the publisher offers BEST_EFFORT, the subscription '
+                   'requests RELIABLE')
+    if (reader.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            and writer.durability == DurabilityPolicy.VOLATILE):
+        why.append('durability: the publisher offers VOLATILE, the subscription requests '
+                   'TRANSIENT_LOCAL')
+    return '; '.join(why)
+
+
+def _who(info) -> str:
+    ns = info.node_namespace.rstrip('/')
+    return f'{ns}/{info.node_name}' if info.node_name else '(unnamed node)'
+
+
+def endpoint_problems(node: Node, topic: str, ours, *, we_publish: bool) -> list[str]:
+    """
+    Name every endpoint on ``topic`` whose QoS cannot match ours, with why.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node (its graph).
+    topic : str
+        Resolved topic name.
+    ours : rclpy.qos.QoSProfile
+        Our endpoint's profile.
+    we_publish : bool
+        Whether our endpoint is a publisher (we then look at the subscriptions).
+
+    Returns
+    -------
+    list of str
+        ``"publisher /driver offers BEST_EFFORT ..."`` phrases.
+    """
+    infos = (node.get_subscriptions_info_by_topic(topic) if we_publish
+             else node.get_publishers_info_by_topic(topic))
+    me = node.get_fully_qualified_name()
+    out = []
+    for info in infos:
+        if _who(info) == me:
+            continue
+        why = incompatible(ours, info.qos_profile, we_publish=we_publish)
+        if why:
+            kind = 'subscription' if we_publish else 'publisher'
+            out.append(f'{kind} {_who(info)} on {topic}: {why}')
+    return out
+
+
+def other_publishers(node: Node, topic: str) -> list[str]:
+    """Names of the other nodes publishing on ``topic`` (resolved), sorted."""
+    me = node.get_fully_qualified_name()
+    return sorted({_who(i) for i in node.get_publishers_info_by_topic(topic)} - {me})
+
+
+def qos_events(node: Node, what: str, *, publisher: bool):
+    """
+    Event callbacks that log an incompatible QoS offered/requested, with its policy.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node (its logger); ``node.qos_incompatible`` (a dict, created here) counts
+        the events per ``what``.
+    what : str
+        The endpoint (``'input front_wheel on /front_wheel/accel'``).
+    publisher : bool
+        Build publisher (True) or subscription event callbacks.
+
+    Returns
+    -------
+    rclpy.event_handler.PublisherEventCallbacks or SubscriptionEventCallbacks
+        Pass as ``event_callbacks=``.
+    """
+    from rclpy.event_handler import (PublisherEventCallbacks,  # noqa: PLC0415
+                                     SubscriptionEventCallbacks)
+
+    counts = node.__dict__.setdefault('qos_incompatible', {})
+
+    def callback(event):
+        counts[what] = int(event.total_count)
+        kind = _policy(event.last_policy_kind).removesuffix('_QOS_POLICY').lower()
+        side = 'a subscription requests' if publisher else 'a publisher offers'
+        node.get_logger().warning(
+            f'{what}: {side} an incompatible QoS ({kind}); they cannot connect '
+            f'({event.total_count} so far): see /diagnostics')
+    if publisher:
+        return PublisherEventCallbacks(incompatible_qos=callback)
+    return SubscriptionEventCallbacks(incompatible_qos=callback)

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 seat_predictor: predicted seat acceleration from measured wheel and hitch inputs.
 
@@ -13,6 +14,17 @@ the input's ``/diagnostics`` entry an ERROR naming why.
 Inputs are taken as raw CDR and predictions published pre-serialized
 (:mod:`vibtx_ros.nodes.cdr` wiring :mod:`vibtx_ros.bagio.codec`): same values,
 less CPU per message (the node benchmark, README "Benchmarks").
+
+Diagnostics are named for aggregators and many vehicles: every status starts with the
+node's fully qualified name (``/veh1/seat_predictor: stream``), an input's names its
+resolved topic (``/veh1/seat_predictor: input front_wheel (/veh1/front_wheel/accel)``)
+and its ``hardware_id`` is that resolved topic (the sensor's ``frame_id`` is a value:
+frames repeat across vehicles, resolved topics do not). An input not heard yet is STALE
+("waiting for the first message on ..."), an ERROR only once the start-up grace has
+passed while other inputs arrive (or after ``input_timeout_s``); all inputs stopping
+together is STALE, logged once as INFO ("inputs stopped"). The health timers run on the
+steady clock, so ``use_sim_time`` set at run time cannot silence them. Incompatible QoS
+(a best-effort publisher with ``input_qos: reliable``) is named in that input's status.
 
 The node's notion of "now" for the latency window is stamp time, not wall
 time: the newest input stamp plus the wall time since it arrived. That keeps
@@ -30,18 +42,39 @@ from sensor_msgs.msg import Imu
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.bagio.codec import Template
-from vibtx_ros.health import (Diagnostic, HealthLog, StallWatch, WindowCounter,
-                              exposure_status, input_status, stream_status)
+from vibtx_ros.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
+                              exposure_status, input_status, stream_status, values_text)
 from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
-                                    declare_settings, diagnostic_array, message_class,
-                                    on_set_settings, spin_node, unknown_parameters)
+                                    declare_settings, diagnostic_array, endpoint_problems,
+                                    message_class, on_set_settings, other_publishers,
+                                    qos_events, spin_node, steady_timer, unknown_parameters)
 from vibtx_ros.predictor import (NODE_SETTINGS, SETTINGS, PredictorParams, SeatPredictor,
                                  load_predictor_model, prediction_template)
 
 __all__ = ['SeatPredictorNode', 'main']
 
 EXPOSURE_FIELDS = ('a_w_running', 'a_w', 'mtvv', 'crest_factor', 'vdv', 'a8', 'vdv8')
+
+#: Settings whose change at run time changes what the node promises (a silent input
+#: predicted from a held or zero value; the A(8) verdict): each change is a WARN on the
+#: log and stated in every diagnostics message from then on.
+WATCHED = ('on_silent', 'exposure_s')
+
+
+def frame_of(raw: bytes) -> str:
+    """
+    Read ``header.frame_id`` of a stamped message from its CDR bytes (``''`` if none).
+
+    CDR: a 4-byte encapsulation header (byte 1: 1 little endian), then ``Header``:
+    ``stamp.sec`` (int32), ``stamp.nanosec`` (uint32), ``frame_id`` (uint32 length
+    including the NUL, then the bytes).
+    """
+    try:
+        n = int.from_bytes(raw[12:16], 'little' if raw[1] == 1 else 'big')
+        return bytes(raw[16:16 + max(0, min(n, 257) - 1)]).decode('utf-8', 'replace')
+    except (IndexError, TypeError, ValueError):
+        return ''
 
 
 class SeatPredictorNode(Node):
@@ -58,11 +91,25 @@ class SeatPredictorNode(Node):
         if self.predictor.weighting_note:   # fs below 200 Hz
             self.get_logger().warning(self.predictor.weighting_note)
         self.add_on_set_parameters_callback(on_set_settings(self, NODE_SETTINGS, self._apply))
-        self.pub = self.create_publisher(Imu, self.predictor.output_topic, RELIABLE_QOS)
-        self.pub_exposure = self.create_publisher(Float64MultiArray, 'seat/exposure',
-                                                  RELIABLE_QOS)
+        self._fqn = self.get_fully_qualified_name()
+        self._started = time.monotonic()
+        self._start_values = {n: p[n] for n in WATCHED}
+        self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
+        self.pub = self.create_publisher(
+            Imu, self.predictor.output_topic, RELIABLE_QOS,
+            event_callbacks=qos_events(self, f'output {self.out_topic}', publisher=True))
+        self.pub_exposure = self.create_publisher(
+            Float64MultiArray, 'seat/exposure', RELIABLE_QOS,
+            event_callbacks=qos_events(self, 'output seat/exposure', publisher=True))
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.frame_id = p['frame_id']
+        self.startup_grace_s = p['startup_grace_s']
+        self.input_timeout_s = p['input_timeout_s']
+        self._others: list[str] = []     # other publishers on our output topic now
+        self._resolved = {inp.name: self.resolve_topic_name(inp.topic)
+                          for inp in self.predictor.inputs}
+        self._heard: dict[str, float] = {}   # input name -> wall time of its last message
+        self._frames: dict[str, str] = {}    # input name -> frame_id of its first message
         self._last_wall = time.monotonic()
         self._last_input: float | None = None     # wall time of the newest input message
         self._last_publish: float | None = None   # wall time of the newest prediction
@@ -76,11 +123,18 @@ class SeatPredictorNode(Node):
         self._health_log = HealthLog()
         self._stall = StallWatch(self._stall_limit())
         self._stalled_s = 0.0
+        self._said_stopped = False
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
+        self.input_qos, self.input_qos_name = qos, p['input_qos']
         self.subs = [self._subscribe(inp, qos) for inp in self.predictor.inputs]
-        self.create_timer(0.05, self._tick)
+        for inp in self.predictor.inputs:
+            self.get_logger().info(f'input {inp.name}: waiting for the first message on '
+                                   f'{self._resolved[inp.name]} ({inp.msg_type}, '
+                                   f"{p['input_qos']} QoS)")
+        # steady clock: use_sim_time (settable by anyone on the domain) cannot stop these
+        steady_timer(self, 0.05, self._tick)
         self.diagnostics_period = p['diagnostics_period']
-        self._diag_timer = self.create_timer(self.diagnostics_period, self._diagnostics)
+        self._diag_timer = steady_timer(self, self.diagnostics_period, self._diagnostics)
 
     # -- parameters ---------------------------------------------------------------------
     def _declare(self) -> dict:
@@ -98,12 +152,33 @@ class SeatPredictorNode(Node):
         if engine:
             self.predictor.configure(**engine)
             self._stall.limit_s = self._stall_limit()
+        for name in WATCHED:
+            if name in changes and changes[name] != getattr(self.predictor.params, name):
+                self.get_logger().warning(
+                    f'parameter {name} changed at run time to {changes[name]!r} (started '
+                    f'with {self._start_values[name]!r}): {self._watch_words(name)}; '
+                    'stated in every /diagnostics message from now on')
         self.frame_id = changes.get('frame_id', self.frame_id)
         period = changes.get('diagnostics_period', self.diagnostics_period)
         if period != self.diagnostics_period:
             self.diagnostics_period = period
             self.destroy_timer(self._diag_timer)
-            self._diag_timer = self.create_timer(self.diagnostics_period, self._diagnostics)
+            self._diag_timer = steady_timer(self, self.diagnostics_period, self._diagnostics)
+
+    @staticmethod
+    def _watch_words(name: str) -> str:
+        if name == 'on_silent':
+            return ("'hold'/'zero' publish predictions while an input is silent, from a "
+                    "held or zero value; 'stop' publishes none")
+        return 'the A(8) and VDV(8) projections and their verdict use the new duration'
+
+    def _notice(self) -> str:
+        """Say the run-time changes of :data:`WATCHED` settings, for every diagnostics message."""
+        p = self.predictor.params
+        changed = [f'{n}={getattr(p, n)!r} set at run time (started with '
+                   f'{self._start_values[n]!r})' for n in WATCHED
+                   if getattr(p, n) != self._start_values[n]]
+        return '; '.join(changed)
 
     def _log(self, severity: str, line: str) -> None:
         # one call per severity: rclpy refuses two severities from one call site
@@ -128,8 +203,12 @@ class SeatPredictorNode(Node):
         decode = raw_decoder(inp.msg_type, reading.fields, self._store)
         mounted = not reading.identity
         feed, publish, monotonic = self.predictor.feed, self._publish, time.monotonic
+        heard, frames, name = self._heard, self._frames, inp.name
 
         def callback(raw: bytes):
+            heard[name] = monotonic()
+            if name not in frames:
+                frames[name] = frame_of(raw)
             try:
                 t, values = decode(raw)
             except Exception as exc:  # noqa: BLE001 - a malformed message must not stop us
@@ -148,8 +227,10 @@ class SeatPredictorNode(Node):
             for k, v in zip(ks, values, strict=True):
                 publish(feed(k, t, v))
             self._last_wall = self._last_input = monotonic()
+        what = f'input {inp.name} on {self.resolve_topic_name(inp.topic)}'
         return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos,
-                                        raw=True)
+                                        raw=True,
+                                        event_callbacks=qos_events(self, what, publisher=False))
 
     def _refuse(self, inp, stamp_s: float, why: str) -> None:
         """Count a message whose orientation gravity: orientation cannot use (no sample)."""
@@ -168,16 +249,23 @@ class SeatPredictorNode(Node):
 
     def _tick(self):
         # While messages flow, feed() polls; this only catches inputs that all went quiet.
-        if time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s:
+        quiet = time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s
+        if quiet:
             self._publish(self.predictor.poll(self._now()))
         now = time.monotonic()
         for event in self.predictor.events():
+            if quiet and event.kind == 'silent':
+                continue    # every input went quiet together: "inputs stopped" (diagnostics)
             for severity, line in self._health_log.event(event.kind, str(event), now):
                 self._log(severity, line)
         for severity, line in self._health_log.flush(now):
             self._log(severity, line)
         self._stalled_s = max(self._stalled_s, self._stall.update(
-            time.monotonic(), self._last_input, self._last_publish))
+            time.monotonic(), self._all_heard_input(), self._last_publish))
+
+    def _all_heard_input(self) -> float | None:
+        """Return the newest input's wall time once every input was heard (the stall clock)."""
+        return self._last_input if len(self._heard) == len(self.predictor.inputs) else None
 
     def _publish(self, ready):
         t, y = ready
@@ -196,35 +284,73 @@ class SeatPredictorNode(Node):
         self._check_types()
         now = time.monotonic()
         window = self.diagnostics_period
+        notice = self._notice()
         ex = self.predictor.exposure()
         st = exposure_status(ex, settling=self.predictor.settling)
-        entries = [Diagnostic('seat_predictor: ISO 2631-1 exposure (predicted seat)',
-                              self.predictor.model_name, st.level, st.message,
-                              {k: f'{v:.6g}' for k, v in ex.items()
-                               if isinstance(v, float) and np.isfinite(v)})]
+        nums = {k: v for k, v in ex.items() if isinstance(v, (int, float))}
+        entries = [Diagnostic(f'{self._fqn}: ISO 2631-1 exposure (predicted seat)',
+                              self.out_topic, st.level, _join(st.message, notice),
+                              dict(values_text(nums, dict.fromkeys(nums, 'no prediction yet')),
+                                   model=self.predictor.model_name))]
         health = self.predictor.health(self._now())
         ahead = max(health, key=lambda n: health[n]['newest_stamp'], default='')
-        received = 0
+        counts, windows = {}, {}
         for inp in self.predictor.inputs:
             h = dict(health[inp.name], undecodable=self._undecodable.get(inp.name, 0))
             if inp.name in self._bad_orientation:
                 h['bad_orientation'] = self._bad_orientation[inp.name]
                 h['orientation_problem'] = self._orientation_problem[inp.name]
-            w = self._window.delta(inp.name, h)
-            received += w['received']
-            st = input_status(inp.name, inp.topic, w, window_s=window,
+            counts[inp.name] = h
+            windows[inp.name] = self._window.delta(inp.name, h)
+        arriving = {n for n, w in windows.items()
+                    if w['received'] or w['undecodable'] or w.get('bad_orientation')}
+        received = sum(w['received'] for w in windows.values())
+        since = now - self._started
+        stopped = []
+        for inp in self.predictor.inputs:
+            h, w, topic = counts[inp.name], windows[inp.name], self._resolved[inp.name]
+            qos = endpoint_problems(self, topic, self.input_qos, we_publish=False)
+            st = input_status(inp.name, topic, w, window_s=window,
                               stamp_lag_s=h['stamp_lag_s'],
                               max_latency_s=self.predictor.params.max_latency_s,
                               newest_input=ahead if ahead != inp.name else '',
                               n_channels=len(inp.channels),
                               wrong_types=self._wrong_types.get(inp.topic, ()),
-                              msg_type=inp.msg_type)
-            for severity, line in self._health_log.update(inp.name, st, now,
-                                                          subject=f'input {inp.name}'):
-                self._log(severity, line)
-            entries.append(Diagnostic(f'seat_predictor: input {inp.name}', inp.topic,
-                                      st.level, st.message, h))
-        entries.append(self._stream_status(now, received, window))
+                              msg_type=inp.msg_type,
+                              ever_received=(h['received'] + h['undecodable']
+                                             + h.get('bad_orientation', 0)),
+                              since_start_s=since,
+                              quiet_s=now - self._heard.get(inp.name, self._started),
+                              others_arrive=bool(arriving - {inp.name}),
+                              grace_s=self.startup_grace_s, timeout_s=self.input_timeout_s)
+            if qos:
+                words = (f'incompatible QoS, {"; ".join(qos)} (input_qos is '
+                         f'{self.input_qos_name}: input_qos:=sensor_data receives from '
+                         'reliable and best-effort publishers alike)')
+                st = Status('ERROR' if inp.name not in arriving else 'WARN',
+                            _join(words, st.message if st.level != 'OK' else ''))
+            if st.message.startswith('inputs stopped'):
+                stopped.append(topic)
+                self._health_log.update(inp.name, st, now, subject=f'input {inp.name}')
+            else:
+                for severity, line in self._health_log.update(inp.name, st, now,
+                                                              subject=f'input {inp.name}'):
+                    self._log(severity, line)
+            values = dict(values_text(h, {'newest_stamp': 'no finite sample yet'}),
+                          frame_id=self._frames.get(inp.name, 'n/a (no message yet)'),
+                          topic=inp.topic, msg_type=inp.msg_type,
+                          qos_incompatible_events=self.qos_incompatible.get(
+                              f'input {inp.name} on {topic}', 0))
+            entries.append(Diagnostic(f'{self._fqn}: input {inp.name} ({topic})', topic,
+                                      st.level, _join(st.message, notice), values))
+        if stopped and len(stopped) == len(self.predictor.inputs) and not self._said_stopped:
+            self._said_stopped = True
+            self.get_logger().info(f'inputs stopped: no message on {", ".join(stopped)} for '
+                                   f'{window:g} s (the end of a bag, or the drivers stopped); '
+                                   f'{self.predictor.published} predictions published')
+        elif arriving:
+            self._said_stopped = False
+        entries.append(self._stream_status(now, received, window, notice))
         self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
         if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
             out = Float64MultiArray()
@@ -234,29 +360,44 @@ class SeatPredictorNode(Node):
             out.data = [float(ex[k]) for k in EXPOSURE_FIELDS]
             self.pub_exposure.publish(out)
 
-    def _stream_status(self, now: float, received: int, window: float) -> Diagnostic:
+    def _stream_status(self, now: float, received: int, window: float,
+                       notice: str = '') -> Diagnostic:
         stats = self.predictor.stream_stats()
         w = self._window.delta('stream', {k: v for k, v in stats.items()
                                           if k in ('published', 'resets')})
         stalled, self._stalled_s = self._stalled_s, 0.0
-        stalled = max(stalled, self._stall.update(now, self._last_input, self._last_publish))
+        stalled = max(stalled, self._stall.update(now, self._all_heard_input(),
+                                                  self._last_publish))
         st = stream_status(published=w['published'], received=received, stalled_s=stalled,
                            limit_s=self._stall.limit_s,
                            why=self.predictor.waiting_for() if stalled else '',
                            resets=w['resets'], last_reset=stats['last_reset'],
                            window_s=window,
                            settle_until=stats['settle_until'] if stats['settling'] else None,
-                           excluded_s=stats['excluded_s'])
+                           excluded_s=stats['excluded_s'], started=self._last_input is not None,
+                           never_heard=[self._resolved[i.name] for i in self.predictor.inputs
+                                        if i.name not in self._heard],
+                           grace_over=now - self._started > self.startup_grace_s)
         for severity, line in self._health_log.stream(st, now, stalled_s=stalled,
                                                       window_s=window):
             self._log(severity, line)
+        graph = list(endpoint_problems(self, self.out_topic, RELIABLE_QOS, we_publish=True))
+        if self._others:
+            graph.insert(0, f'another publisher on {self.out_topic}: {", ".join(self._others)}'
+                         ' (subscribers hear both: every prediction doubled)')
+        if graph:
+            st = Status('ERROR' if st.level == 'ERROR' else 'WARN',
+                        _join(*graph, st.message))
         p = self.predictor.params
-        values = dict(stats, stalled_s=round(stalled, 3),
+        values = dict(values_text(stats, {'settle_until': 'not settling'}),
+                      stalled_s=round(stalled, 3),
                       **{s.name: getattr(p, s.name) for s in SETTINGS if s.runtime},
                       diagnostics_period=self.diagnostics_period, frame_id=self.frame_id,
+                      model=self.predictor.model_name, input_qos=self.input_qos_name,
+                      other_publishers=', '.join(self._others),
                       unknown_parameters=', '.join(self.unknown_parameters))
-        return Diagnostic('seat_predictor: stream', self.predictor.model_name, st.level,
-                          st.message, values)
+        return Diagnostic(f'{self._fqn}: stream', self.out_topic, st.level,
+                          _join(st.message, notice), values)
 
     def _check_types(self):
         """Note topics where a publisher offers another type now (DDS will not match them)."""
@@ -267,6 +408,17 @@ class SeatPredictorNode(Node):
                 self.get_logger().error(f'topic {inp.topic!r} has a publisher of {t}; '
                                         f'{inp.name} expects {inp.msg_type}: ignoring it')
             self._wrong_types[inp.topic] = now
+        others = other_publishers(self, self.out_topic)
+        for who in sorted(set(others) - set(self._others)):
+            self.get_logger().warning(
+                f'another publisher on our output {self.out_topic}: {who} (a second '
+                'seat_predictor on this domain and namespace?); subscribers hear both, every '
+                'prediction doubled: give each its own namespace')
+        self._others = others
+
+
+def _join(*parts: str) -> str:
+    return '; '.join(p for p in parts if p)
 
 
 def main(args=None) -> None:
