@@ -33,8 +33,9 @@ from vibtx_ros.settings import Setting, SettingError, Table
 __all__ = [
     'LATCHED_QOS', 'LEVELS', 'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S',
     'declare_settings', 'describe', 'descriptor', 'diagnostic_array', 'diagnostic_status',
-    'field_getter', 'incompatible', 'message_class', 'on_set_settings', 'other_publishers',
-    'qos_events', 's_to_stamp', 'spin_node', 'stamp_to_s', 'steady_timer', 'unknown_parameters',
+    'field_getter', 'foreign_params_entries', 'incompatible', 'message_class', 'on_set_settings',
+    'other_publishers', 'qos_events', 's_to_stamp', 'spin_node', 'stamp_to_s', 'steady_timer',
+    'unknown_parameters', 'warn_params_files',
 ]
 
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -301,6 +302,8 @@ def diagnostic_array(entries, stamp) -> DiagnosticArray:
     return arr
 
 
+_ARGV: list[str] = []   # the arguments spin_node started the node with (params files)
+
 SPIN_SLICE_S = 0.5
 """Longest single executor spin, s: also the longest wait for Ctrl-C to be noticed."""
 
@@ -340,6 +343,8 @@ def spin_node(factory: Callable[[], Node], args=None, *, executor: str = 'events
     """
     if executor not in ('events', 'single'):
         raise ValueError(f"executor={executor!r}: must be 'events' or 'single'")
+    global _ARGV  # noqa: PLW0603 - the command line the node was started with
+    _ARGV = list(sys.argv if args is None else args)
     # Our own SIGINT/SIGTERM handlers (vibtx_ros.interrupt) instead of rclpy's: rclpy's
     # shut the context down at once, under callbacks that are still publishing
     # (RCLError "context is invalid", a FATAL traceback from the executor). Ours
@@ -517,3 +522,81 @@ def qos_events(node: Node, what: str, *, publisher: bool):
     if publisher:
         return PublisherEventCallbacks(incompatible_qos=callback)
     return SubscriptionEventCallbacks(incompatible_qos=callback)
+
+
+def _key_pattern(key: str):
+    """Compile a params-file node key (``/**/seat_predictor``, ``seat_predictor``)."""
+    import re  # noqa: PLC0415
+
+    key = key if key.startswith('/') else '/' + key
+    parts = []
+    for token in key.strip('/').split('/'):
+        if token == '**':
+            parts.append('(?:/[^/]+)*')
+        elif token == '*':
+            parts.append('/[^/]+')
+        else:
+            parts.append('/' + re.escape(token))
+    return re.compile(''.join(parts) or '/')
+
+
+def foreign_params_entries(argv: list[str], fqn: str) -> list[tuple[str, str]]:
+    """
+    Find the params-file entries that do not apply to the node ``fqn``, when it matters.
+
+    An entry matters when it is for a node of our name in another namespace
+    (``seat_predictor:`` applies to ``/seat_predictor`` only, not to
+    ``/veh4/seat_predictor``), or when no entry of the file applies to us at all
+    (a misspelled node name): its parameters would be silently ignored.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line (``--ros-args ... --params-file FILE``).
+    fqn : str
+        The node's fully qualified name.
+
+    Returns
+    -------
+    list of (str, str)
+        ``(file, key)`` of each such entry.
+    """
+    import yaml  # noqa: PLC0415
+
+    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+    name = fqn.rsplit('/', 1)[-1]
+    out = []
+    for f in files:
+        try:
+            with open(f, encoding='utf-8') as fh:
+                doc = yaml.safe_load(fh)
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            continue            # rcl read it (or refused it) already
+        if not isinstance(doc, dict):
+            continue
+        keys = [str(k) for k in doc]
+        ours = [k for k in keys if _key_pattern(k).fullmatch(fqn)]
+        for k in keys:
+            if k in ours:
+                continue
+            if k.rstrip('/').rsplit('/', 1)[-1] == name or not ours:
+                out.append((f, k))
+    return out
+
+
+def warn_params_files(node: Node) -> list[str]:
+    """
+    Log a WARN for every params-file entry that does not reach this node (and return them).
+
+    See :func:`foreign_params_entries`; the fix is a key that follows the node into any
+    namespace: ``/**/<node name>``.
+    """
+    fqn = node.get_fully_qualified_name()
+    found = foreign_params_entries(_ARGV, fqn)
+    name = fqn.rsplit('/', 1)[-1]
+    for f, key in found:
+        node.get_logger().warning(
+            f'params file {f}: the entry {key!r} is not for this node ({fqn}): its '
+            f'parameters are not applied here (key it /**/{name} to follow the node into '
+            'any namespace)')
+    return [k for _, k in found]

@@ -48,7 +48,8 @@ from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, endpoint_problems,
                                     message_class, on_set_settings, other_publishers,
-                                    qos_events, spin_node, steady_timer, unknown_parameters)
+                                    qos_events, spin_node, steady_timer, unknown_parameters,
+                                    warn_params_files)
 from vibtx_ros.predictor import (NODE_SETTINGS, SETTINGS, PredictorParams, SeatPredictor,
                                  load_predictor_model, prediction_template)
 
@@ -144,20 +145,24 @@ class SeatPredictorNode(Node):
         if self.unknown_parameters:
             self.get_logger().warning(
                 'unknown parameters ignored: ' + ', '.join(self.unknown_parameters))
+        self.foreign_params = warn_params_files(self)
         return p
 
     def _apply(self, changes: dict) -> None:
         """Apply accepted run-time changes (the settings marked ``runtime``)."""
         engine = {k: v for k, v in changes.items() if k in SETTINGS}
+        watched = [n for n in WATCHED
+                   if n in changes and changes[n] != getattr(self.predictor.params, n)]
         if engine:
             self.predictor.configure(**engine)
             self._stall.limit_s = self._stall_limit()
-        for name in WATCHED:
-            if name in changes and changes[name] != getattr(self.predictor.params, name):
-                self.get_logger().warning(
-                    f'parameter {name} changed at run time to {changes[name]!r} (started '
-                    f'with {self._start_values[name]!r}): {self._watch_words(name)}; '
-                    'stated in every /diagnostics message from now on')
+        for name in watched:
+            back = changes[name] == self._start_values[name]
+            self.get_logger().warning(
+                f'parameter {name} changed at run time to {changes[name]!r} (started with '
+                f'{self._start_values[name]!r}): {self._watch_words(name)}; '
+                + ('back to its start value' if back else
+                   'stated in every /diagnostics message from now on'))
         self.frame_id = changes.get('frame_id', self.frame_id)
         period = changes.get('diagnostics_period', self.diagnostics_period)
         if period != self.diagnostics_period:
@@ -395,7 +400,8 @@ class SeatPredictorNode(Node):
                       diagnostics_period=self.diagnostics_period, frame_id=self.frame_id,
                       model=self.predictor.model_name, input_qos=self.input_qos_name,
                       other_publishers=', '.join(self._others),
-                      unknown_parameters=', '.join(self.unknown_parameters))
+                      unknown_parameters=', '.join(self.unknown_parameters),
+                      params_entries_not_applied=', '.join(self.foreign_params))
         return Diagnostic(f'{self._fqn}: stream', self.out_topic, st.level,
                           _join(st.message, notice), values)
 

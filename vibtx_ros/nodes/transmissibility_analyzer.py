@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 transmissibility_analyzer: measured versus predicted transmissibility, from bags or live topics.
 
@@ -56,7 +57,11 @@ Topics (both modes, transient local, reliable, depth 1):
 
 Parameters: :data:`vibtx_ros.analyzer.NODE_SETTINGS` (``config/transmissibility_analyzer.yaml``);
 all are read at start-up (read-only afterwards); out-of-range values stop the node
-(exit 2) with a message naming the parameter.
+(exit 2) with a message naming the parameter; a ``-p`` or params-file entry the node does
+not have is named in a WARN (with the closest name), as the seat_predictor does, and so
+is a params-file entry keyed for another node. Its timers run on the steady clock
+(``use_sim_time`` cannot stop them); an incompatible QoS on any of its endpoints and a
+second publisher on its summary topic are WARNs.
 """
 
 from __future__ import annotations
@@ -78,7 +83,9 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.errors import ConfigError, VibtxError
 from vibtx_ros.nodes.common import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, field_getter,
-                                    message_class, spin_node, stamp_to_s)
+                                    message_class, other_publishers, qos_events, spin_node,
+                                    stamp_to_s, steady_timer, unknown_parameters,
+                                    warn_params_files)
 
 __all__ = ['TransmissibilityAnalyzerNode', 'frf_array', 'main']
 
@@ -101,6 +108,11 @@ class TransmissibilityAnalyzerNode(Node):
     def __init__(self):
         super().__init__('transmissibility_analyzer')
         p = declare_settings(self, NODE_SETTINGS)
+        self.unknown_parameters = unknown_parameters(self, NODE_SETTINGS)
+        if self.unknown_parameters:
+            self.get_logger().warning(
+                'unknown parameters ignored: ' + ', '.join(self.unknown_parameters))
+        warn_params_files(self)
         # Imports after the checks, the model before the analysis (scipy.signal takes
         # seconds to import): bad parameters fail fast.
         from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
@@ -113,10 +125,15 @@ class TransmissibilityAnalyzerNode(Node):
 
         self.params = AnalysisParams(**{n: p[n] for n in OPTIONS.names})  # checked: declare
         self.p = p
-        self.pub_summary = self.create_publisher(DiagnosticArray, SUMMARY_TOPIC, LATCHED_QOS)
+        self.pub_summary = self.create_publisher(
+            DiagnosticArray, SUMMARY_TOPIC, LATCHED_QOS,
+            event_callbacks=qos_events(self, f'output {SUMMARY_TOPIC}', publisher=True))
         self.pub_frf = {ch.name: self.create_publisher(
-            Float64MultiArray, frf_topic(ch.name), LATCHED_QOS)
+            Float64MultiArray, frf_topic(ch.name), LATCHED_QOS,
+            event_callbacks=qos_events(self, f'output {frf_topic(ch.name)}', publisher=True))
             for ch in self.model.channels}
+        self._others: list[str] = []
+        steady_timer(self, 1.0, self._check_graph)
         self.exit_code = None
         self.done = rclpy.task.Future()
         if p['bag_path']:
@@ -179,7 +196,7 @@ class TransmissibilityAnalyzerNode(Node):
         def finish():
             if time.monotonic() >= end and not self.done.done():
                 self.done.set_result(self.exit_code)
-        self.create_timer(min(0.05, max(linger, 0.001)), finish)
+        steady_timer(self, min(0.05, max(linger, 0.001)), finish)
 
     # -- live mode -----------------------------------------------------------------------
     def _live_mode(self) -> None:
@@ -198,19 +215,33 @@ class TransmissibilityAnalyzerNode(Node):
             self.buffers[topic] = (msg_type, tuple(fields), ring)
             getters = [field_getter(msg_type, f) for f in fields]
             self.create_subscription(message_class(msg_type), topic,
-                                     self._make_callback(ring, getters), qos)
+                                     self._make_callback(ring, getters), qos,
+                                     event_callbacks=qos_events(self, f'input {topic}',
+                                                                publisher=False))
         self.worker = None
-        self.pub_parameters = self.create_publisher(DiagnosticArray, PARAMETERS_TOPIC,
-                                                    LATCHED_QOS)
+        self.pub_parameters = self.create_publisher(
+            DiagnosticArray, PARAMETERS_TOPIC, LATCHED_QOS,
+            event_callbacks=qos_events(self, f'output {PARAMETERS_TOPIC}', publisher=True))
         self.t_parameters = -math.inf   # monotonic time of the last parameter estimate
         self.n_analysed = -1      # total samples at the last estimate
         self.last = None          # (summary, {channel: array}) of the last estimate
         self.skipped = 0
         self.n_estimates = 0
-        self.create_timer(float(p['update_period']), self._update)
+        steady_timer(self, float(p['update_period']), self._update)
         self.get_logger().info(
             f"live mode: {len(topics)} topics ({p['input_qos']} QoS), estimate every "
             f"{p['update_period']:g} s over the last {self.window:g} s, {cap} rows per topic")
+
+    def _check_graph(self) -> None:
+        """WARN when another node publishes on our summary topic (two analyzers, one name)."""
+        topic = self.resolve_topic_name(SUMMARY_TOPIC)
+        others = other_publishers(self, topic)
+        for who in sorted(set(others) - set(self._others)):
+            self.get_logger().warning(
+                f'another publisher on our output {topic}: {who} (a second '
+                'transmissibility_analyzer on this domain and namespace?); subscribers hear '
+                'both: give each its own namespace')
+        self._others = others
 
     def _make_callback(self, ring: RingBuffer, getters):
         lock = self.lock
