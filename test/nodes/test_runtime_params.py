@@ -24,7 +24,7 @@ from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
 
 from conftest import ProcessGroup, executable, wait_for
-from rosutil import Probe, start_predictor
+from rosutil import Probe
 
 pytestmark = pytest.mark.ros
 
@@ -113,7 +113,7 @@ def test_string_parameters_are_bounded(veh4, procs):
 
 
 def _latest_with(probe, key, value, timeout=10.0):
-    """The newest DiagnosticArray whose stream status has ``key == value`` (queues drain)."""
+    """Return the newest DiagnosticArray whose stream status has ``key == value``."""
     def ok():
         st = _stream(probe)
         return st is not None and _values(st).get(key) == value
