@@ -9,10 +9,19 @@
     coupling), a real-time seat-acceleration predictor node and a measured-versus-predicted
     transmissibility analyzer for recorded bags.
   </description>
-  <maintainer email="vibtx@example.com">vibtx_ros developers</maintainer>
+  <!-- Placeholder contact: the repository names no maintainer address; replace it with the
+       team's real one before a release (README "Install with rosdep"). Not an example.com
+       address: .invalid (RFC 2606) cannot be mistaken for a working mailbox. -->
+  <maintainer email="maintainers@vibtx-ros.invalid">vibtx_ros maintainers</maintainer>
   <license>Apache-2.0</license>
 
+  <!-- Every key below is a released ROS 2 Jazzy package or a key of ros/rosdistro
+       rosdep/python.yaml; test/foundation/test_rosdep_keys.py checks them against the
+       vendored snapshot test/foundation/rosdep_keys.yaml (source and date inside). -->
   <exec_depend>rclpy</exec_depend>
+  <exec_depend>rcl_interfaces</exec_depend>
+  <exec_depend>rosgraph_msgs</exec_depend>
+  <exec_depend>lifecycle_msgs</exec_depend>
   <exec_depend>std_msgs</exec_depend>
   <exec_depend>sensor_msgs</exec_depend>
   <exec_depend>geometry_msgs</exec_depend>
@@ -22,11 +31,14 @@
   <exec_depend>python3-scipy</exec_depend>
   <exec_depend>python3-yaml</exec_depend>
   <exec_depend>python3-matplotlib</exec_depend>
-  <exec_depend>python3-lz4</exec_depend>
-  <exec_depend>python3-zstandard</exec_depend>
-  <!-- rosbags and mcap (Foxglove) have no rosdep keys: pip installs them (setup.py) -->
+  <!-- No rosdep key in the snapshot (pip installs them, README's pip line and setup.py):
+       rosbags (python3-rosbags-pip is not a key there), mcap, lz4, zstandard, pyuff. -->
 
   <test_depend>python3-pytest</test_depend>
+  <test_depend>python3-pytest-timeout</test_depend>
+  <test_depend>python3-hypothesis</test_depend>
+  <!-- Test tools without a verified key (pip, setup.py extra `test`): ruff, dask[distributed],
+       mcap-ros2-support, colcon's PyPI packages. -->
 
   <export>
     <build_type>ament_python</build_type>

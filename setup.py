@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Build script (ament_python): installs the package, its config, sample bags and executables."""
 
 from glob import glob
@@ -27,6 +28,8 @@ setup(
         ('share/ament_index/resource_index/packages', ['resource/' + package_name]),
         ('share/' + package_name, ['package.xml']),
         ('share/' + package_name + '/config', glob('config/*.yaml')),
+        ('share/' + package_name + '/config/security', glob('config/security/*.xml')),
+        ('share/' + package_name + '/launch', glob('launch/*.launch.py')),
     ] + _tree('bags', 'share/' + package_name + '/bags'),
     python_requires='>=3.10',
     install_requires=[
@@ -64,8 +67,8 @@ setup(
         ],
     },
     zip_safe=True,
-    maintainer='vibtx_ros developers',
-    maintainer_email='vibtx@example.com',
+    maintainer='vibtx_ros maintainers',
+    maintainer_email='maintainers@vibtx-ros.invalid',  # placeholder: package.xml says why
     description='Tractor-implement vibration transmission models, seat predictor and analyzer',
     license='Apache-2.0',
     tests_require=['pytest'],

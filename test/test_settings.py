@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 One definition per setting: the dataclasses, ``vibtx`` options and params files follow the tables.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Health levels that say what is true now: per input, for the prediction stream, ROS-free.
 

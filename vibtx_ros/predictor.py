@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The seat predictor engine: stamped inputs in, predicted seat acceleration out.
 
@@ -131,6 +132,12 @@ NODE_SETTINGS = Table('seat_predictor', [
     INPUT_QOS,
     STARTUP_GRACE_S,
     INPUT_TIMEOUT_S,
+    Setting('prediction_std', 0.1, '1-sigma of the predicted seat acceleration, published '
+            'as its variance in linear_acceleration_covariance (unpredicted axes: '
+            '(1000 m/s^2)^2)', 'm/s^2', 1e-6, 100.0),
+    Setting('include_gravity', False, 'Add standard gravity (9.80665 m/s^2) to the '
+            'published z, as an upright accelerometer at rest reads; false: the dynamic '
+            'acceleration vibtx predict writes'),
 ], rules=[*SETTINGS.rules, _some_model])
 """The seat_predictor node's parameters: :data:`SETTINGS` and the node's own."""
 
@@ -594,7 +601,8 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     return np.concatenate([y, tail])[:n]
 
 
-def prediction_template(model: Model, typestore, frame_id: str):
+def prediction_template(model: Model, typestore, frame_id: str, *,
+                        prediction_std: float | None = None):
     """
     Return the published prediction: the model output's message with its field set.
 
@@ -602,9 +610,10 @@ def prediction_template(model: Model, typestore, frame_id: str):
     ``sensor_msgs/msg/Imu`` (``model.output.msg_type``) carrying the predicted
     *dynamic* seat acceleration (no gravity, no DC) of the upright seat in
     ``linear_acceleration.z`` (``model.output.prediction_field``: the measured seat's
-    mounting does not apply); x and y are not predicted (0); orientation and
-    angular velocity have no estimate (REP 145: ``covariance[0] = -1``), the
-    acceleration is estimated with an unknown covariance (all zero).
+    mounting does not apply); x and y are not predicted (0, with the variance
+    :data:`vibtx_ros.rep145.UNPREDICTED_VARIANCE`); orientation and angular velocity
+    have no estimate (``covariance[0] = -1``); the predicted axis' variance is
+    ``prediction_std ** 2`` (:mod:`vibtx_ros.rep145`).
 
     Parameters
     ----------
@@ -614,6 +623,9 @@ def prediction_template(model: Model, typestore, frame_id: str):
         Message definitions.
     frame_id : str
         ``header.frame_id``.
+    prediction_std : float, optional
+        1-sigma of the predicted axis, m/s^2; :data:`vibtx_ros.rep145.PREDICTION_STD`
+        by default.
 
     Returns
     -------
@@ -622,8 +634,14 @@ def prediction_template(model: Model, typestore, frame_id: str):
     """
     from vibtx_ros.bagio.codec import Template  # noqa: PLC0415
 
+    from vibtx_ros.rep145 import PREDICTION_STD, imu_constants  # noqa: PLC0415
+
     out = model.output
-    return Template(typestore, out.msg_type, [out.prediction_field], frame_id)
+    std = PREDICTION_STD if prediction_std is None else prediction_std
+    constants = (imu_constants([out.prediction_field], std)
+                 if out.msg_type == 'sensor_msgs/msg/Imu' else None)
+    return Template(typestore, out.msg_type, [out.prediction_field], frame_id,
+                    constants=constants)
 
 
 def replay(model: Model, streams: dict, params: PredictorParams | None = None

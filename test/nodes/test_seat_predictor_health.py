@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 seat_predictor health that tells the truth, and stops that leave nothing behind (issue 16).
 
@@ -14,10 +15,10 @@ import time
 
 import numpy as np
 import pytest
-from diagnostic_msgs.msg import DiagnosticStatus
+from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import SetParameters
-from std_msgs.msg import Float64MultiArray, String
+from std_msgs.msg import String
 
 from rosutil import Imu, Probe, start_predictor
 
@@ -192,7 +193,7 @@ def _set(probe, name, value):
 def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, probe):
     """Accepted changes act on the engine; a misspelled -p is a WARN with a suggestion."""
     exposure = []
-    probe.node.create_subscription(Float64MultiArray, 'seat/exposure', exposure.append, 10)
+    probe.node.create_subscription(DiagnosticArray, 'seat/exposure', exposure.append, 10)
     p = start_predictor(procs, *TRACTOR, '-p', 'max_gapp:=0.1')
     assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
     stream = _wait_status(probe, 'stream', lambda s: True)
@@ -200,7 +201,8 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     assert "'max_gapp' (did you mean 'max_gap_s'?)" in values['unknown_parameters'], values
     # no data yet: no exposure numbers (was a NaN crest factor)
     probe.spin(1.0)
-    assert exposure == [] or all(np.isfinite(m.data).all() for m in exposure)
+    assert exposure == [] or all(np.isfinite(float(kv.value)).all() for m in exposure
+                                 for kv in m.status[0].values if kv.key != 'level')
 
     # on_silent: with the rear wheel silent, 'hold' must start predicting (engine setting)
     t = _play(probe, 50.0, 1.0, rear=lambda s, v: (s[:0], v[:0]))

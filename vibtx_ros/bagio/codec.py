@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 CDR messages <-> numbers: layout, scalar and vectorised decode, template encode.
 
@@ -38,7 +39,7 @@ from __future__ import annotations
 
 import math
 import struct
-from collections.abc import Iterable, Iterator, Sequence
+from collections.abc import Iterable, Iterator, Mapping, Sequence
 
 import numpy as np
 from rosbags.interfaces import Nodetype
@@ -459,10 +460,13 @@ class Template:
     no given field, element 0 = -1 ("no estimate", REP 145); the covariance of
     a group that is given is all zero ("unknown"). So a seat prediction
     (``linear_acceleration.z`` of an ``Imu``) says: no orientation, no angular
-    velocity, an acceleration of unknown covariance.
+    velocity, an acceleration of unknown covariance. ``constants`` (field -> value) sets
+    other float64 fields the same in every message (the prediction's covariance,
+    :mod:`vibtx_ros.rep145`).
     """
 
-    def __init__(self, typestore, msgtype: str, fields: Sequence[str], frame_id: str = ''):
+    def __init__(self, typestore, msgtype: str, fields: Sequence[str], frame_id: str = '',
+                 constants: Mapping[str, float] | None = None):
         layout = float64_layout(typestore, msgtype)
         if layout is None:
             raise BagError(f'cannot write {msgtype!r}: only a std_msgs/msg/Header followed by '
@@ -498,8 +502,14 @@ class Template:
             return typestore.types[typ](**args)
 
         msg = build(msgtype, True)
-        self.bytes = bytes(typestore.serialize_cdr(msg, msgtype, little_endian=True))
+        raw = bytearray(typestore.serialize_cdr(msg, msgtype, little_endian=True))
         base = 4 + ((12 + len(frame_id.encode()) + 1 + 7) & ~7)
+        for name, value in (constants or {}).items():   # the same in every message
+            if name not in layout or name in self.fields:
+                raise BagError(f'cannot write {msgtype!r}: {name!r} is not a float64 field '
+                               'left to a constant')
+            _F64.pack_into(raw, base + 8 * layout[name], float(value))
+        self.bytes = bytes(raw)
         self.offsets = [base + 8 * layout[f] for f in self.fields]
         self._decoder = Decoder(typestore, msgtype, self.fields)
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 rclpy helpers shared by the nodes: message types by name, fields, stamps, QoS, spin.
 

@@ -39,7 +39,6 @@ import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
-from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros.bagio.codec import Template
 from vibtx_ros.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
@@ -50,12 +49,36 @@ from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS
                                     message_class, on_set_settings, other_publishers,
                                     qos_events, spin_node, steady_timer, unknown_parameters,
                                     warn_params_files)
+from vibtx_ros.rep145 import STANDARD_GRAVITY
 from vibtx_ros.predictor import (NODE_SETTINGS, SETTINGS, PredictorParams, SeatPredictor,
                                  load_predictor_model, prediction_template)
 
 __all__ = ['SeatPredictorNode', 'main']
 
-EXPOSURE_FIELDS = ('a_w_running', 'a_w', 'mtvv', 'crest_factor', 'vdv', 'a8', 'vdv8')
+EXPOSURE_KEYS = {
+    'a_w': 'frequency-weighted (Wk) r.m.s. of the predicted seat since the start, m/s^2',
+    'a_w_running': 'running r.m.s. (1 s, ISO 2631-1 6.3.1), m/s^2',
+    'mtvv': 'maximum transient vibration value (largest running r.m.s.), m/s^2',
+    'peak': 'largest |weighted acceleration|, m/s^2',
+    'crest_factor': 'peak / a_w',
+    'vdv': 'vibration dose value so far, m/s^1.75',
+    'a8': 'A(8): a_w projected to exposure_s, m/s^2 (Directive 2002/44/EC)',
+    'vdv8': 'VDV(8): VDV projected to exposure_s, m/s^1.75',
+    'duration_s': 'prediction time counted, s',
+    'excluded_s': 'settling time kept out (start, resets), s',
+    'n_samples': 'predictions counted',
+    'exposure_s': 'daily exposure duration of the projections, s',
+    'level': 'OK (below the action values), WARN (EAV), ERROR (ELV)',
+}
+"""The keys of ``seat/exposure`` (one ``DiagnosticStatus``, values ``str(float)``)."""
+
+
+def exposure_message(ex: dict, fqn: str, topic: str, st, exposure_s: float) -> Diagnostic:
+    """Build the ``seat/exposure`` status: :data:`EXPOSURE_KEYS`, numbers as numbers."""
+    values = {k: ex[k] for k in EXPOSURE_KEYS if k in ex}
+    values['exposure_s'] = float(exposure_s)
+    return Diagnostic(f'{fqn}: ISO 2631-1 exposure (predicted seat)', topic, st.level,
+                      st.message, values_text(values))
 
 #: Settings whose change at run time changes what the node promises (a silent input
 #: predicted from a held or zero value; the A(8) verdict): each change is a WARN on the
@@ -100,11 +123,12 @@ class SeatPredictorNode(Node):
             Imu, self.predictor.output_topic, RELIABLE_QOS,
             event_callbacks=qos_events(self, f'output {self.out_topic}', publisher=True))
         self.pub_exposure = self.create_publisher(
-            Float64MultiArray, 'seat/exposure', RELIABLE_QOS,
+            DiagnosticArray, 'seat/exposure', RELIABLE_QOS,
             event_callbacks=qos_events(self, 'output seat/exposure', publisher=True))
         self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.frame_id = p['frame_id']
         self.startup_grace_s = p['startup_grace_s']
+        self.prediction_std, self.include_gravity = p['prediction_std'], p['include_gravity']
         self.input_timeout_s = p['input_timeout_s']
         self._others: list[str] = []     # other publishers on our output topic now
         self._resolved = {inp.name: self.resolve_topic_name(inp.topic)
@@ -278,7 +302,10 @@ class SeatPredictorNode(Node):
             return
         self._last_publish = time.monotonic()
         if self._writer is None or self._writer.frame_id != self.frame_id:
-            self._writer = prediction_template(self.predictor.model, self._store, self.frame_id)
+            self._writer = prediction_template(self.predictor.model, self._store, self.frame_id,
+                                               prediction_std=self.prediction_std)
+        if self.include_gravity:   # the reading of an upright accelerometer (REP 145)
+            y = y + STANDARD_GRAVITY
         publish = self.pub.publish
         for raw in self._writer.messages(t.tolist(), y.tolist()):
             publish(raw)
@@ -291,7 +318,7 @@ class SeatPredictorNode(Node):
         window = self.diagnostics_period
         notice = self._notice()
         ex = self.predictor.exposure()
-        st = exposure_status(ex, settling=self.predictor.settling)
+        st = st_ex = exposure_status(ex, settling=self.predictor.settling)
         nums = {k: v for k, v in ex.items() if isinstance(v, (int, float))}
         entries = [Diagnostic(f'{self._fqn}: ISO 2631-1 exposure (predicted seat)',
                               self.out_topic, st.level, _join(st.message, notice),
@@ -358,12 +385,10 @@ class SeatPredictorNode(Node):
         entries.append(self._stream_status(now, received, window, notice))
         self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
         if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
-            out = Float64MultiArray()
-            out.layout.dim = [MultiArrayDimension(label=','.join(EXPOSURE_FIELDS),
-                                                  size=len(EXPOSURE_FIELDS),
-                                                  stride=len(EXPOSURE_FIELDS))]
-            out.data = [float(ex[k]) for k in EXPOSURE_FIELDS]
-            self.pub_exposure.publish(out)
+            self.pub_exposure.publish(diagnostic_array(
+                [exposure_message(ex, self._fqn, self.out_topic, st_ex,
+                                  self.predictor.params.exposure_s)],
+                self.get_clock().now().to_msg()))
 
     def _stream_status(self, now: float, received: int, window: float,
                        notice: str = '') -> Diagnostic:

@@ -1,0 +1,127 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The prediction read as a generic consumer reads a ``sensor_msgs/Imu`` (issue 28, REP 145).
+
+Two seat_predictors (``/dyn``: the defaults; ``/grav``: ``include_gravity:=true``,
+``prediction_std:=0.2``) hear the same wheel inputs (their input topics remapped to one
+pair). A consumer that knows only the message definition checks every field against
+its documented meaning: ``covariance[0] == -1`` means "no estimate, disregard"; an
+all-zero covariance would mean "unknown"; a variance on the diagonal weighs the axis.
+Truths: the message comments of ``sensor_msgs/msg/Imu``, standard gravity 9.80665 m/s^2,
+and the ``/dyn`` node's own z (the ``/grav`` z must be it plus g at every stamp).
+``seat/exposure`` is read by key, as PlotJuggler and Foxglove read a DiagnosticArray.
+"""
+
+import time
+
+import numpy as np
+import pytest
+from diagnostic_msgs.msg import DiagnosticArray
+from rclpy.qos import QoSProfile, ReliabilityPolicy
+
+from conftest import ProcessGroup
+from rosutil import Imu, Probe, start_predictor
+
+pytestmark = pytest.mark.ros
+
+FS = 200.0
+G = 9.80665
+COMMON = ['-p', 'model_config:=tractor.yaml', '-p', f'fs:={FS}', '-p', 'dc_window_s:=0.0',
+          '-p', 'diagnostics_period:=0.25',
+          '-r', 'front_wheel/accel:=/shared/front', '-r', 'rear_wheel/accel:=/shared/rear']
+
+
+@pytest.fixture(scope='module')
+def heard():
+    group = ProcessGroup()
+    probe = Probe('rep145_probe')
+    msgs = {'/dyn': [], '/grav': []}
+    exposure = []
+    deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
+    try:
+        start_predictor(group, *COMMON, '-r', '__ns:=/dyn')
+        start_predictor(group, *COMMON, '-r', '__ns:=/grav', '-p', 'include_gravity:=true',
+                        '-p', 'prediction_std:=0.2')
+        for ns, out in msgs.items():
+            probe.node.create_subscription(Imu, f'{ns}/seat/accel_predicted', out.append, deep)
+        probe.node.create_subscription(DiagnosticArray, '/dyn/seat/exposure',
+                                       exposure.append, 10)
+        front = probe.publisher('/shared/front')
+        rear = probe.publisher('/shared/rear')
+        assert probe.spin_until(lambda: front.get_subscription_count() == 2
+                                and rear.get_subscription_count() == 2
+                                and probe.node.count_publishers('/grav/seat/accel_predicted'),
+                                60)
+        t = 1.0 + np.arange(int(7.0 * FS)) / FS   # > the model's 4.9 s settling
+        probe.stream({'/shared/front': (Imu, t, np.sin(2 * np.pi * 1.7 * t)),
+                      '/shared/rear': (Imu, t, np.sin(2 * np.pi * 2.3 * t + 0.5))},
+                     rate_msgs_per_s=4 * FS)   # twice real time
+        end = time.monotonic() + 20
+        while time.monotonic() < end and not (len(msgs['/dyn']) > 300
+                                              and len(msgs['/grav']) > 300 and exposure):
+            probe.spin(0.2)
+        probe.spin(0.5)
+        yield msgs, exposure
+    finally:
+        probe.close()
+        group.close()
+
+
+def _stamp(m):
+    return m.header.stamp.sec * 1_000_000_000 + m.header.stamp.nanosec
+
+
+def test_every_field_means_what_the_type_says(heard):
+    msgs, _ = heard
+    assert len(msgs['/dyn']) > 300, len(msgs['/dyn'])
+    for m in msgs['/dyn']:
+        # no orientation, no angular velocity: element 0 = -1, "disregard the estimate"
+        assert m.orientation_covariance[0] == -1.0
+        assert m.angular_velocity_covariance[0] == -1.0
+        cov = np.asarray(m.linear_acceleration_covariance).reshape(3, 3)
+        # not "unknown" (all zero): a covariance a consumer can use
+        assert np.any(cov != 0)
+        assert np.all(cov == np.diag(np.diag(cov)))          # uncorrelated axes
+        var_x, var_y, var_z = np.diag(cov)
+        # z predicted with the stated default 1-sigma 0.1 m/s^2
+        assert var_z == pytest.approx(0.1 ** 2, rel=1e-12)
+        # x and y not predicted: the value 0 is no measurement of 0 (a million times less
+        # weight than z: the standard deviation 1000 m/s^2 dwarfs any seat vibration)
+        assert m.linear_acceleration.x == 0.0 and m.linear_acceleration.y == 0.0
+        assert var_x >= 1e6 * var_z and var_y >= 1e6 * var_z
+        assert np.isfinite(m.linear_acceleration.z)
+        assert m.header.frame_id == 'seat'
+    # the default is the dynamic acceleration (no gravity): it swings about 0
+    z = np.array([m.linear_acceleration.z for m in msgs['/dyn']])
+    assert abs(z.mean()) < 0.5 * z.std() + 1e-3, (z.mean(), z.std())
+
+
+def test_include_gravity_adds_g_and_the_stated_std(heard):
+    msgs, _ = heard
+    dyn = {_stamp(m): m.linear_acceleration.z for m in msgs['/dyn']}
+    grav = {_stamp(m): m for m in msgs['/grav']}
+    common = sorted(set(dyn) & set(grav))
+    assert len(common) > 300, len(common)
+    for s in common:
+        assert grav[s].linear_acceleration.z == dyn[s] + G  # the same float operation
+    m = grav[common[0]]
+    assert m.linear_acceleration_covariance[8] == pytest.approx(0.2 ** 2, rel=1e-12)
+    # an upright accelerometer at rest reads +g: the mean is g, not 0
+    assert np.mean([grav[s].linear_acceleration.z for s in common]) == pytest.approx(G, abs=1)
+
+
+def test_exposure_has_named_numeric_fields(heard):
+    _, exposure = heard
+    assert exposure, 'no seat/exposure message'
+    st = exposure[-1].status[0]
+    values = {kv.key: kv.value for kv in st.values}
+    assert st.name == '/dyn/seat_predictor: ISO 2631-1 exposure (predicted seat)'
+    for key in ('a_w', 'a_w_running', 'mtvv', 'crest_factor', 'vdv', 'a8', 'vdv8',
+                'duration_s', 'n_samples', 'exposure_s'):
+        assert key in values, (key, sorted(values))
+        float(values[key])   # a number, never 'nan' text
+    assert values['level'] in ('OK', 'WARN', 'ERROR')
+    assert float(values['exposure_s']) == 28800.0
+    # A(8) = a_w * sqrt(T_exp / 8 h) (Directive 2002/44/EC, Annex): T_exp = 8 h here
+    assert float(values['a8']) == pytest.approx(float(values['a_w']), rel=1e-12)
+    assert float(values['duration_s']) > 0 and int(values['n_samples']) > 0
