@@ -515,7 +515,8 @@ def qos_events(node: Node, what: str, *, publisher: bool):
 
     def callback(event):
         counts[what] = int(event.total_count)
-        kind = _policy(event.last_policy_kind).removesuffix('_QOS_POLICY').lower()
+        kind = _policy(event.last_policy_kind).lower()
+        kind = kind.removeprefix('rmw_qos_policy_').removesuffix('_qos_policy')
         side = 'a subscription requests' if publisher else 'a publisher offers'
         node.get_logger().warning(
             f'{what}: {side} an incompatible QoS ({kind}); they cannot connect '
