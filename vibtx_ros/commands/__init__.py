@@ -13,6 +13,7 @@ __all__ = ['COMMANDS', 'help_text', 'plain_text']
 COMMANDS = (
     'modes', 'frf', 'dofs', 'figures', 'export_uff',
     'simulate', 'predict', 'analyze', 'update', 'whatif', 'bench', 'report', 'play',
+    'topic_echo',
 )
 
 

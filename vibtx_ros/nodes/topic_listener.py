@@ -1,0 +1,190 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The ROS side of ``vibtx echo``: subscribe to a topic with its discovered type and print it.
+
+The type is the one publishers on the graph announce (waiting for one, at most
+``wait_s``); the subscription matches every publisher: best effort unless they all
+offer reliable, transient local when they all do (a latched summary is then received
+by a late subscriber). Messages are printed as indented ``key: value`` text (numbers
+as ``repr``, so they read back exactly), or only one dotted field
+(:mod:`vibtx_ros.bagio.fields` paths: ``linear_acceleration.z``, ``status[0].values``).
+"""
+
+from __future__ import annotations
+
+import os
+import time
+from collections.abc import Callable
+
+import rclpy
+from rclpy.qos import DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityPolicy
+from rclpy.signals import SignalHandlerOptions
+
+from vibtx_ros import interrupt
+from vibtx_ros.bagio.fields import getter
+from vibtx_ros.errors import VibtxError
+from vibtx_ros.nodes.common import message_class
+
+__all__ = ['echo', 'format_value', 'subscription_qos']
+
+
+def format_value(value, indent: int = 0) -> str:
+    """
+    Write a message, a sequence or a value as indented text.
+
+    Parameters
+    ----------
+    value : object
+        An rclpy message, a list/array of values or messages, or a plain value.
+    indent : int
+        Current indentation, spaces.
+
+    Returns
+    -------
+    str
+        ``field: value`` lines for messages; ``- item`` lines for sequences of messages;
+        ``[a, b]`` for sequences of numbers; ``repr`` for floats.
+    """
+    pad = ' ' * indent
+    fields = getattr(value, 'get_fields_and_field_types', None)
+    if fields is not None:
+        lines = []
+        for name in fields():
+            v = getattr(value, name)
+            if _is_compound(v):
+                lines.append(f'{pad}{name}:\n{format_value(v, indent + 2)}')
+            else:
+                lines.append(f'{pad}{name}: {format_value(v)}')
+        return '\n'.join(lines)
+    if isinstance(value, (list, tuple)) or hasattr(value, 'tolist'):
+        items = list(value.tolist() if hasattr(value, 'tolist') else value)
+        if any(hasattr(i, 'get_fields_and_field_types') for i in items):
+            return '\n'.join(f'{pad}-\n{format_value(i, indent + 2)}' for i in items)
+        return '[' + ', '.join(format_value(i) for i in items) + ']'
+    if isinstance(value, float):
+        return repr(value)
+    if isinstance(value, str):
+        return repr(value) if value == '' or value.strip() != value else value
+    if isinstance(value, bytes):
+        return repr(value)
+    return str(value)
+
+
+def _is_compound(v) -> bool:
+    if hasattr(v, 'get_fields_and_field_types'):
+        return True
+    if isinstance(v, (list, tuple)):
+        return any(hasattr(i, 'get_fields_and_field_types') for i in v)
+    return False
+
+
+def subscription_qos(offered: list) -> QoSProfile:
+    """
+    Return a subscription profile that matches every offered publisher profile.
+
+    Parameters
+    ----------
+    offered : list of rclpy.qos.QoSProfile
+        The publishers' profiles (from the graph).
+
+    Returns
+    -------
+    rclpy.qos.QoSProfile
+        Reliable when every publisher is, else best effort; transient local when every
+        publisher is, else volatile; keep last 100.
+    """
+    reliable = bool(offered) and all(q.reliability == ReliabilityPolicy.RELIABLE
+                                     for q in offered)
+    latched = bool(offered) and all(q.durability == DurabilityPolicy.TRANSIENT_LOCAL
+                                    for q in offered)
+    return QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=100,
+                      reliability=(ReliabilityPolicy.RELIABLE if reliable
+                                   else ReliabilityPolicy.BEST_EFFORT),
+                      durability=(DurabilityPolicy.TRANSIENT_LOCAL if latched
+                                  else DurabilityPolicy.VOLATILE))
+
+
+def echo(topic: str, *, count: int, field: str, wait_s: float,
+         out: Callable[[str], None], say: Callable[[str], None]) -> int:
+    """
+    Print the messages of ``topic``; return how many were printed.
+
+    Parameters
+    ----------
+    topic : str
+        Topic name (relative names resolve in the root namespace).
+    count : int
+        Stop after this many messages; 0: until interrupted.
+    field : str
+        Print only this field path (``''``: the whole message).
+    wait_s : float
+        Longest wait for a publisher to appear, s.
+    out, say : callable
+        ``out(text)`` for each message, ``say(line)`` for progress.
+
+    Raises
+    ------
+    VibtxError
+        No publisher in ``wait_s``, a type that is not installed, or a field the type
+        does not have.
+    KeyboardInterrupt
+        SIGINT/SIGTERM.
+    """
+    rclpy.init(args=[], signal_handler_options=SignalHandlerOptions.NO)  # our handlers
+    node = None
+    try:
+        node = rclpy.create_node(f'vibtx_echo_{os.getpid()}')
+        name = node.resolve_topic_name(topic)
+        end = time.monotonic() + wait_s
+        infos = []
+        while time.monotonic() < end:
+            infos = node.get_publishers_info_by_topic(name)
+            if infos:
+                break
+            time.sleep(0.05)
+            interrupt.check()
+        if not infos:
+            raise VibtxError(f'no publisher on {name} within --wait-s={wait_s:g} s '
+                             '(is the node running, on this ROS_DOMAIN_ID?)')
+        types = sorted({i.topic_type for i in infos})
+        if len(types) > 1:
+            raise VibtxError(f'{name} has publishers of several types: {", ".join(types)}')
+        try:
+            cls = message_class(types[0])
+        except ValueError as exc:
+            raise VibtxError(f'{name}: {exc}') from None
+        get = None
+        if field:
+            get = getter(field)
+            try:
+                get(cls())
+            except (AttributeError, IndexError, TypeError):
+                if not field.endswith(']'):   # an index into an empty default sequence
+                    raise VibtxError(f'{types[0]} has no field {field!r}') from None
+        qos = subscription_qos([i.qos_profile for i in infos])
+        say(f'{name} [{types[0]}] from {len(infos)} publisher(s), '
+            f'{qos.reliability.name.lower()} {qos.durability.name.lower()}')
+        printed = [0]
+
+        def callback(msg):
+            if count and printed[0] >= count:
+                return
+            if get is None:
+                out(format_value(msg) + '\n---')
+            else:
+                try:
+                    out(format_value(get(msg)))
+                except (AttributeError, IndexError, TypeError) as exc:
+                    out(f'n/a ({field}: {exc})')
+            printed[0] += 1
+        node.create_subscription(cls, name, callback, qos)
+        interrupt.set_raise(False)
+        while not count or printed[0] < count:
+            rclpy.spin_once(node, timeout_sec=0.1)
+            interrupt.check()
+        return printed[0]
+    finally:
+        interrupt.set_raise(False)
+        if node is not None:
+            node.destroy_node()
+        rclpy.try_shutdown()
