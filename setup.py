@@ -75,6 +75,7 @@ setup(
     entry_points={
         'console_scripts': [
             'seat_predictor = vibtx_ros.nodes.entry:seat_predictor',
+            'seat_predictor_lifecycle = vibtx_ros.nodes.entry:seat_predictor_lifecycle',
             'transmissibility_analyzer = vibtx_ros.nodes.entry:transmissibility_analyzer',
             'vibtx = vibtx_ros.cli:main',
         ],

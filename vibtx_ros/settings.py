@@ -258,6 +258,11 @@ class Table:
         return Table(self.component, [dataclasses.replace(s, runtime=False) for s in self],
                      self.rules)
 
+    def unfixed(self) -> Table:
+        """Return the table with every setting changeable (``runtime`` True)."""
+        return Table(self.component, [dataclasses.replace(s, runtime=True) for s in self],
+                     self.rules)
+
     def defaults(self) -> dict[str, Any]:
         """Every setting's default."""
         return {s.name: s.default for s in self}

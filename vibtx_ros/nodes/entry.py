@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The installed executables' entry points: signals handled before the node's imports.
 
@@ -15,7 +16,7 @@ import importlib
 
 from vibtx_ros import interrupt
 
-__all__ = ['seat_predictor', 'transmissibility_analyzer']
+__all__ = ['seat_predictor', 'seat_predictor_lifecycle', 'transmissibility_analyzer']
 
 
 def _run(module: str) -> int:
@@ -31,6 +32,11 @@ def _run(module: str) -> int:
 def seat_predictor() -> int:
     """Run ``ros2 run vibtx_ros seat_predictor``."""
     return _run('seat_predictor')
+
+
+def seat_predictor_lifecycle() -> int:
+    """Run ``ros2 run vibtx_ros seat_predictor_lifecycle`` (a managed node)."""
+    return _run('seat_predictor_lifecycle')
 
 
 def transmissibility_analyzer() -> int:

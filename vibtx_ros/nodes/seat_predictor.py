@@ -53,7 +53,7 @@ from vibtx_ros.rep145 import STANDARD_GRAVITY
 from vibtx_ros.predictor import (NODE_SETTINGS, SETTINGS, PredictorParams, SeatPredictor,
                                  load_predictor_model, prediction_template)
 
-__all__ = ['SeatPredictorNode', 'main']
+__all__ = ['SeatPredictorNode', 'SeatPredictorWiring', 'main']
 
 EXPOSURE_KEYS = {
     'a_w': 'frequency-weighted (Wk) r.m.s. of the predicted seat since the start, m/s^2',
@@ -101,12 +101,22 @@ def frame_of(raw: bytes) -> str:
         return ''
 
 
-class SeatPredictorNode(Node):
-    """Host the coupled model and publish the predicted seat acceleration."""
+class SeatPredictorWiring:
+    """
+    The seat_predictor's wiring, in the steps a lifecycle needs (a mixin for a ``Node``).
 
-    def __init__(self):
-        super().__init__('seat_predictor')
-        p = self._declare()
+    :meth:`_setup` builds the model, the impulse responses and the publishers;
+    :meth:`_start` subscribes to the inputs and starts the timers; :meth:`_stop` ends
+    both; :meth:`_teardown` drops the publishers and the model.
+    :class:`SeatPredictorNode` runs the four at once (``ros2 run``);
+    :mod:`vibtx_ros.nodes.seat_predictor_lifecycle` runs them on the transitions.
+    """
+
+    def _make_publisher(self, cls, topic, qos, **kw):
+        return self.create_publisher(cls, topic, qos, **kw)
+
+    def _setup(self, p: dict) -> None:
+        """Build the model, its impulse responses, the publishers and the health state."""
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
                                        PredictorParams(**{n: p[n] for n in SETTINGS.names}))
         self.get_logger().info(f'model {self.predictor.model_name!r}: '
@@ -114,18 +124,19 @@ class SeatPredictorNode(Node):
                                f'{self.predictor.ir_summary()}')
         if self.predictor.weighting_note:   # fs below 200 Hz
             self.get_logger().warning(self.predictor.weighting_note)
-        self.add_on_set_parameters_callback(on_set_settings(self, NODE_SETTINGS, self._apply))
+        self._params_cb = on_set_settings(self, NODE_SETTINGS, self._apply)
+        self.add_on_set_parameters_callback(self._params_cb)
         self._fqn = self.get_fully_qualified_name()
         self._started = time.monotonic()
         self._start_values = {n: p[n] for n in WATCHED}
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
-        self.pub = self.create_publisher(
+        self.pub = self._make_publisher(
             Imu, self.predictor.output_topic, RELIABLE_QOS,
             event_callbacks=qos_events(self, f'output {self.out_topic}', publisher=True))
-        self.pub_exposure = self.create_publisher(
+        self.pub_exposure = self._make_publisher(
             DiagnosticArray, 'seat/exposure', RELIABLE_QOS,
             event_callbacks=qos_events(self, 'output seat/exposure', publisher=True))
-        self.pub_diag = self.create_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
+        self.pub_diag = self._make_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
         self.frame_id = p['frame_id']
         self.startup_grace_s = p['startup_grace_s']
         self.prediction_std, self.include_gravity = p['prediction_std'], p['include_gravity']
@@ -151,20 +162,44 @@ class SeatPredictorNode(Node):
         self._said_stopped = False
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
         self.input_qos, self.input_qos_name = qos, p['input_qos']
-        self.subs = [self._subscribe(inp, qos) for inp in self.predictor.inputs]
+        self.diagnostics_period = p['diagnostics_period']
+        self.subs, self._tick_timer, self._diag_timer = [], None, None
+
+    def _start(self) -> None:
+        """Subscribe to every input and start the tick and diagnostics timers."""
+        self._started = time.monotonic()
+        self.subs = [self._subscribe(inp, self.input_qos) for inp in self.predictor.inputs]
         for inp in self.predictor.inputs:
             self.get_logger().info(f'input {inp.name}: waiting for the first message on '
                                    f'{self._resolved[inp.name]} ({inp.msg_type}, '
-                                   f"{p['input_qos']} QoS)")
+                                   f'{self.input_qos_name} QoS)')
         # steady clock: use_sim_time (settable by anyone on the domain) cannot stop these
-        steady_timer(self, 0.05, self._tick)
-        self.diagnostics_period = p['diagnostics_period']
+        self._tick_timer = steady_timer(self, 0.05, self._tick)
         self._diag_timer = steady_timer(self, self.diagnostics_period, self._diagnostics)
 
+    def _stop(self) -> None:
+        """Destroy the subscriptions and timers (no input is heard, nothing published)."""
+        for sub in self.subs:
+            self.destroy_subscription(sub)
+        self.subs = []
+        for timer in (self._tick_timer, self._diag_timer):
+            if timer is not None:
+                self.destroy_timer(timer)
+        self._tick_timer = self._diag_timer = None
+
+    def _teardown(self) -> None:
+        """Destroy the publishers and drop the model (the state before :meth:`_setup`)."""
+        self._stop()
+        for pub in (self.pub, self.pub_exposure, self.pub_diag):
+            self.destroy_publisher(pub)
+        self.remove_on_set_parameters_callback(self._params_cb)
+        self.predictor = None
+        self._writer = None
+
     # -- parameters ---------------------------------------------------------------------
-    def _declare(self) -> dict:
+    def _declare(self, table=NODE_SETTINGS) -> dict:
         """Declare :data:`~vibtx_ros.predictor.NODE_SETTINGS` and return the values."""
-        p = declare_settings(self, NODE_SETTINGS)
+        p = declare_settings(self, table)
         self.unknown_parameters = unknown_parameters(self, NODE_SETTINGS)
         if self.unknown_parameters:
             self.get_logger().warning(
@@ -191,8 +226,10 @@ class SeatPredictorNode(Node):
         period = changes.get('diagnostics_period', self.diagnostics_period)
         if period != self.diagnostics_period:
             self.diagnostics_period = period
-            self.destroy_timer(self._diag_timer)
-            self._diag_timer = steady_timer(self, self.diagnostics_period, self._diagnostics)
+            if self._diag_timer is not None:   # running (a lifecycle node may be inactive)
+                self.destroy_timer(self._diag_timer)
+                self._diag_timer = steady_timer(self, self.diagnostics_period,
+                                                self._diagnostics)
 
     @staticmethod
     def _watch_words(name: str) -> str:
@@ -446,6 +483,15 @@ class SeatPredictorNode(Node):
                 'seat_predictor on this domain and namespace?); subscribers hear both, every '
                 'prediction doubled: give each its own namespace')
         self._others = others
+
+
+class SeatPredictorNode(SeatPredictorWiring, Node):
+    """Host the coupled model and publish the predicted seat acceleration."""
+
+    def __init__(self):
+        super().__init__('seat_predictor')
+        self._setup(self._declare())
+        self._start()
 
 
 def _join(*parts: str) -> str:
