@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The seat predictor engine: stamped inputs in, predicted seat acceleration out.
 
@@ -111,7 +112,14 @@ INPUT_QOS = Setting('input_qos', 'sensor_data',
                     '(lossless from reliable publishers such as ros2 bag play; a 4096-deep '
                     'reader queue)', choices=('sensor_data', 'reliable'))
 FRAME_ID = Setting('frame_id', 'seat', 'header.frame_id of the published predictions',
-                   runtime=True)
+                   runtime=True, max_len=256)
+STARTUP_GRACE_S = Setting('startup_grace_s', 5.0, 'Start-up grace: an input never heard is '
+                          'STALE (waiting for its first message), an ERROR only once this has '
+                          'passed while another input arrives', 's', 0.0, 3600.0)
+INPUT_TIMEOUT_S = Setting('input_timeout_s', None, 'An input without messages for this long '
+                          'is an ERROR even when every input is quiet', 's', 0.001, 86400.0,
+                          none='never: an input never heard, or all inputs stopped together '
+                          '(the end of a bag), stays STALE', kind=float)
 
 NODE_SETTINGS = Table('seat_predictor', [
     MODEL_CONFIG,
@@ -122,6 +130,14 @@ NODE_SETTINGS = Table('seat_predictor', [
             0.05, 60.0, runtime=True),
     FRAME_ID,
     INPUT_QOS,
+    STARTUP_GRACE_S,
+    INPUT_TIMEOUT_S,
+    Setting('prediction_std', 0.1, '1-sigma of the predicted seat acceleration, published '
+            'as its variance in linear_acceleration_covariance (unpredicted axes: '
+            '(1000 m/s^2)^2)', 'm/s^2', 1e-6, 100.0),
+    Setting('include_gravity', False, 'Add standard gravity (9.80665 m/s^2) to the '
+            'published z, as an upright accelerometer at rest reads; false: the dynamic '
+            'acceleration vibtx predict writes'),
 ], rules=[*SETTINGS.rules, _some_model])
 """The seat_predictor node's parameters: :data:`SETTINGS` and the node's own."""
 
@@ -585,7 +601,8 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     return np.concatenate([y, tail])[:n]
 
 
-def prediction_template(model: Model, typestore, frame_id: str):
+def prediction_template(model: Model, typestore, frame_id: str, *,
+                        prediction_std: float | None = None):
     """
     Return the published prediction: the model output's message with its field set.
 
@@ -593,9 +610,10 @@ def prediction_template(model: Model, typestore, frame_id: str):
     ``sensor_msgs/msg/Imu`` (``model.output.msg_type``) carrying the predicted
     *dynamic* seat acceleration (no gravity, no DC) of the upright seat in
     ``linear_acceleration.z`` (``model.output.prediction_field``: the measured seat's
-    mounting does not apply); x and y are not predicted (0); orientation and
-    angular velocity have no estimate (REP 145: ``covariance[0] = -1``), the
-    acceleration is estimated with an unknown covariance (all zero).
+    mounting does not apply); x and y are not predicted (0, with the variance
+    :data:`vibtx_ros.rep145.UNPREDICTED_VARIANCE`); orientation and angular velocity
+    have no estimate (``covariance[0] = -1``); the predicted axis' variance is
+    ``prediction_std ** 2`` (:mod:`vibtx_ros.rep145`).
 
     Parameters
     ----------
@@ -605,6 +623,9 @@ def prediction_template(model: Model, typestore, frame_id: str):
         Message definitions.
     frame_id : str
         ``header.frame_id``.
+    prediction_std : float, optional
+        1-sigma of the predicted axis, m/s^2; :data:`vibtx_ros.rep145.PREDICTION_STD`
+        by default.
 
     Returns
     -------
@@ -613,8 +634,14 @@ def prediction_template(model: Model, typestore, frame_id: str):
     """
     from vibtx_ros.bagio.codec import Template  # noqa: PLC0415
 
+    from vibtx_ros.rep145 import PREDICTION_STD, imu_constants  # noqa: PLC0415
+
     out = model.output
-    return Template(typestore, out.msg_type, [out.prediction_field], frame_id)
+    std = PREDICTION_STD if prediction_std is None else prediction_std
+    constants = (imu_constants([out.prediction_field], std)
+                 if out.msg_type == 'sensor_msgs/msg/Imu' else None)
+    return Template(typestore, out.msg_type, [out.prediction_field], frame_id,
+                    constants=constants)
 
 
 def replay(model: Model, streams: dict, params: PredictorParams | None = None

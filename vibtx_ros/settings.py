@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 One definition per setting: the table a component's settings are built from.
 
@@ -93,6 +94,9 @@ class Setting:
         Earlier names, still accepted (hidden) for one release.
     kind : type, optional
         The type when ``default`` is ``None``.
+    max_len : int
+        Longest string value, characters (every string setting has a bound: a value set
+        over the network must not cost memory and bandwidth without limit).
     """
 
     name: str
@@ -106,6 +110,7 @@ class Setting:
     none: str = ''
     aliases: tuple[str, ...] = ()
     kind: type | None = None
+    max_len: int = 4096
 
     def __post_init__(self):
         if self.kind is None:
@@ -167,6 +172,8 @@ class Setting:
                 return 'must be a string'
             if self.choices and value not in self.choices:
                 return f'must be one of {", ".join(repr(c) for c in self.choices)}'
+            if len(value) > self.max_len:
+                return f'is {len(value)} characters long, more than {self.max_len}'
             return None
         if isinstance(value, bool) or not isinstance(value, (int, float)):
             return f'must be a number{unit and " in" + unit}'
@@ -249,6 +256,11 @@ class Table:
     def fixed(self) -> Table:
         """Return the table with every setting read at start only (``runtime`` False)."""
         return Table(self.component, [dataclasses.replace(s, runtime=False) for s in self],
+                     self.rules)
+
+    def unfixed(self) -> Table:
+        """Return the table with every setting changeable (``runtime`` True)."""
+        return Table(self.component, [dataclasses.replace(s, runtime=True) for s in self],
                      self.rules)
 
     def defaults(self) -> dict[str, Any]:

@@ -38,6 +38,7 @@ TABLE = (
     Command('bench', 'bench', 'run the benchmarks (ours vs peers and limits)'),
     Command('report', 'report', 'main job: model + sample bag -> predictor -> report'),
     Command('play', 'play', 'publish a bag over DDS with its recorded timing'),
+    Command('echo', 'topic_echo', 'print the messages a node publishes on a topic'),
 )
 
 # Module names under vibtx_ros.commands, in the order `vibtx --help` lists them.

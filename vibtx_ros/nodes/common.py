@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 rclpy helpers shared by the nodes: message types by name, fields, stamps, QoS, spin.
 
@@ -27,18 +28,19 @@ from vibtx_ros import interrupt
 from vibtx_ros.bagio.codec import split_stamp
 from vibtx_ros.bagio.fields import getter
 from vibtx_ros.errors import VibtxError, excerpt
-from vibtx_ros.health import Diagnostic, unknown_names
+from vibtx_ros.health import Diagnostic, unknown_names, value_text
 from vibtx_ros.settings import Setting, SettingError, Table
 
 __all__ = [
     'LATCHED_QOS', 'LEVELS', 'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S',
     'declare_settings', 'describe', 'descriptor', 'diagnostic_array', 'diagnostic_status',
-    'field_getter', 'message_class', 'on_set_settings', 's_to_stamp', 'spin_node', 'stamp_to_s',
-    'unknown_parameters',
+    'field_getter', 'foreign_params_entries', 'incompatible', 'message_class', 'on_set_settings',
+    'other_publishers', 'qos_events', 's_to_stamp', 'spin_node', 'stamp_to_s', 'steady_timer',
+    'unknown_parameters', 'warn_params_files',
 ]
 
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
-          'ERROR': DiagnosticStatus.ERROR}
+          'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
 """Health level names (:mod:`vibtx_ros.health`) -> ``DiagnosticStatus`` levels."""
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
@@ -281,10 +283,16 @@ def on_set_settings(node: Node, table: Table,
 
 
 def diagnostic_status(d: Diagnostic) -> DiagnosticStatus:
-    """Pack a :class:`~vibtx_ros.health.Diagnostic` (values as ``str(value)``)."""
+    """
+    Pack a :class:`~vibtx_ros.health.Diagnostic`.
+
+    Values as :func:`~vibtx_ros.health.value_text`: ``str(value)``, and ``'n/a (not
+    defined yet)'`` for a NaN or infinite number (never ``'nan'``, ``'-inf'``); a value
+    already a string is kept.
+    """
     return DiagnosticStatus(name=d.name, hardware_id=d.hardware_id, level=LEVELS[d.level],
                             message=d.message,
-                            values=[KeyValue(key=str(k), value=str(v))
+                            values=[KeyValue(key=str(k), value=value_text(v))
                                     for k, v in d.values.items()])
 
 
@@ -294,6 +302,8 @@ def diagnostic_array(entries, stamp) -> DiagnosticArray:
     arr.header.stamp = stamp
     return arr
 
+
+_ARGV: list[str] = []   # the arguments spin_node started the node with (params files)
 
 SPIN_SLICE_S = 0.5
 """Longest single executor spin, s: also the longest wait for Ctrl-C to be noticed."""
@@ -334,6 +344,8 @@ def spin_node(factory: Callable[[], Node], args=None, *, executor: str = 'events
     """
     if executor not in ('events', 'single'):
         raise ValueError(f"executor={executor!r}: must be 'events' or 'single'")
+    global _ARGV  # noqa: PLW0603 - the command line the node was started with
+    _ARGV = list(sys.argv if args is None else args)
     # Our own SIGINT/SIGTERM handlers (vibtx_ros.interrupt) instead of rclpy's: rclpy's
     # shut the context down at once, under callbacks that are still publishing
     # (RCLError "context is invalid", a FATAL traceback from the executor). Ours
@@ -380,3 +392,213 @@ def _spin(factory, args, executor: str) -> int:
             node.destroy_node()
         rclpy.try_shutdown()
     return code
+
+
+# -- a good citizen on a shared graph ---------------------------------------------------------
+def steady_timer(node: Node, period_s: float, callback):
+    """
+    Create a timer on the steady clock: ``use_sim_time`` cannot stop it.
+
+    A timer on the node's clock waits for ``/clock`` once ``use_sim_time`` is true (set
+    by anyone on the domain at run time): /diagnostics would fall silent while the
+    predictions flow. Health and exposure run on wall time whatever the ROS time is.
+    """
+    from rclpy.clock import Clock, ClockType  # noqa: PLC0415
+
+    clock = getattr(node, '_vibtx_steady', None)
+    if clock is None:
+        clock = node._vibtx_steady = Clock(clock_type=ClockType.STEADY_TIME)
+    return node.create_timer(period_s, callback, clock=clock)
+
+
+def _policy(value) -> str:
+    return getattr(value, 'name', str(value))
+
+
+def incompatible(ours, theirs, *, we_publish: bool) -> str:
+    """
+    Say why two QoS profiles cannot match (``''`` when they can).
+
+    Parameters
+    ----------
+    ours, theirs : rclpy.qos.QoSProfile
+        Our endpoint's profile and the other endpoint's (from the graph).
+    we_publish : bool
+        Whether we are the writer (then ``theirs`` is a reader's request).
+
+    Returns
+    -------
+    str
+        ``'offers BEST_EFFORT; we request RELIABLE'`` style words, or ``''``.
+    """
+    writer, reader = (ours, theirs) if we_publish else (theirs, ours)
+    why = []
+    if (reader.reliability == ReliabilityPolicy.RELIABLE
+            and writer.reliability == ReliabilityPolicy.BEST_EFFORT):
+        why.append('reliability: the publisher offers BEST_EFFORT, the subscription '
+                   'requests RELIABLE')
+    if (reader.durability == DurabilityPolicy.TRANSIENT_LOCAL
+            and writer.durability == DurabilityPolicy.VOLATILE):
+        why.append('durability: the publisher offers VOLATILE, the subscription requests '
+                   'TRANSIENT_LOCAL')
+    return '; '.join(why)
+
+
+def _who(info) -> str:
+    ns = info.node_namespace.rstrip('/')
+    return f'{ns}/{info.node_name}' if info.node_name else '(unnamed node)'
+
+
+def endpoint_problems(node: Node, topic: str, ours, *, we_publish: bool) -> list[str]:
+    """
+    Name every endpoint on ``topic`` whose QoS cannot match ours, with why.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node (its graph).
+    topic : str
+        Resolved topic name.
+    ours : rclpy.qos.QoSProfile
+        Our endpoint's profile.
+    we_publish : bool
+        Whether our endpoint is a publisher (we then look at the subscriptions).
+
+    Returns
+    -------
+    list of str
+        ``"publisher /driver offers BEST_EFFORT ..."`` phrases.
+    """
+    infos = (node.get_subscriptions_info_by_topic(topic) if we_publish
+             else node.get_publishers_info_by_topic(topic))
+    me = node.get_fully_qualified_name()
+    out = []
+    for info in infos:
+        if _who(info) == me:
+            continue
+        why = incompatible(ours, info.qos_profile, we_publish=we_publish)
+        if why:
+            kind = 'subscription' if we_publish else 'publisher'
+            out.append(f'{kind} {_who(info)} on {topic}: {why}')
+    return out
+
+
+def other_publishers(node: Node, topic: str) -> list[str]:
+    """Names of the other nodes publishing on ``topic`` (resolved), sorted."""
+    me = node.get_fully_qualified_name()
+    return sorted({_who(i) for i in node.get_publishers_info_by_topic(topic)} - {me})
+
+
+def qos_events(node: Node, what: str, *, publisher: bool):
+    """
+    Event callbacks that log an incompatible QoS offered/requested, with its policy.
+
+    Parameters
+    ----------
+    node : rclpy.node.Node
+        The node (its logger); ``node.qos_incompatible`` (a dict, created here) counts
+        the events per ``what``.
+    what : str
+        The endpoint (``'input front_wheel on /front_wheel/accel'``).
+    publisher : bool
+        Build publisher (True) or subscription event callbacks.
+
+    Returns
+    -------
+    rclpy.event_handler.PublisherEventCallbacks or SubscriptionEventCallbacks
+        Pass as ``event_callbacks=``.
+    """
+    from rclpy.event_handler import (PublisherEventCallbacks,  # noqa: PLC0415
+                                     SubscriptionEventCallbacks)
+
+    counts = node.__dict__.setdefault('qos_incompatible', {})
+
+    def callback(event):
+        counts[what] = int(event.total_count)
+        kind = _policy(event.last_policy_kind).lower()
+        kind = kind.removeprefix('rmw_qos_policy_').removesuffix('_qos_policy')
+        side = 'a subscription requests' if publisher else 'a publisher offers'
+        node.get_logger().warning(
+            f'{what}: {side} an incompatible QoS ({kind}); they cannot connect '
+            f'({event.total_count} so far): see /diagnostics')
+    if publisher:
+        return PublisherEventCallbacks(incompatible_qos=callback)
+    return SubscriptionEventCallbacks(incompatible_qos=callback)
+
+
+def _key_pattern(key: str):
+    """Compile a params-file node key (``/**/seat_predictor``, ``seat_predictor``)."""
+    import re  # noqa: PLC0415
+
+    key = key if key.startswith('/') else '/' + key
+    parts = []
+    for token in key.strip('/').split('/'):
+        if token == '**':
+            parts.append('(?:/[^/]+)*')
+        elif token == '*':
+            parts.append('/[^/]+')
+        else:
+            parts.append('/' + re.escape(token))
+    return re.compile(''.join(parts) or '/')
+
+
+def foreign_params_entries(argv: list[str], fqn: str) -> list[tuple[str, str]]:
+    """
+    Find the params-file entries that do not apply to the node ``fqn``, when it matters.
+
+    An entry matters when it is for a node of our name in another namespace
+    (``seat_predictor:`` applies to ``/seat_predictor`` only, not to
+    ``/veh4/seat_predictor``), or when no entry of the file applies to us at all
+    (a misspelled node name): its parameters would be silently ignored.
+
+    Parameters
+    ----------
+    argv : list of str
+        The command line (``--ros-args ... --params-file FILE``).
+    fqn : str
+        The node's fully qualified name.
+
+    Returns
+    -------
+    list of (str, str)
+        ``(file, key)`` of each such entry.
+    """
+    import yaml  # noqa: PLC0415
+
+    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
+    name = fqn.rsplit('/', 1)[-1]
+    out = []
+    for f in files:
+        try:
+            with open(f, encoding='utf-8') as fh:
+                doc = yaml.safe_load(fh)
+        except (OSError, UnicodeDecodeError, yaml.YAMLError):
+            continue            # rcl read it (or refused it) already
+        if not isinstance(doc, dict):
+            continue
+        keys = [str(k) for k in doc]
+        ours = [k for k in keys if _key_pattern(k).fullmatch(fqn)]
+        for k in keys:
+            if k in ours:
+                continue
+            if k.rstrip('/').rsplit('/', 1)[-1] == name or not ours:
+                out.append((f, k))
+    return out
+
+
+def warn_params_files(node: Node) -> list[str]:
+    """
+    Log a WARN for every params-file entry that does not reach this node (and return them).
+
+    See :func:`foreign_params_entries`; the fix is a key that follows the node into any
+    namespace: ``/**/<node name>``.
+    """
+    fqn = node.get_fully_qualified_name()
+    found = foreign_params_entries(_ARGV, fqn)
+    name = fqn.rsplit('/', 1)[-1]
+    for f, key in found:
+        node.get_logger().warning(
+            f'params file {f}: the entry {key!r} is not for this node ({fqn}): its '
+            f'parameters are not applied here (key it /**/{name} to follow the node into '
+            'any namespace)')
+    return [k for _, k in found]
