@@ -32,7 +32,7 @@ def updated(tmp_path_factory):
 
 def test_demo_bag_names_the_worn_seat_damper_and_the_soft_tyre(updated):
     d, _ = updated
-    assert d['status'] == 'ok'
+    assert d['status'] == 'explained'
     names = [p['name'] for p in d['parameters']]
     assert {'tractor.c1', 'tractor.k2'} <= set(names) and len(names) == len(set(names))
     for p in d['parameters']:

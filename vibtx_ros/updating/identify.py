@@ -177,7 +177,10 @@ class UpdateResult:
     Parameters
     ----------
     status : str
-        ``'ok'``.
+        ``'explained'`` (every judged band within its noise after the explanation),
+        ``'partly explained'`` (some judged bands remain: ``adequacy['remaining']``),
+        ``'not explained by the candidates'`` (no admissible set reaches any band: no
+        cause is named) or ``'no departure'`` (nothing flagged, nothing to explain).
     parameters : list of Estimate
         Every candidate, in the order given.
     correlation : numpy.ndarray
@@ -205,6 +208,16 @@ class UpdateResult:
         ``f_hz`` (the first record's fitted lines) and ``dlnP`` (parameter name ->
         :math:`\partial \ln P / \partial \ln \theta` of the seat PSD coherent with
         the inputs, per line, at the estimates): where each parameter acts.
+    adequacy : dict
+        The goodness of fit against the data-alone noise: ``text`` (the verdict in
+        words), ``chi2_before/after``, ``dof``, ``p_before/after`` (judged bands),
+        ``judged_bands_hz``, ``not_judged_bands_hz``, ``remaining`` (bands left,
+        with their errors), ``hint`` (an unmodelled mode, when bands remain).
+    alternatives : list of dict
+        The explanations the data cannot separate (the chosen one first):
+        ``parameters, values, chi2, bic, p`` (likelihood ratio against the preferred),
+        ``residual_db`` (largest complex error of a judged band), ``chosen``,
+        ``preferred`` (smallest information criterion).
     """
 
     status: str
@@ -219,6 +232,13 @@ class UpdateResult:
     warnings: list[str] = field(default_factory=list)
     spectra: list = field(default_factory=list, repr=False)
     sensitivity: dict = field(default_factory=dict, repr=False)
+    adequacy: dict = field(default_factory=dict)
+    alternatives: list = field(default_factory=list)
+
+    @property
+    def verdict(self) -> str:
+        """Return the diagnosis in words (the status first)."""
+        return self.adequacy.get('text', self.status)
 
     def parameter(self, name: str) -> Estimate:
         """Return the estimate of ``name`` (canonical)."""
@@ -241,8 +261,24 @@ class UpdateResult:
             ``explanation_values``, ``records``, ``fit``, ``warnings``.
         """
         corr = [[number(v) for v in row] for row in np.asarray(self.correlation)]
+
+        def clean(v):
+            if isinstance(v, dict):
+                return {k: clean(x) for k, x in v.items()}
+            if isinstance(v, (list, tuple)):
+                return [clean(x) for x in v]
+            return number(v) if isinstance(v, float) else v
+
         return {
             'status': self.status,
+            'verdict': self.verdict,
+            'adequacy': clean(self.adequacy),
+            'alternatives': clean(self.alternatives),
+            'bands': clean([{k: b[k] for k in ('fc', 'judged', 'coherence', 'before',
+                                               'after', 'misfit_db', 'misfit_db_after',
+                                               'p', 'p_after', 'remaining_before',
+                                               'remaining_after') if k in b}
+                            for b in self.bands]),
             'parameters': [p.to_dict() for p in self.parameters],
             'correlation': {'names': [p.name for p in self.parameters], 'matrix': corr},
             'bands_hz': [b['fc'] for b in self.bands],
@@ -351,7 +387,16 @@ class _Problem:
 
 def _bands(specs: list[FitSpectra], G_pred: list[np.ndarray], opts: UpdateOptions
            ) -> list[dict]:
-    """Per 1/3-octave band: level error of the coherent seat PSD, coherence, bound."""
+    r"""
+    Per 1/3-octave band: level error of the coherent seat PSD, coherence, bound, chi-square.
+
+    ``specs`` carry the data-alone noise (:func:`~vibtx_ros.updating.spectra.lpm_noise`):
+    ``chi2`` is :math:`T_b = \sum n_d \lVert W (\hat G_{xy} - G_{pred}) \rVert^2` over
+    the band's lines, ``dof`` its expectation :math:`m_b` (the lines' input ranks) when
+    the prediction is right, :math:`2T_b \sim \chi^2_{2 m_b}`; ``p`` its upper tail;
+    ``misfit_db`` :math:`20\log_{10}(1 + \sqrt{T_b / S_b})`, :math:`S_b` the same norm of
+    the measured cross spectrum (the complex error, level and phase, in dB).
+    """
     lo_all = min(s.band_hz[0] for s in specs)
     hi_all = max(s.band_hz[1] for s in specs)
     centres, lo, hi = est.third_octave_bands(lo_all * 10 ** 0.05, hi_all * 10 ** -0.05)
@@ -360,6 +405,7 @@ def _bands(specs: list[FitSpectra], G_pred: list[np.ndarray], opts: UpdateOption
     for b in range(centres.size):
         pm = pp = 0.0
         coh, eps, n = [], [], 0
+        T = S = m = 0.0
         for s, G in zip(specs, G_pred, strict=True):
             inb = (s.f >= lo[b]) & (s.f < hi[b])
             if not inb.any():
@@ -371,13 +417,33 @@ def _bands(specs: list[FitSpectra], G_pred: list[np.ndarray], opts: UpdateOption
             coh.extend(g.tolist())
             eps.extend(est.random_error_magnitude(g, s.n_d).tolist())
             n += int(inb.sum())
+            T += s.n_d * float(np.sum(np.abs(s.residual(G)[inb]) ** 2))
+            S += s.n_d * float(np.sum(np.abs(s.residual(np.zeros_like(G))[inb]) ** 2))
+            m += float(np.sum(s.rank[inb]))
         err = 10 * math.log10(pm / pp) if pm > 0 and pp > 0 else math.nan
         e = float(np.median(eps)) if eps else math.nan
+        c = float(np.mean(coh)) if coh else math.nan
         rows.append({'fc': float(centres[b]), 'lo': float(lo[b]), 'hi': float(hi[b]),
-                     'n_lines': n, 'coherence': float(np.mean(coh)) if coh else math.nan,
+                     'n_lines': n, 'coherence': c,
                      'bound_db': 20 * math.log10(1 + z * e) if math.isfinite(e) else math.nan,
-                     'error_db': err})
+                     'error_db': err, 'chi2': T, 'dof': m,
+                     'p': float(stats.chi2.sf(2 * T, 2 * m)) if m > 0 else math.nan,
+                     'misfit_db': 20 * math.log10(1 + math.sqrt(T / S)) if S > 0 else math.nan,
+                     'judged': bool(n > 0 and m > 0 and c > opts.coherence_min)})
     return rows
+
+
+def _remaining(rows: list[dict], opts: UpdateOptions) -> list[bool]:
+    """
+    Judged bands the prediction does not explain.
+
+    Its chi-square rejects at the family-wise level (Bonferroni over the judged bands)
+    and its complex error exceeds ``error_db``.
+    """
+    n = max(sum(r['judged'] for r in rows), 1)
+    alpha = (1 - opts.confidence) / n
+    return [bool(r['judged'] and r['p'] < alpha and r['misfit_db'] > opts.error_db)
+            for r in rows]
 
 
 def _flags(rows: list[dict], key: str, opts: UpdateOptions) -> list[bool]:
@@ -492,6 +558,9 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
         warnings += s.warnings + list(getattr(rec, 'warnings', []))
     if not specs:
         raise SignalError('no records to fit')
+    # The data-alone noise (local polynomial method): the adequacy test and the
+    # model selection are judged against it, never against the fit's residual.
+    data_specs = [s.with_noise(s.data_noise) for s in specs]
     prob = _Problem(pm, specs)
     p = len(pm.names)
     theta0 = pm.theta0.copy()
@@ -590,33 +659,52 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                                       reason=reasons.get(i, 'not estimated')))
     significant = [e.name for e in sorted(estimates, key=lambda e: -abs(e.z)
                                           if math.isfinite(e.z) else 0.0) if e.significant]
-    # Bands before (model) and with every estimate.
-    G_model = [G for G, _, _ in parts_model]
-    G_full = [G for G, _, _ in parts] if keep else G_model
-    rows = _bands(specs, G_model, opts)
-    full_rows = _bands(specs, G_full, opts)
+    # Bands before (model) and with every estimate, judged against the data-alone noise.
+    prob_d = _Problem(pm, data_specs)
+    parts_model_d = prob_d.evaluate(theta0, [], False)
+    G_model = [G for G, _, _ in parts_model_d]
+    G_full = [G for G, _, _ in prob_d.evaluate(theta_hat, [], False)] if keep else G_model
+    rows = _bands(data_specs, G_model, opts)
+    full_rows = _bands(data_specs, G_full, opts)
     flagged_before = _flags(rows, 'error_db', opts)
-    # Explanation: the smallest set that alone removes the flagged bands and does
-    # (nearly) as well as all the estimates together.
-    A_inv = np.linalg.pinv(J.T @ J, hermitian=True) if keep else np.zeros((0, 0))
-    explanation, values, after_rows = _explain(
-        prob, keep, theta0, phi, delta, A_inv, rows, flagged_before,
-        [pm.names.index(n) for n in significant], cost_model_final, cost_fit, opts, warnings)
+    remaining_before = _remaining(rows, opts)
+    sel = _select(prob_d, keep, theta0, phi, rows, remaining_before, flagged_before, opts)
+    status, explanation, values, after_rows = (sel['status'], sel['explanation'],
+                                               sel['values'], sel['after'])
     changed = [n for n in significant if n in explanation]
+    if status == 'partly explained':  # a cause named: every parameter of it, moved or not
+        changed = [n for n in explanation if n in significant] or list(explanation)
     for e in estimates:
         e.changed = e.name in changed
     extra = [n for n in significant if n not in explanation]
-    if extra:
+    if extra and status == 'explained':
         warnings.append(f'{", ".join(extra)} also moved beyond their intervals, but the '
                         f'departure is explained without them')
-    for r, rf, ra, fb in zip(rows, full_rows, after_rows, flagged_before, strict=True):
+    for r, rf, ra, fb, rb in zip(rows, full_rows, after_rows, flagged_before,
+                                 remaining_before, strict=True):
         r['before'] = r.pop('error_db')
         r['full'] = rf['error_db']
         r['after'] = ra['error_db']
         r['flagged_before'] = fb
-    for r, fa in zip(rows, _flags([dict(r, error_db=r['after']) for r in rows], 'error_db',
-                                  opts), strict=True):
+        r['remaining_before'] = rb
+        for k in ('chi2', 'p', 'misfit_db'):
+            r[k + '_after'] = ra[k]
+            r[k + '_full'] = rf[k]
+    for r, fa, ra in zip(rows, _flags([dict(r, error_db=r['after']) for r in rows],
+                                      'error_db', opts), _remaining(after_rows, opts),
+                         strict=True):
         r['flagged_after'] = fa
+        r['remaining_after'] = ra
+    adequacy = _adequacy(rows, sel, opts)
+    hint = _mode_hint(rows) if status in ('partly explained',
+                                          'not explained by the candidates') else None
+    if hint is not None:
+        adequacy['hint'] = hint
+    if status == 'not explained by the candidates':
+        warnings.append('the candidate parameters do not explain the departure: no cause '
+                        'is named (bands ' + ', '.join(
+                            f'{r["fc"]:.3g}' for r in rows if r['remaining_before'])
+                        + ' Hz remain)')
     sensitivity = _sensitivity(prob, theta_hat)
     check_f = specs[0].f
     fast_err = pm.check(theta_hat, check_f, specs[0].channels) if keep else 0.0
@@ -627,12 +715,18 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                 wald=wald, wald_limit=wald_limit, nonaffine=[n for n, a in zip(
                     pm.names, pm.affine, strict=True) if not a],
                 fast_path_error=fast_err, n_eval=prob.n_eval, n_jac=prob.n_jac,
+                candidates=[{'parameters': f['parameters'], 'chi2': f['chi2'],
+                             'p': f.get('p'), 'admissible': f['admissible'],
+                             'explains': f['explains'], 'fixes': f['fixes'],
+                             'remaining_hz': [r['fc'] for r, x in zip(
+                                 f['after'], f['remaining'], strict=True) if x]}
+                            for f in sel.get('tried', [])],
                 wall_s=time.perf_counter() - t_start,
                 segment_s=[s.plan.nperseg / s.fs for s in specs],
                 averages=[s.plan.n_avg for s in specs], settle_s=[s.settle_s for s in specs])
-    return UpdateResult('ok', estimates, corr, changed, explanation, values, rows,
+    return UpdateResult(status, estimates, corr, changed, explanation, values, rows,
                         [s.name for s in specs], info, warnings, list(prob.specs),
-                        sensitivity)
+                        sensitivity, adequacy=adequacy, alternatives=sel['alternatives'])
 
 
 def identify_bags(bags: Sequence, config, names: Sequence[str] | None = None, *,
@@ -706,51 +800,233 @@ def _sensitivity(prob: _Problem, theta: np.ndarray) -> dict:
     return {'f_hz': s.f.copy(), 'dlnP': {n: d[:, k] for k, n in enumerate(prob.pm.names)}}
 
 
-def _explain(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray,
-             delta: np.ndarray, A_inv: np.ndarray, rows: list[dict], flagged: list[bool],
-             significant: list[int], cost_model: float, cost_full: float,
-             opts: UpdateOptions, warnings: list[str]):
-    """
-    Return (names, values, band rows after) of the smallest explaining set.
+#: Information-criterion difference (2 ln Bayes factor) below which the data cannot
+#: separate two explanations (Kass & Raftery 1995: 6 is 'strong' evidence).
+SEPARATE = 6.0
+#: Refits of the best-ranked candidate sets, by size.
+REFITS = {1: 4, 2: 4, 3: 3, 4: 2}
+#: Words a service engineer reads, by parameter key (the last part of the name).
+WORDS = {'k1': 'the seat suspension spring', 'c1': 'the seat damper',
+         'k2': 'the rear tyre stiffness', 'c2': 'the rear tyre damping',
+         'k3': 'the front axle suspension spring', 'c3': 'the front axle suspension damping',
+         'k4': 'the front tyre stiffness', 'c4': 'the front tyre damping',
+         'k5': 'the trailer tyre stiffness', 'c5': 'the trailer tyre damping',
+         'mass': 'the implement mass', 'body_mass': 'the trailer body mass',
+         'oil_bulk_modulus': 'the lift hydraulics stiffness'}
 
-    A set explains the departure when, refitted alone (the others at their model
-    values), it leaves no band flagged and its cost exceeds the full fit's by at most
-    ``explain_share`` of the full fit's improvement over the model. Candidate sets of
-    each size are tried in the order of the cost the quadratic model of the full fit
-    predicts for holding the others at their model values.
+
+def _chi2_total(specs: list[FitSpectra], parts) -> float:
+    r"""Return :math:`\sum n_d \lVert W r \rVert^2` over every fitted line."""
+    return float(sum(s.n_d * np.sum(np.abs(s.residual(G)) ** 2)
+                     for s, (G, _, _) in zip(specs, parts, strict=True)))
+
+
+def words(names: Sequence[str]) -> str:
+    """Return a parameter set in words (``the seat damper c1 with the rear tyre ...``)."""
+    out = []
+    for n in names:
+        key = n.split('.')[-1]
+        out.append(f'{WORDS.get(key, n)} {key}' if key in WORDS else n)
+    return ' with '.join(out) if out else 'nothing'
+
+
+def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray,
+            rows: list[dict], remaining: list[bool], flagged: list[bool],
+            opts: UpdateOptions) -> dict:
+    r"""
+    Choose the explanation by a likelihood-ratio test on the data-alone noise.
+
+    Candidate sets (up to ``max_explanation`` parameters) are ranked by the cost the
+    sensitivities predict for them (the linearized fit at the model values, so
+    parameters with near-collinear sensitivity columns rank together), the best of
+    each size refitted alone (the others at their model values), and the set of every
+    estimated parameter fitted as the reference. A set is *admissible* when no judged
+    band it leaves unexplained was explained by the model or is worse than with the
+    model; it *explains* when it leaves none. Among the explaining sets the simplest
+    one within :data:`SEPARATE` of the smallest Bayesian information criterion
+    :math:`2T/s + p \ln N` wins (:math:`2T` the chi-square, :math:`s` the ratio of the
+    score's true covariance, overlapped segments and correlated lines, to the one the
+    chi-square assumes, :math:`N` the residual components); the other sets within it
+    are its alternatives, the smallest criterion the data's preference, and the
+    likelihood ratio of each against that one its ``p``.
     """
-    specs = prob.specs
-    nominal = (list(), {}, [dict(r) for r in rows])
-    if not keep or (not significant and not any(flagged)):
-        return nominal
-    gain = max(cost_model - cost_full, 0.0)
+    names = prob.pm.names
+    alpha = 1 - opts.confidence
+    base_after = [dict(r) for r in rows]
+    out = {'status': 'no departure', 'explanation': [], 'values': {}, 'after': base_after,
+           'alternatives': [], 'chosen': None}
+    if not any(remaining) and not any(flagged):
+        return out
+    out['status'] = 'not explained by the candidates'
+    if not keep:
+        return out
+    parts0 = prob.evaluate(theta0, keep, True)
+    T0 = _chi2_total(prob.specs, parts0)
+    J = prob.stack(prob.specs, parts0, True)
+    r0 = prob.stack(prob.specs, parts0, False)
     k = len(keep)
+    cand: list[tuple[int, ...]] = []
     for size in range(1, min(k, opts.max_explanation) + 1):
         ranked = []
         for S in itertools.combinations(range(k), size):
-            comp = [m for m in range(k) if m not in S]
-            d = delta[comp]
-            ranked.append((0.5 * float(d @ np.linalg.lstsq(A_inv[np.ix_(comp, comp)], d,
-                                                           rcond=None)[0]), S))
-        for _excess, S in sorted(ranked)[:3]:
-            free = [keep[m] for m in S]
-            ph, _J, parts, res = prob.fit(free, theta0, phi[list(S)])
-            after = _bands(specs, [G for G, _, _ in parts], opts)
-            if not any(_flags(after, 'error_db', opts)) and \
-                    float(res.cost) - cost_full <= opts.explain_share * gain:
-                values = {prob.pm.names[i]: float(math.exp(v)) for i, v in zip(free, ph,
-                                                                                 strict=True)}
-                return [prob.pm.names[i] for i in free], values, after
-    # No small set does: every significant estimate is the explanation.
-    theta = theta0.copy()
-    theta[keep] = np.exp(phi)
-    parts = prob.evaluate(theta, [], False)
-    after = _bands(specs, [G for G, _, _ in parts], opts)
-    left = [r['fc'] for r, f in zip(after, _flags(after, 'error_db', opts), strict=True) if f]
-    if left:
-        warnings.append('the candidate parameters do not explain the departure in the bands '
-                        + ', '.join(f'{x:.3g}' for x in left) + ' Hz')
-    if not significant:
-        return nominal
-    names = [prob.pm.names[i] for i in significant]
-    return names, {n: float(theta[prob.pm.names.index(n)]) for n in names}, after
+            Js = J[:, list(S)]
+            d = np.linalg.lstsq(Js, -r0, rcond=None)[0]
+            ranked.append((float(np.sum((r0 + Js @ d) ** 2)), S, d))
+        ranked.sort(key=lambda x: x[0])
+        cand += [S for _, S, _ in ranked[:REFITS.get(size, 1)]]
+    if tuple(range(k)) not in cand:
+        cand.append(tuple(range(k)))
+    judged = [r['judged'] for r in rows]
+    fits = []
+    scale = 1.0
+    for S in cand:
+        free = [keep[m] for m in S]
+        start = phi[list(S)] if len(S) == k else np.log(theta0[free])
+        ph, Jf, parts, _res = prob.fit(free, theta0, start)
+        if len(S) == k:  # the score's true covariance over the one the chi-square assumes
+            A = Jf.T @ Jf
+            B = sum(s.score_covariance(dG) for s, (_, dG, _) in zip(prob.specs, parts,
+                                                                   strict=True))
+            n_d = float(np.mean([s.n_d for s in prob.specs]))
+            scale = max(float(np.trace(np.linalg.pinv(A, hermitian=True) @ B)) * 2 * n_d / k,
+                        1.0)
+        after = _bands(prob.specs, [G for G, _, _ in parts], opts)
+        rem = _remaining(after, opts)
+        worse = [bool(j and ra and (not rb or a['misfit_db'] > b['misfit_db']))
+                 for j, ra, rb, a, b in zip(judged, rem, remaining, after, rows, strict=True)]
+        T = _chi2_total(prob.specs, parts)
+        fits.append({'S': S, 'parameters': [names[i] for i in free],
+                     'values': {names[i]: float(math.exp(v)) for i, v in zip(free, ph,
+                                                                              strict=True)},
+                     'chi2': T, 'after': after, 'remaining': rem,
+                     'admissible': not any(worse), 'explains': not any(rem),
+                     'fixes': sum(rb and not ra for ra, rb in zip(rem, remaining,
+                                                                  strict=True))})
+    ref = min(fits, key=lambda f: f['chi2'])
+    out['tried'] = fits
+    out['scale'] = scale
+    n_obs = sum(2 * float(np.sum(s.rank)) for s in prob.specs)
+    for f in fits:
+        df = len(ref['S']) - len(f['S'])
+        lr = max(2 * (f['chi2'] - ref['chi2']), 0.0) / scale
+        f['p'] = float(stats.chi2.sf(lr, df)) if df > 0 else (1.0 if f is ref else 0.0)
+        f['gain_p'] = float(stats.chi2.sf(max(2 * (T0 - f['chi2']), 0.0) / scale, len(f['S'])))
+        f['bic'] = 2 * f['chi2'] / scale + len(f['S']) * math.log(n_obs)
+        f['residual_db'] = max((a['misfit_db'] for a, j in zip(f['after'], judged,
+                                                                  strict=True) if j),
+                               default=math.nan)
+    explaining = [f for f in fits if f['admissible'] and f['explains']]
+    chosen = None
+    group = []
+    if explaining:
+        best = min(explaining, key=lambda f: f['bic'])
+        # the data cannot tell these from the best (Bayes factor below e^3, Kass-Raftery)
+        close = sorted([f for f in explaining if f['bic'] - best['bic'] < SEPARATE],
+                       key=lambda f: (len(f['S']), f['bic']))
+        chosen = close[0]
+        out['status'] = 'explained'
+        group = [f for f in close if f is not chosen
+                 and not set(chosen['S']) < set(f['S'])]
+    else:
+        partial = [f for f in fits if f['admissible'] and f['fixes'] > 0
+                   and f['gain_p'] < alpha]
+        if partial:
+            chosen = min(partial, key=lambda f: f['bic'])
+            out['status'] = 'partly explained'
+    if chosen is None:
+        return out
+    out.update(explanation=chosen['parameters'], values=chosen['values'],
+               after=chosen['after'], chosen=chosen)
+    seen = []
+    for f in [chosen] + group:
+        if any(set(f['S']) == set(g['S']) for g in seen):
+            continue
+        seen.append(f)
+    best = min(seen, key=lambda f: f['bic'])
+    for f in seen:  # likelihood ratio against the data's preference (nested or not)
+        lr = max(2 * (f['chi2'] - best['chi2']), 0.0) / scale
+        f['p_pref'] = float(stats.chi2.sf(lr, max(len(best['S']) - len(f['S']), 1))) \
+            if f is not best else 1.0
+    out['alternatives'] = [{'parameters': f['parameters'], 'values': f['values'],
+                            'chi2': f['chi2'], 'bic': f['bic'], 'p': f['p_pref'],
+                            'residual_db': f['residual_db'], 'chosen': f is chosen,
+                            'preferred': f is best} for f in seen]
+    return out
+
+
+def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions) -> dict:
+    """Return the adequacy summary: statistic, remaining bands, the verdict in words."""
+    judged = [r for r in rows if r['judged']]
+    chi_b = sum(r['chi2'] for r in judged)
+    chi_a = sum(r['chi2_after'] for r in judged)
+    dof = sum(r['dof'] for r in judged)
+    remaining = [{'fc': r['fc'], 'error_db': r['after'], 'misfit_db': r['misfit_db_after'],
+                  'p': r['p_after']} for r in rows if r['remaining_after']]
+    status = sel['status']
+    alts = sel['alternatives']
+    if status == 'no departure':
+        text = 'no departure: the model explains the measurement within its noise'
+    elif status == 'explained':
+        text = f'explained by {words(sel["explanation"])}'
+    elif status == 'partly explained':
+        text = (f'partly explained by {words(sel["explanation"])}; remaining: ' + ', '.join(
+            f'{b["fc"]:.3g} Hz ({b["error_db"]:+.1f} dB)' for b in remaining))
+    else:
+        text = ('not explained by the candidates: no candidate parameter set explains the '
+                'bands ' + ', '.join(f'{r["fc"]:.3g}' for r in rows if r['remaining_before'])
+                + ' Hz without making others worse; no cause is named')
+    if len(alts) > 1:
+        pref = next(a for a in alts if a['preferred'])
+        parts = [words(a['parameters']) + (' alone' if len(a['parameters']) == 1 else '')
+                 for a in alts]
+        text += ('; the data cannot separate ' + ', or '.join(parts) + ': the data prefer '
+                 + '+'.join(n.split('.')[-1] for n in pref['parameters']) + ' (' + '; '.join(
+                     f'{"+".join(n.split(".")[-1] for n in a["parameters"])}: p = {a["p"]:.2g}'
+                     f', residual {a["residual_db"]:.2f} dB' for a in alts) + ')')
+    n = max(len(judged), 1)
+    return {'status': status, 'text': text, 'chi2_before': chi_b, 'chi2_after': chi_a,
+            'dof': dof, 'p_before': float(stats.chi2.sf(2 * chi_b, 2 * dof)) if dof else
+            math.nan, 'p_after': float(stats.chi2.sf(2 * chi_a, 2 * dof)) if dof else
+            math.nan, 'judged_bands_hz': [r['fc'] for r in judged],
+            'not_judged_bands_hz': [r['fc'] for r in rows if not r['judged']],
+            'remaining': remaining, 'alpha_band': (1 - opts.confidence) / n,
+            'noise': 'local polynomial method (data alone)'}
+
+
+def _mode_hint(rows: list[dict]) -> dict | None:
+    r"""
+    Fit the measured/model level error of the judged bands with one extra mode (a hint).
+
+    A mode in series on the path (a mount between frame and seat: the transmissibility
+    :math:`|1 + 2j\zeta r| / |1 - r^2 + 2j\zeta r|`, :math:`r = f / f_n`) or its
+    inverse (a mode hanging on the seat that absorbs, as a seated body does), on a
+    grid of :math:`f_n` 1-15 Hz and :math:`\zeta` 0.05-0.7; kept when it removes at
+    least half of the squared level error.
+    """
+    judged = [r for r in rows if r['judged'] and math.isfinite(r['before'])]
+    if len(judged) < 3:
+        return None
+    f = np.array([r['fc'] for r in judged])
+    e = np.array([r['before'] for r in judged])
+    ss0 = float(e @ e)
+    if ss0 <= 0:
+        return None
+    fn = np.geomspace(1.0, 15.0, 90)[:, None, None]
+    zeta = np.geomspace(0.05, 0.7, 30)[None, :, None]
+    rr = f[None, None, :] / fn
+    T = 20 * np.log10(np.abs((1 + 2j * zeta * rr) / (1 - rr ** 2 + 2j * zeta * rr)))
+    best = None
+    for sign, where in ((1.0, 'between frame and seat (a mode in series on the path)'),
+                        (-1.0, 'on the seat side (a mode hanging on the seat, as an '
+                               'occupant or an absorber)')):
+        ss = np.sum((e - sign * T) ** 2, axis=2)
+        i, j = np.unravel_index(int(np.argmin(ss)), ss.shape)
+        if best is None or ss[i, j] < best[0]:
+            best = (float(ss[i, j]), float(fn[i, 0, 0]), float(zeta[0, j, 0]), where)
+    ss, f0, z0, where = best
+    if ss > 0.5 * ss0:
+        return None
+    return {'f_hz': f0, 'zeta': z0, 'where': where, 'explained_share': 1 - ss / ss0,
+            'text': f'an unmodelled mode near {f0:.2g} Hz, zeta about {z0:.1g}, {where} '
+                    f'(hint: a one-mode fit of the measured/model level, '
+                    f'{100 * (1 - ss / ss0):.0f} % of the level error)'}

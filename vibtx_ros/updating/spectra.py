@@ -52,7 +52,7 @@ from vibtx_ros.settings import Setting, Table
 from vibtx_ros.signal import estimation as est
 
 __all__ = ['SETTINGS', 'FitSettings', 'FitSpectra', 'fit_spectra', 'input_settle_time',
-           'settle_time']
+           'lpm_noise', 'settle_time']
 
 #: Eigenvalues of the coherence-normalized input matrix below this share of the largest are
 #: directions the record does not excite (dropped from the weights).
@@ -273,6 +273,7 @@ class FitSpectra:
     n_d: float
     band_hz: tuple[float, float]
     warnings: list[str]
+    data_noise: np.ndarray | None = None
 
     def __post_init__(self):
         self._whiten()
@@ -447,6 +448,93 @@ class FitSpectra:
             return np.clip(self.coherent_power(self.Gxy) / self.Gyy, 0.0, 1.0)
 
 
+#: Half-width (DFT lines) of the local polynomial windows of :func:`lpm_noise`.
+LPM_HALF = 12
+#: Degree of the local polynomials of :func:`lpm_noise`.
+LPM_DEGREE = 3
+
+
+def lpm_noise(X: np.ndarray, y: np.ndarray, fs: float, f_lines: np.ndarray, *,
+              half: int = LPM_HALF, degree: int = LPM_DEGREE) -> np.ndarray:
+    r"""
+    Output-noise PSD from the data alone: the local polynomial method.
+
+    On the DFT of the whole (settled) record, :math:`Y(k) = H(k)^T X(k) + T(k) + V(k)`
+    with :math:`H` (the FRFs) and :math:`T` (transients, leakage) smooth in :math:`k`:
+    both are fitted as polynomials of degree ``degree`` over the ``2 half + 1``
+    lines around each line, and the residual's variance (divided by its degrees of
+    freedom) estimates :math:`\mathrm{E}|V(k)|^2`, the part of the seat that no
+    linear time-invariant system of the inputs explains (Pintelon, Schoukens et al.
+    2010, Mech. Syst. Signal Process. 24: 573-595). No model and no fit enter, and
+    unlike the conditioned Welch spectrum it is not inflated by leakage where a
+    mode is sharper than the Welch resolution. Averaged over the DFT lines nearest
+    each of ``f_lines``.
+
+    Parameters
+    ----------
+    X : numpy.ndarray
+        ``(n, q)`` inputs (rows compared only).
+    y : numpy.ndarray
+        ``(n,)`` measured seat.
+    fs : float
+        Rate, Hz.
+    f_lines : numpy.ndarray
+        Frequencies wanted (increasing), Hz.
+    half, degree : int
+        Window half-width (lines) and polynomial degree.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(len(f_lines),)`` one-sided PSD, (m/s^2)^2/Hz.
+    """
+    n, q = X.shape
+    Xf = np.fft.rfft(X - X.mean(axis=0), axis=0)
+    Yf = np.fft.rfft(y - y.mean())
+    df = fs / n
+    spacing = float(np.median(np.diff(f_lines))) if f_lines.size > 1 else df
+    k_lo = max(half + 1, int(np.floor((f_lines[0] - spacing) / df)))
+    k_hi = min(Yf.size - half - 1, int(np.ceil((f_lines[-1] + spacing) / df)))
+    ks = np.arange(k_lo, k_hi + 1)
+    r = np.arange(-half, half + 1)
+    P = np.vander(r / half, degree + 1, increasing=True)                 # (w, d+1)
+    idx = ks[:, None] + r[None, :]                                        # (K, w)
+    Xw = Xf[idx]                                                          # (K, w, q)
+    A = np.concatenate([(Xw[:, :, :, None] * P[None, :, None, :]).reshape(
+        ks.size, r.size, q * (degree + 1)), np.broadcast_to(P, (ks.size,) + P.shape)],
+        axis=2)                                                           # (K, w, p)
+    b = Yf[idx]
+    # residual of the least-squares fit per window: b - A A^+ b (batched SVD)
+    U, sv, _ = np.linalg.svd(A, full_matrices=False)
+    rank = (sv > 1e-10 * sv[:, :1]).sum(axis=1)
+    keep = np.arange(U.shape[2])[None, :] < rank[:, None]
+    proj = np.einsum('kwp,kp->kw', U, np.einsum('kwp,kw->kp', np.conj(U), b) * keep)
+    dof = np.maximum(r.size - rank, 1)
+    var = np.sum(np.abs(b - proj) ** 2, axis=1) / dof
+    psd = 2.0 * var / (fs * n)
+    f_k = ks * df
+    edges = np.concatenate([[f_lines[0] - spacing / 2], (f_lines[1:] + f_lines[:-1]) / 2,
+                            [f_lines[-1] + spacing / 2]])
+    which = np.searchsorted(edges, f_k) - 1
+    out = np.zeros(f_lines.size)
+    cnt = np.zeros(f_lines.size)
+    ok = (which >= 0) & (which < f_lines.size)
+    np.add.at(out, which[ok], psd[ok])
+    np.add.at(cnt, which[ok], 1.0)
+    return np.where(cnt > 0, out / np.maximum(cnt, 1.0), np.interp(f_lines, f_k, psd))
+
+
+def _longest_run(mask: np.ndarray) -> slice:
+    """Return the longest run of True in ``mask``."""
+    m = np.concatenate([[False], np.asarray(mask, bool), [False]])
+    d = np.flatnonzero(np.diff(m.astype(int)))
+    starts, ends = d[::2], d[1::2]
+    if starts.size == 0:
+        return slice(0, 0)
+    i = int(np.argmax(ends - starts))
+    return slice(int(starts[i]), int(ends[i]))
+
+
 def _smooth(x: np.ndarray, k: int) -> np.ndarray:
     """Return the running mean over ``k`` lines (shorter at the ends)."""
     if k <= 1 or x.size < 2:
@@ -575,4 +663,8 @@ def fit_spectra(X: np.ndarray, y: np.ndarray, fs: float, channels: Sequence[str]
                       warnings=warnings, _smooth=int(st.smooth_lines))
     cond = Gyy - spec.coherent_power(Gxy)
     cond *= n_d / max(n_d - q, 1.0)
-    return spec.with_noise(cond)
+    run = _longest_run(ok)
+    data = lpm_noise(Xl[run], y[run], fs, f_seg[lines]) if run.stop - run.start > 4 * nper \
+        else cond
+    out = spec.with_noise(cond)
+    return replace(out, data_noise=np.maximum(data, 1e-12 * max(float(np.max(Gyy)), 1e-300)))
