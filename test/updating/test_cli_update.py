@@ -87,8 +87,9 @@ def test_out_never_replaces_what_it_did_not_write(updated, tmp_path, capsys):
     assert code == 2 and foreign.read_text() == '# my notes\n'
     assert 'was not written by vibtx update' in capsys.readouterr().err
     code = main(['update', str(DEMO), '--config', 'rear_mounted', '--params', 'tractor.c1',
-                 '--out', str(ours)])
+                 '--out', str(ours), '--force'])  # c1 alone does not explain: --force
     assert code == 0 and ours.read_text().startswith(MARKER)
+    assert '# status: ' in ours.read_text() and 'explained' in ours.read_text()
     assert not list(ours.parent.glob('.*.tmp'))
 
 

@@ -8,8 +8,14 @@ spectra of the bags (:func:`vibtx_ros.updating.identify.identify`) and prints pe
 parameter the model value, the estimate, their ratio and 95 % interval, or why
 the bags cannot determine it; which parameters changed; and the smallest set
 that explains the departure, with the seat level error per 1/3-octave band
-before and after. ``--out`` writes a config that includes CONFIG and overrides
-the explanation's values (loadable by ``seat_predictor`` and ``vibtx analyze``).
+before and after. The status comes first: ``explained`` (every judged band within
+the noise of the measurement after the explanation), ``partly explained`` (which
+bands remain, by how much), ``not explained by the candidates`` (no cause named),
+``no departure``; explanations the data cannot separate are named as a group, and
+an unmodelled mode is hinted where bands remain. ``--out`` writes a config that
+includes CONFIG and overrides the explanation's values (loadable by
+``seat_predictor`` and ``vibtx analyze``), only when the status is ``explained``
+(``--force``: the best fit anyway, the status in its header).
 Exit 2 on bad input: an unknown parameter (with suggestions), a parameter the
 bags cannot inform, a bag too short for the fit's frequency resolution.
 """
@@ -35,6 +41,9 @@ def register(sub) -> None:
                         'default: the candidate set of the config')
     p.add_argument('--out', metavar='UPDATED.yaml',
                    help="write the updated config (the explanation's values)")
+    p.add_argument('--force', action='store_true',
+                   help='write --out even when the status is not explained (the best fit; '
+                        'the status in the header)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     from vibtx_ros.updating.spectra import SETTINGS  # noqa: PLC0415
 
@@ -77,7 +86,8 @@ def format_result(res, config_name: str) -> str:
         Lines of text.
     """
     fit = res.fit
-    out = [f'model {config_name}: {len(res.parameters)} parameters from '
+    out = [f'status: {res.status}', f'diagnosis: {res.verdict}']
+    out += [f'model {config_name}: {len(res.parameters)} parameters from '
            f'{len(res.records)} bag(s), {", ".join(f"{s:g}" for s in fit["segment_s"])} s '
            f'segments ({", ".join(str(a) for a in fit["averages"])} averages), '
            f'{fit["wall_s"]:.1f} s']
@@ -110,10 +120,22 @@ def format_result(res, config_name: str) -> str:
                                                 'none')
                + '; after ' + (', '.join(f'{f:.3g}' for f in after) or 'none'))
     rows = [b for b in res.bands if b['n_lines'] > 0]
-    out.append('seat level error by 1/3-octave band (measured / model, dB):')
-    out.append('  fc Hz   ' + ' '.join(f'{b["fc"]:6.3g}' for b in rows))
-    out.append('  before  ' + ' '.join(f'{b["before"]:+6.2f}' for b in rows))
-    out.append('  after   ' + ' '.join(f'{b["after"]:+6.2f}' for b in rows))
+    out.append('seat level error by 1/3-octave band (measured / model, dB; '
+               '( ) not judged: coherence too low; * not explained):')
+    out.append('  fc Hz   ' + ' '.join(f'{b["fc"]:7.3g}' for b in rows))
+
+    def cell(b, key, rem):
+        v = f'{b[key]:+.2f}'
+        if not b.get('judged', True):
+            return f'{"(" + v + ")":>7s}'
+        return f'{v + ("*" if b.get(rem) else " "):>7s}'
+
+    out.append('  before  ' + ' '.join(cell(b, 'before', 'remaining_before') for b in rows))
+    out.append('  after   ' + ' '.join(cell(b, 'after', 'remaining_after') for b in rows))
+    for a in res.alternatives if len(res.alternatives) > 1 else []:
+        out.append(f'alternative: {", ".join(a["parameters"])}: p = {a["p"]:.2g}, largest '
+                   f'band error {a["residual_db"]:.2f} dB' + (' (the data prefer it)' if
+                                                              a['preferred'] else ''))
     out += [f'warning: {w}' for w in res.warnings]
     return '\n'.join(out)
 
@@ -144,8 +166,10 @@ def run(args) -> int:
     with output:
         res = identify_bags(bags, cfg, names or None, settings=settings)
         written = None
-        if args.out:
-            notes = ['estimates (model -> estimate, 95 % interval):']
+        refused = bool(args.out and res.status != 'explained' and not args.force)
+        if args.out and not refused:
+            notes = [f'status: {res.status}: {res.verdict}',
+                     'estimates (model -> estimate, 95 % interval):']
             for p in res.parameters:
                 notes.append(f'  {p.name}: ' + (
                     f'{p.model:.6g} -> {p.estimate:.6g} {p.unit} (x{p.ratio:.3f}, '
@@ -153,7 +177,10 @@ def run(args) -> int:
                     + (' changed' if p.changed else '') if p.identifiable else
                     f'not identifiable ({p.reason})'))
             notes.append('explanation: ' + (', '.join(res.explanation) or 'none (no change)'))
-            write_updated_config(output.path, cfg, res.explanation_values,
+            values = res.explanation_values
+            if res.status != 'explained':  # --force: the best fit of every estimate
+                values = {p.name: p.estimate for p in res.parameters if p.identifiable}
+            write_updated_config(output.path, cfg, values,
                                  bags=[str(b) for b in bags], notes=notes)
             output.commit()
             written = output.target
@@ -166,4 +193,11 @@ def run(args) -> int:
         print(format_result(res, cfg['name']))
         if written:
             print(f'updated config: {written}')
+    if refused:
+        import sys  # noqa: PLC0415
+
+        print(f'vibtx update: error: --out {args.out} not written: the status is '
+              f'{res.status!r}, not explained; --force writes the best fit anyway',
+              file=sys.stderr)
+        return 2
     return 0

@@ -695,11 +695,12 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                          strict=True):
         r['flagged_after'] = fa
         r['remaining_after'] = ra
-    adequacy = _adequacy(rows, sel, opts)
+    adequacy = _adequacy(rows, sel, opts, dict(zip(pm.names, theta0.tolist(), strict=True)))
     hint = _mode_hint(rows) if status in ('partly explained',
                                           'not explained by the candidates') else None
     if hint is not None:
         adequacy['hint'] = hint
+        adequacy['text'] += '; ' + hint['text']
     if status == 'not explained by the candidates':
         warnings.append('the candidate parameters do not explain the departure: no cause '
                         'is named (bands ' + ', '.join(
@@ -821,12 +822,15 @@ def _chi2_total(specs: list[FitSpectra], parts) -> float:
                      for s, (G, _, _) in zip(specs, parts, strict=True)))
 
 
-def words(names: Sequence[str]) -> str:
-    """Return a parameter set in words (``the seat damper c1 with the rear tyre ...``)."""
+def words(names: Sequence[str], factors: dict | None = None) -> str:
+    """Return a parameter set in words (``the seat damper c1 x0.60 with the rear ...``)."""
     out = []
     for n in names:
         key = n.split('.')[-1]
-        out.append(f'{WORDS.get(key, n)} {key}' if key in WORDS else n)
+        w = f'{WORDS.get(key, n)} {key}' if key in WORDS else n
+        if factors and n in factors:
+            w += f' x{factors[n]:.2f}'
+        out.append(w)
     return ' with '.join(out) if out else 'nothing'
 
 
@@ -865,43 +869,54 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     J = prob.stack(prob.specs, parts0, True)
     r0 = prob.stack(prob.specs, parts0, False)
     k = len(keep)
-    cand: list[tuple[int, ...]] = []
-    for size in range(1, min(k, opts.max_explanation) + 1):
-        ranked = []
-        for S in itertools.combinations(range(k), size):
-            Js = J[:, list(S)]
-            d = np.linalg.lstsq(Js, -r0, rcond=None)[0]
-            ranked.append((float(np.sum((r0 + Js @ d) ** 2)), S, d))
-        ranked.sort(key=lambda x: x[0])
-        cand += [S for _, S, _ in ranked[:REFITS.get(size, 1)]]
-    if tuple(range(k)) not in cand:
-        cand.append(tuple(range(k)))
     judged = [r['judged'] for r in rows]
     fits = []
-    scale = 1.0
-    for S in cand:
+
+    def judge(S, ph, parts):
         free = [keep[m] for m in S]
-        start = phi[list(S)] if len(S) == k else np.log(theta0[free])
-        ph, Jf, parts, _res = prob.fit(free, theta0, start)
-        if len(S) == k:  # the score's true covariance over the one the chi-square assumes
-            A = Jf.T @ Jf
-            B = sum(s.score_covariance(dG) for s, (_, dG, _) in zip(prob.specs, parts,
-                                                                   strict=True))
-            n_d = float(np.mean([s.n_d for s in prob.specs]))
-            scale = max(float(np.trace(np.linalg.pinv(A, hermitian=True) @ B)) * 2 * n_d / k,
-                        1.0)
         after = _bands(prob.specs, [G for G, _, _ in parts], opts)
         rem = _remaining(after, opts)
         worse = [bool(j and ra and (not rb or a['misfit_db'] > b['misfit_db']))
                  for j, ra, rb, a, b in zip(judged, rem, remaining, after, rows, strict=True)]
-        T = _chi2_total(prob.specs, parts)
-        fits.append({'S': S, 'parameters': [names[i] for i in free],
+        fits.append({'S': tuple(S), 'parameters': [names[i] for i in free],
                      'values': {names[i]: float(math.exp(v)) for i, v in zip(free, ph,
                                                                               strict=True)},
-                     'chi2': T, 'after': after, 'remaining': rem,
+                     'chi2': _chi2_total(prob.specs, parts), 'after': after, 'remaining': rem,
                      'admissible': not any(worse), 'explains': not any(rem),
                      'fixes': sum(rb and not ra for ra, rb in zip(rem, remaining,
                                                                   strict=True))})
+
+    # The reference: every estimated parameter at the fit's values, judged on the data's
+    # noise; the score's true covariance over the one the chi-square assumes at it.
+    theta_all = theta0.copy()
+    theta_all[keep] = np.exp(phi)
+    parts_all = prob.evaluate(theta_all, keep, True)
+    Ja = prob.stack(prob.specs, parts_all, True)
+    B = sum(s.score_covariance(dG) for s, (_, dG, _) in zip(prob.specs, parts_all,
+                                                           strict=True))
+    n_d = float(np.mean([s.n_d for s in prob.specs]))
+    scale = max(float(np.trace(np.linalg.pinv(Ja.T @ Ja, hermitian=True) @ B)) * 2 * n_d / k,
+                1.0)
+    judge(tuple(range(k)), phi, parts_all)
+    first = None
+    for size in range(1, min(k, opts.max_explanation) + 1):
+        if first is not None and size > first + 1:
+            break  # one size beyond the simplest explaining one: the criterion decides
+        ranked = []
+        for S in itertools.combinations(range(k), size):
+            Js = J[:, list(S)]
+            d = np.linalg.lstsq(Js, -r0, rcond=None)[0]
+            ranked.append((float(np.sum((r0 + Js @ d) ** 2)), S))
+        ranked.sort(key=lambda x: x[0])
+        n_try = REFITS.get(size, 1) if first is None else 2
+        for _c, S in ranked[:n_try]:
+            if len(S) == k:
+                continue
+            free = [keep[m] for m in S]
+            ph, _J, parts, _res = prob.fit(free, theta0, np.log(theta0[free]))
+            judge(S, ph, parts)
+            if first is None and fits[-1]['admissible'] and fits[-1]['explains']:
+                first = size
     ref = min(fits, key=lambda f: f['chi2'])
     out['tried'] = fits
     out['scale'] = scale
@@ -930,8 +945,9 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     else:
         partial = [f for f in fits if f['admissible'] and f['fixes'] > 0
                    and f['gain_p'] < alpha]
-        if partial:
-            chosen = min(partial, key=lambda f: f['bic'])
+        if partial:  # under model error the chi-square ranks wrong models: the simplest
+            # set that reaches the most bands
+            chosen = min(partial, key=lambda f: (-f['fixes'], len(f['S']), f['chi2']))
             out['status'] = 'partly explained'
     if chosen is None:
         return out
@@ -954,7 +970,7 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     return out
 
 
-def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions) -> dict:
+def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict) -> dict:
     """Return the adequacy summary: statistic, remaining bands, the verdict in words."""
     judged = [r for r in rows if r['judged']]
     chi_b = sum(r['chi2'] for r in judged)
@@ -964,13 +980,14 @@ def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions) -> dict:
                   'p': r['p_after']} for r in rows if r['remaining_after']]
     status = sel['status']
     alts = sel['alternatives']
+    factors = {n: v / model[n] for n, v in sel['values'].items()}
     if status == 'no departure':
         text = 'no departure: the model explains the measurement within its noise'
     elif status == 'explained':
-        text = f'explained by {words(sel["explanation"])}'
+        text = f'explained by {words(sel["explanation"], factors)}'
     elif status == 'partly explained':
-        text = (f'partly explained by {words(sel["explanation"])}; remaining: ' + ', '.join(
-            f'{b["fc"]:.3g} Hz ({b["error_db"]:+.1f} dB)' for b in remaining))
+        text = (f'partly explained by {words(sel["explanation"], factors)}; remaining: '
+                + ', '.join(f'{b["fc"]:.3g} Hz ({b["error_db"]:+.1f} dB)' for b in remaining))
     else:
         text = ('not explained by the candidates: no candidate parameter set explains the '
                 'bands ' + ', '.join(f'{r["fc"]:.3g}' for r in rows if r['remaining_before'])

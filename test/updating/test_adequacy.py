@@ -1,0 +1,163 @@
+"""
+The diagnosis knows what it does not know: drives from an independent time integration.
+
+The truth is :mod:`independent_truth` (its own element list and integrator, none of
+vibtx's model code): the paper's tractor, or the tractor plus physics vibtx lacks (a cab
+mount mode, a seated-body mode, seat friction). For a departure outside the candidate
+family the status is never ``explained`` unless every judged band after the update lies
+within its noise, and a ``not explained`` names no cause; inside the family the departed
+parameters are the explanation. The fast tests name few candidates; the full candidate
+set runs under ``-m long``.
+"""
+
+import math
+
+import numpy as np
+import pytest
+from independent_truth import PAPER, bag_streams, independent_drive, independent_record
+from vibtx_ros.updating.identify import identify
+from vibtx_ros.updating.spectra import lpm_noise
+
+STATUSES = {'explained', 'partly explained', 'not explained by the candidates',
+            'no departure'}
+
+
+def _consistent(r) -> None:
+    """Check the status agrees with the bands and names a cause only when it explains."""
+    assert r.status in STATUSES
+    judged = [b for b in r.bands if b['judged']]
+    assert judged
+    assert r.to_dict()['status'] == r.status and r.verdict.startswith(r.status.split()[0])
+    if r.status == 'explained':
+        assert r.explanation
+        for b in judged:
+            assert not b['remaining_after'], b
+            assert b['misfit_db_after'] <= 1.5 or b['p_after'] >= 0.05 / len(judged), b
+    if r.status == 'not explained by the candidates':
+        assert r.explanation == [] and r.changed == [] and r.explanation_values == {}
+    if r.status == 'partly explained':
+        assert r.explanation and any(b['remaining_after'] for b in judged)
+        assert r.adequacy['remaining']
+    for b in judged:  # an explanation never makes a judged band worse
+        if b['remaining_after']:
+            assert b['remaining_before'] and b['misfit_db_after'] <= b['misfit_db'] + 1e-9
+    for b in r.bands:
+        if not b['judged']:
+            assert not b['remaining_before'] and not b['remaining_after']
+
+
+def test_independent_simulator_is_the_paper_tractor():
+    """Without extra physics the independent tractor is the vibtx model (FRF, 1e-4)."""
+    from vibtx_ros.dynamics.config import load_model
+
+    res = independent_drive('', seed=3, duration=20.0, noise=0.0)
+    X = np.column_stack([res['front'], res['rear']])
+    n = X.shape[0]
+    f = np.fft.rfftfreq(2 * n, 1 / res['fs'])
+    H = np.vstack([np.zeros((1, 2)), load_model('tractor').frf_to_output(f[1:])])
+    y = np.fft.irfft((np.fft.rfft(X, 2 * n, axis=0) * H).sum(axis=1), 2 * n)[:n]
+    tail = slice(5 * 500, None)
+    err = np.std(y[tail] - res['seat_true'][tail]) / np.std(res['seat_true'][tail])
+    assert err < 1e-4
+
+
+def test_lpm_noise_finds_a_known_white_noise():
+    """The data-alone noise PSD of a two-input LTI record with white output noise."""
+    rng = np.random.default_rng(4)
+    fs, n = 200.0, 40000
+    X = rng.standard_normal((n, 2))
+    y = np.convolve(X[:, 0], [0.5, 0.3, -0.2], 'same') + np.convolve(X[:, 1], [0.1, 0.7],
+                                                                     'same')
+    sigma = 0.05
+    y = y + sigma * rng.standard_normal(n)
+    f = np.linspace(2.0, 80.0, 200)
+    G = lpm_noise(X, y, fs, f)
+    np.testing.assert_allclose(np.mean(G), 2 * sigma ** 2 / fs, rtol=0.1)
+
+
+FAST = ['tractor.k1', 'tractor.c1', 'tractor.k3', 'tractor.c3']
+
+
+@pytest.fixture(scope='module')
+def fast_cases():
+    out = {}
+    for name, extra, perturb in (('null', '', ()), ('c1 x0.6', '', (('c1', 0.6),)),
+                                 ('cab mount', 'cab', ()), ('occupant', 'occupant', ()),
+                                 ('friction', 'friction', ())):
+        res = independent_drive(extra, perturb, seed=21, duration=40.0)
+        out[name] = identify([independent_record(res, name)], 'tractor', FAST)
+    return out
+
+
+def test_in_family_seat_damper_is_explained_with_the_truth(fast_cases):
+    r = fast_cases['c1 x0.6']
+    _consistent(r)
+    assert r.status == 'explained' and r.explanation == ['tractor.c1']
+    e = r.parameter('tractor.c1')
+    assert e.ci95[0] <= 0.6 * PAPER['c1'] <= e.ci95[1]
+
+
+def test_null_drive_has_no_departure(fast_cases):
+    r = fast_cases['null']
+    _consistent(r)
+    assert r.status == 'no departure' and r.explanation == []
+
+
+@pytest.mark.parametrize('name', ['cab mount', 'occupant', 'friction'])
+def test_out_of_family_never_explained_beyond_the_noise(fast_cases, name):
+    r = fast_cases[name]
+    _consistent(r)
+    assert any(b['remaining_before'] or b['flagged_before'] for b in r.bands), \
+        'the extra physics must show'
+
+
+def test_cab_mount_is_not_explained_and_hinted(fast_cases):
+    r = fast_cases['cab mount']
+    assert r.status != 'explained'
+    hint = r.adequacy.get('hint')
+    assert hint is not None and 'hint' in hint['text']
+    assert 3.0 <= hint['f_hz'] <= 6.5  # the cab mount is 4.5 Hz
+
+
+def test_cli_update_on_a_rosbags_bag_of_the_cab_tractor(tmp_path, capsys):
+    """``vibtx update`` on a bag written by rosbags: status first, no --out unless explained."""
+    import json
+
+    from analysis_support import write_bag
+    from vibtx_ros.cli import main
+
+    res = independent_drive('cab', seed=21, duration=40.0)
+    write_bag(tmp_path / 'cab', bag_streams(res))
+    out = tmp_path / 'u.yaml'
+    code = main(['update', str(tmp_path / 'cab'), '--config', 'tractor', '--params',
+                 ','.join(FAST), '--json', '--out', str(out)])
+    cap = capsys.readouterr()
+    d = json.loads(cap.out)
+    assert list(d)[0] == 'status' and d['status'] != 'explained'
+    assert code == 2 and not out.exists() and 'not written' in cap.err
+    assert cap.err.count('\n') == 1
+
+
+@pytest.mark.long
+@pytest.mark.parametrize('extra', ['cab', 'occupant', 'friction'])
+def test_full_candidates_out_of_family(extra):
+    for seed in (31, 32):
+        res = independent_drive(extra, seed=seed, duration=60.0)
+        r = identify([independent_record(res)], 'tractor')
+        _consistent(r)
+
+
+@pytest.mark.long
+def test_front_suspension_k3_c3_against_the_front_tyre():
+    res = independent_drive('', (('k3', 0.7), ('c3', 0.7)), seed=33, duration=60.0)
+    r = identify([independent_record(res)], 'tractor')
+    _consistent(r)
+    assert r.status == 'explained'
+    pref = [a for a in r.alternatives if a['preferred']]
+    chosen = set(r.explanation)
+    assert chosen == {'tractor.k3', 'tractor.c3'} or (
+        pref and set(pref[0]['parameters']) == {'tractor.k3', 'tractor.c3'})
+    for n in ('tractor.k3', 'tractor.c3'):
+        if n in r.explanation_values:
+            assert math.isclose(r.explanation_values[n] / PAPER[n.split('.')[1]], 0.7,
+                                rel_tol=0.05)
