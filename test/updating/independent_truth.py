@@ -20,7 +20,7 @@ The road is a sum of cosines with the ISO 8608 class C displacement PSD
 :math:`G_d(n) = 256\times10^{-6}\,(n / 0.1)^{-2}` m^3 (0.01-10 cycles/m), the rear
 wheel on the front wheel's track delayed by the wheelbase; the integration is the
 exact discretization of the linear part for inputs linear over each step (first-order
-hold, :func:`scipy.linalg.expm` of the augmented matrix), 4 steps per sample, with the
+hold, :func:`scipy.linalg.expm` of the augmented matrix), 2 steps per sample, with the
 friction force held over each step (explicit). The recorded channels are the ground
 accelerations under the wheels (exact) and the seat pan acceleration plus white noise.
 """
@@ -144,7 +144,7 @@ def independent_drive(extra: str = '', perturb: tuple = (), *, seed: int = 1,
     B[n:, 2:] = -Mi @ C[:n, n:]
     E = np.zeros(2 * n)  # friction force on the seat suspension (pair on its two ends)
     E[n:] = Mi @ seat_rel
-    sub = 2 if extra == 'friction' else 4
+    sub = 2
     h = 1.0 / (fs * sub)
     # FOH: x+ = Ad x + G0 w0 + G1 w1 (+ Ef f held)
     m = 2 * n

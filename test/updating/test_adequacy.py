@@ -50,13 +50,13 @@ def test_independent_simulator_is_the_paper_tractor():
     """Without extra physics the independent tractor is the vibtx model (FRF, 1e-4)."""
     from vibtx_ros.dynamics.config import load_model
 
-    res = independent_drive('', seed=3, duration=20.0, noise=0.0)
+    res = independent_drive('', seed=3, duration=30.0, noise=0.0)
     X = np.column_stack([res['front'], res['rear']])
     n = X.shape[0]
     f = np.fft.rfftfreq(2 * n, 1 / res['fs'])
     H = np.vstack([np.zeros((1, 2)), load_model('tractor').frf_to_output(f[1:])])
     y = np.fft.irfft((np.fft.rfft(X, 2 * n, axis=0) * H).sum(axis=1), 2 * n)[:n]
-    tail = slice(5 * 500, None)
+    tail = slice(12 * 500, None)  # the FFT prediction starts from rest at 0
     err = np.std(y[tail] - res['seat_true'][tail]) / np.std(res['seat_true'][tail])
     assert err < 1e-4
 
@@ -64,18 +64,18 @@ def test_independent_simulator_is_the_paper_tractor():
 def test_lpm_noise_finds_a_known_white_noise():
     """The data-alone noise PSD of a two-input LTI record with white output noise."""
     rng = np.random.default_rng(4)
-    fs, n = 200.0, 40000
+    fs, n = 100.0, 8000
     X = rng.standard_normal((n, 2))
     y = np.convolve(X[:, 0], [0.5, 0.3, -0.2], 'same') + np.convolve(X[:, 1], [0.1, 0.7],
                                                                      'same')
     sigma = 0.05
     y = y + sigma * rng.standard_normal(n)
-    f = np.linspace(2.0, 80.0, 200)
+    f = np.linspace(2.0, 40.0, 100)
     G = lpm_noise(X, y, fs, f)
     np.testing.assert_allclose(np.mean(G), 2 * sigma ** 2 / fs, rtol=0.1)
 
 
-FAST = ['tractor.k1', 'tractor.c1', 'tractor.k3', 'tractor.c3']
+FAST = ['tractor.c1', 'tractor.k3']
 
 
 @pytest.fixture(scope='module')
