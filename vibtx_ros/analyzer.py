@@ -238,7 +238,9 @@ def parameter_diagnostics(result, warn_fraction: float,
     Build the parameter estimates' diagnostics (``transmissibility/parameters``).
 
     One ``transmissibility_analyzer: parameters`` (WARN when a parameter departs:
-    :meth:`~vibtx_ros.updating.identify.Estimate.departs`; values: explanation, changed,
+    :meth:`~vibtx_ros.updating.identify.Estimate.departs`, or when the status is
+    ``partly explained`` / ``not explained by the candidates``; the message starts with
+    the status and the diagnosis in words; values: status, explanation, changed,
     departing, ``extra``), then one ``transmissibility_analyzer: parameter <name>`` per
     candidate (WARN when it departs; values: model, estimate, ratio, ci95_low, ci95_high,
     unit, identifiable, reason, changed).
@@ -258,11 +260,18 @@ def parameter_diagnostics(result, warn_fraction: float,
         The overview, then one per parameter.
     """
     departing = [p.name for p in result.parameters if p.departs(warn_fraction)]
+    status = getattr(result, 'status', '')
+    unexplained = status in ('partly explained', 'not explained by the candidates')
+    message = (f'departs from the model: {", ".join(departing)}' if departing else
+               'no parameter departs from the model')
+    if status:  # the diagnosis first: a live 'not explained' is a WARN that says so
+        message = f'{status}: {result.verdict}' + (
+            '' if status in ('explained', 'no departure') else f'; {message}')
     out = [Diagnostic(
-        'transmissibility_analyzer: parameters', 'live', 'WARN' if departing else 'OK',
-        f'departs from the model: {", ".join(departing)}' if departing else
-        'no parameter departs from the model',
-        {'explanation': ','.join(result.explanation), 'changed': ','.join(result.changed),
+        'transmissibility_analyzer: parameters', 'live',
+        'WARN' if departing or unexplained else 'OK', message,
+        {'status': status, 'explanation': ','.join(result.explanation),
+         'changed': ','.join(result.changed),
          'departing': ','.join(departing), 'warn_fraction': warn_fraction, **(extra or {})})]
     for p in result.parameters:
         lo, hi = p.ci95 if p.ci95 is not None else (math.nan, math.nan)

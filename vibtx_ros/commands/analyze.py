@@ -99,9 +99,10 @@ def format_causes(causes) -> str:
     Returns
     -------
     str
-        One line for the explanation, one per changed parameter.
+        One line for the status and the diagnosis in words, one per changed parameter.
     """
-    lines = ['  likely causes: ' + (', '.join(causes.explanation) or 'none found among '
+    lines = [f'  diagnosis: {causes.verdict}',
+             '  likely causes: ' + (', '.join(causes.explanation) or 'none found among '
                                     'the candidate parameters')]
     for n in causes.changed:
         p = causes.parameter(n)

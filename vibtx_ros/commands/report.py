@@ -155,6 +155,7 @@ def run(args) -> int:
                          for ch in result.channels},
             'not_excited': not_excited(result),
             'likely_causes': causes.explanation if causes is not None else [],
+            'likely_causes_status': causes.status if causes is not None else None,
             'index': str(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }

@@ -161,7 +161,8 @@ class TransmissibilityAnalyzerNode(Node):
                 if output.commit(replace=result.status == 'ok'):
                     log.info(f'report written to {output.target} ({result.status}); '
                              f'{len(result.flagged)} flagged bands'
-                             + (f'; likely causes {causes.explanation}' if causes else ''))
+                             + (f'; likely causes: {causes.status}: {causes.verdict}'
+                                if causes else ''))
                 else:
                     log.error(f'report not written: the earlier report in {output.target} '
                               f'is kept ({result.status})')
@@ -306,8 +307,12 @@ class TransmissibilityAnalyzerNode(Node):
             self.pub_parameters.publish(msg)
         except Exception:  # noqa: BLE001 - shutting down
             return
-        log.info(f'parameters: {msg.status[0].message} ({info["estimate_s"]:.1f} s)',
-                 throttle_duration_sec=30.0)
+        if res.status in ('partly explained', 'not explained by the candidates'):
+            log.warning(f'parameters: {msg.status[0].message} ({info["estimate_s"]:.1f} s)',
+                        throttle_duration_sec=30.0)
+        else:
+            log.info(f'parameters: {msg.status[0].message} ({info["estimate_s"]:.1f} s)',
+                     throttle_duration_sec=30.0)
 
     # -- output --------------------------------------------------------------------------
     def _send(self, summary: DiagnosticArray, arrays: dict) -> None:

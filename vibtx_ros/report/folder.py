@@ -243,7 +243,8 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) ->
     write_json(out / 'likely_causes.json', d)
     rep = out / 'report.json'
     doc = json.loads(rep.read_text()) if rep.exists() else {'files': []}
-    doc['likely_causes'] = {k: d[k] for k in ('parameters', 'changed', 'explanation',
+    doc['likely_causes'] = {k: d[k] for k in ('status', 'verdict', 'adequacy', 'alternatives',
+                                              'bands', 'parameters', 'changed', 'explanation',
                                               'explanation_values', 'bands_hz',
                                               'residual_db_before', 'residual_db_after',
                                               'flagged_bands_hz_before',

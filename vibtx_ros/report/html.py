@@ -167,8 +167,21 @@ def _causes(doc: dict, causes: dict | None, folder: Path) -> str:
     if 'error' in lc:
         out.append(f'<p>Not estimated: {_e(lc["error"])}</p>')
         return '\n'.join(out)
+    if lc.get('status'):  # the diagnosis first, in words
+        out.append(f'<p>Status: <b>{_e(lc["status"])}</b>: {_e(lc.get("verdict", ""))}</p>')
     expl = ', '.join(lc.get('explanation', [])) or 'none found among the candidate parameters'
     out.append(f'<p>Explanation: <b>{_e(expl)}</b></p>')
+    judged = [b for b in lc.get('bands', []) if b.get('before') is not None]
+    if judged:
+        def cell(b, key, rem):
+            v = fmt(b.get(key))
+            return f'({v})' if not b.get('judged') else v + (' *' if b.get(rem) else '')
+        out.append(_table(['fc (Hz)', 'before (dB)', 'after (dB)'],
+                          [[fmt(b['fc']), cell(b, 'before', 'remaining_before'),
+                            cell(b, 'after', 'remaining_after')] for b in judged])
+                   + '<p class="note">Seat level error, measured / model; ( ): not judged '
+                     '(coherence too low: noise); *: not explained within the noise of the '
+                     'measurement.</p>')
     rows = []
     for p in (causes or lc).get('parameters', []):
         ci = p.get('ci95')
