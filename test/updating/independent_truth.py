@@ -68,14 +68,15 @@ def _road(t0: float, h: float, n_t: int, speed: float, delay: float, seed: int):
 
 def _matrices(extra: str, perturb: dict):
     p = dict(PAPER)
+    p.update({f'occupant_{k}': v for k, v in OCCUPANT.items()})
     for k, v in perturb.items():
         p[k] *= v
     dofs = ['z1', 'z2', 'th2', 'z3']
     masses = [p['m1'], p['m2'], p['I2'], p['m3']]
     if extra == 'occupant':
         dofs.append('zb')
-        masses[0] = p['m1'] - OCCUPANT['mass']
-        masses.append(OCCUPANT['mass'])
+        masses[0] = p['m1'] - OCCUPANT['mass']  # the pan and the rigid part of the body
+        masses.append(p['occupant_mass'])
     if extra == 'cab':
         dofs.append('zc')
         masses.append(CAB['mass'])
@@ -96,7 +97,7 @@ def _matrices(extra: str, perturb: dict):
         (vec(z3=1.0, zF=-1.0), p['k4'], p['c4']),
     ]
     if extra == 'occupant':
-        elements.append((vec(zb=1.0, z1=-1.0), OCCUPANT['k'], OCCUPANT['c']))
+        elements.append((vec(zb=1.0, z1=-1.0), p['occupant_k'], p['occupant_c']))
     if extra == 'cab':
         m = CAB['mass']
         k = m * (2 * np.pi * CAB['f_hz']) ** 2
@@ -120,7 +121,8 @@ def independent_drive(extra: str = '', perturb: tuple = (), *, seed: int = 1,
     extra : str
         ``''`` (the paper's model), ``'occupant'``, ``'friction'`` or ``'cab'``.
     perturb : tuple of (str, float)
-        Factors on :data:`PAPER` values (``(('c1', 0.6),)``).
+        Factors on :data:`PAPER` values (``(('c1', 0.6),)``) and, with ``'occupant'``,
+        on the body's ``occupant_mass``, ``occupant_k``, ``occupant_c``.
     seed, duration, fs, noise
         Road seed, s, sample rate Hz, seat noise r.m.s. m/s^2.
     friction_n : float

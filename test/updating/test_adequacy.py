@@ -161,3 +161,27 @@ def test_front_suspension_k3_c3_against_the_front_tyre():
         if n in r.explanation_values:
             assert math.isclose(r.explanation_values[n] / PAPER[n.split('.')[1]], 0.7,
                                 rel_tol=0.05)
+
+
+def test_occupant_in_the_config_is_explained_with_its_parameters():
+    """
+    A drive with a stiffer, less damped seated body than the config's is explained.
+
+    The truth: the independent tractor with the Fairley & Griffin body, its stiffness
+    x1.3 and damping x0.8; the config ``tractor_occupant`` has the published values.
+    """
+    from independent_truth import OCCUPANT
+
+    res = independent_drive('occupant', (('occupant_k', 1.3), ('occupant_c', 0.8)), seed=22,
+                            duration=40.0)
+    names = ['tractor.c1', 'tractor.occupant_k', 'tractor.occupant_c']
+    r = identify([independent_record(res)], 'tractor_occupant', names)
+    _consistent(r)
+    assert r.status == 'explained', r.verdict
+    assert set(r.explanation) == {'tractor.occupant_k', 'tractor.occupant_c'}, r.verdict
+    for name, truth in (('tractor.occupant_k', 1.3 * OCCUPANT['k']),
+                        ('tractor.occupant_c', 0.8 * OCCUPANT['c'])):
+        e = r.parameter(name)
+        assert e.ci95[0] <= truth <= e.ci95[1], (name, e.ci95, truth)
+    c1 = r.parameter('tractor.c1')
+    assert c1.ci95[0] <= PAPER['c1'] <= c1.ci95[1]

@@ -34,7 +34,8 @@ __all__ = ['DEFAULT_CANDIDATES', 'ParametricModel', 'default_candidates']
 
 #: Parameters tried when none are named, by substructure type (those present in the config).
 DEFAULT_CANDIDATES = {
-    'tractor': ('k1', 'c1', 'k2', 'c2', 'k4', 'c4', 'k3', 'c3'),
+    'tractor': ('k1', 'c1', 'k2', 'c2', 'k4', 'c4', 'k3', 'c3', 'occupant_mass', 'occupant_k',
+                'occupant_c'),
     'rear_linkage': ('implement.mass', 'lift_arm.hydraulic.oil_bulk_modulus'),
     'front_linkage': ('implement.mass', 'lift_cylinder.hydraulic.oil_bulk_modulus'),
     'trailed': ('body_mass', 'k5', 'c5'),
@@ -53,7 +54,8 @@ def default_candidates(config: dict) -> list[str]:
     """
     Return the default candidate parameters of a config (:data:`DEFAULT_CANDIDATES`).
 
-    Seat stiffness and damping, rear and front tyres, front-axle suspension,
+    Seat stiffness and damping, rear and front tyres, front-axle suspension, the
+    seated occupant's mass, stiffness and damping (when the config has one),
     implement (or trailer body) mass, trailer tyre, and a linkage's lift-hydraulic
     stiffness when the config models it.
 
@@ -71,6 +73,8 @@ def default_candidates(config: dict) -> list[str]:
     out = []
     for sub, s in config['substructures'].items():
         for key in DEFAULT_CANDIDATES.get(s['type'], ()):
+            if key.startswith('occupant_') and not s['params'].get('occupant_mass', 0) > 0:
+                continue  # no occupant in this config: the paper's rigid m1
             if f'{sub}.{key}' in names:
                 out.append(f'{sub}.{key}')
     return out

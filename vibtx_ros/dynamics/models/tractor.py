@@ -105,7 +105,14 @@ SCHEMA = {
     'k1': _STIFF, 'k2': _STIFF, 'k3': _STIFF, 'k4': _STIFF,
     'c1': _DAMP, 'c2': _DAMP, 'c3': _DAMP, 'c4': _DAMP,
     'x_seat': _POS, 'x_front_axle': _POS, 'x_rear_axle': _POS, 'x_A': _POS, 'x_P': _POS,
+    # Optional seated occupant: a body mass on the seat pan m1 (then m1 is the pan and the
+    # part of the body that moves with it); absent or 0: the paper's rigid m1.
+    'occupant_mass': Number('kg', ge=0.0, default=0.0),
+    'occupant_k': Number('N/m', gt=0.0, default=44130.0),
+    'occupant_c': Number('N s/m', ge=0.0, default=1485.0),
 }
+#: The occupant's body DoF (present when ``occupant_mass > 0``), after TRACTOR_DOFS.
+OCCUPANT_DOF = 'zb'
 
 
 @dataclass(frozen=True)
@@ -125,6 +132,12 @@ class TractorParams:
         Matching viscous dampers, N s/m.
     x_seat, x_front_axle, x_rear_axle, x_A, x_P : float
         Signed longitudinal positions from the frame CoG, forward positive, m.
+    occupant_mass, occupant_k, occupant_c : float
+        Optional seated occupant: a body mass (kg) on the seat pan ``m1`` through a
+        spring (N/m) and a damper (N s/m), the DoF ``zb``; 0 kg (the default): none,
+        the paper's rigid ``m1``. Defaults of k and c: Fairley & Griffin (1989), the
+        single-DoF apparent-mass model of the seated body (45.6 kg, 44 130 N/m,
+        1 485 N s/m: 4.95 Hz, zeta 0.52; ``config/tractor_occupant.yaml``).
     """
 
     m1: float
@@ -144,6 +157,9 @@ class TractorParams:
     x_rear_axle: float
     x_A: float  # noqa: N815 - the paper's point names
     x_P: float  # noqa: N815
+    occupant_mass: float = 0.0
+    occupant_k: float = 44130.0
+    occupant_c: float = 1485.0
 
     @classmethod
     def from_mapping(cls, values: Mapping, where: str = 'tractor') -> TractorParams:
@@ -179,8 +195,9 @@ def carried_masses(p: TractorParams) -> dict[str, float]:
     r"""
     Return the static mass carried by each suspension element, kg (lever rule).
 
-    The frame and the seat rest on the rear tyres and the front-axle
-    suspension; the front tyres carry that share plus the front axle:
+    The frame and the seat (with the occupant's body, when there is one) rest on the
+    rear tyres and the front-axle suspension; the front tyres carry that share plus
+    the front axle:
 
     .. math:: m_{rear} = \frac{m_2 x_f + m_1 (x_f - x_s)}{x_f - x_r},\quad
               m_{susp} = m_1 + m_2 - m_{rear},\quad m_{front} = m_{susp} + m_3
@@ -196,9 +213,10 @@ def carried_masses(p: TractorParams) -> dict[str, float]:
         ``{'k1': m1, 'k2': m_rear, 'k3': m_susp, 'k4': m_front}``, kg.
     """
     xf, xr, xs = p.x_front_axle, p.x_rear_axle, p.x_seat
-    rear = (p.m2 * xf + p.m1 * (xf - xs)) / (xf - xr)
-    susp = p.m1 + p.m2 - rear
-    return {'k1': p.m1, 'k2': rear, 'k3': susp, 'k4': susp + p.m3}
+    seat = p.m1 + p.occupant_mass
+    rear = (p.m2 * xf + seat * (xf - xs)) / (xf - xr)
+    susp = seat + p.m2 - rear
+    return {'k1': seat, 'k2': rear, 'k3': susp, 'k4': susp + p.m3}
 
 
 def damping_coefficient(zeta: float, k: float, m: float) -> float:
@@ -271,22 +289,30 @@ def build_tractor(p: TractorParams, name: str = 'tractor') -> Substructure:
         wheel contact DoFs; ``meta`` holds ``'params'`` and ``'points'`` (x of
         each frame point, m).
     """
-    K = np.zeros((6, 6))
-    C = np.zeros((6, 6))
-    for a, k, c in _element_vectors(p):
+    body = p.occupant_mass > 0
+    n = 7 if body else 6
+    K = np.zeros((n, n))
+    C = np.zeros((n, n))
+    elements = [(np.concatenate([a, np.zeros(n - 6)]), k, c) for a, k, c in
+                _element_vectors(p)]
+    if body:  # the occupant's body on the seat pan
+        a = np.zeros(n)
+        a[6], a[0] = 1.0, -1.0
+        elements.append((a, p.occupant_k, p.occupant_c))
+    for a, k, c in elements:
         K += k * np.outer(a, a)
         C += c * np.outer(a, a)
-    M = np.diag([p.m1, p.m2, p.I2, p.m3, 0.0, 0.0])
-    dofs = tuple(f'{name}.{d}' for d in TRACTOR_DOFS)
-    rows = [np.eye(6)]
+    M = np.diag([p.m1, p.m2, p.I2, p.m3, 0.0, 0.0] + ([p.occupant_mass] if body else []))
+    dofs = tuple(f'{name}.{d}' for d in TRACTOR_DOFS + ((OCCUPANT_DOF,) if body else ()))
+    rows = [np.eye(n)]
     all_dofs = list(dofs)
     points = {}
     for pt, attr in POINTS.items():
         x = getattr(p, attr)
         points[pt] = x
-        rz = np.zeros(6)
+        rz = np.zeros(n)
         rz[1], rz[2] = 1.0, -x
-        rr = np.zeros(6)
+        rr = np.zeros(n)
         rr[2] = 1.0
         rows += [rz[None], rr[None]]
         all_dofs += [f'{name}.{pt}.z', f'{name}.{pt}.ry']
