@@ -185,3 +185,16 @@ def test_occupant_in_the_config_is_explained_with_its_parameters():
         assert e.ci95[0] <= truth <= e.ci95[1], (name, e.ci95, truth)
     c1 = r.parameter('tractor.c1')
     assert c1.ci95[0] <= PAPER['c1'] <= c1.ci95[1]
+
+
+@pytest.mark.long
+def test_null_drives_raise_no_false_alarm_over_20_seeds():
+    """The independent paper tractor, 20 roads: 'no departure' in at least 19."""
+    statuses = []
+    for seed in range(400, 420):
+        res = independent_drive('', seed=seed, duration=60.0)
+        r = identify([independent_record(res)], 'tractor')
+        _consistent(r)
+        statuses.append(r.status)
+    print({s: statuses.count(s) for s in set(statuses)})
+    assert statuses.count('no departure') >= 19, statuses

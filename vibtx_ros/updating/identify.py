@@ -804,6 +804,8 @@ def _sensitivity(prob: _Problem, theta: np.ndarray) -> dict:
 #: Information-criterion difference (2 ln Bayes factor) below which the data cannot
 #: separate two explanations (Kass & Raftery 1995: 6 is 'strong' evidence).
 SEPARATE = 6.0
+#: Sensitivity columns correlated beyond this act on the seat alike (equivalent parameters).
+COLLINEAR = 0.9
 #: Refits of the best-ranked candidate sets, by size.
 REFITS = {1: 4, 2: 4, 3: 3, 4: 2}
 #: Words a service engineer reads, by parameter key (the last part of the name).
@@ -858,7 +860,7 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     alpha = 1 - opts.confidence
     base_after = [dict(r) for r in rows]
     out = {'status': 'no departure', 'explanation': [], 'values': {}, 'after': base_after,
-           'alternatives': [], 'chosen': None}
+           'alternatives': [], 'chosen': None, 'equivalent': []}
     if not any(remaining) and not any(flagged):
         return out
     out['status'] = 'not explained by the candidates'
@@ -953,6 +955,19 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         return out
     out.update(explanation=chosen['parameters'], values=chosen['values'],
                after=chosen['after'], chosen=chosen)
+    # Parameters that act on the seat as a chosen one does: near-collinear sensitivity
+    # columns (whitened by the data's noise, at the model values).
+    norms = np.linalg.norm(J, axis=0)
+    eq = []
+    for m in chosen['S']:
+        for j in range(k):
+            if j in chosen['S'] or norms[m] == 0 or norms[j] == 0:
+                continue
+            c = abs(float(J[:, m] @ J[:, j])) / (norms[m] * norms[j])
+            if c > COLLINEAR:
+                eq.append({'parameter': names[keep[m]], 'like': names[keep[j]],
+                           'correlation': c})
+    out['equivalent'] = eq
     seen = []
     for f in [chosen] + group:
         if any(set(f['S']) == set(g['S']) for g in seen):
@@ -1000,8 +1015,14 @@ def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict) -> 
                  + '+'.join(n.split('.')[-1] for n in pref['parameters']) + ' (' + '; '.join(
                      f'{"+".join(n.split(".")[-1] for n in a["parameters"])}: p = {a["p"]:.2g}'
                      f', residual {a["residual_db"]:.2f} dB' for a in alts) + ')')
+    eq = sel.get('equivalent', [])
+    if eq:
+        text += '; ' + '; '.join(f'{words([e["like"]])} acts on the seat almost as '
+                                 f'{words([e["parameter"]])} does (sensitivity correlation '
+                                 f'{e["correlation"]:.2f})' for e in eq)
     n = max(len(judged), 1)
-    return {'status': status, 'text': text, 'chi2_before': chi_b, 'chi2_after': chi_a,
+    return {'status': status, 'text': text, 'equivalent': eq, 'chi2_before': chi_b,
+            'chi2_after': chi_a,
             'dof': dof, 'p_before': float(stats.chi2.sf(2 * chi_b, 2 * dof)) if dof else
             math.nan, 'p_after': float(stats.chi2.sf(2 * chi_a, 2 * dof)) if dof else
             math.nan, 'judged_bands_hz': [r['fc'] for r in judged],
