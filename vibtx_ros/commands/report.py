@@ -164,6 +164,7 @@ def run(args) -> int:
             'not_excited': not_excited(result),
             'dropped': result.dropped,
             'likely_causes': causes.explanation if causes is not None else [],
+            'likely_causes_status': causes.status if causes is not None else None,
             'index': printable(out / 'index.html'),
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
