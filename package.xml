@@ -24,6 +24,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <exec_depend>python3-lz4</exec_depend>
   <exec_depend>python3-zstandard</exec_depend>
+  <exec_depend>python3-threadpoolctl</exec_depend>
   <!-- rosbags and mcap (Foxglove) have no rosdep keys: pip installs them (setup.py) -->
 
   <test_depend>python3-pytest</test_depend>

@@ -39,6 +39,7 @@ setup(
         'zstandard>=0.20',  # bagio.mcap, bagio.read, bagio.write: zstd chunks and messages
         'matplotlib>=3.6',
         'pyuff>=2.4',
+        'threadpoolctl>=3.1',  # vibtx_ros.blas: the product's BLAS thread policy
     ],
     extras_require={
         'ros': [

@@ -17,7 +17,7 @@ import importlib
 import os
 import sys
 
-from vibtx_ros import __version__, interrupt
+from vibtx_ros import __version__, blas, interrupt
 from vibtx_ros.commands import COMMANDS
 from vibtx_ros.errors import VibtxError
 
@@ -75,6 +75,7 @@ def main(argv: list[str] | None = None) -> int:
     int
         Process exit code (see the module docstring).
     """
+    blas.apply()  # the product's BLAS thread policy (vibtx_ros.blas), before any work
     name = 'vibtx'
     with interrupt.handle_signals():
         try:

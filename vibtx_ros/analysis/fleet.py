@@ -19,6 +19,7 @@ from vibtx_ros.analysis.pipeline import analyze_bag
 from vibtx_ros.analysis.prediction import Predictor
 from vibtx_ros.analysis.result import AnalysisResult, PartialAnalysisError
 from vibtx_ros.dynamics.model import Model
+from vibtx_ros import blas
 from vibtx_ros.errors import BagError, VibtxError
 
 __all__ = ['Writer', 'analyze_bags', 'find_bags']
@@ -177,10 +178,17 @@ def analyze_bags(paths: Sequence[str | Path], model: Model, *,
 
 
 def _worker_init() -> None:
-    """Worker processes leave SIGINT to the parent, which stops them (no tracebacks)."""
+    """Worker processes leave SIGINT to the parent and follow the product's BLAS policy."""
     import signal  # noqa: PLC0415
 
+    blas.apply()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
+
+
+def _dask_task(*args) -> AnalysisResult:
+    """Analyse one bag on a dask worker, the BLAS thread policy first (:mod:`~vibtx_ros.blas`)."""
+    blas.apply()
+    return _safe(*args)
 
 
 def _analyze_dask(tasks, scheduler) -> list[AnalysisResult]:
@@ -193,7 +201,7 @@ def _analyze_dask(tasks, scheduler) -> list[AnalysisResult]:
     client = Client(scheduler) if own else scheduler
     try:
         [m] = client.scatter([tasks[0][1]], broadcast=True)
-        futures = [client.submit(_safe, str(p), m, params, predict, d, write, pure=False,
+        futures = [client.submit(_dask_task, str(p), m, params, predict, d, write, pure=False,
                                  key=f'vibtx-analyze-{i}-{p.name}')
                    for i, (p, _m, params, predict, d, write) in enumerate(tasks)]
         return client.gather(futures)

@@ -13,13 +13,14 @@ from __future__ import annotations
 
 import importlib
 
-from vibtx_ros import interrupt
+from vibtx_ros import blas, interrupt
 
 __all__ = ['seat_predictor', 'transmissibility_analyzer']
 
 
 def _run(module: str) -> int:
     """Import ``vibtx_ros.nodes.<module>`` and run its ``main`` under the signal handlers."""
+    blas.apply()  # the product's BLAS thread policy (vibtx_ros.blas), before numpy loads
     with interrupt.handle_signals():
         try:
             importlib.import_module(f'vibtx_ros.nodes.{module}').main()
