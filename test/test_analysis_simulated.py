@@ -37,7 +37,7 @@ def _run(tmp_path, tractor, perturb):
 def test_nominal_tractor_matches_and_warns_about_delayed_wheels(tmp_path, tractor):
     res = _run(tmp_path, tractor, None)
     assert res.mimo is not None and not res.mimo['trusted']
-    assert any('MIMO H1 of rear_wheel untrustworthy' in w for w in res.warnings)
+    assert any('MIMO H1 not trusted' in w and 'rear_wheel in ' in w for w in res.warnings)
     assert res.flagged == [] and res.seat['flagged_bands_hz'] == []
     # Reduced model + FIR against the exact full-model simulation: the error is the noise.
     assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.15)
@@ -91,8 +91,11 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
         wheels = [ch for ch in res.channels if ch.quantity == 'ground_acceleration']
         assert len(wheels) == (3 if config == 'trailed' else 2)
         for ch in wheels:
-            fm, fp = ch.peak['measured']['f_hz'], ch.peak['model']['f_hz']
+            # the compared model peak: the model as the SISO H1 sees it (issue 24: kept as
+            # 'model_siso'; 'model' is the model FRF's own peak)
+            ref = ch.peak.get('model_siso', ch.peak['model'])
+            fm, fp = ch.peak['measured']['f_hz'], ref['f_hz']
             assert abs(fm - fp) <= df, (seed, ch.name, fm, fp, ch.peak)
             # the hump of the channel's own mode: within half an octave of it
-            assert abs(math.log2(fp / ch.peak['model']['mode_hz'])) <= 0.5, (seed, ch.name)
+            assert abs(math.log2(fp / ref['mode_hz'])) <= 0.5, (seed, ch.name)
             assert not ch.flagged

@@ -311,18 +311,30 @@ def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[
     # show one mode as two humps beside a notch), then the estimates' peaks nearest to
     # that within half an octave, read where their random error (1 sigma) is below the
     # rise that makes a model peak (a side bump or random ripple is not followed).
-    mode = peak_summary(f, H_model, bands.span)['f_hz']
-    ref = H_model if matched else model_as_siso(G, H_models, i, live)
-    pmod = peak_summary(f, ref, bands.span, near=mode) | {'basis': 'frf' if matched else 'siso',
-                                                          'mode_hz': mode}
+    # The model peak reported is the model FRF's own (what `vibtx frf` shows); the peak of
+    # the model as the SISO estimator sees it is kept beside it, labelled as such.
+    frf_peak = peak_summary(f, H_model, bands.span)
+    mode = frf_peak['f_hz']
+    frf_peak |= {'basis': 'frf', 'mode_hz': mode}
+    if matched:
+        pmod = frf_peak
+    else:
+        pmod = peak_summary(f, model_as_siso(G, H_models, i, live), bands.span,
+                            near=mode) | {'basis': 'siso', 'mode_hz': mode}
     usable = (rel if matched else rel_siso) < est.PEAK_RISE
     peak = channel_peaks(f, Hm, Hr, usable, usable, pmod,
                          mode_band(pmod['f_hz'], bands.span), matched=matched)
+    peak['vs_model']['basis'] = pmod['basis']
+    if not matched:
+        peak['model_siso'] = peak['model']
+        peak['model'] = frf_peak
     return ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
                          unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
                          coherence=coh, coherence_used=coh_used, rel_error=rel,
                          H_model=H_model, H_pred=Hp, bands=rows, peak=peak,
-                         frac=float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan)
+                         frac=float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan,
+                         H1_pred=H1p, H_model_siso=model_as_siso(G, H_models, i, live),
+                         rel_error_siso=rel_siso)
 
 
 def seat_bands(spectra: Spectra, bands: Bands, limited: np.ndarray,
@@ -401,7 +413,8 @@ def compare(spectra: Spectra, S: np.ndarray, ok: np.ndarray, model: Model,
                         'compared rows; left out of the FRF estimates')
     mm = None
     if len(live) > 1:
-        mm = mimo(spectra, live, [chans[i].name for i in live], q, q + 1, bands, params)
+        mm = mimo(spectra, live, [chans[i].name for i in live], q, q + 1, bands, params,
+                  kinds=[chans[i].quantity for i in live])
         warnings += mm.warnings
     channels = [_channel(i, ch, spectra, H_model, live, mm, bands, limited, z, params)
                 if i in live else _dead_channel(ch, H_model[:, i], bands)

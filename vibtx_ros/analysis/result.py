@@ -60,25 +60,34 @@ class ChannelResult:
         ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
         ``bound_db``.
     peak : dict
-        ``'model'``: the peak of the model's counterpart of the estimate nearest to the
-        channel's mode ``mode_hz`` (the highest peak of its model FRF): the model FRF
-        itself (``basis`` ``'frf'``) when the MIMO estimate is the basis, else the model
-        as a SISO H1 sees it with the measured inputs (``'siso'``,
-        :func:`~vibtx_ros.analysis.compare.model_as_siso`: correlated inputs such as the
-        wheels of one track mix their paths, so one mode may show as two humps beside a
-        notch); ``'measured'`` and ``'predicted'``: the peak of the estimate from the
-        measured and from the predicted seat nearest to it within half an octave, where
-        the estimate's random error is below the rise of a peak
-        (:func:`vibtx_ros.signal.estimation.peak_and_damping`); each with ``f_hz``,
-        ``zeta`` (half-power) and ``magnitude`` (and a ``note`` when there is none).
+        ``'model'``: the peak of the model FRF itself (``basis`` ``'frf'``: the highest
+        peak in the comparison range, what ``vibtx frf`` shows; ``mode_hz`` its
+        frequency). Where the SISO estimate is the basis (the MIMO estimate untrusted),
+        ``'model_siso'``: the model as a SISO H1 sees it with the measured inputs
+        (``basis`` ``'siso'``, :func:`~vibtx_ros.analysis.compare.model_as_siso`:
+        correlated inputs such as the wheels of one track mix their paths, so one mode
+        may show as two humps beside a notch), the peak nearest to the mode, which the
+        estimates are compared with. ``'measured'`` and ``'predicted'``: the peak of the
+        estimate from the measured and from the predicted seat nearest to the compared
+        model peak within half an octave, where the estimate's random error is below the
+        rise of a peak (:func:`vibtx_ros.signal.estimation.peak_and_damping`); each with
+        ``f_hz``, ``zeta`` (half-power) and ``magnitude`` (and a ``note`` when there is
+        none).
         ``'comparison'``: measured against predicted (``height_error_db``,
         ``f_error_hz``, ``zeta_ratio``, ``basis``); ``'vs_model'``: measured against the
-        model peak.
+        compared model peak (``basis``: ``'frf'`` or ``'siso'``).
     frac : float
         FRAC of the measured against the predicted estimate over the comparison range
         (bins with coherence above ``coherence_min``).
     topic, message_field : str
         The input's topic and message field (for titles).
+    H1_pred : numpy.ndarray, optional
+        SISO H1 of the predicted seat (the predicted counterpart of :attr:`H1`).
+    H_model_siso : numpy.ndarray, optional
+        The model as a SISO H1 sees it with the measured inputs
+        (:func:`~vibtx_ros.analysis.compare.model_as_siso`).
+    rel_error_siso : numpy.ndarray, optional
+        Normalized random error of ``|H1|``, 1 sigma.
     """
 
     name: str
@@ -99,6 +108,9 @@ class ChannelResult:
     frac: float = math.nan
     topic: str = ''
     message_field: str = ''
+    H1_pred: np.ndarray | None = None
+    H_model_siso: np.ndarray | None = None
+    rel_error_siso: np.ndarray | None = None
 
     @property
     def flagged(self) -> list[dict]:

@@ -18,8 +18,8 @@ import numpy as np
 from vibtx_ros.report.text import exposure_verdict, fmt, signal_name
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
-__all__ = ['COLORS', 'error_band', 'plot_causes', 'plot_exposure', 'plot_frf', 'plot_psd',
-           'plot_time', 'seat_name', 'write_whatif_plot']
+__all__ = ['COLORS', 'error_band', 'frf_plot_data', 'plot_causes', 'plot_exposure', 'plot_frf',
+           'plot_psd', 'plot_time', 'seat_name', 'write_whatif_plot']
 
 COLORS = {'measured': '#1f4e9c', 'model': '#d1495b', 'predicted': '#edae49',
           'band': '#1f4e9c', 'flag': '#d1495b', 'untrusted': '#999999'}
@@ -94,10 +94,16 @@ def _x_range(res) -> tuple[float, float]:
     return p.band_lo_hz / 1.5, min(res.f[-1], p.f_keep_hz)
 
 
-def _freq_axis(ax, res) -> None:
+def _band_range(res) -> tuple[float, float]:
+    """Return the band of interest, Hz: ``band_lo_hz`` to ``band_hi_hz`` of the analysis."""
+    p = res.params
+    return p.band_lo_hz, min(res.f[-1], p.band_hi_hz)
+
+
+def _freq_axis(ax, res, x_range: tuple[float, float] | None = None) -> None:
     from matplotlib.ticker import FixedLocator, NullFormatter  # noqa: PLC0415
 
-    lo, hi = _x_range(res)
+    lo, hi = x_range or _x_range(res)
     ax.set_xscale('log')
     ax.set_xlim(lo, hi)
     ticks = [t for t in (0.2, 0.5, 1, 2, 5, 10, 20, 50, 100, 200) if lo <= t <= hi]
@@ -178,15 +184,130 @@ def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None
     ax.legend(handles=handles, **LEGEND)
 
 
-def _magnitude_limits(res, curves: list[np.ndarray]) -> tuple[float, float] | None:
+def _magnitude_limits(res, curves: list[np.ndarray],
+                      x_range: tuple[float, float] | None = None) -> tuple[float, float] | None:
     """Log-axis limits holding ``curves`` (model, coherent data) over the plotted range."""
-    lo, hi = _x_range(res)
+    lo, hi = x_range or _x_range(res)
     inx = (res.f >= lo) & (res.f <= hi)
     vals = np.concatenate([np.abs(c)[inx] for c in curves])
     vals = vals[np.isfinite(vals) & (vals > 0)]
     if not vals.size:
         return None
     return float(vals.min()) / 3, float(vals.max()) * 3
+
+
+def _on_curve(f: np.ndarray, y: np.ndarray, x: float) -> float:
+    """Height of a drawn curve at ``x``: linear between its lines on log-log axes."""
+    ok = np.isfinite(y) & (y > 0)
+    i = int(np.searchsorted(f, x))
+    if i < 1 or i >= f.size or not (ok[i - 1] and ok[i]):
+        return math.nan
+    t = (math.log(x) - math.log(f[i - 1])) / (math.log(f[i]) - math.log(f[i - 1]))
+    return float(math.exp((1 - t) * math.log(y[i - 1]) + t * math.log(y[i])))
+
+
+def frf_plot_data(res, ch, z: float) -> dict:
+    """
+    Say what the magnitude panel of a channel's FRF plot draws: curves, markers, limits.
+
+    The curve the comparison judges is drawn boldly: the MIMO H1 where it is trusted in
+    most bands, else the SISO H1 (``peak['comparison']['basis']``); an estimate that is
+    not judged (the MIMO H1 where it is untrusted) is drawn thin and dashed, and says
+    so. The model FRF is drawn dashed; where the SISO estimate is judged, the model as
+    that estimator sees it (:attr:`ChannelResult.H_model_siso`) beside it, dotted. Each
+    peak marker names the curve it sits on. The axes hold the band of interest
+    (``band_lo_hz`` to ``band_hi_hz``) only: above it the road has no content.
+
+    Parameters
+    ----------
+    res : AnalysisResult
+        The analysis.
+    ch : ChannelResult
+        The channel (one with an estimate).
+    z : float
+        Normal quantile of the confidence of the random-error band.
+
+    Returns
+    -------
+    dict
+        ``curves``: list of ``{key, label, y, style, judged}`` (``y`` = ``|H|`` on
+        ``res.f``, NaN where not drawn); ``band``: ``(lower, upper)`` of the judged
+        estimate's random error where coherent, or None; ``markers``: list of ``{key,
+        curve, f_hz, magnitude, y, label}`` (``y``: the drawn curve's height at ``f_hz``,
+        where the marker is drawn; ``magnitude``: the peak's, from the parabola through
+        the lines around it); ``xlim``, ``ylim``.
+    """
+    p = res.params
+    matched = (ch.peak.get('comparison', {}).get('basis', 'predicted') == 'predicted'
+               or ch.estimator != 'mimo_h1')
+    mimo = ch.estimator == 'mimo_h1'
+    if matched:
+        H, coh, rel, Hp = ch.H, ch.coherence_used, ch.rel_error, ch.H_pred
+        name = ch.estimator.replace('_', ' ').upper()
+    else:
+        H, coh, Hp = ch.H1, ch.coherence, ch.H1_pred
+        rel = ch.rel_error_siso if ch.rel_error_siso is not None else ch.rel_error
+        name = 'SISO H1'
+    if Hp is None:
+        Hp = ch.H_pred
+    xlim = _band_range(res)
+    mag = np.abs(H)
+    good = coh > p.coherence_min
+    ylim = _magnitude_limits(res, [ch.H_model, np.where(good, mag, np.nan)], xlim)
+    faint = mag if ylim is None else np.where((mag >= ylim[0]) & (mag <= ylim[1]), mag, np.nan)
+    n_bands = sum(1 for b in ch.bands if b.get('basis') != 'none')
+    n_untrusted = sum(1 for b in ch.bands if b.get('trusted') is False
+                      and b.get('basis') != 'none')
+    curves = [
+        {'key': 'measured', 'y': np.where(good, mag, np.nan), 'judged': True,
+         'label': f'measured {name} (judged), coherence > {p.coherence_min:g}',
+         'style': {'color': COLORS['measured'], 'lw': 2.0}},
+        {'key': 'measured_low', 'y': np.where(good, np.nan, faint), 'judged': False,
+         'label': f'measured {name}, coherence ≤ {p.coherence_min:g} (within the axes)',
+         'style': {'color': COLORS['measured'], 'lw': 0.8, 'alpha': 0.35}},
+    ]
+    if mimo and not matched:
+        um = np.abs(ch.H)
+        if ylim is not None:
+            um = np.where((um >= ylim[0]) & (um <= ylim[1]), um, np.nan)
+        curves.append({'key': 'untrusted', 'y': um, 'judged': False,
+                       'label': f'measured MIMO H1: untrusted in {n_untrusted} of {n_bands} '
+                                'bands, not judged',
+                       'style': {'color': COLORS['untrusted'], 'lw': 0.8, 'ls': '--'}})
+    curves.append({'key': 'model', 'y': np.abs(ch.H_model), 'judged': False,
+                   'label': 'model FRF', 'style': {'color': COLORS['model'], 'lw': 1.6,
+                                                   'ls': '--'}})
+    if not matched and ch.H_model_siso is not None:
+        curves.append({'key': 'model_siso', 'y': np.abs(ch.H_model_siso), 'judged': False,
+                       'label': 'model as SISO H1 sees it (correlated inputs)',
+                       'style': {'color': COLORS['model'], 'lw': 1.0, 'ls': ':'}})
+    curves.append({'key': 'predicted', 'y': np.where(good, np.abs(Hp), np.nan),
+                   'judged': False, 'label': f'{name} of the predicted seat',
+                   'style': {'color': COLORS['predicted'], 'lw': 1.0}})
+    on = {'measured': 'measured', 'model': 'model', 'model_siso': 'model_siso',
+          'predicted': 'predicted'}
+    words = {'measured': f'measured {name} peak', 'model': 'model FRF peak',
+             'model_siso': 'model (as SISO H1) peak', 'predicted': 'predicted peak'}
+    style = {'measured': 'o', 'model': 's', 'model_siso': 'D', 'predicted': 'v'}
+    drawn = {c['key']: c['y'] for c in curves}
+    markers = []
+    for key in ('measured', 'model', 'model_siso', 'predicted'):
+        pk = ch.peak.get(key) or {}
+        y = drawn.get(on[key])
+        if y is not None and math.isfinite(pk.get('f_hz', math.nan)):
+            at = _on_curve(res.f, y, pk['f_hz'])
+            if not math.isfinite(at):
+                continue
+            markers.append({'key': key, 'curve': on[key], 'f_hz': pk['f_hz'], 'y': at,
+                            'magnitude': pk['magnitude'], 'marker': style[key],
+                            'label': f'{words[key]} {fmt(pk["f_hz"])} Hz, '
+                                     f'zeta {fmt(pk["zeta"])}'})
+    band = None
+    if good.any():
+        lo, hi = error_band(mag, rel, z)
+        band = (np.where(good, lo, np.nan), np.where(good, hi, np.nan))
+    return {'curves': curves, 'markers': markers, 'band': band, 'xlim': xlim, 'ylim': ylim,
+            'name': name, 'H': H, 'good': good}
 
 
 def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
@@ -213,32 +334,21 @@ def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
                                       gridspec_kw={'height_ratios': [3, 1.6, 1.2, 1.4]})
     what = 'inertance' if ch.quantity == 'force' else 'transmissibility'
     unit = '-' if ch.unit == '1' else ch.unit
-    mag = np.abs(ch.H)
-    lo, hi = error_band(mag, ch.rel_error, z)
-    good = ch.coherence_used > p.coherence_min
-    est_name = ch.estimator.replace('_', ' ').upper()
-    lim = _magnitude_limits(res, [ch.H_model, np.where(good, mag, np.nan)])
-    faint = mag if lim is None else np.where((mag >= lim[0]) & (mag <= lim[1]), mag, np.nan)
-    if good.any():
-        axm.fill_between(f, np.where(good, lo, np.nan), np.where(good, hi, np.nan),
-                         color=COLORS['band'], alpha=0.2, lw=0,
+    data = frf_plot_data(res, ch, z)
+    good = data['good']
+    if data['band'] is not None:
+        axm.fill_between(f, *data['band'], color=COLORS['band'], alpha=0.2, lw=0,
                          label=f'random error, {100 * p.confidence:.0f} %')
-        axm.plot(f, np.where(good, mag, np.nan), color=COLORS['measured'], lw=1.6,
-                 label=f'measured {est_name}, coherence > {p.coherence_min:g}')
-    axm.plot(f, np.where(good, np.nan, faint), color=COLORS['measured'], lw=0.8, alpha=0.35,
-             label=f'measured, coherence ≤ {p.coherence_min:g} (within the axes)')
-    axm.plot(f, np.abs(ch.H_model), color=COLORS['model'], lw=1.6, ls='--', label='model')
-    if good.any():
-        axm.plot(f, np.where(good, np.abs(ch.H_pred), np.nan), color=COLORS['predicted'],
-                 lw=1.0, label=f'{est_name} of the predicted seat')
-    if lim is not None:
-        axm.set_ylim(*lim)
-    for key, style in (('measured', 'o'), ('model', 's')):
-        pk = ch.peak.get(key, {})
-        if pk and math.isfinite(pk.get('f_hz', math.nan)):
-            axm.plot(pk['f_hz'], pk['magnitude'], style, mfc='none', ms=8,
-                     color=COLORS[key], label=f'{key} peak {fmt(pk["f_hz"])} Hz, '
-                     f'zeta {fmt(pk["zeta"])}')
+    for c in data['curves']:
+        if np.isfinite(c['y']).any() or c['key'] in ('model', 'measured'):
+            axm.plot(f, c['y'], label=c['label'], **c['style'])
+    if data['ylim'] is not None:
+        axm.set_ylim(*data['ylim'])
+    colors = {'measured': COLORS['measured'], 'model': COLORS['model'],
+              'model_siso': COLORS['model'], 'predicted': COLORS['predicted']}
+    for m in data['markers']:
+        axm.plot(m['f_hz'], m['y'], m['marker'], mfc='none', ms=8,
+                 color=colors[m['key']], label=m['label'])
     _shade_bands(axm, ch.bands)
     axm.set_yscale('log')
     axm.set_ylabel(f'|{"T" if ch.unit == "1" else "A"}| ({unit})')
@@ -246,7 +356,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
                   f'{res.model}, {res.spectral["n_avg"]} averages, '
                   f'df = {fmt(res.spectral["df"])} Hz', fontsize=10)
     axm.legend(**LEGEND)
-    ph = np.degrees(np.angle(ch.H))
+    ph = np.degrees(np.angle(data['H']))
     axp.plot(f, np.where(good, np.nan, ph), color=COLORS['measured'], lw=0.6, alpha=0.35,
              label=f'measured, coherence ≤ {p.coherence_min:g}')
     if good.any():
@@ -274,7 +384,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
     axe.set_ylabel('measured / predicted\nband error (dB)')
     axe.set_xlabel('frequency (Hz)')
     for ax in (axm, axp, axc, axe):
-        _freq_axis(ax, res)
+        _freq_axis(ax, res, data['xlim'])
     _save(fig, path)
 
 
