@@ -199,8 +199,8 @@ def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
                                                     'seat/accel': imu(t, y)})
     res = analyze_bag(bag, two_input_model())
     assert not res.mimo['trusted']
-    assert any('MIMO H1 of front_wheel untrustworthy' in w for w in res.warnings)
-    assert any('MIMO H1 of rear_wheel untrustworthy' in w for w in res.warnings)
+    assert any('MIMO H1 not trusted' in w and 'front_wheel in ' in w for w in res.warnings)
+    assert any('MIMO H1 not trusted' in w and 'rear_wheel in ' in w for w in res.warnings)
     bands = res.mimo['bands']
     assert sum(not b['trusted'] for b in bands) >= len(bands) - 1
     for b in bands:

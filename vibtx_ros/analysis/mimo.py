@@ -24,7 +24,7 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.spectra import Bands, Spectra
 from vibtx_ros.signal import estimation as est
 
-__all__ = ['Mimo', 'mimo']
+__all__ = ['Mimo', 'mimo', 'untrusted_note']
 
 
 @dataclass(frozen=True)
@@ -55,7 +55,8 @@ class Mimo:
 
 
 def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: int,
-         predicted: int, bands: Bands, params: AnalysisParams) -> Mimo:
+         predicted: int, bands: Bands, params: AnalysisParams,
+         kinds: Sequence[str] | None = None) -> Mimo:
     """
     MIMO H1 of the ``live`` input columns to the measured and to the predicted seat.
 
@@ -73,6 +74,9 @@ def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: 
         Comparison bands.
     params : AnalysisParams
         ``input_coherence_max``, ``cond_max``.
+    kinds : sequence of str, optional
+        Their quantities (``ground_acceleration``, ``force``,
+        ``prescribed_acceleration``), for the words of the note (:func:`untrusted_note`).
 
     Returns
     -------
@@ -93,15 +97,9 @@ def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: 
     rows = [_band_row(float(bands.centres[b]), bands.inside(f, b), mm, coh_rest, cond_n,
                       names, params) for b in range(bands.lo.size)]
     warnings = []
-    for n in names:
-        bad = [r['fc'] for r in rows if not r['channels'][n]['trusted']]
-        if bad:
-            warnings.append(
-                f'MIMO H1 of {n} untrustworthy in {len(bad)} of {len(rows)} bands '
-                f'({", ".join(f"{x:.3g}" for x in bad)} Hz): its coherence with the other '
-                f'inputs exceeds {params.input_coherence_max:g} (front and rear wheels see '
-                'the same profile delayed by the wheelbase); there the measured SISO H1 is '
-                'compared with the SISO H1 of the predicted seat instead')
+    note = untrusted_note(rows, names, params.input_coherence_max, kinds)
+    if note:
+        warnings.append(note)
     ill = [r['fc'] for r in rows if r['ill_conditioned']]
     if ill:
         warnings.append(f'G_xx ill-conditioned (normalized cond > {params.cond_max:g}) in '
@@ -111,6 +109,53 @@ def mimo(spectra: Spectra, live: Sequence[int], names: Sequence[str], measured: 
                'input_coherence_rest': coh_rest, 'channels': list(names), 'bands': rows,
                'trusted': all(r['trusted'] for r in rows)}
     return Mimo(mm, mp, summary, warnings)
+
+
+#: Why inputs of one kind are coherent with each other, in the reader's words.
+_WHY = {'ground_acceleration': 'the wheels of one track see the same road profile, '
+                               'delayed by the wheelbase',
+        'force': 'the load pins carry the same implement motion',
+        'prescribed_acceleration': 'the IMUs sit on one rigid frame and axle'}
+
+
+def untrusted_note(rows: Sequence[dict], names: Sequence[str], coherence_max: float,
+                   kinds: Sequence[str] | None = None) -> str | None:
+    """
+    Say in one note where the MIMO H1 is not trusted, per channel, and why, per kind.
+
+    Parameters
+    ----------
+    rows : sequence of dict
+        The bands' rows (``channels`` -> name -> ``trusted``).
+    names : sequence of str
+        The channels.
+    coherence_max : float
+        The input coherence above which an estimate is not trusted.
+    kinds : sequence of str, optional
+        The channels' quantities (a wheel, a load pin, an IMU).
+
+    Returns
+    -------
+    str or None
+        ``'MIMO H1 not trusted where an input is coherent with the others (> 0.9):
+        front_wheel in 16 of 17 bands, ...; there the SISO H1 of the measured seat is
+        compared with that of the predicted seat (the wheels of one track see the same
+        road profile, delayed by the wheelbase)'``; None when every band is trusted.
+    """
+    counts = []
+    for n in names:
+        bad = [r['fc'] for r in rows if r.get('channels') and not r['channels'][n]['trusted']]
+        if bad:
+            counts.append(f'{n} in {len(bad)} of {len(rows)} bands')
+    if not counts:
+        return None
+    bad_kinds = [k for n, k in zip(names, kinds or [''] * len(names), strict=True)
+                 if any(r.get('channels') and not r['channels'][n]['trusted'] for r in rows)]
+    why = [_WHY[k] for k in dict.fromkeys(bad_kinds) if k in _WHY]
+    return (f'MIMO H1 not trusted where an input is coherent with the others '
+            f'(> {coherence_max:g}): {", ".join(counts)}; there the SISO H1 of the measured '
+            'seat is compared with that of the predicted seat'
+            + (f' ({"; ".join(why)})' if why else ''))
 
 
 def _band_row(fc: float, inb: np.ndarray, mm: est.MimoH1, coh_rest: np.ndarray,
