@@ -22,7 +22,7 @@ from vibtx_ros.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
-BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update')
+BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update', 'threads')
 
 
 def register(sub) -> None:
