@@ -76,6 +76,9 @@ substructures:
       cog_height: 0.75        # m above ground: 0.6 m high block hung on the mast [own]
       inertia: [98.0, 51.0, 88.0]   # kg m^2 roll/pitch/yaw about Q: 0.9 x 0.5 x 0.6 m box [D]
     hold: [x, y, rx, rz]      # A DoFs held: the tractor model is planar
+    labels:                   # what each parameter is, in words (reports)
+      implement.mass: front weight mass
+      lift_cylinder.hydraulic.oil_bulk_modulus: front lift oil stiffness (bulk modulus)
 
 couplings:
   - [front_machine.A.z, tractor.A.z]

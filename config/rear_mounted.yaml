@@ -80,6 +80,9 @@ substructures:
       cog_height: 0.60        # m above ground, 0.5-0.7 m [M]
       inertia: [1333.0, 433.0, 1500.0]   # kg m^2 roll/pitch/yaw about O: 3.0 x 1.5 x 1.0 m box [D]
     hold: [x, y, rx, rz]      # P DoFs held: the tractor model is planar (no surge/sway/roll/yaw)
+    labels:                   # what each parameter is, in words (reports)
+      implement.mass: implement mass
+      lift_arm.hydraulic.oil_bulk_modulus: lift hydraulics oil stiffness (bulk modulus)
 
 couplings:                    # the linkage's coupling node on the tractor frame point P
   - [rear_machine.P.z, tractor.P.z]

@@ -42,6 +42,19 @@ substructures:
     x_A: 1.93             # m, front coupling point A, a = 0.25 m ahead of the front axle [P §4]
     x_P: -1.41            # m, rear coupling point P, b = 0.25 m behind the rear axle [P §4];
                           # lower-link pivots sit 0.15-0.35 m behind the axle [M data file]
+    labels:               # what each parameter is, in a service engineer's words (reports)
+      m1: seat and operator mass
+      m2: tractor frame mass
+      I2: tractor frame pitch inertia
+      m3: front axle mass
+      k1: seat spring
+      c1: seat damper
+      k2: rear tyres
+      c2: rear tyre damping
+      k3: front axle suspension spring
+      c3: front axle suspension damper
+      k4: front tyres
+      c4: front tyre damping
 
 couplings: []
 

@@ -36,6 +36,10 @@ substructures:
     c5: 2347.0                # N s/m [P §4]; zeta ~ 0.055 with the ~2.3 t on the axle [D]
     hold: [x, y, rx, rz]      # P DoFs held: the tractor model is planar
     hold_axle: [y, rx, rz]    # sway/roll/yaw of the machine held at D: planar wheel model [P]
+    labels:                   # what each parameter is, in words (reports)
+      body_mass: trailer body mass
+      k5: trailer tyres
+      c5: trailer tyre damping
 
 reduction:
   method: craig_bampton

@@ -93,7 +93,7 @@ def test_console_says_level_reasons_and_page(main_job):
     for m in re.finditer(r'n/a', text):
         assert text[m.end():m.end() + 2] == ' (', text[m.start() - 80:m.end() + 40]
     assert 'not excited by this bag' in text and 'hitch:wrench.torque.y' in text
-    assert 'likely causes: tractor.c1' in text
+    assert 'likely causes: seat damper (tractor.c1)' in text
     assert text.rstrip().splitlines()[-1].startswith(f'report: {out / "index.html"}')
 
 
@@ -173,7 +173,7 @@ def test_summary_numbers_against_an_independent_computation(main_job):
     assert any(sc['flagged_bands_hz'] for sc in s['channels'].values())
     assert s['not_excited'] == ['hitch:wrench.torque.y']
     assert not (out / 'frf_hitch_wrench_torque_y.png').exists()
-    assert (out / 'frf_hitch_wrench_torque_y.csv').exists()
+    assert not (out / 'frf_hitch_wrench_torque_y.csv').exists()  # no CSV of NaN (issue 24)
     assert s['index'] == str(out / 'index.html')
 
 

@@ -85,8 +85,24 @@ def _find(sub: str, name: str) -> Path:
         tried.append(str(cand))
         if cand.exists():
             return cand
-    raise ConfigError(f'{sub} file {name[:120]!r} not found; looked in: '
-                      f'{tried or "no share directory"}')
+    raise ConfigError(f'{sub} file {name[:120]!r} not found' + _did_you_mean(sub, name, dirs)
+                      + f'; looked in: {tried or "no share directory"}')
+
+
+def _did_you_mean(sub: str, name: str, dirs: list[Path]) -> str:
+    """``'; did you mean rear_mounted?'``: the closest names in the folders searched."""
+    import difflib  # noqa: PLC0415
+
+    if sub == 'config':
+        known = sorted({c.stem for d in dirs if d.is_dir() for c in d.glob('*.y*ml')})
+        stem = Path(name).name.rsplit('.', 1)[0] if name.endswith(('.yaml', '.yml')) \
+            else Path(name).name
+    else:
+        known = sorted({c.name for d in dirs if d.is_dir() for c in d.iterdir() if c.is_dir()})
+        stem = Path(name).name
+    close = difflib.get_close_matches(stem, known, n=3, cutoff=0.6)
+    return f'; did you mean {" or ".join(close)}?' if close else \
+        (f' (known: {", ".join(known)})' if known and len(known) <= 20 else '')
 
 
 def config_path(name: str) -> Path:

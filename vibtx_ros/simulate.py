@@ -542,7 +542,7 @@ def perturbed_model(model: Model, perturb: Mapping[str, float]) -> Model:
 
 
 def _config_hash(model: Model) -> str:
-    """Return the SHA-256 of the merged config the model was built from ('' if none)."""
+    """Return the SHA-256 of the merged config the model was built from ('' if none; no labels)."""
     import hashlib  # noqa: PLC0415
     import json  # noqa: PLC0415
 
@@ -551,7 +551,11 @@ def _config_hash(model: Model) -> str:
         return ''
     from vibtx_ros.dynamics.parameters import plain  # noqa: PLC0415
 
-    text = json.dumps(plain(cfg['_raw']), sort_keys=True, default=str)
+    raw = plain(cfg['_raw'])
+    for block in (raw.get('substructures') or {}).values():
+        if isinstance(block, dict):
+            block.pop('labels', None)  # words for reports, not the model
+    text = json.dumps(raw, sort_keys=True, default=str)
     return hashlib.sha256(text.encode()).hexdigest()
 
 

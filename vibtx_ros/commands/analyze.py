@@ -21,7 +21,7 @@ from pathlib import Path
 from vibtx_ros.commands import help_text
 from vibtx_ros.jsonio import dumps
 
-__all__ = ['register', 'run']
+__all__ = ['evidence_lines', 'format_causes', 'register', 'run']
 
 
 def register(sub) -> None:
@@ -53,61 +53,142 @@ def _params(args):
     return AnalysisParams(**OPTIONS.from_args(args))
 
 
-def _print_one(result, out: Path) -> None:
-    from vibtx_ros.report.text import channel_line, exposure_lines, fmt  # noqa: PLC0415
+def _print_one(result, out: Path, doc: dict, causes, config) -> None:
+    from vibtx_ros.report.verdict import verdict  # noqa: PLC0415
 
-    print(f'bag {result.bag}: {result.status}' + (f' ({result.error})' if result.error
-                                                  else ''))
+    print(doc.get('verdict') or verdict(doc))
+    print(f'bag {result.bag}: {doc.get("analysis") or result.status}'
+          + (f' ({result.error})' if result.error else ''))
     for topic, c in result.topics.items():
         dropped = {k: v for k, v in c.get('dropped', {}).items() if v}
         print(f'  {topic:<24} read {c.get("read", 0):>7}  used {c.get("used", 0):>7}  '
               f'dropped {dropped or 0}  gaps {c.get("gaps", 0)}/{c.get("long_gaps", 0)} long')
     if 'rms_measured' in result.time:
         t = result.time
-        print(f'  prediction {result.prediction.get("source")}: seat r.m.s. measured '
-              f'{fmt(t["rms_measured"])} predicted {fmt(t["rms_predicted"])} m/s^2, error '
-              f'{fmt(100 * t["rel_rms_error"])} %, correlation '
-              f'{fmt(t["correlation"], "unit")}, {fmt(t["s"])} s compared')
-    if result.exposure:
-        for line in exposure_lines(result):
-            print(line if line.startswith('  ') else f'  {line}')
-    for ch in result.channels:
-        if ch.estimator == 'none':
-            continue
-        c = ch.peak.get('comparison', {})
-        print(f'  {channel_line(result, ch)}; {ch.estimator}, peak height measured / '
-              f'predicted {fmt(c.get("height_error_db"), "db")} dB')
-    dead = [ch.name for ch in result.channels if ch.estimator == 'none']
-    if dead:
-        print(f'  not excited by this bag (input constant; no estimate, no plot): '
-              f'{", ".join(dead)}')
-    for w in result.warnings:
-        print(f'  WARN: {w}')
+        print(f'prediction {result.prediction.get("source")}: seat r.m.s. measured '
+              f'{_fmt(t["rms_measured"])} predicted {_fmt(t["rms_predicted"])} m/s^2')
+    for line in evidence_lines(result, doc, causes, config):
+        print(line)
     print(f'report: {out / "index.html"}' if (out / 'index.html').exists() else
           f'report: {out}')
 
 
-def format_causes(causes) -> str:
+def _fmt(x) -> str:
+    from vibtx_ros.report.text import fmt  # noqa: PLC0415
+
+    return fmt(x)
+
+
+def format_causes(causes, config=None) -> str:
     """
-    Format the likely causes in a few lines.
+    Format the likely causes in a few lines, each parameter named in words.
 
     Parameters
     ----------
     causes : UpdateResult
         The estimates.
+    config : dict, str or pathlib.Path, optional
+        The model config, for the parameters' words (its ``labels:``).
 
     Returns
     -------
     str
-        One line for the explanation, one per changed parameter.
+        One line for the explanation, one per changed parameter: ``seat damper
+        (tractor.c1): x0.60, 95 % 0.597-0.603``; the intervals never collapse
+        (:func:`vibtx_ros.report.verdict.ratio_text`).
     """
-    lines = ['  likely causes: ' + (', '.join(causes.explanation) or 'none found among '
-                                    'the candidate parameters')]
+    from vibtx_ros.report.verdict import ratio_text  # noqa: PLC0415
+
+    words = _words(config)
+
+    def name(n: str) -> str:
+        w = words(n)
+        return f'{w} ({n})' if w and w != n else n
+
+    bands = [b for b in causes.bands if b.get('flagged_before')]
+    after = [b for b in causes.bands if b.get('flagged_after')]
+    status = getattr(causes, 'status', '')
+    lines = [f'likely causes{f" ({status})" if status and status != "ok" else ""}: '
+             + (', '.join(name(n) for n in causes.explanation)
+                or 'none found among the candidate parameters')
+             + f' [fit of the seat level coherent with the inputs: {len(bands)} bands '
+               f'flagged before, {len(after)} after]']
     for n in causes.changed:
         p = causes.parameter(n)
-        lines.append(f'    {n}: x{p.ratio:.2f} ({p.ci95[0] / p.model:.2f}..'
-                     f'{p.ci95[1] / p.model:.2f}, 95 %)')
+        text = ratio_text(p.ratio, p.ci95[0] / p.model, p.ci95[1] / p.model)
+        lines.append(f'  {name(n)}: {text}')
     return '\n'.join(lines)
+
+
+def _words(config):
+    """``name -> words`` from the config's ``labels:`` (the name itself without one)."""
+    if config is None:
+        return lambda n: n
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+    from vibtx_ros.dynamics.parameters import label  # noqa: PLC0415
+
+    cfg = config if isinstance(config, dict) else load_config(config)
+    return lambda n: label(cfg, n)
+
+
+def evidence_lines(result, doc: dict, causes, config) -> list[str]:
+    """
+    Return the console lines after the verdict: the seat, exposure, causes, channels, notes.
+
+    Parameters
+    ----------
+    result : AnalysisResult
+        The analysis.
+    doc : dict
+        Its ``report.json`` (``flag_count``).
+    causes : UpdateResult or None
+        The likely causes.
+    config : dict, str or pathlib.Path
+        The model config (the parameters' words).
+
+    Returns
+    -------
+    list of str
+        The seat level with its flagged bands counted, the exposure with its window,
+        the likely causes, one line per channel (its flagged bands), the channels not
+        excited, then the notes on the data and, last, the caveats of the estimates.
+    """
+    from vibtx_ros.report.text import (NA, channel_line, exposure_lines,  # noqa: PLC0415
+                                       fmt, not_excited, split_warnings, with_note)
+    from vibtx_ros.report.verdict import bands_text, flag_count  # noqa: PLC0415
+
+    flags = doc.get('flag_count') or flag_count(doc)
+    n_bands = len(result.seat.get('bands', [])) if result.seat else 0
+    t = result.time
+    lines = [f'seat level: {len(flags["seat"])} of {n_bands} 1/3-octave bands flagged '
+             f'({bands_text(flags["seat"])})'
+             + (f"; r.m.s. error {fmt(100 * t['rel_rms_error'])} % of the measured r.m.s., "
+                f"correlation {fmt(t.get('correlation'), 'unit')}, {fmt(t.get('s'))} s "
+                'compared' if 'rel_rms_error' in t else '')]
+    lines += exposure_lines(result)
+    if causes is not None:
+        lines.append(format_causes(causes, config))
+    elif (doc.get('likely_causes') or {}).get('error'):
+        lines.append(f'likely causes: not estimated ({doc["likely_causes"]["error"]})')
+    sp = result.spectral
+    live = [ch for ch in result.channels if ch.estimator != 'none']
+    n_ch = sum(len(v) for v in flags['channels'].values())
+    if live:
+        lines.append(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} "
+                     f"Hz): {n_ch} flagged band{'s' * (n_ch != 1)} in all")
+    for ch in live:
+        c = ch.peak.get('comparison', {})
+        h = fmt(c.get('height_error_db'), 'db')
+        h = with_note(h, 'no peak to compare') if h == NA else f'{h} dB'
+        lines.append(f'  {channel_line(result, ch)}; peak height measured / predicted {h}')
+    dead = not_excited(result)
+    if dead:
+        lines.append(f'  not excited by this bag (input constant; no estimate, no plot): '
+                     f'{", ".join(dead)}')
+    data, caveats = split_warnings(result.warnings)
+    lines += [f'note: {w}' for w in data]
+    lines += [f'caveat of the estimates: {w}' for w in caveats]
+    return lines
 
 
 def _print_fleet(rows, out: Path) -> None:
@@ -180,9 +261,7 @@ def run(args) -> int:
             if args.json and written:
                 print(dumps(doc))
             elif not args.json:
-                _print_one(result, out)
-                if causes is not None:
-                    print(format_causes(causes))
+                _print_one(result, out, doc, causes, args.config)
             _kept(written, out)
             return 0 if ok else 2
         dirs = _folders(bags, work)

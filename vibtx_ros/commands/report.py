@@ -17,6 +17,8 @@ previous report as it was.
 
 from __future__ import annotations
 
+import json
+import sys
 import tempfile
 import time
 from pathlib import Path
@@ -102,22 +104,21 @@ def _name_the_final_folder(work: Path, out: Path) -> None:
             doc.write_text(text.replace(str(work), str(out)))
 
 
+def progress(line: str) -> None:
+    """Say what the job is doing, on stderr (stdout opens with the verdict)."""
+    print(f'vibtx report: {line}', file=sys.stderr, flush=True)
+
+
 def run(args) -> int:
     """Run the main job."""
     from vibtx_ros.analysis import OPTIONS, AnalysisParams, analyze_bag
-    from vibtx_ros.commands.analyze import format_causes
+    from vibtx_ros.commands.analyze import evidence_lines
     from vibtx_ros.commands.predict import predict_bag
     from vibtx_ros.dynamics.config import load_model
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.report import add_likely_causes, write_report
-    from vibtx_ros.report.text import (
-        channel_line,
-        channel_notes,
-        exposure_lines,
-        exposure_verdict,
-        fmt,
-        not_excited,
-    )
+    from vibtx_ros.report.html import write_index
+    from vibtx_ros.report.text import channel_notes, exposure_verdict, not_excited
     from vibtx_ros.resources import config_path
 
     t0 = time.perf_counter()
@@ -127,20 +128,23 @@ def run(args) -> int:
             tempfile.TemporaryDirectory() as tmp:
         out, work = output.target, output.path
         model = load_model(args.config)
-        print(f'model {model.name}: {len(model.dof_names()[0])} coupled DoFs, inputs '
-              f'{[c.name for c in model.channels]}')
+        # progress on stderr: stdout opens with the verdict
+        progress(f'model {model.name}: {len(model.dof_names()[0])} coupled DoFs, inputs '
+                 f'{[c.name for c in model.channels]}')
         if bag is None:
             bag = _simulate(args.config, Path(tmp) / 'simulated')
-        print(f'bag {bag} ({origin})')
+        progress(f'bag {bag} ({origin})')
         predicted = out / 'predicted'
         res = predict_bag(bag, args.config, work / 'predicted')
-        print(f"predictor: {res['predictions']} seat predictions -> {predicted}")
+        progress(f"predictor: {res['predictions']} seat predictions -> {predicted}")
         result = analyze_bag(work / 'predicted', model,
                              params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)))
         result.bag = str(predicted)
         write_report(result, work, source_bag=bag)
         causes = add_likely_causes(result, work / 'predicted', args.config, work)
+        doc = json.loads((work / 'report.json').read_text())
         summary = {
+            'verdict': doc.get('verdict'), 'analysis': doc.get('analysis'),
             'model': model.name, 'bag': str(bag), 'bag_origin': origin,
             'status': result.status, 'warnings': result.warnings,
             'seat_rms_error_rel': result.time.get('rel_rms_error'),
@@ -149,6 +153,7 @@ def run(args) -> int:
             'exposure': result.exposure,
             'exposure_verdict': {w: exposure_verdict(result.exposure.get(w, {}))
                                  for w in ('measured', 'predicted')},
+            'flag_count': doc.get('flag_count'),
             'channels': {ch.name: {'frac': ch.frac, 'peak': ch.peak,
                                    'flagged_bands_hz': [b['fc'] for b in ch.flagged],
                                    'notes': channel_notes(result, ch)}
@@ -159,27 +164,13 @@ def run(args) -> int:
             'elapsed_s': round(time.perf_counter() - t0, 2),
         }
         write_json(work / 'summary.json', summary)
+        write_index(work)  # the page links summary.json, written after it first
         _name_the_final_folder(work, out)
         written = output.commit(replace=result.status == 'ok')
-    t = result.time
-    print(f"seat: r.m.s. error {fmt(100 * t['rel_rms_error'] if 'rel_rms_error' in t else None)}"
-          f" % of the measured r.m.s., correlation {fmt(t.get('correlation'), 'unit')}, "
-          f"{fmt(result.grid.get('compared_s'))} s compared")
-    for line in exposure_lines(result):
+    print(doc.get('verdict') or '')
+    print(f'model {model.name}, bag {bag} ({origin}): {doc.get("analysis")}')
+    for line in evidence_lines(result, doc, causes, args.config):
         print(line)
-    sp = result.spectral
-    print(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} Hz):")
-    for ch in result.channels:
-        if ch.estimator != 'none':
-            print('  ' + channel_line(result, ch))
-    dead = not_excited(result)
-    if dead:
-        print(f'  not excited by this bag (input constant; no estimate, no plot): '
-              f'{", ".join(dead)}')
-    if causes is not None:
-        print(format_causes(causes))
-    for w in result.warnings:
-        print(f'note: {w}')
     if written:
         print(f'report: {out / "index.html"}  (folder {out}, {summary["elapsed_s"]} s)')
     else:

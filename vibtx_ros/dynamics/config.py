@@ -27,7 +27,8 @@ messages quote at most a short excerpt of any value.
     Name -> block with a ``type`` (``tractor``, ``rear_linkage``,
     ``front_linkage``, ``trailed``, ``matrix`` for explicit M, C, K, or
     ``frf`` for measured FRFs in a UFF 58 file) and the keys that type
-    declares (its ``SCHEMA``).
+    declares (its ``SCHEMA``), and optionally ``labels:`` (key -> what it is in
+    words: ``{c1: seat damper, k2: rear tyres}``) which reports name the parameters by.
 ``couplings``
     List of ``[dof_a, dof_b]`` pairs made equal by primal assembly
     (paper eqs 6-10, :func:`~vibtx_ros.dynamics.coupling.primal_assembly`,
@@ -52,6 +53,7 @@ rigid-body (zero-frequency) mode, named by the DoFs that move in it.
 
 from __future__ import annotations
 
+import difflib
 import re
 import stat
 from collections.abc import Mapping, Sequence
@@ -416,10 +418,44 @@ def _validate_substructures(raw: Any, container: Any) -> dict[str, dict]:
         if kind not in MODEL_TYPES:
             raise ConfigError(f'{location(block, "type")}: {path}.type: {kind!r} is not one of '
                               f'{sorted(MODEL_TYPES)}')
-        body = _Map({k: v for k, v in block.items() if k != 'type'})
+        body = _Map({k: v for k, v in block.items() if k not in ('type', 'labels')})
         body.marks, body.mark = getattr(block, 'marks', {}), getattr(block, 'mark', None)
         params = validate(body, MODEL_TYPES[kind], path, raw, name)
-        out[name] = {'type': kind, 'params': params, 'where': location(raw, name)}
+        labels = _labels(block, params, path) if 'labels' in block else {}
+        out[name] = {'type': kind, 'params': params, 'where': location(raw, name),
+                     'labels': labels}
+    return out
+
+
+def _labels(block: Mapping, params: dict, path: str) -> dict[str, str]:
+    """
+    Validate a substructure's ``labels:``: parameter key (path) -> what it is, in words.
+
+    ``labels: {c1: seat damper, k2: rear tyres}`` beside the keys they name; reports
+    name the parameters by them (``vibtx_ros.dynamics.parameters.Parameter.label``). A key
+    the type does not have is an error (with the closest keys); a label of a key this
+    config does not set (an including file replaced the block, ``implement: {model:
+    pins}``) is dropped.
+    """
+    raw = block['labels']
+    labels = validate(raw, MapOf(Text()), f'{path}.labels', block, 'labels')
+    schema = MODEL_TYPES[block['type']]
+    fields = getattr(schema, 'fields', schema)
+    out = {}
+    for key, words in labels.items():
+        head = str(key).split('.')[0]
+        if isinstance(fields, Mapping) and head not in fields:
+            close = difflib.get_close_matches(head, [str(k) for k in fields], n=3, cutoff=0.5)
+            hint = f'; did you mean {", ".join(repr(c) for c in close)}?' if close else ''
+            raise ConfigError(f'{location(raw, key)}: {path}.labels.{key}: {head!r} is not a '
+                              f'key of a {block["type"]} substructure{hint}')
+        if not words.strip():
+            raise ConfigError(f'{location(raw, key)}: {path}.labels.{key}: empty label')
+        node: Any = params
+        for part in str(key).split('.'):
+            node = node.get(part) if isinstance(node, Mapping) else None
+        if node is not None:  # a key an including file removed keeps no label
+            out[str(key)] = str(words).strip()
     return out
 
 

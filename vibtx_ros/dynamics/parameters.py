@@ -32,7 +32,7 @@ import numpy as np
 
 from vibtx_ros.errors import ConfigError
 
-__all__ = ['ALIASES', 'Parameter', 'load_with', 'parameter_names', 'plain', 'resolve',
+__all__ = ['ALIASES', 'Parameter', 'label', 'load_with', 'parameter_names', 'plain', 'resolve',
            'with_values']
 
 #: Alias -> (substructure type, key path): the names ``--perturb`` has always accepted.
@@ -70,6 +70,9 @@ class Parameter:
         Unit from the schema (``'N s/m'``; ``''`` when the schema gives none).
     kind : str
         The substructure's ``type``.
+    label : str
+        What it is, in words: the config's ``labels:`` entry beside the key
+        (``'seat damper'``), else the words of its alias (``'seat damping'``), else ''.
     """
 
     name: str
@@ -78,6 +81,12 @@ class Parameter:
     value: float
     unit: str = ''
     kind: str = ''
+    label: str = ''
+
+    @property
+    def words(self) -> str:
+        """The label, or the canonical name when the config gives none."""
+        return self.label or self.name
 
 
 def plain(obj):
@@ -219,7 +228,43 @@ def resolve(config: dict, name: str) -> Parameter:
     if not _is_number(node):
         raise ConfigError(f'{file}: parameter {canon} = {node!r} is not a number')
     return Parameter(canon, sub, path, float(node), _unit(subs[sub]['type'], path),
-                     subs[sub]['type'])
+                     subs[sub]['type'], _label(subs[sub], path))
+
+
+def _label(sub: dict, path: tuple[str, ...]) -> str:
+    """Return a parameter's words: its ``labels:`` entry, else its alias's words."""
+    dotted = '.'.join(path)
+    given = (sub.get('labels') or {}).get(dotted)
+    if given:
+        return given
+    for alias, (kind, key) in ALIASES.items():
+        if key == dotted and (kind == sub['type'] or (kind in _LINKAGES
+                                                      and sub['type'] in _LINKAGES)):
+            return alias.replace('_', ' ')
+    return ''
+
+
+def label(config: dict, name: str) -> str:
+    """
+    Name a parameter in words for a report.
+
+    Parameters
+    ----------
+    config : dict
+        A validated config (:func:`~vibtx_ros.dynamics.config.load_config`).
+    name : str
+        A parameter name (as :func:`resolve` takes it).
+
+    Returns
+    -------
+    str
+        The config's ``labels:`` entry (``'seat damper'``), else the words of the
+        alias (``'seat damping'``), else the canonical name (``'tractor.c1'``).
+    """
+    try:
+        return resolve(config, name).words
+    except ConfigError:
+        return str(name)
 
 
 def with_values(config: dict, values: Mapping[str, float]) -> dict:

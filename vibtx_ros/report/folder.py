@@ -17,7 +17,10 @@ Report folders of the measured-versus-predicted analysis: JSON, CSV, plots and a
   ``seat_psd.png``, ``timeseries.png``, ``exposure.png``;
 * ``index.html`` (:mod:`vibtx_ros.report.html`): the page a reader opens first.
 
-``report.json`` says next to each ``null`` why it is missing (``notes``, per channel:
+``report.json`` opens its findings with ``verdict`` (:func:`vibtx_ros.report.verdict.verdict`:
+one sentence a service engineer can act on), says whether the analysis completed in words
+(``analysis``), counts the flagged bands of the seat level and of each channel
+(``flag_count``), says next to each ``null`` why it is missing (``notes``, per channel:
 :func:`vibtx_ros.report.text.channel_notes`) and where the exposure stands
 (``exposure_verdict``).
 
@@ -40,9 +43,10 @@ from vibtx_ros.jsonio import jsonable, write_json
 from vibtx_ros.report import plots as _plots
 from vibtx_ros.report.html import write_index
 from vibtx_ros.report.text import channel_notes, exposure_verdict, not_excited, source_name
+from vibtx_ros.report.verdict import analysis_words, flag_count, verdict
 from vibtx_ros.slug import channel_slug
 
-__all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'fleet_rows', 'write_fleet',
+__all__ = ['FLEET_COLUMNS', 'add_labels', 'add_likely_causes', 'fleet_rows', 'write_fleet',
            'write_likely_causes', 'write_report']
 
 FLEET_COLUMNS = (
@@ -131,8 +135,11 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     files = ['report.json']
     z = _z(result.params.confidence)
     have_spectra = result.f.size > 0 and bool(result.channels)
+    dead = not_excited(result)
     if have_spectra:
         for ch in result.channels:
+            if ch.name in dead:
+                continue  # no estimate: no CSV of NaN (report.json says why)
             name = f'frf_{channel_slug(ch.name)}.csv'
             interrupt.check()
             _write_frf_csv(out / name, result.f, ch, z)
@@ -140,7 +147,6 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
         _write_psd_csv(out / 'seat_psd.csv', result)
         files.append('seat_psd.csv')
     source = source_name(result, source_bag)
-    dead = not_excited(result)
     if plots and have_spectra:
         for ch in result.channels:
             if ch.name in dead:
@@ -167,6 +173,9 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     doc['exposure_verdict'] = {w: exposure_verdict(result.exposure.get(w, {}))
                                for w in ('measured', 'predicted')} if result.exposure else {}
     doc['files'] = files + ['index.html']
+    doc['analysis'] = analysis_words(result.status)
+    doc['flag_count'] = flag_count(doc)
+    doc['verdict'] = verdict(doc)
     write_json(out / 'report.json', doc)
     write_index(out)
     return out
@@ -206,16 +215,18 @@ def add_likely_causes(result: AnalysisResult, bag: str | Path, config, directory
         rep = Path(directory) / 'report.json'
         doc = json.loads(rep.read_text())
         doc['likely_causes'] = {'error': f'{type(exc).__name__}: {exc}'}
+        doc['verdict'] = verdict(doc)
         write_json(rep, doc)
         if 'index.html' in doc.get('files', []):
             write_index(directory)
         return None
     if causes is not None:
-        write_likely_causes(causes, directory, plots=plots)
+        write_likely_causes(causes, directory, plots=plots, config=config)
     return causes
 
 
-def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) -> Path:
+def write_likely_causes(causes, directory: str | Path, *, plots: bool = True,
+                        config=None) -> Path:
     """
     Add the "likely causes" section to a report folder.
 
@@ -232,6 +243,9 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) ->
         The report folder (holding ``report.json``).
     plots : bool
         Also write the PNG.
+    config : dict, str or pathlib.Path, optional
+        The model config: each parameter's ``label`` (its ``labels:`` words,
+        :func:`vibtx_ros.dynamics.parameters.label`) goes beside its name.
 
     Returns
     -------
@@ -240,14 +254,17 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) ->
     """
     out = Path(directory)
     d = causes.to_dict()
+    add_labels(d, config)
     write_json(out / 'likely_causes.json', d)
     rep = out / 'report.json'
     doc = json.loads(rep.read_text()) if rep.exists() else {'files': []}
-    doc['likely_causes'] = {k: d[k] for k in ('parameters', 'changed', 'explanation',
-                                              'explanation_values', 'bands_hz',
-                                              'residual_db_before', 'residual_db_after',
-                                              'flagged_bands_hz_before',
-                                              'flagged_bands_hz_after', 'warnings')}
+    doc['likely_causes'] = {k: d[k] for k in ('status', 'parameters', 'changed',
+                                              'explanation', 'explanation_values',
+                                              'bands_hz', 'residual_db_before',
+                                              'residual_db_after', 'flagged_bands_hz_before',
+                                              'flagged_bands_hz_after', 'warnings')
+                            if k in d}
+    doc['verdict'] = verdict(doc)
     files = doc.setdefault('files', [])
     files.append('likely_causes.json')
     if plots and causes.sensitivity.get('dlnP'):
@@ -257,6 +274,33 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True) ->
     if 'index.html' in files:
         write_index(out)
     return out
+
+
+def add_labels(d: dict, config) -> dict:
+    """
+    Put each parameter's words (its config ``label``) beside its name in a causes dict.
+
+    Parameters
+    ----------
+    d : dict
+        :meth:`UpdateResult.to_dict <vibtx_ros.updating.identify.UpdateResult.to_dict>`.
+    config : dict, str, pathlib.Path or None
+        The model config (None: the names stay alone).
+
+    Returns
+    -------
+    dict
+        ``d``, its ``parameters`` each with ``label``.
+    """
+    if config is None:
+        return d
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+    from vibtx_ros.dynamics.parameters import label  # noqa: PLC0415
+
+    cfg = config if isinstance(config, dict) else load_config(config)
+    for p in d.get('parameters', []):
+        p['label'] = label(cfg, p['name'])
+    return d
 
 
 def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:

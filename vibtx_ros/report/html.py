@@ -23,7 +23,9 @@ from html import escape
 from pathlib import Path
 
 from vibtx_ros import __version__
-from vibtx_ros.report.text import NA, fmt
+from vibtx_ros.report.text import NA, fmt, split_warnings
+from vibtx_ros.report.verdict import (analysis_words, bands_text, flag_count, ratio_text,
+                                      verdict)
 from vibtx_ros.slug import channel_slug
 
 __all__ = ['write_index']
@@ -38,6 +40,8 @@ th, td { border: 1px solid #ccc; padding: 0.2em 0.6em; text-align: right; }
 th { background: #dde5f2; } td.l, th.l { text-align: left; }
 .warn { background: #fff4d6; } .error { background: #fbdada; } .ok { background: #e3f3e3; }
 .note { color: #666; font-size: 0.85em; }
+.verdict { font-size: 1.15em; font-weight: bold; padding: 0.5em 0.8em;
+           border-left: 4px solid #1f4e9c; background: #eef2f9; }
 figure { margin: 1em 0; } figure img { max-width: 100%; height: auto; }
 figcaption { font-size: 0.85em; color: #444; }
 """
@@ -127,11 +131,17 @@ def _channels(doc: dict) -> str:
         n = notes.get(ch['name'], {})
         pk = ch.get('peak', {})
         flagged = ', '.join(fmt(x) for x in ch.get('flagged_bands_hz', [])) or 'none'
+        siso = pk.get('comparison', {}).get('basis') == 'predicted_siso'
+        est = ('SISO H1 (the MIMO H1 is untrusted)' if siso else
+               ch['estimator'].replace('_', ' ').upper().replace('NONE', 'none'))
         rows.append([_e(ch['name']), _e(f'{ch.get("topic", "")} {ch.get("message_field", "")}'),
-                     _e(ch['estimator']), _na(fmt(ch.get('frac'), 'unit'), n.get('frac')),
+                     _e(est), _na(fmt(ch.get('frac'), 'unit'), n.get('frac')),
                      _na(_peak(pk.get('measured')), n.get('peak_measured')),
-                     _na(_peak(pk.get('model')), n.get('peak_model')), _e(flagged)])
-    out = [_table(['channel', 'signal', 'estimate', 'FRAC', 'measured peak', 'model peak',
+                     _na(_peak(pk.get('model')), n.get('peak_model')),
+                     _na(_peak(pk.get('model_siso')), n.get('peak_model')) if siso else '',
+                     _e(flagged)])
+    out = [_table(['channel', 'signal', 'judged estimate', 'FRAC', 'measured peak',
+                   'model FRF peak', 'model peak as the SISO H1 sees it',
                    'flagged bands (Hz)'], rows, left=3)]
     dead = doc.get('not_excited', [])
     if dead:
@@ -167,15 +177,20 @@ def _causes(doc: dict, causes: dict | None, folder: Path) -> str:
     if 'error' in lc:
         out.append(f'<p>Not estimated: {_e(lc["error"])}</p>')
         return '\n'.join(out)
-    expl = ', '.join(lc.get('explanation', [])) or 'none found among the candidate parameters'
+    words = {p['name']: p.get('label') for p in lc.get('parameters', [])}
+    expl = ', '.join(f'{words[n]} ({n})' if words.get(n) else n
+                     for n in lc.get('explanation', [])) or \
+        'none found among the candidate parameters'
     out.append(f'<p>Explanation: <b>{_e(expl)}</b></p>')
     rows = []
     for p in (causes or lc).get('parameters', []):
         ci = p.get('ci95')
         ratio = fmt(p.get('ratio'))
-        rows.append([_e(p['name']), fmt(p.get('model')), fmt(p.get('estimate')), ratio,
-                     f'{fmt(ci[0] / p["model"])}..{fmt(ci[1] / p["model"])}'
-                     if ci and p.get('model') else NA,
+        label = p.get('label') or words.get(p['name'])
+        rows.append([_e(f'{label} ({p["name"]})' if label else p['name']), fmt(p.get('model')),
+                     fmt(p.get('estimate')), ratio,
+                     ratio_text(p['ratio'], ci[0] / p['model'], ci[1] / p['model']).split(
+                         ', 95 % ')[-1] if ci and p.get('model') else NA,
                      _e(p.get('unit', '')), 'CHANGED' if p.get('changed') else
                      _e(p.get('reason') or '')])
     out.append(_table(['parameter', 'model', 'estimate', 'ratio', '95 % interval (ratio)',
@@ -184,6 +199,16 @@ def _causes(doc: dict, causes: dict | None, folder: Path) -> str:
         out.append(_image(folder, 'likely_causes.png', 'where each parameter acts on the '
                           'seat, and the estimates'))
     return '\n'.join(out)
+
+
+def _seat_flags(doc: dict) -> str:
+    flags = doc.get('flag_count') or flag_count(doc)
+    n_bands = len((doc.get('seat') or {}).get('bands', []))
+    chans = '; '.join(f'{_e(n)} {len(v)} ({_e(bands_text(v))})' if v else f'{_e(n)} none'
+                      for n, v in flags['channels'].items())
+    return (f'<p>Flagged 1/3-octave bands of the seat level: <b>{len(flags["seat"])} of '
+            f'{n_bands}</b> ({_e(bands_text(flags["seat"]))}). Per input channel: '
+            f'{chans or "none"}.</p>')
 
 
 def _links(folder: Path, files: list[str]) -> str:
@@ -223,24 +248,23 @@ def write_index(directory: str | Path) -> Path:
     bag = doc.get('source_bag') or doc.get('bag', '')
     title = f'{Path(bag).name}: measured vs predicted seat vibration'
     sp, grid = doc.get('spectral', {}), doc.get('grid', {})
-    status = doc.get('status', '')
+    words = doc.get('analysis') or analysis_words(doc.get('status'))
     head = (f'model {_e(doc.get("model", ""))}, bag <code>{_e(bag)}</code>'
             + (f' (analysed with its predictions added: <code>{_e(doc.get("bag"))}</code>)'
                if doc.get('source_bag') else '')
-            + f'; status <b>{_e(status)}</b>'
+            + f'; {_e(words)}'
             + (f': {_e(doc.get("error"))}' if doc.get('error') else '')
             + f'; prediction {_e(doc.get("prediction", {}).get("source", NA))}'
             + f'; {fmt(grid.get("compared_s"))} s of {fmt(grid.get("duration_s"))} s compared'
             + (f'; Welch {sp.get("n_avg")} averages, df = {fmt(sp.get("df"))} Hz'
                if sp.get('n_avg') else ''))
+    sentence = doc.get('verdict') or verdict(doc)
     parts = [f'<!DOCTYPE html>\n<html lang="en"><head><meta charset="utf-8">'
              f'<title>{_e(title)}</title><style>{STYLE}</style></head><body>',
-             f'<h1>{_e(title)}</h1>', f'<p>{head}</p>']
-    warnings = doc.get('warnings', [])
-    if warnings:
-        parts.append('<h2 id="warnings">Warnings</h2><ul class="warnings">'
-                     + ''.join(f'<li>{_e(w)}</li>' for w in warnings) + '</ul>')
-    parts += ['<h2 id="seat">Seat acceleration</h2>', _seat(doc)]
+             f'<h1>{_e(title)}</h1>', f'<p class="verdict" id="verdict">{_e(sentence)}</p>',
+             f'<p class="note">{head}</p>']
+    parts.append(_causes(doc, causes, folder))
+    parts += ['<h2 id="seat">Seat acceleration</h2>', _seat_flags(doc), _seat(doc)]
     if (folder / 'seat_psd.png').is_file():
         parts.append(_image(folder, 'seat_psd.png', 'measured and predicted seat PSD, '
                             '1/3-octave level error'))
@@ -248,11 +272,17 @@ def write_index(directory: str | Path) -> Path:
         parts.append(_image(folder, 'timeseries.png', 'an excerpt of the seat acceleration'))
     parts += ['<h2 id="exposure">Exposure</h2>', _exposure(doc, folder),
               '<h2 id="channels">Transmissibility per input channel</h2>', _channels(doc)]
-    parts.append(_causes(doc, causes, folder))
     for ch in doc.get('channels', []):
         name = f'frf_{channel_slug(ch["name"])}.png'
         if (folder / name).is_file():
             parts.append(_image(folder, name, f'{ch["name"]} -> seat: measured vs model'))
+    data, caveats = split_warnings(doc.get('warnings', []))
+    if data:
+        parts.append('<h2 id="warnings">Notes on the data</h2><ul class="warnings">'
+                     + ''.join(f'<li>{_e(w)}</li>' for w in data) + '</ul>')
+    if caveats:
+        parts.append('<h2 id="caveats">Caveats of the estimates</h2><ul class="caveats">'
+                     + ''.join(f'<li>{_e(w)}</li>' for w in caveats) + '</ul>')
     parts += ['<h2 id="bands">Band tables</h2>', _bands(doc),
               '<h2 id="files">Files</h2>', _links(folder, files),
               f'<p class="note">written by vibtx {_e(__version__)}</p></body></html>\n']

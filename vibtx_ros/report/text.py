@@ -24,8 +24,10 @@ from pathlib import Path
 
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
-__all__ = ['NA', 'channel_line', 'channel_notes', 'exposure_lines', 'exposure_verdict', 'fmt',
-           'not_excited', 'signal_name', 'source_name', 'with_note']
+__all__ = ['CAVEAT_WORDS', 'NA', 'channel_line', 'channel_notes', 'exposure_lines', 'hz',
+           'exposure_verdict', 'exposure_window', 'fmt', 'not_excited', 'signal_name',
+           'source_name',
+           'split_warnings', 'with_note']
 
 NA = 'n/a'
 
@@ -98,6 +100,32 @@ def exposure_verdict(e: dict) -> str:
         return (f'{level or "OK"}: below the action values ({EAV_A8:g} m/s^2, '
                 f'{EAV_VDV8:g} m/s^1.75)')
     return f'{level}: ' + ', '.join(over)
+
+
+#: Words that make a warning a caveat of the estimates (how far to trust a number), not a
+#: note on the data (what was recorded).
+CAVEAT_WORDS = ('MIMO', 'G_xx', 'resolution', 'biased', 'coherence', 'Welch', 'segment',
+                'df ')
+
+
+def split_warnings(warnings) -> tuple[list[str], list[str]]:
+    """
+    Group warnings: notes on the data first, then the caveats of the estimates.
+
+    Parameters
+    ----------
+    warnings : sequence of str
+        An analysis's warnings.
+
+    Returns
+    -------
+    data, caveats : list of str
+        Notes on what was recorded (inputs without signal, dropped or missing data, the
+        recorded prediction), and caveats of the estimators (MIMO trust, conditioning,
+        resolution), each in the order given.
+    """
+    caveats = [w for w in warnings if any(k in w for k in CAVEAT_WORDS)]
+    return [w for w in warnings if w not in caveats], caveats
 
 
 def not_excited(result) -> list[str]:
@@ -261,16 +289,52 @@ def channel_line(result, ch) -> str:
     Returns
     -------
     str
-        ``'front_wheel: FRAC 0.9988, peak 1.81 vs model 1.80 Hz, flagged bands none'``.
+        ``'front_wheel: FRAC 0.9988, peak 1.81 Hz vs model 1.80 Hz, flagged bands none'``;
+        where the SISO H1 is judged, its model counterpart first and the model FRF's
+        peak beside it (``'peak 1.99 Hz (SISO H1) vs the model as SISO H1 sees it 1.93
+        Hz (model FRF 1.80 Hz)'``).
     """
     n = channel_notes(result, ch)
     pm = ch.peak.get('measured', {}).get('f_hz')
     pmod = ch.peak.get('model', {}).get('f_hz')
+    siso = ch.peak.get('model_siso')
     bands = ', '.join(fmt(b['fc']) for b in ch.flagged) or 'none'
+    model = f'model {hz(pmod, n.get("peak_model"))}'
+    if siso is not None:
+        model = (f'the model as SISO H1 sees it {hz(siso.get("f_hz"), n.get("peak_model"))} '
+                 f'(model FRF {hz(pmod, n.get("peak_model"))})')
+    est = ' (SISO H1)' if siso is not None else ''
     return (f'{ch.name}: FRAC {with_note(fmt(ch.frac, "unit"), n.get("frac"))}, peak '
-            f'{with_note(fmt(pm), n.get("peak_measured"))} vs model '
-            f'{with_note(fmt(pmod), n.get("peak_model"))} Hz, flagged bands {bands}'
-            + (' Hz' if ch.flagged else ''))
+            f'{hz(pm, n.get("peak_measured"))}{est} vs {model}, '
+            f'flagged bands {bands}' + (' Hz' if ch.flagged else ''))
+
+
+def hz(f_hz, note: str | None = None) -> str:
+    """``'1.80 Hz'``, or ``'n/a (why)'`` (:func:`with_note`)."""
+    text = fmt(f_hz)
+    return with_note(text, note) if text == NA else f'{text} Hz'
+
+
+def exposure_window(ex: dict) -> str:
+    """
+    Say over which stretch the exposure values were computed.
+
+    Parameters
+    ----------
+    ex : dict
+        :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
+
+    Returns
+    -------
+    str
+        ``'exposure (ISO 2631-1, Wk): over the 90.4 s compared with the prediction (1
+        run)'``: the rows where measured and predicted seat are both valid, so the two
+        are compared over the same time; another command over another stretch says its own.
+    """
+    e = ex.get('measured') or {}
+    runs = e.get('runs', 1)
+    return (f'exposure (ISO 2631-1, Wk): over the {fmt(e.get("duration_s"))} s compared with '
+            f'the prediction ({runs} run{"s" * (runs != 1)})')
 
 
 def exposure_lines(result) -> list[str]:
@@ -291,7 +355,7 @@ def exposure_lines(result) -> list[str]:
     if not ex:
         return ['exposure: none (no valid stretch of 1 s or more was compared)']
     hours = result.params.exposure_s / 3600
-    lines = []
+    lines = [exposure_window(ex)]
     for who in ('measured', 'predicted'):
         e = ex.get(who) or {}
         lines.append(f'  {who:<9} a_w {fmt(e.get("a_w"))} m/s^2, MTVV {fmt(e.get("mtvv"))} '
