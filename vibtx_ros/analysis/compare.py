@@ -63,8 +63,14 @@ class Comparison:
     warnings: list[str] = field(default_factory=list)
 
 
-def _unit(quantity: str) -> str:
-    return '(m/s^2)/N' if quantity == 'force' else '1'
+def _unit(quantity: str, dof: str = '', output_dof: str = '') -> str:
+    """FRF unit of a channel to the seat: inertance for a force or torque, else motion ratio."""
+    from vibtx_ros.dynamics.model import frf_unit  # noqa: PLC0415
+
+    if quantity == 'force':
+        return frf_unit('inertance', output_dof, dof)
+    unit = frf_unit('transmissibility', output_dof, dof)
+    return '1' if unit == '-' else unit
 
 
 def model_frf(model: Model, f: np.ndarray) -> np.ndarray:
@@ -250,7 +256,7 @@ def channel_peaks(f: np.ndarray, measured: np.ndarray, predicted: np.ndarray,
             'vs_model': _peak_errors(pm, model)}
 
 
-def _dead_channel(ch, H_model: np.ndarray, bands: Bands) -> ChannelResult:
+def _dead_channel(ch, H_model: np.ndarray, bands: Bands, output_dof: str = '') -> ChannelResult:
     """Return the result of a channel without signal: no estimate."""
     lo, hi = bands.lo, bands.hi
     nan = np.full(H_model.size, np.nan)
@@ -260,7 +266,8 @@ def _dead_channel(ch, H_model: np.ndarray, bands: Bands) -> ChannelResult:
                   basis='none', trusted=False, flagged=False)
              for b in range(lo.size)]
     return ChannelResult(
-        name=ch.name, input=ch.input, quantity=ch.quantity, unit=_unit(ch.quantity),
+        name=ch.name, input=ch.input, quantity=ch.quantity,
+        unit=_unit(ch.quantity, ch.dof, output_dof),
         estimator='none', H=nan + 0j, H1=nan + 0j, H2=nan + 0j, coherence=nan,
         coherence_used=nan, rel_error=nan, H_model=H_model, H_pred=nan + 0j,
         bands=empty, peak={'measured': dict(NAN_PEAK), 'model': dict(NAN_PEAK),
@@ -270,7 +277,7 @@ def _dead_channel(ch, H_model: np.ndarray, bands: Bands) -> ChannelResult:
 
 def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[int],
              mm: Mimo | None, bands: Bands, limited: np.ndarray, z: float,
-             params: AnalysisParams) -> ChannelResult:
+             params: AnalysisParams, output_dof: str = '') -> ChannelResult:
     """Estimates, band table, FRAC and peaks of one live input channel."""
     f, G, n_d = spectra.f, spectra.G, spectra.n_d
     H_model = H_models[:, i]
@@ -329,7 +336,8 @@ def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[
         peak['model_siso'] = peak['model']
         peak['model'] = frf_peak
     return ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
-                         unit=_unit(ch.quantity), estimator=estimator, H=H, H1=H1, H2=H2,
+                         unit=_unit(ch.quantity, ch.dof, output_dof), estimator=estimator,
+                         H=H, H1=H1, H2=H2,
                          coherence=coh, coherence_used=coh_used, rel_error=rel,
                          H_model=H_model, H_pred=Hp, bands=rows, peak=peak,
                          frac=float(est.frac(Hm[sel], Hr[sel])) if sel.any() else math.nan,
@@ -416,8 +424,9 @@ def compare(spectra: Spectra, S: np.ndarray, ok: np.ndarray, model: Model,
         mm = mimo(spectra, live, [chans[i].name for i in live], q, q + 1, bands, params,
                   kinds=[chans[i].quantity for i in live])
         warnings += mm.warnings
-    channels = [_channel(i, ch, spectra, H_model, live, mm, bands, limited, z, params)
-                if i in live else _dead_channel(ch, H_model[:, i], bands)
+    out_dof = model.output.dof
+    channels = [_channel(i, ch, spectra, H_model, live, mm, bands, limited, z, params, out_dof)
+                if i in live else _dead_channel(ch, H_model[:, i], bands, out_dof)
                 for i, ch in enumerate(chans)]
     # where each signal came from, for the report's titles
     topics = {inp.name: inp.topic for inp in model.inputs}

@@ -53,7 +53,7 @@ from vibtx_ros.errors import ModelError
 from vibtx_ros.signal.mounting import Mount, Reading
 
 __all__ = ['KINDS', 'MOTION', 'QUANTITIES', 'UNITS', 'Channel', 'InputSpec', 'MatrixModel',
-           'Model', 'OutputSpec']
+           'Model', 'OutputSpec', 'frf_unit', 'is_rotation']
 
 QUANTITIES = ('ground_acceleration', 'prescribed_acceleration', 'force')
 #: Quantities that prescribe a DoF's motion (their FRF to the seat is a transmissibility).
@@ -61,6 +61,58 @@ MOTION = ('ground_acceleration', 'prescribed_acceleration')
 #: Unit of each FRF kind for translational DoFs (rotations: rad and N m).
 UNITS = {'receptance': 'm/N', 'mobility': '(m/s)/N', 'inertance': '(m/s^2)/N',
          'transmissibility': '-', 'force-transmissibility': '-'}
+
+
+def is_rotation(dof: str) -> bool:
+    """
+    Whether a DoF name is a rotation (``rear_machine.O.ry``, the frame pitch ``tractor.th2``).
+
+    Parameters
+    ----------
+    dof : str
+        A DoF name.
+
+    Returns
+    -------
+    bool
+        True for a last component ``rx``, ``ry``, ``rz`` or ``th...``.
+    """
+    comp = str(dof).rpartition('.')[2]
+    return comp in ('rx', 'ry', 'rz') or comp.startswith('th')
+
+
+def frf_unit(kind: str, output_dof: str, input_dof: str) -> str:
+    """
+    Return the unit of an FRF between two DoFs, for translations and rotations alike.
+
+    Parameters
+    ----------
+    kind : str
+        One of :data:`KINDS`.
+    output_dof, input_dof : str
+        The DoFs (:func:`is_rotation` decides m or rad, N or N m).
+
+    Returns
+    -------
+    str
+        ``'(m/s^2)/N'``, ``'(m/s^2)/(N m)'`` (a torque input), ``'rad/N'``, ``'-'`` ...
+    """
+    r_out, r_in = is_rotation(output_dof), is_rotation(input_dof)
+    motion = 'rad' if r_out else 'm'
+    den = '(N m)' if r_in else 'N'
+    if kind == 'receptance':
+        return f'{motion}/{den}'
+    if kind == 'mobility':
+        return f'({motion}/s)/{den}'
+    if kind == 'inertance':
+        return f'({motion}/s^2)/{den}'
+    if kind == 'transmissibility':
+        return '-' if r_out == r_in else f'{motion}/{"rad" if r_in else "m"}'
+    if kind == 'force-transmissibility':
+        return '-' if r_out == r_in else f'{"N m" if r_out else "N"}/{den}'
+    return UNITS.get(kind, '')
+
+
 #: power of jw that turns a receptance into each kind
 _POWER = {'receptance': 0, 'mobility': 1, 'inertance': 2}
 
@@ -306,7 +358,7 @@ class Model(ABC):
         values : numpy.ndarray of complex
             ``(n_freq,)``.
         unit : str
-            Unit of the values (translational DoFs; rad and N m for rotations).
+            Unit of the values (:func:`frf_unit`: m or rad, N or N m).
 
         Raises
         ------
@@ -333,8 +385,8 @@ class Model(ABC):
             if kind in _POWER:
                 with np.errstate(divide='ignore', invalid='ignore'):
                     val = val * (2j * np.pi * f) ** (_POWER[kind] - 2)
-            return val, UNITS[kind]
-        return self._frf(out, inp, kind, f), UNITS[kind]
+            return val, frf_unit(kind, out, inp)
+        return self._frf(out, inp, kind, f), frf_unit(kind, out, inp)
 
     @abstractmethod
     def _frf(self, out: str, inp: str, kind: str, f: np.ndarray) -> np.ndarray:

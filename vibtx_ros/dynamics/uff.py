@@ -26,6 +26,7 @@ import numpy as np
 import pyuff
 
 from vibtx_ros.dynamics.frf import FRF
+from vibtx_ros.dynamics.model import frf_unit
 from vibtx_ros.errors import ConfigError
 
 __all__ = ['read_uff58', 'write_uff58']
@@ -71,7 +72,8 @@ def write_uff58(path: str | os.PathLike, frf: FRF) -> None:
                 binary=1, id1=f'vibtx_ros FRF kind={frf.kind}', id2=f'out={out}',
                 id3=f'in={inp}', id4=f'o={o} i={i} n_out={len(frf.outputs)} '
                                     f'n_in={len(frf.inputs)}',
-                id5=f'units={units}', func_type=4, rsp_node=nodes[out][0],
+                id5=f'units={frf_unit(frf.kind, out, inp) if units != "1" else units}',
+                func_type=4, rsp_node=nodes[out][0],
                 rsp_dir=nodes[out][1], ref_node=nodes[inp][0], ref_dir=nodes[inp][1],
                 ord_data_type=6, num_pts=len(frf.f_hz), abscissa_spacing=0,
                 abscissa_spec_data_type=18, ordinate_spec_data_type=num,
