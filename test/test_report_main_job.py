@@ -17,6 +17,7 @@ rear tyre stiffness ``k2`` is 0.8 times, bags/README.md). Truths independent of 
 
 import base64
 import contextlib
+import html
 import io
 import math
 import re
@@ -87,6 +88,11 @@ def test_the_weighting_used_here_is_the_standards_table():
 def test_console_says_level_reasons_and_page(main_job):
     code, text, out = main_job
     assert code == 0, text
+    # a verdict first: the summary's sentence, naming the bag's departures in words (issue 24)
+    verdict = loads_strict((out / 'summary.json').read_text())['verdict']
+    assert text.splitlines()[0] == verdict
+    assert verdict.startswith('The seat damper is worn (damping x0.60') and \
+        'the rear tyres are soft (stiffness x0.80' in verdict, verdict
     assert 'exposure (8 h day, Directive 2002/44/EC): measured OK: below the action values' \
         in text
     # every missing value is explained where it is printed
@@ -220,6 +226,7 @@ def test_index_html_parses_and_names_only_what_exists(main_job):
         assert w > 300 and h > 100 and img.get('alt')
     csvs = [f for f in rep['files'] if f.endswith('.csv')]
     assert set(csvs) <= set(page.links)
+    assert 'summary.json' in page.links  # written last, linked all the same (issue 24)
     for href in page.links:
         assert not re.match(r'[a-z]+:', href), href      # relative: the folder moves whole
         assert (out / href).exists(), href
@@ -243,7 +250,9 @@ window.addEventListener('load', function () {
   out.id = 'vibtx-check';
   out.textContent = JSON.stringify({
     widths: imgs.map(function (i) { return i.complete ? i.naturalWidth : 0; }),
-    errors: window.__errors});
+    errors: window.__errors,
+    lines: document.body.innerText.split('\\n').filter(function (l) { return l.trim(); })
+                                    .slice(0, 2)});
   document.body.appendChild(out);
 });
 </script>"""
@@ -271,8 +280,11 @@ def test_index_html_renders_in_headless_chromium(main_job, tmp_path):
     assert run.returncode == 0, run.stderr[-2000:]
     found = re.search(r'<pre id="vibtx-check">(.*?)</pre>', run.stdout, re.S)
     assert found, run.stdout[-2000:]
-    seen = loads_strict(found.group(1).replace('&quot;', '"'))
+    seen = loads_strict(html.unescape(found.group(1)))
     rep = loads_strict((out / 'report.json').read_text())
+    # the verdict is the first text after the title (issue 24)
+    assert seen['lines'][0].endswith('measured vs predicted seat vibration'), seen['lines']
+    assert seen['lines'][1] == rep['verdict'], seen['lines']
     n_png = sum(f.endswith('.png') for f in rep['files'])
     assert len(seen['widths']) == n_png and min(seen['widths']) > 0, seen
     assert seen['errors'] == [], seen

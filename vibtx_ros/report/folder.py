@@ -42,7 +42,8 @@ from vibtx_ros.analysis import AnalysisResult, ChannelResult
 from vibtx_ros.jsonio import jsonable, write_json
 from vibtx_ros.report import plots as _plots
 from vibtx_ros.report.html import write_index
-from vibtx_ros.report.text import channel_notes, exposure_verdict, not_excited, source_name
+from vibtx_ros.report.text import (channel_notes, exposure_verdict, not_excited, null_reasons,
+                                   source_name)
 from vibtx_ros.report.verdict import analysis_words, flag_count, verdict
 from vibtx_ros.slug import channel_slug
 
@@ -176,6 +177,7 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     doc['analysis'] = analysis_words(result.status)
     doc['flag_count'] = flag_count(doc)
     doc['verdict'] = verdict(doc)
+    doc['null_reasons'] = null_reasons(jsonable(doc))
     write_json(out / 'report.json', doc)
     write_index(out)
     return out
@@ -216,6 +218,7 @@ def add_likely_causes(result: AnalysisResult, bag: str | Path, config, directory
         doc = json.loads(rep.read_text())
         doc['likely_causes'] = {'error': f'{type(exc).__name__}: {exc}'}
         doc['verdict'] = verdict(doc)
+        doc['null_reasons'] = null_reasons(doc)
         write_json(rep, doc)
         if 'index.html' in doc.get('files', []):
             write_index(directory)
@@ -265,6 +268,7 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True,
                                               'flagged_bands_hz_after', 'warnings')
                             if k in d}
     doc['verdict'] = verdict(doc)
+    doc['null_reasons'] = null_reasons(jsonable(doc))
     files = doc.setdefault('files', [])
     files.append('likely_causes.json')
     if plots and causes.sensitivity.get('dlnP'):

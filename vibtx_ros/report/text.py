@@ -25,7 +25,8 @@ from pathlib import Path
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
 __all__ = ['CAVEAT_WORDS', 'NA', 'channel_line', 'channel_notes', 'exposure_lines', 'hz',
-           'exposure_verdict', 'exposure_window', 'fmt', 'not_excited', 'signal_name',
+           'exposure_verdict', 'exposure_window', 'fmt', 'not_excited', 'null_reasons',
+           'signal_name',
            'source_name',
            'split_warnings', 'with_note']
 
@@ -365,3 +366,138 @@ def exposure_lines(result) -> list[str]:
                  f'{exposure_verdict(ex.get("measured", {}))}; predicted '
                  f'{exposure_verdict(ex.get("predicted", {}))}')
     return lines
+
+
+_PARAM_NONE = {'fs': 'not set: the nominal rate of the measured seat topic',
+               'settle_s': 'not set: the time the slowest model mode takes to decay to 1 %'}
+
+
+def _band_reason(row: dict, key: str, ch_note: str | None) -> str:
+    if ch_note:
+        return ch_note
+    if not row.get('n_bins'):
+        return 'no frequency line in the band'
+    if key.startswith('vs_model.'):
+        if row.get('trusted') is False:
+            return ('MIMO H1 untrusted in this band: the SISO H1 is compared with the '
+                    'SISO H1 of the predicted seat; the model FRF alone has no SISO '
+                    'counterpart to compare with')
+        return 'no model data in the band'
+    if key == 'bound_db':
+        return ('unbounded: the random error of |H| at this coherence is too large for a '
+                '95 % bound')
+    return 'no value: the estimate has no finite line in the band'
+
+
+def _peak_reason(notes: dict, who: str, key: str) -> str:
+    if who in ('measured', 'predicted', 'model'):
+        return notes.get(f'peak_{who}') or f'no {who} peak in the band searched'
+    if who == 'model_siso':
+        return notes.get('peak_model') or 'no peak of the model as the SISO H1 sees it'
+    miss = [w for w in ('measured', 'predicted' if who == 'comparison' else 'model')
+            if f'peak_{w}' in notes]
+    why = '; '.join(dict.fromkeys(notes[f'peak_{w}'] for w in miss))
+    return f'no {" and no ".join(miss)} peak to compare' + (f' ({why})' if why else '')
+
+
+def null_reasons(doc: dict) -> dict[str, str]:
+    """
+    Say why each ``null`` of a ``report.json`` is null, by its path.
+
+    Parameters
+    ----------
+    doc : dict
+        The report (with ``notes``, :func:`channel_notes` per channel).
+
+    Returns
+    -------
+    dict
+        ``'channels[1].bands[3].bound_db'`` -> ``'unbounded: ...'``, one entry per null
+        (paths as in the JSON: keys joined by ``.``, list items by ``[i]``).
+    """
+    out: dict[str, str] = {}
+    notes = doc.get('notes') or {}
+    chans = {c.get('name'): c for c in doc.get('channels', [])}
+
+    def ch_note(ch: dict | None) -> str | None:
+        if ch is not None and ch.get('estimator') == 'none':
+            return 'not excited: the input is constant'
+        return None
+
+    def walk(o, path: str, ch: dict | None, row: dict | None, sub: str) -> None:
+        if isinstance(o, dict):
+            for k, v in o.items():
+                walk(v, f'{path}.{k}' if path else str(k), ch, row,
+                     f'{sub}.{k}' if sub else str(k))
+        elif isinstance(o, list):
+            for i, v in enumerate(o):
+                walk(v, f'{path}[{i}]', ch, row, sub)
+        elif o is None or (isinstance(o, float) and not math.isfinite(o)):
+            out[path] = _reason(path, ch, row, sub)
+
+    def _reason(path: str, ch, row, sub: str) -> str:
+        n = notes.get((ch or {}).get('name'), {}) if ch else {}
+        if row is not None:
+            return _band_reason(row, sub, ch_note(ch))
+        if ch is not None:
+            if ch_note(ch):
+                return ch_note(ch)
+            if sub.startswith('peak.'):
+                parts = sub.split('.')
+                return _peak_reason(n, parts[1], parts[-1])
+            if sub == 'frac':
+                return n.get('frac') or 'no coherent line in the comparison range'
+            return 'no value for this channel'
+        top = path.split('.')[0].split('[')[0]
+        if top == 'params':
+            return _PARAM_NONE.get(path.split('.', 1)[-1], 'not set: the default')
+        if path == 'source_bag':
+            return 'the bag analysed is the one given (no copy with the predictions added)'
+        if path == 'error':
+            return 'no error: the analysis completed'
+        if path == 'spectral.weighting_band_limit':
+            return ('none: the grid rate holds the whole ISO 2631-1 weighting band '
+                    '(no a_w is lost above fs/2)')
+        return 'no value'
+
+    for key, value in doc.items():
+        if key == 'channels':
+            for i, c in enumerate(value):
+                for k, v in c.items():
+                    if k == 'bands':
+                        for j, b in enumerate(v):
+                            for bk, bv in b.items():
+                                walk(bv, f'channels[{i}].bands[{j}].{bk}', c, b, bk)
+                    else:
+                        walk(v, f'channels[{i}].{k}', c, None, k)
+        elif key == 'flagged':
+            for j, b in enumerate(value):
+                c = chans.get(b.get('channel'))
+                for bk, bv in b.items():
+                    walk(bv, f'flagged[{j}].{bk}', c, b, bk)
+        elif key == 'likely_causes' and isinstance(value, dict):
+            for k, v in value.items():
+                if k == 'parameters':
+                    for i, prm in enumerate(v):
+                        why = prm.get('reason') or 'not estimated from this bag'
+                        for pk, pv in prm.items():
+                            if pv is None or (isinstance(pv, float) and not math.isfinite(pv)):
+                                out[f'likely_causes.parameters[{i}].{pk}'] = why
+                else:
+                    sub: dict[str, str] = {}
+                    _nulls(v, f'likely_causes.{k}', sub)
+                    out.update(dict.fromkeys(sub, 'no line of the fit in the band'))
+        elif key not in ('null_reasons', 'notes'):
+            walk(value, key, None, None, '')
+    return out
+
+
+def _nulls(o, path: str, out: dict) -> None:
+    if isinstance(o, dict):
+        for k, v in o.items():
+            _nulls(v, f'{path}.{k}', out)
+    elif isinstance(o, list):
+        for i, v in enumerate(o):
+            _nulls(v, f'{path}[{i}]', out)
+    elif o is None or (isinstance(o, float) and not math.isfinite(o)):
+        out[path] = ''
