@@ -19,7 +19,7 @@ from pathlib import Path
 
 from vibtx_ros.dynamics import parameters
 
-__all__ = ['MARKER', 'updated_config_text', 'write_updated_config']
+__all__ = ['MARKER', 'include_name', 'updated_config_text', 'write_updated_config']
 
 #: First line of every config this module writes.
 MARKER = '# vibtx update: model config updated from measured bags'
@@ -29,8 +29,49 @@ def _yaml_number(v: float) -> str:
     return repr(float(v))
 
 
+def include_name(base: Path, folder: Path | None) -> str:
+    """
+    Name the original config so the updated one still finds it when the folder moves.
+
+    Includes are looked up next to the including file, then in ``VIBTX_CONFIG_PATH`` and
+    the package ``config/`` (:func:`vibtx_ros.resources.config_dirs`), and may not lead
+    out of those folders with ``..``. So: the bare file name when that lookup, from
+    ``folder``, finds ``base`` (a shipped config, or one beside the updated file); the
+    path below ``folder`` when ``base`` lies inside it; else the absolute path (the only
+    name that reaches a file elsewhere).
+
+    Parameters
+    ----------
+    base : pathlib.Path
+        The original config file.
+    folder : pathlib.Path or None
+        The folder the updated config is written to (None: unknown, absolute).
+
+    Returns
+    -------
+    str
+        The ``include:`` value.
+    """
+    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
+
+    base = base.resolve()
+    if folder is None:
+        return str(base)
+    folder = folder.resolve()
+    for root in [folder] + [d for d in config_dirs() if d != folder]:
+        cand = root / base.name
+        if cand.is_file():
+            if cand.resolve() == base:
+                return base.name
+            break  # another file of that name would be found first
+    if folder in base.parents:
+        return base.relative_to(folder).as_posix()
+    return str(base)
+
+
 def updated_config_text(config: dict, values: Mapping[str, float], *, bags: Sequence[str],
-                        notes: Sequence[str] = (), when: str | None = None) -> str:
+                        notes: Sequence[str] = (), when: str | None = None,
+                        folder: Path | None = None) -> str:
     """
     Return the text of an updated config.
 
@@ -46,6 +87,9 @@ def updated_config_text(config: dict, values: Mapping[str, float], *, bags: Sequ
         Extra comment lines (the estimates and intervals).
     when : str, optional
         Time stamp for the header (default: now, UTC, ISO 8601).
+    folder : pathlib.Path, optional
+        Where the updated config goes: the ``include:`` is written relative to it
+        (:func:`include_name`); absolute without it.
 
     Returns
     -------
@@ -59,7 +103,7 @@ def updated_config_text(config: dict, values: Mapping[str, float], *, bags: Sequ
              f'# written {when} from {len(bags)} bag(s):']
     lines += [f'#   {b}' for b in bags]
     lines += [f'# {n}' for n in notes]
-    lines += [f'include: {base}', f'name: {config["name"]}_updated',
+    lines += [f'include: {include_name(base, folder)}', f'name: {config["name"]}_updated',
               f'description: {config["name"]} with parameters estimated by vibtx update '
               f'({when})']
     tree: dict = {}
@@ -99,7 +143,7 @@ def write_updated_config(path: str | Path, config: dict, values: Mapping[str, fl
     Parameters
     ----------
     path : str or pathlib.Path
-        File to write (in the folder of the target: ``include:`` paths are absolute).
+        File to write, in the folder of the target (the ``include:`` is relative to it).
     config : dict
         The validated original config.
     values : mapping of str to float
@@ -122,6 +166,7 @@ def write_updated_config(path: str | Path, config: dict, values: Mapping[str, fl
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
 
     path = Path(path)
-    path.write_text(updated_config_text(config, values, bags=bags, notes=notes))
+    path.write_text(updated_config_text(config, values, bags=bags, notes=notes,
+                                        folder=path.parent))
     load_model(path)  # validate before it replaces anything
     return path
