@@ -166,6 +166,11 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     cli_doc = loads_strict((cli_dir / 'report.json').read_text())
     assert node_doc['status'] == 'ok' and node_doc['bag'] == str(BAG)
     assert node_doc == cli_doc, json_diff(node_doc, cli_doc)[:20]
+    # the log opens its findings with the verdict, the warnings after it (issue 24)
+    log = out.text()
+    assert node_doc['verdict'] in log, log[-3000:]
+    assert all(log.index(node_doc['verdict']) < log.index(w) for w in node_doc['warnings']
+               if w in log), log[-3000:]
     assert sorted(p.name for p in node_dir.iterdir()) == sorted(p.name for p in cli_dir.iterdir())
 
     # Summary: the report's numbers (str(float) parses back exactly).

@@ -61,6 +61,7 @@ all are read at start-up (read-only afterwards); out-of-range values stop the no
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -151,13 +152,15 @@ class TransmissibilityAnalyzerNode(Node):
                                         status='error', error=str(exc), params=self.params)
             if result.status != 'ok':
                 self.exit_code = 2
-            for w in result.warnings:
-                log.warning(w)
             interrupt.check()
             try:
                 write_report(result, output.path, plots=self.p['plots'])
                 causes = add_likely_causes(result, bag, self.p['model_config'], output.path,
                                            plots=self.p['plots'])  # as vibtx analyze does
+                # the log opens with the verdict (report.json's), then the evidence
+                log.info(json.loads((output.path / 'report.json').read_text())['verdict'])
+                for w in result.warnings:
+                    log.warning(w)
                 if output.commit(replace=result.status == 'ok'):
                     log.info(f'report written to {output.target} ({result.status}); '
                              f'{len(result.flagged)} flagged bands'
@@ -168,6 +171,8 @@ class TransmissibilityAnalyzerNode(Node):
             except OSError as exc:
                 log.error(f"cannot write the report to output_dir={self.p['output_dir']!r}: "
                           f'{exc.strerror or exc}')
+                for w in result.warnings:
+                    log.warning(w)
                 self.exit_code = 2
         interrupt.check()
         n = self._publish(result)
