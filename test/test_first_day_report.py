@@ -86,3 +86,23 @@ def test_the_page_opens_with_the_verdict_and_no_bare_status(folder):
     # estimator caveats come after the findings
     assert text.index('Caveats of the estimates') > text.index('Transmissibility per input')
     assert text.count('MIMO H1 not trusted') == 1
+
+
+def test_every_exposure_says_its_window():
+    """a_w of one bag differs by command because the stretch does: each one says which."""
+    from types import SimpleNamespace
+
+    from vibtx_ros.commands.whatif import format_replay
+    from vibtx_ros.report.text import exposure_lines, fmt
+
+    _, res = worn_analysis()
+    ex = res.exposure['measured']
+    # the exposure is over the compared rows, the same as the time-domain comparison's
+    assert ex['duration_s'] == pytest.approx(res.time['s'])
+    first = exposure_lines(res)[0]
+    assert f'over the {fmt(res.time["s"])} s compared with the prediction' in first, first
+    row = {'label': 'rear_mounted', 'a_w': 0.414, 'a8': 0.414, 'vdv': 1.7, 'vdv8': 7.0,
+           'mtvv': 0.8, 'notes': []}
+    text = format_replay(SimpleNamespace(bag='b', compared_s=113.1, rows=[row], measured=row,
+                                         warnings=[]))
+    assert text.splitlines()[0].startswith('bag b: exposure over the 113.1 s replayed')

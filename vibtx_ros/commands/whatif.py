@@ -74,7 +74,8 @@ def format_replay(res) -> str:
         Lines of text.
     """
     w = max([len('measured')] + [len(r['label']) for r in res.rows])
-    out = [f'bag {res.bag}: {res.compared_s:.1f} s replayed',
+    out = [f'bag {res.bag}: exposure over the {res.compared_s:.1f} s replayed (valid inputs '
+           'and seat, after the settle time: every configuration over the same stretch)',
            f'{"seat":{w}s}  {"a_w":>7s}  {"A(8)":>7s}  {"VDV":>7s}  {"VDV(8)":>7s}  '
            f'{"MTVV":>7s}  (m/s^2, m/s^1.75)']
 
