@@ -163,7 +163,7 @@ class TransmissibilityAnalyzerNode(Node):
                     log.warning(w)
                 if output.commit(replace=result.status == 'ok'):
                     log.info(f'report written to {output.target} ({result.status}); '
-                             f'{len(result.flagged)} flagged bands'
+                             f'{_flags(result)}'
                              + (f'; likely causes {causes.explanation}' if causes else ''))
                 else:
                     log.error(f'report not written: the earlier report in {output.target} '
@@ -273,7 +273,7 @@ class TransmissibilityAnalyzerNode(Node):
         if period > 0 and time.monotonic() - self.t_parameters >= period:
             self._estimate_parameters(streams, extra)
         log.info(f'estimate {self.n_estimates}: {result.grid.get("duration_s", 0):.1f} s, '
-                 f'{len(result.flagged)} flagged bands, FRAC '
+                 f'{_flags(result)}, FRAC '
                  + ', '.join(f'{c.name} {c.frac:.3f}' for c in result.channels)
                  + f' ({extra["analysis_s"]:.2f} s)', throttle_duration_sec=30.0)
 
@@ -334,6 +334,14 @@ class TransmissibilityAnalyzerNode(Node):
         if worker is not None:
             worker.join(timeout=5.0)
         return super().destroy_node()
+
+
+def _flags(result) -> str:
+    """Count the flagged 1/3-octave bands as the console does: seat level, then channels."""
+    seat = (result.seat or {}).get('flagged_bands_hz', [])
+    n = len((result.seat or {}).get('bands', []))
+    return (f'seat level: {len(seat)} of {n} bands flagged; input channels: '
+            f'{len(result.flagged)} flagged bands')
 
 
 def main(args=None) -> None:
