@@ -49,7 +49,8 @@ def test_report_json_holds_every_number(damped):
     # every number of the result, plus what the report says about them
     assert {k: v for k, v in doc.items() if k in expected} == expected
     assert set(doc) - set(expected) == {'source_bag', 'not_excited', 'notes',
-                                        'exposure_verdict'}
+                                        'exposure_verdict', 'analysis', 'flag_count',
+                                        'verdict', 'null_reasons'}  # the last 4: issue 24
     assert doc['exposure_verdict']['measured'].startswith(doc['exposure']['measured']['level'])
     for topic in ('rear_wheel/accel', 'seat/accel'):
         c = doc['topics'][topic]

@@ -193,14 +193,16 @@ def evidence_lines(result, doc: dict, causes, config) -> list[str]:
 
 def _print_fleet(rows, out: Path) -> None:
     from vibtx_ros.report.text import fmt  # noqa: PLC0415
+    from vibtx_ros.report.verdict import analysis_words  # noqa: PLC0415
 
-    head = (f'{"bag":<28} {"status":<8} {"dur s":>7} {"rms meas":>9} {"rms pred":>9} '
+    head = (f'{"bag":<28} {"analysis":<8} {"dur s":>7} {"rms meas":>9} {"rms pred":>9} '
             f'{"err %":>6} {"corr":>6} {"a_w meas":>9} {"a_w pred":>9} {"flags":>5}')
     print(head)
     print('-' * len(head))
     for r in rows:
         rel = r['rel_rms_error']
-        print(f'{Path(r["bag"]).name[:28]:<28} {r["status"]:<8} {fmt(r["duration_s"]):>7} '
+        done = analysis_words(r['status']).removeprefix('analysis ')
+        print(f'{Path(r["bag"]).name[:28]:<28} {done:<8} {fmt(r["duration_s"]):>7} '
               f'{fmt(r["rms_measured"]):>9} {fmt(r["rms_predicted"]):>9} '
               f'{fmt(None if rel is None else 100 * rel):>6} '
               f'{fmt(r["correlation"], "unit"):>6} {fmt(r["a_w_measured"]):>9} '
