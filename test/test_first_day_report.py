@@ -106,3 +106,18 @@ def test_every_exposure_says_its_window():
     text = format_replay(SimpleNamespace(bag='b', compared_s=113.1, rows=[row], measured=row,
                                          warnings=[]))
     assert text.splitlines()[0].startswith('bag b: exposure over the 113.1 s replayed')
+
+
+def test_one_mimo_note_worded_for_the_channels():
+    from vibtx_ros.analysis.mimo import untrusted_note
+
+    _, res = worn_analysis()
+    notes = [w for w in res.warnings if 'MIMO H1' in w and 'trusted' in w]
+    assert len(notes) == 1, res.warnings
+    assert 'front_wheel in 16 of 17 bands' in notes[0] and 'the wheels of one track' in notes[0]
+    chans = {'pin': {'trusted': False}, 'imu': {'trusted': False}, 'ok': {'trusted': True}}
+    rows = [{'fc': 1.0, 'channels': chans}]
+    text = untrusted_note(rows, ['pin', 'imu', 'ok'], 0.8,
+                          ['force', 'prescribed_acceleration', 'ground_acceleration'])
+    assert 'pin in 1 of 1 bands, imu in 1 of 1 bands' in text and 'ok in' not in text
+    assert 'load pins' in text and 'IMUs' in text and 'wheels' not in text
