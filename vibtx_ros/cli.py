@@ -24,7 +24,7 @@ import importlib
 import os
 import sys
 
-from vibtx_ros import __version__, interrupt
+from vibtx_ros import __version__, blas, interrupt
 from vibtx_ros.commands import TABLE
 from vibtx_ros.errors import VibtxError
 
@@ -154,6 +154,7 @@ def main(argv: list[str] | None = None, *, program: bool = False) -> int:
     int
         Process exit code (see the module docstring).
     """
+    blas.apply()  # the product's BLAS thread policy (vibtx_ros.blas), before any work
     name = 'vibtx'
     with interrupt.handle_signals(ignore_after=program):
         try:

@@ -66,6 +66,7 @@ second publisher on its summary topic are WARNs.
 
 from __future__ import annotations
 
+import json
 import math
 import threading
 import time
@@ -173,16 +174,18 @@ class TransmissibilityAnalyzerNode(Node):
                                         status='error', error=str(exc), params=self.params)
             if result.status != 'ok':
                 self.exit_code = 2
-            for w in result.warnings:
-                log.warning(w)
             interrupt.check()
             try:
                 write_report(result, output.path, plots=self.p['plots'])
                 causes = add_likely_causes(result, bag, self.p['model_config'], output.path,
                                            plots=self.p['plots'])  # as vibtx analyze does
+                # the log opens with the verdict (report.json's), then the evidence
+                log.info(json.loads((output.path / 'report.json').read_text())['verdict'])
+                for w in result.warnings:
+                    log.warning(w)
                 if output.commit(replace=result.status == 'ok'):
                     log.info(f'report written to {output.target} ({result.status}); '
-                             f'{len(result.flagged)} flagged bands'
+                             f'{_flags(result)}'
                              + (f'; likely causes: {causes.status}: {causes.verdict}'
                                 if causes else ''))
                 else:
@@ -191,6 +194,8 @@ class TransmissibilityAnalyzerNode(Node):
             except OSError as exc:
                 log.error(f"cannot write the report to output_dir={self.p['output_dir']!r}: "
                           f'{exc.strerror or exc}')
+                for w in result.warnings:
+                    log.warning(w)
                 self.exit_code = 2
         interrupt.check()
         n = self._publish(result)
@@ -305,7 +310,7 @@ class TransmissibilityAnalyzerNode(Node):
         if period > 0 and time.monotonic() - self.t_parameters >= period:
             self._estimate_parameters(streams, extra)
         log.info(f'estimate {self.n_estimates}: {result.grid.get("duration_s", 0):.1f} s, '
-                 f'{len(result.flagged)} flagged bands, FRAC '
+                 f'{_flags(result)}, FRAC '
                  + ', '.join(f'{c.name} {c.frac:.3f}' for c in result.channels)
                  + f' ({extra["analysis_s"]:.2f} s)', throttle_duration_sec=30.0)
 
@@ -370,6 +375,14 @@ class TransmissibilityAnalyzerNode(Node):
         if worker is not None:
             worker.join(timeout=5.0)
         return super().destroy_node()
+
+
+def _flags(result) -> str:
+    """Count the flagged 1/3-octave bands as the console does: seat level, then channels."""
+    seat = (result.seat or {}).get('flagged_bands_hz', [])
+    n = len((result.seat or {}).get('bands', []))
+    return (f'seat level: {len(seat)} of {n} bands flagged; input channels: '
+            f'{len(result.flagged)} flagged bands')
 
 
 def main(args=None) -> None:

@@ -24,8 +24,11 @@ from pathlib import Path
 
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
-__all__ = ['NA', 'channel_line', 'channel_notes', 'exposure_lines', 'exposure_verdict', 'fmt',
-           'not_excited', 'signal_name', 'source_name', 'with_note']
+__all__ = ['CAVEAT_WORDS', 'NA', 'channel_line', 'channel_notes', 'exposure_lines', 'hz',
+           'exposure_verdict', 'exposure_window', 'fmt', 'not_excited', 'null_reasons',
+           'signal_name',
+           'source_name',
+           'split_warnings', 'with_note']
 
 NA = 'n/a'
 
@@ -98,6 +101,32 @@ def exposure_verdict(e: dict) -> str:
         return (f'{level or "OK"}: below the action values ({EAV_A8:g} m/s^2, '
                 f'{EAV_VDV8:g} m/s^1.75)')
     return f'{level}: ' + ', '.join(over)
+
+
+#: Words that make a warning a caveat of the estimates (how far to trust a number), not a
+#: note on the data (what was recorded).
+CAVEAT_WORDS = ('MIMO', 'G_xx', 'resolution', 'biased', 'coherence', 'Welch', 'segment',
+                'df ')
+
+
+def split_warnings(warnings) -> tuple[list[str], list[str]]:
+    """
+    Group warnings: notes on the data first, then the caveats of the estimates.
+
+    Parameters
+    ----------
+    warnings : sequence of str
+        An analysis's warnings.
+
+    Returns
+    -------
+    data, caveats : list of str
+        Notes on what was recorded (inputs without signal, dropped or missing data, the
+        recorded prediction), and caveats of the estimators (MIMO trust, conditioning,
+        resolution), each in the order given.
+    """
+    caveats = [w for w in warnings if any(k in w for k in CAVEAT_WORDS)]
+    return [w for w in warnings if w not in caveats], caveats
 
 
 def not_excited(result) -> list[str]:
@@ -261,16 +290,52 @@ def channel_line(result, ch) -> str:
     Returns
     -------
     str
-        ``'front_wheel: FRAC 0.9988, peak 1.81 vs model 1.80 Hz, flagged bands none'``.
+        ``'front_wheel: FRAC 0.9988, peak 1.81 Hz vs model 1.80 Hz, flagged bands none'``;
+        where the SISO H1 is judged, its model counterpart first and the model FRF's
+        peak beside it (``'peak 1.99 Hz (SISO H1) vs the model as SISO H1 sees it 1.93
+        Hz (model FRF 1.80 Hz)'``).
     """
     n = channel_notes(result, ch)
     pm = ch.peak.get('measured', {}).get('f_hz')
     pmod = ch.peak.get('model', {}).get('f_hz')
+    siso = ch.peak.get('model_siso')
     bands = ', '.join(fmt(b['fc']) for b in ch.flagged) or 'none'
+    model = f'model {hz(pmod, n.get("peak_model"))}'
+    if siso is not None:
+        model = (f'the model as SISO H1 sees it {hz(siso.get("f_hz"), n.get("peak_model"))} '
+                 f'(model FRF {hz(pmod, n.get("peak_model"))})')
+    est = ' (SISO H1)' if siso is not None else ''
     return (f'{ch.name}: FRAC {with_note(fmt(ch.frac, "unit"), n.get("frac"))}, peak '
-            f'{with_note(fmt(pm), n.get("peak_measured"))} vs model '
-            f'{with_note(fmt(pmod), n.get("peak_model"))} Hz, flagged bands {bands}'
-            + (' Hz' if ch.flagged else ''))
+            f'{hz(pm, n.get("peak_measured"))}{est} vs {model}, '
+            f'flagged bands {bands}' + (' Hz' if ch.flagged else ''))
+
+
+def hz(f_hz, note: str | None = None) -> str:
+    """``'1.80 Hz'``, or ``'n/a (why)'`` (:func:`with_note`)."""
+    text = fmt(f_hz)
+    return with_note(text, note) if text == NA else f'{text} Hz'
+
+
+def exposure_window(ex: dict) -> str:
+    """
+    Say over which stretch the exposure values were computed.
+
+    Parameters
+    ----------
+    ex : dict
+        :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
+
+    Returns
+    -------
+    str
+        ``'exposure (ISO 2631-1, Wk): over the 90.4 s compared with the prediction (1
+        run)'``: the rows where measured and predicted seat are both valid, so the two
+        are compared over the same time; another command over another stretch says its own.
+    """
+    e = ex.get('measured') or {}
+    runs = e.get('runs', 1)
+    return (f'exposure (ISO 2631-1, Wk): over the {fmt(e.get("duration_s"))} s compared with '
+            f'the prediction ({runs} run{"s" * (runs != 1)})')
 
 
 def exposure_lines(result) -> list[str]:
@@ -291,7 +356,7 @@ def exposure_lines(result) -> list[str]:
     if not ex:
         return ['exposure: none (no valid stretch of 1 s or more was compared)']
     hours = result.params.exposure_s / 3600
-    lines = []
+    lines = [exposure_window(ex)]
     for who in ('measured', 'predicted'):
         e = ex.get(who) or {}
         lines.append(f'  {who:<9} a_w {fmt(e.get("a_w"))} m/s^2, MTVV {fmt(e.get("mtvv"))} '
@@ -301,3 +366,138 @@ def exposure_lines(result) -> list[str]:
                  f'{exposure_verdict(ex.get("measured", {}))}; predicted '
                  f'{exposure_verdict(ex.get("predicted", {}))}')
     return lines
+
+
+_PARAM_NONE = {'fs': 'not set: the nominal rate of the measured seat topic',
+               'settle_s': 'not set: the time the slowest model mode takes to decay to 1 %'}
+
+
+def _band_reason(row: dict, key: str, ch_note: str | None) -> str:
+    if ch_note:
+        return ch_note
+    if not row.get('n_bins'):
+        return 'no frequency line in the band'
+    if key.startswith('vs_model.'):
+        if row.get('trusted') is False:
+            return ('MIMO H1 untrusted in this band: the SISO H1 is compared with the '
+                    'SISO H1 of the predicted seat; the model FRF alone has no SISO '
+                    'counterpart to compare with')
+        return 'no model data in the band'
+    if key == 'bound_db':
+        return ('unbounded: the random error of |H| at this coherence is too large for a '
+                '95 % bound')
+    return 'no value: the estimate has no finite line in the band'
+
+
+def _peak_reason(notes: dict, who: str, key: str) -> str:
+    if who in ('measured', 'predicted', 'model'):
+        return notes.get(f'peak_{who}') or f'no {who} peak in the band searched'
+    if who == 'model_siso':
+        return notes.get('peak_model') or 'no peak of the model as the SISO H1 sees it'
+    miss = [w for w in ('measured', 'predicted' if who == 'comparison' else 'model')
+            if f'peak_{w}' in notes]
+    why = '; '.join(dict.fromkeys(notes[f'peak_{w}'] for w in miss))
+    return f'no {" and no ".join(miss)} peak to compare' + (f' ({why})' if why else '')
+
+
+def null_reasons(doc: dict) -> dict[str, str]:
+    """
+    Say why each ``null`` of a ``report.json`` is null, by its path.
+
+    Parameters
+    ----------
+    doc : dict
+        The report (with ``notes``, :func:`channel_notes` per channel).
+
+    Returns
+    -------
+    dict
+        ``'channels[1].bands[3].bound_db'`` -> ``'unbounded: ...'``, one entry per null
+        (paths as in the JSON: keys joined by ``.``, list items by ``[i]``).
+    """
+    out: dict[str, str] = {}
+    notes = doc.get('notes') or {}
+    chans = {c.get('name'): c for c in doc.get('channels', [])}
+
+    def ch_note(ch: dict | None) -> str | None:
+        if ch is not None and ch.get('estimator') == 'none':
+            return 'not excited: the input is constant'
+        return None
+
+    def walk(o, path: str, ch: dict | None, row: dict | None, sub: str) -> None:
+        if isinstance(o, dict):
+            for k, v in o.items():
+                walk(v, f'{path}.{k}' if path else str(k), ch, row,
+                     f'{sub}.{k}' if sub else str(k))
+        elif isinstance(o, list):
+            for i, v in enumerate(o):
+                walk(v, f'{path}[{i}]', ch, row, sub)
+        elif o is None or (isinstance(o, float) and not math.isfinite(o)):
+            out[path] = _reason(path, ch, row, sub)
+
+    def _reason(path: str, ch, row, sub: str) -> str:
+        n = notes.get((ch or {}).get('name'), {}) if ch else {}
+        if row is not None:
+            return _band_reason(row, sub, ch_note(ch))
+        if ch is not None:
+            if ch_note(ch):
+                return ch_note(ch)
+            if sub.startswith('peak.'):
+                parts = sub.split('.')
+                return _peak_reason(n, parts[1], parts[-1])
+            if sub == 'frac':
+                return n.get('frac') or 'no coherent line in the comparison range'
+            return 'no value for this channel'
+        top = path.split('.')[0].split('[')[0]
+        if top == 'params':
+            return _PARAM_NONE.get(path.split('.', 1)[-1], 'not set: the default')
+        if path == 'source_bag':
+            return 'the bag analysed is the one given (no copy with the predictions added)'
+        if path == 'error':
+            return 'no error: the analysis completed'
+        if path == 'spectral.weighting_band_limit':
+            return ('none: the grid rate holds the whole ISO 2631-1 weighting band '
+                    '(no a_w is lost above fs/2)')
+        return 'no value'
+
+    for key, value in doc.items():
+        if key == 'channels':
+            for i, c in enumerate(value):
+                for k, v in c.items():
+                    if k == 'bands':
+                        for j, b in enumerate(v):
+                            for bk, bv in b.items():
+                                walk(bv, f'channels[{i}].bands[{j}].{bk}', c, b, bk)
+                    else:
+                        walk(v, f'channels[{i}].{k}', c, None, k)
+        elif key == 'flagged':
+            for j, b in enumerate(value):
+                c = chans.get(b.get('channel'))
+                for bk, bv in b.items():
+                    walk(bv, f'flagged[{j}].{bk}', c, b, bk)
+        elif key == 'likely_causes' and isinstance(value, dict):
+            for k, v in value.items():
+                if k == 'parameters':
+                    for i, prm in enumerate(v):
+                        why = prm.get('reason') or 'not estimated from this bag'
+                        for pk, pv in prm.items():
+                            if pv is None or (isinstance(pv, float) and not math.isfinite(pv)):
+                                out[f'likely_causes.parameters[{i}].{pk}'] = why
+                else:
+                    sub: dict[str, str] = {}
+                    _nulls(v, f'likely_causes.{k}', sub)
+                    out.update(dict.fromkeys(sub, 'no line of the fit in the band'))
+        elif key not in ('null_reasons', 'notes'):
+            walk(value, key, None, None, '')
+    return out
+
+
+def _nulls(o, path: str, out: dict) -> None:
+    if isinstance(o, dict):
+        for k, v in o.items():
+            _nulls(v, f'{path}.{k}', out)
+    elif isinstance(o, list):
+        for i, v in enumerate(o):
+            _nulls(v, f'{path}[{i}]', out)
+    elif o is None or (isinstance(o, float) and not math.isfinite(o)):
+        out[path] = ''
