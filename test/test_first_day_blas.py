@@ -34,7 +34,7 @@ print(json.dumps({{'before': before, 'after': blas()}}))
 
 _CLI = """
 from vibtx_ros import cli
-def stop():
+def stop(*args, **kwargs):
     raise SystemExit(0)
 cli.build_parser = stop
 try:
