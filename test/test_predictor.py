@@ -1,5 +1,6 @@
-"""The ROS-free predictor engine: truth, determinism, measured FRFs, bad input."""
+"""The ROS-free predictor engine: truth, determinism, measured FRFs, bad input, memory."""
 
+import math
 from dataclasses import replace
 
 import numpy as np
@@ -10,6 +11,7 @@ from vibtx_ros.dynamics.frf import FRF
 from vibtx_ros.dynamics.frf_model import FRFModel
 from vibtx_ros.dynamics.uff import write_uff58
 from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model, replay
+from vibtx_ros.signal.iso2631 import exposure_metrics
 from vibtx_ros.simulate import simulate_scenario
 
 FS = 250.0
@@ -141,3 +143,75 @@ def test_nan_never_reaches_the_output(tractor):
     y = np.concatenate(ys)
     assert len(y) > 1800 and np.all(np.isfinite(y))
     assert pred.health(t[-1])['front_wheel']['nonfinite'] == 3
+
+
+@pytest.mark.parametrize('config, duration, hitch, rtol', [
+    ('tractor', 24.0, 0.0, 0.01),
+    ('rear_mounted', 34.0, 500.0, 0.02),   # ground motion and hitch forces, 5 channels
+])
+def test_fir_path_matches_the_full_model_with_and_without_hitch_forces(config, duration,
+                                                                        hitch, rtol):
+    """
+    The FIR path alone (DC blocker off) vs exact time integration of the unreduced model.
+
+    An ISO 8608 class C track at 2 m/s (rear wheel delayed by the wheelbase) and, with the
+    rear-mounted machine, random hitch forces: the seat within 1 % / 2 % r.m.s. of the truth
+    once the impulse responses have settled, a_w within 1 %. (This was proven through DDS by
+    test/nodes/test_seat_predictor_truth.py; the node publishes the engine's values bit for
+    bit: test/nodes/test_play.py.)
+    """
+    fs = 250.0
+    sc = simulate_scenario(load_model(config, reduce=False), profile_class='C', speed=2.0,
+                           duration=duration, fs=fs, hitch_force_rms=hitch,
+                           hitch_torque_rms=hitch * 0.2, seed=7, start_time=1000.0)
+    t, y, pred = replay(load_model(config), _streams(sc), PredictorParams(fs=fs,
+                                                                          dc_window_s=0.0))
+    truth = dict(zip(np.round(np.asarray(sc['t']) * fs).astype(int), sc['seat_true'],
+                     strict=True))
+    settled = t >= t[0] + (pred.ir_info['n_taps'] + 64) / fs
+    assert settled.sum() > 6 * fs, settled.sum()
+    ref = np.array([truth[int(round(s * fs))] for s in t[settled]])
+    rel = np.sqrt(np.mean((y[settled] - ref) ** 2) / np.mean(ref ** 2))
+    assert rel < rtol, f'{config}: r.m.s. error {100 * rel:.3f} % of the seat r.m.s.'
+    aw_pred = exposure_metrics(y[settled], fs)['a_w']
+    aw_true = exposure_metrics(ref, fs)['a_w']
+    assert abs(aw_pred / aw_true - 1) < 0.01, (aw_pred, aw_true)
+
+
+def test_engine_memory_is_bounded_at_ten_times_the_rate(tractor):
+    """
+    Inputs at 10x the nominal rate (2 kHz per wheel into a 200 Hz grid): nothing accumulates.
+
+    Once the windows are full (DC blocker 1 s here, the aligner's buffers at their cap),
+    each further 1.5 s of such input (6000 samples: 48 kB as float64, 190 kB as Python
+    floats, if kept) leaves the engine's traced memory within 16 kB, and the aligner's
+    buffers never pass their cap. (Was: a 30 s wall-clock RSS loop over DDS,
+    test_seat_predictor_io.py::test_memory_bounded_at_ten_times_rate, which keeps a short
+    DDS smoke test of the same input.)
+    """
+    import gc  # noqa: PLC0415
+    import tracemalloc   # noqa: PLC0415
+
+    fs_in = 2000.0
+    pred = SeatPredictor(tractor, PredictorParams(fs=200.0, dc_window_s=1.0))
+    out = np.zeros(1, dtype=np.int64)     # predictions made (this test keeps nothing else)
+
+    def feed(t0, seconds):
+        for i in range(int(seconds * fs_in)):
+            ts = t0 + i / fs_in
+            for k in (0, 1):
+                out[0] += len(pred.feed(k, ts, math.sin(ts))[0])
+            assert max(pred.aligner.buffer_lengths()) <= pred.aligner.buffer_cap
+        gc.collect()      # garbage is not kept memory
+        return tracemalloc.get_traced_memory()[0]
+
+    tracemalloc.start()
+    try:
+        used = [feed(1000.0, 2.0)]
+        n0 = int(out[0])
+        used += [feed(1002.0, 1.5), feed(1003.5, 1.5)]
+    finally:
+        tracemalloc.stop()
+    assert out[0] - n0 > 0.9 * 3.0 * 200.0, out[0] - n0    # predictions kept flowing
+    grown = np.diff(used)
+    assert np.all(grown < 16_000), f'the engine kept {grown / 1e3} kB per 1.5 s of input'
