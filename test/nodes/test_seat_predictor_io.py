@@ -205,9 +205,13 @@ def _rss_mb(pid):
     return math.nan
 
 
-@pytest.mark.slow
 def test_memory_bounded_at_ten_times_rate(procs, probe):
-    """Inputs at 10x the nominal 200 Hz for 30 s: the node runs on, RSS grows < 20 MB."""
+    """
+    Inputs at 10x the nominal 200 Hz for 6 s: the node keeps up, predicts, RSS grows < 20 MB.
+
+    A smoke test of the bound over DDS; the engine's memory at that rate is measured
+    directly: test/test_predictor.py::test_engine_memory_is_bounded_at_ten_times_the_rate.
+    """
     p = start_predictor(procs, *TRACTOR)
     assert probe.wait_matched(TOPICS), procs.stop(p)
     fs_in = 2000.0
@@ -218,7 +222,7 @@ def test_memory_bounded_at_ten_times_rate(procs, probe):
     start = time.monotonic()
     msg = {topic: Imu() for topic, _ in TOPICS}
     pubs = {topic: probe.publisher(topic) for topic, _ in TOPICS}
-    while time.monotonic() - start < 30.0:
+    while time.monotonic() - start < 6.0:
         target = int((time.monotonic() - start) * fs_in)
         while sent < target:
             ts = t0 + sent * dt
@@ -229,10 +233,10 @@ def test_memory_bounded_at_ten_times_rate(procs, probe):
                 pubs[topic].publish(m)
             sent += 1
         probe.spin(0.002)
-        if rss0 is None and time.monotonic() - start > 5.0:
+        if rss0 is None and time.monotonic() - start > 2.0:
             rss0 = _rss_mb(p.pid)  # after start-up allocations
     rss1 = _rss_mb(p.pid)
     assert p.poll() is None, procs.stop(p)
-    assert sent > 0.8 * 30 * fs_in, f'probe sent only {sent} samples per input'
+    assert sent > 0.8 * 6 * fs_in, f'probe sent only {sent} samples per input'
     assert rss1 - rss0 < 20.0, f'RSS grew {rss1 - rss0:.1f} MB ({rss0:.1f} -> {rss1:.1f})'
     assert len(probe.seat) > 0

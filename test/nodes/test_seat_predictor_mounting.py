@@ -4,8 +4,9 @@ The seat_predictor process with turned IMUs, bad orientations and bad prescribed
 Truth: the full tractor_axle_frame model simulated from the road, recorded by IMUs
 turned by known rotations (scipy), gravity and the quaternion included. Over DDS, with
 a direction mounting and ``gravity: orientation``, the node must publish what ``vibtx
-predict``'s engine gives for the same messages (bit for bit) and the upright sensors'
-prediction within 1 % r.m.s. after settling; a message whose orientation is unusable is
+predict``'s engine gives for the same messages (bit for bit; that the engine's answer is
+the upright sensors' prediction and the machine's seat within 1 % r.m.s. is proven without
+ROS: test/test_sensor_mounting.py); a message whose orientation is unusable is
 an ERROR naming the input, feeds nothing, and the node keeps running. A config that
 prescribes a DoF that does not exist, a ground DoF, or one DoF twice ends the node with
 one line, exit 2, as any bad config does.
@@ -18,12 +19,13 @@ from scipy.spatial.transform import Rotation
 
 from rosutil import Imu, Probe, start_predictor
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, replay
+from vibtx_ros.predictor import PredictorParams, replay
 from vibtx_ros.simulate import simulate_scenario
 
 pytestmark = [pytest.mark.ros]
 CONFIG = 'tractor_axle_frame'
 FS = 200.0
+DC_WINDOW_S = 2.0   # the DC blocker settles in 3.6 s (20 s by default): a short stream
 TURNS = {'front_axle': Rotation.from_euler('zyx', [35.0, -20.0, 110.0], degrees=True),
          'rear_frame': Rotation.from_euler('xyz', [30.0, 15.0, 0.0], degrees=True)}
 DOFS = {'front_axle': 'tractor.z3', 'rear_frame': 'tractor.R.z'}
@@ -45,14 +47,12 @@ def _imu(name, dof, **channel):
             'channels': [dict(channel, dof=dof)]}
 
 
-@pytest.mark.slow
 def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path):
     full = load_model(CONFIG, reduce=False)
-    kw = dict(profile_class='C', speed=2.0, duration=30.0, fs=FS, seed=5, start_time=500.0,
+    kw = dict(profile_class='C', speed=2.0, duration=10.0, fs=FS, seed=5, start_time=500.0,
               gravity=9.80665, accel_bias=0.05, input_noise_rms=0.02)
     turned = simulate_scenario(full, orientations={k: r.as_quat() for k, r in TURNS.items()},
                                **kw)
-    upright = simulate_scenario(full, **kw)
     cfg = _layout(tmp_path, 'turned', [
         _imu(k, DOFS[k], field='linear_acceleration',
              direction=TURNS[k].inv().apply([0.0, 0.0, 1.0]).tolist(),
@@ -61,17 +61,14 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
     series = {t: (Imu, s.stamps, [dict(zip(FIELDS, row, strict=True))
                                   for row in s.select(FIELDS).values.tolist()])
               for t, s in topics.items()}
-    # the engine's answers: the same messages through vibtx predict's replay, and the
-    # upright IMUs (REP 145 z up, gravity on z) through today's config
+    # the engine's answer: the same messages through vibtx predict's replay
     model = load_model(cfg)
-    t_eng, y_eng, _ = replay(model, topics, PredictorParams(fs=FS))
-    t_up, y_up, _ = replay(load_model(CONFIG), upright['topics'], PredictorParams(fs=FS))
-    np.testing.assert_array_equal(t_eng, t_up)
+    t_eng, y_eng, _ = replay(model, topics, PredictorParams(fs=FS, dc_window_s=DC_WINDOW_S))
     probe = Probe(reliable=True)
     try:
         p = start_predictor(procs, '-p', f'model_config:={cfg}', '-p', f'fs:={FS}', '-p',
                             'max_latency_s:=5.0', '-p', 'input_qos:=reliable', '-p',
-                            'diagnostics_period:=0.2')
+                            'diagnostics_period:=0.2', '-p', f'dc_window_s:={DC_WINDOW_S}')
         assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=2000)
         probe.drain()
@@ -108,19 +105,9 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
     assert kv['received'] == kb['received'] == str(len(series['front_axle/imu'][1])), (kv, kb)
     assert int(kv['bad_orientation']) == 40
     assert 'front_axle' in out and 'zero norm at stamp' in out
-    start = SeatPredictor(model, PredictorParams(fs=FS)).settling_times()['start_s']
     keys = [s for s in t_eng.tolist() if s in heard]
     assert len(keys) > 0.95 * len(t_eng), (len(keys), len(t_eng))
     np.testing.assert_array_equal([heard[s] for s in keys], y_eng[np.isin(t_eng, keys)])
-    ok = t_up >= t_up[0] + start
-    rel_up = np.sqrt(np.mean((y_eng[ok] - y_up[ok]) ** 2) / np.mean(y_up[ok] ** 2))
-    idx = np.round((t_up[ok] - turned['t'][0]) * FS).astype(int)
-    truth = turned['seat_true'][idx]
-    rel_truth = np.sqrt(np.mean((y_eng[ok] - truth) ** 2) / np.mean(truth ** 2))
-    print(f'node over DDS, turned IMUs, gravity: orientation: r.m.s. difference '
-          f'{100 * rel_up:.2e} % of the upright prediction, {100 * rel_truth:.3f} % of the '
-          f"full model's seat over {ok.sum() / FS:.1f} s")
-    assert rel_up < 0.01 and rel_truth < 0.01
 
 
 BAD = {
