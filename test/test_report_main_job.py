@@ -19,6 +19,7 @@ import base64
 import contextlib
 import io
 import math
+import os
 import re
 import shutil
 import struct
@@ -249,11 +250,19 @@ window.addEventListener('load', function () {
 </script>"""
 
 
-@pytest.mark.skipif(shutil.which('chromium') is None,
-                    reason='headless Chromium not installed (Debian: apt-get install -y '
-                           'chromium)')
 def test_index_html_renders_in_headless_chromium(main_job, tmp_path):
-    """Every image loads (natural width > 0) and the page logs no error."""
+    """
+    Every image loads (natural width > 0) and the page logs no error.
+
+    Chromium is looked for when the test runs, not when it is collected (.ci/run may
+    install it just before); where .ci/run installed or found it (``VIBTX_CHROMIUM=
+    required``) its absence is a failure, elsewhere a skip with the reason.
+    """
+    if shutil.which('chromium') is None:
+        why = 'headless Chromium not installed (Debian: apt-get install -y chromium)'
+        if os.environ.get('VIBTX_CHROMIUM') == 'required':
+            pytest.fail(f'{why}, but .ci/run installed it (VIBTX_CHROMIUM=required)')
+        pytest.skip(why)
     _, _, out = main_job
     # the page as shipped plus a probe that writes what the browser saw into the DOM
     check = out / '.check.html'
