@@ -104,9 +104,12 @@ def test_rear_mounted_has_seven_modes_below_15_hz_with_the_hydraulic_lift_not_re
     steel, _ = _bounce_and_roll('rear_mounted_steel', 'rear_mounted')
     assert bounce < 15.0 < steel
     assert bounce == pytest.approx(steel / 2, rel=0.1)
-    for beta in (0.5e9, 1.6e9):
-        model = load_model(_with_beta(tmp_path, 'rear_mounted', beta), n_modes=10)
-        assert len(_modes_below(model, 15.0)) == 7, beta
+    n_steel = len(_modes_below(load_model('rear_mounted_steel', n_modes=10), 15.0))
+    for beta in (0.5e9, 1.6e9):    # the steel lift's modes plus the bounce, not a typed 7
+        cfg = _with_beta(tmp_path, 'rear_mounted', beta)
+        bounce, _ = _bounce_and_roll(cfg, 'rear_mounted')
+        assert bounce < 15.0, (beta, bounce)
+        assert len(_modes_below(load_model(cfg, n_modes=10), 15.0)) == n_steel + 1, beta
 
 
 def test_front_mounted_has_five_modes_below_15_hz_with_the_steel_lift_not_reproduced():
@@ -138,10 +141,27 @@ def test_front_mounted_has_seven_modes_below_15_hz_with_the_hydraulic_lift_not_r
     assert bounce < roll < 15.0
     b_steel, r_steel = _bounce_and_roll('front_mounted_steel', 'front_mounted')
     assert 15.0 < b_steel < r_steel
-    counts = {beta: len(_modes_below(load_model(_with_beta(tmp_path, 'front_mounted', beta),
-                                                n_modes=10), 15.0))
-              for beta in (0.5e9, 1.0e9, 1.1e9, 1.6e9)}
-    assert counts == {0.5e9: 7, 1.0e9: 7, 1.1e9: 6, 1.6e9: 6}
+    # Each count is derived, not typed: the steel lift's modes below 15 Hz (the tractor's
+    # four and the weight's sway) plus the weight's bounce and roll where the oil puts them
+    # below 15 Hz. The roll follows the oil column (a spring beta A^2 / V) in series with
+    # the rest of the lift, 1 / f^2 = a + b / beta: fitted through 0.5 and 1.6 GPa, that law
+    # predicts the rolls between and the beta_eff where the roll crosses 15 Hz.
+    n_steel = len(_modes_below(load_model('front_mounted_steel', n_modes=10), 15.0))
+    rolls = {}
+    for beta in (0.5e9, 1.0e9, 1.1e9, 1.6e9):
+        cfg = _with_beta(tmp_path, 'front_mounted', beta)
+        n = len(_modes_below(load_model(cfg, n_modes=10), 15.0))
+        bounce, rolls[beta] = _bounce_and_roll(cfg, 'front_mounted')
+        assert bounce < 15.0 and n == n_steel + 1 + (rolls[beta] < 15.0), (beta, n, bounce,
+                                                                           rolls[beta])
+    lo, hi = 0.5e9, 1.6e9
+    b = (rolls[lo] ** -2 - rolls[hi] ** -2) / (1 / lo - 1 / hi)
+    a = rolls[hi] ** -2 - b / hi
+    for beta in (1.0e9, 1.1e9):
+        assert rolls[beta] == pytest.approx((a + b / beta) ** -0.5, rel=0.015), beta
+    crossing = b / (15.0 ** -2 - a)
+    assert 1.0e9 < crossing < 1.1e9, crossing      # the count falls from 7 to 6 there
+    assert rolls[1.0e9] < 15.0 < rolls[1.1e9]
 
 
 @pytest.mark.parametrize('config', ['rear_mounted', 'front_mounted', 'trailed',
