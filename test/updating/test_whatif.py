@@ -12,6 +12,7 @@ import sys
 
 import numpy as np
 import pytest
+import yaml
 from analysis_support import write_bag
 from conftest import REPO, loads_strict
 from vibtx_ros.analysis import read_aligned
@@ -103,9 +104,14 @@ def test_inputs_the_bag_cannot_drive():
 
 def test_settings_are_names_with_values_factors_or_percentages():
     cfg = load_config('rear_mounted')
-    assert parse_setting(cfg, 'seat_damping=+30%') == {'tractor.c1': pytest.approx(925.6)}
+    # the truth: the values written in the shipped tractor.yaml (which rear_mounted.yaml
+    # includes without changing them), read here as plain YAML, not through the loader
+    shipped = yaml.safe_load((REPO / 'config' / 'tractor.yaml').read_text())
+    tractor = shipped['substructures']['tractor']
+    assert parse_setting(cfg, 'seat_damping=+30%') == {
+        'tractor.c1': pytest.approx(tractor['c1'] * 1.30)}
     assert parse_setting(cfg, 'tractor.k2=x0.8, implement_mass=2000') == {
-        'tractor.k2': pytest.approx(715200.0), 'rear_machine.implement.mass': 2000.0}
+        'tractor.k2': pytest.approx(tractor['k2'] * 0.8), 'rear_machine.implement.mass': 2000.0}
     for bad, match in [('tractor.k2', 'expected NAME=VALUE'), ('tractor.k2=fast', 'not a '
                        'number'), ('tractor.k22=1', "did you mean 'tractor.k2'")]:
         with pytest.raises(ConfigError, match=match):
