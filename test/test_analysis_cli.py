@@ -94,7 +94,7 @@ def test_folder_in_parallel_processes_gives_fleet_summary(fleet, tmp_path, capsy
     assert doc['status'] == {'ok': 2, 'partial': 1, 'error': 0}
 
 
-@pytest.mark.slow
+@pytest.mark.slow(reason='starts a dask LocalCluster of 2 processes')
 def test_dask_local_cluster_gives_the_serial_results(fleet, tmp_path):
     distributed = pytest.importorskip('dask.distributed')
     bags = find_bags([fleet])

@@ -147,7 +147,7 @@ def test_sensor_exposure_with_and_without_gravity(road_run):
     assert ex[1]['level'] == ex[0]['level']
 
 
-@pytest.mark.slow
+@pytest.mark.slow(reason='the whole 120 s sample bag, as the main job reads it')
 def test_realistic_sample_bag_reports_nothing_for_the_model_machine(tmp_path, capsys):
     # The main job's alternative: bash .ci/main --bag bags/rear_mounted_sensors --config
     # rear_mounted_sensors.yaml. Raw sensors (gravity, bias, noise, the pins' static load) of

@@ -347,7 +347,7 @@ def _rewrite(src: Path, dst_file: Path, **options) -> None:
         w.finish()
 
 
-@pytest.mark.slow
+@pytest.mark.slow(reason='rewrites and analyses the whole 120 s sample bag twice')
 def test_sample_bag_rewritten_unchunked_and_lz4_without_metadata_analyses_the_same(
         tmp_path, capsys):
     src = bag_path('rear_mounted')

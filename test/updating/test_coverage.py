@@ -12,7 +12,7 @@ from vibtx_ros.updating.identify import identify
 SEEDS = range(300, 320)
 
 
-@pytest.mark.slow
+@pytest.mark.slow(reason='a coverage rate: 20 seeds x a 40 s identification')
 def test_interval_coverage_over_20_seeds():
     hits = total = 0
     misses = []
