@@ -163,13 +163,14 @@ def run(args) -> int:
 
     bags = find_bags(args.bag)
     params = _params(args)
-    bag_config.resolve(args, bags)
+    bag_config.resolve(args, bags, checked=False)
     inputs = [Path(b) for b in args.bag] + [config_path(args.config).resolve()]
     plots = not args.no_plots
     folders = any(find_bags([a]) != [Path(a)] for a in args.bag)
     with SafeOutput(args.report, inputs=inputs, option='--report',
                     command='vibtx analyze') as output:
         out, work = output.target, output.path
+        bag_config.check(args, bags)
         model = load_model(args.config)
         if len(bags) == 1 and args.scheduler is None and not folders:
             try:

@@ -13,7 +13,7 @@ from __future__ import annotations
 import sys
 from collections.abc import Sequence
 
-__all__ = ['add_options', 'resolve']
+__all__ = ['add_options', 'check', 'resolve']
 
 
 def add_options(p, *, what: str = 'model config') -> None:
@@ -25,9 +25,9 @@ def add_options(p, *, what: str = 'model config') -> None:
                         'config does not use (a warning instead of a refusal)')
 
 
-def resolve(args, bags: Sequence) -> list[str]:
+def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
     """
-    Set ``args.config`` to the config to use and check every bag against it.
+    Set ``args.config`` to the config to use and (``checked``) check every bag against it.
 
     Parameters
     ----------
@@ -35,6 +35,8 @@ def resolve(args, bags: Sequence) -> list[str]:
         With ``config`` (None: not given) and ``accept_mismatch``.
     bags : sequence of path-like
         The bags the command reads (the first one chooses the config).
+    checked : bool
+        Also run :func:`check` (False: the caller checks after its outputs).
 
     Returns
     -------
@@ -47,18 +49,28 @@ def resolve(args, bags: Sequence) -> list[str]:
         A bag does not belong to the config (see
         :func:`~vibtx_ros.analysis.provenance.check_bag_config`).
     """
-    from vibtx_ros.analysis.provenance import (  # noqa: PLC0415
-        DEFAULT_CONFIG,
-        check_bag_config,
-        choose_config,
-    )
+    from vibtx_ros.analysis.provenance import DEFAULT_CONFIG, choose_config  # noqa: PLC0415
 
     if not bags:
         args.config = args.config or DEFAULT_CONFIG
         return []
     args.config, note = choose_config(bags[0], args.config)
-    if note:
-        print(note, file=sys.stderr)
+    if note:  # stdout, beside what the command prints; stderr when stdout is JSON
+        print(note, file=sys.stderr if getattr(args, 'json', False) else sys.stdout)
+    return check(args, bags) if checked else []
+
+
+def check(args, bags: Sequence) -> list[str]:
+    """
+    Check every bag against ``args.config``; return (and print) the accepted mismatches.
+
+    Raises
+    ------
+    BagConfigError
+        A bag does not belong to the config.
+    """
+    from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
+
     warnings = []
     for bag in bags:
         warnings += check_bag_config(bag, args.config,

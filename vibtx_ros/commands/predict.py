@@ -252,9 +252,10 @@ def run(args) -> int:
     from vibtx_ros.outputs import SafeOutput
     from vibtx_ros.resources import config_path
 
-    bag_config.resolve(args, [args.bag])
+    bag_config.resolve(args, [args.bag], checked=False)
     inputs = [args.bag, config_path(args.config).resolve()]
     with SafeOutput(args.out, kind='bag', inputs=inputs, command='vibtx predict') as output:
+        bag_config.check(args, [args.bag])
         res = predict_bag(args.bag, args.config, output.path, params, args.storage,
                           args.compression, frame_id)
         output.commit()

@@ -129,11 +129,13 @@ def run(args) -> int:
 
     t0 = time.perf_counter()
     bag, origin = _find_bag(args.bag)
-    bag_config.resolve(args, [bag] if bag is not None else [])
+    bag_config.resolve(args, [bag] if bag is not None else [], checked=False)
     inputs = [config_path(args.config).resolve()] + ([bag] if bag is not None else [])
     with SafeOutput(args.out, inputs=inputs, command='vibtx report') as output, \
             tempfile.TemporaryDirectory() as tmp:
         out, work = output.target, output.path
+        if bag is not None:  # after the output check, before any work
+            bag_config.check(args, [bag])
         model = load_model(args.config)
         print(f'model {model.name}: {len(model.dof_names()[0])} coupled DoFs, inputs '
               f'{[c.name for c in model.channels]}')

@@ -140,7 +140,7 @@ def run(args) -> int:
     from vibtx_ros.commands import bag_config  # noqa: PLC0415
 
     bags = find_bags(args.bags)
-    bag_config.resolve(args, bags)
+    bag_config.resolve(args, bags, checked=False)
     cfg = load_config(args.config)
     names = [n.strip() for n in args.params.split(',') if n.strip()]
     # checked (and locked) before the fit, not after
@@ -148,6 +148,7 @@ def run(args) -> int:
                          command='vibtx update', first_line=MARKER)
               if args.out else nullcontext())
     with output:
+        bag_config.check(args, bags)
         res = identify_bags(bags, cfg, names or None, settings=settings)
         written = None
         if args.out:

@@ -106,11 +106,12 @@ def run(args) -> int:
 
     from vibtx_ros.commands import bag_config  # noqa: PLC0415
 
-    bag_config.resolve(args, [args.bag])
+    bag_config.resolve(args, [args.bag], checked=False)
     cfg = load_config(args.config)
     inputs = [cfg['path'], args.bag, *(config_path(c) for c in args.compare)]
     with ExitStack() as stack:  # --plot checked and locked before any work
         outs = open_outputs(args, 'vibtx whatif', stack, inputs)
+        bag_config.check(args, [args.bag])
         return _run(args, cfg, outs)
 
 
