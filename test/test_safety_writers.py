@@ -93,6 +93,7 @@ def inputs(tmp_path_factory):
     d = tmp_path_factory.mktemp('inputs')
     cfg = d / 'tractor.yaml'
     shutil.copy(REPO / 'config' / 'tractor.yaml', cfg)
+    shutil.copy(REPO / 'config' / 'common.yaml', d / 'common.yaml')  # its include: it loads
     return cfg, BAG
 
 
@@ -127,6 +128,7 @@ def test_every_output_option_leaves_inputs_links_and_foreign_files_alone(
         assert code == 2, (command, opt, case, err)
         lines = [x for x in err.splitlines() if x.strip() and not x.startswith(('note', 'config'))]
         assert len(lines) == 1 and ': error: ' in lines[0] and 'Traceback' not in err, err
+        assert f'{opt} ' in lines[0], err  # refused for its output, not for another reason
     assert {p: _digest(p) for p in watched} == before
     assert sorted(p.name for p in tmp_path.iterdir()) == listing  # nothing left beside
 

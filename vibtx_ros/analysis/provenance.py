@@ -7,8 +7,9 @@ it came from in its ``metadata.yaml`` ``custom_data`` (``vibtx.simulate`` and
 a bag with a config (``report``, ``analyze``, ``update``, ``predict``, ``whatif``) and
 the transmissibility_analyzer node call :func:`check_bag_config` before any work:
 
-* a bag that **names another config** (neither its name, its model name nor its file
-  hash is the given config's) is refused;
+* a bag that **names another config** (neither its name, its model name, its file hash
+  nor a config it includes is the given config's: an updated config of ``vibtx update``
+  includes its original) is refused;
 * a bag that **carries a sensor topic the config does not use** (a topic of a sensor
   message type, ``trailer_wheel/accel`` or ``hitch/wrench``, that is neither one of the
   config's inputs nor its measured or predicted output) is refused: the model would
@@ -26,6 +27,7 @@ from __future__ import annotations
 
 import hashlib
 import json
+import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -206,6 +208,43 @@ def _sha256(path: Path) -> str:
         return ''
 
 
+def _lineage(path: Path, depth: int = 8) -> set[str]:
+    """
+    Return the names of a config and of every config it includes.
+
+    An updated config's original counts: ``vibtx update --out`` writes
+    ``include: <original>``.
+    """
+    import yaml  # noqa: PLC0415
+
+    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
+
+    names, todo, seen = set(), [path], set()
+    while todo and len(seen) < depth:
+        f = todo.pop()
+        if f in seen:
+            continue
+        seen.add(f)
+        names.add(_stem(f))
+        try:
+            if f.stat().st_size > 4 << 20:
+                continue
+            # the top-level include line only (the rest may use tags such as !replace)
+            line = re.search(r'^include:[ \t]*(.+)$', f.read_text(), re.M)
+            inc = yaml.safe_load(line.group(1)) if line else None
+        except Exception:  # noqa: BLE001 - unreadable: its name only
+            continue
+        for name in [inc] if isinstance(inc, str) else inc if isinstance(inc, list) else []:
+            if not isinstance(name, str):
+                continue
+            for cand in [Path(name)] if Path(name).is_absolute() else [
+                    f.parent / name, *(d / name for d in config_dirs())]:
+                if cand.is_file():
+                    todo.append(cand)
+                    break
+    return names
+
+
 def _config_topics(cfg: Mapping) -> tuple[set[str], set[str]]:
     """Input topics and output topics (measured, predicted) of a validated config."""
     ins = {_topic(i['topic']) for i in cfg.get('inputs') or () if i.get('topic')}
@@ -294,7 +333,8 @@ def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool
     problems, suggested = [], None
     if prov is not None:
         same = (prov.name in names or (prov.model and prov.model in names)
-                or (prov.config_sha256 and prov.config_sha256 == _sha256(path)))
+                or (prov.config_sha256 and prov.config_sha256 == _sha256(path))
+                or prov.name in _lineage(path))
         if not same:
             problems.append(f'was recorded with config {excerpt(prov.name)}, not {given}')
             suggested = prov.name
