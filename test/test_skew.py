@@ -94,3 +94,20 @@ def test_the_analysis_corrects_the_same_skew(tmp_path):
     res = analyze_bag(tmp_path / 'b', sdof_model(), params=AnalysisParams(segment_s=2.0))
     assert any(f'corrected by +{SKEW:.3f} s' in w for w in res.warnings), res.warnings
     assert res.time['correlation'] > 0.99  # aligned again: the offline prediction fits
+
+
+def test_the_streaming_engine_names_a_fixed_skew_while_it_waits():
+    """Was: ERROR 'waiting for every input' for the whole drive, the skew never named."""
+    from vibtx_ros.dynamics.config import load_model
+    from vibtx_ros.predictor import SeatPredictor
+
+    pred = SeatPredictor(load_model('tractor'))
+    rng = np.random.default_rng(0)
+    n = 0
+    for i in range(1500):  # 6 s at 250 Hz, the rear wheel's stamps SKEW behind
+        for k, ch in enumerate(pred.channels):
+            st = i / 250 - (SKEW if ch.name == 'rear_wheel' else 0.0)
+            n += len(pred.feed(k, st, float(rng.standard_normal()))[1])
+    why = pred.waiting_for()
+    assert n == 0  # the stall itself is the streaming aligner's rule (max_latency_s)
+    assert f'rear_wheel {SKEW:.3f} s' in why and 'max_latency_s=0.25' in why

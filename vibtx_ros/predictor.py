@@ -526,7 +526,7 @@ class SeatPredictor:
         if a.broken:
             who = ', '.join(names[k] for k in a.stopped_by)
             return (f'stopped: {who} went silent (on_silent={a.on_silent}); the stream '
-                    'restarts when it sends again')
+                    'restarts when it sends again' + self._skew_hint())
         empty = a.empty_channels()
         if not a.started:
             if empty:
@@ -538,7 +538,22 @@ class SeatPredictor:
         stamps = ', '.join(f'{names[k]} {"-" if s is None else format(s, ".3f")} s'
                            for k, s in enumerate(seen))
         return (f'waiting for every input to reach grid row t={a.next_stamp_s:.3f} s '
-                f'(newest stamps: {stamps})')
+                f'(newest stamps: {stamps})' + self._skew_hint())
+
+    def _skew_hint(self) -> str:
+        """Name an input whose newest stamp trails the others by more than max_latency_s."""
+        seen = [(k, s) for k, s in enumerate(self.aligner.newest_stamps()) if s is not None]
+        if len(seen) < 2:
+            return ''
+        front = max(s for _, s in seen)
+        lim = self.params.max_latency_s
+        behind = [(self.channels[k].name, front - s) for k, s in seen if front - s > lim]
+        if not behind:
+            return ''
+        who = ', '.join(f'{n} {d:.3f} s' for n, d in behind)
+        return (f'; stamps behind the newest input by more than max_latency_s={lim:g} s: '
+                f'{who} (a fixed clock offset? fix that sensor clock or set max_latency_s '
+                'above it; vibtx predict corrects it offline)')
 
     def stream_stats(self) -> dict:
         """Stream counters: predictions published, resets, breaks."""
