@@ -42,8 +42,8 @@ def register(sub) -> None:
     p.add_argument('--out', metavar='UPDATED.yaml',
                    help="write the updated config (the explanation's values)")
     p.add_argument('--force', action='store_true',
-                   help='write --out even when the status is not explained (the best fit; '
-                        'the status in the header)')
+                   help='write --out even when the status is not explained (the partial '
+                        "explanation's values, else every estimate; the status in the header)")
     p.add_argument('--json', action='store_true', help='print one JSON object')
     from vibtx_ros.updating.spectra import SETTINGS  # noqa: PLC0415
 
@@ -178,7 +178,7 @@ def run(args) -> int:
                     f'not identifiable ({p.reason})'))
             notes.append('explanation: ' + (', '.join(res.explanation) or 'none (no change)'))
             values = res.explanation_values
-            if res.status != 'explained':  # --force: the best fit of every estimate
+            if not values:  # --force without an explanation: the fit of every estimate
                 values = {p.name: p.estimate for p in res.parameters if p.identifiable}
             write_updated_config(output.path, cfg, values,
                                  bags=[str(b) for b in bags], notes=notes)

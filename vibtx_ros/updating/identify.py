@@ -26,17 +26,26 @@ others, is not estimated: it is held at its model value and reported as not
 identifiable from these records, with the reason; the most uncertain one is
 dropped first and the rest re-examined.
 
+Adequacy: every decision is judged against a noise from the data alone, the local
+polynomial estimate of the seat part no linear system of the inputs explains
+(:func:`~vibtx_ros.updating.spectra.lpm_noise`), never the fit's residual (which counts
+model error as noise). Per 1/3-octave band a chi-square of the whitened cross-spectral
+residual (:func:`_bands`); a band is judged at a mean multiple coherence above
+``coherence_min`` and not explained when its chi-square rejects at the family-wise level
+and its complex error exceeds ``error_db`` (:func:`_remaining`). The status: ``explained``
+(an admissible parameter set leaves no judged band unexplained), ``partly explained``,
+``not explained by the candidates`` (no cause named) or ``no departure``.
+
 Changes: a parameter moved *significantly* when the joint Wald test of "nothing
 changed" rejects at the chosen confidence, its own test rejects at the family-wise
 level (Bonferroni over the estimated parameters: several are tested at once) and
-it moved by more than ``min_change``. The *explanation* is the smallest set of
-parameters that, refitted alone with the others at their model values, leaves no
-1/3-octave band flagged (level error above ``error_db`` at coherence above
-``coherence_min`` and beyond the random-error bound) and recovers all but
-``explain_share`` of what the fit of every parameter gains over the model; empty
-when nothing moved and no band is flagged. A parameter *changed* when it moved
-significantly and belongs to the explanation (a weakly determined one that moved
-only with the noise is reported as significant, not as changed).
+it moved by more than ``min_change``. The *explanation* is chosen by :func:`_select`:
+candidate sets ranked by their sensitivities, refitted alone on the data's noise, the
+simplest of those the Bayesian information criterion cannot separate from the best; the
+others are its ``alternatives``. A parameter *changed* when it moved significantly and
+belongs to the explanation (a weakly determined one that moved only with the noise is
+reported as significant, not as changed). Where bands remain, :func:`_mode_hint` fits
+one extra mode to the level error (a hint).
 """
 
 from __future__ import annotations
@@ -91,8 +100,8 @@ class UpdateOptions:
     max_explanation : int
         Largest parameter set searched for the explanation.
     explain_share : float
-        Share of the full fit's improvement over the model that an explanation
-        may leave unexplained.
+        Unused (kept for callers): the explanation is chosen by an information
+        criterion on the data's noise (:func:`_select`), not by a share of the gain.
     """
 
     max_sigma: float = 0.2
@@ -671,9 +680,9 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     sel = _select(prob_d, keep, theta0, phi, rows, remaining_before, flagged_before, opts)
     status, explanation, values, after_rows = (sel['status'], sel['explanation'],
                                                sel['values'], sel['after'])
-    changed = [n for n in significant if n in explanation]
-    if status == 'partly explained':  # a cause named: every parameter of it, moved or not
-        changed = [n for n in explanation if n in significant] or list(explanation)
+    # Changed: only when the departure is explained (under model error the estimates
+    # follow the misfit; a partial explanation is named, with its values, as such).
+    changed = [n for n in significant if n in explanation] if status == 'explained' else []
     for e in estimates:
         e.changed = e.name in changed
     extra = [n for n in significant if n not in explanation]
@@ -932,7 +941,9 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         f['residual_db'] = max((a['misfit_db'] for a, j in zip(f['after'], judged,
                                                                   strict=True) if j),
                                default=math.nan)
-    explaining = [f for f in fits if f['admissible'] and f['explains']]
+    # The reference (every estimate) is a cause only when it is small enough to be one.
+    small = [f for f in fits if len(f['S']) <= opts.max_explanation]
+    explaining = [f for f in small if f['admissible'] and f['explains']]
     chosen = None
     group = []
     if explaining:
@@ -945,7 +956,7 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         group = [f for f in close if f is not chosen
                  and not set(chosen['S']) < set(f['S'])]
     else:
-        partial = [f for f in fits if f['admissible'] and f['fixes'] > 0
+        partial = [f for f in small if f['admissible'] and f['fixes'] > 0
                    and f['gain_p'] < alpha]
         if partial:  # under model error the chi-square ranks wrong models: the simplest
             # set that reaches the most bands
@@ -1016,7 +1027,7 @@ def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict) -> 
                      f'{"+".join(n.split(".")[-1] for n in a["parameters"])}: p = {a["p"]:.2g}'
                      f', residual {a["residual_db"]:.2f} dB' for a in alts) + ')')
     eq = sel.get('equivalent', [])
-    if eq:
+    if eq and len(alts) > 1:  # the data cannot separate them: say which act alike
         text += '; ' + '; '.join(f'{words([e["like"]])} acts on the seat almost as '
                                  f'{words([e["parameter"]])} does (sensitivity correlation '
                                  f'{e["correlation"]:.2f})' for e in eq)

@@ -32,7 +32,10 @@ equivalent_averages`) and can be replaced by the residual's own PSD at the fit
 (:meth:`FitSpectra.with_noise`). The lines' residuals are not independent
 (50 % overlapped Hann segments; neighbouring lines share the window's
 bandwidth): :meth:`FitSpectra.score_covariance` gives the exact covariance of
-the fit's score for that noise, which the interval estimate uses.
+the fit's score for that noise, which the interval estimate uses. The adequacy test
+and the model selection use :attr:`FitSpectra.data_noise` instead, from the data alone
+(:func:`lpm_noise`: the conditioned spectrum is inflated by leakage where a mode is
+sharper than the Welch resolution, the residual's PSD counts model error as noise).
 
 Units: frequencies Hz, accelerations m/s^2, forces N; the spectra in the
 channels' units squared per Hz.
@@ -250,6 +253,9 @@ class FitSpectra:
         Edges of the fitted 1/3-octave bands, Hz.
     warnings : list of str
         What the reader should know (segment shortened, channels left out).
+    data_noise : numpy.ndarray, optional
+        Output noise PSD on the fitted lines from the data alone (:func:`lpm_noise`
+        over the longest run of compared rows), (m/s^2)^2/Hz.
     """
 
     name: str
