@@ -824,7 +824,10 @@ WORDS = {'k1': 'the seat suspension spring', 'c1': 'the seat damper',
          'k4': 'the front tyre stiffness', 'c4': 'the front tyre damping',
          'k5': 'the trailer tyre stiffness', 'c5': 'the trailer tyre damping',
          'mass': 'the implement mass', 'body_mass': 'the trailer body mass',
-         'oil_bulk_modulus': 'the lift hydraulics stiffness'}
+         'oil_bulk_modulus': 'the lift hydraulics stiffness',
+         'occupant_mass': "the occupant's body mass",
+         'occupant_k': "the occupant's body stiffness",
+         'occupant_c': "the occupant's body damping"}
 
 
 def _chi2_total(specs: list[FitSpectra], parts) -> float:
