@@ -142,12 +142,16 @@ def _channels(doc: dict) -> str:
 
 def _bands(doc: dict) -> str:
     out = []
+    coh_min = (doc.get('params') or {}).get('coherence_min')
     for ch in doc.get('channels', []):
         if ch['estimator'] == 'none':
             continue
         rows = []
         for b in ch.get('bands', []):
             cls = ' (flagged)' if b.get('flagged') else ''
+            if coh_min is not None and b.get('coherence') is not None and \
+                    b['coherence'] <= coh_min:  # noise: left out of every verdict
+                cls = ' (not judged: coherence)'
             rows.append([fmt(b['fc']), str(b.get('n_bins', 0)), fmt(b.get('coherence'), 'unit'),
                          fmt(b.get('mag_error_db'), 'db'), fmt(b.get('bound_db')),
                          fmt(b.get('phase_error_deg')),
