@@ -198,3 +198,30 @@ def test_null_drives_raise_no_false_alarm_over_20_seeds():
         statuses.append(r.status)
     print({s: statuses.count(s) for s in set(statuses)})
     assert statuses.count('no departure') >= 19, statuses
+
+
+def test_the_diagnosis_is_said_first_everywhere(fast_cases, tmp_path):
+    """Console, analyze's lines, index.html and the analyzer's live diagnostic."""
+    from pathlib import Path
+
+    from vibtx_ros.analyzer import parameter_diagnostics
+    from vibtx_ros.commands.analyze import format_causes
+    from vibtx_ros.commands.update import format_result
+    from vibtx_ros.report import html
+
+    r = fast_cases['cab mount']
+    text = format_result(r, 'tractor').splitlines()
+    assert text[0] == f'status: {r.status}' and text[1] == f'diagnosis: {r.verdict}'
+    before = next(t for t in text if t.startswith('  before'))
+    assert before.count('*') == sum(b['remaining_before'] for b in r.bands if b['n_lines'])
+    assert before.count('(') == sum(not b['judged'] for b in r.bands if b['n_lines'])
+    assert format_causes(r).splitlines()[0] == f'  diagnosis: {r.verdict}'
+    d = r.to_dict()
+    assert list(d)[:2] == ['status', 'verdict']
+    page = html._causes({'likely_causes': d}, d, Path(tmp_path))
+    assert f'Status: <b>{r.status}</b>' in page and 'not judged' in page
+    top = parameter_diagnostics(r, 0.1)[0]
+    assert top.level == 'WARN' and top.message.startswith(r.status)
+    assert top.values['status'] == r.status
+    ok = parameter_diagnostics(fast_cases['null'], 0.1)[0]
+    assert ok.level == 'OK' and ok.message.startswith('no departure')
