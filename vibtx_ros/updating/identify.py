@@ -857,8 +857,10 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     Candidate sets (up to ``max_explanation`` parameters) are ranked by the cost the
     sensitivities predict for them (the linearized fit at the model values, so
     parameters with near-collinear sensitivity columns rank together), the best of
-    each size refitted alone (the others at their model values), and the set of every
-    estimated parameter fitted as the reference. A set is *admissible* when no judged
+    each size refitted alone (the others at their model values) up to one size beyond
+    the simplest explaining one, and every estimated parameter at the fit's values as
+    the reference (a cause only within ``max_explanation``). A set is *admissible* when
+    no judged
     band it leaves unexplained was explained by the model or is worse than with the
     model; it *explains* when it leaves none. Among the explaining sets the simplest
     one within :data:`SEPARATE` of the smallest Bayesian information criterion
@@ -866,7 +868,10 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     score's true covariance, overlapped segments and correlated lines, to the one the
     chi-square assumes, :math:`N` the residual components); the other sets within it
     are its alternatives, the smallest criterion the data's preference, and the
-    likelihood ratio of each against that one its ``p``.
+    likelihood ratio of each against that one its ``p``. Without an explaining set, the
+    admissible set that reaches the most bands (the simplest, then the smallest chi-square)
+    and improves the fit significantly is a partial explanation; under model error the
+    chi-square ranks wrong models, so it does not pick among them.
     """
     names = prob.pm.names
     alpha = 1 - opts.confidence
