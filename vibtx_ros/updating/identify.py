@@ -26,17 +26,26 @@ others, is not estimated: it is held at its model value and reported as not
 identifiable from these records, with the reason; the most uncertain one is
 dropped first and the rest re-examined.
 
+Adequacy: every decision is judged against a noise from the data alone, the local
+polynomial estimate of the seat part no linear system of the inputs explains
+(:func:`~vibtx_ros.updating.spectra.lpm_noise`), never the fit's residual (which counts
+model error as noise). Per 1/3-octave band a chi-square of the whitened cross-spectral
+residual (:func:`_bands`); a band is judged at a mean multiple coherence above
+``coherence_min`` and not explained when its chi-square rejects at the family-wise level
+and its complex error exceeds ``error_db`` (:func:`_remaining`). The status: ``explained``
+(an admissible parameter set leaves no judged band unexplained), ``partly explained``,
+``not explained by the candidates`` (no cause named) or ``no departure``.
+
 Changes: a parameter moved *significantly* when the joint Wald test of "nothing
 changed" rejects at the chosen confidence, its own test rejects at the family-wise
 level (Bonferroni over the estimated parameters: several are tested at once) and
-it moved by more than ``min_change``. The *explanation* is the smallest set of
-parameters that, refitted alone with the others at their model values, leaves no
-1/3-octave band flagged (level error above ``error_db`` at coherence above
-``coherence_min`` and beyond the random-error bound) and recovers all but
-``explain_share`` of what the fit of every parameter gains over the model; empty
-when nothing moved and no band is flagged. A parameter *changed* when it moved
-significantly and belongs to the explanation (a weakly determined one that moved
-only with the noise is reported as significant, not as changed).
+it moved by more than ``min_change``. The *explanation* is chosen by :func:`_select`:
+candidate sets ranked by their sensitivities, refitted alone on the data's noise, the
+simplest of those the Bayesian information criterion cannot separate from the best; the
+others are its ``alternatives``. A parameter *changed* when it moved significantly and
+belongs to the explanation (a weakly determined one that moved only with the noise is
+reported as significant, not as changed). Where bands remain, :func:`_mode_hint` fits
+one extra mode to the level error (a hint).
 """
 
 from __future__ import annotations
@@ -91,8 +100,8 @@ class UpdateOptions:
     max_explanation : int
         Largest parameter set searched for the explanation.
     explain_share : float
-        Share of the full fit's improvement over the model that an explanation
-        may leave unexplained.
+        Unused (kept for callers): the explanation is chosen by an information
+        criterion on the data's noise (:func:`_select`), not by a share of the gain.
     """
 
     max_sigma: float = 0.2
@@ -671,9 +680,9 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     sel = _select(prob_d, keep, theta0, phi, rows, remaining_before, flagged_before, opts)
     status, explanation, values, after_rows = (sel['status'], sel['explanation'],
                                                sel['values'], sel['after'])
-    changed = [n for n in significant if n in explanation]
-    if status == 'partly explained':  # a cause named: every parameter of it, moved or not
-        changed = [n for n in explanation if n in significant] or list(explanation)
+    # Changed: only when the departure is explained (under model error the estimates
+    # follow the misfit; a partial explanation is named, with its values, as such).
+    changed = [n for n in significant if n in explanation] if status == 'explained' else []
     for e in estimates:
         e.changed = e.name in changed
     extra = [n for n in significant if n not in explanation]
@@ -815,7 +824,10 @@ WORDS = {'k1': 'the seat suspension spring', 'c1': 'the seat damper',
          'k4': 'the front tyre stiffness', 'c4': 'the front tyre damping',
          'k5': 'the trailer tyre stiffness', 'c5': 'the trailer tyre damping',
          'mass': 'the implement mass', 'body_mass': 'the trailer body mass',
-         'oil_bulk_modulus': 'the lift hydraulics stiffness'}
+         'oil_bulk_modulus': 'the lift hydraulics stiffness',
+         'occupant_mass': "the occupant's body mass",
+         'occupant_k': "the occupant's body stiffness",
+         'occupant_c': "the occupant's body damping"}
 
 
 def _chi2_total(specs: list[FitSpectra], parts) -> float:
@@ -845,8 +857,10 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     Candidate sets (up to ``max_explanation`` parameters) are ranked by the cost the
     sensitivities predict for them (the linearized fit at the model values, so
     parameters with near-collinear sensitivity columns rank together), the best of
-    each size refitted alone (the others at their model values), and the set of every
-    estimated parameter fitted as the reference. A set is *admissible* when no judged
+    each size refitted alone (the others at their model values) up to one size beyond
+    the simplest explaining one, and every estimated parameter at the fit's values as
+    the reference (a cause only within ``max_explanation``). A set is *admissible* when
+    no judged
     band it leaves unexplained was explained by the model or is worse than with the
     model; it *explains* when it leaves none. Among the explaining sets the simplest
     one within :data:`SEPARATE` of the smallest Bayesian information criterion
@@ -854,7 +868,10 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     score's true covariance, overlapped segments and correlated lines, to the one the
     chi-square assumes, :math:`N` the residual components); the other sets within it
     are its alternatives, the smallest criterion the data's preference, and the
-    likelihood ratio of each against that one its ``p``.
+    likelihood ratio of each against that one its ``p``. Without an explaining set, the
+    admissible set that reaches the most bands (the simplest, then the smallest chi-square)
+    and improves the fit significantly is a partial explanation; under model error the
+    chi-square ranks wrong models, so it does not pick among them.
     """
     names = prob.pm.names
     alpha = 1 - opts.confidence
@@ -932,7 +949,9 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         f['residual_db'] = max((a['misfit_db'] for a, j in zip(f['after'], judged,
                                                                   strict=True) if j),
                                default=math.nan)
-    explaining = [f for f in fits if f['admissible'] and f['explains']]
+    # The reference (every estimate) is a cause only when it is small enough to be one.
+    small = [f for f in fits if len(f['S']) <= opts.max_explanation]
+    explaining = [f for f in small if f['admissible'] and f['explains']]
     chosen = None
     group = []
     if explaining:
@@ -945,7 +964,7 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         group = [f for f in close if f is not chosen
                  and not set(chosen['S']) < set(f['S'])]
     else:
-        partial = [f for f in fits if f['admissible'] and f['fixes'] > 0
+        partial = [f for f in small if f['admissible'] and f['fixes'] > 0
                    and f['gain_p'] < alpha]
         if partial:  # under model error the chi-square ranks wrong models: the simplest
             # set that reaches the most bands
@@ -1016,7 +1035,7 @@ def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict) -> 
                      f'{"+".join(n.split(".")[-1] for n in a["parameters"])}: p = {a["p"]:.2g}'
                      f', residual {a["residual_db"]:.2f} dB' for a in alts) + ')')
     eq = sel.get('equivalent', [])
-    if eq:
+    if eq and len(alts) > 1:  # the data cannot separate them: say which act alike
         text += '; ' + '; '.join(f'{words([e["like"]])} acts on the seat almost as '
                                  f'{words([e["parameter"]])} does (sensitivity correlation '
                                  f'{e["correlation"]:.2f})' for e in eq)
