@@ -8,8 +8,13 @@ replayed offline gives bit for bit what the node publishes.
 
 Each grid row ``t_k`` (uniform at ``fs``) gets one prediction,
 stamped ``t_k``: the seat acceleration that the inputs up to ``t_k`` cause.
-Predictions leave in blocks of ``block`` samples, so the extra latency is at
-most ``block / fs`` on top of the alignment wait.
+A prediction leaves with the input that completes its row (no block wait: the
+zero-latency convolver, :class:`~vibtx_ros.signal.convolver.ZeroLatencyConvolver`,
+applies the first ``block`` taps per row and the rest in FFT partitions of
+``block`` delayed by one block; the DC blocker runs per row with the running sums
+of its block, the exposure is metered per block). ``block`` trades the head's
+per-row dot product against the partitions' FFTs: CPU, not latency.
+:func:`predict_series` (offline, nothing waits) convolves in bulk.
 
 Every input channel first goes through the DC blocker
 (:mod:`vibtx_ros.signal.highpass`, 10 s averages): gravity, bias, tilt and a
@@ -35,7 +40,8 @@ from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.settings import Setting, Table
 from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_LATENCY_S, SILENT_POLICY, StreamAligner
-from vibtx_ros.signal.convolver import StreamingConvolver
+from vibtx_ros.signal.alignment import GRID_TOL
+from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DC_WINDOW_S, DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
 from vibtx_ros.signal.iso2631 import (
@@ -72,8 +78,9 @@ SETTINGS = Table('predictor', [
             'warning)', 'Hz', MIN_FS_HZ, 10000.0, aliases=('sample_rate',)),
     Setting('ir_tolerance', 1e-4, 'Impulse-response truncation tolerance: bound on the '
             'relative L2 tail energy of each impulse response', '', 1e-12, 0.1),
-    Setting('block', 32, 'Convolution block: adds up to block / fs of latency; larger costs '
-            'less CPU', 'samples', 1, 8192, aliases=('block_size',)),
+    Setting('block', 32, 'Convolution block: taps applied per row and FFT partition of the '
+            'rest (no latency; larger costs less FFT and more per-row CPU)', 'samples', 1,
+            8192, aliases=('block_size',)),
     MAX_LATENCY_S,
     MAX_GAP_S,
     SILENT_POLICY,
@@ -205,18 +212,21 @@ class SeatPredictor:
             len(self.channels), p.fs, max_latency_s=p.max_latency_s,
             max_gap_s=p.max_gap_s, on_silent=p.on_silent,
             max_input_rate_hz=p.max_input_rate_hz, names=[c.name for c in self.channels])
-        self.convolver = StreamingConvolver(self.ir.h, p.block)
+        self.convolver = StreamingConvolver(self.ir.h, p.block)   # bulk (predict_series)
+        self.row_convolver = ZeroLatencyConvolver(self.ir.h, p.block)  # streaming, per row
         self.highpass = DCBlocker(p.fs, len(self.channels), p.dc_window_s)
         self._model_settle: float | None = None
         self.meter = ExposureMeter(p.fs, kind='Wk', k=1.0, exposure_s=p.exposure_s)
         self._settle_for = self.settling_times()['start_s']  # next stream's settling, s
         self._settle_until = math.nan  # stamp from which predictions count, s
         self._settling = False         # the last prediction was in a settling window
-        self._pending: deque[float] = deque()
-        # rows waiting for the rest of their convolution block, before the DC blocker:
-        # both stages then see whole blocks, whatever the chunks the aligner gives
-        self._rows: list[np.ndarray] = []
+        # rows of the current block (since the start or the last reset): the DC blocker's
+        # sums and the exposure meter work per block, whatever the chunks the aligner gives
         self._n_rows = 0
+        self._block_y: list[float] = []
+        self._block_counted: list[bool] = []
+        self._reach = [-math.inf] * len(self.channels)  # newest stamp of each channel
+        self._due_late = -np.inf  # stamp at which the next row's latency runs out, s
         self._latest = -math.inf  # newest input stamp, s
         self._due = -np.inf      # stamp at which the next poll is worth making, s
         self.resets = 0
@@ -350,11 +360,11 @@ class SeatPredictor:
         """
         Add one sample and return the predictions it completes.
 
-        Polls the aligner only when the newest stamp reaches the grid row that
-        completes the next convolution block, so the work per sample stays small
-        and the schedule depends on the data alone: the node (per message) and
-        :func:`replay` (per recorded message) make the same calls and publish
-        the same values bit for bit.
+        Polls the aligner only when every channel's newest stamp reaches the next
+        grid row (the row can be complete) or that row's latency runs out, so the
+        work per sample stays small and the schedule depends on the data alone: the
+        node (per message) and :func:`replay` (per recorded message) make the same
+        calls and publish the same values bit for bit.
 
         Parameters
         ----------
@@ -387,7 +397,8 @@ class SeatPredictor:
         aligner.push(k, stamp_s, value)
         if stamp_s > latest and stamp_s != math.inf:
             self._latest = latest = stamp_s
-        if latest >= self._due:
+        if latest >= self._due and (latest >= self._due_late
+                                    or min(self._last_in) >= self._due):
             return self.poll(latest)
         return _EMPTY
 
@@ -414,9 +425,8 @@ class SeatPredictor:
                 # The history before a reset belongs to another stream: start from rest.
                 self.last_reset = ev.reason
                 self.resets += 1
-                self.convolver.reset()
-                self._pending.clear()
-                self._rows, self._n_rows = [], 0
+                self._end_block()  # the old stream's last rows: into the meter and DC window
+                self.row_convolver.reset()
                 self._settle_for = self.settling_times()['reset_s']
                 self._settle_until = math.nan
         if len(t) == 0:
@@ -424,46 +434,48 @@ class SeatPredictor:
             return _EMPTY
         if not math.isfinite(self._settle_until):  # first rows of a stream
             self._settle_until = float(t[0]) + self._settle_for
-        self._pending.extend(t.tolist())
-        y = self._convolve(X)
+        counted = t >= self._settle_until - 1e-9 / self.params.fs
+        y = self._convolve(X, counted)
         self._schedule()
-        n = len(y)
-        if n == 0:
-            return _EMPTY
-        stamps = np.array([self._pending.popleft() for _ in range(n)])
-        counted = stamps >= self._settle_until - 1e-9 / self.params.fs
         self._settling = not bool(counted[-1])
-        self.meter.update(y, counted)
-        self.published += n
-        return stamps, y
+        self.published += len(y)
+        return t, y
 
     def _schedule(self) -> None:
-        # Next poll when the newest stamp reaches the row that completes the block.
+        # Next poll when every input reaches the next grid row, or its latency runs out.
         nxt = self.aligner.next_stamp_s
         if nxt is None:
-            self._due = -np.inf  # not started: poll on every sample until it is
+            self._due = self._due_late = -np.inf  # not started: poll on every sample
         else:
-            rows = self.convolver.block - self._n_rows - 1
-            self._due = nxt + rows / self.params.fs
+            tol = GRID_TOL / self.params.fs
+            self._due = nxt - tol
+            self._due_late = nxt + self.params.max_latency_s - tol
 
-    def _convolve(self, X: np.ndarray, dc_block: bool = True) -> np.ndarray:
-        # Whole blocks only, through the DC blocker and the convolver one block per call:
-        # every block then takes the same path whatever chunks the rows came in (the
-        # node hears its inputs in any interleaving, the offline replay in receive
-        # order), so both give the same values bit for bit. Batched transforms or
-        # running sums over other chunks round differently, by ~1e-15.
-        self._rows.append(X)
-        self._n_rows += len(X)
-        b = self.convolver.block
-        if self._n_rows < b:
-            return _EMPTY[1]
-        rows = np.concatenate(self._rows)
-        n_full = (len(rows) // b) * b
-        rest = rows[n_full:]
-        self._rows, self._n_rows = ([rest] if len(rest) else []), len(rest)
-        conv = self.convolver.process
-        hp = self.highpass.process if dc_block else (lambda x: x)
-        return np.concatenate([conv(hp(rows[i:i + b])) for i in range(0, n_full, b)])
+    def _convolve(self, X: np.ndarray, counted: np.ndarray) -> np.ndarray:
+        # Row by row: each row's prediction leaves with it. Every row takes the same path
+        # whatever chunks the rows came in (the node hears its inputs in any interleaving,
+        # the offline replay in receive order), and the blocks of the DC blocker's sums,
+        # the convolver's partitions and the meter start at the same rows, so both give
+        # the same values bit for bit.
+        b = self.row_convolver.block
+        hp, push = self.highpass.row, self.row_convolver.push
+        ys, flags = self._block_y, self._block_counted
+        y = np.empty(len(X))
+        for j, (x, c) in enumerate(zip(X, counted.tolist(), strict=True)):
+            y[j] = v = push(hp(x))
+            ys.append(v)
+            flags.append(c)
+            self._n_rows += 1
+            if self._n_rows == b:
+                self._end_block()
+        return y
+
+    def _end_block(self) -> None:
+        # The block's rows enter the DC blocker's window and the exposure meter.
+        self.highpass.close_block()
+        if self._block_y:
+            self.meter.update(np.array(self._block_y), np.array(self._block_counted))
+        self._block_y, self._block_counted, self._n_rows = [], [], 0
 
     def events(self) -> list:
         """
@@ -575,14 +587,18 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     -----
     The inputs go to the impulse responses as they are: the streaming path's
     DC blocker (:attr:`SeatPredictor.highpass`) is the caller's to apply
-    (:func:`vibtx_ros.signal.highpass.highpass`), as the analyzer does.
+    (:func:`vibtx_ros.signal.highpass.highpass`), as the analyzer does. Nothing
+    waits here, so the rows go through the convolver in bulk (one call: batched
+    transforms, an FFT over the blocks for long FIRs), 5-7x faster than the node's
+    row-by-row path; the values equal the node's convolution to rounding (~1e-15
+    relative), not to the bit: :func:`replay` is the node's path.
     """
     pred = model if isinstance(model, SeatPredictor) else SeatPredictor(model, params)
     X = np.asarray(X, dtype=float)
     n = X.shape[0]
-    y = pred._convolve(X, dc_block=False)
-    tail = pred._convolve(np.zeros((pred.params.block, X.shape[1])), dc_block=False)
-    return np.concatenate([y, tail])[:n]
+    conv = pred.convolver
+    flush = np.zeros(((-n) % conv.block, X.shape[1]))  # the last block completes
+    return conv.process(np.concatenate([X, flush]) if len(flush) else X)[:n]
 
 
 def prediction_template(model: Model, typestore, frame_id: str):

@@ -624,6 +624,24 @@ class StreamAligner:
         if self._n_next is None and not all(self._s):
             self._prune(c)
 
+    def _row_on_grid(self, n: int) -> np.ndarray | None:
+        """
+        Row ``n`` when every channel's newest sample is on it (and no channel is silent).
+
+        Then that row, and no later one, is ready, and :func:`_on_grid_interp` gives it
+        exactly those samples' values: taken directly, without per-channel arrays.
+        None otherwise (the general path decides).
+        """
+        if any(self._silent):
+            return None
+        t, tol = n / self.fs, self._tol_s
+        row = np.empty((1, self.n_channels))
+        for c, s in enumerate(self._s):
+            if not s or abs(t - s[-1]) > tol or (len(s) > 1 and s[-2] >= t - tol):
+                return None
+            row[0, c] = self._v[c][-1]
+        return row
+
     def _prune(self, c: int) -> None:
         """Drop samples no future grid row needs."""
         s = self._s[c]
@@ -692,6 +710,13 @@ class StreamAligner:
             return empty
         fs = self.fs
         n0 = self._n_next
+        row = self._row_on_grid(n0)  # the real-time case: every channel's newest sample
+        if row is not None:          # is on the next row, so it alone is ready (no fill)
+            self._n_last, self._n_next = n0, n0 + 1
+            self._stats.rows += 1
+            for c in range(self.n_channels):
+                self._prune(c)
+            return np.array([n0 / fs]), row
         n_cov = [_floor_index(s[-1], fs) if s else None for s in self._s]
         known = [n for n in n_cov if n is not None]
         n_all = min(n_cov) if len(known) == self.n_channels else n0 - 1

@@ -63,7 +63,10 @@ complete: output ``y[n]`` needs inputs up to ``n``, and is returned by the
 call that completes its block, i.e. once input sample
 ``n + (B - 1 - n mod B)`` has arrived. The algorithmic latency is therefore
 at most ``B - 1`` samples (:attr:`StreamingConvolver.latency`), and a call
-returns a multiple of ``B`` outputs (possibly none).
+returns a multiple of ``B`` outputs (possibly none). :class:`ZeroLatencyConvolver`
+removes that wait: the first ``B`` taps in direct form per row, the rest through a
+:class:`StreamingConvolver` delayed by its block (an output with every row, at the
+CPU of block ``B``).
 """
 
 from __future__ import annotations
@@ -76,7 +79,7 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from vibtx_ros.errors import SignalError
 
-__all__ = ['StreamingConvolver']
+__all__ = ['StreamingConvolver', 'ZeroLatencyConvolver']
 
 # Upper bound on complex values held per batched step (memory cap for huge calls).
 _MAX_BATCH_VALUES = 1 << 22
@@ -375,3 +378,133 @@ class StreamingConvolver:
             self._fdl[p:] = newest
         self._pos = 0
         return ys
+
+
+class ZeroLatencyConvolver:
+    r"""
+    Row-by-row convolution without latency: a direct-form head and delayed FFT partitions.
+
+    Non-uniformly partitioned convolution (Gardner 1995; Wefers 2015 for the choice of
+    partitions): the first ``B = block`` taps are applied in direct form to every row
+    as it arrives,
+
+    .. math::
+
+        y[n] = \underbrace{\sum_{c}\sum_{k=0}^{B-1} h[k, c]\, x_c[n - k]}_{\text{head}}
+             + \underbrace{(h[B:] * x)[n - B]}_{\text{tail}},
+
+    and the rest of the FIR, ``h[B:]``, runs through a :class:`StreamingConvolver` of
+    block ``B`` fed whole blocks. The tail's output for ``y[n]`` is that convolver's
+    output ``n - B``, which the block holding input ``n - B`` completed no later than
+    input ``n - 1``: every output is complete when its own input arrives, so the
+    latency is 0 samples whatever ``B``. Per row the head costs ``B * n_channels``
+    multiply-adds (one dot product), and every ``B`` rows the tail costs what a block of
+    :class:`StreamingConvolver` does: the CPU of block ``B`` at the latency of block 1.
+
+    The outputs equal :class:`StreamingConvolver`'s to rounding (a different summation
+    order: ~1e-16 relative); they depend only on the rows, never on how a caller
+    groups them, so two callers that feed the same rows get the same bits.
+
+    Parameters
+    ----------
+    h : array_like
+        ``(n_taps,)`` or ``(n_taps, n_channels)`` FIR.
+    block : int, optional
+        Head length and the tail's partition (samples, >= 1).
+    """
+
+    def __init__(self, h, block: int = 32):
+        full = StreamingConvolver(h, block=block)  # the checks, and the tail's splitting rule
+        h = np.asarray(h, dtype=float)
+        h = h[:, None] if h.ndim == 1 else h
+        b = full.block
+        self._b, self._n_ch, self._n_taps = b, full.n_channels, full.n_taps
+        head = np.zeros((b, self._n_ch))
+        head[:min(b, h.shape[0])] = h[:b]
+        self._hrev = np.ascontiguousarray(head[::-1]).ravel()  # oldest row first
+        self._tail = StreamingConvolver(h[b:], block=b) if h.shape[0] > b else None
+        self.reset()
+
+    def reset(self) -> None:
+        """Forget all past input (zero initial conditions)."""
+        b, c = self._b, self._n_ch
+        self._hist = np.zeros(2 * b * c)  # the last B rows twice, flat: one contiguous window
+        self._ytail = np.zeros(b)         # tail outputs n - B for this block's rows
+        self._n = 0
+        if self._tail is not None:
+            self._tail.reset()
+
+    @property
+    def block(self) -> int:
+        """Head length and tail partition, samples."""
+        return self._b
+
+    @property
+    def latency(self) -> int:
+        """Algorithmic delay of an output, samples: 0."""
+        return 0
+
+    @property
+    def n_taps(self) -> int:
+        """FIR length, samples."""
+        return self._n_taps
+
+    @property
+    def n_channels(self) -> int:
+        """Number of input channels."""
+        return self._n_ch
+
+    @property
+    def n_in(self) -> int:
+        """Rows accepted (and outputs returned) since construction or :meth:`reset`."""
+        return self._n
+
+    def push(self, x: np.ndarray) -> float:
+        """
+        Add one row and return its output.
+
+        Parameters
+        ----------
+        x : numpy.ndarray
+            ``(n_channels,)`` finite float values (not checked: the hot path).
+
+        Returns
+        -------
+        float
+            ``y[n]`` for this row.
+        """
+        b, c = self._b, self._n_ch
+        hist = self._hist
+        i = self._n % b
+        a = i * c
+        hist[a:a + c] = x
+        hist[a + b * c:a + b * c + c] = x
+        y = self._hrev.dot(hist[a + c:a + c + b * c]) + self._ytail[i]
+        self._n += 1
+        if i == b - 1 and self._tail is not None:   # the block is hist[B:]: the tail's turn
+            self._ytail = self._tail._process(hist[b * c:].reshape(b, c))
+        return float(y)
+
+    def process(self, x) -> np.ndarray:
+        """
+        Feed rows and return one output per row (checked input, any number of rows).
+
+        Parameters
+        ----------
+        x : array_like
+            ``(n, n_channels)``, or ``(n,)`` with one channel.
+
+        Returns
+        -------
+        numpy.ndarray
+            ``(n,)`` outputs.
+        """
+        x = np.asarray(x, dtype=float)
+        if x.ndim == 1 and self._n_ch == 1:
+            x = x[:, None]
+        if x.ndim != 2 or x.shape[1] != self._n_ch:
+            raise SignalError(f'x has shape {x.shape}; expected (n, {self._n_ch})')
+        if not np.all(np.isfinite(x)):
+            raise SignalError('x contains non-finite samples')
+        push = self.push
+        return np.array([push(row) for row in x], dtype=float)

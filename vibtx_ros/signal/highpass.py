@@ -123,6 +123,7 @@ class DCBlocker:
         self.n = _length(self.fs, self.window_s)
         self.n_channels = int(n_channels)
         self._bufs: list[np.ndarray] | None = None
+        self._blk: tuple | None = None  # the block being filtered row by row (row())
 
     @property
     def active(self) -> bool:
@@ -142,6 +143,7 @@ class DCBlocker:
     def reset(self) -> None:
         """Forget the state: the next sample starts it again."""
         self._bufs = None
+        self._blk = None
 
     def _average(self, k: int, X: np.ndarray) -> np.ndarray:
         buf = self._bufs[k]
@@ -169,6 +171,58 @@ class DCBlocker:
         if self._bufs is None:
             self._bufs = [np.repeat(X[:1], self.n, axis=0) for _ in range(2)]
         return X - self._average(1, self._average(0, X))
+
+    def row(self, x) -> list[float]:
+        """
+        Filter one row (``n_channels`` finite values, unchecked: the per-row hot path).
+
+        The rows since the last :meth:`close_block` form a block, filtered row by row
+        with running sums that give exactly what :meth:`process` of that block gives
+        (the same float operations in the same order, per channel in Python floats:
+        the same bits): O(n_channels) per row, and the window's sums are taken afresh
+        at each block, so no error accumulates.
+
+        Returns
+        -------
+        list of float
+            The filtered row.
+        """
+        xs = [float(v) for v in x]
+        if not self.active:
+            return xs
+        if self._bufs is None:
+            self._bufs = [np.repeat(np.array(xs)[None], self.n, axis=0) for _ in range(2)]
+        blk = self._blk
+        if blk is None:  # a new block: the window sums as process() takes them
+            blk = self._blk = ([], [], [b.sum(axis=0).tolist() for b in self._bufs],
+                               [[0.0] * self.n_channels, [0.0] * self.n_channels], {})
+        rows, means, sums, run, leaving = blk
+        i, n = len(rows), self.n
+        rows.append(xs)
+        out0 = self._leaving(leaving, 0, i) if i < n else rows[i - n]
+        r0 = run[0] = [r + (a - o) for r, a, o in zip(run[0], xs, out0, strict=True)]
+        m0 = [(s_ + r) / n for s_, r in zip(sums[0], r0, strict=True)]
+        means.append(m0)
+        out1 = self._leaving(leaving, 1, i) if i < n else means[i - n]
+        r1 = run[1] = [r + (a - o) for r, a, o in zip(run[1], m0, out1, strict=True)]
+        return [a - (s_ + r) / n for a, s_, r in zip(xs, sums[1], r1, strict=True)]
+
+    def _leaving(self, cache: dict, k: int, i: int) -> list[float]:
+        """Row ``i`` of window ``k`` (the one leaving at row ``i`` of the block)."""
+        rows = cache.get(k)
+        if rows is None or i >= len(rows):  # 64 rows at a time as Python floats
+            rows = cache[k] = self._bufs[k][:min(self.n, i + 64)].tolist()
+        return rows[i]
+
+    def close_block(self) -> None:
+        """End the block of :meth:`row`: the rows enter the window as :meth:`process` does."""
+        blk = self._blk
+        self._blk = None
+        if blk is None or not blk[0]:
+            return
+        n = self.n
+        for k, new in enumerate(blk[:2]):
+            self._bufs[k] = np.concatenate([self._bufs[k], np.array(new)])[-n:]
 
 
 def highpass(x, fs: float, window_s: float = WINDOW_S, *, start: str = 'first') -> np.ndarray:
