@@ -461,7 +461,7 @@ class SeatPredictor:
         hp, push = self.highpass.row, self.row_convolver.push
         ys, flags = self._block_y, self._block_counted
         y = np.empty(len(X))
-        for j, (x, c) in enumerate(zip(X, counted.tolist(), strict=True)):
+        for j, (x, c) in enumerate(zip(X.tolist(), counted.tolist(), strict=True)):
             y[j] = v = push(hp(x))
             ys.append(v)
             flags.append(c)

@@ -176,8 +176,8 @@ class DCBlocker:
         """
         Filter one row (``n_channels`` finite values, unchecked: the per-row hot path).
 
-        The rows since the last :meth:`close_block` form a block, filtered row by row
-        with running sums that give exactly what :meth:`process` of that block gives
+        A list of Python floats is taken as it is. The rows since the last
+        :meth:`close_block` form a block, filtered row by row with running sums that give exactly what :meth:`process` of that block gives
         (the same float operations in the same order, per channel in Python floats:
         the same bits): O(n_channels) per row, and the window's sums are taken afresh
         at each block, so no error accumulates.
@@ -187,9 +187,9 @@ class DCBlocker:
         list of float
             The filtered row.
         """
-        xs = [float(v) for v in x]
+        xs = x if type(x) is list else [float(v) for v in x]  # noqa: E721 - the hot path
         if not self.active:
-            return xs
+            return list(xs)
         if self._bufs is None:
             self._bufs = [np.repeat(np.array(xs)[None], self.n, axis=0) for _ in range(2)]
         blk = self._blk
