@@ -50,7 +50,8 @@ def default_predictor(model: Model, t: np.ndarray, X: np.ndarray,
     -------
     numpy.ndarray
         ``(n,)`` predicted seat acceleration, m/s^2: what the seat_predictor node
-        publishes for these rows (:func:`vibtx_ros.predictor.predict_series`).
+        publishes for these rows, to rounding (:func:`vibtx_ros.predictor.predict_series`:
+        the bulk convolution, nothing waits offline).
     """
     from vibtx_ros.predictor import PredictorParams, predict_series  # noqa: PLC0415
 

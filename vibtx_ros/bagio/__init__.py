@@ -19,11 +19,30 @@ for the receive (bag log) times alike. Topic names may be given with or
 without the leading ``/``; bags store absolute names.
 """
 
-from vibtx_ros.bagio.codec import Decoder, Template, float64_layout
-from vibtx_ros.bagio.read import (Bag, BagData, BagSummary, Connection, PartialBagError,
-                                  bag_summary, connections, messages, read_fields, records)
-from vibtx_ros.bagio.series import StampedSeries
-from vibtx_ros.bagio.write import BagWriter, write_topics
+import importlib
+
+# Name -> the module that defines it, imported on first use (PEP 562): the node imports
+# only the codec, not the readers and writers (rosbags' rosbag2, mcap, sqlite: 0.3 s).
+_HOME = {
+    'Decoder': 'codec', 'Template': 'codec', 'float64_layout': 'codec',
+    'Bag': 'read', 'BagData': 'read', 'BagSummary': 'read', 'Connection': 'read',
+    'PartialBagError': 'read', 'bag_summary': 'read', 'connections': 'read',
+    'messages': 'read', 'read_fields': 'read', 'records': 'read',
+    'StampedSeries': 'series', 'BagWriter': 'write', 'write_topics': 'write',
+}
+
+
+def __getattr__(name: str):
+    home = _HOME.get(name)
+    if home is None:
+        raise AttributeError(f'module {__name__!r} has no attribute {name!r}')
+    value = getattr(importlib.import_module(f'{__name__}.{home}'), name)
+    globals()[name] = value
+    return value
+
+
+def __dir__() -> list[str]:
+    return sorted([*globals(), *_HOME])
 
 __all__ = [
     'Bag',

@@ -4,8 +4,10 @@ Benchmark: the streaming convolver against direct FIR filtering and offline FFT 
 For FIRs of 1k, 4k, 16k and 32k taps and two input channels (the tractor's
 two wheels), :class:`vibtx_ros.signal.convolver.StreamingConvolver` is fed
 the signal in chunks of one block (real-time use: every call completes one
-block) for blocks of 16 .. 1024 samples, and once as a single call (bulk
-use). It is timed against
+block) for blocks of 16 .. 1024 samples, once as a single call (bulk
+use), and :class:`~vibtx_ros.signal.convolver.ZeroLatencyConvolver` row by row (the
+seat_predictor's path: an output with every input row; ``params['head_s']`` is the
+part of its time that is the per-row head, the rest is the FFT tail). It is timed against
 
 * the peer, :func:`scipy.signal.lfilter` as a direct FIR per channel (what a
   streaming implementation without FFTs costs; for ``a = 1`` scipy computes
@@ -30,7 +32,7 @@ import numpy as np
 import scipy.signal
 
 from vibtx_ros.bench import best_of
-from vibtx_ros.signal.convolver import StreamingConvolver
+from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
 
 __all__ = ['run']
 
@@ -47,6 +49,12 @@ def _stream(h: np.ndarray, x: np.ndarray, block: int, chunk: int) -> np.ndarray:
     conv = StreamingConvolver(h, block)
     out = [conv.process(x[i:i + chunk]) for i in range(0, x.shape[0], chunk)]
     return np.concatenate(out)
+
+
+def _rows(h: np.ndarray, x: np.ndarray, block: int) -> np.ndarray:
+    conv = ZeroLatencyConvolver(h, block)
+    push = conv.push
+    return np.array([push(row) for row in x])
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -82,11 +90,14 @@ def run(quick: bool = False) -> list[dict]:
             scipy.signal.lfilter(h[:, c], 1.0, x[:m, c]) for c in range(N_CHANNELS)), 1)
         peer_s *= n / n_peer
         peer_check = _check(y_peer, ref[:n_peer])
-        runs = [('stream', b, b) for b in blocks] + [('bulk', 256, n)]
+        runs = ([('stream', b, b) for b in blocks] + [('bulk', 256, n)]
+                + [('row', b, 1) for b in (32, 128)])
         for mode, block, chunk in runs:
             # Slow combinations (long FIR, short block) are timed once.
             rep = 1 if n_taps // block >= 256 else repeat
-            _, ours_s, y = best_of(lambda h=h, b=block, c=chunk: _stream(h, x, b, c), rep)
+            fn = _rows if mode == 'row' else _stream
+            _, ours_s, y = best_of(lambda h=h, b=block, c=chunk, fn=fn: fn(h, x, b, c)
+                                   if fn is _stream else fn(h, x, b), rep)
             check = _check(y, ref[:y.size])
             if not peer_check.startswith('ok'):
                 check += f'; peer {peer_check}'

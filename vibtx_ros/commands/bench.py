@@ -22,7 +22,7 @@ from vibtx_ros.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
-BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update')
+BENCHMARKS = ('startup', 'coupling', 'reduction', 'convolver', 'node', 'bag', 'update')
 
 
 def register(sub) -> None:

@@ -177,10 +177,11 @@ class DCBlocker:
         Filter one row (``n_channels`` finite values, unchecked: the per-row hot path).
 
         A list of Python floats is taken as it is. The rows since the last
-        :meth:`close_block` form a block, filtered row by row with running sums that give exactly what :meth:`process` of that block gives
-        (the same float operations in the same order, per channel in Python floats:
-        the same bits): O(n_channels) per row, and the window's sums are taken afresh
-        at each block, so no error accumulates.
+        :meth:`close_block` form a block, filtered row by row with running sums that
+        give exactly what :meth:`process` of that block gives (the same float operations
+        in the same order, per channel in Python floats: the same bits): O(n_channels)
+        per row, and the window's sums are taken afresh at each block, so no error
+        accumulates.
 
         Returns
         -------

@@ -1,0 +1,112 @@
+"""
+Benchmark: start-up, ``vibtx --help`` and the seat_predictor's first log line.
+
+Each command runs as a fresh process, interleaved round by round with a bare
+``python -c 'import numpy'`` (the floor of any numpy program), so each ratio compares
+the two on the same machine state. ``vibtx --help`` is timed in CPU seconds of the
+child (``resource.getrusage(RUSAGE_CHILDREN)``: on a shared machine wall time measures
+the neighbours); the seat_predictor (``rear_mounted``: model, FRFs, impulse responses,
+rclpy) in wall seconds from the start of the process to its first log line (what an
+operator waits for), and to its ``/diagnostics``-ready state is not timed. Goals on an
+idle machine: ``vibtx --help`` <= 0.4 s, the first log line <= 0.8 s; the records give
+the ratios to the numpy import, which hold on a loaded machine too.
+"""
+
+from __future__ import annotations
+
+import os
+import resource
+import shutil
+import signal
+import subprocess
+import sys
+import time
+
+__all__ = ['run']
+
+NUMPY = [sys.executable, '-c', 'import numpy']
+HELP = [sys.executable, '-m', 'vibtx_ros.cli', '--help']
+DOMAIN = 231
+
+
+def _cpu(argv: list[str]) -> tuple[float, float]:
+    """CPU and wall seconds of one run of ``argv``."""
+    before, w0 = resource.getrusage(resource.RUSAGE_CHILDREN), time.perf_counter()
+    subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, timeout=120,
+                   check=False)
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    cpu = (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)
+    return cpu, time.perf_counter() - w0
+
+
+def _first_log(exe: str) -> float | None:
+    """Wall seconds from the start of the seat_predictor to its first log line."""
+    env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
+               RCUTILS_LOGGING_BUFFERED_STREAM='0', PYTHONUNBUFFERED='1')
+    t0 = time.perf_counter()
+    p = subprocess.Popen([exe, '--ros-args', '-p', 'model_config:=rear_mounted.yaml'],
+                         stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
+    took = None
+    try:
+        for line in p.stdout:
+            if '[seat_predictor]' in line:
+                took = time.perf_counter() - t0
+                break
+    finally:
+        p.send_signal(signal.SIGINT)
+        try:
+            p.wait(timeout=20)
+        except subprocess.TimeoutExpired:
+            p.kill()
+            p.wait()
+    return took
+
+
+def run(quick: bool = False) -> list[dict]:
+    """
+    Time ``vibtx --help`` and the seat_predictor's start against ``import numpy``.
+
+    Parameters
+    ----------
+    quick : bool, optional
+        3 rounds instead of 7.
+
+    Returns
+    -------
+    list of dict
+        The ``vibtx --help`` record (CPU s) and the seat_predictor record (wall s).
+    """
+    rounds = 3 if quick else 7
+    exe = shutil.which('seat_predictor')
+    numpy_cpu, numpy_wall, help_cpu, node_wall = [], [], [], []
+    for _ in range(rounds):
+        c, w = _cpu(NUMPY)
+        numpy_cpu.append(c)
+        numpy_wall.append(w)
+        help_cpu.append(_cpu(HELP)[0])
+        if exe:
+            node_wall.append(_first_log(exe))
+    base = {'rounds': rounds, 'import_numpy_cpu_s': numpy_cpu, 'import_numpy_wall_s': numpy_wall,
+            'loadavg': os.getloadavg()}
+    h, nc = min(help_cpu), min(numpy_cpu)
+    recs = [{'name': 'start: vibtx --help (CPU s)', 'ours_s': h,
+             'peer': "python -c 'import numpy' (CPU s)", 'peer_s': nc, 'ratio': nc / h,
+             'limit': None, 'limit_s': None, 'n': rounds,
+             'params': dict(base, runs_s=help_cpu, x_import_numpy=h / nc, goal='<= 0.4 s idle',
+                            check=f'ok: {h / nc:.2f}x import numpy')}]
+    good = [w for w in node_wall if w is not None]
+    if good:
+        nw, nn = min(good), min(numpy_wall)
+        recs.append({'name': 'start: seat_predictor rear_mounted to its first log line (wall s)',
+                     'ours_s': nw, 'peer': "python -c 'import numpy' (wall s)", 'peer_s': nn,
+                     'ratio': nn / nw, 'limit': None, 'limit_s': None, 'n': len(good),
+                     'params': dict(base, runs_s=node_wall, x_import_numpy=nw / nn,
+                                    goal='<= 0.8 s idle',
+                                    check=f'ok: {nw / nn:.2f}x import numpy')})
+    else:
+        recs.append({'name': 'start: seat_predictor first log line', 'ours_s': None,
+                     'peer': None, 'peer_s': None, 'ratio': None, 'limit': None,
+                     'limit_s': None, 'n': 0,
+                     'params': {'check': 'not available: seat_predictor (ROS) not installed'
+                                if not exe else 'FAIL: no log line'}})
+    return recs
