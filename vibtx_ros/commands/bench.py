@@ -28,7 +28,8 @@ from vibtx_ros.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
-BENCHMARKS = ('coupling', 'reduction', 'convolver', 'node', 'bag', 'update', 'threads')
+BENCHMARKS = ('startup', 'coupling', 'reduction', 'convolver', 'node', 'bag', 'update',
+              'threads')
 
 
 def register(sub) -> None:
