@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx predict BAG --config C --out BAG2`` end to end: a whole copy plus the right prediction.
 
@@ -82,7 +83,9 @@ def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
             assert ns == st                                  # logged at its stamp
             assert msg.header.frame_id == 'seat'
             assert msg.orientation_covariance[0] == -1 and msg.angular_velocity_covariance[0] == -1
-            assert not np.any(msg.linear_acceleration_covariance)
+            # issue 28: z variance (0.1 m/s^2)^2, x and y unpredicted (1000 m/s^2)^2
+            assert list(msg.linear_acceleration_covariance) == [1e6, 0, 0, 0, 1e6, 0, 0, 0,
+                                                                0.1 ** 2]
             assert msg.linear_acceleration.x == 0 and msg.linear_acceleration.y == 0
             pred.append((st, msg.linear_acceleration.z))
     t_ns = np.array([s for s, _ in pred])
