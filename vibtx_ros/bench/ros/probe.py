@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 probe: load generator and meter for the node benchmark (one JSON line out).
 
@@ -162,10 +163,12 @@ class _Diagnostics:
     def _cb(self, arr):
         self.n_msgs += 1
         for st in arr.status:
-            if st.name.startswith(self.prefix):
+            # '/ns/seat_predictor: input front_wheel (/ns/front_wheel/accel)' (issue 28)
+            if self.prefix in st.name:
+                name = st.name.split(self.prefix, 1)[1].split(' (', 1)[0]
                 for kv in st.values:
                     if kv.key == 'received':
-                        self.received[st.name[len(self.prefix):]] = int(kv.value)
+                        self.received[name] = int(kv.value)
 
 
 def _wait_matched(pubs, listener, timeout: float) -> bool:
