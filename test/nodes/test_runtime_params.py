@@ -11,7 +11,7 @@ old way: it does not reach ``/veh4``) serves the module:
 * ``use_sim_time:=true`` set at run time with no ``/clock``: /diagnostics keeps coming;
 * ``frame_id`` of 1 MB (and of 257 characters) is refused; ``-p`` strings too;
 * ``on_silent`` changed at run time: a WARN, and stated in every diagnostics message;
-* a second seat_predictor on the same output topic: a WARN in both;
+* a second seat_predictor on the same output topic: a WARN in both (and two analyzers);
 * the analyzer names an unknown ``-p`` as the predictor does.
 """
 
@@ -180,3 +180,16 @@ def test_analyzer_names_unknown_parameters(procs):
     finally:
         probe.close()
     assert "unknown parameters ignored: 'window_ss' (did you mean 'window_s'?)" in out, out
+
+
+def test_two_analyzers_on_one_summary_topic_warn_in_both(procs, tmp_path):
+    logs = [tmp_path / 'a.log', tmp_path / 'b.log']
+    for i, log in enumerate(logs):
+        with open(log, 'w') as fh:
+            procs.start([executable('transmissibility_analyzer'), '--ros-args',
+                         '-r', '__ns:=/ta', '-r', f'__node:=analyzer_{i}',
+                         '-p', 'model_config:=tractor.yaml'], stdout=fh)
+    words = 'another publisher on our output /ta/transmissibility/summary: /ta/analyzer_'
+    assert wait_for(lambda: all(words in log.read_text() for log in logs), 90), \
+        [log.read_text()[-800:] for log in logs]
+    assert '/ta/analyzer_1' in logs[0].read_text() and '/ta/analyzer_0' in logs[1].read_text()
