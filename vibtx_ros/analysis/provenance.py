@@ -318,6 +318,8 @@ def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool
     topics = {_topic(t): typ for t, (typ, _n) in summary.topics.items()}
     prov = provenance(summary.custom)
     ins, outs = _config_topics(cfg)
+    if not ins:
+        return []  # a config without inputs: the model says so in its own words
     shown = excerpt(str(bag), 120)
 
     def use(name: str | None) -> str:
