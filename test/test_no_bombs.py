@@ -81,7 +81,7 @@ def test_analyze_into_a_latin1_folder_from_a_latin1_bag(tmp_path, capsys):
 
     from analysis_support import sdof_tf, simulate, write_bag
 
-    t, X, _, y = simulate([sdof_tf()], 12.0, 100.0, seed=1)
+    t, X, _, y = simulate([sdof_tf()], 8.0, 100.0, seed=1)
     root = Path(os.fsdecode(bytes(tmp_path) + b'/d\xe9j\xe0'))
     root.mkdir()
     bag = root / os.fsdecode(b'b\xe9g')
@@ -93,7 +93,7 @@ def test_analyze_into_a_latin1_folder_from_a_latin1_bag(tmp_path, capsys):
               storage='mcap')
     out = root / os.fsdecode(b'r\xe9p')
     code = main(['analyze', str(bag), '--config', 'tractor', '--report', str(out),
-                 '--segment-s', '2', '--no-causes'])
+                 '--segment-s', '1', '--no-causes'])
     err = capsys.readouterr().err
     assert code in (0, 3) and 'Traceback' not in err, err
     doc = json.loads((out / 'report.json').read_text(encoding='utf-8'))
