@@ -107,7 +107,7 @@ def test_a_recorded_path_outside_the_config_folders_is_never_read(tmp_path, monk
 def test_predict_without_config_uses_the_bags_own(tmp_path, capsys):
     src = bag_excerpt(BAGS / 'tractor', tmp_path / 'src', 3.0)
     assert main(['predict', str(src), '--out', str(tmp_path / 'p')]) == 0
-    assert 'config tractor: the one the bag records' in capsys.readouterr().out
+    assert 'config tractor: the one the bag records' in capsys.readouterr().err
     custom = bagio.bag_summary(tmp_path / 'p').custom
     assert json.loads(custom['vibtx.predict'])['model'] == 'tractor'
 

@@ -79,11 +79,11 @@ def test_a_sqlite3_bag_with_every_7th_blob_corrupt_is_partial_and_says_so(tmp_pa
     n = lost['/seat/accel']
     line = f'dropped from seat/accel: {n} undecodable messages ({n / 100:.2f} s)'
     assert line in out and f'{100 * n / t.size:.1f} %' in out
-    assert ': partial (' in out
+    assert 'analysis partial (' in out   # the analysis' status, not the machine's health
     doc = json.loads((rep / 'report.json').read_text())
     assert doc['status'] == 'partial'
     seat = [i for i in doc['dropped']['items'] if i['topic'] == 'seat/accel']
     assert seat == [{'topic': 'seat/accel', 'reason': 'undecodable', 'count': n,
                      'seconds': pytest.approx(n / 100), 'share': pytest.approx(n / t.size)}]
     html = (rep / 'index.html').read_text()
-    assert line in html and 'status <b>partial</b>' in html
+    assert line in html and 'analysis partial' in html

@@ -100,7 +100,7 @@ def test_console_says_level_reasons_and_page(main_job):
     for m in re.finditer(r'n/a', text):
         assert text[m.end():m.end() + 2] == ' (', text[m.start() - 80:m.end() + 40]
     assert 'not excited by this bag' in text and 'hitch:wrench.torque.y' in text
-    assert 'likely causes: seat damper (tractor.c1)' in text
+    assert 'seat damper (tractor.c1)' in text and 'likely causes (explained): ' in text
     assert text.rstrip().splitlines()[-1].startswith(f'report: {out / "index.html"}')
 
 

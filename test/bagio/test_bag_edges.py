@@ -255,7 +255,9 @@ def test_service_event_channel_is_skipped_and_listed(tmp_path, ts, capsys):
                '--no-plots'])
     err = capsys.readouterr().err
     assert rc == 2 and len(err.strip().splitlines()) == 1
-    assert "missing topic(s) 'front_wheel/accel'" in err and '_service_event' in err
+    # the bag/config check (analysis.provenance) names the missing input topics first
+    assert 'lacks input topics' in err and "'/front_wheel/accel'" in err
+    assert '_service_event' in err
     assert 'not reached' not in err
 
 

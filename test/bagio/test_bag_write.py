@@ -208,8 +208,12 @@ def test_predict_keeps_qos_of_an_independent_input(tmp_path, ts, capsys):
 
 def test_predict_refuses_to_write_zero_predictions(tmp_path, ts, capsys):
     model = load_model('tractor')
+    # The inputs never overlap (the first 2 s before the others): no row can be predicted.
+    # (Two overlapping rows do give two predictions: the last block is no longer dropped.)
     series = {inp.topic: bagio.StampedSeries(inp.topic, IMU, ['linear_acceleration.z'],
-                                             [1.0, 1.002], [0.0, 0.0]) for inp in model.inputs}
+                                             [1.0, 1.002] if i == 0 else [3.0, 3.002],
+                                             [0.0, 0.0])
+              for i, inp in enumerate(model.inputs)}
     src = bagio.write_topics(tmp_path / 'tiny', series, typestore=ts)
     rc = main(['predict', str(src), '--config', 'tractor', '--out', str(tmp_path / 'o')])
     err = capsys.readouterr().err

@@ -63,7 +63,7 @@ def test_node_bench_one_rate():
 def test_bag_bench_tiny_bag(tmp_path):
     """A 10 s bag (tractor inputs + seat): every reader sees every message, checks ok."""
     recs = bag_bench.run_bag(10.0, repeat=1, folder=tmp_path, config='tractor.yaml')
-    assert len(recs) == 3  # analyze_bag, read_fields, read_fields vs Foxglove mcap
+    assert len(recs) == 4  # analyze_bag, read_fields, vs Foxglove mcap, vs read + decompress
     for r in recs:
         _well_formed(r)
         assert r['params']['check'].startswith('ok'), r['params']['check']

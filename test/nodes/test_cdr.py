@@ -102,6 +102,9 @@ def test_published_prediction_equals_the_message_path():
     ref.header.frame_id = 'seat'  # the acceleration estimated with an unknown covariance
     ref.orientation_covariance[0] = -1.0
     ref.angular_velocity_covariance[0] = -1.0
+    # z predicted with the default 1-sigma 0.1 m/s^2; x and y unpredicted: (1000 m/s^2)^2
+    ref.linear_acceleration_covariance[0] = ref.linear_acceleration_covariance[4] = 1.0e6
+    ref.linear_acceleration_covariance[8] = 0.1 ** 2
     assert prediction_message(model, 'seat', STORE) == ref  # the message-object peer's
     for ti, zi, raw in zip(t, z, msgs, strict=True):
         s_to_stamp(float(ti), ref.header.stamp)

@@ -215,7 +215,7 @@ def test_the_diagnosis_is_said_first_everywhere(fast_cases, tmp_path):
     before = next(t for t in text if t.startswith('  before'))
     assert before.count('*') == sum(b['remaining_before'] for b in r.bands if b['n_lines'])
     assert before.count('(') == sum(not b['judged'] for b in r.bands if b['n_lines'])
-    assert format_causes(r).splitlines()[0] == f'  diagnosis: {r.verdict}'
+    assert format_causes(r).splitlines()[0] == f'diagnosis: {r.verdict}'
     d = r.to_dict()
     assert list(d)[:2] == ['status', 'verdict']
     page = html._causes({'likely_causes': d}, d, Path(tmp_path))

@@ -505,9 +505,11 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
         recs.append({
             'name': f'bag {duration_s / 60:g} min x {len(req)} topics, bagio.read_fields vs '
                     'read + zstd-decompress',
-            'ours_s': min(cpu['read_fields']), 'peer': 'read_fields(verify_crc=False)',
-            'peer_s': min(cpu['read_fields_nocrc']),
-            'ratio': min(cpu['read_fields']) / lim,
+            # peer = the limit itself, so ratio = peer_s / ours_s as in every row (< 1:
+            # ours is slower than the limit; x_limit = its inverse, the goal's measure)
+            'ours_s': min(cpu['read_fields']),
+            'peer': 'read the file + zstd-decompress every chunk (the limit)',
+            'peer_s': lim, 'ratio': lim / min(cpu['read_fields']),
             'limit': 'read the file + zstd-decompress every chunk', 'limit_s': lim,
             'n': len(cpu['unzip']), 'params': params})
     # Why bagio walks MCAP itself: Foxglove's reader only iterating the raw messages

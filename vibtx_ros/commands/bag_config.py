@@ -55,8 +55,8 @@ def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
         args.config = args.config or DEFAULT_CONFIG
         return []
     args.config, note = choose_config(bags[0], args.config)
-    if note:  # stdout, beside what the command prints; stderr when stdout is JSON
-        print(note, file=sys.stderr if getattr(args, 'json', False) else sys.stdout)
+    if note:  # stderr: stdout opens with the verdict (or is JSON)
+        print(note, file=sys.stderr)
     return check(args, bags) if checked else []
 
 
