@@ -56,11 +56,11 @@ def test_a_test_over_the_limit_without_a_reason_fails_the_run_under_xdist(tmp_pa
     assert 'test_slow_with_a_reason' not in bad and 'test_quick' not in bad, out
 
 
-@pytest.mark.parametrize('budget, code', [('1', 1), ('120', 0)])
+@pytest.mark.parametrize('budget, code', [('0.5', 1), ('120', 0)])
 def test_the_whole_run_over_the_budget_fails(tmp_path, budget, code):
     r = _run(tmp_path, '-k', 'quick or with_a_reason', VIBTX_TEST_BUDGET=budget,
              VIBTX_TEST_LIMIT='0.4')
-    # a budget of 1 s: pytest's own start-up and the 0.6 s test go over it
+    # a budget of 0.5 s: the 0.6 s test alone goes over it
     assert r.returncode == code, r.stdout
-    assert ('the whole run (budget 1 s)' in r.stdout) == (code == 1), r.stdout
+    assert ('the whole run (budget 0.5 s)' in r.stdout) == (code == 1), r.stdout
     assert 'vibtx test time budget' in r.stdout, r.stdout
