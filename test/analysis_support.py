@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Test support for the analysis tests: hand-built models, scipy truth, bags written by rosbags.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The test suite's time budget: CI fails when the run, or one test, takes too long.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Shared test fixtures: DDS isolation and real child processes.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Shared, cached runs for the test_first_day_* files (issue 24): one analysis, one report.
 

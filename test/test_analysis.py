@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Measured vs predicted analysis on bags with a known truth.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Bag data quality in the analysis: counts, bad samples, gaps, truncation, missing topics.
 

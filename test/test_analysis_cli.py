@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx analyze`` on simulated tractor bags: one bag, a folder in parallel, dask.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The report folder: report.json, FRF/PSD CSVs and PNGs hold what the analysis found.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The analysis on simulated field tests of the paper's tractor (``vibtx_ros.simulate``).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The analysis steps on their own: composition after a failure, peaks near a given mode.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The bag checked against the config (issues 22 and 24: wrong config, the bag's own config).
 

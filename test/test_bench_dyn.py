@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Benchmark helpers and the dynamics benchmarks' checks, at small sizes."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx <command> --help`` is plain text whose placeholders are the options' own metavars.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Hostile and careless use of the ``vibtx`` commands (issue 16): nothing of the user's is lost.
 

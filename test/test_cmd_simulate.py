@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """``vibtx simulate``: the bag it writes holds what simulate_scenario computed."""
 
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 One set of counters: the analysis and the predictor count the same bad input alike.
 

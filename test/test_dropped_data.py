@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Dropped data said where the user reads (issue 22 "Half a bag dropped, one line of it").
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The product decides its BLAS threads at every entry point (issue 24, "Fast by default").
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Node executables in a core-only install (issue 24): one line naming the extra, exit 2.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Peaks and curves that say what they are (issue 24): the data behind ``frf_*.png``.
 

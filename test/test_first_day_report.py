@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The report folder on the first day (issue 24): verdict first, nulls explained, no empty CSV.
 

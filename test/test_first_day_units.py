@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Units right for every kind of input (issue 24): force, torque, motion, in every output.
 

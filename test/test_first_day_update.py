@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx update --out`` writes a relative ``include:`` (issue 24): the folder can move.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 A verdict first (issue 24): the sentence, the parameters' words, the intervals, the names.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 What the seat_predictor logs (ROS-free policy in vibtx_ros.health and the predictor).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Strict JSON: what vibtx writes parses with a strict parser (no NaN, no Infinity).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Inputs at 100 Hz, a common IMU rate on tractors: they analyse and predict.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 One-line messages in the user's words: they name the topic, file and key (issue 16, group 11).
 

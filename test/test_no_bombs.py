@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 No tracebacks, no leaks, no bombs (issue 22).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Safe output folders and bags (vibtx_ros.outputs): nothing of the user's is ever lost."""
 
 import multiprocessing

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The playback schedule of ``vibtx play`` without ROS: timing, rate, loop, topics, clock, QoS.
 

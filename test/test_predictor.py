@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The ROS-free predictor engine: truth, determinism, measured FRFs, bad input, memory."""
 
 import math

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The predictor never stalls: after any disturbance, clean input is predicted again (issue 16).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx report``, the README's main job, end to end: console, summary.json, the folder, index.html.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Every file the product writes goes through SafeOutput (issue 22: data loss, small writers).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The sample bags in bags/ hold what bags/README.md says they hold."""
 
 import json

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Inputs that real sensors give: gravity and bias on accelerometers, IMUs on the axle and frame.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 IMUs mounted turned, tilted or upside down: the mounting reads the upright sensor back.
 

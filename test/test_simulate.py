@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 vibtx_ros.simulate: exact time-domain simulation against analytic solutions and scipy.
 

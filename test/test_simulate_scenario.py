@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 vibtx_ros.simulate.simulate_scenario: field tests over ISO 8608 tracks.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 A fixed stamp skew between sensors (issue 22 "A stall from a fixed skew"), offline.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """File and topic names made from channel names."""
 
 import pytest

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Test support for the updating tests: simulated drives with known departures, in memory.
 

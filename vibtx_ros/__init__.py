@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 vibtx_ros: vibration transmission from tractor wheels and implements to the seat.
 

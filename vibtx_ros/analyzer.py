@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 The transmissibility_analyzer's core: its settings, live buffers and what it publishes.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The product's BLAS thread policy: one thread unless told otherwise, at every entry point.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The memory budget: settings that would need more memory are refused before any work.
 

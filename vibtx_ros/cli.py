@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The ``vibtx`` command line: one subcommand per module in :mod:`vibtx_ros.commands`.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Recompute the paper's Figures 5-10 from the model configs.
 

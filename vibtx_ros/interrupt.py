@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 SIGINT and SIGTERM: stop promptly, and never finish an output after being asked to stop.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Strict JSON for every file and ``--json`` output vibtx writes.
 

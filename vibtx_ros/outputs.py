@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Output folders and bags that never destroy what the user had: check, lock, write aside, rename.
 

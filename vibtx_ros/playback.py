@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Bag playback without ROS: which message goes out when, with which QoS, and ``/clock``.
 

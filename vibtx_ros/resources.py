@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Locate the package's own data files (config YAML, sample bags).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Time-domain truth: exact discretization of a coupled model, and test scenarios.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Valid bags from independent writers, read whole: nothing dropped, nothing silent.
 

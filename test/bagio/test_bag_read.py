@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 vibtx_ros.bagio reading: what was written is what is read, in every storage.
 

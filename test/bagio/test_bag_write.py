@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Bags we write are bags other tools keep: read back by rosbags and Foxglove's reader.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 vibtx_ros.bagio.codec and series: one message codec, checked against rosbags' serializer.
 

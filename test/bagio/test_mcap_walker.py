@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 vibtx_ros.bagio.mcap: the one MCAP record walker, against Foxglove's writer and reader.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``read_fields``' strided fast path equals rosbags' deserializer, regular chunks or not.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Beam elements and FE assembly against Euler-Bernoulli theory."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The dynamics subcommands through ``vibtx_ros.cli.main``: modes, frf, dofs, figures, export-uff.
 

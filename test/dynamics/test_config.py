@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Model config loading: the shipped configs, and every bad-config case raising ConfigError.
 

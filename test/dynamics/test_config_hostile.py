@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Hostile configs and arguments are refused up front, in one line, without reading foreign files.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Primal assembly and LM-FBS against monolithic and analytic models."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Craig-Bampton reduction against the full model it reduces."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """FRFs: modal superposition vs direct solve, and 1-DoF transmissibility formulas."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 FRF-only substructures (``type: frf``, UFF 58) coupled by LM-FBS, against primal assembly.
 

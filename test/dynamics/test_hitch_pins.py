@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Hitch load pins: the implement's forces on the linkage at its three hitch points."""
 
 from __future__ import annotations

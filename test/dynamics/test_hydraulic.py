@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The hydraulic-cylinder element against its closed form, and the linkages built with it.
 

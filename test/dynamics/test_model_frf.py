@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 MatrixModel.frf_to_output: modal superposition against the direct solve and closed forms.
 

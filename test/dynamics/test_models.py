@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Model building blocks against independent truths.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The paper's statements on Figs 6-10 (§4.2-4.3), checked on our models.
 

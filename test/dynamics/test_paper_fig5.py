@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The paper's Fig. 5 statements (§4.1) on the tractor model, and what they decide.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Parameter names of a config: one resolver for --perturb, update and whatif."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Prescribed-motion inputs: IMUs on the front axle and the frame drive model DoFs directly."""
 
 from __future__ import annotations

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """UFF 58 export/import round trip."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The test-time budget CI enforces (test/budget_plugin.py), run on a tiny suite of its own.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The ``vibtx`` command table: the lean parser lists what the full parser registers.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The README's ROS commands run as written: ``colcon build``, ``install/setup.bash``, ``ros2 run``.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The import graph of vibtx_ros: no cycles, so that each layer builds on the ones below it.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Start-up budget: ``vibtx --help`` imports nothing heavy, and costs less than ``import numpy``.
 

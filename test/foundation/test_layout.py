@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """The package is a valid ament_python package whose core needs no ROS."""
 
 import subprocess

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Test-side ROS helpers: a probe node in the test process that talks to real node processes.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 transmissibility_analyzer (real process): signals during a bag analysis, its report folder.
 

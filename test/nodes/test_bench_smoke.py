@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Smoke tests of the node and bag benchmarks: the machinery runs and answers right.
 

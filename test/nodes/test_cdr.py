@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The seat_predictor's raw message path (bagio.codec via nodes.cdr) against rclpy's own.
 

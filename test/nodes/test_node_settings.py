@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Both nodes declare exactly their settings tables: names, types, defaults, descriptions, ranges.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 A signal while a node is still starting (importing rclpy, numpy, scipy; building the model).
 

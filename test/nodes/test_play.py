@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx play`` over DDS: real processes, a listener in this process, no mocks.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 seat_predictor as a real process: parameters, bad input, bounded memory.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The seat_predictor process with turned IMUs, bad orientations and bad prescribed configs.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The seat_predictor process fed by raw IMUs on the front axle and the rear frame.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 transmissibility_analyzer as a real process: bag mode against ``vibtx analyze``, live mode.
 

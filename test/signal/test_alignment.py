@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Streaming and offline alignment of stamped channels on a uniform grid."""
 
 import math

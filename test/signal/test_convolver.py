@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """StreamingConvolver (UPOLS) against numpy.convolve of the whole signal, in any chunking."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The zero-latency convolver and the predictor's per-row path: exact, and no block wait.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """Welch spectra, H1/H2/MIMO FRF estimates, coherences, bands and half-power damping."""
 
 import numpy as np

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 FIR impulse responses against a base-excited 1-DoF oscillator with known solutions.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ISO 2631-1 weightings and exposure metrics against the standard and analytic signals.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Sensor mounting against scipy's rotations: scale, direction, gravity from the quaternion.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """ISO 8608 profiles: class PSDs, generated realisations, derivatives and wheel inputs."""
 
 import numpy as np

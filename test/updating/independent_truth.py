@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 An independent truth for the diagnosis: a tractor that is *not* the vibtx model.
 

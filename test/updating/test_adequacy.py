@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The diagnosis knows what it does not know: drives from an independent time integration.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx update`` on the shipped demo bag, its updated config, and its bad inputs.
 

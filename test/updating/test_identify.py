@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Identification on simulated drives with known departures.
 

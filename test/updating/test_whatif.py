@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 What-if replay against analytic exposure and against the measured seat of the bag.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Measured versus predicted seat vibration, from recorded bags.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Measured against predicted, per input channel and at the seat: bands, FRAC and peaks.
 

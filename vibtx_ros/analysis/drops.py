@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Dropped data, said where the user reads: counts, seconds, and the share of the drive.
 

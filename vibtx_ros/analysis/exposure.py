@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Time-domain comparison of measured and predicted seat acceleration, and ISO 2631-1 exposure.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Many bags: find them, and analyse them one task per bag on local processes or a dask cluster.
 

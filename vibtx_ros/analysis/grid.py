@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Cleaned topics on one uniform grid, and the per-topic message accounting.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The topics an analysis reads, from a bag or from memory, cleaned once.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Every measured signal checked for life: dead, constant, clipped, not excited.
 

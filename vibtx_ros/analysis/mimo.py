@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 MIMO H1 of several live inputs, with its per-band, per-channel trust.
 

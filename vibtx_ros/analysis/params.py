@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Settings of the measured-versus-predicted analysis: :data:`SETTINGS` and :class:`AnalysisParams`.
 

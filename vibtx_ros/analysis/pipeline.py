@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 One record from topics to :class:`AnalysisResult`: the steps of the analysis, composed.
 

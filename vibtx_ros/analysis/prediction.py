@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The predicted seat acceleration an analysis compares with the measured one.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The bag checked against the config: its recorded provenance and its sensor topics.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 What an analysis found: one bag, one input channel, or a bag read in part.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Rows of a uniform grid: which are settled after a (re)start, and the runs of good rows.
 

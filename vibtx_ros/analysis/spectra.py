@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Welch cross-spectral matrix of the compared rows: inputs, measured and predicted seat.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 rosbag2 <-> numpy: bags read into stamped series, stamped series written as bags.
 

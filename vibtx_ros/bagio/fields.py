@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Field paths of ROS messages: ``'linear_acceleration.z'``, ``'orientation_covariance[0]'``.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The one MCAP record walker: every Message record of an MCAP file, in file order.
 

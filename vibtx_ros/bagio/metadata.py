@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 rosbag2's ``metadata.yaml`` and QoS profiles, read and written.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Reading rosbag2 bags: message fields into arrays, or raw messages in file order.
 

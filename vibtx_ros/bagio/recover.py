@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Recovery of damaged recordings: the rows of a truncated or corrupt SQLite bag.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The stamped samples of one topic: what a bag topic reads as and is written from.
 

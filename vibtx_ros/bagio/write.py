@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Writing rosbag2 bags other tools keep: MCAP (Foxglove's ``mcap`` writer) or SQLite.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmarks behind every speed claim, run by ``vibtx bench``.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: reading and analysing a long bag against rosbags loops.
 

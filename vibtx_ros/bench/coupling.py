@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: coupled FRFs of two substructures at 2,000 frequency lines.
 

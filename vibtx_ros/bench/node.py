@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: the seat_predictor node's lossless input rate, CPU and latency, against an echo node.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Shared benchmark helpers: the optional SDynPy peer and BLAS thread limits.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: Craig-Bampton reduction of 3,000- and 30,000-DoF beam-grid models.
 

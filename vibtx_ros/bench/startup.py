@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: start-up, ``vibtx --help`` and the seat_predictor's first log line.
 

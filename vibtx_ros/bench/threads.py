@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: the product's BLAS thread policy (:mod:`vibtx_ros.blas`) on the user's commands.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Benchmark: ``vibtx update`` on a 120 s, three-input bag with the default candidate set.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Subcommands of the ``vibtx`` command line, one module each.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx analyze BAG [BAG...] --config CONFIG --report DIR``: measured vs predicted seat vibration.
 

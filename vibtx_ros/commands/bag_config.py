@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``--config`` and ``--accept-mismatch`` of the commands that read a bag with a config.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx bench [--quick] [--only NAME ...] [--json FILE] [--readme]``: every speed claim, measured.
 

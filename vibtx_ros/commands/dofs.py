@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx dofs CONFIG [--all] [--json]``: the DoFs and input channels of a coupled model.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx export-uff CONFIG --substructure NAME --out FILE.uff``: a substructure's receptance.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx figures --out DIR``: recompute the paper's Figures 5-10.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx frf CONFIG --input NAME --output NAME [--kind KIND] ...``: one FRF of a coupled model.
 

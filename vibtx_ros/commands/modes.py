@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx modes CONFIG [--fmax HZ] [--json]``: natural frequencies and damping of a model.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx play BAG [--rate X] [--loop] [--topics T ...] [--clock [HZ]]``: publish a bag over DDS.
 

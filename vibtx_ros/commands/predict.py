@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx predict BAG --config CONFIG --out BAG2``: add the predicted seat acceleration to a bag.
 

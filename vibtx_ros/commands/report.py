@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx report``: the main job, end to end, on the shipped sample data by default.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx simulate CONFIG --out BAGDIR``: record a simulated field test as a rosbag2 bag.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx update BAG [BAG...] --config CONFIG``: which physical parameters changed, from bags.
 

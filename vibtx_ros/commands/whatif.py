@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``vibtx whatif BAG --config CONFIG [--compare OTHER.yaml] [--set NAME=VALUE]``: what if.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ROS-free structural dynamics: substructures, reduction, coupling and FRFs.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Finite-element assembly of beams, rigid bodies, springs and constraints.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Euler-Bernoulli beam elements, rigid-body masses and rigid-link kinematics.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Model configuration: YAML -> substructures -> reduction -> coupled model.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Dynamic substructuring: primal assembly and LM-FBS (paper eqs 3-11).
 

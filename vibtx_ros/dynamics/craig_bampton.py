@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Craig-Bampton reduction of a substructure (paper eqs 14-17).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 FRF models: measured or exported receptances coupled by LM-FBS, or measured FRFs to the seat.
 

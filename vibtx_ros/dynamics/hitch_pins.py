@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Hitch load pins: the forces a mounted implement exerts on the linkage at its three hitch points.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Locked hydraulic cylinders as axial springs (the lift cylinders of a linkage).
 

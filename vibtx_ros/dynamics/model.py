@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The one model interface: declared inputs, one output, and what every command asks of a model.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Physical parameters of a model config, addressed by name: the one place that maps names to values.
 

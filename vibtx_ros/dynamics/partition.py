@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 The free/prescribed partition of a substructure: one helper for solves, eigenproblems, reduction.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 FRFs of a matrix system between named DoFs, dependent DoFs included.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 The state-space object of a matrix model: poles, modes, frequency responses, FOH sampling.
 

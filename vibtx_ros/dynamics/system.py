@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Linear second-order systems with named degrees of freedom.
 

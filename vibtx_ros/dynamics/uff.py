@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Universal File Format (UFF) dataset 58 export and import of :class:`FRF` data.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ROS 2 nodes: thin rclpy wiring around the ROS-free core.
 

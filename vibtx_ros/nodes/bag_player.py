@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The bag player of ``vibtx play``: one publisher per topic, raw CDR out, ``/clock``.
 

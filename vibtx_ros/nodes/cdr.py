@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The seat_predictor's message path: raw CDR in, pre-serialized CDR out.
 

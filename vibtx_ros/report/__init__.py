@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Reports of the measured-versus-predicted analysis: folders, plots, words and a page.
 

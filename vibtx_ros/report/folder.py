@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Report folders of the measured-versus-predicted analysis: JSON, CSV, plots and a page.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 ``index.html``: a report folder as one page a reader opens in a browser.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Words and numbers of a report: one rounding rule, the exposure verdict, why a value is missing.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The verdict: one sentence a service engineer can act on, before any evidence.
 

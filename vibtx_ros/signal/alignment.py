@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Stamped samples of several channels placed on one uniform time grid.
 

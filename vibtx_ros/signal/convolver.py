@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Streaming multi-input convolution: uniformly partitioned overlap-save (UPOLS).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Spectral estimation of measured transmissibilities and inertances.
 

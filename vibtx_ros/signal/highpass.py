@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 The one DC blocker: gravity, bias and tilt out of every measured channel.
 

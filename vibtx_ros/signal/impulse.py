@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Causal FIR impulse responses from a model's FRFs, with their truncation error.
 

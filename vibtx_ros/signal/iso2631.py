@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 ISO 2631-1:1997 whole-body vibration: frequency weightings and exposure metrics.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Sensor mounting: how a channel's value is read from the fields of its message.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 ISO 8608 road and field profiles, and the wheel inputs they produce.
 

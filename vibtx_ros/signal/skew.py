@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 A constant offset between the sensors' stamp clocks, estimated and corrected offline.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 What changed, and what if: parameter identification from bags and what-if replay.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Write an updated model config: the original included, the estimates overriding it.
 

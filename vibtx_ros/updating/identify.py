@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Parameter identification from records: which physical parameters changed, and by how much.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 A model config as a function of some of its parameters: FRFs and their sensitivities.
 

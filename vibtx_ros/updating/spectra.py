@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 The spectra a parameter fit reads from one record, and the model's seat prediction through them.
 

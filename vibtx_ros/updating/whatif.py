@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 What if: replay a drive's measured inputs through other machine configurations.
 

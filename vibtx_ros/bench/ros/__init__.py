@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 The node benchmark's ROS processes: load probe, echo node, seat_predictor variants.
 

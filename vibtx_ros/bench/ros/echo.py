@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 echo: the reference Python node for the node benchmark (receive, republish, nothing else).
 

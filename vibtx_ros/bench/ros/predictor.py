@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 predictor: the seat_predictor node under a chosen executor and message path.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Executor choice for the benchmark entry points, from ``VIBTX_EXECUTOR``.
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Substructure models built from config: tractor, three-point linkages, trailed machine.
 

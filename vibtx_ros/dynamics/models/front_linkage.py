@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Front three-point linkage with a rigid mounted machine (paper §3.3, Fig. 3).
 

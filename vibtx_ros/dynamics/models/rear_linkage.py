@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Rear three-point linkage with a rigid mounted implement (paper §3.2, Fig. 2).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Declarative checks for model parameters read from config YAML.
 

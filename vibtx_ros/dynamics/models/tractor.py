@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 r"""
 Four-DoF lumped model of the agricultural tractor in its longitudinal plane (paper §3.1).
 

@@ -1,3 +1,4 @@
+# SPDX-License-Identifier: Apache-2.0
 """
 Trailed machine: drawbar, frame and axle as 3D beams, wheel spring (paper §3.4, Fig. 4).
 
