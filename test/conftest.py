@@ -162,3 +162,25 @@ def loads_strict(text: str):
     import json  # noqa: PLC0415
 
     return json.loads(text, parse_constant=_no_constant)
+
+
+def pytest_collection_modifyitems(config, items):
+    """
+    Keep a module's tests on one xdist worker when they share a module-scoped fixture.
+
+    Under ``--dist loadgroup`` tests are spread one by one, so a module fixture that runs
+    the main job (20-60 s) was computed once per worker. Tests that use a fixture of
+    module scope defined in their own module get ``xdist_group(<module>)`` (an explicit
+    group, such as ``realtime``, is kept): the fixture then runs once per run.
+    """
+    for item in items:
+        if item.get_closest_marker('xdist_group') is not None:
+            continue
+        info = getattr(item, '_fixtureinfo', None)
+        if info is None:
+            continue
+        mod = item.module.__name__ if getattr(item, 'module', None) else None
+        shared = any(d.scope == 'module' and getattr(d.func, '__module__', None) == mod
+                     for defs in info.name2fixturedefs.values() for d in defs)
+        if shared:
+            item.add_marker(pytest.mark.xdist_group(item.nodeid.split('::', 1)[0]))

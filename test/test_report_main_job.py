@@ -44,6 +44,9 @@ BAG = 'rear_mounted_worn'
 PERTURBED = {'seat_damping': 'tractor.c1', 'rear_tyre_stiffness': 'tractor.k2'}
 
 
+pytestmark = pytest.mark.slow(reason='the main job on the 120 s demo bag, once (module fixture)')
+
+
 @pytest.fixture(scope='module')
 def main_job(tmp_path_factory):
     """``vibtx report --bag <departure bag> --out DIR``: exit code, console, folder."""

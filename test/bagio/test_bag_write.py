@@ -139,6 +139,7 @@ def _reader_conns(bag):
             (c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
 
 
+@pytest.mark.slow(reason='vibtx predict on a 120 s sample bag in two storages')
 def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_path, capsys):
     src = bag_path('rear_mounted')
     out = tmp_path / 'pred'

@@ -72,6 +72,7 @@ def _lateness_ms(out: str) -> float:
     return float(out.split('lateness max ')[1].split(' ms')[0])
 
 
+@pytest.mark.slow(reason='streams a 20 s excerpt over DDS at its recorded rate (wall clock)')
 def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     from vibtx_ros.cli import main
     bag = bag_excerpt(BAG, tmp_path / 'rear_mounted', EXCERPT_S)

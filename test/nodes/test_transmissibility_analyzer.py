@@ -285,6 +285,7 @@ def _stamps_via_header(t: np.ndarray) -> np.ndarray:
     return out
 
 
+@pytest.mark.slow(reason='live analysis over DDS needs a window of streamed data (wall clock)')
 def test_live_mode_estimates_from_reliable_topics(background):
     """The node started without bag_path (LIVE_ARGS), fed a simulated run over DDS."""
     t0 = time.monotonic()

@@ -21,6 +21,9 @@ from vibtx_ros.updating.export import MARKER
 DEMO = REPO / 'bags' / 'rear_mounted_worn'
 
 
+pytestmark = pytest.mark.slow(reason='vibtx update on the 120 s demo bag (module fixture)')
+
+
 @pytest.fixture(scope='module')
 def updated(tmp_path_factory):
     out = tmp_path_factory.mktemp('update') / 'updated.yaml'

@@ -55,15 +55,15 @@ def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
     if not bags:
         args.config = args.config or DEFAULT_CONFIG
         return []
-    args.config, note = choose_config(bags[0], args.config)
-    if note:  # stderr: stdout opens with the verdict (or is JSON)
-        print(note, file=sys.stderr)
+    args.config, args.config_note = choose_config(bags[0], args.config)
     return check(args, bags) if checked else []
 
 
 def check(args, bags: Sequence) -> list[str]:
     """
     Check every bag against ``args.config``; return (and print) the accepted mismatches.
+
+    The note of :func:`resolve` (which config was chosen, and why) is printed first.
 
     Raises
     ------
@@ -72,6 +72,10 @@ def check(args, bags: Sequence) -> list[str]:
     """
     from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
 
+    note = getattr(args, 'config_note', None)
+    if note:  # said once the outputs are checked (a refusal stays one line), on stderr:
+        print(note, file=sys.stderr)  # stdout opens with the verdict (or is JSON)
+        args.config_note = None
     warnings = []
     for bag in bags:
         warnings += check_bag_config(bag, args.config,
