@@ -4,7 +4,7 @@
 
 The installed ``vibtx`` and ``seat_predictor`` executables run as processes.
 
-* A sample bag (its first 20 s) played into a running seat_predictor gives the
+* A sample bag (its first 12 s) played into a running seat_predictor gives the
   predictions ``vibtx predict`` writes for the same bag, bit for bit (tolerance 0): the
   node's output depends only on the messages it hears (not on their interleaving or the
   wall clock) as long as none is lost and none is later than ``max_latency_s``, and the
@@ -45,7 +45,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.xdist_group('realtime')]
 
 BAG = REPO / 'bags' / 'rear_mounted'
 INPUTS = ['front_wheel/accel', 'rear_wheel/accel', 'hitch/wrench']
-EXCERPT_S = 20.0   # of the 120 s sample bag: played in real time, the whole would take minutes
+EXCERPT_S = 12.0   # of the 120 s sample bag: played in real time, the whole would take minutes
 QOS_YAML = """- history: keep_last
   depth: 7
   reliability: reliable
@@ -72,27 +72,32 @@ def _lateness_ms(out: str) -> float:
     return float(out.split('lateness max ')[1].split(' ms')[0])
 
 
-@pytest.mark.slow(reason='streams a 20 s excerpt over DDS at its recorded rate (wall clock)')
+@pytest.mark.slow(reason='streams a 12 s excerpt over DDS at twice its recorded rate (wall clock)')
 def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     from vibtx_ros.cli import main
     bag = bag_excerpt(BAG, tmp_path / 'rear_mounted', EXCERPT_S)
     n_inputs = sum(c.topic.lstrip('/') in INPUTS for c, _, _ in bagio.messages(bag))
+    # max_latency_s 2 (stamp time; 1 s of wall time at rate 2), node and vibtx predict
+    # alike: DDS may deliver one topic's messages up to that much behind another's on a
+    # loaded machine without a silent input and a restart (at the default 0.25 s: 10 resets
+    # once in CI); the equality below holds for every interleaving within it
     assert main(['predict', str(bag), '--config', 'rear_mounted.yaml', '--out',
-                 str(tmp_path / 'pred')]) == 0
+                 str(tmp_path / 'pred'), '--max-latency-s', '2']) == 0
     ref = bagio.read_fields(tmp_path / 'pred', {'seat/accel_predicted':
                                                 ['linear_acceleration.z']})
     ref = ref['seat/accel_predicted']
     probe = Probe()
     try:
         node = start_predictor(procs, '-p', 'model_config:=rear_mounted.yaml',
-                               '-p', 'input_qos:=reliable')
+                               '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0')
         assert probe.spin_until(
             lambda: probe.node.count_publishers('seat/accel_predicted') > 0, 60), \
             procs.stop(node)
         t0 = time.monotonic()
-        # rate 4: 5 s, 3000 messages/s (3 topics at 250 Hz); the node, this listener and the
-        # player share two cores (at 6000 messages/s the player falls behind)
-        p = _play(procs, bag, '--topics', *INPUTS, '--rate', 4, '--wait-s', 10)
+        # rate 2: 6 s, 1500 messages/s (3 topics at 250 Hz); the node, this listener and the
+        # player share two cores with the other tests (at rate 4 a loaded CI machine made
+        # the node fall behind its 4096-deep reader queues: lost messages, 5-10 resets)
+        p = _play(procs, bag, '--topics', *INPUTS, '--rate', 2, '--wait-s', 10)
         while p.poll() is None:
             probe.spin(0.2)
         code, out, err = _finish(p)

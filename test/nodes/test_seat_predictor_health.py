@@ -237,6 +237,7 @@ def test_signal_under_a_flood_exits_0_without_traceback(procs, probe, sig):
     assert probe.wait_matched(TOPICS), procs.stop(p)
     n = 6000
     t = 1.0 + np.arange(n) / FS
+    t0 = t_exit = None
     for i in range(n):            # as fast as the probe can: a flood, predictions flowing
         for topic, cls in TOPICS:
             probe.send(topic, float(t[i]), float(np.sin(t[i])), cls)
@@ -245,8 +246,14 @@ def test_signal_under_a_flood_exits_0_without_traceback(procs, probe, sig):
         if i == n // 2:
             t0 = time.monotonic()
             os.killpg(p.pid, sig)
+        elif t0 is not None and p.poll() is not None:   # the flood goes on until it exits
+            t_exit = time.monotonic()
+            break
     out = p.communicate(timeout=15)[0]
-    assert time.monotonic() - t0 < 3.0
+    # from the signal to the exit (not the probe's own sends after it, which a loaded
+    # machine slows: that measured 3.8 s once)
+    t_exit = time.monotonic() if t_exit is None else t_exit
+    assert t_exit - t0 < 3.0, t_exit - t0
     assert p.returncode == 0, out
     for bad in ('Traceback', 'RCLError', 'FATAL', 'context is invalid'):
         assert bad not in out, out
