@@ -13,6 +13,7 @@ import shutil
 import signal
 import subprocess
 import sys
+import tempfile
 import time
 import zlib
 from pathlib import Path
@@ -39,6 +40,10 @@ os.environ['ROS_AUTOMATIC_DISCOVERY_RANGE'] = 'LOCALHOST'
 os.environ.setdefault('RCUTILS_LOGGING_BUFFERED_STREAM', '0')
 os.environ.setdefault('MPLBACKEND', 'Agg')
 os.environ.setdefault('OPENBLAS_NUM_THREADS', '1')  # tiny matrices; 2 cores
+# Prepared substructures (vibtx_ros.dynamics.prepared_cache) shared by the workers and the
+# processes they start, never the user's own ~/.cache; its key holds the code's digest.
+os.environ.setdefault('VIBTX_CACHE_DIR', str(Path(tempfile.gettempdir())
+                                             / f'vibtx-test-cache-{os.getuid()}'))
 
 
 def executable(name: str) -> str:

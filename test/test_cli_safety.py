@@ -19,7 +19,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO, executable, loads_strict, wait_for
+from conftest import REPO, bag_excerpt, executable, loads_strict, wait_for
 from vibtx_ros.cli import main
 from vibtx_ros.outputs import MARKER, SafeOutput
 
@@ -411,12 +411,14 @@ def test_write_error_is_one_line_and_leaves_no_half_written_bag(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.slow(reason='the whole main job on the 120 s demo bag, interrupted and rerun')
 def test_report_main_job_writes_a_whole_folder_that_names_itself(tmp_path, capsys):
     """The rewritten ``vibtx report``: complete folder, final paths only, replaced whole."""
     rep = tmp_path / 'rep'
+    # the folder, not the numbers: the demo bag's first 30 s give every file of a report
+    # (the numbers on the whole bag: test_report_main_job.py)
+    bag = bag_excerpt(BAG, tmp_path / 'tractor', 30.0)
     for _ in range(2):
-        assert main(['report', '--bag', 'tractor', '--config', 'tractor.yaml', '--out',
+        assert main(['report', '--bag', str(bag), '--config', 'tractor.yaml', '--out',
                      str(rep)]) == 0
         assert f'report: {rep}' in capsys.readouterr().out
         have = {p.relative_to(rep).as_posix() for p in rep.rglob('*') if p.is_file()}
@@ -424,4 +426,4 @@ def test_report_main_job_writes_a_whole_folder_that_names_itself(tmp_path, capsy
         assert any(h.startswith('predicted/') for h in have)
         for doc in rep.glob('*.json'):
             assert 'vibtx-tmp' not in doc.read_text(), doc
-        assert sorted(p.name for p in tmp_path.iterdir()) == ['rep']
+        assert sorted(p.name for p in tmp_path.iterdir()) == ['rep', 'tractor']

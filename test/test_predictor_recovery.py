@@ -19,7 +19,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from conftest import REPO
+from conftest import REPO, bag_excerpt
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.predictor import PredictorParams, SeatPredictor
 
@@ -142,15 +142,16 @@ def _jump_bag(src, dst, topic: str, t0: float, t1: float, jump_s: float) -> None
             w.write(conns[c.id], ns, bytes(raw))
 
 
-@pytest.mark.slow(reason='vibtx predict on a 120 s sample bag with a stamp jump')
 def test_vibtx_predict_on_a_bag_with_a_stamp_jump(tmp_path, capsys):
     """Was: 2496 predictions of 10000 rows, exit 0: now all but the jump and the restarts."""
     from vibtx_ros.cli import main
 
     bag = tmp_path / 'jump'
-    _jump_bag(REPO / 'bags' / 'rear_mounted', bag, 'hitch/wrench', 5.0, 5.7, 100.0)
+    # the first 20 s (10000 rows at 500 Hz) of the sample bag, the case the issue reported
+    head = bag_excerpt(REPO / 'bags' / 'rear_mounted', tmp_path / 'head', 20.0)
+    _jump_bag(head, bag, 'hitch/wrench', 5.0, 5.7, 100.0)
     assert main(['predict', str(bag), '--config', 'rear_mounted.yaml', '--out',
                  str(tmp_path / 'out')]) == 0
     line = capsys.readouterr().out
     n = int(line.split(' predictions')[0].rsplit(' ', 1)[1])
-    assert n >= 0.9 * 10000, line
+    assert 0.9 * 10000 <= n <= 10000, line

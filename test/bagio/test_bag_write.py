@@ -26,6 +26,7 @@ from rosbags.rosbag2 import Writer as RosbagsWriter
 from rosbags.rosbag2.metadata import dump_qos_v9
 from rosbags.typesys import Stores, get_typestore
 
+from conftest import bag_excerpt
 from vibtx_ros import bagio
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
@@ -139,9 +140,9 @@ def _reader_conns(bag):
             (c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
 
 
-@pytest.mark.slow(reason='vibtx predict on a 120 s sample bag in two storages')
 def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_path, capsys):
-    src = bag_path('rear_mounted')
+    # the sample bag's first 20 s, copied as stored (its QoS, definitions, custom_data)
+    src = bag_excerpt(bag_path('rear_mounted'), tmp_path / 'src', 20.0)
     out = tmp_path / 'pred'
     # predictions on the bag's own 250 Hz grid: one more topic of four, so about x1.25
     assert main(['predict', str(src), '--config', 'rear_mounted', '--out', str(out),

@@ -54,12 +54,9 @@ rigid-body (zero-frequency) mode, named by the DoFs that move in it.
 
 from __future__ import annotations
 
-import copy
 import difflib
-import json
 import re
 import stat
-from collections import OrderedDict
 from collections.abc import Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -69,6 +66,7 @@ import numpy as np
 import scipy.linalg as sla
 import yaml
 
+from vibtx_ros.dynamics import prepared_cache
 from vibtx_ros.dynamics.coupling import primal_assembly
 from vibtx_ros.dynamics.craig_bampton import craig_bampton
 from vibtx_ros.dynamics.frf_model import FRFModel, read_part
@@ -624,36 +622,18 @@ def _referenced(cfg: dict, name: str) -> list[str]:
     return [d for d in refs if d.startswith(f'{name}.')]
 
 
-_PREPARED: OrderedDict[str, Substructure] = OrderedDict()
-_PREPARED_MAX = 16   # substructures kept per process (a few MB each at most)
-
-
 def _prepare(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
     """
     Build, reduce (FE models) and finish (lumped additions) one substructure.
 
-    The result is a pure function of the substructure's config, the shared context
-    (materials, hitch categories, geometry), the reduction and the DoFs referenced
-    elsewhere: it is memoised per process under that content (a FE build with its
-    modal damping and Craig-Bampton reduction takes seconds; a process that loads the
-    same config again, e.g. ``vibtx update`` and its variants, the analyzer node per
-    estimate, a test session, reuses it). A deep copy is returned each time, so no
-    caller can change what another gets.
+    A pure function of the substructure's config, the shared context, the reduction and
+    the DoFs referenced elsewhere: kept for reuse under that content
+    (:mod:`vibtx_ros.dynamics.prepared_cache`; a FE build with its modal damping and
+    Craig-Bampton reduction takes seconds, at every node start and command).
     """
-    try:
-        key = json.dumps([cfg['substructures'][name], _context(cfg), bool(reduce),
-                          int(n_modes), _referenced(cfg, name)], sort_keys=True)
-    except (TypeError, ValueError):   # not plain data (a caller's own dict): no memo
-        key = None
-    if key is not None and key in _PREPARED:
-        _PREPARED.move_to_end(key)
-        return copy.deepcopy(_PREPARED[key])
-    sub = _prepare_uncached(cfg, name, reduce, n_modes)
-    if key is not None:
-        _PREPARED[key] = copy.deepcopy(sub)
-        while len(_PREPARED) > _PREPARED_MAX:
-            _PREPARED.popitem(last=False)
-    return sub
+    parts = ['substructure', cfg['substructures'][name], _context(cfg), bool(reduce),
+             int(n_modes), _referenced(cfg, name)]
+    return prepared_cache.cached(parts, lambda: _prepare_uncached(cfg, name, reduce, n_modes))
 
 
 def _prepare_uncached(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
