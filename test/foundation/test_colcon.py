@@ -23,7 +23,7 @@ from pathlib import Path
 
 import pytest
 
-from conftest import REPO
+from conftest import REPO, bag_excerpt
 
 pytestmark = pytest.mark.ros
 
@@ -141,10 +141,13 @@ def test_readme_seat_predictor_command_runs(workspace, procs):
     assert p.returncode == 0 and 'Traceback' not in out, out
 
 
-def test_readme_analyzer_command_runs(workspace, procs):
+def test_readme_analyzer_command_runs(workspace, procs, tmp_path):
     """``ros2 run vibtx_ros transmissibility_analyzer -p bag_path:=<bag>``: report, exit 0."""
     ws, env, cmds = workspace
-    bag = ws / 'install' / 'vibtx_ros' / 'share' / 'vibtx_ros' / 'bags' / 'rear_mounted'
+    installed = ws / 'install' / 'vibtx_ros' / 'share' / 'vibtx_ros' / 'bags' / 'rear_mounted'
+    # the installed sample bag's first 30 s: the command and the install, not the numbers
+    # (those: test_transmissibility_analyzer.py, test_report_main_job.py)
+    bag = bag_excerpt(installed, tmp_path / 'rear_mounted', 30.0)
     command = cmds['transmissibility_analyzer'].replace('/data/run1', str(bag))
     assert command != cmds['transmissibility_analyzer']
     p = procs.start(_in_workspace(ws, command), env=env)

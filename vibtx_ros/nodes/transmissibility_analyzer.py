@@ -234,6 +234,7 @@ class TransmissibilityAnalyzerNode(Node):
             DiagnosticArray, PARAMETERS_TOPIC, LATCHED_QOS,
             event_callbacks=qos_events(self, f'output {PARAMETERS_TOPIC}', publisher=True))
         self.t_parameters = -math.inf   # monotonic time of the last parameter estimate
+        self._said: dict[str, float] = {}   # what -> monotonic time its failure was last logged
         self.n_analysed = -1      # total samples at the last estimate
         self.last = None          # (summary, {channel: array}) of the last estimate
         self.skipped = 0
@@ -315,14 +316,24 @@ class TransmissibilityAnalyzerNode(Node):
                  + f' ({extra["analysis_s"]:.2f} s)', throttle_duration_sec=30.0)
 
     def _attempt(self, what: str, fn):
-        """Return ``fn()``, or None with the reason logged (the node keeps running)."""
+        """
+        Return ``fn()``, or None with the reason logged (the node keeps running).
+
+        Each ``what`` is throttled on its own (once per 30 s): rclpy's throttle is per
+        call site, so the start-up "no estimate yet" would hide a failing parameter
+        estimate for 30 s.
+        """
         log = self.get_logger()
         try:
             return fn()
-        except VibtxError as exc:
-            log.warning(f'no {what} yet: {exc}', throttle_duration_sec=30.0)
         except Exception as exc:  # noqa: BLE001 - keep the node alive, say why
-            log.error(f'{what} failed: {type(exc).__name__}: {exc}', throttle_duration_sec=30.0)
+            now = time.monotonic()
+            if now - self._said.get(what, -math.inf) >= 30.0:
+                self._said[what] = now
+                if isinstance(exc, VibtxError):
+                    log.warning(f'no {what} yet: {exc}')
+                else:
+                    log.error(f'{what} failed: {type(exc).__name__}: {exc}')
         return None
 
     def _estimate_parameters(self, streams: dict, extra: dict) -> None:
