@@ -411,6 +411,7 @@ def test_write_error_is_one_line_and_leaves_no_half_written_bag(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
+@pytest.mark.slow(reason='the main job twice, on a 30 s excerpt of the demo bag')
 def test_report_main_job_writes_a_whole_folder_that_names_itself(tmp_path, capsys):
     """The rewritten ``vibtx report``: complete folder, final paths only, replaced whole."""
     rep = tmp_path / 'rep'

@@ -142,6 +142,7 @@ def _jump_bag(src, dst, topic: str, t0: float, t1: float, jump_s: float) -> None
             w.write(conns[c.id], ns, bytes(raw))
 
 
+@pytest.mark.slow(reason='vibtx predict on a 20 s excerpt of a sample bag with a stamp jump')
 def test_vibtx_predict_on_a_bag_with_a_stamp_jump(tmp_path, capsys):
     """Was: 2496 predictions of 10000 rows, exit 0: now all but the jump and the restarts."""
     from vibtx_ros.cli import main

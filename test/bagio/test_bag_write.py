@@ -140,6 +140,7 @@ def _reader_conns(bag):
             (c.topic, t, bytes(raw)) for c, t, raw in reader.messages()]
 
 
+@pytest.mark.slow(reason='vibtx predict on a 20 s excerpt, then the same replay to compare')
 def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_path, capsys):
     # the sample bag's first 20 s, copied as stored (its QoS, definitions, custom_data)
     src = bag_excerpt(bag_path('rear_mounted'), tmp_path / 'src', 20.0)
