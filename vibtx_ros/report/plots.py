@@ -70,11 +70,17 @@ def _figure(w: float, h: float):
 
 
 def _save(fig, path: Path) -> None:
-    # tight: the legends outside the axes are part of the picture
+    """
+    Write ``fig`` cropped to its tight bounding box (the legends outside the axes too).
+
+    The box is measured once, then given to ``savefig``: the PNG is the one
+    ``bbox_inches='tight', pad_inches=0.15`` writes (byte for byte), without the
+    extra layout pass matplotlib makes before measuring.
+    """
     from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
 
-    fig.savefig(path, bbox_inches='tight', pad_inches=0.15, format='png',
-                metadata=png_metadata())
+    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(0.15)
+    fig.savefig(path, bbox_inches=bbox, format='png', metadata=png_metadata())
 
 
 def _shade_bands(ax, bands: list[dict], *, label: bool = True) -> None:
