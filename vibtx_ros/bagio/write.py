@@ -23,6 +23,7 @@ from __future__ import annotations
 
 import shutil
 import sqlite3
+import struct
 from collections.abc import Iterable, Mapping, Sequence
 from dataclasses import replace
 from pathlib import Path
@@ -69,6 +70,69 @@ def _check_options(storage: str, compression: str | None) -> str:
         raise BagError('sqlite3 bags compress per message with zstd only (rosbag2 has no lz4 '
                        'message compressor); use --compression zstd or none, or mcap')
     return compression
+
+
+_MCAP_MESSAGE = struct.Struct('<BQHIQQ')  # opcode, record length, channel, sequence, times
+
+
+class _McapMessages:
+    """
+    Append Message records to the open chunk of a Foxglove ``mcap`` Writer, fast.
+
+    The bytes, statistics, message indexes and chunk boundaries are those of
+    ``Writer.add_message`` (one record packed with one ``struct`` call instead of a
+    Message object and six writes); :meth:`attach` gives None when the installed
+    ``mcap`` keeps its state differently, and the writer's own method is used.
+    """
+
+    def __init__(self, writer, stats, chunk, index_type, finalize, chunk_size: int):
+        self._stats, self._chunk, self._index = stats, chunk, index_type
+        self._finalize, self._size = finalize, chunk_size
+        self._writer = writer
+
+    @classmethod
+    def attach(cls, writer) -> _McapMessages | None:
+        from mcap import records as _records  # noqa: PLC0415
+
+        try:
+            stats = writer._Writer__statistics
+            chunk = writer._Writer__chunk_builder
+            finalize = writer._Writer__finalize_chunk
+            size = int(writer._Writer__chunk_size)
+            chunk.record_writer._buffer.write  # noqa: B018
+            chunk.message_indices, chunk.num_messages  # noqa: B018
+            stats.channel_message_counts, stats.message_count  # noqa: B018
+        except (AttributeError, TypeError, ValueError):
+            return None
+        if chunk is None or not hasattr(_records, 'MessageIndex'):
+            return None
+        return cls(writer, stats, chunk, _records.MessageIndex, finalize, size)
+
+    def add(self, channel_id: int, t: int, data: bytes, sequence: int) -> None:
+        """Write one message, ``log_time = publish_time = t``."""
+        st = self._stats
+        if st.message_count == 0 or t < st.message_start_time:
+            st.message_start_time = t
+        if t > st.message_end_time:
+            st.message_end_time = t
+        st.channel_message_counts[channel_id] += 1
+        st.message_count += 1
+        ch = self._chunk
+        if ch.num_messages == 0 or t < ch.message_start_time:
+            ch.message_start_time = t
+        if t > ch.message_end_time:
+            ch.message_end_time = t
+        buf = ch.record_writer._buffer
+        index = ch.message_indices.get(channel_id)
+        if not index:
+            index = ch.message_indices[channel_id] = self._index(channel_id=channel_id,
+                                                                 records=[])
+        index.records.append((t, buf.tell()))
+        ch.num_messages += 1
+        buf.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), channel_id, sequence, t, t))
+        buf.write(data)
+        if buf.tell() > self._size:
+            self._finalize()
 
 
 class BagWriter:
@@ -129,6 +193,7 @@ class BagWriter:
                     'zstd': CompressionType.ZSTD}[self.compression]
             self._mcap = Writer(self._fh, chunk_size=chunk_size, compression=kind)
             self._mcap.start(profile='ros2', library='vibtx_ros')
+            self._fast = _McapMessages.attach(self._mcap)
         else:
             self._db = sqlite3.connect(self.file)
             self._db.executescript(_SQLITE_SCHEMA)
@@ -211,7 +276,10 @@ class BagWriter:
         self._lo = t if self._lo is None or t < self._lo else self._lo
         self._hi = t if self._hi is None or t > self._hi else self._hi
         if self.storage == 'mcap':
-            self._mcap.add_message(entry[5], t, data, t, sequence=entry[4] - 1)
+            if self._fast is not None:
+                self._fast.add(entry[5], t, data, entry[4] - 1)
+            else:
+                self._mcap.add_message(entry[5], t, data, t, sequence=entry[4] - 1)
         else:
             blob = self._zstd.compress(data) if self._zstd is not None else data
             self._db.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
