@@ -152,12 +152,13 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     source_bag = None if source_bag is None else printable(source_bag)  # shown, not opened
     source = source_name(result, source_bag)
     if plots and have_spectra:
+        frf_figure = {}  # one figure for every channel's plot (same layout)
         for ch in result.channels:
             if ch.name in dead:
                 continue
             name = f'frf_{channel_slug(ch.name)}.png'
             interrupt.check()
-            _plots.plot_frf(out / name, result, ch, z, source)
+            _plots.plot_frf(out / name, result, ch, z, source, reuse=frf_figure)
             files.append(name)
         interrupt.check()
         _plots.plot_psd(out / 'seat_psd.png', result, source)

@@ -320,7 +320,33 @@ def frf_plot_data(res, ch, z: float) -> dict:
             'name': name, 'H': H, 'good': good}
 
 
-def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
+def _clear(axes) -> None:
+    """Empty reused axes: no artist, legend or data limits left, autoscaling on."""
+    for ax in axes:
+        for a in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
+            a.remove()
+        ax.containers.clear()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        ax.relim()
+        ax.set_autoscale_on(True)
+
+
+def _frf_axes(reuse: dict | None):
+    """Return the FRF figure and its four axes: new, or those of the last call, emptied."""
+    if reuse is not None and 'frf' in reuse:
+        fig, axes = reuse['frf']
+        _clear(axes)
+        return fig, axes
+    fig = _figure(10.5, 9.0)
+    axes = fig.subplots(4, 1, sharex=True,
+                        gridspec_kw={'height_ratios': [3, 1.6, 1.2, 1.4]})
+    if reuse is not None:
+        reuse['frf'] = (fig, axes)
+    return fig, axes
+
+
+def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None = None) -> None:
     """
     Plot one channel: magnitude, phase, coherence, band errors.
 
@@ -336,12 +362,13 @@ def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
         Normal quantile of the confidence of the random-error band.
     source : str
         The bag, for the subtitle (:func:`vibtx_ros.report.text.source_name`).
+    reuse : dict, optional
+        Keeps the figure for the next channel's plot (same layout: its axes and ticks
+        are reused, emptied, instead of built again); one dict per report.
     """
     f = res.f
     p = res.params
-    fig = _figure(10.5, 9.0)
-    axm, axp, axc, axe = fig.subplots(4, 1, sharex=True,
-                                      gridspec_kw={'height_ratios': [3, 1.6, 1.2, 1.4]})
+    fig, (axm, axp, axc, axe) = _frf_axes(reuse)
     what = 'inertance' if ch.quantity == 'force' else 'transmissibility'
     unit = '-' if ch.unit == '1' else ch.unit
     data = frf_plot_data(res, ch, z)
