@@ -69,18 +69,45 @@ def _figure(w: float, h: float):
     return fig
 
 
+#: inches drawn around a figure: the legends outside the axes and the titles fit in it
+_MARGIN_IN = 1.5
+
+
 def _save(fig, path: Path) -> None:
     """
     Write ``fig`` cropped to its tight bounding box (the legends outside the axes too).
 
-    The box is measured once, then given to ``savefig``: the PNG is the one
-    ``bbox_inches='tight', pad_inches=0.15`` writes (byte for byte), without the
-    extra layout pass matplotlib makes before measuring.
+    The figure is drawn once, with a margin around it, and the PNG cut out of that
+    picture: the box of ``bbox_inches='tight', pad_inches=0.15``, its corner on a
+    whole pixel (the picture is the one ``savefig`` draws for that box). The box is
+    measured with the renderer that drew, so text laid out for the drawing is not
+    laid out again; a figure drawn again on the same canvas (:func:`plot_frf`
+    ``reuse``) keeps that renderer and its text. Content beyond the margin: the
+    box is given to ``savefig`` instead.
     """
+    import io  # noqa: PLC0415
+
+    from matplotlib.image import imsave  # noqa: PLC0415
+    from matplotlib.transforms import Bbox  # noqa: PLC0415
+
     from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
 
-    bbox = fig.get_tightbbox(fig.canvas.get_renderer()).padded(0.15)
-    fig.savefig(path, bbox_inches=bbox, format='png', metadata=png_metadata())
+    dpi = fig.dpi
+    w, h = fig.get_size_inches()
+    m = _MARGIN_IN
+    raw = io.BytesIO()
+    fig.savefig(raw, format='rgba', bbox_inches=Bbox.from_extents(-m, -m, w + m, h + m))
+    canvas_w, canvas_h = fig.canvas.renderer.get_canvas_width_height()
+    box = fig.get_tightbbox(fig.canvas.renderer).padded(0.15)
+    x0, y0 = math.floor(box.x0 * dpi), math.floor(box.y0 * dpi)
+    nx, ny = int(box.width * dpi), int(box.height * dpi)
+    left, top = x0 + round(m * dpi), canvas_h - (y0 + round(m * dpi)) - ny
+    if left < 0 or top < 0 or left + nx > canvas_w or top + ny > canvas_h:
+        fig.savefig(path, bbox_inches=box, format='png', metadata=png_metadata())
+        return
+    img = np.frombuffer(raw.getbuffer(), np.uint8).reshape(int(canvas_h), int(canvas_w), 4)
+    imsave(path, img[top:top + ny, left:left + nx], format='png', origin='upper', dpi=dpi,
+           metadata=png_metadata())
 
 
 def _shade_bands(ax, bands: list[dict], *, label: bool = True) -> None:
