@@ -17,9 +17,9 @@ from vibtx_ros.report import plots
 
 
 def _figure():
-    fig = plots._figure(6.0, 3.0)
+    fig = plots._figure(4.0, 2.0)
     ax = fig.subplots()
-    f = np.logspace(-0.5, 1.5, 200)
+    f = np.logspace(-0.5, 1.5, 50)
     ax.loglog(f, 1 / (1 + f ** 2), label='a curve with a long name that leaves the figure')
     ax.plot(2.0, 0.2, 'o', mfc='none', label='a marker')
     ax.set_title('a title\nof two lines', fontsize=10)
@@ -41,7 +41,7 @@ def test_the_png_is_the_tight_box_savefig_draws(tmp_path):
     ours = imread(tmp_path / 'a.png')
     tight = _png(fig, bbox_inches='tight', pad_inches=0.15)
     assert ours.shape == tight.shape
-    assert ours.shape[1] > 6.0 * fig.dpi  # the legend outside the figure is in the PNG
+    assert ours.shape[1] > 4.0 * fig.dpi  # the legend outside the figure is in the PNG
     box = fig.get_tightbbox(fig.canvas.get_renderer()).padded(0.15)
     d = fig.dpi
     snapped = Bbox.from_bounds(math.floor(box.x0 * d) / d, math.floor(box.y0 * d) / d,
