@@ -26,6 +26,10 @@ COLORS = {'measured': '#1f4e9c', 'model': '#d1495b', 'predicted': '#edae49',
           'band': '#1f4e9c', 'flag': '#d1495b', 'untrusted': '#999999'}
 LEGEND = {'fontsize': 7, 'loc': 'upper left', 'bbox_to_anchor': (1.01, 1.0),
           'borderaxespad': 0.0, 'frameon': False}
+#: axes titles at the top of the axes, where matplotlib's automatic placement puts them
+#: when nothing is drawn above the axes (no top ticks, no offset text: none here), without
+#: measuring every axis at each drawing to find that out
+TITLE_Y = 1.0
 
 
 def error_band(mag: np.ndarray, eps: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
@@ -418,7 +422,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
     axm.set_ylabel(f'|{"T" if ch.unit == "1" else "A"}| ({unit})')
     axm.set_title(f'{signal_name(ch)} -> {seat_name(res)}: {what}\n{source}, model '
                   f'{res.model}, {res.spectral["n_avg"]} averages, '
-                  f'df = {fmt(res.spectral["df"])} Hz', fontsize=10)
+                  f'df = {fmt(res.spectral["df"])} Hz', fontsize=10, y=TITLE_Y)
     axm.legend(**LEGEND)
     ph = np.degrees(np.angle(data['H']))
     axp.plot(f, np.where(good, np.nan, ph), color=COLORS['measured'], lw=0.6, alpha=0.35,
@@ -484,7 +488,7 @@ def plot_psd(path: Path, res, source: str) -> None:
     ax.set_title(f'{seat_name(res)}: measured vs predicted PSD\n{source}: r.m.s. measured '
                  f'{fmt(t.get("rms_measured"))} m/s², predicted '
                  f'{fmt(t.get("rms_predicted"))} m/s², correlation '
-                 f'{fmt(t.get("correlation"), "unit")}', fontsize=10)
+                 f'{fmt(t.get("correlation"), "unit")}', fontsize=10, y=TITLE_Y)
     ax.legend(**LEGEND)
     _error_bars(axe, s['bands'], p, 'level_error_db')
     axe.set_ylabel('measured / predicted\n1/3-octave level (dB)')
@@ -517,7 +521,8 @@ def plot_time(path: Path, res, source: str) -> None:
     ax.plot(t, pr, color=COLORS['model'], lw=0.9, alpha=0.85, label='predicted')
     ax.set_ylabel('acceleration (m/s²)\n(mean removed)')
     ax.set_title(f'{seat_name(res)}: measured vs predicted, the {fmt(t[-1] - t[0])} s with '
-                 f'the most vibration\n{source} (t from the grid start)', fontsize=10)
+                 f'the most vibration\n{source} (t from the grid start)', fontsize=10,
+                 y=TITLE_Y)
     ax.legend(**LEGEND)
     ax.grid(True, alpha=0.3)
     axe.plot(t, pr - m, color='k', lw=0.7, label='predicted - measured')
@@ -606,7 +611,8 @@ def plot_causes(path: Path, causes) -> None:
     ax.axhline(0, color='k', lw=0.6)
     ax.set_xlabel('frequency (Hz)')
     ax.set_ylabel('d ln(seat PSD) / d ln(parameter)')
-    ax.set_title('likely causes: where each parameter acts on the seat', fontsize=10)
+    ax.set_title('likely causes: where each parameter acts on the seat', fontsize=10,
+                 y=TITLE_Y)
     ax.legend(handles=handles, **LEGEND)
     est = [p for p in causes.parameters if p.identifiable]
     y = np.arange(len(est))
