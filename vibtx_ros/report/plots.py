@@ -26,6 +26,10 @@ COLORS = {'measured': '#1f4e9c', 'model': '#d1495b', 'predicted': '#edae49',
           'band': '#1f4e9c', 'flag': '#d1495b', 'untrusted': '#999999'}
 LEGEND = {'fontsize': 7, 'loc': 'upper left', 'bbox_to_anchor': (1.01, 1.0),
           'borderaxespad': 0.0, 'frameon': False}
+#: axes titles at the top of the axes, where matplotlib's automatic placement puts them
+#: when nothing is drawn above the axes (no top ticks, no offset text: none here), without
+#: measuring every axis at each drawing to find that out
+TITLE_Y = 1.0
 
 
 def error_band(mag: np.ndarray, eps: np.ndarray, z: float) -> tuple[np.ndarray, np.ndarray]:
@@ -69,12 +73,45 @@ def _figure(w: float, h: float):
     return fig
 
 
+#: inches drawn around a figure: the legends outside the axes and the titles fit in it
+_MARGIN_IN = 1.5
+
+
 def _save(fig, path: Path) -> None:
-    # tight: the legends outside the axes are part of the picture
+    """
+    Write ``fig`` cropped to its tight bounding box (the legends outside the axes too).
+
+    The figure is drawn once, with a margin around it, and the PNG cut out of that
+    picture: the box of ``bbox_inches='tight', pad_inches=0.15``, its corner on a
+    whole pixel (the picture is the one ``savefig`` draws for that box). The box is
+    measured with the renderer that drew, so text laid out for the drawing is not
+    laid out again; a figure drawn again on the same canvas (:func:`plot_frf`
+    ``reuse``) keeps that renderer and its text. Content beyond the margin: the
+    box is given to ``savefig`` instead.
+    """
+    import io  # noqa: PLC0415
+
+    from matplotlib.image import imsave  # noqa: PLC0415
+    from matplotlib.transforms import Bbox  # noqa: PLC0415
+
     from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
 
-    fig.savefig(path, bbox_inches='tight', pad_inches=0.15, format='png',
-                metadata=png_metadata())
+    dpi = fig.dpi
+    w, h = fig.get_size_inches()
+    m = _MARGIN_IN
+    raw = io.BytesIO()
+    fig.savefig(raw, format='rgba', bbox_inches=Bbox.from_extents(-m, -m, w + m, h + m))
+    canvas_w, canvas_h = fig.canvas.renderer.get_canvas_width_height()
+    box = fig.get_tightbbox(fig.canvas.renderer).padded(0.15)
+    x0, y0 = math.floor(box.x0 * dpi), math.floor(box.y0 * dpi)
+    nx, ny = int(box.width * dpi), int(box.height * dpi)
+    left, top = x0 + round(m * dpi), canvas_h - (y0 + round(m * dpi)) - ny
+    if left < 0 or top < 0 or left + nx > canvas_w or top + ny > canvas_h:
+        fig.savefig(path, bbox_inches=box, format='png', metadata=png_metadata())
+        return
+    img = np.frombuffer(raw.getbuffer(), np.uint8).reshape(int(canvas_h), int(canvas_w), 4)
+    imsave(path, img[top:top + ny, left:left + nx], format='png', origin='upper', dpi=dpi,
+           metadata=png_metadata())
 
 
 def _shade_bands(ax, bands: list[dict], *, label: bool = True) -> None:
@@ -314,7 +351,33 @@ def frf_plot_data(res, ch, z: float) -> dict:
             'name': name, 'H': H, 'good': good}
 
 
-def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
+def _clear(axes) -> None:
+    """Empty reused axes: no artist, legend or data limits left, autoscaling on."""
+    for ax in axes:
+        for a in [*ax.lines, *ax.collections, *ax.patches, *ax.texts]:
+            a.remove()
+        ax.containers.clear()
+        if ax.get_legend() is not None:
+            ax.get_legend().remove()
+        ax.relim()
+        ax.set_autoscale_on(True)
+
+
+def _frf_axes(reuse: dict | None):
+    """Return the FRF figure and its four axes: new, or those of the last call, emptied."""
+    if reuse is not None and 'frf' in reuse:
+        fig, axes = reuse['frf']
+        _clear(axes)
+        return fig, axes
+    fig = _figure(10.5, 9.0)
+    axes = fig.subplots(4, 1, sharex=True,
+                        gridspec_kw={'height_ratios': [3, 1.6, 1.2, 1.4]})
+    if reuse is not None:
+        reuse['frf'] = (fig, axes)
+    return fig, axes
+
+
+def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None = None) -> None:
     """
     Plot one channel: magnitude, phase, coherence, band errors.
 
@@ -330,12 +393,13 @@ def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
         Normal quantile of the confidence of the random-error band.
     source : str
         The bag, for the subtitle (:func:`vibtx_ros.report.text.source_name`).
+    reuse : dict, optional
+        Keeps the figure for the next channel's plot (same layout: its axes and ticks
+        are reused, emptied, instead of built again); one dict per report.
     """
     f = res.f
     p = res.params
-    fig = _figure(10.5, 9.0)
-    axm, axp, axc, axe = fig.subplots(4, 1, sharex=True,
-                                      gridspec_kw={'height_ratios': [3, 1.6, 1.2, 1.4]})
+    fig, (axm, axp, axc, axe) = _frf_axes(reuse)
     what = 'inertance' if ch.quantity == 'force' else 'transmissibility'
     unit = '-' if ch.unit == '1' else ch.unit
     data = frf_plot_data(res, ch, z)
@@ -358,7 +422,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str) -> None:
     axm.set_ylabel(f'|{"T" if ch.unit == "1" else "A"}| ({unit})')
     axm.set_title(f'{signal_name(ch)} -> {seat_name(res)}: {what}\n{source}, model '
                   f'{res.model}, {res.spectral["n_avg"]} averages, '
-                  f'df = {fmt(res.spectral["df"])} Hz', fontsize=10)
+                  f'df = {fmt(res.spectral["df"])} Hz', fontsize=10, y=TITLE_Y)
     axm.legend(**LEGEND)
     ph = np.degrees(np.angle(data['H']))
     axp.plot(f, np.where(good, np.nan, ph), color=COLORS['measured'], lw=0.6, alpha=0.35,
@@ -424,7 +488,7 @@ def plot_psd(path: Path, res, source: str) -> None:
     ax.set_title(f'{seat_name(res)}: measured vs predicted PSD\n{source}: r.m.s. measured '
                  f'{fmt(t.get("rms_measured"))} m/s², predicted '
                  f'{fmt(t.get("rms_predicted"))} m/s², correlation '
-                 f'{fmt(t.get("correlation"), "unit")}', fontsize=10)
+                 f'{fmt(t.get("correlation"), "unit")}', fontsize=10, y=TITLE_Y)
     ax.legend(**LEGEND)
     _error_bars(axe, s['bands'], p, 'level_error_db')
     axe.set_ylabel('measured / predicted\n1/3-octave level (dB)')
@@ -457,7 +521,8 @@ def plot_time(path: Path, res, source: str) -> None:
     ax.plot(t, pr, color=COLORS['model'], lw=0.9, alpha=0.85, label='predicted')
     ax.set_ylabel('acceleration (m/s²)\n(mean removed)')
     ax.set_title(f'{seat_name(res)}: measured vs predicted, the {fmt(t[-1] - t[0])} s with '
-                 f'the most vibration\n{source} (t from the grid start)', fontsize=10)
+                 f'the most vibration\n{source} (t from the grid start)', fontsize=10,
+                 y=TITLE_Y)
     ax.legend(**LEGEND)
     ax.grid(True, alpha=0.3)
     axe.plot(t, pr - m, color='k', lw=0.7, label='predicted - measured')
@@ -546,7 +611,8 @@ def plot_causes(path: Path, causes) -> None:
     ax.axhline(0, color='k', lw=0.6)
     ax.set_xlabel('frequency (Hz)')
     ax.set_ylabel('d ln(seat PSD) / d ln(parameter)')
-    ax.set_title('likely causes: where each parameter acts on the seat', fontsize=10)
+    ax.set_title('likely causes: where each parameter acts on the seat', fontsize=10,
+                 y=TITLE_Y)
     ax.legend(handles=handles, **LEGEND)
     est = [p for p in causes.parameters if p.identifiable]
     y = np.arange(len(est))
