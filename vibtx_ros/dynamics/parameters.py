@@ -337,7 +337,10 @@ def load_with(config: dict | str | Path, values: Mapping[str, float], *, reduce:
     raw = with_values(cfg, values)
     with tempfile.TemporaryDirectory(prefix='vibtx_params_') as tmp:
         file = Path(tmp) / Path(cfg['path']).name
-        file.write_text(yaml.safe_dump(raw, sort_keys=False))
+        # libyaml's emitter when present (the same document, ~10x faster than pure Python:
+        # a parameter fit rebuilds the model dozens of times)
+        file.write_text(yaml.dump(raw, Dumper=getattr(yaml, 'CSafeDumper', yaml.SafeDumper),
+                                  sort_keys=False))
         model = load_model(file, reduce=reduce, n_modes=n_modes)
     model.meta['path'] = cfg['path']
     return model

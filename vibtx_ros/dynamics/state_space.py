@@ -52,7 +52,7 @@ __all__ = ['MAX_MODAL_COND', 'MODAL_LIMIT', 'StateSpace']
 
 MODAL_LIMIT = 1500  # free DoFs above which 'auto' does not try modal superposition
 CHUNK_BYTES = 2 ** 26  # memory per batch of dense dynamic-stiffness matrices
-MODAL_CHUNK = 256  # frequency lines per block of the modal residue sum (cache-sized buffers)
+MODAL_CHUNK_BYTES = 2 ** 21  # memory per block of lines of the modal residue sum (cache)
 #: Largest eigenvector condition number accepted for marching in modal coordinates.
 MAX_MODAL_COND = 1e10
 #: Relative agreement with the direct solve that a modal answer must show.
@@ -617,8 +617,13 @@ class _Modal:
         ``out`` are free-DoF positions or an output matrix ``R``. Residues
         :math:`\rho_r = L_{\cdot r} R_{r\cdot}` of the kept poles, with
         :math:`L = R \Phi s^{-1} V_{top}` and :math:`R = V^{-1}[0;\ \Phi^T P_p]`;
-        the pole factors of every line and every power of :math:`j\omega`
-        go through one real matrix product, then a Horner sum in :math:`j\omega`.
+        the numerator coefficient of :math:`(j\omega)^c` is block ``c`` of ``Mc``.
+        With the pole factors :math:`g = g_0 + j g_1` of a line,
+        :math:`X = \sum_c (j\omega)^c\, g\, Mc_c` is, since
+        :math:`j^c (g_0 + j g_1)` only permutes and negates :math:`g_0, g_1`, one real
+        matrix product of :math:`[\omega^c \cdot \pm g_{0|1}]_c` with the stacked blocks
+        for the real part and one for the imaginary part (no Horner passes over the
+        outputs), in blocks of lines of about :data:`MODAL_CHUNK_BYTES`.
         """
         m, lam = self.n_pairs, self.lam
         n_modes, n_f, n_p = len(lam), len(f), len(P)
@@ -626,35 +631,59 @@ class _Modal:
         L = rows @ self.top  # (n_out, n_modes)
         n_in = P[0].shape[1]
         k = L.shape[0] * n_in
-        # coefficient of (jw)^c in the numerators: column block c of Mc
-        Mc = np.zeros((n_modes, (n_p + 1) * k))
+        # coefficient of (jw)^c in the numerators: row block c of Mc
+        Mc = np.zeros((n_p + 1, n_modes, k))
         for p, Pp in enumerate(P):
             R = self.left @ (self.Bv @ Pp)  # (n_modes, n_in)
             res = (L.T[:, :, None] * R[:, None, :]).reshape(n_modes, k)
-            Mc[:m, (p + 1) * k:(p + 2) * k] += 2.0 * res[:m].real
-            Mc[:m, p * k:(p + 1) * k] -= 2.0 * (res[:m] * lam[:m].conj()[:, None]).real
-            Mc[m:, p * k:(p + 1) * k] += res[m:].real
+            Mc[p + 1, :m] += 2.0 * res[:m].real
+            Mc[p, :m] -= 2.0 * (res[:m] * lam[:m].conj()[:, None]).real
+            Mc[p, m:] += res[m:].real
         w = 2 * np.pi * f
         X = np.empty((n_f, k), dtype=complex)
-        step = max(1, min(n_f, MODAL_CHUNK))  # lines per block: small, reused buffers
+        # Few outputs: a Horner sum over the products g Mc_c is cheaper than scaling g
+        # per power; many outputs: one product with the scaled g (no passes over X).
+        horner = k <= 2 * n_modes
+        per_line = 16 * ((n_p + 1) * (k if horner else n_modes) + k)
+        step = max(1, min(n_f, MODAL_CHUNK_BYTES // per_line))  # lines per block
         G = np.empty((2, step, n_modes))
         den = np.empty((step, n_modes))
-        Y = np.empty((2 * step, (n_p + 1) * k))
+        if horner:
+            Mc = np.moveaxis(Mc, 0, 1).reshape(n_modes, (n_p + 1) * k)
+            Y = np.empty((2 * step, (n_p + 1) * k))
+        else:
+            Mc = Mc.reshape((n_p + 1) * n_modes, k)
+            Wl = np.empty((2, step, n_p + 1, n_modes))
+            Y = np.empty((2 * step, k))
         mag2 = lam[:m].real ** 2 + lam[:m].imag ** 2
         two_re = 2.0 * lam[:m].real
+        # j^c (g0 + j g1): (part of g, sign) of the real and of the imaginary part
+        turn = (((0, 1.0), (1, 1.0)), ((1, -1.0), (0, 1.0)), ((0, -1.0), (1, -1.0)),
+                ((1, 1.0), (0, -1.0)))
         for a in range(0, n_f, step):
             wc = w[a:a + step]
             nc = len(wc)
             _pole_factors(wc, mag2, two_re, lam[m:].real, G[:, :nc], den[:nc])
-            Yc = np.matmul(G[:, :nc].reshape(2 * nc, n_modes), Mc, out=Y[:2 * nc])
-            Yc = Yc.reshape(2, nc, n_p + 1, k)
-            jw = (1j * wc)[:, None]
-            Xc = Yc[0, :, n_p] + 1j * Yc[1, :, n_p]
-            for c in range(n_p - 1, -1, -1):
-                Xc *= jw
-                Xc += Yc[0, :, c]
-                Xc += 1j * Yc[1, :, c]
-            X[a:a + nc] = Xc
+            if horner:
+                Yc = np.matmul(G[:, :nc].reshape(2 * nc, n_modes), Mc, out=Y[:2 * nc])
+                Yc = Yc.reshape(2, nc, n_p + 1, k)
+                jw = (1j * wc)[:, None]
+                Xc = Yc[0, :, n_p] + 1j * Yc[1, :, n_p]
+                for c in range(n_p - 1, -1, -1):
+                    Xc *= jw
+                    Xc += Yc[0, :, c]
+                    Xc += 1j * Yc[1, :, c]
+                X[a:a + nc] = Xc
+                continue
+            wp = np.ones(nc)
+            for c in range(n_p + 1):
+                for part, (src, sign) in enumerate(turn[c % 4]):
+                    np.multiply(G[src, :nc], (sign * wp)[:, None], out=Wl[part, :nc, c])
+                wp = wp * wc
+            Yc = np.matmul(Wl[:, :nc].reshape(2 * nc, (n_p + 1) * n_modes), Mc,
+                           out=Y[:2 * nc])
+            X.real[a:a + nc] = Yc[:nc]
+            X.imag[a:a + nc] = Yc[nc:]
         return X.reshape(n_f, L.shape[0], n_in)
 
 

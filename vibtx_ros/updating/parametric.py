@@ -145,6 +145,11 @@ class ParametricModel:
         self._local: list[tuple | None] = [None] * len(self.params)
         self._linear: list[bool | None] = [None if d is None else False for d in self._d]
         self.n_builds = len(self._builds)
+        # The latest model and FRF asked for: a fit asks the residual and then the
+        # Jacobian at the same values, which need the same model (its eigen-decomposition
+        # is cached on it) and the same FRF.
+        self._last_model: tuple | None = None
+        self._last_frf: tuple | None = None
 
     # ------------------------------------------------------------------ building
     def _build(self, values: dict):
@@ -253,17 +258,21 @@ class ParametricModel:
             linearized ones added as matrix derivatives.
         """
         theta = np.asarray(theta, dtype=float)
+        key = theta.tobytes()
+        if self._last_model is not None and self._last_model[0] == key:
+            return self._last_model[1]
         base = self._build(self._base_values(theta))
         delta = self._deltas(theta)
-        if not delta:
-            return base
-        M, C, K = (np.array(a, dtype=float) for a in _matrices(base))
-        for (dM, dC, dK), dv in delta:
-            M += dv * dM
-            C += dv * dC
-            K += dv * dK
-        system = dataclasses.replace(base.system, M=M, C=C, K=K)
-        return dataclasses.replace(base, system=system)
+        if delta:
+            M, C, K = (np.array(a, dtype=float) for a in _matrices(base))
+            for (dM, dC, dK), dv in delta:
+                M += dv * dM
+                C += dv * dC
+                K += dv * dK
+            system = dataclasses.replace(base.system, M=M, C=C, K=K)
+            base = dataclasses.replace(base, system=system)
+        self._last_model = (key, base)
+        return base
 
     def relinearize(self, theta: Sequence[float]) -> None:
         """
@@ -301,6 +310,7 @@ class ParametricModel:
         for i, d in local.items():
             if self._linear[i]:
                 self._local[i] = d
+        self._last_model = self._last_frf = None  # the same values now mean another model
 
     def _linearization_holds(self, i: int, base_vals: dict, d: tuple) -> bool:
         f = np.linspace(0.5, 20.0, 40)
@@ -336,7 +346,12 @@ class ParametricModel:
         channels : sequence of str, optional
             Channel names (all by default).
         """
-        return self.model(theta).frf_to_output(f_hz, channels)
+        theta = np.asarray(theta, dtype=float)
+        f = np.asarray(f_hz, dtype=float)
+        key = (theta.tobytes(), f.tobytes(), None if channels is None else tuple(channels))
+        if self._last_frf is None or self._last_frf[0] != key:
+            self._last_frf = (key, self.model(theta).frf_to_output(f, channels))
+        return self._last_frf[1].copy()
 
     def frf_sensitivity(self, theta: Sequence[float], f_hz: np.ndarray,
                         channels: Sequence[str] | None = None,
@@ -370,7 +385,7 @@ class ParametricModel:
         theta = np.asarray(theta, dtype=float)
         which = list(range(theta.size) if which is None else which)
         model = self.model(theta)
-        H = model.frf_to_output(f_hz, channels)
+        H = self.frf(theta, f_hz, channels)
         dH = np.zeros(H.shape + (len(which),), dtype=complex)
         mats = [self._d[i] if self._d[i] is not None else self._local[i] for i in which]
         exact = [k for k, d in enumerate(mats) if d is not None]
@@ -437,26 +452,50 @@ def _affine_sensitivity(model, derivatives: Sequence[tuple], f_hz: np.ndarray,
     part = ss.part
     chans = model.channels if channels is None else [model.channel(c) for c in channels]
     f = np.asarray(f_hz, dtype=float).ravel()
-    n = part.n
-    rows = np.arange(n)
-    U, _ = ss.solve(f, rows, ss.channel_inputs(chans))                     # (f, n, q)
-    e = np.zeros((n, 1))
-    e[part.free_index([model.output.dof])[0], 0] = 1.0
-    Z = ss.solve(f, rows, (e, np.zeros_like(e), np.zeros_like(e)))[0][:, :, 0]  # (f, n)
-    jw = 2j * np.pi * f
-    fi, gi = part.f, part.g
-    ground = [part.fixed_index([ch.dof])[0] if ch.quantity != 'force' else None
-              for ch in chans]
+    fi, gi = np.asarray(part.f), np.asarray(part.g)
     out = np.zeros((f.size, len(chans), len(derivatives)), dtype=complex)
-    for p, mats in enumerate(derivatives):
-        for power, a in enumerate(mats[::-1]):  # dK, dC, dM: powers 0, 1, 2 of j omega
+    # Rows over the free DoFs, columns over the free then the prescribed DoFs.
+    blocks = [[np.asarray(a)[np.ix_(fi, np.concatenate([fi, gi]))] for a in mats[::-1]]
+              for mats in derivatives]  # dK, dC, dM: powers 0, 1, 2 of j omega
+    used = [a for b in blocks for a in b if np.any(a)]
+    if not used or f.size == 0:
+        return out
+    # Only the DoFs the derivatives touch enter z^T dD u: a lumped spring or damper
+    # touches two, so the solves shrink to those rows (exactly, nothing truncated).
+    nz = np.any(np.stack(used) != 0, axis=0)
+    left = np.flatnonzero(nz.any(axis=1))                      # rows of dD: z there
+    right = np.flatnonzero(nz[:, :fi.size].any(axis=0))        # free columns: u there
+    ground = np.flatnonzero(nz[:, fi.size:].any(axis=0))       # prescribed columns
+    e = np.zeros((part.n, 1))
+    e[part.free_index([model.output.dof])[0], 0] = 1.0
+    # z = D^{-1} e_o (D symmetric): its entries at `left`
+    Z = ss.solve(f, left, (e,))[0][:, :, 0]                                  # (f, l)
+    # u = D^{-1} b per channel at `right`, then the prescribed DoFs' unit motions
+    Ur = ss.solve(f, right, ss.channel_inputs(chans))[0] if right.size else \
+        np.zeros((f.size, 0, len(chans)))
+    Ug = np.zeros((ground.size, len(chans)))
+    for c, ch in enumerate(chans):
+        if ch.quantity != 'force':  # b = -(dK_fg + j w dC_fg + (j w)^2 dM_fg) e_g
+            g = part.fixed_index([ch.dof])[0]
+            Ug[ground == g, c] = 1.0
+    U = np.concatenate([Ur, np.broadcast_to(Ug, (f.size,) + Ug.shape)], axis=1)
+    cols = np.concatenate([right, fi.size + ground])
+    Zs = np.stack([Z.real, Z.imag])                                  # (2, f, l), real
+    jw = 2j * np.pi * f
+    for p, b in enumerate(blocks):
+        # this parameter's own rows and columns (a spring: two DoFs), within left x cols
+        sub = [a[np.ix_(left, cols)] for a in b]
+        nzp = np.any(np.stack(sub) != 0, axis=0)
+        lp, rp = np.flatnonzero(nzp.any(axis=1)), np.flatnonzero(nzp.any(axis=0))
+        if lp.size == 0:
+            continue
+        # v = sum over powers of (j w)^power z^T dA: real products, then complex
+        v = np.zeros((f.size, rp.size), dtype=complex)
+        for power, a in enumerate(sub):
             if not np.any(a):
                 continue
-            s = jw ** power
-            ZA = Z @ a[np.ix_(fi, fi)]                                  # z^T dA_ff
-            out[:, :, p] -= s[:, None] * np.einsum('fb,fbc->fc', ZA, U)
-            Zg = Z @ a[np.ix_(fi, gi)]                                  # z^T dA_fg
-            for c, g in enumerate(ground):
-                if g is not None:  # d b = -(dK_fg + j w dC_fg + (j w)^2 dM_fg) e_g
-                    out[:, c, p] -= s * Zg[:, g]
+            t = Zs[:, :, lp] @ a[np.ix_(lp, rp)]                      # (2, f, r_p)
+            v += (jw ** power)[:, None] * (t[0] + 1j * t[1])
+        # dH = -z^T (dD_ff u + dD_fg e_g)
+        out[:, :, p] = -np.matmul(v[:, None, :], U[:, rp, :])[:, 0]
     return out
