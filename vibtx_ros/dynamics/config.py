@@ -54,7 +54,9 @@ rigid-body (zero-frequency) mode, named by the DoFs that move in it.
 
 from __future__ import annotations
 
+import contextlib
 import difflib
+import json
 import re
 import stat
 from collections.abc import Mapping, Sequence
@@ -621,8 +623,66 @@ def _referenced(cfg: dict, name: str) -> list[str]:
     return [d for d in refs if d.startswith(f'{name}.')]
 
 
+#: Prepared substructures by their inputs, while :func:`reusing_substructures` is active.
+_REUSE: dict | None = None
+#: Most substructures a reuse store keeps.
+REUSE_LIMIT = 16
+
+
+@contextlib.contextmanager
+def reusing_substructures(store: dict):
+    """
+    Reuse prepared substructures whose inputs did not change, within the block.
+
+    A rebuild loop (a parameter fit changing one tractor spring) would otherwise redo the
+    Craig-Bampton reduction of every linkage; a substructure is reused only when its
+    config entry, the shared context (materials, hitch categories, tractor geometry),
+    the DoFs the config references and the reduction are all equal.
+
+    Parameters
+    ----------
+    store : dict
+        Kept by the caller between blocks (at most :data:`REUSE_LIMIT` entries).
+    """
+    global _REUSE  # noqa: PLW0603
+    outer, _REUSE = _REUSE, store
+    try:
+        yield
+    finally:
+        _REUSE = outer
+
+
+def _plain_json(v):
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer)):
+        return v.item()
+    if isinstance(v, Path):
+        return str(v)
+    raise TypeError(type(v).__name__)
+
+
 def _prepare(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
     """Build, reduce (FE models) and finish (lumped additions) one substructure."""
+    store, key = _REUSE, None
+    if store is not None:
+        try:
+            key = json.dumps([name, cfg['substructures'][name], _context(cfg),
+                              _referenced(cfg, name), bool(reduce), int(n_modes)],
+                             sort_keys=True, default=_plain_json)
+        except TypeError:
+            key = None  # a value without a plain form: built afresh
+        if key is not None and key in store:
+            return store[key]
+    sub = _prepare_new(cfg, name, reduce, n_modes)
+    if key is not None:
+        if len(store) >= REUSE_LIMIT:
+            store.pop(next(iter(store)))
+        store[key] = sub
+    return sub
+
+
+def _prepare_new(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
     sub = _build_full(cfg, name)
     boundary = sub.boundary
     if reduce and boundary:

@@ -135,6 +135,7 @@ class ParametricModel:
         self.names = [p.name for p in self.params]
         self.theta0 = np.array([p.value for p in self.params], dtype=float)
         self._builds: dict[tuple, object] = {}
+        self._prepared: dict = {}
         self.base = self._build({})
         self._mats0 = _matrices(self.base)
         self._d = self._affine_derivatives()
@@ -157,8 +158,12 @@ class ParametricModel:
         if key not in self._builds:
             if len(self._builds) > 64:
                 self._builds.pop(next(iter(self._builds)))
-            self._builds[key] = parameters.load_with(self.config, values, reduce=self.reduce,
-                                                     n_modes=self.n_modes)
+            from vibtx_ros.dynamics.config import reusing_substructures  # noqa: PLC0415
+
+            with reusing_substructures(self._prepared):  # unchanged linkages: no new reduction
+                self._builds[key] = parameters.load_with(self.config, values,
+                                                         reduce=self.reduce,
+                                                         n_modes=self.n_modes)
         return self._builds[key]
 
     def _affine_derivatives(self) -> list[tuple | None]:
