@@ -619,11 +619,12 @@ class _Modal:
         :math:`L = R \Phi s^{-1} V_{top}` and :math:`R = V^{-1}[0;\ \Phi^T P_p]`;
         the numerator coefficient of :math:`(j\omega)^c` is block ``c`` of ``Mc``.
         With the pole factors :math:`g = g_0 + j g_1` of a line,
-        :math:`X = \sum_c (j\omega)^c\, g\, Mc_c` is, since
+        :math:`X = \sum_c (j\omega)^c\, g\, Mc_c`: for few outputs a Horner sum over
+        the products :math:`g\,Mc_c`; for many (sensitivities over many DoFs), since
         :math:`j^c (g_0 + j g_1)` only permutes and negates :math:`g_0, g_1`, one real
         matrix product of :math:`[\omega^c \cdot \pm g_{0|1}]_c` with the stacked blocks
-        for the real part and one for the imaginary part (no Horner passes over the
-        outputs), in blocks of lines of about :data:`MODAL_CHUNK_BYTES`.
+        for the real part and one for the imaginary part (no passes over the outputs).
+        Lines go in blocks of about :data:`MODAL_CHUNK_BYTES`.
         """
         m, lam = self.n_pairs, self.lam
         n_modes, n_f, n_p = len(lam), len(f), len(P)

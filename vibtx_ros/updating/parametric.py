@@ -435,7 +435,9 @@ def _affine_sensitivity(model, derivatives: Sequence[tuple], f_hz: np.ndarray,
 
     .. math:: \partial H = z^T (\partial b - \partial D\, u),
 
-    both solves by the model's own state space (no second FRF path).
+    both solves by the model's own state space (no second FRF path) and only at the
+    DoFs some derivative touches (the rows of :math:`z`, the columns of :math:`u`: two
+    for a lumped spring or damper), each parameter's product over its own DoFs.
 
     Parameters
     ----------
