@@ -346,7 +346,9 @@ class FitSpectra:
             ``(n_lines, q, m)``: :math:`\hat G_{x_i y}` (``(n_lines, q)`` for one signal).
         """
         Ysp = self.plan.spectra(y, self.lines)
-        G = np.einsum('sfi,sfm->fim', np.conj(self.Xs), Ysp) * self.density[:, None, None]
+        # sum over segments as one small product per line (BLAS; einsum loops in C)
+        G = np.matmul(np.conj(self.Xs).transpose(1, 2, 0), Ysp.transpose(1, 0, 2)) \
+            * self.density[:, None, None]
         return G[:, :, 0] if np.ndim(y) == 1 else G
 
     @property
@@ -371,7 +373,7 @@ class FitSpectra:
         """
         if G_pred.ndim == 2:
             return np.einsum('fij,fj->fi', self.W, self.Gxy - G_pred)
-        return np.einsum('fij,fjm->fim', self.W, -G_pred)
+        return -np.matmul(self.W, G_pred)
 
     # ------------------------------------------------------------------ covariance
     def score_covariance(self, dG: np.ndarray) -> np.ndarray:
