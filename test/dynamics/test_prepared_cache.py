@@ -42,7 +42,7 @@ def _entries(folder):
 def test_a_cached_build_equals_a_fresh_one_bit_for_bit(tmp_path):
     fresh = _build('off')
     first = _build(str(tmp_path))            # builds and writes
-    assert len(_entries(tmp_path)) == 2      # the tractor and the rear linkage
+    assert len(_entries(tmp_path)) == 1      # the rear linkage (the tractor: memory only)
     again = _build(str(tmp_path))            # reads
     for got in (first, again):
         assert got.keys() == fresh.keys()
@@ -102,7 +102,7 @@ def test_off_writes_nothing_and_the_count_is_bounded(tmp_path, monkeypatch):
     assert (tmp_path / 'mine.txt').read_text() == "not the cache's"   # only its own files
 
 
-@pytest.mark.parametrize('parts', [[object()], [{'a': np.zeros(2)}]])
+@pytest.mark.parametrize('parts', [[object()], [{'a': {1, 2}}]])
 def test_parts_that_are_not_plain_data_are_not_cached(parts):
     calls = []
     for _ in range(2):

@@ -631,9 +631,13 @@ def _prepare(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:
     (:mod:`vibtx_ros.dynamics.prepared_cache`; a FE build with its modal damping and
     Craig-Bampton reduction takes seconds, at every node start and command).
     """
-    parts = ['substructure', cfg['substructures'][name], _context(cfg), bool(reduce),
-             int(n_modes), _referenced(cfg, name)]
-    return prepared_cache.cached(parts, lambda: _prepare_uncached(cfg, name, reduce, n_modes))
+    entry = cfg['substructures'][name]
+    parts = ['substructure', entry, _context(cfg), bool(reduce), int(n_modes),
+             _referenced(cfg, name)]
+    # On disk only what takes long to build (FE linkages): a parameter fit's rebuilds make
+    # dozens of tractor variants, cheap to build and never asked for again.
+    return prepared_cache.cached(parts, lambda: _prepare_uncached(cfg, name, reduce, n_modes),
+                                 disk=entry['type'] not in ('tractor', 'matrix'))
 
 
 def _prepare_uncached(cfg: dict, name: str, reduce: bool, n_modes: int) -> Substructure:

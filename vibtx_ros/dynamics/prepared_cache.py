@@ -69,6 +69,19 @@ def _code() -> str:
     return _code_digest
 
 
+def _plain(v):
+    """Return the plain-data form of numpy values and paths (else: not plain data)."""
+    import numpy as np
+
+    if isinstance(v, np.ndarray):
+        return v.tolist()
+    if isinstance(v, (np.floating, np.integer, np.bool_)):
+        return v.item()
+    if isinstance(v, Path):
+        return str(v)
+    raise TypeError(type(v).__name__)
+
+
 def key_of(parts) -> str | None:
     """
     Return the cache key of ``parts`` (plain data), or None when they are not plain data.
@@ -79,7 +92,7 @@ def key_of(parts) -> str | None:
         JSON-serializable description of what is built (config sections, options).
     """
     try:
-        text = json.dumps(parts, sort_keys=True, allow_nan=True)
+        text = json.dumps(parts, sort_keys=True, allow_nan=True, default=_plain)
     except (TypeError, ValueError):
         return None
     return hashlib.sha256(f'{_code()}\n{text}'.encode()).hexdigest()
@@ -141,7 +154,7 @@ def _trim(folder: Path) -> None:
             pass
 
 
-def cached(parts, build: Callable[[], object]):
+def cached(parts, build: Callable[[], object], *, disk: bool = True):
     """
     Return ``build()``, or a copy of what an earlier ``build`` under ``parts`` gave.
 
@@ -152,6 +165,8 @@ def cached(parts, build: Callable[[], object]):
         data: no caching.
     build : callable
         Builds the value (raises as it likes: nothing is cached then).
+    disk : bool
+        Also keep it on disk (for what takes long to build); else in this process only.
 
     Returns
     -------
@@ -164,7 +179,7 @@ def cached(parts, build: Callable[[], object]):
     if key in _memory:
         _memory.move_to_end(key)
         return copy.deepcopy(_memory[key])
-    folder = cache_dir()
+    folder = cache_dir() if disk else None
     value = _read(folder, key) if folder is not None else None
     if value is None:
         value = build()
