@@ -12,7 +12,7 @@ from vibtx_ros.dynamics.frf import FRF
 from vibtx_ros.dynamics.frf_model import FRFModel
 from vibtx_ros.dynamics.uff import write_uff58
 from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model, replay
-from vibtx_ros.signal.iso2631 import exposure_metrics
+from vibtx_ros.signal.iso2631 import ExposureMeter, exposure_metrics
 from vibtx_ros.simulate import simulate_scenario
 
 FS = 250.0
@@ -107,6 +107,38 @@ def test_any_interleaving_of_the_inputs_gives_the_same_bits(tractor, scenario):
     for lag in (1, int(0.4 * FS)):
         t1, y1 = run(lag)
         assert np.array_equal(t1, t0) and np.array_equal(y1, y0), lag
+
+
+def test_the_exposure_meters_every_row_when_a_poll_brings_many(tractor, scenario):
+    """
+    Rows that reach the predictor several at a time (grid at twice the input rate) all count.
+
+    Truth: a meter fed the predictions of every complete block in one call; the rows of a
+    poll that crossed a block boundary once went to the discarded block's list.
+    """
+    fs = 2 * FS
+    pred = SeatPredictor(tractor, PredictorParams(fs=fs))
+    streams = _streams(scenario)
+    chans = [(pred.channel_index(inp.channels[0].name), streams[inp.topic].stamps,
+              streams[inp.topic].values[:, 0]) for inp in tractor.inputs]
+    ts, ys = [], []
+    for m in range(int(32 * FS)):  # 32 s: the settling (26 s) and some counted rows
+        for k, st, v in chans:
+            t, y = pred.feed(k, float(st[m]), float(v[m]))
+            ts.append(t)
+            ys.append(y)
+    starts = np.cumsum([len(y) for y in ys]) - [len(y) for y in ys]
+    crossing = [a // 32 != (a + len(y) - 1) // 32
+                for a, y in zip(starts, ys, strict=True) if len(y) > 1]
+    assert sum(crossing) > 100  # polls of rows across a block boundary
+    t, y = np.concatenate(ts), np.concatenate(ys)
+    full = (len(y) // 32) * 32
+    meter = pred.meter
+    assert meter.n_samples + round(meter.excluded_s * fs) == full
+    ref = ExposureMeter(fs, kind='Wk', exposure_s=pred.params.exposure_s)
+    ref.update(y[:full], t[:full] >= pred.stream_stats()['settle_until'] - 1e-9 / fs)
+    assert meter.n_samples == ref.n_samples > 5 * fs
+    assert meter.metrics()['a_w'] == pytest.approx(ref.metrics()['a_w'], rel=1e-9)
 
 
 def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):

@@ -475,12 +475,12 @@ class SeatPredictor:
         # the same values bit for bit.
         b = self.row_convolver.block
         hp, push = self.highpass.row, self.row_convolver.push
-        ys, flags = self._block_y, self._block_counted
         y = np.empty(len(X))
         for j, (x, c) in enumerate(zip(X.tolist(), counted.tolist(), strict=True)):
             y[j] = v = push(hp(x))
-            ys.append(v)
-            flags.append(c)
+            # self._block_y, not a local: _end_block starts new lists for the next block
+            self._block_y.append(v)
+            self._block_counted.append(c)
             self._n_rows += 1
             if self._n_rows == b:
                 self._end_block()
