@@ -399,7 +399,7 @@ class SeatPredictor:
         latest = self._latest
         aligner = self.aligner
         self._last_in[k] = stamp_s
-        if aligner.would_reset(k, stamp_s, value):
+        if not aligner.push_unless_reset(k, stamp_s, value):
             # This sample resets the stream (the aligner's own rule: jump back, long
             # gap, return of a silent input). Predict what the old stream holds first,
             # so none of it is lost; then restart the clock and the poll schedule from
@@ -410,7 +410,6 @@ class SeatPredictor:
             self._latest = stamp_s
             t1, y1 = self.poll(stamp_s)
             return np.concatenate([t0, t1]), np.concatenate([y0, y1])
-        aligner.push(k, stamp_s, value)
         if stamp_s > latest and stamp_s != math.inf:
             self._latest = latest = stamp_s
         if latest >= self._due and (latest >= self._due_late
@@ -448,12 +447,14 @@ class SeatPredictor:
         if len(t) == 0:
             self._schedule()
             return _EMPTY
+        ts = t.tolist()
         if not math.isfinite(self._settle_until):  # first rows of a stream
-            self._settle_until = float(t[0]) + self._settle_for
-        counted = t >= self._settle_until - 1e-9 / self.params.fs
+            self._settle_until = ts[0] + self._settle_for
+        since = self._settle_until - 1e-9 / self.params.fs
+        counted = [s >= since for s in ts]
         y = self._convolve(X, counted)
         self._schedule()
-        self._settling = not bool(counted[-1])
+        self._settling = not counted[-1]
         self.published += len(y)
         return t, y
 
@@ -467,24 +468,25 @@ class SeatPredictor:
             self._due = nxt - tol
             self._due_late = nxt + self.params.max_latency_s - tol
 
-    def _convolve(self, X: np.ndarray, counted: np.ndarray) -> np.ndarray:
+    def _convolve(self, X: np.ndarray, counted: list[bool]) -> np.ndarray:
         # Row by row: each row's prediction leaves with it. Every row takes the same path
         # whatever chunks the rows came in (the node hears its inputs in any interleaving,
         # the offline replay in receive order), and the blocks of the DC blocker's sums,
         # the convolver's partitions and the meter start at the same rows, so both give
-        # the same values bit for bit.
+        # the same values bit for bit. In Python floats: a poll brings a row or two.
         b = self.row_convolver.block
         hp, push = self.highpass.row, self.row_convolver.push
-        y = np.empty(len(X))
-        for j, (x, c) in enumerate(zip(X.tolist(), counted.tolist(), strict=True)):
-            y[j] = v = push(hp(x))
+        y = []
+        for x, c in zip(X.tolist(), counted, strict=True):
+            v = push(hp(x))
+            y.append(v)
             # self._block_y, not a local: _end_block starts new lists for the next block
             self._block_y.append(v)
             self._block_counted.append(c)
             self._n_rows += 1
             if self._n_rows == b:
                 self._end_block()
-        return y
+        return np.array(y)
 
     def _end_block(self) -> None:
         # The block's rows enter the DC blocker's window and the exposure meter.

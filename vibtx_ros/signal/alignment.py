@@ -71,6 +71,7 @@ sample is dropped and counted as ``nonfinite`` (a convolution of it would overfl
 GRID_TOL = 1e-6      # fraction of a grid period within which a stamp is "on" a grid point
 N_INTERVALS = 16     # intervals in the running median of the nominal sample interval
 MIN_INTERVALS = 4    # intervals needed before gaps are classified against the median
+SCALAR_ROWS = 16     # rows up to which StreamAligner.pop_ready interpolates in Python floats
 
 
 def _median(x) -> float:
@@ -333,10 +334,11 @@ class StreamAligner:
         rate = float(max_input_rate_hz)
         if not (math.isfinite(rate) and rate > 0):
             raise SignalError(f'max_input_rate_hz={max_input_rate_hz!r} must be positive')
-        self.max_input_rate_hz = rate
         self._cap_given = None if buffer_cap is None else int(buffer_cap)
         if self._cap_given is not None and self._cap_given < 2:
             raise SignalError(f'buffer_cap={buffer_cap!r} must be >= 2')
+        self._max_latency_s = math.nan
+        self.max_input_rate_hz = rate
         self.max_latency_s = max_latency_s
         self.max_gap_s = max_gap_s
         self.on_silent = on_silent
@@ -362,6 +364,17 @@ class StreamAligner:
     @max_latency_s.setter
     def max_latency_s(self, value: float):
         self._max_latency_s = _check_positive('max_latency_s', value)
+        self._update_cap()
+
+    @property
+    def max_input_rate_hz(self) -> float:
+        """Highest expected rate of any channel, Hz (sets :attr:`buffer_cap`)."""
+        return self._max_input_rate_hz
+
+    @max_input_rate_hz.setter
+    def max_input_rate_hz(self, value: float):
+        self._max_input_rate_hz = float(value)
+        self._update_cap()
 
     @property
     def max_gap_s(self) -> float:
@@ -386,9 +399,14 @@ class StreamAligner:
     @property
     def buffer_cap(self) -> int:
         """Hard cap on samples buffered per channel (follows ``max_latency_s``)."""
+        return self._cap
+
+    def _update_cap(self) -> None:
+        # Kept up to date by the setters of what it depends on: read on every push.
         if self._cap_given is not None:
-            return self._cap_given
-        return math.ceil(2.0 * self._max_latency_s * self.max_input_rate_hz) + 8
+            self._cap = self._cap_given
+        elif math.isfinite(self._max_latency_s):
+            self._cap = math.ceil(2.0 * self._max_latency_s * self._max_input_rate_hz) + 8
 
     # -- state ------------------------------------------------------------------------
     def _clear(self):
@@ -523,11 +541,11 @@ class StreamAligner:
     # -- input ------------------------------------------------------------------------
     def _classify_interval(self, c: int, d: float) -> str:
         """Return ``'ok'``, ``'gap'`` or ``'long'`` for an in-order interval ``d`` (s)."""
-        nom = self._nominal(c)
+        nom = self._nom[c]
         if nom is None:
-            return 'long' if d > max(self.max_gap_s, self.max_latency_s) else 'ok'
+            return 'long' if d > max(self._max_gap_s, self._max_latency_s) else 'ok'
         if d > self.gap_factor * nom:
-            return 'long' if d > self.max_gap_s else 'gap'
+            return 'long' if d > self._max_gap_s else 'gap'
         return 'ok'
 
     def push(self, channel: int, stamp_s: float, value: float) -> None:
@@ -546,16 +564,64 @@ class StreamAligner:
         c = self._channel(channel)
         self._push(c, float(stamp_s), float(value))
 
+    def push_unless_reset(self, channel: int, stamp_s: float, value: float) -> bool:
+        """
+        Add one sample unless it would reset the stream; then leave everything as it is.
+
+        :meth:`would_reset` and :meth:`push` in one call (the per-sample hot path of
+        the predictor): ``False`` means the caller pops the old stream's rows first
+        and then calls :meth:`push` with the same sample.
+
+        Parameters
+        ----------
+        channel : int
+            Channel index.
+        stamp_s : float
+            Sample stamp, s.
+        value : float
+            Sample value (channel units).
+
+        Returns
+        -------
+        bool
+            Whether the sample was taken (counted as :meth:`push` counts it).
+        """
+        c = self._channel(channel)
+        t, v = float(stamp_s), float(value)
+        if not (math.isfinite(t) and -MAX_VALUE <= v <= MAX_VALUE):
+            self._push(c, t, v)  # counted as non-finite: never resets
+            return True
+        cause, kind = self._cause(c, t)
+        if cause is not None:
+            return False
+        self._stats.channels[c].received += 1
+        self._accept(c, t, v, self._seen[c], kind)
+        return True
+
+    def _cause(self, c: int, t: float) -> tuple[str | None, str | None]:
+        """
+        Why a finite sample ``t`` of channel ``c`` would reset the stream, and its interval.
+
+        Returns ``(cause, kind)``: ``cause`` is ``'backwards'``, ``'long_gap'``,
+        ``'returns'`` or None (it won't); ``kind`` the :meth:`_classify_interval` of the
+        step from the channel's newest stamp when the sample is newer (else None).
+        """
+        seen = self._seen[c]
+        kind = None
+        if seen is not None:
+            if t < seen - self._max_latency_s:
+                return 'backwards', None
+            if t > seen:
+                kind = self._classify_interval(c, t - seen)
+                if kind == 'long':
+                    return 'long_gap', kind
+        if self._broken and c in self._broken_by:
+            return 'returns', kind
+        return None, kind
+
     def _reset_cause(self, c: int, t: float) -> str | None:
         """Why a finite sample ``t`` of channel ``c`` would reset the stream (None: it won't)."""
-        seen = self._seen[c]
-        if seen is not None and t < seen - self.max_latency_s:
-            return 'backwards'
-        if seen is not None and t > seen and self._classify_interval(c, t - seen) == 'long':
-            return 'long_gap'
-        if self._broken and c in self._broken_by:
-            return 'returns'
-        return None
+        return self._cause(c, t)[0]
 
     def would_reset(self, channel: int, stamp_s: float, value: float = 0.0) -> bool:
         """
@@ -577,7 +643,7 @@ class StreamAligner:
             return
         name = self.names[c]
         seen = self._seen[c]
-        cause = self._reset_cause(c, t)
+        cause, kind = self._cause(c, t)
         if cause == 'backwards':
             st.backwards += 1
             self.reset(f'{name}: stamp went back {seen - t:.6g} s (from {seen:.6f} to '
@@ -591,9 +657,20 @@ class StreamAligner:
         elif cause == 'returns':
             self.reset(f'{name}: sends again after going silent; stream restarted', t, c)
             seen = None
+        self._accept(c, t, v, seen, kind)
+
+    def _accept(self, c: int, t: float, v: float, seen: float | None,
+                kind: str | None) -> None:
+        """
+        Take a finite sample that does not reset the stream (any more): count and buffer it.
+
+        ``seen`` is the channel's newest stamp (None after a reset), ``kind`` the class
+        of the interval from it (:meth:`_cause`, taken with the same state).
+        """
+        st = self._stats.channels[c]
         if seen is None or t > seen:
             if seen is not None:
-                if self._classify_interval(c, t - seen) == 'gap':
+                if kind == 'gap':
                     st.gaps += 1
                 self._add_intervals(c, (t - seen,))
             self._seen[c] = t
@@ -611,10 +688,10 @@ class StreamAligner:
                 return
         else:
             i = len(s)
-        if len(s) >= self.buffer_cap:
+        if len(s) >= self._cap:
             self._prune(c)
             i = bisect_left(s, t)
-            if len(s) >= self.buffer_cap:
+            if len(s) >= self._cap:
                 st.overflow += 1
                 return
         if i < len(s):
@@ -744,37 +821,51 @@ class StreamAligner:
                 n_end = n_force
         if n_end < n0:
             return empty
-        idx = np.arange(n0, n_end + 1)
-        t = idx / fs
-        X = np.empty((t.size, self.n_channels))
+        # A few rows (the streaming case) whose channel needs no fill take its values in
+        # plain floats (_value_at: the same operations as _on_grid_interp, the same bits),
+        # without the fixed cost of numpy on arrays of two or three rows.
+        ts = [n / fs for n in range(n0, n_end + 1)]
+        few = len(ts) <= SCALAR_ROWS
+        tol = self._tol_s
+        X = np.empty((len(ts), self.n_channels))
         for c in range(self.n_channels):
-            s = np.asarray(self._s[c])
-            col = _on_grid_interp(t, s, self._v[c], self._tol_s) if s.size else \
-                np.zeros(t.size)
-            fill = idx > n_cov[c] if n_cov[c] is not None else np.ones(t.size, bool)
-            if s.size:
-                fill |= t < s[0] - self._tol_s   # channel joined after the start
-            if fill.any():
-                col[fill] = self._fill(c)
-                self._stats.channels[c].silent_rows += int(fill.sum())
-                if not self._silent[c]:
-                    self._silent[c] = True
-                    t_row = float(t[np.argmax(fill)])
-                    self._event('silent', t_row, c, f'{self.names[c]} has no data for grid '
-                                f'row t={t_row:.6f} s after max_latency_s='
-                                f'{self.max_latency_s:g}; filled '
-                                f'(on_silent={self.on_silent!r})')
-            if self._silent[c] and not fill[-1]:
-                self._silent[c] = False
-                self._event('recovered', float(t[-1]), c, f'{self.names[c]} covers the grid '
-                            'again')
-            X[:, c] = col
+            s = self._s[c]
+            if few and s and not self._silent[c] and n_end <= n_cov[c] and ts[0] >= s[0] - tol:
+                v = self._v[c]
+                X[:, c] = [_value_at(s, v, x, tol) for x in ts]
+            else:
+                X[:, c] = self._column(c, n0, n_end, n_cov[c])
         self._n_last = n_end
         self._n_next = n_end + 1
-        self._stats.rows += t.size
+        self._stats.rows += len(ts)
         for c in range(self.n_channels):
             self._prune(c)
-        return t, X
+        return np.array(ts), X
+
+    def _column(self, c: int, n0: int, n_end: int, n_cov: int | None) -> np.ndarray:
+        """Channel ``c`` on rows ``n0 .. n_end``: interpolated, filled where it has no data."""
+        idx = np.arange(n0, n_end + 1)
+        t = idx / self.fs
+        s = np.asarray(self._s[c])
+        col = _on_grid_interp(t, s, self._v[c], self._tol_s) if s.size else np.zeros(t.size)
+        fill = idx > n_cov if n_cov is not None else np.ones(t.size, bool)
+        if s.size:
+            fill |= t < s[0] - self._tol_s   # channel joined after the start
+        if fill.any():
+            col[fill] = self._fill(c)
+            self._stats.channels[c].silent_rows += int(fill.sum())
+            if not self._silent[c]:
+                self._silent[c] = True
+                t_row = float(t[np.argmax(fill)])
+                self._event('silent', t_row, c, f'{self.names[c]} has no data for grid '
+                            f'row t={t_row:.6f} s after max_latency_s='
+                            f'{self.max_latency_s:g}; filled '
+                            f'(on_silent={self.on_silent!r})')
+        if self._silent[c] and not fill[-1]:
+            self._silent[c] = False
+            self._event('recovered', float(t[-1]), c, f'{self.names[c]} covers the grid '
+                        'again')
+        return col
 
 
 # -- offline ----------------------------------------------------------------------------
@@ -952,6 +1043,50 @@ def _on_grid_interp(t: np.ndarray, s: np.ndarray, v, tol_s: float) -> np.ndarray
         col = np.where(np.abs(t - s[j]) <= tol_s, v[j],
                        np.where(np.abs(t - s[j - 1]) <= tol_s, v[j - 1], col))
     return col
+
+
+def _value_at(s: list[float], v: list[float], t: float, tol_s: float) -> float:
+    """
+    :func:`_on_grid_interp` at one stamp ``t``, in Python floats (the streaming hot path).
+
+    The same rule and the same float operations as that function (and as
+    :func:`numpy.interp`: end values outside the samples, else ``slope * (t - s_i) + v_i``
+    with ``slope = (v_{i+1} - v_i) / (s_{i+1} - s_i)``), so the same bits: a row's value
+    depends only on the samples around it, whichever of the two gives it.
+
+    Parameters
+    ----------
+    s : list of float
+        Increasing sample stamps, s (at least one).
+    v : list of float
+        Their values.
+    t : float
+        Stamp of the row, s.
+    tol_s : float
+        A stamp this close to ``t`` gives its value exactly.
+    """
+    n = len(s)
+    j = bisect_left(s, t)
+    if n > 1:  # the samples on the row, as _on_grid_interp's clipped searchsorted finds them
+        i = 1 if j < 1 else (n - 1 if j > n - 1 else j)
+        if abs(t - s[i]) <= tol_s:
+            return v[i]
+        if abs(t - s[i - 1]) <= tol_s:
+            return v[i - 1]
+    if j == n:
+        return v[-1]
+    if s[j] == t:
+        return v[j]
+    if j == 0:
+        return v[0]
+    a, b, fa, fb = s[j - 1], s[j], v[j - 1], v[j]
+    slope = (fb - fa) / (b - a)
+    y = slope * (t - a) + fa
+    if y != y:  # numpy.interp's fallback when one side gives NaN
+        y = slope * (t - b) + fb
+        if y != y and fa == fb:
+            y = fa
+    return y
 
 
 def _interp_valid(t: np.ndarray, s: np.ndarray, V: np.ndarray, max_gap_s: float,

@@ -429,8 +429,11 @@ class ZeroLatencyConvolver:
     def reset(self) -> None:
         """Forget all past input (zero initial conditions)."""
         b, c = self._b, self._n_ch
-        self._hist = np.zeros(2 * b * c)  # the last B rows twice, flat: one contiguous window
-        self._ytail = np.zeros(b)         # tail outputs n - B for this block's rows
+        # [the previous block | this block], flat: row i of this block is at b + i, and the
+        # head's window for it, rows i + 1 .. b + i, is one contiguous view (made once)
+        self._hist = np.zeros(2 * b * c)
+        self._windows = [self._hist[(i + 1) * c:(i + 1 + b) * c] for i in range(b)]
+        self._ytail = [0.0] * b   # tail outputs n - B for this block's rows
         self._n = 0
         if self._tail is not None:
             self._tail.reset()
@@ -477,14 +480,15 @@ class ZeroLatencyConvolver:
         b, c = self._b, self._n_ch
         hist = self._hist
         i = self._n % b
-        a = i * c
+        a = (b + i) * c
         hist[a:a + c] = x
-        hist[a + b * c:a + b * c + c] = x
-        y = self._hrev.dot(hist[a + c:a + c + b * c]) + self._ytail[i]
+        y = float(self._hrev.dot(self._windows[i])) + self._ytail[i]
         self._n += 1
-        if i == b - 1 and self._tail is not None:   # the block is hist[B:]: the tail's turn
-            self._ytail = self._tail._process(hist[b * c:].reshape(b, c))
-        return float(y)
+        if i == b - 1:  # the block is complete: the tail's turn, then it becomes the previous
+            if self._tail is not None:
+                self._ytail = self._tail._process(hist[b * c:].reshape(b, c)).tolist()
+            hist[:b * c] = hist[b * c:]
+        return y
 
     def process(self, x) -> np.ndarray:
         """

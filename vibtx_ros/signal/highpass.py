@@ -202,12 +202,19 @@ class DCBlocker:
         i, n = len(rows), self.n
         rows.append(xs)
         out0 = self._leaving(leaving, 0, i) if i < n else rows[i - n]
-        r0 = run[0] = [r + (a - o) for r, a, o in zip(run[0], xs, out0, strict=True)]
-        m0 = [(s_ + r) / n for s_, r in zip(sums[0], r0, strict=True)]
-        means.append(m0)
         out1 = self._leaving(leaving, 1, i) if i < n else means[i - n]
-        r1 = run[1] = [r + (a - o) for r, a, o in zip(run[1], m0, out1, strict=True)]
-        return [a - (s_ + r) / n for a, s_, r in zip(xs, sums[1], r1, strict=True)]
+        # Per channel, in process()'s order: the first average's running sum and mean,
+        # the second's running sum, the row minus the second mean (one loop of floats).
+        s0, s1, r0, r1 = sums[0], sums[1], run[0], run[1]
+        m0 = [0.0] * len(xs)
+        y = [0.0] * len(xs)
+        for c, a in enumerate(xs):
+            r = r0[c] = r0[c] + (a - out0[c])
+            m = m0[c] = (s0[c] + r) / n
+            q = r1[c] = r1[c] + (m - out1[c])
+            y[c] = a - (s1[c] + q) / n
+        means.append(m0)
+        return y
 
     def _leaving(self, cache: dict, k: int, i: int) -> list[float]:
         """Row ``i`` of window ``k`` (the one leaving at row ``i`` of the block)."""
