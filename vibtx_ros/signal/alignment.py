@@ -418,6 +418,7 @@ class StreamAligner:
         self._nom: list[float | None] = [None] * n
         self._n_next: int | None = None
         self._n_last: int | None = None
+        self._late_s = -math.inf  # stamp up to which a sample is late (the last row's)
         self._broken = False
         self._broken_by: set[int] = set()
         self._silent = [False] * n
@@ -672,9 +673,11 @@ class StreamAligner:
             if seen is not None:
                 if kind == 'gap':
                     st.gaps += 1
-                self._add_intervals(c, (t - seen,))
+                iv = self._intervals[c]
+                iv.append(t - seen)
+                self._nom[c] = _median(iv) if len(iv) >= MIN_INTERVALS else None
             self._seen[c] = t
-        if self._n_last is not None and t <= self._n_last / self.fs + self._tol_s:
+        if t <= self._late_s:
             st.late += 1
             return
         if self._broken:
@@ -781,19 +784,15 @@ class StreamAligner:
             Values, ``(k, n_channels)``, all finite.
         """
         now = float(now_stamp_s)
-        empty = (np.zeros(0), np.zeros((0, self.n_channels)))
         if math.isnan(now):
             raise SignalError('pop_ready: now_stamp_s is NaN')
         if self._broken or (self._n_next is None and not self._try_start(now)):
-            return empty
+            return self._empty()
         fs = self.fs
         n0 = self._n_next
         row = self._row_on_grid(n0)  # the real-time case: every channel's newest sample
         if row is not None:          # is on the next row, so it alone is ready (no fill)
-            self._n_last, self._n_next = n0, n0 + 1
-            self._stats.rows += 1
-            for c in range(self.n_channels):
-                self._prune(c)
+            self._emitted(n0, 1)
             return np.array([n0 / fs]), row
         n_cov = [_floor_index(s[-1], fs) if s else None for s in self._s]
         known = [n for n in n_cov if n is not None]
@@ -820,27 +819,35 @@ class StreamAligner:
             else:
                 n_end = n_force
         if n_end < n0:
-            return empty
-        # A few rows (the streaming case) whose channel needs no fill take its values in
-        # plain floats (_value_at: the same operations as _on_grid_interp, the same bits),
-        # without the fixed cost of numpy on arrays of two or three rows.
+            return self._empty()
         ts = [n / fs for n in range(n0, n_end + 1)]
-        few = len(ts) <= SCALAR_ROWS
         tol = self._tol_s
-        X = np.empty((len(ts), self.n_channels))
-        for c in range(self.n_channels):
-            s = self._s[c]
-            if few and s and not self._silent[c] and n_end <= n_cov[c] and ts[0] >= s[0] - tol:
-                v = self._v[c]
-                X[:, c] = [_value_at(s, v, x, tol) for x in ts]
-            else:
+        if len(ts) <= SCALAR_ROWS and not any(self._silent) and all(
+                n is not None and n_end <= n and ts[0] >= s[0] - tol
+                for s, n in zip(self._s, n_cov, strict=True)):
+            # The streaming case: a few rows, no channel filled (each has data from the first
+            # row to the last). Their values in plain floats (_value_at: the operations of
+            # _on_grid_interp, the same bits) without numpy's fixed cost per tiny array.
+            chans = list(zip(self._s, self._v, strict=True))
+            X = np.array([[_value_at(s, v, x, tol) for s, v in chans] for x in ts])
+        else:
+            X = np.empty((len(ts), self.n_channels))
+            for c in range(self.n_channels):
                 X[:, c] = self._column(c, n0, n_end, n_cov[c])
-        self._n_last = n_end
-        self._n_next = n_end + 1
-        self._stats.rows += len(ts)
+        self._emitted(n0, len(ts))
+        return np.array(ts), X
+
+    def _empty(self) -> tuple[np.ndarray, np.ndarray]:
+        return np.zeros(0), np.zeros((0, self.n_channels))
+
+    def _emitted(self, n0: int, k: int) -> None:
+        """Rows ``n0 .. n0 + k - 1`` have left: move the grid on, drop what they needed."""
+        n_end = n0 + k - 1
+        self._n_last, self._n_next = n_end, n_end + 1
+        self._late_s = n_end / self.fs + self._tol_s  # a sample at or before it is late
+        self._stats.rows += k
         for c in range(self.n_channels):
             self._prune(c)
-        return np.array(ts), X
 
     def _column(self, c: int, n0: int, n_end: int, n_cov: int | None) -> np.ndarray:
         """Channel ``c`` on rows ``n0 .. n_end``: interpolated, filled where it has no data."""
