@@ -18,6 +18,14 @@ part of its time that is the per-row head, the rest is the FFT tail). It is time
 * the limit, :func:`scipy.signal.oaconvolve` over the whole signal (offline:
   it sees all samples at once and picks its own block).
 
+A last record times the whole per-row engine, :meth:`vibtx_ros.predictor.SeatPredictor.feed`
+(aligner, DC blocker, zero-latency convolver, exposure meter: what the seat_predictor node and
+``vibtx predict`` run per input sample) on ``rear_mounted`` with its inputs at 250 Hz on the
+500 Hz grid: ``ratio`` is how many times faster than real time it runs (peer: the
+signal's duration), the limit is the bulk path (:func:`~vibtx_ros.predictor.predict_series`
+of the offline :func:`~vibtx_ros.signal.alignment.align` rows, DC-blocked), which its
+predictions must equal.
+
 Every answer is checked equal to the limit's, to 1e-9 of the output's maximum.
 Records: ``ratio = peer_s / ours_s``; ``params['vs_limit'] = limit_s /
 ours_s`` (1 means as fast as offline); samples per second are ``n / ours_s``.
@@ -119,4 +127,55 @@ def run(quick: bool = False) -> list[dict]:
                     'check': check,
                 },
             })
+    records.append(_predictor_record(10.0 if quick else 60.0, repeat))
     return records
+
+
+def _predictor_record(duration_s: float, repeat: int) -> dict:
+    """Time SeatPredictor.feed per sample (the node's path) against real time and bulk."""
+    import time  # noqa: PLC0415
+
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.predictor import PredictorParams, SeatPredictor, predict_series  # noqa: PLC0415
+    from vibtx_ros.signal.alignment import align  # noqa: PLC0415
+    from vibtx_ros.signal.highpass import highpass  # noqa: PLC0415
+
+    rate, params = 250.0, PredictorParams(fs=500.0)
+    model = load_model('rear_mounted')
+    n_ch = len(model.channels)
+    n = int(duration_s * rate)
+    rng = np.random.default_rng(8608)
+    kernel = np.hanning(9) / np.hanning(9).sum()
+    x = np.column_stack([np.convolve(rng.standard_normal(n + 8), kernel, 'valid')
+                         for _ in range(n_ch)]) + 9.81 * (np.arange(n_ch) == 0)
+    stamps = (np.arange(n) / rate).tolist()
+    values = x.tolist()
+    preds = [SeatPredictor(model, params) for _ in range(repeat)]  # FIRs outside the timing
+    ours_s, y = float('inf'), None
+    for pred in preds:
+        feed, ys = pred.feed, []
+        c = time.process_time()
+        for st, row in zip(stamps, values, strict=True):
+            for k, v in enumerate(row):
+                ys.append(feed(k, st, v)[1])
+        ours_s = min(ours_s, time.process_time() - c)
+        y = np.concatenate(ys)
+    al = align([stamps] * n_ch, [x[:, k] for k in range(n_ch)], params.fs,
+               max_gap_s=params.max_gap_s)
+    c = time.process_time()
+    ref = predict_series(preds[0], al.t, highpass(al.X, params.fs, params.dc_window_s), params)
+    limit_s = time.process_time() - c
+    m = min(len(y), len(ref))
+    return {
+        'name': 'predictor feed per sample (rear_mounted, 250 Hz in, 500 Hz grid)',
+        'ours_s': ours_s,
+        'peer': 'real time (signal duration)',
+        'peer_s': duration_s,
+        'ratio': duration_s / ours_s,
+        'limit': 'predict_series (bulk, offline)',
+        'limit_s': limit_s,
+        'n': len(y),
+        'params': {'inputs': n_ch, 'samples': n * n_ch, 'rows': len(y), 'repeat': repeat,
+                   'clock': 'process_time', 'us_per_sample': 1e6 * ours_s / (n * n_ch),
+                   'check': _check(y[:m], ref[:m])},
+    }
