@@ -34,7 +34,11 @@ setup(
     python_requires='>=3.10',
     install_requires=[
         'numpy>=1.24',
-        'scipy>=1.10',
+        # < 1.17: scipy 1.17 rewrites every scipy.signal docstring at import (array-API
+        # capability notes, scipy PR #24024): `import scipy.signal` 1.34-1.44 s -> 2.55-2.84 s
+        # measured side by side here, paid by every node start and command; 1.16.3 passes
+        # the whole suite
+        'scipy>=1.10,<1.17',
         'pyyaml>=6',
         'rosbags>=0.11',
         'mcap>=1.1',       # bagio.write (MCAP writer), bagio.read (MCAP summary)

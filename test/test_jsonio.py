@@ -20,6 +20,7 @@ from vibtx_ros.jsonio import dumps, jsonable, number, write_json
 # JSON that is not a file or --json output of a command: the benchmark's messages between
 # its own processes, and the text hashed for a config's fingerprint
 NOT_OUTPUT = {'vibtx_ros/bench/bag.py', 'vibtx_ros/bench/ros/probe.py',
+              'vibtx_ros/dynamics/prepared_cache.py',   # a cache key, not a document
               'vibtx_ros/simulate.py'}
 
 
