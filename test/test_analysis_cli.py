@@ -41,6 +41,7 @@ def fleet(tmp_path_factory):
     return bags
 
 
+@pytest.mark.slow(reason='vibtx analyze on a 120 s sample bag, report and JSON')
 def test_one_bag_report_and_json(fleet, tmp_path, capsys):
     out = tmp_path / 'one'
     rc = main(['analyze', str(fleet / 'a_nominal'), '--config', 'tractor', '--report',

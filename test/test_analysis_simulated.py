@@ -71,6 +71,7 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
 
 @pytest.mark.parametrize('config, seeds', [('tractor', (1, 2)), ('rear_mounted', (3, 4)),
                                            ('trailed', (5, 6))])
+@pytest.mark.slow(reason='two 120 s drives simulated and analysed per config')
 def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path, config,
                                                                        seeds):
     """

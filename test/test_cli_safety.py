@@ -195,6 +195,7 @@ def test_out_naming_a_file_or_a_dangling_link_is_one_line(tmp_path, capsys, comm
     assert sorted(p.name for p in tmp_path.iterdir()) == ['dangling', 'file']
 
 
+@pytest.mark.slow(reason='two vibtx analyze processes that must overlap')
 def test_two_concurrent_runs_into_one_folder_give_one_whole_report(tmp_path):
     """Attack: two ``vibtx analyze`` into one ``--report`` (was: mixed files, both exit 0)."""
     overlapped = 0

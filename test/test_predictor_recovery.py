@@ -101,6 +101,7 @@ def _clean_fraction(template, disturbances, clean_s, seed=0) -> float:
 
 @settings(max_examples=40, deadline=None, derandomize=True,
           suppress_health_check=[HealthCheck.too_slow])
+@pytest.mark.slow(reason='40 hypothesis examples of disturbed streams through the predictor')
 @given(st.lists(disturbance, min_size=1, max_size=4), st.integers(0, 2 ** 16))
 def test_recovery_property(template, disturbances, seed):
     assert _clean_fraction(template, disturbances, CLEAN_S, seed) >= 0.95

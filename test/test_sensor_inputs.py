@@ -111,6 +111,7 @@ def road_run():
     return out
 
 
+@pytest.mark.slow(reason='a simulated drive with raw IMUs, then vibtx predict on it')
 @pytest.mark.parametrize('rate', [200.0, 500.0])
 def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, road_run, rate):
     # Prescribed-motion identity through the CLI: raw IMU values (gravity, bias) in, the full

@@ -128,6 +128,7 @@ def test_export_uff_roundtrip_and_reciprocity(tmp_path, capsys):
     assert_allclose(H.data, np.swapaxes(H.data, 1, 2), rtol=1e-8, atol=1e-14)
 
 
+@pytest.mark.slow(reason='every figure of the paper drawn')
 def test_figures_command(tmp_path, capsys):
     code, out, _ = _run(capsys, 'figures', '--out', str(tmp_path), '--n', '60')
     assert code == 0

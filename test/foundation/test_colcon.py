@@ -141,6 +141,7 @@ def test_readme_seat_predictor_command_runs(workspace, procs):
     assert p.returncode == 0 and 'Traceback' not in out, out
 
 
+@pytest.mark.slow(reason='the README command in a colcon workspace: a node analysing a bag')
 def test_readme_analyzer_command_runs(workspace, procs, tmp_path):
     """``ros2 run vibtx_ros transmissibility_analyzer -p bag_path:=<bag>``: report, exit 0."""
     ws, env, cmds = workspace

@@ -30,6 +30,7 @@ def _well_formed(rec):
         assert rec['ratio'] == pytest.approx(rec['peer_s'] / rec['ours_s'], rel=1e-12)
 
 
+@pytest.mark.slow(reason='the node benchmark: echo and predictor processes at one rate')
 @pytest.mark.ros
 @pytest.mark.xdist_group('realtime')   # lossless at a wall-clock rate: one such test at a time
 @pytest.mark.timeout(240)
@@ -60,6 +61,7 @@ def test_node_bench_one_rate():
     assert not mine, mine
 
 
+@pytest.mark.slow(reason='each reader of the bag benchmark runs in its own process')
 @pytest.mark.timeout(240)
 def test_bag_bench_tiny_bag(tmp_path):
     """A 10 s bag (tractor inputs + seat): every reader sees every message, checks ok."""

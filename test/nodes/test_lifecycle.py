@@ -74,6 +74,7 @@ def _set_model(probe, value):
     return fut.result().results[0].successful
 
 
+@pytest.mark.slow(reason='a lifecycle node process through every transition')
 def test_configure_activate_deactivate_cleanup(procs):
     probe = Probe('lifecycle_manager')
     seat = []

@@ -48,6 +48,7 @@ def _imu(name, dof, **channel):
             'channels': [dict(channel, dof=dof)]}
 
 
+@pytest.mark.slow(reason='a node process fed turned IMUs over DDS')
 def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path):
     full = load_model(CONFIG, reduce=False)
     kw = dict(profile_class='C', speed=2.0, duration=10.0, fs=FS, seed=5, start_time=500.0,

@@ -25,6 +25,7 @@ FS = 200.0
 DC_WINDOW_S = 2.0   # settles in 3.6 s (20 s by default): a short stream shows the settling
 
 
+@pytest.mark.slow(reason='a node process fed a simulated drive over DDS')
 def test_node_from_raw_axle_and_frame_imus_is_the_engine_bit_for_bit(procs):
     sc = simulate_scenario(load_model(CONFIG, reduce=False), profile_class='C', speed=2.0,
                            duration=8.0, fs=FS, seed=5, start_time=500.0,

@@ -90,6 +90,7 @@ def fast_cases():
     return out
 
 
+@pytest.mark.slow(reason='an independent 120 s simulation and its identification (module fixture)')
 def test_in_family_seat_damper_is_explained_with_the_truth(fast_cases):
     r = fast_cases['c1 x0.6']
     _consistent(r)

@@ -47,6 +47,7 @@ def _effect_in_flagged_bands(config, res, result, name) -> float:
     return float(np.max(np.abs(b - a)[:, keep] / np.abs(a)[:, keep]))
 
 
+@pytest.mark.slow(reason='a 120 s drive simulated and identified per departure')
 def test_departure_recovered_within_5_percent_and_explained(case):
     config, perturb, res, r = case
     departed = {CANON[k] for k, _ in perturb}
