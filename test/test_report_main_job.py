@@ -31,7 +31,7 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, loads_strict
+from conftest import REPO, loads_strict, wait_for
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from scipy.signal import freqs
@@ -267,13 +267,18 @@ def test_index_html_renders_in_headless_chromium(main_job, tmp_path):
     """
     Every image loads (natural width > 0) and the page logs no error.
 
-    Chromium is looked for when the test runs, not when it is collected (.ci/run may
-    install it just before); where .ci/run installed or found it (``VIBTX_CHROMIUM=
-    required``) its absence is a failure, elsewhere a skip with the reason.
+    Chromium is looked for when the test runs, not when it is collected (.ci/run installs
+    it beside the suite: ``VIBTX_CHROMIUM=wait:FILE``, the install's outcome); where
+    .ci/run installed or found it its absence is a failure, elsewhere a skip.
     """
+    mode = os.environ.get('VIBTX_CHROMIUM', '')
+    if mode.startswith('wait:'):   # .ci/run installs it beside the suite: its outcome
+        status = Path(mode[5:])
+        assert wait_for(status.exists, 330, interval=0.5), f'no chromium install outcome {status}'
+        mode = 'required' if status.read_text().strip() == 'installed' else ''
     if shutil.which('chromium') is None:
         why = 'headless Chromium not installed (Debian: apt-get install -y chromium)'
-        if os.environ.get('VIBTX_CHROMIUM') == 'required':
+        if mode == 'required':
             pytest.fail(f'{why}, but .ci/run installed it (VIBTX_CHROMIUM=required)')
         pytest.skip(why)
     _, _, out = main_job
