@@ -20,6 +20,27 @@ def reference(x, h):
     return sum(np.convolve(x[:, c], h[:, c])[:len(x)] for c in range(x.shape[1]))
 
 
+def long_reference(x, h, n_check=400, seed=0):
+    """
+    :func:`reference` by FFT (scipy.signal.fftconvolve), checked against direct sums.
+
+    numpy.convolve of 120 000 samples with 40 000 taps takes about 30 s; scipy's FFT of the
+    whole signal (one transform, not the convolver's partitions) takes 0.1 s. Its output is
+    checked here, at ``n_check`` random samples and at the last one, against the direct
+    sum ``sum_k h[k] x[n - k]`` of the definition, to the same tolerance as the tests.
+    """
+    from scipy.signal import fftconvolve  # noqa: PLC0415
+
+    x = np.asarray(x, dtype=float).reshape(len(x), -1)
+    h = np.asarray(h, dtype=float).reshape(len(h), -1)
+    ref = sum(fftconvolve(x[:, c], h[:, c])[:len(x)] for c in range(x.shape[1]))
+    idx = np.append(np.random.default_rng(seed).integers(0, len(x), n_check), len(x) - 1)
+    direct = [sum(float(np.dot(h[:min(len(h), n + 1), c], x[n::-1, c][:len(h)]))
+                  for c in range(x.shape[1])) for n in idx]
+    np.testing.assert_allclose(ref[idx], direct, rtol=0, atol=RTOL * np.abs(ref).max() / 10)
+    return ref
+
+
 def run_chunks(conv, x, sizes):
     out, i = [], 0
     for s in sizes:
@@ -175,14 +196,19 @@ def test_both_fdl_layouts(monkeypatch, vecdot):
     (8192 + 1, 256, 2, ((256, 2048), (2048, 6145))),
 ])
 def test_two_stage_split_equals_numpy_convolve(n_taps, block, n_ch, stages):
-    """Long FIRs run as stages of growing blocks; outputs, latency and counts as one stage."""
+    """
+    Long FIRs run as stages of growing blocks; outputs, latency and counts as one stage.
+
+    The truth: the whole-signal convolution by FFT, itself checked against the direct sum
+    (:func:`long_reference`; numpy.convolve took 28 of the 35 s of the 40000-tap case).
+    """
     rng = np.random.default_rng(n_taps)
     h = rng.standard_normal((n_taps, n_ch)) * np.exp(-np.arange(n_taps) / n_taps)[:, None]
     n = 3 * n_taps + 5 * block + 3
     x = rng.standard_normal((n, n_ch))
     conv = StreamingConvolver(h, block)
     assert conv.stages == stages and conv.n_taps == n_taps and conv.latency == block - 1
-    ref = reference(x, h)
+    ref = long_reference(x, h)
     # One block per call (the node), random chunks, one call (bulk), after a reset.
     y = run_chunks(conv, x, [block] * (n // block))
     assert y.size == conv.n_out == n - n % block
