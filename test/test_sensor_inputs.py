@@ -165,9 +165,12 @@ def test_realistic_sample_bag_reports_nothing_for_the_model_machine(tmp_path, ca
     assert params.get('fs', params.get('rate')) == 200.0 and params['duration'] == 120.0
     assert params['gravity'] == G and params['accel_bias'] == 0.05
     out = tmp_path / 'report'
+    # the numbers, not the pictures (those: test_report_main_job.py): --no-plots
     assert main(['report', '--bag', str(bag), '--config', 'rear_mounted_sensors.yaml',
-                 '--out', str(out)]) == 0
+                 '--out', str(out), '--no-plots']) == 0
     rep = json.loads((out / 'report.json').read_text())
+    assert not list(out.rglob('*.png')) and not [f for f in rep['files'] if '.png' in f]
+    assert (out / 'index.html').is_file() and 'summary.json' in (out / 'index.html').read_text()
     assert rep['prediction']['source'] == 'recorded'
     assert not rep['flagged'] and not any(ch['flagged_bands_hz'] for ch in rep['channels'])
     assert rep['time']['rel_rms_error'] < 0.04

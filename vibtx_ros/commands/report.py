@@ -45,6 +45,9 @@ def register(sub) -> None:
     p.add_argument('--out', default='report', metavar='DIR',
                    help='report folder: new, empty or an earlier vibtx report (replaced '
                         'only when the run succeeds)')
+    p.add_argument('--no-plots', action='store_true',
+                   help='skip the PNGs (the numbers, CSVs and index.html are written all '
+                        'the same; the plots take about a fifth of the run)')
     from vibtx_ros.analysis import OPTIONS  # noqa: PLC0415
 
     # The table's default, 16 s (1/16 Hz lines): the sample bags are 120 s long.
@@ -151,8 +154,9 @@ def run(args) -> int:
         result = analyze_bag(work / 'predicted', model,
                              params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)))
         result.bag = str(predicted)
-        write_report(result, work, source_bag=bag)
-        causes = add_likely_causes(result, work / 'predicted', args.config, work)
+        plots = not args.no_plots
+        write_report(result, work, source_bag=bag, plots=plots)
+        causes = add_likely_causes(result, work / 'predicted', args.config, work, plots=plots)
         doc = json.loads((work / 'report.json').read_text())
         summary = {
             'verdict': doc.get('verdict'), 'analysis': doc.get('analysis'),
