@@ -158,6 +158,32 @@ def bag_excerpt(src: Path, dst: Path, seconds: float) -> Path:
     return dst
 
 
+#: the README's main job and the bag it runs on by default (``vibtx report``)
+MAIN_JOB_BAG = 'rear_mounted_worn'
+
+
+@pytest.fixture(scope='session')
+def main_job(tmp_path_factory):
+    """
+    ``vibtx report --bag rear_mounted_worn --out DIR``, once: exit code, console, folder.
+
+    The README's main job on its default bag takes about a minute: its folder is shared,
+    read only, by the tests that look at it (test_report_main_job.py, and
+    test_cli_safety.py, which copies it before writing over it). They carry the same
+    ``xdist_group`` (:func:`pytest_collection_modifyitems`), so the job runs once per run.
+    """
+    import contextlib  # noqa: PLC0415
+    import io  # noqa: PLC0415
+
+    from vibtx_ros.cli import main  # noqa: PLC0415
+
+    out = tmp_path_factory.mktemp('main') / 'report'
+    buf = io.StringIO()
+    with contextlib.redirect_stdout(buf):
+        code = main(['report', '--bag', MAIN_JOB_BAG, '--out', str(out)])
+    return code, buf.getvalue(), out
+
+
 def _no_constant(name: str):
     raise ValueError(f'{name} is not JSON (RFC 8259): write null')
 
@@ -176,10 +202,14 @@ def pytest_collection_modifyitems(config, items):
     Under ``--dist loadgroup`` tests are spread one by one, so a module fixture that runs
     the main job (20-60 s) was computed once per worker. Tests that use a fixture of
     module scope defined in their own module get ``xdist_group(<module>)`` (an explicit
-    group, such as ``realtime``, is kept): the fixture then runs once per run.
+    group, such as ``realtime``, is kept): the fixture then runs once per run. Tests
+    that use the session's :func:`main_job` share the group ``main_job`` likewise.
     """
     for item in items:
         if item.get_closest_marker('xdist_group') is not None:
+            continue
+        if 'main_job' in getattr(item, 'fixturenames', ()):
+            item.add_marker(pytest.mark.xdist_group('main_job'))
             continue
         info = getattr(item, '_fixtureinfo', None)
         if info is None:

@@ -412,20 +412,40 @@ def test_write_error_is_one_line_and_leaves_no_half_written_bag(tmp_path):
     assert list(tmp_path.iterdir()) == []
 
 
-@pytest.mark.slow(reason='the main job twice, on a 30 s excerpt of the demo bag')
-def test_report_main_job_writes_a_whole_folder_that_names_itself(tmp_path, capsys):
-    """The rewritten ``vibtx report``: complete folder, final paths only, replaced whole."""
+def _whole_main_job_folder(rep: Path) -> None:
+    """Assert a whole ``vibtx report`` folder: all files, only those listed, final paths."""
+    have = {p.relative_to(rep).as_posix() for p in rep.rglob('*') if p.is_file()}
+    assert {'report.json', 'summary.json', 'index.html', MARKER} <= have
+    assert any(h.startswith('predicted/') for h in have)
+    assert set(loads_strict((rep / MARKER).read_text())['files']) | {MARKER} == have
+    assert loads_strict((rep / 'summary.json').read_text())['index'] == str(rep / 'index.html')
+    for doc in rep.glob('*.json'):
+        assert 'vibtx-tmp' not in doc.read_text(), doc
+
+
+@pytest.mark.slow(reason='the main job (shared), then once more over a copy of it')
+def test_report_main_job_writes_a_whole_folder_that_names_itself(main_job, tmp_path, capsys):
+    """
+    The rewritten ``vibtx report``: complete folder, final paths only, replaced whole.
+
+    Written into a new folder: the session's main job (conftest.main_job; its numbers:
+    test_report_main_job.py). Replaced: the tractor's report over a copy of it, on the
+    first 30 s of the tractor's demo bag (every file of a report, not the numbers); the
+    rear machine's hitch files of the earlier report must be gone.
+    """
+    code, text, first = main_job
+    assert code == 0 and f'report: {first / "index.html"}' in text, text
+    _whole_main_job_folder(first)
+    assert sorted(p.name for p in first.parent.iterdir()) == ['report']
+    assert list(first.glob('*hitch*'))
     rep = tmp_path / 'rep'
-    # the folder, not the numbers: the demo bag's first 30 s give every file of a report
-    # (the numbers on the whole bag: test_report_main_job.py)
+    shutil.copytree(first, rep, symlinks=True)
     bag = bag_excerpt(BAG, tmp_path / 'tractor', 30.0)
-    for _ in range(2):
-        assert main(['report', '--bag', str(bag), '--config', 'tractor.yaml', '--out',
-                     str(rep)]) == 0
-        assert f'report: {rep}' in capsys.readouterr().out
-        have = {p.relative_to(rep).as_posix() for p in rep.rglob('*') if p.is_file()}
-        assert {'report.json', 'summary.json', MARKER} <= have
-        assert any(h.startswith('predicted/') for h in have)
-        for doc in rep.glob('*.json'):
-            assert 'vibtx-tmp' not in doc.read_text(), doc
-        assert sorted(p.name for p in tmp_path.iterdir()) == ['rep', 'tractor']
+    assert main(['report', '--bag', str(bag), '--config', 'tractor.yaml', '--out',
+                 str(rep)]) == 0
+    assert f'report: {rep}' in capsys.readouterr().out
+    _whole_main_job_folder(rep)
+    assert not list(rep.rglob('*hitch*'))
+    assert loads_strict((rep / 'summary.json').read_text())['model'] != \
+        loads_strict((first / 'summary.json').read_text())['model']
+    assert sorted(p.name for p in tmp_path.iterdir()) == ['rep', 'tractor']

@@ -17,9 +17,7 @@ rear tyre stiffness ``k2`` is 0.8 times, bags/README.md). Truths independent of 
 """
 
 import base64
-import contextlib
 import html
-import io
 import math
 import os
 import re
@@ -31,30 +29,19 @@ from pathlib import Path
 
 import numpy as np
 import pytest
-from conftest import REPO, loads_strict, wait_for
+from conftest import MAIN_JOB_BAG, REPO, loads_strict, wait_for
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from scipy.signal import freqs
 
-from vibtx_ros.cli import main
 from vibtx_ros.outputs import MARKER
 
-BAG = 'rear_mounted_worn'
+BAG = MAIN_JOB_BAG   # conftest.main_job: vibtx report --bag BAG --out DIR, once per run
 # the bag's --perturb keys and the model parameters they scale
 PERTURBED = {'seat_damping': 'tractor.c1', 'rear_tyre_stiffness': 'tractor.k2'}
 
 
-pytestmark = pytest.mark.slow(reason='the main job on the 120 s demo bag, once (module fixture)')
-
-
-@pytest.fixture(scope='module')
-def main_job(tmp_path_factory):
-    """``vibtx report --bag <departure bag> --out DIR``: exit code, console, folder."""
-    out = tmp_path_factory.mktemp('main') / 'report'
-    buf = io.StringIO()
-    with contextlib.redirect_stdout(buf):
-        code = main(['report', '--bag', BAG, '--out', str(out)])
-    return code, buf.getvalue(), out
+pytestmark = pytest.mark.slow(reason='the main job on the 120 s demo bag, once (session fixture)')
 
 
 def _seat(bag: Path, topic: str = 'seat/accel') -> tuple[np.ndarray, np.ndarray]:
