@@ -55,19 +55,32 @@ def test_dc_blocker_response_is_what_its_docstring_says():
     assert np.abs(highpass(np.full(5000, G), 500.0)).max() < 1e-12  # gravity: no transient
 
 
-def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count():
-    # The issue's case: tractor, 3 Hz 0.5 m/s^2 on both wheels for 60 s, through feed().
+@pytest.fixture(scope='module')
+def sine_exposure():
+    """
+    Feed the issue's case without gravity: tractor, 3 Hz 0.5 m/s^2 on both wheels, 60 s.
+
+    The exposure of the uninterrupted stream through feed(): the reference of both the
+    gravity and the reset test (one run of 60000 messages, not two).
+    """
+    fs = 500.0
+    t = np.arange(int(60 * fs)) / fs
+    x = 0.5 * np.sin(2 * np.pi * 3.0 * t)
+    pred = SeatPredictor(load_model('tractor'), PredictorParams(fs=fs))
+    _feed(pred, t, np.column_stack([x, x]))
+    return pred.exposure()
+
+
+def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count(sine_exposure):
+    # The issue's case: tractor, 3 Hz 0.5 m/s^2 on both wheels for 60 s, through feed(),
+    # with gravity and bias against without (sine_exposure).
     model = load_model('tractor')
     fs = 500.0
     t = np.arange(int(60 * fs)) / fs
     x = 0.5 * np.sin(2 * np.pi * 3.0 * t)
-    runs = {}
-    for name, offset in (('without', 0.0), ('with', G + 0.05)):
-        pred = SeatPredictor(model, PredictorParams(fs=fs))
-        ts, ys = _feed(pred, t, np.column_stack([x + offset, x + offset]))
-        runs[name] = (pred.exposure(), pred, ys)
-    ex0, pred0, y0 = runs['without']
-    ex1, pred1, y1 = runs['with']
+    pred1 = SeatPredictor(model, PredictorParams(fs=fs))
+    _, y1 = _feed(pred1, t, np.column_stack([x + G + 0.05, x + G + 0.05]))
+    ex0, ex1 = sine_exposure, pred1.exposure()
     for key in ('a_w', 'vdv', 'vdv8', 'a8', 'mtvv'):
         assert ex1[key] == pytest.approx(ex0[key], rel=0.01), key
     assert ex1['level'] == ex0['level'] == 'OK'
@@ -78,7 +91,7 @@ def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count():
     assert np.abs(y1).max() < 3 * np.abs(y1[-5000:]).max()  # no 9.81 m/s^2 step published
 
 
-def test_exposure_continues_across_a_reset():
+def test_exposure_continues_across_a_reset(sine_exposure):
     model = load_model('tractor')
     fs = 500.0
     t = np.arange(int(60 * fs)) / fs
@@ -91,11 +104,8 @@ def test_exposure_continues_across_a_reset():
     assert st['resets'] == 1 and not st['settling']
     assert ex['excluded_s'] == pytest.approx(times['start_s'] + times['reset_s'], abs=0.05)
     assert ex['duration_s'] + ex['excluded_s'] == pytest.approx(59.0, abs=0.1)
-    ref = SeatPredictor(model, PredictorParams(fs=fs))
-    t2 = np.arange(int(60 * fs)) / fs
-    x2 = 0.5 * np.sin(2 * np.pi * 3.0 * t2)
-    _feed(ref, t2, np.column_stack([x2, x2]))
-    assert ex['a_w'] == pytest.approx(ref.exposure()['a_w'], rel=0.01)
+    # the same 60 s without the gap (and without gravity: sine_exposure)
+    assert ex['a_w'] == pytest.approx(sine_exposure['a_w'], rel=0.01)
 
 
 @pytest.fixture(scope='module')
@@ -105,8 +115,8 @@ def road_run():
     kw = dict(profile_class='C', speed=2.0, duration=40.0, hitch_force_rms=500.0, seed=11,
               start_time=100.0)
     out = {}
-    for rate in (200.0, 500.0):
-        out[rate] = (simulate_scenario(full, fs=rate, **kw),
+    for rate in (200.0, 500.0):   # the drive without gravity only where it is compared
+        out[rate] = (simulate_scenario(full, fs=rate, **kw) if rate == 200.0 else None,
                      simulate_scenario(full, fs=rate, gravity=G, accel_bias=0.05, **kw))
     return out
 
@@ -116,7 +126,7 @@ def road_run():
 def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, road_run, rate):
     # Prescribed-motion identity through the CLI: raw IMU values (gravity, bias) in, the full
     # model's seat out, within 1 % r.m.s. once settled; and the same exposure as without gravity.
-    clean, raw = road_run[rate]
+    _, raw = road_run[rate]
     bag = bagio.write_topics(tmp_path / 'raw', raw['topics'])
     out = tmp_path / 'pred'
     assert main(['predict', str(bag), '--config', 'rear_mounted_axle_frame.yaml', '--out',
