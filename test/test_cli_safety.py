@@ -374,7 +374,9 @@ def _rewrite_bag(src: Path, dst: Path, edit=None, extra=()):
 def test_reversed_stamps_are_an_error_not_ok(tmp_path, capsys, which):
     """Attack: header stamps in reverse (was: "ok" with 139.7 % r.m.s. error, exit 0)."""
     bag = tmp_path / 'reversed'
-    _rewrite_bag(BAG, bag, edit=lambda topic, t: t[::-1] if which in ('all', topic) else t)
+    # the first 30 s of the bag (the stamps' order, not the numbers): 22500 messages
+    head = bag_excerpt(BAG, tmp_path / 'head', 30.0)
+    _rewrite_bag(head, bag, edit=lambda topic, t: t[::-1] if which in ('all', topic) else t)
     rc = main([*ANALYZE[:1], str(bag), *ANALYZE[2:], '--report', str(tmp_path / 'rep'),
                '--no-plots'])
     assert rc == 2
@@ -391,7 +393,8 @@ def test_a_second_message_type_on_an_input_topic_is_named(tmp_path, capsys):
     raw = store.serialize_cdr(store.types['std_msgs/msg/String'](data='x'),
                               'std_msgs/msg/String')
     bag = tmp_path / 'two_types'
-    _rewrite_bag(BAG, bag, extra=[('/front_wheel/accel', 'std_msgs/msg/String', 10 ** 9 + k,
+    head = bag_excerpt(BAG, tmp_path / 'head', 30.0)  # its first 30 s: --segment 4 analyses it
+    _rewrite_bag(head, bag, extra=[('/front_wheel/accel', 'std_msgs/msg/String', 10 ** 9 + k,
                                    raw) for k in range(7)])
     rep = tmp_path / 'rep'
     assert main([*ANALYZE[:1], str(bag), *ANALYZE[2:], '--report', str(rep), '--no-plots']) == 0
