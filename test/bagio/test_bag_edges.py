@@ -27,6 +27,7 @@ from rosbags.rosbag2 import CompressionFormat, CompressionMode, StoragePlugin
 from rosbags.rosbag2 import Writer as RosbagsWriter
 from rosbags.typesys import Stores, get_typestore
 
+from conftest import bag_excerpt
 from vibtx_ros import bagio
 from vibtx_ros.cli import main
 from vibtx_ros.errors import BagError
@@ -350,10 +351,11 @@ def _rewrite(src: Path, dst_file: Path, **options) -> None:
         w.finish()
 
 
-@pytest.mark.slow(reason='rewrites and analyses the whole 120 s sample bag twice')
 def test_sample_bag_rewritten_unchunked_and_lz4_without_metadata_analyses_the_same(
         tmp_path, capsys):
-    src = bag_path('rear_mounted')
+    # the sample bag's first 30 s (4 topics x 7500 messages): the storage layouts, not the
+    # length, are the subject (was: the whole 120 s bag, three analyses)
+    src = bag_excerpt(bag_path('rear_mounted'), tmp_path / 'original', 30.0)
     (mcap_file,) = src.glob('*.mcap')
     unchunked = tmp_path / 'unchunked.mcap'
     _rewrite(mcap_file, unchunked, use_chunking=False)
@@ -370,5 +372,5 @@ def test_sample_bag_rewritten_unchunked_and_lz4_without_metadata_analyses_the_sa
         docs[name] = doc
     assert docs['unchunked'] == docs['original']  # every number
     assert docs['lz4'] == docs['original']
-    assert sum(c['read'] for c in docs['lz4']['topics'].values()) == 120000
+    assert sum(c['read'] for c in docs['lz4']['topics'].values()) == 4 * 30 * 250
     shutil.rmtree(tmp_path / 'r_original')
