@@ -69,11 +69,11 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
     assert res.exposure['error_db']['a_w'] > 0.5      # the model overpredicts exposure
 
 
-@pytest.mark.parametrize('config, seeds', [('tractor', (1, 2)), ('rear_mounted', (3, 4)),
-                                           ('trailed', (5, 6))])
-@pytest.mark.slow(reason='two 120 s drives simulated and analysed per config')
+@pytest.mark.parametrize('config, seed', [('tractor', 1), ('tractor', 2),
+                                          ('rear_mounted', 3), ('rear_mounted', 4),
+                                          ('trailed', 5), ('trailed', 6)])
 def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path, config,
-                                                                       seeds):
+                                                                       seed):
     """
     Drives of the unreduced model itself: the peaks of every wheel agree to a line.
 
@@ -83,21 +83,21 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
     printed 'peak 2.17 vs 1.8 Hz'). Default analysis: 16 s segments, 1/16 Hz lines.
     """
     model, full = load_model(config), load_model(config, reduce=False)
-    for seed in seeds:
-        sim = simulate_scenario(full, duration=120.0, fs=250.0, seed=seed, noise_rms=NOISE,
-                                hitch_force_rms=500.0 if config == 'rear_mounted' else 0.0)
-        res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim['topics']),
-                          model)
-        df = res.spectral['df']
-        assert df == 1 / 16
-        wheels = [ch for ch in res.channels if ch.quantity == 'ground_acceleration']
-        assert len(wheels) == (3 if config == 'trailed' else 2)
-        for ch in wheels:
-            # the compared model peak: the model as the SISO H1 sees it (issue 24: kept as
-            # 'model_siso'; 'model' is the model FRF's own peak)
-            ref = ch.peak.get('model_siso', ch.peak['model'])
-            fm, fp = ch.peak['measured']['f_hz'], ref['f_hz']
-            assert abs(fm - fp) <= df, (seed, ch.name, fm, fp, ch.peak)
-            # the hump of the channel's own mode: within half an octave of it
-            assert abs(math.log2(fp / ref['mode_hz'])) <= 0.5, (seed, ch.name)
-            assert not ch.flagged
+    # one drive per case (two per config, as before): xdist spreads them
+    sim = simulate_scenario(full, duration=120.0, fs=250.0, seed=seed, noise_rms=NOISE,
+                            hitch_force_rms=500.0 if config == 'rear_mounted' else 0.0)
+    res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim['topics']),
+                      model)
+    df = res.spectral['df']
+    assert df == 1 / 16
+    wheels = [ch for ch in res.channels if ch.quantity == 'ground_acceleration']
+    assert len(wheels) == (3 if config == 'trailed' else 2)
+    for ch in wheels:
+        # the compared model peak: the model as the SISO H1 sees it (issue 24: kept as
+        # 'model_siso'; 'model' is the model FRF's own peak)
+        ref = ch.peak.get('model_siso', ch.peak['model'])
+        fm, fp = ch.peak['measured']['f_hz'], ref['f_hz']
+        assert abs(fm - fp) <= df, (seed, ch.name, fm, fp, ch.peak)
+        # the hump of the channel's own mode: within half an octave of it
+        assert abs(math.log2(fp / ref['mode_hz'])) <= 0.5, (seed, ch.name)
+        assert not ch.flagged
