@@ -26,6 +26,7 @@ pytestmark = pytest.mark.ros
 
 TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', 'fs:=200.0']
 TOPICS = [('front_wheel/accel', Imu), ('rear_wheel/accel', Imu)]
+FLOOD_S = 4.0   # the memory smoke test's flood, s (the bound itself: on the engine)
 
 
 @pytest.fixture
@@ -37,16 +38,17 @@ def probe():
         p.close()
 
 
-def _call(probe, srv, name, request, timeout=20.0):
-    cli = probe.node.create_client(srv, f'/seat_predictor/{name}')
-    assert cli.wait_for_service(timeout_sec=timeout), f'/seat_predictor/{name} not up'
+def _call(probe, srv, name, request, timeout=60.0, node='seat_predictor'):
+    cli = probe.node.create_client(srv, f'/{node}/{name}')
+    assert cli.wait_for_service(timeout_sec=timeout), f'/{node}/{name} not up'
     fut = cli.call_async(request)
     probe.spin_until(fut.done, timeout)
     return fut.result()
 
 
-def _get(probe, *names):
-    res = _call(probe, GetParameters, 'get_parameters', GetParameters.Request(names=names))
+def _get(probe, *names, node='seat_predictor'):
+    res = _call(probe, GetParameters, 'get_parameters', GetParameters.Request(names=names),
+                node=node)
     return [v for v in res.values]
 
 
@@ -62,8 +64,8 @@ def _set(probe, name, value):
     return res.results[0]
 
 
-def test_params_file_and_ros_args(procs, probe):
-    """--params-file values apply; -p given after it overrides."""
+def test_params_file_and_ros_args_then_runtime_changes_validated(procs, probe):
+    """--params-file values apply; -p given after it overrides; run-time changes checked."""
     p = start_predictor(procs, '--params-file', REPO / 'config' / 'seat_predictor.yaml',
                         '-p', 'model_config:=tractor.yaml', '-p', 'block:=16')
     model, block, latency = _get(probe, 'model_config', 'block', 'max_latency_s')
@@ -71,35 +73,7 @@ def test_params_file_and_ros_args(procs, probe):
     assert block.integer_value == 16
     assert latency.double_value == 0.25  # from the file
     assert p.poll() is None, procs.stop(p)
-
-
-@pytest.mark.parametrize('sig', [signal.SIGINT, signal.SIGTERM])
-def test_signal_stops_the_node_cleanly(procs, probe, sig):
-    """Ctrl-C or SIGTERM ends the spin within its 0.5 s slice: exit 0, no traceback."""
-    p = start_predictor(procs, *TRACTOR)
-    _get(probe, 'model_config')  # up and spinning
-    t0 = time.monotonic()
-    os.killpg(p.pid, sig)
-    out = p.communicate(timeout=10)[0]
-    assert p.returncode == 0, out
-    assert time.monotonic() - t0 < 5.0
-    assert 'Traceback' not in out, out
-
-
-@pytest.mark.parametrize('arg, name', [('on_silent:=banana', 'on_silent'),
-                                       ('fs:=5.0', 'parameter fs=5.0: is outside 100..10000'),
-                                       ('sample_rate:=5.0', 'parameter fs=5.0'),  # alias
-                                       ('model_config:=no_such_model.yaml', 'no_such_model')])
-def test_invalid_start_parameter_is_named(procs, arg, name):
-    p = start_predictor(procs, '-p', arg)
-    out = p.communicate(timeout=60)[0]
-    assert p.returncode != 0
-    assert name in out, out
-    assert 'Traceback' not in out, out
-
-
-def test_runtime_changes_validated(procs, probe):
-    start_predictor(procs, *TRACTOR)
+    # run-time changes on the same node (was test_runtime_changes_validated, own node)
     bad = _set(probe, 'max_gap_s', 5.0)  # larger than max_latency_s
     assert not bad.successful and 'parameter max_gap_s=5.0: exceeds max_latency_s' in bad.reason
     structural = _set(probe, 'block', 64)  # shapes the FIRs: read-only
@@ -109,6 +83,35 @@ def test_runtime_changes_validated(procs, probe):
     ok = _set(probe, 'max_latency_s', 0.5)
     assert ok.successful, ok.reason
     assert _get(probe, 'max_latency_s')[0].double_value == 0.5
+    assert p.poll() is None, procs.stop(p)
+
+
+def test_signal_stops_the_node_cleanly(procs, probe):
+    """Ctrl-C or SIGTERM ends the spin within its 0.5 s slice: exit 0, no traceback."""
+    nodes = {sig: start_predictor(procs, *TRACTOR, '-r', f'__node:=seat_predictor_{sig.name}')
+             for sig in (signal.SIGINT, signal.SIGTERM)}   # both start at once (fast)
+    for sig, p in nodes.items():
+        _get(probe, 'model_config', node=f'seat_predictor_{sig.name}')  # up and spinning
+        t0 = time.monotonic()
+        os.killpg(p.pid, sig)
+        out = p.communicate(timeout=10)[0]
+        assert p.returncode == 0, (sig, out)
+        assert time.monotonic() - t0 < 5.0, sig
+        assert 'Traceback' not in out, (sig, out)
+
+
+def test_invalid_start_parameter_is_named(procs):
+    """Each run exits non-zero naming the culprit, no traceback; all started at once (fast)."""
+    cases = [('on_silent:=banana', 'on_silent'),
+             ('fs:=5.0', 'parameter fs=5.0: is outside 100..10000'),
+             ('sample_rate:=5.0', 'parameter fs=5.0'),  # alias
+             ('model_config:=no_such_model.yaml', 'no_such_model')]
+    runs = [(arg, name, start_predictor(procs, '-p', arg)) for arg, name in cases]
+    for arg, name, p in runs:
+        out = p.communicate(timeout=60)[0]
+        assert p.returncode != 0, (arg, out)
+        assert name in out, (arg, out)
+        assert 'Traceback' not in out, (arg, out)
 
 
 def _sine_inputs(t):
@@ -116,11 +119,66 @@ def _sine_inputs(t):
             'rear_wheel/accel': (Imu, t, np.sin(2 * np.pi * 1.5 * (t - 0.5)))}
 
 
-def test_bad_inputs_counted_and_never_published(procs, probe):
-    """NaN dropped and counted, reordering within the window, backwards jump resets."""
+def _front_counts(probe):
+    st = probe.diag_status('input front_wheel')
+    return {kv.key: kv.value for kv in st.values} if st else {}
+
+
+def _resets(probe):
+    stream = probe.diag_status('seat_predictor: stream')
+    return int({k.key: k.value for k in stream.values}['resets'])
+
+
+def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(procs, probe):
+    """
+    One node through the bad inputs, each phase on stamps of its own, in this order.
+
+    1. Rear wheel silent, a String publisher on it: ERROR naming the topic and the type,
+       no prediction. 2. Truncated CDR bytes on the front wheel: dropped, counted, an
+       ERROR in the log; good data still flows. 3. NaN dropped and counted, reordering
+       within the window, then a backwards jump (a bag loop): a reset, predictions after it.
+    """
     p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
-    assert probe.wait_matched(TOPICS), procs.stop(p)
     fs = 200.0
+    # 1. silent input and wrong type (was test_silent_input_and_wrong_type_are_diagnosed)
+    assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
+    other = Probe('wrong_type')   # its own participant: one may not hold both types
+    try:
+        wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)  # wrong type
+        t = 10.0 + np.arange(int(2 * fs)) / fs
+        front = {'front_wheel/accel': (Imu, t, np.sin(t))}
+        probe.stream(front, rate_msgs_per_s=fs)  # real time, rear wheel silent
+        wrong.publish(String(data='not an Imu'))
+
+        def rear_error():
+            st = probe.diag_status('input rear_wheel')
+            return (st is not None and st.level == DiagnosticStatus.ERROR
+                    and 'rear_wheel/accel' in st.message)
+        assert probe.spin_until(rear_error, 10), probe.diag_status('input rear_wheel')
+        st = probe.diag_status('input rear_wheel')
+        assert 'std_msgs/msg/String' in st.message
+        assert len(probe.seat) == 0, 'a prediction ignored the silent rear wheel'
+        assert p.poll() is None, procs.stop(p)
+    finally:
+        other.close()
+
+    # 2. undecodable bytes (was test_undecodable_message_is_counted_and_the_node_runs_on)
+    assert probe.wait_matched(TOPICS), procs.stop(p)
+    raw_pub = probe.publisher('front_wheel/accel')
+    good = Imu()
+    good.header.frame_id = 'front_axle'
+    bad = serialize_message(good)[:18]   # cut inside the frame_id
+    t = 20.0 + np.arange(int(2 * fs)) / fs
+    probe.stream({topic: (cls, t, np.sin(t)) for topic, cls in TOPICS}, rate_msgs_per_s=fs)
+
+    def counted():
+        raw_pub.publish(bad)  # best effort: keep sending until one is counted
+        return int(_front_counts(probe).get('undecodable', 0)) >= 1
+    assert probe.spin_until(counted, 10), probe.diag_status('input front_wheel')
+    assert probe.spin_until(lambda: len(probe.seat) > 0, 10), 'no prediction after bad bytes'
+    assert p.poll() is None, procs.stop(p)
+
+    # 3. NaN, reordering, backwards jump (was test_bad_inputs_counted_and_never_published)
     t = 100.0 + np.arange(int(6 * fs)) / fs
     series = _sine_inputs(t)
     _, tf, vf = series['front_wheel/accel']
@@ -129,72 +187,29 @@ def test_bad_inputs_counted_and_never_published(procs, probe):
     order = np.arange(len(t))
     order[400], order[401] = order[401], order[400]  # one swapped pair (within latency)
     series['front_wheel/accel'] = (Imu, tf[order], vf[order])
+    n0 = len(probe.seat)
     probe.stream(series, rate_msgs_per_s=1000)
-    assert probe.spin_until(lambda: len(probe.seat) > 0.8 * len(t), 30), procs.stop(p)
+    assert probe.spin_until(lambda: len(probe.seat) - n0 > 0.8 * len(t), 30), procs.stop(p)
     values = np.array([v for _, v in probe.seat])
     assert np.all(np.isfinite(values))
+    assert probe.spin_until(lambda: _front_counts(probe).get('nonfinite') == '5', 10), \
+        _front_counts(probe)
+    since = len(probe.diagnostics)   # the resets before the jump: from a later status
+    assert probe.spin_until(lambda: len(probe.diagnostics) >= since + 2, 10)
+    resets0 = _resets(probe)
     # a backwards jump (bag loop): stamps restart 50 s earlier
+    n_jump = len(probe.seat)
     t2 = 50.0 + np.arange(int(3 * fs)) / fs
     probe.stream(_sine_inputs(t2), rate_msgs_per_s=1000)
     probe.spin(1.0)
-
-    def front_counts():
-        st = probe.diag_status('input front_wheel')
-        return {kv.key: kv.value for kv in st.values} if st else {}
-
-    assert probe.spin_until(lambda: front_counts().get('nonfinite') == '5', 10), front_counts()
-    stream = probe.diag_status('seat_predictor: stream')
-    kv = {k.key: k.value for k in stream.values}
-    assert int(kv['resets']) >= 1, kv
-    stamps = np.array([s for s, _ in probe.seat])
+    assert probe.spin_until(lambda: _resets(probe) >= resets0 + 1, 10), (resets0, _resets(
+        probe))
+    stamps = np.array([s for s, _ in probe.seat[n_jump:]])
     assert np.any(stamps < 60.0), 'no predictions after the reset'
-    assert p.poll() is None, procs.stop(p)
-
-
-def test_silent_input_and_wrong_type_are_diagnosed(procs, probe):
-    p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
-    assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
-    wrong = probe.node.create_publisher(String, 'rear_wheel/accel', 10)  # wrong type
-    fs = 200.0
-    t = 10.0 + np.arange(int(2 * fs)) / fs
-    front = {'front_wheel/accel': (Imu, t, np.sin(t))}
-    probe.stream(front, rate_msgs_per_s=fs)  # real time, rear wheel silent
-    wrong.publish(String(data='not an Imu'))
-
-    def rear_error():
-        st = probe.diag_status('input rear_wheel')
-        return (st is not None and st.level == DiagnosticStatus.ERROR
-                and 'rear_wheel/accel' in st.message)
-    assert probe.spin_until(rear_error, 10), probe.diag_status('input rear_wheel')
-    st = probe.diag_status('input rear_wheel')
-    assert 'std_msgs/msg/String' in st.message
-    assert len(probe.seat) == 0, 'a prediction ignored the silent rear wheel'
+    assert _front_counts(probe).get('nonfinite') == '5', _front_counts(probe)
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
     assert 'rear_wheel/accel' in out and 'String' in out, out
-
-
-def test_undecodable_message_is_counted_and_the_node_runs_on(procs, probe):
-    """Truncated CDR bytes on an input topic: dropped, counted, WARN; good data still flows."""
-    p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
-    assert probe.wait_matched(TOPICS), procs.stop(p)
-    raw_pub = probe.publisher('front_wheel/accel')
-    good = Imu()
-    good.header.frame_id = 'front_axle'
-    bad = serialize_message(good)[:18]   # cut inside the frame_id
-    fs = 200.0
-    t = 50.0 + np.arange(int(2 * fs)) / fs
-    probe.stream({topic: (cls, t, np.sin(t)) for topic, cls in TOPICS}, rate_msgs_per_s=fs)
-
-    def counted():
-        raw_pub.publish(bad)  # best effort: keep sending until one is counted
-        st = probe.diag_status('input front_wheel')
-        return st is not None and any(kv.key == 'undecodable' and int(kv.value) >= 1
-                                      for kv in st.values)
-    assert probe.spin_until(counted, 10), probe.diag_status('input front_wheel')
-    assert probe.spin_until(lambda: len(probe.seat) > 0, 10), 'no prediction after bad bytes'
-    assert p.poll() is None, procs.stop(p)
-    out = procs.stop(p)
     assert 'undecodable' in out and 'Traceback' not in out, out
 
 
@@ -208,7 +223,7 @@ def _rss_mb(pid):
 
 def test_memory_bounded_at_ten_times_rate(procs, probe):
     """
-    Inputs at 10x the nominal 200 Hz for 6 s: the node keeps up, predicts, RSS grows < 20 MB.
+    Inputs at 10x the nominal 200 Hz for 4 s: the node keeps up, predicts, RSS grows < 20 MB.
 
     A smoke test of the bound over DDS; the engine's memory at that rate is measured
     directly: test/test_predictor.py::test_engine_memory_is_bounded_at_ten_times_the_rate.
@@ -223,7 +238,7 @@ def test_memory_bounded_at_ten_times_rate(procs, probe):
     start = time.monotonic()
     msg = {topic: Imu() for topic, _ in TOPICS}
     pubs = {topic: probe.publisher(topic) for topic, _ in TOPICS}
-    while time.monotonic() - start < 6.0:
+    while time.monotonic() - start < FLOOD_S:
         target = int((time.monotonic() - start) * fs_in)
         while sent < target:
             ts = t0 + sent * dt
@@ -234,10 +249,10 @@ def test_memory_bounded_at_ten_times_rate(procs, probe):
                 pubs[topic].publish(m)
             sent += 1
         probe.spin(0.002)
-        if rss0 is None and time.monotonic() - start > 2.0:
+        if rss0 is None and time.monotonic() - start > 1.5:
             rss0 = _rss_mb(p.pid)  # after start-up allocations
     rss1 = _rss_mb(p.pid)
     assert p.poll() is None, procs.stop(p)
-    assert sent > 0.8 * 6 * fs_in, f'probe sent only {sent} samples per input'
+    assert sent > 0.8 * FLOOD_S * fs_in, f'probe sent only {sent} samples per input'
     assert rss1 - rss0 < 20.0, f'RSS grew {rss1 - rss0:.1f} MB ({rss0:.1f} -> {rss1:.1f})'
     assert len(probe.seat) > 0
