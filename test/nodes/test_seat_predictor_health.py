@@ -153,7 +153,14 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     assert 'truncation error bound' not in out
 
 
-def test_wrong_type_error_clears_when_its_publisher_leaves(procs, probe):
+def test_wrong_type_error_clears_when_its_publisher_leaves_then_sigint_under_a_flood(
+        procs, probe):
+    """
+    The wrong-type ERROR clears when its publisher leaves; then a flood and SIGINT: exit 0.
+
+    One node for both (the flood's SIGINT ends it): the flood comes after the node has run
+    a while, as in the field.
+    """
     p = start_predictor(procs, *TRACTOR)
     assert probe.wait_matched(TOPICS), procs.stop(p)
     other = Probe('wrong_type')   # its own participant: one may not hold both types
@@ -178,6 +185,7 @@ def test_wrong_type_error_clears_when_its_publisher_leaves(procs, probe):
             break
     assert seen and seen[-1][0] == OK, seen
     assert p.poll() is None, procs.stop(p)
+    _signal_under_a_flood_exits_0_without_traceback(probe, p, signal.SIGINT)
 
 
 def _set(probe, name, value):
@@ -232,13 +240,11 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     assert "unknown parameters ignored: 'max_gapp' (did you mean 'max_gap_s'?)" in out, out
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT])
-def test_signal_under_a_flood_exits_0_without_traceback(procs, probe, sig):
+def _signal_under_a_flood_exits_0_without_traceback(probe, p, sig):
     """Was: exit 1 with RCLError (publisher's context invalid) 1 in 4, a FATAL traceback."""
-    p = start_predictor(procs, *TRACTOR)
-    assert probe.wait_matched(TOPICS), procs.stop(p)
+    assert probe.wait_matched(TOPICS)
     n = 6000
-    t = 1.0 + np.arange(n) / FS
+    t = 1000.0 + np.arange(n) / FS
     t0 = t_exit = None
     for i in range(n):            # as fast as the probe can: a flood, predictions flowing
         for topic, cls in TOPICS:
