@@ -15,7 +15,6 @@ old way: it does not reach ``/veh4``) serves the module:
 * the analyzer names an unknown ``-p`` as the predictor does.
 """
 
-import time
 from pathlib import Path
 
 import pytest
@@ -168,28 +167,19 @@ def test_foreign_entry_and_run_time_changes_are_warned_in_the_log(veh4):
     assert _set(probe, 'exposure_s', 28800.0).successful
 
 
-def test_analyzer_names_unknown_parameters(procs):
-    probe = Probe('analyzer_params_probe')
-    try:
-        a = procs.start([executable('transmissibility_analyzer'), '--ros-args',
-                         '-p', 'model_config:=tractor.yaml', '-p', 'window_ss:=30.0'])
-        assert wait_for(lambda: 'transmissibility_analyzer' in
-                        probe.node.get_node_names() or a.poll() is not None, 60)
-        time.sleep(0.5)
-        out = procs.stop(a)
-    finally:
-        probe.close()
-    assert "unknown parameters ignored: 'window_ss' (did you mean 'window_s'?)" in out, out
-
-
 def test_two_analyzers_on_one_summary_topic_warn_in_both(procs, tmp_path):
+    """Both say the other publishes on their summary; the first names an unknown -p too."""
     logs = [tmp_path / 'a.log', tmp_path / 'b.log']
+    extra = [['-p', 'window_ss:=30.0'], []]   # a misspelled -p, named as the predictor does
     for i, log in enumerate(logs):
         with open(log, 'w') as fh:
             procs.start([executable('transmissibility_analyzer'), '--ros-args',
                          '-r', '__ns:=/ta', '-r', f'__node:=analyzer_{i}',
-                         '-p', 'model_config:=tractor.yaml'], stdout=fh)
+                         '-p', 'model_config:=tractor.yaml', *extra[i]], stdout=fh)
     words = 'another publisher on our output /ta/transmissibility/summary: /ta/analyzer_'
     assert wait_for(lambda: all(words in log.read_text() for log in logs), 90), \
         [log.read_text()[-800:] for log in logs]
     assert '/ta/analyzer_1' in logs[0].read_text() and '/ta/analyzer_0' in logs[1].read_text()
+    unknown = "unknown parameters ignored: 'window_ss' (did you mean 'window_s'?)"
+    assert wait_for(lambda: unknown in logs[0].read_text(), 30), logs[0].read_text()
+    assert 'unknown parameters' not in logs[1].read_text(), logs[1].read_text()
