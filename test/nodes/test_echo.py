@@ -50,25 +50,36 @@ def test_echo_prints_fields_and_latched_messages(procs):
         th = threading.Thread(target=publish, daemon=True)
         th.start()
         vibtx = executable('vibtx')
+        # the three runs start at once (each is an interpreter start: fast on 2 cores)
         a = procs.start([vibtx, 'echo', 'e/seat/accel_predicted', '--count', '3',
                          '--field', 'linear_acceleration.z'], stderr=subprocess.PIPE)
-        out, err = a.communicate(timeout=60)
+        b = procs.start([vibtx, 'echo', '/e/summary', '--count', '1'], stderr=subprocess.PIPE)
+        c = procs.start([vibtx, 'echo', '/e/seat/accel_predicted', '--field', 'nope'],
+                        stderr=subprocess.PIPE)
+        done = {}
+
+        def communicate(name, proc):
+            done[name] = proc.communicate(timeout=60)
+        waits = [threading.Thread(target=communicate, args=x, daemon=True)
+                 for x in (('a', a), ('b', b), ('c', c))]
+        for w in waits:
+            w.start()
+        end = time.monotonic() + 90
+        while any(w.is_alive() for w in waits) and time.monotonic() < end:
+            probe.spin(0.1)
+        for w in waits:
+            w.join(timeout=5)
+        out, err = done['a']
         assert a.returncode == 0, (out, err)
         values = [float(v) for v in out.split()]
         assert len(values) == 3 and all(v in sent for v in values), (values, sent[:5])
         assert '[sensor_msgs/msg/Imu]' in err and 'reliable volatile' in err, err
-        b = procs.start([vibtx, 'echo', '/e/summary', '--count', '1'], stderr=subprocess.PIPE)
-        spin = threading.Thread(target=probe.spin, args=(3.0,), daemon=True)
-        spin.start()
-        out, err = b.communicate(timeout=60)
-        spin.join()
+        out, err = done['b']
         assert b.returncode == 0, (out, err)
         assert 'name: /e/analyzer: summary' in out and 'key: a8' in out, out
         assert "value: '0.4277'" in out or 'value: 0.4277' in out, out
         assert 'transient_local' in err, err
-        c = procs.start([vibtx, 'echo', '/e/seat/accel_predicted', '--field', 'nope'],
-                        stderr=subprocess.PIPE)
-        out, err = c.communicate(timeout=60)
+        out, err = done['c']
         assert c.returncode == 2 and "has no field 'nope'" in err and 'Traceback' not in err
     finally:
         stop.set()
