@@ -8,6 +8,7 @@ script's entry point; probes in this
 process listen (and publish) over Fast DDS on loopback with their own rclpy Context.
 """
 
+import collections
 import math
 import os
 import shutil
@@ -23,8 +24,9 @@ from builtin_interfaces.msg import Time
 from diagnostic_msgs.msg import DiagnosticArray
 from std_msgs.msg import Float64MultiArray
 
-from conftest import ProcessGroup, REPO, executable, loads_strict
+from conftest import ProcessGroup, REPO, bag_excerpt, executable, loads_strict
 from rosutil import Imu, Probe
+from vibtx_ros import bagio
 from vibtx_ros.bagio import StampedSeries
 from vibtx_ros.nodes.common import LATCHED_QOS, s_to_stamp, stamp_to_s
 from vibtx_ros.analyzer import ROWS
@@ -32,6 +34,7 @@ from vibtx_ros.analyzer import ROWS
 pytestmark = pytest.mark.ros
 
 BAG = REPO / 'bags' / 'tractor'
+EXCERPT_S = 30.0   # of the 120 s bag: 4 s segments, 14 Welch averages; 4x less to analyze
 CHANNELS = ('front_wheel', 'rear_wheel')   # tractor.yaml: one Imu channel per wheel
 SUMMARY = 'transmissibility_analyzer: summary'
 
@@ -134,10 +137,11 @@ def start_analyzer(procs, *ros_args, **kw):
     return procs.start([executable('transmissibility_analyzer'), '--ros-args', *ros_args], **kw)
 
 
-def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
+def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path, background):
     t0 = time.monotonic()
+    bag, counts = background['excerpt']
     node_dir, cli_dir = tmp_path / 'node', tmp_path / 'cli'
-    p = start_analyzer(procs, '-p', f'bag_path:={BAG}', '-p', f'output_dir:={node_dir}',
+    p = start_analyzer(procs, '-p', f'bag_path:={bag}', '-p', f'output_dir:={node_dir}',
                        '-p', 'segment_s:=4.0', '-p', 'model_config:=tractor.yaml',
                        '-p', 'plots:=false', '-p', 'linger:=3.0')
     out = Output(p)
@@ -145,7 +149,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     # `vibtx analyze` (the console script's entry point, run in this process to spare a
     # second interpreter on 2 shared cores), same bag and settings, meanwhile.
     from vibtx_ros.cli import main as vibtx_main
-    assert vibtx_main(['analyze', str(BAG), '--config', 'tractor.yaml', '--report',
+    assert vibtx_main(['analyze', str(bag), '--config', 'tractor.yaml', '--report',
                        str(cli_dir), '--segment', '4', '--no-plots']) == 0
     assert out.wait_for('published summary', 90), out.text()
     t_published = time.monotonic()
@@ -165,7 +169,7 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     # could differ) and no plots (so the same 'files' list).
     node_doc = loads_strict((node_dir / 'report.json').read_text())
     cli_doc = loads_strict((cli_dir / 'report.json').read_text())
-    assert node_doc['status'] == 'ok' and node_doc['bag'] == str(BAG)
+    assert node_doc['status'] == 'ok' and node_doc['bag'] == str(bag)
     assert node_doc == cli_doc, json_diff(node_doc, cli_doc)[:20]
     # the log opens its findings with the verdict, the warnings after it (issue 24)
     log = out.text()
@@ -179,8 +183,10 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path):
     top = values(arr, SUMMARY)
     assert top['status'] == 'ok'
     assert float(top['rel_rms_error']) == node_doc['time']['rel_rms_error']
-    for topic, counts in node_doc['topics'].items():
-        assert int(top[f'{topic}.read']) == counts['read'] == 30000   # 120 s at 250 Hz
+    assert sorted(node_doc['topics']) == sorted(t.lstrip('/') for t in counts)
+    for topic, c in node_doc['topics'].items():   # the excerpt's messages, counted by bagio
+        assert int(top[f'{topic}.read']) == c['read'] == counts['/' + topic] == \
+            round(EXCERPT_S * 250), (topic, c)   # 250 Hz
     for ch in node_doc['channels']:
         assert float(values(arr, f"transmissibility_analyzer: {ch['name']}")['frac']) == \
             ch['frac']
@@ -214,15 +220,17 @@ LIVE_ARGS = ('-p', 'model_config:=tractor.yaml', '-p', 'input_qos:=reliable',
 @pytest.fixture(scope='module', autouse=True)
 def background(tmp_path_factory):
     """
-    Start the truncated-bag run and the live-mode node when the module starts.
+    Cut the bag excerpt; start the truncated-bag run and the live-mode node at once.
 
     They start up beside the bag-mode test (the file must stay fast on 2 shared cores).
     The truncated run has its own ROS domain, so its summary never reaches the other
     tests' listeners; the live node publishes nothing before it gets samples.
     """
+    excerpt = bag_excerpt(BAG, tmp_path_factory.mktemp('excerpt') / 'tractor', EXCERPT_S)
+    counts = collections.Counter(c.topic for c, _, _ in bagio.messages(excerpt))
     tmp = tmp_path_factory.mktemp('truncated')
     bag = tmp / 'tractor'
-    shutil.copytree(BAG, bag)
+    shutil.copytree(excerpt, bag)
     [mcap] = bag.glob('*.mcap')
     os.truncate(mcap, mcap.stat().st_size * 6 // 10)
     out_dir = tmp / 'report'
@@ -234,13 +242,14 @@ def background(tmp_path_factory):
                              '-p', 'segment_s:=4.0', '-p', 'model_config:=tractor.yaml',
                              '-p', 'plots:=false', '-p', 'linger:=0.0'], env=env)
         live = group.start([executable('transmissibility_analyzer'), '--ros-args', *LIVE_ARGS])
-        yield {'truncated': (trunc, out_dir), 'live': Output(live)}
+        yield {'truncated': (trunc, out_dir, counts), 'live': Output(live),
+               'excerpt': (excerpt, counts)}
     finally:
         group.close()
 
 
 def test_truncated_bag_exits_nonzero_with_partial_report(background):
-    p, out_dir = background['truncated']
+    p, out_dir, counts = background['truncated']
     text = p.communicate(timeout=120)[0]
     assert p.returncode == 2, text
     assert 'tractor_0.mcap' in text and 'read only in part' in text, text
@@ -251,7 +260,7 @@ def test_truncated_bag_exits_nonzero_with_partial_report(background):
     assert 'tractor_0.mcap' in doc['error']
     for topic in ('front_wheel/accel', 'rear_wheel/accel', 'seat/accel'):
         c = doc['topics'][topic]
-        assert 1000 < c['read'] < 30000, c          # some, not all of the 30000
+        assert 1000 < c['read'] < counts['/' + topic], c    # some, not all of the excerpt
         assert f"{topic!r}: {c['read']} messages" in doc['error']
         # bags/README.md: stamps k / 250 s from 0, so the read prefix spans (read - 1) / 250
         assert c['duration_s'] == pytest.approx((c['read'] - 1) / 250.0, rel=1e-9)
