@@ -14,12 +14,18 @@ import time
 
 import pytest
 
-from conftest import REPO, executable, wait_for
+from conftest import REPO, bag_excerpt, executable, wait_for
 from vibtx_ros.outputs import SafeOutput
 
 pytestmark = pytest.mark.ros
 
 BAG = REPO / 'bags' / 'rear_mounted'
+
+
+@pytest.fixture(scope='module')
+def bag(tmp_path_factory):
+    """Cut the first 30 s of the sample bag: an analysis of seconds, the plots as for all."""
+    return bag_excerpt(BAG, tmp_path_factory.mktemp('excerpt') / 'rear_mounted', 30.0)
 
 
 def _tree(folder):
@@ -34,9 +40,9 @@ def _earlier_report(target):
     return _tree(target)
 
 
-def _start(procs, tmp_path, *args):
+def _start(procs, tmp_path, bag, *args):
     return procs.start([executable('transmissibility_analyzer'), '--ros-args',
-                        '-p', f'bag_path:={BAG}', '-p', 'segment_s:=4.0', *args],
+                        '-p', f'bag_path:={bag}', '-p', 'segment_s:=4.0', *args],
                        cwd=tmp_path)
 
 
@@ -61,10 +67,10 @@ def _phase(tmp_path, p, phase):
 @pytest.mark.parametrize('sig, phase', [(signal.SIGTERM, 'analysis'),
                                         (signal.SIGINT, 'writing')])
 def test_signal_during_the_bag_analysis_stops_at_once_and_leaves_the_old_report(
-        procs, tmp_path, sig, phase):
+        procs, tmp_path, bag, sig, phase):
     out_dir = tmp_path / 'rep'
     before = _earlier_report(out_dir)
-    p = _start(procs, tmp_path, '-p', f'output_dir:={out_dir}', '-p', 'linger:=30.0')
+    p = _start(procs, tmp_path, bag, '-p', f'output_dir:={out_dir}', '-p', 'linger:=30.0')
     assert _phase(tmp_path, p, phase), procs.stop(p)
     t0 = time.monotonic()
     os.killpg(p.pid, sig)
@@ -79,7 +85,7 @@ def test_signal_during_the_bag_analysis_stops_at_once_and_leaves_the_old_report(
 
 
 def test_failed_run_keeps_the_earlier_report_and_bad_output_dir_is_refused_first(
-        procs, tmp_path):
+        procs, tmp_path, bag):
     out_dir = tmp_path / 'rep'
     before = _earlier_report(out_dir)
     missing = procs.start([executable('transmissibility_analyzer'), '--ros-args',
@@ -87,7 +93,7 @@ def test_failed_run_keeps_the_earlier_report_and_bad_output_dir_is_refused_first
                            '-p', f'output_dir:={out_dir}', '-p', 'linger:=0.0'], cwd=tmp_path)
     (tmp_path / 'a_file').write_text('mine')
     t0 = time.monotonic()
-    refused = _start(procs, tmp_path, '-p', f'output_dir:={tmp_path / "a_file"}')
+    refused = _start(procs, tmp_path, bag, '-p', f'output_dir:={tmp_path / "a_file"}')
     text = refused.communicate(timeout=60)[0]
     assert refused.returncode == 2, text
     assert 'output_dir' in text and 'is a file' in text and 'Traceback' not in text, text
@@ -102,9 +108,10 @@ def test_failed_run_keeps_the_earlier_report_and_bad_output_dir_is_refused_first
 def test_frf_file_that_is_not_uff_is_one_line(procs, tmp_path):
     fake = tmp_path / 'fake.uff'
     fake.write_text('    -1\n    58\nnot a header\n    -1\n')
-    for frf in (fake, tmp_path):
-        p = procs.start([executable('seat_predictor'), '--ros-args', '-p',
+    runs = [procs.start([executable('seat_predictor'), '--ros-args', '-p',
                          'model_config:=tractor.yaml', '-p', f'frf_file:={frf}'])
+            for frf in (fake, tmp_path)]   # both at once (fast)
+    for p in runs:
         text = p.communicate(timeout=60)[0]
         assert p.returncode == 2, text
         assert 'UFF file' in text and 'Traceback' not in text, text
