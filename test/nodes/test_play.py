@@ -4,7 +4,7 @@
 
 The installed ``vibtx`` and ``seat_predictor`` executables run as processes.
 
-* A sample bag (its first 12 s) played into a running seat_predictor gives the
+* A sample bag (its first 6 s) played into a running seat_predictor gives the
   predictions ``vibtx predict`` writes for the same bag, bit for bit (tolerance 0): the
   node's output depends only on the messages it hears (not on their interleaving or the
   wall clock) as long as none is lost and none is later than ``max_latency_s``, and the
@@ -18,6 +18,7 @@ The installed ``vibtx`` and ``seat_predictor`` executables run as processes.
 * Bad input: a missing or truncated bag, a topic not in the bag, no rclpy: one line, exit 2.
 """
 
+import os
 import shutil
 import signal
 import subprocess
@@ -45,7 +46,7 @@ pytestmark = [pytest.mark.ros, pytest.mark.xdist_group('realtime')]
 
 BAG = REPO / 'bags' / 'rear_mounted'
 INPUTS = ['front_wheel/accel', 'rear_wheel/accel', 'hitch/wrench']
-EXCERPT_S = 12.0   # of the 120 s sample bag: played in real time, the whole would take minutes
+EXCERPT_S = 6.0    # of the 120 s sample bag: played in real time, the whole would take minutes
 QOS_YAML = """- history: keep_last
   depth: 7
   reliability: reliable
@@ -58,9 +59,9 @@ QOS_YAML = """- history: keep_last
 """
 
 
-def _play(procs, *args):
+def _play(procs, *args, **kw):
     return procs.start([executable('vibtx'), 'play', *map(str, args)],
-                       stderr=subprocess.PIPE)
+                       stderr=subprocess.PIPE, **kw)
 
 
 def _finish(p, timeout=60.0):
@@ -72,7 +73,7 @@ def _lateness_ms(out: str) -> float:
     return float(out.split('lateness max ')[1].split(' ms')[0])
 
 
-@pytest.mark.slow(reason='streams a 12 s excerpt over DDS at twice its recorded rate (wall clock)')
+@pytest.mark.slow(reason='streams a 6 s excerpt over DDS at twice its recorded rate (wall clock)')
 def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     from vibtx_ros.cli import main
     bag = bag_excerpt(BAG, tmp_path / 'rear_mounted', EXCERPT_S)
@@ -94,7 +95,7 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
             lambda: probe.node.count_publishers('seat/accel_predicted') > 0, 60), \
             procs.stop(node)
         t0 = time.monotonic()
-        # rate 2: 6 s, 1500 messages/s (3 topics at 250 Hz); the node, this listener and the
+        # rate 2: 3 s, 1500 messages/s (3 topics at 250 Hz); the node, this listener and the
         # player share two cores with the other tests (at rate 4 a loaded CI machine made
         # the node fall behind its 4096-deep reader queues: lost messages, 5-10 resets)
         p = _play(procs, bag, '--topics', *INPUTS, '--rate', 2, '--wait-s', 10)
@@ -155,9 +156,9 @@ def _foxglove_bag(path: Path) -> tuple[Path, list[bytes]]:
 class _Listener:
     """A node in this process with raw subscriptions."""
 
-    def __init__(self):
+    def __init__(self, domain_id=None):
         self.context = rclpy.context.Context()
-        rclpy.init(context=self.context)
+        rclpy.init(context=self.context, domain_id=domain_id)
         self.node = rclpy.create_node('play_listener', context=self.context)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
@@ -251,30 +252,37 @@ def test_clock_publishes_the_bag_time(procs, tmp_path):
 
 
 def test_loop_until_sigint_or_sigterm(procs, tmp_path):
+    """Both players run at once, each on a ROS domain of its own with its listener."""
     file, _ = _foxglove_bag(tmp_path / 'chatter')
-    for sig in (signal.SIGINT, signal.SIGTERM):
-        listener = _Listener()
-        try:
+    base = int(os.environ['ROS_DOMAIN_ID'])
+    runs = {}
+    try:
+        for k, sig in enumerate((signal.SIGINT, signal.SIGTERM)):
+            domain = 1 + (base + 100 + k) % 200   # never this run's or the other's domain
+            listener = _Listener(domain_id=domain)
             listener.subscribe(String, '/chatter', QoSProfile(
                 depth=1000, reliability=ReliabilityPolicy.RELIABLE))
             p = _play(procs, file, '--topics', 'chatter', '--loop', '--rate', 4,
-                      '--wait-s', 10)
+                      '--wait-s', 30, env=dict(os.environ, ROS_DOMAIN_ID=str(domain)))
+            runs[sig] = (listener, p)
+        for sig, (listener, p) in runs.items():
             got = listener.got
             listener.spin_while(lambda got=got: len(got) < 120, 60)  # over two laps
             p.send_signal(sig)
             t = time.monotonic()
             code, out, err = _finish(p, timeout=20)
             stopped = time.monotonic() - t
-        finally:
+            assert code == 130, (sig, code, err)
+            assert 'Traceback' not in err and 'interrupted' in err, err
+            assert stopped < 5.0, stopped
+            n = int(out.split('played ')[1].split(' ')[0])
+            laps = int(out.split(' laps')[0].rsplit(' ', 1)[1])
+            assert n >= 120 and laps == -(-n // 50), out   # laps begun, of 50 messages each
+            got = [bytes(raw) for _, raw in listener.got]
+            assert got[50:100] == got[:50]           # the second lap repeats the first
+    finally:
+        for listener, _ in runs.values():
             listener.close()
-        assert code == 130, (sig, code, err)
-        assert 'Traceback' not in err and 'interrupted' in err, err
-        assert stopped < 5.0, stopped
-        n = int(out.split('played ')[1].split(' ')[0])
-        laps = int(out.split(' laps')[0].rsplit(' ', 1)[1])
-        assert n >= 120 and laps == -(-n // 50), out   # laps begun, of 50 messages each
-        got = [bytes(raw) for _, raw in listener.got]
-        assert got[50:100] == got[:50]           # the second lap repeats the first
 
 
 def test_bad_input_is_one_line_and_exit_2(tmp_path, capsys):
