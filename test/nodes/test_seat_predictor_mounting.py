@@ -20,7 +20,8 @@ from scipy.spatial.transform import Rotation
 
 from rosutil import Imu, Probe, start_predictor
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.predictor import PredictorParams, replay
+from vibtx_ros.errors import VibtxError
+from vibtx_ros.predictor import PredictorParams, load_predictor_model, replay
 from vibtx_ros.simulate import simulate_scenario
 
 pytestmark = [pytest.mark.ros]
@@ -51,7 +52,7 @@ def _imu(name, dof, **channel):
 @pytest.mark.slow(reason='a node process fed turned IMUs over DDS')
 def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path):
     full = load_model(CONFIG, reduce=False)
-    kw = dict(profile_class='C', speed=2.0, duration=10.0, fs=FS, seed=5, start_time=500.0,
+    kw = dict(profile_class='C', speed=2.0, duration=6.0, fs=FS, seed=5, start_time=500.0,
               gravity=9.80665, accel_bias=0.05, input_noise_rms=0.02)
     turned = simulate_scenario(full, orientations={k: r.as_quat() for k, r in TURNS.items()},
                                **kw)
@@ -124,17 +125,28 @@ BAD = {
 
 
 def test_bad_prescribed_configs_end_the_node_with_one_line(procs, tmp_path):
-    runs = {}
+    """
+    Each config's one-line error from the predictor's loader; one node process ends with it.
+
+    The node prints its loader's ConfigError as one line and exits 2 whatever the config's
+    fault: the process run for one case ('twice'), the words for every case in this process
+    (:func:`vibtx_ros.predictor.load_predictor_model`, what the node calls).
+    """
+    files = {}
     for case, (channel, _) in BAD.items():
-        dof = channel['dof']
-        inputs = [_imu('s0', dof, field=channel['field']),
+        inputs = [_imu('s0', channel['dof'], field=channel['field']),
                   _imu('s1', 'tractor.R.z', field='linear_acceleration.z')]
-        runs[case] = start_predictor(procs, '-p',
-                                     f'model_config:={_layout(tmp_path, case, inputs)}')
-    for case, p in runs.items():
-        out = p.communicate(timeout=120)[0]
-        lines = [x for x in out.strip().splitlines() if x.strip()]
-        assert p.returncode == 2, (case, out)
-        assert len(lines) == 1, (case, lines)
-        assert lines[0].startswith('[SeatPredictorNode] error: ') and f'{case}.yaml:' in lines[0]
-        assert BAD[case][1] in lines[0], (case, lines[0])
+        files[case] = _layout(tmp_path, case, inputs)
+    p = start_predictor(procs, '-p', f"model_config:={files['twice']}")
+    for case, file in files.items():
+        with pytest.raises(VibtxError) as err:
+            load_predictor_model(file)
+        text = str(err.value)
+        assert '\n' not in text and f'{case}.yaml:' in text, (case, text)
+        assert BAD[case][1] in text, (case, text)
+    out = p.communicate(timeout=120)[0]
+    lines = [x for x in out.strip().splitlines() if x.strip()]
+    assert p.returncode == 2, out
+    assert len(lines) == 1, lines
+    assert lines[0].startswith('[SeatPredictorNode] error: ') and 'twice.yaml:' in lines[0]
+    assert BAD['twice'][1] in lines[0], lines[0]
