@@ -8,7 +8,8 @@ are installed, as on an apt ROS, the schema itself validates the file too), the 
 configs' declared topics, and the ROS graph of the real node processes (their
 publishers, subscriptions and services as DDS discovery reports them). This machine's
 Fast DDS (PyPI wheels) is built without the security plugins, so the policy is not
-enforced here: README "Security (SROS2)" gives the apt steps.
+enforced here: README "Security (SROS2)" gives the apt steps. The endpoints of the running
+nodes are checked in test_node_settings.py, on the processes that module starts anyway.
 """
 
 import fnmatch
@@ -16,9 +17,6 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import pytest
-
-from conftest import ProcessGroup, executable
-from rosutil import Probe
 
 pytestmark = pytest.mark.ros
 
@@ -93,45 +91,3 @@ def _relative(name: str, ns: str, node: str) -> str:
         return '~/' + name[len(private):]
     prefix = ns.rstrip('/') + '/'
     return name[len(prefix):] if name.startswith(prefix) else name.lstrip('/')
-
-
-def test_policy_names_every_endpoint_the_running_nodes_create():
-    group = ProcessGroup()
-    probe = Probe('policy_probe')
-    nodes = {('/', 'seat_predictor'): 'seat_predictor',
-             ('/lc2', 'seat_predictor'): 'seat_predictor',
-             ('/', 'transmissibility_analyzer'): 'transmissibility_analyzer'}
-    try:
-        group.start([executable('seat_predictor'), '--ros-args',
-                     '-p', 'model_config:=tractor.yaml', '-p', 'fs:=200.0'])
-        group.start([executable('seat_predictor_lifecycle'), '--ros-args', '-r', '__ns:=/lc2',
-                     '-p', 'model_config:=tractor.yaml'])
-        group.start([executable('transmissibility_analyzer'), '--ros-args',
-                     '-p', 'model_config:=tractor.yaml'])
-        g = probe.node
-
-        def up():
-            have = set(g.get_node_names_and_namespaces())
-            return all((n, ns) in have for ns, n in nodes) and all(
-                g.get_publisher_names_and_types_by_node(n, ns) for ns, n in nodes) and \
-                len(g.get_publisher_names_and_types_by_node('seat_predictor', '/')) >= 5 and \
-                g.get_subscriber_names_and_types_by_node('transmissibility_analyzer', '/')
-        assert probe.spin_until(up, 90), g.get_node_names_and_namespaces()
-        probe.spin(1.0)
-        prof = _profiles()
-        missing = []
-        for (ns, node), key in nodes.items():
-            p = prof[key]
-            for kind, qual, found in (
-                    ('topics', 'publish', g.get_publisher_names_and_types_by_node(node, ns)),
-                    ('topics', 'subscribe', g.get_subscriber_names_and_types_by_node(node, ns)),
-                    ('services', 'reply', g.get_service_names_and_types_by_node(node, ns))):
-                allowed = _allowed(p, kind, qual)
-                for name, _types in found:
-                    rel = _relative(name, ns, node)
-                    if not any(fnmatch.fnmatchcase(rel, e) for e in allowed):
-                        missing.append((ns, node, qual, name))
-        assert missing == []
-    finally:
-        probe.close()
-        group.close()
