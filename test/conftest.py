@@ -87,9 +87,15 @@ class ProcessGroup:
         return out or ''
 
     def close(self):
-        for p in self.procs:
-            if p.poll() is None:
-                self.stop(p, timeout=5.0)
+        """Stop every process still running: all signalled first, then each waited for."""
+        alive = [p for p in self.procs if p.poll() is None]
+        for p in alive:   # SIGINT to all at once: their shutdowns overlap
+            try:
+                os.killpg(p.pid, signal.SIGINT)
+            except ProcessLookupError:
+                pass
+        for p in alive:
+            self.stop(p, timeout=5.0)
 
 
 @pytest.fixture
