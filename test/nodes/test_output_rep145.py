@@ -26,15 +26,17 @@ pytestmark = pytest.mark.ros
 
 FS = 200.0
 G = 9.80665
+# reliable inputs: both nodes must hear the same samples for /grav = /dyn + g at every stamp
+# (best effort lost one on a loaded machine: the two predictions differed at that stamp)
 COMMON = ['-p', 'model_config:=tractor.yaml', '-p', f'fs:={FS}', '-p', 'dc_window_s:=0.0',
-          '-p', 'diagnostics_period:=0.25',
+          '-p', 'diagnostics_period:=0.25', '-p', 'input_qos:=reliable',
           '-r', 'front_wheel/accel:=/shared/front', '-r', 'rear_wheel/accel:=/shared/rear']
 
 
 @pytest.fixture(scope='module')
 def heard():
     group = ProcessGroup()
-    probe = Probe('rep145_probe')
+    probe = Probe('rep145_probe', reliable=True)
     msgs = {'/dyn': [], '/grav': []}
     exposure = []
     deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
