@@ -102,7 +102,7 @@ def test_configure_activate_deactivate_cleanup(procs):
         assert probe.spin_until(
             lambda: probe.node.count_subscribers('/lc/front_wheel/accel') == 1, 20)
         probe.spin(0.5)      # the best-effort subscription matches from both sides
-        t = _feed(probe, t, 2.0)
+        t = _feed(probe, t, 1.0)   # 200 samples per wheel
         assert probe.spin_until(lambda: len(seat) > 100, 10), len(seat)
 
         assert m.transition(Transition.TRANSITION_DEACTIVATE)
@@ -122,7 +122,7 @@ def test_configure_activate_deactivate_cleanup(procs):
         assert m.transition(Transition.TRANSITION_CONFIGURE)
         assert m.transition(Transition.TRANSITION_ACTIVATE)
         probe.spin(0.8)
-        t = _feed(probe, t + 5.0, 1.5)
+        t = _feed(probe, t + 5.0, 1.0)
         assert probe.spin_until(lambda: len(seat) > n + 50, 10), (len(seat), n)
         assert p.poll() is None
         out = procs.stop(p)
