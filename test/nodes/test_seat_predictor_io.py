@@ -169,7 +169,7 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
     good.header.frame_id = 'front_axle'
     bad = serialize_message(good)[:18]   # cut inside the frame_id
     t = 20.0 + np.arange(int(2 * fs)) / fs
-    probe.stream({topic: (cls, t, np.sin(t)) for topic, cls in TOPICS}, rate_msgs_per_s=fs)
+    probe.stream({topic: (cls, t, np.sin(t)) for topic, cls in TOPICS}, rate_msgs_per_s=1000)
 
     def counted():
         raw_pub.publish(bad)  # best effort: keep sending until one is counted
