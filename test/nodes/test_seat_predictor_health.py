@@ -221,12 +221,13 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     t = _play(probe, t, 1.5, rear=lambda s, v: (s[:0], v[:0]))
     assert probe.spin_until(lambda: len(probe.seat) > 50, 5), 'on_silent:=hold had no effect'
 
-    # diagnostics_period: 0.25 s -> 1.0 s must change the rate of /diagnostics
-    assert _set(probe, 'diagnostics_period', 1.0).successful
-    probe.spin(1.2)
+    # diagnostics_period: 0.25 s -> 0.5 s must change the rate of /diagnostics (2 s: 8 at
+    # the old period, 4 at the new)
+    assert _set(probe, 'diagnostics_period', 0.5).successful
+    probe.spin(0.6)
     n0 = len(probe.diagnostics)
-    probe.spin(3.0)
-    assert 2 <= len(probe.diagnostics) - n0 <= 4, len(probe.diagnostics) - n0
+    probe.spin(2.0)
+    assert 3 <= len(probe.diagnostics) - n0 <= 5, len(probe.diagnostics) - n0
 
     for name, value in (('max_latency_s', 0.5), ('max_gap_s', 0.1), ('exposure_s', 3600.0)):
         assert _set(probe, name, value).successful
@@ -234,7 +235,7 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     values = {kv.key: kv.value for kv in stream.values}
     assert (values['max_latency_s'], values['max_gap_s'], values['exposure_s'],
             values['on_silent'], values['diagnostics_period']) == (
-        '0.5', '0.1', '3600.0', 'hold', '1.0'), values
+        '0.5', '0.1', '3600.0', 'hold', '0.5'), values
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
     assert "unknown parameters ignored: 'max_gapp' (did you mean 'max_gap_s'?)" in out, out
