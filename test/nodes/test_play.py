@@ -76,6 +76,9 @@ def _lateness_ms(out: str) -> float:
 @pytest.mark.slow(reason='streams a 6 s excerpt over DDS at twice its recorded rate (wall clock)')
 def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     from vibtx_ros.cli import main
+    # the node starts up while this process cuts the excerpt and runs vibtx predict
+    node = start_predictor(procs, '-p', 'model_config:=rear_mounted.yaml',
+                           '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0')
     bag = bag_excerpt(BAG, tmp_path / 'rear_mounted', EXCERPT_S)
     n_inputs = sum(c.topic.lstrip('/') in INPUTS for c, _, _ in bagio.messages(bag))
     # max_latency_s 2 (stamp time; 1 s of wall time at rate 2), node and vibtx predict
@@ -89,8 +92,6 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     ref = ref['seat/accel_predicted']
     probe = Probe()
     try:
-        node = start_predictor(procs, '-p', 'model_config:=rear_mounted.yaml',
-                               '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0')
         assert probe.spin_until(
             lambda: probe.node.count_publishers('seat/accel_predicted') > 0, 60), \
             procs.stop(node)

@@ -51,15 +51,19 @@ def _imu(name, dof, **channel):
 
 @pytest.mark.slow(reason='a node process fed turned IMUs over DDS')
 def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path):
+    cfg = _layout(tmp_path, 'turned', [
+        _imu(k, DOFS[k], field='linear_acceleration',
+             direction=TURNS[k].inv().apply([0.0, 0.0, 1.0]).tolist(),
+             input={'gravity': 'orientation'}) for k in TURNS])
+    # the node starts up while this process simulates, builds the messages and replays them
+    p = start_predictor(procs, '-p', f'model_config:={cfg}', '-p', f'fs:={FS}', '-p',
+                        'max_latency_s:=5.0', '-p', 'input_qos:=reliable', '-p',
+                        'diagnostics_period:=0.2', '-p', f'dc_window_s:={DC_WINDOW_S}')
     full = load_model(CONFIG, reduce=False)
     kw = dict(profile_class='C', speed=2.0, duration=6.0, fs=FS, seed=5, start_time=500.0,
               gravity=9.80665, accel_bias=0.05, input_noise_rms=0.02)
     turned = simulate_scenario(full, orientations={k: r.as_quat() for k, r in TURNS.items()},
                                **kw)
-    cfg = _layout(tmp_path, 'turned', [
-        _imu(k, DOFS[k], field='linear_acceleration',
-             direction=TURNS[k].inv().apply([0.0, 0.0, 1.0]).tolist(),
-             input={'gravity': 'orientation'}) for k in TURNS])
     topics = {f'{k}/imu': turned['topics'][f'{k}/imu'] for k in TURNS}
     series = {t: (Imu, s.stamps, [dict(zip(FIELDS, row, strict=True))
                                   for row in s.select(FIELDS).values.tolist()])
@@ -69,9 +73,6 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
     t_eng, y_eng, _ = replay(model, topics, PredictorParams(fs=FS, dc_window_s=DC_WINDOW_S))
     probe = Probe(reliable=True)
     try:
-        p = start_predictor(procs, '-p', f'model_config:={cfg}', '-p', f'fs:={FS}', '-p',
-                            'max_latency_s:=5.0', '-p', 'input_qos:=reliable', '-p',
-                            'diagnostics_period:=0.2', '-p', f'dc_window_s:={DC_WINDOW_S}')
         assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=2000)
         probe.drain()

@@ -27,6 +27,11 @@ DC_WINDOW_S = 2.0   # settles in 3.6 s (20 s by default): a short stream shows t
 
 @pytest.mark.slow(reason='a node process fed a simulated drive over DDS')
 def test_node_from_raw_axle_and_frame_imus_is_the_engine_bit_for_bit(procs):
+    # the node starts up while this process simulates the drive and replays it
+    p = start_predictor(procs, '-p', f'model_config:={CONFIG}.yaml', '-p',
+                        f'fs:={FS}', '-p', 'max_latency_s:=5.0', '-p',
+                        'input_qos:=reliable', '-p', 'diagnostics_period:=0.2', '-p',
+                        f'dc_window_s:={DC_WINDOW_S}')
     sc = simulate_scenario(load_model(CONFIG, reduce=False), profile_class='C', speed=2.0,
                            duration=8.0, fs=FS, seed=5, start_time=500.0,
                            gravity=9.80665, accel_bias=0.05)
@@ -36,10 +41,6 @@ def test_node_from_raw_axle_and_frame_imus_is_the_engine_bit_for_bit(procs):
     t_eng, y_eng, _ = replay(load_model(CONFIG), topics, params)
     probe = Probe(reliable=True)
     try:
-        p = start_predictor(procs, '-p', f'model_config:={CONFIG}.yaml', '-p',
-                            f'fs:={FS}', '-p', 'max_latency_s:=5.0', '-p',
-                            'input_qos:=reliable', '-p', 'diagnostics_period:=0.2', '-p',
-                            f'dc_window_s:={DC_WINDOW_S}')
         assert probe.wait_matched([(t, Imu) for t in series], timeout=60), procs.stop(p)
         probe.stream(series, rate_msgs_per_s=2000)
         probe.drain()
