@@ -19,7 +19,7 @@ from rcl_interfaces.srv import GetParameters, SetParameters
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
-from conftest import REPO
+from conftest import ProcessGroup, REPO
 from rosutil import Imu, Probe, start_predictor
 
 pytestmark = pytest.mark.ros
@@ -64,15 +64,33 @@ def _set(probe, name, value):
     return res.results[0]
 
 
-def test_params_file_and_ros_args_then_runtime_changes_validated(procs, probe):
+@pytest.fixture(scope='module')
+def params_node():
+    """
+    Start a seat_predictor from the shipped params file with -p overrides, for the module.
+
+    Shared by the params-file test and the memory smoke test (a flood of inputs, then its
+    RSS read): in either order each finds what it asserts (the memory test changes no
+    parameter; the latency change of the other bounds nothing it measures).
+    """
+    group = ProcessGroup()
+    try:
+        yield start_predictor(group, '--params-file', REPO / 'config' / 'seat_predictor.yaml',
+                              '-p', 'model_config:=tractor.yaml', '-p', 'block:=16',
+                              '-p', 'fs:=200.0')
+    finally:
+        group.close()
+
+
+def test_params_file_and_ros_args_then_runtime_changes_validated(params_node, probe):
     """--params-file values apply; -p given after it overrides; run-time changes checked."""
-    p = start_predictor(procs, '--params-file', REPO / 'config' / 'seat_predictor.yaml',
-                        '-p', 'model_config:=tractor.yaml', '-p', 'block:=16')
-    model, block, latency = _get(probe, 'model_config', 'block', 'max_latency_s')
+    p = params_node
+    model, block, latency, fs = _get(probe, 'model_config', 'block', 'max_latency_s', 'fs')
     assert model.string_value == 'tractor.yaml'
     assert block.integer_value == 16
+    assert fs.double_value == 200.0   # the file says 500
     assert latency.double_value == 0.25  # from the file
-    assert p.poll() is None, procs.stop(p)
+    assert p.poll() is None, p.communicate()[0]
     # run-time changes on the same node (was test_runtime_changes_validated, own node)
     bad = _set(probe, 'max_gap_s', 5.0)  # larger than max_latency_s
     assert not bad.successful and 'parameter max_gap_s=5.0: exceeds max_latency_s' in bad.reason
@@ -83,7 +101,7 @@ def test_params_file_and_ros_args_then_runtime_changes_validated(procs, probe):
     ok = _set(probe, 'max_latency_s', 0.5)
     assert ok.successful, ok.reason
     assert _get(probe, 'max_latency_s')[0].double_value == 0.5
-    assert p.poll() is None, procs.stop(p)
+    assert p.poll() is None, p.communicate()[0]
 
 
 def test_signal_stops_the_node_cleanly(procs, probe):
@@ -221,15 +239,15 @@ def _rss_mb(pid):
     return math.nan
 
 
-def test_memory_bounded_at_ten_times_rate(procs, probe):
+def test_memory_bounded_at_ten_times_rate(params_node, probe):
     """
     Inputs at 10x the nominal 200 Hz for 4 s: the node keeps up, predicts, RSS grows < 20 MB.
 
     A smoke test of the bound over DDS; the engine's memory at that rate is measured
     directly: test/test_predictor.py::test_engine_memory_is_bounded_at_ten_times_the_rate.
     """
-    p = start_predictor(procs, *TRACTOR)
-    assert probe.wait_matched(TOPICS), procs.stop(p)
+    p = params_node
+    assert probe.wait_matched(TOPICS), p.poll()
     fs_in = 2000.0
     dt = 1.0 / fs_in
     t0 = 1000.0
@@ -252,7 +270,7 @@ def test_memory_bounded_at_ten_times_rate(procs, probe):
         if rss0 is None and time.monotonic() - start > 1.5:
             rss0 = _rss_mb(p.pid)  # after start-up allocations
     rss1 = _rss_mb(p.pid)
-    assert p.poll() is None, procs.stop(p)
+    assert p.poll() is None, p.communicate()[0]
     assert sent > 0.8 * FLOOD_S * fs_in, f'probe sent only {sent} samples per input'
     assert rss1 - rss0 < 20.0, f'RSS grew {rss1 - rss0:.1f} MB ({rss0:.1f} -> {rss1:.1f})'
     assert len(probe.seat) > 0
