@@ -153,19 +153,12 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     assert 'truncation error bound' not in out
 
 
-def test_wrong_type_error_clears_when_its_publisher_leaves_then_sigint_under_a_flood(
-        procs, probe):
-    """
-    The wrong-type ERROR clears when its publisher leaves; then a flood and SIGINT: exit 0.
-
-    One node for both (the flood's SIGINT ends it): the flood comes after the node has run
-    a while, as in the field.
-    """
-    p = start_predictor(procs, *TRACTOR)
-    assert probe.wait_matched(TOPICS), procs.stop(p)
+def _wrong_type_error_clears_when_its_publisher_leaves(probe, p, t):
+    """Publish a String on an Imu input: an ERROR naming it, cleared when it leaves."""
+    assert probe.wait_matched(TOPICS), p.poll()
     other = Probe('wrong_type')   # its own participant: one may not hold both types
     wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)
-    t, end = 10.0, time.monotonic() + 15.0
+    end = time.monotonic() + 15.0
     named = "topic '/rear_wheel/accel' has a publisher of std_msgs/msg/String"
     while time.monotonic() < end:   # until discovery has told the node about it
         since = len(probe.diagnostics)
@@ -184,8 +177,8 @@ def test_wrong_type_error_clears_when_its_publisher_leaves_then_sigint_under_a_f
         if seen and seen[-1][0] == OK:
             break
     assert seen and seen[-1][0] == OK, seen
-    assert p.poll() is None, procs.stop(p)
-    _signal_under_a_flood_exits_0_without_traceback(probe, p, signal.SIGINT)
+    assert p.poll() is None, p.communicate()[0]
+    return t
 
 
 def _set(probe, name, value):
@@ -199,9 +192,15 @@ def _set(probe, name, value):
     return fut.result().results[0]
 
 
-@pytest.mark.slow(reason='a node process through runtime parameter changes (wall clock)')
-def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, probe):
-    """Accepted changes act on the engine; a misspelled -p is a WARN with a suggestion."""
+@pytest.mark.slow(reason='a node process through runtime parameter changes, a wrong-type '
+                  'publisher and a flood (wall clock)')
+def test_runtime_changes_wrong_type_and_sigint_under_a_flood(procs, probe):
+    """
+    Accepted changes act on the engine; a misspelled -p is a WARN with a suggestion.
+
+    Then, on the same node: the wrong-type ERROR clears when its publisher leaves; a flood
+    and SIGINT: exit 0 (the flood comes after the node has run a while, as in the field).
+    """
     exposure = []
     probe.node.create_subscription(DiagnosticArray, 'seat/exposure', exposure.append, 10)
     p = start_predictor(procs, *TRACTOR, '-p', 'max_gapp:=0.1')
@@ -237,7 +236,13 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
             values['on_silent'], values['diagnostics_period']) == (
         '0.5', '0.1', '3600.0', 'hold', '0.5'), values
     assert p.poll() is None, procs.stop(p)
-    out = procs.stop(p)
+
+    # was test_wrong_type_error_clears_when_its_publisher_leaves (own node): statuses at
+    # 0.25 s again for its 0.6 s rounds
+    assert _set(probe, 'diagnostics_period', 0.25).successful
+    t = _wrong_type_error_clears_when_its_publisher_leaves(probe, p, t)
+    # was test_signal_under_a_flood_exits_0_without_traceback (own node)
+    out = _signal_under_a_flood_exits_0_without_traceback(probe, p, signal.SIGINT)
     assert "unknown parameters ignored: 'max_gapp' (did you mean 'max_gap_s'?)" in out, out
 
 
@@ -268,3 +273,4 @@ def _signal_under_a_flood_exits_0_without_traceback(probe, p, sig):
     assert p.returncode == 0, out
     for bad in ('Traceback', 'RCLError', 'FATAL', 'context is invalid'):
         assert bad not in out, out
+    return out
