@@ -32,7 +32,22 @@ NS = '/veh4'
 
 
 @pytest.fixture(scope='module')
-def veh4(tmp_path_factory):
+def veh9():
+    """
+    Start a seat_predictor with a 5000-character -p string: refused at once.
+
+    Requested by :func:`veh4`, so that the two start-ups overlap; its test reads the output.
+    """
+    group = ProcessGroup()
+    try:
+        yield group.start([executable('seat_predictor'), '--ros-args', '-r', '__ns:=/veh9',
+                           '-p', 'model_config:=' + 'a' * 5000])
+    finally:
+        group.close()
+
+
+@pytest.fixture(scope='module')
+def veh4(tmp_path_factory, veh9):
     tmp = tmp_path_factory.mktemp('params')
     shipped = yaml.safe_load((REPO / 'config' / 'seat_predictor.yaml').read_text())
     shipped['/**/seat_predictor']['ros__parameters'].update(
@@ -97,14 +112,13 @@ def test_sim_time_cannot_silence_diagnostics(veh4):
     assert _set(probe, 'use_sim_time', False).successful
 
 
-def test_string_parameters_are_bounded(veh4, procs):
+def test_string_parameters_are_bounded(veh4, veh9):
     probe, log, p = veh4
     huge = _set(probe, 'frame_id', 'x' * 1_000_000)
     assert not huge.successful and 'more than 256' in huge.reason, huge.reason[:200]
     assert not _set(probe, 'frame_id', 'x' * 257).successful
     assert _set(probe, 'frame_id', 'seat_veh4').successful
-    bad = procs.start([executable('seat_predictor'), '--ros-args', '-r', '__ns:=/veh9',
-                       '-p', 'model_config:=' + 'a' * 5000])
+    bad = veh9
     out, _ = bad.communicate(timeout=60)
     assert bad.returncode == 2, out
     assert 'parameter model_config=' in out and 'more than 4096' in out, out
