@@ -159,20 +159,21 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
     p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
     fs = 200.0
     # 1. silent input and wrong type (was test_silent_input_and_wrong_type_are_diagnosed)
-    assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
     other = Probe('wrong_type')   # its own participant: one may not hold both types
     try:
         wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)  # wrong type
+        assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
         t = 10.0 + np.arange(int(2 * fs)) / fs
         front = {'front_wheel/accel': (Imu, t, np.sin(t))}
         probe.stream(front, rate_msgs_per_s=fs)  # real time, rear wheel silent
         wrong.publish(String(data='not an Imu'))
 
-        def rear_error():
+        def rear_error():   # silent, and the String publisher named once discovered
             st = probe.diag_status('input rear_wheel')
             return (st is not None and st.level == DiagnosticStatus.ERROR
-                    and 'rear_wheel/accel' in st.message)
-        assert probe.spin_until(rear_error, 10), probe.diag_status('input rear_wheel')
+                    and 'rear_wheel/accel' in st.message
+                    and 'std_msgs/msg/String' in st.message)
+        assert probe.spin_until(rear_error, 20), probe.diag_status('input rear_wheel')
         st = probe.diag_status('input rear_wheel')
         assert 'std_msgs/msg/String' in st.message
         assert len(probe.seat) == 0, 'a prediction ignored the silent rear wheel'
