@@ -5,7 +5,9 @@ Both nodes declare exactly their settings tables: names, types, defaults, descri
 Real processes (the installed executables): the parameters are listed and described over
 the ROS parameter services and compared with :data:`vibtx_ros.predictor.NODE_SETTINGS`
 and :data:`vibtx_ros.analyzer.NODE_SETTINGS`; a parameter's name before issue 12 is taken
-for it, and a read-only one refuses a change.
+for it, and a read-only one refuses a change. The same processes (and a lifecycle
+seat_predictor in ``/lc2``) serve the SROS2 policy's check of every endpoint they create
+(test_sros2_policy.py checks the policy file itself).
 """
 
 import fnmatch

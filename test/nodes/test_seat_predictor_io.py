@@ -2,8 +2,10 @@
 """
 seat_predictor as a real process: parameters, bad input, bounded memory.
 
-Each test starts the installed executable (what ``ros2 run vibtx_ros
-seat_predictor`` runs) and talks to it over DDS from a probe node.
+The tests start the installed executable (what ``ros2 run vibtx_ros seat_predictor``
+runs) and talk to it over DDS from a probe node: one node per group of checks (a module
+node for the params file and the memory smoke test, one node through every bad input),
+processes that only start and fail started at once.
 """
 
 import math
