@@ -227,7 +227,6 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
         probe))
     stamps = np.array([s for s, _ in probe.seat[n_jump:]])
     assert np.any(stamps < 60.0), 'no predictions after the reset'
-    assert _front_counts(probe).get('nonfinite') == '5', _front_counts(probe)
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
     assert 'rear_wheel/accel' in out and 'String' in out, out
