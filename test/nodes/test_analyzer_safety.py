@@ -85,7 +85,7 @@ def test_signal_during_the_bag_analysis_stops_at_once_and_leaves_the_old_report(
 
 
 def test_failed_run_keeps_the_earlier_report_and_bad_output_dir_is_refused_first(
-        procs, tmp_path, bag):
+        procs, tmp_path):
     out_dir = tmp_path / 'rep'
     before = _earlier_report(out_dir)
     missing = procs.start([executable('transmissibility_analyzer'), '--ros-args',
@@ -93,7 +93,8 @@ def test_failed_run_keeps_the_earlier_report_and_bad_output_dir_is_refused_first
                            '-p', f'output_dir:={out_dir}', '-p', 'linger:=0.0'], cwd=tmp_path)
     (tmp_path / 'a_file').write_text('mine')
     t0 = time.monotonic()
-    refused = _start(procs, tmp_path, bag, '-p', f'output_dir:={tmp_path / "a_file"}')
+    # the whole bag: the time bound below proves the refusal came before its long analysis
+    refused = _start(procs, tmp_path, BAG, '-p', f'output_dir:={tmp_path / "a_file"}')
     text = refused.communicate(timeout=60)[0]
     assert refused.returncode == 2, text
     assert 'output_dir' in text and 'is a file' in text and 'Traceback' not in text, text

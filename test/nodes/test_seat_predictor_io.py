@@ -225,8 +225,9 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
     probe.spin(1.0)
     assert probe.spin_until(lambda: _resets(probe) >= resets0 + 1, 10), (resets0, _resets(
         probe))
-    stamps = np.array([s for s, _ in probe.seat[n_jump:]])
-    assert np.any(stamps < 60.0), 'no predictions after the reset'
+    def after_reset():   # the node may still be working through the earlier stamps
+        return any(s < 60.0 for s, _ in probe.seat[n_jump:])
+    assert probe.spin_until(after_reset, 15), 'no predictions after the reset'
     assert p.poll() is None, procs.stop(p)
     out = procs.stop(p)
     assert 'rear_wheel/accel' in out and 'String' in out, out
