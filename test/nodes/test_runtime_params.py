@@ -15,7 +15,6 @@ old way: it does not reach ``/veh4``) serves the module:
 * the analyzer names an unknown ``-p`` as the predictor does.
 """
 
-import time
 from pathlib import Path
 
 import pytest
@@ -33,7 +32,22 @@ NS = '/veh4'
 
 
 @pytest.fixture(scope='module')
-def veh4(tmp_path_factory):
+def veh9():
+    """
+    Start a seat_predictor with a 5000-character -p string: refused at once.
+
+    Requested by :func:`veh4`, so that the two start-ups overlap; its test reads the output.
+    """
+    group = ProcessGroup()
+    try:
+        yield group.start([executable('seat_predictor'), '--ros-args', '-r', '__ns:=/veh9',
+                           '-p', 'model_config:=' + 'a' * 5000])
+    finally:
+        group.close()
+
+
+@pytest.fixture(scope='module')
+def veh4(tmp_path_factory, veh9):
     tmp = tmp_path_factory.mktemp('params')
     shipped = yaml.safe_load((REPO / 'config' / 'seat_predictor.yaml').read_text())
     shipped['/**/seat_predictor']['ros__parameters'].update(
@@ -98,14 +112,13 @@ def test_sim_time_cannot_silence_diagnostics(veh4):
     assert _set(probe, 'use_sim_time', False).successful
 
 
-def test_string_parameters_are_bounded(veh4, procs):
+def test_string_parameters_are_bounded(veh4, veh9):
     probe, log, p = veh4
     huge = _set(probe, 'frame_id', 'x' * 1_000_000)
     assert not huge.successful and 'more than 256' in huge.reason, huge.reason[:200]
     assert not _set(probe, 'frame_id', 'x' * 257).successful
     assert _set(probe, 'frame_id', 'seat_veh4').successful
-    bad = procs.start([executable('seat_predictor'), '--ros-args', '-r', '__ns:=/veh9',
-                       '-p', 'model_config:=' + 'a' * 5000])
+    bad = veh9
     out, _ = bad.communicate(timeout=60)
     assert bad.returncode == 2, out
     assert 'parameter model_config=' in out and 'more than 4096' in out, out
@@ -168,28 +181,19 @@ def test_foreign_entry_and_run_time_changes_are_warned_in_the_log(veh4):
     assert _set(probe, 'exposure_s', 28800.0).successful
 
 
-def test_analyzer_names_unknown_parameters(procs):
-    probe = Probe('analyzer_params_probe')
-    try:
-        a = procs.start([executable('transmissibility_analyzer'), '--ros-args',
-                         '-p', 'model_config:=tractor.yaml', '-p', 'window_ss:=30.0'])
-        assert wait_for(lambda: 'transmissibility_analyzer' in
-                        probe.node.get_node_names() or a.poll() is not None, 60)
-        time.sleep(0.5)
-        out = procs.stop(a)
-    finally:
-        probe.close()
-    assert "unknown parameters ignored: 'window_ss' (did you mean 'window_s'?)" in out, out
-
-
 def test_two_analyzers_on_one_summary_topic_warn_in_both(procs, tmp_path):
+    """Both say the other publishes on their summary; the first names an unknown -p too."""
     logs = [tmp_path / 'a.log', tmp_path / 'b.log']
+    extra = [['-p', 'window_ss:=30.0'], []]   # a misspelled -p, named as the predictor does
     for i, log in enumerate(logs):
         with open(log, 'w') as fh:
             procs.start([executable('transmissibility_analyzer'), '--ros-args',
                          '-r', '__ns:=/ta', '-r', f'__node:=analyzer_{i}',
-                         '-p', 'model_config:=tractor.yaml'], stdout=fh)
+                         '-p', 'model_config:=tractor.yaml', *extra[i]], stdout=fh)
     words = 'another publisher on our output /ta/transmissibility/summary: /ta/analyzer_'
     assert wait_for(lambda: all(words in log.read_text() for log in logs), 90), \
         [log.read_text()[-800:] for log in logs]
     assert '/ta/analyzer_1' in logs[0].read_text() and '/ta/analyzer_0' in logs[1].read_text()
+    unknown = "unknown parameters ignored: 'window_ss' (did you mean 'window_s'?)"
+    assert wait_for(lambda: unknown in logs[0].read_text(), 30), logs[0].read_text()
+    assert 'unknown parameters' not in logs[1].read_text(), logs[1].read_text()

@@ -153,12 +153,12 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     assert 'truncation error bound' not in out
 
 
-def test_wrong_type_error_clears_when_its_publisher_leaves(procs, probe):
-    p = start_predictor(procs, *TRACTOR)
-    assert probe.wait_matched(TOPICS), procs.stop(p)
+def _wrong_type_error_clears_when_its_publisher_leaves(probe, p, t):
+    """Publish a String on an Imu input: an ERROR naming it, cleared when it leaves."""
+    assert probe.wait_matched(TOPICS), p.poll()
     other = Probe('wrong_type')   # its own participant: one may not hold both types
     wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)
-    t, end = 10.0, time.monotonic() + 15.0
+    end = time.monotonic() + 15.0
     named = "topic '/rear_wheel/accel' has a publisher of std_msgs/msg/String"
     while time.monotonic() < end:   # until discovery has told the node about it
         since = len(probe.diagnostics)
@@ -177,7 +177,8 @@ def test_wrong_type_error_clears_when_its_publisher_leaves(procs, probe):
         if seen and seen[-1][0] == OK:
             break
     assert seen and seen[-1][0] == OK, seen
-    assert p.poll() is None, procs.stop(p)
+    assert p.poll() is None, p.communicate()[0]
+    return t
 
 
 def _set(probe, name, value):
@@ -191,9 +192,15 @@ def _set(probe, name, value):
     return fut.result().results[0]
 
 
-@pytest.mark.slow(reason='a node process through runtime parameter changes (wall clock)')
-def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, probe):
-    """Accepted changes act on the engine; a misspelled -p is a WARN with a suggestion."""
+@pytest.mark.slow(reason='a node process through runtime parameter changes, a wrong-type '
+                  'publisher and a flood (wall clock)')
+def test_runtime_changes_wrong_type_and_sigint_under_a_flood(procs, probe):
+    """
+    Accepted changes act on the engine; a misspelled -p is a WARN with a suggestion.
+
+    Then, on the same node: the wrong-type ERROR clears when its publisher leaves; a flood
+    and SIGINT: exit 0 (the flood comes after the node has run a while, as in the field).
+    """
     exposure = []
     probe.node.create_subscription(DiagnosticArray, 'seat/exposure', exposure.append, 10)
     p = start_predictor(procs, *TRACTOR, '-p', 'max_gapp:=0.1')
@@ -213,12 +220,13 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     t = _play(probe, t, 1.5, rear=lambda s, v: (s[:0], v[:0]))
     assert probe.spin_until(lambda: len(probe.seat) > 50, 5), 'on_silent:=hold had no effect'
 
-    # diagnostics_period: 0.25 s -> 1.0 s must change the rate of /diagnostics
-    assert _set(probe, 'diagnostics_period', 1.0).successful
-    probe.spin(1.2)
+    # diagnostics_period: 0.25 s -> 0.5 s must change the rate of /diagnostics (2 s: 8 at
+    # the old period, 4 at the new)
+    assert _set(probe, 'diagnostics_period', 0.5).successful
+    probe.spin(0.6)
     n0 = len(probe.diagnostics)
-    probe.spin(3.0)
-    assert 2 <= len(probe.diagnostics) - n0 <= 4, len(probe.diagnostics) - n0
+    probe.spin(2.0)
+    assert 3 <= len(probe.diagnostics) - n0 <= 5, len(probe.diagnostics) - n0
 
     for name, value in (('max_latency_s', 0.5), ('max_gap_s', 0.1), ('exposure_s', 3600.0)):
         assert _set(probe, name, value).successful
@@ -226,19 +234,23 @@ def test_runtime_changes_take_effect_and_unknown_parameters_are_named(procs, pro
     values = {kv.key: kv.value for kv in stream.values}
     assert (values['max_latency_s'], values['max_gap_s'], values['exposure_s'],
             values['on_silent'], values['diagnostics_period']) == (
-        '0.5', '0.1', '3600.0', 'hold', '1.0'), values
+        '0.5', '0.1', '3600.0', 'hold', '0.5'), values
     assert p.poll() is None, procs.stop(p)
-    out = procs.stop(p)
+
+    # was test_wrong_type_error_clears_when_its_publisher_leaves (own node): statuses at
+    # 0.25 s again for its 0.6 s rounds
+    assert _set(probe, 'diagnostics_period', 0.25).successful
+    t = _wrong_type_error_clears_when_its_publisher_leaves(probe, p, t)
+    # was test_signal_under_a_flood_exits_0_without_traceback (own node)
+    out = _signal_under_a_flood_exits_0_without_traceback(probe, p, signal.SIGINT)
     assert "unknown parameters ignored: 'max_gapp' (did you mean 'max_gap_s'?)" in out, out
 
 
-@pytest.mark.parametrize('sig', [signal.SIGINT])
-def test_signal_under_a_flood_exits_0_without_traceback(procs, probe, sig):
+def _signal_under_a_flood_exits_0_without_traceback(probe, p, sig):
     """Was: exit 1 with RCLError (publisher's context invalid) 1 in 4, a FATAL traceback."""
-    p = start_predictor(procs, *TRACTOR)
-    assert probe.wait_matched(TOPICS), procs.stop(p)
+    assert probe.wait_matched(TOPICS)
     n = 6000
-    t = 1.0 + np.arange(n) / FS
+    t = 1000.0 + np.arange(n) / FS
     t0 = t_exit = None
     for i in range(n):            # as fast as the probe can: a flood, predictions flowing
         for topic, cls in TOPICS:
@@ -261,3 +273,4 @@ def test_signal_under_a_flood_exits_0_without_traceback(procs, probe, sig):
     assert p.returncode == 0, out
     for bad in ('Traceback', 'RCLError', 'FATAL', 'context is invalid'):
         assert bad not in out, out
+    return out
