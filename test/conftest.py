@@ -118,6 +118,9 @@ def wait_for(pred, timeout: float, interval: float = 0.05) -> bool:
     return bool(pred())
 
 
+_EXCERPT_SLACK_NS = 10_000_000_000  # 10 s: far more than a chunk of the sample bags spans
+
+
 def bag_excerpt(src: Path, dst: Path, seconds: float) -> Path:
     """
     Write the first ``seconds`` of bag ``src`` (by receive time) as the new bag ``dst``.
@@ -161,6 +164,8 @@ def bag_excerpt(src: Path, dst: Path, seconds: float) -> Path:
             end = log_ns + round(seconds * 1e9) if end is None else end
             if log_ns < end:
                 w.write(ids[conn], log_ns, raw)
+            elif log_ns > end + _EXCERPT_SLACK_NS:
+                break  # file order is receive order to within a chunk: nothing earlier follows
     return dst
 
 
