@@ -352,8 +352,14 @@ class _Problem:
                                                                           strict=True)])
         return np.concatenate([r.real, r.imag])
 
-    def fit(self, free: list[int], base: np.ndarray, phi0: np.ndarray):
-        """Least-squares fit of ``free``; returns (phi, J, parts at the optimum, result)."""
+    def fit(self, free: list[int], base: np.ndarray, phi0: np.ndarray, ftol: float = 1e-8):
+        """
+        Least-squares fit of ``free``; returns (phi, J, parts at the optimum, result).
+
+        ``ftol``: the relative decrease of the cost below which the fit stops
+        (:func:`scipy.optimize.least_squares`' default 1e-8; :func:`_select` screens
+        candidate sets at :data:`SCREEN_FTOL` first).
+        """
         cache: dict = {}
 
         def parts(phi, jac):
@@ -375,7 +381,7 @@ class _Problem:
         hi = np.log(base[free]) + math.log(BOUND_FACTOR)
         x0 = np.clip(phi0, lo + 1e-9, hi - 1e-9)
         res = optimize.least_squares(fun, x0, jac=jac, bounds=(lo, hi), method='trf',
-                                     x_scale='jac', max_nfev=60)
+                                     x_scale='jac', max_nfev=60, ftol=ftol)
         p = parts(res.x, True)
         return res.x, self.stack(self.specs, p, True), p, res
 
@@ -818,6 +824,13 @@ SEPARATE = 6.0
 COLLINEAR = 0.9
 #: Refits of the best-ranked candidate sets, by size.
 REFITS = {1: 4, 2: 4, 3: 3, 4: 2}
+#: Relative cost decrease at which :func:`_select` stops a candidate set's fit first; a set
+#: that may be chosen (admissible, or the smallest chi-square) is then fitted on from there
+#: to the default tolerance (1e-8), which ends where one fit to 1e-8 ends. A wrong set's fit
+#: is a large-residual Gauss-Newton fit that creeps (the demo bag: 27 and 42 iterations,
+#: the last half within 1e-4 of its end); stopped at 1e-5 its chi-square, reported only,
+#: is within 2e-5 of the converged one (measured) and it decides no choice.
+SCREEN_FTOL = 1e-5
 #: Words a service engineer reads, by parameter key (the last part of the name).
 WORDS = {'k1': 'the seat suspension spring', 'c1': 'the seat damper',
          'k2': 'the rear tyre stiffness', 'c2': 'the rear tyre damping',
@@ -872,7 +885,8 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     likelihood ratio of each against that one its ``p``. Without an explaining set, the
     admissible set that reaches the most bands (the simplest, then the smallest chi-square)
     and improves the fit significantly is a partial explanation; under model error the
-    chi-square ranks wrong models, so it does not pick among them.
+    chi-square ranks wrong models, so it does not pick among them. Each set is fitted to
+    :data:`SCREEN_FTOL` first and on to the default tolerance when it may be chosen.
     """
     names = prob.pm.names
     alpha = 1 - opts.confidence
@@ -898,13 +912,23 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         rem = _remaining(after, opts)
         worse = [bool(j and ra and (not rb or a['misfit_db'] > b['misfit_db']))
                  for j, ra, rb, a, b in zip(judged, rem, remaining, after, rows, strict=True)]
-        fits.append({'S': tuple(S), 'parameters': [names[i] for i in free],
+        return {'S': tuple(S), 'parameters': [names[i] for i in free],
                      'values': {names[i]: float(math.exp(v)) for i, v in zip(free, ph,
                                                                               strict=True)},
                      'chi2': _chi2_total(prob.specs, parts), 'after': after, 'remaining': rem,
                      'admissible': not any(worse), 'explains': not any(rem),
                      'fixes': sum(rb and not ra for ra, rb in zip(rem, remaining,
-                                                                  strict=True))})
+                                                                  strict=True)), 'phi': ph}
+
+    def refit(S, ph=None):
+        """Fit set ``S`` (from the model values, or on from ``ph``) and judge it."""
+        free = [keep[m] for m in S]
+        screen = ph is None
+        ph, _J, parts, res = prob.fit(free, theta0, np.log(theta0[free]) if screen else ph,
+                                      ftol=SCREEN_FTOL if screen else 1e-8)
+        f = judge(S, ph, parts)
+        f['converged'] = not screen or res.status != 2  # 2: stopped by ftol
+        return f
 
     # The reference: every estimated parameter at the fit's values, judged on the data's
     # noise; the score's true covariance over the one the chi-square assumes at it.
@@ -917,7 +941,8 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     n_d = float(np.mean([s.n_d for s in prob.specs]))
     scale = max(float(np.trace(np.linalg.pinv(Ja.T @ Ja, hermitian=True) @ B)) * 2 * n_d / k,
                 1.0)
-    judge(tuple(range(k)), phi, parts_all)
+    fits.append(judge(tuple(range(k)), phi, parts_all))
+    fits[-1]['converged'] = True
     first = None
     for size in range(1, min(k, opts.max_explanation) + 1):
         if first is not None and size > first + 1:
@@ -932,12 +957,15 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         for _c, S in ranked[:n_try]:
             if len(S) == k:
                 continue
-            free = [keep[m] for m in S]
-            ph, _J, parts, _res = prob.fit(free, theta0, np.log(theta0[free]))
-            judge(S, ph, parts)
-            if first is None and fits[-1]['admissible'] and fits[-1]['explains']:
+            f = refit(S)
+            if f['admissible'] and not f['converged']:  # it may be chosen: converge it
+                f = refit(S, f['phi'])
+            fits.append(f)
+            if first is None and f['admissible'] and f['explains']:
                 first = size
     ref = min(fits, key=lambda f: f['chi2'])
+    if not ref['converged']:  # the reference of every likelihood ratio: converge it
+        fits[fits.index(ref)] = ref = refit(ref['S'], ref['phi'])
     out['tried'] = fits
     out['scale'] = scale
     n_obs = sum(2 * float(np.sum(s.rank)) for s in prob.specs)
