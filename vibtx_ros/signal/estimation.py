@@ -132,8 +132,10 @@ class WelchPlan:
         seg = X[starts[:, None] + np.arange(self.nperseg)]          # (b, nperseg, m)
         F = np.fft.rfft(seg * self.window[None, :, None], axis=1)     # (b, n_freq, m)
         pinv, WV = self._trend
+        if lines is not None:  # the trend's DFT on the kept lines only (the same sums)
+            F, WV = F[:, np.asarray(lines)], WV[np.asarray(lines)]
         F -= np.einsum('kj,bjm->bkm', WV, np.einsum('jn,bnm->bjm', pinv, seg))
-        return F if lines is None else F[:, np.asarray(lines)]
+        return F
 
     @cached_property
     def _trend(self) -> tuple[np.ndarray, np.ndarray]:
