@@ -417,24 +417,28 @@ def _bands(specs: list[FitSpectra], G_pred: list[np.ndarray], opts: UpdateOption
     hi_all = max(s.band_hz[1] for s in specs)
     centres, lo, hi = est.third_octave_bands(lo_all * 10 ** 0.05, hi_all * 10 ** -0.05)
     z = float(stats.norm.ppf(0.5 + opts.confidence / 2))
+    # per record, once: the line arrays every band sums a part of
+    per = [(s, s.coherent_power(s.Gxy), s.coherent_power(G), s.multiple_coherence,
+            np.abs(s.residual(G)) ** 2, np.abs(s.residual(np.zeros_like(G))) ** 2)
+           for s, G in zip(specs, G_pred, strict=True)]
     rows = []
     for b in range(centres.size):
         pm = pp = 0.0
         coh, eps, n = [], [], 0
         T = S = m = 0.0
-        for s, G in zip(specs, G_pred, strict=True):
+        for s, cp_meas, cp_pred, gamma, r2, s2 in per:
             inb = (s.f >= lo[b]) & (s.f < hi[b])
             if not inb.any():
                 continue
             df = s.fs / s.plan.nperseg
-            pm += float(np.sum(s.coherent_power(s.Gxy)[inb])) * df
-            pp += float(np.sum(s.coherent_power(G)[inb])) * df
-            g = s.multiple_coherence[inb]
+            pm += float(np.sum(cp_meas[inb])) * df
+            pp += float(np.sum(cp_pred[inb])) * df
+            g = gamma[inb]
             coh.extend(g.tolist())
             eps.extend(est.random_error_magnitude(g, s.n_d).tolist())
             n += int(inb.sum())
-            T += s.n_d * float(np.sum(np.abs(s.residual(G)[inb]) ** 2))
-            S += s.n_d * float(np.sum(np.abs(s.residual(np.zeros_like(G))[inb]) ** 2))
+            T += s.n_d * float(np.sum(r2[inb]))
+            S += s.n_d * float(np.sum(s2[inb]))
             m += float(np.sum(s.rank[inb]))
         err = 10 * math.log10(pm / pp) if pm > 0 and pp > 0 else math.nan
         e = float(np.median(eps)) if eps else math.nan
