@@ -111,6 +111,7 @@ def _matrices(extra: str, perturb: dict):
 
 
 @functools.cache
+@functools.cache  # the drives are shared by the tests (the results are not changed)
 def independent_drive(extra: str = '', perturb: tuple = (), *, seed: int = 1,
                       duration: float = 60.0, fs: float = 500.0, noise: float = 0.02,
                       friction_n: float = 40.0, speed: float = 2.0) -> dict:
@@ -165,8 +166,14 @@ def independent_drive(extra: str = '', perturb: tuple = (), *, seed: int = 1,
     n_out = int(round(duration * fs))
     n_all = int(round((duration + warm) * fs)) * sub
     t_all = np.arange(n_all + 1) * h - warm
-    rF = _road(-warm, h, n_all + 1, speed, 0.0, seed)
-    rR = _road(-warm, h, n_all + 1, speed, WHEELBASE / speed, seed)
+    delay = WHEELBASE / speed
+    shift = round(delay / h)
+    if abs(shift * h - delay) <= 1e-9 * delay:  # the rear road is the front one, delayed
+        both = _road(-warm - delay, h, n_all + 1 + shift, speed, 0.0, seed)
+        rF, rR = both[:, shift:], both[:, :n_all + 1]
+    else:
+        rF = _road(-warm, h, n_all + 1, speed, 0.0, seed)
+        rR = _road(-warm, h, n_all + 1, speed, delay, seed)
     W = np.vstack([rF[0], rR[0], rF[1], rR[1]]).T
     U = W[:-1] @ G0.T + W[1:] @ G1.T
     fric = np.zeros(n_all // sub + 1)
