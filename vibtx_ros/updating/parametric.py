@@ -486,6 +486,7 @@ def _affine_sensitivity(model, derivatives: Sequence[tuple], f_hz: np.ndarray,
     cols = np.concatenate([right, fi.size + ground])
     Zs = np.stack([Z.real, Z.imag])                                  # (2, f, l), real
     jw = 2j * np.pi * f
+    w, w2 = jw.imag[:, None], (jw ** 2).real[:, None]  # omega and (j omega)^2 = -omega^2
     for p, b in enumerate(blocks):
         # this parameter's own rows and columns (a spring: two DoFs), within left x cols
         sub = [a[np.ix_(left, cols)] for a in b]
@@ -493,13 +494,24 @@ def _affine_sensitivity(model, derivatives: Sequence[tuple], f_hz: np.ndarray,
         lp, rp = np.flatnonzero(nzp.any(axis=1)), np.flatnonzero(nzp.any(axis=0))
         if lp.size == 0:
             continue
-        # v = sum over powers of (j w)^power z^T dA: real products, then complex
-        v = np.zeros((f.size, rp.size), dtype=complex)
+        # v = sum over powers of (j w)^power z^T dA: real products, the powers of j w
+        # applied to the real and imaginary parts, (j w)(x + j y) = -w y + j w x and
+        # (j w)^2 (x + j y) = -w^2 x - j w^2 y (the products and sums the complex ones do)
+        vr, vi = np.zeros((f.size, rp.size)), np.zeros((f.size, rp.size))
         for power, a in enumerate(sub):
             if not np.any(a):
                 continue
             t = Zs[:, :, lp] @ a[np.ix_(lp, rp)]                      # (2, f, r_p)
-            v += (jw ** power)[:, None] * (t[0] + 1j * t[1])
+            if power == 0:
+                vr += t[0]
+                vi += t[1]
+            elif power == 1:
+                vr -= w * t[1]
+                vi += w * t[0]
+            else:
+                vr += w2 * t[0]
+                vi += w2 * t[1]
+        v = vr + 1j * vi
         # dH = -z^T (dD_ff u + dD_fg e_g)
         out[:, :, p] = -np.matmul(v[:, None, :], U[:, rp, :])[:, 0]
     return out
