@@ -829,8 +829,9 @@ COLLINEAR = 0.9
 #: Refits of the best-ranked candidate sets, by size.
 REFITS = {1: 4, 2: 4, 3: 3, 4: 2}
 #: Relative cost decrease at which :func:`_select` stops a candidate set's fit first; a set
-#: that may be chosen (admissible, or the smallest chi-square) is then fitted on from there
-#: to the default tolerance (1e-8), which ends where one fit to 1e-8 ends. A wrong set's fit
+#: that may be chosen (one that explains; without one, an admissible one; the smallest
+#: chi-square) is then fitted on from there to the default tolerance (1e-8), which ends
+#: where one fit to 1e-8 ends. A wrong set's fit
 #: is a large-residual Gauss-Newton fit that creeps (the demo bag: 27 and 42 iterations,
 #: the last half within 1e-4 of its end); stopped at 1e-5 its chi-square, reported only,
 #: is within 2e-5 of the converged one (measured) and it decides no choice.
@@ -962,11 +963,14 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
             if len(S) == k:
                 continue
             f = refit(S)
-            if f['admissible'] and not f['converged']:  # it may be chosen: converge it
+            if f['admissible'] and f['explains'] and not f['converged']:  # may be chosen
                 f = refit(S, f['phi'])
             fits.append(f)
             if first is None and f['admissible'] and f['explains']:
                 first = size
+    if not any(f['admissible'] and f['explains'] for f in fits):  # a partial one may be
+        fits = [refit(f['S'], f['phi']) if f['admissible'] and not f['converged'] else f
+                for f in fits]
     ref = min(fits, key=lambda f: f['chi2'])
     if not ref['converged']:  # the reference of every likelihood ratio: converge it
         fits[fits.index(ref)] = ref = refit(ref['S'], ref['phi'])
