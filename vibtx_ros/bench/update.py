@@ -150,5 +150,10 @@ def run(quick: bool = False) -> list[dict]:
         'n': 2, 'params': {'check': check, 'goal_s': GOAL_S, 'ours_cpu_s': ours_cpu,
                            'peer_cpu_s': peer_cpu, 'peer_nfev': int(pres.nfev),
                            'ours_nfev': res.fit['nfev'], 'bag_write_s': t_bag,
+                           # model evaluations with sensitivities, estimation + explanation
+                           # search (load-independent; this bag: 62 before the candidate
+                           # screening of identify._select, 57 after; the demo bag
+                           # bags/rear_mounted_worn: 147 -> 113)
+                           'ours_jacobians': res.fit['n_jac'] + res.fit['select_n_jac'],
                            'parameters': len(res.parameters), 'estimated': len(names)},
     }]

@@ -209,7 +209,9 @@ class UpdateResult:
     records : list of str
         Record names.
     fit : dict
-        Cost, evaluations, the Wald statistic, timing, the fast-path check.
+        Cost, evaluations (``n_eval``/``n_jac`` of the estimation, ``select_n_eval``/
+        ``select_n_jac`` of the explanation search), the Wald statistic, timing, the
+        fast-path check.
     warnings : list of str
         What the reader must know.
     spectra : list of FitSpectra
@@ -736,6 +738,7 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                 wald=wald, wald_limit=wald_limit, nonaffine=[n for n, a in zip(
                     pm.names, pm.affine, strict=True) if not a],
                 fast_path_error=fast_err, n_eval=prob.n_eval, n_jac=prob.n_jac,
+                select_n_eval=prob_d.n_eval, select_n_jac=prob_d.n_jac,
                 candidates=[{'parameters': f['parameters'], 'chi2': f['chi2'],
                              'p': f.get('p'), 'admissible': f['admissible'],
                              'explains': f['explains'], 'fixes': f['fixes'],
