@@ -209,7 +209,9 @@ class UpdateResult:
     records : list of str
         Record names.
     fit : dict
-        Cost, evaluations, the Wald statistic, timing, the fast-path check.
+        Cost, evaluations (``n_eval``/``n_jac`` of the estimation, ``select_n_eval``/
+        ``select_n_jac`` of the explanation search), the Wald statistic, timing, the
+        fast-path check.
     warnings : list of str
         What the reader must know.
     spectra : list of FitSpectra
@@ -352,8 +354,14 @@ class _Problem:
                                                                           strict=True)])
         return np.concatenate([r.real, r.imag])
 
-    def fit(self, free: list[int], base: np.ndarray, phi0: np.ndarray):
-        """Least-squares fit of ``free``; returns (phi, J, parts at the optimum, result)."""
+    def fit(self, free: list[int], base: np.ndarray, phi0: np.ndarray, ftol: float = 1e-8):
+        """
+        Least-squares fit of ``free``; returns (phi, J, parts at the optimum, result).
+
+        ``ftol``: the relative decrease of the cost below which the fit stops
+        (:func:`scipy.optimize.least_squares`' default 1e-8; :func:`_select` screens
+        candidate sets at :data:`SCREEN_FTOL` first).
+        """
         cache: dict = {}
 
         def parts(phi, jac):
@@ -375,7 +383,7 @@ class _Problem:
         hi = np.log(base[free]) + math.log(BOUND_FACTOR)
         x0 = np.clip(phi0, lo + 1e-9, hi - 1e-9)
         res = optimize.least_squares(fun, x0, jac=jac, bounds=(lo, hi), method='trf',
-                                     x_scale='jac', max_nfev=60)
+                                     x_scale='jac', max_nfev=60, ftol=ftol)
         p = parts(res.x, True)
         return res.x, self.stack(self.specs, p, True), p, res
 
@@ -411,24 +419,28 @@ def _bands(specs: list[FitSpectra], G_pred: list[np.ndarray], opts: UpdateOption
     hi_all = max(s.band_hz[1] for s in specs)
     centres, lo, hi = est.third_octave_bands(lo_all * 10 ** 0.05, hi_all * 10 ** -0.05)
     z = float(stats.norm.ppf(0.5 + opts.confidence / 2))
+    # per record, once: the line arrays every band sums a part of
+    per = [(s, s.coherent_power(s.Gxy), s.coherent_power(G), s.multiple_coherence,
+            np.abs(s.residual(G)) ** 2, np.abs(s.residual(np.zeros_like(G))) ** 2)
+           for s, G in zip(specs, G_pred, strict=True)]
     rows = []
     for b in range(centres.size):
         pm = pp = 0.0
         coh, eps, n = [], [], 0
         T = S = m = 0.0
-        for s, G in zip(specs, G_pred, strict=True):
+        for s, cp_meas, cp_pred, gamma, r2, s2 in per:
             inb = (s.f >= lo[b]) & (s.f < hi[b])
             if not inb.any():
                 continue
             df = s.fs / s.plan.nperseg
-            pm += float(np.sum(s.coherent_power(s.Gxy)[inb])) * df
-            pp += float(np.sum(s.coherent_power(G)[inb])) * df
-            g = s.multiple_coherence[inb]
+            pm += float(np.sum(cp_meas[inb])) * df
+            pp += float(np.sum(cp_pred[inb])) * df
+            g = gamma[inb]
             coh.extend(g.tolist())
             eps.extend(est.random_error_magnitude(g, s.n_d).tolist())
             n += int(inb.sum())
-            T += s.n_d * float(np.sum(np.abs(s.residual(G)[inb]) ** 2))
-            S += s.n_d * float(np.sum(np.abs(s.residual(np.zeros_like(G))[inb]) ** 2))
+            T += s.n_d * float(np.sum(r2[inb]))
+            S += s.n_d * float(np.sum(s2[inb]))
             m += float(np.sum(s.rank[inb]))
         err = 10 * math.log10(pm / pp) if pm > 0 and pp > 0 else math.nan
         e = float(np.median(eps)) if eps else math.nan
@@ -726,6 +738,7 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                 wald=wald, wald_limit=wald_limit, nonaffine=[n for n, a in zip(
                     pm.names, pm.affine, strict=True) if not a],
                 fast_path_error=fast_err, n_eval=prob.n_eval, n_jac=prob.n_jac,
+                select_n_eval=prob_d.n_eval, select_n_jac=prob_d.n_jac,
                 candidates=[{'parameters': f['parameters'], 'chi2': f['chi2'],
                              'p': f.get('p'), 'admissible': f['admissible'],
                              'explains': f['explains'], 'fixes': f['fixes'],
@@ -818,6 +831,14 @@ SEPARATE = 6.0
 COLLINEAR = 0.9
 #: Refits of the best-ranked candidate sets, by size.
 REFITS = {1: 4, 2: 4, 3: 3, 4: 2}
+#: Relative cost decrease at which :func:`_select` stops a candidate set's fit first; a set
+#: that may be chosen (one that explains; without one, an admissible one; the smallest
+#: chi-square) is then fitted on from there to the default tolerance (1e-8), which ends
+#: where one fit to 1e-8 ends. A wrong set's fit
+#: is a large-residual Gauss-Newton fit that creeps (the demo bag: 27 and 42 iterations,
+#: the last half within 1e-4 of its end); stopped at 1e-5 its chi-square, reported only,
+#: is within 2e-5 of the converged one (measured) and it decides no choice.
+SCREEN_FTOL = 1e-5
 #: Words a service engineer reads, by parameter key (the last part of the name).
 WORDS = {'k1': 'the seat suspension spring', 'c1': 'the seat damper',
          'k2': 'the rear tyre stiffness', 'c2': 'the rear tyre damping',
@@ -872,7 +893,8 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     likelihood ratio of each against that one its ``p``. Without an explaining set, the
     admissible set that reaches the most bands (the simplest, then the smallest chi-square)
     and improves the fit significantly is a partial explanation; under model error the
-    chi-square ranks wrong models, so it does not pick among them.
+    chi-square ranks wrong models, so it does not pick among them. Each set is fitted to
+    :data:`SCREEN_FTOL` first and on to the default tolerance when it may be chosen.
     """
     names = prob.pm.names
     alpha = 1 - opts.confidence
@@ -898,13 +920,23 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         rem = _remaining(after, opts)
         worse = [bool(j and ra and (not rb or a['misfit_db'] > b['misfit_db']))
                  for j, ra, rb, a, b in zip(judged, rem, remaining, after, rows, strict=True)]
-        fits.append({'S': tuple(S), 'parameters': [names[i] for i in free],
+        return {'S': tuple(S), 'parameters': [names[i] for i in free],
                      'values': {names[i]: float(math.exp(v)) for i, v in zip(free, ph,
                                                                               strict=True)},
                      'chi2': _chi2_total(prob.specs, parts), 'after': after, 'remaining': rem,
                      'admissible': not any(worse), 'explains': not any(rem),
                      'fixes': sum(rb and not ra for ra, rb in zip(rem, remaining,
-                                                                  strict=True))})
+                                                                  strict=True)), 'phi': ph}
+
+    def refit(S, ph=None):
+        """Fit set ``S`` (from the model values, or on from ``ph``) and judge it."""
+        free = [keep[m] for m in S]
+        screen = ph is None
+        ph, _J, parts, res = prob.fit(free, theta0, np.log(theta0[free]) if screen else ph,
+                                      ftol=SCREEN_FTOL if screen else 1e-8)
+        f = judge(S, ph, parts)
+        f['converged'] = not screen or res.status != 2  # 2: stopped by ftol
+        return f
 
     # The reference: every estimated parameter at the fit's values, judged on the data's
     # noise; the score's true covariance over the one the chi-square assumes at it.
@@ -917,7 +949,8 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     n_d = float(np.mean([s.n_d for s in prob.specs]))
     scale = max(float(np.trace(np.linalg.pinv(Ja.T @ Ja, hermitian=True) @ B)) * 2 * n_d / k,
                 1.0)
-    judge(tuple(range(k)), phi, parts_all)
+    fits.append(judge(tuple(range(k)), phi, parts_all))
+    fits[-1]['converged'] = True
     first = None
     for size in range(1, min(k, opts.max_explanation) + 1):
         if first is not None and size > first + 1:
@@ -932,12 +965,18 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         for _c, S in ranked[:n_try]:
             if len(S) == k:
                 continue
-            free = [keep[m] for m in S]
-            ph, _J, parts, _res = prob.fit(free, theta0, np.log(theta0[free]))
-            judge(S, ph, parts)
-            if first is None and fits[-1]['admissible'] and fits[-1]['explains']:
+            f = refit(S)
+            if f['admissible'] and f['explains'] and not f['converged']:  # may be chosen
+                f = refit(S, f['phi'])
+            fits.append(f)
+            if first is None and f['admissible'] and f['explains']:
                 first = size
+    if not any(f['admissible'] and f['explains'] for f in fits):  # a partial one may be
+        fits = [refit(f['S'], f['phi']) if f['admissible'] and not f['converged'] else f
+                for f in fits]
     ref = min(fits, key=lambda f: f['chi2'])
+    if not ref['converged']:  # the reference of every likelihood ratio: converge it
+        fits[fits.index(ref)] = ref = refit(ref['S'], ref['phi'])
     out['tried'] = fits
     out['scale'] = scale
     n_obs = sum(2 * float(np.sum(s.rank)) for s in prob.specs)
