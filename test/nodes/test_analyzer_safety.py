@@ -92,17 +92,20 @@ def test_failed_run_keeps_the_earlier_report_and_bad_output_dir_is_refused_first
                            '-p', f'bag_path:={tmp_path / "no_such_bag"}',
                            '-p', f'output_dir:={out_dir}', '-p', 'linger:=0.0'], cwd=tmp_path)
     (tmp_path / 'a_file').write_text('mine')
-    t0 = time.monotonic()
-    # the whole bag: the time bound below proves the refusal came before its long analysis
-    refused = _start(procs, tmp_path, BAG, '-p', f'output_dir:={tmp_path / "a_file"}')
+    # The same missing bag: with a folder as output_dir (``missing``) the run reads the bag
+    # and fails on it; with a file, the refusal names output_dir and never the bag, so the
+    # output is checked before the bag is read (no wall-clock bound: CI's load varies).
+    refused = _start(procs, tmp_path, tmp_path / 'no_such_bag',
+                     '-p', f'output_dir:={tmp_path / "a_file"}')
     text = refused.communicate(timeout=60)[0]
     assert refused.returncode == 2, text
     assert 'output_dir' in text and 'is a file' in text and 'Traceback' not in text, text
-    assert time.monotonic() - t0 < 10.0  # before the analysis (start-up only)
+    assert 'no_such_bag' not in text and 'analysis' not in text, text
     assert (tmp_path / 'a_file').read_text() == 'mine'
     text = missing.communicate(timeout=60)[0]
     assert missing.returncode == 2, text
     assert 'earlier report' in text and 'Traceback' not in text, text
+    assert 'no_such_bag' in text, text  # this run did read (try) the bag
     assert _tree(out_dir) == before
 
 
