@@ -130,8 +130,9 @@ def _write(folder: Path, key: str, value) -> None:
         folder.mkdir(mode=0o700, parents=True, exist_ok=True)
         if not _private(folder, folder.stat()):
             return
-        tmp = folder / f'.{key}.{os.getpid()}.tmp'
-        fd = os.open(tmp, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+        name = folder / f'.{key}.{os.getpid()}.tmp'
+        fd = os.open(name, os.O_WRONLY | os.O_CREAT | os.O_EXCL | os.O_NOFOLLOW, 0o600)
+        tmp = name  # ours from here on: only a file this call created is removed below
         with os.fdopen(fd, 'wb') as fh:
             pickle.dump(value, fh, protocol=pickle.HIGHEST_PROTOCOL)
         os.replace(tmp, folder / f'{key}{_SUFFIX}')
