@@ -14,6 +14,8 @@ import resource
 import subprocess
 import sys
 
+import pytest
+
 HEAVY = ('numpy', 'scipy', 'scipy.signal', 'scipy.stats', 'matplotlib', 'rosbags', 'rclpy')
 # vibtx --help needs no numpy at all; 1.5x leaves room for a noisy neighbour.
 HELP_RATIO = 1.5
@@ -48,6 +50,19 @@ def test_engines_import_without_scipy_signal():
     # the predictor (node and vibtx predict) designs its weighting filter on first use
     loaded = _loaded('import vibtx_ros.predictor, vibtx_ros.dynamics.state_space')
     assert not loaded & {'scipy.signal', 'scipy.stats', 'matplotlib'}, loaded
+
+
+def test_seat_predictor_node_declares_its_parameters_before_the_engine():
+    # its first log line ("building the model ...") comes after rclpy and the parameter
+    # table, before the model code and scipy: the operator sees the node alive in about
+    # half the time (README "Latency, CPU and start-up")
+    pytest.importorskip('rclpy')
+    probe = ('import sys\nimport vibtx_ros.nodes.seat_predictor\n'
+             'print(",".join(m for m in ("scipy", "vibtx_ros.predictor", "vibtx_ros.dynamics",'
+             ' "vibtx_ros.nodes.cdr") if m in sys.modules))')
+    out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
+                         timeout=60, check=True).stdout.strip()
+    assert out == '', f"imported at the node module's import: {out}"
 
 
 def test_help_costs_less_than_importing_numpy():

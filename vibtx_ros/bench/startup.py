@@ -6,11 +6,14 @@ Each command runs as a fresh process, interleaved round by round with a bare
 ``python -c 'import numpy'`` (the floor of any numpy program), so each ratio compares
 the two on the same machine state. ``vibtx --help`` is timed in CPU seconds of the
 child (``resource.getrusage(RUSAGE_CHILDREN)``: on a shared machine wall time measures
-the neighbours); the seat_predictor (``rear_mounted``: model, FRFs, impulse responses,
-rclpy) in wall seconds from the start of the process to its first log line (what an
-operator waits for), and to its ``/diagnostics``-ready state is not timed. Goals on an
-idle machine: ``vibtx --help`` <= 0.4 s, the first log line <= 0.8 s; the records give
-the ratios to the numpy import, which hold on a loaded machine too.
+the neighbours); the seat_predictor (``rear_mounted``: rclpy, parameters, then the
+model, FRFs, impulse responses and the ISO 2631-1 weighting) in wall seconds from the
+start of the process to its first log line (what an operator waits for: the node says
+what it builds before it imports the engine) and to its subscriptions (the last
+"waiting for the first message" line: the node hears its inputs from then on). Goals on
+an idle machine: ``vibtx --help`` <= 0.4 s, the first log line <= 0.8 s (the
+subscriptions have no goal: the model and its weighting take what they take); the
+records give the ratios to the numpy import, which hold on a loaded machine too.
 """
 
 from __future__ import annotations
@@ -40,19 +43,24 @@ def _cpu(argv: list[str]) -> tuple[float, float]:
     return cpu, time.perf_counter() - w0
 
 
-def _first_log(exe: str) -> float | None:
-    """Wall seconds from the start of the seat_predictor to its first log line."""
+def _first_log(exe: str) -> tuple[float | None, float | None]:
+    """Wall seconds from the start of the seat_predictor to its first log line, and to ready."""
     env = dict(os.environ, ROS_DOMAIN_ID=str(DOMAIN), ROS_AUTOMATIC_DISCOVERY_RANGE='LOCALHOST',
                RCUTILS_LOGGING_BUFFERED_STREAM='0', PYTHONUNBUFFERED='1')
     t0 = time.perf_counter()
     p = subprocess.Popen([exe, '--ros-args', '-p', 'model_config:=rear_mounted.yaml'],
                          stdout=subprocess.PIPE, stderr=subprocess.STDOUT, text=True, env=env)
-    took = None
+    took = ready = None
+    waiting = 0
     try:
         for line in p.stdout:
-            if '[seat_predictor]' in line:
+            if '[seat_predictor]' in line and took is None:
                 took = time.perf_counter() - t0
-                break
+            if 'waiting for the first message' in line:
+                waiting += 1
+                if waiting == 3:   # rear_mounted: front wheel, rear wheel, hitch
+                    ready = time.perf_counter() - t0
+                    break
     finally:
         p.send_signal(signal.SIGINT)
         try:
@@ -60,7 +68,7 @@ def _first_log(exe: str) -> float | None:
         except subprocess.TimeoutExpired:
             p.kill()
             p.wait()
-    return took
+    return took, ready
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -79,14 +87,16 @@ def run(quick: bool = False) -> list[dict]:
     """
     rounds = 3 if quick else 7
     exe = shutil.which('seat_predictor')
-    numpy_cpu, numpy_wall, help_cpu, node_wall = [], [], [], []
+    numpy_cpu, numpy_wall, help_cpu, node_wall, node_ready = [], [], [], [], []
     for _ in range(rounds):
         c, w = _cpu(NUMPY)
         numpy_cpu.append(c)
         numpy_wall.append(w)
         help_cpu.append(_cpu(HELP)[0])
         if exe:
-            node_wall.append(_first_log(exe))
+            first, ready = _first_log(exe)
+            node_wall.append(first)
+            node_ready.append(ready)
     base = {'rounds': rounds, 'import_numpy_cpu_s': numpy_cpu, 'import_numpy_wall_s': numpy_wall,
             'loadavg': os.getloadavg()}
     h, nc = min(help_cpu), min(numpy_cpu)
@@ -104,6 +114,16 @@ def run(quick: bool = False) -> list[dict]:
                      'params': dict(base, runs_s=node_wall, x_import_numpy=nw / nn,
                                     goal='<= 0.8 s idle',
                                     check=f'ok: {nw / nn:.2f}x import numpy')})
+        ready = [w for w in node_ready if w is not None]
+        if ready:
+            nr = min(ready)
+            recs.append({'name': 'start: seat_predictor rear_mounted to its subscriptions '
+                                 '(wall s)', 'ours_s': nr,
+                         'peer': "python -c 'import numpy' (wall s)", 'peer_s': nn,
+                         'ratio': nn / nr, 'limit': None, 'limit_s': None, 'n': len(ready),
+                         'params': dict(base, runs_s=node_ready, x_import_numpy=nr / nn,
+                                        goal='none (the model, FIRs and weighting)',
+                                        check=f'ok: {nr / nn:.2f}x import numpy')})
     else:
         recs.append({'name': 'start: seat_predictor first log line', 'ours_s': None,
                      'peer': None, 'peer_s': None, 'ratio': None, 'limit': None,

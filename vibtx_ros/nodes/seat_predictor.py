@@ -40,18 +40,20 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from vibtx_ros.bagio.codec import Template
 from vibtx_ros.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
                               exposure_status, input_status, stream_status, values_text)
-from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, endpoint_problems,
                                     message_class, on_set_settings, other_publishers,
                                     qos_events, spin_node, steady_timer, unknown_parameters,
                                     warn_params_files)
+from vibtx_ros.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
 from vibtx_ros.rep145 import STANDARD_GRAVITY
-from vibtx_ros.predictor import (NODE_SETTINGS, SETTINGS, PredictorParams, SeatPredictor,
-                                 load_predictor_model, prediction_template)
+
+# The engine (vibtx_ros.predictor: the model code, scipy) and the raw-CDR layer
+# (vibtx_ros.nodes.cdr: rosbags' type store) are imported in _setup, after the parameters
+# are declared and checked and the first line is logged: about a second of every start
+# that an operator then sees explained instead of waiting in silence.
 
 __all__ = ['SeatPredictorNode', 'SeatPredictorWiring', 'main']
 
@@ -117,21 +119,45 @@ class SeatPredictorWiring:
 
     def _setup(self, p: dict) -> None:
         """Build the model, its impulse responses, the publishers and the health state."""
+        self._build_engine(p)
+        self._params_cb = on_set_settings(self, NODE_SETTINGS, self._apply)
+        self.add_on_set_parameters_callback(self._params_cb)
+        self._fqn = self.get_fully_qualified_name()
+        self._start_values = {n: p[n] for n in WATCHED}
+        self._make_publishers()
+        self.frame_id = p['frame_id']
+        self.startup_grace_s = p['startup_grace_s']
+        self.prediction_std, self.include_gravity = p['prediction_std'], p['include_gravity']
+        self.input_timeout_s = p['input_timeout_s']
+        qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
+        self.input_qos, self.input_qos_name = qos, p['input_qos']
+        self.diagnostics_period = p['diagnostics_period']
+        self.subs, self._tick_timer, self._diag_timer = [], None, None
+        self._health_state()
+
+    def _build_engine(self, p: dict) -> None:
+        """Say what is being built, import the engine, build the predictor and its weighting."""
+        self.get_logger().info(
+            f"building the model {p['model_config']!r}"
+            + (f" with the measured FRFs {p['frf_file']!r}" if p['frf_file'] else '')
+            + f", its impulse responses at {p['fs']:g} Hz and the ISO 2631-1 weighting")
+        from vibtx_ros.nodes.cdr import typestore  # noqa: PLC0415 - after the first log line
+        from vibtx_ros.predictor import SeatPredictor, load_predictor_model  # noqa: PLC0415
+
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
                                        PredictorParams(**{n: p[n] for n in SETTINGS.names}))
         self.get_logger().info(f'model {self.predictor.model_name!r}: '
                                f'{len(self.predictor.channels)} input channels, '
                                f'{self.predictor.ir_summary()}')
-        # the exposure weighting is designed (scipy.signal imported) after the first log line
-        # and before the first input: the first prediction does not wait for it
+        # the exposure weighting is designed (scipy.signal imported) after the model's log
+        # line and before the first input: the first prediction does not wait for it
         _ = self.predictor.meter.sos
         if self.predictor.weighting_note:   # fs below 200 Hz
             self.get_logger().warning(self.predictor.weighting_note)
-        self._params_cb = on_set_settings(self, NODE_SETTINGS, self._apply)
-        self.add_on_set_parameters_callback(self._params_cb)
-        self._fqn = self.get_fully_qualified_name()
-        self._started = time.monotonic()
-        self._start_values = {n: p[n] for n in WATCHED}
+        self._store = typestore()  # message layouts for the raw path
+
+    def _make_publishers(self) -> None:
+        """Create the prediction, seat/exposure and /diagnostics publishers."""
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
         self.pub = self._make_publisher(
             Imu, self.predictor.output_topic, RELIABLE_QOS,
@@ -140,10 +166,10 @@ class SeatPredictorWiring:
             DiagnosticArray, 'seat/exposure', RELIABLE_QOS,
             event_callbacks=qos_events(self, 'output seat/exposure', publisher=True))
         self.pub_diag = self._make_publisher(DiagnosticArray, '/diagnostics', RELIABLE_QOS)
-        self.frame_id = p['frame_id']
-        self.startup_grace_s = p['startup_grace_s']
-        self.prediction_std, self.include_gravity = p['prediction_std'], p['include_gravity']
-        self.input_timeout_s = p['input_timeout_s']
+
+    def _health_state(self) -> None:
+        """Reset the counters and clocks behind /diagnostics to a fresh start."""
+        self._started = time.monotonic()
         self._others: list[str] = []     # other publishers on our output topic now
         self._resolved = {inp.name: self.resolve_topic_name(inp.topic)
                           for inp in self.predictor.inputs}
@@ -153,8 +179,7 @@ class SeatPredictorWiring:
         self._last_input: float | None = None     # wall time of the newest input message
         self._last_publish: float | None = None   # wall time of the newest prediction
         self._wrong_types: dict[str, set[str]] = {}  # topic -> other types published now
-        self._store = typestore()  # message layouts for the raw path
-        self._writer: Template | None = None
+        self._writer = None  # the prediction's message template (vibtx_ros.bagio.codec)
         self._undecodable: dict[str, int] = {}  # input name -> messages that failed to decode
         self._bad_orientation: dict[str, int] = {}  # input name -> messages refused for it
         self._orientation_problem: dict[str, str] = {}  # input name -> the newest reason
@@ -163,10 +188,6 @@ class SeatPredictorWiring:
         self._stall = StallWatch(self._stall_limit())
         self._stalled_s = 0.0
         self._said_stopped = False
-        qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
-        self.input_qos, self.input_qos_name = qos, p['input_qos']
-        self.diagnostics_period = p['diagnostics_period']
-        self.subs, self._tick_timer, self._diag_timer = [], None, None
 
     def _start(self) -> None:
         """Subscribe to every input and start the tick and diagnostics timers."""
@@ -269,6 +290,8 @@ class SeatPredictorWiring:
         """Subscribe to one input as raw CDR; the decoder reads stamp and fields."""
         ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
         reading = inp.reading  # the fields to decode and their mounting
+        from vibtx_ros.nodes.cdr import raw_decoder  # noqa: PLC0415 - imported by _setup
+
         decode = raw_decoder(inp.msg_type, reading.fields, self._store)
         mounted = not reading.identity
         feed, publish, monotonic = self.predictor.feed, self._publish, time.monotonic
@@ -342,6 +365,8 @@ class SeatPredictorWiring:
             return
         self._last_publish = time.monotonic()
         if self._writer is None or self._writer.frame_id != self.frame_id:
+            from vibtx_ros.predictor import prediction_template  # noqa: PLC0415 - see _setup
+
             self._writer = prediction_template(self.predictor.model, self._store, self.frame_id,
                                                prediction_std=self.prediction_std)
         if self.include_gravity:   # the reading of an upright accelerometer (REP 145)
