@@ -148,6 +148,9 @@ def test_bad_prescribed_configs_end_the_node_with_one_line(procs, tmp_path):
     out = p.communicate(timeout=120)[0]
     lines = [x for x in out.strip().splitlines() if x.strip()]
     assert p.returncode == 2, out
-    assert len(lines) == 1, lines
-    assert lines[0].startswith('[SeatPredictorNode] error: ') and 'twice.yaml:' in lines[0]
-    assert BAD['twice'][1] in lines[0], lines[0]
+    # what it was building (the first log line, before the engine's imports), then the error
+    assert len(lines) == 2, lines
+    assert '[INFO]' in lines[0] and 'building the model' in lines[0], lines
+    assert 'twice.yaml' in lines[0], lines
+    assert lines[1].startswith('[SeatPredictorNode] error: ') and 'twice.yaml:' in lines[1]
+    assert BAD['twice'][1] in lines[1], lines[1]

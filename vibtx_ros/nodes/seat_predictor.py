@@ -138,9 +138,9 @@ class SeatPredictorWiring:
     def _build_engine(self, p: dict) -> None:
         """Say what is being built, import the engine, build the predictor and its weighting."""
         self.get_logger().info(
-            f"building the model {p['model_config']!r}"
-            + (f" with the measured FRFs {p['frf_file']!r}" if p['frf_file'] else '')
-            + f", its impulse responses at {p['fs']:g} Hz and the ISO 2631-1 weighting")
+            f"starting: building the model of {p['model_config']!r}"
+            + (f" with the measured FRFs of {p['frf_file']!r}" if p['frf_file'] else '')
+            + f" (FRFs, FIR filters at {p['fs']:g} Hz, the ISO 2631-1 weighting)")
         from vibtx_ros.nodes.cdr import typestore  # noqa: PLC0415 - after the first log line
         from vibtx_ros.predictor import SeatPredictor, load_predictor_model  # noqa: PLC0415
 
@@ -379,16 +379,40 @@ class SeatPredictorWiring:
     def _diagnostics(self):
         """Publish /diagnostics and seat/exposure; levels from the last window only."""
         self._check_types()
-        now = time.monotonic()
-        window = self.diagnostics_period
-        notice = self._notice()
+        now, window, notice = time.monotonic(), self.diagnostics_period, self._notice()
         ex = self.predictor.exposure()
-        st = st_ex = exposure_status(ex, settling=self.predictor.settling)
+        st_ex = exposure_status(ex, settling=self.predictor.settling)
         nums = {k: v for k, v in ex.items() if isinstance(v, (int, float))}
         entries = [Diagnostic(f'{self._fqn}: ISO 2631-1 exposure (predicted seat)',
-                              self.out_topic, st.level, _join(st.message, notice),
+                              self.out_topic, st_ex.level, _join(st_ex.message, notice),
                               dict(values_text(nums, dict.fromkeys(nums, 'no prediction yet')),
                                    model=self.predictor.model_name))]
+        counts, windows, ahead = self._input_counts()
+        arriving = {n for n, w in windows.items()
+                    if w['received'] or w['undecodable'] or w.get('bad_orientation')}
+        stopped = []
+        for inp in self.predictor.inputs:
+            st = self._input_status(inp, counts[inp.name], windows[inp.name], ahead=ahead,
+                                    arriving=arriving, now=now, window=window)
+            lines = self._health_log.update(inp.name, st, now, subject=f'input {inp.name}')
+            if st.message.startswith('inputs stopped'):
+                stopped.append(self._resolved[inp.name])   # said once for all, below
+            else:
+                for severity, line in lines:
+                    self._log(severity, line)
+            entries.append(self._input_entry(inp, counts[inp.name], st, notice))
+        self._say_stopped(stopped, arriving, window)
+        received = sum(w['received'] for w in windows.values())
+        entries.append(self._stream_status(now, received, window, notice))
+        self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
+        if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
+            self.pub_exposure.publish(diagnostic_array(
+                [exposure_message(ex, self._fqn, self.out_topic, st_ex,
+                                  self.predictor.params.exposure_s)],
+                self.get_clock().now().to_msg()))
+
+    def _input_counts(self) -> tuple[dict, dict, str]:
+        """Each input's counters, their change over the last window, and the newest input."""
         health = self.predictor.health(self._now())
         ahead = max(health, key=lambda n: health[n]['newest_stamp'], default='')
         counts, windows = {}, {}
@@ -399,47 +423,47 @@ class SeatPredictorWiring:
                 h['orientation_problem'] = self._orientation_problem[inp.name]
             counts[inp.name] = h
             windows[inp.name] = self._window.delta(inp.name, h)
-        arriving = {n for n, w in windows.items()
-                    if w['received'] or w['undecodable'] or w.get('bad_orientation')}
-        received = sum(w['received'] for w in windows.values())
-        since = now - self._started
-        stopped = []
-        for inp in self.predictor.inputs:
-            h, w, topic = counts[inp.name], windows[inp.name], self._resolved[inp.name]
-            qos = endpoint_problems(self, topic, self.input_qos, we_publish=False)
-            st = input_status(inp.name, topic, w, window_s=window,
-                              stamp_lag_s=h['stamp_lag_s'],
-                              max_latency_s=self.predictor.params.max_latency_s,
-                              newest_input=ahead if ahead != inp.name else '',
-                              n_channels=len(inp.channels),
-                              wrong_types=self._wrong_types.get(inp.topic, ()),
-                              msg_type=inp.msg_type,
-                              ever_received=(h['received'] + h['undecodable']
-                                             + h.get('bad_orientation', 0)),
-                              since_start_s=since,
-                              quiet_s=now - self._heard.get(inp.name, self._started),
-                              others_arrive=bool(arriving - {inp.name}),
-                              grace_s=self.startup_grace_s, timeout_s=self.input_timeout_s)
-            if qos:
-                words = (f'incompatible QoS, {"; ".join(qos)} (input_qos is '
-                         f'{self.input_qos_name}: input_qos:=sensor_data receives from '
-                         'reliable and best-effort publishers alike)')
-                st = Status('ERROR' if inp.name not in arriving else 'WARN',
-                            _join(words, st.message if st.level != 'OK' else ''))
-            if st.message.startswith('inputs stopped'):
-                stopped.append(topic)
-                self._health_log.update(inp.name, st, now, subject=f'input {inp.name}')
-            else:
-                for severity, line in self._health_log.update(inp.name, st, now,
-                                                              subject=f'input {inp.name}'):
-                    self._log(severity, line)
-            values = dict(values_text(h, {'newest_stamp': 'no finite sample yet'}),
-                          frame_id=self._frames.get(inp.name, 'n/a (no message yet)'),
-                          topic=inp.topic, msg_type=inp.msg_type,
-                          qos_incompatible_events=self.qos_incompatible.get(
-                              f'input {inp.name} on {topic}', 0))
-            entries.append(Diagnostic(f'{self._fqn}: input {inp.name} ({topic})', topic,
-                                      st.level, _join(st.message, notice), values))
+        return counts, windows, ahead
+
+    def _input_status(self, inp, h: dict, w: dict, *, ahead: str, arriving: set, now: float,
+                      window: float) -> Status:
+        """One input's level and words, with the QoS problems of its topic."""
+        topic = self._resolved[inp.name]
+        qos = endpoint_problems(self, topic, self.input_qos, we_publish=False)
+        st = input_status(inp.name, topic, w, window_s=window,
+                          stamp_lag_s=h['stamp_lag_s'],
+                          max_latency_s=self.predictor.params.max_latency_s,
+                          newest_input=ahead if ahead != inp.name else '',
+                          n_channels=len(inp.channels),
+                          wrong_types=self._wrong_types.get(inp.topic, ()),
+                          msg_type=inp.msg_type,
+                          ever_received=(h['received'] + h['undecodable']
+                                         + h.get('bad_orientation', 0)),
+                          since_start_s=now - self._started,
+                          quiet_s=now - self._heard.get(inp.name, self._started),
+                          others_arrive=bool(arriving - {inp.name}),
+                          grace_s=self.startup_grace_s, timeout_s=self.input_timeout_s)
+        if qos:
+            words = (f'incompatible QoS, {"; ".join(qos)} (input_qos is '
+                     f'{self.input_qos_name}: input_qos:=sensor_data receives from '
+                     'reliable and best-effort publishers alike)')
+            st = Status('ERROR' if inp.name not in arriving else 'WARN',
+                        _join(words, st.message if st.level != 'OK' else ''))
+        return st
+
+    def _input_entry(self, inp, h: dict, st: Status, notice: str) -> Diagnostic:
+        """One input's /diagnostics status: its level, words and counters."""
+        topic = self._resolved[inp.name]
+        values = dict(values_text(h, {'newest_stamp': 'no finite sample yet'}),
+                      frame_id=self._frames.get(inp.name, 'n/a (no message yet)'),
+                      topic=inp.topic, msg_type=inp.msg_type,
+                      qos_incompatible_events=self.qos_incompatible.get(
+                          f'input {inp.name} on {topic}', 0))
+        return Diagnostic(f'{self._fqn}: input {inp.name} ({topic})', topic, st.level,
+                          _join(st.message, notice), values)
+
+    def _say_stopped(self, stopped: list[str], arriving: set, window: float) -> None:
+        """Log "inputs stopped" once when every input went quiet together."""
         if stopped and len(stopped) == len(self.predictor.inputs) and not self._said_stopped:
             self._said_stopped = True
             self.get_logger().info(f'inputs stopped: no message on {", ".join(stopped)} for '
@@ -447,13 +471,6 @@ class SeatPredictorWiring:
                                    f'{self.predictor.published} predictions published')
         elif arriving:
             self._said_stopped = False
-        entries.append(self._stream_status(now, received, window, notice))
-        self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
-        if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
-            self.pub_exposure.publish(diagnostic_array(
-                [exposure_message(ex, self._fqn, self.out_topic, st_ex,
-                                  self.predictor.params.exposure_s)],
-                self.get_clock().now().to_msg()))
 
     def _stream_status(self, now: float, received: int, window: float,
                        notice: str = '') -> Diagnostic:
