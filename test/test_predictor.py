@@ -42,7 +42,9 @@ def _streams(sc, jitter=0.0, seed=0):
 
 def test_replay_matches_full_model_simulation(tractor, scenario):
     """FIR path (DC blocker on) vs exact time integration of the full model: < 1 % r.m.s."""
-    t, y, pred = replay(tractor, _streams(scenario), PredictorParams(fs=FS))
+    run = replay(tractor, _streams(scenario), PredictorParams(fs=FS))
+    t, y, pred = run.t, run.y, run.predictor   # a typed result that also unpacks
+    assert tuple(run) == (t, y, pred)
     truth = dict(zip(np.round(np.asarray(scenario['t']) * FS).astype(int),
                      scenario['seat_true'], strict=True))
     keep = t >= t[0] + pred.settling_times()['start_s']  # the settling the exposure skips

@@ -34,6 +34,7 @@ from __future__ import annotations
 import math
 from collections import deque
 from dataclasses import replace
+from typing import NamedTuple
 
 import numpy as np
 
@@ -49,7 +50,7 @@ from vibtx_ros.signal.iso2631 import ExposureMeter, band_limit
 
 __all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'PredictorParams',
            'SeatPredictor', 'load_predictor_model', 'model_settling_s', 'predict_series',
-           'prediction_template', 'replay']
+           'prediction_template', 'Replay', 'replay']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
 
@@ -582,8 +583,18 @@ def prediction_template(model: Model, typestore, frame_id: str, *,
                     constants=constants)
 
 
-def replay(model: Model, streams: dict, params: PredictorParams | None = None
-           ) -> tuple[np.ndarray, np.ndarray, SeatPredictor]:
+class Replay(NamedTuple):
+    """What :func:`replay` returns: the predictions and the predictor that made them."""
+
+    t: np.ndarray
+    """Stamps of the predictions, s."""
+    y: np.ndarray
+    """Predicted seat acceleration, m/s^2."""
+    predictor: SeatPredictor
+    """The predictor, for its counters (:meth:`SeatPredictor.stream_stats`, exposure)."""
+
+
+def replay(model: Model, streams: dict, params: PredictorParams | None = None) -> Replay:
     """
     Replay recorded inputs through a :class:`SeatPredictor` exactly as the node sees them.
 
@@ -607,12 +618,9 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None
 
     Returns
     -------
-    t : numpy.ndarray
-        Stamps of the predictions, s.
-    y : numpy.ndarray
-        Predicted seat acceleration, m/s^2.
-    predictor : SeatPredictor
-        The predictor, for its counters.
+    Replay
+        ``(t, y, predictor)``: the stamps (s) and values (m/s^2) of the predictions
+        and the predictor, for its counters.
 
     Raises
     ------
@@ -647,4 +655,4 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None
                 ys.append(y)
     t = np.concatenate(ts) if ts else np.zeros(0)
     y = np.concatenate(ys) if ys else np.zeros(0)
-    return t, y, pred
+    return Replay(t, y, pred)
