@@ -10,18 +10,32 @@ processes (``--workers``) or, with ``--scheduler ADDRESS``, as one task per bag 
 dask.distributed cluster (optional dependency ``dask[distributed]``; the workers must
 read the bags at the same paths). Exit code 0 when every bag was analysed completely,
 2 otherwise.
+
+The jobs: :func:`vibtx_ros.jobs.bag_analysis.analyze_to_folder` (one bag, with its likely
+causes) and :func:`vibtx_ros.jobs.fleet_analysis.analyze_fleet`; this module parses,
+holds the :class:`~vibtx_ros.outputs.SafeOutput`, prints and chooses the exit code.
 """
 
 from __future__ import annotations
 
-import json
 import sys
-from functools import partial
 from pathlib import Path
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.analysis import OPTIONS, AnalysisParams, find_bags
+from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
+from vibtx_ros.commands import bag_config, help_text
+from vibtx_ros.dynamics.config import load_config, load_model
+from vibtx_ros.dynamics.parameters import label
 from vibtx_ros.errors import printable
+from vibtx_ros.jobs.bag_analysis import AnalysisRun, analyze_to_folder
+from vibtx_ros.jobs.fleet_analysis import FleetRun, analyze_fleet
 from vibtx_ros.jsonio import dumps
+from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.report import fleet_rows
+from vibtx_ros.report.text import (NA, channel_line, exposure_lines, fmt, not_excited,
+                                   split_warnings, with_note)
+from vibtx_ros.report.verdict import analysis_words, bands_text, flag_count, ratio_text, verdict
+from vibtx_ros.resources import config_path
 
 __all__ = ['evidence_lines', 'format_causes', 'register', 'run']
 
@@ -32,8 +46,6 @@ def register(sub) -> None:
                        description=help_text(__doc__, 1))
     p.add_argument('bag', nargs='+', metavar='BAG',
                    help='bags (folders or .mcap/.db3 files) or folders of bags')
-    from vibtx_ros.commands import bag_config  # noqa: PLC0415
-
     bag_config.add_options(p)
     p.add_argument('--report', required=True, metavar='DIR', help='report folder')
     p.add_argument('--json', action='store_true',
@@ -42,8 +54,6 @@ def register(sub) -> None:
                    help='local worker processes (default: all cores)')
     p.add_argument('--scheduler', default=None, metavar='ADDRESS',
                    help='dask.distributed scheduler address, e.g. tcp://host:8786')
-    from vibtx_ros.analysis import OPTIONS  # noqa: PLC0415
-
     OPTIONS.add_options(p)
     p.add_argument('--no-plots', action='store_true', help='skip the PNGs')
     p.add_argument('--no-causes', action='store_true',
@@ -51,15 +61,46 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def _params(args):
-    from vibtx_ros.analysis import OPTIONS, AnalysisParams  # noqa: PLC0415
+def run(args) -> int:
+    """Analyse the bags and write the report(s)."""
+    bags = find_bags(args.bag)
+    params = AnalysisParams(**OPTIONS.from_args(args))
+    bag_config.resolve(args, bags, checked=False)
+    inputs = [Path(b) for b in args.bag] + [config_path(args.config).resolve()]
+    folders = any(find_bags([a]) != [Path(a)] for a in args.bag)
+    with SafeOutput(args.report, inputs=inputs, option='--report',
+                    command='vibtx analyze') as output:
+        bag_config.check(args, bags)
+        model = load_model(args.config)
+        if len(bags) == 1 and args.scheduler is None and not folders:
+            return _one_bag(args, bags[0], model, params, output)
+        fleet = analyze_fleet(bags, model, output.path, params, plots=not args.no_plots,
+                              workers=args.workers, scheduler=args.scheduler)
+        code = exit_code(list(fleet.results))
+        written = output.commit(replace=code in (0, EXIT_PARTIAL))
+    _print_fleet(fleet, output.target, args.json)
+    _kept(written, output.target)
+    return code
 
-    return AnalysisParams(**OPTIONS.from_args(args))
+
+def _one_bag(args, bag: Path, model, params: AnalysisParams, output: SafeOutput) -> int:
+    """Analyse one bag into the report folder (with its likely causes), print, exit code."""
+    run = analyze_to_folder(bag, model, output.path, params, causes=not args.no_causes,
+                            plots=not args.no_plots)
+    if run.problem:
+        print(f'vibtx analyze: error: {run.problem}', file=sys.stderr)
+    code = exit_code(run.result)
+    written = output.commit(replace=code in (0, EXIT_PARTIAL))
+    if args.json and written:
+        print(dumps(run.report))
+    elif not args.json:
+        _print_one(run, output.target, model.config)
+    _kept(written, output.target)
+    return code
 
 
-def _print_one(result, out: Path, doc: dict, causes, config) -> None:
-    from vibtx_ros.report.verdict import verdict  # noqa: PLC0415
-
+def _print_one(run: AnalysisRun, out: Path, config: dict) -> None:
+    result, doc = run.result, run.report
     print(doc.get('verdict') or verdict(doc))
     print(f'bag {printable(result.bag)}: {doc.get("analysis") or result.status}'
           + (f' ({result.error})' if result.error else ''))
@@ -70,17 +111,11 @@ def _print_one(result, out: Path, doc: dict, causes, config) -> None:
     if 'rms_measured' in result.time:
         t = result.time
         print(f'prediction {result.prediction.get("source")}: seat r.m.s. measured '
-              f'{_fmt(t["rms_measured"])} predicted {_fmt(t["rms_predicted"])} m/s^2')
-    for line in evidence_lines(result, doc, causes, config):
+              f'{fmt(t["rms_measured"])} predicted {fmt(t["rms_predicted"])} m/s^2')
+    for line in evidence_lines(result, doc, run.causes, config):
         print(line)
     print(f'report: {printable(out / "index.html")}' if (out / 'index.html').exists()
           else f'report: {printable(out)}')
-
-
-def _fmt(x) -> str:
-    from vibtx_ros.report.text import fmt  # noqa: PLC0415
-
-    return fmt(x)
 
 
 def format_causes(causes, config=None) -> str:
@@ -101,8 +136,6 @@ def format_causes(causes, config=None) -> str:
         (tractor.c1): x0.60, 95 % 0.597-0.603``; the intervals never collapse
         (:func:`vibtx_ros.report.verdict.ratio_text`).
     """
-    from vibtx_ros.report.verdict import ratio_text  # noqa: PLC0415
-
     words = _words(config)
 
     def name(n: str) -> str:
@@ -129,9 +162,6 @@ def _words(config):
     """``name -> words`` from the config's ``labels:`` (the name itself without one)."""
     if config is None:
         return lambda n: n
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
-    from vibtx_ros.dynamics.parameters import label  # noqa: PLC0415
-
     cfg = config if isinstance(config, dict) else load_config(config)
     return lambda n: label(cfg, n)
 
@@ -158,10 +188,6 @@ def evidence_lines(result, doc: dict, causes, config) -> list[str]:
         the likely causes, one line per channel (its flagged bands), the channels not
         excited, then the notes on the data and, last, the caveats of the estimates.
     """
-    from vibtx_ros.report.text import (NA, channel_line, exposure_lines,  # noqa: PLC0415
-                                       fmt, not_excited, split_warnings, with_note)
-    from vibtx_ros.report.verdict import bands_text, flag_count  # noqa: PLC0415
-
     flags = doc.get('flag_count') or flag_count(doc)
     n_bands = len(result.seat.get('bands', [])) if result.seat else 0
     t = result.time
@@ -175,9 +201,19 @@ def evidence_lines(result, doc: dict, causes, config) -> list[str]:
         lines.append(format_causes(causes, config))
     elif (doc.get('likely_causes') or {}).get('error'):
         lines.append(f'likely causes: not estimated ({doc["likely_causes"]["error"]})')
+    lines += _channel_lines(result, flags)
+    data, caveats = split_warnings(result.warnings)
+    lines += [f'note: {w}' for w in data]
+    lines += [f'caveat of the estimates: {w}' for w in caveats]
+    return lines
+
+
+def _channel_lines(result, flags: dict) -> list[str]:
+    """One line for the channels' flagged bands, one per channel, one for those not excited."""
     sp = result.spectral
     live = [ch for ch in result.channels if ch.estimator != 'none']
     n_ch = sum(len(v) for v in flags['channels'].values())
+    lines = []
     if live:
         lines.append(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} "
                      f"Hz): {n_ch} flagged band{'s' * (n_ch != 1)} in all")
@@ -190,21 +226,18 @@ def evidence_lines(result, doc: dict, causes, config) -> list[str]:
     if dead:
         lines.append(f'  not excited by this bag (input constant; no estimate, no plot): '
                      f'{", ".join(dead)}')
-    data, caveats = split_warnings(result.warnings)
-    lines += [f'note: {w}' for w in data]
-    lines += [f'caveat of the estimates: {w}' for w in caveats]
     return lines
 
 
-def _print_fleet(rows, out: Path) -> None:
-    from vibtx_ros.report.text import fmt  # noqa: PLC0415
-    from vibtx_ros.report.verdict import analysis_words  # noqa: PLC0415
-
+def _print_fleet(fleet: FleetRun, out: Path, as_json: bool) -> None:
+    if as_json:
+        print(dumps(fleet.summary), end='\n\n')  # fleet.json's text, then a blank line
+        return
     head = (f'{"bag":<28} {"analysis":<8} {"dur s":>7} {"rms meas":>9} {"rms pred":>9} '
             f'{"err %":>6} {"corr":>6} {"a_w meas":>9} {"a_w pred":>9} {"flags":>5}')
     print(head)
     print('-' * len(head))
-    for r in rows:
+    for r in fleet_rows(fleet.results):
         rel = r['rel_rms_error']
         done = analysis_words(r['status']).removeprefix('analysis ')
         print(f'{Path(r["bag"]).name[:28]:<28} {done:<8} {fmt(r["duration_s"]):>7} '
@@ -215,85 +248,6 @@ def _print_fleet(rows, out: Path) -> None:
         if r['error']:
             print(f'    {r["error"]}')
     print(f'fleet summary: {printable(out / "fleet.csv")}')
-
-
-def _folders(bags: list[Path], out: Path) -> list[Path]:
-    """One report folder per bag, named after it (made unique)."""
-    seen: dict[str, int] = {}
-    dirs = []
-    for b in bags:
-        name = b.stem if b.is_file() else b.name
-        k = seen.get(name, 0)
-        seen[name] = k + 1
-        dirs.append(out / (name if k == 0 else f'{name}-{k}'))
-    return dirs
-
-
-def run(args) -> int:
-    """Analyse the bags and write the report(s)."""
-    from vibtx_ros.analysis import (PartialAnalysisError, analyze_bag,  # noqa: PLC0415
-                                    analyze_bags, find_bags)
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
-    from vibtx_ros.report import (  # noqa: PLC0415
-        add_likely_causes,
-        fleet_rows,
-        write_fleet,
-        write_report,
-    )
-    from vibtx_ros.resources import config_path  # noqa: PLC0415
-
-    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code  # noqa: PLC0415
-    from vibtx_ros.commands import bag_config  # noqa: PLC0415
-
-    bags = find_bags(args.bag)
-    params = _params(args)
-    bag_config.resolve(args, bags, checked=False)
-    inputs = [Path(b) for b in args.bag] + [config_path(args.config).resolve()]
-    plots = not args.no_plots
-    folders = any(find_bags([a]) != [Path(a)] for a in args.bag)
-    with SafeOutput(args.report, inputs=inputs, option='--report',
-                    command='vibtx analyze') as output:
-        out, work = output.target, output.path
-        bag_config.check(args, bags)
-        model = load_model(args.config)
-        if len(bags) == 1 and args.scheduler is None and not folders:
-            try:
-                result = analyze_bag(bags[0], model, params=params)
-            except PartialAnalysisError as exc:
-                result = exc.result
-                print(f'vibtx analyze: error: {exc}', file=sys.stderr)
-            write_report(result, work, plots=plots)
-            causes = None if args.no_causes else add_likely_causes(result, bags[0],
-                                                                   args.config, work,
-                                                                   plots=plots)
-            code = exit_code(result)
-            doc = json.loads((work / 'report.json').read_text())
-            written = output.commit(replace=code in (0, EXIT_PARTIAL))
-            if args.json and written:
-                print(dumps(doc))
-            elif not args.json:
-                _print_one(result, out, doc, causes, args.config)
-            _kept(written, out)
-            return code
-        dirs = _folders(bags, work)
-        if args.scheduler is None:
-            results = analyze_bags(bags, model, params=params, workers=args.workers,
-                                   report_dirs=dirs, write=partial(write_report, plots=plots))
-        else:
-            results = analyze_bags(bags, model, params=params, scheduler=args.scheduler)
-            for r, d in zip(results, dirs, strict=True):
-                write_report(r, d, plots=plots)
-        write_fleet(results, work)
-        code = exit_code(results)
-        fleet = (work / 'fleet.json').read_text()
-        written = output.commit(replace=code in (0, EXIT_PARTIAL))
-    if args.json:
-        print(fleet)
-    else:
-        _print_fleet(fleet_rows(results), out)
-    _kept(written, out)
-    return code
 
 
 def _kept(written: bool, out: Path) -> None:

@@ -6,10 +6,10 @@ Thin rclpy wiring around :mod:`vibtx_ros.analysis` (the same core as ``vibtx
 analyze``) and :mod:`vibtx_ros.analyzer` (its parameters, live ring buffers, and the
 content of what it publishes):
 
-* **bag mode** (``bag_path`` set): :func:`~vibtx_ros.analysis.analyze_bag` with the
-  parameters below, the report folder written to ``output_dir`` by
-  :func:`~vibtx_ros.report.write_report` (``report.json`` equal to what ``vibtx
-  analyze BAG --config MODEL --report DIR`` writes with the same settings), the
+* **bag mode** (``bag_path`` set): the job ``vibtx analyze BAG --config MODEL --report
+  DIR`` runs (:mod:`vibtx_ros.jobs.bag_analysis`: the analysis with the parameters
+  below, its likely causes estimated with the model the node holds, the report folder
+  written once to ``output_dir``; ``report.json`` equal to the command's), the
   summary published once on latched (transient-local) topics, ``linger`` s for late
   subscribers, then exit 0. A bad, truncated or incomplete bag exits 2 with the
   reason (naming the file) on the log; a truncated bag still gets its partial report
@@ -66,11 +66,9 @@ second publisher on its summary topic are WARNs.
 
 from __future__ import annotations
 
-import json
 import math
 import threading
 import time
-from pathlib import Path
 
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
@@ -144,14 +142,10 @@ class TransmissibilityAnalyzerNode(Node):
 
     # -- bag mode ------------------------------------------------------------------------
     def _bag_mode(self, bag: str) -> None:
-        from vibtx_ros.analysis import (AnalysisResult, PartialAnalysisError,  # noqa: PLC0415
-                                        analyze_bag)
-        from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
+        """Analyse the bag into ``output_dir`` (the job ``vibtx analyze`` runs), publish, exit."""
         from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
-        from vibtx_ros.report import add_likely_causes, write_report  # noqa: PLC0415
         from vibtx_ros.resources import config_path  # noqa: PLC0415
 
-        log = self.get_logger()
         self.exit_code = 0
         # The report folder is checked and locked before any work, written aside and
         # renamed into place only when complete (a failed run keeps the earlier one).
@@ -159,49 +153,65 @@ class TransmissibilityAnalyzerNode(Node):
                             inputs=[bag, config_path(self.p['model_config']).resolve()],
                             command='transmissibility_analyzer')
         with output:
-            try:
-                for w in check_bag_config(bag, self.p['model_config'], option='model_config:=',
-                                          accept='accept_mismatch:=true',
-                                          accept_mismatch=self.p['accept_mismatch']):
-                    log.warning(w)
-                result = analyze_bag(bag, self.model, params=self.params)
-            except PartialAnalysisError as exc:
-                log.error(f'bag {bag!r} read only in part: {exc}')
-                result = exc.result
-            except VibtxError as exc:
-                log.error(f'analysis of bag {bag!r} failed: {exc}')
-                result = AnalysisResult(bag=str(Path(bag)), model=self.model.name,
-                                        status='error', error=str(exc), params=self.params)
-            if result.status != 'ok':
+            run = self._analyse(bag)
+            if run.result.status != 'ok':
                 self.exit_code = 2
             interrupt.check()
-            try:
-                write_report(result, output.path, plots=self.p['plots'])
-                causes = add_likely_causes(result, bag, self.p['model_config'], output.path,
-                                           plots=self.p['plots'])  # as vibtx analyze does
-                # the log opens with the verdict (report.json's), then the evidence
-                log.info(json.loads((output.path / 'report.json').read_text())['verdict'])
-                for w in result.warnings:
-                    log.warning(w)
-                if output.commit(replace=result.status == 'ok'):
-                    log.info(f'report written to {output.target} ({result.status}); '
-                             f'{_flags(result)}'
-                             + (f'; likely causes: {causes.status}: {causes.verdict}'
-                                if causes else ''))
-                else:
-                    log.error(f'report not written: the earlier report in {output.target} '
-                              f'is kept ({result.status})')
-            except OSError as exc:
-                log.error(f"cannot write the report to output_dir={self.p['output_dir']!r}: "
-                          f'{exc.strerror or exc}')
-                for w in result.warnings:
-                    log.warning(w)
-                self.exit_code = 2
+            self._write(run, output)
         interrupt.check()
+        self._publish_then_exit(run.result)
+
+    def _analyse(self, bag: str):
+        """Analyse the bag and estimate its likely causes with the model held (no writing)."""
+        from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
+        from vibtx_ros.jobs.bag_analysis import analyze_one_bag, failed_analysis  # noqa: PLC0415
+
+        log = self.get_logger()
+        try:
+            for w in check_bag_config(bag, self.p['model_config'], option='model_config:=',
+                                      accept='accept_mismatch:=true',
+                                      accept_mismatch=self.p['accept_mismatch']):
+                log.warning(w)
+            run = analyze_one_bag(bag, self.model, self.params)
+        except VibtxError as exc:
+            log.error(f'analysis of bag {bag!r} failed: {exc}')
+            return failed_analysis(bag, self.model, self.params, exc)
+        if run.problem:
+            log.error(f'bag {bag!r} read only in part: {run.problem}')
+        return run
+
+    def _write(self, run, output) -> None:
+        """Write the report folder once and commit it; say what was written, or why not."""
+        from vibtx_ros.jobs.bag_analysis import write_bag_folder  # noqa: PLC0415
+
+        log, result = self.get_logger(), run.result
+        try:
+            run = write_bag_folder(run, output.path, config=self.model.config,
+                                   plots=self.p['plots'])  # as vibtx analyze does
+            log.info(run.report['verdict'])  # the log opens with the verdict, then the evidence
+            for w in result.warnings:
+                log.warning(w)
+            if output.commit(replace=result.status == 'ok'):
+                log.info(f'report written to {output.target} ({result.status}); '
+                         f'{_flags(result)}'
+                         + (f'; likely causes: {run.causes.status}: {run.causes.verdict}'
+                            if run.causes else ''))
+            else:
+                log.error(f'report not written: the earlier report in {output.target} '
+                          f'is kept ({result.status})')
+        except OSError as exc:
+            log.error(f"cannot write the report to output_dir={self.p['output_dir']!r}: "
+                      f'{exc.strerror or exc}')
+            for w in result.warnings:
+                log.warning(w)
+            self.exit_code = 2
+
+    def _publish_then_exit(self, result) -> None:
+        """Publish the summary and channel arrays (latched), then exit after ``linger`` s."""
         n = self._publish(result)
         linger = float(self.p['linger'])
-        log.info(f'published summary on {SUMMARY_TOPIC} and {n} channel arrays '
-                 f'(transient local); exiting {self.exit_code} in {linger:g} s')
+        self.get_logger().info(f'published summary on {SUMMARY_TOPIC} and {n} channel arrays '
+                               f'(transient local); exiting {self.exit_code} in {linger:g} s')
         end = time.monotonic() + linger
 
         def finish():
@@ -346,7 +356,7 @@ class TransmissibilityAnalyzerNode(Node):
         record = self._attempt('parameter estimate', lambda: aligned_streams(
             streams, self.model, params=self.params, name='live'))
         res = None if record is None else self._attempt(
-            'parameter estimate', lambda: identify([record], self.p['model_config']))
+            'parameter estimate', lambda: identify([record], self.model.config))
         if res is None:
             return
         self.t_parameters = time.monotonic()

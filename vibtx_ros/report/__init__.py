@@ -3,7 +3,8 @@
 Reports of the measured-versus-predicted analysis: folders, plots, words and a page.
 
 * :mod:`~vibtx_ros.report.folder` - :func:`write_report` (``report.json``, CSVs, PNGs,
-  ``index.html`` of one bag), the "likely causes" section, the fleet summary;
+  the "likely causes" section and ``index.html`` of one bag, written once from a
+  finished analysis, never patched afterwards), the fleet summary;
 * :mod:`~vibtx_ros.report.plots` - the PNGs;
 * :mod:`~vibtx_ros.report.text` - one rounding rule (:func:`fmt`), the exposure
   verdict, why a value is missing; what the console, the plots and the page print;
@@ -12,14 +13,13 @@ Reports of the measured-versus-predicted analysis: folders, plots, words and a p
 
 from vibtx_ros.report.folder import (
     FLEET_COLUMNS,
-    add_likely_causes,
     fleet_rows,
     write_fleet,
-    write_likely_causes,
     write_report,
+    write_report_folder,
 )
 from vibtx_ros.report.html import write_index
 from vibtx_ros.report.plots import write_whatif_plot
 
-__all__ = ['FLEET_COLUMNS', 'add_likely_causes', 'fleet_rows', 'write_fleet', 'write_index',
-           'write_likely_causes', 'write_report', 'write_whatif_plot']
+__all__ = ['FLEET_COLUMNS', 'fleet_rows', 'write_fleet', 'write_index', 'write_report',
+           'write_report_folder', 'write_whatif_plot']

@@ -2,7 +2,8 @@
 """
 Report folders of the measured-versus-predicted analysis: JSON, CSV, plots and a page.
 
-:func:`write_report` writes one bag's :class:`~vibtx_ros.analysis.AnalysisResult`:
+:func:`write_report_folder` (:func:`write_report`: the same, returning the folder) writes one
+bag's :class:`~vibtx_ros.analysis.AnalysisResult`:
 
 * ``report.json`` - every number: per-topic message counts (read, used, dropped by
   reason, gaps), grid and durations, parameters, per-channel 1/3-octave band table
@@ -16,7 +17,13 @@ Report folders of the measured-versus-predicted analysis: JSON, CSV, plots and a
   random-error band, phase, coherence, band errors) for every channel the bag excites
   (the others are listed in ``report.json`` under ``not_excited``, not drawn empty),
   ``seat_psd.png``, ``timeseries.png``, ``exposure.png``;
+* ``likely_causes.json`` and ``likely_causes.png`` when the analysis comes with its
+  likely causes (:func:`vibtx_ros.updating.identify.likely_causes`), which ``report.json``
+  also holds under ``likely_causes`` (or why they could not be estimated);
 * ``index.html`` (:mod:`vibtx_ros.report.html`): the page a reader opens first.
+
+The folder is written once, from the finished analysis and its causes: no file is
+patched afterwards (``index.html`` is drawn from the ``report.json`` just written).
 
 ``report.json`` opens its findings with ``verdict`` (:func:`vibtx_ros.report.verdict.verdict`:
 one sentence a service engineer can act on), says whether the analysis completed in words
@@ -25,13 +32,13 @@ one sentence a service engineer can act on), says whether the analysis completed
 :func:`vibtx_ros.report.text.channel_notes`) and where the exposure stands
 (``exposure_verdict``).
 
-:func:`write_fleet` writes ``fleet.json`` and ``fleet.csv``: one row per bag.
+:func:`write_fleet` writes ``fleet.json`` (:func:`fleet_summary`) and ``fleet.csv``: one row
+per bag.
 """
 
 from __future__ import annotations
 
 import csv
-import json
 import math
 from collections.abc import Sequence
 from pathlib import Path
@@ -49,8 +56,8 @@ from vibtx_ros.report.text import (channel_notes, exposure_verdict, not_excited,
 from vibtx_ros.report.verdict import analysis_words, flag_count, verdict
 from vibtx_ros.slug import channel_slug
 
-__all__ = ['FLEET_COLUMNS', 'add_labels', 'add_likely_causes', 'fleet_rows', 'write_fleet',
-           'write_likely_causes', 'write_report']
+__all__ = ['CAUSES_KEYS', 'FLEET_COLUMNS', 'add_labels', 'fleet_rows', 'fleet_summary',
+           'write_fleet', 'write_report', 'write_report_folder']
 
 FLEET_COLUMNS = (
     'bag', 'status', 'duration_s', 'compared_s', 'messages_read', 'messages_dropped',
@@ -111,9 +118,24 @@ def _write_psd_csv(path: Path, res: AnalysisResult) -> None:
 
 
 def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool = True,
-                 source_bag: str | Path | None = None) -> Path:
+                 source_bag: str | Path | None = None, causes=None,
+                 causes_error: str | None = None, config=None, index: bool = True) -> Path:
     """
-    Write one bag's report folder.
+    Write one bag's report folder, once, from a finished analysis; return the folder.
+
+    :func:`write_report_folder`, returning the folder (parameters as there).
+    """
+    write_report_folder(result, directory, plots=plots, source_bag=source_bag, causes=causes,
+                        causes_error=causes_error, config=config, index=index)
+    return Path(directory)
+
+
+def write_report_folder(result: AnalysisResult, directory: str | Path, *, plots: bool = True,
+                        source_bag: str | Path | None = None, causes=None,
+                        causes_error: str | None = None, config=None,
+                        index: bool = True) -> dict:
+    """
+    Write one bag's report folder, once, from a finished analysis.
 
     Parameters
     ----------
@@ -127,11 +149,24 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     source_bag : str or pathlib.Path, optional
         The bag the user gave, when the analysed one is a copy with the predictions
         added (``vibtx report``); titles and the page name it.
+    causes : UpdateResult, optional
+        The likely causes of the flagged bands
+        (:func:`vibtx_ros.updating.identify.likely_causes`): ``likely_causes.json``,
+        ``likely_causes.png`` and the section of ``report.json`` and the page.
+    causes_error : str, optional
+        Why the likely causes could not be estimated (``report.json`` says it under
+        ``likely_causes``); ignored with ``causes``.
+    config : dict, optional
+        The validated model config (:attr:`Model.config
+        <vibtx_ros.dynamics.model.Model>`): each parameter's words beside its name.
+    index : bool
+        Also write ``index.html`` (False: the caller writes it once its own files are
+        in the folder, :func:`vibtx_ros.report.html.write_index`).
 
     Returns
     -------
-    pathlib.Path
-        The folder.
+    dict
+        ``report.json`` as written (as JSON reads it back).
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
@@ -140,37 +175,68 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     have_spectra = result.f.size > 0 and bool(result.channels)
     dead = not_excited(result)
     if have_spectra:
-        for ch in result.channels:
-            if ch.name in dead:
-                continue  # no estimate: no CSV of NaN (report.json says why)
-            name = f'frf_{channel_slug(ch.name)}.csv'
-            interrupt.check()
-            _write_frf_csv(out / name, result.f, ch, z)
-            files.append(name)
-        _write_psd_csv(out / 'seat_psd.csv', result)
-        files.append('seat_psd.csv')
+        files += _write_csvs(out, result, z, dead)
     source_bag = None if source_bag is None else printable(source_bag)  # shown, not opened
-    source = source_name(result, source_bag)
     if plots and have_spectra:
-        frf_figure = {}  # one figure for every channel's plot (same layout)
-        for ch in result.channels:
-            if ch.name in dead:
-                continue
-            name = f'frf_{channel_slug(ch.name)}.png'
-            interrupt.check()
-            _plots.plot_frf(out / name, result, ch, z, source, reuse=frf_figure)
-            files.append(name)
+        files += _write_plots(out, result, z, dead, source_name(result, source_bag))
+    doc = _report_doc(result, source_bag, dead, files)
+    if causes is not None:
+        doc = _with_causes(doc, causes, out, plots=plots, config=config)
+    elif causes_error is not None:
+        doc = jsonable(doc)
+        doc['likely_causes'] = {'error': causes_error}
+        doc['verdict'] = verdict(doc)
+        doc['null_reasons'] = null_reasons(doc)
+    doc = jsonable(doc)
+    write_json(out / 'report.json', doc)
+    if index:
+        write_index(out)
+    return doc
+
+
+def _write_csvs(out: Path, result: AnalysisResult, z: float, dead: list[str]) -> list[str]:
+    """Write the FRF CSV of every excited channel and the seat PSD CSV; their names."""
+    files = []
+    for ch in result.channels:
+        if ch.name in dead:
+            continue  # no estimate: no CSV of NaN (report.json says why)
+        name = f'frf_{channel_slug(ch.name)}.csv'
         interrupt.check()
-        _plots.plot_psd(out / 'seat_psd.png', result, source)
-        files.append('seat_psd.png')
-        if result.excerpt.get('t') is not None and len(result.excerpt['t']):
-            interrupt.check()
-            _plots.plot_time(out / 'timeseries.png', result, source)
-            files.append('timeseries.png')
-        if result.exposure:
-            interrupt.check()
-            _plots.plot_exposure(out / 'exposure.png', result, source)
-            files.append('exposure.png')
+        _write_frf_csv(out / name, result.f, ch, z)
+        files.append(name)
+    _write_psd_csv(out / 'seat_psd.csv', result)
+    return files + ['seat_psd.csv']
+
+
+def _write_plots(out: Path, result: AnalysisResult, z: float, dead: list[str],
+                 source: str) -> list[str]:
+    """Write the PNGs of the analysis; their names."""
+    files = []
+    frf_figure = {}  # one figure for every channel's plot (same layout)
+    for ch in result.channels:
+        if ch.name in dead:
+            continue
+        name = f'frf_{channel_slug(ch.name)}.png'
+        interrupt.check()
+        _plots.plot_frf(out / name, result, ch, z, source, reuse=frf_figure)
+        files.append(name)
+    interrupt.check()
+    _plots.plot_psd(out / 'seat_psd.png', result, source)
+    files.append('seat_psd.png')
+    if result.excerpt.get('t') is not None and len(result.excerpt['t']):
+        interrupt.check()
+        _plots.plot_time(out / 'timeseries.png', result, source)
+        files.append('timeseries.png')
+    if result.exposure:
+        interrupt.check()
+        _plots.plot_exposure(out / 'exposure.png', result, source)
+        files.append('exposure.png')
+    return files
+
+
+def _report_doc(result: AnalysisResult, source_bag: str | None, dead: list[str],
+                files: list[str]) -> dict:
+    """Return ``report.json`` without the likely causes."""
     doc = result.to_dict()
     doc['source_bag'] = None if source_bag is None else str(source_bag)
     doc['not_excited'] = dead
@@ -182,96 +248,30 @@ def write_report(result: AnalysisResult, directory: str | Path, *, plots: bool =
     doc['flag_count'] = flag_count(doc)
     doc['verdict'] = verdict(doc)
     doc['null_reasons'] = null_reasons(jsonable(doc))
-    write_json(out / 'report.json', doc)
-    write_index(out)
-    return out
+    return doc
 
 
-def add_likely_causes(result: AnalysisResult, bag: str | Path, config, directory: str | Path,
-                      *, plots: bool = True):
+#: The keys of :meth:`UpdateResult.to_dict <vibtx_ros.updating.identify.UpdateResult.to_dict>`
+#: that ``report.json`` holds under ``likely_causes`` (``likely_causes.json`` holds them all).
+CAUSES_KEYS = ('status', 'verdict', 'adequacy', 'alternatives', 'bands', 'parameters',
+               'changed', 'explanation', 'explanation_values', 'bands_hz',
+               'residual_db_before', 'residual_db_after', 'flagged_bands_hz_before',
+               'flagged_bands_hz_after', 'warnings')
+
+
+def _with_causes(doc: dict, causes, out: Path, *, plots: bool, config) -> dict:
     """
-    Estimate the likely causes of a report's flagged bands and add them to its folder.
+    Write ``likely_causes.json`` (and its PNG); return ``report.json`` with the section.
 
-    Parameters
-    ----------
-    result : AnalysisResult
-        The analysis of ``bag`` written to ``directory``.
-    bag : str or pathlib.Path
-        The bag.
-    config : dict, str or pathlib.Path
-        Its model config.
-    directory : str or pathlib.Path
-        The report folder.
-    plots : bool
-        Also write the PNG.
-
-    Returns
-    -------
-    UpdateResult or None
-        The estimates (:func:`vibtx_ros.updating.identify.likely_causes`); None when
-        nothing was flagged or the bag cannot inform them (the reason then goes to
-        ``report.json`` under ``likely_causes``).
+    The document is the one written without causes as its JSON reads back, the section
+    added, then the verdict and the reasons for the nulls said again (its first line
+    names the causes).
     """
-    from vibtx_ros.errors import VibtxError  # noqa: PLC0415
-    from vibtx_ros.updating.identify import likely_causes  # noqa: PLC0415
-
-    try:
-        causes = likely_causes(result, bag, config)
-    except VibtxError as exc:
-        rep = Path(directory) / 'report.json'
-        doc = json.loads(rep.read_text())
-        doc['likely_causes'] = {'error': f'{type(exc).__name__}: {exc}'}
-        doc['verdict'] = verdict(doc)
-        doc['null_reasons'] = null_reasons(doc)
-        write_json(rep, doc)
-        if 'index.html' in doc.get('files', []):
-            write_index(directory)
-        return None
-    if causes is not None:
-        write_likely_causes(causes, directory, plots=plots, config=config)
-    return causes
-
-
-def write_likely_causes(causes, directory: str | Path, *, plots: bool = True,
-                        config=None) -> Path:
-    """
-    Add the "likely causes" section to a report folder.
-
-    Writes ``likely_causes.json`` (:meth:`~vibtx_ros.updating.identify.UpdateResult.to_dict`),
-    ``likely_causes.png`` (where each candidate parameter acts on the seat, with the
-    flagged bands, and the estimates with their 95 % intervals), adds the table to
-    ``report.json`` under ``likely_causes`` and to ``index.html``.
-
-    Parameters
-    ----------
-    causes : UpdateResult
-        :func:`vibtx_ros.updating.identify.identify` on the report's bag.
-    directory : str or pathlib.Path
-        The report folder (holding ``report.json``).
-    plots : bool
-        Also write the PNG.
-    config : dict, str or pathlib.Path, optional
-        The model config: each parameter's ``label`` (its ``labels:`` words,
-        :func:`vibtx_ros.dynamics.parameters.label`) goes beside its name.
-
-    Returns
-    -------
-    pathlib.Path
-        The folder.
-    """
-    out = Path(directory)
     d = causes.to_dict()
     add_labels(d, config)
     write_json(out / 'likely_causes.json', d)
-    rep = out / 'report.json'
-    doc = json.loads(rep.read_text()) if rep.exists() else {'files': []}
-    doc['likely_causes'] = {k: d[k] for k in ('status', 'verdict', 'adequacy', 'alternatives',
-                                              'bands', 'parameters', 'changed', 'explanation',
-                                              'explanation_values', 'bands_hz',
-                                              'residual_db_before', 'residual_db_after',
-                                              'flagged_bands_hz_before',
-                                              'flagged_bands_hz_after', 'warnings')
-                            if k in d}
+    doc = jsonable(doc)
+    doc['likely_causes'] = {k: d[k] for k in CAUSES_KEYS if k in d}
     doc['verdict'] = verdict(doc)
     doc['null_reasons'] = null_reasons(jsonable(doc))
     files = doc.setdefault('files', [])
@@ -279,10 +279,7 @@ def write_likely_causes(causes, directory: str | Path, *, plots: bool = True,
     if plots and causes.sensitivity.get('dlnP'):
         _plots.plot_causes(out / 'likely_causes.png', causes)
         files.append('likely_causes.png')
-    write_json(rep, doc)
-    if 'index.html' in files:
-        write_index(out)
-    return out
+    return doc
 
 
 def add_labels(d: dict, config) -> dict:
@@ -362,6 +359,28 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
     return rows
 
 
+def fleet_summary(results: Sequence[AnalysisResult]) -> dict:
+    """
+    Return ``fleet.json``: the bags counted by status and flags, one row per bag.
+
+    Parameters
+    ----------
+    results : sequence of AnalysisResult
+        Per-bag results.
+
+    Returns
+    -------
+    dict
+        ``n_bags``, ``status`` (counts), ``n_flagged_bags``, ``bags`` (:func:`fleet_rows`).
+    """
+    rows = fleet_rows(results)
+    return {'n_bags': len(rows),
+            'status': {s: sum(r['status'] == s for r in rows)
+                       for s in ('ok', 'partial', 'error')},
+            'n_flagged_bags': sum(1 for r in rows if r['n_flagged']),
+            'bags': rows}
+
+
 def write_fleet(results: Sequence[AnalysisResult], directory: str | Path) -> Path:
     """
     Write the fleet summary ``fleet.json`` and ``fleet.csv``.
@@ -380,17 +399,12 @@ def write_fleet(results: Sequence[AnalysisResult], directory: str | Path) -> Pat
     """
     out = Path(directory)
     out.mkdir(parents=True, exist_ok=True)
-    rows = fleet_rows(results)
-    summary = {'n_bags': len(rows),
-               'status': {s: sum(r['status'] == s for r in rows)
-                          for s in ('ok', 'partial', 'error')},
-               'n_flagged_bags': sum(1 for r in rows if r['n_flagged']),
-               'bags': rows}
+    summary = fleet_summary(results)
     write_json(out / 'fleet.json', summary)
     with (out / 'fleet.csv').open('w', newline='') as fh:
         w = csv.DictWriter(fh, fieldnames=FLEET_COLUMNS)
         w.writeheader()
-        for r in rows:
+        for r in summary['bags']:
             w.writerow({k: '' if r[k] is None else (f'{r[k]:.6g}' if isinstance(r[k], float)
                                                     else r[k]) for k in FLEET_COLUMNS})
     return out

@@ -55,7 +55,7 @@ import itertools
 import math
 import time
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 from scipy import optimize, stats
@@ -788,7 +788,7 @@ def identify_bags(bags: Sequence, config, names: Sequence[str] | None = None, *,
     return identify(records, cfg, names, settings=settings, options=options)
 
 
-def likely_causes(result, bag, config) -> UpdateResult | None:
+def likely_causes(result, bag, model, *, name: str | None = None) -> UpdateResult | None:
     """
     Estimate the parameters behind an analysis's flagged bands (``None``: none flagged).
 
@@ -798,18 +798,27 @@ def likely_causes(result, bag, config) -> UpdateResult | None:
         :func:`vibtx_ros.analysis.analyze_bag`'s result for ``bag``.
     bag : str or pathlib.Path
         The bag analysed.
-    config : dict, str or pathlib.Path
-        Its model config.
+    model : Model
+        The model it was analysed with (its ``config`` is the one fitted; it is not
+        loaded again).
+    name : str, optional
+        The bag's name in the estimates (their ``records`` and warnings), when it is
+        read where it will not be found afterwards; by default its path.
 
     Returns
     -------
     UpdateResult or None
-        :func:`identify_bags` with the default candidates, when the analysis
+        :func:`identify` of the bag with the default candidates, when the analysis
         completed and flagged a band (per channel or at the seat).
     """
     if result.status != 'ok' or not (result.flagged or result.seat.get('flagged_bands_hz')):
         return None
-    return identify_bags([bag], config)
+    from vibtx_ros.analysis import read_aligned  # noqa: PLC0415
+
+    record = read_aligned(bag, model)
+    if name is not None:
+        record = replace(record, bag=name)
+    return identify([record], model.config)
 
 
 def _sensitivity(prob: _Problem, theta: np.ndarray) -> dict:

@@ -1,0 +1,238 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+Predict a bag: replay it through the predictor engine and write a copy with the prediction.
+
+The output bag is a copy of every message of the input bag (same topics, QoS
+profiles, message definitions, ``custom_data``) plus the model's prediction topic
+(``seat/accel_predicted``, ``sensor_msgs/msg/Imu``, ``linear_acceleration.z``, m/s^2),
+computed by the same engine and in the same way the seat_predictor node does
+(:func:`vibtx_ros.predictor.replay`) and serialized by the same codec, so the
+messages equal the node's. Used by ``vibtx predict`` and the main job.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from pathlib import Path
+
+import numpy as np
+from rosbags.typesys import Stores, get_typestore
+
+from vibtx_ros import bagio
+from vibtx_ros.bagio import BagWriter, Connection, records
+from vibtx_ros.bagio.codec import split_stamps
+from vibtx_ros.errors import BagError
+from vibtx_ros.jsonio import dumps
+from vibtx_ros.predictor import PredictorParams, prediction_template, replay
+from vibtx_ros.signal.skew import correct_skew
+
+__all__ = ['PREDICTION_QOS', 'PredictionRun', 'predict_bag']
+
+_INFINITE = {'sec': 9223372036, 'nsec': 854775807}
+PREDICTION_QOS = [{'history': 'keep_last', 'depth': 1000, 'reliability': 'reliable',
+                   'durability': 'volatile', 'deadline': _INFINITE, 'lifespan': _INFINITE,
+                   'liveliness': 'automatic', 'liveliness_lease_duration': _INFINITE,
+                   'avoid_ros_namespace_conventions': False}]
+"""The QoS the seat_predictor offers on its prediction (``nodes.common.RELIABLE_QOS``)."""
+
+
+@dataclass(frozen=True)
+class PredictionRun:
+    """
+    What :func:`predict_bag` wrote.
+
+    Parameters
+    ----------
+    copied : int
+        Messages of the input bag copied.
+    predictions : int
+        Predictions written.
+    replaced : int
+        Earlier predictions (on the prediction topic) left out of the copy.
+    resets : int
+        Aligner resets during the replay.
+    model : str
+        The model's name.
+    warnings : tuple of str
+        Stamp-clock corrections and the exposure weighting note, for the reader.
+    """
+
+    copied: int
+    predictions: int
+    replaced: int
+    resets: int
+    model: str
+    warnings: tuple[str, ...] = ()
+
+
+def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None = None,
+                storage: str = 'mcap', compression: str | None = None,
+                frame_id: str = 'seat') -> PredictionRun:
+    """
+    Replay ``bag`` through the predictor and write a copy with the prediction.
+
+    Parameters
+    ----------
+    bag : path-like
+        Input bag.
+    model : Model
+        The loaded model (:func:`vibtx_ros.dynamics.config.load_model`).
+    out : path-like
+        Output bag folder (new; not the input).
+    config : str
+        The model config as the user named it (messages and the copy's
+        ``custom_data``).
+    params : PredictorParams, optional
+        Predictor settings.
+    storage : {'mcap', 'sqlite3'}
+        Output storage.
+    compression : {None, 'none', 'lz4', 'zstd'}
+        Output compression (:class:`vibtx_ros.bagio.BagWriter`).
+    frame_id : str
+        ``header.frame_id`` of the predictions.
+
+    Returns
+    -------
+    PredictionRun
+        Counts: messages copied, predictions written, resets, replaced.
+
+    Raises
+    ------
+    BagError
+        The output path is the input or exists; the bag lacks an input topic,
+        has one of another type or without messages; an orientation is refused
+        (:meth:`~vibtx_ros.signal.mounting.Reading.series`); no prediction results.
+    """
+    src, dst = Path(bag), Path(out)
+    if dst.exists():
+        raise BagError(f'output bag {str(dst)!r} exists; choose a new --out'
+                       + (' (it is the input bag)' if dst.resolve() == src.resolve() else ''))
+    params = params or PredictorParams()
+    streams, requests, skew = _read_inputs(src, model, config, params)
+    t, y, pred = replay(model, {topic: streams[topic] for topic in requests}, params)
+    if len(y) == 0:
+        raise BagError(f'bag {str(src)!r} gives 0 predictions: '
+                       f'{_no_prediction(streams, list(requests), pred)}; nothing written')
+    custom = dict(bagio.bag_summary(src).custom)
+    custom['vibtx.predict'] = dumps({'input': str(src), 'config': str(config),
+                                     'model': model.name, 'frame_id': frame_id,
+                                     'predictions': int(len(y))}, indent=None)
+    copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
+                                  custom, frame_id)
+    return PredictionRun(copied=copied, predictions=int(len(y)), replaced=replaced,
+                         resets=int(pred.aligner.stats.resets), model=model.name,
+                         warnings=tuple(skew + ([pred.weighting_note]
+                                                if pred.weighting_note else [])))
+
+
+def _read_inputs(src: Path, model, config: str, params: PredictorParams):
+    """
+    Read the model's input topics (and the measured seat's stamps) with the skew corrected.
+
+    Returns the streams by topic, the requested input fields by topic and the skew notes;
+    raises BagError for a missing or empty input topic or a block the inputs cannot fill.
+    """
+    requests: dict[str, list[str]] = {}
+    for inp in model.inputs:
+        requests.setdefault(inp.topic, []).extend(inp.reading.fields)
+    types = {i.topic: i.msg_type for i in model.inputs}
+    seat = model.output.measured_topic  # read for the stamp clocks only (signal/skew.py)
+    extra = {seat: list(model.output.reading.fields)} if seat and seat not in requests else {}
+    data = bagio.read_fields(src, {**requests, **extra},
+                             types={**types, **({seat: model.output.msg_type} if extra else {})})
+    missing = [t for t in requests if t not in data]
+    if missing:
+        raise BagError(f'bag {str(src)!r} lacks input topics {missing} that {config} needs; '
+                       f'it has {data.describe()}')
+    empty = [t for t in requests if len(data[t]) == 0]
+    if empty:
+        raise BagError(f'bag {str(src)!r}: input topics {empty} have no decodable messages; '
+                       f'the bag has {data.describe()}')
+    sensors = [t for t in [*requests, *extra] if t in data]
+    streams, skew = correct_skew({t: data[t] for t in sensors}, sensors,
+                                 0.5 * params.max_latency_s)
+    too_long = _block_too_long({t: streams[t] for t in requests}, params)
+    if too_long:
+        raise BagError(f'bag {str(src)!r}: {too_long}; nothing written')
+    return streams, requests, skew
+
+
+def _block_too_long(streams: dict, p) -> str:
+    """Say why ``p.block`` cannot fill from these inputs ('' when it can)."""
+    rates = []
+    for s in streams.values():
+        st = np.asarray(s.stamps, dtype=float)
+        st = st[np.isfinite(st)]
+        if st.size > 1 and st.max() > st.min():
+            rates.append((st.size - 1) / (st.max() - st.min()))
+    if not rates:
+        return ''
+    cap = math.ceil(2.0 * p.max_latency_s * p.max_input_rate_hz) + 8
+    rate = max(rates)
+    held = (cap - 8) / rate  # a little under what the aligner buffers per input
+    if p.block / p.fs <= held:
+        return ''
+    return (f'--block {p.block} ({p.block / p.fs:.3g} s at {p.fs:g} Hz) cannot fill: the '
+            f'aligner holds {cap} samples per input (2 x max_latency_s x max_input_rate_hz + 8),'
+            f' {held:.3g} s at the {rate:.4g} Hz of the fastest input; use --block '
+            f'{max(1, int(held * p.fs))} or less')
+
+
+def _no_prediction(streams: dict, topics: list[str], pred) -> str:
+    """Say why a replay gave no prediction: no overlap, too short, or a block too long."""
+    p = pred.params
+    spans = {t: (float(np.nanmin(streams[t].stamps)), float(np.nanmax(streams[t].stamps)))
+             for t in topics if len(streams[t].stamps)}
+    lo = max(a for a, _ in spans.values()) if spans else 0.0
+    hi = min(b for _, b in spans.values()) if spans else 0.0
+    if not spans or hi <= lo:
+        return 'the input stamps never overlap (' + ', '.join(
+            f'{t} {a:.3f}..{b:.3f} s' for t, (a, b) in spans.items()) + ')'
+    too_long = _block_too_long({t: streams[t] for t in topics}, p)
+    if too_long:
+        return too_long
+    need = (pred.ir.n_taps + p.block) / p.fs
+    if hi - lo < need:
+        return (f'the inputs overlap for {hi - lo:.3f} s, less than the impulse response '
+                f'({pred.ir.n_taps} samples) plus one block ({p.block}) at {p.fs:g} Hz '
+                f'({need:.3f} s)')
+    st = pred.aligner.stats
+    return (f'the inputs overlap for {hi - lo:.3f} s but no grid row was completed '
+            f'({st.resets} resets; last: {pred.last_reset or "none"})')
+
+
+def _copy_with(src: Path, dst: Path, model, t, y, storage: str, compression,
+               custom: dict, frame_id: str) -> tuple[int, int]:
+    """Copy ``src`` to the new bag ``dst``, the predictions merged in by receive time."""
+    store = get_typestore(Stores.ROS2_JAZZY)
+    topic = model.output.topic
+    name = topic if topic.startswith('/') else '/' + topic
+    sec, nsec = split_stamps(t, name)
+    pred_ns = (sec * 1_000_000_000 + nsec).tolist()
+    template = prediction_template(model, store, frame_id)
+    pred_raw = template.messages(t.tolist(), y.tolist())
+    n = replaced = k = 0
+    with BagWriter(dst, storage=storage, compression=compression, custom_data=custom) as w:
+        out = w.add_connection(name, template.msgtype, typestore=store, qos=PREDICTION_QOS)
+        ids = {}
+        for rec in records(src):  # one pass: connections as declared, messages in file order
+            if isinstance(rec, Connection):
+                if rec.topic != name and rec not in ids:  # an earlier prediction: replaced
+                    ids[rec] = w.add_connection(rec.topic, rec.msgtype, typestore=store,
+                                                qos=rec.qos,
+                                                definition=(rec.encoding, rec.definition),
+                                                type_hash=rec.type_hash)
+                continue
+            conn, log_ns, raw = rec
+            while k < len(pred_ns) and pred_ns[k] <= log_ns:
+                w.write(out, pred_ns[k], next(pred_raw))
+                k += 1
+            if conn.topic == name:
+                replaced += 1
+                continue
+            w.write(ids[conn], log_ns, raw)
+            n += 1
+        for ns in pred_ns[k:]:
+            w.write(out, ns, next(pred_raw))
+    return n, replaced
