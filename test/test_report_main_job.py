@@ -104,6 +104,29 @@ def test_every_json_file_is_strict(main_job):
         loads_strict(p.read_text())
 
 
+def test_every_file_names_the_final_folder_not_the_work_folder(main_job):
+    """
+    The folder is written aside (``.<name>.vibtx-tmp-<random>``) and renamed into place.
+
+    The predicted bag is analysed where it is written, inside that work folder; every file
+    (JSON, page, CSV, the predicted bag's metadata) names the folder it is found in.
+    """
+    _, _, out = main_job
+    texts = [p for p in sorted(out.rglob('*'))
+             if p.suffix in ('.json', '.html', '.csv', '.yaml')]
+    assert {'report.json', 'summary.json', 'likely_causes.json', 'index.html',
+            'metadata.yaml'} <= {p.name for p in texts}
+    for p in texts:
+        assert '.vibtx-tmp-' not in p.read_text(), p
+    predicted = str(out / 'predicted')
+    causes = loads_strict((out / 'likely_causes.json').read_text())
+    assert causes['records'] == [predicted]
+    named = [w for w in causes['warnings'] if 'carry no signal' in w]
+    assert named and all(w.startswith(f'{predicted}: ') for w in named)
+    rep = loads_strict((out / 'report.json').read_text())
+    assert rep['bag'] == predicted and rep['likely_causes']['warnings'] == causes['warnings']
+
+
 def test_summary_numbers_against_an_independent_computation(main_job):
     _, _, out = main_job
     s = loads_strict((out / 'summary.json').read_text())

@@ -203,3 +203,43 @@ def test_only_the_nodes_and_the_benchmark_processes_import_ros():
                      [n.module or ''] if isinstance(n, ast.ImportFrom) and not n.level else [])
             users += [f'{rel}: {m}' for m in names if m.split('.')[0] in ros]
     assert users == []
+
+
+def test_the_jobs_sit_under_the_commands_and_the_nodes():
+    """
+    The use-cases live in ``vibtx_ros.jobs``; the commands and the nodes call them.
+
+    A job reaches no command and no node (deferred imports included) and imports
+    neither ROS nor argparse; the commands and the node that run a job import its
+    module, and no other command's (``bag_config`` is the commands' shared option).
+    """
+    g = _graph(top_level_only=False)
+    jobs = sorted(m for m in g if _in(m, 'vibtx_ros.jobs'))
+    assert {'vibtx_ros.jobs.bag_prediction', 'vibtx_ros.jobs.bag_analysis',
+            'vibtx_ros.jobs.main_job'} <= set(jobs)
+    for m in jobs:
+        up = {n for n in _reaches(g, m)
+              if _in(n, 'vibtx_ros.commands') or _in(n, 'vibtx_ros.nodes')}
+        assert not up, f'{m} reaches {up}'
+    for path in sorted((PKG / 'jobs').glob('*.py')):
+        for n in ast.walk(ast.parse(path.read_text())):
+            names = ([a.name for a in n.names] if isinstance(n, ast.Import) else
+                     [n.module or ''] if isinstance(n, ast.ImportFrom) else [])
+            assert not [m for m in names if m.split('.')[0] in ('rclpy', 'argparse')], path
+            assert not (isinstance(n, ast.Call) and getattr(n.func, 'id', '') == 'print'), path
+    callers = {'vibtx_ros.commands.predict': 'vibtx_ros.jobs.bag_prediction',
+               'vibtx_ros.commands.analyze': 'vibtx_ros.jobs.bag_analysis',
+               'vibtx_ros.commands.report': 'vibtx_ros.jobs.main_job',
+               'vibtx_ros.nodes.transmissibility_analyzer': 'vibtx_ros.jobs.bag_analysis'}
+    for adapter, job in callers.items():
+        assert job in g[adapter], adapter
+        others = {n for n in g[adapter] if _in(n, 'vibtx_ros.commands')
+                  and n not in ('vibtx_ros.commands', 'vibtx_ros.commands.bag_config')}
+        assert not others, f'{adapter} imports {others}'
+        # the steps of a job are called in the job only (each use-case written once)
+        tree = ast.parse((REPO / (adapter.replace('.', '/') + '.py')).read_text())
+        steps = {'analyze_bag', 'write_report', 'write_report_folder', 'likely_causes',
+                 'replay', 'read_fields', 'identify_bags'}
+        called = {getattr(n.func, 'id', getattr(n.func, 'attr', '')) for n in ast.walk(tree)
+                  if isinstance(n, ast.Call)}
+        assert not called & steps, f'{adapter} calls {called & steps}'

@@ -207,7 +207,7 @@ def test_the_diagnosis_is_said_first_everywhere(fast_cases, tmp_path):
     from pathlib import Path
 
     from vibtx_ros.analyzer import parameter_diagnostics
-    from vibtx_ros.commands.analyze import format_causes
+    from vibtx_ros.report.console import format_causes
     from vibtx_ros.commands.update import format_result
     from vibtx_ros.report import html
 

@@ -26,11 +26,11 @@ import sys
 from vibtx_ros.analysis import OPTIONS, AnalysisParams
 from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
 from vibtx_ros.commands import bag_config, help_text
-from vibtx_ros.commands.analyze import evidence_lines
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.main_job import DEMO_BAG, MainJobRun, find_bag, run_main_job
 from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.report.console import evidence_lines
 from vibtx_ros.resources import config_path
 
 __all__ = ['progress', 'register', 'run']

@@ -8,7 +8,9 @@ Reports of the measured-versus-predicted analysis: folders, plots, words and a p
 * :mod:`~vibtx_ros.report.plots` - the PNGs;
 * :mod:`~vibtx_ros.report.text` - one rounding rule (:func:`fmt`), the exposure
   verdict, why a value is missing; what the console, the plots and the page print;
-* :mod:`~vibtx_ros.report.html` - ``index.html``.
+* :mod:`~vibtx_ros.report.html` - ``index.html``;
+* :mod:`~vibtx_ros.report.console` - the console lines under the verdict and the likely
+  causes (``vibtx analyze``, ``vibtx report``).
 """
 
 from vibtx_ros.report.folder import (
