@@ -19,17 +19,25 @@ includes CONFIG and overrides the explanation's values (loadable by
 (``--force``: the best fit anyway, the status in its header).
 Exit 2 on bad input: an unknown parameter (with suggestions), a parameter the
 bags cannot inform, a bag too short for the fit's frequency resolution.
+
+The use-case is :func:`vibtx_ros.jobs.model_update.update_model`; this module parses the
+options, calls it, formats its result and chooses the exit code.
 """
 
 from __future__ import annotations
 
 import math
+import sys
 
-from vibtx_ros.commands import help_text
-from vibtx_ros.errors import printable
+from vibtx_ros.analysis import find_bags
+from vibtx_ros.commands import bag_config, help_text
+from vibtx_ros.errors import ConfigError, printable
+from vibtx_ros.jobs.model_update import UpdateRun, update_model
 from vibtx_ros.jsonio import dumps
+from vibtx_ros.settings import option
+from vibtx_ros.updating.spectra import SETTINGS, FitSettings
 
-__all__ = ['register', 'run']
+__all__ = ['format_result', 'register', 'run']
 
 
 def register(sub) -> None:
@@ -37,8 +45,6 @@ def register(sub) -> None:
     p = sub.add_parser('update', help='estimate which physical parameters changed, from bags',
                        description=help_text(__doc__, 1))
     p.add_argument('bags', nargs='+', metavar='BAG', help='rosbag2 bags (folders or files)')
-    from vibtx_ros.commands import bag_config  # noqa: PLC0415
-
     bag_config.add_options(p, what="the model config ('rear_mounted')")
     p.add_argument('--params', default='', metavar='NAME,...',
                    help='parameters to estimate (<substructure>.<key>, e.g. tractor.c1); '
@@ -49,8 +55,6 @@ def register(sub) -> None:
                    help='write --out even when the status is not explained (the partial '
                         "explanation's values, else every estimate; the status in the header)")
     p.add_argument('--json', action='store_true', help='print one JSON object')
-    from vibtx_ros.updating.spectra import SETTINGS  # noqa: PLC0415
-
     SETTINGS.only('segment_s').add_options(p)
     p.add_argument('--band', default='0.5,20', metavar='LO,HI',
                    help='1/3-octave band centres fitted, Hz (band_lo_hz, band_hi_hz)')
@@ -58,8 +62,6 @@ def register(sub) -> None:
 
 
 def _band(text: str) -> tuple[float, float]:
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-
     try:
         lo, hi = (float(x) for x in text.split(','))
     except ValueError:
@@ -71,6 +73,79 @@ def _fmt(x: float | None, unit: str = '') -> str:
     if x is None or not math.isfinite(x):
         return '-'
     return f'{x:.4g}{(" " + unit) if unit else ""}'
+
+
+def _header(res, config_name: str) -> list[str]:
+    """Return the status, the diagnosis and what was fitted to what."""
+    fit = res.fit
+    return [f'status: {res.status}', f'diagnosis: {res.verdict}',
+            f'model {config_name}: {len(res.parameters)} parameters from '
+            f'{len(res.records)} bag(s), {", ".join(f"{s:g}" for s in fit["segment_s"])} s '
+            f'segments ({", ".join(str(a) for a in fit["averages"])} averages), '
+            f'{fit["wall_s"]:.1f} s']
+
+
+def _parameter_table(res) -> list[str]:
+    """Tabulate per parameter: model, estimate, ratio, 95 % interval (or why none)."""
+    w = max(len(p.name) for p in res.parameters)
+    out = [f'{"parameter":{w}s}  {"model":>12s}  {"estimate":>12s}  {"ratio":>6s}  '
+           f'{"95 % interval":>15s}']
+    for p in res.parameters:
+        if not p.identifiable:
+            out.append(f'{p.name:{w}s}  {_fmt(p.model):>12s}  {"-":>12s}  {"-":>6s}  '
+                       f'{"-":>15s}  not identifiable from these bags: {p.reason}')
+            continue
+        ci = f'{p.ci95[0] / p.model:.3f}..{p.ci95[1] / p.model:.3f}'
+        out.append(f'{p.name:{w}s}  {_fmt(p.model):>12s}  {_fmt(p.estimate):>12s}  '
+                   f'{p.ratio:6.3f}  {ci:>15s}  {p.unit}'
+                   + ('  CHANGED' if p.changed else ''))
+    return out
+
+
+def _explanation(res) -> list[str]:
+    """Say what changed, the explanation's values and the bands flagged before and after."""
+    out = ['changed: ' + (', '.join(
+        f'{n} x{res.parameter(n).ratio:.2f} (z {res.parameter(n).z:+.0f})'
+        for n in res.changed) or 'nothing')]
+    before = [b['fc'] for b in res.bands if b['flagged_before']]
+    after = [b['fc'] for b in res.bands if b['flagged_after']]
+    if res.explanation:
+        vals = ', '.join(f'{n} = {v:.5g} {res.parameter(n).unit} '
+                         f'(x{v / res.parameter(n).model:.2f})'
+                         for n, v in res.explanation_values.items())
+        out.append(f'explanation: {vals}')
+    else:
+        out.append('explanation: none needed (no departure)' if not before else
+                   'explanation: none found')
+    out.append('flagged bands (Hz): before ' + (', '.join(f'{f:.3g}' for f in before) or
+                                                'none')
+               + '; after ' + (', '.join(f'{f:.3g}' for f in after) or 'none'))
+    return out
+
+
+def _band_cell(b: dict, key: str, rem: str) -> str:
+    v = f'{b[key]:+.2f}'
+    if not b.get('judged', True):
+        return f'{"(" + v + ")":>7s}'
+    return f'{v + ("*" if b.get(rem) else " "):>7s}'
+
+
+def _band_table(res) -> list[str]:
+    """Tabulate the seat level error per 1/3-octave band, before and after the explanation."""
+    rows = [b for b in res.bands if b['n_lines'] > 0]
+    return ['seat level error by 1/3-octave band (measured / model, dB; '
+            '( ) not judged: coherence too low; * not explained):',
+            '  fc Hz   ' + ' '.join(f'{b["fc"]:7.3g}' for b in rows),
+            '  before  ' + ' '.join(_band_cell(b, 'before', 'remaining_before') for b in rows),
+            '  after   ' + ' '.join(_band_cell(b, 'after', 'remaining_after') for b in rows)]
+
+
+def _alternatives(res) -> list[str]:
+    """List the explanations the data cannot separate (when more than one)."""
+    return [f'alternative: {", ".join(a["parameters"])}: p = {a["p"]:.2g}, largest '
+            f'band error {a["residual_db"]:.2f} dB' + (' (the data prefer it)' if
+                                                       a['preferred'] else '')
+            for a in (res.alternatives if len(res.alternatives) > 1 else [])]
 
 
 def format_result(res, config_name: str) -> str:
@@ -89,123 +164,40 @@ def format_result(res, config_name: str) -> str:
     str
         Lines of text.
     """
-    fit = res.fit
-    out = [f'status: {res.status}', f'diagnosis: {res.verdict}']
-    out += [f'model {config_name}: {len(res.parameters)} parameters from '
-           f'{len(res.records)} bag(s), {", ".join(f"{s:g}" for s in fit["segment_s"])} s '
-           f'segments ({", ".join(str(a) for a in fit["averages"])} averages), '
-           f'{fit["wall_s"]:.1f} s']
-    w = max(len(p.name) for p in res.parameters)
-    out.append(f'{"parameter":{w}s}  {"model":>12s}  {"estimate":>12s}  {"ratio":>6s}  '
-               f'{"95 % interval":>15s}')
-    for p in res.parameters:
-        if not p.identifiable:
-            out.append(f'{p.name:{w}s}  {_fmt(p.model):>12s}  {"-":>12s}  {"-":>6s}  '
-                       f'{"-":>15s}  not identifiable from these bags: {p.reason}')
-            continue
-        ci = f'{p.ci95[0] / p.model:.3f}..{p.ci95[1] / p.model:.3f}'
-        out.append(f'{p.name:{w}s}  {_fmt(p.model):>12s}  {_fmt(p.estimate):>12s}  '
-                   f'{p.ratio:6.3f}  {ci:>15s}  {p.unit}'
-                   + ('  CHANGED' if p.changed else ''))
-    out.append('changed: ' + (', '.join(
-        f'{n} x{res.parameter(n).ratio:.2f} (z {res.parameter(n).z:+.0f})'
-        for n in res.changed) or 'nothing'))
-    before = [b['fc'] for b in res.bands if b['flagged_before']]
-    after = [b['fc'] for b in res.bands if b['flagged_after']]
-    if res.explanation:
-        vals = ', '.join(f'{n} = {v:.5g} {res.parameter(n).unit} '
-                         f'(x{v / res.parameter(n).model:.2f})'
-                         for n, v in res.explanation_values.items())
-        out.append(f'explanation: {vals}')
-    else:
-        out.append('explanation: none needed (no departure)' if not before else
-                   'explanation: none found')
-    out.append('flagged bands (Hz): before ' + (', '.join(f'{f:.3g}' for f in before) or
-                                                'none')
-               + '; after ' + (', '.join(f'{f:.3g}' for f in after) or 'none'))
-    rows = [b for b in res.bands if b['n_lines'] > 0]
-    out.append('seat level error by 1/3-octave band (measured / model, dB; '
-               '( ) not judged: coherence too low; * not explained):')
-    out.append('  fc Hz   ' + ' '.join(f'{b["fc"]:7.3g}' for b in rows))
-
-    def cell(b, key, rem):
-        v = f'{b[key]:+.2f}'
-        if not b.get('judged', True):
-            return f'{"(" + v + ")":>7s}'
-        return f'{v + ("*" if b.get(rem) else " "):>7s}'
-
-    out.append('  before  ' + ' '.join(cell(b, 'before', 'remaining_before') for b in rows))
-    out.append('  after   ' + ' '.join(cell(b, 'after', 'remaining_after') for b in rows))
-    for a in res.alternatives if len(res.alternatives) > 1 else []:
-        out.append(f'alternative: {", ".join(a["parameters"])}: p = {a["p"]:.2g}, largest '
-                   f'band error {a["residual_db"]:.2f} dB' + (' (the data prefer it)' if
-                                                              a['preferred'] else ''))
-    out += [f'warning: {w}' for w in res.warnings]
+    out = (_header(res, config_name) + _parameter_table(res) + _explanation(res)
+           + _band_table(res) + _alternatives(res) + [f'warning: {w}' for w in res.warnings])
     return '\n'.join(out)
+
+
+def _settings(args) -> FitSettings:
+    """Return the fit settings of ``--band`` and ``--segment-s``, checked (naming options)."""
+    lo, hi = _band(args.band)
+    values = {'band_lo_hz': lo, 'band_hi_hz': hi, 'segment_s': args.segment_s}
+    SETTINGS.check(values, label=lambda n: '--band' if n.startswith('band_') else option(n))
+    return FitSettings(**values)
+
+
+def _print(done: UpdateRun, as_json: bool) -> None:
+    if as_json:
+        print(dumps(done.to_dict(), indent=None))
+        return
+    print(format_result(done.result, done.config_name))
+    if done.written:
+        print(f'updated config: {printable(done.written)}')
 
 
 def run(args) -> int:
     """Read the bags, fit, print (or write JSON), write ``--out``; return the exit code."""
-    from contextlib import nullcontext  # noqa: PLC0415
-
-    from vibtx_ros.analysis import find_bags  # noqa: PLC0415
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
-    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
-    from vibtx_ros.settings import option  # noqa: PLC0415
-    from vibtx_ros.updating.export import MARKER, write_updated_config  # noqa: PLC0415
-    from vibtx_ros.updating.identify import identify_bags  # noqa: PLC0415
-    from vibtx_ros.updating.spectra import SETTINGS, FitSettings  # noqa: PLC0415
-
-    lo, hi = _band(args.band)
-    values = {'band_lo_hz': lo, 'band_hi_hz': hi, 'segment_s': args.segment_s}
-    SETTINGS.check(values, label=lambda n: '--band' if n.startswith('band_') else option(n))
-    settings = FitSettings(**values)
-    from vibtx_ros.commands import bag_config  # noqa: PLC0415
-
+    settings = _settings(args)
     bags = find_bags(args.bags)
     bag_config.resolve(args, bags, checked=False)
-    cfg = load_config(args.config)
     names = [n.strip() for n in args.params.split(',') if n.strip()]
-    # checked (and locked) before the fit, not after
-    output = (SafeOutput(args.out, kind='file', inputs=[cfg['path'], *bags],
-                         command='vibtx update', first_line=MARKER)
-              if args.out else nullcontext())
-    with output:
-        bag_config.check(args, bags)
-        res = identify_bags(bags, cfg, names or None, settings=settings)
-        written = None
-        refused = bool(args.out and res.status != 'explained' and not args.force)
-        if args.out and not refused:
-            notes = [f'status: {res.status}: {res.verdict}',
-                     'estimates (model -> estimate, 95 % interval):']
-            for p in res.parameters:
-                notes.append(f'  {p.name}: ' + (
-                    f'{p.model:.6g} -> {p.estimate:.6g} {p.unit} (x{p.ratio:.3f}, '
-                    f'x{p.ci95[0] / p.model:.3f}..x{p.ci95[1] / p.model:.3f})'
-                    + (' changed' if p.changed else '') if p.identifiable else
-                    f'not identifiable ({p.reason})'))
-            notes.append('explanation: ' + (', '.join(res.explanation) or 'none (no change)'))
-            values = res.explanation_values
-            if not values:  # --force without an explanation: the fit of every estimate
-                values = {p.name: p.estimate for p in res.parameters if p.identifiable}
-            write_updated_config(output.path, cfg, values,
-                                 bags=[printable(b) for b in bags], notes=notes)
-            output.commit()
-            written = output.target
-    if args.json:
-        d = res.to_dict()
-        d['config'] = cfg['path']
-        d['out'] = str(written) if written else None
-        print(dumps(d, indent=None))
-    else:
-        print(format_result(res, cfg['name']))
-        if written:
-            print(f'updated config: {printable(written)}')
-    if refused:
-        import sys  # noqa: PLC0415
-
+    result = update_model(bags, args.config, names=names, settings=settings, out=args.out,
+                          force=args.force, check_inputs=lambda: bag_config.check(args, bags))
+    _print(result, args.json)
+    if result.refused:
         print(f'vibtx update: error: --out {printable(args.out)} not written: the status is '
-              f'{res.status!r}, not explained; --force writes the best fit anyway',
+              f'{result.result.status!r}, not explained; --force writes the best fit anyway',
               file=sys.stderr)
         return 2
     return 0

@@ -10,18 +10,25 @@ A(8) and VDV(8) against the bag's own config. Each ``--set`` is one
 configuration: CONFIG with ``NAME=VALUE[,NAME=VALUE...]`` applied (VALUE an SI
 value, ``x1.3`` or ``+30%``). ``--plot`` draws the seat PSDs and exposures. A
 configuration whose ground inputs the bag does not hold is refused (exit 2).
+
+The use-case is :func:`vibtx_ros.jobs.whatif_replay.replay_bag`; this module parses the
+options, calls it and formats its result.
 """
 
 from __future__ import annotations
 
 import math
-from contextlib import ExitStack
-from pathlib import Path
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
+from vibtx_ros.jobs.whatif_replay import WhatifRun, replay_bag
 from vibtx_ros.jsonio import dumps
+from vibtx_ros.settings import Table
+from vibtx_ros.signal.iso2631 import EXPOSURE_S
 
-__all__ = ['register', 'run']
+__all__ = ['format_replay', 'register', 'run']
+
+OPTIONS = Table('vibtx whatif', [EXPOSURE_S])
+"""The settings ``vibtx whatif`` takes as options."""
 
 
 def register(sub) -> None:
@@ -29,8 +36,6 @@ def register(sub) -> None:
     p = sub.add_parser('whatif', help='replay a drive through other machine configurations',
                        description=help_text(__doc__, 1))
     p.add_argument('bag', metavar='BAG', help='rosbag2 bag (folder or file)')
-    from vibtx_ros.commands import bag_config  # noqa: PLC0415
-
     bag_config.add_options(p, what="the bag's model config ('rear_mounted')")
     p.add_argument('--compare', nargs='+', default=[], metavar='OTHER.yaml',
                    help='other model configs to replay the drive through')
@@ -38,25 +43,8 @@ def register(sub) -> None:
                    help='one configuration: CONFIG with these values (repeatable)')
     p.add_argument('--json', action='store_true', help='print one JSON object')
     p.add_argument('--plot', metavar='FILE.png', help='seat PSD and exposure per configuration')
-    _options().add_options(p)
+    OPTIONS.add_options(p)
     p.set_defaults(func=run)
-
-
-def _options():
-    from vibtx_ros.settings import Table  # noqa: PLC0415
-    from vibtx_ros.signal.iso2631 import EXPOSURE_S  # noqa: PLC0415
-
-    return Table('vibtx whatif', [EXPOSURE_S])
-
-
-def _label(config: dict, values: dict) -> str:
-    from vibtx_ros.dynamics.parameters import resolve  # noqa: PLC0415
-
-    parts = []
-    for n, v in values.items():
-        p = resolve(config, n)
-        parts.append(f'{n} x{v / p.value:.2f}' if p.value else f'{n} = {v:g}')
-    return ', '.join(parts)
 
 
 def _pct(a: float, b: float) -> str:
@@ -102,56 +90,19 @@ def format_replay(res) -> str:
 
 def run(args) -> int:
     """Replay, print (or JSON), plot; return the exit code."""
-    from vibtx_ros.commands.frf import open_outputs  # noqa: PLC0415
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
-    from vibtx_ros.resources import config_path  # noqa: PLC0415
-
-    from vibtx_ros.commands import bag_config  # noqa: PLC0415
-
+    exposure_s = OPTIONS.from_args(args)['exposure_s']
     bag_config.resolve(args, [args.bag], checked=False)
-    cfg = load_config(args.config)
-    inputs = [cfg['path'], args.bag, *(config_path(c) for c in args.compare)]
-    with ExitStack() as stack:  # --plot checked and locked before any work
-        outs = open_outputs(args, 'vibtx whatif', stack, inputs)
-        bag_config.check(args, [args.bag])
-        return _run(args, cfg, outs)
-
-
-def _run(args, cfg, outs) -> int:
-    from vibtx_ros.analysis import read_aligned  # noqa: PLC0415
-    from vibtx_ros.dynamics.config import load_config, load_model  # noqa: PLC0415
-    from vibtx_ros.dynamics.parameters import load_with  # noqa: PLC0415
-    from vibtx_ros.updating.whatif import (  # noqa: PLC0415
-        Configuration,
-        channel_map,
-        parse_setting,
-        replay,
-    )
-
-    base = load_model(cfg['path'])
-    confs = [Configuration(cfg['name'], base, cfg['path'])]
-    for other in args.compare:
-        c = load_config(other)
-        confs.append(Configuration(c['name'] if c['name'] not in [x.label for x in confs]
-                                   else Path(c['path']).stem, load_model(c['path']),
-                                   c['path']))
-    for text in args.set:
-        values = parse_setting(cfg, text)
-        confs.append(Configuration(_label(cfg, values), load_with(cfg, values), cfg['path']
-                                   + ' with ' + text))
-    for c in confs:  # refuse what the bag cannot drive before reading it
-        channel_map(base, c.model, c.label)
-    record = read_aligned(args.bag, base)
-    res = replay(record, base, confs, **_options().from_args(args))
-    if args.plot:
-        from vibtx_ros.report import write_whatif_plot  # noqa: PLC0415
-
-        write_whatif_plot(res, outs['plot'].path)
-        outs['plot'].commit()
-    if args.json:
-        print(dumps(res.to_dict(), indent=None))
-    else:
-        print(format_replay(res))
-        if args.plot:
-            print(f'plot: {args.plot}')
+    done = replay_bag(args.bag, args.config, compare=args.compare, settings=args.set,
+                      exposure_s=exposure_s, plot=args.plot,
+                      check_inputs=lambda: bag_config.check(args, [args.bag]))
+    _print(done, args)
     return 0
+
+
+def _print(done: WhatifRun, args) -> None:
+    if args.json:
+        print(dumps(done.to_dict(), indent=None))
+        return
+    print(format_replay(done.result))
+    if done.plot:
+        print(f'plot: {args.plot}')
