@@ -19,8 +19,15 @@ is replaced only by a whole new one.
 
 from __future__ import annotations
 
+from vibtx_ros.budget import check_memory
 from vibtx_ros.commands import help_text
 from vibtx_ros.commands.frf import add_frequency_options, frequency_lines
+from vibtx_ros.dynamics.config import load_config, load_substructures
+from vibtx_ros.dynamics.frf import receptance
+from vibtx_ros.dynamics.uff import write_uff58
+from vibtx_ros.errors import ConfigError
+from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.resources import config_path
 
 __all__ = ['SIGNATURE', 'export', 'interface_dofs', 'register', 'run']
 
@@ -68,11 +75,6 @@ def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: fl
     ConfigError
         For an unknown substructure or bad frequency range.
     """
-    from vibtx_ros.dynamics.config import load_config, load_substructures  # noqa: PLC0415
-    from vibtx_ros.dynamics.frf import receptance  # noqa: PLC0415
-    from vibtx_ros.dynamics.uff import write_uff58  # noqa: PLC0415
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-
     f = frequency_lines(fmin, fmax, n)
     cfg = load_config(config)
     subs = load_substructures(cfg, reduce=not full)
@@ -83,24 +85,23 @@ def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: fl
     dofs = interface_dofs(cfg, sub)
     if not dofs:
         raise ConfigError(f'--substructure {substructure!r}: no interface DoFs to export')
-    from vibtx_ros.budget import check_memory  # noqa: PLC0415
-
-    # the receptance (complex, n x dofs x dofs), its UFF datasets (about as much again,
-    # as text and doubles) and one batched solve of the substructure per line
-    n_sub = len(sub.dofs)
-    check_memory(len(f) * (16.0 * 4 * len(dofs) ** 2 + 16.0 * n_sub * (n_sub + len(dofs))),
-                 f'--n {len(f)} lines for {len(dofs)} x {len(dofs)} DoFs of {substructure}',
-                 'ask for fewer frequency lines (--n)')
+    _check_memory(len(f), len(sub.dofs), len(dofs), substructure)
     H = receptance(sub, f, dofs, dofs)
     write_uff58(out, H)
     return H
 
 
+def _check_memory(n_lines: int, n_sub: int, n_dofs: int, substructure: str) -> None:
+    """Refuse an export that would not fit in memory, before any allocation."""
+    # the receptance (complex, n x dofs x dofs), its UFF datasets (about as much again,
+    # as text and doubles) and one batched solve of the substructure per line
+    check_memory(n_lines * (16.0 * 4 * n_dofs ** 2 + 16.0 * n_sub * (n_sub + n_dofs)),
+                 f'--n {n_lines} lines for {n_dofs} x {n_dofs} DoFs of {substructure}',
+                 'ask for fewer frequency lines (--n)')
+
+
 def run(args) -> int:
     """Run ``vibtx export-uff``."""
-    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
-    from vibtx_ros.resources import config_path  # noqa: PLC0415
-
     with SafeOutput(args.out, kind='file', inputs=[config_path(args.config).resolve()],
                     command='vibtx export-uff', signature=SIGNATURE,
                     suffixes=('.uff', '.unv')) as output:

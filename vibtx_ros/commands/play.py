@@ -20,13 +20,15 @@ from __future__ import annotations
 
 import sys
 
+from vibtx_ros import bagio
+from vibtx_ros.errors import BagError, VibtxError
+from vibtx_ros.playback import CLOCK_HZ, SETTINGS, Playback, Timing, play_topics
+
 __all__ = ['register', 'run']
 
 
 def register(sub) -> None:
     """Add the ``play`` parser."""
-    from vibtx_ros.playback import CLOCK_HZ, SETTINGS
-
     p = sub.add_parser('play', help='publish a bag over DDS with its recorded timing',
                        description=__doc__.split('\n\n')[1])
     p.add_argument('bag', metavar='BAG', help='bag folder or .mcap/.db3 file')
@@ -54,22 +56,21 @@ def _summary(playback, timing, rate: float) -> str:
             f'{timing.over_1ms} of {timing.n} sends over 1 ms')
 
 
-def run(args) -> int:
-    """Run ``vibtx play``."""
-    from vibtx_ros import bagio
-    from vibtx_ros.errors import BagError, VibtxError
-    from vibtx_ros.playback import SETTINGS, Playback, Timing, play_topics
-
-    values = SETTINGS.from_args(args)
-    try:    # the ROS side lives in nodes/; without ROS 2 it cannot be imported
-        from vibtx_ros.nodes.bag_player import installed, play
+def _ros_side():
+    """Import the bag player node; without ROS 2 (rclpy) say what to install, in one line."""
+    try:    # the ROS side lives in nodes/; imported only when a bag is played
+        from vibtx_ros.nodes import bag_player  # noqa: PLC0415 - rclpy may be absent
     except ImportError as exc:
         if (exc.name or '').startswith('vibtx_ros'):
             raise
         raise VibtxError(f'needs ROS 2 (rclpy), which is not installed here ({exc}): '
                          "pip install 'vibtx_ros[ros]', or source a ROS 2 Jazzy install"
                          ) from None
+    return bag_player
 
+
+def _topics(args, installed) -> list:
+    """Return the topics to play, their types installed; warn about those skipped."""
     # the bag is read through first: a truncated one is refused before anything is sent
     topics, skipped = installed(play_topics(bagio.connections(args.bag), args.topics))
     wanted = [t for t in skipped if args.topics is not None]
@@ -81,6 +82,14 @@ def run(args) -> int:
     for t in topics:
         if t.note:
             _say(f'warning: {t.topic}: {t.note}')
+    return topics
+
+
+def run(args) -> int:
+    """Run ``vibtx play``."""
+    values = SETTINGS.from_args(args)
+    ros = _ros_side()
+    topics = _topics(args, ros.installed)
     playback = Playback(lambda: ((c.topic, ns, raw) for c, ns, raw in bagio.messages(args.bag)),
                         rate=values['rate'], loop=values['loop'],
                         topics=[t.topic for t in topics], clock=values['clock'])
@@ -89,7 +98,7 @@ def run(args) -> int:
          + (f', /clock at {values["clock"]:g} Hz' if values['clock'] else ''))
     timing = Timing()
     try:
-        play(topics, playback, wait_s=values['wait_s'], timing=timing, say=_say)
+        ros.play(topics, playback, wait_s=values['wait_s'], timing=timing, say=_say)
     except KeyboardInterrupt:  # say what was sent; the CLI says it was interrupted
         print(_summary(playback, timing, values['rate']), flush=True)
         raise

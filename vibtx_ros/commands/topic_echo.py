@@ -17,6 +17,8 @@ from __future__ import annotations
 
 import sys
 
+from vibtx_ros.errors import VibtxError
+
 __all__ = ['register', 'run']
 
 
@@ -37,14 +39,12 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Run ``vibtx echo``."""
-    from vibtx_ros.errors import VibtxError
-
     if args.count < 0:
         raise VibtxError(f'--count={args.count}: must be 0 (no limit) or more')
     if not 0 < args.wait_s <= 3600:
         raise VibtxError(f'--wait-s={args.wait_s:g}: must be in 0..3600 s')
     try:    # the ROS side lives in nodes/; without ROS 2 it cannot be imported
-        from vibtx_ros.nodes.topic_listener import echo
+        from vibtx_ros.nodes.topic_listener import echo  # noqa: PLC0415 - rclpy may be absent
     except ImportError as exc:
         if (exc.name or '').startswith('vibtx_ros'):
             raise

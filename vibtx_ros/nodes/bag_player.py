@@ -170,16 +170,22 @@ def play(topics: Sequence[PlayTopic], playback: Playback, *, wait_s: float,
         # from here a signal is only recorded and acted on between two sends, so a message
         # is sent and counted whole or not at all (interrupt.check in the loops)
         interrupt.set_raise(False)
-        waited = node.wait_for_subscribers(wait_s)
-        say('subscribers: ' + ', '.join(f'{t} {n}' for t, n in node.subscribers().items())
-            + f' (after {waited:.2f} s)')
-        pace(playback, node.send, timing=timing)
-        left = node.unacknowledged(ACK_WAIT_S)
-        if left:
-            say(f'warning: reliable subscribers of {", ".join(left)} had not acknowledged '
-                f'every message {ACK_WAIT_S:g} s after the last')
+        _play_on(node, playback, wait_s=wait_s, timing=timing, say=say)
     finally:
         interrupt.set_raise(False)  # a signal during start-up: none must cut the clean-up
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _play_on(node: BagPlayer, playback: Playback, *, wait_s: float, timing: Timing,
+             say) -> None:
+    """Wait for subscribers, play the schedule, wait for the reliable ones to acknowledge."""
+    waited = node.wait_for_subscribers(wait_s)
+    say('subscribers: ' + ', '.join(f'{t} {n}' for t, n in node.subscribers().items())
+        + f' (after {waited:.2f} s)')
+    pace(playback, node.send, timing=timing)
+    left = node.unacknowledged(ACK_WAIT_S)
+    if left:
+        say(f'warning: reliable subscribers of {", ".join(left)} had not acknowledged '
+            f'every message {ACK_WAIT_S:g} s after the last')

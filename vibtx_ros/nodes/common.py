@@ -9,13 +9,17 @@ packages; the algorithms live in the ROS-free core.
 from __future__ import annotations
 
 import importlib
+import re
 import sys
 from collections.abc import Callable
 
 import rclpy
+import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
+from rclpy.clock import Clock, ClockType
+from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -211,23 +215,26 @@ def declare_settings(node: Node, table: Table) -> dict:
         A value outside the table, naming the parameter.
     """
     given = getattr(node, '_parameter_overrides', {})  # rclpy: the overrides for this node
-    values = {}
-    for s in table:
-        default = s.ros_default
-        old = [a for a in s.aliases if a in given]
-        if old and s.name not in given:
-            default = given[old[0]].value
-            node.get_logger().warning(f'parameter {old[0]} is now called {s.name}; taking '
-                                      f'{old[0]}={excerpt(default)} as {s.name}')
-        try:
-            node.declare_parameter(s.name, default, descriptor(s))
-        except InvalidParameterValueException:
-            value = given[s.name].value if s.name in given else default
-            raise SettingError(f'parameter {s.name}', s.name, value,
-                               s.problem(value) or 'is not allowed') from None
-        values[s.name] = s.normalize(node.get_parameter(s.name).value)
+    values = {s.name: _declare(node, s, given) for s in table}
     table.check(values, label=lambda n: f'parameter {n}')
     return values
+
+
+def _declare(node: Node, s: Setting, given: dict):
+    """Declare the parameter of ``s`` (an earlier name's value taken, with a warning)."""
+    default = s.ros_default
+    old = [a for a in s.aliases if a in given]
+    if old and s.name not in given:
+        default = given[old[0]].value
+        node.get_logger().warning(f'parameter {old[0]} is now called {s.name}; taking '
+                                  f'{old[0]}={excerpt(default)} as {s.name}')
+    try:
+        node.declare_parameter(s.name, default, descriptor(s))
+    except InvalidParameterValueException:
+        value = given[s.name].value if s.name in given else default
+        raise SettingError(f'parameter {s.name}', s.name, value,
+                           s.problem(value) or 'is not allowed') from None
+    return s.normalize(node.get_parameter(s.name).value)
 
 
 def unknown_parameters(node: Node, table: Table) -> list[str]:
@@ -333,14 +340,8 @@ def spin_node(factory: Callable[[], Node], args=None, *, executor: str = 'events
     Notes
     -----
     A node that wants to end by itself (bag mode of the analyzer) has a
-    ``done`` :class:`rclpy.task.Future`; spinning stops when it completes.
-    The executor spins in bounded slices (``spin_until_future_complete(done,
-    SPIN_SLICE_S)``) while the context is ok: in this rclpy (Jazzy 7.1)
-    ``EventsExecutor.spin()`` does not return on SIGINT/SIGTERM (the context
-    does shut down), ``spin_once`` pays a Python loop turn per message (more
-    CPU in the node benchmark), and an unbounded
-    ``spin_until_future_complete`` busy-waits when the process has another
-    thread.
+    ``done`` :class:`rclpy.task.Future`; spinning stops when it completes
+    (:func:`_spin_until_done`).
     """
     if executor not in ('events', 'single'):
         raise ValueError(f"executor={executor!r}: must be 'events' or 'single'")
@@ -361,23 +362,9 @@ def _spin(factory, args, executor: str) -> int:
     try:
         rclpy.init(args=args, signal_handler_options=SignalHandlerOptions.NO)
         node = factory()
-        ex = None
-        if executor == 'events':
-            try:
-                from rclpy.experimental import EventsExecutor
-                ex = EventsExecutor()
-            except ImportError:
-                ex = None
-        if ex is None:
-            ex = rclpy.executors.SingleThreadedExecutor()
+        ex = _executor(executor)
         ex.add_node(node)
-        done = getattr(node, 'done', None) or Future()
-        interrupt.set_raise(False)
-        try:
-            while node.context.ok() and not done.done() and not interrupt.requested():
-                ex.spin_until_future_complete(done, timeout_sec=SPIN_SLICE_S)
-        finally:
-            ex.shutdown()
+        _spin_until_done(node, ex)
         code = int(getattr(node, 'exit_code', None) or 0)
     except (KeyboardInterrupt, ExternalShutdownException):
         code = int(getattr(node, 'exit_code', None) or 0) if node is not None else 0
@@ -394,6 +381,38 @@ def _spin(factory, args, executor: str) -> int:
     return code
 
 
+def _executor(kind: str):
+    """Return an ``EventsExecutor`` for ``'events'`` where this rclpy has one, else single."""
+    if kind == 'events':
+        try:  # experimental: not in every rclpy
+            from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+            return EventsExecutor()
+        except ImportError:
+            pass
+    return rclpy.executors.SingleThreadedExecutor()
+
+
+def _spin_until_done(node: Node, ex) -> None:
+    """
+    Spin ``ex`` until the node's ``done`` completes, the context shuts down or a stop is asked.
+
+    The executor spins in bounded slices (``spin_until_future_complete(done,
+    SPIN_SLICE_S)``) while the context is ok: in this rclpy (Jazzy 7.1)
+    ``EventsExecutor.spin()`` does not return on SIGINT/SIGTERM (the context
+    does shut down), ``spin_once`` pays a Python loop turn per message (more
+    CPU in the node benchmark), and an unbounded
+    ``spin_until_future_complete`` busy-waits when the process has another
+    thread.
+    """
+    done = getattr(node, 'done', None) or Future()
+    interrupt.set_raise(False)
+    try:
+        while node.context.ok() and not done.done() and not interrupt.requested():
+            ex.spin_until_future_complete(done, timeout_sec=SPIN_SLICE_S)
+    finally:
+        ex.shutdown()
+
+
 # -- a good citizen on a shared graph ---------------------------------------------------------
 def steady_timer(node: Node, period_s: float, callback):
     """
@@ -403,8 +422,6 @@ def steady_timer(node: Node, period_s: float, callback):
     by anyone on the domain at run time): /diagnostics would fall silent while the
     predictions flow. Health and exposure run on wall time whatever the ROS time is.
     """
-    from rclpy.clock import Clock, ClockType  # noqa: PLC0415
-
     clock = getattr(node, '_vibtx_steady', None)
     if clock is None:
         clock = node._vibtx_steady = Clock(clock_type=ClockType.STEADY_TIME)
@@ -508,9 +525,6 @@ def qos_events(node: Node, what: str, *, publisher: bool):
     rclpy.event_handler.PublisherEventCallbacks or SubscriptionEventCallbacks
         Pass as ``event_callbacks=``.
     """
-    from rclpy.event_handler import (PublisherEventCallbacks,  # noqa: PLC0415
-                                     SubscriptionEventCallbacks)
-
     counts = node.__dict__.setdefault('qos_incompatible', {})
 
     def callback(event):
@@ -528,8 +542,6 @@ def qos_events(node: Node, what: str, *, publisher: bool):
 
 def _key_pattern(key: str):
     """Compile a params-file node key (``/**/seat_predictor``, ``seat_predictor``)."""
-    import re  # noqa: PLC0415
-
     key = key if key.startswith('/') else '/' + key
     parts = []
     for token in key.strip('/').split('/'):
@@ -540,6 +552,16 @@ def _key_pattern(key: str):
         else:
             parts.append('/' + re.escape(token))
     return re.compile(''.join(parts) or '/')
+
+
+def _params_file_keys(path: str) -> list[str]:
+    """Return the node keys of a params file (none when it does not read as a YAML mapping)."""
+    try:
+        with open(path, encoding='utf-8') as fh:
+            doc = yaml.safe_load(fh)
+    except (OSError, UnicodeDecodeError, yaml.YAMLError):
+        return []            # rcl read it (or refused it) already
+    return [str(k) for k in doc] if isinstance(doc, dict) else []
 
 
 def foreign_params_entries(argv: list[str], fqn: str) -> list[tuple[str, str]]:
@@ -563,20 +585,11 @@ def foreign_params_entries(argv: list[str], fqn: str) -> list[tuple[str, str]]:
     list of (str, str)
         ``(file, key)`` of each such entry.
     """
-    import yaml  # noqa: PLC0415
-
     files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
     name = fqn.rsplit('/', 1)[-1]
     out = []
     for f in files:
-        try:
-            with open(f, encoding='utf-8') as fh:
-                doc = yaml.safe_load(fh)
-        except (OSError, UnicodeDecodeError, yaml.YAMLError):
-            continue            # rcl read it (or refused it) already
-        if not isinstance(doc, dict):
-            continue
-        keys = [str(k) for k in doc]
+        keys = _params_file_keys(f)
         ours = [k for k in keys if _key_pattern(k).fullmatch(fqn)]
         for k in keys:
             if k in ours:

@@ -134,57 +134,87 @@ def echo(topic: str, *, count: int, field: str, wait_s: float,
     node = None
     try:
         node = rclpy.create_node(f'vibtx_echo_{os.getpid()}')
-        name = node.resolve_topic_name(topic)
-        end = time.monotonic() + wait_s
-        infos = []
-        while time.monotonic() < end:
-            infos = node.get_publishers_info_by_topic(name)
-            if infos:
-                break
-            time.sleep(0.05)
-            interrupt.check()
-        if not infos:
-            raise VibtxError(f'no publisher on {name} within --wait-s={wait_s:g} s '
-                             '(is the node running, on this ROS_DOMAIN_ID?)')
-        types = sorted({i.topic_type for i in infos})
-        if len(types) > 1:
-            raise VibtxError(f'{name} has publishers of several types: {", ".join(types)}')
-        try:
-            cls = message_class(types[0])
-        except ValueError as exc:
-            raise VibtxError(f'{name}: {exc}') from None
-        get = None
-        if field:
-            get = getter(field)
-            try:
-                get(cls())
-            except (AttributeError, IndexError, TypeError):
-                if not field.endswith(']'):   # an index into an empty default sequence
-                    raise VibtxError(f'{types[0]} has no field {field!r}') from None
-        qos = subscription_qos([i.qos_profile for i in infos])
-        say(f'{name} [{types[0]}] from {len(infos)} publisher(s), '
-            f'{qos.reliability.name.lower()} {qos.durability.name.lower()}')
-        printed = [0]
-
-        def callback(msg):
-            if count and printed[0] >= count:
-                return
-            if get is None:
-                out(format_value(msg) + '\n---')
-            else:
-                try:
-                    out(format_value(get(msg)))
-                except (AttributeError, IndexError, TypeError) as exc:
-                    out(f'n/a ({field}: {exc})')
-            printed[0] += 1
-        node.create_subscription(cls, name, callback, qos)
-        interrupt.set_raise(False)
-        while not count or printed[0] < count:
-            rclpy.spin_once(node, timeout_sec=0.1)
-            interrupt.check()
-        return printed[0]
+        return _listen(node, node.resolve_topic_name(topic), count=count, field=field,
+                       wait_s=wait_s, out=out, say=say)
     finally:
         interrupt.set_raise(False)
         if node is not None:
             node.destroy_node()
         rclpy.try_shutdown()
+
+
+def _publishers(node, name: str, wait_s: float) -> list:
+    """Return the publishers of ``name`` once there is one, waiting at most ``wait_s``."""
+    end = time.monotonic() + wait_s
+    infos = []
+    while time.monotonic() < end:
+        infos = node.get_publishers_info_by_topic(name)
+        if infos:
+            break
+        time.sleep(0.05)
+        interrupt.check()
+    if not infos:
+        raise VibtxError(f'no publisher on {name} within --wait-s={wait_s:g} s '
+                         '(is the node running, on this ROS_DOMAIN_ID?)')
+    return infos
+
+
+def _message_type(name: str, infos: list) -> tuple[str, type]:
+    """Return the one type the publishers announce, and its installed message class."""
+    types = sorted({i.topic_type for i in infos})
+    if len(types) > 1:
+        raise VibtxError(f'{name} has publishers of several types: {", ".join(types)}')
+    try:
+        return types[0], message_class(types[0])
+    except ValueError as exc:
+        raise VibtxError(f'{name}: {exc}') from None
+
+
+def _field_getter(msgtype: str, cls: type, field: str) -> Callable | None:
+    """Return the getter of ``field`` (None: the whole message), checked on a default message."""
+    if not field:
+        return None
+    get = getter(field)
+    try:
+        get(cls())
+    except (AttributeError, IndexError, TypeError):
+        if not field.endswith(']'):   # an index into an empty default sequence
+            raise VibtxError(f'{msgtype} has no field {field!r}') from None
+    return get
+
+
+def _printer(get: Callable | None, field: str, out: Callable[[str], None]):
+    """Return ``show(msg)``: print the message, or its field (``n/a (...)`` when absent)."""
+    def show(msg) -> None:
+        if get is None:
+            out(format_value(msg) + '\n---')
+            return
+        try:
+            out(format_value(get(msg)))
+        except (AttributeError, IndexError, TypeError) as exc:
+            out(f'n/a ({field}: {exc})')
+    return show
+
+
+def _listen(node, name: str, *, count: int, field: str, wait_s: float,
+            out: Callable[[str], None], say: Callable[[str], None]) -> int:
+    """Find the topic's type, subscribe, print ``count`` messages; return how many."""
+    infos = _publishers(node, name, wait_s)
+    msgtype, cls = _message_type(name, infos)
+    show = _printer(_field_getter(msgtype, cls, field), field, out)
+    qos = subscription_qos([i.qos_profile for i in infos])
+    say(f'{name} [{msgtype}] from {len(infos)} publisher(s), '
+        f'{qos.reliability.name.lower()} {qos.durability.name.lower()}')
+    printed = [0]
+
+    def callback(msg):
+        if count and printed[0] >= count:
+            return
+        show(msg)
+        printed[0] += 1
+    node.create_subscription(cls, name, callback, qos)
+    interrupt.set_raise(False)
+    while not count or printed[0] < count:
+        rclpy.spin_once(node, timeout_sec=0.1)
+        interrupt.check()
+    return printed[0]

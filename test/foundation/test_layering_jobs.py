@@ -1,0 +1,218 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+The layers above the engines: commands and nodes parse, call a job and format (issue 25).
+
+Jobs hold the use-cases. Read from the source with ``ast``, nothing imported, only the
+files a test needs parsed:
+
+* no function in ``vibtx_ros/commands`` or ``vibtx_ros/nodes`` is over 40 lines;
+* ``vibtx_ros/jobs`` reaches no ROS package at import time (its own imports and those of
+  every ``vibtx_ros`` module it imports at module level, transitively) and never
+  imports a command or a node;
+* commands and nodes never import each other, and a command imports from another
+  command module only the shared helpers listed here;
+* no two modules of ``vibtx_ros`` share a basename, but for the repeats listed here.
+
+The exemption sets name what is being changed elsewhere: each entry is a debt, and an
+entry that no longer applies fails the test, so the lists only shrink.
+"""
+
+import ast
+import functools
+from collections import Counter
+
+from conftest import REPO
+
+PKG = REPO / 'vibtx_ros'
+MAX_LINES = 40
+ROS = ('rclpy', 'rosidl_runtime_py', 'rosgraph_msgs', 'sensor_msgs', 'std_msgs',
+       'geometry_msgs', 'diagnostic_msgs', 'rcl_interfaces', 'builtin_interfaces')
+
+# being split on other branches; the lead empties this at the merge
+_PENDING = {'commands/predict.py', 'commands/report.py', 'commands/analyze.py',
+            'nodes/transmissibility_analyzer.py', 'nodes/seat_predictor.py'}
+
+# what a command may import from vibtx_ros.commands: the table and help text (the package),
+# the bag/config options, and the frequency options frf shares with export-uff (parse
+# helpers, not use-cases)
+_SHARED_MODULES = {'vibtx_ros.commands', 'vibtx_ros.commands.bag_config'}
+_SHARED_NAMES = {('vibtx_ros.commands.frf', 'add_frequency_options'),
+                 ('vibtx_ros.commands.frf', 'frequency_lines')}
+# one command's use-case imported by another: being moved into jobs/ on another branch
+# (the lead empties this at the merge)
+_PENDING_IMPORTS = {('commands/report.py', 'vibtx_ros.commands.predict', 'predict_bag'),
+                    ('commands/report.py', 'vibtx_ros.commands.analyze', 'evidence_lines')}
+# ROS clients: their rclpy side lives in nodes/ (ROS only there and in bench/ros/),
+# imported inside the function that runs it, so that the CLI runs without rclpy
+_ROS_CLIENTS = {('commands/play.py', 'vibtx_ros.nodes.bag_player'),
+                ('commands/topic_echo.py', 'vibtx_ros.nodes.topic_listener')}
+# basenames that repeat today (issue 25 asks for none): shrink as modules move or rename
+_REPEATED = {'common', 'convolver', 'coupling', 'figures', 'frf', 'predictor', 'simulate',
+             'spectra', 'update', 'whatif'}
+
+
+def _name(path) -> str:
+    parts = list(path.relative_to(REPO).with_suffix('').parts)
+    if parts[-1] == '__init__':
+        parts.pop()
+    return '.'.join(parts)
+
+
+@functools.cache
+def _modules() -> dict:
+    """Map module names to their path relative to vibtx_ros and whether it is a package."""
+    return {_name(p): (p.relative_to(PKG).as_posix(), p.name == '__init__.py')
+            for p in sorted(PKG.rglob('*.py'))}
+
+
+@functools.cache
+def _tree(mod: str) -> ast.Module:
+    return ast.parse((PKG / _modules()[mod][0]).read_text())
+
+
+def _statements(tree, *, import_time: bool):
+    """
+    Yield the statements of a module, at any depth (expressions hold no import).
+
+    ``import_time``: only those that run when the module is imported (not in a def).
+    """
+    todo = list(tree.body)
+    while todo:
+        node = todo.pop()
+        if import_time and isinstance(node, (ast.FunctionDef, ast.AsyncFunctionDef)):
+            continue
+        yield node
+        for field in ('body', 'orelse', 'finalbody', 'handlers', 'cases'):
+            todo.extend(getattr(node, field, None) or ())
+
+
+def _imports(mod: str, *, import_time: bool) -> list[tuple[str, str | None]]:
+    """
+    List the imports of ``mod`` as ``(module, name)``: ``name`` None for a whole module.
+
+    ``from a.b import c`` is ``('a.b.c', None)`` when ``a.b.c`` is one of our modules,
+    else ``('a.b', 'c')``; relative imports are made absolute.
+    """
+    package = _modules()[mod][1]
+    tree = _tree(mod)
+    out = []
+    for node in _statements(tree, import_time=import_time):
+        if isinstance(node, ast.Import):
+            out += [(a.name, None) for a in node.names]
+        elif isinstance(node, ast.ImportFrom):
+            base = node.module or ''
+            if node.level:
+                parts = mod.split('.')[:len(mod.split('.')) - node.level + package]
+                base = '.'.join(parts + ([base] if base else []))
+            for a in node.names:
+                sub = f'{base}.{a.name}'
+                out.append((sub, None) if sub in _modules() else (base, a.name))
+    return out
+
+
+def _owner(module: str) -> str | None:
+    """Return the vibtx_ros module that ``module`` names (or one of its packages)."""
+    mods = _modules()
+    while module and module not in mods:
+        module = module.rpartition('.')[0]
+    return module or None
+
+
+def _in(mod: str, pkg: str) -> bool:
+    return mod == pkg or mod.startswith(pkg + '.')
+
+
+def long_functions(tree) -> list[tuple[str, int]]:
+    """``(name, lines)`` of every function (nested ones too) over :data:`MAX_LINES` lines."""
+    return [(n.name, n.end_lineno - n.lineno + 1) for n in ast.walk(tree)
+            if isinstance(n, (ast.FunctionDef, ast.AsyncFunctionDef))
+            and n.end_lineno - n.lineno + 1 > MAX_LINES]
+
+
+def test_the_line_count_is_the_def_to_its_last_line():
+    body = '\n'.join(f'    x{i} = {i}' for i in range(39))
+    code = f'@staticmethod\ndef short():\n{body}\n\n\ndef long():\n{body}\n    y = 1\n'
+    assert long_functions(ast.parse(code)) == [('long', 41)]   # the decorator not counted
+
+
+def test_no_function_in_commands_or_nodes_is_over_40_lines():
+    found, still = [], set()
+    for mod, (rel, _) in _modules().items():
+        if not rel.startswith(('commands/', 'nodes/')):
+            continue
+        long = long_functions(_tree(mod))
+        if rel in _PENDING:
+            still.update([rel] if long else [])
+            continue
+        found += [f'{rel}: {name} {n} lines' for name, n in long]
+    assert found == [], 'split these (helpers whose names say what they do)'
+    assert still == _PENDING, f'remove {sorted(_PENDING - still)} from _PENDING: none is long'
+
+
+def test_jobs_reach_no_ros_at_import_time():
+    jobs = [m for m in _modules() if _in(m, 'vibtx_ros.jobs')]
+    assert {'vibtx_ros.jobs.model_update', 'vibtx_ros.jobs.whatif_replay'} <= set(jobs)
+    seen, todo, ros = set(), list(jobs), []
+    while todo:
+        mod = todo.pop()
+        seen.add(mod)
+        for target, _ in _imports(mod, import_time=True):
+            if target.split('.')[0] in ROS:
+                ros.append(f'{mod}: {target}')
+            owner = _owner(target) if _in(target, 'vibtx_ros') else None
+            if owner and owner not in seen:
+                todo.append(owner)
+    assert 'vibtx_ros.updating.identify' in seen and 'vibtx_ros.outputs' in seen  # read
+    assert ros == []
+
+
+def test_jobs_import_no_command_and_no_node():
+    bad = [f'{m}: {t}' for m in _modules() if _in(m, 'vibtx_ros.jobs')
+           for t, _ in _imports(m, import_time=False)
+           if _in(t, 'vibtx_ros.commands') or _in(t, 'vibtx_ros.nodes')]
+    assert bad == []
+
+
+def test_commands_and_nodes_never_import_each_other():
+    bad, used = [], set()
+    for mod, (rel, _) in _modules().items():
+        if not (_in(mod, 'vibtx_ros.nodes') or _in(mod, 'vibtx_ros.commands')):
+            continue
+        for target, _ in _imports(mod, import_time=False):
+            if _in(mod, 'vibtx_ros.nodes') and _in(target, 'vibtx_ros.commands'):
+                bad.append(f'{rel}: {target}')
+            if _in(mod, 'vibtx_ros.commands') and _in(target, 'vibtx_ros.nodes'):
+                if (rel, target) in _ROS_CLIENTS:
+                    used.add((rel, target))
+                else:
+                    bad.append(f'{rel}: {target}')
+    assert bad == []
+    assert used == _ROS_CLIENTS, f'not imported any more: {_ROS_CLIENTS - used}'
+
+
+def test_a_command_imports_only_the_shared_helpers_of_another():
+    bad, pending = [], set()
+    g_update = _imports('vibtx_ros.commands.update', import_time=True)
+    assert ('vibtx_ros.jobs.model_update', 'update_model') in g_update  # the graph is read
+    for mod, (rel, _) in _modules().items():
+        if not _in(mod, 'vibtx_ros.commands') or mod == 'vibtx_ros.commands':
+            continue
+        for target, name in _imports(mod, import_time=False):
+            if not _in(target, 'vibtx_ros.commands') or target == mod:
+                continue
+            if target in _SHARED_MODULES or (target, name) in _SHARED_NAMES:
+                continue
+            if (rel, target, name) in _PENDING_IMPORTS:
+                pending.add((rel, target, name))
+                continue
+            bad.append(f'{rel}: from {target} import {name or "(module)"}')
+    assert bad == [], 'a use-case goes into vibtx_ros/jobs, a shared helper into the lists'
+    assert pending == _PENDING_IMPORTS, f'remove {_PENDING_IMPORTS - pending}: gone'
+
+
+def test_no_repeated_module_basenames_but_the_listed_ones():
+    names = Counter(rel.rsplit('/', 1)[-1][:-3] for rel, package in _modules().values()
+                    if not package)
+    repeated = {n for n, k in names.items() if k > 1}
+    assert repeated - _REPEATED == set(), 'a new module repeats a basename'
+    assert _REPEATED - repeated == set(), 'no longer repeated: remove from _REPEATED'
