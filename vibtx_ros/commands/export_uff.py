@@ -14,22 +14,17 @@ DoFs), coupled by LM-FBS.
 ``--out`` is written aside and renamed into place when complete
 (:class:`vibtx_ros.outputs.SafeOutput`): the config, a symbolic link or a file that
 ``vibtx export-uff`` did not write is refused before any work, and an earlier export
-is replaced only by a whole new one.
+is replaced only by a whole new one. The use-case is
+:func:`vibtx_ros.jobs.receptance_export.export_receptance`.
 """
 
 from __future__ import annotations
 
-from vibtx_ros.budget import check_memory
 from vibtx_ros.commands import help_text
 from vibtx_ros.commands.frf import add_frequency_options, frequency_lines
-from vibtx_ros.dynamics.config import load_config, load_substructures
-from vibtx_ros.dynamics.frf import receptance
-from vibtx_ros.dynamics.uff import write_uff58
-from vibtx_ros.errors import ConfigError
-from vibtx_ros.outputs import SafeOutput
-from vibtx_ros.resources import config_path
+from vibtx_ros.jobs.receptance_export import export_receptance
 
-__all__ = ['SIGNATURE', 'export', 'interface_dofs', 'register', 'run']
+__all__ = ['register', 'run']
 
 
 def register(sub) -> None:
@@ -43,71 +38,10 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def interface_dofs(cfg: dict, sub) -> list[str]:
-    """Boundary DoFs of ``sub``, its DoFs named by couplings, inputs and output, its prescribed."""
-    refs = [d for pair in cfg['couplings'] for d in pair]
-    refs += [ch['dof'] for inp in cfg['inputs'] for ch in inp['channels']]
-    refs.append(cfg['output']['dof'])
-    refs += list(sub.prescribed)
-    own = set(sub.dofs)
-    return list(dict.fromkeys(list(sub.boundary) + [d for d in refs if d in own]))
-
-
-#: Bytes near the start of every file we write (the ID line of its first dataset).
-SIGNATURE = b'vibtx_ros FRF kind='
-
-
-def export(config: str, substructure: str, out: str, fmin: float = 0.1, fmax: float = 250.0,
-           n: int = 2000, full: bool = False):
-    """
-    Compute and write the receptance of one substructure.
-
-    ``out`` is written as it is: :func:`run` passes the temporary file of a
-    :class:`vibtx_ros.outputs.SafeOutput`.
-
-    Returns
-    -------
-    FRF
-        The data written.
-
-    Raises
-    ------
-    ConfigError
-        For an unknown substructure or bad frequency range.
-    """
-    f = frequency_lines(fmin, fmax, n)
-    cfg = load_config(config)
-    subs = load_substructures(cfg, reduce=not full)
-    if substructure not in subs:
-        raise ConfigError(f'--substructure: {substructure!r} is not one of {list(subs)} '
-                          f'({cfg["path"]})')
-    sub = subs[substructure]
-    dofs = interface_dofs(cfg, sub)
-    if not dofs:
-        raise ConfigError(f'--substructure {substructure!r}: no interface DoFs to export')
-    _check_memory(len(f), len(sub.dofs), len(dofs), substructure)
-    H = receptance(sub, f, dofs, dofs)
-    write_uff58(out, H)
-    return H
-
-
-def _check_memory(n_lines: int, n_sub: int, n_dofs: int, substructure: str) -> None:
-    """Refuse an export that would not fit in memory, before any allocation."""
-    # the receptance (complex, n x dofs x dofs), its UFF datasets (about as much again,
-    # as text and doubles) and one batched solve of the substructure per line
-    check_memory(n_lines * (16.0 * 4 * n_dofs ** 2 + 16.0 * n_sub * (n_sub + n_dofs)),
-                 f'--n {n_lines} lines for {n_dofs} x {n_dofs} DoFs of {substructure}',
-                 'ask for fewer frequency lines (--n)')
-
-
 def run(args) -> int:
     """Run ``vibtx export-uff``."""
-    with SafeOutput(args.out, kind='file', inputs=[config_path(args.config).resolve()],
-                    command='vibtx export-uff', signature=SIGNATURE,
-                    suffixes=('.uff', '.unv')) as output:
-        H = export(args.config, args.substructure, output.path, args.fmin, args.fmax, args.n,
-                   args.full)
-        output.commit()
+    f_hz = frequency_lines(args.fmin, args.fmax, args.n)
+    H = export_receptance(args.config, args.substructure, args.out, f_hz, args.full)
     print(f'{args.out}: receptance {len(H.outputs)} x {len(H.inputs)} DoFs, {len(H.f_hz)} '
           f'lines {H.f_hz[0]:g}-{H.f_hz[-1]:g} Hz')
     return 0
