@@ -22,8 +22,13 @@ from __future__ import annotations
 import shlex
 import sys
 
+from vibtx_ros import bagio
+from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES
 from vibtx_ros.commands import help_text
-from vibtx_ros.jsonio import dumps
+from vibtx_ros.errors import ConfigError
+from vibtx_ros.jobs.field_simulation import SimulationRun, simulate_bag
+from vibtx_ros.settings import option
+from vibtx_ros.simulate import SCENARIO
 
 __all__ = ['REALISTIC', 'parse_orientations', 'parse_perturb', 'register', 'run',
            'scenario_settings', 'sensor_preset']
@@ -31,10 +36,6 @@ __all__ = ['REALISTIC', 'parse_orientations', 'parse_perturb', 'register', 'run'
 
 def register(sub) -> None:
     """Add the ``simulate`` parser."""
-    from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES  # noqa: PLC0415
-    from vibtx_ros.settings import option  # noqa: PLC0415
-    from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
-
     p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
                        description=help_text(__doc__, 1))
     p.add_argument('config', metavar='CONFIG', help="model config name or path ('rear_mounted')")
@@ -69,8 +70,6 @@ REALISTIC = {'fs': 200.0, 'noise_rms': 0.02, 'input_noise_rms': 0.02, 'force_noi
 
 def sensor_preset(name: str) -> dict:
     """Return a ``--sensors`` preset: ``'ideal'`` is the scenario defaults of those keys."""
-    from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
-
     return dict(REALISTIC) if name == 'realistic' else {k: SCENARIO[k].default
                                                          for k in REALISTIC}
 
@@ -81,9 +80,6 @@ def scenario_settings(args) -> dict:
 
     Checked against :data:`~vibtx_ros.simulate.SCENARIO` (errors name the option).
     """
-    from vibtx_ros.settings import option  # noqa: PLC0415
-    from vibtx_ros.simulate import SCENARIO  # noqa: PLC0415
-
     values = {name: getattr(args, name) for name in SCENARIO.names}
     for key, value in sensor_preset(args.sensors).items():
         if values[key] is None:
@@ -111,8 +107,6 @@ def parse_perturb(text: str) -> dict[str, float]:
     ConfigError
         An item that is not ``KEY=FACTOR`` with a numeric factor.
     """
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-
     out: dict[str, float] = {}
     for item in filter(None, (x.strip() for x in text.split(','))):
         key, sep, val = item.partition('=')
@@ -135,8 +129,6 @@ def parse_orientations(items) -> dict[str, list[float]]:
     ConfigError
         An item that is not ``NAME=X,Y,Z,W`` with four numbers.
     """
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-
     out: dict[str, list[float]] = {}
     for item in items:
         name, sep, text = item.partition('=')
@@ -151,43 +143,28 @@ def parse_orientations(items) -> dict[str, list[float]]:
     return out
 
 
+def _command_line() -> str:
+    """Return this process's ``vibtx simulate ...`` command line ('' when not run so)."""
+    if len(sys.argv) > 2 and sys.argv[1] == 'simulate':
+        return 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:])
+    return ''
+
+
+def _print(done: SimulationRun) -> None:
+    print(bagio.bag_summary(done.bag).format())
+    p = done.params
+    print(f'model {done.model} ({"reduced" if p["reduced"] else "full"}, '
+          f'{p["method"]}), warm-up {p["warmup"]:.1f} s, seat r.m.s. '
+          f'{done.seat_rms:.3f} m/s^2')
+
+
 def run(args) -> int:
     """Simulate, write the bag, print its summary; return the exit code."""
-    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
-    from vibtx_ros.resources import config_path  # noqa: PLC0415
-
     perturb = parse_perturb(args.perturb)
-    args.orientations = parse_orientations(args.orientation)
-    output = SafeOutput(args.out, kind='bag', command='vibtx simulate',
-                        inputs=[config_path(args.config).resolve()])
-    with output:
-        return _run(args, perturb, output)
-
-
-def _run(args, perturb, output) -> int:
-    import numpy as np  # noqa: PLC0415
-
-    from vibtx_ros import bagio  # noqa: PLC0415
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-    from vibtx_ros.simulate import simulate_scenario  # noqa: PLC0415
-
-    out = output.target
-    model = load_model(args.config, reduce=args.reduced)
-    res = simulate_scenario(model, perturb=perturb or None, orientations=args.orientations,
-                            **scenario_settings(args))
-    params = dict(res['params'], config=str(args.config), sensors=args.sensors)
-    command = 'vibtx simulate ' + ' '.join(shlex.quote(a) for a in sys.argv[2:]) \
-        if len(sys.argv) > 2 and sys.argv[1] == 'simulate' else ''
-    custom = {'vibtx.simulate': dumps(params, indent=None, sort_keys=True)}
-    if command:
-        custom['vibtx.command'] = command
-    bagio.write_topics(output.path, res['topics'], storage=args.storage,
-                       compression=args.compression,
-                       custom_data=custom)
-    output.commit()
-    print(bagio.bag_summary(out).format())
-    seat = res['seat_true']
-    print(f'model {res["model"].name} ({"reduced" if params["reduced"] else "full"}, '
-          f'{params["method"]}), warm-up {params["warmup"]:.1f} s, seat r.m.s. '
-          f'{np.sqrt(np.mean(seat ** 2)):.3f} m/s^2')
+    orientations = parse_orientations(args.orientation)
+    done = simulate_bag(args.config, args.out, scenario=scenario_settings(args), perturb=perturb,
+                        orientations=orientations, reduced=args.reduced, sensors=args.sensors,
+                        storage=args.storage, compression=args.compression,
+                        command=_command_line())
+    _print(done)
     return 0
