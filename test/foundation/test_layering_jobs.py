@@ -7,8 +7,8 @@ files a test needs parsed:
 
 * no function in ``vibtx_ros/commands`` or ``vibtx_ros/nodes`` is over 40 lines;
 * ``vibtx_ros/jobs`` reaches no ROS package at import time (its own imports and those of
-  every ``vibtx_ros`` module it imports at module level, transitively) and never
-  imports a command or a node;
+  every ``vibtx_ros`` module it imports at module level, transitively), never imports a
+  command or a node, neither prints nor parses, and returns frozen dataclasses;
 * commands and nodes never import each other, and a command imports from another
   command module only the shared helpers listed here;
 * no two modules of ``vibtx_ros`` share a basename, but for the repeats listed here.
@@ -170,6 +170,29 @@ def test_jobs_import_no_command_and_no_node():
     bad = [f'{m}: {t}' for m in _modules() if _in(m, 'vibtx_ros.jobs')
            for t, _ in _imports(m, import_time=False)
            if _in(t, 'vibtx_ros.commands') or _in(t, 'vibtx_ros.nodes')]
+    assert bad == []
+
+
+def test_jobs_neither_print_nor_parse_and_their_results_are_frozen():
+    """No ``print``, ``sys.stdout``/``stderr`` or argparse in jobs; results are frozen."""
+    bad = []
+    for mod, (rel, _) in _modules().items():
+        if not _in(mod, 'vibtx_ros.jobs'):
+            continue
+        tree = _tree(mod)
+        bad += [f'{rel}: imports {t}' for t, _ in _imports(mod, import_time=False)
+                if t.split('.')[0] == 'argparse']
+        for n in ast.walk(tree):
+            if isinstance(n, ast.Call) and isinstance(n.func, ast.Name) and n.func.id == 'print':
+                bad.append(f'{rel}:{n.lineno}: print')
+            if (isinstance(n, ast.Attribute) and n.attr in ('stdout', 'stderr')
+                    and isinstance(n.value, ast.Name) and n.value.id == 'sys'):
+                bad.append(f'{rel}:{n.lineno}: sys.{n.attr}')
+            if isinstance(n, ast.ClassDef) and not any(
+                    isinstance(d, ast.Call) and getattr(d.func, 'id', '') == 'dataclass'
+                    and any(k.arg == 'frozen' and getattr(k.value, 'value', False) is True
+                            for k in d.keywords) for d in n.decorator_list):
+                bad.append(f'{rel}: class {n.name} is not a frozen dataclass')
     assert bad == []
 
 
