@@ -11,11 +11,11 @@ such as ``tractor.P.z``, implement connection points, FE nodes) that
 
 from __future__ import annotations
 
-
 from vibtx_ros.commands import help_text
+from vibtx_ros.jobs.dof_listing import DofListing, list_dofs
 from vibtx_ros.jsonio import dumps
 
-__all__ = ['describe', 'register', 'run']
+__all__ = ['register', 'run']
 
 
 def register(sub) -> None:
@@ -28,55 +28,28 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def describe(config: str, dependent: bool = False) -> dict:
-    """
-    DoFs, channels and output of a config's coupled model.
-
-    Returns
-    -------
-    dict
-        ``{'model', 'dofs': [{'name', 'grounded'}], 'dependent': [...],
-        'inputs': [{'name', 'input', 'quantity', 'dof', 'topic', 'field'}],
-        'output': {...}}``.
-    """
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-
-    m = load_model(config)
-    g = set(m.prescribed)
-    ind, dep = m.dof_names()
-    topics = {i.name: i.topic for i in m.inputs}
-    out = {
-        'model': m.name,
-        'dofs': [{'name': d, 'grounded': d in g} for d in ind],
-        'inputs': [{'name': c.name, 'input': c.input, 'quantity': c.quantity, 'dof': c.dof,
-                    'topic': topics[c.input], 'field': c.field, 'reads': c.mount.describe()}
-                   for c in m.channels],
-        'output': {'name': m.output.name, 'dof': m.output.dof, 'topic': m.output.topic,
-                   'measured_reads': m.output.mount.describe()},
-    }
-    if dependent:
-        out['dependent'] = list(dep)
+def _lines(res: DofListing) -> list[str]:
+    out = [f'model {res.model}: {len(res.dofs)} DoFs']
+    out += [f'  {d.name}{"  (grounded)" if d.grounded else ""}' for d in res.dofs]
+    out.append('inputs:')
+    for c in res.inputs:
+        out.append(f'  {c.name:<24} {c.quantity:<20} {c.dof:<22} {c.topic}')
+        if c.reads != c.field:  # a mounting: say what is read (direction normalised)
+            out.append(f'    reads {c.reads}')
+    o = res.output
+    out.append(f'output:\n  {o.name:<24} {o.dof:<22} {o.topic}')
+    if res.dependent is not None:
+        out.append(f'dependent DoFs ({len(res.dependent)}):')
+        out += [f'  {d}' for d in res.dependent]
     return out
 
 
 def run(args) -> int:
     """Run ``vibtx dofs``."""
-    res = describe(args.config, args.all)
+    res = list_dofs(args.config, args.all)
     if args.json:
-        print(dumps(res))
+        print(dumps(res.to_dict()))
         return 0
-    print(f'model {res["model"]}: {len(res["dofs"])} DoFs')
-    for d in res['dofs']:
-        print(f'  {d["name"]}{"  (grounded)" if d["grounded"] else ""}')
-    print('inputs:')
-    for c in res['inputs']:
-        print(f'  {c["name"]:<24} {c["quantity"]:<20} {c["dof"]:<22} {c["topic"]}')
-        if c['reads'] != c['field']:  # a mounting: say what is read (direction normalised)
-            print(f'    reads {c["reads"]}')
-    o = res['output']
-    print(f'output:\n  {o["name"]:<24} {o["dof"]:<22} {o["topic"]}')
-    if args.all:
-        print(f'dependent DoFs ({len(res["dependent"])}):')
-        for d in res['dependent']:
-            print(f'  {d}')
+    for line in _lines(res):
+        print(line)
     return 0

@@ -13,11 +13,12 @@ matrices to take them from: that is refused in one line (exit 2).
 
 from __future__ import annotations
 
-
 from vibtx_ros.commands import help_text
+from vibtx_ros.errors import ConfigError
+from vibtx_ros.jobs.natural_modes import natural_modes
 from vibtx_ros.jsonio import dumps
 
-__all__ = ['modes', 'register', 'run']
+__all__ = ['register', 'run']
 
 
 def register(sub) -> None:
@@ -31,41 +32,15 @@ def register(sub) -> None:
     p.set_defaults(func=run)
 
 
-def modes(config: str, fmax: float | None = None, full: bool = False) -> list[dict]:
-    """
-    Natural frequencies (Hz) and damping ratios of a config's coupled model.
-
-    Parameters
-    ----------
-    config : str
-        Config name or path.
-    fmax : float, optional
-        Keep modes up to this frequency, Hz.
-    full : bool
-        Unreduced FE substructures.
-
-    Returns
-    -------
-    list of dict
-        ``{'f_hz', 'zeta'}`` in ascending frequency.
-    """
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-
-    f, zeta = load_model(config, reduce=not full).modes()
-    return [{'f_hz': float(fk), 'zeta': float(zk)} for fk, zk in zip(f, zeta, strict=True)
-            if fmax is None or fk <= fmax]
-
-
 def run(args) -> int:
     """Run ``vibtx modes``."""
     if args.fmax is not None and not args.fmax > 0:
-        from vibtx_ros.errors import ConfigError  # noqa: PLC0415
         raise ConfigError(f'--fmax: {args.fmax!r} must be > 0 Hz')
-    res = modes(args.config, args.fmax, args.full)
+    res = natural_modes(args.config, args.fmax, args.full)
     if args.json:
-        print(dumps({'modes': res}, indent=None))
+        print(dumps({'modes': [m.to_dict() for m in res]}, indent=None))
         return 0
     print(f'{"mode":>4}  {"f (Hz)":>10}  {"zeta":>7}')
     for k, m in enumerate(res, 1):
-        print(f'{k:>4}  {m["f_hz"]:>10.4f}  {m["zeta"]:>7.4f}')
+        print(f'{k:>4}  {m.f_hz:>10.4f}  {m.zeta:>7.4f}')
     return 0
