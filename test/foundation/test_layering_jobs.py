@@ -173,8 +173,14 @@ def test_jobs_import_no_command_and_no_node():
     assert bad == []
 
 
+def _is_error(cls: ast.ClassDef) -> bool:
+    """Whether ``cls`` derives from an exception (``...Error``, ``...Exception``)."""
+    return any(getattr(b, 'id', getattr(b, 'attr', '')).endswith(('Error', 'Exception'))
+               for b in cls.bases)
+
+
 def test_jobs_neither_print_nor_parse_and_their_results_are_frozen():
-    """No ``print``, ``sys.stdout``/``stderr`` or argparse in jobs; results are frozen."""
+    """No ``print``, ``sys.stdout``/``stderr`` or argparse in jobs; classes (but errors) frozen."""
     bad = []
     for mod, (rel, _) in _modules().items():
         if not _in(mod, 'vibtx_ros.jobs'):
@@ -188,7 +194,7 @@ def test_jobs_neither_print_nor_parse_and_their_results_are_frozen():
             if (isinstance(n, ast.Attribute) and n.attr in ('stdout', 'stderr')
                     and isinstance(n.value, ast.Name) and n.value.id == 'sys'):
                 bad.append(f'{rel}:{n.lineno}: sys.{n.attr}')
-            if isinstance(n, ast.ClassDef) and not any(
+            if isinstance(n, ast.ClassDef) and not _is_error(n) and not any(
                     isinstance(d, ast.Call) and getattr(d.func, 'id', '') == 'dataclass'
                     and any(k.arg == 'frozen' and getattr(k.value, 'value', False) is True
                             for k in d.keywords) for d in n.decorator_list):
