@@ -14,8 +14,19 @@ arguments or touches ROS: progress, when it has any, goes to a callback argument
 * :mod:`~vibtx_ros.jobs.bag_analysis` - analyse one bag into a report folder, its
   likely causes estimated before anything is written (``vibtx analyze`` of one bag,
   the transmissibility_analyzer's bag mode, the main job);
+* :mod:`~vibtx_ros.jobs.fleet_analysis` - analyse many bags, a folder each, and the
+  fleet summary (``vibtx analyze`` of several bags);
 * :mod:`~vibtx_ros.jobs.main_job` - ``vibtx report``: model, sample bag, predictor,
-  analysis, report folder and ``summary.json``.
+  analysis, report folder and ``summary.json``;
+* :mod:`~vibtx_ros.jobs.model_update` - ``vibtx update``: fit physical parameters to
+  bags, the updated config written;
+* :mod:`~vibtx_ros.jobs.whatif_replay` - ``vibtx whatif``: a drive replayed through
+  other configurations;
+* :mod:`~vibtx_ros.jobs.receptance_export` - ``vibtx export-uff``: a substructure's
+  receptance as UFF 58;
+* :mod:`~vibtx_ros.jobs.field_simulation` - ``vibtx simulate``: a field test as a bag;
+* :mod:`~vibtx_ros.jobs.natural_modes` and :mod:`~vibtx_ros.jobs.dof_listing` -
+  ``vibtx modes`` and ``vibtx dofs``.
 
 Who may import it: :mod:`vibtx_ros.commands` and :mod:`vibtx_ros.nodes` (the
 adapters: they parse, call a job, format and choose the exit code). A job imports the
