@@ -22,6 +22,7 @@ from collections.abc import Sequence
 
 import numpy as np
 
+from vibtx_ros.dynamics.system import check_psd
 from vibtx_ros.errors import ModelError
 
 __all__ = [
@@ -379,10 +380,10 @@ def _inertia(inertia, planar: bool) -> np.ndarray:
         a = np.diag([0.0, float(a), 0.0])
     elif a.shape == (3,):
         a = np.diag(a)
-    if a.shape != (3, 3) or not np.allclose(a, a.T, rtol=1e-12, atol=0.0):
+    if a.shape != (3, 3):
         raise ModelError(f'inertia must be a symmetric 3x3 tensor (kg m^2), got {a.tolist()}')
-    if np.linalg.eigvalsh(a).min() < -1e-12 * max(np.abs(a).max(), 1e-300):
-        raise ModelError(f'inertia tensor {a.tolist()} is not positive semi-definite')
+    check_psd(a, 'inertia', rtol=1e-12,
+              hint=f' of {a.tolist()}: an inertia tensor (kg m^2) must be positive semi-definite')
     return a
 
 

@@ -89,7 +89,7 @@ from vibtx_ros.dynamics.models.schema import (
 from vibtx_ros.dynamics.models.tractor import SCHEMA as TRACTOR_SCHEMA
 from vibtx_ros.dynamics.models.tractor import TractorParams, build_tractor
 from vibtx_ros.dynamics.partition import Partition
-from vibtx_ros.dynamics.system import Substructure, promote
+from vibtx_ros.dynamics.system import Substructure, check_psd, promote
 from vibtx_ros.errors import ConfigError, ModelError, VibtxError, excerpt
 from vibtx_ros.resources import CONFIG_PATH_ENV, config_dirs, config_path
 from vibtx_ros.signal.mounting import GRAVITY_MODES, Mount
@@ -550,19 +550,13 @@ def _needs_geometry(cfg: dict, name: str) -> None:
                           f'frame CoG height)')
 
 
-def _check_matrix(a: np.ndarray, key: str, where: str, psd: bool = True) -> None:
-    """Raise ConfigError if ``a`` is not symmetric (and positive semi-definite)."""
-    scale = max(float(np.abs(a).max()), 1e-300)
-    asym = float(np.abs(a - a.T).max())
-    if asym > 1e-9 * scale:
-        i, j = np.unravel_index(int(np.abs(a - a.T).argmax()), a.shape)
-        raise ConfigError(f'{where}: {key} is not symmetric: {key}[{i}][{j}] = '
-                          f'{float(a[i, j])!r} but {key}[{j}][{i}] = {float(a[j, i])!r}')
-    if psd:
-        ev = np.linalg.eigvalsh(0.5 * (a + a.T))
-        if ev.min() < -1e-9 * scale:
-            raise ConfigError(f'{where}: {key} is indefinite (eigenvalue {ev.min():.6g}); mass, '
-                              f'damping and stiffness matrices must be positive semi-definite')
+def _check_matrix(a: np.ndarray, key: str, where: str) -> None:
+    """Raise ConfigError if ``a`` is not symmetric positive semi-definite (:func:`check_psd`)."""
+    try:
+        check_psd(a, key, rtol=1e-9, hint='; mass, damping and stiffness matrices must be '
+                                          'positive semi-definite')
+    except ModelError as exc:
+        raise ConfigError(f'{where}: {exc}') from None
 
 
 def _build_matrix(name: str, p: dict, where: str) -> Substructure:

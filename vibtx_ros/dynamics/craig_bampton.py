@@ -51,10 +51,10 @@ import scipy.sparse.linalg as spla
 from scipy.sparse.csgraph import reverse_cuthill_mckee
 
 from vibtx_ros.dynamics.partition import Partition
-from vibtx_ros.dynamics.system import Constraint, Substructure
+from vibtx_ros.dynamics.system import Constraint, Substructure, as_dense
 from vibtx_ros.errors import ModelError
 
-__all__ = ['craig_bampton', 'expand']
+__all__ = ['craig_bampton', 'expand', 'fixed_interface_modes']
 
 DENSE_LIMIT = 600  # interior DoFs up to which the dense eigensolver is used
 BAND_LIMIT = 128  # RCM half-bandwidth of K_ii up to which the banded Cholesky is used
@@ -110,7 +110,7 @@ def craig_bampton(sub: Substructure, boundary: Sequence[str], n_modes: int, *,
     Kii = part.Kff
     lu = _factor(Kii, sub, i, permc_spec)
     Phi_c = -lu.solve(part.Kfg)
-    w2, Phi = _fixed_interface_modes(Kii, part.Mff, lu, int(n_modes))
+    w2, Phi = fixed_interface_modes(Kii, part.Mff, int(n_modes), lu=lu)
     Gamma = np.zeros((sub.n, len(b) + int(n_modes)))
     Gamma[b, np.arange(len(b))] = 1.0
     Gamma[i, :len(b)] = Phi_c
@@ -290,13 +290,51 @@ class _EmptyLU:
         return np.zeros((0,) + np.shape(rhs)[1:])
 
 
-def _fixed_interface_modes(Kii, Mii, lu, m: int) -> tuple[np.ndarray, np.ndarray]:
-    """Return the ``m`` lowest eigenpairs of (K_ii, M_ii), mass-normalized."""
+def fixed_interface_modes(Kii, Mii, m: int | None = None, *, lu=None
+                          ) -> tuple[np.ndarray, np.ndarray]:
+    r"""
+    Return the ``m`` lowest eigenpairs of :math:`(K_{ii}, M_{ii})`, mass-normalized.
+
+    The one eigen policy for fixed-interface modes (this reduction and the
+    modal damping of :func:`~vibtx_ros.dynamics.models.common.modal_damping`):
+    a dense interior (up to ``DENSE_LIMIT`` DoFs, or nearly all modes asked
+    for) solves the inverted problem :math:`M\phi = \omega^{-2} K\phi`
+    (:func:`_dense_modes`), which keeps the low modes accurate when
+    :math:`K_{ii}` is ill-conditioned (stiff axial beam terms) and admits a
+    singular :math:`M_{ii}`; a larger one uses shift-invert Lanczos (ARPACK,
+    shift 0) on the factorization ``lu``.
+
+    Parameters
+    ----------
+    Kii, Mii : numpy.ndarray or scipy.sparse matrix
+        Interior stiffness (symmetric positive definite) and mass (symmetric
+        positive semi-definite).
+    m : int, optional
+        Number of modes; default all of them.
+    lu : object, optional
+        Factorization of ``Kii`` with a ``solve`` method (:func:`_factor`);
+        without it the dense eigensolver is used whatever the size.
+
+    Returns
+    -------
+    w2 : numpy.ndarray
+        ``(m,)`` squared circular frequencies, ascending, rad^2/s^2.
+    Phi : numpy.ndarray
+        ``(n, m)`` modes with :math:`\Phi^T M_{ii} \Phi = I`.
+
+    Raises
+    ------
+    ModelError
+        If fewer than ``m`` modes have mass.
+    numpy.linalg.LinAlgError
+        If the dense ``Kii`` is not positive definite.
+    """
     n = Kii.shape[0]
+    m = n if m is None else int(m)
     if m == 0:
         return np.zeros(0), np.zeros((n, 0))
-    if n <= DENSE_LIMIT or m >= n - 1:
-        w2, Phi = _dense_modes(Kii.toarray(), Mii.toarray(), m)
+    if lu is None or n <= DENSE_LIMIT or m >= n - 1:
+        w2, Phi = _dense_modes(as_dense(Kii), as_dense(Mii), m)
     else:
         op = spla.LinearOperator((n, n), matvec=lu.solve, dtype=float)
         w2, Phi = spla.eigsh(Kii, k=m, M=Mii, sigma=0.0, which='LM', OPinv=op,

@@ -24,8 +24,8 @@ import scipy.sparse as sp
 
 from vibtx_ros.errors import ModelError
 
-__all__ = ['Constraint', 'Lumped', 'Substructure', 'as_dense', 'constraint_rows', 'dof_row',
-           'promote']
+__all__ = ['Constraint', 'Lumped', 'Substructure', 'as_dense', 'check_psd', 'constraint_rows',
+           'dof_row', 'promote']
 
 
 def as_dense(a) -> np.ndarray:
@@ -46,6 +46,45 @@ def as_dense(a) -> np.ndarray:
         return np.asarray(a.toarray(), dtype=float)
     return np.asarray(a, dtype=float)
 
+
+
+def check_psd(a: np.ndarray, name: str, *, rtol: float, hint: str = '') -> None:
+    """
+    Raise ModelError unless the square matrix ``a`` is symmetric positive semi-definite.
+
+    The one PSD check of the models (matrices of a config, inertia tensors).
+    Both tests are relative to ``max |a|``: an asymmetry ``|a - a^T|`` above
+    ``rtol`` times it, or an eigenvalue of ``(a + a^T) / 2`` below ``-rtol``
+    times it, is refused.
+
+    Parameters
+    ----------
+    a : numpy.ndarray
+        Square matrix.
+    name : str
+        What ``a`` is, as the message names it (e.g. ``'substructures.extra.K'``).
+    rtol : float
+        Relative tolerance of both tests.
+    hint : str
+        Appended to the message of an indefinite matrix.
+
+    Raises
+    ------
+    ModelError
+        ``'<name> is not symmetric: <name>[i][j] = x but <name>[j][i] = y'``
+        (the largest asymmetry), or ``'<name> is indefinite (eigenvalue v)<hint>'``.
+    """
+    a = np.asarray(a, dtype=float)
+    scale = max(float(np.abs(a).max(initial=0.0)), 1e-300)
+    asym = np.abs(a - a.T)
+    if asym.size and float(asym.max()) > rtol * scale:
+        i, j = np.unravel_index(int(asym.argmax()), a.shape)
+        raise ModelError(f'{name} is not symmetric: {name}[{i}][{j}] = {float(a[i, j])!r} '
+                         f'but {name}[{j}][{i}] = {float(a[j, i])!r}')
+    if a.size:
+        ev = float(np.linalg.eigvalsh(0.5 * (a + a.T)).min())
+        if ev < -rtol * scale:
+            raise ModelError(f'{name} is indefinite (eigenvalue {ev:.6g}){hint}')
 
 @dataclass(frozen=True)
 class Constraint:

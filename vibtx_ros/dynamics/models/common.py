@@ -20,6 +20,7 @@ import scipy.sparse as sp
 
 from vibtx_ros.budget import check_memory
 from vibtx_ros.dynamics.assembly import COMPONENTS, FEModel
+from vibtx_ros.dynamics.craig_bampton import fixed_interface_modes
 from vibtx_ros.dynamics.models.schema import Choice, ListOf, Number, Struct, Text, Vector
 from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.system import Constraint, Substructure, as_dense, constraint_rows
@@ -322,9 +323,11 @@ def modal_damping(sub: Substructure, interface: Sequence[str], zeta: float,
     f, g = part.f, part.g
     Kff, Mff = part.Kff, part.Mff
     try:
-        w2, Phi = sla.eigh(Kff, Mff, check_finite=False)
+        sla.cho_factor(Mff, check_finite=False)  # massless DoFs have no modal form: refused
+        # the Craig-Bampton eigen policy: its inverted form keeps the low modes accurate
+        w2, Phi = fixed_interface_modes(Kff, Mff)
         Kfg = sla.solve(Kff, part.Kfg, assume_a='pos', check_finite=False)
-    except (np.linalg.LinAlgError, ValueError) as exc:
+    except (np.linalg.LinAlgError, ValueError, ModelError) as exc:
         raise ModelError(f'modal damping of {sub.name!r}: the structure with its interface '
                          f'{list(interface)[:6]} held is singular or has massless DoFs '
                          f'({exc})') from None
