@@ -8,7 +8,7 @@
 # parameter is generated from vibtx_ros.analyzer.NODE_SETTINGS; the names used before
 # issue 12 are still taken for one release, with a warning:
 # aliases (before issue 12): segment_length, sample_rate, max_gap, exposure_time, window,
-# max_rate.
+# max_rate; (before issue 25) max_input_rate_hz, now window_rate_hz.
 # Keyed `/**/transmissibility_analyzer`: the file applies in any namespace.
 #
 # Published (transient local, reliable, depth 1: late subscribers get the last one):
@@ -66,9 +66,9 @@
     # Live mode: analysed history, s of stamp time (1-7200).
     window_s: 300.0
     # Live mode: highest input rate kept over the whole window, Hz (1-100000): each topic
-    # has a ring buffer of window_s * max_input_rate_hz rows (bounded memory; the oldest
+    # has a ring buffer of window_s * window_rate_hz rows (bounded memory; the oldest
     # rows are overwritten beyond it and counted as '<topic>.overwritten' in the summary).
-    max_input_rate_hz: 1000.0
+    window_rate_hz: 1000.0
     # Live mode: re-estimate the physical parameters over the window at most every
     # parameters_period s (0 = never; a fit takes seconds) and publish them.
     parameters_period: 60.0

@@ -10,6 +10,9 @@ compared with their tables in ``test/nodes/test_node_settings.py`` (real process
 """
 
 import argparse
+import ast
+import dataclasses
+import inspect
 import math
 import re
 import subprocess
@@ -19,9 +22,12 @@ import yaml
 
 from conftest import REPO
 from vibtx_ros import analysis, analyzer, playback, predictor, simulate
+from vibtx_ros.analysis.provenance import DEFAULT_CONFIG, choose_config
 from vibtx_ros.cli import build_parser
+from vibtx_ros.resources import MODEL_CONFIG
 from vibtx_ros.settings import Setting, SettingError, Table, option
-from vibtx_ros.updating import spectra
+from vibtx_ros.signal.alignment import StreamAligner
+from vibtx_ros.updating import spectra, whatif
 
 DATACLASSES = [(predictor.SETTINGS, predictor.PredictorParams),
                (analysis.SETTINGS, analysis.AnalysisParams),
@@ -187,3 +193,102 @@ def test_earlier_names_appear_only_as_aliases():
                          capture_output=True, text=True).stdout.splitlines()
     other = [line for line in out if not re.search(r'aliases|before issue 12', line)]
     assert other == []
+
+
+# ------------------------------------------------------------------ one default per setting
+TABLES = [predictor.NODE_SETTINGS, analyzer.NODE_SETTINGS, analysis.SETTINGS, spectra.SETTINGS,
+          playback.SETTINGS, simulate.SCENARIO]
+
+#: Names two tables give to settings of different meaning (separate entries, on purpose).
+DISTINCT = {
+    'fs': 'the predictor grid, the analysis grid (unset: the data rate), a simulated topic rate',
+    'segment_s': 'the transmissibility segment of the analysis, the fit segment of vibtx update',
+    'min_averages': 'Welch averages the analysis accepts (from 1), the fit needs (from 2)',
+    'band_lo_hz': 'the band the analysis compares, the band vibtx update fits',
+    'band_hi_hz': 'the band the analysis compares, the band vibtx update fits',
+}
+
+
+def _entry(s: Setting) -> Setting:
+    return dataclasses.replace(s, runtime=False)  # a node's table may only fix it
+
+
+def test_a_name_in_two_tables_is_one_setting_unless_listed_distinct():
+    """One definition: equal entries, or a listed pair whose descriptions tell them apart."""
+    by_name: dict[str, set] = {}
+    for table in TABLES:
+        for s in table:
+            by_name.setdefault(s.name, set()).add(_entry(s))
+    shared = {n for n, entries in by_name.items() if len(entries) > 1}
+    assert shared == set(DISTINCT), shared ^ set(DISTINCT)
+    for name in DISTINCT:
+        assert len({s.description for s in by_name[name]}) == len(by_name[name]), name
+    assert spectra.SETTINGS['overlap'] is analysis.SETTINGS['overlap']  # one Welch overlap
+
+
+def test_library_defaults_read_the_tables():
+    replay = inspect.signature(whatif.replay).parameters
+    assert replay['segment_s'].default == spectra.SETTINGS['segment_s'].default
+    assert replay['exposure_s'].default == analysis.SETTINGS['exposure_s'].default
+    aligner = inspect.signature(StreamAligner).parameters
+    assert aligner['max_input_rate_hz'].default == predictor.SETTINGS['max_input_rate_hz'].default
+    # the analyzer's live window rate is its own setting; its earlier name is an alias
+    assert 'max_input_rate_hz' in analyzer.NODE_SETTINGS['window_rate_hz'].aliases
+
+
+# ------------------------------------------------------------------ the model config
+MODEL_COMMANDS = {'modes': [], 'dofs': [], 'frf': ['--input', 'i', '--output', 'o'],
+                  'export-uff': ['--substructure', 's', '--out', 'o.uff'],
+                  'simulate': ['--out', 'o']}
+BAG_COMMANDS = ('predict', 'analyze', 'report', 'update', 'whatif')
+
+
+def test_model_config_is_one_setting_for_nodes_and_commands():
+    assert predictor.NODE_SETTINGS['model_config'] is MODEL_CONFIG
+    assert analyzer.NODE_SETTINGS['model_config'] == _entry(MODEL_CONFIG)
+    assert DEFAULT_CONFIG == MODEL_CONFIG.default
+    assert inspect.signature(choose_config).parameters['default'].default == MODEL_CONFIG.default
+    sub = next(a for a in build_parser()._actions if isinstance(a, argparse._SubParsersAction))
+    with_config = {name for name, p in sub.choices.items() if 'config' in _options(p)}
+    assert with_config - {'bench'} == set(MODEL_COMMANDS) | set(BAG_COMMANDS)
+    for command in [*MODEL_COMMANDS, *BAG_COMMANDS]:
+        actions = _options(_subparser(command))['config']
+        flags = [a for a in actions if a.option_strings]
+        assert [a.option_strings for a in flags] == [[MODEL_CONFIG.option]], command
+        # a bag command's default is the config the bag records, else the setting's
+        assert flags[0].default == (MODEL_CONFIG.default if command in MODEL_COMMANDS
+                                    else None), command
+        assert MODEL_CONFIG.default in ' '.join(a.help for a in actions), command
+
+
+@pytest.mark.parametrize('command', sorted(MODEL_COMMANDS))
+def test_model_commands_take_config_positional_or_as_option(command):
+    p, rest = _subparser(command), MODEL_COMMANDS[command]
+    assert p.parse_args(rest).config == MODEL_CONFIG.default
+    assert p.parse_args(['tractor', *rest]).config == 'tractor'
+    assert p.parse_args([*rest, MODEL_CONFIG.option, 'tractor']).config == 'tractor'
+    assert '[CONFIG]' in p.format_usage() and MODEL_CONFIG.option in p.format_usage()
+
+
+@pytest.mark.parametrize('node', ['seat_predictor', 'transmissibility_analyzer'])
+def test_params_files_state_the_model_config_default(node):
+    doc = yaml.safe_load((REPO / 'config' / f'{node}.yaml').read_text())
+    assert doc[f'/**/{node}']['ros__parameters']['model_config'] == MODEL_CONFIG.default
+
+
+def test_model_config_default_is_written_once():
+    """No string constant (docstrings aside) repeats the default outside its setting."""
+    default = MODEL_CONFIG.default
+    names = {default, default.removesuffix('.yaml')}
+    found = []
+    for path in sorted((REPO / 'vibtx_ros').rglob('*.py')):
+        rel = path.relative_to(REPO).as_posix()
+        if '/bench/' in rel or rel.endswith('figures.py'):
+            continue  # benchmarks and figures name the config they are about
+        tree = ast.parse(path.read_text())
+        docs = {id(n.body[0].value) for n in ast.walk(tree)
+                if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef))
+                and n.body and isinstance(n.body[0], ast.Expr)}
+        found += [f'{rel}:{n.lineno}' for n in ast.walk(tree)
+                  if isinstance(n, ast.Constant) and n.value in names and id(n) not in docs]
+    assert len(found) == 1 and found[0].startswith('vibtx_ros/resources.py:'), found

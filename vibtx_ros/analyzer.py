@@ -32,7 +32,7 @@ PARAMETERS_TOPIC = 'transmissibility/parameters'
 ROWS = ('f_hz', 'abs_H_measured', 'abs_H_predicted', 'abs_H_model', 'coherence')
 """Rows of the per-channel array (:func:`frf_rows`), in order."""
 MAX_BUFFERED_ROWS = 5e7
-"""Most rows a live ring buffer may hold per topic (``window_s * max_input_rate_hz``)."""
+"""Most rows a live ring buffer may hold per topic (``window_s * window_rate_hz``)."""
 
 
 def _set(name: str):
@@ -43,9 +43,9 @@ def _set(name: str):
 
 def _buffer_bounded(v) -> tuple[str, str] | None:
     live = not v.get('bag_path', '')
-    rows = v.get('window_s', 0.0) * v.get('max_input_rate_hz', 0.0)
+    rows = v.get('window_s', 0.0) * v.get('window_rate_hz', 0.0)
     if live and rows > MAX_BUFFERED_ROWS:
-        return ('window_s', f"and max_input_rate_hz={v['max_input_rate_hz']:g} Hz ask for "
+        return ('window_s', f"and window_rate_hz={v['window_rate_hz']:g} Hz ask for "
                 f'more than {MAX_BUFFERED_ROWS:g} buffered rows per topic')
     return None
 
@@ -65,10 +65,11 @@ NODE_SETTINGS = Table('transmissibility_analyzer', [
             'estimate is republished)', 's', 0.1, 3600.0),
     Setting('window_s', 300.0, 'Live mode: analysed history, stamp time', 's', 1.0, 7200.0,
             aliases=('window',)),
-    Setting('max_input_rate_hz', 1000.0, 'Live mode: highest input rate kept over the whole '
-            'window (each topic has a ring buffer of window_s * max_input_rate_hz rows; '
-            'beyond it the oldest rows are overwritten and counted)', 'Hz', 1.0, 100000.0,
-            aliases=('max_rate',)),
+    Setting('window_rate_hz', 1000.0, 'Live mode: highest input rate kept over the whole '
+            'window (each topic has a ring buffer of window_s * window_rate_hz rows; beyond '
+            "it the oldest rows are overwritten and counted); not the predictor's "
+            'max_input_rate_hz, which sizes its short aligner buffers', 'Hz', 1.0, 100000.0,
+            aliases=('max_input_rate_hz', 'max_rate')),
     Setting('parameters_period', 60.0, 'Live mode: re-estimate the physical parameters over '
             'the window (as vibtx update) at most this often; 0: never', 's', 0.0, 86400.0),
     Setting('parameter_warn', 0.1, 'Live mode: WARN when a parameter departs from the model '

@@ -39,8 +39,10 @@ import numpy as np
 
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import ConfigError
+from vibtx_ros.resources import MODEL_CONFIG
 from vibtx_ros.settings import Setting, Table
-from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_LATENCY_S, SILENT_POLICY, StreamAligner
+from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_INPUT_RATE_HZ, MAX_LATENCY_S, SILENT_POLICY
+from vibtx_ros.signal.alignment import StreamAligner
 from vibtx_ros.signal.alignment import GRID_TOL
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DC_WINDOW_S, DCBlocker
@@ -86,8 +88,7 @@ SETTINGS = Table('predictor', [
     MAX_GAP_S,
     SILENT_POLICY,
     EXPOSURE_S,
-    Setting('max_input_rate_hz', 5000.0, 'Highest expected input rate (sizes the bounded '
-            'input buffers)', 'Hz', 1.0, 1e6),
+    MAX_INPUT_RATE_HZ,
     Setting('max_ir_s', 120.0, 'Longest impulse response allowed', 's', 0.01, 3600.0),
     DC_WINDOW_S,
 ], rules=[_gap_within_latency])
@@ -111,9 +112,6 @@ class PredictorParams:
     dc_window_s: float
 
 
-MODEL_CONFIG = Setting('model_config', 'rear_mounted.yaml',
-                       'Coupled model config: a file in the package config/ or a path; its '
-                       'inputs/output blocks name the topics and fields')
 INPUT_QOS = Setting('input_qos', 'sensor_data',
                     "Input subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable' "
                     '(lossless from reliable publishers such as ros2 bag play; a 4096-deep '

@@ -18,13 +18,23 @@ import sys
 from pathlib import Path
 
 from vibtx_ros.errors import ConfigError
+from vibtx_ros.settings import Setting
 
-__all__ = ['CONFIG_PATH_ENV', 'bag_path', 'config_dirs', 'config_path', 'sample_bags',
-           'share_dirs']
+__all__ = ['CONFIG_PATH_ENV', 'MODEL_CONFIG', 'bag_path', 'config_dirs', 'config_path',
+           'sample_bags', 'share_dirs']
 
 CONFIG_PATH_ENV = 'VIBTX_CONFIG_PATH'
 
 PACKAGE = 'vibtx_ros'
+
+MODEL_CONFIG = Setting('model_config', 'rear_mounted.yaml',
+                       'Coupled model config: a file in the package config/ or a path; its '
+                       'inputs/output blocks name the topics and fields', flag='--config')
+"""The model config, one setting: the nodes' ROS parameter ``model_config`` and the
+commands' ``--config`` (``CONFIG`` where it is positional), one default, resolved by
+:func:`config_path` (a name in the package ``config/``, ``.yaml`` optional, or a path).
+The bag commands default to the config the bag records, this default when it records
+none (:func:`vibtx_ros.analysis.provenance.choose_config`)."""
 
 
 def share_dirs() -> list[Path]:

@@ -14,9 +14,12 @@ while a node runs. Everything else is generated from it:
   run-time changes (:meth:`Table.problem`).
 
 One name per setting in all three worlds: the Python field ``max_gap_s`` is the ROS
-parameter ``max_gap_s`` and the option ``--max-gap-s``. Names carry the unit where a
-bare number would be ambiguous (``_s`` for durations, ``_hz`` for frequencies); the
-sample rate is ``fs``, in Hz, as in :mod:`scipy.signal`. Earlier spellings are kept as
+parameter ``max_gap_s`` and the option ``--max-gap-s``; the one exception, kept for both
+worlds' users, is the model config (:data:`vibtx_ros.resources.MODEL_CONFIG`): the ROS
+parameter ``model_config`` is the option ``--config`` (:attr:`Setting.flag`). Names carry
+the unit where a bare number would be ambiguous (``_s`` for durations, ``_hz`` for
+frequencies); the sample rate is ``fs``, in Hz, as in :mod:`scipy.signal`. Earlier
+spellings are kept as
 :attr:`Setting.aliases` for one release (hidden options, and ROS parameters that are
 taken with a warning). Errors are :class:`SettingError`, naming the setting as the user
 wrote it (``--fs``, ``parameter fs``), never found by parsing an exception's text.
@@ -97,6 +100,8 @@ class Setting:
     max_len : int
         Longest string value, characters (every string setting has a bound: a value set
         over the network must not cost memory and bandwidth without limit).
+    flag : str
+        The command-line option when it is not the name's (``model_config``: ``--config``).
     """
 
     name: str
@@ -111,6 +116,7 @@ class Setting:
     aliases: tuple[str, ...] = ()
     kind: type | None = None
     max_len: int = 4096
+    flag: str = ''
 
     def __post_init__(self):
         if self.kind is None:
@@ -133,8 +139,8 @@ class Setting:
 
     @property
     def option(self) -> str:
-        """The command-line option (``--max-gap-s``)."""
-        return option(self.name)
+        """The command-line option (``--max-gap-s``; :attr:`flag` when set)."""
+        return self.flag or option(self.name)
 
     @property
     def help(self) -> str:

@@ -14,6 +14,7 @@ from dataclasses import asdict
 
 from vibtx_ros.settings import Setting, Table
 from vibtx_ros.signal.alignment import MAX_GAP_S
+from vibtx_ros.signal.estimation import OVERLAP
 from vibtx_ros.signal.highpass import DC_WINDOW_S
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
 
@@ -27,14 +28,14 @@ def _band_in_order(v) -> tuple[str, str] | None:
 
 
 SETTINGS = Table('analysis', [
-    Setting('segment_s', 16.0, 'Welch segment length: resolution 1 / segment_s Hz; '
-            'shortened (with a warning) when the record is too short for min_averages',
-            's', 0.5, 600.0, aliases=('segment', 'segment_length')),
+    Setting('segment_s', 16.0, 'Welch segment length of the transmissibility estimate: '
+            'resolution 1 / segment_s Hz; shortened (with a warning) when the record is too '
+            'short for min_averages (a setting of its own: vibtx update fits with the fit '
+            'segment_s)', 's', 0.5, 600.0, aliases=('segment', 'segment_length')),
     Setting('min_averages', 8, 'Fewest Welch averages accepted: a record too short for them '
             'gets the segment halved down to min_segment_s', '', 1, 100000),
     Setting('min_segment_s', 2.0, 'Shortest segment the halving may reach', 's', 0.01, 600.0),
-    Setting('overlap', 0.5, 'Welch segment overlap fraction (Hann window: 0.5-0.67)', '',
-            0.0, 0.9),
+    OVERLAP,
     Setting('window', 'hann', 'Welch window (a scipy.signal.get_window name)'),
     Setting('detrend', 'linear', 'Per-segment detrending', choices=('linear', 'constant')),
     DC_WINDOW_S,

@@ -34,12 +34,13 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vibtx_ros.errors import BagError, excerpt
+from vibtx_ros.resources import MODEL_CONFIG
 
 __all__ = ['DEFAULT_CONFIG', 'SENSOR_TYPES', 'BagConfigError', 'Provenance', 'check_bag_config',
            'choose_config', 'provenance']
 
-DEFAULT_CONFIG = 'rear_mounted.yaml'
-"""The config used when neither ``--config`` nor the bag names one."""
+DEFAULT_CONFIG = MODEL_CONFIG.default
+"""The config used when neither ``--config`` nor the bag names one (the setting's default)."""
 
 #: Message types of sensors: a bag topic of one of these is a measurement the config
 #: must either use or be told to ignore (``--accept-mismatch``).

@@ -1,29 +1,50 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-``--config`` and ``--accept-mismatch`` of the commands that read a bag with a config.
+The model config options of the commands, and ``--accept-mismatch``.
 
-``report``, ``analyze``, ``predict``, ``update`` and ``whatif`` declare them with
+The config is one setting, :data:`vibtx_ros.resources.MODEL_CONFIG`.
+
+``report``, ``analyze``, ``predict``, ``update`` and ``whatif`` declare ``--config`` with
 :func:`add_options` and call :func:`resolve` before any work: without ``--config`` the
-bag's own config (its recorded provenance) is used, else the default with a note; a bag
-that does not belong to the config is refused in one line naming the config to use
-(:func:`vibtx_ros.analysis.provenance.check_bag_config`).
+bag's own config (its recorded provenance) is used, else the setting's default with a
+note; a bag that does not belong to the config is refused in one line naming the config
+to use (:func:`vibtx_ros.analysis.provenance.check_bag_config`). The model commands
+(``modes``, ``dofs``, ``frf``, ``export-uff``, ``simulate``) take it as ``CONFIG`` or
+``--config`` (:func:`add_config`), with the same default.
 """
 
 from __future__ import annotations
 
+import argparse
 import sys
 from collections.abc import Sequence
 
-__all__ = ['add_options', 'check', 'resolve']
+from vibtx_ros.resources import MODEL_CONFIG
+
+__all__ = ['add_config', 'add_options', 'check', 'resolve']
 
 
 def add_options(p, *, what: str = 'model config') -> None:
     """Add ``--config`` (default: the bag's own) and ``--accept-mismatch`` to parser ``p``."""
-    p.add_argument('--config', default=None,
-                   help=f'{what} (default: the one the bag records, else rear_mounted)')
+    p.add_argument(MODEL_CONFIG.option, dest='config', default=None,
+                   help=f'{what}, name or path (default: the one the bag records, else '
+                        f'{MODEL_CONFIG.default})')
     p.add_argument('--accept-mismatch', action='store_true',
                    help='read a bag that names another config or carries sensor topics the '
                         'config does not use (a warning instead of a refusal)')
+
+
+def add_config(p, *, what: str = 'model config') -> None:
+    """
+    Add the model config to parser ``p`` as positional ``CONFIG`` or ``--config``.
+
+    Both set ``args.config`` (the one given last wins); neither: the setting's default.
+    """
+    p.add_argument('config', metavar='CONFIG', nargs='?', default=argparse.SUPPRESS,
+                   help=f'{what}, name or path (or {MODEL_CONFIG.option} CONFIG; default '
+                        f'{MODEL_CONFIG.default})')
+    p.add_argument(MODEL_CONFIG.option, dest='config', metavar='CONFIG',
+                   default=MODEL_CONFIG.default, help='the same as CONFIG')
 
 
 def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:

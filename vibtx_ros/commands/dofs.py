@@ -12,7 +12,7 @@ such as ``tractor.P.z``, implement connection points, FE nodes) that
 from __future__ import annotations
 
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.jsonio import dumps
 
 __all__ = ['describe', 'register', 'run']
@@ -22,7 +22,7 @@ def register(sub) -> None:
     """Add the ``dofs`` parser."""
     p = sub.add_parser('dofs', help='list the DoFs and input channels of a model',
                        description=help_text(__doc__, 1))
-    p.add_argument('config', metavar='CONFIG', help='model config name or path')
+    bag_config.add_config(p)
     p.add_argument('--all', action='store_true', help='also list dependent DoFs')
     p.add_argument('--json', action='store_true', help='print JSON')
     p.set_defaults(func=run)

@@ -19,7 +19,7 @@ is replaced only by a whole new one.
 
 from __future__ import annotations
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.commands.frf import add_frequency_options, frequency_lines
 
 __all__ = ['SIGNATURE', 'export', 'interface_dofs', 'register', 'run']
@@ -29,7 +29,7 @@ def register(sub) -> None:
     """Add the ``export-uff`` parser."""
     p = sub.add_parser('export-uff', help="write a substructure's receptance as UFF 58",
                        description=help_text(__doc__, 1))
-    p.add_argument('config', metavar='CONFIG', help='model config name or path')
+    bag_config.add_config(p)
     p.add_argument('--substructure', required=True, help='substructure name')
     p.add_argument('--out', required=True, metavar='FILE.uff', help='output .uff file')
     add_frequency_options(p, fmax=250.0)

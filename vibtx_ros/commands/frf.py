@@ -24,7 +24,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
 
 __all__ = ['CSV_HEADER', 'add_frequency_options', 'compute', 'frequency_lines', 'open_outputs',
            'register', 'run', 'write_csv']
@@ -36,7 +36,7 @@ def register(sub) -> None:
 
     p = sub.add_parser('frf', help='one FRF of a model (CSV and/or PNG)',
                        description=help_text(__doc__, 1))
-    p.add_argument('config', metavar='CONFIG', help='model config name or path')
+    bag_config.add_config(p)
     p.add_argument('--input', required=True, help='input channel or DoF name')
     p.add_argument('--output', required=True, help='output name or DoF name')
     p.add_argument('--kind', choices=KINDS, default=None,

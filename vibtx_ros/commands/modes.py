@@ -14,7 +14,7 @@ matrices to take them from: that is refused in one line (exit 2).
 from __future__ import annotations
 
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.jsonio import dumps
 
 __all__ = ['modes', 'register', 'run']
@@ -24,7 +24,7 @@ def register(sub) -> None:
     """Add the ``modes`` parser."""
     p = sub.add_parser('modes', help='natural frequencies and damping ratios of a model',
                        description=help_text(__doc__, 1))
-    p.add_argument('config', metavar='CONFIG', help='model config name or path')
+    bag_config.add_config(p)
     p.add_argument('--fmax', type=float, default=None, help='highest frequency listed, Hz')
     p.add_argument('--full', action='store_true', help='unreduced FE substructures')
     p.add_argument('--json', action='store_true', help='print JSON')

@@ -22,7 +22,7 @@ from __future__ import annotations
 import shlex
 import sys
 
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.jsonio import dumps
 
 __all__ = ['REALISTIC', 'parse_orientations', 'parse_perturb', 'register', 'run',
@@ -37,7 +37,7 @@ def register(sub) -> None:
 
     p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
                        description=help_text(__doc__, 1))
-    p.add_argument('config', metavar='CONFIG', help="model config name or path ('rear_mounted')")
+    bag_config.add_config(p)
     p.add_argument('--out', required=True, metavar='BAGDIR', help='new bag directory')
     p.add_argument('--perturb', default='', metavar='KEY=FACTOR[,...]',
                    help='multiply config values, e.g. seat_damping=1.5,tractor.k2=0.9')

@@ -18,7 +18,7 @@ content of what it publishes):
 * **live mode** (``bag_path: ''``; live, or beside ``ros2 bag play``): subscribes to
   the model's input topics, the measured seat topic and (unless ``prediction:
   offline``) the seat_predictor's output, keeps the samples of the last ``window_s`` s
-  (stamp time) in bounded ring buffers of ``window_s * max_input_rate_hz`` rows per
+  (stamp time) in bounded ring buffers of ``window_s * window_rate_hz`` rows per
   topic, and
   every ``update_period`` s runs :func:`~vibtx_ros.analysis.analyze_streams` on a
   copy in a worker thread (the subscriptions keep draining meanwhile) and publishes
@@ -215,7 +215,7 @@ class TransmissibilityAnalyzerNode(Node):
 
         p = self.p
         self.window = float(p['window_s'])
-        cap = int(math.ceil(self.window * p['max_input_rate_hz'])) + 1
+        cap = int(math.ceil(self.window * p['window_rate_hz'])) + 1
         qos = SENSOR_QOS if p['input_qos'] == 'sensor_data' else RELIABLE_INPUT_QOS
         req = requests(self.model, p['prediction'])  # the analysis' own topics and fields
         topics = [(t, req.types[t], fields) for t, fields in req.fields.items()]

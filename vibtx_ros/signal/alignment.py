@@ -45,9 +45,9 @@ import numpy as np
 from vibtx_ros.errors import SignalError
 from vibtx_ros.settings import Setting
 
-__all__ = ['MAX_BACK_STEPS', 'MAX_GAP_S', 'MAX_LATENCY_S', 'MAX_VALUE', 'ON_SILENT',
-           'SILENT_POLICY', 'AlignEvent', 'AlignStats', 'Aligned', 'ChannelStats', 'CleanSeries',
-           'StreamAligner', 'align', 'backwards_runs', 'clean_samples', 'grid']
+__all__ = ['MAX_BACK_STEPS', 'MAX_GAP_S', 'MAX_INPUT_RATE_HZ', 'MAX_LATENCY_S', 'MAX_VALUE',
+           'ON_SILENT', 'SILENT_POLICY', 'AlignEvent', 'AlignStats', 'Aligned', 'ChannelStats',
+           'CleanSeries', 'StreamAligner', 'align', 'backwards_runs', 'clean_samples', 'grid']
 
 ON_SILENT = ('stop', 'hold', 'zero')
 """What a silent channel does (:class:`StreamAligner`'s ``on_silent``)."""
@@ -65,6 +65,10 @@ SILENT_POLICY = Setting('on_silent', 'stop',
                         "What a silent input does: 'stop' (no prediction, ERROR diagnostic "
                         "naming it), 'hold' (its last value) or 'zero' (treated as zero)",
                         choices=ON_SILENT, runtime=True)
+MAX_INPUT_RATE_HZ = Setting('max_input_rate_hz', 5000.0,
+                            'Highest expected input rate: sizes the bounded aligner buffers '
+                            '(2 x max_latency_s x max_input_rate_hz + 8 samples per input)',
+                            'Hz', 1.0, 1e6)
 MAX_VALUE = 1e100
 """Largest magnitude of a sample value kept (SI units): beyond it, as for NaN and inf, the
 sample is dropped and counted as ``nonfinite`` (a convolution of it would overflow)."""
@@ -298,7 +302,8 @@ class StreamAligner:
         than 4 intervals since a reset) only intervals longer than
         ``max(max_gap_s, max_latency_s)`` count, as long gaps.
     max_input_rate_hz : float
-        Highest expected rate of any channel, Hz; sets the buffer cap.
+        Highest expected rate of any channel, Hz; sets the buffer cap. Default the
+        predictor's setting (:data:`MAX_INPUT_RATE_HZ`).
     buffer_cap : int, optional
         Hard cap on samples buffered per channel. Default
         ``ceil(2 * max_latency_s * max_input_rate_hz) + 8``.
@@ -324,7 +329,8 @@ class StreamAligner:
 
     def __init__(self, n_channels: int, fs: float, *, max_latency_s: float,
                  max_gap_s: float, on_silent: str = 'stop', gap_factor: float = 1.5,
-                 max_input_rate_hz: float = 1000.0, buffer_cap: int | None = None,
+                 max_input_rate_hz: float = MAX_INPUT_RATE_HZ.default,
+                 buffer_cap: int | None = None,
                  names: Sequence[str] | None = None, max_events: int = 256):
         n = int(n_channels)
         if n < 1:

@@ -31,10 +31,15 @@ import numpy as np
 import scipy.signal as ss
 
 from vibtx_ros.errors import SignalError
+from vibtx_ros.settings import Setting
 
-__all__ = ['PEAK_RISE', 'BandStats', 'MimoH1', 'Peak', 'WelchPlan', 'band_statistics',
+__all__ = ['OVERLAP', 'PEAK_RISE', 'BandStats', 'MimoH1', 'Peak', 'WelchPlan', 'band_statistics',
            'cross_spectral_matrix', 'equivalent_averages', 'frac', 'mimo_h1', 'peak_and_damping',
            'random_error_magnitude', 'siso', 'third_octave_bands', 'welch_plan']
+
+OVERLAP = Setting('overlap', 0.5, 'Welch segment overlap fraction (Hann window: 0.5-0.67)', '',
+                  0.0, 0.9)
+"""The Welch overlap, one setting of the analysis and of the fit (``vibtx update``)."""
 
 DETRENDS = ('linear', 'constant')
 PEAK_RISE = 0.2   #: least rise of a peak above its valleys, fraction of its height

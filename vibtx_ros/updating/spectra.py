@@ -72,11 +72,12 @@ def _band_in_order(v) -> tuple[str, str] | None:
 SETTINGS = Table('fit', [
     Setting('band_lo_hz', 0.5, 'Lowest 1/3-octave band centre fitted', 'Hz', 0.01, 1000.0),
     Setting('band_hi_hz', 20.0, 'Highest 1/3-octave band centre fitted', 'Hz', 0.01, 1000.0),
-    Setting('segment_s', 8.0, 'Welch segment length; halved (down to 1 / band_lo_hz, so the '
-            'lowest band still has a line) until min_averages segments fit', 's', 0.5, 600.0,
-            aliases=('segment',)),
+    Setting('segment_s', 8.0, 'Welch segment length of the fit spectra (and of the what-if '
+            'replay PSDs); halved (down to 1 / band_lo_hz, so the lowest band still has a '
+            'line) until min_averages segments fit (a setting of its own, not the analysis '
+            'segment_s)', 's', 0.5, 600.0, aliases=('segment',)),
     Setting('min_averages', 8, 'Fewest Welch segments a record must give', '', 2, 100000),
-    Setting('overlap', 0.5, 'Segment overlap (Hann window)', '', 0.0, 0.9),
+    est.OVERLAP,
     Setting('settle_energy', 1e-7, 'Rows are compared once the part of the seat impulse '
             'response not yet seen holds less than this share of its energy (settle_time)',
             '', 1e-15, 0.5),

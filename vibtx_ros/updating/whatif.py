@@ -30,6 +30,8 @@ import numpy as np
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.jsonio import jsonable
 from vibtx_ros.signal import estimation as est
+from vibtx_ros.signal.iso2631 import EXPOSURE_S
+from vibtx_ros.updating.spectra import SETTINGS as FIT_SETTINGS
 
 __all__ = ['Configuration', 'ReplayResult', 'channel_map', 'parse_setting', 'replay']
 
@@ -218,8 +220,9 @@ def _averages(n: int, fs: float, nperseg: int, ok: np.ndarray) -> int:
 
 
 def replay(record, base, configurations: Sequence[Configuration], *,
-           settle_s: float | None = None, segment_s: float = 8.0,
-           exposure_s: float = 8 * 3600.0) -> ReplayResult:
+           settle_s: float | None = None,
+           segment_s: float = FIT_SETTINGS['segment_s'].default,
+           exposure_s: float = EXPOSURE_S.default) -> ReplayResult:
     """
     Predict the seat of each configuration for the measured inputs of one bag.
 
@@ -236,9 +239,10 @@ def replay(record, base, configurations: Sequence[Configuration], *,
         :func:`~vibtx_ros.updating.spectra.settle_time` of the configurations
         (:data:`SETTLE_ENERGY`).
     segment_s : float
-        Welch segment of the PSDs, s (halved for short records, down to 1 s).
+        Welch segment of the PSDs, s (halved for short records, down to 1 s); default
+        the fit's ``segment_s`` (:data:`vibtx_ros.updating.spectra.SETTINGS`).
     exposure_s : float
-        Daily exposure for A(8) and VDV(8), s.
+        Daily exposure for A(8) and VDV(8), s; default the ``exposure_s`` setting (8 h).
 
     Returns
     -------
