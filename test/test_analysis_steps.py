@@ -69,3 +69,35 @@ def test_peaks_are_sought_in_the_band_the_caller_gives():
     assert none['measured']['note'].startswith(f"the peak nearest to {model['f_hz']:g} Hz, at 9.0")
     assert none['measured']['note'].endswith('Hz, is not at a usable bin')
     assert math.isnan(none['vs_model']['f_error_hz'])
+
+
+def test_the_grid_is_the_one_aligned_series_with_topics_and_cleaning_counters():
+    """make_grid returns the alignment's own series: rows as np.interp, topics, counters."""
+    from vibtx_ros.analysis.grid import Grid, make_grid
+    from vibtx_ros.bagio.series import StampedSeries
+    from vibtx_ros.signal.alignment import Aligned
+
+    def series(topic, t, z):
+        return StampedSeries(topic, 'sensor_msgs/msg/Imu', ('linear_acceleration.z',), t, z)
+
+    t = np.arange(0.0, 4.0, 1 / 400.0) + 0.0011            # 400 Hz, off the 200 Hz lattice
+    a, b = np.sin(2 * np.pi * 3 * t), np.cos(2 * np.pi * 5 * t)
+    t_dup = np.insert(t, 50, t[50])                         # one duplicated stamp: cleaned
+    b_dup = np.insert(b, 50, b[50])
+    streams = {'rear_wheel/accel': series('rear_wheel/accel', t, a),
+               'seat/accel': series('seat/accel', t_dup, b_dup)}
+    model, params = sdof_model(0.3), AnalysisParams()
+    inputs = from_memory(streams, model, params, 'grid')
+    order = list(inputs.streams.values())
+    grid = make_grid('grid', order, FS, params)
+    assert Grid is Aligned and isinstance(grid, Aligned)
+    assert grid.columns == {st.topic: [k] for k, st in enumerate(order)}
+    assert grid.valid is grid.valid_mask and grid.column_valid is grid.channel_valid
+    assert grid.valid.all() and grid.n == grid.t.size and grid.fs == FS
+    truth = {'rear_wheel/accel': a, 'seat/accel': b}       # independent interpolation
+    for topic, (k,) in grid.columns.items():
+        np.testing.assert_allclose(grid.X[:, k], np.interp(grid.t, t, truth[topic]),
+                                   rtol=0, atol=1e-12)
+    assert [c.duplicates for c in grid.stats.channels] == [st.clean.stats.duplicates
+                                                           for st in order]
+    assert grid.stats.channels[grid.columns['seat/accel'][0]].duplicates == 1

@@ -55,39 +55,10 @@ class Overlap:
     recorded_apart: str = ''
 
 
-@dataclass(frozen=True)
-class Grid:
-    """
-    Gridded topics.
-
-    Parameters
-    ----------
-    t : numpy.ndarray
-        Grid stamps, s, ``(n,)``.
-    X : numpy.ndarray
-        ``(n, n_columns)`` values, the topics' fields in the order given; ``nan`` where
-        invalid.
-    valid : numpy.ndarray of bool
-        ``(n,)`` rows where every column is valid.
-    column_valid : numpy.ndarray of bool
-        ``(n, n_columns)``.
-    fs : float
-        Grid rate, Hz.
-    columns : dict of str to list of int
-        Column numbers of each topic.
-    """
-
-    t: np.ndarray
-    X: np.ndarray
-    valid: np.ndarray
-    column_valid: np.ndarray
-    fs: float
-    columns: dict[str, list[int]]
-
-    @property
-    def n(self) -> int:
-        """Number of rows."""
-        return int(self.t.size)
+Grid = alignment.Aligned
+"""Gridded topics: the one grid series of :mod:`vibtx_ros.signal.alignment` (times ``t``,
+values ``X``, ``valid`` rows, ``column_valid``, rate ``fs``, the ``columns`` of each topic
+and the cleaning ``stats`` of its stream), as :func:`make_grid` returns it."""
 
 
 def _fmt_span(a: float, b: float) -> str:
@@ -196,8 +167,7 @@ def make_grid(name: str, streams: Sequence[Stream], fs: float,
         al = alignment.grid([st.clean for st in streams], fs, max_gap_s=params.max_gap_s)
     except SignalError as exc:
         raise BagError(f'{name}: {exc}') from exc
-    return Grid(t=al.t, X=al.X, valid=al.valid_mask, column_valid=al.channel_valid, fs=al.fs,
-                columns=columns)
+    return replace(al, columns=columns)
 
 
 def topic_accounting(streams: Mapping[str, Stream], grid: Grid | None = None) -> dict:

@@ -221,10 +221,10 @@ class AlignEvent:
         return f'{self.kind} at t={self.stamp_s:.6f} s: {self.reason}'
 
 
-@dataclass
+@dataclass(frozen=True)
 class Aligned:
     """
-    Result of :func:`align`.
+    One grid series: the result of :func:`grid` / :func:`align` (and of the analysis grid).
 
     Attributes
     ----------
@@ -232,22 +232,41 @@ class Aligned:
         Grid stamps, s, ``(k,)``.
     X : numpy.ndarray
         Channel values, ``(k, n_channels)``; ``nan`` where not valid.
-    valid_mask : numpy.ndarray of bool
+    valid : numpy.ndarray of bool
         ``(k,)``: every channel was interpolated without crossing a long gap.
-    channel_valid : numpy.ndarray of bool
+    column_valid : numpy.ndarray of bool
         ``(k, n_channels)``: the same per channel.
     stats : AlignStats
-        Counters per channel.
+        Counters per channel (the cleaning statistics of its stream).
     fs : float
         Grid rate, Hz.
+    columns : dict of str to list of int
+        Column numbers of each named stream (topic); empty when the channels are not
+        named (:func:`align`).
     """
 
     t: np.ndarray
     X: np.ndarray
-    valid_mask: np.ndarray
-    channel_valid: np.ndarray
+    valid: np.ndarray
+    column_valid: np.ndarray
     stats: AlignStats
     fs: float
+    columns: dict[str, list[int]] = field(default_factory=dict)
+
+    @property
+    def n(self) -> int:
+        """Number of rows."""
+        return int(self.t.size)
+
+    @property
+    def valid_mask(self) -> np.ndarray:
+        """The earlier name of :attr:`valid`."""
+        return self.valid
+
+    @property
+    def channel_valid(self) -> np.ndarray:
+        """The earlier name of :attr:`column_valid`."""
+        return self.column_valid
 
 
 def _check_rate(fs: float) -> float:
@@ -1177,7 +1196,7 @@ def grid(series: Sequence[CleanSeries], fs: float, *, max_gap_s: float,
     X[~ok] = np.nan
     valid = ok.all(axis=1)
     stats.rows = int(valid.sum())
-    return Aligned(t=t, X=X, valid_mask=valid, channel_valid=ok, stats=stats, fs=fs)
+    return Aligned(t=t, X=X, valid=valid, column_valid=ok, stats=stats, fs=fs)
 
 
 def align(stamps_list: Sequence, values_list: Sequence, fs: float, *, max_gap_s: float,
