@@ -24,7 +24,7 @@ import sys
 
 from vibtx_ros import bagio
 from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES
-from vibtx_ros.commands import help_text
+from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.jobs.field_simulation import SimulationRun, simulate_bag
 from vibtx_ros.settings import option
@@ -38,7 +38,7 @@ def register(sub) -> None:
     """Add the ``simulate`` parser."""
     p = sub.add_parser('simulate', help='simulate a field test and write it as a rosbag2 bag',
                        description=help_text(__doc__, 1))
-    p.add_argument('config', metavar='CONFIG', help="model config name or path ('rear_mounted')")
+    bag_config.add_config(p)
     p.add_argument('--out', required=True, metavar='BAGDIR', help='new bag directory')
     p.add_argument('--perturb', default='', metavar='KEY=FACTOR[,...]',
                    help='multiply config values, e.g. seat_damping=1.5,tractor.k2=0.9')
