@@ -96,6 +96,11 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     since = len(probe.diagnostics)
     t = _play(probe, t, 1.5, rear=lambda s, v: (s, np.full_like(v, np.nan)))
     seen = _during(probe, since, 'input rear_wheel')[1:]
+    # a window that straddles the change holds finite and NaN messages: the part dropped
+    # as nonfinite (WARN), said for at most the first two windows on a loaded machine
+    for _ in range(2):
+        if seen[:1] and seen[0][0] == WARN and 'nonfinite' in seen[0][1]:
+            seen = seen[1:]
     assert seen and all(lvl == ERROR and 'sends only NaN' in m for lvl, m in seen), seen
 
     # rear wheel stamps 100 s old: was "silent"; the stream says why nothing comes out
