@@ -137,6 +137,20 @@ def test_seat_pct_is_the_ratio_of_the_weighted_values(drive):
     assert s.seat_vdv_pct == pytest.approx(want_vdv, rel=0.01)
 
 
+def test_a_dead_axis_is_named_and_a_dead_seat_gets_no_verdict(drive):
+    # y's sensor dead (a constant, e.g. stuck at its bias): said, the verdict on x and z
+    axes = {'x': drive['x'], 'y': np.full(drive['y'].size, 0.03), 'z': drive['z']}
+    got = three_axis_exposure(axes, FS, exposure_s=T_EXP)
+    want = _truth({'x': drive['x'], 'z': drive['z']})
+    assert got.silent == ('y',) and got.axis('y').a_w <= 1e-9
+    assert (got.deciding_axis, got.a8) == (want['a8_axis'], pytest.approx(want['a8'], rel=0.01))
+    assert three_axis_exposure(drive, FS).silent == ()
+    # every axis dead: no "OK" for a seat nobody measured
+    dead = {ax: np.full(1000, 9.80665 if ax == 'z' else 0.0) for ax in 'xyz'}
+    with pytest.raises(SignalError, match='no axis carries weighted vibration'):
+        three_axis_exposure(dead, FS)
+
+
 def test_bad_records_are_named():
     z = np.ones(1000)
     with pytest.raises(SignalError, match='different lengths'):

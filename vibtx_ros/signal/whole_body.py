@@ -128,6 +128,10 @@ class ThreeAxisExposure:
         ``'A(8)'`` or ``'VDV(8)'``.
     missing : tuple of str
         Axes not measured.
+    silent : tuple of str
+        Axes measured without weighted vibration (a_w <= :data:`NO_VIBRATION`: a dead
+        sensor, or an axis the drive does not excite): in :attr:`axes` with their zeros,
+        and the verdict stands on the others only; check the sensor before trusting it.
     """
 
     axes: tuple[AxisExposure, ...]
@@ -141,6 +145,7 @@ class ThreeAxisExposure:
     deciding_axis: str
     deciding_metric: str
     missing: tuple[str, ...] = ()
+    silent: tuple[str, ...] = ()
 
     def axis(self, name: str) -> AxisExposure:
         """Return the values of axis ``name`` (KeyError when it was not measured)."""
@@ -155,6 +160,7 @@ class ThreeAxisExposure:
         d = asdict(self)
         d['axes'] = {a.axis: a.to_dict() for a in self.axes}
         d['missing'] = list(self.missing)
+        d['silent'] = list(self.silent)
         return d
 
 
@@ -276,7 +282,8 @@ def three_axis_exposure(axes: Mapping[str, np.ndarray], fs: float,
     Raises
     ------
     SignalError
-        No axis, an unknown axis, records of different lengths, or a bad record.
+        No axis, an unknown axis, records of different lengths, a bad record, or no
+        axis with weighted vibration (no verdict: a dead seat is not an "OK" seat).
     """
     names = [ax for ax in AXES if ax in axes]
     unknown = sorted(set(axes) - set(AXES))
@@ -286,6 +293,11 @@ def three_axis_exposure(axes: Mapping[str, np.ndarray], fs: float,
     if len(set(sizes.values())) != 1:
         raise SignalError(f'axes of different lengths {sizes}: one time grid for all')
     per = tuple(axis_exposure(axes[ax], fs, ax, exposure_s) for ax in names)
+    silent = tuple(e.axis for e in per if not e.a_w > NO_VIBRATION)
+    if len(silent) == len(per):
+        raise SignalError(f'no axis carries weighted vibration (a_w <= {NO_VIBRATION:g} m/s^2 '
+                          f'on {", ".join(silent)}): a dead sensor or no drive, so no '
+                          'exposure verdict; check the seat sensor')
     top_a8 = max(per, key=lambda e: e.a8)
     top_vdv = max(per, key=lambda e: e.vdv8)
     level_a8 = exposure_level(top_a8.a8, 0.0)
@@ -298,7 +310,7 @@ def three_axis_exposure(axes: Mapping[str, np.ndarray], fs: float,
         level=exposure_level(top_a8.a8, top_vdv.vdv8),
         deciding_axis=top_vdv.axis if by_vdv else top_a8.axis,
         deciding_metric='VDV(8)' if by_vdv else 'A(8)',
-        missing=tuple(ax for ax in AXES if ax not in names))
+        missing=tuple(ax for ax in AXES if ax not in names), silent=silent)
 
 
 def seat_effectiveness(seat, floor, fs: float, kind: str = 'Wk') -> SeatEffectiveness:
