@@ -28,8 +28,8 @@ sys.stdout.buffer.write(pickle.dumps(out))
 """
 
 
-def _build(cache: str) -> dict:
-    env = {**os.environ, 'VIBTX_CACHE_DIR': cache}
+def _build(cache: str, blas_threads: int = 1) -> dict:
+    env = {**os.environ, 'VIBTX_CACHE_DIR': cache, 'OPENBLAS_NUM_THREADS': str(blas_threads)}
     p = subprocess.run([sys.executable, '-c', BUILD], env=env, capture_output=True,
                        check=True, timeout=300)
     return pickle.loads(p.stdout)
@@ -41,7 +41,9 @@ def _entries(folder):
 
 def test_a_cached_build_equals_a_fresh_one_bit_for_bit(tmp_path):
     fresh = _build('off')
-    first = _build(str(tmp_path))            # builds and writes
+    # builds and writes, in a process of two BLAS threads (a notebook's default): the entry
+    # is built with one all the same, so later one-thread processes read the bits they build
+    first = _build(str(tmp_path), blas_threads=2)
     assert len(_entries(tmp_path)) == 1      # the rear linkage (the tractor: memory only)
     again = _build(str(tmp_path))            # reads
     for got in (first, again):

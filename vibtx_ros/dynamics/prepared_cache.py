@@ -155,6 +155,24 @@ def _trim(folder: Path) -> None:
             pass
 
 
+def _one_blas_thread(build: Callable[[], object]):
+    """
+    Return ``build()`` run with one BLAS thread.
+
+    A multi-threaded BLAS sums in another order: the Craig-Bampton reduction of
+    ``rear_mounted``'s linkage built with two OpenBLAS threads differs from the one-thread
+    build in its last bits. An entry on disk is read by every later process, so it is built
+    the one way, whatever the threads of the process that happens to build it first (the
+    product's own default is one: :mod:`vibtx_ros.blas`).
+    """
+    try:
+        from threadpoolctl import threadpool_limits  # noqa: PLC0415 - only when building
+    except ImportError:  # pragma: no cover - an install without the dependency
+        return build()
+    with threadpool_limits(limits=1, user_api='blas'):
+        return build()
+
+
 def cached(parts, build: Callable[[], object], *, disk: bool = True):
     """
     Return ``build()``, or a copy of what an earlier ``build`` under ``parts`` gave.
@@ -183,7 +201,7 @@ def cached(parts, build: Callable[[], object], *, disk: bool = True):
     folder = cache_dir() if disk else None
     value = _read(folder, key) if folder is not None else None
     if value is None:
-        value = build()
+        value = build() if folder is None else _one_blas_thread(build)
         if folder is not None:
             _write(folder, key, value)
     _memory[key] = value
