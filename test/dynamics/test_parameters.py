@@ -64,3 +64,21 @@ def test_perturb_is_load_with_the_factor():
     np.testing.assert_array_equal(np.asarray(a.system.K), np.asarray(b.system.K))
     with pytest.raises(ConfigError, match='not finite'):
         params.with_values(tractor.config, {'tractor.c1': float('nan')})
+
+
+def test_load_with_reads_no_file_and_names_the_original_line(rear, monkeypatch):
+    """A rebuild validates the loaded data: no YAML is written or read again (issue 25)."""
+    from vibtx_ros.dynamics import config as config_module
+
+    def no_file(path):
+        raise AssertionError(f'load_with read {path}')
+
+    monkeypatch.setattr(config_module, '_read_text', no_file)
+    model = params.load_with(rear, {'seat_damping': 1068.0})
+    assert model.config['path'] == rear['path'] == model.meta['path']
+    assert model.config['substructures']['tractor']['params']['c1'] == 1068.0
+    # a value the schema refuses is named at the line of the file the config came from
+    line = rear['_raw']['substructures']['tractor'].marks['c1'][1]
+    with pytest.raises(ConfigError, match=rf'tractor\.yaml:{line}\b.*c1') as exc:
+        params.load_with(rear, {'seat_damping': -5.0})
+    assert '\n' not in str(exc.value)

@@ -24,7 +24,7 @@ from pathlib import Path
 from vibtx_ros.analysis import OPTIONS, AnalysisParams, find_bags
 from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
 from vibtx_ros.commands import bag_config, help_text
-from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.bag_analysis import AnalysisRun, analyze_to_folder
 from vibtx_ros.jobs.fleet_analysis import FleetRun, analyze_fleet
@@ -69,8 +69,9 @@ def run(args) -> int:
     folders = any(find_bags([a]) != [Path(a)] for a in args.bag)
     with SafeOutput(args.report, inputs=inputs, option='--report',
                     command='vibtx analyze') as output:
-        bag_config.check(args, bags)
-        model = load_model(args.config)
+        cfg = load_config(args.config)
+        bag_config.check(args, bags, cfg)
+        model = model_from_config(cfg)
         if len(bags) == 1 and args.scheduler is None and not folders:
             return _one_bag(args, bags[0], model, params, output)
         fleet = analyze_fleet(bags, model, output.path, params, plots=not args.no_plots,

@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import argparse
 import sys
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 
 from vibtx_ros.resources import MODEL_CONFIG
 
@@ -80,11 +80,13 @@ def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
     return check(args, bags) if checked else []
 
 
-def check(args, bags: Sequence) -> list[str]:
+def check(args, bags: Sequence, config: Mapping | None = None) -> list[str]:
     """
     Check every bag against ``args.config``; return (and print) the accepted mismatches.
 
     The note of :func:`resolve` (which config was chosen, and why) is printed first.
+    ``config``: that config already loaded (:func:`~vibtx_ros.dynamics.config.load_config`),
+    so that it is not read again.
 
     Raises
     ------
@@ -99,7 +101,7 @@ def check(args, bags: Sequence) -> list[str]:
         args.config_note = None
     warnings = []
     for bag in bags:
-        warnings += check_bag_config(bag, args.config,
+        warnings += check_bag_config(bag, args.config if config is None else config,
                                      accept_mismatch=getattr(args, 'accept_mismatch', False))
     for w in warnings:
         print(f'warning: {w}', file=sys.stderr)

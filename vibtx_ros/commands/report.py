@@ -26,7 +26,7 @@ import sys
 from vibtx_ros.analysis import OPTIONS, AnalysisParams
 from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
 from vibtx_ros.commands import bag_config, help_text
-from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.main_job import DEMO_BAG, MainJobRun, find_bag, run_main_job
 from vibtx_ros.outputs import SafeOutput
@@ -67,9 +67,10 @@ def run(args) -> int:
     bag_config.resolve(args, [bag] if bag is not None else [], checked=False)
     inputs = [config_path(args.config).resolve()] + ([bag] if bag is not None else [])
     with SafeOutput(args.out, inputs=inputs, command='vibtx report') as output:
+        cfg = load_config(args.config)
         if bag is not None:  # after the output check, before any work
-            bag_config.check(args, [bag])
-        model = load_model(args.config)
+            bag_config.check(args, [bag], cfg)
+        model = model_from_config(cfg)
         job = run_main_job(model, bag, origin, output.path, output.target, config=args.config,
                            params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)),
                            plots=not args.no_plots, progress=progress)

@@ -193,7 +193,8 @@ def run(args) -> int:
     bag_config.resolve(args, bags, checked=False)
     names = [n.strip() for n in args.params.split(',') if n.strip()]
     result = update_model(bags, args.config, names=names, settings=settings, out=args.out,
-                          force=args.force, check_inputs=lambda: bag_config.check(args, bags))
+                          force=args.force,
+                          check_inputs=lambda cfg: bag_config.check(args, bags, cfg))
     _print(result, args.json)
     if result.refused:
         print(f'vibtx update: error: --out {printable(args.out)} not written: the status is '

@@ -94,7 +94,7 @@ def run(args) -> int:
     bag_config.resolve(args, [args.bag], checked=False)
     done = replay_bag(args.bag, args.config, compare=args.compare, settings=args.set,
                       exposure_s=exposure_s, plot=args.plot,
-                      check_inputs=lambda: bag_config.check(args, [args.bag]))
+                      check_inputs=lambda cfg: bag_config.check(args, [args.bag], cfg))
     _print(done, args)
     return 0
 

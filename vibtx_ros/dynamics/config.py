@@ -94,8 +94,8 @@ from vibtx_ros.errors import ConfigError, ModelError, VibtxError, excerpt
 from vibtx_ros.resources import CONFIG_PATH_ENV, config_dirs, config_path
 from vibtx_ros.signal.mounting import GRAVITY_MODES, Mount
 
-__all__ = ['MODEL_TYPES', 'load_component', 'load_config', 'load_model', 'load_substructures',
-           'rigid_body_modes']
+__all__ = ['MODEL_TYPES', 'config_from_data', 'load_component', 'load_config', 'load_model',
+           'load_substructures', 'model_from_config', 'rigid_body_modes']
 
 # --------------------------------------------------------------------------- YAML
 
@@ -516,7 +516,36 @@ def load_config(name_or_path: str | Path) -> dict:
         Naming file, line, key path and value.
     """
     path = _config_file(str(name_or_path))
-    raw = _resolve(path)
+    return config_from_data(_resolve(path), path)
+
+
+def config_from_data(raw: Mapping, path: str | Path) -> dict:
+    """
+    Validate merged config data: what :func:`load_config` does once a file is read.
+
+    For data already in memory, e.g. a loaded config with some parameters set to new
+    values (:func:`~vibtx_ros.dynamics.parameters.load_with`): no file is written or
+    read again, and an error names the line of the file the data came from when ``raw``
+    keeps the loader's marks.
+
+    Parameters
+    ----------
+    raw : mapping
+        The merged document (``include`` resolved), as in a loaded config's ``'_raw'``.
+    path : str or pathlib.Path
+        The file the data stand for (``'path'`` of the result).
+
+    Returns
+    -------
+    dict
+        As :func:`load_config`.
+
+    Raises
+    ------
+    ConfigError
+        Naming key path and value (and file and line where known).
+    """
+    path = Path(path)
     top = {k: v for k, v in _TOP.items() if k != 'substructures'}
     body = _Map({k: v for k, v in raw.items() if k != 'substructures'})
     body.marks, body.mark = getattr(raw, 'marks', {}), getattr(raw, 'mark', (path.name, 1))
@@ -916,7 +945,25 @@ def load_model(name_or_path: str | Path, *, reduce: bool = True,
     ConfigError
         See the module docstring.
     """
-    cfg = load_config(name_or_path)
+    return model_from_config(load_config(name_or_path), reduce=reduce, n_modes=n_modes)
+
+
+def model_from_config(cfg: dict, *, reduce: bool = True, n_modes: int | None = None) -> Model:
+    """
+    Build the model of a validated config: :func:`load_model` without reading a file.
+
+    Parameters
+    ----------
+    cfg : dict
+        A validated config (:func:`load_config`, :func:`config_from_data`).
+    reduce, n_modes
+        As :func:`load_model`.
+
+    Returns
+    -------
+    Model
+        As :func:`load_model`.
+    """
     subs = load_substructures(cfg, reduce=reduce, n_modes=n_modes)
     return _assemble_model(cfg, subs, reduce, n_modes)
 

@@ -23,8 +23,8 @@ config's schema (:attr:`Parameter.unit`).
 
 from __future__ import annotations
 
+import copy
 import difflib
-import tempfile
 from collections.abc import Mapping
 from dataclasses import dataclass
 from pathlib import Path
@@ -289,9 +289,17 @@ def with_values(config: dict, values: Mapping[str, float]) -> dict:
     ConfigError
         An unknown name or a non-finite value.
     """
+    return _set_values(config, plain(_raw_of(config)), values)
+
+
+def _raw_of(config: dict):
     if '_raw' not in config:
         raise ConfigError('with_values needs a config from load_config (no merged data)')
-    raw = plain(config['_raw'])
+    return config['_raw']
+
+
+def _set_values(config: dict, raw, values: Mapping[str, float]):
+    """Set parameter values in (a copy of) a config's merged data, in place; return it."""
     for name, value in values.items():
         p = resolve(config, name)
         v = float(value)
@@ -309,9 +317,12 @@ def load_with(config: dict | str | Path, values: Mapping[str, float], *, reduce:
     """
     Build the model of a config with some parameters set to new values.
 
-    The merged config is written to a temporary YAML file with the values
-    replaced and loaded by :func:`~vibtx_ros.dynamics.config.load_model`, so the
-    model is exactly the one an edited YAML file gives (validation included).
+    The loaded config's merged data, copied with the values replaced, is validated
+    and built as the file would be (:func:`~vibtx_ros.dynamics.config.config_from_data`,
+    :func:`~vibtx_ros.dynamics.config.model_from_config`): the model is exactly the one an
+    edited YAML file gives, and an error names the line of the original file. A config
+    name or path is read once here; a fit passes the loaded config and rebuilds dozens
+    of times without entering the file loader again.
 
     Parameters
     ----------
@@ -329,18 +340,14 @@ def load_with(config: dict | str | Path, values: Mapping[str, float], *, reduce:
     Model
         The rebuilt model; ``meta['path']`` is the original config file.
     """
-    import yaml  # noqa: PLC0415
-
-    from vibtx_ros.dynamics.config import load_config, load_model  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import (  # noqa: PLC0415
+        config_from_data,
+        load_config,
+        model_from_config,
+    )
 
     cfg = config if isinstance(config, dict) else load_config(config)
-    raw = with_values(cfg, values)
-    with tempfile.TemporaryDirectory(prefix='vibtx_params_') as tmp:
-        file = Path(tmp) / Path(cfg['path']).name
-        # libyaml's emitter when present (the same document, ~10x faster than pure Python:
-        # a parameter fit rebuilds the model dozens of times)
-        file.write_text(yaml.dump(raw, Dumper=getattr(yaml, 'CSafeDumper', yaml.SafeDumper),
-                                  sort_keys=False))
-        model = load_model(file, reduce=reduce, n_modes=n_modes)
-    model.meta['path'] = cfg['path']
-    return model
+    # a deep copy keeps the loader's line marks (errors and substructure 'where' as loaded)
+    raw = _set_values(cfg, copy.deepcopy(_raw_of(cfg)), values)
+    return model_from_config(config_from_data(raw, cfg['path']), reduce=reduce,
+                             n_modes=n_modes)

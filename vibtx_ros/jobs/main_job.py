@@ -22,7 +22,7 @@ from pathlib import Path
 
 from vibtx_ros import bagio
 from vibtx_ros.analysis import AnalysisParams
-from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.dynamics.config import model_from_config
 from vibtx_ros.errors import BagError, ConfigError, printable
 from vibtx_ros.jobs.bag_analysis import AnalysisRun, analyze_to_folder
 from vibtx_ros.jobs.bag_prediction import PredictionRun, predict_bag
@@ -79,9 +79,9 @@ def find_bag(name: str | None) -> tuple[Path | None, str]:
                    f'sample bag: {", ".join(sample_bags()) or "none installed"})')
 
 
-def _simulate(config: str, out: Path) -> Path:
+def _simulate(config: dict, out: Path) -> Path:
     """Simulate the default drive (:data:`DEMO_DRIVE`) on the unreduced model into ``out``."""
-    sc = simulate_scenario(load_model(config, reduce=False), **DEMO_DRIVE)
+    sc = simulate_scenario(model_from_config(config, reduce=False), **DEMO_DRIVE)
     bagio.write_topics(out, sc['topics'], storage='mcap')
     return out
 
@@ -184,7 +184,7 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
         f'{[c.name for c in model.channels]}')
     with tempfile.TemporaryDirectory() as tmp:
         if bag is None:
-            bag = _simulate(config, Path(tmp) / 'simulated')
+            bag = _simulate(model.config, Path(tmp) / 'simulated')
         say(f'bag {printable(bag)} ({origin})')
         pred = predict_bag(bag, model, work / 'predicted', config=config)
     say(f'predictor: {pred.predictions} seat predictions -> {printable(out / "predicted")}')

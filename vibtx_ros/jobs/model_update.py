@@ -100,7 +100,7 @@ def _written_values(res: UpdateResult) -> dict:
 def update_model(bags: Sequence[str | Path], config: str | Path, *,
                  names: Sequence[str] = (), settings: FitSettings | None = None,
                  out: str | Path | None = None, force: bool = False,
-                 check_inputs: Callable[[], object] | None = None) -> UpdateRun:
+                 check_inputs: Callable[[dict], object] | None = None) -> UpdateRun:
     """
     Fit the config's parameters to the bags; write the updated config to ``out``.
 
@@ -119,7 +119,8 @@ def update_model(bags: Sequence[str | Path], config: str | Path, *,
     force : bool
         Write ``out`` even when the status is not ``explained``.
     check_inputs : callable, optional
-        Called once ``out`` is checked, before any bag is read (the bag-config check).
+        Called with the loaded config once ``out`` is checked, before any bag is read (the
+        bag-config check).
 
     Returns
     -------
@@ -132,7 +133,7 @@ def update_model(bags: Sequence[str | Path], config: str | Path, *,
                          first_line=MARKER) if out else nullcontext())
     with output:
         if check_inputs is not None:
-            check_inputs()
+            check_inputs(cfg)
         res = identify_bags(bags, cfg, list(names) or None, settings=settings)
         refused = bool(out and res.status != 'explained' and not force)
         written = None

@@ -19,7 +19,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vibtx_ros.analysis import read_aligned
-from vibtx_ros.dynamics.config import load_config, load_model
+from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.dynamics.parameters import load_with, resolve
 from vibtx_ros.outputs import PNG_SIGNATURE, SafeOutput
 from vibtx_ros.report import write_whatif_plot
@@ -107,7 +107,7 @@ def configurations(cfg: dict, base, compare: Sequence[str | Path] = (),
     for other in compare:
         c = load_config(other)
         confs.append(Configuration(c['name'] if c['name'] not in [x.label for x in confs]
-                                   else Path(c['path']).stem, load_model(c['path']),
+                                   else Path(c['path']).stem, model_from_config(c),
                                    c['path']))
     for text in settings:
         values = parse_setting(cfg, text)
@@ -128,7 +128,7 @@ def _plot_output(plot: str | Path | None, inputs: list, stack: ExitStack):
 def replay_bag(bag: str | Path, config: str | Path, *, compare: Sequence[str | Path] = (),
                settings: Sequence[str] = (), exposure_s: float | None = None,
                plot: str | Path | None = None,
-               check_inputs: Callable[[], object] | None = None) -> WhatifRun:
+               check_inputs: Callable[[dict], object] | None = None) -> WhatifRun:
     """
     Replay the bag's measured inputs through its config and the other configurations.
 
@@ -147,8 +147,8 @@ def replay_bag(bag: str | Path, config: str | Path, *, compare: Sequence[str | P
     plot : str or pathlib.Path, optional
         The PNG to draw (checked and locked before any work).
     check_inputs : callable, optional
-        Called once the plot is checked, before any configuration is built (the
-        bag-config check).
+        Called with the loaded config once the plot is checked, before any configuration
+        is built (the bag-config check).
 
     Returns
     -------
@@ -160,8 +160,8 @@ def replay_bag(bag: str | Path, config: str | Path, *, compare: Sequence[str | P
     with ExitStack() as stack:  # the plot checked and locked before any work
         out = _plot_output(plot, inputs, stack)
         if check_inputs is not None:
-            check_inputs()
-        base = load_model(cfg['path'])
+            check_inputs(cfg)
+        base = model_from_config(cfg)
         confs = configurations(cfg, base, compare, settings)
         for c in confs:  # refuse what the bag cannot drive before reading it
             channel_map(base, c.model, c.label)

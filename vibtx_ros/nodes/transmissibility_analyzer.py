@@ -168,7 +168,7 @@ class TransmissibilityAnalyzerNode(Node):
 
         log = self.get_logger()
         try:
-            for w in check_bag_config(bag, self.p['model_config'], option='model_config:=',
+            for w in check_bag_config(bag, self.model.config, option='model_config:=',
                                       accept='accept_mismatch:=true',
                                       accept_mismatch=self.p['accept_mismatch']):
                 log.warning(w)

@@ -775,7 +775,7 @@ def identify_bags(bags: Sequence, config, names: Sequence[str] | None = None, *,
         The estimates.
     """
     from vibtx_ros.analysis import read_aligned  # noqa: PLC0415
-    from vibtx_ros.dynamics.config import load_config, load_model  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_config, model_from_config  # noqa: PLC0415
 
     cfg = config if isinstance(config, dict) else load_config(config)
     if names:  # unknown names fail before any bag is read
@@ -783,7 +783,7 @@ def identify_bags(bags: Sequence, config, names: Sequence[str] | None = None, *,
 
         for n in names:
             resolve(cfg, n)
-    model = load_model(cfg['path'])
+    model = model_from_config(cfg)
     records = [read_aligned(b, model) for b in bags]
     return identify(records, cfg, names, settings=settings, options=options)
 
