@@ -1,5 +1,6 @@
 # Tractor alone: the paper's 4-DoF lumped model (§3.1, Fig. 1) with the values of §4.
-# Inputs: vertical ground accelerations under the front and rear wheels; output: seat.
+# Inputs: vertical ground accelerations under the front and rear wheels; outputs: seat vertical,
+# seat fore-aft (from the pitch) and the floor under the seat (see outputs: below).
 # Sources: [P] the paper; [S]/[M]/[D] as tagged in hitch-and-implement-data.md ("data file").
 # Positions are signed, from the frame CoG, x forward (vibtx_ros.dynamics.models docstring).
 # Two paper contradictions are resolved in vibtx_ros/dynamics/models/tractor.py:
@@ -74,5 +75,40 @@ inputs:
     quantity: ground_acceleration     # m/s^2 of the ground under the rear wheels
     channels: [{field: linear_acceleration.z, dof: tractor.zR}]
 
-output: {name: seat, dof: tractor.z1, topic: seat/accel_predicted, measured_topic: seat/accel,
-         msg_type: sensor_msgs/msg/Imu, field: linear_acceleration.z}
+# Outputs (vibtx_ros.dynamics.output_quantities): accelerations in the vehicle frame, REP 103
+# (x forward, y left, z up). The frame pitch th2 is a right-handed rotation about +y, so a
+# positive th2 lowers the nose: a frame point at (x, z) from the frame CoG moves by
+# dz = z2 - x th2, dx = z th2 (models/tractor.py: z(x) = z2 - x th2). The first output is the
+# seat's vertical (the analysis, the exposure and `output` use it).
+# Lateral (y) is NOT predicted: this is a pitch-plane model (no roll, no lateral DoF); the
+# prediction marks y unknown, and a seat IMU's y can be measured only.
+outputs:
+  - name: seat                        # seat vertical, the seat mass (on its vertical suspension)
+    dof: tractor.z1
+    axis: z
+    topic: seat/accel_predicted
+    measured_topic: seat/accel
+    msg_type: sensor_msgs/msg/Imu
+    field: linear_acceleration.z
+  - name: seat_fore_aft               # seat fore-aft = h th2'': the frame's pitch at the seat's
+    quantity: rigid_point_acceleration  # height (the seat suspension is vertical: rigid in x);
+    axis: x                           # no surge DoF in the lumped tractor, so pitch only
+    body: {heave: tractor.z2, pitch: tractor.th2}
+    point: {x: -0.28, z: 0.90}        # m from the frame CoG: x = x_seat [P §4]; z = h, the seat
+                                      # index point's height above the pitch axis (the CoG,
+                                      # cog_height 1.00 m): an ASSUMPTION [M, own estimate], not
+                                      # sourced: cab floor ~1.45 m above ground on 650/65R38
+                                      # rear tyres (axle centre ~0.85 m), seat index point
+                                      # ~0.45 m above the floor -> ~1.90 m, h = 0.90 m
+    topic: seat/accel_predicted       # the same Imu as the vertical: x beside z
+    measured_topic: seat/accel
+    field: linear_acceleration.x
+  - name: floor                       # the cab floor under the seat (seat base), vertical:
+    quantity: rigid_point_acceleration  # z2'' - x_seat th2'' at the seat's x (SEAT %: seat a_w
+    axis: z                           # over floor a_w, ISO 10326-1)
+    body: {heave: tractor.z2, pitch: tractor.th2}
+    point: {x: -0.28, z: 0.45}        # m: x = x_seat; z, the floor's height above the CoG
+                                      # (same estimate), does not enter a vertical output
+    topic: floor/accel_predicted
+    measured_topic: floor/accel
+    field: linear_acceleration.z

@@ -39,11 +39,14 @@ messages quote at most a short excerpt of any value.
 ``reduction``
     ``{method: craig_bampton | none, n_modes: 10}`` (paper §4.3: ten
     fixed-interface modes).
-``inputs``, ``output``
+``inputs``, ``outputs`` (or ``output``, the one-entry form)
     The signals the nodes exchange (see :mod:`vibtx_ros.dynamics.model`):
     each input has a ``quantity`` (``ground_acceleration`` of a wheel contact
     DoF, ``prescribed_acceleration`` of a machine DoF such as the front axle
-    ``tractor.z3`` or the frame point ``tractor.R.z``, ``force``).
+    ``tractor.z3`` or the frame point ``tractor.R.z``, ``force``); each output an
+    acceleration along an ``axis`` with a ``quantity``
+    (:mod:`vibtx_ros.dynamics.output_quantities`), the first the seat's vertical;
+    ``output:`` beside an included ``outputs:`` list merges over its first entry.
 
 Every problem raises :class:`~vibtx_ros.errors.ConfigError` naming the file,
 line, key path and value: malformed YAML, duplicate, missing or unknown keys
@@ -73,6 +76,7 @@ from vibtx_ros.dynamics.frf_model import FRFModel, read_part
 from vibtx_ros.dynamics.model import (MOTION, QUANTITIES, Channel, InputSpec, MatrixModel,
                                       Model, OutputSpec)
 from vibtx_ros.dynamics.models import front_linkage, rear_linkage, trailed
+from vibtx_ros.dynamics.output_quantities import AXES, OUTPUT_QUANTITIES, output_terms
 from vibtx_ros.dynamics.models.common import add_lumped
 from vibtx_ros.dynamics.system import constraint_rows
 from vibtx_ros.dynamics.models.schema import (
@@ -391,10 +395,18 @@ _CHANNEL = Struct({'field': Text(), 'dof': Text(), **_MOUNT})
 _INPUT = Struct({'name': Text(), 'topic': Text(), 'msg_type': Text(),
                  'quantity': Choice(QUANTITIES), 'channels': ListOf(_CHANNEL),
                  'gravity': _GRAVITY})
-_OUTPUT = Struct({'name': Text(), 'dof': Text(), 'topic': Text(), 'measured_topic': Text(),
-                  'msg_type': Text(default='sensor_msgs/msg/Imu'),
-                  'field': Text(default='linear_acceleration.z'), **_MOUNT,
-                  'gravity': _GRAVITY})
+# An output (vibtx_ros.dynamics.output_quantities): a DoF, or a point of a rigid body.
+_OUTPUT_FIELDS = {
+    'name': Text(), 'dof': Text(default=''), 'topic': Text(), 'measured_topic': Text(),
+    'msg_type': Text(default='sensor_msgs/msg/Imu'),
+    'field': Text(default=''), **_MOUNT, 'gravity': _GRAVITY,   # field: linear_acceleration.<axis>
+    'axis': Choice(AXES, default='z'),
+    'quantity': Choice(tuple(OUTPUT_QUANTITIES), default='acceleration'),
+    'body': Struct({'heave': Text(), 'pitch': Text(), 'surge': Text(default='')}, default=None),
+    'point': Struct({'x': Number('m'), 'z': Number('m')}, default=None),
+    'std': Number('m/s^2', gt=0.0, default=None),
+}
+_OUTPUT = Struct(_OUTPUT_FIELDS)
 _REDUCTION = Struct({'method': Choice(('craig_bampton', 'none'), default='craig_bampton'),
                      'n_modes': Number('', ge=0, integer=True, default=10)},
                     default={'method': 'craig_bampton', 'n_modes': 10})
@@ -431,7 +443,8 @@ _TOP = {
     'couplings': ListOf(ListOf(Text()), default=[]),
     'reduction': _REDUCTION,
     'inputs': ListOf(_INPUT),
-    'output': _OUTPUT,
+    'output': Struct(_OUTPUT_FIELDS, default=None),   # the one-entry form of outputs
+    'outputs': ListOf(_OUTPUT, default=[]),
 }
 
 
@@ -522,7 +535,9 @@ def load_config(name_or_path: str | Path) -> dict:
     body.marks, body.mark = getattr(raw, 'marks', {}), getattr(raw, 'mark', (path.name, 1))
     for k in ('materials', 'hitch_categories'):
         body.setdefault(k, {})
+    keys = _one_output_form(body)
     cfg = validate(body, Struct(top), '')
+    _output_entries(cfg, body, keys)
     if 'substructures' not in raw:
         raise ConfigError(f'{Path(path).name}: substructures: missing required key')
     cfg['substructures'] = _validate_substructures(raw['substructures'], raw)
@@ -533,6 +548,53 @@ def load_config(name_or_path: str | Path) -> dict:
             raise ConfigError(f'{location(raw.get("couplings"), i)}: couplings[{i}]: {pair!r} '
                               f'must be a pair [dof_a, dof_b]')
     return cfg
+
+
+def _one_output_form(body: _Map) -> list[str]:
+    """
+    Turn ``output:`` into the first entry of ``outputs:`` (raw, before validation).
+
+    ``output: {...}`` is the one-entry form of ``outputs: [{...}]``; beside an ``outputs:``
+    list (a config that includes ``tractor.yaml`` and sets ``output:``) it merges over the
+    first entry key by key, as includes merge. Returns the key path of each entry for
+    messages (``'output'`` for the first when it came from ``output:``).
+    """
+    one = body.pop('output', None)
+    many = body.get('outputs')
+    if one is None:
+        return [f'outputs[{i}]' for i in range(len(many) if isinstance(many, list) else 0)]
+    if not isinstance(many, list) or not many:
+        seq = _Seq([one])
+    else:
+        seq = _Seq([_merge(many[0], one)] + list(many[1:]))
+        seq.marks = dict(getattr(many, 'marks', {}))
+    seq.mark = getattr(one, 'mark', None)
+    body['outputs'] = seq
+    return ['output'] + [f'outputs[{i}]' for i in range(1, len(seq))]
+
+
+def _output_entries(cfg: dict, body: _Map, keys: list[str]) -> None:
+    """
+    Complete the validated outputs: the terms of each, the field from its axis.
+
+    Sets ``cfg['outputs']`` (each entry with ``'terms'``, ``'key'`` and ``'raw'``, its
+    config block) and ``cfg['output']``, the first (the seat's vertical).
+    """
+    outs = cfg['outputs']
+    if not outs:
+        raise ConfigError(f'{body.mark[0] if body.mark else "config"}: outputs: missing '
+                          '(give outputs: [...] or output: {...})')
+    names = set()
+    for i, (o, key) in enumerate(zip(outs, keys, strict=True)):
+        raw_o = body['outputs'][i]
+        where = f'{location(raw_o, "name")}: {key}'
+        if o['name'] in names:
+            raise ConfigError(f'{where}.name: {o["name"]!r} is declared twice')
+        names.add(o['name'])
+        o['field'] = o['field'] or f'linear_acceleration.{o["axis"]}'
+        o['terms'] = output_terms(o, where)
+        o['key'], o['raw'] = key, raw_o
+    cfg['output'] = outs[0]
 
 
 # --------------------------------------------------------------------------- building
@@ -613,6 +675,7 @@ def _referenced(cfg: dict, name: str) -> list[str]:
     refs = [d for pair in cfg['couplings'] for d in pair]
     refs += [ch['dof'] for inp in cfg['inputs'] for ch in inp['channels']]
     refs.append(cfg['output']['dof'])
+    refs += [d for o in cfg['outputs'][1:] for d, _ in o['terms'] if d not in refs]
     return [d for d in refs if d.startswith(f'{name}.')]
 
 
@@ -812,14 +875,34 @@ def _io(cfg: dict, system: Substructure | None, prescribed: tuple[str, ...],
                                   'value (same field and mounting)')
         inputs.append(InputSpec(inp['name'], inp['topic'], inp['msg_type'], inp['quantity'],
                                 tuple(chans)))
-    o = cfg['output']
-    if o['dof'] not in have or o['dof'] in prescribed:
-        raise ConfigError(f'{location(raw["output"], "dof")}: output.dof: {o["dof"]!r} is not a '
-                          f'free DoF of the coupled model')
-    output = OutputSpec(o['name'], o['dof'], o['topic'], o['measured_topic'], o['msg_type'],
-                        o['field'], _mount(o, o['gravity'], o['msg_type'], raw['output'],
-                                           raw['output'], 'output'))
-    return tuple(inputs), output
+    return tuple(inputs), _outputs(cfg, have | named, prescribed)
+
+
+def _outputs(cfg: dict, have: set, prescribed: tuple[str, ...]) -> tuple[OutputSpec, ...]:
+    """
+    Build the :class:`OutputSpec` of every output (the first, the seat, a free DoF).
+
+    The terms' DoFs must exist (DoFs or dependent DoFs); the model checks what reaches them.
+    """
+    specs = []
+    for k, o in enumerate(cfg['outputs']):
+        raw, key = o['raw'], o['key']
+        if k == 0 and (not o['dof'] or o['quantity'] != 'acceleration'):
+            raise ConfigError(f'{location(raw, "name")}: {key}: the first output is the seat '
+                              f'(quantity acceleration of one DoF, e.g. dof: tractor.z1)')
+        if k == 0 and (o['dof'] not in have or o['dof'] in prescribed):
+            raise ConfigError(f'{location(raw, "dof")}: {key}.dof: {o["dof"]!r} is not a '
+                              f'free DoF of the coupled model')
+        for dof, _ in o['terms']:
+            if dof not in have:
+                raise ConfigError(f'{location(raw, "name")}: {key}: {dof!r} is not a DoF of '
+                                  f'the coupled model (see `vibtx dofs CONFIG --all`)')
+        mount = _mount(o, o['gravity'], o['msg_type'], raw, raw, key)
+        dof = o['dof'] if o['quantity'] == 'acceleration' else ''
+        specs.append(OutputSpec(o['name'], dof, o['topic'], o['measured_topic'], o['msg_type'],
+                                o['field'], mount, o['axis'], o['quantity'], o['terms'],
+                                o['std']))
+    return tuple(specs)
 
 
 def _mount(block: dict, gravity: str, msg_type: str, raw: Any, raw_gravity: Any,
@@ -957,15 +1040,17 @@ def _assemble_model(cfg: dict, subs: dict[str, Substructure], reduce: bool,
             raise ConfigError(f'{cfg["path"]}: couplings: {exc}') from None
     if not parts:
         _check_restrained(cfg, system, prescribed)
-    inputs, output = _io(cfg, system, prescribed + part_prescribed, extra=sorted(frf_dofs))
+    inputs, (output, *extra) = _io(cfg, system, prescribed + part_prescribed,
+                                   extra=sorted(frf_dofs))
     common = {'config': cfg, 'substructures': subs, 'reduced': bool(reduce),
               'n_modes': cfg['reduction']['n_modes'] if n_modes is None else int(n_modes),
               'meta': {'path': cfg['path']}}
     try:
         if parts:
             return FRFModel(inputs, output, cfg['name'], system, prescribed, parts,
-                            part_prescribed, outer, **common)
-        return MatrixModel(system, prescribed, inputs, output, cfg['name'], **common)
+                            part_prescribed, outer, **common, extra_outputs=tuple(extra))
+        return MatrixModel(system, prescribed, inputs, output, cfg['name'], **common,
+                           extra_outputs=tuple(extra))
     except VibtxError as exc:
         raise ConfigError(f'{Path(cfg["path"]).name}: {exc}') from None
 

@@ -123,6 +123,9 @@ class FRFModel(Model):
         The model-based components.
     meta : dict
         Provenance.
+    extra_outputs : tuple of OutputSpec
+        The outputs after the first (:attr:`Model.outputs`); measured FRFs to the seat
+        (``seat``) answer the first only.
     """
 
     inputs: tuple[InputSpec, ...]
@@ -139,9 +142,11 @@ class FRFModel(Model):
     reduced: bool = False
     n_modes: int | None = None
     meta: dict = field(default_factory=dict)
+    extra_outputs: tuple[OutputSpec, ...] = ()
 
     def __post_init__(self):
         self.inputs = tuple(self.inputs)
+        self.extra_outputs = tuple(self.extra_outputs)
         self.grounded = tuple(self.grounded)
         self.part_prescribed = tuple(self.part_prescribed)
         ind, dep = self.dof_names()
@@ -157,6 +162,10 @@ class FRFModel(Model):
                                  f" DoF (FRF parts: list it under the part's prescribed)")
         if self.output.dof not in names or self.output.dof in self.prescribed:
             raise ModelError(f'output DoF {self.output.dof!r} is not a free DoF')
+        for out in self.extra_outputs:
+            unknown = [d for d, _ in out.terms if d not in names]
+            if unknown:
+                raise ModelError(f'output {out.name!r}: no DoF {unknown[0]!r} in the model')
         for a, b in self.pairs:
             for d in (a, b):
                 if d not in names:

@@ -1,12 +1,15 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The one model interface: declared inputs, one output, and what every command asks of a model.
+The one model interface: declared inputs, outputs, and what every command asks of a model.
 
 The inputs are the measured signals a tractor gives us: vertical ground
 accelerations under the wheels (m/s^2), accelerations of points of the machine
 itself (an IMU on the front axle or the frame, m/s^2) and forces/moments on the
-implement (N, N m). The output is the vertical seat acceleration ``tractor.z1``
-(m/s^2). A ``ground_acceleration`` channel drives one of the model's ground DoFs
+implement (N, N m). The first output is the vertical seat acceleration ``tractor.z1``
+(m/s^2), :attr:`Model.output`, which the analysis and the exposure use; a model may
+declare more (:attr:`Model.outputs`: the seat's fore-aft from the frame's pitch, the floor
+under the seat), each an acceleration along an axis, of a DoF or a combination of DoFs
+(:mod:`vibtx_ros.dynamics.output_quantities`), answered by :meth:`Model.output_frf`. A ``ground_acceleration`` channel drives one of the model's ground DoFs
 (the wheel contact points); a ``prescribed_acceleration`` channel prescribes the
 motion of a DoF that is otherwise free (``tractor.z3``) or dependent (the frame
 point ``tractor.R.z``): the model is re-partitioned with that DoF prescribed
@@ -193,14 +196,18 @@ class InputSpec:
 @dataclass(frozen=True)
 class OutputSpec:
     """
-    The model output: acceleration of one DoF (the seat, ``tractor.z1``).
+    One model output: an acceleration along one axis, of a DoF or a combination of DoFs.
+
+    A model has one or more (:attr:`Model.outputs`); the first is the seat's vertical
+    (``tractor.z1``), which the analysis, the exposure and :attr:`Model.output` use.
 
     Parameters
     ----------
     name : str
-        ``'seat'``.
+        ``'seat'``, ``'seat_fore_aft'``, ``'floor'`` ...
     dof : str
-        Output DoF.
+        Output DoF of a one-DoF output (``quantity: acceleration``); ``''`` for a
+        combination.
     topic : str
         Topic of the prediction (``'seat/accel_predicted'``).
     measured_topic : str
@@ -213,6 +220,15 @@ class OutputSpec:
         How the measured seat is read from its message (:mod:`vibtx_ros.signal.mounting`);
         default ``field`` as it is. The prediction is always the upright seat's
         acceleration, on :attr:`prediction_field`.
+    axis : {'x', 'y', 'z'}
+        Axis of the vehicle frame (REP 103: x forward, y left, z up) the output is along.
+    quantity : str
+        Its entry in :data:`~vibtx_ros.dynamics.output_quantities.OUTPUT_QUANTITIES`.
+    terms : tuple of (str, float)
+        The output as ``sum(c * dof'')`` (DoFs or dependent DoFs); default ``((dof, 1),)``.
+    std : float, optional
+        1-sigma of the prediction, m/s^2 (the published covariance); None: the
+        predictor's ``prediction_std``.
     """
 
     name: str
@@ -222,10 +238,27 @@ class OutputSpec:
     msg_type: str = 'sensor_msgs/msg/Imu'
     field: str = 'linear_acceleration.z'
     mount: Mount | None = None
+    axis: str = 'z'
+    quantity: str = 'acceleration'
+    terms: tuple[tuple[str, float], ...] = ()
+    std: float | None = None
 
     def __post_init__(self):
         if self.mount is None:
             object.__setattr__(self, 'mount', Mount(self.field))
+        if not self.terms:
+            object.__setattr__(self, 'terms', ((self.dof, 1.0),))
+        object.__setattr__(self, 'terms', tuple((str(d), float(c)) for d, c in self.terms))
+
+    @property
+    def plain(self) -> bool:
+        """Whether the output is one DoF's acceleration (``terms == ((dof, 1),)``)."""
+        return bool(self.dof) and self.terms == ((self.dof, 1.0),)
+
+    def describe(self) -> str:
+        """The output as a formula of DoF accelerations, e.g. ``'0.9 tractor.th2'``."""
+        parts = [d if c == 1.0 else f'{c:g} {d}' for d, c in self.terms]
+        return ' + '.join(parts).replace('+ -', '- ')
 
     @property
     def reading(self) -> Reading:
@@ -243,7 +276,7 @@ class OutputSpec:
         ``linear_acceleration.z``.
         """
         vec = self.mount.vector_field
-        return self.field if self.mount.identity or vec is None else f'{vec}.z'
+        return self.field if self.mount.identity or vec is None else f'{vec}.{self.axis}'
 
 
 class Model(ABC):
@@ -259,6 +292,64 @@ class Model(ABC):
     inputs: tuple[InputSpec, ...]
     output: OutputSpec
     config: dict | None
+
+    @property
+    def outputs(self) -> tuple[OutputSpec, ...]:
+        """Every output, the seat's vertical (:attr:`output`) first."""
+        extra = getattr(self, 'extra_outputs', ())
+        return (self.output,) + tuple(extra)
+
+    def output_named(self, name: str) -> OutputSpec:
+        """
+        Return the output called ``name``.
+
+        Raises
+        ------
+        ModelError
+            If there is no such output.
+        """
+        for o in self.outputs:
+            if o.name == name:
+                return o
+        raise ModelError(f'model {self.name!r} has no output {name!r}; outputs: '
+                         f'{[o.name for o in self.outputs]}')
+
+    def output_frf(self, f_hz, output: OutputSpec | str,
+                   channels: Sequence[str] | None = None) -> np.ndarray:
+        """
+        FRFs from input channels to one output's acceleration, ``(n_freq, n_channels)``.
+
+        The first output is :meth:`frf_to_output` itself; another is the sum of its
+        terms' FRFs (a term on the DoF a motion channel prescribes adds its coefficient:
+        that DoF moves with the channel). Units as :meth:`frf_to_output`.
+
+        Parameters
+        ----------
+        f_hz : array_like
+            Frequencies, Hz.
+        output : OutputSpec or str
+            One of :attr:`outputs`, or its name.
+        channels : sequence of str, optional
+            Channel names, all by default.
+        """
+        out = self.output_named(output) if isinstance(output, str) else output
+        if out == self.output:
+            return self.frf_to_output(f_hz, channels)
+        f = np.asarray(f_hz, dtype=float).ravel()
+        return self._combined_frf(f, out, self._chans(channels))
+
+    def _combined_frf(self, f: np.ndarray, out: OutputSpec, chans: list[Channel]
+                      ) -> np.ndarray:
+        """An extra output's FRFs, term by term through :meth:`_frf`."""
+        res = np.zeros((len(f), len(chans)), dtype=complex)
+        for j, ch in enumerate(chans):
+            kind = 'transmissibility' if ch.dof in self.prescribed else 'inertance'
+            for dof, c in out.terms:
+                if dof == ch.dof and ch.motion:
+                    res[:, j] += c
+                elif dof not in self.prescribed:
+                    res[:, j] += c * self._frf(dof, ch.dof, kind, f)
+        return res
 
     @property
     def channels(self) -> tuple[Channel, ...]:
@@ -317,6 +408,9 @@ class Model(ABC):
         """
         if name == self.output.name:
             return self.output.dof
+        plain = [o.dof for o in self.outputs[1:] if o.name == name and o.plain]
+        if plain:
+            return plain[0]
         try:
             return self.channel(name).dof
         except ModelError:
@@ -458,6 +552,9 @@ class MatrixModel(Model):
         Fixed-interface modes per FE component.
     meta : dict
         Provenance (``'path'``, ``'perturb'`` ...).
+    extra_outputs : tuple of OutputSpec
+        The outputs after the first (:attr:`Model.outputs`), any combination of DoFs
+        and dependent DoFs of :attr:`coordinates`.
 
     Raises
     ------
@@ -476,10 +573,12 @@ class MatrixModel(Model):
     reduced: bool = False
     n_modes: int | None = None
     meta: dict = field(default_factory=dict)
+    extra_outputs: tuple[OutputSpec, ...] = ()
 
     def __post_init__(self):
         self.grounded = tuple(self.grounded)
         self.inputs = tuple(self.inputs)
+        self.extra_outputs = tuple(self.extra_outputs)
         self.system.index(list(self.grounded) + [self.output.dof])
         if self.output.dof in self.grounded:
             raise ModelError(f'output DoF {self.output.dof!r} is grounded')
@@ -514,6 +613,8 @@ class MatrixModel(Model):
             raise ModelError(f'channel {force[0].name!r}: {force[0].dof!r} is prescribed by '
                              f'{seen[force[0].dof]!r}; a force there does nothing')
         self._check_measured()
+        for out in self.extra_outputs:
+            self._check_extra(out)
 
     @property
     def prescribed(self) -> tuple[str, ...]:
@@ -566,6 +667,49 @@ class MatrixModel(Model):
                 f'input drives {"them" if len(bad) > 1 else "it"}): add a '
                 f'ground_acceleration input there, or prescribe the DoFs between it and the '
                 f'output')
+
+    def _output_row(self, out: OutputSpec) -> tuple[np.ndarray, dict[str, float]]:
+        """An output over the free DoFs (``(n_free,)``) and over the prescribed ones."""
+        part = self.state_space.part
+        free = set(part.free_names)
+        R = np.zeros(part.n)
+        fixed: dict[str, float] = {}
+        for dof, c in out.terms:
+            for d, v in dof_row(self.coordinates, dof).items():
+                if d in free:
+                    R[int(part.free_index([d])[0])] += c * v
+                else:
+                    fixed[d] = fixed.get(d, 0.0) + c * v
+        return R, fixed
+
+    def _check_extra(self, out: OutputSpec) -> None:
+        """Refuse an extra output on unknown DoFs or reached by an unmeasured ground DoF."""
+        try:
+            R, fixed = self._output_row(out)
+        except ModelError as exc:
+            raise ModelError(f'output {out.name!r}: {exc}') from None
+        driven = {ch.dof for ch in self.channels if ch.motion}
+        idle = [g for g in self.grounded if g not in driven]
+        part = self.state_space.part
+        reach = set().union(*[part.reaching(d) for d in part.free_names
+                              if R[int(part.free_index([d])[0])] != 0.0])
+        bad = [g for g in idle if g in reach or fixed.get(g)]
+        if bad:
+            raise ModelError(f'model {self.name!r}: output {out.name!r} ({out.describe()}) '
+                             f'depends on the unmeasured ground input {", ".join(bad)}: add a '
+                             'ground_acceleration input there')
+
+    def _combined_frf(self, f: np.ndarray, out: OutputSpec, chans: list[Channel]
+                      ) -> np.ndarray:
+        """An extra output's FRFs: one state-space solve with its row over the free DoFs."""
+        ss = self.state_space
+        R, fixed = self._output_row(out)
+        X, _ = ss.solve(f, R[None, :], ss.channel_inputs(chans), 'auto', check='column')
+        H = np.array(X[:, 0, :])
+        for j, ch in enumerate(chans):
+            if ch.motion and fixed.get(ch.dof):
+                H[:, j] += fixed[ch.dof]
+        return H
 
     @property
     def pinned(self) -> dict[str, dict]:
@@ -620,7 +764,7 @@ class MatrixModel(Model):
             system = system.replace(M=M)
         return MatrixModel(system, self.grounded, tuple(inputs), self.output,
                            f'{self.name} (road)', self.config, self.substructures,
-                           self.reduced, self.n_modes, dict(self.meta))
+                           self.reduced, self.n_modes, dict(self.meta), self.extra_outputs)
 
     def frf_to_output(self, f_hz, channels: Sequence[str] | None = None, *,
                       method: str = 'auto') -> np.ndarray:
