@@ -56,15 +56,20 @@ def test_every_input_message_is_copied_unchanged(predicted):
     code, text, out = predicted
     assert code == 0, text
     src, dst = _messages(BAG), _messages(out)
-    assert set(dst) == set(src) | {'seat/accel_predicted'}
+    # tractor.yaml's outputs: seat vertical and fore-aft on one Imu, the floor on another
+    assert set(dst) == set(src) | {'seat/accel_predicted', 'floor/accel_predicted'}
     for topic, msgs in src.items():
         assert dst[topic] == msgs, topic
     n_pred = len(dst['seat/accel_predicted'])
     assert text.startswith(f'wrote {out}: {sum(map(len, src.values()))} messages copied, '
                            f'{n_pred} predictions')
     with Reader(out) as r:
-        assert {c.topic.lstrip('/'): c.msgtype for c in r.connections}[
-            'seat/accel_predicted'] == 'sensor_msgs/msg/Imu'
+        types = {c.topic.lstrip('/'): c.msgtype for c in r.connections}
+        assert types['seat/accel_predicted'] == types['floor/accel_predicted'] == \
+            'sensor_msgs/msg/Imu'
+    assert len(dst['floor/accel_predicted']) == n_pred
+    assert ('outputs: seat (z), seat_fore_aft (x) on seat/accel_predicted; floor (z) on '
+            'floor/accel_predicted') in text
 
 
 def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
@@ -83,10 +88,11 @@ def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
             assert ns == st                                  # logged at its stamp
             assert msg.header.frame_id == 'seat'
             assert msg.orientation_covariance[0] == -1 and msg.angular_velocity_covariance[0] == -1
-            # issue 28: z variance (0.1 m/s^2)^2, x and y unpredicted (1000 m/s^2)^2
-            assert list(msg.linear_acceleration_covariance) == [1e6, 0, 0, 0, 1e6, 0, 0, 0,
-                                                                0.1 ** 2]
-            assert msg.linear_acceleration.x == 0 and msg.linear_acceleration.y == 0
+            # issues 26/28: z and x (the fore-aft) predicted with the stated 1-sigma
+            # (0.1 m/s^2)^2, y (lateral) unpredicted (1000 m/s^2)^2
+            assert list(msg.linear_acceleration_covariance) == [0.1 ** 2, 0, 0, 0, 1e6, 0,
+                                                                0, 0, 0.1 ** 2]
+            assert msg.linear_acceleration.y == 0 and np.isfinite(msg.linear_acceleration.x)
             pred.append((st, msg.linear_acceleration.z))
     t_ns = np.array([s for s, _ in pred])
     fs = FS

@@ -48,9 +48,10 @@ from vibtx_ros.signal.highpass import DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
 from vibtx_ros.signal.iso2631 import ExposureMeter, band_limit
 
-__all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'PredictorParams',
-           'SeatPredictor', 'load_predictor_model', 'model_settling_s', 'predict_series',
-           'prediction_template', 'Replay', 'replay']
+__all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'OutputsReplay',
+           'PredictedTopic', 'PredictorParams', 'SeatPredictor', 'load_predictor_model',
+           'model_settling_s', 'predict_outputs', 'predict_series', 'prediction_template',
+           'prediction_topics', 'Replay', 'replay', 'replay_outputs']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
 
@@ -128,6 +129,11 @@ class SeatPredictor:
                               'nothing to predict the seat from; declare its input topics')
         self.ir = impulse_response(model, p.fs, tol=p.ir_tolerance,
                                    max_taps=int(p.max_ir_s * p.fs))
+        #: every output's impulse responses, the first (the seat's vertical) :attr:`ir`
+        self.irs = (self.ir,) + tuple(
+            impulse_response(model, p.fs, tol=p.ir_tolerance, max_taps=int(p.max_ir_s * p.fs),
+                             output=o) for o in model.outputs[1:])
+        self.outputs = model.outputs
         self.channels = model.channels
         self._index = {ch.name: k for k, ch in enumerate(self.channels)}
         self.aligner = StreamAligner(
@@ -136,6 +142,12 @@ class SeatPredictor:
             max_input_rate_hz=p.max_input_rate_hz, names=[c.name for c in self.channels])
         self.convolver = StreamingConvolver(self.ir.h, p.block)   # bulk (predict_series)
         self.row_convolver = ZeroLatencyConvolver(self.ir.h, p.block)  # streaming, per row
+        # the other outputs' convolvers, fed the same filtered rows
+        self.convolvers = (self.convolver,) + tuple(StreamingConvolver(ir.h, p.block)
+                                                    for ir in self.irs[1:])
+        self.row_convolvers = (self.row_convolver,) + tuple(
+            ZeroLatencyConvolver(ir.h, p.block) for ir in self.irs[1:])
+        self._empty = (np.zeros(0), np.zeros((0, len(self.outputs))))
         self.highpass = DCBlocker(p.fs, len(self.channels), p.dc_window_s)
         self._model_settle: float | None = None
         self.meter = ExposureMeter(p.fs, kind='Wk', k=1.0, exposure_s=p.exposure_s)
@@ -280,7 +292,16 @@ class SeatPredictor:
     # -- data path ---------------------------------------------------------------------
     def feed(self, k: int, stamp_s: float, value: float) -> tuple[np.ndarray, np.ndarray]:
         """
-        Add one sample and return the predictions it completes.
+        Add one sample and return the first output's predictions it completes.
+
+        :meth:`feed_all` with the seat's vertical only: ``t`` and ``Y[:, 0]``.
+        """
+        t, Y = self.feed_all(k, stamp_s, value)
+        return t, Y[:, 0]
+
+    def feed_all(self, k: int, stamp_s: float, value: float) -> tuple[np.ndarray, np.ndarray]:
+        """
+        Add one sample and return the predictions it completes, every output.
 
         Polls the aligner only when every channel's newest stamp reaches the next
         grid row (the row can be complete) or that row's latency runs out, so the
@@ -299,8 +320,10 @@ class SeatPredictor:
 
         Returns
         -------
-        t, y : numpy.ndarray
-            Prediction stamps (s) and values (m/s^2), often empty.
+        t : numpy.ndarray
+            Prediction stamps (s), often empty.
+        Y : numpy.ndarray
+            ``(len(t), len(outputs))`` values (m/s^2), in :attr:`outputs` order.
         """
         latest = self._latest
         aligner = self.aligner
@@ -311,21 +334,26 @@ class SeatPredictor:
             # so none of it is lost; then restart the clock and the poll schedule from
             # the new stream, whose only sample this is (a schedule kept from the old
             # stream, e.g. 100 s ahead after a stamp jump, would never poll again).
-            t0, y0 = self.poll(latest) if latest != -math.inf else _EMPTY
+            t0, y0 = self.poll_all(latest) if latest != -math.inf else self._empty
             aligner.push(k, stamp_s, value)
             self._latest = stamp_s
-            t1, y1 = self.poll(stamp_s)
+            t1, y1 = self.poll_all(stamp_s)
             return np.concatenate([t0, t1]), np.concatenate([y0, y1])
         if stamp_s > latest and stamp_s != math.inf:
             self._latest = latest = stamp_s
         if latest >= self._due and (latest >= self._due_late
                                     or min(self._last_in) >= self._due):
-            return self.poll(latest)
-        return _EMPTY
+            return self.poll_all(latest)
+        return self._empty
 
     def poll(self, now_s: float) -> tuple[np.ndarray, np.ndarray]:
+        """Return the first output's predictions that are ready (:meth:`poll_all`, column 0)."""
+        t, Y = self.poll_all(now_s)
+        return t, Y[:, 0]
+
+    def poll_all(self, now_s: float) -> tuple[np.ndarray, np.ndarray]:
         """
-        Return the predictions that are ready.
+        Return the predictions that are ready, every output.
 
         Parameters
         ----------
@@ -336,8 +364,9 @@ class SeatPredictor:
         -------
         t : numpy.ndarray
             Stamps of the predictions, s (grid rows).
-        y : numpy.ndarray
-            Predicted seat acceleration, m/s^2.
+        Y : numpy.ndarray
+            ``(len(t), len(outputs))`` predicted accelerations, m/s^2 (column 0: the
+            seat's vertical).
         """
         t, X = self.aligner.pop_ready(now_s)
         for ev in self.aligner.events():
@@ -347,12 +376,13 @@ class SeatPredictor:
                 self.last_reset = ev.reason
                 self.resets += 1
                 self._end_block()  # the old stream's last rows: into the meter and DC window
-                self.row_convolver.reset()
+                for conv in self.row_convolvers:
+                    conv.reset()
                 self._settle_for = self.settling_times()['reset_s']
                 self._settle_until = math.nan
         if len(t) == 0:
             self._schedule()
-            return _EMPTY
+            return self._empty
         ts = t.tolist()
         if not math.isfinite(self._settle_until):  # first rows of a stream
             self._settle_until = ts[0] + self._settle_for
@@ -380,19 +410,22 @@ class SeatPredictor:
         # the offline replay in receive order), and the blocks of the DC blocker's sums,
         # the convolver's partitions and the meter start at the same rows, so both give
         # the same values bit for bit. In Python floats: a poll brings a row or two.
+        # Every output's convolver takes the same filtered row; the exposure meters the first.
         b = self.row_convolver.block
         hp, push = self.highpass.row, self.row_convolver.push
-        y = []
+        rest = [conv.push for conv in self.row_convolvers[1:]]
+        rows = []
         for x, c in zip(X.tolist(), counted, strict=True):
-            v = push(hp(x))
-            y.append(v)
+            xh = hp(x)
+            v = push(xh)
+            rows.append([v, *[q(xh) for q in rest]] if rest else [v])
             # self._block_y, not a local: _end_block starts new lists for the next block
             self._block_y.append(v)
             self._block_counted.append(c)
             self._n_rows += 1
             if self._n_rows == b:
                 self._end_block()
-        return np.array(y)
+        return np.array(rows).reshape(len(rows), 1 + len(rest))
 
     def _end_block(self) -> None:
         # The block's rows enter the DC blocker's window and the exposure meter.
@@ -540,47 +573,124 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     return conv.process(np.concatenate([X, flush]) if len(flush) else X)[:n]
 
 
-def prediction_template(model: Model, typestore, frame_id: str, *,
-                        prediction_std: float | None = None):
+class PredictedTopic(NamedTuple):
+    """One published prediction topic and the outputs it carries."""
+
+    topic: str
+    """The topic (relative, remappable): ``seat/accel_predicted``."""
+    msg_type: str
+    """Its message type (``sensor_msgs/msg/Imu``)."""
+    fields: tuple[str, ...]
+    """The fields set per message, one per output on the topic."""
+    columns: tuple[int, ...]
+    """Each field's output, its column of :meth:`SeatPredictor.feed_all`'s ``Y``."""
+    vertical: tuple[int, ...]
+    """Positions in :attr:`fields` of the z axes (where ``include_gravity`` adds g)."""
+    stds: tuple[float | None, ...]
+    """Each field's configured 1-sigma (m/s^2), None: the predictor's ``prediction_std``."""
+
+
+def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
     """
-    Return the published prediction: the model output's message with its field set.
+    Group the model's outputs by prediction topic, the first output's topic first.
+
+    Outputs on one topic share its messages (the seat's vertical on
+    ``linear_acceleration.z``, its fore-aft on ``.x``); each output gives one field,
+    :attr:`~vibtx_ros.dynamics.model.OutputSpec.prediction_field`.
+
+    Raises
+    ------
+    ConfigError
+        Two outputs on one field of a topic, or one topic with two message types.
+    """
+    groups: dict[str, list[int]] = {}
+    for k, o in enumerate(model.outputs):
+        groups.setdefault(o.topic, []).append(k)
+    topics = []
+    for topic, cols in groups.items():
+        outs = [model.outputs[k] for k in cols]
+        fields = tuple(o.prediction_field for o in outs)
+        if len(set(fields)) < len(fields) or len({o.msg_type for o in outs}) > 1:
+            raise ConfigError(f'outputs {[o.name for o in outs]} share the topic {topic!r} '
+                              f'with fields {list(fields)} and types '
+                              f'{sorted({o.msg_type for o in outs})}: each needs its own field '
+                              'of one message type')
+        vertical = tuple(i for i, f in enumerate(fields) if f.endswith('.z'))
+        topics.append(PredictedTopic(topic, outs[0].msg_type, fields, tuple(cols), vertical,
+                                     tuple(o.std for o in outs)))
+    return tuple(topics)
+
+
+def prediction_template(model: Model, typestore, frame_id: str, *,
+                        prediction_std: float | None = None, topic: str | None = None):
+    """
+    Return a published prediction: the message of one prediction topic with its fields set.
 
     One definition for the seat_predictor node and ``vibtx predict``: a
-    ``sensor_msgs/msg/Imu`` (``model.output.msg_type``) carrying the predicted
-    *dynamic* seat acceleration (no gravity, no DC) of the upright seat in
-    ``linear_acceleration.z`` (``model.output.prediction_field``: the measured seat's
-    mounting does not apply); x and y are not predicted (0, with the variance
-    :data:`vibtx_ros.rep145.UNPREDICTED_VARIANCE`); orientation and angular velocity
-    have no estimate (``covariance[0] = -1``); the predicted axis' variance is
-    ``prediction_std ** 2`` (:mod:`vibtx_ros.rep145`).
+    ``sensor_msgs/msg/Imu`` carrying, for each output on the topic
+    (:func:`prediction_topics`), the predicted *dynamic* acceleration (no gravity, no
+    DC) of the upright point on its field (``seat/accel_predicted``: the seat's vertical on
+    ``linear_acceleration.z``, its fore-aft on ``.x``; the measured seat's mounting does
+    not apply); an axis no output predicts (y: the pitch-plane model has no lateral
+    motion) is 0 with the variance :data:`vibtx_ros.rep145.UNPREDICTED_VARIANCE`;
+    orientation and angular velocity have no estimate (``covariance[0] = -1``); a
+    predicted axis' variance is its output's ``std ** 2``, else ``prediction_std ** 2``
+    (:mod:`vibtx_ros.rep145`).
 
     Parameters
     ----------
     model : Model
-        Declares the output.
+        Declares the outputs.
     typestore : rosbags.typesys.store.Typestore
         Message definitions.
     frame_id : str
         ``header.frame_id``.
     prediction_std : float, optional
-        1-sigma of the predicted axis, m/s^2; :data:`vibtx_ros.rep145.PREDICTION_STD`
-        by default.
+        1-sigma of a predicted axis without its own ``std``, m/s^2;
+        :data:`vibtx_ros.rep145.PREDICTION_STD` by default.
+    topic : str, optional
+        The prediction topic; default the first output's (``model.output.topic``).
 
     Returns
     -------
     vibtx_ros.bagio.codec.Template
-        ``messages(t, y)`` gives the CDR bytes to publish or record.
+        ``messages(t, Y)`` gives the CDR bytes to publish or record (``Y`` rows: the
+        topic's fields, in :attr:`PredictedTopic.fields` order).
     """
     from vibtx_ros.bagio.codec import Template  # noqa: PLC0415
 
     from vibtx_ros.rep145 import PREDICTION_STD, imu_constants  # noqa: PLC0415
 
-    out = model.output
+    want = model.output.topic if topic is None else topic
+    pt = next((p for p in prediction_topics(model) if p.topic == want), None)
+    if pt is None:
+        raise ConfigError(f'no output of {model.name!r} is published on {want!r}')
     std = PREDICTION_STD if prediction_std is None else prediction_std
-    constants = (imu_constants([out.prediction_field], std)
-                 if out.msg_type == 'sensor_msgs/msg/Imu' else None)
-    return Template(typestore, out.msg_type, [out.prediction_field], frame_id,
-                    constants=constants)
+    stds = {f.rsplit('.', 1)[1]: std if s is None else s for f, s in zip(pt.fields, pt.stds,
+                                                                         strict=True)}
+    constants = (imu_constants(pt.fields, stds) if pt.msg_type == 'sensor_msgs/msg/Imu'
+                 else None)
+    return Template(typestore, pt.msg_type, list(pt.fields), frame_id, constants=constants)
+
+
+def predict_outputs(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
+                    params: PredictorParams | None = None) -> np.ndarray:
+    """
+    Predict every output for inputs already on the uniform grid (bulk, as :func:`predict_series`).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n, len(model.outputs))`` m/s^2, column 0 :func:`predict_series`' values.
+    """
+    pred = model if isinstance(model, SeatPredictor) else SeatPredictor(model, params)
+    X = np.asarray(X, dtype=float)
+    n = X.shape[0]
+    cols = []
+    for conv in pred.convolvers:
+        flush = np.zeros(((-n) % conv.block, X.shape[1]))
+        cols.append(conv.process(np.concatenate([X, flush]) if len(flush) else X)[:n])
+    return np.stack(cols, axis=1)
 
 
 class Replay(NamedTuple):
@@ -594,7 +704,33 @@ class Replay(NamedTuple):
     """The predictor, for its counters (:meth:`SeatPredictor.stream_stats`, exposure)."""
 
 
+class OutputsReplay(NamedTuple):
+    """What :func:`replay_outputs` returns: every output's predictions and the predictor."""
+
+    t: np.ndarray
+    """Stamps of the predictions, s."""
+    Y: np.ndarray
+    """``(len(t), len(outputs))`` predicted accelerations, m/s^2, in ``model.outputs`` order."""
+    predictor: SeatPredictor
+    """The predictor, for its counters."""
+
+
 def replay(model: Model, streams: dict, params: PredictorParams | None = None) -> Replay:
+    """
+    Replay recorded inputs as the node sees them: the first output (:func:`replay_outputs`).
+
+    Returns
+    -------
+    Replay
+        ``(t, y, predictor)``, ``y`` the seat's vertical, column 0 of
+        :func:`replay_outputs`' ``Y``.
+    """
+    t, Y, pred = replay_outputs(model, streams, params)
+    return Replay(t, np.ascontiguousarray(Y[:, 0]), pred)
+
+
+def replay_outputs(model: Model, streams: dict, params: PredictorParams | None = None
+                   ) -> OutputsReplay:
     """
     Replay recorded inputs through a :class:`SeatPredictor` exactly as the node sees them.
 
@@ -618,9 +754,9 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None) -
 
     Returns
     -------
-    Replay
-        ``(t, y, predictor)``: the stamps (s) and values (m/s^2) of the predictions
-        and the predictor, for its counters.
+    OutputsReplay
+        ``(t, Y, predictor)``: the stamps (s) and values (m/s^2, every output) of the
+        predictions and the predictor, for its counters.
 
     Raises
     ------
@@ -644,7 +780,7 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None) -
     row = np.concatenate([np.arange(len(p[0])) for p in per_topic])
     order = np.lexsort((row, topic, recv))
     ts, ys = [], []
-    feed = pred.feed
+    feed = pred.feed_all
     for j, i in zip(topic[order].tolist(), row[order].tolist(), strict=True):
         _, stamps, vals, ks, _ = per_topic[j]
         st = float(stamps[i])
@@ -654,5 +790,5 @@ def replay(model: Model, streams: dict, params: PredictorParams | None = None) -
                 ts.append(t)
                 ys.append(y)
     t = np.concatenate(ts) if ts else np.zeros(0)
-    y = np.concatenate(ys) if ys else np.zeros(0)
-    return Replay(t, y, pred)
+    Y = np.concatenate(ys) if ys else np.zeros((0, len(pred.outputs)))
+    return OutputsReplay(t, Y, pred)

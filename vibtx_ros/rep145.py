@@ -8,11 +8,14 @@ unknown in the way the type defines (its message comments and REP 145):
 * ``orientation_covariance[0] = -1`` and ``angular_velocity_covariance[0] = -1``: no
   estimate of orientation and angular velocity ("disregard the associated estimate");
   the quaternion is the identity, the rates 0, both to be ignored.
-* ``linear_acceleration``: each predicted axis (z, the seat's vertical: ``tractor.z1``;
-  with the three-axis outputs of issue 26 also x, the fore-aft) carries the prediction,
-  its variance on the diagonal of ``linear_acceleration_covariance`` is
-  ``prediction_std ** 2`` (a stated 1-sigma, m/s^2; set it from ``vibtx report``'s
-  measured seat r.m.s. error for your machine); each axis the model cannot predict
+* ``linear_acceleration``: each predicted axis carries the prediction (on
+  ``seat/accel_predicted`` z, the seat's vertical ``tractor.z1``, and x, the seat's
+  fore-aft from the frame's pitch, ``h th2''``: the model's outputs, issue 26), its
+  variance on the diagonal of ``linear_acceleration_covariance`` is the output's
+  ``std ** 2`` when its config entry sets one, else ``prediction_std ** 2`` (a stated
+  1-sigma, m/s^2, not a measured error: set it from ``vibtx report``'s measured seat
+  r.m.s. error for your machine; for x no shipped bag measures the fore-aft yet, so its
+  variance is the same stated default); each axis the model cannot predict
   (y, lateral: a pitch-plane model has no roll) is 0 with the variance
   :data:`UNPREDICTED_VARIANCE`, (1000 m/s^2)^2, so a fusion filter gives it no weight.
   The off-diagonal terms are 0 (the axes' errors are taken as uncorrelated).
@@ -44,7 +47,7 @@ PREDICTION_STD = 0.1
 AXES = ('x', 'y', 'z')
 
 
-def covariance(predicted: Iterable[str], std: float) -> list[float]:
+def covariance(predicted: Iterable[str], std: float | Mapping[str, float]) -> list[float]:
     """
     Return the row-major 3x3 ``linear_acceleration_covariance`` of a prediction.
 
@@ -52,8 +55,8 @@ def covariance(predicted: Iterable[str], std: float) -> list[float]:
     ----------
     predicted : iterable of str
         The predicted axes (``'z'``; ``'x'`` too with a fore-aft output).
-    std : float
-        1-sigma of a predicted axis, m/s^2.
+    std : float or mapping of str to float
+        1-sigma of a predicted axis, m/s^2, or per axis (``{'z': 0.1, 'x': 0.2}``).
 
     Returns
     -------
@@ -65,22 +68,24 @@ def covariance(predicted: Iterable[str], std: float) -> list[float]:
     bad = axes - set(AXES)
     if bad:
         raise ValueError(f'axes {sorted(bad)}: not x, y or z')
+    per = std if isinstance(std, Mapping) else dict.fromkeys(axes, std)
     cov = [0.0] * 9
     for i, a in enumerate(AXES):
-        cov[4 * i] = std * std if a in axes else UNPREDICTED_VARIANCE
+        cov[4 * i] = per[a] * per[a] if a in axes else UNPREDICTED_VARIANCE
     return cov
 
 
-def imu_constants(fields: Iterable[str], std: float) -> Mapping[str, float]:
+def imu_constants(fields: Iterable[str], std: float | Mapping[str, float]
+                  ) -> Mapping[str, float]:
     """
     Return the constant fields of an ``Imu`` prediction carrying ``fields``.
 
     Parameters
     ----------
     fields : iterable of str
-        The predicted fields (``'linear_acceleration.z'``).
-    std : float
-        1-sigma of each predicted axis, m/s^2.
+        The predicted fields (``'linear_acceleration.z'``, ``'linear_acceleration.x'``).
+    std : float or mapping of str to float
+        1-sigma of each predicted axis, m/s^2 (one for all, or per axis).
 
     Returns
     -------

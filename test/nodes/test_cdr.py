@@ -94,22 +94,25 @@ def test_published_prediction_equals_the_message_path():
     """Each serialized prediction deserializes to the Imu the message path publishes."""
     model = load_model('tractor')
     template = prediction_template(model, STORE, 'seat')
+    # tractor.yaml: the seat's vertical (z) and fore-aft (x) share seat/accel_predicted
+    assert template.fields == ('linear_acceleration.z', 'linear_acceleration.x')
     rng = np.random.default_rng(3)
     t = 1.7e9 + np.cumsum(rng.uniform(0.001, 0.01, 50))
-    z = rng.standard_normal(50)
-    msgs = list(template.messages(t.tolist(), z.tolist()))
+    z, x = rng.standard_normal(50), rng.standard_normal(50)
+    msgs = list(template.messages(t.tolist(), np.stack([z, x], axis=1).tolist()))
     assert len(msgs) == 50
     ref = Imu()  # built by hand: REP 145 no orientation / angular velocity estimate,
     ref.header.frame_id = 'seat'  # the acceleration estimated with an unknown covariance
     ref.orientation_covariance[0] = -1.0
     ref.angular_velocity_covariance[0] = -1.0
-    # z predicted with the default 1-sigma 0.1 m/s^2; x and y unpredicted: (1000 m/s^2)^2
-    ref.linear_acceleration_covariance[0] = ref.linear_acceleration_covariance[4] = 1.0e6
-    ref.linear_acceleration_covariance[8] = 0.1 ** 2
+    # z and x predicted with the default 1-sigma 0.1 m/s^2; y unpredicted: (1000 m/s^2)^2
+    ref.linear_acceleration_covariance[4] = 1.0e6
+    ref.linear_acceleration_covariance[0] = ref.linear_acceleration_covariance[8] = 0.1 ** 2
     assert prediction_message(model, 'seat', STORE) == ref  # the message-object peer's
-    for ti, zi, raw in zip(t, z, msgs, strict=True):
+    for ti, zi, xi, raw in zip(t, z, x, msgs, strict=True):
         s_to_stamp(float(ti), ref.header.stamp)
         ref.linear_acceleration.z = float(zi)
+        ref.linear_acceleration.x = float(xi)
         assert deserialize_message(raw, Imu) == ref
         assert abs(stamp_to_s(ref.header.stamp) - ti) <= 2.4e-7  # float64 spacing at 1.7e9 s
 

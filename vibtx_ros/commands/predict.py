@@ -81,5 +81,7 @@ def _print(out, res: PredictionRun) -> None:
     print(f'wrote {out}: {res.copied} messages copied, {res.predictions} '
           f'predictions on seat/accel_predicted ({res.resets} resets, model '
           f'{res.model}{extra})')
+    if len(res.outputs) > 1 or any(',' in o for o in res.outputs):
+        print('outputs: ' + '; '.join(res.outputs))
     for w in res.warnings:
         print(f'warning: {w}', file=sys.stderr)

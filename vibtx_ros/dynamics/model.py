@@ -9,8 +9,9 @@ implement (N, N m). The first output is the vertical seat acceleration ``tractor
 (m/s^2), :attr:`Model.output`, which the analysis and the exposure use; a model may
 declare more (:attr:`Model.outputs`: the seat's fore-aft from the frame's pitch, the floor
 under the seat), each an acceleration along an axis, of a DoF or a combination of DoFs
-(:mod:`vibtx_ros.dynamics.output_quantities`), answered by :meth:`Model.output_frf`. A ``ground_acceleration`` channel drives one of the model's ground DoFs
-(the wheel contact points); a ``prescribed_acceleration`` channel prescribes the
+(:mod:`vibtx_ros.dynamics.output_quantities`), answered by :meth:`Model.output_frf`.
+A ``ground_acceleration`` channel drives one of the model's ground DoFs (the wheel
+contact points); a ``prescribed_acceleration`` channel prescribes the
 motion of a DoF that is otherwise free (``tractor.z3``) or dependent (the frame
 point ``tractor.R.z``): the model is re-partitioned with that DoF prescribed
 (:func:`~vibtx_ros.dynamics.system.promote`), exactly; a ``force`` channel loads
@@ -256,7 +257,7 @@ class OutputSpec:
         return bool(self.dof) and self.terms == ((self.dof, 1.0),)
 
     def describe(self) -> str:
-        """The output as a formula of DoF accelerations, e.g. ``'0.9 tractor.th2'``."""
+        """Return the output as a formula of DoF accelerations, e.g. ``'0.9 tractor.th2'``."""
         parts = [d if c == 1.0 else f'{c:g} {d}' for d, c in self.terms]
         return ' + '.join(parts).replace('+ -', '- ')
 
@@ -340,7 +341,7 @@ class Model(ABC):
 
     def _combined_frf(self, f: np.ndarray, out: OutputSpec, chans: list[Channel]
                       ) -> np.ndarray:
-        """An extra output's FRFs, term by term through :meth:`_frf`."""
+        """Return an extra output's FRFs, term by term through :meth:`_frf`."""
         res = np.zeros((len(f), len(chans)), dtype=complex)
         for j, ch in enumerate(chans):
             kind = 'transmissibility' if ch.dof in self.prescribed else 'inertance'
@@ -669,7 +670,7 @@ class MatrixModel(Model):
                 f'output')
 
     def _output_row(self, out: OutputSpec) -> tuple[np.ndarray, dict[str, float]]:
-        """An output over the free DoFs (``(n_free,)``) and over the prescribed ones."""
+        """Return an output's row over the free DoFs (``(n_free,)``) and the prescribed ones."""
         part = self.state_space.part
         free = set(part.free_names)
         R = np.zeros(part.n)
@@ -701,7 +702,7 @@ class MatrixModel(Model):
 
     def _combined_frf(self, f: np.ndarray, out: OutputSpec, chans: list[Channel]
                       ) -> np.ndarray:
-        """An extra output's FRFs: one state-space solve with its row over the free DoFs."""
+        """Return an extra output's FRFs: one state-space solve with its row."""
         ss = self.state_space
         R, fixed = self._output_row(out)
         X, _ = ss.solve(f, R[None, :], ss.channel_inputs(chans), 'auto', check='column')

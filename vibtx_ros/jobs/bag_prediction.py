@@ -3,11 +3,13 @@
 Predict a bag: replay it through the predictor engine and write a copy with the prediction.
 
 The output bag is a copy of every message of the input bag (same topics, QoS
-profiles, message definitions, ``custom_data``) plus the model's prediction topic
-(``seat/accel_predicted``, ``sensor_msgs/msg/Imu``, ``linear_acceleration.z``, m/s^2),
-computed by the same engine and in the same way the seat_predictor node does
-(:func:`vibtx_ros.predictor.replay`) and serialized by the same codec, so the
-messages equal the node's. Used by ``vibtx predict`` and the main job.
+profiles, message definitions, ``custom_data``) plus the model's prediction topics
+(:func:`vibtx_ros.predictor.prediction_topics`: ``seat/accel_predicted``,
+``sensor_msgs/msg/Imu``, the seat's vertical on ``linear_acceleration.z`` and its fore-aft
+on ``.x``, m/s^2; ``floor/accel_predicted`` for the floor under the seat, as the config
+declares), every output computed by the same engine and in the same way the seat_predictor
+node does (:func:`vibtx_ros.predictor.replay_outputs`) and serialized by the same codec,
+so the messages equal the node's. Used by ``vibtx predict`` and the main job.
 """
 
 from __future__ import annotations
@@ -24,7 +26,8 @@ from vibtx_ros.bagio import BagWriter, Connection, records
 from vibtx_ros.bagio.codec import split_stamps
 from vibtx_ros.errors import BagError
 from vibtx_ros.jsonio import dumps
-from vibtx_ros.predictor import PredictorParams, prediction_template, replay
+from vibtx_ros.predictor import (PredictorParams, prediction_template, prediction_topics,
+                                  replay_outputs)
 from vibtx_ros.signal.skew import correct_skew
 
 __all__ = ['PREDICTION_QOS', 'PredictionRun', 'predict_bag']
@@ -56,6 +59,9 @@ class PredictionRun:
         The model's name.
     warnings : tuple of str
         Stamp-clock corrections and the exposure weighting note, for the reader.
+    outputs : tuple of str
+        Per prediction topic, which outputs it carries
+        (``'seat (z), seat_fore_aft (x) on seat/accel_predicted'``).
     """
 
     copied: int
@@ -64,6 +70,7 @@ class PredictionRun:
     resets: int
     model: str
     warnings: tuple[str, ...] = ()
+    outputs: tuple[str, ...] = ()
 
 
 def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None = None,
@@ -110,7 +117,7 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
                        + (' (it is the input bag)' if dst.resolve() == src.resolve() else ''))
     params = params or PredictorParams()
     streams, requests, skew = _read_inputs(src, model, config, params)
-    t, y, pred = replay(model, {topic: streams[topic] for topic in requests}, params)
+    t, y, pred = replay_outputs(model, {topic: streams[topic] for topic in requests}, params)
     if len(y) == 0:
         raise BagError(f'bag {str(src)!r} gives 0 predictions: '
                        f'{_no_prediction(streams, list(requests), pred)}; nothing written')
@@ -120,10 +127,14 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
                                      'predictions': int(len(y))}, indent=None)
     copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
                                   custom, frame_id)
+    carried = tuple(', '.join(f'{model.outputs[k].name} ({model.outputs[k].axis})'
+                              for k in pt.columns) + f' on {pt.topic}'
+                    for pt in prediction_topics(model))
     return PredictionRun(copied=copied, predictions=int(len(y)), replaced=replaced,
                          resets=int(pred.aligner.stats.resets), model=model.name,
                          warnings=tuple(skew + ([pred.weighting_note]
-                                                if pred.weighting_note else [])))
+                                                if pred.weighting_note else [])),
+                         outputs=carried)
 
 
 def _read_inputs(src: Path, model, config: str, params: PredictorParams):
@@ -202,23 +213,30 @@ def _no_prediction(streams: dict, topics: list[str], pred) -> str:
             f'({st.resets} resets; last: {pred.last_reset or "none"})')
 
 
-def _copy_with(src: Path, dst: Path, model, t, y, storage: str, compression,
+def _copy_with(src: Path, dst: Path, model, t, Y, storage: str, compression,
                custom: dict, frame_id: str) -> tuple[int, int]:
     """Copy ``src`` to the new bag ``dst``, the predictions merged in by receive time."""
     store = get_typestore(Stores.ROS2_JAZZY)
-    topic = model.output.topic
-    name = topic if topic.startswith('/') else '/' + topic
-    sec, nsec = split_stamps(t, name)
+    topics = prediction_topics(model)
+    names = [pt.topic if pt.topic.startswith('/') else '/' + pt.topic for pt in topics]
+    sec, nsec = split_stamps(t, names[0])
     pred_ns = (sec * 1_000_000_000 + nsec).tolist()
-    template = prediction_template(model, store, frame_id)
-    pred_raw = template.messages(t.tolist(), y.tolist())
+    templates = [prediction_template(model, store, frame_id, topic=pt.topic) for pt in topics]
+    pred_raw = [tp.messages(t.tolist(), Y[:, list(pt.columns)].tolist())
+                for tp, pt in zip(templates, topics, strict=True)]
     n = replaced = k = 0
     with BagWriter(dst, storage=storage, compression=compression, custom_data=custom) as w:
-        out = w.add_connection(name, template.msgtype, typestore=store, qos=PREDICTION_QOS)
+        outs = [w.add_connection(nm, tp.msgtype, typestore=store, qos=PREDICTION_QOS)
+                for nm, tp in zip(names, templates, strict=True)]
+
+        def write_row():   # one stamp: a message on every prediction topic, in topic order
+            for out, raws in zip(outs, pred_raw, strict=True):
+                w.write(out, pred_ns[k], next(raws))
+
         ids = {}
         for rec in records(src):  # one pass: connections as declared, messages in file order
             if isinstance(rec, Connection):
-                if rec.topic != name and rec not in ids:  # an earlier prediction: replaced
+                if rec.topic not in names and rec not in ids:  # earlier predictions: replaced
                     ids[rec] = w.add_connection(rec.topic, rec.msgtype, typestore=store,
                                                 qos=rec.qos,
                                                 definition=(rec.encoding, rec.definition),
@@ -226,13 +244,14 @@ def _copy_with(src: Path, dst: Path, model, t, y, storage: str, compression,
                 continue
             conn, log_ns, raw = rec
             while k < len(pred_ns) and pred_ns[k] <= log_ns:
-                w.write(out, pred_ns[k], next(pred_raw))
+                write_row()
                 k += 1
-            if conn.topic == name:
+            if conn.topic in names:
                 replaced += 1
                 continue
             w.write(ids[conn], log_ns, raw)
             n += 1
-        for ns in pred_ns[k:]:
-            w.write(out, ns, next(pred_raw))
+        while k < len(pred_ns):
+            write_row()
+            k += 1
     return n, replaced

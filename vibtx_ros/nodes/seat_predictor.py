@@ -157,11 +157,16 @@ class SeatPredictorWiring:
         self._store = typestore()  # message layouts for the raw path
 
     def _make_publishers(self) -> None:
-        """Create the prediction, seat/exposure and /diagnostics publishers."""
+        """Create the prediction (one per prediction topic), exposure and diagnostics ones."""
+        from vibtx_ros.predictor import prediction_topics  # noqa: PLC0415 - see _setup
+
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
-        self.pub = self._make_publisher(
-            Imu, self.predictor.output_topic, RELIABLE_QOS,
-            event_callbacks=qos_events(self, f'output {self.out_topic}', publisher=True))
+        self._topics = prediction_topics(self.predictor.model)   # the first: output_topic
+        self._pubs = [self._make_publisher(
+            Imu, pt.topic, RELIABLE_QOS, event_callbacks=qos_events(
+                self, f'output {self.resolve_topic_name(pt.topic)}', publisher=True))
+            for pt in self._topics]
+        self.pub = self._pubs[0]
         self.pub_exposure = self._make_publisher(
             DiagnosticArray, 'seat/exposure', RELIABLE_QOS,
             event_callbacks=qos_events(self, 'output seat/exposure', publisher=True))
@@ -214,7 +219,7 @@ class SeatPredictorWiring:
     def _teardown(self) -> None:
         """Destroy the publishers and drop the model (the state before :meth:`_setup`)."""
         self._stop()
-        for pub in (self.pub, self.pub_exposure, self.pub_diag):
+        for pub in (*self._pubs, self.pub_exposure, self.pub_diag):
             self.destroy_publisher(pub)
         self.remove_on_set_parameters_callback(self._params_cb)
         self.predictor = None
@@ -294,7 +299,7 @@ class SeatPredictorWiring:
 
         decode = raw_decoder(inp.msg_type, reading.fields, self._store)
         mounted = not reading.identity
-        feed, publish, monotonic = self.predictor.feed, self._publish, time.monotonic
+        feed, publish, monotonic = self.predictor.feed_all, self._publish, time.monotonic
         heard, frames, name = self._heard, self._frames, inp.name
 
         def callback(raw: bytes):
@@ -343,7 +348,7 @@ class SeatPredictorWiring:
         # While messages flow, feed() polls; this only catches inputs that all went quiet.
         quiet = time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s
         if quiet:
-            self._publish(self.predictor.poll(self._now()))
+            self._publish(self.predictor.poll_all(self._now()))
         now = time.monotonic()
         for event in self.predictor.events():
             if quiet and event.kind == 'silent':
@@ -360,20 +365,27 @@ class SeatPredictorWiring:
         return self._last_input if len(self._heard) == len(self.predictor.inputs) else None
 
     def _publish(self, ready):
-        t, y = ready
+        """Publish rows ``(t, Y)`` of every output: a message per row on each topic."""
+        t, Y = ready
         if len(t) == 0:
             return
         self._last_publish = time.monotonic()
-        if self._writer is None or self._writer.frame_id != self.frame_id:
+        if self._writer is None or self._writer[0].frame_id != self.frame_id:
             from vibtx_ros.predictor import prediction_template  # noqa: PLC0415 - see _setup
 
-            self._writer = prediction_template(self.predictor.model, self._store, self.frame_id,
-                                               prediction_std=self.prediction_std)
-        if self.include_gravity:   # the reading of an upright accelerometer (REP 145)
-            y = y + STANDARD_GRAVITY
-        publish = self.pub.publish
-        for raw in self._writer.messages(t.tolist(), y.tolist()):
-            publish(raw)
+            self._writer = [prediction_template(self.predictor.model, self._store,
+                                                self.frame_id, topic=pt.topic,
+                                                prediction_std=self.prediction_std)
+                            for pt in self._topics]
+        stamps = t.tolist()
+        for pt, writer, pub in zip(self._topics, self._writer, self._pubs, strict=True):
+            y = Y[:, list(pt.columns)]
+            if self.include_gravity and pt.vertical:  # an upright accelerometer (REP 145)
+                y = y.copy()
+                y[:, list(pt.vertical)] += STANDARD_GRAVITY
+            publish = pub.publish
+            for raw in writer.messages(stamps, y.tolist()):
+                publish(raw)
 
     # -- diagnostics --------------------------------------------------------------------
     def _diagnostics(self):

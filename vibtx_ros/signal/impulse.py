@@ -370,7 +370,8 @@ def _errors(h_full: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
 
 def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None = None,
                      channels: Sequence[str] | None = None, oversample: float = 4,
-                     taper: float = 0.1, max_taps: int = 1 << 18) -> ImpulseResponse:
+                     taper: float = 0.1, max_taps: int = 1 << 18,
+                     output=None) -> ImpulseResponse:
     """
     FIR impulse responses from a model's input channels to its output.
 
@@ -407,6 +408,9 @@ def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None 
         Band-edge roll-off fraction (:func:`band_edge_taper`; 0: brick wall).
     max_taps : int, optional
         Upper limit on the chosen length.
+    output : OutputSpec or str, optional
+        One of the model's outputs (:meth:`~vibtx_ros.dynamics.model.Model.output_frf`);
+        default the first, ``frf_to_output``.
 
     Returns
     -------
@@ -423,15 +427,17 @@ def impulse_response(model, fs: float, *, tol: float = 1e-3, n_taps: int | None 
         model.channel(c).name for c in channels)
 
     band = model.band_hz
+    to_output = (model.frf_to_output if output is None
+                 else lambda f, chans: model.output_frf(f, output, chans))
 
     def frf(f):
         if band is None or band[1] >= fs / 2:
-            return model.frf_to_output(f, list(names))
+            return to_output(f, list(names))
         # FRF data end below fs/2: the same raised-cosine edge at the data's last line
         out = np.zeros((f.size, len(names)), dtype=complex)
         inside = f <= band[1]
         edge = band_edge_taper(f[inside], 2 * band[1], taper)[:, None]
-        out[inside] = model.frf_to_output(f[inside], list(names)) * edge
+        out[inside] = to_output(f[inside], list(names)) * edge
         return out
 
     def result(h_full, n):
