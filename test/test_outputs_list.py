@@ -2,13 +2,14 @@
 """
 Outputs as a list (issue 26): the seat's fore-aft and the floor under the seat, predicted.
 
-Truth: the lumped tractor's own M, C, K (``model.system``, partitioned here by name, not by
-the product's Partition/StateSpace) integrated in time with ``scipy.signal.lsim`` (on a
-grid 4x finer than the predictor's) under ground motions whose displacement and velocity
-are the exact integrals of the accelerations the predictor is fed; the fore-aft at the
-seat is then the kinematics of the frame's pitch, ``h th2''`` (h = 0.90 m, ``tractor.yaml``), and the floor
-``z2'' - x_seat th2''``: computed from the integrated states, not from the product's output
-terms. A config entry adds an output (the cab floor at another x) and nothing else changes.
+Truth: the lumped tractor's own M, C, K (``model.system``, partitioned here by name, not
+by the product's Partition/StateSpace) integrated in time with ``scipy.signal.lsim`` (on
+a grid 4x finer than the predictor's) under ground motions whose displacement and
+velocity are the exact integrals of the accelerations the predictor is fed; the fore-aft
+at the seat is then the kinematics of the frame's pitch, ``h th2''`` (h = 0.90 m,
+``tractor.yaml``), and the floor ``z2'' - x_seat th2''``, computed from the integrated
+states, not from the product's output terms. A config entry adds an output (the cab floor
+at another x) and nothing else changes.
 """
 
 import textwrap
