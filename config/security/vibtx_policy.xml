@@ -32,6 +32,7 @@
         </topics>
         <topics publish="ALLOW">
           <topic>seat/accel_predicted</topic>
+          <topic>floor/accel_predicted</topic>
           <topic>seat/exposure</topic>
           <topic>diagnostics</topic>
           <topic>~/transition_event</topic>

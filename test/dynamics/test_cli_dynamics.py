@@ -113,6 +113,11 @@ def test_dofs_lists_dofs_and_inputs(capsys):
     d = loads_strict(out)
     assert [c['name'] for c in d['inputs']][-1] == 'hitch:wrench.torque.y'
     assert 'tractor.P.z' in d['dependent'] and 'rear_machine.E.z' in d['dependent']
+    # every output with its axis and formula (issue 26; x_seat -0.28 m, h 0.90 m)
+    assert [(o['name'], o['axis'], o['formula'], o['topic']) for o in d['outputs']] == [
+        ('seat', 'z', 'tractor.z1', 'seat/accel_predicted'),
+        ('seat_fore_aft', 'x', '0.9 tractor.th2', 'seat/accel_predicted'),
+        ('floor', 'z', 'tractor.z2 + 0.28 tractor.th2', 'floor/accel_predicted')]
 
 
 def test_export_uff_roundtrip_and_reciprocity(tmp_path, capsys):

@@ -34,16 +34,24 @@ class Probe:
         self.input_qos = (QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
                           if reliable else qos_profile_sensor_data)
         self.seat = []        # (stamp_s, value)
+        self.seat_x = []      # the same messages' linear_acceleration.x (the fore-aft)
+        self.floor = []       # (stamp_s, value) of floor/accel_predicted
         self.diagnostics = []  # DiagnosticArray messages
         # A deep reader history: DDS keeps every prediction until Python takes it.
         deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(Imu, 'seat/accel_predicted', self._on_seat, deep)
+        self.node.create_subscription(Imu, 'floor/accel_predicted', self._on_floor, deep)
         self.node.create_subscription(DiagnosticArray, '/diagnostics',
                                       self.diagnostics.append, RELIABLE_QOS)
 
     def _on_seat(self, msg):
         st = msg.header.stamp
         self.seat.append((st.sec + 1e-9 * st.nanosec, msg.linear_acceleration.z))
+        self.seat_x.append(msg.linear_acceleration.x)
+
+    def _on_floor(self, msg):
+        st = msg.header.stamp
+        self.floor.append((st.sec + 1e-9 * st.nanosec, msg.linear_acceleration.z))
 
     def publisher(self, topic, cls=Imu):
         key = (topic, cls)

@@ -85,13 +85,15 @@ def test_every_field_means_what_the_type_says(heard):
         assert np.any(cov != 0)
         assert np.all(cov == np.diag(np.diag(cov)))          # uncorrelated axes
         var_x, var_y, var_z = np.diag(cov)
-        # z predicted with the stated default 1-sigma 0.1 m/s^2
+        # z (vertical) and x (fore-aft, from the pitch: issue 26) predicted with the stated
+        # default 1-sigma 0.1 m/s^2
         assert var_z == pytest.approx(0.1 ** 2, rel=1e-12)
-        # x and y not predicted: the value 0 is no measurement of 0 (a million times less
-        # weight than z: the standard deviation 1000 m/s^2 dwarfs any seat vibration)
-        assert m.linear_acceleration.x == 0.0 and m.linear_acceleration.y == 0.0
-        assert var_x >= 1e6 * var_z and var_y >= 1e6 * var_z
-        assert np.isfinite(m.linear_acceleration.z)
+        assert var_x == pytest.approx(0.1 ** 2, rel=1e-12)
+        # y (lateral) not predicted by a pitch-plane model: the value 0 is no measurement
+        # of 0 (a million times less weight: 1000 m/s^2 dwarfs any seat vibration)
+        assert m.linear_acceleration.y == 0.0
+        assert var_y >= 1e6 * var_z
+        assert np.isfinite(m.linear_acceleration.z) and np.isfinite(m.linear_acceleration.x)
         assert m.header.frame_id == 'seat'
     # the default is the dynamic acceleration (no gravity): it swings about 0
     z = np.array([m.linear_acceleration.z for m in msgs['/dyn']])
@@ -104,10 +106,13 @@ def test_include_gravity_adds_g_and_the_stated_std(heard):
     grav = {_stamp(m): m for m in msgs['/grav']}
     common = sorted(set(dyn) & set(grav))
     assert len(common) > 300, len(common)
+    dyn_x = {_stamp(m): m.linear_acceleration.x for m in msgs['/dyn']}
     for s in common:
         assert grav[s].linear_acceleration.z == dyn[s] + G  # the same float operation
+        assert grav[s].linear_acceleration.x == dyn_x[s]    # gravity is on z only
     m = grav[common[0]]
     assert m.linear_acceleration_covariance[8] == pytest.approx(0.2 ** 2, rel=1e-12)
+    assert m.linear_acceleration_covariance[0] == pytest.approx(0.2 ** 2, rel=1e-12)
     # an upright accelerometer at rest reads +g: the mean is g, not 0
     assert np.mean([grav[s].linear_acceleration.z for s in common]) == pytest.approx(G, abs=1)
 

@@ -5,7 +5,8 @@
 The installed ``vibtx`` and ``seat_predictor`` executables run as processes.
 
 * A sample bag (its first 6 s) played into a running seat_predictor gives the
-  predictions ``vibtx predict`` writes for the same bag, bit for bit (tolerance 0): the
+  predictions ``vibtx predict`` writes for the same bag, every output (the seat's
+  vertical and fore-aft, the floor under the seat), bit for bit (tolerance 0): the
   node's output depends only on the messages it hears (not on their interleaving or the
   wall clock) as long as none is lost and none is later than ``max_latency_s``, and the
   player waits until the node has matched its publishers before the first message. A
@@ -87,9 +88,10 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     # once in CI); the equality below holds for every interleaving within it
     assert main(['predict', str(bag), '--config', 'rear_mounted.yaml', '--out',
                  str(tmp_path / 'pred'), '--max-latency-s', '2']) == 0
-    ref = bagio.read_fields(tmp_path / 'pred', {'seat/accel_predicted':
-                                                ['linear_acceleration.z']})
-    ref = ref['seat/accel_predicted']
+    both = bagio.read_fields(tmp_path / 'pred', {
+        'seat/accel_predicted': ['linear_acceleration.z', 'linear_acceleration.x'],
+        'floor/accel_predicted': ['linear_acceleration.z']})
+    ref, floor = both['seat/accel_predicted'], both['floor/accel_predicted']
     probe = Probe()
     try:
         assert probe.spin_until(
@@ -126,6 +128,11 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
     assert len(stamps) == len(ref.stamps) > 0, (len(stamps), len(ref.stamps), kv)
     np.testing.assert_array_equal(stamps, ref.stamps)
     np.testing.assert_array_equal(values, ref.values[:, 0])   # bit for bit
+    # every output (issue 26): the seat's fore-aft on x, the floor under the seat
+    np.testing.assert_array_equal(np.array(probe.seat_x), ref.values[:, 1])
+    assert len(probe.floor) == len(floor.stamps)
+    np.testing.assert_array_equal(np.array([s for s, _ in probe.floor]), floor.stamps)
+    np.testing.assert_array_equal(np.array([v for _, v in probe.floor]), floor.values[:, 0])
 
 
 def _foxglove_bag(path: Path) -> tuple[Path, list[bytes]]:

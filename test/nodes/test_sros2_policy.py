@@ -71,6 +71,7 @@ def test_policy_names_every_configured_topic():
     from vibtx_ros.dynamics.config import load_model
     prof = _profiles()
     sub_p = _allowed(prof['seat_predictor'], 'topics', 'subscribe')
+    pub_p = _allowed(prof['seat_predictor'], 'topics', 'publish')
     sub_a = _allowed(prof['transmissibility_analyzer'], 'topics', 'subscribe')
     pub_a = _allowed(prof['transmissibility_analyzer'], 'topics', 'publish')
     models = [p.name for p in (REPO / 'config').glob('*.yaml')
@@ -81,6 +82,8 @@ def test_policy_names_every_configured_topic():
         for inp in m.inputs:
             assert inp.topic in sub_p and inp.topic in sub_a, (name, inp.topic)
         assert m.output.measured_topic in sub_a and m.output.topic in sub_a
+        for out in m.outputs:   # every prediction topic (issue 26: the floor's too)
+            assert out.topic in pub_p, (name, out.name, out.topic)
         for ch in m.channels:
             assert any(fnmatch.fnmatchcase(frf_topic(ch.name), e) for e in pub_a)
 

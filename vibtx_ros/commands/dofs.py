@@ -38,6 +38,10 @@ def _lines(res: DofListing) -> list[str]:
             out.append(f'    reads {c.reads}')
     o = res.output
     out.append(f'output:\n  {o.name:<24} {o.dof:<22} {o.topic}')
+    if len(res.outputs) > 1:
+        out.append('outputs (x forward, z up):')
+        out += [f'  {e.name:<24} {e.axis}  {e.formula:<28} {e.topic} {e.field}'
+                for e in res.outputs]
     if res.dependent is not None:
         out.append(f'dependent DoFs ({len(res.dependent)}):')
         out += [f'  {d}' for d in res.dependent]

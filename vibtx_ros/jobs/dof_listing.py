@@ -12,7 +12,7 @@ from pathlib import Path
 
 from vibtx_ros.dynamics.config import load_model
 
-__all__ = ['Dof', 'DofListing', 'InputChannel', 'OutputChannel', 'list_dofs']
+__all__ = ['Dof', 'DofListing', 'InputChannel', 'OutputChannel', 'OutputEntry', 'list_dofs']
 
 
 @dataclass(frozen=True)
@@ -47,6 +47,18 @@ class OutputChannel:
 
 
 @dataclass(frozen=True)
+class OutputEntry:
+    """One of the model's outputs: its axis, quantity, formula and prediction topic."""
+
+    name: str
+    axis: str
+    quantity: str
+    formula: str
+    topic: str
+    field: str
+
+
+@dataclass(frozen=True)
 class DofListing:
     """
     The DoFs, channels and output of a config's coupled model.
@@ -63,6 +75,8 @@ class DofListing:
         The output.
     dependent : tuple of str, optional
         The dependent DoFs (None: not asked).
+    outputs : tuple of OutputEntry
+        Every output (the first is ``output``), issue 26.
     """
 
     model: str
@@ -70,6 +84,7 @@ class DofListing:
     inputs: tuple[InputChannel, ...]
     output: OutputChannel
     dependent: tuple[str, ...] | None = None
+    outputs: tuple[OutputEntry, ...] = ()
 
     def to_dict(self) -> dict:
         """
@@ -79,11 +94,13 @@ class DofListing:
         -------
         dict
             ``{'model', 'dofs': [{'name', 'grounded'}], 'inputs': [{'name', 'input',
-            'quantity', 'dof', 'topic', 'field', 'reads'}], 'output': {...}}``, and
+            'quantity', 'dof', 'topic', 'field', 'reads'}], 'output': {...},
+            'outputs': [{'name', 'axis', 'quantity', 'formula', 'topic', 'field'}]}``, and
             ``'dependent'`` when asked.
         """
         out = {'model': self.model, 'dofs': [asdict(d) for d in self.dofs],
-               'inputs': [asdict(c) for c in self.inputs], 'output': asdict(self.output)}
+               'inputs': [asdict(c) for c in self.inputs], 'output': asdict(self.output),
+               'outputs': [asdict(o) for o in self.outputs]}
         if self.dependent is not None:
             out['dependent'] = list(self.dependent)
         return out
@@ -115,4 +132,6 @@ def list_dofs(config: str | Path, dependent: bool = False) -> DofListing:
                            c.mount.describe()) for c in m.channels),
         OutputChannel(m.output.name, m.output.dof, m.output.topic,
                       m.output.mount.describe()),
-        tuple(dep) if dependent else None)
+        tuple(dep) if dependent else None,
+        tuple(OutputEntry(o.name, o.axis, o.quantity, o.describe(), o.topic,
+                          o.prediction_field) for o in m.outputs))
