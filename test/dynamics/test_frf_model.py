@@ -173,9 +173,14 @@ def test_lmfbs_with_exported_frf_equals_primal_assembly(exported):
     ref = load_model('rear_mounted')
     f = read_uff58(exported / 'rear.uff').f_hz[::5]
     a = m.frf_to_output(f)
-    b = ref.frf_to_output(f, ['front_wheel', 'rear_wheel', 'hitch:wrench.force.z',
-                              'hitch:wrench.torque.y'])
+    chans = ['front_wheel', 'rear_wheel', 'hitch:wrench.force.z', 'hitch:wrench.torque.y']
+    b = ref.frf_to_output(f, chans)
     assert_allclose(a, b, rtol=1e-8)
+    # every output (issue 26): the seat's fore-aft and the floor, term by term by LM-FBS
+    # here, one state-space solve of their row in the primal model
+    assert [o.name for o in m.outputs] == ['seat', 'seat_fore_aft', 'floor']
+    for out in ('seat_fore_aft', 'floor'):
+        assert_allclose(m.output_frf(f, out), ref.output_frf(f, out, chans), rtol=1e-8)
 
 
 def test_above_the_file_range_is_an_error(exported):
