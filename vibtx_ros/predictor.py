@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The seat predictor engine: stamped inputs in, predicted seat acceleration out.
+The seat predictor engine: stamped inputs in, predicted seat acceleration out (every output).
 
 ``config -> Model -> FRFs -> impulse responses -> streaming convolution
 -> seat acceleration -> ISO 2631-1 exposure``, with no clock and no ROS: the
@@ -16,6 +16,15 @@ applies the first ``block`` taps per row and the rest in FFT partitions of
 of its block, the exposure is metered per block). ``block`` trades the head's
 per-row dot product against the partitions' FFTs: CPU, not latency.
 :func:`predict_series` (offline, nothing waits) convolves in bulk.
+
+Every output of the model (:attr:`~vibtx_ros.dynamics.model.Model.outputs`: the seat's
+vertical first, then e.g. its fore-aft and the floor under it) has its own impulse responses
+(:attr:`SeatPredictor.irs`) and convolvers, fed the same DC-blocked rows:
+:meth:`SeatPredictor.feed_all` / :meth:`~SeatPredictor.poll_all` give ``(t, Y)`` with one
+column per output, :meth:`~SeatPredictor.feed` / :meth:`~SeatPredictor.poll` the first
+column (the same floats), :func:`predict_outputs` and :func:`replay_outputs` the bulk and
+replay forms. The exposure meters the first output. :func:`prediction_topics` groups the
+outputs by their prediction topic, one message field each.
 
 Every input channel first goes through the DC blocker
 (:mod:`vibtx_ros.signal.highpass`, 10 s averages): gravity, bias, tilt and a

@@ -34,9 +34,9 @@ __all__ = ['CALLBACKS', 'MessagePathSeatPredictorNode', 'main', 'node_factory',
 CALLBACKS = ('node', 'messages')
 
 
-def prediction_message(model, frame_id: str, store):
-    """Return the published prediction as an rclpy message (the message-object peer)."""
-    template = prediction_template(model, store, frame_id)
+def prediction_message(model, frame_id: str, store, topic: str | None = None):
+    """Return a published prediction as an rclpy message (the message-object peer)."""
+    template = prediction_template(model, store, frame_id, topic=topic)
     return deserialize_message(template.bytes, message_class(template.msgtype))
 
 
@@ -46,7 +46,7 @@ class MessagePathSeatPredictorNode(SeatPredictorNode):
     def _subscribe(self, inp, qos):
         ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
         getters = [field_getter(inp.msg_type, ch.field) for ch in inp.channels]
-        feed, publish = self.predictor.feed, self._publish
+        feed, publish = self.predictor.feed_all, self._publish
 
         def callback(msg):
             st = msg.header.stamp
@@ -57,17 +57,20 @@ class MessagePathSeatPredictorNode(SeatPredictorNode):
         return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos)
 
     def _publish(self, ready):
-        t, y = ready
+        t, Y = ready
         if len(t) == 0:
             return
         if getattr(self, '_msg_frame', None) != self.frame_id:
-            self._msg = prediction_message(self.predictor.model, self.frame_id, self._store)
+            self._msgs = [prediction_message(self.predictor.model, self.frame_id, self._store,
+                                             pt.topic) for pt in self._topics]
             self._msg_frame = self.frame_id
-        msg = self._msg
-        for ti, yi in zip(t.tolist(), y.tolist(), strict=True):
-            s_to_stamp(ti, msg.header.stamp)
-            msg.linear_acceleration.z = yi
-            self.pub.publish(msg)
+        for pt, msg, pub in zip(self._topics, self._msgs, self._pubs, strict=True):
+            axes = [f.rsplit('.', 1)[1] for f in pt.fields]   # linear_acceleration.<axis>
+            for ti, row in zip(t.tolist(), Y[:, list(pt.columns)].tolist(), strict=True):
+                s_to_stamp(ti, msg.header.stamp)
+                for axis, v in zip(axes, row, strict=True):
+                    setattr(msg.linear_acceleration, axis, v)
+                pub.publish(msg)
 
 
 def node_factory():
