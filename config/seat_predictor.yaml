@@ -47,8 +47,9 @@
     # An input without messages for this long is an ERROR even when every input is quiet,
     # s; 0 = never (an input never heard, or all inputs stopped together, stays STALE).
     input_timeout_s: 0.0
-    # 1-sigma of the predicted seat acceleration, m/s^2: its variance is published in
-    # linear_acceleration_covariance (z); x and y, not predicted, get (1000 m/s^2)^2.
+    # 1-sigma of each predicted axis, m/s^2 (z vertical, x fore-aft; an output's own std:
+    # in the model config wins): its variance is published in linear_acceleration_covariance;
+    # y (lateral), not predicted by the pitch-plane model, gets (1000 m/s^2)^2.
     prediction_std: 0.1
     # Add standard gravity to the published z (an upright IMU at rest reads +9.81);
     # false: the dynamic acceleration vibtx predict writes (README "What the prediction

@@ -192,3 +192,32 @@ def test_bad_outputs_are_one_clear_line(tmp_path, entry, message):
                    + textwrap.indent(textwrap.dedent(entry).strip('\n'), '  ') + '\n')
     with pytest.raises(ConfigError, match=message):
         load_model(cfg)
+
+
+def test_each_predicted_axis_carries_its_own_stated_variance(tmp_path):
+    # REP 145 / sensor_msgs/Imu: the diagonal of linear_acceleration_covariance is each
+    # axis' variance; an output's std: wins over prediction_std; y stays unknown
+    from rosbags.typesys import Stores, get_typestore
+
+    from vibtx_ros.predictor import prediction_template
+    from vibtx_ros.rep145 import UNPREDICTED_VARIANCE
+    cfg = tmp_path / 'std.yaml'
+    cfg.write_text('include: tractor.yaml\nname: std\noutputs:\n'
+                   '  - {name: seat_fore_aft, std: 0.3}\n')
+    model = load_model(cfg)
+    store = get_typestore(Stores.ROS2_JAZZY)
+    seat = prediction_template(model, store, 'seat', prediction_std=0.2)
+    raw = next(seat.messages([5.0], [[1.25, -0.5]]))      # z, x: the topic's field order
+    msg = store.deserialize_cdr(raw, 'sensor_msgs/msg/Imu')
+    assert (msg.linear_acceleration.z, msg.linear_acceleration.x) == (1.25, -0.5)
+    assert msg.linear_acceleration.y == 0.0
+    cov = np.asarray(msg.linear_acceleration_covariance).reshape(3, 3)
+    assert np.array_equal(cov, np.diag([0.3 ** 2, UNPREDICTED_VARIANCE, 0.2 ** 2]))
+    floor = prediction_template(model, store, 'seat', topic='floor/accel_predicted')
+    msg = store.deserialize_cdr(next(floor.messages([5.0], [[0.75]])), 'sensor_msgs/msg/Imu')
+    assert msg.linear_acceleration.z == 0.75
+    assert np.array_equal(np.diag(np.asarray(msg.linear_acceleration_covariance).reshape(3, 3)),
+                          [UNPREDICTED_VARIANCE, UNPREDICTED_VARIANCE, 0.1 ** 2])
+    # where include_gravity adds g: the z fields only
+    assert [(p.topic, p.vertical) for p in prediction_topics(model)] == [
+        ('seat/accel_predicted', (0,)), ('floor/accel_predicted', (0,))]

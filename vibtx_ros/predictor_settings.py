@@ -97,11 +97,12 @@ NODE_SETTINGS = Table('seat_predictor', [
     INPUT_QOS,
     STARTUP_GRACE_S,
     INPUT_TIMEOUT_S,
-    Setting('prediction_std', 0.1, '1-sigma of the predicted seat acceleration, published '
-            'as its variance in linear_acceleration_covariance (unpredicted axes: '
-            '(1000 m/s^2)^2)', 'm/s^2', 1e-6, 100.0),
+    Setting('prediction_std', 0.1, '1-sigma of each predicted axis (z vertical, x fore-aft) '
+            'without its own std in the model config, published as its variance in '
+            'linear_acceleration_covariance (a stated default, not a measured error; '
+            'unpredicted axes such as y: (1000 m/s^2)^2)', 'm/s^2', 1e-6, 100.0),
     Setting('include_gravity', False, 'Add standard gravity (9.80665 m/s^2) to the '
-            'published z, as an upright accelerometer at rest reads; false: the dynamic '
-            'acceleration vibtx predict writes'),
+            'published z (never x), as an upright accelerometer at rest reads; false: the '
+            'dynamic acceleration vibtx predict writes'),
 ], rules=[*SETTINGS.rules, _some_model])
 """The seat_predictor node's parameters: :data:`SETTINGS` and the node's own."""
