@@ -3,10 +3,11 @@
 ``vibtx predict BAG --config CONFIG --out BAG2``: add the predicted seat acceleration to a bag.
 
 The output bag is a copy of every message of the input bag (same topics, QoS
-profiles, message definitions, ``custom_data``) plus ``seat/accel_predicted``
-(``sensor_msgs/msg/Imu``, ``linear_acceleration.z``, m/s^2), computed by the
+profiles, message definitions, ``custom_data``) plus the model's prediction topics
+(``seat/accel_predicted``, ``sensor_msgs/msg/Imu``, ``linear_acceleration.z`` vertical and
+``.x`` fore-aft, m/s^2; ``floor/accel_predicted``: every output), computed by the
 same engine and in the same way the seat_predictor node does
-(:func:`vibtx_ros.predictor.replay`) and serialized by the same codec, so the
+(:func:`vibtx_ros.predictor.replay_outputs`) and serialized by the same codec, so the
 messages equal the node's. It is written with zstd-compressed MCAP chunks by
 default. A bag that gives no prediction, or whose orientation a ``gravity:
 orientation`` input cannot use (zero or NaN quaternion, ``orientation_covariance[0]``
