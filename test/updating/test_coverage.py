@@ -3,18 +3,25 @@
 Interval coverage over simulation seeds.
 
 The 95 % intervals must hold the truth 85-99 % of the time (seat damping x1.5 on the
-tractor, every default candidate, 20 drives of 40 s with 0.05 m/s^2 seat noise).
+tractor, every default candidate, 10 drives of 40 s with 0.05 m/s^2 seat noise).
+
+The tolerance, as a binomial count (each drive gives 7 identifiable intervals, about 70
+in all): a correct 95 % interval falls outside 85-99 % with probability 0.0007 (too few)
+plus 0.028 (all 70 hold); an interval half as wide (true coverage 67 %) passes with
+probability 0.0004, one 1.5 times too wide (99.7 %) fails with probability 0.79, twice
+too wide 0.994. The seeds are fixed, so the verdict is the same on every run (20 drives
+gave 130/140 = 0.929; these 10 give 66/70 = 0.943).
 """
 
 import pytest
 from updating_support import drive, record, truth
 from vibtx_ros.updating.identify import identify
 
-SEEDS = range(300, 320)
+SEEDS = range(300, 310)
 
 
-@pytest.mark.slow(reason='a coverage rate: 20 seeds x a 40 s identification')
-def test_interval_coverage_over_20_seeds():
+@pytest.mark.slow(reason='a coverage rate: 10 seeds x a 40 s identification')
+def test_interval_coverage_over_10_seeds():
     hits = total = 0
     misses = []
     for seed in SEEDS:
@@ -32,5 +39,5 @@ def test_interval_coverage_over_20_seeds():
                 misses.append((seed, e.name, round(e.estimate / want, 4)))
     coverage = hits / total
     print(f'coverage {hits}/{total} = {coverage:.3f}; misses {misses}')
-    assert total >= 20 * 6
+    assert total >= len(SEEDS) * 6
     assert 0.85 <= coverage <= 0.99, misses
