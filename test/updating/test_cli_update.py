@@ -12,7 +12,7 @@ import sys
 import numpy as np
 import pytest
 from analysis_support import write_bag
-from conftest import REPO, loads_strict
+from conftest import REPO, bag_excerpt, loads_strict
 from updating_support import drive
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
@@ -83,16 +83,21 @@ def test_updated_config_is_a_config_the_tools_accept(updated, tmp_path):
 
 
 def test_out_never_replaces_what_it_did_not_write(updated, tmp_path, capsys):
-    _, ours = updated
+    ours = tmp_path / 'updated.yaml'  # a copy: the module's file stays as written
+    ours.write_bytes(updated[1].read_bytes())
     foreign = tmp_path / 'mine.yaml'
     foreign.write_text('# my notes\n')
     code = main(['update', str(DEMO), '--config', 'rear_mounted', '--params', 'tractor.c1',
                  '--out', str(foreign)])
     assert code == 2 and foreign.read_text() == '# my notes\n'
     assert 'was not written by vibtx update' in capsys.readouterr().err
-    code = main(['update', str(DEMO), '--config', 'rear_mounted', '--params', 'tractor.c1',
+    # replacing our own file: the file, not the numbers (those: the demo bag tests above),
+    # from the demo bag's first 30 s
+    bag = bag_excerpt(DEMO, tmp_path / 'demo30', 30.0)
+    code = main(['update', str(bag), '--config', 'rear_mounted', '--params', 'tractor.c1',
                  '--out', str(ours), '--force'])  # c1 alone does not explain: --force
     assert code == 0 and ours.read_text().startswith(MARKER)
+    assert ours.read_text() != updated[1].read_text()   # replaced
     assert '# status: ' in ours.read_text() and 'explained' in ours.read_text()
     assert not list(ours.parent.glob('.*.tmp'))
 
