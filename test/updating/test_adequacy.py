@@ -80,6 +80,12 @@ FAST = ['tractor.c1', 'tractor.k3']
 
 
 @pytest.fixture(scope='module')
+def cab_drive():
+    """Return the cab tractor's drive of :func:`fast_cases` (one simulation, cached)."""
+    return independent_drive('cab', (), seed=21, duration=40.0)
+
+
+@pytest.fixture(scope='module')
 def fast_cases():
     out = {}
     for name, extra, perturb in (('null', '', ()), ('c1 x0.6', '', (('c1', 0.6),)),
@@ -121,14 +127,14 @@ def test_cab_mount_is_not_explained_and_hinted(fast_cases):
     assert 3.0 <= hint['f_hz'] <= 6.5  # the cab mount is 4.5 Hz
 
 
-def test_cli_update_on_a_rosbags_bag_of_the_cab_tractor(tmp_path, capsys):
+def test_cli_update_on_a_rosbags_bag_of_the_cab_tractor(tmp_path, capsys, cab_drive):
     """``vibtx update`` on a bag written by rosbags: status first, no --out unless explained."""
     import json
 
     from analysis_support import write_bag
     from vibtx_ros.cli import main
 
-    res = independent_drive('cab', seed=21, duration=40.0)
+    res = cab_drive
     write_bag(tmp_path / 'cab', bag_streams(res))
     out = tmp_path / 'u.yaml'
     code = main(['update', str(tmp_path / 'cab'), '--config', 'tractor', '--params',
