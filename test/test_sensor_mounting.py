@@ -96,6 +96,14 @@ def _predict(tmp_path, bag, config, tag) -> tuple[np.ndarray, np.ndarray]:
     return s.stamps, s.values[:, 0]
 
 
+@pytest.fixture(scope='module')
+def upright(runs, tmp_path_factory):
+    """``vibtx predict`` of the upright record (its stamps and seat) and the settling times."""
+    t0, y0 = _predict(tmp_path_factory.mktemp('upright'), runs['upright'][1],
+                      f'{CONFIG}.yaml', 'upright')
+    return t0, y0, SeatPredictor(load_model(CONFIG), PredictorParams(fs=FS)).settling_times()
+
+
 def _rel(a, b) -> float:
     return float(np.sqrt(np.mean((a - b) ** 2) / np.mean(b ** 2)))
 
@@ -116,10 +124,9 @@ def test_the_turned_imus_record_their_frame_and_orientation(runs):
         assert 0.015 < np.std(world[:, 0]) < 0.025           # horizontal noise of 0.02
 
 
-def test_vibtx_predict_from_turned_imus_equals_the_upright_prediction(tmp_path, runs):
-    up_sc, up_bag = runs['upright']
-    t0, y0 = _predict(tmp_path, up_bag, f'{CONFIG}.yaml', 'upright')
-    settle = SeatPredictor(load_model(CONFIG), PredictorParams(fs=FS)).settling_times()
+def test_vibtx_predict_from_turned_imus_equals_the_upright_prediction(tmp_path, runs, upright):
+    up_sc, _ = runs['upright']
+    t0, y0, settle = upright
     ok = t0 >= up_sc['t'][0] + settle['start_s']
     truth = up_sc['seat_true'][np.round((t0[ok] - up_sc['t'][0]) * FS).astype(int)]
     assert ok.sum() > 10 * FS and _rel(y0[ok], truth) < 0.01
@@ -145,14 +152,14 @@ def test_vibtx_predict_from_turned_imus_equals_the_upright_prediction(tmp_path, 
         assert vs_upright < 0.01 and vs_truth < 0.01, (case, vs_upright, vs_truth)
 
 
-def test_gravity_from_the_orientation_follows_a_tilting_imu(tmp_path, runs):
+def test_gravity_from_the_orientation_follows_a_tilting_imu(tmp_path, runs, upright):
     # The rear-frame IMU's mount tilts slowly (+-8 deg at 0.25 Hz about x, as on a flexing
     # bracket): the share of gravity along its axis changes by g (1 - cos 8 deg) = 0.095
     # m/s^2 at 0.5 Hz, inside the band the DC blocker passes. The quaternion's vertical
     # takes gravity out at every sample; what is left is the vertical acceleration times
     # the tilt's cosine.
-    up_sc, up_bag = runs['upright']
-    t0, y0 = _predict(tmp_path, up_bag, f'{CONFIG}.yaml', 'upright')
+    up_sc, _ = runs['upright']
+    t0, y0, settle = upright
     tilt = np.radians(8.0) * np.sin(2 * np.pi * 0.25 * up_sc['t'])
     rot = Rotation.from_rotvec(np.column_stack([tilt, 0 * tilt, 0 * tilt]))
     rear = up_sc['topics']['rear_frame/imu']
@@ -164,7 +171,6 @@ def test_gravity_from_the_orientation_follows_a_tilting_imu(tmp_path, runs):
     topics['rear_frame/imu'] = bagio.StampedSeries('rear_frame/imu', rear.msg_type, fields,
                                                    rear.stamps, values)
     bag = bagio.write_topics(tmp_path / 'tilting', topics)
-    settle = SeatPredictor(load_model(CONFIG), PredictorParams(fs=FS)).settling_times()
     ok = t0 >= t0[0] + settle['start_s']
     errors = {}
     for gravity in ('none', 'orientation'):
