@@ -25,17 +25,22 @@ PARAMS = AnalysisParams(segment_s=4.0)
 
 @pytest.fixture(scope='module')
 def fleet(tmp_path_factory):
-    """Write a folder of three tractor bags: nominal, seat damping x1.5, truncated."""
+    """
+    Write a folder of three tractor bags: nominal, seat damping x1.5, truncated.
+
+    The truncated bag is the nominal drive written again (as MCAP) and cut: only its
+    being cut matters (its status, its error), not which road it holds.
+    """
     root = tmp_path_factory.mktemp('fleet')
     full = load_model('tractor', reduce=False)
     bags = root / 'bags'
-    for i, (name, perturb) in enumerate([('a_nominal', None),
-                                         ('b_damped', {'seat_damping': 1.5}),
-                                         ('c_cut', None)]):
+    for i, (names, perturb) in enumerate([(('a_nominal', 'c_cut'), None),
+                                          (('b_damped',), {'seat_damping': 1.5})]):
         sim = simulate_scenario(full, duration=DURATION, fs=RATE, seed=20 + i,
                                 noise_rms=0.02, perturb=perturb)
-        bagio.write_topics(bags / name, sim['topics'],
-                           storage='sqlite3' if name == 'a_nominal' else 'mcap')
+        for name in names:
+            bagio.write_topics(bags / name, sim['topics'],
+                               storage='sqlite3' if name == 'a_nominal' else 'mcap')
     [f] = list((bags / 'c_cut').glob('*.mcap'))
     f.write_bytes(f.read_bytes()[:int(f.stat().st_size * 0.5)])
     return bags
