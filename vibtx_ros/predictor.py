@@ -58,9 +58,8 @@ from vibtx_ros.signal.impulse import impulse_response
 from vibtx_ros.signal.iso2631 import ExposureMeter, band_limit
 
 __all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'OutputsReplay',
-           'PredictedTopic', 'PredictorParams', 'SeatPredictor', 'load_predictor_model',
-           'model_settling_s', 'predict_outputs', 'predict_series', 'prediction_template',
-           'prediction_topics', 'Replay', 'replay', 'replay_outputs']
+           'PredictorParams', 'SeatPredictor', 'load_predictor_model', 'model_settling_s',
+           'predict_outputs', 'predict_series', 'Replay', 'replay', 'replay_outputs']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
 
@@ -580,106 +579,6 @@ def predict_series(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,
     conv = pred.convolver
     flush = np.zeros(((-n) % conv.block, X.shape[1]))  # the last block completes
     return conv.process(np.concatenate([X, flush]) if len(flush) else X)[:n]
-
-
-class PredictedTopic(NamedTuple):
-    """One published prediction topic and the outputs it carries."""
-
-    topic: str
-    """The topic (relative, remappable): ``seat/accel_predicted``."""
-    msg_type: str
-    """Its message type (``sensor_msgs/msg/Imu``)."""
-    fields: tuple[str, ...]
-    """The fields set per message, one per output on the topic."""
-    columns: tuple[int, ...]
-    """Each field's output, its column of :meth:`SeatPredictor.feed_all`'s ``Y``."""
-    vertical: tuple[int, ...]
-    """Positions in :attr:`fields` of the z axes (where ``include_gravity`` adds g)."""
-    stds: tuple[float | None, ...]
-    """Each field's configured 1-sigma (m/s^2), None: the predictor's ``prediction_std``."""
-
-
-def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
-    """
-    Group the model's outputs by prediction topic, the first output's topic first.
-
-    Outputs on one topic share its messages (the seat's vertical on
-    ``linear_acceleration.z``, its fore-aft on ``.x``); each output gives one field,
-    :attr:`~vibtx_ros.dynamics.model.OutputSpec.prediction_field`.
-
-    Raises
-    ------
-    ConfigError
-        Two outputs on one field of a topic, or one topic with two message types.
-    """
-    groups: dict[str, list[int]] = {}
-    for k, o in enumerate(model.outputs):
-        groups.setdefault(o.topic, []).append(k)
-    topics = []
-    for topic, cols in groups.items():
-        outs = [model.outputs[k] for k in cols]
-        fields = tuple(o.prediction_field for o in outs)
-        if len(set(fields)) < len(fields) or len({o.msg_type for o in outs}) > 1:
-            raise ConfigError(f'outputs {[o.name for o in outs]} share the topic {topic!r} '
-                              f'with fields {list(fields)} and types '
-                              f'{sorted({o.msg_type for o in outs})}: each needs its own field '
-                              'of one message type')
-        vertical = tuple(i for i, f in enumerate(fields) if f.endswith('.z'))
-        topics.append(PredictedTopic(topic, outs[0].msg_type, fields, tuple(cols), vertical,
-                                     tuple(o.std for o in outs)))
-    return tuple(topics)
-
-
-def prediction_template(model: Model, typestore, frame_id: str, *,
-                        prediction_std: float | None = None, topic: str | None = None):
-    """
-    Return a published prediction: the message of one prediction topic with its fields set.
-
-    One definition for the seat_predictor node and ``vibtx predict``: a
-    ``sensor_msgs/msg/Imu`` carrying, for each output on the topic
-    (:func:`prediction_topics`), the predicted *dynamic* acceleration (no gravity, no
-    DC) of the upright point on its field (``seat/accel_predicted``: the seat's vertical on
-    ``linear_acceleration.z``, its fore-aft on ``.x``; the measured seat's mounting does
-    not apply); an axis no output predicts (y: the pitch-plane model has no lateral
-    motion) is 0 with the variance :data:`vibtx_ros.rep145.UNPREDICTED_VARIANCE`;
-    orientation and angular velocity have no estimate (``covariance[0] = -1``); a
-    predicted axis' variance is its output's ``std ** 2``, else ``prediction_std ** 2``
-    (:mod:`vibtx_ros.rep145`).
-
-    Parameters
-    ----------
-    model : Model
-        Declares the outputs.
-    typestore : rosbags.typesys.store.Typestore
-        Message definitions.
-    frame_id : str
-        ``header.frame_id``.
-    prediction_std : float, optional
-        1-sigma of a predicted axis without its own ``std``, m/s^2;
-        :data:`vibtx_ros.rep145.PREDICTION_STD` by default.
-    topic : str, optional
-        The prediction topic; default the first output's (``model.output.topic``).
-
-    Returns
-    -------
-    vibtx_ros.bagio.codec.Template
-        ``messages(t, Y)`` gives the CDR bytes to publish or record (``Y`` rows: the
-        topic's fields, in :attr:`PredictedTopic.fields` order).
-    """
-    from vibtx_ros.bagio.codec import Template  # noqa: PLC0415
-
-    from vibtx_ros.rep145 import PREDICTION_STD, imu_constants  # noqa: PLC0415
-
-    want = model.output.topic if topic is None else topic
-    pt = next((p for p in prediction_topics(model) if p.topic == want), None)
-    if pt is None:
-        raise ConfigError(f'no output of {model.name!r} is published on {want!r}')
-    std = PREDICTION_STD if prediction_std is None else prediction_std
-    stds = {f.rsplit('.', 1)[1]: std if s is None else s for f, s in zip(pt.fields, pt.stds,
-                                                                         strict=True)}
-    constants = (imu_constants(pt.fields, stds) if pt.msg_type == 'sensor_msgs/msg/Imu'
-                 else None)
-    return Template(typestore, pt.msg_type, list(pt.fields), frame_id, constants=constants)
 
 
 def predict_outputs(model: Model | SeatPredictor, t: np.ndarray, X: np.ndarray,

@@ -24,16 +24,24 @@ unknown in the way the type defines (its message comments and REP 145):
   the dynamic acceleration that ``vibtx predict`` writes and ``vibtx analyze`` reads
   (README "What the prediction message says").
 
-ROS-free: the field names and constants; the nodes and ``vibtx predict`` use them
-through :func:`vibtx_ros.predictor.prediction_template`.
+ROS-free: the field names and constants, which topic carries which output
+(:func:`prediction_topics`) and the message template (:func:`prediction_template`) the
+seat_predictor node and ``vibtx predict`` both publish or record through.
 """
 
 from __future__ import annotations
 
 from collections.abc import Iterable, Mapping
+from typing import TYPE_CHECKING, NamedTuple
+
+from vibtx_ros.errors import ConfigError
+
+if TYPE_CHECKING:
+    from vibtx_ros.dynamics.model import Model
 
 __all__ = ['AXES', 'PREDICTION_STD', 'STANDARD_GRAVITY', 'UNPREDICTED_VARIANCE',
-           'covariance', 'imu_constants']
+           'PredictedTopic', 'covariance', 'imu_constants', 'prediction_template',
+           'prediction_topics']
 
 STANDARD_GRAVITY = 9.80665
 """Standard gravity, m/s^2 (ISO 80000-3)."""
@@ -99,3 +107,102 @@ def imu_constants(fields: Iterable[str], std: float | Mapping[str, float]
         raise ValueError(f'fields {fields}: a prediction is linear_acceleration.x/y/z')
     return {f'linear_acceleration_covariance[{i}]': v
             for i, v in enumerate(covariance(axes, std))}
+
+
+class PredictedTopic(NamedTuple):
+    """One published prediction topic and the outputs it carries."""
+
+    topic: str
+    """The topic (relative, remappable): ``seat/accel_predicted``."""
+    msg_type: str
+    """Its message type (``sensor_msgs/msg/Imu``)."""
+    fields: tuple[str, ...]
+    """The fields set per message, one per output on the topic."""
+    columns: tuple[int, ...]
+    """Each field's output: its column of
+    :meth:`~vibtx_ros.predictor.SeatPredictor.feed_all`'s ``Y``."""
+    vertical: tuple[int, ...]
+    """Positions in :attr:`fields` of the z axes (where ``include_gravity`` adds g)."""
+    stds: tuple[float | None, ...]
+    """Each field's configured 1-sigma (m/s^2), None: the predictor's ``prediction_std``."""
+
+
+def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
+    """
+    Group the model's outputs by prediction topic, the first output's topic first.
+
+    Outputs on one topic share its messages (the seat's vertical on
+    ``linear_acceleration.z``, its fore-aft on ``.x``); each output gives one field,
+    :attr:`~vibtx_ros.dynamics.model.OutputSpec.prediction_field`.
+
+    Raises
+    ------
+    ConfigError
+        Two outputs on one field of a topic, or one topic with two message types.
+    """
+    groups: dict[str, list[int]] = {}
+    for k, o in enumerate(model.outputs):
+        groups.setdefault(o.topic, []).append(k)
+    topics = []
+    for topic, cols in groups.items():
+        outs = [model.outputs[k] for k in cols]
+        fields = tuple(o.prediction_field for o in outs)
+        if len(set(fields)) < len(fields) or len({o.msg_type for o in outs}) > 1:
+            raise ConfigError(f'outputs {[o.name for o in outs]} share the topic {topic!r} '
+                              f'with fields {list(fields)} and types '
+                              f'{sorted({o.msg_type for o in outs})}: each needs its own field '
+                              'of one message type')
+        vertical = tuple(i for i, f in enumerate(fields) if f.endswith('.z'))
+        topics.append(PredictedTopic(topic, outs[0].msg_type, fields, tuple(cols), vertical,
+                                     tuple(o.std for o in outs)))
+    return tuple(topics)
+
+
+def prediction_template(model: Model, typestore, frame_id: str, *,
+                        prediction_std: float | None = None, topic: str | None = None):
+    """
+    Return a published prediction: the message of one prediction topic with its fields set.
+
+    One definition for the seat_predictor node and ``vibtx predict``: a
+    ``sensor_msgs/msg/Imu`` carrying, for each output on the topic
+    (:func:`prediction_topics`), the predicted *dynamic* acceleration (no gravity, no
+    DC) of the upright point on its field (``seat/accel_predicted``: the seat's vertical on
+    ``linear_acceleration.z``, its fore-aft on ``.x``; the measured seat's mounting does
+    not apply); an axis no output predicts (y: the pitch-plane model has no lateral
+    motion) is 0 with the variance :data:`UNPREDICTED_VARIANCE`;
+    orientation and angular velocity have no estimate (``covariance[0] = -1``); a
+    predicted axis' variance is its output's ``std ** 2``, else ``prediction_std ** 2``
+    (this module's conventions).
+
+    Parameters
+    ----------
+    model : Model
+        Declares the outputs.
+    typestore : rosbags.typesys.store.Typestore
+        Message definitions.
+    frame_id : str
+        ``header.frame_id``.
+    prediction_std : float, optional
+        1-sigma of a predicted axis without its own ``std``, m/s^2;
+        :data:`PREDICTION_STD` by default.
+    topic : str, optional
+        The prediction topic; default the first output's (``model.output.topic``).
+
+    Returns
+    -------
+    vibtx_ros.bagio.codec.Template
+        ``messages(t, Y)`` gives the CDR bytes to publish or record (``Y`` rows: the
+        topic's fields, in :attr:`PredictedTopic.fields` order).
+    """
+    from vibtx_ros.bagio.codec import Template  # noqa: PLC0415 - bagio.codec imports this
+
+    want = model.output.topic if topic is None else topic
+    pt = next((p for p in prediction_topics(model) if p.topic == want), None)
+    if pt is None:
+        raise ConfigError(f'no output of {model.name!r} is published on {want!r}')
+    std = PREDICTION_STD if prediction_std is None else prediction_std
+    stds = {f.rsplit('.', 1)[1]: std if s is None else s for f, s in zip(pt.fields, pt.stds,
+                                                                         strict=True)}
+    constants = (imu_constants(pt.fields, stds) if pt.msg_type == 'sensor_msgs/msg/Imu'
+                 else None)
+    return Template(typestore, pt.msg_type, list(pt.fields), frame_id, constants=constants)

@@ -31,7 +31,8 @@ from vibtx_ros import bagio
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import BagError
-from vibtx_ros.predictor import PredictorParams, prediction_template, replay
+from vibtx_ros.predictor import PredictorParams, replay, replay_outputs
+from vibtx_ros.rep145 import prediction_template, prediction_topics
 from vibtx_ros.resources import bag_path
 
 IMU = 'sensor_msgs/msg/Imu'
@@ -145,12 +146,17 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
     # the sample bag's first 20 s, copied as stored (its QoS, definitions, custom_data)
     src = bag_excerpt(bag_path('rear_mounted'), tmp_path / 'src', 20.0)
     out = tmp_path / 'pred'
-    # predictions on the bag's own 250 Hz grid: one more topic of four, so about x1.25
+    # predictions on the bag's own 250 Hz grid: a copy of the bag and one Imu topic per
+    # prediction topic (seat/accel_predicted, floor/accel_predicted), each about the size of
+    # one of its Imu topics
     assert main(['predict', str(src), '--config', 'rear_mounted', '--out', str(out),
                  '--fs', '250']) == 0
     size_in = sum(f.stat().st_size for f in src.iterdir())
     size_out = sum(f.stat().st_size for f in out.iterdir())
-    assert size_out <= 1.5 * size_in, (size_out, size_in)
+    n_in = len(yaml.safe_load((src / 'metadata.yaml').read_text())
+               ['rosbag2_bagfile_information']['topics_with_message_count'])
+    n_pred = len(prediction_topics(load_model('rear_mounted')))
+    assert size_out <= 1.1 * size_in * (n_in + n_pred) / n_in, (size_out, size_in, n_pred)
     info = _check_metadata(out)
     meta_in = yaml.safe_load((src / 'metadata.yaml').read_text())['rosbag2_bagfile_information']
     custom = dict(info['custom_data'])
@@ -161,18 +167,27 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
     for topic, c in conns_in.items():
         assert conns_out[topic].ext.offered_qos_profiles == c.ext.offered_qos_profiles
         assert conns_out[topic].msgdef == c.msgdef and conns_out[topic].digest == c.digest
-    assert [m for m in msgs_out if m[0] != '/seat/accel_predicted'] == sorted(
-        msgs_in, key=lambda m: m[1])  # every message copied, bytes and times
-    assert [q.durability for q in conns_out['/seat/accel_predicted'].ext.offered_qos_profiles
-            ] == [QosDurability.VOLATILE]
-    # The predictions: replay of the input, serialized as the node publishes them.
     model = load_model('rear_mounted')
+    topics = prediction_topics(model)
+    names = ['/' + pt.topic for pt in topics]
+    assert names == ['/seat/accel_predicted', '/floor/accel_predicted']
+    assert [m for m in msgs_out if m[0] not in names] == sorted(
+        msgs_in, key=lambda m: m[1])  # every message copied, bytes and times
+    for name in names:
+        assert [q.durability for q in conns_out[name].ext.offered_qos_profiles
+                ] == [QosDurability.VOLATILE]
+    # The predictions: replay of the input, serialized as the node publishes them, each
+    # topic with its outputs' columns (the seat: z vertical, x fore-aft; the floor: z)
     req = {i.topic: [ch.field for ch in i.channels] for i in model.inputs}
     data = bagio.read_fields(src, req)
-    t, y, _ = replay(model, {k: data[k] for k in req}, PredictorParams(fs=250.0))
-    want = list(prediction_template(model, get_typestore(Stores.ROS2_JAZZY),
-                                    'seat').messages(t.tolist(), y.tolist()))
-    assert [m[2] for m in msgs_out if m[0] == '/seat/accel_predicted'] == want
+    t, Y, _ = replay_outputs(model, {k: data[k] for k in req}, PredictorParams(fs=250.0))
+    t1, y1, _ = replay(model, {k: data[k] for k in req}, PredictorParams(fs=250.0))
+    np.testing.assert_array_equal(Y[:, 0], y1)  # the first output: the seat, as before
+    store = get_typestore(Stores.ROS2_JAZZY)
+    for name, pt in zip(names, topics, strict=True):
+        want = list(prediction_template(model, store, 'seat', topic=pt.topic).messages(
+            t.tolist(), Y[:, list(pt.columns)].tolist()))
+        assert [m[2] for m in msgs_out if m[0] == name] == want, name
 
 
 def test_predict_keeps_qos_of_an_independent_input(tmp_path, ts, capsys):

@@ -158,7 +158,7 @@ class SeatPredictorWiring:
 
     def _make_publishers(self) -> None:
         """Create the prediction (one per prediction topic), exposure and diagnostics ones."""
-        from vibtx_ros.predictor import prediction_topics  # noqa: PLC0415 - see _setup
+        from vibtx_ros.rep145 import prediction_topics  # noqa: PLC0415 - see _setup
 
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
         self._topics = prediction_topics(self.predictor.model)   # the first: output_topic
@@ -371,7 +371,7 @@ class SeatPredictorWiring:
             return
         self._last_publish = time.monotonic()
         if self._writer is None or self._writer[0].frame_id != self.frame_id:
-            from vibtx_ros.predictor import prediction_template  # noqa: PLC0415 - see _setup
+            from vibtx_ros.rep145 import prediction_template  # noqa: PLC0415 - see _setup
 
             self._writer = [prediction_template(self.predictor.model, self._store,
                                                 self.frame_id, topic=pt.topic,
