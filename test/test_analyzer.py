@@ -18,6 +18,7 @@ from vibtx_ros.analyzer import (RingBuffer, frf_rows, frf_topic, parameter_diagn
                                 seat_coherent_fraction, summary)
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.health import Status, exposure_status
+from vibtx_ros.signal.iso2631 import ExposureMeter
 from vibtx_ros.updating.identify import Estimate
 
 
@@ -106,9 +107,10 @@ def test_ring_buffer_keeps_the_newest_rows_within_the_window():
 
 
 def test_exposure_status_says_the_level():
-    assert exposure_status({'n_samples': 0}) == Status('OK', 'no prediction yet')
-    ex = {'n_samples': 10, 'level': 'WARN', 'a8': 0.62, 'vdv8': 8.0, 'duration_s': 60.0,
-          'excluded_s': 12.0}
+    empty = ExposureMeter(500.0).metrics()
+    assert exposure_status(empty) == Status('OK', 'no prediction yet')
+    ex = replace(empty, n_samples=10, level='WARN', a8=0.62, vdv8=8.0,
+                 duration_s=60.0, excluded_s=12.0)
     st = exposure_status(ex, settling=True)
     assert st.level == 'WARN'
     assert st.message == ('A(8)=0.620 m/s^2, VDV(8)=8.00 m/s^1.75 (WARN) over 60.0 s; 12.0 s '

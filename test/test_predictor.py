@@ -140,7 +140,7 @@ def test_the_exposure_meters_every_row_when_a_poll_brings_many(tractor, scenario
     ref = ExposureMeter(fs, kind='Wk', exposure_s=pred.params.exposure_s)
     ref.update(y[:full], t[:full] >= pred.stream_stats()['settle_until'] - 1e-9 / fs)
     assert meter.n_samples == ref.n_samples > 5 * fs
-    assert meter.metrics()['a_w'] == pytest.approx(ref.metrics()['a_w'], rel=1e-9)
+    assert meter.metrics().a_w == pytest.approx(ref.metrics().a_w, rel=1e-9)
 
 
 def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):
@@ -208,8 +208,8 @@ def test_fir_path_matches_the_full_model_with_and_without_hitch_forces(config, d
     ref = np.array([truth[int(round(s * fs))] for s in t[settled]])
     rel = np.sqrt(np.mean((y[settled] - ref) ** 2) / np.mean(ref ** 2))
     assert rel < rtol, f'{config}: r.m.s. error {100 * rel:.3f} % of the seat r.m.s.'
-    aw_pred = exposure_metrics(y[settled], fs)['a_w']
-    aw_true = exposure_metrics(ref, fs)['a_w']
+    aw_pred = exposure_metrics(y[settled], fs).a_w
+    aw_true = exposure_metrics(ref, fs).a_w
     assert abs(aw_pred / aw_true - 1) < 0.01, (aw_pred, aw_true)
 
 

@@ -82,12 +82,12 @@ def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count(sine_
     _, y1 = _feed(pred1, t, np.column_stack([x + G + 0.05, x + G + 0.05]))
     ex0, ex1 = sine_exposure, pred1.exposure()
     for key in ('a_w', 'vdv', 'vdv8', 'a8', 'mtvv'):
-        assert ex1[key] == pytest.approx(ex0[key], rel=0.01), key
-    assert ex1['level'] == ex0['level'] == 'OK'
+        assert getattr(ex1, key) == pytest.approx(getattr(ex0, key), rel=0.01), key
+    assert ex1.level == ex0.level == 'OK'
     start = pred1.settling_times()['start_s']
-    assert ex1['excluded_s'] == pytest.approx(start, abs=2 / fs)
+    assert ex1.excluded_s == pytest.approx(start, abs=2 / fs)
     # steady a 3 Hz sine through the model: MTVV = a_w, no start-up transient in it
-    assert ex1['mtvv'] == pytest.approx(ex1['a_w'], rel=0.01)
+    assert ex1.mtvv == pytest.approx(ex1.a_w, rel=0.01)
     assert np.abs(y1).max() < 3 * np.abs(y1[-5000:]).max()  # no 9.81 m/s^2 step published
 
 
@@ -102,10 +102,10 @@ def test_exposure_continues_across_a_reset(sine_exposure):
     ex, st = pred.exposure(), pred.stream_stats()
     times = pred.settling_times()
     assert st['resets'] == 1 and not st['settling']
-    assert ex['excluded_s'] == pytest.approx(times['start_s'] + times['reset_s'], abs=0.05)
-    assert ex['duration_s'] + ex['excluded_s'] == pytest.approx(59.0, abs=0.1)
+    assert ex.excluded_s == pytest.approx(times['start_s'] + times['reset_s'], abs=0.05)
+    assert ex.duration_s + ex.excluded_s == pytest.approx(59.0, abs=0.1)
     # the same 60 s without the gap (and without gravity: sine_exposure)
-    assert ex['a_w'] == pytest.approx(sine_exposure['a_w'], rel=0.01)
+    assert ex.a_w == pytest.approx(sine_exposure.a_w, rel=0.01)
 
 
 @pytest.fixture(scope='module')
@@ -155,8 +155,8 @@ def test_sensor_exposure_with_and_without_gravity(road_run):
         _feed(pred, run['t'], X)
         ex.append(pred.exposure())
     for key in ('a_w', 'vdv', 'a8', 'vdv8'):
-        assert ex[1][key] == pytest.approx(ex[0][key], rel=0.01), key
-    assert ex[1]['level'] == ex[0]['level']
+        assert getattr(ex[1], key) == pytest.approx(getattr(ex[0], key), rel=0.01), key
+    assert ex[1].level == ex[0].level
 
 
 @pytest.mark.slow(reason='the whole 120 s sample bag, as the main job reads it')

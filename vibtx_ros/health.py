@@ -39,8 +39,12 @@ import math
 import re
 from collections.abc import Iterable, Mapping
 from dataclasses import dataclass
+from typing import TYPE_CHECKING
 
 from vibtx_ros.errors import did_you_mean
+
+if TYPE_CHECKING:
+    from vibtx_ros.signal.iso2631 import Exposure
 
 __all__ = ['LEVELS', 'Diagnostic', 'HealthLog', 'StallWatch', 'Status', 'WindowCounter',
            'event_severity', 'exposure_status', 'input_status', 'stream_status',
@@ -357,13 +361,13 @@ def stream_status(*, published: int, received: int, stalled_s: float, limit_s: f
     return Status('OK', _join([msg, settling, excluded]))
 
 
-def exposure_status(exposure: Mapping[str, float], *, settling: bool = False) -> Status:
+def exposure_status(exposure: Exposure, *, settling: bool = False) -> Status:
     """
     Health of the predicted seat's ISO 2631-1 exposure: its own level (EAV/ELV), in words.
 
     Parameters
     ----------
-    exposure : mapping
+    exposure : Exposure
         :meth:`vibtx_ros.predictor.SeatPredictor.exposure` (``n_samples``, ``level``,
         ``a8``, ``vdv8``, ``duration_s``, ``excluded_s``).
     settling : bool
@@ -375,10 +379,10 @@ def exposure_status(exposure: Mapping[str, float], *, settling: bool = False) ->
         OK with 'no prediction yet' before the first, else the exposure's level.
     """
     ex = exposure
-    if ex['n_samples'] == 0:
+    if ex.n_samples == 0:
         return Status('OK', 'no prediction yet')
-    return Status(ex['level'], f"A(8)={ex['a8']:.3f} m/s^2, VDV(8)={ex['vdv8']:.2f} m/s^1.75 "
-                  f"({ex['level']}) over {ex['duration_s']:.1f} s; {ex['excluded_s']:.1f} s of "
+    return Status(ex.level, f'A(8)={ex.a8:.3f} m/s^2, VDV(8)={ex.vdv8:.2f} m/s^1.75 '
+                  f'({ex.level}) over {ex.duration_s:.1f} s; {ex.excluded_s:.1f} s of '
                   'settling after start/resets excluded' + (' (settling now)' if settling
                                                              else ''))
 

@@ -46,7 +46,7 @@ from vibtx_ros.signal.alignment import GRID_TOL, StreamAligner
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
-from vibtx_ros.signal.iso2631 import ExposureMeter, band_limit
+from vibtx_ros.signal.iso2631 import Exposure, ExposureMeter, band_limit
 
 __all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS', 'PredictorParams',
            'SeatPredictor', 'load_predictor_model', 'model_settling_s', 'predict_series',
@@ -416,7 +416,7 @@ class SeatPredictor:
         return out
 
     # -- health ------------------------------------------------------------------------
-    def exposure(self) -> dict:
+    def exposure(self) -> Exposure:
         """ISO 2631-1 values of the predicted seat acceleration so far (with ``level``)."""
         return self.meter.metrics()
 

@@ -18,6 +18,7 @@ from numpy.testing import assert_allclose
 
 from vibtx_ros.errors import SignalError
 from vibtx_ros.signal.iso2631 import (
+    Exposure,
     ExposureMeter,
     analog_sections,
     analog_weighting,
@@ -138,8 +139,8 @@ def test_4hz_sine_metrics():
     assert_allclose([w4, vdv_truth], [0.9672, 2.979], rtol=2e-4)
     m = exposure_metrics(a, fs)
     # Whole record, start transient of the 0.4 Hz high-pass included: small.
-    assert_allclose(m['a_w'], 0.9672, rtol=1e-3)
-    assert_allclose(m['vdv'], 2.979, rtol=1e-3)
+    assert_allclose(m.a_w, 0.9672, rtol=1e-3)
+    assert_allclose(m.vdv, 2.979, rtol=1e-3)
     # Transient excluded: 10 s lead-in, then a new measurement on the running filter.
     meter = ExposureMeter(fs)
     lead = sine(4.0, 1.0, 10.0, fs)
@@ -182,8 +183,8 @@ def test_burst_mtvv_vdv_and_projections():
     assert_allclose(meter.a8, a_w * math.sqrt(0.5), rtol=5e-3)
     assert_allclose(meter.vdv8, vdv * (4 * 3600.0 / t_meas) ** 0.25, rtol=5e-3)
     m = meter.metrics()
-    assert m['level'] == exposure_level(m['a8'], m['vdv8']) == meter.level()
-    assert m['mtvv_ratio'] > 1.5                                # ISO §6.3.3: transient
+    assert m.level == exposure_level(m.a8, m.vdv8) == meter.level()
+    assert m.mtvv_ratio > 1.5                                # ISO §6.3.3: transient
 
 
 def test_running_rms_and_peak_against_brute_force():
@@ -216,7 +217,8 @@ def test_chunked_streaming_equals_offline(sizes, seed):
         pieces.append(meter.update(a[i:i + s]))
         i += s
     offline = exposure_metrics(a, fs, kind='Wd', k=1.4, exposure_s=3600.0)
-    stream = meter.metrics()
+    stream = meter.metrics().to_dict()
+    offline = offline.to_dict()
     assert stream.keys() == offline.keys()
     assert stream.pop('level') == offline.pop('level')
     assert_allclose(list(stream.values()), list(offline.values()), rtol=1e-11)
@@ -229,17 +231,35 @@ def test_gravity_offset_needs_no_transient():
     plain = exposure_metrics(a, fs)
     offset = exposure_metrics(a + 9.81, fs)
     for key in ('a_w', 'mtvv', 'peak', 'vdv', 'crest_factor'):
-        assert_allclose(offset[key], plain[key], rtol=1e-9)
+        assert_allclose(getattr(offset, key), getattr(plain, key), rtol=1e-9)
     cold = exposure_metrics(a + 9.81, fs, initial='zero')
-    assert cold['peak'] > 2 * plain['peak']                     # the step response of 9.81
+    assert cold.peak > 2 * plain.peak                     # the step response of 9.81
+
+
+#: The keys of ExposureMeter.metrics() as the predictor's /diagnostics have published them.
+METRIC_KEYS = ['a_w_running', 'a_w', 'mtvv', 'peak', 'crest_factor', 'mtvv_ratio', 'vdv',
+               'vdv_ratio', 'a8', 'vdv8', 'duration_s', 'excluded_s', 'n_samples', 'level']
+
+
+def test_exposure_to_dict_keeps_the_published_keys_and_round_trips():
+    fs = 500.0
+    m = exposure_metrics(sine(4.0, 1.0, 5.0, fs), fs, kind='Wd', k=1.4)
+    d = m.to_dict()
+    assert list(d) == METRIC_KEYS
+    assert Exposure(**d) == m
+    assert d['a_w'] == m.a_w and d['n_samples'] == 2500 and d['level'] == m.level
+    # the fields are the meter's own values, not a copy that can drift
+    meter = ExposureMeter(fs, kind='Wd', k=1.4)
+    meter.update(sine(4.0, 1.0, 5.0, fs))
+    assert (m.a_w, m.vdv, m.a8, m.peak) == (meter.a_w, meter.vdv, meter.a8, meter.peak)
 
 
 def test_empty_meter():
     meter = ExposureMeter(500.0)
     assert meter.update(np.zeros(0)).size == 0
     m = meter.metrics()
-    assert m['a_w'] == m['vdv'] == m['a8'] == m['vdv8'] == 0.0 and m['level'] == 'OK'
-    assert math.isnan(m['crest_factor'])
+    assert m.a_w == m.vdv == m.a8 == m.vdv8 == 0.0 and m.level == 'OK'
+    assert math.isnan(m.crest_factor)
 
 
 @pytest.mark.parametrize('a8, vdv8, level', [
@@ -313,8 +333,8 @@ def test_band_limit_estimate_matches_the_same_signal_at_500_hz(slope):
     rng = np.random.default_rng(7)
     x500 = _band_noise_500(rng, 300.0, slope)
     x100 = ss.decimate(x500, 5, ftype='fir', zero_phase=True)
-    full = exposure_metrics(x500, 500.0)['a_w']
-    low = exposure_metrics(x100, 100.0)['a_w']
+    full = exposure_metrics(x500, 500.0).a_w
+    low = exposure_metrics(x100, 100.0).a_w
     f, g = ss.welch(x100, 100.0, nperseg=1600)
     b = band_limit(100.0, 'Wk', f, g)
     assert b.slope == pytest.approx(slope, abs=0.3)

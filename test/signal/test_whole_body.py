@@ -16,6 +16,7 @@ import numpy as np
 import pytest
 import scipy.signal as ss
 from vibtx_ros.errors import SignalError
+from vibtx_ros.signal.iso2631 import exposure_metrics
 from vibtx_ros.signal.whole_body import seat_effectiveness, three_axis_exposure
 
 FS = 2000.0
@@ -104,6 +105,23 @@ def test_fore_aft_decides_and_every_value_matches_the_independent_computation(dr
     assert got.level == ('WARN' if want['a8'] >= 0.5 else 'OK')
     d = got.to_dict()
     assert d['axes']['x']['a8'] == got.a8 and d['deciding_axis'] == 'x'
+    assert list(d) == ['axes', 'exposure_s', 'a8', 'a8_axis', 'vdv8', 'vdv8_axis', 'a_v',
+                       'level', 'deciding_axis', 'deciding_metric', 'missing', 'silent']
+    assert list(d['axes']['x']) == ['axis', 'weighting', 'k', 'a_w', 'mtvv', 'peak',
+                                    'crest_factor', 'vdv', 'a8', 'vdv8', 'duration_s']
+
+
+def test_an_axis_holds_the_one_axis_exposure(drive):
+    # one home for the values of one axis: AxisExposure reads them from its Exposure,
+    # which is exposure_metrics of that axis with its weighting and k
+    e = three_axis_exposure(drive, FS, exposure_s=T_EXP).axis('x')
+    want = exposure_metrics(drive['x'], FS, kind='Wd', k=1.4, exposure_s=T_EXP)
+    assert e.exposure == want
+    assert (e.a_w, e.mtvv, e.peak, e.crest_factor, e.vdv, e.a8, e.vdv8, e.duration_s) == (
+        want.a_w, want.mtvv, want.peak, want.crest_factor, want.vdv, want.a8, want.vdv8,
+        want.duration_s)
+    assert {k: v for k, v in e.to_dict().items() if k in want.to_dict()} == {
+        k: v for k, v in want.to_dict().items() if k in e.to_dict()}
 
 
 def test_shocks_on_z_let_vdv8_decide(drive):

@@ -56,7 +56,7 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
     for i0, i1 in runs:
         x = a[i0:i1] - np.mean(a[i0:i1])
         m = exposure_metrics(x, fs, kind='Wk', k=1.0, exposure_s=exposure_s)
-        parts.append((i1 - i0, {k: float(m[k]) for k in EXPOSURE_KEYS}))
+        parts.append((i1 - i0, {k: float(getattr(m, k)) for k in EXPOSURE_KEYS}))
     if not parts:
         return {k: math.nan for k in EXPOSURE_KEYS} | {'duration_s': 0.0, 'runs': 0,
                                                        'level': ''}

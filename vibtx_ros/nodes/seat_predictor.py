@@ -382,7 +382,7 @@ class SeatPredictorWiring:
         now, window, notice = time.monotonic(), self.diagnostics_period, self._notice()
         ex = self.predictor.exposure()
         st_ex = exposure_status(ex, settling=self.predictor.settling)
-        nums = {k: v for k, v in ex.items() if isinstance(v, (int, float))}
+        nums = {k: v for k, v in ex.to_dict().items() if isinstance(v, (int, float))}
         entries = [Diagnostic(f'{self._fqn}: ISO 2631-1 exposure (predicted seat)',
                               self.out_topic, st_ex.level, _join(st_ex.message, notice),
                               dict(values_text(nums, dict.fromkeys(nums, 'no prediction yet')),

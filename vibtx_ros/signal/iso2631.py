@@ -78,13 +78,14 @@ window):
   values (0.5 m/s^2, 9.1 m/s^1.75) and limit values (1.15 m/s^2, 21
   m/s^1.75).
 
-:func:`exposure_metrics` is the same computation on a whole record.
+:func:`exposure_metrics` is the same computation on a whole record; both give an
+:class:`Exposure`.
 """
 
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass
+from dataclasses import asdict, dataclass
 
 import numpy as np
 
@@ -94,6 +95,7 @@ from vibtx_ros.settings import Setting
 __all__ = [
     'EXPOSURE_S',
     'BandLimit',
+    'Exposure',
     'EAV_A8',
     'EAV_VDV8',
     'ELV_A8',
@@ -431,6 +433,60 @@ def _positive(name: str, value) -> float:
     return value
 
 
+@dataclass(frozen=True)
+class Exposure:
+    r"""
+    The ISO 2631-1 values of one axis (what :meth:`ExposureMeter.metrics` reports).
+
+    Attributes
+    ----------
+    a_w_running : float
+        Latest running r.m.s. (``tau_s`` window), m/s^2.
+    a_w, mtvv, peak : float
+        Overall weighted r.m.s., maximum transient vibration value, largest
+        ``|a_w(t)|``, m/s^2 (without k).
+    crest_factor : float
+        peak / a_w (NaN while a_w is 0).
+    mtvv_ratio : float
+        MTVV / a_w (ISO 2631-1 §6.3.3 asks for the additional methods above 1.5).
+    vdv : float
+        Vibration dose value, m/s^1.75 (without k).
+    vdv_ratio : float
+        VDV / (a_w T^(1/4)) (the additional methods above 1.75).
+    a8 : float
+        Daily exposure :math:`k\,a_w\sqrt{T_{exp}/8\,h}`, m/s^2.
+    vdv8 : float
+        Daily :math:`k\,VDV\,(T_{exp}/T_{meas})^{1/4}`, m/s^1.75.
+    duration_s : float
+        Measured (counted) time, s.
+    excluded_s : float
+        Time fed but not counted, s.
+    n_samples : int
+        Samples counted.
+    level : str
+        ``'OK'``, ``'WARN'`` or ``'ERROR'`` for A(8) and VDV(8) (:func:`exposure_level`).
+    """
+
+    a_w_running: float
+    a_w: float
+    mtvv: float
+    peak: float
+    crest_factor: float
+    mtvv_ratio: float
+    vdv: float
+    vdv_ratio: float
+    a8: float
+    vdv8: float
+    duration_s: float
+    excluded_s: float
+    n_samples: int
+    level: str
+
+    def to_dict(self) -> dict:
+        """Return the fields as a JSON-ready dict, in the order above."""
+        return asdict(self)
+
+
 class ExposureMeter:
     """
     Streaming ISO 2631-1 meter for one axis: feed samples, read the metrics.
@@ -653,38 +709,33 @@ class ExposureMeter:
         """Return ``'OK'``, ``'WARN'`` or ``'ERROR'`` for A(8) and VDV(8) (see exposure_level)."""
         return exposure_level(self.a8, self.vdv8)
 
-    def metrics(self) -> dict:
+    def metrics(self) -> Exposure:
         """
         All metrics so far.
 
         Returns
         -------
-        dict
-            ``a_w_running``, ``a_w``, ``mtvv``, ``peak`` (m/s^2),
-            ``crest_factor``, ``mtvv_ratio`` (MTVV / a_w) and ``vdv_ratio``
-            (VDV / (a_w T^(1/4)); ISO 2631-1 §6.3.3 asks for the additional
-            methods above 1.5 and 1.75), ``vdv`` (m/s^1.75), ``a8`` (m/s^2),
-            ``vdv8`` (m/s^1.75), ``duration_s`` (s, counted), ``excluded_s``
-            (s, not counted), ``n_samples`` (int) and ``level`` (str).
+        Exposure
+            The values (``to_dict()`` for JSON).
         """
         a_w = self.a_w
         t = self.duration_s
-        return {
-            'a_w_running': self.running_rms,
-            'a_w': a_w,
-            'mtvv': self.mtvv,
-            'peak': self.peak,
-            'crest_factor': self.crest_factor,
-            'mtvv_ratio': self.mtvv / a_w if a_w > 0 else math.nan,
-            'vdv': self.vdv,
-            'vdv_ratio': self.vdv / (a_w * t ** 0.25) if a_w > 0 else math.nan,
-            'a8': self.a8,
-            'vdv8': self.vdv8,
-            'duration_s': t,
-            'excluded_s': self.excluded_s,
-            'n_samples': self._n,
-            'level': self.level(),
-        }
+        return Exposure(
+            a_w_running=self.running_rms,
+            a_w=a_w,
+            mtvv=self.mtvv,
+            peak=self.peak,
+            crest_factor=self.crest_factor,
+            mtvv_ratio=self.mtvv / a_w if a_w > 0 else math.nan,
+            vdv=self.vdv,
+            vdv_ratio=self.vdv / (a_w * t ** 0.25) if a_w > 0 else math.nan,
+            a8=self.a8,
+            vdv8=self.vdv8,
+            duration_s=t,
+            excluded_s=self.excluded_s,
+            n_samples=self._n,
+            level=self.level(),
+        )
 
 
 def weight_signal(a, fs: float, kind: str = 'Wk', *, initial: str = 'steady') -> np.ndarray:
@@ -712,7 +763,7 @@ def weight_signal(a, fs: float, kind: str = 'Wk', *, initial: str = 'steady') ->
 
 def exposure_metrics(a, fs: float, kind: str = 'Wk', k: float = 1.0,
                      exposure_s: float = EIGHT_HOURS_S, *, tau_s: float = 1.0,
-                     initial: str = 'steady') -> dict:
+                     initial: str = 'steady') -> Exposure:
     """
     ISO 2631-1 metrics of a whole record (what :class:`ExposureMeter` reports).
 
@@ -735,7 +786,7 @@ def exposure_metrics(a, fs: float, kind: str = 'Wk', k: float = 1.0,
 
     Returns
     -------
-    dict
+    Exposure
         As :meth:`ExposureMeter.metrics`.
     """
     meter = ExposureMeter(fs, kind, k, exposure_s, tau_s=tau_s, initial=initial)

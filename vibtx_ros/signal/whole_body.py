@@ -38,12 +38,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
-from dataclasses import asdict, dataclass
+from dataclasses import asdict, dataclass, fields
 
 import numpy as np
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.signal.iso2631 import EIGHT_HOURS_S, exposure_level, exposure_metrics
+from vibtx_ros.signal.iso2631 import (EIGHT_HOURS_S, Exposure, exposure_level,
+                                      exposure_metrics)
 
 __all__ = ['AXES', 'AxisExposure', 'SeatEffectiveness', 'ThreeAxisExposure', 'axis_exposure',
            'seat_effectiveness', 'three_axis_exposure', 'vector_sum']
@@ -56,10 +57,14 @@ _RANK = {'OK': 0, 'WARN': 1, 'ERROR': 2}
 NO_VIBRATION = 1e-9
 
 
+def _value(name: str, doc: str) -> property:
+    return property(lambda self: getattr(self.exposure, name), doc=doc)
+
+
 @dataclass(frozen=True)
 class AxisExposure:
     r"""
-    The ISO 2631-1 values of one axis at the seat surface.
+    The ISO 2631-1 values of one axis at the seat surface: an :class:`Exposure` and its axis.
 
     Attributes
     ----------
@@ -69,6 +74,9 @@ class AxisExposure:
         ``'Wd'`` (x, y) or ``'Wk'`` (z).
     k : float
         Health multiplying factor (1.4 for x and y, 1.0 for z).
+    exposure : Exposure
+        All the values of the axis (:func:`vibtx_ros.signal.iso2631.exposure_metrics`
+        with this weighting and k); the ones below are read through from it.
     a_w, mtvv, peak : float
         Weighted r.m.s., maximum transient vibration value, largest |a_w(t)|, m/s^2
         (without k).
@@ -87,18 +95,25 @@ class AxisExposure:
     axis: str
     weighting: str
     k: float
-    a_w: float
-    mtvv: float
-    peak: float
-    crest_factor: float
-    vdv: float
-    a8: float
-    vdv8: float
-    duration_s: float
+    exposure: Exposure
+
+    a_w = _value('a_w', 'Weighted r.m.s., m/s^2 (without k).')
+    mtvv = _value('mtvv', 'Maximum transient vibration value, m/s^2.')
+    peak = _value('peak', 'Largest |a_w(t)|, m/s^2.')
+    crest_factor = _value('crest_factor', 'peak / a_w.')
+    vdv = _value('vdv', 'Vibration dose value, m/s^1.75 (without k).')
+    a8 = _value('a8', 'A(8) of this axis, m/s^2 (with k).')
+    vdv8 = _value('vdv8', 'VDV(8) of this axis, m/s^1.75 (with k).')
+    duration_s = _value('duration_s', 'Measured time, s.')
 
     def to_dict(self) -> dict:
-        """Return the fields as a JSON-ready dict."""
-        return asdict(self)
+        """Return the values as a JSON-ready dict (axis, weighting, k, a_w ... duration_s)."""
+        return {'axis': self.axis, 'weighting': self.weighting, 'k': self.k,
+                **{f: getattr(self.exposure, f) for f in _AXIS_KEYS}}
+
+
+#: The values of :meth:`AxisExposure.to_dict` after its axis, weighting and k.
+_AXIS_KEYS = ('a_w', 'mtvv', 'peak', 'crest_factor', 'vdv', 'a8', 'vdv8', 'duration_s')
 
 
 @dataclass(frozen=True)
@@ -157,7 +172,7 @@ class ThreeAxisExposure:
 
     def to_dict(self) -> dict:
         """Return the values as a JSON-ready dict, the axes keyed by name."""
-        d = asdict(self)
+        d = {f.name: getattr(self, f.name) for f in fields(self)}
         d['axes'] = {a.axis: a.to_dict() for a in self.axes}
         d['missing'] = list(self.missing)
         d['silent'] = list(self.silent)
@@ -233,9 +248,7 @@ def axis_exposure(a, fs: float, axis: str, exposure_s: float = EIGHT_HOURS_S) ->
         raise SignalError(f'axis {axis!r}: expected one of {", ".join(AXES)}')
     kind, k = AXES[axis]
     m = exposure_metrics(_record(f'axis {axis}', a), fs, kind=kind, k=k, exposure_s=exposure_s)
-    return AxisExposure(axis=axis, weighting=kind, k=k, a_w=m['a_w'], mtvv=m['mtvv'],
-                        peak=m['peak'], crest_factor=m['crest_factor'], vdv=m['vdv'],
-                        a8=m['a8'], vdv8=m['vdv8'], duration_s=m['duration_s'])
+    return AxisExposure(axis=axis, weighting=kind, k=k, exposure=m)
 
 
 def vector_sum(a_w: Mapping[str, float], k: Mapping[str, float] | None = None) -> float:
@@ -344,9 +357,9 @@ def seat_effectiveness(seat, floor, fs: float, kind: str = 'Wk') -> SeatEffectiv
                           'differ in length: SEAT % needs the same stretch of time')
     s = exposure_metrics(seat, fs, kind=kind)
     f = exposure_metrics(floor, fs, kind=kind)
-    if not f['a_w'] > NO_VIBRATION:
+    if not f.a_w > NO_VIBRATION:
         raise SignalError('the floor record has no weighted vibration: SEAT % is undefined')
-    return SeatEffectiveness(seat_pct=100.0 * s['a_w'] / f['a_w'],
-                             seat_vdv_pct=100.0 * s['vdv'] / f['vdv'], weighting=kind,
-                             a_w_seat=s['a_w'], a_w_floor=f['a_w'], vdv_seat=s['vdv'],
-                             vdv_floor=f['vdv'], duration_s=s['duration_s'])
+    return SeatEffectiveness(seat_pct=100.0 * s.a_w / f.a_w,
+                             seat_vdv_pct=100.0 * s.vdv / f.vdv, weighting=kind,
+                             a_w_seat=s.a_w, a_w_floor=f.a_w, vdv_seat=s.vdv,
+                             vdv_floor=f.vdv, duration_s=s.duration_s)
