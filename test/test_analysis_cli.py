@@ -34,7 +34,7 @@ def fleet(tmp_path_factory):
                                          ('c_cut', None)]):
         sim = simulate_scenario(full, duration=DURATION, fs=RATE, seed=20 + i,
                                 noise_rms=0.02, perturb=perturb)
-        bagio.write_topics(bags / name, sim['topics'],
+        bagio.write_topics(bags / name, sim.topics,
                            storage='sqlite3' if name == 'a_nominal' else 'mcap')
     [f] = list((bags / 'c_cut').glob('*.mcap'))
     f.write_bytes(f.read_bytes()[:int(f.stat().st_size * 0.5)])

@@ -31,7 +31,7 @@ def _run(tmp_path, tractor, perturb):
     model, full = tractor
     sim = simulate_scenario(full, duration=120.0, fs=200.0, seed=3, noise_rms=NOISE,
                             perturb=perturb)
-    bag = bagio.write_topics(tmp_path / 'bag', sim['topics'])
+    bag = bagio.write_topics(tmp_path / 'bag', sim.topics)
     return analyze_bag(bag, model)
 
 
@@ -86,7 +86,7 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
     # one drive per case (two per config, as before): xdist spreads them
     sim = simulate_scenario(full, duration=120.0, fs=250.0, seed=seed, noise_rms=NOISE,
                             hitch_force_rms=500.0 if config == 'rear_mounted' else 0.0)
-    res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim['topics']),
+    res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim.topics),
                       model)
     df = res.spectral['df']
     assert df == 1 / 16

@@ -26,10 +26,10 @@ def test_tractor_bag_matches_scenario(tmp_path, capsys):
                                    'rear_wheel/accel': ['linear_acceleration.z'],
                                    'seat/accel': ['linear_acceleration.z']})
     assert data.missing == ()
-    np.testing.assert_array_equal(data['seat/accel'].values[:, 0], want['seat'])
+    np.testing.assert_array_equal(data['seat/accel'].values[:, 0], want.seat)
     np.testing.assert_array_equal(data['rear_wheel/accel'].values[:, 0],
-                                  want['inputs']['rear_wheel'])
-    np.testing.assert_allclose(data['seat/accel'].stamps, want['t'], rtol=0, atol=1e-9)
+                                  want.inputs['rear_wheel'])
+    np.testing.assert_allclose(data['seat/accel'].stamps, want.t, rtol=0, atol=1e-9)
     summary = bagio.bag_summary(bag)
     assert summary.storage == 'mcap' and summary.compression == 'storage:zstd'
     params = loads_strict(summary.custom['vibtx.simulate'])

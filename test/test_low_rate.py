@@ -23,7 +23,7 @@ def drives(tmp_path_factory):
     out = {}
     for rate in (100.0, 250.0):
         sim = simulate_scenario(full, duration=120.0, fs=rate, seed=8, noise_rms=0.02)
-        out[rate] = bagio.write_topics(root / f'r{rate:g}', sim['topics'])
+        out[rate] = bagio.write_topics(root / f'r{rate:g}', sim.topics)
     return out
 
 

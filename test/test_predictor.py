@@ -32,7 +32,7 @@ def scenario():
 def _streams(sc, jitter=0.0, seed=0):
     rng = np.random.default_rng(seed)
     out = {}
-    for topic, s in sc['topics'].items():
+    for topic, s in sc.topics.items():
         if topic.lstrip('/') == 'seat/accel':
             continue
         recv = s.stamps + 0.002 + jitter * rng.random(len(s))
@@ -45,8 +45,8 @@ def test_replay_matches_full_model_simulation(tractor, scenario):
     run = replay(tractor, _streams(scenario), PredictorParams(fs=FS))
     t, y, pred = run.t, run.y, run.predictor   # a typed result that also unpacks
     assert tuple(run) == (t, y, pred)
-    truth = dict(zip(np.round(np.asarray(scenario['t']) * FS).astype(int),
-                     scenario['seat_true'], strict=True))
+    truth = dict(zip(np.round(np.asarray(scenario.t) * FS).astype(int),
+                     scenario.seat_true, strict=True))
     keep = t >= t[0] + pred.settling_times()['start_s']  # the settling the exposure skips
     ref = np.array([truth[int(round(s * FS))] for s in t[keep]])
     rel = np.sqrt(np.mean((y[keep] - ref) ** 2) / np.mean(ref ** 2))
@@ -201,7 +201,7 @@ def test_fir_path_matches_the_full_model_with_and_without_hitch_forces(config, d
                            hitch_torque_rms=hitch * 0.2, seed=7, start_time=1000.0)
     t, y, pred = replay(load_model(config), _streams(sc), PredictorParams(fs=fs,
                                                                           dc_window_s=0.0))
-    truth = dict(zip(np.round(np.asarray(sc['t']) * fs).astype(int), sc['seat_true'],
+    truth = dict(zip(np.round(np.asarray(sc.t) * fs).astype(int), sc.seat_true,
                      strict=True))
     settled = t >= t[0] + (pred.ir_info['n_taps'] + 64) / fs
     assert settled.sum() > 6 * fs, settled.sum()

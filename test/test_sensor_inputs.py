@@ -127,7 +127,7 @@ def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, roa
     # Prescribed-motion identity through the CLI: raw IMU values (gravity, bias) in, the full
     # model's seat out, within 1 % r.m.s. once settled; and the same exposure as without gravity.
     _, raw = road_run[rate]
-    bag = bagio.write_topics(tmp_path / 'raw', raw['topics'])
+    bag = bagio.write_topics(tmp_path / 'raw', raw.topics)
     out = tmp_path / 'pred'
     assert main(['predict', str(bag), '--config', 'rear_mounted_axle_frame.yaml', '--out',
                  str(out), '--sample-rate', str(rate)]) == 0
@@ -136,9 +136,9 @@ def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, roa
     py = got['seat/accel_predicted'].values[:, 0]
     pred = SeatPredictor(load_model('rear_mounted_axle_frame'),
                          PredictorParams(fs=rate))
-    settled = pt >= raw['t'][0] + pred.settling_times()['start_s']
-    idx = np.round((pt[settled] - raw['t'][0]) * rate).astype(int)
-    truth = raw['seat_true'][idx]
+    settled = pt >= raw.t[0] + pred.settling_times()['start_s']
+    idx = np.round((pt[settled] - raw.t[0]) * rate).astype(int)
+    truth = raw.seat_true[idx]
     rel = np.sqrt(np.mean((py[settled] - truth) ** 2) / np.mean(truth ** 2))
     print(f'vibtx predict, axle + frame IMUs with gravity at {rate:g} Hz: r.m.s. error '
           f'{100 * rel:.3f} % of the seat over {settled.sum() / rate:.1f} s')
@@ -151,8 +151,8 @@ def test_sensor_exposure_with_and_without_gravity(road_run):
     ex = []
     for run in (clean, raw):
         pred = SeatPredictor(model, PredictorParams(fs=200.0))
-        X = np.column_stack([run['inputs'][c.name] for c in model.channels])
-        _feed(pred, run['t'], X)
+        X = np.column_stack([run.inputs[c.name] for c in model.channels])
+        _feed(pred, run.t, X)
         ex.append(pred.exposure())
     for key in ('a_w', 'vdv', 'a8', 'vdv8'):
         assert getattr(ex[1], key) == pytest.approx(getattr(ex[0], key), rel=0.01), key

@@ -83,7 +83,7 @@ def runs(tmp_path_factory):
              'upright': {}}
     for name, orientations in turns.items():
         sc = simulate_scenario(full, orientations=orientations, **kw)
-        out[name] = (sc, bagio.write_topics(tmp / name, sc['topics']))
+        out[name] = (sc, bagio.write_topics(tmp / name, sc.topics))
     return out
 
 
@@ -105,12 +105,12 @@ def test_the_turned_imus_record_their_frame_and_orientation(runs):
     up, _ = runs['upright']
     sc, _ = runs['turned']
     for inp in ('front_axle', 'rear_frame'):
-        s = sc['topics'][CHANNELS[inp][0]]
+        s = sc.topics[CHANNELS[inp][0]]
         f = np.column_stack([s.column(f'linear_acceleration.{a}') for a in 'xyz'])
         q = np.column_stack([s.column(f'orientation.{a}') for a in 'xyzw'])
         np.testing.assert_allclose(q, np.broadcast_to(TURNS[inp].as_quat(), q.shape))
         world = TURNS[inp].apply(f - 0.05)  # bias on each sensor axis
-        vertical = up['topics'][CHANNELS[inp][0]].column('linear_acceleration.z') - 0.05
+        vertical = up.topics[CHANNELS[inp][0]].column('linear_acceleration.z') - 0.05
         np.testing.assert_allclose(world[:, 2], vertical, rtol=0, atol=1e-12)
         assert abs(np.mean(world[:, 2]) - G) < 0.05          # gravity is in it
         assert 0.015 < np.std(world[:, 0]) < 0.025           # horizontal noise of 0.02
@@ -120,8 +120,8 @@ def test_vibtx_predict_from_turned_imus_equals_the_upright_prediction(tmp_path, 
     up_sc, up_bag = runs['upright']
     t0, y0 = _predict(tmp_path, up_bag, f'{CONFIG}.yaml', 'upright')
     settle = SeatPredictor(load_model(CONFIG), PredictorParams(fs=FS)).settling_times()
-    ok = t0 >= up_sc['t'][0] + settle['start_s']
-    truth = up_sc['seat_true'][np.round((t0[ok] - up_sc['t'][0]) * FS).astype(int)]
+    ok = t0 >= up_sc.t[0] + settle['start_s']
+    truth = up_sc.seat_true[np.round((t0[ok] - up_sc.t[0]) * FS).astype(int)]
     assert ok.sum() > 10 * FS and _rel(y0[ok], truth) < 0.01
     _, bag = runs['turned']
     errors = {}
@@ -153,14 +153,14 @@ def test_gravity_from_the_orientation_follows_a_tilting_imu(tmp_path, runs):
     # the tilt's cosine.
     up_sc, up_bag = runs['upright']
     t0, y0 = _predict(tmp_path, up_bag, f'{CONFIG}.yaml', 'upright')
-    tilt = np.radians(8.0) * np.sin(2 * np.pi * 0.25 * up_sc['t'])
+    tilt = np.radians(8.0) * np.sin(2 * np.pi * 0.25 * up_sc.t)
     rot = Rotation.from_rotvec(np.column_stack([tilt, 0 * tilt, 0 * tilt]))
-    rear = up_sc['topics']['rear_frame/imu']
+    rear = up_sc.topics['rear_frame/imu']
     world = np.column_stack([0 * tilt, 0 * tilt, rear.column('linear_acceleration.z')])
     fields = [*(f'linear_acceleration.{a}' for a in 'xyz'),
               *(f'orientation.{a}' for a in 'xyzw'), 'orientation_covariance[0]']
     values = np.column_stack([rot.inv().apply(world), rot.as_quat(), 0 * tilt])
-    topics = dict(up_sc['topics'])
+    topics = dict(up_sc.topics)
     topics['rear_frame/imu'] = bagio.StampedSeries('rear_frame/imu', rear.msg_type, fields,
                                                    rear.stamps, values)
     bag = bagio.write_topics(tmp_path / 'tilting', topics)
@@ -248,7 +248,7 @@ def test_vibtx_simulate_records_the_readme_mounting_and_predict_reads_it(tmp_pat
     ok = t >= t[0] + start['start_s']
     sim = load_model(cfg, reduce=False)
     truth = simulate_scenario(sim, fs=200.0, duration=40.0, start_time=10.0, gravity=G,
-                              accel_bias=0.05, input_noise_rms=0.02)['seat_true']
+                              accel_bias=0.05, input_noise_rms=0.02).seat_true
     rel = _rel(y[ok], truth[np.round((t[ok] - 10.0) * 200.0).astype(int)])
     assert ok.sum() > 2000 and rel < 0.01, rel
     capsys.readouterr()
@@ -278,7 +278,7 @@ def test_gravity_orientation_without_an_orientation_is_one_line_exit_2(tmp_path,
                                         for k in CHANNELS}, 'orientation')
     line = _one_line(capsys, 'predict', str(bag), '--config', cfg, '--out',
                      str(tmp_path / 'p'))
-    first = f'{up_sc["t"][0]:.9f}'
+    first = f'{up_sc.t[0]:.9f}'
     assert re.search(rf"topic 'front_axle/imu': orientation_covariance\[0\] = -1 \(REP 145: no "
                      rf"orientation estimate\) at stamp {first} s \(8000 of 8000 messages\)",
                      line), line

@@ -16,19 +16,19 @@ import numpy as np
 
 from vibtx_ros.analysis import AlignedRecord
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.simulate import InputSignal, simulate, simulate_scenario
+from vibtx_ros.simulate import InputSignal, Scenario, simulate, simulate_scenario
 from vibtx_ros.signal.profile import SineProfile, point_inputs
 
 __all__ = ['drive', 'front_only', 'record', 'truth']
 
 
-def record(res: dict, name: str = 'sim') -> AlignedRecord:
+def record(res: Scenario, name: str = 'sim') -> AlignedRecord:
     """Return the aligned record a bag of a simulated drive gives (all rows valid)."""
-    model = res['model']
-    X = np.column_stack([res['inputs'][ch.name] for ch in model.channels])
+    model = res.model
+    X = np.column_stack([res.inputs[ch.name] for ch in model.channels])
     n = X.shape[0]
-    return AlignedRecord(bag=name, t=res['t'], X=X, y=res['seat'], valid=np.ones(n, bool),
-                         inputs_valid=np.ones(n, bool), fs=float(res['params']['fs']),
+    return AlignedRecord(bag=name, t=res.t, X=X, y=res.seat, valid=np.ones(n, bool),
+                         inputs_valid=np.ones(n, bool), fs=float(res.params['fs']),
                          topics={}, warnings=[])
 
 
@@ -39,7 +39,7 @@ def _full(config: str):
 
 @functools.cache
 def drive(config: str, perturb: tuple = (), *, seed: int = 1, duration: float = 60.0,
-          noise: float = 0.02, hitch: float = 0.0) -> dict:
+          noise: float = 0.02, hitch: float = 0.0) -> Scenario:
     """
     Simulate a drive of ``config`` at 2 m/s over ISO 8608 class C, ``perturb`` applied.
 
@@ -49,11 +49,11 @@ def drive(config: str, perturb: tuple = (), *, seed: int = 1, duration: float = 
                              hitch_force_rms=hitch, perturb=dict(perturb) or None)
 
 
-def truth(res: dict, name: str) -> float:
+def truth(res: Scenario, name: str) -> float:
     """Return the value of parameter ``name`` in the model a drive simulated."""
     from vibtx_ros.dynamics.parameters import resolve
 
-    return resolve(res['model'].config, name).value
+    return resolve(res.model.config, name).value
 
 
 @functools.cache

@@ -73,6 +73,7 @@ __all__ = [
     'band_limited_noise',
     'perturbed_model',
     'simulate',
+    'Scenario',
     'simulate_scenario',
     'wheel_offsets',
 ]
@@ -682,6 +683,49 @@ SCENARIO = Table('scenario', [
 the same names and the ``vibtx simulate`` options."""
 
 
+@dataclass(frozen=True)
+class Scenario:
+    """
+    A simulated field test: what :func:`simulate_scenario` returns.
+
+    Attributes
+    ----------
+    t : numpy.ndarray
+        ``(n,)`` header stamps, s.
+    inputs : dict of str to numpy.ndarray
+        Channel -> measured values (ground accelerations m/s^2, forces N, moments N m).
+    ground : dict of str to dict
+        Ground channel -> ``{'z', 'dz', 'd2z'}`` (m, m/s, m/s^2).
+    seat, seat_true : numpy.ndarray
+        The measured and the noise-free output acceleration, m/s^2.
+    topics : dict of str to StampedSeries
+        Topic -> recorded series (receive times = stamps) for
+        :func:`vibtx_ros.bagio.write_topics`.
+    model : Model
+        The model simulated (perturbed when asked).
+    profile : SineProfile
+        The track.
+    params : dict
+        The scenario settings, JSON-ready (the bag's metadata): ``'track_origin_time'``
+        (when the front axle was at x = 0 m, the first stamp, so the recorded track does
+        not depend on the warm-up), ``'config_sha256'`` (hash of the merged config
+        simulated), ``'model_sha256'`` (hash of its DoFs and matrices) ...
+    excitation : dict of str to numpy.ndarray
+        The forces applied, by channel of the machine simulated, N (N m).
+    """
+
+    t: np.ndarray
+    inputs: dict
+    ground: dict
+    seat: np.ndarray
+    seat_true: np.ndarray
+    topics: dict
+    model: Model
+    profile: object
+    params: dict
+    excitation: dict
+
+
 @SCENARIO.keywords
 def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                       speed: float = 2.0, duration: float = 60.0, fs: float = 500.0,
@@ -695,7 +739,7 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                       substeps: int = 4, gravity: float = 0.0, accel_bias: float = 0.0,
                       force_noise_rms: float = 0.0,
                       frame_ids: Mapping[str, str] | None = None,
-                      orientations: Mapping[str, Sequence[float]] | None = None) -> dict:
+                      orientations: Mapping[str, Sequence[float]] | None = None) -> Scenario:
     """
     Simulate a field test: a tractor (and machine) driving over an ISO 8608 track.
 
@@ -748,19 +792,9 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
 
     Returns
     -------
-    dict
-        ``'t'`` header stamps (s); ``'inputs'`` channel -> measured values
-        (ground accelerations m/s^2, forces N, moments N m); ``'ground'``
-        channel -> ``{'z', 'dz', 'd2z'}``; ``'seat'`` the measured and
-        ``'seat_true'`` the noise-free output acceleration, m/s^2;
-        ``'topics'`` topic -> :class:`~vibtx_ros.bagio.StampedSeries` (receive
-        times = stamps) for :func:`vibtx_ros.bagio.write_topics`; ``'model'`` the model
-        simulated; ``'profile'`` the track; ``'params'`` the scenario settings
-        (``'track_origin_time'``: when the front axle was at x = 0 m, the first
-        stamp, so the recorded track does not depend on the warm-up;
-        ``'config_sha256'``: hash of the merged config simulated;
-        ``'model_sha256'``: hash of its DoFs and matrices); ``'excitation'``
-        the forces applied, by channel of the machine simulated.
+    Scenario
+        The stamps, the measured inputs and seat, the noise-free seat, the topics to
+        write, the model and track simulated, the settings and the forces applied.
 
     Raises
     ------
@@ -904,9 +938,9 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
               'reduced': bool(model.reduced), 'simulated': machine.name,
               'method': res['method'], 'track_origin_time': float(start_time),
               'config_sha256': _config_hash(model), 'model_sha256': _model_hash(model)}
-    return {'t': t, 'inputs': measured, 'ground': ground, 'seat': seat,
-            'seat_true': seat_true, 'topics': topics, 'model': model, 'profile': profile,
-            'params': params, 'excitation': {k: v[::substeps][keep] for k, v in forces.items()}}
+    return Scenario(t=t, inputs=measured, ground=ground, seat=seat, seat_true=seat_true,
+                    topics=topics, model=model, profile=profile, params=params,
+                    excitation={k: v[::substeps][keep] for k, v in forces.items()})
 
 
 def _pin_sensors(model, machine, res: dict, forces: dict, substeps: int, keep: slice,

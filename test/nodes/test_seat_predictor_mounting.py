@@ -64,7 +64,7 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
               gravity=9.80665, accel_bias=0.05, input_noise_rms=0.02)
     turned = simulate_scenario(full, orientations={k: r.as_quat() for k, r in TURNS.items()},
                                **kw)
-    topics = {f'{k}/imu': turned['topics'][f'{k}/imu'] for k in TURNS}
+    topics = {f'{k}/imu': turned.topics[f'{k}/imu'] for k in TURNS}
     series = {t: (Imu, s.stamps, [dict(zip(FIELDS, row, strict=True))
                                   for row in s.select(FIELDS).values.tolist()])
               for t, s in topics.items()}
@@ -81,7 +81,7 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
         # the driver loses its orientation: 40 messages with a zero quaternion (rclpy's
         # default is the identity: w set to 0) while the rear IMU keeps going; nothing of
         # them is fed, the node says so and keeps running
-        t_end = float(turned['t'][-1])
+        t_end = float(turned.t[-1])
         bad = {'front_axle/imu': (Imu, t_end + (1 + np.arange(40)) / FS,
                                   [{'linear_acceleration.z': 9.8, 'orientation.w': 0.0}] * 40),
                'rear_frame/imu': series['rear_frame/imu'][:1] + (

@@ -308,7 +308,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
     sim = simulate_scenario(load_model('tractor', reduce=False), duration=duration, fs=fs,
                             seed=11, noise_rms=0.02, start_time=100.0)
     n = int(round(duration * fs))
-    series = {topic: (Imu, s.stamps, s.values[:, 0]) for topic, s in sim['topics'].items()}
+    series = {topic: (Imu, s.stamps, s.values[:, 0]) for topic, s in sim.topics.items()}
     assert sorted(series) == ['front_wheel/accel', 'rear_wheel/accel', 'seat/accel']
     probe = Probe('live_probe', reliable=True)   # RELIABLE publishers, depth 1000
     listener = Listener(node=probe.node).subscribe(CHANNELS)

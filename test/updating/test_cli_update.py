@@ -112,13 +112,13 @@ def test_bad_parameters_exit_2_in_one_line(args, match, capsys):
 
 def test_bag_too_short_exits_2(tmp_path, capsys):
     res = drive('tractor', (), seed=22, duration=12.0)
-    t = res['t']
+    t = res.t
     write_bag(tmp_path / 'short', {
         'front_wheel/accel': ('sensor_msgs/msg/Imu', t,
-                              {'linear_acceleration.z': res['inputs']['front_wheel']}),
+                              {'linear_acceleration.z': res.inputs['front_wheel']}),
         'rear_wheel/accel': ('sensor_msgs/msg/Imu', t,
-                             {'linear_acceleration.z': res['inputs']['rear_wheel']}),
-        'seat/accel': ('sensor_msgs/msg/Imu', t, {'linear_acceleration.z': res['seat']})})
+                             {'linear_acceleration.z': res.inputs['rear_wheel']}),
+        'seat/accel': ('sensor_msgs/msg/Imu', t, {'linear_acceleration.z': res.seat})})
     assert main(['update', str(tmp_path / 'short'), '--config', 'tractor']) == 2
     err = capsys.readouterr().err
     assert 'too short for the fit' in err and err.count('\n') == 1

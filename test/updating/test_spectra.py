@@ -18,7 +18,7 @@ NOISE = 0.1
 @pytest.fixture(scope='module')
 def tractor_drive():
     res = drive('tractor', (), seed=21, duration=40.0, noise=0.0)
-    X = np.column_stack([res['inputs'][ch.name] for ch in res['model'].channels])
+    X = np.column_stack([res.inputs[ch.name] for ch in res.model.channels])
     return res, X
 
 
@@ -29,15 +29,15 @@ def test_prediction_equals_time_integration_after_settling(tractor_drive):
     They agree once the inputs before the record have decayed (the settle time).
     """
     res, X = tractor_drive
-    model = res['model']
+    model = res.model
     settle = settle_time(model.frf_to_output, 500.0, energy=1e-7)
-    spec = fit_spectra(X, res['seat_true'], 500.0, [c.name for c in model.channels],
+    spec = fit_spectra(X, res.seat_true, 500.0, [c.name for c in model.channels],
                        settle_s=settle)
     y = spec.predict(model.frf_to_output(spec.f_pred, spec.channels))[:, 0]
     n0 = int(settle * 500)
-    err = y[n0:] - res['seat_true'][n0:]
-    assert np.sqrt(np.mean(err ** 2)) < 1e-4 * np.std(res['seat_true'])
-    assert np.abs(y[:200] - res['seat_true'][:200]).max() > 1e-2  # before: the history shows
+    err = y[n0:] - res.seat_true[n0:]
+    assert np.sqrt(np.mean(err ** 2)) < 1e-4 * np.std(res.seat_true)
+    assert np.abs(y[:200] - res.seat_true[:200]).max() > 1e-2  # before: the history shows
     # the residual of the true model vanishes against the data's own spectra
     G = spec.cross(y)
     assert np.abs(G - spec.Gxy).max() < 1e-4 * np.abs(spec.Gxy).max()
@@ -46,9 +46,9 @@ def test_prediction_equals_time_integration_after_settling(tractor_drive):
 def test_score_covariance_matches_monte_carlo(tractor_drive):
     """Cov of J^T rho from white seat noise: the formula against 300 noise realizations."""
     res, X = tractor_drive
-    model = res['model']
+    model = res.model
     n = X.shape[0]
-    spec = fit_spectra(X, res['seat_true'] + NOISE * np.random.default_rng(0).standard_normal(n),
+    spec = fit_spectra(X, res.seat_true + NOISE * np.random.default_rng(0).standard_normal(n),
                        500.0, [c.name for c in model.channels], settle_s=8.0)
     spec = spec.with_noise(np.full(spec.f.size, 2 * NOISE ** 2 / 500.0))
     rng = np.random.default_rng(1)
@@ -70,5 +70,5 @@ def test_short_record_names_what_it_needs(tractor_drive):
     res, X = tractor_drive
     with pytest.raises(SignalError, match=r'too short for the fit: 4.0 s of valid rows after '
                                           r'the 8.0 s .* 9.0 s of settled data'):
-        fit_spectra(X[:6000], res['seat_true'][:6000], 500.0, ['front_wheel', 'rear_wheel'],
+        fit_spectra(X[:6000], res.seat_true[:6000], 500.0, ['front_wheel', 'rear_wheel'],
                     settle_s=8.0, settings=FitSettings())

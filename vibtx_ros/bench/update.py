@@ -53,7 +53,7 @@ def _write_bag(folder: Path, config: str, duration: float, hitch: float) -> Path
                             noise_rms=0.02, hitch_force_rms=hitch,
                             perturb={'seat_damping': 1.5})
     path = folder / f'{config}_{duration:g}s'
-    bagio.write_topics(path, res['topics'], storage='mcap', compression=None)
+    bagio.write_topics(path, res.topics, storage='mcap', compression=None)
     return path
 
 

@@ -92,13 +92,13 @@ def simulate_bag(config: str | Path, out: str | Path, *, scenario: dict,
         model = load_model(config, reduce=reduced)
         res = simulate_scenario(model, perturb=perturb or None, orientations=orientations,
                                 **scenario)
-        params = dict(res['params'], config=str(config), sensors=sensors)
+        params = dict(res.params, config=str(config), sensors=sensors)
         custom = {'vibtx.simulate': dumps(params, indent=None, sort_keys=True)}
         if command:
             custom['vibtx.command'] = command
-        bagio.write_topics(output.path, res['topics'], storage=storage,
+        bagio.write_topics(output.path, res.topics, storage=storage,
                            compression=compression, custom_data=custom)
         output.commit()
-    seat = res['seat_true']
-    return SimulationRun(output.target, res['model'].name, params,
+    seat = res.seat_true
+    return SimulationRun(output.target, res.model.name, params,
                          float(np.sqrt(np.mean(seat ** 2))))

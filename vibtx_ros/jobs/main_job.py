@@ -82,7 +82,7 @@ def find_bag(name: str | None) -> tuple[Path | None, str]:
 def _simulate(config: str, out: Path) -> Path:
     """Simulate the default drive (:data:`DEMO_DRIVE`) on the unreduced model into ``out``."""
     sc = simulate_scenario(load_model(config, reduce=False), **DEMO_DRIVE)
-    bagio.write_topics(out, sc['topics'], storage='mcap')
+    bagio.write_topics(out, sc.topics, storage='mcap')
     return out
 
 
