@@ -18,7 +18,7 @@ from scipy import signal
 from scipy.stats import norm
 
 from vibtx_ros import bagio
-from vibtx_ros.analysis import (AnalysisParams, analyze_bag,
+from vibtx_ros.analysis import (AnalysisParams, TimeComparison, analyze_bag,
                                 analyze_streams)
 from vibtx_ros.signal.highpass import highpass
 
@@ -74,16 +74,28 @@ def test_h1_equals_transmissibility_within_random_error(nominal):
     assert ch.peak['model']['f_hz'] == pytest.approx(r * fn, abs=0.02)
 
 
+def test_time_comparison_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['time']
+    assert list(d) == ['rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error',
+                       'rms_ratio_db', 'correlation', 'n', 's', 'runs', 'note']
+    assert TimeComparison(**d) == res.time
+    assert d['rel_rms_error'] == pytest.approx(d['rms_error'] / d['rms_measured'], rel=1e-12)
+    assert d['s'] == pytest.approx(d['n'] / res.grid['fs'], rel=1e-12)
+    # no stretch of 1 s to compare: report.json has only the count and the time, not NaNs
+    assert TimeComparison().to_dict() == {'n': 0, 's': 0.0}
+
+
 def test_time_domain_and_exposure_against_the_injected_noise(nominal):
     res = nominal['result']
     y0 = nominal['y0']
     assert res.prediction['source'] == 'offline'
     # Predicted = noise-free seat: the r.m.s. error is the injected noise.
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.05)
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.05)
     s0 = float(np.std(y0))
-    assert res.time['correlation'] == pytest.approx(s0 / math.hypot(s0, NOISE), abs=2e-3)
-    assert res.time['rms_predicted'] == pytest.approx(s0, rel=0.02)
-    assert res.time['s'] > 100.0
+    assert res.time.correlation == pytest.approx(s0 / math.hypot(s0, NOISE), abs=2e-3)
+    assert res.time.rms_predicted == pytest.approx(s0, rel=0.02)
+    assert res.time.s > 100.0
     ex = res.exposure
     for key in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8'):
         assert ex['measured'][key] > 0 and ex['predicted'][key] > 0
@@ -154,7 +166,7 @@ def test_recorded_prediction_is_used_when_present(tmp_path, nominal):
         bag, {'seat/accel_predicted': ['linear_acceleration.z']})['seat/accel_predicted']
         .stamps[0]), abs=1e-6)
     # The recorded prediction is the exact noise-free seat: the error is the noise alone.
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.05)
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.05)
 
 
 def test_mimo_h1_with_independent_inputs(tmp_path):
@@ -214,4 +226,4 @@ def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
         assert all(b['basis'] == 'predicted_siso' for b in ch.bands if not b['trusted'])
         assert not ch.flagged
     assert not res.seat['flagged_bands_hz']
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.1)
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.1)

@@ -41,8 +41,8 @@ def test_nominal_tractor_matches_and_warns_about_delayed_wheels(tmp_path, tracto
     assert any('MIMO H1 not trusted' in w and 'rear_wheel in ' in w for w in res.warnings)
     assert res.flagged == [] and res.seat['flagged_bands_hz'] == []
     # Reduced model + FIR against the exact full-model simulation: the error is the noise.
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.15)
-    assert res.time['correlation'] > 0.999
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.15)
+    assert res.time.correlation > 0.999
     for ch in res.channels:
         c = ch.peak['comparison']
         assert abs(c['height_error_db']) < 0.2 and abs(c['f_error_hz']) < 0.05
@@ -65,7 +65,7 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
     assert c['height_error_db'] < 0
     assert c['height_error_db'] == pytest.approx(sdof, abs=0.5)
     assert abs(rear.peak['measured']['f_hz'] - F_SEAT) < 0.3
-    assert res.time['rms_measured'] < res.time['rms_predicted']
+    assert res.time.rms_measured < res.time.rms_predicted
     assert res.exposure['error_db']['a_w'] > 0.5      # the model overpredicts exposure
 
 

@@ -34,7 +34,7 @@ def test_a_failing_step_keeps_what_the_steps_before_it_found():
                                                                                    abs=0.01)
     assert res.prediction['source'] == 'offline'
     assert res.topics['seat/accel']['used'] == t.size       # gridded accounting
-    assert res.f.size == 0 and res.channels == [] and res.time == {}
+    assert res.f.size == 0 and res.channels == [] and res.time is None
 
 
 def _two_modes(f):

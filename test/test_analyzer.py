@@ -47,7 +47,7 @@ def test_summary_values_are_the_result_numbers(tractor):
     assert top.name == 'transmissibility_analyzer: summary' and top.hardware_id == tractor.bag
     assert top.level == ('WARN' if tractor.flagged else 'OK')
     v = top.values
-    assert float(str(v['rms_measured'])) == tractor.time['rms_measured']  # str(float) exact
+    assert float(str(v['rms_measured'])) == tractor.time.rms_measured  # str(float) exact
     assert v['fs_hz'] == tractor.grid['fs'] and v['window_s'] == 60.0
     assert v['segment_s'] == tractor.spectral['nperseg'] / tractor.grid['fs']  # maybe halved
     assert 0.0 < v['seat_coherent_fraction'] <= 1.0

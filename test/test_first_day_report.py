@@ -99,9 +99,9 @@ def test_every_exposure_says_its_window():
     _, res = worn_analysis()
     ex = res.exposure['measured']
     # the exposure is over the compared rows, the same as the time-domain comparison's
-    assert ex['duration_s'] == pytest.approx(res.time['s'])
+    assert ex['duration_s'] == pytest.approx(res.time.s)
     first = exposure_lines(res)[0]
-    assert f'over the {fmt(res.time["s"])} s compared with the prediction' in first, first
+    assert f'over the {fmt(res.time.s)} s compared with the prediction' in first, first
     row = {'label': 'rear_mounted', 'a_w': 0.414, 'a8': 0.414, 'vdv': 1.7, 'vdv8': 7.0,
            'mtvv': 0.8, 'notes': []}
     text = format_replay(SimpleNamespace(bag='b', compared_s=113.1, rows=[row], measured=row,

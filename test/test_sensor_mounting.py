@@ -201,7 +201,7 @@ def test_the_analysis_of_a_turned_seat_imu_is_the_upright_ones(tmp_path, runs):
     for key in ('a_w', 'vdv'):
         assert got.exposure['measured'][key] == pytest.approx(ref.exposure['measured'][key],
                                                               rel=1e-6)
-    assert got.time['rel_rms_error'] == pytest.approx(ref.time['rel_rms_error'], rel=1e-5)
+    assert got.time.rel_rms_error == pytest.approx(ref.time.rel_rms_error, rel=1e-5)
 
 
 def _readme_example(path) -> str:

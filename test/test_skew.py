@@ -94,7 +94,7 @@ def test_the_analysis_corrects_the_same_skew(tmp_path):
                                'seat/accel': (IMU, t, {Z: y})}, storage='mcap')
     res = analyze_bag(tmp_path / 'b', sdof_model(), params=AnalysisParams(segment_s=2.0))
     assert any(f'corrected by +{SKEW:.3f} s' in w for w in res.warnings), res.warnings
-    assert res.time['correlation'] > 0.99  # aligned again: the offline prediction fits
+    assert res.time.correlation > 0.99  # aligned again: the offline prediction fits
 
 
 def test_the_streaming_engine_names_a_fixed_skew_while_it_waits():

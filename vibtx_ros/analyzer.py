@@ -18,6 +18,7 @@ from collections.abc import Mapping
 import numpy as np
 
 from vibtx_ros.analysis import OPTIONS
+from vibtx_ros.analysis.exposure import TimeComparison
 from vibtx_ros.health import Diagnostic
 from vibtx_ros.slug import topic_slug
 from vibtx_ros.predictor import INPUT_QOS, MODEL_CONFIG
@@ -162,7 +163,7 @@ def seat_coherent_fraction(result) -> float:
 
 
 def _summary_values(result) -> dict:
-    g, sp, t = result.grid or {}, result.spectral or {}, result.time or {}
+    g, sp, t = result.grid or {}, result.spectral or {}, result.time or TimeComparison()
     kv = {'status': result.status, 'error': result.error, 'model': result.model,
           'prediction': (result.prediction or {}).get('source', ''),
           'duration_s': g.get('duration_s'), 'compared_s': g.get('compared_s'),
@@ -170,7 +171,7 @@ def _summary_values(result) -> dict:
           'segment_s': (sp['nperseg'] / g['fs'] if sp.get('nperseg') and g.get('fs')
                         else None)}
     for k in ('rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error', 'correlation'):
-        kv[k] = t.get(k)
+        kv[k] = getattr(t, k)
     kv['seat_coherent_fraction'] = seat_coherent_fraction(result)
     for who in ('measured', 'predicted'):
         for k, v in ((result.exposure or {}).get(who) or {}).items():
@@ -226,7 +227,7 @@ def summary(result, extra: Mapping | None = None) -> list[Diagnostic]:
     if result.status == 'error':
         message = f'error: {result.error}'
     else:
-        rel = (result.time or {}).get('rel_rms_error')
+        rel = result.time.rel_rms_error if result.time else None
         err = f'{100 * rel:.1f} %' if rel is not None and math.isfinite(rel) else 'n/a'
         message = (f'{result.status}: {len(flagged)} flagged bands, seat r.m.s. error {err}'
                    + (f'; {result.error}' if result.error else ''))

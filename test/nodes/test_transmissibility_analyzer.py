@@ -367,7 +367,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
         load_model('tractor.yaml'), params=AnalysisParams(segment_s=4.0), name='live')
     for ch in ref.channels:
         assert fracs[ch.name] == pytest.approx(ch.frac, rel=1e-9)
-    assert float(top['rel_rms_error']) == pytest.approx(ref.time['rel_rms_error'], rel=1e-9)
+    assert float(top['rel_rms_error']) == pytest.approx(ref.time.rel_rms_error, rel=1e-9)
     # The physical parameters of the simulated (nominal) tractor: none departs.
     msg = next(m for m in reversed(params_msgs) if values(
         m, 'transmissibility_analyzer: parameters').get('front_wheel/accel.received') == str(n))

@@ -13,7 +13,7 @@ Accelerations are in m/s^2 (VDV in m/s^1.75), times in s, rates in Hz.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -21,7 +21,8 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
 
-__all__ = ['EXPOSURE_KEYS', 'TimeDomain', 'excerpt', 'exposure_over', 'time_domain']
+__all__ = ['EXPOSURE_KEYS', 'TimeComparison', 'TimeDomain', 'excerpt', 'exposure_over',
+           'time_domain']
 
 EXPOSURE_KEYS = ('a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8')
 
@@ -100,13 +101,60 @@ def excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: f
 
 
 @dataclass(frozen=True)
+class TimeComparison:
+    """
+    Measured and predicted seat acceleration compared in the time domain.
+
+    Over the compared rows: valid, settled runs of 1 s or more, each with its mean
+    removed (gravity, offsets). With no such run only :attr:`n` (0) and :attr:`s` (0.0)
+    are set; the values are ``None`` then (not computed, not a number).
+
+    Attributes
+    ----------
+    rms_measured, rms_predicted, rms_error : float or None
+        R.m.s. of the measured and of the predicted seat acceleration and of their
+        difference (predicted - measured), m/s^2.
+    rel_rms_error : float or None
+        ``rms_error / rms_measured`` (NaN without measured vibration).
+    rms_ratio_db : float or None
+        ``20 log10(rms_measured / rms_predicted)``, dB.
+    correlation : float or None
+        Correlation coefficient of the two.
+    n : int
+        Rows compared.
+    s : float
+        Time compared, s.
+    runs : int or None
+        Valid runs the rows come from.
+    note : str or None
+        How the values were computed.
+    """
+
+    rms_measured: float | None = None
+    rms_predicted: float | None = None
+    rms_error: float | None = None
+    rel_rms_error: float | None = None
+    rms_ratio_db: float | None = None
+    correlation: float | None = None
+    n: int = 0
+    s: float = 0.0
+    runs: int | None = None
+    note: str | None = None
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict (``report.json`` ``time``)."""
+        return {f.name: getattr(self, f.name) for f in fields(self)
+                if getattr(self, f.name) is not None}
+
+
+@dataclass(frozen=True)
 class TimeDomain:
     """
     The time-domain comparison of one record.
 
     Parameters
     ----------
-    time : dict
+    time : TimeComparison or None
         :attr:`AnalysisResult.time <vibtx_ros.analysis.AnalysisResult>`.
     exposure : dict
         :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
@@ -116,7 +164,7 @@ class TimeDomain:
         No stretch long enough to compare.
     """
 
-    time: dict
+    time: TimeComparison | None
     exposure: dict = field(default_factory=dict)
     excerpt: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
@@ -143,23 +191,24 @@ def time_domain(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, f
     Returns
     -------
     TimeDomain
-        The values, or only ``time = {'n': 0, 's': 0.0}`` and a warning when no valid
-        stretch of 1 s or more exists.
+        The values, or only ``time = TimeComparison()`` (n = 0) and a warning when no
+        valid stretch of 1 s or more exists.
     """
     runs = [r for r in row_runs(ok) if r[1] - r[0] >= int(fs)]
     if not runs:
-        return TimeDomain({'n': 0, 's': 0.0}, warnings=[
+        return TimeDomain(TimeComparison(), warnings=[
             'no valid stretch of 1 s or more: no time-domain comparison'])
     m = np.concatenate([ym[a:b] - np.mean(ym[a:b]) for a, b in runs])
     p = np.concatenate([yp[a:b] - np.mean(yp[a:b]) for a, b in runs])
     e = p - m
     rms_m, rms_p, rms_e = (float(np.sqrt(np.mean(x ** 2))) for x in (m, p, e))
     corr = float(np.corrcoef(m, p)[0, 1]) if rms_m > 0 and rms_p > 0 else math.nan
-    time = {'rms_measured': rms_m, 'rms_predicted': rms_p, 'rms_error': rms_e,
-            'rel_rms_error': rms_e / rms_m if rms_m > 0 else math.nan,
-            'rms_ratio_db': float(20 * np.log10(rms_m / rms_p)) if rms_p > 0 else math.nan,
-            'correlation': corr, 'n': int(m.size), 's': m.size / fs, 'runs': len(runs),
-            'note': 'means removed per valid run (gravity, offsets)'}
+    time = TimeComparison(
+        rms_measured=rms_m, rms_predicted=rms_p, rms_error=rms_e,
+        rel_rms_error=rms_e / rms_m if rms_m > 0 else math.nan,
+        rms_ratio_db=float(20 * np.log10(rms_m / rms_p)) if rms_p > 0 else math.nan,
+        correlation=corr, n=int(m.size), s=m.size / fs, runs=len(runs),
+        note='means removed per valid run (gravity, offsets)')
     ex_m = exposure_over(ym, runs, fs, params.exposure_s)
     ex_p = exposure_over(yp, runs, fs, params.exposure_s)
     exposure = {'measured': ex_m, 'predicted': ex_p,

@@ -226,7 +226,7 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         if dead_seat:
             td = time_domain(g.t, X[:, q], pred.y, ok, g.fs, params)
             td.exposure['measured'] = {'level': 'no measurement', 'no_measurement': dead_seat}
-            done['time'] = TimeDomain({}, td.exposure, {}, [])
+            done['time'] = TimeDomain(None, td.exposure, {}, [])
             raise SignalError(f'{name}: {dead_seat}: no comparison with the model; exposure: '
                               'no measurement')
         S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),

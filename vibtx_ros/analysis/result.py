@@ -15,6 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
+from vibtx_ros.analysis.exposure import TimeComparison
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.jsonio import jsonable
@@ -167,8 +168,9 @@ class AnalysisResult:
         Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
         ``H_pm, coherence_pm`` (predicted -> measured), ``bands``, ``topic`` and
         ``message_field`` of the measured seat.
-    time : dict
-        ``rms_measured, rms_predicted, rms_error, rel_rms_error, correlation, n, s``.
+    time : TimeComparison or None
+        Measured vs predicted seat in the time domain
+        (:class:`~vibtx_ros.analysis.exposure.TimeComparison`; ``None``: not reached).
     exposure : dict
         ``{'measured': {...}, 'predicted': {...}}`` ISO 2631-1 values (m/s^2, m/s^1.75).
     excerpt : dict
@@ -193,7 +195,7 @@ class AnalysisResult:
     channels: list[ChannelResult] = field(default_factory=list)
     mimo: dict | None = None
     seat: dict = field(default_factory=dict)
-    time: dict = field(default_factory=dict)
+    time: TimeComparison | None = None
     exposure: dict = field(default_factory=dict)
     excerpt: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
@@ -236,7 +238,8 @@ class AnalysisResult:
             'params': self.params.as_dict(), 'topics': self.topics, 'grid': self.grid,
             'prediction': self.prediction, 'spectral': self.spectral,
             'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
-            'seat': seat, 'time': self.time, 'exposure': self.exposure,
+            'seat': seat, 'time': self.time.to_dict() if self.time is not None else {},
+            'exposure': self.exposure,
             'flagged': self.flagged, 'warnings': self.warnings, 'dropped': self.dropped,
         })
 

@@ -303,7 +303,8 @@ def _analysis(path: Path, req, model) -> dict:
            'rss_start_kb': rss0, 'status': res.status, 'message': res.error}
     out['read'] = {t.lstrip('/'): int(c.get('read', 0)) for t, c in res.topics.items()}
     out['n_messages'] = sum(out['read'].values())
-    out['rel_rms_error'] = float(res.time.get('rel_rms_error', np.nan))
+    rel = res.time.rel_rms_error if res.time else None
+    out['rel_rms_error'] = float(np.nan if rel is None else rel)
     out['n_flagged'] = len(res.flagged)
     out['prediction'] = res.prediction.get('source')
     out['grid_s'] = float(res.grid.get('duration_s', np.nan))

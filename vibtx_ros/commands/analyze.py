@@ -107,10 +107,10 @@ def _print_one(run: AnalysisRun, out: Path, config: dict) -> None:
         dropped = {k: v for k, v in c.get('dropped', {}).items() if v}
         print(f'  {topic:<24} read {c.get("read", 0):>7}  used {c.get("used", 0):>7}  '
               f'dropped {dropped or 0}  gaps {c.get("gaps", 0)}/{c.get("long_gaps", 0)} long')
-    if 'rms_measured' in result.time:
-        t = result.time
+    t = result.time
+    if t is not None and t.rms_measured is not None:
         print(f'prediction {result.prediction.get("source")}: seat r.m.s. measured '
-              f'{fmt(t["rms_measured"])} predicted {fmt(t["rms_predicted"])} m/s^2')
+              f'{fmt(t.rms_measured)} predicted {fmt(t.rms_predicted)} m/s^2')
     for line in evidence_lines(result, doc, run.causes, config):
         print(line)
     print(f'report: {printable(out / "index.html")}' if (out / 'index.html').exists()

@@ -124,8 +124,8 @@ class MainJobRun:
             'verdict': doc.get('verdict'), 'analysis': doc.get('analysis'),
             'model': self.model, 'bag': printable(self.bag), 'bag_origin': self.origin,
             'status': result.status, 'warnings': result.warnings,
-            'seat_rms_error_rel': result.time.get('rel_rms_error'),
-            'seat_correlation': result.time.get('correlation'),
+            'seat_rms_error_rel': result.time.rel_rms_error if result.time else None,
+            'seat_correlation': result.time.correlation if result.time else None,
             'compared_s': result.grid.get('compared_s'),
             'exposure': result.exposure,
             'exposure_verdict': {w: exposure_verdict(result.exposure.get(w, {}))

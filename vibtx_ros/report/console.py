@@ -93,9 +93,9 @@ def evidence_lines(result, doc: dict, causes, config) -> list[str]:
     t = result.time
     lines = [f'seat level: {len(flags["seat"])} of {n_bands} 1/3-octave bands flagged '
              f'({bands_text(flags["seat"])})'
-             + (f"; r.m.s. error {fmt(100 * t['rel_rms_error'])} % of the measured r.m.s., "
-                f"correlation {fmt(t.get('correlation'), 'unit')}, {fmt(t.get('s'))} s "
-                'compared' if 'rel_rms_error' in t else '')]
+             + (f'; r.m.s. error {fmt(100 * t.rel_rms_error)} % of the measured r.m.s., '
+                f"correlation {fmt(t.correlation, 'unit')}, {fmt(t.s)} s "
+                'compared' if t is not None and t.rel_rms_error is not None else '')]
     lines += exposure_lines(result)
     if causes is not None:
         lines.append(format_causes(causes, config))

@@ -46,7 +46,7 @@ from pathlib import Path
 import numpy as np
 
 from vibtx_ros import interrupt
-from vibtx_ros.analysis import AnalysisResult, ChannelResult
+from vibtx_ros.analysis import AnalysisResult, ChannelResult, TimeComparison
 from vibtx_ros.jsonio import jsonable, write_json
 from vibtx_ros.errors import printable
 from vibtx_ros.report import plots as _plots
@@ -325,7 +325,7 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
     """
     rows = []
     for r in results:
-        t, ex = r.time, r.exposure
+        t, ex = r.time or TimeComparison(), r.exposure
         flagged = r.flagged
         worst = None
         for ch in r.channels:
@@ -342,9 +342,9 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
             'messages_read': sum(c.get('read', 0) for c in r.topics.values()),
             'messages_dropped': sum(c.get('dropped_total', 0) for c in r.topics.values()),
             'prediction': r.prediction.get('source', ''),
-            'rms_measured': t.get('rms_measured'), 'rms_predicted': t.get('rms_predicted'),
-            'rms_error': t.get('rms_error'), 'rel_rms_error': t.get('rel_rms_error'),
-            'correlation': t.get('correlation'),
+            'rms_measured': t.rms_measured, 'rms_predicted': t.rms_predicted,
+            'rms_error': t.rms_error, 'rel_rms_error': t.rel_rms_error,
+            'correlation': t.correlation,
             'a_w_measured': meas.get('a_w'), 'a_w_predicted': pred.get('a_w'),
             'a_w_error_db': ex.get('error_db', {}).get('a_w'),
             'vdv_measured': meas.get('vdv'), 'vdv_predicted': pred.get('vdv'),

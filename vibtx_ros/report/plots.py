@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vibtx_ros.analysis.exposure import TimeComparison
 from vibtx_ros.report.text import exposure_verdict, fmt, signal_name
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
@@ -484,11 +485,11 @@ def plot_psd(path: Path, res, source: str) -> None:
         ax.set_ylim(max(lim[0], lim[1] * 1e-7), lim[1])
     _shade_bands(ax, s['bands'])
     ax.set_ylabel('PSD ((m/s²)²/Hz)')
-    t = res.time
+    t = res.time or TimeComparison()
     ax.set_title(f'{seat_name(res)}: measured vs predicted PSD\n{source}: r.m.s. measured '
-                 f'{fmt(t.get("rms_measured"))} m/s², predicted '
-                 f'{fmt(t.get("rms_predicted"))} m/s², correlation '
-                 f'{fmt(t.get("correlation"), "unit")}', fontsize=10, y=TITLE_Y)
+                 f'{fmt(t.rms_measured)} m/s², predicted '
+                 f'{fmt(t.rms_predicted)} m/s², correlation '
+                 f'{fmt(t.correlation, "unit")}', fontsize=10, y=TITLE_Y)
     ax.legend(**LEGEND)
     _error_bars(axe, s['bands'], p, 'level_error_db')
     axe.set_ylabel('measured / predicted\n1/3-octave level (dB)')
