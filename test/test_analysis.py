@@ -18,8 +18,8 @@ from scipy import signal
 from scipy.stats import norm
 
 from vibtx_ros import bagio
-from vibtx_ros.analysis import (AnalysisParams, TimeComparison, analyze_bag,
-                                analyze_streams)
+from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
+                                TimeComparison, analyze_bag, analyze_streams)
 from vibtx_ros.signal.highpass import highpass
 
 FS = 200.0
@@ -86,6 +86,24 @@ def test_time_comparison_writes_the_keys_report_json_had(nominal):
     assert TimeComparison().to_dict() == {'n': 0, 's': 0.0}
 
 
+def test_exposure_comparison_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['exposure']
+    assert list(d) == ['measured', 'predicted', 'error_db', 'weighting', 'k', 'exposure_s']
+    seat = ['a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8', 'duration_s', 'runs', 'level']
+    assert list(d['measured']) == list(d['predicted']) == seat
+    assert list(d['error_db']) == ['a_w', 'mtvv', 'vdv', 'a8', 'vdv8']
+    back = ExposureComparison(**dict(d, measured=SeatExposure(**d['measured']),
+                                     predicted=SeatExposure(**d['predicted'])))
+    assert back == res.exposure
+    m, p = res.exposure.measured, res.exposure.predicted
+    assert d['error_db']['a_w'] == pytest.approx(20 * math.log10(p.a_w / m.a_w), rel=1e-12)
+    # a dead seat sensor: the level and the reason only, as report.json has them
+    dead = SeatExposure(level='no measurement', no_measurement='seat/accel is constant')
+    assert ExposureComparison(dead).to_dict() == {
+        'measured': {'level': 'no measurement', 'no_measurement': 'seat/accel is constant'}}
+
+
 def test_time_domain_and_exposure_against_the_injected_noise(nominal):
     res = nominal['result']
     y0 = nominal['y0']
@@ -98,11 +116,11 @@ def test_time_domain_and_exposure_against_the_injected_noise(nominal):
     assert res.time.s > 100.0
     ex = res.exposure
     for key in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8'):
-        assert ex['measured'][key] > 0 and ex['predicted'][key] > 0
+        assert getattr(ex.measured, key) > 0 and getattr(ex.predicted, key) > 0
         # White noise of 0.05 m/s^2 adds little weighted energy to a 0.3 m/s^2 a_w.
-        assert abs(ex['error_db'][key]) < 0.3, (key, ex['error_db'][key])
+        assert abs(ex.error_db[key]) < 0.3, (key, ex.error_db[key])
     # A(8) = a_w sqrt(T/8 h) with T = 8 h.
-    assert ex['measured']['a8'] == pytest.approx(ex['measured']['a_w'], rel=1e-12)
+    assert ex.measured.a8 == pytest.approx(ex.measured.a_w, rel=1e-12)
     assert res.flagged == []
     assert not res.seat['flagged_bands_hz']
 

@@ -97,9 +97,9 @@ def test_every_exposure_says_its_window():
     from vibtx_ros.report.text import exposure_lines, fmt
 
     _, res = worn_analysis()
-    ex = res.exposure['measured']
+    ex = res.exposure.measured
     # the exposure is over the compared rows, the same as the time-domain comparison's
-    assert ex['duration_s'] == pytest.approx(res.time.s)
+    assert ex.duration_s == pytest.approx(res.time.s)
     first = exposure_lines(res)[0]
     assert f'over the {fmt(res.time.s)} s compared with the prediction' in first, first
     row = {'label': 'rear_mounted', 'a_w': 0.414, 'a8': 0.414, 'vdv': 1.7, 'vdv8': 7.0,

@@ -40,7 +40,7 @@ def test_a_100_hz_bag_analyses_with_the_band_limit_stated(drives):
     # the same drive at 250 Hz: a_w within the estimate of what lies above 50 Hz plus the
     # weighting's design error (< 2.5 % in magnitude below 40 Hz, far less on a_w)
     for who in ('measured', 'predicted'):
-        a, b = low.exposure[who]['a_w'], ref.exposure[who]['a_w']
+        a, b = low.exposure.of(who).a_w, ref.exposure.of(who).a_w
         assert b / a - 1 == pytest.approx(bl['estimate'], abs=0.01), who
     assert low.time.rel_rms_error < 0.05
     for ch in low.channels:

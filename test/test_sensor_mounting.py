@@ -199,8 +199,8 @@ def test_the_analysis_of_a_turned_seat_imu_is_the_upright_ones(tmp_path, runs):
         np.testing.assert_allclose(a.H, b.H, rtol=1e-7, atol=1e-9 * np.abs(b.H).max())
         np.testing.assert_allclose(a.coherence, b.coherence, rtol=0, atol=1e-7)
     for key in ('a_w', 'vdv'):
-        assert got.exposure['measured'][key] == pytest.approx(ref.exposure['measured'][key],
-                                                              rel=1e-6)
+        assert getattr(got.exposure.measured, key) == pytest.approx(
+            getattr(ref.exposure.measured, key), rel=1e-6)
     assert got.time.rel_rms_error == pytest.approx(ref.time.rel_rms_error, rel=1e-5)
 
 

@@ -174,7 +174,8 @@ def _summary_values(result) -> dict:
         kv[k] = getattr(t, k)
     kv['seat_coherent_fraction'] = seat_coherent_fraction(result)
     for who in ('measured', 'predicted'):
-        for k, v in ((result.exposure or {}).get(who) or {}).items():
+        e = result.exposure.of(who) if result.exposure else None
+        for k, v in (e.to_dict() if e else {}).items():
             kv[f'exposure.{who}.{k}'] = v
     for topic, c in result.topics.items():
         for k in ('read', 'used', 'dropped_total', 'gaps'):

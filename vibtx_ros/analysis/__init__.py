@@ -53,7 +53,8 @@ object; :mod:`~vibtx_ros.analysis.pipeline` composes them:
 The report (:mod:`vibtx_ros.report`) builds on this package, never the reverse.
 """
 
-from vibtx_ros.analysis.exposure import TimeComparison, exposure_over
+from vibtx_ros.analysis.exposure import (ExposureComparison, SeatExposure, TimeComparison,
+                                        exposure_over)
 from vibtx_ros.analysis.fleet import analyze_bags, find_bags
 from vibtx_ros.analysis.grid import AlignedRecord, aligned_streams, read_aligned
 from vibtx_ros.analysis.params import OPTIONS, SETTINGS, AnalysisParams
@@ -63,7 +64,8 @@ from vibtx_ros.analysis.result import AnalysisResult, ChannelResult, PartialAnal
 from vibtx_ros.analysis.rows import row_runs, settled_rows
 
 __all__ = ['OPTIONS', 'SETTINGS', 'AlignedRecord', 'AnalysisParams', 'AnalysisResult',
-           'ChannelResult', 'PartialAnalysisError', 'Predictor', 'TimeComparison',
+           'ChannelResult', 'ExposureComparison', 'PartialAnalysisError', 'Predictor',
+           'SeatExposure', 'TimeComparison',
            'aligned_streams', 'analyze_bag', 'analyze_bags', 'analyze_streams',
            'default_predictor', 'exposure_over', 'find_bags', 'read_aligned', 'row_runs',
            'settled_rows']

@@ -21,14 +21,109 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
 
-__all__ = ['EXPOSURE_KEYS', 'TimeComparison', 'TimeDomain', 'excerpt', 'exposure_over',
-           'time_domain']
+__all__ = ['EXPOSURE_KEYS', 'ExposureComparison', 'SeatExposure', 'TimeComparison', 'TimeDomain',
+           'excerpt', 'exposure_over', 'time_domain']
 
 EXPOSURE_KEYS = ('a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8')
 
 
+def _set(obj) -> dict:
+    """Return the fields of ``obj`` that are set (not ``None``), in their order."""
+    return {f.name: v for f in fields(obj) if (v := getattr(obj, f.name)) is not None}
+
+
+@dataclass(frozen=True)
+class SeatExposure:
+    """
+    ISO 2631-1 values (Wk, k = 1) of a vertical seat acceleration over runs of rows.
+
+    A value not computed is ``None`` (a seat without measurement has only :attr:`level`
+    and :attr:`no_measurement`).
+
+    Attributes
+    ----------
+    a_w, mtvv : float or None
+        Weighted r.m.s. and maximum transient vibration value, m/s^2.
+    vdv : float or None
+        Vibration dose value, m/s^1.75.
+    crest_factor : float or None
+        Peak over a_w.
+    a8 : float or None
+        Daily exposure A(8), m/s^2.
+    vdv8 : float or None
+        Daily VDV(8), m/s^1.75.
+    duration_s : float or None
+        Time the values are over, s.
+    runs : int or None
+        Runs combined.
+    level : str
+        ``'OK'``, ``'WARN'``, ``'ERROR'``, ``''`` (no run) or ``'no measurement'``.
+    no_measurement : str or None
+        Why the seat has no measurement (a dead sensor).
+    """
+
+    a_w: float | None = None
+    mtvv: float | None = None
+    vdv: float | None = None
+    crest_factor: float | None = None
+    a8: float | None = None
+    vdv8: float | None = None
+    duration_s: float | None = None
+    runs: int | None = None
+    level: str = ''
+    no_measurement: str | None = None
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict (``report.json`` ``exposure.measured``)."""
+        return _set(self)
+
+
+@dataclass(frozen=True)
+class ExposureComparison:
+    """
+    The ISO 2631-1 exposure of the measured and of the predicted seat, compared.
+
+    Attributes
+    ----------
+    measured : SeatExposure
+        Of the measured seat.
+    predicted : SeatExposure or None
+        Of the predicted seat (``None``: not computed).
+    error_db : dict of str to float or None
+        Predicted over measured, ``20 log10``, dB, per value (``a_w``, ``mtvv``,
+        ``vdv``, ``a8``, ``vdv8``; NaN where either is 0).
+    weighting : str or None
+        ``'Wk'``.
+    k : float or None
+        Axis factor, 1.0.
+    exposure_s : float or None
+        Daily exposure duration of A(8) and VDV(8), s.
+    """
+
+    measured: SeatExposure
+    predicted: SeatExposure | None = None
+    error_db: dict[str, float] | None = None
+    weighting: str | None = None
+    k: float | None = None
+    exposure_s: float | None = None
+
+    def of(self, who: str) -> SeatExposure | None:
+        """Return :attr:`measured` or :attr:`predicted` by name (``None``: not computed)."""
+        return {'measured': self.measured, 'predicted': self.predicted}[who]
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict (``report.json`` ``exposure``)."""
+        d = _set(self)
+        for who in ('measured', 'predicted'):
+            if who in d:
+                d[who] = d[who].to_dict()
+        if 'error_db' in d:
+            d['error_db'] = dict(d['error_db'])
+        return d
+
+
 def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
-                  exposure_s: float = 8 * 3600.0) -> dict:
+                  exposure_s: float = 8 * 3600.0) -> SeatExposure:
     """
     ISO 2631-1 values (Wk, k = 1) of a vertical acceleration over runs of rows, combined.
 
@@ -49,9 +144,9 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
 
     Returns
     -------
-    dict
-        ``a_w, mtvv, vdv, crest_factor, a8, vdv8`` (m/s^2, m/s^1.75),
-        ``duration_s``, ``runs`` and the exposure ``level``.
+    SeatExposure
+        ``a_w, mtvv, vdv, crest_factor, a8, vdv8`` (m/s^2, m/s^1.75, NaN without a
+        run), ``duration_s``, ``runs`` and the exposure ``level``.
     """
     parts = []
     for i0, i1 in runs:
@@ -59,22 +154,22 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
         m = exposure_metrics(x, fs, kind='Wk', k=1.0, exposure_s=exposure_s)
         parts.append((i1 - i0, {k: float(getattr(m, k)) for k in EXPOSURE_KEYS}))
     if not parts:
-        return {k: math.nan for k in EXPOSURE_KEYS} | {'duration_s': 0.0, 'runs': 0,
-                                                       'level': ''}
+        return SeatExposure(**dict.fromkeys(EXPOSURE_KEYS, math.nan), duration_s=0.0, runs=0,
+                            level='')
     if len(parts) == 1:
         n, m = parts[0]
-        return m | {'duration_s': n / fs, 'runs': 1, 'level': exposure_level(m['a8'],
-                                                                             m['vdv8'])}
+        return SeatExposure(**m, duration_s=n / fs, runs=1,
+                            level=exposure_level(m['a8'], m['vdv8']))
     n_tot = sum(n for n, _ in parts)
     a_w = math.sqrt(sum(n * m['a_w'] ** 2 for n, m in parts) / n_tot)
     vdv = sum(m['vdv'] ** 4 for _, m in parts) ** 0.25
     t_meas = n_tot / fs
     a8 = a_w * math.sqrt(exposure_s / 28800.0)
     vdv8 = vdv * (exposure_s / t_meas) ** 0.25
-    return {'a_w': a_w, 'mtvv': max(m['mtvv'] for _, m in parts), 'vdv': vdv,
-            'crest_factor': max(m['crest_factor'] * m['a_w'] for _, m in parts) / a_w,
-            'a8': a8, 'vdv8': vdv8, 'duration_s': t_meas, 'runs': len(parts),
-            'level': exposure_level(a8, vdv8)}
+    return SeatExposure(a_w=a_w, mtvv=max(m['mtvv'] for _, m in parts), vdv=vdv,
+                        crest_factor=max(m['crest_factor'] * m['a_w'] for _, m in parts) / a_w,
+                        a8=a8, vdv8=vdv8, duration_s=t_meas, runs=len(parts),
+                        level=exposure_level(a8, vdv8))
 
 
 def excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
@@ -143,8 +238,7 @@ class TimeComparison:
 
     def to_dict(self) -> dict:
         """Return the values set as a JSON-ready dict (``report.json`` ``time``)."""
-        return {f.name: getattr(self, f.name) for f in fields(self)
-                if getattr(self, f.name) is not None}
+        return _set(self)
 
 
 @dataclass(frozen=True)
@@ -156,7 +250,7 @@ class TimeDomain:
     ----------
     time : TimeComparison or None
         :attr:`AnalysisResult.time <vibtx_ros.analysis.AnalysisResult>`.
-    exposure : dict
+    exposure : ExposureComparison or None
         :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
     excerpt : dict
         :attr:`AnalysisResult.excerpt <vibtx_ros.analysis.AnalysisResult>`.
@@ -165,7 +259,7 @@ class TimeDomain:
     """
 
     time: TimeComparison | None
-    exposure: dict = field(default_factory=dict)
+    exposure: ExposureComparison | None = None
     excerpt: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
 
@@ -211,9 +305,10 @@ def time_domain(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, f
         note='means removed per valid run (gravity, offsets)')
     ex_m = exposure_over(ym, runs, fs, params.exposure_s)
     ex_p = exposure_over(yp, runs, fs, params.exposure_s)
-    exposure = {'measured': ex_m, 'predicted': ex_p,
-                'error_db': {k: float(20 * np.log10(ex_p[k] / ex_m[k]))
-                             if ex_m[k] > 0 and ex_p[k] > 0 else math.nan
-                             for k in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8')},
-                'weighting': 'Wk', 'k': 1.0, 'exposure_s': params.exposure_s}
+    error_db = {}
+    for k in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8'):
+        m_k, p_k = getattr(ex_m, k), getattr(ex_p, k)
+        error_db[k] = float(20 * np.log10(p_k / m_k)) if m_k > 0 and p_k > 0 else math.nan
+    exposure = ExposureComparison(ex_m, ex_p, error_db, weighting='Wk', k=1.0,
+                                  exposure_s=params.exposure_s)
     return TimeDomain(time, exposure, excerpt(t, ym, yp, ok, fs, params.excerpt_s))

@@ -12,14 +12,15 @@ samples in memory.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 
 import numpy as np
 
 from vibtx_ros.analysis.compare import Comparison, compare
 from vibtx_ros.analysis.drops import PARTIAL_SHARE, dropped_data
-from vibtx_ros.analysis.exposure import TimeDomain, time_domain
+from vibtx_ros.analysis.exposure import (ExposureComparison, SeatExposure, TimeDomain,
+                                        time_domain)
 from vibtx_ros.analysis.grid import (
     Grid,
     Overlap,
@@ -225,8 +226,9 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         done['liveness'], dead_seat = _liveness(model, g, pred.y, ok)
         if dead_seat:
             td = time_domain(g.t, X[:, q], pred.y, ok, g.fs, params)
-            td.exposure['measured'] = {'level': 'no measurement', 'no_measurement': dead_seat}
-            done['time'] = TimeDomain(None, td.exposure, {}, [])
+            dead = SeatExposure(level='no measurement', no_measurement=dead_seat)
+            ex = replace(td.exposure, measured=dead) if td.exposure else ExposureComparison(dead)
+            done['time'] = TimeDomain(None, ex, {}, [])
             raise SignalError(f'{name}: {dead_seat}: no comparison with the model; exposure: '
                               'no measurement')
         S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),

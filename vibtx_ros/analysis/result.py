@@ -15,7 +15,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vibtx_ros.analysis.exposure import TimeComparison
+from vibtx_ros.analysis.exposure import ExposureComparison, TimeComparison
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.jsonio import jsonable
@@ -171,8 +171,9 @@ class AnalysisResult:
     time : TimeComparison or None
         Measured vs predicted seat in the time domain
         (:class:`~vibtx_ros.analysis.exposure.TimeComparison`; ``None``: not reached).
-    exposure : dict
-        ``{'measured': {...}, 'predicted': {...}}`` ISO 2631-1 values (m/s^2, m/s^1.75).
+    exposure : ExposureComparison or None
+        ISO 2631-1 values of the measured and the predicted seat
+        (:class:`~vibtx_ros.analysis.exposure.ExposureComparison`; ``None``: not reached).
     excerpt : dict
         ``t, measured, predicted`` arrays of a short stretch.
     warnings : list of str
@@ -196,7 +197,7 @@ class AnalysisResult:
     mimo: dict | None = None
     seat: dict = field(default_factory=dict)
     time: TimeComparison | None = None
-    exposure: dict = field(default_factory=dict)
+    exposure: ExposureComparison | None = None
     excerpt: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     dropped: dict = field(default_factory=dict)
@@ -239,7 +240,7 @@ class AnalysisResult:
             'prediction': self.prediction, 'spectral': self.spectral,
             'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
             'seat': seat, 'time': self.time.to_dict() if self.time is not None else {},
-            'exposure': self.exposure,
+            'exposure': self.exposure.to_dict() if self.exposure is not None else {},
             'flagged': self.flagged, 'warnings': self.warnings, 'dropped': self.dropped,
         })
 

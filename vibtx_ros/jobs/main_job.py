@@ -127,8 +127,9 @@ class MainJobRun:
             'seat_rms_error_rel': result.time.rel_rms_error if result.time else None,
             'seat_correlation': result.time.correlation if result.time else None,
             'compared_s': result.grid.get('compared_s'),
-            'exposure': result.exposure,
-            'exposure_verdict': {w: exposure_verdict(result.exposure.get(w, {}))
+            'exposure': result.exposure.to_dict() if result.exposure else {},
+            'exposure_verdict': {w: exposure_verdict(result.exposure.of(w) if result.exposure
+                                                     else None)
                                  for w in ('measured', 'predicted')},
             'flag_count': doc.get('flag_count'),
             'channels': {ch.name: {'frac': ch.frac, 'peak': ch.peak,

@@ -46,7 +46,8 @@ from pathlib import Path
 import numpy as np
 
 from vibtx_ros import interrupt
-from vibtx_ros.analysis import AnalysisResult, ChannelResult, TimeComparison
+from vibtx_ros.analysis import (AnalysisResult, ChannelResult, ExposureComparison, SeatExposure,
+                                TimeComparison)
 from vibtx_ros.jsonio import jsonable, write_json
 from vibtx_ros.errors import printable
 from vibtx_ros.report import plots as _plots
@@ -241,7 +242,7 @@ def _report_doc(result: AnalysisResult, source_bag: str | None, dead: list[str],
     doc['source_bag'] = None if source_bag is None else str(source_bag)
     doc['not_excited'] = dead
     doc['notes'] = {ch.name: channel_notes(result, ch) for ch in result.channels}
-    doc['exposure_verdict'] = {w: exposure_verdict(result.exposure.get(w, {}))
+    doc['exposure_verdict'] = {w: exposure_verdict(result.exposure.of(w))
                                for w in ('measured', 'predicted')} if result.exposure else {}
     doc['files'] = files + ['index.html']
     doc['analysis'] = analysis_words(result.status)
@@ -325,7 +326,7 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
     """
     rows = []
     for r in results:
-        t, ex = r.time or TimeComparison(), r.exposure
+        t, ex = r.time or TimeComparison(), r.exposure or ExposureComparison(SeatExposure())
         flagged = r.flagged
         worst = None
         for ch in r.channels:
@@ -334,8 +335,7 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
                         b.get('mag_error_db', math.nan)):
                     if worst is None or abs(b['mag_error_db']) > abs(worst[0]):
                         worst = (b['mag_error_db'], f'{ch.name}@{b["fc"]:.3g}Hz')
-        meas = ex.get('measured', {})
-        pred = ex.get('predicted', {})
+        meas, pred = ex.measured, ex.predicted or SeatExposure()
         rows.append(jsonable({
             'bag': r.bag, 'status': r.status, 'duration_s': r.grid.get('duration_s'),
             'compared_s': r.grid.get('compared_s'),
@@ -345,10 +345,10 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
             'rms_measured': t.rms_measured, 'rms_predicted': t.rms_predicted,
             'rms_error': t.rms_error, 'rel_rms_error': t.rel_rms_error,
             'correlation': t.correlation,
-            'a_w_measured': meas.get('a_w'), 'a_w_predicted': pred.get('a_w'),
-            'a_w_error_db': ex.get('error_db', {}).get('a_w'),
-            'vdv_measured': meas.get('vdv'), 'vdv_predicted': pred.get('vdv'),
-            'a8_measured': meas.get('a8'), 'a8_predicted': pred.get('a8'),
+            'a_w_measured': meas.a_w, 'a_w_predicted': pred.a_w,
+            'a_w_error_db': (ex.error_db or {}).get('a_w'),
+            'vdv_measured': meas.vdv, 'vdv_predicted': pred.vdv,
+            'a8_measured': meas.a8, 'a8_predicted': pred.a8,
             'n_flagged': len(flagged),
             'flagged': ' '.join(f'{b["channel"]}@{b["fc"]:.3g}Hz' for b in flagged),
             'worst_band_error_db': worst[0] if worst else None,

@@ -555,7 +555,7 @@ def plot_exposure(path: Path, res, source: str) -> None:
     for ax, key, name, unit, action, limit in (
             (axes[0], 'a8', 'A(8)', 'm/s²', EAV_A8, ELV_A8),
             (axes[1], 'vdv8', 'VDV(8)', 'm/s¹·⁷⁵', EAV_VDV8, ELV_VDV8)):
-        vals = [ex.get(w, {}).get(key, math.nan) for w in who]
+        vals = [_exposure_value(ex.of(w), key) for w in who]
         y = np.arange(len(who))
         ax.barh(y, np.nan_to_num(vals), color=[COLORS['measured'], COLORS['model']],
                 height=0.6)
@@ -574,12 +574,18 @@ def plot_exposure(path: Path, res, source: str) -> None:
         ax.invert_yaxis()   # measured on top
         ax.set_xlabel(f'{name} ({unit})', fontsize=8)
         ax.tick_params(axis='x', labelsize=7)
-    words = {w: exposure_verdict(ex.get(w, {})) for w in who}
+    words = {w: exposure_verdict(ex.of(w)) for w in who}
     fig.suptitle(f'daily exposure ({res.params.exposure_s / 3600:g} h, ISO 2631-1 Wk, '
-                 f'Directive 2002/44/EC), {source}, {fmt(ex["measured"].get("duration_s"))} s '
+                 f'Directive 2002/44/EC), {source}, {fmt(ex.measured.duration_s)} s '
                  f'compared\nmeasured {words["measured"]}; predicted {words["predicted"]}',
                  fontsize=8.5)
     _save(fig, path)
+
+
+def _exposure_value(e, key: str) -> float:
+    """Value ``key`` of a SeatExposure, NaN where there is none."""
+    v = getattr(e, key) if e is not None else None
+    return math.nan if v is None else v
 
 
 def plot_causes(path: Path, causes) -> None:

@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from vibtx_ros.analysis.exposure import ExposureComparison, SeatExposure
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
 __all__ = ['CAVEAT_WORDS', 'NA', 'channel_line', 'channel_notes', 'exposure_lines', 'hz',
@@ -71,14 +72,15 @@ def fmt(x, kind: str = 'value') -> str:
     return text.rstrip('.') if '.' in text and text.endswith('.') else text
 
 
-def exposure_verdict(e: dict) -> str:
+def exposure_verdict(e: SeatExposure | None) -> str:
     """
     Say where a daily exposure stands against Directive 2002/44/EC.
 
     Parameters
     ----------
-    e : dict
-        ``a8`` (m/s^2), ``vdv8`` (m/s^1.75) and ``level`` of one exposure.
+    e : SeatExposure or None
+        ``a8`` (m/s^2), ``vdv8`` (m/s^1.75) and ``level`` of one exposure (``None``:
+        none computed).
 
     Returns
     -------
@@ -87,11 +89,11 @@ def exposure_verdict(e: dict) -> str:
         m/s^2'``, ``'ERROR: VDV(8) above the limit value 21 m/s^1.75'``, or the
         reason there is none.
     """
-    a8, vdv8 = e.get('a8'), e.get('vdv8')
+    a8, vdv8 = (e.a8, e.vdv8) if e is not None else (None, None)
     if a8 is None or vdv8 is None or not (math.isfinite(a8) and math.isfinite(vdv8)):
         return 'no exposure: no valid stretch of 1 s or more was compared'
     over = []
-    level = e.get('level') or ''
+    level = e.level or ''
     if level == 'ERROR':
         over = [f'A(8) above the limit value {ELV_A8:g} m/s^2'] * (a8 >= ELV_A8) + \
             [f'VDV(8) above the limit value {ELV_VDV8:g} m/s^1.75'] * (vdv8 >= ELV_VDV8)
@@ -317,13 +319,13 @@ def hz(f_hz, note: str | None = None) -> str:
     return with_note(text, note) if text == NA else f'{text} Hz'
 
 
-def exposure_window(ex: dict) -> str:
+def exposure_window(ex: ExposureComparison) -> str:
     """
     Say over which stretch the exposure values were computed.
 
     Parameters
     ----------
-    ex : dict
+    ex : ExposureComparison
         :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
 
     Returns
@@ -333,9 +335,9 @@ def exposure_window(ex: dict) -> str:
         run)'``: the rows where measured and predicted seat are both valid, so the two
         are compared over the same time; another command over another stretch says its own.
     """
-    e = ex.get('measured') or {}
-    runs = e.get('runs', 1)
-    return (f'exposure (ISO 2631-1, Wk): over the {fmt(e.get("duration_s"))} s compared with '
+    e = ex.measured
+    runs = e.runs if e.runs is not None else 1
+    return (f'exposure (ISO 2631-1, Wk): over the {fmt(e.duration_s)} s compared with '
             f'the prediction ({runs} run{"s" * (runs != 1)})')
 
 
@@ -359,13 +361,13 @@ def exposure_lines(result) -> list[str]:
     hours = result.params.exposure_s / 3600
     lines = [exposure_window(ex)]
     for who in ('measured', 'predicted'):
-        e = ex.get(who) or {}
-        lines.append(f'  {who:<9} a_w {fmt(e.get("a_w"))} m/s^2, MTVV {fmt(e.get("mtvv"))} '
-                     f'm/s^2, VDV {fmt(e.get("vdv"))} m/s^1.75; A(8) {fmt(e.get("a8"))} m/s^2,'
-                     f' VDV(8) {fmt(e.get("vdv8"))} m/s^1.75')
+        e = ex.of(who) or SeatExposure()
+        lines.append(f'  {who:<9} a_w {fmt(e.a_w)} m/s^2, MTVV {fmt(e.mtvv)} '
+                     f'm/s^2, VDV {fmt(e.vdv)} m/s^1.75; A(8) {fmt(e.a8)} m/s^2,'
+                     f' VDV(8) {fmt(e.vdv8)} m/s^1.75')
     lines.append(f'exposure ({hours:g} h day, Directive 2002/44/EC): measured '
-                 f'{exposure_verdict(ex.get("measured", {}))}; predicted '
-                 f'{exposure_verdict(ex.get("predicted", {}))}')
+                 f'{exposure_verdict(ex.measured)}; predicted '
+                 f'{exposure_verdict(ex.predicted)}')
     return lines
 
 

@@ -286,9 +286,9 @@ def replay(record, base, configurations: Sequence[Configuration], *,
         preds.append(y)
         ex = exposure_over(y, runs, fs, exposure_s)
         rows.append({'label': c.label, 'source': c.source, 'notes': notes,
-                     **{k: float(ex[k]) for k in KEYS}})
+                     **{k: float(getattr(ex, k)) for k in KEYS}})
     measured = exposure_over(record.y, runs, fs, exposure_s)
-    measured = {k: float(measured[k]) for k in KEYS}
+    measured = {k: float(getattr(measured, k)) for k in KEYS}
     n_ok = int(ok.sum())
     nper = int(round(segment_s * fs))
     while nper > fs and _averages(record.t.size, fs, nper, ok) < 4:
