@@ -20,6 +20,7 @@ from scipy.stats import norm
 from vibtx_ros import bagio
 from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
                                 TimeComparison, analyze_bag, analyze_streams)
+from vibtx_ros.analysis.result import ChannelPeaks, Peak, PeakErrors
 from vibtx_ros.signal.highpass import highpass
 
 FS = 200.0
@@ -70,8 +71,8 @@ def test_h1_equals_transmissibility_within_random_error(nominal):
     # Peak of the estimate at the analytic peak, r = 0.95 for zeta = 0.3.
     r, _ = sdof_peak(0.3)
     fn = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)
-    assert ch.peak['measured']['f_hz'] == pytest.approx(r * fn, abs=0.1)
-    assert ch.peak['model']['f_hz'] == pytest.approx(r * fn, abs=0.02)
+    assert ch.peak.measured.f_hz == pytest.approx(r * fn, abs=0.1)
+    assert ch.peak.model.f_hz == pytest.approx(r * fn, abs=0.02)
 
 
 def test_time_comparison_writes_the_keys_report_json_had(nominal):
@@ -102,6 +103,28 @@ def test_exposure_comparison_writes_the_keys_report_json_had(nominal):
     dead = SeatExposure(level='no measurement', no_measurement='seat/accel is constant')
     assert ExposureComparison(dead).to_dict() == {
         'measured': {'level': 'no measurement', 'no_measurement': 'seat/accel is constant'}}
+
+
+def test_channel_peaks_write_the_keys_report_json_had(nominal):
+    ch = nominal['result'].channels[0]
+    d = ch.summary()['peak']
+    assert list(d) == ['measured', 'predicted', 'model', 'comparison', 'vs_model']
+    assert list(d['measured']) == list(d['predicted']) == ['f_hz', 'zeta', 'magnitude']
+    assert list(d['model']) == ['f_hz', 'zeta', 'magnitude', 'basis', 'mode_hz']
+    assert list(d['comparison']) == ['height_error_db', 'f_error_hz', 'zeta_ratio', 'basis']
+    assert d['vs_model']['basis'] == 'frf' and d['comparison']['basis'] == 'predicted'
+    back = ChannelPeaks(*(Peak(**d[k]) for k in ('measured', 'predicted', 'model')),
+                        PeakErrors(**d['comparison']), PeakErrors(**d['vs_model']))
+    assert back == ch.peak
+    m, p = ch.peak.measured, ch.peak.predicted
+    assert d['comparison']['height_error_db'] == pytest.approx(
+        20 * math.log10(m.magnitude / p.magnitude), rel=1e-12)
+    # a channel without signal: its basis first, no predicted peak, as report.json had it
+    nan = Peak(math.nan, math.nan, math.nan)
+    dead = ChannelPeaks(nan, None, nan, PeakErrors(math.nan, math.nan, math.nan, 'none'))
+    assert list(dead.to_dict()) == ['measured', 'model', 'comparison']
+    assert list(dead.to_dict()['comparison']) == ['basis', 'height_error_db', 'f_error_hz',
+                                                  'zeta_ratio']
 
 
 def test_time_domain_and_exposure_against_the_injected_noise(nominal):
@@ -138,10 +161,10 @@ def test_seat_damping_plus_50_percent_is_flagged_with_the_sdof_peak_ratio(tmp_pa
     assert seat_band['fc'] in [b['fc'] for b in res.flagged]
     # Lower measured peak, by the analytic SDOF ratio |T|max(0.45) / |T|max(0.3).
     expected = 20 * math.log10(sdof_peak(0.45)[1] / sdof_peak(0.3)[1])   # -2.20 dB
-    for c in (ch.peak['comparison'], ch.peak['vs_model']):
-        assert c['height_error_db'] < 0
-        assert c['height_error_db'] == pytest.approx(expected, abs=0.3)
-    assert ch.peak['measured']['zeta'] > ch.peak['model']['zeta']
+    for c in (ch.peak.comparison, ch.peak.vs_model):
+        assert c.height_error_db < 0
+        assert c.height_error_db == pytest.approx(expected, abs=0.3)
+    assert ch.peak.measured.zeta > ch.peak.model.zeta
     # With 16 s segments the estimator bias is negligible: both comparisons agree.
     assert seat_band['vs_model']['mag_error_db'] == pytest.approx(seat_band['mag_error_db'],
                                                                   abs=0.2)

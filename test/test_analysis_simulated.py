@@ -44,8 +44,8 @@ def test_nominal_tractor_matches_and_warns_about_delayed_wheels(tmp_path, tracto
     assert res.time.rms_error == pytest.approx(NOISE, rel=0.15)
     assert res.time.correlation > 0.999
     for ch in res.channels:
-        c = ch.peak['comparison']
-        assert abs(c['height_error_db']) < 0.2 and abs(c['f_error_hz']) < 0.05
+        c = ch.peak.comparison
+        assert abs(c.height_error_db) < 0.2 and abs(c.f_error_hz) < 0.05
     n = res.grid['n_rows']
     for topic, c in res.topics.items():
         assert c['read'] == 24000 and c['dropped_total'] == c['read'] - c['used'], topic
@@ -61,10 +61,10 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
     rear = res.channel('rear_wheel')
     band = next(b for b in rear.bands if b['lo'] <= F_SEAT < b['hi'])
     assert band['flagged'] and band['mag_error_db'] < -1.5
-    c = rear.peak['comparison']
-    assert c['height_error_db'] < 0
-    assert c['height_error_db'] == pytest.approx(sdof, abs=0.5)
-    assert abs(rear.peak['measured']['f_hz'] - F_SEAT) < 0.3
+    c = rear.peak.comparison
+    assert c.height_error_db < 0
+    assert c.height_error_db == pytest.approx(sdof, abs=0.5)
+    assert abs(rear.peak.measured.f_hz - F_SEAT) < 0.3
     assert res.time.rms_measured < res.time.rms_predicted
     assert res.exposure.error_db['a_w'] > 0.5      # the model overpredicts exposure
 
@@ -95,9 +95,9 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
     for ch in wheels:
         # the compared model peak: the model as the SISO H1 sees it (issue 24: kept as
         # 'model_siso'; 'model' is the model FRF's own peak)
-        ref = ch.peak.get('model_siso', ch.peak['model'])
-        fm, fp = ch.peak['measured']['f_hz'], ref['f_hz']
+        ref = ch.peak.model_siso or ch.peak.model
+        fm, fp = ch.peak.measured.f_hz, ref.f_hz
         assert abs(fm - fp) <= df, (seed, ch.name, fm, fp, ch.peak)
         # the hump of the channel's own mode: within half an octave of it
-        assert abs(math.log2(fp / ref['mode_hz'])) <= 0.5, (seed, ch.name)
+        assert abs(math.log2(fp / ref.mode_hz)) <= 0.5, (seed, ch.name)
         assert not ch.flagged

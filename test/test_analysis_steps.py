@@ -52,23 +52,23 @@ def test_peaks_are_sought_in_the_band_the_caller_gives():
     assert mode_band(9.0, (0.5, 20.0)) == pytest.approx((9 / math.sqrt(2), 9 * math.sqrt(2)))
     assert mode_band(math.nan, (0.5, 20.0)) == (0.5, 20.0)
     model = peak_summary(f, H, (0.5, 20.0))
-    assert model['f_hz'] == pytest.approx(2.0, rel=2e-3)          # the higher mode
+    assert model.f_hz == pytest.approx(2.0, rel=2e-3)          # the higher mode
     near = mode_band(9.0, (0.5, 20.0))
     noisy = H * (1 + 0.02 * np.random.default_rng(0).standard_normal(f.size))
     p = channel_peaks(f, H, noisy, usable, usable, model, near, matched=True)
-    assert p['measured']['f_hz'] == pytest.approx(9.0, rel=2e-3)
-    assert p['measured']['zeta'] == pytest.approx(0.03, rel=0.05)
-    assert p['predicted']['f_hz'] == pytest.approx(9.0, rel=5e-3)
-    assert p['vs_model']['f_error_hz'] == pytest.approx(7.0, rel=5e-3)
+    assert p.measured.f_hz == pytest.approx(9.0, rel=2e-3)
+    assert p.measured.zeta == pytest.approx(0.03, rel=0.05)
+    assert p.predicted.f_hz == pytest.approx(9.0, rel=5e-3)
+    assert p.vs_model.f_error_hz == pytest.approx(7.0, rel=5e-3)
     # the SISO fallback is compared with the model as H1 sees it: vs_model as well
     siso = channel_peaks(f, H, noisy, usable, usable, model, near, matched=False)
-    assert siso['vs_model'] == p['vs_model'] and siso['comparison']['basis'] == 'predicted_siso'
+    assert siso.vs_model == p.vs_model and siso.comparison.basis == 'predicted_siso'
     # only usable bins hold a peak: the one followed is not, and the reason is said
     none = channel_peaks(f, H, H, f > 15, f > 15, model, near, matched=False)
-    assert math.isnan(none['measured']['f_hz'])
-    assert none['measured']['note'].startswith(f"the peak nearest to {model['f_hz']:g} Hz, at 9.0")
-    assert none['measured']['note'].endswith('Hz, is not at a usable bin')
-    assert math.isnan(none['vs_model']['f_error_hz'])
+    assert math.isnan(none.measured.f_hz)
+    assert none.measured.note.startswith(f'the peak nearest to {model.f_hz:g} Hz, at 9.0')
+    assert none.measured.note.endswith('Hz, is not at a usable bin')
+    assert math.isnan(none.vs_model.f_error_hz)
 
 
 def test_the_grid_is_the_one_aligned_series_with_topics_and_cleaning_counters():

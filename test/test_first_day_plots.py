@@ -35,16 +35,16 @@ def test_the_model_peak_is_the_model_frfs_peak(worn):
     for ch in _live(res):
         j = names.index(ch.name)
         k = int(np.argmax(H[:, j]))
-        pk = ch.peak['model']
-        assert pk['basis'] == 'frf'
-        assert abs(pk['f_hz'] - f[k]) < res.spectral['df'] / 2, (ch.name, pk, f[k])
-        assert pk['magnitude'] == pytest.approx(H[k, j], rel=0.01), (ch.name, pk)
+        pk = ch.peak.model
+        assert pk.basis == 'frf'
+        assert abs(pk.f_hz - f[k]) < res.spectral['df'] / 2, (ch.name, pk, f[k])
+        assert pk.magnitude == pytest.approx(H[k, j], rel=0.01), (ch.name, pk)
     rear = next(ch for ch in res.channels if ch.name == 'rear_wheel')
-    assert rear.peak['model']['f_hz'] == pytest.approx(1.796, abs=0.02)
-    assert rear.peak['model']['magnitude'] == pytest.approx(7.856, rel=0.01)
+    assert rear.peak.model.f_hz == pytest.approx(1.796, abs=0.02)
+    assert rear.peak.model.magnitude == pytest.approx(7.856, rel=0.01)
     # the SISO-estimate counterpart is kept, under its own name
-    assert rear.peak['model_siso']['basis'] == 'siso'
-    assert rear.peak['model_siso']['f_hz'] != pytest.approx(rear.peak['model']['f_hz'],
+    assert rear.peak.model_siso.basis == 'siso'
+    assert rear.peak.model_siso.f_hz != pytest.approx(rear.peak.model.f_hz,
                                                             abs=0.05)
 
 
@@ -82,7 +82,7 @@ def test_the_judged_curve_is_bold_and_untrusted_is_thin(worn):
         assert [c['key'] for c in judged] == ['measured'], ch.name
         bold = judged[0]['style']['lw']
         assert all(c['style']['lw'] < bold for c in data['curves'] if not c['judged'])
-        siso = ch.peak['comparison']['basis'] == 'predicted_siso'
+        siso = ch.peak.comparison.basis == 'predicted_siso'
         good = np.isfinite(judged[0]['y'])
         expect = np.abs(ch.H1 if siso else ch.H)
         np.testing.assert_allclose(judged[0]['y'][good], expect[good], rtol=1e-12)

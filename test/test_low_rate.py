@@ -44,7 +44,7 @@ def test_a_100_hz_bag_analyses_with_the_band_limit_stated(drives):
         assert b / a - 1 == pytest.approx(bl['estimate'], abs=0.01), who
     assert low.time.rel_rms_error < 0.05
     for ch in low.channels:
-        assert abs(ch.peak['measured']['f_hz'] - ch.peak['model']['f_hz']) <= low.spectral['df']
+        assert abs(ch.peak.measured.f_hz - ch.peak.model.f_hz) <= low.spectral['df']
 
 
 def test_vibtx_predict_at_100_hz_warns_and_predicts(drives, tmp_path, capsys):

@@ -188,7 +188,7 @@ def _summary_values(result) -> dict:
 def _channel(ch) -> Diagnostic:
     vals = {'frac': ch.frac, 'estimator': ch.estimator, 'unit': ch.unit,
             'topic': frf_topic(ch.name)}
-    for who, pk in (ch.peak or {}).items():
+    for who, pk in (ch.peak.to_dict() if ch.peak else {}).items():
         for k, v in (pk or {}).items():
             vals[f'peak.{who}.{k}'] = v
     for b in ch.bands:

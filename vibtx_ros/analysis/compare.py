@@ -19,13 +19,13 @@ from __future__ import annotations
 
 import math
 from collections.abc import Sequence
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 
 import numpy as np
 
 from vibtx_ros.analysis.mimo import Mimo, mimo
 from vibtx_ros.analysis.params import AnalysisParams
-from vibtx_ros.analysis.result import ChannelResult
+from vibtx_ros.analysis.result import ChannelPeaks, ChannelResult, Peak, PeakErrors
 from vibtx_ros.analysis.spectra import Bands, Spectra, comparison_bands
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import ModelError, SignalError
@@ -35,7 +35,7 @@ __all__ = ['Comparison', 'band_table', 'channel_peaks', 'compare', 'live_channel
            'mode_band', 'model_as_siso', 'model_frf', 'peak_summary', 'resolution_limited',
            'seat_bands']
 
-NAN_PEAK = {'f_hz': math.nan, 'zeta': math.nan, 'magnitude': math.nan}
+NAN_PEAK = Peak(math.nan, math.nan, math.nan)
 PEAK_KEYS = ('height_error_db', 'f_error_hz', 'zeta_ratio')
 BAND_KEYS = ('mag_error_db', 'phase_error_deg', 'frac')
 
@@ -177,7 +177,7 @@ def band_table(f: np.ndarray, bands: Bands, H: np.ndarray, R: np.ndarray, coh: n
 
 def peak_summary(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
                  usable: np.ndarray | None = None, *, near: float | None = None,
-                 min_rise: float = est.PEAK_RISE) -> dict:
+                 min_rise: float = est.PEAK_RISE) -> Peak:
     """
     ``f_hz, zeta, magnitude`` of a peak of ``|H|`` in ``band`` at ``usable`` bins.
 
@@ -190,8 +190,8 @@ def peak_summary(f: np.ndarray, H: np.ndarray, band: tuple[float, float],
                                  near=near if near is not None and math.isfinite(near)
                                  else None, min_rise=min_rise)
     except SignalError as exc:
-        return NAN_PEAK | {'note': str(exc)}
-    return {'f_hz': p.f_hz, 'zeta': p.zeta, 'magnitude': p.magnitude}
+        return replace(NAN_PEAK, note=str(exc))
+    return Peak(p.f_hz, p.zeta, p.magnitude)
 
 
 def mode_band(f_hz: float, span: tuple[float, float]) -> tuple[float, float]:
@@ -210,10 +210,9 @@ def mode_band(f_hz: float, span: tuple[float, float]) -> tuple[float, float]:
     return max(span[0], f_hz / math.sqrt(2)), min(span[1], f_hz * math.sqrt(2))
 
 
-def _peak_errors(a: dict, r: dict) -> dict:
-    return {'height_error_db': float(20 * np.log10(a['magnitude'] / r['magnitude'])),
-            'f_error_hz': float(a['f_hz'] - r['f_hz']),
-            'zeta_ratio': float(a['zeta'] / r['zeta'])}
+def _peak_errors(a: Peak, r: Peak, basis: str | None = None) -> PeakErrors:
+    return PeakErrors(float(20 * np.log10(a.magnitude / r.magnitude)), float(a.f_hz - r.f_hz),
+                      float(a.zeta / r.zeta), basis)
 
 
 def channel_peaks(f: np.ndarray, measured: np.ndarray, predicted: np.ndarray,
@@ -245,16 +244,15 @@ def channel_peaks(f: np.ndarray, measured: np.ndarray, predicted: np.ndarray,
 
     Returns
     -------
-    dict
+    ChannelPeaks
         :attr:`ChannelResult.peak <vibtx_ros.analysis.ChannelResult>`.
     """
     rise = est.PEAK_RISE / 2
-    pm = peak_summary(f, measured, band, measured_ok, near=model['f_hz'], min_rise=rise)
-    pp = peak_summary(f, predicted, band, predicted_ok, near=model['f_hz'], min_rise=rise)
-    return {'measured': pm, 'predicted': pp, 'model': model,
-            'comparison': dict(_peak_errors(pm, pp),
-                               basis='predicted' if matched else 'predicted_siso'),
-            'vs_model': _peak_errors(pm, model)}
+    pm = peak_summary(f, measured, band, measured_ok, near=model.f_hz, min_rise=rise)
+    pp = peak_summary(f, predicted, band, predicted_ok, near=model.f_hz, min_rise=rise)
+    return ChannelPeaks(pm, pp, model,
+                        _peak_errors(pm, pp, 'predicted' if matched else 'predicted_siso'),
+                        _peak_errors(pm, model, model.basis))
 
 
 def _dead_channel(ch, H_model: np.ndarray, bands: Bands, output_dof: str = '') -> ChannelResult:
@@ -271,9 +269,8 @@ def _dead_channel(ch, H_model: np.ndarray, bands: Bands, output_dof: str = '') -
         unit=_unit(ch.quantity, ch.dof, output_dof),
         estimator='none', H=nan + 0j, H1=nan + 0j, H2=nan + 0j, coherence=nan,
         coherence_used=nan, rel_error=nan, H_model=H_model, H_pred=nan + 0j,
-        bands=empty, peak={'measured': dict(NAN_PEAK), 'model': dict(NAN_PEAK),
-                           'comparison': {'basis': 'none'} | dict.fromkeys(PEAK_KEYS,
-                                                                           math.nan)})
+        bands=empty, peak=ChannelPeaks(NAN_PEAK, None, NAN_PEAK,
+                                       PeakErrors(math.nan, math.nan, math.nan, 'none')))
 
 
 def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[int],
@@ -322,20 +319,18 @@ def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[
     # The model peak reported is the model FRF's own (what `vibtx frf` shows); the peak of
     # the model as the SISO estimator sees it is kept beside it, labelled as such.
     frf_peak = peak_summary(f, H_model, bands.span)
-    mode = frf_peak['f_hz']
-    frf_peak |= {'basis': 'frf', 'mode_hz': mode}
+    mode = frf_peak.f_hz
+    frf_peak = replace(frf_peak, basis='frf', mode_hz=mode)
     if matched:
         pmod = frf_peak
     else:
-        pmod = peak_summary(f, model_as_siso(G, H_models, i, live), bands.span,
-                            near=mode) | {'basis': 'siso', 'mode_hz': mode}
+        pmod = replace(peak_summary(f, model_as_siso(G, H_models, i, live), bands.span,
+                                    near=mode), basis='siso', mode_hz=mode)
     usable = (rel if matched else rel_siso) < est.PEAK_RISE
     peak = channel_peaks(f, Hm, Hr, usable, usable, pmod,
-                         mode_band(pmod['f_hz'], bands.span), matched=matched)
-    peak['vs_model']['basis'] = pmod['basis']
+                         mode_band(pmod.f_hz, bands.span), matched=matched)
     if not matched:
-        peak['model_siso'] = peak['model']
-        peak['model'] = frf_peak
+        peak = replace(peak, model=frf_peak, model_siso=peak.model)
     return ChannelResult(name=ch.name, input=ch.input, quantity=ch.quantity,
                          unit=_unit(ch.quantity, ch.dof, output_dof), estimator=estimator,
                          H=H, H1=H1, H2=H2,

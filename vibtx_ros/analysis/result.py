@@ -11,7 +11,7 @@ Frequencies are in Hz, accelerations in m/s^2, forces in N, times in s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
@@ -20,7 +20,120 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.jsonio import jsonable
 
-__all__ = ['AnalysisResult', 'ChannelResult', 'PartialAnalysisError']
+__all__ = ['AnalysisResult', 'ChannelPeaks', 'ChannelResult', 'PartialAnalysisError', 'Peak',
+           'PeakErrors']
+
+
+def _set(obj) -> dict:
+    """Return the fields of ``obj`` that are set (not ``None``), in their order."""
+    return {f.name: v for f in fields(obj) if (v := getattr(obj, f.name)) is not None}
+
+
+@dataclass(frozen=True)
+class Peak:
+    """
+    A resonance peak of an FRF magnitude (:func:`vibtx_ros.signal.estimation.peak_and_damping`).
+
+    Attributes
+    ----------
+    f_hz : float
+        Peak frequency, Hz (NaN: no peak found, :attr:`note` says why).
+    zeta : float
+        Damping ratio from the half-power width.
+    magnitude : float
+        Peak magnitude, in the FRF's unit.
+    note : str or None
+        Why there is no peak.
+    basis : str or None
+        Of a model peak: ``'frf'`` (the model FRF itself) or ``'siso'`` (the model as a
+        SISO H1 sees it with the measured inputs).
+    mode_hz : float or None
+        Of a model peak: the model FRF's highest peak in the comparison range, Hz.
+    """
+
+    f_hz: float
+    zeta: float
+    magnitude: float
+    note: str | None = None
+    basis: str | None = None
+    mode_hz: float | None = None
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict."""
+        return _set(self)
+
+
+@dataclass(frozen=True)
+class PeakErrors:
+    """
+    One peak against another: measured against predicted, or against the model.
+
+    Attributes
+    ----------
+    height_error_db : float
+        ``20 log10`` of the magnitudes' ratio, dB.
+    f_error_hz : float
+        Frequency difference, Hz.
+    zeta_ratio : float
+        Damping ratio over damping ratio.
+    basis : str or None
+        What was compared: ``'predicted'``, ``'predicted_siso'`` or ``'none'`` (a channel
+        without signal) for the comparison; ``'frf'`` or ``'siso'`` against the model.
+    """
+
+    height_error_db: float
+    f_error_hz: float
+    zeta_ratio: float
+    basis: str | None = None
+
+    def to_dict(self) -> dict:
+        """
+        Return the values set as a JSON-ready dict.
+
+        A channel without signal (``basis`` ``'none'``) has its basis first, as
+        ``report.json`` has always written it.
+        """
+        d = _set(self)
+        return {'basis': d.pop('basis'), **d} if self.basis == 'none' else d
+
+
+@dataclass(frozen=True)
+class ChannelPeaks:
+    """
+    The peaks of one channel's estimates and model, compared (:attr:`ChannelResult.peak`).
+
+    Attributes
+    ----------
+    measured, predicted : Peak or None
+        The peak of the estimate from the measured and from the predicted seat nearest to
+        the compared model peak within half an octave (``predicted`` ``None``: a channel
+        without signal).
+    model : Peak
+        The model FRF's own peak (``basis`` ``'frf'``).
+    comparison : PeakErrors
+        Measured against predicted.
+    vs_model : PeakErrors or None
+        Measured against the compared model peak.
+    model_siso : Peak or None
+        Where the SISO estimate is the basis: the model as a SISO H1 sees it, the peak
+        the estimates are compared with.
+    """
+
+    measured: Peak
+    predicted: Peak | None
+    model: Peak
+    comparison: PeakErrors
+    vs_model: PeakErrors | None = None
+    model_siso: Peak | None = None
+
+    @property
+    def matched(self) -> bool:
+        """Whether the trusted estimates were compared (not the SISO H1 fallback)."""
+        return self.comparison.basis == 'predicted'
+
+    def to_dict(self) -> dict:
+        """Return the peaks as a JSON-ready dict (``report.json`` ``channels[].peak``)."""
+        return {k: v.to_dict() for k, v in _set(self).items()}
 
 
 @dataclass
@@ -61,7 +174,7 @@ class ChannelResult:
         ``vs_model`` is biased there) and ``flagged``: coherence above
         ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
         ``bound_db``.
-    peak : dict
+    peak : ChannelPeaks or None
         ``'model'``: the peak of the model FRF itself (``basis`` ``'frf'``: the highest
         peak in the comparison range, what ``vibtx frf`` shows; ``mode_hz`` its
         frequency). Where the SISO estimate is the basis (the MIMO estimate untrusted),
@@ -106,7 +219,7 @@ class ChannelResult:
     H_model: np.ndarray
     H_pred: np.ndarray
     bands: list[dict] = field(default_factory=list)
-    peak: dict = field(default_factory=dict)
+    peak: ChannelPeaks | None = None
     frac: float = math.nan
     topic: str = ''
     message_field: str = ''
@@ -124,7 +237,8 @@ class ChannelResult:
         return {'name': self.name, 'input': self.input, 'quantity': self.quantity,
                 'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
                 'topic': self.topic, 'message_field': self.message_field,
-                'peak': self.peak, 'bands': self.bands,
+                'peak': self.peak.to_dict() if self.peak is not None else {},
+                'bands': self.bands,
                 'flagged_bands_hz': [b['fc'] for b in self.flagged]}
 
 

@@ -118,8 +118,7 @@ def _channel_lines(result, flags: dict) -> list[str]:
         lines.append(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} "
                      f"Hz): {n_ch} flagged band{'s' * (n_ch != 1)} in all")
     for ch in live:
-        c = ch.peak.get('comparison', {})
-        h = fmt(c.get('height_error_db'), 'db')
+        h = fmt(ch.peak.comparison.height_error_db if ch.peak else None, 'db')
         h = with_note(h, 'no peak to compare') if h == NA else f'{h} dB'
         lines.append(f'  {channel_line(result, ch)}; peak height measured / predicted {h}')
     dead = not_excited(result)

@@ -253,7 +253,7 @@ def frf_plot_data(res, ch, z: float) -> dict:
     Say what the magnitude panel of a channel's FRF plot draws: curves, markers, limits.
 
     The curve the comparison judges is drawn boldly: the MIMO H1 where it is trusted in
-    most bands, else the SISO H1 (``peak['comparison']['basis']``); an estimate that is
+    most bands, else the SISO H1 (``peak.comparison.basis``); an estimate that is
     not judged (the MIMO H1 where it is untrusted) is drawn thin and dashed, and says
     so. The model FRF is drawn dashed; where the SISO estimate is judged, the model as
     that estimator sees it (:attr:`ChannelResult.H_model_siso`) beside it, dotted. Each
@@ -280,8 +280,7 @@ def frf_plot_data(res, ch, z: float) -> dict:
         the lines around it); ``xlim``, ``ylim``.
     """
     p = res.params
-    matched = (ch.peak.get('comparison', {}).get('basis', 'predicted') == 'predicted'
-               or ch.estimator != 'mimo_h1')
+    matched = (ch.peak is None or ch.peak.matched or ch.estimator != 'mimo_h1')
     mimo = ch.estimator == 'mimo_h1'
     if matched:
         H, coh, rel, Hp = ch.H, ch.coherence_used, ch.rel_error, ch.H_pred
@@ -334,16 +333,16 @@ def frf_plot_data(res, ch, z: float) -> dict:
     drawn = {c['key']: c['y'] for c in curves}
     markers = []
     for key in ('measured', 'model', 'model_siso', 'predicted'):
-        pk = ch.peak.get(key) or {}
+        pk = getattr(ch.peak, key) if ch.peak is not None else None
         y = drawn.get(on[key])
-        if y is not None and math.isfinite(pk.get('f_hz', math.nan)):
-            at = _on_curve(res.f, y, pk['f_hz'])
+        if y is not None and pk is not None and math.isfinite(pk.f_hz):
+            at = _on_curve(res.f, y, pk.f_hz)
             if not math.isfinite(at):
                 continue
-            markers.append({'key': key, 'curve': on[key], 'f_hz': pk['f_hz'], 'y': at,
-                            'magnitude': pk['magnitude'], 'marker': style[key],
-                            'label': f'{words[key]} {fmt(pk["f_hz"])} Hz, '
-                                     f'zeta {fmt(pk["zeta"])}'})
+            markers.append({'key': key, 'curve': on[key], 'f_hz': pk.f_hz, 'y': at,
+                            'magnitude': pk.magnitude, 'marker': style[key],
+                            'label': f'{words[key]} {fmt(pk.f_hz)} Hz, '
+                                     f'zeta {fmt(pk.zeta)}'})
     band = None
     if good.any():
         lo, hi = error_band(mag, rel, z)

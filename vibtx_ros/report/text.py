@@ -195,19 +195,18 @@ def channel_notes(result, ch) -> dict[str, str]:
     if ch.estimator == 'none':
         why = 'not excited: the input is constant'
         return {k: why for k in ('frac', 'peak_measured', 'peak_predicted', 'peak_model')}
-    matched = ch.peak.get('comparison', {}).get('basis', 'predicted') == 'predicted'
+    matched = ch.peak is None or ch.peak.matched
     coh = _in_range(result, ch.coherence_used if matched else ch.coherence)
     low = (f'low coherence: at most {fmt(max(coh), "unit")} < {p.coherence_min:g}' if coh
            else 'too short: no frequency line in the comparison range')
     if not math.isfinite(ch.frac):
         notes['frac'] = low
-    model = ch.peak.get('model', {})
-    fm = model.get('f_hz', math.nan)
+    fm = ch.peak.model.f_hz if ch.peak else math.nan
     if not math.isfinite(fm):
         notes['peak_model'] = 'no model data in the band'
     for key in ('measured', 'predicted'):
-        pk = ch.peak.get(key, {})
-        if math.isfinite(pk.get('f_hz', math.nan)):
+        pk = getattr(ch.peak, key) if ch.peak else None
+        if pk is not None and math.isfinite(pk.f_hz):
             continue
         if not coh or max(coh) <= p.coherence_min:
             notes[f'peak_{key}'] = low
@@ -299,13 +298,13 @@ def channel_line(result, ch) -> str:
         Hz (model FRF 1.80 Hz)'``).
     """
     n = channel_notes(result, ch)
-    pm = ch.peak.get('measured', {}).get('f_hz')
-    pmod = ch.peak.get('model', {}).get('f_hz')
-    siso = ch.peak.get('model_siso')
+    pm = ch.peak.measured.f_hz if ch.peak else None
+    pmod = ch.peak.model.f_hz if ch.peak else None
+    siso = ch.peak.model_siso if ch.peak else None
     bands = ', '.join(fmt(b['fc']) for b in ch.flagged) or 'none'
     model = f'model {hz(pmod, n.get("peak_model"))}'
     if siso is not None:
-        model = (f'the model as SISO H1 sees it {hz(siso.get("f_hz"), n.get("peak_model"))} '
+        model = (f'the model as SISO H1 sees it {hz(siso.f_hz, n.get("peak_model"))} '
                  f'(model FRF {hz(pmod, n.get("peak_model"))})')
     est = ' (SISO H1)' if siso is not None else ''
     return (f'{ch.name}: FRAC {with_note(fmt(ch.frac, "unit"), n.get("frac"))}, peak '
