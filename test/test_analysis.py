@@ -20,7 +20,7 @@ from scipy.stats import norm
 from vibtx_ros import bagio
 from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
                                 TimeComparison, analyze_bag, analyze_streams)
-from vibtx_ros.analysis.result import ChannelPeaks, Peak, PeakErrors
+from vibtx_ros.analysis.result import BandErrors, BandRow, ChannelPeaks, Peak, PeakErrors
 from vibtx_ros.signal.highpass import highpass
 
 FS = 200.0
@@ -62,11 +62,11 @@ def test_h1_equals_transmissibility_within_random_error(nominal):
     # H1 <= H2 for noise on the output; coherence = H1/H2.
     np.testing.assert_allclose(ch.coherence, np.abs(ch.H1 / ch.H2), rtol=1e-9)
     for b in ch.bands:
-        assert not b['flagged']
-        if b['coherence'] > 0.9:
-            assert abs(b['mag_error_db']) < 0.5, b
-            assert abs(b['phase_error_deg']) < 5.0, b
-            assert b['frac'] > 0.99
+        assert not b.flagged
+        if b.coherence > 0.9:
+            assert abs(b.mag_error_db) < 0.5, b
+            assert abs(b.phase_error_deg) < 5.0, b
+            assert b.frac > 0.99
     assert ch.frac > 0.995
     # Peak of the estimate at the analytic peak, r = 0.95 for zeta = 0.3.
     r, _ = sdof_peak(0.3)
@@ -127,6 +127,24 @@ def test_channel_peaks_write_the_keys_report_json_had(nominal):
                                                   'zeta_ratio']
 
 
+def test_band_rows_write_the_keys_report_json_had(nominal):
+    ch = nominal['result'].channels[0]
+    rows = ch.summary()['bands']
+    assert list(rows[0]) == ['fc', 'lo', 'hi', 'n_bins', 'coherence', 'mag_error_db',
+                             'phase_error_deg', 'frac', 'bound_db', 'basis', 'trusted',
+                             'resolution_limited', 'vs_model', 'flagged']
+    assert list(rows[0]['vs_model']) == ['mag_error_db', 'phase_error_deg', 'frac']
+    back = [BandRow(**dict(r, vs_model=BandErrors(**r['vs_model']))) for r in rows]
+    assert back == ch.bands
+    assert all(r['fc'] == pytest.approx(math.sqrt(r['lo'] * r['hi']), rel=1e-12) for r in rows)
+    # a channel without signal: no resolution flag, no comparison with the model
+    dead = BandRow(1.0, 0.9, 1.1, 0, math.nan, math.nan, math.nan, math.nan, math.nan,
+                   basis='none', trusted=False, flagged=False)
+    assert list(dead.to_dict()) == ['fc', 'lo', 'hi', 'n_bins', 'coherence', 'mag_error_db',
+                                    'phase_error_deg', 'frac', 'bound_db', 'basis', 'trusted',
+                                    'flagged']
+
+
 def test_time_domain_and_exposure_against_the_injected_noise(nominal):
     res = nominal['result']
     y0 = nominal['y0']
@@ -155,10 +173,10 @@ def test_seat_damping_plus_50_percent_is_flagged_with_the_sdof_peak_ratio(tmp_pa
     res = analyze_bag(bag, sdof_model(0.3))
     ch = res.channel('rear_wheel')
     fn = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)
-    seat_band = next(b for b in ch.bands if b['lo'] <= fn < b['hi'])
-    assert seat_band['flagged'] and seat_band['mag_error_db'] < -1.5
-    assert seat_band['coherence'] > 0.99
-    assert seat_band['fc'] in [b['fc'] for b in res.flagged]
+    seat_band = next(b for b in ch.bands if b.lo <= fn < b.hi)
+    assert seat_band.flagged and seat_band.mag_error_db < -1.5
+    assert seat_band.coherence > 0.99
+    assert seat_band.fc in [b['fc'] for b in res.flagged]
     # Lower measured peak, by the analytic SDOF ratio |T|max(0.45) / |T|max(0.3).
     expected = 20 * math.log10(sdof_peak(0.45)[1] / sdof_peak(0.3)[1])   # -2.20 dB
     for c in (ch.peak.comparison, ch.peak.vs_model):
@@ -166,11 +184,11 @@ def test_seat_damping_plus_50_percent_is_flagged_with_the_sdof_peak_ratio(tmp_pa
         assert c.height_error_db == pytest.approx(expected, abs=0.3)
     assert ch.peak.measured.zeta > ch.peak.model.zeta
     # With 16 s segments the estimator bias is negligible: both comparisons agree.
-    assert seat_band['vs_model']['mag_error_db'] == pytest.approx(seat_band['mag_error_db'],
+    assert seat_band.vs_model.mag_error_db == pytest.approx(seat_band.mag_error_db,
                                                                   abs=0.2)
     # More damping transmits more above sqrt(2) fn: those bands are flagged positive.
-    hi = [b for b in ch.bands if b['fc'] > 5.0 and b['flagged']]
-    assert hi and all(b['mag_error_db'] > 1.5 for b in hi)
+    hi = [b for b in ch.bands if b.fc > 5.0 and b.flagged]
+    assert hi and all(b.mag_error_db > 1.5 for b in hi)
     assert res.seat['flagged_bands_hz']
 
 
@@ -264,7 +282,7 @@ def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
     # The model is right: the fallback comparison (SISO H1 of measured vs predicted
     # seat) flags nothing, and the seat spectra agree.
     for ch in res.channels:
-        assert all(b['basis'] == 'predicted_siso' for b in ch.bands if not b['trusted'])
+        assert all(b.basis == 'predicted_siso' for b in ch.bands if not b.trusted)
         assert not ch.flagged
     assert not res.seat['flagged_bands_hz']
     assert res.time.rms_error == pytest.approx(NOISE, rel=0.1)

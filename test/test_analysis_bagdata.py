@@ -80,8 +80,8 @@ def test_bad_samples_are_counted_and_excluded(tmp_path):
     sel = ch.coherence > 0.9
     assert np.mean(np.abs(np.abs(ch.H[sel] / T[sel]) - 1) <= Z95 * ch.rel_error[sel]) > 0.7
     for b in ch.bands:
-        if b['coherence'] > 0.9:
-            assert abs(b['mag_error_db']) < 0.5, b
+        if b.coherence > 0.9:
+            assert abs(b.mag_error_db) < 0.5, b
     assert not res.flagged
 
 

@@ -59,8 +59,8 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
     assert seat_band['flagged'] and seat_band['coherence'] > 0.99
     assert seat_band['level_error_db'] == pytest.approx(sdof, abs=0.5)
     rear = res.channel('rear_wheel')
-    band = next(b for b in rear.bands if b['lo'] <= F_SEAT < b['hi'])
-    assert band['flagged'] and band['mag_error_db'] < -1.5
+    band = next(b for b in rear.bands if b.lo <= F_SEAT < b.hi)
+    assert band.flagged and band.mag_error_db < -1.5
     c = rear.peak.comparison
     assert c.height_error_db < 0
     assert c.height_error_db == pytest.approx(sdof, abs=0.5)

@@ -63,7 +63,7 @@ def test_summary_values_are_the_result_numbers(tractor):
 
 def test_summary_levels(tractor):
     ch = tractor.channels[0]
-    bad = replace(ch, bands=[dict(b, flagged=True) for b in ch.bands[:2]])
+    bad = replace(ch, bands=[replace(b, flagged=True) for b in ch.bands[:2]])
     flagged = replace(tractor, channels=[bad] + tractor.channels[1:])
     top, first, *_ = summary(flagged)
     assert top.level == 'WARN' and first.level == 'WARN'

@@ -192,13 +192,13 @@ def _channel(ch) -> Diagnostic:
         for k, v in (pk or {}).items():
             vals[f'peak.{who}.{k}'] = v
     for b in ch.bands:
-        vals[f"band_{b['fc']:.3g}Hz.mag_error_db"] = b['mag_error_db']
-        vals[f"band_{b['fc']:.3g}Hz.coherence"] = b['coherence']
-        vals[f"band_{b['fc']:.3g}Hz.flagged"] = b['flagged']
+        vals[f'band_{b.fc:.3g}Hz.mag_error_db'] = b.mag_error_db
+        vals[f'band_{b.fc:.3g}Hz.coherence'] = b.coherence
+        vals[f'band_{b.fc:.3g}Hz.flagged'] = b.flagged
     return Diagnostic(f'transmissibility_analyzer: {ch.name}', ch.input,
                       'WARN' if ch.flagged else 'OK',
-                      f"FRAC {ch.frac:.4f}; flagged bands (Hz): "
-                      f"{[round(b['fc'], 2) for b in ch.flagged]}", vals)
+                      f'FRAC {ch.frac:.4f}; flagged bands (Hz): '
+                      f'{[round(b.fc, 2) for b in ch.flagged]}', vals)
 
 
 def summary(result, extra: Mapping | None = None) -> list[Diagnostic]:

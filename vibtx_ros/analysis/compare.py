@@ -25,7 +25,8 @@ import numpy as np
 
 from vibtx_ros.analysis.mimo import Mimo, mimo
 from vibtx_ros.analysis.params import AnalysisParams
-from vibtx_ros.analysis.result import ChannelPeaks, ChannelResult, Peak, PeakErrors
+from vibtx_ros.analysis.result import (BandErrors, BandRow, ChannelPeaks, ChannelResult, Peak,
+                                      PeakErrors)
 from vibtx_ros.analysis.spectra import Bands, Spectra, comparison_bands
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import ModelError, SignalError
@@ -259,10 +260,10 @@ def _dead_channel(ch, H_model: np.ndarray, bands: Bands, output_dof: str = '') -
     """Return the result of a channel without signal: no estimate."""
     lo, hi = bands.lo, bands.hi
     nan = np.full(H_model.size, np.nan)
-    empty = [dict(fc=float(np.sqrt(lo[b] * hi[b])), lo=float(lo[b]), hi=float(hi[b]),
-                  n_bins=0, coherence=math.nan, mag_error_db=math.nan,
-                  phase_error_deg=math.nan, frac=math.nan, bound_db=math.nan,
-                  basis='none', trusted=False, flagged=False)
+    empty = [BandRow(fc=float(np.sqrt(lo[b] * hi[b])), lo=float(lo[b]), hi=float(hi[b]),
+                     n_bins=0, coherence=math.nan, mag_error_db=math.nan,
+                     phase_error_deg=math.nan, frac=math.nan, bound_db=math.nan,
+                     basis='none', trusted=False, flagged=False)
              for b in range(lo.size)]
     return ChannelResult(
         name=ch.name, input=ch.input, quantity=ch.quantity,
@@ -298,15 +299,16 @@ def _channel(i: int, ch, spectra: Spectra, H_models: np.ndarray, live: Sequence[
     rows = []
     for b in range(bands.lo.size):
         trusted = True if mm is None else mm.trusted(b, ch.name)
-        row = dict(vs_pred[b] if trusted else vs_pred_siso[b],
-                   basis='predicted' if trusted else 'predicted_siso', trusted=trusted,
-                   resolution_limited=bool(limited[b]),
-                   vs_model={k: vs_model[b][k] if trusted else math.nan for k in BAND_KEYS})
-        row['flagged'] = bool(row['n_bins'] > 0 and row['coherence'] > params.coherence_min
-                              and abs(row['mag_error_db']) > params.error_db
-                              and abs(row['mag_error_db']) > row['bound_db'])
-        rows.append(row)
-    matched = sum(r['trusted'] for r in rows) * 2 >= len(rows)
+        row = vs_pred[b] if trusted else vs_pred_siso[b]
+        flagged = bool(row['n_bins'] > 0 and row['coherence'] > params.coherence_min
+                       and abs(row['mag_error_db']) > params.error_db
+                       and abs(row['mag_error_db']) > row['bound_db'])
+        rows.append(BandRow(**row, basis='predicted' if trusted else 'predicted_siso',
+                            trusted=trusted, resolution_limited=bool(limited[b]),
+                            vs_model=BandErrors(*(vs_model[b][k] if trusted else math.nan
+                                                  for k in BAND_KEYS)),
+                            flagged=flagged))
+    matched = sum(r.trusted for r in rows) * 2 >= len(rows)
     Hm, Hr, cu = (H, Hp, coh_used) if matched else (H1, H1p, coh)
     in_range = (f >= bands.lo[0]) & (f < bands.hi[-1])
     sel = in_range & (cu > params.coherence_min)

@@ -20,13 +20,93 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.jsonio import jsonable
 
-__all__ = ['AnalysisResult', 'ChannelPeaks', 'ChannelResult', 'PartialAnalysisError', 'Peak',
-           'PeakErrors']
+__all__ = ['AnalysisResult', 'BandErrors', 'BandRow', 'ChannelPeaks', 'ChannelResult',
+           'PartialAnalysisError', 'Peak', 'PeakErrors']
 
 
 def _set(obj) -> dict:
     """Return the fields of ``obj`` that are set (not ``None``), in their order."""
     return {f.name: v for f in fields(obj) if (v := getattr(obj, f.name)) is not None}
+
+
+@dataclass(frozen=True)
+class BandErrors:
+    """
+    An estimate against a reference in one band.
+
+    Attributes
+    ----------
+    mag_error_db : float
+        Magnitude error (energy ratio), dB.
+    phase_error_deg : float
+        Phase error, degrees.
+    frac : float
+        FRAC of the two over the band.
+    """
+
+    mag_error_db: float
+    phase_error_deg: float
+    frac: float
+
+    def to_dict(self) -> dict:
+        """Return the values as a JSON-ready dict."""
+        return _set(self)
+
+
+@dataclass(frozen=True)
+class BandRow:
+    """
+    One 1/3-octave band of a channel's comparison (:attr:`ChannelResult.bands`).
+
+    Attributes
+    ----------
+    fc, lo, hi : float
+        Centre and edges, Hz.
+    n_bins : int
+        Frequency lines in the band.
+    coherence : float
+        Mean coherence that governs the estimate.
+    mag_error_db, phase_error_deg, frac : float
+        The estimate from the measured seat against the same estimator on the predicted
+        seat: magnitude error (energy ratio, dB), phase error (degrees), FRAC.
+    bound_db : float
+        95 % random-error bound of a bin, dB.
+    basis : str
+        ``'predicted'``, ``'predicted_siso'`` (SISO H1 where the MIMO estimate is not
+        trusted) or ``'none'`` (a channel without signal).
+    trusted : bool
+        Whether the estimate of this band is trusted.
+    resolution_limited : bool or None
+        A model mode narrower than the resolution (``vs_model`` is biased there);
+        ``None``: a channel without signal.
+    vs_model : BandErrors or None
+        The estimate against the model FRF (``None``: a channel without signal).
+    flagged : bool
+        Coherence above ``coherence_min`` and ``|mag_error_db|`` above both
+        ``error_db`` and ``bound_db``.
+    """
+
+    fc: float
+    lo: float
+    hi: float
+    n_bins: int
+    coherence: float
+    mag_error_db: float
+    phase_error_deg: float
+    frac: float
+    bound_db: float
+    basis: str
+    trusted: bool
+    resolution_limited: bool | None = None
+    vs_model: BandErrors | None = None
+    flagged: bool = False
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict (``report.json`` ``channels[].bands``)."""
+        d = _set(self)
+        if self.vs_model is not None:
+            d['vs_model'] = self.vs_model.to_dict()
+        return d
 
 
 @dataclass(frozen=True)
@@ -163,7 +243,7 @@ class ChannelResult:
         Model FRF.
     H_pred : numpy.ndarray
         Same estimator applied to the predicted seat signal.
-    bands : list of dict
+    bands : list of BandRow
         Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence`` (mean), ``mag_error_db``
         (energy ratio), ``phase_error_deg`` and ``frac`` of the estimate from the
         measured seat against the same estimator on the predicted seat (``basis``
@@ -218,7 +298,7 @@ class ChannelResult:
     rel_error: np.ndarray
     H_model: np.ndarray
     H_pred: np.ndarray
-    bands: list[dict] = field(default_factory=list)
+    bands: list[BandRow] = field(default_factory=list)
     peak: ChannelPeaks | None = None
     frac: float = math.nan
     topic: str = ''
@@ -228,9 +308,9 @@ class ChannelResult:
     rel_error_siso: np.ndarray | None = None
 
     @property
-    def flagged(self) -> list[dict]:
+    def flagged(self) -> list[BandRow]:
         """The flagged bands."""
-        return [b for b in self.bands if b['flagged']]
+        return [b for b in self.bands if b.flagged]
 
     def summary(self) -> dict:
         """Return the JSON-ready numbers (no spectra)."""
@@ -238,8 +318,8 @@ class ChannelResult:
                 'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
                 'topic': self.topic, 'message_field': self.message_field,
                 'peak': self.peak.to_dict() if self.peak is not None else {},
-                'bands': self.bands,
-                'flagged_bands_hz': [b['fc'] for b in self.flagged]}
+                'bands': [b.to_dict() for b in self.bands],
+                'flagged_bands_hz': [b.fc for b in self.flagged]}
 
 
 @dataclass
@@ -318,8 +398,8 @@ class AnalysisResult:
 
     @property
     def flagged(self) -> list[dict]:
-        """Flagged bands of every channel, each with its ``channel`` name."""
-        return [dict(b, channel=ch.name) for ch in self.channels for b in ch.flagged]
+        """Flagged bands of every channel, JSON-ready, each with its ``channel`` name."""
+        return [dict(b.to_dict(), channel=ch.name) for ch in self.channels for b in ch.flagged]
 
     def channel(self, name: str) -> ChannelResult:
         """

@@ -134,7 +134,7 @@ class MainJobRun:
             'flag_count': doc.get('flag_count'),
             'channels': {ch.name: {'frac': ch.frac,
                                    'peak': ch.peak.to_dict() if ch.peak else {},
-                                   'flagged_bands_hz': [b['fc'] for b in ch.flagged],
+                                   'flagged_bands_hz': [b.fc for b in ch.flagged],
                                    'notes': channel_notes(result, ch)}
                          for ch in result.channels},
             'not_excited': not_excited(result),

@@ -331,10 +331,9 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
         worst = None
         for ch in r.channels:
             for b in ch.bands:
-                if b.get('coherence', 0) > r.params.coherence_min and math.isfinite(
-                        b.get('mag_error_db', math.nan)):
-                    if worst is None or abs(b['mag_error_db']) > abs(worst[0]):
-                        worst = (b['mag_error_db'], f'{ch.name}@{b["fc"]:.3g}Hz')
+                if b.coherence > r.params.coherence_min and math.isfinite(b.mag_error_db):
+                    if worst is None or abs(b.mag_error_db) > abs(worst[0]):
+                        worst = (b.mag_error_db, f'{ch.name}@{b.fc:.3g}Hz')
         meas, pred = ex.measured, ex.predicted or SeatExposure()
         rows.append(jsonable({
             'bag': r.bag, 'status': r.status, 'duration_s': r.grid.get('duration_s'),

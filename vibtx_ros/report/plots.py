@@ -296,9 +296,8 @@ def frf_plot_data(res, ch, z: float) -> dict:
     good = coh > p.coherence_min
     ylim = _magnitude_limits(res, [ch.H_model, np.where(good, mag, np.nan)], xlim)
     faint = mag if ylim is None else np.where((mag >= ylim[0]) & (mag <= ylim[1]), mag, np.nan)
-    n_bands = sum(1 for b in ch.bands if b.get('basis') != 'none')
-    n_untrusted = sum(1 for b in ch.bands if b.get('trusted') is False
-                      and b.get('basis') != 'none')
+    n_bands = sum(1 for b in ch.bands if b.basis != 'none')
+    n_untrusted = sum(1 for b in ch.bands if b.trusted is False and b.basis != 'none')
     curves = [
         {'key': 'measured', 'y': np.where(good, mag, np.nan), 'judged': True,
          'label': f'measured {name} (judged), coherence > {p.coherence_min:g}',
@@ -417,7 +416,8 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
     for m in data['markers']:
         axm.plot(m['f_hz'], m['y'], m['marker'], mfc='none', ms=8,
                  color=colors[m['key']], label=m['label'])
-    _shade_bands(axm, ch.bands)
+    rows = [b.to_dict() for b in ch.bands]   # the band helpers take rows as the seat's
+    _shade_bands(axm, rows)
     axm.set_yscale('log')
     axm.set_ylabel(f'|{"T" if ch.unit == "1" else "A"}| ({unit})')
     axm.set_title(f'{signal_name(ch)} -> {seat_name(res)}: {what}\n{source}, model '
@@ -432,7 +432,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
                  label='measured')
     axp.plot(f, np.degrees(np.angle(ch.H_model)), color=COLORS['model'], lw=1.2, ls='--',
              label='model')
-    _shade_bands(axp, ch.bands, label=False)
+    _shade_bands(axp, rows, label=False)
     axp.set_ylim(-185, 185)
     axp.set_yticks([-180, -90, 0, 90, 180])
     axp.set_ylabel('phase (deg)')
@@ -448,7 +448,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
     axc.set_ylim(0, 1.05)
     axc.set_ylabel('coherence (-)')
     axc.legend(**LEGEND)
-    _error_bars(axe, ch.bands, p, 'mag_error_db', bound_key='bound_db')
+    _error_bars(axe, rows, p, 'mag_error_db', bound_key='bound_db')
     axe.set_ylabel('measured / predicted\nband error (dB)')
     axe.set_xlabel('frequency (Hz)')
     for ax in (axm, axp, axc, axe):

@@ -165,7 +165,7 @@ def _segment_shortened(result) -> bool:
 def _resolution_note(result, f_hz: float) -> str | None:
     """Why the resolution cannot follow a mode at ``f_hz``: the record is too short."""
     for b in (result.channels[0].bands if result.channels else []):
-        if b['lo'] <= f_hz < b['hi'] and b.get('resolution_limited'):
+        if b.lo <= f_hz < b.hi and b.resolution_limited:
             df = fmt(result.spectral.get('df'))
             if _segment_shortened(result):
                 return f'too short: df {df} Hz is too coarse for the mode'
@@ -301,7 +301,7 @@ def channel_line(result, ch) -> str:
     pm = ch.peak.measured.f_hz if ch.peak else None
     pmod = ch.peak.model.f_hz if ch.peak else None
     siso = ch.peak.model_siso if ch.peak else None
-    bands = ', '.join(fmt(b['fc']) for b in ch.flagged) or 'none'
+    bands = ', '.join(fmt(b.fc) for b in ch.flagged) or 'none'
     model = f'model {hz(pmod, n.get("peak_model"))}'
     if siso is not None:
         model = (f'the model as SISO H1 sees it {hz(siso.f_hz, n.get("peak_model"))} '
