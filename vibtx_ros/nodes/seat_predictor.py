@@ -34,6 +34,7 @@ bag replay (old stamps) and live use (current stamps) the same.
 from __future__ import annotations
 
 import time
+from typing import TYPE_CHECKING
 
 import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
@@ -49,6 +50,9 @@ from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS
                                     warn_params_files)
 from vibtx_ros.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
 from vibtx_ros.rep145 import STANDARD_GRAVITY
+
+if TYPE_CHECKING:
+    from vibtx_ros.signal.iso2631 import Exposure
 
 # The engine (vibtx_ros.predictor: the model code, scipy) and the raw-CDR layer
 # (vibtx_ros.nodes.cdr: rosbags' type store) are imported in _setup, after the parameters
@@ -75,9 +79,10 @@ EXPOSURE_KEYS = {
 """The keys of ``seat/exposure`` (one ``DiagnosticStatus``, values ``str(float)``)."""
 
 
-def exposure_message(ex: dict, fqn: str, topic: str, st, exposure_s: float) -> Diagnostic:
+def exposure_message(ex: Exposure, fqn: str, topic: str, st, exposure_s: float) -> Diagnostic:
     """Build the ``seat/exposure`` status: :data:`EXPOSURE_KEYS`, numbers as numbers."""
-    values = {k: ex[k] for k in EXPOSURE_KEYS if k in ex}
+    d = ex.to_dict()
+    values = {k: d[k] for k in EXPOSURE_KEYS if k in d}
     values['exposure_s'] = float(exposure_s)
     return Diagnostic(f'{fqn}: ISO 2631-1 exposure (predicted seat)', topic, st.level,
                       st.message, values_text(values))
@@ -405,7 +410,7 @@ class SeatPredictorWiring:
         received = sum(w['received'] for w in windows.values())
         entries.append(self._stream_status(now, received, window, notice))
         self.pub_diag.publish(diagnostic_array(entries, self.get_clock().now().to_msg()))
-        if ex['n_samples'] > 0:  # no data, no numbers (never a NaN crest factor)
+        if ex.n_samples > 0:  # no data, no numbers (never a NaN crest factor)
             self.pub_exposure.publish(diagnostic_array(
                 [exposure_message(ex, self._fqn, self.out_topic, st_ex,
                                   self.predictor.params.exposure_s)],
