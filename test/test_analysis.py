@@ -18,8 +18,9 @@ from scipy import signal
 from scipy.stats import norm
 
 from vibtx_ros import bagio
-from vibtx_ros.analysis import (AnalysisParams, analyze_bag,
-                                analyze_streams)
+from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
+                                TimeComparison, analyze_bag, analyze_streams)
+from vibtx_ros.analysis.result import BandErrors, BandRow, ChannelPeaks, Peak, PeakErrors
 from vibtx_ros.signal.highpass import highpass
 
 FS = 200.0
@@ -61,17 +62,87 @@ def test_h1_equals_transmissibility_within_random_error(nominal):
     # H1 <= H2 for noise on the output; coherence = H1/H2.
     np.testing.assert_allclose(ch.coherence, np.abs(ch.H1 / ch.H2), rtol=1e-9)
     for b in ch.bands:
-        assert not b['flagged']
-        if b['coherence'] > 0.9:
-            assert abs(b['mag_error_db']) < 0.5, b
-            assert abs(b['phase_error_deg']) < 5.0, b
-            assert b['frac'] > 0.99
+        assert not b.flagged
+        if b.coherence > 0.9:
+            assert abs(b.mag_error_db) < 0.5, b
+            assert abs(b.phase_error_deg) < 5.0, b
+            assert b.frac > 0.99
     assert ch.frac > 0.995
     # Peak of the estimate at the analytic peak, r = 0.95 for zeta = 0.3.
     r, _ = sdof_peak(0.3)
     fn = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)
-    assert ch.peak['measured']['f_hz'] == pytest.approx(r * fn, abs=0.1)
-    assert ch.peak['model']['f_hz'] == pytest.approx(r * fn, abs=0.02)
+    assert ch.peak.measured.f_hz == pytest.approx(r * fn, abs=0.1)
+    assert ch.peak.model.f_hz == pytest.approx(r * fn, abs=0.02)
+
+
+def test_time_comparison_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['time']
+    assert list(d) == ['rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error',
+                       'rms_ratio_db', 'correlation', 'n', 's', 'runs', 'note']
+    assert TimeComparison(**d) == res.time
+    assert d['rel_rms_error'] == pytest.approx(d['rms_error'] / d['rms_measured'], rel=1e-12)
+    assert d['s'] == pytest.approx(d['n'] / res.grid['fs'], rel=1e-12)
+    # no stretch of 1 s to compare: report.json has only the count and the time, not NaNs
+    assert TimeComparison().to_dict() == {'n': 0, 's': 0.0}
+
+
+def test_exposure_comparison_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['exposure']
+    assert list(d) == ['measured', 'predicted', 'error_db', 'weighting', 'k', 'exposure_s']
+    seat = ['a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8', 'duration_s', 'runs', 'level']
+    assert list(d['measured']) == list(d['predicted']) == seat
+    assert list(d['error_db']) == ['a_w', 'mtvv', 'vdv', 'a8', 'vdv8']
+    back = ExposureComparison(**dict(d, measured=SeatExposure(**d['measured']),
+                                     predicted=SeatExposure(**d['predicted'])))
+    assert back == res.exposure
+    m, p = res.exposure.measured, res.exposure.predicted
+    assert d['error_db']['a_w'] == pytest.approx(20 * math.log10(p.a_w / m.a_w), rel=1e-12)
+    # a dead seat sensor: the level and the reason only, as report.json has them
+    dead = SeatExposure(level='no measurement', no_measurement='seat/accel is constant')
+    assert ExposureComparison(dead).to_dict() == {
+        'measured': {'level': 'no measurement', 'no_measurement': 'seat/accel is constant'}}
+
+
+def test_channel_peaks_write_the_keys_report_json_had(nominal):
+    ch = nominal['result'].channels[0]
+    d = ch.summary()['peak']
+    assert list(d) == ['measured', 'predicted', 'model', 'comparison', 'vs_model']
+    assert list(d['measured']) == list(d['predicted']) == ['f_hz', 'zeta', 'magnitude']
+    assert list(d['model']) == ['f_hz', 'zeta', 'magnitude', 'basis', 'mode_hz']
+    assert list(d['comparison']) == ['height_error_db', 'f_error_hz', 'zeta_ratio', 'basis']
+    assert d['vs_model']['basis'] == 'frf' and d['comparison']['basis'] == 'predicted'
+    back = ChannelPeaks(*(Peak(**d[k]) for k in ('measured', 'predicted', 'model')),
+                        PeakErrors(**d['comparison']), PeakErrors(**d['vs_model']))
+    assert back == ch.peak
+    m, p = ch.peak.measured, ch.peak.predicted
+    assert d['comparison']['height_error_db'] == pytest.approx(
+        20 * math.log10(m.magnitude / p.magnitude), rel=1e-12)
+    # a channel without signal: its basis first, no predicted peak, as report.json had it
+    nan = Peak(math.nan, math.nan, math.nan)
+    dead = ChannelPeaks(nan, None, nan, PeakErrors(math.nan, math.nan, math.nan, 'none'))
+    assert list(dead.to_dict()) == ['measured', 'model', 'comparison']
+    assert list(dead.to_dict()['comparison']) == ['basis', 'height_error_db', 'f_error_hz',
+                                                  'zeta_ratio']
+
+
+def test_band_rows_write_the_keys_report_json_had(nominal):
+    ch = nominal['result'].channels[0]
+    rows = ch.summary()['bands']
+    assert list(rows[0]) == ['fc', 'lo', 'hi', 'n_bins', 'coherence', 'mag_error_db',
+                             'phase_error_deg', 'frac', 'bound_db', 'basis', 'trusted',
+                             'resolution_limited', 'vs_model', 'flagged']
+    assert list(rows[0]['vs_model']) == ['mag_error_db', 'phase_error_deg', 'frac']
+    back = [BandRow(**dict(r, vs_model=BandErrors(**r['vs_model']))) for r in rows]
+    assert back == ch.bands
+    assert all(r['fc'] == pytest.approx(math.sqrt(r['lo'] * r['hi']), rel=1e-12) for r in rows)
+    # a channel without signal: no resolution flag, no comparison with the model
+    dead = BandRow(1.0, 0.9, 1.1, 0, math.nan, math.nan, math.nan, math.nan, math.nan,
+                   basis='none', trusted=False, flagged=False)
+    assert list(dead.to_dict()) == ['fc', 'lo', 'hi', 'n_bins', 'coherence', 'mag_error_db',
+                                    'phase_error_deg', 'frac', 'bound_db', 'basis', 'trusted',
+                                    'flagged']
 
 
 def test_time_domain_and_exposure_against_the_injected_noise(nominal):
@@ -79,18 +150,18 @@ def test_time_domain_and_exposure_against_the_injected_noise(nominal):
     y0 = nominal['y0']
     assert res.prediction['source'] == 'offline'
     # Predicted = noise-free seat: the r.m.s. error is the injected noise.
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.05)
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.05)
     s0 = float(np.std(y0))
-    assert res.time['correlation'] == pytest.approx(s0 / math.hypot(s0, NOISE), abs=2e-3)
-    assert res.time['rms_predicted'] == pytest.approx(s0, rel=0.02)
-    assert res.time['s'] > 100.0
+    assert res.time.correlation == pytest.approx(s0 / math.hypot(s0, NOISE), abs=2e-3)
+    assert res.time.rms_predicted == pytest.approx(s0, rel=0.02)
+    assert res.time.s > 100.0
     ex = res.exposure
     for key in ('a_w', 'mtvv', 'vdv', 'a8', 'vdv8'):
-        assert ex['measured'][key] > 0 and ex['predicted'][key] > 0
+        assert getattr(ex.measured, key) > 0 and getattr(ex.predicted, key) > 0
         # White noise of 0.05 m/s^2 adds little weighted energy to a 0.3 m/s^2 a_w.
-        assert abs(ex['error_db'][key]) < 0.3, (key, ex['error_db'][key])
+        assert abs(ex.error_db[key]) < 0.3, (key, ex.error_db[key])
     # A(8) = a_w sqrt(T/8 h) with T = 8 h.
-    assert ex['measured']['a8'] == pytest.approx(ex['measured']['a_w'], rel=1e-12)
+    assert ex.measured.a8 == pytest.approx(ex.measured.a_w, rel=1e-12)
     assert res.flagged == []
     assert not res.seat['flagged_bands_hz']
 
@@ -102,22 +173,22 @@ def test_seat_damping_plus_50_percent_is_flagged_with_the_sdof_peak_ratio(tmp_pa
     res = analyze_bag(bag, sdof_model(0.3))
     ch = res.channel('rear_wheel')
     fn = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)
-    seat_band = next(b for b in ch.bands if b['lo'] <= fn < b['hi'])
-    assert seat_band['flagged'] and seat_band['mag_error_db'] < -1.5
-    assert seat_band['coherence'] > 0.99
-    assert seat_band['fc'] in [b['fc'] for b in res.flagged]
+    seat_band = next(b for b in ch.bands if b.lo <= fn < b.hi)
+    assert seat_band.flagged and seat_band.mag_error_db < -1.5
+    assert seat_band.coherence > 0.99
+    assert seat_band.fc in [b['fc'] for b in res.flagged]
     # Lower measured peak, by the analytic SDOF ratio |T|max(0.45) / |T|max(0.3).
     expected = 20 * math.log10(sdof_peak(0.45)[1] / sdof_peak(0.3)[1])   # -2.20 dB
-    for c in (ch.peak['comparison'], ch.peak['vs_model']):
-        assert c['height_error_db'] < 0
-        assert c['height_error_db'] == pytest.approx(expected, abs=0.3)
-    assert ch.peak['measured']['zeta'] > ch.peak['model']['zeta']
+    for c in (ch.peak.comparison, ch.peak.vs_model):
+        assert c.height_error_db < 0
+        assert c.height_error_db == pytest.approx(expected, abs=0.3)
+    assert ch.peak.measured.zeta > ch.peak.model.zeta
     # With 16 s segments the estimator bias is negligible: both comparisons agree.
-    assert seat_band['vs_model']['mag_error_db'] == pytest.approx(seat_band['mag_error_db'],
+    assert seat_band.vs_model.mag_error_db == pytest.approx(seat_band.mag_error_db,
                                                                   abs=0.2)
     # More damping transmits more above sqrt(2) fn: those bands are flagged positive.
-    hi = [b for b in ch.bands if b['fc'] > 5.0 and b['flagged']]
-    assert hi and all(b['mag_error_db'] > 1.5 for b in hi)
+    hi = [b for b in ch.bands if b.fc > 5.0 and b.flagged]
+    assert hi and all(b.mag_error_db > 1.5 for b in hi)
     assert res.seat['flagged_bands_hz']
 
 
@@ -154,7 +225,7 @@ def test_recorded_prediction_is_used_when_present(tmp_path, nominal):
         bag, {'seat/accel_predicted': ['linear_acceleration.z']})['seat/accel_predicted']
         .stamps[0]), abs=1e-6)
     # The recorded prediction is the exact noise-free seat: the error is the noise alone.
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.05)
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.05)
 
 
 def test_mimo_h1_with_independent_inputs(tmp_path):
@@ -211,7 +282,7 @@ def test_mimo_warns_when_front_and_rear_see_the_same_delayed_profile(tmp_path):
     # The model is right: the fallback comparison (SISO H1 of measured vs predicted
     # seat) flags nothing, and the seat spectra agree.
     for ch in res.channels:
-        assert all(b['basis'] == 'predicted_siso' for b in ch.bands if not b['trusted'])
+        assert all(b.basis == 'predicted_siso' for b in ch.bands if not b.trusted)
         assert not ch.flagged
     assert not res.seat['flagged_bands_hz']
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.1)
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.1)

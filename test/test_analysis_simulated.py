@@ -31,7 +31,7 @@ def _run(tmp_path, tractor, perturb):
     model, full = tractor
     sim = simulate_scenario(full, duration=120.0, fs=200.0, seed=3, noise_rms=NOISE,
                             perturb=perturb)
-    bag = bagio.write_topics(tmp_path / 'bag', sim['topics'])
+    bag = bagio.write_topics(tmp_path / 'bag', sim.topics)
     return analyze_bag(bag, model)
 
 
@@ -41,11 +41,11 @@ def test_nominal_tractor_matches_and_warns_about_delayed_wheels(tmp_path, tracto
     assert any('MIMO H1 not trusted' in w and 'rear_wheel in ' in w for w in res.warnings)
     assert res.flagged == [] and res.seat['flagged_bands_hz'] == []
     # Reduced model + FIR against the exact full-model simulation: the error is the noise.
-    assert res.time['rms_error'] == pytest.approx(NOISE, rel=0.15)
-    assert res.time['correlation'] > 0.999
+    assert res.time.rms_error == pytest.approx(NOISE, rel=0.15)
+    assert res.time.correlation > 0.999
     for ch in res.channels:
-        c = ch.peak['comparison']
-        assert abs(c['height_error_db']) < 0.2 and abs(c['f_error_hz']) < 0.05
+        c = ch.peak.comparison
+        assert abs(c.height_error_db) < 0.2 and abs(c.f_error_hz) < 0.05
     n = res.grid['n_rows']
     for topic, c in res.topics.items():
         assert c['read'] == 24000 and c['dropped_total'] == c['read'] - c['used'], topic
@@ -59,14 +59,14 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
     assert seat_band['flagged'] and seat_band['coherence'] > 0.99
     assert seat_band['level_error_db'] == pytest.approx(sdof, abs=0.5)
     rear = res.channel('rear_wheel')
-    band = next(b for b in rear.bands if b['lo'] <= F_SEAT < b['hi'])
-    assert band['flagged'] and band['mag_error_db'] < -1.5
-    c = rear.peak['comparison']
-    assert c['height_error_db'] < 0
-    assert c['height_error_db'] == pytest.approx(sdof, abs=0.5)
-    assert abs(rear.peak['measured']['f_hz'] - F_SEAT) < 0.3
-    assert res.time['rms_measured'] < res.time['rms_predicted']
-    assert res.exposure['error_db']['a_w'] > 0.5      # the model overpredicts exposure
+    band = next(b for b in rear.bands if b.lo <= F_SEAT < b.hi)
+    assert band.flagged and band.mag_error_db < -1.5
+    c = rear.peak.comparison
+    assert c.height_error_db < 0
+    assert c.height_error_db == pytest.approx(sdof, abs=0.5)
+    assert abs(rear.peak.measured.f_hz - F_SEAT) < 0.3
+    assert res.time.rms_measured < res.time.rms_predicted
+    assert res.exposure.error_db['a_w'] > 0.5      # the model overpredicts exposure
 
 
 @pytest.mark.parametrize('config, seed', [('tractor', 1), ('tractor', 2),
@@ -86,7 +86,7 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
     # one drive per case (two per config, as before): xdist spreads them
     sim = simulate_scenario(full, duration=120.0, fs=250.0, seed=seed, noise_rms=NOISE,
                             hitch_force_rms=500.0 if config == 'rear_mounted' else 0.0)
-    res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim['topics']),
+    res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim.topics),
                       model)
     df = res.spectral['df']
     assert df == 1 / 16
@@ -95,9 +95,9 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
     for ch in wheels:
         # the compared model peak: the model as the SISO H1 sees it (issue 24: kept as
         # 'model_siso'; 'model' is the model FRF's own peak)
-        ref = ch.peak.get('model_siso', ch.peak['model'])
-        fm, fp = ch.peak['measured']['f_hz'], ref['f_hz']
+        ref = ch.peak.model_siso or ch.peak.model
+        fm, fp = ch.peak.measured.f_hz, ref.f_hz
         assert abs(fm - fp) <= df, (seed, ch.name, fm, fp, ch.peak)
         # the hump of the channel's own mode: within half an octave of it
-        assert abs(math.log2(fp / ref['mode_hz'])) <= 0.5, (seed, ch.name)
+        assert abs(math.log2(fp / ref.mode_hz)) <= 0.5, (seed, ch.name)
         assert not ch.flagged

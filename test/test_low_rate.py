@@ -23,7 +23,7 @@ def drives(tmp_path_factory):
     out = {}
     for rate in (100.0, 250.0):
         sim = simulate_scenario(full, duration=120.0, fs=rate, seed=8, noise_rms=0.02)
-        out[rate] = bagio.write_topics(root / f'r{rate:g}', sim['topics'])
+        out[rate] = bagio.write_topics(root / f'r{rate:g}', sim.topics)
     return out
 
 
@@ -40,11 +40,11 @@ def test_a_100_hz_bag_analyses_with_the_band_limit_stated(drives):
     # the same drive at 250 Hz: a_w within the estimate of what lies above 50 Hz plus the
     # weighting's design error (< 2.5 % in magnitude below 40 Hz, far less on a_w)
     for who in ('measured', 'predicted'):
-        a, b = low.exposure[who]['a_w'], ref.exposure[who]['a_w']
+        a, b = low.exposure.of(who).a_w, ref.exposure.of(who).a_w
         assert b / a - 1 == pytest.approx(bl['estimate'], abs=0.01), who
-    assert low.time['rel_rms_error'] < 0.05
+    assert low.time.rel_rms_error < 0.05
     for ch in low.channels:
-        assert abs(ch.peak['measured']['f_hz'] - ch.peak['model']['f_hz']) <= low.spectral['df']
+        assert abs(ch.peak.measured.f_hz - ch.peak.model.f_hz) <= low.spectral['df']
 
 
 def test_vibtx_predict_at_100_hz_warns_and_predicts(drives, tmp_path, capsys):

@@ -32,7 +32,7 @@ def scenario():
 def _streams(sc, jitter=0.0, seed=0):
     rng = np.random.default_rng(seed)
     out = {}
-    for topic, s in sc['topics'].items():
+    for topic, s in sc.topics.items():
         if topic.lstrip('/') == 'seat/accel':
             continue
         recv = s.stamps + 0.002 + jitter * rng.random(len(s))
@@ -45,8 +45,8 @@ def test_replay_matches_full_model_simulation(tractor, scenario):
     run = replay(tractor, _streams(scenario), PredictorParams(fs=FS))
     t, y, pred = run.t, run.y, run.predictor   # a typed result that also unpacks
     assert tuple(run) == (t, y, pred)
-    truth = dict(zip(np.round(np.asarray(scenario['t']) * FS).astype(int),
-                     scenario['seat_true'], strict=True))
+    truth = dict(zip(np.round(np.asarray(scenario.t) * FS).astype(int),
+                     scenario.seat_true, strict=True))
     keep = t >= t[0] + pred.settling_times()['start_s']  # the settling the exposure skips
     ref = np.array([truth[int(round(s * FS))] for s in t[keep]])
     rel = np.sqrt(np.mean((y[keep] - ref) ** 2) / np.mean(ref ** 2))
@@ -140,7 +140,7 @@ def test_the_exposure_meters_every_row_when_a_poll_brings_many(tractor, scenario
     ref = ExposureMeter(fs, kind='Wk', exposure_s=pred.params.exposure_s)
     ref.update(y[:full], t[:full] >= pred.stream_stats()['settle_until'] - 1e-9 / fs)
     assert meter.n_samples == ref.n_samples > 5 * fs
-    assert meter.metrics()['a_w'] == pytest.approx(ref.metrics()['a_w'], rel=1e-9)
+    assert meter.metrics().a_w == pytest.approx(ref.metrics().a_w, rel=1e-9)
 
 
 def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):
@@ -201,15 +201,15 @@ def test_fir_path_matches_the_full_model_with_and_without_hitch_forces(config, d
                            hitch_torque_rms=hitch * 0.2, seed=7, start_time=1000.0)
     t, y, pred = replay(load_model(config), _streams(sc), PredictorParams(fs=fs,
                                                                           dc_window_s=0.0))
-    truth = dict(zip(np.round(np.asarray(sc['t']) * fs).astype(int), sc['seat_true'],
+    truth = dict(zip(np.round(np.asarray(sc.t) * fs).astype(int), sc.seat_true,
                      strict=True))
     settled = t >= t[0] + (pred.ir_info['n_taps'] + 64) / fs
     assert settled.sum() > 6 * fs, settled.sum()
     ref = np.array([truth[int(round(s * fs))] for s in t[settled]])
     rel = np.sqrt(np.mean((y[settled] - ref) ** 2) / np.mean(ref ** 2))
     assert rel < rtol, f'{config}: r.m.s. error {100 * rel:.3f} % of the seat r.m.s.'
-    aw_pred = exposure_metrics(y[settled], fs)['a_w']
-    aw_true = exposure_metrics(ref, fs)['a_w']
+    aw_pred = exposure_metrics(y[settled], fs).a_w
+    aw_true = exposure_metrics(ref, fs).a_w
     assert abs(aw_pred / aw_true - 1) < 0.01, (aw_pred, aw_true)
 
 

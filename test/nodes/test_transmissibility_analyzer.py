@@ -308,7 +308,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
     sim = simulate_scenario(load_model('tractor', reduce=False), duration=duration, fs=fs,
                             seed=11, noise_rms=0.02, start_time=100.0)
     n = int(round(duration * fs))
-    series = {topic: (Imu, s.stamps, s.values[:, 0]) for topic, s in sim['topics'].items()}
+    series = {topic: (Imu, s.stamps, s.values[:, 0]) for topic, s in sim.topics.items()}
     assert sorted(series) == ['front_wheel/accel', 'rear_wheel/accel', 'seat/accel']
     probe = Probe('live_probe', reliable=True)   # RELIABLE publishers, depth 1000
     listener = Listener(node=probe.node).subscribe(CHANNELS)
@@ -367,7 +367,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
         load_model('tractor.yaml'), params=AnalysisParams(segment_s=4.0), name='live')
     for ch in ref.channels:
         assert fracs[ch.name] == pytest.approx(ch.frac, rel=1e-9)
-    assert float(top['rel_rms_error']) == pytest.approx(ref.time['rel_rms_error'], rel=1e-9)
+    assert float(top['rel_rms_error']) == pytest.approx(ref.time.rel_rms_error, rel=1e-9)
     # The physical parameters of the simulated (nominal) tractor: none departs.
     msg = next(m for m in reversed(params_msgs) if values(
         m, 'transmissibility_analyzer: parameters').get('front_wheel/accel.received') == str(n))

@@ -11,15 +11,209 @@ Frequencies are in Hz, accelerations in m/s^2, forces in N, times in s.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from vibtx_ros.analysis.exposure import ExposureComparison, TimeComparison
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.jsonio import jsonable
 
-__all__ = ['AnalysisResult', 'ChannelResult', 'PartialAnalysisError']
+__all__ = ['AnalysisResult', 'BandErrors', 'BandRow', 'ChannelPeaks', 'ChannelResult',
+           'PartialAnalysisError', 'Peak', 'PeakErrors']
+
+
+def _set(obj) -> dict:
+    """Return the fields of ``obj`` that are set (not ``None``), in their order."""
+    return {f.name: v for f in fields(obj) if (v := getattr(obj, f.name)) is not None}
+
+
+@dataclass(frozen=True)
+class BandErrors:
+    """
+    An estimate against a reference in one band.
+
+    Attributes
+    ----------
+    mag_error_db : float
+        Magnitude error (energy ratio), dB.
+    phase_error_deg : float
+        Phase error, degrees.
+    frac : float
+        FRAC of the two over the band.
+    """
+
+    mag_error_db: float
+    phase_error_deg: float
+    frac: float
+
+    def to_dict(self) -> dict:
+        """Return the values as a JSON-ready dict."""
+        return _set(self)
+
+
+@dataclass(frozen=True)
+class BandRow:
+    """
+    One 1/3-octave band of a channel's comparison (:attr:`ChannelResult.bands`).
+
+    Attributes
+    ----------
+    fc, lo, hi : float
+        Centre and edges, Hz.
+    n_bins : int
+        Frequency lines in the band.
+    coherence : float
+        Mean coherence that governs the estimate.
+    mag_error_db, phase_error_deg, frac : float
+        The estimate from the measured seat against the same estimator on the predicted
+        seat: magnitude error (energy ratio, dB), phase error (degrees), FRAC.
+    bound_db : float
+        95 % random-error bound of a bin, dB.
+    basis : str
+        ``'predicted'``, ``'predicted_siso'`` (SISO H1 where the MIMO estimate is not
+        trusted) or ``'none'`` (a channel without signal).
+    trusted : bool
+        Whether the estimate of this band is trusted.
+    resolution_limited : bool or None
+        A model mode narrower than the resolution (``vs_model`` is biased there);
+        ``None``: a channel without signal.
+    vs_model : BandErrors or None
+        The estimate against the model FRF (``None``: a channel without signal).
+    flagged : bool
+        Coherence above ``coherence_min`` and ``|mag_error_db|`` above both
+        ``error_db`` and ``bound_db``.
+    """
+
+    fc: float
+    lo: float
+    hi: float
+    n_bins: int
+    coherence: float
+    mag_error_db: float
+    phase_error_deg: float
+    frac: float
+    bound_db: float
+    basis: str
+    trusted: bool
+    resolution_limited: bool | None = None
+    vs_model: BandErrors | None = None
+    flagged: bool = False
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict (``report.json`` ``channels[].bands``)."""
+        d = _set(self)
+        if self.vs_model is not None:
+            d['vs_model'] = self.vs_model.to_dict()
+        return d
+
+
+@dataclass(frozen=True)
+class Peak:
+    """
+    A resonance peak of an FRF magnitude (:func:`vibtx_ros.signal.estimation.peak_and_damping`).
+
+    Attributes
+    ----------
+    f_hz : float
+        Peak frequency, Hz (NaN: no peak found, :attr:`note` says why).
+    zeta : float
+        Damping ratio from the half-power width.
+    magnitude : float
+        Peak magnitude, in the FRF's unit.
+    note : str or None
+        Why there is no peak.
+    basis : str or None
+        Of a model peak: ``'frf'`` (the model FRF itself) or ``'siso'`` (the model as a
+        SISO H1 sees it with the measured inputs).
+    mode_hz : float or None
+        Of a model peak: the model FRF's highest peak in the comparison range, Hz.
+    """
+
+    f_hz: float
+    zeta: float
+    magnitude: float
+    note: str | None = None
+    basis: str | None = None
+    mode_hz: float | None = None
+
+    def to_dict(self) -> dict:
+        """Return the values set as a JSON-ready dict."""
+        return _set(self)
+
+
+@dataclass(frozen=True)
+class PeakErrors:
+    """
+    One peak against another: measured against predicted, or against the model.
+
+    Attributes
+    ----------
+    height_error_db : float
+        ``20 log10`` of the magnitudes' ratio, dB.
+    f_error_hz : float
+        Frequency difference, Hz.
+    zeta_ratio : float
+        Damping ratio over damping ratio.
+    basis : str or None
+        What was compared: ``'predicted'``, ``'predicted_siso'`` or ``'none'`` (a channel
+        without signal) for the comparison; ``'frf'`` or ``'siso'`` against the model.
+    """
+
+    height_error_db: float
+    f_error_hz: float
+    zeta_ratio: float
+    basis: str | None = None
+
+    def to_dict(self) -> dict:
+        """
+        Return the values set as a JSON-ready dict.
+
+        A channel without signal (``basis`` ``'none'``) has its basis first, as
+        ``report.json`` has always written it.
+        """
+        d = _set(self)
+        return {'basis': d.pop('basis'), **d} if self.basis == 'none' else d
+
+
+@dataclass(frozen=True)
+class ChannelPeaks:
+    """
+    The peaks of one channel's estimates and model, compared (:attr:`ChannelResult.peak`).
+
+    Attributes
+    ----------
+    measured, predicted : Peak or None
+        The peak of the estimate from the measured and from the predicted seat nearest to
+        the compared model peak within half an octave (``predicted`` ``None``: a channel
+        without signal).
+    model : Peak
+        The model FRF's own peak (``basis`` ``'frf'``).
+    comparison : PeakErrors
+        Measured against predicted.
+    vs_model : PeakErrors or None
+        Measured against the compared model peak.
+    model_siso : Peak or None
+        Where the SISO estimate is the basis: the model as a SISO H1 sees it, the peak
+        the estimates are compared with.
+    """
+
+    measured: Peak
+    predicted: Peak | None
+    model: Peak
+    comparison: PeakErrors
+    vs_model: PeakErrors | None = None
+    model_siso: Peak | None = None
+
+    @property
+    def matched(self) -> bool:
+        """Whether the trusted estimates were compared (not the SISO H1 fallback)."""
+        return self.comparison.basis == 'predicted'
+
+    def to_dict(self) -> dict:
+        """Return the peaks as a JSON-ready dict (``report.json`` ``channels[].peak``)."""
+        return {k: v.to_dict() for k, v in _set(self).items()}
 
 
 @dataclass
@@ -49,7 +243,7 @@ class ChannelResult:
         Model FRF.
     H_pred : numpy.ndarray
         Same estimator applied to the predicted seat signal.
-    bands : list of dict
+    bands : list of BandRow
         Per 1/3-octave band: ``fc, lo, hi, n_bins, coherence`` (mean), ``mag_error_db``
         (energy ratio), ``phase_error_deg`` and ``frac`` of the estimate from the
         measured seat against the same estimator on the predicted seat (``basis``
@@ -60,7 +254,7 @@ class ChannelResult:
         ``vs_model`` is biased there) and ``flagged``: coherence above
         ``coherence_min`` and ``|mag_error_db|`` above both ``error_db`` and
         ``bound_db``.
-    peak : dict
+    peak : ChannelPeaks or None
         ``'model'``: the peak of the model FRF itself (``basis`` ``'frf'``: the highest
         peak in the comparison range, what ``vibtx frf`` shows; ``mode_hz`` its
         frequency). Where the SISO estimate is the basis (the MIMO estimate untrusted),
@@ -104,8 +298,8 @@ class ChannelResult:
     rel_error: np.ndarray
     H_model: np.ndarray
     H_pred: np.ndarray
-    bands: list[dict] = field(default_factory=list)
-    peak: dict = field(default_factory=dict)
+    bands: list[BandRow] = field(default_factory=list)
+    peak: ChannelPeaks | None = None
     frac: float = math.nan
     topic: str = ''
     message_field: str = ''
@@ -114,17 +308,18 @@ class ChannelResult:
     rel_error_siso: np.ndarray | None = None
 
     @property
-    def flagged(self) -> list[dict]:
+    def flagged(self) -> list[BandRow]:
         """The flagged bands."""
-        return [b for b in self.bands if b['flagged']]
+        return [b for b in self.bands if b.flagged]
 
     def summary(self) -> dict:
         """Return the JSON-ready numbers (no spectra)."""
         return {'name': self.name, 'input': self.input, 'quantity': self.quantity,
                 'unit': self.unit, 'estimator': self.estimator, 'frac': self.frac,
                 'topic': self.topic, 'message_field': self.message_field,
-                'peak': self.peak, 'bands': self.bands,
-                'flagged_bands_hz': [b['fc'] for b in self.flagged]}
+                'peak': self.peak.to_dict() if self.peak is not None else {},
+                'bands': [b.to_dict() for b in self.bands],
+                'flagged_bands_hz': [b.fc for b in self.flagged]}
 
 
 @dataclass
@@ -167,10 +362,12 @@ class AnalysisResult:
         Measured vs predicted seat: PSDs ``psd_measured, psd_predicted`` ((m/s^2)^2/Hz),
         ``H_pm, coherence_pm`` (predicted -> measured), ``bands``, ``topic`` and
         ``message_field`` of the measured seat.
-    time : dict
-        ``rms_measured, rms_predicted, rms_error, rel_rms_error, correlation, n, s``.
-    exposure : dict
-        ``{'measured': {...}, 'predicted': {...}}`` ISO 2631-1 values (m/s^2, m/s^1.75).
+    time : TimeComparison or None
+        Measured vs predicted seat in the time domain
+        (:class:`~vibtx_ros.analysis.exposure.TimeComparison`; ``None``: not reached).
+    exposure : ExposureComparison or None
+        ISO 2631-1 values of the measured and the predicted seat
+        (:class:`~vibtx_ros.analysis.exposure.ExposureComparison`; ``None``: not reached).
     excerpt : dict
         ``t, measured, predicted`` arrays of a short stretch.
     warnings : list of str
@@ -193,16 +390,16 @@ class AnalysisResult:
     channels: list[ChannelResult] = field(default_factory=list)
     mimo: dict | None = None
     seat: dict = field(default_factory=dict)
-    time: dict = field(default_factory=dict)
-    exposure: dict = field(default_factory=dict)
+    time: TimeComparison | None = None
+    exposure: ExposureComparison | None = None
     excerpt: dict = field(default_factory=dict)
     warnings: list[str] = field(default_factory=list)
     dropped: dict = field(default_factory=dict)
 
     @property
     def flagged(self) -> list[dict]:
-        """Flagged bands of every channel, each with its ``channel`` name."""
-        return [dict(b, channel=ch.name) for ch in self.channels for b in ch.flagged]
+        """Flagged bands of every channel, JSON-ready, each with its ``channel`` name."""
+        return [dict(b.to_dict(), channel=ch.name) for ch in self.channels for b in ch.flagged]
 
     def channel(self, name: str) -> ChannelResult:
         """
@@ -236,7 +433,8 @@ class AnalysisResult:
             'params': self.params.as_dict(), 'topics': self.topics, 'grid': self.grid,
             'prediction': self.prediction, 'spectral': self.spectral,
             'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
-            'seat': seat, 'time': self.time, 'exposure': self.exposure,
+            'seat': seat, 'time': self.time.to_dict() if self.time is not None else {},
+            'exposure': self.exposure.to_dict() if self.exposure is not None else {},
             'flagged': self.flagged, 'warnings': self.warnings, 'dropped': self.dropped,
         })
 

@@ -82,7 +82,7 @@ def find_bag(name: str | None) -> tuple[Path | None, str]:
 def _simulate(config: dict, out: Path) -> Path:
     """Simulate the default drive (:data:`DEMO_DRIVE`) on the unreduced model into ``out``."""
     sc = simulate_scenario(model_from_config(config, reduce=False), **DEMO_DRIVE)
-    bagio.write_topics(out, sc['topics'], storage='mcap')
+    bagio.write_topics(out, sc.topics, storage='mcap')
     return out
 
 
@@ -124,15 +124,17 @@ class MainJobRun:
             'verdict': doc.get('verdict'), 'analysis': doc.get('analysis'),
             'model': self.model, 'bag': printable(self.bag), 'bag_origin': self.origin,
             'status': result.status, 'warnings': result.warnings,
-            'seat_rms_error_rel': result.time.get('rel_rms_error'),
-            'seat_correlation': result.time.get('correlation'),
+            'seat_rms_error_rel': result.time.rel_rms_error if result.time else None,
+            'seat_correlation': result.time.correlation if result.time else None,
             'compared_s': result.grid.get('compared_s'),
-            'exposure': result.exposure,
-            'exposure_verdict': {w: exposure_verdict(result.exposure.get(w, {}))
+            'exposure': result.exposure.to_dict() if result.exposure else {},
+            'exposure_verdict': {w: exposure_verdict(result.exposure.of(w) if result.exposure
+                                                     else None)
                                  for w in ('measured', 'predicted')},
             'flag_count': doc.get('flag_count'),
-            'channels': {ch.name: {'frac': ch.frac, 'peak': ch.peak,
-                                   'flagged_bands_hz': [b['fc'] for b in ch.flagged],
+            'channels': {ch.name: {'frac': ch.frac,
+                                   'peak': ch.peak.to_dict() if ch.peak else {},
+                                   'flagged_bands_hz': [b.fc for b in ch.flagged],
                                    'notes': channel_notes(result, ch)}
                          for ch in result.channels},
             'not_excited': not_excited(result),

@@ -16,6 +16,7 @@ from pathlib import Path
 
 import numpy as np
 
+from vibtx_ros.analysis.exposure import TimeComparison
 from vibtx_ros.report.text import exposure_verdict, fmt, signal_name
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
@@ -252,7 +253,7 @@ def frf_plot_data(res, ch, z: float) -> dict:
     Say what the magnitude panel of a channel's FRF plot draws: curves, markers, limits.
 
     The curve the comparison judges is drawn boldly: the MIMO H1 where it is trusted in
-    most bands, else the SISO H1 (``peak['comparison']['basis']``); an estimate that is
+    most bands, else the SISO H1 (``peak.comparison.basis``); an estimate that is
     not judged (the MIMO H1 where it is untrusted) is drawn thin and dashed, and says
     so. The model FRF is drawn dashed; where the SISO estimate is judged, the model as
     that estimator sees it (:attr:`ChannelResult.H_model_siso`) beside it, dotted. Each
@@ -279,8 +280,7 @@ def frf_plot_data(res, ch, z: float) -> dict:
         the lines around it); ``xlim``, ``ylim``.
     """
     p = res.params
-    matched = (ch.peak.get('comparison', {}).get('basis', 'predicted') == 'predicted'
-               or ch.estimator != 'mimo_h1')
+    matched = (ch.peak is None or ch.peak.matched or ch.estimator != 'mimo_h1')
     mimo = ch.estimator == 'mimo_h1'
     if matched:
         H, coh, rel, Hp = ch.H, ch.coherence_used, ch.rel_error, ch.H_pred
@@ -296,9 +296,8 @@ def frf_plot_data(res, ch, z: float) -> dict:
     good = coh > p.coherence_min
     ylim = _magnitude_limits(res, [ch.H_model, np.where(good, mag, np.nan)], xlim)
     faint = mag if ylim is None else np.where((mag >= ylim[0]) & (mag <= ylim[1]), mag, np.nan)
-    n_bands = sum(1 for b in ch.bands if b.get('basis') != 'none')
-    n_untrusted = sum(1 for b in ch.bands if b.get('trusted') is False
-                      and b.get('basis') != 'none')
+    n_bands = sum(1 for b in ch.bands if b.basis != 'none')
+    n_untrusted = sum(1 for b in ch.bands if b.trusted is False and b.basis != 'none')
     curves = [
         {'key': 'measured', 'y': np.where(good, mag, np.nan), 'judged': True,
          'label': f'measured {name} (judged), coherence > {p.coherence_min:g}',
@@ -333,16 +332,16 @@ def frf_plot_data(res, ch, z: float) -> dict:
     drawn = {c['key']: c['y'] for c in curves}
     markers = []
     for key in ('measured', 'model', 'model_siso', 'predicted'):
-        pk = ch.peak.get(key) or {}
+        pk = getattr(ch.peak, key) if ch.peak is not None else None
         y = drawn.get(on[key])
-        if y is not None and math.isfinite(pk.get('f_hz', math.nan)):
-            at = _on_curve(res.f, y, pk['f_hz'])
+        if y is not None and pk is not None and math.isfinite(pk.f_hz):
+            at = _on_curve(res.f, y, pk.f_hz)
             if not math.isfinite(at):
                 continue
-            markers.append({'key': key, 'curve': on[key], 'f_hz': pk['f_hz'], 'y': at,
-                            'magnitude': pk['magnitude'], 'marker': style[key],
-                            'label': f'{words[key]} {fmt(pk["f_hz"])} Hz, '
-                                     f'zeta {fmt(pk["zeta"])}'})
+            markers.append({'key': key, 'curve': on[key], 'f_hz': pk.f_hz, 'y': at,
+                            'magnitude': pk.magnitude, 'marker': style[key],
+                            'label': f'{words[key]} {fmt(pk.f_hz)} Hz, '
+                                     f'zeta {fmt(pk.zeta)}'})
     band = None
     if good.any():
         lo, hi = error_band(mag, rel, z)
@@ -417,7 +416,8 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
     for m in data['markers']:
         axm.plot(m['f_hz'], m['y'], m['marker'], mfc='none', ms=8,
                  color=colors[m['key']], label=m['label'])
-    _shade_bands(axm, ch.bands)
+    rows = [b.to_dict() for b in ch.bands]   # the band helpers take rows as the seat's
+    _shade_bands(axm, rows)
     axm.set_yscale('log')
     axm.set_ylabel(f'|{"T" if ch.unit == "1" else "A"}| ({unit})')
     axm.set_title(f'{signal_name(ch)} -> {seat_name(res)}: {what}\n{source}, model '
@@ -432,7 +432,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
                  label='measured')
     axp.plot(f, np.degrees(np.angle(ch.H_model)), color=COLORS['model'], lw=1.2, ls='--',
              label='model')
-    _shade_bands(axp, ch.bands, label=False)
+    _shade_bands(axp, rows, label=False)
     axp.set_ylim(-185, 185)
     axp.set_yticks([-180, -90, 0, 90, 180])
     axp.set_ylabel('phase (deg)')
@@ -448,7 +448,7 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
     axc.set_ylim(0, 1.05)
     axc.set_ylabel('coherence (-)')
     axc.legend(**LEGEND)
-    _error_bars(axe, ch.bands, p, 'mag_error_db', bound_key='bound_db')
+    _error_bars(axe, rows, p, 'mag_error_db', bound_key='bound_db')
     axe.set_ylabel('measured / predicted\nband error (dB)')
     axe.set_xlabel('frequency (Hz)')
     for ax in (axm, axp, axc, axe):
@@ -484,11 +484,11 @@ def plot_psd(path: Path, res, source: str) -> None:
         ax.set_ylim(max(lim[0], lim[1] * 1e-7), lim[1])
     _shade_bands(ax, s['bands'])
     ax.set_ylabel('PSD ((m/s²)²/Hz)')
-    t = res.time
+    t = res.time or TimeComparison()
     ax.set_title(f'{seat_name(res)}: measured vs predicted PSD\n{source}: r.m.s. measured '
-                 f'{fmt(t.get("rms_measured"))} m/s², predicted '
-                 f'{fmt(t.get("rms_predicted"))} m/s², correlation '
-                 f'{fmt(t.get("correlation"), "unit")}', fontsize=10, y=TITLE_Y)
+                 f'{fmt(t.rms_measured)} m/s², predicted '
+                 f'{fmt(t.rms_predicted)} m/s², correlation '
+                 f'{fmt(t.correlation, "unit")}', fontsize=10, y=TITLE_Y)
     ax.legend(**LEGEND)
     _error_bars(axe, s['bands'], p, 'level_error_db')
     axe.set_ylabel('measured / predicted\n1/3-octave level (dB)')
@@ -554,7 +554,7 @@ def plot_exposure(path: Path, res, source: str) -> None:
     for ax, key, name, unit, action, limit in (
             (axes[0], 'a8', 'A(8)', 'm/s²', EAV_A8, ELV_A8),
             (axes[1], 'vdv8', 'VDV(8)', 'm/s¹·⁷⁵', EAV_VDV8, ELV_VDV8)):
-        vals = [ex.get(w, {}).get(key, math.nan) for w in who]
+        vals = [_exposure_value(ex.of(w), key) for w in who]
         y = np.arange(len(who))
         ax.barh(y, np.nan_to_num(vals), color=[COLORS['measured'], COLORS['model']],
                 height=0.6)
@@ -573,12 +573,18 @@ def plot_exposure(path: Path, res, source: str) -> None:
         ax.invert_yaxis()   # measured on top
         ax.set_xlabel(f'{name} ({unit})', fontsize=8)
         ax.tick_params(axis='x', labelsize=7)
-    words = {w: exposure_verdict(ex.get(w, {})) for w in who}
+    words = {w: exposure_verdict(ex.of(w)) for w in who}
     fig.suptitle(f'daily exposure ({res.params.exposure_s / 3600:g} h, ISO 2631-1 Wk, '
-                 f'Directive 2002/44/EC), {source}, {fmt(ex["measured"].get("duration_s"))} s '
+                 f'Directive 2002/44/EC), {source}, {fmt(ex.measured.duration_s)} s '
                  f'compared\nmeasured {words["measured"]}; predicted {words["predicted"]}',
                  fontsize=8.5)
     _save(fig, path)
+
+
+def _exposure_value(e, key: str) -> float:
+    """Value ``key`` of a SeatExposure, NaN where there is none."""
+    v = getattr(e, key) if e is not None else None
+    return math.nan if v is None else v
 
 
 def plot_causes(path: Path, causes) -> None:

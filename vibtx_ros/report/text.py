@@ -23,6 +23,7 @@ from __future__ import annotations
 import math
 from pathlib import Path
 
+from vibtx_ros.analysis.exposure import ExposureComparison, SeatExposure
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
 __all__ = ['CAVEAT_WORDS', 'NA', 'channel_line', 'channel_notes', 'exposure_lines', 'hz',
@@ -71,14 +72,15 @@ def fmt(x, kind: str = 'value') -> str:
     return text.rstrip('.') if '.' in text and text.endswith('.') else text
 
 
-def exposure_verdict(e: dict) -> str:
+def exposure_verdict(e: SeatExposure | None) -> str:
     """
     Say where a daily exposure stands against Directive 2002/44/EC.
 
     Parameters
     ----------
-    e : dict
-        ``a8`` (m/s^2), ``vdv8`` (m/s^1.75) and ``level`` of one exposure.
+    e : SeatExposure or None
+        ``a8`` (m/s^2), ``vdv8`` (m/s^1.75) and ``level`` of one exposure (``None``:
+        none computed).
 
     Returns
     -------
@@ -87,11 +89,11 @@ def exposure_verdict(e: dict) -> str:
         m/s^2'``, ``'ERROR: VDV(8) above the limit value 21 m/s^1.75'``, or the
         reason there is none.
     """
-    a8, vdv8 = e.get('a8'), e.get('vdv8')
+    a8, vdv8 = (e.a8, e.vdv8) if e is not None else (None, None)
     if a8 is None or vdv8 is None or not (math.isfinite(a8) and math.isfinite(vdv8)):
         return 'no exposure: no valid stretch of 1 s or more was compared'
     over = []
-    level = e.get('level') or ''
+    level = e.level or ''
     if level == 'ERROR':
         over = [f'A(8) above the limit value {ELV_A8:g} m/s^2'] * (a8 >= ELV_A8) + \
             [f'VDV(8) above the limit value {ELV_VDV8:g} m/s^1.75'] * (vdv8 >= ELV_VDV8)
@@ -163,7 +165,7 @@ def _segment_shortened(result) -> bool:
 def _resolution_note(result, f_hz: float) -> str | None:
     """Why the resolution cannot follow a mode at ``f_hz``: the record is too short."""
     for b in (result.channels[0].bands if result.channels else []):
-        if b['lo'] <= f_hz < b['hi'] and b.get('resolution_limited'):
+        if b.lo <= f_hz < b.hi and b.resolution_limited:
             df = fmt(result.spectral.get('df'))
             if _segment_shortened(result):
                 return f'too short: df {df} Hz is too coarse for the mode'
@@ -193,19 +195,18 @@ def channel_notes(result, ch) -> dict[str, str]:
     if ch.estimator == 'none':
         why = 'not excited: the input is constant'
         return {k: why for k in ('frac', 'peak_measured', 'peak_predicted', 'peak_model')}
-    matched = ch.peak.get('comparison', {}).get('basis', 'predicted') == 'predicted'
+    matched = ch.peak is None or ch.peak.matched
     coh = _in_range(result, ch.coherence_used if matched else ch.coherence)
     low = (f'low coherence: at most {fmt(max(coh), "unit")} < {p.coherence_min:g}' if coh
            else 'too short: no frequency line in the comparison range')
     if not math.isfinite(ch.frac):
         notes['frac'] = low
-    model = ch.peak.get('model', {})
-    fm = model.get('f_hz', math.nan)
+    fm = ch.peak.model.f_hz if ch.peak else math.nan
     if not math.isfinite(fm):
         notes['peak_model'] = 'no model data in the band'
     for key in ('measured', 'predicted'):
-        pk = ch.peak.get(key, {})
-        if math.isfinite(pk.get('f_hz', math.nan)):
+        pk = getattr(ch.peak, key) if ch.peak else None
+        if pk is not None and math.isfinite(pk.f_hz):
             continue
         if not coh or max(coh) <= p.coherence_min:
             notes[f'peak_{key}'] = low
@@ -297,13 +298,13 @@ def channel_line(result, ch) -> str:
         Hz (model FRF 1.80 Hz)'``).
     """
     n = channel_notes(result, ch)
-    pm = ch.peak.get('measured', {}).get('f_hz')
-    pmod = ch.peak.get('model', {}).get('f_hz')
-    siso = ch.peak.get('model_siso')
-    bands = ', '.join(fmt(b['fc']) for b in ch.flagged) or 'none'
+    pm = ch.peak.measured.f_hz if ch.peak else None
+    pmod = ch.peak.model.f_hz if ch.peak else None
+    siso = ch.peak.model_siso if ch.peak else None
+    bands = ', '.join(fmt(b.fc) for b in ch.flagged) or 'none'
     model = f'model {hz(pmod, n.get("peak_model"))}'
     if siso is not None:
-        model = (f'the model as SISO H1 sees it {hz(siso.get("f_hz"), n.get("peak_model"))} '
+        model = (f'the model as SISO H1 sees it {hz(siso.f_hz, n.get("peak_model"))} '
                  f'(model FRF {hz(pmod, n.get("peak_model"))})')
     est = ' (SISO H1)' if siso is not None else ''
     return (f'{ch.name}: FRAC {with_note(fmt(ch.frac, "unit"), n.get("frac"))}, peak '
@@ -317,13 +318,13 @@ def hz(f_hz, note: str | None = None) -> str:
     return with_note(text, note) if text == NA else f'{text} Hz'
 
 
-def exposure_window(ex: dict) -> str:
+def exposure_window(ex: ExposureComparison) -> str:
     """
     Say over which stretch the exposure values were computed.
 
     Parameters
     ----------
-    ex : dict
+    ex : ExposureComparison
         :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
 
     Returns
@@ -333,9 +334,9 @@ def exposure_window(ex: dict) -> str:
         run)'``: the rows where measured and predicted seat are both valid, so the two
         are compared over the same time; another command over another stretch says its own.
     """
-    e = ex.get('measured') or {}
-    runs = e.get('runs', 1)
-    return (f'exposure (ISO 2631-1, Wk): over the {fmt(e.get("duration_s"))} s compared with '
+    e = ex.measured
+    runs = e.runs if e.runs is not None else 1
+    return (f'exposure (ISO 2631-1, Wk): over the {fmt(e.duration_s)} s compared with '
             f'the prediction ({runs} run{"s" * (runs != 1)})')
 
 
@@ -359,13 +360,13 @@ def exposure_lines(result) -> list[str]:
     hours = result.params.exposure_s / 3600
     lines = [exposure_window(ex)]
     for who in ('measured', 'predicted'):
-        e = ex.get(who) or {}
-        lines.append(f'  {who:<9} a_w {fmt(e.get("a_w"))} m/s^2, MTVV {fmt(e.get("mtvv"))} '
-                     f'm/s^2, VDV {fmt(e.get("vdv"))} m/s^1.75; A(8) {fmt(e.get("a8"))} m/s^2,'
-                     f' VDV(8) {fmt(e.get("vdv8"))} m/s^1.75')
+        e = ex.of(who) or SeatExposure()
+        lines.append(f'  {who:<9} a_w {fmt(e.a_w)} m/s^2, MTVV {fmt(e.mtvv)} '
+                     f'm/s^2, VDV {fmt(e.vdv)} m/s^1.75; A(8) {fmt(e.a8)} m/s^2,'
+                     f' VDV(8) {fmt(e.vdv8)} m/s^1.75')
     lines.append(f'exposure ({hours:g} h day, Directive 2002/44/EC): measured '
-                 f'{exposure_verdict(ex.get("measured", {}))}; predicted '
-                 f'{exposure_verdict(ex.get("predicted", {}))}')
+                 f'{exposure_verdict(ex.measured)}; predicted '
+                 f'{exposure_verdict(ex.predicted)}')
     return lines
 
 
