@@ -2,7 +2,7 @@
 #   ros2 run vibtx_ros seat_predictor --ros-args --params-file config/seat_predictor.yaml
 # Units are SI; every parameter is also declared with a description and range
 # (see `ros2 param describe /seat_predictor <name>` on a ROS install), all generated from
-# vibtx_ros.predictor.NODE_SETTINGS; `vibtx predict` takes the same names as options
+# vibtx_ros.engine.predictor.NODE_SETTINGS; `vibtx predict` takes the same names as options
 # (--fs, --block, --max-gap-s ...). Only max_latency_s, max_gap_s, on_silent, exposure_s,
 # diagnostics_period and frame_id can change while the node runs; the others are read-only.
 # A run-time change of on_silent or exposure_s is a WARN on the log and is stated in every

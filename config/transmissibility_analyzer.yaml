@@ -5,7 +5,7 @@
 # out-of-range value stops the node with exit code 2 and a message naming the parameter.
 # The analysis settings are the `vibtx analyze` options of the same names (segment_s is
 # --segment-s ...): with equal values the node's report.json equals the CLI's. Every
-# parameter is generated from vibtx_ros.analyzer.NODE_SETTINGS; the names used before
+# parameter is generated from vibtx_ros.analysis.live.NODE_SETTINGS; the names used before
 # issue 12 are still taken for one release, with a warning:
 # aliases (before issue 12): segment_length, sample_rate, max_gap, exposure_time, window,
 # max_rate; (before issue 25) max_input_rate_hz, now window_rate_hz.

@@ -11,7 +11,7 @@ otherwise the plain node, which configures and activates itself. The params file
 keyed ``/**/seat_predictor`` so it applies in the namespace; ``model_config`` and the
 other arguments below override it. Every argument whose name is a node parameter has
 that parameter's default (``test/nodes/test_launch.py`` holds them to
-``vibtx_ros.predictor.NODE_SETTINGS``).
+``vibtx_ros.engine.predictor.NODE_SETTINGS``).
 """
 
 from launch import LaunchDescription

@@ -8,7 +8,7 @@ Launch the transmissibility_analyzer: namespace, use_sim_time, params file, mode
 The params file is keyed ``/**/transmissibility_analyzer`` so it applies in the
 namespace; the arguments below override it. Every argument whose name is a node
 parameter has that parameter's default (``test/nodes/test_launch.py`` holds them to
-``vibtx_ros.analyzer.NODE_SETTINGS``).
+``vibtx_ros.analysis.live.NODE_SETTINGS``).
 """
 
 from launch import LaunchDescription

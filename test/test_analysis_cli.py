@@ -2,7 +2,7 @@
 """
 ``vibtx analyze`` on simulated tractor bags: one bag, a folder in parallel, dask.
 
-Bags come from the time-domain simulator (``vibtx_ros.simulate``) of the unreduced
+Bags come from the time-domain simulator (``vibtx_ros.sim.simulator``) of the unreduced
 tractor; the truths are the counts written and the serial (in-process) results.
 """
 
@@ -16,7 +16,7 @@ from vibtx_ros.analysis import AnalysisParams, analyze_bags, find_bags
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.report import write_report
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 from conftest import loads_strict
 
 DURATION, RATE = 40.0, 200.0

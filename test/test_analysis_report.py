@@ -17,7 +17,7 @@ from matplotlib.image import imread
 from vibtx_ros import bagio
 from vibtx_ros.analysis import PartialAnalysisError, analyze_bag
 from vibtx_ros.report import FLEET_COLUMNS, write_fleet, write_report
-from vibtx_ros.slug import channel_slug
+from vibtx_ros.files.slug import channel_slug
 from conftest import loads_strict
 
 FS = 200.0

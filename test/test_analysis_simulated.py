@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The analysis on simulated field tests of the paper's tractor (``vibtx_ros.simulate``).
+The analysis on simulated field tests of the paper's tractor (``vibtx_ros.sim.simulator``).
 
 The simulator integrates the unreduced model exactly in time over an ISO 8608 track
 (every wheel sees the same profile, delayed by the wheelbase); the analysis predicts
@@ -16,7 +16,7 @@ from analysis_support import SEAT_K, SEAT_M, sdof_peak
 from vibtx_ros import bagio
 from vibtx_ros.analysis import analyze_bag
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 
 NOISE = 0.02          # m/s^2 on the measured seat
 F_SEAT = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)   # 2.15 Hz, k1 and m1 of the paper

@@ -14,10 +14,10 @@ import pytest
 
 from conftest import REPO
 from vibtx_ros.analysis import AnalysisParams, AnalysisResult, analyze_bag
-from vibtx_ros.analyzer import (RingBuffer, frf_rows, frf_topic, parameter_diagnostics,
+from vibtx_ros.analysis.live import (RingBuffer, frf_rows, frf_topic, parameter_diagnostics,
                                 seat_coherent_fraction, summary)
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.health import Status, exposure_status
+from vibtx_ros.engine.health import Status, exposure_status
 from vibtx_ros.signal.iso2631 import ExposureMeter
 from vibtx_ros.updating.identify import Estimate
 

@@ -21,7 +21,7 @@ import pytest
 
 from conftest import REPO, bag_excerpt, executable, loads_strict, wait_for
 from vibtx_ros.cli import main
-from vibtx_ros.outputs import MARKER, SafeOutput
+from vibtx_ros.files.outputs import MARKER, SafeOutput
 
 BAG = REPO / 'bags' / 'tractor'
 ANALYZE = ['analyze', str(BAG), '--config', 'tractor.yaml', '--segment', '4']

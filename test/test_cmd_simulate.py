@@ -10,7 +10,7 @@ from vibtx_ros.cli import main
 from vibtx_ros.commands.simulate import parse_perturb
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 from conftest import loads_strict
 
 

@@ -4,7 +4,7 @@ One set of counters: the analysis and the predictor count the same bad input ali
 
 The offline analysis (:func:`vibtx_ros.analysis.aligned_streams`, one cleaning in
 :func:`vibtx_ros.signal.alignment.clean_samples`) and the streaming predictor
-(:class:`vibtx_ros.predictor.SeatPredictor`, its aligner) see one recording with known
+(:class:`vibtx_ros.engine.predictor.SeatPredictor`, its aligner) see one recording with known
 defects; each defect is counted once, under the same name, by both, and the counts equal
 the defects put in.
 """
@@ -15,7 +15,7 @@ from analysis_support import sdof_model
 
 from vibtx_ros.analysis import aligned_streams
 from vibtx_ros.bagio import StampedSeries
-from vibtx_ros.predictor import PredictorParams, SeatPredictor
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor
 
 FS = 200.0   # Hz
 FIELD = 'linear_acceleration.z'

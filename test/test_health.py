@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-What the seat_predictor logs (ROS-free policy in vibtx_ros.health and the predictor).
+What the seat_predictor logs (ROS-free policy in vibtx_ros.engine.health and the predictor).
 
 The node test (test/nodes/test_seat_predictor_health.py) checks the lines of a real
 process over DDS; these check the policy on sequences with a known answer.
@@ -8,8 +8,8 @@ process over DDS; these check the policy on sequences with a known answer.
 
 import pytest
 
-from vibtx_ros.health import HealthLog, Status
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
+from vibtx_ros.engine.health import HealthLog, Status
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, load_predictor_model
 
 OK = Status('OK', 'ok')
 SILENT = Status('ERROR', "input rear is silent: no messages on 'rear' in the last 1 s")

@@ -2,13 +2,13 @@
 """
 Health that tells the truth at the start and at the end of a drive (issues 24 and 28).
 
-ROS-free: :func:`vibtx_ros.health.input_status` with the cases the node meets, each
+ROS-free: :func:`vibtx_ros.engine.health.input_status` with the cases the node meets, each
 with the level REP 107 / diagnostic_msgs define (STALE: no data, nothing known wrong).
 """
 
 import math
 
-from vibtx_ros.health import HealthLog, StallWatch, Status, input_status, value_text
+from vibtx_ros.engine.health import HealthLog, StallWatch, Status, input_status, value_text
 
 NONE = {'received': 0}
 

@@ -15,13 +15,13 @@ import numpy as np
 import pytest
 from conftest import REPO, loads_strict
 
-from vibtx_ros.jsonio import dumps, jsonable, number, write_json
+from vibtx_ros.files.jsonio import dumps, jsonable, number, write_json
 
 # JSON that is not a file or --json output of a command: the benchmark's messages between
 # its own processes, and the text hashed for a config's fingerprint
 NOT_OUTPUT = {'vibtx_ros/bench/bag.py', 'vibtx_ros/bench/ros/probe.py',
               'vibtx_ros/dynamics/prepared_cache.py',   # a cache key, not a document
-              'vibtx_ros/simulate.py'}
+              'vibtx_ros/sim/simulator.py'}
 
 
 def test_non_finite_numbers_become_null_and_numpy_plain():
@@ -50,10 +50,10 @@ def test_no_product_module_writes_json_around_jsonio():
     calls = []
     for path in sorted((REPO / 'vibtx_ros').rglob('*.py')):
         rel = path.relative_to(REPO).as_posix()
-        if rel in NOT_OUTPUT | {'vibtx_ros/jsonio.py'}:
+        if rel in NOT_OUTPUT | {'vibtx_ros/files/jsonio.py'}:
             continue
         for node in ast.walk(ast.parse(path.read_text())):
             if isinstance(node, ast.Attribute) and node.attr in ('dump', 'dumps') and \
                     isinstance(node.value, ast.Name) and node.value.id == 'json':
                 calls.append(f'{rel}:{node.lineno}')
-    assert calls == [], f'json.dump(s) outside vibtx_ros.jsonio: {calls}'
+    assert calls == [], f'json.dump(s) outside vibtx_ros.files.jsonio: {calls}'

@@ -13,7 +13,7 @@ from vibtx_ros import bagio
 from vibtx_ros.analysis import analyze_bag
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 
 
 @pytest.fixture(scope='module')

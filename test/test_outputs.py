@@ -1,5 +1,5 @@
 # SPDX-License-Identifier: Apache-2.0
-"""Safe output folders and bags (vibtx_ros.outputs): nothing of the user's is ever lost."""
+"""Safe output folders and bags (vibtx_ros.files.outputs): nothing of the user's is ever lost."""
 
 import multiprocessing
 import os
@@ -10,7 +10,7 @@ from pathlib import Path
 import pytest
 
 from vibtx_ros.errors import OutputError
-from vibtx_ros.outputs import MARKER, SafeOutput, check_output, is_our_output
+from vibtx_ros.files.outputs import MARKER, SafeOutput, check_output, is_our_output
 
 
 def _tree(folder: Path) -> dict:

@@ -20,8 +20,9 @@ from scipy.signal import lsim
 
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, predict_outputs, predict_series
-from vibtx_ros.rep145 import prediction_topics
+from vibtx_ros.engine.predictor import (PredictorParams, SeatPredictor, predict_outputs,
+                                        predict_series)
+from vibtx_ros.engine.rep145 import prediction_topics
 
 FS = 200.0
 H_SEAT = 0.90      # m, the seat's height above the pitch axis (tractor.yaml, an assumption)
@@ -199,8 +200,8 @@ def test_each_predicted_axis_carries_its_own_stated_variance(tmp_path):
     # axis' variance; an output's std: wins over prediction_std; y stays unknown
     from rosbags.typesys import Stores, get_typestore
 
-    from vibtx_ros.rep145 import prediction_template
-    from vibtx_ros.rep145 import UNPREDICTED_VARIANCE
+    from vibtx_ros.engine.rep145 import prediction_template
+    from vibtx_ros.engine.rep145 import UNPREDICTED_VARIANCE
     cfg = tmp_path / 'std.yaml'
     cfg.write_text('include: tractor.yaml\nname: std\noutputs:\n'
                    '  - {name: seat_fore_aft, std: 0.3}\n')

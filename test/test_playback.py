@@ -18,7 +18,7 @@ import pytest
 from conftest import REPO
 from vibtx_ros import bagio
 from vibtx_ros.errors import BagError
-from vibtx_ros.playback import (DEFAULT_QOS, SETTINGS, Due, Playback, Timing, offered_qos,
+from vibtx_ros.bagio.playback import (DEFAULT_QOS, SETTINGS, Due, Playback, Timing, offered_qos,
                                 pace, play_topics)
 
 MS = 1_000_000  # ns

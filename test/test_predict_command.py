@@ -23,7 +23,7 @@ from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros.cli import main
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, load_predictor_model
 
 BAG = REPO / 'bags' / 'tractor'
 STORE = get_typestore(Stores.ROS2_JAZZY)

@@ -11,9 +11,9 @@ from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.dynamics.frf import FRF
 from vibtx_ros.dynamics.frf_model import FRFModel
 from vibtx_ros.dynamics.uff import write_uff58
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model, replay
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, load_predictor_model, replay
 from vibtx_ros.signal.iso2631 import ExposureMeter, exposure_metrics
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 
 FS = 250.0
 

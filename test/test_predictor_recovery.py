@@ -21,7 +21,7 @@ from hypothesis import strategies as st
 
 from conftest import REPO, bag_excerpt
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.predictor import PredictorParams, SeatPredictor
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor
 
 FS = 200.0            # grid and input rate, Hz
 CLEAN_S = 8.0         # clean input after the disturbances, s

@@ -34,7 +34,7 @@ from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
 from scipy.signal import freqs
 
-from vibtx_ros.outputs import MARKER
+from vibtx_ros.files.outputs import MARKER
 
 BAG = MAIN_JOB_BAG   # conftest.main_job: vibtx report --bag BAG --out DIR, once per run
 # the bag's --perturb keys and the model parameters they scale

@@ -18,7 +18,7 @@ import pytest
 
 from vibtx_ros.cli import build_parser, main
 from vibtx_ros.errors import OutputError
-from vibtx_ros.outputs import MARKER, SafeOutput
+from vibtx_ros.files.outputs import MARKER, SafeOutput
 
 REPO = Path(__file__).resolve().parents[1]
 BAG = REPO / 'bags' / 'tractor'

@@ -14,9 +14,9 @@ import pytest
 from vibtx_ros import bagio
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.predictor import PredictorParams, SeatPredictor
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor
 from vibtx_ros.signal.highpass import WINDOW_S, highpass, response
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 
 G = 9.80665
 

@@ -27,8 +27,8 @@ from vibtx_ros.analysis import AnalysisParams, analyze_bag
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.predictor import PredictorParams, SeatPredictor
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor
+from vibtx_ros.sim.simulator import simulate_scenario
 
 G = 9.80665
 CONFIG = 'tractor_axle_frame'

@@ -21,7 +21,11 @@ import pytest
 import yaml
 
 from conftest import REPO
-from vibtx_ros import analysis, analyzer, playback, predictor, simulate
+from vibtx_ros import analysis
+from vibtx_ros.analysis import live as analyzer
+from vibtx_ros.bagio import playback
+from vibtx_ros.engine import predictor
+from vibtx_ros.sim import simulator as simulate
 from vibtx_ros.analysis.provenance import DEFAULT_CONFIG, choose_config
 from vibtx_ros.cli import build_parser
 from vibtx_ros.resources import MODEL_CONFIG

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-vibtx_ros.simulate.simulate_scenario: field tests over ISO 8608 tracks.
+vibtx_ros.sim.simulator.simulate_scenario: field tests over ISO 8608 tracks.
 
 The independent truth: the track is a sum of cosines, so after the warm-up
 the seat acceleration is the sum of the same cosines through the model's
@@ -16,7 +16,7 @@ import pytest
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError, ModelError
 from vibtx_ros.settings import SettingError
-from vibtx_ros.simulate import perturbed_model, simulate_scenario, wheel_offsets
+from vibtx_ros.sim.simulator import perturbed_model, simulate_scenario, wheel_offsets
 
 
 @pytest.fixture(scope='module')

@@ -100,7 +100,7 @@ def test_the_analysis_corrects_the_same_skew(tmp_path):
 def test_the_streaming_engine_names_a_fixed_skew_while_it_waits():
     """Was: ERROR 'waiting for every input' for the whole drive, the skew never named."""
     from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.predictor import SeatPredictor
+    from vibtx_ros.engine.predictor import SeatPredictor
 
     pred = SeatPredictor(load_model('tractor'))
     rng = np.random.default_rng(0)

@@ -3,7 +3,7 @@
 
 import pytest
 
-from vibtx_ros.slug import channel_slug, topic_slug
+from vibtx_ros.files.slug import channel_slug, topic_slug
 
 
 @pytest.mark.parametrize('name, file_slug, topic', [

@@ -2,7 +2,7 @@
 """
 Test support for the updating tests: simulated drives with known departures, in memory.
 
-The truth is :func:`vibtx_ros.simulate.simulate_scenario` of the *unreduced* model with
+The truth is :func:`vibtx_ros.sim.simulator.simulate_scenario` of the *unreduced* model with
 the departure applied (exact first-order-hold time integration; no FRF, no Welch
 estimate); the records are what a bag of that drive holds, built without writing one.
 Simulations are cached per process so the test modules share them.
@@ -16,7 +16,7 @@ import numpy as np
 
 from vibtx_ros.analysis import AlignedRecord
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.simulate import InputSignal, Scenario, simulate, simulate_scenario
+from vibtx_ros.sim.simulator import InputSignal, Scenario, simulate, simulate_scenario
 from vibtx_ros.signal.profile import SineProfile, point_inputs
 
 __all__ = ['drive', 'front_only', 'record', 'truth']

@@ -10,7 +10,7 @@ The ``vibtx`` commands and both nodes install :func:`handle_signals`. A signal
   first), and
 * is remembered (:func:`requested`), because a ``KeyboardInterrupt`` raised inside a
   finalizer or weakref callback is printed and swallowed by Python: long work checks
-  :func:`check` between its steps, and :class:`vibtx_ros.outputs.SafeOutput` checks it
+  :func:`check` between its steps, and :class:`vibtx_ros.files.outputs.SafeOutput` checks it
   before renaming an output into place, so an interrupted run never leaves a complete
   looking output.
 

@@ -31,8 +31,8 @@ from vibtx_ros import bagio
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import BagError
-from vibtx_ros.predictor import PredictorParams, replay, replay_outputs
-from vibtx_ros.rep145 import prediction_template, prediction_topics
+from vibtx_ros.engine.predictor import PredictorParams, replay, replay_outputs
+from vibtx_ros.engine.rep145 import prediction_template, prediction_topics
 from vibtx_ros.resources import bag_path
 
 IMU = 'sensor_msgs/msg/Imu'

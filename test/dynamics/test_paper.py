@@ -15,7 +15,7 @@ import pytest
 import scipy.linalg as sla
 from numpy.testing import assert_allclose
 
-from vibtx_ros import figures as figs
+from vibtx_ros.jobs import paper_figures as figs
 from vibtx_ros.dynamics.config import load_component, load_model
 from vibtx_ros.dynamics.frf import force_transmissibility
 

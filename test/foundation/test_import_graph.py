@@ -141,11 +141,11 @@ def test_only_the_benchmark_and_vibtx_play_import_the_nodes():
                    and any(_in(n, 'vibtx_ros.nodes') for n in e))
     assert users == ['vibtx_ros.commands.play', 'vibtx_ros.commands.topic_echo']  # + echo
     assert g['vibtx_ros.commands.play'] & set(g) >= {'vibtx_ros.nodes.bag_player',
-                                                     'vibtx_ros.playback'}
+                                                     'vibtx_ros.bagio.playback'}
     top = _graph(top_level_only=True)
     assert not [n for n in top['vibtx_ros.commands.play'] if _in(n, 'vibtx_ros.nodes')]
     assert not [n for n in top['vibtx_ros.commands.topic_echo'] if _in(n, 'vibtx_ros.nodes')]
-    assert not [n for n in _reaches(g, 'vibtx_ros.playback') if _in(n, 'vibtx_ros.nodes')]
+    assert not [n for n in _reaches(g, 'vibtx_ros.bagio.playback') if _in(n, 'vibtx_ros.nodes')]
 
 
 def test_the_product_never_imports_the_benchmark():

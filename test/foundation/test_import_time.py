@@ -48,7 +48,7 @@ def test_help_imports_nothing_heavy():
 
 def test_engines_import_without_scipy_signal():
     # the predictor (node and vibtx predict) designs its weighting filter on first use
-    loaded = _loaded('import vibtx_ros.predictor, vibtx_ros.dynamics.state_space')
+    loaded = _loaded('import vibtx_ros.engine.predictor, vibtx_ros.dynamics.state_space')
     assert not loaded & {'scipy.signal', 'scipy.stats', 'matplotlib'}, loaded
 
 
@@ -58,8 +58,8 @@ def test_seat_predictor_node_declares_its_parameters_before_the_engine():
     # half the time (README "Latency, CPU and start-up")
     pytest.importorskip('rclpy')
     probe = ('import sys\nimport vibtx_ros.nodes.seat_predictor\n'
-             'print(",".join(m for m in ("scipy", "vibtx_ros.predictor", "vibtx_ros.dynamics",'
-             ' "vibtx_ros.nodes.cdr") if m in sys.modules))')
+             'print(",".join(m for m in ("scipy", "vibtx_ros.engine.predictor",'
+             ' "vibtx_ros.dynamics", "vibtx_ros.nodes.cdr") if m in sys.modules))')
     out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
                          timeout=60, check=True).stdout.strip()
     assert out == '', f"imported at the node module's import: {out}"

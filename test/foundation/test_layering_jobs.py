@@ -45,7 +45,7 @@ _PENDING_IMPORTS: set[tuple[str, str, str]] = set()
 _ROS_CLIENTS = {('commands/play.py', 'vibtx_ros.nodes.bag_player'),
                 ('commands/topic_echo.py', 'vibtx_ros.nodes.topic_listener')}
 # basenames that repeat today (issue 25 asks for none): shrink as modules move or rename
-_REPEATED = {'common', 'convolver', 'coupling', 'figures', 'frf', 'predictor', 'simulate',
+_REPEATED = {'common', 'convolver', 'coupling', 'frf', 'predictor',
              'spectra', 'update', 'whatif'}
 
 
@@ -160,7 +160,7 @@ def test_jobs_reach_no_ros_at_import_time():
             owner = _owner(target) if _in(target, 'vibtx_ros') else None
             if owner and owner not in seen:
                 todo.append(owner)
-    assert 'vibtx_ros.updating.identify' in seen and 'vibtx_ros.outputs' in seen  # read
+    assert 'vibtx_ros.updating.identify' in seen and 'vibtx_ros.files.outputs' in seen  # read
     assert ros == []
 
 

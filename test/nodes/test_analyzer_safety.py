@@ -15,7 +15,7 @@ import time
 import pytest
 
 from conftest import REPO, bag_excerpt, executable, wait_for
-from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.files.outputs import SafeOutput
 
 pytestmark = pytest.mark.ros
 

@@ -23,7 +23,7 @@ from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.bench.ros.predictor import prediction_message
 from vibtx_ros.nodes.cdr import raw_decoder, typestore
 from vibtx_ros.nodes.common import field_getter, s_to_stamp, stamp_to_s
-from vibtx_ros.rep145 import prediction_template
+from vibtx_ros.engine.rep145 import prediction_template
 
 pytestmark = pytest.mark.ros
 

@@ -16,7 +16,8 @@ from pathlib import Path
 
 import pytest
 
-from vibtx_ros import analyzer, predictor
+from vibtx_ros.analysis import live as analyzer
+from vibtx_ros.engine import predictor
 
 REPO = Path(__file__).resolve().parents[2]
 FILES = {'seat_predictor': predictor.NODE_SETTINGS,

@@ -3,8 +3,8 @@
 Both nodes declare exactly their settings tables: names, types, defaults, descriptions, ranges.
 
 Real processes (the installed executables): the parameters are listed and described over
-the ROS parameter services and compared with :data:`vibtx_ros.predictor.NODE_SETTINGS`
-and :data:`vibtx_ros.analyzer.NODE_SETTINGS`; a parameter's name before issue 12 is taken
+the ROS parameter services and compared with :data:`vibtx_ros.engine.predictor.NODE_SETTINGS`
+and :data:`vibtx_ros.analysis.live.NODE_SETTINGS`; a parameter's name before issue 12 is taken
 for it, and a read-only one refuses a change. The same processes (and a lifecycle
 seat_predictor in ``/lc2``) serve the SROS2 policy's check of every endpoint they create
 (test_sros2_policy.py checks the policy file itself).
@@ -19,7 +19,8 @@ from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters
 from conftest import ProcessGroup, executable, wait_for
 from rosutil import Probe
 from test_sros2_policy import _allowed, _profiles, _relative
-from vibtx_ros import analyzer, predictor
+from vibtx_ros.analysis import live as analyzer
+from vibtx_ros.engine import predictor
 
 pytestmark = pytest.mark.ros
 

@@ -21,8 +21,8 @@ from scipy.spatial.transform import Rotation
 from rosutil import Imu, Probe, start_predictor
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import VibtxError
-from vibtx_ros.predictor import PredictorParams, load_predictor_model, replay
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.engine.predictor import PredictorParams, load_predictor_model, replay
+from vibtx_ros.sim.simulator import simulate_scenario
 
 pytestmark = [pytest.mark.ros]
 CONFIG = 'tractor_axle_frame'
@@ -131,7 +131,7 @@ def test_bad_prescribed_configs_end_the_node_with_one_line(procs, tmp_path):
 
     The node prints its loader's ConfigError as one line and exits 2 whatever the config's
     fault: the process run for one case ('twice'), the words for every case in this process
-    (:func:`vibtx_ros.predictor.load_predictor_model`, what the node calls).
+    (:func:`vibtx_ros.engine.predictor.load_predictor_model`, what the node calls).
     """
     files = {}
     for case, (channel, _) in BAD.items():

@@ -5,7 +5,7 @@ The seat_predictor process fed by raw IMUs on the front axle and the rear frame.
 The prescribed-motion encoding over DDS: the node hears the full model's front-axle and
 rear-frame accelerations as a REP 145 driver reports them (gravity +9.81 m/s^2 and a
 0.05 m/s^2 bias on z), with tractor_axle_frame.yaml, and must publish what ``vibtx
-predict``'s engine (:func:`vibtx_ros.predictor.replay`) gives for the same messages, bit
+predict``'s engine (:func:`vibtx_ros.engine.predictor.replay`) gives for the same messages, bit
 for bit; its diagnostics say when it settles and how much it kept out of the exposure.
 The numbers themselves (the machine's seat within 1 % r.m.s. at 200 and 500 Hz, gravity
 and bias changing nothing) are proven without ROS: test/test_sensor_inputs.py.
@@ -16,8 +16,8 @@ import pytest
 
 from rosutil import Imu, Probe, start_predictor
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, replay
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, replay
+from vibtx_ros.sim.simulator import simulate_scenario
 
 pytestmark = [pytest.mark.ros]
 CONFIG = 'tractor_axle_frame'

@@ -67,7 +67,7 @@ def test_policy_validates_against_the_installed_sros2_schema():
 
 
 def test_policy_names_every_configured_topic():
-    from vibtx_ros.analyzer import frf_topic
+    from vibtx_ros.analysis.live import frf_topic
     from vibtx_ros.dynamics.config import load_model
     prof = _profiles()
     sub_p = _allowed(prof['seat_predictor'], 'topics', 'subscribe')

@@ -29,7 +29,7 @@ from rosutil import Imu, Probe
 from vibtx_ros import bagio
 from vibtx_ros.bagio import StampedSeries
 from vibtx_ros.nodes.common import LATCHED_QOS, s_to_stamp, stamp_to_s
-from vibtx_ros.analyzer import ROWS
+from vibtx_ros.analysis.live import ROWS
 
 pytestmark = pytest.mark.ros
 
@@ -300,7 +300,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
     t0 = time.monotonic()
     from vibtx_ros.analysis import AnalysisParams, analyze_streams
     from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.simulate import simulate_scenario
+    from vibtx_ros.sim.simulator import simulate_scenario
 
     out = background['live']
     p = out.proc

@@ -15,7 +15,7 @@ import numpy as np
 import pytest
 
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.predictor import PredictorParams, SeatPredictor, predict_series
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DCBlocker
 

@@ -212,7 +212,7 @@ def test_the_diagnosis_is_said_first_everywhere(fast_cases, tmp_path):
     """Console, analyze's lines, index.html and the analyzer's live diagnostic."""
     from pathlib import Path
 
-    from vibtx_ros.analyzer import parameter_diagnostics
+    from vibtx_ros.analysis.live import parameter_diagnostics
     from vibtx_ros.report.console import format_causes
     from vibtx_ros.commands.update import format_result
     from vibtx_ros.report import html

@@ -70,7 +70,7 @@ def test_updated_config_is_a_config_the_tools_accept(updated, tmp_path):
     for key in ('c1', 'k2'):
         assert model.config['substructures']['tractor']['params'][key] == pytest.approx(
             d['explanation_values'][f'tractor.{key}'])
-    from vibtx_ros.predictor import SeatPredictor
+    from vibtx_ros.engine.predictor import SeatPredictor
 
     SeatPredictor(model)  # what seat_predictor builds from model_config
     run = subprocess.run([sys.executable, '-m', 'vibtx_ros.cli', 'analyze', str(DEMO),

@@ -95,7 +95,7 @@ def find_bags(paths: Sequence[str | Path]) -> list[Path]:
 
 def _preload(write: Writer | None) -> list[str]:
     """Modules a worker needs: the analysis, the predictor engine and the writer's."""
-    mods = ['vibtx_ros.analysis', 'vibtx_ros.predictor']
+    mods = ['vibtx_ros.analysis', 'vibtx_ros.engine.predictor']
     mod = getattr(getattr(write, 'func', write), '__module__', None)
     return mods + ([mod] if mod and mod not in mods else [])
 

@@ -111,7 +111,7 @@ def grid_rate(name: str, params: AnalysisParams, seat: Stream, *, offline: bool)
         that leaves out), or ``offline`` and outside the offline prediction's range.
     """
     fs = float(params.fs) if params.fs else nominal_rate(seat)
-    from vibtx_ros.predictor import SETTINGS as PREDICTOR  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import SETTINGS as PREDICTOR  # noqa: PLC0415
 
     why = PREDICTOR['fs'].problem(fs)
     src = (f'fs={fs:g} Hz' if params.fs else

@@ -51,10 +51,10 @@ def default_predictor(model: Model, t: np.ndarray, X: np.ndarray,
     -------
     numpy.ndarray
         ``(n,)`` predicted seat acceleration, m/s^2: what the seat_predictor node
-        publishes for these rows, to rounding (:func:`vibtx_ros.predictor.predict_series`:
+        publishes for these rows, to rounding (:func:`vibtx_ros.engine.predictor.predict_series`:
         the bulk convolution, nothing waits offline).
     """
-    from vibtx_ros.predictor import PredictorParams, predict_series  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import PredictorParams, predict_series  # noqa: PLC0415
 
     return predict_series(model, t, X, PredictorParams(fs=float(fs)))
 
@@ -63,7 +63,7 @@ def settle_rows(model: Model, params: AnalysisParams, fs: float) -> int:
     """Rows after a (re)start of the convolution that are not compared."""
     if params.settle_s is not None:
         return int(round(params.settle_s * fs))
-    from vibtx_ros.predictor import model_settling_s  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import model_settling_s  # noqa: PLC0415
 
     return int(round(model_settling_s(model, fs) * fs))
 

@@ -18,7 +18,7 @@ import numpy as np
 from vibtx_ros.analysis.exposure import ExposureComparison, TimeComparison
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
-from vibtx_ros.jsonio import jsonable
+from vibtx_ros.files.jsonio import jsonable
 
 __all__ = ['AnalysisResult', 'BandErrors', 'BandRow', 'ChannelPeaks', 'ChannelResult',
            'PartialAnalysisError', 'Peak', 'PeakErrors']

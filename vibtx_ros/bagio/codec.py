@@ -586,7 +586,7 @@ class Template:
     (``linear_acceleration.z`` of an ``Imu``) says: no orientation, no angular
     velocity, an acceleration of unknown covariance. ``constants`` (field -> value) sets
     other float64 fields the same in every message (the prediction's covariance,
-    :mod:`vibtx_ros.rep145`).
+    :mod:`vibtx_ros.engine.rep145`).
     """
 
     def __init__(self, typestore, msgtype: str, fields: Sequence[str], frame_id: str = '',

@@ -5,8 +5,8 @@ The stamped samples of one topic: what a bag topic reads as and is written from.
 One type for every place that holds "some fields of one topic over time": bag
 reading (:func:`vibtx_ros.bagio.read_fields`) and writing
 (:func:`vibtx_ros.bagio.write_topics`), the simulator
-(:func:`vibtx_ros.simulate.simulate_scenario`), the predictor's replay
-(:func:`vibtx_ros.predictor.replay`), the analysis
+(:func:`vibtx_ros.sim.simulator.simulate_scenario`), the predictor's replay
+(:func:`vibtx_ros.engine.predictor.replay`), the analysis
 (:func:`vibtx_ros.analysis.analyze_streams`) and the analyzer node's buffers.
 Times are float64 seconds, ``sec + nanosec * 1e-9`` for header stamps and
 bag receive (log) times alike, so equal instants compare equal.

@@ -112,7 +112,7 @@ def write_bag(path: Path, duration_s: float, config: str = CONFIG) -> Path:
         The bag.
     """
     from vibtx_ros import bagio
-    from vibtx_ros.predictor import PredictorParams, load_predictor_model, predict_series
+    from vibtx_ros.engine.predictor import PredictorParams, load_predictor_model, predict_series
     model = load_predictor_model(config)
     n = int(round(duration_s * FS_HZ))
     t = (T0_S * FS_HZ + np.arange(n)) / FS_HZ
@@ -348,7 +348,7 @@ def measure(which: str, path: str | Path, req: dict[str, list[str]],
     elif which == 'unzip':
         out = _unzip(path, req)
     elif which == 'analysis':
-        from vibtx_ros.predictor import load_predictor_model
+        from vibtx_ros.engine.predictor import load_predictor_model
         out = _analysis(path, req, load_predictor_model(config))
     else:
         raise ValueError(f'measurement {which!r} is not one of {WHICH + EXTRA}')
@@ -442,7 +442,7 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
     t_gen = time.perf_counter()
     path = bag_for(duration_s, folder, config)
     t_gen = time.perf_counter() - t_gen
-    from vibtx_ros.predictor import load_predictor_model
+    from vibtx_ros.engine.predictor import load_predictor_model
     req = _requests(load_predictor_model(config))
     n_topic = int(round(duration_s * FS_HZ))
     res = {w: _best(w, path, req, peer_repeat if (w == 'peer' and peer_repeat) else repeat,

@@ -18,11 +18,11 @@ part of its time that is the per-row head, the rest is the FFT tail). It is time
 * the limit, :func:`scipy.signal.oaconvolve` over the whole signal (offline:
   it sees all samples at once and picks its own block).
 
-A last record times the whole per-row engine, :meth:`vibtx_ros.predictor.SeatPredictor.feed`
+A last record times the whole per-row engine, :meth:`vibtx_ros.engine.predictor.SeatPredictor.feed`
 (aligner, DC blocker, zero-latency convolver, exposure meter: what the seat_predictor node and
 ``vibtx predict`` run per input sample) on ``rear_mounted`` with its inputs at 250 Hz on the
 500 Hz grid: ``ratio`` is how many times faster than real time it runs (peer: the
-signal's duration), the limit is the bulk path (:func:`~vibtx_ros.predictor.predict_series`
+signal's duration), the limit is the bulk path (:func:`~vibtx_ros.engine.predictor.predict_series`
 of the offline :func:`~vibtx_ros.signal.alignment.align` rows, DC-blocked), which its
 predictions must equal.
 
@@ -136,7 +136,7 @@ def _predictor_record(duration_s: float, repeat: int) -> dict:
     import time  # noqa: PLC0415
 
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-    from vibtx_ros.predictor import PredictorParams, SeatPredictor, predict_series  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series  # noqa: PLC0415
     from vibtx_ros.signal.alignment import align  # noqa: PLC0415
     from vibtx_ros.signal.highpass import highpass  # noqa: PLC0415
 

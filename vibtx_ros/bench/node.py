@@ -697,7 +697,7 @@ def _config_run(s: Settings, procs: _Procs, config: str, quick: bool) -> list[di
         return {r: b.start('predictor', v, r) for r in rates if r <= PRED_MAX_HZ}
 
     ladders = {v: ladder(v) for v in batches[0]}
-    from vibtx_ros.predictor import PredictorParams, SeatPredictor, load_predictor_model
+    from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, load_predictor_model
     model = load_predictor_model(config)
     b.inputs = [(inp.topic, inp.msg_type) for inp in model.inputs]
     b.output_topic = model.output.topic

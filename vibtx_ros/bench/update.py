@@ -47,7 +47,7 @@ GOAL_S = 30.0
 def _write_bag(folder: Path, config: str, duration: float, hitch: float) -> Path:
     from vibtx_ros import bagio
     from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.simulate import simulate_scenario
+    from vibtx_ros.sim.simulator import simulate_scenario
 
     res = simulate_scenario(load_model(config, reduce=False), duration=duration, seed=7,
                             noise_rms=0.02, hitch_force_rms=hitch,

@@ -13,7 +13,7 @@ read the bags at the same paths). Exit code 0 when every bag was analysed comple
 
 The jobs: :func:`vibtx_ros.jobs.bag_analysis.analyze_to_folder` (one bag, with its likely
 causes) and :func:`vibtx_ros.jobs.fleet_analysis.analyze_fleet`; this module parses,
-holds the :class:`~vibtx_ros.outputs.SafeOutput`, prints and chooses the exit code.
+holds the :class:`~vibtx_ros.files.outputs.SafeOutput`, prints and chooses the exit code.
 """
 
 from __future__ import annotations
@@ -28,8 +28,8 @@ from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.bag_analysis import AnalysisRun, analyze_to_folder
 from vibtx_ros.jobs.fleet_analysis import FleetRun, analyze_fleet
-from vibtx_ros.jsonio import dumps
-from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.files.jsonio import dumps
+from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.report import fleet_rows
 from vibtx_ros.report.console import evidence_lines
 from vibtx_ros.report.text import fmt

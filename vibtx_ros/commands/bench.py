@@ -10,7 +10,7 @@ every record checked that ours and the peer agree (``params['check']``). A
 peer that is not installed is reported as such, never silently skipped.
 
 ``--json`` and ``--readme`` are checked before the first benchmark and written aside,
-then renamed into place (:class:`vibtx_ros.outputs.SafeOutput`): ``--json`` replaces
+then renamed into place (:class:`vibtx_ros.files.outputs.SafeOutput`): ``--json`` replaces
 only a records file of ours, ``--readme`` only a file that holds the table markers; a
 symbolic link is refused.
 """
@@ -25,7 +25,7 @@ import time
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
-from vibtx_ros.jsonio import write_json
+from vibtx_ros.files.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
 
@@ -113,7 +113,7 @@ def run(args) -> int:
     from contextlib import ExitStack  # noqa: PLC0415
 
     from vibtx_ros.errors import OutputError  # noqa: PLC0415
-    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
+    from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415
 
     with ExitStack() as stack:
         outs = {}

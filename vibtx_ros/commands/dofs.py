@@ -13,7 +13,7 @@ from __future__ import annotations
 
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.jobs.dof_listing import DofListing, list_dofs
-from vibtx_ros.jsonio import dumps
+from vibtx_ros.files.jsonio import dumps
 
 __all__ = ['register', 'run']
 

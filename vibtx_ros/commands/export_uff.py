@@ -12,7 +12,7 @@ substructure in a config (``type: frf``, with ``prescribed`` naming those
 DoFs), coupled by LM-FBS.
 
 ``--out`` is written aside and renamed into place when complete
-(:class:`vibtx_ros.outputs.SafeOutput`): the config, a symbolic link or a file that
+(:class:`vibtx_ros.files.outputs.SafeOutput`): the config, a symbolic link or a file that
 ``vibtx export-uff`` did not write is refused before any work, and an earlier export
 is replaced only by a whole new one. The use-case is
 :func:`vibtx_ros.jobs.receptance_export.export_receptance`.

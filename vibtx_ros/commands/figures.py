@@ -3,7 +3,7 @@
 ``vibtx figures --out DIR``: recompute the paper's Figures 5-10.
 
 Writes ``fig5.png`` .. ``fig10.png`` and ``figures.json`` (peak frequencies of
-every curve) into DIR; see :mod:`vibtx_ros.figures`.
+every curve) into DIR; see :mod:`vibtx_ros.jobs.paper_figures`.
 """
 
 from __future__ import annotations
@@ -26,8 +26,8 @@ def register(sub) -> None:
 def run(args) -> int:
     """Run ``vibtx figures``."""
     from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-    from vibtx_ros.figures import make_figures  # noqa: PLC0415
-    from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
+    from vibtx_ros.jobs.paper_figures import make_figures  # noqa: PLC0415
+    from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415
     from vibtx_ros.resources import config_path  # noqa: PLC0415
 
     if args.n < 10:

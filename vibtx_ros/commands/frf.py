@@ -12,7 +12,7 @@ of magnitude and phase. Without either, a summary is printed. A model with
 FRF parts answers on and between the lines of its files, not above them.
 
 Both files are written aside and renamed into place
-(:class:`vibtx_ros.outputs.SafeOutput`): the config, a symbolic link or a file
+(:class:`vibtx_ros.files.outputs.SafeOutput`): the config, a symbolic link or a file
 that this command did not write is refused before any work.
 """
 
@@ -130,7 +130,7 @@ def _plot(path: str, f, values, title: str, ylabel: str) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
-    from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
+    from vibtx_ros.files.outputs import png_metadata  # noqa: PLC0415
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     a1.loglog(f, np.maximum(np.abs(values), 1e-300))
@@ -164,9 +164,9 @@ def open_outputs(args, command: str, stack: ExitStack, inputs) -> dict:
     Returns
     -------
     dict
-        ``'csv'`` / ``'plot'`` -> :class:`vibtx_ros.outputs.SafeOutput`.
+        ``'csv'`` / ``'plot'`` -> :class:`vibtx_ros.files.outputs.SafeOutput`.
     """
-    from vibtx_ros.outputs import PNG_SIGNATURE, SafeOutput  # noqa: PLC0415
+    from vibtx_ros.files.outputs import PNG_SIGNATURE, SafeOutput  # noqa: PLC0415
 
     inputs = list(inputs)
     kinds = {'csv': {'first_line': CSV_HEADER, 'suffixes': ('.csv',)},

@@ -16,7 +16,7 @@ from __future__ import annotations
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.jobs.natural_modes import natural_modes
-from vibtx_ros.jsonio import dumps
+from vibtx_ros.files.jsonio import dumps
 
 __all__ = ['register', 'run']
 

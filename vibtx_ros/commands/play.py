@@ -12,7 +12,7 @@ rate given). Publishing starts when every topic has a subscriber (at most --wait
 after the publishers are created): running nodes then hear the first message. Ctrl-C
 or SIGTERM stops it (exit 130). Needs ROS 2 (rclpy).
 
-Schedule, QoS choice and clock are :mod:`vibtx_ros.playback` (ROS-free); the
+Schedule, QoS choice and clock are :mod:`vibtx_ros.bagio.playback` (ROS-free); the
 publishers are :mod:`vibtx_ros.nodes.bag_player`.
 """
 
@@ -22,7 +22,7 @@ import sys
 
 from vibtx_ros import bagio
 from vibtx_ros.errors import BagError, VibtxError
-from vibtx_ros.playback import CLOCK_HZ, SETTINGS, Playback, Timing, play_topics
+from vibtx_ros.bagio.playback import CLOCK_HZ, SETTINGS, Playback, Timing, play_topics
 
 __all__ = ['register', 'run']
 

@@ -7,14 +7,14 @@ profiles, message definitions, ``custom_data``) plus the model's prediction topi
 (``seat/accel_predicted``, ``sensor_msgs/msg/Imu``, ``linear_acceleration.z`` vertical and
 ``.x`` fore-aft, m/s^2; ``floor/accel_predicted``: every output), computed by the
 same engine and in the same way the seat_predictor node does
-(:func:`vibtx_ros.predictor.replay_outputs`) and serialized by the same codec, so the
+(:func:`vibtx_ros.engine.predictor.replay_outputs`) and serialized by the same codec, so the
 messages equal the node's. It is written with zstd-compressed MCAP chunks by
 default. A bag that gives no prediction, or whose orientation a ``gravity:
 orientation`` input cannot use (zero or NaN quaternion, ``orientation_covariance[0]``
 -1), is refused (exit 2, naming the topic and its first such stamp).
 
 The job itself is :func:`vibtx_ros.jobs.bag_prediction.predict_bag`; this module parses,
-calls it inside the command's :class:`~vibtx_ros.outputs.SafeOutput` and prints.
+calls it inside the command's :class:`~vibtx_ros.files.outputs.SafeOutput` and prints.
 """
 
 from __future__ import annotations
@@ -25,8 +25,8 @@ from vibtx_ros.bagio.write import COMPRESSIONS, STORAGES
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.jobs.bag_prediction import PredictionRun, predict_bag
-from vibtx_ros.outputs import SafeOutput
-from vibtx_ros.predictor import FRAME_ID, SETTINGS, PredictorParams
+from vibtx_ros.files.outputs import SafeOutput
+from vibtx_ros.engine.predictor import FRAME_ID, SETTINGS, PredictorParams
 from vibtx_ros.resources import config_path
 from vibtx_ros.settings import Table
 
@@ -54,7 +54,7 @@ def options() -> Table:
     """
     Return the settings ``vibtx predict`` takes: the seat_predictor's, under the same names.
 
-    Every engine setting (:data:`vibtx_ros.predictor.SETTINGS`) but the exposure time (a
+    Every engine setting (:data:`vibtx_ros.engine.predictor.SETTINGS`) but the exposure time (a
     bag of predictions has no exposure), and ``frame_id``.
     """
     return Table('vibtx predict', [*SETTINGS.without('exposure_s'), FRAME_ID], SETTINGS.rules)

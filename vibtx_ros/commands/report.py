@@ -12,11 +12,11 @@
 Without ``--bag`` and without the shipped sample bag (a trimmed install) it simulates
 one on the spot; a ``--bag`` that does not exist is an error (exit 2). The report
 folder is written aside and renamed into place when complete
-(:class:`vibtx_ros.outputs.SafeOutput`): a failed or interrupted run leaves the
+(:class:`vibtx_ros.files.outputs.SafeOutput`): a failed or interrupted run leaves the
 previous report as it was.
 
 The job itself is :func:`vibtx_ros.jobs.main_job.run_main_job`; this module parses, holds
-the :class:`~vibtx_ros.outputs.SafeOutput`, prints and chooses the exit code.
+the :class:`~vibtx_ros.files.outputs.SafeOutput`, prints and chooses the exit code.
 """
 
 from __future__ import annotations
@@ -29,7 +29,7 @@ from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.main_job import DEMO_BAG, MainJobRun, find_bag, run_main_job
-from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.report.console import evidence_lines
 from vibtx_ros.resources import config_path
 

@@ -3,7 +3,7 @@
 ``vibtx simulate CONFIG --out BAGDIR``: record a simulated field test as a rosbag2 bag.
 
 The unreduced model of CONFIG (``--reduced`` for the Craig-Bampton one) drives
-over an ISO 8608 track at constant speed (:func:`vibtx_ros.simulate.simulate_scenario`),
+over an ISO 8608 track at constant speed (:func:`vibtx_ros.sim.simulator.simulate_scenario`),
 optionally with random hitch forces, perturbed parameters and sensor noise. The
 bag holds every input topic the config declares (``sensor_msgs/msg/Imu``
 ``linear_acceleration.z`` of the ground under each wheel or of an IMU on the
@@ -28,7 +28,7 @@ from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.jobs.field_simulation import SimulationRun, simulate_bag
 from vibtx_ros.settings import option
-from vibtx_ros.simulate import SCENARIO
+from vibtx_ros.sim.simulator import SCENARIO
 
 __all__ = ['REALISTIC', 'parse_orientations', 'parse_perturb', 'register', 'run',
            'scenario_settings', 'sensor_preset']
@@ -78,7 +78,7 @@ def scenario_settings(args) -> dict:
     """
     Return the scenario settings: the options given, the ``--sensors`` preset for the rest.
 
-    Checked against :data:`~vibtx_ros.simulate.SCENARIO` (errors name the option).
+    Checked against :data:`~vibtx_ros.sim.simulator.SCENARIO` (errors name the option).
     """
     values = {name: getattr(args, name) for name in SCENARIO.names}
     for key, value in sensor_preset(args.sensors).items():

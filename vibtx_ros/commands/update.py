@@ -33,7 +33,7 @@ from vibtx_ros.analysis import find_bags
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.errors import ConfigError, printable
 from vibtx_ros.jobs.model_update import UpdateRun, update_model
-from vibtx_ros.jsonio import dumps
+from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.settings import option
 from vibtx_ros.updating.spectra import SETTINGS, FitSettings
 

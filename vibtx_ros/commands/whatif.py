@@ -21,7 +21,7 @@ import math
 
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.jobs.whatif_replay import WhatifRun, replay_bag
-from vibtx_ros.jsonio import dumps
+from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.settings import Table
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
 

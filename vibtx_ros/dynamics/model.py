@@ -722,7 +722,7 @@ class MatrixModel(Model):
         """
         Return the machine itself, driven by the road and by forces on its implements.
 
-        What :func:`vibtx_ros.simulate.simulate_scenario` runs for a sensor
+        What :func:`vibtx_ros.sim.simulator.simulate_scenario` runs for a sensor
         layout: every ground DoF gets a ``ground_acceleration`` channel (the
         model's own when it has one, else ``'road:<dof>'``); the accelerations
         that inputs prescribe are outputs of the simulation (what the IMUs

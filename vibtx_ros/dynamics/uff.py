@@ -83,7 +83,7 @@ def write_uff58(path: str | os.PathLike, frf: FRF) -> None:
                 x=np.ascontiguousarray(frf.f_hz)))
     # Written beside ``path`` and renamed over it when complete: an existing file is
     # never removed or truncated first (vibtx export-uff passes the temporary file of a
-    # vibtx_ros.outputs.SafeOutput, itself renamed into place).
+    # vibtx_ros.files.outputs.SafeOutput, itself renamed into place).
     final = os.fspath(path)
     tmp = os.path.join(os.path.dirname(final) or '.',
                        f'.{os.path.basename(final)}.{secrets.token_hex(4)}.part')

@@ -4,7 +4,7 @@ The use-cases of vibtx, one module each: typed inputs in, typed results out.
 
 A job is what a command or a node does, written once: it takes paths, a loaded model,
 settings dataclasses and flags, writes into the work folder it is given (the path of
-the caller's :class:`~vibtx_ros.outputs.SafeOutput`: the caller keeps the output's
+the caller's :class:`~vibtx_ros.files.outputs.SafeOutput`: the caller keeps the output's
 check, lock, commit and interrupt handling) and returns a small frozen dataclass
 (``to_dict()`` only where it is written as JSON). A job never prints, parses
 arguments or touches ROS: progress, when it has any, goes to a callback argument.

@@ -147,7 +147,7 @@ def write_bag_folder(run: AnalysisRun, directory, *, config: dict | None = None,
         :func:`analyze_one_bag`'s (or :func:`failed_analysis`'s) run.
     directory : str or pathlib.Path
         The folder (the work path of the caller's
-        :class:`~vibtx_ros.outputs.SafeOutput`).
+        :class:`~vibtx_ros.files.outputs.SafeOutput`).
     config : dict, optional
         The model's validated config (each parameter's words beside its name).
     plots : bool
@@ -187,7 +187,7 @@ def analyze_to_folder(bag, model, directory, params: AnalysisParams, *, causes: 
     model : Model
         The loaded model.
     directory : str or pathlib.Path
-        The report folder (a :class:`~vibtx_ros.outputs.SafeOutput` work path).
+        The report folder (a :class:`~vibtx_ros.files.outputs.SafeOutput` work path).
     params : AnalysisParams
         Analysis settings.
     causes, shown, keep_partial

@@ -4,11 +4,11 @@ Predict a bag: replay it through the predictor engine and write a copy with the 
 
 The output bag is a copy of every message of the input bag (same topics, QoS
 profiles, message definitions, ``custom_data``) plus the model's prediction topics
-(:func:`vibtx_ros.rep145.prediction_topics`: ``seat/accel_predicted``,
+(:func:`vibtx_ros.engine.rep145.prediction_topics`: ``seat/accel_predicted``,
 ``sensor_msgs/msg/Imu``, the seat's vertical on ``linear_acceleration.z`` and its fore-aft
 on ``.x``, m/s^2; ``floor/accel_predicted`` for the floor under the seat, as the config
 declares), every output computed by the same engine and in the same way the seat_predictor
-node does (:func:`vibtx_ros.predictor.replay_outputs`) and serialized by the same codec,
+node does (:func:`vibtx_ros.engine.predictor.replay_outputs`) and serialized by the same codec,
 so the messages equal the node's. Used by ``vibtx predict`` and the main job.
 """
 
@@ -25,9 +25,9 @@ from vibtx_ros import bagio
 from vibtx_ros.bagio import BagWriter, Connection, records
 from vibtx_ros.bagio.codec import split_stamps
 from vibtx_ros.errors import BagError
-from vibtx_ros.jsonio import dumps
-from vibtx_ros.predictor import PredictorParams, replay_outputs
-from vibtx_ros.rep145 import prediction_template, prediction_topics
+from vibtx_ros.files.jsonio import dumps
+from vibtx_ros.engine.predictor import PredictorParams, replay_outputs
+from vibtx_ros.engine.rep145 import prediction_template, prediction_topics
 from vibtx_ros.signal.skew import correct_skew
 
 __all__ = ['PREDICTION_QOS', 'PredictionRun', 'predict_bag']

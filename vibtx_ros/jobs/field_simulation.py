@@ -3,8 +3,8 @@
 The ``vibtx simulate`` use-case: record a simulated field test as a rosbag2 bag.
 
 :func:`simulate_bag` checks and locks the bag target before any work
-(:class:`~vibtx_ros.outputs.SafeOutput`), loads the model, simulates the scenario
-(:func:`~vibtx_ros.simulate.simulate_scenario`), writes the topics with the scenario
+(:class:`~vibtx_ros.files.outputs.SafeOutput`), loads the model, simulates the scenario
+(:func:`~vibtx_ros.sim.simulator.simulate_scenario`), writes the topics with the scenario
 settings in the bag's ``custom_data`` (``vibtx.simulate``, and ``vibtx.command`` when
 given) and returns a :class:`SimulationRun`.
 """
@@ -18,15 +18,15 @@ import numpy as np
 
 from vibtx_ros import bagio
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.jsonio import dumps
-from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.files.jsonio import dumps
+from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.resources import config_path
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 
 __all__ = ['COMMAND', 'SimulationRun', 'simulate_bag']
 
 COMMAND = 'vibtx simulate'
-"""The writer named in the refusals of :class:`~vibtx_ros.outputs.SafeOutput`."""
+"""The writer named in the refusals of :class:`~vibtx_ros.files.outputs.SafeOutput`."""
 
 
 @dataclass(frozen=True)
@@ -66,7 +66,7 @@ def simulate_bag(config: str | Path, out: str | Path, *, scenario: dict,
     out : str or pathlib.Path
         The bag directory to create (checked and locked before any work).
     scenario : dict
-        The checked scenario settings (:data:`vibtx_ros.simulate.SCENARIO`).
+        The checked scenario settings (:data:`vibtx_ros.sim.simulator.SCENARIO`).
     perturb : dict, optional
         Config key -> factor.
     orientations : dict, optional

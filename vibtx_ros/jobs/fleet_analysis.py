@@ -78,7 +78,7 @@ def analyze_fleet(bags: list[Path], model, work: Path, params: AnalysisParams, *
     model : Model
         The loaded model.
     work : pathlib.Path
-        The folder to write (the caller's :class:`~vibtx_ros.outputs.SafeOutput` path).
+        The folder to write (the caller's :class:`~vibtx_ros.files.outputs.SafeOutput` path).
     params : AnalysisParams
         Analysis settings.
     plots : bool

@@ -26,11 +26,11 @@ from vibtx_ros.dynamics.config import model_from_config
 from vibtx_ros.errors import BagError, ConfigError, printable
 from vibtx_ros.jobs.bag_analysis import AnalysisRun, analyze_to_folder
 from vibtx_ros.jobs.bag_prediction import PredictionRun, predict_bag
-from vibtx_ros.jsonio import write_json
+from vibtx_ros.files.jsonio import write_json
 from vibtx_ros.report.html import write_index
 from vibtx_ros.report.text import channel_notes, exposure_verdict, not_excited
 from vibtx_ros.resources import bag_path, sample_bags
-from vibtx_ros.simulate import simulate_scenario
+from vibtx_ros.sim.simulator import simulate_scenario
 
 __all__ = ['DEMO_BAG', 'DEMO_DRIVE', 'MainJobRun', 'find_bag', 'run_main_job']
 
@@ -161,7 +161,7 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
     origin : str
         Where the bag comes from (:func:`find_bag`).
     work : pathlib.Path
-        The folder to write (the caller's :class:`~vibtx_ros.outputs.SafeOutput` path).
+        The folder to write (the caller's :class:`~vibtx_ros.files.outputs.SafeOutput` path).
     out : pathlib.Path
         The folder ``work`` becomes: every file names it.
     config : str

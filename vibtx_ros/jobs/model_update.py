@@ -3,7 +3,7 @@
 The ``vibtx update`` use-case: fit a config's parameters to bags, write the updated config.
 
 :func:`update_model` loads the config, checks and locks the ``--out`` file before any
-work (:class:`~vibtx_ros.outputs.SafeOutput`), reads the bags and fits
+work (:class:`~vibtx_ros.files.outputs.SafeOutput`), reads the bags and fits
 (:func:`~vibtx_ros.updating.identify.identify_bags`), and writes the updated config
 (:func:`~vibtx_ros.updating.export.write_updated_config`) only when the status is
 ``explained`` (or ``force``). It returns an :class:`UpdateRun`: the engine's
@@ -19,7 +19,7 @@ from pathlib import Path
 
 from vibtx_ros.dynamics.config import load_config
 from vibtx_ros.errors import printable
-from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.updating.export import MARKER, write_updated_config
 from vibtx_ros.updating.identify import UpdateResult, identify_bags
 from vibtx_ros.updating.spectra import FitSettings
@@ -27,7 +27,7 @@ from vibtx_ros.updating.spectra import FitSettings
 __all__ = ['COMMAND', 'UpdateRun', 'update_model', 'updated_config_notes']
 
 COMMAND = 'vibtx update'
-"""The writer named in the refusals of :class:`~vibtx_ros.outputs.SafeOutput`."""
+"""The writer named in the refusals of :class:`~vibtx_ros.files.outputs.SafeOutput`."""
 
 
 @dataclass(frozen=True)

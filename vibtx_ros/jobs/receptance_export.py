@@ -3,7 +3,7 @@
 The ``vibtx export-uff`` use-case: one substructure's receptance, written as UFF 58.
 
 :func:`export_receptance` checks and locks the output file before any work
-(:class:`~vibtx_ros.outputs.SafeOutput`), loads the config's substructures, refuses an
+(:class:`~vibtx_ros.files.outputs.SafeOutput`), loads the config's substructures, refuses an
 export that would not fit in memory, computes the receptance at the substructure's
 interface DoFs (:func:`interface_dofs`) and writes it
 (:func:`~vibtx_ros.dynamics.uff.write_uff58`). It returns the engine's
@@ -21,13 +21,13 @@ from vibtx_ros.dynamics.config import load_config, load_substructures
 from vibtx_ros.dynamics.frf import FRF, receptance
 from vibtx_ros.dynamics.uff import write_uff58
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.outputs import SafeOutput
+from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.resources import config_path
 
 __all__ = ['COMMAND', 'SIGNATURE', 'export_receptance', 'interface_dofs', 'write_receptance']
 
 COMMAND = 'vibtx export-uff'
-"""The writer named in the refusals of :class:`~vibtx_ros.outputs.SafeOutput`."""
+"""The writer named in the refusals of :class:`~vibtx_ros.files.outputs.SafeOutput`."""
 
 #: Bytes near the start of every file we write (the ID line of its first dataset).
 SIGNATURE = b'vibtx_ros FRF kind='

@@ -3,7 +3,7 @@
 The ``vibtx whatif`` use-case: replay one bag's inputs through other configurations.
 
 :func:`replay_bag` loads the bag's config, checks and locks the plot file before any
-work (:class:`~vibtx_ros.outputs.SafeOutput`), builds the configurations (the bag's
+work (:class:`~vibtx_ros.files.outputs.SafeOutput`), builds the configurations (the bag's
 own first, then each other config, then the config with each setting applied),
 refuses one the bag cannot drive before reading it, reads the bag and replays it
 (:func:`~vibtx_ros.updating.whatif.replay`), and draws the plot
@@ -21,7 +21,7 @@ from pathlib import Path
 from vibtx_ros.analysis import read_aligned
 from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.dynamics.parameters import load_with, resolve
-from vibtx_ros.outputs import PNG_SIGNATURE, SafeOutput
+from vibtx_ros.files.outputs import PNG_SIGNATURE, SafeOutput
 from vibtx_ros.report import write_whatif_plot
 from vibtx_ros.resources import config_path
 from vibtx_ros.updating.whatif import (
@@ -35,7 +35,7 @@ from vibtx_ros.updating.whatif import (
 __all__ = ['COMMAND', 'WhatifRun', 'configurations', 'replay_bag', 'setting_label']
 
 COMMAND = 'vibtx whatif'
-"""The writer named in the refusals of :class:`~vibtx_ros.outputs.SafeOutput`."""
+"""The writer named in the refusals of :class:`~vibtx_ros.files.outputs.SafeOutput`."""
 
 
 @dataclass(frozen=True)

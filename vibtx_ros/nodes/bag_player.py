@@ -2,7 +2,7 @@
 """
 The bag player of ``vibtx play``: one publisher per topic, raw CDR out, ``/clock``.
 
-Thin rclpy wiring around :mod:`vibtx_ros.playback`, which decides what goes out when
+Thin rclpy wiring around :mod:`vibtx_ros.bagio.playback`, which decides what goes out when
 and with which QoS. Messages are published as the bag's serialized bytes
 (``Publisher.publish(bytes)``, rmw's serialized publish), so every type whose Python
 message package is installed plays unchanged; a topic whose type is not installed is
@@ -24,7 +24,7 @@ from rosgraph_msgs.msg import Clock
 
 from vibtx_ros import interrupt
 from vibtx_ros.nodes.common import message_class
-from vibtx_ros.playback import Due, Playback, PlayTopic, Timing, pace
+from vibtx_ros.bagio.playback import Due, Playback, PlayTopic, Timing, pace
 
 __all__ = ['ACK_WAIT_S', 'CLOCK_QOS', 'SETTLE_S', 'BagPlayer', 'installed', 'play', 'qos_profile']
 
@@ -41,7 +41,7 @@ ACK_WAIT_S = 5.0
 
 
 def qos_profile(qos: dict) -> QoSProfile:
-    """Return the rclpy profile of an offer from :func:`vibtx_ros.playback.offered_qos`."""
+    """Return the rclpy profile of an offer from :func:`vibtx_ros.bagio.playback.offered_qos`."""
     keep_all = qos['history'] == 'keep_all'
     return QoSProfile(
         history=HistoryPolicy.KEEP_ALL if keep_all else HistoryPolicy.KEEP_LAST,

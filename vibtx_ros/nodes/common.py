@@ -32,7 +32,7 @@ from vibtx_ros import interrupt
 from vibtx_ros.bagio.codec import split_stamp
 from vibtx_ros.bagio.fields import getter
 from vibtx_ros.errors import VibtxError, excerpt
-from vibtx_ros.health import Diagnostic, unknown_names, value_text
+from vibtx_ros.engine.health import Diagnostic, unknown_names, value_text
 from vibtx_ros.settings import Setting, SettingError, Table
 
 __all__ = [
@@ -45,7 +45,7 @@ __all__ = [
 
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
           'ERROR': DiagnosticStatus.ERROR, 'STALE': DiagnosticStatus.STALE}
-"""Health level names (:mod:`vibtx_ros.health`) -> ``DiagnosticStatus`` levels."""
+"""Health level names (:mod:`vibtx_ros.engine.health`) -> ``DiagnosticStatus`` levels."""
 
 SENSOR_QOS = QoSProfile(history=HistoryPolicy.KEEP_LAST, depth=256,
                         reliability=qos_profile_sensor_data.reliability,
@@ -291,9 +291,9 @@ def on_set_settings(node: Node, table: Table,
 
 def diagnostic_status(d: Diagnostic) -> DiagnosticStatus:
     """
-    Pack a :class:`~vibtx_ros.health.Diagnostic`.
+    Pack a :class:`~vibtx_ros.engine.health.Diagnostic`.
 
-    Values as :func:`~vibtx_ros.health.value_text`: ``str(value)``, and ``'n/a (not
+    Values as :func:`~vibtx_ros.engine.health.value_text`: ``str(value)``, and ``'n/a (not
     defined yet)'`` for a NaN or infinite number (never ``'nan'``, ``'-inf'``); a value
     already a string is kept.
     """

@@ -2,7 +2,7 @@
 """
 seat_predictor: predicted seat acceleration from measured wheel and hitch inputs.
 
-Thin rclpy wiring around :class:`vibtx_ros.predictor.SeatPredictor`: one
+Thin rclpy wiring around :class:`vibtx_ros.engine.predictor.SeatPredictor`: one
 subscription per input the model config declares (sensor-data QoS), samples
 placed by ``header.stamp``, the predicted vertical seat acceleration published
 on ``seat/accel_predicted`` (``sensor_msgs/Imu``, reliable QoS), ISO 2631-1
@@ -41,20 +41,20 @@ from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
 from sensor_msgs.msg import Imu
 
-from vibtx_ros.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
+from vibtx_ros.engine.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
                               exposure_status, input_status, stream_status, values_text)
 from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, endpoint_problems,
                                     message_class, on_set_settings, other_publishers,
                                     qos_events, spin_node, steady_timer, unknown_parameters,
                                     warn_params_files)
-from vibtx_ros.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
-from vibtx_ros.rep145 import STANDARD_GRAVITY
+from vibtx_ros.engine.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
+from vibtx_ros.engine.rep145 import STANDARD_GRAVITY
 
 if TYPE_CHECKING:
     from vibtx_ros.signal.iso2631 import Exposure
 
-# The engine (vibtx_ros.predictor: the model code, scipy) and the raw-CDR layer
+# The engine (vibtx_ros.engine.predictor: the model code, scipy) and the raw-CDR layer
 # (vibtx_ros.nodes.cdr: rosbags' type store) are imported in _setup, after the parameters
 # are declared and checked and the first line is logged: about a second of every start
 # that an operator then sees explained instead of waiting in silence.
@@ -147,7 +147,7 @@ class SeatPredictorWiring:
             + (f" with the measured FRFs of {p['frf_file']!r}" if p['frf_file'] else '')
             + f" (FRFs, FIR filters at {p['fs']:g} Hz, the ISO 2631-1 weighting)")
         from vibtx_ros.nodes.cdr import typestore  # noqa: PLC0415 - after the first log line
-        from vibtx_ros.predictor import SeatPredictor, load_predictor_model  # noqa: PLC0415
+        from vibtx_ros.engine.predictor import SeatPredictor, load_predictor_model  # noqa: PLC0415
 
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
                                        PredictorParams(**{n: p[n] for n in SETTINGS.names}))
@@ -163,7 +163,7 @@ class SeatPredictorWiring:
 
     def _make_publishers(self) -> None:
         """Create the prediction (one per prediction topic), exposure and diagnostics ones."""
-        from vibtx_ros.rep145 import prediction_topics  # noqa: PLC0415 - see _setup
+        from vibtx_ros.engine.rep145 import prediction_topics  # noqa: PLC0415 - see _setup
 
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
         self._topics = prediction_topics(self.predictor.model)   # the first: output_topic
@@ -232,7 +232,7 @@ class SeatPredictorWiring:
 
     # -- parameters ---------------------------------------------------------------------
     def _declare(self, table=NODE_SETTINGS) -> dict:
-        """Declare :data:`~vibtx_ros.predictor.NODE_SETTINGS` and return the values."""
+        """Declare :data:`~vibtx_ros.engine.predictor.NODE_SETTINGS` and return the values."""
         p = declare_settings(self, table)
         self.unknown_parameters = unknown_parameters(self, NODE_SETTINGS)
         if self.unknown_parameters:
@@ -376,7 +376,7 @@ class SeatPredictorWiring:
             return
         self._last_publish = time.monotonic()
         if self._writer is None or self._writer[0].frame_id != self.frame_id:
-            from vibtx_ros.rep145 import prediction_template  # noqa: PLC0415 - see _setup
+            from vibtx_ros.engine.rep145 import prediction_template  # noqa: PLC0415 - see _setup
 
             self._writer = [prediction_template(self.predictor.model, self._store,
                                                 self.frame_id, topic=pt.topic,

@@ -30,7 +30,7 @@ from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 from vibtx_ros.errors import VibtxError
 from vibtx_ros.nodes.common import spin_node
 from vibtx_ros.nodes.seat_predictor import SeatPredictorWiring
-from vibtx_ros.predictor_settings import NODE_SETTINGS
+from vibtx_ros.engine.predictor_settings import NODE_SETTINGS
 
 __all__ = ['SeatPredictorLifecycleNode', 'main']
 

@@ -3,7 +3,7 @@
 transmissibility_analyzer: measured versus predicted transmissibility, from bags or live topics.
 
 Thin rclpy wiring around :mod:`vibtx_ros.analysis` (the same core as ``vibtx
-analyze``) and :mod:`vibtx_ros.analyzer` (its parameters, live ring buffers, and the
+analyze``) and :mod:`vibtx_ros.analysis.live` (its parameters, live ring buffers, and the
 content of what it publishes):
 
 * **bag mode** (``bag_path`` set): the job ``vibtx analyze BAG --config MODEL --report
@@ -26,14 +26,14 @@ content of what it publishes):
   ``parameters_period`` s it also re-estimates the model's physical parameters over
   the window (:func:`vibtx_ros.updating.identify.identify`, as ``vibtx update``) and
   publishes them on ``transmissibility/parameters``
-  (:func:`~vibtx_ros.analyzer.parameter_diagnostics`: WARN
+  (:func:`~vibtx_ros.analysis.live.parameter_diagnostics`: WARN
   when one departs by more than ``parameter_warn`` with its interval excluding the
   model value).
 
 Topics (both modes, transient local, reliable, depth 1):
 
 * ``transmissibility/summary`` (``diagnostic_msgs/DiagnosticArray``,
-  :func:`~vibtx_ros.analyzer.summary`): status
+  :func:`~vibtx_ros.analysis.live.summary`): status
   ``transmissibility_analyzer: summary`` (``hardware_id`` = bag path or ``'live'``;
   level OK / WARN when bands are flagged / ERROR when partial or failed; values:
   status, error, grid and spectral settings, time-domain errors,
@@ -55,7 +55,8 @@ Topics (both modes, transient local, reliable, depth 1):
   MIMO). These are the ``f_hz, H_mag, |H_pred|, model_mag, coherence_used`` columns
   of the report's ``frf_<channel>.csv``.
 
-Parameters: :data:`vibtx_ros.analyzer.NODE_SETTINGS` (``config/transmissibility_analyzer.yaml``);
+Parameters: :data:`vibtx_ros.analysis.live.NODE_SETTINGS`
+(``config/transmissibility_analyzer.yaml``);
 all are read at start-up (read-only afterwards); out-of-range values stop the node
 (exit 2) with a message naming the parameter; a ``-p`` or params-file entry the node does
 not have is named in a WARN (with the closest name), as the seat_predictor does, and so
@@ -76,8 +77,17 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros import interrupt
-from vibtx_ros.analyzer import (NODE_SETTINGS, PARAMETERS_TOPIC, ROWS, SUMMARY_TOPIC, RingBuffer,
-                                frf_rows, frf_topic, parameter_diagnostics, summary)
+from vibtx_ros.analysis.live import (
+    NODE_SETTINGS,
+    PARAMETERS_TOPIC,
+    ROWS,
+    SUMMARY_TOPIC,
+    RingBuffer,
+    frf_rows,
+    frf_topic,
+    parameter_diagnostics,
+    summary,
+)
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.errors import ConfigError, VibtxError
 from vibtx_ros.nodes.common import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS,
@@ -90,7 +100,7 @@ __all__ = ['TransmissibilityAnalyzerNode', 'frf_array', 'main']
 
 
 def frf_array(f, ch) -> Float64MultiArray:
-    """Pack a channel's :func:`~vibtx_ros.analyzer.frf_rows` (layout in the module docstring)."""
+    """Pack a channel's :func:`~vibtx_ros.analysis.live.frf_rows` (layout: module docstring)."""
     data = frf_rows(f, ch)
     msg = Float64MultiArray()
     msg.layout.dim = [
@@ -143,7 +153,7 @@ class TransmissibilityAnalyzerNode(Node):
     # -- bag mode ------------------------------------------------------------------------
     def _bag_mode(self, bag: str) -> None:
         """Analyse the bag into ``output_dir`` (the job ``vibtx analyze`` runs), publish, exit."""
-        from vibtx_ros.outputs import SafeOutput  # noqa: PLC0415
+        from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415
         from vibtx_ros.resources import config_path  # noqa: PLC0415
 
         self.exit_code = 0

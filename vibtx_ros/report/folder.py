@@ -48,14 +48,14 @@ import numpy as np
 from vibtx_ros import interrupt
 from vibtx_ros.analysis import (AnalysisResult, ChannelResult, ExposureComparison, SeatExposure,
                                 TimeComparison)
-from vibtx_ros.jsonio import jsonable, write_json
+from vibtx_ros.files.jsonio import jsonable, write_json
 from vibtx_ros.errors import printable
 from vibtx_ros.report import plots as _plots
 from vibtx_ros.report.html import write_index
 from vibtx_ros.report.text import (channel_notes, exposure_verdict, not_excited, null_reasons,
                                    source_name)
 from vibtx_ros.report.verdict import analysis_words, flag_count, verdict
-from vibtx_ros.slug import channel_slug
+from vibtx_ros.files.slug import channel_slug
 
 __all__ = ['CAUSES_KEYS', 'FLEET_COLUMNS', 'add_labels', 'fleet_rows', 'fleet_summary',
            'write_fleet', 'write_report', 'write_report_folder']

@@ -27,7 +27,7 @@ from vibtx_ros import __version__
 from vibtx_ros.report.text import NA, fmt, split_warnings
 from vibtx_ros.report.verdict import (analysis_words, bands_text, flag_count, ratio_text,
                                       verdict)
-from vibtx_ros.slug import channel_slug
+from vibtx_ros.files.slug import channel_slug
 
 __all__ = ['write_index']
 

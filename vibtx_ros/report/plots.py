@@ -95,7 +95,7 @@ def _save(fig, path: Path) -> None:
     from matplotlib.image import imsave  # noqa: PLC0415
     from matplotlib.transforms import Bbox  # noqa: PLC0415
 
-    from vibtx_ros.outputs import png_metadata  # noqa: PLC0415
+    from vibtx_ros.files.outputs import png_metadata  # noqa: PLC0415
 
     dpi = fig.dpi
     w, h = fig.get_size_inches()

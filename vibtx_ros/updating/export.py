@@ -7,7 +7,7 @@ The file :func:`write_updated_config` writes is an ordinary model config
 was, plus the new values under ``substructures``), loaded and validated before it
 is put in place, so ``seat_predictor`` and ``vibtx analyze`` read it unchanged.
 Its first line is :data:`MARKER`: ``vibtx update --out`` writes it through
-:class:`vibtx_ros.outputs.SafeOutput` (``kind='file'``), which replaces an existing
+:class:`vibtx_ros.files.outputs.SafeOutput` (``kind='file'``), which replaces an existing
 file only when it starts with that line and renames the new one into place when
 complete, so a reader never sees half a file.
 """
@@ -137,7 +137,7 @@ def write_updated_config(path: str | Path, config: dict, values: Mapping[str, fl
     Write an updated config to ``path`` and check that it loads.
 
     ``path`` is where the caller writes: ``vibtx update --out`` passes the temporary
-    file of a :class:`vibtx_ros.outputs.SafeOutput` (``kind='file'``,
+    file of a :class:`vibtx_ros.files.outputs.SafeOutput` (``kind='file'``,
     ``first_line=MARKER``), which refuses a target it must not replace and renames the
     file into place only when this returns.
 

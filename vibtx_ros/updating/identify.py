@@ -61,7 +61,7 @@ import numpy as np
 from scipy import optimize, stats
 
 from vibtx_ros.errors import ConfigError, SignalError
-from vibtx_ros.jsonio import number
+from vibtx_ros.files.jsonio import number
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.updating.parametric import ParametricModel, default_candidates
 from vibtx_ros.updating.spectra import FitSettings, FitSpectra, fit_spectra, input_settle_time

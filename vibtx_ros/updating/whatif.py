@@ -28,7 +28,7 @@ from dataclasses import dataclass, field
 import numpy as np
 
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.jsonio import jsonable
+from vibtx_ros.files.jsonio import jsonable
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
 from vibtx_ros.updating.spectra import SETTINGS as FIT_SETTINGS

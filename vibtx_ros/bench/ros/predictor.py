@@ -26,7 +26,7 @@ from rclpy.serialization import deserialize_message
 from vibtx_ros.bench.ros.spin import env_choice, spin_from_env
 from vibtx_ros.nodes.common import field_getter, message_class, s_to_stamp
 from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
-from vibtx_ros.rep145 import prediction_template
+from vibtx_ros.engine.rep145 import prediction_template
 
 __all__ = ['CALLBACKS', 'MessagePathSeatPredictorNode', 'main', 'node_factory',
            'prediction_message']

@@ -2,7 +2,7 @@
 """
 The seat predictor's settings: :class:`PredictorParams` and the seat_predictor node's parameters.
 
-Apart from the engine (:mod:`vibtx_ros.predictor`) so that the node declares and checks
+Apart from the engine (:mod:`vibtx_ros.engine.predictor`) so that the node declares and checks
 its parameters, and ``vibtx predict`` builds its options, before the engine's imports
 (scipy, the model code: about a second of every start). Imports the settings machinery
 and the signal modules that own the shared settings, numpy at most.

@@ -55,7 +55,7 @@ from pathlib import Path
 
 from vibtx_ros import __version__, interrupt
 from vibtx_ros.errors import OutputError
-from vibtx_ros.jsonio import write_json
+from vibtx_ros.files.jsonio import write_json
 
 __all__ = ['KINDS', 'MARKER', 'PNG_SIGNATURE', 'SafeOutput', 'check_output', 'is_our_output',
            'png_metadata']

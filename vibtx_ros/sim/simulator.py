@@ -39,7 +39,7 @@ forms (no stability limit). Accelerations are evaluated from the equation of
 motion at each sample (:math:`\ddot u = M_{ff}^{-1}(\dots)`), never by
 differencing. An FRF model has no state space: :func:`simulate` refuses it,
 and :func:`simulate_scenario` runs it through its impulse responses
-(:func:`vibtx_ros.predictor.predict_series`, ``params['method'] = 'fir'``).
+(:func:`vibtx_ros.engine.predictor.predict_series`, ``params['method'] = 'fir'``).
 
 :func:`simulate_scenario` drives a model over an ISO 8608 road profile
 (:mod:`vibtx_ros.signal.profile`) at a travel speed, every wheel seeing the
@@ -632,7 +632,7 @@ def wheel_offsets(model: Model) -> dict[str, float]:
 
 def _fir_simulation(model: Model, fir, inputs: dict, t: np.ndarray, gdofs: list[str]) -> dict:
     """Return what :func:`simulate` does, for a model without a state space: by its FIRs."""
-    from vibtx_ros.predictor import predict_series  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import predict_series  # noqa: PLC0415
 
     X = np.empty((t.size, len(model.channels)))
     out = {'t': t, 'disp': {}, 'vel': {}, 'accel': {}, 'method': 'fir'}
@@ -819,7 +819,7 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     ss = machine.state_space
     fir = None
     if ss is None:  # an FRF model: through its impulse responses
-        from vibtx_ros.predictor import PredictorParams, SeatPredictor  # noqa: PLC0415
+        from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor  # noqa: PLC0415
         fir = SeatPredictor(machine, PredictorParams(fs=fs))
     n = int(round(duration * fs))
     if warmup is None:

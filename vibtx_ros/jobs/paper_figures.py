@@ -40,7 +40,7 @@ from vibtx_ros.dynamics.frf import (
 )
 from vibtx_ros.dynamics.system import constraint_rows
 from vibtx_ros.dynamics.system import Substructure
-from vibtx_ros.jsonio import write_json
+from vibtx_ros.files.jsonio import write_json
 
 __all__ = ['Curve', 'Figure', 'compute_figures', 'make_figures', 'peak_frequencies']
 
@@ -48,7 +48,7 @@ __all__ = ['Curve', 'Figure', 'compute_figures', 'make_figures', 'peak_frequenci
 GRIDS = {'tractor': (0.1, 20.0), 'linkage': (0.5, 200.0), 'coupled': (0.2, 50.0)}
 
 
-@dataclass
+@dataclass(frozen=True)
 class Curve:
     """One FRF magnitude curve: ``|H(f)|`` with its input/output names and unit."""
 
@@ -65,7 +65,7 @@ class Curve:
         return np.abs(self.value)
 
 
-@dataclass
+@dataclass(frozen=True)
 class Figure:
     """One paper figure: panels of curves with axis labels."""
 

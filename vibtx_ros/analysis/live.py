@@ -6,7 +6,7 @@ The node (:mod:`vibtx_ros.nodes.transmissibility_analyzer`) declares
 :data:`NODE_SETTINGS`, keeps live samples in :class:`RingBuffer` s, runs the analysis
 (:mod:`vibtx_ros.analysis`) and publishes what the functions here return, as plain
 values: :func:`summary` and :func:`parameter_diagnostics` give
-:class:`~vibtx_ros.health.Diagnostic` s (levels and key/values), :func:`frf_rows` the
+:class:`~vibtx_ros.engine.health.Diagnostic` s (levels and key/values), :func:`frf_rows` the
 per-channel array. Nothing here imports ROS or reads a clock.
 """
 
@@ -19,9 +19,9 @@ import numpy as np
 
 from vibtx_ros.analysis import OPTIONS
 from vibtx_ros.analysis.exposure import TimeComparison
-from vibtx_ros.health import Diagnostic
-from vibtx_ros.slug import topic_slug
-from vibtx_ros.predictor import INPUT_QOS, MODEL_CONFIG
+from vibtx_ros.engine.health import Diagnostic
+from vibtx_ros.files.slug import topic_slug
+from vibtx_ros.engine.predictor import INPUT_QOS, MODEL_CONFIG
 from vibtx_ros.settings import Setting, Table
 
 __all__ = ['NODE_SETTINGS', 'PARAMETERS_TOPIC', 'ROWS', 'SUMMARY_TOPIC', 'RingBuffer',

@@ -49,7 +49,7 @@ import numpy as np
 
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.predictor_settings import (FRAME_ID, INPUT_QOS, MODEL_CONFIG, NODE_SETTINGS,
+from vibtx_ros.engine.predictor_settings import (FRAME_ID, INPUT_QOS, MODEL_CONFIG, NODE_SETTINGS,
                                           SETTINGS, PredictorParams)
 from vibtx_ros.signal.alignment import GRID_TOL, StreamAligner
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
@@ -450,7 +450,7 @@ class SeatPredictor:
         -------
         list of AlignEvent
             ``kind``, ``stamp_s``, ``channel``, ``reason``; ``str(event)`` is the line
-            to log (:func:`vibtx_ros.health.event_severity` says at which level).
+            to log (:func:`vibtx_ros.engine.health.event_severity` says at which level).
         """
         out = list(self._events)
         self._events.clear()

@@ -120,7 +120,7 @@ class PredictedTopic(NamedTuple):
     """The fields set per message, one per output on the topic."""
     columns: tuple[int, ...]
     """Each field's output: its column of
-    :meth:`~vibtx_ros.predictor.SeatPredictor.feed_all`'s ``Y``."""
+    :meth:`~vibtx_ros.engine.predictor.SeatPredictor.feed_all`'s ``Y``."""
     vertical: tuple[int, ...]
     """Positions in :attr:`fields` of the z axes (where ``include_gravity`` adds g)."""
     stds: tuple[float | None, ...]

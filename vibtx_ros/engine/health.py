@@ -368,7 +368,7 @@ def exposure_status(exposure: Exposure, *, settling: bool = False) -> Status:
     Parameters
     ----------
     exposure : Exposure
-        :meth:`vibtx_ros.predictor.SeatPredictor.exposure` (``n_samples``, ``level``,
+        :meth:`vibtx_ros.engine.predictor.SeatPredictor.exposure` (``n_samples``, ``level``,
         ``a8``, ``vdv8``, ``duration_s``, ``excluded_s``).
     settling : bool
         Whether the newest prediction lies in a settling window.
