@@ -20,7 +20,9 @@ from scipy.stats import norm
 from vibtx_ros import bagio
 from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
                                 TimeComparison, analyze_bag, analyze_streams)
-from vibtx_ros.analysis.result import BandErrors, BandRow, ChannelPeaks, Peak, PeakErrors
+from vibtx_ros.analysis.grid import GridSummary
+from vibtx_ros.analysis.result import (AnalysisResult, BandErrors, BandRow, ChannelPeaks, Peak,
+                                      PeakErrors)
 from vibtx_ros.signal.highpass import highpass
 
 FS = 200.0
@@ -82,9 +84,24 @@ def test_time_comparison_writes_the_keys_report_json_had(nominal):
                        'rms_ratio_db', 'correlation', 'n', 's', 'runs', 'note']
     assert TimeComparison(**d) == res.time
     assert d['rel_rms_error'] == pytest.approx(d['rms_error'] / d['rms_measured'], rel=1e-12)
-    assert d['s'] == pytest.approx(d['n'] / res.grid['fs'], rel=1e-12)
+    assert d['s'] == pytest.approx(d['n'] / res.grid.fs, rel=1e-12)
     # no stretch of 1 s to compare: report.json has only the count and the time, not NaNs
     assert TimeComparison().to_dict() == {'n': 0, 's': 0.0}
+
+
+def test_grid_summary_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['grid']
+    assert list(d) == ['fs', 't_start', 't_end', 'duration_s', 'n_rows', 'n_valid', 'valid_s',
+                       'n_compared', 'compared_s', 'overlap']
+    assert GridSummary(**{**d, 'overlap': tuple(d['overlap'])}) == res.grid
+    assert d['duration_s'] == pytest.approx(d['t_end'] - d['t_start'], rel=1e-12)
+    assert d['duration_s'] == pytest.approx((d['n_rows'] - 1) / d['fs'], rel=1e-9)
+    assert d['valid_s'] == d['n_valid'] / d['fs'] and d['compared_s'] == d['n_compared'] / d['fs']
+    assert d['n_compared'] <= d['n_valid'] <= d['n_rows']
+    # a bag not analysed (the grid not reached) keeps report.json's empty grid
+    assert AnalysisResult(bag='b', model='m', status='error', error='e',
+                          params=res.params).to_dict()['grid'] == {}
 
 
 def test_exposure_comparison_writes_the_keys_report_json_had(nominal):
@@ -221,7 +238,7 @@ def test_recorded_prediction_is_used_when_present(tmp_path, nominal):
     res = analyze_bag(bag, sdof_model(0.3), params=AnalysisParams(settle_s=0.0))
     assert res.prediction['source'] == 'recorded'
     assert res.topics['seat/accel_predicted']['role'] == 'recorded_prediction'
-    assert res.grid['t_start'] == pytest.approx(float(bagio.read_fields(
+    assert res.grid.t_start == pytest.approx(float(bagio.read_fields(
         bag, {'seat/accel_predicted': ['linear_acceleration.z']})['seat/accel_predicted']
         .stamps[0]), abs=1e-6)
     # The recorded prediction is the exact noise-free seat: the error is the noise alone.

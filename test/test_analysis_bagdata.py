@@ -69,7 +69,7 @@ def test_bad_samples_are_counted_and_excluded(tmp_path):
     # The seat gap and the hole the excluded backwards jump leaves (50 samples = 0.25 s)
     # are longer than max_gap_s: not bridged, their rows are invalid. Single NaN drops
     # (10 ms) are bridged.
-    invalid = res.grid['n_rows'] - res.grid['n_valid']
+    invalid = res.grid.n_rows - res.grid.n_valid
     expected = bad['gap_rows'] + bad['back']
     assert expected - 2 <= invalid <= expected + 2
     assert rw['long_gaps'] == 1 and rw['gaps'] == bad['nan']

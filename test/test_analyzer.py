@@ -48,8 +48,8 @@ def test_summary_values_are_the_result_numbers(tractor):
     assert top.level == ('WARN' if tractor.flagged else 'OK')
     v = top.values
     assert float(str(v['rms_measured'])) == tractor.time.rms_measured  # str(float) exact
-    assert v['fs_hz'] == tractor.grid['fs'] and v['window_s'] == 60.0
-    assert v['segment_s'] == tractor.spectral['nperseg'] / tractor.grid['fs']  # maybe halved
+    assert v['fs_hz'] == tractor.grid.fs and v['window_s'] == 60.0
+    assert v['segment_s'] == tractor.spectral['nperseg'] / tractor.grid.fs  # maybe halved
     assert 0.0 < v['seat_coherent_fraction'] <= 1.0
     assert [c.name for c in channels] == [f'transmissibility_analyzer: {ch.name}'
                                           for ch in tractor.channels]

@@ -30,7 +30,7 @@ def drives(tmp_path_factory):
 def test_a_100_hz_bag_analyses_with_the_band_limit_stated(drives):
     model = load_model('tractor')
     low, ref = analyze_bag(drives[100.0], model), analyze_bag(drives[250.0], model)
-    assert low.status == 'ok' and low.grid['fs'] == 100.0
+    assert low.status == 'ok' and low.grid.fs == 100.0
     [w] = [w for w in low.warnings if 'ISO 2631-1' in w]
     assert 'fs / 2 = 50 Hz' in w and '% to a_w' in w
     bl = low.spectral['weighting_band_limit']

@@ -31,9 +31,9 @@ from vibtx_ros.signal import alignment
 from vibtx_ros.signal.highpass import highpass
 from vibtx_ros.signal.iso2631 import MIN_FS_HZ
 
-__all__ = ['AlignedRecord', 'Grid', 'Overlap', 'aligned_streams', 'check_overlap',
-           'dc_blocked', 'grid_rate', 'grid_summary', 'make_grid', 'nominal_rate', 'read_aligned',
-           'topic_accounting']
+__all__ = ['AlignedRecord', 'Grid', 'GridSummary', 'Overlap', 'aligned_streams',
+           'check_overlap', 'dc_blocked', 'grid_rate', 'grid_summary', 'make_grid',
+           'nominal_rate', 'read_aligned', 'topic_accounting']
 
 
 @dataclass(frozen=True)
@@ -237,19 +237,56 @@ def dc_blocked(grid: Grid, n_cols: int, window_s: float) -> np.ndarray:
     return X
 
 
+@dataclass(frozen=True)
+class GridSummary:
+    """
+    The analysis grid of one bag: its rate, its span and the rows used.
+
+    :attr:`AnalysisResult.grid <vibtx_ros.analysis.AnalysisResult>`; report.json's
+    ``grid`` is :meth:`to_dict`.
+    """
+
+    fs: float
+    """Grid rate, Hz."""
+    t_start: float
+    """First row's stamp, s."""
+    t_end: float
+    """Last row's stamp, s."""
+    duration_s: float
+    """``t_end - t_start``, s."""
+    n_rows: int
+    """Rows of the grid."""
+    n_valid: int
+    """Rows with every column valid (no gap longer than ``max_gap_s``)."""
+    valid_s: float
+    """``n_valid / fs``, s."""
+    n_compared: int
+    """Rows compared with the model (valid, outside the settling windows)."""
+    compared_s: float
+    """``n_compared / fs``, s."""
+    overlap: tuple[float, float]
+    """The span the inputs and the seat share, ``(t_start, t_end)``, s."""
+
+    def to_dict(self) -> dict:
+        """Return report.json's ``grid`` (these fields, in this order)."""
+        return {'fs': self.fs, 't_start': self.t_start, 't_end': self.t_end,
+                'duration_s': self.duration_s, 'n_rows': self.n_rows,
+                'n_valid': self.n_valid, 'valid_s': self.valid_s,
+                'n_compared': self.n_compared, 'compared_s': self.compared_s,
+                'overlap': list(self.overlap)}
+
+
 def grid_summary(grid: Grid, compared: np.ndarray, overlap: Overlap,
-                 params: AnalysisParams) -> tuple[dict, list[str]]:
+                 params: AnalysisParams) -> tuple[GridSummary, list[str]]:
     """
     Return the grid's summary and a warning when rows are invalid.
 
     The summary is :attr:`AnalysisResult.grid <vibtx_ros.analysis.AnalysisResult>`.
     """
     t, valid, fs, n = grid.t, grid.valid, grid.fs, grid.n
-    summary = {'fs': fs, 't_start': float(t[0]), 't_end': float(t[-1]),
-               'duration_s': float(t[-1] - t[0]), 'n_rows': int(n),
-               'n_valid': int(valid.sum()), 'valid_s': float(valid.sum() / fs),
-               'n_compared': int(compared.sum()), 'compared_s': float(compared.sum() / fs),
-               'overlap': [overlap.t_start, overlap.t_end]}
+    summary = GridSummary(fs, float(t[0]), float(t[-1]), float(t[-1] - t[0]), int(n),
+                          int(valid.sum()), float(valid.sum() / fs), int(compared.sum()),
+                          float(compared.sum() / fs), (overlap.t_start, overlap.t_end))
     if valid.sum() == n:
         return summary, []
     return summary, [f'{n - int(valid.sum())} grid rows ({(n - valid.sum()) / fs:.2f} s) are '

@@ -309,8 +309,8 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
     else:
         res, err = analysis_of(str(path), inputs, model, params, predict)
     if err is None:
-        done = (f'the {res.grid["duration_s"]:.2f} s read '
-                f'({res.grid["compared_s"]:.2f} s compared) were analysed')
+        done = (f'the {res.grid.duration_s:.2f} s read '
+                f'({res.grid.compared_s:.2f} s compared) were analysed')
     else:
         done = f'the part read could not be analysed ({err})'
     res.status = 'partial'

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field, fields
+from typing import TYPE_CHECKING
 
 import numpy as np
 
@@ -19,6 +20,9 @@ from vibtx_ros.analysis.exposure import ExposureComparison, TimeComparison
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.files.jsonio import jsonable
+
+if TYPE_CHECKING:
+    from vibtx_ros.analysis.grid import GridSummary
 
 __all__ = ['AnalysisResult', 'BandErrors', 'BandRow', 'ChannelPeaks', 'ChannelResult',
            'PartialAnalysisError', 'Peak', 'PeakErrors']
@@ -342,8 +346,9 @@ class AnalysisResult:
     topics : dict
         Per topic: ``msg_type, role, read, used, dropped {reason: n}, reordered, gaps,
         long_gaps, gap_s, longest_gap_s, t_start, t_end, duration_s, rate_hz``.
-    grid : dict
-        ``fs, t_start, t_end, duration_s, n_rows, n_valid, valid_s`` of the grid.
+    grid : GridSummary or None
+        The grid's rate, span and rows used
+        (:class:`~vibtx_ros.analysis.grid.GridSummary`; ``None``: not reached).
     prediction : dict
         ``source`` (``'recorded'``/``'offline'``), ``engine``, ``n_compared``.
     spectral : dict
@@ -383,7 +388,7 @@ class AnalysisResult:
     error: str = ''
     params: AnalysisParams = field(default_factory=AnalysisParams)
     topics: dict = field(default_factory=dict)
-    grid: dict = field(default_factory=dict)
+    grid: GridSummary | None = None
     prediction: dict = field(default_factory=dict)
     spectral: dict = field(default_factory=dict)
     f: np.ndarray = field(default_factory=lambda: np.zeros(0))
@@ -430,7 +435,8 @@ class AnalysisResult:
         seat = {k: v for k, v in self.seat.items() if not isinstance(v, np.ndarray)}
         return jsonable({
             'bag': self.bag, 'model': self.model, 'status': self.status, 'error': self.error,
-            'params': self.params.as_dict(), 'topics': self.topics, 'grid': self.grid,
+            'params': self.params.as_dict(), 'topics': self.topics,
+            'grid': self.grid.to_dict() if self.grid is not None else {},
             'prediction': self.prediction, 'spectral': self.spectral,
             'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
             'seat': seat, 'time': self.time.to_dict() if self.time is not None else {},

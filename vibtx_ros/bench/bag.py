@@ -307,7 +307,7 @@ def _analysis(path: Path, req, model) -> dict:
     out['rel_rms_error'] = float(np.nan if rel is None else rel)
     out['n_flagged'] = len(res.flagged)
     out['prediction'] = res.prediction.get('source')
-    out['grid_s'] = float(res.grid.get('duration_s', np.nan))
+    out['grid_s'] = float(res.grid.duration_s) if res.grid else np.nan
     return out
 
 

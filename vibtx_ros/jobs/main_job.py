@@ -126,7 +126,7 @@ class MainJobRun:
             'status': result.status, 'warnings': result.warnings,
             'seat_rms_error_rel': result.time.rel_rms_error if result.time else None,
             'seat_correlation': result.time.correlation if result.time else None,
-            'compared_s': result.grid.get('compared_s'),
+            'compared_s': result.grid.compared_s if result.grid else None,
             'exposure': result.exposure.to_dict() if result.exposure else {},
             'exposure_verdict': {w: exposure_verdict(result.exposure.of(w) if result.exposure
                                                      else None)

@@ -330,8 +330,8 @@ class TransmissibilityAnalyzerNode(Node):
         period = float(self.p['parameters_period'])
         if period > 0 and time.monotonic() - self.t_parameters >= period:
             self._estimate_parameters(streams, extra)
-        log.info(f'estimate {self.n_estimates}: {result.grid.get("duration_s", 0):.1f} s, '
-                 f'{_flags(result)}, FRAC '
+        span = result.grid.duration_s if result.grid else 0.0
+        log.info(f'estimate {self.n_estimates}: {span:.1f} s, {_flags(result)}, FRAC '
                  + ', '.join(f'{c.name} {c.frac:.3f}' for c in result.channels)
                  + f' ({extra["analysis_s"]:.2f} s)', throttle_duration_sec=30.0)
 

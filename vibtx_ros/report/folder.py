@@ -336,8 +336,9 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
                         worst = (b.mag_error_db, f'{ch.name}@{b.fc:.3g}Hz')
         meas, pred = ex.measured, ex.predicted or SeatExposure()
         rows.append(jsonable({
-            'bag': r.bag, 'status': r.status, 'duration_s': r.grid.get('duration_s'),
-            'compared_s': r.grid.get('compared_s'),
+            'bag': r.bag, 'status': r.status,
+            'duration_s': r.grid.duration_s if r.grid else None,
+            'compared_s': r.grid.compared_s if r.grid else None,
             'messages_read': sum(c.get('read', 0) for c in r.topics.values()),
             'messages_dropped': sum(c.get('dropped_total', 0) for c in r.topics.values()),
             'prediction': r.prediction.get('source', ''),

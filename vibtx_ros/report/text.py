@@ -158,7 +158,7 @@ def _in_range(result, values):
 
 def _segment_shortened(result) -> bool:
     p, sp = result.params, result.spectral
-    fs = result.grid.get('fs')
+    fs = result.grid.fs if result.grid else None
     return bool(fs and sp.get('nperseg') and sp['nperseg'] < round(p.segment_s * fs))
 
 
