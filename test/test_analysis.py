@@ -21,6 +21,7 @@ from vibtx_ros import bagio
 from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
                                 TimeComparison, analyze_bag, analyze_streams)
 from vibtx_ros.analysis.grid import GridSummary
+from vibtx_ros.analysis.spectra import SpectralSummary
 from vibtx_ros.analysis.result import (AnalysisResult, BandErrors, BandRow, ChannelPeaks, Peak,
                                       PeakErrors)
 from vibtx_ros.signal.highpass import highpass
@@ -102,6 +103,19 @@ def test_grid_summary_writes_the_keys_report_json_had(nominal):
     # a bag not analysed (the grid not reached) keeps report.json's empty grid
     assert AnalysisResult(bag='b', model='m', status='error', error='e',
                           params=res.params).to_dict()['grid'] == {}
+
+
+def test_spectral_summary_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['spectral']
+    assert list(d) == ['nperseg', 'noverlap', 'n_avg', 'n_d', 'df', 'window', 'detrend',
+                       'f_max_hz', 'weighting_band_limit']
+    assert SpectralSummary(**d) == res.spectral   # a rate >= 200 Hz: no band limit (None)
+    assert d['df'] == res.grid.fs / d['nperseg']
+    assert d['noverlap'] == round(res.params.overlap * d['nperseg']) and d['n_d'] <= d['n_avg']
+    assert d['f_max_hz'] == res.f[-1]
+    assert AnalysisResult(bag='b', model='m', status='error', error='e',
+                          params=res.params).to_dict()['spectral'] == {}
 
 
 def test_exposure_comparison_writes_the_keys_report_json_had(nominal):

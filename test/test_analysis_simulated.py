@@ -88,7 +88,7 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
                             hitch_force_rms=500.0 if config == 'rear_mounted' else 0.0)
     res = analyze_bag(bagio.write_topics(tmp_path / f'{config}_{seed}', sim.topics),
                       model)
-    df = res.spectral['df']
+    df = res.spectral.df
     assert df == 1 / 16
     wheels = [ch for ch in res.channels if ch.quantity == 'ground_acceleration']
     assert len(wheels) == (3 if config == 'trailed' else 2)

@@ -49,7 +49,7 @@ def test_summary_values_are_the_result_numbers(tractor):
     v = top.values
     assert float(str(v['rms_measured'])) == tractor.time.rms_measured  # str(float) exact
     assert v['fs_hz'] == tractor.grid.fs and v['window_s'] == 60.0
-    assert v['segment_s'] == tractor.spectral['nperseg'] / tractor.grid.fs  # maybe halved
+    assert v['segment_s'] == tractor.spectral.nperseg / tractor.grid.fs  # maybe halved
     assert 0.0 < v['seat_coherent_fraction'] <= 1.0
     assert [c.name for c in channels] == [f'transmissibility_analyzer: {ch.name}'
                                           for ch in tractor.channels]

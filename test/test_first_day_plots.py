@@ -37,7 +37,7 @@ def test_the_model_peak_is_the_model_frfs_peak(worn):
         k = int(np.argmax(H[:, j]))
         pk = ch.peak.model
         assert pk.basis == 'frf'
-        assert abs(pk.f_hz - f[k]) < res.spectral['df'] / 2, (ch.name, pk, f[k])
+        assert abs(pk.f_hz - f[k]) < res.spectral.df / 2, (ch.name, pk, f[k])
         assert pk.magnitude == pytest.approx(H[k, j], rel=0.01), (ch.name, pk)
     rear = next(ch for ch in res.channels if ch.name == 'rear_wheel')
     assert rear.peak.model.f_hz == pytest.approx(1.796, abs=0.02)

@@ -33,18 +33,18 @@ def test_a_100_hz_bag_analyses_with_the_band_limit_stated(drives):
     assert low.status == 'ok' and low.grid.fs == 100.0
     [w] = [w for w in low.warnings if 'ISO 2631-1' in w]
     assert 'fs / 2 = 50 Hz' in w and '% to a_w' in w
-    bl = low.spectral['weighting_band_limit']
-    assert bl['f_limit_hz'] == 50.0 and 0 <= bl['estimate'] < bl['white']
-    assert ref.spectral['weighting_band_limit'] is None
+    bl = low.spectral.weighting_band_limit
+    assert bl.f_limit_hz == 50.0 and 0 <= bl.estimate < bl.white
+    assert ref.spectral.weighting_band_limit is None
     assert not any('ISO 2631-1' in w for w in ref.warnings)
     # the same drive at 250 Hz: a_w within the estimate of what lies above 50 Hz plus the
     # weighting's design error (< 2.5 % in magnitude below 40 Hz, far less on a_w)
     for who in ('measured', 'predicted'):
         a, b = low.exposure.of(who).a_w, ref.exposure.of(who).a_w
-        assert b / a - 1 == pytest.approx(bl['estimate'], abs=0.01), who
+        assert b / a - 1 == pytest.approx(bl.estimate, abs=0.01), who
     assert low.time.rel_rms_error < 0.05
     for ch in low.channels:
-        assert abs(ch.peak.measured.f_hz - ch.peak.model.f_hz) <= low.spectral['df']
+        assert abs(ch.peak.measured.f_hz - ch.peak.model.f_hz) <= low.spectral.df
 
 
 def test_vibtx_predict_at_100_hz_warns_and_predicts(drives, tmp_path, capsys):

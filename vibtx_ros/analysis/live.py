@@ -163,12 +163,13 @@ def seat_coherent_fraction(result) -> float:
 
 
 def _summary_values(result) -> dict:
-    g, sp, t = result.grid, result.spectral or {}, result.time or TimeComparison()
+    g, sp, t = result.grid, result.spectral, result.time or TimeComparison()
     kv = {'status': result.status, 'error': result.error, 'model': result.model,
           'prediction': (result.prediction or {}).get('source', ''),
           'duration_s': g.duration_s if g else None, 'compared_s': g.compared_s if g else None,
-          'fs_hz': g.fs if g else None, 'df_hz': sp.get('df'), 'n_averages': sp.get('n_avg'),
-          'segment_s': sp['nperseg'] / g.fs if sp.get('nperseg') and g and g.fs else None}
+          'fs_hz': g.fs if g else None, 'df_hz': sp.df if sp else None,
+          'n_averages': sp.n_avg if sp else None,
+          'segment_s': sp.nperseg / g.fs if sp and sp.nperseg and g and g.fs else None}
     for k in ('rms_measured', 'rms_predicted', 'rms_error', 'rel_rms_error', 'correlation'):
         kv[k] = getattr(t, k)
     kv['seat_coherent_fraction'] = seat_coherent_fraction(result)

@@ -24,10 +24,10 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError, SignalError
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.alignment import MAX_VALUE
-from vibtx_ros.signal.iso2631 import band_limit
+from vibtx_ros.signal.iso2631 import BandLimit, band_limit
 
-__all__ = ['Bands', 'Spectra', 'check_magnitudes', 'comparison_bands', 'cross_spectra',
-           'n_segments', 'segment_rows']
+__all__ = ['Bands', 'SpectralSummary', 'Spectra', 'check_magnitudes', 'comparison_bands',
+           'cross_spectra', 'n_segments', 'segment_rows']
 
 
 def n_segments(ok: np.ndarray, nperseg: int, overlap: float) -> int:
@@ -101,6 +101,44 @@ def check_magnitudes(S: np.ndarray, names: Sequence[str], t: np.ndarray) -> None
 
 
 @dataclass(frozen=True)
+class SpectralSummary:
+    """
+    How the spectra of one bag were estimated (Welch), report.json's ``spectral``.
+
+    :attr:`AnalysisResult.spectral <vibtx_ros.analysis.AnalysisResult>`; :meth:`to_dict`
+    gives report.json's keys in its order.
+    """
+
+    nperseg: int
+    """Segment length, rows."""
+    noverlap: int
+    """Rows shared by consecutive segments."""
+    n_avg: int
+    """Segments averaged."""
+    n_d: float
+    """Equivalent number of independent averages (overlap and window)."""
+    df: float
+    """Frequency resolution, Hz."""
+    window: str
+    """Segment window (``'hann'``)."""
+    detrend: str
+    """Per-segment detrending."""
+    f_max_hz: float
+    """Highest frequency kept, Hz (NaN: none)."""
+    weighting_band_limit: BandLimit | None
+    """What the ISO 2631-1 weighting leaves out of the measured seat below 200 Hz; None at
+    200 Hz and above."""
+
+    def to_dict(self) -> dict:
+        """Return report.json's ``spectral`` (these fields, in this order)."""
+        bl = self.weighting_band_limit
+        return {'nperseg': self.nperseg, 'noverlap': self.noverlap, 'n_avg': self.n_avg,
+                'n_d': self.n_d, 'df': self.df, 'window': self.window,
+                'detrend': self.detrend, 'f_max_hz': self.f_max_hz,
+                'weighting_band_limit': asdict(bl) if bl is not None else None}
+
+
+@dataclass(frozen=True)
 class Spectra:
     """
     Cross spectra of the compared rows, up to ``f_keep_hz``.
@@ -119,10 +157,8 @@ class Spectra:
         Segments averaged.
     n_d : float
         Equivalent number of independent averages (overlap and window).
-    summary : dict
-        ``nperseg, noverlap, n_avg, n_d, df, window, detrend, f_max_hz`` and
-        ``weighting_band_limit`` (:class:`~vibtx_ros.signal.iso2631.BandLimit` as a dict
-        below 200 Hz, else None).
+    summary : SpectralSummary
+        How they were estimated (report.json's ``spectral``).
     warnings : list of str
         What the ISO 2631-1 weighting leaves out of the measured seat below 200 Hz.
     """
@@ -133,7 +169,7 @@ class Spectra:
     nperseg: int
     n_avg: int
     n_d: float
-    summary: dict
+    summary: SpectralSummary
     warnings: list[str] = field(default_factory=list)
 
     @property
@@ -176,11 +212,9 @@ def cross_spectra(S: np.ndarray, ok: np.ndarray, fs: float, nperseg: int,
     f, G = f_all[keep], G_all[keep]
     n_d = est.equivalent_averages(n_avg, nperseg, params.overlap, params.window)
     bl = band_limit(fs, 'Wk', f_all, G_all[:, -2, -2].real)   # the measured seat
-    summary = {'nperseg': nperseg, 'noverlap': int(round(params.overlap * nperseg)),
-               'n_avg': int(n_avg), 'n_d': float(n_d), 'df': float(fs / nperseg),
-               'window': params.window, 'detrend': params.detrend,
-               'f_max_hz': float(f[-1]) if f.size else math.nan,
-               'weighting_band_limit': asdict(bl) if bl is not None else None}
+    summary = SpectralSummary(nperseg, int(round(params.overlap * nperseg)), int(n_avg),
+                              float(n_d), float(fs / nperseg), params.window, params.detrend,
+                              float(f[-1]) if f.size else math.nan, bl)
     return Spectra(f=f, G=G, fs=fs, nperseg=nperseg, n_avg=int(n_avg), n_d=float(n_d),
                    summary=summary, warnings=[bl.message()] if bl is not None else [])
 

@@ -115,8 +115,9 @@ def _channel_lines(result, flags: dict) -> list[str]:
     n_ch = sum(len(v) for v in flags['channels'].values())
     lines = []
     if live:
-        lines.append(f"channels (Welch {sp.get('n_avg')} averages, df {fmt(sp.get('df'))} "
-                     f"Hz): {n_ch} flagged band{'s' * (n_ch != 1)} in all")
+        lines.append(f"channels (Welch {sp.n_avg if sp else None} averages, df "
+                     f"{fmt(sp.df if sp else None)} Hz): {n_ch} flagged "
+                     f"band{'s' * (n_ch != 1)} in all")
     for ch in live:
         h = fmt(ch.peak.comparison.height_error_db if ch.peak else None, 'db')
         h = with_note(h, 'no peak to compare') if h == NA else f'{h} dB'

@@ -421,8 +421,8 @@ def plot_frf(path: Path, res, ch, z: float, source: str, *, reuse: dict | None =
     axm.set_yscale('log')
     axm.set_ylabel(f'|{"T" if ch.unit == "1" else "A"}| ({unit})')
     axm.set_title(f'{signal_name(ch)} -> {seat_name(res)}: {what}\n{source}, model '
-                  f'{res.model}, {res.spectral["n_avg"]} averages, '
-                  f'df = {fmt(res.spectral["df"])} Hz', fontsize=10, y=TITLE_Y)
+                  f'{res.model}, {res.spectral.n_avg} averages, '
+                  f'df = {fmt(res.spectral.df)} Hz', fontsize=10, y=TITLE_Y)
     axm.legend(**LEGEND)
     ph = np.degrees(np.angle(data['H']))
     axp.plot(f, np.where(good, np.nan, ph), color=COLORS['measured'], lw=0.6, alpha=0.35,

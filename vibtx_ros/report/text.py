@@ -159,14 +159,14 @@ def _in_range(result, values):
 def _segment_shortened(result) -> bool:
     p, sp = result.params, result.spectral
     fs = result.grid.fs if result.grid else None
-    return bool(fs and sp.get('nperseg') and sp['nperseg'] < round(p.segment_s * fs))
+    return bool(fs and sp and sp.nperseg and sp.nperseg < round(p.segment_s * fs))
 
 
 def _resolution_note(result, f_hz: float) -> str | None:
     """Why the resolution cannot follow a mode at ``f_hz``: the record is too short."""
     for b in (result.channels[0].bands if result.channels else []):
         if b.lo <= f_hz < b.hi and b.resolution_limited:
-            df = fmt(result.spectral.get('df'))
+            df = fmt(result.spectral.df if result.spectral else None)
             if _segment_shortened(result):
                 return f'too short: df {df} Hz is too coarse for the mode'
             return f'coarse resolution: df {df} Hz (use longer segments)'
