@@ -21,6 +21,7 @@ from vibtx_ros import bagio
 from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
                                 TimeComparison, analyze_bag, analyze_streams)
 from vibtx_ros.analysis.grid import GridSummary
+from vibtx_ros.analysis.prediction import PredictionSummary
 from vibtx_ros.analysis.spectra import SpectralSummary
 from vibtx_ros.analysis.result import (AnalysisResult, BandErrors, BandRow, ChannelPeaks, Peak,
                                       PeakErrors)
@@ -118,6 +119,17 @@ def test_spectral_summary_writes_the_keys_report_json_had(nominal):
                           params=res.params).to_dict()['spectral'] == {}
 
 
+def test_prediction_summary_writes_the_keys_report_json_had(nominal):
+    res = nominal['result']
+    d = res.to_dict()['prediction']
+    assert list(d) == ['source', 'engine', 'topic', 'settle_s', 'n_compared']
+    assert PredictionSummary(**d) == res.prediction
+    assert d['source'] == 'offline' and d['topic'] == ''
+    assert d['n_compared'] == res.grid.n_compared   # every compared row has a prediction
+    assert AnalysisResult(bag='b', model='m', status='error', error='e',
+                          params=res.params).to_dict()['prediction'] == {}
+
+
 def test_exposure_comparison_writes_the_keys_report_json_had(nominal):
     res = nominal['result']
     d = res.to_dict()['exposure']
@@ -179,7 +191,7 @@ def test_band_rows_write_the_keys_report_json_had(nominal):
 def test_time_domain_and_exposure_against_the_injected_noise(nominal):
     res = nominal['result']
     y0 = nominal['y0']
-    assert res.prediction['source'] == 'offline'
+    assert res.prediction.source == 'offline'
     # Predicted = noise-free seat: the r.m.s. error is the injected noise.
     assert res.time.rms_error == pytest.approx(NOISE, rel=0.05)
     s0 = float(np.std(y0))
@@ -250,7 +262,7 @@ def test_recorded_prediction_is_used_when_present(tmp_path, nominal):
               'seat/accel_predicted': imu(t[100:], y0)}
     bag = bagio.write_topics(tmp_path / 'recorded', series)
     res = analyze_bag(bag, sdof_model(0.3), params=AnalysisParams(settle_s=0.0))
-    assert res.prediction['source'] == 'recorded'
+    assert res.prediction.source == 'recorded'
     assert res.topics['seat/accel_predicted']['role'] == 'recorded_prediction'
     assert res.grid.t_start == pytest.approx(float(bagio.read_fields(
         bag, {'seat/accel_predicted': ['linear_acceleration.z']})['seat/accel_predicted']

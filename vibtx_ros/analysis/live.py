@@ -165,7 +165,7 @@ def seat_coherent_fraction(result) -> float:
 def _summary_values(result) -> dict:
     g, sp, t = result.grid, result.spectral, result.time or TimeComparison()
     kv = {'status': result.status, 'error': result.error, 'model': result.model,
-          'prediction': (result.prediction or {}).get('source', ''),
+          'prediction': result.prediction.source if result.prediction else '',
           'duration_s': g.duration_s if g else None, 'compared_s': g.compared_s if g else None,
           'fs_hz': g.fs if g else None, 'df_hz': sp.df if sp else None,
           'n_averages': sp.n_avg if sp else None,

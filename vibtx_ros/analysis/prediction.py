@@ -22,7 +22,8 @@ from vibtx_ros.analysis.rows import settled_rows
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import SignalError
 
-__all__ = ['Prediction', 'Predictor', 'default_predictor', 'seat_prediction', 'settle_rows']
+__all__ = ['Prediction', 'PredictionSummary', 'Predictor', 'default_predictor',
+           'seat_prediction', 'settle_rows']
 
 Predictor = Callable[[Model, np.ndarray, np.ndarray, float], np.ndarray]
 """``predict(model, t, X, fs) -> y``: seat acceleration (m/s^2, ``(n,)``) for the input
@@ -68,6 +69,31 @@ def settle_rows(model: Model, params: AnalysisParams, fs: float) -> int:
     return int(round(model_settling_s(model, fs) * fs))
 
 
+
+@dataclass(frozen=True)
+class PredictionSummary:
+    """
+    Where the compared prediction came from, report.json's ``prediction``.
+
+    :attr:`AnalysisResult.prediction <vibtx_ros.analysis.AnalysisResult>`.
+    """
+
+    source: str
+    """``'offline'`` (computed from the bag's inputs) or ``'recorded'`` (a topic of the bag)."""
+    engine: str
+    """``'recorded'``, or the offline predictor's name."""
+    topic: str
+    """The recorded prediction's topic (``''``: offline)."""
+    settle_s: float
+    """Rows after a (re)start not compared, as a time, s."""
+    n_compared: int
+    """Rows compared."""
+
+    def to_dict(self) -> dict:
+        """Return report.json's ``prediction`` (these fields, in this order)."""
+        return {'source': self.source, 'engine': self.engine, 'topic': self.topic,
+                'settle_s': self.settle_s, 'n_compared': self.n_compared}
+
 @dataclass(frozen=True)
 class Prediction:
     """
@@ -99,10 +125,10 @@ class Prediction:
     settle_rows: int
     warnings: list[str] = field(default_factory=list)
 
-    def summary(self, fs: float) -> dict:
-        """Return ``source, engine, topic, settle_s, n_compared``."""
-        return {'source': self.source, 'engine': self.engine, 'topic': self.topic,
-                'settle_s': self.settle_rows / fs, 'n_compared': int(self.compared.sum())}
+    def summary(self, fs: float) -> PredictionSummary:
+        """Return what report.json says of the prediction (:class:`PredictionSummary`)."""
+        return PredictionSummary(self.source, self.engine, self.topic, self.settle_rows / fs,
+                                 int(self.compared.sum()))
 
 
 def seat_prediction(model: Model, grid: Grid, X: np.ndarray, *, recorded: str,

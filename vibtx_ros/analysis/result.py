@@ -23,6 +23,7 @@ from vibtx_ros.files.jsonio import jsonable
 
 if TYPE_CHECKING:
     from vibtx_ros.analysis.grid import GridSummary
+    from vibtx_ros.analysis.prediction import PredictionSummary
     from vibtx_ros.analysis.spectra import SpectralSummary
 
 __all__ = ['AnalysisResult', 'BandErrors', 'BandRow', 'ChannelPeaks', 'ChannelResult',
@@ -390,7 +391,7 @@ class AnalysisResult:
     params: AnalysisParams = field(default_factory=AnalysisParams)
     topics: dict = field(default_factory=dict)
     grid: GridSummary | None = None
-    prediction: dict = field(default_factory=dict)
+    prediction: PredictionSummary | None = None
     spectral: SpectralSummary | None = None
     f: np.ndarray = field(default_factory=lambda: np.zeros(0))
     channels: list[ChannelResult] = field(default_factory=list)
@@ -438,7 +439,7 @@ class AnalysisResult:
             'bag': self.bag, 'model': self.model, 'status': self.status, 'error': self.error,
             'params': self.params.as_dict(), 'topics': self.topics,
             'grid': self.grid.to_dict() if self.grid is not None else {},
-            'prediction': self.prediction,
+            'prediction': self.prediction.to_dict() if self.prediction is not None else {},
             'spectral': self.spectral.to_dict() if self.spectral is not None else {},
             'channels': [ch.summary() for ch in self.channels], 'mimo': mimo,
             'seat': seat, 'time': self.time.to_dict() if self.time is not None else {},

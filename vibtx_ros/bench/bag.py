@@ -306,7 +306,7 @@ def _analysis(path: Path, req, model) -> dict:
     rel = res.time.rel_rms_error if res.time else None
     out['rel_rms_error'] = float(np.nan if rel is None else rel)
     out['n_flagged'] = len(res.flagged)
-    out['prediction'] = res.prediction.get('source')
+    out['prediction'] = res.prediction.source if res.prediction else None
     out['grid_s'] = float(res.grid.duration_s) if res.grid else np.nan
     return out
 

@@ -110,7 +110,8 @@ def _print_one(run: AnalysisRun, out: Path, config: dict) -> None:
               f'dropped {dropped or 0}  gaps {c.get("gaps", 0)}/{c.get("long_gaps", 0)} long')
     t = result.time
     if t is not None and t.rms_measured is not None:
-        print(f'prediction {result.prediction.get("source")}: seat r.m.s. measured '
+        print(f'prediction {result.prediction.source if result.prediction else None}: seat '
+              'r.m.s. measured '
               f'{fmt(t.rms_measured)} predicted {fmt(t.rms_predicted)} m/s^2')
     for line in evidence_lines(result, doc, run.causes, config):
         print(line)

@@ -341,7 +341,7 @@ def fleet_rows(results: Sequence[AnalysisResult]) -> list[dict]:
             'compared_s': r.grid.compared_s if r.grid else None,
             'messages_read': sum(c.get('read', 0) for c in r.topics.values()),
             'messages_dropped': sum(c.get('dropped_total', 0) for c in r.topics.values()),
-            'prediction': r.prediction.get('source', ''),
+            'prediction': r.prediction.source if r.prediction else '',
             'rms_measured': t.rms_measured, 'rms_predicted': t.rms_predicted,
             'rms_error': t.rms_error, 'rel_rms_error': t.rel_rms_error,
             'correlation': t.correlation,

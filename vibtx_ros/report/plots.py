@@ -476,7 +476,7 @@ def plot_psd(path: Path, res, source: str) -> None:
     ax, axe = fig.subplots(2, 1, sharex=True, gridspec_kw={'height_ratios': [3, 1.4]})
     ax.loglog(f, s['psd_measured'], color=COLORS['measured'], lw=1.4, label='measured')
     ax.loglog(f, s['psd_predicted'], color=COLORS['model'], lw=1.4, ls='--',
-              label=f'predicted ({res.prediction.get("source", "?")})')
+              label=f'predicted ({res.prediction.source if res.prediction else "?"})')
     lim = _magnitude_limits(res, [s['psd_measured'], s['psd_predicted']])
     if lim is not None:
         # seven decades: a predicted PSD that falls to nothing where the inputs end
