@@ -101,3 +101,28 @@ def test_the_grid_is_the_one_aligned_series_with_topics_and_cleaning_counters():
     assert [c.duplicates for c in grid.stats.channels] == [st.clean.stats.duplicates
                                                            for st in order]
     assert grid.stats.channels[grid.columns['seat/accel'][0]].duplicates == 1
+
+
+def test_the_excerpt_is_the_valid_stretch_with_the_most_vibration():
+    """A burst in the measured seat: the excerpt holds it; a gap in it moves the excerpt."""
+    from vibtx_ros.analysis.exposure import Excerpt, excerpt
+
+    fs, n = 100.0, 3000
+    t = 5.0 + np.arange(n) / fs
+    rng = np.random.default_rng(3)
+    ym = 0.01 * rng.standard_normal(n)
+    ym[1800:1900] += np.sin(np.arange(100))          # the burst: 18-19 s after the start
+    yp = 0.5 * ym
+    ok = np.ones(n, bool)
+    ex = excerpt(t, ym, yp, ok, fs, 4.0)
+    assert isinstance(ex, Excerpt) and ex.t0_abs == t[0] and len(ex.t) == 400
+    i0 = int(round(ex.t[0] * fs))
+    assert i0 <= 1800 and i0 + 400 >= 1900            # the whole burst inside
+    np.testing.assert_array_equal(ex.measured, ym[i0:i0 + 400])
+    np.testing.assert_array_equal(ex.predicted, yp[i0:i0 + 400])
+    ok[1850] = False                                   # a gap in the burst: not fully valid
+    ex = excerpt(t, ym, yp, ok, fs, 4.0)
+    i0 = int(round(ex.t[0] * fs))
+    assert not (i0 <= 1850 < i0 + 400) and ok[i0:i0 + 400].all()
+    none = excerpt(t, ym, yp, np.zeros(n, bool), fs, 4.0)   # nothing valid: no excerpt
+    assert len(none.t) == 0 and np.isnan(none.t0_abs)

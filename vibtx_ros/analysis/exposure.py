@@ -22,7 +22,7 @@ from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
 
 __all__ = ['EXPOSURE_KEYS', 'ExposureComparison', 'SeatExposure', 'TimeComparison', 'TimeDomain',
-           'excerpt', 'exposure_over', 'time_domain']
+           'Excerpt', 'excerpt', 'exposure_over', 'time_domain']
 
 EXPOSURE_KEYS = ('a_w', 'mtvv', 'vdv', 'crest_factor', 'a8', 'vdv8')
 
@@ -172,8 +172,26 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
                         level=exposure_level(a8, vdv8))
 
 
+@dataclass(frozen=True)
+class Excerpt:
+    """
+    The fully valid stretch of a record with the most measured vibration (the report's plot).
+
+    :attr:`AnalysisResult.excerpt <vibtx_ros.analysis.AnalysisResult>`; not in report.json.
+    """
+
+    t: np.ndarray
+    """``(n,)`` stamps from the grid's start, s (empty: no stretch long enough)."""
+    measured: np.ndarray
+    """``(n,)`` measured seat acceleration, m/s^2."""
+    predicted: np.ndarray
+    """``(n,)`` predicted seat acceleration, m/s^2."""
+    t0_abs: float = math.nan
+    """The grid's first stamp, s (NaN: no excerpt)."""
+
+
 def excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: float,
-             length_s: float) -> dict:
+            length_s: float) -> Excerpt:
     """Pick the fully valid stretch of ``length_s`` with the most measured vibration."""
     runs = row_runs(ok)
     longest = max((b - a for a, b in runs), default=0)
@@ -188,11 +206,10 @@ def excerpt(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, fs: f
                                        np.asarray(ends, dtype=int)])).astype(int)
     full = starts[bad[starts + L] == bad[starts]]
     if full.size == 0:
-        return {'t': np.zeros(0), 'measured': np.zeros(0), 'predicted': np.zeros(0)}
+        return Excerpt(np.zeros(0), np.zeros(0), np.zeros(0))
     i0 = int(full[np.argmax(ce[full + L] - ce[full])])
     sl = slice(i0, i0 + L)
-    return {'t': t[sl] - t[0], 'measured': ym[sl].copy(), 'predicted': yp[sl].copy(),
-            't0_abs': float(t[0])}
+    return Excerpt(t[sl] - t[0], ym[sl].copy(), yp[sl].copy(), float(t[0]))
 
 
 @dataclass(frozen=True)
@@ -252,7 +269,7 @@ class TimeDomain:
         :attr:`AnalysisResult.time <vibtx_ros.analysis.AnalysisResult>`.
     exposure : ExposureComparison or None
         :attr:`AnalysisResult.exposure <vibtx_ros.analysis.AnalysisResult>`.
-    excerpt : dict
+    excerpt : Excerpt or None
         :attr:`AnalysisResult.excerpt <vibtx_ros.analysis.AnalysisResult>`.
     warnings : list of str
         No stretch long enough to compare.
@@ -260,7 +277,7 @@ class TimeDomain:
 
     time: TimeComparison | None
     exposure: ExposureComparison | None = None
-    excerpt: dict = field(default_factory=dict)
+    excerpt: Excerpt | None = None
     warnings: list[str] = field(default_factory=list)
 
 

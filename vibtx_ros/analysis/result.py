@@ -16,7 +16,7 @@ from typing import TYPE_CHECKING
 
 import numpy as np
 
-from vibtx_ros.analysis.exposure import ExposureComparison, TimeComparison
+from vibtx_ros.analysis.exposure import Excerpt, ExposureComparison, TimeComparison
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError
 from vibtx_ros.files.jsonio import jsonable
@@ -375,8 +375,9 @@ class AnalysisResult:
     exposure : ExposureComparison or None
         ISO 2631-1 values of the measured and the predicted seat
         (:class:`~vibtx_ros.analysis.exposure.ExposureComparison`; ``None``: not reached).
-    excerpt : dict
-        ``t, measured, predicted`` arrays of a short stretch.
+    excerpt : Excerpt or None
+        The stretch with the most measured vibration, for the report's plot
+        (:class:`~vibtx_ros.analysis.exposure.Excerpt`; ``None``: not reached).
     warnings : list of str
         Conditions the reader must know about.
     dropped : dict
@@ -399,7 +400,7 @@ class AnalysisResult:
     seat: dict = field(default_factory=dict)
     time: TimeComparison | None = None
     exposure: ExposureComparison | None = None
-    excerpt: dict = field(default_factory=dict)
+    excerpt: Excerpt | None = None
     warnings: list[str] = field(default_factory=list)
     dropped: dict = field(default_factory=dict)
 

@@ -224,7 +224,7 @@ def _write_plots(out: Path, result: AnalysisResult, z: float, dead: list[str],
     interrupt.check()
     _plots.plot_psd(out / 'seat_psd.png', result, source)
     files.append('seat_psd.png')
-    if result.excerpt.get('t') is not None and len(result.excerpt['t']):
+    if result.excerpt is not None and len(result.excerpt.t):
         interrupt.check()
         _plots.plot_time(out / 'timeseries.png', result, source)
         files.append('timeseries.png')

@@ -514,9 +514,9 @@ def plot_time(path: Path, res, source: str) -> None:
     ex = res.excerpt
     fig = _figure(10.5, 5.0)
     ax, axe = fig.subplots(2, 1, sharex=True, gridspec_kw={'height_ratios': [3, 1.3]})
-    t = ex['t']
-    m = ex['measured'] - np.mean(ex['measured'])
-    pr = ex['predicted'] - np.mean(ex['predicted'])
+    t = ex.t
+    m = ex.measured - np.mean(ex.measured)
+    pr = ex.predicted - np.mean(ex.predicted)
     ax.plot(t, m, color=COLORS['measured'], lw=0.9, label='measured')
     ax.plot(t, pr, color=COLORS['model'], lw=0.9, alpha=0.85, label='predicted')
     ax.set_ylabel('acceleration (m/s²)\n(mean removed)')
