@@ -27,9 +27,14 @@ pytestmark = pytest.mark.ros
 FS = 200.0
 G = 9.80665
 # reliable inputs: both nodes must hear the same samples for /grav = /dyn + g at every stamp
-# (best effort lost one on a loaded machine: the two predictions differed at that stamp)
+# (best effort lost one on a loaded machine: the two predictions differed at that stamp), and
+# both must complete every row with all its inputs: max_latency_s 2 s of stamp time (1 s of
+# wall time at this stream's twice real time), as in test_play. With the default 0.25 s a node
+# that hears one input's queue that far ahead of the other's (a loaded fresh-clone run) stops,
+# resets and predicts from rest: /grav was 8.62 where /dyn + g was 9.81 at one stamp.
 COMMON = ['-p', 'model_config:=tractor.yaml', '-p', f'fs:={FS}', '-p', 'dc_window_s:=0.0',
           '-p', 'diagnostics_period:=0.25', '-p', 'input_qos:=reliable',
+          '-p', 'max_latency_s:=2.0',
           '-r', 'front_wheel/accel:=/shared/front', '-r', 'rear_wheel/accel:=/shared/rear']
 
 
