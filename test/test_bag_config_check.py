@@ -21,6 +21,8 @@ from vibtx_ros.analysis.provenance import (
     provenance,
 )
 from vibtx_ros.cli import main
+from vibtx_ros.dynamics.config import load_config
+from vibtx_ros.updating.export import updated_config_text
 
 BAGS = REPO / 'bags'
 SHIPPED = sorted(p.name for p in BAGS.iterdir() if (p / 'metadata.yaml').is_file())
@@ -67,6 +69,33 @@ def test_every_command_refuses_rear_mounted_with_tractor(capsys, tmp_path, comma
 def test_accept_mismatch_is_a_warning_naming_the_mismatch():
     warnings = check_bag_config(BAGS / 'trailed', 'tractor', accept_mismatch=True)
     assert len(warnings) == 1 and 'trailed' in warnings[0] and 'accepted' in warnings[0]
+
+
+def _includes(path):
+    """Return the config a config file includes, read with PyYAML (the lineage's truth)."""
+    return yaml.safe_load(path.read_text()).get('include')
+
+
+def test_a_base_of_the_config_is_read_with_a_note_an_updated_original_silently(tmp_path):
+    """Issue 26: a tractor bag read with tractor_occupant (which builds on it) is said."""
+    occupant = REPO / 'config' / 'tractor_occupant.yaml'
+    assert _includes(occupant) == 'tractor.yaml' and _recorded(BAGS / 'tractor') == 'tractor'
+    notes = check_bag_config(BAGS / 'tractor', occupant)
+    assert len(notes) == 1 and "recorded with config 'tractor'" in notes[0], notes
+    assert 'builds on it' in notes[0] and '--config tractor' in notes[0]
+    # a config of one's own that includes tractor and changes it: the same note
+    own = tmp_path / 'my_tractor.yaml'
+    own.write_text('include: ' + str(REPO / 'config' / 'tractor.yaml') + '\nname: my_tractor\n'
+                   'substructures:\n  tractor:\n    c1: 1000.0\n')
+    assert _includes(own).endswith('tractor.yaml')
+    assert len(check_bag_config(BAGS / 'tractor', own)) == 1
+    # vibtx update's config of tractor is the same machine with estimated values: silent
+    for base, n in (('tractor', 0), ('tractor_occupant', 1)):  # ... of tractor_occupant: said
+        upd = tmp_path / f'{base}_updated.yaml'
+        upd.write_text(updated_config_text(load_config(base), {'c1': 1000.0}, bags=['x'],
+                                           folder=tmp_path))
+        assert _includes(upd) == f'{base}.yaml' or _includes(upd).endswith(f'/{base}.yaml')
+        assert len(check_bag_config(BAGS / 'tractor', upd)) == n, base
 
 
 def test_a_bag_without_provenance_is_judged_by_its_topics():

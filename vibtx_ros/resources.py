@@ -20,12 +20,17 @@ from pathlib import Path
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.settings import Setting
 
-__all__ = ['CONFIG_PATH_ENV', 'MODEL_CONFIG', 'bag_path', 'config_dirs', 'config_path',
-           'sample_bags', 'share_dirs']
+__all__ = ['CONFIG_PATH_ENV', 'MODEL_CONFIG', 'UPDATED_CONFIG_MARKER', 'bag_path', 'config_dirs',
+           'config_path', 'sample_bags', 'share_dirs']
 
 CONFIG_PATH_ENV = 'VIBTX_CONFIG_PATH'
 
 PACKAGE = 'vibtx_ros'
+
+UPDATED_CONFIG_MARKER = '# vibtx update: model config updated from measured bags'
+"""First line of every config ``vibtx update`` writes (``include:`` of its original and the
+estimated values): the bag check takes such a config for the machine of its original, and
+``vibtx update`` replaces only files that start with it."""
 
 MODEL_CONFIG = Setting('model_config', 'rear_mounted.yaml',
                        'Coupled model config: a file in the package config/ or a path; its '

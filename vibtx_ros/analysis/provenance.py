@@ -9,8 +9,11 @@ a bag with a config (``report``, ``analyze``, ``update``, ``predict``, ``whatif`
 the transmissibility_analyzer node call :func:`check_bag_config` before any work:
 
 * a bag that **names another config** (neither its name, its model name, its file hash
-  nor a config it includes is the given config's: an updated config of ``vibtx update``
-  includes its original) is refused;
+  nor the original of an updated config of ``vibtx update`` is the given config's) is
+  refused;
+* a bag that names a config the given one **builds on** (its ``include:``, as
+  ``tractor_occupant`` includes ``tractor``) is read with a note: the model is not the
+  one the bag was made with, so what the analysis finds includes that change;
 * a bag that **carries a sensor topic the config does not use** (a topic of a sensor
   message type, ``trailer_wheel/accel`` or ``hitch/wrench``, that is neither one of the
   config's inputs nor its measured or predicted output) is refused: the model would
@@ -210,39 +213,44 @@ def _sha256(path: Path) -> str:
         return ''
 
 
-def _lineage(path: Path, depth: int = 8) -> set[str]:
+def _lineage(path: Path, depth: int = 8) -> dict[str, bool]:
     """
-    Return the names of a config and of every config it includes.
+    Return the names of a config and of every config it includes, each True when the same machine.
 
-    An updated config's original counts: ``vibtx update --out`` writes
-    ``include: <original>``.
+    A config is its own machine; so is the original of an updated config (``vibtx update
+    --out`` writes :data:`~vibtx_ros.resources.UPDATED_CONFIG_MARKER` and ``include:
+    <original>``), and that original's original. Any other include is a base the config
+    builds on and changes (``tractor_occupant`` includes ``tractor``): False.
     """
     import yaml  # noqa: PLC0415
 
-    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
+    from vibtx_ros.resources import UPDATED_CONFIG_MARKER, config_dirs  # noqa: PLC0415
 
-    names, todo, seen = set(), [path], set()
+    names: dict[str, bool] = {}
+    todo, seen = [(path, True)], set()
     while todo and len(seen) < depth:
-        f = todo.pop()
+        f, same = todo.pop()
         if f in seen:
             continue
         seen.add(f)
-        names.add(_stem(f))
+        names[_stem(f)] = names.get(_stem(f), False) or same
         try:
             if f.stat().st_size > 4 << 20:
                 continue
+            text = f.read_text()
             # the top-level include line only (the rest may use tags such as !replace)
-            line = re.search(r'^include:[ \t]*(.+)$', f.read_text(), re.M)
+            line = re.search(r'^include:[ \t]*(.+)$', text, re.M)
             inc = yaml.safe_load(line.group(1)) if line else None
         except Exception:  # noqa: BLE001 - unreadable: its name only
             continue
+        updated = same and text.startswith(UPDATED_CONFIG_MARKER)
         for name in [inc] if isinstance(inc, str) else inc if isinstance(inc, list) else []:
             if not isinstance(name, str):
                 continue
             for cand in [Path(name)] if Path(name).is_absolute() else [
                     f.parent / name, *(d / name for d in config_dirs())]:
                 if cand.is_file():
-                    todo.append(cand)
+                    todo.append((cand, updated))
                     break
     return names
 
@@ -334,12 +342,18 @@ def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool
             topics, exclude=[given])
         raise BagConfigError(f'bag {shown} lacks input topics {missing} that {given} needs'
                              f'{use(other)} (the bag has {sorted(topics)})', other)
-    problems, suggested = [], None
+    problems, suggested, notes = [], None, []
     if prov is not None:
+        lineage = _lineage(path)
         same = (prov.name in names or (prov.model and prov.model in names)
                 or (prov.config_sha256 and prov.config_sha256 == _sha256(path))
-                or prov.name in _lineage(path))
-        if not same:
+                or lineage.get(prov.name, False))
+        if prov.name in lineage and not same:  # a base the given config builds on: said
+            notes.append(f'bag {shown} was recorded with config {excerpt(prov.name)}; {given} '
+                         f'builds on it and changes its model, so what this finds includes '
+                         f'that change{use(prov.name)} to compare with the model the bag '
+                         'was made with')
+        elif not same:
             problems.append(f'was recorded with config {excerpt(prov.name)}, not {given}')
             suggested = prov.name
     unused = sorted(t for t, typ in topics.items()
@@ -349,9 +363,9 @@ def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool
         if suggested is None:
             suggested = _match(topics, exclude=[given])
     if not problems:
-        return []
+        return notes
     text = f'bag {shown} ' + ', and '.join(problems)
     if accept_mismatch:
-        return [f'{text} (accepted with {accept}: the model may not explain this seat)']
+        return [*notes, f'{text} (accepted with {accept}: the model may not explain this seat)']
     raise BagConfigError(f'{text}{use(suggested)} (or {accept} to analyse it anyway)',
                          suggested)

@@ -19,11 +19,12 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from vibtx_ros.dynamics import parameters
+from vibtx_ros.resources import UPDATED_CONFIG_MARKER
 
 __all__ = ['MARKER', 'include_name', 'updated_config_text', 'write_updated_config']
 
-#: First line of every config this module writes.
-MARKER = '# vibtx update: model config updated from measured bags'
+#: First line of every config this module writes (its home: :mod:`vibtx_ros.resources`).
+MARKER = UPDATED_CONFIG_MARKER
 
 
 def _yaml_number(v: float) -> str:
