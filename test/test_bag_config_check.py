@@ -14,14 +14,16 @@ import yaml
 
 from conftest import REPO, bag_excerpt, executable
 from vibtx_ros import bagio
+from vibtx_ros.analysis import analyze_bag
 from vibtx_ros.analysis.provenance import (
     BagConfigError,
+    bag_notes,
     check_bag_config,
     choose_config,
     provenance,
 )
 from vibtx_ros.cli import main
-from vibtx_ros.dynamics.config import load_config
+from vibtx_ros.dynamics.config import load_config, model_from_config
 from vibtx_ros.updating.export import updated_config_text
 
 BAGS = REPO / 'bags'
@@ -151,3 +153,12 @@ def test_the_analyzer_node_refuses_the_wrong_config(procs, tmp_path):
     text = p.communicate(timeout=120)[0]
     assert p.returncode == 2, text
     assert 'model_config:=trailed' in text and 'Traceback' not in text, text
+
+
+def test_the_report_records_with_what_model_the_bag_was_read():
+    """The note of a config that builds on the bag's is in the analysis' warnings too."""
+    occupant = load_config(REPO / 'config' / 'tractor_occupant.yaml')
+    res = analyze_bag(BAGS / 'tractor', model_from_config(occupant))
+    said = [w for w in res.warnings if "recorded with config 'tractor'" in w]
+    assert said == check_bag_config(BAGS / 'tractor', occupant) and len(said) == 1
+    assert bag_notes(BAGS / 'tractor', {'name': 'in memory'}) == []  # no file: nothing to check

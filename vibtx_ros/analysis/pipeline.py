@@ -34,6 +34,7 @@ from vibtx_ros.analysis.grid import (
 )
 from vibtx_ros.analysis.inputs import Inputs, Stream, from_memory, read_bag
 from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.provenance import bag_notes
 from vibtx_ros.analysis.prediction import Prediction, Predictor, default_predictor, seat_prediction
 from vibtx_ros.analysis.result import AnalysisResult, PartialAnalysisError
 from vibtx_ros.analysis.seat_axes import SeatAxes, axis_data, axis_sources, seat_axes
@@ -308,6 +309,7 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
     predict = predict or default_predictor
     path = Path(path)
     inputs = read_bag(path, model, params)
+    inputs.warnings[:0] = bag_notes(path, model.config)  # the report says what model read it
     if inputs.partial is None:
         res, err = analysis_of(str(path), inputs, model, params, predict)
         if err is not None:

@@ -39,8 +39,8 @@ from pathlib import Path
 from vibtx_ros.errors import BagError, excerpt
 from vibtx_ros.resources import MODEL_CONFIG
 
-__all__ = ['DEFAULT_CONFIG', 'SENSOR_TYPES', 'BagConfigError', 'Provenance', 'check_bag_config',
-           'choose_config', 'provenance']
+__all__ = ['DEFAULT_CONFIG', 'SENSOR_TYPES', 'BagConfigError', 'Provenance', 'bag_notes',
+           'check_bag_config', 'choose_config', 'provenance']
 
 DEFAULT_CONFIG = MODEL_CONFIG.default
 """The config used when neither ``--config`` nor the bag names one (the setting's default)."""
@@ -369,3 +369,20 @@ def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool
         return [*notes, f'{text} (accepted with {accept}: the model may not explain this seat)']
     raise BagConfigError(f'{text}{use(suggested)} (or {accept} to analyse it anyway)',
                          suggested)
+
+
+def bag_notes(bag, config: Mapping) -> list[str]:
+    """
+    Return what the check says of a bag it lets through, for the analysis' warnings.
+
+    The commands check before any work (a refusal is theirs); the analysis records the
+    notes (a config that builds on the bag's, an accepted mismatch) in its result, so the
+    report says with what model the bag was read. ``[]`` for a config without a file (built
+    in memory) and for a bag the reader will refuse in its own words.
+    """
+    if not isinstance(config, Mapping) or not config.get('path'):
+        return []
+    try:
+        return check_bag_config(bag, config, accept_mismatch=True)
+    except BagError:
+        return []
