@@ -95,10 +95,10 @@ def _parameter_table(res) -> list[str]:
             out.append(f'{p.name:{w}s}  {_fmt(p.model):>12s}  {"-":>12s}  {"-":>6s}  '
                        f'{"-":>15s}  not identifiable from these bags: {p.reason}')
             continue
-        ci = f'{p.ci95[0] / p.model:.3f}..{p.ci95[1] / p.model:.3f}'
+        ci = 'none' if p.reason else f'{p.ci95[0] / p.model:.3f}..{p.ci95[1] / p.model:.3f}'
         out.append(f'{p.name:{w}s}  {_fmt(p.model):>12s}  {_fmt(p.estimate):>12s}  '
                    f'{p.ratio:6.3f}  {ci:>15s}  {p.unit}'
-                   + ('  CHANGED' if p.changed else ''))
+                   + ('  CHANGED' if p.changed else '') + (f'  {p.reason}' if p.reason else ''))
     return out
 
 

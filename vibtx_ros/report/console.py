@@ -53,7 +53,8 @@ def format_causes(causes, config=None) -> str:
                f'flagged before, {len(after)} after]']
     for n in causes.changed:
         p = causes.parameter(n)
-        text = ratio_text(p.ratio, p.ci95[0] / p.model, p.ci95[1] / p.model)
+        text = (f'{ratio_text(p.ratio)}, {p.reason.split(";")[0]}' if p.reason  # no estimate
+                else ratio_text(p.ratio, p.ci95[0] / p.model, p.ci95[1] / p.model))
         lines.append(f'  {name(n)}: {text}')
     return '\n'.join(lines)
 

@@ -266,8 +266,11 @@ def verdict(doc: dict, causes: dict | None = None, config=None) -> str:
         lo, hi = ((ci[0] / model, ci[1] / model) if model and ci[0] is not None
                   else (None, None))
         label = p.get('label') or (_label(cfg, name) if cfg is not None else name)
+        limit = p.get('reason', '') if p.get('identifiable', True) else ''
+        interval = (f'{ratio_text(ratio)}, {limit.split(";")[0]}' if limit  # no estimate
+                    else ratio_text(ratio, lo, hi))
         phrases.append(parameter_phrase(label, _kind(p.get('unit', ''), name), ratio,
-                                        ratio_text(ratio, lo, hi)))
+                                        interval))
     where = f'in {len(seat)} band{"s" * (len(seat) != 1)} of the seat level ({bands_text(seat)})'
     if phrases:
         body = ' and '.join([', '.join(phrases[:-1]), phrases[-1]] if len(phrases) > 2

@@ -135,7 +135,8 @@ class Estimate:
     identifiable : bool
         Whether the records determine it.
     reason : str
-        Why not, when not identifiable.
+        Why not, when not identifiable; when identifiable, why the estimate is none
+        (:func:`at_limit`), else ``''``.
     sigma_log : float
         Standard error of the log-estimate (at the model value when not identifiable).
     z : float
@@ -674,8 +675,8 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
             significant = bool(any_change and abs(zi) > z_family
                                and abs(est_v / prm.value - 1.0) > opts.min_change)
             estimates.append(Estimate(prm.name, prm.unit, prm.value, est_v,
-                                      est_v / prm.value, ci, True, '', float(sig[k]), zi,
-                                      significant=significant))
+                                      est_v / prm.value, ci, True, at_limit(delta[k]),
+                                      float(sig[k]), zi, significant=significant))
         else:
             estimates.append(Estimate(prm.name, prm.unit, prm.value, identifiable=False,
                                       reason=reasons.get(i, 'not estimated')))
@@ -866,6 +867,22 @@ def _chi2_total(specs: list[FitSpectra], parts) -> float:
     r"""Return :math:`\sum n_d \lVert W r \rVert^2` over every fitted line."""
     return float(sum(s.n_d * np.sum(np.abs(s.residual(G)) ** 2)
                      for s, (G, _, _) in zip(specs, parts, strict=True)))
+
+
+def at_limit(delta_log: float) -> str:
+    """
+    Say why an estimate is no estimate when it sits at the limit of its search.
+
+    ``delta_log``: ln(estimate / model). The fit is bounded at x :data:`BOUND_FACTOR` either
+    way; an estimate there is where the fit ran out, not where the data put it, and its
+    interval (from the curvature at an interior optimum) does not hold. ``''`` inside.
+    """
+    if abs(abs(delta_log) - math.log(BOUND_FACTOR)) > 1e-6:
+        return ''
+    more, f = ('more', BOUND_FACTOR) if delta_log > 0 else ('less', 1 / BOUND_FACTOR)
+    return (f'at the limit of its search (x{f:g}): the data ask for {more}, so the value and '
+            "interval are the search's, not the data's; the machine may lie beyond what "
+            'this parameter reaches (a part the model lacks, or another config)')
 
 
 def words(names: Sequence[str], factors: dict | None = None) -> str:
@@ -1076,6 +1093,10 @@ def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict) -> 
         text = ('not explained by the candidates: no candidate parameter set explains the '
                 'bands ' + ', '.join(f'{r["fc"]:.3g}' for r in rows if r['remaining_before'])
                 + ' Hz without making others worse; no cause is named')
+    limits = [f'{n.split(".")[-1]} {at_limit(math.log(factors[n]))}'
+              for n in sel['explanation'] if n in factors and at_limit(math.log(factors[n]))]
+    if limits and status in ('explained', 'partly explained'):
+        text += ' (' + '; '.join(limits) + ')'
     if len(alts) > 1:
         pref = next(a for a in alts if a['preferred'])
         parts = [words(a['parameters']) + (' alone' if len(a['parameters']) == 1 else '')
