@@ -30,6 +30,10 @@ from rosbags.rosbag2.metadata import dump_qos_v9, parse_qos
 
 from vibtx_ros.errors import BagError
 
+#: libyaml's safe loader where PyYAML has it (the same values, about 10x faster: a split
+#: bag's metadata.yaml is most of a short read without it), else the Python one.
+_SAFE_LOADER = getattr(yaml, 'CSafeLoader', yaml.SafeLoader)
+
 __all__ = ['FileInfo', 'TopicInfo', 'qos_profiles', 'qos_yaml', 'read_metadata', 'topics_of',
            'write_metadata']
 
@@ -118,7 +122,7 @@ def read_metadata(bag: Path) -> dict | None:
     if not bag.is_dir() or not path.exists():
         return None
     try:
-        info = yaml.safe_load(path.read_text())['rosbag2_bagfile_information']
+        info = yaml.load(path.read_text(), Loader=_SAFE_LOADER)['rosbag2_bagfile_information']
         if not isinstance(info, dict):
             raise TypeError('rosbag2_bagfile_information is not a mapping')
     except Exception as exc:  # noqa: BLE001 - YAML, key and type errors alike

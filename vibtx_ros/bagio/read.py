@@ -10,10 +10,11 @@ old file compression), a folder with storage files but no ``metadata.yaml``
 :class:`vibtx_ros.bagio.mcap.Walker` (chunked or not, any chunk compression),
 SQLite with :mod:`sqlite3`. Connections are matched to the requests by topic
 name (with or without the leading ``/``) and message type, never by QoS
-text; message definitions come from the caller's typestore
-(``get_typestore(Stores.ROS2_JAZZY)`` by default), and from the bag for types
-that store lacks. Topics whose type cannot be decoded (a schema rosbags cannot
-parse, such as service events, or none at all) are listed in
+text; message definitions come from the caller's typestore and from the bag for
+types that store lacks (by default from the bag, and from
+``get_typestore(Stores.ROS2_JAZZY)`` for a type it does not define). Topics whose type
+cannot be decoded (a schema rosbags cannot parse, such as service events, or none at all)
+are listed in
 :attr:`BagData.skipped` and only matter when requested.
 
 Reading streams over the bag and keeps only numpy chunks, so memory grows
@@ -31,6 +32,8 @@ that could be read (truncated SQLite files are scanned page by page,
 """
 
 from __future__ import annotations
+
+import functools
 
 import sqlite3
 import tempfile
@@ -427,10 +430,21 @@ class _Topic:
 
 
 class _Types:
-    """The caller's typestore, copied (once) when the bag brings types it lacks."""
+    """
+    The message definitions to decode with, registered per connection as they come.
+
+    Without a caller's typestore, each type is taken from the bag's own definition (the one
+    its bytes were written with; a rosbag2 >= Iron or Foxglove MCAP carries it) and from
+    Jazzy's only for a type the bag does not define or whose schema does not parse, so that
+    a read does not import every ROS 2 distribution's message classes (about 0.35 s per
+    process, most of a one-minute bag's read). A caller's typestore wins; it is copied (once)
+    when the bag brings types it lacks.
+    """
 
     def __init__(self, typestore):
-        self.store, self.copied = typestore, False
+        self.given = typestore
+        self.store = typestore if typestore is not None else get_typestore(Stores.EMPTY)
+        self.copied = typestore is None   # our own store: register into it
 
     def usable(self, conn: Connection) -> str:
         """Return ``''`` if ``conn``'s type can be decoded (registering it), else why not."""
@@ -438,16 +452,29 @@ class _Types:
             return 'the channel has no schema and metadata.yaml names no type'
         if conn.msgtype in self.store.fielddefs:
             return ''
-        if not conn.definition:
-            return f'{conn.msgtype} is not in the typestore and the bag holds no definition'
-        if not self.copied:
-            store = get_typestore(Stores.EMPTY)
-            store.register(self.store.fielddefs)
-            self.store, self.copied = store, True
-        why = add_definition(self.store, conn.msgtype, conn.encoding, conn.definition)
-        if not why and conn.msgtype not in self.store.fielddefs:
-            why = f'its definition does not define {conn.msgtype}'
-        return f'cannot parse its schema ({why})' if why else ''
+        why = f'{conn.msgtype} is not in the typestore and the bag holds no definition'
+        if conn.definition:
+            if not self.copied:
+                store = get_typestore(Stores.EMPTY)
+                store.register(self.store.fielddefs)
+                self.store, self.copied = store, True
+            why = add_definition(self.store, conn.msgtype, conn.encoding, conn.definition)
+            if not why and conn.msgtype not in self.store.fielddefs:
+                why = f'its definition does not define {conn.msgtype}'
+            if not why:
+                return ''
+            why = f'cannot parse its schema ({why})'
+        if self.given is None and conn.msgtype in _jazzy().fielddefs:
+            jazzy = _jazzy().fielddefs
+            self.store.register({k: v for k, v in jazzy.items() if k not in self.store.fielddefs})
+            return ''
+        return why
+
+
+@functools.cache
+def _jazzy():
+    """Jazzy's typestore, built once per process and only when a bag lacks a definition."""
+    return get_typestore(Stores.ROS2_JAZZY)
 
 
 def _match(requests: Mapping[str, Sequence[str]]) -> dict[str, str]:
@@ -477,8 +504,9 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
         (``'linear_acceleration.z'``, ``'wrench.torque.y'``,
         ``'orientation_covariance[0]'``).
     typestore : rosbags.typesys.store.Typestore, optional
-        Message types; a fresh ``get_typestore(Stores.ROS2_JAZZY)`` by default.
-        Definitions stored in the bag are used for the types it lacks.
+        Message types, used first; by default the bag's own definitions, Jazzy's
+        (``get_typestore(Stores.ROS2_JAZZY)``) for a type the bag does not define.
+        Definitions stored in the bag are used for the types a given store lacks.
     types : mapping of str to str, optional
         Expected message type per topic; a topic found only with other types raises.
     strict : bool
@@ -506,8 +534,6 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
         types than ``types`` says, cannot be decoded, or lacks a requested field.
     """
     bag = Bag(path, verify_crc=verify_crc)
-    if typestore is None:
-        typestore = get_typestore(Stores.ROS2_JAZZY)
     names = _match(requests)
     try:
         data, accs = _collect(bag, requests, names, dict(types or {}), typestore, False)
