@@ -247,12 +247,15 @@ def _causes(doc: dict, causes: dict | None, folder: Path) -> str:
         ci = p.get('ci95')
         ratio = fmt(p.get('ratio'))
         label = p.get('label') or words.get(p['name'])
+        limit = p.get('identifiable') and p.get('reason')  # at the limit of its search
         rows.append([_e(f'{label} ({p["name"]})' if label else p['name']), fmt(p.get('model')),
                      fmt(p.get('estimate')), ratio,
                      ratio_text(p['ratio'], ci[0] / p['model'], ci[1] / p['model']).split(
-                         ', 95 % ')[-1] if ci and p.get('model') else NA,
-                     _e(p.get('unit', '')), 'CHANGED' if p.get('changed') else
-                     _e(p.get('reason') or '')])
+                         ', 95 % ')[-1] if ci and p.get('model') and not limit else NA,
+                     _e(p.get('unit', '')), ' '.join(
+                         (['CHANGED'] if p.get('changed') else [])
+                         + ([_e(p['reason'])] if p.get('reason') and (limit or not p.get(
+                             'changed')) else []))])
     out.append(_table(['parameter', 'model', 'estimate', 'ratio', '95 % interval (ratio)',
                        'unit', ''], rows))
     if (folder / 'likely_causes.png').is_file():
