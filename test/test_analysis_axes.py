@@ -207,7 +207,13 @@ def test_a_seat_only_model_measures_x_y_beside_z_and_says_why_no_floor():
     from dataclasses import replace
 
     from analysis_support import sdof_model
+    from vibtx_ros.sensors.layout import OutputSensor, SensorLayout
     from vibtx_ros.signal.mounting import Mount
+
+    def read_as(m, mount):  # the seat's layout in code: its measured value read via mount
+        o = m.output
+        return SensorLayout(outputs={o.name: OutputSensor(o.name, o.measured_topic, o.msg_type,
+                                                         o.field, o.axis, mount)})
 
     m = sdof_model()
     src = {s.key: s for s in axis_sources(m)}
@@ -215,14 +221,13 @@ def test_a_seat_only_model_measures_x_y_beside_z_and_says_why_no_floor():
     assert src['seat.x'].output is None and 'measured only' in src['seat.x'].not_predicted
     assert src['floor.z'].mount is None and "no output 'floor'" in src['floor.z'].no_source
     # a seat IMU on its side (its y is the vertical): which field is x is not known
-    m.output = replace(m.output, field='linear_acceleration.y',
-                       mount=Mount('linear_acceleration.y', -1.0))
-    src = {s.key: s for s in axis_sources(m)}
+    m.output = replace(m.output, field='linear_acceleration.y')
+    src = {s.key: s for s in axis_sources(m, read_as(m, Mount('linear_acceleration.y', -1.0)))}
     assert src['seat.x'].mount is None and 'is not known' in src['seat.x'].no_source
     # an upside-down IMU: the same scale on its other axes, gravity handling kept
-    m.output = replace(m.output, field='linear_acceleration.z',
-                       mount=Mount('linear_acceleration.z', -1.0, None, 'orientation'))
-    y = {s.key: s for s in axis_sources(m)}['seat.y'].mount
+    m.output = replace(m.output, field='linear_acceleration.z')
+    turned = read_as(m, Mount('linear_acceleration.z', -1.0, None, 'orientation'))
+    y = {s.key: s for s in axis_sources(m, turned)}['seat.y'].mount
     assert (y.field, y.scale, y.gravity) == ('linear_acceleration.y', -1.0, 'orientation')
 
 

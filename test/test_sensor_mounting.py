@@ -26,6 +26,7 @@ from vibtx_ros import bagio
 from vibtx_ros.analysis import AnalysisParams, analyze_bag
 from vibtx_ros.cli import main
 from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor
 from vibtx_ros.sim.simulator import simulate_scenario
@@ -197,7 +198,7 @@ def test_the_analysis_of_a_turned_seat_imu_is_the_upright_ones(tmp_path, runs):
     chans = {k: {'field': 'linear_acceleration', 'direction': _up(TURNS[k])} for k in CHANNELS}
     cfg = _config(tmp_path, 'turned_seat', chans, 'orientation', seat)
     model = load_model(cfg)
-    assert model.output.prediction_field == 'linear_acceleration.z'
+    assert sensor_layout(model).output(model.output).prediction_field == 'linear_acceleration.z'
     params = AnalysisParams(segment_s=8.0)
     got = analyze_bag(runs['turned'][1], model, params=params)
     ref = analyze_bag(runs['upright'][1], load_model(CONFIG), params=params)
@@ -372,7 +373,7 @@ def test_bad_mountings_are_refused_with_their_line(tmp_path, text, message, caps
               channels: [{{field: linear_acceleration.z, dof: tractor.R.z}}]}}
         """))
     with pytest.raises(ConfigError, match=message):
-        load_model(path)
+        sensor_layout(load_model(path))  # the physics loads; its sensor layout refuses
     assert re.search(message, _one_line(capsys, 'dofs', str(path)))
 
 
@@ -388,4 +389,4 @@ def test_gravity_orientation_needs_an_imu(tmp_path):
                                           r'gravity: orientation needs sensor_msgs/msg/Imu '
                                           r'\(its orientation quaternion\), not '
                                           r'geometry_msgs/msg/WrenchStamped'):
-        load_model(path)
+        sensor_layout(load_model(path))

@@ -26,6 +26,7 @@ from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, SignalError
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.signal.alignment import ChannelStats, CleanSeries, clean_samples
 from vibtx_ros.signal.mounting import Mount, Reading
 
@@ -147,6 +148,7 @@ def requests(model: Model, prediction: str) -> Requests:
     types: dict[str, str] = {}
     roles: dict[str, str] = {}
     readings: dict[str, Reading] = {}
+    layout = sensor_layout(model)
     if not model.inputs:
         raise ConfigError(f'model {model.name!r} declares no inputs (inputs: []): there is '
                           'no transmissibility to measure; declare its input topics')
@@ -154,15 +156,15 @@ def requests(model: Model, prediction: str) -> Requests:
         if inp.topic in readings:
             raise BagError(f'model {model.name!r}: topic {inp.topic!r} is declared by two '
                            'inputs')
-        readings[inp.topic] = inp.reading
+        readings[inp.topic] = layout.reading(inp)
         types[inp.topic] = inp.msg_type
         roles[inp.topic] = 'input'
-    out = model.output
-    readings[out.measured_topic] = out.reading
+    out, seat = model.output, layout.output(model.output)
+    readings[out.measured_topic] = seat.reading
     types[out.measured_topic] = out.msg_type
     roles[out.measured_topic] = 'measured'
     if prediction != 'offline' and out.topic and out.topic not in readings:
-        readings[out.topic] = Reading([Mount(out.prediction_field)])  # as it is published
+        readings[out.topic] = Reading([Mount(seat.prediction_field)])  # as it is published
         types[out.topic] = out.msg_type
         roles[out.topic] = 'recorded_prediction'
     for topic, reading in readings.items():

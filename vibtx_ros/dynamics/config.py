@@ -96,7 +96,7 @@ from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.system import Substructure, check_psd, promote
 from vibtx_ros.errors import ConfigError, ModelError, VibtxError, excerpt
 from vibtx_ros.resources import CONFIG_PATH_ENV, config_dirs, config_path
-from vibtx_ros.signal.mounting import GRAVITY_MODES, Mount
+from vibtx_ros.signal.mount_rules import GRAVITY_MODES, mount_label, unit_direction
 
 __all__ = ['MODEL_TYPES', 'config_from_data', 'load_component', 'load_config', 'load_model',
            'load_substructures', 'model_from_config', 'rigid_body_modes']
@@ -388,7 +388,8 @@ def _config_file(name: str) -> Path:
 _MATERIAL = Struct({'E': Number('Pa', gt=0.0), 'G': Number('Pa', gt=0.0),
                     'rho': Number('kg/m^3', gt=0.0)})
 _CATEGORY = Struct({'ball_centres': Number('m', gt=0.0), 'mast_height': Number('m', gt=0.0)})
-# Mounting (vibtx_ros.signal.mounting): scale and direction per channel, gravity per input.
+# Mounting (vibtx_ros.sensors.layout builds and checks it): scale and direction per
+# channel, gravity per input.
 _MOUNT = {'scale': Number(default=1.0), 'direction': Vector(3, default=None)}
 _GRAVITY = Choice(GRAVITY_MODES, default='none')
 _CHANNEL = Struct({'field': Text(), 'dof': Text(), **_MOUNT})
@@ -892,13 +893,12 @@ def _io(cfg: dict, system: Substructure | None, prescribed: tuple[str, ...],
                                       f'{moving[dof]} already: two inputs cannot prescribe '
                                       f'one DoF')
                 moving[dof] = f'inputs[{i}] ({inp["name"]})'
-            mount = _mount(ch, inp['gravity'], inp['msg_type'], raw['inputs'][i]['channels'][j],
-                           raw['inputs'][i], f'inputs[{i}].channels[{j}]')
-            chans.append(Channel(inp['name'], inp['name'], ch['field'], dof, quantity, mount))
+            chans.append(Channel(inp['name'], inp['name'], ch['field'], dof, quantity))
         if not single:  # '<input>:<field>', or with the mounting where fields repeat
             part = ('field' if len({c.field for c in chans}) == len(chans) else 'label')
             chans = [replace(c, name=f'{inp["name"]}:'
-                             f'{c.field if part == "field" else c.mount.label}') for c in chans]
+                             f'{c.field if part == "field" else _label(ch, inp["gravity"])}')
+                     for c, ch in zip(chans, inp['channels'], strict=True)]
             if len({c.name for c in chans}) < len(chans):
                 raise ConfigError(f'{location(raw["inputs"][i], "channels")}: inputs[{i}].'
                                   f'channels: two channels of {inp["name"]} read the same '
@@ -928,54 +928,22 @@ def _outputs(cfg: dict, have: set, prescribed: tuple[str, ...]) -> tuple[OutputS
             if dof not in have:
                 raise ConfigError(f'{location(raw, "name")}: {key}: {dof!r} is not a DoF of '
                                   f'the coupled model (see `vibtx dofs CONFIG --all`)')
-        mount = _mount(o, o['gravity'], o['msg_type'], raw, raw, key)
         dof = o['dof'] if one_dof else ''
         specs.append(OutputSpec(o['name'], dof, o['topic'], o['measured_topic'], o['msg_type'],
-                                o['field'], mount, o['axis'], o['quantity'], o['terms'],
-                                o['std']))
+                                o['field'], o['axis'], o['quantity'], o['terms'], o['std']))
     return tuple(specs)
 
 
-def _mount(block: dict, gravity: str, msg_type: str, raw: Any, raw_gravity: Any,
-           key: str) -> Mount:
+def _label(ch: Mapping, gravity: str) -> str:
     """
-    Build a channel's :class:`~vibtx_ros.signal.mounting.Mount` from its config block.
+    Name a channel by how it is read, where two channels of its input read one field.
 
-    A mounting other than the field as it is is checked against the message type when
-    the Jazzy typestore defines it (every field it reads must be a numeric scalar).
-    Errors name the channel's line, or the line of the ``gravity:`` they come from.
+    The mounting's label (:func:`~vibtx_ros.signal.mount_rules.mount_label`), from the
+    channel's config block: the layout (:mod:`vibtx_ros.sensors.layout`) builds and checks
+    the mounting itself.
     """
-    try:
-        mount = Mount(block['field'], block['scale'], block['direction'])
-        if not mount.identity:
-            _check_fields(msg_type, mount.sources)
-    except ConfigError as exc:
-        raise ConfigError(f'{location(raw, "field")}: {key}: {exc}') from None
-    if gravity == 'none':
-        return mount
-    try:
-        if msg_type != 'sensor_msgs/msg/Imu':
-            raise ConfigError(f'gravity: orientation needs sensor_msgs/msg/Imu (its '
-                              f'orientation quaternion), not {msg_type}')
-        return replace(mount, gravity=gravity)
-    except ConfigError as exc:
-        raise ConfigError(f'{location(raw_gravity, "gravity")}: {key}: {exc}') from None
-
-
-def _check_fields(msg_type: str, fields: Sequence[str]) -> None:
-    """Raise ConfigError unless each field is a numeric scalar of ``msg_type`` (if known)."""
-    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
-
-    from vibtx_ros.bagio.fields import resolve  # noqa: PLC0415
-
-    store = get_typestore(Stores.ROS2_JAZZY)
-    if msg_type not in store.fielddefs:
-        return
-    for f in fields:
-        try:
-            resolve(store, msg_type, f)
-        except VibtxError as exc:
-            raise ConfigError(str(exc)) from None
+    direction = None if ch['direction'] is None else unit_direction(ch['direction'])
+    return mount_label(ch['field'], ch['scale'], direction, gravity)
 
 
 def _check_prescribed(system: Substructure | None, dof: str, ground: tuple[str, ...],

@@ -57,7 +57,6 @@ from vibtx_ros.dynamics.input_quantities import (FORCE, GROUND, INPUT_QUANTITIES
 from vibtx_ros.dynamics.state_space import StateSpace
 from vibtx_ros.dynamics.system import Substructure, as_dense, constraint_rows, dof_row, promote
 from vibtx_ros.errors import ModelError
-from vibtx_ros.signal.mounting import Mount, Reading
 
 __all__ = ['KINDS', 'MOTION', 'QUANTITIES', 'UNITS', 'Channel', 'InputSpec', 'MatrixModel',
            'Model', 'OutputSpec', 'frf_unit', 'is_rotation']
@@ -144,9 +143,9 @@ class Channel:
         ``'ground_acceleration'`` (m/s^2 of a ground DoF), ``'prescribed_acceleration'``
         (m/s^2 of a DoF of the machine, prescribed by the measurement) or
         ``'force'`` (N or N m on a free DoF).
-    mount : Mount, optional
-        How the value is read from the message (scale, direction, gravity:
-        :mod:`vibtx_ros.signal.mounting`); default ``field`` as it is.
+
+    How the value is read from its message (scale, direction, gravity) is the sensor
+    layout's (:mod:`vibtx_ros.sensors.layout`), not the physics'.
     """
 
     name: str
@@ -154,11 +153,6 @@ class Channel:
     field: str
     dof: str
     quantity: str
-    mount: Mount | None = None
-
-    def __post_init__(self):
-        if self.mount is None:
-            object.__setattr__(self, 'mount', Mount(self.field))
 
     @property
     def kind(self) -> InputQuantity:
@@ -196,11 +190,6 @@ class InputSpec:
     quantity: str
     channels: tuple[Channel, ...]
 
-    @cached_property
-    def reading(self) -> Reading:
-        """The message fields to decode and how they give the channel values."""
-        return Reading([ch.mount for ch in self.channels])
-
 
 @dataclass(frozen=True)
 class OutputSpec:
@@ -224,11 +213,9 @@ class OutputSpec:
     msg_type : str
         ``'sensor_msgs/msg/Imu'``.
     field : str
-        ``'linear_acceleration.z'``.
-    mount : Mount, optional
-        How the measured seat is read from its message (:mod:`vibtx_ros.signal.mounting`);
-        default ``field`` as it is. The prediction is always the upright seat's
-        acceleration, on :attr:`prediction_field`.
+        ``'linear_acceleration.z'``; how the measured value is read from it (a mounting)
+        and the field the prediction is published on are the sensor layout's
+        (:class:`~vibtx_ros.sensors.layout.OutputSensor`).
     axis : {'x', 'y', 'z'}
         Axis of the vehicle frame (REP 103: x forward, y left, z up) the output is along.
     quantity : str
@@ -246,15 +233,12 @@ class OutputSpec:
     measured_topic: str
     msg_type: str = 'sensor_msgs/msg/Imu'
     field: str = 'linear_acceleration.z'
-    mount: Mount | None = None
     axis: str = 'z'
     quantity: str = 'acceleration'
     terms: tuple[tuple[str, float], ...] = ()
     std: float | None = None
 
     def __post_init__(self):
-        if self.mount is None:
-            object.__setattr__(self, 'mount', Mount(self.field))
         if not self.terms:
             object.__setattr__(self, 'terms', ((self.dof, 1.0),))
         object.__setattr__(self, 'terms', tuple((str(d), float(c)) for d, c in self.terms))
@@ -268,24 +252,6 @@ class OutputSpec:
         """Return the output as a formula of DoF accelerations, e.g. ``'0.9 tractor.th2'``."""
         parts = [d if c == 1.0 else f'{c:g} {d}' for d, c in self.terms]
         return ' + '.join(parts).replace('+ -', '- ')
-
-    @property
-    def reading(self) -> Reading:
-        """How the measured seat's value is read from its message."""
-        return Reading([self.mount])
-
-    @property
-    def prediction_field(self) -> str:
-        """
-        The field the prediction is published on: :attr:`field`, or the z of its vector.
-
-        The prediction is the upright seat's vertical acceleration, unscaled: with a
-        mounting the measured seat's ``linear_acceleration.y, scale: -1`` or its
-        ``linear_acceleration`` projected onto a direction, it goes to
-        ``linear_acceleration.z``.
-        """
-        vec = self.mount.vector_field
-        return self.field if self.mount.identity or vec is None else f'{vec}.{self.axis}'
 
 
 class Model(ABC):

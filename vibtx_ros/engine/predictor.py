@@ -61,6 +61,7 @@ from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyBank, Zero
 from vibtx_ros.signal.highpass import DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
 from vibtx_ros.sensors.axes import axis_sources
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.signal.iso2631 import Exposure, ExposureMeter, band_limit
 from vibtx_ros.signal.whole_body import AXES
 
@@ -92,6 +93,7 @@ def load_predictor_model(model_config: str, frf_file: str = '') -> Model:
     """
     from vibtx_ros.dynamics.config import load_model
     model = load_model(model_config)
+    sensor_layout(model)  # the mountings, checked against their message types at load
     if frf_file:
         from vibtx_ros.dynamics.frf_model import measured_model
         from vibtx_ros.dynamics.uff import read_uff58
@@ -701,8 +703,9 @@ def replay_outputs(model: Model, streams: dict, params: PredictorParams | None =
         ``topic -> series`` (:class:`vibtx_ros.bagio.StampedSeries`: stamps,
         values, fields, receive times) for every input topic of the model, e.g.
         :func:`vibtx_ros.bagio.read_fields`' topics, holding the fields of each
-        input's :attr:`~vibtx_ros.dynamics.model.InputSpec.reading` (its mounting is
-        applied here).
+        input's reading in the model's sensor layout
+        (:meth:`~vibtx_ros.sensors.layout.SensorLayout.reading`; its mounting is applied
+        here).
     params : PredictorParams, optional
         Settings.
 
@@ -721,12 +724,13 @@ def replay_outputs(model: Model, streams: dict, params: PredictorParams | None =
     from vibtx_ros.errors import BagError
 
     pred = SeatPredictor(model, params)
+    layout = sensor_layout(model)
     per_topic = []
     for j, inp in enumerate(model.inputs):
         if inp.topic not in streams:
             raise BagError(f'input {inp.name!r}: topic {inp.topic!r} is not in the bag '
                            f'(topics: {sorted(streams)})')
-        series = inp.reading.series(streams[inp.topic])  # the channels, mounting applied
+        series = layout.reading(inp).series(streams[inp.topic])  # the channels, mounting applied
         ks = [pred.channel_index(ch.name) for ch in inp.channels]
         per_topic.append((series.receive_times, series.stamps, series.values, ks, j))
     # each message's stamp and values as Python floats, converted once (float() of each

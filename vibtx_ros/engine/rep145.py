@@ -35,6 +35,7 @@ from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, NamedTuple
 
 from vibtx_ros.errors import ConfigError
+from vibtx_ros.sensors.layout import sensor_layout
 
 if TYPE_CHECKING:
     from vibtx_ros.dynamics.model import Model
@@ -133,20 +134,21 @@ def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
 
     Outputs on one topic share its messages (the seat's vertical on
     ``linear_acceleration.z``, its fore-aft on ``.x``); each output gives one field,
-    :attr:`~vibtx_ros.dynamics.model.OutputSpec.prediction_field`.
+    :attr:`~vibtx_ros.sensors.layout.OutputSensor.prediction_field`.
 
     Raises
     ------
     ConfigError
         Two outputs on one field of a topic, or one topic with two message types.
     """
+    layout = sensor_layout(model)
     groups: dict[str, list[int]] = {}
     for k, o in enumerate(model.outputs):
         groups.setdefault(o.topic, []).append(k)
     topics = []
     for topic, cols in groups.items():
         outs = [model.outputs[k] for k in cols]
-        fields = tuple(o.prediction_field for o in outs)
+        fields = tuple(layout.output(o).prediction_field for o in outs)
         if len(set(fields)) < len(fields) or len({o.msg_type for o in outs}) > 1:
             raise ConfigError(f'outputs {[o.name for o in outs]} share the topic {topic!r} '
                               f'with fields {list(fields)} and types '

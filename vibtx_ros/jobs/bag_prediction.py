@@ -26,6 +26,7 @@ from vibtx_ros.bagio import BagWriter, Connection, records
 from vibtx_ros.bagio.codec import split_stamps
 from vibtx_ros.errors import BagError
 from vibtx_ros.files.jsonio import dumps
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.engine.predictor import PredictorParams, replay_outputs
 from vibtx_ros.engine.rep145 import prediction_template, prediction_topics
 from vibtx_ros.signal.skew import correct_skew
@@ -144,12 +145,14 @@ def _read_inputs(src: Path, model, config: str, params: PredictorParams):
     Returns the streams by topic, the requested input fields by topic and the skew notes;
     raises BagError for a missing or empty input topic or a block the inputs cannot fill.
     """
+    layout = sensor_layout(model)
     requests: dict[str, list[str]] = {}
     for inp in model.inputs:
-        requests.setdefault(inp.topic, []).extend(inp.reading.fields)
+        requests.setdefault(inp.topic, []).extend(layout.reading(inp).fields)
     types = {i.topic: i.msg_type for i in model.inputs}
     seat = model.output.measured_topic  # read for the stamp clocks only (signal/skew.py)
-    extra = {seat: list(model.output.reading.fields)} if seat and seat not in requests else {}
+    seat_fields = list(layout.output(model.output).reading.fields)
+    extra = {seat: seat_fields} if seat and seat not in requests else {}
     data = bagio.read_fields(src, {**requests, **extra},
                              types={**types, **({seat: model.output.msg_type} if extra else {})})
     missing = [t for t in requests if t not in data]

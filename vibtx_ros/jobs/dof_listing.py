@@ -11,6 +11,7 @@ from dataclasses import asdict, dataclass
 from pathlib import Path
 
 from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.sensors.layout import sensor_layout
 
 __all__ = ['Dof', 'DofListing', 'InputChannel', 'OutputChannel', 'OutputEntry', 'list_dofs']
 
@@ -123,15 +124,17 @@ def list_dofs(config: str | Path, dependent: bool = False) -> DofListing:
         What the model has.
     """
     m = load_model(config)
+    layout = sensor_layout(m)  # the mountings, checked against their message types
     g = set(m.prescribed)
     ind, dep = m.dof_names()
-    topics = {i.name: i.topic for i in m.inputs}
+    chans = [(i, c, mount) for i in m.inputs
+             for c, mount in zip(i.channels, layout.mounts(i), strict=True)]
     return DofListing(
         m.name, tuple(Dof(d, d in g) for d in ind),
-        tuple(InputChannel(c.name, c.input, c.quantity, c.dof, topics[c.input], c.field,
-                           c.mount.describe()) for c in m.channels),
+        tuple(InputChannel(c.name, c.input, c.quantity, c.dof, i.topic, c.field,
+                           mount.describe()) for i, c, mount in chans),
         OutputChannel(m.output.name, m.output.dof, m.output.topic,
-                      m.output.mount.describe()),
+                      layout.output(m.output).mount.describe()),
         tuple(dep) if dependent else None,
         tuple(OutputEntry(o.name, o.axis, o.quantity, o.describe(), o.topic,
-                          o.prediction_field) for o in m.outputs))
+                          layout.output(o).prediction_field) for o in m.outputs))

@@ -308,8 +308,10 @@ class SeatPredictorWiring:
     def _subscribe(self, inp, qos):
         """Subscribe to one input as raw CDR; the decoder reads stamp and fields."""
         ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
-        reading = inp.reading  # the fields to decode and their mounting
         from vibtx_ros.nodes.cdr import raw_decoder  # noqa: PLC0415 - imported by _setup
+        from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415 - as cdr
+
+        reading = sensor_layout(self.predictor.model).reading(inp)  # fields and mounting
 
         decode = raw_decoder(inp.msg_type, reading.fields, self._store)
         mounted = not reading.identity

@@ -9,8 +9,8 @@ without one the same vector of the seat's message beside its vertical
 (``linear_acceleration.z`` -> ``linear_acceleration.y``, the seat's scale and gravity
 handling kept), measured only: a pitch-plane model has no lateral motion, so y is measured
 and never predicted. The floor under the seat (the seat base of SEAT %) is the output named
-:data:`SEAT_BASE`. The analysis reads each through the mounting layer
-(:class:`~vibtx_ros.signal.mounting.Mount`); the physics (``dynamics/``) knows nothing of it.
+:data:`SEAT_BASE`. The analysis reads each through the mounting the sensor layout gives
+(:mod:`vibtx_ros.sensors.layout`); the physics (``dynamics/``) knows nothing of it.
 """
 
 from __future__ import annotations
@@ -19,6 +19,7 @@ import re
 from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
+from vibtx_ros.sensors.layout import SensorLayout, sensor_layout
 from vibtx_ros.signal.mounting import Mount
 
 if TYPE_CHECKING:
@@ -78,7 +79,8 @@ def _sibling(mount: Mount, axis: str) -> tuple[Mount | None, str]:
     return Mount(f'{m.group(1)}.{axis}', mount.scale, None, mount.gravity), ''
 
 
-def axis_sources(model: Model) -> tuple[AxisSource, ...]:
+def axis_sources(model: Model, layout: SensorLayout | None = None
+                 ) -> tuple[AxisSource, ...]:
     """
     Return where the seat's x, y, z and the floor are read, and what predicts each.
 
@@ -86,24 +88,30 @@ def axis_sources(model: Model) -> tuple[AxisSource, ...]:
     ----------
     model : Model
         Its outputs (module docstring: the rule).
+    layout : SensorLayout, optional
+        How they are read; default the model's
+        (:func:`~vibtx_ros.sensors.layout.sensor_layout`).
 
     Returns
     -------
     tuple of AxisSource
         ``seat.x``, ``seat.y``, ``seat.z``, ``floor.z``.
     """
+    layout = sensor_layout(model) if layout is None else layout
     seat = model.output
+    seat_mount = layout.output(seat).mount
     out = []
     for ax in ('x', 'y'):
         o = next((o for o in model.outputs[1:] if o.axis == ax
                   and o.measured_topic == seat.measured_topic), None)
-        mount, why = (o.mount, '') if o is not None else _sibling(seat.mount, ax)
+        mount, why = ((layout.output(o).mount, '') if o is not None
+                      else _sibling(seat_mount, ax))
         lateral = ('; a pitch-plane model has no lateral motion (no roll, no lateral DoF): '
                    'measured only') if ax == 'y' else '; measured only'
         out.append(AxisSource(f'seat.{ax}', ax, seat.measured_topic, seat.msg_type, mount, o,
                               why, '' if o is not None else
                               f'the model declares no seat output along {ax}{lateral}'))
-    out.append(AxisSource('seat.z', 'z', seat.measured_topic, seat.msg_type, seat.mount, seat))
+    out.append(AxisSource('seat.z', 'z', seat.measured_topic, seat.msg_type, seat_mount, seat))
     floor = next((o for o in model.outputs[1:] if o.name == SEAT_BASE), None)
     if floor is None:
         why = (f'the model declares no output {SEAT_BASE!r} (the floor under the seat): no '
@@ -111,5 +119,5 @@ def axis_sources(model: Model) -> tuple[AxisSource, ...]:
         out.append(AxisSource('floor.z', 'z', '', '', None, None, why, why))
     else:
         out.append(AxisSource('floor.z', floor.axis, floor.measured_topic, floor.msg_type,
-                              floor.mount, floor))
+                              layout.output(floor).mount, floor))
     return tuple(out)

@@ -50,13 +50,12 @@ from dataclasses import dataclass, replace
 import numpy as np
 
 from vibtx_ros.errors import BagError, ConfigError
+from vibtx_ros.signal.mount_rules import GRAVITY_MODES, mount_label, unit_direction
 
 __all__ = ['GRAVITY', 'GRAVITY_MODES', 'Mount', 'Reading', 'world_z_in_sensor']
 
 #: Standard gravity, m/s^2 (CGPM 1901, ISO 80000-3): what ``gravity: orientation`` removes.
 GRAVITY = 9.80665
-#: ``gravity:`` values: ``'none'`` (the DC blocker removes gravity) or ``'orientation'``.
-GRAVITY_MODES = ('none', 'orientation')
 #: The accelerometer field and the orientation fields of ``sensor_msgs/msg/Imu``.
 ACCEL = 'linear_acceleration'
 ORIENTATION = ('orientation.x', 'orientation.y', 'orientation.z', 'orientation.w',
@@ -134,9 +133,8 @@ class Mount:
         if self.gravity not in GRAVITY_MODES:
             raise ConfigError(f'gravity {self.gravity!r} is not one of {list(GRAVITY_MODES)}')
         if self.direction is not None:
-            d = [float(v) for v in self.direction]
-            norm = math.sqrt(sum(v * v for v in d)) if all(map(math.isfinite, d)) else math.nan
-            if len(d) != 3 or not math.isfinite(norm) or norm < 1e-12:
+            unit = unit_direction(self.direction)
+            if len(self.direction) != 3 or unit is None:
                 raise ConfigError(f'direction {list(self.direction)} of {self.field!r} must be '
                                   'a finite non-zero 3-vector in the sensor frame (it is '
                                   'normalised), e.g. [0, 0.7071, 0.7071]')
@@ -144,7 +142,7 @@ class Mount:
                 raise ConfigError(f'direction needs a 3-vector field: {self.field!r} is one '
                                   f'component; give field: '
                                   f'{_COMPONENT.match(self.field)[1]}')
-            object.__setattr__(self, 'direction', tuple(v / norm for v in d))
+            object.__setattr__(self, 'direction', unit)
         if self.gravity == 'orientation':
             vec = self.field if self.direction is not None else self.vector_field
             if vec != ACCEL:
@@ -183,17 +181,7 @@ class Mount:
     @property
     def label(self) -> str:
         """The channel's column name: the field, or the field with its mounting."""
-        if self.identity:
-            return self.field
-        text = self.field
-        if self.direction is not None:
-            text = f'{text} - g' if self.gravity == 'orientation' else text
-            text = f'dot({text}, [' + ', '.join(f'{v:.4g}' for v in self.direction) + '])'
-        elif self.gravity == 'orientation':
-            text = f'({text} - g)'
-        if self.scale != 1.0:
-            text = f'{self.scale:g}*{text}'
-        return text
+        return mount_label(self.field, self.scale, self.direction, self.gravity)
 
     def describe(self) -> str:
         """One line for people: what is read, scaled, projected and removed."""

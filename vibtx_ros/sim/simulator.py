@@ -65,6 +65,7 @@ from vibtx_ros.dynamics.model import Model, OutputSpec
 from vibtx_ros.dynamics.state_space import ModalFOH, StateSpace
 from vibtx_ros.dynamics.system import dof_row
 from vibtx_ros.errors import ConfigError, ModelError, SignalError
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.settings import Setting, Table
 from vibtx_ros.sim.output_sensors import lateral_field, measured_output, output_topics
 
@@ -1019,12 +1020,13 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
             fields, raw = _mounted_fields(name, reading, values)
         return StampedSeries(topic, msg_type, fields, t, raw, frame_id=frame)
 
+    layout = sensor_layout(model)
     topics = {}
     for inp in model.inputs:
         values = np.column_stack([measured[ch.name] for ch in inp.channels])
         motion = all(ch.motion for ch in inp.channels)
-        topics[inp.topic] = record(inp.name, inp.topic, inp.msg_type, inp.reading, values,
-                                   input_noise_rms, motion)
+        topics[inp.topic] = record(inp.name, inp.topic, inp.msg_type, layout.reading(inp),
+                                   values, input_noise_rms, motion)
     outputs_true = {o.name: res['outputs'][o.name][keep] for o in model.outputs}
     outputs = {model.output.name: seat}
     out_rngs = streams[6].spawn(len(model.outputs))
@@ -1048,13 +1050,13 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                                         noise_rms=noise_rms,
                                         rng=np.random.default_rng(streams[8]))
             lateral_on[topic] = lat
-        if head.name in turns or not all(o.reading.identity for o in group):
+        if head.name in turns or not all(layout.output(o).reading.identity for o in group):
             if head.axis != 'z':
                 raise ModelError(f'{head.name}: an oriented IMU records its first output '
                                  f'vertical; {head.name!r} is along {head.axis}')
             fore_aft = [outputs_true[o.name] for o in group[1:] if o.axis == 'x']
             horizontal = (sum(fore_aft) if fore_aft else None, lateral if lat else None)
-            topics[topic] = record(head.name, topic, head.msg_type, head.reading,
+            topics[topic] = record(head.name, topic, head.msg_type, layout.output(head).reading,
                                    outputs[head.name][:, None], noise_rms, True, horizontal)
         else:
             topics[topic] = StampedSeries(topic, head.msg_type, list(cols), t,
@@ -1168,7 +1170,7 @@ def _imu_fields(name: str, reading, specific: np.ndarray, bias: float, noise_rms
 
 def _mounted_fields(name: str, reading, values: np.ndarray) -> tuple[list[str], np.ndarray]:
     """
-    Return message fields whose mounting (:attr:`InputSpec.reading`) reads ``values`` back.
+    Return message fields whose mounting (the layout's ``reading``) reads ``values`` back.
 
     A scalar field gets value / scale; the channels on one 3-vector field get the
     smallest vector whose projections they read (the pseudo-inverse of their scaled

@@ -29,6 +29,7 @@ import numpy as np
 
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.files.jsonio import jsonable
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
 from vibtx_ros.updating.spectra import SETTINGS as FIT_SETTINGS
@@ -181,12 +182,13 @@ def channel_map(base, other, name: str = 'configuration') -> tuple[list[int | No
         A ground input of ``other`` that the bag does not hold.
     """
     # a column is one topic read one way (field and mounting)
-    where = {(inp.topic.lstrip('/'), ch.mount): k for k, (inp, ch) in enumerate(
-        (inp, ch) for inp in base.inputs for ch in inp.channels)}
+    mine, theirs = sensor_layout(base), sensor_layout(other)
+    where = {(inp.topic.lstrip('/'), mount): k for k, (inp, mount) in enumerate(
+        (inp, mount) for inp in base.inputs for mount in mine.mounts(inp))}
     cols, notes, missing = [], [], []
     for inp in other.inputs:
-        for ch in inp.channels:
-            k = where.get((inp.topic.lstrip('/'), ch.mount))
+        for ch, mount in zip(inp.channels, theirs.mounts(inp), strict=True):
+            k = where.get((inp.topic.lstrip('/'), mount))
             if k is None and ch.motion:
                 missing.append(f'{ch.name!r} ({inp.topic}, {ch.field})')
             cols.append(k)
