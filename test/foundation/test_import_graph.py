@@ -27,22 +27,25 @@ def _module(path) -> str:
 @functools.cache
 def _graph(top_level_only: bool) -> dict[str, set[str]]:
     mods = {_module(p): p for p in PKG.rglob('*.py')}
-    graph = {m: set() for m in mods}
-    for mod, path in mods.items():
-        tree = ast.parse(path.read_text())
-        nodes = tree.body if top_level_only else ast.walk(tree)
-        for node in nodes:
-            names = []
-            if isinstance(node, ast.Import):
-                names = [a.name for a in node.names]
-            elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
-                names = [node.module] + [f'{node.module}.{a.name}' for a in node.names]
-            for n in names:
-                while n and n not in mods:
-                    n = n.rpartition('.')[0]
-                if n and n != mod and n.startswith('vibtx_ros.') and not mod.startswith(n + '.'):
-                    graph[mod].add(n)
-    return graph
+    return {mod: _edges(ast.parse(path.read_text()), mod, set(mods), top_level_only)
+            for mod, path in mods.items()}
+
+
+def _edges(tree: ast.Module, mod: str, mods: set[str], top_level_only: bool) -> set[str]:
+    """Return the ``vibtx_ros`` modules that module ``mod`` (its parsed source) imports."""
+    out = set()
+    for node in (tree.body if top_level_only else ast.walk(tree)):
+        names = []
+        if isinstance(node, ast.Import):
+            names = [a.name for a in node.names]
+        elif isinstance(node, ast.ImportFrom) and node.module and node.level == 0:
+            names = [node.module] + [f'{node.module}.{a.name}' for a in node.names]
+        for n in names:
+            while n and n not in mods:
+                n = n.rpartition('.')[0]
+            if n and n != mod and n.startswith('vibtx_ros.') and not mod.startswith(n + '.'):
+                out.add(n)
+    return out
 
 
 def _cycles(graph: dict[str, set[str]]) -> list[list[str]]:
@@ -243,3 +246,53 @@ def test_the_jobs_sit_under_the_commands_and_the_nodes():
         called = {getattr(n.func, 'id', getattr(n.func, 'attr', '')) for n in ast.walk(tree)
                   if isinstance(n, ast.Call)}
         assert not called & steps, f'{adapter} calls {called & steps}'
+
+
+#: What the physics never reaches, deferred imports and imports of imports included: the
+#: bags, the mounting layer and the sensor layout (issue 26: sensors apart from the physics).
+NOT_PHYSICS = ('vibtx_ros.bagio', 'vibtx_ros.signal.mounting', 'vibtx_ros.sensors')
+
+
+def _physics_leaks(graph: dict[str, set[str]]) -> dict[str, list[str]]:
+    """Return each ``dynamics`` module that reaches one of :data:`NOT_PHYSICS`, and what."""
+    leaks = {}
+    for m in sorted(graph):
+        if _in(m, 'vibtx_ros.dynamics'):
+            bad = sorted(n for n in _reaches(graph, m) if any(_in(n, p) for p in NOT_PHYSICS))
+            if bad:
+                leaks[m] = bad
+    return leaks
+
+
+def test_the_physics_imports_neither_the_bags_nor_the_mounting():
+    """``dynamics/`` reaches no ``bagio``, ``signal.mounting`` or ``sensors`` module."""
+    g = _graph(top_level_only=False)
+    assert len([m for m in g if _in(m, 'vibtx_ros.dynamics')]) > 20
+    assert _physics_leaks(g) == {}
+    # the readers join the two: the layout builds on both, the predictor on the layout
+    assert {'vibtx_ros.signal.mounting', 'vibtx_ros.dynamics.models.schema'} <= g[
+        'vibtx_ros.sensors.layout']
+    assert 'vibtx_ros.sensors.layout' in _reaches(g, 'vibtx_ros.engine.predictor')
+
+
+def test_the_physics_check_sees_a_planted_import():
+    # the check finds what it forbids: a deferred import, a module-level one, the
+    # ``from package import module`` form, and one through an imported module
+    g = _graph(top_level_only=False)
+    mods = set(g)
+    planted = {
+        'def f():\n    from vibtx_ros.bagio.fields import resolve\n': ['vibtx_ros.bagio.fields'],
+        'import vibtx_ros.signal.mounting as m\n': ['vibtx_ros.signal.mounting'],
+        'from vibtx_ros.signal import mounting\n': ['vibtx_ros.signal.mounting'],
+        'from vibtx_ros.sensors.layout import sensor_layout\n': ['vibtx_ros.sensors.layout',
+                                                               'vibtx_ros.signal.mounting'],
+    }
+    for src, reached in planted.items():
+        mod = 'vibtx_ros.dynamics.config'
+        edges = g[mod] | _edges(ast.parse(src), mod, mods, top_level_only=False)
+        leaks = _physics_leaks({**g, mod: edges})
+        assert set(reached) <= set(leaks.get(mod, ())), src
+        assert 'vibtx_ros.dynamics.parameters' in leaks   # and config's importers, through it
+    top = _edges(ast.parse('def f():\n    import vibtx_ros.bagio\n'), 'vibtx_ros.dynamics.x',
+                 mods, top_level_only=True)
+    assert top == set()                       # deferred: only the full walk sees it
