@@ -30,9 +30,9 @@ from pathlib import Path
 import numpy as np
 import pytest
 from conftest import MAIN_JOB_BAG, REPO, loads_strict, wait_for
+from helpers.iso_weighting import annex_a
 from rosbags.highlevel import AnyReader
 from rosbags.typesys import Stores, get_typestore
-from scipy.signal import freqs
 
 from vibtx_ros.files.outputs import MARKER
 
@@ -57,24 +57,10 @@ def _seat(bag: Path, topic: str = 'seat/accel') -> tuple[np.ndarray, np.ndarray]
     return np.array(t), np.array(v)
 
 
-def _wk(f_hz: np.ndarray) -> np.ndarray:
-    """ISO 2631-1:1997 Annex A, weighting Wk: band limiting x transition x upward step."""
-    def h(b, a):
-        return freqs(b, a, worN=2 * np.pi * f_hz)[1]
-
-    w1, w2, w3, w4, w5, w6 = (2 * np.pi * f for f in (0.4, 100.0, 12.5, 12.5, 2.37, 3.35))
-    q1, q4, q5, q6 = 1 / np.sqrt(2), 0.63, 0.91, 0.91
-    high = h([1, 0, 0], [1, w1 / q1, w1 ** 2])
-    low = h([w2 ** 2], [1, w2 / q1, w2 ** 2])
-    transition = h([w4 ** 2 / w3, w4 ** 2], [1, w4 / q4, w4 ** 2])
-    step = h([1, w5 / q5, w5 ** 2], [1, w6 / q6, w6 ** 2])
-    return np.abs(high * low * transition * step)
-
-
 def test_the_weighting_used_here_is_the_standards_table():
     # ISO 2631-1:1997 Table 3, Wk x 1000 at 0.5, 1, 2, 4, 8, 16 Hz
     table = np.array([418, 482, 531, 967, 1036, 768]) / 1000
-    np.testing.assert_allclose(_wk(np.array([0.5, 1, 2, 4, 8, 16])), table, rtol=0.01)
+    np.testing.assert_allclose(np.abs(annex_a([0.5, 1, 2, 4, 8, 16], 'Wk')), table, rtol=0.01)
 
 
 def test_console_says_level_reasons_and_page(main_job):
@@ -163,7 +149,7 @@ def test_summary_numbers_against_an_independent_computation(main_job):
     w2 = np.full(f.size, 2.0)
     w2[0] = 1.0
     w2[-1] = 1.0 if n % 2 == 0 else 2.0
-    a_w = math.sqrt(np.sum(w2 * (_wk(f) * np.abs(X)) ** 2) / n ** 2)
+    a_w = math.sqrt(np.sum(w2 * (np.abs(annex_a(f, 'Wk')) * np.abs(X)) ** 2) / n ** 2)
     ex = s['exposure']['measured']
     print(f'main job: a_w {a_w:.4f} m/s^2 (summary {ex["a_w"]:.4f})')
     assert ex['a_w'] == pytest.approx(a_w, rel=0.02)

@@ -25,6 +25,7 @@ from vibtx_ros.analysis import OPTIONS, AnalysisParams, find_bags
 from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.dynamics.config import load_config, model_from_config
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.bag_analysis import AnalysisRun, analyze_to_folder
 from vibtx_ros.jobs.fleet_analysis import FleetRun, analyze_fleet
@@ -72,6 +73,7 @@ def run(args) -> int:
         cfg = load_config(args.config)
         bag_config.check(args, bags, cfg)
         model = model_from_config(cfg)
+        sensor_layout(model)  # its mountings checked at load, before any bag is read
         if len(bags) == 1 and args.scheduler is None and not folders:
             return _one_bag(args, bags[0], model, params, output)
         fleet = analyze_fleet(bags, model, output.path, params, plots=not args.no_plots,

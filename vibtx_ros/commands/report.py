@@ -27,6 +27,7 @@ from vibtx_ros.analysis import OPTIONS, AnalysisParams
 from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.dynamics.config import load_config, model_from_config
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.errors import printable
 from vibtx_ros.jobs.main_job import DEMO_BAG, MainJobRun, find_bag, run_main_job
 from vibtx_ros.files.outputs import SafeOutput
@@ -71,6 +72,7 @@ def run(args) -> int:
         if bag is not None:  # after the output check, before any work
             bag_config.check(args, [bag], cfg)
         model = model_from_config(cfg)
+        sensor_layout(model)  # its mountings checked at load, before any work
         job = run_main_job(model, bag, origin, output.path, output.target, config=args.config,
                            params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)),
                            plots=not args.no_plots, progress=progress)

@@ -18,6 +18,7 @@ import numpy as np
 
 from vibtx_ros import bagio
 from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.resources import config_path
@@ -90,6 +91,7 @@ def simulate_bag(config: str | Path, out: str | Path, *, scenario: dict,
                         inputs=[config_path(config).resolve()])
     with output:
         model = load_model(config, reduce=reduced)
+        sensor_layout(model)  # its mountings checked at load, before the simulation
         res = simulate_scenario(model, perturb=perturb or None, orientations=orientations,
                                 **scenario)
         params = dict(res.params, config=str(config), sensors=sensors)

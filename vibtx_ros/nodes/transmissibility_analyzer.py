@@ -126,9 +126,11 @@ class TransmissibilityAnalyzerNode(Node):
         # Imports after the checks, the model before the analysis (scipy.signal takes
         # seconds to import): bad parameters fail fast.
         from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+        from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415
 
         try:
             self.model = load_model(p['model_config'])
+            sensor_layout(self.model)  # its mountings, checked at load
         except VibtxError as exc:
             raise ConfigError(f"parameter model_config={p['model_config']!r}: {exc}") from None
         from vibtx_ros.analysis import OPTIONS, AnalysisParams  # noqa: PLC0415

@@ -165,9 +165,10 @@ def write_updated_config(path: str | Path, config: dict, values: Mapping[str, fl
         The new config does not load.
     """
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415
 
     path = Path(path)
     path.write_text(updated_config_text(config, values, bags=bags, notes=notes,
                                         folder=path.parent))
-    load_model(path)  # validate before it replaces anything
+    sensor_layout(load_model(path))  # validate (physics and mountings) before it replaces
     return path
