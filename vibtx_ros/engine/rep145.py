@@ -35,7 +35,6 @@ from collections.abc import Iterable, Mapping
 from typing import TYPE_CHECKING, NamedTuple
 
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.sensors.layout import sensor_layout
 
 if TYPE_CHECKING:
     from vibtx_ros.dynamics.model import Model
@@ -141,6 +140,9 @@ def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
     ConfigError
         Two outputs on one field of a topic, or one topic with two message types.
     """
+    # the node imports this module before the model code (its first log line comes first)
+    from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415
+
     layout = sensor_layout(model)
     groups: dict[str, list[int]] = {}
     for k, o in enumerate(model.outputs):
