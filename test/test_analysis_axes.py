@@ -288,3 +288,56 @@ def test_the_live_analyzer_buffers_every_axis_and_the_floor(analysed, drive, mod
     assert v['axes.measured.a8'] == pytest.approx(ax.measured.a8, rel=1e-12)
     assert v['seat_pct.measured'] == pytest.approx(ax.seat_pct.measured.seat_pct, rel=1e-12)
     assert v['axes.y.a_w'] == pytest.approx(ax.axis('y').measured.a_w, rel=1e-12)
+
+
+def test_every_topic_read_is_accounted_for_the_floor_as_an_axis(drive, model, tmp_path,
+                                                               capsys):
+    """The floor (read for SEAT % only) has its own entry; the seat's x, y count once."""
+    from rosbags.highlevel import AnyReader
+    from vibtx_ros.analysis.live import summary
+    from vibtx_ros.cli import main
+    from vibtx_ros.report.folder import fleet_rows
+
+    d, lin = drive, 'linear_acceleration.'
+    n, extra = d['t'].size, 400                       # the floor runs 2 s past the others
+    t_floor = np.arange(n + extra) / FS
+    floor = 9.80665 + np.resize(d['floor'], n + extra)
+    floor[[500, 900, 901, 1500, 2200]] = np.nan       # 5 messages dropped from the floor
+    x = d['x'].copy()
+    x[700] = np.nan                                   # the seat's x loses one, not its z
+    bag = tmp_path / 'bag'
+    write_bag(bag, {
+        'front_wheel/accel': (IMU, d['t'], {lin + 'z': d['front']}),
+        'rear_wheel/accel': (IMU, d['t'], {lin + 'z': d['rear']}),
+        'seat/accel': (IMU, d['t'], {lin + 'x': x, lin + 'y': d['y'], lin + 'z': d['z']}),
+        'floor/accel': (IMU, t_floor, {lin + 'z': floor})}, storage='mcap')
+    with AnyReader([bag]) as r:                       # the truth: the bag's own counts
+        truth = {c.topic.lstrip('/'): c.msgcount for c in r.connections}
+    assert truth['floor/accel'] == n + extra
+    res = analyze_bag(bag, model)
+    doc = json.loads(json.dumps(res.to_dict()))['topics']
+    assert set(doc) == set(truth)                     # every topic read, once
+    for topic, c in doc.items():
+        assert c['read'] == truth[topic], topic
+        assert c['read'] == c['used'] + sum(c['dropped'].values()) == (
+            c['used'] + c['dropped_total']), topic
+    fl, seat = doc['floor/accel'], doc['seat/accel']
+    assert fl['role'] == 'axis' and fl['fields'] == [lin + 'z'] and fl['msg_type'] == IMU
+    assert fl['dropped']['nonfinite'] == 5
+    # used: the floor's samples over the grid's rows (stamps on the grid's lattice here)
+    t0 = doc['front_wheel/accel']['t_start']          # the bag's stamp of t = 0
+    ok = np.isfinite(floor)
+    in_grid = ((t_floor >= res.grid.t_start - t0 - 1e-6)
+               & (t_floor <= res.grid.t_end - t0 + 1e-6))
+    assert fl['used'] == int((ok & in_grid).sum())
+    assert fl['dropped']['outside_overlap'] == int((ok & ~in_grid).sum()) >= extra
+    assert seat['role'] == 'measured' and seat['dropped_total'] == 0
+    assert seat['fields'] == [lin + 'z', lin + 'x', lin + 'y']
+    assert res.axes.seat_pct.measured is not None      # the floor the entry counts is used
+    v = summary(res)[0].values                          # the analyzer's summary lists it
+    assert v['floor/accel.read'] == n + extra and v['floor/accel.used'] == fl['used']
+    assert main(['analyze', str(bag), '--config', 'tractor', '--report',
+                 str(tmp_path / 'r'), '--no-plots']) == 0
+    line = next(s for s in capsys.readouterr().out.splitlines() if 'floor/accel' in s)
+    assert f'read {n + extra:>7}  used {fl["used"]:>7}' in line
+    assert fleet_rows([res])[0]['messages_read'] == sum(truth.values())   # fleet.json's

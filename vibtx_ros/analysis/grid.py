@@ -182,8 +182,11 @@ class TopicCounts:
     Attributes
     ----------
     msg_type, role : str or None
-        Message type and role (``'input'``, ``'measured'`` or ``'recorded_prediction'``;
-        ``None``: a topic not reached).
+        Message type and role (``'input'``, ``'measured'``, ``'recorded_prediction'``, or
+        ``'axis'``: a topic read only for an axis of the seat or the floor,
+        :func:`vibtx_ros.sensors.axes.axis_sources`, e.g. ``floor/accel`` for SEAT %;
+        ``None``: a topic not reached). A topic of another role that an axis also reads
+        (the seat's x and y beside its vertical) is counted once, by that role.
     read : int
         Messages read, undecodable ones included.
     dropped : dict of str to int
@@ -192,7 +195,7 @@ class TopicCounts:
     backwards_jumps : int or None
         Backwards jumps of the stamps.
     fields : tuple of str or None
-        The message fields read.
+        The message fields read: the role's, then those the axes on the topic read.
     t_start, t_end, duration_s : float or None
         First and last stamp and their difference, s (NaN, NaN, 0: no samples).
     rate_hz : float or None
@@ -204,7 +207,10 @@ class TopicCounts:
         Of a gridded topic: stamps out of order, gaps bridged and gaps longer than
         ``max_gap_s`` (``None``: not gridded).
     used : int
-        Messages the grid rows rest on (0: not gridded).
+        Messages the grid rows rest on (0: not gridded). Of an ``'axis'`` topic: the
+        messages its axis rests on over the analysis grid's rows (the axis is placed on
+        that grid, :func:`vibtx_ros.analysis.seat_axes.on_grid`); counted as a gridded
+        topic's, ``outside_overlap`` the rest.
     dropped_total : int
         ``sum(dropped.values())``.
     missing : bool
@@ -243,8 +249,9 @@ class TopicCounts:
         return d
 
 
-def topic_accounting(streams: Mapping[str, Stream],
-                     grid: Grid | None = None) -> dict[str, TopicCounts]:
+def topic_accounting(streams: Mapping[str, Stream], grid: Grid | None = None,
+                     axes: Mapping[str, Stream | str] | None = None
+                     ) -> dict[str, TopicCounts]:
     """
     Return the per-topic message accounting, ``read = used + sum(dropped)``.
 
@@ -254,44 +261,64 @@ def topic_accounting(streams: Mapping[str, Stream],
         The cleaned topics.
     grid : Grid, optional
         The grid they were placed on (``None``: not gridded, nothing used).
+    axes : mapping of str to Stream or str, optional
+        The axes read (:attr:`Inputs.axes <vibtx_ros.analysis.inputs.Inputs>`): a topic
+        not in ``streams`` gets an entry of role ``'axis'``, rows as on ``grid`` (its
+        fields those of every axis on it; the counts of its first axis, all cleaned
+        alike); one in ``streams`` lists the axes' fields beside its own.
 
     Returns
     -------
     dict of str to TopicCounts
-        Per topic; ``reordered, gaps, long_gaps`` set for a gridded topic only.
+        Per topic (the axis topics last); ``reordered, gaps, long_gaps`` set for a
+        gridded topic only.
     """
-    out = {}
-    for topic, st in streams.items():
-        s, cs = st.stamps, st.stats
-        dropped = {'undecodable': st.undecodable, 'nonfinite': cs.nonfinite,
-                   'backwards': cs.backwards_dropped}
-        t_start = float(s[0]) if s.size else math.nan
-        t_end = float(s[-1]) if s.size else math.nan
-        nom = cs.nominal_interval_s
-        gridded = {}
-        if grid is not None and st.topic in grid.columns:
-            dropped['duplicates'] = cs.duplicates
-            gridded = {'reordered': cs.reordered, 'gaps': cs.gaps, 'long_gaps': cs.long_gaps}
-            # Used: the samples the interpolation of the grid rows t0..t1 rests on,
-            # from the last one at or before t0 to the first one at or after t1.
-            t0, t1 = float(grid.t[0]), float(grid.t[-1])
-            tol = 1e-3 / grid.fs
-            i0 = max(0, int(np.searchsorted(s, t0 + tol, side='right')) - 1)
-            i1 = min(s.size - 1, int(np.searchsorted(s, t1 - tol, side='left')))
-            used = max(0, i1 - i0 + 1)
-            dropped['outside_overlap'] = int(s.size - used)
+    out = {topic: _counts(st, grid, st.topic in grid.columns if grid is not None else False)
+           for topic, st in streams.items()}
+    extra: dict[str, tuple[str, ...]] = {}
+    for st in (a for a in (axes or {}).values() if not isinstance(a, str)):
+        if st.topic in out:
+            extra[st.topic] = extra.get(st.topic, ()) + tuple(st.fields)
         else:
-            used = 0
-            dropped['not_analysed'] = int(s.size)
-            dropped['duplicates'] = cs.duplicates
-        out[topic] = TopicCounts(
-            msg_type=st.msg_type, role=st.role, read=st.read, dropped=dropped,
-            backwards_jumps=cs.backwards, fields=tuple(st.fields), t_start=t_start,
-            t_end=t_end, duration_s=t_end - t_start if s.size else 0.0,
-            rate_hz=1.0 / nom if nom and math.isfinite(nom) else math.nan,
-            gap_s=st.clean.gap_s, longest_gap_s=st.clean.longest_gap_s, **gridded,
-            used=used, dropped_total=int(sum(dropped.values())))
+            out[st.topic] = _counts(st, grid, grid is not None)
+    for topic, more in extra.items():
+        have = out[topic].fields or ()
+        out[topic] = replace(out[topic],
+                             fields=have + tuple(dict.fromkeys(f for f in more if f not in have)))
     return out
+
+
+def _counts(st: Stream, grid: Grid | None, gridded_here: bool) -> TopicCounts:
+    """Return one stream's accounting; ``gridded_here``: its samples rest on ``grid``."""
+    s, cs = st.stamps, st.stats
+    dropped = {'undecodable': st.undecodable, 'nonfinite': cs.nonfinite,
+               'backwards': cs.backwards_dropped}
+    t_start = float(s[0]) if s.size else math.nan
+    t_end = float(s[-1]) if s.size else math.nan
+    nom = cs.nominal_interval_s
+    gridded = {}
+    if gridded_here:
+        dropped['duplicates'] = cs.duplicates
+        gridded = {'reordered': cs.reordered, 'gaps': cs.gaps, 'long_gaps': cs.long_gaps}
+        # Used: the samples the interpolation of the grid rows t0..t1 rests on,
+        # from the last one at or before t0 to the first one at or after t1.
+        t0, t1 = float(grid.t[0]), float(grid.t[-1])
+        tol = 1e-3 / grid.fs
+        i0 = max(0, int(np.searchsorted(s, t0 + tol, side='right')) - 1)
+        i1 = min(s.size - 1, int(np.searchsorted(s, t1 - tol, side='left')))
+        used = max(0, i1 - i0 + 1)
+        dropped['outside_overlap'] = int(s.size - used)
+    else:
+        used = 0
+        dropped['not_analysed'] = int(s.size)
+        dropped['duplicates'] = cs.duplicates
+    return TopicCounts(
+        msg_type=st.msg_type, role=st.role, read=st.read, dropped=dropped,
+        backwards_jumps=cs.backwards, fields=tuple(st.fields), t_start=t_start,
+        t_end=t_end, duration_s=t_end - t_start if s.size else 0.0,
+        rate_hz=1.0 / nom if nom and math.isfinite(nom) else math.nan,
+        gap_s=st.clean.gap_s, longest_gap_s=st.clean.longest_gap_s, **gridded,
+        used=used, dropped_total=int(sum(dropped.values())))
 
 
 def dc_blocked(grid: Grid, n_cols: int, window_s: float) -> np.ndarray:

@@ -128,7 +128,7 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
               axes: SeatAxes | None = None) -> AnalysisResult:
     """Assemble the result of the steps done (``None``: not reached)."""
     res = AnalysisResult(bag=printable(name), model=model.name, params=params,
-                         topics=topic_accounting(inputs.streams, grid),
+                         topics=topic_accounting(inputs.streams, grid, inputs.axes),
                          warnings=list(inputs.warnings))
     res.dropped = dropped_data(res.topics)
     res.warnings += res.dropped['lines']
@@ -315,7 +315,7 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
         if err is not None:
             raise err
         return res
-    read_counts = topic_accounting(inputs.streams)
+    read_counts = topic_accounting(inputs.streams, axes=inputs.axes)
     for topic in inputs.missing:
         read_counts[topic] = TopicCounts(missing=True)
     read = ', '.join(f'{t!r}: {c.read} messages'
