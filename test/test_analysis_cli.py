@@ -56,7 +56,8 @@ def test_one_bag_report_and_json(fleet, tmp_path, capsys):
     assert doc['status'] == 'ok' and doc['bag'].endswith('a_nominal')
     n = int(DURATION * RATE)
     assert {t: c['read'] for t, c in doc['topics'].items()} == {
-        'front_wheel/accel': n, 'rear_wheel/accel': n, 'seat/accel': n}
+        'front_wheel/accel': n, 'rear_wheel/accel': n, 'seat/accel': n,
+        'floor/accel': n}   # the floor read for SEAT %: counted too (role 'axis')
     assert (out / 'report.json').is_file() and (out / 'frf_rear_wheel.csv').is_file()
     assert not list(out.glob('*.png'))
     rc = main(['analyze', str(fleet / 'a_nominal'), '--config', 'tractor', '--report',
@@ -93,7 +94,7 @@ def test_folder_in_parallel_processes_gives_fleet_summary(fleet, tmp_path, capsy
     with (out / 'fleet.csv').open() as fh:
         rows = {r['bag'].rsplit('/', 1)[-1]: r for r in csv.DictReader(fh)}
     assert [rows[k]['status'] for k in sorted(rows)] == ['ok', 'ok', 'partial']
-    assert int(rows['a_nominal']['messages_read']) == 3 * int(DURATION * RATE)
+    assert int(rows['a_nominal']['messages_read']) == 4 * int(DURATION * RATE)  # + the floor
     # More seat damping: the measured seat is calmer than the nominal model predicts.
     assert float(rows['b_damped']['a_w_error_db']) > 0.5
     assert abs(float(rows['a_nominal']['a_w_error_db'])) < 0.2

@@ -353,7 +353,7 @@ def _rewrite(src: Path, dst_file: Path, **options) -> None:
 
 def test_sample_bag_rewritten_unchunked_and_lz4_without_metadata_analyses_the_same(
         tmp_path, capsys):
-    # the sample bag's first 30 s (4 topics x 7500 messages): the storage layouts, not the
+    # the sample bag's first 30 s (5 topics x 7500 messages): the storage layouts, not the
     # length, are the subject (was: the whole 120 s bag, three analyses)
     src = bag_excerpt(bag_path('rear_mounted'), tmp_path / 'original', 30.0)
     (mcap_file,) = src.glob('*.mcap')
@@ -372,5 +372,5 @@ def test_sample_bag_rewritten_unchunked_and_lz4_without_metadata_analyses_the_sa
         docs[name] = doc
     assert docs['unchunked'] == docs['original']  # every number
     assert docs['lz4'] == docs['original']
-    assert sum(c['read'] for c in docs['lz4']['topics'].values()) == 4 * 30 * 250
+    assert sum(c['read'] for c in docs['lz4']['topics'].values()) == 5 * 30 * 250  # + floor
     shutil.rmtree(tmp_path / 'r_original')

@@ -183,9 +183,9 @@ def test_bag_mode_report_equals_cli_and_summary_is_latched(procs, tmp_path, back
     top = values(arr, SUMMARY)
     assert top['status'] == 'ok'
     assert float(top['rel_rms_error']) == node_doc['time']['rel_rms_error']
-    # the model's topics are counted; the floor (an axis, SEAT %) is read beside them
-    assert sorted(node_doc['topics']) == sorted(t.lstrip('/') for t in counts
-                                                if t != '/floor/accel')
+    # every topic read is counted: the model's, and the floor (an axis, SEAT %) beside them
+    assert sorted(node_doc['topics']) == sorted(t.lstrip('/') for t in counts)
+    assert node_doc['topics']['floor/accel']['role'] == 'axis'
     assert node_doc['axes']['seat_pct']['floor'] == 'floor/accel linear_acceleration.z'
     assert float(top['seat_pct.measured']) == node_doc['axes']['seat_pct']['measured']['seat_pct']
     for topic, c in node_doc['topics'].items():   # the excerpt's messages, counted by bagio
