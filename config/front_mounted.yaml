@@ -16,7 +16,7 @@ substructures:
     joints: pinned            # balls and pins; lower links on a cross-shaft (pin about y)
     max_element_length: 0.25  # m: 2-3 elements per member
     damping: {model: modal, zeta: 0.02}   # ratio of every mode on a rigid support [M own:
-                              # bolted/pinned steel structures 0.01-0.05]; see models.common
+                              # bolted/pinned steel structures 0.01-0.05]; see models.building_blocks
     lower_link:
       pivot: [0.0, 0.225, 0.50]   # m, left pivot A2: x = 0, i.e. a = 0.25 m ahead of the front
                               # axle [P]; y = 450/2 mm (Cat 2 pivot spacing 390-505 mm [S]);

@@ -16,7 +16,7 @@ substructures:
                               # stabilisers, as a real linkage (models.rear_linkage docstring)
     max_element_length: 0.25  # m: 3-5 elements per member (modes converged, test_paper.py)
     damping: {model: modal, zeta: 0.02}   # ratio of every mode on a rigid support [M own:
-                              # bolted/pinned steel structures 0.01-0.05]; see models.common
+                              # bolted/pinned steel structures 0.01-0.05]; see models.building_blocks
     lower_link:
       pivot: [0.0, 0.28, 0.475]   # m, left pivot P2 (P3 mirrored): x = 0, i.e. b = 0.25 m behind
                               # the rear axle [P]; y = 560/2 mm (Cat 3 pivot spacing 480-635 mm

@@ -12,7 +12,7 @@ substructures:
     material: steel
     max_element_length: 0.40  # m: 2-4 elements per member (frame modes converged)
     damping: {model: modal, zeta: 0.02}   # ratio of every mode on a rigid support [M own:
-                              # bolted/pinned steel structures 0.01-0.05]; see models.common
+                              # bolted/pinned steel structures 0.01-0.05]; see models.building_blocks
     hitch:
       height: 0.45            # m, hitch point under P, at lower-hitch working height [own]
       joint: ball             # piton-fix / K80 ball (ISO 24347) [S/M]: forces, no moments

@@ -9,7 +9,7 @@ while a node runs. Everything else is generated from it:
 * the settings dataclass (:meth:`Table.dataclass`: field defaults, the ``Parameters``
   section of its docstring and the checks in ``__post_init__``);
 * the ``vibtx`` options (:meth:`Table.add_options`, :meth:`Table.from_args`);
-* the ROS parameter declarations (``vibtx_ros.nodes.common.declare_settings``:
+* the ROS parameter declarations (``vibtx_ros.nodes.rclpy_helpers.declare_settings``:
   description, range, ``read_only`` unless :attr:`Setting.runtime`) and the checks of
   run-time changes (:meth:`Table.problem`).
 

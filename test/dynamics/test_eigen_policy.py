@@ -18,7 +18,7 @@ from scipy.optimize import brentq
 from vibtx_ros.dynamics.assembly import FEModel
 from vibtx_ros.dynamics.beam import rigid_body_mass
 from vibtx_ros.dynamics.craig_bampton import fixed_interface_modes
-from vibtx_ros.dynamics.models.common import modal_damping
+from vibtx_ros.dynamics.models.building_blocks import modal_damping
 from vibtx_ros.dynamics.system import Substructure, check_psd
 from vibtx_ros.errors import ModelError
 

@@ -23,7 +23,8 @@ from vibtx_ros.dynamics.hydraulic import (
     cylinder,
     loss_stiffness,
 )
-from vibtx_ros.dynamics.models.common import constraint_rows, modal_damping, section_properties
+from vibtx_ros.dynamics.models.building_blocks import (constraint_rows, modal_damping,
+                                                       section_properties)
 from vibtx_ros.dynamics.models.schema import validate
 from vibtx_ros.dynamics.system import as_dense
 from vibtx_ros.errors import ConfigError

@@ -25,7 +25,7 @@ from vibtx_ros.dynamics.coupling import primal_assembly
 from vibtx_ros.dynamics.frf import force_transmissibility
 from vibtx_ros.dynamics.state_space import StateSpace
 from vibtx_ros.dynamics.models import rear_linkage
-from vibtx_ros.dynamics.models.common import section_properties
+from vibtx_ros.dynamics.models.building_blocks import section_properties
 from vibtx_ros.dynamics.models.tractor import TractorParams, build_tractor, carried_masses
 from vibtx_ros.dynamics.system import Substructure, as_dense
 

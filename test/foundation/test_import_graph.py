@@ -163,7 +163,7 @@ def test_the_product_never_imports_the_benchmark():
 
 def test_nodes_holds_only_the_product_nodes_and_their_wiring():
     names = sorted(p.stem for p in (PKG / 'nodes').glob('*.py'))
-    assert names == ['__init__', 'bag_player', 'cdr', 'common', 'entry', 'seat_predictor',
+    assert names == ['__init__', 'bag_player', 'cdr', 'entry', 'rclpy_helpers', 'seat_predictor',
                      'seat_predictor_lifecycle', 'topic_listener', 'transmissibility_analyzer']
     scripts = (REPO / 'setup.py').read_text()
     assert 'vibtx_ros.bench' not in scripts  # benchmark processes run as python -m, not scripts

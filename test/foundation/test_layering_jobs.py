@@ -11,7 +11,11 @@ files a test needs parsed:
   command or a node, neither prints nor parses, and returns frozen dataclasses;
 * commands and nodes never import each other, and a command imports from another
   command module only the shared helpers listed here;
-* no two modules of ``vibtx_ros`` share a basename, but for the repeats listed here.
+* no two modules of ``vibtx_ros`` share a basename, but for mirrors by rule: a module in
+  ``commands/`` is named after its CLI command and one in ``bench/`` (or ``bench/ros/``)
+  after the subject it benchmarks, so each may repeat the name of the module it mirrors
+  (at most one subject, one command, one benchmark per name); any other repeat is a
+  collision.
 
 The exemption sets name what is being changed elsewhere: each entry is a debt, and an
 entry that no longer applies fails the test, so the lists only shrink.
@@ -44,9 +48,8 @@ _PENDING_IMPORTS: set[tuple[str, str, str]] = set()
 # imported inside the function that runs it, so that the CLI runs without rclpy
 _ROS_CLIENTS = {('commands/play.py', 'vibtx_ros.nodes.bag_player'),
                 ('commands/topic_echo.py', 'vibtx_ros.nodes.topic_listener')}
-# basenames that repeat today (issue 25 asks for none): shrink as modules move or rename
-_REPEATED = {'common', 'convolver', 'coupling', 'frf', 'predictor',
-             'spectra', 'update', 'whatif'}
+# the layers whose modules mirror another by name on purpose (the module docstring)
+_MIRRORS = ('commands/', 'bench/')
 
 
 def _name(path) -> str:
@@ -237,9 +240,53 @@ def test_a_command_imports_only_the_shared_helpers_of_another():
     assert pending == _PENDING_IMPORTS, f'remove {_PENDING_IMPORTS - pending}: gone'
 
 
-def test_no_repeated_module_basenames_but_the_listed_ones():
-    names = Counter(rel.rsplit('/', 1)[-1][:-3] for rel, package in _modules().values()
-                    if not package)
-    repeated = {n for n, k in names.items() if k > 1}
-    assert repeated - _REPEATED == set(), 'a new module repeats a basename'
-    assert _REPEATED - repeated == set(), 'no longer repeated: remove from _REPEATED'
+def _cli_modules() -> set[str]:
+    """Return the command modules named after their CLI command (``commands.TABLE``, by ast)."""
+    out = set()
+    for node in ast.walk(_tree('vibtx_ros.commands')):
+        if (isinstance(node, ast.Call) and getattr(node.func, 'id', '') == 'Command'
+                and len(node.args) >= 2):
+            name, module = (a.value for a in node.args[:2])
+            if name.replace('-', '_') == module:
+                out.add(module)
+    return out
+
+
+def _collisions(rels, cli: set[str]) -> list[str]:
+    """
+    Return the repeated basenames that the mirror rule does not allow, one line each.
+
+    Per basename at most one module outside the mirror layers (the subject), one in
+    ``commands/`` (named after its CLI command: in ``cli``) and one in ``bench/`` (its
+    ``ros/`` included).
+    """
+    by: dict[str, list[str]] = {}
+    for rel in rels:
+        by.setdefault(rel.rsplit('/', 1)[-1][:-3], []).append(rel)
+    bad = []
+    for name, where in sorted(by.items()):
+        if len(where) < 2:
+            continue
+        layers = Counter(next((m for m in _MIRRORS if r.startswith(m)), '') for r in where)
+        if max(layers.values()) > 1:
+            bad.append(f'{name}: {sorted(where)}')
+        elif layers['commands/'] and name not in cli:
+            bad.append(f'{name}: commands/{name}.py is named after no CLI command: '
+                       f'{sorted(where)}')
+    return bad
+
+
+def test_no_repeated_module_basenames_but_mirrors():
+    rels = [rel for rel, package in _modules().values() if not package]
+    cli = _cli_modules()
+    assert {'analyze', 'update', 'whatif', 'frf'} <= cli and 'topic_echo' not in cli
+    assert _collisions(rels, cli) == [], 'rename the colliding module after what it holds'
+    # the rule sees what it forbids: a planted repeat of each kind
+    planted = ['jobs/identify.py',          # a second subject beside updating/identify.py
+               'bench/ros/convolver.py',    # a second benchmark beside bench/convolver.py
+               'commands/coupling.py']      # a command module named after no command
+    assert [line.split(':')[0] for line in _collisions(rels + planted, cli)] == [
+        'convolver', 'coupling', 'identify']
+    # and allows what it is for: the mirrors of today stay repeats
+    names = Counter(rel.rsplit('/', 1)[-1][:-3] for rel in rels)
+    assert {'frf', 'update', 'whatif', 'convolver'} <= {n for n, k in names.items() if k > 1}

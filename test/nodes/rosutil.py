@@ -16,7 +16,7 @@ from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
 from conftest import executable, wait_for
-from vibtx_ros.nodes.common import RELIABLE_QOS, s_to_stamp
+from vibtx_ros.nodes.rclpy_helpers import RELIABLE_QOS, s_to_stamp
 
 
 class Probe:

@@ -3,7 +3,7 @@
 The seat_predictor's raw message path (bagio.codec via nodes.cdr) against rclpy's own.
 
 Truth: ``rclpy.serialization`` (the rmw's CDR implementation) and the
-message-object path of :mod:`vibtx_ros.nodes.common` (``stamp_to_s``,
+message-object path of :mod:`vibtx_ros.nodes.rclpy_helpers` (``stamp_to_s``,
 ``s_to_stamp``, ``field_getter``): the raw path must give the same float64
 values bit for bit, and its published bytes must deserialize to the message
 the message path builds.
@@ -22,7 +22,7 @@ from vibtx_ros.bagio.codec import float64_layout
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.bench.ros.predictor import prediction_message
 from vibtx_ros.nodes.cdr import raw_decoder, typestore
-from vibtx_ros.nodes.common import field_getter, s_to_stamp, stamp_to_s
+from vibtx_ros.nodes.rclpy_helpers import field_getter, s_to_stamp, stamp_to_s
 from vibtx_ros.engine.rep145 import prediction_template
 
 pytestmark = pytest.mark.ros

@@ -28,7 +28,7 @@ from conftest import ProcessGroup, REPO, bag_excerpt, executable, loads_strict
 from rosutil import Imu, Probe
 from vibtx_ros import bagio
 from vibtx_ros.bagio import StampedSeries
-from vibtx_ros.nodes.common import LATCHED_QOS, s_to_stamp, stamp_to_s
+from vibtx_ros.nodes.rclpy_helpers import LATCHED_QOS, s_to_stamp, stamp_to_s
 from vibtx_ros.analysis.live import ROWS
 
 pytestmark = pytest.mark.ros
@@ -321,7 +321,7 @@ def test_live_mode_estimates_from_reliable_topics(background):
     probe = Probe('live_probe', reliable=True)   # RELIABLE publishers, depth 1000
     listener = Listener(node=probe.node).subscribe(CHANNELS)
     from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus
-    from vibtx_ros.nodes.common import LATCHED_QOS
+    from vibtx_ros.nodes.rclpy_helpers import LATCHED_QOS
 
     params_msgs = []
     probe.node.create_subscription(DiagnosticArray, 'transmissibility/parameters',

@@ -17,7 +17,7 @@ import numpy as np
 import pytest
 from independent_truth import PAPER, bag_streams, independent_drive, independent_record
 from vibtx_ros.updating.identify import identify
-from vibtx_ros.updating.spectra import lpm_noise
+from vibtx_ros.updating.fit_spectra import lpm_noise
 
 STATUSES = {'explained', 'partly explained', 'not explained by the candidates',
             'no departure'}

@@ -10,7 +10,7 @@ import numpy as np
 import pytest
 from updating_support import drive
 from vibtx_ros.errors import SignalError
-from vibtx_ros.updating.spectra import FitSettings, fit_spectra, settle_time
+from vibtx_ros.updating.fit_spectra import FitSettings, fit_spectra, settle_time
 
 NOISE = 0.1
 

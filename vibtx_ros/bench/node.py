@@ -10,7 +10,7 @@ benchmark runs do not meet either) with
 
 * **ours**: the seat_predictor node exactly as shipped (``python -m
   vibtx_ros.bench.ros.predictor``, ``VIBTX_EXECUTOR=events``: the node's
-  own :func:`~vibtx_ros.nodes.common.spin_node` with the ``EventsExecutor``;
+  own :func:`~vibtx_ros.nodes.rclpy_helpers.spin_node` with the ``EventsExecutor``;
   raw CDR in, pre-serialized out), ``fs`` equal to the per-input
   rate, so it publishes one prediction per input stamp;
 * **peer**: the same node with rclpy message objects in and out

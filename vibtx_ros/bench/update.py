@@ -13,7 +13,7 @@ an MCAP bag (:func:`vibtx_ros.bagio.write_topics`) to a temporary folder; quick 
   current values, exact sensitivities through the model's state space, weights re-estimated
   until they settle, intervals, identifiability screening and the explanation search;
 * **peer**: what one writes with scipy alone: the same reading, fit spectra and
-  residual (:mod:`vibtx_ros.updating.spectra`; the weights ours settled on are handed
+  residual (:mod:`vibtx_ros.updating.fit_spectra`; the weights ours settled on are handed
   to it), the model rebuilt from the config at every evaluation
   (:func:`vibtx_ros.dynamics.parameters.load_with`) and
   :func:`scipy.optimize.least_squares` with ``jac='2-point'`` (finite-difference
@@ -69,7 +69,7 @@ def _ours(path: Path, config: str):
 def _limit(path: Path, config: str):
     from vibtx_ros.analysis import read_aligned
     from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.updating.spectra import FitSettings, fit_spectra, input_settle_time
+    from vibtx_ros.updating.fit_spectra import FitSettings, fit_spectra, input_settle_time
 
     model = load_model(config)
     rec = read_aligned(path, model)

@@ -35,7 +35,7 @@ from vibtx_ros.errors import ConfigError, printable
 from vibtx_ros.jobs.model_update import UpdateRun, update_model
 from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.settings import option
-from vibtx_ros.updating.spectra import SETTINGS, FitSettings
+from vibtx_ros.updating.fit_spectra import SETTINGS, FitSettings
 
 __all__ = ['format_result', 'register', 'run']
 

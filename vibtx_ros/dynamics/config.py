@@ -77,7 +77,7 @@ from vibtx_ros.dynamics.input_quantities import INPUT_QUANTITIES, input_quantity
 from vibtx_ros.dynamics.model import Channel, InputSpec, MatrixModel, Model, OutputSpec
 from vibtx_ros.dynamics.models import front_linkage, rear_linkage, trailed
 from vibtx_ros.dynamics.output_quantities import AXES, OUTPUT_QUANTITIES, output_terms
-from vibtx_ros.dynamics.models.common import add_lumped
+from vibtx_ros.dynamics.models.building_blocks import add_lumped
 from vibtx_ros.dynamics.system import constraint_rows
 from vibtx_ros.dynamics.models.schema import (
     Choice,

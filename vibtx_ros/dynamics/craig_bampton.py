@@ -296,7 +296,7 @@ def fixed_interface_modes(Kii, Mii, m: int | None = None, *, lu=None
     Return the ``m`` lowest eigenpairs of :math:`(K_{ii}, M_{ii})`, mass-normalized.
 
     The one eigen policy for fixed-interface modes (this reduction and the
-    modal damping of :func:`~vibtx_ros.dynamics.models.common.modal_damping`):
+    modal damping of :func:`~vibtx_ros.dynamics.models.building_blocks.modal_damping`):
     a dense interior (up to ``DENSE_LIMIT`` DoFs, or nearly all modes asked
     for) solves the inverted problem :math:`M\phi = \omega^{-2} K\phi`
     (:func:`_dense_modes`), which keeps the low modes accurate when

@@ -30,7 +30,7 @@ volumes; it is not a free parameter. In series with the rod and barrel steel
 
 Damping: a loss factor :math:`\eta` (hysteresis of the hose wall, flow
 losses) makes the element force :math:`k (1 + i\eta) x`. How it enters the
-linkage's damping scheme (:mod:`vibtx_ros.dynamics.models.common`):
+linkage's damping scheme (:mod:`vibtx_ros.dynamics.models.building_blocks`):
 
 * ``model: modal`` (the default): modal strain energy. Every fixed-interface
   mode :math:`r` gets
@@ -337,7 +337,7 @@ def loss_stiffness(sub: Substructure, elements: Sequence[CylinderElement]
     -------
     list of (numpy.ndarray, float)
         ``(K_e, loss_factor)`` per cylinder, ``K_e`` dense ``(n, n)``, for
-        :func:`~vibtx_ros.dynamics.models.common.modal_damping`.
+        :func:`~vibtx_ros.dynamics.models.building_blocks.modal_damping`.
 
     Raises
     ------

@@ -699,7 +699,7 @@ class MatrixModel(Model):
         model's own when it has one, else ``'road:<dof>'``); the accelerations
         that inputs prescribe are outputs of the simulation (what the IMUs
         record). An implement on load pins gets its mass and inertia back
-        (:func:`~vibtx_ros.dynamics.models.common.implement_on_pins`) and a
+        (:func:`~vibtx_ros.dynamics.models.building_blocks.implement_on_pins`) and a
         wrench at its CoG (``'<component>:wrench.force.z'``, ``force.x``,
         ``torque.y``) instead of the pin forces, which then follow from its
         motion (:mod:`vibtx_ros.dynamics.hitch_pins`). ``self`` when there is

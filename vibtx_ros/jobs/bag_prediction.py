@@ -38,7 +38,7 @@ PREDICTION_QOS = [{'history': 'keep_last', 'depth': 1000, 'reliability': 'reliab
                    'durability': 'volatile', 'deadline': _INFINITE, 'lifespan': _INFINITE,
                    'liveliness': 'automatic', 'liveliness_lease_duration': _INFINITE,
                    'avoid_ros_namespace_conventions': False}]
-"""The QoS the seat_predictor offers on its prediction (``nodes.common.RELIABLE_QOS``)."""
+"""The QoS the seat_predictor offers on its prediction (``nodes.rclpy_helpers.RELIABLE_QOS``)."""
 
 
 @dataclass(frozen=True)

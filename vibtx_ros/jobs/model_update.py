@@ -22,7 +22,7 @@ from vibtx_ros.errors import printable
 from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.updating.export import MARKER, write_updated_config
 from vibtx_ros.updating.identify import UpdateResult, identify_bags
-from vibtx_ros.updating.spectra import FitSettings
+from vibtx_ros.updating.fit_spectra import FitSettings
 
 __all__ = ['COMMAND', 'UpdateRun', 'update_model', 'updated_config_notes']
 

@@ -23,7 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 from rosgraph_msgs.msg import Clock
 
 from vibtx_ros import interrupt
-from vibtx_ros.nodes.common import message_class
+from vibtx_ros.nodes.rclpy_helpers import message_class
 from vibtx_ros.bagio.playback import Due, Playback, PlayTopic, Timing, pace
 
 __all__ = ['ACK_WAIT_S', 'CLOCK_QOS', 'SETTLE_S', 'BagPlayer', 'installed', 'play', 'qos_profile']

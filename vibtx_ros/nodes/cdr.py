@@ -22,7 +22,7 @@ from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros.bagio.codec import Decoder
-from vibtx_ros.nodes.common import field_getter, message_class
+from vibtx_ros.nodes.rclpy_helpers import field_getter, message_class
 
 __all__ = ['raw_decoder', 'typestore']
 

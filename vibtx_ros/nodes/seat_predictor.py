@@ -43,7 +43,7 @@ from sensor_msgs.msg import Imu
 
 from vibtx_ros.engine.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
                               exposure_status, input_status, stream_status, values_text)
-from vibtx_ros.nodes.common import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
+from vibtx_ros.nodes.rclpy_helpers import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, endpoint_problems,
                                     message_class, on_set_settings, other_publishers,
                                     qos_events, spin_node, steady_timer, unknown_parameters,

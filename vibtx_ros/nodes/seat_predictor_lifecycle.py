@@ -28,7 +28,7 @@ from rcl_interfaces.msg import SetParametersResult
 from rclpy.lifecycle import LifecycleNode, State, TransitionCallbackReturn
 
 from vibtx_ros.errors import VibtxError
-from vibtx_ros.nodes.common import spin_node
+from vibtx_ros.nodes.rclpy_helpers import spin_node
 from vibtx_ros.nodes.seat_predictor import SeatPredictorWiring
 from vibtx_ros.engine.predictor_settings import NODE_SETTINGS
 

@@ -23,7 +23,7 @@ from rclpy.signals import SignalHandlerOptions
 from vibtx_ros import interrupt
 from vibtx_ros.bagio.fields import getter
 from vibtx_ros.errors import VibtxError
-from vibtx_ros.nodes.common import message_class
+from vibtx_ros.nodes.rclpy_helpers import message_class
 
 __all__ = ['echo', 'format_value', 'subscription_qos']
 

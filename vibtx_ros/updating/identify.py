@@ -64,7 +64,8 @@ from vibtx_ros.errors import ConfigError, SignalError
 from vibtx_ros.files.jsonio import number
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.updating.parametric import ParametricModel, default_candidates
-from vibtx_ros.updating.spectra import FitSettings, FitSpectra, fit_spectra, input_settle_time
+from vibtx_ros.updating.fit_spectra import (FitSettings, FitSpectra, fit_spectra,
+                                            input_settle_time)
 
 __all__ = ['Estimate', 'UpdateOptions', 'UpdateResult', 'identify', 'identify_bags',
            'likely_causes']

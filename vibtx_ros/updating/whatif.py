@@ -32,7 +32,7 @@ from vibtx_ros.files.jsonio import jsonable
 from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
-from vibtx_ros.updating.spectra import SETTINGS as FIT_SETTINGS
+from vibtx_ros.updating.fit_spectra import SETTINGS as FIT_SETTINGS
 
 __all__ = ['Configuration', 'ReplayResult', 'channel_map', 'parse_setting', 'replay']
 
@@ -241,11 +241,11 @@ def replay(record, base, configurations: Sequence[Configuration], *,
         What to replay (typically the bag's own config first).
     settle_s : float, optional
         Rows after the start or an input gap not compared, s; default the longest
-        :func:`~vibtx_ros.updating.spectra.settle_time` of the configurations
+        :func:`~vibtx_ros.updating.fit_spectra.settle_time` of the configurations
         (:data:`SETTLE_ENERGY`).
     segment_s : float
         Welch segment of the PSDs, s (halved for short records, down to 1 s); default
-        the fit's ``segment_s`` (:data:`vibtx_ros.updating.spectra.SETTINGS`).
+        the fit's ``segment_s`` (:data:`vibtx_ros.updating.fit_spectra.SETTINGS`).
     exposure_s : float
         Daily exposure for A(8) and VDV(8), s; default the ``exposure_s`` setting (8 h).
 
@@ -270,7 +270,7 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     )
     from vibtx_ros.analysis.seat_axes import predicted_axes  # noqa: PLC0415
     from vibtx_ros.errors import SignalError  # noqa: PLC0415
-    from vibtx_ros.updating.spectra import input_settle_time  # noqa: PLC0415
+    from vibtx_ros.updating.fit_spectra import input_settle_time  # noqa: PLC0415
 
     fs = record.fs
     maps = [channel_map(base, c.model, c.label) for c in configurations]

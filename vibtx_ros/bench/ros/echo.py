@@ -5,7 +5,7 @@ echo: the reference Python node for the node benchmark (receive, republish, noth
 Each input topic (sensor-data QoS, like the seat_predictor's inputs) is
 republished message by message on ``echo/<topic>`` with reliable QoS (like
 the seat_predictor's output), through the same spin helper
-(:func:`vibtx_ros.nodes.common.spin_node`, ``EventsExecutor``; see
+(:func:`vibtx_ros.nodes.rclpy_helpers.spin_node`, ``EventsExecutor``; see
 :mod:`vibtx_ros.bench.ros.spin` for ``VIBTX_EXECUTOR``). The messages
 are deserialized into Python objects and serialized again, as any Python
 node that reads a field must, so this is the throughput limit of an rclpy
@@ -25,7 +25,7 @@ from rclpy.node import Node
 
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.bench.ros.spin import spin_from_env
-from vibtx_ros.nodes.common import RELIABLE_QOS, SENSOR_QOS, describe, message_class
+from vibtx_ros.nodes.rclpy_helpers import RELIABLE_QOS, SENSOR_QOS, describe, message_class
 
 __all__ = ['EchoNode', 'echo_topic', 'main']
 

@@ -24,7 +24,7 @@ import time
 from rclpy.serialization import deserialize_message
 
 from vibtx_ros.bench.ros.spin import env_choice, spin_from_env
-from vibtx_ros.nodes.common import field_getter, message_class, s_to_stamp
+from vibtx_ros.nodes.rclpy_helpers import field_getter, message_class, s_to_stamp
 from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
 from vibtx_ros.engine.rep145 import prediction_template
 

@@ -72,7 +72,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros.bagio.codec import Decoder, Template, float64_layout
 from vibtx_ros.bench.node import lossless
-from vibtx_ros.nodes.common import RELIABLE_QOS, SENSOR_QOS, message_class
+from vibtx_ros.nodes.rclpy_helpers import RELIABLE_QOS, SENSOR_QOS, message_class
 
 __all__ = ['main', 'parse_topic', 'proc_cpu_s', 'run_probe']
 

@@ -5,7 +5,7 @@ Executor choice for the benchmark entry points, from ``VIBTX_EXECUTOR``.
 ``VIBTX_EXECUTOR`` (environment variable; a node parameter cannot choose the
 executor that spins the node): ``events`` (default, as the shipped nodes
 run) or ``single`` (``SingleThreadedExecutor``), both through
-:func:`vibtx_ros.nodes.common.spin_node`.
+:func:`vibtx_ros.nodes.rclpy_helpers.spin_node`.
 """
 
 from __future__ import annotations
@@ -16,7 +16,7 @@ from collections.abc import Callable
 
 from rclpy.node import Node
 
-from vibtx_ros.nodes.common import spin_node
+from vibtx_ros.nodes.rclpy_helpers import spin_node
 
 __all__ = ['EXECUTORS', 'env_choice', 'executor_name', 'spin_from_env']
 
@@ -57,7 +57,7 @@ def spin_from_env(factory: Callable[[], Node], args=None) -> int:
     Returns
     -------
     int
-        The exit code of :func:`~vibtx_ros.nodes.common.spin_node`.
+        The exit code of :func:`~vibtx_ros.nodes.rclpy_helpers.spin_node`.
     """
     try:
         name = executor_name()

@@ -61,7 +61,7 @@ import numpy as np
 
 from vibtx_ros.dynamics import hydraulic
 from vibtx_ros.dynamics.assembly import COMPONENTS
-from vibtx_ros.dynamics.models.common import (
+from vibtx_ros.dynamics.models.building_blocks import (
     FRACTION,
     LENGTH,
     SECTION_SCHEMA,

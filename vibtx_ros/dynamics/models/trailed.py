@@ -24,7 +24,7 @@ motions (sway, roll, yaw), which real tyres restrain with their lateral and
 twin-wheel roll stiffness, are held at ``D`` (``hold_axle``: ``y, rx,
 rz``): the paper's single spring at ``D`` is a planar model.
 Boundary DoFs: ``P.z, P.ry`` and ``D.x, D.z, D.ry``. Structural damping
-(:func:`~vibtx_ros.dynamics.models.common.modal_damping`) uses the modes with
+(:func:`~vibtx_ros.dynamics.models.building_blocks.modal_damping`) uses the modes with
 the hitch and ``D.z`` held, the statically determinate support: the machine's
 rigid pitch and bounce on its wheels are damped by ``c5`` alone.
 """
@@ -34,7 +34,7 @@ from __future__ import annotations
 import numpy as np
 
 from vibtx_ros.dynamics.assembly import COMPONENTS
-from vibtx_ros.dynamics.models.common import (
+from vibtx_ros.dynamics.models.building_blocks import (
     COMPONENT,
     DAMPING_SCHEMA,
     HOLD,
@@ -122,7 +122,7 @@ def build_trailed(p: dict, ctx: dict, *, name: str = 'trailed', variant: str = '
     Substructure
         Sparse M, C, K without the wheel; ``lumped`` holds the wheel (DoF
         ``'<name>.zT'``, prescribed, spring/damper ``k5, c5`` on ``D.z - zT``)
-        for :func:`~vibtx_ros.dynamics.models.common.add_lumped`.
+        for :func:`~vibtx_ros.dynamics.models.building_blocks.add_lumped`.
 
     Raises
     ------
