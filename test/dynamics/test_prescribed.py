@@ -9,9 +9,11 @@ import numpy as np
 import pytest
 
 from vibtx_ros.cli import main
+from vibtx_ros.dynamics import partition
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.dynamics.model import MatrixModel
 from vibtx_ros.dynamics.models.tractor import TractorParams
+from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.system import promote
 from vibtx_ros.errors import ModelError
 
@@ -161,10 +163,14 @@ def _reach_by_closure(part, rtol=1e-9) -> dict[str, set[str]]:
             for i, d in enumerate(part.free_names)}
 
 
+@pytest.mark.parametrize('dense', [True, False], ids=['dense-links', 'sparse-graph'])
 @pytest.mark.parametrize('config', ['tractor', 'rear_mounted', 'tractor_axle_frame'])
-def test_reaching_is_the_closure_of_the_links_and_a_union_over_several(config):
-    """Partition.reaching (cached connected groups) against a boolean transitive closure."""
+def test_reaching_is_the_closure_of_the_links_and_a_union_over_several(config, dense,
+                                                                       monkeypatch):
+    """Partition.reaching (both paths: dense links, sparse graph) against a closure."""
+    monkeypatch.setattr(partition, 'DENSE_LINKS', 10**6 if dense else -1)
     part = load_model(config).state_space.part
+    part = Partition(part.sub, part.fixed_names)  # links not built yet: the path chosen
     want = _reach_by_closure(part)
     assert any(want.values())
     for d in part.free_names:

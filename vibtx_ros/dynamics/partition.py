@@ -29,10 +29,12 @@ import scipy.sparse as sp
 from vibtx_ros.dynamics.system import Substructure, as_dense
 from vibtx_ros.errors import ModelError
 
-__all__ = ['SPARSE_LIMIT', 'Partition']
+__all__ = ['DENSE_LINKS', 'SPARSE_LIMIT', 'Partition']
 
 #: free DoFs above which a sparse substructure keeps a sparse ``ff`` block
 SPARSE_LIMIT = 3000
+#: DoFs up to which a dense substructure's links are a boolean matrix (:meth:`Partition.reaching`)
+DENSE_LINKS = 200
 _BLOCKS = {f'{m}{a}{b}': (m, a, b) for m in 'MCK' for a, b in ('ff', 'fg', 'gf')}
 
 
@@ -137,11 +139,17 @@ class Partition:
         Return the link graph over all DoFs and the connected group of each (built once).
 
         Groups are those of the links among free DoFs only (a prescribed DoF is a group of
-        its own): what a breadth-first search from a free DoF visits.
+        its own): what a breadth-first search from a free DoF visits. A small dense
+        substructure (up to :data:`DENSE_LINKS` DoFs) gives a boolean matrix and no
+        groups (:meth:`_dense_links`); a larger one a sparse graph and its labels.
         """
         from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
 
         if rtol in self._graphs:
+            return self._graphs[rtol]
+        if self.sub.n <= DENSE_LINKS and not any(
+                sp.issparse(getattr(self.sub, m)) for m in 'MCK'):
+            self._graphs[rtol] = self._dense_links(rtol), None
             return self._graphs[rtol]
         where = np.full(self.sub.n, -1)
         where[self.f] = np.arange(self.n)
@@ -162,6 +170,23 @@ class Partition:
         _, labels = connected_components(inner, directed=False)
         self._graphs[rtol] = graph, labels
         return graph, labels
+
+    def _dense_links(self, rtol: float) -> np.ndarray:
+        """
+        Return the links of :meth:`_links` as a dense boolean matrix (row links column).
+
+        The same test on the same entries: a stored entry of the sparse graph is a
+        nonzero ``A[i, j]`` with ``|A[i, j]| > rtol * d[i] * d[j]``, and an exact zero never
+        passes it (without the sparse matrices' fixed cost per model, which the fit's many
+        rebuilt models paid).
+        """
+        n = self.sub.n
+        link = np.zeros((n, n), dtype=bool)
+        for m in 'MCK':
+            a = np.asarray(getattr(self.sub, m), dtype=float)
+            d = np.sqrt(np.abs(np.diagonal(a)))
+            link |= np.abs(a) > rtol * d[:, None] * d[None, :]
+        return link
 
     def reaching(self, output: str | Sequence[str], rtol: float = 1e-9) -> set[str]:
         r"""
@@ -191,8 +216,20 @@ class Partition:
             return set()
         graph, labels = self._links(rtol)
         o = self.f[self.free_index(names)]
-        group = np.flatnonzero(np.isin(labels, labels[o]))
-        touched = np.asarray(graph[group].sum(axis=0)).ravel() > 0
+        if labels is None:  # dense links: the free DoFs' group by a breadth-first search
+            free = np.zeros(self.sub.n, dtype=bool)
+            free[self.f] = True
+            inner = (graph | graph.T) & free[:, None] & free[None, :]
+            seen = np.zeros(self.sub.n, dtype=bool)
+            seen[o] = True
+            front = seen.copy()
+            while front.any():
+                front = inner[front].any(axis=0) & ~seen
+                seen |= front
+            touched = graph[seen].any(axis=0)
+        else:
+            group = np.flatnonzero(np.isin(labels, labels[o]))
+            touched = np.asarray(graph[group].sum(axis=0)).ravel() > 0
         return {d for d, k in zip(self.fixed_names, self.g, strict=True) if touched[k]}
 
     def empty_dofs(self) -> list[str]:
