@@ -52,6 +52,14 @@ def test_engines_import_without_scipy_signal():
     assert not loaded & {'scipy.signal', 'scipy.stats', 'matplotlib'}, loaded
 
 
+def test_analysis_commands_import_without_scipy_signal_or_stats():
+    # vibtx analyze / update / whatif import them on first use: a run that stops at its
+    # arguments or its bag (most of the CLI's error paths) does not pay 0.6 s CPU for them
+    loaded = _loaded('import vibtx_ros.commands.analyze, vibtx_ros.commands.update, '
+                     'vibtx_ros.commands.whatif, vibtx_ros.commands.report')
+    assert not loaded & {'scipy.signal', 'scipy.stats', 'matplotlib'}, loaded
+
+
 def test_seat_predictor_node_declares_its_parameters_before_the_engine():
     # its first log line ("building the model ...") comes after rclpy and the parameter
     # table, before the model code and scipy: the operator sees the node alive in about

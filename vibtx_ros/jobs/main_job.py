@@ -31,7 +31,6 @@ from vibtx_ros.report.exposure_words import exposure_verdicts
 from vibtx_ros.report.html import write_index
 from vibtx_ros.report.text import channel_notes, exposure_verdict, not_excited
 from vibtx_ros.resources import bag_path, sample_bags
-from vibtx_ros.sim.simulator import simulate_scenario
 
 __all__ = ['DEMO_BAG', 'DEMO_DRIVE', 'MainJobRun', 'find_bag', 'run_main_job']
 
@@ -82,6 +81,8 @@ def find_bag(name: str | None) -> tuple[Path | None, str]:
 
 def _simulate(config: dict, out: Path) -> Path:
     """Simulate the default drive (:data:`DEMO_DRIVE`) on the unreduced model into ``out``."""
+    from vibtx_ros.sim.simulator import simulate_scenario  # noqa: PLC0415 - scipy.signal: 0.5 s
+
     sc = simulate_scenario(model_from_config(config, reduce=False), **DEMO_DRIVE)
     bagio.write_topics(out, sc.topics, storage='mcap')
     return out

@@ -28,7 +28,6 @@ from functools import cached_property
 from typing import NamedTuple
 
 import numpy as np
-import scipy.signal as ss
 
 from vibtx_ros.errors import SignalError
 from vibtx_ros.settings import Setting
@@ -45,9 +44,16 @@ DETRENDS = ('linear', 'constant')
 PEAK_RISE = 0.2   #: least rise of a peak above its valleys, fraction of its height
 
 
+def _signal():
+    """Return :mod:`scipy.signal`, imported on first use (0.5-1 s of every start otherwise)."""
+    import scipy.signal  # noqa: PLC0415
+
+    return scipy.signal
+
+
 def _window(window, nperseg: int) -> np.ndarray:
     if isinstance(window, str | tuple):
-        return ss.get_window(window, nperseg)
+        return _signal().get_window(window, nperseg)
     return np.asarray(window, dtype=float)
 
 
@@ -660,7 +666,7 @@ def _local_maxima(a: np.ndarray, sel: np.ndarray, min_rise: float) -> np.ndarray
     end of a selected run is a peak only when ``a`` falls beyond it).
     """
     x = np.where(np.isfinite(a), a, 0.0)
-    idx, props = ss.find_peaks(x, prominence=0.0)
+    idx, props = _signal().find_peaks(x, prominence=0.0)
     keep = (props['prominences'] >= min_rise * x[idx]) & sel[idx]
     return idx[keep]
 

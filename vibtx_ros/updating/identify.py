@@ -51,6 +51,7 @@ one extra mode to the level error (a hint).
 
 from __future__ import annotations
 
+import importlib
 import itertools
 import math
 import time
@@ -58,13 +59,26 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 
 import numpy as np
-from scipy import optimize, stats
 
 from vibtx_ros.errors import ConfigError, SignalError
 from vibtx_ros.files.jsonio import number
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.updating.parametric import ParametricModel, default_candidates
 from vibtx_ros.updating.spectra import FitSettings, FitSpectra, fit_spectra, input_settle_time
+
+
+class _Lazy:
+    """A scipy subpackage imported on first use: scipy.stats costs 0.4-1 s of every start."""
+
+    def __init__(self, name: str):
+        self._name = name
+
+    def __getattr__(self, attr: str):
+        return getattr(importlib.import_module(self._name), attr)
+
+
+optimize, stats = _Lazy('scipy.optimize'), _Lazy('scipy.stats')
+
 
 __all__ = ['Estimate', 'UpdateOptions', 'UpdateResult', 'identify', 'identify_bags',
            'likely_causes']
