@@ -101,6 +101,8 @@ def test_published_prediction_equals_the_message_path():
     z, x = rng.standard_normal(50), rng.standard_normal(50)
     msgs = list(template.messages(t.tolist(), np.stack([z, x], axis=1).tolist()))
     assert len(msgs) == 50
+    # vibtx predict serializes its copy with rows(): the node's bytes, every message
+    assert [bytes(r) for r in template.rows(t, np.stack([z, x], axis=1))] == msgs
     ref = Imu()  # built by hand: REP 145 no orientation / angular velocity estimate,
     ref.header.frame_id = 'seat'  # the acceleration estimated with an unknown covariance
     ref.orientation_covariance[0] = -1.0

@@ -213,6 +213,19 @@ def _no_prediction(streams: dict, topics: list[str], pred) -> str:
             f'({st.resets} resets; last: {pred.last_reset or "none"})')
 
 
+def _serialized(template, t: np.ndarray, Y: np.ndarray, chunk: int = 4096):
+    """
+    Yield the CDR bytes of each prediction message, a chunk of rows serialized at a time.
+
+    :meth:`~vibtx_ros.bagio.codec.Template.rows` gives the bytes of
+    :meth:`~vibtx_ros.bagio.codec.Template.messages` (the node's path: the same stamps
+    and float64 fields) at a quarter of its cost; in chunks, so a long bag is never held
+    serialized whole.
+    """
+    for a in range(0, len(t), chunk):
+        yield from map(bytes, template.rows(t[a:a + chunk], Y[a:a + chunk]))
+
+
 def _copy_with(src: Path, dst: Path, model, t, Y, storage: str, compression,
                custom: dict, frame_id: str) -> tuple[int, int]:
     """Copy ``src`` to the new bag ``dst``, the predictions merged in by receive time."""
@@ -222,7 +235,7 @@ def _copy_with(src: Path, dst: Path, model, t, Y, storage: str, compression,
     sec, nsec = split_stamps(t, names[0])
     pred_ns = (sec * 1_000_000_000 + nsec).tolist()
     templates = [prediction_template(model, store, frame_id, topic=pt.topic) for pt in topics]
-    pred_raw = [tp.messages(t.tolist(), Y[:, list(pt.columns)].tolist())
+    pred_raw = [_serialized(tp, t, Y[:, list(pt.columns)])
                 for tp, pt in zip(templates, topics, strict=True)]
     n = replaced = k = 0
     with BagWriter(dst, storage=storage, compression=compression, custom_data=custom) as w:
