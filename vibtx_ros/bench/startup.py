@@ -30,6 +30,9 @@ __all__ = ['run']
 
 NUMPY = [sys.executable, '-c', 'import numpy']
 HELP = [sys.executable, '-m', 'vibtx_ros.cli', '--help']
+#: an analysis command's start: its module and the model code, scipy.signal / scipy.stats
+#: left to first use (what every run that stops at its arguments or its bag pays)
+ANALYZE_HELP = [sys.executable, '-m', 'vibtx_ros.cli', 'analyze', '--help']
 DOMAIN = 231
 
 
@@ -83,16 +86,19 @@ def run(quick: bool = False) -> list[dict]:
     Returns
     -------
     list of dict
-        The ``vibtx --help`` record (CPU s) and the seat_predictor record (wall s).
+        The ``vibtx --help`` and ``vibtx analyze --help`` records (CPU s) and the
+        seat_predictor records (wall s).
     """
     rounds = 3 if quick else 7
     exe = shutil.which('seat_predictor')
     numpy_cpu, numpy_wall, help_cpu, node_wall, node_ready = [], [], [], [], []
+    analyze_cpu = []
     for _ in range(rounds):
         c, w = _cpu(NUMPY)
         numpy_cpu.append(c)
         numpy_wall.append(w)
         help_cpu.append(_cpu(HELP)[0])
+        analyze_cpu.append(_cpu(ANALYZE_HELP)[0])
         if exe:
             first, ready = _first_log(exe)
             node_wall.append(first)
@@ -105,6 +111,13 @@ def run(quick: bool = False) -> list[dict]:
              'limit': None, 'limit_s': None, 'n': rounds,
              'params': dict(base, runs_s=help_cpu, x_import_numpy=h / nc, goal='<= 0.4 s idle',
                             check=f'ok: {h / nc:.2f}x import numpy')}]
+    a = min(analyze_cpu)
+    recs.append({'name': 'start: vibtx analyze --help (CPU s)', 'ours_s': a,
+                 'peer': "python -c 'import numpy' (CPU s)", 'peer_s': nc, 'ratio': nc / a,
+                 'limit': None, 'limit_s': None, 'n': rounds,
+                 'params': dict(base, runs_s=analyze_cpu, x_import_numpy=a / nc,
+                                goal='none (numpy, scipy.linalg, the model code)',
+                                check=f'ok: {a / nc:.2f}x import numpy')})
     good = [w for w in node_wall if w is not None]
     if good:
         nw, nn = min(good), min(numpy_wall)
