@@ -3,7 +3,7 @@ r"""
 Parameter identification from records: which physical parameters changed, and by how much.
 
 The fit (:func:`identify`) minimizes the whitened cross-spectral output error
-of :mod:`vibtx_ros.updating.spectra` over the log-parameters
+of :mod:`vibtx_ros.updating.fit_spectra` over the log-parameters
 :math:`\varphi = \ln\theta` with :func:`scipy.optimize.least_squares`
 (trust-region reflective, bounded to a factor 10 either way), the Jacobian
 from the model's FRF sensitivities pushed through the same prediction and
@@ -16,7 +16,7 @@ data).
 Intervals: the Gauss-Newton sandwich
 :math:`\mathrm{Cov}\,\hat\varphi = A^{-1} B A^{-1}`, :math:`A = J^T J`,
 :math:`B` the exact covariance of the score for the estimated output noise
-(:meth:`~vibtx_ros.updating.spectra.FitSpectra.score_covariance`: overlapped
+(:meth:`~vibtx_ros.updating.fit_spectra.FitSpectra.score_covariance`: overlapped
 segments and neighbouring lines are correlated, which :math:`J^T J` alone
 ignores); 95 % intervals :math:`\exp(\hat\varphi \pm 1.96\,\sigma)`.
 
@@ -29,7 +29,7 @@ dropped first and the rest re-examined.
 
 Adequacy: every decision is judged against a noise from the data alone, the local
 polynomial estimate of the seat part no linear system of the inputs explains
-(:func:`~vibtx_ros.updating.spectra.lpm_noise`), never the fit's residual (which counts
+(:func:`~vibtx_ros.updating.fit_spectra.lpm_noise`), never the fit's residual (which counts
 model error as noise). Per 1/3-octave band a chi-square of the whitened cross-spectral
 residual (:func:`_bands`); a band is judged at a mean multiple coherence above
 ``coherence_min`` and not explained when its chi-square rejects at the family-wise level
@@ -424,7 +424,7 @@ def _bands(specs: list[FitSpectra], G_pred: list[np.ndarray], opts: UpdateOption
     r"""
     Per 1/3-octave band: level error of the coherent seat PSD, coherence, bound, chi-square.
 
-    ``specs`` carry the data-alone noise (:func:`~vibtx_ros.updating.spectra.lpm_noise`):
+    ``specs`` carry the data-alone noise (:func:`~vibtx_ros.updating.fit_spectra.lpm_noise`):
     ``chi2`` is :math:`T_b = \sum n_d \lVert W (\hat G_{xy} - G_{pred}) \rVert^2` over
     the band's lines, ``dof`` its expectation :math:`m_b` (the lines' input ranks) when
     the prediction is right, :math:`2T_b \sim \chi^2_{2 m_b}`; ``p`` its upper tail;
