@@ -374,8 +374,9 @@ def _rewrite_bag(src: Path, dst: Path, edit=None, extra=()):
 def test_reversed_stamps_are_an_error_not_ok(tmp_path, capsys, which):
     """Attack: header stamps in reverse (was: "ok" with 139.7 % r.m.s. error, exit 0)."""
     bag = tmp_path / 'reversed'
-    # the first 30 s of the bag (the stamps' order, not the numbers): 22500 messages
-    head = bag_excerpt(BAG, tmp_path / 'head', 30.0)
+    # the first 5 s of the bag (the stamps' order, not the numbers; the run stops at the
+    # alignment, before any analysis): 3750 messages, 1249 stamps backwards per topic
+    head = bag_excerpt(BAG, tmp_path / 'head', 5.0)
     _rewrite_bag(head, bag, edit=lambda topic, t: t[::-1] if which in ('all', topic) else t)
     rc = main([*ANALYZE[:1], str(bag), *ANALYZE[2:], '--report', str(tmp_path / 'rep'),
                '--no-plots'])
@@ -407,8 +408,9 @@ def test_a_second_message_type_on_an_input_topic_is_named(tmp_path, capsys):
 
 def test_write_error_is_one_line_and_leaves_no_half_written_bag(tmp_path):
     """Attack: ``ulimit -f`` while writing a bag (was: traceback and a half-written bag)."""
+    # 8 s of the tractor (a 560 KB bag) against bash's 200 KB file limit
     p = subprocess.run(['bash', '-c', f'ulimit -f 200; exec {executable("vibtx")} simulate '
-                        f'tractor --duration 20 --out {tmp_path / "bag"}'],
+                        f'tractor --duration 8 --out {tmp_path / "bag"}'],
                        capture_output=True, text=True, timeout=120)
     assert p.returncode == 2, p.stderr
     _one_line_error(p.stderr, 'File too large', 'no output was left half written')
@@ -433,7 +435,7 @@ def test_report_main_job_writes_a_whole_folder_that_names_itself(main_job, tmp_p
 
     Written into a new folder: the session's main job (conftest.main_job; its numbers:
     test_report_main_job.py). Replaced: the tractor's report over a copy of it, on the
-    first 30 s of the tractor's demo bag (every file of a report, not the numbers); the
+    first 15 s of the tractor's demo bag (every file of a report, not the numbers); the
     rear machine's hitch files of the earlier report must be gone.
     """
     code, text, first = main_job
@@ -443,7 +445,7 @@ def test_report_main_job_writes_a_whole_folder_that_names_itself(main_job, tmp_p
     assert list(first.glob('*hitch*'))
     rep = tmp_path / 'rep'
     shutil.copytree(first, rep, symlinks=True)
-    bag = bag_excerpt(BAG, tmp_path / 'tractor', 30.0)
+    bag = bag_excerpt(BAG, tmp_path / 'tractor', 15.0)   # the same files as from 30 s
     assert main(['report', '--bag', str(bag), '--config', 'tractor.yaml', '--out',
                  str(rep)]) == 0
     assert f'report: {rep}' in capsys.readouterr().out
