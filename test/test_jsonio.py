@@ -14,6 +14,7 @@ import math
 import numpy as np
 import pytest
 from conftest import REPO, loads_strict
+from helpers.source import walk
 
 from vibtx_ros.files.jsonio import dumps, jsonable, number, write_json
 
@@ -52,7 +53,7 @@ def test_no_product_module_writes_json_around_jsonio():
         rel = path.relative_to(REPO).as_posix()
         if rel in NOT_OUTPUT | {'vibtx_ros/files/jsonio.py'}:
             continue
-        for node in ast.walk(ast.parse(path.read_text())):
+        for node in walk(path):
             if isinstance(node, ast.Attribute) and node.attr in ('dump', 'dumps') and \
                     isinstance(node.value, ast.Name) and node.value.id == 'json':
                 calls.append(f'{rel}:{node.lineno}')

@@ -21,6 +21,7 @@ import pytest
 import yaml
 
 from conftest import REPO
+from helpers.source import walk
 from vibtx_ros import analysis
 from vibtx_ros.analysis import live as analyzer
 from vibtx_ros.bagio import playback
@@ -289,10 +290,9 @@ def test_model_config_default_is_written_once():
         rel = path.relative_to(REPO).as_posix()
         if '/bench/' in rel or rel.endswith('figures.py'):
             continue  # benchmarks and figures name the config they are about
-        tree = ast.parse(path.read_text())
-        docs = {id(n.body[0].value) for n in ast.walk(tree)
+        docs = {id(n.body[0].value) for n in walk(path)
                 if isinstance(n, (ast.Module, ast.ClassDef, ast.FunctionDef))
                 and n.body and isinstance(n.body[0], ast.Expr)}
-        found += [f'{rel}:{n.lineno}' for n in ast.walk(tree)
+        found += [f'{rel}:{n.lineno}' for n in walk(path)
                   if isinstance(n, ast.Constant) and n.value in names and id(n) not in docs]
     assert len(found) == 1 and found[0].startswith('vibtx_ros/resources.py:'), found

@@ -12,6 +12,7 @@ import ast
 import functools
 
 from conftest import REPO
+from helpers.source import tree as parsed, walk
 
 PKG = REPO / 'vibtx_ros'
 
@@ -29,8 +30,7 @@ def _graph(top_level_only: bool) -> dict[str, set[str]]:
     mods = {_module(p): p for p in PKG.rglob('*.py')}
     graph = {m: set() for m in mods}
     for mod, path in mods.items():
-        tree = ast.parse(path.read_text())
-        nodes = tree.body if top_level_only else ast.walk(tree)
+        nodes = parsed(path).body if top_level_only else walk(path)
         for node in nodes:
             names = []
             if isinstance(node, ast.Import):
@@ -170,7 +170,7 @@ def test_the_benchmark_uses_public_names_only():
     """No ``from vibtx_ros.x import _private`` and no ``module._private`` of the product."""
     bad = []
     for path in (PKG / 'bench').rglob('*.py'):
-        tree = ast.parse(path.read_text())
+        tree = parsed(path)
         aliases = set()
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and (node.module or '').startswith('vibtx_ros'):
@@ -198,7 +198,7 @@ def test_only_the_nodes_and_the_benchmark_processes_import_ros():
         rel = path.relative_to(PKG).as_posix()
         if rel.startswith(('nodes/', 'bench/ros/')):
             continue
-        for n in ast.walk(ast.parse(path.read_text())):
+        for n in walk(path):
             names = ([a.name for a in n.names] if isinstance(n, ast.Import) else
                      [n.module or ''] if isinstance(n, ast.ImportFrom) and not n.level else [])
             users += [f'{rel}: {m}' for m in names if m.split('.')[0] in ros]
@@ -222,7 +222,7 @@ def test_the_jobs_sit_under_the_commands_and_the_nodes():
               if _in(n, 'vibtx_ros.commands') or _in(n, 'vibtx_ros.nodes')}
         assert not up, f'{m} reaches {up}'
     for path in sorted((PKG / 'jobs').glob('*.py')):
-        for n in ast.walk(ast.parse(path.read_text())):
+        for n in walk(path):
             names = ([a.name for a in n.names] if isinstance(n, ast.Import) else
                      [n.module or ''] if isinstance(n, ast.ImportFrom) else [])
             assert not [m for m in names if m.split('.')[0] in ('rclpy', 'argparse')], path
@@ -237,7 +237,7 @@ def test_the_jobs_sit_under_the_commands_and_the_nodes():
                   and n not in ('vibtx_ros.commands', 'vibtx_ros.commands.bag_config')}
         assert not others, f'{adapter} imports {others}'
         # the steps of a job are called in the job only (each use-case written once)
-        tree = ast.parse((REPO / (adapter.replace('.', '/') + '.py')).read_text())
+        tree = parsed(REPO / (adapter.replace('.', '/') + '.py'))
         steps = {'analyze_bag', 'write_report', 'write_report_folder', 'likely_causes',
                  'replay', 'read_fields', 'identify_bags'}
         called = {getattr(n.func, 'id', getattr(n.func, 'attr', '')) for n in ast.walk(tree)

@@ -22,6 +22,7 @@ import functools
 from collections import Counter
 
 from conftest import REPO
+from helpers.source import tree as parsed
 
 PKG = REPO / 'vibtx_ros'
 MAX_LINES = 40
@@ -65,7 +66,7 @@ def _modules() -> dict:
 
 @functools.cache
 def _tree(mod: str) -> ast.Module:
-    return ast.parse((PKG / _modules()[mod][0]).read_text())
+    return parsed(PKG / _modules()[mod][0])
 
 
 def _statements(tree, *, import_time: bool):

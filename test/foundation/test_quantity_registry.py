@@ -13,6 +13,7 @@ registries, fails here with its place.
 import ast
 
 from conftest import REPO
+from helpers.source import source, walk
 
 from vibtx_ros.dynamics.input_quantities import INPUT_QUANTITIES, input_quantity
 from vibtx_ros.dynamics.output_quantities import OUTPUT_QUANTITIES
@@ -31,9 +32,9 @@ def _named(node) -> bool:
     return False
 
 
-def _switches(tree) -> list[int]:
+def _switches(nodes) -> list[int]:
     lines = []
-    for node in ast.walk(tree):
+    for node in nodes:
         if isinstance(node, ast.Compare) and any(map(_named, [node.left, *node.comparators])):
             lines.append(node.lineno)
         elif isinstance(node, ast.Dict) and any(k is not None and _named(k) for k in node.keys):
@@ -47,10 +48,10 @@ def _switches(tree) -> list[int]:
 def test_nothing_outside_the_registries_switches_on_a_quantity_name():
     found = []
     for path in sorted(PKG.rglob('*.py')):
-        text = path.read_text()
+        text = source(path)
         if path in REGISTRIES or not any(n in text for n in NAMES):
             continue
-        found += [f'{path.relative_to(REPO)}:{n}' for n in _switches(ast.parse(text))]
+        found += [f'{path.relative_to(REPO)}:{n}' for n in _switches(walk(path))]
     assert not found, f'quantity names compared outside the registries: {found}'
 
 
@@ -61,7 +62,7 @@ def test_the_check_sees_a_switch():
            "ok = q in ('ground_acceleration', 'prescribed_acceleration')\n"
            "why = {'force': 'pins'}\n"
            "if ch.motion: pass\n")
-    assert sorted(_switches(ast.parse(src))) == [1, 2, 3, 4]
+    assert sorted(_switches(ast.walk(ast.parse(src)))) == [1, 2, 3, 4]
 
 
 def test_every_input_quantity_says_what_follows_from_it():

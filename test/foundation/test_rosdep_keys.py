@@ -14,6 +14,7 @@ import xml.etree.ElementTree as ET
 from pathlib import Path
 
 import yaml
+from helpers.source import walk
 
 REPO = Path(__file__).resolve().parents[2]
 SNAPSHOT = yaml.safe_load((Path(__file__).parent / 'rosdep_keys.yaml').read_text())
@@ -40,7 +41,7 @@ def _keys(kind):
 def _imports(paths):
     found = set()
     for path in paths:
-        for node in ast.walk(ast.parse(path.read_text(encoding='utf-8'))):
+        for node in walk(path):
             if isinstance(node, ast.Import):
                 found |= {a.name.split('.')[0] for a in node.names}
             elif isinstance(node, ast.ImportFrom) and node.level == 0 and node.module:
