@@ -39,14 +39,16 @@ def _full(config: str):
 
 @functools.cache
 def drive(config: str, perturb: tuple = (), *, seed: int = 1, duration: float = 60.0,
-          noise: float = 0.02, hitch: float = 0.0) -> Scenario:
+          noise: float = 0.02, hitch: float = 0.0, fs: float = 500.0) -> Scenario:
     """
     Simulate a drive of ``config`` at 2 m/s over ISO 8608 class C, ``perturb`` applied.
 
-    ``perturb`` is a tuple of ``(name, factor)`` pairs (hashable for the cache).
+    ``perturb`` is a tuple of ``(name, factor)`` pairs (hashable for the cache); ``noise``
+    the seat noise r.m.s. at the sample rate ``fs`` (white: one-sided PSD 2 noise^2 / fs).
     """
-    return simulate_scenario(_full(config), duration=duration, seed=seed, noise_rms=noise,
-                             hitch_force_rms=hitch, perturb=dict(perturb) or None)
+    return simulate_scenario(_full(config), duration=duration, fs=fs, seed=seed,
+                             noise_rms=noise, hitch_force_rms=hitch,
+                             perturb=dict(perturb) or None)
 
 
 def truth(res: Scenario, name: str) -> float:
