@@ -13,8 +13,8 @@ probability 0.0004, one 1.5 times too wide (99.7 %) fails with probability 0.79,
 too wide 0.994. The seeds are fixed, so the verdict is the same on every run (20 drives
 at 500 Hz gave 130/140 = 0.929; these 10 give 66/70 = 0.943 at 200 Hz as at 500 Hz, every
 seed explained by the seat damper with 7 identifiable intervals). 200 Hz: the bands fitted
-(1/3 octaves up to 20 Hz) end far below its 100 Hz Nyquist frequency, and the simulation
-and the spectra cost 2.5 times less.
+(1/3 octaves up to 20 Hz) end far below its 100 Hz Nyquist frequency, and a drive has
+2.5 times fewer samples to simulate and fit.
 """
 
 import math

@@ -4,7 +4,10 @@ Identification on simulated drives with known departures.
 
 The truth is the unreduced model, time-integrated, with the departure applied. Each
 departed parameter must come back within 5 % with an interval holding the truth and be
-named as the explanation; a drive without departure must flag nothing.
+named as the explanation; a drive without departure must flag nothing. The drives are
+sampled at 200 Hz with the seat-noise density of updating_support's default 0.02 m/s^2 at
+500 Hz (:data:`NOISE`): the bands fitted end at 20 Hz, far below the 100 Hz Nyquist
+frequency, and a drive has 2.5 times fewer samples to simulate and fit.
 """
 
 import math
@@ -16,6 +19,8 @@ from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError
 from vibtx_ros.updating.identify import identify
 
+FS = 200.0                              # Hz
+NOISE = 0.02 * math.sqrt(FS / 500.0)    # m/s^2 r.m.s.: 0.02 at 500 Hz, the same density
 CASES = {
     'seat damping x1.5': ('tractor', (('seat_damping', 1.5),), 11, 0.0),
     'rear tyre stiffness x0.8': ('tractor', (('rear_tyre_stiffness', 0.8),), 12, 0.0),
@@ -29,7 +34,7 @@ CANON = {'seat_damping': 'tractor.c1', 'rear_tyre_stiffness': 'tractor.k2',
 @pytest.fixture(scope='module', params=list(CASES))
 def case(request):
     config, perturb, seed, hitch = CASES[request.param]
-    res = drive(config, perturb, seed=seed, hitch=hitch)
+    res = drive(config, perturb, seed=seed, hitch=hitch, noise=NOISE, fs=FS)
     return config, perturb, res, identify([record(res)], config)
 
 
@@ -74,7 +79,7 @@ def test_departure_recovered_within_5_percent_and_explained(case):
 
 
 def test_no_departure_flags_nothing():
-    res = drive('tractor', (), seed=15)
+    res = drive('tractor', (), seed=15, noise=NOISE, fs=FS)
     r = identify([record(res)], 'tractor')
     assert r.changed == [] and r.explanation == []
     assert not any(b['flagged_before'] or b['flagged_after'] for b in r.bands)
@@ -107,7 +112,7 @@ def test_front_wheel_only_cannot_inform_the_rear_tyre_damping():
 
 
 def test_named_parameters_and_bad_names():
-    res = drive('tractor', (('seat_damping', 1.5),), seed=11)
+    res = drive('tractor', (('seat_damping', 1.5),), seed=11, noise=NOISE, fs=FS)
     r = identify([record(res)], 'tractor', ['seat_damping', 'k1'])
     assert [e.name for e in r.parameters] == ['tractor.c1', 'tractor.k1']
     assert r.parameter('tractor.c1').ratio == pytest.approx(1.5, rel=0.02)
@@ -120,11 +125,11 @@ def test_named_parameters_and_bad_names():
 def test_too_short_for_the_resolution_is_named():
     from vibtx_ros.errors import SignalError
 
-    res = drive('tractor', (), seed=15)
+    res = drive('tractor', (), seed=15, noise=NOISE, fs=FS)
     rec = record(res)
-    short = type(rec)(**{**rec.__dict__, 't': rec.t[:7000], 'X': rec.X[:7000],
-                         'y': rec.y[:7000], 'valid': rec.valid[:7000],
-                         'inputs_valid': rec.inputs_valid[:7000]})
+    n = int(14.0 * FS)   # 14 s (7000 rows at 500 Hz before): under 8 segments of 2 s
+    short = type(rec)(**{**rec.__dict__, 't': rec.t[:n], 'X': rec.X[:n], 'y': rec.y[:n],
+                         'valid': rec.valid[:n], 'inputs_valid': rec.inputs_valid[:n]})
     with pytest.raises(SignalError, match=r'too short for the fit: .* 8 Welch segments of at '
                                           r'least 2 s'):
         identify([short], 'tractor')
