@@ -77,12 +77,17 @@ def test_lpm_noise_finds_a_known_white_noise():
 
 
 FAST = ['tractor.c1', 'tractor.k3']
+# the fast cases' drives: 200 Hz with the seat-noise density of 0.02 m/s^2 at 500 Hz (the
+# independent truth's default); the bands fitted end at 20 Hz, far below the 100 Hz Nyquist
+# frequency, and a drive has 2.5 times fewer samples to integrate and fit
+FAST_FS = 200.0
+FAST_NOISE = 0.02 * math.sqrt(FAST_FS / 500.0)
 
 
 @pytest.fixture(scope='module')
 def cab_drive():
     """Return the cab tractor's drive of :func:`fast_cases` (one simulation, cached)."""
-    return independent_drive('cab', (), seed=21, duration=40.0)
+    return independent_drive('cab', (), seed=21, duration=40.0, fs=FAST_FS, noise=FAST_NOISE)
 
 
 @pytest.fixture(scope='module')
@@ -91,7 +96,8 @@ def fast_cases():
     for name, extra, perturb in (('null', '', ()), ('c1 x0.6', '', (('c1', 0.6),)),
                                  ('cab mount', 'cab', ()), ('occupant', 'occupant', ()),
                                  ('friction', 'friction', ())):
-        res = independent_drive(extra, perturb, seed=21, duration=40.0)
+        res = independent_drive(extra, perturb, seed=21, duration=40.0, fs=FAST_FS,
+                                noise=FAST_NOISE)
         out[name] = identify([independent_record(res, name)], 'tractor', FAST)
     return out
 
