@@ -96,8 +96,17 @@ def test_analyze_into_a_latin1_folder_from_a_latin1_bag(tmp_path, capsys):
     code = main(['analyze', str(bag), '--config', 'tractor', '--report', str(out),
                  '--segment-s', '1', '--no-causes'])
     err = capsys.readouterr().err
-    assert code in (0, 3) and 'Traceback' not in err, err
+    assert code == 0 and 'Traceback' not in err, err  # complete: its metadata.yaml read
     doc = json.loads((out / 'report.json').read_text(encoding='utf-8'))
-    assert doc['bag'] == printable(bag)
+    assert doc['bag'] == printable(bag) and doc['status'] == 'ok', doc['error']
     assert 'b\ufffdg' in (out / 'index.html').read_text(encoding='utf-8')
     assert any(p.suffix == '.png' for p in out.iterdir())
+    # a truncated one there: the partial analysis' error names the path, in the page too
+    mcap = next(bag.glob('*.mcap'))
+    mcap.write_bytes(mcap.read_bytes()[:-4000])
+    code = main(['analyze', str(bag), '--config', 'tractor', '--report', str(out) + '2',
+                 '--segment-s', '1', '--no-causes', '--no-plots'])
+    err = capsys.readouterr().err
+    assert code == 2 and 'Traceback' not in err, err  # a file read only in part: 2
+    page = Path(str(out) + '2', 'index.html').read_text(encoding='utf-8')
+    assert 'truncated' in page and 'd\ufffdj\ufffd' in page

@@ -334,7 +334,7 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
         done = f'the part read could not be analysed ({err})'
     res.status = 'partial'
     res.dropped = dict(res.dropped, truncated=True)
-    res.error = f'{inputs.partial}. Read {read}; {done}'
+    res.error = printable(f'{inputs.partial}. Read {read}; {done}')  # shown and written as UTF-8
     raise PartialAnalysisError(res.error, res)
 
 

@@ -109,6 +109,18 @@ def qos_yaml(profiles: Sequence[dict]) -> str:
     return yaml.safe_dump(list(profiles), default_flow_style=False, sort_keys=False).strip()
 
 
+def _load(text: str):
+    """Parse YAML with libyaml, or with PyYAML's own parser where libyaml refuses it."""
+    try:
+        return yaml.load(text, Loader=_SAFE_LOADER)
+    except yaml.YAMLError:
+        if _SAFE_LOADER is yaml.SafeLoader:
+            raise
+        # libyaml refuses escapes PyYAML writes and reads: a surrogate ("\udce9") of a
+        # file name that is not UTF-8
+        return yaml.safe_load(text)
+
+
 def read_metadata(bag: Path) -> dict | None:
     """
     Return ``rosbag2_bagfile_information`` of a bag folder (None if it has no metadata.yaml).
@@ -122,7 +134,7 @@ def read_metadata(bag: Path) -> dict | None:
     if not bag.is_dir() or not path.exists():
         return None
     try:
-        info = yaml.load(path.read_text(), Loader=_SAFE_LOADER)['rosbag2_bagfile_information']
+        info = _load(path.read_text())['rosbag2_bagfile_information']
         if not isinstance(info, dict):
             raise TypeError('rosbag2_bagfile_information is not a mapping')
     except Exception as exc:  # noqa: BLE001 - YAML, key and type errors alike

@@ -90,7 +90,7 @@ def _one_bag(args, bag: Path, model, params: AnalysisParams, output: SafeOutput)
     run = analyze_to_folder(bag, model, output.path, params, causes=not args.no_causes,
                             plots=not args.no_plots)
     if run.problem:
-        print(f'vibtx analyze: error: {run.problem}', file=sys.stderr)
+        print(f'vibtx analyze: error: {printable(run.problem)}', file=sys.stderr)
     code = exit_code(run.result)
     written = output.commit(replace=code in (0, EXIT_PARTIAL))
     if args.json and written:

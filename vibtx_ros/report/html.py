@@ -24,6 +24,7 @@ from html import escape
 from pathlib import Path
 
 from vibtx_ros import __version__
+from vibtx_ros.errors import printable
 from vibtx_ros.report.text import NA, fmt, split_warnings
 from vibtx_ros.report.verdict import (analysis_words, bands_text, flag_count, ratio_text,
                                       verdict)
@@ -53,7 +54,8 @@ EXPOSURE_ROWS = (('a_w', 'a_w (weighted r.m.s.)', 'm/s²'), ('mtvv', 'MTVV (1 s)
 
 
 def _e(x) -> str:
-    return escape(str(x), quote=True)
+    """Escape for HTML, undecodable path bytes shown as U+FFFD (:func:`printable`)."""
+    return escape(printable(x), quote=True)
 
 
 def _table(head: list[str], rows: list[list[str]], left: int = 1) -> str:

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+from vibtx_ros.errors import printable
 from vibtx_ros.report.exposure_words import axes_verdict, not_covered
 from vibtx_ros.report.text import fmt
 
@@ -290,7 +291,7 @@ def verdict(doc: dict, causes: dict | None = None, config=None) -> str:
                  f'{" differs" if n == 1 else "s differ"} (see the channels)')
     else:
         first = 'The seat vibration matches the model (no flagged band)'
-    partial = (' The analysis is partial: ' + str(doc.get('error')) + '.'
+    partial = (' The analysis is partial: ' + printable(doc.get('error')) + '.'
                if doc.get('status') == 'partial' and doc.get('error') else '')
     return f'{first}. {_exposure(doc)}{partial}'
 
