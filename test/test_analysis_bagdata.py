@@ -128,6 +128,8 @@ def test_truncated_bag_gives_bag_error_and_partial_report(tmp_path, storage, ext
         assert str(c.read) in str(exc)
     d = res.to_dict()
     assert d['status'] == 'partial'
+    assert res.dropped.truncated and d['dropped']['truncated'] is True  # typed, and in the JSON
+    assert list(d['dropped']) == ['share', 'seconds', 'partial', 'items', 'lines', 'truncated']
 
 
 def test_missing_topic_is_named(tmp_path):

@@ -50,17 +50,28 @@ def test_small_drops_are_stated_or_not_by_their_share():
     acc = {'a': TopicCounts(role='input', read=10000, rate_hz=100.0, gap_s=0.0,
                             dropped={'undecodable': 0, 'nonfinite': 50, 'backwards': 0})}
     d = dropped_data(acc)
-    assert d['lines'] == [] and not d['partial']  # 0.5 % < NOTE_SHARE
+    assert d.lines == () and not d.partial and not d.truncated  # 0.5 % < NOTE_SHARE
     # 5 %: stated, not partial
     acc['a'] = replace(acc['a'], dropped=dict(acc['a'].dropped, nonfinite=500))
     d = dropped_data(acc)
     assert NOTE_SHARE <= 0.05 < PARTIAL_SHARE
-    assert d['lines'] == ['dropped from a: 500 messages with NaN or inf (5 s): 5 s, 5.0 % of '
-                          'its 100.0 s'] and not d['partial']
+    assert d.lines == ('dropped from a: 500 messages with NaN or inf (5 s): 5 s, 5.0 % of '
+                       'its 100.0 s',) and not d.partial
     acc['a'] = replace(acc['a'], gap_s=20.0)      # 15 s of gaps beyond the 5 s dropped
     d = dropped_data(acc)
-    assert d['partial'] and d['seconds'] == pytest.approx(20.0)
-    assert d['share'] == pytest.approx(20.0 / 115.0)
+    assert d.partial and d.seconds == pytest.approx(20.0)
+    assert d.share == pytest.approx(20.0 / 115.0)
+    # report.json's dropped, as it has always been written: keys, their order, the rows
+    doc = d.to_dict()
+    assert list(doc) == ['share', 'seconds', 'partial', 'items', 'lines']
+    assert doc['items'] == [
+        {'topic': 'a', 'reason': 'nonfinite', 'count': 500, 'seconds': pytest.approx(5.0),
+         'share': pytest.approx(5.0 / 115.0)},
+        {'topic': 'a', 'reason': 'gaps', 'count': 0, 'seconds': pytest.approx(15.0),
+         'share': pytest.approx(15.0 / 115.0)}]
+    assert [list(i) for i in doc['items']] == [['topic', 'reason', 'count', 'seconds',
+                                                'share']] * 2
+    assert doc['lines'] == list(d.lines) and json.loads(json.dumps(doc)) == doc
 
 
 def test_a_sqlite3_bag_with_every_7th_blob_corrupt_is_partial_and_says_so(tmp_path, capsys):

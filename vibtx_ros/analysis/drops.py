@@ -19,12 +19,14 @@ from __future__ import annotations
 
 import math
 from collections.abc import Mapping
+from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
     from vibtx_ros.analysis.grid import TopicCounts
 
-__all__ = ['EXIT_PARTIAL', 'NOTE_SHARE', 'PARTIAL_SHARE', 'REASONS', 'dropped_data', 'exit_code']
+__all__ = ['EXIT_PARTIAL', 'NOTE_SHARE', 'PARTIAL_SHARE', 'REASONS', 'DroppedData', 'DroppedItem',
+           'dropped_data', 'exit_code']
 
 NOTE_SHARE = 0.01
 """Share of the drive from which a loss is stated."""
@@ -44,7 +46,89 @@ def _s(x: float) -> str:
     return f'{x:.3g}' if x < 10 else f'{x:.1f}'
 
 
-def dropped_data(topics: Mapping[str, TopicCounts]) -> dict:
+@dataclass(frozen=True)
+class DroppedItem:
+    """
+    One loss of one topic (:attr:`DroppedData.items`).
+
+    Attributes
+    ----------
+    topic : str
+        The topic (an input or the measured seat).
+    reason : str
+        A key of :data:`REASONS` (``'undecodable'``, ``'nonfinite'``, ``'backwards'``) or
+        ``'gaps'``: the time in gaps that the dropped messages do not explain.
+    count : int
+        Messages dropped for this reason (``'gaps'``: the topic's gaps).
+    seconds : float
+        The loss in seconds of the drive: the count over the topic's rate (``'gaps'``: the
+        time in gaps beyond the dropped messages), s.
+    share : float
+        :attr:`seconds` over the topic's drive (its messages over its rate, plus the time
+        in gaps the dropped messages do not explain), a fraction (0..1).
+    """
+
+    topic: str
+    reason: str
+    count: int
+    seconds: float
+    share: float
+
+    def to_dict(self) -> dict:
+        """Return ``report.json``'s ``dropped.items[]`` row."""
+        return {'topic': self.topic, 'reason': self.reason, 'count': self.count,
+                'seconds': self.seconds, 'share': self.share}
+
+
+@dataclass(frozen=True)
+class DroppedData:
+    """
+    What was lost from the inputs and the measured seat (:func:`dropped_data`).
+
+    Attributes
+    ----------
+    share : float
+        The largest loss of one topic, a fraction (0..1) of that topic's drive.
+    seconds : float
+        That topic's loss, s.
+    partial : bool
+        :attr:`share` at or above :data:`PARTIAL_SHARE`: the analysis is ``partial``.
+    items : tuple of DroppedItem
+        Per topic and reason, in the order of the topics and of :data:`REASONS`, the
+        gaps last.
+    lines : tuple of str
+        One sentence per topic that lost at least :data:`NOTE_SHARE` of its drive (they
+        are among the analysis' warnings).
+    truncated : bool
+        The bag could be read only in part (truncated or corrupt file): the analysis is
+        of the part read, whatever the share.
+    """
+
+    share: float = 0.0
+    seconds: float = 0.0
+    partial: bool = False
+    items: tuple[DroppedItem, ...] = ()
+    lines: tuple[str, ...] = ()
+    truncated: bool = False
+
+    def to_dict(self) -> dict:
+        """
+        Return ``report.json``'s and ``summary.json``'s ``dropped``.
+
+        Returns
+        -------
+        dict
+            ``share, seconds, partial, items, lines``, and ``truncated`` (``True``) for a
+            bag read only in part.
+        """
+        d = {'share': self.share, 'seconds': self.seconds, 'partial': self.partial,
+             'items': [i.to_dict() for i in self.items], 'lines': list(self.lines)}
+        if self.truncated:
+            d['truncated'] = True
+        return d
+
+
+def dropped_data(topics: Mapping[str, TopicCounts]) -> DroppedData:
     """
     Say what was lost from each input and the measured seat.
 
@@ -55,12 +139,10 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> dict:
 
     Returns
     -------
-    dict
-        ``share`` (the largest loss of one topic, a fraction of its drive), ``seconds``
-        (that topic's), ``partial`` (share at or above :data:`PARTIAL_SHARE`),
-        ``items`` (per topic and reason: ``topic, reason, count, seconds, share``;
-        ``gaps``: the time in gaps that dropped messages do not explain) and ``lines``
-        (one sentence per topic that lost at least :data:`NOTE_SHARE`).
+    DroppedData
+        The largest loss of one topic (share of its drive, seconds), whether it makes the
+        analysis ``partial``, the losses per topic and reason, and one sentence per topic
+        that lost at least :data:`NOTE_SHARE`.
     """
     items, lines = [], []
     worst, worst_s = 0.0, 0.0
@@ -77,7 +159,7 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> dict:
         gap = float(c.gap_s or 0.0)
         gap = gap if math.isfinite(gap) and gap > 0 else 0.0
         dropped = c.dropped or {}
-        parts, total, inside = [], 0.0, 0.0
+        losses, parts, total, inside = [], [], 0.0, 0.0
         for key, words in REASONS.items():
             n = int(dropped.get(key) or 0)
             if n <= 0:
@@ -86,26 +168,23 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> dict:
             total += sec
             if key != 'backwards':
                 inside += sec  # a message dropped between two kept ones leaves a gap
-            items.append({'topic': topic, 'reason': key, 'count': n, 'seconds': sec})
+            losses.append((key, n, sec))
             parts.append(f'{n} {words} ({_s(sec)} s)')
         extra = max(0.0, gap - inside)  # gaps the dropped messages do not explain
         if extra * rate > 0.5:  # more than half a sample: not rounding
             total += extra
-            items.append({'topic': topic, 'reason': 'gaps', 'count': int(c.gaps or 0),
-                          'seconds': extra})
+            losses.append(('gaps', int(c.gaps or 0), extra))
             parts.append(f'{_s(extra)} s in gaps')
         drive = read / rate + extra
-        for i in items:
-            if i['topic'] == topic:
-                i['share'] = i['seconds'] / drive
+        items += [DroppedItem(topic, key, n, sec, sec / drive) for key, n, sec in losses]
         share = total / drive
         if share >= NOTE_SHARE:
             lines.append(f'dropped from {topic}: {", ".join(parts)}: {_s(total)} s, '
                          f'{100 * share:.1f} % of its {_s(drive)} s')
         if share > worst:
             worst, worst_s = share, total
-    return {'share': worst, 'seconds': worst_s, 'partial': worst >= PARTIAL_SHARE,
-            'items': items, 'lines': lines}
+    return DroppedData(share=worst, seconds=worst_s, partial=worst >= PARTIAL_SHARE,
+                       items=tuple(items), lines=tuple(lines))
 
 
 def exit_code(results) -> int:
@@ -130,8 +209,8 @@ def exit_code(results) -> int:
     for r in results:
         if r.status == 'ok':
             continue
-        d = r.dropped or {}
-        if r.status == 'partial' and d.get('partial') and not d.get('truncated'):
+        d = r.dropped
+        if r.status == 'partial' and d is not None and d.partial and not d.truncated:
             code = code or EXIT_PARTIAL
         else:
             return 2

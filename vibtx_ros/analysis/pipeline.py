@@ -131,7 +131,7 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
                          topics=topic_accounting(inputs.streams, grid, inputs.axes),
                          warnings=list(inputs.warnings))
     res.dropped = dropped_data(res.topics)
-    res.warnings += res.dropped['lines']
+    res.warnings += res.dropped.lines
     if selection is not None:
         res.warnings += selection.warnings
     if prediction is not None:
@@ -260,9 +260,9 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         return _assemble(name, model, params, inputs, **done), exc
     res = _assemble(name, model, params, inputs, **done)
     d = res.dropped
-    if d['partial']:
+    if d.partial:
         res.status = 'partial'
-        res.error = (f'{100 * d["share"]:.0f} % of the drive ({d["seconds"]:.1f} s) was dropped '
+        res.error = (f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped '
                      f'from a topic (at least {100 * PARTIAL_SHARE:g} %: partial); see the '
                      'warnings')
     return res, None
@@ -333,7 +333,7 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
     else:
         done = f'the part read could not be analysed ({err})'
     res.status = 'partial'
-    res.dropped = dict(res.dropped, truncated=True)
+    res.dropped = replace(res.dropped, truncated=True)
     res.error = f'{inputs.partial}. Read {read}; {done}'
     raise PartialAnalysisError(res.error, res)
 

@@ -22,6 +22,7 @@ from vibtx_ros.errors import BagError
 from vibtx_ros.files.jsonio import jsonable
 
 if TYPE_CHECKING:
+    from vibtx_ros.analysis.drops import DroppedData
     from vibtx_ros.analysis.seat_levels import SeatComparison
     from vibtx_ros.analysis.grid import GridSummary, TopicCounts
     from vibtx_ros.analysis.mimo import MimoSummary
@@ -407,9 +408,10 @@ class AnalysisResult:
         (:class:`~vibtx_ros.analysis.exposure.Excerpt`; ``None``: not reached).
     warnings : list of str
         Conditions the reader must know about.
-    dropped : dict
-        What was lost from the inputs and the measured seat
-        (:func:`vibtx_ros.analysis.drops.dropped_data`).
+    dropped : DroppedData or None
+        What was lost from the inputs and the measured seat, and whether the bag was read
+        only in part (:class:`~vibtx_ros.analysis.drops.DroppedData`; ``None``: not
+        reached).
     axes : SeatAxes or None
         The seat's x, y, z per ISO 2631-1, the Directive's exposure over them with its
         deciding axis, a_v and SEAT %, measured and predicted
@@ -433,7 +435,7 @@ class AnalysisResult:
     exposure: ExposureComparison | None = None
     excerpt: Excerpt | None = None
     warnings: list[str] = field(default_factory=list)
-    dropped: dict = field(default_factory=dict)
+    dropped: DroppedData | None = None
     axes: SeatAxes | None = None
 
     @property
@@ -480,7 +482,7 @@ class AnalysisResult:
             'exposure': self.exposure.to_dict() if self.exposure is not None else {},
             'axes': self.axes.to_dict() if self.axes is not None else {},
             'flagged': [b.to_dict() for b in self.flagged], 'warnings': self.warnings,
-            'dropped': self.dropped,
+            'dropped': self.dropped.to_dict() if self.dropped is not None else {},
         })
 
 

@@ -138,7 +138,7 @@ class MainJobRun:
                                    'notes': channel_notes(result, ch)}
                          for ch in result.channels},
             'not_excited': not_excited(result),
-            'dropped': result.dropped,
+            'dropped': result.dropped.to_dict() if result.dropped is not None else {},
             'likely_causes': causes.explanation if causes is not None else [],
             'likely_causes_status': causes.status if causes is not None else None,
             'index': printable(self.out / 'index.html'),
