@@ -310,7 +310,8 @@ def parameter_diagnostics(result, warn_fraction: float,
         out.append(Diagnostic(
             f'transmissibility_analyzer: parameter {p.name}', p.name,
             'WARN' if p.name in departing else 'OK',
-            f'x{p.ratio:.3f} ({lo / p.model:.3f}..{hi / p.model:.3f}, 95 %)'
+            (f'x{p.ratio:.3f}, {p.reason.split(";")[0]}' if p.reason  # at its search's limit
+             else f'x{p.ratio:.3f} ({lo / p.model:.3f}..{hi / p.model:.3f}, 95 %)')
             if p.identifiable else f'not identifiable: {p.reason}',
             {'model': p.model, 'estimate': p.estimate if p.identifiable else math.nan,
              'ratio': p.ratio if p.identifiable else math.nan, 'ci95_low': lo,
