@@ -354,8 +354,9 @@ def test_live_mode_estimates_from_reliable_topics(background):
             return any(values(m, 'transmissibility_analyzer: parameters').get(
                 'front_wheel/accel.received') == str(n) for m in params_msgs)
         # the identification over the whole window takes 2-3 s on an idle core, several
-        # times that on a loaded CI machine (once over 60 s)
-        assert listener.spin_until(all_samples, 120, probe.executor), out.text()
+        # times that on a loaded CI machine (once over 60 s) and more under coverage
+        # tracing beside a loaded machine (over 120 s once): a wait, not a pause
+        assert listener.spin_until(all_samples, 300, probe.executor), out.text()
     finally:
         probe.close()
     assert p.poll() is None, out.text()
