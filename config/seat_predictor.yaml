@@ -51,7 +51,7 @@
     # in the model config wins): its variance is published in linear_acceleration_covariance;
     # y (lateral), not predicted by the pitch-plane model, gets (1000 m/s^2)^2.
     prediction_std: 0.1
-    # Add standard gravity to the published z (an upright IMU at rest reads +9.81);
-    # false: the dynamic acceleration vibtx predict writes (README "What the prediction
+    # Add standard gravity to the published z, never x (REP 145: an upright IMU at rest
+    # reads +9.81); false: the dynamic acceleration alone (README "What the prediction
     # message says").
-    include_gravity: false
+    include_gravity: true

@@ -8,6 +8,8 @@ and pass each through :func:`vibtx_ros.signal.alignment.clean_samples`, the one 
 the rules for bad samples live (non-finite or absurd values, reversed stamps,
 backwards jumps, reordering, duplicates). Each topic becomes a :class:`Stream`: its
 kept samples and their :class:`~vibtx_ros.signal.alignment.ChannelStats` counters.
+A recorded prediction is read as the seat's dynamic acceleration: gravity removed where
+the bag's record or its data says it is there (:mod:`vibtx_ros.analysis.recorded_gravity`).
 
 Stamps are in s; values in the fields' SI units.
 """
@@ -23,6 +25,7 @@ import numpy as np
 
 from vibtx_ros import bagio
 from vibtx_ros.analysis.params import AnalysisParams
+from vibtx_ros.analysis.recorded_gravity import recorded_gravity, without_gravity
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, SignalError
@@ -265,6 +268,9 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
                 warnings.append(f'recorded prediction {topic!r} has {len(st)} usable '
                                 'messages; predicting offline instead')
                 continue
+        if roles[topic] == 'recorded_prediction':
+            st, notes = without_gravity(st, req.fields[topic][0], _custom_gravity(path))
+            warnings += notes
         streams[topic] = st
     if partial is None:
         for topic, st in streams.items():
@@ -275,6 +281,14 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
     axes = _axis_streams({t: data[t] for t in data.topics if t not in data.missing},
                          sources, params.max_gap_s)
     return Inputs(streams, partial, missing, warnings, axes)
+
+
+def _custom_gravity(path: Path) -> bool | None:
+    """Return what the bag's ``custom_data`` says of its prediction's gravity (None: none)."""
+    try:
+        return recorded_gravity(bagio.bag_summary(path).custom)
+    except BagError:
+        return None
 
 
 def topics_read(model: Model, prediction: str) -> tuple[dict[str, list[str]], dict[str, str]]:
@@ -378,7 +392,7 @@ def from_memory(streams: Mapping[str, StampedSeries], model: Model, params: Anal
     """
     req = requests(model, params.prediction)
     roles, types = req.roles, req.types
-    got = {}
+    got, warnings = {}, []
     for topic, fields in req.fields.items():
         item = next((streams[k] for k in (topic, '/' + topic, topic.lstrip('/'))
                      if k in streams), None)
@@ -397,5 +411,9 @@ def from_memory(streams: Mapping[str, StampedSeries], model: Model, params: Anal
                 continue
             raise BagError(f'{name}: topic {topic!r} has {len(st)} usable samples '
                            f'(given {st.read}, dropped {_dropped(st)})')
+        if roles[topic] == 'recorded_prediction':  # live topics: no record, the data says
+            st, notes = without_gravity(st, fields[0], None)
+            warnings += notes
         got[topic] = st
-    return Inputs(got, axes=_axis_streams(streams, _axis_sources(model), params.max_gap_s))
+    return Inputs(got, warnings=warnings,
+                  axes=_axis_streams(streams, _axis_sources(model), params.max_gap_s))

@@ -2,9 +2,11 @@
 """
 The predicted seat acceleration an analysis compares with the measured one.
 
-Either the prediction the seat_predictor node recorded in the bag (``seat/accel_predicted``),
-compared once it has settled, or one computed offline from the gridded inputs by a
-:data:`Predictor` (by default :func:`default_predictor`, the predictor engine itself).
+Either the prediction the seat_predictor node recorded in the bag (``seat/accel_predicted``,
+read as the dynamic acceleration: gravity removed where the recording carries it,
+:mod:`vibtx_ros.analysis.recorded_gravity`), compared once it has settled, or one
+computed offline from the gridded inputs by a :data:`Predictor` (by default
+:func:`default_predictor`, the predictor engine itself).
 
 Accelerations are in m/s^2, times in s, rates in Hz.
 """

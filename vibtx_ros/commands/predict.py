@@ -5,7 +5,8 @@
 The output bag is a copy of every message of the input bag (same topics, QoS
 profiles, message definitions, ``custom_data``) plus the model's prediction topics
 (``seat/accel_predicted``, ``sensor_msgs/msg/Imu``, ``linear_acceleration.z`` vertical and
-``.x`` fore-aft, m/s^2; ``floor/accel_predicted``: every output), computed by the
+``.x`` fore-aft, m/s^2, standard gravity on z unless ``--no-include-gravity`` (REP 145, the
+node's ``include_gravity``); ``floor/accel_predicted``: every output), computed by the
 same engine and in the same way the seat_predictor node does
 (:func:`vibtx_ros.engine.predictor.replay_outputs`) and serialized by the same codec, so the
 messages equal the node's. It is written with zstd-compressed MCAP chunks by
@@ -27,6 +28,7 @@ from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.jobs.bag_prediction import PredictionRun, predict_bag
 from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.engine.predictor import FRAME_ID, SETTINGS, PredictorParams
+from vibtx_ros.engine.predictor_settings import INCLUDE_GRAVITY
 from vibtx_ros.resources import config_path
 from vibtx_ros.settings import Table
 
@@ -55,15 +57,17 @@ def options() -> Table:
     Return the settings ``vibtx predict`` takes: the seat_predictor's, under the same names.
 
     Every engine setting (:data:`vibtx_ros.engine.predictor.SETTINGS`) but the exposure time (a
-    bag of predictions has no exposure), and ``frame_id``.
+    bag of predictions has no exposure), ``frame_id`` and ``include_gravity``
+    (``--include-gravity`` / ``--no-include-gravity``, REP 145's default as the node's).
     """
-    return Table('vibtx predict', [*SETTINGS.without('exposure_s'), FRAME_ID], SETTINGS.rules)
+    return Table('vibtx predict', [*SETTINGS.without('exposure_s'), FRAME_ID, INCLUDE_GRAVITY],
+                 SETTINGS.rules)
 
 
 def run(args) -> int:
     """Run ``vibtx predict``."""
     values = options().from_args(args)
-    frame_id = values.pop('frame_id')
+    frame_id, gravity = values.pop('frame_id'), values.pop('include_gravity')
     params = PredictorParams(**values)
     bag_config.resolve(args, [args.bag], checked=False)
     inputs = [args.bag, config_path(args.config).resolve()]
@@ -71,7 +75,7 @@ def run(args) -> int:
         bag_config.check(args, [args.bag])
         res = predict_bag(args.bag, load_model(args.config), output.path, config=args.config,
                           params=params, storage=args.storage, compression=args.compression,
-                          frame_id=frame_id)
+                          frame_id=frame_id, include_gravity=gravity)
         output.commit()
     _print(args.out, res)
     return 0

@@ -18,8 +18,8 @@ from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_INPUT_RATE_HZ, MAX_LATENCY
 from vibtx_ros.signal.highpass import DC_WINDOW_S
 from vibtx_ros.signal.iso2631 import EXPOSURE_S, FULL_BAND_FS_HZ, MIN_FS_HZ
 
-__all__ = ['FRAME_ID', 'INPUT_QOS', 'INPUT_TIMEOUT_S', 'MODEL_CONFIG', 'NODE_SETTINGS',
-           'SETTINGS', 'STARTUP_GRACE_S', 'PredictorParams']
+__all__ = ['FRAME_ID', 'INCLUDE_GRAVITY', 'INPUT_QOS', 'INPUT_TIMEOUT_S', 'MODEL_CONFIG',
+           'NODE_SETTINGS', 'SETTINGS', 'STARTUP_GRACE_S', 'PredictorParams']
 
 
 def _gap_within_latency(v) -> tuple[str, str] | None:
@@ -78,6 +78,10 @@ INPUT_QOS = Setting('input_qos', 'sensor_data',
                     'reader queue)', choices=('sensor_data', 'reliable'))
 FRAME_ID = Setting('frame_id', 'seat', 'header.frame_id of the published predictions',
                    runtime=True, max_len=256)
+INCLUDE_GRAVITY = Setting('include_gravity', True, 'Add standard gravity (9.80665 m/s^2) to '
+                          'the predicted z (never x), as an upright accelerometer at rest '
+                          'reads (REP 145); false: the dynamic acceleration alone (a bag '
+                          'written by vibtx predict records which in its custom_data)')
 STARTUP_GRACE_S = Setting('startup_grace_s', 5.0, 'Start-up grace: an input never heard is '
                           'STALE (waiting for its first message), an ERROR only once this has '
                           'passed while another input arrives', 's', 0.0, 3600.0)
@@ -101,8 +105,6 @@ NODE_SETTINGS = Table('seat_predictor', [
             'without its own std in the model config, published as its variance in '
             'linear_acceleration_covariance (a stated default, not a measured error; '
             'unpredicted axes such as y: (1000 m/s^2)^2)', 'm/s^2', 1e-6, 100.0),
-    Setting('include_gravity', False, 'Add standard gravity (9.80665 m/s^2) to the '
-            'published z (never x), as an upright accelerometer at rest reads; false: the '
-            'dynamic acceleration vibtx predict writes'),
+    INCLUDE_GRAVITY,
 ], rules=[*SETTINGS.rules, _some_model])
 """The seat_predictor node's parameters: :data:`SETTINGS` and the node's own."""

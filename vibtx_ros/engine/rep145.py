@@ -19,10 +19,14 @@ unknown in the way the type defines (its message comments and REP 145):
   (y, lateral: a pitch-plane model has no roll) is 0 with the variance
   :data:`UNPREDICTED_VARIANCE`, (1000 m/s^2)^2, so a fusion filter gives it no weight.
   The off-diagonal terms are 0 (the axes' errors are taken as uncorrelated).
-* gravity: ``include_gravity`` (default false) adds :data:`STANDARD_GRAVITY` to z, the
-  reading of an upright accelerometer at rest, for consumers that expect it; false keeps
-  the dynamic acceleration that ``vibtx predict`` writes and ``vibtx analyze`` reads
-  (README "What the prediction message says").
+* gravity: ``include_gravity`` (default true, as REP 145 says) adds
+  :data:`STANDARD_GRAVITY` to z (never x), the reading of an upright accelerometer at
+  rest (:func:`with_gravity`: the node and ``vibtx predict`` add it alike, so both write
+  the same bits); false keeps the dynamic acceleration alone. ``vibtx predict`` records
+  the setting in the bag's ``custom_data`` (``vibtx.predict``); reading a recorded
+  prediction back as the seat's dynamic acceleration, the analysis removes g where that
+  record, or for a bag without it the data (a mean near g on z), says it is there
+  (:mod:`vibtx_ros.analysis.recorded_gravity`; README "What the prediction message says").
 
 ROS-free: the field names and constants, which topic carries which output
 (:func:`prediction_topics`) and the message template (:func:`prediction_template`) the
@@ -41,7 +45,7 @@ if TYPE_CHECKING:
 
 __all__ = ['AXES', 'PREDICTION_STD', 'STANDARD_GRAVITY', 'UNPREDICTED_VARIANCE',
            'PredictedTopic', 'covariance', 'imu_constants', 'prediction_template',
-           'prediction_topics']
+           'prediction_topics', 'with_gravity']
 
 STANDARD_GRAVITY = 9.80665
 """Standard gravity, m/s^2 (ISO 80000-3)."""
@@ -162,6 +166,31 @@ def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
     return tuple(topics)
 
 
+def with_gravity(pt: PredictedTopic, y, include_gravity: bool):
+    """
+    Return one topic's prediction rows as published: g added to its z fields when asked.
+
+    Parameters
+    ----------
+    pt : PredictedTopic
+        The topic (:attr:`PredictedTopic.vertical`: its z fields).
+    y : numpy.ndarray
+        ``(n, len(pt.fields))`` predicted dynamic accelerations, m/s^2.
+    include_gravity : bool
+        Add :data:`STANDARD_GRAVITY` to the z fields (REP 145's upright accelerometer).
+
+    Returns
+    -------
+    numpy.ndarray
+        ``y`` itself when nothing is added, else a copy with the z columns ``+ g``.
+    """
+    if not include_gravity or not pt.vertical:
+        return y
+    y = y.copy()
+    y[:, list(pt.vertical)] += STANDARD_GRAVITY
+    return y
+
+
 def prediction_template(model: Model, typestore, frame_id: str, *,
                         prediction_std: float | None = None, topic: str | None = None):
     """
@@ -169,14 +198,14 @@ def prediction_template(model: Model, typestore, frame_id: str, *,
 
     One definition for the seat_predictor node and ``vibtx predict``: a
     ``sensor_msgs/msg/Imu`` carrying, for each output on the topic
-    (:func:`prediction_topics`), the predicted *dynamic* acceleration (no gravity, no
-    DC) of the upright point on its field (``seat/accel_predicted``: the seat's vertical on
-    ``linear_acceleration.z``, its fore-aft on ``.x``; the measured seat's mounting does
-    not apply); an axis no output predicts (y: the pitch-plane model has no lateral
-    motion) is 0 with the variance :data:`UNPREDICTED_VARIANCE`;
-    orientation and angular velocity have no estimate (``covariance[0] = -1``); a
-    predicted axis' variance is its output's ``std ** 2``, else ``prediction_std ** 2``
-    (this module's conventions).
+    (:func:`prediction_topics`), the predicted acceleration (no DC; gravity on z as
+    :func:`with_gravity` adds it) of the upright point on its field
+    (``seat/accel_predicted``: the seat's vertical on ``linear_acceleration.z``, its
+    fore-aft on ``.x``; the measured seat's mounting does not apply); an axis no output
+    predicts (y: the pitch-plane model has no lateral motion) is 0 with the variance
+    :data:`UNPREDICTED_VARIANCE`; orientation and angular velocity have no estimate
+    (``covariance[0] = -1``); a predicted axis' variance is its output's ``std ** 2``, else
+    ``prediction_std ** 2`` (this module's conventions).
 
     Parameters
     ----------

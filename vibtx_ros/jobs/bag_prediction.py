@@ -8,8 +8,12 @@ profiles, message definitions, ``custom_data``) plus the model's prediction topi
 ``sensor_msgs/msg/Imu``, the seat's vertical on ``linear_acceleration.z`` and its fore-aft
 on ``.x``, m/s^2; ``floor/accel_predicted`` for the floor under the seat, as the config
 declares), every output computed by the same engine and in the same way the seat_predictor
-node does (:func:`vibtx_ros.engine.predictor.replay_outputs`) and serialized by the same codec,
-so the messages equal the node's. Used by ``vibtx predict`` and the main job.
+node does (:func:`vibtx_ros.engine.predictor.replay_outputs`), gravity added to z alike
+(``include_gravity``, :func:`vibtx_ros.engine.rep145.with_gravity`), and serialized by the
+same codec, so the messages equal the node's. The copy's ``custom_data`` ``vibtx.predict``
+records ``include_gravity``: what the analysis reads back
+(:mod:`vibtx_ros.analysis.recorded_gravity`). Used by ``vibtx predict`` (REP 145's default:
+gravity included) and the main job (the dynamic acceleration its analysis reads).
 """
 
 from __future__ import annotations
@@ -28,7 +32,7 @@ from vibtx_ros.errors import BagError
 from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.engine.predictor import PredictorParams, replay_outputs
-from vibtx_ros.engine.rep145 import prediction_template, prediction_topics
+from vibtx_ros.engine.rep145 import prediction_template, prediction_topics, with_gravity
 from vibtx_ros.signal.skew import correct_skew
 
 __all__ = ['PREDICTION_QOS', 'PredictionRun', 'predict_bag']
@@ -76,7 +80,7 @@ class PredictionRun:
 
 def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None = None,
                 storage: str = 'mcap', compression: str | None = None,
-                frame_id: str = 'seat') -> PredictionRun:
+                frame_id: str = 'seat', include_gravity: bool = True) -> PredictionRun:
     """
     Replay ``bag`` through the predictor and write a copy with the prediction.
 
@@ -99,6 +103,9 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
         Output compression (:class:`vibtx_ros.bagio.BagWriter`).
     frame_id : str
         ``header.frame_id`` of the predictions.
+    include_gravity : bool
+        Add standard gravity to the predicted z fields (REP 145, the node's default);
+        recorded in ``custom_data`` ``vibtx.predict``.
 
     Returns
     -------
@@ -125,9 +132,10 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
     custom = dict(bagio.bag_summary(src).custom)
     custom['vibtx.predict'] = dumps({'input': str(src), 'config': str(config),
                                      'model': model.name, 'frame_id': frame_id,
+                                     'include_gravity': bool(include_gravity),
                                      'predictions': int(len(y))}, indent=None)
     copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
-                                  custom, frame_id)
+                                  custom, (frame_id, bool(include_gravity)))
     carried = tuple(', '.join(f'{model.outputs[k].name} ({model.outputs[k].axis})'
                               for k in pt.columns) + f' on {pt.topic}'
                     for pt in prediction_topics(model))
@@ -230,15 +238,20 @@ def _serialized(template, t: np.ndarray, Y: np.ndarray, chunk: int = 4096):
 
 
 def _copy_with(src: Path, dst: Path, model, t, Y, storage: str, compression,
-               custom: dict, frame_id: str) -> tuple[int, int]:
-    """Copy ``src`` to the new bag ``dst``, the predictions merged in by receive time."""
+               custom: dict, header: tuple[str, bool]) -> tuple[int, int]:
+    """
+    Copy ``src`` to the new bag ``dst``, the predictions merged in by receive time.
+
+    ``header``: the predictions' ``frame_id`` and whether g is added to z.
+    """
+    frame_id, include_gravity = header
     store = get_typestore(Stores.ROS2_JAZZY)
     topics = prediction_topics(model)
     names = [pt.topic if pt.topic.startswith('/') else '/' + pt.topic for pt in topics]
     sec, nsec = split_stamps(t, names[0])
     pred_ns = (sec * 1_000_000_000 + nsec).tolist()
     templates = [prediction_template(model, store, frame_id, topic=pt.topic) for pt in topics]
-    pred_raw = [_serialized(tp, t, Y[:, list(pt.columns)])
+    pred_raw = [_serialized(tp, t, with_gravity(pt, Y[:, list(pt.columns)], include_gravity))
                 for tp, pt in zip(templates, topics, strict=True)]
     n = replaced = k = 0
     with BagWriter(dst, storage=storage, compression=compression, custom_data=custom) as w:

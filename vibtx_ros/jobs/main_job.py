@@ -189,7 +189,9 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
         if bag is None:
             bag = _simulate(model.config, Path(tmp) / 'simulated')
         say(f'bag {printable(bag)} ({origin})')
-        pred = predict_bag(bag, model, work / 'predicted', config=config)
+        # the dynamic acceleration (recorded so in custom_data): what its analysis compares
+        pred = predict_bag(bag, model, work / 'predicted', config=config,
+                           include_gravity=False)
     say(f'predictor: {pred.predictions} seat predictions -> {printable(out / "predicted")}')
     analysis = analyze_to_folder(work / 'predicted', model, work, params, plots=plots,
                                  shown=out / 'predicted', source_bag=bag, keep_partial=False,

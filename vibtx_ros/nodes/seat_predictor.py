@@ -49,7 +49,7 @@ from vibtx_ros.nodes.rclpy_helpers import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SEN
                                     qos_events, spin_node, steady_timer, unknown_parameters,
                                     warn_params_files)
 from vibtx_ros.engine.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
-from vibtx_ros.engine.rep145 import STANDARD_GRAVITY
+from vibtx_ros.engine.rep145 import with_gravity
 
 if TYPE_CHECKING:
     from vibtx_ros.signal.iso2631 import Exposure
@@ -395,10 +395,7 @@ class SeatPredictorWiring:
                             for pt in self._topics]
         stamps = t.tolist()
         for pt, writer, pub in zip(self._topics, self._writer, self._pubs, strict=True):
-            y = Y[:, list(pt.columns)]
-            if self.include_gravity and pt.vertical:  # an upright accelerometer (REP 145)
-                y = y.copy()
-                y[:, list(pt.vertical)] += STANDARD_GRAVITY
+            y = with_gravity(pt, Y[:, list(pt.columns)], self.include_gravity)  # REP 145
             publish = pub.publish
             for raw in writer.messages(stamps, y.tolist()):
                 publish(raw)
