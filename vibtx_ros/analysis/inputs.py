@@ -269,7 +269,9 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
                                 'messages; predicting offline instead')
                 continue
         if roles[topic] == 'recorded_prediction':
-            st, notes = without_gravity(st, req.fields[topic][0], _custom_gravity(path))
+            said = _custom_gravity(path)
+            st, notes = without_gravity(st, req.fields[topic][0], said,
+                                        _settle_s(model, params, st) if said is None else 0.0)
             warnings += notes
         streams[topic] = st
     if partial is None:
@@ -289,6 +291,17 @@ def _custom_gravity(path: Path) -> bool | None:
         return recorded_gravity(bagio.bag_summary(path).custom)
     except BagError:
         return None
+
+
+def _settle_s(model: Model, params: AnalysisParams, st: Stream) -> float:
+    """Return the start of a recorded prediction not compared, s (analysis/prediction.py)."""
+    if params.settle_s is not None:
+        return params.settle_s
+    from vibtx_ros.engine.predictor import model_settling_s  # noqa: PLC0415 - the engine
+
+    a, b = st.span()
+    rate = (len(st) - 1) / (b - a) if b > a else 1.0
+    return model_settling_s(model, rate) + 2.0 * params.dc_window_s
 
 
 def topics_read(model: Model, prediction: str) -> tuple[dict[str, list[str]], dict[str, str]]:
@@ -412,7 +425,7 @@ def from_memory(streams: Mapping[str, StampedSeries], model: Model, params: Anal
             raise BagError(f'{name}: topic {topic!r} has {len(st)} usable samples '
                            f'(given {st.read}, dropped {_dropped(st)})')
         if roles[topic] == 'recorded_prediction':  # live topics: no record, the data says
-            st, notes = without_gravity(st, fields[0], None)
+            st, notes = without_gravity(st, fields[0], None, _settle_s(model, params, st))
             warnings += notes
         got[topic] = st
     return Inputs(got, warnings=warnings,

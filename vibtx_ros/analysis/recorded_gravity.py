@@ -13,10 +13,12 @@ the transmissibility analyzer's live window) it removes g where the recording ha
   ``include_gravity``; a record without the key predates the setting: no gravity);
 * a recording without that record (``ros2 bag record`` of the node, the live topics) is
   judged from its data: a prediction computed from DC-blocked inputs has a mean near
-  zero, so a z mean within :data:`GRAVITY_BAND` of :data:`STANDARD_GRAVITY` over the
-  recorded samples means gravity is included (removed, with a warning naming the mean);
-  a mean near neither is read as recorded, with a warning. Nothing is removed unless the
-  record or the data says so.
+  zero once settled, so a z mean within :data:`GRAVITY_BAND` of :data:`STANDARD_GRAVITY`
+  over the samples the analysis compares (after the model's and the node's DC blocker's
+  settling from the first sample: the blocker's start moves the mean by metres per
+  second squared in its first seconds) means gravity is included (removed, with a
+  warning naming the mean); a mean near neither is read as recorded, with a warning.
+  Nothing is removed unless the record or the data says so.
 
 Subtracting the constant ``STANDARD_GRAVITY`` from ``z + STANDARD_GRAVITY`` gives back
 ``z`` to within the rounding of the addition (a few 1e-15 m/s^2).
@@ -66,7 +68,7 @@ def recorded_gravity(custom: Mapping[str, str] | None) -> bool | None:
     return bool(record.get('include_gravity', False))
 
 
-def without_gravity(stream, field: str, recorded: bool | None):
+def without_gravity(stream, field: str, recorded: bool | None, settle_s: float = 0.0):
     """
     Return a recorded prediction's stream as the dynamic acceleration, and what was found.
 
@@ -78,6 +80,9 @@ def without_gravity(stream, field: str, recorded: bool | None):
         The message field read (``'linear_acceleration.z'``: only a z field carries g).
     recorded : bool or None
         What the bag's record says (:func:`recorded_gravity`); None: judge from the data.
+    settle_s : float
+        Judging from the data, the mean is taken from the first stamp plus this on (the
+        rows the analysis compares), or over the last half when that leaves fewer.
 
     Returns
     -------
@@ -90,11 +95,10 @@ def without_gravity(stream, field: str, recorded: bool | None):
         return stream, []
     warnings = []
     if recorded is None:
-        v = stream.values[:, 0]
-        mean = float(np.mean(v[np.isfinite(v)])) if np.isfinite(v).any() else 0.0
+        mean, n, span = _settled_mean(stream, settle_s)
         where = (f'recorded prediction {stream.topic!r} ({field}) has no vibtx.predict record '
-                 f'of its gravity and a mean of {mean:.3f} m/s^2 over its {len(stream)} '
-                 'samples')
+                 f'of its gravity and a mean of {mean:.3f} m/s^2 over {n} samples '
+                 f'({span})')
         if abs(mean - STANDARD_GRAVITY) > GRAVITY_BAND:
             if abs(mean) > GRAVITY_BAND:
                 warnings.append(f'{where}: neither near 0 (dynamic) nor near '
@@ -105,3 +109,14 @@ def without_gravity(stream, field: str, recorded: bool | None):
                         'm/s^2 removed')
     clean = replace(stream.clean, values=stream.clean.values - STANDARD_GRAVITY)
     return replace(stream, clean=clean), warnings
+
+
+def _settled_mean(stream, settle_s: float) -> tuple[float, int, str]:
+    """Return the mean of the settled samples, their number and what they span."""
+    t, v = stream.stamps, stream.values[:, 0]
+    keep = t >= t[0] + settle_s
+    what = f'from {settle_s:.1f} s after its first on'
+    if keep.sum() < max(2, len(t) // 2):
+        keep, what = t >= t[len(t) // 2], 'its second half'
+    keep &= np.isfinite(v)
+    return (float(np.mean(v[keep])) if keep.any() else 0.0), int(keep.sum()), what
