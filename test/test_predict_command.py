@@ -26,6 +26,7 @@ from vibtx_ros.cli import main
 from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, load_predictor_model
 
 BAG = REPO / 'bags' / 'tractor'
+G = 9.80665
 STORE = get_typestore(Stores.ROS2_JAZZY)
 SIMULATED = json.loads(yaml.safe_load((BAG / 'metadata.yaml').read_text())[
     'rosbag2_bagfile_information']['custom_data']['vibtx.simulate'])
@@ -93,7 +94,9 @@ def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
             assert list(msg.linear_acceleration_covariance) == [0.1 ** 2, 0, 0, 0, 1e6, 0,
                                                                 0, 0, 0.1 ** 2]
             assert msg.linear_acceleration.y == 0 and np.isfinite(msg.linear_acceleration.x)
-            pred.append((st, msg.linear_acceleration.z))
+            # REP 145, the default include_gravity: g added to z (with the DC blocker off
+            # the inputs' own gravity passes too, as it does into the measured seat)
+            pred.append((st, msg.linear_acceleration.z - G))
     t_ns = np.array([s for s, _ in pred])
     fs = FS
     # one prediction per grid row of the inputs, from the first one on

@@ -133,7 +133,7 @@ def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, roa
                  str(out), '--sample-rate', str(rate)]) == 0
     got = bagio.read_fields(out, {'seat/accel_predicted': ['linear_acceleration.z']})
     pt = got['seat/accel_predicted'].stamps
-    py = got['seat/accel_predicted'].values[:, 0]
+    py = got['seat/accel_predicted'].values[:, 0] - G   # REP 145 (include_gravity): g on z
     pred = SeatPredictor(load_model('rear_mounted_axle_frame'),
                          PredictorParams(fs=rate))
     settled = pt >= raw.t[0] + pred.settling_times()['start_s']

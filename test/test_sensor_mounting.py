@@ -94,7 +94,7 @@ def _predict(tmp_path, bag, config, tag) -> tuple[np.ndarray, np.ndarray]:
                  '--fs', str(FS)]) == 0
     got = bagio.read_fields(out, {'seat/accel_predicted': ['linear_acceleration.z']})
     s = got['seat/accel_predicted']
-    return s.stamps, s.values[:, 0]
+    return s.stamps, s.values[:, 0] - G   # REP 145: g on z by default; the dynamic compared
 
 
 @pytest.fixture(scope='module')
@@ -250,7 +250,7 @@ def test_vibtx_simulate_records_the_readme_mounting_and_predict_reads_it(tmp_pat
     out = tmp_path / 'pred'
     assert main(['predict', str(bag), '--config', cfg, '--out', str(out), '--fs', '200']) == 0
     pred = bagio.read_fields(out, {'seat/accel_predicted': ['linear_acceleration.z']})
-    t, y = pred['seat/accel_predicted'].stamps, pred['seat/accel_predicted'].values[:, 0]
+    t, y = pred['seat/accel_predicted'].stamps, pred['seat/accel_predicted'].values[:, 0] - G
     start = SeatPredictor(load_model(cfg), PredictorParams(fs=200.0)).settling_times()
     ok = t >= t[0] + start['start_s']
     sim = load_model(cfg, reduce=False)

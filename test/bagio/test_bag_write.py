@@ -162,6 +162,7 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
     custom = dict(info['custom_data'])
     provenance = json.loads(custom.pop('vibtx.predict'))
     assert custom == meta_in['custom_data'] and provenance['model'] == 'rear_mounted'
+    assert provenance['include_gravity'] is True    # REP 145, the default
     conns_in, msgs_in = _reader_conns(src)
     conns_out, msgs_out = _reader_conns(out)
     for topic, c in conns_in.items():
@@ -177,7 +178,8 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
         assert [q.durability for q in conns_out[name].ext.offered_qos_profiles
                 ] == [QosDurability.VOLATILE]
     # The predictions: replay of the input, serialized as the node publishes them, each
-    # topic with its outputs' columns (the seat: z vertical, x fore-aft; the floor: z)
+    # topic with its outputs' columns (the seat: z vertical, x fore-aft; the floor: z),
+    # standard gravity added to the z fields (REP 145, the default include_gravity)
     req = {i.topic: [ch.field for ch in i.channels] for i in model.inputs}
     data = bagio.read_fields(src, req)
     t, Y, _ = replay_outputs(model, {k: data[k] for k in req}, PredictorParams(fs=250.0))
@@ -185,8 +187,12 @@ def test_predict_output_is_small_and_keeps_qos_custom_data_and_definitions(tmp_p
     np.testing.assert_array_equal(Y[:, 0], y1)  # the first output: the seat, as before
     store = get_typestore(Stores.ROS2_JAZZY)
     for name, pt in zip(names, topics, strict=True):
+        y = Y[:, list(pt.columns)].copy()
+        for i, f in enumerate(pt.fields):
+            if f.endswith('.z'):
+                y[:, i] += 9.80665
         want = list(prediction_template(model, store, 'seat', topic=pt.topic).messages(
-            t.tolist(), Y[:, list(pt.columns)].tolist()))
+            t.tolist(), y.tolist()))
         assert [m[2] for m in msgs_out if m[0] == name] == want, name
 
 
