@@ -2,13 +2,15 @@
 """
 The prediction read as a generic consumer reads a ``sensor_msgs/Imu`` (issue 28, REP 145).
 
-Two seat_predictors (``/dyn``: the defaults; ``/grav``: ``include_gravity:=true``,
+Two seat_predictors (``/grav``: the defaults; ``/dyn``: ``include_gravity:=false``,
 ``prediction_std:=0.2``) hear the same wheel inputs (their input topics remapped to one
-pair). A consumer that knows only the message definition checks every field against
-its documented meaning: ``covariance[0] == -1`` means "no estimate, disregard"; an
-all-zero covariance would mean "unknown"; a variance on the diagonal weighs the axis.
-Truths: the message comments of ``sensor_msgs/msg/Imu``, standard gravity 9.80665 m/s^2,
-and the ``/dyn`` node's own z (the ``/grav`` z must be it plus g at every stamp).
+pair). A consumer that knows only the message definition checks every field of the
+default's against its documented meaning: ``covariance[0] == -1`` means "no estimate,
+disregard"; an all-zero covariance would mean "unknown"; a variance on the diagonal weighs
+the axis; REP 145: an upright accelerometer at rest reads +g on z (and none on x).
+Truths: the message comments of ``sensor_msgs/msg/Imu``, REP 145, standard gravity
+9.80665 m/s^2, and the ``/dyn`` node's own z (the default's z must be it plus g at every
+stamp).
 ``seat/exposure`` is read by key, as PlotJuggler and Foxglove read a DiagnosticArray.
 """
 
@@ -46,8 +48,8 @@ def heard():
     exposure = []
     deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
     try:
-        start_predictor(group, *COMMON, '-r', '__ns:=/dyn')
-        start_predictor(group, *COMMON, '-r', '__ns:=/grav', '-p', 'include_gravity:=true',
+        start_predictor(group, *COMMON, '-r', '__ns:=/grav')     # the defaults: REP 145
+        start_predictor(group, *COMMON, '-r', '__ns:=/dyn', '-p', 'include_gravity:=false',
                         '-p', 'prediction_std:=0.2')
         for ns, out in msgs.items():
             probe.node.create_subscription(Imu, f'{ns}/seat/accel_predicted', out.append, deep)
@@ -80,8 +82,8 @@ def _stamp(m):
 
 def test_every_field_means_what_the_type_says(heard):
     msgs, _ = heard
-    assert len(msgs['/dyn']) > 300, len(msgs['/dyn'])
-    for m in msgs['/dyn']:
+    assert len(msgs['/grav']) > 300, len(msgs['/grav'])
+    for m in msgs['/grav']:   # the default node's
         # no orientation, no angular velocity: element 0 = -1, "disregard the estimate"
         assert m.orientation_covariance[0] == -1.0
         assert m.angular_velocity_covariance[0] == -1.0
@@ -100,26 +102,30 @@ def test_every_field_means_what_the_type_says(heard):
         assert var_y >= 1e6 * var_z
         assert np.isfinite(m.linear_acceleration.z) and np.isfinite(m.linear_acceleration.x)
         assert m.header.frame_id == 'seat'
-    # the default is the dynamic acceleration (no gravity): it swings about 0
-    z = np.array([m.linear_acceleration.z for m in msgs['/dyn']])
-    assert abs(z.mean()) < 0.5 * z.std() + 1e-3, (z.mean(), z.std())
+    # the default (REP 145): an upright accelerometer at rest reads +g on z, swinging
+    # about it; x (fore-aft) carries no gravity: it swings about 0
+    z = np.array([m.linear_acceleration.z for m in msgs['/grav']])
+    x = np.array([m.linear_acceleration.x for m in msgs['/grav']])
+    assert abs(z.mean() - G) < 0.5 * z.std() + 1e-3, (z.mean(), z.std())
+    assert abs(x.mean()) < 0.5 * x.std() + 1e-3, (x.mean(), x.std())
 
 
-def test_include_gravity_adds_g_and_the_stated_std(heard):
+def test_include_gravity_false_is_the_default_minus_g_with_the_stated_std(heard):
     msgs, _ = heard
-    dyn = {_stamp(m): m.linear_acceleration.z for m in msgs['/dyn']}
+    dyn = {_stamp(m): m for m in msgs['/dyn']}
     grav = {_stamp(m): m for m in msgs['/grav']}
     common = sorted(set(dyn) & set(grav))
     assert len(common) > 300, len(common)
-    dyn_x = {_stamp(m): m.linear_acceleration.x for m in msgs['/dyn']}
     for s in common:
-        assert grav[s].linear_acceleration.z == dyn[s] + G  # the same float operation
-        assert grav[s].linear_acceleration.x == dyn_x[s]    # gravity is on z only
-    m = grav[common[0]]
+        d = dyn[s].linear_acceleration
+        assert grav[s].linear_acceleration.z == d.z + G  # the same float operation
+        assert grav[s].linear_acceleration.x == d.x      # gravity is on z only
+    m = dyn[common[0]]
     assert m.linear_acceleration_covariance[8] == pytest.approx(0.2 ** 2, rel=1e-12)
     assert m.linear_acceleration_covariance[0] == pytest.approx(0.2 ** 2, rel=1e-12)
-    # an upright accelerometer at rest reads +g: the mean is g, not 0
-    assert np.mean([grav[s].linear_acceleration.z for s in common]) == pytest.approx(G, abs=1)
+    # include_gravity:=false: the dynamic acceleration, a mean of 0 rather than g
+    z = np.array([dyn[s].linear_acceleration.z for s in common])
+    assert abs(z.mean()) < 0.5 * z.std() + 1e-3, (z.mean(), z.std())
 
 
 def test_exposure_has_named_numeric_fields(heard):

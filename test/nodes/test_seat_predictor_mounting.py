@@ -27,6 +27,7 @@ from vibtx_ros.sim.simulator import simulate_scenario
 pytestmark = [pytest.mark.ros]
 CONFIG = 'tractor_axle_frame'
 FS = 200.0
+G = 9.80665   # standard gravity, m/s^2
 DC_WINDOW_S = 2.0   # the DC blocker settles in 3.6 s (20 s by default): a short stream
 TURNS = {'front_axle': Rotation.from_euler('zyx', [35.0, -20.0, 110.0], degrees=True),
          'rear_frame': Rotation.from_euler('xyz', [30.0, 15.0, 0.0], degrees=True)}
@@ -111,7 +112,8 @@ def test_node_from_turned_imus_with_gravity_from_the_orientation(procs, tmp_path
     assert 'front_axle' in out and 'zero norm at stamp' in out
     keys = [s for s in t_eng.tolist() if s in heard]
     assert len(keys) > 0.95 * len(t_eng), (len(keys), len(t_eng))
-    np.testing.assert_array_equal([heard[s] for s in keys], y_eng[np.isin(t_eng, keys)])
+    # the node's default include_gravity (REP 145): the engine's z plus g, the same float op
+    np.testing.assert_array_equal([heard[s] for s in keys], y_eng[np.isin(t_eng, keys)] + G)
 
 
 BAD = {

@@ -22,6 +22,7 @@ from vibtx_ros.sim.simulator import simulate_scenario
 pytestmark = [pytest.mark.ros]
 CONFIG = 'tractor_axle_frame'
 FS = 200.0
+G = 9.80665   # standard gravity, m/s^2
 DC_WINDOW_S = 2.0   # settles in 3.6 s (20 s by default): a short stream shows the settling
 
 
@@ -60,4 +61,5 @@ def test_node_from_raw_axle_and_frame_imus_is_the_engine_bit_for_bit(procs):
     heard = dict(probe.seat)
     keys = [s for s in t_eng.tolist() if s in heard]
     assert len(keys) > 0.95 * len(t_eng), (len(keys), len(t_eng))
-    np.testing.assert_array_equal([heard[s] for s in keys], y_eng[np.isin(t_eng, keys)])
+    # the node's default include_gravity (REP 145): the engine's z plus g, the same float op
+    np.testing.assert_array_equal([heard[s] for s in keys], y_eng[np.isin(t_eng, keys)] + G)

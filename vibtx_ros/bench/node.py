@@ -38,8 +38,9 @@ measured one at a time (the rest of the batch idles), since start-up (imports
 and model, CPU seconds) dominates.
 
 Checks: at 500 Hz (DC blocker off, ``dc_window_s:=0``: the inputs are constants,
-which it would remove) the predicted values are compared with the analytic step
-response of the node's own FIR to the constant inputs, ``y[j] = sum_c v_c
+which it would remove; ``include_gravity:=false``: the dynamic acceleration) the
+predicted values are compared with the analytic step response of the node's own FIR
+to the constant inputs, ``y[j] = sum_c v_c
 sum_{i<=j} h[i, c]`` (``j`` rows since the stream start; every trial starts
 from rest after the pause), to 1e-9 of its maximum; the echo's values must
 equal the inputs; no stamp may come twice. Times in the records: s per
@@ -352,7 +353,8 @@ class _Bench:
         else:
             argv = [sys.executable, '-m', 'vibtx_ros.bench.ros.predictor', '--ros-args',
                     '-p', f'model_config:={self.config}', '-p', f'fs:={float(rate)!r}',
-                    '-p', 'diagnostics_period:=0.5', '-p', 'dc_window_s:=0.0']
+                    '-p', 'diagnostics_period:=0.5', '-p', 'dc_window_s:=0.0',
+                    '-p', 'include_gravity:=false']
             extra = {'VIBTX_EXECUTOR': 'single' if variant == 'single' else 'events',
                      'VIBTX_CALLBACK': 'messages' if variant == 'messages' else 'node'}
         p = self.procs.start(argv, _env(domain, extra), lease)

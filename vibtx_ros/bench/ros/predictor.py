@@ -26,7 +26,7 @@ from rclpy.serialization import deserialize_message
 from vibtx_ros.bench.ros.spin import env_choice, spin_from_env
 from vibtx_ros.nodes.rclpy_helpers import field_getter, message_class, s_to_stamp
 from vibtx_ros.nodes.seat_predictor import SeatPredictorNode
-from vibtx_ros.engine.rep145 import prediction_template
+from vibtx_ros.engine.rep145 import prediction_template, with_gravity
 
 __all__ = ['CALLBACKS', 'MessagePathSeatPredictorNode', 'main', 'node_factory',
            'prediction_message']
@@ -66,7 +66,8 @@ class MessagePathSeatPredictorNode(SeatPredictorNode):
             self._msg_frame = self.frame_id
         for pt, msg, pub in zip(self._topics, self._msgs, self._pubs, strict=True):
             axes = [f.rsplit('.', 1)[1] for f in pt.fields]   # linear_acceleration.<axis>
-            for ti, row in zip(t.tolist(), Y[:, list(pt.columns)].tolist(), strict=True):
+            y = with_gravity(pt, Y[:, list(pt.columns)], self.include_gravity)  # as the node
+            for ti, row in zip(t.tolist(), y.tolist(), strict=True):
                 s_to_stamp(ti, msg.header.stamp)
                 for axis, v in zip(axes, row, strict=True):
                     setattr(msg.linear_acceleration, axis, v)
