@@ -34,8 +34,8 @@ Every input channel first goes through the DC blocker
 (:mod:`vibtx_ros.signal.highpass`, 10 s averages): gravity, bias, tilt and a
 load pin's static load never reach the model, and the prediction is the
 dynamic seat acceleration (no gravity; published and recorded with g on z by default,
-``include_gravity``: :func:`vibtx_ros.engine.rep145.with_gravity`). After the start the prediction settles
-for the model's own 1 % settling (:func:`model_settling_s`, from its slowest
+``include_gravity``: :func:`vibtx_ros.engine.rep145.with_gravity`). After the start the
+prediction settles for the model's own 1 % settling (:func:`model_settling_s`, from its slowest
 decay rate) plus the DC estimate's 20 s of history; after a reset (gap, stamp
 jump) for the model's settling (the DC blocker keeps its state). Predictions in those
 windows are returned and published, flagged (:attr:`SeatPredictor.settling`),
