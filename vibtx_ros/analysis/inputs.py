@@ -287,10 +287,15 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
 
 def _custom_gravity(path: Path) -> bool | None:
     """Return what the bag's ``custom_data`` says of its prediction's gravity (None: none)."""
+    from vibtx_ros.bagio.metadata import read_metadata  # noqa: PLC0415 - metadata.yaml only
+
     try:
-        return recorded_gravity(bagio.bag_summary(path).custom)
-    except BagError:
+        meta = read_metadata(Path(path)) or {}
+    except BagError:   # the reader has said what is wrong with it
         return None
+    custom = meta.get('custom_data') or {}
+    return recorded_gravity({str(k): str(v) for k, v in custom.items()}
+                            if isinstance(custom, Mapping) else None)
 
 
 def _settle_s(model: Model, params: AnalysisParams, st: Stream) -> float:
