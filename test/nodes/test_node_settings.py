@@ -12,6 +12,8 @@ seat_predictor in ``/lc2``) serve the SROS2 policy's check of every endpoint the
 
 import fnmatch
 
+import time
+
 import pytest
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import DescribeParameters, GetParameters, ListParameters, SetParameters
@@ -41,11 +43,18 @@ GIVEN = {'seat_predictor': {'model_config': 'tractor.yaml', 'fs': 250.0, 'max_ga
 def _call(probe, node, srv, name, request, timeout=60.0):
     cli = probe.node.create_client(srv, f'/{node}/{name}')
     assert cli.wait_for_service(timeout_sec=timeout), f'/{node}/{name} not up'
-    fut = cli.call_async(request)
     # the service is discovered when the node is built, but answered only once it spins
-    # (after its start-up work: the model, the IRs), which takes long on a loaded machine
-    assert probe.spin_until(fut.done, timeout), f'/{node}/{name}: no answer in {timeout} s'
-    return fut.result()
+    # (after its start-up work: the model, the IRs), which takes long on a loaded machine;
+    # a request sent before the server has matched the client's response reader is
+    # answered into the void (a DDS discovery race), so an unanswered request is sent
+    # again (idempotent here: reads, and a set that a read-only parameter refuses)
+    deadline = time.monotonic() + timeout
+    while True:
+        fut = cli.call_async(request)
+        if probe.spin_until(fut.done, min(10.0, max(0.1, deadline - time.monotonic()))):
+            return fut.result()
+        cli.remove_pending_request(fut)
+        assert time.monotonic() < deadline, f'/{node}/{name}: no answer in {timeout} s'
 
 
 @pytest.fixture(scope='module')

@@ -29,6 +29,7 @@ TRACTOR = ['-p', 'model_config:=tractor.yaml', '-p', f'fs:={FS}',
            '-p', 'diagnostics_period:=0.25']
 TOPICS = [('front_wheel/accel', Imu), ('rear_wheel/accel', Imu)]
 ERROR, WARN, OK = DiagnosticStatus.ERROR, DiagnosticStatus.WARN, DiagnosticStatus.OK
+STALE = DiagnosticStatus.STALE
 
 
 @pytest.fixture
@@ -134,6 +135,10 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     t = _play(probe, t, 1.5)
     for name in ('input front_wheel', 'input rear_wheel', 'stream'):
         seen = _during(probe, since, name)
+        # a window that closes after the play's end says so (STALE, 'inputs stopped'): the
+        # end of this test's stream, not its recovery
+        while seen and seen[-1][0] == STALE and 'inputs stopped' in seen[-1][1]:
+            seen = seen[:-1]
         assert seen[-2:] and all(lvl == OK for lvl, _ in seen[-2:]), (name, seen)
     values = {kv.key: kv.value for kv in probe.diag_status('input rear_wheel').values}
     assert int(values['nonfinite']) >= 1.5 * FS * 0.9   # the NaN burst is still counted
