@@ -91,10 +91,17 @@ def two_input_tf(m: float = SEAT_M):
     return signal.lti([CF, KF], den), signal.lti([CR, KR], den)
 
 
-def band_noise(n: int, fs: float, rng, f_hi: float = 40.0, rms: float = 1.0) -> np.ndarray:
-    """Gaussian noise low-passed at ``f_hi`` Hz (4th-order Butterworth), scaled to ``rms``."""
-    sos = signal.butter(4, f_hi, fs=fs, output='sos')
-    x = signal.sosfilt(sos, rng.standard_normal(n + 2000))[2000:]
+def band_noise(n: int, fs: float, rng, f_hi: float = 40.0, rms: float = 1.0, *,
+               f_lo: float | None = None, discard: int = 2000) -> np.ndarray:
+    """
+    Gaussian noise low-passed at ``f_hi`` Hz (band-passed from ``f_lo`` when given).
+
+    4th-order Butterworth, the first ``discard`` samples (the filter's start) dropped,
+    scaled to ``rms``.
+    """
+    sos = (signal.butter(4, f_hi, fs=fs, output='sos') if f_lo is None else
+           signal.butter(4, [f_lo, f_hi], btype='bandpass', fs=fs, output='sos'))
+    x = signal.sosfilt(sos, rng.standard_normal(n + discard))[discard:]
     return x * rms / np.std(x)
 
 

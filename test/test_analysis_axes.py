@@ -32,10 +32,7 @@ METER = 'meter'   # the weighting's filters started on the compared rows (module
 
 
 def _band(rng, n, lo, hi, rms):
-    import scipy.signal as ss
-    sos = ss.butter(4, [lo, hi], btype='bandpass', fs=FS, output='sos')
-    x = ss.sosfilt(sos, rng.standard_normal(n + 2000))[2000:]
-    return rms * x / np.std(x)
+    return band_noise(n, FS, rng, hi, rms, f_lo=lo)
 
 
 @pytest.fixture(scope='module')

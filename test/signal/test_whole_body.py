@@ -16,6 +16,7 @@ import math
 import numpy as np
 import pytest
 import scipy.signal as ss
+from analysis_support import band_noise
 from helpers.iso_weighting import KIND, K, sections
 from vibtx_ros.errors import SignalError
 from vibtx_ros.signal.iso2631 import exposure_metrics
@@ -55,9 +56,7 @@ def _truth(axes):
 
 
 def _band(rng, n, lo, hi, rms):
-    sos = ss.butter(4, [lo, hi], btype='bandpass', fs=FS, output='sos')
-    x = ss.sosfilt(sos, rng.standard_normal(n + 4000))[4000:]
-    return rms * x / np.std(x)
+    return band_noise(n, FS, rng, hi, rms, f_lo=lo, discard=4000)
 
 
 @pytest.fixture(scope='module')
