@@ -582,6 +582,75 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                          reduce=reduce)
     if not pm.names:
         raise ConfigError(f'{cfg["name"]}: no candidate parameters; name them with --params')
+    specs, warnings = _record_spectra(records, pm, settings)
+    # The data-alone noise (local polynomial method): the adequacy test and the
+    # model selection are judged against it, never against the fit's residual.
+    data_specs = [s.with_noise(s.data_noise) for s in specs]
+    prob = _Problem(pm, specs)
+    theta0 = pm.theta0.copy()
+    # Stage-1 noise: the smaller of two upper bounds, the conditioned spectrum (inflated by
+    # leakage where the FRF is sharp) and the residual at the model values (by a departure).
+    y_model = [y for _, _, y in prob.evaluate(theta0, [], False)]
+    prob.specs = [s.with_noise(np.minimum(s.noise, s.noise_from(y)))
+                  for s, y in zip(specs, y_model, strict=True)]
+    reasons: dict[int, str] = {}
+    idx = _informed(pm, prob.specs, named, reasons)
+    # Screening at the model values (stage-1 weights).
+    parts0 = prob.evaluate(theta0, idx, True)
+    cost_model = prob.cost(parts0)
+    keep = _screen(prob, idx, prob.stack(prob.specs, parts0, True), parts0, opts, reasons)
+    keep, phi, C, parts, info = _fit_rounds(prob, keep, theta0, parts0, opts, reasons)
+    theta_hat = theta0.copy()
+    theta_hat[keep] = np.exp(phi)
+    # Cost at the model values with the final weights, for the records.
+    cost_model_final = prob.cost(prob.evaluate(theta0, [], False))
+    cost_fit = prob.cost(parts) if keep else cost_model_final
+    estimates, corr, significant, wald, wald_limit = _estimates(pm, keep, theta0, theta_hat,
+                                                                phi, C, opts, reasons)
+    # Bands before (model) and with every estimate, judged against the data-alone noise.
+    prob_d = _Problem(pm, data_specs)
+    G_model = [G for G, _, _ in prob_d.evaluate(theta0, [], False)]
+    G_full = [G for G, _, _ in prob_d.evaluate(theta_hat, [], False)] if keep else G_model
+    rows = _bands(data_specs, G_model, opts)
+    full_rows = _bands(data_specs, G_full, opts)
+    flagged_before = _flags(rows, 'error_db', opts)
+    remaining_before = _remaining(rows, opts)
+    sel = _select(prob_d, keep, theta0, phi, rows, remaining_before, flagged_before, opts)
+    status, explanation = sel['status'], sel['explanation']
+    # Changed: only when the departure is explained (under model error the estimates
+    # follow the misfit; a partial explanation is named, with its values, as such).
+    changed = [n for n in significant if n in explanation] if status == 'explained' else []
+    for e in estimates:
+        e.changed = e.name in changed
+    extra = [n for n in significant if n not in explanation]
+    if extra and status == 'explained':
+        warnings.append(f'{", ".join(extra)} also moved beyond their intervals, but the '
+                        f'departure is explained without them')
+    _join_rows(rows, full_rows, sel['after'], flagged_before, remaining_before, opts)
+    adequacy = _adequacy_and_hint(rows, sel, opts, dict(zip(pm.names, theta0.tolist(),
+                                                            strict=True)), warnings)
+    sensitivity = _sensitivity(prob, theta_hat)
+    fast_err = pm.check(theta_hat, prob.specs[0].f, prob.specs[0].channels) if keep else 0.0
+    if fast_err > 1e-6:
+        warnings.append(f'the affine parameter path differs from a rebuild by {fast_err:.1e} '
+                        'at the estimate')
+    info.update(cost_model=cost_model_final, cost_model_stage1=cost_model, cost_fit=cost_fit,
+                wald=wald, wald_limit=wald_limit, nonaffine=[n for n, a in zip(
+                    pm.names, pm.affine, strict=True) if not a],
+                fast_path_error=fast_err, n_eval=prob.n_eval, n_jac=prob.n_jac,
+                select_n_eval=prob_d.n_eval, select_n_jac=prob_d.n_jac,
+                candidates=_candidates(sel), wall_s=time.perf_counter() - t_start,
+                segment_s=[s.plan.nperseg / s.fs for s in prob.specs],
+                averages=[s.plan.n_avg for s in prob.specs],
+                settle_s=[s.settle_s for s in prob.specs])
+    return UpdateResult(status, estimates, corr, changed, explanation, sel['values'], rows,
+                        [s.name for s in prob.specs], info, warnings, list(prob.specs),
+                        sensitivity, adequacy=adequacy, alternatives=sel['alternatives'])
+
+
+def _record_spectra(records: Sequence, pm: ParametricModel, settings: FitSettings
+                    ) -> tuple[list[FitSpectra], list[str]]:
+    """Return each record's fit spectra (settled inputs only) and the warnings of all."""
     all_channels = [ch.name for ch in pm.base.channels]
     specs, warnings = [], []
     for rec in records:
@@ -596,21 +665,19 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
         warnings += s.warnings + list(getattr(rec, 'warnings', []))
     if not specs:
         raise SignalError('no records to fit')
-    # The data-alone noise (local polynomial method): the adequacy test and the
-    # model selection are judged against it, never against the fit's residual.
-    data_specs = [s.with_noise(s.data_noise) for s in specs]
-    prob = _Problem(pm, specs)
-    p = len(pm.names)
-    theta0 = pm.theta0.copy()
-    # Stage-1 noise: the smaller of two upper bounds, the conditioned spectrum (inflated by
-    # leakage where the FRF is sharp) and the residual at the model values (by a departure).
-    y_model = [y for _, _, y in prob.evaluate(theta0, [], False)]
-    prob.specs = specs = [s.with_noise(np.minimum(s.noise, s.noise_from(y)))
-                          for s, y in zip(specs, y_model, strict=True)]
-    reasons: dict[int, str] = {}
+    return specs, warnings
+
+
+def _informed(pm: ParametricModel, specs: list[FitSpectra], named: bool,
+              reasons: dict[int, str]) -> list[int]:
+    """
+    Return the parameters whose sensitivity is not flat; say why of the others.
+
+    Raises ConfigError when a parameter the user named cannot be informed.
+    """
     flat = _sensitivity_norms(pm, specs)
     idx = []
-    for i in range(p):
+    for i in range(len(pm.names)):
         if flat[i] < FLAT:
             reasons[i] = (f'flat sensitivity: a change does not move the seat FRF in '
                           f'{specs[0].band_hz[0]:.2g}..{specs[0].band_hz[1]:.2g} Hz '
@@ -620,11 +687,19 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     if named and reasons:
         bad = ', '.join(f'{pm.names[i]}: {r}' for i, r in reasons.items())
         raise ConfigError(f'the records cannot inform {bad}')
-    # Screening at the model values (stage-1 weights).
-    parts0 = prob.evaluate(theta0, idx, True)
-    J0 = prob.stack(specs, parts0, True)
-    cost_model = prob.cost(parts0)
-    keep = _screen(prob, idx, J0, parts0, opts, reasons)
+    return idx
+
+
+def _fit_rounds(prob: _Problem, keep: list[int], theta0: np.ndarray, parts0,
+                opts: UpdateOptions, reasons: dict[int, str]):
+    """
+    Fit the kept parameters, re-weighting, and re-screen until every interval is narrow.
+
+    Returns ``(keep, phi, C, parts, info)``: the parameters estimated, their
+    log-estimates and sandwich covariance, the parts at the optimum (``parts0`` when
+    none is kept) and the fit's counters; ``prob.specs`` ends with the final weights.
+    """
+    pm = prob.pm
     phi = np.log(theta0[keep])
     info = {'stages': 0, 'nfev': 0, 'njev': 0}
     C = np.zeros((0, 0))
@@ -641,11 +716,12 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
             if stage + 1 == opts.stages:
                 break
             # Re-weight by the residual's PSD at this estimate, until it settles.
+            specs = prob.specs
             new = [s.with_noise(s.noise_from(y)) for s, (_, _, y) in zip(specs, parts,
                                                                          strict=True)]
             change = max(float(np.max(np.abs(n.noise / s.noise - 1.0)))
                          for n, s in zip(new, specs, strict=True))
-            prob.specs = specs = new
+            prob.specs = new
             if change < NOISE_SETTLED:
                 pm.relinearize(prob.theta(keep, phi, theta0))
                 phi, J, parts, res = prob.fit(keep, theta0, phi)
@@ -658,13 +734,19 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
         before = list(keep)
         keep = _screen(prob, keep, J, parts, opts, reasons)
         phi = phi[[before.index(i) for i in keep]]
-    theta_hat = theta0.copy()
-    theta_hat[keep] = np.exp(phi)
-    # Cost at the model values with the final weights, for the records.
-    parts_model = prob.evaluate(theta0, [], False)
-    cost_model_final = prob.cost(parts_model)
-    cost_fit = prob.cost(parts) if keep else cost_model_final
-    # Estimates, intervals, changes.
+    return keep, phi, C, parts, info
+
+
+def _estimates(pm: ParametricModel, keep: list[int], theta0: np.ndarray,
+               theta_hat: np.ndarray, phi: np.ndarray, C: np.ndarray, opts: UpdateOptions,
+               reasons: dict[int, str]):
+    """
+    Return the estimates with their intervals and tests, the correlation and the Wald test.
+
+    ``(estimates, corr, significant, wald, wald_limit)``: ``significant`` the names that
+    moved significantly, most significant first.
+    """
+    p = len(pm.names)
     z = float(stats.norm.ppf(0.5 + opts.confidence / 2))
     sig = np.sqrt(np.maximum(np.diag(C), 0.0)) if keep else np.zeros(0)
     delta = phi - np.log(theta0[keep]) if keep else np.zeros(0)
@@ -697,27 +779,13 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                                       reason=reasons.get(i, 'not estimated')))
     significant = [e.name for e in sorted(estimates, key=lambda e: -abs(e.z)
                                           if math.isfinite(e.z) else 0.0) if e.significant]
-    # Bands before (model) and with every estimate, judged against the data-alone noise.
-    prob_d = _Problem(pm, data_specs)
-    parts_model_d = prob_d.evaluate(theta0, [], False)
-    G_model = [G for G, _, _ in parts_model_d]
-    G_full = [G for G, _, _ in prob_d.evaluate(theta_hat, [], False)] if keep else G_model
-    rows = _bands(data_specs, G_model, opts)
-    full_rows = _bands(data_specs, G_full, opts)
-    flagged_before = _flags(rows, 'error_db', opts)
-    remaining_before = _remaining(rows, opts)
-    sel = _select(prob_d, keep, theta0, phi, rows, remaining_before, flagged_before, opts)
-    status, explanation, values, after_rows = (sel['status'], sel['explanation'],
-                                               sel['values'], sel['after'])
-    # Changed: only when the departure is explained (under model error the estimates
-    # follow the misfit; a partial explanation is named, with its values, as such).
-    changed = [n for n in significant if n in explanation] if status == 'explained' else []
-    for e in estimates:
-        e.changed = e.name in changed
-    extra = [n for n in significant if n not in explanation]
-    if extra and status == 'explained':
-        warnings.append(f'{", ".join(extra)} also moved beyond their intervals, but the '
-                        f'departure is explained without them')
+    return estimates, corr, significant, wald, wald_limit
+
+
+def _join_rows(rows: list[dict], full_rows: list[dict], after_rows: list[dict],
+               flagged_before: list[bool], remaining_before: list[bool],
+               opts: UpdateOptions) -> None:
+    """Put the bands with every estimate (full) and with the explanation (after) in rows."""
     for r, rf, ra, fb, rb in zip(rows, full_rows, after_rows, flagged_before,
                                  remaining_before, strict=True):
         r['before'] = r.pop('error_db')
@@ -733,7 +801,13 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                          strict=True):
         r['flagged_after'] = fa
         r['remaining_after'] = ra
-    adequacy = _adequacy(rows, sel, opts, dict(zip(pm.names, theta0.tolist(), strict=True)))
+
+
+def _adequacy_and_hint(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict,
+                       warnings: list[str]) -> dict:
+    """Return the adequacy with a one-mode hint where bands remain; warn of no cause."""
+    status = sel['status']
+    adequacy = _adequacy(rows, sel, opts, model)
     hint = _mode_hint(rows) if status in ('partly explained',
                                           'not explained by the candidates') else None
     if hint is not None:
@@ -744,29 +818,16 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                         'is named (bands ' + ', '.join(
                             f'{r["fc"]:.3g}' for r in rows if r['remaining_before'])
                         + ' Hz remain)')
-    sensitivity = _sensitivity(prob, theta_hat)
-    check_f = specs[0].f
-    fast_err = pm.check(theta_hat, check_f, specs[0].channels) if keep else 0.0
-    if fast_err > 1e-6:
-        warnings.append(f'the affine parameter path differs from a rebuild by {fast_err:.1e} '
-                        'at the estimate')
-    info.update(cost_model=cost_model_final, cost_model_stage1=cost_model, cost_fit=cost_fit,
-                wald=wald, wald_limit=wald_limit, nonaffine=[n for n, a in zip(
-                    pm.names, pm.affine, strict=True) if not a],
-                fast_path_error=fast_err, n_eval=prob.n_eval, n_jac=prob.n_jac,
-                select_n_eval=prob_d.n_eval, select_n_jac=prob_d.n_jac,
-                candidates=[{'parameters': f['parameters'], 'chi2': f['chi2'],
-                             'p': f.get('p'), 'admissible': f['admissible'],
-                             'explains': f['explains'], 'fixes': f['fixes'],
-                             'remaining_hz': [r['fc'] for r, x in zip(
-                                 f['after'], f['remaining'], strict=True) if x]}
-                            for f in sel.get('tried', [])],
-                wall_s=time.perf_counter() - t_start,
-                segment_s=[s.plan.nperseg / s.fs for s in specs],
-                averages=[s.plan.n_avg for s in specs], settle_s=[s.settle_s for s in specs])
-    return UpdateResult(status, estimates, corr, changed, explanation, values, rows,
-                        [s.name for s in specs], info, warnings, list(prob.specs),
-                        sensitivity, adequacy=adequacy, alternatives=sel['alternatives'])
+    return adequacy
+
+
+def _candidates(sel: dict) -> list[dict]:
+    """Return the candidate sets :func:`_select` tried, as ``info['candidates']`` holds them."""
+    return [{'parameters': f['parameters'], 'chi2': f['chi2'], 'p': f.get('p'),
+             'admissible': f['admissible'], 'explains': f['explains'], 'fixes': f['fixes'],
+             'remaining_hz': [r['fc'] for r, x in zip(f['after'], f['remaining'],
+                                                      strict=True) if x]}
+            for f in sel.get('tried', [])]
 
 
 def identify_bags(bags: Sequence, config, names: Sequence[str] | None = None, *,
@@ -938,99 +999,31 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     chi-square ranks wrong models, so it does not pick among them. Each set is fitted to
     :data:`SCREEN_FTOL` first and on to the default tolerance when it may be chosen.
     """
-    names = prob.pm.names
     alpha = 1 - opts.confidence
-    base_after = [dict(r) for r in rows]
-    out = {'status': 'no departure', 'explanation': [], 'values': {}, 'after': base_after,
-           'alternatives': [], 'chosen': None, 'equivalent': []}
+    out = {'status': 'no departure', 'explanation': [], 'values': {},
+           'after': [dict(r) for r in rows], 'alternatives': [], 'chosen': None,
+           'equivalent': []}
     if not any(remaining) and not any(flagged):
         return out
     out['status'] = 'not explained by the candidates'
     if not keep:
         return out
+    cand = _Candidates(prob, keep, theta0, rows, remaining, opts)
     parts0 = prob.evaluate(theta0, keep, True)
     T0 = _chi2_total(prob.specs, parts0)
     J = prob.stack(prob.specs, parts0, True)
     r0 = prob.stack(prob.specs, parts0, False)
-    k = len(keep)
-    judged = [r['judged'] for r in rows]
-    fits = []
-
-    def judge(S, ph, parts):
-        free = [keep[m] for m in S]
-        after = _bands(prob.specs, [G for G, _, _ in parts], opts)
-        rem = _remaining(after, opts)
-        worse = [bool(j and ra and (not rb or a['misfit_db'] > b['misfit_db']))
-                 for j, ra, rb, a, b in zip(judged, rem, remaining, after, rows, strict=True)]
-        return {'S': tuple(S), 'parameters': [names[i] for i in free],
-                     'values': {names[i]: float(math.exp(v)) for i, v in zip(free, ph,
-                                                                              strict=True)},
-                     'chi2': _chi2_total(prob.specs, parts), 'after': after, 'remaining': rem,
-                     'admissible': not any(worse), 'explains': not any(rem),
-                     'fixes': sum(rb and not ra for ra, rb in zip(rem, remaining,
-                                                                  strict=True)), 'phi': ph}
-
-    def refit(S, ph=None):
-        """Fit set ``S`` (from the model values, or on from ``ph``) and judge it."""
-        free = [keep[m] for m in S]
-        screen = ph is None
-        ph, _J, parts, res = prob.fit(free, theta0, np.log(theta0[free]) if screen else ph,
-                                      ftol=SCREEN_FTOL if screen else 1e-8)
-        f = judge(S, ph, parts)
-        f['converged'] = not screen or res.status != 2  # 2: stopped by ftol
-        return f
-
-    # The reference: every estimated parameter at the fit's values, judged on the data's
-    # noise; the score's true covariance over the one the chi-square assumes at it.
-    theta_all = theta0.copy()
-    theta_all[keep] = np.exp(phi)
-    parts_all = prob.evaluate(theta_all, keep, True)
-    Ja = prob.stack(prob.specs, parts_all, True)
-    B = sum(s.score_covariance(dG) for s, (_, dG, _) in zip(prob.specs, parts_all,
-                                                           strict=True))
-    n_d = float(np.mean([s.n_d for s in prob.specs]))
-    scale = max(float(np.trace(np.linalg.pinv(Ja.T @ Ja, hermitian=True) @ B)) * 2 * n_d / k,
-                1.0)
-    fits.append(judge(tuple(range(k)), phi, parts_all))
-    fits[-1]['converged'] = True
-    first = None
-    for size in range(1, min(k, opts.max_explanation) + 1):
-        if first is not None and size > first + 1:
-            break  # one size beyond the simplest explaining one: the criterion decides
-        ranked = []
-        for S in itertools.combinations(range(k), size):
-            Js = J[:, list(S)]
-            d = np.linalg.lstsq(Js, -r0, rcond=None)[0]
-            ranked.append((float(np.sum((r0 + Js @ d) ** 2)), S))
-        ranked.sort(key=lambda x: x[0])
-        n_try = REFITS.get(size, 1) if first is None else 2
-        for _c, S in ranked[:n_try]:
-            if len(S) == k:
-                continue
-            f = refit(S)
-            if f['admissible'] and f['explains'] and not f['converged']:  # may be chosen
-                f = refit(S, f['phi'])
-            fits.append(f)
-            if first is None and f['admissible'] and f['explains']:
-                first = size
+    fits, scale = cand.reference(phi)
+    fits += cand.ranked(J, r0)
     if not any(f['admissible'] and f['explains'] for f in fits):  # a partial one may be
-        fits = [refit(f['S'], f['phi']) if f['admissible'] and not f['converged'] else f
+        fits = [cand.refit(f['S'], f['phi']) if f['admissible'] and not f['converged'] else f
                 for f in fits]
     ref = min(fits, key=lambda f: f['chi2'])
     if not ref['converged']:  # the reference of every likelihood ratio: converge it
-        fits[fits.index(ref)] = ref = refit(ref['S'], ref['phi'])
+        fits[fits.index(ref)] = ref = cand.refit(ref['S'], ref['phi'])
     out['tried'] = fits
     out['scale'] = scale
-    n_obs = sum(2 * float(np.sum(s.rank)) for s in prob.specs)
-    for f in fits:
-        df = len(ref['S']) - len(f['S'])
-        lr = max(2 * (f['chi2'] - ref['chi2']), 0.0) / scale
-        f['p'] = float(stats.chi2.sf(lr, df)) if df > 0 else (1.0 if f is ref else 0.0)
-        f['gain_p'] = float(stats.chi2.sf(max(2 * (T0 - f['chi2']), 0.0) / scale, len(f['S'])))
-        f['bic'] = 2 * f['chi2'] / scale + len(f['S']) * math.log(n_obs)
-        f['residual_db'] = max((a['misfit_db'] for a, j in zip(f['after'], judged,
-                                                                  strict=True) if j),
-                               default=math.nan)
+    _likelihoods(fits, ref, T0, scale, prob.specs, cand.judged)
     # The reference (every estimate) is a cause only when it is small enough to be one.
     small = [f for f in fits if len(f['S']) <= opts.max_explanation]
     explaining = [f for f in small if f['admissible'] and f['explains']]
@@ -1055,20 +1048,134 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
     if chosen is None:
         return out
     out.update(explanation=chosen['parameters'], values=chosen['values'],
-               after=chosen['after'], chosen=chosen)
-    # Parameters that act on the seat as a chosen one does: near-collinear sensitivity
-    # columns (whitened by the data's noise, at the model values).
+               after=chosen['after'], chosen=chosen,
+               equivalent=_equivalent(J, chosen, keep, prob.pm.names),
+               alternatives=_alternatives(chosen, group, scale))
+    return out
+
+
+class _Candidates:
+    """Fit and judge candidate parameter sets of :func:`_select` (indices into ``keep``)."""
+
+    def __init__(self, prob: _Problem, keep: list[int], theta0: np.ndarray,
+                 rows: list[dict], remaining: list[bool], opts: UpdateOptions):
+        self.prob, self.keep, self.theta0, self.opts = prob, keep, theta0, opts
+        self.rows, self.remaining = rows, remaining
+        self.judged = [r['judged'] for r in rows]
+
+    def judge(self, S, ph, parts) -> dict:
+        """Judge set ``S`` at log-values ``ph``: bands after, admissible, explains, fixes."""
+        prob, names, remaining = self.prob, self.prob.pm.names, self.remaining
+        free = [self.keep[m] for m in S]
+        after = _bands(prob.specs, [G for G, _, _ in parts], self.opts)
+        rem = _remaining(after, self.opts)
+        worse = [bool(j and ra and (not rb or a['misfit_db'] > b['misfit_db']))
+                 for j, ra, rb, a, b in zip(self.judged, rem, remaining, after, self.rows,
+                                            strict=True)]
+        return {'S': tuple(S), 'parameters': [names[i] for i in free],
+                'values': {names[i]: float(math.exp(v)) for i, v in zip(free, ph,
+                                                                         strict=True)},
+                'chi2': _chi2_total(prob.specs, parts), 'after': after, 'remaining': rem,
+                'admissible': not any(worse), 'explains': not any(rem),
+                'fixes': sum(rb and not ra for ra, rb in zip(rem, remaining, strict=True)),
+                'phi': ph}
+
+    def refit(self, S, ph=None) -> dict:
+        """Fit set ``S`` (from the model values, or on from ``ph``) and judge it."""
+        free = [self.keep[m] for m in S]
+        screen = ph is None
+        theta0 = self.theta0
+        ph, _J, parts, res = self.prob.fit(free, theta0,
+                                           np.log(theta0[free]) if screen else ph,
+                                           ftol=SCREEN_FTOL if screen else 1e-8)
+        f = self.judge(S, ph, parts)
+        f['converged'] = not screen or res.status != 2  # 2: stopped by ftol
+        return f
+
+    def reference(self, phi: np.ndarray) -> tuple[list[dict], float]:
+        """
+        Judge every estimated parameter at the fit's values, on the data's noise.
+
+        Returns that fit (in a list) and the score's true covariance over the one the
+        chi-square assumes at it (the scale of every likelihood ratio, at least 1).
+        """
+        prob, keep = self.prob, self.keep
+        theta_all = self.theta0.copy()
+        theta_all[keep] = np.exp(phi)
+        parts_all = prob.evaluate(theta_all, keep, True)
+        Ja = prob.stack(prob.specs, parts_all, True)
+        B = sum(s.score_covariance(dG) for s, (_, dG, _) in zip(prob.specs, parts_all,
+                                                               strict=True))
+        n_d = float(np.mean([s.n_d for s in prob.specs]))
+        scale = max(float(np.trace(np.linalg.pinv(Ja.T @ Ja, hermitian=True) @ B))
+                    * 2 * n_d / len(keep), 1.0)
+        f = self.judge(tuple(range(len(keep))), phi, parts_all)
+        f['converged'] = True
+        return [f], scale
+
+    def ranked(self, J: np.ndarray, r0: np.ndarray) -> list[dict]:
+        """Refit the best-ranked sets of each size, to one size beyond the first to explain."""
+        k = len(self.keep)
+        fits = []
+        first = None
+        for size in range(1, min(k, self.opts.max_explanation) + 1):
+            if first is not None and size > first + 1:
+                break  # one size beyond the simplest explaining one: the criterion decides
+            ranked = []
+            for S in itertools.combinations(range(k), size):
+                Js = J[:, list(S)]
+                d = np.linalg.lstsq(Js, -r0, rcond=None)[0]
+                ranked.append((float(np.sum((r0 + Js @ d) ** 2)), S))
+            ranked.sort(key=lambda x: x[0])
+            n_try = REFITS.get(size, 1) if first is None else 2
+            for _c, S in ranked[:n_try]:
+                if len(S) == k:
+                    continue
+                f = self.refit(S)
+                if f['admissible'] and f['explains'] and not f['converged']:  # may be chosen
+                    f = self.refit(S, f['phi'])
+                fits.append(f)
+                if first is None and f['admissible'] and f['explains']:
+                    first = size
+        return fits
+
+
+def _likelihoods(fits: list[dict], ref: dict, T0: float, scale: float,
+                 specs: list[FitSpectra], judged: list[bool]) -> None:
+    """Give each fit its likelihood ratio p (against ``ref``), gain p, BIC and residual."""
+    n_obs = sum(2 * float(np.sum(s.rank)) for s in specs)
+    for f in fits:
+        df = len(ref['S']) - len(f['S'])
+        lr = max(2 * (f['chi2'] - ref['chi2']), 0.0) / scale
+        f['p'] = float(stats.chi2.sf(lr, df)) if df > 0 else (1.0 if f is ref else 0.0)
+        f['gain_p'] = float(stats.chi2.sf(max(2 * (T0 - f['chi2']), 0.0) / scale, len(f['S'])))
+        f['bic'] = 2 * f['chi2'] / scale + len(f['S']) * math.log(n_obs)
+        f['residual_db'] = max((a['misfit_db'] for a, j in zip(f['after'], judged,
+                                                                  strict=True) if j),
+                               default=math.nan)
+
+
+def _equivalent(J: np.ndarray, chosen: dict, keep: list[int], names: list[str]) -> list[dict]:
+    """
+    Return the parameters that act on the seat as a chosen one does.
+
+    Near-collinear sensitivity columns (whitened by the data's noise, at the model values).
+    """
     norms = np.linalg.norm(J, axis=0)
     eq = []
     for m in chosen['S']:
-        for j in range(k):
+        for j in range(len(keep)):
             if j in chosen['S'] or norms[m] == 0 or norms[j] == 0:
                 continue
             c = abs(float(J[:, m] @ J[:, j])) / (norms[m] * norms[j])
             if c > COLLINEAR:
                 eq.append({'parameter': names[keep[m]], 'like': names[keep[j]],
                            'correlation': c})
-    out['equivalent'] = eq
+    return eq
+
+
+def _alternatives(chosen: dict, group: list[dict], scale: float) -> list[dict]:
+    """Return the chosen set and those the data cannot tell from it, each with its p."""
     seen = []
     for f in [chosen] + group:
         if any(set(f['S']) == set(g['S']) for g in seen):
@@ -1079,11 +1186,10 @@ def _select(prob: _Problem, keep: list[int], theta0: np.ndarray, phi: np.ndarray
         lr = max(2 * (f['chi2'] - best['chi2']), 0.0) / scale
         f['p_pref'] = float(stats.chi2.sf(lr, max(len(best['S']) - len(f['S']), 1))) \
             if f is not best else 1.0
-    out['alternatives'] = [{'parameters': f['parameters'], 'values': f['values'],
-                            'chi2': f['chi2'], 'bic': f['bic'], 'p': f['p_pref'],
-                            'residual_db': f['residual_db'], 'chosen': f is chosen,
-                            'preferred': f is best} for f in seen]
-    return out
+    return [{'parameters': f['parameters'], 'values': f['values'],
+             'chi2': f['chi2'], 'bic': f['bic'], 'p': f['p_pref'],
+             'residual_db': f['residual_db'], 'chosen': f is chosen,
+             'preferred': f is best} for f in seen]
 
 
 def _adequacy(rows: list[dict], sel: dict, opts: UpdateOptions, model: dict) -> dict:
