@@ -909,61 +909,21 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     # a sensor layout (IMUs on the machine, hitch pins) is measured on the machine itself,
     # driven by the road and by forces on its implement: simulate that, record the sensors
     machine = model.road_model() if hasattr(model, 'road_model') else model
-    offs = dict(wheel_offsets(machine) if offsets is None else offsets)
-    if wheelbase is not None and offsets is None:
-        for ch in machine.channels:
-            if ch.dof.endswith('.zR') and ch.name in offs:
-                offs[ch.name] = float(wheelbase)
-    ss = machine.state_space
-    fir = None
-    if ss is None:  # an FRF model: through its impulse responses
-        from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor  # noqa: PLC0415
-        fir = SeatPredictor(machine, PredictorParams(fs=fs))
-    n = int(round(duration * fs))
-    if warmup is None:
-        decay = ss.slowest_decay_s(fs / 2) if ss is not None else fir.ir.duration_s / 8.0
-        warmup = min(60.0, max(2.0, 8.0 * decay))
-    n_warm = int(math.ceil(warmup * fs))
-    # Per recorded sample: the integration's input and force samples (substeps each) and
-    # the state, displacement, velocity and acceleration histories.
-    n_dof = len(model.dof_names()[0])
-    check_memory(8.0 * (n + n_warm) * (substeps * (4 + len(model.channels)) + 6 * n_dof + 40),
-                 f'simulating {duration:g} s at {fs:g} Hz ({substeps} substeps, '
-                 f'{n_dof} DoFs, {warmup:.3g} s warm-up)',
-                 'shorten --duration or lower --fs', SignalError)
-    t_all = start_time + (np.arange(-n_warm, n) / fs)
+    offs = _contact_offsets(machine, offsets, wheelbase)
+    fir, warmup, n_warm, t_all = _time_base(model, machine, duration, fs, warmup, substeps,
+                                            start_time)
     # independent streams: 0 track, 1 forces, 2 seat noise, 3 input noise, 4 pin noise,
     # 5 horizontal noise of oriented IMUs (the first six as before: the same draws), 6 the
     # other outputs' noises (one child each), 7 the lateral, 8 the lateral axis's noise
     streams = np.random.SeedSequence(seed).spawn(9)
     profile = SineProfile.iso8608(profile_class, seed=np.random.default_rng(streams[0]))
-
-    def motion(offset):
-        def f(tau):  # the front axle is at x = 0 m at the first recorded stamp
-            d = point_inputs(profile, speed, tau - start_time, {'p': offset})['p']
-            return d['z'], d['zdot'], d['zddot']
-        return f
-
-    inputs: dict[str, InputSignal] = {}
-    for ch in machine.channels:
-        if ch.kind.simulated == 'road':
-            if ch.name not in offs:
-                raise ModelError(f'no offset for ground channel {ch.name!r}; offsets: '
-                                 f'{sorted(offs)}')
-            inputs[ch.name] = InputSignal.ground_motion(motion(offs[ch.name]))
-    force_rng = np.random.default_rng(streams[1])
+    inputs = _road_inputs(machine, profile, point_inputs, speed, start_time, offs)
     h_int = 1.0 / (fs * substeps)
     tau_all = t_all[0] + h_int * np.arange((t_all.size - 1) * substeps + 1)
-    forces = {}
-    for ch in machine.channels:
-        if ch.kind.simulated != 'load':
-            continue
-        rms = hitch_torque_rms if 'torque' in ch.field else hitch_force_rms
-        f = band_limited_noise(tau_all, 1.0, hitch_band, seed=force_rng)
-        recorded = f[n_warm * substeps::substeps]
-        f = f * (rms / math.sqrt(np.mean(recorded ** 2)))  # exact RMS over the record
-        forces[ch.name] = f
-        inputs[ch.name] = InputSignal.force(f, t=tau_all)
+    forces = _hitch_forces(machine, tau_all, n_warm, substeps, hitch_force_rms,
+                           hitch_torque_rms, hitch_band, np.random.default_rng(streams[1]))
+    for name, f in forces.items():
+        inputs[name] = InputSignal.force(f, t=tau_all)
     pinned = getattr(model, 'pinned', {})
     gdofs = [ch.dof for ch in model.channels if ch.motion]
     cog = {comp: list(info['dofs']) for comp, info in pinned.items()}
@@ -975,31 +935,14 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     keep = slice(n_warm, None)
     t = t_all[keep]
     noise_rng = np.random.default_rng(streams[2])
-    in_noise_rng = np.random.default_rng(streams[3])
-    pin_noise_rng = np.random.default_rng(streams[4])
-    pins = _pin_sensors(model, machine, res, forces, substeps, keep, gravity)
-    measured, ground = {}, {}
-    for ch in model.channels:
-        if not ch.motion:
-            if ch.name in forces:
-                measured[ch.name] = forces[ch.name][::substeps][keep].copy()
-                continue
-            v = pins[ch.dof]
-            if force_noise_rms:
-                v = v + force_noise_rms * pin_noise_rng.standard_normal(v.size)
-            measured[ch.name] = v
-        else:
-            ground[ch.name] = {'z': res['disp'][ch.dof][keep], 'dz': res['vel'][ch.dof][keep],
-                               'd2z': res['accel'][ch.dof][keep]}
-            a = ground[ch.name]['d2z'] + gravity + accel_bias
-            if input_noise_rms:
-                a = a + input_noise_rms * in_noise_rng.standard_normal(a.size)
-            measured[ch.name] = a
+    measured, ground = _measured_inputs(
+        model, res, forces, _pin_sensors(model, machine, res, forces, substeps, keep, gravity),
+        substeps, keep, gravity, accel_bias, input_noise_rms, force_noise_rms,
+        np.random.default_rng(streams[3]), np.random.default_rng(streams[4]))
     seat_true = res['output'][keep]
     seat = seat_true + gravity + accel_bias
     if noise_rms:
         seat = seat + noise_rms * noise_rng.standard_normal(seat.size)
-    frames = dict(frame_ids or {})
     turns = {k: _unit_quaternion(q, k) for k, q in (orientations or {}).items()}
     groups = output_topics(model)
     heads = [g[0].name for g in groups.values()]
@@ -1007,26 +950,15 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     if unknown:
         raise ModelError(f'orientations: {unknown} are not inputs or output IMUs of '
                          f'{model.name} ({[i.name for i in model.inputs]}, {heads})')
-    flat = np.random.default_rng(streams[5])  # horizontal noise of oriented IMUs
-
-    def record(name, topic, msg_type, reading, values, noise, motion, horizontal=None):
-        frame = frames.get(name, f'{name}_link')
-        if name in turns or (motion and not reading.identity):
-            fields, raw = _imu_fields(name, reading, values - accel_bias, accel_bias,
-                                      noise, turns.get(name), flat, horizontal)
-        elif reading.identity:
-            fields, raw = reading.fields, values
-        else:
-            fields, raw = _mounted_fields(name, reading, values)
-        return StampedSeries(topic, msg_type, fields, t, raw, frame_id=frame)
-
+    rec = _Recorder(t, dict(frame_ids or {}), turns, accel_bias,
+                    np.random.default_rng(streams[5]))
     layout = sensor_layout(model)
     topics = {}
     for inp in model.inputs:
         values = np.column_stack([measured[ch.name] for ch in inp.channels])
         motion = all(ch.motion for ch in inp.channels)
-        topics[inp.topic] = record(inp.name, inp.topic, inp.msg_type, layout.reading(inp),
-                                   values, input_noise_rms, motion)
+        topics[inp.topic] = rec(inp.name, inp.topic, inp.msg_type, layout.reading(inp),
+                                values, input_noise_rms, motion)
     outputs_true = {o.name: res['outputs'][o.name][keep] for o in model.outputs}
     outputs = {model.output.name: seat}
     out_rngs = streams[6].spawn(len(model.outputs))
@@ -1036,32 +968,9 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                                           rng=np.random.default_rng(out_rngs[k]))
     lateral = band_limited_noise(t, lateral_rms, (lateral_lo_hz, lateral_hi_hz),
                                  seed=np.random.default_rng(streams[7]))
-    lateral_on = {}
-    for i, (topic, group) in enumerate(groups.items()):
-        head = group[0]
-        cols = {o.field: outputs[o.name] for o in group}
-        if len(cols) < len(group):
-            raise ModelError(f'outputs {[o.name for o in group]} of {model.name}: two record '
-                             f'the same field of {topic!r}')
-        lat = lateral_field(group) if i == 0 else None
-        if lat:
-            cols[lat] = measured_output(OutputSpec('lateral', '', '', topic, axis='y'),
-                                        lateral, gravity=gravity, bias=accel_bias,
-                                        noise_rms=noise_rms,
-                                        rng=np.random.default_rng(streams[8]))
-            lateral_on[topic] = lat
-        if head.name in turns or not all(layout.output(o).reading.identity for o in group):
-            if head.axis != 'z':
-                raise ModelError(f'{head.name}: an oriented IMU records its first output '
-                                 f'vertical; {head.name!r} is along {head.axis}')
-            fore_aft = [outputs_true[o.name] for o in group[1:] if o.axis == 'x']
-            horizontal = (sum(fore_aft) if fore_aft else None, lateral if lat else None)
-            topics[topic] = record(head.name, topic, head.msg_type, layout.output(head).reading,
-                                   outputs[head.name][:, None], noise_rms, True, horizontal)
-        else:
-            topics[topic] = StampedSeries(topic, head.msg_type, list(cols), t,
-                                          np.column_stack(list(cols.values())),
-                                          frame_id=frames.get(head.name, f'{head.name}_link'))
+    lateral_on = _output_topics(topics, rec, model, layout, groups, outputs, outputs_true,
+                                lateral, gravity, accel_bias, noise_rms,
+                                np.random.default_rng(streams[8]))
     params = {'model': model.name, 'profile_class': profile_class, 'speed': speed,
               'duration': duration, 'fs': fs, 'hitch_force_rms': hitch_force_rms,
               'hitch_torque_rms': hitch_torque_rms, 'hitch_band': list(hitch_band),
@@ -1081,6 +990,168 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
                     topics=topics, model=model, profile=profile, params=params,
                     excitation={k: v[::substeps][keep] for k, v in forces.items()},
                     outputs=outputs, outputs_true=outputs_true, lateral=lateral)
+
+
+def _contact_offsets(machine, offsets: Mapping[str, float] | None,
+                     wheelbase: float | None) -> dict[str, float]:
+    """Return each ground channel's distance behind the front axle, m."""
+    offs = dict(wheel_offsets(machine) if offsets is None else offsets)
+    if wheelbase is not None and offsets is None:
+        for ch in machine.channels:
+            if ch.dof.endswith('.zR') and ch.name in offs:
+                offs[ch.name] = float(wheelbase)
+    return offs
+
+
+def _time_base(model, machine, duration: float, fs: float, warmup: float | None,
+               substeps: int, start_time: float):
+    """
+    Return the FIR predictor of an FRF model (None otherwise), the warm-up and the stamps.
+
+    ``(fir, warmup_s, n_warm, t_all)``: ``t_all`` the warm-up's and the record's stamps, s.
+    Refuses (SignalError) a run whose histories would not fit in memory.
+    """
+    ss = machine.state_space
+    fir = None
+    if ss is None:  # an FRF model: through its impulse responses
+        from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor  # noqa: PLC0415
+        fir = SeatPredictor(machine, PredictorParams(fs=fs))
+    n = int(round(duration * fs))
+    if warmup is None:
+        decay = ss.slowest_decay_s(fs / 2) if ss is not None else fir.ir.duration_s / 8.0
+        warmup = min(60.0, max(2.0, 8.0 * decay))
+    n_warm = int(math.ceil(warmup * fs))
+    # Per recorded sample: the integration's input and force samples (substeps each) and
+    # the state, displacement, velocity and acceleration histories.
+    n_dof = len(model.dof_names()[0])
+    check_memory(8.0 * (n + n_warm) * (substeps * (4 + len(model.channels)) + 6 * n_dof + 40),
+                 f'simulating {duration:g} s at {fs:g} Hz ({substeps} substeps, '
+                 f'{n_dof} DoFs, {warmup:.3g} s warm-up)',
+                 'shorten --duration or lower --fs', SignalError)
+    return fir, warmup, n_warm, start_time + (np.arange(-n_warm, n) / fs)
+
+
+def _road_inputs(machine, profile, point_inputs, speed: float, start_time: float,
+                 offs: dict[str, float]) -> dict[str, InputSignal]:
+    """Return the ground motion under each road channel, the track delayed by its offset."""
+    def motion(offset):
+        def f(tau):  # the front axle is at x = 0 m at the first recorded stamp
+            d = point_inputs(profile, speed, tau - start_time, {'p': offset})['p']
+            return d['z'], d['zdot'], d['zddot']
+        return f
+
+    inputs: dict[str, InputSignal] = {}
+    for ch in machine.channels:
+        if ch.kind.simulated == 'road':
+            if ch.name not in offs:
+                raise ModelError(f'no offset for ground channel {ch.name!r}; offsets: '
+                                 f'{sorted(offs)}')
+            inputs[ch.name] = InputSignal.ground_motion(motion(offs[ch.name]))
+    return inputs
+
+
+def _hitch_forces(machine, tau_all: np.ndarray, n_warm: int, substeps: int,
+                  force_rms: float, torque_rms: float, band: tuple[float, float],
+                  rng: np.random.Generator) -> dict[str, np.ndarray]:
+    """Return band-limited noise per load channel, N or N m, at its exact RMS over the record."""
+    forces = {}
+    for ch in machine.channels:
+        if ch.kind.simulated != 'load':
+            continue
+        rms = torque_rms if 'torque' in ch.field else force_rms
+        f = band_limited_noise(tau_all, 1.0, band, seed=rng)
+        recorded = f[n_warm * substeps::substeps]
+        forces[ch.name] = f * (rms / math.sqrt(np.mean(recorded ** 2)))
+    return forces
+
+
+def _measured_inputs(model, res: dict, forces: dict, pins: dict, substeps: int, keep: slice,
+                     gravity: float, accel_bias: float, input_noise_rms: float,
+                     force_noise_rms: float, in_noise_rng, pin_noise_rng) -> tuple[dict, dict]:
+    """
+    Return what each input channel measures and the ground motion of the moving ones.
+
+    The motion channels' accelerometers add ``gravity`` and ``accel_bias``, m/s^2.
+    """
+    measured, ground = {}, {}
+    for ch in model.channels:
+        if not ch.motion:
+            if ch.name in forces:
+                measured[ch.name] = forces[ch.name][::substeps][keep].copy()
+                continue
+            v = pins[ch.dof]
+            if force_noise_rms:
+                v = v + force_noise_rms * pin_noise_rng.standard_normal(v.size)
+            measured[ch.name] = v
+        else:
+            ground[ch.name] = {'z': res['disp'][ch.dof][keep], 'dz': res['vel'][ch.dof][keep],
+                               'd2z': res['accel'][ch.dof][keep]}
+            a = ground[ch.name]['d2z'] + gravity + accel_bias
+            if input_noise_rms:
+                a = a + input_noise_rms * in_noise_rng.standard_normal(a.size)
+            measured[ch.name] = a
+    return measured, ground
+
+
+class _Recorder:
+    """Write one sensor's values as the message fields its reading (and orientation) give."""
+
+    def __init__(self, t: np.ndarray, frames: dict, turns: dict, accel_bias: float, flat):
+        self.t, self.frames, self.turns, self.accel_bias, self.flat = (t, frames, turns,
+                                                                       accel_bias, flat)
+
+    def frame(self, name: str) -> str:
+        """Return the ``header.frame_id`` of sensor ``name``."""
+        return self.frames.get(name, f'{name}_link')
+
+    def __call__(self, name, topic, msg_type, reading, values, noise, motion,
+                 horizontal=None) -> StampedSeries:
+        bias = self.accel_bias
+        if name in self.turns or (motion and not reading.identity):
+            fields, raw = _imu_fields(name, reading, values - bias, bias, noise,
+                                      self.turns.get(name), self.flat, horizontal)
+        elif reading.identity:
+            fields, raw = reading.fields, values
+        else:
+            fields, raw = _mounted_fields(name, reading, values)
+        return StampedSeries(topic, msg_type, fields, self.t, raw, frame_id=self.frame(name))
+
+
+def _output_topics(topics: dict, rec: _Recorder, model, layout, groups: dict, outputs: dict,
+                   outputs_true: dict, lateral: np.ndarray, gravity: float, bias: float,
+                   noise_rms: float, lateral_rng) -> dict[str, str]:
+    """
+    Put one message per output topic in ``topics``; return the lateral field of each.
+
+    Outputs sharing a topic are one IMU; the first topic's IMU also records the lateral.
+    """
+    lateral_on = {}
+    for i, (topic, group) in enumerate(groups.items()):
+        head = group[0]
+        cols = {o.field: outputs[o.name] for o in group}
+        if len(cols) < len(group):
+            raise ModelError(f'outputs {[o.name for o in group]} of {model.name}: two record '
+                             f'the same field of {topic!r}')
+        lat = lateral_field(group) if i == 0 else None
+        if lat:
+            cols[lat] = measured_output(OutputSpec('lateral', '', '', topic, axis='y'),
+                                        lateral, gravity=gravity, bias=bias,
+                                        noise_rms=noise_rms, rng=lateral_rng)
+            lateral_on[topic] = lat
+        if head.name in rec.turns or not all(layout.output(o).reading.identity
+                                             for o in group):
+            if head.axis != 'z':
+                raise ModelError(f'{head.name}: an oriented IMU records its first output '
+                                 f'vertical; {head.name!r} is along {head.axis}')
+            fore_aft = [outputs_true[o.name] for o in group[1:] if o.axis == 'x']
+            horizontal = (sum(fore_aft) if fore_aft else None, lateral if lat else None)
+            topics[topic] = rec(head.name, topic, head.msg_type, layout.output(head).reading,
+                                outputs[head.name][:, None], noise_rms, True, horizontal)
+        else:
+            topics[topic] = StampedSeries(topic, head.msg_type, list(cols), rec.t,
+                                          np.column_stack(list(cols.values())),
+                                          frame_id=rec.frame(head.name))
+    return lateral_on
 
 
 def _pin_sensors(model, machine, res: dict, forces: dict, substeps: int, keep: slice,
