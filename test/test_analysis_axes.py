@@ -240,7 +240,7 @@ def test_whatif_gives_each_configuration_its_predicted_axes_and_seat_pct(drive, 
     assert set(a['a_w']) == {'x', 'z'} and 'pitch-plane' in a['not_predicted']['y']
     # the engine's predictions weighted by the independent Annex A filters
     n = int(round(res.compared_s * FS))
-    X = np.where(rec.inputs_valid[:, None], rec.X, 0.0)
+    X = np.where(rec.inputs_valid[:, None], rec.X[:, :-1], 0.0)   # the inputs, the seat last
     Y = {k: v[-n:] for k, v in every_output(model, rec.t, X, FS).items()}
     x = weighted_rms(Y['seat_fore_aft'], FS, 'Wd', METER)
     seat, floor = (weighted_rms(Y[k], FS, 'Wk', METER) for k in ('seat', 'floor'))

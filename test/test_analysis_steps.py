@@ -98,7 +98,7 @@ def test_the_grid_is_the_one_aligned_series_with_topics_and_cleaning_counters():
     for topic, (k,) in grid.columns.items():
         np.testing.assert_allclose(grid.X[:, k], np.interp(grid.t, t, truth[topic]),
                                    rtol=0, atol=1e-12)
-    assert [c.duplicates for c in grid.stats.channels] == [st.clean.stats.duplicates
+    assert [c.duplicates for c in grid.stats.channels] == [st.stats.duplicates
                                                            for st in order]
     assert grid.stats.channels[grid.columns['seat/accel'][0]].duplicates == 1
 

@@ -14,22 +14,29 @@ import functools
 
 import numpy as np
 
-from vibtx_ros.analysis import AlignedRecord
+from vibtx_ros.signal.alignment import Aligned, AlignStats
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.sim.simulator import InputSignal, Scenario, simulate, simulate_scenario
 from vibtx_ros.signal.profile import SineProfile, point_inputs
 
-__all__ = ['drive', 'front_only', 'record', 'truth']
+__all__ = ['drive', 'front_only', 'gridded', 'record', 'truth']
 
 
-def record(res: Scenario, name: str = 'sim') -> AlignedRecord:
+def gridded(name: str, t, X, y, fs: float) -> Aligned:
+    """Return the record of inputs ``X`` and seat ``y`` on the grid ``t`` (all rows valid)."""
+    q = X.shape[1]
+    n = X.shape[0]
+    return Aligned(t=t, X=np.column_stack([X, y]), valid=np.ones(n, bool),
+                   column_valid=np.ones((n, q + 1), bool), stats=AlignStats(), fs=fs,
+                   columns={'inputs': list(range(q)), 'seat': [q]}, output='seat',
+                   source=name)
+
+
+def record(res: Scenario, name: str = 'sim') -> Aligned:
     """Return the aligned record a bag of a simulated drive gives (all rows valid)."""
     model = res.model
     X = np.column_stack([res.inputs[ch.name] for ch in model.channels])
-    n = X.shape[0]
-    return AlignedRecord(bag=name, t=res.t, X=X, y=res.seat, valid=np.ones(n, bool),
-                         inputs_valid=np.ones(n, bool), fs=float(res.params['fs']),
-                         topics={}, warnings=[])
+    return gridded(name, res.t, X, res.seat, float(res.params['fs']))
 
 
 @functools.cache
@@ -60,7 +67,7 @@ def truth(res: Scenario, name: str) -> float:
 
 @functools.cache
 def front_only(config: str = 'tractor', *, both: bool = False, seed: int = 3,
-               duration: float = 20.0, noise: float = 0.2) -> AlignedRecord:
+               duration: float = 20.0, noise: float = 0.2) -> Aligned:
     """
     Simulate a rig test: the front wheel driven over the class C track, the rear held.
 
@@ -86,7 +93,4 @@ def front_only(config: str = 'tractor', *, both: bool = False, seed: int = 3,
     X = np.column_stack([res['accel']['tractor.zF'][keep], res['accel']['tractor.zR'][keep]])
     y = res['output'][keep] + noise * np.random.default_rng(seed + 1).standard_normal(
         int(keep.sum()))
-    n = int(keep.sum())
-    return AlignedRecord(bag='front-only' if not both else 'both', t=t[keep], X=X, y=y,
-                         valid=np.ones(n, bool), inputs_valid=np.ones(n, bool), fs=fs,
-                         topics={}, warnings=[])
+    return gridded('front-only' if not both else 'both', t[keep], X, y, fs)

@@ -208,13 +208,10 @@ def independent_drive(extra: str = '', perturb: tuple = (), *, seed: int = 1,
 
 def independent_record(res: dict, name: str = 'independent'):
     """Return the aligned record (columns front_wheel, rear_wheel) of a drive."""
-    from vibtx_ros.analysis import AlignedRecord
+    from updating_support import gridded
 
     X = np.column_stack([res['front'], res['rear']])
-    n = X.shape[0]
-    return AlignedRecord(bag=name, t=res['t'], X=X, y=res['seat'], valid=np.ones(n, bool),
-                         inputs_valid=np.ones(n, bool), fs=float(res['fs']), topics={},
-                         warnings=[])
+    return gridded(name, res['t'], X, res['seat'], float(res['fs']))
 
 
 def bag_streams(res: dict) -> dict:

@@ -11,6 +11,7 @@ frequency, and a drive has 2.5 times fewer samples to simulate and fit.
 """
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -128,8 +129,8 @@ def test_too_short_for_the_resolution_is_named():
     res = drive('tractor', (), seed=15, noise=NOISE, fs=FS)
     rec = record(res)
     n = int(14.0 * FS)   # 14 s (7000 rows at 500 Hz before): under 8 segments of 2 s
-    short = type(rec)(**{**rec.__dict__, 't': rec.t[:n], 'X': rec.X[:n], 'y': rec.y[:n],
-                         'valid': rec.valid[:n], 'inputs_valid': rec.inputs_valid[:n]})
+    short = replace(rec, t=rec.t[:n], X=rec.X[:n], valid=rec.valid[:n],
+                    column_valid=rec.column_valid[:n])
     with pytest.raises(SignalError, match=r'too short for the fit: .* 8 Welch segments of at '
                                           r'least 2 s'):
         identify([short], 'tractor')

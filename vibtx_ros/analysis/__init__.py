@@ -57,14 +57,14 @@ The report (:mod:`vibtx_ros.report`) builds on this package, never the reverse.
 from vibtx_ros.analysis.exposure import (ExposureComparison, SeatExposure, TimeComparison,
                                         exposure_over)
 from vibtx_ros.analysis.fleet import analyze_bags, find_bags
-from vibtx_ros.analysis.grid import AlignedRecord, aligned_streams, read_aligned
+from vibtx_ros.analysis.grid import aligned_streams, read_aligned
 from vibtx_ros.analysis.params import OPTIONS, SETTINGS, AnalysisParams
 from vibtx_ros.analysis.pipeline import analyze_bag, analyze_streams
 from vibtx_ros.analysis.prediction import Predictor, default_predictor, every_output
 from vibtx_ros.analysis.result import AnalysisResult, ChannelResult, PartialAnalysisError
 from vibtx_ros.analysis.rows import row_runs, settled_rows
 
-__all__ = ['OPTIONS', 'SETTINGS', 'AlignedRecord', 'AnalysisParams', 'AnalysisResult',
+__all__ = ['OPTIONS', 'SETTINGS', 'AnalysisParams', 'AnalysisResult',
            'ChannelResult', 'ExposureComparison', 'PartialAnalysisError', 'Predictor',
            'SeatExposure', 'TimeComparison',
            'aligned_streams', 'analyze_bag', 'analyze_bags', 'analyze_streams',

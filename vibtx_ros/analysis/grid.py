@@ -6,7 +6,8 @@ The grid runs at ``fs`` (by default the nominal rate of the measured seat topic)
 time all the gridded topics overlap (:func:`vibtx_ros.signal.alignment.grid`); gaps longer
 than ``max_gap_s`` are never bridged: the rows inside them are invalid.
 :func:`read_aligned` and :func:`aligned_streams` give the gridded inputs and measured seat
-of one record (:class:`AlignedRecord`) to the model updating and what-if replay.
+of one record (a :data:`Grid` whose ``output`` is the seat) to the model updating and
+what-if replay.
 
 Stamps and durations are in s, rates in Hz.
 """
@@ -20,7 +21,7 @@ from pathlib import Path
 
 import numpy as np
 
-from vibtx_ros.analysis.inputs import Stream, from_memory, read_bag
+from vibtx_ros.analysis.inputs import from_memory, read_bag
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.bagio.series import StampedSeries
@@ -28,10 +29,11 @@ from vibtx_ros.budget import check_memory
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, SignalError
 from vibtx_ros.signal import alignment
+from vibtx_ros.signal.alignment import Stream
 from vibtx_ros.signal.highpass import highpass
 from vibtx_ros.signal.iso2631 import MIN_FS_HZ
 
-__all__ = ['AlignedRecord', 'Grid', 'GridSummary', 'Overlap', 'TopicCounts', 'aligned_streams',
+__all__ = ['Grid', 'GridSummary', 'Overlap', 'TopicCounts', 'aligned_streams',
            'check_overlap', 'dc_blocked', 'grid_rate', 'grid_summary', 'make_grid',
            'nominal_rate', 'read_aligned', 'topic_accounting']
 
@@ -164,7 +166,7 @@ def make_grid(name: str, streams: Sequence[Stream], fs: float,
             - max(float(st.stamps[0]) for st in streams)) if streams else 0.0
     _check_grid_memory(name, fs, span, k + 1, params)   # + an offline prediction
     try:
-        al = alignment.grid([st.clean for st in streams], fs, max_gap_s=params.max_gap_s)
+        al = alignment.grid(list(streams), fs, max_gap_s=params.max_gap_s)
     except SignalError as exc:
         raise BagError(f'{name}: {exc}') from exc
     return replace(al, columns=columns)
@@ -317,7 +319,7 @@ def _counts(st: Stream, grid: Grid | None, gridded_here: bool) -> TopicCounts:
         backwards_jumps=cs.backwards, fields=tuple(st.fields), t_start=t_start,
         t_end=t_end, duration_s=t_end - t_start if s.size else 0.0,
         rate_hz=1.0 / nom if nom and math.isfinite(nom) else math.nan,
-        gap_s=st.clean.gap_s, longest_gap_s=st.clean.longest_gap_s, **gridded,
+        gap_s=st.gap_s, longest_gap_s=st.longest_gap_s, **gridded,
         used=used, dropped_total=int(sum(dropped.values())))
 
 
@@ -391,48 +393,8 @@ def grid_summary(grid: Grid, compared: np.ndarray, overlap: Overlap,
                      f'invalid (gaps longer than max_gap_s={params.max_gap_s:g} s)']
 
 
-@dataclass
-class AlignedRecord:
-    """
-    The cleaned input channels and measured seat of one bag on one uniform grid.
-
-    Parameters
-    ----------
-    bag : str
-        Bag path.
-    t : numpy.ndarray
-        Grid stamps, s, ``(n,)``.
-    X : numpy.ndarray
-        Input channels, ``(n, n_channels)`` in ``model.channels`` order (SI:
-        m/s^2, N, N m); ``0`` on rows where an input is invalid.
-    y : numpy.ndarray
-        Measured seat acceleration, m/s^2, ``(n,)``.
-    valid : numpy.ndarray of bool
-        Rows where every input and the seat are valid (gaps longer than
-        ``max_gap_s`` are not).
-    inputs_valid : numpy.ndarray of bool
-        Rows where every input is valid.
-    fs : float
-        Grid rate, Hz.
-    topics : dict of str to TopicCounts
-        Per-topic accounting, as :attr:`AnalysisResult.topics`.
-    warnings : list of str
-        Conditions the reader must know about.
-    """
-
-    bag: str
-    t: np.ndarray
-    X: np.ndarray
-    y: np.ndarray
-    valid: np.ndarray
-    inputs_valid: np.ndarray
-    fs: float
-    topics: dict[str, TopicCounts]
-    warnings: list[str]
-
-
 def read_aligned(path: str | Path, model: Model, *,
-                 params: AnalysisParams | None = None) -> AlignedRecord:
+                 params: AnalysisParams | None = None) -> Grid:
     """
     Read, clean and grid the input topics and the measured seat of one bag.
 
@@ -451,8 +413,14 @@ def read_aligned(path: str | Path, model: Model, *,
 
     Returns
     -------
-    AlignedRecord
-        The gridded channels.
+    Grid
+        The gridded topics, the inputs in ``model.inputs`` order then the measured seat
+        (its :attr:`~vibtx_ros.signal.alignment.Aligned.output`): ``inputs`` (``(n,
+        n_channels)`` in ``model.channels`` order, SI: m/s^2, N, N m; ``0`` on rows where
+        an input is invalid), ``y`` (the seat, m/s^2), ``valid`` (every input and the seat
+        valid: gaps longer than ``max_gap_s`` are not), ``inputs_valid``, ``fs``, the
+        per-topic accounting ``topics`` (as :attr:`AnalysisResult.topics`), ``warnings``
+        and ``source``: the bag's path.
 
     Raises
     ------
@@ -470,7 +438,7 @@ def read_aligned(path: str | Path, model: Model, *,
 
 def aligned_streams(streams: Mapping[str, StampedSeries], model: Model, *,
                     params: AnalysisParams | None = None, name: str = 'streams'
-                    ) -> AlignedRecord:
+                    ) -> Grid:
     """
     Clean and grid samples already in memory (live topics), as :func:`read_aligned`.
 
@@ -483,12 +451,12 @@ def aligned_streams(streams: Mapping[str, StampedSeries], model: Model, *,
     params : AnalysisParams, optional
         ``fs``, ``max_gap_s`` matter.
     name : str
-        Name used in messages and as :attr:`AlignedRecord.bag`.
+        Name used in messages and as the grid's ``source``.
 
     Returns
     -------
-    AlignedRecord
-        The gridded channels.
+    Grid
+        The gridded topics, as :func:`read_aligned` gives them.
     """
     params = replace(params or AnalysisParams(), prediction='offline')
     return _aligned(name, from_memory(streams, model, params, name).streams, model, params,
@@ -496,14 +464,11 @@ def aligned_streams(streams: Mapping[str, StampedSeries], model: Model, *,
 
 
 def _aligned(name: str, streams: Mapping[str, Stream], model: Model, params: AnalysisParams,
-             warnings: list[str]) -> AlignedRecord:
+             warnings: list[str]) -> Grid:
     inputs = [streams[inp.topic] for inp in model.inputs]
     seat = streams[model.output.measured_topic]
     check_overlap(name, inputs, seat, None)
     fs = grid_rate(name, params, seat, offline=False)
-    q = len(model.channels)
     g = make_grid(name, inputs + [seat], fs, params)
-    in_ok = g.column_valid[:, :q].all(axis=1)
-    return AlignedRecord(bag=name, t=g.t, X=np.where(in_ok[:, None], g.X[:, :q], 0.0),
-                         y=g.X[:, q], valid=g.valid, inputs_valid=in_ok, fs=fs,
-                         topics=topic_accounting(streams, g), warnings=warnings)
+    return replace(g, output=seat.topic, source=name, topics=topic_accounting(streams, g),
+                   warnings=tuple(warnings))

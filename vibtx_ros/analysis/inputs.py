@@ -6,8 +6,9 @@ A model declares its input topics and fields, the measured seat topic and (optio
 the recorded prediction; :func:`read_bag` and :func:`from_memory` collect those topics
 and pass each through :func:`vibtx_ros.signal.alignment.clean_samples`, the one place
 the rules for bad samples live (non-finite or absurd values, reversed stamps,
-backwards jumps, reordering, duplicates). Each topic becomes a :class:`Stream`: its
-kept samples and their :class:`~vibtx_ros.signal.alignment.ChannelStats` counters.
+backwards jumps, reordering, duplicates). Each topic becomes a
+:class:`~vibtx_ros.signal.alignment.Stream`: its kept samples, their
+:class:`~vibtx_ros.signal.alignment.ChannelStats` counters and the topic they came from.
 A recorded prediction is read as the seat's dynamic acceleration: gravity removed where
 the bag's record or its data says it is there (:mod:`vibtx_ros.analysis.recorded_gravity`).
 
@@ -17,11 +18,9 @@ Stamps are in s; values in the fields' SI units.
 from __future__ import annotations
 
 from collections.abc import Mapping
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path
 from typing import NamedTuple
-
-import numpy as np
 
 from vibtx_ros import bagio
 from vibtx_ros.analysis.params import AnalysisParams
@@ -30,10 +29,10 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, SignalError
 from vibtx_ros.sensors.layout import sensor_layout
-from vibtx_ros.signal.alignment import ChannelStats, CleanSeries, clean_samples
+from vibtx_ros.signal.alignment import Stream, clean_samples
 from vibtx_ros.signal.mounting import Mount, Reading
 
-__all__ = ['Inputs', 'Requests', 'Stream', 'from_memory', 'read_bag', 'requests', 'topics_read']
+__all__ = ['Inputs', 'Requests', 'from_memory', 'read_bag', 'requests', 'topics_read']
 
 
 class Requests(NamedTuple):
@@ -43,60 +42,6 @@ class Requests(NamedTuple):
     types: dict[str, str]
     roles: dict[str, str]          # 'input', 'measured' or 'recorded_prediction'
     readings: dict[str, Reading]   # message fields -> the topic's channel columns
-
-
-@dataclass(frozen=True)
-class Stream:
-    """
-    One topic the model reads, cleaned (:func:`~vibtx_ros.signal.alignment.clean_samples`).
-
-    Parameters
-    ----------
-    topic : str
-        Topic name without its leading ``/``.
-    role : str
-        ``'input'``, ``'measured'`` or ``'recorded_prediction'``.
-    msg_type : str
-        Message type read.
-    fields : tuple of str
-        The fields, the columns of :attr:`values`.
-    clean : CleanSeries
-        The kept samples (sorted, unique stamps) and their counters.
-    read : int
-        Messages read on the topic, undecodable ones included.
-    undecodable : int
-        Messages that could not be decoded.
-    """
-
-    topic: str
-    role: str
-    msg_type: str
-    fields: tuple[str, ...]
-    clean: CleanSeries
-    read: int
-    undecodable: int = 0
-
-    @property
-    def stamps(self) -> np.ndarray:
-        """``(n,)`` finite, increasing stamps of the kept samples, s."""
-        return self.clean.stamps
-
-    @property
-    def values(self) -> np.ndarray:
-        """``(n, len(fields))`` values of the kept samples."""
-        return self.clean.values
-
-    @property
-    def stats(self) -> ChannelStats:
-        """The cleaning counters."""
-        return self.clean.stats
-
-    def __len__(self) -> int:
-        return len(self.clean)
-
-    def span(self) -> tuple[float, float]:
-        """First and last stamp, s."""
-        return float(self.stamps[0]), float(self.stamps[-1])
 
 
 @dataclass
@@ -196,8 +141,8 @@ def clean_stream(series: StampedSeries, role: str, max_gap_s: float,
                               name=f'topic {topic!r}')
     except SignalError as exc:
         raise BagError(str(exc)) from exc
-    return Stream(topic=topic, role=role, msg_type=series.msg_type, fields=series.fields,
-                  clean=clean, read=series.n_read, undecodable=series.n_bad)
+    return replace(clean, topic=topic, role=role, msg_type=series.msg_type,
+                   fields=series.fields, read=series.n_read, undecodable=series.n_bad)
 
 
 def _other_types(data: bagio.BagData, req: Requests) -> list[str]:

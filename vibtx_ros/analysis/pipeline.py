@@ -32,7 +32,7 @@ from vibtx_ros.analysis.grid import (
     make_grid,
     topic_accounting,
 )
-from vibtx_ros.analysis.inputs import Inputs, Stream, from_memory, read_bag
+from vibtx_ros.analysis.inputs import Inputs, from_memory, read_bag
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.provenance import bag_notes
 from vibtx_ros.analysis.prediction import Prediction, Predictor, default_predictor, seat_prediction
@@ -42,6 +42,7 @@ from vibtx_ros.analysis.spectra import Spectra, check_magnitudes, cross_spectra,
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, SignalError, VibtxError, printable
+from vibtx_ros.signal.alignment import Stream
 
 __all__ = ['Selection', 'analysis_of', 'analyze_bag', 'analyze_streams', 'select']
 

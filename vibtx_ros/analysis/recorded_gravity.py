@@ -74,7 +74,7 @@ def without_gravity(stream, field: str, recorded: bool | None, settle_s: float =
 
     Parameters
     ----------
-    stream : vibtx_ros.analysis.inputs.Stream
+    stream : vibtx_ros.signal.alignment.Stream
         The recorded prediction, cleaned (one column: ``field``).
     field : str
         The message field read (``'linear_acceleration.z'``: only a z field carries g).
@@ -107,8 +107,7 @@ def without_gravity(stream, field: str, recorded: bool | None, settle_s: float =
         warnings.append(f'{where}, within {GRAVITY_BAND:g} m/s^2 of standard gravity: read '
                         f'as including it (include_gravity, REP 145); {STANDARD_GRAVITY} '
                         'm/s^2 removed')
-    clean = replace(stream.clean, values=stream.clean.values - STANDARD_GRAVITY)
-    return replace(stream, clean=clean), warnings
+    return replace(stream, values=stream.values - STANDARD_GRAVITY), warnings
 
 
 def _settled_mean(stream, settle_s: float) -> tuple[float, int, str]:

@@ -431,7 +431,7 @@ def dc_blocked_axis(x: np.ndarray, valid: np.ndarray, fs: float, window_s: float
     return y
 
 
-def on_grid(grid, clean, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
+def on_grid(grid, stream, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
     """
     Place one cleaned stream on an existing grid's rows (its lattice ``n / fs``).
 
@@ -439,8 +439,8 @@ def on_grid(grid, clean, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
     ----------
     grid : Grid
         The analysis grid (:func:`~vibtx_ros.analysis.grid.make_grid`).
-    clean : CleanSeries
-        One column.
+    stream : Stream
+        One column, cleaned (:func:`~vibtx_ros.signal.alignment.clean_samples`).
     max_gap_s : float
         Longest gap bridged, s.
 
@@ -454,7 +454,7 @@ def on_grid(grid, clean, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
     values = np.full(grid.n, np.nan)
     valid = np.zeros(grid.n, dtype=bool)
     try:
-        al = alignment.grid([clean], grid.fs, max_gap_s=max_gap_s)
+        al = alignment.grid([stream], grid.fs, max_gap_s=max_gap_s)
     except SignalError:
         return values, valid
     i0 = int(round(al.t[0] * grid.fs)) - int(round(grid.t[0] * grid.fs))
@@ -509,7 +509,7 @@ def axis_data(sources: tuple[AxisSource, ...], streams: dict, grid, seat: tuple,
         if isinstance(st, str):
             out[src.key] = AxisData(src, None, None, None, pred, st, not_pred)
             continue
-        raw, valid = on_grid(grid, st.clean, params.max_gap_s)
+        raw, valid = on_grid(grid, st, params.max_gap_s)
         valid &= grid.valid
         values = dc_blocked_axis(raw, valid, grid.fs, params.dc_window_s)
         out[src.key] = AxisData(src, values, raw, valid, pred, '', not_pred)

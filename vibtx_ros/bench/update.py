@@ -74,10 +74,10 @@ def _limit(path: Path, config: str):
     model = load_model(config)
     rec = read_aligned(path, model)
     st = FitSettings()
-    settle = input_settle_time(model.frf_to_output, rec.X, rec.fs, valid=rec.valid,
+    settle = input_settle_time(model.frf_to_output, rec.inputs, rec.fs, valid=rec.valid,
                                band_hz=(st.band_lo_hz / 1.2, st.band_hi_hz * 1.2),
                                energy=st.settle_energy)
-    spec = fit_spectra(rec.X, rec.y, rec.fs, [c.name for c in model.channels],
+    spec = fit_spectra(rec.inputs, rec.y, rec.fs, [c.name for c in model.channels],
                        valid=rec.valid, inputs_valid=rec.inputs_valid, settle_s=settle)
     spec.cross(spec.predict(model.frf_to_output(spec.f_pred, spec.channels)))
     return spec

@@ -37,8 +37,9 @@ import copy
 import math
 from bisect import bisect_left, bisect_right, insort
 from collections import deque
-from collections.abc import Sequence
+from collections.abc import Mapping, Sequence
 from dataclasses import asdict, dataclass, field
+from functools import cached_property
 
 import numpy as np
 
@@ -47,7 +48,7 @@ from vibtx_ros.settings import Setting
 
 __all__ = ['MAX_BACK_STEPS', 'MAX_GAP_S', 'MAX_INPUT_RATE_HZ', 'MAX_LATENCY_S', 'MAX_VALUE',
            'ON_SILENT', 'SILENT_POLICY', 'AlignEvent', 'AlignStats', 'Aligned', 'ChannelStats',
-           'CleanSeries', 'StreamAligner', 'align', 'backwards_runs', 'clean_samples', 'grid']
+           'Stream', 'StreamAligner', 'align', 'backwards_runs', 'clean_samples', 'grid']
 
 ON_SILENT = ('stop', 'hold', 'zero')
 """What a silent channel does (:class:`StreamAligner`'s ``on_silent``)."""
@@ -226,6 +227,11 @@ class Aligned:
     """
     One grid series: the result of :func:`grid` / :func:`align` (and of the analysis grid).
 
+    The one shape of gridded streams, from the streams' cleaning statistics to the record
+    of one bag the model updating reads (:func:`vibtx_ros.analysis.read_aligned`): a grid
+    whose ``output`` names one of its streams is a record of a system's inputs (every
+    other column, :attr:`inputs`) and its output (:attr:`y`).
+
     Attributes
     ----------
     t : numpy.ndarray
@@ -243,6 +249,16 @@ class Aligned:
     columns : dict of str to list of int
         Column numbers of each named stream (topic); empty when the channels are not
         named (:func:`align`).
+    output : str
+        The stream of :attr:`columns` that is the output (the measured seat; one column);
+        ``''``: none, every column is an input.
+    source : str
+        What the streams were read from (a bag's path, ``'live'``), for messages.
+    topics : mapping of str to object
+        Per topic, the message accounting of the reader that made the grid
+        (:class:`vibtx_ros.analysis.grid.TopicCounts`); empty when not given.
+    warnings : tuple of str
+        Conditions the reader of the grid must know about.
     """
 
     t: np.ndarray
@@ -252,6 +268,10 @@ class Aligned:
     stats: AlignStats
     fs: float
     columns: dict[str, list[int]] = field(default_factory=dict)
+    output: str = ''
+    source: str = ''
+    topics: Mapping[str, object] = field(default_factory=dict)
+    warnings: tuple[str, ...] = ()
 
     @property
     def n(self) -> int:
@@ -267,6 +287,38 @@ class Aligned:
     def channel_valid(self) -> np.ndarray:
         """The earlier name of :attr:`column_valid`."""
         return self.column_valid
+
+    def _output_columns(self) -> list[int]:
+        if self.output and self.output not in self.columns:
+            raise SignalError(f'{self.source or "grid"}: output {self.output!r} is not a '
+                              f'stream of the grid ({sorted(self.columns)})')
+        return list(self.columns[self.output]) if self.output else []
+
+    @cached_property
+    def input_columns(self) -> list[int]:
+        """The columns of :attr:`X` that are inputs: all but the :attr:`output`'s, in order."""
+        out = set(self._output_columns())
+        return [c for c in range(self.X.shape[1]) if c not in out]
+
+    @cached_property
+    def inputs_valid(self) -> np.ndarray:
+        """``(k,)`` bool: rows where every input column is valid."""
+        return self.column_valid[:, self.input_columns].all(axis=1)
+
+    @cached_property
+    def inputs(self) -> np.ndarray:
+        """``(k, n_inputs)`` the input columns; ``0`` on rows where an input is invalid."""
+        ok = self.inputs_valid
+        return np.where(ok[:, None], self.X[:, self.input_columns], 0.0)
+
+    @property
+    def y(self) -> np.ndarray:
+        """``(k,)`` the :attr:`output` column (the measured seat); ``nan`` where not valid."""
+        cols = self._output_columns()
+        if len(cols) != 1:
+            raise SignalError(f'{self.source or "grid"}: the output needs one column, not '
+                              f'{len(cols)} (output={self.output!r})')
+        return self.X[:, cols[0]]
 
 
 def _check_rate(fs: float) -> float:
@@ -953,10 +1005,14 @@ MAX_BACK_STEPS = 0.1
 and reordering); beyond it the stamps run in reverse and the stream is refused."""
 
 
-@dataclass
-class CleanSeries:
+@dataclass(frozen=True)
+class Stream:
     """
     One stream's samples after the offline rules for bad samples (:func:`clean_samples`).
+
+    The one shape of a cleaned stream: :func:`clean_samples` gives the samples and their
+    counters; the analysis (:func:`vibtx_ros.analysis.inputs.clean_stream`) adds the topic
+    they came from. :func:`grid` places such streams on one grid.
 
     Attributes
     ----------
@@ -970,6 +1026,18 @@ class CleanSeries:
         Time by which the gaps exceed the nominal interval, in total, s.
     longest_gap_s : float
         Longest gap, s (0 when there is none).
+    topic : str
+        Topic name without its leading ``/`` (``''``: not a topic).
+    role : str
+        ``'input'``, ``'measured'``, ``'recorded_prediction'`` or ``'axis'`` (``''``: none).
+    msg_type : str
+        Message type read (``''``: none).
+    fields : tuple of str
+        The message fields, the columns of :attr:`values` (``()``: not named).
+    read : int
+        Messages read on the topic, undecodable ones included.
+    undecodable : int
+        Messages that could not be decoded.
     """
 
     stamps: np.ndarray
@@ -977,9 +1045,19 @@ class CleanSeries:
     stats: ChannelStats
     gap_s: float = 0.0
     longest_gap_s: float = 0.0
+    topic: str = ''
+    role: str = ''
+    msg_type: str = ''
+    fields: tuple[str, ...] = ()
+    read: int = 0
+    undecodable: int = 0
 
     def __len__(self) -> int:
         return int(self.stamps.size)
+
+    def span(self) -> tuple[float, float]:
+        """First and last stamp, s."""
+        return float(self.stamps[0]), float(self.stamps[-1])
 
 
 def backwards_runs(s: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, int]:
@@ -1022,7 +1100,7 @@ def backwards_runs(s: np.ndarray, max_gap_s: float) -> tuple[np.ndarray, int]:
 
 
 def clean_samples(stamps, values, *, max_gap_s: float, gap_factor: float = 1.5,
-                  name: str = 'channel 0') -> CleanSeries:
+                  name: str = 'channel 0') -> Stream:
     """
     Apply the offline rules for bad samples to one stream, once, and count them.
 
@@ -1053,7 +1131,7 @@ def clean_samples(stamps, values, *, max_gap_s: float, gap_factor: float = 1.5,
 
     Returns
     -------
-    CleanSeries
+    Stream
         The kept samples, sorted, and their counters.
 
     Raises
@@ -1092,7 +1170,7 @@ def clean_samples(stamps, values, *, max_gap_s: float, gap_factor: float = 1.5,
     st.duplicates = int((~first).sum())
     t, V = t[first], V[first]
     st.accepted = t.size
-    out = CleanSeries(t, V, st)
+    gap_s = longest_gap_s = 0.0
     d = np.diff(t)
     if d.size:
         nom = float(np.median(d))
@@ -1100,9 +1178,9 @@ def clean_samples(stamps, values, *, max_gap_s: float, gap_factor: float = 1.5,
         over = d > gap_factor * nom
         st.gaps = int((over & (d <= max_gap_s)).sum())
         st.long_gaps = int((over & (d > max_gap_s)).sum())
-        out.gap_s = float(np.sum(d[over] - nom))
-        out.longest_gap_s = float(d[over].max()) if over.any() else 0.0
-    return out
+        gap_s = float(np.sum(d[over] - nom))
+        longest_gap_s = float(d[over].max()) if over.any() else 0.0
+    return Stream(t, V, st, gap_s, longest_gap_s)
 
 
 def _on_grid_interp(t: np.ndarray, s: np.ndarray, v, tol_s: float) -> np.ndarray:
@@ -1182,7 +1260,7 @@ def _interp_valid(t: np.ndarray, s: np.ndarray, V: np.ndarray, max_gap_s: float,
     return X, inside & (on | ~long_gap)
 
 
-def grid(series: Sequence[CleanSeries], fs: float, *, max_gap_s: float,
+def grid(series: Sequence[Stream], fs: float, *, max_gap_s: float,
          gap_factor: float = 1.5) -> Aligned:
     """
     Place cleaned streams (:func:`clean_samples`) on one uniform grid (offline).
@@ -1194,7 +1272,7 @@ def grid(series: Sequence[CleanSeries], fs: float, *, max_gap_s: float,
 
     Parameters
     ----------
-    series : sequence of CleanSeries
+    series : sequence of Stream
         The streams; their value columns become the grid's columns, in order.
     fs : float
         Grid rate, Hz.

@@ -541,9 +541,11 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     Parameters
     ----------
     records : sequence
-        Records with ``bag`` (name), ``X`` (``(n, n_channels)`` inputs in the
-        config model's channel order), ``y`` (measured seat, m/s^2), ``valid``,
-        ``inputs_valid`` and ``fs`` (:class:`vibtx_ros.analysis.AlignedRecord`).
+        Records with ``source`` (name), ``inputs`` (``(n, n_channels)`` in the config
+        model's channel order), ``y`` (measured seat, m/s^2), ``valid``, ``inputs_valid``
+        and ``fs``: grids whose output is the seat
+        (:class:`~vibtx_ros.signal.alignment.Aligned`,
+        :func:`vibtx_ros.analysis.read_aligned`).
     config : dict, str or pathlib.Path
         The model config the records are compared with.
     names : sequence of str, optional
@@ -585,13 +587,13 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     all_channels = [ch.name for ch in pm.base.channels]
     specs, warnings = [], []
     for rec in records:
-        settle = input_settle_time(pm.base.frf_to_output, rec.X, rec.fs,
+        settle = input_settle_time(pm.base.frf_to_output, rec.inputs, rec.fs,
                                    valid=rec.valid & rec.inputs_valid,
                                    band_hz=(settings.band_lo_hz / 1.2, settings.band_hi_hz * 1.2),
                                    energy=settings.settle_energy)
-        s = fit_spectra(rec.X, rec.y, rec.fs, all_channels, valid=rec.valid,
+        s = fit_spectra(rec.inputs, rec.y, rec.fs, all_channels, valid=rec.valid,
                         inputs_valid=rec.inputs_valid, settle_s=settle, settings=settings,
-                        name=str(rec.bag))
+                        name=str(rec.source))
         specs.append(s)
         warnings += s.warnings + list(getattr(rec, 'warnings', []))
     if not specs:
@@ -834,7 +836,7 @@ def likely_causes(result, bag, model, *, name: str | None = None) -> UpdateResul
 
     record = read_aligned(bag, model)
     if name is not None:
-        record = replace(record, bag=name)
+        record = replace(record, source=name)
     return identify([record], model.config)
 
 

@@ -2,7 +2,7 @@
 """
 What if: replay a drive's measured inputs through other machine configurations.
 
-:func:`replay` takes the gridded inputs of one bag (:class:`~vibtx_ros.analysis.AlignedRecord`,
+:func:`replay` takes the gridded inputs of one bag (:func:`vibtx_ros.analysis.read_aligned`,
 read with the bag's own config) and predicts the seat acceleration of each
 configuration with the seat predictor engine (:func:`vibtx_ros.analysis.default_predictor`:
 what ``seat_predictor`` would publish), then its ISO 2631-1 exposure (a_w,
@@ -233,8 +233,9 @@ def replay(record, base, configurations: Sequence[Configuration], *,
 
     Parameters
     ----------
-    record : AlignedRecord
-        The bag read with ``base`` (:func:`vibtx_ros.analysis.read_aligned`).
+    record : Aligned
+        The bag read with ``base`` (:func:`vibtx_ros.analysis.read_aligned`): its
+        ``inputs``, the seat ``y``, ``valid``, ``inputs_valid``, ``fs``, ``source``.
     base : Model
         The bag's own model (its channels are the record's columns).
     configurations : sequence of Configuration
@@ -272,22 +273,22 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     from vibtx_ros.errors import SignalError  # noqa: PLC0415
     from vibtx_ros.updating.fit_spectra import input_settle_time  # noqa: PLC0415
 
-    fs = record.fs
+    fs, n_in = record.fs, record.inputs.shape[1]
     maps = [channel_map(base, c.model, c.label) for c in configurations]
     if settle_s is None:
         ok_in = record.valid & record.inputs_valid
         settle_s = max(input_settle_time(
-            lambda f, c=c, cols=cols: _frf_on_columns(c.model, f, cols, record.X.shape[1]),
-            record.X, fs, valid=ok_in, band_hz=(0.3, 40.0), energy=SETTLE_ENERGY)
+            lambda f, c=c, cols=cols: _frf_on_columns(c.model, f, cols, n_in),
+            record.inputs, fs, valid=ok_in, band_hz=(0.3, 40.0), energy=SETTLE_ENERGY)
             for c, (cols, _) in zip(configurations, maps, strict=True))
     ok = record.valid & settled_rows(~record.inputs_valid, int(math.ceil(settle_s * fs)))
     runs = [r for r in row_runs(ok) if r[1] - r[0] >= int(fs)]
     if not runs:
-        raise SignalError(f'{record.bag}: no valid stretch of 1 s or more after the '
+        raise SignalError(f'{record.source}: no valid stretch of 1 s or more after the '
                           f'{settle_s:.1f} s the predictions need to settle')
     rows, preds, warnings = [], [], []
     for c, (cols, notes) in zip(configurations, maps, strict=True):
-        X = np.column_stack([record.X[:, k] if k is not None else np.zeros(record.t.size)
+        X = np.column_stack([record.inputs[:, k] if k is not None else np.zeros(record.t.size)
                              for k in cols])
         outs = every_output(c.model, record.t, X, fs)   # the seat's: default_predictor's
         y = (outs[c.model.output.name] if outs else
@@ -310,4 +311,4 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     psd = {'measured': G[keep, 0, 0].real}
     for k, r in enumerate(rows):
         psd[r['label']] = G[keep, k + 1, k + 1].real
-    return ReplayResult(record.bag, n_ok / fs, measured, rows, f[keep], psd, warnings)
+    return ReplayResult(record.source, n_ok / fs, measured, rows, f[keep], psd, warnings)
