@@ -75,7 +75,7 @@ def test_the_grid_is_the_one_aligned_series_with_topics_and_cleaning_counters():
     """make_grid returns the alignment's own series: rows as np.interp, topics, counters."""
     from vibtx_ros.analysis.grid import Grid, make_grid
     from vibtx_ros.bagio.series import StampedSeries
-    from vibtx_ros.signal.alignment import Aligned
+    from vibtx_ros.signal.gridding import Aligned
 
     def series(topic, t, z):
         return StampedSeries(topic, 'sensor_msgs/msg/Imu', ('linear_acceleration.z',), t, z)

@@ -3,7 +3,7 @@
 One set of counters: the analysis and the predictor count the same bad input alike.
 
 The offline analysis (:func:`vibtx_ros.analysis.aligned_streams`, one cleaning in
-:func:`vibtx_ros.signal.alignment.clean_samples`) and the streaming predictor
+:func:`vibtx_ros.signal.cleaning.clean_samples`) and the streaming predictor
 (:class:`vibtx_ros.engine.predictor.SeatPredictor`, its aligner) see one recording with known
 defects; each defect is counted once, under the same name, by both, and the counts equal
 the defects put in.

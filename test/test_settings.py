@@ -31,7 +31,7 @@ from vibtx_ros.analysis.provenance import DEFAULT_CONFIG, choose_config
 from vibtx_ros.cli import build_parser
 from vibtx_ros.resources import MODEL_CONFIG
 from vibtx_ros.settings import Setting, SettingError, Table, option
-from vibtx_ros.signal.alignment import StreamAligner
+from vibtx_ros.signal.stream_aligner import StreamAligner
 from vibtx_ros.updating import fit_spectra as spectra, whatif
 
 DATACLASSES = [(predictor.SETTINGS, predictor.PredictorParams),

@@ -14,7 +14,8 @@ import functools
 
 import numpy as np
 
-from vibtx_ros.signal.alignment import Aligned, AlignStats
+from vibtx_ros.signal.cleaning import AlignStats
+from vibtx_ros.signal.gridding import Aligned
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.sim.simulator import InputSignal, Scenario, simulate, simulate_scenario
 from vibtx_ros.signal.profile import SineProfile, point_inputs

@@ -8,7 +8,9 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.signal.alignment import StreamAligner, align, clean_samples, grid
+from vibtx_ros.signal.cleaning import clean_samples
+from vibtx_ros.signal.gridding import align, grid
+from vibtx_ros.signal.stream_aligner import StreamAligner
 
 FS = 200.0  # Hz, grid
 RATES = (100.0, 333.0, 50.0)  # Hz, channel rates

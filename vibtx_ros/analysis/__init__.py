@@ -38,7 +38,7 @@ object; :mod:`~vibtx_ros.analysis.pipeline` composes them:
 
 * :mod:`~vibtx_ros.analysis.params` - :class:`AnalysisParams`;
 * :mod:`~vibtx_ros.analysis.inputs` - the topics a model reads, from a bag or memory,
-  cleaned once (:func:`vibtx_ros.signal.alignment.clean_samples`);
+  cleaned once (:func:`vibtx_ros.signal.cleaning.clean_samples`);
 * :mod:`~vibtx_ros.analysis.grid` - the uniform grid, the per-topic accounting,
   :func:`read_aligned` / :func:`aligned_streams`; :mod:`~vibtx_ros.analysis.rows`;
 * :mod:`~vibtx_ros.analysis.prediction` - recorded or offline prediction;

@@ -3,7 +3,7 @@
 Cleaned topics on one uniform grid, and the per-topic message accounting.
 
 The grid runs at ``fs`` (by default the nominal rate of the measured seat topic) over the
-time all the gridded topics overlap (:func:`vibtx_ros.signal.alignment.grid`); gaps longer
+time all the gridded topics overlap (:func:`vibtx_ros.signal.gridding.grid`); gaps longer
 than ``max_gap_s`` are never bridged: the rows inside them are invalid.
 :func:`read_aligned` and :func:`aligned_streams` give the gridded inputs and measured seat
 of one record (a :data:`Grid` whose ``output`` is the seat) to the model updating and
@@ -28,8 +28,8 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.budget import check_memory
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, SignalError
-from vibtx_ros.signal import alignment
-from vibtx_ros.signal.alignment import Stream
+from vibtx_ros.signal import gridding
+from vibtx_ros.signal.cleaning import Stream
 from vibtx_ros.signal.highpass import highpass
 from vibtx_ros.signal.iso2631 import MIN_FS_HZ
 
@@ -57,8 +57,8 @@ class Overlap:
     recorded_apart: str = ''
 
 
-Grid = alignment.Aligned
-"""Gridded topics: the one grid series of :mod:`vibtx_ros.signal.alignment` (times ``t``,
+Grid = gridding.Aligned
+"""Gridded topics: the one grid series of :mod:`vibtx_ros.signal.gridding` (times ``t``,
 values ``X``, ``valid`` rows, ``column_valid``, rate ``fs``, the ``columns`` of each topic
 and the cleaning ``stats`` of its stream), as :func:`make_grid` returns it."""
 
@@ -166,7 +166,7 @@ def make_grid(name: str, streams: Sequence[Stream], fs: float,
             - max(float(st.stamps[0]) for st in streams)) if streams else 0.0
     _check_grid_memory(name, fs, span, k + 1, params)   # + an offline prediction
     try:
-        al = alignment.grid(list(streams), fs, max_gap_s=params.max_gap_s)
+        al = gridding.grid(list(streams), fs, max_gap_s=params.max_gap_s)
     except SignalError as exc:
         raise BagError(f'{name}: {exc}') from exc
     return replace(al, columns=columns)
@@ -179,7 +179,7 @@ class TopicCounts:
 
     :attr:`AnalysisResult.topics <vibtx_ros.analysis.AnalysisResult>` per topic;
     report.json's ``topics`` entries are :meth:`to_dict`. The counter names are those of
-    :class:`~vibtx_ros.signal.alignment.ChannelStats` (the predictor's too).
+    :class:`~vibtx_ros.signal.cleaning.ChannelStats` (the predictor's too).
 
     Attributes
     ----------
@@ -415,7 +415,7 @@ def read_aligned(path: str | Path, model: Model, *,
     -------
     Grid
         The gridded topics, the inputs in ``model.inputs`` order then the measured seat
-        (its :attr:`~vibtx_ros.signal.alignment.Aligned.output`): ``inputs`` (``(n,
+        (its :attr:`~vibtx_ros.signal.gridding.Aligned.output`): ``inputs`` (``(n,
         n_channels)`` in ``model.channels`` order, SI: m/s^2, N, N m; ``0`` on rows where
         an input is invalid), ``y`` (the seat, m/s^2), ``valid`` (every input and the seat
         valid: gaps longer than ``max_gap_s`` are not), ``inputs_valid``, ``fs``, the

@@ -4,11 +4,11 @@ The topics an analysis reads, from a bag or from memory, cleaned once.
 
 A model declares its input topics and fields, the measured seat topic and (optionally)
 the recorded prediction; :func:`read_bag` and :func:`from_memory` collect those topics
-and pass each through :func:`vibtx_ros.signal.alignment.clean_samples`, the one place
+and pass each through :func:`vibtx_ros.signal.cleaning.clean_samples`, the one place
 the rules for bad samples live (non-finite or absurd values, reversed stamps,
 backwards jumps, reordering, duplicates). Each topic becomes a
-:class:`~vibtx_ros.signal.alignment.Stream`: its kept samples, their
-:class:`~vibtx_ros.signal.alignment.ChannelStats` counters and the topic they came from.
+:class:`~vibtx_ros.signal.cleaning.Stream`: its kept samples, their
+:class:`~vibtx_ros.signal.cleaning.ChannelStats` counters and the topic they came from.
 A recorded prediction is read as the seat's dynamic acceleration: gravity removed where
 the bag's record or its data says it is there (:mod:`vibtx_ros.analysis.recorded_gravity`).
 
@@ -29,7 +29,7 @@ from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, SignalError
 from vibtx_ros.sensors.layout import sensor_layout
-from vibtx_ros.signal.alignment import Stream, clean_samples
+from vibtx_ros.signal.cleaning import Stream, clean_samples
 from vibtx_ros.signal.mounting import Mount, Reading
 
 __all__ = ['Inputs', 'Requests', 'from_memory', 'read_bag', 'requests', 'topics_read']

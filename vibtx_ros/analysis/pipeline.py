@@ -42,7 +42,7 @@ from vibtx_ros.analysis.spectra import Spectra, check_magnitudes, cross_spectra,
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, SignalError, VibtxError, printable
-from vibtx_ros.signal.alignment import Stream
+from vibtx_ros.signal.cleaning import Stream
 
 __all__ = ['Selection', 'analysis_of', 'analyze_bag', 'analyze_streams', 'select']
 

@@ -74,7 +74,7 @@ def without_gravity(stream, field: str, recorded: bool | None, settle_s: float =
 
     Parameters
     ----------
-    stream : vibtx_ros.signal.alignment.Stream
+    stream : vibtx_ros.signal.cleaning.Stream
         The recorded prediction, cleaned (one column: ``field``).
     field : str
         The message field read (``'linear_acceleration.z'``: only a z field carries g).

@@ -440,7 +440,7 @@ def on_grid(grid, stream, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
     grid : Grid
         The analysis grid (:func:`~vibtx_ros.analysis.grid.make_grid`).
     stream : Stream
-        One column, cleaned (:func:`~vibtx_ros.signal.alignment.clean_samples`).
+        One column, cleaned (:func:`~vibtx_ros.signal.cleaning.clean_samples`).
     max_gap_s : float
         Longest gap bridged, s.
 
@@ -449,12 +449,12 @@ def on_grid(grid, stream, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
     values, valid : numpy.ndarray
         ``(n,)`` values (NaN where invalid) and validity on the grid's rows.
     """
-    from vibtx_ros.signal import alignment  # noqa: PLC0415
+    from vibtx_ros.signal import gridding  # noqa: PLC0415
 
     values = np.full(grid.n, np.nan)
     valid = np.zeros(grid.n, dtype=bool)
     try:
-        al = alignment.grid([stream], grid.fs, max_gap_s=max_gap_s)
+        al = gridding.grid([stream], grid.fs, max_gap_s=max_gap_s)
     except SignalError:
         return values, valid
     i0 = int(round(al.t[0] * grid.fs)) - int(round(grid.t[0] * grid.fs))

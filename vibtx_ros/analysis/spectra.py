@@ -23,7 +23,7 @@ import numpy as np
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.errors import BagError, SignalError
 from vibtx_ros.signal import estimation as est
-from vibtx_ros.signal.alignment import MAX_VALUE
+from vibtx_ros.signal.cleaning import MAX_VALUE
 from vibtx_ros.signal.iso2631 import BandLimit, band_limit
 
 __all__ = ['Bands', 'SpectralSummary', 'Spectra', 'check_magnitudes', 'comparison_bands',

@@ -23,7 +23,7 @@ A last record times the whole per-row engine, :meth:`vibtx_ros.engine.predictor.
 ``vibtx predict`` run per input sample) on ``rear_mounted`` with its inputs at 250 Hz on the
 500 Hz grid: ``ratio`` is how many times faster than real time it runs (peer: the
 signal's duration), the limit is the bulk path (:func:`~vibtx_ros.engine.predictor.predict_series`
-of the offline :func:`~vibtx_ros.signal.alignment.align` rows, DC-blocked), which its
+of the offline :func:`~vibtx_ros.signal.gridding.align` rows, DC-blocked), which its
 predictions must equal.
 
 Every answer is checked equal to the limit's, to 1e-9 of the output's maximum.
@@ -137,7 +137,7 @@ def _predictor_record(duration_s: float, repeat: int) -> dict:
 
     from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
     from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series  # noqa: PLC0415
-    from vibtx_ros.signal.alignment import align  # noqa: PLC0415
+    from vibtx_ros.signal.gridding import align  # noqa: PLC0415
     from vibtx_ros.signal.highpass import highpass  # noqa: PLC0415
 
     rate, params = 250.0, PredictorParams(fs=500.0)

@@ -418,7 +418,7 @@ def unknown_names(given: Iterable[str], known: Iterable[str]) -> list[str]:
     return out
 
 
-#: Log severity of the stream events of :class:`vibtx_ros.signal.alignment.AlignEvent`:
+#: Log severity of the stream events of :class:`vibtx_ros.signal.aligner_state.AlignEvent`:
 #: a start or a recovery is news, a reset or a silent channel a problem.
 EVENT_SEVERITY = {'start': 'info', 'recovered': 'info', 'reset': 'warning',
                   'silent': 'warning', 'waiting': 'warning'}

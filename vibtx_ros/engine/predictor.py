@@ -57,10 +57,11 @@ from vibtx_ros.errors import ConfigError
 from vibtx_ros.engine.predicted_axes import PredictedAxes, predicted_axes
 from vibtx_ros.engine.predictor_settings import (FRAME_ID, INPUT_QOS, MODEL_CONFIG, NODE_SETTINGS,
                                           SETTINGS, PredictorParams)
-from vibtx_ros.signal.alignment import GRID_TOL, StreamAligner
+from vibtx_ros.signal.alignment import GRID_TOL
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyBank, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DCBlocker
 from vibtx_ros.signal.impulse import impulse_response
+from vibtx_ros.signal.stream_aligner import StreamAligner
 from vibtx_ros.sensors.axes import axis_sources
 from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.signal.iso2631 import Exposure, ExposureMeter, band_limit

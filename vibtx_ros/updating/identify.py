@@ -544,7 +544,7 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
         Records with ``source`` (name), ``inputs`` (``(n, n_channels)`` in the config
         model's channel order), ``y`` (measured seat, m/s^2), ``valid``, ``inputs_valid``
         and ``fs``: grids whose output is the seat
-        (:class:`~vibtx_ros.signal.alignment.Aligned`,
+        (:class:`~vibtx_ros.signal.gridding.Aligned`,
         :func:`vibtx_ros.analysis.read_aligned`).
     config : dict, str or pathlib.Path
         The model config the records are compared with.
