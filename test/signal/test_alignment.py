@@ -2,6 +2,7 @@
 """Streaming and offline alignment of stamped channels on a uniform grid."""
 
 import math
+from dataclasses import replace
 
 import numpy as np
 import pytest
@@ -260,6 +261,31 @@ def test_clean_samples_drops_a_message_with_any_bad_field():
     assert cs.gap_s == pytest.approx(4 * 0.01)       # each hole is one interval too long
     g = grid([cs], 100.0, max_gap_s=0.1)
     assert g.X.shape[1] == 3 and len(g.stats.channels) == 3 and g.valid_mask.all()
+
+
+def test_a_grid_with_an_output_is_a_record_of_its_inputs_and_output():
+    """Inputs: every other column, 0 on the rows an input is invalid; y: the output's column."""
+    t = np.arange(200) / 100.0
+    a_t = np.delete(t, np.s_[50:80])             # input a misses 0.50..0.79 s: a long gap
+    streams = [clean_samples(a_t, np.sin(a_t), max_gap_s=0.05),
+               clean_samples(t, np.cos(t), max_gap_s=0.05),
+               clean_samples(t, 2 * t, max_gap_s=0.05)]
+    g = replace(grid(streams, 100.0, max_gap_s=0.05),
+                columns={'a': [0], 'b': [1], 'seat': [2]}, output='seat', source='rig')
+    gap = (g.t > 0.495) & (g.t < 0.795)
+    assert gap.sum() == 30 and g.input_columns == [0, 1]
+    assert_array_equal(g.inputs_valid, ~gap)
+    assert_array_equal(g.valid, ~gap)
+    assert_array_equal(g.inputs[gap], 0.0)
+    assert_allclose(g.inputs[~gap], np.column_stack([np.sin(g.t), np.cos(g.t)])[~gap],
+                    atol=1e-12)
+    assert_allclose(g.y, 2 * g.t, atol=1e-12)     # the output is valid on every row
+    plain = replace(g, output='')                # no output: every column is an input
+    assert plain.input_columns == [0, 1, 2]
+    with pytest.raises(SignalError, match='output needs one column, not 0'):
+        _ = plain.y
+    with pytest.raises(SignalError, match="rig: output 'hitch' is not a stream of the grid"):
+        _ = replace(g, output='hitch').inputs
 
 
 def test_reversed_stamps_are_refused_not_sorted():
