@@ -164,8 +164,9 @@ def test_the_product_never_imports_the_benchmark():
 
 def test_nodes_holds_only_the_product_nodes_and_their_wiring():
     names = sorted(p.stem for p in (PKG / 'nodes').glob('*.py'))
-    assert names == ['__init__', 'bag_player', 'cdr', 'entry', 'rclpy_helpers', 'seat_predictor',
-                     'seat_predictor_lifecycle', 'topic_listener', 'transmissibility_analyzer']
+    assert names == ['__init__', 'bag_player', 'cdr', 'entry', 'params_files', 'qos_checks',
+                     'rclpy_helpers', 'seat_predictor', 'seat_predictor_lifecycle',
+                     'topic_listener', 'transmissibility_analyzer']
     scripts = (REPO / 'setup.py').read_text()
     assert 'vibtx_ros.bench' not in scripts  # benchmark processes run as python -m, not scripts
 

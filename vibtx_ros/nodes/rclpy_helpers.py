@@ -2,6 +2,9 @@
 """
 rclpy helpers shared by the nodes: message types by name, fields, stamps, QoS, spin.
 
+The QoS compatibility checks are in :mod:`vibtx_ros.nodes.qos_checks`, the params-file
+checks in :mod:`vibtx_ros.nodes.params_files`.
+
 This is the only place (with the node modules) that imports rclpy and message
 packages; the algorithms live in the ROS-free core.
 """
@@ -9,17 +12,14 @@ packages; the algorithms live in the ROS-free core.
 from __future__ import annotations
 
 import importlib
-import re
 import sys
 from collections.abc import Callable
 
 import rclpy
-import yaml
 from diagnostic_msgs.msg import DiagnosticArray, DiagnosticStatus, KeyValue
 from rcl_interfaces.msg import (FloatingPointRange, IntegerRange, ParameterDescriptor,
                                 SetParametersResult)
 from rclpy.clock import Clock, ClockType
-from rclpy.event_handler import PublisherEventCallbacks, SubscriptionEventCallbacks
 from rclpy.exceptions import InvalidParameterValueException, ParameterException
 from rclpy.executors import ExternalShutdownException
 from rclpy.node import Node
@@ -38,9 +38,8 @@ from vibtx_ros.settings import Setting, SettingError, Table
 __all__ = [
     'LATCHED_QOS', 'LEVELS', 'RELIABLE_INPUT_QOS', 'RELIABLE_QOS', 'SENSOR_QOS', 'SPIN_SLICE_S',
     'declare_settings', 'describe', 'descriptor', 'diagnostic_array', 'diagnostic_status',
-    'field_getter', 'foreign_params_entries', 'incompatible', 'message_class', 'on_set_settings',
-    'other_publishers', 'qos_events', 's_to_stamp', 'spin_node', 'stamp_to_s', 'steady_timer',
-    'unknown_parameters', 'warn_params_files',
+    'field_getter', 'launch_args', 'message_class', 'on_set_settings', 's_to_stamp',
+    'spin_node', 'stamp_to_s', 'steady_timer', 'unknown_parameters',
 ]
 
 LEVELS = {'OK': DiagnosticStatus.OK, 'WARN': DiagnosticStatus.WARN,
@@ -428,190 +427,6 @@ def steady_timer(node: Node, period_s: float, callback):
     return node.create_timer(period_s, callback, clock=clock)
 
 
-def _policy(value) -> str:
-    return getattr(value, 'name', str(value))
-
-
-def incompatible(ours, theirs, *, we_publish: bool) -> str:
-    """
-    Say why two QoS profiles cannot match (``''`` when they can).
-
-    Parameters
-    ----------
-    ours, theirs : rclpy.qos.QoSProfile
-        Our endpoint's profile and the other endpoint's (from the graph).
-    we_publish : bool
-        Whether we are the writer (then ``theirs`` is a reader's request).
-
-    Returns
-    -------
-    str
-        ``'offers BEST_EFFORT; we request RELIABLE'`` style words, or ``''``.
-    """
-    writer, reader = (ours, theirs) if we_publish else (theirs, ours)
-    why = []
-    if (reader.reliability == ReliabilityPolicy.RELIABLE
-            and writer.reliability == ReliabilityPolicy.BEST_EFFORT):
-        why.append('reliability: the publisher offers BEST_EFFORT, the subscription '
-                   'requests RELIABLE')
-    if (reader.durability == DurabilityPolicy.TRANSIENT_LOCAL
-            and writer.durability == DurabilityPolicy.VOLATILE):
-        why.append('durability: the publisher offers VOLATILE, the subscription requests '
-                   'TRANSIENT_LOCAL')
-    return '; '.join(why)
-
-
-def _who(info) -> str:
-    ns = info.node_namespace.rstrip('/')
-    return f'{ns}/{info.node_name}' if info.node_name else '(unnamed node)'
-
-
-def endpoint_problems(node: Node, topic: str, ours, *, we_publish: bool) -> list[str]:
-    """
-    Name every endpoint on ``topic`` whose QoS cannot match ours, with why.
-
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node (its graph).
-    topic : str
-        Resolved topic name.
-    ours : rclpy.qos.QoSProfile
-        Our endpoint's profile.
-    we_publish : bool
-        Whether our endpoint is a publisher (we then look at the subscriptions).
-
-    Returns
-    -------
-    list of str
-        ``"publisher /driver offers BEST_EFFORT ..."`` phrases.
-    """
-    infos = (node.get_subscriptions_info_by_topic(topic) if we_publish
-             else node.get_publishers_info_by_topic(topic))
-    me = node.get_fully_qualified_name()
-    out = []
-    for info in infos:
-        if _who(info) == me:
-            continue
-        why = incompatible(ours, info.qos_profile, we_publish=we_publish)
-        if why:
-            kind = 'subscription' if we_publish else 'publisher'
-            out.append(f'{kind} {_who(info)} on {topic}: {why}')
-    return out
-
-
-def other_publishers(node: Node, topic: str) -> list[str]:
-    """Names of the other nodes publishing on ``topic`` (resolved), sorted."""
-    me = node.get_fully_qualified_name()
-    return sorted({_who(i) for i in node.get_publishers_info_by_topic(topic)} - {me})
-
-
-def qos_events(node: Node, what: str, *, publisher: bool):
-    """
-    Event callbacks that log an incompatible QoS offered/requested, with its policy.
-
-    Parameters
-    ----------
-    node : rclpy.node.Node
-        The node (its logger); ``node.qos_incompatible`` (a dict, created here) counts
-        the events per ``what``.
-    what : str
-        The endpoint (``'input front_wheel on /front_wheel/accel'``).
-    publisher : bool
-        Build publisher (True) or subscription event callbacks.
-
-    Returns
-    -------
-    rclpy.event_handler.PublisherEventCallbacks or SubscriptionEventCallbacks
-        Pass as ``event_callbacks=``.
-    """
-    counts = node.__dict__.setdefault('qos_incompatible', {})
-
-    def callback(event):
-        counts[what] = int(event.total_count)
-        kind = _policy(event.last_policy_kind).lower()
-        kind = kind.removeprefix('rmw_qos_policy_').removesuffix('_qos_policy')
-        side = 'a subscription requests' if publisher else 'a publisher offers'
-        node.get_logger().warning(
-            f'{what}: {side} an incompatible QoS ({kind}); they cannot connect '
-            f'({event.total_count} so far): see /diagnostics')
-    if publisher:
-        return PublisherEventCallbacks(incompatible_qos=callback)
-    return SubscriptionEventCallbacks(incompatible_qos=callback)
-
-
-def _key_pattern(key: str):
-    """Compile a params-file node key (``/**/seat_predictor``, ``seat_predictor``)."""
-    key = key if key.startswith('/') else '/' + key
-    parts = []
-    for token in key.strip('/').split('/'):
-        if token == '**':
-            parts.append('(?:/[^/]+)*')
-        elif token == '*':
-            parts.append('/[^/]+')
-        else:
-            parts.append('/' + re.escape(token))
-    return re.compile(''.join(parts) or '/')
-
-
-def _params_file_keys(path: str) -> list[str]:
-    """Return the node keys of a params file (none when it does not read as a YAML mapping)."""
-    try:
-        with open(path, encoding='utf-8') as fh:
-            doc = yaml.safe_load(fh)
-    except (OSError, UnicodeDecodeError, yaml.YAMLError):
-        return []            # rcl read it (or refused it) already
-    return [str(k) for k in doc] if isinstance(doc, dict) else []
-
-
-def foreign_params_entries(argv: list[str], fqn: str) -> list[tuple[str, str]]:
-    """
-    Find the params-file entries that do not apply to the node ``fqn``, when it matters.
-
-    An entry matters when it is for a node of our name in another namespace
-    (``seat_predictor:`` applies to ``/seat_predictor`` only, not to
-    ``/veh4/seat_predictor``), or when no entry of the file applies to us at all
-    (a misspelled node name): its parameters would be silently ignored.
-
-    Parameters
-    ----------
-    argv : list of str
-        The command line (``--ros-args ... --params-file FILE``).
-    fqn : str
-        The node's fully qualified name.
-
-    Returns
-    -------
-    list of (str, str)
-        ``(file, key)`` of each such entry.
-    """
-    files = [argv[i + 1] for i, a in enumerate(argv[:-1]) if a == '--params-file']
-    name = fqn.rsplit('/', 1)[-1]
-    out = []
-    for f in files:
-        keys = _params_file_keys(f)
-        ours = [k for k in keys if _key_pattern(k).fullmatch(fqn)]
-        for k in keys:
-            if k in ours:
-                continue
-            if k.rstrip('/').rsplit('/', 1)[-1] == name or not ours:
-                out.append((f, k))
-    return out
-
-
-def warn_params_files(node: Node) -> list[str]:
-    """
-    Log a WARN for every params-file entry that does not reach this node (and return them).
-
-    See :func:`foreign_params_entries`; the fix is a key that follows the node into any
-    namespace: ``/**/<node name>``.
-    """
-    fqn = node.get_fully_qualified_name()
-    found = foreign_params_entries(_ARGV, fqn)
-    name = fqn.rsplit('/', 1)[-1]
-    for f, key in found:
-        node.get_logger().warning(
-            f'params file {f}: the entry {key!r} is not for this node ({fqn}): its '
-            f'parameters are not applied here (key it /**/{name} to follow the node into '
-            'any namespace)')
-    return [k for _, k in found]
+def launch_args() -> list[str]:
+    """Return the command line :func:`spin_node` started the node with (its params files)."""
+    return list(_ARGV)

@@ -43,11 +43,12 @@ from sensor_msgs.msg import Imu
 
 from vibtx_ros.engine.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
                               exposure_status, input_status, stream_status, values_text)
+from vibtx_ros.nodes.params_files import warn_params_files
+from vibtx_ros.nodes.qos_checks import endpoint_problems, other_publishers, qos_events
 from vibtx_ros.nodes.rclpy_helpers import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SENSOR_QOS,
-                                    declare_settings, diagnostic_array, endpoint_problems,
-                                    message_class, on_set_settings, other_publishers,
-                                    qos_events, spin_node, steady_timer, unknown_parameters,
-                                    warn_params_files)
+                                           declare_settings, diagnostic_array, message_class,
+                                           on_set_settings, spin_node, steady_timer,
+                                           unknown_parameters)
 from vibtx_ros.engine.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
 from vibtx_ros.engine.rep145 import with_gravity
 

@@ -91,11 +91,12 @@ from vibtx_ros.analysis.live import (
 )
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.errors import ConfigError, VibtxError
+from vibtx_ros.nodes.params_files import warn_params_files
+from vibtx_ros.nodes.qos_checks import other_publishers, qos_events
 from vibtx_ros.nodes.rclpy_helpers import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS,
-                                    declare_settings, diagnostic_array, field_getter,
-                                    message_class, other_publishers, qos_events, spin_node,
-                                    stamp_to_s, steady_timer, unknown_parameters,
-                                    warn_params_files)
+                                           declare_settings, diagnostic_array, field_getter,
+                                           message_class, spin_node, stamp_to_s, steady_timer,
+                                           unknown_parameters)
 
 __all__ = ['TransmissibilityAnalyzerNode', 'frf_array', 'main']
 
