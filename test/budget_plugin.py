@@ -14,8 +14,14 @@ Enabled by ``VIBTX_TEST_BUDGET`` (seconds for the whole session; ``.ci/test`` se
 Over either limit the run fails (exit code 1, even when every test passed) and the summary
 lists the offenders, slowest first. Under pytest-xdist the limits are checked once, in the
 controller, from the workers' reports.
+
+Where the time goes: with ``VIBTX_TEST_CPU=DIR`` every worker appends one JSON line per test
+to ``DIR/<worker>.jsonl``: its wall time and the CPU seconds (user + system) of the worker and
+of the child processes it reaped meanwhile (a module's node processes count in the test whose
+teardown stops them). The suite is CPU-bound on two cores, so CPU is what a cut must save.
 """
 
+import json
 import os
 import time
 
@@ -107,3 +113,23 @@ def pytest_runtest_makereport(item, call):
     if reason and (_REASON, reason) not in report.user_properties:
         report.user_properties.append((_REASON, reason))
     return report
+
+
+@pytest.hookimpl(wrapper=True)
+def pytest_runtest_protocol(item, nextitem):
+    """Record the test's wall and CPU seconds when ``VIBTX_TEST_CPU`` names a folder."""
+    folder = os.environ.get('VIBTX_TEST_CPU', '').strip()
+    if not folder:
+        return (yield)
+    t0, w0 = os.times(), time.monotonic()
+    result = yield
+    t1, w1 = os.times(), time.monotonic()
+    worker = os.environ.get('PYTEST_XDIST_WORKER', 'main')
+    row = {'test': item.nodeid, 'wall_s': w1 - w0,
+           'cpu_s': (t1.user - t0.user) + (t1.system - t0.system),
+           'children_cpu_s': (t1.children_user - t0.children_user)
+           + (t1.children_system - t0.children_system)}
+    os.makedirs(folder, exist_ok=True)
+    with open(os.path.join(folder, f'{worker}.jsonl'), 'a', encoding='utf-8') as fh:
+        fh.write(json.dumps(row) + '\n')
+    return result
