@@ -91,7 +91,7 @@ def apply(environ=None) -> int | None:
     for var in _SET_VARS:
         env[var] = str(n)
     try:
-        from threadpoolctl import threadpool_limits  # noqa: PLC0415
+        from threadpoolctl import threadpool_limits  # noqa: PLC0415 -- optional: threadpoolctl
     except ImportError:  # pragma: no cover - an install without the dependency
         return n
     threadpool_limits(limits=n, user_api='blas')

@@ -7,6 +7,11 @@ so callers can catch one type; the subclasses say which stage failed. Messages
 name the offending field or file, its value and, where possible, the fix.
 """
 
+import difflib
+import numbers
+from collections.abc import Mapping
+from itertools import islice
+
 __all__ = ['BagError', 'ConfigError', 'ModelError', 'OutputError', 'SignalError', 'VibtxError',
            'did_you_mean', 'excerpt', 'printable']
 
@@ -86,10 +91,6 @@ def excerpt(value, limit: int = 60) -> str:
 
 
 def _brief(v, depth: int) -> str:
-    import numbers  # noqa: PLC0415
-    from collections.abc import Mapping  # noqa: PLC0415
-    from itertools import islice  # noqa: PLC0415
-
     if isinstance(v, bool) or v is None:
         return repr(v)
     if isinstance(v, numbers.Integral):
@@ -126,7 +127,5 @@ def did_you_mean(name: str, known) -> str:
     str
         The hint (the caller puts the separator before it).
     """
-    import difflib  # noqa: PLC0415
-
     close = difflib.get_close_matches(str(name), [str(k) for k in known], 1)
     return f'did you mean {close[0]!r}?' if close else ''

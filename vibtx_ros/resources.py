@@ -13,6 +13,7 @@ in the folders of the environment variable ``VIBTX_CONFIG_PATH`` (separated by
 
 from __future__ import annotations
 
+import difflib
 import os
 import sys
 from pathlib import Path
@@ -56,7 +57,7 @@ def share_dirs() -> list[Path]:
     if (repo / 'package.xml').is_file() and (repo / 'config').is_dir():
         dirs.append(repo)  # source checkout or editable install
     try:
-        from ament_index_python.packages import (  # noqa: PLC0415 - optional
+        from ament_index_python.packages import (  # noqa: PLC0415 -- optional: ament_index_python
             PackageNotFoundError, get_package_share_directory)
         try:
             dirs.append(Path(get_package_share_directory(PACKAGE)))
@@ -107,8 +108,6 @@ def _find(sub: str, name: str) -> Path:
 
 def _did_you_mean(sub: str, name: str, dirs: list[Path]) -> str:
     """``'; did you mean rear_mounted?'``: the closest names in the folders searched."""
-    import difflib  # noqa: PLC0415
-
     if sub == 'config':
         known = sorted({c.stem for d in dirs if d.is_dir() for c in d.glob('*.y*ml')})
         stem = Path(name).name.rsplit('.', 1)[0] if name.endswith(('.yaml', '.yml')) \

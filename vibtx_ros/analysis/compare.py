@@ -29,7 +29,8 @@ from vibtx_ros.analysis.result import (BandErrors, BandRow, ChannelPeaks, Channe
                                       PeakErrors)
 from vibtx_ros.analysis.seat_levels import SeatBand, SeatComparison
 from vibtx_ros.analysis.spectra import Bands, Spectra, comparison_bands
-from vibtx_ros.dynamics.model import Model
+from vibtx_ros.dynamics.input_quantities import input_quantity
+from vibtx_ros.dynamics.model import Model, frf_unit
 from vibtx_ros.errors import ModelError, SignalError
 from vibtx_ros.signal import estimation as est
 
@@ -68,9 +69,6 @@ class Comparison:
 
 def _unit(quantity: str, dof: str = '', output_dof: str = '') -> str:
     """FRF unit of a channel to the seat: inertance for a force or torque, else motion ratio."""
-    from vibtx_ros.dynamics.input_quantities import input_quantity  # noqa: PLC0415
-    from vibtx_ros.dynamics.model import frf_unit  # noqa: PLC0415
-
     if not input_quantity(quantity).motion:
         return frf_unit('inertance', output_dof, dof)
     unit = frf_unit('transmissibility', output_dof, dof)
@@ -401,7 +399,7 @@ def compare(spectra: Spectra, S: np.ndarray, ok: np.ndarray, model: Model,
     Comparison
         Channels, MIMO trust, seat levels and warnings.
     """
-    from scipy.stats import norm  # noqa: PLC0415
+    from scipy.stats import norm  # noqa: PLC0415 -- start-up: scipy.stats
 
     q = len(model.channels)
     chans = model.channels

@@ -12,6 +12,7 @@ instead of stopping the others.
 from __future__ import annotations
 
 import os
+import signal
 from collections.abc import Callable, Sequence
 from pathlib import Path
 
@@ -153,8 +154,9 @@ def analyze_bags(paths: Sequence[str | Path], model: Model, *,
     n = min(len(paths), workers or os.cpu_count() or 1)
     if n <= 1:
         return [_safe(*task) for task in tasks]
-    import multiprocessing  # noqa: PLC0415
-    from concurrent.futures import ProcessPoolExecutor  # noqa: PLC0415
+    import multiprocessing  # noqa: PLC0415 -- start-up: multiprocessing
+    from concurrent.futures import (  # noqa: PLC0415 -- start-up: concurrent.futures.process
+        ProcessPoolExecutor)
 
     # forkserver with the analysis preloaded: workers start without re-importing numpy,
     # scipy and rosbags, and without forking this (maybe threaded) process.
@@ -180,8 +182,6 @@ def analyze_bags(paths: Sequence[str | Path], model: Model, *,
 
 def _worker_init() -> None:
     """Worker processes leave SIGINT to the parent and follow the product's BLAS policy."""
-    import signal  # noqa: PLC0415
-
     blas.apply()
     signal.signal(signal.SIGINT, signal.SIG_IGN)
 
@@ -194,7 +194,7 @@ def _dask_task(*args) -> AnalysisResult:
 
 def _analyze_dask(tasks, scheduler) -> list[AnalysisResult]:
     try:
-        from dask.distributed import Client  # noqa: PLC0415
+        from dask.distributed import Client  # noqa: PLC0415 -- optional: dask
     except ImportError as exc:
         raise VibtxError('--scheduler needs the optional dependency dask[distributed]: '
                          'pip install "dask[distributed]"') from exc

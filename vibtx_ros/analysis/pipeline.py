@@ -33,6 +33,7 @@ from vibtx_ros.analysis.grid import (
     topic_accounting,
 )
 from vibtx_ros.analysis.inputs import Inputs, Stream, from_memory, read_bag
+from vibtx_ros.analysis.liveness import signal_state
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.provenance import bag_notes
 from vibtx_ros.analysis.prediction import Prediction, Predictor, default_predictor, seat_prediction
@@ -180,8 +181,6 @@ def _liveness(model: Model, g, y_pred: np.ndarray, ok: np.ndarray) -> tuple[list
     dead_seat : str
         Why the measured seat is no measurement (dead, constant, not excited); ``''``.
     """
-    from vibtx_ros.analysis.liveness import signal_state  # noqa: PLC0415
-
     q = len(model.channels)
     out = model.output
     warnings, dead = [], ''

@@ -57,7 +57,8 @@ def default_predictor(model: Model, t: np.ndarray, X: np.ndarray,
         publishes for these rows, to rounding (:func:`vibtx_ros.engine.predictor.predict_series`:
         the bulk convolution, nothing waits offline).
     """
-    from vibtx_ros.engine.predictor import PredictorParams, predict_series  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+        PredictorParams, predict_series)
 
     return predict_series(model, t, X, PredictorParams(fs=float(fs)))
 
@@ -66,7 +67,8 @@ def settle_rows(model: Model, params: AnalysisParams, fs: float) -> int:
     """Rows after a (re)start of the convolution that are not compared."""
     if params.settle_s is not None:
         return int(round(params.settle_s * fs))
-    from vibtx_ros.engine.predictor import model_settling_s  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+        model_settling_s)
 
     return int(round(model_settling_s(model, fs) * fs))
 
@@ -237,7 +239,8 @@ def every_output(model: Model, t: np.ndarray, X: np.ndarray, fs: float) -> dict[
     """
     if len(model.outputs) < 2:
         return {}
-    from vibtx_ros.engine.predictor import PredictorParams, predict_outputs  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+        PredictorParams, predict_outputs)
 
     Y = predict_outputs(model, t, X, PredictorParams(fs=float(fs)))
     return {o.name: np.ascontiguousarray(Y[:, i]) for i, o in enumerate(model.outputs)}

@@ -37,7 +37,7 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from vibtx_ros.errors import BagError, excerpt
-from vibtx_ros.resources import MODEL_CONFIG
+from vibtx_ros.resources import MODEL_CONFIG, UPDATED_CONFIG_MARKER, config_dirs
 
 __all__ = ['DEFAULT_CONFIG', 'SENSOR_TYPES', 'BagConfigError', 'Provenance', 'bag_notes',
            'check_bag_config', 'choose_config', 'provenance']
@@ -146,7 +146,7 @@ def provenance(custom: Mapping[str, str]) -> Provenance | None:
 
 
 def _summary(bag):
-    from vibtx_ros.bagio import bag_summary  # noqa: PLC0415
+    from vibtx_ros.bagio.read import bag_summary  # noqa: PLC0415 -- start-up: rosbags
 
     return bag_summary(bag)
 
@@ -158,8 +158,6 @@ def _recorded(prov: Provenance) -> str | None:
     Only the config folders are searched (:func:`vibtx_ros.resources.config_dirs`): a
     bag never makes a command read a file elsewhere.
     """
-    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
-
     name = prov.name
     if not name or name.startswith('.') or '/' in name or '\\' in name:
         return None
@@ -222,9 +220,7 @@ def _lineage(path: Path, depth: int = 8) -> dict[str, bool]:
     <original>``), and that original's original. Any other include is a base the config
     builds on and changes (``tractor_occupant`` includes ``tractor``): False.
     """
-    import yaml  # noqa: PLC0415
-
-    from vibtx_ros.resources import UPDATED_CONFIG_MARKER, config_dirs  # noqa: PLC0415
+    import yaml  # noqa: PLC0415 -- start-up: yaml
 
     names: dict[str, bool] = {}
     todo, seen = [(path, True)], set()
@@ -265,8 +261,7 @@ def _config_topics(cfg: Mapping) -> tuple[set[str], set[str]]:
 
 def _match(topics: Mapping[str, str], exclude: Iterable[str] = ()) -> str | None:
     """Return the one shipped config whose topics are the bag's sensor topics (or None)."""
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
-    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415 -- start-up: dynamics.config
 
     skip = {_stem(x) for x in exclude}
     sensors = {t for t, typ in topics.items() if typ in SENSOR_TYPES}
@@ -318,7 +313,7 @@ def check_bag_config(bag, config: str | Path | Mapping, *, accept_mismatch: bool
     ConfigError
         The config does not load.
     """
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415 -- start-up: dynamics.config
 
     cfg = config if isinstance(config, Mapping) else load_config(config)
     path = Path(cfg['path'])

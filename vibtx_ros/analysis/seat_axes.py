@@ -30,9 +30,11 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from vibtx_ros.analysis.liveness import signal_state
 from vibtx_ros.sensors.axes import SEAT_BASE, AxisSource, axis_sources
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.errors import SignalError
+from vibtx_ros.signal import alignment
 from vibtx_ros.signal.highpass import highpass
 from vibtx_ros.signal.iso2631 import Exposure, exposure_level, exposure_metrics
 from vibtx_ros.signal.whole_body import (AXES, AxisExposure, SeatEffectiveness,
@@ -294,8 +296,6 @@ def _error_db(m: AxisExposure, p: AxisExposure) -> dict[str, float]:
 
 def _alive(d: AxisData, ok: np.ndarray, warnings: list[str]) -> str:
     """Why the measured axis is no measurement over the compared rows ('' : alive)."""
-    from vibtx_ros.analysis.liveness import signal_state  # noqa: PLC0415
-
     if d.values is None:
         return d.no_measurement
     rows = ok & d.valid
@@ -449,8 +449,6 @@ def on_grid(grid, clean, max_gap_s: float) -> tuple[np.ndarray, np.ndarray]:
     values, valid : numpy.ndarray
         ``(n,)`` values (NaN where invalid) and validity on the grid's rows.
     """
-    from vibtx_ros.signal import alignment  # noqa: PLC0415
-
     values = np.full(grid.n, np.nan)
     valid = np.zeros(grid.n, dtype=bool)
     try:

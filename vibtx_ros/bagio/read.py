@@ -787,8 +787,8 @@ class BagSummary:
 
 def _chunk_compression(file: Path) -> str:
     """Compression of the chunks of an MCAP file (``''`` if none or unchunked)."""
-    from mcap.exceptions import McapError
-    from mcap.reader import make_reader
+    from mcap.exceptions import McapError  # noqa: PLC0415 -- start-up: mcap
+    from mcap.reader import make_reader  # noqa: PLC0415 -- start-up: mcap
 
     try:
         with file.open('rb') as fh:

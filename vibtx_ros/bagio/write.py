@@ -92,7 +92,7 @@ class _McapMessages:
 
     @classmethod
     def attach(cls, writer) -> _McapMessages | None:
-        from mcap import records as _records  # noqa: PLC0415
+        from mcap import records as _records  # noqa: PLC0415 -- start-up: mcap
 
         try:
             stats = writer._Writer__statistics
@@ -186,7 +186,7 @@ class BagWriter:
         self._zstd = zstandard.ZstdCompressor() if (
             storage == 'sqlite3' and self.compression == 'zstd') else None
         if storage == 'mcap':
-            from mcap.writer import CompressionType, Writer
+            from mcap.writer import CompressionType, Writer  # noqa: PLC0415 -- start-up: mcap
 
             self._fh = self.file.open('wb')
             kind = {'none': CompressionType.NONE, 'lz4': CompressionType.LZ4,

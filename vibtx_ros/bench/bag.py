@@ -87,7 +87,7 @@ def _requests(model) -> dict[str, list[str]]:
 
 
 def _lowpass_noise(rng, n: int, fc_hz: float, rms: float) -> np.ndarray:
-    import scipy.signal
+    import scipy.signal  # noqa: PLC0415 -- measured: scipy.signal
     sos = scipy.signal.butter(2, fc_hz, fs=FS_HZ, output='sos')
     x = scipy.signal.sosfilt(sos, rng.standard_normal(n + 2000))[2000:]
     return x * (rms / np.std(x))
@@ -111,8 +111,9 @@ def write_bag(path: Path, duration_s: float, config: str = CONFIG) -> Path:
     pathlib.Path
         The bag.
     """
-    from vibtx_ros import bagio
-    from vibtx_ros.engine.predictor import PredictorParams, load_predictor_model, predict_series
+    from vibtx_ros import bagio  # noqa: PLC0415 -- measured: bagio
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- measured: engine.predictor
+        PredictorParams, load_predictor_model, predict_series)
     model = load_predictor_model(config)
     n = int(round(duration_s * FS_HZ))
     t = (T0_S * FS_HZ + np.arange(n)) / FS_HZ
@@ -201,8 +202,8 @@ def _rss_kb() -> int:
 
 
 def _raw(path: Path, req) -> dict:
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415 -- measured: rosbags
+    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415 -- measured: rosbags
     store = get_typestore(Stores.ROS2_JAZZY)
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     n, nbytes = 0, 0
@@ -215,7 +216,7 @@ def _raw(path: Path, req) -> dict:
 
 
 def _mcap(path: Path, req) -> dict:
-    from mcap.reader import make_reader
+    from mcap.reader import make_reader  # noqa: PLC0415 -- measured: mcap
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     n, nbytes = 0, 0
     for file in sorted(path.glob('*.mcap')):
@@ -228,8 +229,8 @@ def _mcap(path: Path, req) -> dict:
 
 
 def _peer(path: Path, req) -> dict:
-    from rosbags.highlevel import AnyReader
-    from rosbags.typesys import Stores, get_typestore
+    from rosbags.highlevel import AnyReader  # noqa: PLC0415 -- measured: rosbags
+    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415 -- measured: rosbags
     store = get_typestore(Stores.ROS2_JAZZY)
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     getters = {t: [f.split('.') for f in fields] for t, fields in req.items()}
@@ -261,7 +262,7 @@ def _peer(path: Path, req) -> dict:
 
 def _unzip(path: Path, req) -> dict:
     """Time the floor of any MCAP decoder: read the file, zstd-decompress every chunk."""
-    import zstandard
+    import zstandard  # noqa: PLC0415 -- measured: zstandard
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     dctx, nbytes = zstandard.ZstdDecompressor(), 0
     for file in sorted(path.glob('*.mcap')):
@@ -283,7 +284,7 @@ def _unzip(path: Path, req) -> dict:
 
 
 def _read_fields(path: Path, req, verify_crc: bool = True) -> dict:
-    from vibtx_ros import bagio
+    from vibtx_ros import bagio  # noqa: PLC0415 -- measured: bagio
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     data = bagio.read_fields(path, req, strict=True, verify_crc=verify_crc)
     out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
@@ -294,7 +295,8 @@ def _read_fields(path: Path, req, verify_crc: bool = True) -> dict:
 
 
 def _analysis(path: Path, req, model) -> dict:
-    from vibtx_ros.analysis import AnalysisParams, analyze_bag
+    from vibtx_ros.analysis import (  # noqa: PLC0415 -- measured: analysis
+        AnalysisParams, analyze_bag)
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     # DC blocker off: the bag's seat is the model's own prediction from DC-free inputs, and
     # the check is that the pipeline reproduces it exactly (the blocker's start would not)
@@ -348,7 +350,8 @@ def measure(which: str, path: str | Path, req: dict[str, list[str]],
     elif which == 'unzip':
         out = _unzip(path, req)
     elif which == 'analysis':
-        from vibtx_ros.engine.predictor import load_predictor_model
+        from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- measured: engine.predictor
+            load_predictor_model)
         out = _analysis(path, req, load_predictor_model(config))
     else:
         raise ValueError(f'measurement {which!r} is not one of {WHICH + EXTRA}')
@@ -446,7 +449,8 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
     t_gen = time.perf_counter()
     path = bag_for(duration_s, folder, config)
     t_gen = time.perf_counter() - t_gen
-    from vibtx_ros.engine.predictor import load_predictor_model
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- measured: engine.predictor
+        load_predictor_model)
     req = _requests(load_predictor_model(config))
     n_topic = int(round(duration_s * FS_HZ))
     res = {w: _best(w, path, req, peer_repeat if (w == 'peer' and peer_repeat) else repeat,

@@ -37,11 +37,17 @@ single-threaded, so on an idle machine both clocks agree.
 
 from __future__ import annotations
 
+import time
+
 import numpy as np
 import scipy.signal
 
 from vibtx_ros.bench import best_of
+from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series
+from vibtx_ros.signal.alignment import align
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyConvolver
+from vibtx_ros.signal.highpass import highpass
 
 __all__ = ['run']
 
@@ -133,13 +139,6 @@ def run(quick: bool = False) -> list[dict]:
 
 def _predictor_record(duration_s: float, repeat: int) -> dict:
     """Time SeatPredictor.feed per sample (the node's path) against real time and bulk."""
-    import time  # noqa: PLC0415
-
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-    from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series  # noqa: PLC0415
-    from vibtx_ros.signal.alignment import align  # noqa: PLC0415
-    from vibtx_ros.signal.highpass import highpass  # noqa: PLC0415
-
     rate, params = 250.0, PredictorParams(fs=500.0)
     model = load_model('rear_mounted')
     n_ch = len(model.channels)

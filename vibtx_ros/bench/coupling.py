@@ -82,10 +82,11 @@ import numpy as np
 
 from vibtx_ros.bench import best_of
 from vibtx_ros.bench.peers import blas_threads, import_sdynpy, sdynpy_import_s
+from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.dynamics.coupling import lmfbs, primal_assembly
 from vibtx_ros.dynamics.frf import receptance
 from vibtx_ros.dynamics.state_space import StateSpace
-from vibtx_ros.dynamics.system import Substructure, as_dense
+from vibtx_ros.dynamics.system import Substructure, as_dense, constraint_rows
 
 __all__ = ['random_substructure', 'run']
 
@@ -296,8 +297,8 @@ def _sdynpy_peers(A, B, pairs, outputs, inputs, f, keep, Y) -> dict:
     sdpy, why = import_sdynpy()
     if sdpy is None:
         return {SD_SYSTEM: why, SD_FBS: why}
-    from sdynpy.core.sdynpy_coordinate import outer_product  # noqa: PLC0415
-    from sdynpy.core.sdynpy_data import FunctionTypes  # noqa: PLC0415
+    from sdynpy.core.sdynpy_coordinate import outer_product  # noqa: PLC0415 -- optional: sdynpy
+    from sdynpy.core.sdynpy_data import FunctionTypes  # noqa: PLC0415 -- optional: sdynpy
 
     def coord(names):
         nodes = [(1 if d.startswith('A.') else 1001) + int(d.split('.q')[1]) for d in names]
@@ -350,7 +351,6 @@ def _component_frfs(model, f: np.ndarray):
     are never outputs or interface DoFs). Each component is solved directly
     per line with its own grounded DoFs held.
     """
-    from vibtx_ros.dynamics.system import constraint_rows  # noqa: PLC0415
     subs = model.substructures
     pairs = [tuple(p) for p in model.config['couplings']]
     iface = {d for p in pairs for d in p}
@@ -427,7 +427,6 @@ def run_product(quick: bool = False) -> list[dict]:
     list of dict
         One record per peer; times are CPU seconds (``params['clock']``).
     """
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
     model = load_model('rear_mounted')
     f = np.linspace(*PRODUCT_BAND, PRODUCT_LINES)
     repeat = 3 if quick else 7

@@ -53,6 +53,7 @@ node gets only part of a core (``cpu_fraction``); ``loadavg`` is recorded.
 
 from __future__ import annotations
 
+import fcntl
 import json
 import math
 import os
@@ -224,7 +225,6 @@ class _DomainLease:
     _last_used: dict[int, float] = {}
 
     def __init__(self, timeout_s: float = 60.0, reap=None):
-        import fcntl
         end = time.monotonic() + timeout_s
         folder = Path(tempfile.gettempdir())
         while True:
@@ -699,7 +699,8 @@ def _config_run(s: Settings, procs: _Procs, config: str, quick: bool) -> list[di
         return {r: b.start('predictor', v, r) for r in rates if r <= PRED_MAX_HZ}
 
     ladders = {v: ladder(v) for v in batches[0]}
-    from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, load_predictor_model
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+        PredictorParams, SeatPredictor, load_predictor_model)
     model = load_predictor_model(config)
     b.inputs = [(inp.topic, inp.msg_type) for inp in model.inputs]
     b.output_topic = model.output.topic

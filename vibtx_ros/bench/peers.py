@@ -49,7 +49,7 @@ def import_sdynpy():
         os.environ.setdefault('QT_QPA_PLATFORM', 'offscreen')
         t = time.perf_counter()
         try:
-            import sdynpy  # noqa: PLC0415
+            import sdynpy  # noqa: PLC0415 -- optional: sdynpy
             _SDYNPY.extend([sdynpy, '', time.perf_counter() - t])
         except ModuleNotFoundError:
             _SDYNPY.extend([None, 'peer not installed', 0.0])

@@ -28,6 +28,8 @@ import tempfile
 import time
 from pathlib import Path
 
+from vibtx_ros.resources import bag_path
+
 __all__ = ['run']
 
 _UNSET = ('OPENBLAS_NUM_THREADS', 'MKL_NUM_THREADS', 'OMP_NUM_THREADS', 'VIBTX_BLAS_THREADS')
@@ -66,8 +68,6 @@ def run(quick: bool = False) -> list[dict]:
     list of dict
         One record per command.
     """
-    from vibtx_ros.resources import bag_path
-
     n = 1 if quick else 2
     bag = str(bag_path('rear_mounted_worn'))
     records = []

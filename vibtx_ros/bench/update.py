@@ -36,8 +36,17 @@ import time
 from pathlib import Path
 
 import numpy as np
+from scipy.optimize import least_squares
 
+from vibtx_ros import bagio
+from vibtx_ros.analysis import read_aligned
 from vibtx_ros.bench import best_of
+from vibtx_ros.bench.peers import blas_threads
+from vibtx_ros.dynamics import parameters
+from vibtx_ros.dynamics.config import load_config, load_model
+from vibtx_ros.sim.simulator import simulate_scenario
+from vibtx_ros.updating.fit_spectra import FitSettings, fit_spectra, input_settle_time
+from vibtx_ros.updating.identify import identify
 
 __all__ = ['GOAL_S', 'run']
 
@@ -45,10 +54,6 @@ GOAL_S = 30.0
 
 
 def _write_bag(folder: Path, config: str, duration: float, hitch: float) -> Path:
-    from vibtx_ros import bagio
-    from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.sim.simulator import simulate_scenario
-
     res = simulate_scenario(load_model(config, reduce=False), duration=duration, seed=7,
                             noise_rms=0.02, hitch_force_rms=hitch,
                             perturb={'seat_damping': 1.5})
@@ -58,19 +63,11 @@ def _write_bag(folder: Path, config: str, duration: float, hitch: float) -> Path
 
 
 def _ours(path: Path, config: str):
-    from vibtx_ros.analysis import read_aligned
-    from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.updating.identify import identify
-
     rec = read_aligned(path, load_model(config))
     return identify([rec], config)
 
 
 def _limit(path: Path, config: str):
-    from vibtx_ros.analysis import read_aligned
-    from vibtx_ros.dynamics.config import load_model
-    from vibtx_ros.updating.fit_spectra import FitSettings, fit_spectra, input_settle_time
-
     model = load_model(config)
     rec = read_aligned(path, model)
     st = FitSettings()
@@ -85,11 +82,6 @@ def _limit(path: Path, config: str):
 
 def _peer(path: Path, config: str, names: list[str], spec):
     """Fit by a plain least_squares with '2-point' sensitivities, rebuilding per call."""
-    from scipy.optimize import least_squares
-
-    from vibtx_ros.dynamics import parameters
-    from vibtx_ros.dynamics.config import load_config
-
     _limit(path, config)  # the same reading and spectra as ours (weights: ours' final ones)
     cfg = load_config(config)
     theta0 = np.array([parameters.resolve(cfg, n).value for n in names])
@@ -120,8 +112,6 @@ def run(quick: bool = False) -> list[dict]:
     list of dict
         One record.
     """
-    from vibtx_ros.bench.peers import blas_threads
-
     config, duration, hitch = ('tractor', 60.0, 0.0) if quick else ('rear_mounted', 120.0,
                                                                       500.0)
     with tempfile.TemporaryDirectory(prefix='vibtx_bench_update_') as tmp, blas_threads(1):
@@ -136,7 +126,6 @@ def run(quick: bool = False) -> list[dict]:
     worst = max(abs(math.log(peer[p.name] / p.estimate)) / p.sigma_log
                 for p in res.parameters if p.identifiable)
     ok = worst <= 2.0 and res.explanation == ['tractor.c1'] and ours_s < GOAL_S
-    from vibtx_ros.dynamics.config import load_model
 
     n_in = len(load_model(config).inputs)
     check = (f'{"ok" if ok else "FAIL"}: peer within {worst:.2f} standard errors of ours '

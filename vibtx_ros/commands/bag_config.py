@@ -71,7 +71,8 @@ def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
         A bag does not belong to the config (see
         :func:`~vibtx_ros.analysis.provenance.check_bag_config`).
     """
-    from vibtx_ros.analysis.provenance import DEFAULT_CONFIG, choose_config  # noqa: PLC0415
+    from vibtx_ros.analysis.provenance import (  # noqa: PLC0415 -- start-up: analysis
+        DEFAULT_CONFIG, choose_config)
 
     if not bags:
         args.config = args.config or DEFAULT_CONFIG
@@ -93,7 +94,8 @@ def check(args, bags: Sequence, config: Mapping | None = None) -> list[str]:
     BagConfigError
         A bag does not belong to the config.
     """
-    from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
+    from vibtx_ros.analysis.provenance import (  # noqa: PLC0415 -- start-up: analysis
+        check_bag_config)
 
     note = getattr(args, 'config_note', None)
     if note:  # said once the outputs are checked (a refusal stays one line), on stderr:

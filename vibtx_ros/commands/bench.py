@@ -18,13 +18,16 @@ symbolic link is refused.
 from __future__ import annotations
 
 import importlib
+import json
 import math
 import os
 import platform
 import time
+from contextlib import ExitStack
 from pathlib import Path
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.errors import OutputError
 from vibtx_ros.files.jsonio import write_json
 
 __all__ = ['BENCHMARKS', 'format_table', 'register', 'run']
@@ -96,8 +99,6 @@ def _has_markers(path: Path) -> bool:
 
 def _our_records(path: Path) -> bool:
     """Whether ``path`` holds a list of benchmark records (what ``--json`` writes)."""
-    import json  # noqa: PLC0415
-
     try:
         if path.stat().st_size > 16 << 20:
             return False
@@ -110,10 +111,7 @@ def _our_records(path: Path) -> bool:
 
 def run(args) -> int:
     """Run the selected benchmarks and print the table."""
-    from contextlib import ExitStack  # noqa: PLC0415
-
-    from vibtx_ros.errors import OutputError  # noqa: PLC0415
-    from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415
+    from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415 -- start-up: files.outputs
 
     with ExitStack() as stack:
         outs = {}

@@ -9,6 +9,7 @@ every curve) into DIR; see :mod:`vibtx_ros.jobs.paper_figures`.
 from __future__ import annotations
 
 from vibtx_ros.commands import help_text
+from vibtx_ros.errors import ConfigError
 
 __all__ = ['register', 'run']
 
@@ -25,10 +26,10 @@ def register(sub) -> None:
 
 def run(args) -> int:
     """Run ``vibtx figures``."""
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-    from vibtx_ros.jobs.paper_figures import make_figures  # noqa: PLC0415
-    from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415
-    from vibtx_ros.resources import config_path  # noqa: PLC0415
+    from vibtx_ros.jobs.paper_figures import (  # noqa: PLC0415 -- start-up: jobs.paper_figures
+        make_figures)
+    from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415 -- start-up: numpy
+    from vibtx_ros.resources import config_path  # noqa: PLC0415 -- start-up: resources
 
     if args.n < 10:
         raise ConfigError(f'--n: {args.n!r} must be >= 10')

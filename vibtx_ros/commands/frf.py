@@ -24,7 +24,10 @@ from pathlib import Path
 
 import numpy as np
 
+from vibtx_ros.budget import check_memory
 from vibtx_ros.commands import bag_config, help_text
+from vibtx_ros.errors import ConfigError
+from vibtx_ros.resources import config_path
 
 __all__ = ['CSV_HEADER', 'add_frequency_options', 'compute', 'frequency_lines', 'open_outputs',
            'register', 'run', 'write_csv']
@@ -32,7 +35,7 @@ __all__ = ['CSV_HEADER', 'add_frequency_options', 'compute', 'frequency_lines', 
 
 def register(sub) -> None:
     """Add the ``frf`` parser."""
-    from vibtx_ros.dynamics.model import KINDS  # noqa: PLC0415
+    from vibtx_ros.dynamics.model import KINDS  # noqa: PLC0415 -- start-up: dynamics.model
 
     p = sub.add_parser('frf', help='one FRF of a model (CSV and/or PNG)',
                        description=help_text(__doc__, 1))
@@ -66,13 +69,10 @@ def frequency_lines(fmin: float, fmax: float, n: int) -> np.ndarray:
     ConfigError
         Naming the option, for a bad range or count.
     """
-    from vibtx_ros.errors import ConfigError  # noqa: PLC0415
-
     if not (0 < fmin < fmax and np.isfinite(fmax)):
         raise ConfigError(f'--fmin {fmin!r} / --fmax {fmax!r}: need 0 < fmin < fmax (Hz)')
     if not n >= 2:
         raise ConfigError(f'--n: {n!r} must be >= 2')
-    from vibtx_ros.budget import check_memory  # noqa: PLC0415
 
     # the lines, the complex values and the solver's per-line work: 128 bytes a line at
     # the least (a few KiB for a coupled model); refused before any allocation
@@ -101,7 +101,7 @@ def compute(config: str, output: str, input: str, kind: str | None = None,  # no
     ConfigError
         For a bad frequency range or count.
     """
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415 -- start-up: dynamics.config
 
     f = frequency_lines(fmin, fmax, n)
     model = load_model(config, reduce=not full)
@@ -125,12 +125,12 @@ def write_csv(path: str | Path, f: np.ndarray, values: np.ndarray) -> None:
 
 
 def _plot(path: str, f, values, title: str, ylabel: str) -> None:
-    import matplotlib  # noqa: PLC0415
+    import matplotlib  # noqa: PLC0415 -- start-up: matplotlib
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt  # noqa: PLC0415 -- start-up: matplotlib
 
-    from vibtx_ros.files.outputs import png_metadata  # noqa: PLC0415
+    from vibtx_ros.files.outputs import png_metadata  # noqa: PLC0415 -- start-up: files.outputs
 
     fig, (a1, a2) = plt.subplots(2, 1, figsize=(6.4, 5.6), sharex=True)
     a1.loglog(f, np.maximum(np.abs(values), 1e-300))
@@ -166,7 +166,8 @@ def open_outputs(args, command: str, stack: ExitStack, inputs) -> dict:
     dict
         ``'csv'`` / ``'plot'`` -> :class:`vibtx_ros.files.outputs.SafeOutput`.
     """
-    from vibtx_ros.files.outputs import PNG_SIGNATURE, SafeOutput  # noqa: PLC0415
+    from vibtx_ros.files.outputs import (  # noqa: PLC0415 -- start-up: files.outputs
+        PNG_SIGNATURE, SafeOutput)
 
     inputs = list(inputs)
     kinds = {'csv': {'first_line': CSV_HEADER, 'suffixes': ('.csv',)},
@@ -184,8 +185,6 @@ def open_outputs(args, command: str, stack: ExitStack, inputs) -> dict:
 
 def run(args) -> int:
     """Run ``vibtx frf``."""
-    from vibtx_ros.resources import config_path  # noqa: PLC0415
-
     with ExitStack() as stack:
         outs = open_outputs(args, 'vibtx frf', stack, [config_path(args.config).resolve()])
         f, values, unit, kind = compute(args.config, args.output, args.input, args.kind,

@@ -59,7 +59,7 @@ def _summary(playback, timing, rate: float) -> str:
 def _ros_side():
     """Import the bag player node; without ROS 2 (rclpy) say what to install, in one line."""
     try:    # the ROS side lives in nodes/; imported only when a bag is played
-        from vibtx_ros.nodes import bag_player  # noqa: PLC0415 - rclpy may be absent
+        from vibtx_ros.nodes import bag_player  # noqa: PLC0415 -- optional: rclpy
     except ImportError as exc:
         if (exc.name or '').startswith('vibtx_ros'):
             raise

@@ -44,7 +44,7 @@ def run(args) -> int:
     if not 0 < args.wait_s <= 3600:
         raise VibtxError(f'--wait-s={args.wait_s:g}: must be in 0..3600 s')
     try:    # the ROS side lives in nodes/; without ROS 2 it cannot be imported
-        from vibtx_ros.nodes.topic_listener import echo  # noqa: PLC0415 - rclpy may be absent
+        from vibtx_ros.nodes.topic_listener import echo  # noqa: PLC0415 -- optional: rclpy
     except ImportError as exc:
         if (exc.name or '').startswith('vibtx_ros'):
             raise

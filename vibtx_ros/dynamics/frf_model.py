@@ -324,7 +324,7 @@ class FRFModel(Model):
 
 def read_part(cfg: dict, name: str) -> FRF:
     """Read the receptance of FRF substructure ``name`` of a validated config (renamed DoFs)."""
-    from vibtx_ros.dynamics.uff import read_uff58  # noqa: PLC0415
+    from vibtx_ros.dynamics.uff import read_uff58  # noqa: PLC0415 -- start-up: dynamics.uff
 
     s = cfg['substructures'][name]
     p = s['params']

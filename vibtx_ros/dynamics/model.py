@@ -54,6 +54,7 @@ from vibtx_ros.dynamics.frf import KINDS
 from vibtx_ros.dynamics.partition import Partition
 from vibtx_ros.dynamics.input_quantities import (FORCE, GROUND, INPUT_QUANTITIES, InputQuantity,
                                                  input_quantity)
+from vibtx_ros.dynamics.responses import matrix_frf
 from vibtx_ros.dynamics.state_space import StateSpace
 from vibtx_ros.dynamics.system import Substructure, as_dense, constraint_rows, dof_row, promote
 from vibtx_ros.errors import ModelError
@@ -756,6 +757,4 @@ class MatrixModel(Model):
         return sub.dofs, tuple(d for d in constraint_rows(sub)[0] if d not in own)
 
     def _frf(self, out: str, inp: str, kind: str, f: np.ndarray) -> np.ndarray:
-        from vibtx_ros.dynamics.responses import matrix_frf  # noqa: PLC0415
-
         return matrix_frf(self.coordinates, self.prescribed, out, inp, kind, f)

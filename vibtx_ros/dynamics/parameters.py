@@ -147,7 +147,7 @@ def parameter_names(config: dict) -> list[str]:
 
 
 def _unit(kind: str, path: tuple[str, ...]) -> str:
-    from vibtx_ros.dynamics.config import MODEL_TYPES  # noqa: PLC0415 - config imports us
+    from vibtx_ros.dynamics.config import MODEL_TYPES  # noqa: PLC0415 -- start-up: dynamics.config
 
     spec = MODEL_TYPES.get(kind)
     for key in path:
@@ -340,7 +340,7 @@ def load_with(config: dict | str | Path, values: Mapping[str, float], *, reduce:
     Model
         The rebuilt model; ``meta['path']`` is the original config file.
     """
-    from vibtx_ros.dynamics.config import (  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import (  # noqa: PLC0415 -- start-up: dynamics.config
         config_from_data,
         load_config,
         model_from_config,

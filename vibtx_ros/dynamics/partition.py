@@ -143,7 +143,8 @@ class Partition:
         substructure (up to :data:`DENSE_LINKS` DoFs) gives a boolean matrix and no
         groups (:meth:`_dense_links`); a larger one a sparse graph and its labels.
         """
-        from scipy.sparse.csgraph import connected_components  # noqa: PLC0415
+        from scipy.sparse.csgraph import (  # noqa: PLC0415 -- start-up: scipy.sparse.csgraph
+            connected_components)
 
         if rtol in self._graphs:
             return self._graphs[rtol]

@@ -34,6 +34,9 @@ from collections import OrderedDict
 from collections.abc import Callable
 from pathlib import Path
 
+import numpy as np
+import scipy
+
 MEMORY_ENTRIES = 16
 """Prepared substructures kept in one process (a few MB each at most)."""
 DISK_ENTRIES = 64
@@ -57,10 +60,7 @@ def _code() -> str:
     """Digest of the code that builds substructures, and of the numerics under it."""
     global _code_digest  # noqa: PLW0603 - computed once per process
     if _code_digest is None:
-        import numpy
-        import scipy
-
-        h = hashlib.sha256(f'{numpy.__version__} {scipy.__version__}'.encode())
+        h = hashlib.sha256(f'{np.__version__} {scipy.__version__}'.encode())
         root = Path(__file__).resolve().parent
         for f in sorted(root.rglob('*.py')):
             h.update(f.relative_to(root).as_posix().encode())
@@ -71,8 +71,6 @@ def _code() -> str:
 
 def _plain(v):
     """Return the plain-data form of numpy values and paths (else: not plain data)."""
-    import numpy as np
-
     if isinstance(v, np.ndarray):
         return v.tolist()
     if isinstance(v, (np.floating, np.integer, np.bool_)):
@@ -166,7 +164,7 @@ def _one_blas_thread(build: Callable[[], object]):
     product's own default is one: :mod:`vibtx_ros.blas`).
     """
     try:
-        from threadpoolctl import threadpool_limits  # noqa: PLC0415 - only when building
+        from threadpoolctl import threadpool_limits  # noqa: PLC0415 -- optional: threadpoolctl
     except ImportError:  # pragma: no cover - an install without the dependency
         return build()
     with threadpool_limits(limits=1, user_api='blas'):

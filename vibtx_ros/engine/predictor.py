@@ -52,8 +52,9 @@ from typing import NamedTuple
 
 import numpy as np
 
+from vibtx_ros.dynamics.frf_model import measured_model
 from vibtx_ros.dynamics.model import Model
-from vibtx_ros.errors import ConfigError
+from vibtx_ros.errors import BagError, ConfigError
 from vibtx_ros.engine.predicted_axes import PredictedAxes, predicted_axes
 from vibtx_ros.engine.predictor_settings import (FRAME_ID, INPUT_QOS, MODEL_CONFIG, NODE_SETTINGS,
                                           SETTINGS, PredictorParams)
@@ -92,12 +93,11 @@ def load_predictor_model(model_config: str, frf_file: str = '') -> Model:
     Model
         The model.
     """
-    from vibtx_ros.dynamics.config import load_model
+    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415 -- start-up: dynamics.config
     model = load_model(model_config)
     sensor_layout(model)  # the mountings, checked against their message types at load
     if frf_file:
-        from vibtx_ros.dynamics.frf_model import measured_model
-        from vibtx_ros.dynamics.uff import read_uff58
+        from vibtx_ros.dynamics.uff import read_uff58  # noqa: PLC0415 -- start-up: dynamics.uff
         model = measured_model(model, read_uff58(frf_file))
     return model
 
@@ -722,8 +722,6 @@ def replay_outputs(model: Model, streams: dict, params: PredictorParams | None =
         An input topic is missing, or a message's orientation is refused
         (``gravity: orientation``; named with its first stamp).
     """
-    from vibtx_ros.errors import BagError
-
     pred = SeatPredictor(model, params)
     layout = sensor_layout(model)
     per_topic = []

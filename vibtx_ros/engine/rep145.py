@@ -145,7 +145,7 @@ def prediction_topics(model: Model) -> tuple[PredictedTopic, ...]:
         Two outputs on one field of a topic, or one topic with two message types.
     """
     # the node imports this module before the model code (its first log line comes first)
-    from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415
+    from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415 -- start-up: sensors.layout
 
     layout = sensor_layout(model)
     groups: dict[str, list[int]] = {}
@@ -227,7 +227,7 @@ def prediction_template(model: Model, typestore, frame_id: str, *,
         ``messages(t, Y)`` gives the CDR bytes to publish or record (``Y`` rows: the
         topic's fields, in :attr:`PredictedTopic.fields` order).
     """
-    from vibtx_ros.bagio.codec import Template  # noqa: PLC0415 - bagio.codec imports this
+    from vibtx_ros.bagio.codec import Template  # noqa: PLC0415 -- start-up: rosbags
 
     want = model.output.topic if topic is None else topic
     pt = next((p for p in prediction_topics(model) if p.topic == want), None)

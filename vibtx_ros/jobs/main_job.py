@@ -81,7 +81,8 @@ def find_bag(name: str | None) -> tuple[Path | None, str]:
 
 def _simulate(config: dict, out: Path) -> Path:
     """Simulate the default drive (:data:`DEMO_DRIVE`) on the unreduced model into ``out``."""
-    from vibtx_ros.sim.simulator import simulate_scenario  # noqa: PLC0415 - scipy.signal: 0.5 s
+    from vibtx_ros.sim.simulator import (  # noqa: PLC0415 -- start-up: scipy.signal
+        simulate_scenario)
 
     sc = simulate_scenario(model_from_config(config, reduce=False), **DEMO_DRIVE)
     bagio.write_topics(out, sc.topics, storage='mcap')

@@ -248,10 +248,10 @@ def compute_figures(n_freq: int = 1200) -> dict[str, Figure]:
 
 
 def _plot(fig: Figure, path: Path) -> None:
-    import matplotlib  # noqa: PLC0415 - optional at import time
+    import matplotlib  # noqa: PLC0415 -- start-up: matplotlib
 
     matplotlib.use('Agg')
-    import matplotlib.pyplot as plt  # noqa: PLC0415
+    import matplotlib.pyplot as plt  # noqa: PLC0415 -- start-up: matplotlib
 
     k = len(fig.panels)
     pf, axes = plt.subplots(1, k, figsize=(5.2 * k, 4.0), squeeze=False)

@@ -385,7 +385,8 @@ def _executor(kind: str):
     """Return an ``EventsExecutor`` for ``'events'`` where this rclpy has one, else single."""
     if kind == 'events':
         try:  # experimental: not in every rclpy
-            from rclpy.experimental import EventsExecutor  # noqa: PLC0415
+            from rclpy.experimental import (  # noqa: PLC0415 -- optional: rclpy.experimental
+                EventsExecutor)
             return EventsExecutor()
         except ImportError:
             pass

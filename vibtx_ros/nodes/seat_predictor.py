@@ -49,7 +49,7 @@ from vibtx_ros.nodes.rclpy_helpers import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SEN
                                     qos_events, spin_node, steady_timer, unknown_parameters,
                                     warn_params_files)
 from vibtx_ros.engine.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
-from vibtx_ros.engine.rep145 import with_gravity
+from vibtx_ros.engine.rep145 import prediction_template, prediction_topics, with_gravity
 
 if TYPE_CHECKING:
     from vibtx_ros.signal.iso2631 import Exposure
@@ -155,8 +155,9 @@ class SeatPredictorWiring:
             f"starting: building the model of {p['model_config']!r}"
             + (f" with the measured FRFs of {p['frf_file']!r}" if p['frf_file'] else '')
             + f" (FRFs, FIR filters at {p['fs']:g} Hz, the ISO 2631-1 weighting)")
-        from vibtx_ros.nodes.cdr import typestore  # noqa: PLC0415 - after the first log line
-        from vibtx_ros.engine.predictor import SeatPredictor, load_predictor_model  # noqa: PLC0415
+        from vibtx_ros.nodes.cdr import typestore  # noqa: PLC0415 -- start-up: nodes.cdr
+        from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+            SeatPredictor, load_predictor_model)
 
         self.predictor = SeatPredictor(load_predictor_model(p['model_config'], p['frf_file']),
                                        PredictorParams(**{n: p[n] for n in SETTINGS.names}))
@@ -172,8 +173,6 @@ class SeatPredictorWiring:
 
     def _make_publishers(self) -> None:
         """Create the prediction (one per prediction topic), exposure and diagnostics ones."""
-        from vibtx_ros.engine.rep145 import prediction_topics  # noqa: PLC0415 - see _setup
-
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
         self._topics = prediction_topics(self.predictor.model)   # the first: output_topic
         self._pubs = [self._make_publisher(
@@ -308,8 +307,8 @@ class SeatPredictorWiring:
     def _subscribe(self, inp, qos):
         """Subscribe to one input as raw CDR; the decoder reads stamp and fields."""
         ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
-        from vibtx_ros.nodes.cdr import raw_decoder  # noqa: PLC0415 - imported by _setup
-        from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415 - as cdr
+        from vibtx_ros.nodes.cdr import raw_decoder  # noqa: PLC0415 -- start-up: nodes.cdr
+        from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415 -- start-up: dynamics
 
         reading = sensor_layout(self.predictor.model).reading(inp)  # fields and mounting
 
@@ -387,8 +386,6 @@ class SeatPredictorWiring:
             return
         self._last_publish = time.monotonic()
         if self._writer is None or self._writer[0].frame_id != self.frame_id:
-            from vibtx_ros.engine.rep145 import prediction_template  # noqa: PLC0415 - see _setup
-
             self._writer = [prediction_template(self.predictor.model, self._store,
                                                 self.frame_id, topic=pt.topic,
                                                 prediction_std=self.prediction_std)

@@ -78,6 +78,8 @@ from rclpy.node import Node
 from std_msgs.msg import Float64MultiArray, MultiArrayDimension
 
 from vibtx_ros import interrupt
+from vibtx_ros.analysis import AnalysisParams, OPTIONS, aligned_streams, analyze_streams
+from vibtx_ros.analysis.inputs import topics_read
 from vibtx_ros.analysis.live import (
     NODE_SETTINGS,
     PARAMETERS_TOPIC,
@@ -89,13 +91,17 @@ from vibtx_ros.analysis.live import (
     parameter_diagnostics,
     summary,
 )
+from vibtx_ros.analysis.provenance import check_bag_config
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.errors import ConfigError, VibtxError
+from vibtx_ros.files.outputs import SafeOutput
 from vibtx_ros.nodes.rclpy_helpers import (LATCHED_QOS, RELIABLE_INPUT_QOS, SENSOR_QOS,
                                     declare_settings, diagnostic_array, field_getter,
                                     message_class, other_publishers, qos_events, spin_node,
                                     stamp_to_s, steady_timer, unknown_parameters,
                                     warn_params_files)
+from vibtx_ros.resources import config_path
+from vibtx_ros.sensors.layout import sensor_layout
 
 __all__ = ['TransmissibilityAnalyzerNode', 'frf_array', 'main']
 
@@ -123,17 +129,15 @@ class TransmissibilityAnalyzerNode(Node):
             self.get_logger().warning(
                 'unknown parameters ignored: ' + ', '.join(self.unknown_parameters))
         warn_params_files(self)
-        # Imports after the checks, the model before the analysis (scipy.signal takes
-        # seconds to import): bad parameters fail fast.
-        from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-        from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415
+        # The model's code is imported after the parameter checks: bad parameters fail fast.
+        from vibtx_ros.dynamics.config import (  # noqa: PLC0415 -- start-up: dynamics.config
+            load_model)
 
         try:
             self.model = load_model(p['model_config'])
             sensor_layout(self.model)  # its mountings, checked at load
         except VibtxError as exc:
             raise ConfigError(f"parameter model_config={p['model_config']!r}: {exc}") from None
-        from vibtx_ros.analysis import OPTIONS, AnalysisParams  # noqa: PLC0415
 
         self.params = AnalysisParams(**{n: p[n] for n in OPTIONS.names})  # checked: declare
         self.p = p
@@ -156,9 +160,6 @@ class TransmissibilityAnalyzerNode(Node):
     # -- bag mode ------------------------------------------------------------------------
     def _bag_mode(self, bag: str) -> None:
         """Analyse the bag into ``output_dir`` (the job ``vibtx analyze`` runs), publish, exit."""
-        from vibtx_ros.files.outputs import SafeOutput  # noqa: PLC0415
-        from vibtx_ros.resources import config_path  # noqa: PLC0415
-
         self.exit_code = 0
         # The report folder is checked and locked before any work, written aside and
         # renamed into place only when complete (a failed run keeps the earlier one).
@@ -176,8 +177,8 @@ class TransmissibilityAnalyzerNode(Node):
 
     def _analyse(self, bag: str):
         """Analyse the bag and estimate its likely causes with the model held (no writing)."""
-        from vibtx_ros.analysis.provenance import check_bag_config  # noqa: PLC0415
-        from vibtx_ros.jobs.bag_analysis import analyze_one_bag, failed_analysis  # noqa: PLC0415
+        from vibtx_ros.jobs.bag_analysis import (  # noqa: PLC0415 -- start-up: jobs.bag_analysis
+            analyze_one_bag, failed_analysis)
 
         log = self.get_logger()
         try:
@@ -195,7 +196,8 @@ class TransmissibilityAnalyzerNode(Node):
 
     def _write(self, run, output) -> None:
         """Write the report folder once and commit it; say what was written, or why not."""
-        from vibtx_ros.jobs.bag_analysis import write_bag_folder  # noqa: PLC0415
+        from vibtx_ros.jobs.bag_analysis import (  # noqa: PLC0415 -- start-up: jobs.bag_analysis
+            write_bag_folder)
 
         log, result = self.get_logger(), run.result
         try:
@@ -234,8 +236,6 @@ class TransmissibilityAnalyzerNode(Node):
 
     # -- live mode -----------------------------------------------------------------------
     def _live_mode(self) -> None:
-        from vibtx_ros.analysis.inputs import topics_read  # noqa: PLC0415
-
         p = self.p
         self.window = float(p['window_s'])
         cap = int(math.ceil(self.window * p['window_rate_hz'])) + 1
@@ -312,8 +312,6 @@ class TransmissibilityAnalyzerNode(Node):
         self.worker.start()
 
     def _estimate(self, streams: dict, extra: dict) -> None:
-        from vibtx_ros.analysis import analyze_streams  # noqa: PLC0415
-
         log = self.get_logger()
         t0 = time.monotonic()
         result = self._attempt('estimate', lambda: analyze_streams(
@@ -361,8 +359,8 @@ class TransmissibilityAnalyzerNode(Node):
 
     def _estimate_parameters(self, streams: dict, extra: dict) -> None:
         """Re-estimate the physical parameters over the window and publish them."""
-        from vibtx_ros.analysis import aligned_streams  # noqa: PLC0415
-        from vibtx_ros.updating.identify import identify  # noqa: PLC0415
+        from vibtx_ros.updating.identify import (  # noqa: PLC0415 -- start-up: updating.identify
+            identify)
 
         log = self.get_logger()
         t0 = time.monotonic()

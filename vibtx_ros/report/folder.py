@@ -49,6 +49,7 @@ import numpy as np
 from vibtx_ros import interrupt
 from vibtx_ros.analysis import (AnalysisResult, ChannelResult, ExposureComparison, SeatExposure,
                                 TimeComparison)
+from vibtx_ros.dynamics.parameters import label
 from vibtx_ros.files.jsonio import jsonable, write_json
 from vibtx_ros.errors import printable
 from vibtx_ros.report import plots as _plots
@@ -72,7 +73,7 @@ FLEET_COLUMNS = (
 
 
 def _z(confidence: float) -> float:
-    from scipy.stats import norm  # noqa: PLC0415
+    from scipy.stats import norm  # noqa: PLC0415 -- start-up: scipy.stats
 
     return float(norm.ppf(0.5 + confidence / 2))
 
@@ -304,8 +305,7 @@ def add_labels(d: dict, config) -> dict:
     """
     if config is None:
         return d
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
-    from vibtx_ros.dynamics.parameters import label  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415 -- start-up: dynamics.config
 
     cfg = config if isinstance(config, dict) else load_config(config)
     for p in d.get('parameters', []):

@@ -12,6 +12,7 @@ anything is drawn faintly inside those limits and not beyond them.
 from __future__ import annotations
 
 import contextlib
+import io
 import math
 from pathlib import Path
 
@@ -19,6 +20,7 @@ import numpy as np
 
 from vibtx_ros.analysis.exposure import TimeComparison
 from vibtx_ros.dynamics.input_quantities import INPUT_QUANTITIES
+from vibtx_ros.files.outputs import png_metadata
 from vibtx_ros.report.text import exposure_verdict, fmt, signal_name
 from vibtx_ros.signal.iso2631 import EAV_A8, EAV_VDV8, ELV_A8, ELV_VDV8
 
@@ -67,8 +69,9 @@ def seat_name(res) -> str:
 
 
 def _figure(w: float, h: float):
-    from matplotlib.backends.backend_agg import FigureCanvasAgg  # noqa: PLC0415
-    from matplotlib.figure import Figure  # noqa: PLC0415
+    from matplotlib.backends.backend_agg import (  # noqa: PLC0415 -- start-up: matplotlib
+        FigureCanvasAgg)
+    from matplotlib.figure import Figure  # noqa: PLC0415 -- start-up: matplotlib
 
     fig = Figure(figsize=(w, h), dpi=100)
     FigureCanvasAgg(fig)
@@ -145,12 +148,8 @@ def _save(fig, path: Path) -> None:
     ``reuse``) keeps that renderer and its text. Content beyond the margin: the
     box is given to ``savefig`` instead.
     """
-    import io  # noqa: PLC0415
-
-    from matplotlib.image import imsave  # noqa: PLC0415
-    from matplotlib.transforms import Bbox  # noqa: PLC0415
-
-    from vibtx_ros.files.outputs import png_metadata  # noqa: PLC0415
+    from matplotlib.image import imsave  # noqa: PLC0415 -- start-up: matplotlib
+    from matplotlib.transforms import Bbox  # noqa: PLC0415 -- start-up: matplotlib
 
     dpi = fig.dpi
     w, h = fig.get_size_inches()
@@ -201,7 +200,8 @@ def _band_range(res) -> tuple[float, float]:
 
 
 def _freq_axis(ax, res, x_range: tuple[float, float] | None = None) -> None:
-    from matplotlib.ticker import FixedLocator, NullFormatter  # noqa: PLC0415
+    from matplotlib.ticker import (  # noqa: PLC0415 -- start-up: matplotlib
+        FixedLocator, NullFormatter)
 
     lo, hi = x_range or _x_range(res)
     ax.set_xscale('log')
@@ -224,8 +224,8 @@ def _error_bars(ax, bands: list[dict], p, key: str, bound_key: str | None = None
     be judged (at least twice the flag threshold); bars beyond it are clipped and
     marked with a triangle.
     """
-    from matplotlib.lines import Line2D  # noqa: PLC0415
-    from matplotlib.patches import Patch  # noqa: PLC0415
+    from matplotlib.lines import Line2D  # noqa: PLC0415 -- start-up: matplotlib
+    from matplotlib.patches import Patch  # noqa: PLC0415 -- start-up: matplotlib
 
     fc = np.array([b['fc'] for b in bands])
     err = np.array([np.nan if b.get(key) is None else b[key] for b in bands], dtype=float)
@@ -658,7 +658,7 @@ def plot_causes(path: Path, causes) -> None:
     causes : UpdateResult
         The likely causes (:func:`vibtx_ros.updating.identify.likely_causes`).
     """
-    from matplotlib.patches import Patch  # noqa: PLC0415
+    from matplotlib.patches import Patch  # noqa: PLC0415 -- start-up: matplotlib
 
     fig = _figure(10.0, 7.5)
     fig.subplots_adjust(left=0.3, right=0.72, hspace=0.35)

@@ -29,6 +29,7 @@ from __future__ import annotations
 
 import math
 
+from vibtx_ros.dynamics.parameters import label as config_label
 from vibtx_ros.errors import printable
 from vibtx_ros.report.exposure_words import axes_verdict, not_covered
 from vibtx_ros.report.text import fmt
@@ -300,7 +301,8 @@ def _config(config):
     if config is None or isinstance(config, dict):
         return config
     try:
-        from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+        from vibtx_ros.dynamics.config import (  # noqa: PLC0415 -- start-up: dynamics.config
+            load_config)
 
         return load_config(config)
     except Exception:  # noqa: BLE001 - words only: the names serve without the config
@@ -308,6 +310,4 @@ def _config(config):
 
 
 def _label(cfg: dict, name: str) -> str:
-    from vibtx_ros.dynamics.parameters import label  # noqa: PLC0415
-
-    return label(cfg, name)
+    return config_label(cfg, name)

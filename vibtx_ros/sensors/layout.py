@@ -275,9 +275,9 @@ def _mount(block: dict, gravity: str, msg_type: str, raw: Any, raw_gravity: Any,
 
 def _check_fields(msg_type: str, fields: Sequence[str]) -> None:
     """Raise ConfigError unless each field is a numeric scalar of ``msg_type`` (if known)."""
-    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415
+    from rosbags.typesys import Stores, get_typestore  # noqa: PLC0415 -- start-up: rosbags
 
-    from vibtx_ros.bagio.fields import resolve  # noqa: PLC0415
+    from vibtx_ros.bagio.fields import resolve  # noqa: PLC0415 -- start-up: rosbags
 
     store = get_typestore(Stores.ROS2_JAZZY)
     if msg_type not in store.fielddefs:

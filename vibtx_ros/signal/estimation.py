@@ -46,7 +46,7 @@ PEAK_RISE = 0.2   #: least rise of a peak above its valleys, fraction of its hei
 
 def _signal():
     """Return :mod:`scipy.signal`, imported on first use (0.5-1 s of every start otherwise)."""
-    import scipy.signal  # noqa: PLC0415
+    import scipy.signal  # noqa: PLC0415 -- start-up: scipy.signal
 
     return scipy.signal
 

@@ -233,7 +233,7 @@ def _check_fs(fs) -> float:
 
 def _signal():
     """Return :mod:`scipy.signal`, imported on first use (0.5 s: not at every start)."""
-    import scipy.signal  # noqa: PLC0415
+    import scipy.signal  # noqa: PLC0415 -- start-up: scipy.signal
 
     return scipy.signal
 
@@ -253,7 +253,8 @@ def _sosfilt_kernel():
     if not _KERNEL:
         _signal()
         try:
-            from scipy.signal._sosfilt import _sosfilt  # noqa: PLC0415, PLC2701
+            from scipy.signal._sosfilt import (  # noqa: PLC0415, PLC2701 -- start-up: scipy.signal
+                _sosfilt)
         except ImportError:  # pragma: no cover - another scipy layout: sosfilt itself
             _sosfilt = None
         _KERNEL.append(_sosfilt)

@@ -51,22 +51,29 @@ Units: SI throughout (m, m/s, m/s^2, N, N m, s).
 
 from __future__ import annotations
 
+import hashlib
+import json
 import math
 from collections.abc import Callable, Mapping, Sequence
 from dataclasses import dataclass, field
 
 import numpy as np
 from scipy.interpolate import CubicHermiteSpline
-from scipy.signal import lfilter
+from scipy.signal import butter, lfilter, sosfiltfilt
+from scipy.spatial.transform import Rotation
 
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.budget import check_memory
+from vibtx_ros.dynamics import parameters
+from vibtx_ros.dynamics.hitch_pins import hitch_geometry, pin_forces, wrench_on_pins
 from vibtx_ros.dynamics.model import Model, OutputSpec
+from vibtx_ros.dynamics.parameters import plain
 from vibtx_ros.dynamics.state_space import ModalFOH, StateSpace
-from vibtx_ros.dynamics.system import dof_row
+from vibtx_ros.dynamics.system import as_dense, dof_row
 from vibtx_ros.errors import ConfigError, ModelError, SignalError
 from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.settings import Setting, Table
+from vibtx_ros.signal.profile import SineProfile, point_inputs
 from vibtx_ros.sim.output_sensors import lateral_field, measured_output, output_topics
 
 __all__ = [
@@ -521,8 +528,6 @@ def band_limited_noise(t: np.ndarray, rms: float, band: tuple[float, float], *,
     numpy.ndarray
         The noise at ``t``.
     """
-    from scipy.signal import butter, sosfiltfilt  # noqa: PLC0415
-
     rng = seed if isinstance(seed, np.random.Generator) else np.random.default_rng(seed)
     fs = 1.0 / float(np.mean(np.diff(t)))
     lo, hi = band
@@ -570,8 +575,6 @@ def perturbed_model(model: Model, perturb: Mapping[str, float]) -> Model:
     ModelError
         A non-positive factor, or a model without its config.
     """
-    from vibtx_ros.dynamics import parameters  # noqa: PLC0415
-
     cfg = model.config
     if not cfg or '_raw' not in cfg:
         raise ModelError(f'model {model.name!r} has no config to rebuild from; perturb needs a '
@@ -594,13 +597,9 @@ def perturbed_model(model: Model, perturb: Mapping[str, float]) -> Model:
 
 def _config_hash(model: Model) -> str:
     """Return the SHA-256 of the merged config the model was built from ('' if none; no labels)."""
-    import hashlib  # noqa: PLC0415
-    import json  # noqa: PLC0415
-
     cfg = model.config or {}
     if '_raw' not in cfg:
         return ''
-    from vibtx_ros.dynamics.parameters import plain  # noqa: PLC0415
 
     raw = plain(cfg['_raw'])
     for block in (raw.get('substructures') or {}).values():
@@ -612,10 +611,6 @@ def _config_hash(model: Model) -> str:
 
 def _model_hash(model: Model) -> str:
     """Return the SHA-256 of the model's DoF names and M, C, K (changes with the code too)."""
-    import hashlib  # noqa: PLC0415
-
-    from vibtx_ros.dynamics.system import as_dense  # noqa: PLC0415
-
     system = getattr(model, 'system', None)
     h = hashlib.sha256('\n'.join(system.dofs if system is not None else ()).encode())
     for key in ('M', 'C', 'K'):
@@ -681,7 +676,8 @@ def wheel_offsets(model: Model) -> dict[str, float]:
 
 def _fir_simulation(model: Model, fir, inputs: dict, t: np.ndarray, gdofs: list[str]) -> dict:
     """Return what :func:`simulate` does, for a model without a state space: by its FIRs."""
-    from vibtx_ros.engine.predictor import predict_outputs, predict_series  # noqa: PLC0415
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+        predict_outputs, predict_series)
 
     X = np.empty((t.size, len(model.channels)))
     out = {'t': t, 'disp': {}, 'vel': {}, 'accel': {}, 'method': 'fir'}
@@ -901,8 +897,6 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     ModelError
         A model or perturbation that cannot be simulated.
     """
-    from vibtx_ros.signal.profile import SineProfile, point_inputs  # noqa: PLC0415
-
     args = locals()
     SCENARIO.check({name: args[name] for name in SCENARIO.names})
     model = perturbed_model(model_full, perturb) if perturb else model_full
@@ -917,7 +911,8 @@ def simulate_scenario(model_full: Model, *, profile_class: str = 'C',
     ss = machine.state_space
     fir = None
     if ss is None:  # an FRF model: through its impulse responses
-        from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor  # noqa: PLC0415
+        from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+            PredictorParams, SeatPredictor)
         fir = SeatPredictor(machine, PredictorParams(fs=fs))
     n = int(round(duration * fs))
     if warmup is None:
@@ -1092,12 +1087,6 @@ def _pin_sensors(model, machine, res: dict, forces: dict, substeps: int, keep: s
     the wrench on it (the scenario's forces at the CoG, and its weight when
     ``gravity`` is reported) and :func:`~vibtx_ros.dynamics.hitch_pins.pin_forces`.
     """
-    from vibtx_ros.dynamics.hitch_pins import (  # noqa: PLC0415
-        hitch_geometry,
-        pin_forces,
-        wrench_on_pins,
-    )
-
     out: dict[str, np.ndarray] = {}
     for comp, info in getattr(model, 'pinned', {}).items():
         dofs = list(info['dofs'])
@@ -1146,8 +1135,6 @@ def _imu_fields(name: str, reading, specific: np.ndarray, bias: float, noise_rms
     mounting's axis (sign of the scale included) is vertical; a scale's magnitude
     divides what it records.
     """
-    from scipy.spatial.transform import Rotation  # noqa: PLC0415
-
     mounts = reading.mounts
     if len(mounts) != 1 or mounts[0].vector_field != 'linear_acceleration':
         raise ModelError(f'{name}: only an accelerometer read from linear_acceleration (one '

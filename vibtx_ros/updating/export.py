@@ -19,7 +19,8 @@ from collections.abc import Mapping, Sequence
 from pathlib import Path
 
 from vibtx_ros.dynamics import parameters
-from vibtx_ros.resources import UPDATED_CONFIG_MARKER
+from vibtx_ros.dynamics.config import load_model
+from vibtx_ros.resources import UPDATED_CONFIG_MARKER, config_dirs
 
 __all__ = ['MARKER', 'include_name', 'updated_config_text', 'write_updated_config']
 
@@ -54,8 +55,6 @@ def include_name(base: Path, folder: Path | None) -> str:
     str
         The ``include:`` value.
     """
-    from vibtx_ros.resources import config_dirs  # noqa: PLC0415
-
     base = base.resolve()
     if folder is None:
         return str(base)
@@ -165,8 +164,7 @@ def write_updated_config(path: str | Path, config: dict, values: Mapping[str, fl
     ConfigError
         The new config does not load.
     """
-    from vibtx_ros.dynamics.config import load_model  # noqa: PLC0415
-    from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415
+    from vibtx_ros.sensors.layout import sensor_layout  # noqa: PLC0415 -- start-up: sensors.layout
 
     path = Path(path)
     path.write_text(updated_config_text(config, values, bags=bags, notes=notes,

@@ -411,7 +411,7 @@ class FitSpectra:
         A = np.zeros((a.shape[0], L, p), dtype=complex)
         A[:, self.lines] = a
         b = np.fft.fft(A, axis=1).real                                    # sum_k a e^{-2pi ikn/L}
-        import scipy.signal as ss  # noqa: PLC0415
+        import scipy.signal as ss  # noqa: PLC0415 -- start-up: scipy.signal
 
         b = ss.detrend(b * self.plan.window[None, :, None], axis=1, type=self.plan.detrend)
         beta = np.zeros((self.X.shape[0], p))
@@ -596,7 +596,7 @@ def fit_spectra(X: np.ndarray, y: np.ndarray, fs: float, channels: Sequence[str]
         The record is too short for the segments the fit needs (named: how long it
         is, how long it must be), or no input carries signal.
     """
-    from vibtx_ros.analysis import settled_rows  # noqa: PLC0415
+    from vibtx_ros.analysis import settled_rows  # noqa: PLC0415 -- start-up: analysis
 
     st = settings or FitSettings()
     X = np.asarray(X, dtype=float)

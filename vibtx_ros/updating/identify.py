@@ -60,6 +60,7 @@ from dataclasses import dataclass, field, replace
 
 import numpy as np
 
+from vibtx_ros.dynamics.parameters import resolve
 from vibtx_ros.errors import ConfigError, SignalError
 from vibtx_ros.files.jsonio import number
 from vibtx_ros.signal import estimation as est
@@ -574,7 +575,7 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     t_start = time.perf_counter()
     opts = options or UpdateOptions()
     settings = settings or FitSettings()
-    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+    from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415 -- start-up: dynamics.config
 
     cfg = config if isinstance(config, dict) else load_config(config)
     named = names is not None and len(names) > 0
@@ -790,12 +791,12 @@ def identify_bags(bags: Sequence, config, names: Sequence[str] | None = None, *,
     UpdateResult
         The estimates.
     """
-    from vibtx_ros.analysis import read_aligned  # noqa: PLC0415
-    from vibtx_ros.dynamics.config import load_config, model_from_config  # noqa: PLC0415
+    from vibtx_ros.analysis import read_aligned  # noqa: PLC0415 -- start-up: analysis
+    from vibtx_ros.dynamics.config import (  # noqa: PLC0415 -- start-up: dynamics.config
+        load_config, model_from_config)
 
     cfg = config if isinstance(config, dict) else load_config(config)
     if names:  # unknown names fail before any bag is read
-        from vibtx_ros.dynamics.parameters import resolve  # noqa: PLC0415
 
         for n in names:
             resolve(cfg, n)
@@ -830,7 +831,7 @@ def likely_causes(result, bag, model, *, name: str | None = None) -> UpdateResul
     seat = result.seat.flagged_bands_hz if result.seat is not None else []
     if result.status != 'ok' or not (result.flagged or seat):
         return None
-    from vibtx_ros.analysis import read_aligned  # noqa: PLC0415
+    from vibtx_ros.analysis import read_aligned  # noqa: PLC0415 -- start-up: analysis
 
     record = read_aligned(bag, model)
     if name is not None:

@@ -118,7 +118,8 @@ class ParametricModel:
 
     def __init__(self, config, names: Sequence[str], *, reduce: bool = True,
                  n_modes: int | None = None):
-        from vibtx_ros.dynamics.config import load_config  # noqa: PLC0415
+        from vibtx_ros.dynamics.config import (  # noqa: PLC0415 -- start-up: dynamics.config
+            load_config)
 
         self.config = config if isinstance(config, dict) else load_config(config)
         self.reduce, self.n_modes = reduce, n_modes

@@ -27,12 +27,16 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from vibtx_ros.errors import ConfigError
+from vibtx_ros.analysis import (default_predictor, every_output, exposure_over, row_runs,
+                                settled_rows)
+from vibtx_ros.analysis.seat_axes import predicted_axes
+from vibtx_ros.dynamics.parameters import resolve
+from vibtx_ros.errors import ConfigError, SignalError
 from vibtx_ros.files.jsonio import jsonable
 from vibtx_ros.sensors.layout import sensor_layout
 from vibtx_ros.signal import estimation as est
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
-from vibtx_ros.updating.fit_spectra import SETTINGS as FIT_SETTINGS
+from vibtx_ros.updating.fit_spectra import SETTINGS as FIT_SETTINGS, input_settle_time
 
 __all__ = ['Configuration', 'ReplayResult', 'channel_map', 'parse_setting', 'replay']
 
@@ -128,8 +132,6 @@ def parse_setting(config: dict, text: str) -> dict[str, float]:
     ConfigError
         A malformed item, an unknown name (with suggestions), a non-positive result.
     """
-    from vibtx_ros.dynamics.parameters import resolve  # noqa: PLC0415
-
     out = {}
     for item in filter(None, (x.strip() for x in text.split(','))):
         name, sep, val = item.partition('=')
@@ -216,8 +218,6 @@ def _frf_on_columns(model, f: np.ndarray, cols: list, q: int) -> np.ndarray:
 
 
 def _averages(n: int, fs: float, nperseg: int, ok: np.ndarray) -> int:
-    from vibtx_ros.errors import SignalError  # noqa: PLC0415
-
     try:
         return est.welch_plan(n, fs, nperseg=nperseg, valid=ok).n_avg
     except SignalError:
@@ -261,17 +261,6 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     SignalError
         Too little settled data.
     """
-    from vibtx_ros.analysis import (  # noqa: PLC0415
-        default_predictor,
-        every_output,
-        exposure_over,
-        row_runs,
-        settled_rows,
-    )
-    from vibtx_ros.analysis.seat_axes import predicted_axes  # noqa: PLC0415
-    from vibtx_ros.errors import SignalError  # noqa: PLC0415
-    from vibtx_ros.updating.fit_spectra import input_settle_time  # noqa: PLC0415
-
     fs = record.fs
     maps = [channel_map(base, c.model, c.label) for c in configurations]
     if settle_s is None:

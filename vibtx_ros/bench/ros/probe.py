@@ -66,6 +66,7 @@ from fractions import Fraction
 
 import numpy as np
 import rclpy
+from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.experimental import EventsExecutor
 from rclpy.task import Future
 from rosbags.typesys import Stores, get_typestore
@@ -153,7 +154,6 @@ class _Diagnostics:
     """Latest ``received`` counter per seat_predictor input, from /diagnostics."""
 
     def __init__(self, node, prefix: str):
-        from diagnostic_msgs.msg import DiagnosticArray
         self.prefix = prefix
         self.received: dict[str, int] = {}
         self.n_msgs = 0
