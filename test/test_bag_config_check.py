@@ -15,6 +15,7 @@ import yaml
 from conftest import REPO, bag_excerpt, executable
 from vibtx_ros import bagio
 from vibtx_ros.analysis import analyze_bag
+from vibtx_ros.analysis import provenance as provenance_module
 from vibtx_ros.analysis.provenance import (
     BagConfigError,
     bag_notes,
@@ -162,3 +163,43 @@ def test_the_report_records_with_what_model_the_bag_was_read():
     said = [w for w in res.warnings if "recorded with config 'tractor'" in w]
     assert said == check_bag_config(BAGS / 'tractor', occupant) and len(said) == 1
     assert bag_notes(BAGS / 'tractor', {'name': 'in memory'}) == []  # no file: nothing to check
+
+
+@pytest.fixture
+def checks(monkeypatch):
+    """List the bags :func:`check_bag_config` is called with (by the commands and the analysis)."""
+    seen, real = [], provenance_module.check_bag_config
+
+    def counted(bag, *args, **kwargs):
+        seen.append(str(bag))
+        return real(bag, *args, **kwargs)
+
+    monkeypatch.setattr(provenance_module, 'check_bag_config', counted)
+    return seen
+
+
+@pytest.mark.parametrize('command', ['analyze', 'report'])
+def test_a_command_checks_the_bag_once_and_its_report_records_the_note(command, checks,
+                                                                       tmp_path):
+    # issue 25: the command's check, not a second one in the analysis, gives report.json
+    # its note of a config that builds on the bag's (tractor_occupant on a tractor bag)
+    bag = bag_excerpt(BAGS / 'tractor', tmp_path / 'head', 10.0)
+    occupant = REPO / 'config' / 'tractor_occupant.yaml'
+    truth = check_bag_config(bag, occupant)  # the check itself, called before counting
+    assert len(truth) == 1 and 'builds on it' in truth[0]
+    checks.clear()
+    out = tmp_path / 'out'
+    argv = {'analyze': ['analyze', str(bag), '--report', str(out), '--no-causes'],
+            'report': ['report', '--bag', str(bag), '--out', str(out)]}[command]
+    assert main([*argv, '--config', str(occupant), '--no-plots']) == 0
+    assert checks == [str(bag)]
+    warnings = json.loads((out / 'report.json').read_text())['warnings']
+    assert [w for w in warnings if 'builds on it' in w] == truth
+
+
+def test_analyze_bag_records_the_notes_it_is_given_and_checks_only_without(checks):
+    occupant = load_config(REPO / 'config' / 'tractor_occupant.yaml')
+    model = model_from_config(occupant)
+    res = analyze_bag(BAGS / 'tractor', model, notes=['checked by the caller'])
+    assert checks == [] and res.warnings[0] == 'checked by the caller'
+    assert not [w for w in res.warnings if 'builds on it' in w]

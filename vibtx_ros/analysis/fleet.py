@@ -30,11 +30,11 @@ Writer = Callable[[AnalysisResult, Path], object]
 """``write(result, folder)``: write one bag's report folder (picklable for workers)."""
 
 
-def _safe(path, model, params, predict, report_dir=None, write: Writer | None = None
-          ) -> AnalysisResult:
+def _safe(path, model, params, predict, report_dir=None, write: Writer | None = None,
+          notes=None) -> AnalysisResult:
     """Analyse one bag (and write its report); failures become error/partial results."""
     try:
-        res = analyze_bag(path, model, params=params, predict=predict)
+        res = analyze_bag(path, model, params=params, predict=predict, notes=notes)
     except PartialAnalysisError as exc:
         res = exc.result
     except VibtxError as exc:
@@ -105,7 +105,8 @@ def analyze_bags(paths: Sequence[str | Path], model: Model, *,
                  params: AnalysisParams | None = None, predict: Predictor | None = None,
                  scheduler=None, workers: int | None = None,
                  report_dirs: Sequence[str | Path] | None = None,
-                 write: Writer | None = None) -> list[AnalysisResult]:
+                 write: Writer | None = None,
+                 notes: Sequence[Sequence[str]] | None = None) -> list[AnalysisResult]:
     """
     Analyse many bags, one task per bag, on local processes or a dask cluster.
 
@@ -134,6 +135,9 @@ def analyze_bags(paths: Sequence[str | Path], model: Model, *,
         runs (with a scheduler, on the workers' file system), e.g.
         ``functools.partial(vibtx_ros.report.write_report, plots=False)``; must be
         picklable.
+    notes : sequence of sequence of str, optional
+        One per bag: what the caller's check of it against the model's config said
+        (see :func:`~vibtx_ros.analysis.analyze_bag`); by default each task checks.
 
     Returns
     -------
@@ -148,7 +152,11 @@ def analyze_bags(paths: Sequence[str | Path], model: Model, *,
         raise VibtxError(f'{len(dirs)} report folders for {len(paths)} bags')
     if report_dirs is not None and write is None:
         raise VibtxError('report_dirs given without write(result, folder)')
-    tasks = [(p, model, params, predict, d, write) for p, d in zip(paths, dirs, strict=True)]
+    notes = [None] * len(paths) if notes is None else [list(n) for n in notes]
+    if len(notes) != len(paths):
+        raise VibtxError(f'{len(notes)} lists of notes for {len(paths)} bags')
+    tasks = [(p, model, params, predict, d, write, n)
+             for p, d, n in zip(paths, dirs, notes, strict=True)]
     if scheduler is not None:
         return _analyze_dask(tasks, scheduler)
     n = min(len(paths), workers or os.cpu_count() or 1)

@@ -11,7 +11,7 @@ samples in memory.
 
 from __future__ import annotations
 
-from collections.abc import Mapping
+from collections.abc import Mapping, Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -268,7 +268,8 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
 
 
 def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None = None,
-                predict: Predictor | None = None) -> AnalysisResult:
+                predict: Predictor | None = None,
+                notes: Sequence[str] | None = None) -> AnalysisResult:
     """
     Compare the measured seat acceleration of one bag with the model's prediction.
 
@@ -286,6 +287,12 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
         input channels ``X`` (``(n, n_channels)``, ``model.channels`` order) on the
         uniform grid ``t`` (s) at ``fs`` Hz, used when the bag has no recorded
         prediction; :func:`default_predictor` (the seat predictor engine) by default.
+    notes : sequence of str, optional
+        What the check of the bag against the model's config said of it
+        (:func:`~vibtx_ros.analysis.provenance.check_bag_config`: a config that builds on
+        the bag's, an accepted mismatch), when the caller ran that check: the result's
+        warnings open with them. None: :func:`~vibtx_ros.analysis.provenance.bag_notes`
+        runs the check here.
 
     Returns
     -------
@@ -308,7 +315,8 @@ def analyze_bag(path: str | Path, model: Model, *, params: AnalysisParams | None
     predict = predict or default_predictor
     path = Path(path)
     inputs = read_bag(path, model, params)
-    inputs.warnings[:0] = bag_notes(path, model.config)  # the report says what model read it
+    # the report says with what model the bag was read (the caller's check, else run here)
+    inputs.warnings[:0] = bag_notes(path, model.config) if notes is None else list(notes)
     if inputs.partial is None:
         res, err = analysis_of(str(path), inputs, model, params, predict)
         if err is not None:

@@ -71,13 +71,13 @@ def run(args) -> int:
     with SafeOutput(args.report, inputs=inputs, option='--report',
                     command='vibtx analyze') as output:
         cfg = load_config(args.config)
-        bag_config.check(args, bags, cfg)
+        notes = bag_config.check(args, bags, cfg)  # once: the analyses record these notes
         model = model_from_config(cfg)
         sensor_layout(model)  # its mountings checked at load, before any bag is read
         if len(bags) == 1 and args.scheduler is None and not folders:
-            return _one_bag(args, bags[0], model, params, output)
+            return _one_bag(args, bags[0], model, params, output, notes[0])
         fleet = analyze_fleet(bags, model, output.path, params, plots=not args.no_plots,
-                              workers=args.workers, scheduler=args.scheduler)
+                              workers=args.workers, scheduler=args.scheduler, notes=notes)
         code = exit_code(list(fleet.results))
         written = output.commit(replace=code in (0, EXIT_PARTIAL))
     _print_fleet(fleet, output.target, args.json)
@@ -85,10 +85,11 @@ def run(args) -> int:
     return code
 
 
-def _one_bag(args, bag: Path, model, params: AnalysisParams, output: SafeOutput) -> int:
+def _one_bag(args, bag: Path, model, params: AnalysisParams, output: SafeOutput,
+             notes: list[str]) -> int:
     """Analyse one bag into the report folder (with its likely causes), print, exit code."""
     run = analyze_to_folder(bag, model, output.path, params, causes=not args.no_causes,
-                            plots=not args.no_plots)
+                            plots=not args.no_plots, notes=notes)
     if run.problem:
         print(f'vibtx analyze: error: {printable(run.problem)}', file=sys.stderr)
     code = exit_code(run.result)

@@ -62,8 +62,9 @@ def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
 
     Returns
     -------
-    list of str
-        Warnings of an accepted mismatch (also printed to stderr).
+    list of list of str
+        With ``checked``: :func:`check`'s notes, one list per bag (also printed to
+        stderr); else empty.
 
     Raises
     ------
@@ -81,13 +82,15 @@ def resolve(args, bags: Sequence, *, checked: bool = True) -> list[str]:
     return check(args, bags) if checked else []
 
 
-def check(args, bags: Sequence, config: Mapping | None = None) -> list[str]:
+def check(args, bags: Sequence, config: Mapping | None = None) -> list[list[str]]:
     """
-    Check every bag against ``args.config``; return (and print) the accepted mismatches.
+    Check every bag against ``args.config``; print and return what it says of each bag.
 
     The note of :func:`resolve` (which config was chosen, and why) is printed first.
     ``config``: that config already loaded (:func:`~vibtx_ros.dynamics.config.load_config`),
-    so that it is not read again.
+    so that it is not read again. Returned: one list per bag, in order, of the check's
+    notes (an accepted mismatch, a config that builds on the bag's), for the analysis to
+    record (``analyze_bag(..., notes=...)``) instead of checking again.
 
     Raises
     ------
@@ -101,10 +104,9 @@ def check(args, bags: Sequence, config: Mapping | None = None) -> list[str]:
     if note:  # said once the outputs are checked (a refusal stays one line), on stderr:
         print(note, file=sys.stderr)  # stdout opens with the verdict (or is JSON)
         args.config_note = None
-    warnings = []
-    for bag in bags:
-        warnings += check_bag_config(bag, args.config if config is None else config,
-                                     accept_mismatch=getattr(args, 'accept_mismatch', False))
-    for w in warnings:
+    notes = [check_bag_config(bag, args.config if config is None else config,
+                              accept_mismatch=getattr(args, 'accept_mismatch', False))
+             for bag in bags]
+    for w in (w for each in notes for w in each):
         print(f'warning: {w}', file=sys.stderr)
-    return warnings
+    return notes

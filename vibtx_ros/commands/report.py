@@ -69,13 +69,14 @@ def run(args) -> int:
     inputs = [config_path(args.config).resolve()] + ([bag] if bag is not None else [])
     with SafeOutput(args.out, inputs=inputs, command='vibtx report') as output:
         cfg = load_config(args.config)
+        notes = None  # a simulated bag: the analysis checks it
         if bag is not None:  # after the output check, before any work
-            bag_config.check(args, [bag], cfg)
+            notes, = bag_config.check(args, [bag], cfg)
         model = model_from_config(cfg)
         sensor_layout(model)  # its mountings checked at load, before any work
         job = run_main_job(model, bag, origin, output.path, output.target, config=args.config,
                            params=AnalysisParams(**OPTIONS.only('segment_s').from_args(args)),
-                           plots=not args.no_plots, progress=progress)
+                           plots=not args.no_plots, progress=progress, notes=notes)
         code = exit_code(job.analysis.result)
         written = output.commit(replace=code in (0, EXIT_PARTIAL))
     _print(job, model.config, code, written)

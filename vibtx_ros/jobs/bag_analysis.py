@@ -18,6 +18,7 @@ analysis even when its folder cannot be written.
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -59,7 +60,8 @@ class AnalysisRun:
 
 
 def analyze_one_bag(bag, model, params: AnalysisParams, *, causes: bool = True,
-                    shown: str | Path | None = None, keep_partial: bool = True) -> AnalysisRun:
+                    shown: str | Path | None = None, keep_partial: bool = True,
+                    notes: Sequence[str] | None = None) -> AnalysisRun:
     """
     Analyse one bag and estimate its likely causes; write nothing.
 
@@ -79,6 +81,9 @@ def analyze_one_bag(bag, model, params: AnalysisParams, *, causes: bool = True,
     keep_partial : bool
         A bag read only in part gives its partial result (:attr:`AnalysisRun.problem`
         says why); False: :class:`~vibtx_ros.analysis.PartialAnalysisError` is raised.
+    notes : sequence of str, optional
+        What the caller's check of the bag against the config said of it
+        (:func:`~vibtx_ros.analysis.analyze_bag`); None: the analysis checks.
 
     Returns
     -------
@@ -92,7 +97,7 @@ def analyze_one_bag(bag, model, params: AnalysisParams, *, causes: bool = True,
     """
     problem = None
     try:
-        result = analyze_bag(bag, model, params=params)
+        result = analyze_bag(bag, model, params=params, notes=notes)
     except PartialAnalysisError as exc:
         if not keep_partial:
             raise
@@ -176,7 +181,7 @@ def write_bag_folder(run: AnalysisRun, directory, *, config: dict | None = None,
 def analyze_to_folder(bag, model, directory, params: AnalysisParams, *, causes: bool = True,
                       plots: bool = True, shown: str | Path | None = None,
                       source_bag: str | Path | None = None, keep_partial: bool = True,
-                      index: bool = True) -> AnalysisRun:
+                      index: bool = True, notes: Sequence[str] | None = None) -> AnalysisRun:
     """
     Analyse one bag into a report folder: :func:`analyze_one_bag`, :func:`write_bag_folder`.
 
@@ -190,7 +195,7 @@ def analyze_to_folder(bag, model, directory, params: AnalysisParams, *, causes: 
         The report folder (a :class:`~vibtx_ros.files.outputs.SafeOutput` work path).
     params : AnalysisParams
         Analysis settings.
-    causes, shown, keep_partial
+    causes, shown, keep_partial, notes
         As :func:`analyze_one_bag`.
     plots, source_bag, index
         As :func:`write_bag_folder`.
@@ -201,6 +206,6 @@ def analyze_to_folder(bag, model, directory, params: AnalysisParams, *, causes: 
         The analysis, its causes and the ``report.json`` written.
     """
     run = analyze_one_bag(bag, model, params, causes=causes, shown=shown,
-                          keep_partial=keep_partial)
+                          keep_partial=keep_partial, notes=notes)
     return write_bag_folder(run, directory, config=model.config, plots=plots,
                             source_bag=source_bag, index=index)

@@ -11,6 +11,7 @@ a dask.distributed cluster), writes each bag's folder (named after the bag,
 
 from __future__ import annotations
 
+from collections.abc import Sequence
 from dataclasses import dataclass
 from functools import partial
 from pathlib import Path
@@ -67,7 +68,8 @@ def report_folders(bags: list[Path], out: Path) -> list[Path]:
 
 def analyze_fleet(bags: list[Path], model, work: Path, params: AnalysisParams, *,
                   plots: bool = True, workers: int | None = None,
-                  scheduler: str | None = None) -> FleetRun:
+                  scheduler: str | None = None,
+                  notes: Sequence[Sequence[str]] | None = None) -> FleetRun:
     """
     Analyse the bags into one folder each under ``work``, then write the fleet summary.
 
@@ -88,6 +90,9 @@ def analyze_fleet(bags: list[Path], model, work: Path, params: AnalysisParams, *
     scheduler : str, optional
         A dask.distributed scheduler address: one task per bag on its workers, the
         report folders written here.
+    notes : sequence of sequence of str, optional
+        One per bag: what the caller's check of it against the config said
+        (:func:`vibtx_ros.analysis.analyze_bags`); by default each analysis checks.
 
     Returns
     -------
@@ -97,9 +102,9 @@ def analyze_fleet(bags: list[Path], model, work: Path, params: AnalysisParams, *
     dirs = report_folders(bags, work)
     if scheduler is None:
         results = analyze_bags(bags, model, params=params, workers=workers, report_dirs=dirs,
-                               write=partial(write_report, plots=plots))
+                               write=partial(write_report, plots=plots), notes=notes)
     else:
-        results = analyze_bags(bags, model, params=params, scheduler=scheduler)
+        results = analyze_bags(bags, model, params=params, scheduler=scheduler, notes=notes)
         for r, d in zip(results, dirs, strict=True):
             write_report(r, d, plots=plots)
     write_fleet(results, work)

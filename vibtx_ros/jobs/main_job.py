@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -150,7 +150,8 @@ class MainJobRun:
 
 def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
                  config: str, params: AnalysisParams, plots: bool = True,
-                 progress: Callable[[str], None] | None = None) -> MainJobRun:
+                 progress: Callable[[str], None] | None = None,
+                 notes: Sequence[str] | None = None) -> MainJobRun:
     """
     Replay a bag through the predictor, analyse the copy and write the report folder.
 
@@ -175,6 +176,10 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
     progress : callable, optional
         Called with a line saying what the job is doing (the model, the bag, the
         predictions); by default nothing is said.
+    notes : sequence of str, optional
+        What the caller's check of ``bag`` against the config said of it
+        (:func:`vibtx_ros.jobs.bag_analysis.analyze_one_bag`), recorded in the analysis'
+        warnings; None: the analysis checks the copy it reads.
 
     Returns
     -------
@@ -196,7 +201,7 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
     say(f'predictor: {pred.predictions} seat predictions -> {printable(out / "predicted")}')
     analysis = analyze_to_folder(work / 'predicted', model, work, params, plots=plots,
                                  shown=out / 'predicted', source_bag=bag, keep_partial=False,
-                                 index=False)
+                                 index=False, notes=notes)
     run = MainJobRun(model=model.name, bag=bag, origin=origin, prediction=pred,
                      analysis=analysis, out=out,
                      elapsed_s=round(time.perf_counter() - t0, 2))

@@ -182,11 +182,12 @@ class TransmissibilityAnalyzerNode(Node):
 
         log = self.get_logger()
         try:
-            for w in check_bag_config(bag, self.model.config, option='model_config:=',
-                                      accept='accept_mismatch:=true',
-                                      accept_mismatch=self.p['accept_mismatch']):
+            notes = check_bag_config(bag, self.model.config, option='model_config:=',
+                                     accept='accept_mismatch:=true',
+                                     accept_mismatch=self.p['accept_mismatch'])
+            for w in notes:
                 log.warning(w)
-            run = analyze_one_bag(bag, self.model, self.params)
+            run = analyze_one_bag(bag, self.model, self.params, notes=notes)  # checked once
         except VibtxError as exc:
             log.error(f'analysis of bag {bag!r} failed: {exc}')
             return failed_analysis(bag, self.model, self.params, exc)
