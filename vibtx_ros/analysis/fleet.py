@@ -210,9 +210,9 @@ def _analyze_dask(tasks, scheduler) -> list[AnalysisResult]:
     client = Client(scheduler) if own else scheduler
     try:
         [m] = client.scatter([tasks[0][1]], broadcast=True)
-        futures = [client.submit(_dask_task, str(p), m, params, predict, d, write, pure=False,
-                                 key=f'vibtx-analyze-{i}-{p.name}')
-                   for i, (p, _m, params, predict, d, write) in enumerate(tasks)]
+        futures = [client.submit(_dask_task, str(p), m, params, predict, d, write, notes,
+                                 pure=False, key=f'vibtx-analyze-{i}-{p.name}')
+                   for i, (p, _m, params, predict, d, write, notes) in enumerate(tasks)]
         return client.gather(futures)
     finally:
         if own:
