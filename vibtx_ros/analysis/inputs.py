@@ -28,9 +28,12 @@ from vibtx_ros.analysis.recorded_gravity import recorded_gravity, without_gravit
 from vibtx_ros.bagio.series import StampedSeries
 from vibtx_ros.dynamics.model import Model
 from vibtx_ros.errors import BagError, ConfigError, SignalError
+from vibtx_ros.sensors.axes import axis_sources
 from vibtx_ros.sensors.layout import sensor_layout
+from vibtx_ros.signal.alignment import MAX_LATENCY_S
 from vibtx_ros.signal.cleaning import Stream, clean_samples
 from vibtx_ros.signal.mounting import Mount, Reading
+from vibtx_ros.signal.skew import correct_skew
 
 __all__ = ['Inputs', 'Requests', 'from_memory', 'read_bag', 'requests', 'topics_read']
 
@@ -232,7 +235,7 @@ def read_bag(path: Path, model: Model, params: AnalysisParams) -> Inputs:
 
 def _custom_gravity(path: Path) -> bool | None:
     """Return what the bag's ``custom_data`` says of its prediction's gravity (None: none)."""
-    from vibtx_ros.bagio.metadata import read_metadata  # noqa: PLC0415 - metadata.yaml only
+    from vibtx_ros.bagio.metadata import read_metadata  # noqa: PLC0415 -- start-up: rosbags
 
     try:
         meta = read_metadata(Path(path)) or {}
@@ -247,7 +250,8 @@ def _settle_s(model: Model, params: AnalysisParams, st: Stream) -> float:
     """Return the start of a recorded prediction not compared, s (analysis/prediction.py)."""
     if params.settle_s is not None:
         return params.settle_s
-    from vibtx_ros.engine.predictor import model_settling_s  # noqa: PLC0415 - the engine
+    from vibtx_ros.engine.predictor import (  # noqa: PLC0415 -- start-up: engine.predictor
+        model_settling_s)
 
     a, b = st.span()
     rate = (len(st) - 1) / (b - a) if b > a else 1.0
@@ -278,7 +282,6 @@ def topics_read(model: Model, prediction: str) -> tuple[dict[str, list[str]], di
 
 
 def _axis_sources(model: Model):
-    from vibtx_ros.sensors.axes import axis_sources  # noqa: PLC0415
 
     return [s for s in axis_sources(model) if s.key != 'seat.z']
 
@@ -326,8 +329,6 @@ def _axis_streams(series: Mapping[str, StampedSeries], sources,
 
 def _skew(data, req: Requests) -> list[str]:
     """Correct a constant stamp offset of an input or the seat in place (signal/skew.py)."""
-    from vibtx_ros.signal.alignment import MAX_LATENCY_S  # noqa: PLC0415
-    from vibtx_ros.signal.skew import correct_skew  # noqa: PLC0415
 
     sensors = [t for t in req.fields if req.roles[t] in ('input', 'measured')
                and t in data.topics]

@@ -16,7 +16,7 @@ from __future__ import annotations
 
 import tempfile
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Sequence
 from dataclasses import dataclass
 from pathlib import Path
 
@@ -81,7 +81,8 @@ def find_bag(name: str | None) -> tuple[Path | None, str]:
 
 def _simulate(config: dict, out: Path) -> Path:
     """Simulate the default drive (:data:`DEMO_DRIVE`) on the unreduced model into ``out``."""
-    from vibtx_ros.sim.simulator import simulate_scenario  # noqa: PLC0415 - scipy.signal: 0.5 s
+    from vibtx_ros.sim.simulator import (  # noqa: PLC0415 -- start-up: scipy.signal
+        simulate_scenario)
 
     sc = simulate_scenario(model_from_config(config, reduce=False), **DEMO_DRIVE)
     bagio.write_topics(out, sc.topics, storage='mcap')
@@ -149,7 +150,8 @@ class MainJobRun:
 
 def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
                  config: str, params: AnalysisParams, plots: bool = True,
-                 progress: Callable[[str], None] | None = None) -> MainJobRun:
+                 progress: Callable[[str], None] | None = None,
+                 notes: Sequence[str] | None = None) -> MainJobRun:
     """
     Replay a bag through the predictor, analyse the copy and write the report folder.
 
@@ -174,6 +176,10 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
     progress : callable, optional
         Called with a line saying what the job is doing (the model, the bag, the
         predictions); by default nothing is said.
+    notes : sequence of str, optional
+        What the caller's check of ``bag`` against the config said of it
+        (:func:`vibtx_ros.jobs.bag_analysis.analyze_one_bag`), recorded in the analysis'
+        warnings; None: the analysis checks the copy it reads.
 
     Returns
     -------
@@ -195,7 +201,7 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
     say(f'predictor: {pred.predictions} seat predictions -> {printable(out / "predicted")}')
     analysis = analyze_to_folder(work / 'predicted', model, work, params, plots=plots,
                                  shown=out / 'predicted', source_bag=bag, keep_partial=False,
-                                 index=False)
+                                 index=False, notes=notes)
     run = MainJobRun(model=model.name, bag=bag, origin=origin, prediction=pred,
                      analysis=analysis, out=out,
                      elapsed_s=round(time.perf_counter() - t0, 2))
