@@ -52,7 +52,11 @@ def _transmissibility(zeta, f):
 @pytest.fixture(scope='module')
 def sdof(tmp_path_factory):
     d = tmp_path_factory.mktemp('sdof')
-    fs, T = 500.0, 60.0
+    # 20 s (80 periods of the 4 Hz sine): the closed forms hold for any whole record (the
+    # VDV's through the compared time); the SDOF settles in about 1 s. 60 s gave the same
+    # errors within 0.1 % (a_w -3e-4 vs -1e-4, VDV 1e-5 vs 1e-3, PSD -9e-4 at both) and cost
+    # 6 s more of writing with rosbags.
+    fs, T = 500.0, 20.0
     t = np.arange(int(T * fs)) / fs
     Tr = _transmissibility(0.3, F0)
     base = A * np.sin(2 * np.pi * F0 * t)
