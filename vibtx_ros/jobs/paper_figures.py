@@ -253,6 +253,8 @@ def _plot(fig: Figure, path: Path) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415
 
+    from vibtx_ros.report.plots import _ticks_once  # noqa: PLC0415
+
     k = len(fig.panels)
     pf, axes = plt.subplots(1, k, figsize=(5.2 * k, 4.0), squeeze=False)
     for ax, (title, ylabel, curves) in zip(axes[0], fig.panels, strict=True):
@@ -266,8 +268,12 @@ def _plot(fig: Figure, path: Path) -> None:
         ax.legend(fontsize=7, loc='upper center', bbox_to_anchor=(0.5, -0.2),
                   ncols=min(4, len(curves)), frameon=False)
     pf.suptitle(f'{fig.title} ({fig.config}.yaml)', fontsize=11)
-    pf.tight_layout()
-    pf.savefig(path, dpi=110, bbox_inches='tight')
+    # each axis' ticks located and measured once per drawing (the layout's, then the
+    # saving's), not at every ask: the same PNG byte for byte (report.plots._ticks_once)
+    with _ticks_once(pf):
+        pf.tight_layout()
+    with _ticks_once(pf):
+        pf.savefig(path, dpi=110, bbox_inches='tight')
     plt.close(pf)
 
 
