@@ -44,15 +44,21 @@ def _write(path, *, chunking, compression, chunk_size, index, repeat_channels, r
                  w.register_channel('/b', 'cdr', s2),
                  w.register_channel('/raw', 'json', 0)]  # schemaless
         w.add_metadata('rosbag2', {'serialized_metadata': 'x'})
-        for i in range(n):
+        # every message's draws at once (per message, numpy's generator calls cost more
+        # than the writing): channel, size, log time, publish lag, sequence, bytes
+        pick, sizes = rng.random(n), rng.integers(0, 200, n)
+        logs = rng.integers(0, 2**62, n)  # out of order: file order is not time order
+        lags, seqs = rng.integers(0, 1000, n), rng.integers(0, 2**32, n)
+        data = rng.bytes(int(sizes.sum()))
+        ends = np.cumsum(sizes).tolist()
+        for i, (u, log, lag, seq) in enumerate(zip(pick.tolist(), logs.tolist(),
+                                                   lags.tolist(), seqs.tolist(), strict=True)):
             if i == n // 2:
                 chans.append(w.register_channel('/late', 'cdr', s1))
                 w.add_attachment(1, 2, 'note.txt', 'text/plain', b'hello')
-            cid = chans[int(rng.integers(len(chans)))]
-            size = int(rng.integers(0, 200))
-            log = int(rng.integers(0, 2**62))  # out of order: file order is not time order
-            w.add_message(cid, log, rng.bytes(size), log - int(rng.integers(0, 1000)),
-                          sequence=int(rng.integers(0, 2**32)))
+            cid = chans[int(u * len(chans))]
+            w.add_message(cid, log, data[ends[i] - int(sizes[i]):ends[i]], log - lag,
+                          sequence=seq)
         w.finish()
     return path
 
@@ -69,11 +75,15 @@ def _truth(path):
                               for c, p, s in STORAGE])
 def test_walker_equals_mcap_reader_over_the_writer_options(tmp_path, chunking, compression,
                                                             chunk_size):
+    # 120 messages a file: the records and options are what is checked, not a length; at
+    # 512 bytes a chunk (messages of 0-199 bytes) that is still about 25 chunks
+    n = 120
     for k, flags in enumerate(itertools.product((False, True), repeat=len(FLAGS))):
         path = _write(tmp_path / f'f{k}.mcap', chunking=chunking, compression=compression,
-                      chunk_size=chunk_size, seed=k, **dict(zip(FLAGS, flags, strict=True)))
+                      chunk_size=chunk_size, seed=k, n=n,
+                      **dict(zip(FLAGS, flags, strict=True)))
         want = _truth(path)
-        assert len(want) == 300
+        assert len(want) == n
         got = [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data)
                for m in iter_messages(path)]
         assert got == want, (flags, len(got))
