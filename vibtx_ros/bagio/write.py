@@ -73,6 +73,7 @@ def _check_options(storage: str, compression: str | None) -> str:
 
 
 _MCAP_MESSAGE = struct.Struct('<BQHIQQ')  # opcode, record length, channel, sequence, times
+_MCAP_INDEX_HEAD = struct.Struct('<BQHI')  # opcode, record length, channel, entries' length
 
 
 class _McapMessages:
@@ -106,7 +107,8 @@ class _McapMessages:
             return None
         if chunk is None or not hasattr(_records, 'MessageIndex'):
             return None
-        return cls(writer, stats, chunk, _records.MessageIndex, finalize, size)
+        return cls(writer, stats, chunk, _fast_index_type(_records.MessageIndex), finalize,
+                   size)
 
     def add(self, channel_id: int, t: int, data: bytes, sequence: int) -> None:
         """Write one message, ``log_time = publish_time = t``."""
@@ -127,12 +129,30 @@ class _McapMessages:
         if not index:
             index = ch.message_indices[channel_id] = self._index(channel_id=channel_id,
                                                                  records=[])
-        index.records.append((t, buf.tell()))
+        at = buf.tell()
+        index.records.append((t, at))
         ch.num_messages += 1
-        buf.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), channel_id, sequence, t, t))
-        buf.write(data)
-        if buf.tell() > self._size:
+        # the record in one write: its header (22 bytes of fields) and the data
+        buf.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), channel_id, sequence, t, t) + data)
+        if at + 31 + len(data) > self._size:   # buf.tell(): the 9-byte opcode and length
             self._finalize()
+
+
+def _fast_index_type(base):
+    """
+    Return a subclass of ``mcap``'s MessageIndex record that writes its entries at once.
+
+    ``MessageIndex.write`` packs each (time, offset) pair with two calls (a chunk's index
+    of a few thousand messages: most of the time of closing the chunk); this one packs
+    all of them with one ``struct`` call into the same bytes: opcode, record length,
+    channel id, the entries' byte length, then the little-endian u64 pairs.
+    """
+    def write(self, stream) -> None:
+        n = len(self.records)
+        stream.write(_MCAP_INDEX_HEAD.pack(0x07, 6 + 16 * n, self.channel_id, 16 * n))
+        stream.write(struct.pack(f'<{2 * n}Q', *[v for pair in self.records for v in pair]))
+
+    return type('FastMessageIndex', (base,), {'write': write, '__module__': __name__})
 
 
 class BagWriter:
