@@ -60,10 +60,17 @@ class Probe:
         return self.pubs[key]
 
     def spin(self, seconds=0.0):
-        """Handle callbacks for ``seconds`` (at least one pass), as fast as they come."""
+        """
+        Handle callbacks for ``seconds`` (at least one pass), as fast as they come.
+
+        Each wait returns as soon as a callback is ready; with none, it wakes every 5 ms
+        (never past ``seconds``). Waits of 0.5 ms kept 72 % of a core busy while idle
+        (measured: 1.44 s CPU in 2 s idle, 0.28 s with 5 ms), CPU the node under test and
+        the other xdist worker need.
+        """
         end = time.monotonic() + seconds
         while True:
-            self.executor.spin_once(timeout_sec=0.0005)
+            self.executor.spin_once(timeout_sec=min(0.005, max(0.0, end - time.monotonic())))
             if time.monotonic() >= end:
                 break
 
