@@ -127,7 +127,9 @@ def test_bad_parameters_exit_2_in_one_line(args, match, capsys):
 
 
 def test_bag_too_short_exits_2(tmp_path, capsys):
-    res = drive('tractor', (), seed=22, duration=12.0)
+    # 200 Hz, not the drives' 500 Hz: too short is a duration (the fit's resolution, in
+    # seconds), whatever the rate; 2.5 times fewer messages for rosbags to write
+    res = drive('tractor', (), seed=22, duration=12.0, fs=200.0)
     t = res.t
     write_bag(tmp_path / 'short', {
         'front_wheel/accel': ('sensor_msgs/msg/Imu', t,
