@@ -60,15 +60,17 @@ def truth(res: Scenario, name: str) -> float:
 
 @functools.cache
 def front_only(config: str = 'tractor', *, both: bool = False, seed: int = 3,
-               duration: float = 20.0, noise: float = 0.2) -> AlignedRecord:
+               duration: float = 20.0, noise: float = 0.2, fs: float = 500.0
+               ) -> AlignedRecord:
     """
     Simulate a rig test: the front wheel driven over the class C track, the rear held.
 
     With ``both`` the rear is driven too, the track delayed by the wheelbase (the road).
+    ``noise``: the seat noise r.m.s. at the sample rate ``fs``.
     """
     full = _full(config)
     prof = SineProfile.iso8608('C', seed=np.random.default_rng(seed))
-    fs, warm = 500.0, 20.0
+    warm = 20.0
     t = np.arange(-int(warm * fs), int(duration * fs)) / fs
 
     def motion(offset):

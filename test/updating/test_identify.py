@@ -99,8 +99,12 @@ def test_front_wheel_only_cannot_inform_the_rear_tyre_damping():
 
     The same drive on both wheels (same length and noise) determines it.
     """
-    front = identify([front_only()], 'tractor')
-    both = identify([front_only(both=True)], 'tractor')
+    # at FS with the rig's seat noise density (0.2 m/s^2 at 500 Hz), as the drives here:
+    # the bands fitted end at 20 Hz; at 500 Hz the same verdicts (c2 interval x0.53..x1.88
+    # alone, sigma_log 0.022 with both wheels; 0.025 here) at twice the CPU
+    rig = {'fs': FS, 'noise': 0.2 * math.sqrt(FS / 500.0)}
+    front = identify([front_only(**rig)], 'tractor')
+    both = identify([front_only(both=True, **rig)], 'tractor')
     assert any("['rear_wheel'] carry no signal" in w for w in front.warnings)
     c2 = front.parameter('tractor.c2')
     assert not c2.identifiable and c2.estimate is None and c2.ci95 is None
