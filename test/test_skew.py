@@ -76,7 +76,8 @@ def test_never_overlap_only_when_they_do_not(tmp_path, capsys, two_inputs):
 
 
 def test_a_block_that_cannot_fill_is_refused_with_its_own_reason(tmp_path, capsys):
-    t, X, _, y = simulate(two_input_tf(), 12.0, 250.0, seed=2, over=2)
+    # 3 s: the refusal is decided from the inputs' rate before any prediction (12 s before)
+    t, X, _, y = simulate(two_input_tf(), 3.0, 250.0, seed=2, over=2)
     bag = _bag(tmp_path / 'b', t, X, y)
     assert main(['predict', str(bag), '--config', 'tractor', '--out', str(tmp_path / 'p'),
                  '--block', '8000']) == 2
