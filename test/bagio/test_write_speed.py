@@ -13,7 +13,8 @@ from mcap.reader import make_reader
 from vibtx_ros.bagio import BagWriter
 
 
-def _write(path, fast: bool, chunk_size: int) -> bytes:
+def _write(path, fast: bool, chunk_size: int, many: int = 0) -> bytes:
+    """Write 3000 messages by ``write``, or by ``write_many`` in calls of ``many``."""
     rng = np.random.default_rng(7)
     with BagWriter(path, chunk_size=chunk_size) as w:
         assert w._fast is not None  # the installed mcap keeps the state the path needs
@@ -22,9 +23,16 @@ def _write(path, fast: bool, chunk_size: int) -> bytes:
         ids = [w.add_connection(f'/t{k}', 'std_msgs/msg/String', definition=(
             'ros2msg', 'string data'), type_hash='') for k in range(3)]
         t = 1_700_000_000_000_000_000
+        msgs = []
         for i in range(3000):
             t += int(rng.integers(-1000, 5_000_000))  # a few out of order
-            w.write(ids[i % 3 if i % 7 else 0], t, rng.bytes(int(rng.integers(0, 300))))
+            msgs.append((ids[i % 3 if i % 7 else 0], t, rng.bytes(int(rng.integers(0, 300)))))
+        if many:
+            for a in range(0, len(msgs), many):
+                w.write_many(*zip(*msgs[a:a + many], strict=True))
+        else:
+            for conn, ns, data in msgs:
+                w.write(conn, ns, data)
     [f] = path.glob('*.mcap')
     return f.read_bytes()
 
@@ -34,6 +42,9 @@ def test_fast_path_is_byte_identical(tmp_path):
         fast = _write(tmp_path / f'fast{chunk_size}', True, chunk_size)
         slow = _write(tmp_path / f'slow{chunk_size}', False, chunk_size)
         assert fast == slow, chunk_size
+        for many in (1, 333, 3000):   # write_many: the same bytes, however the calls split
+            assert _write(tmp_path / f'many{chunk_size}_{many}', True, chunk_size,
+                          many) == slow, (chunk_size, many)
     [f] = (tmp_path / 'fast4096').glob('*.mcap')
     with f.open('rb') as fh:
         reader = make_reader(fh)

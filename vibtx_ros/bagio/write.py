@@ -74,6 +74,7 @@ def _check_options(storage: str, compression: str | None) -> str:
 
 _MCAP_MESSAGE = struct.Struct('<BQHIQQ')  # opcode, record length, channel, sequence, times
 _MCAP_INDEX_HEAD = struct.Struct('<BQHI')  # opcode, record length, channel, entries' length
+_BATCH = 8192  # messages :func:`write_topics` serializes and writes per call
 
 
 class _McapMessages:
@@ -136,6 +137,48 @@ class _McapMessages:
         buf.write(_MCAP_MESSAGE.pack(0x05, 22 + len(data), channel_id, sequence, t, t) + data)
         if at + 31 + len(data) > self._size:   # buf.tell(): the 9-byte opcode and length
             self._finalize()
+
+    def add_many(self, channel_ids, times, datas, sequences) -> None:
+        """
+        Write messages in order: :meth:`add` of each, the same bytes and state.
+
+        The counters and time ranges of the statistics and of the open chunk are kept in
+        locals and stored before each chunk is closed and at the end.
+        """
+        st, ch = self._stats, self._chunk
+        counts, index_type, size = st.channel_message_counts, self._index, self._size
+        pack = _MCAP_MESSAGE.pack
+        s_n, s_lo, s_hi = st.message_count, st.message_start_time, st.message_end_time
+        c_n, c_lo, c_hi = ch.num_messages, ch.message_start_time, ch.message_end_time
+        buf, indices = ch.record_writer._buffer, ch.message_indices
+        at = buf.tell()
+        for cid, t, data, seq in zip(channel_ids, times, datas, sequences, strict=True):
+            if s_n == 0 or t < s_lo:
+                s_lo = t
+            if t > s_hi:
+                s_hi = t
+            counts[cid] += 1
+            s_n += 1
+            if c_n == 0 or t < c_lo:
+                c_lo = t
+            if t > c_hi:
+                c_hi = t
+            index = indices.get(cid)
+            if not index:
+                index = indices[cid] = index_type(channel_id=cid, records=[])
+            index.records.append((t, at))
+            c_n += 1
+            buf.write(pack(0x05, 22 + len(data), cid, seq, t, t) + data)
+            at += 31 + len(data)
+            if at > size:
+                st.message_count, st.message_start_time, st.message_end_time = s_n, s_lo, s_hi
+                ch.num_messages, ch.message_start_time, ch.message_end_time = c_n, c_lo, c_hi
+                self._finalize()
+                c_n, c_lo, c_hi = ch.num_messages, ch.message_start_time, ch.message_end_time
+                buf, indices = ch.record_writer._buffer, ch.message_indices
+                at = buf.tell()
+        st.message_count, st.message_start_time, st.message_end_time = s_n, s_lo, s_hi
+        ch.num_messages, ch.message_start_time, ch.message_end_time = c_n, c_lo, c_hi
 
 
 def _fast_index_type(base):
@@ -305,6 +348,41 @@ class BagWriter:
             self._db.execute('INSERT INTO messages (topic_id, timestamp, data) VALUES (?, ?, ?)',
                              (entry[5], t, blob))
 
+    def write_many(self, connections: Sequence[int], log_times_ns: Sequence[int],
+                   datas: Sequence[bytes]) -> None:
+        """
+        Write messages in this order: :meth:`write` of each, in one call (the same bag).
+
+        Parameters
+        ----------
+        connections : sequence of int
+            From :meth:`add_connection`, one per message.
+        log_times_ns : sequence of int
+            Receive times, ns.
+        datas : sequence of bytes
+            Serialized (CDR) messages.
+        """
+        if self.storage != 'mcap' or self._fast is None:
+            for conn, t, data in zip(connections, log_times_ns, datas, strict=True):
+                self.write(conn, t, data)
+            return
+        times = [int(t) for t in log_times_ns]
+        if len(times) != len(connections) or len(datas) != len(connections):
+            raise BagError(f'write_many: {len(connections)} connections, {len(times)} times '
+                           f'and {len(datas)} messages')
+        if not times:
+            return
+        topics, cids, seqs = self._topics, [], []
+        for conn in connections:
+            entry = topics[conn]
+            seqs.append(entry[4])
+            entry[4] += 1
+            cids.append(entry[5])
+        lo, hi = min(times), max(times)
+        self._lo = lo if self._lo is None or lo < self._lo else self._lo
+        self._hi = hi if self._hi is None or hi > self._hi else self._hi
+        self._fast.add_many(cids, times, datas, seqs)
+
     def close(self) -> Path:
         """Finish the storage file and write ``metadata.yaml``; return the bag folder."""
         lo = self._lo or 0
@@ -423,8 +501,11 @@ def write_topics(path: str | Path, series: Iterable[StampedSeries] | Mapping[str
                                        qos=qos.get(s.topic, qos.get(s.topic.lstrip('/'), ())))
                  for s, _, _ in topics]
         rows_of = [t[1] for t in topics]
-        for k, i, ns in zip(which[order].tolist(), row[order].tolist(), times[order].tolist(),
-                            strict=True):
-            writer.write(conns[k], ns, rows_of[k][i].tobytes())
+        ks, rs, ts = which[order].tolist(), row[order].tolist(), times[order].tolist()
+        for a in range(0, len(ks), _BATCH):   # in batches: never the whole bag serialized
+            kb = ks[a:a + _BATCH]
+            writer.write_many([conns[k] for k in kb], ts[a:a + _BATCH],
+                              [rows_of[k][i].tobytes() for k, i in zip(kb, rs[a:a + _BATCH],
+                                                                        strict=True)])
     return Path(path)
 
