@@ -257,15 +257,23 @@ def _copy_with(src: Path, dst: Path, model, t, Y, storage: str, compression,
     with BagWriter(dst, storage=storage, compression=compression, custom_data=custom) as w:
         outs = [w.add_connection(nm, tp.msgtype, typestore=store, qos=PREDICTION_QOS)
                 for nm, tp in zip(names, templates, strict=True)]
+        # the messages in writing order, written a batch at a time (BagWriter.write_many:
+        # the bytes of a write each); a connection is declared before its messages go out
+        conns, times, datas = [], [], []
+
+        def flush():
+            w.write_many(conns, times, datas)
+            conns.clear(), times.clear(), datas.clear()
 
         def write_row():   # one stamp: a message on every prediction topic, in topic order
             for out, raws in zip(outs, pred_raw, strict=True):
-                w.write(out, pred_ns[k], next(raws))
+                conns.append(out), times.append(pred_ns[k]), datas.append(next(raws))
 
         ids = {}
         for rec in records(src):  # one pass: connections as declared, messages in file order
             if isinstance(rec, Connection):
                 if rec.topic not in names and rec not in ids:  # earlier predictions: replaced
+                    flush()
                     ids[rec] = w.add_connection(rec.topic, rec.msgtype, typestore=store,
                                                 qos=rec.qos,
                                                 definition=(rec.encoding, rec.definition),
@@ -278,9 +286,16 @@ def _copy_with(src: Path, dst: Path, model, t, Y, storage: str, compression,
             if conn.topic in names:
                 replaced += 1
                 continue
-            w.write(ids[conn], log_ns, raw)
+            conns.append(ids[conn]), times.append(log_ns), datas.append(raw)
             n += 1
+            if len(conns) >= _BATCH:
+                flush()
         while k < len(pred_ns):
             write_row()
             k += 1
+        flush()
     return n, replaced
+
+
+#: messages :func:`_copy_with` holds before writing them
+_BATCH = 8192
