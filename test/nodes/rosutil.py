@@ -22,10 +22,10 @@ from vibtx_ros.nodes.rclpy_helpers import RELIABLE_QOS, s_to_stamp
 class Probe:
     """A node in the test process with publishers for the inputs and output listeners."""
 
-    def __init__(self, name='probe', reliable=False):
+    def __init__(self, name='probe', reliable=False, namespace=''):
         self.context = rclpy.context.Context()
         rclpy.init(context=self.context)
-        self.node = rclpy.create_node(name, context=self.context)
+        self.node = rclpy.create_node(name, context=self.context, namespace=namespace)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.pubs = {}

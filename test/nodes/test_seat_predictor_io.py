@@ -139,17 +139,17 @@ def _sine_inputs(t):
             'rear_wheel/accel': (Imu, t, np.sin(2 * np.pi * 1.5 * (t - 0.5)))}
 
 
-def _front_counts(probe):
-    st = probe.diag_status('input front_wheel')
+def _front_counts(probe, node='/seat_predictor'):
+    st = probe.diag_status(f'{node}: input front_wheel')
     return {kv.key: kv.value for kv in st.values} if st else {}
 
 
-def _resets(probe):
-    stream = probe.diag_status('seat_predictor: stream')
+def _resets(probe, node='/seat_predictor'):
+    stream = probe.diag_status(f'{node}: stream')
     return int({k.key: k.value for k in stream.values}['resets'])
 
 
-def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(procs, probe):
+def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(procs):
     """
     One node through the bad inputs, each phase on stamps of its own, in this order.
 
@@ -157,11 +157,25 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
        no prediction. 2. Truncated CDR bytes on the front wheel: dropped, counted, an
        ERROR in the log; good data still flows. 3. NaN dropped and counted, reordering
        within the window, then a backwards jump (a bag loop): a reset, predictions after it.
+
+    The node and the probes live in a namespace of their own: the module's ``params_node``
+    (a ``/seat_predictor`` on the same topics) may be running, and its subscriptions,
+    statuses and predictions must not stand in for this node's.
     """
-    p = start_predictor(procs, *TRACTOR, '-p', 'diagnostics_period:=0.2')
+    ns = '/bad_inputs'
+    node = f'{ns}/seat_predictor'
+    probe = Probe(namespace=ns)
+    try:
+        _bad_inputs(procs, probe, ns, node)
+    finally:
+        probe.close()
+
+
+def _bad_inputs(procs, probe, ns, node):
+    p = start_predictor(procs, '-r', f'__ns:={ns}', *TRACTOR, '-p', 'diagnostics_period:=0.2')
     fs = 200.0
     # 1. silent input and wrong type (was test_silent_input_and_wrong_type_are_diagnosed)
-    other = Probe('wrong_type')   # its own participant: one may not hold both types
+    other = Probe('wrong_type', namespace=ns)   # its own participant: one may not hold both
     try:
         wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)  # wrong type
         assert probe.wait_matched(TOPICS[:1]), procs.stop(p)
@@ -171,12 +185,12 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
         wrong.publish(String(data='not an Imu'))
 
         def rear_error():   # silent, and the String publisher named once discovered
-            st = probe.diag_status('input rear_wheel')
+            st = probe.diag_status(f'{node}: input rear_wheel')
             return (st is not None and st.level == DiagnosticStatus.ERROR
                     and 'rear_wheel/accel' in st.message
                     and 'std_msgs/msg/String' in st.message)
-        assert probe.spin_until(rear_error, 20), probe.diag_status('input rear_wheel')
-        st = probe.diag_status('input rear_wheel')
+        assert probe.spin_until(rear_error, 20), probe.diag_status(f'{node}: input rear_wheel')
+        st = probe.diag_status(f'{node}: input rear_wheel')
         assert 'std_msgs/msg/String' in st.message
         assert len(probe.seat) == 0, 'a prediction ignored the silent rear wheel'
         assert p.poll() is None, procs.stop(p)
@@ -194,8 +208,8 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
 
     def counted():
         raw_pub.publish(bad)  # best effort: keep sending until one is counted
-        return int(_front_counts(probe).get('undecodable', 0)) >= 1
-    assert probe.spin_until(counted, 10), probe.diag_status('input front_wheel')
+        return int(_front_counts(probe, node).get('undecodable', 0)) >= 1
+    assert probe.spin_until(counted, 10), probe.diag_status(f'{node}: input front_wheel')
     assert probe.spin_until(lambda: len(probe.seat) > 0, 10), 'no prediction after bad bytes'
     assert p.poll() is None, procs.stop(p)
 
@@ -213,18 +227,18 @@ def test_bad_inputs_one_node_silent_wrong_type_undecodable_nan_reorder_jump(proc
     assert probe.spin_until(lambda: len(probe.seat) - n0 > 0.8 * len(t), 30), procs.stop(p)
     values = np.array([v for _, v in probe.seat])
     assert np.all(np.isfinite(values))
-    assert probe.spin_until(lambda: _front_counts(probe).get('nonfinite') == '5', 10), \
-        _front_counts(probe)
+    assert probe.spin_until(lambda: _front_counts(probe, node).get('nonfinite') == '5', 10), \
+        _front_counts(probe, node)
     since = len(probe.diagnostics)   # the resets before the jump: from a later status
     assert probe.spin_until(lambda: len(probe.diagnostics) >= since + 2, 10)
-    resets0 = _resets(probe)
+    resets0 = _resets(probe, node)
     # a backwards jump (bag loop): stamps restart 50 s earlier
     n_jump = len(probe.seat)
     t2 = 50.0 + np.arange(int(3 * fs)) / fs
     probe.stream(_sine_inputs(t2), rate_msgs_per_s=1000)
     probe.spin(1.0)
-    assert probe.spin_until(lambda: _resets(probe) >= resets0 + 1, 10), (resets0, _resets(
-        probe))
+    assert probe.spin_until(lambda: _resets(probe, node) >= resets0 + 1, 10), (
+        resets0, _resets(probe, node))
     def after_reset():   # the node may still be working through the earlier stamps
         return any(s < 60.0 for s, _ in probe.seat[n_jump:])
     assert probe.spin_until(after_reset, 15), 'no predictions after the reset'
