@@ -91,19 +91,17 @@ class Batch:
         the last record.
     offsets : numpy.ndarray
         int64 start (opcode byte) of each Message record in ``buf``.
-    data_lens : numpy.ndarray, optional
-        Each record's payload length when the caller has read it already.
+    heads : tuple of numpy.ndarray, optional
+        Each record's payload length, channel id and log time (int64) when the caller
+        has read them already (:func:`_heads`).
     """
 
-    def __init__(self, buf: np.ndarray, offsets: np.ndarray, data_lens=None):
+    def __init__(self, buf: np.ndarray, offsets: np.ndarray, heads=None):
         self.buf, self.offsets = buf, offsets
-        u8 = sliding(buf, '<u8')
-        if data_lens is None:  # record length - u16 channel, u32 sequence, u64 log, publish
-            data_lens = u8[offsets + 1].astype(np.int64) - 22
-        self.data_lens = data_lens
+        if heads is None:
+            heads = _heads(buf, offsets)[1:]
+        self.data_lens, self.channel_ids, self.log_times = heads
         self.data_starts = offsets + 31
-        self.channel_ids = sliding(buf, '<u2')[offsets + 9].astype(np.int64)
-        self.log_times = u8[offsets + 15].astype(np.int64)
 
     def __len__(self) -> int:
         return int(self.offsets.size)
@@ -129,6 +127,25 @@ class Batch:
                 self.publish_times.tolist())
         for i, (cid, seq, log, pub) in enumerate(zip(*cols, strict=True)):
             yield Message(cid, seq, log, pub, self.data(i))
+
+
+_HEAD = np.dtype({'names': ['op', 'len', 'cid', 'log'], 'formats': ['u1', '<u8', '<u2', '<u8'],
+                  'offsets': [0, 1, 9, 15], 'itemsize': 23})
+"""A Message record's opcode, length, channel id and log time (sequence: bytes 11-14)."""
+
+
+def _heads(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, ...]:
+    """
+    Read the head of each Message record at ``offsets`` in one gather.
+
+    Returns the opcodes and, as int64, the payload lengths (record length - 22: u16
+    channel, u32 sequence, u64 log and publish times), channel ids and log times. One
+    gather of the 23 head bytes is several times cheaper than a gather per field (numpy
+    reads unaligned integers one at a time).
+    """
+    head = sliding(buf, _HEAD)[offsets]
+    return (head['op'], head['len'].astype(np.int64) - 22, head['cid'].astype(np.int64),
+            head['log'].astype(np.int64))
 
 
 def _string(body: bytes, pos: int) -> tuple[str, int]:
@@ -263,7 +280,7 @@ class Walker:
         self._gbuf: np.ndarray | None = None  # the group of chunks being filled
         self._gfill = 0
         self._goffs: list[np.ndarray] = []
-        self._glens: list[np.ndarray] = []
+        self._gheads: list[tuple] = []  # per chunk: payload lengths, channel ids, log times
         self.complete = False
         self.error = ''
         self.skipped: list[str] = []
@@ -380,11 +397,11 @@ class Walker:
             return False
         if crc and self.verify_crc and zlib.crc32(dst) != crc:
             return False
-        checked = _index_check(self._gbuf[a:], usize, index)
-        if checked is None or checked[0][0] != 0 or np.any(checked[1] < 22):
+        checked = _indexed(self._gbuf[a:], usize, index)
+        if checked is None or checked[0][0] != 0 or np.any(checked[1] < 0):
             return False
         self._goffs.append(checked[0] + a)
-        self._glens.append(checked[1])
+        self._gheads.append(checked[1:])
         self._gfill = a + usize
         return True
 
@@ -393,9 +410,10 @@ class Walker:
             return
         buf, fill = self._gbuf, self._gfill
         buf[fill:fill + PAD] = 0
-        offsets, lens = np.concatenate(self._goffs), np.concatenate(self._glens)
-        self._gbuf, self._gfill, self._goffs, self._glens = None, 0, [], []  # the Batch's now
-        yield Batch(buf, offsets, lens)
+        offsets = np.concatenate(self._goffs)
+        heads = tuple(np.concatenate(h) for h in zip(*self._gheads, strict=True))
+        self._gbuf, self._gfill, self._goffs, self._gheads = None, 0, [], []  # the Batch's now
+        yield Batch(buf, offsets, heads)
 
     def _flush(self, pending: list[bytes]) -> Iterator[Batch]:
         if not pending:
@@ -458,13 +476,14 @@ class Walker:
             if crc and self.verify_crc and zlib.crc32(buf[:m]) != crc:
                 self.skipped.append(f'chunk at byte {at}: CRC mismatch (corrupt)')
                 return
-        offs = _indexed(buf, m, index) if index else None
-        if offs is None:
+        checked = _indexed(buf, m, index) if index else None
+        if checked is None:
             yield from self._records(buf[:m].tobytes(), at, partial)
             return
+        offs = checked[0]
         if offs[0]:  # definitions (or unindexed records) before the first indexed message
             yield from self._records(buf[:int(offs[0])].tobytes(), at, partial)
-        batch = self._valid(Batch(buf, offs), f'chunk {at}', m)
+        batch = self._valid(Batch(buf, offs, checked[1:]), f'chunk {at}', m)
         if len(batch):
             yield batch
 
@@ -499,33 +518,30 @@ class Walker:
             yield batch
 
 
-def _indexed(buf: np.ndarray, m: int, index: list) -> np.ndarray | None:
+def _indexed(buf: np.ndarray, m: int, index: list) -> tuple | None:
     """
-    Check a chunk's message indexes against its records; return the message offsets.
+    Check a chunk's message indexes against its records; return the offsets and heads.
 
     The indexed Message records must tile the chunk from the first offset to its
     end (each record ends where the next begins), so no message is left out and
     none is invented; the bytes before the first one are walked record by record.
-    Otherwise (no or partial indexes, definitions between messages) None.
+    Otherwise (no or partial indexes, definitions between messages) None. Returns the
+    int64 offsets and the records' heads (payload lengths, channel ids, log times:
+    :func:`_heads`), read from the records, not taken from the index, right after the
+    chunk was decompressed (its bytes still in cache).
     """
-    checked = _index_check(buf, m, index)
-    return None if checked is None else checked[0]
-
-
-def _index_check(buf: np.ndarray, m: int, index: list) -> tuple | None:
-    """:func:`_indexed`'s check; return the offsets and the record lengths, or None."""
     if any(o is None for o in index):
         return None
     # each channel's index is in file order: a stable sort merges those runs (timsort)
     offs = np.sort(np.concatenate(index).astype(np.int64), kind='stable')
     if offs.size == 0 or offs[0] < 0 or offs[-1] + 9 > m:
         return None
-    lens = sliding(buf, '<u8')[offs + 1].astype(np.int64)
-    ends = offs + 9 + lens
-    if (np.any(buf[offs] != OP_MESSAGE) or ends[-1] != m
+    ops, lens, cids, logs = _heads(buf, offs)
+    ends = offs + 31 + lens
+    if (np.any(ops != OP_MESSAGE) or ends[-1] != m
             or not np.array_equal(ends[:-1], offs[1:])):
         return None
-    return offs, lens - 22  # data lengths: u16 channel, u32 sequence, u64 log, u64 publish
+    return offs, lens, cids, logs
 
 
 def iter_messages(path: str | Path) -> Iterator[Message]:
