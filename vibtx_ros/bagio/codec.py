@@ -372,14 +372,15 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     The recorder's usual chunk: a channel's messages every ``step`` bytes, all of one
     length, with the same encapsulation, ``frame_id`` length and terminator. Then the
     checks of :func:`decode_block` on the first message hold for every one, and each
-    column is a strided view.
+    field is one strided copy of plain bytes (numpy copies unaligned numbers one at a time,
+    bytes a word at a time), read through aligned views.
     """
     n = starts.size
     s0, m = int(starts[0]), int(lens[0])
     step = int(starts[1] - s0) if n > 1 else m
     if m < 16 or step < m or s0 + step * (n - 1) + m > buf.size:
         return None
-    if n > 1 and not (bool(np.all(np.diff(starts) == step)) and bool(np.all(lens == m))):
+    if n > 1 and not (bool((np.diff(starts) == step).all()) and bool((lens == m).all())):
         return None
     if buf[s0] != 0 or buf[s0 + 1] > 1:
         return None
@@ -390,23 +391,29 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     if not (L >= 1 and 16 + L <= m and end <= m <= end + 3):
         return None
 
-    def col(off: int, kind: str) -> np.ndarray:
+    def copy(off: int, width: int) -> np.ndarray:
+        """Return the ``width`` bytes at ``off`` of every message as one contiguous array."""
         a = s0 + off
-        return sliding(buf, order + kind)[a:a + step * (n - 1) + 1:step]
+        return np.ascontiguousarray(sliding(buf, _VOID[width])[a:a + step * (n - 1) + 1:step])
 
-    if n > 1:  # encapsulation and frame_id length (4 bytes each) as the first message's
-        for off in (0, 12):
-            word = col(off, 'u4')
-            if not bool(np.all(word == word[0])):
-                return None
-    if bool(np.any(buf[s0 + 15 + L:s0 + 15 + L + step * (n - 1) + 1:step])):
+    # the first 16 bytes of each message (encapsulation, sec, nanosec, frame_id length) in one
+    # strided copy of whole words, then aligned views: one pass over the messages, not four
+    head = copy(0, 16).view(order + 'u4').reshape(n, 4)
+    if n > 1 and not (bool((head[:, 0] == head[0, 0]).all())
+                      and bool((head[:, 3] == head[0, 3]).all())):
+        return None  # encapsulation or frame_id length differs from the first message's
+    if bool(buf[s0 + 15 + L:s0 + 15 + L + step * (n - 1) + 1:step].any()):
         return None  # a frame_id without its terminator
 
     values = np.empty((n, cols.size))
     for j, c in enumerate(cols.tolist()):
-        values[:, j] = col(base + 8 * c, 'f8')
-    stamps = col(4, 'i4').astype(np.float64) + col(8, 'u4').astype(np.float64) * 1e-9
+        values[:, j] = copy(base + 8 * c, 8).view(order + 'f8')
+    stamps = (head[:, 1].view(order + 'i4').astype(np.float64)
+              + head[:, 2].astype(np.float64) * 1e-9)
     return np.ones(n, dtype=bool), stamps, values
+
+
+_VOID = {w: np.dtype(('V', w)) for w in (8, 16)}  # _uniform's copies (sliding() view keys)
 
 
 def join(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

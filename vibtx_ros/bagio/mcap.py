@@ -132,6 +132,7 @@ class Batch:
 _HEAD = np.dtype({'names': ['op', 'len', 'cid', 'log'], 'formats': ['u1', '<u8', '<u2', '<u8'],
                   'offsets': [0, 1, 9, 15], 'itemsize': 23})
 """A Message record's opcode, length, channel id and log time (sequence: bytes 11-14)."""
+_HEAD_BYTES = np.dtype(('V', _HEAD.itemsize))
 
 
 def _heads(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, ...]:
@@ -140,10 +141,11 @@ def _heads(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, ...]:
 
     Returns the opcodes and, as int64, the payload lengths (record length - 22: u16
     channel, u32 sequence, u64 log and publish times), channel ids and log times. One
-    gather of the 23 head bytes is several times cheaper than a gather per field (numpy
-    reads unaligned integers one at a time).
+    gather of the 23 head bytes as plain bytes (a memcpy each), then viewed as fields, is
+    4x cheaper than a gather of the structured type or one per field (numpy copies those
+    field by field, and unaligned integers one at a time).
     """
-    head = sliding(buf, _HEAD)[offsets]
+    head = sliding(buf, _HEAD_BYTES)[offsets].view(_HEAD)
     return (head['op'], head['len'].astype(np.int64) - 22, head['cid'].astype(np.int64),
             head['log'].astype(np.int64))
 
