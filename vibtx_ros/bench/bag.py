@@ -284,9 +284,10 @@ def _unzip(path: Path, req) -> dict:
 
 
 def _read_fields(path: Path, req, verify_crc: bool = True) -> dict:
-    from vibtx_ros import bagio  # noqa: PLC0415 -- measured: bagio
+    # imported before the clock, as every row (bagio loads read_fields lazily)
+    from vibtx_ros.bagio.read import read_fields  # noqa: PLC0415 -- measured: bagio.read
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
-    data = bagio.read_fields(path, req, strict=True, verify_crc=verify_crc)
+    data = read_fields(path, req, strict=True, verify_crc=verify_crc)
     out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
            'rss_start_kb': rss0, 'n_messages': int(data.n_messages)}
     out['digests'] = {t: _digest(data[t].stamps, data[t].values) for t in req}
