@@ -14,7 +14,7 @@ import pytest
 from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros.bagio import StampedSeries
-from vibtx_ros.bagio.codec import (Decoder, Template, add_definition, split_stamp,
+from vibtx_ros.bagio.codec import (Decoder, Template, add_definition, ns_to_s, split_stamp,
                                    split_stamps)
 from vibtx_ros.errors import BagError
 
@@ -105,3 +105,15 @@ def test_stamped_series_shapes_columns_and_selection():
         StampedSeries('/t', IMU, ['a.x'], [1.0], [1.0], [1.0, 2.0])
     empty = StampedSeries('/t', IMU, ['a.x'], [], [])
     assert empty.values.shape == (0, 1)
+
+
+def test_ns_to_s_is_sec_plus_nanosec_of_the_floor_split():
+    """Log times (int ns, any sign, the int64 extremes) as Python's exact floor split gives."""
+    rng = np.random.default_rng(7)
+    ns = np.concatenate([rng.integers(-2**63, 2**63 - 1, 2000, dtype=np.int64),
+                         rng.integers(-10**12, 10**12, 2000),
+                         [-2**63, 2**63 - 1, 0, -1, 1, -10**9, 10**9, -10**9 - 1, 10**9 - 1,
+                          1_700_000_000_123_456_789]])
+    want = [float(n // 10**9) + float(n % 10**9) * 1e-9 for n in ns.tolist()]
+    assert np.array_equal(ns_to_s(ns), np.array(want))
+    assert ns_to_s(5) == 5e-9

@@ -168,7 +168,9 @@ def add_definition(typestore, name: str, encoding: str, text: str) -> str:
 
 def ns_to_s(ns) -> np.ndarray:
     """Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps."""
-    sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64), 1_000_000_000)
+    ns = np.asarray(ns, dtype=np.int64)
+    sec = ns // 1_000_000_000  # floor, as divmod; a division by a constant is 2x cheaper
+    nsec = ns - sec * 1_000_000_000  # exact: in [0, 1e9) (int64 wraps, the result fits)
     return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
 
 

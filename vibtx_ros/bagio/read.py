@@ -413,8 +413,10 @@ class _Topic:
         if self.frame_id is None and ok.any():
             i = int(np.flatnonzero(ok)[0])
             self.frame_id = self.decoder.frame_id(buf[starts[i]:starts[i] + lens[i]].tobytes())
-        self.n_bad += int(len(starts) - ok.sum())
-        self.chunks.append((stamps, ns_to_s(times[ok]), values))
+        n_ok = int(np.count_nonzero(ok))
+        self.n_bad += len(starts) - n_ok
+        self.chunks.append((stamps, ns_to_s(times if n_ok == len(starts) else times[ok]),
+                            values))
 
     def result(self) -> StampedSeries:
         if self.chunks:
