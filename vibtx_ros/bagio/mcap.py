@@ -146,8 +146,8 @@ def _heads(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, ...]:
     field by field, and unaligned integers one at a time).
     """
     head = sliding(buf, _HEAD_BYTES)[offsets].view(_HEAD)
-    return (head['op'], head['len'].astype(np.int64) - 22, head['cid'].astype(np.int64),
-            head['log'].astype(np.int64))
+    lens = np.subtract(head['len'], 22, dtype=np.int64, casting='unsafe')  # as astype, - 22
+    return head['op'], lens, head['cid'].astype(np.int64), head['log'].astype(np.int64)
 
 
 def _string(body: bytes, pos: int) -> tuple[str, int]:
@@ -535,13 +535,15 @@ def _indexed(buf: np.ndarray, m: int, index: list) -> tuple | None:
     if any(o is None for o in index):
         return None
     # each channel's index is in file order: a stable sort merges those runs (timsort)
-    offs = np.sort(np.concatenate(index).astype(np.int64), kind='stable')
+    offs = np.concatenate(index, dtype=np.int64, casting='unsafe')  # as astype: u8 -> i8
+    offs.sort(kind='stable')
     if offs.size == 0 or offs[0] < 0 or offs[-1] + 9 > m:
         return None
     ops, lens, cids, logs = _heads(buf, offs)
-    ends = offs + 31 + lens
-    if (np.any(ops != OP_MESSAGE) or ends[-1] != m
-            or not np.array_equal(ends[:-1], offs[1:])):
+    ends = offs + lens
+    ends += 31
+    if (bool((ops != OP_MESSAGE).any()) or ends[-1] != m
+            or not bool((ends[:-1] == offs[1:]).all())):
         return None
     return offs, lens, cids, logs
 
