@@ -374,15 +374,17 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     The recorder's usual chunk: a channel's messages every ``step`` bytes, all of one
     length, with the same encapsulation, ``frame_id`` length and terminator. Then the
     checks of :func:`decode_block` on the first message hold for every one, and each
-    field is one strided copy of plain bytes (numpy copies unaligned numbers one at a time,
-    bytes a word at a time), read through aligned views.
+    column is a strided view; the header's four words are one strided copy of plain bytes
+    (numpy copies those a word at a time, unaligned numbers one at a time), read through
+    aligned views.
     """
     n = starts.size
     s0, m = int(starts[0]), int(lens[0])
     step = int(starts[1] - s0) if n > 1 else m
     if m < 16 or step < m or s0 + step * (n - 1) + m > buf.size:
         return None
-    if n > 1 and not (bool((np.diff(starts) == step).all()) and bool((lens == m).all())):
+    if n > 1 and not (bool((starts[1:] - starts[:-1] == step).all())
+                      and bool((lens == m).all())):
         return None
     if buf[s0] != 0 or buf[s0 + 1] > 1:
         return None
@@ -393,14 +395,13 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     if not (L >= 1 and 16 + L <= m and end <= m <= end + 3):
         return None
 
-    def copy(off: int, width: int) -> np.ndarray:
-        """Return the ``width`` bytes at ``off`` of every message as one contiguous array."""
+    def col(off: int, dtype) -> np.ndarray:
         a = s0 + off
-        return np.ascontiguousarray(sliding(buf, _VOID[width])[a:a + step * (n - 1) + 1:step])
+        return sliding(buf, dtype)[a:a + step * (n - 1) + 1:step]
 
     # the first 16 bytes of each message (encapsulation, sec, nanosec, frame_id length) in one
-    # strided copy of whole words, then aligned views: one pass over the messages, not four
-    head = copy(0, 16).view(order + 'u4').reshape(n, 4)
+    # strided copy of plain bytes, then aligned views: one pass over the messages, not four
+    head = np.ascontiguousarray(col(0, _V16)).view(order + 'u4').reshape(n, 4)
     if n > 1 and not (bool((head[:, 0] == head[0, 0]).all())
                       and bool((head[:, 3] == head[0, 3]).all())):
         return None  # encapsulation or frame_id length differs from the first message's
@@ -409,13 +410,13 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
 
     values = np.empty((n, cols.size))
     for j, c in enumerate(cols.tolist()):
-        values[:, j] = copy(base + 8 * c, 8).view(order + 'f8')
+        values[:, j] = col(base + 8 * c, order + 'f8')
     stamps = (head[:, 1].view(order + 'i4').astype(np.float64)
               + head[:, 2].astype(np.float64) * 1e-9)
     return np.ones(n, dtype=bool), stamps, values
 
 
-_VOID = {w: np.dtype(('V', w)) for w in (8, 16)}  # _uniform's copies (sliding() view keys)
+_V16 = np.dtype('V16')  # _uniform's header copy (a sliding() view key)
 
 
 def join(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:

@@ -415,16 +415,16 @@ class _Topic:
             self.frame_id = self.decoder.frame_id(buf[starts[i]:starts[i] + lens[i]].tobytes())
         n_ok = int(np.count_nonzero(ok))
         self.n_bad += len(starts) - n_ok
-        self.chunks.append((stamps, ns_to_s(times if n_ok == len(starts) else times[ok]),
-                            values))
+        self.chunks.append((stamps, times if n_ok == len(starts) else times[ok], values))
 
     def result(self) -> StampedSeries:
-        if self.chunks:
+        if self.chunks:  # receive times (int ns) to seconds once, not per block
             stamps, recv, values = (np.concatenate(c) for c in zip(*self.chunks, strict=True))
+            recv = ns_to_s(recv)
         else:
             stamps, recv = np.zeros(0), np.zeros(0)
             values = np.zeros((0, len(self.decoder.fields)))
-        if recv.size > 1 and np.any(np.diff(recv) < 0):
+        if recv.size > 1 and bool((recv[1:] < recv[:-1]).any()):
             order = np.argsort(recv, kind='stable')  # split files or chunks out of time order
             stamps, recv, values = stamps[order], recv[order], values[order]
         return StampedSeries(self.topic, self.msgtype, self.decoder.fields, stamps, values,
