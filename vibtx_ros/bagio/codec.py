@@ -168,7 +168,9 @@ def add_definition(typestore, name: str, encoding: str, text: str) -> str:
 
 def ns_to_s(ns) -> np.ndarray:
     """Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps."""
-    sec, nsec = np.divmod(np.asarray(ns, dtype=np.int64), 1_000_000_000)
+    ns = np.asarray(ns, dtype=np.int64)
+    sec = ns // 1_000_000_000  # floor, as divmod; a division by a constant is 2x cheaper
+    nsec = ns - sec * 1_000_000_000  # exact: in [0, 1e9) (int64 wraps, the result fits)
     return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
 
 
@@ -372,14 +374,17 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     The recorder's usual chunk: a channel's messages every ``step`` bytes, all of one
     length, with the same encapsulation, ``frame_id`` length and terminator. Then the
     checks of :func:`decode_block` on the first message hold for every one, and each
-    column is a strided view.
+    column is a strided view; the header's four words are one strided copy of plain bytes
+    (numpy copies those a word at a time, unaligned numbers one at a time), read through
+    aligned views.
     """
     n = starts.size
     s0, m = int(starts[0]), int(lens[0])
     step = int(starts[1] - s0) if n > 1 else m
     if m < 16 or step < m or s0 + step * (n - 1) + m > buf.size:
         return None
-    if n > 1 and not (bool(np.all(np.diff(starts) == step)) and bool(np.all(lens == m))):
+    if n > 1 and not (bool((starts[1:] - starts[:-1] == step).all())
+                      and bool((lens == m).all())):
         return None
     if buf[s0] != 0 or buf[s0 + 1] > 1:
         return None
@@ -390,23 +395,28 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     if not (L >= 1 and 16 + L <= m and end <= m <= end + 3):
         return None
 
-    def col(off: int, kind: str) -> np.ndarray:
+    def col(off: int, dtype) -> np.ndarray:
         a = s0 + off
-        return sliding(buf, order + kind)[a:a + step * (n - 1) + 1:step]
+        return sliding(buf, dtype)[a:a + step * (n - 1) + 1:step]
 
-    if n > 1:  # encapsulation and frame_id length (4 bytes each) as the first message's
-        for off in (0, 12):
-            word = col(off, 'u4')
-            if not bool(np.all(word == word[0])):
-                return None
-    if bool(np.any(buf[s0 + 15 + L:s0 + 15 + L + step * (n - 1) + 1:step])):
+    # the first 16 bytes of each message (encapsulation, sec, nanosec, frame_id length) in one
+    # strided copy of plain bytes, then aligned views: one pass over the messages, not four
+    head = np.ascontiguousarray(col(0, _V16)).view(order + 'u4').reshape(n, 4)
+    if n > 1 and not (bool((head[:, 0] == head[0, 0]).all())
+                      and bool((head[:, 3] == head[0, 3]).all())):
+        return None  # encapsulation or frame_id length differs from the first message's
+    if bool(buf[s0 + 15 + L:s0 + 15 + L + step * (n - 1) + 1:step].any()):
         return None  # a frame_id without its terminator
 
     values = np.empty((n, cols.size))
     for j, c in enumerate(cols.tolist()):
-        values[:, j] = col(base + 8 * c, 'f8')
-    stamps = col(4, 'i4').astype(np.float64) + col(8, 'u4').astype(np.float64) * 1e-9
+        values[:, j] = col(base + 8 * c, order + 'f8')
+    stamps = (head[:, 1].view(order + 'i4').astype(np.float64)
+              + head[:, 2].astype(np.float64) * 1e-9)
     return np.ones(n, dtype=bool), stamps, values
+
+
+_V16 = np.dtype('V16')  # _uniform's header copy (a sliding() view key)
 
 
 def join(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
