@@ -22,7 +22,7 @@ from vibtx_ros.files.jsonio import dumps, jsonable, number, write_json
 # its own processes, and the text hashed for a config's fingerprint
 NOT_OUTPUT = {'vibtx_ros/bench/bag.py', 'vibtx_ros/bench/ros/probe.py',
               'vibtx_ros/dynamics/prepared_cache.py',   # a cache key, not a document
-              'vibtx_ros/sim/simulator.py'}
+              'vibtx_ros/sim/simulated_model.py'}
 
 
 def test_non_finite_numbers_become_null_and_numpy_plain():

@@ -1,6 +1,6 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-vibtx_ros.sim.simulator: exact time-domain simulation against analytic solutions and scipy.
+vibtx_ros.sim.time_integration: exact time-domain simulation against analytic solutions and scipy.
 
 Truths: closed-form SDOF base-excitation steady state (|T| and phase) and free
 decay; ``scipy.signal.lsim`` on a quarter car written out by hand here; the
@@ -14,7 +14,8 @@ from scipy import signal
 from vibtx_ros.dynamics.model import Channel, MatrixModel, InputSpec, OutputSpec
 from vibtx_ros.dynamics.system import Substructure
 from vibtx_ros.errors import ModelError, SignalError
-from vibtx_ros.sim.simulator import InputSignal, band_limited_noise, simulate
+from vibtx_ros.sim.excitation import band_limited_noise
+from vibtx_ros.sim.time_integration import InputSignal, simulate
 
 M1, K1, C1 = 88.0, 16e3, 712.0   # the paper's seat, zeta = 0.3
 

@@ -16,7 +16,9 @@ import pytest
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.errors import ConfigError, ModelError
 from vibtx_ros.settings import SettingError
-from vibtx_ros.sim.simulator import perturbed_model, simulate_scenario, wheel_offsets
+from vibtx_ros.sim.excitation import wheel_offsets
+from vibtx_ros.sim.simulated_model import perturbed_model
+from vibtx_ros.sim.simulator import simulate_scenario
 
 
 @pytest.fixture(scope='module')

@@ -17,7 +17,8 @@ import numpy as np
 from vibtx_ros.signal.cleaning import AlignStats
 from vibtx_ros.signal.gridding import Aligned
 from vibtx_ros.dynamics.config import load_model
-from vibtx_ros.sim.simulator import InputSignal, Scenario, simulate, simulate_scenario
+from vibtx_ros.sim.simulator import Scenario, simulate_scenario
+from vibtx_ros.sim.time_integration import InputSignal, simulate
 from vibtx_ros.signal.profile import SineProfile, point_inputs
 
 __all__ = ['drive', 'front_only', 'gridded', 'record', 'truth']

@@ -6,7 +6,7 @@ import pytest
 from vibtx_ros.dynamics import parameters as params
 from vibtx_ros.dynamics.config import load_config, load_model
 from vibtx_ros.errors import ConfigError
-from vibtx_ros.sim.simulator import perturbed_model
+from vibtx_ros.sim.simulated_model import perturbed_model
 
 
 @pytest.fixture(scope='module')

@@ -26,7 +26,7 @@ same shape: ``poles()``, ``damp()``, ``frequency_response()``):
   :meth:`~StateSpace.frequency_response` (every channel to the output
   acceleration);
 * :meth:`~StateSpace.foh` and :meth:`~StateSpace.modal_foh`, the system
-  sampled with a first-order hold for :func:`vibtx_ros.sim.simulator.simulate`.
+  sampled with a first-order hold for :func:`vibtx_ros.sim.time_integration.simulate`.
 
 The eigen-decomposition (:class:`_Modal`) is computed once, in balanced
 modal coordinates, and cached; a singular mass matrix (massless free DoFs)

@@ -22,7 +22,7 @@ seat IMU records it, and on tractors it can equal or exceed the vertical (latera
 high seat on the tractor's roll: "The influence of tractor-seat height above the ground on
 lateral vibrations", Sensors 14(10):19713, 2014). The simulator writes a stated stand-in on
 the seat IMU's ``linear_acceleration.y`` (:func:`lateral_field`): zero-phase band-limited
-Gaussian noise (:func:`~vibtx_ros.sim.simulator.band_limited_noise`, a 4th-order Butterworth
+Gaussian noise (:func:`~vibtx_ros.sim.excitation.band_limited_noise`, a 4th-order Butterworth
 band-pass run forwards and backwards: flat between the band edges, falling at 48 dB per
 octave outside them) of the r.m.s. ``lateral_rms`` over the record, in the band
 ``lateral_low_hz`` to ``lateral_high_hz`` (default 1-3 Hz: around the roll natural
@@ -34,7 +34,7 @@ weigh, and a prediction has an axis it cannot predict, never as a prediction.
 An IMU recorded turned (``orientations``) or through a mounting that is not its field as it
 is takes the world specific force vector (``x``: the topic's fore-aft outputs, ``y``: the
 lateral, ``z``: its vertical output with gravity, plus isotropic noise), rotated into its
-frame (:func:`vibtx_ros.sim.simulator._imu_fields`): the simplest honest design for a
+frame (:func:`vibtx_ros.sim.sensor_recording._imu_fields`): the simplest honest design for a
 multi-output IMU; its first output must then be the vertical one, whose mounting orients it.
 """
 
