@@ -253,7 +253,7 @@ def _plot(fig: Figure, path: Path) -> None:
     matplotlib.use('Agg')
     import matplotlib.pyplot as plt  # noqa: PLC0415 -- start-up: matplotlib
 
-    from vibtx_ros.report.plots import _ticks_once  # noqa: PLC0415
+    from vibtx_ros.report.plots import _ticks_once  # noqa: PLC0415 -- start-up: report.plots
 
     k = len(fig.panels)
     pf, axes = plt.subplots(1, k, figsize=(5.2 * k, 4.0), squeeze=False)
