@@ -141,7 +141,7 @@ def run(quick: bool = False) -> list[dict]:
                            'ours_nfev': res.fit['nfev'], 'bag_write_s': t_bag,
                            # model evaluations with sensitivities, estimation + explanation
                            # search (load-independent; this bag: 62 before the candidate
-                           # screening of identify._select, 57 after; the demo bag
+                           # screening of explanation.select, 57 after; the demo bag
                            # bags/rear_mounted_worn: 147 -> 113)
                            'ours_jacobians': res.fit['n_jac'] + res.fit['select_n_jac'],
                            'parameters': len(res.parameters), 'estimated': len(names)},
