@@ -9,10 +9,9 @@ The truth is Foxglove's ``StreamReader``, which walks the records and ignores th
 """
 
 import numpy as np
-from mcap.records import Message as McapMessage
-from mcap.stream_reader import StreamReader
 from mcap.writer import CompressionType, IndexType, Writer
 
+from helpers.mcap_truth import foxglove_messages
 from vibtx_ros.bagio import mcap
 from vibtx_ros.bagio.mcap import Batch, Walker, iter_messages
 
@@ -32,13 +31,6 @@ def _write(path, n=2000):
                           sequence=i)
         w.finish()
     return path
-
-
-def _truth(path):
-    with path.open('rb') as fh:
-        return [(r.channel_id, r.sequence, r.log_time, r.publish_time, bytes(r.data))
-                for r in StreamReader(fh, validate_crcs=True).records
-                if isinstance(r, McapMessage)]
 
 
 def _top_level(raw):
@@ -65,7 +57,7 @@ def _lie(raw: bytearray) -> int:
 
 def test_heads_come_from_the_records_not_from_an_index_that_lies(tmp_path, monkeypatch):
     path = _write(tmp_path / 'f.mcap')
-    want = _truth(path)
+    want = foxglove_messages(path)
     assert len(want) == 2000 and {w[0] for w in want} == {1, 2}
     walker = Walker(path)
     batches = [b for b in walker if isinstance(b, Batch)]

@@ -14,10 +14,9 @@ import struct
 
 import numpy as np
 import pytest
-from mcap.stream_reader import StreamReader
-from mcap.records import Message as McapMessage
 from mcap.writer import CompressionType, IndexType, Writer
 
+from helpers.mcap_truth import foxglove_messages
 from vibtx_ros.bagio import mcap
 from vibtx_ros.bagio.mcap import Walker, iter_messages
 
@@ -63,13 +62,6 @@ def _write(path, *, chunking, compression, chunk_size, index, repeat_channels, r
     return path
 
 
-def _truth(path):
-    with path.open('rb') as fh:
-        return [(r.channel_id, r.sequence, r.log_time, r.publish_time, bytes(r.data))
-                for r in StreamReader(fh, validate_crcs=True).records
-                if isinstance(r, McapMessage)]
-
-
 @pytest.mark.parametrize('chunking,compression,chunk_size', STORAGE,
                          ids=[f'{"chunked" if c else "unchunked"}-{p.name}-{s}'
                               for c, p, s in STORAGE])
@@ -82,7 +74,7 @@ def test_walker_equals_mcap_reader_over_the_writer_options(tmp_path, chunking, c
         path = _write(tmp_path / f'f{k}.mcap', chunking=chunking, compression=compression,
                       chunk_size=chunk_size, seed=k, n=n,
                       **dict(zip(FLAGS, flags, strict=True)))
-        want = _truth(path)
+        want = foxglove_messages(path)
         assert len(want) == n
         got = [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data)
                for m in iter_messages(path)]
@@ -144,7 +136,7 @@ def test_padding_inside_records_and_unknown_opcodes(tmp_path):
     assert walker.complete
     # mcap's reader agrees where it can: it skips padding of top-level records only.
     path, msgs = _hand_file(tmp_path / 'hand2.mcap', b'')
-    assert [tuple(m) for m in iter_messages(path)] == msgs == _truth(path)
+    assert [tuple(m) for m in iter_messages(path)] == msgs == foxglove_messages(path)
 
 
 @pytest.mark.parametrize('compression', [CompressionType.NONE, CompressionType.LZ4,
@@ -154,7 +146,7 @@ def test_truncated_file_yields_the_messages_before_the_cut(tmp_path, compression
     path = _write(tmp_path / 'full.mcap', chunking=chunking, compression=compression,
                   chunk_size=4096, index=True, repeat_channels=True, repeat_schemas=True,
                   use_statistics=True, use_summary_offsets=True, n=2000)
-    want = _truth(path)
+    want = foxglove_messages(path)
     raw = path.read_bytes()
     for frac in (0.3, 0.75):
         cut = tmp_path / f'cut{frac}.mcap'
@@ -171,7 +163,7 @@ def test_corrupt_chunk_is_skipped_and_the_rest_read(tmp_path):
     path = _write(tmp_path / 'f.mcap', chunking=True, compression=CompressionType.NONE,
                   chunk_size=4096, index=True, repeat_channels=True, repeat_schemas=True,
                   use_statistics=True, use_summary_offsets=True, n=2000)
-    want = _truth(path)
+    want = foxglove_messages(path)
     raw = bytearray(path.read_bytes())
     pos, chunks = 8, []
     while raw[pos] != 0x0F:
@@ -206,7 +198,7 @@ def test_message_indexes_are_used_only_when_they_account_for_every_byte(tmp_path
     path = _write(tmp_path / 'f.mcap', chunking=True, compression=CompressionType.ZSTD,
                   chunk_size=4096, index=True, repeat_channels=True, repeat_schemas=True,
                   use_statistics=True, use_summary_offsets=True, n=3000)
-    want = _truth(path)
+    want = foxglove_messages(path)
     used = []
     real = mcap._indexed
     monkeypatch.setattr(mcap, '_indexed', lambda *a: used.append(real(*a)) or used[-1])
