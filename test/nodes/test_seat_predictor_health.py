@@ -157,7 +157,10 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
                   'input rear_wheel has stale stamps'):
         k = next(i for i, ln in enumerate(rear) if words in ln and 'recovered' not in ln)
         assert '[ERROR]' in rear[k], rear[k]
-        nxt = rear[k + 1]   # a recovery or the next problem, never the same line again
+        # a recovery or the next problem, never the same line again (seen missing once in
+        # a fresh clone: say what the log holds if it happens again)
+        assert k + 1 < len(rear), (words, rear, log[-40:])
+        nxt = rear[k + 1]
         assert words not in nxt or 'recovered' in nxt, (words, rear[k:k + 4])
         if 'silent' in words:     # 1.5 s silent (six windows), then sending again
             assert 'input rear_wheel recovered after' in nxt, rear[k:k + 4]
