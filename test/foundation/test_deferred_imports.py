@@ -33,7 +33,7 @@ import functools
 import re
 
 from conftest import REPO
-from helpers.source import source, tree as parsed, walk
+from helpers.source import module_name, source, tree as parsed, walk
 
 PKG = REPO / 'vibtx_ros'
 REASONS = ('start-up', 'optional', 'measured')
@@ -46,10 +46,7 @@ _PENDING: set[str] = set()
 
 
 def _module(path) -> str:
-    parts = list(path.relative_to(REPO).with_suffix('').parts)
-    if parts[-1] == '__init__':
-        parts.pop()
-    return '.'.join(parts)
+    return module_name(path, REPO)
 
 
 @functools.cache

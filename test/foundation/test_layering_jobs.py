@@ -26,7 +26,7 @@ import functools
 from collections import Counter
 
 from conftest import REPO
-from helpers.source import tree as parsed
+from helpers.source import module_name, tree as parsed
 
 PKG = REPO / 'vibtx_ros'
 MAX_LINES = 40
@@ -54,10 +54,7 @@ _MIRRORS = ('commands/', 'bench/')
 
 
 def _name(path) -> str:
-    parts = list(path.relative_to(REPO).with_suffix('').parts)
-    if parts[-1] == '__init__':
-        parts.pop()
-    return '.'.join(parts)
+    return module_name(path, REPO)
 
 
 @functools.cache

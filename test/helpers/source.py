@@ -46,3 +46,11 @@ def tree(path) -> ast.Module:
 def walk(path) -> tuple[ast.AST, ...]:
     """Return every node of :func:`tree`, in :func:`ast.walk`'s order (read only)."""
     return _walk(Path(path).resolve())
+
+
+def module_name(path, root) -> str:
+    """Return the dotted module name of ``path`` under ``root`` (a package is its folder)."""
+    parts = list(Path(path).relative_to(root).with_suffix('').parts)
+    if parts[-1] == '__init__':
+        parts.pop()
+    return '.'.join(parts)
