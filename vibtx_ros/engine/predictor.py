@@ -724,6 +724,30 @@ def replay_outputs(model: Model, streams: dict, params: PredictorParams | None =
         (``gravity: orientation``; named with its first stamp).
     """
     pred = SeatPredictor(model, params)
+    t, Y = feed_recorded(pred, model, streams)
+    return OutputsReplay(t, Y, pred)
+
+
+def feed_recorded(pred: SeatPredictor, model: Model, streams: dict
+                  ) -> tuple[np.ndarray, np.ndarray]:
+    """
+    Feed recorded messages to a predictor in the node's order and collect what it returns.
+
+    Every message in receive order (ties: topic order, then message order), each of its
+    channels with :meth:`SeatPredictor.feed_all`: what the node's subscription callbacks do.
+    :func:`replay_outputs` and :func:`vibtx_ros.engine.bulk_replay.replay_outputs_bulk`
+    share it.
+
+    Returns
+    -------
+    t, Y : numpy.ndarray
+        The stamps (s) and values (``(len(t), len(outputs))``, m/s^2) the predictor gave.
+
+    Raises
+    ------
+    BagError
+        An input topic is missing, or a message's orientation is refused.
+    """
     layout = sensor_layout(model)
     per_topic = []
     for j, inp in enumerate(model.inputs):
@@ -752,4 +776,4 @@ def replay_outputs(model: Model, streams: dict, params: PredictorParams | None =
                 ys.append(y)
     t = np.concatenate(ts) if ts else np.zeros(0)
     Y = np.concatenate(ys) if ys else np.zeros((0, len(pred.outputs)))
-    return OutputsReplay(t, Y, pred)
+    return t, Y

@@ -31,6 +31,7 @@ from vibtx_ros.bagio.codec import split_stamps
 from vibtx_ros.errors import BagError
 from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.sensors.layout import sensor_layout
+from vibtx_ros.engine.bulk_replay import replay_outputs_bulk
 from vibtx_ros.engine.predictor import PredictorParams, replay_outputs
 from vibtx_ros.engine.rep145 import prediction_template, prediction_topics, with_gravity
 from vibtx_ros.signal.skew import correct_skew
@@ -80,7 +81,8 @@ class PredictionRun:
 
 def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None = None,
                 storage: str = 'mcap', compression: str | None = None,
-                frame_id: str = 'seat', include_gravity: bool = True) -> PredictionRun:
+                frame_id: str = 'seat', include_gravity: bool = True,
+                exact: bool = True) -> PredictionRun:
     """
     Replay ``bag`` through the predictor and write a copy with the prediction.
 
@@ -106,6 +108,13 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
     include_gravity : bool
         Add standard gravity to the predicted z fields (REP 145, the node's default);
         recorded in ``custom_data`` ``vibtx.predict``.
+    exact : bool
+        Convolve row by row as the node does, its values bit for bit (``vibtx predict``);
+        ``False`` convolves each stream segment in bulk
+        (:func:`~vibtx_ros.engine.bulk_replay.replay_outputs_bulk`: the same rows, settling
+        and exposure blocks, the values to rounding, ~1e-15 relative), for a job that reads
+        the prediction back and does not compare it with the node's messages (the main job).
+        Recorded in ``custom_data`` ``vibtx.predict`` as ``convolution``.
 
     Returns
     -------
@@ -125,7 +134,8 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
                        + (' (it is the input bag)' if dst.resolve() == src.resolve() else ''))
     params = params or PredictorParams()
     streams, requests, skew = _read_inputs(src, model, config, params)
-    t, y, pred = replay_outputs(model, {topic: streams[topic] for topic in requests}, params)
+    replay = replay_outputs if exact else replay_outputs_bulk
+    t, y, pred = replay(model, {topic: streams[topic] for topic in requests}, params)
     if len(y) == 0:
         raise BagError(f'bag {str(src)!r} gives 0 predictions: '
                        f'{_no_prediction(streams, list(requests), pred)}; nothing written')
@@ -133,6 +143,8 @@ def predict_bag(bag, model, out, *, config: str, params: PredictorParams | None 
     custom['vibtx.predict'] = dumps({'input': str(src), 'config': str(config),
                                      'model': model.name, 'frame_id': frame_id,
                                      'include_gravity': bool(include_gravity),
+                                     'convolution': 'row by row (the node)' if exact
+                                     else 'bulk (to rounding)',
                                      'predictions': int(len(y))}, indent=None)
     copied, replaced = _copy_with(src, dst, model, t, y, storage, compression,
                                   custom, (frame_id, bool(include_gravity)))

@@ -195,9 +195,10 @@ def run_main_job(model, bag: Path | None, origin: str, work: Path, out: Path, *,
         if bag is None:
             bag = _simulate(model.config, Path(tmp) / 'simulated')
         say(f'bag {printable(bag)} ({origin})')
-        # the dynamic acceleration (recorded so in custom_data): what its analysis compares
+        # the dynamic acceleration (recorded so in custom_data): what its analysis compares;
+        # in bulk (to rounding), as nothing here compares it with the node's messages
         pred = predict_bag(bag, model, work / 'predicted', config=config,
-                           include_gravity=False)
+                           include_gravity=False, exact=False)
     say(f'predictor: {pred.predictions} seat predictions -> {printable(out / "predicted")}')
     analysis = analyze_to_folder(work / 'predicted', model, work, params, plots=plots,
                                  shown=out / 'predicted', source_bag=bag, keep_partial=False,
