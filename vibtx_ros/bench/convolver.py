@@ -26,6 +26,12 @@ signal's duration), the limit is the bulk path (:func:`~vibtx_ros.engine.predict
 of the offline :func:`~vibtx_ros.signal.gridding.align` rows, DC-blocked), which its
 predictions must equal.
 
+A ``row`` record also gives ``params['python_floor_s']``: the same loop over the rows with a
+convolver that does nothing (one Python call per row, the output array), the floor of any
+per-row path in Python, and ``floor_vs_limit``, that floor against the limit: where it is
+below 0.5, no per-row Python path can come within 2x of ``oaconvolve`` (a compiled
+per-row kernel could).
+
 Every answer is checked equal to the limit's, to 1e-9 of the output's maximum.
 Records: ``ratio = peer_s / ours_s``; ``params['vs_limit'] = limit_s /
 ours_s`` (1 means as fast as offline); samples per second are ``n / ours_s``.
@@ -72,6 +78,16 @@ def _rows(h: np.ndarray, x: np.ndarray, block: int) -> np.ndarray:
     return np.array([push(row) for row in x])
 
 
+def _first(row) -> float:
+    return row[0]
+
+
+def _floor(x: np.ndarray) -> np.ndarray:
+    # _rows with the convolver taken out: the loop, one Python call per row, the output array
+    push = _first
+    return np.array([push(row) for row in x])
+
+
 def run(quick: bool = False) -> list[dict]:
     """
     Time the streaming convolver against lfilter (peer) and oaconvolve (limit).
@@ -92,6 +108,8 @@ def run(quick: bool = False) -> list[dict]:
     repeat = 1 if quick else 3
     rng = np.random.default_rng(2631)
     x = rng.standard_normal((n, N_CHANNELS))
+    # the floor of any per-row Python path: what _rows costs with a convolver that does nothing
+    _, floor_s, _ = best_of(lambda: _floor(x), repeat)
     records = []
     for n_taps in taps:
         decay = np.exp(-np.arange(n_taps) * (6.9 / n_taps))[:, None]      # 1e-3 at the end
@@ -131,6 +149,8 @@ def run(quick: bool = False) -> list[dict]:
                     'peer_n': n_peer,
                     'ours_samples_per_s': n / ours_s, 'vs_limit': limit_s / ours_s,
                     'check': check,
+                    **({'python_floor_s': floor_s, 'floor_vs_limit': limit_s / floor_s}
+                       if mode == 'row' else {}),
                 },
             })
     records.append(_predictor_record(10.0 if quick else 60.0, repeat))
