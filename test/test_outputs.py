@@ -5,6 +5,7 @@ import multiprocessing
 import os
 import shutil
 import subprocess
+import sys
 from pathlib import Path
 
 import pytest
@@ -231,3 +232,21 @@ def test_a_file_replaces_only_a_file_of_ours_and_appears_whole(tmp_path):
     with pytest.raises(OutputError, match='is the input'):
         SafeOutput(mine, kind='file', first_line='# my notes', inputs=[mine])
     assert mine.read_text() == '# my notes\n'
+
+
+def test_a_signal_before_the_with_block_leaves_no_lock_or_temporary(tmp_path):
+    """
+    A stop between ``SafeOutput()`` and its ``with`` leaves nothing behind at exit.
+
+    Seen under load (``test_cli_safety``, SIGTERM): the signal landed in ``__enter__``'s first
+    bytecode, after the temporary folder and the lock existed and before ``__exit__`` could
+    run; the run exited 130 and left ``.rep.vibtx-lock`` and ``.rep.vibtx-tmp-*``.
+    """
+    code = ('from vibtx_ros.files.outputs import SafeOutput\n'
+            f'out = SafeOutput({str(tmp_path / "rep")!r})\n'
+            'assert out.path.is_dir()\n'
+            'raise KeyboardInterrupt\n')
+    run = subprocess.run([sys.executable, '-c', code], capture_output=True, text=True,
+                         timeout=60)
+    assert 'KeyboardInterrupt' in run.stderr, run.stderr  # it was interrupted, not failed
+    assert sorted(p.name for p in tmp_path.iterdir()) == []

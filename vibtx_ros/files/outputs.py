@@ -28,7 +28,8 @@ Every ``vibtx`` command and node that writes a folder, bag or file (``report --o
    is not removed but moved to ``<target>.kept-<time>/`` beside the target and named on
    stderr (:attr:`SafeOutput.kept`).
    A run that fails or is interrupted removes its own temporary folder and leaves the
-   target exactly as it was.
+   target exactly as it was; an output still open when the process exits (a signal that
+   landed between the construction and the ``with`` that would close it) is closed then.
 
 Only paths this module created are ever removed: the temporary folder, and the files of
 an earlier output whose content still has the hash its marker records. Stale temporary
@@ -38,6 +39,7 @@ the lock.
 
 from __future__ import annotations
 
+import atexit
 import errno
 import fcntl
 import hashlib
@@ -310,6 +312,19 @@ def check_output(target: str | Path, *, kind: str = 'folder',
     return path
 
 
+_OPEN: set[SafeOutput] = set()
+"""Outputs holding a lock, not yet closed: :func:`_close_open` closes them at exit."""
+
+
+@atexit.register
+def _close_open() -> None:
+    # A KeyboardInterrupt between SafeOutput() and the `with` block that closes it (in
+    # __enter__'s first bytecode, or in the work between ``output = SafeOutput(...)`` and
+    # ``with output``) skips __exit__: its temporary output and lock would stay behind.
+    for out in list(_OPEN):
+        out.close()
+
+
 class SafeOutput:
     """
     Write an output folder or bag aside and rename it into place when complete.
@@ -543,11 +558,13 @@ class SafeOutput:
                 same = False
             if same:
                 self._lock_fd = fd
+                _OPEN.add(self)
                 return
             os.close(fd)
 
     def _unlock(self) -> None:
         fd, self._lock_fd = self._lock_fd, None
+        _OPEN.discard(self)
         if fd is None:
             return
         try:
