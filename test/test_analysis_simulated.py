@@ -8,6 +8,7 @@ offline with the reduced model through the FIR engine. Truths: the injected sens
 noise and the analytic SDOF seat-damping peak ratio.
 """
 
+import functools
 import math
 
 import pytest
@@ -23,8 +24,21 @@ F_SEAT = math.sqrt(SEAT_K / SEAT_M) / (2 * math.pi)   # 2.15 Hz, k1 and m1 of th
 
 
 @pytest.fixture(scope='module')
-def tractor():
-    return load_model('tractor'), load_model('tractor', reduce=False)
+def models():
+    """
+    Return ``config -> (reduced, unreduced)`` models, each loaded once per module (read-only).
+
+    A simulation of the unreduced model caches its modal decomposition on the model (2-3 s
+    of CPU for the trailed machine): the two drives of one machine share it, and give the
+    same bits as with a fresh model.
+    """
+    return functools.cache(lambda config: (load_model(config), load_model(config,
+                                                                        reduce=False)))
+
+
+@pytest.fixture(scope='module')
+def tractor(models):
+    return models('tractor')
 
 
 def _run(tmp_path, tractor, perturb):
@@ -72,8 +86,8 @@ def test_seat_damping_plus_50_percent_flags_the_seat_band(tmp_path, tractor):
 @pytest.mark.parametrize('config, seed', [('tractor', 1), ('tractor', 2),
                                           ('rear_mounted', 3), ('rear_mounted', 4),
                                           ('trailed', 5), ('trailed', 6)])
-def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path, config,
-                                                                       seed):
+def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path, models,
+                                                                       config, seed):
     """
     Drives of the unreduced model itself: the peaks of every wheel agree to a line.
 
@@ -82,7 +96,7 @@ def test_measured_and_model_peaks_agree_within_one_line_on_every_wheel(tmp_path,
     notch, and the peak must follow the hump of the model's mode (issue 13: a 60 s drive
     printed 'peak 2.17 vs 1.8 Hz'). Default analysis: 16 s segments, 1/16 Hz lines.
     """
-    model, full = load_model(config), load_model(config, reduce=False)
+    model, full = models(config)
     # one drive per case (two per config, as before): xdist spreads them
     sim = simulate_scenario(full, duration=120.0, fs=250.0, seed=seed, noise_rms=NOISE,
                             hitch_force_rms=500.0 if config == 'rear_mounted' else 0.0)
