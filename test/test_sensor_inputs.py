@@ -55,16 +55,24 @@ def test_dc_blocker_response_is_what_its_docstring_says():
     assert np.abs(highpass(np.full(5000, G), 500.0)).max() < 1e-12  # gravity: no transient
 
 
+# The sine drives' length, s: the exposure skips the predictor's start (24.9 s for the
+# tractor at 500 Hz, settling_times()['start_s']); 15 s more are counted, 45 periods of the
+# 3 Hz sine, 15 of MTVV's 1 s windows and the last 10 s the step check compares with. A
+# steady sine's a_w, MTVV and the gravity-free reference do not depend on how long it is
+# counted (the issue's 60 s counted 35 s; the assertions compare runs of equal length).
+SINE_S = 40.0
+
+
 @pytest.fixture(scope='module')
 def sine_exposure():
     """
-    Feed the issue's case without gravity: tractor, 3 Hz 0.5 m/s^2 on both wheels, 60 s.
+    Feed the issue's case without gravity: tractor, 3 Hz 0.5 m/s^2 on both wheels.
 
-    The exposure of the uninterrupted stream through feed(): the reference of both the
-    gravity and the reset test (one run of 60000 messages, not two).
+    The exposure of the uninterrupted stream (``SINE_S``) through feed(): the reference of
+    both the gravity and the reset test (one run of 40000 messages, not two).
     """
     fs = 500.0
-    t = np.arange(int(60 * fs)) / fs
+    t = np.arange(int(SINE_S * fs)) / fs
     x = 0.5 * np.sin(2 * np.pi * 3.0 * t)
     pred = SeatPredictor(load_model('tractor'), PredictorParams(fs=fs))
     _feed(pred, t, np.column_stack([x, x]))
@@ -72,11 +80,11 @@ def sine_exposure():
 
 
 def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count(sine_exposure):
-    # The issue's case: tractor, 3 Hz 0.5 m/s^2 on both wheels for 60 s, through feed(),
+    # The issue's case: tractor, 3 Hz 0.5 m/s^2 on both wheels (SINE_S), through feed(),
     # with gravity and bias against without (sine_exposure).
     model = load_model('tractor')
     fs = 500.0
-    t = np.arange(int(60 * fs)) / fs
+    t = np.arange(int(SINE_S * fs)) / fs
     x = 0.5 * np.sin(2 * np.pi * 3.0 * t)
     pred1 = SeatPredictor(model, PredictorParams(fs=fs))
     _, y1 = _feed(pred1, t, np.column_stack([x + G + 0.05, x + G + 0.05]))
@@ -94,7 +102,8 @@ def test_gravity_and_bias_change_nothing_and_the_start_step_does_not_count(sine_
 def test_exposure_continues_across_a_reset(sine_exposure):
     model = load_model('tractor')
     fs = 500.0
-    t = np.arange(int(60 * fs)) / fs
+    # 24.9 s start, 5.1 s counted, a 1 s gap at 30 s, 4.9 s to settle again, 9.1 s counted
+    t = np.arange(int((SINE_S + 5.0) * fs)) / fs
     t = np.concatenate([t[t < 30.0], t[t >= 31.0]])  # a 1 s gap: the stream resets
     x = 0.5 * np.sin(2 * np.pi * 3.0 * t) + G
     pred = SeatPredictor(model, PredictorParams(fs=fs))
@@ -103,8 +112,8 @@ def test_exposure_continues_across_a_reset(sine_exposure):
     times = pred.settling_times()
     assert st['resets'] == 1 and not st['settling']
     assert ex.excluded_s == pytest.approx(times['start_s'] + times['reset_s'], abs=0.05)
-    assert ex.duration_s + ex.excluded_s == pytest.approx(59.0, abs=0.1)
-    # the same 60 s without the gap (and without gravity: sine_exposure)
+    assert ex.duration_s + ex.excluded_s == pytest.approx(SINE_S + 4.0, abs=0.1)
+    # the same sine without the gap (and without gravity: sine_exposure)
     assert ex.a_w == pytest.approx(sine_exposure.a_w, rel=0.01)
 
 
