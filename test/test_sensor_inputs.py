@@ -119,15 +119,18 @@ def test_exposure_continues_across_a_reset(sine_exposure):
 
 @pytest.fixture(scope='module')
 def road_run():
-    """Simulate the axle + frame layout of the rear-mounted machine on a class C road."""
+    """
+    Simulate the axle + frame layout of the rear-mounted machine on a class C road.
+
+    Raw IMUs (gravity, bias) at 200 and 500 Hz; the same drive without gravity is the
+    scenario's own ground truth (``Scenario.ground``: the axle's and frame's accelerations
+    before any sensor), not a second simulation.
+    """
     full = load_model('rear_mounted_axle_frame', reduce=False)
     kw = dict(profile_class='C', speed=2.0, duration=40.0, hitch_force_rms=500.0, seed=11,
               start_time=100.0)
-    out = {}
-    for rate in (200.0, 500.0):   # the drive without gravity only where it is compared
-        out[rate] = (simulate_scenario(full, fs=rate, **kw) if rate == 200.0 else None,
-                     simulate_scenario(full, fs=rate, gravity=G, accel_bias=0.05, **kw))
-    return out
+    return {rate: simulate_scenario(full, fs=rate, gravity=G, accel_bias=0.05, **kw)
+            for rate in (200.0, 500.0)}
 
 
 @pytest.mark.slow(reason='a simulated drive with raw IMUs, then vibtx predict on it')
@@ -135,7 +138,7 @@ def road_run():
 def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, road_run, rate):
     # Prescribed-motion identity through the CLI: raw IMU values (gravity, bias) in, the full
     # model's seat out, within 1 % r.m.s. once settled; and the same exposure as without gravity.
-    _, raw = road_run[rate]
+    raw = road_run[rate]
     bag = bagio.write_topics(tmp_path / 'raw', raw.topics)
     out = tmp_path / 'pred'
     assert main(['predict', str(bag), '--config', 'rear_mounted_axle_frame.yaml', '--out',
@@ -155,13 +158,22 @@ def test_vibtx_predict_from_axle_and_frame_imus_equals_the_machine(tmp_path, roa
 
 
 def test_sensor_exposure_with_and_without_gravity(road_run):
-    clean, raw = road_run[200.0]
+    raw = road_run[200.0]
     model = load_model('rear_mounted_axle_frame')
+    # without gravity: the simulated accelerations themselves (what a drive with gravity=0
+    # and accel_bias=0 records, bit for bit), the hitch forces as recorded; the raw IMUs
+    # are those plus g and the bias
+    clean = {}
+    for c in model.channels:
+        clean[c.name] = raw.ground[c.name]['d2z'] if c.motion else raw.inputs[c.name]
+        if c.motion:
+            np.testing.assert_allclose(raw.inputs[c.name] - clean[c.name], G + 0.05,
+                                       rtol=0, atol=1e-9)
     ex = []
-    for run in (clean, raw):
+    for inputs in (clean, raw.inputs):
         pred = SeatPredictor(model, PredictorParams(fs=200.0))
-        X = np.column_stack([run.inputs[c.name] for c in model.channels])
-        _feed(pred, run.t, X)
+        X = np.column_stack([inputs[c.name] for c in model.channels])
+        _feed(pred, raw.t, X)
         ex.append(pred.exposure())
     for key in ('a_w', 'vdv', 'a8', 'vdv8'):
         assert getattr(ex[1], key) == pytest.approx(getattr(ex[0], key), rel=0.01), key
