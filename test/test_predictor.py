@@ -40,9 +40,15 @@ def _streams(sc, jitter=0.0, seed=0):
     return out
 
 
-def test_replay_matches_full_model_simulation(tractor, scenario):
+@pytest.fixture(scope='module')
+def replayed(tractor, scenario):
+    """``replay()`` of the scenario's inputs, default parameters (read-only: two tests)."""
+    return replay(tractor, _streams(scenario), PredictorParams(fs=FS))
+
+
+def test_replay_matches_full_model_simulation(scenario, replayed):
     """FIR path (DC blocker on) vs exact time integration of the full model: < 1 % r.m.s."""
-    run = replay(tractor, _streams(scenario), PredictorParams(fs=FS))
+    run = replayed
     t, y, pred = run.t, run.y, run.predictor   # a typed result that also unpacks
     assert tuple(run) == (t, y, pred)
     truth = dict(zip(np.round(np.asarray(scenario.t) * FS).astype(int),
@@ -143,7 +149,7 @@ def test_the_exposure_meters_every_row_when_a_poll_brings_many(tractor, scenario
     assert meter.metrics().a_w == pytest.approx(ref.metrics().a_w, rel=1e-9)
 
 
-def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_path):
+def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, replayed, tmp_path):
     """
     Frf_file path: the model's own FRFs as UFF 58 (6 mHz lines) reproduce the model path.
 
@@ -157,9 +163,8 @@ def test_measured_frf_file_gives_the_model_prediction(tractor, scenario, tmp_pat
     write_uff58(path, frf)
     measured = load_predictor_model('tractor', str(path))
     assert isinstance(measured, FRFModel) and measured.state_space is None
-    p = PredictorParams(fs=FS)
-    _, y_model, _ = replay(tractor, _streams(scenario), p)
-    _, y_meas, pm = replay(measured, _streams(scenario), p)
+    y_model = replayed.y   # the model path: replay(tractor, the same streams, the same p)
+    _, y_meas, pm = replay(measured, _streams(scenario), PredictorParams(fs=FS))
     n = min(len(y_model), len(y_meas))
     rel = np.sqrt(np.mean((y_model[:n] - y_meas[:n]) ** 2) / np.mean(y_model[:n] ** 2))
     assert rel < 2e-3, rel
