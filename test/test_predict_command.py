@@ -17,7 +17,7 @@ import json
 import numpy as np
 import pytest
 import yaml
-from conftest import REPO
+from conftest import REPO, bag_excerpt
 from rosbags.highlevel import AnyReader
 from rosbags.rosbag2 import Reader
 from rosbags.typesys import Stores, get_typestore
@@ -31,6 +31,12 @@ STORE = get_typestore(Stores.ROS2_JAZZY)
 SIMULATED = json.loads(yaml.safe_load((BAG / 'metadata.yaml').read_text())[
     'rosbag2_bagfile_information']['custom_data']['vibtx.simulate'])
 FS = float(SIMULATED.get('fs', SIMULATED.get('rate')))  # Hz, the bag's input rate (issue 12)
+# The first 30 s of the sample bag (30000 messages, several MCAP chunks and write batches):
+# 25 s, 6270 rows, after the model's 4.9 s settling. The residual's r.m.s. estimates the
+# noise's to 1/sqrt(2 N) = 0.9 % there (0.45 % over the whole 120 s), far inside the
+# -10 %/+15 % bounds either way; a model error e fails the +15 % bound from e = 0.57 x the
+# noise whatever the length, and the mean residual's 0.1 x noise bound is 8 standard errors.
+EXCERPT_S = 30.0
 
 
 def _messages(bag):
@@ -44,19 +50,22 @@ def _messages(bag):
 
 @pytest.fixture(scope='module')
 def predicted(tmp_path_factory):
-    """``vibtx predict`` of the tractor sample bag at its rate, the DC blocker off."""
-    out = tmp_path_factory.mktemp('predict') / 'tractor_predicted'
+    """``vibtx predict`` of the tractor sample bag's first 30 s at its rate, DC blocker off."""
+    tmp = tmp_path_factory.mktemp('predict')
+    bag = bag_excerpt(BAG, tmp / 'tractor', EXCERPT_S)
+    out = tmp / 'tractor_predicted'
     buf = io.StringIO()
     with contextlib.redirect_stdout(buf):
-        code = main(['predict', str(BAG), '--config', 'tractor.yaml', '--out', str(out),
+        code = main(['predict', str(bag), '--config', 'tractor.yaml', '--out', str(out),
                      '--dc-window-s', '0', '--fs', f'{FS:g}'])
-    return code, buf.getvalue(), out
+    return code, buf.getvalue(), out, bag
 
 
 def test_every_input_message_is_copied_unchanged(predicted):
-    code, text, out = predicted
+    code, text, out, bag = predicted
     assert code == 0, text
-    src, dst = _messages(BAG), _messages(out)
+    src, dst = _messages(bag), _messages(out)
+    assert sum(map(len, src.values())) == 4 * EXCERPT_S * FS   # 4 topics, the whole excerpt
     # tractor.yaml's outputs: seat vertical and fore-aft on one Imu, the floor on another
     assert set(dst) == set(src) | {'seat/accel_predicted', 'floor/accel_predicted'}
     for topic, msgs in src.items():
@@ -74,7 +83,7 @@ def test_every_input_message_is_copied_unchanged(predicted):
 
 
 def test_the_prediction_is_the_measured_seat_within_its_noise(predicted):
-    _, _, out = predicted
+    _, _, out, _ = predicted
     seat, pred = {}, []
     with AnyReader([out], default_typestore=STORE) as reader:
         for conn, ns, raw in reader.messages():
