@@ -69,3 +69,78 @@ def test_values_are_numbers_or_say_why_not():
     assert value_text(math.nan) == 'n/a (not defined yet)'
     assert float(value_text(0.1 + 0.2)) == 0.1 + 0.2
     assert value_text(3) == '3' and value_text('x') == 'x'
+
+
+def _stopped(quiet_s):
+    """Return the status the node computes for an input when every input stopped."""
+    st = input_status('rear_wheel', '/rear_wheel/accel', NONE, window_s=0.25,
+                      ever_received=900, since_start_s=12.0, quiet_s=quiet_s,
+                      others_arrive=False, grace_s=5.0, timeout_s=None)
+    assert st.level == 'STALE' and st.message.startswith('inputs stopped'), st
+    return st
+
+
+OK = Status('OK', 'ok')
+SILENT_RW = Status('ERROR', "input rear_wheel is silent: no messages on '/rear_wheel/accel' "
+                            'in the last 0.25 s while other inputs arrive')
+STAMPS = Status('ERROR', 'input rear_wheel has stale stamps: its newest is 100 s behind the '
+                         'newest input (front_wheel), more than max_latency=0.25 s; its '
+                         'samples cannot be used')
+
+
+def _closed(lines, who='input rear_wheel'):
+    """
+    Check every WARN/ERROR line of ``who`` is followed by its recovery or its next problem.
+
+    A stop's line between them ("inputs stopped ...; its ERROR ... is still open") ends
+    nothing: skipped.
+    """
+    mine = [(sev, ln) for sev, ln in lines if who in ln and 'is still open' not in ln]
+    for k, (sev, ln) in enumerate(mine):
+        if sev in ('warning', 'error'):
+            nxt = mine[k + 1:k + 2]
+            assert nxt and (nxt[0][1].startswith(f'{who} recovered after')
+                            or nxt[0][0] in ('warning', 'error')), (ln, mine)
+
+
+def test_a_problem_open_when_the_inputs_stop_is_closed_by_its_recovery():
+    """
+    Was: ERROR, then STALE ("inputs stopped"), then OK logged nothing after the ERROR.
+
+    The node test's flake: rear_wheel's stale stamps ERROR, a window with no input at all
+    (a loaded machine), then rear_wheel OK again: the log said ERROR and never that it
+    cleared. Each window's status as the node computes it, 0.25 s apart.
+    """
+    log = HealthLog(remind_s=60.0)
+    seq = [OK] * 2 + [STAMPS] * 8 + [_stopped(0.3), _stopped(0.55)] + [OK] * 3
+    lines = [ln for k, st in enumerate(seq)
+             for ln in log.update('rear_wheel', st, 10.0 + 0.25 * k, subject='input rear_wheel')]
+    # the stop's own line says the ERROR is open, then the recovery names it and the input
+    assert [sev for sev, _ in lines] == ['error', 'info', 'info'], lines
+    assert lines[0][1] == STAMPS.message
+    assert lines[1][1].startswith('input rear_wheel: inputs stopped') and \
+        'its ERROR (for 2 s) is still open' in lines[1][1], lines[1]
+    assert lines[2][1].startswith('input rear_wheel recovered after 2.5 s (was: input '
+                                  'rear_wheel has stale stamps'), lines[2]
+    assert 'seen clear when the inputs resumed after a stop' in lines[2][1], lines[2]
+    _closed(lines)
+    assert log.open_problems(20.0) == []
+
+
+def test_a_problem_that_outlasts_a_stop_is_said_once_and_named_while_open():
+    """ERROR, stop, the same ERROR again: one episode (no second line), open at the stop."""
+    log = HealthLog(remind_s=60.0)
+    seq = ([STAMPS] * 4 + [_stopped(0.3)] + [STAMPS] * 4 + [_stopped(0.3)]
+           + [SILENT_RW] * 2 + [OK])
+    lines = []
+    for k, st in enumerate(seq):
+        if k == 4:
+            assert log.open_problems(1.0) == ['rear_wheel (ERROR for 1 s)']
+        lines += log.update('rear_wheel', st, 0.25 * k, subject='input rear_wheel')
+    errors = [ln for sev, ln in lines if sev == 'error']
+    assert errors == [STAMPS.message, SILENT_RW.message], lines  # the next problem is said
+    _closed(lines)
+    # the recovery after data came back (no "seen ... after a stop": it was seen after it)
+    assert lines[-1][1].startswith('input rear_wheel recovered after 3 s'), lines[-1]
+    assert 'after a stop' not in lines[-1][1]
+

@@ -25,7 +25,8 @@ settings) and publishes what comes out; nothing here reads a clock or imports rc
 
 * Log (:class:`HealthLog`): the same statuses as log lines, once per change, not every
   window: a line when an input (or the stream) leaves OK, one when it returns, a
-  reminder while a problem lasts; STALE is said once, as INFO, and never reminded;
+  reminder while a problem lasts; STALE is said once, as INFO, and never reminded, and
+  does not end a problem (its recovery, once data shows it, does);
   :func:`event_severity` ranks the stream events.
 * Values (:func:`value_text`): numbers as numbers; a number that does not exist (yet) is
   ``'n/a (why)'``, never ``'nan'`` or ``'-inf'``.
@@ -458,6 +459,17 @@ class HealthLog:
     that come and go) is not logged again. The return to OK of a logged problem is
     logged once, with how long it lasted.
 
+    A logged problem stays open until data shows that it cleared. When every input stops
+    (STALE, "inputs stopped") during a problem, the stop does not end it: without data
+    nobody knows whether the cause is gone, so the log must not drop it silently (it did:
+    an ERROR with no line after it, as if it lasted for ever, or cleared unsaid). The
+    STALE line, and :meth:`open_problems` for a node's combined "inputs stopped" line, say
+    which problems stay open. When data returns, the same problem is not said again (it
+    never ended); its recovery line, naming the input (``input rear_wheel recovered after
+    3.1 s (was: ...; seen clear when the inputs resumed after a stop)``), or the next
+    problem closes it. So a service engineer finds every WARN/ERROR line of an input
+    followed by its recovery or by its next problem, and an open problem at a stop named.
+
     Stream events (:meth:`event`: starts, resets, silent channels) are logged as they
     come, but one that repeats within ``burst_s`` of the last of its kind (a stream
     restarting every window on stale stamps) is counted instead, and the count said
@@ -479,8 +491,10 @@ class HealthLog:
         self.burst_s = float(burst_s)
         self._trouble_at = -math.inf   # time of the last status not OK of an input, s
         self._bursts: dict[str, list] = {}    # event kind -> [last time, suppressed, line]
-        # key -> [level, kind, start (s), last line (s), logged]
+        # key -> [level, kind, start (s), last line (s), logged, worst text]
         self._state: dict[str, list] = {}
+        self._stale: dict[str, str] = {}   # key -> kind of its STALE status said last
+        self._stopped: set[str] = set()    # keys whose open problem spans a stop of inputs
         self._last_warn: dict[str, tuple[str, float]] = {}   # key -> (kind, time)
 
     def update(self, key: str, status: Status, now: float, *, subject: str = ''
@@ -509,16 +523,21 @@ class HealthLog:
             self._trouble_at = now
         st = self._state.get(key)
         if status.level == 'STALE':
-            # no data, nothing known wrong: said once (INFO), never reminded, no recovery
+            # no data, nothing known wrong: said once (INFO), never reminded, no recovery;
+            # an open problem stays open (no data cannot show that it cleared)
             kind = _kind(status.message)
-            if st is not None and st[0] == 'STALE' and st[1] == kind:
+            if self._stale.get(key) == kind:
                 return []
-            self._state[key] = ['STALE', kind, now, now, False, status.message]
+            self._stale[key] = kind
             text = status.message if who in status.message else f'{who}: {status.message}'
+            if st is not None and st[4]:
+                self._stopped.add(key)
+                text += (f'; its {st[0]} (for {now - st[2]:.3g} s) is still open: not seen '
+                         'to clear')
             return [('info', text)]
-        if st is not None and st[0] == 'STALE':
-            del self._state[key]        # data again: the STALE episode ends silently
-            st = None
+        self._stale.pop(key, None)      # data again: the STALE episode ends silently
+        stopped = key in self._stopped  # and this status is the first after the stop
+        self._stopped.discard(key)
         if status.level == 'OK':
             if st is None:
                 return []
@@ -526,7 +545,8 @@ class HealthLog:
             if not st[4]:
                 return []
             was = st[5].split('; ')[0]
-            return [('info', f'{who} recovered after {now - st[2]:.3g} s (was: {was})')]
+            seen = '; seen clear when the inputs resumed after a stop' if stopped else ''
+            return [('info', f'{who} recovered after {now - st[2]:.3g} s (was: {was}{seen})')]
         severity = 'error' if status.level == 'ERROR' else 'warning'
         kind = _kind(status.message)
         text = status.message if who in status.message else f'{who}: {status.message}'
@@ -549,6 +569,24 @@ class HealthLog:
             st[4] = True
             return [(severity, f'{text} (for {now - st[2]:.3g} s)')]
         return []
+
+    def open_problems(self, now: float) -> list[str]:
+        """
+        Return the logged problems of the inputs not seen to clear yet, one phrase each.
+
+        Parameters
+        ----------
+        now : float
+            Current time (the clock of :meth:`update`), s.
+
+        Returns
+        -------
+        list of str
+            ``'rear_wheel (ERROR for 2.2 s)'`` style phrases, by key (the stream's stall
+            is left out: no input, no stall); the words were said when each began.
+        """
+        return [f'{key} ({st[0]} for {now - st[2]:.3g} s)'
+                for key, st in sorted(self._state.items()) if st[4] and key != self.STREAM]
 
     def stream(self, status: Status, now: float, *, stalled_s: float, window_s: float,
                subject: str = 'prediction stream') -> list[tuple[str, str]]:

@@ -490,9 +490,13 @@ class SeatPredictorWiring:
         """Log "inputs stopped" once when every input went quiet together."""
         if stopped and len(stopped) == len(self.predictor.inputs) and not self._said_stopped:
             self._said_stopped = True
+            # a problem logged before the stop is not over: say so (its recovery follows)
+            still = self._health_log.open_problems(time.monotonic())
             self.get_logger().info(f'inputs stopped: no message on {", ".join(stopped)} for '
                                    f'{window:g} s (the end of a bag, or the drivers stopped); '
-                                   f'{self.predictor.published} predictions published')
+                                   f'{self.predictor.published} predictions published'
+                                   + (f'; still open, not seen to clear: {", ".join(still)}'
+                                      if still else ''))
         elif arriving:
             self._said_stopped = False
 
