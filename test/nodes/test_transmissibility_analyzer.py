@@ -308,7 +308,12 @@ def test_live_mode_estimates_from_reliable_topics(background):
 
     out = background['live']
     p = out.proc
-    fs, duration = 200.0, 24.0   # 4 s segments: 8 averages after settling (~5 s)
+    # 4 s segments: 8 averages after settling (~5 s); below 24 s the front wheel's FRAC is
+    # undefined. 100 Hz, not 200: what is proven here (lossless buffering, the estimate,
+    # axes, parameters) is in seconds, not samples, and each message costs ~0.2 ms of CPU
+    # to publish reliably and as much to take in the node (at 100 Hz the Wk band ends at
+    # 50 Hz, which the analysis says in a warning; FRAC, parameters and status unchanged)
+    fs, duration = 100.0, 24.0
     sim = simulate_scenario(load_model('tractor', reduce=False), duration=duration, fs=fs,
                             seed=11, noise_rms=0.02, start_time=100.0)
     n = int(round(duration * fs))
@@ -404,6 +409,6 @@ def test_live_mode_estimates_from_reliable_topics(background):
                 abs(float(v['ratio']) - 1) < 0.1, (name, v)
     os.killpg(p.pid, signal.SIGINT)   # a clean stop on Ctrl-C
     assert out.finish(timeout=20) == 0, out.text()
-    print(f'live mode: {3 * n} messages sent in {t_sent - t_pub:.1f} s, complete estimate '
-          f'{t_done - t_sent:.1f} s later, total {time.monotonic() - t0:.1f} s')
+    print(f'live mode: {len(series) * n} messages sent in {t_sent - t_pub:.1f} s, complete '
+          f'estimate {t_done - t_sent:.1f} s later, total {time.monotonic() - t0:.1f} s')
     assert 'Traceback' not in out.text(), out.text()
