@@ -6,6 +6,7 @@ No mocks: the node under test is a separate process started from its installed
 executable; this probe publishes inputs and listens over Fast DDS on loopback.
 """
 
+import functools
 import time
 
 import numpy as np
@@ -19,6 +20,17 @@ from conftest import executable, wait_for
 from vibtx_ros.nodes.rclpy_helpers import RELIABLE_QOS, s_to_stamp
 
 
+@functools.cache
+def _paths(fields: tuple) -> tuple:
+    """Split field paths (``'orientation.w'``, ``'orientation_covariance[0]'``) once."""
+    out = []
+    for path in fields:
+        *parents, leaf = path.split('.')
+        name, _, idx = leaf.partition('[')
+        out.append((tuple(parents), name, int(idx.rstrip(']')) if idx else None))
+    return tuple(out)
+
+
 class Probe:
     """A node in the test process with publishers for the inputs and output listeners."""
 
@@ -29,6 +41,7 @@ class Probe:
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
         self.pubs = {}
+        self._msgs = {}       # (topic, type, fields) -> the message send() reuses
         # reliable: a KEEP_LAST writer overwrites unacknowledged samples past its depth,
         # so a deep one, as ros2 bag play has, keeps every sample for a slow reader
         self.input_qos = (QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
@@ -63,14 +76,15 @@ class Probe:
         """
         Handle callbacks for ``seconds`` (at least one pass), as fast as they come.
 
-        Each wait returns as soon as a callback is ready; with none, it wakes every 5 ms
-        (never past ``seconds``). Waits of 0.5 ms kept 72 % of a core busy while idle
-        (measured: 1.44 s CPU in 2 s idle, 0.28 s with 5 ms), CPU the node under test and
-        the other xdist worker need.
+        Each wait returns as soon as a callback is ready, and with none it sleeps until
+        ``seconds`` are over: nothing here needs a periodic wake-up. Waits of 0.5 ms kept
+        72 % of a core busy while idle (measured: 1.44 s CPU in 2 s idle), of 5 ms 12 %
+        (0.25 s), one wait to the end none (0.002 s): CPU the node under test and the
+        other xdist worker need.
         """
         end = time.monotonic() + seconds
         while True:
-            self.executor.spin_once(timeout_sec=min(0.005, max(0.0, end - time.monotonic())))
+            self.executor.spin_once(timeout_sec=max(0.0, end - time.monotonic()))
             if time.monotonic() >= end:
                 break
 
@@ -98,19 +112,22 @@ class Probe:
         A mapping ``{field path: value}`` sets those fields (``'orientation.w'``,
         ``'orientation_covariance[0]'``); the others keep the message defaults.
         """
-        msg = cls()
+        # one message object per topic, type and set of fields, reused: publish serializes
+        # it at once, and each send sets the same fields (the others keep their defaults)
+        fields = tuple(value) if isinstance(value, dict) else None
+        msg = self._msgs.get((topic, cls, fields))
+        if msg is None:
+            msg = self._msgs[(topic, cls, fields)] = cls()
         s_to_stamp(stamp_s, msg.header.stamp)
         if isinstance(value, dict):
-            for path, v in value.items():
-                *parents, leaf = path.split('.')
+            for (parents, name, idx), v in zip(_paths(fields), value.values(), strict=True):
                 obj = msg
                 for part in parents:
                     obj = getattr(obj, part)
-                name, _, idx = leaf.partition('[')
-                if idx:
-                    getattr(obj, name)[int(idx.rstrip(']'))] = float(v)
-                else:
+                if idx is None:
                     setattr(obj, name, float(v))
+                else:
+                    getattr(obj, name)[idx] = float(v)
         elif cls is Imu:
             msg.linear_acceleration.z = float(value)
         else:
