@@ -214,7 +214,7 @@ def _bad_inputs(procs, probe, ns, node):
     assert p.poll() is None, procs.stop(p)
 
     # 3. NaN, reordering, backwards jump (was test_bad_inputs_counted_and_never_published)
-    t = 100.0 + np.arange(int(6 * fs)) / fs
+    t = 100.0 + np.arange(int(3 * fs)) / fs   # the NaN at 1.5 s, the swapped pair at 2 s
     series = _sine_inputs(t)
     _, tf, vf = series['front_wheel/accel']
     vf = vf.copy()
@@ -234,9 +234,8 @@ def _bad_inputs(procs, probe, ns, node):
     resets0 = _resets(probe, node)
     # a backwards jump (bag loop): stamps restart 50 s earlier
     n_jump = len(probe.seat)
-    t2 = 50.0 + np.arange(int(3 * fs)) / fs
+    t2 = 50.0 + np.arange(int(1.5 * fs)) / fs
     probe.stream(_sine_inputs(t2), rate_msgs_per_s=1000)
-    probe.spin(1.0)
     assert probe.spin_until(lambda: _resets(probe, node) >= resets0 + 1, 10), (
         resets0, _resets(probe, node))
     def after_reset():   # the node may still be working through the earlier stamps
