@@ -54,15 +54,22 @@ class Probe:
         deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
         self.node.create_subscription(Imu, 'seat/accel_predicted', self._on_seat, deep)
         self.node.create_subscription(Imu, 'floor/accel_predicted', self._on_floor, deep)
-        self.node.create_subscription(DiagnosticArray, '/diagnostics',
-                                      self.diagnostics.append, RELIABLE_QOS)
+        self.node.create_subscription(DiagnosticArray, '/diagnostics', self._on_diagnostics,
+                                      RELIABLE_QOS)
+        self._taken = 0       # messages the listeners above took (spin_ready)
+
+    def _on_diagnostics(self, msg):
+        self._taken += 1
+        self.diagnostics.append(msg)
 
     def _on_seat(self, msg):
+        self._taken += 1
         st = msg.header.stamp
         self.seat.append((st.sec + 1e-9 * st.nanosec, msg.linear_acceleration.z))
         self.seat_x.append(msg.linear_acceleration.x)
 
     def _on_floor(self, msg):
+        self._taken += 1
         st = msg.header.stamp
         self.floor.append((st.sec + 1e-9 * st.nanosec, msg.linear_acceleration.z))
 
@@ -86,6 +93,21 @@ class Probe:
         while True:
             self.executor.spin_once(timeout_sec=max(0.0, end - time.monotonic()))
             if time.monotonic() >= end:
+                break
+
+    def spin_ready(self, max_s=0.02):
+        """
+        Take the predictions and diagnostics ready now, without waiting for more.
+
+        For a sender behind its clock: one ``spin(0)`` takes one message, so a probe that
+        sends faster than it takes falls ever further behind on what the node says.
+        Stops at the first pass that took none of them, or after ``max_s`` seconds.
+        """
+        end = time.monotonic() + max_s
+        while time.monotonic() < end:
+            before = self._taken
+            self.executor.spin_once(timeout_sec=0.0)
+            if self._taken == before:
                 break
 
     def spin_until(self, pred, timeout):

@@ -38,8 +38,26 @@ def probe():
         yield p
 
 
-def _statuses(probe, since: int = 0):
-    return [st for arr in probe.diagnostics[since:] for st in arr.status]
+def _mark() -> float:
+    """Return a phase's start: the node's diagnostics carry its system-clock stamp."""
+    return time.time()
+
+
+def _stamp(arr) -> float:
+    """Return a DiagnosticArray's stamp (the node's system clock), s."""
+    return arr.header.stamp.sec + 1e-9 * arr.header.stamp.nanosec
+
+
+def _statuses(probe, since: float = -np.inf, until: float = np.inf):
+    """
+    Return the statuses the node stamped at or after ``since`` (a :func:`_mark`), before ``until``.
+
+    By the node's stamp, not by arrival: a loaded probe takes them late, and the last
+    windows of a phase must not count as the next one's (seen once under a load of 6:
+    four OK windows first among the NaN phase's statuses).
+    """
+    return [st for arr in probe.diagnostics if since <= _stamp(arr) < until
+            for st in arr.status]
 
 
 def _play(probe, t0: float, seconds: float, *, front=None, rear=None):
@@ -58,12 +76,16 @@ def _play(probe, t0: float, seconds: float, *, front=None, rear=None):
     for k, (tt, topic, cls, st, v) in enumerate(events):
         probe.send(topic, float(st), float(v), cls)
         if k % 20 == 19:
-            probe.spin(max(0.0, start + (tt - t0) - time.monotonic()))
+            ahead = start + (tt - t0) - time.monotonic()
+            if ahead > 0:
+                probe.spin(ahead)
+            else:   # behind the clock: still take what came (one callback kept it behind)
+                probe.spin_ready(0.02)
     return float(t[-1]) + 1.0 / FS
 
 
 def _wait_status(probe, name: str, pred, timeout: float = 5.0):
-    since = len(probe.diagnostics)
+    since = _mark()
 
     def ok():
         st = next((s for s in reversed(_statuses(probe, since)) if name in s.name), None)
@@ -73,9 +95,9 @@ def _wait_status(probe, name: str, pred, timeout: float = 5.0):
     return probe.diag_status(name)
 
 
-def _during(probe, since: int, name: str) -> list:
-    """(level, message) of the statuses called ``name`` received since ``since``."""
-    return [(s.level, s.message) for s in _statuses(probe, since) if name in s.name]
+def _during(probe, since: float, name: str, until: float = np.inf) -> list:
+    """(level, message) of the statuses called ``name`` stamped from ``since`` to ``until``."""
+    return [(s.level, s.message) for s in _statuses(probe, since, until) if name in s.name]
 
 
 @pytest.mark.slow(reason='a node through NaN, stale, jump and recovery phases (wall clock)')
@@ -86,37 +108,35 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     t = _play(probe, 100.0, 2.0)
     assert probe.spin_until(lambda: len(probe.seat) > 100, 5), 'no predictions at all'
 
+    # The phases run back to back; each one's statuses are judged at the end, by the
+    # node's stamps between the phase's marks: a loaded probe takes them late (judged at
+    # each phase's end, a late status fell into the wrong phase or into none).
+    marks = {}
     # rear wheel silent for 1.5 s, then back
-    since = len(probe.diagnostics)
+    marks['silent'] = _mark()
     t = _play(probe, t, 1.5, rear=lambda s, v: (s[:0], v[:0]))
-    seen = _during(probe, since, 'input rear_wheel')[1:]
-    assert any(lvl == ERROR and 'is silent' in m for lvl, m in seen), seen
+    marks['back'] = _mark()
     t = _play(probe, t, 1.5)
 
     # rear wheel sends only NaN: was reported "silent" (statuses taken while it sends)
-    since = len(probe.diagnostics)
+    marks['nan'] = _mark()
     t = _play(probe, t, 1.5, rear=lambda s, v: (s, np.full_like(v, np.nan)))
-    seen = _during(probe, since, 'input rear_wheel')[1:]
-    # a window that straddles the change holds finite and NaN messages: the part dropped
-    # as nonfinite (WARN), said for at most the first two windows on a loaded machine
-    for _ in range(2):
-        if seen[:1] and seen[0][0] == WARN and 'nonfinite' in seen[0][1]:
-            seen = seen[1:]
-    assert seen and all(lvl == ERROR and 'sends only NaN' in m for lvl, m in seen), seen
 
     # rear wheel stamps 100 s old: was "silent"; the stream says why nothing comes out
     n_before = len(probe.seat)
-    since = len(probe.diagnostics)
+    marks['stale'] = _mark()
     t = _play(probe, t, 1.5, rear=lambda s, v: (s - 100.0, v))
-    seen = _during(probe, since, 'input rear_wheel')[1:]
-    assert seen and all(lvl == ERROR and 'stale stamps' in m and 'front_wheel' in m
-                        for lvl, m in seen), seen
-    stream = _during(probe, since, 'stream')
-    assert any(lvl == ERROR and 'no prediction published' in m for lvl, m in stream), stream
 
     # the issue's stall: front wheel 100 s ahead for 0.7 s, then correct stamps again
+    marks['jump'] = _mark()
     t = _play(probe, t, 0.7, front=lambda s, v: (s + 100.0, v))
     n_jump = len(probe.seat)
+    # then every input stops for a window while rear_wheel's stale-stamps ERROR is open,
+    # and it is OK once they resume: the path of a flake seen once (a loaded machine
+    # stalled here; the log said ERROR and never that it cleared), taken every time now
+    assert probe.spin_until(lambda: (st := probe.diag_status('input rear_wheel')) is not None
+                            and st.level == STALE and 'inputs stopped' in st.message, 10), \
+        _during(probe, marks['jump'], 'input rear_wheel')[-4:]
     t = _play(probe, t, 3.0)
     # a loaded node runs behind the wall clock: wait for it to reach the end (or stay stuck)
     probe.spin_until(lambda: probe.seat and probe.seat[-1][0] >= t - 0.25, 10.0)
@@ -131,10 +151,31 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
     assert holes.max() < 1.0, (float(holes.max()), fresh.size)
 
     # recovered: every level back to OK within a window or two (counters stay cumulative)
-    since = len(probe.diagnostics)
+    marks['recovered'] = _mark()
     t = _play(probe, t, 1.5)
+    marks['end'] = _mark()
+    # every status stamped before the end taken: one stamped after it came (reliable, in
+    # order from the node's one writer)
+    assert probe.spin_until(lambda: _statuses(probe, marks['end']), 10), 'no status after'
+
+    def during(phase, nxt, name):
+        return _during(probe, marks[phase], name, until=marks[nxt])
+    seen = during('silent', 'back', 'input rear_wheel')[1:]
+    assert any(lvl == ERROR and 'is silent' in m for lvl, m in seen), seen
+    seen = during('nan', 'stale', 'input rear_wheel')[1:]
+    # a window that straddles the change holds finite and NaN messages: the part dropped
+    # as nonfinite (WARN), said for at most the first two windows on a loaded machine
+    for _ in range(2):
+        if seen[:1] and seen[0][0] == WARN and 'nonfinite' in seen[0][1]:
+            seen = seen[1:]
+    assert seen and all(lvl == ERROR and 'sends only NaN' in m for lvl, m in seen), seen
+    seen = during('stale', 'jump', 'input rear_wheel')[1:]
+    assert seen and all(lvl == ERROR and 'stale stamps' in m and 'front_wheel' in m
+                        for lvl, m in seen), seen
+    stream = during('stale', 'jump', 'stream')
+    assert any(lvl == ERROR and 'no prediction published' in m for lvl, m in stream), stream
     for name in ('input front_wheel', 'input rear_wheel', 'stream'):
-        seen = _during(probe, since, name)
+        seen = during('recovered', 'end', name)
         # a window that closes after the play's end says so (STALE, 'inputs stopped'): the
         # end of this test's stream, not its recovery
         while seen and seen[-1][0] == STALE and 'inputs stopped' in seen[-1][1]:
@@ -165,6 +206,11 @@ def test_nan_stale_jump_and_recovery_over_dds(procs, probe):
         if 'silent' in words:     # 1.5 s silent (six windows), then sending again
             assert 'input rear_wheel recovered after' in nxt, rear[k:k + 4]
     assert any('input rear_wheel recovered after' in ln for ln in rear[1:]), rear
+    # the stop named the open problem; the recovery after it says it was seen on the return
+    stop = next(ln for ln in log if 'inputs stopped' in ln and 'still open' in ln)
+    assert 'still open, not seen to clear: rear_wheel (ERROR for' in stop, stop
+    assert any('seen clear when the inputs resumed after a stop' in ln for ln in rear
+               if 'input rear_wheel recovered after' in ln), rear
     restarts = [ln for ln in log if 'stream restarted' in ln]
     assert 1 <= len(restarts) <= 3, restarts
     assert any('more like this' in ln for ln in log), log
@@ -181,23 +227,28 @@ def _wrong_type_error_clears_when_its_publisher_leaves(probe, p, t):
     wrong = other.node.create_publisher(String, 'rear_wheel/accel', 10)
     end = time.monotonic() + 15.0
     named = "topic '/rear_wheel/accel' has a publisher of std_msgs/msg/String"
+    # the statuses since the publisher came, however late the probe takes them
+    since = _mark()
     while time.monotonic() < end:   # until discovery has told the node about it
-        since = len(probe.diagnostics)
         t = _play(probe, t, 0.6)
         seen = _during(probe, since, 'input rear_wheel')
         if any(lvl == ERROR and m.startswith(named) for lvl, m in seen):
             break
-    assert any(lvl == ERROR and m.startswith(named) for lvl, m in seen), seen
+    # seen 6 times in 12 runs under a load of 5-6 (none in 11 at a load of 3-4): no status
+    # stamped after `since` came in 15 s, the last one from seconds before; cause not
+    # known yet: say whether the node lives and how long before `since` its statuses stop
+    assert any(lvl == ERROR and m.startswith(named) for lvl, m in seen), (
+        seen[-6:], p.poll(), len(probe.diagnostics), since - _stamp(probe.diagnostics[-1]))
     other.node.destroy_publisher(wrong)
     other.close()
     end = time.monotonic() + 15.0
+    since = _mark()
     while time.monotonic() < end:
-        since = len(probe.diagnostics)
         t = _play(probe, t, 0.6)
         seen = _during(probe, since, 'input rear_wheel')
         if seen and seen[-1][0] == OK:
             break
-    assert seen and seen[-1][0] == OK, seen
+    assert seen and seen[-1][0] == OK, seen[-6:]
     assert p.poll() is None, p.communicate()[0]
     return t
 
@@ -245,9 +296,14 @@ def test_runtime_changes_wrong_type_and_sigint_under_a_flood(procs, probe):
     # the old period, 4 at the new)
     assert _set(probe, 'diagnostics_period', 0.5).successful
     probe.spin(0.6)
-    n0 = len(probe.diagnostics)
+    a = _mark()
     probe.spin(2.0)
-    assert 3 <= len(probe.diagnostics) - n0 <= 5, len(probe.diagnostics) - n0
+    b = _mark()
+    # counted by the node's stamps, once one after b came: a loaded probe takes them late
+    # (8 counted once by arrival: the old period's, taken after the change)
+    assert probe.spin_until(lambda: _statuses(probe, b), 5), 'no status after the 2 s'
+    n = sum(a <= _stamp(arr) < b for arr in probe.diagnostics)
+    assert 3 <= n <= 5, n
 
     for name, value in (('max_latency_s', 0.5), ('max_gap_s', 0.1), ('exposure_s', 3600.0)):
         assert _set(probe, name, value).successful
