@@ -83,15 +83,16 @@ class Probe:
         """
         Handle callbacks for ``seconds`` (at least one pass), as fast as they come.
 
-        Each wait returns as soon as a callback is ready, and with none it sleeps until
-        ``seconds`` are over: nothing here needs a periodic wake-up. Waits of 0.5 ms kept
-        72 % of a core busy while idle (measured: 1.44 s CPU in 2 s idle), of 5 ms 12 %
-        (0.25 s), one wait to the end none (0.002 s): CPU the node under test and the
-        other xdist worker need.
+        Each wait returns as soon as a callback is ready; with none, it wakes every 50 ms
+        (never past ``seconds``). Waits of 0.5 ms kept 72 % of a core busy while idle
+        (measured: 1.44 s CPU in 2 s idle), of 5 ms 12 % (0.25 s): CPU the node under test
+        and the other xdist worker need. Not one wait to the end: the executor keeps its
+        ready callbacks between calls with the same timeout only, and a new timeout per
+        call rebuilt the wait set for every message of a burst.
         """
         end = time.monotonic() + seconds
         while True:
-            self.executor.spin_once(timeout_sec=max(0.0, end - time.monotonic()))
+            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
             if time.monotonic() >= end:
                 break
 
