@@ -50,6 +50,7 @@ from rosbags.typesys import Stores, get_typestore
 from vibtx_ros.bagio import mcap
 from vibtx_ros.bagio.codec import Decoder, add_definition, join, ns_to_s
 from vibtx_ros.bagio.fields import other_form
+from vibtx_ros.bagio.lean_store import empty_store
 from vibtx_ros.bagio.metadata import qos_profiles, read_metadata, topics_of
 from vibtx_ros.bagio.recover import scan_sqlite
 from vibtx_ros.bagio.series import StampedSeries
@@ -445,7 +446,7 @@ class _Types:
 
     def __init__(self, typestore):
         self.given = typestore
-        self.store = typestore if typestore is not None else get_typestore(Stores.EMPTY)
+        self.store = typestore if typestore is not None else empty_store()
         self.copied = typestore is None   # our own store: register into it
 
     def usable(self, conn: Connection) -> str:
@@ -457,7 +458,7 @@ class _Types:
         why = f'{conn.msgtype} is not in the typestore and the bag holds no definition'
         if conn.definition:
             if not self.copied:
-                store = get_typestore(Stores.EMPTY)
+                store = empty_store()
                 store.register(self.store.fielddefs)
                 self.store, self.copied = store, True
             why = add_definition(self.store, conn.msgtype, conn.encoding, conn.definition)
