@@ -33,7 +33,7 @@
   <exec_depend>python3-matplotlib</exec_depend>
   <!-- No rosdep key in the snapshot (pip installs them, README's pip line and setup.py):
        rosbags (python3-rosbags-pip is not a key there), mcap, lz4, zstandard, pyuff,
-       threadpoolctl (python3-threadpoolctl not verified in the snapshot). -->
+       isal (optional: faster chunk CRCs), threadpoolctl (python3-threadpoolctl not verified in the snapshot). -->
 
   <test_depend>python3-pytest</test_depend>
   <test_depend>python3-pytest-timeout</test_depend>

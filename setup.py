@@ -44,6 +44,7 @@ setup(
         'mcap>=1.1',       # bagio.write (MCAP writer), bagio.read (MCAP summary)
         'lz4>=4',          # bagio.mcap: lz4 chunks
         'zstandard>=0.20',  # bagio.mcap, bagio.read, bagio.write: zstd chunks and messages
+        'isal>=1.0',       # bagio.mcap: chunk CRCs 3x faster than zlib (optional at run time)
         'matplotlib>=3.6',
         'pyuff>=2.4',
         'threadpoolctl>=3.1',  # vibtx_ros.blas: the product's BLAS thread policy

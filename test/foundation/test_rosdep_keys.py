@@ -28,7 +28,7 @@ ROSDEP = {'rclpy': 'rclpy', 'rcl_interfaces': 'rcl_interfaces',
           'matplotlib': 'python3-matplotlib'}
 # import name -> PyPI distribution (no rosdep key: the README's pip line installs them)
 PIP = {'rosbags': 'rosbags', 'mcap': 'mcap', 'lz4': 'lz4', 'zstandard': 'zstandard',
-       'pyuff': 'pyuff', 'threadpoolctl': 'threadpoolctl'}
+       'isal': 'isal', 'pyuff': 'pyuff', 'threadpoolctl': 'threadpoolctl'}
 # imported only by an optional feature (vibtx fleet on a Dask cluster), installed with it
 OPTIONAL = {'dask': 'dask[distributed]'}
 

@@ -28,6 +28,7 @@ count as the process's memory.
 
 from __future__ import annotations
 
+import functools
 import struct
 import zlib
 from collections.abc import Iterator
@@ -40,7 +41,8 @@ import zstandard
 
 from vibtx_ros.bagio.codec import PAD, join, sliding
 
-__all__ = ['MAGIC', 'Batch', 'Channel', 'Message', 'Schema', 'Walker', 'iter_messages']
+__all__ = ['MAGIC', 'Batch', 'Channel', 'Message', 'Schema', 'Walker', 'chunk_crc32',
+           'iter_messages']
 
 MAGIC = b'\x89MCAP0\r\n'
 OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
@@ -248,6 +250,23 @@ DECOMPRESSORS = {
 """Chunk compression -> ``decompress(payload, uncompressed_size, partial)``."""
 
 
+@functools.cache
+def chunk_crc32():
+    """
+    Return the CRC-32 function of MCAP's chunk CRCs (zlib's polynomial and convention).
+
+    ISA-L's (``isal.isal_zlib.crc32``, carry-less multiply) when the ``isal`` package is
+    installed, else :func:`zlib.crc32`: the same values, at 7.8 vs 2.5 GB/s measured here
+    (the CRC of a 10-minute bench bag's 342 MB of chunks 0.044 vs 0.14 s, about the time
+    zstd takes to decompress them). Imported at the first walk that checks CRCs.
+    """
+    try:
+        from isal.isal_zlib import crc32  # noqa: PLC0415 -- optional: isal
+    except ImportError:
+        return zlib.crc32
+    return crc32
+
+
 class Walker:
     """
     Walk one MCAP file's records in file order.
@@ -278,6 +297,7 @@ class Walker:
     def __init__(self, path: str | Path, *, verify_crc: bool = True):
         self.path = Path(path)
         self.verify_crc = bool(verify_crc)
+        self._crc32 = chunk_crc32() if self.verify_crc else zlib.crc32
         self._decompress = {**DECOMPRESSORS, 'zstd': _Zstd()}  # one context per walk
         self._gbuf: np.ndarray | None = None  # the group of chunks being filled
         self._gfill = 0
@@ -397,7 +417,7 @@ class Walker:
                 dst[:] = np.frombuffer(inner, dtype=np.uint8)
         except Exception:  # noqa: BLE001 - lz4/zstd raise their own types: _chunk says it
             return False
-        if crc and self.verify_crc and zlib.crc32(dst) != crc:
+        if crc and self.verify_crc and self._crc32(dst) != crc:
             return False
         checked = _indexed(self._gbuf[a:], usize, index)
         if checked is None or checked[0][0] != 0 or np.any(checked[1] < 0):
@@ -475,7 +495,7 @@ class Walker:
             if m != usize:
                 self.skipped.append(f'chunk at byte {at}: {m} bytes, expected {usize}')
                 return
-            if crc and self.verify_crc and zlib.crc32(buf[:m]) != crc:
+            if crc and self.verify_crc and self._crc32(buf[:m]) != crc:
                 self.skipped.append(f'chunk at byte {at}: CRC mismatch (corrupt)')
                 return
         checked = _indexed(buf, m, index) if index else None
