@@ -416,7 +416,9 @@ class _Topic:
             self.frame_id = self.decoder.frame_id(buf[starts[i]:starts[i] + lens[i]].tobytes())
         n_ok = int(np.count_nonzero(ok))
         self.n_bad += len(starts) - n_ok
-        self.chunks.append((stamps, times if n_ok == len(starts) else times[ok], values))
+        # a strided view of the block's receive times is copied: it would keep them all
+        times = np.ascontiguousarray(times) if n_ok == len(starts) else times[ok]
+        self.chunks.append((stamps, times, values))
 
     def result(self) -> StampedSeries:
         if self.chunks:  # receive times (int ns) to seconds once, not per block
@@ -598,23 +600,13 @@ def _collect(bag: Bag, requests, names, types, typestore, recover: bool):
                 chans[ckey] = accs[key, conn.msgtype]
             continue
         _, fi, block = ev
-        cids = block.channel_ids
-        first = int(cids[0]) if cids.size else 0
-        if cids.size and bool(np.all(cids == first)):  # a block of one channel
-            groups = [(first, None)]
-        else:
-            groups = [(cid, np.flatnonzero(cids == cid))
-                      for cid in np.flatnonzero(np.bincount(cids)).tolist()]
-        for cid, sel in groups:
+        for cid, sel in _channel_groups(block.channel_ids):
+            starts = block.starts[sel]
             ckey = (fi, cid)
-            counts[ckey] = counts.get(ckey, 0) + (cids.size if sel is None else sel.size)
+            counts[ckey] = counts.get(ckey, 0) + starts.size
             acc = chans.get(ckey)
-            if acc is None:
-                continue
-            if sel is None:
-                acc.add(block.buf, block.starts, block.lens, block.log_times)
-            else:
-                acc.add(block.buf, block.starts[sel], block.lens[sel], block.log_times[sel])
+            if acc is not None:
+                acc.add(block.buf, starts, block.lens[sel], block.log_times[sel])
     available: dict[str, tuple[str, int]] = {}
     for ckey, conn in conns.items():
         typ, k = available.get(conn.topic, (conn.msgtype, 0))
@@ -642,6 +634,26 @@ def _collect(bag: Bag, requests, names, types, typestore, recover: bool):
     data.topics = {key: acc.result() for key, acc in found.items()}
     data.missing = tuple(missing)
     return data, found
+
+
+def _channel_groups(cids: np.ndarray) -> list[tuple[int, slice | np.ndarray]]:
+    """
+    Split a block's messages by channel: ``[(channel id, selection), ...]``.
+
+    A block whose channels follow one another in a fixed cycle (a recorder's chunks of
+    topics at one rate, or a block of one channel) is split into strided slices (views,
+    checked with one comparison of the block against itself shifted by the cycle);
+    any other into index arrays, one per channel. Either way in file order.
+    """
+    if not cids.size:
+        return []
+    head = cids[:64].tolist()
+    cycle = head.index(head[0], 1) if head[0] in head[1:] else len(head)
+    if (len(set(head[:cycle])) == cycle and cycle < 64
+            and (cids.size <= cycle or bool((cids[cycle:] == cids[:-cycle]).all()))):
+        return [(head[k], slice(k, None, cycle)) for k in range(min(cycle, cids.size))]
+    return [(cid, np.flatnonzero(cids == cid))
+            for cid in np.flatnonzero(np.bincount(cids)).tolist()]
 
 
 def records(path: str | Path) -> Iterator[Connection | tuple[Connection, int, bytes]]:
