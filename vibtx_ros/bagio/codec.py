@@ -170,8 +170,15 @@ def ns_to_s(ns) -> np.ndarray:
     """Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps."""
     ns = np.asarray(ns, dtype=np.int64)
     sec = ns // 1_000_000_000  # floor, as divmod; a division by a constant is 2x cheaper
-    nsec = ns - sec * 1_000_000_000  # exact: in [0, 1e9) (int64 wraps, the result fits)
-    return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
+    if not ns.ndim:
+        return sec.astype(np.float64) + (ns - sec * 1_000_000_000).astype(np.float64) * 1e-9
+    nsec = np.multiply(sec, 1_000_000_000)
+    np.subtract(ns, nsec, out=nsec)  # exact: in [0, 1e9) (int64 wraps, the result fits)
+    out = sec.astype(np.float64)  # in place from here: the same operations, fewer arrays
+    frac = nsec.astype(np.float64)
+    frac *= 1e-9
+    out += frac
+    return out
 
 
 def split_stamp(t: float) -> tuple[int, int]:

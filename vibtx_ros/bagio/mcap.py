@@ -299,6 +299,7 @@ class Walker:
         self.verify_crc = bool(verify_crc)
         self._crc32 = chunk_crc32() if self.verify_crc else zlib.crc32
         self._decompress = {**DECOMPRESSORS, 'zstd': _Zstd()}  # one context per walk
+        self._ahead = 1 << 16  # bytes of MessageIndex records read at once after a chunk
         self._gbuf: np.ndarray | None = None  # the group of chunks being filled
         self._gfill = 0
         self._goffs: list[np.ndarray] = []
@@ -359,24 +360,42 @@ class Walker:
             yield from self._flush_group()
             yield from self._flush(pending)
 
-    @staticmethod
-    def _message_indexes(fh, pos: int, end: int) -> tuple[list, int]:
-        """Read the MessageIndex records that follow a chunk; return their offsets and pos."""
-        offsets = []
+    def _message_indexes(self, fh, pos: int, end: int) -> tuple[list, int]:
+        """
+        Read the MessageIndex records that follow a chunk; return their offsets and pos.
+
+        The records are read in one piece of the size the previous chunk's took (plus a
+        margin; more is read when they run longer), not two reads per record, and the
+        file is put back where they end.
+        """
+        offsets: list = []
+        data = fh.read(min(self._ahead, end - pos))
+        q, start = 0, pos
         while pos + 9 <= end:
-            head = fh.read(9)
-            (size,) = _U64.unpack_from(head, 1)
-            if head[0] != OP_MESSAGE_INDEX or pos + 9 + size > end:
-                fh.seek(-len(head), 1)
+            if q + 9 > len(data):
+                data = data[q:] + fh.read(1 << 16)
+                q = 0
+            (size,) = _U64.unpack_from(data, q + 1)
+            if data[q] != OP_MESSAGE_INDEX or pos + 9 + size > end:
                 break
-            body = fh.read(size)
-            pos += 9 + size
+            if q + 9 + size > len(data):
+                data = data[q:] + fh.read(q + 9 + size - len(data) + (1 << 16))
+                q = 0
+            body = q + 9
+            q, pos = body + size, pos + 9 + size
             try:
-                (n,) = _U32.unpack_from(body, 2)
-                pairs = np.frombuffer(body, dtype='<u8', count=n // 8, offset=6)
+                if size < 6:
+                    raise ValueError('record shorter than its head')
+                (n,) = _U32.unpack_from(data, body + 2)
+                if 6 + n // 8 * 8 > size:
+                    raise ValueError('entries run past the record')
+                pairs = np.frombuffer(data, dtype='<u8', count=n // 8, offset=body + 6)
                 offsets.append(pairs[1::2])  # (log_time, offset) pairs: the offsets
             except (struct.error, ValueError):
                 offsets.append(None)  # unusable: walk the chunk instead
+        if len(data) > q:
+            fh.seek(q - len(data), 1)  # back to the record after the indexes
+        self._ahead = pos - start + 4096
         return offsets, pos
 
     def _grouped(self, body: bytes, at: int, index: list):
