@@ -68,7 +68,8 @@ def test_bag_bench_tiny_bag(tmp_path):
     # every reader once (one round of the decoding limit too): a smoke test, not a measure
     recs = bag_bench.run_bag(10.0, repeat=1, folder=tmp_path, config='tractor.yaml',
                              limit_repeat=1)
-    assert len(recs) == 4  # analyze_bag, read_fields, vs Foxglove mcap, vs read + decompress
+    # analyze_bag, read_fields, vs read + decompress (CRCs checked, and not), vs Foxglove mcap
+    assert len(recs) == 5
     for r in recs:
         _well_formed(r)
         assert r['params']['check'].startswith('ok'), r['params']['check']

@@ -25,8 +25,8 @@ value is given beside):
 * **peer**: what a user would write: ``AnyReader`` + ``deserialize_cdr`` per
   message, the fields appended to lists, then numpy arrays;
 * **decoding limit**: reading the file and zstd-decompressing every chunk, nothing
-  else, interleaved with ``read_fields`` with and without chunk CRCs (the ratio is
-  printed; goal <= 3x);
+  else, interleaved with ``read_fields`` with chunk CRCs checked (the default) and
+  without (``verify_crc=False``): one row each, from the same rounds (goal <= 3x);
 * **limit**: ``AnyReader`` iterating the raw messages without decoding them
   (the floor for anything built on rosbags), and beside it Foxglove's
   ``mcap`` reader doing the same (the floor for a decoder built on it: why
@@ -503,26 +503,7 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
             'n': res[k].get('n'), 'params': params})
     cpu = {k: [v for v in runs if v] for k, runs in limit_runs.items()}
     if all(cpu.values()):
-        lim = min(cpu['unzip'])
-        pairs = [a / b for a, b in zip(limit_runs['read_fields'], limit_runs['unzip'],
-                                       strict=True) if a and b]
-        params = dict(common)
-        params.update({'ours': 'read_fields (CRC checked, the default)',
-                       'x_limit': min(cpu['read_fields']) / lim,
-                       'x_limit_no_crc': min(cpu['read_fields_nocrc']) / lim,
-                       'x_limit_pairs': pairs, 'cpu_runs': limit_runs,
-                       'goal': f'<= {LIMIT_GOAL}x read + zstd-decompress',
-                       'goal_met': bool(min(cpu['read_fields_nocrc']) / lim <= LIMIT_GOAL)})
-        recs.append({
-            'name': f'bag {duration_s / 60:g} min x {len(req)} topics, bagio.read_fields vs '
-                    'read + zstd-decompress',
-            # peer = the limit itself, so ratio = peer_s / ours_s as in every row (< 1:
-            # ours is slower than the limit; x_limit = its inverse, the goal's measure)
-            'ours_s': min(cpu['read_fields']),
-            'peer': 'read the file + zstd-decompress every chunk (the limit)',
-            'peer_s': lim, 'ratio': lim / min(cpu['read_fields']),
-            'limit': 'read the file + zstd-decompress every chunk', 'limit_s': lim,
-            'n': len(cpu['unzip']), 'params': params})
+        recs += _limit_records(duration_s, len(req), common, limit_runs, cpu)
     # Why bagio walks MCAP itself: Foxglove's reader only iterating the raw messages
     # (one Python object per message) already takes longer than read_fields' whole read.
     o, mc = s('read_fields'), s('mcap')
@@ -535,6 +516,39 @@ def run_bag(duration_s: float, repeat: int, folder: Path | None = None,
         'ratio': None if not (o and mc) else mc / o,
         'limit': 'AnyReader raw message iteration (no decoding)', 'limit_s': s('raw'),
         'n': res['read_fields'].get('n'), 'params': params})
+    return recs
+
+
+def _limit_records(duration_s: float, n_topics: int, common: dict, limit_runs: dict,
+                   cpu: dict) -> list[dict]:
+    """
+    Rows of ``read_fields`` against the decoding limit: CRCs checked (the default), and not.
+
+    Both from the same interleaved rounds (one machine state); each ratio is the best
+    ``read_fields`` over the best limit, with the per-round pairs beside.
+    """
+    lim = min(cpu['unzip'])
+    recs = []
+    for key, what, default in (('read_fields', 'CRC checked, the default', True),
+                               ('read_fields_nocrc', 'verify_crc=False', False)):
+        pairs = [a / b for a, b in zip(limit_runs[key], limit_runs['unzip'], strict=True)
+                 if a and b]
+        x = min(cpu[key]) / lim
+        params = dict(common)
+        params.update({'ours': f'read_fields ({what})', 'verify_crc': default,
+                       'x_limit': x, 'x_limit_pairs': pairs, 'cpu_runs': limit_runs,
+                       'goal': f'<= {LIMIT_GOAL}x read + zstd-decompress',
+                       'goal_met': bool(x <= LIMIT_GOAL)})
+        recs.append({
+            'name': f'bag {duration_s / 60:g} min x {n_topics} topics, bagio.read_fields '
+                    f'({what}) vs read + zstd-decompress',
+            # peer = the limit itself, so ratio = peer_s / ours_s as in every row (< 1:
+            # ours is slower than the limit; x_limit = its inverse, the goal's measure)
+            'ours_s': min(cpu[key]),
+            'peer': 'read the file + zstd-decompress every chunk (the limit)',
+            'peer_s': lim, 'ratio': lim / min(cpu[key]),
+            'limit': 'read the file + zstd-decompress every chunk', 'limit_s': lim,
+            'n': len(cpu['unzip']), 'params': params})
     return recs
 
 
