@@ -188,7 +188,8 @@ def test_on_silent_is_defined_once():
     assert predictor.SETTINGS['on_silent'].choices == ON_SILENT
     out = subprocess.run(['grep', '-rn', r"('stop', 'hold', 'zero')", 'vibtx_ros'], cwd=REPO,
                          capture_output=True, text=True).stdout.splitlines()
-    assert len(out) == 1 and 'signal/alignment.py' in out[0], out
+    # defined beside the other shared signal settings (numpy-free), alignment re-exports it
+    assert len(out) == 1 and 'signal/shared_settings.py' in out[0], out
 
 
 def test_earlier_names_appear_only_as_aliases():

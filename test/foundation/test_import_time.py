@@ -63,11 +63,14 @@ def test_analysis_commands_import_without_scipy_signal_or_stats():
 def test_seat_predictor_node_declares_its_parameters_before_the_engine():
     # its first log line ("building the model ...") comes after rclpy and the parameter
     # table, before the model code and scipy: the operator sees the node alive in about
-    # half the time (README "Latency, CPU and start-up")
+    # half the time (README "Latency, CPU and start-up"); nor numpy, rosbags or
+    # sensor_msgs (whose classes import numpy) at the module's import (rclpy's parameter
+    # services import numpy when the node is made: the first line still waits for that)
     pytest.importorskip('rclpy')
     probe = ('import sys\nimport vibtx_ros.nodes.seat_predictor\n'
              'print(",".join(m for m in ("scipy", "vibtx_ros.engine.predictor",'
-             ' "vibtx_ros.dynamics", "vibtx_ros.nodes.cdr") if m in sys.modules))')
+             ' "vibtx_ros.dynamics", "vibtx_ros.nodes.cdr", "numpy", "rosbags",'
+             ' "sensor_msgs") if m in sys.modules))')
     out = subprocess.run([sys.executable, '-c', probe], capture_output=True, text=True,
                          timeout=60, check=True).stdout.strip()
     assert out == '', f"imported at the node module's import: {out}"

@@ -5,7 +5,7 @@ The seat predictor's settings: :class:`PredictorParams` and the seat_predictor n
 Apart from the engine (:mod:`vibtx_ros.engine.predictor`) so that the node declares and checks
 its parameters, and ``vibtx predict`` builds its options, before the engine's imports
 (scipy, the model code: about a second of every start). Imports the settings machinery
-and the signal modules that own the shared settings, numpy at most.
+and the signal layer's shared settings (:mod:`vibtx_ros.signal.shared_settings`), no numpy.
 """
 
 from __future__ import annotations
@@ -14,9 +14,9 @@ import math
 
 from vibtx_ros.resources import MODEL_CONFIG
 from vibtx_ros.settings import Setting, Table
-from vibtx_ros.signal.alignment import MAX_GAP_S, MAX_INPUT_RATE_HZ, MAX_LATENCY_S, SILENT_POLICY
-from vibtx_ros.signal.highpass import DC_WINDOW_S
-from vibtx_ros.signal.iso2631 import EXPOSURE_S, FULL_BAND_FS_HZ, MIN_FS_HZ
+from vibtx_ros.signal.shared_settings import (DC_WINDOW_S, EXPOSURE_S, FULL_BAND_FS_HZ,
+                                              MAX_GAP_S, MAX_INPUT_RATE_HZ, MAX_LATENCY_S,
+                                              MIN_FS_HZ, SILENT_POLICY)
 
 __all__ = ['FRAME_ID', 'INCLUDE_GRAVITY', 'INPUT_QOS', 'INPUT_TIMEOUT_S', 'MODEL_CONFIG',
            'NODE_SETTINGS', 'SETTINGS', 'STARTUP_GRACE_S', 'PredictorParams']

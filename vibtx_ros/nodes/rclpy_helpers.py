@@ -29,8 +29,6 @@ from rclpy.qos import (DurabilityPolicy, HistoryPolicy, QoSProfile, ReliabilityP
                        qos_profile_sensor_data)
 
 from vibtx_ros import interrupt
-from vibtx_ros.bagio.codec import split_stamp
-from vibtx_ros.bagio.fields import getter
 from vibtx_ros.errors import VibtxError, excerpt
 from vibtx_ros.engine.health import Diagnostic, unknown_names, value_text
 from vibtx_ros.settings import Setting, SettingError, Table
@@ -116,6 +114,8 @@ def field_getter(msg_type: str, field: str) -> Callable[[object], float]:
     callable
         ``getter(msg) -> float``.
     """
+    from vibtx_ros.bagio.fields import getter  # noqa: PLC0415 -- start-up: bagio.fields
+
     try:
         get = getter(field)
         get(message_class(msg_type)())
@@ -131,6 +131,8 @@ def stamp_to_s(stamp) -> float:
 
 def s_to_stamp(t: float, stamp) -> None:
     """Write time ``t`` (s) into the ``builtin_interfaces/Time`` ``stamp`` in place."""
+    from vibtx_ros.bagio.codec import split_stamp  # noqa: PLC0415 -- start-up: bagio.codec
+
     stamp.sec, stamp.nanosec = split_stamp(t)  # as every message the package writes
 
 

@@ -33,13 +33,12 @@ bag replay (old stamps) and live use (current stamps) the same.
 
 from __future__ import annotations
 
+import math
 import time
 from typing import TYPE_CHECKING
 
-import numpy as np
 from diagnostic_msgs.msg import DiagnosticArray
 from rclpy.node import Node
-from sensor_msgs.msg import Imu
 
 from vibtx_ros.engine.health import (Diagnostic, HealthLog, StallWatch, Status, WindowCounter,
                               exposure_status, input_status, stream_status, values_text)
@@ -58,7 +57,9 @@ if TYPE_CHECKING:
 # The engine (vibtx_ros.engine.predictor: the model code, scipy) and the raw-CDR layer
 # (vibtx_ros.nodes.cdr: rosbags' type store) are imported in _setup, after the parameters
 # are declared and checked and the first line is logged: about a second of every start
-# that an operator then sees explained instead of waiting in silence.
+# that an operator then sees explained instead of waiting in silence. So are numpy and
+# sensor_msgs (whose generated classes import numpy): nothing before the first line
+# imports numpy (the parameter tables are numpy-free, vibtx_ros.signal.shared_settings).
 
 __all__ = ['SeatPredictorNode', 'SeatPredictorWiring', 'main']
 
@@ -174,6 +175,8 @@ class SeatPredictorWiring:
 
     def _make_publishers(self) -> None:
         """Create the prediction (one per prediction topic), exposure and diagnostics ones."""
+        from sensor_msgs.msg import Imu  # noqa: PLC0415 -- start-up: sensor_msgs.msg
+
         self.out_topic = self.resolve_topic_name(self.predictor.output_topic)
         self._topics = prediction_topics(self.predictor.model)   # the first: output_topic
         self._pubs = [self._make_publisher(
@@ -358,7 +361,8 @@ class SeatPredictorWiring:
     def _now(self) -> float:
         """Stamp-clock time: the newest input stamp plus the wall time since it arrived."""
         latest = self.predictor.latest_stamp
-        return latest + (time.monotonic() - self._last_wall) if latest > -np.inf else -np.inf
+        return (latest + (time.monotonic() - self._last_wall) if latest > -math.inf
+                else -math.inf)
 
     def _tick(self):
         # While messages flow, feed() polls; this only catches inputs that all went quiet.

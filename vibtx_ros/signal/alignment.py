@@ -50,33 +50,15 @@ from bisect import bisect_left
 import numpy as np
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.settings import Setting
+from vibtx_ros.signal.shared_settings import (MAX_GAP_S, MAX_INPUT_RATE_HZ, MAX_LATENCY_S,
+                                              ON_SILENT, SILENT_POLICY)
 
 __all__ = ['GRID_TOL', 'MAX_GAP_S', 'MAX_INPUT_RATE_HZ', 'MAX_LATENCY_S', 'ON_SILENT',
            'SILENT_POLICY', 'ceil_index', 'check_positive', 'check_rate', 'floor_index',
            'on_grid_interp', 'value_at']
 
-ON_SILENT = ('stop', 'hold', 'zero')
-"""What a silent channel does
-(:class:`~vibtx_ros.signal.stream_aligner.StreamAligner`'s ``on_silent``)."""
-
-# The alignment settings the predictor and the analysis expose (vibtx_ros.settings).
-MAX_GAP_S = Setting('max_gap_s', 0.05,
-                    'Longest stamp gap bridged by linear interpolation; longer gaps are never '
-                    'bridged (streaming: the stream restarts; offline: the rows inside are '
-                    'invalid)', 's', 0.0, 10.0, runtime=True, aliases=('max_gap',))
-MAX_LATENCY_S = Setting('max_latency_s', 0.25,
-                        'Longest wait for all inputs before an input counts as silent (also '
-                        'the tolerated backwards step of its stamps)', 's', 0.001, 60.0,
-                        runtime=True, aliases=('max_latency',))
-SILENT_POLICY = Setting('on_silent', 'stop',
-                        "What a silent input does: 'stop' (no prediction, ERROR diagnostic "
-                        "naming it), 'hold' (its last value) or 'zero' (treated as zero)",
-                        choices=ON_SILENT, runtime=True)
-MAX_INPUT_RATE_HZ = Setting('max_input_rate_hz', 5000.0,
-                            'Highest expected input rate: sizes the bounded aligner buffers '
-                            '(2 x max_latency_s x max_input_rate_hz + 8 samples per input)',
-                            'Hz', 1.0, 1e6)
+# ON_SILENT and the alignment settings the predictor and the analysis expose are defined in
+# vibtx_ros.signal.shared_settings (without numpy, for the node's start).
 GRID_TOL = 1e-6      # fraction of a grid period within which a stamp is "on" a grid point
 
 

@@ -52,17 +52,12 @@ import math
 import numpy as np
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.settings import Setting
+from vibtx_ros.signal.shared_settings import DC_WINDOW_S, WINDOW_S
 
 __all__ = ['DC_WINDOW_S', 'WINDOW_S', 'DCBlocker', 'highpass', 'response']
 
-#: Default averaging length T, s.
-WINDOW_S = 10.0
-DC_WINDOW_S = Setting('dc_window_s', WINDOW_S,
-                      'Averaging length of the DC blocker on every input channel (and, in '
-                      'the analysis, the measured seat): removes gravity, bias and static '
-                      'loads; 0: off', 's', 0.0, 600.0, aliases=('dc_window',))
-"""The DC blocker setting, shared by the predictor and the analysis."""
+# WINDOW_S (the default averaging length T, s) and the DC blocker setting DC_WINDOW_S are
+# defined in vibtx_ros.signal.shared_settings (without numpy, for the node's start).
 
 
 def _length(fs: float, window_s: float) -> int:

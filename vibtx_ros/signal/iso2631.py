@@ -91,7 +91,8 @@ from dataclasses import asdict, dataclass
 import numpy as np
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.settings import Setting
+from vibtx_ros.signal.shared_settings import (EIGHT_HOURS_S, EXPOSURE_S, FULL_BAND_FS_HZ,
+                                              MIN_FS_HZ)
 
 __all__ = [
     'EXPOSURE_S',
@@ -118,13 +119,8 @@ EAV_A8 = 0.5          #: exposure action value, A(8), m/s^2 (2002/44/EC art. 3)
 ELV_A8 = 1.15         #: exposure limit value, A(8), m/s^2
 EAV_VDV8 = 9.1        #: exposure action value, VDV(8), m/s^1.75
 ELV_VDV8 = 21.0       #: exposure limit value, VDV(8), m/s^1.75
-EIGHT_HOURS_S = 8 * 3600.0
-MIN_FS_HZ = 100.0     #: lowest sample rate of the weighting, Hz (upper band limit fs / 2)
-FULL_BAND_FS_HZ = 200.0  #: from this rate the 100 Hz band-limiting low-pass is a digital section
-EXPOSURE_S = Setting('exposure_s', EIGHT_HOURS_S,
-                     'Daily exposure duration of the A(8) and VDV(8) projections', 's',
-                     1.0, 86400.0, runtime=True, aliases=('exposure_time',))
-"""The exposure duration setting, shared by the predictor, the analysis and ``vibtx whatif``."""
+# EIGHT_HOURS_S, MIN_FS_HZ, FULL_BAND_FS_HZ and the exposure duration setting EXPOSURE_S are
+# defined in vibtx_ros.signal.shared_settings (without numpy, for the node's start).
 _PIECE = 1 << 16      # samples per running-r.m.s. step inside one update
 
 
