@@ -416,14 +416,14 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
         return None  # a frame_id without its terminator
 
     values = np.empty((n, cols.size))
-    for j, c in enumerate(cols.tolist()):
-        values[:, j] = col(base + 8 * c, order + 'f8')
+    for j, c in enumerate(cols.tolist()):   # 8 plain bytes a value: copied whole, then read
+        values[:, j] = np.ascontiguousarray(col(base + 8 * c, _V8)).view(order + 'f8')
     stamps = (head[:, 1].view(order + 'i4').astype(np.float64)
               + head[:, 2].astype(np.float64) * 1e-9)
     return np.ones(n, dtype=bool), stamps, values
 
 
-_V16 = np.dtype('V16')  # _uniform's header copy (a sliding() view key)
+_V8, _V16 = np.dtype('V8'), np.dtype('V16')  # _uniform's copies (sliding() view keys)
 
 
 def join(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
