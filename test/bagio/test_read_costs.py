@@ -148,3 +148,21 @@ def test_many_channels_long_message_indexes_read_as_foxglove(tmp_path):
     got = [m for b in walker if isinstance(b, Batch) for m in b.messages()]
     assert walker.complete and not walker.skipped and not walker.error
     assert [(m.channel_id, m.sequence, m.log_time, m.publish_time, m.data) for m in got] == want
+
+
+def test_a_definition_is_parsed_once_per_process(monkeypatch):
+    from vibtx_ros.bagio import codec
+
+    calls = []
+    real = codec.get_types_from_msg
+    monkeypatch.setattr(codec, 'get_types_from_msg',
+                        lambda text, name: calls.append(name) or real(text, name))
+    text = 'float64 x\nfloat64 y_parsed_once\n'  # a text no other test parses
+    stores = [empty_store(), get_typestore(Stores.EMPTY)]
+    for store in stores:
+        assert codec.add_definition(store, 'pkg/msg/Once', 'ros2msg', text) == ''
+        assert [n for n, _ in store.fielddefs['pkg/msg/Once'][1]] == ['x', 'y_parsed_once']
+    assert calls == ['pkg/msg/Once']
+    # a text that does not parse says why, each time (errors are not cached as types)
+    for store in stores:
+        assert codec.add_definition(store, 'pkg/msg/Bad', 'ros2msg', 'float64[ x\n')

@@ -37,6 +37,7 @@ exact float value).
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -144,6 +145,12 @@ def add_definition(typestore, name: str, encoding: str, text: str) -> str:
     str
         ``''`` when registered (or nothing to register), else why the text could
         not be parsed (the caller's definition, if any, stays in force).
+
+    Notes
+    -----
+    Each text is parsed once per process (the parse is rosbags' PEG parser, 5 ms a
+    type): reading several bags of one recorder, or one bag again, registers the parsed
+    types it already has.
     """
     if not text:
         return ''
@@ -153,14 +160,26 @@ def add_definition(typestore, name: str, encoding: str, text: str) -> str:
             parts = [p.split('\n', 1)[1] for p in text.split(sep)[1:]] \
                 if text.startswith(f'{sep}IDL: ') else [text]
             for part in parts:
-                typestore.register(get_types_from_idl(part))
+                typestore.register(_idl_types(part))
         elif encoding in ('ros2msg', 'msg', ''):
-            typestore.register(get_types_from_msg(text, name))
+            typestore.register(_msg_types(text, name))
         else:
             return f'schema encoding {encoding!r} is not ros2msg or ros2idl'
     except Exception as exc:  # noqa: BLE001 - the parser's errors are of many types
         return f'{type(exc).__name__}: {exc}'.splitlines()[0][:200]
     return ''
+
+
+@functools.lru_cache(maxsize=256)
+def _msg_types(text: str, name: str):
+    """Parse a ``.msg`` definition once per process (bags of one recorder repeat theirs)."""
+    return get_types_from_msg(text, name)
+
+
+@functools.lru_cache(maxsize=256)
+def _idl_types(text: str):
+    """Parse an IDL definition once per process."""
+    return get_types_from_idl(text)
 
 
 # --------------------------------------------------------------------------- stamps
