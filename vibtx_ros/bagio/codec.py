@@ -37,6 +37,7 @@ exact float value).
 
 from __future__ import annotations
 
+import functools
 import math
 import struct
 from collections.abc import Iterable, Iterator, Mapping, Sequence
@@ -144,6 +145,12 @@ def add_definition(typestore, name: str, encoding: str, text: str) -> str:
     str
         ``''`` when registered (or nothing to register), else why the text could
         not be parsed (the caller's definition, if any, stays in force).
+
+    Notes
+    -----
+    Each text is parsed once per process (the parse is rosbags' PEG parser, 5 ms a
+    type): reading several bags of one recorder, or one bag again, registers the parsed
+    types it already has.
     """
     if not text:
         return ''
@@ -153,14 +160,26 @@ def add_definition(typestore, name: str, encoding: str, text: str) -> str:
             parts = [p.split('\n', 1)[1] for p in text.split(sep)[1:]] \
                 if text.startswith(f'{sep}IDL: ') else [text]
             for part in parts:
-                typestore.register(get_types_from_idl(part))
+                typestore.register(_idl_types(part))
         elif encoding in ('ros2msg', 'msg', ''):
-            typestore.register(get_types_from_msg(text, name))
+            typestore.register(_msg_types(text, name))
         else:
             return f'schema encoding {encoding!r} is not ros2msg or ros2idl'
     except Exception as exc:  # noqa: BLE001 - the parser's errors are of many types
         return f'{type(exc).__name__}: {exc}'.splitlines()[0][:200]
     return ''
+
+
+@functools.lru_cache(maxsize=256)
+def _msg_types(text: str, name: str):
+    """Parse a ``.msg`` definition once per process (bags of one recorder repeat theirs)."""
+    return get_types_from_msg(text, name)
+
+
+@functools.lru_cache(maxsize=256)
+def _idl_types(text: str):
+    """Parse an IDL definition once per process."""
+    return get_types_from_idl(text)
 
 
 # --------------------------------------------------------------------------- stamps
@@ -170,8 +189,15 @@ def ns_to_s(ns) -> np.ndarray:
     """Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps."""
     ns = np.asarray(ns, dtype=np.int64)
     sec = ns // 1_000_000_000  # floor, as divmod; a division by a constant is 2x cheaper
-    nsec = ns - sec * 1_000_000_000  # exact: in [0, 1e9) (int64 wraps, the result fits)
-    return sec.astype(np.float64) + nsec.astype(np.float64) * 1e-9
+    if not ns.ndim:
+        return sec.astype(np.float64) + (ns - sec * 1_000_000_000).astype(np.float64) * 1e-9
+    nsec = np.multiply(sec, 1_000_000_000)
+    np.subtract(ns, nsec, out=nsec)  # exact: in [0, 1e9) (int64 wraps, the result fits)
+    out = sec.astype(np.float64)  # in place from here: the same operations, fewer arrays
+    frac = nsec.astype(np.float64)
+    frac *= 1e-9
+    out += frac
+    return out
 
 
 def split_stamp(t: float) -> tuple[int, int]:
@@ -409,14 +435,14 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
         return None  # a frame_id without its terminator
 
     values = np.empty((n, cols.size))
-    for j, c in enumerate(cols.tolist()):
-        values[:, j] = col(base + 8 * c, order + 'f8')
+    for j, c in enumerate(cols.tolist()):   # 8 plain bytes a value: copied whole, then read
+        values[:, j] = np.ascontiguousarray(col(base + 8 * c, _V8)).view(order + 'f8')
     stamps = (head[:, 1].view(order + 'i4').astype(np.float64)
               + head[:, 2].astype(np.float64) * 1e-9)
     return np.ones(n, dtype=bool), stamps, values
 
 
-_V16 = np.dtype('V16')  # _uniform's header copy (a sliding() view key)
+_V8, _V16 = np.dtype('V8'), np.dtype('V16')  # _uniform's copies (sliding() view keys)
 
 
 def join(raws: Sequence[bytes]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
