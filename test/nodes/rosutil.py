@@ -13,6 +13,7 @@ import numpy as np
 import rclpy
 from diagnostic_msgs.msg import DiagnosticArray
 from geometry_msgs.msg import WrenchStamped
+from rclpy.executors import TimeoutObject
 from rclpy.qos import QoSProfile, ReliabilityPolicy, qos_profile_sensor_data
 from sensor_msgs.msg import Imu
 
@@ -40,6 +41,7 @@ class Probe:
         self.node = rclpy.create_node(name, context=self.context, namespace=namespace)
         self.executor = rclpy.executors.SingleThreadedExecutor(context=self.context)
         self.executor.add_node(self.node)
+        self._timeout = TimeoutObject(0.0)   # the one every wait of this probe is given
         self.pubs = {}
         self._msgs = {}       # (topic, type, fields) -> the message send() reuses
         # reliable: a KEEP_LAST writer overwrites unacknowledged samples past its depth,
@@ -79,6 +81,24 @@ class Probe:
             self.pubs[key] = self.node.create_publisher(cls, topic, self.input_qos)
         return self.pubs[key]
 
+    def _spin_once(self, timeout_s: float) -> None:
+        """
+        Run one ready callback, waiting at most ``timeout_s`` for one.
+
+        Always with the same timeout object, its value set for this call: rclpy's executor
+        runs a wait's ready callbacks one per ``spin_once`` and keeps the others for the
+        next call only if its arguments are the same. A float unlike the call before's
+        (``spin``'s shrinking last wait; ``spin``, ``spin_ready`` and ``spin_until`` one
+        after the other) made a new wait whose first ready callback ran: the predictions'
+        (the first listener) while they queued up. The other listeners starved: 3
+        /diagnostics taken in 15 s under a load of 7, the newest 24 s older than the node's,
+        while an independent listener had every one within 18 ms
+        (test_seat_predictor_health's wrong-type phases, 3 runs in 6 failed). Now every
+        ready callback of a wait runs before the next wait.
+        """
+        self._timeout.timeout = max(0.0, timeout_s)
+        self.executor.spin_once(timeout_sec=self._timeout)
+
     def spin(self, seconds=0.0):
         """
         Handle callbacks for ``seconds`` (at least one pass), as fast as they come.
@@ -86,13 +106,12 @@ class Probe:
         Each wait returns as soon as a callback is ready; with none, it wakes every 50 ms
         (never past ``seconds``). Waits of 0.5 ms kept 72 % of a core busy while idle
         (measured: 1.44 s CPU in 2 s idle), of 5 ms 12 % (0.25 s): CPU the node under test
-        and the other xdist worker need. Not one wait to the end: the executor keeps its
-        ready callbacks between calls with the same timeout only, and a new timeout per
-        call rebuilt the wait set for every message of a burst.
+        and the other xdist worker need. The ready callbacks of a wait all run before the
+        next wait (:meth:`_spin_once`).
         """
         end = time.monotonic() + seconds
         while True:
-            self.executor.spin_once(timeout_sec=min(0.05, max(0.0, end - time.monotonic())))
+            self._spin_once(min(0.05, end - time.monotonic()))
             if time.monotonic() >= end:
                 break
 
@@ -107,14 +126,14 @@ class Probe:
         end = time.monotonic() + max_s
         while time.monotonic() < end:
             before = self._taken
-            self.executor.spin_once(timeout_sec=0.0)
+            self._spin_once(0.0)
             if self._taken == before:
                 break
 
     def spin_until(self, pred, timeout):
         end = time.monotonic() + timeout
         while time.monotonic() < end:
-            self.executor.spin_once(timeout_sec=0.02)
+            self._spin_once(0.02)
             if pred():
                 return True
         return bool(pred())

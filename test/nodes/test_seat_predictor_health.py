@@ -235,8 +235,10 @@ def _wrong_type_error_clears_when_its_publisher_leaves(probe, p, t):
         if any(lvl == ERROR and m.startswith(named) for lvl, m in seen):
             break
     # seen 6 times in 12 runs under a load of 5-6 (none in 11 at a load of 3-4): no status
-    # stamped after `since` came in 15 s, the last one from seconds before; cause not
-    # known yet: say whether the node lives and how long before `since` its statuses stop
+    # stamped after `since` came in 15 s. The node published every 0.25 s all along (an
+    # independent listener had them); the probe's predictions listener starved its
+    # /diagnostics one (rosutil.Probe._spin_once). Say whether the node lives and how far
+    # behind `since` the newest status taken is
     assert any(lvl == ERROR and m.startswith(named) for lvl, m in seen), (
         seen[-6:], p.poll(), len(probe.diagnostics), since - _stamp(probe.diagnostics[-1]))
     other.node.destroy_publisher(wrong)
