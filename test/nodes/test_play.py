@@ -107,9 +107,11 @@ def test_played_bag_gives_the_predictions_of_vibtx_predict(procs, tmp_path):
         code, out, err = _finish(p)
         assert code == 0, err
         assert 'subscribers: /front_wheel/accel 1, /rear_wheel/accel 1, /hitch/wrench 1' in err
-        last = -1
-        while len(probe.seat) != last:   # until the predictions stop coming
-            last = len(probe.seat)
+        last = None
+        # until the predictions stop coming on both topics (under coverage and load the
+        # floor's came 89 short when only the seat's were waited for)
+        while (len(probe.seat), len(probe.floor)) != last:
+            last = (len(probe.seat), len(probe.floor))
             probe.spin(1.0)
         wall = time.monotonic() - t0
         stream = probe.diag_status('seat_predictor: stream')
