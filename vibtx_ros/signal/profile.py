@@ -218,10 +218,10 @@ class SineProfile:
                   \qquad \theta_i = 2\pi n_i x + \varphi_i
 
         Uniformly spaced positions (``x = x_0 + j dx``, the usual ``x_0 + v t``)
-        are evaluated as complex matrix products
+        are evaluated as matrix products
         :math:`\mathrm{Re} \sum_i e^{i k_i m\,dx} \cdot A_i e^{i\theta_i(x_b)}`
-        over blocks starting at ``x_b``, with no recurrence (no drift); other
-        positions directly.
+        over blocks starting at ``x_b`` (one real product of the cosines and sines),
+        with no recurrence (no drift); other positions directly.
 
         Parameters
         ----------
@@ -267,18 +267,32 @@ class SineProfile:
         if not np.abs(x - grid).max() <= 1e-14 * np.abs(x).max() + 1e-300:
             return None
         k = 2 * np.pi * self.n_cpm
-        rot = np.exp(1j * np.multiply.outer(dx * np.arange(_BLOCK), k))   # (B, N)
-        weights = np.stack([np.ones_like(k), 1j * k, -k * k]).astype(complex)  # (3, N)
+        n = k.size
+        # Re(e^{i k m dx} q) = cos(k m dx) Re q - sin(k m dx) Im q: one real product of
+        # [cos, -sin] (B, 2N) with [Re q; Im q] (2N, 3 J), half the work of the complex one
+        mk = np.multiply.outer(dx * np.arange(_BLOCK), k)
+        rot = np.hstack([np.cos(mk), -np.sin(mk)])                             # (B, 2N)
         n_blk = -(-m // _BLOCK)
         out = np.empty((3, n_blk * _BLOCK))
-        per = max(1, _CHUNK // (3 * max(1, k.size)))
+        # memory: q is 6 J N <= _CHUNK doubles (16 MB), th, c, s J N each (8 MB), the
+        # product 3 J _BLOCK: 35 MB at most with the output (measured, 1000 components)
+        per = max(1, _CHUNK // (6 * max(1, n)))
+        a = self.amplitude_m[:, None]
+        ak, akk = a * k[:, None], a * (k * k)[:, None]
         for j0 in range(0, n_blk, per):
             js = np.arange(j0, min(n_blk, j0 + per))
             xb = x[0] + dx * _BLOCK * js
-            ph = self.amplitude_m * np.exp(1j * (np.multiply.outer(xb, k) + self.phase_rad))
-            q = (ph[None, :, :] * weights[:, None, :]).reshape(-1, k.size).T   # (N, 3 J)
-            r = (rot @ q).real.reshape(_BLOCK, 3, js.size)                       # (B, 3, J)
+            th = np.multiply.outer(k, xb) + self.phase_rad[:, None]              # (N, J)
+            c, s = np.cos(th), np.sin(th)
+            # A e^{i th} times 1, i k, -k^2 (z, z', z''): real parts, then imaginary parts
+            q = np.empty((2, n, 3, js.size))
+            for row, (w, f) in enumerate(((a, c), (-ak, s), (-akk, c))):
+                np.multiply(w, f, out=q[0, :, row])
+            for row, (w, f) in enumerate(((a, s), (ak, c), (-akk, s))):
+                np.multiply(w, f, out=q[1, :, row])
+            r = (rot @ q.reshape(2 * n, -1)).reshape(_BLOCK, 3, js.size)            # (B, 3, J)
             out[:, js[0] * _BLOCK:(js[-1] + 1) * _BLOCK] = r.transpose(1, 2, 0).reshape(3, -1)
+            del th, c, s, q, r  # before the next chunk's are made
         return out[:, :m]
 
     def z(self, x_m) -> np.ndarray:

@@ -226,41 +226,66 @@ def _march_dense(Phi, G0, G1, W, x0, every: int, C_out) -> np.ndarray:
     return out
 
 
-def _march_modal(md: ModalFOH, W, x0, every: int, C_out, chunk: int = 2048) -> np.ndarray:
+#: Steps per span of the modal march: each mode's recursion runs over a span in one call.
+MODAL_SPAN = 32768
+#: Modes x steps per group of the modal march. Memory: the real products (2 G x span
+#: doubles) and the modes' states (G x span complex) are 32 bytes per element, the kept
+#: columns 32 / every more: 21 MB at every = 4; the inputs 16 n_w x span bytes (4.7 MB
+#: at n_w = 9); 29 MB at most in all with the output for the trailed machine (measured).
+MODAL_ELEMENTS = 2 ** 19
+
+
+def _march_modal(md: ModalFOH, W, x0, every: int, C_out, span: int = MODAL_SPAN,
+                 elements: int = MODAL_ELEMENTS) -> np.ndarray:
     """
     Return the same outputs, marching in modal coordinates (one recursion per mode).
 
-    ``z_{k+1} = E z_k + q_k`` is run by :func:`scipy.signal.lfilter` per mode
-    over chunks of steps (bounded memory), carrying each mode's state.
+    ``z_{k+1} = E z_k + q_k`` is run by :func:`scipy.signal.lfilter` per mode over spans
+    of ``span`` steps, carrying each mode's state, for groups of modes at a time (at most
+    ``elements`` modes x steps each: bounded memory, see :data:`MODAL_ELEMENTS`). The
+    complex products are taken as real ones: ``[Re q; Im q] = [[Re P0, Re P1];
+    [Im P0, Im P1]] [w_k; w_{k+1}]`` and ``Re(C V z) = [Re CV, -Im CV] [Re z; Im z]``.
     """
     n_steps = W.shape[1] - 1
     blocks = [(rows, C @ md.V) for rows, C in _blocks(C_out)]
     z = md.Vinv @ np.asarray(x0, dtype=complex)
-    out = np.empty((sum(Ct.shape[0] for _, Ct in blocks), n_steps // every + 1))
+    out = np.zeros((sum(Ct.shape[0] for _, Ct in blocks), n_steps // every + 1))
     for rows, Ct in blocks:
         out[rows, 0] = (Ct @ z).real
     E = md.E
-    chunk = max(every, chunk - chunk % every)
+    span = max(every, span - span % every)
+    group = max(1, elements // span)
+    groups = [slice(g, min(g + group, E.size)) for g in range(0, E.size, group)]
+    P = [np.block([[md.P0[g].real, md.P1[g].real], [md.P0[g].imag, md.P1[g].imag]])
+         for g in groups]
+    Cg = [[(rows, np.hstack([Ct[:, g].real, -Ct[:, g].imag])) for rows, Ct in blocks]
+          for g in groups]
     den = np.zeros((E.size, 2), dtype=complex)
     den[:, 0] = 1.0
     den[:, 1] = -E
     one = np.ones(1)
-    for a in range(0, n_steps, chunk):
-        b = min(a + chunk, n_steps)
-        Q = md.P0 @ W[:, a:b] + md.P1 @ W[:, a + 1:b + 1]
-        Z = np.empty_like(Q)
-        for i in range(E.size):
-            if E[i] == 0:
-                Z[i] = Q[i]
-            else:
-                Z[i], _ = lfilter(one, den[i], Q[i], zi=E[i:i + 1] * z[i])
-        z = Z[:, -1].copy()
+    for a in range(0, n_steps, span):
+        b = min(a + span, n_steps)
+        Wab = np.vstack([W[:, a:b], W[:, a + 1:b + 1]])
         cols = np.arange(a + 1, b + 1)
         keep = cols % every == 0
-        if keep.any():
-            idx = cols[keep] // every
-            for rows, Ct in blocks:
-                out[rows, idx] = (Ct @ Z[:, keep]).real
+        idx = cols[keep] // every  # consecutive
+        at = slice(idx[0], idx[-1] + 1) if idx.size else None
+        for g, Pg, Cgg in zip(groups, P, Cg, strict=True):
+            R = Pg @ Wab
+            Z = np.empty((R.shape[0] // 2, b - a), dtype=complex)
+            Z.real, Z.imag = R[:Z.shape[0]], R[Z.shape[0]:]
+            for j, i in enumerate(range(g.start, g.stop)):
+                if E[i] != 0:
+                    Z[j], _ = lfilter(one, den[i], Z[j], zi=E[i:i + 1] * z[i])
+            z[g] = Z[:, -1]
+            if at is not None:
+                Zk = Z[:, keep]
+                Zri = np.concatenate([Zk.real, Zk.imag])
+                for rows, C in Cgg:
+                    out[rows, at] += C @ Zri
+                del Zk, Zri
+            del R, Z  # before the next group's are made
     return out
 
 
