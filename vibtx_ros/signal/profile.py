@@ -268,30 +268,29 @@ class SineProfile:
             return None
         k = 2 * np.pi * self.n_cpm
         n = k.size
-        # Re(e^{i k m dx} q) = cos(k m dx) Re q - sin(k m dx) Im q: one real product of
-        # [cos, -sin] (B, 2N) with [Re q; Im q] (2N, 3 J), half the work of the complex one
-        mk = np.multiply.outer(dx * np.arange(_BLOCK), k)
-        rot = np.hstack([np.cos(mk), -np.sin(mk)])                             # (B, 2N)
+        # Re(q e^{i k m dx}) = Re q cos(k m dx) - Im q sin(k m dx): one real product of
+        # [Re q, Im q] (3 J, 2N) with [cos; -sin] (2N, B), half the work of the complex one
+        mk = np.multiply.outer(k, dx * np.arange(_BLOCK))
+        rot = np.vstack([np.cos(mk), -np.sin(mk)])                             # (2N, B)
         n_blk = -(-m // _BLOCK)
         out = np.empty((3, n_blk * _BLOCK))
         # memory: q is 6 J N <= _CHUNK doubles (16 MB), th, c, s J N each (8 MB), the
         # product 3 J _BLOCK: 35 MB at most with the output (measured, 1000 components)
         per = max(1, _CHUNK // (6 * max(1, n)))
-        a = self.amplitude_m[:, None]
-        ak, akk = a * k[:, None], a * (k * k)[:, None]
+        a = self.amplitude_m
+        ak, akk = a * k, a * k * k
         for j0 in range(0, n_blk, per):
             js = np.arange(j0, min(n_blk, j0 + per))
             xb = x[0] + dx * _BLOCK * js
-            th = np.multiply.outer(k, xb) + self.phase_rad[:, None]              # (N, J)
+            th = np.multiply.outer(xb, k) + self.phase_rad                       # (J, N)
             c, s = np.cos(th), np.sin(th)
-            # A e^{i th} times 1, i k, -k^2 (z, z', z''): real parts, then imaginary parts
-            q = np.empty((2, n, 3, js.size))
-            for row, (w, f) in enumerate(((a, c), (-ak, s), (-akk, c))):
-                np.multiply(w, f, out=q[0, :, row])
-            for row, (w, f) in enumerate(((a, s), (ak, c), (-akk, s))):
-                np.multiply(w, f, out=q[1, :, row])
-            r = (rot @ q.reshape(2 * n, -1)).reshape(_BLOCK, 3, js.size)            # (B, 3, J)
-            out[:, js[0] * _BLOCK:(js[-1] + 1) * _BLOCK] = r.transpose(1, 2, 0).reshape(3, -1)
+            # A e^{i th} times 1, i k, -k^2 (z, z', z''): real and imaginary parts
+            q = np.empty((3, js.size, 2, n))
+            for row, (w, f) in enumerate(((a, c), (a, s), (-ak, s), (ak, c), (-akk, c),
+                                          (-akk, s))):
+                np.multiply(w, f, out=q[row // 2, :, row % 2])
+            r = q.reshape(3 * js.size, 2 * n) @ rot                              # (3 J, B)
+            out[:, js[0] * _BLOCK:(js[-1] + 1) * _BLOCK] = r.reshape(3, -1)
             del th, c, s, q, r  # before the next chunk's are made
         return out[:, :m]
 
