@@ -209,20 +209,60 @@ def _blocks(C_out) -> list[tuple[slice, np.ndarray]]:
     return [(rows, C) for rows, C in out if C.shape[0]]
 
 
-def _march_dense(Phi, G0, G1, W, x0, every: int, C_out) -> np.ndarray:
-    """Return C_out x at every ``every``-th step of x_{k+1} = Phi x_k + G0 w_k + G1 w_{k+1}."""
+#: Steps per block of the dense march (a multiple of the output step is used).
+DENSE_BLOCK = 32
+#: Blocks per chunk of the dense march. Memory: the inputs' terms of a chunk (n_s x 16384
+#: steps), one product's temporary and their block layout, 3 x 8 n_s x 16384 bytes: 3 MB at
+#: 8 states, 19 MB at :data:`DENSE_MAX_STATES`.
+DENSE_CHUNK = 512
+
+
+def _march_dense(Phi, G0, G1, W, x0, every: int, C_out, block: int = DENSE_BLOCK,
+                 chunk: int = DENSE_CHUNK) -> np.ndarray:
+    r"""
+    Return C_out x at every ``every``-th step of x_{k+1} = Phi x_k + G0 w_k + G1 w_{k+1}.
+
+    By blocks of ``b`` steps (a multiple of ``every``) from each block's first state
+    :math:`x_s`: :math:`x_{s+m} = \Phi^m x_s + \sum_{j<m} \Phi^{m-1-j} q_{s+j}`, the sums
+    for every kept ``m`` of all the blocks of a chunk one matrix product, the block starts
+    a recursion by :math:`\Phi^b` (no step-by-step loop).
+    """
     n_steps = W.shape[1] - 1
-    Q = G0 @ W[:, :-1] + G1 @ W[:, 1:]
+    ns = Phi.shape[0]
+    b = max(every, block - block % every)
+    kept = np.arange(every, b + 1, every)                    # offsets kept in a block
+    pw = [np.eye(ns)]
+    for _ in range(b):
+        pw.append(Phi @ pw[-1])
+    T = np.zeros((kept.size * ns, b * ns))                    # sums of the kept offsets
+    for r, m in enumerate(kept):
+        for j in range(m):
+            T[r * ns:(r + 1) * ns, j * ns:(j + 1) * ns] = pw[m - 1 - j]
+    Pk = np.vstack([pw[m] for m in kept])                     # Phi^m of the kept offsets
     blocks = _blocks(C_out)
-    out = np.empty((sum(C.shape[0] for _, C in blocks), n_steps // every + 1))
+    n_out = n_steps // every + 1
+    out = np.empty((sum(C.shape[0] for _, C in blocks), n_out))
     x = np.array(x0, dtype=float)
     for rows, C in blocks:
         out[rows, 0] = C @ x
-    for k in range(n_steps):
-        x = Phi @ x + Q[:, k]
-        if (k + 1) % every == 0:
-            for rows, C in blocks:
-                out[rows, (k + 1) // every] = C @ x
+    col = 1
+    for a in range(0, n_steps, b * chunk):
+        e = min(a + b * chunk, n_steps)
+        nb = -(-(e - a) // b)
+        Q = np.zeros((ns, nb * b))  # steps past the end are zero: they change no kept state
+        np.matmul(G0, W[:, a:e], out=Q[:, :e - a])
+        Q[:, :e - a] += G1 @ W[:, a + 1:e + 1]
+        L = T @ Q.reshape(ns, nb, b).transpose(2, 0, 1).reshape(b * ns, nb)
+        del Q
+        starts = np.empty((ns, nb))
+        for i in range(nb):
+            starts[:, i] = x
+            x = pw[b] @ x + L[-ns:, i]
+        X = (Pk @ starts + L).reshape(kept.size, ns, nb).transpose(1, 2, 0).reshape(ns, -1)
+        n = min(X.shape[1], n_out - col)
+        for rows, C in blocks:
+            out[rows, col:col + n] = C @ X[:, :n]
+        col += n
     return out
 
 

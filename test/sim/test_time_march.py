@@ -1,11 +1,13 @@
 # SPDX-License-Identifier: Apache-2.0
 """
-The modal time march over spans and groups of modes, against its definition step by step.
+The dense and modal time marches over blocks and chunks, against their definitions step by step.
 
-Truth: the recursion ``z_{k+1} = E z_k + P0 w_k + P1 w_{k+1}``, ``y = Re(C V z)`` at every
-``every``-th step, run here one step at a time for all modes (complex arithmetic, no
-filter, no chunks), on a random stable modal system; :func:`_march_modal` runs it by
-:func:`scipy.signal.lfilter` per mode over spans, for groups of modes, with real products.
+Truth: the recursions ``x_{k+1} = Phi x_k + G0 w_k + G1 w_{k+1}``, ``y = C x``, and
+``z_{k+1} = E z_k + P0 w_k + P1 w_{k+1}``, ``y = Re(C V z)``, at every ``every``-th step,
+run here one step at a time (no blocks, no filter, no chunks) on random stable systems;
+:func:`_march_dense` runs its recursion by blocks of steps (matrix powers, one product per
+chunk), :func:`_march_modal` by :func:`scipy.signal.lfilter` per mode over spans, for
+groups of modes, with real products.
 """
 
 from __future__ import annotations
@@ -14,7 +16,7 @@ import numpy as np
 import pytest
 
 from vibtx_ros.dynamics.state_space import ModalFOH
-from vibtx_ros.sim.time_integration import _march_modal
+from vibtx_ros.sim.time_integration import _march_dense, _march_modal
 
 
 def _system(rng, n_modes=37, n_states=30, n_w=5):
@@ -58,4 +60,30 @@ def test_modal_march_equals_the_recursion_step_by_step(span, elements):
     want = _step_by_step(md, W, x0, every, C_out)
     assert got.shape == want.shape == (9, n_steps // every + 1)
     for g, w in zip(got, want, strict=True):  # each output row to 1e-12 of its own scale
+        np.testing.assert_allclose(g, w, rtol=0, atol=1e-12 * np.abs(w).max())
+
+
+@pytest.mark.parametrize(('n_steps', 'every', 'kw'), [
+    (5003, 4, {}), (5003, 4, {'block': 8, 'chunk': 7}), (1000, 3, {'block': 10, 'chunk': 5}),
+    (3, 4, {}), (130, 1, {})])
+def test_dense_march_equals_the_recursion_step_by_step(n_steps, every, kw):
+    """Ragged last block and chunk, a block not a multiple of ``every``, fewer steps than one."""
+    rng = np.random.default_rng(26)
+    ns, nw = 8, 6
+    A = rng.standard_normal((ns, ns))
+    Phi = A * (0.995 / np.abs(np.linalg.eigvals(A)).max())  # stable, slowly decaying
+    G0, G1 = rng.standard_normal((ns, nw)), rng.standard_normal((ns, nw))
+    W, x0 = rng.standard_normal((nw, n_steps + 1)), rng.standard_normal(ns)
+    C_out = (rng.standard_normal((3, ns)), np.zeros((0, ns)), rng.standard_normal((2, ns)))
+    got = _march_dense(Phi, G0, G1, W, x0, every, C_out, **kw)
+    C = np.vstack(C_out)
+    want = np.empty((C.shape[0], n_steps // every + 1))
+    x = x0.copy()
+    want[:, 0] = C @ x
+    for k in range(n_steps):
+        x = Phi @ x + G0 @ W[:, k] + G1 @ W[:, k + 1]
+        if (k + 1) % every == 0:
+            want[:, (k + 1) // every] = C @ x
+    assert got.shape == want.shape
+    for g, w in zip(got, want, strict=True):
         np.testing.assert_allclose(g, w, rtol=0, atol=1e-12 * np.abs(w).max())
