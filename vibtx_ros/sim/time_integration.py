@@ -213,7 +213,7 @@ def _blocks(C_out) -> list[tuple[slice, np.ndarray]]:
 DENSE_BLOCK = 32
 #: Blocks per chunk of the dense march. Memory: the inputs' terms of a chunk (n_s x 16384
 #: steps), one product's temporary and their block layout, 3 x 8 n_s x 16384 bytes: 3 MB at
-#: 8 states, 19 MB at :data:`DENSE_MAX_STATES`.
+#: 8 states, 19 MB at :data:`DENSE_MAX_STATES` (4 and 24 MB at most in all, measured).
 DENSE_CHUNK = 512
 
 
