@@ -25,7 +25,7 @@ from pathlib import Path
 
 
 def _targets(root: Path) -> list[Path]:
-    """The test modules, conftests and plugin files pytest rewrites (setup.cfg's patterns)."""
+    """List the test modules, conftests and plugin files pytest rewrites (setup.cfg's patterns)."""
     tests = root / 'test'
     files = [*tests.rglob('test_*.py'), *tests.rglob('conftest.py'), tests / 'budget_plugin.py']
     for dist in metadata.distributions():
@@ -51,6 +51,7 @@ def _one(fn: Path) -> bool:
 
 
 def main() -> int:
+    """Write the cache of every target that has none current; exit 0 whatever happens."""
     try:
         from _pytest.assertion import rewrite as rw  # noqa: PLC0415, F401 -- optional: pytest
         needed = (rw._rewrite_test, rw._write_pyc, rw._read_pyc, rw.get_cache_dir,
