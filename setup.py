@@ -57,7 +57,7 @@ setup(
         'test': [
             'pytest>=7',
             'pytest-timeout',
-            'pytest-xdist',  # the suite runs on 2 workers (.ci/test)
+            'pytest-xdist',  # the suite runs on a worker per core plus one (.ci/test)
             'pytest-cov',
             'hypothesis',
             'ruff',
