@@ -20,7 +20,7 @@ from scipy.stats import norm
 from vibtx_ros import bagio
 from vibtx_ros.analysis import (AnalysisParams, ExposureComparison, SeatExposure,
                                 TimeComparison, analyze_bag, analyze_streams)
-from vibtx_ros.analysis.exposure import ExposureErrors
+from vibtx_ros.analysis.exposure import ExposureErrors, time_domain
 from vibtx_ros.analysis.seat_levels import SeatBand
 from vibtx_ros.analysis.grid import GridSummary, TopicCounts
 from vibtx_ros.analysis.prediction import PredictionSummary
@@ -388,3 +388,25 @@ def test_mimo_summary_writes_report_json_rows_as_they_were():
                     rows, True)
     assert s.report_dict() == {'bands': rows, 'trusted': True}
     assert list(s.report_dict()) == ['bands', 'trusted']
+
+
+@pytest.mark.parametrize('runs', [1, 2])
+@pytest.mark.parametrize('dead', ['measured', 'predicted'])
+def test_a_flat_signal_has_no_level_ratio_rather_than_an_infinite_one(dead, runs):
+    # A dead seat (or a zero prediction) has no r.m.s. to compare: every ratio in dB is
+    # NaN (no measurement), never -inf or +inf, and the live side keeps its own level.
+    fs = 100.0
+    t = np.arange(int(20 * fs)) / fs
+    live = np.sin(2 * np.pi * 3.0 * t)
+    flat = np.full_like(t, -3.3)      # one value: its mean's removal leaves 9e-16 of rounding
+    ym, yp = (flat, live) if dead == 'measured' else (live, flat)
+    ok = np.ones(t.size, bool)
+    ok[900:1000] = runs == 1                          # two runs: a gap of 1 s
+    td = time_domain(t, ym, yp, ok, fs, AnalysisParams())
+    assert td.time.runs == runs
+    assert math.isnan(td.time.rms_ratio_db) and math.isnan(td.time.correlation)
+    assert (td.time.rms_measured, td.time.rms_predicted)[dead == 'measured'] == pytest.approx(
+        math.sqrt(0.5), rel=1e-3)
+    assert (td.time.rms_measured, td.time.rms_predicted)[dead == 'predicted'] == 0.0
+    errors = vars(td.exposure.error_db)
+    assert errors and all(math.isnan(v) for v in errors.values()), errors

@@ -146,6 +146,34 @@ class ExposureComparison:
         return d
 
 
+# A run whose r.m.s. about its mean is below this share of its largest value is flat: what is
+# left is the rounding of the mean's removal (about 1e-16 relative), not motion.
+FLAT_REL = 1e-12
+
+
+def centred(y: np.ndarray) -> np.ndarray:
+    """
+    Remove the mean of a run of samples; zeros where the run is flat.
+
+    A dead sensor's constant output leaves about 1e-15 m/s^2 of rounding after its mean is
+    removed; read as a level it would give ratios of -300 dB and noise-only correlations.
+    Zeros make every level 0 and every ratio NaN (no measurement).
+
+    Parameters
+    ----------
+    y : numpy.ndarray
+        ``(n,)`` samples of one valid run, n >= 1.
+
+    Returns
+    -------
+    numpy.ndarray
+        ``(n,)`` ``y - mean(y)``, or zeros when its r.m.s. is at most ``FLAT_REL`` of ``max|y|``.
+    """
+    c = y - np.mean(y)
+    flat = np.sqrt(np.mean(c ** 2)) <= FLAT_REL * float(np.max(np.abs(y)))
+    return np.zeros_like(c) if flat else c
+
+
 def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
                   exposure_s: float = 8 * 3600.0) -> SeatExposure:
     """
@@ -174,8 +202,7 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
     """
     parts = []
     for i0, i1 in runs:
-        x = a[i0:i1] - np.mean(a[i0:i1])
-        m = exposure_metrics(x, fs, kind='Wk', k=1.0, exposure_s=exposure_s)
+        m = exposure_metrics(centred(a[i0:i1]), fs, kind='Wk', k=1.0, exposure_s=exposure_s)
         parts.append((i1 - i0, {k: float(getattr(m, k)) for k in EXPOSURE_KEYS}))
     if not parts:
         return SeatExposure(**dict.fromkeys(EXPOSURE_KEYS, math.nan), duration_s=0.0, runs=0,
@@ -191,7 +218,8 @@ def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,
     a8 = a_w * math.sqrt(exposure_s / 28800.0)
     vdv8 = vdv * (exposure_s / t_meas) ** 0.25
     return SeatExposure(a_w=a_w, mtvv=max(m['mtvv'] for _, m in parts), vdv=vdv,
-                        crest_factor=max(m['crest_factor'] * m['a_w'] for _, m in parts) / a_w,
+                        crest_factor=(max(m['crest_factor'] * m['a_w'] for _, m in parts) / a_w
+                                      if a_w > 0 else math.nan),
                         a8=a8, vdv8=vdv8, duration_s=t_meas, runs=len(parts),
                         level=exposure_level(a8, vdv8))
 
@@ -333,15 +361,17 @@ def time_domain(t: np.ndarray, ym: np.ndarray, yp: np.ndarray, ok: np.ndarray, f
     if not runs:
         return TimeDomain(TimeComparison(), warnings=[
             'no valid stretch of 1 s or more: no time-domain comparison'])
-    m = np.concatenate([ym[a:b] - np.mean(ym[a:b]) for a, b in runs])
-    p = np.concatenate([yp[a:b] - np.mean(yp[a:b]) for a, b in runs])
+    m = np.concatenate([centred(ym[a:b]) for a, b in runs])
+    p = np.concatenate([centred(yp[a:b]) for a, b in runs])
     e = p - m
     rms_m, rms_p, rms_e = (float(np.sqrt(np.mean(x ** 2))) for x in (m, p, e))
     corr = float(np.corrcoef(m, p)[0, 1]) if rms_m > 0 and rms_p > 0 else math.nan
     time = TimeComparison(
         rms_measured=rms_m, rms_predicted=rms_p, rms_error=rms_e,
         rel_rms_error=rms_e / rms_m if rms_m > 0 else math.nan,
-        rms_ratio_db=float(20 * np.log10(rms_m / rms_p)) if rms_p > 0 else math.nan,
+        # a dead (flat) seat or prediction has no level to compare: no measurement, not -inf dB
+        rms_ratio_db=(float(20 * np.log10(rms_m / rms_p)) if rms_m > 0 and rms_p > 0
+                      else math.nan),
         correlation=corr, n=int(m.size), s=m.size / fs, runs=len(runs),
         note='means removed per valid run (gravity, offsets)')
     ex_m = exposure_over(ym, runs, fs, params.exposure_s)
