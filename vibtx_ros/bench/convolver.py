@@ -26,11 +26,14 @@ signal's duration), the limit is the bulk path (:func:`~vibtx_ros.engine.predict
 of the offline :func:`~vibtx_ros.signal.gridding.align` rows, DC-blocked), which its
 predictions must equal.
 
-A ``row`` record also gives ``params['python_floor_s']``: the same loop over the rows with a
-convolver that does nothing (one Python call per row, the output array), the floor of any
-per-row path in Python, and ``floor_vs_limit``, that floor against the limit: where it is
-below 0.5, no per-row Python path can come within 2x of ``oaconvolve`` (a compiled
-per-row kernel could).
+A ``row`` record also gives two floors of a per-row path, each over the same rows:
+``params['python_floor_s']``, a Python loop over the rows as floats with one call per row that
+does nothing (what a compiled per-row kernel would still pay, called from Python), and
+``params['numpy_head_floor_s']``, that loop with the least numpy work a per-row head needs
+(store the row, one dot product of the head's ``block x channels`` taps); ``floor_vs_limit``
+and ``numpy_head_vs_limit`` put them against the limit. Where the numpy floor's is below 0.5,
+no per-row path built of numpy calls can come within 2x of ``oaconvolve``; where the loop's is
+above 0.5, not even a compiled kernel can.
 
 Every answer is checked equal to the limit's, to 1e-9 of the output's maximum.
 Records: ``ratio = peer_s / ours_s``; ``params['vs_limit'] = limit_s /
@@ -78,14 +81,30 @@ def _rows(h: np.ndarray, x: np.ndarray, block: int) -> np.ndarray:
     return np.array([push(row) for row in x])
 
 
-def _first(row) -> float:
-    return row[0]
+def _nothing(a: float, b: float) -> float:
+    return a
 
 
-def _floor(x: np.ndarray) -> np.ndarray:
-    # _rows with the convolver taken out: the loop, one Python call per row, the output array
-    push = _first
-    return np.array([push(row) for row in x])
+def _floor(rows: list) -> np.ndarray:
+    # _rows with the convolver taken out: the loop over float rows, one call per row, the array
+    push = _nothing
+    return np.array([push(a, b) for a, b in rows])
+
+
+def _numpy_floor(rows: list, block: int) -> np.ndarray:
+    # the least numpy work of a per-row head: store the row in a doubled ring, one dot product
+    m = block * N_CHANNELS
+    ring = np.zeros(2 * m)
+    taps = np.random.default_rng(0).standard_normal(m)
+    dot = np.dot
+    out = []
+    pos = 0
+    for a, b in rows:
+        ring[pos] = ring[pos + m] = a
+        ring[pos + 1] = ring[pos + 1 + m] = b
+        pos = (pos + 2) % m
+        out.append(dot(taps, ring[pos:pos + m]))
+    return np.array(out)
 
 
 def run(quick: bool = False) -> list[dict]:
@@ -108,8 +127,10 @@ def run(quick: bool = False) -> list[dict]:
     repeat = 1 if quick else 3
     rng = np.random.default_rng(2631)
     x = rng.standard_normal((n, N_CHANNELS))
-    # the floor of any per-row Python path: what _rows costs with a convolver that does nothing
-    _, floor_s, _ = best_of(lambda: _floor(x), repeat)
+    # the floors of a per-row path: the bare loop, and the least numpy work of a head (block 32)
+    rows = x.tolist()                  # the rows as a node's messages bring them: floats
+    _, floor_s, _ = best_of(lambda: _floor(rows), repeat)
+    _, numpy_floor_s, _ = best_of(lambda: _numpy_floor(rows, 32), repeat)
     records = []
     for n_taps in taps:
         decay = np.exp(-np.arange(n_taps) * (6.9 / n_taps))[:, None]      # 1e-3 at the end
@@ -149,7 +170,9 @@ def run(quick: bool = False) -> list[dict]:
                     'peer_n': n_peer,
                     'ours_samples_per_s': n / ours_s, 'vs_limit': limit_s / ours_s,
                     'check': check,
-                    **({'python_floor_s': floor_s, 'floor_vs_limit': limit_s / floor_s}
+                    **({'python_floor_s': floor_s, 'floor_vs_limit': limit_s / floor_s,
+                        'numpy_head_floor_s': numpy_floor_s,
+                        'numpy_head_vs_limit': limit_s / numpy_floor_s}
                        if mode == 'row' else {}),
                 },
             })
