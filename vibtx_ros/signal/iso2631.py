@@ -122,6 +122,7 @@ ELV_VDV8 = 21.0       #: exposure limit value, VDV(8), m/s^1.75
 # EIGHT_HOURS_S, MIN_FS_HZ, FULL_BAND_FS_HZ and the exposure duration setting EXPOSURE_S are
 # defined in vibtx_ros.signal.shared_settings (without numpy, for the node's start).
 _PIECE = 1 << 16      # samples per running-r.m.s. step inside one update
+_SLACK = 4096         # samples a block may have for the fast path (the ring's slack)
 
 
 @dataclass(frozen=True)
@@ -535,9 +536,18 @@ class ExposureMeter:
 
     Notes
     -----
-    Memory is constant: the filter state and ``round(tau_s * fs)`` squared
-    samples. Metrics do not depend on how the samples are split into calls
-    (to rounding).
+    Memory is constant: the filter state and a ring of ``round(tau_s * fs)`` + 4096
+    squared samples (the running window and the room to append a block to it in place).
+    Metrics do not depend on how the samples are split into calls (to rounding).
+
+    A block of up to 4096 samples, all counted, takes a fast path (a predictor's block of
+    32: about a dozen numpy calls) with the same values bit for bit as the general one:
+    the block's squares are written behind the window in the ring and summed cumulatively
+    in place (no concatenation, no copy of the window), and the running r.m.s. is taken
+    of the largest window sum only (the square root of a correctly rounded quotient is
+    non-decreasing, so the maximum of the roots is the root of the maximum); a
+    non-finite sample is found from the block's sum of squares (finite only when every
+    sample is) before any state changes.
     """
 
     def __init__(self, fs: float, kind: str = 'Wk', k: float = 1.0,
@@ -554,6 +564,11 @@ class ExposureMeter:
             raise SignalError(f"initial={initial!r} must be 'steady' or 'zero'")
         self.initial = initial
         self._n_tau = max(1, round(self.tau_s * self.fs))
+        self._kernel = None  # scipy's sosfilt kernel for this meter, found on first use
+        self._fast = False   # the filter runs (its state set) and the kernel is there
+        self._tmp = np.empty(_SLACK)                    # a block's scratch
+        self._wsum = np.empty(_SLACK)                   # its running windows' sums
+        self._csum = np.empty(self._n_tau + _SLACK)     # the window's cumulative sums
         self.reset()
 
     @property
@@ -593,8 +608,12 @@ class ExposureMeter:
             by default everything restarts from the initial state.
         """
         if not keep_filter:
-            self._zi = None
-            self._window = np.zeros(self._n_tau)    # last n_tau squared weighted samples
+            self._zi = None  # (1, n_sections, 2): the kernel's layout
+            self._fast = False
+            # the last n_tau squared weighted samples are _ring[_at:_at + n_tau]; a block's
+            # squares are appended behind them, and the window moves to the front when full
+            self._ring = np.zeros(self._n_tau + _SLACK)
+            self._at = 0
             self._running = 0.0
             self._clean = 0  # counted samples in a row (MTVV windows must be all counted)
         self._n = 0
@@ -630,26 +649,33 @@ class ExposureMeter:
         SignalError
             If ``a`` is not 1-D or has non-finite samples (state unchanged).
         """
-        a = np.atleast_1d(np.asarray(a, dtype=float))
+        a = np.asarray(a, dtype=float)
         if a.ndim != 1:
-            raise SignalError(f'a has shape {a.shape}; expected (n,) samples of one axis')
-        if not np.isfinite(a).all():
-            raise SignalError(f'a contains non-finite samples (first at index '
-                              f'{int(np.argmin(np.isfinite(a)))})')
+            if a.ndim:
+                raise SignalError(f'a has shape {a.shape}; expected (n,) samples of one axis')
+            a = a.reshape(1)
+        if counted is True and self._fast and 0 < a.size <= _SLACK:
+            return self._block(a)
+        self._check_finite(a)
         if a.size == 0:
             return a
         sos = self.sos
         if self._zi is None:
             zi = _signal().sosfilt_zi(sos)
-            self._zi = zi * a[0] if self.initial == 'steady' else np.zeros_like(zi)
-        kernel = _sosfilt_kernel()
-        if kernel is not None and sos.dtype == np.float64 and self._zi.dtype == np.float64:
-            x = np.array(a, dtype=np.float64, order='C').reshape(1, a.size)  # filtered in place
-            zi = np.array(self._zi, dtype=np.float64, order='C').reshape(1, *self._zi.shape)
-            kernel(sos, x, zi)
-            aw, self._zi = x[0], zi[0]
+            zi = zi * a[0] if self.initial == 'steady' else np.zeros_like(zi)
+            self._zi = np.array(zi, dtype=zi.dtype, order='C').reshape(1, *zi.shape)
+            kernel = _sosfilt_kernel()
+            if kernel is not None and sos.dtype == np.float64 and zi.dtype == np.float64:
+                self._kernel = kernel
+            self._fast = self._kernel is not None
+        if self._kernel is not None:
+            x = np.array(a, dtype=np.float64, order='C', ndmin=2)  # (1, n), filtered in place
+            zi = self._zi.copy()
+            self._kernel(sos, x, zi)
+            aw, self._zi = x[0], zi
         else:
-            aw, self._zi = _signal().sosfilt(sos, a, zi=self._zi)
+            aw, zi = _signal().sosfilt(sos, a, zi=self._zi[0])
+            self._zi = zi.reshape(1, *zi.shape)
         # every sample counted (a predictor's block after its settling): no masks to build;
         # the same values as the masked path (run, the sums over the same samples)
         every = counted is True or (type(counted) is not bool  # noqa: E721 - the hot path
@@ -667,13 +693,14 @@ class ExposureMeter:
             last_bad = np.maximum.accumulate(np.where(~use, idx, -1))
             run = np.where(last_bad >= 0, idx - last_bad, clean + idx + 1)
             self._clean = int(run[-1])
+        window = self._ring[self._at:self._at + n_tau]
         for i in range(0, sq.size, _PIECE):        # bounded temporaries and cumsum drift
             piece = sq[i:i + _PIECE]
-            ext = np.concatenate([self._window, piece])
+            ext = np.concatenate([window, piece])
             csum = np.cumsum(ext)
             # Window sum ending at new sample j: ext[j+1 .. j+n_tau] = csum[j+n_tau] - csum[j].
             running = np.sqrt(np.maximum(csum[n_tau:] - csum[:piece.size], 0.0) / n_tau)
-            self._window = ext[-n_tau:].copy()
+            window = ext[-n_tau:]
             if run is None:  # the candidates: from the first with clean + j + 1 >= n_tau
                 first = max(0, n_tau - clean - 1 - i)
                 if first < piece.size:
@@ -683,6 +710,8 @@ class ExposureMeter:
                 if full.any():
                     self._mtvv = max(self._mtvv, float(running[full].max()))
             self._running = float(running[-1])
+        self._ring[:n_tau] = window
+        self._at = 0
         k = a.size if every else int(use.sum())
         self._n += k
         self._excluded += a.size - k
@@ -691,6 +720,47 @@ class ExposureMeter:
             self._sum2 += float(sq_used.sum())
             self._sum4 += float((sq_used * sq_used).sum())
             self._peak = max(self._peak, float(np.abs(aw if every else aw[use]).max()))
+        return aw
+
+    @staticmethod
+    def _check_finite(a: np.ndarray) -> None:
+        if not np.isfinite(a).all():
+            raise SignalError(f'a contains non-finite samples (first at index '
+                              f'{int(np.argmin(np.isfinite(a)))})')
+
+    def _block(self, a: np.ndarray) -> np.ndarray:
+        # update()'s values for a block of n <= _SLACK counted samples, in a dozen numpy calls
+        n, n_tau, ring, at = a.size, self._n_tau, self._ring, self._at
+        if at + n_tau + n > ring.size:   # the window to the front: room behind it again
+            ring[:n_tau] = ring[at:at + n_tau]
+            self._at = at = 0
+        x = np.array(a, dtype=np.float64, order='C', ndmin=2)  # (1, n), filtered in place
+        zi = self._zi.copy()
+        self._kernel(self._sos, x, zi)
+        aw = x[0]
+        end = at + n_tau + n
+        sq = ring[at + n_tau:end]          # behind the window: in the state when _at moves
+        np.multiply(aw, aw, out=sq)
+        sum2 = float(np.add.reduce(sq))
+        if not math.isfinite(sum2):        # a non-finite sample (or an overflow): say which
+            self._check_finite(a)
+        csum = np.add.accumulate(ring[at:end], out=self._csum[:n_tau + n])
+        wsum = np.subtract(csum[n_tau:], csum[:n], out=self._wsum[:n])  # windows ending here
+        if self._clean >= n_tau - 1:       # every window a full counted one: an MTVV candidate
+            top = float(np.maximum.reduce(wsum))
+            self._mtvv = max(self._mtvv, math.sqrt(max(top, 0.0) / n_tau))
+        elif n_tau - self._clean - 1 < n:
+            top = float(np.maximum.reduce(wsum[n_tau - self._clean - 1:]))
+            self._mtvv = max(self._mtvv, math.sqrt(max(top, 0.0) / n_tau))
+        self._running = math.sqrt(max(float(wsum[-1]), 0.0) / n_tau)
+        tmp = self._tmp[:n]
+        self._sum4 += float(np.add.reduce(np.multiply(sq, sq, out=tmp)))
+        self._peak = max(self._peak, float(np.maximum.reduce(np.abs(aw, out=tmp))))
+        self._sum2 += sum2
+        self._at = at + n
+        self._zi = zi
+        self._clean += n
+        self._n += n
         return aw
 
     # ------------------------------------------------------------------ metrics
