@@ -225,6 +225,36 @@ def test_chunked_streaming_equals_offline(sizes, seed):
     assert_allclose(np.concatenate(pieces), weight_signal(a, fs, 'Wd'), rtol=0, atol=1e-13)
 
 
+@pytest.mark.parametrize('kind, fs, tau_s', [('Wk', 500.0, 1.0), ('Wd', 200.0, 0.3)])
+def test_counted_blocks_equal_the_masked_path_to_the_bit(kind, fs, tau_s):
+    # A counted block of up to 4096 samples takes update()'s fast path (the window in a
+    # ring, the MTVV from the largest window sum); an all-True mask takes the general one
+    # (the window and the block concatenated, every running r.m.s. taken): the same bits,
+    # through the first second, the ring's wrap, blocks past the fast path's size, a
+    # rejected non-finite block and a reset keeping the filter.
+    rng = np.random.default_rng(3)
+    a = 9.81 + np.cumsum(rng.standard_normal(30000)) * 0.05
+    sizes = [32] * 300 + [1, 4096, 4097, 7, 5000] + [32] * 400
+    fast = ExposureMeter(fs, kind=kind, k=1.4, tau_s=tau_s)
+    ref = ExposureMeter(fs, kind=kind, k=1.4, tau_s=tau_s)
+    i = 0
+    for j, n in enumerate(sizes):
+        x = a[i:i + n]
+        i += n
+        if j == 350:
+            fast.reset(keep_filter=True)
+            ref.reset(keep_filter=True)
+        if j == 200:
+            bad = x.copy()
+            bad[5] = np.inf
+            with pytest.raises(SignalError, match='non-finite'):
+                fast.update(bad)
+        y_fast, y_ref = fast.update(x), ref.update(x, np.ones(n, bool))
+        assert y_fast.tobytes() == y_ref.tobytes(), (j, n)
+        assert fast.metrics() == ref.metrics(), (j, n)
+    assert fast.n_samples == ref.n_samples > 10 * fast._n_tau
+
+
 def test_gravity_offset_needs_no_transient():
     fs = 500.0
     a = sine(6.0, 0.7, 20.0, fs)
