@@ -566,8 +566,8 @@ class ExposureMeter:
         self._n_tau = max(1, round(self.tau_s * self.fs))
         self._kernel = None  # scipy's sosfilt kernel for this meter, found on first use
         self._fast = False   # the filter runs (its state set) and the kernel is there
-        self._tmp = np.empty(_SLACK)                    # a block's scratch
-        self._wsum = np.empty(_SLACK)                   # its running windows' sums
+        self._tops = np.empty((2, _SLACK))  # a block's |a_w| and window sums ending there
+        self._mag, self._wsum = self._tops
         self._csum = np.empty(self._n_tau + _SLACK)     # the window's cumulative sums
         self.reset()
 
@@ -612,7 +612,9 @@ class ExposureMeter:
             self._fast = False
             # the last n_tau squared weighted samples are _ring[_at:_at + n_tau]; a block's
             # squares are appended behind them, and the window moves to the front when full
-            self._ring = np.zeros(self._n_tau + _SLACK)
+            # (the second row: a block's fourth powers, beside its squares in the first)
+            self._rings = np.zeros((2, self._n_tau + _SLACK))
+            self._ring = self._rings[0]
             self._at = 0
             self._running = 0.0
             self._clean = 0  # counted samples in a row (MTVV windows must be all counted)
@@ -729,34 +731,39 @@ class ExposureMeter:
                               f'{int(np.argmin(np.isfinite(a)))})')
 
     def _block(self, a: np.ndarray) -> np.ndarray:
-        # update()'s values for a block of n <= _SLACK counted samples, in a dozen numpy calls
+        # update()'s values for a block of n <= _SLACK counted samples, in a dozen numpy calls;
+        # two rows reduced in one call give each row's value of a reduction of that row alone
         n, n_tau, ring, at = a.size, self._n_tau, self._ring, self._at
         if at + n_tau + n > ring.size:   # the window to the front: room behind it again
             ring[:n_tau] = ring[at:at + n_tau]
             self._at = at = 0
-        x = np.array(a, dtype=np.float64, order='C', ndmin=2)  # (1, n), filtered in place
+        x = a[None].copy()                 # (1, n), C order, filtered in place
         zi = self._zi.copy()
         self._kernel(self._sos, x, zi)
         aw = x[0]
         end = at + n_tau + n
-        sq = ring[at + n_tau:end]          # behind the window: in the state when _at moves
-        np.multiply(aw, aw, out=sq)
-        sum2 = float(np.add.reduce(sq))
+        sums = self._rings[:, at + n_tau:end]  # a_w^2 behind the window (in the state when
+        sq = np.multiply(aw, aw, out=sums[0])  # _at moves), a_w^4 beside them
+        np.multiply(sq, sq, out=sums[1])
+        sum2, sum4 = np.add.reduce(sums, 1).tolist()
         if not math.isfinite(sum2):        # a non-finite sample (or an overflow): say which
             self._check_finite(a)
         csum = np.add.accumulate(ring[at:end], out=self._csum[:n_tau + n])
-        wsum = np.subtract(csum[n_tau:], csum[:n], out=self._wsum[:n])  # windows ending here
-        if self._clean >= n_tau - 1:       # every window a full counted one: an MTVV candidate
-            top = float(np.maximum.reduce(wsum))
-            self._mtvv = max(self._mtvv, math.sqrt(max(top, 0.0) / n_tau))
-        elif n_tau - self._clean - 1 < n:
-            top = float(np.maximum.reduce(wsum[n_tau - self._clean - 1:]))
+        tops = self._tops[:, :n]           # rows: |a_w|, the window sums ending at the block
+        wsum = np.subtract(csum[n_tau:], csum[:n], out=self._wsum[:n])
+        np.abs(aw, out=self._mag[:n])
+        first = n_tau - 1 - self._clean    # the first full counted window: an MTVV candidate
+        if first <= 0:
+            peak, top = np.maximum.reduce(tops, 1).tolist()
+        else:
+            peak = float(np.maximum.reduce(self._mag[:n]))
+            top = float(np.maximum.reduce(wsum[first:])) if first < n else None
+        if top is not None:
             self._mtvv = max(self._mtvv, math.sqrt(max(top, 0.0) / n_tau))
         self._running = math.sqrt(max(float(wsum[-1]), 0.0) / n_tau)
-        tmp = self._tmp[:n]
-        self._sum4 += float(np.add.reduce(np.multiply(sq, sq, out=tmp)))
-        self._peak = max(self._peak, float(np.maximum.reduce(np.abs(aw, out=tmp))))
         self._sum2 += sum2
+        self._sum4 += sum4
+        self._peak = max(self._peak, peak)
         self._at = at + n
         self._zi = zi
         self._clean += n
