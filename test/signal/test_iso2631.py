@@ -8,6 +8,7 @@ r.m.s. |W(f)| A / sqrt2, VDV (T 3 (|W| A)^4 / 8)^(1/4), crest factor sqrt2.
 """
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -231,7 +232,7 @@ def test_counted_blocks_equal_the_masked_path_to_the_bit(kind, fs, tau_s):
     # ring, the MTVV from the largest window sum); an all-True mask takes the general one
     # (the window and the block concatenated, every running r.m.s. taken): the same bits,
     # through the first second, the ring's wrap, blocks past the fast path's size, a
-    # rejected non-finite block and a reset keeping the filter.
+    # rejected non-finite block, a pickled copy and a reset keeping the filter.
     rng = np.random.default_rng(3)
     a = 9.81 + np.cumsum(rng.standard_normal(30000)) * 0.05
     sizes = [32] * 300 + [1, 4096, 4097, 7, 5000] + [32] * 400
@@ -244,6 +245,8 @@ def test_counted_blocks_equal_the_masked_path_to_the_bit(kind, fs, tau_s):
         if j == 350:
             fast.reset(keep_filter=True)
             ref.reset(keep_filter=True)
+        if j == 250:  # a copy continues as the meter would have (its ring is its own)
+            fast = pickle.loads(pickle.dumps(fast))
         if j == 200:
             bad = x.copy()
             bad[5] = np.inf

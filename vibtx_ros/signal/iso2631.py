@@ -564,10 +564,9 @@ class ExposureMeter:
             raise SignalError(f"initial={initial!r} must be 'steady' or 'zero'")
         self.initial = initial
         self._n_tau = max(1, round(self.tau_s * self.fs))
-        self._kernel = None  # scipy's sosfilt kernel for this meter, found on first use
-        self._fast = False   # the filter runs (its state set) and the kernel is there
+        self._direct = False  # scipy's sosfilt kernel filters this meter's arrays
+        self._fast = False    # ... and the filter runs (its state set): the fast path
         self._tops = np.empty((2, _SLACK))  # a block's |a_w| and window sums ending there
-        self._mag, self._wsum = self._tops
         self._csum = np.empty(self._n_tau + _SLACK)     # the window's cumulative sums
         self.reset()
 
@@ -613,8 +612,8 @@ class ExposureMeter:
             # the last n_tau squared weighted samples are _ring[_at:_at + n_tau]; a block's
             # squares are appended behind them, and the window moves to the front when full
             # (the second row: a block's fourth powers, beside its squares in the first)
+            # (no views kept as attributes: a copy of the meter keeps the layout)
             self._rings = np.zeros((2, self._n_tau + _SLACK))
-            self._ring = self._rings[0]
             self._at = 0
             self._running = 0.0
             self._clean = 0  # counted samples in a row (MTVV windows must be all counted)
@@ -666,14 +665,13 @@ class ExposureMeter:
             zi = _signal().sosfilt_zi(sos)
             zi = zi * a[0] if self.initial == 'steady' else np.zeros_like(zi)
             self._zi = np.array(zi, dtype=zi.dtype, order='C').reshape(1, *zi.shape)
-            kernel = _sosfilt_kernel()
-            if kernel is not None and sos.dtype == np.float64 and zi.dtype == np.float64:
-                self._kernel = kernel
-            self._fast = self._kernel is not None
-        if self._kernel is not None:
+            self._direct = (_sosfilt_kernel() is not None and sos.dtype == np.float64
+                            and zi.dtype == np.float64)
+            self._fast = self._direct
+        if self._direct:
             x = np.array(a, dtype=np.float64, order='C', ndmin=2)  # (1, n), filtered in place
             zi = self._zi.copy()
-            self._kernel(sos, x, zi)
+            _KERNEL[0](sos, x, zi)
             aw, self._zi = x[0], zi
         else:
             aw, zi = _signal().sosfilt(sos, a, zi=self._zi[0])
@@ -695,7 +693,7 @@ class ExposureMeter:
             last_bad = np.maximum.accumulate(np.where(~use, idx, -1))
             run = np.where(last_bad >= 0, idx - last_bad, clean + idx + 1)
             self._clean = int(run[-1])
-        window = self._ring[self._at:self._at + n_tau]
+        window = self._rings[0, self._at:self._at + n_tau]
         for i in range(0, sq.size, _PIECE):        # bounded temporaries and cumsum drift
             piece = sq[i:i + _PIECE]
             ext = np.concatenate([window, piece])
@@ -712,7 +710,7 @@ class ExposureMeter:
                 if full.any():
                     self._mtvv = max(self._mtvv, float(running[full].max()))
             self._running = float(running[-1])
-        self._ring[:n_tau] = window
+        self._rings[0, :n_tau] = window
         self._at = 0
         k = a.size if every else int(use.sum())
         self._n += k
@@ -733,16 +731,17 @@ class ExposureMeter:
     def _block(self, a: np.ndarray) -> np.ndarray:
         # update()'s values for a block of n <= _SLACK counted samples, in a dozen numpy calls;
         # two rows reduced in one call give each row's value of a reduction of that row alone
-        n, n_tau, ring, at = a.size, self._n_tau, self._ring, self._at
+        n, n_tau, rings, at = a.size, self._n_tau, self._rings, self._at
+        ring = rings[0]
         if at + n_tau + n > ring.size:   # the window to the front: room behind it again
             ring[:n_tau] = ring[at:at + n_tau]
             self._at = at = 0
         x = a[None].copy()                 # (1, n), C order, filtered in place
         zi = self._zi.copy()
-        self._kernel(self._sos, x, zi)
+        _KERNEL[0](self._sos, x, zi)
         aw = x[0]
         end = at + n_tau + n
-        sums = self._rings[:, at + n_tau:end]  # a_w^2 behind the window (in the state when
+        sums = rings[:, at + n_tau:end]  # a_w^2 behind the window (in the state when
         sq = np.multiply(aw, aw, out=sums[0])  # _at moves), a_w^4 beside them
         np.multiply(sq, sq, out=sums[1])
         sum2, sum4 = np.add.reduce(sums, 1).tolist()
@@ -750,13 +749,13 @@ class ExposureMeter:
             self._check_finite(a)
         csum = np.add.accumulate(ring[at:end], out=self._csum[:n_tau + n])
         tops = self._tops[:, :n]           # rows: |a_w|, the window sums ending at the block
-        wsum = np.subtract(csum[n_tau:], csum[:n], out=self._wsum[:n])
-        np.abs(aw, out=self._mag[:n])
+        wsum = np.subtract(csum[n_tau:], csum[:n], out=tops[1])
+        mag = np.abs(aw, out=tops[0])
         first = n_tau - 1 - self._clean    # the first full counted window: an MTVV candidate
         if first <= 0:
             peak, top = np.maximum.reduce(tops, 1).tolist()
         else:
-            peak = float(np.maximum.reduce(self._mag[:n]))
+            peak = float(np.maximum.reduce(mag))
             top = float(np.maximum.reduce(wsum[first:])) if first < n else None
         if top is not None:
             self._mtvv = max(self._mtvv, math.sqrt(max(top, 0.0) / n_tau))
