@@ -8,6 +8,7 @@ r.m.s. |W(f)| A / sqrt2, VDV (T 3 (|W| A)^4 / 8)^(1/4), crest factor sqrt2.
 """
 
 import math
+import pickle
 
 import numpy as np
 import pytest
@@ -223,6 +224,38 @@ def test_chunked_streaming_equals_offline(sizes, seed):
     assert stream.pop('level') == offline.pop('level')
     assert_allclose(list(stream.values()), list(offline.values()), rtol=1e-11)
     assert_allclose(np.concatenate(pieces), weight_signal(a, fs, 'Wd'), rtol=0, atol=1e-13)
+
+
+@pytest.mark.parametrize('kind, fs, tau_s', [('Wk', 500.0, 1.0), ('Wd', 200.0, 0.3)])
+def test_counted_blocks_equal_the_masked_path_to_the_bit(kind, fs, tau_s):
+    # A counted block of up to 4096 samples takes update()'s fast path (the window in a
+    # ring, the MTVV from the largest window sum); an all-True mask takes the general one
+    # (the window and the block concatenated, every running r.m.s. taken): the same bits,
+    # through the first second, the ring's wrap, blocks past the fast path's size, a
+    # rejected non-finite block, a pickled copy and a reset keeping the filter.
+    rng = np.random.default_rng(3)
+    a = 9.81 + np.cumsum(rng.standard_normal(30000)) * 0.05
+    sizes = [32] * 300 + [1, 4096, 4097, 7, 5000] + [32] * 400
+    fast = ExposureMeter(fs, kind=kind, k=1.4, tau_s=tau_s)
+    ref = ExposureMeter(fs, kind=kind, k=1.4, tau_s=tau_s)
+    i = 0
+    for j, n in enumerate(sizes):
+        x = a[i:i + n]
+        i += n
+        if j == 350:
+            fast.reset(keep_filter=True)
+            ref.reset(keep_filter=True)
+        if j == 250:  # a copy continues as the meter would have (its ring is its own)
+            fast = pickle.loads(pickle.dumps(fast))
+        if j == 200:
+            bad = x.copy()
+            bad[5] = np.inf
+            with pytest.raises(SignalError, match='non-finite'):
+                fast.update(bad)
+        y_fast, y_ref = fast.update(x), ref.update(x, np.ones(n, bool))
+        assert y_fast.tobytes() == y_ref.tobytes(), (j, n)
+        assert fast.metrics() == ref.metrics(), (j, n)
+    assert fast.n_samples == ref.n_samples > 10 * fast._n_tau
 
 
 def test_gravity_offset_needs_no_transient():
