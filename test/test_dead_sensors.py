@@ -71,3 +71,63 @@ def test_live_signals_are_not_flagged():
     assert signal_state(np.zeros(10))[0] == 'dead'
     assert signal_state(np.full(10, -3.0))[0] == 'constant'
     assert signal_state(np.r_[np.ones(100), -np.ones(100), np.zeros(800)])[0] == 'clipped'
+
+
+def _streams(t, x, seat, recorded=None):
+    from analysis_support import imu
+
+    s = {'rear_wheel/accel': imu(t, x), 'seat/accel': imu(t, seat)}
+    if recorded is not None:
+        s['seat/accel_predicted'] = imu(t, recorded)
+    return s
+
+
+def _analysis(streams, prediction='offline'):
+    # the steps' result beside the error (analyze_bag raises it, the result with it)
+    from vibtx_ros.analysis.inputs import from_memory
+    from vibtx_ros.analysis.pipeline import analysis_of, default_predictor
+
+    params = AnalysisParams(segment_s=2.0, settle_s=2.0, prediction=prediction)
+    model = sdof_model()
+    return analysis_of('drive', from_memory(streams, model, params, 'drive'), model, params,
+                       default_predictor)
+
+
+def test_a_not_excited_seat_has_no_exposure_error(drive):
+    # 1e-6 of the seat is no measurement (liveness): its exposure errors are NaN, not +120 dB
+    t, x, y = drive
+    res, err = _analysis(_streams(t, x, 1e-6 * y))
+    assert isinstance(err, SignalError) and 'is not excited' in str(err)
+    ex = res.exposure
+    assert ex.measured.level == 'no measurement' and ex.predicted.a_w > 0.0
+    assert all(np.isnan(v) for v in vars(ex.error_db).values()), ex.error_db
+
+
+@pytest.mark.parametrize('how, state', [
+    ('input zero', 'dead'), ('input stuck', 'constant'),    # the offline prediction of nothing
+    ('recorded zero', 'dead'), ('recorded stuck', 'constant')])
+def test_a_dead_prediction_is_no_comparison_and_its_exposure_no_measurement(drive, how, state):
+    # A prediction that is 0, or constant (rounding left of it: 1e-14 m/s^2 through the DC
+    # blocker, 1e-16 through Welch's detrend), compares with nothing: no band error of
+    # +inf or +300 dB flagged, no r.m.s. ratio of 265 dB, no predicted exposure "OK".
+    t, x, y = drive
+    which, kind = how.split()
+    value = np.zeros_like(y) if kind == 'zero' else np.full_like(y, 9.81)
+    streams = (_streams(t, value, y) if which == 'input'
+               else _streams(t, x, y, recorded=value))
+    res, err = _analysis(streams, 'offline' if which == 'input' else 'recorded')
+    assert isinstance(err, SignalError)
+    text = str(err)
+    what = ('the offline prediction' if which == 'input'
+            else 'the recorded prediction (seat/accel_predicted linear_acceleration.z)')
+    assert f'{what} is {state}' in text, text
+    assert 'no comparison with the model' in text and 'exposure: no measurement' in text
+    if which == 'input':
+        assert "input channel(s) ['rear_wheel'] carry no signal" in text
+    assert 'sensor?' not in text                              # a prediction is no sensor
+    assert res.channels == [] and res.seat is None and res.time is None   # nothing compared
+    ex = res.exposure
+    assert ex.predicted.level == 'no measurement' and f'is {state}' in ex.predicted.no_measurement
+    assert all(np.isnan(v) for v in vars(ex.error_db).values()), ex.error_db
+    # the measured seat is alive: its exposure stands (numpy's r.m.s. of the compared rows)
+    assert ex.measured.level in ('OK', 'WARN', 'ERROR') and ex.measured.a_w > 0.0

@@ -32,7 +32,7 @@ MIN_SEAT_RATIO = 0.01
 """Measured/predicted seat r.m.s. ratio below which the seat is not excited (-40 dB)."""
 
 
-def signal_state(x: np.ndarray, *, reference_rms: float | None = None
+def signal_state(x: np.ndarray, *, reference_rms: float | None = None, sensor: bool = True
                  ) -> tuple[str, str] | None:
     """
     Say whether a measured signal is alive.
@@ -44,6 +44,9 @@ def signal_state(x: np.ndarray, *, reference_rms: float | None = None
     reference_rms : float, optional
         R.m.s. the signal should be near (the predicted seat's): below
         :data:`MIN_SEAT_RATIO` of it the signal is not excited.
+    sensor : bool
+        The signal is a sensor's: a dead or constant one's reason asks after the sensor;
+        False for a prediction (no sensor to ask after).
 
     Returns
     -------
@@ -57,10 +60,12 @@ def signal_state(x: np.ndarray, *, reference_rms: float | None = None
         return None
     hi, lo = float(x.max()), float(x.min())
     if hi == 0.0 and lo == 0.0:
-        return 'dead', f'all {x.size} values are exactly 0 (a dead or disconnected sensor?)'
+        return 'dead', f'all {x.size} values are exactly 0' + (
+            ' (a dead or disconnected sensor?)' if sensor else '')
     level = float(np.mean(x))
     if hi - lo <= 1e-9 * (1.0 + abs(level)):
-        return 'constant', f'constant at {level:.6g} over all {x.size} values (a stuck sensor?)'
+        return 'constant', f'constant at {level:.6g} over all {x.size} values' + (
+            ' (a stuck sensor?)' if sensor else '')
     at = int(np.count_nonzero(x == hi)) + int(np.count_nonzero(x == lo))
     if at - 2 >= max(CLIP_SHARE * x.size, 8):  # beyond the one largest and smallest
         return 'clipped', (f'{100 * at / x.size:.1f} % of the values sit exactly at its '

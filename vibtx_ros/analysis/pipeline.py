@@ -12,6 +12,7 @@ samples in memory.
 from __future__ import annotations
 
 from collections.abc import Mapping, Sequence
+import math
 from dataclasses import dataclass, field, replace
 from pathlib import Path
 
@@ -19,8 +20,8 @@ import numpy as np
 
 from vibtx_ros.analysis.compare import Comparison, compare
 from vibtx_ros.analysis.drops import PARTIAL_SHARE, dropped_data
-from vibtx_ros.analysis.exposure import (ExposureComparison, SeatExposure, TimeDomain,
-                                        time_domain)
+from vibtx_ros.analysis.exposure import (ExposureComparison, ExposureErrors, SeatExposure,
+                                        TimeDomain, time_domain)
 from vibtx_ros.analysis.grid import (
     Grid,
     Overlap,
@@ -203,6 +204,48 @@ def _liveness(model: Model, g, y_pred: np.ndarray, ok: np.ndarray) -> tuple[list
     return warnings, dead
 
 
+def _dead_prediction(model: Model, g, pred: Prediction, ok: np.ndarray) -> str:
+    """
+    Say why the predicted seat is no prediction: 0 or constant over the compared rows.
+
+    A recorded topic of zeros, or an offline prediction of inputs that carry no signal,
+    leaves only rounding to compare (1e-14 m/s^2): band errors of +inf or +300 dB,
+    flagged, and a predicted exposure "OK" of nothing.
+
+    Returns
+    -------
+    str
+        The reason (the inputs without signal, offline); ``''`` when it carries signal.
+    """
+    state = signal_state(pred.y[ok], sensor=False) if ok.any() else None
+    if state is None or state[0] not in ('dead', 'constant'):
+        return ''
+    out = model.output
+    what = (f'the recorded prediction ({out.topic} {out.field})' if pred.source == 'recorded'
+            else 'the offline prediction')
+    why = f'{what} is {state[0]}: {state[1]}'
+    if pred.source == 'recorded':
+        return why
+    quiet = [ch.name for j, ch in enumerate(model.channels)
+             if (signal_state(g.X[ok, j]) or ('',))[0] in ('dead', 'constant')]
+    return why + (f'; input channel(s) {quiet} carry no signal' if quiet else '')
+
+
+def _no_comparison(g, ym: np.ndarray, pred: Prediction, params: AnalysisParams,
+                   dead_seat: str, dead_pred: str) -> TimeDomain:
+    """Return the exposure when the seat or the prediction is dead: that one no measurement."""
+    td = time_domain(g.t, ym, pred.y, pred.compared, g.fs, params)
+    ex = td.exposure or ExposureComparison(SeatExposure())
+    if dead_seat:
+        ex = replace(ex, measured=SeatExposure(level='no measurement', no_measurement=dead_seat))
+    if dead_pred:
+        ex = replace(ex, predicted=SeatExposure(level='no measurement',
+                                                no_measurement=dead_pred))
+    if ex.error_db is not None:   # nothing to compare: no error (a not excited seat's +120 dB)
+        ex = replace(ex, error_db=ExposureErrors(*[math.nan] * 5))
+    return TimeDomain(None, ex, {}, [])
+
+
 def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
                 predict: Predictor) -> tuple[AnalysisResult, VibtxError | None]:
     """
@@ -242,14 +285,13 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         done['grid_info'] = grid_summary(g, ok, sel.overlap, params)
         nperseg, done['segment_warnings'] = segment_rows(name, ok, g.fs, params)
         done['liveness'], dead_seat = _liveness(model, g, pred.y, ok)
+        dead_pred = _dead_prediction(model, g, pred, ok)
         done['axes'] = _axes(model, inputs, g, X, q, pred, params, dead_seat)
-        if dead_seat:
-            td = time_domain(g.t, X[:, q], pred.y, ok, g.fs, params)
-            dead = SeatExposure(level='no measurement', no_measurement=dead_seat)
-            ex = replace(td.exposure, measured=dead) if td.exposure else ExposureComparison(dead)
-            done['time'] = TimeDomain(None, ex, {}, [])
-            raise SignalError(f'{name}: {dead_seat}: no comparison with the model; exposure: '
-                              'no measurement')
+        if dead_seat or dead_pred:
+            done['time'] = _no_comparison(g, X[:, q], pred, params, dead_seat, dead_pred)
+            whose = 'exposure' if dead_seat else 'predicted exposure'
+            raise SignalError(f'{name}: {"; ".join(w for w in (dead_seat, dead_pred) if w)}: '
+                              f'no comparison with the model; {whose}: no measurement')
         S = np.column_stack([np.where(ok[:, None], X[:, :q], 0.0),
                              np.where(ok, X[:, q], 0.0), np.where(ok, pred.y, 0.0)])
         check_magnitudes(S[ok], _names(model, pred.source == 'recorded'), g.t[ok])
