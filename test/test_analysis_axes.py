@@ -338,3 +338,49 @@ def test_every_topic_read_is_accounted_for_the_floor_as_an_axis(drive, model, tm
     line = next(s for s in capsys.readouterr().out.splitlines() if 'floor/accel' in s)
     assert f'read {n + extra:>7}  used {fl["used"]:>7}' in line
     assert fleet_rows([res])[0]['messages_read'] == sum(truth.values())   # fleet.json's
+
+
+@pytest.mark.parametrize('runs', [1, 2])
+@pytest.mark.parametrize('dead', ['seat', 'seat_fore_aft', 'floor'])
+@pytest.mark.parametrize('how, state', [('zero', 'dead'), ('rounding', 'constant')])
+def test_a_dead_predicted_output_is_not_predicted_rather_than_a_level_of_zero(
+        model, dead, runs, how, state):
+    # A prediction of nothing (a recorded topic of zeros; inputs without signal leave 1e-15
+    # of rounding) has no level: before, SEAT % read 0 % (1e-13 %), the axis a_w 0 and its
+    # error -300 dB, and two runs of zeros raised ZeroDivisionError.
+    from vibtx_ros.analysis.seat_axes import predicted_axes
+
+    rng = np.random.default_rng(5)
+    n = int(10 * FS)
+    pred = {k: band_noise(n, FS, rng, f_hi=10.0, rms=0.5)
+            for k in ('seat', 'seat_fore_aft', 'floor')}
+    pred[dead] = np.zeros(n) if how == 'zero' else 1e-15 * rng.standard_normal(n)
+    ok = np.ones(n, bool)
+    ok[900:1000] = runs == 1
+    ax = predicted_axes(model, pred, ok, FS, 8 * 3600.0)
+    assert ax.runs == runs
+    why = f'the prediction of output {dead!r} is {state}'
+    axis = {'seat': 'z', 'seat_fore_aft': 'x', 'floor': None}[dead]
+    if axis is not None:
+        row = ax.axis(axis)
+        assert row.predicted is None and row.not_predicted.startswith(why), row
+        assert [e.axis for e in ax.predicted.axes] == [a for a in 'xz' if a != axis]
+        assert ax.predicted.silent == ()
+    pct = ax.seat_pct
+    if dead == 'seat_fore_aft':
+        assert pct.predicted.seat_pct > 10.0            # the seat and floor stand
+    else:
+        assert pct.predicted is None and pct.not_predicted.startswith(why), pct
+
+
+def test_runs_of_zeros_combine_as_the_vertical_does_without_dividing_by_zero():
+    # exposure_over (the vertical's) gives a flat record NaN ratios to its a_w of 0
+    from vibtx_ros.analysis.exposure import exposure_over
+    from vibtx_ros.analysis.seat_axes import combined_exposure
+
+    runs = [(0, 400), (500, 1000)]
+    e = combined_exposure(np.zeros(1000), runs, FS, 'Wk', 1.0, 8 * 3600.0)
+    v = exposure_over(np.zeros(1000), runs, FS, 8 * 3600.0)
+    assert e.a_w == v.a_w == 0.0 and e.vdv == v.vdv == 0.0
+    assert np.isnan(e.crest_factor) and np.isnan(v.crest_factor)
+    assert np.isnan(e.mtvv_ratio) and np.isnan(e.vdv_ratio)

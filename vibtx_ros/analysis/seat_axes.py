@@ -18,7 +18,8 @@ highest axis, the vector sum a_v and the level with its deciding axis, for the m
 axes and for the predicted ones (z, x). SEAT % (ISO 10326-1: vertical, ``Wk``, seat a_w over
 floor a_w, and the VDV form) for the measured records and for the model's predicted seat
 and floor (:func:`vibtx_ros.signal.whole_body.effectiveness_of`). An axis whose topic or
-field is missing, dead or constant is "no measurement" with the reason; the others go on.
+field is missing, dead or constant is "no measurement" with the reason, an output whose
+prediction is 0 or constant over the compared rows "not predicted"; the others go on.
 
 Accelerations are in m/s^2, VDV in m/s^1.75, times in s, rates in Hz.
 """
@@ -26,7 +27,7 @@ Accelerations are in m/s^2, VDV in m/s^1.75, times in s, rates in Hz.
 from __future__ import annotations
 
 import math
-from dataclasses import dataclass, field, fields
+from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
@@ -244,11 +245,15 @@ def combined_exposure(a: np.ndarray, runs: list[tuple[int, int]], fs: float, kin
     a8 = k * a_w * math.sqrt(exposure_s / 28800.0)
     vdv8 = k * vdv * (exposure_s / t_meas) ** 0.25
     mtvv = max(float(m.mtvv) for _, m in parts)
+    def per_a_w(x: float, a: float = a_w) -> float:   # runs of zeros: no ratio to a_w
+        return x / a if a > 0 else math.nan
+
     return Exposure(a_w_running=float(parts[-1][1].a_w_running), a_w=a_w, mtvv=mtvv,
                     peak=max(float(m.peak) for _, m in parts),
-                    crest_factor=max(float(m.crest_factor) * float(m.a_w)
-                                     for _, m in parts) / a_w,
-                    mtvv_ratio=mtvv / a_w, vdv=vdv, vdv_ratio=vdv / (a_w * t_meas ** 0.25),
+                    crest_factor=per_a_w(max(float(m.crest_factor) * float(m.a_w)
+                                             for _, m in parts)),
+                    mtvv_ratio=per_a_w(mtvv), vdv=vdv,
+                    vdv_ratio=per_a_w(vdv, a_w * t_meas ** 0.25),
                     a8=a8, vdv8=vdv8, duration_s=t_meas, excluded_s=0.0, n_samples=n_tot,
                     level=exposure_level(a8, vdv8))
 
@@ -314,6 +319,23 @@ def _alive(d: AxisData, ok: np.ndarray, warnings: list[str]) -> str:
     return f'{d.source.label} is {state[0]}: {state[1]}'
 
 
+def _predicted_alive(d: AxisData, ok: np.ndarray) -> AxisData:
+    """
+    Return ``d`` without its prediction where that is 0 or constant over the compared rows.
+
+    A prediction of nothing (a recorded topic of zeros, inputs without signal) has no
+    level: read as one it would give errors of -300 dB and a SEAT % of 0.
+    """
+    if d.predicted is None or not ok.any():
+        return d
+    state = signal_state(d.predicted[ok], sensor=False)
+    if state is None or state[0] not in ('dead', 'constant'):
+        return d
+    name = d.source.output.name if d.source.output is not None else d.source.key
+    return replace(d, predicted=None,
+                   not_predicted=f'the prediction of output {name!r} is {state[0]}: {state[1]}')
+
+
 def _runs(rows: np.ndarray, fs: float) -> list[tuple[int, int]]:
     return [r for r in row_runs(rows) if r[1] - r[0] >= int(fs)]
 
@@ -341,7 +363,8 @@ def _seat_pct(seat_z: AxisData, floor: AxisData, rows: np.ndarray, fs: float,
 
     runs = _runs(rows, fs)
     if floor.predicted is None or seat_z.predicted is None or not runs:
-        kw['not_predicted'] = floor.not_predicted or 'no compared run of 1 s or more'
+        kw['not_predicted'] = (floor.not_predicted or seat_z.not_predicted
+                               or 'no compared run of 1 s or more')
     else:
         try:
             kw['predicted'] = pct(seat_z.predicted, floor.predicted, runs)
@@ -384,6 +407,7 @@ def seat_axes(data: dict[str, AxisData], ok: np.ndarray, fs: float,
         The values; an axis without measurement has its reason.
     """
     warnings: list[str] = []
+    data = {key: _predicted_alive(d, ok) for key, d in data.items()}
     # the seat's vertical was judged by the analysis itself (its liveness, its warnings)
     dead = {key: d.no_measurement if key == 'seat.z' else _alive(d, ok, warnings)
             for key, d in data.items()}
