@@ -72,3 +72,13 @@ def test_short_record_names_what_it_needs(tractor_drive):
                                           r'the 8.0 s .* 9.0 s of settled data'):
         fit_spectra(X[:6000], res.seat_true[:6000], 500.0, ['front_wheel', 'rear_wheel'],
                     settle_s=8.0, settings=FitSettings())
+
+
+@pytest.mark.parametrize('seat, state', [(0.0, 'dead'), (9.81, 'constant')])
+def test_a_dead_seat_is_no_measurement_to_fit(tractor_drive, seat, state):
+    # before: spectra of 1e-32 rounding, then a ValueError traceback (a NaN in the fit)
+    res, X = tractor_drive
+    with pytest.raises(SignalError, match=rf'bag: the measured seat is {state}: .* values.*'
+                                          r'; no measurement to fit the model to'):
+        fit_spectra(X, np.full(X.shape[0], seat), 500.0, ['front_wheel', 'rear_wheel'],
+                    settle_s=2.0, name='bag')

@@ -594,9 +594,11 @@ def fit_spectra(X: np.ndarray, y: np.ndarray, fs: float, channels: Sequence[str]
     ------
     SignalError
         The record is too short for the segments the fit needs (named: how long it
-        is, how long it must be), or no input carries signal.
+        is, how long it must be), no input carries signal, or the seat is dead or
+        constant (:func:`~vibtx_ros.analysis.liveness.signal_state`).
     """
     from vibtx_ros.analysis import settled_rows  # noqa: PLC0415 -- start-up: analysis
+    from vibtx_ros.analysis.liveness import signal_state  # noqa: PLC0415 -- start-up: analysis
 
     st = settings or FitSettings()
     X = np.asarray(X, dtype=float)
@@ -616,6 +618,10 @@ def fit_spectra(X: np.ndarray, y: np.ndarray, fs: float, channels: Sequence[str]
     dead = [channels[i] for i in range(X.shape[1]) if i not in live]
     if not live:
         raise SignalError(f'{name}: no input channel carries signal in the settled rows')
+    seat = signal_state(y[ok])
+    if seat is not None and seat[0] in ('dead', 'constant'):   # 1e-16 of rounding to fit
+        raise SignalError(f'{name}: the measured seat is {seat[0]}: {seat[1]}; no measurement '
+                          'to fit the model to')
     if dead:
         warnings.append(f'{name}: input channel(s) {dead} carry no signal; left out of the fit')
     # Segments: halve until min_averages fit, down to one line per lowest band edge.
