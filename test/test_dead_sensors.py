@@ -131,3 +131,31 @@ def test_a_dead_prediction_is_no_comparison_and_its_exposure_no_measurement(driv
     assert all(np.isnan(v) for v in vars(ex.error_db).values()), ex.error_db
     # the measured seat is alive: its exposure stands (numpy's r.m.s. of the compared rows)
     assert ex.measured.level in ('OK', 'WARN', 'ERROR') and ex.measured.a_w > 0.0
+
+
+@pytest.mark.parametrize('dead', ['seat', 'prediction'])
+def test_the_report_says_no_measurement_and_why_not_no_valid_stretch(tmp_path, drive, dead):
+    # the result of a partial bag is written: its exposure words name the dead signal
+    import json
+
+    from vibtx_ros.report.folder import write_report
+
+    t, x, y = drive
+    streams = (_streams(t, x, np.full_like(y, 9.81)) if dead == 'seat'
+               else _streams(t, x, y, recorded=np.zeros_like(y)))
+    res, err = _analysis(streams, 'offline' if dead == 'seat' else 'recorded')
+    assert err is not None
+    res.status, res.error = 'partial', str(err)
+    doc = json.loads((write_report(res, tmp_path / 'r', plots=False) / 'report.json')
+                     .read_text())
+    who = 'measured' if dead == 'seat' else 'predicted'
+    why = res.exposure.of(who).no_measurement
+    assert f'is {"constant" if dead == "seat" else "dead"}' in why
+    for key in ('exposure_verdict_wk', 'exposure_verdict'):
+        assert doc[key][who] == f'no measurement: {why}', doc[key]
+    # nothing was compared: no "matches the model (no flagged band)"
+    assert doc['verdict'].startswith('The seat vibration was not compared with the model. '), \
+        doc['verdict']
+    if dead == 'seat':
+        assert f'Exposure no measurement: {why}.' in doc['verdict'], doc['verdict']
+    assert 'no valid stretch' not in json.dumps(doc['exposure_verdict'])

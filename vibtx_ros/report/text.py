@@ -89,8 +89,10 @@ def exposure_verdict(e: SeatExposure | None) -> str:
     str
         ``'OK: below the action values'``, ``'WARN: A(8) above the action value 0.5
         m/s^2'``, ``'ERROR: VDV(8) above the limit value 21 m/s^1.75'``, or the
-        reason there is none.
+        reason there is none (``'no measurement: ...'``: a dead seat or prediction).
     """
+    if e is not None and e.no_measurement:   # a dead sensor or prediction: say which, why
+        return f'no measurement: {e.no_measurement}'
     a8, vdv8 = (e.a8, e.vdv8) if e is not None else (None, None)
     if a8 is None or vdv8 is None or not (math.isfinite(a8) and math.isfinite(vdv8)):
         return 'no exposure: no valid stretch of 1 s or more was compared'

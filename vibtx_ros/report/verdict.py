@@ -290,6 +290,8 @@ def verdict(doc: dict, causes: dict | None = None, config=None) -> str:
         n = sum(len(v) for v in flags['channels'].values())
         first = (f'The seat level matches the model; {n} input-channel band'
                  f'{" differs" if n == 1 else "s differ"} (see the channels)')
+    elif not (doc.get('seat') or {}).get('bands'):   # not reached (a dead seat or prediction)
+        first = 'The seat vibration was not compared with the model'
     else:
         first = 'The seat vibration matches the model (no flagged band)'
     partial = (' The analysis is partial: ' + printable(doc.get('error')) + '.'
