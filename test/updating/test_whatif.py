@@ -142,3 +142,32 @@ def test_cli_whatif(tmp_path, capsys):
     assert main(exe + ['--compare', 'trailed']) == 2
     bad = capsys.readouterr()
     assert bad.err.count('\n') == 1 and 'trailer_wheel' in bad.err
+
+
+@pytest.mark.parametrize('value, state', [(0.0, 'dead'), (9.81, 'constant')])
+def test_a_dead_seat_has_no_measured_exposure_and_dead_inputs_nothing_to_replay(
+        sdof, value, state):
+    # before: the measured row read 0.000 (an a_w of 0), and inputs without signal were
+    # replayed (a constant's transient: a_w 0.012 m/s^2 and a SEAT % of 197 % on the tractor)
+    from updating_support import gridded
+    from vibtx_ros.commands.whatif import format_replay
+    from vibtx_ros.errors import SignalError
+    from vibtx_ros.updating.whatif import KEYS
+
+    base = load_model(sdof[1])
+    fs = 500.0
+    t = np.arange(int(10 * fs)) / fs
+    x = A * np.sin(2 * np.pi * F0 * t)
+    res = replay(gridded('sim', t, x[:, None], np.full_like(t, value), fs), base,
+                 [Configuration('own', base)])
+    why = res.measured['no_measurement']
+    assert why.startswith(f'the measured seat is {state}: '), why
+    assert all(math.isnan(res.measured[k]) for k in KEYS) and np.isnan(res.psd['measured']).all()
+    B = A * abs(_transmissibility(0.3, F0)) * abs(analog_weighting(np.array([F0]))[0])
+    assert res.rows[0]['a_w'] == pytest.approx(B / math.sqrt(2), rel=0.01)   # still predicted
+    line = [s for s in format_replay(res).splitlines() if s.startswith('measured')]
+    assert line == [f'measured  no measurement ({why})'], line
+    with pytest.raises(SignalError, match=r'sim: no input channel carries signal .*nothing to '
+                                          r'replay'):
+        replay(gridded('sim', t, np.full((t.size, 1), value), x, fs), base,
+               [Configuration('own', base)])

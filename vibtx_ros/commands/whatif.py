@@ -72,6 +72,8 @@ def format_replay(res) -> str:
            f'{"MTVV":>7s}  (m/s^2, m/s^1.75)']
 
     def line(label, d, extra=''):
+        if d.get('no_measurement'):      # a dead seat: no row of zeros
+            return f'{label:{w}s}  no measurement ({d["no_measurement"]})'
         return (f'{label:{w}s}  {d["a_w"]:7.3f}  {d["a8"]:7.3f}  {d["vdv"]:7.3f}  '
                 f'{d["vdv8"]:7.3f}  {d["mtvv"]:7.3f}{extra}')
     out.append(line('measured', res.measured))

@@ -29,6 +29,7 @@ import numpy as np
 
 from vibtx_ros.analysis import (default_predictor, every_output, exposure_over, row_runs,
                                 settled_rows)
+from vibtx_ros.analysis.liveness import signal_state
 from vibtx_ros.analysis.seat_axes import predicted_axes
 from vibtx_ros.dynamics.parameters import resolve
 from vibtx_ros.errors import ConfigError, SignalError
@@ -78,7 +79,8 @@ class ReplayResult:
     compared_s : float
         Duration of the rows compared, s.
     measured : dict
-        The measured seat's exposure values.
+        The measured seat's exposure values (NaN and ``no_measurement``, why: a dead or
+        constant seat).
     rows : list of dict
         Per configuration: ``label, source, notes``, ``axes`` (its predicted axes: the
         deciding axis, A(8), VDV(8), a_v, a_w per axis and SEAT %:
@@ -224,6 +226,21 @@ def _averages(n: int, fs: float, nperseg: int, ok: np.ndarray) -> int:
         return 0
 
 
+def _alive(x: np.ndarray) -> bool:
+    """Return whether a measured signal is neither dead nor constant (it may be clipped)."""
+    return (signal_state(x) or ('',))[0] not in ('dead', 'constant')
+
+
+def _measured(y: np.ndarray, ok: np.ndarray, runs: list, fs: float, exposure_s: float) -> dict:
+    """Return the measured seat's exposure values; a dead or constant seat's none, and why."""
+    state = signal_state(y[ok])
+    if state is not None and state[0] in ('dead', 'constant'):   # not an a_w of 0
+        return dict.fromkeys(KEYS, math.nan) | {
+            'no_measurement': f'the measured seat is {state[0]}: {state[1]}'}
+    ex = exposure_over(y, runs, fs, exposure_s)
+    return {k: float(getattr(ex, k)) for k in KEYS}
+
+
 def replay(record, base, configurations: Sequence[Configuration], *,
            settle_s: float | None = None,
            segment_s: float = FIT_SETTINGS['segment_s'].default,
@@ -260,7 +277,7 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     ConfigError
         A configuration the bag cannot drive.
     SignalError
-        Too little settled data.
+        Too little settled data, or no input channel carries signal.
     """
     fs, n_in = record.fs, record.inputs.shape[1]
     maps = [channel_map(base, c.model, c.label) for c in configurations]
@@ -275,6 +292,9 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     if not runs:
         raise SignalError(f'{record.source}: no valid stretch of 1 s or more after the '
                           f'{settle_s:.1f} s the predictions need to settle')
+    if not any(_alive(record.inputs[ok, j]) for j in range(n_in)):
+        raise SignalError(f'{record.source}: no input channel carries signal (every one is '
+                          'dead or constant over the rows replayed): nothing to replay')
     rows, preds, warnings = [], [], []
     for c, (cols, notes) in zip(configurations, maps, strict=True):
         X = np.column_stack([record.inputs[:, k] if k is not None else np.zeros(record.t.size)
@@ -288,8 +308,7 @@ def replay(record, base, configurations: Sequence[Configuration], *,
         rows.append({'label': c.label, 'source': c.source, 'notes': notes,
                      'axes': axes.predicted_summary(),
                      **{k: float(getattr(ex, k)) for k in KEYS}})
-    measured = exposure_over(record.y, runs, fs, exposure_s)
-    measured = {k: float(getattr(measured, k)) for k in KEYS}
+    measured = _measured(record.y, ok, runs, fs, exposure_s)
     n_ok = int(ok.sum())
     nper = int(round(segment_s * fs))
     while nper > fs and _averages(record.t.size, fs, nper, ok) < 4:
@@ -297,7 +316,8 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     S = np.column_stack([np.where(ok, record.y, 0.0)] + [np.where(ok, y, 0.0) for y in preds])
     f, G, _ = est.cross_spectral_matrix(S, fs, nperseg=nper, valid=ok)
     keep = (f > 0) & (f <= 40.0)
-    psd = {'measured': G[keep, 0, 0].real}
+    psd = {'measured': G[keep, 0, 0].real if 'no_measurement' not in measured
+           else np.full(int(keep.sum()), np.nan)}   # a dead seat's: rounding, not a PSD
     for k, r in enumerate(rows):
         psd[r['label']] = G[keep, k + 1, k + 1].real
     return ReplayResult(record.source, n_ok / fs, measured, rows, f[keep], psd, warnings)
