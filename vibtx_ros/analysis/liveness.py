@@ -16,7 +16,9 @@ blocker (a stuck sensor reads a constant, gravity included):
 The inputs get the same checks as the measured seat: a dead or constant input is left
 out of the estimates (:func:`vibtx_ros.analysis.compare.live_channels`), a clipped one
 is a warning. A dead, constant or not excited measured seat is an error for the
-comparison and "no measurement" for its exposure, never "OK".
+comparison and "no measurement" for its exposure, never "OK"; so is a dead or constant
+prediction (``sensor=False``: its reason asks after no sensor) for its exposure, the
+measured exposure kept (:mod:`vibtx_ros.analysis.pipeline`).
 """
 
 from __future__ import annotations
