@@ -137,6 +137,7 @@ def test_a_dead_prediction_is_no_comparison_and_its_exposure_no_measurement(driv
 def test_the_report_says_no_measurement_and_why_not_no_valid_stretch(tmp_path, drive, dead):
     # the result of a partial bag is written: its exposure words name the dead signal
     import json
+    from html import escape
 
     from vibtx_ros.report.folder import write_report
 
@@ -159,3 +160,5 @@ def test_the_report_says_no_measurement_and_why_not_no_valid_stretch(tmp_path, d
     if dead == 'seat':
         assert f'Exposure no measurement: {why}.' in doc['verdict'], doc['verdict']
     assert 'no valid stretch' not in json.dumps(doc['exposure_verdict'])
+    page = (tmp_path / 'r' / 'index.html').read_text()
+    assert f'No time-domain comparison ({escape(why)}).' in page

@@ -96,8 +96,13 @@ def _peak(pk: dict | None) -> str:
 
 def _seat(doc: dict) -> str:
     t = doc.get('time', {})
-    if 'rms_measured' not in t:
-        return '<p>No time-domain comparison (no valid stretch of 1 s or more).</p>'
+    if 'rms_measured' not in t:   # a dead seat or prediction says which (report.json exposure)
+        ex = doc.get('exposure') or {}
+        why = '; '.join(e['no_measurement'] for e in (ex.get('measured') or {},
+                                                      ex.get('predicted') or {})
+                        if e.get('no_measurement'))
+        return (f'<p>No time-domain comparison ({_e(why or "no valid stretch of 1 s or more")})'
+                '.</p>')
     rel = t.get('rel_rms_error')
     rows = [['r.m.s. measured', f'{fmt(t["rms_measured"])} m/s²'],
             ['r.m.s. predicted', f'{fmt(t["rms_predicted"])} m/s²'],
