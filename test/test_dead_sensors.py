@@ -160,5 +160,8 @@ def test_the_report_says_no_measurement_and_why_not_no_valid_stretch(tmp_path, d
     if dead == 'seat':
         assert f'Exposure no measurement: {why}.' in doc['verdict'], doc['verdict']
     assert 'no valid stretch' not in json.dumps(doc['exposure_verdict'])
+    nulls = doc['null_reasons']                     # before: 'no value'
+    assert [nulls[f'exposure.error_db.{k}'] for k in ('a_w', 'vdv8')] == [
+        f'no measurement: {why}'] * 2, nulls
     page = (tmp_path / 'r' / 'index.html').read_text()
     assert f'No time-domain comparison ({escape(why)}).' in page

@@ -517,6 +517,8 @@ def null_reasons(doc: dict) -> dict[str, str]:
                 return n.get('frac') or 'no coherent line in the comparison range'
             return 'no value for this channel'
         top = path.split('.')[0].split('[')[0]
+        if top == 'exposure' and _exposure_none(doc.get('exposure') or {}):
+            return _exposure_none(doc['exposure'])
         if top == 'params':
             return _PARAM_NONE.get(path.split('.', 1)[-1], 'not set: the default')
         if path == 'source_bag':
@@ -558,6 +560,14 @@ def null_reasons(doc: dict) -> dict[str, str]:
         elif key not in ('null_reasons', 'notes'):
             walk(value, key, None, None, '')
     return out
+
+
+def _exposure_none(ex: dict) -> str:
+    """Why the exposure errors are null: a side with no measurement, its reason ('': none)."""
+    why = '; '.join(e['no_measurement'] for e in (ex.get('measured') or {},
+                                                  ex.get('predicted') or {})
+                    if e.get('no_measurement'))
+    return f'no measurement: {why}' if why else ''
 
 
 def _nulls(o, path: str, out: dict) -> None:
