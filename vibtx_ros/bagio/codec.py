@@ -41,6 +41,7 @@ import functools
 import math
 import struct
 from collections.abc import Iterable, Iterator, Mapping, Sequence
+from typing import NamedTuple
 
 import numpy as np
 from rosbags.interfaces import Nodetype
@@ -49,8 +50,9 @@ from rosbags.typesys import get_types_from_idl, get_types_from_msg
 from vibtx_ros.bagio.fields import field_defs, getter, resolve
 from vibtx_ros.errors import BagError
 
-__all__ = ['PAD', 'Decoder', 'Template', 'add_definition', 'decode_block', 'float64_layout',
-           'gather', 'join', 'ns_to_s', 'sliding', 'split_stamp', 'split_stamps']
+__all__ = ['PAD', 'Decoder', 'Run', 'Template', 'add_definition', 'decode_block',
+           'decode_run', 'float64_layout', 'gather', 'join', 'ns_to_s', 'sliding', 'split_stamp',
+           'split_stamps']
 
 HEADER_TYPE = 'std_msgs/msg/Header'
 PAD = 32  # zero bytes a decode buffer needs after its last message
@@ -185,15 +187,23 @@ def _idl_types(text: str):
 # --------------------------------------------------------------------------- stamps
 
 
-def ns_to_s(ns) -> np.ndarray:
-    """Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps."""
+def ns_to_s(ns, out: np.ndarray | None = None) -> np.ndarray:
+    """
+    Nanoseconds to seconds as ``sec + nanosec * 1e-9``, the formula of the header stamps.
+
+    ``out``, a float64 array of ``ns``'s shape, receives the seconds (a reader's final
+    array: no temporary of the result).
+    """
     ns = np.asarray(ns, dtype=np.int64)
     sec = ns // 1_000_000_000  # floor, as divmod; a division by a constant is 2x cheaper
     if not ns.ndim:
         return sec.astype(np.float64) + (ns - sec * 1_000_000_000).astype(np.float64) * 1e-9
     nsec = np.multiply(sec, 1_000_000_000)
     np.subtract(ns, nsec, out=nsec)  # exact: in [0, 1e9) (int64 wraps, the result fits)
-    out = sec.astype(np.float64)  # in place from here: the same operations, fewer arrays
+    if out is None:
+        out = sec.astype(np.float64)  # in place from here: the same operations, fewer arrays
+    else:
+        out[...] = sec
     frac = nsec.astype(np.float64)
     frac *= 1e-9
     out += frac
@@ -392,8 +402,43 @@ def decode_block(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np
     return ok, stamps, values
 
 
-def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.ndarray,
-             n_doubles: int):
+class Run(NamedTuple):
+    """Messages at one stride: message ``i`` is ``buf[start + step * i:...][:size]``."""
+
+    start: int
+    step: int
+    n: int
+    size: int
+
+
+def decode_run(buf: np.ndarray, run: Run, cols: np.ndarray, n_doubles: int,
+               stamps: np.ndarray, values: np.ndarray) -> bool:
+    """
+    Decode a :class:`Run` of header + float64 messages straight into a reader's arrays.
+
+    Parameters
+    ----------
+    buf : numpy.ndarray
+        uint8 bytes, :data:`PAD` bytes after the last message.
+    run : Run
+        Where the messages lie.
+    cols, n_doubles
+        As for :func:`decode_block`.
+    stamps, values : numpy.ndarray
+        ``(run.n,)`` and ``(run.n, len(cols))`` float64 arrays (views into the
+        reader's final arrays) that receive the header stamps and the columns.
+
+    Returns
+    -------
+    bool
+        Whether every message was valid and of the run's one layout (then written);
+        otherwise nothing is promised of ``stamps`` and ``values`` and the caller decodes
+        the messages with :func:`decode_block`.
+    """
+    return _uniform(buf, run, None, cols, n_doubles, (stamps, values)) is not None
+
+
+def _uniform(buf: np.ndarray, starts, lens, cols: np.ndarray, n_doubles: int, out=None):
     """
     Decode messages of one layout at one stride with views only, or return None.
 
@@ -402,15 +447,21 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     checks of :func:`decode_block` on the first message hold for every one, and each
     column is a strided view; the header's four words are one strided copy of plain bytes
     (numpy copies those a word at a time, unaligned numbers one at a time), read through
-    aligned views.
+    aligned views. ``starts`` may be a :class:`Run` (``lens`` then unused), and ``out``
+    the ``(stamps, values)`` arrays to decode into (:func:`decode_run`).
     """
-    n = starts.size
-    s0, m = int(starts[0]), int(lens[0])
-    step = int(starts[1] - s0) if n > 1 else m
-    if m < 16 or step < m or s0 + step * (n - 1) + m > buf.size:
-        return None
-    if n > 1 and not (bool((starts[1:] - starts[:-1] == step).all())
-                      and bool((lens == m).all())):
+    if isinstance(starts, Run):
+        s0, step, n, m = starts
+        if n > 1 and step < m:
+            return None
+    else:
+        n = starts.size
+        s0, m = int(starts[0]), int(lens[0])
+        step = int(starts[1] - s0) if n > 1 else m
+        if step < m or (n > 1 and not (bool((starts[1:] - starts[:-1] == step).all())
+                                       and bool((lens == m).all()))):
+            return None
+    if m < 16 or s0 + step * (n - 1) + m > buf.size:
         return None
     if buf[s0] != 0 or buf[s0 + 1] > 1:
         return None
@@ -434,11 +485,12 @@ def _uniform(buf: np.ndarray, starts: np.ndarray, lens: np.ndarray, cols: np.nda
     if bool(buf[s0 + 15 + L:s0 + 15 + L + step * (n - 1) + 1:step].any()):
         return None  # a frame_id without its terminator
 
-    values = np.empty((n, cols.size))
+    stamps, values = out if out is not None else (np.empty(n), np.empty((n, cols.size)))
     for j, c in enumerate(cols.tolist()):   # 8 plain bytes a value: copied whole, then read
         values[:, j] = np.ascontiguousarray(col(base + 8 * c, _V8)).view(order + 'f8')
-    stamps = (head[:, 1].view(order + 'i4').astype(np.float64)
-              + head[:, 2].astype(np.float64) * 1e-9)
+    # sec + nanosec * 1e-9 as float64, summed in place (the same two roundings)
+    np.multiply(head[:, 2], 1e-9, out=stamps, dtype=np.float64)
+    np.add(stamps, head[:, 1].view(order + 'i4'), out=stamps, dtype=np.float64)
     return np.ones(n, dtype=bool), stamps, values
 
 
@@ -520,6 +572,27 @@ class Decoder:
                 return ok, stamps, values
         return self._slow([buf[a:a + max(n, 0)].tobytes()
                            for a, n in zip(starts.tolist(), lens.tolist(), strict=True)])
+
+    def run(self, buf: np.ndarray, run: Run, stamps: np.ndarray, values: np.ndarray) -> bool:
+        """
+        Decode a :class:`Run` into ``stamps`` and ``values`` (:func:`decode_run`).
+
+        Returns
+        -------
+        bool
+            False when the fast path does not apply or the run is not of one valid
+            layout: then :meth:`block` decodes the messages.
+        """
+        if not (self.fast and decode_run(buf, run, self.cols, self.n_doubles, stamps, values)):
+            return False
+        if not self._checked:
+            self._checked = True
+            ref_ok, ref_stamps, ref_values = self._slow([buf[run.start:run.start
+                                                             + run.size].tobytes()])
+            if not (ref_ok[0] and np.array_equal(ref_stamps, stamps[:1])
+                    and np.array_equal(ref_values, values[:1], equal_nan=True)):
+                self.fast = False
+        return self.fast
 
     def many(self, raws: Sequence[bytes]):
         """Decode a list of raw messages; return ``(ok, stamps, values)`` as :meth:`block`."""

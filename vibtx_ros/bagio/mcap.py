@@ -91,22 +91,67 @@ class Batch:
     buf : numpy.ndarray
         uint8 bytes with at least :data:`~vibtx_ros.bagio.codec.PAD` bytes after
         the last record.
-    offsets : numpy.ndarray
-        int64 start (opcode byte) of each Message record in ``buf``.
+    offsets : numpy.ndarray or None
+        int64 start (opcode byte) of each Message record in ``buf``; None with ``runs``.
     heads : tuple of numpy.ndarray, optional
         Each record's payload length, channel id and log time (int64) when the caller
         has read them already (:func:`_heads`).
+    runs : list of tuple, optional
+        The records as strided runs, one or more per channel in file order:
+        ``(channel id, offset of the first record, step, count, record length)``, the
+        records of a run at ``offset + step * i`` (checked by :func:`_periodic`). The
+        per-message arrays are then built only when asked for.
     """
 
-    def __init__(self, buf: np.ndarray, offsets: np.ndarray, heads=None):
-        self.buf, self.offsets = buf, offsets
-        if heads is None:
-            heads = _heads(buf, offsets)[1:]
-        self.data_lens, self.channel_ids, self.log_times = heads
-        self.data_starts = offsets + 31
+    def __init__(self, buf: np.ndarray, offsets: np.ndarray | None, heads=None,
+                 runs: list | None = None):
+        self.buf, self.runs = buf, runs
+        self._offsets, self._heads, self._starts = offsets, heads, None
+
+    def _arrays(self) -> tuple:
+        if self._offsets is None:  # from the runs: every record's offset, in file order
+            offs = np.concatenate([a + step * np.arange(n, dtype=np.int64)
+                                   for _, a, step, n, _ in self.runs] or [np.zeros(0, int)])
+            offs.sort()
+            self._offsets = offs
+        if self._heads is None:
+            self._heads = _heads(self.buf, self._offsets)[1:]
+        return self._heads
+
+    @property
+    def offsets(self) -> np.ndarray:
+        """int64 start (opcode byte) of each Message record in :attr:`buf`."""
+        self._arrays()
+        return self._offsets
+
+    @property
+    def data_lens(self) -> np.ndarray:
+        """Payload length of each message (int64)."""
+        return self._arrays()[0]
+
+    @property
+    def channel_ids(self) -> np.ndarray:
+        """Channel id of each message (int64)."""
+        return self._arrays()[1]
+
+    @property
+    def log_times(self) -> np.ndarray:
+        """Log time of each message, ns (int64)."""
+        return self._arrays()[2]
+
+    @property
+    def data_starts(self) -> np.ndarray:
+        """Start of each message's payload in :attr:`buf` (int64)."""
+        if self._starts is None:
+            self._starts = self.offsets + 31
+        return self._starts
+
+    starts, lens = data_starts, data_lens  # the names of read.py's blocks
 
     def __len__(self) -> int:
-        return int(self.offsets.size)
+        if self._offsets is None:
+            return sum(run[3] for run in self.runs)
+        return int(self._offsets.size)
 
     @property
     def sequences(self) -> np.ndarray:
@@ -304,6 +349,8 @@ class Walker:
         self._gfill = 0
         self._goffs: list[np.ndarray] = []
         self._gheads: list[tuple] = []  # per chunk: payload lengths, channel ids, log times
+        self._gruns: list[list] = []  # the group's periodic chunks as runs (see Batch)
+        self._glast: dict[int, list] = {}  # each channel's last run
         self.complete = False
         self.error = ''
         self.skipped: list[str] = []
@@ -438,6 +485,11 @@ class Walker:
             return False
         if crc and self.verify_crc and self._crc32(dst) != crc:
             return False
+        runs = _periodic(self._gbuf, a, usize)
+        if runs is not None:  # the recorder's chunk: no per-message offsets or heads
+            self._add_runs(runs)
+            self._gfill = a + usize
+            return True
         checked = _indexed(self._gbuf[a:], usize, index)
         if checked is None or checked[0][0] != 0 or np.any(checked[1] < 0):
             return False
@@ -446,15 +498,36 @@ class Walker:
         self._gfill = a + usize
         return True
 
+    def _add_runs(self, runs: list) -> None:
+        """Add a chunk's runs to the group's, continuing a channel's run where it goes on."""
+        for run in runs:
+            cid, start, step, n, size = run
+            last = self._glast.get(cid)
+            if (last is not None and last[2] == step and last[4] == size
+                    and last[1] + step * last[3] == start):
+                last[3] += n
+            else:
+                self._glast[cid] = run
+                self._gruns.append(run)
+
     def _flush_group(self) -> Iterator[Batch]:
-        if not self._goffs:
+        if not (self._goffs or self._gruns):
             return
         buf, fill = self._gbuf, self._gfill
         buf[fill:fill + PAD] = 0
-        offsets = np.concatenate(self._goffs)
-        heads = tuple(np.concatenate(h) for h in zip(*self._gheads, strict=True))
+        runs = [tuple(r) for r in self._gruns]
+        if self._goffs and runs:  # periodic and other chunks in one group: offsets for all
+            offsets = np.concatenate(self._goffs + [Batch(buf, None, (), runs).offsets])
+            offsets.sort()
+            batch = Batch(buf, offsets)
+        elif runs:
+            batch = Batch(buf, None, None, runs)
+        else:
+            batch = Batch(buf, np.concatenate(self._goffs),
+                          tuple(np.concatenate(h) for h in zip(*self._gheads, strict=True)))
         self._gbuf, self._gfill, self._goffs, self._gheads = None, 0, [], []  # the Batch's now
-        yield Batch(buf, offsets, heads)
+        self._gruns, self._glast = [], {}
+        yield batch
 
     def _flush(self, pending: list[bytes]) -> Iterator[Batch]:
         if not pending:
@@ -585,6 +658,64 @@ def _indexed(buf: np.ndarray, m: int, index: list) -> tuple | None:
             or not bool((ends[:-1] == offs[1:]).all())):
         return None
     return offs, lens, cids, logs
+
+
+def _periodic(buf: np.ndarray, a: int, m: int) -> list[list] | None:
+    """
+    Read a chunk whose records repeat one cycle of channels as strided runs, or return None.
+
+    ``buf[a:a + m]`` holds the chunk's records. The first records, walked one by one up to
+    the first channel that comes again, give the cycle: Message records of distinct
+    channels, each with its own length (the recorder's chunk: topics at one rate, messages
+    of fixed size), ``step`` bytes in all. The chunk must be whole cycles and a first part
+    of one; then every record is checked by strided views against the first of its
+    channel (opcode, length and channel id: the 8 bytes at its start and the 8 at byte 3,
+    equal to the first record's), so the records tile the chunk exactly as the cycle says,
+    as the record-by-record walk would find them. Returns one ``[channel id, offset of the
+    first record in buf, step, count, record length]`` per channel of the cycle, in file
+    order (:class:`Batch`'s ``runs``); None for any other chunk (definitions inside it,
+    a channel more often than another, lengths that vary), which the message index path
+    then reads.
+    """
+    mv = memoryview(buf)[a:a + m]
+    cycle: list[tuple[int, int, int]] = []  # (offset, channel id, record length)
+    seen: set[int] = set()
+    q = 0
+    while q < m and len(cycle) < 64:
+        if q + 31 > m or mv[q] != OP_MESSAGE:
+            return None
+        n = 9 + _U64.unpack_from(mv, q + 1)[0]
+        (cid,) = _U16.unpack_from(mv, q + 9)
+        if cid in seen:
+            break
+        if n < 31 or q + n > m:
+            return None
+        seen.add(cid)
+        cycle.append((q, cid, n))
+        q += n
+    else:
+        if q != m:  # 64 channels without a repeat
+            return None
+    step = q
+    full, rem = divmod(m, step)
+    k = 0
+    while k < len(cycle) and cycle[k][0] < rem:
+        k += 1
+    if (cycle[k][0] if k < len(cycle) else step) != rem:
+        return None  # the last cycle ends inside a record
+    v8 = sliding(buf, '<u8')
+    runs = []
+    for j, (off, cid, size) in enumerate(cycle):
+        n = full + (j < k)
+        first = a + off
+        last = first + step * (n - 1) + 1
+        if n > 1:
+            for at in (first, first + 3):   # opcode, length, channel id of every record
+                col = v8[at:at + last - first:step]
+                if not bool((col == col[0]).all()):
+                    return None
+        runs.append([cid, first, step, n, size])
+    return runs
 
 
 def iter_messages(path: str | Path) -> Iterator[Message]:

@@ -48,7 +48,7 @@ import zstandard
 from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros.bagio import mcap
-from vibtx_ros.bagio.codec import Decoder, add_definition, join, ns_to_s
+from vibtx_ros.bagio.codec import Decoder, Run, add_definition, join, ns_to_s, sliding
 from vibtx_ros.bagio.fields import other_form
 from vibtx_ros.bagio.lean_store import empty_store
 from vibtx_ros.bagio.metadata import qos_profiles, read_metadata, topics_of
@@ -169,13 +169,19 @@ class BagData:
 
 
 class _Block(NamedTuple):
-    """Messages of one file that lie in one buffer (see codec.decode_block)."""
+    """
+    Messages of one file that lie in one buffer (see codec.decode_block).
+
+    An MCAP file's blocks are :class:`vibtx_ros.bagio.mcap.Batch` es, which have these
+    attributes too, and their ``runs`` when the messages lie in strided runs.
+    """
 
     channel_ids: np.ndarray
     log_times: np.ndarray
     buf: np.ndarray
     starts: np.ndarray
     lens: np.ndarray
+    runs: None = None
 
 
 class _BrokenError(Exception):
@@ -305,8 +311,7 @@ class Bag:
         seen: set[int] = set()
         for item in walker:
             if isinstance(item, mcap.Batch):
-                yield 'block', fi, _Block(item.channel_ids, item.log_times, item.buf,
-                                          item.data_starts, item.data_lens)
+                yield 'block', fi, item  # its arrays are built when asked for (not runs)
             elif isinstance(item, mcap.Schema):
                 schemas.setdefault(item.id, item)
             elif item.id not in seen:
@@ -399,14 +404,51 @@ def _plain(file: Path):
 
 
 class _Topic:
-    """Accumulates one (requested topic, message type)'s decoded rows in numpy chunks."""
+    """
+    Decodes one (requested topic, message type)'s rows into its final arrays.
 
-    def __init__(self, key: str, topic: str, msgtype: str, fields: Sequence[str], typestore):
+    The arrays are sized by ``expect`` (the messages ``metadata.yaml`` lists) and grow
+    (doubling) past it; strided runs are decoded straight into them, other blocks copied in.
+    """
+
+    def __init__(self, key: str, topic: str, msgtype: str, fields: Sequence[str], typestore,
+                 expect: int = 0):
         self.key, self.topic, self.msgtype = key, topic, msgtype
         self.decoder = Decoder(typestore, msgtype, fields)
-        self.chunks: list[tuple[np.ndarray, np.ndarray, np.ndarray]] = []
+        self.n = 0  # rows filled
+        k = len(self.decoder.fields)
+        self._stamps, self._recv, self._values = np.empty(0), np.empty(0), np.empty((0, k))
+        self._grow(max(int(expect), 0))
         self.n_bad = 0
         self.frame_id: str | None = None
+
+    def _grow(self, cap: int) -> None:
+        n = self.n
+        for name in ('_stamps', '_recv', '_values'):
+            old = getattr(self, name)
+            new = np.empty((cap,) + old.shape[1:])
+            new[:n] = old[:n]
+            setattr(self, name, new)
+
+    def _room(self, n: int) -> int:
+        """Make room for ``n`` more rows; return where they start."""
+        if self.n + n > self._stamps.size:
+            self._grow(max(self.n + n, 2 * self._stamps.size, 1024))
+        return self.n
+
+    def add_run(self, buf: np.ndarray, start: int, step: int, n: int, size: int) -> None:
+        """Decode ``n`` Message records of ``size`` bytes every ``step`` from ``start``."""
+        run = Run(start + 31, step, n, size - 31)  # the CDR bytes after the record's head
+        logs = sliding(buf, '<u8')[start + 15:start + 15 + step * (n - 1) + 1:step]
+        k0 = self._room(n)
+        if not self.decoder.run(buf, run, self._stamps[k0:k0 + n], self._values[k0:k0 + n]):
+            self.add(buf, run.start + step * np.arange(n, dtype=np.int64),
+                     np.full(n, run.size, dtype=np.int64), logs.astype(np.int64))
+            return
+        ns_to_s(logs, self._recv[k0:k0 + n])
+        self.n += n
+        if self.frame_id is None:
+            self.frame_id = self.decoder.frame_id(buf[run.start:run.start + run.size].tobytes())
 
     def add(self, buf: np.ndarray, starts: np.ndarray, lens: np.ndarray,
             times: np.ndarray) -> None:
@@ -416,17 +458,17 @@ class _Topic:
             self.frame_id = self.decoder.frame_id(buf[starts[i]:starts[i] + lens[i]].tobytes())
         n_ok = int(np.count_nonzero(ok))
         self.n_bad += len(starts) - n_ok
-        # a strided view of the block's receive times is copied: it would keep them all
-        times = np.ascontiguousarray(times) if n_ok == len(starts) else times[ok]
-        self.chunks.append((stamps, times, values))
+        k0 = self._room(n_ok)
+        self._stamps[k0:k0 + n_ok] = stamps
+        self._values[k0:k0 + n_ok] = values
+        ns_to_s(times if n_ok == len(starts) else times[ok], self._recv[k0:k0 + n_ok])
+        self.n += n_ok
 
     def result(self) -> StampedSeries:
-        if self.chunks:  # receive times (int ns) to seconds once, not per block
-            stamps, recv, values = (np.concatenate(c) for c in zip(*self.chunks, strict=True))
-            recv = ns_to_s(recv)
-        else:
-            stamps, recv = np.zeros(0), np.zeros(0)
-            values = np.zeros((0, len(self.decoder.fields)))
+        n = self.n
+        stamps, recv, values = self._stamps[:n], self._recv[:n], self._values[:n]
+        if self._stamps.size > n + n // 8:  # grown past the need: not kept alive by views
+            stamps, recv, values = stamps.copy(), recv.copy(), values.copy()
         if recv.size > 1 and bool((recv[1:] < recv[:-1]).any()):
             order = np.argsort(recv, kind='stable')  # split files or chunks out of time order
             stamps, recv, values = stamps[order], recv[order], values[order]
@@ -576,6 +618,7 @@ def _collect(bag: Bag, requests, names, types, typestore, recover: bool):
     wrong: dict[str, set[str]] = {}
     unusable: dict[str, str] = {}
     skipped: dict[str, str] = {}
+    hint = sum(f.stat().st_size for f in bag.files) // 4  # rows to size for at most
     for ev in bag.events(recover=recover):
         if ev[0] == 'connection':
             _, ckey, conn = ev
@@ -595,11 +638,22 @@ def _collect(bag: Bag, requests, names, types, typestore, recover: bool):
                 chans[ckey] = None
             else:
                 if (key, conn.msgtype) not in accs:
+                    listed = bag.listed.get((conn.topic, conn.msgtype))
                     accs[key, conn.msgtype] = _Topic(key, conn.topic, conn.msgtype,
-                                                     requests[key], store.store)
+                                                     requests[key], store.store,
+                                                     min(listed.message_count, hint)
+                                                     if listed else 0)
                 chans[ckey] = accs[key, conn.msgtype]
             continue
         _, fi, block = ev
+        if block.runs is not None:  # strided runs (a recorder's chunks): no arrays at all
+            for cid, start, step, n, size in block.runs:
+                ckey = (fi, cid)
+                counts[ckey] = counts.get(ckey, 0) + n
+                acc = chans.get(ckey)
+                if acc is not None:
+                    acc.add_run(block.buf, start, step, n, size)
+            continue
         for cid, sel in _channel_groups(block.channel_ids):
             starts = block.starts[sel]
             ckey = (fi, cid)
