@@ -45,9 +45,10 @@ from typing import NamedTuple
 
 import numpy as np
 from rosbags.interfaces import Nodetype
-from rosbags.typesys import get_types_from_idl, get_types_from_msg
+from rosbags.typesys import get_types_from_idl
 
 from vibtx_ros.bagio.fields import field_defs, getter, resolve
+from vibtx_ros.bagio.msgdef import get_types_from_msg
 from vibtx_ros.errors import BagError
 
 __all__ = ['PAD', 'Decoder', 'Run', 'Template', 'add_definition', 'decode_block',
