@@ -487,8 +487,12 @@ def _uniform(buf: np.ndarray, starts, lens, cols: np.ndarray, n_doubles: int, ou
         return None  # a frame_id without its terminator
 
     stamps, values = out if out is not None else (np.empty(n), np.empty((n, cols.size)))
-    for j, c in enumerate(cols.tolist()):   # 8 plain bytes a value: copied whole, then read
-        values[:, j] = np.ascontiguousarray(col(base + 8 * c, _V8)).view(order + 'f8')
+    for j, c in enumerate(cols.tolist()):
+        dst = values[:, j]
+        if dst.strides == (8,):  # a contiguous column: read straight into it
+            dst[...] = col(base + 8 * c, order + 'f8')
+        else:  # 8 plain bytes a value copied whole, then read (numpy's faster copies)
+            dst[...] = np.ascontiguousarray(col(base + 8 * c, _V8)).view(order + 'f8')
     # sec + nanosec * 1e-9 as float64, summed in place (the same two roundings)
     np.multiply(head[:, 2], 1e-9, out=stamps, dtype=np.float64)
     np.add(stamps, head[:, 1].view(order + 'i4'), out=stamps, dtype=np.float64)
