@@ -47,8 +47,20 @@ def _write(path, order, *, chunk_size=1500, sizes=SIZES, compression=Compression
 
 
 def _walk(path, **kw):
+    """Return the walker, its batches and their messages; check each batch's runs."""
     walker = Walker(path, **kw)
     batches = [b for b in walker if isinstance(b, Batch)]
+    for b in batches:
+        if b.runs is None:
+            continue
+        # the records at the runs' offsets, read one by one: Message records that tile the
+        # batch, each of its run's channel and length
+        ops, lens, cids, _ = mcap._heads(b.buf, b.offsets)
+        assert (ops == 0x05).all() and (b.offsets[1:] == b.offsets[:-1] + lens[:-1] + 31).all()
+        for cid, start, step, n, size in b.runs:
+            at = np.searchsorted(b.offsets, start + step * np.arange(n))
+            assert (cids[at] == cid).all() and (lens[at] == size - 31).all()
+        assert sum(r[3] for r in b.runs) == len(b) == b.offsets.size
     msgs = [tuple(m) for b in batches for m in b.messages()]
     return walker, batches, msgs
 
@@ -106,11 +118,18 @@ def test_chunks_off_the_cycle_give_foxglove_messages(tmp_path, layout, monkeypat
 @pytest.mark.parametrize('field', ['channel', 'opcode'])
 def test_a_record_off_its_cycle_is_read_as_the_records_say(tmp_path, field):
     """A record whose channel id or opcode differs from its cycle's (in an edited file)."""
-    path = _write(tmp_path / 'rr.mcap', [1, 2, 3] * 200, chunk_size=1 << 16,
-                  compression=CompressionType.NONE)
+    path = _write(tmp_path / 'rr.mcap', [1, 2, 3] * 200, chunk_size=4000,
+                  compression=CompressionType.NONE)  # the edited one a later chunk
     raw = bytearray(path.read_bytes())
-    pos = raw.index(bytes([0x05]) + (40 + 22).to_bytes(8, 'little') + (2).to_bytes(2, 'little'),
-                    len(raw) // 2)  # a record of channel 2 in the middle of the chunk
+    chunks, pos = [], 8
+    while raw[pos] != 0x0F:  # DataEnd: the (uncompressed) chunks' spans
+        end = pos + 9 + int.from_bytes(raw[pos + 1:pos + 9], 'little')
+        if raw[pos] == 0x06:
+            chunks.append((pos, end))
+        pos = end
+    a, b = chunks[len(chunks) // 2]  # the last channel-2 record of a middle chunk
+    pos = raw.rindex(bytes([0x05]) + (40 + 22).to_bytes(8, 'little') + (2).to_bytes(2, 'little'),
+                     a, b)
     if field == 'channel':
         raw[pos + 9:pos + 11] = (1).to_bytes(2, 'little')  # now a channel-1 record
     else:
