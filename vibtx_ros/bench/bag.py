@@ -284,8 +284,12 @@ def _unzip(path: Path, req) -> dict:
 
 
 def _read_fields(path: Path, req, verify_crc: bool = True) -> dict:
-    # imported before the clock, as every row (bagio loads read_fields lazily)
+    # imported before the clock, as every row (bagio loads read_fields lazily; the CRC
+    # function, ISA-L's, at the first walk that checks CRCs)
+    from vibtx_ros.bagio.mcap import chunk_crc32  # noqa: PLC0415 -- measured: bagio.mcap
     from vibtx_ros.bagio.read import read_fields  # noqa: PLC0415 -- measured: bagio.read
+    if verify_crc:
+        chunk_crc32()
     rss0, c0, w0 = _rss_kb(), time.process_time(), time.perf_counter()
     data = read_fields(path, req, strict=True, verify_crc=verify_crc)
     out = {'cpu_s': time.process_time() - c0, 'wall_s': time.perf_counter() - w0,
