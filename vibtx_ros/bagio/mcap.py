@@ -326,10 +326,10 @@ class Walker:
         tractor's SD card or downloaded may hold a flipped bit that nothing else sees
         (uncompressed chunks have no other check; zstd and lz4 frames as rosbag2 writes
         them carry no checksum), and a flipped float is a silently wrong value. It costs
-        about as much as the zstd decompression; ``False`` is for a bag the caller
-        trusts, e.g. one this machine just recorded to its own disk. The record
-        structure (lengths, the message indexes tiling the chunk, each message's CDR
-        layout) is checked either way.
+        about a third of the zstd decompression with ISA-L's CRC (:func:`chunk_crc32`),
+        as much without; ``False`` is for a bag the caller trusts, e.g. one this machine
+        just recorded to its own disk. The record structure (lengths, the records tiling
+        the chunk, each message's CDR layout) is checked either way.
 
     Notes
     -----
@@ -452,9 +452,12 @@ class Walker:
         Consecutive chunks whose message indexes tile them (the recorder's chunks) are
         decoded as one :class:`Batch`: a channel's messages then lie at one stride
         across the chunks, and decoding costs a few numpy calls per group, not per
-        chunk. Returns False, with nothing added, for a chunk that needs the careful
-        walk of :meth:`_chunk` (no or bad index, definitions, a bad size, CRC or
-        record), which then also says what is wrong.
+        chunk. A chunk whose records repeat one cycle of channels (:func:`_periodic`)
+        adds strided runs (continued across chunks), no per-record arrays; any other
+        indexed chunk its records' offsets and heads (:func:`_indexed`). Returns False,
+        with nothing added, for a chunk that needs the careful walk of :meth:`_chunk` (no
+        or bad index, definitions, a bad size, CRC or record), which then also says what
+        is wrong.
         """
         if not index or any(o is None for o in index):
             return False

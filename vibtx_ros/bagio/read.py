@@ -561,8 +561,9 @@ def read_fields(path: str | Path, requests: Mapping[str, Sequence[str]], *,
         :attr:`BagData.missing`).
     verify_crc : bool
         Check each MCAP chunk's CRC (on by default: a copied or downloaded bag may hold
-        a flipped bit nothing else sees; it costs about as much as the zstd
-        decompression). ``False`` for a bag this machine recorded to its own disk.
+        a flipped bit nothing else sees; it costs about a third of the zstd
+        decompression with the ``isal`` package, as much without). ``False`` for a bag
+        this machine recorded to its own disk.
 
     Returns
     -------
