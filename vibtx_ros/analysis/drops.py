@@ -5,7 +5,9 @@ Dropped data, said where the user reads: counts, seconds, and the share of the d
 :func:`dropped_data` turns the per-topic accounting of an analysis
 (:func:`vibtx_ros.analysis.grid.topic_accounting`) into what was lost from each input and
 the measured seat: messages that could not be decoded, held NaN or inf, came after a
-backward stamp jump, and the time in gaps. Each loss is in seconds (its count over the
+backward stamp jump, the time in gaps, and the stretches where a signal (the recorded
+prediction's too) was dead or frozen (:func:`vibtx_ros.analysis.liveness.dead_stretches`:
+left out of the comparison). Each loss is in seconds (its count over the
 topic's rate) and as a share of the drive (the topic's messages over its rate).
 
 * at or above :data:`NOTE_SHARE` of the drive, a loss is stated (console, ``report.json``
@@ -23,7 +25,10 @@ from dataclasses import dataclass
 from typing import TYPE_CHECKING
 
 if TYPE_CHECKING:
+    from collections.abc import Sequence
+
     from vibtx_ros.analysis.grid import TopicCounts
+    from vibtx_ros.analysis.liveness import DeadStretch
 
 __all__ = ['EXIT_PARTIAL', 'NOTE_SHARE', 'PARTIAL_SHARE', 'REASONS', 'DroppedData', 'DroppedItem',
            'dropped_data', 'exit_code']
@@ -56,10 +61,12 @@ class DroppedItem:
     topic : str
         The topic (an input or the measured seat).
     reason : str
-        A key of :data:`REASONS` (``'undecodable'``, ``'nonfinite'``, ``'backwards'``) or
-        ``'gaps'``: the time in gaps that the dropped messages do not explain.
+        A key of :data:`REASONS` (``'undecodable'``, ``'nonfinite'``, ``'backwards'``),
+        ``'gaps'``: the time in gaps that the dropped messages do not explain, or
+        ``'dead'`` / ``'frozen'``: stretches where it read exactly 0 or one value.
     count : int
-        Messages dropped for this reason (``'gaps'``: the topic's gaps).
+        Messages dropped for this reason (``'gaps'``: the topic's gaps; ``'dead'``,
+        ``'frozen'``: its stretches).
     seconds : float
         The loss in seconds of the drive: the count over the topic's rate (``'gaps'``: the
         time in gaps beyond the dropped messages), s.
@@ -128,7 +135,8 @@ class DroppedData:
         return d
 
 
-def dropped_data(topics: Mapping[str, TopicCounts]) -> DroppedData:
+def dropped_data(topics: Mapping[str, TopicCounts],
+                 stuck: Sequence[DeadStretch] = ()) -> DroppedData:
     """
     Say what was lost from each input and the measured seat.
 
@@ -136,6 +144,9 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> DroppedData:
     ----------
     topics : mapping of str to TopicCounts
         :attr:`AnalysisResult.topics <vibtx_ros.analysis.AnalysisResult>`.
+    stuck : sequence of DeadStretch
+        The stretches left out where a signal was dead or frozen (of an input, the seat
+        or the recorded prediction).
 
     Returns
     -------
@@ -147,7 +158,8 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> DroppedData:
     items, lines = [], []
     worst, worst_s = 0.0, 0.0
     for topic, c in topics.items():
-        if c.role not in ('input', 'measured'):
+        dead = [s for s in stuck if s.topic.lstrip('/') == topic.lstrip('/')]
+        if c.role not in ('input', 'measured') and not dead:
             continue
         read = int(c.read or 0)
         rate = c.rate_hz
@@ -158,7 +170,7 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> DroppedData:
             continue
         gap = float(c.gap_s or 0.0)
         gap = gap if math.isfinite(gap) and gap > 0 else 0.0
-        dropped = c.dropped or {}
+        dropped = (c.dropped or {}) if c.role in ('input', 'measured') else {}
         losses, parts, total, inside = [], [], 0.0, 0.0
         for key, words in REASONS.items():
             n = int(dropped.get(key) or 0)
@@ -175,6 +187,15 @@ def dropped_data(topics: Mapping[str, TopicCounts]) -> DroppedData:
             total += extra
             losses.append(('gaps', int(c.gaps or 0), extra))
             parts.append(f'{_s(extra)} s in gaps')
+        for state in ('dead', 'frozen'):
+            mine = [s for s in dead if s.state == state]
+            if mine:
+                sec = sum(s.seconds for s in mine)
+                total += sec
+                losses.append((state, len(mine), sec))
+                parts.append(f'{_s(sec)} s {"of exactly 0" if state == "dead" else state} ('
+                             + ', '.join(f'{s.t_start:.1f}-{s.t_end:.1f} s' for s in mine[:3])
+                             + (', ...' if len(mine) > 3 else '') + ')')
         drive = read / rate + extra
         items += [DroppedItem(topic, key, n, sec, sec / drive) for key, n, sec in losses]
         share = total / drive

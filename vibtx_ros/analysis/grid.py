@@ -22,6 +22,7 @@ from pathlib import Path
 import numpy as np
 
 from vibtx_ros.analysis.inputs import from_memory, read_bag
+from vibtx_ros.analysis.liveness import dead_stretches, stretch_warnings
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.bagio.series import StampedSeries
@@ -35,7 +36,8 @@ from vibtx_ros.signal.iso2631 import MIN_FS_HZ
 
 __all__ = ['Grid', 'GridSummary', 'Overlap', 'TopicCounts', 'aligned_streams',
            'check_overlap', 'dc_blocked', 'grid_rate', 'grid_summary', 'make_grid',
-           'nominal_rate', 'read_aligned', 'topic_accounting']
+           'grid_columns', 'nominal_rate', 'read_aligned', 'topic_accounting',
+           'without_stretches']
 
 
 @dataclass(frozen=True)
@@ -171,6 +173,32 @@ def make_grid(name: str, streams: Sequence[Stream], fs: float,
     except SignalError as exc:
         raise BagError(f'{name}: {exc}') from exc
     return replace(al, columns=columns)
+
+
+def without_stretches(grid: Grid, stretches: Sequence) -> Grid:
+    """
+    Return the grid with the rows of dead stretches invalid in their columns.
+
+    Parameters
+    ----------
+    grid : Grid
+        The grid.
+    stretches : sequence of DeadStretch
+        :func:`vibtx_ros.analysis.liveness.dead_stretches` of its columns.
+
+    Returns
+    -------
+    Grid
+        ``grid`` itself when there are none; else a copy whose stretches are ``nan`` and
+        invalid, as the rows inside a long gap.
+    """
+    if not stretches:
+        return grid
+    X, cv = grid.X.copy(), grid.column_valid.copy()
+    for s in stretches:
+        X[s.start:s.stop, s.column] = np.nan
+        cv[s.start:s.stop, s.column] = False
+    return replace(grid, X=X, column_valid=cv, valid=cv.all(axis=1))
 
 
 @dataclass(frozen=True, kw_only=True)
@@ -471,5 +499,15 @@ def _aligned(name: str, streams: Mapping[str, Stream], model: Model, params: Ana
     check_overlap(name, inputs, seat, None)
     fs = grid_rate(name, params, seat, offline=False)
     g = make_grid(name, inputs + [seat], fs, params)
-    return replace(g, output=seat.topic, source=name, topics=topic_accounting(streams, g),
-                   warnings=tuple(warnings))
+    # a signal dead or frozen part-way: its stretch is invalid (the fit and replay skip it)
+    stuck = dead_stretches(g.X, g.column_valid, fs, grid_columns(model, recorded=False))
+    return replace(without_stretches(g, stuck), output=seat.topic, source=name,
+                   topics=topic_accounting(streams, g),
+                   warnings=tuple(warnings) + tuple(stretch_warnings(stuck)))
+
+
+def grid_columns(model: Model, *, recorded: bool) -> list[tuple[str, str]]:
+    """Return each grid column's topic and field: the inputs, the seat, the recorded prediction."""
+    out = model.output
+    return ([(inp.topic, ch.field) for inp in model.inputs for ch in inp.channels]
+            + [(out.measured_topic, out.field)] + ([(out.topic, out.field)] if recorded else []))

@@ -19,19 +19,49 @@ is a warning. A dead, constant or not excited measured seat is an error for the
 comparison and "no measurement" for its exposure, never "OK"; so is a dead or constant
 prediction (``sensor=False``: its reason asks after no sensor) for its exposure, the
 measured exposure kept (:mod:`vibtx_ros.analysis.pipeline`).
+
+:func:`dead_stretches` finds a signal that dies part-way through a drive (a loose
+connector, an IMU frozen at its last value, a wheel accelerometer that drops to 0): a
+run of at least :data:`STUCK_S` of one value (within the tolerance of **constant**) on
+the raw grid. The analysis leaves the stretch out of the comparison and the exposure
+(the rows ``ok`` it compares; after a dead input the prediction restarts and settles),
+says it with its times and share, and is ``partial`` from
+:data:`~vibtx_ros.analysis.drops.PARTIAL_SHARE` of the drive; ``vibtx update`` and
+``whatif`` read the record with the stretch invalid (:func:`vibtx_ros.analysis.read_aligned`).
+A signal of one value over the whole record is not a stretch: :func:`signal_state` says
+it dead or constant.
 """
 
 from __future__ import annotations
 
+import math
+from collections.abc import Sequence
+from dataclasses import dataclass
+
 import numpy as np
 
-__all__ = ['CLIP_SHARE', 'MIN_SEAT_RATIO', 'signal_state']
+from vibtx_ros.analysis.rows import row_runs
+
+__all__ = ['CLIP_SHARE', 'LEFT_OUT', 'MIN_SEAT_RATIO', 'STUCK_S', 'DeadStretch',
+           'dead_stretches', 'signal_state', 'stretch_warnings']
 
 CLIP_SHARE = 0.005
 """Share of the values at exactly the extreme value from which a signal is clipped."""
 
 MIN_SEAT_RATIO = 0.01
 """Measured/predicted seat r.m.s. ratio below which the seat is not excited (-40 dB)."""
+
+STUCK_S = 1.0
+"""Shortest run of one repeated value that is a dead or frozen stretch, s.
+
+One second is at least 100 identical values in a row on any analysis grid (it runs at
+100 Hz or more, what the ISO 2631-1 weighting needs): a live accelerometer on a running
+machine crosses its resolution step many times a second (the seat's own 1-2 Hz bounce
+alone swings it through zero 2-4 times), so even a coarsely quantized live signal never
+repeats one value for a second, while a frozen driver or a dropped connection does
+(gaps, where no sample comes, are the grid's: it never bridges one longer than
+``max_gap_s`` and interpolates between different values in shorter ones). Shorter than
+the Welch segments and the settling, so a stuck stretch is found before it weighs in."""
 
 
 def signal_state(x: np.ndarray, *, reference_rms: float | None = None, sensor: bool = True
@@ -80,3 +110,145 @@ def signal_state(x: np.ndarray, *, reference_rms: float | None = None, sensor: b
                                    f'{reference_rms:.3g} m/s^2 (a dead sensor, wrong units or '
                                    'not on the seat?)')
     return None
+
+
+@dataclass(frozen=True)
+class DeadStretch:
+    """
+    A stretch of the drive where one signal is dead (exactly 0) or frozen at one value.
+
+    Attributes
+    ----------
+    column : int
+        The grid column.
+    topic, field : str
+        The signal: its topic and message field.
+    state : str
+        ``'dead'`` (every value exactly 0) or ``'frozen'`` (one other value).
+    value : float
+        The value it holds.
+    start, stop : int
+        ``[start, stop)`` grid rows.
+    t_start, t_end : float
+        The stretch from the grid's first row, s (``t_end``: the end of its last row).
+    share : float
+        Its rows over the grid's, a fraction (0..1).
+    """
+
+    column: int
+    topic: str
+    field: str
+    state: str
+    value: float
+    start: int
+    stop: int
+    t_start: float
+    t_end: float
+    share: float
+
+    @property
+    def name(self) -> str:
+        """The signal in the user's words (``'seat/accel linear_acceleration.z'``)."""
+        return f'{self.topic} {self.field}'
+
+    @property
+    def seconds(self) -> float:
+        """The stretch's duration, s."""
+        return self.t_end - self.t_start
+
+    def words(self) -> str:
+        """Say it: ``'<name> frozen at 9.81 from 12.0 s to 20.0 s (40 % of the drive)'``."""
+        how = 'dead (exactly 0)' if self.state == 'dead' else f'frozen at {self.value:.6g}'
+        return (f'{self.name} {how} from {self.t_start:.1f} s to {self.t_end:.1f} s '
+                f'({100 * self.share:.0f} % of the drive)')
+
+
+LEFT_OUT = 'left out of the comparison and the exposure'
+"""How a dead stretch's warning ends (:func:`stretch_warnings`)."""
+
+
+def stretch_warnings(stretches: Sequence[DeadStretch], *, not_sensors: Sequence[str] = (),
+                     most: int = 3) -> list[str]:
+    """
+    Say the dead stretches, one warning per signal (its first ``most``, then how many more).
+
+    Parameters
+    ----------
+    stretches : sequence of DeadStretch
+        :func:`dead_stretches`.
+    not_sensors : sequence of str
+        Topics that are no sensor's (the recorded prediction): no sensor is asked after.
+    most : int
+        Stretches said per signal.
+
+    Returns
+    -------
+    list of str
+        ``'<name> frozen at 9.81 from 12.0 s to 20.0 s (40 % of the drive) (a stuck or
+        disconnected sensor?): '`` and :data:`LEFT_OUT`.
+    """
+    out = []
+    for col in dict.fromkeys(s.column for s in stretches):
+        mine = [s for s in stretches if s.column == col]
+        said = '; '.join(s.words() for s in mine[:most])
+        if len(mine) > most:
+            rest = mine[most:]
+            said += (f'; and {len(rest)} more stretches of {sum(s.seconds for s in rest):.1f} s '
+                     f'({100 * sum(s.share for s in rest):.0f} % of the drive)')
+        hint = '' if mine[0].topic in not_sensors else ' (a stuck or disconnected sensor?)'
+        out.append(f'{said}{hint}: {LEFT_OUT}')
+    return out
+
+
+def _stuck_runs(x: np.ndarray, n_min: int) -> list[tuple[int, int]]:
+    """``[start, stop)`` runs of at least ``n_min`` finite values that repeat one value."""
+    same = np.zeros(x.size, dtype=bool)   # same[i]: x[i] is x[i - 1] (to constant's tolerance)
+    with np.errstate(invalid='ignore'):
+        same[1:] = np.abs(np.diff(x)) <= 1e-9 * (1.0 + np.abs(x[1:]))
+    return [(a - 1, b) for a, b in row_runs(same) if b - a + 1 >= n_min]
+
+
+def dead_stretches(X: np.ndarray, valid: np.ndarray, fs: float,
+                   columns: Sequence[tuple[str, str]], *,
+                   min_s: float = STUCK_S) -> list[DeadStretch]:
+    """
+    Find the stretches where a signal is dead or frozen part-way through the drive.
+
+    A stretch is a run of at least ``min_s`` (:data:`STUCK_S`) of one value on the raw
+    grid (before the DC blocker: a frozen sensor holds its gravity too), each value
+    within the tolerance of :func:`signal_state`'s **constant** of the one before. A
+    column that holds one value over all its valid rows is left to :func:`signal_state`
+    (dead or constant as a whole).
+
+    Parameters
+    ----------
+    X : numpy.ndarray
+        ``(n, k)`` grid values (NaN where invalid).
+    valid : numpy.ndarray of bool
+        ``(n, k)`` valid rows per column.
+    fs : float
+        Grid rate, Hz.
+    columns : sequence of (str, str)
+        The ``k`` columns' topic and field.
+    min_s : float
+        Shortest stretch, s.
+
+    Returns
+    -------
+    list of DeadStretch
+        Per column, in order; empty when every signal is live throughout.
+    """
+    X = np.asarray(X, dtype=float)
+    n = X.shape[0]
+    n_min = max(2, int(math.ceil(min_s * fs - 1e-9)))
+    out = []
+    for j, (topic, field_) in enumerate(columns):
+        x = np.where(valid[:, j], X[:, j], np.nan)
+        runs = _stuck_runs(x, n_min)
+        if not runs or (signal_state(x) or ('',))[0] in ('dead', 'constant'):
+            continue            # live throughout, or one value throughout: as a whole
+        for a, b in runs:
+            state = 'dead' if np.all(x[a:b] == 0.0) else 'frozen'
+            out.append(DeadStretch(j, topic, field_, state, float(x[a]), a, b, a / fs, b / fs,
+                                   (b - a) / n))
+    return out

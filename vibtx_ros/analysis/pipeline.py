@@ -28,17 +28,21 @@ from vibtx_ros.analysis.grid import (
     TopicCounts,
     check_overlap,
     dc_blocked,
+    grid_columns,
     grid_rate,
     grid_summary,
     make_grid,
     topic_accounting,
+    without_stretches,
 )
 from vibtx_ros.analysis.inputs import Inputs, from_memory, read_bag
-from vibtx_ros.analysis.liveness import signal_state
+from vibtx_ros.analysis.liveness import (DeadStretch, dead_stretches, signal_state,
+                                        stretch_warnings)
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.provenance import bag_notes
 from vibtx_ros.analysis.prediction import Prediction, Predictor, default_predictor, seat_prediction
 from vibtx_ros.analysis.result import AnalysisResult, PartialAnalysisError
+from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.analysis.seat_axes import SeatAxes, axis_data, axis_sources, seat_axes
 from vibtx_ros.analysis.spectra import Spectra, check_magnitudes, cross_spectra, segment_rows
 from vibtx_ros.bagio.series import StampedSeries
@@ -126,15 +130,16 @@ def _assemble(name: str, model: Model, params: AnalysisParams, inputs: Inputs, *
               prediction: Prediction | None = None,
               grid_info: tuple[dict, list[str]] | None = None,
               segment_warnings: list[str] | None = None, liveness: list[str] | None = None,
-              spectra: Spectra | None = None,
+              stuck: Sequence[DeadStretch] = (), spectra: Spectra | None = None,
               comparison: Comparison | None = None, time: TimeDomain | None = None,
               axes: SeatAxes | None = None) -> AnalysisResult:
     """Assemble the result of the steps done (``None``: not reached)."""
     res = AnalysisResult(bag=printable(name), model=model.name, params=params,
                          topics=topic_accounting(inputs.streams, grid, inputs.axes),
                          warnings=list(inputs.warnings))
-    res.dropped = dropped_data(res.topics)
-    res.warnings += res.dropped.lines
+    res.dropped = dropped_data(res.topics, stuck)
+    res.warnings += list(res.dropped.lines) + stretch_warnings(
+        stuck, not_sensors=(model.output.topic,))
     if selection is not None:
         res.warnings += selection.warnings
     if prediction is not None:
@@ -246,6 +251,47 @@ def _no_comparison(g, ym: np.ndarray, pred: Prediction, params: AnalysisParams,
     return TimeDomain(None, ex, {}, [])
 
 
+def _live_grid(g0: Grid, model: Model, recorded: bool, params: AnalysisParams
+               ) -> tuple[Grid, np.ndarray, list[DeadStretch]]:
+    """
+    Leave the stretches where a signal is dead or frozen out of the grid's valid rows.
+
+    A dead input's rows are invalid for every column (the DC blockers and the prediction
+    restart after it, and settle); a dead seat's or recorded prediction's only for the
+    comparison: the inputs' blockers and the offline prediction run on through it, the
+    seat's blocker restarts after it (a seat powered late: its gravity is no step).
+
+    Returns
+    -------
+    grid : Grid
+        ``g0`` with the stretches invalid (``g0`` itself when there are none).
+    X : numpy.ndarray
+        Its values through the DC blocker (:func:`dc_blocked`).
+    stuck : list of DeadStretch
+        The stretches (:func:`vibtx_ros.analysis.liveness.dead_stretches`).
+    """
+    q = len(model.channels)
+    stuck = dead_stretches(g0.X, g0.column_valid, g0.fs, grid_columns(model, recorded=recorded))
+    g_in = without_stretches(g0, [s for s in stuck if s.column < q])
+    g = without_stretches(g_in, [s for s in stuck if s.column >= q])
+    X = dc_blocked(g_in, q + 1, params.dc_window_s)
+    if g is not g_in:
+        X[:, q] = dc_blocked(g, q + 1, params.dc_window_s)[:, q]
+    return g, X, stuck
+
+
+def _partial_why(d, stuck: Sequence[DeadStretch], ok: np.ndarray, fs: float) -> str:
+    """Say why the analysis is partial: the dead stretches and what was compared, the drops."""
+    why = (f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped from a topic '
+           f'(at least {100 * PARTIAL_SHARE:g} %: partial); see the warnings')
+    if not stuck:
+        return why
+    spans = ', '.join(f'{a / fs:.1f}-{b / fs:.1f} s' for a, b in row_runs(ok)) or 'nothing'
+    return (f'{"; ".join(s.words() for s in stuck)}: compared {spans} '
+            f'({ok.sum() / fs:.1f} s; at least {100 * PARTIAL_SHARE:g} % of the drive left out '
+            'or dropped: partial); see the warnings')
+
+
 def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
                 predict: Predictor) -> tuple[AnalysisResult, VibtxError | None]:
     """
@@ -275,14 +321,15 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
     try:
         sel = done['selection'] = select(name, inputs.streams, model, params)
         q = len(model.channels)
-        g = done['grid'] = make_grid(name, sel.streams, sel.fs, params)
-        # the predictor's DC blocker on the inputs and the measured seat alike
-        X = dc_blocked(g, q + 1, params.dc_window_s)
+        g0 = make_grid(name, sel.streams, sel.fs, params)
+        # dead stretches left out; the predictor's DC blocker on the inputs and the seat alike
+        g, X, done['stuck'] = _live_grid(g0, model, sel.recorded is not None, params)
+        done['grid'] = g
         pred = done['prediction'] = seat_prediction(
             model, g, X, recorded=model.output.topic if sel.recorded else '', params=params,
             predict=predict)
         ok = pred.compared
-        done['grid_info'] = grid_summary(g, ok, sel.overlap, params)
+        done['grid_info'] = grid_summary(g0, ok, sel.overlap, params)   # its gaps: g0's
         nperseg, done['segment_warnings'] = segment_rows(name, ok, g.fs, params)
         done['liveness'], dead_seat = _liveness(model, g, pred.y, ok)
         dead_pred = _dead_prediction(model, g, pred, ok)
@@ -304,9 +351,7 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
     d = res.dropped
     if d.partial:
         res.status = 'partial'
-        res.error = (f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped '
-                     f'from a topic (at least {100 * PARTIAL_SHARE:g} %: partial); see the '
-                     'warnings')
+        res.error = _partial_why(d, done['stuck'], ok, g.fs)
     return res, None
 
 

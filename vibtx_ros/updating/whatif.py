@@ -29,7 +29,7 @@ import numpy as np
 
 from vibtx_ros.analysis import (default_predictor, every_output, exposure_over, row_runs,
                                 settled_rows)
-from vibtx_ros.analysis.liveness import signal_state
+from vibtx_ros.analysis.liveness import LEFT_OUT, signal_state
 from vibtx_ros.analysis.seat_axes import predicted_axes
 from vibtx_ros.dynamics.parameters import resolve
 from vibtx_ros.errors import ConfigError, SignalError
@@ -295,7 +295,9 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     if not any(_alive(record.inputs[ok, j]) for j in range(n_in)):
         raise SignalError(f'{record.source}: no input channel carries signal (every one is '
                           'dead or constant over the rows replayed): nothing to replay')
-    rows, preds, warnings = [], [], []
+    # the stretches where a signal was dead or frozen, left out (read_aligned)
+    rows, preds = [], []
+    warnings = [w for w in getattr(record, 'warnings', ()) if w.endswith(LEFT_OUT)]
     for c, (cols, notes) in zip(configurations, maps, strict=True):
         X = np.column_stack([record.inputs[:, k] if k is not None else np.zeros(record.t.size)
                              for k in cols])

@@ -1,0 +1,170 @@
+# SPDX-License-Identifier: Apache-2.0
+"""
+A sensor that dies part-way through a drive: its dead stretch is left out, and said.
+
+The common field failure: a loose connector, a seat IMU frozen at its last value, a wheel
+accelerometer that drops to 0. The seat response is :func:`scipy.signal.lsim` of the
+analytic SDOF (:func:`analysis_support.simulate`, the model's own response plus 5 %
+noise: compared live it matches the model within 0.2 dB); the failures are made from it
+here with numpy, and the expected times and shares counted from the rows made dead.
+"""
+
+import numpy as np
+import pytest
+
+from analysis_support import sdof_model, sdof_tf, simulate
+from vibtx_ros.analysis import AnalysisParams
+from vibtx_ros.bagio import StampedSeries
+
+FS, DURATION, SETTLE = 100.0, 20.0, 2.0
+IMU = 'sensor_msgs/msg/Imu'
+SEAT, WHEEL, RECORDED = 'seat/accel', 'rear_wheel/accel', 'seat/accel_predicted'
+
+
+@pytest.fixture(scope='module')
+def drive():
+    t, X, _, y = simulate([sdof_tf()], DURATION, FS, seed=3)
+    return t, X[:, 0], y
+
+
+def _series(topic, t, z):
+    return StampedSeries(topic, IMU, ('linear_acceleration.z',), t, z)
+
+
+def _streams(t, x, seat, recorded=None):
+    s = {WHEEL: _series(WHEEL, t, x), SEAT: _series(SEAT, t, seat)}
+    if recorded is not None:
+        s[RECORDED] = _series(RECORDED, t, recorded)
+    return s
+
+
+def _analysis(streams, prediction='offline'):
+    from vibtx_ros.analysis.inputs import from_memory
+    from vibtx_ros.analysis.pipeline import analysis_of, default_predictor
+
+    params = AnalysisParams(segment_s=2.0, settle_s=SETTLE, prediction=prediction)
+    model = sdof_model()
+    return analysis_of('drive', from_memory(streams, model, params, 'drive'), model, params,
+                       default_predictor)
+
+
+def _frozen(v, k):
+    out = v.copy()
+    out[k:] = v[k - 1]        # stuck at its last value
+    return out
+
+
+def _after(v, k, value=0.0):
+    out = v.copy()
+    out[k:] = value
+    return out
+
+
+def _matches_the_model(res):
+    # the live part compared: the simulated seat is the model's response (+5 % noise)
+    assert res.flagged == [] and res.seat.flagged_bands_hz == []
+    assert res.time.correlation > 0.98, res.time          # before: 0.70 .. 0.79
+    for k in ('a_w', 'vdv'):                               # before: +1.96, -2.24, -2.09 dB
+        assert abs(getattr(res.exposure.error_db, k)) < 0.5, res.exposure.error_db
+
+
+K60 = int(0.6 * DURATION * FS)          # the row the failure starts at: 12.0 s
+
+
+@pytest.mark.parametrize('case', ['seat frozen', 'wheel zero', 'recorded frozen'])
+def test_a_sensor_dead_after_60_percent_is_left_out_and_said(drive, case):
+    # before: status ok, no word of it; the frozen/zero 8 s averaged in (exposure errors of
+    # +1.96 / -2.24 / -2.09 dB, correlation 0.70 / 0.79 / 0.72; the frozen recorded
+    # prediction: 9 bands flagged)
+    t, x, y = drive
+    streams, topic, state = {
+        'seat frozen': (_streams(t, x, _frozen(y, K60)), SEAT, f'frozen at {y[K60 - 1]:.6g}'),
+        'wheel zero': (_streams(t, _after(x, K60), y), WHEEL, 'dead (exactly 0)'),
+        'recorded frozen': (_streams(t, x, y, _frozen(y, K60)), RECORDED,
+                            f'frozen at {y[K60 - 1]:.6g}')}[case]
+    res, err = _analysis(streams, 'recorded' if case.startswith('recorded') else 'offline')
+    assert err is None, err
+    start = (K60 - 1 if 'frozen' in case else K60) / FS     # a frozen run holds the last value
+    said = (f'{topic} linear_acceleration.z {state} from {start:.1f} s to {DURATION:.1f} s '
+            f'({100 * (1 - start / DURATION):.0f} % of the drive)')
+    assert res.status == 'partial' and said in res.error, res.error
+    assert f'compared {SETTLE:.1f}-{start:.1f} s' in res.error, res.error   # nothing after
+    assert res.grid.compared_s == pytest.approx(start - SETTLE, abs=0.02)
+    w = [x for x in res.warnings if said in x]
+    assert len(w) == 1 and w[0].endswith('left out of the comparison and the exposure'), w
+    assert ('sensor?' in w[0]) is (topic != RECORDED)      # a prediction is no sensor
+    _matches_the_model(res)
+    how = 'of exactly 0' if case == 'wheel zero' else 'frozen'
+    line = f'dropped from {topic}: {DURATION - start:.3g} s {how} ({start:.1f}-{DURATION:.1f} s)'
+
+    assert res.dropped.partial and any(x.startswith(line) for x in res.dropped.lines), \
+        res.dropped.lines
+
+
+def test_a_seat_powered_late_is_compared_from_when_it_is_live(drive):
+    # dead (0) for the first 20 %, then live with gravity on it: before, the 4 s of 0 were
+    # averaged in (a_w error +0.26 dB, correlation 0.96) and status ok
+    t, x, y = drive
+    k = int(0.2 * DURATION * FS)
+    seat = np.where(np.arange(t.size) < k, 0.0, y + 9.81)
+    res, err = _analysis(_streams(t, x, seat))
+    assert err is None, err
+    said = (f'{SEAT} linear_acceleration.z dead (exactly 0) from 0.0 s to {k / FS:.1f} s '
+            f'(20 % of the drive)')
+    assert res.status == 'partial' and said in res.error, res.error
+    # the predictor was not restarted (the inputs are live): compared from the seat's start
+    assert f'compared {k / FS:.1f}-{DURATION:.1f} s' in res.error, res.error
+    assert res.grid.compared_s == pytest.approx(DURATION - k / FS, abs=0.02)
+    _matches_the_model(res)
+
+
+def test_a_short_stretch_is_said_but_not_partial(drive):
+    t, x, y = drive
+    k0, k1 = 1000, 1150                                  # 1.5 s of 0 at 10 s: 7.5 %
+    x = x.copy()
+    x[k0:k1] = 0.0
+    res, err = _analysis(_streams(t, x, y))
+    assert err is None and res.status == 'ok', res.error
+    said = f'{WHEEL} linear_acceleration.z dead (exactly 0) from 10.0 s to 11.5 s (8 % of'
+    assert any(said in w for w in res.warnings), res.warnings
+    # the predictor restarts after it: the 1.5 s and its settling are not compared
+    assert res.grid.compared_s == pytest.approx(DURATION - SETTLE - 1.5 - SETTLE, abs=0.02)
+
+
+def test_stuck_runs_need_a_second_of_one_value():
+    from vibtx_ros.analysis.liveness import STUCK_S, dead_stretches
+
+    rng = np.random.default_rng(0)
+    live = np.round(rng.standard_normal(20_000), 2)    # 0.01 quantized: repeats, never 1 s
+    X = np.column_stack([live, 9.81 + 0.001 * rng.standard_normal(20_000)])
+    assert dead_stretches(X, np.ones(X.shape, bool), 100.0, [('a', 'z'), ('b', 'z')]) == []
+    n = int(STUCK_S * 100)
+    for run, found in ((n - 1, False), (n, True)):
+        x = live.copy()
+        x[5000:5000 + run] = 0.25
+        got = dead_stretches(x[:, None], np.ones((x.size, 1), bool), 100.0, [('a', 'z')])
+        assert bool(got) is found, (run, got)
+    assert got[0].start <= 5000 and got[0].stop == 5000 + n and got[0].state == 'frozen'
+    # a whole record of one value is the whole-record check's (signal_state), not a stretch
+    assert dead_stretches(np.zeros((500, 1)), np.ones((500, 1), bool), 100.0, [('a', 'z')]) == []
+
+
+def test_whatif_and_the_update_leave_a_frozen_seat_out(drive):
+    # before: the replay compared 18.0 s, the frozen 8 s in the measured a_w (0.207 against
+    # 0.264 m/s^2 live), and the fit's seat PSD with 8 s of nothing in it
+    from vibtx_ros.analysis import aligned_streams
+    from vibtx_ros.updating.fit_spectra import fit_spectra
+    from vibtx_ros.updating.whatif import Configuration, replay
+
+    t, x, y = drive
+    model = sdof_model()
+    rec = aligned_streams(_streams(t, x, _frozen(y, K60)), model)
+    res = replay(rec, model, [Configuration('tractor', model)], settle_s=SETTLE)
+    assert res.compared_s == pytest.approx((K60 - 1) / FS - SETTLE, abs=0.02)
+    assert any(f'{SEAT} linear_acceleration.z frozen at' in w for w in res.warnings)
+    assert res.measured['a_w'] == pytest.approx(res.rows[0]['a_w'], rel=0.05)   # the model's
+    # the fit: the same seat spectrum as a record that ends where the seat froze
+    cut = aligned_streams(_streams(t[:K60 - 1], x[:K60 - 1], y[:K60 - 1]), model)
+    spec = [fit_spectra(r.inputs, r.y, FS, ['rear_wheel'], valid=r.valid,
+                        inputs_valid=r.inputs_valid, settle_s=SETTLE) for r in (rec, cut)]
+    np.testing.assert_allclose(spec[0].Gyy, spec[1].Gyy, rtol=1e-9)
