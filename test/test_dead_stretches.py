@@ -168,3 +168,19 @@ def test_whatif_and_the_update_leave_a_frozen_seat_out(drive):
     spec = [fit_spectra(r.inputs, r.y, FS, ['rear_wheel'], valid=r.valid,
                         inputs_valid=r.inputs_valid, settle_s=SETTLE) for r in (rec, cut)]
     np.testing.assert_allclose(spec[0].Gyy, spec[1].Gyy, rtol=1e-9)
+
+
+def test_a_recorded_prediction_settles_again_after_a_dead_input(drive):
+    # the node predicted from the wheel's zeros: after they end its prediction carries
+    # their transient for its settling time; it is not compared (before: it was, 16.5 s
+    # compared, only the stretch left out)
+    from analysis_support import lsim
+
+    t, x, y = drive
+    x0 = x.copy()
+    x0[1000:1150] = 0.0                                  # 1.5 s of 0 at 10 s
+    node = lsim(sdof_tf(), t, x0)                        # what the node published
+    res, err = _analysis(_streams(t, x0, y, node), 'recorded')
+    assert err is None and res.prediction.source == 'recorded', err
+    assert res.grid.compared_s == pytest.approx(DURATION - SETTLE - 1.5 - SETTLE, abs=0.02)
+    assert res.time.correlation > 0.98, res.time

@@ -280,6 +280,17 @@ def _live_grid(g0: Grid, model: Model, recorded: bool, params: AnalysisParams
     return g, X, stuck
 
 
+def _restart(g: Grid, stuck: Sequence[DeadStretch], q: int) -> np.ndarray | None:
+    """Rows of a dead input: a recorded prediction settles again after them (None: none)."""
+    rows = [s for s in stuck if s.column < q]
+    if not rows:
+        return None
+    out = np.zeros(g.n, dtype=bool)
+    for s in rows:
+        out[s.start:s.stop] = True
+    return out
+
+
 def _partial_why(d, stuck: Sequence[DeadStretch], ok: np.ndarray, fs: float) -> str:
     """Say why the analysis is partial: the dead stretches and what was compared, the drops."""
     why = (f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped from a topic '
@@ -327,7 +338,7 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
         done['grid'] = g
         pred = done['prediction'] = seat_prediction(
             model, g, X, recorded=model.output.topic if sel.recorded else '', params=params,
-            predict=predict)
+            predict=predict, restart=_restart(g, done['stuck'], q))
         ok = pred.compared
         done['grid_info'] = grid_summary(g0, ok, sel.overlap, params)   # its gaps: g0's
         nperseg, done['segment_warnings'] = segment_rows(name, ok, g.fs, params)

@@ -139,7 +139,8 @@ class Prediction:
 
 
 def seat_prediction(model: Model, grid: Grid, X: np.ndarray, *, recorded: str,
-                    params: AnalysisParams, predict: Predictor) -> Prediction:
+                    params: AnalysisParams, predict: Predictor,
+                    restart: np.ndarray | None = None) -> Prediction:
     """
     Return the prediction to compare: the recorded one when usable, else offline.
 
@@ -158,6 +159,10 @@ def seat_prediction(model: Model, grid: Grid, X: np.ndarray, *, recorded: str,
         ``prediction``, ``settle_s``, ``dc_window_s``, ``min_segment_s`` matter.
     predict : Predictor
         The offline predictor.
+    restart : numpy.ndarray of bool, optional
+        ``(n,)`` rows after which a recorded prediction settles again as after its own
+        gap: a dead input's stretch (the node predicted from its zeros or frozen value;
+        offline, the stretch is an input gap already).
 
     Returns
     -------
@@ -178,7 +183,8 @@ def seat_prediction(model: Model, grid: Grid, X: np.ndarray, *, recorded: str,
         # 2 T of history): compare after that too
         rec_settle = settle + (int(round(2 * params.dc_window_s * fs))
                                if params.settle_s is None else 0)
-        ok = valid & settled_rows(~grid.column_valid[:, q + 1], rec_settle)
+        rec_bad = ~grid.column_valid[:, q + 1]
+        ok = valid & settled_rows(rec_bad if restart is None else rec_bad | restart, rec_settle)
         n_min = 2 * max(8, int(round(params.min_segment_s * fs)))
         if ok.sum() >= n_min or params.prediction != 'auto':
             in_ok = grid.column_valid[:, :q].all(axis=1)
