@@ -184,3 +184,24 @@ def test_a_recorded_prediction_settles_again_after_a_dead_input(drive):
     assert err is None and res.prediction.source == 'recorded', err
     assert res.grid.compared_s == pytest.approx(DURATION - SETTLE - 1.5 - SETTLE, abs=0.02)
     assert res.time.correlation > 0.98, res.time
+
+
+def test_a_seat_axis_frozen_part_way_is_left_out_of_the_three_axes(drive):
+    # the seat IMU's fore-aft frozen after 60 %: before, its 8 s of one value were in its
+    # a_w (0.75 of the live one: sqrt(10 / 18)) and no word of it
+    from analysis_support import band_noise
+    from helpers.iso_weighting import weighted_rms
+
+    t, x, y = drive
+    fa = band_noise(t.size, FS, np.random.default_rng(5), f_lo=0.5, rms=0.3)
+    lin = 'linear_acceleration.'
+    streams = _streams(t, x, y)
+    streams[SEAT] = StampedSeries(SEAT, IMU, tuple(lin + a for a in 'xyz'), t,
+                                  np.column_stack([_frozen(fa, K60), 0.2 * fa[::-1], y]))
+    res, err = _analysis(streams)
+    assert err is None, err
+    said = f'{SEAT} {lin}x frozen at {fa[K60 - 1]:.6g} from 12.0 s to 20.0 s (40 % of the drive)'
+    assert any(said in w for w in res.warnings), res.warnings
+    rows = slice(int(SETTLE * FS), K60 - 1)           # the three axes' rows: 2.0-12.0 s
+    truth = weighted_rms(fa[rows] - fa[rows].mean(), FS, 'Wd', 'meter')
+    assert res.axes.axis('x').measured.a_w == pytest.approx(truth, rel=0.05)

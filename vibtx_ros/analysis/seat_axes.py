@@ -31,7 +31,7 @@ from dataclasses import dataclass, field, fields, replace
 
 import numpy as np
 
-from vibtx_ros.analysis.liveness import signal_state
+from vibtx_ros.analysis.liveness import dead_stretches, signal_state, stretch_warnings
 from vibtx_ros.sensors.axes import SEAT_BASE, AxisSource, axis_sources
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.errors import SignalError
@@ -280,6 +280,9 @@ class AxisData:
         Why there is no measurement (``''``: there is).
     not_predicted : str
         Why it is not predicted.
+    stuck : tuple of str
+        Its stretches dead or frozen part-way, left out of ``valid``
+        (:func:`~vibtx_ros.analysis.liveness.stretch_warnings`).
     """
 
     source: AxisSource
@@ -289,6 +292,7 @@ class AxisData:
     predicted: np.ndarray | None
     no_measurement: str = ''
     not_predicted: str = ''
+    stuck: tuple[str, ...] = ()
 
 
 def _error_db(m: AxisExposure, p: AxisExposure) -> dict[str, float]:
@@ -406,7 +410,7 @@ def seat_axes(data: dict[str, AxisData], ok: np.ndarray, fs: float,
     SeatAxes
         The values; an axis without measurement has its reason.
     """
-    warnings: list[str] = []
+    warnings: list[str] = [w for d in data.values() for w in d.stuck]
     data = {key: _predicted_alive(d, ok) for key, d in data.items()}
     # the seat's vertical was judged by the analysis itself (its liveness, its warnings)
     dead = {key: d.no_measurement if key == 'seat.z' else _alive(d, ok, warnings)
@@ -533,8 +537,14 @@ def axis_data(sources: tuple[AxisSource, ...], streams: dict, grid, seat: tuple,
             continue
         raw, valid = on_grid(grid, st, params.max_gap_s)
         valid &= grid.valid
+        # dead or frozen part-way: the stretch is not valid (its DC blocker restarts after)
+        stuck = dead_stretches(raw[:, None], valid[:, None], grid.fs,
+                               [(st.topic, st.fields[0] if st.fields else src.label)])
+        for s in stuck:
+            valid[s.start:s.stop] = False
         values = dc_blocked_axis(raw, valid, grid.fs, params.dc_window_s)
-        out[src.key] = AxisData(src, values, raw, valid, pred, '', not_pred)
+        out[src.key] = AxisData(src, values, raw, valid, pred, '', not_pred,
+                                tuple(stretch_warnings(stuck)))
     return out
 
 
