@@ -159,6 +159,9 @@ def test_whatif_and_the_update_leave_a_frozen_seat_out(drive):
     t, x, y = drive
     model = sdof_model()
     rec = aligned_streams(_streams(t, x, _frozen(y, K60)), model)
+    assert not rec.valid[K60:].any() and rec.inputs_valid.all()   # the seat's stretch only
+    # the update's records carry it to its warnings (identify: the records' warnings)
+    assert any(f'{SEAT} linear_acceleration.z frozen at' in w for w in rec.warnings)
     res = replay(rec, model, [Configuration('tractor', model)], settle_s=SETTLE)
     assert res.compared_s == pytest.approx((K60 - 1) / FS - SETTLE, abs=0.02)
     assert any(f'{SEAT} linear_acceleration.z frozen at' in w for w in res.warnings)
@@ -205,3 +208,24 @@ def test_a_seat_axis_frozen_part_way_is_left_out_of_the_three_axes(drive):
     rows = slice(int(SETTLE * FS), K60 - 1)           # the three axes' rows: 2.0-12.0 s
     truth = weighted_rms(fa[rows] - fa[rows].mean(), FS, 'Wd', 'meter')
     assert res.axes.axis('x').measured.a_w == pytest.approx(truth, rel=0.05)
+
+
+def test_the_report_says_partial_with_the_stretch_and_what_was_compared(tmp_path, drive):
+    # before: 'The seat vibration matches the model', status ok, exit 0: nothing of the
+    # frozen 8 s
+    import json
+
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
+    from vibtx_ros.report.folder import write_report
+
+    t, x, y = drive
+    res, _ = _analysis(_streams(t, x, _frozen(y + 9.81, K60)))      # gravity on the seat
+    doc = json.loads((write_report(res, tmp_path / 'r', plots=False) / 'report.json')
+                     .read_text())
+    said = (f'{SEAT} linear_acceleration.z frozen at {y[K60 - 1] + 9.81:.6g} from 12.0 s to '
+            '20.0 s (40 % of the drive): compared 2.0-12.0 s')
+    assert doc['status'] == 'partial' and said in doc['error']
+    assert f'The analysis is partial: {said}' in doc['verdict'], doc['verdict']
+    assert [(i['topic'], i['reason']) for i in doc['dropped']['items']] == [(SEAT, 'frozen')]
+    assert exit_code(res) == EXIT_PARTIAL
+    assert said in (tmp_path / 'r' / 'index.html').read_text()
