@@ -229,3 +229,16 @@ def test_the_report_says_partial_with_the_stretch_and_what_was_compared(tmp_path
     assert [(i['topic'], i['reason']) for i in doc['dropped']['items']] == [(SEAT, 'frozen')]
     assert exit_code(res) == EXIT_PARTIAL
     assert said in (tmp_path / 'r' / 'index.html').read_text()
+
+
+def test_too_little_live_data_names_the_dead_stretch(drive):
+    # before: 'only 0.5 s of valid, settled data ...' and not why
+    from vibtx_ros.errors import BagError
+
+    t, x, y = drive
+    _, err = _analysis(_streams(t, x, _frozen(y, 250)))
+    assert isinstance(err, BagError), err
+    text = str(err)
+    assert 'only 0.5 s of valid, settled data' in text
+    assert text.endswith(f'; left out: {SEAT} linear_acceleration.z frozen at {y[249]:.6g} from '
+                         '2.5 s to 20.0 s (88 % of the drive)'), text

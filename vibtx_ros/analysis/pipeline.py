@@ -291,6 +291,17 @@ def _restart(g: Grid, stuck: Sequence[DeadStretch], q: int) -> np.ndarray | None
     return out
 
 
+def _segments(name: str, ok: np.ndarray, fs: float, params: AnalysisParams,
+              stuck: Sequence[DeadStretch]) -> tuple[int, list[str]]:
+    """Return :func:`segment_rows`; too little left: the error names the dead stretches."""
+    try:
+        return segment_rows(name, ok, fs, params)
+    except VibtxError as exc:   # a BagError: too little data
+        if not stuck:
+            raise
+        raise type(exc)(f'{exc}; left out: {"; ".join(s.words() for s in stuck)}') from exc
+
+
 def _partial_why(d, stuck: Sequence[DeadStretch], ok: np.ndarray, fs: float) -> str:
     """Say why the analysis is partial: the dead stretches and what was compared, the drops."""
     why = (f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped from a topic '
@@ -341,7 +352,7 @@ def analysis_of(name: str, inputs: Inputs, model: Model, params: AnalysisParams,
             predict=predict, restart=_restart(g, done['stuck'], q))
         ok = pred.compared
         done['grid_info'] = grid_summary(g0, ok, sel.overlap, params)   # its gaps: g0's
-        nperseg, done['segment_warnings'] = segment_rows(name, ok, g.fs, params)
+        nperseg, done['segment_warnings'] = _segments(name, ok, g.fs, params, done['stuck'])
         done['liveness'], dead_seat = _liveness(model, g, pred.y, ok)
         dead_pred = _dead_prediction(model, g, pred, ok)
         done['axes'] = _axes(model, inputs, g, X, q, pred, params, dead_seat)
