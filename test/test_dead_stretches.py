@@ -9,6 +9,8 @@ noise: compared live it matches the model within 0.2 dB); the failures are made 
 here with numpy, and the expected times and shares counted from the rows made dead.
 """
 
+from types import SimpleNamespace
+
 import numpy as np
 import pytest
 
@@ -242,3 +244,19 @@ def test_too_little_live_data_names_the_dead_stretch(drive):
     assert 'only 0.5 s of valid, settled data' in text
     assert text.endswith(f'; left out: {SEAT} linear_acceleration.z frozen at {y[249]:.6g} from '
                          '2.5 s to 20.0 s (88 % of the drive)'), text
+
+
+def test_the_update_too_short_after_a_dead_stretch_names_it(drive):
+    # before: 'too short for the fit: ... of valid rows' and not why
+    from vibtx_ros.analysis import aligned_streams
+    from vibtx_ros.errors import SignalError
+    from vibtx_ros.updating.identify import _record_spectra
+    from vibtx_ros.updating.fit_spectra import FitSettings
+
+    t, x, y = drive
+    model = sdof_model()
+    rec = aligned_streams(_streams(t, x, _frozen(y, 400)), model)
+    with pytest.raises(SignalError, match=r'too short for the fit: .*; left out: seat/accel '
+                       r'linear_acceleration.z frozen at .* from 4.0 s to 20.0 s \(80 % of the '
+                       r'drive\) \(a stuck or disconnected sensor\?\)$'):
+        _record_spectra([rec], SimpleNamespace(base=model), FitSettings())

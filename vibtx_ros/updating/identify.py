@@ -258,9 +258,19 @@ def _record_spectra(records: Sequence, pm: ParametricModel, settings: FitSetting
                                    valid=rec.valid & rec.inputs_valid,
                                    band_hz=(settings.band_lo_hz / 1.2, settings.band_hi_hz * 1.2),
                                    energy=settings.settle_energy)
-        s = fit_spectra(rec.inputs, rec.y, rec.fs, all_channels, valid=rec.valid,
-                        inputs_valid=rec.inputs_valid, settle_s=settle, settings=settings,
-                        name=str(rec.source))
+        try:
+            s = fit_spectra(rec.inputs, rec.y, rec.fs, all_channels, valid=rec.valid,
+                            inputs_valid=rec.inputs_valid, settle_s=settle, settings=settings,
+                            name=str(rec.source))
+        except SignalError as exc:   # too little left: say the dead stretches left out
+            from vibtx_ros.analysis.liveness import (  # noqa: PLC0415 -- start-up: analysis
+                LEFT_OUT)
+
+            stuck = [w.removesuffix(f': {LEFT_OUT}') for w in getattr(rec, 'warnings', ())
+                     if w.endswith(LEFT_OUT)]
+            if not stuck:
+                raise
+            raise SignalError(f'{exc}; left out: {"; ".join(stuck)}') from exc
         specs.append(s)
         warnings += s.warnings + list(getattr(rec, 'warnings', []))
     if not specs:
