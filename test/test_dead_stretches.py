@@ -260,3 +260,16 @@ def test_the_update_too_short_after_a_dead_stretch_names_it(drive):
                        r'linear_acceleration.z frozen at .* from 4.0 s to 20.0 s \(80 % of the '
                        r'drive\) \(a stuck or disconnected sensor\?\)$'):
         _record_spectra([rec], SimpleNamespace(base=model), FitSettings())
+
+
+def test_whatif_with_nothing_live_left_names_the_dead_stretch(drive):
+    from vibtx_ros.analysis import aligned_streams
+    from vibtx_ros.errors import SignalError
+    from vibtx_ros.updating.whatif import Configuration, replay
+
+    t, x, y = drive
+    model = sdof_model()
+    rec = aligned_streams(_streams(t, x, _frozen(y, 250)), model)
+    with pytest.raises(SignalError, match=r'no valid stretch of 1 s .*; left out: seat/accel '
+                       r'linear_acceleration.z frozen at .* from 2.5 s to 20.0 s'):
+        replay(rec, model, [Configuration('tractor', model)], settle_s=SETTLE)

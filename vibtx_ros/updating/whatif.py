@@ -289,15 +289,17 @@ def replay(record, base, configurations: Sequence[Configuration], *,
             for c, (cols, _) in zip(configurations, maps, strict=True))
     ok = record.valid & settled_rows(~record.inputs_valid, int(math.ceil(settle_s * fs)))
     runs = [r for r in row_runs(ok) if r[1] - r[0] >= int(fs)]
+    # the stretches where a signal was dead or frozen, left out (read_aligned)
+    stuck = [w for w in getattr(record, 'warnings', ()) if w.endswith(LEFT_OUT)]
     if not runs:
+        said = '; '.join(w.removesuffix(f': {LEFT_OUT}') for w in stuck)
         raise SignalError(f'{record.source}: no valid stretch of 1 s or more after the '
-                          f'{settle_s:.1f} s the predictions need to settle')
+                          f'{settle_s:.1f} s the predictions need to settle'
+                          + (f'; left out: {said}' if said else ''))
     if not any(_alive(record.inputs[ok, j]) for j in range(n_in)):
         raise SignalError(f'{record.source}: no input channel carries signal (every one is '
                           'dead or constant over the rows replayed): nothing to replay')
-    # the stretches where a signal was dead or frozen, left out (read_aligned)
-    rows, preds = [], []
-    warnings = [w for w in getattr(record, 'warnings', ()) if w.endswith(LEFT_OUT)]
+    rows, preds, warnings = [], [], list(stuck)
     for c, (cols, notes) in zip(configurations, maps, strict=True):
         X = np.column_stack([record.inputs[:, k] if k is not None else np.zeros(record.t.size)
                              for k in cols])
