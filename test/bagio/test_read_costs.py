@@ -151,11 +151,11 @@ def test_many_channels_long_message_indexes_read_as_foxglove(tmp_path):
 
 
 def test_a_definition_is_parsed_once_per_process(monkeypatch):
-    from vibtx_ros.bagio import codec
+    from vibtx_ros.bagio import codec, msgdef
 
     calls = []
-    real = codec.get_types_from_msg
-    monkeypatch.setattr(codec, 'get_types_from_msg',
+    real = msgdef.get_types_from_msg
+    monkeypatch.setattr(msgdef, 'get_types_from_msg',
                         lambda text, name: calls.append(name) or real(text, name))
     text = 'float64 x\nfloat64 y_parsed_once\n'  # a text no other test parses
     stores = [empty_store(), get_typestore(Stores.EMPTY)]

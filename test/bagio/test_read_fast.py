@@ -16,7 +16,7 @@ from mcap.writer import CompressionType, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros import bagio
-from vibtx_ros.bagio import codec
+from vibtx_ros.bagio import fast_cdr
 
 IMU, WRENCH = 'sensor_msgs/msg/Imu', 'geometry_msgs/msg/WrenchStamped'
 FIELDS = {'/imu_a': ['linear_acceleration.z', 'orientation.w'],
@@ -108,14 +108,14 @@ def _round_robin(n):
 def uniform_calls(monkeypatch):
     """Count the blocks the strided (zero-copy) path decoded."""
     calls = []
-    real = codec._uniform
+    real = fast_cdr._uniform
 
     def spy(*args):
         out = real(*args)
         calls.append(out is not None)
         return out
 
-    monkeypatch.setattr(codec, '_uniform', spy)
+    monkeypatch.setattr(fast_cdr, '_uniform', spy)
     return calls
 
 

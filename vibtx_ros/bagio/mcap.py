@@ -39,7 +39,7 @@ import lz4.frame
 import numpy as np
 import zstandard
 
-from vibtx_ros.bagio.codec import PAD, join, sliding
+from vibtx_ros.bagio.buffers import PAD, join, sliding
 
 __all__ = ['MAGIC', 'Batch', 'Channel', 'Message', 'Schema', 'Walker', 'chunk_crc32',
            'iter_messages']

@@ -12,18 +12,22 @@ those line by line with one regular expression and builds rosbags' own parse tre
 own functions, so the registered types are the same; any other line (constants, default
 values, bounded strings or sequences, annotations, carriage returns) sends the whole
 text to rosbags' parser, which also says what is wrong with a text that does not parse.
+:func:`add_definition` registers a bag's stored definition (``ros2msg`` or ``ros2idl``)
+into a typestore, each text parsed once per process.
 """
 
 from __future__ import annotations
 
+import functools
 import re
 
+from rosbags.typesys import get_types_from_idl
 from rosbags.typesys import get_types_from_msg as rosbags_types_from_msg
 from rosbags.typesys.base import (BASE_NAMES, BaseType, Cardinality, Field, Message,
                                   NamedType, Type, make_typesdict)
 from rosbags.typesys.msg import MSGParser, normalize_msgtype, normalize_type_ref
 
-__all__ = ['get_types_from_msg', 'quick_types_from_msg']
+__all__ = ['add_definition', 'get_types_from_msg', 'quick_types_from_msg']
 
 _BASE = r'(?:bool|byte|char|float(?:32|64)|u?int(?:8|16|32|64)|string)\b'
 _NAMED = (rf'(?:{MSGParser.PackageName}/)*'
@@ -120,3 +124,60 @@ def get_types_from_msg(text: str, name: str):
     """
     quick = quick_types_from_msg(text, name)
     return quick if quick is not None else rosbags_types_from_msg(text, name)
+
+
+def add_definition(typestore, name: str, encoding: str, text: str) -> str:
+    """
+    Register a message definition stored in a bag (MCAP schema, rosbag2 table).
+
+    Parameters
+    ----------
+    typestore : rosbags.typesys.store.Typestore
+        Store to add the type (and the types it uses) to.
+    name : str
+        Message type, e.g. ``'sensor_msgs/msg/Imu'``.
+    encoding : str
+        ``'ros2msg'`` (``.msg`` text with its dependencies) or ``'ros2idl'``.
+    text : str
+        The definition; empty means none stored.
+
+    Returns
+    -------
+    str
+        ``''`` when registered (or nothing to register), else why the text could
+        not be parsed (the caller's definition, if any, stays in force).
+
+    Notes
+    -----
+    Each text is parsed once per process (the parse is rosbags' PEG parser, 5 ms a
+    type): reading several bags of one recorder, or one bag again, registers the parsed
+    types it already has.
+    """
+    if not text:
+        return ''
+    try:
+        if encoding == 'ros2idl':
+            sep = '=' * 80 + '\n'
+            parts = [p.split('\n', 1)[1] for p in text.split(sep)[1:]] \
+                if text.startswith(f'{sep}IDL: ') else [text]
+            for part in parts:
+                typestore.register(_idl_types(part))
+        elif encoding in ('ros2msg', 'msg', ''):
+            typestore.register(_msg_types(text, name))
+        else:
+            return f'schema encoding {encoding!r} is not ros2msg or ros2idl'
+    except Exception as exc:  # noqa: BLE001 - the parser's errors are of many types
+        return f'{type(exc).__name__}: {exc}'.splitlines()[0][:200]
+    return ''
+
+
+@functools.lru_cache(maxsize=256)
+def _msg_types(text: str, name: str):
+    """Parse a ``.msg`` definition once per process (bags of one recorder repeat theirs)."""
+    return get_types_from_msg(text, name)
+
+
+@functools.lru_cache(maxsize=256)
+def _idl_types(text: str):
+    """Parse an IDL definition once per process."""
+    return get_types_from_idl(text)
