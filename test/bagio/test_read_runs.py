@@ -2,7 +2,7 @@
 """
 A recorder's periodic chunks read as strided runs, and every other chunk as before.
 
-:func:`vibtx_ros.bagio.mcap._periodic` reads a chunk whose records repeat one cycle of
+:func:`vibtx_ros.bagio.mcap_runs._periodic` reads a chunk whose records repeat one cycle of
 channels (the recorder's layout) as runs checked record by record; chunks off the cycle
 (a channel at another rate, a record of another length, a record whose channel id or
 opcode differs from its cycle's) take the message index or the record-by-record walk.
@@ -23,7 +23,7 @@ from rosbags.typesys import Stores, get_typestore
 
 from helpers.mcap_truth import foxglove_messages
 from vibtx_ros import bagio
-from vibtx_ros.bagio import mcap
+from vibtx_ros.bagio import mcap, mcap_records
 from vibtx_ros.bagio.mcap import Batch, Walker
 
 SIZES = {1: 40, 2: 40, 3: 13}  # payload bytes per channel: two alike, one not
@@ -55,7 +55,7 @@ def _walk(path, **kw):
             continue
         # the records at the runs' offsets, read one by one: Message records that tile the
         # batch, each of its run's channel and length
-        ops, lens, cids, _ = mcap._heads(b.buf, b.offsets)
+        ops, lens, cids, _ = mcap_records._heads(b.buf, b.offsets)
         assert (ops == 0x05).all() and (b.offsets[1:] == b.offsets[:-1] + lens[:-1] + 31).all()
         for cid, start, step, n, size in b.runs:
             at = np.searchsorted(b.offsets, start + step * np.arange(n))

@@ -16,7 +16,11 @@ beyond the fields it defines (padding, later spec versions) are harmless.
 messages as :class:`Batch` es (one per chunk, or per run of top-level
 messages): the records stay in one numpy buffer, so a decoder can read their
 fields without a Python object per message (:mod:`vibtx_ros.bagio.read`).
-:func:`iter_messages` gives the same messages one :class:`Message` each.
+:func:`iter_messages` gives the same messages one :class:`Message` each. The walk is
+built on :mod:`~vibtx_ros.bagio.mcap_records` (the records' layouts, :class:`Batch`),
+:mod:`~vibtx_ros.bagio.mcap_chunks` (decompression, CRC) and
+:mod:`~vibtx_ros.bagio.mcap_runs` (where a chunk's messages lie); their public names are
+importable from here too.
 
 A file that breaks (truncated, a corrupt chunk) is read as far as it goes:
 the walker stops at the break or skips the bad chunk, and says so in
@@ -28,288 +32,27 @@ count as the process's memory.
 
 from __future__ import annotations
 
-import functools
 import struct
 import zlib
 from collections.abc import Iterator
 from pathlib import Path
-from typing import NamedTuple
 
-import lz4.frame
 import numpy as np
-import zstandard
 
-from vibtx_ros.bagio.buffers import PAD, join, sliding
+from vibtx_ros.bagio.buffers import PAD, join
+from vibtx_ros.bagio.mcap_chunks import DECOMPRESSORS, _padded, _Zstd, chunk_crc32
+from vibtx_ros.bagio.mcap_records import (_CHUNK_HEAD, _U32, _U64, MAGIC, OP_CHANNEL, OP_CHUNK,
+                                          OP_DATA_END, OP_FOOTER, OP_MESSAGE,
+                                          OP_MESSAGE_INDEX, OP_METADATA, OP_SCHEMA, Batch,
+                                          Channel, Message, Schema, _channel, _schema,
+                                          _string, _string_map)
+from vibtx_ros.bagio.mcap_runs import _indexed, _periodic
 
 __all__ = ['MAGIC', 'Batch', 'Channel', 'Message', 'Schema', 'Walker', 'chunk_crc32',
            'iter_messages']
 
-MAGIC = b'\x89MCAP0\r\n'
-OP_FOOTER, OP_SCHEMA, OP_CHANNEL, OP_MESSAGE, OP_CHUNK = 0x02, 0x03, 0x04, 0x05, 0x06
-OP_MESSAGE_INDEX, OP_METADATA, OP_DATA_END = 0x07, 0x0C, 0x0F
 BATCH = 16384  # top-level message records gathered into one Batch
 GROUP_BYTES = 1 << 23  # whole indexed chunks decompressed into one buffer, one Batch (8 MiB)
-_U16, _U32, _U64 = struct.Struct('<H'), struct.Struct('<I'), struct.Struct('<Q')
-_CHUNK_HEAD = struct.Struct('<QQQI')  # start, end, uncompressed size, uncompressed crc
-
-
-class Schema(NamedTuple):
-    """A Schema record: a message type's definition (``ros2msg`` or ``ros2idl`` text)."""
-
-    id: int
-    name: str
-    encoding: str
-    data: bytes
-
-
-class Channel(NamedTuple):
-    """A Channel record: a topic, its schema (0: none) and metadata (rosbag2: QoS)."""
-
-    id: int
-    schema_id: int
-    topic: str
-    message_encoding: str
-    metadata: dict[str, str]
-
-
-class Message(NamedTuple):
-    """A Message record; times are int nanoseconds."""
-
-    channel_id: int
-    sequence: int
-    log_time: int
-    publish_time: int
-    data: bytes
-
-
-class Batch:
-    """
-    Message records that lie in one buffer, in file order.
-
-    Parameters
-    ----------
-    buf : numpy.ndarray
-        uint8 bytes with at least :data:`~vibtx_ros.bagio.codec.PAD` bytes after
-        the last record.
-    offsets : numpy.ndarray or None
-        int64 start (opcode byte) of each Message record in ``buf``; None with ``runs``.
-    heads : tuple of numpy.ndarray, optional
-        Each record's payload length, channel id and log time (int64) when the caller
-        has read them already (:func:`_heads`).
-    runs : list of tuple, optional
-        The records as strided runs, one or more per channel in file order:
-        ``(channel id, offset of the first record, step, count, record length)``, the
-        records of a run at ``offset + step * i`` (checked by :func:`_periodic`). The
-        per-message arrays are then built only when asked for.
-    """
-
-    def __init__(self, buf: np.ndarray, offsets: np.ndarray | None, heads=None,
-                 runs: list | None = None):
-        self.buf, self.runs = buf, runs
-        self._offsets, self._heads, self._starts = offsets, heads, None
-
-    def _arrays(self) -> tuple:
-        if self._offsets is None:  # from the runs: every record's offset, in file order
-            offs = np.concatenate([a + step * np.arange(n, dtype=np.int64)
-                                   for _, a, step, n, _ in self.runs] or [np.zeros(0, int)])
-            offs.sort()
-            self._offsets = offs
-        if self._heads is None:
-            self._heads = _heads(self.buf, self._offsets)[1:]
-        return self._heads
-
-    @property
-    def offsets(self) -> np.ndarray:
-        """int64 start (opcode byte) of each Message record in :attr:`buf`."""
-        self._arrays()
-        return self._offsets
-
-    @property
-    def data_lens(self) -> np.ndarray:
-        """Payload length of each message (int64)."""
-        return self._arrays()[0]
-
-    @property
-    def channel_ids(self) -> np.ndarray:
-        """Channel id of each message (int64)."""
-        return self._arrays()[1]
-
-    @property
-    def log_times(self) -> np.ndarray:
-        """Log time of each message, ns (int64)."""
-        return self._arrays()[2]
-
-    @property
-    def data_starts(self) -> np.ndarray:
-        """Start of each message's payload in :attr:`buf` (int64)."""
-        if self._starts is None:
-            self._starts = self.offsets + 31
-        return self._starts
-
-    starts, lens = data_starts, data_lens  # the names of read.py's blocks
-
-    def __len__(self) -> int:
-        if self._offsets is None:
-            return sum(run[3] for run in self.runs)
-        return int(self._offsets.size)
-
-    @property
-    def sequences(self) -> np.ndarray:
-        """Sequence number of each message (uint32 values, as int64)."""
-        return sliding(self.buf, '<u4')[self.offsets + 11].astype(np.int64)
-
-    @property
-    def publish_times(self) -> np.ndarray:
-        """Publish time of each message, ns."""
-        return sliding(self.buf, '<u8')[self.offsets + 23].astype(np.int64)
-
-    def data(self, i: int) -> bytes:
-        """Return the payload of message ``i``."""
-        a = int(self.data_starts[i])
-        return self.buf[a:a + int(self.data_lens[i])].tobytes()
-
-    def messages(self) -> Iterator[Message]:
-        """Yield the records as :class:`Message` objects."""
-        cols = (self.channel_ids.tolist(), self.sequences.tolist(), self.log_times.tolist(),
-                self.publish_times.tolist())
-        for i, (cid, seq, log, pub) in enumerate(zip(*cols, strict=True)):
-            yield Message(cid, seq, log, pub, self.data(i))
-
-
-_HEAD = np.dtype({'names': ['op', 'len', 'cid', 'log'], 'formats': ['u1', '<u8', '<u2', '<u8'],
-                  'offsets': [0, 1, 9, 15], 'itemsize': 23})
-"""A Message record's opcode, length, channel id and log time (sequence: bytes 11-14)."""
-_HEAD_BYTES = np.dtype(('V', _HEAD.itemsize))
-
-
-def _heads(buf: np.ndarray, offsets: np.ndarray) -> tuple[np.ndarray, ...]:
-    """
-    Read the head of each Message record at ``offsets`` in one gather.
-
-    Returns the opcodes and, as int64, the payload lengths (record length - 22: u16
-    channel, u32 sequence, u64 log and publish times), channel ids and log times. One
-    gather of the 23 head bytes as plain bytes (a memcpy each), then viewed as fields, is
-    4x cheaper than a gather of the structured type or one per field (numpy copies those
-    field by field, and unaligned integers one at a time).
-    """
-    head = sliding(buf, _HEAD_BYTES)[offsets].view(_HEAD)
-    lens = np.subtract(head['len'], 22, dtype=np.int64, casting='unsafe')  # as astype, - 22
-    return head['op'], lens, head['cid'].astype(np.int64), head['log'].astype(np.int64)
-
-
-def _string(body: bytes, pos: int) -> tuple[str, int]:
-    (n,) = _U32.unpack_from(body, pos)
-    if pos + 4 + n > len(body):
-        raise ValueError('string runs past its record')
-    return body[pos + 4:pos + 4 + n].decode(), pos + 4 + n
-
-
-def _string_map(body: bytes, pos: int) -> tuple[dict[str, str], int]:
-    (n,) = _U32.unpack_from(body, pos)
-    end, pos, out = pos + 4 + n, pos + 4, {}
-    while pos < end:
-        key, pos = _string(body, pos)
-        out[key], pos = _string(body, pos)
-    return out, end
-
-
-def _schema(body: bytes) -> Schema:
-    (sid,) = _U16.unpack_from(body, 0)
-    name, pos = _string(body, 2)
-    encoding, pos = _string(body, pos)
-    (n,) = _U32.unpack_from(body, pos)
-    return Schema(sid, name, encoding, bytes(body[pos + 4:pos + 4 + n]))
-
-
-def _channel(body: bytes) -> Channel:
-    cid, sid = struct.unpack_from('<HH', body, 0)
-    topic, pos = _string(body, 4)
-    encoding, pos = _string(body, pos)
-    metadata, _ = _string_map(body, pos)
-    return Channel(cid, sid, topic, encoding, metadata)
-
-
-def _lz4(payload: bytes, size: int, partial: bool) -> bytes:
-    if partial:
-        return lz4.frame.LZ4FrameDecompressor().decompress(payload)
-    return lz4.frame.decompress(payload)
-
-
-class _Zstd:
-    """zstd chunks through one reused decompression context (``zstandard`` allows it)."""
-
-    def __init__(self):
-        self._dctx = zstandard.ZstdDecompressor()
-
-    def __call__(self, payload: bytes, size: int, partial: bool) -> bytes:
-        if partial:
-            return self._dctx.decompressobj().decompress(payload)
-        return self._dctx.decompress(payload, max_output_size=size)
-
-    def fill(self, payload: bytes, out: np.ndarray) -> bool:
-        """Decompress a whole chunk into ``out``; False when its size is not ``out.size``."""
-        size = out.size
-        view, got = memoryview(out), 0
-        with self._dctx.stream_reader(payload) as reader:
-            while got < size:
-                k = reader.readinto(view[got:])
-                if not k:
-                    break
-                got += k
-            return got == size and not reader.read(1)
-
-    def into(self, payload: bytes, size: int) -> np.ndarray:
-        """Decompress a whole chunk into ``size`` bytes and :data:`PAD` zeros after them."""
-        out = np.empty(size + PAD, dtype=np.uint8)
-        out[size:] = 0
-        view, got = memoryview(out)[:size], 0
-        with self._dctx.stream_reader(payload) as reader:
-            while got < size:
-                k = reader.readinto(view[got:])
-                if not k:
-                    break
-                got += k
-            more = bool(reader.read(1)) if got == size else False
-        if got == size and not more:
-            return out
-        return _padded(self(payload, size, False))  # the size is wrong: say by how much
-
-
-def _padded(inner) -> np.ndarray:
-    """Copy bytes into a uint8 buffer with :data:`PAD` zero bytes after them."""
-    out = np.empty(len(inner) + PAD, dtype=np.uint8)
-    out[:len(inner)] = np.frombuffer(inner, dtype=np.uint8)
-    out[len(inner):] = 0
-    return out
-
-
-def _zstd(payload: bytes, size: int, partial: bool) -> bytes:
-    return _Zstd()(payload, size, partial)
-
-
-DECOMPRESSORS = {
-    '': lambda payload, size, partial: payload,
-    'lz4': _lz4,
-    'zstd': _zstd,
-}
-"""Chunk compression -> ``decompress(payload, uncompressed_size, partial)``."""
-
-
-@functools.cache
-def chunk_crc32():
-    """
-    Return the CRC-32 function of MCAP's chunk CRCs (zlib's polynomial and convention).
-
-    ISA-L's (``isal.isal_zlib.crc32``, carry-less multiply) when the ``isal`` package is
-    installed, else :func:`zlib.crc32`: the same values, at 7.8 vs 2.5 GB/s measured here
-    (the CRC of a 10-minute bench bag's 342 MB of chunks 0.044 vs 0.14 s, about the time
-    zstd takes to decompress them). Imported at the first walk that checks CRCs.
-    """
-    try:
-        from isal.isal_zlib import crc32  # noqa: PLC0415 -- optional: isal
-    except ImportError:
-        return zlib.crc32
-    return crc32
 
 
 class Walker:
@@ -633,92 +376,6 @@ class Walker:
                             len(inner))
         if len(batch):
             yield batch
-
-
-def _indexed(buf: np.ndarray, m: int, index: list) -> tuple | None:
-    """
-    Check a chunk's message indexes against its records; return the offsets and heads.
-
-    The indexed Message records must tile the chunk from the first offset to its
-    end (each record ends where the next begins), so no message is left out and
-    none is invented; the bytes before the first one are walked record by record.
-    Otherwise (no or partial indexes, definitions between messages) None. Returns the
-    int64 offsets and the records' heads (payload lengths, channel ids, log times:
-    :func:`_heads`), read from the records, not taken from the index, right after the
-    chunk was decompressed (its bytes still in cache).
-    """
-    if any(o is None for o in index):
-        return None
-    # each channel's index is in file order: a stable sort merges those runs (timsort)
-    offs = np.concatenate(index, dtype=np.int64, casting='unsafe')  # as astype: u8 -> i8
-    offs.sort(kind='stable')
-    if offs.size == 0 or offs[0] < 0 or offs[-1] + 9 > m:
-        return None
-    ops, lens, cids, logs = _heads(buf, offs)
-    ends = offs + lens
-    ends += 31
-    if (bool((ops != OP_MESSAGE).any()) or ends[-1] != m
-            or not bool((ends[:-1] == offs[1:]).all())):
-        return None
-    return offs, lens, cids, logs
-
-
-def _periodic(buf: np.ndarray, a: int, m: int) -> list[list] | None:
-    """
-    Read a chunk whose records repeat one cycle of channels as strided runs, or return None.
-
-    ``buf[a:a + m]`` holds the chunk's records. The first records, walked one by one up to
-    the first channel that comes again, give the cycle: Message records of distinct
-    channels, each with its own length (the recorder's chunk: topics at one rate, messages
-    of fixed size), ``step`` bytes in all. The chunk must be whole cycles and a first part
-    of one; then every record is checked by strided views against the first of its
-    channel (opcode, length and channel id: the 8 bytes at its start and the 8 at byte 3,
-    equal to the first record's), so the records tile the chunk exactly as the cycle says,
-    as the record-by-record walk would find them. Returns one ``[channel id, offset of the
-    first record in buf, step, count, record length]`` per channel of the cycle, in file
-    order (:class:`Batch`'s ``runs``); None for any other chunk (definitions inside it,
-    a channel more often than another, lengths that vary), which the message index path
-    then reads.
-    """
-    mv = memoryview(buf)[a:a + m]
-    cycle: list[tuple[int, int, int]] = []  # (offset, channel id, record length)
-    seen: set[int] = set()
-    q = 0
-    while q < m and len(cycle) < 64:
-        if q + 31 > m or mv[q] != OP_MESSAGE:
-            return None
-        n = 9 + _U64.unpack_from(mv, q + 1)[0]
-        (cid,) = _U16.unpack_from(mv, q + 9)
-        if cid in seen:
-            break
-        if n < 31 or q + n > m:
-            return None
-        seen.add(cid)
-        cycle.append((q, cid, n))
-        q += n
-    else:
-        if q != m:  # 64 channels without a repeat
-            return None
-    step = q
-    full, rem = divmod(m, step)
-    k = 0
-    while k < len(cycle) and cycle[k][0] < rem:
-        k += 1
-    if (cycle[k][0] if k < len(cycle) else step) != rem:
-        return None  # the last cycle ends inside a record
-    v8 = sliding(buf, '<u8')
-    runs = []
-    for j, (off, cid, size) in enumerate(cycle):
-        n = full + (j < k)
-        first = a + off
-        last = first + step * (n - 1) + 1
-        if n > 1:
-            for at in (first, first + 3):   # opcode, length, channel id of every record
-                col = v8[at:at + last - first:step]
-                if not bool((col == col[0]).all()):
-                    return None
-        runs.append([cid, first, step, n, size])
-    return runs
 
 
 def iter_messages(path: str | Path) -> Iterator[Message]:
