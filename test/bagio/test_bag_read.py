@@ -17,7 +17,7 @@ from rosbags.rosbag2 import StoragePlugin, Writer
 from rosbags.typesys import Stores, get_typestore
 
 from vibtx_ros import bagio
-from vibtx_ros.bagio import read as read_mod
+from vibtx_ros.bagio import storage as storage_mod
 from vibtx_ros.bagio.codec import float64_layout
 from vibtx_ros.errors import BagError
 
@@ -170,7 +170,7 @@ def _imu(ts, i, frame_id):
 @pytest.mark.parametrize('storage', [StoragePlugin.MCAP, StoragePlugin.SQLITE3])
 def test_big_endian_odd_frame_ids_and_bad_messages(tmp_path, ts, storage, monkeypatch):
     """Mixed endianness and frame_id lengths 0..12; bad messages agree too (SQLite: 7 a batch)."""
-    monkeypatch.setattr(read_mod, 'BATCH', 7)
+    monkeypatch.setattr(storage_mod, 'BATCH', 7)
     raws = []
     for i in range(60):
         frame = 'abcdefghijkl'[:i % 13]

@@ -21,7 +21,7 @@ from rosbags.typesys import Stores, TypesysError, get_types_from_msg, get_typest
 from helpers.mcap_truth import foxglove_messages
 from vibtx_ros.bagio.lean_store import empty_store
 from vibtx_ros.bagio.mcap import Batch, Walker, chunk_crc32
-from vibtx_ros.bagio.read import _channel_groups
+from vibtx_ros.bagio.topic_arrays import _channel_groups
 
 TYPES = ('sensor_msgs/msg/Imu', 'geometry_msgs/msg/WrenchStamped', 'sensor_msgs/msg/JointState',
          'diagnostic_msgs/msg/DiagnosticArray')

@@ -7,10 +7,18 @@ ROS-free (built on :mod:`rosbags` typestores, Foxglove's ``mcap`` and
 
 * :mod:`~vibtx_ros.bagio.series` -- :class:`StampedSeries`, the samples of one topic;
 * :mod:`~vibtx_ros.bagio.fields` -- field paths (``'linear_acceleration.z'``);
-* :mod:`~vibtx_ros.bagio.codec` -- CDR layout, scalar and vectorised decode,
-  template encode (also the node's raw path and ``vibtx predict``);
-* :mod:`~vibtx_ros.bagio.mcap` -- the MCAP record walker (:func:`mcap.iter_messages`);
-* :mod:`~vibtx_ros.bagio.read` -- :func:`read_fields`, :func:`bag_summary`, raw messages;
+* :mod:`~vibtx_ros.bagio.codec` -- decode some fields of a type, template encode (also the
+  node's raw path and ``vibtx predict``), on :mod:`~vibtx_ros.bagio.fast_cdr` (the
+  header + float64 layout, vectorised decode), :mod:`~vibtx_ros.bagio.buffers` (padded
+  buffers, zero-copy views), :mod:`~vibtx_ros.bagio.stamps` and
+  :mod:`~vibtx_ros.bagio.msgdef` (a bag's stored definitions);
+* :mod:`~vibtx_ros.bagio.mcap` -- the MCAP record walker (:func:`mcap.iter_messages`), on
+  :mod:`~vibtx_ros.bagio.mcap_records`, :mod:`~vibtx_ros.bagio.mcap_chunks`
+  (decompression, CRC) and :mod:`~vibtx_ros.bagio.mcap_runs` (where a chunk's messages lie);
+* :mod:`~vibtx_ros.bagio.storage` -- a bag's storage files as connections and message blocks;
+* :mod:`~vibtx_ros.bagio.read` -- :func:`read_fields` (into
+  :mod:`~vibtx_ros.bagio.topic_arrays`, types from :mod:`~vibtx_ros.bagio.type_sources`),
+  raw messages; :mod:`~vibtx_ros.bagio.summary` -- :func:`bag_summary`;
 * :mod:`~vibtx_ros.bagio.write` -- :class:`BagWriter`, :func:`write_topics`;
 * :mod:`~vibtx_ros.bagio.metadata` -- ``metadata.yaml`` and QoS profiles;
 * :mod:`~vibtx_ros.bagio.recover` -- rows of truncated SQLite files.
@@ -25,9 +33,9 @@ import importlib
 # Name -> the module that defines it, imported on first use (PEP 562): the node imports
 # only the codec, not the readers and writers (rosbags' rosbag2, mcap, sqlite: 0.3 s).
 _HOME = {
-    'Decoder': 'codec', 'Template': 'codec', 'float64_layout': 'codec',
-    'Bag': 'read', 'BagData': 'read', 'BagSummary': 'read', 'Connection': 'read',
-    'PartialBagError': 'read', 'bag_summary': 'read', 'connections': 'read',
+    'Decoder': 'codec', 'Template': 'codec', 'float64_layout': 'fast_cdr',
+    'Bag': 'storage', 'BagData': 'read', 'BagSummary': 'summary', 'Connection': 'storage',
+    'PartialBagError': 'read', 'bag_summary': 'summary', 'connections': 'read',
     'messages': 'read', 'read_fields': 'read', 'records': 'read',
     'StampedSeries': 'series', 'BagWriter': 'write', 'write_topics': 'write',
 }

@@ -122,7 +122,7 @@ class Batch:
             self._starts = self.offsets + 31
         return self._starts
 
-    starts, lens = data_starts, data_lens  # the names of read.py's blocks
+    starts, lens = data_starts, data_lens  # the names of storage.py's blocks
 
     def __len__(self) -> int:
         if self._offsets is None:
