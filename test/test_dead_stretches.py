@@ -273,3 +273,44 @@ def test_whatif_with_nothing_live_left_names_the_dead_stretch(drive):
     with pytest.raises(SignalError, match=r'no valid stretch of 1 s .*; left out: seat/accel '
                        r'linear_acceleration.z frozen at .* from 2.5 s to 20.0 s'):
         replay(rec, model, [Configuration('tractor', model)], settle_s=SETTLE)
+
+
+def test_whatif_says_partial_with_the_stretch_and_the_share_replayed(drive):
+    # before: status 'ok' with the stretch in its warnings only, and `vibtx whatif` exit 0
+    from vibtx_ros.analysis import aligned_streams
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
+    from vibtx_ros.updating.whatif import Configuration, replay
+
+    t, x, y = drive
+    model = sdof_model()
+    res = replay(aligned_streams(_streams(t, x, _frozen(y, K60)), model), model,
+                 [Configuration('tractor', model)], settle_s=SETTLE)
+    start = (K60 - 1) / FS                                # the frozen run holds the last value
+    said = (f'{SEAT} linear_acceleration.z frozen at {y[K60 - 1]:.6g} from {start:.1f} s to '
+            f'{DURATION:.1f} s ({100 * (1 - start / DURATION):.0f} % of the drive)')
+    live = start - SETTLE                                 # replayed: after the settle time
+    assert res.status == 'partial' and res.reason.startswith(said), res.reason
+    assert (f'replayed {SETTLE:.1f}-{start:.1f} s ({live:.1f} s, '
+            f'{100 * live / DURATION:.0f} % of the {DURATION:.1f} s record') in res.reason
+    assert [(i.topic, i.reason) for i in res.dropped.items] == [(SEAT, 'frozen')]
+    assert res.dropped.items[0].seconds == pytest.approx(DURATION - start, abs=0.02)
+    assert exit_code(res) == EXIT_PARTIAL
+    d = res.to_dict()
+    assert (d['status'], d['reason'], d['dropped']['partial']) == ('partial', res.reason, True)
+
+
+def test_whatif_with_a_short_stretch_is_ok_and_says_it(drive):
+    from vibtx_ros.analysis import aligned_streams
+    from vibtx_ros.analysis.drops import exit_code
+    from vibtx_ros.updating.whatif import Configuration, replay
+
+    t, x, y = drive
+    x = x.copy()
+    x[1000:1150] = 0.0                                    # 1.5 s of 0 at 10 s: 7.5 %
+    model = sdof_model()
+    res = replay(aligned_streams(_streams(t, x, y), model), model,
+                 [Configuration('tractor', model)], settle_s=SETTLE)
+    assert (res.status, res.reason, exit_code(res)) == ('ok', None, 0)
+    said = f'{WHEEL} linear_acceleration.z dead (exactly 0) from 10.0 s to 11.5 s (8 % of'
+    assert any(said in w for w in res.warnings), res.warnings
+    assert res.to_dict()['status'] == 'ok' and not res.dropped.partial

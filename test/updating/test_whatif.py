@@ -171,3 +171,42 @@ def test_a_dead_seat_has_no_measured_exposure_and_dead_inputs_nothing_to_replay(
                                           r'replay'):
         replay(gridded('sim', t, np.full((t.size, 1), value), x, fs), base,
                [Configuration('own', base)])
+
+
+@pytest.fixture(scope='module')
+def frozen_seat(sdof):
+    """Write the SDOF drive with the seat IMU frozen at its last value after 6 of 10 s."""
+    d, own, _ = sdof
+    fs, T = 200.0, 10.0
+    t = np.arange(int(T * fs)) / fs
+    Tr = _transmissibility(0.3, F0)
+    seat = A * abs(Tr) * np.sin(2 * np.pi * F0 * t + np.angle(Tr))
+    seat[1200:] = seat[1199]
+    write_bag(d / 'frozen', {'base/accel': ('sensor_msgs/msg/Imu', t, {
+        'linear_acceleration.z': A * np.sin(2 * np.pi * F0 * t)}),
+        'seat/accel': ('sensor_msgs/msg/Imu', t, {'linear_acceleration.z': seat})})
+    return d / 'frozen', own, seat[1199]
+
+
+def test_cli_whatif_says_partial_and_exits_3_when_a_stretch_is_left_out(frozen_seat, capsys):
+    # before: exit 0, status 'ok' in the JSON, the stretch only among the warnings
+    bag, own, value = frozen_seat
+    exe = ['whatif', str(bag), '--config', str(own)]
+    assert main(exe + ['--json']) == 3
+    d = loads_strict(capsys.readouterr().out)
+    said = (f'seat/accel linear_acceleration.z frozen at {value:.6g} from 6.0 s to 10.0 s '
+            '(40 % of the drive)')
+    assert d['status'] == 'partial' and d['reason'].startswith(said), d['reason']
+    assert 'replayed ' in d['reason'] and '% of the 10.0 s record' in d['reason']
+    assert [(i['topic'], i['reason']) for i in d['dropped']['items']] == [
+        ('seat/accel', 'frozen')] and d['dropped']['partial'] is True
+    assert main(exe) == 3
+    lines = capsys.readouterr().out.splitlines()
+    assert lines[0].startswith(f'bag {bag}: exposure over the ')
+    assert lines[1] == f'replay partial: {d["reason"]}', lines[:2]
+
+
+def test_cli_whatif_says_complete(sdof, capsys):
+    d, own, _ = sdof
+    assert main(['whatif', str(d / 'bag'), '--config', str(own)]) == 0
+    assert capsys.readouterr().out.splitlines()[1] == 'replay complete'

@@ -448,8 +448,9 @@ def read_aligned(path: str | Path, model: Model, *,
         n_channels)`` in ``model.channels`` order, SI: m/s^2, N, N m; ``0`` on rows where
         an input is invalid), ``y`` (the seat, m/s^2), ``valid`` (every input and the seat
         valid: gaps longer than ``max_gap_s`` are not), ``inputs_valid``, ``fs``, the
-        per-topic accounting ``topics`` (as :attr:`AnalysisResult.topics`), ``warnings``
-        and ``source``: the bag's path.
+        per-topic accounting ``topics`` (as :attr:`AnalysisResult.topics`), ``warnings``,
+        ``stretches`` (the dead or frozen stretches made invalid) and ``source``: the bag's
+        path.
 
     Raises
     ------
@@ -503,7 +504,8 @@ def _aligned(name: str, streams: Mapping[str, Stream], model: Model, params: Ana
     stuck = dead_stretches(g.X, g.column_valid, fs, grid_columns(model, recorded=False))
     return replace(without_stretches(g, stuck), output=seat.topic, source=name,
                    topics=topic_accounting(streams, g),
-                   warnings=tuple(warnings) + tuple(stretch_warnings(stuck)))
+                   warnings=tuple(warnings) + tuple(stretch_warnings(stuck)),
+                   stretches=tuple(stuck))
 
 
 def grid_columns(model: Model, *, recorded: bool) -> list[tuple[str, str]]:

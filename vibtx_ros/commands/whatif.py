@@ -9,7 +9,10 @@ ISO 2631-1 a_w, A(8), VDV, VDV(8) and MTVV per configuration, with the change of
 A(8) and VDV(8) against the bag's own config. Each ``--set`` is one
 configuration: CONFIG with ``NAME=VALUE[,NAME=VALUE...]`` applied (VALUE an SI
 value, ``x1.3`` or ``+30%``). ``--plot`` draws the seat PSDs and exposures. A
-configuration whose ground inputs the bag does not hold is refused (exit 2).
+configuration whose ground inputs the bag does not hold is refused (exit 2). The line
+after the first says ``replay complete``, or ``replay partial: <why>`` when dead
+stretches left out or data dropped reach 10 % of the drive (as ``vibtx analyze``):
+exit 3.
 
 The use-case is :func:`vibtx_ros.jobs.whatif_replay.replay_bag`; this module parses the
 options, calls it and formats its result.
@@ -19,13 +22,14 @@ from __future__ import annotations
 
 import math
 
+from vibtx_ros.analysis.drops import exit_code
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.jobs.whatif_replay import WhatifRun, replay_bag
 from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.settings import Table
 from vibtx_ros.signal.iso2631 import EXPOSURE_S
 
-__all__ = ['format_replay', 'register', 'run']
+__all__ = ['format_replay', 'register', 'replay_words', 'run']
 
 OPTIONS = Table('vibtx whatif', [EXPOSURE_S])
 """The settings ``vibtx whatif`` takes as options."""
@@ -68,6 +72,7 @@ def format_replay(res) -> str:
     w = max([len('measured')] + [len(r['label']) for r in res.rows])
     out = [f'bag {res.bag}: exposure over the {res.compared_s:.1f} s replayed (valid inputs '
            'and seat, after the settle time: every configuration over the same stretch)',
+           replay_words(res),
            f'{"seat":{w}s}  {"a_w":>7s}  {"A(8)":>7s}  {"VDV":>7s}  {"VDV(8)":>7s}  '
            f'{"MTVV":>7s}  (m/s^2, m/s^1.75)']
 
@@ -89,6 +94,25 @@ def format_replay(res) -> str:
     out += _axes_lines(res)
     out += [f'warning: {x}' for x in res.warnings]
     return '\n'.join(out)
+
+
+def replay_words(res) -> str:
+    """
+    Say whether the replay is of the whole record: ``replay complete`` or ``replay partial``.
+
+    Parameters
+    ----------
+    res : ReplayResult
+        The replay (its ``status`` and ``reason``; none: complete).
+
+    Returns
+    -------
+    str
+        ``'replay complete'``, or ``'replay partial: <why>'``.
+    """
+    if getattr(res, 'status', 'ok') == 'ok':
+        return 'replay complete'
+    return f'replay {res.status}: {res.reason}'
 
 
 def _axes_lines(res) -> list[str]:
@@ -115,7 +139,7 @@ def run(args) -> int:
                       exposure_s=exposure_s, plot=args.plot,
                       check_inputs=lambda cfg: bag_config.check(args, [args.bag], cfg))
     _print(done, args)
-    return 0
+    return exit_code(done.result)   # the analysis' mapping: ok 0, partial 3
 
 
 def _print(done: WhatifRun, args) -> None:

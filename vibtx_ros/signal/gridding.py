@@ -70,6 +70,10 @@ class Aligned:
         (:class:`vibtx_ros.analysis.grid.TopicCounts`); empty when not given.
     warnings : tuple of str
         Conditions the reader of the grid must know about.
+    stretches : tuple of DeadStretch
+        The stretches where a signal was dead or frozen part-way, made invalid in their
+        columns (:func:`vibtx_ros.analysis.liveness.dead_stretches`); empty when not looked
+        for or none.
     """
 
     t: np.ndarray
@@ -83,6 +87,7 @@ class Aligned:
     source: str = ''
     topics: Mapping[str, object] = field(default_factory=dict)
     warnings: tuple[str, ...] = ()
+    stretches: tuple = ()
 
     @property
     def n(self) -> int:

@@ -16,6 +16,12 @@ A force input the bag does not hold (a hitch where the bag's machine has none)
 is replayed as zero, and said so. Rows within the settle time of the slowest
 configuration after the start or an input gap are not compared.
 
+The status is the analysis' (:mod:`vibtx_ros.analysis.drops`): ``partial`` when the stretches
+where a signal was dead or frozen (left out) or the data dropped from an input or the seat
+reach :data:`~vibtx_ros.analysis.drops.PARTIAL_SHARE` of a topic's drive, the reason naming
+them and what was replayed; ``vibtx whatif`` then exits
+:data:`~vibtx_ros.analysis.drops.EXIT_PARTIAL` (:func:`~vibtx_ros.analysis.drops.exit_code`).
+
 Units: m/s^2, m/s^1.75, (m/s^2)^2/Hz, Hz.
 """
 
@@ -29,6 +35,7 @@ import numpy as np
 
 from vibtx_ros.analysis import (default_predictor, every_output, exposure_over, row_runs,
                                 settled_rows)
+from vibtx_ros.analysis.drops import PARTIAL_SHARE, DroppedData, dropped_data
 from vibtx_ros.analysis.liveness import LEFT_OUT, signal_state
 from vibtx_ros.analysis.seat_axes import predicted_axes
 from vibtx_ros.dynamics.parameters import resolve
@@ -92,6 +99,15 @@ class ReplayResult:
         ``'measured'`` and each label -> seat PSD, (m/s^2)^2/Hz.
     warnings : list of str
         What the reader must know.
+    status : str
+        ``'ok'``, or ``'partial'``: dead stretches left out or data dropped, at least
+        :data:`~vibtx_ros.analysis.drops.PARTIAL_SHARE` of a topic's drive (the analysis'
+        rule: :func:`~vibtx_ros.analysis.drops.exit_code` gives the exit code).
+    reason : str or None
+        Why it is partial: what was left out or dropped, and what was replayed (its span,
+        seconds and share of the record); None when ``ok``.
+    dropped : DroppedData
+        What was lost from each input and the seat (``report.json``'s ``dropped``).
     """
 
     bag: str
@@ -101,13 +117,16 @@ class ReplayResult:
     f_hz: np.ndarray
     psd: dict
     warnings: list[str] = field(default_factory=list)
+    status: str = 'ok'
+    reason: str | None = None
+    dropped: DroppedData = field(default_factory=DroppedData)
 
     def to_dict(self) -> dict:
         """Return the JSON form (``vibtx whatif --json``)."""
-        return jsonable({'status': 'ok', 'bag': self.bag, 'compared_s': self.compared_s,
-                         'measured': self.measured, 'configurations': self.rows,
-                         'psd': {'f_hz': self.f_hz, **self.psd},
-                         'warnings': list(self.warnings)})
+        return jsonable({'status': self.status, 'reason': self.reason, 'bag': self.bag,
+                         'compared_s': self.compared_s, 'measured': self.measured,
+                         'configurations': self.rows, 'psd': {'f_hz': self.f_hz, **self.psd},
+                         'warnings': list(self.warnings), 'dropped': self.dropped.to_dict()})
 
 
 def parse_setting(config: dict, text: str) -> dict[str, float]:
@@ -241,6 +260,17 @@ def _measured(y: np.ndarray, ok: np.ndarray, runs: list, fs: float, exposure_s: 
     return {k: float(getattr(ex, k)) for k in KEYS}
 
 
+def _partial_why(d: DroppedData, stuck: Sequence, ok: np.ndarray, fs: float) -> str:
+    """Say why the replay is partial: what was left out or dropped, and what was replayed."""
+    spans = ', '.join(f'{a / fs:.1f}-{b / fs:.1f} s' for a, b in row_runs(ok)) or 'nothing'
+    left = ('; '.join(s.words() for s in stuck) if stuck else
+            f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped from a topic')
+    n = ok.size / fs
+    return (f'{left}: replayed {spans} ({ok.sum() / fs:.1f} s, {100 * ok.sum() / ok.size:.0f} '
+            f'% of the {n:.1f} s record; at least {100 * PARTIAL_SHARE:g} % of the drive left '
+            'out or dropped: partial); see the warnings')
+
+
 def replay(record, base, configurations: Sequence[Configuration], *,
            settle_s: float | None = None,
            segment_s: float = FIT_SETTINGS['segment_s'].default,
@@ -270,7 +300,7 @@ def replay(record, base, configurations: Sequence[Configuration], *,
     Returns
     -------
     ReplayResult
-        Exposure values and seat PSDs.
+        Exposure values and seat PSDs, and the status (``partial``: why).
 
     Raises
     ------
@@ -313,6 +343,11 @@ def replay(record, base, configurations: Sequence[Configuration], *,
                      'axes': axes.predicted_summary(),
                      **{k: float(getattr(ex, k)) for k in KEYS}})
     measured = _measured(record.y, ok, runs, fs, exposure_s)
+    # the analysis' rule and words: what was left out or dropped, partial from 10 %
+    stretches = tuple(getattr(record, 'stretches', ()))
+    d = dropped_data(getattr(record, 'topics', {}), stretches)
+    warnings += list(d.lines)
+    status, why = ('partial', _partial_why(d, stretches, ok, fs)) if d.partial else ('ok', None)
     n_ok = int(ok.sum())
     nper = int(round(segment_s * fs))
     while nper > fs and _averages(record.t.size, fs, nper, ok) < 4:
@@ -324,4 +359,5 @@ def replay(record, base, configurations: Sequence[Configuration], *,
            else np.full(int(keep.sum()), np.nan)}   # a dead seat's: rounding, not a PSD
     for k, r in enumerate(rows):
         psd[r['label']] = G[keep, k + 1, k + 1].real
-    return ReplayResult(record.source, n_ok / fs, measured, rows, f[keep], psd, warnings)
+    return ReplayResult(record.source, n_ok / fs, measured, rows, f[keep], psd, warnings,
+                        status, why, d)
