@@ -9,6 +9,7 @@ noise: compared live it matches the model within 0.2 dB); the failures are made 
 here with numpy, and the expected times and shares counted from the rows made dead.
 """
 
+from dataclasses import replace
 from types import SimpleNamespace
 
 import numpy as np
@@ -314,3 +315,63 @@ def test_whatif_with_a_short_stretch_is_ok_and_says_it(drive):
     said = f'{WHEEL} linear_acceleration.z dead (exactly 0) from 10.0 s to 11.5 s (8 % of'
     assert any(said in w for w in res.warnings), res.warnings
     assert res.to_dict()['status'] == 'ok' and not res.dropped.partial
+
+
+@pytest.fixture(scope='module')
+def frozen_fit():
+    """Fit the tractor's 25 s drive with the seat frozen after 60 % (seat damping only)."""
+    from updating_support import drive as tractor_drive
+    from vibtx_ros.analysis import aligned_streams
+    from vibtx_ros.dynamics.config import load_model
+    from vibtx_ros.updating.fit_spectra import FitSettings
+    from vibtx_ros.updating.identify import identify
+
+    sc = tractor_drive('tractor', duration=25.0, fs=200.0)
+    streams = {k.lstrip('/'): v for k, v in sc.topics.items()}
+    seat = streams[SEAT]
+    v = seat.values.copy()
+    k = int(0.6 * len(v))
+    v[k:, 0] = v[k - 1, 0]                          # the vertical: the model's seat
+    streams[SEAT] = replace(seat, values=v)
+    rec = aligned_streams(streams, load_model('tractor'), name='drive')
+    res = identify([rec], 'tractor', ['tractor.c1'],
+                   settings=FitSettings(band_lo_hz=2.0, band_hi_hz=20.0, segment_s=1.0))
+    return res, (k - 1) / 200.0, v[k - 1, 0], len(v) / 200.0
+
+
+def test_the_update_says_partial_with_the_stretch_and_what_it_fitted(frozen_fit):
+    # before: the stretch only among the warnings, and `vibtx update` exit 0
+    from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
+    from vibtx_ros.commands.update import format_result
+
+    res, start, value, T = frozen_fit
+    said = (f'{SEAT} linear_acceleration.z frozen at {value:.6g} from {start:.1f} s to '
+            f'{T:.1f} s ({100 * (1 - start / T):.0f} % of the drive)')
+    (rs,) = res.record_status
+    assert (rs.record, rs.status) == ('drive', 'partial') and rs.reason.startswith(said)
+    assert (f'fitted to the rows where every signal is live, 0.0-{start:.1f} s ({start:.1f} s, '
+            f'{100 * start / T:.0f} % of the {T:.1f} s record') in rs.reason, rs.reason
+    assert [(i.topic, i.reason) for i in rs.dropped.items] == [(SEAT, 'frozen')]
+    assert exit_code(res.record_status) == EXIT_PARTIAL
+    assert res.to_dict()['record_status'] == [rs.to_dict()]
+    assert rs.to_dict()['status'] == 'partial'
+    assert format_result(res, 'tractor').splitlines()[2] == f'records partial: drive: {rs.reason}'
+
+
+def test_cli_update_exits_3_for_a_partial_record(frozen_fit, monkeypatch, capsys):
+    # the command's exit code from the fit's record statuses (the fit itself: above)
+    import vibtx_ros.commands.update as update
+    from conftest import REPO, loads_strict
+    from vibtx_ros.cli import main
+    from vibtx_ros.jobs.model_update import UpdateRun
+
+    res = frozen_fit[0]
+    monkeypatch.setattr(update, 'update_model', lambda *a, **k: UpdateRun(res, 'c', 'tractor'))
+    exe = ['update', str(REPO / 'bags' / 'tractor'), '--config', 'tractor']
+    assert main(exe + ['--json']) == 3
+    assert loads_strict(capsys.readouterr().out)['record_status'][0]['status'] == 'partial'
+    ok = [replace(r, status='ok', reason=None) for r in res.record_status]
+    monkeypatch.setattr(update, 'update_model', lambda *a, **k: UpdateRun(
+        replace(res, record_status=ok), 'c', 'tractor'))
+    assert main(exe) == 0
+    assert capsys.readouterr().out.splitlines()[2] == 'records complete'

@@ -17,6 +17,9 @@ an unmodelled mode is hinted where bands remain. ``--out`` writes a config that
 includes CONFIG and overrides the explanation's values (loadable by
 ``seat_predictor`` and ``vibtx analyze``), only when the status is ``explained``
 (``--force``: the best fit anyway, the status in its header).
+The line after the diagnosis says ``records complete``, or ``records partial: <bag>:
+<why>`` when a bag's dead stretches left out or data dropped reach 10 % of its drive (as
+``vibtx analyze``): exit 3.
 Exit 2 on bad input: an unknown parameter (with suggestions), a parameter the
 bags cannot inform, a bag too short for the fit's frequency resolution.
 
@@ -30,6 +33,7 @@ import math
 import sys
 
 from vibtx_ros.analysis import find_bags
+from vibtx_ros.analysis.drops import exit_code
 from vibtx_ros.commands import bag_config, help_text
 from vibtx_ros.errors import ConfigError, printable
 from vibtx_ros.jobs.model_update import UpdateRun, update_model
@@ -37,7 +41,7 @@ from vibtx_ros.files.jsonio import dumps
 from vibtx_ros.settings import option
 from vibtx_ros.updating.fit_spectra import SETTINGS, FitSettings
 
-__all__ = ['format_result', 'register', 'run']
+__all__ = ['format_result', 'records_words', 'register', 'run']
 
 
 def register(sub) -> None:
@@ -78,11 +82,31 @@ def _fmt(x: float | None, unit: str = '') -> str:
 def _header(res, config_name: str) -> list[str]:
     """Return the status, the diagnosis and what was fitted to what."""
     fit = res.fit
-    return [f'status: {res.status}', f'diagnosis: {res.verdict}',
+    return [f'status: {res.status}', f'diagnosis: {res.verdict}', records_words(res),
             f'model {config_name}: {len(res.parameters)} parameters from '
             f'{len(res.records)} bag(s), {", ".join(f"{s:g}" for s in fit["segment_s"])} s '
             f'segments ({", ".join(str(a) for a in fit["averages"])} averages), '
             f'{fit["wall_s"]:.1f} s']
+
+
+def records_words(res) -> str:
+    """
+    Say whether the fit rests on the whole of every record: ``records complete`` or partial.
+
+    Parameters
+    ----------
+    res : UpdateResult
+        The fit (its ``record_status``).
+
+    Returns
+    -------
+    str
+        ``'records complete'``, or ``'records partial: <bag>: <why>; ...'``.
+    """
+    part = [r for r in getattr(res, 'record_status', ()) if r.status != 'ok']
+    if not part:
+        return 'records complete'
+    return 'records partial: ' + '; '.join(f'{r.record}: {r.reason}' for r in part)
 
 
 def _parameter_table(res) -> list[str]:
@@ -201,4 +225,4 @@ def run(args) -> int:
               f'{result.result.status!r}, not explained; --force writes the best fit anyway',
               file=sys.stderr)
         return 2
-    return 0
+    return exit_code(result.result.record_status)   # the analysis' mapping: ok 0, partial 3

@@ -79,6 +79,8 @@ def updated_config_notes(res: UpdateResult) -> list[str]:
         One line each.
     """
     notes = [f'status: {res.status}: {res.verdict}',
+             *(f'partial record {r.record}: {r.reason}' for r in res.record_status
+               if r.status != 'ok'),
              'estimates (model -> estimate, 95 % interval):']
     for p in res.parameters:
         notes.append(f'  {p.name}: ' + (

@@ -79,11 +79,11 @@ from vibtx_ros.updating.fit_problem import BOUND_FACTOR, Problem, at_limit, stat
 from vibtx_ros.updating.fit_spectra import (FitSettings, FitSpectra, fit_spectra,
                                             input_settle_time)
 from vibtx_ros.updating.parametric import ParametricModel, default_candidates
-from vibtx_ros.updating.results import Estimate, UpdateOptions, UpdateResult
+from vibtx_ros.updating.results import Estimate, RecordStatus, UpdateOptions, UpdateResult
 
 # BOUND_FACTOR, at_limit and the results are imported from here too (tests, README, jobs)
-__all__ = ['BOUND_FACTOR', 'Estimate', 'UpdateOptions', 'UpdateResult', 'at_limit',
-           'identify', 'identify_bags', 'likely_causes']
+__all__ = ['BOUND_FACTOR', 'Estimate', 'RecordStatus', 'UpdateOptions', 'UpdateResult',
+           'at_limit', 'identify', 'identify_bags', 'likely_causes', 'record_status_of']
 
 #: A parameter whose 100 % change moves the seat FRF by less than this (relative) is flat.
 FLAT = 1e-6
@@ -183,6 +183,9 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
     if not pm.names:
         raise ConfigError(f'{cfg["name"]}: no candidate parameters; name them with --params')
     specs, warnings = _record_spectra(records, pm, settings)
+    record_status = [record_status_of(r) for r in records]
+    warnings += [f'{r.record}: {line}' for r in record_status if r.dropped is not None
+                 for line in r.dropped.lines]
     # The data-alone noise (local polynomial method): the adequacy test and the
     # model selection are judged against it, never against the fit's residual.
     data_specs = [s.with_noise(s.data_noise) for s in specs]
@@ -245,7 +248,46 @@ def identify(records: Sequence, config, names: Sequence[str] | None = None, *,
                 settle_s=[s.settle_s for s in prob.specs])
     return UpdateResult(status, estimates, corr, changed, explanation, sel['values'], rows,
                         [s.name for s in prob.specs], info, warnings, list(prob.specs),
-                        sensitivity, adequacy=adequacy, alternatives=sel['alternatives'])
+                        sensitivity, adequacy=adequacy, alternatives=sel['alternatives'],
+                        record_status=record_status)
+
+
+def record_status_of(rec) -> RecordStatus:
+    """
+    Say how much of one record the fit rests on (the analysis' rule and words).
+
+    Parameters
+    ----------
+    rec : Aligned
+        A record (:func:`vibtx_ros.analysis.read_aligned`): its ``topics`` (the message
+        accounting) and ``stretches`` (the dead or frozen stretches left out).
+
+    Returns
+    -------
+    RecordStatus
+        ``partial`` when what was left out or dropped reaches
+        :data:`~vibtx_ros.analysis.drops.PARTIAL_SHARE` of a topic's drive.
+    """
+    from vibtx_ros.analysis import row_runs  # noqa: PLC0415 -- start-up: analysis
+    from vibtx_ros.analysis.drops import (  # noqa: PLC0415 -- start-up: analysis
+        PARTIAL_SHARE, dropped_data)
+
+    name = str(rec.source)
+    topics, stuck = getattr(rec, 'topics', None), tuple(getattr(rec, 'stretches', ()))
+    if not topics:
+        return RecordStatus(name)
+    d = dropped_data(topics, stuck)
+    if not d.partial:
+        return RecordStatus(name, dropped=d)
+    ok, fs = np.asarray(rec.valid, dtype=bool), rec.fs
+    spans = ', '.join(f'{a / fs:.1f}-{b / fs:.1f} s' for a, b in row_runs(ok)) or 'nothing'
+    left = ('; '.join(s.words() for s in stuck) if stuck else
+            f'{100 * d.share:.0f} % of the drive ({d.seconds:.1f} s) was dropped from a topic')
+    why = (f'{left}: fitted to the rows where every signal is live, {spans} '
+           f'({ok.sum() / fs:.1f} s, {100 * ok.sum() / ok.size:.0f} % of the {ok.size / fs:.1f} s '
+           f'record; at least {100 * PARTIAL_SHARE:g} % of the drive left out or dropped: '
+           'partial); see the warnings')
+    return RecordStatus(name, 'partial', why, d)
 
 
 def _record_spectra(records: Sequence, pm: ParametricModel, settings: FitSettings

@@ -18,7 +18,7 @@ import numpy as np
 
 from vibtx_ros.files.jsonio import number
 
-__all__ = ['Estimate', 'UpdateOptions', 'UpdateResult']
+__all__ = ['Estimate', 'RecordStatus', 'UpdateOptions', 'UpdateResult']
 
 
 @dataclass(frozen=True)
@@ -125,6 +125,42 @@ class Estimate:
                 'significant': self.significant, 'changed': self.changed}
 
 
+@dataclass(frozen=True)
+class RecordStatus:
+    """
+    How much of one record the fit rests on: ``ok``, or ``partial`` and why.
+
+    The analysis' rule and words (:mod:`vibtx_ros.analysis.drops`): ``partial`` when the
+    dead or frozen stretches left out and the data dropped reach
+    :data:`~vibtx_ros.analysis.drops.PARTIAL_SHARE` of a topic's drive;
+    :func:`~vibtx_ros.analysis.drops.exit_code` of the records is ``vibtx update``'s exit
+    code (ok 0, partial 3).
+
+    Parameters
+    ----------
+    record : str
+        The record's name (its bag).
+    status : str
+        ``'ok'`` or ``'partial'``.
+    reason : str or None
+        Why it is partial: what was left out or dropped, and the rows where every signal
+        is live (span, seconds, share of the record); None when ``ok``.
+    dropped : DroppedData or None
+        What was lost from each input and the seat (``report.json``'s ``dropped``); None
+        for a record without message accounting.
+    """
+
+    record: str
+    status: str = 'ok'
+    reason: str | None = None
+    dropped: object = None
+
+    def to_dict(self) -> dict:
+        """Return ``vibtx update --json``'s ``record_status[]`` row."""
+        return {'record': self.record, 'status': self.status, 'reason': self.reason,
+                'dropped': self.dropped.to_dict() if self.dropped is not None else None}
+
+
 @dataclass
 class UpdateResult:
     r"""
@@ -176,6 +212,8 @@ class UpdateResult:
         ``parameters, values, chi2, bic, p`` (likelihood ratio against the preferred),
         ``residual_db`` (largest complex error of a judged band), ``chosen``,
         ``preferred`` (smallest information criterion).
+    record_status : list of RecordStatus
+        Per record, how much of it the fit rests on (``partial``: why).
     """
 
     status: str
@@ -192,6 +230,7 @@ class UpdateResult:
     sensitivity: dict = field(default_factory=dict, repr=False)
     adequacy: dict = field(default_factory=dict)
     alternatives: list = field(default_factory=list)
+    record_status: list = field(default_factory=list)
 
     @property
     def verdict(self) -> str:
@@ -216,7 +255,8 @@ class UpdateResult:
             identifiable`` ...), ``correlation`` (``names``, ``matrix``),
             ``residual_db_before``, ``residual_db_after``, ``bands_hz``,
             ``flagged_bands_hz_before/after``, ``changed``, ``explanation``,
-            ``explanation_values``, ``records``, ``fit``, ``warnings``.
+            ``explanation_values``, ``records``, ``fit``, ``warnings``,
+            ``record_status`` (per record: ``record, status, reason, dropped``).
         """
         corr = [[number(v) for v in row] for row in np.asarray(self.correlation)]
 
@@ -254,4 +294,5 @@ class UpdateResult:
                                      self.sensitivity.get('dlnP', {}).items()}},
             'fit': {k: (number(v) if isinstance(v, float) else v) for k, v in self.fit.items()},
             'warnings': list(self.warnings),
+            'record_status': [r.to_dict() for r in self.record_status],
         }
