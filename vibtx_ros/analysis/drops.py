@@ -14,7 +14,9 @@ topic's rate) and as a share of the drive (the topic's messages over its rate).
   and ``summary.json`` under ``dropped``, index.html);
 * at or above :data:`PARTIAL_SHARE`, the analysis status is ``partial``: the report
   is written, but rests on less of the drive than the bag holds, and the commands exit
-  :data:`EXIT_PARTIAL`.
+  :data:`EXIT_PARTIAL`. ``vibtx whatif`` (:class:`~vibtx_ros.updating.whatif.ReplayResult`)
+  and ``vibtx update`` (per record, :class:`~vibtx_ros.updating.results.RecordStatus`) take
+  the same rule and :func:`exit_code`.
 """
 
 from __future__ import annotations
@@ -40,7 +42,7 @@ PARTIAL_SHARE = 0.10
 """Share of the drive from which the analysis is ``partial``."""
 
 EXIT_PARTIAL = 3
-"""Exit code of ``vibtx report``/``analyze`` for a ``partial`` analysis of dropped data."""
+"""Exit code of ``vibtx report``/``analyze``/``whatif``/``update`` for ``partial`` data."""
 
 #: Counter -> words, in the order they are said.
 REASONS = {'undecodable': 'undecodable messages', 'nonfinite': 'messages with NaN or inf',
@@ -210,12 +212,13 @@ def dropped_data(topics: Mapping[str, TopicCounts],
 
 def exit_code(results) -> int:
     """
-    Return the exit code of ``vibtx report``/``analyze`` for one result or several.
+    Return the exit code of ``vibtx report``/``analyze``/``whatif``/``update``.
 
     Parameters
     ----------
     results : AnalysisResult or sequence of AnalysisResult
-        The analyses.
+        The analyses (or anything with their ``status`` and ``dropped``: a what-if
+        replay, the records of an update).
 
     Returns
     -------
