@@ -343,6 +343,7 @@ def test_the_update_says_partial_with_the_stretch_and_what_it_fitted(frozen_fit)
     # before: the stretch only among the warnings, and `vibtx update` exit 0
     from vibtx_ros.analysis.drops import EXIT_PARTIAL, exit_code
     from vibtx_ros.commands.update import format_result
+    from vibtx_ros.jobs.model_update import updated_config_notes
 
     res, start, value, T = frozen_fit
     said = (f'{SEAT} linear_acceleration.z frozen at {value:.6g} from {start:.1f} s to '
@@ -356,6 +357,7 @@ def test_the_update_says_partial_with_the_stretch_and_what_it_fitted(frozen_fit)
     assert res.to_dict()['record_status'] == [rs.to_dict()]
     assert rs.to_dict()['status'] == 'partial'
     assert format_result(res, 'tractor').splitlines()[2] == f'records partial: drive: {rs.reason}'
+    assert f'partial record drive: {rs.reason}' in updated_config_notes(res)   # --out's header
 
 
 def test_cli_update_exits_3_for_a_partial_record(frozen_fit, monkeypatch, capsys):
