@@ -21,9 +21,9 @@ from sensor_msgs.msg import Imu, NavSatFix
 from vibtx_ros.bagio.codec import float64_layout
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.bench.ros.predictor import prediction_message
-from vibtx_ros.nodes.cdr import raw_decoder, typestore
+from vibtx_ros.nodes.cdr import raw_decoder, row_writer, typestore
 from vibtx_ros.nodes.rclpy_helpers import field_getter, s_to_stamp, stamp_to_s
-from vibtx_ros.engine.rep145 import prediction_template
+from vibtx_ros.engine.rep145 import prediction_template, prediction_topics, with_gravity
 
 pytestmark = pytest.mark.ros
 
@@ -117,6 +117,28 @@ def test_published_prediction_equals_the_message_path():
         ref.linear_acceleration.x = float(xi)
         assert deserialize_message(raw, Imu) == ref
         assert abs(stamp_to_s(ref.header.stamp) - ti) <= 2.4e-7  # float64 spacing at 1.7e9 s
+
+
+@pytest.mark.parametrize('include_gravity', [True, False])
+def test_row_writer_gives_the_template_bytes_of_every_topic(include_gravity):
+    """The node's per-row writer: the bytes of Template.messages after with_gravity (numpy)."""
+    model = load_model('tractor')
+    topics = prediction_topics(model)
+    assert [len(pt.columns) for pt in topics] == [2, 1]  # seat z and x; the floor's z
+    rng = np.random.default_rng(4)
+    n = 40
+    t = 1.7e9 + np.cumsum(rng.uniform(0.001, 0.01, n))
+    Y = rng.standard_normal((n, len(model.outputs)))
+    Y[:6] = np.array(SPECIAL[:6])[:, None]  # -0.0 stays -0.0 where no g is added
+    rows = Y.tolist()
+    for pt in topics:
+        template = prediction_template(model, STORE, 'seat', topic=pt.topic)
+        ref = list(template.messages(
+            t.tolist(), with_gravity(pt, Y[:, list(pt.columns)], include_gravity).tolist()))
+        write = row_writer(template, pt.columns, pt.vertical, include_gravity)
+        got = [m for i in range(n) for m in write(t[i:i + 1].tolist(), rows[i:i + 1])]
+        assert got == ref
+        assert write(t.tolist(), rows) == ref  # several rows in one call
 
 
 def test_truncated_message_raises_not_misreads():

@@ -3,6 +3,7 @@
 
 import numpy as np
 import pytest
+import scipy.fft
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
@@ -169,6 +170,22 @@ def test_bad_input_leaves_state_unchanged():
 def test_bad_construction(h, block, match):
     with pytest.raises(SignalError, match=match):
         StreamingConvolver(h, block)
+
+
+def test_block_transforms_give_scipy_fft_bits(monkeypatch):
+    """The block path's transforms are scipy.fft.rfft / irfft to the bit, kernel or not."""
+    rng = np.random.default_rng(12)
+    for rfft_rows, irfft in (convolver_mod._block_transforms(), (None, None)):
+        if rfft_rows is None:  # the private kernel missing: the public functions
+            monkeypatch.setattr(convolver_mod, '_pocketfft', None)
+            rfft_rows, irfft = convolver_mod._block_transforms()
+            assert rfft_rows(np.ones((1, 4))).shape == (1, 3)
+        for c, b in ((1, 1), (2, 32), (5, 32), (3, 7), (2, 256)):
+            x = rng.standard_normal((c, 2 * b))
+            spec = rfft_rows(x)
+            np.testing.assert_array_equal(spec, scipy.fft.rfft(x, axis=1))
+            z = spec.sum(axis=0)
+            np.testing.assert_array_equal(irfft(z, 2 * b), scipy.fft.irfft(z, n=2 * b))
 
 
 @pytest.mark.parametrize('vecdot', [True, False])

@@ -17,6 +17,7 @@ import pytest
 from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series
 from vibtx_ros.errors import SignalError
+from vibtx_ros.signal import convolver as convolver_mod
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyBank, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DCBlocker
 
@@ -43,10 +44,16 @@ def test_zero_latency_convolver_equals_numpy_convolve(n_taps, n_ch, block):
     np.testing.assert_array_equal(conv.process(x), y)  # the same bits after a reset
 
 
+@pytest.mark.parametrize('vecdot', [True, False])
 @pytest.mark.parametrize('block', [1, 7, 32])
-def test_bank_gives_each_convolvers_own_bits_and_the_convolution(block):
+def test_bank_gives_each_convolvers_own_bits_and_the_convolution(block, vecdot, monkeypatch):
     # FIRs of different lengths (one without a tail), one input history: every output is
-    # what a convolver of its own gives (bit for bit) and the convolution, across a reset
+    # what a convolver of its own gives (bit for bit) and the convolution, across a reset;
+    # the bank's heads in one numpy.vecdot (numpy >= 2) and one dot each (the fallback)
+    if not vecdot:
+        monkeypatch.setattr(convolver_mod, '_VECDOT', None)
+    elif convolver_mod._VECDOT is None:
+        pytest.skip('numpy.vecdot needs numpy >= 2.0')
     rng = np.random.default_rng(block)
     hs = [rng.standard_normal((n, 3)) for n in (block, 3 * block + 5, 400)]
     x = rng.standard_normal((5 * block + 60, 3))
@@ -85,14 +92,14 @@ def test_predictor_predicts_each_row_when_it_completes_as_the_block_path_did(tra
     X = _inputs(n_rows, n_ch)
     t = 100.0 + np.arange(n_rows) / FS
     rows, stamps, ys = [], [], []
-    pop = pred.aligner.pop_ready
+    pop = pred.aligner.pop_rows
 
-    def spy(now):  # the rows the aligner hands the predictor
+    def spy(now):  # the rows the aligner hands the predictor (Python floats: pop_rows)
         out = pop(now)
-        rows.append(out[1])
+        rows.append(np.array(out[1]).reshape(-1, n_ch))
         return out
 
-    pred.aligner.pop_ready = spy
+    pred.aligner.pop_rows = spy
     late = []
     for i in range(n_rows):
         for k in range(n_ch):

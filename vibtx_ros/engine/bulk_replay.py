@@ -41,10 +41,10 @@ class _BulkPredictor(SeatPredictor):
         self._flags: list[bool] = []        # and whether each counts into the exposure
         self._done: list[np.ndarray] = []   # the finished segments' values
 
-    def _convolve(self, X: np.ndarray, counted: list[bool]) -> np.ndarray:
-        self._rows.append(X)
+    def _convolve(self, X: list[list[float]], counted: list[bool]) -> list[list[float]]:
+        self._rows.append(np.array(X))
         self._flags.extend(counted)
-        return np.zeros((len(X), len(self.outputs)))
+        return [[0.0] * len(self.outputs)] * len(X)  # placeholders, never written
 
     def _end_block(self) -> None:
         # Called at a reset (the row path also calls it per block, from _convolve): the

@@ -73,6 +73,7 @@ __all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS',
            'predict_outputs', 'predict_series', 'Replay', 'replay', 'replay_outputs']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
+_NO_ROWS: tuple[tuple, tuple] = ((), ())  # feed_rows' and poll_rows' "no prediction"
 
 
 def load_predictor_model(model_config: str, frf_file: str = '') -> Model:
@@ -352,6 +353,18 @@ class SeatPredictor:
         Y : numpy.ndarray
             ``(len(t), len(outputs))`` values (m/s^2), in :attr:`outputs` order.
         """
+        t, rows = self.feed_rows(k, stamp_s, value)
+        return (np.array(t), np.array(rows)) if t else self._empty
+
+    def feed_rows(self, k: int, stamp_s: float, value: float
+                  ) -> tuple[list[float], list[list[float]]]:
+        """
+        Add one sample; return the predictions it completes as Python floats (the node's path).
+
+        :meth:`feed_all`'s predictions, the same floats, as lists (no numpy array per
+        row): ``t`` the stamps (s, often empty), ``Y`` one list per stamp of every
+        output's value (m/s^2, :attr:`outputs` order).
+        """
         latest = self._latest
         aligner = self.aligner
         self._last_in[k] = stamp_s
@@ -361,17 +374,17 @@ class SeatPredictor:
             # so none of it is lost; then restart the clock and the poll schedule from
             # the new stream, whose only sample this is (a schedule kept from the old
             # stream, e.g. 100 s ahead after a stamp jump, would never poll again).
-            t0, y0 = self.poll_all(latest) if latest != -math.inf else self._empty
+            t0, y0 = self.poll_rows(latest) if latest != -math.inf else _NO_ROWS
             aligner.push(k, stamp_s, value)
             self._latest = stamp_s
-            t1, y1 = self.poll_all(stamp_s)
-            return np.concatenate([t0, t1]), np.concatenate([y0, y1])
+            t1, y1 = self.poll_rows(stamp_s)
+            return [*t0, *t1], [*y0, *y1]
         if stamp_s > latest and stamp_s != math.inf:
             self._latest = latest = stamp_s
         if latest >= self._due and (latest >= self._due_late
                                     or min(self._last_in) >= self._due):
-            return self.poll_all(latest)
-        return self._empty
+            return self.poll_rows(latest)
+        return _NO_ROWS
 
     def poll(self, now_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Return the first output's predictions that are ready (:meth:`poll_all`, column 0)."""
@@ -395,8 +408,13 @@ class SeatPredictor:
             ``(len(t), len(outputs))`` predicted accelerations, m/s^2 (column 0: the
             seat's vertical).
         """
+        t, rows = self.poll_rows(now_s)
+        return (np.array(t), np.array(rows)) if t else self._empty
+
+    def poll_rows(self, now_s: float) -> tuple[list[float], list[list[float]]]:
+        """Return the predictions that are ready as Python floats (:meth:`poll_all`'s, lists)."""
         aligner = self.aligner
-        t, X = aligner.pop_ready(now_s)
+        ts, X = aligner.pop_rows(now_s)
         for ev in aligner.events() if aligner._events else ():  # no list built per row
             self._events.append(ev)
             if ev.kind == 'reset':
@@ -407,10 +425,9 @@ class SeatPredictor:
                 self._row_bank.reset()  # every row convolver
                 self._settle_for = self.settling_times()['reset_s']
                 self._settle_until = math.nan
-        if len(t) == 0:
+        if not ts:
             self._schedule()
-            return self._empty
-        ts = t.tolist()
+            return _NO_ROWS
         if not math.isfinite(self._settle_until):  # first rows of a stream
             self._settle_until = ts[0] + self._settle_for
         since = self._settle_until - 1e-9 / self.params.fs
@@ -419,7 +436,7 @@ class SeatPredictor:
         self._schedule()
         self._settling = not counted[-1]
         self.published += len(y)
-        return t, y
+        return ts, y
 
     def _schedule(self) -> None:
         # Next poll when every input reaches the next grid row, or its latency runs out.
@@ -431,7 +448,7 @@ class SeatPredictor:
             self._due = nxt - tol
             self._due_late = nxt + self.params.max_latency_s - tol
 
-    def _convolve(self, X: np.ndarray, counted: list[bool]) -> np.ndarray:
+    def _convolve(self, X: list[list[float]], counted: list[bool]) -> list[list[float]]:
         # Row by row: each row's prediction leaves with it. Every row takes the same path
         # whatever chunks the rows came in (the node hears its inputs in any interleaving,
         # the offline replay in receive order), and the blocks of the DC blocker's sums,
@@ -444,7 +461,7 @@ class SeatPredictor:
         rows = []
         n = self._n_rows
         block_y, block_counted, block_rest = self._block_y, self._block_counted, self._block_rest
-        for x, c in zip(X.tolist(), counted, strict=True):
+        for x, c in zip(X, counted, strict=True):
             ys = push(hp(x))  # every output's
             v = ys[0]
             rows.append(ys)
@@ -460,7 +477,7 @@ class SeatPredictor:
                 block_y, block_counted = self._block_y, self._block_counted
                 block_rest = self._block_rest
         self._n_rows = n
-        return np.array(rows)
+        return rows
 
     def _end_block(self) -> None:
         # The block's rows enter the DC blocker's window and the exposure meter.
@@ -734,7 +751,7 @@ def feed_recorded(pred: SeatPredictor, model: Model, streams: dict
     Feed recorded messages to a predictor in the node's order and collect what it returns.
 
     Every message in receive order (ties: topic order, then message order), each of its
-    channels with :meth:`SeatPredictor.feed_all`: what the node's subscription callbacks do.
+    channels with :meth:`SeatPredictor.feed_rows`: what the node's subscription callbacks do.
     :func:`replay_outputs` and :func:`vibtx_ros.engine.bulk_replay.replay_outputs_bulk`
     share it.
 
@@ -765,15 +782,15 @@ def feed_recorded(pred: SeatPredictor, model: Model, streams: dict
     row = np.concatenate([np.arange(len(p[0])) for p in per_topic])
     order = np.lexsort((row, topic, recv))
     ts, ys = [], []
-    feed = pred.feed_all
+    feed = pred.feed_rows  # feed_all's floats as lists: one array at the end
     for j, i in zip(topic[order].tolist(), row[order].tolist(), strict=True):
         stamps, vals, ks = rows[j]
         st, vi = float(stamps[i]), vals[i]
         for c, k in enumerate(ks):
             t, y = feed(k, st, float(vi[c]))
-            if len(t):
-                ts.append(t)
-                ys.append(y)
-    t = np.concatenate(ts) if ts else np.zeros(0)
-    Y = np.concatenate(ys) if ys else np.zeros((0, len(pred.outputs)))
+            if t:
+                ts += t
+                ys += y
+    t = np.array(ts) if ts else np.zeros(0)
+    Y = np.array(ys) if ys else np.zeros((0, len(pred.outputs)))
     return t, Y

@@ -18,13 +18,19 @@ deserializer for input types the typestore lacks.
 
 from __future__ import annotations
 
+import struct
+
 from rclpy.serialization import deserialize_message
 from rosbags.typesys import Stores, get_typestore
 
-from vibtx_ros.bagio.codec import Decoder
+from vibtx_ros.bagio.codec import Decoder, split_stamp
+from vibtx_ros.engine.rep145 import STANDARD_GRAVITY
 from vibtx_ros.nodes.rclpy_helpers import field_getter, message_class
 
-__all__ = ['raw_decoder', 'typestore']
+__all__ = ['raw_decoder', 'row_writer', 'typestore']
+
+_STAMP = struct.Struct('<iI')   # header.stamp at CDR offset 4 (as bagio.codec writes it)
+_F64 = struct.Struct('<d')
 
 
 def typestore():
@@ -62,3 +68,47 @@ def raw_decoder(msg_type: str, fields, store):
         st = msg.header.stamp
         return st.sec + 1e-9 * st.nanosec, [g(msg) for g in getters]
     return decode
+
+
+def row_writer(template, columns, vertical, include_gravity: bool):
+    """
+    Build ``write(stamps, rows) -> list of bytes``: one prediction topic's messages per row.
+
+    The bytes of ``template.messages(stamps, with_gravity(pt, Y[:, columns], ...))``
+    (:class:`vibtx_ros.bagio.codec.Template`, :func:`vibtx_ros.engine.rep145.with_gravity`)
+    from rows of Python floats, without a numpy array or a generator per row (the node
+    publishes every row as it completes): the same stamp split, the same float64 values
+    (``v + g``, IEEE, as numpy adds it), written into one reused buffer.
+
+    Parameters
+    ----------
+    template : vibtx_ros.bagio.codec.Template
+        The topic's message, its fields in ``columns`` order.
+    columns : sequence of int
+        The row's entries of the topic's fields (:attr:`PredictedTopic.columns`).
+    vertical : sequence of int
+        Positions in ``columns`` of the z fields (:attr:`PredictedTopic.vertical`).
+    include_gravity : bool
+        Add :data:`~vibtx_ros.engine.rep145.STANDARD_GRAVITY` to the z fields.
+    """
+    offs = tuple(template.offsets)
+    if len(offs) != len(columns):
+        raise ValueError(f'{len(columns)} columns for a message of {len(offs)} fields')
+    up = set(vertical) if include_gravity else set()
+    pairs = list(enumerate(zip(offs, columns, strict=True)))
+    plain = tuple(oc for j, oc in pairs if j not in up)
+    lifted = tuple(oc for j, oc in pairs if j in up)
+    buf = bytearray(template.bytes)
+    pack_stamp, pack_f64, g = _STAMP.pack_into, _F64.pack_into, STANDARD_GRAVITY
+
+    def write(stamps, rows) -> list[bytes]:
+        out = []
+        for t, row in zip(stamps, rows, strict=True):
+            pack_stamp(buf, 4, *split_stamp(t))
+            for o, c in plain:
+                pack_f64(buf, o, row[c])
+            for o, c in lifted:
+                pack_f64(buf, o, row[c] + g)
+            out.append(bytes(buf))
+        return out
+    return write

@@ -49,7 +49,7 @@ from vibtx_ros.nodes.rclpy_helpers import (RELIABLE_INPUT_QOS, RELIABLE_QOS, SEN
                                            on_set_settings, spin_node, steady_timer,
                                            unknown_parameters)
 from vibtx_ros.engine.predictor_settings import NODE_SETTINGS, SETTINGS, PredictorParams
-from vibtx_ros.engine.rep145 import prediction_template, prediction_topics, with_gravity
+from vibtx_ros.engine.rep145 import prediction_template, prediction_topics
 
 if TYPE_CHECKING:
     from vibtx_ros.signal.iso2631 import Exposure
@@ -318,7 +318,7 @@ class SeatPredictorWiring:
 
         decode = raw_decoder(inp.msg_type, reading.fields, self._store)
         mounted = not reading.identity
-        feed, publish, monotonic = self.predictor.feed_all, self._publish, time.monotonic
+        feed, publish, monotonic = self.predictor.feed_rows, self._publish, time.monotonic
         heard, frames, name = self._heard, self._frames, inp.name
 
         def callback(raw: bytes):
@@ -341,7 +341,9 @@ class SeatPredictorWiring:
                     return
                 values = reading.one(values)
             for k, v in zip(ks, values, strict=True):
-                publish(feed(k, t, v))
+                stamps, rows = feed(k, t, v)
+                if stamps:
+                    publish(stamps, rows)
             self._last_wall = self._last_input = monotonic()
         what = f'input {inp.name} on {self.resolve_topic_name(inp.topic)}'
         return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos,
@@ -368,7 +370,7 @@ class SeatPredictorWiring:
         # While messages flow, feed() polls; this only catches inputs that all went quiet.
         quiet = time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s
         if quiet:
-            self._publish(self.predictor.poll_all(self._now()))
+            self._publish(*self.predictor.poll_rows(self._now()))
         now = time.monotonic()
         for event in self.predictor.events():
             if quiet and event.kind == 'silent':
@@ -384,23 +386,26 @@ class SeatPredictorWiring:
         """Return the newest input's wall time once every input was heard (the stall clock)."""
         return self._last_input if len(self._heard) == len(self.predictor.inputs) else None
 
-    def _publish(self, ready):
-        """Publish rows ``(t, Y)`` of every output: a message per row on each topic."""
-        t, Y = ready
-        if len(t) == 0:
+    def _publish(self, stamps, rows):
+        """Publish rows (Python floats, every output's) as a message per row on each topic."""
+        if not stamps:
             return
         self._last_publish = time.monotonic()
-        if self._writer is None or self._writer[0].frame_id != self.frame_id:
-            self._writer = [prediction_template(self.predictor.model, self._store,
-                                                self.frame_id, topic=pt.topic,
-                                                prediction_std=self.prediction_std)
-                            for pt in self._topics]
-        stamps = t.tolist()
-        for pt, writer, pub in zip(self._topics, self._writer, self._pubs, strict=True):
-            y = with_gravity(pt, Y[:, list(pt.columns)], self.include_gravity)  # REP 145
+        if self._writer is None or self._writer[0] != (self.frame_id, self.include_gravity):
+            self._writer = ((self.frame_id, self.include_gravity), self._row_writers())
+        for write, pub in zip(self._writer[1], self._pubs, strict=True):
             publish = pub.publish
-            for raw in writer.messages(stamps, y.tolist()):
+            for raw in write(stamps, rows):
                 publish(raw)
+
+    def _row_writers(self) -> list:
+        """One :func:`~vibtx_ros.nodes.cdr.row_writer` per prediction topic (REP 145)."""
+        from vibtx_ros.nodes.cdr import row_writer  # noqa: PLC0415 -- start-up: nodes.cdr
+        return [row_writer(prediction_template(self.predictor.model, self._store, self.frame_id,
+                                               topic=pt.topic,
+                                               prediction_std=self.prediction_std),
+                           pt.columns, pt.vertical, self.include_gravity)
+                for pt in self._topics]
 
     # -- diagnostics --------------------------------------------------------------------
     def _diagnostics(self):

@@ -80,6 +80,11 @@ from numpy.lib.stride_tricks import sliding_window_view
 
 from vibtx_ros.errors import SignalError
 
+try:  # scipy.fft's own kernel (private): _block_transforms checks it, else the public API
+    from scipy.fft._pocketfft import pypocketfft as _pocketfft
+except ImportError:
+    _pocketfft = None
+
 __all__ = ['StreamingConvolver', 'ZeroLatencyBank', 'ZeroLatencyConvolver']
 
 # Upper bound on complex values held per batched step (memory cap for huge calls).
@@ -92,6 +97,47 @@ _SPLIT_MIN_VALUES = 1 << 14
 _SPLIT_HEAD = 8
 # numpy >= 2.0 (a conjugating dot product along the last axis); None on older numpy.
 _VECDOT = getattr(np, 'vecdot', None)
+
+
+def _block_transforms():
+    """
+    Return ``(rfft_rows, irfft)`` for one block's transforms: scipy.fft's, less its dispatch.
+
+    ``scipy.fft.rfft(x, axis=1)`` and ``scipy.fft.irfft(z, n=n)`` end in one call of scipy's
+    pocketfft kernel (``scipy.fft._pocketfft.pypocketfft``) after a Python layer (the
+    backend dispatch, argument checks, the norm and worker defaults) that costs several
+    times the kernel's 1-2 us on a 64-point block, once per block and output. The block
+    path calls the kernel as that layer does (default norm, one worker): the same bits.
+    The kernel is private: where it is missing, or a probe at import does not give the
+    public functions' bits, the public functions are used.
+    """
+    def rfft_rows(x):
+        return scipy.fft.rfft(x, axis=1)
+
+    def irfft(z, n):
+        return scipy.fft.irfft(z, n=n)
+
+    pf = _pocketfft
+    if pf is None:
+        return rfft_rows, irfft
+    try:
+        def fast_rfft_rows(x):
+            return pf.r2c(x, (1,), True, 0, None, 1)
+
+        def fast_irfft(z, n):
+            return pf.c2r(z, (0,), n, False, 2, None, 1)
+
+        x = np.random.default_rng(0).standard_normal((3, 64))
+        z = rfft_rows(x)[1]
+        if (np.array_equal(fast_rfft_rows(x), rfft_rows(x))
+                and np.array_equal(fast_irfft(z, 64), irfft(z, 64))):
+            return fast_rfft_rows, fast_irfft
+    except Exception:  # noqa: BLE001, S110 - any failure of the private kernel: the public API
+        pass
+    return rfft_rows, irfft
+
+
+_RFFT_ROWS, _IRFFT = _block_transforms()
 
 
 class StreamingConvolver:
@@ -331,8 +377,8 @@ class StreamingConvolver:
 
     def _one_block(self) -> np.ndarray:
         b = self._b
-        v = self._push(scipy.fft.rfft(self._xbuf, axis=1))
-        y = scipy.fft.irfft(self._accumulate(v), n=2 * b)[b:]
+        v = self._push(_RFFT_ROWS(self._xbuf))  # scipy.fft.rfft(axis=1), irfft: their bits
+        y = _IRFFT(self._accumulate(v), 2 * b)[b:]
         self._xbuf[:, :b] = self._xbuf[:, b:]
         return y
 
@@ -548,6 +594,10 @@ class ZeroLatencyBank:
             if cv.n_in != c0.n_in:
                 raise SignalError('ZeroLatencyBank: the convolvers have taken different rows')
             cv._hist, cv._windows = c0._hist, c0._windows
+        # every head in one call: vecdot's float64 loop is the dot product ndarray.dot takes
+        # (BLAS ddot per row: the same bits as each convolver's own dot)
+        self._heads = np.stack([cv._hrev for cv in self.convolvers])
+        self._ytails = np.array([cv._ytail for cv in self.convolvers]).T.copy()  # (b, n)
 
     def reset(self) -> None:
         """Reset every convolver (zero initial conditions), the history shared again."""
@@ -577,13 +627,18 @@ class ZeroLatencyBank:
         a = (b + i) * c
         hist[a:a + c] = x
         w = c0._windows[i]
-        ys = [float(cv._hrev.dot(w)) + cv._ytail[i] for cv in convs]
+        if _VECDOT is None:
+            ys = [float(cv._hrev.dot(w)) + cv._ytail[i] for cv in convs]
+        else:
+            ys = (_VECDOT(self._heads, w) + self._ytails[i]).tolist()
         for cv in convs:
             cv._n += 1
         if i == b - 1:  # the block is complete: the tails' turn, then it becomes the previous
             blk = hist[b * c:].reshape(b, c)
-            for cv in convs:
+            for k, cv in enumerate(convs):
                 if cv._tail is not None:
-                    cv._ytail = cv._tail._process(blk).tolist()
+                    y = cv._tail._process(blk)
+                    self._ytails[:, k] = y
+                    cv._ytail = y.tolist()
             hist[:b * c] = hist[b * c:]
         return ys

@@ -288,7 +288,7 @@ class StreamAligner(AlignerState):
         if self._n_next is None and not all(self._s):
             self._prune(c)
 
-    def _row_on_grid(self, n: int) -> np.ndarray | None:
+    def _row_on_grid(self, n: int) -> list[float] | None:
         """
         Row ``n`` when every channel's newest sample is on it (and no channel is silent).
 
@@ -305,7 +305,7 @@ class StreamAligner(AlignerState):
             if not s or abs(t - s[-1]) > tol or (len(s) > 1 and s[-2] >= lo):
                 return None
             row.append(v[-1])
-        return np.array([row])
+        return row
 
     def _prune(self, c: int) -> None:
         """Drop samples no future grid row needs."""
@@ -367,11 +367,30 @@ class StreamAligner(AlignerState):
         X : numpy.ndarray
             Values, ``(k, n_channels)``, all finite.
         """
+        ts, rows = self.pop_rows(now_stamp_s)
+        if not ts:
+            return self._empty()
+        return np.array(ts), np.array(rows)
+
+    def pop_rows(self, now_stamp_s: float) -> tuple[list[float], list[list[float]]]:
+        """
+        Return the grid rows that can be emitted now, as Python floats (the per-row hot path).
+
+        :meth:`pop_ready`'s rows, the same values, as lists: a poll that brings one row
+        costs no numpy array.
+
+        Returns
+        -------
+        t_grid : list of float
+            Row stamps, s.
+        X : list of list of float
+            One row of ``n_channels`` values per stamp.
+        """
         now = float(now_stamp_s)
         if math.isnan(now):
             raise SignalError('pop_ready: now_stamp_s is NaN')
         if self._broken or (self._n_next is None and not self._try_start(now)):
-            return self._empty()
+            return [], []
         fs = self.fs
         n0 = self._n_next
         row = self._row_on_grid(n0)  # the real-time case: every channel's newest sample
@@ -385,7 +404,7 @@ class StreamAligner(AlignerState):
                 if len(s) > 1:
                     del s[:-1]
                     del v[:-1]
-            return np.array([n0 / fs]), row
+            return [n0 / fs], [row]
         n_cov = [floor_index(s[-1], fs) if s else None for s in self._s]
         known = [n for n in n_cov if n is not None]
         n_all = min(n_cov) if len(known) == self.n_channels else n0 - 1
@@ -411,7 +430,7 @@ class StreamAligner(AlignerState):
             else:
                 n_end = n_force
         if n_end < n0:
-            return self._empty()
+            return [], []
         ts = [n / fs for n in range(n0, n_end + 1)]
         tol = self._tol_s
         if len(ts) <= SCALAR_ROWS and not any(self._silent) and all(
@@ -421,13 +440,14 @@ class StreamAligner(AlignerState):
             # row to the last). Their values in plain floats (value_at: the operations of
             # on_grid_interp, the same bits) without numpy's fixed cost per tiny array.
             chans = list(zip(self._s, self._v, strict=True))
-            X = np.array([[value_at(s, v, x, tol) for s, v in chans] for x in ts])
+            X = [[value_at(s, v, x, tol) for s, v in chans] for x in ts]
         else:
-            X = np.empty((len(ts), self.n_channels))
+            cols = np.empty((len(ts), self.n_channels))
             for c in range(self.n_channels):
-                X[:, c] = self._column(c, n0, n_end, n_cov[c])
+                cols[:, c] = self._column(c, n0, n_end, n_cov[c])
+            X = cols.tolist()
         self._emitted(n0, len(ts))
-        return np.array(ts), X
+        return ts, X
 
     def _empty(self) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(0), np.zeros((0, self.n_channels))

@@ -21,6 +21,7 @@ from __future__ import annotations
 import sys
 import time
 
+import numpy as np
 from rclpy.serialization import deserialize_message
 
 from vibtx_ros.bench.ros.spin import env_choice, spin_from_env
@@ -46,20 +47,20 @@ class MessagePathSeatPredictorNode(SeatPredictorNode):
     def _subscribe(self, inp, qos):
         ks = [self.predictor.channel_index(ch.name) for ch in inp.channels]
         getters = [field_getter(inp.msg_type, ch.field) for ch in inp.channels]
-        feed, publish = self.predictor.feed_all, self._publish
+        feed, publish = self.predictor.feed_rows, self._publish
 
         def callback(msg):
             st = msg.header.stamp
             t = st.sec + 1e-9 * st.nanosec
             for k, get in zip(ks, getters, strict=True):
-                publish(feed(k, t, get(msg)))
+                publish(*feed(k, t, get(msg)))
             self._last_wall = time.monotonic()
         return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos)
 
-    def _publish(self, ready):
-        t, Y = ready
-        if len(t) == 0:
+    def _publish(self, stamps, rows):
+        if not stamps:
             return
+        t, Y = np.array(stamps), np.array(rows)
         if getattr(self, '_msg_frame', None) != self.frame_id:
             self._msgs = [prediction_message(self.predictor.model, self.frame_id, self._store,
                                              pt.topic) for pt in self._topics]
