@@ -177,14 +177,14 @@ class SeatPredictor:
         self.meters = (self.meter,) + tuple(
             ExposureMeter(p.fs, kind=AXES[o.axis][0], k=AXES[o.axis][1], exposure_s=p.exposure_s)
             for o in model.outputs[1:])
-        self._block_rest: list[list[float]] = []  # the other outputs' rows of the block
         self._settle_for = self.settling_times()['start_s']  # next stream's settling, s
         self._settle_until = math.nan  # stamp from which predictions count, s
         self._settling = False         # the last prediction was in a settling window
         # rows of the current block (since the start or the last reset): the DC blocker's
         # sums and the exposure meter work per block, whatever the chunks the aligner gives
         self._n_rows = 0
-        self._block_y: list[float] = []
+        self._block_len = self.row_convolver.block
+        self._block_rows: list[list[float]] = []  # every output's value, per row of the block
         self._block_counted: list[bool] = []
         self._reach = [-math.inf] * len(self.channels)  # newest stamp of each channel
         self._due_late = -np.inf  # stamp at which the next row's latency runs out, s
@@ -440,10 +440,12 @@ class SeatPredictor:
 
     def _schedule(self) -> None:
         # Next poll when every input reaches the next grid row, or its latency runs out.
-        nxt = self.aligner.next_stamp_s
-        if nxt is None:
+        a = self.aligner
+        n = a._n_next  # next_stamp_s, without the property: once per row
+        if n is None:
             self._due = self._due_late = -np.inf  # not started: poll on every sample
         else:
+            nxt = n / a.fs
             tol = GRID_TOL / self.params.fs
             self._due = nxt - tol
             self._due_late = nxt + self.params.max_latency_s - tol
@@ -455,42 +457,34 @@ class SeatPredictor:
         # the convolver's partitions and the meter start at the same rows, so both give
         # the same values bit for bit. In Python floats: a poll brings a row or two.
         # Every output's convolver takes the same filtered row; the exposure meters the first.
-        b = self.row_convolver.block
+        b = self._block_len
         hp, push = self.highpass.row, self._row_bank.push
-        rest = len(self.row_convolvers) > 1
         rows = []
         n = self._n_rows
-        block_y, block_counted, block_rest = self._block_y, self._block_counted, self._block_rest
+        block_rows, block_counted = self._block_rows, self._block_counted
         for x, c in zip(X, counted, strict=True):
             ys = push(hp(x))  # every output's
-            v = ys[0]
             rows.append(ys)
-            if rest:
-                block_rest.append(ys[1:])
-            block_y.append(v)
+            block_rows.append(ys)
             block_counted.append(c)
             n += 1
             if n == b:
                 self._n_rows = n
                 self._end_block()  # new lists for the next block
                 n = 0
-                block_y, block_counted = self._block_y, self._block_counted
-                block_rest = self._block_rest
+                block_rows, block_counted = self._block_rows, self._block_counted
         self._n_rows = n
         return rows
 
     def _end_block(self) -> None:
-        # The block's rows enter the DC blocker's window and the exposure meter.
+        # The block's rows enter the DC blocker's window and the exposure meters.
         self.highpass.close_block()
-        if self._block_y:
+        if self._block_rows:
             counted = True if all(self._block_counted) else np.array(self._block_counted)
-            self.meter.update(np.array(self._block_y), counted)
-            if self._block_rest:
-                rest = np.array(self._block_rest)
-                for k, meter in enumerate(self.meters[1:]):
-                    meter.update(np.ascontiguousarray(rest[:, k]), counted)
-        self._block_y, self._block_counted, self._n_rows = [], [], 0
-        self._block_rest = []
+            Y = np.array(self._block_rows)  # (rows, outputs): each meter its column
+            for k, meter in enumerate(self.meters):
+                meter.update(np.ascontiguousarray(Y[:, k]), counted)
+        self._block_rows, self._block_counted, self._n_rows = [], [], 0
 
     def events(self) -> list:
         """

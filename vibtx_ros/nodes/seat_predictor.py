@@ -391,9 +391,10 @@ class SeatPredictorWiring:
         if not stamps:
             return
         self._last_publish = time.monotonic()
-        if self._writer is None or self._writer[0] != (self.frame_id, self.include_gravity):
-            self._writer = ((self.frame_id, self.include_gravity), self._row_writers())
-        for write, pub in zip(self._writer[1], self._pubs, strict=True):
+        w = self._writer
+        if w is None or w[0] is not self.frame_id or w[1] is not self.include_gravity:
+            w = self._writer = (self.frame_id, self.include_gravity, self._row_writers())
+        for write, pub in zip(w[2], self._pubs, strict=True):
             publish = pub.publish
             for raw in write(stamps, rows):
                 publish(raw)

@@ -247,15 +247,19 @@ class StreamAligner(AlignerState):
                     st.gaps += 1
                 iv, o = self._intervals[c], self._sorted_iv[c]
                 d = t - seen
-                if len(iv) == iv.maxlen:  # the oldest leaves the window
-                    del o[bisect_left(o, iv[0])]
-                iv.append(d)
-                insort(o, d)  # o stays sorted(iv): _median's, without a sort per sample
-                if len(o) >= MIN_INTERVALS:
-                    m = len(o) // 2
-                    self._nom[c] = float(o[m]) if len(o) % 2 else (o[m - 1] + o[m]) / 2
+                full = len(iv) == iv.maxlen
+                if full and iv[0] == d:  # the interval leaving is the one arriving (a steady
+                    iv.append(d)         # clock): o and its median stay as they are
                 else:
-                    self._nom[c] = None
+                    if full:  # the oldest leaves the window
+                        del o[bisect_left(o, iv[0])]
+                    iv.append(d)
+                    insort(o, d)  # o stays sorted(iv): _median's, without a sort per sample
+                    if len(o) >= MIN_INTERVALS:
+                        m = len(o) // 2
+                        self._nom[c] = float(o[m]) if len(o) % 2 else (o[m - 1] + o[m]) / 2
+                    else:
+                        self._nom[c] = None
             self._seen[c] = t
         if t <= self._late_s:
             st.late += 1
