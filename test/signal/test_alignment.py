@@ -2,6 +2,7 @@
 """Streaming and offline alignment of stamped channels on a uniform grid."""
 
 import math
+import statistics
 from dataclasses import replace
 
 import numpy as np
@@ -9,6 +10,7 @@ import pytest
 from numpy.testing import assert_allclose, assert_array_equal
 
 from vibtx_ros.errors import SignalError
+from vibtx_ros.signal.aligner_state import MIN_INTERVALS, N_INTERVALS
 from vibtx_ros.signal.cleaning import clean_samples
 from vibtx_ros.signal.gridding import align, grid
 from vibtx_ros.signal.stream_aligner import StreamAligner
@@ -446,3 +448,23 @@ def test_settings_can_change_while_streaming():
     fixed = StreamAligner(1, 100.0, max_latency_s=0.1, max_gap_s=0.05, buffer_cap=16)
     fixed.max_latency_s = 1.0
     assert fixed.buffer_cap == 16
+
+
+def test_nominal_interval_is_the_median_of_the_last_intervals():
+    # a steady clock (the interval leaving the window often equals the one arriving: the
+    # median is kept) with jittered stretches (it is recomputed): statistics.median of
+    # the last N_INTERVALS intervals at every sample
+    rng = np.random.default_rng(7)
+    steps = np.full(400, 0.005)
+    steps[100:140] += rng.uniform(-5e-4, 5e-4, 40)
+    steps[250:] = np.where(rng.random(150) < 0.5, 0.005, 0.00499)
+    t = (1.7e9 + np.cumsum(steps)).tolist()
+    a = _aligner(n=1, max_latency_s=0.5, max_gap_s=0.5)
+    for i, ti in enumerate(t):
+        a.push(0, ti, 0.0)
+        d = np.diff(t[:i + 1])[-N_INTERVALS:].tolist()
+        nom = a.stats.channels[0].nominal_interval_s
+        if len(d) < MIN_INTERVALS:
+            assert math.isnan(nom)
+        else:
+            assert nom == statistics.median(d), i
