@@ -22,13 +22,15 @@ vertical first, then e.g. its fore-aft and the floor under it) has its own impul
 (:attr:`SeatPredictor.irs`) and convolvers, fed the same DC-blocked rows:
 :meth:`SeatPredictor.feed_all` / :meth:`~SeatPredictor.poll_all` give ``(t, Y)`` with one
 column per output, :meth:`~SeatPredictor.feed` / :meth:`~SeatPredictor.poll` the first
-column (the same floats), :func:`predict_outputs` and :func:`replay_outputs` the bulk and
-replay forms. Every output's exposure is metered with its axis' weighting and k (Wk for z,
-Wd and 1.4 for x and y: :meth:`SeatPredictor.output_exposures`); :meth:`SeatPredictor.exposure`
-is the first's, and :meth:`SeatPredictor.seat_axes` the Directive's exposure over the seat's
-predicted axes with the deciding axis and the predicted SEAT %
-(:mod:`vibtx_ros.engine.predicted_axes`). :func:`prediction_topics` groups the
-outputs by their prediction topic, one message field each.
+column, :meth:`~SeatPredictor.feed_rows` / :meth:`~SeatPredictor.poll_rows` the rows as
+lists of Python floats (the node's path: no numpy array per row; all of them the same
+floats), :func:`predict_outputs` and :func:`replay_outputs` the bulk and replay forms. Every
+output's exposure is metered with its axis' weighting and k (Wk for z, Wd and 1.4 for x and
+y: :meth:`SeatPredictor.output_exposures`); :meth:`SeatPredictor.exposure` is the first's,
+and :meth:`SeatPredictor.seat_axes` the Directive's exposure over the seat's predicted axes
+with the deciding axis and the predicted SEAT % (:mod:`vibtx_ros.engine.predicted_axes`).
+:func:`prediction_topics` groups the outputs by their prediction topic, one message field
+each.
 
 Every input channel first goes through the DC blocker
 (:mod:`vibtx_ros.signal.highpass`, 10 s averages): gravity, bias, tilt and a

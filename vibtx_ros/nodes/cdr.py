@@ -76,20 +76,12 @@ def row_writer(template, columns, vertical, include_gravity: bool):
 
     The bytes of ``template.messages(stamps, with_gravity(pt, Y[:, columns], ...))``
     (:class:`vibtx_ros.bagio.codec.Template`, :func:`vibtx_ros.engine.rep145.with_gravity`)
-    from rows of Python floats, without a numpy array or a generator per row (the node
-    publishes every row as it completes): the same stamp split, the same float64 values
-    (``v + g``, IEEE, as numpy adds it), written into one reused buffer.
-
-    Parameters
-    ----------
-    template : vibtx_ros.bagio.codec.Template
-        The topic's message, its fields in ``columns`` order.
-    columns : sequence of int
-        The row's entries of the topic's fields (:attr:`PredictedTopic.columns`).
-    vertical : sequence of int
-        Positions in ``columns`` of the z fields (:attr:`PredictedTopic.vertical`).
-    include_gravity : bool
-        Add :data:`~vibtx_ros.engine.rep145.STANDARD_GRAVITY` to the z fields.
+    from rows of Python floats, with no numpy array or generator per row (the node publishes
+    every row as it completes): the same stamp split and float64 values (``v + g``, IEEE, as
+    numpy adds it) in one reused buffer. ``template``: the topic's message, its fields in
+    ``columns`` order; ``columns``: the row's entries of those fields
+    (:attr:`PredictedTopic.columns`); ``vertical``: positions in ``columns`` of the z fields,
+    where ``include_gravity`` adds :data:`~vibtx_ros.engine.rep145.STANDARD_GRAVITY`.
     """
     offs = tuple(template.offsets)
     if len(offs) != len(columns):

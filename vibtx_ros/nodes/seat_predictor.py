@@ -341,9 +341,7 @@ class SeatPredictorWiring:
                     return
                 values = reading.one(values)
             for k, v in zip(ks, values, strict=True):
-                stamps, rows = feed(k, t, v)
-                if stamps:
-                    publish(stamps, rows)
+                publish(*feed(k, t, v))
             self._last_wall = self._last_input = monotonic()
         what = f'input {inp.name} on {self.resolve_topic_name(inp.topic)}'
         return self.create_subscription(message_class(inp.msg_type), inp.topic, callback, qos,
