@@ -22,13 +22,15 @@ vertical first, then e.g. its fore-aft and the floor under it) has its own impul
 (:attr:`SeatPredictor.irs`) and convolvers, fed the same DC-blocked rows:
 :meth:`SeatPredictor.feed_all` / :meth:`~SeatPredictor.poll_all` give ``(t, Y)`` with one
 column per output, :meth:`~SeatPredictor.feed` / :meth:`~SeatPredictor.poll` the first
-column (the same floats), :func:`predict_outputs` and :func:`replay_outputs` the bulk and
-replay forms. Every output's exposure is metered with its axis' weighting and k (Wk for z,
-Wd and 1.4 for x and y: :meth:`SeatPredictor.output_exposures`); :meth:`SeatPredictor.exposure`
-is the first's, and :meth:`SeatPredictor.seat_axes` the Directive's exposure over the seat's
-predicted axes with the deciding axis and the predicted SEAT %
-(:mod:`vibtx_ros.engine.predicted_axes`). :func:`prediction_topics` groups the
-outputs by their prediction topic, one message field each.
+column, :meth:`~SeatPredictor.feed_rows` / :meth:`~SeatPredictor.poll_rows` the rows as
+lists of Python floats (the node's path: no numpy array per row; all of them the same
+floats), :func:`predict_outputs` and :func:`replay_outputs` the bulk and replay forms. Every
+output's exposure is metered with its axis' weighting and k (Wk for z, Wd and 1.4 for x and
+y: :meth:`SeatPredictor.output_exposures`); :meth:`SeatPredictor.exposure` is the first's,
+and :meth:`SeatPredictor.seat_axes` the Directive's exposure over the seat's predicted axes
+with the deciding axis and the predicted SEAT % (:mod:`vibtx_ros.engine.predicted_axes`).
+:func:`prediction_topics` groups the outputs by their prediction topic, one message field
+each.
 
 Every input channel first goes through the DC blocker
 (:mod:`vibtx_ros.signal.highpass`, 10 s averages): gravity, bias, tilt and a
@@ -73,6 +75,7 @@ __all__ = ['FRAME_ID', 'INPUT_QOS', 'MODEL_CONFIG', 'NODE_SETTINGS', 'SETTINGS',
            'predict_outputs', 'predict_series', 'Replay', 'replay', 'replay_outputs']
 
 _EMPTY = (np.zeros(0), np.zeros(0))
+_NO_ROWS: tuple[tuple, tuple] = ((), ())  # feed_rows' and poll_rows' "no prediction"
 
 
 def load_predictor_model(model_config: str, frf_file: str = '') -> Model:
@@ -176,14 +179,14 @@ class SeatPredictor:
         self.meters = (self.meter,) + tuple(
             ExposureMeter(p.fs, kind=AXES[o.axis][0], k=AXES[o.axis][1], exposure_s=p.exposure_s)
             for o in model.outputs[1:])
-        self._block_rest: list[list[float]] = []  # the other outputs' rows of the block
         self._settle_for = self.settling_times()['start_s']  # next stream's settling, s
         self._settle_until = math.nan  # stamp from which predictions count, s
         self._settling = False         # the last prediction was in a settling window
         # rows of the current block (since the start or the last reset): the DC blocker's
         # sums and the exposure meter work per block, whatever the chunks the aligner gives
         self._n_rows = 0
-        self._block_y: list[float] = []
+        self._block_len = self.row_convolver.block
+        self._block_rows: list[list[float]] = []  # every output's value, per row of the block
         self._block_counted: list[bool] = []
         self._reach = [-math.inf] * len(self.channels)  # newest stamp of each channel
         self._due_late = -np.inf  # stamp at which the next row's latency runs out, s
@@ -352,6 +355,18 @@ class SeatPredictor:
         Y : numpy.ndarray
             ``(len(t), len(outputs))`` values (m/s^2), in :attr:`outputs` order.
         """
+        t, rows = self.feed_rows(k, stamp_s, value)
+        return (np.array(t), np.array(rows)) if t else self._empty
+
+    def feed_rows(self, k: int, stamp_s: float, value: float
+                  ) -> tuple[list[float], list[list[float]]]:
+        """
+        Add one sample; return the predictions it completes as Python floats (the node's path).
+
+        :meth:`feed_all`'s predictions, the same floats, as lists (no numpy array per
+        row): ``t`` the stamps (s, often empty), ``Y`` one list per stamp of every
+        output's value (m/s^2, :attr:`outputs` order).
+        """
         latest = self._latest
         aligner = self.aligner
         self._last_in[k] = stamp_s
@@ -361,17 +376,17 @@ class SeatPredictor:
             # so none of it is lost; then restart the clock and the poll schedule from
             # the new stream, whose only sample this is (a schedule kept from the old
             # stream, e.g. 100 s ahead after a stamp jump, would never poll again).
-            t0, y0 = self.poll_all(latest) if latest != -math.inf else self._empty
+            t0, y0 = self.poll_rows(latest) if latest != -math.inf else _NO_ROWS
             aligner.push(k, stamp_s, value)
             self._latest = stamp_s
-            t1, y1 = self.poll_all(stamp_s)
-            return np.concatenate([t0, t1]), np.concatenate([y0, y1])
+            t1, y1 = self.poll_rows(stamp_s)
+            return [*t0, *t1], [*y0, *y1]
         if stamp_s > latest and stamp_s != math.inf:
             self._latest = latest = stamp_s
         if latest >= self._due and (latest >= self._due_late
                                     or min(self._last_in) >= self._due):
-            return self.poll_all(latest)
-        return self._empty
+            return self.poll_rows(latest)
+        return _NO_ROWS
 
     def poll(self, now_s: float) -> tuple[np.ndarray, np.ndarray]:
         """Return the first output's predictions that are ready (:meth:`poll_all`, column 0)."""
@@ -395,8 +410,13 @@ class SeatPredictor:
             ``(len(t), len(outputs))`` predicted accelerations, m/s^2 (column 0: the
             seat's vertical).
         """
+        t, rows = self.poll_rows(now_s)
+        return (np.array(t), np.array(rows)) if t else self._empty
+
+    def poll_rows(self, now_s: float) -> tuple[list[float], list[list[float]]]:
+        """Return the predictions that are ready as Python floats (:meth:`poll_all`'s, lists)."""
         aligner = self.aligner
-        t, X = aligner.pop_ready(now_s)
+        ts, X = aligner.pop_rows(now_s)
         for ev in aligner.events() if aligner._events else ():  # no list built per row
             self._events.append(ev)
             if ev.kind == 'reset':
@@ -407,10 +427,9 @@ class SeatPredictor:
                 self._row_bank.reset()  # every row convolver
                 self._settle_for = self.settling_times()['reset_s']
                 self._settle_until = math.nan
-        if len(t) == 0:
+        if not ts:
             self._schedule()
-            return self._empty
-        ts = t.tolist()
+            return _NO_ROWS
         if not math.isfinite(self._settle_until):  # first rows of a stream
             self._settle_until = ts[0] + self._settle_for
         since = self._settle_until - 1e-9 / self.params.fs
@@ -419,61 +438,55 @@ class SeatPredictor:
         self._schedule()
         self._settling = not counted[-1]
         self.published += len(y)
-        return t, y
+        return ts, y
 
     def _schedule(self) -> None:
         # Next poll when every input reaches the next grid row, or its latency runs out.
-        nxt = self.aligner.next_stamp_s
-        if nxt is None:
+        a = self.aligner
+        n = a._n_next  # next_stamp_s, without the property: once per row
+        if n is None:
             self._due = self._due_late = -np.inf  # not started: poll on every sample
         else:
+            nxt = n / a.fs
             tol = GRID_TOL / self.params.fs
             self._due = nxt - tol
             self._due_late = nxt + self.params.max_latency_s - tol
 
-    def _convolve(self, X: np.ndarray, counted: list[bool]) -> np.ndarray:
+    def _convolve(self, X: list[list[float]], counted: list[bool]) -> list[list[float]]:
         # Row by row: each row's prediction leaves with it. Every row takes the same path
         # whatever chunks the rows came in (the node hears its inputs in any interleaving,
         # the offline replay in receive order), and the blocks of the DC blocker's sums,
         # the convolver's partitions and the meter start at the same rows, so both give
         # the same values bit for bit. In Python floats: a poll brings a row or two.
         # Every output's convolver takes the same filtered row; the exposure meters the first.
-        b = self.row_convolver.block
+        b = self._block_len
         hp, push = self.highpass.row, self._row_bank.push
-        rest = len(self.row_convolvers) > 1
         rows = []
         n = self._n_rows
-        block_y, block_counted, block_rest = self._block_y, self._block_counted, self._block_rest
-        for x, c in zip(X.tolist(), counted, strict=True):
+        block_rows, block_counted = self._block_rows, self._block_counted
+        for x, c in zip(X, counted, strict=True):
             ys = push(hp(x))  # every output's
-            v = ys[0]
             rows.append(ys)
-            if rest:
-                block_rest.append(ys[1:])
-            block_y.append(v)
+            block_rows.append(ys)
             block_counted.append(c)
             n += 1
             if n == b:
                 self._n_rows = n
                 self._end_block()  # new lists for the next block
                 n = 0
-                block_y, block_counted = self._block_y, self._block_counted
-                block_rest = self._block_rest
+                block_rows, block_counted = self._block_rows, self._block_counted
         self._n_rows = n
-        return np.array(rows)
+        return rows
 
     def _end_block(self) -> None:
-        # The block's rows enter the DC blocker's window and the exposure meter.
+        # The block's rows enter the DC blocker's window and the exposure meters.
         self.highpass.close_block()
-        if self._block_y:
+        if self._block_rows:
             counted = True if all(self._block_counted) else np.array(self._block_counted)
-            self.meter.update(np.array(self._block_y), counted)
-            if self._block_rest:
-                rest = np.array(self._block_rest)
-                for k, meter in enumerate(self.meters[1:]):
-                    meter.update(np.ascontiguousarray(rest[:, k]), counted)
-        self._block_y, self._block_counted, self._n_rows = [], [], 0
-        self._block_rest = []
+            Y = np.array(self._block_rows)  # (rows, outputs): each meter its column
+            for k, meter in enumerate(self.meters):
+                meter.update(np.ascontiguousarray(Y[:, k]), counted)
+        self._block_rows, self._block_counted, self._n_rows = [], [], 0
 
     def events(self) -> list:
         """
@@ -734,7 +747,7 @@ def feed_recorded(pred: SeatPredictor, model: Model, streams: dict
     Feed recorded messages to a predictor in the node's order and collect what it returns.
 
     Every message in receive order (ties: topic order, then message order), each of its
-    channels with :meth:`SeatPredictor.feed_all`: what the node's subscription callbacks do.
+    channels with :meth:`SeatPredictor.feed_rows`: what the node's subscription callbacks do.
     :func:`replay_outputs` and :func:`vibtx_ros.engine.bulk_replay.replay_outputs_bulk`
     share it.
 
@@ -765,15 +778,15 @@ def feed_recorded(pred: SeatPredictor, model: Model, streams: dict
     row = np.concatenate([np.arange(len(p[0])) for p in per_topic])
     order = np.lexsort((row, topic, recv))
     ts, ys = [], []
-    feed = pred.feed_all
+    feed = pred.feed_rows  # feed_all's floats as lists: one array at the end
     for j, i in zip(topic[order].tolist(), row[order].tolist(), strict=True):
         stamps, vals, ks = rows[j]
         st, vi = float(stamps[i]), vals[i]
         for c, k in enumerate(ks):
             t, y = feed(k, st, float(vi[c]))
-            if len(t):
-                ts.append(t)
-                ys.append(y)
-    t = np.concatenate(ts) if ts else np.zeros(0)
-    Y = np.concatenate(ys) if ys else np.zeros((0, len(pred.outputs)))
+            if t:
+                ts += t
+                ys += y
+    t = np.array(ts) if ts else np.zeros(0)
+    Y = np.array(ys) if ys else np.zeros((0, len(pred.outputs)))
     return t, Y

@@ -247,15 +247,19 @@ class StreamAligner(AlignerState):
                     st.gaps += 1
                 iv, o = self._intervals[c], self._sorted_iv[c]
                 d = t - seen
-                if len(iv) == iv.maxlen:  # the oldest leaves the window
-                    del o[bisect_left(o, iv[0])]
-                iv.append(d)
-                insort(o, d)  # o stays sorted(iv): _median's, without a sort per sample
-                if len(o) >= MIN_INTERVALS:
-                    m = len(o) // 2
-                    self._nom[c] = float(o[m]) if len(o) % 2 else (o[m - 1] + o[m]) / 2
+                full = len(iv) == iv.maxlen
+                if full and iv[0] == d:  # the interval leaving is the one arriving (a steady
+                    iv.append(d)         # clock): o and its median stay as they are
                 else:
-                    self._nom[c] = None
+                    if full:  # the oldest leaves the window
+                        del o[bisect_left(o, iv[0])]
+                    iv.append(d)
+                    insort(o, d)  # o stays sorted(iv): _median's, without a sort per sample
+                    if len(o) >= MIN_INTERVALS:
+                        m = len(o) // 2
+                        self._nom[c] = float(o[m]) if len(o) % 2 else (o[m - 1] + o[m]) / 2
+                    else:
+                        self._nom[c] = None
             self._seen[c] = t
         if t <= self._late_s:
             st.late += 1
@@ -288,7 +292,7 @@ class StreamAligner(AlignerState):
         if self._n_next is None and not all(self._s):
             self._prune(c)
 
-    def _row_on_grid(self, n: int) -> np.ndarray | None:
+    def _row_on_grid(self, n: int) -> list[float] | None:
         """
         Row ``n`` when every channel's newest sample is on it (and no channel is silent).
 
@@ -305,7 +309,7 @@ class StreamAligner(AlignerState):
             if not s or abs(t - s[-1]) > tol or (len(s) > 1 and s[-2] >= lo):
                 return None
             row.append(v[-1])
-        return np.array([row])
+        return row
 
     def _prune(self, c: int) -> None:
         """Drop samples no future grid row needs."""
@@ -367,11 +371,30 @@ class StreamAligner(AlignerState):
         X : numpy.ndarray
             Values, ``(k, n_channels)``, all finite.
         """
+        ts, rows = self.pop_rows(now_stamp_s)
+        if not ts:
+            return self._empty()
+        return np.array(ts), np.array(rows)
+
+    def pop_rows(self, now_stamp_s: float) -> tuple[list[float], list[list[float]]]:
+        """
+        Return the grid rows that can be emitted now, as Python floats (the per-row hot path).
+
+        :meth:`pop_ready`'s rows, the same values, as lists: a poll that brings one row
+        costs no numpy array.
+
+        Returns
+        -------
+        t_grid : list of float
+            Row stamps, s.
+        X : list of list of float
+            One row of ``n_channels`` values per stamp.
+        """
         now = float(now_stamp_s)
         if math.isnan(now):
             raise SignalError('pop_ready: now_stamp_s is NaN')
         if self._broken or (self._n_next is None and not self._try_start(now)):
-            return self._empty()
+            return [], []
         fs = self.fs
         n0 = self._n_next
         row = self._row_on_grid(n0)  # the real-time case: every channel's newest sample
@@ -385,7 +408,7 @@ class StreamAligner(AlignerState):
                 if len(s) > 1:
                     del s[:-1]
                     del v[:-1]
-            return np.array([n0 / fs]), row
+            return [n0 / fs], [row]
         n_cov = [floor_index(s[-1], fs) if s else None for s in self._s]
         known = [n for n in n_cov if n is not None]
         n_all = min(n_cov) if len(known) == self.n_channels else n0 - 1
@@ -411,7 +434,7 @@ class StreamAligner(AlignerState):
             else:
                 n_end = n_force
         if n_end < n0:
-            return self._empty()
+            return [], []
         ts = [n / fs for n in range(n0, n_end + 1)]
         tol = self._tol_s
         if len(ts) <= SCALAR_ROWS and not any(self._silent) and all(
@@ -421,13 +444,14 @@ class StreamAligner(AlignerState):
             # row to the last). Their values in plain floats (value_at: the operations of
             # on_grid_interp, the same bits) without numpy's fixed cost per tiny array.
             chans = list(zip(self._s, self._v, strict=True))
-            X = np.array([[value_at(s, v, x, tol) for s, v in chans] for x in ts])
+            X = [[value_at(s, v, x, tol) for s, v in chans] for x in ts]
         else:
-            X = np.empty((len(ts), self.n_channels))
+            cols = np.empty((len(ts), self.n_channels))
             for c in range(self.n_channels):
-                X[:, c] = self._column(c, n0, n_end, n_cov[c])
+                cols[:, c] = self._column(c, n0, n_end, n_cov[c])
+            X = cols.tolist()
         self._emitted(n0, len(ts))
-        return np.array(ts), X
+        return ts, X
 
     def _empty(self) -> tuple[np.ndarray, np.ndarray]:
         return np.zeros(0), np.zeros((0, self.n_channels))
