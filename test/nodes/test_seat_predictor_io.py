@@ -18,6 +18,7 @@ import pytest
 from diagnostic_msgs.msg import DiagnosticStatus
 from rcl_interfaces.msg import Parameter, ParameterType, ParameterValue
 from rcl_interfaces.srv import GetParameters, SetParameters
+from rclpy.qos import QoSProfile, ReliabilityPolicy
 from rclpy.serialization import serialize_message
 from std_msgs.msg import String
 
@@ -98,6 +99,8 @@ def test_params_file_and_ros_args_then_runtime_changes_validated(params_node, pr
     assert not bad.successful and 'parameter max_gap_s=5.0: exceeds max_latency_s' in bad.reason
     structural = _set(probe, 'block', 64)  # shapes the FIRs: read-only
     assert not structural.successful and 'read-only parameter: block' in structural.reason
+    mode = _set(probe, 'publish', 'block')  # a deployment's choice, made at start
+    assert not mode.successful and 'read-only parameter: publish' in mode.reason
     rng = _set(probe, 'max_latency_s', -1.0)
     assert not rng.successful
     ok = _set(probe, 'max_latency_s', 0.5)
@@ -118,6 +121,60 @@ def test_signal_stops_the_node_cleanly(procs, probe):
         assert p.returncode == 0, (sig, out)
         assert time.monotonic() - t0 < 5.0, sig
         assert 'Traceback' not in out, (sig, out)
+
+
+@pytest.mark.slow(reason='two nodes fed 2.5 s of inputs in real time (the block timing)')
+def test_publish_block_sends_the_same_messages_a_block_at_a_time(procs):
+    """
+    publish:=block: the messages of publish:=row (stamps, every field, bit for bit), later.
+
+    Both nodes hear the same inputs (one probe, reliable). A block's rows leave together:
+    the node's publish times (DDS source timestamps) of the 32 rows of a block lie
+    within a few ms, where 'row' spreads them over the inputs' arrival (155 ms of stamps
+    at 200 Hz, sent in bursts of 50 messages every 125 ms).
+    """
+    common = [*TRACTOR, '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0']
+    start_predictor(procs, *common)
+    start_predictor(procs, *common, '-p', 'publish:=block', '-r', '__node:=predictor_block',
+                    '-r', 'seat/accel_predicted:=block/seat/accel_predicted',
+                    '-r', 'floor/accel_predicted:=block/floor/accel_predicted')
+    probe = Probe(reliable=True)
+    got = {}
+    deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
+    for topic in ('seat/accel_predicted', 'block/seat/accel_predicted',
+                  'floor/accel_predicted', 'block/floor/accel_predicted'):
+        rows = got[topic] = []
+        probe.node.create_subscription(Imu, topic, lambda m, info, rows=rows: rows.append((
+            m.header.stamp.sec + 1e-9 * m.header.stamp.nanosec, m.linear_acceleration.z,
+            m.linear_acceleration.x, 1e-9 * info['source_timestamp'])), deep)
+    try:
+        pubs = [probe.publisher(t, c) for t, c in TOPICS]
+        assert probe.spin_until(lambda: all(p.get_subscription_count() == 2 for p in pubs)
+                                and all(probe.node.count_publishers(t) == 1 for t in got),
+                                60), procs.close()
+        n = 500   # 2.5 s at 200 Hz
+        rng = np.random.default_rng(27)
+        t = 100.0 + np.arange(n) / 200.0
+        probe.stream({topic: (cls, t, rng.normal(0.0, 0.5, n)) for topic, cls in TOPICS},
+                     rate_msgs_per_s=400.0)
+        last = None
+        while last != (sizes := tuple(len(v) for v in got.values())):
+            last = sizes
+            probe.spin(1.5)   # the last partial block: sent 1 s after the inputs stop
+    finally:
+        probe.close()
+    row, block = (np.array(got[k]) for k in ('seat/accel_predicted',
+                                               'block/seat/accel_predicted'))
+    assert len(row) == len(block) > 400, (len(row), len(block))
+    np.testing.assert_array_equal(block[:, :3], row[:, :3])   # stamps, z, x: bit for bit
+    np.testing.assert_array_equal(np.array(got['block/floor/accel_predicted'])[:, :2],
+                                  np.array(got['floor/accel_predicted'])[:, :2])
+
+    def spans(sent):   # per block of 32 rows (from the first): last send - first send, s
+        k = len(sent) // 32 * 32
+        return np.ptp(sent[:k].reshape(-1, 32), axis=1)
+    assert np.median(spans(block[:, 3])) < 0.03 < np.median(spans(row[:, 3])), (
+        np.median(spans(block[:, 3])), np.median(spans(row[:, 3])))
 
 
 def test_invalid_start_parameter_is_named(procs):

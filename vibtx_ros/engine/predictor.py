@@ -196,6 +196,9 @@ class SeatPredictor:
         self._last_in = [-math.inf] * len(self.channels)  # stamp of each channel's last sample
         self._events: deque = deque(maxlen=256)  # AlignEvents; bounded: read by events()
         self.published = 0
+        #: blocks ended since the start (a block's last row, or a reset): the node's
+        #: ``publish: block`` sends the rows it holds when this changes
+        self.blocks_ended = 0
         self.last_reset = ''
 
     # -- description -------------------------------------------------------------------
@@ -480,6 +483,7 @@ class SeatPredictor:
 
     def _end_block(self) -> None:
         # The block's rows enter the DC blocker's window and the exposure meters.
+        self.blocks_ended += 1
         self.highpass.close_block()
         if self._block_rows:
             counted = True if all(self._block_counted) else np.array(self._block_counted)

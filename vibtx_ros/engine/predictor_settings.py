@@ -19,7 +19,7 @@ from vibtx_ros.signal.shared_settings import (DC_WINDOW_S, EXPOSURE_S, FULL_BAND
                                               MIN_FS_HZ, SILENT_POLICY)
 
 __all__ = ['FRAME_ID', 'INCLUDE_GRAVITY', 'INPUT_QOS', 'INPUT_TIMEOUT_S', 'MODEL_CONFIG',
-           'NODE_SETTINGS', 'SETTINGS', 'STARTUP_GRACE_S', 'PredictorParams']
+           'NODE_SETTINGS', 'PUBLISH', 'SETTINGS', 'STARTUP_GRACE_S', 'PredictorParams']
 
 
 def _gap_within_latency(v) -> tuple[str, str] | None:
@@ -76,6 +76,11 @@ INPUT_QOS = Setting('input_qos', 'sensor_data',
                     "Input subscriptions: 'sensor_data' (best effort, REP 2003) or 'reliable' "
                     '(lossless from reliable publishers such as ros2 bag play; a 4096-deep '
                     'reader queue)', choices=('sensor_data', 'reliable'))
+PUBLISH = Setting('publish', 'row',
+                  "When predictions leave: 'row' (each as the input that completes its row "
+                  "arrives: no latency, for a controller's feed-forward) or 'block' (a block's "
+                  'rows together when the block completes: up to block - 1 rows late, less CPU '
+                  'per message, for a monitor)', choices=('row', 'block'))
 FRAME_ID = Setting('frame_id', 'seat', 'header.frame_id of the published predictions',
                    runtime=True, max_len=256)
 INCLUDE_GRAVITY = Setting('include_gravity', True, 'Add standard gravity (9.80665 m/s^2) to '
@@ -99,6 +104,7 @@ NODE_SETTINGS = Table('seat_predictor', [
             0.05, 60.0, runtime=True),
     FRAME_ID,
     INPUT_QOS,
+    PUBLISH,
     STARTUP_GRACE_S,
     INPUT_TIMEOUT_S,
     Setting('prediction_std', 0.1, '1-sigma of each predicted axis (z vertical, x fore-aft) '

@@ -149,6 +149,8 @@ class SeatPredictorWiring:
         self.input_qos, self.input_qos_name = qos, p['input_qos']
         self.diagnostics_period = p['diagnostics_period']
         self.subs, self._tick_timer, self._diag_timer = [], None, None
+        # publish: 'row' sends each row as it completes; 'block' holds a block's rows
+        self._emit = self._publish if p['publish'] == 'row' else self._gather
         self._health_state()
 
     def _build_engine(self, p: dict) -> None:
@@ -202,6 +204,8 @@ class SeatPredictorWiring:
         self._last_publish: float | None = None   # wall time of the newest prediction
         self._wrong_types: dict[str, set[str]] = {}  # topic -> other types published now
         self._writer = None  # the prediction's message template (vibtx_ros.bagio.codec)
+        self._held: tuple[list, list] = ([], [])  # publish 'block': the rows not yet sent
+        self._blocks_seen = 0  # publish 'block': the predictor's blocks_ended last sent
         self._undecodable: dict[str, int] = {}  # input name -> messages that failed to decode
         self._bad_orientation: dict[str, int] = {}  # input name -> messages refused for it
         self._orientation_problem: dict[str, str] = {}  # input name -> the newest reason
@@ -225,6 +229,7 @@ class SeatPredictorWiring:
 
     def _stop(self) -> None:
         """Destroy the subscriptions and timers (no input is heard, nothing published)."""
+        self._send_held()
         for sub in self.subs:
             self.destroy_subscription(sub)
         self.subs = []
@@ -318,7 +323,7 @@ class SeatPredictorWiring:
 
         decode = raw_decoder(inp.msg_type, reading.fields, self._store)
         mounted = not reading.identity
-        feed, publish, monotonic = self.predictor.feed_rows, self._publish, time.monotonic
+        feed, publish, monotonic = self.predictor.feed_rows, self._emit, time.monotonic
         heard, frames, name = self._heard, self._frames, inp.name
 
         def callback(raw: bytes):
@@ -368,7 +373,8 @@ class SeatPredictorWiring:
         # While messages flow, feed() polls; this only catches inputs that all went quiet.
         quiet = time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s
         if quiet:
-            self._publish(*self.predictor.poll_rows(self._now()))
+            self._emit(*self.predictor.poll_rows(self._now()))
+            self._send_held()  # publish 'block': the inputs stopped inside a block
         now = time.monotonic()
         for event in self.predictor.events():
             if quiet and event.kind == 'silent':
@@ -396,6 +402,24 @@ class SeatPredictorWiring:
             publish = pub.publish
             for raw in write(stamps, rows):
                 publish(raw)
+
+    def _gather(self, stamps, rows):
+        """Hold rows until the predictor ends a block, then publish them (``publish`` block)."""
+        held = self._held
+        if stamps:
+            held[0].extend(stamps)
+            held[1].extend(rows)
+        ended = self.predictor.blocks_ended
+        if ended != self._blocks_seen:
+            self._blocks_seen = ended
+            self._send_held()
+
+    def _send_held(self) -> None:
+        """Publish the rows :meth:`_gather` holds (none: nothing)."""
+        stamps, rows = self._held
+        if stamps:
+            self._held = ([], [])
+            self._publish(stamps, rows)
 
     def _row_writers(self) -> list:
         """One :func:`~vibtx_ros.nodes.cdr.row_writer` per prediction topic (REP 145)."""
