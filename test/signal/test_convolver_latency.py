@@ -125,6 +125,21 @@ def test_predictor_predicts_each_row_when_it_completes_as_the_block_path_did(tra
     assert pred.meter.n_samples + pred.meter.excluded_s * FS == pytest.approx(full)
 
 
+@pytest.mark.parametrize('n_ch', [1, 2, 3, 5])
+def test_dc_blocker_rows_give_the_block_filter_bit_for_bit(n_ch):
+    # row() takes the window sums afresh per block (highpass._window_sum, not numpy's sum
+    # call): the same bits as process() of each block, whose sums are numpy's own
+    rng = np.random.default_rng(n_ch)
+    X = rng.normal(size=(9 * 32 + 5, n_ch)) * 10.0 ** rng.uniform(-3, 3, size=n_ch) + 9.8
+    by_row, by_block = DCBlocker(FS, n_ch, 0.5), DCBlocker(FS, n_ch, 0.5)  # 250-row window
+    got = []
+    for i in range(0, len(X), 32):
+        got += [by_row.row(x) for x in X[i:i + 32].tolist()]
+        by_row.close_block()
+    ref = np.concatenate([by_block.process(X[i:i + 32]) for i in range(0, len(X), 32)])
+    np.testing.assert_array_equal(np.array(got), ref)
+
+
 def test_bulk_offline_prediction_equals_the_convolution(tractor):
     pred = SeatPredictor(tractor, PredictorParams(fs=FS))
     X = _inputs(5000, len(pred.channels), seed=9)

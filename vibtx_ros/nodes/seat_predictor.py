@@ -26,6 +26,12 @@ together is STALE, logged once as INFO ("inputs stopped"). The health timers run
 steady clock, so ``use_sim_time`` set at run time cannot silence them. Incompatible QoS
 (a best-effort publisher with ``input_qos: reliable``) is named in that input's status.
 
+``publish`` says when predictions leave: ``row`` (the default) publishes each row with the
+input that completes it (no latency: a controller's feed-forward); ``block`` holds a block's
+rows and publishes them together when the predictor ends the block (up to ``block - 1`` rows
+later, as the node before issue 27, and less CPU per message: a monitor), the same messages.
+Held rows leave when the inputs stop (the tick) and before the subscriptions end.
+
 The node's notion of "now" for the latency window is stamp time, not wall
 time: the newest input stamp plus the wall time since it arrived. That keeps
 bag replay (old stamps) and live use (current stamps) the same.

@@ -191,7 +191,7 @@ class DCBlocker:
             self._bufs = [np.repeat(np.array(xs)[None], self.n, axis=0) for _ in range(2)]
         blk = self._blk
         if blk is None:  # a new block: the window sums as process() takes them
-            blk = self._blk = ([], [], [b.sum(axis=0).tolist() for b in self._bufs],
+            blk = self._blk = ([], [], [_window_sum(b) for b in self._bufs],
                                [[0.0] * self.n_channels, [0.0] * self.n_channels], {})
         rows, means, sums, run, leaving = blk
         i, n = len(rows), self.n
@@ -232,6 +232,21 @@ class DCBlocker:
         n = self.n
         for k, new in enumerate(blk[:2]):
             self._bufs[k] = np.concatenate([self._bufs[k], np.array(new)])[-n:]
+
+
+def _window_sum(buf: np.ndarray) -> list[float]:
+    """
+    Return ``buf.sum(axis=0)`` as Python floats, the same bits, in about half its time.
+
+    numpy sums the rows of a C-ordered ``(N, c)`` array one after the other when ``c >= 2``
+    (its inner loop runs over the ``c`` columns), as ``add.accumulate`` along axis 0 does,
+    and the accumulation's loop costs less per row (the DC blocker's two windows of 5000
+    rows at 500 Hz, 3 channels: about 160 -> 90 us each per block). One column (``c = 1``)
+    is summed pairwise: its sum is taken as it is.
+    """
+    if buf.shape[1] < 2 or buf.shape[0] == 0:
+        return buf.sum(axis=0).tolist()
+    return np.add.accumulate(buf, axis=0)[-1].tolist()
 
 
 def highpass(x, fs: float, window_s: float = WINDOW_S, *, start: str = 'first') -> np.ndarray:
