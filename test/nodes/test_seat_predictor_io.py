@@ -133,12 +133,14 @@ def test_publish_block_sends_the_same_messages_a_block_at_a_time(procs):
     within a few ms, where 'row' spreads them over the inputs' arrival (155 ms of stamps
     at 200 Hz, sent in bursts of 50 messages every 125 ms).
     """
-    common = [*TRACTOR, '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0']
+    # a namespace of their own: the module's params node hears /front_wheel/accel too
+    common = [*TRACTOR, '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0',
+              '-r', '__ns:=/pubmode']
     start_predictor(procs, *common)
     start_predictor(procs, *common, '-p', 'publish:=block', '-r', '__node:=predictor_block',
                     '-r', 'seat/accel_predicted:=block/seat/accel_predicted',
                     '-r', 'floor/accel_predicted:=block/floor/accel_predicted')
-    probe = Probe(reliable=True)
+    probe = Probe('pubmode_probe', reliable=True, namespace='/pubmode')
     got = {}
     deep = QoSProfile(depth=100000, reliability=ReliabilityPolicy.RELIABLE)
     for topic in ('seat/accel_predicted', 'block/seat/accel_predicted',

@@ -30,7 +30,8 @@ steady clock, so ``use_sim_time`` set at run time cannot silence them. Incompati
 input that completes it (no latency: a controller's feed-forward); ``block`` holds a block's
 rows and publishes them together when the predictor ends the block (up to ``block - 1`` rows
 later, as the node before issue 27, and less CPU per message: a monitor), the same messages.
-Held rows leave when the inputs stop (the tick) and before the subscriptions end.
+Held rows leave early when the inputs stop, or nothing was published for ``max_latency_s``
+plus a block (a stopped stream: the tick), and before the subscriptions end.
 
 The node's notion of "now" for the latency window is stamp time, not wall
 time: the newest input stamp plus the wall time since it arrived. That keeps
@@ -380,7 +381,9 @@ class SeatPredictorWiring:
         quiet = time.monotonic() - self._last_wall > 0.5 * self.predictor.params.max_latency_s
         if quiet:
             self._emit(*self.predictor.poll_rows(self._now()))
-            self._send_held()  # publish 'block': the inputs stopped inside a block
+        if self._held[0] and (quiet or time.monotonic() - (self._last_publish or self._started)
+                              > self._stall.limit_s):
+            self._send_held()  # publish 'block': the inputs stopped, or the stream, in a block
         now = time.monotonic()
         for event in self.predictor.events():
             if quiet and event.kind == 'silent':
