@@ -25,8 +25,14 @@
     fs: 500.0
     # Relative L2 truncation error allowed for each impulse response (sets the FIR length).
     ir_tolerance: 1.0e-4
-    # Convolution block, samples: adds up to block/fs s of latency; larger = less CPU.
+    # Convolution block, samples: the direct-form head per row and the FFT partition; no
+    # latency (every row is predicted as it completes); larger = fewer FFT steps, a longer
+    # dot product per row (README "Latency, CPU and start-up").
     block: 32
+    # 'row': publish every prediction as its row completes (a controller: ~1 ms stamp to
+    # output); 'block': a block's rows together when the block completes (a monitor: less
+    # CPU, up to block/fs s later). The same messages either way.
+    publish: row
     # Longest wait for all inputs before an input counts as silent, s.
     max_latency_s: 0.25
     # Longest input gap bridged by linear interpolation, s; longer gaps reset the stream.
