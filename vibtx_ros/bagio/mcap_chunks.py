@@ -39,10 +39,9 @@ class _Zstd:
             return self._dctx.decompressobj().decompress(payload)
         return self._dctx.decompress(payload, max_output_size=size)
 
-    def fill(self, payload: bytes, out: np.ndarray) -> bool:
-        """Decompress a whole chunk into ``out``; False when its size is not ``out.size``."""
-        size = out.size
-        view, got = memoryview(out), 0
+    def _exactly(self, payload: bytes, view: memoryview) -> bool:
+        """Decompress ``payload`` into ``view``; True when it fills ``view`` and no more."""
+        size, got = len(view), 0
         with self._dctx.stream_reader(payload) as reader:
             while got < size:
                 k = reader.readinto(view[got:])
@@ -51,19 +50,15 @@ class _Zstd:
                 got += k
             return got == size and not reader.read(1)
 
+    def fill(self, payload: bytes, out: np.ndarray) -> bool:
+        """Decompress a whole chunk into ``out``; False when its size is not ``out.size``."""
+        return self._exactly(payload, memoryview(out))
+
     def into(self, payload: bytes, size: int) -> np.ndarray:
         """Decompress a whole chunk into ``size`` bytes and :data:`PAD` zeros after them."""
         out = np.empty(size + PAD, dtype=np.uint8)
         out[size:] = 0
-        view, got = memoryview(out)[:size], 0
-        with self._dctx.stream_reader(payload) as reader:
-            while got < size:
-                k = reader.readinto(view[got:])
-                if not k:
-                    break
-                got += k
-            more = bool(reader.read(1)) if got == size else False
-        if got == size and not more:
+        if self._exactly(payload, memoryview(out)[:size]):
             return out
         return _padded(self(payload, size, False))  # the size is wrong: say by how much
 

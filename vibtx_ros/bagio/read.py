@@ -2,13 +2,9 @@
 """
 Reading rosbag2 bags: message fields into arrays, or raw messages in file order.
 
-A bag is a folder with ``metadata.yaml`` and its storage files (``.mcap`` or
-``.db3``, several for a split bag, ``.zstd``-compressed files for rosbag2's
-old file compression), a folder with storage files but no ``metadata.yaml``
-(how Foxglove's writer and many loggers deliver), or one bare ``.mcap`` /
-``.db3`` file. The storage is read directly: MCAP with
-:class:`vibtx_ros.bagio.mcap.Walker` (chunked or not, any chunk compression),
-SQLite with :mod:`sqlite3`. Connections are matched to the requests by topic
+A bag is what :mod:`vibtx_ros.bagio.storage` reads (a folder with or without
+``metadata.yaml``, or one bare ``.mcap`` / ``.db3`` file; MCAP and SQLite read directly,
+not through a ROS install). Connections are matched to the requests by topic
 name (with or without the leading ``/``) and message type, never by QoS
 text; message definitions come from the caller's typestore and from the bag for
 types that store lacks (by default from the bag, and from
