@@ -8,7 +8,7 @@ from hypothesis import given, settings
 from hypothesis import strategies as st
 
 from vibtx_ros.errors import SignalError
-from vibtx_ros.signal import convolver as convolver_mod
+from vibtx_ros.signal import streaming_convolver as convolver_mod  # its settings live there
 from vibtx_ros.signal.convolver import StreamingConvolver
 
 RTOL = 1e-9

@@ -18,6 +18,8 @@ from vibtx_ros.dynamics.config import load_model
 from vibtx_ros.engine.predictor import PredictorParams, SeatPredictor, predict_series
 from vibtx_ros.errors import SignalError
 from vibtx_ros.signal import convolver as convolver_mod
+from vibtx_ros.signal import streaming_convolver as streaming_mod
+from vibtx_ros.signal import zero_latency as zero_latency_mod
 from vibtx_ros.signal.convolver import StreamingConvolver, ZeroLatencyBank, ZeroLatencyConvolver
 from vibtx_ros.signal.highpass import DCBlocker
 
@@ -50,9 +52,10 @@ def test_bank_gives_each_convolvers_own_bits_and_the_convolution(block, vecdot, 
     # FIRs of different lengths (one without a tail), one input history: every output is
     # what a convolver of its own gives (bit for bit) and the convolution, across a reset;
     # the bank's heads in one numpy.vecdot (numpy >= 2) and one dot each (the fallback)
-    if not vecdot:
-        monkeypatch.setattr(convolver_mod, '_VECDOT', None)
-    elif convolver_mod._VECDOT is None:
+    if not vecdot:  # both modules read it: the tails' FDL layout and the bank's heads
+        monkeypatch.setattr(streaming_mod, '_VECDOT', None)
+        monkeypatch.setattr(zero_latency_mod, '_VECDOT', None)
+    elif streaming_mod._VECDOT is None:
         pytest.skip('numpy.vecdot needs numpy >= 2.0')
     rng = np.random.default_rng(block)
     hs = [rng.standard_normal((n, 3)) for n in (block, 3 * block + 5, 400)]
@@ -69,6 +72,15 @@ def test_bank_gives_each_convolvers_own_bits_and_the_convolution(block, vecdot, 
         bank.reset()
     with pytest.raises(SignalError, match='block'):
         ZeroLatencyBank([ZeroLatencyConvolver(hs[2], 8), ZeroLatencyConvolver(hs[2], 16)])
+
+
+def test_convolver_module_re_exports_both_kinds():
+    # signal/convolver.py, the first home of all three: the same classes, not copies
+    assert convolver_mod.StreamingConvolver is streaming_mod.StreamingConvolver
+    assert convolver_mod.ZeroLatencyConvolver is zero_latency_mod.ZeroLatencyConvolver
+    assert convolver_mod.ZeroLatencyBank is zero_latency_mod.ZeroLatencyBank
+    assert sorted(convolver_mod.__all__) == sorted(streaming_mod.__all__
+                                                   + zero_latency_mod.__all__)
 
 
 @pytest.fixture(scope='module')
