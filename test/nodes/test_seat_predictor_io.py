@@ -131,11 +131,14 @@ def test_publish_block_sends_the_same_messages_a_block_at_a_time(procs):
     Both nodes hear the same inputs (one probe, reliable). A block's rows leave together:
     the node's publish times (DDS source timestamps) of the 32 rows of a block lie
     within a few ms, where 'row' spreads them over the inputs' arrival (155 ms of stamps
-    at 200 Hz, sent in bursts of 50 messages every 125 ms).
+    at 200 Hz, sent in bursts of 50 messages every 125 ms). The rear input stops mid-block
+    while the front one keeps coming (the stream stops: on_silent=stop): the held rows
+    leave max_latency_s + block/fs after the last publish, while inputs still arrive.
     """
     # a namespace of their own: the module's params node hears /front_wheel/accel too
     common = [*TRACTOR, '-p', 'input_qos:=reliable', '-p', 'max_latency_s:=2.0',
               '-r', '__ns:=/pubmode']
+    limit = 2.0 + 32 / 200.0   # max_latency_s + block/fs, s
     start_predictor(procs, *common)
     start_predictor(procs, *common, '-p', 'publish:=block', '-r', '__node:=predictor_block',
                     '-r', 'seat/accel_predicted:=block/seat/accel_predicted',
@@ -154,23 +157,34 @@ def test_publish_block_sends_the_same_messages_a_block_at_a_time(procs):
         assert probe.spin_until(lambda: all(p.get_subscription_count() == 2 for p in pubs)
                                 and all(probe.node.count_publishers(t) == 1 for t in got),
                                 60), procs.close()
-        n = 500   # 2.5 s at 200 Hz
+        n, cut = 300, 284   # 1.5 s at 200 Hz; the rear input stops mid-block (284 % 32 = 28)
         rng = np.random.default_rng(27)
-        t = 100.0 + np.arange(n) / 200.0
-        probe.stream({topic: (cls, t, rng.normal(0.0, 0.5, n)) for topic, cls in TOPICS},
-                     rate_msgs_per_s=400.0)
+        t = 100.0 + np.arange(n + 30) / 200.0
+        front, rear = rng.normal(0.0, 0.5, n + 30), rng.normal(0.0, 0.5, cut)
+        probe.stream({'front_wheel/accel': (Imu, t[:n], front[:n]),
+                      'rear_wheel/accel': (Imu, t[:cut], rear)}, rate_msgs_per_s=400.0)
+        for i in range(n, n + 30):   # the front input keeps coming, 10 per s: not quiet
+            probe.send('front_wheel/accel', t[i], front[i])
+            probe.spin(0.1)
+        flowing_until = time.time()
         last = None
         while last != (sizes := tuple(len(v) for v in got.values())):
             last = sizes
-            probe.spin(1.5)   # the last partial block: sent 1 s after the inputs stop
+            probe.spin(0.5)
     finally:
         probe.close()
     row, block = (np.array(got[k]) for k in ('seat/accel_predicted',
                                                'block/seat/accel_predicted'))
-    assert len(row) == len(block) > 400, (len(row), len(block))
+    assert len(row) == len(block) > 250, (len(row), len(block))
     np.testing.assert_array_equal(block[:, :3], row[:, :3])   # stamps, z, x: bit for bit
     np.testing.assert_array_equal(np.array(got['block/floor/accel_predicted'])[:, :2],
                                   np.array(got['floor/accel_predicted'])[:, :2])
+    assert row[-1, 0] <= t[cut - 1] + 1e-6, (row[-1, 0], t[cut - 1])  # the stream stopped
+    held = len(block) % 32   # the rows after the last whole block (one stream: no reset)
+    assert held > 0, len(block)
+    waited = block[-1, 3] - block[-held - 1, 3]   # held rows' send - the block before's
+    assert limit - 0.06 < waited < limit + 0.8, waited   # margin: the 50 ms tick, load
+    assert block[-1, 3] < flowing_until, (block[-1, 3], flowing_until)  # not 'inputs stopped'
 
     def spans(sent):   # per block of 32 rows (from the first): last send - first send, s
         k = len(sent) // 32 * 32
