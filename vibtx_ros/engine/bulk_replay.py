@@ -26,6 +26,13 @@ from vibtx_ros.engine.predictor import (OutputsReplay, PredictorParams, SeatPred
 __all__ = ['replay_outputs_bulk']
 
 
+class _NoRowBank:
+    """The row path's convolver bank where there is none: a reset has nothing to clear."""
+
+    def reset(self) -> None:
+        """Do nothing (each segment's bulk convolvers start from rest)."""
+
+
 class _BulkPredictor(SeatPredictor):
     """
     A SeatPredictor that keeps each segment's rows and convolves them in bulk.
@@ -40,6 +47,10 @@ class _BulkPredictor(SeatPredictor):
         self._rows: list[np.ndarray] = []   # the open segment's aligned rows
         self._flags: list[bool] = []        # and whether each counts into the exposure
         self._done: list[np.ndarray] = []   # the finished segments' values
+
+    def _build_row_path(self) -> None:
+        # no per-row convolvers: the segments go through :attr:`convolvers` in bulk
+        self._row_bank = _NoRowBank()
 
     def _convolve(self, X: list[list[float]], counted: list[bool]) -> list[list[float]]:
         self._rows.append(np.array(X))

@@ -164,13 +164,10 @@ class SeatPredictor:
             max_gap_s=p.max_gap_s, on_silent=p.on_silent,
             max_input_rate_hz=p.max_input_rate_hz, names=[c.name for c in self.channels])
         self.convolver = StreamingConvolver(self.ir.h, p.block)   # bulk (predict_series)
-        self.row_convolver = ZeroLatencyConvolver(self.ir.h, p.block)  # streaming, per row
         # the other outputs' convolvers, fed the same filtered rows
         self.convolvers = (self.convolver,) + tuple(StreamingConvolver(ir.h, p.block)
                                                     for ir in self.irs[1:])
-        self.row_convolvers = (self.row_convolver,) + tuple(
-            ZeroLatencyConvolver(ir.h, p.block) for ir in self.irs[1:])
-        self._row_bank = ZeroLatencyBank(self.row_convolvers)  # one input history for all
+        self._build_row_path()  # streaming, per row (the bulk replay's has none)
         self._empty = (np.zeros(0), np.zeros((0, len(self.outputs))))
         self.highpass = DCBlocker(p.fs, len(self.channels), p.dc_window_s)
         self._model_settle: float | None = None
@@ -185,7 +182,7 @@ class SeatPredictor:
         # rows of the current block (since the start or the last reset): the DC blocker's
         # sums and the exposure meter work per block, whatever the chunks the aligner gives
         self._n_rows = 0
-        self._block_len = self.row_convolver.block
+        self._block_len = self.convolver.block  # the row convolvers' (the same rule)
         self._block_rows: list[list[float]] = []  # every output's value, per row of the block
         self._block_counted: list[bool] = []
         self._reach = [-math.inf] * len(self.channels)  # newest stamp of each channel
@@ -200,6 +197,14 @@ class SeatPredictor:
         #: ``publish: block`` sends the rows it holds when this changes
         self.blocks_ended = 0
         self.last_reset = ''
+
+    def _build_row_path(self) -> None:
+        """Build the per-row zero-latency convolvers :meth:`_convolve` pushes rows through."""
+        block = self.params.block
+        self.row_convolver = ZeroLatencyConvolver(self.ir.h, block)
+        self.row_convolvers = (self.row_convolver,) + tuple(
+            ZeroLatencyConvolver(ir.h, block) for ir in self.irs[1:])
+        self._row_bank = ZeroLatencyBank(self.row_convolvers)  # one input history for all
 
     # -- description -------------------------------------------------------------------
     @property
