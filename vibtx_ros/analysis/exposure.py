@@ -17,6 +17,7 @@ from dataclasses import dataclass, field, fields
 
 import numpy as np
 
+from vibtx_ros.analysis.liveness import is_flat
 from vibtx_ros.analysis.params import AnalysisParams
 from vibtx_ros.analysis.rows import row_runs
 from vibtx_ros.signal.iso2631 import exposure_level, exposure_metrics
@@ -146,18 +147,14 @@ class ExposureComparison:
         return d
 
 
-# A run whose r.m.s. about its mean is below this share of its largest value is flat: what is
-# left is the rounding of the mean's removal (about 1e-16 relative), not motion.
-FLAT_REL = 1e-12
-
-
 def centred(y: np.ndarray) -> np.ndarray:
     """
     Remove the mean of a run of samples; zeros where the run is flat.
 
     A dead sensor's constant output leaves about 1e-15 m/s^2 of rounding after its mean is
     removed; read as a level it would give ratios of -300 dB and noise-only correlations.
-    Zeros make every level 0 and every ratio NaN (no measurement).
+    Zeros make every level 0 and every ratio NaN (no measurement). Flat is
+    :func:`vibtx_ros.analysis.liveness.is_flat`, the one rule for a constant signal.
 
     Parameters
     ----------
@@ -167,11 +164,10 @@ def centred(y: np.ndarray) -> np.ndarray:
     Returns
     -------
     numpy.ndarray
-        ``(n,)`` ``y - mean(y)``, or zeros when its r.m.s. is at most ``FLAT_REL`` of ``max|y|``.
+        ``(n,)`` ``y - mean(y)``, or zeros when ``y`` is flat.
     """
     c = y - np.mean(y)
-    flat = np.sqrt(np.mean(c ** 2)) <= FLAT_REL * float(np.max(np.abs(y)))
-    return np.zeros_like(c) if flat else c
+    return np.zeros_like(c) if is_flat(y) else c
 
 
 def exposure_over(a: np.ndarray, runs: list[tuple[int, int]], fs: float,

@@ -42,14 +42,40 @@ import numpy as np
 
 from vibtx_ros.analysis.rows import row_runs
 
-__all__ = ['CLIP_SHARE', 'LEFT_OUT', 'MIN_SEAT_RATIO', 'STUCK_S', 'DeadStretch',
-           'dead_stretches', 'signal_state', 'stretch_warnings']
+__all__ = ['CLIP_SHARE', 'FLAT_TOL', 'LEFT_OUT', 'MIN_SEAT_RATIO', 'STUCK_S', 'DeadStretch',
+           'dead_stretches', 'is_flat', 'signal_state', 'stretch_warnings']
+
+FLAT_TOL = 1e-9
+"""Spread, relative to ``1 + |level|``, at or below which values are one value (constant)."""
 
 CLIP_SHARE = 0.005
 """Share of the values at exactly the extreme value from which a signal is clipped."""
 
 MIN_SEAT_RATIO = 0.01
 """Measured/predicted seat r.m.s. ratio below which the seat is not excited (-40 dB)."""
+
+
+
+def is_flat(x: np.ndarray) -> bool:
+    """
+    Tell whether finite values are one value: their spread is at most ``FLAT_TOL (1 + |mean|)``.
+
+    The one rule for a constant signal: :func:`signal_state` (a whole record),
+    :func:`dead_stretches` (sample to sample) and
+    :func:`vibtx_ros.analysis.exposure.centred` (a run whose level is rounding) use it.
+
+    Parameters
+    ----------
+    x : numpy.ndarray
+        ``(n,)`` finite values, n >= 1.
+
+    Returns
+    -------
+    bool
+    """
+    hi, lo = float(np.max(x)), float(np.min(x))
+    return hi - lo <= FLAT_TOL * (1.0 + abs(float(np.mean(x))))
+
 
 STUCK_S = 1.0
 """Shortest run of one repeated value that is a dead or frozen stretch, s.
@@ -95,7 +121,7 @@ def signal_state(x: np.ndarray, *, reference_rms: float | None = None, sensor: b
         return 'dead', f'all {x.size} values are exactly 0' + (
             ' (a dead or disconnected sensor?)' if sensor else '')
     level = float(np.mean(x))
-    if hi - lo <= 1e-9 * (1.0 + abs(level)):
+    if is_flat(x):
         return 'constant', f'constant at {level:.6g} over all {x.size} values' + (
             ' (a stuck sensor?)' if sensor else '')
     at = int(np.count_nonzero(x == hi)) + int(np.count_nonzero(x == lo))
@@ -204,7 +230,7 @@ def _stuck_runs(x: np.ndarray, n_min: int) -> list[tuple[int, int]]:
     """``[start, stop)`` runs of at least ``n_min`` finite values that repeat one value."""
     same = np.zeros(x.size, dtype=bool)   # same[i]: x[i] is x[i - 1] (to constant's tolerance)
     with np.errstate(invalid='ignore'):
-        same[1:] = np.abs(np.diff(x)) <= 1e-9 * (1.0 + np.abs(x[1:]))
+        same[1:] = np.abs(np.diff(x)) <= FLAT_TOL * (1.0 + np.abs(x[1:]))
     return [(a - 1, b) for a, b in row_runs(same) if b - a + 1 >= n_min]
 
 
